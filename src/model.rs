@@ -1,0 +1,499 @@
+//! The respiratory-mechanics model: right-hand side and algebraic outputs, generic over the
+//! scalar, and the static balance that defines FRC.
+//!
+//! Circuit, units and conventions as pinned down in MODEL.md: pressures in cmH2O relative to
+//! atmosphere, volumes in ml, flows in ml/s, time in s. The four states are
+//! `[V̇, V_c, P_el, P_ve]`.
+//!
+//! ```
+//! use neolung::model::{evaluate, ModelParams};
+//! use neolung::scenario::Scenario;
+//! let p = ModelParams::<f64>::from_set(&Scenario::HighNone.params());
+//! let (dy, out) = evaluate(&p, 0.0, &[0.0, 0.1, 0.954, 0.0]).unwrap();
+//! assert!(dy.iter().all(|d| d.is_finite()));
+//! assert!(out.va > 23.0); // above RV
+//! ```
+
+use crate::params::{N_PARAMS, ParamId, ParamSet};
+use crate::scalar::Scalar;
+use serde::Serialize;
+
+/// Number of states.
+pub const N_STATES: usize = 4;
+
+/// State names in order, as used in every output.
+pub const STATE_NAMES: [&str; N_STATES] = ["Vdot", "Vc", "Pel", "Pve"];
+
+/// The initial collapsible-airway volume (ml), as published.
+pub const VC_INITIAL_ML: f64 = 0.1;
+
+/// All model constants in model units (ml, s, cmH2O), including the derived ones.
+#[derive(Clone, Copy, Debug)]
+#[allow(missing_docs)]
+pub struct ModelParams<D> {
+    pub tlc: D,
+    pub rv: D,
+    /// VC = TLC − RV.
+    pub vc: D,
+    /// Breathing frequency f = RR/60 (Hz).
+    pub freq: D,
+    pub nu: D,
+    pub cw: D,
+    pub beta: D,
+    pub gamma: D,
+    /// Derived: α = ((1 + e^{c_F/d_F})β − γ)/e^{c_F/d_F}.
+    pub alpha: D,
+    pub k: D,
+    pub cf: D,
+    pub df: D,
+    pub cc: D,
+    pub dc: D,
+    pub kc: D,
+    pub vcmax: D,
+    pub rsm: D,
+    pub rsd: D,
+    pub ks: D,
+    pub iu: D,
+    pub cve: D,
+    pub rve: D,
+    pub rum: D,
+    pub ku: D,
+    pub amus: D,
+    pub dw: D,
+    pub rumult: D,
+    pub pao: D,
+    /// Derived chest-wall scale b_w = ν·VC / ln(1 + e^{−c_w/d_w}).
+    pub bw: D,
+}
+
+impl<D: Scalar> ModelParams<D> {
+    /// Builds the model constants from values in the paper's units, table order (the one place
+    /// where units are converted and derived quantities computed).
+    pub fn from_values(v: &[D; N_PARAMS]) -> Self {
+        let g = |id: ParamId| v[id as usize] * id.to_model_units();
+        let (beta, gamma, cf, df) = (
+            g(ParamId::beta),
+            g(ParamId::gamma),
+            g(ParamId::cF),
+            g(ParamId::dF),
+        );
+        let e = (cf / df).exp();
+        let alpha = ((e + 1.0) * beta - gamma) / e;
+        let (tlc, rv, nu, cw, dw) = (
+            g(ParamId::TLC),
+            g(ParamId::RV),
+            g(ParamId::nu),
+            g(ParamId::cw),
+            g(ParamId::dw),
+        );
+        let vc = tlc - rv;
+        let bw = nu * vc / (-cw / dw).exp().ln_1p();
+        ModelParams {
+            tlc,
+            rv,
+            vc,
+            freq: g(ParamId::RR),
+            nu,
+            cw,
+            beta,
+            gamma,
+            alpha,
+            k: g(ParamId::k),
+            cf,
+            df,
+            cc: g(ParamId::cc),
+            dc: g(ParamId::dc),
+            kc: g(ParamId::Kc),
+            vcmax: g(ParamId::Vcmax),
+            rsm: g(ParamId::Rsm),
+            rsd: g(ParamId::Rsd),
+            ks: g(ParamId::Ks),
+            iu: g(ParamId::Iu),
+            cve: g(ParamId::Cve),
+            rve: g(ParamId::Rve),
+            rum: g(ParamId::Rum),
+            ku: g(ParamId::Ku),
+            amus: g(ParamId::Amus),
+            dw,
+            rumult: g(ParamId::Rumult),
+            pao: g(ParamId::Pao),
+            bw,
+        }
+    }
+}
+
+impl ModelParams<f64> {
+    /// Model constants of a parameter set.
+    pub fn from_set(set: &ParamSet) -> Self {
+        Self::from_values(set.values())
+    }
+
+    /// The same constants in another scalar (no derivative parts).
+    pub fn lift<D: Scalar>(&self) -> ModelParams<D> {
+        let l = D::from;
+        ModelParams {
+            tlc: l(self.tlc),
+            rv: l(self.rv),
+            vc: l(self.vc),
+            freq: l(self.freq),
+            nu: l(self.nu),
+            cw: l(self.cw),
+            beta: l(self.beta),
+            gamma: l(self.gamma),
+            alpha: l(self.alpha),
+            k: l(self.k),
+            cf: l(self.cf),
+            df: l(self.df),
+            cc: l(self.cc),
+            dc: l(self.dc),
+            kc: l(self.kc),
+            vcmax: l(self.vcmax),
+            rsm: l(self.rsm),
+            rsd: l(self.rsd),
+            ks: l(self.ks),
+            iu: l(self.iu),
+            cve: l(self.cve),
+            rve: l(self.rve),
+            rum: l(self.rum),
+            ku: l(self.ku),
+            amus: l(self.amus),
+            dw: l(self.dw),
+            rumult: l(self.rumult),
+            pao: l(self.pao),
+            bw: l(self.bw),
+        }
+    }
+}
+
+impl<D: Scalar> ModelParams<D> {
+    /// Real parts of every constant.
+    pub fn re(&self) -> ModelParams<f64> {
+        let r = |d: D| d.re();
+        ModelParams {
+            tlc: r(self.tlc),
+            rv: r(self.rv),
+            vc: r(self.vc),
+            freq: r(self.freq),
+            nu: r(self.nu),
+            cw: r(self.cw),
+            beta: r(self.beta),
+            gamma: r(self.gamma),
+            alpha: r(self.alpha),
+            k: r(self.k),
+            cf: r(self.cf),
+            df: r(self.df),
+            cc: r(self.cc),
+            dc: r(self.dc),
+            kc: r(self.kc),
+            vcmax: r(self.vcmax),
+            rsm: r(self.rsm),
+            rsd: r(self.rsd),
+            ks: r(self.ks),
+            iu: r(self.iu),
+            cve: r(self.cve),
+            rve: r(self.rve),
+            rum: r(self.rum),
+            ku: r(self.ku),
+            amus: r(self.amus),
+            dw: r(self.dw),
+            rumult: r(self.rumult),
+            pao: r(self.pao),
+            bw: r(self.bw),
+        }
+    }
+}
+
+/// The state (or a constant) left the region where the model is defined.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{quantity} = {value} left the model's domain (needs {requirement})")]
+pub struct DomainError {
+    /// Which quantity.
+    pub quantity: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must satisfy.
+    pub requirement: &'static str,
+}
+
+fn require(ok: bool, quantity: &'static str, value: f64, requirement: &'static str) -> Result<(), DomainError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(DomainError {
+            quantity,
+            value,
+            requirement,
+        })
+    }
+}
+
+/// The algebraic quantities of the circuit at one instant.
+#[derive(Clone, Copy, Debug, Serialize)]
+#[allow(missing_docs)]
+pub struct Algebraic<D> {
+    /// Pleural pressure P_pl = P_cw + P_mus.
+    pub ppl: D,
+    pub pmus: D,
+    /// Alveolar volume V_A(P_el).
+    pub va: D,
+    /// Chest-wall volume V_A + V_c.
+    pub vcw: D,
+    /// Alveolar pressure P_l,dyn + P_pl.
+    pub pa: D,
+    /// Dynamic lung recoil P_el + P_ve.
+    pub pldyn: D,
+    pub pcw: D,
+    pub pc: D,
+    pub ptm: D,
+    /// Alveolar flow (P_c − P_A)/R_s.
+    pub vdot_a: D,
+    /// Lung compliance dV_A/dP_el.
+    pub ca: D,
+    pub rc: D,
+    pub rs: D,
+    pub ru: D,
+}
+
+/// Lung volume curve: V_A(P_el) and its exact slope C_A = dV_A/dP_el.
+pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
+    let ekp = (-(p.k * pel)).exp();
+    let vel = p.vc * (D::from(1.0) - ekp);
+    let s = D::from(1.0) / ((-(pel - p.cf) / p.df).exp() + 1.0);
+    let frec = p.alpha + (p.gamma - p.alpha) * s;
+    let dfrec = (p.gamma - p.alpha) * s * (D::from(1.0) - s) / p.df;
+    let va = vel * frec + p.rv;
+    let ca = p.vc * p.k * ekp * frec + vel * dfrec;
+    (va, ca)
+}
+
+/// Chest-wall recoil P_cw(V_cw) (the inverted chest-wall curve) and its slope dP_cw/dV_cw.
+pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, D), DomainError> {
+    let x = (vcw - p.rv) / p.bw;
+    require(x.re() > 0.0, "V_cw − RV (ml)", (vcw - p.rv).re(), "V_cw > RV")?;
+    let em1 = x.exp_m1();
+    let pcw = p.cw + p.dw * em1.ln();
+    let slope = p.dw / p.bw * (em1 + 1.0) / em1;
+    Ok((pcw, slope))
+}
+
+/// Right-hand side and algebraic outputs at time `t` (s) and state `y = [V̇, V_c, P_el, P_ve]`.
+pub fn evaluate<D: Scalar>(
+    p: &ModelParams<D>,
+    t: f64,
+    y: &[D; N_STATES],
+) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
+    let [vdot, vc, pel, pve] = *y;
+    require(
+        vc.re() > 0.0 && vc.re() < p.vcmax.re(),
+        "V_c (ml)",
+        vc.re(),
+        "0 < V_c < V_c,max",
+    )?;
+    let pmus = p.amus * (p.freq * (2.0 * std::f64::consts::PI * t)).cos() - p.amus;
+    let (va, ca) = lung_volume(p, pel);
+    require(ca.re() > 0.0, "C_A (ml/cmH2O)", ca.re(), "a positive lung compliance")?;
+    let vcw = va + vc;
+    let (pcw, _) = chest_wall_pressure(p, vcw)?;
+    let ptm = p.cc - p.dc * (p.vcmax / vc - 1.0).ln();
+    let ppl = pcw + pmus;
+    let pldyn = pel + pve;
+    let pa = pldyn + ppl;
+    let pc = ptm + ppl;
+    let ratio = p.vcmax / vc;
+    let rc = p.kc * ratio * ratio;
+    let rs = p.rsd * (p.ks * (va - p.rv) / (p.tlc - p.rv)).exp() + p.rsm;
+    require(rs.re() > 0.0, "R_s (cmH2O·s/ml)", rs.re(), "a positive resistance")?;
+    let mut ru = p.rum + p.ku * vdot.abs();
+    if vdot.re() < 0.0 {
+        ru *= p.rumult;
+    }
+    let vdot_a = (pc - pa) / rs;
+    let pu = pc + rc * vdot;
+    let dy = [
+        (p.pao - pu - ru * vdot) / p.iu,
+        vdot - vdot_a,
+        vdot_a / ca,
+        (vdot_a - pve / p.rve) / p.cve,
+    ];
+    let alg = Algebraic {
+        ppl,
+        pmus,
+        va,
+        vcw,
+        pa,
+        pldyn,
+        pcw,
+        pc,
+        ptm,
+        vdot_a,
+        ca,
+        rc,
+        rs,
+        ru,
+    };
+    Ok((dy, alg))
+}
+
+/// The static balance defining FRC.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Frc {
+    /// FRC = V_A at the balance (ml; V_c not included, as in the authors' code).
+    pub frc_ml: f64,
+    /// P_el at the balance (cmH2O).
+    pub pel: f64,
+    /// |P_el + P_cw| at the solution (cmH2O).
+    pub residual: f64,
+    /// Iterations used.
+    pub iterations: usize,
+}
+
+/// The static balance could not be solved.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("FRC static balance P_el + P_cw = 0 has no solution: {0}")]
+pub struct FrcError(pub String);
+
+/// Solves the static balance `P_el + P_cw(V_A(P_el)) = 0` for P_el by a bracketed, safeguarded
+/// Newton iteration (bisection whenever Newton leaves the bracket).
+///
+/// ```
+/// use neolung::model::{frc, ModelParams};
+/// use neolung::scenario::Scenario;
+/// let f = frc(&ModelParams::from_set(&Scenario::LowNone.params())).unwrap();
+/// assert!((f.frc_ml - 28.1).abs() < 0.3);
+/// ```
+pub fn frc(p: &ModelParams<f64>) -> Result<Frc, FrcError> {
+    let g = |pel: f64| -> Option<(f64, f64)> {
+        let (va, ca) = lung_volume(p, pel);
+        let (pcw, slope) = chest_wall_pressure(p, va).ok()?;
+        Some((pel + pcw, 1.0 + slope * ca))
+    };
+    // Lower end: just above the pressure where V_A reaches RV (P_cw → −∞ there).
+    let mut lo = 1e-9;
+    let mut hi = 1.0;
+    match g(lo) {
+        Some((v, _)) if v < 0.0 => {}
+        _ => {
+            return Err(FrcError(format!(
+                "no negative balance near P_el = 0 (V_A(0+) must exceed RV); check beta, gamma, k"
+            )));
+        }
+    }
+    let mut expansions = 0;
+    loop {
+        match g(hi) {
+            Some((v, _)) if v > 0.0 => break,
+            Some(_) => {
+                lo = hi;
+                hi *= 2.0;
+            }
+            None => {
+                return Err(FrcError(format!(
+                    "chest-wall curve undefined at P_el = {hi}"
+                )));
+            }
+        }
+        expansions += 1;
+        if expansions > 60 {
+            return Err(FrcError("no bracket found up to P_el = 1e18".into()));
+        }
+    }
+    let mut x = 0.5 * (lo + hi);
+    for it in 1..=200 {
+        let (v, dv) = g(x).ok_or_else(|| FrcError(format!("undefined at P_el = {x}")))?;
+        if v.abs() <= 1e-14 * (1.0 + x.abs()) || (hi - lo) <= 4.0 * f64::EPSILON * x.abs() {
+            let (va, _) = lung_volume(p, x);
+            return Ok(Frc {
+                frc_ml: va,
+                pel: x,
+                residual: v.abs(),
+                iterations: it,
+            });
+        }
+        if v < 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let newton = x - v / dv;
+        x = if dv > 0.0 && newton > lo && newton < hi {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+    }
+    Err(FrcError("no convergence in 200 iterations".into()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+    use num_dual::DualSVec64;
+
+    #[test]
+    fn chest_wall_curve_matches_the_papers_form_for_cw_zero() {
+        let p = ModelParams::from_set(&Scenario::HighNone.params());
+        let v0 = ParamSet::nominal().v0();
+        for pcw in [-2.0, -0.5, 0.0, 0.7, 3.0] {
+            // Paper: V_cw = RV + (V_0 − RV) ln(1 + e^{P_cw/d_w}) / ln 2.
+            let vcw = p.rv + (v0 - p.rv) * (pcw / p.dw).exp().ln_1p() / 2f64.ln();
+            let (back, _) = chest_wall_pressure(&p, vcw).unwrap();
+            assert!((back - pcw).abs() < 1e-12, "{pcw} -> {back}");
+        }
+    }
+
+    #[test]
+    fn lung_compliance_is_the_exact_slope() {
+        let p = ModelParams::from_set(&Scenario::LowNone.params());
+        for pel in [0.3, 1.0, 2.0, 5.0] {
+            let h = 1e-6;
+            let fd = (lung_volume(&p, pel + h).0 - lung_volume(&p, pel - h).0) / (2.0 * h);
+            let (_, ca) = lung_volume(&p, pel);
+            assert!((fd - ca).abs() < 1e-7 * ca.abs(), "{pel}: {fd} vs {ca}");
+        }
+    }
+
+    #[test]
+    fn beta_is_the_recruitment_at_zero_pressure() {
+        let p = ModelParams::from_set(&ParamSet::nominal());
+        let s0 = 1.0 / ((p.cf / p.df).exp() + 1.0);
+        let f0 = p.alpha + (p.gamma - p.alpha) * s0;
+        assert!((f0 - p.beta).abs() < 1e-15);
+        assert!((p.alpha - (-0.76)).abs() < 0.01, "alpha = {}", p.alpha);
+    }
+
+    #[test]
+    fn dual_and_real_evaluations_agree() {
+        let p = ModelParams::from_set(&Scenario::HighGrunt.params());
+        let pd = p.lift::<DualSVec64<3>>();
+        for y in [[12.0, 0.8, 1.2, 0.1], [-9.0, 1.1, 0.9, -0.05]] {
+            let (f, _) = evaluate(&p, 0.37, &y).unwrap();
+            let yd = y.map(DualSVec64::<3>::from);
+            let (fd, _) = evaluate(&pd, 0.37, &yd).unwrap();
+            for i in 0..4 {
+                assert_eq!(f[i], fd[i].re);
+            }
+        }
+    }
+
+    #[test]
+    fn leaving_the_domain_is_an_error() {
+        let p = ModelParams::from_set(&ParamSet::nominal());
+        assert!(evaluate(&p, 0.0, &[0.0, -0.1, 1.0, 0.0]).is_err());
+        assert!(evaluate(&p, 0.0, &[0.0, 2.6, 1.0, 0.0]).is_err());
+        let e = evaluate(&p, 0.0, &[0.0, 0.1, -5.0, 0.0]).unwrap_err();
+        assert!(e.to_string().contains("domain"), "{e}");
+    }
+
+    #[test]
+    fn frc_is_a_root_and_matches_the_paper() {
+        for (s, frc_paper) in [(Scenario::HighNone, 24.9), (Scenario::LowNone, 28.1)] {
+            let p = ModelParams::from_set(&s.params());
+            let f = frc(&p).unwrap();
+            let (va, _) = lung_volume(&p, f.pel);
+            let (pcw, _) = chest_wall_pressure(&p, va).unwrap();
+            assert!((f.pel + pcw).abs() < 1e-10);
+            assert!((f.frc_ml - frc_paper).abs() < 0.3, "{s}: {}", f.frc_ml);
+        }
+    }
+}

@@ -1,0 +1,136 @@
+//! A small dense LU factorization with partial pivoting whose solve is generic over [`Scalar`]:
+//! the factors are real, the right-hand side may carry derivative parts, so one substitution
+//! solves the real system and every sensitivity direction at once.
+
+use crate::scalar::Scalar;
+
+/// The factorization failed: the matrix is singular to working precision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Singular;
+
+/// Row-major dense LU with partial pivoting, reusing its storage between factorizations.
+#[derive(Debug, Clone)]
+pub struct DenseLu {
+    n: usize,
+    a: Vec<f64>,
+    piv: Vec<usize>,
+}
+
+impl DenseLu {
+    /// Storage for an `n × n` matrix (all zeros).
+    pub fn new(n: usize) -> Self {
+        DenseLu {
+            n,
+            a: vec![0.0; n * n],
+            piv: (0..n).collect(),
+        }
+    }
+
+    /// Dimension.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Mutable access to the matrix entries (row-major) before [`factor`](Self::factor).
+    pub fn matrix_mut(&mut self) -> &mut [f64] {
+        &mut self.a
+    }
+
+    /// Factors the stored matrix in place.
+    pub fn factor(&mut self) -> Result<(), Singular> {
+        let n = self.n;
+        let a = &mut self.a;
+        for k in 0..n {
+            let mut p = k;
+            let mut best = a[k * n + k].abs();
+            for i in k + 1..n {
+                let v = a[i * n + k].abs();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if !(best > 0.0) || !best.is_finite() {
+                return Err(Singular);
+            }
+            self.piv[k] = p;
+            if p != k {
+                for j in 0..n {
+                    a.swap(k * n + j, p * n + j);
+                }
+            }
+            let inv = 1.0 / a[k * n + k];
+            for i in k + 1..n {
+                let l = a[i * n + k] * inv;
+                a[i * n + k] = l;
+                if l != 0.0 {
+                    for j in k + 1..n {
+                        a[i * n + j] -= l * a[k * n + j];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves `A x = b` in place (after a successful [`factor`](Self::factor)).
+    pub fn solve<D: Scalar>(&self, b: &mut [D]) {
+        let n = self.n;
+        let a = &self.a;
+        for k in 0..n {
+            let p = self.piv[k];
+            if p != k {
+                b.swap(k, p);
+            }
+        }
+        for i in 1..n {
+            let mut s = b[i];
+            for j in 0..i {
+                let l = a[i * n + j];
+                if l != 0.0 {
+                    s -= b[j] * l;
+                }
+            }
+            b[i] = s;
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for j in i + 1..n {
+                let u = a[i * n + j];
+                if u != 0.0 {
+                    s -= b[j] * u;
+                }
+            }
+            b[i] = s / a[i * n + i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::DualSVec64;
+
+    #[test]
+    fn solves_a_permuted_system_with_derivatives() {
+        // A = [[0, 2], [1, 1]] needs a row swap.
+        let mut lu = DenseLu::new(2);
+        lu.matrix_mut().copy_from_slice(&[0.0, 2.0, 1.0, 1.0]);
+        lu.factor().unwrap();
+        let mut b = [
+            DualSVec64::<1>::from_parts(4.0, &[2.0]),
+            DualSVec64::<1>::from_parts(3.0, &[0.0]),
+        ];
+        lu.solve(&mut b);
+        // x = (1, 2); dx solves A dx = (2, 0): dx = (-1, 1).
+        assert!((b[0].re - 1.0).abs() < 1e-15 && (b[1].re - 2.0).abs() < 1e-15);
+        assert!((b[0].deriv(0) + 1.0).abs() < 1e-15 && (b[1].deriv(0) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn singular_is_reported() {
+        let mut lu = DenseLu::new(2);
+        lu.matrix_mut().copy_from_slice(&[1.0, 2.0, 2.0, 4.0]);
+        assert_eq!(lu.factor(), Err(Singular));
+    }
+}

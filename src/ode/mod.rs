@@ -1,0 +1,264 @@
+//! Our stiff integrator, generic over the scalar: the 3-stage Radau IIA method of order 5
+//! (Hairer & Wanner's RADAU5 logic) with exact dual-number sensitivities.
+//!
+//! # Why Radau IIA
+//! The model is small (4 states), violently stiff at the start (V_c = 0.1 ml) and is solved at
+//! tight tolerances (1e-8 and tighter). Radau IIA is L-stable, stiffly accurate and of order 5,
+//! so at these tolerances it takes far fewer steps than BDF (order ≤ 5, and only A(α)-stable from
+//! order 3 on) or a 4th-order ESDIRK; its 3N × 3N stage system is only 12 × 12 here, so the cost
+//! of one dense LU per step is negligible next to the saved steps. Measured on the six scenarios at
+//! rtol = atol = 1e-8 it needs a few hundred steps per 5-breath solve (see the README and
+//! `neolung simulate --json`).
+//!
+//! # Sensitivities
+//! With a dual-number scalar the real part is solved by the simplified Newton iteration on `f64`,
+//! then the stage equations' derivative parts — linear in the sensitivities — are solved in one
+//! linear solve with the exact stage Jacobians at the converged point (the *staggered direct*
+//! scheme of CVODES): the derivative parts are the exact solution of the discrete sensitivity
+//! equations, not an iterate. The error norm includes them by default
+//! ([`Options::sens_error_control`]).
+//!
+//! ```
+//! use neolung::ode::{solve, Options, OdeSystem, RhsError};
+//! use neolung::scalar::Scalar;
+//! // y' = -50 (y - cos t): stiff, y(0) = 0.
+//! struct Stiff;
+//! impl OdeSystem<1> for Stiff {
+//!     type Scalar = f64;
+//!     fn rhs(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+//!         Ok([-50.0 * (y[0] - t.cos())])
+//!     }
+//!     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
+//!     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+//!         Ok([[-50.0]])
+//!     }
+//! }
+//! let sol = solve(&Stiff, 0.0, [0.0], &[1.0], &Options::default()).unwrap();
+//! // Exact: y = 2500/2501 (cos t + sin t / 50) - 2500/2501 e^{-50 t}.
+//! let exact = 2500.0 / 2501.0 * (1f64.cos() + 1f64.sin() / 50.0 - (-50f64).exp());
+//! assert!((sol.y[0][0] - exact).abs() < 1e-7);
+//! ```
+
+mod lu;
+mod radau;
+
+pub use lu::{DenseLu, Singular};
+pub use radau::solve;
+
+use crate::scalar::Scalar;
+use num_dual::DualSVec64;
+use serde::Serialize;
+
+/// Why a right-hand side could not be evaluated (typically: the state left the model's domain).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct RhsError(pub String);
+
+/// A first-order system `y' = f(t, y)` of dimension `N` over a scalar.
+pub trait OdeSystem<const N: usize> {
+    /// The scalar of the states (f64, or a dual number carrying sensitivities).
+    type Scalar: Scalar;
+    /// The right-hand side in the full scalar.
+    fn rhs(&self, t: f64, y: &[Self::Scalar; N]) -> Result<[Self::Scalar; N], RhsError>;
+    /// The right-hand side of the real parts alone (used by the Newton iteration).
+    fn rhs_re(&self, t: f64, y: &[f64; N]) -> Result<[f64; N], RhsError>;
+    /// The real Jacobian ∂f/∂y at real states, row-major (`J[i][j] = ∂f_i/∂y_j`).
+    fn jacobian(&self, t: f64, y: &[f64; N]) -> Result<[[f64; N]; N], RhsError>;
+}
+
+/// The Jacobian of `f` at `y` from one evaluation in `N`-direction dual numbers (no differencing).
+///
+/// ```
+/// let j = neolung::ode::jacobian_from_duals(&[2.0, 3.0], |y| Ok([y[0] * y[1], y[0]])).unwrap();
+/// assert_eq!(j, [[3.0, 2.0], [1.0, 0.0]]);
+/// ```
+pub fn jacobian_from_duals<const N: usize>(
+    y: &[f64; N],
+    f: impl FnOnce(&[DualSVec64<N>; N]) -> Result<[DualSVec64<N>; N], RhsError>,
+) -> Result<[[f64; N]; N], RhsError> {
+    let yd: [DualSVec64<N>; N] =
+        std::array::from_fn(|i| DualSVec64::<N>::from_re(y[i]).derivative(i));
+    let fd = f(&yd)?;
+    Ok(std::array::from_fn(|i| {
+        std::array::from_fn(|j| fd[i].deriv(j))
+    }))
+}
+
+/// Integrator settings.
+#[derive(Debug, Clone, Serialize)]
+pub struct Options {
+    /// Relative tolerance (as given by the user; Radau's embedded estimate is of lower order,
+    /// so internally it is mapped to `0.1·rtol^(2/3)` as in RADAU5).
+    pub rtol: f64,
+    /// Absolute tolerance (scaled with `rtol` in the same way).
+    pub atol: f64,
+    /// First step size (default 1e-6, RADAU5's).
+    pub h0: Option<f64>,
+    /// Largest step size.
+    pub h_max: f64,
+    /// Maximum number of steps before giving up.
+    pub max_steps: usize,
+    /// Include the derivative parts of dual-number states in the error norm.
+    pub sens_error_control: bool,
+    /// Maximum Newton iterations per step.
+    pub newton_max_iter: usize,
+    /// Take fixed steps of this size instead of adapting (for convergence-order studies; the
+    /// output grid is still hit exactly).
+    pub fixed_step: Option<f64>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            rtol: 1e-8,
+            atol: 1e-8,
+            h0: None,
+            h_max: f64::INFINITY,
+            max_steps: 200_000,
+            sens_error_control: true,
+            newton_max_iter: 7,
+            fixed_step: None,
+        }
+    }
+}
+
+/// An invalid integrator setting.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid solver option: {0}")]
+pub struct OptionsError(pub String);
+
+impl Options {
+    /// Options with the given tolerances.
+    pub fn with_tolerances(rtol: f64, atol: f64) -> Self {
+        Options {
+            rtol,
+            atol,
+            ..Options::default()
+        }
+    }
+
+    /// Checks that the tolerances and limits can be met in double precision.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        let eps = f64::EPSILON;
+        if !(self.rtol.is_finite() && self.rtol > 10.0 * eps && self.rtol < 1.0) {
+            return Err(OptionsError(format!(
+                "rtol = {} cannot be met: it must lie in ({:e}, 1)",
+                self.rtol,
+                10.0 * eps
+            )));
+        }
+        if !(self.atol.is_finite() && self.atol > 0.0 && self.atol < 1.0) {
+            return Err(OptionsError(format!(
+                "atol = {} must lie in (0, 1)",
+                self.atol
+            )));
+        }
+        if let Some(h) = self.h0
+            && !(h.is_finite() && h > 0.0)
+        {
+            return Err(OptionsError(format!("h0 = {h} must be > 0")));
+        }
+        if let Some(h) = self.fixed_step
+            && !(h.is_finite() && h > 0.0)
+        {
+            return Err(OptionsError(format!("fixed step = {h} must be > 0")));
+        }
+        if !(self.h_max > 0.0) {
+            return Err(OptionsError(format!("h_max = {} must be > 0", self.h_max)));
+        }
+        if self.max_steps == 0 || self.newton_max_iter == 0 {
+            return Err(OptionsError(
+                "max_steps and newton_max_iter must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Work done by one solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct Stats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps (error test failures and Newton failures).
+    pub rejected_steps: usize,
+    /// Of the rejected steps, those whose Newton iteration failed.
+    pub newton_failures: usize,
+    /// Real right-hand-side evaluations.
+    pub rhs_evals: usize,
+    /// Right-hand-side evaluations in the dual scalar (sensitivity solves and error estimates).
+    pub rhs_evals_dual: usize,
+    /// Jacobian evaluations (each one dual-number evaluation of the right-hand side).
+    pub jacobian_evals: usize,
+    /// LU factorizations.
+    pub factorizations: usize,
+    /// Newton iterations.
+    pub newton_iterations: usize,
+}
+
+impl std::ops::AddAssign for Stats {
+    fn add_assign(&mut self, o: Stats) {
+        self.steps += o.steps;
+        self.rejected_steps += o.rejected_steps;
+        self.newton_failures += o.newton_failures;
+        self.rhs_evals += o.rhs_evals;
+        self.rhs_evals_dual += o.rhs_evals_dual;
+        self.jacobian_evals += o.jacobian_evals;
+        self.factorizations += o.factorizations;
+        self.newton_iterations += o.newton_iterations;
+    }
+}
+
+/// What went wrong in a solve.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FailureKind {
+    /// The options cannot be used.
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+    /// The initial state is outside the right-hand side's domain.
+    #[error("the initial state is invalid: {0}")]
+    InitialState(RhsError),
+    /// The step size fell below what double precision resolves; `reason` is the last failure.
+    #[error("step size underflow (the tolerance cannot be met); last failure: {reason}")]
+    StepSizeUnderflow {
+        /// The failure that forced the last reduction.
+        reason: String,
+    },
+    /// A fixed-step solve's Newton iteration did not converge.
+    #[error("Newton iteration failed at a fixed step: {reason}")]
+    FixedStepFailed {
+        /// Why.
+        reason: String,
+    },
+    /// The step limit was reached.
+    #[error("more than {0} steps needed")]
+    TooManySteps(usize),
+    /// The output times are not increasing from the start time.
+    #[error("output times must be finite, non-decreasing and not before t0: {0}")]
+    BadOutputTimes(String),
+}
+
+/// A failed solve, with where it failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("integration failed at t = {t}, h = {h:e}: {kind}; state = {state:?}")]
+pub struct IntegrationError {
+    /// What failed.
+    pub kind: FailureKind,
+    /// Time reached.
+    pub t: f64,
+    /// Step size last tried.
+    pub h: f64,
+    /// Real parts of the state at `t`.
+    pub state: Vec<f64>,
+}
+
+/// The solution at the requested output times.
+#[derive(Debug, Clone)]
+pub struct Solution<D, const N: usize> {
+    /// Output times (as requested).
+    pub t: Vec<f64>,
+    /// States at the output times.
+    pub y: Vec<[D; N]>,
+    /// Work done.
+    pub stats: Stats,
+}

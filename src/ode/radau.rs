@@ -1,0 +1,603 @@
+//! The Radau IIA (order 5) stepper: simplified Newton on the real parts, staggered exact solve of
+//! the derivative parts, RADAU5's embedded error estimate and step-size control (with Gustafsson's
+//! predictive controller), stepping exactly onto the output grid.
+
+use super::{
+    DenseLu, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Solution, Stats,
+};
+use crate::scalar::{DualStruct, Scalar};
+
+/// Method constants of the 3-stage Radau IIA method.
+struct Tableau {
+    c: [f64; 3],
+    a: [[f64; 3]; 3],
+    /// Coefficients of the embedded error estimate (RADAU5's DD1..DD3).
+    dd: [f64; 3],
+    /// The real eigenvalue of A⁻¹ (RADAU5's U1 after inversion).
+    gamma0: f64,
+}
+
+impl Tableau {
+    fn new() -> Self {
+        let s6 = 6f64.sqrt();
+        let u1 = (6.0 + 81f64.cbrt() - 9f64.cbrt()) / 30.0;
+        Tableau {
+            c: [(4.0 - s6) / 10.0, (4.0 + s6) / 10.0, 1.0],
+            a: [
+                [
+                    (88.0 - 7.0 * s6) / 360.0,
+                    (296.0 - 169.0 * s6) / 1800.0,
+                    (-2.0 + 3.0 * s6) / 225.0,
+                ],
+                [
+                    (296.0 + 169.0 * s6) / 1800.0,
+                    (88.0 + 7.0 * s6) / 360.0,
+                    (-2.0 - 3.0 * s6) / 225.0,
+                ],
+                [(16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0],
+            ],
+            dd: [
+                -(13.0 + 7.0 * s6) / 3.0,
+                (-13.0 + 7.0 * s6) / 3.0,
+                -1.0 / 3.0,
+            ],
+            gamma0: 1.0 / u1,
+        }
+    }
+}
+
+// RADAU5's step-size control constants.
+const SAFE: f64 = 0.9;
+const FAC_LEFT: f64 = 5.0; // h may shrink by at most 1/5 per step
+const FAC_RIGHT: f64 = 0.125; // and grow by at most 8
+
+/// Outcome of the Newton iteration.
+enum Newton {
+    Converged { iterations: usize },
+    /// Failed; retry with `h · factor`, for `reason`.
+    Failed { factor: f64, reason: String },
+}
+
+/// Solves `y' = f(t, y)` from `(t0, y0)`, returning the state at each time of `t_out`
+/// (non-decreasing, ≥ t0; a time equal to t0 returns `y0`).
+pub fn solve<S, const N: usize>(
+    sys: &S,
+    t0: f64,
+    y0: [S::Scalar; N],
+    t_out: &[f64],
+    opts: &Options,
+) -> Result<Solution<S::Scalar, N>, IntegrationError>
+where
+    S: OdeSystem<N>,
+{
+    Radau::new(sys, opts).run(t0, y0, t_out)
+}
+
+struct Radau<'a, S: OdeSystem<N>, const N: usize> {
+    sys: &'a S,
+    opts: &'a Options,
+    tab: Tableau,
+    rtol: f64,
+    atol: f64,
+    fnewt: f64,
+    stats: Stats,
+    /// Newton matrix I − h A⊗J (3N × 3N).
+    newton_lu: DenseLu,
+    /// Exact stage matrix I − h (A⊗I) diag(J_1, J_2, J_3) for the derivative parts.
+    sens_lu: DenseLu,
+    /// Error-estimate matrix γ0/h I − J (N × N).
+    err_lu: DenseLu,
+}
+
+fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
+    std::array::from_fn(|i| y[i].re())
+}
+
+impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
+    fn new(sys: &'a S, opts: &'a Options) -> Self {
+        // RADAU5's tolerance transformation: its estimate is O(h^4), the method O(h^5).
+        let rtol = 0.1 * opts.rtol.powf(2.0 / 3.0);
+        let atol = rtol * (opts.atol / opts.rtol);
+        let fnewt = (10.0 * f64::EPSILON / rtol).max(0.03f64.min(rtol.sqrt()));
+        Radau {
+            sys,
+            opts,
+            tab: Tableau::new(),
+            rtol,
+            atol,
+            fnewt,
+            stats: Stats::default(),
+            newton_lu: DenseLu::new(3 * N),
+            sens_lu: DenseLu::new(3 * N),
+            err_lu: DenseLu::new(N),
+        }
+    }
+
+    fn fail(&self, kind: FailureKind, t: f64, h: f64, y: &[f64; N]) -> IntegrationError {
+        IntegrationError {
+            kind,
+            t,
+            h,
+            state: y.to_vec(),
+        }
+    }
+
+    fn run(
+        mut self,
+        t0: f64,
+        y0: [S::Scalar; N],
+        t_out: &[f64],
+    ) -> Result<Solution<S::Scalar, N>, IntegrationError> {
+        let y0_re = real_parts(&y0);
+        if let Err(e) = self.opts.validate() {
+            return Err(self.fail(e.into(), t0, 0.0, &y0_re));
+        }
+        let bad_times = !t0.is_finite()
+            || t_out.iter().any(|t| !t.is_finite())
+            || t_out.first().is_some_and(|&t| t < t0)
+            || t_out.windows(2).any(|w| w[1] < w[0]);
+        if bad_times {
+            return Err(self.fail(
+                FailureKind::BadOutputTimes(format!("t0 = {t0}, t_out = {t_out:?}")),
+                t0,
+                0.0,
+                &y0_re,
+            ));
+        }
+
+        let mut t = t0;
+        let mut y = y0;
+        let mut f0 = match self.sys.rhs(t, &y) {
+            Ok(f) => f,
+            Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
+        };
+        self.stats.rhs_evals_dual += 1;
+
+        let span = t_out.last().map_or(0.0, |&te| te - t0);
+        let mut h = self
+            .opts
+            .fixed_step
+            .or(self.opts.h0)
+            .unwrap_or(1e-6)
+            .min(self.opts.h_max);
+        if span > 0.0 {
+            h = h.min(span);
+        }
+
+        let mut out_t = Vec::with_capacity(t_out.len());
+        let mut out_y = Vec::with_capacity(t_out.len());
+        let mut k_out = 0;
+        let mut first = true;
+        let mut reject = false;
+        let mut faccon = 1.0f64;
+        let mut h_acc = 0.0f64;
+        let mut err_acc = 1e-2f64;
+        // Collocation polynomial of the last accepted step (divided differences), for
+        // extrapolated Newton starting values.
+        let mut cont: Option<(f64, [[f64; N]; 3])> = None;
+        let mut last_failure = String::from("none");
+
+        while k_out < t_out.len() {
+            let target = t_out[k_out];
+            if target <= t {
+                out_t.push(target);
+                out_y.push(y);
+                k_out += 1;
+                continue;
+            }
+            if self.stats.steps + self.stats.rejected_steps >= self.opts.max_steps {
+                return Err(self.fail(
+                    FailureKind::TooManySteps(self.opts.max_steps),
+                    t,
+                    h,
+                    &real_parts(&y),
+                ));
+            }
+            let remaining = target - t;
+            let (h_step, hits) = if h >= remaining * (1.0 - 1e-12) {
+                (remaining, true)
+            } else if h > 0.5 * remaining && self.opts.fixed_step.is_none() {
+                (0.5 * remaining, false)
+            } else {
+                (h, false)
+            };
+            let y_re = real_parts(&y);
+            if h_step <= 10.0 * f64::EPSILON * t.abs().max(1e-3) {
+                return Err(self.fail(
+                    FailureKind::StepSizeUnderflow {
+                        reason: last_failure,
+                    },
+                    t,
+                    h_step,
+                    &y_re,
+                ));
+            }
+
+            let jac0 = match self.sys.jacobian(t, &y_re) {
+                Ok(j) => j,
+                Err(e) => {
+                    return Err(self.fail(FailureKind::InitialState(e), t, h_step, &y_re));
+                }
+            };
+            self.stats.jacobian_evals += 1;
+
+            let scal: [f64; N] = std::array::from_fn(|i| self.atol + self.rtol * y_re[i].abs());
+            let mut z = [[0.0f64; N]; 3];
+            if let Some((h_old, ak)) = &cont {
+                let c3q = h_step / h_old;
+                let (c1m1, c2m1) = (self.tab.c[0] - 1.0, self.tab.c[1] - 1.0);
+                for (s, zs) in z.iter_mut().enumerate() {
+                    let cq = self.tab.c[s] * c3q;
+                    for i in 0..N {
+                        zs[i] = cq * (ak[0][i] + (cq - c2m1) * (ak[1][i] + (cq - c1m1) * ak[2][i]));
+                    }
+                }
+            }
+
+            let newton = self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut faccon);
+            let newt = match newton {
+                Newton::Converged { iterations } => iterations,
+                Newton::Failed { factor, reason } => {
+                    self.stats.rejected_steps += 1;
+                    self.stats.newton_failures += 1;
+                    if self.opts.fixed_step.is_some() {
+                        return Err(self.fail(
+                            FailureKind::FixedStepFailed { reason },
+                            t,
+                            h_step,
+                            &y_re,
+                        ));
+                    }
+                    last_failure = reason;
+                    h = h_step * factor;
+                    reject = true;
+                    continue;
+                }
+            };
+
+            // Derivative parts of the stages: exact, from one linear solve.
+            let zd = match self.stage_sensitivities(t, h_step, &y, &y_re, &z) {
+                Ok(zd) => zd,
+                Err(reason) => {
+                    self.stats.rejected_steps += 1;
+                    last_failure = reason;
+                    h = h_step * 0.5;
+                    reject = true;
+                    continue;
+                }
+            };
+
+            let y_new: [S::Scalar; N] = std::array::from_fn(|i| y[i] + zd[2][i]);
+            let err = if self.opts.fixed_step.is_some() {
+                0.0
+            } else {
+                self.error_estimate(t, h_step, &y, &y_new, &f0, &jac0, &zd, first || reject)
+            };
+
+            let nit = self.opts.newton_max_iter as f64;
+            let fac = SAFE.min(SAFE * (1.0 + 2.0 * nit) / (newt as f64 + 2.0 * nit));
+            let mut quot = FAC_RIGHT.max(FAC_LEFT.min(err.powf(0.25) / fac));
+            let mut h_new = h_step / quot;
+
+            if err < 1.0 {
+                // Accepted.
+                let t_new = if hits { target } else { t + h_step };
+                let f_new = match self.sys.rhs(t_new, &y_new) {
+                    Ok(f) => f,
+                    Err(e) => {
+                        // The stiffly accurate end point equals the last stage, which was
+                        // evaluated; this only happens if the dual evaluation disagrees.
+                        self.stats.rejected_steps += 1;
+                        last_failure = e.0;
+                        h = h_step * 0.5;
+                        reject = true;
+                        continue;
+                    }
+                };
+                self.stats.rhs_evals_dual += 1;
+                self.stats.steps += 1;
+                if self.opts.fixed_step.is_none() && self.stats.steps > 1 {
+                    let facgus = (h_acc / h_step) * (err * err / err_acc).powf(0.25) / SAFE;
+                    quot = quot.max(FAC_RIGHT.max(FAC_LEFT.min(facgus)));
+                    h_new = h_step / quot;
+                }
+                h_acc = h_step;
+                err_acc = err.max(1e-2);
+                cont = Some((h_step, divided_differences(&self.tab, &z)));
+                first = false;
+                t = t_new;
+                y = y_new;
+                f0 = f_new;
+                if reject {
+                    h_new = h_new.min(h_step);
+                }
+                reject = false;
+                h = match self.opts.fixed_step {
+                    Some(hf) => hf,
+                    None => h_new.min(self.opts.h_max),
+                };
+                if hits {
+                    out_t.push(target);
+                    out_y.push(y);
+                    k_out += 1;
+                }
+            } else {
+                self.stats.rejected_steps += 1;
+                last_failure = format!("error test failed (scaled error {err:.3e})");
+                h = if first { 0.1 * h_step } else { h_new };
+                reject = true;
+            }
+        }
+
+        Ok(Solution {
+            t: out_t,
+            y: out_y,
+            stats: self.stats,
+        })
+    }
+
+    /// Simplified Newton iteration on the real stage increments `z` (RADAU5's convergence
+    /// monitor: contraction rate θ, predicted final error, early abandonment).
+    #[allow(clippy::too_many_arguments)]
+    fn newton(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[f64; N],
+        jac: &[[f64; N]; N],
+        scal: &[f64; N],
+        z: &mut [[f64; N]; 3],
+        faccon: &mut f64,
+    ) -> Newton {
+        let a = self.tab.a;
+        {
+            let m = self.newton_lu.matrix_mut();
+            let n3 = 3 * N;
+            for si in 0..3 {
+                for sj in 0..3 {
+                    for i in 0..N {
+                        for j in 0..N {
+                            let delta = if si == sj && i == j { 1.0 } else { 0.0 };
+                            m[(si * N + i) * n3 + sj * N + j] = delta - h * a[si][sj] * jac[i][j];
+                        }
+                    }
+                }
+            }
+        }
+        self.stats.factorizations += 1;
+        if self.newton_lu.factor().is_err() {
+            return Newton::Failed {
+                factor: 0.5,
+                reason: "singular Newton matrix".into(),
+            };
+        }
+
+        let nit = self.opts.newton_max_iter;
+        *faccon = faccon.max(f64::EPSILON).powf(0.8);
+        let mut theta;
+        let mut dyn_old = 0.0f64;
+        let mut thq_old = 0.0f64;
+        let mut newt = 0usize;
+        let mut delta = vec![0.0f64; 3 * N];
+        loop {
+            if newt >= nit {
+                return Newton::Failed {
+                    factor: 0.5,
+                    reason: format!("Newton iteration did not converge in {nit} iterations"),
+                };
+            }
+            let mut f = [[0.0f64; N]; 3];
+            for s in 0..3 {
+                let ys: [f64; N] = std::array::from_fn(|i| y[i] + z[s][i]);
+                self.stats.rhs_evals += 1;
+                match self.sys.rhs_re(t + self.tab.c[s] * h, &ys) {
+                    Ok(fs) => f[s] = fs,
+                    Err(RhsError(msg)) => {
+                        return Newton::Failed {
+                            factor: 0.5,
+                            reason: msg,
+                        };
+                    }
+                }
+            }
+            for s in 0..3 {
+                for i in 0..N {
+                    let hf = h * (a[s][0] * f[0][i] + a[s][1] * f[1][i] + a[s][2] * f[2][i]);
+                    delta[s * N + i] = hf - z[s][i];
+                }
+            }
+            self.newton_lu.solve(&mut delta);
+            self.stats.newton_iterations += 1;
+            let mut sum = 0.0;
+            for s in 0..3 {
+                for i in 0..N {
+                    let q = delta[s * N + i] / scal[i];
+                    sum += q * q;
+                }
+            }
+            let dyno = (sum / (3 * N) as f64).sqrt();
+            if !dyno.is_finite() {
+                return Newton::Failed {
+                    factor: 0.5,
+                    reason: "non-finite Newton increment".into(),
+                };
+            }
+            if newt >= 1 {
+                let thq = dyno / dyn_old;
+                theta = if newt == 1 { thq } else { (thq * thq_old).sqrt() };
+                thq_old = thq;
+                if theta < 0.99 {
+                    *faccon = theta / (1.0 - theta);
+                    let remaining = (nit - 1 - newt) as i32;
+                    let dyth = *faccon * dyno * theta.powi(remaining) / self.fnewt;
+                    if dyth >= 1.0 {
+                        let qnewt = dyth.clamp(1e-4, 20.0);
+                        return Newton::Failed {
+                            factor: 0.8 * qnewt.powf(-1.0 / (4.0 + remaining as f64)),
+                            reason: "Newton iteration converging too slowly".into(),
+                        };
+                    }
+                } else {
+                    return Newton::Failed {
+                        factor: 0.5,
+                        reason: format!("Newton iteration diverging (rate {theta:.2})"),
+                    };
+                }
+            }
+            dyn_old = dyno.max(f64::EPSILON);
+            for s in 0..3 {
+                for i in 0..N {
+                    z[s][i] += delta[s * N + i];
+                }
+            }
+            newt += 1;
+            if *faccon * dyno <= self.fnewt {
+                return Newton::Converged { iterations: newt };
+            }
+        }
+    }
+
+    /// The stage increments in the full scalar: real parts from Newton, derivative parts from the
+    /// exact linear stage-sensitivity equations
+    /// `Ż = h (A⊗I) [J_s (ẏ + Ż_s) + ∂f/∂μ]` at the converged stages.
+    fn stage_sensitivities(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[S::Scalar; N],
+        y_re: &[f64; N],
+        z: &[[f64; N]; 3],
+    ) -> Result<[[S::Scalar; N]; 3], String> {
+        let lift = |zs: &[f64; N]| -> [S::Scalar; N] { std::array::from_fn(|i| S::Scalar::from(zs[i])) };
+        if S::Scalar::N_DERIV == 0 {
+            return Ok([lift(&z[0]), lift(&z[1]), lift(&z[2])]);
+        }
+        let a = self.tab.a;
+        let mut fd: [[S::Scalar; N]; 3] = [[S::Scalar::from(0.0); N]; 3];
+        {
+            let n3 = 3 * N;
+            for sj in 0..3 {
+                let ts = t + self.tab.c[sj] * h;
+                let ys_re: [f64; N] = std::array::from_fn(|i| y_re[i] + z[sj][i]);
+                let jac = self.sys.jacobian(ts, &ys_re).map_err(|e| e.0)?;
+                self.stats.jacobian_evals += 1;
+                let m = self.sens_lu.matrix_mut();
+                for si in 0..3 {
+                    for i in 0..N {
+                        for j in 0..N {
+                            let delta = if si == sj && i == j { 1.0 } else { 0.0 };
+                            m[(si * N + i) * n3 + sj * N + j] = delta - h * a[si][sj] * jac[i][j];
+                        }
+                    }
+                }
+                // Stage value with the derivative parts of y and the real increment: its
+                // derivative part is J_s ẏ + ∂f/∂μ.
+                let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z[sj][i]);
+                fd[sj] = self.sys.rhs(ts, &ys).map_err(|e| e.0)?;
+                self.stats.rhs_evals_dual += 1;
+            }
+        }
+        self.stats.factorizations += 1;
+        self.sens_lu
+            .factor()
+            .map_err(|_| "singular stage-sensitivity matrix".to_string())?;
+        let mut b = vec![S::Scalar::from(0.0); 3 * N];
+        for s in 0..3 {
+            for i in 0..N {
+                b[s * N + i] = (fd[0][i] * a[s][0] + fd[1][i] * a[s][1] + fd[2][i] * a[s][2]) * h;
+            }
+        }
+        self.sens_lu.solve(&mut b);
+        Ok(std::array::from_fn(|s| {
+            std::array::from_fn(|i| b[s * N + i].with_re(z[s][i]))
+        }))
+    }
+
+    /// RADAU5's embedded error estimate `(γ0/h − J)⁻¹ [f(y0) + Σ dd_s Z_s / h]`, in the full
+    /// scalar, with the refinement after a rejected or first step. Returns the scaled norm.
+    #[allow(clippy::too_many_arguments)]
+    fn error_estimate(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[S::Scalar; N],
+        y_new: &[S::Scalar; N],
+        f0: &[S::Scalar; N],
+        jac: &[[f64; N]; N],
+        z: &[[S::Scalar; N]; 3],
+        refine: bool,
+    ) -> f64 {
+        let dd = self.tab.dd;
+        {
+            let m = self.err_lu.matrix_mut();
+            for i in 0..N {
+                for j in 0..N {
+                    let diag = if i == j { self.tab.gamma0 / h } else { 0.0 };
+                    m[i * N + j] = diag - jac[i][j];
+                }
+            }
+        }
+        self.stats.factorizations += 1;
+        if self.err_lu.factor().is_err() {
+            return f64::INFINITY;
+        }
+        let f2: [S::Scalar; N] =
+            std::array::from_fn(|i| (z[0][i] * dd[0] + z[1][i] * dd[1] + z[2][i] * dd[2]) / h);
+        let mut e: Vec<S::Scalar> = (0..N).map(|i| f0[i] + f2[i]).collect();
+        self.err_lu.solve(&mut e);
+        let mut err = self.scaled_norm(&e, y, y_new);
+        if err >= 1.0 && refine {
+            let yt: [S::Scalar; N] = std::array::from_fn(|i| y[i] + e[i]);
+            self.stats.rhs_evals_dual += 1;
+            match self.sys.rhs(t, &yt) {
+                Ok(f1) => {
+                    let mut e2: Vec<S::Scalar> = (0..N).map(|i| f1[i] + f2[i]).collect();
+                    self.err_lu.solve(&mut e2);
+                    err = self.scaled_norm(&e2, y, y_new);
+                }
+                Err(_) => return err.max(1.0),
+            }
+        }
+        if err.is_finite() { err.max(1e-10) } else { f64::INFINITY }
+    }
+
+    /// RMS norm of the state error; with sensitivity error control, the maximum of that and the
+    /// RMS norm of each derivative direction (as CVODES does).
+    fn scaled_norm(&self, e: &[S::Scalar], y: &[S::Scalar; N], y_new: &[S::Scalar; N]) -> f64 {
+        let mut sum = 0.0;
+        for i in 0..N {
+            let sc = self.atol + self.rtol * y[i].re().abs().max(y_new[i].re().abs());
+            let q = e[i].re() / sc;
+            sum += q * q;
+        }
+        let mut norm = (sum / N as f64).sqrt();
+        if self.opts.sens_error_control {
+            for k in 0..S::Scalar::N_DERIV {
+                let mut sum = 0.0;
+                for i in 0..N {
+                    let sc =
+                        self.atol + self.rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
+                    let q = e[i].deriv(k) / sc;
+                    sum += q * q;
+                }
+                norm = norm.max((sum / N as f64).sqrt());
+            }
+        }
+        norm
+    }
+}
+
+/// Divided differences of the collocation polynomial through the stages (RADAU5's CONT).
+fn divided_differences<const N: usize>(tab: &Tableau, z: &[[f64; N]; 3]) -> [[f64; N]; 3] {
+    let (c1, c2) = (tab.c[0], tab.c[1]);
+    let (c1m1, c2m1, c1mc2) = (c1 - 1.0, c2 - 1.0, c1 - c2);
+    let mut ak = [[0.0; N]; 3];
+    for i in 0..N {
+        ak[0][i] = (z[1][i] - z[2][i]) / c2m1;
+        let d = (z[0][i] - z[1][i]) / c1mc2;
+        let acont3 = (d - z[0][i] / c1) / c2;
+        ak[1][i] = (d - ak[0][i]) / c1m1;
+        ak[2][i] = ak[1][i] - acont3;
+    }
+    ak
+}

@@ -1,0 +1,88 @@
+//! The one scalar bound that carries a whole computation: `f64` or a num-dual dual number.
+//!
+//! [`Scalar`] is `DualNum<Primitive = f64> + Copy` plus access to the derivative parts, which the
+//! integrator needs to solve them exactly and to put them in its error norm.
+//!
+//! ```
+//! use neolung::scalar::{DualStruct, Scalar};
+//! use num_dual::DualSVec64;
+//! let x = DualSVec64::<2>::from_parts(3.0, &[1.0, 0.5]);
+//! let y = x * x;
+//! assert_eq!(y.re(), 9.0);
+//! assert_eq!(y.deriv(1), 3.0); // 2·x·0.5
+//! assert_eq!(<f64 as Scalar>::N_DERIV, 0);
+//! ```
+
+use nalgebra::SVector;
+use num_dual::{Derivative, DualNum, DualSVec64};
+/// Re-exported for `re()`, the real part of any [`Scalar`].
+pub use num_dual::DualStruct;
+
+/// A real number, possibly carrying `N_DERIV` first-derivative directions.
+pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {
+    /// Number of derivative directions (0 for `f64`).
+    const N_DERIV: usize;
+
+    /// Derivative part `i` (0 when absent).
+    fn deriv(&self, i: usize) -> f64;
+
+    /// Builds a scalar from its real part and derivative parts (`d.len()` must be `N_DERIV`;
+    /// missing entries are zero, extra ones ignored).
+    fn from_parts(re: f64, d: &[f64]) -> Self;
+
+    /// The same derivative parts with another real part.
+    fn with_re(self, re: f64) -> Self {
+        self + (re - self.re())
+    }
+}
+
+impl Scalar for f64 {
+    const N_DERIV: usize = 0;
+    #[inline]
+    fn deriv(&self, _i: usize) -> f64 {
+        0.0
+    }
+    #[inline]
+    fn from_parts(re: f64, _d: &[f64]) -> Self {
+        re
+    }
+    #[inline]
+    fn with_re(self, re: f64) -> Self {
+        re
+    }
+}
+
+impl<const M: usize> Scalar for DualSVec64<M> {
+    const N_DERIV: usize = M;
+    #[inline]
+    fn deriv(&self, i: usize) -> f64 {
+        match &self.eps.0 {
+            Some(v) if i < M => v[i],
+            _ => 0.0,
+        }
+    }
+    fn from_parts(re: f64, d: &[f64]) -> Self {
+        let v = SVector::<f64, M>::from_fn(|i, _| d.get(i).copied().unwrap_or(0.0));
+        DualSVec64::new(re, Derivative::some(v))
+    }
+    #[inline]
+    fn with_re(mut self, re: f64) -> Self {
+        self.re = re;
+        self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn with_re_keeps_derivatives() {
+        let x = DualSVec64::<3>::from_parts(1.0, &[1.0, 2.0, 3.0]).with_re(5.0);
+        assert_eq!(x.re, 5.0);
+        assert_eq!(
+            [x.deriv(0), x.deriv(1), x.deriv(2), x.deriv(3)],
+            [1.0, 2.0, 3.0, 0.0]
+        );
+    }
+}

@@ -1,0 +1,156 @@
+//! The six simulation conditions of the paper (Table *vary*): each a named override of the nominal
+//! parameter table plus its published initial P_el.
+//!
+//! ```
+//! use neolung::scenario::Scenario;
+//! use neolung::params::ParamId;
+//! let s = Scenario::from_name("low-grunt").unwrap();
+//! assert_eq!(s.params().get(ParamId::Rumult), 10.0);
+//! assert_eq!(s.published_pel0(), 2.015);
+//! ```
+
+use crate::params::{ParamId, ParamSet};
+use serde::Serialize;
+use std::fmt;
+
+/// One of the paper's six simulation conditions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scenario {
+    /// High chest-wall compliance, no intervention.
+    HighNone,
+    /// High chest-wall compliance, grunting (expiratory R_u × 10).
+    HighGrunt,
+    /// High chest-wall compliance, CPAP (P_ao = 5 cmH2O).
+    HighCpap,
+    /// Low chest-wall compliance, no intervention.
+    LowNone,
+    /// Low chest-wall compliance, grunting.
+    LowGrunt,
+    /// Low chest-wall compliance, CPAP.
+    LowCpap,
+}
+
+/// An unknown scenario name.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unknown scenario '{0}'; known scenarios: high-none high-grunt high-cpap low-none low-grunt low-cpap (or 'all')")]
+pub struct UnknownScenario(pub String);
+
+impl Scenario {
+    /// All six, in the paper's column order.
+    pub const ALL: [Scenario; 6] = [
+        Scenario::HighNone,
+        Scenario::HighGrunt,
+        Scenario::HighCpap,
+        Scenario::LowNone,
+        Scenario::LowGrunt,
+        Scenario::LowCpap,
+    ];
+
+    /// The CLI name, e.g. `high-none`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scenario::HighNone => "high-none",
+            Scenario::HighGrunt => "high-grunt",
+            Scenario::HighCpap => "high-cpap",
+            Scenario::LowNone => "low-none",
+            Scenario::LowGrunt => "low-grunt",
+            Scenario::LowCpap => "low-cpap",
+        }
+    }
+
+    /// A readable label, e.g. `high C_w, grunting`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Scenario::HighNone => "high C_w, none",
+            Scenario::HighGrunt => "high C_w, grunting",
+            Scenario::HighCpap => "high C_w, CPAP",
+            Scenario::LowNone => "low C_w, none",
+            Scenario::LowGrunt => "low C_w, grunting",
+            Scenario::LowCpap => "low C_w, CPAP",
+        }
+    }
+
+    /// Looks a scenario up by name.
+    pub fn from_name(name: &str) -> Result<Scenario, UnknownScenario> {
+        Scenario::ALL
+            .into_iter()
+            .find(|s| s.name().eq_ignore_ascii_case(name.trim()))
+            .ok_or_else(|| UnknownScenario(name.to_string()))
+    }
+
+    /// Parses `NAME` or `all` into a list of scenarios.
+    pub fn parse_list(name: &str) -> Result<Vec<Scenario>, UnknownScenario> {
+        if name.trim().eq_ignore_ascii_case("all") {
+            Ok(Scenario::ALL.to_vec())
+        } else {
+            name.split(',').map(Scenario::from_name).collect()
+        }
+    }
+
+    /// Whether the chest wall is the compliant (high C_w) one.
+    pub fn high_compliance(self) -> bool {
+        matches!(
+            self,
+            Scenario::HighNone | Scenario::HighGrunt | Scenario::HighCpap
+        )
+    }
+
+    /// The scenario's overrides of the nominal table: (A_mus, d_w, R_u,mult, P_ao).
+    pub fn overrides(self) -> [(ParamId, f64); 4] {
+        let (amus, dw, rumult, pao) = match self {
+            Scenario::HighNone => (1.85, 0.48, 1.0, 0.0),
+            Scenario::HighGrunt => (3.20, 0.48, 10.0, 0.0),
+            Scenario::HighCpap => (2.21, 0.48, 1.0, 5.0),
+            Scenario::LowNone => (2.78, 2.4, 1.0, 0.0),
+            Scenario::LowGrunt => (3.80, 2.4, 10.0, 0.0),
+            Scenario::LowCpap => (2.76, 2.4, 1.0, 5.0),
+        };
+        [
+            (ParamId::Amus, amus),
+            (ParamId::dw, dw),
+            (ParamId::Rumult, rumult),
+            (ParamId::Pao, pao),
+        ]
+    }
+
+    /// The nominal table with this scenario's overrides applied.
+    pub fn params(self) -> ParamSet {
+        let mut p = ParamSet::nominal();
+        for (id, v) in self.overrides() {
+            // The overrides are in-domain constants; a failure here would be a table bug.
+            let set = p.set(id, v);
+            debug_assert!(set.is_ok());
+        }
+        p
+    }
+
+    /// The published initial elastic recoil pressure P_el(0) (cmH2O).
+    pub fn published_pel0(self) -> f64 {
+        if self.high_compliance() { 0.954 } else { 2.015 }
+    }
+}
+
+impl fmt::Display for Scenario {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip() {
+        for s in Scenario::ALL {
+            assert_eq!(Scenario::from_name(s.name()).unwrap(), s);
+        }
+        assert!(Scenario::from_name("medium-none").is_err());
+        assert_eq!(Scenario::parse_list("all").unwrap().len(), 6);
+        assert_eq!(
+            Scenario::parse_list("high-none,low-cpap").unwrap(),
+            vec![Scenario::HighNone, Scenario::LowCpap]
+        );
+    }
+}

@@ -1,0 +1,340 @@
+//! One forward solve of the model on an output grid, with per-breath summaries
+//! (tidal volume, EELV, dynamic lung and chest-wall compliance).
+//!
+//! ```
+//! use neolung::simulation::{simulate, SimConfig};
+//! use neolung::scenario::Scenario;
+//! let s = Scenario::HighNone;
+//! let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
+//! let vt = sim.breaths[3].tidal_volume_ml;
+//! assert!((vt - 6.0).abs() < 0.2, "V_T = {vt}");
+//! ```
+
+use crate::model::{self, Algebraic, DomainError, Frc, FrcError, ModelParams, N_STATES};
+use crate::ode::{self, IntegrationError, OdeSystem, Options, RhsError, Stats};
+use crate::params::{ParamError, ParamSet};
+use crate::scalar::Scalar;
+use crate::scenario::Scenario;
+use num_dual::DualSVec64;
+use serde::Serialize;
+use std::time::Instant;
+
+/// The model as an ODE system over scalar `D` (parameters may carry derivative directions).
+pub struct LungSystem<D> {
+    params: ModelParams<D>,
+    params_re: ModelParams<f64>,
+    params_jac: ModelParams<DualSVec64<N_STATES>>,
+}
+
+impl<D: Scalar> LungSystem<D> {
+    /// The system with the given model constants.
+    pub fn new(params: ModelParams<D>) -> Self {
+        let params_re = params.re();
+        LungSystem {
+            params,
+            params_jac: params_re.lift(),
+            params_re,
+        }
+    }
+
+    /// The model constants.
+    pub fn params(&self) -> &ModelParams<D> {
+        &self.params
+    }
+}
+
+fn rhs_error(e: DomainError) -> RhsError {
+    RhsError(e.to_string())
+}
+
+impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
+    type Scalar = D;
+    fn rhs(&self, t: f64, y: &[D; N_STATES]) -> Result<[D; N_STATES], RhsError> {
+        model::evaluate(&self.params, t, y)
+            .map(|(f, _)| f)
+            .map_err(rhs_error)
+    }
+    fn rhs_re(&self, t: f64, y: &[f64; N_STATES]) -> Result<[f64; N_STATES], RhsError> {
+        model::evaluate(&self.params_re, t, y)
+            .map(|(f, _)| f)
+            .map_err(rhs_error)
+    }
+    fn jacobian(
+        &self,
+        t: f64,
+        y: &[f64; N_STATES],
+    ) -> Result<[[f64; N_STATES]; N_STATES], RhsError> {
+        ode::jacobian_from_duals(y, |yd| {
+            model::evaluate(&self.params_jac, t, yd)
+                .map(|(f, _)| f)
+                .map_err(rhs_error)
+        })
+    }
+}
+
+/// Where the initial elastic recoil pressure comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialPel {
+    /// The paper's published value (0.954 high C_w, 2.015 low C_w).
+    Published,
+    /// The computed static balance (FRC).
+    Frc,
+    /// A given value (cmH2O).
+    Value(f64),
+}
+
+impl InitialPel {
+    /// Parses `published`, `frc` or a number.
+    pub fn parse(s: &str) -> Result<InitialPel, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "published" => Ok(InitialPel::Published),
+            "frc" => Ok(InitialPel::Frc),
+            other => match other.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(InitialPel::Value(v)),
+                _ => Err(format!(
+                    "initial P_el '{s}' must be 'published', 'frc' or a number (cmH2O)"
+                )),
+            },
+        }
+    }
+}
+
+/// The simulation settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct SimConfig {
+    /// End time (s).
+    pub t_end: f64,
+    /// Output interval (s).
+    pub dt_out: f64,
+    /// Initial P_el.
+    pub initial_pel: InitialPel,
+    /// Integrator settings.
+    pub solver: Options,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            t_end: 5.0,
+            dt_out: 0.01,
+            initial_pel: InitialPel::Published,
+            solver: Options::default(),
+        }
+    }
+}
+
+impl SimConfig {
+    /// The output grid `0, dt, 2dt, …` up to `t_end` (multiples, not accumulated sums).
+    pub fn grid(&self) -> Result<Vec<f64>, SimulationError> {
+        if !(self.t_end.is_finite() && self.t_end > 0.0) {
+            return Err(SimulationError::Config(format!(
+                "t-end = {} must be a positive time in seconds",
+                self.t_end
+            )));
+        }
+        if !(self.dt_out.is_finite() && self.dt_out > 0.0 && self.dt_out <= self.t_end) {
+            return Err(SimulationError::Config(format!(
+                "dt-out = {} must be positive and at most t-end = {}",
+                self.dt_out, self.t_end
+            )));
+        }
+        let n = (self.t_end / self.dt_out * (1.0 + 1e-12)).floor();
+        if n > 1e7 {
+            return Err(SimulationError::Config(format!(
+                "{n} output points requested; at most 1e7 are allowed"
+            )));
+        }
+        Ok((0..=n as usize).map(|i| i as f64 * self.dt_out).collect())
+    }
+}
+
+/// Why a simulation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    /// A parameter problem.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// A settings problem.
+    #[error("{0}")]
+    Config(String),
+    /// The static balance failed.
+    #[error(transparent)]
+    Frc(#[from] FrcError),
+    /// The integrator failed.
+    #[error(transparent)]
+    Integration(#[from] IntegrationError),
+}
+
+/// Summary of one breath.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Breath {
+    /// Breath number, 1-based.
+    pub index: usize,
+    /// Start and end time (s).
+    pub t_start: f64,
+    /// End time (s).
+    pub t_end: f64,
+    /// V_T = max V_A − min V_A (ml).
+    pub tidal_volume_ml: f64,
+    /// End-expiratory lung volume, min V_A (ml).
+    pub eelv_ml: f64,
+    /// Dynamic lung compliance ΔV_A/ΔP_el between the V_A extremes (ml/cmH2O).
+    pub lung_compliance: Option<f64>,
+    /// Dynamic chest-wall compliance ΔV_cw/ΔP_cw between the V_cw extremes (ml/cmH2O).
+    pub chest_wall_compliance: Option<f64>,
+}
+
+/// A finished forward solve.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// The scenario solved.
+    pub scenario: Scenario,
+    /// The parameters used (paper units).
+    pub params: ParamSet,
+    /// The static balance.
+    pub frc: Frc,
+    /// The initial P_el used (cmH2O).
+    pub initial_pel: f64,
+    /// Output times (s).
+    pub t: Vec<f64>,
+    /// States `[V̇, V_c, P_el, P_ve]` at the output times.
+    pub states: Vec<[f64; N_STATES]>,
+    /// Algebraic outputs at the output times.
+    pub outputs: Vec<Algebraic<f64>>,
+    /// Complete breaths within the time span.
+    pub breaths: Vec<Breath>,
+    /// Integrator work.
+    pub stats: Stats,
+    /// Wall time of the solve (s).
+    pub wall_seconds: f64,
+}
+
+/// The initial state `[V̇, V_c, P_el, P_ve] = [0, 0.1 ml, P_el0, 0]`.
+pub fn initial_state(pel0: f64) -> [f64; N_STATES] {
+    [0.0, model::VC_INITIAL_ML, pel0, 0.0]
+}
+
+/// Resolves the initial P_el of a configuration.
+pub fn resolve_initial_pel(scenario: Scenario, frc: &Frc, initial: InitialPel) -> f64 {
+    match initial {
+        InitialPel::Published => scenario.published_pel0(),
+        InitialPel::Frc => frc.pel,
+        InitialPel::Value(v) => v,
+    }
+}
+
+/// Simulates `params` (a scenario's table with any user overrides) on the configured grid.
+pub fn simulate(
+    scenario: Scenario,
+    params: &ParamSet,
+    cfg: &SimConfig,
+) -> Result<Simulation, SimulationError> {
+    let start = Instant::now();
+    params.check_consistency()?;
+    let grid = cfg.grid()?;
+    let mp = ModelParams::from_set(params);
+    let frc = model::frc(&mp)?;
+    let pel0 = resolve_initial_pel(scenario, &frc, cfg.initial_pel);
+    let sys = LungSystem::new(mp);
+    let sol = ode::solve(&sys, 0.0, initial_state(pel0), &grid, &cfg.solver)?;
+    let mut outputs = Vec::with_capacity(sol.y.len());
+    for (t, y) in sol.t.iter().zip(&sol.y) {
+        let (_, alg) = model::evaluate(&mp, *t, y).map_err(|e| {
+            SimulationError::Config(format!("output at t = {t} outside the domain: {e}"))
+        })?;
+        outputs.push(alg);
+    }
+    let period = 60.0 / params.get(crate::params::ParamId::RR);
+    let breaths = breath_summaries(&sol.t, &sol.y, &outputs, period);
+    Ok(Simulation {
+        scenario,
+        params: params.clone(),
+        frc,
+        initial_pel: pel0,
+        t: sol.t,
+        states: sol.y,
+        outputs,
+        breaths,
+        stats: sol.stats,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Per-breath summaries of every complete breath `[(b−1)T, bT]` on the grid.
+pub fn breath_summaries(
+    t: &[f64],
+    y: &[[f64; N_STATES]],
+    out: &[Algebraic<f64>],
+    period: f64,
+) -> Vec<Breath> {
+    let mut breaths = Vec::new();
+    let Some(&t_last) = t.last() else {
+        return breaths;
+    };
+    let tol = 1e-9 * period;
+    let mut b = 1;
+    while b as f64 * period <= t_last + tol {
+        let (ts, te) = ((b - 1) as f64 * period, b as f64 * period);
+        let idx: Vec<usize> = (0..t.len())
+            .filter(|&i| t[i] >= ts - tol && t[i] <= te + tol)
+            .collect();
+        if idx.len() >= 3 {
+            let argext = |f: &dyn Fn(usize) -> f64| {
+                let mut lo = idx[0];
+                let mut hi = idx[0];
+                for &i in &idx {
+                    if f(i) < f(lo) {
+                        lo = i;
+                    }
+                    if f(i) > f(hi) {
+                        hi = i;
+                    }
+                }
+                (lo, hi)
+            };
+            let (amin, amax) = argext(&|i| out[i].va);
+            let (wmin, wmax) = argext(&|i| out[i].vcw);
+            let ratio = |dv: f64, dp: f64| (dp.abs() > 1e-12).then(|| dv / dp);
+            breaths.push(Breath {
+                index: b,
+                t_start: ts,
+                t_end: te,
+                tidal_volume_ml: out[amax].va - out[amin].va,
+                eelv_ml: out[amin].va,
+                lung_compliance: ratio(out[amax].va - out[amin].va, y[amax][2] - y[amin][2]),
+                chest_wall_compliance: ratio(
+                    out[wmax].vcw - out[wmin].vcw,
+                    out[wmax].pcw - out[wmin].pcw,
+                ),
+            });
+        }
+        b += 1;
+    }
+    breaths
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_is_exact_multiples() {
+        let g = SimConfig::default().grid().unwrap();
+        assert_eq!(g.len(), 501);
+        assert_eq!(g[200], 2.0);
+        assert_eq!(g[500], 5.0);
+        let bad = SimConfig {
+            dt_out: 0.0,
+            ..SimConfig::default()
+        };
+        assert!(bad.grid().is_err());
+    }
+
+    #[test]
+    fn initial_pel_parses() {
+        assert_eq!(InitialPel::parse("frc").unwrap(), InitialPel::Frc);
+        assert_eq!(InitialPel::parse("1.5").unwrap(), InitialPel::Value(1.5));
+        assert!(InitialPel::parse("abc").is_err());
+    }
+}
