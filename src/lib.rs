@@ -5,9 +5,12 @@
 //! [`report`]. Every computation is generic over [`scalar::Scalar`] (`f64` or a num-dual number).
 #![warn(missing_docs)]
 
+pub mod cli;
+pub mod fsutil;
 pub mod model;
 pub mod ode;
 pub mod params;
+pub mod report;
 pub mod scalar;
 pub mod scenario;
 pub mod simulation;

@@ -215,7 +215,12 @@ pub struct DomainError {
     pub requirement: &'static str,
 }
 
-fn require(ok: bool, quantity: &'static str, value: f64, requirement: &'static str) -> Result<(), DomainError> {
+fn require(
+    ok: bool,
+    quantity: &'static str,
+    value: f64,
+    requirement: &'static str,
+) -> Result<(), DomainError> {
     if ok && value.is_finite() {
         Ok(())
     } else {
@@ -269,7 +274,12 @@ pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
 /// Chest-wall recoil P_cw(V_cw) (the inverted chest-wall curve) and its slope dP_cw/dV_cw.
 pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, D), DomainError> {
     let x = (vcw - p.rv) / p.bw;
-    require(x.re() > 0.0, "V_cw − RV (ml)", (vcw - p.rv).re(), "V_cw > RV")?;
+    require(
+        x.re() > 0.0,
+        "V_cw − RV (ml)",
+        (vcw - p.rv).re(),
+        "V_cw > RV",
+    )?;
     let em1 = x.exp_m1();
     let pcw = p.cw + p.dw * em1.ln();
     let slope = p.dw / p.bw * (em1 + 1.0) / em1;
@@ -291,7 +301,12 @@ pub fn evaluate<D: Scalar>(
     )?;
     let pmus = p.amus * (p.freq * (2.0 * std::f64::consts::PI * t)).cos() - p.amus;
     let (va, ca) = lung_volume(p, pel);
-    require(ca.re() > 0.0, "C_A (ml/cmH2O)", ca.re(), "a positive lung compliance")?;
+    require(
+        ca.re() > 0.0,
+        "C_A (ml/cmH2O)",
+        ca.re(),
+        "a positive lung compliance",
+    )?;
     let vcw = va + vc;
     let (pcw, _) = chest_wall_pressure(p, vcw)?;
     let ptm = p.cc - p.dc * (p.vcmax / vc - 1.0).ln();
@@ -302,7 +317,12 @@ pub fn evaluate<D: Scalar>(
     let ratio = p.vcmax / vc;
     let rc = p.kc * ratio * ratio;
     let rs = p.rsd * (p.ks * (va - p.rv) / (p.tlc - p.rv)).exp() + p.rsm;
-    require(rs.re() > 0.0, "R_s (cmH2O·s/ml)", rs.re(), "a positive resistance")?;
+    require(
+        rs.re() > 0.0,
+        "R_s (cmH2O·s/ml)",
+        rs.re(),
+        "a positive resistance",
+    )?;
     let mut ru = p.rum + p.ku * vdot.abs();
     if vdot.re() < 0.0 {
         ru *= p.rumult;

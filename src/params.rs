@@ -188,13 +188,13 @@ pub const DERIVED: [(&str, &str, &str, &str); 5] = [
     ("VC", "VC", "ml", "TLC − RV"),
     ("f", "f", "Hz", "RR/60"),
     ("T", "T", "s", "1/f"),
-    ("V0", "V_0", "ml", "ν·VC + RV (33 ml nominal; the paper's table prints 35)"),
     (
-        "alpha",
-        "α",
-        "-",
-        "((1 + e^{c_F/d_F})·β − γ)/e^{c_F/d_F}",
+        "V0",
+        "V_0",
+        "ml",
+        "ν·VC + RV (33 ml nominal; the paper's table prints 35)",
     ),
+    ("alpha", "α", "-", "((1 + e^{c_F/d_F})·β − γ)/e^{c_F/d_F}"),
 ];
 
 /// An error in naming or valuing a parameter.
@@ -209,7 +209,9 @@ pub enum ParamError {
         known: String,
     },
     /// The name is a derived quantity that cannot be set.
-    #[error("'{given}' is derived ({formula}) and cannot be set; set the parameters it is derived from")]
+    #[error(
+        "'{given}' is derived ({formula}) and cannot be set; set the parameters it is derived from"
+    )]
     Derived {
         /// What the user wrote.
         given: String,
@@ -352,13 +354,10 @@ impl ParamSet {
     /// Sets a parameter from text, as given on a command line.
     pub fn set_by_name(&mut self, name: &str, value: &str) -> Result<ParamId, ParamError> {
         let id = ParamId::from_name(name)?;
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| ParamError::NotANumber {
-                name: id.name(),
-                value: value.to_string(),
-            })?;
+        let v: f64 = value.trim().parse().map_err(|_| ParamError::NotANumber {
+            name: id.name(),
+            value: value.to_string(),
+        })?;
         self.set(id, v)?;
         Ok(id)
     }
@@ -456,6 +455,10 @@ mod tests {
             Err(ParamError::Inconsistent(_))
         ));
         assert!(p.set_by_name("k", "nan").is_err());
-        assert_eq!(p, ParamSet::nominal(), "failed sets leave the set unchanged");
+        assert_eq!(
+            p,
+            ParamSet::nominal(),
+            "failed sets leave the set unchanged"
+        );
     }
 }

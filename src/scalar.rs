@@ -14,9 +14,9 @@
 //! ```
 
 use nalgebra::SVector;
-use num_dual::{Derivative, DualNum, DualSVec64};
 /// Re-exported for `re()`, the real part of any [`Scalar`].
 pub use num_dual::DualStruct;
+use num_dual::{Derivative, DualNum, DualSVec64};
 
 /// A real number, possibly carrying `N_DERIV` first-derivative directions.
 pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {

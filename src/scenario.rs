@@ -33,7 +33,9 @@ pub enum Scenario {
 
 /// An unknown scenario name.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("unknown scenario '{0}'; known scenarios: high-none high-grunt high-cpap low-none low-grunt low-cpap (or 'all')")]
+#[error(
+    "unknown scenario '{0}'; known scenarios: high-none high-grunt high-cpap low-none low-grunt low-cpap (or 'all')"
+)]
 pub struct UnknownScenario(pub String);
 
 impl Scenario {

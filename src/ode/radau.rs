@@ -13,35 +13,78 @@ struct Tableau {
     a: [[f64; 3]; 3],
     /// Coefficients of the embedded error estimate (RADAU5's DD1..DD3).
     dd: [f64; 3],
-    /// The real eigenvalue of A⁻¹ (RADAU5's U1 after inversion).
+    /// The real eigenvalue γ of A⁻¹ (RADAU5's U1 after inversion).
     gamma0: f64,
+    /// The complex pair α ± iβ of A⁻¹.
+    alpha: f64,
+    beta: f64,
+    /// T with T⁻¹ A⁻¹ T = [[γ, 0, 0], [0, α, β], [0, −β, α]], and its inverse.
+    t: [[f64; 3]; 3],
+    ti: [[f64; 3]; 3],
 }
 
 impl Tableau {
     fn new() -> Self {
+        use nalgebra::{Complex, Matrix3};
         let s6 = 6f64.sqrt();
-        let u1 = (6.0 + 81f64.cbrt() - 9f64.cbrt()) / 30.0;
+        let a = [
+            [
+                (88.0 - 7.0 * s6) / 360.0,
+                (296.0 - 169.0 * s6) / 1800.0,
+                (-2.0 + 3.0 * s6) / 225.0,
+            ],
+            [
+                (296.0 + 169.0 * s6) / 1800.0,
+                (88.0 + 7.0 * s6) / 360.0,
+                (-2.0 - 3.0 * s6) / 225.0,
+            ],
+            [(16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0],
+        ];
+        // Eigenvalues of A in closed form (RADAU5): u1 real, alph ± i·beta.
+        let (c81, c9) = (81f64.cbrt(), 9f64.cbrt());
+        let u1 = (6.0 + c81 - c9) / 30.0;
+        let alph = (12.0 - c81 + c9) / 60.0;
+        let bet = (c81 + c9) * 3f64.sqrt() / 60.0;
+        let cno = alph * alph + bet * bet;
+        let (gamma0, alpha, beta) = (1.0 / u1, alph / cno, bet / cno);
+        let am = Matrix3::from_fn(|i, j| a[i][j]);
+        let m = am.try_inverse().unwrap_or_else(Matrix3::identity);
+        // Eigenvectors as cross products of two rows of (M − λI), valid over any field.
+        let cross = |r1: [Complex<f64>; 3], r2: [Complex<f64>; 3]| {
+            [
+                r1[1] * r2[2] - r1[2] * r2[1],
+                r1[2] * r2[0] - r1[0] * r2[2],
+                r1[0] * r2[1] - r1[1] * r2[0],
+            ]
+        };
+        let shifted = |lam: Complex<f64>, i: usize| -> [Complex<f64>; 3] {
+            std::array::from_fn(|j| {
+                Complex::new(m[(i, j)], 0.0) - if i == j { lam } else { Complex::new(0.0, 0.0) }
+            })
+        };
+        let g = Complex::new(gamma0, 0.0);
+        let t1 = cross(shifted(g, 0), shifted(g, 1));
+        let lam = Complex::new(alpha, beta);
+        let v = cross(shifted(lam, 0), shifted(lam, 1));
+        let tm = Matrix3::from_fn(|i, j| match j {
+            0 => t1[i].re,
+            1 => v[i].re,
+            _ => v[i].im,
+        });
+        let tim = tm.try_inverse().unwrap_or_else(Matrix3::identity);
         Tableau {
             c: [(4.0 - s6) / 10.0, (4.0 + s6) / 10.0, 1.0],
-            a: [
-                [
-                    (88.0 - 7.0 * s6) / 360.0,
-                    (296.0 - 169.0 * s6) / 1800.0,
-                    (-2.0 + 3.0 * s6) / 225.0,
-                ],
-                [
-                    (296.0 + 169.0 * s6) / 1800.0,
-                    (88.0 + 7.0 * s6) / 360.0,
-                    (-2.0 - 3.0 * s6) / 225.0,
-                ],
-                [(16.0 - s6) / 36.0, (16.0 + s6) / 36.0, 1.0 / 9.0],
-            ],
+            a,
             dd: [
                 -(13.0 + 7.0 * s6) / 3.0,
                 (-13.0 + 7.0 * s6) / 3.0,
                 -1.0 / 3.0,
             ],
-            gamma0: 1.0 / u1,
+            gamma0,
+            alpha,
+            beta,
+            t: std::array::from_fn(|i| std::array::from_fn(|j| tm[(i, j)])),
+            ti: std::array::from_fn(|i| std::array::from_fn(|j| tim[(i, j)])),
         }
     }
 }
@@ -53,9 +96,14 @@ const FAC_RIGHT: f64 = 0.125; // and grow by at most 8
 
 /// Outcome of the Newton iteration.
 enum Newton {
-    Converged { iterations: usize },
+    Converged {
+        iterations: usize,
+    },
     /// Failed; retry with `h · factor`, for `reason`.
-    Failed { factor: f64, reason: String },
+    Failed {
+        factor: f64,
+        reason: String,
+    },
 }
 
 /// Solves `y' = f(t, y)` from `(t0, y0)`, returning the state at each time of `t_out`
@@ -81,12 +129,13 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     atol: f64,
     fnewt: f64,
     stats: Stats,
-    /// Newton matrix I − h A⊗J (3N × 3N).
-    newton_lu: DenseLu,
+    /// γ/h I − J (N × N): the real block of the transformed Newton matrix, and the error
+    /// estimate's matrix.
+    real_lu: DenseLu,
+    /// [[α/h − J, β/h], [−β/h, α/h − J]] (2N × 2N): the complex-pair block.
+    pair_lu: DenseLu,
     /// Exact stage matrix I − h (A⊗I) diag(J_1, J_2, J_3) for the derivative parts.
     sens_lu: DenseLu,
-    /// Error-estimate matrix γ0/h I − J (N × N).
-    err_lu: DenseLu,
 }
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
@@ -107,9 +156,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             atol,
             fnewt,
             stats: Stats::default(),
-            newton_lu: DenseLu::new(3 * N),
+            real_lu: DenseLu::new(N),
+            pair_lu: DenseLu::new(2 * N),
             sens_lu: DenseLu::new(3 * N),
-            err_lu: DenseLu::new(N),
         }
     }
 
@@ -271,7 +320,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             let err = if self.opts.fixed_step.is_some() {
                 0.0
             } else {
-                self.error_estimate(t, h_step, &y, &y_new, &f0, &jac0, &zd, first || reject)
+                self.error_estimate(t, h_step, &y, &y_new, &f0, &zd, first || reject)
             };
 
             let nit = self.opts.newton_max_iter as f64;
@@ -336,8 +385,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         })
     }
 
-    /// Simplified Newton iteration on the real stage increments `z` (RADAU5's convergence
-    /// monitor: contraction rate θ, predicted final error, early abandonment).
+    /// Simplified Newton iteration on the real stage increments `z`, in the variables
+    /// `W = (T⁻¹⊗I) Z` that decouple it into a real N × N and a 2N × 2N system (RADAU5's
+    /// convergence monitor: contraction rate θ, predicted final error, early abandonment).
     #[allow(clippy::too_many_arguments)]
     fn newton(
         &mut self,
@@ -349,27 +399,43 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         z: &mut [[f64; N]; 3],
         faccon: &mut f64,
     ) -> Newton {
-        let a = self.tab.a;
+        let (g, al, be) = (self.tab.gamma0 / h, self.tab.alpha / h, self.tab.beta / h);
         {
-            let m = self.newton_lu.matrix_mut();
-            let n3 = 3 * N;
-            for si in 0..3 {
-                for sj in 0..3 {
-                    for i in 0..N {
-                        for j in 0..N {
-                            let delta = if si == sj && i == j { 1.0 } else { 0.0 };
-                            m[(si * N + i) * n3 + sj * N + j] = delta - h * a[si][sj] * jac[i][j];
-                        }
-                    }
+            let m = self.real_lu.matrix_mut();
+            for i in 0..N {
+                for j in 0..N {
+                    m[i * N + j] = if i == j { g } else { 0.0 } - jac[i][j];
                 }
             }
         }
-        self.stats.factorizations += 1;
-        if self.newton_lu.factor().is_err() {
+        {
+            let n2 = 2 * N;
+            let m = self.pair_lu.matrix_mut();
+            for i in 0..N {
+                for j in 0..N {
+                    let d = if i == j { al } else { 0.0 } - jac[i][j];
+                    let off = if i == j { be } else { 0.0 };
+                    m[i * n2 + j] = d;
+                    m[i * n2 + N + j] = off;
+                    m[(N + i) * n2 + j] = -off;
+                    m[(N + i) * n2 + N + j] = d;
+                }
+            }
+        }
+        self.stats.factorizations += 2;
+        if self.real_lu.factor().is_err() || self.pair_lu.factor().is_err() {
             return Newton::Failed {
                 factor: 0.5,
                 reason: "singular Newton matrix".into(),
             };
+        }
+
+        let (tm, ti) = (self.tab.t, self.tab.ti);
+        let mut w = [[0.0f64; N]; 3];
+        for (r, wr) in w.iter_mut().enumerate() {
+            for i in 0..N {
+                wr[i] = ti[r][0] * z[0][i] + ti[r][1] * z[1][i] + ti[r][2] * z[2][i];
+            }
         }
 
         let nit = self.opts.newton_max_iter;
@@ -378,7 +444,6 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let mut dyn_old = 0.0f64;
         let mut thq_old = 0.0f64;
         let mut newt = 0usize;
-        let mut delta = vec![0.0f64; 3 * N];
         loop {
             if newt >= nit {
                 return Newton::Failed {
@@ -400,20 +465,21 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     }
                 }
             }
-            for s in 0..3 {
-                for i in 0..N {
-                    let hf = h * (a[s][0] * f[0][i] + a[s][1] * f[1][i] + a[s][2] * f[2][i]);
-                    delta[s * N + i] = hf - z[s][i];
-                }
+            let mut d1 = [0.0f64; N];
+            let mut d23 = [[0.0f64; N]; 2];
+            for i in 0..N {
+                let tf = |r: usize| ti[r][0] * f[0][i] + ti[r][1] * f[1][i] + ti[r][2] * f[2][i];
+                d1[i] = tf(0) - g * w[0][i];
+                d23[0][i] = tf(1) - (al * w[1][i] + be * w[2][i]);
+                d23[1][i] = tf(2) - (-be * w[1][i] + al * w[2][i]);
             }
-            self.newton_lu.solve(&mut delta);
+            self.real_lu.solve(&mut d1);
+            self.pair_lu.solve(d23.as_flattened_mut());
             self.stats.newton_iterations += 1;
             let mut sum = 0.0;
-            for s in 0..3 {
-                for i in 0..N {
-                    let q = delta[s * N + i] / scal[i];
-                    sum += q * q;
-                }
+            for i in 0..N {
+                let q = [d1[i], d23[0][i], d23[1][i]];
+                sum += (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) / (scal[i] * scal[i]);
             }
             let dyno = (sum / (3 * N) as f64).sqrt();
             if !dyno.is_finite() {
@@ -424,7 +490,11 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
             if newt >= 1 {
                 let thq = dyno / dyn_old;
-                theta = if newt == 1 { thq } else { (thq * thq_old).sqrt() };
+                theta = if newt == 1 {
+                    thq
+                } else {
+                    (thq * thq_old).sqrt()
+                };
                 thq_old = thq;
                 if theta < 0.99 {
                     *faccon = theta / (1.0 - theta);
@@ -445,9 +515,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 }
             }
             dyn_old = dyno.max(f64::EPSILON);
-            for s in 0..3 {
+            for i in 0..N {
+                w[0][i] += d1[i];
+                w[1][i] += d23[0][i];
+                w[2][i] += d23[1][i];
+            }
+            for (s, zs) in z.iter_mut().enumerate() {
                 for i in 0..N {
-                    z[s][i] += delta[s * N + i];
+                    zs[i] = tm[s][0] * w[0][i] + tm[s][1] * w[1][i] + tm[s][2] * w[2][i];
                 }
             }
             newt += 1;
@@ -468,7 +543,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         y_re: &[f64; N],
         z: &[[f64; N]; 3],
     ) -> Result<[[S::Scalar; N]; 3], String> {
-        let lift = |zs: &[f64; N]| -> [S::Scalar; N] { std::array::from_fn(|i| S::Scalar::from(zs[i])) };
+        let lift =
+            |zs: &[f64; N]| -> [S::Scalar; N] { std::array::from_fn(|i| S::Scalar::from(zs[i])) };
         if S::Scalar::N_DERIV == 0 {
             return Ok([lift(&z[0]), lift(&z[1]), lift(&z[2])]);
         }
@@ -523,28 +599,15 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         y: &[S::Scalar; N],
         y_new: &[S::Scalar; N],
         f0: &[S::Scalar; N],
-        jac: &[[f64; N]; N],
         z: &[[S::Scalar; N]; 3],
         refine: bool,
     ) -> f64 {
+        // γ/h − J is already factored by the Newton iteration of this step.
         let dd = self.tab.dd;
-        {
-            let m = self.err_lu.matrix_mut();
-            for i in 0..N {
-                for j in 0..N {
-                    let diag = if i == j { self.tab.gamma0 / h } else { 0.0 };
-                    m[i * N + j] = diag - jac[i][j];
-                }
-            }
-        }
-        self.stats.factorizations += 1;
-        if self.err_lu.factor().is_err() {
-            return f64::INFINITY;
-        }
         let f2: [S::Scalar; N] =
             std::array::from_fn(|i| (z[0][i] * dd[0] + z[1][i] * dd[1] + z[2][i] * dd[2]) / h);
         let mut e: Vec<S::Scalar> = (0..N).map(|i| f0[i] + f2[i]).collect();
-        self.err_lu.solve(&mut e);
+        self.real_lu.solve(&mut e);
         let mut err = self.scaled_norm(&e, y, y_new);
         if err >= 1.0 && refine {
             let yt: [S::Scalar; N] = std::array::from_fn(|i| y[i] + e[i]);
@@ -552,13 +615,17 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             match self.sys.rhs(t, &yt) {
                 Ok(f1) => {
                     let mut e2: Vec<S::Scalar> = (0..N).map(|i| f1[i] + f2[i]).collect();
-                    self.err_lu.solve(&mut e2);
+                    self.real_lu.solve(&mut e2);
                     err = self.scaled_norm(&e2, y, y_new);
                 }
                 Err(_) => return err.max(1.0),
             }
         }
-        if err.is_finite() { err.max(1e-10) } else { f64::INFINITY }
+        if err.is_finite() {
+            err.max(1e-10)
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// RMS norm of the state error; with sensitivity error control, the maximum of that and the

@@ -1,0 +1,264 @@
+//! The `neolung` command line.
+
+use crate::fsutil::write_atomic;
+use crate::model::STATE_NAMES;
+use crate::ode::Options;
+use crate::params::ParamSet;
+use crate::report::{ReproduceOptions, reproduce};
+use crate::scenario::Scenario;
+use crate::simulation::{InitialPel, SimConfig, Simulation, simulate};
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Exact sensitivities, identifiability and fitting for a preterm-infant respiratory model.
+#[derive(Parser, Debug)]
+#[command(name = "neolung", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Simulate one scenario (or all) and summarise each breath.
+    Simulate(SimulateArgs),
+    /// Regenerate the paper's tables and figures into a report.
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct SimulateArgs {
+    /// Scenario name (high-none high-grunt high-cpap low-none low-grunt low-cpap) or `all`.
+    #[arg(long)]
+    scenario: String,
+    /// Override a parameter, in the paper's units: NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// End time (s).
+    #[arg(long, default_value_t = 5.0)]
+    t_end: f64,
+    /// Output interval (s).
+    #[arg(long, default_value_t = 0.01)]
+    dt_out: f64,
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    atol: f64,
+    /// Initial P_el: `published`, `frc` or a value in cmH2O.
+    #[arg(long, default_value = "published")]
+    initial_pel: String,
+    /// Write the time series to this CSV file.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Print JSON to stdout instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args, Debug)]
+struct ReproduceArgs {
+    /// Output directory.
+    #[arg(long, default_value = "validation")]
+    out: PathBuf,
+    /// Few realizations in the long studies.
+    #[arg(long)]
+    quick: bool,
+}
+
+/// Runs the command line; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    match run(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(a) => cmd_simulate(a),
+        Command::Reproduce(a) => cmd_reproduce(a),
+    }
+}
+
+fn solver_options(rtol: f64, atol: f64) -> Result<Options> {
+    let o = Options::with_tolerances(rtol, atol);
+    o.validate()?;
+    Ok(o)
+}
+
+fn scenario_params(s: Scenario, assignments: &[String]) -> Result<ParamSet> {
+    let mut p = s.params();
+    let mut seen = Vec::new();
+    for a in assignments {
+        let id = p
+            .apply_assignment(a)
+            .with_context(|| format!("in --set {a}"))?;
+        if seen.contains(&id) {
+            bail!("parameter {id} is set twice with --set");
+        }
+        seen.push(id);
+    }
+    Ok(p)
+}
+
+fn cmd_simulate(a: SimulateArgs) -> Result<()> {
+    let scenarios = Scenario::parse_list(&a.scenario)?;
+    let cfg = SimConfig {
+        t_end: a.t_end,
+        dt_out: a.dt_out,
+        initial_pel: InitialPel::parse(&a.initial_pel).map_err(anyhow::Error::msg)?,
+        solver: solver_options(a.rtol, a.atol)?,
+    };
+    cfg.grid()?;
+    let mut sims = Vec::new();
+    for s in &scenarios {
+        let p = scenario_params(*s, &a.set)?;
+        let sim = simulate(*s, &p, &cfg).with_context(|| format!("scenario {s}"))?;
+        sims.push(sim);
+    }
+    if let Some(path) = &a.csv {
+        write_atomic(path, simulation_csv(&sims).as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if a.json {
+        let objs: Vec<Value> = sims.iter().map(simulation_json).collect();
+        let v = if scenarios.len() == 1 && a.scenario.trim() != "all" {
+            objs.into_iter().next().unwrap_or(Value::Null)
+        } else {
+            Value::Array(objs)
+        };
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        for sim in &sims {
+            print!("{}", simulation_table(sim));
+        }
+    }
+    Ok(())
+}
+
+/// The CSV of `neolung simulate --csv`: one row per scenario and output time.
+pub fn simulation_csv(sims: &[Simulation]) -> String {
+    let mut s = String::from("scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc\n");
+    for sim in sims {
+        for (i, t) in sim.t.iter().enumerate() {
+            let y = &sim.states[i];
+            let o = &sim.outputs[i];
+            let _ = writeln!(
+                s,
+                "{},{t},{},{},{},{},{},{},{},{},{},{},{},{}",
+                sim.scenario,
+                y[0],
+                y[1],
+                y[2],
+                y[3],
+                o.ppl,
+                o.pmus,
+                o.va,
+                o.vcw,
+                o.pa,
+                o.pldyn,
+                o.pcw,
+                o.pc
+            );
+        }
+    }
+    s
+}
+
+/// The JSON object of one simulation (`neolung simulate --json`).
+pub fn simulation_json(sim: &Simulation) -> Value {
+    json!({
+        "scenario": sim.scenario.name(),
+        "frc_ml": sim.frc.frc_ml,
+        "pel_at_frc": sim.frc.pel,
+        "initial_pel": sim.initial_pel,
+        "state_names": STATE_NAMES,
+        "breaths": sim.breaths,
+        "solver": {
+            "steps": sim.stats.steps,
+            "rejected_steps": sim.stats.rejected_steps,
+            "newton_failures": sim.stats.newton_failures,
+            "rhs_evals": sim.stats.rhs_evals,
+            "rhs_evals_dual": sim.stats.rhs_evals_dual,
+            "jacobian_evals": sim.stats.jacobian_evals,
+            "factorizations": sim.stats.factorizations,
+            "newton_iterations": sim.stats.newton_iterations,
+            "wall_seconds": sim.wall_seconds,
+        },
+    })
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("n/a".into(), |x| format!("{x:.3}"))
+}
+
+fn simulation_table(sim: &Simulation) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} ({}): FRC {:.3} ml at P_el {:.4} cmH2O; initial P_el {:.4} cmH2O",
+        sim.scenario.name(),
+        sim.scenario.label(),
+        sim.frc.frc_ml,
+        sim.frc.pel,
+        sim.initial_pel
+    );
+    let _ = writeln!(
+        s,
+        "  solver: {} steps ({} rejected), {} RHS + {} dual RHS evals, {} Jacobians, {} LUs, {:.2} ms",
+        sim.stats.steps,
+        sim.stats.rejected_steps,
+        sim.stats.rhs_evals,
+        sim.stats.rhs_evals_dual,
+        sim.stats.jacobian_evals,
+        sim.stats.factorizations,
+        sim.wall_seconds * 1e3
+    );
+    let _ = writeln!(
+        s,
+        "  {:>6} {:>12} {:>10} {:>14} {:>14}",
+        "breath", "V_T (ml)", "EELV (ml)", "C_L (ml/cmH2O)", "C_w (ml/cmH2O)"
+    );
+    for b in &sim.breaths {
+        let _ = writeln!(
+            s,
+            "  {:>6} {:>12.4} {:>10.3} {:>14} {:>14}",
+            b.index,
+            b.tidal_volume_ml,
+            b.eelv_ml,
+            opt(b.lung_compliance),
+            opt(b.chest_wall_compliance)
+        );
+    }
+    s
+}
+
+fn cmd_reproduce(a: ReproduceArgs) -> Result<()> {
+    let summary = reproduce(&ReproduceOptions {
+        out: a.out,
+        quick: a.quick,
+    })?;
+    eprintln!("wrote {}", summary.report_path.display());
+    for f in &summary.figures {
+        eprintln!("wrote {}", f.display());
+    }
+    for (stage, secs) in &summary.stages {
+        eprintln!("  {stage}: {secs:.3} s");
+    }
+    Ok(())
+}
