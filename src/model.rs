@@ -491,7 +491,13 @@ mod tests {
             let yd = y.map(DualSVec64::<3>::from);
             let (fd, _) = evaluate(&pd, 0.37, &yd).unwrap();
             for i in 0..4 {
-                assert_eq!(f[i], fd[i].re);
+                // num-dual divides through the reciprocal: equal to within an ulp or two.
+                assert!(
+                    (f[i] - fd[i].re).abs() <= 1e-15 * f[i].abs(),
+                    "{} vs {}",
+                    f[i],
+                    fd[i].re
+                );
             }
         }
     }

@@ -36,7 +36,8 @@
 //! let sol = solve(&Stiff, 0.0, [0.0], &[1.0], &Options::default()).unwrap();
 //! // Exact: y = 2500/2501 (cos t + sin t / 50) - 2500/2501 e^{-50 t}.
 //! let exact = 2500.0 / 2501.0 * (1f64.cos() + 1f64.sin() / 50.0 - (-50f64).exp());
-//! assert!((sol.y[0][0] - exact).abs() < 1e-7);
+//! // A global error of a few tolerances after the stiff transient (here about 1e-7).
+//! assert!((sol.y[0][0] - exact).abs() < 1e-6);
 //! ```
 
 mod lu;

@@ -5,7 +5,7 @@
 use super::{
     DenseLu, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Solution, Stats,
 };
-use crate::scalar::{DualStruct, Scalar};
+use crate::scalar::Scalar;
 
 /// Method constants of the 3-stage Radau IIA method.
 struct Tableau {
@@ -196,11 +196,17 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
         let mut t = t0;
         let mut y = y0;
-        let mut f0 = match self.sys.rhs(t, &y) {
+        // f(t, y): real parts on the f64 path (so real results do not depend on the scalar),
+        // derivative parts only when they enter the error norm.
+        let mut f0_re = match self.sys.rhs_re(t, &y0_re) {
             Ok(f) => f,
             Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
         };
-        self.stats.rhs_evals_dual += 1;
+        self.stats.rhs_evals += 1;
+        let mut f0 = match self.dual_rhs(t, &y) {
+            Ok(f) => f,
+            Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
+        };
 
         let span = t_out.last().map_or(0.0, |&te| te - t0);
         let mut h = self
@@ -320,7 +326,37 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             let err = if self.opts.fixed_step.is_some() {
                 0.0
             } else {
-                self.error_estimate(t, h_step, &y, &y_new, &f0, &zd, first || reject)
+                let y_new_re = real_parts(&y_new);
+                let sys = self.sys;
+                let (rtol, atol) = (self.rtol, self.atol);
+                let refine = first || reject;
+                let state_norm = |e: &[f64]| {
+                    let q = (0..N).map(|i| {
+                        let sc = atol + rtol * y_re[i].abs().max(y_new_re[i].abs());
+                        (e[i] / sc).powi(2)
+                    });
+                    (q.sum::<f64>() / N as f64).sqrt()
+                };
+                let rhs_re = |t: f64, y: &[f64; N]| sys.rhs_re(t, y);
+                let mut err =
+                    self.estimate(t, h_step, &y_re, &f0_re, &z, refine, &rhs_re, &state_norm);
+                if let Some(f0d) = &f0 {
+                    let sens_norm = |e: &[S::Scalar]| {
+                        let mut norm = 0.0f64;
+                        for k in 0..S::Scalar::N_DERIV {
+                            let q = (0..N).map(|i| {
+                                let sc =
+                                    atol + rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
+                                (e[i].deriv(k) / sc).powi(2)
+                            });
+                            norm = norm.max((q.sum::<f64>() / N as f64).sqrt());
+                        }
+                        norm
+                    };
+                    let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs(t, y);
+                    err = err.max(self.estimate(t, h_step, &y, f0d, &zd, refine, &rhs, &sens_norm));
+                }
+                err
             };
 
             let nit = self.opts.newton_max_iter as f64;
@@ -331,7 +367,13 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             if err < 1.0 {
                 // Accepted.
                 let t_new = if hits { target } else { t + h_step };
-                let f_new = match self.sys.rhs(t_new, &y_new) {
+                let y_new_re = real_parts(&y_new);
+                self.stats.rhs_evals += 1;
+                let f_new = match self
+                    .sys
+                    .rhs_re(t_new, &y_new_re)
+                    .and_then(|fr| Ok((fr, self.dual_rhs(t_new, &y_new)?)))
+                {
                     Ok(f) => f,
                     Err(e) => {
                         // The stiffly accurate end point equals the last stage, which was
@@ -343,7 +385,6 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         continue;
                     }
                 };
-                self.stats.rhs_evals_dual += 1;
                 self.stats.steps += 1;
                 if self.opts.fixed_step.is_none() && self.stats.steps > 1 {
                     let facgus = (h_acc / h_step) * (err * err / err_acc).powf(0.25) / SAFE;
@@ -356,7 +397,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 first = false;
                 t = t_new;
                 y = y_new;
-                f0 = f_new;
+                (f0_re, f0) = f_new;
                 if reject {
                     h_new = h_new.min(h_step);
                 }
@@ -589,34 +630,49 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         }))
     }
 
-    /// RADAU5's embedded error estimate `(γ0/h − J)⁻¹ [f(y0) + Σ dd_s Z_s / h]`, in the full
-    /// scalar, with the refinement after a rejected or first step. Returns the scaled norm.
+    /// f(t, y) in the full scalar when its derivative parts enter the error norm, else `None`.
+    fn dual_rhs(&mut self, t: f64, y: &[S::Scalar; N]) -> Result<Option<[S::Scalar; N]>, RhsError> {
+        if S::Scalar::N_DERIV == 0 || !self.opts.sens_error_control {
+            return Ok(None);
+        }
+        self.stats.rhs_evals_dual += 1;
+        self.sys.rhs(t, y).map(Some)
+    }
+
+    /// RADAU5's embedded error estimate `(γ0/h − J)⁻¹ [f(y0) + Σ dd_s Z_s / h]` in scalar `E`,
+    /// with the refinement after a rejected or first step; returns `norm` of it. Called on the
+    /// real parts, and on the full scalar for the derivative parts.
     #[allow(clippy::too_many_arguments)]
-    fn error_estimate(
+    fn estimate<E: Scalar>(
         &mut self,
         t: f64,
         h: f64,
-        y: &[S::Scalar; N],
-        y_new: &[S::Scalar; N],
-        f0: &[S::Scalar; N],
-        z: &[[S::Scalar; N]; 3],
+        y: &[E; N],
+        f0: &[E; N],
+        z: &[[E; N]; 3],
         refine: bool,
+        rhs: &dyn Fn(f64, &[E; N]) -> Result<[E; N], RhsError>,
+        norm: &dyn Fn(&[E]) -> f64,
     ) -> f64 {
         // γ/h − J is already factored by the Newton iteration of this step.
         let dd = self.tab.dd;
-        let f2: [S::Scalar; N] =
+        let f2: [E; N] =
             std::array::from_fn(|i| (z[0][i] * dd[0] + z[1][i] * dd[1] + z[2][i] * dd[2]) / h);
-        let mut e: Vec<S::Scalar> = (0..N).map(|i| f0[i] + f2[i]).collect();
+        let mut e: Vec<E> = (0..N).map(|i| f0[i] + f2[i]).collect();
         self.real_lu.solve(&mut e);
-        let mut err = self.scaled_norm(&e, y, y_new);
+        let mut err = norm(&e);
         if err >= 1.0 && refine {
-            let yt: [S::Scalar; N] = std::array::from_fn(|i| y[i] + e[i]);
-            self.stats.rhs_evals_dual += 1;
-            match self.sys.rhs(t, &yt) {
+            let yt: [E; N] = std::array::from_fn(|i| y[i] + e[i]);
+            if E::N_DERIV == 0 {
+                self.stats.rhs_evals += 1;
+            } else {
+                self.stats.rhs_evals_dual += 1;
+            }
+            match rhs(t, &yt) {
                 Ok(f1) => {
-                    let mut e2: Vec<S::Scalar> = (0..N).map(|i| f1[i] + f2[i]).collect();
+                    let mut e2: Vec<E> = (0..N).map(|i| f1[i] + f2[i]).collect();
                     self.real_lu.solve(&mut e2);
-                    err = self.scaled_norm(&e2, y, y_new);
+                    err = norm(&e2);
                 }
                 Err(_) => return err.max(1.0),
             }
@@ -626,31 +682,6 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         } else {
             f64::INFINITY
         }
-    }
-
-    /// RMS norm of the state error; with sensitivity error control, the maximum of that and the
-    /// RMS norm of each derivative direction (as CVODES does).
-    fn scaled_norm(&self, e: &[S::Scalar], y: &[S::Scalar; N], y_new: &[S::Scalar; N]) -> f64 {
-        let mut sum = 0.0;
-        for i in 0..N {
-            let sc = self.atol + self.rtol * y[i].re().abs().max(y_new[i].re().abs());
-            let q = e[i].re() / sc;
-            sum += q * q;
-        }
-        let mut norm = (sum / N as f64).sqrt();
-        if self.opts.sens_error_control {
-            for k in 0..S::Scalar::N_DERIV {
-                let mut sum = 0.0;
-                for i in 0..N {
-                    let sc =
-                        self.atol + self.rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
-                    let q = e[i].deriv(k) / sc;
-                    sum += q * q;
-                }
-                norm = norm.max((sum / N as f64).sqrt());
-            }
-        }
-        norm
     }
 }
 

@@ -1,0 +1,186 @@
+//! The command line as a user meets it: outputs and refusals.
+
+use std::process::Command;
+
+fn neolung(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_neolung"))
+        .args(args)
+        .output()
+        .expect("binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn simulate_writes_the_documented_csv_and_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("out.csv");
+    let (code, stdout, stderr) = neolung(&[
+        "simulate",
+        "--scenario",
+        "low-grunt",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc"
+    );
+    assert_eq!(lines.count(), 501);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "scenario",
+        "frc_ml",
+        "pel_at_frc",
+        "initial_pel",
+        "breaths",
+        "solver",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    for key in [
+        "steps",
+        "rejected_steps",
+        "rhs_evals",
+        "jacobian_evals",
+        "factorizations",
+        "wall_seconds",
+    ] {
+        assert!(v["solver"].get(key).is_some(), "missing solver.{key}");
+    }
+    let b = &v["breaths"][3];
+    for key in [
+        "index",
+        "tidal_volume_ml",
+        "eelv_ml",
+        "lung_compliance",
+        "chest_wall_compliance",
+    ] {
+        assert!(b.get(key).is_some(), "missing breaths.{key}");
+    }
+    assert!((b["tidal_volume_ml"].as_f64().unwrap() - 6.0).abs() < 0.2);
+}
+
+#[test]
+fn simulate_all_gives_an_array_and_a_table() {
+    let (code, stdout, _) = neolung(&["simulate", "--scenario", "all", "--json", "--t-end", "2"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 6);
+    let (code, stdout, _) = neolung(&[
+        "simulate",
+        "--scenario",
+        "high-cpap",
+        "--initial-pel",
+        "frc",
+    ]);
+    assert_eq!(code, 0);
+    assert!(
+        stdout.contains("high-cpap") && stdout.contains("V_T"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn bad_input_is_refused_clearly() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["simulate", "--scenario", "mid-none"],
+            "unknown scenario 'mid-none'",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--set", "Foo=1"],
+            "unknown parameter 'Foo'",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--set", "k=abc"],
+            "not a number",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--set", "Vcmax=0"],
+            "Vcmax = 0 is outside its physical domain",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--set", "dw=-1"],
+            "dw = -1 is outside its physical domain",
+        ),
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "low-none",
+                "--set",
+                "k=0.1",
+                "--set",
+                "k=0.2",
+            ],
+            "set twice",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--set", "Vcmax=0.05"],
+            "V_c",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--rtol", "1e-30"],
+            "rtol = 0.000000000000000000000000000001 cannot be met",
+        ),
+        (&["simulate", "--scenario", "low-none", "--atol=-1"], "atol"),
+        (
+            &["simulate", "--scenario", "low-none", "--dt-out", "0"],
+            "dt-out",
+        ),
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "low-none",
+                "--initial-pel",
+                "high",
+            ],
+            "initial P_el",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--set", "V0=35"],
+            "derived",
+        ),
+    ];
+    for (args, needle) in cases {
+        let (code, _, stderr) = neolung(args);
+        assert_ne!(code, 0, "{args:?} should fail");
+        assert!(stderr.contains(needle), "{args:?}: stderr was {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    }
+}
+
+#[test]
+fn reproduce_writes_a_complete_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("v");
+    let (code, _, stderr) = neolung(&["reproduce", "--quick", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{stderr}");
+    let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    assert!(report.contains("## Table *vary*"));
+    for s in [
+        "high-none",
+        "high-grunt",
+        "high-cpap",
+        "low-none",
+        "low-grunt",
+        "low-cpap",
+    ] {
+        let row = report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {s} | 2")))
+            .unwrap_or_else(|| panic!("no vary row for {s}"));
+        assert!(!row.contains("n/a") && !row.contains("|  |"), "{row}");
+    }
+    assert!(out.join("figures/states.svg").exists());
+    assert!(out.join("figures/states.png").exists());
+}

@@ -1,0 +1,5 @@
+//! Integration tests, in one binary to keep release-mode link times down.
+
+mod cli;
+mod integrator;
+mod paper;
