@@ -1,1 +1,50 @@
-fn main() {}
+//! One 5-breath solve at rtol = atol = 1e-8 for every scenario (the integrator alone: the FRC
+//! solve and the output evaluation are outside the timed region).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use neolung::model::ModelParams;
+use neolung::ode::{self, Options};
+use neolung::scalar::Scalar;
+use neolung::scenario::Scenario;
+use neolung::simulation::{LungSystem, SimConfig, initial_state};
+use num_dual::DualSVec64;
+use std::hint::black_box;
+
+fn bench_simulate(c: &mut Criterion) {
+    let grid = SimConfig::default().grid().expect("default grid");
+    let opts = Options::default();
+    let mut group = c.benchmark_group("simulate_5_breaths_1e-8");
+    for s in Scenario::ALL {
+        let sys = LungSystem::new(ModelParams::from_set(&s.params()));
+        let y0 = initial_state(s.published_pel0());
+        group.bench_function(s.name(), |b| {
+            b.iter(|| ode::solve(black_box(&sys), 0.0, black_box(y0), &grid, &opts).expect("solve"))
+        });
+    }
+    group.finish();
+}
+
+fn bench_rhs(c: &mut Criterion) {
+    let s = Scenario::HighGrunt;
+    let p = ModelParams::from_set(&s.params());
+    let y = [7.0, 1.2, 1.5, 0.2];
+    let mut group = c.benchmark_group("rhs");
+    group.bench_function("f64", |b| {
+        b.iter(|| neolung::model::evaluate(black_box(&p), 0.3, black_box(&y)).expect("rhs"))
+    });
+    let sys = LungSystem::new(p);
+    group.bench_function("jacobian_dual4", |b| {
+        b.iter(|| {
+            neolung::ode::OdeSystem::jacobian(black_box(&sys), 0.3, black_box(&y)).expect("jac")
+        })
+    });
+    let pd = p.lift::<DualSVec64<20>>();
+    let yd = y.map(|v| DualSVec64::<20>::from_parts(v, &[0.5; 20]));
+    group.bench_function("dual20", |b| {
+        b.iter(|| neolung::model::evaluate(black_box(&pd), 0.3, black_box(&yd)).expect("rhs"))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_simulate, bench_rhs);
+criterion_main!(benches);

@@ -393,9 +393,10 @@ pub fn frc(p: &ModelParams<f64>) -> Result<Frc, FrcError> {
     match g(lo) {
         Some((v, _)) if v < 0.0 => {}
         _ => {
-            return Err(FrcError(format!(
+            return Err(FrcError(
                 "no negative balance near P_el = 0 (V_A(0+) must exceed RV); check beta, gamma, k"
-            )));
+                    .to_string(),
+            ));
         }
     }
     let mut expansions = 0;

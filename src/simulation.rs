@@ -70,6 +70,10 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
                 .map_err(rhs_error)
         })
     }
+    /// Grunting multiplies R_u while V̇ < 0: the right-hand side has a kink at V̇ = 0.
+    fn switch(&self, _t: f64, y: &[f64; N_STATES]) -> Option<f64> {
+        (self.params_re.rumult != 1.0).then_some(y[0])
+    }
 }
 
 /// Where the initial elastic recoil pressure comes from.

@@ -198,6 +198,7 @@ pub fn simulation_json(sim: &Simulation) -> Value {
             "jacobian_evals": sim.stats.jacobian_evals,
             "factorizations": sim.stats.factorizations,
             "newton_iterations": sim.stats.newton_iterations,
+            "kink_restarts": sim.stats.kink_restarts,
             "wall_seconds": sim.wall_seconds,
         },
     })

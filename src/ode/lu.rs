@@ -3,6 +3,7 @@
 //! solves the real system and every sensitivity direction at once.
 
 use crate::scalar::Scalar;
+use nalgebra::ComplexField;
 
 /// The factorization failed: the matrix is singular to working precision.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,7 +51,7 @@ impl DenseLu {
                     p = i;
                 }
             }
-            if !(best > 0.0) || !best.is_finite() {
+            if best == 0.0 || !best.is_finite() {
                 return Err(Singular);
             }
             self.piv[k] = p;
@@ -106,6 +107,91 @@ impl DenseLu {
     }
 }
 
+/// A stack-allocated `N × N` LU with partial pivoting over a real or complex field: the two
+/// blocks (real and complex-pair) of Radau's transformed Newton matrix.
+#[derive(Debug, Clone, Copy)]
+pub struct SmallLu<T, const N: usize> {
+    lu: [[T; N]; N],
+    piv: [usize; N],
+}
+
+impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
+    /// Factors `a`.
+    pub fn factor(mut a: [[T; N]; N]) -> Result<Self, Singular> {
+        let mut piv = [0usize; N];
+        for k in 0..N {
+            let mut p = k;
+            let mut best = a[k][k].modulus();
+            for (i, row) in a.iter().enumerate().skip(k + 1) {
+                let v = row[k].modulus();
+                if v > best {
+                    best = v;
+                    p = i;
+                }
+            }
+            if best == 0.0 || !best.is_finite() {
+                return Err(Singular);
+            }
+            piv[k] = p;
+            a.swap(k, p);
+            let pivot_row = a[k];
+            let inv = T::one() / pivot_row[k];
+            for row in a.iter_mut().skip(k + 1) {
+                let l = row[k] * inv;
+                row[k] = l;
+                for j in k + 1..N {
+                    row[j] -= l * pivot_row[j];
+                }
+            }
+        }
+        Ok(SmallLu { lu: a, piv })
+    }
+
+    /// Solves `A x = b` in place.
+    pub fn solve(&self, b: &mut [T; N]) {
+        for k in 0..N {
+            b.swap(k, self.piv[k]);
+        }
+        for i in 1..N {
+            let mut s = b[i];
+            for j in 0..i {
+                s -= self.lu[i][j] * b[j];
+            }
+            b[i] = s;
+        }
+        for i in (0..N).rev() {
+            let mut s = b[i];
+            for j in i + 1..N {
+                s -= self.lu[i][j] * b[j];
+            }
+            b[i] = s / self.lu[i][i];
+        }
+    }
+}
+
+impl<const N: usize> SmallLu<f64, N> {
+    /// Solves `A x = b` in place for a right-hand side that may carry derivative parts.
+    pub fn solve_scalar<D: Scalar>(&self, b: &mut [D]) {
+        for k in 0..N {
+            b.swap(k, self.piv[k]);
+        }
+        for i in 1..N {
+            let mut s = b[i];
+            for j in 0..i {
+                s -= b[j] * self.lu[i][j];
+            }
+            b[i] = s;
+        }
+        for i in (0..N).rev() {
+            let mut s = b[i];
+            for j in i + 1..N {
+                s -= b[j] * self.lu[i][j];
+            }
+            b[i] = s / self.lu[i][i];
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -125,6 +211,20 @@ mod tests {
         // x = (1, 2); dx solves A dx = (2, 0): dx = (-1, 1).
         assert!((b[0].re - 1.0).abs() < 1e-15 && (b[1].re - 2.0).abs() < 1e-15);
         assert!((b[0].deriv(0) + 1.0).abs() < 1e-15 && (b[1].deriv(0) - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn small_complex_lu_solves() {
+        use nalgebra::Complex;
+        let c = |re, im| Complex::new(re, im);
+        let a = [[c(0.0, 1.0), c(2.0, 0.0)], [c(1.0, -1.0), c(1.0, 0.5)]];
+        let x = [c(1.0, 2.0), c(-0.5, 0.25)];
+        let mut b = [
+            a[0][0] * x[0] + a[0][1] * x[1],
+            a[1][0] * x[0] + a[1][1] * x[1],
+        ];
+        SmallLu::factor(a).unwrap().solve(&mut b);
+        assert!((b[0] - x[0]).norm() < 1e-14 && (b[1] - x[1]).norm() < 1e-14);
     }
 
     #[test]

@@ -43,7 +43,7 @@
 mod lu;
 mod radau;
 
-pub use lu::{DenseLu, Singular};
+pub use lu::{DenseLu, Singular, SmallLu};
 pub use radau::solve;
 
 use crate::scalar::Scalar;
@@ -65,6 +65,12 @@ pub trait OdeSystem<const N: usize> {
     fn rhs_re(&self, t: f64, y: &[f64; N]) -> Result<[f64; N], RhsError>;
     /// The real Jacobian ∂f/∂y at real states, row-major (`J[i][j] = ∂f_i/∂y_j`).
     fn jacobian(&self, t: f64, y: &[f64; N]) -> Result<[[f64; N]; N], RhsError>;
+    /// A function of the state whose sign changes mark a kink of the right-hand side (f stays
+    /// continuous, its derivative jumps). The integrator ends a step on each sign change, so no
+    /// step straddles a kink. Default: none.
+    fn switch(&self, _t: f64, _y: &[f64; N]) -> Option<f64> {
+        None
+    }
 }
 
 /// The Jacobian of `f` at `y` from one evaluation in `N`-direction dual numbers (no differencing).
@@ -164,7 +170,7 @@ impl Options {
         {
             return Err(OptionsError(format!("fixed step = {h} must be > 0")));
         }
-        if !(self.h_max > 0.0) {
+        if self.h_max.is_nan() || self.h_max <= 0.0 {
             return Err(OptionsError(format!("h_max = {} must be > 0", self.h_max)));
         }
         if self.max_steps == 0 || self.newton_max_iter == 0 {
@@ -195,6 +201,8 @@ pub struct Stats {
     pub factorizations: usize,
     /// Newton iterations.
     pub newton_iterations: usize,
+    /// Steps redone to end on a kink of the right-hand side ([`OdeSystem::switch`]).
+    pub kink_restarts: usize,
 }
 
 impl std::ops::AddAssign for Stats {
@@ -207,6 +215,7 @@ impl std::ops::AddAssign for Stats {
         self.jacobian_evals += o.jacobian_evals;
         self.factorizations += o.factorizations;
         self.newton_iterations += o.newton_iterations;
+        self.kink_restarts += o.kink_restarts;
     }
 }
 

@@ -3,9 +3,10 @@
 //! predictive controller), stepping exactly onto the output grid.
 
 use super::{
-    DenseLu, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Solution, Stats,
+    DenseLu, FailureKind, IntegrationError, OdeSystem, Options, RhsError, SmallLu, Solution, Stats,
 };
 use crate::scalar::Scalar;
+use nalgebra::Complex;
 
 /// Method constants of the 3-stage Radau IIA method.
 struct Tableau {
@@ -94,6 +95,9 @@ const SAFE: f64 = 0.9;
 const FAC_LEFT: f64 = 5.0; // h may shrink by at most 1/5 per step
 const FAC_RIGHT: f64 = 0.125; // and grow by at most 8
 
+/// A right-hand side in scalar `E`, as the error estimate's refinement evaluates it.
+type RhsFn<'a, E, const N: usize> = dyn Fn(f64, &[E; N]) -> Result<[E; N], RhsError> + 'a;
+
 /// Outcome of the Newton iteration.
 enum Newton {
     Converged {
@@ -129,11 +133,10 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     atol: f64,
     fnewt: f64,
     stats: Stats,
-    /// γ/h I − J (N × N): the real block of the transformed Newton matrix, and the error
-    /// estimate's matrix.
-    real_lu: DenseLu,
-    /// [[α/h − J, β/h], [−β/h, α/h − J]] (2N × 2N): the complex-pair block.
-    pair_lu: DenseLu,
+    /// γ/h I − J: the real block of the transformed Newton matrix, and the error estimate's.
+    real_lu: Option<SmallLu<f64, N>>,
+    /// (α − iβ)/h I − J: the complex-pair block.
+    pair_lu: Option<SmallLu<Complex<f64>, N>>,
     /// Exact stage matrix I − h (A⊗I) diag(J_1, J_2, J_3) for the derivative parts.
     sens_lu: DenseLu,
 }
@@ -156,8 +159,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             atol,
             fnewt,
             stats: Stats::default(),
-            real_lu: DenseLu::new(N),
-            pair_lu: DenseLu::new(2 * N),
+            real_lu: None,
+            pair_lu: None,
             sens_lu: DenseLu::new(3 * N),
         }
     }
@@ -231,6 +234,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         // extrapolated Newton starting values.
         let mut cont: Option<(f64, [[f64; N]; 3])> = None;
         let mut last_failure = String::from("none");
+        // The current step was shortened to end on a kink of the right-hand side.
+        let mut landing = false;
 
         while k_out < t_out.len() {
             let target = t_out[k_out];
@@ -310,6 +315,18 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 }
             };
 
+            // A kink of the right-hand side inside the step: redo the step so that it ends on it,
+            // and each step sees a smooth right-hand side.
+            if !landing && self.opts.fixed_step.is_none() {
+                if let Some(s) = self.kink_in_step(t, h_step, &y_re, &z) {
+                    self.stats.kink_restarts += 1;
+                    h = s * h_step;
+                    landing = true;
+                    continue;
+                }
+            }
+            landing = false;
+
             // Derivative parts of the stages: exact, from one linear solve.
             let zd = match self.stage_sensitivities(t, h_step, &y, &y_re, &z) {
                 Ok(zd) => zd,
@@ -361,7 +378,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
             let nit = self.opts.newton_max_iter as f64;
             let fac = SAFE.min(SAFE * (1.0 + 2.0 * nit) / (newt as f64 + 2.0 * nit));
-            let mut quot = FAC_RIGHT.max(FAC_LEFT.min(err.powf(0.25) / fac));
+            let mut quot = FAC_RIGHT.max(FAC_LEFT.min(err.sqrt().sqrt() / fac));
             let mut h_new = h_step / quot;
 
             if err < 1.0 {
@@ -387,7 +404,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 };
                 self.stats.steps += 1;
                 if self.opts.fixed_step.is_none() && self.stats.steps > 1 {
-                    let facgus = (h_acc / h_step) * (err * err / err_acc).powf(0.25) / SAFE;
+                    let facgus = (h_acc / h_step) * (err * err / err_acc).sqrt().sqrt() / SAFE;
                     quot = quot.max(FAC_RIGHT.max(FAC_LEFT.min(facgus)));
                     h_new = h_step / quot;
                 }
@@ -441,35 +458,30 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         faccon: &mut f64,
     ) -> Newton {
         let (g, al, be) = (self.tab.gamma0 / h, self.tab.alpha / h, self.tab.beta / h);
-        {
-            let m = self.real_lu.matrix_mut();
-            for i in 0..N {
-                for j in 0..N {
-                    m[i * N + j] = if i == j { g } else { 0.0 } - jac[i][j];
-                }
-            }
-        }
-        {
-            let n2 = 2 * N;
-            let m = self.pair_lu.matrix_mut();
-            for i in 0..N {
-                for j in 0..N {
-                    let d = if i == j { al } else { 0.0 } - jac[i][j];
-                    let off = if i == j { be } else { 0.0 };
-                    m[i * n2 + j] = d;
-                    m[i * n2 + N + j] = off;
-                    m[(N + i) * n2 + j] = -off;
-                    m[(N + i) * n2 + N + j] = d;
-                }
-            }
-        }
+        let real: [[f64; N]; N] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| if i == j { g } else { 0.0 } - jac[i][j])
+        });
+        let shift = Complex::new(al, -be);
+        let pair: [[Complex<f64>; N]; N] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let d = if i == j {
+                    shift
+                } else {
+                    Complex::new(0.0, 0.0)
+                };
+                d - Complex::new(jac[i][j], 0.0)
+            })
+        });
         self.stats.factorizations += 2;
-        if self.real_lu.factor().is_err() || self.pair_lu.factor().is_err() {
+        let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair)) else {
+            self.real_lu = None;
             return Newton::Failed {
                 factor: 0.5,
                 reason: "singular Newton matrix".into(),
             };
-        }
+        };
+        self.real_lu = Some(real_lu);
+        self.pair_lu = Some(pair_lu);
 
         let (tm, ti) = (self.tab.t, self.tab.ti);
         let mut w = [[0.0f64; N]; 3];
@@ -514,8 +526,15 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 d23[0][i] = tf(1) - (al * w[1][i] + be * w[2][i]);
                 d23[1][i] = tf(2) - (-be * w[1][i] + al * w[2][i]);
             }
-            self.real_lu.solve(&mut d1);
-            self.pair_lu.solve(d23.as_flattened_mut());
+            real_lu.solve(&mut d1);
+            // (α − iβ)/h − J acting on ΔW2 + iΔW3 is the 2 × 2 block system of the pair.
+            let mut x: [Complex<f64>; N] =
+                std::array::from_fn(|i| Complex::new(d23[0][i], d23[1][i]));
+            pair_lu.solve(&mut x);
+            for i in 0..N {
+                d23[0][i] = x[i].re;
+                d23[1][i] = x[i].im;
+            }
             self.stats.newton_iterations += 1;
             let mut sum = 0.0;
             for i in 0..N {
@@ -571,6 +590,43 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 return Newton::Converged { iterations: newt };
             }
         }
+    }
+
+    /// Where in the step (fraction s of h) the switch function changes sign, if it does, located
+    /// by bisection on the collocation polynomial through the converged stages.
+    fn kink_in_step(&self, t: f64, h: f64, y: &[f64; N], z: &[[f64; N]; 3]) -> Option<f64> {
+        let g0 = self.sys.switch(t, y)?;
+        let y1: [f64; N] = std::array::from_fn(|i| y[i] + z[2][i]);
+        let g1 = self.sys.switch(t + h, &y1)?;
+        if g0 == 0.0 || g0.signum() == g1.signum() {
+            return None;
+        }
+        let nodes = [0.0, self.tab.c[0], self.tab.c[1], 1.0];
+        let at = |s: f64| -> Option<f64> {
+            // Lagrange form of Z(s) with Z(0) = 0, Z(c_k) = z_k.
+            let w: [f64; 3] = std::array::from_fn(|k| {
+                let xk = nodes[k + 1];
+                nodes
+                    .iter()
+                    .filter(|&&xm| xm != xk)
+                    .map(|&xm| (s - xm) / (xk - xm))
+                    .product()
+            });
+            let ys: [f64; N] =
+                std::array::from_fn(|i| y[i] + w[0] * z[0][i] + w[1] * z[1][i] + w[2] * z[2][i]);
+            self.sys.switch(t + s * h, &ys)
+        };
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if at(mid)?.signum() == g0.signum() {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        // A root at the very start is the kink just landed on; at the very end, nothing to do.
+        (hi > 1e-6 && hi < 1.0 - 1e-9).then_some(hi)
     }
 
     /// The stage increments in the full scalar: real parts from Newton, derivative parts from the
@@ -651,15 +707,18 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         f0: &[E; N],
         z: &[[E; N]; 3],
         refine: bool,
-        rhs: &dyn Fn(f64, &[E; N]) -> Result<[E; N], RhsError>,
+        rhs: &RhsFn<'_, E, N>,
         norm: &dyn Fn(&[E]) -> f64,
     ) -> f64 {
         // γ/h − J is already factored by the Newton iteration of this step.
         let dd = self.tab.dd;
         let f2: [E; N] =
             std::array::from_fn(|i| (z[0][i] * dd[0] + z[1][i] * dd[1] + z[2][i] * dd[2]) / h);
-        let mut e: Vec<E> = (0..N).map(|i| f0[i] + f2[i]).collect();
-        self.real_lu.solve(&mut e);
+        let Some(lu) = self.real_lu else {
+            return f64::INFINITY;
+        };
+        let mut e: [E; N] = std::array::from_fn(|i| f0[i] + f2[i]);
+        lu.solve_scalar(&mut e);
         let mut err = norm(&e);
         if err >= 1.0 && refine {
             let yt: [E; N] = std::array::from_fn(|i| y[i] + e[i]);
@@ -670,8 +729,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
             match rhs(t, &yt) {
                 Ok(f1) => {
-                    let mut e2: Vec<E> = (0..N).map(|i| f1[i] + f2[i]).collect();
-                    self.real_lu.solve(&mut e2);
+                    let mut e2: [E; N] = std::array::from_fn(|i| f1[i] + f2[i]);
+                    lu.solve_scalar(&mut e2);
                     err = norm(&e2);
                 }
                 Err(_) => return err.max(1.0),
