@@ -2,6 +2,9 @@
 //! the factors are real, the right-hand side may carry derivative parts, so one substitution
 //! solves the real system and every sensitivity direction at once.
 
+// Triangular substitutions read best with explicit indices.
+#![allow(clippy::needless_range_loop)]
+
 use crate::scalar::Scalar;
 use nalgebra::ComplexField;
 
