@@ -7,10 +7,12 @@
 
 pub mod cli;
 pub mod fsutil;
+pub mod ident;
 pub mod model;
 pub mod ode;
 pub mod params;
 pub mod report;
 pub mod scalar;
 pub mod scenario;
+pub mod sens;
 pub mod simulation;

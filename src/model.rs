@@ -292,6 +292,18 @@ pub fn evaluate<D: Scalar>(
     t: f64,
     y: &[D; N_STATES],
 ) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
+    evaluate_on(p, t, y, None)
+}
+
+/// [`evaluate`] with the grunting branch given: `Some(true)` applies R_u,mult (expiration) and
+/// `Some(false)` does not, whatever the sign of V̇; `None` decides from V̇ < 0. The integrator
+/// fixes the branch per step so the sensitivity equations see one consistent side of the kink.
+pub fn evaluate_on<D: Scalar>(
+    p: &ModelParams<D>,
+    t: f64,
+    y: &[D; N_STATES],
+    expiratory: Option<bool>,
+) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
     let [vdot, vc, pel, pve] = *y;
     require(
         vc.re() > 0.0 && vc.re() < p.vcmax.re(),
@@ -324,7 +336,7 @@ pub fn evaluate<D: Scalar>(
         "a positive resistance",
     )?;
     let mut ru = p.rum + p.ku * vdot.abs();
-    if vdot.re() < 0.0 {
+    if expiratory.unwrap_or(vdot.re() < 0.0) {
         ru *= p.rumult;
     }
     let vdot_a = (pc - pa) / rs;

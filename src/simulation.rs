@@ -11,7 +11,7 @@
 //! ```
 
 use crate::model::{self, Algebraic, DomainError, Frc, FrcError, ModelParams, N_STATES};
-use crate::ode::{self, IntegrationError, OdeSystem, Options, RhsError, Stats};
+use crate::ode::{self, IntegrationError, OdeSystem, Options, RhsError, Side, Stats};
 use crate::params::{ParamError, ParamSet};
 use crate::scalar::Scalar;
 use crate::scenario::Scenario;
@@ -40,6 +40,15 @@ impl<D: Scalar> LungSystem<D> {
     /// The model constants.
     pub fn params(&self) -> &ModelParams<D> {
         &self.params
+    }
+}
+
+/// The grunting branch of a step's side of the V̇ = 0 switch.
+fn expiratory(side: Side) -> Option<bool> {
+    match side {
+        Side::Auto => None,
+        Side::Positive => Some(false),
+        Side::Negative => Some(true),
     }
 }
 
@@ -73,6 +82,33 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
     /// Grunting multiplies R_u while V̇ < 0: the right-hand side has a kink at V̇ = 0.
     fn switch(&self, _t: f64, y: &[f64; N_STATES]) -> Option<f64> {
         (self.params_re.rumult != 1.0).then_some(y[0])
+    }
+    fn rhs_on(&self, t: f64, y: &[D; N_STATES], side: Side) -> Result<[D; N_STATES], RhsError> {
+        model::evaluate_on(&self.params, t, y, expiratory(side))
+            .map(|(f, _)| f)
+            .map_err(rhs_error)
+    }
+    fn rhs_re_on(
+        &self,
+        t: f64,
+        y: &[f64; N_STATES],
+        side: Side,
+    ) -> Result<[f64; N_STATES], RhsError> {
+        model::evaluate_on(&self.params_re, t, y, expiratory(side))
+            .map(|(f, _)| f)
+            .map_err(rhs_error)
+    }
+    fn jacobian_on(
+        &self,
+        t: f64,
+        y: &[f64; N_STATES],
+        side: Side,
+    ) -> Result<[[f64; N_STATES]; N_STATES], RhsError> {
+        ode::jacobian_from_duals(y, |yd| {
+            model::evaluate_on(&self.params_jac, t, yd, expiratory(side))
+                .map(|(f, _)| f)
+                .map_err(rhs_error)
+        })
     }
 }
 

@@ -1,5 +1,7 @@
 //! The `neolung` command line.
 
+mod sens;
+
 use crate::fsutil::write_atomic;
 use crate::model::STATE_NAMES;
 use crate::ode::Options;
@@ -25,6 +27,10 @@ pub struct Cli {
 enum Command {
     /// Simulate one scenario (or all) and summarise each breath.
     Simulate(SimulateArgs),
+    /// Exact (or finite-difference) sensitivities, ranking and subset selection of scenarios.
+    Sensitivity(sens::SensitivityArgs),
+    /// The paper's Tables sens_rank and subset for all six scenarios, and μ_est.
+    Identify(sens::IdentifyArgs),
     /// Regenerate the paper's tables and figures into a report.
     Reproduce(ReproduceArgs),
 }
@@ -91,6 +97,8 @@ pub fn main() -> i32 {
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => cmd_simulate(a),
+        Command::Sensitivity(a) => sens::cmd_sensitivity(a),
+        Command::Identify(a) => sens::cmd_identify(a),
         Command::Reproduce(a) => cmd_reproduce(a),
     }
 }
@@ -182,6 +190,8 @@ pub fn simulation_csv(sims: &[Simulation]) -> String {
 
 /// The JSON object of one simulation (`neolung simulate --json`).
 pub fn simulation_json(sim: &Simulation) -> Value {
+    let mut solver = stats_json(&sim.stats);
+    solver["wall_seconds"] = json!(sim.wall_seconds);
     json!({
         "scenario": sim.scenario.name(),
         "frc_ml": sim.frc.frc_ml,
@@ -189,19 +199,13 @@ pub fn simulation_json(sim: &Simulation) -> Value {
         "initial_pel": sim.initial_pel,
         "state_names": STATE_NAMES,
         "breaths": sim.breaths,
-        "solver": {
-            "steps": sim.stats.steps,
-            "rejected_steps": sim.stats.rejected_steps,
-            "newton_failures": sim.stats.newton_failures,
-            "rhs_evals": sim.stats.rhs_evals,
-            "rhs_evals_dual": sim.stats.rhs_evals_dual,
-            "jacobian_evals": sim.stats.jacobian_evals,
-            "factorizations": sim.stats.factorizations,
-            "newton_iterations": sim.stats.newton_iterations,
-            "kink_restarts": sim.stats.kink_restarts,
-            "wall_seconds": sim.wall_seconds,
-        },
+        "solver": solver,
     })
+}
+
+/// The integrator statistics as a JSON object (without wall time).
+pub fn stats_json(st: &crate::ode::Stats) -> Value {
+    serde_json::to_value(st).unwrap_or(Value::Null)
 }
 
 fn opt(v: Option<f64>) -> String {

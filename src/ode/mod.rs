@@ -67,9 +67,60 @@ pub trait OdeSystem<const N: usize> {
     fn jacobian(&self, t: f64, y: &[f64; N]) -> Result<[[f64; N]; N], RhsError>;
     /// A function of the state whose sign changes mark a kink of the right-hand side (f stays
     /// continuous, its derivative jumps). The integrator ends a step on each sign change, so no
-    /// step straddles a kink. Default: none.
+    /// step straddles a kink, and evaluates every stage of a step on that step's [`Side`] (the
+    /// `*_on` methods), so the sensitivity equations see one consistent branch. Default: none.
     fn switch(&self, _t: f64, _y: &[f64; N]) -> Option<f64> {
         None
+    }
+    /// [`rhs`](Self::rhs) on a given side of the switch (default: ignores the side).
+    fn rhs_on(
+        &self,
+        t: f64,
+        y: &[Self::Scalar; N],
+        _side: Side,
+    ) -> Result<[Self::Scalar; N], RhsError> {
+        self.rhs(t, y)
+    }
+    /// [`rhs_re`](Self::rhs_re) on a given side of the switch (default: ignores the side).
+    fn rhs_re_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[f64; N], RhsError> {
+        self.rhs_re(t, y)
+    }
+    /// [`jacobian`](Self::jacobian) on a given side of the switch (default: ignores the side).
+    fn jacobian_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[[f64; N]; N], RhsError> {
+        self.jacobian(t, y)
+    }
+}
+
+/// The branch of a switched right-hand side that a step uses ([`OdeSystem::switch`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// No switch, or let the system decide from the state.
+    Auto,
+    /// The switch function is positive on this step.
+    Positive,
+    /// The switch function is negative on this step.
+    Negative,
+}
+
+impl Side {
+    /// The other side (Auto stays Auto).
+    pub fn flipped(self) -> Side {
+        match self {
+            Side::Auto => Side::Auto,
+            Side::Positive => Side::Negative,
+            Side::Negative => Side::Positive,
+        }
+    }
+
+    /// The side of a switch value (Auto for zero).
+    pub fn of(g: f64) -> Side {
+        if g > 0.0 {
+            Side::Positive
+        } else if g < 0.0 {
+            Side::Negative
+        } else {
+            Side::Auto
+        }
     }
 }
 

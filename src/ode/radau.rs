@@ -3,7 +3,8 @@
 //! predictive controller), stepping exactly onto the output grid.
 
 use super::{
-    DenseLu, FailureKind, IntegrationError, OdeSystem, Options, RhsError, SmallLu, Solution, Stats,
+    DenseLu, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Side, SmallLu, Solution,
+    Stats,
 };
 use crate::scalar::Scalar;
 use nalgebra::Complex;
@@ -139,6 +140,8 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     pair_lu: Option<SmallLu<Complex<f64>, N>>,
     /// Exact stage matrix I − h (A⊗I) diag(J_1, J_2, J_3) for the derivative parts.
     sens_lu: DenseLu,
+    /// The branch of a switched right-hand side the current step evaluates.
+    side: Side,
 }
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
@@ -162,6 +165,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             real_lu: None,
             pair_lu: None,
             sens_lu: DenseLu::new(3 * N),
+            side: Side::Auto,
         }
     }
 
@@ -199,9 +203,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
         let mut t = t0;
         let mut y = y0;
+        self.side = self.initial_side(t0, &y0_re);
         // f(t, y): real parts on the f64 path (so real results do not depend on the scalar),
         // derivative parts only when they enter the error norm.
-        let mut f0_re = match self.sys.rhs_re(t, &y0_re) {
+        let mut f0_re = match self.sys.rhs_re_on(t, &y0_re, self.side) {
             Ok(f) => f,
             Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
         };
@@ -234,8 +239,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         // extrapolated Newton starting values.
         let mut cont: Option<(f64, [[f64; N]; 3])> = None;
         let mut last_failure = String::from("none");
-        // The current step was shortened to end on a kink of the right-hand side.
-        let mut landing = false;
+        // The time of a kink of the right-hand side that the next step is shortened to end on.
+        let mut landing: Option<f64> = None;
 
         while k_out < t_out.len() {
             let target = t_out[k_out];
@@ -273,7 +278,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 ));
             }
 
-            let jac0 = match self.sys.jacobian(t, &y_re) {
+            let jac0 = match self.sys.jacobian_on(t, &y_re, self.side) {
                 Ok(j) => j,
                 Err(e) => {
                     return Err(self.fail(FailureKind::InitialState(e), t, h_step, &y_re));
@@ -317,15 +322,32 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
             // A kink of the right-hand side inside the step: redo the step so that it ends on it,
             // and each step sees a smooth right-hand side.
-            if !landing && self.opts.fixed_step.is_none() {
-                if let Some(s) = self.kink_in_step(t, h_step, &y_re, &z) {
-                    self.stats.kink_restarts += 1;
+            let aiming =
+                landing.is_some_and(|tk| (t + h_step - tk).abs() <= 1e-12 * tk.abs().max(1.0));
+            if !aiming
+                && self.opts.fixed_step.is_none()
+                && let Some(s) = self.kink_in_step(t, h_step, &y_re, &z)
+            {
+                self.stats.kink_restarts += 1;
+                if s < 1e-6 {
+                    // The state leaves to the other side at once: the step started on the
+                    // wrong branch (a touching crossing). Switch branch and redo it.
+                    self.side = self.side.flipped();
+                    let refreshed = self
+                        .sys
+                        .rhs_re_on(t, &y_re, self.side)
+                        .and_then(|fr| Ok((fr, self.dual_rhs(t, &y)?)));
+                    if let Ok(f) = refreshed {
+                        (f0_re, f0) = f;
+                    }
+                } else {
                     h = s * h_step;
-                    landing = true;
-                    continue;
+                    landing = Some(t + h);
                 }
+                continue;
             }
-            landing = false;
+            landing = None;
+            let landed = aiming;
 
             // Derivative parts of the stages: exact, from one linear solve.
             let zd = match self.stage_sensitivities(t, h_step, &y, &y_re, &z) {
@@ -354,7 +376,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     });
                     (q.sum::<f64>() / N as f64).sqrt()
                 };
-                let rhs_re = |t: f64, y: &[f64; N]| sys.rhs_re(t, y);
+                let side = self.side;
+                let rhs_re = |t: f64, y: &[f64; N]| sys.rhs_re_on(t, y, side);
                 let mut err =
                     self.estimate(t, h_step, &y_re, &f0_re, &z, refine, &rhs_re, &state_norm);
                 if let Some(f0d) = &f0 {
@@ -370,7 +393,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         }
                         norm
                     };
-                    let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs(t, y);
+                    let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs_on(t, y, side);
                     err = err.max(self.estimate(t, h_step, &y, f0d, &zd, refine, &rhs, &sens_norm));
                 }
                 err
@@ -385,10 +408,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 // Accepted.
                 let t_new = if hits { target } else { t + h_step };
                 let y_new_re = real_parts(&y_new);
+                if landed {
+                    // The step ended on the kink: the next one runs on the other branch.
+                    self.side = self.side.flipped();
+                }
                 self.stats.rhs_evals += 1;
                 let f_new = match self
                     .sys
-                    .rhs_re(t_new, &y_new_re)
+                    .rhs_re_on(t_new, &y_new_re, self.side)
                     .and_then(|fr| Ok((fr, self.dual_rhs(t_new, &y_new)?)))
                 {
                     Ok(f) => f,
@@ -508,7 +535,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             for s in 0..3 {
                 let ys: [f64; N] = std::array::from_fn(|i| y[i] + z[s][i]);
                 self.stats.rhs_evals += 1;
-                match self.sys.rhs_re(t + self.tab.c[s] * h, &ys) {
+                match self.sys.rhs_re_on(t + self.tab.c[s] * h, &ys, self.side) {
                     Ok(fs) => f[s] = fs,
                     Err(RhsError(msg)) => {
                         return Newton::Failed {
@@ -592,13 +619,38 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         }
     }
 
-    /// Where in the step (fraction s of h) the switch function changes sign, if it does, located
-    /// by bisection on the collocation polynomial through the converged stages.
+    /// The side of the switch at the start: the sign of the switch function, or where it is
+    /// zero, the sign it takes just after (a short explicit probe along f).
+    fn initial_side(&mut self, t: f64, y: &[f64; N]) -> Side {
+        let Some(g) = self.sys.switch(t, y) else {
+            return Side::Auto;
+        };
+        if g != 0.0 {
+            return Side::of(g);
+        }
+        let Ok(f) = self.sys.rhs_re_on(t, y, Side::Auto) else {
+            return Side::Auto;
+        };
+        self.stats.rhs_evals += 1;
+        let dt = 1e-9;
+        let probe: [f64; N] = std::array::from_fn(|i| y[i] + dt * f[i]);
+        match self.sys.switch(t + dt, &probe).map(Side::of) {
+            Some(Side::Auto) | None => Side::Positive,
+            Some(side) => side,
+        }
+    }
+
+    /// Where in the step (fraction s of h) the switch function leaves the step's side, if it
+    /// does, located by bisection on the collocation polynomial through the converged stages.
     fn kink_in_step(&self, t: f64, h: f64, y: &[f64; N], z: &[[f64; N]; 3]) -> Option<f64> {
-        let g0 = self.sys.switch(t, y)?;
+        let expected = match self.side {
+            Side::Positive => 1.0,
+            Side::Negative => -1.0,
+            Side::Auto => return None,
+        };
         let y1: [f64; N] = std::array::from_fn(|i| y[i] + z[2][i]);
         let g1 = self.sys.switch(t + h, &y1)?;
-        if g0 == 0.0 || g0.signum() == g1.signum() {
+        if g1 == 0.0 || g1.signum() == expected {
             return None;
         }
         let nodes = [0.0, self.tab.c[0], self.tab.c[1], 1.0];
@@ -619,14 +671,13 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
-            if at(mid)?.signum() == g0.signum() {
+            if at(mid)?.signum() == expected {
                 lo = mid;
             } else {
                 hi = mid;
             }
         }
-        // A root at the very start is the kink just landed on; at the very end, nothing to do.
-        (hi > 1e-6 && hi < 1.0 - 1e-9).then_some(hi)
+        (hi < 1.0 - 1e-9).then_some(hi)
     }
 
     /// The stage increments in the full scalar: real parts from Newton, derivative parts from the
@@ -652,7 +703,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             for sj in 0..3 {
                 let ts = t + self.tab.c[sj] * h;
                 let ys_re: [f64; N] = std::array::from_fn(|i| y_re[i] + z[sj][i]);
-                let jac = self.sys.jacobian(ts, &ys_re).map_err(|e| e.0)?;
+                let jac = self
+                    .sys
+                    .jacobian_on(ts, &ys_re, self.side)
+                    .map_err(|e| e.0)?;
                 self.stats.jacobian_evals += 1;
                 let m = self.sens_lu.matrix_mut();
                 for si in 0..3 {
@@ -666,7 +720,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 // Stage value with the derivative parts of y and the real increment: its
                 // derivative part is J_s ẏ + ∂f/∂μ.
                 let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z[sj][i]);
-                fd[sj] = self.sys.rhs(ts, &ys).map_err(|e| e.0)?;
+                fd[sj] = self.sys.rhs_on(ts, &ys, self.side).map_err(|e| e.0)?;
                 self.stats.rhs_evals_dual += 1;
             }
         }
@@ -692,7 +746,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             return Ok(None);
         }
         self.stats.rhs_evals_dual += 1;
-        self.sys.rhs(t, y).map(Some)
+        self.sys.rhs_on(t, y, self.side).map(Some)
     }
 
     /// RADAU5's embedded error estimate `(γ0/h − J)⁻¹ [f(y0) + Σ dd_s Z_s / h]` in scalar `E`,

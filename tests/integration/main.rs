@@ -3,3 +3,4 @@
 mod cli;
 mod integrator;
 mod paper;
+mod sensitivity;

@@ -1,0 +1,327 @@
+//! `neolung sensitivity` and `neolung identify`.
+
+use super::{scenario_params, solver_options, stats_json};
+use crate::fsutil::write_atomic;
+use crate::ident::pipeline::{self, Method, ScenarioResult};
+use crate::params::MU_INC;
+use crate::report::paper;
+use crate::scenario::Scenario;
+use crate::sens::SensParam;
+use crate::sens::fd::{Coordinates, FdOptions, Scheme};
+use crate::simulation::{InitialPel, SimConfig};
+use anyhow::{Context, Result, bail};
+use serde_json::{Map, Value, json};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub(super) struct SensitivityArgs {
+    /// Scenario name or `all`.
+    #[arg(long)]
+    scenario: String,
+    /// `ad` (exact, dual numbers), `fd` (the paper's forward differences) or `central`.
+    #[arg(long, default_value = "ad")]
+    method: String,
+    /// `all` (the 20 analysed parameters) or a comma-separated list (may include Pel0).
+    #[arg(long, default_value = "all")]
+    params: String,
+    /// A fixed finite-difference step (in the step coordinates) instead of the paper's rule.
+    #[arg(long)]
+    fd_step: Option<f64>,
+    /// Finite-difference step coordinates: `log` (the paper's) or `relative`.
+    #[arg(long, default_value = "log")]
+    fd_coordinates: String,
+    /// Override a parameter: NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    atol: f64,
+    /// Sensitivities in the integrator's error norm: `on` (default) or `off`.
+    #[arg(long, default_value = "on")]
+    sens_error_control: String,
+    /// Initial P_el: `published`, `frc` or a value.
+    #[arg(long, default_value = "published")]
+    initial_pel: String,
+    /// Write DIR/<scenario>/sensitivity.csv (Ŝ, 400 rows).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args, Debug)]
+pub(super) struct IdentifyArgs {
+    /// `ad` or `fd` (the paper's forward differences) or `central`.
+    #[arg(long, default_value = "ad")]
+    method: String,
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    atol: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -> Result<Method> {
+    let coordinates = match coordinates.trim().to_ascii_lowercase().as_str() {
+        "log" => Coordinates::Log,
+        "relative" => Coordinates::Relative,
+        other => bail!("--fd-coordinates '{other}' must be 'log' or 'relative'"),
+    };
+    if let Some(h) = step
+        && !(h.is_finite() && h > 0.0 && h < 1.0)
+    {
+        bail!("--fd-step {h} must lie in (0, 1)");
+    }
+    let fd = |scheme| {
+        Method::Fd(FdOptions {
+            scheme,
+            coordinates,
+            step,
+        })
+    };
+    Ok(match method.trim().to_ascii_lowercase().as_str() {
+        "ad" => {
+            if step.is_some() {
+                bail!("--fd-step applies to --method fd or central, not ad");
+            }
+            Method::Ad
+        }
+        "fd" | "forward" => fd(Scheme::Forward),
+        "central" => fd(Scheme::Central),
+        other => bail!("--method '{other}' must be 'ad', 'fd' or 'central'"),
+    })
+}
+
+fn names(params: &[SensParam], idx: &[usize]) -> Vec<String> {
+    idx.iter().map(|&j| params[j].to_string()).collect()
+}
+
+fn by_name(params: &[SensParam], values: impl Fn(usize) -> Value) -> Value {
+    let mut m = Map::new();
+    for (j, p) in params.iter().enumerate() {
+        m.insert(p.to_string(), values(j));
+    }
+    Value::Object(m)
+}
+
+/// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows.
+fn matrix_csv(r: &ScenarioResult) -> String {
+    let w = r.sens.window();
+    let mut s = format!(
+        "t,output,{}\n",
+        r.sens
+            .params
+            .iter()
+            .map(|p| p.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    let m = w.len();
+    for row in 0..r.matrix.nrows() {
+        let (name, i) = if row < m {
+            ("Vdot", w[row])
+        } else {
+            ("Ppl", w[row - m])
+        };
+        let vals: Vec<String> = (0..r.matrix.ncols())
+            .map(|j| format!("{:e}", r.matrix[(row, j)]))
+            .collect();
+        let _ = writeln!(s, "{:.2},{name},{}", r.sens.t[i], vals.join(","));
+    }
+    s
+}
+
+pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
+    let scenarios = Scenario::parse_list(&a.scenario)?;
+    let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
+    let wrt = SensParam::parse_list(&a.params)?;
+    let mut solver = solver_options(a.rtol, a.atol)?;
+    solver.sens_error_control = match a.sens_error_control.trim().to_ascii_lowercase().as_str() {
+        "on" => true,
+        "off" => false,
+        other => bail!("--sens-error-control '{other}' must be 'on' or 'off'"),
+    };
+    let cfg = SimConfig {
+        initial_pel: InitialPel::parse(&a.initial_pel).map_err(anyhow::Error::msg)?,
+        solver,
+        ..SimConfig::default()
+    };
+    if let Some(dir) = &a.out {
+        for s in &scenarios {
+            let p = dir.join(s.name()).join("sensitivity.csv");
+            if p.exists() && !a.force {
+                bail!(
+                    "{} exists; refusing to overwrite a previous run (use --force)",
+                    p.display()
+                );
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for &s in &scenarios {
+        let params = scenario_params(s, &a.set)?;
+        let r = pipeline::scenario(s, &params, &wrt, &cfg, method)?;
+        if let Some(dir) = &a.out {
+            let d = dir.join(s.name());
+            std::fs::create_dir_all(&d)
+                .with_context(|| format!("cannot create {}", d.display()))?;
+            let p = d.join("sensitivity.csv");
+            write_atomic(&p, matrix_csv(&r).as_bytes())
+                .with_context(|| format!("cannot write {}", p.display()))?;
+        }
+        out.push(r);
+    }
+    if a.json {
+        let v: Vec<Value> = out
+            .iter()
+            .map(|r| {
+                let an = &r.analysis;
+                let mut solver = stats_json(&r.sens.stats);
+                solver["wall_seconds"] = json!(r.sens.wall_seconds);
+                json!({
+                    "scenario": r.scenario.name(),
+                    "method": method.name(),
+                    "params": names(&r.sens.params, &(0..r.sens.params.len()).collect::<Vec<_>>()),
+                    "composite": by_name(&r.sens.params, |j| json!(an.composite[j])),
+                    "rank": by_name(&r.sens.params, |j| json!(an.rank[j])),
+                    "singular_values": an.singular_values,
+                    "numerical_rank": an.numerical_rank,
+                    "subset": names(&r.sens.params, &an.subset),
+                    "solver": solver,
+                })
+            })
+            .collect();
+        let v = if a.scenario.trim().eq_ignore_ascii_case("all") {
+            Value::Array(v)
+        } else {
+            v.into_iter().next().unwrap_or(Value::Null)
+        };
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        for r in &out {
+            let an = &r.analysis;
+            println!(
+                "{} ({}): {} parameters, numerical rank {}, {:.3} s, {} steps",
+                r.scenario.name(),
+                method.name(),
+                r.sens.params.len(),
+                an.numerical_rank,
+                r.sens.wall_seconds,
+                r.sens.stats.steps
+            );
+            println!(
+                "  {:<8} {:>12} {:>5} {:>7}",
+                "param", "composite", "rank", "subset"
+            );
+            let mut order: Vec<usize> = (0..r.sens.params.len()).collect();
+            order.sort_by_key(|&j| an.rank[j]);
+            for j in order {
+                println!(
+                    "  {:<8} {:>12.4e} {:>5} {:>7}",
+                    r.sens.params[j].to_string(),
+                    an.composite[j],
+                    an.rank[j],
+                    if an.subset.contains(&j) { "X" } else { "" }
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn cmd_identify(a: IdentifyArgs) -> Result<()> {
+    let method = parse_method(&a.method, None, "log")?;
+    let cfg = SimConfig {
+        solver: solver_options(a.rtol, a.atol)?,
+        ..SimConfig::default()
+    };
+    let (results, c) = pipeline::all_scenarios(&cfg, method)?;
+    let params: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    let mu_est = names(&params, &c.estimated);
+    if a.json {
+        let v = json!({
+            "method": method.name(),
+            "params": names(&params, &(0..params.len()).collect::<Vec<_>>()),
+            "scenarios": results.iter().map(|r| json!({
+                "scenario": r.scenario.name(),
+                "rank": by_name(&params, |j| json!(r.analysis.rank[j])),
+                "composite": by_name(&params, |j| json!(r.analysis.composite[j])),
+                "subset": names(&params, &r.analysis.subset),
+                "numerical_rank": r.analysis.numerical_rank,
+                "singular_values": r.analysis.singular_values,
+            })).collect::<Vec<_>>(),
+            "average_rank": by_name(&params, |j| json!(c.average_rank[j])),
+            "average_composite": by_name(&params, |j| json!(c.average_composite[j])),
+            "chosen_count": by_name(&params, |j| json!(c.chosen_count[j])),
+            "order": names(&params, &c.order),
+            "gaps_after": c.gaps,
+            "mu_sens": names(&params, &c.sensitive),
+            "mu_est": mu_est,
+            "paper_mu_est": crate::params::MU_EST.map(|p| p.name()),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "Table sens_rank ({}; neolung/paper per scenario)",
+        method.name()
+    );
+    print!("{:<8}", "param");
+    for s in Scenario::ALL {
+        print!(" {:>11}", s.name());
+    }
+    println!(" {:>11} {:>8}", "avg rank", "chosen");
+    for (j, p) in MU_INC.iter().enumerate() {
+        print!("{:<8}", p.name());
+        for (col, r) in results.iter().enumerate() {
+            let pr = paper::sens_rank(*p, col).map_or("-".into(), |v| v.to_string());
+            let mark = if r.analysis.subset.contains(&j) {
+                "*"
+            } else {
+                " "
+            };
+            print!(" {:>10}{mark}", format!("{}/{pr}", r.analysis.rank[j]));
+        }
+        let pa = paper::average_rank(*p).map_or("-".into(), |v| format!("{v:.1}"));
+        let pc = (0..6)
+            .filter(|&col| paper::chosen(*p, col) == Some(true))
+            .count();
+        println!(
+            " {:>11} {:>8}",
+            format!("{:.1}/{pa}", c.average_rank[j]),
+            format!("{}/{pc}", c.chosen_count[j])
+        );
+    }
+    println!("(* = chosen by subset selection in that scenario)");
+    print!("numerical rank:");
+    for r in &results {
+        print!(" {}={}", r.scenario.name(), r.analysis.numerical_rank);
+    }
+    println!();
+    print!("average composite sensitivity, decreasing:");
+    for (pos, &j) in c.order.iter().enumerate() {
+        if c.gaps.contains(&pos) {
+            print!(" |");
+        }
+        print!(" {} {:.3}", params[j], c.average_composite[j]);
+    }
+    println!();
+    println!("mu_est (automated rule): {}", mu_est.join(" "));
+    println!(
+        "mu_est (paper):          {}",
+        crate::params::MU_EST.map(|p| p.name()).join(" ")
+    );
+    Ok(())
+}

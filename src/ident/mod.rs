@@ -1,0 +1,310 @@
+//! Practical identifiability from a scaled sensitivity matrix: composite sensitivities and their
+//! ranking, and SVD/QR subset selection (Ipsen, Kelley & Pope 2011), then the paper's rule that
+//! combines the six scenarios into μ_est.
+//!
+//! ```
+//! use nalgebra::DMatrix;
+//! use neolung::ident::analyse;
+//! // Columns 0 and 1 are parallel: only one of them is identifiable.
+//! let s = DMatrix::from_row_slice(3, 3, &[1.0, 2.0, 0.0, 1.0, 2.0, 1.0, 1.0, 2.0, -1.0]);
+//! let a = analyse(&s, 1e-3).unwrap();
+//! assert_eq!(a.numerical_rank, 2);
+//! assert_eq!(a.subset, vec![1, 2]); // largest column norm first
+//! ```
+
+pub mod pipeline;
+
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+/// The analysis of one scaled sensitivity matrix (m × n).
+#[derive(Clone, Debug, Serialize)]
+pub struct Analysis {
+    /// Composite sensitivities `S_j = ‖Ŝ_:,j‖₂`.
+    pub composite: Vec<f64>,
+    /// Rank of each column by composite sensitivity (1 = most sensitive).
+    pub rank: Vec<usize>,
+    /// Singular values, descending.
+    pub singular_values: Vec<f64>,
+    /// ρ = #{i : σ_i/σ_1 > η}.
+    pub numerical_rank: usize,
+    /// Column indices in QR pivot order (all n).
+    pub pivots: Vec<usize>,
+    /// The first ρ pivots: the identifiable subset.
+    pub subset: Vec<usize>,
+}
+
+/// Why an analysis could not be done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IdentError {
+    /// The matrix is empty or not finite.
+    #[error("sensitivity matrix is unusable: {0}")]
+    BadMatrix(String),
+    /// The SVD did not converge.
+    #[error("SVD did not converge")]
+    Svd,
+}
+
+/// Column 2-norms.
+pub fn composite(s: &DMatrix<f64>) -> Vec<f64> {
+    s.column_iter().map(|c| c.norm()).collect()
+}
+
+/// Ranks (1 = largest); ties keep the column order.
+pub fn ranks(values: &[f64]) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..values.len()).collect();
+    order.sort_by(|&a, &b| values[b].total_cmp(&values[a]).then(a.cmp(&b)));
+    let mut rank = vec![0; values.len()];
+    for (r, &j) in order.iter().enumerate() {
+        rank[j] = r + 1;
+    }
+    rank
+}
+
+/// Singular values (descending, sorted explicitly) and right singular vectors (columns, in the
+/// same order) from faer's thin SVD.
+pub fn svd(s: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), IdentError> {
+    let (m, n) = s.shape();
+    let a = faer::Mat::<f64>::from_fn(m, n, |i, j| s[(i, j)]);
+    let svd = a.thin_svd().map_err(|_| IdentError::Svd)?;
+    let sv = svd.S().column_vector();
+    let v = svd.V();
+    let k = sv.nrows();
+    let mut order: Vec<usize> = (0..k).collect();
+    order.sort_by(|&a, &b| sv[b].total_cmp(&sv[a]));
+    let values = order.iter().map(|&i| sv[i]).collect();
+    let vmat = DMatrix::from_fn(n, k, |i, c| v[(i, order[c])]);
+    Ok((values, vmat))
+}
+
+/// Numerical rank: the number of singular values with σ_i/σ_1 > η (strict).
+pub fn numerical_rank(singular_values: &[f64], eta: f64) -> usize {
+    match singular_values.first() {
+        Some(&s1) if s1 > 0.0 => singular_values.iter().filter(|&&s| s / s1 > eta).count(),
+        _ => 0,
+    }
+}
+
+/// Householder QR with column pivoting on the largest *remaining column 2-norm* (LAPACK
+/// xGEQP3's rule; ties go to the first index; norms recomputed, not downdated). Returns the
+/// pivot order. nalgebra's `ColPivQR` pivots on the largest entry instead and is not used.
+pub fn pivoted_qr_order(w: &DMatrix<f64>) -> Vec<usize> {
+    let (m, n) = w.shape();
+    let mut a = w.clone();
+    let mut perm: Vec<usize> = (0..n).collect();
+    for k in 0..n.min(m) {
+        let norm2 = |a: &DMatrix<f64>, j: usize| (k..m).map(|i| a[(i, j)] * a[(i, j)]).sum::<f64>();
+        let mut best = k;
+        let mut best_norm = norm2(&a, k);
+        for j in k + 1..n {
+            let nj = norm2(&a, j);
+            if nj > best_norm {
+                best = j;
+                best_norm = nj;
+            }
+        }
+        a.swap_columns(k, best);
+        perm.swap(k, best);
+        // Householder reflection zeroing a[k+1.., k].
+        let alpha = best_norm.sqrt();
+        if alpha == 0.0 {
+            continue;
+        }
+        let x0 = a[(k, k)];
+        let beta = if x0 >= 0.0 { -alpha } else { alpha };
+        let mut v: Vec<f64> = (k..m).map(|i| a[(i, k)]).collect();
+        v[0] -= beta;
+        let vnorm2: f64 = v.iter().map(|x| x * x).sum();
+        if vnorm2 == 0.0 {
+            continue;
+        }
+        for j in k..n {
+            let dot: f64 = (k..m).map(|i| v[i - k] * a[(i, j)]).sum();
+            let f = 2.0 * dot / vnorm2;
+            for i in k..m {
+                a[(i, j)] -= f * v[i - k];
+            }
+        }
+    }
+    perm
+}
+
+/// The full analysis of a scaled sensitivity matrix with rank cutoff η.
+pub fn analyse(s: &DMatrix<f64>, eta: f64) -> Result<Analysis, IdentError> {
+    if s.nrows() == 0 || s.ncols() == 0 {
+        return Err(IdentError::BadMatrix("no rows or no columns".into()));
+    }
+    if s.iter().any(|x| !x.is_finite()) {
+        return Err(IdentError::BadMatrix("non-finite entries".into()));
+    }
+    let composite = composite(s);
+    let rank = ranks(&composite);
+    let (singular_values, v) = svd(s)?;
+    let rho = numerical_rank(&singular_values, eta);
+    // W = V_ρᵀ (ρ × n); the subset depends only on span(V_ρ), not on sign conventions.
+    let w = v.columns(0, rho).transpose();
+    let pivots = pivoted_qr_order(&w);
+    Ok(Analysis {
+        composite,
+        rank,
+        singular_values,
+        numerical_rank: rho,
+        subset: pivots[..rho].to_vec(),
+        pivots,
+    })
+}
+
+/// The six scenarios combined, as in the paper's Tables *sens_rank* and *subset*.
+#[derive(Clone, Debug, Serialize)]
+pub struct Combined {
+    /// Mean rank of each parameter over the scenarios.
+    pub average_rank: Vec<f64>,
+    /// Mean composite sensitivity of each parameter over the scenarios.
+    pub average_composite: Vec<f64>,
+    /// In how many scenarios each parameter was chosen by subset selection.
+    pub chosen_count: Vec<usize>,
+    /// Parameter indices by decreasing average composite sensitivity.
+    pub order: Vec<usize>,
+    /// Ratios S_(k)/S_(k+1) of consecutive average composites in that order (k = 1 … n−1).
+    pub gap_ratios: Vec<f64>,
+    /// Positions (number of parameters before the gap) of the largest and second-largest gaps
+    /// after the first two parameters.
+    pub gaps: Vec<usize>,
+    /// μ_sens: the parameters before the largest gap.
+    pub sensitive: Vec<usize>,
+    /// μ_est: those of μ_sens chosen in at least `n_scenarios − 1` scenarios.
+    pub estimated: Vec<usize>,
+}
+
+/// Combines per-scenario analyses of the same parameter list with the paper's rule, automated:
+/// μ_sens = parameters before the largest gap (ratio of consecutive average composite
+/// sensitivities, looked for after the first two parameters); μ_est = μ_sens ∩ {chosen in all
+/// or all but one scenario}, in the order of decreasing average composite sensitivity.
+pub fn combine(analyses: &[Analysis]) -> Combined {
+    let n = analyses.first().map_or(0, |a| a.composite.len());
+    let k = analyses.len().max(1) as f64;
+    let average_rank: Vec<f64> = (0..n)
+        .map(|j| analyses.iter().map(|a| a.rank[j] as f64).sum::<f64>() / k)
+        .collect();
+    let average_composite: Vec<f64> = (0..n)
+        .map(|j| analyses.iter().map(|a| a.composite[j]).sum::<f64>() / k)
+        .collect();
+    let chosen_count: Vec<usize> = (0..n)
+        .map(|j| analyses.iter().filter(|a| a.subset.contains(&j)).count())
+        .collect();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| {
+        average_composite[b]
+            .total_cmp(&average_composite[a])
+            .then(a.cmp(&b))
+    });
+    let gap_ratios: Vec<f64> = order
+        .windows(2)
+        .map(|w| average_composite[w[0]] / average_composite[w[1]].max(f64::MIN_POSITIVE))
+        .collect();
+    // Gap after position p (p parameters before it) has ratio gap_ratios[p − 1]; look from p = 3.
+    let mut candidates: Vec<usize> = (3..n).collect();
+    candidates.sort_by(|&a, &b| {
+        gap_ratios[b - 1]
+            .total_cmp(&gap_ratios[a - 1])
+            .then(a.cmp(&b))
+    });
+    let gaps: Vec<usize> = candidates.into_iter().take(2).collect();
+    let cut = gaps.first().copied().unwrap_or(n);
+    let sensitive: Vec<usize> = order[..cut].to_vec();
+    let need = analyses.len().saturating_sub(1).max(1);
+    let estimated = sensitive
+        .iter()
+        .copied()
+        .filter(|&j| chosen_count[j] >= need)
+        .collect();
+    Combined {
+        average_rank,
+        average_composite,
+        chosen_count,
+        order,
+        gap_ratios,
+        gaps,
+        sensitive,
+        estimated,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rank_of_a_known_low_rank_matrix() {
+        // 5 × 4 with column 3 = column 0 + column 1: rank 3.
+        let mut s = DMatrix::from_fn(5, 4, |i, j| ((i * 7 + j * 3) % 5) as f64 + 0.5 * j as f64);
+        for i in 0..5 {
+            s[(i, 3)] = s[(i, 0)] + s[(i, 1)];
+        }
+        let a = analyse(&s, 1e-3).unwrap();
+        assert_eq!(a.numerical_rank, 3);
+        assert!(a.singular_values.windows(2).all(|w| w[0] >= w[1]));
+        assert!(a.singular_values[3] / a.singular_values[0] < 1e-12);
+    }
+
+    #[test]
+    fn largest_norm_pivoting_differs_from_largest_entry_pivoting() {
+        // Column 0 has the largest entry (3), column 1 the largest norm (sqrt(8) ≈ 2.83 < 3,
+        // but with the rest: col0 = (3, 0, 0) has norm 3, col1 = (2, 2, 2) norm 3.46).
+        let w = DMatrix::from_row_slice(3, 3, &[3.0, 2.0, 0.1, 0.0, 2.0, 0.1, 0.0, 2.0, 0.1]);
+        let order = pivoted_qr_order(&w);
+        assert_eq!(order[0], 1, "largest column norm first");
+        // Largest-entry pivoting would pick column 0 first.
+        let (imax, _) =
+            w.iter().enumerate().fold(
+                (0, 0.0),
+                |acc, (i, v)| {
+                    if v.abs() > acc.1 { (i, v.abs()) } else { acc }
+                },
+            );
+        assert_eq!(imax / 3, 0);
+        // After removing column 1's direction, column 0 has the larger remaining norm.
+        assert_eq!(order[1], 0);
+    }
+
+    #[test]
+    fn pivots_match_faer_column_pivoted_qr() {
+        let w = DMatrix::from_fn(4, 9, |i, j| {
+            ((i as f64 + 1.3) * (j as f64 * 0.7 + 0.2)).sin()
+        });
+        let ours = pivoted_qr_order(&w);
+        let f = faer::Mat::<f64>::from_fn(4, 9, |i, j| w[(i, j)]);
+        let qr = f.col_piv_qr();
+        let (fwd, _) = qr.P().arrays();
+        let theirs: Vec<usize> = fwd.to_vec();
+        assert_eq!(ours[..4], theirs[..4]);
+    }
+
+    #[test]
+    fn ties_go_to_the_first_index() {
+        let w = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 1.0, 0.0, 1.0, 0.0]);
+        assert_eq!(pivoted_qr_order(&w)[0], 0);
+    }
+
+    #[test]
+    fn combine_finds_the_gap() {
+        let mk = |c: Vec<f64>, subset: Vec<usize>| Analysis {
+            rank: ranks(&c),
+            composite: c,
+            singular_values: vec![],
+            numerical_rank: subset.len(),
+            pivots: subset.clone(),
+            subset,
+        };
+        let a = vec![
+            mk(vec![10.0, 8.0, 7.0, 6.5, 0.5, 0.4], vec![0, 1, 2, 4]),
+            mk(vec![11.0, 7.0, 7.5, 6.0, 0.6, 0.3], vec![0, 1, 3, 4]),
+        ];
+        let c = combine(&a);
+        assert_eq!(c.gaps[0], 4);
+        assert_eq!(c.sensitive, vec![0, 1, 2, 3]);
+        assert_eq!(c.chosen_count, vec![2, 2, 1, 1, 2, 0]);
+        // need = max(2 - 1, 1) = 1: all of μ_sens chosen at least once.
+        assert_eq!(c.estimated, vec![0, 1, 2, 3]);
+    }
+}

@@ -1,0 +1,113 @@
+//! From a scenario to its identifiable subset: sensitivities (exact or finite-difference), the
+//! scaled matrix Ŝ, and the [`analyse`](super::analyse) of it; and the six scenarios combined.
+
+use super::{Analysis, Combined, IdentError, analyse, combine};
+use crate::params::MU_INC;
+use crate::scenario::Scenario;
+use crate::sens::fd::FdOptions;
+use crate::sens::{SensError, SensParam, Sensitivities, ad, fd};
+use crate::simulation::SimConfig;
+use serde::Serialize;
+
+/// The paper's rank cutoff η = 10·ε_FD = 1e-3.
+pub const ETA: f64 = 1e-3;
+
+/// How sensitivities are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Exact, from dual numbers.
+    Ad,
+    /// Finite differences.
+    Fd(FdOptions),
+}
+
+impl Method {
+    /// `ad`, `fd` (forward) or `central`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Ad => "ad",
+            Method::Fd(o) if o.scheme == fd::Scheme::Central => "central",
+            Method::Fd(_) => "fd",
+        }
+    }
+}
+
+/// A pipeline failure.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PipelineError {
+    /// Sensitivities failed.
+    #[error("{scenario}: {source}")]
+    Sens {
+        /// Which scenario.
+        scenario: Scenario,
+        /// Why.
+        source: SensError,
+    },
+    /// The analysis failed.
+    #[error("{scenario}: {source}")]
+    Ident {
+        /// Which scenario.
+        scenario: Scenario,
+        /// Why.
+        source: IdentError,
+    },
+}
+
+/// One scenario analysed.
+#[derive(Clone, Debug)]
+pub struct ScenarioResult {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// The sensitivities.
+    pub sens: Sensitivities,
+    /// Ŝ (400 × n).
+    pub matrix: nalgebra::DMatrix<f64>,
+    /// Its analysis.
+    pub analysis: Analysis,
+}
+
+/// Computes the sensitivities of one scenario by `method` and analyses them.
+pub fn scenario(
+    s: Scenario,
+    params: &crate::params::ParamSet,
+    wrt: &[SensParam],
+    cfg: &SimConfig,
+    method: Method,
+) -> Result<ScenarioResult, PipelineError> {
+    let sens_err = |source| PipelineError::Sens {
+        scenario: s,
+        source,
+    };
+    let sens = match method {
+        Method::Ad => ad::sensitivities(s, params, wrt, cfg),
+        Method::Fd(o) => fd::sensitivities(s, params, wrt, cfg, &o),
+    }
+    .map_err(sens_err)?;
+    let matrix = sens.scaled_matrix().map_err(sens_err)?;
+    let analysis = analyse(&matrix, ETA).map_err(|source| PipelineError::Ident {
+        scenario: s,
+        source,
+    })?;
+    Ok(ScenarioResult {
+        scenario: s,
+        sens,
+        matrix,
+        analysis,
+    })
+}
+
+/// The paper's study: all six scenarios, the 20 analysed parameters, combined.
+pub fn all_scenarios(
+    cfg: &SimConfig,
+    method: Method,
+) -> Result<(Vec<ScenarioResult>, Combined), PipelineError> {
+    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    let results = Scenario::ALL
+        .iter()
+        .map(|&s| scenario(s, &s.params(), &wrt, cfg, method))
+        .collect::<Result<Vec<_>, _>>()?;
+    let analyses: Vec<Analysis> = results.iter().map(|r| r.analysis.clone()).collect();
+    let combined = combine(&analyses);
+    Ok((results, combined))
+}

@@ -1,0 +1,117 @@
+//! Exact forward sensitivities: each parameter (and optionally P_el(0)) carries one dual
+//! direction seeded with its own value, so the derivative parts are `μ_j ∂y/∂μ_j` directly and
+//! well scaled for the integrator's error control. The integrator solves them exactly
+//! (staggered direct); no finite differencing anywhere in this path.
+//!
+//! Derivative sizes are compile-time (`DualSVec64<M>`, stack, `Copy`): 6, 7 and 20 (μ_est,
+//! μ_est + 1, μ_inc) and 21 (μ_inc + P_el(0)) exactly; any other set is padded with zero
+//! directions to the next compiled size in [`SIZES`], which costs far less than a heap-allocated
+//! `DualDVec64` would.
+
+use super::{SensError, SensParam, Sensitivities};
+use crate::model::{self, ModelParams, N_STATES};
+use crate::ode;
+use crate::params::{N_PARAMS, ParamSet};
+use crate::scalar::Scalar;
+use crate::scenario::Scenario;
+use crate::simulation::{
+    LungSystem, SimConfig, SimulationError, initial_state, resolve_initial_pel,
+};
+use num_dual::DualSVec64;
+use std::time::Instant;
+
+/// Most directions in one solve: the 20 analysed parameters and P_el(0).
+pub const MAX_PARAMS: usize = 21;
+
+/// The compiled derivative sizes.
+pub const SIZES: [usize; 10] = [1, 2, 4, 6, 7, 8, 12, 16, 20, 21];
+
+/// Exact relative sensitivities of `params` (paper values of a scenario with any overrides) with
+/// respect to `wrt`, on the grid of `cfg`, with the integrator's sensitivity error control as set
+/// in `cfg.solver`.
+pub fn sensitivities(
+    scenario: Scenario,
+    params: &ParamSet,
+    wrt: &[SensParam],
+    cfg: &SimConfig,
+) -> Result<Sensitivities, SensError> {
+    let n = wrt.len();
+    match n {
+        0 => Err(SensError::Invalid("no parameters to differentiate".into())),
+        1 => solve::<1>(scenario, params, wrt, cfg),
+        2 => solve::<2>(scenario, params, wrt, cfg),
+        3..=4 => solve::<4>(scenario, params, wrt, cfg),
+        5..=6 => solve::<6>(scenario, params, wrt, cfg),
+        7 => solve::<7>(scenario, params, wrt, cfg),
+        8 => solve::<8>(scenario, params, wrt, cfg),
+        9..=12 => solve::<12>(scenario, params, wrt, cfg),
+        13..=16 => solve::<16>(scenario, params, wrt, cfg),
+        17..=20 => solve::<20>(scenario, params, wrt, cfg),
+        21 => solve::<21>(scenario, params, wrt, cfg),
+        _ => Err(SensError::Invalid(format!(
+            "{n} parameters; at most {MAX_PARAMS}"
+        ))),
+    }
+}
+
+fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
+    match direction {
+        Some(j) => {
+            let mut d = [0.0; M];
+            d[j] = value;
+            DualSVec64::<M>::from_parts(value, &d)
+        }
+        None => DualSVec64::<M>::from(value),
+    }
+}
+
+fn solve<const M: usize>(
+    scenario: Scenario,
+    params: &ParamSet,
+    wrt: &[SensParam],
+    cfg: &SimConfig,
+) -> Result<Sensitivities, SensError> {
+    let start = Instant::now();
+    params.check_consistency().map_err(SimulationError::from)?;
+    let grid = cfg.grid()?;
+    let frc = model::frc(&ModelParams::from_set(params)).map_err(SimulationError::from)?;
+    let pel0 = resolve_initial_pel(scenario, &frc, cfg.initial_pel);
+    let dir = |p: SensParam| wrt.iter().position(|&q| q == p);
+    let values: [DualSVec64<M>; N_PARAMS] = std::array::from_fn(|i| {
+        let id = crate::params::ParamId::ALL[i];
+        seed::<M>(params.values()[i], dir(SensParam::Param(id)))
+    });
+    let mp = ModelParams::from_values(&values);
+    let y0_re = initial_state(pel0);
+    let y0: [DualSVec64<M>; N_STATES] = std::array::from_fn(|i| {
+        if i == 2 {
+            seed::<M>(pel0, dir(SensParam::InitialPel))
+        } else {
+            DualSVec64::<M>::from(y0_re[i])
+        }
+    });
+    let sys = LungSystem::new(mp);
+    let sol = ode::solve(&sys, 0.0, y0, &grid, &cfg.solver).map_err(SimulationError::from)?;
+    let n = wrt.len();
+    let mut out = Sensitivities {
+        params: wrt.to_vec(),
+        t: sol.t.clone(),
+        vdot: Vec::with_capacity(sol.t.len()),
+        ppl: Vec::with_capacity(sol.t.len()),
+        d_vdot: Vec::with_capacity(sol.t.len()),
+        d_ppl: Vec::with_capacity(sol.t.len()),
+        stats: sol.stats,
+        wall_seconds: 0.0,
+    };
+    for (t, y) in sol.t.iter().zip(&sol.y) {
+        let (_, alg) = model::evaluate(sys.params(), *t, y).map_err(|e| {
+            SimulationError::Config(format!("output at t = {t} outside the domain: {e}"))
+        })?;
+        out.vdot.push(y[0].re);
+        out.ppl.push(alg.ppl.re);
+        out.d_vdot.push((0..n).map(|j| y[0].deriv(j)).collect());
+        out.d_ppl.push((0..n).map(|j| alg.ppl.deriv(j)).collect());
+    }
+    out.wall_seconds = start.elapsed().as_secs_f64();
+    Ok(out)
+}

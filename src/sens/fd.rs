@@ -1,0 +1,171 @@
+//! The paper's finite-difference sensitivities, kept as a first-class comparison path.
+//!
+//! Default (the paper's, after the group's NCSU code): forward differences in log-parameters
+//! θ = ln|μ| with increment `h = 1e-4 · max(|θ|, 1) · sign(θ)` (sign(0) taken as +1), so a column
+//! is directly `μ ∂y/∂μ` and the step is multiplicative. Also: central differences, a plain
+//! relative step `μ(1 + h)`, and a user step. The output scales stay those of the nominal solution.
+
+use super::{SensError, SensParam, Sensitivities};
+use crate::ode::Stats;
+use crate::params::ParamSet;
+use crate::scenario::Scenario;
+use crate::simulation::{InitialPel, SimConfig, Simulation, simulate};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Forward or central differences.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scheme {
+    /// One perturbed solve per parameter (the paper's).
+    Forward,
+    /// Two perturbed solves per parameter.
+    Central,
+}
+
+/// The coordinates in which the step is taken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Coordinates {
+    /// θ = ln|μ| (the paper's).
+    Log,
+    /// μ(1 + h).
+    Relative,
+}
+
+/// Finite-difference settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct FdOptions {
+    /// Forward or central.
+    pub scheme: Scheme,
+    /// Step coordinates.
+    pub coordinates: Coordinates,
+    /// A fixed step in those coordinates instead of the paper's rule.
+    pub step: Option<f64>,
+}
+
+impl Default for FdOptions {
+    fn default() -> Self {
+        FdOptions {
+            scheme: Scheme::Forward,
+            coordinates: Coordinates::Log,
+            step: None,
+        }
+    }
+}
+
+impl FdOptions {
+    /// The increment for a parameter of value `mu` (checked: finite, non-zero).
+    pub fn increment(&self, name: &str, mu: f64) -> Result<f64, SensError> {
+        if let Some(h) = self.step
+            && !(h.is_finite() && h > 0.0 && h < 1.0)
+        {
+            return Err(SensError::Invalid(format!(
+                "finite-difference step {h} must lie in (0, 1)"
+            )));
+        }
+        if mu == 0.0 || !mu.is_finite() {
+            return Err(SensError::Invalid(format!(
+                "{name} = {mu}: a relative or logarithmic finite-difference step is undefined at a \
+                 zero value; give the parameter a non-zero value"
+            )));
+        }
+        Ok(match (self.step, self.coordinates) {
+            (Some(h), _) => h,
+            (None, Coordinates::Relative) => 1e-4,
+            (None, Coordinates::Log) => {
+                let theta = mu.abs().ln();
+                let sign = if theta < 0.0 { -1.0 } else { 1.0 };
+                1e-4 * theta.abs().max(1.0) * sign
+            }
+        })
+    }
+
+    /// The perturbed value for increment `h` (times `dir` = ±1).
+    fn perturb(&self, mu: f64, h: f64, dir: f64) -> f64 {
+        match self.coordinates {
+            Coordinates::Log => mu.signum() * (mu.abs().ln() + dir * h).exp(),
+            Coordinates::Relative => mu * (1.0 + dir * h),
+        }
+    }
+}
+
+fn run(
+    scenario: Scenario,
+    params: &ParamSet,
+    cfg: &SimConfig,
+    stats: &mut Stats,
+) -> Result<Simulation, SensError> {
+    let sim = simulate(scenario, params, cfg)?;
+    *stats += sim.stats;
+    Ok(sim)
+}
+
+/// Finite-difference relative sensitivities of V̇ and P_pl with respect to `wrt`.
+pub fn sensitivities(
+    scenario: Scenario,
+    params: &ParamSet,
+    wrt: &[SensParam],
+    cfg: &SimConfig,
+    fd: &FdOptions,
+) -> Result<Sensitivities, SensError> {
+    let start = Instant::now();
+    let mut stats = Stats::default();
+    let nominal = run(scenario, params, cfg, &mut stats)?;
+    let pel0 = nominal.initial_pel;
+    let outputs = |s: &Simulation| -> (Vec<f64>, Vec<f64>) {
+        (
+            s.states.iter().map(|y| y[0]).collect(),
+            s.outputs.iter().map(|o| o.ppl).collect(),
+        )
+    };
+    let (vdot, ppl) = outputs(&nominal);
+    let n_t = nominal.t.len();
+    let mut d_vdot = vec![vec![0.0; wrt.len()]; n_t];
+    let mut d_ppl = vec![vec![0.0; wrt.len()]; n_t];
+    for (j, p) in wrt.iter().enumerate() {
+        let mu = p.value(params, pel0);
+        let h = fd.increment(&p.to_string(), mu)?;
+        let perturbed = |dir: f64, stats: &mut Stats| -> Result<(Vec<f64>, Vec<f64>), SensError> {
+            let value = fd.perturb(mu, h, dir);
+            let sim = match p {
+                SensParam::Param(id) => {
+                    let mut q = params.clone();
+                    q.set(*id, value)?;
+                    run(scenario, &q, cfg, stats)?
+                }
+                SensParam::InitialPel => {
+                    let c = SimConfig {
+                        initial_pel: InitialPel::Value(value),
+                        ..cfg.clone()
+                    };
+                    run(scenario, params, &c, stats)?
+                }
+            };
+            Ok(outputs(&sim))
+        };
+        // A relative step μh in μ is a step h in ln μ to first order; both give μ ∂y/∂μ.
+        let (plus, minus, denom) = match fd.scheme {
+            Scheme::Forward => (perturbed(1.0, &mut stats)?, (vdot.clone(), ppl.clone()), h),
+            Scheme::Central => (
+                perturbed(1.0, &mut stats)?,
+                perturbed(-1.0, &mut stats)?,
+                2.0 * h,
+            ),
+        };
+        for i in 0..n_t {
+            d_vdot[i][j] = (plus.0[i] - minus.0[i]) / denom;
+            d_ppl[i][j] = (plus.1[i] - minus.1[i]) / denom;
+        }
+    }
+    Ok(Sensitivities {
+        params: wrt.to_vec(),
+        t: nominal.t,
+        vdot,
+        ppl,
+        d_vdot,
+        d_ppl,
+        stats,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,117 @@
+//! Exact sensitivities against independent finite differences and tighter tolerances.
+
+use neolung::ode::Options;
+use neolung::params::MU_INC;
+use neolung::scenario::Scenario;
+use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
+use neolung::sens::{SensParam, ad, fd};
+use neolung::simulation::SimConfig;
+
+fn tight() -> SimConfig {
+    SimConfig {
+        solver: Options::with_tolerances(1e-12, 1e-12),
+        ..SimConfig::default()
+    }
+}
+
+/// Column-wise relative 2-norm differences of two Ŝ matrices (same output scales).
+fn column_errors(a: &nalgebra::DMatrix<f64>, b: &nalgebra::DMatrix<f64>) -> Vec<f64> {
+    (0..a.ncols())
+        .map(|j| (a.column(j) - b.column(j)).norm() / b.column(j).norm())
+        .collect()
+}
+
+/// Central differences with a step per parameter: 1e-4 in ln μ where the column is large, 1e-3
+/// where it is small (there solver noise ~ tol/h dominates truncation ~ h²). A sweep shows h²
+/// convergence down to ~1e-8 on the large columns.
+fn central_per_parameter(
+    s: Scenario,
+    wrt: &[SensParam],
+    column_norms: &[f64],
+    scales: (f64, f64),
+) -> nalgebra::DMatrix<f64> {
+    let cols: Vec<_> = wrt
+        .iter()
+        .zip(column_norms)
+        .map(|(p, &norm)| {
+            let opts = FdOptions {
+                scheme: Scheme::Central,
+                coordinates: Coordinates::Log,
+                step: Some(if norm > 1e-2 { 1e-4 } else { 1e-3 }),
+            };
+            let c = fd::sensitivities(s, &s.params(), &[*p], &tight(), &opts).unwrap();
+            c.scaled_matrix_with(scales).unwrap().column(0).into_owned()
+        })
+        .collect();
+    nalgebra::DMatrix::from_columns(&cols)
+}
+
+#[test]
+fn ad_matches_central_differences_at_tight_tolerance() {
+    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    for s in [Scenario::HighNone, Scenario::LowGrunt] {
+        let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
+        let a = exact.scaled_matrix().unwrap();
+        let norms: Vec<f64> = a.column_iter().map(|c| c.norm()).collect();
+        let b = central_per_parameter(s, &wrt, &norms, exact.output_scales());
+        for (j, e) in column_errors(&a, &b).iter().enumerate() {
+            assert!(*e < 1e-6, "{s} {}: relative column error {e:e}", wrt[j]);
+        }
+    }
+}
+
+#[test]
+fn ad_at_1e8_agrees_with_ad_at_1e12() {
+    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    for s in Scenario::ALL {
+        let loose = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
+        let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
+        let a = loose.scaled_matrix_with(exact.output_scales()).unwrap();
+        let b = exact.scaled_matrix().unwrap();
+        for (j, e) in column_errors(&a, &b).iter().enumerate() {
+            assert!(*e < 1e-5, "{s} {}: relative column error {e:e}", wrt[j]);
+        }
+    }
+}
+
+#[test]
+fn initial_pressure_sensitivity_matches_differences_and_decays() {
+    let s = Scenario::HighGrunt;
+    let wrt = [SensParam::InitialPel, SensParam::parse("k").unwrap()];
+    let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
+    let a = exact.scaled_matrix().unwrap();
+    let norms: Vec<f64> = a.column_iter().map(|c| c.norm()).collect();
+    let b = central_per_parameter(s, &wrt, &norms, exact.output_scales());
+    let e = column_errors(&a, &b);
+    assert!(e[0] < 1e-6 && e[1] < 1e-6, "{e:?}");
+    // The start is forgotten: P_el(0) matters far less than k on the analysis window.
+    assert!(norms[0] < 1e-2 * norms[1], "{norms:?}");
+}
+
+#[test]
+fn paper_forward_differences_are_close_but_not_exact() {
+    let s = Scenario::LowNone;
+    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
+    let f = fd::sensitivities(
+        s,
+        &s.params(),
+        &wrt,
+        &SimConfig::default(),
+        &FdOptions::default(),
+    )
+    .unwrap();
+    let e = column_errors(
+        &f.scaled_matrix_with(exact.output_scales()).unwrap(),
+        &exact.scaled_matrix().unwrap(),
+    );
+    let worst = e.iter().cloned().fold(0.0, f64::max);
+    assert!(
+        worst < 0.5,
+        "forward differences should still resemble the exact matrix: {worst}"
+    );
+    assert!(
+        worst > 1e-7,
+        "forward differences at h = 1e-4 carry a visible error: {worst}"
+    );
+}
