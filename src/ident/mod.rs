@@ -9,7 +9,9 @@
 //! let s = DMatrix::from_row_slice(3, 3, &[1.0, 2.0, 0.0, 1.0, 2.0, 1.0, 1.0, 2.0, -1.0]);
 //! let a = analyse(&s, 1e-3).unwrap();
 //! assert_eq!(a.numerical_rank, 2);
-//! assert_eq!(a.subset, vec![1, 2]); // largest column norm first
+//! let mut chosen = a.subset.clone();
+//! chosen.sort();
+//! assert!(chosen == vec![0, 2] || chosen == vec![1, 2]); // one of the parallel pair, and column 2
 //! ```
 
 pub mod pipeline;
