@@ -170,7 +170,7 @@ pub struct Combined {
     /// Ratios S_(k)/S_(k+1) of consecutive average composites in that order (k = 1 … n−1).
     pub gap_ratios: Vec<f64>,
     /// Positions (number of parameters before the gap) of the largest and second-largest gaps
-    /// after the first two parameters.
+    /// after the first two parameters (above [`GAP_FLOOR`]).
     pub gaps: Vec<usize>,
     /// μ_sens: the parameters before the largest gap.
     pub sensitive: Vec<usize>,
@@ -178,10 +178,15 @@ pub struct Combined {
     pub estimated: Vec<usize>,
 }
 
+/// Gaps are looked for among parameters with at least this fraction of the largest average
+/// composite sensitivity.
+pub const GAP_FLOOR: f64 = 0.01;
+
 /// Combines per-scenario analyses of the same parameter list with the paper's rule, automated:
 /// μ_sens = parameters before the largest gap (ratio of consecutive average composite
-/// sensitivities, looked for after the first two parameters); μ_est = μ_sens ∩ {chosen in all
-/// or all but one scenario}, in the order of decreasing average composite sensitivity.
+/// sensitivities, looked for after the first two parameters and above [`GAP_FLOOR`]); μ_est =
+/// μ_sens ∩ {chosen in all or all but one scenario}, in the order of decreasing average
+/// composite sensitivity.
 pub fn combine(analyses: &[Analysis]) -> Combined {
     let n = analyses.first().map_or(0, |a| a.composite.len());
     let k = analyses.len().max(1) as f64;
@@ -204,8 +209,14 @@ pub fn combine(analyses: &[Analysis]) -> Combined {
         .windows(2)
         .map(|w| average_composite[w[0]] / average_composite[w[1]].max(f64::MIN_POSITIVE))
         .collect();
-    // Gap after position p (p parameters before it) has ratio gap_ratios[p − 1]; look from p = 3.
-    let mut candidates: Vec<usize> = (3..n).collect();
+    // Gap after position p (p parameters before it) has ratio gap_ratios[p − 1]. Looked for from
+    // p = 3 (after the first two parameters, as the paper does) among parameters whose average
+    // composite is at least GAP_FLOOR of the largest: a gap inside the insensitive tail separates
+    // nothing of interest.
+    let top = order.first().map_or(0.0, |&j| average_composite[j]);
+    let mut candidates: Vec<usize> = (3..n)
+        .filter(|&p| average_composite[order[p]] >= GAP_FLOOR * top)
+        .collect();
     candidates.sort_by(|&a, &b| {
         gap_ratios[b - 1]
             .total_cmp(&gap_ratios[a - 1])
@@ -299,13 +310,15 @@ mod tests {
             subset,
         };
         let a = vec![
-            mk(vec![10.0, 8.0, 7.0, 6.5, 0.5, 0.4], vec![0, 1, 2, 4]),
-            mk(vec![11.0, 7.0, 7.5, 6.0, 0.6, 0.3], vec![0, 1, 3, 4]),
+            mk(vec![10.0, 8.0, 7.0, 6.5, 0.5, 0.4, 1e-4], vec![0, 1, 2, 4]),
+            mk(vec![11.0, 7.0, 7.5, 6.0, 0.6, 0.3, 1e-4], vec![0, 1, 3, 4]),
         ];
         let c = combine(&a);
         assert_eq!(c.gaps[0], 4);
         assert_eq!(c.sensitive, vec![0, 1, 2, 3]);
-        assert_eq!(c.chosen_count, vec![2, 2, 1, 1, 2, 0]);
+        assert_eq!(c.chosen_count, vec![2, 2, 1, 1, 2, 0, 0]);
+        // The tail drop 0.35 → 1e-4 is the largest ratio but lies below the floor.
+        assert!(!c.gaps.contains(&6));
         // need = max(2 - 1, 1) = 1: all of μ_sens chosen at least once.
         assert_eq!(c.estimated, vec![0, 1, 2, 3]);
     }

@@ -159,3 +159,98 @@ pub fn save_panels(
     .map_err(|e| format!("{}: {e}", png.display()))?;
     Ok(())
 }
+
+fn draw_composite<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    labels: &[String],
+    values: &[f64],
+    gaps: &[usize],
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let logs: Vec<f64> = values.iter().map(|v| v.max(1e-12).log10()).collect();
+    let (y0, y1) = range(logs.iter().copied());
+    let n = values.len();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Fig. composite: average composite sensitivity (6 scenarios)",
+            ("sans-serif", 22),
+        )
+        .margin(15)
+        .x_label_area_size(60)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), y0..y1)
+        .map_err(err)?;
+    let labels_owned = labels.to_vec();
+    chart
+        .configure_mesh()
+        .x_labels(n)
+        .x_label_formatter(&move |x| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 {
+                labels_owned.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_label_formatter(&|y| format!("{:.2e}", 10f64.powf(*y)))
+        .x_desc("parameter (decreasing average sensitivity)")
+        .y_desc("average composite sensitivity S_j (log scale)")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(
+            logs.iter()
+                .enumerate()
+                .map(|(i, &v)| Circle::new((i as f64, v), 5, BLUE.filled())),
+        )
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            logs.iter().enumerate().map(|(i, &v)| (i as f64, v)),
+            BLUE.stroke_width(1),
+        ))
+        .map_err(err)?;
+    for &g in gaps {
+        let x = g as f64 - 0.5;
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(x, y0), (x, y1)],
+                6,
+                4,
+                RED.stroke_width(2),
+            ))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Fig. *composite*: values (in the given order) on a log axis with gaps marked.
+pub fn save_composite(
+    stem: &Path,
+    labels: &[String],
+    values: &[f64],
+    gaps: &[usize],
+) -> Result<(), String> {
+    register_font();
+    let size = (1200, 600);
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    draw_composite(
+        SVGBackend::new(&svg, size).into_drawing_area(),
+        labels,
+        values,
+        gaps,
+    )
+    .map_err(|e| format!("{}: {e}", svg.display()))?;
+    draw_composite(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        labels,
+        values,
+        gaps,
+    )
+    .map_err(|e| format!("{}: {e}", png.display()))?;
+    Ok(())
+}

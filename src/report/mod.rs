@@ -8,6 +8,7 @@
 //! ```
 
 pub mod figures;
+pub mod identify;
 pub mod markdown;
 pub mod paper;
 
@@ -52,6 +53,9 @@ pub enum ReportError {
         /// Why.
         source: SimulationError,
     },
+    /// Another stage failed.
+    #[error("{0}")]
+    Other(String),
     /// Writing failed.
     #[error("cannot write {path}: {message}")]
     Io {
@@ -62,7 +66,7 @@ pub enum ReportError {
     },
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
+pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
     ReportError::Io {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -218,6 +222,11 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
          CPAP raises end-expiratory P_pl and shifts V_A up (higher EELV), and P_A is raised by CPAP and \
          stretched by grunting.\n\n![states](figures/states.svg)\n"
     );
+
+    // Stage 4: identifiability (Tables sens_rank, subset, Fig. composite, AD versus FD).
+    let ident = identify::write_sections(&mut body, &fig_dir)?;
+    stages.extend(ident.stages);
+    figures_written.extend(ident.figures);
 
     let mut head = String::new();
     let _ = writeln!(head, "# neolung validation report\n");

@@ -181,6 +181,192 @@ fn reproduce_writes_a_complete_report() {
             .unwrap_or_else(|| panic!("no vary row for {s}"));
         assert!(!row.contains("n/a") && !row.contains("|  |"), "{row}");
     }
-    assert!(out.join("figures/states.svg").exists());
-    assert!(out.join("figures/states.png").exists());
+    for section in [
+        "## Table *sens_rank*",
+        "## Table *subset*",
+        "## Fig. *composite*",
+        "## AD versus FD",
+    ] {
+        assert!(report.contains(section), "missing {section}");
+    }
+    for sym in ["γ", "k", "R_u,m", "A_mus", "R_u,mult", "d_w", "β"] {
+        let rows: Vec<&str> = report
+            .lines()
+            .filter(|l| l.starts_with(&format!("| {sym} |")))
+            .collect();
+        assert_eq!(
+            rows.len(),
+            2,
+            "{sym}: one row in each of sens_rank and subset"
+        );
+        for row in rows {
+            assert!(!row.contains("n/a") && !row.contains("|  |"), "{row}");
+        }
+    }
+    for fig in ["states", "composite", "fd_step_sweep"] {
+        assert!(out.join(format!("figures/{fig}.svg")).exists(), "{fig}.svg");
+        assert!(out.join(format!("figures/{fig}.png")).exists(), "{fig}.png");
+    }
+}
+
+#[test]
+fn sensitivity_writes_the_scaled_matrix_and_refuses_to_overwrite() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let args = [
+        "sensitivity",
+        "--scenario",
+        "high-grunt",
+        "--params",
+        "gamma,k,Pel0",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ];
+    let (code, stdout, stderr) = neolung(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let csv = std::fs::read_to_string(out.join("high-grunt/sensitivity.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next().unwrap(), "t,output,gamma,k,Pel0");
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 400);
+    assert!(rows[0].starts_with("2.00,Vdot,") && rows[399].starts_with("3.99,Ppl,"));
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "scenario",
+        "method",
+        "params",
+        "composite",
+        "rank",
+        "singular_values",
+        "numerical_rank",
+        "subset",
+        "solver",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert!(v["solver"].get("wall_seconds").is_some());
+    let (code, _, stderr) = neolung(&args);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("--force"), "{stderr}");
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    assert_eq!(neolung(&forced).0, 0);
+}
+
+#[test]
+fn identify_finds_the_papers_estimated_subset() {
+    let (code, stdout, stderr) = neolung(&["identify", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "scenarios",
+        "average_rank",
+        "average_composite",
+        "chosen_count",
+        "mu_est",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["scenarios"].as_array().unwrap().len(), 6);
+    let mut ours: Vec<String> = v["mu_est"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_str().unwrap().to_string())
+        .collect();
+    ours.sort();
+    let mut paper = vec!["gamma", "k", "Rum", "Rumult", "Amus", "dw"];
+    paper.sort();
+    assert_eq!(ours, paper);
+}
+
+#[test]
+fn bad_sensitivity_input_is_refused_clearly() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &[
+                "sensitivity",
+                "--scenario",
+                "low-none",
+                "--params",
+                "gamma,foo",
+            ],
+            "unknown parameter 'foo'",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--scenario",
+                "low-none",
+                "--params",
+                "gamma,k,gamma",
+            ],
+            "listed twice",
+        ),
+        (
+            &["sensitivity", "--scenario", "low-none", "--params", "TLC"],
+            "not one of the 20 analysed",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--scenario",
+                "low-none",
+                "--method",
+                "fd",
+                "--fd-step",
+                "0",
+            ],
+            "--fd-step 0 must lie in (0, 1)",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--scenario",
+                "low-none",
+                "--method",
+                "ad",
+                "--fd-step",
+                "1e-3",
+            ],
+            "--fd-step applies",
+        ),
+        (
+            &["sensitivity", "--scenario", "low-none", "--method", "magic"],
+            "--method 'magic'",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--scenario",
+                "low-none",
+                "--method",
+                "fd",
+                "--fd-coordinates",
+                "relative",
+                "--params",
+                "cF",
+                "--set",
+                "cF=0",
+            ],
+            "undefined at a zero value",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--scenario",
+                "low-none",
+                "--sens-error-control",
+                "maybe",
+            ],
+            "--sens-error-control",
+        ),
+    ];
+    for (args, needle) in cases {
+        let (code, _, stderr) = neolung(args);
+        assert_ne!(code, 0, "{args:?} should fail");
+        assert!(stderr.contains(needle), "{args:?}: stderr was {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    }
 }
