@@ -16,3 +16,4 @@ pub mod scalar;
 pub mod scenario;
 pub mod sens;
 pub mod simulation;
+pub mod fit;

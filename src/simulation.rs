@@ -270,14 +270,24 @@ pub fn simulate(
     params: &ParamSet,
     cfg: &SimConfig,
 ) -> Result<Simulation, SimulationError> {
+    let grid = cfg.grid()?;
+    simulate_at(scenario, params, &grid, cfg)
+}
+
+/// [`simulate`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
+pub fn simulate_at(
+    scenario: Scenario,
+    params: &ParamSet,
+    grid: &[f64],
+    cfg: &SimConfig,
+) -> Result<Simulation, SimulationError> {
     let start = Instant::now();
     params.check_consistency()?;
-    let grid = cfg.grid()?;
     let mp = ModelParams::from_set(params);
     let frc = model::frc(&mp)?;
     let pel0 = resolve_initial_pel(scenario, &frc, cfg.initial_pel);
     let sys = LungSystem::new(mp);
-    let sol = ode::solve(&sys, 0.0, initial_state(pel0), &grid, &cfg.solver)?;
+    let sol = ode::solve(&sys, 0.0, initial_state(pel0), grid, &cfg.solver)?;
     let mut outputs = Vec::with_capacity(sol.y.len());
     for (t, y) in sol.t.iter().zip(&sol.y) {
         let (_, alg) = model::evaluate(&mp, *t, y).map_err(|e| {

@@ -35,24 +35,39 @@ pub fn sensitivities(
     wrt: &[SensParam],
     cfg: &SimConfig,
 ) -> Result<Sensitivities, SensError> {
+    let grid = cfg.grid()?;
+    sensitivities_at(scenario, params, wrt, &grid, cfg)
+}
+
+/// [`sensitivities`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
+pub fn sensitivities_at(
+    scenario: Scenario,
+    params: &ParamSet,
+    wrt: &[SensParam],
+    times: &[f64],
+    cfg: &SimConfig,
+) -> Result<Sensitivities, SensError> {
     let n = wrt.len();
+    let args = (scenario, params, wrt, times, cfg);
     match n {
         0 => Err(SensError::Invalid("no parameters to differentiate".into())),
-        1 => solve::<1>(scenario, params, wrt, cfg),
-        2 => solve::<2>(scenario, params, wrt, cfg),
-        3..=4 => solve::<4>(scenario, params, wrt, cfg),
-        5..=6 => solve::<6>(scenario, params, wrt, cfg),
-        7 => solve::<7>(scenario, params, wrt, cfg),
-        8 => solve::<8>(scenario, params, wrt, cfg),
-        9..=12 => solve::<12>(scenario, params, wrt, cfg),
-        13..=16 => solve::<16>(scenario, params, wrt, cfg),
-        17..=20 => solve::<20>(scenario, params, wrt, cfg),
-        21 => solve::<21>(scenario, params, wrt, cfg),
+        1 => solve::<1>(args),
+        2 => solve::<2>(args),
+        3..=4 => solve::<4>(args),
+        5..=6 => solve::<6>(args),
+        7 => solve::<7>(args),
+        8 => solve::<8>(args),
+        9..=12 => solve::<12>(args),
+        13..=16 => solve::<16>(args),
+        17..=20 => solve::<20>(args),
+        21 => solve::<21>(args),
         _ => Err(SensError::Invalid(format!(
             "{n} parameters; at most {MAX_PARAMS}"
         ))),
     }
 }
+
+type SolveArgs<'a> = (Scenario, &'a ParamSet, &'a [SensParam], &'a [f64], &'a SimConfig);
 
 fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
     match direction {
@@ -66,14 +81,10 @@ fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
 }
 
 fn solve<const M: usize>(
-    scenario: Scenario,
-    params: &ParamSet,
-    wrt: &[SensParam],
-    cfg: &SimConfig,
+    (scenario, params, wrt, grid, cfg): SolveArgs<'_>,
 ) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
     params.check_consistency().map_err(SimulationError::from)?;
-    let grid = cfg.grid()?;
     let frc = model::frc(&ModelParams::from_set(params)).map_err(SimulationError::from)?;
     let pel0 = resolve_initial_pel(scenario, &frc, cfg.initial_pel);
     let dir = |p: SensParam| wrt.iter().position(|&q| q == p);
@@ -91,7 +102,7 @@ fn solve<const M: usize>(
         }
     });
     let sys = LungSystem::new(mp);
-    let sol = ode::solve(&sys, 0.0, y0, &grid, &cfg.solver).map_err(SimulationError::from)?;
+    let sol = ode::solve(&sys, 0.0, y0, grid, &cfg.solver).map_err(SimulationError::from)?;
     let n = wrt.len();
     let mut out = Sensitivities {
         params: wrt.to_vec(),

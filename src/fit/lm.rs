@@ -1,0 +1,449 @@
+//! The bound-constrained Levenberg–Marquardt method with trust-region control of the paper (the
+//! group's code after Kelley, in its LM mode), as ALGORITHMS.md pins it down:
+//! cost `f = rᵀr`, variables scaled to z ∈ [0, 1] by the bounds, LM parameter ν starting at 0.2,
+//! an ε-active set with scaled-gradient steps on active variables, projected trials and the ratio
+//! test, stopping on ‖pg‖ ≤ tol, f ≤ tol², |ared| ≤ tol² or the iteration limit.
+//!
+//! The problem (residuals and Jacobian) is kept apart from the solver ([`Problem`]), and every
+//! iteration is recorded ([`Iteration`]).
+//!
+//! ```
+//! use nalgebra::{DMatrix, DVector};
+//! use neolung::fit::lm::{minimize, LmOptions, Problem, Status};
+//! // r(x) = x − 3 on [0, 2]: the optimum sits on the upper bound.
+//! struct P;
+//! impl Problem for P {
+//!     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+//!         Ok(DVector::from_vec(vec![x[0] - 3.0]))
+//!     }
+//!     fn jacobian(&mut self, _x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+//!         Ok((DVector::from_vec(vec![_x[0] - 3.0]), DMatrix::from_element(1, 1, 1.0)))
+//!     }
+//! }
+//! let r = minimize(&mut P, &[1.0], &[0.0], &[2.0], &LmOptions::default()).unwrap();
+//! assert!((r.x[0] - 2.0).abs() < 1e-12);
+//! assert_eq!(r.status, Status::ConvergedGradient);
+//! ```
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// A least-squares problem: residuals, and residuals with their Jacobian (m × n).
+pub trait Problem {
+    /// Residuals at `x` (an error is a failed model evaluation: a rejected trial).
+    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String>;
+    /// Residuals and Jacobian ∂r/∂x at `x`.
+    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String>;
+}
+
+/// Solver settings.
+#[derive(Clone, Debug, Serialize)]
+pub struct LmOptions {
+    /// Initial LM parameter ν ("regularisation parameter", 0.2 in the paper).
+    pub nu0: f64,
+    /// Tolerance on ‖pg‖; f and |ared| are compared with tol².
+    pub tol: f64,
+    /// Maximum number of iterations (accepted steps).
+    pub max_iter: usize,
+    /// Maximum consecutive rejected trials before giving up.
+    pub max_rejections: usize,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        LmOptions {
+            nu0: 0.2,
+            tol: 1e-4,
+            max_iter: 100,
+            max_rejections: 40,
+        }
+    }
+}
+
+/// Why the iteration stopped.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    /// ‖pg‖ ≤ tol.
+    ConvergedGradient,
+    /// f ≤ tol².
+    ConvergedCost,
+    /// |ared| ≤ tol²: no further decrease.
+    ConvergedStep,
+    /// The iteration limit was reached.
+    IterationLimit,
+    /// Too many consecutive rejected trials.
+    Stalled,
+    /// The model could not be evaluated at the start or an accepted point.
+    ModelFailure(String),
+}
+
+impl Status {
+    /// The status as the JSON outputs name it (`converged-gradient`, …).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Status::ConvergedGradient => "converged-gradient",
+            Status::ConvergedCost => "converged-cost",
+            Status::ConvergedStep => "converged-step",
+            Status::IterationLimit => "iteration-limit",
+            Status::Stalled => "stalled",
+            Status::ModelFailure(_) => "model-failure",
+        }
+    }
+
+    /// Whether one of the three convergence tests stopped it.
+    pub fn converged(&self) -> bool {
+        matches!(
+            self,
+            Status::ConvergedGradient | Status::ConvergedCost | Status::ConvergedStep
+        )
+    }
+}
+
+/// One row of the iteration history (row 0: the start).
+#[derive(Clone, Debug, Serialize)]
+pub struct Iteration {
+    /// Iteration number.
+    pub iteration: usize,
+    /// ‖pg‖ in the scaled variables.
+    pub gradient_norm: f64,
+    /// Cost f = rᵀr.
+    pub cost: f64,
+    /// LM parameter after this iteration.
+    pub nu: f64,
+    /// Trials rejected in this iteration (model failures included).
+    pub rejected_trials: usize,
+    /// Condition number of the scaled Jacobian.
+    pub cond_j: f64,
+}
+
+/// The outcome of a minimisation.
+#[derive(Clone, Debug, Serialize)]
+pub struct LmResult {
+    /// The estimate.
+    pub x: Vec<f64>,
+    /// Final cost.
+    pub cost: f64,
+    /// Final ‖pg‖.
+    pub gradient_norm: f64,
+    /// Why it stopped.
+    pub status: Status,
+    /// Accepted iterations.
+    pub iterations: usize,
+    /// Per-iteration history.
+    pub history: Vec<Iteration>,
+    /// Residual-only evaluations.
+    pub residual_evals: usize,
+    /// Residual-and-Jacobian evaluations.
+    pub jacobian_evals: usize,
+}
+
+/// Bad solver input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid least-squares problem: {0}")]
+pub struct LmError(pub String);
+
+struct State {
+    z: DVector<f64>,
+    r: DVector<f64>,
+    jz: DMatrix<f64>,
+    f: f64,
+    g: DVector<f64>,
+    pg_norm: f64,
+    cond: f64,
+}
+
+fn project(z: &DVector<f64>) -> DVector<f64> {
+    z.map(|v| v.clamp(0.0, 1.0))
+}
+
+fn state(z: DVector<f64>, r: DVector<f64>, j: &DMatrix<f64>, d: &DVector<f64>) -> State {
+    let jz = j * DMatrix::from_diagonal(d);
+    let f = r.norm_squared();
+    let g = jz.transpose() * &r;
+    let pg = &z - project(&(&z - &g));
+    let sv = jz.clone().singular_values();
+    let (smax, smin) = sv
+        .iter()
+        .fold((0.0f64, f64::INFINITY), |(a, b), &s| (a.max(s), b.min(s)));
+    State {
+        z,
+        r,
+        f,
+        pg_norm: pg.norm(),
+        g,
+        cond: if smin > 0.0 { smax / smin } else { f64::INFINITY },
+        jz,
+    }
+}
+
+/// The LM step: on free variables `−V diag(σ/(ν+σ²)) Uᵀ r` from the SVD of the free columns of
+/// J_z (σ ≤ 1e-12 σ₁ dropped); on active ones the scaled gradient step `−g/(1+ν)`.
+fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
+    let n = s.z.len();
+    let mut d = DVector::zeros(n);
+    let free: Vec<usize> = (0..n).filter(|&i| !active[i]).collect();
+    if !free.is_empty() {
+        let jf = DMatrix::from_fn(s.jz.nrows(), free.len(), |i, k| s.jz[(i, free[k])]);
+        let svd = jf.svd(true, true);
+        if let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) {
+            let s1 = svd.singular_values.iter().copied().fold(0.0, f64::max);
+            let utr = u.transpose() * &s.r;
+            let mut w = DVector::zeros(svd.singular_values.len());
+            for (k, &sig) in svd.singular_values.iter().enumerate() {
+                if sig > 1e-12 * s1 {
+                    w[k] = sig / (nu + sig * sig) * utr[k];
+                }
+            }
+            let df = -(vt.transpose() * w);
+            for (k, &i) in free.iter().enumerate() {
+                d[i] = df[k];
+            }
+        }
+    }
+    for i in 0..n {
+        if active[i] {
+            d[i] = -s.g[i] / (1.0 + nu);
+        }
+    }
+    d
+}
+
+/// Minimises `rᵀr` over `lower ≤ x ≤ upper` from `x0` (projected into the bounds if outside).
+pub fn minimize(
+    problem: &mut dyn Problem,
+    x0: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    opts: &LmOptions,
+) -> Result<LmResult, LmError> {
+    let n = x0.len();
+    if n == 0 || lower.len() != n || upper.len() != n {
+        return Err(LmError(format!(
+            "{n} start values, {} lower and {} upper bounds",
+            lower.len(),
+            upper.len()
+        )));
+    }
+    if let Some(i) = (0..n).find(|&i| !(upper[i] > lower[i]) || !x0[i].is_finite()) {
+        return Err(LmError(format!(
+            "variable {i}: bounds [{}, {}] must satisfy lower < upper, start {} finite",
+            lower[i], upper[i], x0[i]
+        )));
+    }
+    let lo = DVector::from_column_slice(lower);
+    let d = DVector::from_fn(n, |i, _| upper[i] - lower[i]);
+    let to_x = |z: &DVector<f64>| -> Vec<f64> { (0..n).map(|i| lo[i] + d[i] * z[i]).collect() };
+    let z0 = project(&DVector::from_fn(n, |i, _| (x0[i] - lower[i]) / d[i]));
+    let mut residual_evals = 0;
+    let mut jacobian_evals = 1;
+    let failure = |x: Vec<f64>, msg: String, history, residual_evals, jacobian_evals| LmResult {
+        x,
+        cost: f64::NAN,
+        gradient_norm: f64::NAN,
+        status: Status::ModelFailure(msg),
+        iterations: 0,
+        history,
+        residual_evals,
+        jacobian_evals,
+    };
+    let (r0, j0) = match problem.jacobian(&to_x(&z0)) {
+        Ok(v) => v,
+        Err(msg) => return Ok(failure(to_x(&z0), msg, Vec::new(), 0, 1)),
+    };
+    let mut s = state(z0, r0, &j0, &d);
+    let mut nu = opts.nu0;
+    let mut history = vec![Iteration {
+        iteration: 0,
+        gradient_norm: s.pg_norm,
+        cost: s.f,
+        nu,
+        rejected_trials: 0,
+        cond_j: s.cond,
+    }];
+    let tol2 = opts.tol * opts.tol;
+    let mut it = 0;
+    let status = 'outer: loop {
+        if s.pg_norm <= opts.tol {
+            break Status::ConvergedGradient;
+        }
+        if s.f <= tol2 {
+            break Status::ConvergedCost;
+        }
+        if it >= opts.max_iter {
+            break Status::IterationLimit;
+        }
+        let mut rejected = 0;
+        loop {
+            if rejected >= opts.max_rejections {
+                break 'outer Status::Stalled;
+            }
+            let eps = 0.01f64.min(s.pg_norm.sqrt());
+            let active: Vec<bool> = s.z.iter().map(|&zi| zi <= eps || zi >= 1.0 - eps).collect();
+            let dz = step(&s, &active, nu);
+            let zt = project(&(&s.z + &dz));
+            let st = &zt - &s.z;
+            let pred = -s.g.dot(&st) - 0.5 * (&s.jz * &st).norm_squared();
+            residual_evals += 1;
+            let ft = match problem.residuals(&to_x(&zt)) {
+                Ok(rt) if rt.iter().all(|v| v.is_finite()) => rt.norm_squared(),
+                _ => {
+                    // A model failure at the trial point is a rejected trial.
+                    rejected += 1;
+                    nu *= 2.0;
+                    continue;
+                }
+            };
+            let ared = s.f - ft;
+            if ared.abs() <= tol2 {
+                if ared > 0.0 {
+                    jacobian_evals += 1;
+                    if let Ok((r, j)) = problem.jacobian(&to_x(&zt)) {
+                        s = state(zt, r, &j, &d);
+                        it += 1;
+                        history.push(Iteration {
+                            iteration: it,
+                            gradient_norm: s.pg_norm,
+                            cost: s.f,
+                            nu,
+                            rejected_trials: rejected,
+                            cond_j: s.cond,
+                        });
+                    }
+                }
+                break 'outer Status::ConvergedStep;
+            }
+            if ared < 0.0 {
+                rejected += 1;
+                nu *= 2.0;
+                continue;
+            }
+            let rho = if pred > 0.0 { ared / pred } else { 1.0 };
+            if rho < 0.25 {
+                nu *= 2.0;
+            } else if rho > 0.75 {
+                nu /= 2.0;
+            }
+            jacobian_evals += 1;
+            match problem.jacobian(&to_x(&zt)) {
+                Ok((r, j)) => s = state(zt, r, &j, &d),
+                Err(msg) => break 'outer Status::ModelFailure(msg),
+            }
+            it += 1;
+            history.push(Iteration {
+                iteration: it,
+                gradient_norm: s.pg_norm,
+                cost: s.f,
+                nu,
+                rejected_trials: rejected,
+                cond_j: s.cond,
+            });
+            break;
+        }
+    };
+    Ok(LmResult {
+        x: to_x(&s.z),
+        cost: s.f,
+        gradient_norm: s.pg_norm,
+        status,
+        iterations: it,
+        history,
+        residual_evals,
+        jacobian_evals,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Residuals and Jacobian from closures.
+    struct Closure<R, J>(R, J);
+
+    impl<R, J> Problem for Closure<R, J>
+    where
+        R: FnMut(&[f64]) -> DVector<f64>,
+        J: FnMut(&[f64]) -> DMatrix<f64>,
+    {
+        fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+            Ok((self.0)(x))
+        }
+        fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            Ok(((self.0)(x), (self.1)(x)))
+        }
+    }
+
+    #[test]
+    fn linear_least_squares_in_one_step_as_nu_vanishes() {
+        // r = A x − b, 4 × 2, exact minimiser from the normal equations.
+        let a = DMatrix::from_row_slice(4, 2, &[1.0, 0.5, 2.0, -1.0, 0.3, 1.5, -1.0, 2.0]);
+        let b = DVector::from_vec(vec![1.0, 2.0, -0.5, 0.7]);
+        let xs = (a.transpose() * &a).lu().solve(&(a.transpose() * &b)).unwrap();
+        let (a1, b1, a2) = (a.clone(), b.clone(), a.clone());
+        let mut p = Closure(
+            move |x: &[f64]| &a1 * DVector::from_column_slice(x) - &b1,
+            move |_x: &[f64]| a2.clone(),
+        );
+        let opts = LmOptions {
+            nu0: 1e-14,
+            max_iter: 1,
+            ..LmOptions::default()
+        };
+        let r = minimize(&mut p, &[3.0, -4.0], &[-10.0, -10.0], &[10.0, 10.0], &opts).unwrap();
+        assert_eq!(r.iterations, 1);
+        assert!((r.x[0] - xs[0]).abs() < 1e-10 && (r.x[1] - xs[1]).abs() < 1e-10, "{:?} vs {xs}", r.x);
+    }
+
+    #[test]
+    fn rosenbrock_residuals_converge_to_one_one() {
+        let mut p = Closure(
+            |x: &[f64]| DVector::from_vec(vec![10.0 * (x[1] - x[0] * x[0]), 1.0 - x[0]]),
+            |x: &[f64]| DMatrix::from_row_slice(2, 2, &[-20.0 * x[0], 10.0, -1.0, 0.0]),
+        );
+        let opts = LmOptions {
+            tol: 1e-10,
+            max_iter: 200,
+            ..LmOptions::default()
+        };
+        let r = minimize(&mut p, &[-1.2, 1.0], &[-2.0, -2.0], &[2.0, 3.0], &opts).unwrap();
+        assert!(r.status.converged(), "{:?}", r.status);
+        assert!((r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6, "{:?}", r.x);
+        assert!(r.history.windows(2).all(|w| w[1].cost <= w[0].cost), "cost never increases");
+    }
+
+    #[test]
+    fn optimum_on_a_bound_and_start_outside_the_bounds() {
+        let mut p = Closure(
+            |x: &[f64]| DVector::from_vec(vec![x[0] - 3.0, x[1] - 0.5]),
+            |_x: &[f64]| DMatrix::identity(2, 2),
+        );
+        // x0 lies outside the box for the second variable: projected in.
+        let r = minimize(&mut p, &[1.0, 5.0], &[0.0, 0.0], &[2.0, 2.0], &LmOptions::default()).unwrap();
+        assert!(r.status.converged(), "{:?}", r.status);
+        assert!((r.x[0] - 2.0).abs() < 1e-10, "on the upper bound: {:?}", r.x);
+        assert!((r.x[1] - 0.5).abs() < 1e-4, "{:?}", r.x);
+    }
+
+    #[test]
+    fn failed_trials_are_rejected_not_fatal() {
+        // The model fails for x > 1.5: the solver must back off and still converge to 1.
+        struct P;
+        impl Problem for P {
+            fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+                if x[0] > 1.5 { Err("domain".into()) } else { Ok(DVector::from_vec(vec![x[0] - 1.0])) }
+            }
+            fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+                Ok((self.residuals(x)?, DMatrix::identity(1, 1)))
+            }
+        }
+        let r = minimize(&mut P, &[0.0], &[0.0], &[10.0], &LmOptions::default()).unwrap();
+        assert!(r.status.converged(), "{:?}", r.status);
+        assert!((r.x[0] - 1.0).abs() < 1e-3, "{:?}", r.x);
+    }
+
+    #[test]
+    fn bad_bounds_are_refused() {
+        let mut p = Closure(|x: &[f64]| DVector::from_column_slice(x), |_x: &[f64]| DMatrix::identity(1, 1));
+        assert!(minimize(&mut p, &[1.0], &[2.0], &[1.0], &LmOptions::default()).is_err());
+    }
+}

@@ -1,0 +1,3 @@
+//! Parameter estimation: the bounded Levenberg–Marquardt solver ([`lm`]).
+
+pub mod lm;
