@@ -6,6 +6,8 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod data;
+pub mod fit;
 pub mod fsutil;
 pub mod ident;
 pub mod model;
@@ -16,4 +18,3 @@ pub mod scalar;
 pub mod scenario;
 pub mod sens;
 pub mod simulation;
-pub mod fit;

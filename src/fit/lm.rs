@@ -172,7 +172,11 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: &DMatrix<f64>, d: &DVector<f64>) -
         f,
         pg_norm: pg.norm(),
         g,
-        cond: if smin > 0.0 { smax / smin } else { f64::INFINITY },
+        cond: if smin > 0.0 {
+            smax / smin
+        } else {
+            f64::INFINITY
+        },
         jz,
     }
 }
@@ -378,7 +382,10 @@ mod tests {
         // r = A x − b, 4 × 2, exact minimiser from the normal equations.
         let a = DMatrix::from_row_slice(4, 2, &[1.0, 0.5, 2.0, -1.0, 0.3, 1.5, -1.0, 2.0]);
         let b = DVector::from_vec(vec![1.0, 2.0, -0.5, 0.7]);
-        let xs = (a.transpose() * &a).lu().solve(&(a.transpose() * &b)).unwrap();
+        let xs = (a.transpose() * &a)
+            .lu()
+            .solve(&(a.transpose() * &b))
+            .unwrap();
         let (a1, b1, a2) = (a.clone(), b.clone(), a.clone());
         let mut p = Closure(
             move |x: &[f64]| &a1 * DVector::from_column_slice(x) - &b1,
@@ -391,7 +398,11 @@ mod tests {
         };
         let r = minimize(&mut p, &[3.0, -4.0], &[-10.0, -10.0], &[10.0, 10.0], &opts).unwrap();
         assert_eq!(r.iterations, 1);
-        assert!((r.x[0] - xs[0]).abs() < 1e-10 && (r.x[1] - xs[1]).abs() < 1e-10, "{:?} vs {xs}", r.x);
+        assert!(
+            (r.x[0] - xs[0]).abs() < 1e-10 && (r.x[1] - xs[1]).abs() < 1e-10,
+            "{:?} vs {xs}",
+            r.x
+        );
     }
 
     #[test]
@@ -407,8 +418,15 @@ mod tests {
         };
         let r = minimize(&mut p, &[-1.2, 1.0], &[-2.0, -2.0], &[2.0, 3.0], &opts).unwrap();
         assert!(r.status.converged(), "{:?}", r.status);
-        assert!((r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6, "{:?}", r.x);
-        assert!(r.history.windows(2).all(|w| w[1].cost <= w[0].cost), "cost never increases");
+        assert!(
+            (r.x[0] - 1.0).abs() < 1e-6 && (r.x[1] - 1.0).abs() < 1e-6,
+            "{:?}",
+            r.x
+        );
+        assert!(
+            r.history.windows(2).all(|w| w[1].cost <= w[0].cost),
+            "cost never increases"
+        );
     }
 
     #[test]
@@ -418,9 +436,20 @@ mod tests {
             |_x: &[f64]| DMatrix::identity(2, 2),
         );
         // x0 lies outside the box for the second variable: projected in.
-        let r = minimize(&mut p, &[1.0, 5.0], &[0.0, 0.0], &[2.0, 2.0], &LmOptions::default()).unwrap();
+        let r = minimize(
+            &mut p,
+            &[1.0, 5.0],
+            &[0.0, 0.0],
+            &[2.0, 2.0],
+            &LmOptions::default(),
+        )
+        .unwrap();
         assert!(r.status.converged(), "{:?}", r.status);
-        assert!((r.x[0] - 2.0).abs() < 1e-10, "on the upper bound: {:?}", r.x);
+        assert!(
+            (r.x[0] - 2.0).abs() < 1e-10,
+            "on the upper bound: {:?}",
+            r.x
+        );
         assert!((r.x[1] - 0.5).abs() < 1e-4, "{:?}", r.x);
     }
 
@@ -430,7 +459,11 @@ mod tests {
         struct P;
         impl Problem for P {
             fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-                if x[0] > 1.5 { Err("domain".into()) } else { Ok(DVector::from_vec(vec![x[0] - 1.0])) }
+                if x[0] > 1.5 {
+                    Err("domain".into())
+                } else {
+                    Ok(DVector::from_vec(vec![x[0] - 1.0]))
+                }
             }
             fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
                 Ok((self.residuals(x)?, DMatrix::identity(1, 1)))
@@ -443,7 +476,10 @@ mod tests {
 
     #[test]
     fn bad_bounds_are_refused() {
-        let mut p = Closure(|x: &[f64]| DVector::from_column_slice(x), |_x: &[f64]| DMatrix::identity(1, 1));
+        let mut p = Closure(
+            |x: &[f64]| DVector::from_column_slice(x),
+            |_x: &[f64]| DMatrix::identity(1, 1),
+        );
         assert!(minimize(&mut p, &[1.0], &[2.0], &[1.0], &LmOptions::default()).is_err());
     }
 }

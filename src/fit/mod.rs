@@ -1,3 +1,405 @@
-//! Parameter estimation: the bounded Levenberg–Marquardt solver ([`lm`]).
+//! Parameter estimation: the bounded Levenberg–Marquardt solver ([`lm`]), the model as a
+//! least-squares problem with an exact (dual-number) or finite-difference Jacobian, pseudo-data,
+//! and the paper's study ([`study`]).
+//!
+//! ```
+//! use neolung::fit::{fit, pseudo_data, FitSpec, JacobianKind, Noise};
+//! use neolung::params::MU_EST;
+//! use neolung::scenario::Scenario;
+//! let s = Scenario::LowNone;
+//! let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
+//! let mut spec = FitSpec::new(s, &MU_EST, JacobianKind::Ad);
+//! spec.start = spec.truth.iter().map(|v| v * 1.1).collect();
+//! spec.set_bounds_from_start();
+//! let r = fit(&spec, &data).unwrap();
+//! assert!(r.status.converged());
+//! ```
 
 pub mod lm;
+pub mod study;
+
+use crate::data::Recording;
+use crate::params::{ParamId, ParamSet};
+use crate::scenario::Scenario;
+use crate::sens::fd::FdOptions;
+use crate::sens::{ANALYSIS_WINDOW, SensError, SensParam, ad, fd};
+use crate::simulation::{SimConfig, SimulationError, simulate, simulate_at};
+use lm::{Iteration, LmOptions, Problem, Status};
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+use std::time::Instant;
+
+/// How the Jacobian of the residuals is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JacobianKind {
+    /// Exact, from forward sensitivities (dual numbers).
+    Ad,
+    /// The paper's forward differences.
+    Fd,
+}
+
+impl JacobianKind {
+    /// `ad` or `fd`.
+    pub fn name(self) -> &'static str {
+        match self {
+            JacobianKind::Ad => "ad",
+            JacobianKind::Fd => "fd",
+        }
+    }
+}
+
+/// How pseudo-data noise is scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Noise {
+    /// σ = level × max |output| (default).
+    Additive,
+    /// σ_i = level × |y_i|.
+    Proportional,
+}
+
+/// A fit that could not be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    /// Bad specification.
+    #[error("{0}")]
+    Invalid(String),
+    /// The nominal simulation failed.
+    #[error(transparent)]
+    Simulation(#[from] SimulationError),
+    /// Sensitivities failed.
+    #[error(transparent)]
+    Sens(#[from] SensError),
+}
+
+/// What to fit and how.
+#[derive(Clone, Debug)]
+pub struct FitSpec {
+    /// The scenario (its conditions and published initial P_el).
+    pub scenario: Scenario,
+    /// Values of the parameters that are not fitted (and the truth for pseudo-data).
+    pub base: ParamSet,
+    /// The fitted parameters.
+    pub fitted: Vec<ParamId>,
+    /// Start values.
+    pub start: Vec<f64>,
+    /// Lower bounds.
+    pub lower: Vec<f64>,
+    /// Upper bounds.
+    pub upper: Vec<f64>,
+    /// True values when known (pseudo-data), else the base values.
+    pub truth: Vec<f64>,
+    /// Whether `truth` is known.
+    pub truth_known: bool,
+    /// Exact or finite-difference Jacobian.
+    pub jacobian: JacobianKind,
+    /// Solver settings.
+    pub sim: SimConfig,
+    /// LM settings.
+    pub lm: LmOptions,
+}
+
+impl FitSpec {
+    /// Fitting `fitted` of a scenario's nominal table, starting at nominal, bounds 0.5–2 × start.
+    pub fn new(scenario: Scenario, fitted: &[ParamId], jacobian: JacobianKind) -> FitSpec {
+        let base = scenario.params();
+        let truth: Vec<f64> = fitted.iter().map(|&p| base.get(p)).collect();
+        let mut spec = FitSpec {
+            scenario,
+            base,
+            fitted: fitted.to_vec(),
+            start: truth.clone(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+            truth,
+            truth_known: true,
+            jacobian,
+            sim: SimConfig::default(),
+            lm: LmOptions::default(),
+        };
+        spec.set_bounds_from_start();
+        spec
+    }
+
+    /// The paper's bounds: 0.5 μ0 and 2 μ0 (ordered, for negative parameters).
+    pub fn set_bounds_from_start(&mut self) {
+        let (lo, hi): (Vec<f64>, Vec<f64>) = self
+            .start
+            .iter()
+            .map(|&v| {
+                if v >= 0.0 {
+                    (0.5 * v, 2.0 * v)
+                } else {
+                    (2.0 * v, 0.5 * v)
+                }
+            })
+            .unzip();
+        self.lower = lo;
+        self.upper = hi;
+    }
+}
+
+/// One fitted parameter in a result.
+#[derive(Clone, Debug, Serialize)]
+pub struct FittedParam {
+    /// Name.
+    pub name: &'static str,
+    /// Start value.
+    pub start: f64,
+    /// Estimate.
+    pub estimate: f64,
+    /// Lower bound.
+    pub lower: f64,
+    /// Upper bound.
+    pub upper: f64,
+    /// True value, when known.
+    pub truth: Option<f64>,
+}
+
+/// The result of one fit.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitResult {
+    /// The fitted parameters.
+    pub params: Vec<FittedParam>,
+    /// Whether a convergence test stopped the iteration.
+    pub converged: bool,
+    /// The stop reason.
+    pub status: Status,
+    /// Accepted LM iterations.
+    pub iterations: usize,
+    /// Final cost rᵀr.
+    pub cost: f64,
+    /// Final ‖pg‖.
+    pub gradient_norm: f64,
+    /// Per-iteration history.
+    pub history: Vec<Iteration>,
+    /// Right-hand-side evaluations (real and dual) over all solves.
+    pub rhs_evals: usize,
+    /// Wall time (s).
+    pub wall_seconds: f64,
+}
+
+/// The model as a least-squares problem on a recording.
+struct ModelProblem<'a> {
+    spec: &'a FitSpec,
+    data: &'a Recording,
+    scales: (f64, f64),
+    rhs_evals: usize,
+}
+
+impl ModelProblem<'_> {
+    fn params_at(&self, x: &[f64]) -> Result<ParamSet, String> {
+        let mut p = self.spec.base.clone();
+        for (id, v) in self.spec.fitted.iter().zip(x) {
+            p.set(*id, *v).map_err(|e| e.to_string())?;
+        }
+        Ok(p)
+    }
+
+    fn residual_vector(&self, vdot: &[f64], ppl: &[f64]) -> DVector<f64> {
+        let m = self.data.t.len();
+        let (sv, sp) = self.scales;
+        DVector::from_fn(2 * m, |i, _| {
+            if i < m {
+                (vdot[i] - self.data.vdot[i]) / sv
+            } else {
+                (ppl[i - m] - self.data.ppl[i - m]) / sp
+            }
+        })
+    }
+}
+
+impl Problem for ModelProblem<'_> {
+    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+        let p = self.params_at(x)?;
+        let sim = simulate_at(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
+            .map_err(|e| e.to_string())?;
+        self.rhs_evals += sim.stats.rhs_evals + sim.stats.rhs_evals_dual;
+        let vdot: Vec<f64> = sim.states.iter().map(|y| y[0]).collect();
+        let ppl: Vec<f64> = sim.outputs.iter().map(|o| o.ppl).collect();
+        Ok(self.residual_vector(&vdot, &ppl))
+    }
+
+    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        let p = self.params_at(x)?;
+        let wrt: Vec<SensParam> = self
+            .spec
+            .fitted
+            .iter()
+            .map(|&id| SensParam::Param(id))
+            .collect();
+        let (s, t, spec) = (self.spec.scenario, &self.data.t, self.spec);
+        let sens = match spec.jacobian {
+            JacobianKind::Ad => ad::sensitivities_at(s, &p, &wrt, t, &spec.sim),
+            JacobianKind::Fd => {
+                fd::sensitivities_at(s, &p, &wrt, t, &spec.sim, &FdOptions::default())
+            }
+        }
+        .map_err(|e| e.to_string())?;
+        self.rhs_evals +=
+            sens.stats.rhs_evals + sens.stats.rhs_evals_dual + sens.stats.jacobian_evals;
+        let r = self.residual_vector(&sens.vdot, &sens.ppl);
+        let m = t.len();
+        let (sv, sp) = self.scales;
+        // Relative sensitivities μ ∂y/∂μ → ∂r/∂μ.
+        let j = DMatrix::from_fn(2 * m, wrt.len(), |i, k| {
+            if i < m {
+                sens.d_vdot[i][k] / (x[k] * sv)
+            } else {
+                sens.d_ppl[i - m][k] / (x[k] * sp)
+            }
+        });
+        Ok((r, j))
+    }
+}
+
+/// Fits `spec` to `data` (times within the model's time span, from t = 0 on).
+pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
+    let start = Instant::now();
+    if spec.fitted.is_empty() || spec.start.len() != spec.fitted.len() {
+        return Err(FitError::Invalid("no parameters to fit".into()));
+    }
+    if let Some(p) = spec.fitted.iter().find(|p| !p.is_analysed()) {
+        return Err(FitError::Invalid(format!(
+            "{p} cannot be fitted: a fitted parameter must be one of the 20 analysed"
+        )));
+    }
+    let m = data.t.len();
+    if 2 * m < spec.fitted.len() {
+        return Err(FitError::Invalid(format!(
+            "{m} samples give {} residuals, fewer than {} fitted parameters",
+            2 * m,
+            spec.fitted.len()
+        )));
+    }
+    let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    let scales = (scale(&data.vdot), scale(&data.ppl));
+    if !(scales.0 > 0.0 && scales.1 > 0.0) {
+        return Err(FitError::Invalid(
+            "the recording's flow or pressure is all zero".into(),
+        ));
+    }
+    let mut problem = ModelProblem {
+        spec,
+        data,
+        scales,
+        rhs_evals: 0,
+    };
+    let r = lm::minimize(
+        &mut problem,
+        &spec.start,
+        &spec.lower,
+        &spec.upper,
+        &spec.lm,
+    )
+    .map_err(|e| FitError::Invalid(e.to_string()))?;
+    Ok(FitResult {
+        params: spec
+            .fitted
+            .iter()
+            .enumerate()
+            .map(|(k, p)| FittedParam {
+                name: p.name(),
+                start: spec.start[k],
+                estimate: r.x[k],
+                lower: spec.lower[k],
+                upper: spec.upper[k],
+                truth: spec.truth_known.then_some(spec.truth[k]),
+            })
+            .collect(),
+        converged: r.status.converged(),
+        status: r.status,
+        iterations: r.iterations,
+        cost: r.cost,
+        gradient_norm: r.gradient_norm,
+        history: r.history,
+        rhs_evals: problem.rhs_evals,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// The cost `rᵀr` of the parameters `params` on `data` (the paper's "t.p." point when `params`
+/// are the true ones).
+pub fn cost_at(spec: &FitSpec, params: &[f64], data: &Recording) -> Result<f64, FitError> {
+    let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    let mut problem = ModelProblem {
+        spec,
+        data,
+        scales: (scale(&data.vdot), scale(&data.ppl)),
+        rhs_evals: 0,
+    };
+    problem
+        .residuals(params)
+        .map(|r| r.norm_squared())
+        .map_err(FitError::Invalid)
+}
+
+/// A random stream per (seed, stream id): identical across runs and thread counts.
+pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(stream);
+    r
+}
+
+/// Pseudo-data: the model outputs at the 400 analysis points (t = 2.00 … 3.99) plus Gaussian
+/// noise at `level` (σ = level·max|output|, or level·|y_i| when proportional), from the random
+/// stream (`seed`, `stream`).
+pub fn pseudo_data(
+    scenario: Scenario,
+    params: &ParamSet,
+    level: f64,
+    noise: Noise,
+    seed: u64,
+    stream: u64,
+) -> Result<Recording, FitError> {
+    let mut r = rng(seed, stream);
+    pseudo_data_with(scenario, params, level, noise, &mut r)
+}
+
+/// [`pseudo_data`] drawing from a given generator.
+pub fn pseudo_data_with(
+    scenario: Scenario,
+    params: &ParamSet,
+    level: f64,
+    noise: Noise,
+    rng: &mut ChaCha8Rng,
+) -> Result<Recording, FitError> {
+    if !(level.is_finite() && level >= 0.0) {
+        return Err(FitError::Invalid(format!(
+            "noise level {level} must be >= 0"
+        )));
+    }
+    let sim = simulate(scenario, params, &SimConfig::default())?;
+    let (a, b) = ANALYSIS_WINDOW;
+    let idx: Vec<usize> = (0..sim.t.len())
+        .filter(|&i| sim.t[i] >= a - 1e-9 && sim.t[i] < b - 1e-9)
+        .collect();
+    let vdot: Vec<f64> = idx.iter().map(|&i| sim.states[i][0]).collect();
+    let ppl: Vec<f64> = idx.iter().map(|&i| sim.outputs[i].ppl).collect();
+    let max = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    let (mv, mp) = (max(&vdot), max(&ppl));
+    let mut noisy = |v: &[f64], m: f64| -> Vec<f64> {
+        v.iter()
+            .map(|&y| {
+                let z: f64 = StandardNormal.sample(rng);
+                let sigma = match noise {
+                    Noise::Additive => level * m,
+                    Noise::Proportional => level * y.abs(),
+                };
+                y + sigma * z
+            })
+            .collect()
+    };
+    let vdot_n = noisy(&vdot, mv);
+    let ppl_n = noisy(&ppl, mp);
+    Ok(Recording {
+        t: idx.iter().map(|&i| sim.t[i]).collect(),
+        vdot: vdot_n,
+        ppl: ppl_n,
+        ignored_columns: Vec::new(),
+    })
+}

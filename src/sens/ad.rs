@@ -67,7 +67,13 @@ pub fn sensitivities_at(
     }
 }
 
-type SolveArgs<'a> = (Scenario, &'a ParamSet, &'a [SensParam], &'a [f64], &'a SimConfig);
+type SolveArgs<'a> = (
+    Scenario,
+    &'a ParamSet,
+    &'a [SensParam],
+    &'a [f64],
+    &'a SimConfig,
+);
 
 fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
     match direction {

@@ -9,7 +9,7 @@ use super::{SensError, SensParam, Sensitivities};
 use crate::ode::Stats;
 use crate::params::ParamSet;
 use crate::scenario::Scenario;
-use crate::simulation::{InitialPel, SimConfig, Simulation, simulate};
+use crate::simulation::{InitialPel, SimConfig, Simulation, simulate_at};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -93,10 +93,11 @@ impl FdOptions {
 fn run(
     scenario: Scenario,
     params: &ParamSet,
+    times: &[f64],
     cfg: &SimConfig,
     stats: &mut Stats,
 ) -> Result<Simulation, SensError> {
-    let sim = simulate(scenario, params, cfg)?;
+    let sim = simulate_at(scenario, params, times, cfg)?;
     *stats += sim.stats;
     Ok(sim)
 }
@@ -109,9 +110,22 @@ pub fn sensitivities(
     cfg: &SimConfig,
     fd: &FdOptions,
 ) -> Result<Sensitivities, SensError> {
+    let grid = cfg.grid()?;
+    sensitivities_at(scenario, params, wrt, &grid, cfg, fd)
+}
+
+/// [`sensitivities`] at given output times (non-decreasing, from t = 0 on).
+pub fn sensitivities_at(
+    scenario: Scenario,
+    params: &ParamSet,
+    wrt: &[SensParam],
+    times: &[f64],
+    cfg: &SimConfig,
+    fd: &FdOptions,
+) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
     let mut stats = Stats::default();
-    let nominal = run(scenario, params, cfg, &mut stats)?;
+    let nominal = run(scenario, params, times, cfg, &mut stats)?;
     let pel0 = nominal.initial_pel;
     let outputs = |s: &Simulation| -> (Vec<f64>, Vec<f64>) {
         (
@@ -132,14 +146,14 @@ pub fn sensitivities(
                 SensParam::Param(id) => {
                     let mut q = params.clone();
                     q.set(*id, value)?;
-                    run(scenario, &q, cfg, stats)?
+                    run(scenario, &q, times, cfg, stats)?
                 }
                 SensParam::InitialPel => {
                     let c = SimConfig {
                         initial_pel: InitialPel::Value(value),
                         ..cfg.clone()
                     };
-                    run(scenario, params, &c, stats)?
+                    run(scenario, params, times, &c, stats)?
                 }
             };
             Ok(outputs(&sim))

@@ -1,6 +1,7 @@
 //! Integration tests, in one binary to keep release-mode link times down.
 
 mod cli;
+mod fitting;
 mod integrator;
 mod paper;
 mod sensitivity;

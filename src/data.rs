@@ -1,0 +1,344 @@
+//! Clinical recordings: airflow and pleural pressure against time, read from CSV.
+//!
+//! Required columns `t` (s), `flow` (ml/s) and `ppl` (cmH2O), in any order, each optionally with
+//! a unit in brackets: `flow[ml/s]`, `flow[L/s]` (converted to ml/s), `ppl[cmH2O]`, `t[s]`.
+//! Extra columns are ignored (and reported). Every refusal names the file, the line and the
+//! column.
+//!
+//! ```
+//! use neolung::data::Recording;
+//! let r = Recording::parse("in.csv", "t,flow[L/s],ppl\n2.0,0.01,-1.5\n2.01,0.012,-1.6\n").unwrap();
+//! assert_eq!(r.vdot, vec![10.0, 12.0]);
+//! ```
+
+use std::path::Path;
+
+/// A recording: strictly increasing times with airflow and pleural pressure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recording {
+    /// Times (s), strictly increasing.
+    pub t: Vec<f64>,
+    /// Airflow (ml/s).
+    pub vdot: Vec<f64>,
+    /// Pleural pressure (cmH2O).
+    pub ppl: Vec<f64>,
+    /// Columns present but not used.
+    pub ignored_columns: Vec<String>,
+}
+
+/// A recording that cannot be used, with where the problem is.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}{}{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default(), column.as_ref().map(|c| format!(", column '{c}'")).unwrap_or_default())]
+pub struct DataError {
+    /// The file.
+    pub file: String,
+    /// 1-based line, when the problem has one.
+    pub line: Option<usize>,
+    /// Column name, when the problem has one.
+    pub column: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+fn split_unit(header: &str) -> (String, Option<String>) {
+    let h = header.trim();
+    match (h.find('['), h.rfind(']')) {
+        (Some(a), Some(b)) if b > a => (
+            h[..a].trim().to_ascii_lowercase(),
+            Some(h[a + 1..b].trim().to_ascii_lowercase()),
+        ),
+        _ => (h.to_ascii_lowercase(), None),
+    }
+}
+
+impl Recording {
+    /// Reads a recording from a CSV file.
+    pub fn read(path: &Path) -> Result<Recording, DataError> {
+        let file = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| DataError {
+            file: file.clone(),
+            line: None,
+            column: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| DataError {
+            file: file.clone(),
+            line: None,
+            column: None,
+            message: format!(
+                "not a UTF-8 text file (byte {})",
+                e.utf8_error().valid_up_to()
+            ),
+        })?;
+        Recording::parse(&file, &text)
+    }
+
+    /// Parses CSV text; `file` names the source in errors.
+    pub fn parse(file: &str, text: &str) -> Result<Recording, DataError> {
+        let err = |line: Option<usize>, column: Option<&str>, message: String| DataError {
+            file: file.to_string(),
+            line,
+            column: column.map(str::to_string),
+            message,
+        };
+        if text.contains('\0') {
+            return Err(err(
+                None,
+                None,
+                "binary data (NUL bytes), not a CSV file".into(),
+            ));
+        }
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .flexible(true)
+            .from_reader(text.as_bytes());
+        let headers = reader
+            .headers()
+            .map_err(|e| err(Some(1), None, format!("unreadable header: {e}")))?
+            .clone();
+        if headers.iter().all(|h| h.trim().is_empty()) {
+            return Err(err(Some(1), None, "empty file: no header".into()));
+        }
+        let cols: Vec<(String, Option<String>)> = headers.iter().map(split_unit).collect();
+        let find = |name: &str| cols.iter().position(|(n, _)| n == name);
+        let mut idx = [0usize; 3];
+        let mut factors = [1.0f64; 3];
+        for (k, (name, units)) in [
+            ("t", &[("s", 1.0)][..]),
+            ("flow", &[("ml/s", 1.0), ("l/s", 1000.0)][..]),
+            ("ppl", &[("cmh2o", 1.0)][..]),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let i = find(name).ok_or_else(|| {
+                err(
+                    Some(1),
+                    Some(name),
+                    format!(
+                        "required column '{name}' is missing (columns: {})",
+                        headers.iter().collect::<Vec<_>>().join(", ")
+                    ),
+                )
+            })?;
+            if let Some(u) = &cols[i].1 {
+                factors[k] = units
+                    .iter()
+                    .find(|(un, _)| un == u)
+                    .map(|(_, f)| *f)
+                    .ok_or_else(|| {
+                        err(
+                            Some(1),
+                            Some(&headers[i]),
+                            format!(
+                                "unit '{u}' not understood; use {}",
+                                units
+                                    .iter()
+                                    .map(|(u, _)| *u)
+                                    .collect::<Vec<_>>()
+                                    .join(" or ")
+                            ),
+                        )
+                    })?;
+            }
+            idx[k] = i;
+        }
+        let ignored_columns: Vec<String> = headers
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !idx.contains(i))
+            .map(|(_, h)| h.to_string())
+            .collect();
+        let mut out = Recording {
+            t: Vec::new(),
+            vdot: Vec::new(),
+            ppl: Vec::new(),
+            ignored_columns,
+        };
+        for (row, rec) in reader.records().enumerate() {
+            let line = row + 2;
+            let rec = rec.map_err(|e| err(Some(line), None, format!("unreadable row: {e}")))?;
+            if rec.iter().all(|c| c.is_empty()) {
+                continue;
+            }
+            if rec.len() != headers.len() {
+                return Err(err(
+                    Some(line),
+                    None,
+                    format!(
+                        "{} fields where the header has {}",
+                        rec.len(),
+                        headers.len()
+                    ),
+                ));
+            }
+            let mut v = [0.0f64; 3];
+            for k in 0..3 {
+                let cell = &rec[idx[k]];
+                let x: f64 = cell.parse().map_err(|_| {
+                    err(
+                        Some(line),
+                        Some(&headers[idx[k]]),
+                        format!("'{cell}' is not a number"),
+                    )
+                })?;
+                if !x.is_finite() {
+                    return Err(err(
+                        Some(line),
+                        Some(&headers[idx[k]]),
+                        format!("'{cell}' is not a finite number"),
+                    ));
+                }
+                v[k] = x * factors[k];
+            }
+            if let Some(&prev) = out.t.last()
+                && v[0] <= prev
+            {
+                return Err(err(
+                    Some(line),
+                    Some(&headers[idx[0]]),
+                    format!("time {} does not increase (previous {prev})", v[0]),
+                ));
+            }
+            if v[0] < 0.0 {
+                return Err(err(
+                    Some(line),
+                    Some(&headers[idx[0]]),
+                    format!("time {} is negative; the model starts at t = 0", v[0]),
+                ));
+            }
+            out.t.push(v[0]);
+            out.vdot.push(v[1]);
+            out.ppl.push(v[2]);
+        }
+        if out.t.is_empty() {
+            return Err(err(None, None, "no data rows (only a header)".into()));
+        }
+        Ok(out)
+    }
+
+    /// The samples with `a ≤ t < b`; refused if the window lies outside the recording or holds
+    /// fewer than `min_points` samples.
+    pub fn window(
+        &self,
+        file: &str,
+        (a, b): (f64, f64),
+        min_points: usize,
+    ) -> Result<Recording, DataError> {
+        let err = |message: String| DataError {
+            file: file.to_string(),
+            line: None,
+            column: Some("t".into()),
+            message,
+        };
+        if !(a.is_finite() && b.is_finite() && a < b) {
+            return Err(err(format!("window {a},{b} must be two increasing times")));
+        }
+        let (first, last) = (self.t[0], self.t[self.t.len() - 1]);
+        if a > last || b <= first {
+            return Err(err(format!(
+                "window [{a}, {b}) lies outside the recording (t = {first} … {last} s)"
+            )));
+        }
+        let keep: Vec<usize> = (0..self.t.len())
+            .filter(|&i| self.t[i] >= a && self.t[i] < b)
+            .collect();
+        // Two outputs per sample: 2·samples residuals for `min_points` parameters.
+        if 2 * keep.len() < min_points.max(1) || keep.is_empty() {
+            return Err(err(format!(
+                "{} samples in the window [{a}, {b}) give {} residuals, fewer than the {min_points} fitted parameters",
+                keep.len(),
+                2 * keep.len()
+            )));
+        }
+        Ok(Recording {
+            t: keep.iter().map(|&i| self.t[i]).collect(),
+            vdot: keep.iter().map(|&i| self.vdot[i]).collect(),
+            ppl: keep.iter().map(|&i| self.ppl[i]).collect(),
+            ignored_columns: self.ignored_columns.clone(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Recording, DataError> {
+        Recording::parse("rec.csv", text)
+    }
+
+    #[test]
+    fn refusals_name_file_line_and_column() {
+        let cases: &[(&str, &str)] = &[
+            ("t,flow\n0,1\n", "required column 'ppl' is missing"),
+            (
+                "t,flow,ppl\n0,1,x\n",
+                "line 2, column 'ppl': 'x' is not a number",
+            ),
+            (
+                "t,flow,ppl\n0,NaN,1\n",
+                "line 2, column 'flow': 'NaN' is not a finite number",
+            ),
+            (
+                "t,flow,ppl\n0,1,1\n0,1,1\n",
+                "line 3, column 't': time 0 does not increase",
+            ),
+            ("t,flow,ppl\n", "no data rows"),
+            ("", "empty file"),
+            (
+                "t,flow,ppl\n0,1\n",
+                "line 2: 2 fields where the header has 3",
+            ),
+            (
+                "t,flow[gal/min],ppl\n0,1,1\n",
+                "unit 'gal/min' not understood",
+            ),
+            ("t,flow,ppl\n\0\0\0", "binary data"),
+        ];
+        for (text, needle) in cases {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.starts_with("rec.csv"), "{e}");
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn accepted_variants_give_the_same_recording() {
+        let clean = parse("t,flow,ppl\n2.0,10,-1.5\n2.01,12,-1.6\n").unwrap();
+        for text in [
+            "\u{feff}t,flow,ppl\r\n2.0,10,-1.5\r\n2.01,12,-1.6\r\n",
+            "t, flow, ppl\n2.0, 10, -1.5\n2.01, 12, -1.6\n",
+            "ppl,t,flow\n-1.5,2.0,10\n-1.6,2.01,12\n",
+            "t[s],flow[L/s],ppl[cmH2O]\n2.0,0.010,-1.5\n2.01,0.012,-1.6\n",
+        ] {
+            let r = parse(text).unwrap();
+            assert_eq!(r.t, clean.t, "{text:?}");
+            for (a, b) in r.vdot.iter().zip(&clean.vdot) {
+                assert!((a - b).abs() < 1e-12, "{text:?}");
+            }
+            assert_eq!(r.ppl, clean.ppl, "{text:?}");
+        }
+        let extra = parse("t,flow,ppl,spo2\n2.0,10,-1.5,95\n").unwrap();
+        assert_eq!(extra.ignored_columns, vec!["spo2".to_string()]);
+    }
+
+    #[test]
+    fn windows_are_checked() {
+        let r = parse("t,flow,ppl\n2.0,10,-1.5\n2.01,12,-1.6\n2.02,13,-1.7\n").unwrap();
+        assert_eq!(r.window("rec.csv", (2.0, 2.015), 1).unwrap().t.len(), 2);
+        assert!(
+            r.window("rec.csv", (5.0, 6.0), 1)
+                .unwrap_err()
+                .to_string()
+                .contains("outside")
+        );
+        assert!(
+            r.window("rec.csv", (2.0, 4.0), 7)
+                .unwrap_err()
+                .to_string()
+                .contains("fewer than")
+        );
+    }
+}

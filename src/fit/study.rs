@@ -1,0 +1,274 @@
+//! The paper's pseudo-data study: for each scenario, noise level and realization, noisy data and
+//! a perturbed start (each fitted parameter × U(0.5, 1.5)), then one fit per Jacobian kind on the
+//! same data and start. One random stream per (scenario, noise, realization), so results are
+//! identical for any thread count.
+
+use super::{FitResult, FitSpec, JacobianKind, Noise, cost_at, fit, pseudo_data_with, rng};
+use crate::params::{MU_EST, ParamId};
+use crate::scenario::Scenario;
+use rand_distr::{Distribution, Uniform};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// What to run.
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyConfig {
+    /// Scenarios.
+    pub scenarios: Vec<Scenario>,
+    /// Noise levels (fractions, e.g. 0.02).
+    pub noise_levels: Vec<f64>,
+    /// Realizations per scenario and level.
+    pub realizations: usize,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Jacobian kinds, each fitted on the same data and start.
+    pub jacobians: Vec<JacobianKind>,
+    /// The fitted parameters (μ_est, or μ_est plus a 7th).
+    pub fitted: Vec<ParamId>,
+    /// Noise scaling.
+    pub noise: Noise,
+    /// Worker threads (None: rayon's default).
+    pub threads: Option<usize>,
+}
+
+impl Default for StudyConfig {
+    fn default() -> Self {
+        StudyConfig {
+            scenarios: Scenario::ALL.to_vec(),
+            noise_levels: vec![0.02, 0.05, 0.10],
+            realizations: 100,
+            seed: 2019,
+            jacobians: vec![JacobianKind::Ad],
+            fitted: MU_EST.to_vec(),
+            noise: Noise::Additive,
+            threads: None,
+        }
+    }
+}
+
+/// One fit of the study.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitRecord {
+    /// Scenario.
+    pub scenario: Scenario,
+    /// Noise level.
+    pub noise: f64,
+    /// Realization index.
+    pub realization: usize,
+    /// Jacobian kind.
+    pub jacobian: JacobianKind,
+    /// Cost of the true parameters on this data set (the paper's "t.p.").
+    pub cost_true: Option<f64>,
+    /// The fit, or why it could not run.
+    pub result: Result<FitResult, String>,
+}
+
+/// Mean and SD of the estimates and the fit statistics of one (scenario, noise, Jacobian) cell.
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryRow {
+    /// Scenario.
+    pub scenario: Scenario,
+    /// Noise level.
+    pub noise: f64,
+    /// Jacobian kind.
+    pub jacobian: JacobianKind,
+    /// Fits in the cell.
+    pub fits: usize,
+    /// Converged fits.
+    pub converged: usize,
+    /// Failed fits (errors).
+    pub failures: usize,
+    /// Parameter names.
+    pub params: Vec<&'static str>,
+    /// True values.
+    pub truth: Vec<f64>,
+    /// Mean estimate per parameter (over fits that ran).
+    pub mean: Vec<f64>,
+    /// Sample SD per parameter.
+    pub sd: Vec<f64>,
+    /// Mean relative error |estimate − truth|/|truth| per parameter.
+    pub mean_rel_error: Vec<f64>,
+    /// Mean iterations.
+    pub mean_iterations: f64,
+    /// Mean final cost.
+    pub mean_cost: f64,
+    /// Mean cost at the true parameters.
+    pub mean_cost_true: f64,
+    /// Mean wall time per fit (s).
+    pub mean_wall_seconds: f64,
+}
+
+/// The whole study.
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyResult {
+    /// Every fit, in (scenario, noise, realization, Jacobian) order.
+    pub fits: Vec<FitRecord>,
+    /// One row per (scenario, noise, Jacobian).
+    pub summary: Vec<SummaryRow>,
+    /// Wall time (s).
+    pub wall_seconds: f64,
+}
+
+/// The stream of one (scenario, noise level, realization).
+fn stream_id(scenario: usize, noise: usize, realization: usize) -> u64 {
+    ((scenario as u64) << 48) | ((noise as u64) << 32) | realization as u64
+}
+
+fn one(cfg: &StudyConfig, (si, ni, r): (usize, usize, usize)) -> Vec<FitRecord> {
+    let s = cfg.scenarios[si];
+    let level = cfg.noise_levels[ni];
+    let mut g = rng(
+        cfg.seed,
+        stream_id(
+            Scenario::ALL.iter().position(|&x| x == s).unwrap_or(si),
+            ni,
+            r,
+        ),
+    );
+    let truth = s.params();
+    let data = pseudo_data_with(s, &truth, level, cfg.noise, &mut g);
+    let factors: Vec<f64> = match Uniform::new(0.5f64, 1.5f64) {
+        Ok(u) => cfg.fitted.iter().map(|_| u.sample(&mut g)).collect(),
+        Err(_) => vec![1.0; cfg.fitted.len()],
+    };
+    cfg.jacobians
+        .iter()
+        .map(|&jac| {
+            let mut spec = FitSpec::new(s, &cfg.fitted, jac);
+            spec.start = spec
+                .truth
+                .iter()
+                .zip(&factors)
+                .map(|(v, f)| v * f)
+                .collect();
+            spec.set_bounds_from_start();
+            let (cost_true, result) = match &data {
+                Ok(d) => (
+                    cost_at(&spec, &spec.truth, d).ok(),
+                    fit(&spec, d).map_err(|e| e.to_string()),
+                ),
+                Err(e) => (None, Err(e.to_string())),
+            };
+            FitRecord {
+                scenario: s,
+                noise: level,
+                realization: r,
+                jacobian: jac,
+                cost_true,
+                result,
+            }
+        })
+        .collect()
+}
+
+/// Runs the study; `tick` is called once per finished (scenario, noise, realization).
+pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, String> {
+    let start = Instant::now();
+    let tasks: Vec<(usize, usize, usize)> = (0..cfg.scenarios.len())
+        .flat_map(|si| {
+            (0..cfg.noise_levels.len())
+                .flat_map(move |ni| (0..cfg.realizations).map(move |r| (si, ni, r)))
+        })
+        .collect();
+    let work = || -> Vec<FitRecord> {
+        tasks
+            .par_iter()
+            .map(|&t| {
+                let out = one(cfg, t);
+                tick();
+                out
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .flatten()
+            .collect()
+    };
+    let fits = match cfg.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| format!("cannot start {n} threads: {e}"))?
+            .install(work),
+        None => work(),
+    };
+    let summary = summarize(cfg, &fits);
+    Ok(StudyResult {
+        fits,
+        summary,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+/// Table *simulations*: mean and SD of each estimate per (scenario, noise, Jacobian).
+pub fn summarize(cfg: &StudyConfig, fits: &[FitRecord]) -> Vec<SummaryRow> {
+    let mut rows = Vec::new();
+    for &s in &cfg.scenarios {
+        for &level in &cfg.noise_levels {
+            for &jac in &cfg.jacobians {
+                let cell: Vec<&FitRecord> = fits
+                    .iter()
+                    .filter(|f| f.scenario == s && f.noise == level && f.jacobian == jac)
+                    .collect();
+                let ok: Vec<&FitResult> =
+                    cell.iter().filter_map(|f| f.result.as_ref().ok()).collect();
+                let n = cfg.fitted.len();
+                let truth: Vec<f64> = cfg.fitted.iter().map(|&p| s.params().get(p)).collect();
+                let est =
+                    |k: usize| -> Vec<f64> { ok.iter().map(|r| r.params[k].estimate).collect() };
+                let means: Vec<f64> = (0..n).map(|k| mean(&est(k))).collect();
+                let sds: Vec<f64> = (0..n)
+                    .map(|k| {
+                        let e = est(k);
+                        if e.len() < 2 {
+                            return f64::NAN;
+                        }
+                        let m = mean(&e);
+                        (e.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (e.len() - 1) as f64)
+                            .sqrt()
+                    })
+                    .collect();
+                let rel: Vec<f64> = (0..n)
+                    .map(|k| {
+                        mean(
+                            &est(k)
+                                .iter()
+                                .map(|x| ((x - truth[k]) / truth[k]).abs())
+                                .collect::<Vec<_>>(),
+                        )
+                    })
+                    .collect();
+                rows.push(SummaryRow {
+                    scenario: s,
+                    noise: level,
+                    jacobian: jac,
+                    fits: cell.len(),
+                    converged: ok.iter().filter(|r| r.converged).count(),
+                    failures: cell.len() - ok.len(),
+                    params: cfg.fitted.iter().map(|p| p.name()).collect(),
+                    truth,
+                    mean: means,
+                    sd: sds,
+                    mean_rel_error: rel,
+                    mean_iterations: mean(
+                        &ok.iter().map(|r| r.iterations as f64).collect::<Vec<_>>(),
+                    ),
+                    mean_cost: mean(&ok.iter().map(|r| r.cost).collect::<Vec<_>>()),
+                    mean_cost_true: mean(
+                        &cell.iter().filter_map(|f| f.cost_true).collect::<Vec<_>>(),
+                    ),
+                    mean_wall_seconds: mean(&ok.iter().map(|r| r.wall_seconds).collect::<Vec<_>>()),
+                });
+            }
+        }
+    }
+    rows
+}
