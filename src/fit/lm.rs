@@ -229,7 +229,10 @@ pub fn minimize(
             upper.len()
         )));
     }
-    if let Some(i) = (0..n).find(|&i| !(upper[i] > lower[i]) || !x0[i].is_finite()) {
+    let bad = |i: usize| {
+        upper[i].is_nan() || lower[i].is_nan() || upper[i] <= lower[i] || !x0[i].is_finite()
+    };
+    if let Some(i) = (0..n).find(|&i| bad(i)) {
         return Err(LmError(format!(
             "variable {i}: bounds [{}, {}] must satisfy lower < upper, start {} finite",
             lower[i], upper[i], x0[i]
