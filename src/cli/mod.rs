@@ -1,5 +1,6 @@
 //! The `neolung` command line.
 
+mod fit;
 mod sens;
 
 use crate::fsutil::write_atomic;
@@ -31,6 +32,10 @@ enum Command {
     Sensitivity(sens::SensitivityArgs),
     /// The paper's Tables sens_rank and subset for all six scenarios, and μ_est.
     Identify(sens::IdentifyArgs),
+    /// Fit parameters to pseudo-data or a recording (bounded Levenberg–Marquardt).
+    Fit(fit::FitArgs),
+    /// The paper's pseudo-data study: many seeded fits in parallel.
+    Study(fit::StudyArgs),
     /// Regenerate the paper's tables and figures into a report.
     Reproduce(ReproduceArgs),
 }
@@ -99,6 +104,8 @@ fn run(cli: Cli) -> Result<()> {
         Command::Simulate(a) => cmd_simulate(a),
         Command::Sensitivity(a) => sens::cmd_sensitivity(a),
         Command::Identify(a) => sens::cmd_identify(a),
+        Command::Fit(a) => fit::cmd_fit(a),
+        Command::Study(a) => fit::cmd_study(a),
         Command::Reproduce(a) => cmd_reproduce(a),
     }
 }

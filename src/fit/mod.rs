@@ -118,7 +118,15 @@ impl FitSpec {
             truth,
             truth_known: true,
             jacobian,
-            sim: SimConfig::default(),
+            sim: SimConfig {
+                // The LM Jacobian is the exact derivative of the computed residuals either way;
+                // controlling the sensitivities' error would only add steps.
+                solver: crate::ode::Options {
+                    sens_error_control: false,
+                    ..crate::ode::Options::default()
+                },
+                ..SimConfig::default()
+            },
             lm: LmOptions::default(),
         };
         spec.set_bounds_from_start();

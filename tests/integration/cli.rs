@@ -370,3 +370,195 @@ fn bad_sensitivity_input_is_refused_clearly() {
         assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
     }
 }
+
+#[test]
+fn fit_runs_on_pseudo_data_and_on_a_recording() {
+    let (code, stdout, stderr) =
+        neolung(&["fit", "--scenario", "low-none", "--noise", "0", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "params",
+        "converged",
+        "status",
+        "iterations",
+        "cost",
+        "gradient_norm",
+        "history",
+        "rhs_evals",
+        "wall_seconds",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    for p in v["params"].as_array().unwrap() {
+        for key in ["name", "start", "estimate", "lower", "upper", "truth"] {
+            assert!(p.get(key).is_some(), "missing params.{key}");
+        }
+        let (e, t) = (
+            p["estimate"].as_f64().unwrap(),
+            p["truth"].as_f64().unwrap(),
+        );
+        assert!(((e - t) / t).abs() < 1e-3, "{p}");
+    }
+    // A recording made from the model's own simulation, fitted from nominal after a change.
+    let dir = tempfile::tempdir().unwrap();
+    let sim_csv = dir.path().join("sim.csv");
+    let (code, _, stderr) = neolung(&[
+        "simulate",
+        "--scenario",
+        "low-none",
+        "--set",
+        "k=0.08",
+        "--csv",
+        sim_csv.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(&sim_csv).unwrap();
+    let mut rec = String::from("t,flow[ml/s],ppl[cmH2O],scenario\n");
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        rec.push_str(&format!("{},{},{},x\n", f[1], f[2], f[6]));
+    }
+    let rec_path = dir.path().join("rec.csv");
+    std::fs::write(&rec_path, rec).unwrap();
+    let (code, stdout, stderr) = neolung(&[
+        "fit",
+        "--scenario",
+        "low-none",
+        "--params",
+        "k",
+        "--data",
+        rec_path.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("ignoring columns scenario"), "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let k = v["params"][0]["estimate"].as_f64().unwrap();
+    assert!((k - 0.08).abs() < 1e-5, "{k}");
+    assert!(v["params"][0]["truth"].is_null());
+}
+
+#[test]
+fn bad_recordings_and_fit_options_are_refused_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let good_rows: String = (0..200)
+        .map(|i| format!("{},{},{}\n", 2.0 + 0.01 * i as f64, 10.0, -2.0))
+        .collect();
+    let cases: Vec<(Vec<String>, String)> = vec![
+        (
+            vec![write("a.csv", "t,flow\n2,1\n")],
+            "required column 'ppl' is missing".into(),
+        ),
+        (
+            vec![write("b.csv", "t,flow,ppl\n2,1,abc\n")],
+            "line 2, column 'ppl': 'abc' is not a number".into(),
+        ),
+        (
+            vec![write("c.csv", "t,flow,ppl\n2,NaN,1\n")],
+            "line 2, column 'flow'".into(),
+        ),
+        (
+            vec![write("d.csv", "t,flow,ppl\n2,1,1\n1.5,1,1\n")],
+            "line 3, column 't': time 1.5 does not increase".into(),
+        ),
+        (
+            vec![write("e.csv", "t,flow,ppl\n2,1,1\n2.01,1,1\n")],
+            "fewer than the 6 fitted parameters".into(),
+        ),
+        (
+            vec![
+                write("f.csv", &format!("t,flow,ppl\n{good_rows}")),
+                "--window".into(),
+                "7,8".into(),
+            ],
+            "outside the recording".into(),
+        ),
+    ];
+    for (extra, needle) in cases {
+        let mut args = vec![
+            "fit".to_string(),
+            "--scenario".into(),
+            "low-none".into(),
+            "--data".into(),
+        ];
+        args.extend(extra);
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, stderr) = neolung(&argv);
+        assert_ne!(code, 0, "{args:?} should fail");
+        assert!(stderr.contains(&needle), "{args:?}: stderr was {stderr}");
+        assert!(stderr.contains(".csv"), "names the file: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+    let opts: &[(&[&str], &str)] = &[
+        (
+            &["fit", "--scenario", "low-none", "--params", "TLC"],
+            "must be one of the 20 analysed",
+        ),
+        (
+            &["fit", "--scenario", "low-none", "--params", "k,k"],
+            "listed twice",
+        ),
+        (
+            &["fit", "--scenario", "low-none", "--noise=-0.1"],
+            "noise level",
+        ),
+        (
+            &["fit", "--scenario", "low-none", "--jacobian", "magic"],
+            "--jacobian 'magic'",
+        ),
+        (&["study", "--realizations", "0"], "--realizations"),
+        (&["study", "--extra-param", "gamma"], "already fitted"),
+    ];
+    for (args, needle) in opts {
+        let (code, _, stderr) = neolung(args);
+        assert_ne!(code, 0, "{args:?} should fail");
+        assert!(stderr.contains(needle), "{args:?}: stderr was {stderr}");
+    }
+}
+
+#[test]
+fn study_writes_its_records_and_refuses_to_overwrite() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("st");
+    let args = [
+        "study",
+        "--scenario",
+        "high-cpap",
+        "--noise",
+        "0.02",
+        "--realizations",
+        "3",
+        "--jacobian",
+        "both",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ];
+    let (code, stdout, stderr) = neolung(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["fits"].as_array().unwrap().len(), 6);
+    for key in [
+        "scenario",
+        "noise",
+        "realization",
+        "jacobian",
+        "params",
+        "converged",
+        "status",
+    ] {
+        assert!(v["fits"][0].get(key).is_some(), "missing fits.{key}");
+    }
+    for f in ["fits.csv", "fits.json", "summary.csv", "summary.json"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let (code, _, stderr) = neolung(&args);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("--force"), "{stderr}");
+}

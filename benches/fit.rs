@@ -1,0 +1,28 @@
+//! One fit of μ_est to 2 % pseudo-data (low-none, a fixed seed and start), with the exact and
+//! with the finite-difference Jacobian.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
+use neolung::params::MU_EST;
+use neolung::scenario::Scenario;
+use std::hint::black_box;
+
+fn bench_fit(c: &mut Criterion) {
+    let s = Scenario::LowNone;
+    let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0).expect("pseudo-data");
+    let factors = [1.3, 0.7, 1.4, 0.6, 1.2, 0.8];
+    let mut group = c.benchmark_group("fit_low_none_2pct");
+    group.sample_size(20);
+    for kind in [JacobianKind::Ad, JacobianKind::Fd] {
+        let mut spec = FitSpec::new(s, &MU_EST, kind);
+        spec.start = spec.truth.iter().zip(factors).map(|(v, f)| v * f).collect();
+        spec.set_bounds_from_start();
+        group.bench_function(kind.name(), |b| {
+            b.iter(|| fit(black_box(&spec), &data).expect("fit"))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_fit);
+criterion_main!(benches);

@@ -1,0 +1,497 @@
+//! `neolung fit` and `neolung study`.
+
+use super::{scenario_params, solver_options};
+use crate::data::Recording;
+use crate::fit::study::{self, FitRecord, StudyConfig};
+use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data_with, rng};
+use crate::fsutil::write_atomic;
+use crate::params::{MU_EST, ParamId};
+use crate::scenario::Scenario;
+use crate::simulation::SimConfig;
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rand_distr::{Distribution, Uniform};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub(super) struct FitArgs {
+    /// Scenario (its conditions, nominal values and initial P_el).
+    #[arg(long)]
+    scenario: String,
+    /// Fitted parameters (comma-separated; each one of the 20 analysed).
+    #[arg(long, default_value = "gamma,k,Rum,Rumult,Amus,dw")]
+    params: String,
+    /// Pseudo-data noise level (fraction), when no --data is given.
+    #[arg(long, default_value_t = 0.02)]
+    noise: f64,
+    /// Noise scaling: `additive` (σ = level·max|y|) or `proportional` (σ = level·|y|).
+    #[arg(long, default_value = "additive")]
+    noise_kind: String,
+    /// Seed of the pseudo-data noise and of the perturbed start.
+    #[arg(long, default_value_t = 2019)]
+    seed: u64,
+    /// Start: `nominal`, `perturbed` (each × U(0.5, 1.5)) or NAME=VALUE,... (others nominal).
+    /// Default: perturbed for pseudo-data, nominal for --data.
+    #[arg(long)]
+    start: Option<String>,
+    /// Jacobian: `ad` (exact) or `fd` (the paper's forward differences).
+    #[arg(long, default_value = "ad")]
+    jacobian: String,
+    /// Fit a recording (CSV with columns t [s], flow [ml/s], ppl [cmH2O]).
+    #[arg(long)]
+    data: Option<PathBuf>,
+    /// The fitted time window of a recording, `A,B` (s): samples with A ≤ t < B.
+    #[arg(long, default_value = "2,4")]
+    window: String,
+    /// Override a fixed parameter: NAME=VALUE (repeatable).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    atol: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args, Debug)]
+pub(super) struct StudyArgs {
+    /// Scenario name, list or `all`.
+    #[arg(long, default_value = "all")]
+    scenario: String,
+    /// Noise levels (comma-separated fractions).
+    #[arg(long, default_value = "0.02,0.05,0.10")]
+    noise: String,
+    /// Noise scaling: `additive` or `proportional`.
+    #[arg(long, default_value = "additive")]
+    noise_kind: String,
+    /// Realizations per scenario and noise level.
+    #[arg(long, default_value_t = 100)]
+    realizations: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 2019)]
+    seed: u64,
+    /// Jacobian: `ad`, `fd` or `both` (same data and starts).
+    #[arg(long, default_value = "ad")]
+    jacobian: String,
+    /// A 7th fitted parameter (Rsm, Cve, Ks, cc, Ku, Rsd or any analysed one).
+    #[arg(long)]
+    extra_param: Option<String>,
+    /// Worker threads.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write fits and summary (CSV and JSON) to DIR.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    force: bool,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_jacobian(s: &str) -> Result<JacobianKind> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "ad" => Ok(JacobianKind::Ad),
+        "fd" => Ok(JacobianKind::Fd),
+        other => bail!("--jacobian '{other}' must be 'ad' or 'fd'"),
+    }
+}
+
+fn parse_noise_kind(s: &str) -> Result<Noise> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "additive" => Ok(Noise::Additive),
+        "proportional" => Ok(Noise::Proportional),
+        other => bail!("--noise-kind '{other}' must be 'additive' or 'proportional'"),
+    }
+}
+
+fn parse_fitted(list: &str) -> Result<Vec<ParamId>> {
+    let mut out: Vec<ParamId> = Vec::new();
+    for name in list.split(',').filter(|s| !s.trim().is_empty()) {
+        let id = ParamId::from_name(name)?;
+        if !id.is_analysed() {
+            bail!("{id} cannot be fitted: a fitted parameter must be one of the 20 analysed");
+        }
+        if out.contains(&id) {
+            bail!("parameter {id} is listed twice in --params");
+        }
+        out.push(id);
+    }
+    if out.is_empty() {
+        bail!("--params lists no parameters");
+    }
+    Ok(out)
+}
+
+fn check_level(level: f64) -> Result<()> {
+    if !(level.is_finite() && (0.0..1.0).contains(&level)) {
+        bail!("noise level {level} must lie in [0, 1)");
+    }
+    Ok(())
+}
+
+/// The JSON of one fit (`neolung fit --json`).
+pub fn fit_json(r: &FitResult) -> Value {
+    json!({
+        "params": r.params,
+        "converged": r.converged,
+        "status": r.status.name(),
+        "status_detail": match &r.status { crate::fit::lm::Status::ModelFailure(m) => Value::String(m.clone()), _ => Value::Null },
+        "iterations": r.iterations,
+        "cost": r.cost,
+        "gradient_norm": r.gradient_norm,
+        "history": r.history,
+        "rhs_evals": r.rhs_evals,
+        "wall_seconds": r.wall_seconds,
+    })
+}
+
+pub(super) fn cmd_fit(a: FitArgs) -> Result<()> {
+    let scenario = Scenario::from_name(&a.scenario)?;
+    let fitted = parse_fitted(&a.params)?;
+    let jacobian = parse_jacobian(&a.jacobian)?;
+    let noise = parse_noise_kind(&a.noise_kind)?;
+    check_level(a.noise)?;
+    let base = scenario_params(scenario, &a.set)?;
+    let mut spec = FitSpec::new(scenario, &fitted, jacobian);
+    spec.base = base.clone();
+    spec.truth = fitted.iter().map(|&p| base.get(p)).collect();
+    spec.sim = SimConfig {
+        solver: crate::ode::Options {
+            sens_error_control: false,
+            ..solver_options(a.rtol, a.atol)?
+        },
+        ..SimConfig::default()
+    };
+    let mut g = rng(a.seed, 0);
+    let data = match &a.data {
+        Some(path) => {
+            let file = path.display().to_string();
+            let rec = Recording::read(path)?;
+            if !rec.ignored_columns.is_empty() {
+                eprintln!(
+                    "note: {file}: ignoring columns {}",
+                    rec.ignored_columns.join(", ")
+                );
+            }
+            let (wa, wb) = a
+                .window
+                .split_once(',')
+                .and_then(|(x, y)| {
+                    Some((x.trim().parse::<f64>().ok()?, y.trim().parse::<f64>().ok()?))
+                })
+                .with_context(|| format!("--window '{}' must be A,B in seconds", a.window))?;
+            spec.truth_known = false;
+            rec.window(&file, (wa, wb), fitted.len())?
+        }
+        None => pseudo_data_with(scenario, &base, a.noise, noise, &mut g)?,
+    };
+    let default_start = if a.data.is_some() {
+        "nominal"
+    } else {
+        "perturbed"
+    };
+    match a.start.as_deref().unwrap_or(default_start).trim() {
+        "nominal" => {}
+        "perturbed" => {
+            let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| anyhow::anyhow!("{e}"))?;
+            spec.start = spec.truth.iter().map(|v| v * u.sample(&mut g)).collect();
+        }
+        list => {
+            let mut p = base.clone();
+            for item in list.split(',').filter(|s| !s.trim().is_empty()) {
+                let id = p
+                    .apply_assignment(item)
+                    .with_context(|| format!("in --start {item}"))?;
+                if !fitted.contains(&id) {
+                    bail!("--start sets {id}, which is not among the fitted parameters");
+                }
+            }
+            spec.start = fitted.iter().map(|&id| p.get(id)).collect();
+        }
+    }
+    spec.set_bounds_from_start();
+    let r = fit(&spec, &data)?;
+    if a.json {
+        let mut v = fit_json(&r);
+        v["scenario"] = json!(scenario.name());
+        v["jacobian"] = json!(jacobian.name());
+        v["samples"] = json!(data.t.len());
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} fit of {} ({} Jacobian, {} samples): {} after {} iterations, cost {:.6e}, ‖pg‖ {:.2e}, {:.3} s",
+            if r.converged {
+                "converged"
+            } else {
+                "unconverged"
+            },
+            scenario.name(),
+            jacobian.name(),
+            data.t.len(),
+            r.status.name(),
+            r.iterations,
+            r.cost,
+            r.gradient_norm,
+            r.wall_seconds
+        );
+        println!(
+            "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12}",
+            "param", "start", "estimate", "lower", "upper", "truth"
+        );
+        for p in &r.params {
+            println!(
+                "  {:<8} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12}",
+                p.name,
+                p.start,
+                p.estimate,
+                p.lower,
+                p.upper,
+                p.truth.map_or("-".into(), |t| format!("{t:.5}"))
+            );
+        }
+    }
+    if !r.converged {
+        bail!("the fit did not converge: {}", r.status.name());
+    }
+    Ok(())
+}
+
+fn fits_csv(fits: &[FitRecord]) -> String {
+    let mut s = String::from(
+        "scenario,noise,realization,jacobian,param,start,estimate,lower,upper,truth,converged,status,iterations,cost,cost_true,wall_seconds,error\n",
+    );
+    for f in fits {
+        match &f.result {
+            Ok(r) => {
+                for p in &r.params {
+                    let _ = writeln!(
+                        s,
+                        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
+                        f.scenario.name(),
+                        f.noise,
+                        f.realization,
+                        f.jacobian.name(),
+                        p.name,
+                        p.start,
+                        p.estimate,
+                        p.lower,
+                        p.upper,
+                        p.truth.map_or(String::new(), |t| t.to_string()),
+                        r.converged,
+                        r.status.name(),
+                        r.iterations,
+                        r.cost,
+                        f.cost_true.map_or(String::new(), |c| c.to_string()),
+                        r.wall_seconds
+                    );
+                }
+            }
+            Err(e) => {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},{},,,,,,,false,error,,,{},,\"{}\"",
+                    f.scenario.name(),
+                    f.noise,
+                    f.realization,
+                    f.jacobian.name(),
+                    f.cost_true.map_or(String::new(), |c| c.to_string()),
+                    e.replace('"', "'")
+                );
+            }
+        }
+    }
+    s
+}
+
+fn summary_csv(rows: &[study::SummaryRow]) -> String {
+    let mut s = String::from(
+        "scenario,noise,jacobian,param,truth,mean,sd,mean_rel_error,fits,converged,failures,mean_iterations,mean_cost,mean_cost_true,mean_wall_seconds\n",
+    );
+    for r in rows {
+        for k in 0..r.params.len() {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                r.scenario.name(),
+                r.noise,
+                r.jacobian.name(),
+                r.params[k],
+                r.truth[k],
+                r.mean[k],
+                r.sd[k],
+                r.mean_rel_error[k],
+                r.fits,
+                r.converged,
+                r.failures,
+                r.mean_iterations,
+                r.mean_cost,
+                r.mean_cost_true,
+                r.mean_wall_seconds
+            );
+        }
+    }
+    s
+}
+
+fn record_json(f: &FitRecord) -> Value {
+    let mut v = match &f.result {
+        Ok(r) => fit_json(r),
+        Err(e) => json!({"converged": false, "status": "error", "error": e}),
+    };
+    v["scenario"] = json!(f.scenario.name());
+    v["noise"] = json!(f.noise);
+    v["realization"] = json!(f.realization);
+    v["jacobian"] = json!(f.jacobian.name());
+    v["cost_true"] = json!(f.cost_true);
+    v
+}
+
+fn write_outputs(dir: &Path, force: bool, res: &study::StudyResult) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let files = ["fits.csv", "fits.json", "summary.csv", "summary.json"];
+    if !force && let Some(f) = files.iter().map(|f| dir.join(f)).find(|p| p.exists()) {
+        bail!(
+            "{} exists; refusing to overwrite a previous run (use --force)",
+            f.display()
+        );
+    }
+    let fits: Vec<Value> = res.fits.iter().map(record_json).collect();
+    let contents = [
+        fits_csv(&res.fits),
+        serde_json::to_string_pretty(&fits)?,
+        summary_csv(&res.summary),
+        serde_json::to_string_pretty(&res.summary)?,
+    ];
+    for (f, c) in files.iter().zip(contents) {
+        let p = dir.join(f);
+        write_atomic(&p, c.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    Ok(())
+}
+
+/// A progress bar on a terminal, nothing when stderr is piped.
+pub(super) fn progress(len: u64, what: &str) -> ProgressBar {
+    if std::io::stderr().is_terminal() {
+        let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})") {
+            pb.set_style(style);
+        }
+        pb.set_message(what.to_string());
+        pb
+    } else {
+        ProgressBar::hidden()
+    }
+}
+
+pub(super) fn cmd_study(a: StudyArgs) -> Result<()> {
+    let scenarios = Scenario::parse_list(&a.scenario)?;
+    let mut levels = Vec::new();
+    for item in a.noise.split(',').filter(|s| !s.trim().is_empty()) {
+        let v: f64 = item
+            .trim()
+            .parse()
+            .with_context(|| format!("--noise '{item}' is not a number"))?;
+        check_level(v)?;
+        levels.push(v);
+    }
+    if levels.is_empty() {
+        bail!("--noise lists no levels");
+    }
+    if a.realizations == 0 {
+        bail!("--realizations must be at least 1");
+    }
+    if a.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let jacobians = match a.jacobian.trim().to_ascii_lowercase().as_str() {
+        "both" => vec![JacobianKind::Ad, JacobianKind::Fd],
+        other => vec![parse_jacobian(other)?],
+    };
+    let mut fitted = MU_EST.to_vec();
+    if let Some(extra) = &a.extra_param {
+        let id = ParamId::from_name(extra)?;
+        if !id.is_analysed() {
+            bail!("--extra-param {id} must be one of the 20 analysed parameters");
+        }
+        if fitted.contains(&id) {
+            bail!("--extra-param {id} is already fitted (μ_est)");
+        }
+        fitted.push(id);
+    }
+    if let Some(dir) = &a.out
+        && !a.force
+        && let Some(f) = ["fits.csv", "fits.json", "summary.csv", "summary.json"]
+            .iter()
+            .map(|f| dir.join(f))
+            .find(|p| p.exists())
+    {
+        bail!(
+            "{} exists; refusing to overwrite a previous run (use --force)",
+            f.display()
+        );
+    }
+    let cfg = StudyConfig {
+        scenarios,
+        noise_levels: levels,
+        realizations: a.realizations,
+        seed: a.seed,
+        jacobians,
+        fitted,
+        noise: parse_noise_kind(&a.noise_kind)?,
+        threads: a.threads,
+    };
+    let total = (cfg.scenarios.len() * cfg.noise_levels.len() * cfg.realizations) as u64;
+    let pb = progress(total, "fits");
+    let res = study::run(&cfg, &|| pb.inc(1)).map_err(anyhow::Error::msg)?;
+    pb.finish_and_clear();
+    if let Some(dir) = &a.out {
+        write_outputs(dir, a.force, &res)?;
+    }
+    let failures = res.fits.iter().filter(|f| f.result.is_err()).count();
+    if a.json {
+        let v = json!({
+            "fits": res.fits.iter().map(record_json).collect::<Vec<_>>(),
+            "summary": res.summary,
+            "wall_seconds": res.wall_seconds,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{} fits in {:.2} s ({} failed)",
+            res.fits.len(),
+            res.wall_seconds,
+            failures
+        );
+        for r in &res.summary {
+            let cells: Vec<String> = (0..r.params.len())
+                .map(|k| format!("{} {:.4} ({:.4})", r.params[k], r.mean[k], r.sd[k]))
+                .collect();
+            println!(
+                "  {} noise {} {}: {}/{} converged, {:.1} iterations; {}",
+                r.scenario.name(),
+                r.noise,
+                r.jacobian.name(),
+                r.converged,
+                r.fits,
+                r.mean_iterations,
+                cells.join(", ")
+            );
+        }
+    }
+    if failures > 0 {
+        bail!(
+            "{failures} of {} fits failed (their reasons are in the results)",
+            res.fits.len()
+        );
+    }
+    Ok(())
+}
