@@ -355,15 +355,12 @@ fn record_json(f: &FitRecord) -> Value {
     v
 }
 
-fn write_outputs(dir: &Path, force: bool, res: &study::StudyResult) -> Result<()> {
+const STUDY_FILES: [&str; 4] = ["fits.csv", "fits.json", "summary.csv", "summary.json"];
+
+/// Writes the study's records; the caller has checked that nothing is overwritten unasked.
+fn write_outputs(dir: &Path, res: &study::StudyResult) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let files = ["fits.csv", "fits.json", "summary.csv", "summary.json"];
-    if !force && let Some(f) = files.iter().map(|f| dir.join(f)).find(|p| p.exists()) {
-        bail!(
-            "{} exists; refusing to overwrite a previous run (use --force)",
-            f.display()
-        );
-    }
+    let files = STUDY_FILES;
     let fits: Vec<Value> = res.fits.iter().map(record_json).collect();
     let contents = [
         fits_csv(&res.fits),
@@ -429,10 +426,7 @@ pub(super) fn cmd_study(a: StudyArgs) -> Result<()> {
     }
     if let Some(dir) = &a.out
         && !a.force
-        && let Some(f) = ["fits.csv", "fits.json", "summary.csv", "summary.json"]
-            .iter()
-            .map(|f| dir.join(f))
-            .find(|p| p.exists())
+        && let Some(f) = STUDY_FILES.iter().map(|f| dir.join(f)).find(|p| p.exists())
     {
         bail!(
             "{} exists; refusing to overwrite a previous run (use --force)",
@@ -454,7 +448,7 @@ pub(super) fn cmd_study(a: StudyArgs) -> Result<()> {
     let res = study::run(&cfg, &|| pb.inc(1)).map_err(anyhow::Error::msg)?;
     pb.finish_and_clear();
     if let Some(dir) = &a.out {
-        write_outputs(dir, a.force, &res)?;
+        write_outputs(dir, &res)?;
     }
     let failures = res.fits.iter().filter(|f| f.result.is_err()).count();
     if a.json {

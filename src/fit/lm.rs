@@ -153,6 +153,17 @@ struct State {
     cond: f64,
 }
 
+fn record(iteration: usize, s: &State, nu: f64, rejected_trials: usize) -> Iteration {
+    Iteration {
+        iteration,
+        gradient_norm: s.pg_norm,
+        cost: s.f,
+        nu,
+        rejected_trials,
+        cond_j: s.cond,
+    }
+}
+
 fn project(z: &DVector<f64>) -> DVector<f64> {
     z.map(|v| v.clamp(0.0, 1.0))
 }
@@ -260,14 +271,7 @@ pub fn minimize(
     };
     let mut s = state(z0, r0, &j0, &d);
     let mut nu = opts.nu0;
-    let mut history = vec![Iteration {
-        iteration: 0,
-        gradient_norm: s.pg_norm,
-        cost: s.f,
-        nu,
-        rejected_trials: 0,
-        cond_j: s.cond,
-    }];
+    let mut history = vec![record(0, &s, nu, 0)];
     let tol2 = opts.tol * opts.tol;
     let mut it = 0;
     let status = 'outer: loop {
@@ -308,14 +312,7 @@ pub fn minimize(
                     if let Ok((r, j)) = problem.jacobian(&to_x(&zt)) {
                         s = state(zt, r, &j, &d);
                         it += 1;
-                        history.push(Iteration {
-                            iteration: it,
-                            gradient_norm: s.pg_norm,
-                            cost: s.f,
-                            nu,
-                            rejected_trials: rejected,
-                            cond_j: s.cond,
-                        });
+                        history.push(record(it, &s, nu, rejected));
                     }
                 }
                 break 'outer Status::ConvergedStep;
@@ -337,14 +334,7 @@ pub fn minimize(
                 Err(msg) => break 'outer Status::ModelFailure(msg),
             }
             it += 1;
-            history.push(Iteration {
-                iteration: it,
-                gradient_norm: s.pg_norm,
-                cost: s.f,
-                nu,
-                rejected_trials: rejected,
-                cond_j: s.cond,
-            });
+            history.push(record(it, &s, nu, rejected));
             break;
         }
     };

@@ -254,3 +254,139 @@ pub fn save_composite(
     .map_err(|e| format!("{}: {e}", png.display()))?;
     Ok(())
 }
+
+/// One group of points with error bars: (x, mean, sd).
+#[derive(Clone, Debug)]
+pub struct Group {
+    /// Legend label.
+    pub label: String,
+    /// Colour.
+    pub color: RGBColor,
+    /// (x, mean, sd).
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// A panel of means ± SD with the true values marked.
+#[derive(Clone, Debug)]
+pub struct MeansPanel {
+    /// Title.
+    pub title: String,
+    /// x tick labels (x = 0, 1, …).
+    pub x_ticks: Vec<String>,
+    /// y-axis label.
+    pub y_label: String,
+    /// True value at each x (black bars).
+    pub truth: Vec<f64>,
+    /// The groups.
+    pub groups: Vec<Group>,
+}
+
+fn draw_means<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[MeansPanel],
+    columns: usize,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let rows = panels.len().div_ceil(columns.max(1));
+    let areas = root.split_evenly((rows, columns.max(1)));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let n = panel.x_ticks.len();
+        let ys = panel
+            .groups
+            .iter()
+            .flat_map(|g| g.points.iter().flat_map(|p| [p.1 - p.2, p.1 + p.2]))
+            .chain(panel.truth.iter().copied());
+        let (y0, y1) = range(ys);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), y0..y1)
+            .map_err(err)?;
+        let ticks = panel.x_ticks.clone();
+        chart
+            .configure_mesh()
+            .x_labels(n)
+            .x_label_formatter(&move |x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 {
+                    ticks.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc(panel.y_label.as_str())
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(panel.truth.iter().enumerate().map(|(i, &t)| {
+                PathElement::new(
+                    vec![(i as f64 - 0.4, t), (i as f64 + 0.4, t)],
+                    BLACK.stroke_width(2),
+                )
+            }))
+            .map_err(err)?
+            .label("true value")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+        for g in &panel.groups {
+            let color = g.color;
+            chart
+                .draw_series(g.points.iter().map(|&(x, m, s)| {
+                    PathElement::new(vec![(x, m - s), (x, m + s)], color.stroke_width(2))
+                }))
+                .map_err(err)?;
+            chart
+                .draw_series(
+                    g.points
+                        .iter()
+                        .map(|&(x, m, _)| Circle::new((x, m), 4, color.filled())),
+                )
+                .map_err(err)?
+                .label(g.label.as_str())
+                .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 11))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Means ± SD panels to `<stem>.svg` and `<stem>.png`.
+pub fn save_means(
+    stem: &Path,
+    title: &str,
+    panels: &[MeansPanel],
+    columns: usize,
+    size: (u32, u32),
+) -> Result<(), String> {
+    register_font();
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    draw_means(
+        SVGBackend::new(&svg, size).into_drawing_area(),
+        title,
+        panels,
+        columns,
+    )
+    .map_err(|e| format!("{}: {e}", svg.display()))?;
+    draw_means(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        title,
+        panels,
+        columns,
+    )
+    .map_err(|e| format!("{}: {e}", png.display()))?;
+    Ok(())
+}

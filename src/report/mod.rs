@@ -8,6 +8,7 @@
 //! ```
 
 pub mod figures;
+pub mod fitting;
 pub mod identify;
 pub mod markdown;
 pub mod paper;
@@ -227,6 +228,11 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     let ident = identify::write_sections(&mut body, &fig_dir)?;
     stages.extend(ident.stages);
     figures_written.extend(ident.figures);
+
+    // Stage 5: the pseudo-data study (Table simulations, its figures, AD vs FD Jacobian LM).
+    let fitting = fitting::write_sections(&mut body, &fig_dir, opts.quick)?;
+    stages.extend(fitting.stages);
+    figures_written.extend(fitting.figures);
 
     let mut head = String::new();
     let _ = writeln!(head, "# neolung validation report\n");

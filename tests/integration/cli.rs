@@ -203,7 +203,36 @@ fn reproduce_writes_a_complete_report() {
             assert!(!row.contains("n/a") && !row.contains("|  |"), "{row}");
         }
     }
-    for fig in ["states", "composite", "fd_step_sweep"] {
+    for s in [
+        "high-none",
+        "high-grunt",
+        "high-cpap",
+        "low-none",
+        "low-grunt",
+        "low-cpap",
+    ] {
+        let rows: Vec<&str> = report
+            .lines()
+            .filter(|l| l.starts_with(&format!("| {s} | ")) && l.matches(" / ").count() >= 6)
+            .collect();
+        assert!(
+            rows.len() >= 3,
+            "{s}: Table simulations rows for 3 noise levels"
+        );
+        for row in rows {
+            assert!(!row.contains("n/a") && !row.contains("NaN"), "{row}");
+        }
+    }
+    for fig in [
+        "states",
+        "composite",
+        "fd_step_sweep",
+        "all_means",
+        "costave_noise",
+        "gradnorm_G2",
+        "cost_G10",
+        "means_7params",
+    ] {
         assert!(out.join(format!("figures/{fig}.svg")).exists(), "{fig}.svg");
         assert!(out.join(format!("figures/{fig}.png")).exists(), "{fig}.png");
     }
