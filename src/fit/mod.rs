@@ -197,6 +197,9 @@ struct ModelProblem<'a> {
     data: &'a Recording,
     scales: (f64, f64),
     rhs_evals: usize,
+    /// With the exact Jacobian a trial is evaluated with its sensitivities (one dual solve is
+    /// cheaper than a real solve now and a dual one on acceptance); kept for that acceptance.
+    cached: Option<(Vec<f64>, DVector<f64>, DMatrix<f64>)>,
 }
 
 impl ModelProblem<'_> {
@@ -223,6 +226,11 @@ impl ModelProblem<'_> {
 
 impl Problem for ModelProblem<'_> {
     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+        if self.spec.jacobian == JacobianKind::Ad {
+            let (r, j) = self.residuals_and_jacobian(x)?;
+            self.cached = Some((x.to_vec(), r.clone(), j));
+            return Ok(r);
+        }
         let p = self.params_at(x)?;
         let sim = simulate_at(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
             .map_err(|e| e.to_string())?;
@@ -233,6 +241,18 @@ impl Problem for ModelProblem<'_> {
     }
 
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        match self.cached.take() {
+            Some((xc, r, j)) if xc == x => Ok((r, j)),
+            _ => self.residuals_and_jacobian(x),
+        }
+    }
+}
+
+impl ModelProblem<'_> {
+    fn residuals_and_jacobian(
+        &mut self,
+        x: &[f64],
+    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let p = self.params_at(x)?;
         let wrt: Vec<SensParam> = self
             .spec
@@ -296,6 +316,7 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
         data,
         scales,
         rhs_evals: 0,
+        cached: None,
     };
     let r = lm::minimize(
         &mut problem,
@@ -339,6 +360,7 @@ pub fn cost_at(spec: &FitSpec, params: &[f64], data: &Recording) -> Result<f64, 
         data,
         scales: (scale(&data.vdot), scale(&data.ppl)),
         rhs_evals: 0,
+        cached: None,
     };
     problem
         .residuals(params)

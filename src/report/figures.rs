@@ -390,3 +390,99 @@ pub fn save_means(
     .map_err(|e| format!("{}: {e}", png.display()))?;
     Ok(())
 }
+
+/// One histogram panel: values, bin count and the true value (a black line).
+#[derive(Clone, Debug)]
+pub struct HistPanel {
+    /// Title.
+    pub title: String,
+    /// The values.
+    pub values: Vec<f64>,
+    /// The true value.
+    pub truth: f64,
+}
+
+fn draw_hists<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[HistPanel],
+    columns: usize,
+    bins: usize,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let rows = panels.len().div_ceil(columns.max(1));
+    let areas = root.split_evenly((rows, columns.max(1)));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let (x0, x1) = range(panel.values.iter().copied().chain([panel.truth]));
+        let w = (x1 - x0) / bins.max(1) as f64;
+        let mut counts = vec![0usize; bins.max(1)];
+        for &v in panel.values.iter().filter(|v| v.is_finite()) {
+            let b = (((v - x0) / w) as usize).min(counts.len() - 1);
+            counts[b] += 1;
+        }
+        let cmax = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 13))
+            .margin(4)
+            .x_label_area_size(22)
+            .y_label_area_size(30)
+            .build_cartesian_2d(x0..x1, 0.0..cmax * 1.1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_labels(4)
+            .y_labels(3)
+            .label_style(("sans-serif", 10))
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(counts.iter().enumerate().map(|(i, &c)| {
+                let a = x0 + i as f64 * w;
+                Rectangle::new(
+                    [(a, 0.0), (a + w, c as f64)],
+                    RGBColor(31, 90, 200).mix(0.7).filled(),
+                )
+            }))
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(panel.truth, 0.0), (panel.truth, cmax * 1.1)],
+                BLACK.stroke_width(2),
+            )))
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Histogram panels to `<stem>.svg` and `<stem>.png`.
+pub fn save_hists(
+    stem: &Path,
+    title: &str,
+    panels: &[HistPanel],
+    columns: usize,
+    size: (u32, u32),
+) -> Result<(), String> {
+    register_font();
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    draw_hists(
+        SVGBackend::new(&svg, size).into_drawing_area(),
+        title,
+        panels,
+        columns,
+        15,
+    )
+    .map_err(|e| format!("{}: {e}", svg.display()))?;
+    draw_hists(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        title,
+        panels,
+        columns,
+        15,
+    )
+    .map_err(|e| format!("{}: {e}", png.display()))?;
+    Ok(())
+}

@@ -2,7 +2,10 @@
 //! *costave_noise* and *means_7params*, Appendix A histories, and the AD-Jacobian versus
 //! FD-Jacobian LM comparison on the same data and starts.
 
-use super::figures::{Group, MeansPanel, Panel, Series, save_means, save_panels, scenario_color};
+use super::figures::{
+    Group, HistPanel, MeansPanel, Panel, Series, save_hists, save_means, save_panels,
+    scenario_color,
+};
 use super::markdown::table;
 use super::{ReportError, io_err, paper};
 use crate::fit::JacobianKind;
@@ -65,6 +68,7 @@ pub fn write_sections(
     figures.extend(all_means_figure(fig_dir, &main)?);
     figures.extend(cost_figure(body, fig_dir, &main)?);
     figures.extend(history_figures(body, fig_dir, &main)?);
+    figures.extend(histogram_figures(body, fig_dir, &main)?);
 
     // AD versus FD Jacobian on the same data and starts.
     let t = Instant::now();
@@ -360,6 +364,50 @@ fn history_figures(
             out.push(stem.with_extension("svg"));
             out.push(stem.with_extension("png"));
         }
+    }
+    Ok(out)
+}
+
+fn histogram_figures(
+    body: &mut String,
+    fig_dir: &Path,
+    res: &StudyResult,
+) -> Result<Vec<PathBuf>, ReportError> {
+    let mut out = Vec::new();
+    let _ = writeln!(
+        body,
+        "\n## Appendix B: histograms of the estimates\n\n\
+         Every fit's estimates, per scenario (rows) and parameter (columns); black: the true value.\n"
+    );
+    for &noise in &paper::SIMULATIONS_NOISE {
+        let mut panels = Vec::new();
+        for s in Scenario::ALL {
+            for (k, p) in MU_EST.iter().enumerate() {
+                panels.push(HistPanel {
+                    title: format!("{} {}", s.name(), p.name()),
+                    values: res
+                        .fits
+                        .iter()
+                        .filter(|f| f.scenario == s && f.noise == noise)
+                        .filter_map(|f| f.result.as_ref().ok().map(|r| r.params[k].estimate))
+                        .collect(),
+                    truth: s.params().get(*p),
+                });
+            }
+        }
+        let name = format!("hist_G{:.0}", noise * 100.0);
+        let stem = fig_dir.join(&name);
+        save_hists(
+            &stem,
+            &format!("Appendix B: estimates at {:.0} % noise", noise * 100.0),
+            &panels,
+            MU_EST.len(),
+            (1600, 1300),
+        )
+        .map_err(|e| io_err(&stem, e))?;
+        let _ = writeln!(body, "![{name}](figures/{name}.svg)\n");
+        out.push(stem.with_extension("svg"));
+        out.push(stem.with_extension("png"));
     }
     Ok(out)
 }
