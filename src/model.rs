@@ -64,6 +64,16 @@ pub struct ModelParams<D> {
     pub pao: D,
     /// Derived chest-wall scale b_w = ν·VC / ln(1 + e^{−c_w/d_w}).
     pub bw: D,
+    /// Precomputed for the right-hand side: 1/d_F, 1/b_w, d_w/b_w, K_s/VC, 1/I_u, 1/C_ve,
+    /// 1/R_ve and ω = 2π f.
+    pub inv_df: D,
+    pub inv_bw: D,
+    pub dw_over_bw: D,
+    pub ks_over_vc: D,
+    pub inv_iu: D,
+    pub inv_cve: D,
+    pub inv_rve: D,
+    pub omega: D,
 }
 
 impl<D: Scalar> ModelParams<D> {
@@ -88,11 +98,27 @@ impl<D: Scalar> ModelParams<D> {
         );
         let vc = tlc - rv;
         let bw = nu * vc / (-cw / dw).exp().ln_1p();
+        let one = D::from(1.0);
+        let (freq, ks, iu, cve, rve) = (
+            g(ParamId::RR),
+            g(ParamId::Ks),
+            g(ParamId::Iu),
+            g(ParamId::Cve),
+            g(ParamId::Rve),
+        );
         ModelParams {
+            inv_df: one / df,
+            inv_bw: one / bw,
+            dw_over_bw: dw / bw,
+            ks_over_vc: ks / vc,
+            inv_iu: one / iu,
+            inv_cve: one / cve,
+            inv_rve: one / rve,
+            omega: freq * (2.0 * std::f64::consts::PI),
             tlc,
             rv,
             vc,
-            freq: g(ParamId::RR),
+            freq,
             nu,
             cw,
             beta,
@@ -107,10 +133,10 @@ impl<D: Scalar> ModelParams<D> {
             vcmax: g(ParamId::Vcmax),
             rsm: g(ParamId::Rsm),
             rsd: g(ParamId::Rsd),
-            ks: g(ParamId::Ks),
-            iu: g(ParamId::Iu),
-            cve: g(ParamId::Cve),
-            rve: g(ParamId::Rve),
+            ks,
+            iu,
+            cve,
+            rve,
             rum: g(ParamId::Rum),
             ku: g(ParamId::Ku),
             amus: g(ParamId::Amus),
@@ -161,6 +187,14 @@ impl ModelParams<f64> {
             rumult: l(self.rumult),
             pao: l(self.pao),
             bw: l(self.bw),
+            inv_df: l(self.inv_df),
+            inv_bw: l(self.inv_bw),
+            dw_over_bw: l(self.dw_over_bw),
+            ks_over_vc: l(self.ks_over_vc),
+            inv_iu: l(self.inv_iu),
+            inv_cve: l(self.inv_cve),
+            inv_rve: l(self.inv_rve),
+            omega: l(self.omega),
         }
     }
 }
@@ -199,6 +233,14 @@ impl<D: Scalar> ModelParams<D> {
             rumult: r(self.rumult),
             pao: r(self.pao),
             bw: r(self.bw),
+            inv_df: r(self.inv_df),
+            inv_bw: r(self.inv_bw),
+            dw_over_bw: r(self.dw_over_bw),
+            ks_over_vc: r(self.ks_over_vc),
+            inv_iu: r(self.inv_iu),
+            inv_cve: r(self.inv_cve),
+            inv_rve: r(self.inv_rve),
+            omega: r(self.omega),
         }
     }
 }
@@ -263,9 +305,9 @@ pub struct Algebraic<D> {
 pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
     let ekp = (-(p.k * pel)).exp();
     let vel = p.vc * (D::from(1.0) - ekp);
-    let s = D::from(1.0) / ((-(pel - p.cf) / p.df).exp() + 1.0);
+    let s = D::from(1.0) / ((-(pel - p.cf) * p.inv_df).exp() + 1.0);
     let frec = p.alpha + (p.gamma - p.alpha) * s;
-    let dfrec = (p.gamma - p.alpha) * s * (D::from(1.0) - s) / p.df;
+    let dfrec = (p.gamma - p.alpha) * s * (D::from(1.0) - s) * p.inv_df;
     let va = vel * frec + p.rv;
     let ca = p.vc * p.k * ekp * frec + vel * dfrec;
     (va, ca)
@@ -273,7 +315,7 @@ pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
 
 /// Chest-wall recoil P_cw(V_cw) (the inverted chest-wall curve) and its slope dP_cw/dV_cw.
 pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, D), DomainError> {
-    let x = (vcw - p.rv) / p.bw;
+    let x = (vcw - p.rv) * p.inv_bw;
     require(
         x.re() > 0.0,
         "V_cw − RV (ml)",
@@ -282,7 +324,7 @@ pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, 
     )?;
     let em1 = x.exp_m1();
     let pcw = p.cw + p.dw * em1.ln();
-    let slope = p.dw / p.bw * (em1 + 1.0) / em1;
+    let slope = p.dw_over_bw * (em1 + 1.0) / em1;
     Ok((pcw, slope))
 }
 
@@ -311,7 +353,7 @@ pub fn evaluate_on<D: Scalar>(
         vc.re(),
         "0 < V_c < V_c,max",
     )?;
-    let pmus = p.amus * (p.freq * (2.0 * std::f64::consts::PI * t)).cos() - p.amus;
+    let pmus = p.amus * (p.omega * t).cos() - p.amus;
     let (va, ca) = lung_volume(p, pel);
     require(
         ca.re() > 0.0,
@@ -321,14 +363,14 @@ pub fn evaluate_on<D: Scalar>(
     )?;
     let vcw = va + vc;
     let (pcw, _) = chest_wall_pressure(p, vcw)?;
-    let ptm = p.cc - p.dc * (p.vcmax / vc - 1.0).ln();
+    let ratio = p.vcmax / vc;
+    let ptm = p.cc - p.dc * (ratio - 1.0).ln();
     let ppl = pcw + pmus;
     let pldyn = pel + pve;
     let pa = pldyn + ppl;
     let pc = ptm + ppl;
-    let ratio = p.vcmax / vc;
     let rc = p.kc * ratio * ratio;
-    let rs = p.rsd * (p.ks * (va - p.rv) / (p.tlc - p.rv)).exp() + p.rsm;
+    let rs = p.rsd * (p.ks_over_vc * (va - p.rv)).exp() + p.rsm;
     require(
         rs.re() > 0.0,
         "R_s (cmH2O·s/ml)",
@@ -342,10 +384,10 @@ pub fn evaluate_on<D: Scalar>(
     let vdot_a = (pc - pa) / rs;
     let pu = pc + rc * vdot;
     let dy = [
-        (p.pao - pu - ru * vdot) / p.iu,
+        (p.pao - pu - ru * vdot) * p.inv_iu,
         vdot - vdot_a,
         vdot_a / ca,
-        (vdot_a - pve / p.rve) / p.cve,
+        (vdot_a - pve * p.inv_rve) * p.inv_cve,
     ];
     let alg = Algebraic {
         ppl,
