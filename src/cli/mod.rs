@@ -38,6 +38,12 @@ enum Command {
     Study(fit::StudyArgs),
     /// Regenerate the paper's tables and figures into a report.
     Reproduce(ReproduceArgs),
+    /// List the built-in scenarios and the parameter table (symbols, units, nominal values, roles).
+    Scenarios {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(clap::Args, Debug)]
@@ -107,6 +113,7 @@ fn run(cli: Cli) -> Result<()> {
         Command::Fit(a) => fit::cmd_fit(a),
         Command::Study(a) => fit::cmd_study(a),
         Command::Reproduce(a) => cmd_reproduce(a),
+        Command::Scenarios { json } => cmd_scenarios(json),
     }
 }
 
@@ -271,6 +278,65 @@ fn cmd_reproduce(a: ReproduceArgs) -> Result<()> {
     }
     for (stage, secs) in &summary.stages {
         eprintln!("  {stage}: {secs:.3} s");
+    }
+    Ok(())
+}
+
+fn cmd_scenarios(as_json: bool) -> Result<()> {
+    use crate::params::{DERIVED, PARAMS};
+    if as_json {
+        let v = json!({
+            "scenarios": Scenario::ALL.iter().map(|s| json!({
+                "name": s.name(),
+                "label": s.label(),
+                "published_initial_pel": s.published_pel0(),
+                "overrides": s.overrides().iter().map(|(p, v)| json!({"name": p.name(), "value": v})).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "parameters": PARAMS.iter().map(|p| json!({
+                "name": p.name, "symbol": p.symbol, "unit": p.unit, "nominal": p.nominal,
+                "role": p.role, "allowed": p.domain.describe(), "description": p.description,
+            })).collect::<Vec<_>>(),
+            "derived": DERIVED.iter().map(|(n, sym, unit, formula)| json!({
+                "name": n, "symbol": sym, "unit": unit, "formula": formula,
+            })).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("Scenarios (Table vary):");
+    for s in Scenario::ALL {
+        let o: Vec<String> = s
+            .overrides()
+            .iter()
+            .map(|(p, v)| format!("{p}={v}"))
+            .collect();
+        println!(
+            "  {:<11} {:<20} {}  initial P_el {}",
+            s.name(),
+            s.label(),
+            o.join(" "),
+            s.published_pel0()
+        );
+    }
+    println!("\nParameters (paper units; nominal = Table SSparams, scenario values of high-none):");
+    println!(
+        "  {:<7} {:<9} {:<13} {:>9}  {:<10} description",
+        "name", "symbol", "unit", "nominal", "role"
+    );
+    for p in PARAMS.iter() {
+        let role = match p.role {
+            crate::params::Role::Fixed => "fixed",
+            crate::params::Role::Analysed => "analysed",
+            crate::params::Role::Condition => "condition",
+        };
+        println!(
+            "  {:<7} {:<9} {:<13} {:>9}  {:<10} {}",
+            p.name, p.symbol, p.unit, p.nominal, role, p.description
+        );
+    }
+    println!("\nDerived (not settable):");
+    for (n, sym, unit, formula) in DERIVED {
+        println!("  {n:<7} {sym:<9} {unit:<13} {formula}");
     }
     Ok(())
 }

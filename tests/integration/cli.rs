@@ -591,3 +591,16 @@ fn study_writes_its_records_and_refuses_to_overwrite() {
     assert_ne!(code, 0);
     assert!(stderr.contains("--force"), "{stderr}");
 }
+
+#[test]
+fn scenarios_lists_the_table() {
+    let (code, stdout, _) = neolung(&["scenarios", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["scenarios"].as_array().unwrap().len(), 6);
+    let params = v["parameters"].as_array().unwrap();
+    assert_eq!(params.len(), 26);
+    let k = params.iter().find(|p| p["name"] == "Ku").unwrap();
+    assert_eq!(k["unit"], "cmH2O·s²/L²");
+    assert_eq!(v["derived"].as_array().unwrap().len(), 5);
+}

@@ -1,0 +1,41 @@
+//! Fit parameters to a recording (CSV with columns t [s], flow [ml/s], ppl [cmH2O]).
+//!
+//! `cargo run --release --example fit_recording -- recording.csv low-none gamma,k,Amus`
+//! fits within t = 2 … 4 s, starting from the scenario's nominal values.
+
+use neolung::data::Recording;
+use neolung::fit::{FitSpec, JacobianKind, fit};
+use neolung::params::ParamId;
+use neolung::scenario::Scenario;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let path = args
+        .next()
+        .ok_or("usage: fit_recording FILE.csv [SCENARIO] [PARAMS]")?;
+    let s = Scenario::from_name(&args.next().unwrap_or_else(|| "low-none".into()))?;
+    let fitted = args
+        .next()
+        .unwrap_or_else(|| "gamma,k,Rum,Rumult,Amus,dw".into())
+        .split(',')
+        .map(ParamId::from_name)
+        .collect::<Result<Vec<_>, _>>()?;
+    let rec =
+        Recording::read(std::path::Path::new(&path))?.window(&path, (2.0, 4.0), fitted.len())?;
+    let mut spec = FitSpec::new(s, &fitted, JacobianKind::Ad);
+    spec.truth_known = false;
+    let r = fit(&spec, &rec)?;
+    println!(
+        "{} after {} iterations, cost {:.4e}",
+        r.status.name(),
+        r.iterations,
+        r.cost
+    );
+    for p in &r.params {
+        println!(
+            "  {:<7} {:>10.5} (start {:.5}, bounds {:.5} … {:.5})",
+            p.name, p.estimate, p.start, p.lower, p.upper
+        );
+    }
+    Ok(())
+}
