@@ -53,6 +53,23 @@ pub fn scenario_color(index: usize) -> RGBColor {
     C[index % C.len()]
 }
 
+/// A figure that can be drawn on any plotters backend.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// Draws `fig` to `<stem>.svg` and `<stem>.png`.
+fn save_both(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<(), String> {
+    register_font();
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    fig.draw(SVGBackend::new(&svg, size).into_drawing_area())
+        .map_err(|e| format!("{}: {e}", svg.display()))?;
+    fig.draw(BitMapBackend::new(&png, size).into_drawing_area())
+        .map_err(|e| format!("{}: {e}", png.display()))?;
+    Ok(())
+}
+
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals.filter(|v| v.is_finite()) {
@@ -140,24 +157,13 @@ pub fn save_panels(
     columns: usize,
     size: (u32, u32),
 ) -> Result<(), String> {
-    register_font();
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
-    draw_panels(
-        SVGBackend::new(&svg, size).into_drawing_area(),
-        title,
-        panels,
-        columns,
-    )
-    .map_err(|e| format!("{}: {e}", svg.display()))?;
-    draw_panels(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        title,
-        panels,
-        columns,
-    )
-    .map_err(|e| format!("{}: {e}", png.display()))?;
-    Ok(())
+    struct F<'a>(&'a str, &'a [Panel], usize);
+    impl Figure for F<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+            draw_panels(root, self.0, self.1, self.2)
+        }
+    }
+    save_both(stem, size, &F(title, panels, columns))
 }
 
 fn draw_composite<DB: DrawingBackend>(
@@ -234,25 +240,13 @@ pub fn save_composite(
     values: &[f64],
     gaps: &[usize],
 ) -> Result<(), String> {
-    register_font();
-    let size = (1200, 600);
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
-    draw_composite(
-        SVGBackend::new(&svg, size).into_drawing_area(),
-        labels,
-        values,
-        gaps,
-    )
-    .map_err(|e| format!("{}: {e}", svg.display()))?;
-    draw_composite(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        labels,
-        values,
-        gaps,
-    )
-    .map_err(|e| format!("{}: {e}", png.display()))?;
-    Ok(())
+    struct F<'a>(&'a [String], &'a [f64], &'a [usize]);
+    impl Figure for F<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+            draw_composite(root, self.0, self.1, self.2)
+        }
+    }
+    save_both(stem, (1200, 600), &F(labels, values, gaps))
 }
 
 /// One group of points with error bars: (x, mean, sd).
@@ -371,24 +365,13 @@ pub fn save_means(
     columns: usize,
     size: (u32, u32),
 ) -> Result<(), String> {
-    register_font();
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
-    draw_means(
-        SVGBackend::new(&svg, size).into_drawing_area(),
-        title,
-        panels,
-        columns,
-    )
-    .map_err(|e| format!("{}: {e}", svg.display()))?;
-    draw_means(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        title,
-        panels,
-        columns,
-    )
-    .map_err(|e| format!("{}: {e}", png.display()))?;
-    Ok(())
+    struct F<'a>(&'a str, &'a [MeansPanel], usize);
+    impl Figure for F<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+            draw_means(root, self.0, self.1, self.2)
+        }
+    }
+    save_both(stem, size, &F(title, panels, columns))
 }
 
 /// One histogram panel: values, bin count and the true value (a black line).
@@ -465,24 +448,11 @@ pub fn save_hists(
     columns: usize,
     size: (u32, u32),
 ) -> Result<(), String> {
-    register_font();
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
-    draw_hists(
-        SVGBackend::new(&svg, size).into_drawing_area(),
-        title,
-        panels,
-        columns,
-        15,
-    )
-    .map_err(|e| format!("{}: {e}", svg.display()))?;
-    draw_hists(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        title,
-        panels,
-        columns,
-        15,
-    )
-    .map_err(|e| format!("{}: {e}", png.display()))?;
-    Ok(())
+    struct F<'a>(&'a str, &'a [HistPanel], usize);
+    impl Figure for F<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+            draw_hists(root, self.0, self.1, self.2, 15)
+        }
+    }
+    save_both(stem, size, &F(title, panels, columns))
 }
