@@ -1,6 +1,6 @@
 //! `neolung fit` and `neolung study`.
 
-use super::{scenario_params, solver_options};
+use super::{Tolerances, scenario_params, solver_options};
 use crate::data::Recording;
 use crate::fit::study::{self, FitRecord, StudyConfig};
 use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data_with, rng};
@@ -49,12 +49,8 @@ pub(super) struct FitArgs {
     /// Override a fixed parameter: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
-    /// Relative tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    rtol: f64,
-    /// Absolute tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    atol: f64,
+    #[command(flatten)]
+    tol: Tolerances,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -167,7 +163,7 @@ pub(super) fn cmd_fit(a: FitArgs) -> Result<()> {
     spec.sim = SimConfig {
         solver: crate::ode::Options {
             sens_error_control: false,
-            ..solver_options(a.rtol, a.atol)?
+            ..solver_options(&a.tol)?
         },
         ..SimConfig::default()
     };

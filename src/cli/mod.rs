@@ -60,12 +60,8 @@ struct SimulateArgs {
     /// Output interval (s).
     #[arg(long, default_value_t = 0.01)]
     dt_out: f64,
-    /// Relative tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    rtol: f64,
-    /// Absolute tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    atol: f64,
+    #[command(flatten)]
+    tol: Tolerances,
     /// Initial P_el: `published`, `frc` or a value in cmH2O.
     #[arg(long, default_value = "published")]
     initial_pel: String,
@@ -117,8 +113,19 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
-fn solver_options(rtol: f64, atol: f64) -> Result<Options> {
-    let o = Options::with_tolerances(rtol, atol);
+/// The integrator tolerances every solving subcommand takes.
+#[derive(clap::Args, Debug)]
+struct Tolerances {
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    rtol: f64,
+    /// Absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    atol: f64,
+}
+
+fn solver_options(tol: &Tolerances) -> Result<Options> {
+    let o = Options::with_tolerances(tol.rtol, tol.atol);
     o.validate()?;
     Ok(o)
 }
@@ -144,7 +151,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<()> {
         t_end: a.t_end,
         dt_out: a.dt_out,
         initial_pel: InitialPel::parse(&a.initial_pel).map_err(anyhow::Error::msg)?,
-        solver: solver_options(a.rtol, a.atol)?,
+        solver: solver_options(&a.tol)?,
     };
     cfg.grid()?;
     let mut sims = Vec::new();

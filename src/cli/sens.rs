@@ -1,6 +1,6 @@
 //! `neolung sensitivity` and `neolung identify`.
 
-use super::{scenario_params, solver_options, stats_json};
+use super::{Tolerances, scenario_params, solver_options, stats_json};
 use crate::fsutil::write_atomic;
 use crate::ident::pipeline::{self, Method, ScenarioResult};
 use crate::params::MU_INC;
@@ -34,12 +34,8 @@ pub(super) struct SensitivityArgs {
     /// Override a parameter: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
-    /// Relative tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    rtol: f64,
-    /// Absolute tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    atol: f64,
+    #[command(flatten)]
+    tol: Tolerances,
     /// Sensitivities in the integrator's error norm: `on` (default) or `off`.
     #[arg(long, default_value = "on")]
     sens_error_control: String,
@@ -62,12 +58,8 @@ pub(super) struct IdentifyArgs {
     /// `ad` or `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
     method: String,
-    /// Relative tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    rtol: f64,
-    /// Absolute tolerance.
-    #[arg(long, default_value_t = 1e-8)]
-    atol: f64,
+    #[command(flatten)]
+    tol: Tolerances,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -147,7 +139,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
     let scenarios = Scenario::parse_list(&a.scenario)?;
     let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
     let wrt = SensParam::parse_list(&a.params)?;
-    let mut solver = solver_options(a.rtol, a.atol)?;
+    let mut solver = solver_options(&a.tol)?;
     solver.sens_error_control = match a.sens_error_control.trim().to_ascii_lowercase().as_str() {
         "on" => true,
         "off" => false,
@@ -244,7 +236,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
 pub(super) fn cmd_identify(a: IdentifyArgs) -> Result<()> {
     let method = parse_method(&a.method, None, "log")?;
     let cfg = SimConfig {
-        solver: solver_options(a.rtol, a.atol)?,
+        solver: solver_options(&a.tol)?,
         ..SimConfig::default()
     };
     let (results, c) = pipeline::all_scenarios(&cfg, method)?;
