@@ -231,13 +231,7 @@ impl Problem for ModelProblem<'_> {
             self.cached = Some((x.to_vec(), r.clone(), j));
             return Ok(r);
         }
-        let p = self.params_at(x)?;
-        let sim = simulate_at(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
-            .map_err(|e| e.to_string())?;
-        self.rhs_evals += sim.stats.rhs_evals + sim.stats.rhs_evals_dual;
-        let vdot: Vec<f64> = sim.states.iter().map(|y| y[0]).collect();
-        let ppl: Vec<f64> = sim.outputs.iter().map(|o| o.ppl).collect();
-        Ok(self.residual_vector(&vdot, &ppl))
+        self.real_residuals(x)
     }
 
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
@@ -248,7 +242,36 @@ impl Problem for ModelProblem<'_> {
     }
 }
 
-impl ModelProblem<'_> {
+impl<'a> ModelProblem<'a> {
+    /// The problem of `spec` on `data`, with each output scaled by its max |data|.
+    fn new(spec: &'a FitSpec, data: &'a Recording) -> Result<Self, FitError> {
+        let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+        let scales = (scale(&data.vdot), scale(&data.ppl));
+        if !(scales.0 > 0.0 && scales.1 > 0.0) {
+            return Err(FitError::Invalid(
+                "the recording's flow or pressure is all zero".into(),
+            ));
+        }
+        Ok(ModelProblem {
+            spec,
+            data,
+            scales,
+            rhs_evals: 0,
+            cached: None,
+        })
+    }
+
+    /// Residuals from one real solve (no sensitivities).
+    fn real_residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+        let p = self.params_at(x)?;
+        let sim = simulate_at(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
+            .map_err(|e| e.to_string())?;
+        self.rhs_evals += sim.stats.rhs_evals + sim.stats.rhs_evals_dual;
+        let vdot: Vec<f64> = sim.states.iter().map(|y| y[0]).collect();
+        let ppl: Vec<f64> = sim.outputs.iter().map(|o| o.ppl).collect();
+        Ok(self.residual_vector(&vdot, &ppl))
+    }
+
     fn residuals_and_jacobian(
         &mut self,
         x: &[f64],
@@ -304,20 +327,7 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
             spec.fitted.len()
         )));
     }
-    let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
-    let scales = (scale(&data.vdot), scale(&data.ppl));
-    if !(scales.0 > 0.0 && scales.1 > 0.0) {
-        return Err(FitError::Invalid(
-            "the recording's flow or pressure is all zero".into(),
-        ));
-    }
-    let mut problem = ModelProblem {
-        spec,
-        data,
-        scales,
-        rhs_evals: 0,
-        cached: None,
-    };
+    let mut problem = ModelProblem::new(spec, data)?;
     let r = lm::minimize(
         &mut problem,
         &spec.start,
@@ -354,16 +364,8 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
 /// The cost `rᵀr` of the parameters `params` on `data` (the paper's "t.p." point when `params`
 /// are the true ones).
 pub fn cost_at(spec: &FitSpec, params: &[f64], data: &Recording) -> Result<f64, FitError> {
-    let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
-    let mut problem = ModelProblem {
-        spec,
-        data,
-        scales: (scale(&data.vdot), scale(&data.ppl)),
-        rhs_evals: 0,
-        cached: None,
-    };
-    problem
-        .residuals(params)
+    ModelProblem::new(spec, data)?
+        .real_residuals(params)
         .map(|r| r.norm_squared())
         .map_err(FitError::Invalid)
 }
