@@ -58,11 +58,15 @@ trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>;
 }
 
+/// The two files a `save_*` function writes for `stem`.
+pub fn written(stem: &Path) -> [std::path::PathBuf; 2] {
+    [stem.with_extension("svg"), stem.with_extension("png")]
+}
+
 /// Draws `fig` to `<stem>.svg` and `<stem>.png`.
 fn save_both(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<(), String> {
     register_font();
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
+    let [svg, png] = written(stem);
     fig.draw(SVGBackend::new(&svg, size).into_drawing_area())
         .map_err(|e| format!("{}: {e}", svg.display()))?;
     fig.draw(BitMapBackend::new(&png, size).into_drawing_area())

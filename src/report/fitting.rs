@@ -4,7 +4,7 @@
 
 use super::figures::{
     Group, HistPanel, MeansPanel, Panel, Series, save_hists, save_means, save_panels,
-    scenario_color,
+    scenario_color, written,
 };
 use super::markdown::table;
 use super::{ReportError, io_err, paper};
@@ -215,7 +215,7 @@ fn all_means_figure(fig_dir: &Path, res: &StudyResult) -> Result<Vec<PathBuf>, R
         (1500, 1400),
     )
     .map_err(|e| io_err(&stem, e))?;
-    Ok(vec![stem.with_extension("svg"), stem.with_extension("png")])
+    Ok(written(&stem).to_vec())
 }
 
 fn cost_figure(
@@ -301,7 +301,7 @@ fn cost_figure(
         &rows,
     ));
     let _ = writeln!(body, "\n![costave_noise](figures/costave_noise.svg)\n");
-    Ok(vec![stem.with_extension("svg"), stem.with_extension("png")])
+    Ok(written(&stem).to_vec())
 }
 
 fn history_figures(
@@ -361,8 +361,7 @@ fn history_figures(
             )
             .map_err(|e| io_err(&stem, e))?;
             let _ = writeln!(body, "![{name}](figures/{name}.svg)\n");
-            out.push(stem.with_extension("svg"));
-            out.push(stem.with_extension("png"));
+            out.extend(written(&stem));
         }
     }
     Ok(out)
@@ -406,8 +405,7 @@ fn histogram_figures(
         )
         .map_err(|e| io_err(&stem, e))?;
         let _ = writeln!(body, "![{name}](figures/{name}.svg)\n");
-        out.push(stem.with_extension("svg"));
-        out.push(stem.with_extension("png"));
+        out.extend(written(&stem));
     }
     Ok(out)
 }
@@ -539,5 +537,5 @@ fn seventh_section(
     )
     .map_err(|e| io_err(&stem, e))?;
     let _ = writeln!(body, "\n![means_7params](figures/means_7params.svg)\n");
-    Ok(vec![stem.with_extension("svg"), stem.with_extension("png")])
+    Ok(written(&stem).to_vec())
 }

@@ -1,7 +1,7 @@
 //! Report sections of the identifiability analysis: Tables *sens_rank* and *subset*, Fig.
 //! *composite*, and the measured comparison of exact (AD) and finite-difference sensitivities.
 
-use super::figures::{Panel, Series, save_composite, save_panels, scenario_color};
+use super::figures::{Panel, Series, save_composite, save_panels, scenario_color, written};
 use super::markdown::table;
 use super::{ReportError, paper};
 use crate::ident::Combined;
@@ -90,8 +90,7 @@ pub fn write_sections(body: &mut String, fig_dir: &Path) -> Result<IdentifyOutpu
         .map(|&j| ad_c.average_composite[j])
         .collect();
     save_composite(&stem, &labels, &values, &ad_c.gaps).map_err(|e| super::io_err(&stem, e))?;
-    figures.push(stem.with_extension("svg"));
-    figures.push(stem.with_extension("png"));
+    figures.extend(written(&stem));
     write_composite_section(body, &ad_c);
 
     let t = Instant::now();
@@ -445,7 +444,7 @@ fn ad_vs_fd(
          tune.\n",
         worst_fd.0, worst_fd.1
     );
-    Ok(vec![stem.with_extension("svg"), stem.with_extension("png")])
+    Ok(written(&stem).to_vec())
 }
 
 fn write_method_agreement(

@@ -17,7 +17,7 @@ use crate::ode::Options;
 use crate::params::{ParamId, ParamSet};
 use crate::scenario::Scenario;
 use crate::simulation::{InitialPel, SimConfig, Simulation, SimulationError, simulate};
-use figures::{Panel, Series, save_panels, scenario_color};
+use figures::{Panel, Series, save_panels, scenario_color, written};
 use markdown::{rel_diff, table};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -212,8 +212,7 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
         (1400, 1500),
     )
     .map_err(|e| io_err(&stem, e))?;
-    figures_written.push(stem.with_extension("svg"));
-    figures_written.push(stem.with_extension("png"));
+    figures_written.extend(written(&stem));
     stages.push(("Fig. states".to_string(), t.elapsed().as_secs_f64()));
     let _ = writeln!(
         body,
