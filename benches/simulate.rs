@@ -4,9 +4,11 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use neolung::model::ModelParams;
 use neolung::ode::{self, Options};
+use neolung::params::MU_EST;
 use neolung::scalar::Scalar;
 use neolung::scenario::Scenario;
-use neolung::simulation::{LungSystem, SimConfig, initial_state};
+use neolung::sens::{SensParam, ad};
+use neolung::simulation::{LungSystem, SimConfig, initial_state, simulate_recorded};
 use num_dual::DualSVec64;
 use std::hint::black_box;
 
@@ -46,5 +48,29 @@ fn bench_rhs(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_simulate, bench_rhs);
+/// The exact Jacobian of μ_est on the 400 analysis points (low-grunt, the slowest scenario): a
+/// direct dual solve, against a recorded real solve plus the replay of its steps in dual numbers
+/// (what a fit does).
+fn bench_sensitivities(c: &mut Criterion) {
+    let s = Scenario::LowGrunt;
+    let p = s.params();
+    let mut cfg = SimConfig::default();
+    cfg.solver.sens_error_control = false;
+    let times: Vec<f64> = (200..400).map(|i| 0.01 * i as f64).collect();
+    let wrt: Vec<SensParam> = MU_EST.iter().map(|&id| SensParam::Param(id)).collect();
+    let mut group = c.benchmark_group("sensitivities_mu_est_low_grunt");
+    group.bench_function("direct_dual6", |b| {
+        b.iter(|| ad::sensitivities_at(s, black_box(&p), &wrt, &times, &cfg).expect("sens"))
+    });
+    group.bench_function("real_recorded", |b| {
+        b.iter(|| simulate_recorded(s, black_box(&p), &times, &cfg).expect("solve"))
+    });
+    let rec = simulate_recorded(s, &p, &times, &cfg).expect("solve");
+    group.bench_function("replay_dual6", |b| {
+        b.iter(|| ad::sensitivities_along(black_box(&rec), &wrt, &cfg).expect("replay"))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_simulate, bench_rhs, bench_sensitivities);
 criterion_main!(benches);

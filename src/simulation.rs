@@ -11,7 +11,7 @@
 //! ```
 
 use crate::model::{self, Algebraic, DomainError, Frc, FrcError, ModelParams, N_STATES};
-use crate::ode::{self, IntegrationError, OdeSystem, Options, RhsError, Side, Stats};
+use crate::ode::{self, IntegrationError, OdeSystem, Options, RhsError, Side, Stats, Trajectory};
 use crate::params::{ParamError, ParamSet};
 use crate::scalar::Scalar;
 use crate::scenario::Scenario;
@@ -281,13 +281,72 @@ pub fn simulate_at(
     grid: &[f64],
     cfg: &SimConfig,
 ) -> Result<Simulation, SimulationError> {
+    simulate_inner(scenario, params, grid, cfg, false).map(|(sim, _)| sim)
+}
+
+/// A real solve with its accepted steps kept, so that exact sensitivities of this very solve can
+/// be computed afterwards for a fraction of a dual solve's work
+/// ([`sens::ad::sensitivities_along`](crate::sens::ad::sensitivities_along)).
+#[derive(Clone, Debug)]
+pub struct RecordedSimulation {
+    /// The solve.
+    pub simulation: Simulation,
+    trajectory: Trajectory<N_STATES>,
+}
+
+impl RecordedSimulation {
+    /// The accepted steps of the solve.
+    pub fn trajectory(&self) -> &Trajectory<N_STATES> {
+        &self.trajectory
+    }
+}
+
+/// [`simulate_at`], keeping the accepted steps.
+///
+/// ```
+/// use neolung::params::ParamSet;
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{simulate_recorded, SimConfig};
+/// let s = Scenario::LowNone;
+/// let grid: Vec<f64> = (0..=100).map(|i| 0.01 * i as f64).collect();
+/// let rec = simulate_recorded(s, &s.params(), &grid, &SimConfig::default()).unwrap();
+/// assert_eq!(rec.trajectory().steps(), rec.simulation.stats.steps);
+/// ```
+pub fn simulate_recorded(
+    scenario: Scenario,
+    params: &ParamSet,
+    grid: &[f64],
+    cfg: &SimConfig,
+) -> Result<RecordedSimulation, SimulationError> {
+    let (simulation, trajectory) = simulate_inner(scenario, params, grid, cfg, true)?;
+    let trajectory = trajectory
+        .ok_or_else(|| SimulationError::Config("the solve kept no record of its steps".into()))?;
+    Ok(RecordedSimulation {
+        simulation,
+        trajectory,
+    })
+}
+
+fn simulate_inner(
+    scenario: Scenario,
+    params: &ParamSet,
+    grid: &[f64],
+    cfg: &SimConfig,
+    record: bool,
+) -> Result<(Simulation, Option<Trajectory<N_STATES>>), SimulationError> {
     let start = Instant::now();
     params.check_consistency()?;
     let mp = ModelParams::from_set(params);
     let frc = model::frc(&mp)?;
     let pel0 = resolve_initial_pel(scenario, &frc, cfg.initial_pel);
     let sys = LungSystem::new(mp);
-    let sol = ode::solve(&sys, 0.0, initial_state(pel0), grid, &cfg.solver)?;
+    let y0 = initial_state(pel0);
+    let (sol, trajectory) = if record {
+        let (sol, tr) = ode::solve_recorded(&sys, 0.0, y0, grid, &cfg.solver)?;
+        (sol, Some(tr))
+    } else {
+        (ode::solve(&sys, 0.0, y0, grid, &cfg.solver)?, None)
+    };
     let mut outputs = Vec::with_capacity(sol.y.len());
     for (t, y) in sol.t.iter().zip(&sol.y) {
         let (_, alg) = model::evaluate(&mp, *t, y).map_err(|e| {
@@ -297,7 +356,7 @@ pub fn simulate_at(
     }
     let period = 60.0 / params.get(crate::params::ParamId::RR);
     let breaths = breath_summaries(&sol.t, &sol.y, &outputs, period);
-    Ok(Simulation {
+    let sim = Simulation {
         scenario,
         params: params.clone(),
         frc,
@@ -308,7 +367,8 @@ pub fn simulate_at(
         breaths,
         stats: sol.stats,
         wall_seconds: start.elapsed().as_secs_f64(),
-    })
+    };
+    Ok((sim, trajectory))
 }
 
 /// Per-breath summaries of every complete breath `[(b−1)T, bT]` on the grid.

@@ -22,8 +22,11 @@ use crate::data::Recording;
 use crate::params::{ParamId, ParamSet};
 use crate::scenario::Scenario;
 use crate::sens::fd::FdOptions;
-use crate::sens::{ANALYSIS_WINDOW, SensError, SensParam, ad, fd};
-use crate::simulation::{SimConfig, SimulationError, simulate, simulate_at};
+use crate::sens::{ANALYSIS_WINDOW, SensError, SensParam, Sensitivities, ad, fd};
+use crate::simulation::{
+    RecordedSimulation, SimConfig, Simulation, SimulationError, simulate, simulate_at,
+    simulate_recorded,
+};
 use lm::{Iteration, LmOptions, Problem, Status};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -197,9 +200,10 @@ struct ModelProblem<'a> {
     data: &'a Recording,
     scales: (f64, f64),
     rhs_evals: usize,
-    /// With the exact Jacobian a trial is evaluated with its sensitivities (one dual solve is
-    /// cheaper than a real solve now and a dual one on acceptance); kept for that acceptance.
-    cached: Option<(Vec<f64>, DVector<f64>, DMatrix<f64>)>,
+    /// With the exact Jacobian a trial is one real solve that keeps its steps; if the trial is
+    /// accepted, its Jacobian comes from replaying those steps in dual numbers (a rejected trial
+    /// never pays for sensitivities).
+    recorded: Option<(Vec<f64>, DVector<f64>, RecordedSimulation)>,
 }
 
 impl ModelProblem<'_> {
@@ -227,18 +231,29 @@ impl ModelProblem<'_> {
 impl Problem for ModelProblem<'_> {
     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
         if self.spec.jacobian == JacobianKind::Ad {
-            let (r, j) = self.residuals_and_jacobian(x)?;
-            self.cached = Some((x.to_vec(), r.clone(), j));
+            let p = self.params_at(x)?;
+            let rec = simulate_recorded(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
+                .map_err(|e| e.to_string())?;
+            let r = self.residuals_of(&rec.simulation);
+            self.recorded = Some((x.to_vec(), r.clone(), rec));
             return Ok(r);
         }
         self.real_residuals(x)
     }
 
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        match self.cached.take() {
-            Some((xc, r, j)) if xc == x => Ok((r, j)),
-            _ => self.residuals_and_jacobian(x),
+        if let Some((xc, r, rec)) = self.recorded.take()
+            && xc == x
+        {
+            let wrt = self.wrt();
+            // A replay fails only where the direct dual solve would have had to reject a step
+            // that the real solve accepted; that solve is then the fallback.
+            if let Ok(sens) = ad::sensitivities_along(&rec, &wrt, &self.spec.sim) {
+                self.count(&sens);
+                return Ok((r, self.jacobian_of(x, &sens)));
+            }
         }
+        self.residuals_and_jacobian(x)
     }
 }
 
@@ -257,7 +272,7 @@ impl<'a> ModelProblem<'a> {
             data,
             scales,
             rhs_evals: 0,
-            cached: None,
+            recorded: None,
         })
     }
 
@@ -266,10 +281,40 @@ impl<'a> ModelProblem<'a> {
         let p = self.params_at(x)?;
         let sim = simulate_at(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
             .map_err(|e| e.to_string())?;
+        Ok(self.residuals_of(&sim))
+    }
+
+    fn residuals_of(&mut self, sim: &Simulation) -> DVector<f64> {
         self.rhs_evals += sim.stats.rhs_evals + sim.stats.rhs_evals_dual;
         let vdot: Vec<f64> = sim.states.iter().map(|y| y[0]).collect();
         let ppl: Vec<f64> = sim.outputs.iter().map(|o| o.ppl).collect();
-        Ok(self.residual_vector(&vdot, &ppl))
+        self.residual_vector(&vdot, &ppl)
+    }
+
+    fn wrt(&self) -> Vec<SensParam> {
+        self.spec
+            .fitted
+            .iter()
+            .map(|&id| SensParam::Param(id))
+            .collect()
+    }
+
+    fn count(&mut self, sens: &Sensitivities) {
+        self.rhs_evals +=
+            sens.stats.rhs_evals + sens.stats.rhs_evals_dual + sens.stats.jacobian_evals;
+    }
+
+    /// ∂r/∂μ from the relative sensitivities μ ∂y/∂μ.
+    fn jacobian_of(&self, x: &[f64], sens: &Sensitivities) -> DMatrix<f64> {
+        let m = self.data.t.len();
+        let (sv, sp) = self.scales;
+        DMatrix::from_fn(2 * m, x.len(), |i, k| {
+            if i < m {
+                sens.d_vdot[i][k] / (x[k] * sv)
+            } else {
+                sens.d_ppl[i - m][k] / (x[k] * sp)
+            }
+        })
     }
 
     fn residuals_and_jacobian(
@@ -277,12 +322,7 @@ impl<'a> ModelProblem<'a> {
         x: &[f64],
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
         let p = self.params_at(x)?;
-        let wrt: Vec<SensParam> = self
-            .spec
-            .fitted
-            .iter()
-            .map(|&id| SensParam::Param(id))
-            .collect();
+        let wrt = self.wrt();
         let (s, t, spec) = (self.spec.scenario, &self.data.t, self.spec);
         let sens = match spec.jacobian {
             JacobianKind::Ad => ad::sensitivities_at(s, &p, &wrt, t, &spec.sim),
@@ -291,20 +331,9 @@ impl<'a> ModelProblem<'a> {
             }
         }
         .map_err(|e| e.to_string())?;
-        self.rhs_evals +=
-            sens.stats.rhs_evals + sens.stats.rhs_evals_dual + sens.stats.jacobian_evals;
+        self.count(&sens);
         let r = self.residual_vector(&sens.vdot, &sens.ppl);
-        let m = t.len();
-        let (sv, sp) = self.scales;
-        // Relative sensitivities μ ∂y/∂μ → ∂r/∂μ.
-        let j = DMatrix::from_fn(2 * m, wrt.len(), |i, k| {
-            if i < m {
-                sens.d_vdot[i][k] / (x[k] * sv)
-            } else {
-                sens.d_ppl[i - m][k] / (x[k] * sp)
-            }
-        });
-        Ok((r, j))
+        Ok((r, self.jacobian_of(x, &sens)))
     }
 }
 

@@ -43,33 +43,37 @@ impl DenseLu {
     /// Factors the stored matrix in place.
     pub fn factor(&mut self) -> Result<(), Singular> {
         let n = self.n;
-        let a = &mut self.a;
         for k in 0..n {
-            let mut p = k;
-            let mut best = a[k * n + k].abs();
-            for i in k + 1..n {
-                let v = a[i * n + k].abs();
-                if v > best {
-                    best = v;
-                    p = i;
-                }
-            }
-            if best == 0.0 || !best.is_finite() {
+            // Row slices instead of computed indices: no bounds checks in the elimination.
+            let (p, best) = self
+                .a
+                .chunks_exact(n)
+                .enumerate()
+                .skip(k)
+                .map(|(i, row)| (i, row.get(k).map_or(0.0, |v| v.abs())))
+                .fold(
+                    (k, -1.0f64),
+                    |acc, (i, v)| if v > acc.1 { (i, v) } else { acc },
+                );
+            if best <= 0.0 || !best.is_finite() {
                 return Err(Singular);
             }
-            self.piv[k] = p;
-            if p != k {
-                for j in 0..n {
-                    a.swap(k * n + j, p * n + j);
-                }
+            if let Some(slot) = self.piv.get_mut(k) {
+                *slot = p;
             }
-            let inv = 1.0 / a[k * n + k];
-            for i in k + 1..n {
-                let l = a[i * n + k] * inv;
-                a[i * n + k] = l;
+            if p != k {
+                let (upper, lower) = self.a.split_at_mut(p * n);
+                upper[k * n..(k + 1) * n].swap_with_slice(&mut lower[..n]);
+            }
+            let (upper, lower) = self.a.split_at_mut((k + 1) * n);
+            let pivot_row = &upper[k * n..];
+            let inv = 1.0 / pivot_row[k];
+            for row in lower.chunks_exact_mut(n) {
+                let l = row[k] * inv;
+                row[k] = l;
                 if l != 0.0 {
-                    for j in k + 1..n {
-                        a[i * n + j] -= l * a[k * n + j];
+                    for (x, &u) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                        *x -= l * u;
                     }
                 }
             }
@@ -80,32 +84,30 @@ impl DenseLu {
     /// Solves `A x = b` in place (after a successful [`factor`](Self::factor)).
     pub fn solve<D: Scalar>(&self, b: &mut [D]) {
         let n = self.n;
-        let a = &self.a;
-        for k in 0..n {
-            let p = self.piv[k];
+        for (k, &p) in self.piv.iter().enumerate() {
             if p != k {
                 b.swap(k, p);
             }
         }
-        for i in 1..n {
-            let mut s = b[i];
-            for j in 0..i {
-                let l = a[i * n + j];
+        for (i, row) in self.a.chunks_exact(n).enumerate().skip(1) {
+            let (done, rest) = b.split_at_mut(i);
+            let mut s = rest[0];
+            for (&l, &bj) in row[..i].iter().zip(done.iter()) {
                 if l != 0.0 {
-                    s -= b[j] * l;
+                    s -= bj * l;
                 }
             }
-            b[i] = s;
+            rest[0] = s;
         }
-        for i in (0..n).rev() {
-            let mut s = b[i];
-            for j in i + 1..n {
-                let u = a[i * n + j];
+        for (i, row) in self.a.chunks_exact(n).enumerate().rev() {
+            let (head, tail) = b.split_at_mut(i + 1);
+            let mut s = head[i];
+            for (&u, &bj) in row[i + 1..].iter().zip(tail.iter()) {
                 if u != 0.0 {
-                    s -= b[j] * u;
+                    s -= bj * u;
                 }
             }
-            b[i] = s / a[i * n + i];
+            head[i] = s / row[i];
         }
     }
 }
@@ -124,9 +126,10 @@ impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
         let mut piv = [0usize; N];
         for k in 0..N {
             let mut p = k;
-            let mut best = a[k][k].modulus();
+            // |re| + |im| (LAPACK's cabs1) ranks pivots as well as the modulus, without hypot.
+            let mut best = a[k][k].norm1();
             for (i, row) in a.iter().enumerate().skip(k + 1) {
-                let v = row[k].modulus();
+                let v = row[k].norm1();
                 if v > best {
                     best = v;
                     p = i;

@@ -44,7 +44,7 @@ mod lu;
 mod radau;
 
 pub use lu::{DenseLu, Singular, SmallLu};
-pub use radau::solve;
+pub use radau::{replay, solve, solve_recorded};
 
 use crate::scalar::Scalar;
 use num_dual::DualSVec64;
@@ -294,6 +294,10 @@ pub enum FailureKind {
     /// The step limit was reached.
     #[error("more than {0} steps needed")]
     TooManySteps(usize),
+    /// A replayed trajectory does not start where the replay does, or a step of it cannot be
+    /// differentiated.
+    #[error("cannot replay the trajectory: {0}")]
+    Replay(String),
     /// The output times are not increasing from the start time.
     #[error("output times must be finite, non-decreasing and not before t0: {0}")]
     BadOutputTimes(String),
@@ -311,6 +315,43 @@ pub struct IntegrationError {
     pub h: f64,
     /// Real parts of the state at `t`.
     pub state: Vec<f64>,
+}
+
+/// The accepted steps of a real solve, in order, with its output times between them: all that is
+/// needed to compute the derivative parts of the same solve afterwards ([`replay`]) without
+/// repeating its Newton iterations or error tests. Recorded by [`solve_recorded`].
+///
+/// With [`Options::sens_error_control`] off, a dual solve takes exactly the steps of the real
+/// solve, so replaying them gives the same numbers as [`solve`] in the dual scalar, bit for bit.
+#[derive(Debug, Clone)]
+pub struct Trajectory<const N: usize> {
+    t0: f64,
+    y0: [f64; N],
+    events: Vec<Event<N>>,
+}
+
+impl<const N: usize> Trajectory<N> {
+    /// Accepted steps.
+    pub fn steps(&self) -> usize {
+        self.events
+            .iter()
+            .filter(|e| matches!(e, Event::Step { .. }))
+            .count()
+    }
+}
+
+/// One entry of a [`Trajectory`].
+#[derive(Debug, Clone, Copy)]
+enum Event<const N: usize> {
+    /// An accepted step from `t` of size `h` with converged real stage increments `z`.
+    Step {
+        t: f64,
+        h: f64,
+        z: [[f64; N]; 3],
+        side: Side,
+    },
+    /// The state after the previous step is the output at this time.
+    Output(f64),
 }
 
 /// The solution at the requested output times.

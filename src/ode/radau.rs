@@ -3,8 +3,8 @@
 //! predictive controller), stepping exactly onto the output grid.
 
 use super::{
-    DenseLu, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Side, SmallLu, Solution,
-    Stats,
+    DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Side, SmallLu,
+    Solution, Stats, Trajectory,
 };
 use crate::scalar::Scalar;
 use nalgebra::Complex;
@@ -123,8 +123,80 @@ pub fn solve<S, const N: usize>(
 where
     S: OdeSystem<N>,
 {
-    Radau::new(sys, opts).run(t0, y0, t_out)
+    Radau::new(sys, opts).run(t0, y0, t_out).map(|(sol, _)| sol)
 }
+
+/// [`solve`] on a real system, also returning its accepted steps for [`replay`].
+pub fn solve_recorded<S, const N: usize>(
+    sys: &S,
+    t0: f64,
+    y0: [f64; N],
+    t_out: &[f64],
+    opts: &Options,
+) -> Result<(Solution<f64, N>, Trajectory<N>), IntegrationError>
+where
+    S: OdeSystem<N, Scalar = f64>,
+{
+    let mut radau = Radau::new(sys, opts);
+    radau.record = Some(Vec::new());
+    let (sol, events) = radau.run(t0, y0, t_out)?;
+    let trajectory = Trajectory {
+        t0,
+        y0,
+        events: events.unwrap_or_default(),
+    };
+    Ok((sol, trajectory))
+}
+
+/// The solution in the dual scalar of `sys` along the steps of a recorded real solve: only the
+/// exact stage-sensitivity solve of each step, no Newton iteration, no error test. `sys` must be
+/// the recorded system in a dual scalar, `y0` its initial state with derivative parts; its real
+/// parts must equal the recorded initial state.
+///
+/// This is what [`solve`] in the dual scalar computes when [`Options::sens_error_control`] is
+/// off (the derivative parts then do not steer the steps), for a fraction of the work.
+///
+/// ```
+/// use neolung::ode::{replay, solve, solve_recorded, Options, OdeSystem, RhsError};
+/// use neolung::scalar::Scalar;
+/// use num_dual::DualSVec64;
+/// // y' = -k y with k = 3 carrying the derivative direction: y = e^{-kt}, ∂y/∂k = -t e^{-kt}.
+/// struct Decay<D>(D);
+/// impl<D: Scalar> OdeSystem<1> for Decay<D> {
+///     type Scalar = D;
+///     fn rhs(&self, _t: f64, y: &[D; 1]) -> Result<[D; 1], RhsError> { Ok([-self.0 * y[0]]) }
+///     fn rhs_re(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+///         Ok([-self.0.re() * y[0]])
+///     }
+///     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+///         Ok([[-self.0.re()]])
+///     }
+/// }
+/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let (real, steps) = solve_recorded(&Decay(3.0), 0.0, [1.0], &[1.0], &opts).unwrap();
+/// let k = DualSVec64::<1>::from_parts(3.0, &[1.0]);
+/// let y0 = [DualSVec64::<1>::from(1.0)];
+/// let dual = replay(&Decay(k), y0, &steps, &opts).unwrap();
+/// assert_eq!(dual.y[0][0].re, real.y[0][0]);
+/// assert!((dual.y[0][0].deriv(0) - (-(-3f64).exp())).abs() < 1e-7);
+/// // The same numbers as a direct dual solve, bit for bit.
+/// let direct = solve(&Decay(k), 0.0, y0, &[1.0], &opts).unwrap();
+/// assert_eq!(direct.y[0][0], dual.y[0][0]);
+/// ```
+pub fn replay<S, const N: usize>(
+    sys: &S,
+    y0: [S::Scalar; N],
+    trajectory: &Trajectory<N>,
+    opts: &Options,
+) -> Result<Solution<S::Scalar, N>, IntegrationError>
+where
+    S: OdeSystem<N>,
+{
+    Radau::new(sys, opts).replay(y0, trajectory)
+}
+
+/// A solve and, when recording, its events.
+type Recorded<D, const N: usize> = (Solution<D, N>, Option<Vec<Event<N>>>);
 
 struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     sys: &'a S,
@@ -142,6 +214,8 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     sens_lu: DenseLu,
     /// The branch of a switched right-hand side the current step evaluates.
     side: Side,
+    /// The accepted steps and outputs, when recording for [`replay`].
+    record: Option<Vec<Event<N>>>,
 }
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
@@ -166,6 +240,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             pair_lu: None,
             sens_lu: DenseLu::new(3 * N),
             side: Side::Auto,
+            record: None,
         }
     }
 
@@ -183,7 +258,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         t0: f64,
         y0: [S::Scalar; N],
         t_out: &[f64],
-    ) -> Result<Solution<S::Scalar, N>, IntegrationError> {
+    ) -> Result<Recorded<S::Scalar, N>, IntegrationError> {
         let y0_re = real_parts(&y0);
         if let Err(e) = self.opts.validate() {
             return Err(self.fail(e.into(), t0, 0.0, &y0_re));
@@ -247,6 +322,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             if target <= t {
                 out_t.push(target);
                 out_y.push(y);
+                if let Some(r) = &mut self.record {
+                    r.push(Event::Output(target));
+                }
                 k_out += 1;
                 continue;
             }
@@ -408,6 +486,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 // Accepted.
                 let t_new = if hits { target } else { t + h_step };
                 let y_new_re = real_parts(&y_new);
+                if let Some(r) = &mut self.record {
+                    r.push(Event::Step {
+                        t,
+                        h: h_step,
+                        z,
+                        side: self.side,
+                    });
+                }
                 if landed {
                     // The step ended on the kink: the next one runs on the other branch.
                     self.side = self.side.flipped();
@@ -453,6 +539,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 if hits {
                     out_t.push(target);
                     out_y.push(y);
+                    if let Some(r) = &mut self.record {
+                        r.push(Event::Output(target));
+                    }
                     k_out += 1;
                 }
             } else {
@@ -463,6 +552,58 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
         }
 
+        let events = self.record.take();
+        Ok((
+            Solution {
+                t: out_t,
+                y: out_y,
+                stats: self.stats,
+            },
+            events,
+        ))
+    }
+
+    /// The derivative parts along recorded steps (see [`replay`]).
+    fn replay(
+        mut self,
+        y0: [S::Scalar; N],
+        trajectory: &Trajectory<N>,
+    ) -> Result<Solution<S::Scalar, N>, IntegrationError> {
+        let y0_re = real_parts(&y0);
+        if y0_re != trajectory.y0 {
+            return Err(self.fail(
+                FailureKind::Replay(format!(
+                    "the initial state {y0_re:?} is not the recorded {:?}",
+                    trajectory.y0
+                )),
+                trajectory.t0,
+                0.0,
+                &y0_re,
+            ));
+        }
+        let mut y = y0;
+        let mut out_t = Vec::new();
+        let mut out_y = Vec::new();
+        for event in &trajectory.events {
+            match *event {
+                Event::Output(t) => {
+                    out_t.push(t);
+                    out_y.push(y);
+                }
+                Event::Step { t, h, z, side } => {
+                    self.side = side;
+                    let y_re = real_parts(&y);
+                    let zd = match self.stage_sensitivities(t, h, &y, &y_re, &z) {
+                        Ok(zd) => zd,
+                        Err(reason) => {
+                            return Err(self.fail(FailureKind::Replay(reason), t, h, &y_re));
+                        }
+                    };
+                    y = std::array::from_fn(|i| y[i] + zd[2][i]);
+                    self.stats.steps += 1;
+                }
+            }
+        }
         Ok(Solution {
             t: out_t,
             y: out_y,
@@ -728,15 +869,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         self.sens_lu
             .factor()
             .map_err(|_| "singular stage-sensitivity matrix".to_string())?;
-        let mut b = vec![S::Scalar::from(0.0); 3 * N];
-        for s in 0..3 {
-            for i in 0..N {
-                b[s * N + i] = (fd[0][i] * a[s][0] + fd[1][i] * a[s][1] + fd[2][i] * a[s][2]) * h;
-            }
-        }
-        self.sens_lu.solve(&mut b);
+        let mut b: [[S::Scalar; N]; 3] = std::array::from_fn(|s| {
+            std::array::from_fn(|i| {
+                (fd[0][i] * a[s][0] + fd[1][i] * a[s][1] + fd[2][i] * a[s][2]) * h
+            })
+        });
+        self.sens_lu.solve(b.as_flattened_mut());
         Ok(std::array::from_fn(|s| {
-            std::array::from_fn(|i| b[s * N + i].with_re(z[s][i]))
+            std::array::from_fn(|i| b[s][i].with_re(z[s][i]))
         }))
     }
 

@@ -11,11 +11,12 @@
 use super::{SensError, SensParam, Sensitivities};
 use crate::model::{self, ModelParams, N_STATES};
 use crate::ode;
+use crate::ode::Trajectory;
 use crate::params::{N_PARAMS, ParamSet};
 use crate::scalar::Scalar;
 use crate::scenario::Scenario;
 use crate::simulation::{
-    LungSystem, SimConfig, SimulationError, initial_state, resolve_initial_pel,
+    LungSystem, RecordedSimulation, SimConfig, SimulationError, initial_state, resolve_initial_pel,
 };
 use num_dual::DualSVec64;
 use std::time::Instant;
@@ -47,8 +48,55 @@ pub fn sensitivities_at(
     times: &[f64],
     cfg: &SimConfig,
 ) -> Result<Sensitivities, SensError> {
+    dispatch(scenario, params, wrt, Path::Direct(times), cfg)
+}
+
+/// Exact sensitivities of a recorded real solve, along its own steps: the same numbers as
+/// [`sensitivities_at`] with `cfg.solver.sens_error_control` off (bit for bit), without repeating
+/// the Newton iterations. This is how a fit gets the Jacobian of a trial it has already solved.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::{ad, SensParam};
+/// use neolung::simulation::{simulate_recorded, SimConfig};
+/// let s = Scenario::HighNone;
+/// let mut cfg = SimConfig::default();
+/// cfg.solver.sens_error_control = false;
+/// let grid: Vec<f64> = (0..=200).map(|i| 0.01 * i as f64).collect();
+/// let rec = simulate_recorded(s, &s.params(), &grid, &cfg).unwrap();
+/// let wrt = [SensParam::Param(ParamId::Amus)];
+/// let along = ad::sensitivities_along(&rec, &wrt, &cfg).unwrap();
+/// let direct = ad::sensitivities_at(s, &s.params(), &wrt, &grid, &cfg).unwrap();
+/// assert_eq!(along.d_vdot, direct.d_vdot);
+/// ```
+pub fn sensitivities_along(
+    recorded: &RecordedSimulation,
+    wrt: &[SensParam],
+    cfg: &SimConfig,
+) -> Result<Sensitivities, SensError> {
+    let sim = &recorded.simulation;
+    let path = Path::Replay(recorded.trajectory(), sim.initial_pel);
+    dispatch(sim.scenario, &sim.params, wrt, path, cfg)
+}
+
+/// How the dual solve runs: stepping on its own to output times, or along recorded steps (with
+/// the initial P_el the recording used).
+#[derive(Clone, Copy)]
+enum Path<'a> {
+    Direct(&'a [f64]),
+    Replay(&'a Trajectory<N_STATES>, f64),
+}
+
+fn dispatch(
+    scenario: Scenario,
+    params: &ParamSet,
+    wrt: &[SensParam],
+    path: Path<'_>,
+    cfg: &SimConfig,
+) -> Result<Sensitivities, SensError> {
     let n = wrt.len();
-    let args = (scenario, params, wrt, times, cfg);
+    let args = (scenario, params, wrt, path, cfg);
     match n {
         0 => Err(SensError::Invalid("no parameters to differentiate".into())),
         1 => solve::<1>(args),
@@ -71,7 +119,7 @@ type SolveArgs<'a> = (
     Scenario,
     &'a ParamSet,
     &'a [SensParam],
-    &'a [f64],
+    Path<'a>,
     &'a SimConfig,
 );
 
@@ -87,12 +135,17 @@ fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
 }
 
 fn solve<const M: usize>(
-    (scenario, params, wrt, grid, cfg): SolveArgs<'_>,
+    (scenario, params, wrt, path, cfg): SolveArgs<'_>,
 ) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
     params.check_consistency().map_err(SimulationError::from)?;
-    let frc = model::frc(&ModelParams::from_set(params)).map_err(SimulationError::from)?;
-    let pel0 = resolve_initial_pel(scenario, &frc, cfg.initial_pel);
+    let pel0 = match path {
+        Path::Direct(_) => {
+            let frc = model::frc(&ModelParams::from_set(params)).map_err(SimulationError::from)?;
+            resolve_initial_pel(scenario, &frc, cfg.initial_pel)
+        }
+        Path::Replay(_, pel0) => pel0,
+    };
     let dir = |p: SensParam| wrt.iter().position(|&q| q == p);
     let values: [DualSVec64<M>; N_PARAMS] = std::array::from_fn(|i| {
         let id = crate::params::ParamId::ALL[i];
@@ -108,7 +161,11 @@ fn solve<const M: usize>(
         }
     });
     let sys = LungSystem::new(mp);
-    let sol = ode::solve(&sys, 0.0, y0, grid, &cfg.solver).map_err(SimulationError::from)?;
+    let sol = match path {
+        Path::Direct(grid) => ode::solve(&sys, 0.0, y0, grid, &cfg.solver),
+        Path::Replay(trajectory, _) => ode::replay(&sys, y0, trajectory, &cfg.solver),
+    }
+    .map_err(SimulationError::from)?;
     let n = wrt.len();
     let mut out = Sensitivities {
         params: wrt.to_vec(),

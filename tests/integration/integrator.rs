@@ -238,3 +238,16 @@ fn failures_carry_time_step_and_state() {
     let e = ode::solve(&BlowUp, 0.0, [1.0], &[0.5], &bad).unwrap_err();
     assert!(matches!(e.kind, FailureKind::Options(_)), "{e}");
 }
+
+#[test]
+fn replay_refuses_a_trajectory_that_starts_elsewhere() {
+    use neolung::ode::{replay, solve_recorded};
+    let s = Scenario::LowNone;
+    let sys = LungSystem::new(ModelParams::from_set(&s.params()));
+    let y0 = initial_state(s.published_pel0());
+    let (_, steps) = solve_recorded(&sys, 0.0, y0, &[0.5], &Options::default()).unwrap();
+    let dual = LungSystem::new(ModelParams::from_set(&s.params()).lift::<DualSVec64<1>>());
+    let moved = initial_state(s.published_pel0() + 0.1).map(DualSVec64::<1>::from);
+    let err = replay(&dual, moved, &steps, &Options::default()).unwrap_err();
+    assert!(matches!(err.kind, FailureKind::Replay(_)), "{err}");
+}

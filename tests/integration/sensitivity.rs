@@ -115,3 +115,27 @@ fn paper_forward_differences_are_close_but_not_exact() {
         "forward differences at h = 1e-4 carry a visible error: {worst}"
     );
 }
+
+#[test]
+fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
+    use neolung::params::MU_EST;
+    use neolung::simulation::simulate_recorded;
+    // Grunting: the steps include kink landings and branch flips.
+    for s in [Scenario::LowGrunt, Scenario::HighCpap] {
+        let mut cfg = SimConfig::default();
+        cfg.solver.sens_error_control = false;
+        let times: Vec<f64> = (0..500).map(|i| 0.01 * i as f64).collect();
+        let wrt: Vec<SensParam> = MU_EST.iter().map(|&id| SensParam::Param(id)).collect();
+        let rec = simulate_recorded(s, &s.params(), &times, &cfg).unwrap();
+        let along = ad::sensitivities_along(&rec, &wrt, &cfg).unwrap();
+        let direct = ad::sensitivities_at(s, &s.params(), &wrt, &times, &cfg).unwrap();
+        assert_eq!(along.t, direct.t);
+        assert_eq!(along.d_vdot, direct.d_vdot, "{s}");
+        assert_eq!(along.d_ppl, direct.d_ppl, "{s}");
+        assert_eq!(along.vdot, direct.vdot, "{s}");
+        assert_eq!(along.stats.steps, direct.stats.steps);
+        // The real parts of the replay are the recorded real solve's.
+        let real: Vec<f64> = rec.simulation.states.iter().map(|y| y[0]).collect();
+        assert_eq!(along.vdot, real);
+    }
+}
