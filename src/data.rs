@@ -122,15 +122,16 @@ impl Recording {
                     ),
                 )
             })?;
-            if let Some(u) = &cols[i].1 {
-                factors[k] = units
+            let header = headers.get(i).unwrap_or(name);
+            if let Some((_, Some(u))) = cols.get(i) {
+                let factor = units
                     .iter()
                     .find(|(un, _)| un == u)
                     .map(|(_, f)| *f)
                     .ok_or_else(|| {
                         err(
                             Some(1),
-                            Some(&headers[i]),
+                            Some(header),
                             format!(
                                 "unit '{u}' not understood; use {}",
                                 units
@@ -141,8 +142,13 @@ impl Recording {
                             ),
                         )
                     })?;
+                if let Some(f) = factors.get_mut(k) {
+                    *f = factor;
+                }
             }
-            idx[k] = i;
+            if let Some(slot) = idx.get_mut(k) {
+                *slot = i;
+            }
         }
         let ignored_columns: Vec<String> = headers
             .iter()
@@ -174,43 +180,46 @@ impl Recording {
                 ));
             }
             let mut v = [0.0f64; 3];
-            for k in 0..3 {
-                let cell = &rec[idx[k]];
+            for ((slot, &i), &factor) in v.iter_mut().zip(&idx).zip(&factors) {
+                let header = headers.get(i).unwrap_or("?");
+                let cell = rec.get(i).unwrap_or("");
                 let x: f64 = cell.parse().map_err(|_| {
                     err(
                         Some(line),
-                        Some(&headers[idx[k]]),
+                        Some(header),
                         format!("'{cell}' is not a number"),
                     )
                 })?;
                 if !x.is_finite() {
                     return Err(err(
                         Some(line),
-                        Some(&headers[idx[k]]),
+                        Some(header),
                         format!("'{cell}' is not a finite number"),
                     ));
                 }
-                v[k] = x * factors[k];
+                *slot = x * factor;
             }
+            let [t, vdot, ppl] = v;
+            let time_header = idx.first().and_then(|&i| headers.get(i)).unwrap_or("t");
             if let Some(&prev) = out.t.last()
-                && v[0] <= prev
+                && t <= prev
             {
                 return Err(err(
                     Some(line),
-                    Some(&headers[idx[0]]),
-                    format!("time {} does not increase (previous {prev})", v[0]),
+                    Some(time_header),
+                    format!("time {t} does not increase (previous {prev})"),
                 ));
             }
-            if v[0] < 0.0 {
+            if t < 0.0 {
                 return Err(err(
                     Some(line),
-                    Some(&headers[idx[0]]),
-                    format!("time {} is negative; the model starts at t = 0", v[0]),
+                    Some(time_header),
+                    format!("time {t} is negative; the model starts at t = 0"),
                 ));
             }
-            out.t.push(v[0]);
-            out.vdot.push(v[1]);
-            out.ppl.push(v[2]);
+            out.t.push(t);
+            out.vdot.push(vdot);
+            out.ppl.push(ppl);
         }
         if out.t.is_empty() {
             return Err(err(None, None, "no data rows (only a header)".into()));
@@ -235,14 +244,24 @@ impl Recording {
         if !(a.is_finite() && b.is_finite() && a < b) {
             return Err(err(format!("window {a},{b} must be two increasing times")));
         }
-        let (first, last) = (self.t[0], self.t[self.t.len() - 1]);
+        let (Some(&first), Some(&last)) = (self.t.first(), self.t.last()) else {
+            return Err(err("the recording has no samples".into()));
+        };
         if a > last || b <= first {
             return Err(err(format!(
                 "window [{a}, {b}) lies outside the recording (t = {first} … {last} s)"
             )));
         }
+        if self.vdot.len() != self.t.len() || self.ppl.len() != self.t.len() {
+            return Err(err(format!(
+                "the recording's columns differ in length (t {}, flow {}, ppl {})",
+                self.t.len(),
+                self.vdot.len(),
+                self.ppl.len()
+            )));
+        }
         let keep: Vec<usize> = (0..self.t.len())
-            .filter(|&i| self.t[i] >= a && self.t[i] < b)
+            .filter(|&i| self.t.get(i).is_some_and(|&t| t >= a && t < b))
             .collect();
         // Two outputs per sample: 2·samples residuals for `min_points` parameters.
         if 2 * keep.len() < min_points.max(1) || keep.is_empty() {
@@ -252,10 +271,11 @@ impl Recording {
                 2 * keep.len()
             )));
         }
+        let pick = |v: &[f64]| keep.iter().filter_map(|&i| v.get(i).copied()).collect();
         Ok(Recording {
-            t: keep.iter().map(|&i| self.t[i]).collect(),
-            vdot: keep.iter().map(|&i| self.vdot[i]).collect(),
-            ppl: keep.iter().map(|&i| self.ppl[i]).collect(),
+            t: pick(&self.t),
+            vdot: pick(&self.vdot),
+            ppl: pick(&self.ppl),
             ignored_columns: self.ignored_columns.clone(),
         })
     }

@@ -4,6 +4,18 @@
 //! Data flows one way: [`params`] and [`scenario`] → [`model`] → [`ode`] → [`simulation`] →
 //! [`report`]. Every computation is generic over [`scalar::Scalar`] (`f64` or a num-dual number).
 #![warn(missing_docs)]
+// No panics reachable from input: library code may not unwrap, expect, panic or index without a
+// check. The numerical kernels that index const-size arrays allow it per module, each with the
+// invariant that makes it safe written next to the allow.
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
+)]
 
 pub mod cli;
 pub mod data;

@@ -79,6 +79,8 @@ pub struct ModelParams<D> {
 impl<D: Scalar> ModelParams<D> {
     /// Builds the model constants from values in the paper's units, table order (the one place
     /// where units are converted and derived quantities computed).
+    // `id as usize` < N_PARAMS (see `ParamId::info`).
+    #[allow(clippy::indexing_slicing)]
     pub fn from_values(v: &[D; N_PARAMS]) -> Self {
         let g = |id: ParamId| v[id as usize] * id.to_model_units();
         let (beta, gamma, cf, df) = (

@@ -246,6 +246,8 @@ pub enum ParamError {
 
 impl ParamId {
     /// The table row of this parameter.
+    // `self as usize` < N_PARAMS: the enum and the table come from the same macro invocation.
+    #[allow(clippy::indexing_slicing)]
     pub fn info(self) -> &'static ParamInfo {
         &PARAMS[self as usize]
     }
@@ -329,6 +331,8 @@ impl ParamSet {
     }
 
     /// Value of one parameter, paper units.
+    // `id as usize` < N_PARAMS (see `ParamId::info`).
+    #[allow(clippy::indexing_slicing)]
     pub fn get(&self, id: ParamId) -> f64 {
         self.values[id as usize]
     }
@@ -339,6 +343,8 @@ impl ParamSet {
     }
 
     /// Sets one parameter after checking its domain and the cross-parameter constraints.
+    // `id as usize` < N_PARAMS (see `ParamId::info`).
+    #[allow(clippy::indexing_slicing)]
     pub fn set(&mut self, id: ParamId, value: f64) -> Result<(), ParamError> {
         let info = id.info();
         if !info.domain.contains(value) {

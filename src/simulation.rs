@@ -386,37 +386,33 @@ pub fn breath_summaries(
     let mut b = 1;
     while b as f64 * period <= t_last + tol {
         let (ts, te) = ((b - 1) as f64 * period, b as f64 * period);
-        let idx: Vec<usize> = (0..t.len())
-            .filter(|&i| t[i] >= ts - tol && t[i] <= te + tol)
+        // The samples of this breath, zipped so that unequal lengths cannot index out of range.
+        let samples: Vec<(&[f64; N_STATES], &Algebraic<f64>)> = t
+            .iter()
+            .zip(y.iter().zip(out))
+            .filter(|(ti, _)| **ti >= ts - tol && **ti <= te + tol)
+            .map(|(_, s)| s)
             .collect();
-        if idx.len() >= 3 {
-            let argext = |f: &dyn Fn(usize) -> f64| {
-                let mut lo = idx[0];
-                let mut hi = idx[0];
-                for &i in &idx {
-                    if f(i) < f(lo) {
-                        lo = i;
-                    }
-                    if f(i) > f(hi) {
-                        hi = i;
-                    }
-                }
-                (lo, hi)
+        let extremes = |f: &dyn Fn(&Algebraic<f64>) -> f64| {
+            let by = |a: &&(&[f64; N_STATES], &Algebraic<f64>),
+                      b: &&(&[f64; N_STATES], &Algebraic<f64>)| {
+                f(a.1).total_cmp(&f(b.1))
             };
-            let (amin, amax) = argext(&|i| out[i].va);
-            let (wmin, wmax) = argext(&|i| out[i].vcw);
+            Some((*samples.iter().min_by(by)?, *samples.iter().max_by(by)?))
+        };
+        if samples.len() >= 3
+            && let (Some((amin, amax)), Some((wmin, wmax))) =
+                (extremes(&|o| o.va), extremes(&|o| o.vcw))
+        {
             let ratio = |dv: f64, dp: f64| (dp.abs() > 1e-12).then(|| dv / dp);
             breaths.push(Breath {
                 index: b,
                 t_start: ts,
                 t_end: te,
-                tidal_volume_ml: out[amax].va - out[amin].va,
-                eelv_ml: out[amin].va,
-                lung_compliance: ratio(out[amax].va - out[amin].va, y[amax][2] - y[amin][2]),
-                chest_wall_compliance: ratio(
-                    out[wmax].vcw - out[wmin].vcw,
-                    out[wmax].pcw - out[wmin].pcw,
-                ),
+                tidal_volume_ml: amax.1.va - amin.1.va,
+                eelv_ml: amin.1.va,
+                lung_compliance: ratio(amax.1.va - amin.1.va, amax.0[2] - amin.0[2]),
+                chest_wall_compliance: ratio(wmax.1.vcw - wmin.1.vcw, wmax.1.pcw - wmin.1.pcw),
             });
         }
         b += 1;

@@ -1,4 +1,6 @@
 //! `neolung fit` and `neolung study`.
+// Printing indexes per-parameter vectors of one summary row by its own parameter positions.
+#![allow(clippy::indexing_slicing)]
 
 use super::{Tolerances, scenario_params, solver_options};
 use crate::data::Recording;
@@ -218,9 +220,9 @@ pub(super) fn cmd_fit(a: FitArgs) -> Result<()> {
     let r = fit(&spec, &data)?;
     if a.json {
         let mut v = fit_json(&r);
-        v["scenario"] = json!(scenario.name());
-        v["jacobian"] = json!(jacobian.name());
-        v["samples"] = json!(data.t.len());
+        super::set(&mut v, "scenario", json!(scenario.name()));
+        super::set(&mut v, "jacobian", json!(jacobian.name()));
+        super::set(&mut v, "samples", json!(data.t.len()));
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
@@ -343,11 +345,11 @@ fn record_json(f: &FitRecord) -> Value {
         Ok(r) => fit_json(r),
         Err(e) => json!({"converged": false, "status": "error", "error": e}),
     };
-    v["scenario"] = json!(f.scenario.name());
-    v["noise"] = json!(f.noise);
-    v["realization"] = json!(f.realization);
-    v["jacobian"] = json!(f.jacobian.name());
-    v["cost_true"] = json!(f.cost_true);
+    super::set(&mut v, "scenario", json!(f.scenario.name()));
+    super::set(&mut v, "noise", json!(f.noise));
+    super::set(&mut v, "realization", json!(f.realization));
+    super::set(&mut v, "jacobian", json!(f.jacobian.name()));
+    super::set(&mut v, "cost_true", json!(f.cost_true));
     v
 }
 

@@ -180,13 +180,18 @@ fn cmd_simulate(a: SimulateArgs) -> Result<()> {
     Ok(())
 }
 
+/// Sets `key` of a JSON object (a no-op on any other value, where `v[key] = …` would panic).
+pub(crate) fn set(v: &mut Value, key: &str, value: Value) {
+    if let Some(o) = v.as_object_mut() {
+        o.insert(key.to_string(), value);
+    }
+}
+
 /// The CSV of `neolung simulate --csv`: one row per scenario and output time.
 pub fn simulation_csv(sims: &[Simulation]) -> String {
     let mut s = String::from("scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc\n");
     for sim in sims {
-        for (i, t) in sim.t.iter().enumerate() {
-            let y = &sim.states[i];
-            let o = &sim.outputs[i];
+        for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
             let _ = writeln!(
                 s,
                 "{},{t},{},{},{},{},{},{},{},{},{},{},{},{}",
@@ -212,7 +217,7 @@ pub fn simulation_csv(sims: &[Simulation]) -> String {
 /// The JSON object of one simulation (`neolung simulate --json`).
 pub fn simulation_json(sim: &Simulation) -> Value {
     let mut solver = stats_json(&sim.stats);
-    solver["wall_seconds"] = json!(sim.wall_seconds);
+    set(&mut solver, "wall_seconds", json!(sim.wall_seconds));
     json!({
         "scenario": sim.scenario.name(),
         "frc_ml": sim.frc.frc_ml,

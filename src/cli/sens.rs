@@ -1,4 +1,7 @@
 //! `neolung sensitivity` and `neolung identify`.
+// Printing indexes per-parameter vectors of one analysis by the parameter positions of that
+// same analysis; no index comes from user input.
+#![allow(clippy::indexing_slicing)]
 
 use super::{Tolerances, scenario_params, solver_options, stats_json};
 use crate::fsutil::write_atomic;
@@ -181,7 +184,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
             .map(|r| {
                 let an = &r.analysis;
                 let mut solver = stats_json(&r.sens.stats);
-                solver["wall_seconds"] = json!(r.sens.wall_seconds);
+                super::set(&mut solver, "wall_seconds", json!(r.sens.wall_seconds));
                 json!({
                     "scenario": r.scenario.name(),
                     "method": method.name(),

@@ -24,6 +24,8 @@
 //! assert!((r.x[0] - 2.0).abs() < 1e-12);
 //! assert_eq!(r.status, Status::ConvergedGradient);
 //! ```
+// Indices run over the free/active split of the n fitted variables, and the SVD's n columns.
+#![allow(clippy::indexing_slicing)]
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;

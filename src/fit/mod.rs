@@ -216,15 +216,10 @@ impl ModelProblem<'_> {
     }
 
     fn residual_vector(&self, vdot: &[f64], ppl: &[f64]) -> DVector<f64> {
-        let m = self.data.t.len();
         let (sv, sp) = self.scales;
-        DVector::from_fn(2 * m, |i, _| {
-            if i < m {
-                (vdot[i] - self.data.vdot[i]) / sv
-            } else {
-                (ppl[i - m] - self.data.ppl[i - m]) / sp
-            }
-        })
+        let flow = vdot.iter().zip(&self.data.vdot).map(|(y, d)| (y - d) / sv);
+        let pressure = ppl.iter().zip(&self.data.ppl).map(|(y, d)| (y - d) / sp);
+        DVector::from_iterator(vdot.len() + ppl.len(), flow.chain(pressure))
     }
 }
 
@@ -306,15 +301,15 @@ impl<'a> ModelProblem<'a> {
 
     /// ∂r/∂μ from the relative sensitivities μ ∂y/∂μ.
     fn jacobian_of(&self, x: &[f64], sens: &Sensitivities) -> DMatrix<f64> {
-        let m = self.data.t.len();
         let (sv, sp) = self.scales;
-        DMatrix::from_fn(2 * m, x.len(), |i, k| {
-            if i < m {
-                sens.d_vdot[i][k] / (x[k] * sv)
-            } else {
-                sens.d_ppl[i - m][k] / (x[k] * sp)
+        let rows = (sens.d_vdot.iter().map(|r| (r, sv))).chain(sens.d_ppl.iter().map(|r| (r, sp)));
+        let mut j = DMatrix::zeros(sens.d_vdot.len() + sens.d_ppl.len(), x.len());
+        for (mut out, (row, scale)) in j.row_iter_mut().zip(rows) {
+            for ((o, d), xk) in out.iter_mut().zip(row).zip(x) {
+                *o = d / (xk * scale);
             }
-        })
+        }
+        j
     }
 
     fn residuals_and_jacobian(
@@ -340,8 +335,21 @@ impl<'a> ModelProblem<'a> {
 /// Fits `spec` to `data` (times within the model's time span, from t = 0 on).
 pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
     let start = Instant::now();
-    if spec.fitted.is_empty() || spec.start.len() != spec.fitted.len() {
+    if spec.fitted.is_empty() {
         return Err(FitError::Invalid("no parameters to fit".into()));
+    }
+    let n = spec.fitted.len();
+    for (what, len) in [
+        ("start", spec.start.len()),
+        ("lower", spec.lower.len()),
+        ("upper", spec.upper.len()),
+        ("truth", spec.truth.len()),
+    ] {
+        if len != n {
+            return Err(FitError::Invalid(format!(
+                "{len} {what} values for {n} fitted parameters"
+            )));
+        }
     }
     if let Some(p) = spec.fitted.iter().find(|p| !p.is_analysed()) {
         return Err(FitError::Invalid(format!(
@@ -366,18 +374,18 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
     )
     .map_err(|e| FitError::Invalid(e.to_string()))?;
     Ok(FitResult {
-        params: spec
-            .fitted
-            .iter()
-            .enumerate()
-            .map(|(k, p)| FittedParam {
-                name: p.name(),
-                start: spec.start[k],
-                estimate: r.x[k],
-                lower: spec.lower[k],
-                upper: spec.upper[k],
-                truth: spec.truth_known.then_some(spec.truth[k]),
-            })
+        params: (spec.fitted.iter().zip(&spec.start).zip(r.x.iter()))
+            .zip(spec.lower.iter().zip(&spec.upper).zip(&spec.truth))
+            .map(
+                |(((p, &start), &estimate), ((&lower, &upper), &truth))| FittedParam {
+                    name: p.name(),
+                    start,
+                    estimate,
+                    lower,
+                    upper,
+                    truth: spec.truth_known.then_some(truth),
+                },
+            )
             .collect(),
         converged: r.status.converged(),
         status: r.status,
@@ -436,11 +444,12 @@ pub fn pseudo_data_with(
     }
     let sim = simulate(scenario, params, &SimConfig::default())?;
     let (a, b) = ANALYSIS_WINDOW;
-    let idx: Vec<usize> = (0..sim.t.len())
-        .filter(|&i| sim.t[i] >= a - 1e-9 && sim.t[i] < b - 1e-9)
+    let samples: Vec<(f64, f64, f64)> = (sim.t.iter().zip(&sim.states).zip(&sim.outputs))
+        .filter(|((t, _), _)| **t >= a - 1e-9 && **t < b - 1e-9)
+        .map(|((&t, y), o)| (t, y[0], o.ppl))
         .collect();
-    let vdot: Vec<f64> = idx.iter().map(|&i| sim.states[i][0]).collect();
-    let ppl: Vec<f64> = idx.iter().map(|&i| sim.outputs[i].ppl).collect();
+    let vdot: Vec<f64> = samples.iter().map(|s| s.1).collect();
+    let ppl: Vec<f64> = samples.iter().map(|s| s.2).collect();
     let max = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
     let (mv, mp) = (max(&vdot), max(&ppl));
     let mut noisy = |v: &[f64], m: f64| -> Vec<f64> {
@@ -458,7 +467,7 @@ pub fn pseudo_data_with(
     let vdot_n = noisy(&vdot, mv);
     let ppl_n = noisy(&ppl, mp);
     Ok(Recording {
-        t: idx.iter().map(|&i| sim.t[i]).collect(),
+        t: samples.iter().map(|s| s.0).collect(),
         vdot: vdot_n,
         ppl: ppl_n,
         ignored_columns: Vec::new(),

@@ -115,9 +115,42 @@ fn stream_id(scenario: usize, noise: usize, realization: usize) -> u64 {
     ((scenario as u64) << 48) | ((noise as u64) << 32) | realization as u64
 }
 
-fn one(cfg: &StudyConfig, (si, ni, r): (usize, usize, usize)) -> Vec<FitRecord> {
-    let s = cfg.scenarios[si];
-    let level = cfg.noise_levels[ni];
+/// One (scenario, noise level, realization) of the study, with the indices its stream uses.
+#[derive(Clone, Copy, Debug)]
+struct Task {
+    scenario_index: usize,
+    scenario: Scenario,
+    noise_index: usize,
+    level: f64,
+    realization: usize,
+}
+
+fn tasks(cfg: &StudyConfig) -> Vec<Task> {
+    let mut out = Vec::new();
+    for (scenario_index, &scenario) in cfg.scenarios.iter().enumerate() {
+        for (noise_index, &level) in cfg.noise_levels.iter().enumerate() {
+            for realization in 0..cfg.realizations {
+                out.push(Task {
+                    scenario_index,
+                    scenario,
+                    noise_index,
+                    level,
+                    realization,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn one(cfg: &StudyConfig, task: Task) -> Vec<FitRecord> {
+    let Task {
+        scenario_index: si,
+        scenario: s,
+        noise_index: ni,
+        level,
+        realization: r,
+    } = task;
     let mut g = rng(
         cfg.seed,
         stream_id(
@@ -165,12 +198,7 @@ fn one(cfg: &StudyConfig, (si, ni, r): (usize, usize, usize)) -> Vec<FitRecord> 
 /// Runs the study; `tick` is called once per finished (scenario, noise, realization).
 pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, String> {
     let start = Instant::now();
-    let tasks: Vec<(usize, usize, usize)> = (0..cfg.scenarios.len())
-        .flat_map(|si| {
-            (0..cfg.noise_levels.len())
-                .flat_map(move |ni| (0..cfg.realizations).map(move |r| (si, ni, r)))
-        })
-        .collect();
+    let tasks = tasks(cfg);
     let work = || -> Vec<FitRecord> {
         tasks
             .par_iter()
@@ -222,8 +250,11 @@ pub fn summarize(cfg: &StudyConfig, fits: &[FitRecord]) -> Vec<SummaryRow> {
                     cell.iter().filter_map(|f| f.result.as_ref().ok()).collect();
                 let n = cfg.fitted.len();
                 let truth: Vec<f64> = cfg.fitted.iter().map(|&p| s.params().get(p)).collect();
-                let est =
-                    |k: usize| -> Vec<f64> { ok.iter().map(|r| r.params[k].estimate).collect() };
+                let est = |k: usize| -> Vec<f64> {
+                    ok.iter()
+                        .filter_map(|r| r.params.get(k).map(|p| p.estimate))
+                        .collect()
+                };
                 let means: Vec<f64> = (0..n).map(|k| mean(&est(k))).collect();
                 let sds: Vec<f64> = (0..n)
                     .map(|k| {
@@ -236,14 +267,10 @@ pub fn summarize(cfg: &StudyConfig, fits: &[FitRecord]) -> Vec<SummaryRow> {
                             .sqrt()
                     })
                     .collect();
-                let rel: Vec<f64> = (0..n)
-                    .map(|k| {
-                        mean(
-                            &est(k)
-                                .iter()
-                                .map(|x| ((x - truth[k]) / truth[k]).abs())
-                                .collect::<Vec<_>>(),
-                        )
+                let rel: Vec<f64> = (truth.iter().enumerate())
+                    .map(|(k, &tk)| {
+                        let e: Vec<f64> = est(k).iter().map(|x| ((x - tk) / tk).abs()).collect();
+                        mean(&e)
                     })
                     .collect();
                 rows.push(SummaryRow {

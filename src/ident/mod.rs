@@ -13,6 +13,9 @@
 //! chosen.sort();
 //! assert!(chosen == vec![0, 2] || chosen == vec![1, 2]); // one of the parallel pair, and column 2
 //! ```
+// Indices run over the columns of the sensitivity matrix being analysed (n parameters, with
+// ranks, norms and pivots stored per column).
+#![allow(clippy::indexing_slicing)]
 
 pub mod pipeline;
 

@@ -1,7 +1,8 @@
 //! A small dense LU factorization with partial pivoting whose solve is generic over [`Scalar`]:
 //! the factors are real, the right-hand side may carry derivative parts, so one substitution
 //! solves the real system and every sensitivity direction at once.
-
+// Indices run below the matrix dimension the factorization was built with.
+#![allow(clippy::indexing_slicing)]
 // Triangular substitutions read best with explicit indices.
 #![allow(clippy::needless_range_loop)]
 

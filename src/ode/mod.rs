@@ -130,6 +130,8 @@ impl Side {
 /// let j = neolung::ode::jacobian_from_duals(&[2.0, 3.0], |y| Ok([y[0] * y[1], y[0]])).unwrap();
 /// assert_eq!(j, [[3.0, 2.0], [1.0, 0.0]]);
 /// ```
+// `from_fn` indices run below the array length N.
+#[allow(clippy::indexing_slicing)]
 pub fn jacobian_from_duals<const N: usize>(
     y: &[f64; N],
     f: impl FnOnce(&[DualSVec64<N>; N]) -> Result<[DualSVec64<N>; N], RhsError>,

@@ -1,6 +1,9 @@
 //! The Radau IIA (order 5) stepper: simplified Newton on the real parts, staggered exact solve of
 //! the derivative parts, RADAU5's embedded error estimate and step-size control (with Gustafsson's
 //! predictive controller), stepping exactly onto the output grid.
+// Indices run over const-size stage and state arrays ([_; N], [_; 3]) in loops bounded by
+// those sizes; no index depends on input.
+#![allow(clippy::indexing_slicing)]
 
 use super::{
     DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Side, SmallLu,

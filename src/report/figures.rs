@@ -50,7 +50,7 @@ pub fn scenario_color(index: usize) -> RGBColor {
         RGBColor(120, 190, 255),
         RGBColor(200, 60, 60),
     ];
-    C[index % C.len()]
+    C.get(index % C.len()).copied().unwrap_or(BLACK)
 }
 
 /// A figure that can be drawn on any plotters backend.
@@ -407,7 +407,9 @@ fn draw_hists<DB: DrawingBackend>(
         let mut counts = vec![0usize; bins.max(1)];
         for &v in panel.values.iter().filter(|v| v.is_finite()) {
             let b = (((v - x0) / w) as usize).min(counts.len() - 1);
-            counts[b] += 1;
+            if let Some(c) = counts.get_mut(b) {
+                *c += 1;
+            }
         }
         let cmax = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
         let mut chart = ChartBuilder::on(area)

@@ -1,6 +1,9 @@
 //! Report sections of the pseudo-data study: Table *simulations*, Figs. *all_means*,
 //! *costave_noise* and *means_7params*, Appendix A histories, and the AD-Jacobian versus
 //! FD-Jacobian LM comparison on the same data and starts.
+// Report tables index results this crate just computed, in the fixed scenario and parameter
+// orders they were computed in; no index comes from user input.
+#![allow(clippy::indexing_slicing)]
 
 use super::figures::{
     Group, HistPanel, MeansPanel, Panel, Series, save_hists, save_means, save_panels,

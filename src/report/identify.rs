@@ -1,5 +1,8 @@
 //! Report sections of the identifiability analysis: Tables *sens_rank* and *subset*, Fig.
 //! *composite*, and the measured comparison of exact (AD) and finite-difference sensitivities.
+// Report tables index results this crate just computed, in the fixed scenario and parameter
+// orders they were computed in; no index comes from user input.
+#![allow(clippy::indexing_slicing)]
 
 use super::figures::{Panel, Series, save_composite, save_panels, scenario_color, written};
 use super::markdown::table;

@@ -6,6 +6,9 @@
 //! let summary = reproduce(&ReproduceOptions { out: "validation".into(), quick: true }).unwrap();
 //! println!("{}", summary.report_path.display());
 //! ```
+// Report tables index results this crate just computed, in the fixed scenario and parameter
+// orders they were computed in; no index comes from user input.
+#![allow(clippy::indexing_slicing)]
 
 pub mod figures;
 pub mod fitting;

@@ -96,7 +96,7 @@ pub fn sens_rank(p: ParamId, col: usize) -> Option<u8> {
     SENS_RANK
         .iter()
         .find(|(q, ..)| *q == p)
-        .map(|(_, r, _)| r[col])
+        .and_then(|(_, r, _)| r.get(col).copied())
 }
 
 /// The paper's average ranking of `p`.
@@ -106,7 +106,10 @@ pub fn average_rank(p: ParamId) -> Option<f64> {
 
 /// Whether the paper's subset selection chose `p` in scenario column `col`.
 pub fn chosen(p: ParamId, col: usize) -> Option<bool> {
-    SUBSET.iter().find(|(q, _)| *q == p).map(|(_, c)| c[col])
+    SUBSET
+        .iter()
+        .find(|(q, _)| *q == p)
+        .and_then(|(_, c)| c.get(col).copied())
 }
 
 /// The paper's Table *simulations*: per noise level (2, 5, 10 %) and scenario (paper column

@@ -7,6 +7,8 @@
 //! μ_est + 1, μ_inc) and 21 (μ_inc + P_el(0)) exactly; any other set is padded with zero
 //! directions to the next compiled size in [`SIZES`], which costs far less than a heap-allocated
 //! `DualDVec64` would.
+// Indices run over const-size arrays: N_PARAMS parameters, N_STATES states, M directions.
+#![allow(clippy::indexing_slicing)]
 
 use super::{SensError, SensParam, Sensitivities};
 use crate::model::{self, ModelParams, N_STATES};

@@ -4,6 +4,9 @@
 //! θ = ln|μ| with increment `h = 1e-4 · max(|θ|, 1) · sign(θ)` (sign(0) taken as +1), so a column
 //! is directly `μ ∂y/∂μ` and the step is multiplicative. Also: central differences, a plain
 //! relative step `μ(1 + h)`, and a user step. The output scales stay those of the nominal solution.
+// Indices run over the output samples and parameters of solves this module just made, which
+// return one row per requested output time.
+#![allow(clippy::indexing_slicing)]
 
 use super::{SensError, SensParam, Sensitivities};
 use crate::ode::Stats;

@@ -15,6 +15,8 @@
 //! let m = sens.scaled_matrix().unwrap();
 //! assert_eq!((m.nrows(), m.ncols()), (400, 1));
 //! ```
+// Indices run over the window's sample indices, taken from the same `t` the rows align with.
+#![allow(clippy::indexing_slicing)]
 
 pub mod ad;
 pub mod fd;
