@@ -4,4 +4,5 @@ mod cli;
 mod fitting;
 mod integrator;
 mod paper;
+mod properties;
 mod sensitivity;

@@ -1,0 +1,81 @@
+//! Properties over random parameter sets: within [0.5, 2] × nominal for the 20 analysed
+//! parameters, a solve either succeeds or returns a typed error (never a panic, never a
+//! non-finite number), and where it succeeds the exact sensitivities agree with central
+//! differences of independent real solves.
+
+use neolung::ode::Options;
+use neolung::params::{MU_INC, ParamSet};
+use neolung::scenario::Scenario;
+use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
+use neolung::sens::{SensParam, ad, fd};
+use neolung::simulation::{SimConfig, simulate};
+use proptest::prelude::*;
+
+/// A scenario's table with each analysed parameter scaled by its factor; `None` where a factor
+/// leaves a parameter's domain or breaks a cross-parameter constraint (a typed refusal too).
+fn scaled(s: Scenario, factors: &[f64]) -> Option<ParamSet> {
+    let mut p = s.params();
+    for (&id, &f) in MU_INC.iter().zip(factors) {
+        let v = p.get(id) * f;
+        p.set(id, v).ok()?;
+    }
+    Some(p)
+}
+
+fn scenario() -> impl Strategy<Value = Scenario> {
+    prop::sample::select(Scenario::ALL.to_vec())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_parameters_simulate_or_fail_with_a_typed_error(
+        s in scenario(),
+        factors in prop::collection::vec(0.5f64..2.0, 20),
+    ) {
+        let Some(p) = scaled(s, &factors) else { return Ok(()); };
+        match simulate(s, &p, &SimConfig::default()) {
+            Ok(sim) => {
+                for (y, o) in sim.states.iter().zip(&sim.outputs) {
+                    prop_assert!(y.iter().all(|v| v.is_finite()));
+                    prop_assert!(o.ppl.is_finite() && o.va.is_finite());
+                }
+            }
+            // Every failure is a typed error with a message naming what went wrong.
+            Err(e) => prop_assert!(!e.to_string().is_empty()),
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+
+    #[test]
+    fn exact_sensitivities_agree_with_central_differences_at_random_parameters(
+        s in scenario(),
+        factors in prop::collection::vec(0.5f64..2.0, 20),
+        column in 0usize..20,
+    ) {
+        let Some(p) = scaled(s, &factors) else { return Ok(()); };
+        let cfg = SimConfig {
+            solver: Options::with_tolerances(1e-11, 1e-11),
+            ..SimConfig::default()
+        };
+        let wrt = [SensParam::Param(MU_INC[column])];
+        let Ok(exact) = ad::sensitivities(s, &p, &wrt, &cfg) else { return Ok(()); };
+        let central = FdOptions {
+            scheme: Scheme::Central,
+            coordinates: Coordinates::Log,
+            step: Some(1e-4),
+        };
+        let Ok(diff) = fd::sensitivities(s, &p, &wrt, &cfg, &central) else { return Ok(()); };
+        let scales = exact.output_scales();
+        let (a, b) = (exact.scaled_matrix_with(scales)?, diff.scaled_matrix_with(scales)?);
+        let norm = a.column(0).norm();
+        // A column that is numerically zero carries no information to compare.
+        prop_assume!(norm > 1e-6);
+        let err = (a.column(0) - b.column(0)).norm() / norm;
+        prop_assert!(err < 1e-4, "{s} {}: relative difference {err:e}", MU_INC[column]);
+    }
+}
