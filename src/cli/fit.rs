@@ -2,7 +2,7 @@
 // Printing indexes per-parameter vectors of one summary row by its own parameter positions.
 #![allow(clippy::indexing_slicing)]
 
-use super::{Tolerances, scenario_params, solver_options};
+use super::{ConfigArg, Ctx, Tolerances};
 use crate::data::Recording;
 use crate::fit::study::{self, FitRecord, StudyConfig};
 use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data_with, rng};
@@ -11,6 +11,7 @@ use crate::params::{MU_EST, ParamId};
 use crate::scenario::Scenario;
 use crate::simulation::SimConfig;
 use anyhow::{Context, Result, bail};
+use clap::ArgMatches;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
@@ -22,7 +23,7 @@ use std::path::{Path, PathBuf};
 pub(super) struct FitArgs {
     /// Scenario (its conditions, nominal values and initial P_el).
     #[arg(long)]
-    scenario: String,
+    scenario: Option<String>,
     /// Fitted parameters (comma-separated; each one of the 20 analysed).
     #[arg(long, default_value = "gamma,k,Rum,Rumult,Amus,dw")]
     params: String,
@@ -53,9 +54,14 @@ pub(super) struct FitArgs {
     set: Vec<String>,
     #[command(flatten)]
     tol: Tolerances,
+    /// Initial P_el: `published`, `frc` or a value in cmH2O.
+    #[arg(long, default_value = "published")]
+    initial_pel: String,
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    config: ConfigArg,
 }
 
 #[derive(clap::Args, Debug)]
@@ -93,6 +99,8 @@ pub(super) struct StudyArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    config: ConfigArg,
 }
 
 fn parse_jacobian(s: &str) -> Result<JacobianKind> {
@@ -152,24 +160,51 @@ pub fn fit_json(r: &FitResult) -> Value {
     })
 }
 
-pub(super) fn cmd_fit(a: FitArgs) -> Result<()> {
-    let scenario = Scenario::from_name(&a.scenario)?;
-    let fitted = parse_fitted(&a.params)?;
-    let jacobian = parse_jacobian(&a.jacobian)?;
+pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
+    let uses = [
+        "scenario",
+        "initial_pel",
+        "[params]",
+        "[solver]",
+        "[time]",
+        "[fit]",
+    ];
+    let ctx = Ctx::new(given, &a.config, "fit", &uses)?;
+    let file_fit = ctx
+        .cfg
+        .as_ref()
+        .and_then(|c| c.fit.clone())
+        .unwrap_or_default();
+    let scenario = Scenario::from_name(&ctx.scenario(a.scenario.as_deref())?)?;
+    let fitted = match ctx.cfg.as_ref().map(|c| c.fitted()).transpose()?.flatten() {
+        Some(list) if !ctx.typed("params") => list,
+        _ => parse_fitted(&a.params)?,
+    };
+    let jacobian = parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian))?;
     let noise = parse_noise_kind(&a.noise_kind)?;
-    check_level(a.noise)?;
-    let base = scenario_params(scenario, &a.set)?;
+    let file_noise = file_fit
+        .noise
+        .as_ref()
+        .and_then(|n| match n.levels().as_slice() {
+            [one] => Some(*one),
+            _ => None,
+        });
+    let level = ctx.pick("noise", a.noise, file_noise);
+    check_level(level)?;
+    let seed = ctx.pick("seed", a.seed, file_fit.seed);
+    let base = ctx.params(scenario, &a.set)?;
     let mut spec = FitSpec::new(scenario, &fitted, jacobian);
     spec.base = base.clone();
     spec.truth = fitted.iter().map(|&p| base.get(p)).collect();
     spec.sim = SimConfig {
         solver: crate::ode::Options {
             sens_error_control: false,
-            ..solver_options(&a.tol)?
+            ..ctx.solver(&a.tol)?
         },
+        initial_pel: ctx.initial_pel(&a.initial_pel)?,
         ..SimConfig::default()
     };
-    let mut g = rng(a.seed, 0);
+    let mut g = rng(seed, 0);
     let data = match &a.data {
         Some(path) => {
             let file = path.display().to_string();
@@ -180,17 +215,21 @@ pub(super) fn cmd_fit(a: FitArgs) -> Result<()> {
                     rec.ignored_columns.join(", ")
                 );
             }
-            let (wa, wb) = a
+            let typed = a
                 .window
                 .split_once(',')
                 .and_then(|(x, y)| {
                     Some((x.trim().parse::<f64>().ok()?, y.trim().parse::<f64>().ok()?))
                 })
                 .with_context(|| format!("--window '{}' must be A,B in seconds", a.window))?;
+            let file_window = (ctx.cfg.as_ref())
+                .and_then(|c| c.time.as_ref()?.window)
+                .map(|[x, y]| (x, y));
+            let (wa, wb) = ctx.pick("window", typed, file_window);
             spec.truth_known = false;
             rec.window(&file, (wa, wb), fitted.len())?
         }
-        None => pseudo_data_with(scenario, &base, a.noise, noise, &mut g)?,
+        None => pseudo_data_with(scenario, &base, level, noise, &mut g)?,
     };
     let default_start = if a.data.is_some() {
         "nominal"
@@ -216,7 +255,32 @@ pub(super) fn cmd_fit(a: FitArgs) -> Result<()> {
             spec.start = fitted.iter().map(|&id| p.get(id)).collect();
         }
     }
+    if !ctx.typed("start") {
+        for (name, v) in &file_fit.start {
+            let id = ParamId::from_name(name)?;
+            if let Some(k) = fitted.iter().position(|&p| p == id)
+                && let Some(slot) = spec.start.get_mut(k)
+            {
+                *slot = *v;
+            } else {
+                bail!("[fit] start sets {id}, which is not among the fitted parameters");
+            }
+        }
+    }
     spec.set_bounds_from_start();
+    for (name, [lo, hi]) in &file_fit.bounds {
+        let id = ParamId::from_name(name)?;
+        let Some(k) = fitted.iter().position(|&p| p == id) else {
+            bail!("[fit] bounds sets {id}, which is not among the fitted parameters");
+        };
+        let start = spec.start.get(k).copied().unwrap_or(f64::NAN);
+        if !(*lo <= start && start <= *hi) {
+            bail!("[fit] bounds [{lo}, {hi}] of {id} do not contain its start {start}");
+        }
+        if let (Some(l), Some(u)) = (spec.lower.get_mut(k), spec.upper.get_mut(k)) {
+            (*l, *u) = (*lo, *hi);
+        }
+    }
     let r = fit(&spec, &data)?;
     if a.json {
         let mut v = fit_json(&r);
@@ -387,8 +451,16 @@ pub(super) fn progress(len: u64, what: &str) -> ProgressBar {
     }
 }
 
-pub(super) fn cmd_study(a: StudyArgs) -> Result<()> {
-    let scenarios = Scenario::parse_list(&a.scenario)?;
+pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> {
+    // The study fits pseudo-data of the scenarios' table values.
+    let ctx = Ctx::new(given, &a.config, "study", &["scenario", "[fit]"])?;
+    let file_fit = ctx
+        .cfg
+        .as_ref()
+        .and_then(|c| c.fit.clone())
+        .unwrap_or_default();
+    let file_scenario = ctx.cfg.as_ref().and_then(|c| c.scenario.clone());
+    let scenarios = Scenario::parse_list(&ctx.pick("scenario", a.scenario.clone(), file_scenario))?;
     let mut levels = Vec::new();
     for item in a.noise.split(',').filter(|s| !s.trim().is_empty()) {
         let v: f64 = item
@@ -397,6 +469,11 @@ pub(super) fn cmd_study(a: StudyArgs) -> Result<()> {
             .with_context(|| format!("--noise '{item}' is not a number"))?;
         check_level(v)?;
         levels.push(v);
+    }
+    if let Some(n) = &file_fit.noise
+        && !ctx.typed("noise")
+    {
+        levels = n.levels();
     }
     if levels.is_empty() {
         bail!("--noise lists no levels");
@@ -407,11 +484,15 @@ pub(super) fn cmd_study(a: StudyArgs) -> Result<()> {
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
-    let jacobians = match a.jacobian.trim().to_ascii_lowercase().as_str() {
+    let jacobian = ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone());
+    let jacobians = match jacobian.trim().to_ascii_lowercase().as_str() {
         "both" => vec![JacobianKind::Ad, JacobianKind::Fd],
         other => vec![parse_jacobian(other)?],
     };
-    let mut fitted = MU_EST.to_vec();
+    let mut fitted = match ctx.cfg.as_ref().map(|c| c.fitted()).transpose()?.flatten() {
+        Some(list) => list,
+        None => MU_EST.to_vec(),
+    };
     if let Some(extra) = &a.extra_param {
         let id = ParamId::from_name(extra)?;
         if !id.is_analysed() {
@@ -435,7 +516,7 @@ pub(super) fn cmd_study(a: StudyArgs) -> Result<()> {
         scenarios,
         noise_levels: levels,
         realizations: a.realizations,
-        seed: a.seed,
+        seed: ctx.pick("seed", a.seed, file_fit.seed),
         jacobians,
         fitted,
         noise: parse_noise_kind(&a.noise_kind)?,

@@ -3,6 +3,7 @@
 mod fit;
 mod sens;
 
+use crate::config::Config;
 use crate::fsutil::write_atomic;
 use crate::model::STATE_NAMES;
 use crate::ode::Options;
@@ -11,7 +12,8 @@ use crate::report::{ReproduceOptions, reproduce};
 use crate::scenario::Scenario;
 use crate::simulation::{InitialPel, SimConfig, Simulation, simulate};
 use anyhow::{Context, Result, bail};
-use clap::{Parser, Subcommand};
+use clap::parser::ValueSource;
+use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -43,6 +45,8 @@ enum Command {
         /// Print JSON.
         #[arg(long)]
         json: bool,
+        #[command(flatten)]
+        config: ConfigArg,
     },
 }
 
@@ -50,7 +54,7 @@ enum Command {
 struct SimulateArgs {
     /// Scenario name (high-none high-grunt high-cpap low-none low-grunt low-cpap) or `all`.
     #[arg(long)]
-    scenario: String,
+    scenario: Option<String>,
     /// Override a parameter, in the paper's units: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     set: Vec<String>,
@@ -71,6 +75,8 @@ struct SimulateArgs {
     /// Print JSON to stdout instead of a table.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    config: ConfigArg,
 }
 
 #[derive(clap::Args, Debug)]
@@ -81,18 +87,23 @@ struct ReproduceArgs {
     /// Few realizations in the long studies.
     #[arg(long)]
     quick: bool,
+    #[command(flatten)]
+    config: ConfigArg,
 }
 
 /// Runs the command line; returns the process exit code.
 pub fn main() -> i32 {
-    let cli = match Cli::try_parse() {
+    let parsed = Cli::command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m).map(|c| (c, m)));
+    let (cli, matches) = match parsed {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
             return if e.use_stderr() { 2 } else { 0 };
         }
     };
-    match run(cli) {
+    match run(cli, matches.subcommand().map(|(_, m)| m)) {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e:#}");
@@ -101,15 +112,15 @@ pub fn main() -> i32 {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
+fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
     match cli.command {
-        Command::Simulate(a) => cmd_simulate(a),
-        Command::Sensitivity(a) => sens::cmd_sensitivity(a),
-        Command::Identify(a) => sens::cmd_identify(a),
-        Command::Fit(a) => fit::cmd_fit(a),
-        Command::Study(a) => fit::cmd_study(a),
-        Command::Reproduce(a) => cmd_reproduce(a),
-        Command::Scenarios { json } => cmd_scenarios(json),
+        Command::Simulate(a) => cmd_simulate(a, given),
+        Command::Sensitivity(a) => sens::cmd_sensitivity(a, given),
+        Command::Identify(a) => sens::cmd_identify(a, given),
+        Command::Fit(a) => fit::cmd_fit(a, given),
+        Command::Study(a) => fit::cmd_study(a, given),
+        Command::Reproduce(a) => cmd_reproduce(a, given),
+        Command::Scenarios { json, config } => cmd_scenarios(json, &config, given),
     }
 }
 
@@ -124,14 +135,111 @@ struct Tolerances {
     atol: f64,
 }
 
-fn solver_options(tol: &Tolerances) -> Result<Options> {
-    let o = Options::with_tolerances(tol.rtol, tol.atol);
-    o.validate()?;
-    Ok(o)
+/// `--config FILE.toml`, on every subcommand.
+#[derive(clap::Args, Debug)]
+struct ConfigArg {
+    /// A TOML file with a patient or scenario: parameter overrides, initial state, tolerances,
+    /// time window, fitted parameters and bounds (options on the command line win).
+    #[arg(long, value_name = "FILE.toml")]
+    config: Option<PathBuf>,
 }
 
-fn scenario_params(s: Scenario, assignments: &[String]) -> Result<ParamSet> {
-    let mut p = s.params();
+/// What a subcommand was given: the command line (which options were typed) and the
+/// configuration file, merged with the command line winning.
+struct Ctx<'a> {
+    given: Option<&'a ArgMatches>,
+    cfg: Option<Config>,
+}
+
+impl<'a> Ctx<'a> {
+    /// Reads `--config`, noting on stderr the sections `command` does not use.
+    fn new(
+        given: Option<&'a ArgMatches>,
+        arg: &ConfigArg,
+        command: &str,
+        uses: &[&str],
+    ) -> Result<Self> {
+        let cfg = match &arg.config {
+            Some(path) => {
+                let c = Config::read(path)?;
+                let unused = c.unused(uses);
+                if !unused.is_empty() {
+                    eprintln!(
+                        "note: {}: {} not used by `neolung {command}`",
+                        c.file,
+                        unused.join(", ")
+                    );
+                }
+                Some(c)
+            }
+            None => None,
+        };
+        Ok(Ctx { given, cfg })
+    }
+
+    /// Whether option `id` was typed on the command line (not defaulted).
+    fn typed(&self, id: &str) -> bool {
+        self.given
+            .and_then(|m| m.try_contains_id(id).ok().filter(|&c| c).map(|_| m))
+            .is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine))
+    }
+
+    /// The command line's `value` if typed, else the file's, else `value` (the default).
+    fn pick<T>(&self, id: &str, value: T, from_file: Option<T>) -> T {
+        match from_file {
+            Some(v) if !self.typed(id) => v,
+            _ => value,
+        }
+    }
+
+    /// The scenario from `--scenario` or the file.
+    fn scenario(&self, cli: Option<&str>) -> Result<String> {
+        cli.map(str::to_string)
+            .or_else(|| self.cfg.as_ref().and_then(|c| c.scenario.clone()))
+            .context("no scenario: give --scenario NAME or scenario = \"NAME\" in --config")
+    }
+
+    /// Integrator options: defaults, then the file's `[solver]`, then typed tolerances.
+    fn solver(&self, tol: &Tolerances) -> Result<Options> {
+        let mut o = Options::with_tolerances(tol.rtol, tol.atol);
+        if let Some(c) = &self.cfg {
+            o = c.solver_options(o)?;
+            if self.typed("rtol") {
+                o.rtol = tol.rtol;
+            }
+            if self.typed("atol") {
+                o.atol = tol.atol;
+            }
+        }
+        o.validate()?;
+        Ok(o)
+    }
+
+    /// The initial P_el: typed, else the file's, else the default.
+    fn initial_pel(&self, cli: &str) -> Result<InitialPel> {
+        let typed = InitialPel::parse(cli).map_err(anyhow::Error::msg)?;
+        let file = match &self.cfg {
+            Some(c) => c.initial()?,
+            None => None,
+        };
+        Ok(self.pick("initial_pel", typed, file))
+    }
+
+    /// A scenario's table with the file's `[params]` and then the `--set` assignments applied.
+    fn params(&self, s: Scenario, assignments: &[String]) -> Result<ParamSet> {
+        let mut p = s.params();
+        if let Some(c) = &self.cfg {
+            for (id, v) in c.overrides()? {
+                p.set(id, v)
+                    .map_err(|e| c.error(id.name(), format!("for scenario {s}: {e}")))?;
+            }
+        }
+        apply_assignments(&mut p, assignments)?;
+        Ok(p)
+    }
+}
+
+fn apply_assignments(p: &mut ParamSet, assignments: &[String]) -> Result<()> {
     let mut seen = Vec::new();
     for a in assignments {
         let id = p
@@ -142,21 +250,29 @@ fn scenario_params(s: Scenario, assignments: &[String]) -> Result<ParamSet> {
         }
         seen.push(id);
     }
-    Ok(p)
+    Ok(())
 }
 
-fn cmd_simulate(a: SimulateArgs) -> Result<()> {
-    let scenarios = Scenario::parse_list(&a.scenario)?;
+fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
+    let uses = ["scenario", "initial_pel", "[params]", "[solver]", "[time]"];
+    let ctx = Ctx::new(given, &a.config, "simulate", &uses)?;
+    let scenario = ctx.scenario(a.scenario.as_deref())?;
+    let scenarios = Scenario::parse_list(&scenario)?;
+    let time = ctx
+        .cfg
+        .as_ref()
+        .and_then(|c| c.time.clone())
+        .unwrap_or_default();
     let cfg = SimConfig {
-        t_end: a.t_end,
-        dt_out: a.dt_out,
-        initial_pel: InitialPel::parse(&a.initial_pel).map_err(anyhow::Error::msg)?,
-        solver: solver_options(&a.tol)?,
+        t_end: ctx.pick("t_end", a.t_end, time.t_end),
+        dt_out: ctx.pick("dt_out", a.dt_out, time.dt_out),
+        initial_pel: ctx.initial_pel(&a.initial_pel)?,
+        solver: ctx.solver(&a.tol)?,
     };
     cfg.grid()?;
     let mut sims = Vec::new();
     for s in &scenarios {
-        let p = scenario_params(*s, &a.set)?;
+        let p = ctx.params(*s, &a.set)?;
         let sim = simulate(*s, &p, &cfg).with_context(|| format!("scenario {s}"))?;
         sims.push(sim);
     }
@@ -166,7 +282,7 @@ fn cmd_simulate(a: SimulateArgs) -> Result<()> {
     }
     if a.json {
         let objs: Vec<Value> = sims.iter().map(simulation_json).collect();
-        let v = if scenarios.len() == 1 && a.scenario.trim() != "all" {
+        let v = if scenarios.len() == 1 && scenario.trim() != "all" {
             objs.into_iter().next().unwrap_or(Value::Null)
         } else {
             Value::Array(objs)
@@ -279,10 +395,18 @@ fn simulation_table(sim: &Simulation) -> String {
     s
 }
 
-fn cmd_reproduce(a: ReproduceArgs) -> Result<()> {
+fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {
+    // The reproduction runs the paper's scenarios and settings; a file only says where and how
+    // much.
+    let ctx = Ctx::new(given, &a.config, "reproduce", &["[reproduce]"])?;
+    let section = ctx
+        .cfg
+        .as_ref()
+        .and_then(|c| c.reproduce.clone())
+        .unwrap_or_default();
     let summary = reproduce(&ReproduceOptions {
-        out: a.out,
-        quick: a.quick,
+        out: ctx.pick("out", a.out.clone(), section.out.map(PathBuf::from)),
+        quick: a.quick || (!ctx.typed("quick") && section.quick == Some(true)),
     })?;
     eprintln!("wrote {}", summary.report_path.display());
     for f in &summary.figures {
@@ -294,10 +418,27 @@ fn cmd_reproduce(a: ReproduceArgs) -> Result<()> {
     Ok(())
 }
 
-fn cmd_scenarios(as_json: bool) -> Result<()> {
+fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) -> Result<()> {
     use crate::params::{DERIVED, PARAMS};
+    let ctx = Ctx::new(given, config, "scenarios", &["scenario", "[params]"])?;
+    // With a configuration: the table it gives, for checking a patient file.
+    let configured = match &ctx.cfg {
+        Some(c) => {
+            let name = ctx.scenario(None)?;
+            let s = Scenario::from_name(&name)?;
+            Some((s, ctx.params(s, &[])?, c.file.clone()))
+        }
+        None => None,
+    };
     if as_json {
         let v = json!({
+            "configured": configured.as_ref().map(|(s, p, file)| json!({
+                "file": file,
+                "scenario": s.name(),
+                "params": crate::params::ParamId::ALL.iter().map(|&id| json!({
+                    "name": id.name(), "value": p.get(id), "scenario_value": s.params().get(id),
+                })).collect::<Vec<_>>(),
+            })),
             "scenarios": Scenario::ALL.iter().map(|s| json!({
                 "name": s.name(),
                 "label": s.label(),
@@ -349,6 +490,14 @@ fn cmd_scenarios(as_json: bool) -> Result<()> {
     println!("\nDerived (not settable):");
     for (n, sym, unit, formula) in DERIVED {
         println!("  {n:<7} {sym:<9} {unit:<13} {formula}");
+    }
+    if let Some((s, p, file)) = &configured {
+        println!("\n{file}: scenario {s} with its overrides (paper units):");
+        for id in crate::params::ParamId::ALL {
+            let (v, base) = (p.get(id), s.params().get(id));
+            let mark = if v == base { "" } else { "  (changed)" };
+            println!("  {:<7} {v:>10}{mark}", id.name());
+        }
     }
     Ok(())
 }

@@ -3,7 +3,7 @@
 // same analysis; no index comes from user input.
 #![allow(clippy::indexing_slicing)]
 
-use super::{Tolerances, scenario_params, solver_options, stats_json};
+use super::{ConfigArg, Ctx, Tolerances, stats_json};
 use crate::fsutil::write_atomic;
 use crate::ident::pipeline::{self, Method, ScenarioResult};
 use crate::params::MU_INC;
@@ -11,8 +11,9 @@ use crate::report::paper;
 use crate::scenario::Scenario;
 use crate::sens::SensParam;
 use crate::sens::fd::{Coordinates, FdOptions, Scheme};
-use crate::simulation::{InitialPel, SimConfig};
+use crate::simulation::SimConfig;
 use anyhow::{Context, Result, bail};
+use clap::ArgMatches;
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -21,7 +22,7 @@ use std::path::PathBuf;
 pub(super) struct SensitivityArgs {
     /// Scenario name or `all`.
     #[arg(long)]
-    scenario: String,
+    scenario: Option<String>,
     /// `ad` (exact, dual numbers), `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
     method: String,
@@ -54,6 +55,8 @@ pub(super) struct SensitivityArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    config: ConfigArg,
 }
 
 #[derive(clap::Args, Debug)]
@@ -66,6 +69,8 @@ pub(super) struct IdentifyArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    config: ConfigArg,
 }
 
 fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -> Result<Method> {
@@ -138,18 +143,21 @@ fn matrix_csv(r: &ScenarioResult) -> String {
     s
 }
 
-pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
-    let scenarios = Scenario::parse_list(&a.scenario)?;
+pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) -> Result<()> {
+    let uses = ["scenario", "initial_pel", "[params]", "[solver]"];
+    let ctx = Ctx::new(given, &a.config, "sensitivity", &uses)?;
+    let scenario = ctx.scenario(a.scenario.as_deref())?;
+    let scenarios = Scenario::parse_list(&scenario)?;
     let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
     let wrt = SensParam::parse_list(&a.params)?;
-    let mut solver = solver_options(&a.tol)?;
+    let mut solver = ctx.solver(&a.tol)?;
     solver.sens_error_control = match a.sens_error_control.trim().to_ascii_lowercase().as_str() {
         "on" => true,
         "off" => false,
         other => bail!("--sens-error-control '{other}' must be 'on' or 'off'"),
     };
     let cfg = SimConfig {
-        initial_pel: InitialPel::parse(&a.initial_pel).map_err(anyhow::Error::msg)?,
+        initial_pel: ctx.initial_pel(&a.initial_pel)?,
         solver,
         ..SimConfig::default()
     };
@@ -166,7 +174,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
     }
     let mut out = Vec::new();
     for &s in &scenarios {
-        let params = scenario_params(s, &a.set)?;
+        let params = ctx.params(s, &a.set)?;
         let r = pipeline::scenario(s, &params, &wrt, &cfg, method)?;
         if let Some(dir) = &a.out {
             let d = dir.join(s.name());
@@ -198,7 +206,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
                 })
             })
             .collect();
-        let v = if a.scenario.trim().eq_ignore_ascii_case("all") {
+        let v = if scenario.trim().eq_ignore_ascii_case("all") {
             Value::Array(v)
         } else {
             v.into_iter().next().unwrap_or(Value::Null)
@@ -236,10 +244,12 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs) -> Result<()> {
     Ok(())
 }
 
-pub(super) fn cmd_identify(a: IdentifyArgs) -> Result<()> {
+pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Result<()> {
+    // The paper's six scenarios at their table values: only the tolerances of a file apply.
+    let ctx = Ctx::new(given, &a.config, "identify", &["[solver]"])?;
     let method = parse_method(&a.method, None, "log")?;
     let cfg = SimConfig {
-        solver: solver_options(&a.tol)?,
+        solver: ctx.solver(&a.tol)?,
         ..SimConfig::default()
     };
     let (results, c) = pipeline::all_scenarios(&cfg, method)?;

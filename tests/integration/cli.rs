@@ -604,3 +604,134 @@ fn scenarios_lists_the_table() {
     assert_eq!(k["unit"], "cmH2O·s²/L²");
     assert_eq!(v["derived"].as_array().unwrap().len(), 5);
 }
+
+#[test]
+fn a_config_file_gives_what_the_equivalent_options_give_and_options_win() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("patient.toml");
+    std::fs::write(
+        &cfg,
+        "scenario = \"low-cpap\"\ninitial_pel = \"frc\"\n[params]\nAmus = 5.5\n\
+         [solver]\nrtol = 1e-9\natol = 1e-9\n[time]\nt_end = 2.0\ndt_out = 0.02\n",
+    )
+    .unwrap();
+    let c = cfg.to_str().unwrap();
+    let (code, from_file, stderr) = neolung(&["simulate", "--config", c, "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let flags = [
+        "simulate",
+        "--scenario",
+        "low-cpap",
+        "--initial-pel",
+        "frc",
+        "--set",
+        "Amus=5.5",
+        "--rtol",
+        "1e-9",
+        "--atol",
+        "1e-9",
+        "--t-end",
+        "2",
+        "--dt-out",
+        "0.02",
+        "--json",
+    ];
+    let (code, from_flags, _) = neolung(&flags);
+    assert_eq!(code, 0);
+    let strip = |s: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(s).unwrap();
+        v["solver"]["wall_seconds"] = serde_json::Value::Null;
+        v
+    };
+    assert_eq!(strip(&from_file), strip(&from_flags));
+    // The command line wins over the file.
+    let (code, out, _) = neolung(&["simulate", "--config", c, "--set", "Amus=6", "--json"]);
+    assert_eq!(code, 0);
+    let (code2, want, _) = neolung(&[
+        "simulate",
+        "--scenario",
+        "low-cpap",
+        "--initial-pel",
+        "frc",
+        "--set",
+        "Amus=6",
+        "--rtol",
+        "1e-9",
+        "--atol",
+        "1e-9",
+        "--t-end",
+        "2",
+        "--dt-out",
+        "0.02",
+        "--json",
+    ]);
+    assert_eq!((code, code2), (0, 0));
+    assert_eq!(strip(&out), strip(&want));
+}
+
+#[test]
+fn config_schema_errors_name_file_line_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("[solver]\nrtol = 1e-8\nrtoll = 1e-8\n", "line 3", "rtoll"),
+        (
+            "scenario = \"low-none\"\n[params]\nVcmax = -1\n",
+            "line 3",
+            "Vcmax",
+        ),
+        (
+            "[fit]\nparams = [\"gamma\", \"nonsense\"]\n",
+            "line 2",
+            "params",
+        ),
+        ("[time]\nt_end = \"long\"\n", "line 2", "t_end"),
+    ];
+    for (i, (text, line, key)) in cases.iter().enumerate() {
+        let path = dir.path().join(format!("c{i}.toml"));
+        std::fs::write(&path, text).unwrap();
+        for sub in [
+            "simulate",
+            "fit",
+            "sensitivity",
+            "study",
+            "identify",
+            "scenarios",
+        ] {
+            let (code, _, stderr) = neolung(&[sub, "--config", path.to_str().unwrap()]);
+            assert_eq!(code, 1, "{sub} {text}: {stderr}");
+            assert!(
+                stderr.contains(&format!("c{i}.toml, {line}, key '{key}'")),
+                "{sub} {text}: {stderr}"
+            );
+            assert!(!stderr.contains("panicked"), "{stderr}");
+        }
+    }
+}
+
+#[test]
+fn fit_takes_fitted_parameters_and_bounds_from_a_config() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("fit.toml");
+    std::fs::write(
+        &cfg,
+        "scenario = \"high-none\"\n[fit]\nparams = [\"gamma\", \"Amus\"]\n\
+         bounds = { Amus = [1.0, 20.0] }\nnoise = 0.0\nseed = 3\n",
+    )
+    .unwrap();
+    let (code, out, stderr) = neolung(&["fit", "--config", cfg.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let params = v["params"].as_array().unwrap();
+    assert_eq!(params.len(), 2);
+    assert_eq!(params[1]["name"], "Amus");
+    assert_eq!(
+        (params[1]["lower"].as_f64(), params[1]["upper"].as_f64()),
+        (Some(1.0), Some(20.0))
+    );
+    // Noise-free data: the estimate recovers the truth.
+    let (est, truth) = (
+        params[1]["estimate"].as_f64().unwrap(),
+        params[1]["truth"].as_f64().unwrap(),
+    );
+    assert!(((est - truth) / truth).abs() < 1e-4, "{est} vs {truth}");
+}

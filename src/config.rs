@@ -1,0 +1,423 @@
+//! Configuration files: one TOML file holding a patient or scenario — parameter overrides, the
+//! initial state, tolerances, the time span and window, and the fitted parameters with their
+//! start values and bounds — that every subcommand takes with `--config FILE.toml`. Options
+//! given on the command line win over the file.
+//!
+//! ```toml
+//! scenario = "low-grunt"
+//! initial_pel = "published"     # or "frc", or a value in cmH2O
+//!
+//! [params]                      # overrides, in the paper's units
+//! Amus = 5.5
+//! dw = 1.1
+//!
+//! [solver]
+//! rtol = 1e-8
+//! atol = 1e-8
+//!
+//! [time]
+//! t_end = 5.0
+//! dt_out = 0.01
+//! window = [2.0, 4.0]           # the fitted window of a recording (s)
+//!
+//! [fit]
+//! params = ["gamma", "k", "Rum", "Rumult", "Amus", "dw"]
+//! start = { gamma = 0.9 }
+//! bounds = { gamma = [0.5, 1.5] }
+//! jacobian = "ad"
+//! noise = 0.02
+//! seed = 2019
+//! ```
+//!
+//! A schema error (unknown key, wrong type, unknown parameter or scenario) names the file, the
+//! line and the key:
+//!
+//! ```
+//! use neolung::config::Config;
+//! let err = Config::parse("patient.toml", "[params]\nAmus = 5.5\nAmuss = 1\n").unwrap_err();
+//! assert_eq!((err.line, err.key.as_deref()), (Some(3), Some("Amuss")));
+//! let cfg = Config::parse("patient.toml", "scenario = \"low-none\"\n[params]\nAmus = 5.5\n").unwrap();
+//! assert_eq!(cfg.overrides().unwrap()[0].1, 5.5);
+//! ```
+
+use crate::ode::Options;
+use crate::params::{ParamId, ParamSet};
+use crate::scenario::Scenario;
+use crate::simulation::InitialPel;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A configuration file's contents (every section optional).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Scenario name, a comma-separated list or `all` (for `study`).
+    pub scenario: Option<String>,
+    /// `published`, `frc` or a value in cmH2O.
+    pub initial_pel: Option<InitialPelValue>,
+    /// Parameter overrides, paper units, by ASCII name.
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+    /// Integrator tolerances.
+    pub solver: Option<SolverSection>,
+    /// Time span and fitted window.
+    pub time: Option<TimeSection>,
+    /// Fitting.
+    pub fit: Option<FitSection>,
+    /// Where `reproduce` writes, and whether it runs the quick version.
+    pub reproduce: Option<ReproduceSection>,
+    /// The file the configuration came from (for messages).
+    #[serde(skip)]
+    pub file: String,
+    #[serde(skip)]
+    text: String,
+}
+
+/// `initial_pel`: a keyword or a number.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum InitialPelValue {
+    /// `published` or `frc`.
+    Keyword(String),
+    /// A value in cmH2O.
+    Value(f64),
+}
+
+/// `[solver]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSection {
+    /// Relative tolerance.
+    pub rtol: Option<f64>,
+    /// Absolute tolerance.
+    pub atol: Option<f64>,
+}
+
+/// `[time]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSection {
+    /// End time (s).
+    pub t_end: Option<f64>,
+    /// Output interval (s).
+    pub dt_out: Option<f64>,
+    /// Fitted window `[A, B]` of a recording (s).
+    pub window: Option<[f64; 2]>,
+}
+
+/// `[fit]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitSection {
+    /// Fitted parameters.
+    pub params: Option<Vec<String>>,
+    /// Start values by name (paper units); the others start nominal.
+    #[serde(default)]
+    pub start: BTreeMap<String, f64>,
+    /// Bounds `[lower, upper]` by name (paper units); the others get 0.5×/2× the start.
+    #[serde(default)]
+    pub bounds: BTreeMap<String, [f64; 2]>,
+    /// `ad` or `fd` (`both` for `study`).
+    pub jacobian: Option<String>,
+    /// Pseudo-data noise level(s).
+    pub noise: Option<NoiseValue>,
+    /// Seed.
+    pub seed: Option<u64>,
+}
+
+/// `noise`: one level, or a list of levels (for `study`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum NoiseValue {
+    /// One level.
+    One(f64),
+    /// Several levels.
+    Many(Vec<f64>),
+}
+
+impl NoiseValue {
+    /// The levels as a list.
+    pub fn levels(&self) -> Vec<f64> {
+        match self {
+            NoiseValue::One(v) => vec![*v],
+            NoiseValue::Many(v) => v.clone(),
+        }
+    }
+}
+
+/// `[reproduce]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReproduceSection {
+    /// Output directory.
+    pub out: Option<String>,
+    /// Few realizations.
+    pub quick: Option<bool>,
+}
+
+/// A configuration file that cannot be used.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{file}{}{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default(), key.as_ref().map(|k| format!(", key '{k}'")).unwrap_or_default())]
+pub struct ConfigError {
+    /// The file.
+    pub file: String,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// The offending key, when known.
+    pub key: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl Config {
+    /// Reads and checks a configuration file.
+    pub fn read(path: &Path) -> Result<Config, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: file.clone(),
+            line: None,
+            key: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        Config::parse(&file, &text)
+    }
+
+    /// Parses and checks configuration text (`file` names it in messages).
+    pub fn parse(file: &str, text: &str) -> Result<Config, ConfigError> {
+        let mut cfg: Config = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text.get(..s.start).unwrap_or("").matches('\n').count() + 1);
+            let key = line
+                .and_then(|l| text.lines().nth(l - 1))
+                .and_then(|l| l.split_once('='))
+                .map(|(k, _)| k.trim().trim_matches('"').to_string())
+                .filter(|k| !k.is_empty());
+            ConfigError {
+                file: file.to_string(),
+                line,
+                key,
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        cfg.file = file.to_string();
+        cfg.text = text.to_string();
+        cfg.check()?;
+        Ok(cfg)
+    }
+
+    /// An error about `key`, located at the first line that assigns it.
+    pub fn error(&self, key: &str, message: String) -> ConfigError {
+        self.error_at(key, key, message)
+    }
+
+    /// An error about `key`, located at the first line that assigns `locate`, or else the first
+    /// that quotes it (an item of a list).
+    fn error_at(&self, key: &str, locate: &str, message: String) -> ConfigError {
+        // `key = …` at the start of a line or inside an inline table `{ a = …, key = … }`.
+        let assigns = |l: &str| {
+            l.split(['{', ','])
+                .filter_map(|seg| seg.split_once('='))
+                .any(|(k, _)| k.trim().trim_matches('"') == locate)
+        };
+        let quoted = format!("\"{locate}\"");
+        let line = (self.text.lines().position(assigns))
+            .or_else(|| self.text.lines().position(|l| l.contains(&quoted)));
+        ConfigError {
+            file: self.file.clone(),
+            line: line.map(|l| l + 1),
+            key: Some(key.to_string()),
+            message,
+        }
+    }
+
+    fn check(&self) -> Result<(), ConfigError> {
+        if let Some(s) = &self.scenario {
+            Scenario::parse_list(s).map_err(|e| self.error("scenario", e.to_string()))?;
+        }
+        self.overrides()?;
+        self.initial()?;
+        self.solver_options(Options::default())?;
+        if let Some(t) = &self.time {
+            for (key, v) in [("t_end", t.t_end), ("dt_out", t.dt_out)] {
+                if let Some(v) = v
+                    && !(v.is_finite() && v > 0.0)
+                {
+                    return Err(self.error(key, format!("{v} must be a positive time (s)")));
+                }
+            }
+            if let Some([a, b]) = t.window
+                && !(a.is_finite() && b.is_finite() && a < b)
+            {
+                return Err(
+                    self.error("window", format!("[{a}, {b}] must be two increasing times"))
+                );
+            }
+        }
+        if let Some(f) = &self.fit {
+            self.fitted()?;
+            for (name, _) in f
+                .start
+                .iter()
+                .chain(f.bounds.iter().map(|(n, b)| (n, &b[0])))
+            {
+                self.analysed(name)?;
+            }
+            for (name, [lo, hi]) in &f.bounds {
+                if !(lo.is_finite() && hi.is_finite() && 0.0 < *lo && lo < hi) {
+                    return Err(self.error(
+                        name,
+                        format!("bounds [{lo}, {hi}] must satisfy 0 < lower < upper"),
+                    ));
+                }
+            }
+            if let Some(n) = &f.noise
+                && let Some(v) = n
+                    .levels()
+                    .into_iter()
+                    .find(|v| !(v.is_finite() && (0.0..1.0).contains(v)))
+            {
+                return Err(self.error("noise", format!("noise level {v} must lie in [0, 1)")));
+            }
+        }
+        Ok(())
+    }
+
+    fn analysed(&self, name: &str) -> Result<ParamId, ConfigError> {
+        let id = ParamId::from_name(name).map_err(|e| self.error(name, e.to_string()))?;
+        if !id.is_analysed() {
+            return Err(self.error(
+                name,
+                format!("{id} cannot be fitted: a fitted parameter must be one of the 20 analysed"),
+            ));
+        }
+        Ok(id)
+    }
+
+    /// The `[params]` overrides, each name checked against the parameter table and each value
+    /// against its domain.
+    pub fn overrides(&self) -> Result<Vec<(ParamId, f64)>, ConfigError> {
+        let mut probe = ParamSet::nominal();
+        self.params
+            .iter()
+            .map(|(name, &v)| {
+                let id = ParamId::from_name(name).map_err(|e| self.error(name, e.to_string()))?;
+                probe
+                    .set(id, v)
+                    .map_err(|e| self.error(name, e.to_string()))?;
+                Ok((id, v))
+            })
+            .collect()
+    }
+
+    /// The initial P_el, if given.
+    pub fn initial(&self) -> Result<Option<InitialPel>, ConfigError> {
+        let parsed = match &self.initial_pel {
+            None => return Ok(None),
+            Some(InitialPelValue::Value(v)) => InitialPel::parse(&v.to_string()),
+            Some(InitialPelValue::Keyword(k)) => InitialPel::parse(k),
+        };
+        parsed.map(Some).map_err(|e| self.error("initial_pel", e))
+    }
+
+    /// `base` with the `[solver]` tolerances applied (checked).
+    pub fn solver_options(&self, base: Options) -> Result<Options, ConfigError> {
+        let Some(s) = &self.solver else {
+            return Ok(base);
+        };
+        let o = Options {
+            rtol: s.rtol.unwrap_or(base.rtol),
+            atol: s.atol.unwrap_or(base.atol),
+            ..base
+        };
+        o.validate().map_err(|e| {
+            let key = if s.rtol.is_some_and(|r| e.0.contains(&format!("rtol = {r}"))) {
+                "rtol"
+            } else {
+                "atol"
+            };
+            self.error(key, e.0)
+        })?;
+        Ok(o)
+    }
+
+    /// The fitted parameters of `[fit] params`, if given.
+    pub fn fitted(&self) -> Result<Option<Vec<ParamId>>, ConfigError> {
+        let Some(list) = self.fit.as_ref().and_then(|f| f.params.as_ref()) else {
+            return Ok(None);
+        };
+        let mut out = Vec::new();
+        for name in list {
+            let id = self
+                .analysed(name)
+                .map_err(|e| self.error_at("params", name, e.message))?;
+            if out.contains(&id) {
+                return Err(self.error("params", format!("{id} is listed twice")));
+            }
+            out.push(id);
+        }
+        if out.is_empty() {
+            return Err(self.error("params", "lists no parameters".into()));
+        }
+        Ok(Some(out))
+    }
+
+    /// The sections present that a subcommand does not use, for a note on stderr.
+    pub fn unused(&self, uses: &[&str]) -> Vec<&'static str> {
+        let present = [
+            ("scenario", self.scenario.is_some()),
+            ("initial_pel", self.initial_pel.is_some()),
+            ("[params]", !self.params.is_empty()),
+            ("[solver]", self.solver.is_some()),
+            ("[time]", self.time.is_some()),
+            ("[fit]", self.fit.is_some()),
+            ("[reproduce]", self.reproduce.is_some()),
+        ];
+        present
+            .into_iter()
+            .filter(|(name, here)| *here && !uses.contains(name))
+            .map(|(name, _)| name)
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn schema_errors_name_line_and_key() {
+        let cases = [
+            ("scenario = \"low-none\"\nfoo = 1\n", 2, "foo"),
+            ("[solver]\nrtol = \"tight\"\n", 2, "rtol"),
+            ("[params]\nAmus = 5\nVcmax = 0\n", 3, "Vcmax"),
+            ("scenario = \"mid-none\"\n", 1, "scenario"),
+            ("[solver]\nrtol = 2.0\n", 2, "rtol"),
+            ("[fit]\nparams = [\"gamma\", \"TLC\"]\n", 2, "params"),
+            ("[time]\nwindow = [4.0, 2.0]\n", 2, "window"),
+            ("initial_pel = \"sometimes\"\n", 1, "initial_pel"),
+            ("[fit]\nbounds = { k = [2.0, 1.0] }\n", 2, "k"),
+        ];
+        for (text, line, key) in cases {
+            let e = Config::parse("p.toml", text).unwrap_err();
+            assert_eq!(e.line, Some(line), "{text}: {e}");
+            assert_eq!(e.key.as_deref(), Some(key), "{text}: {e}");
+            assert!(e.to_string().starts_with("p.toml, line"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_full_file_is_accepted() {
+        let text = "scenario = \"low-grunt\"\ninitial_pel = 1.5\n[params]\nAmus = 5.5\n\
+                    [solver]\nrtol = 1e-9\n[time]\nt_end = 4.0\nwindow = [2.0, 4.0]\n\
+                    [fit]\nparams = [\"gamma\", \"k\"]\nstart = { gamma = 0.9 }\n\
+                    bounds = { k = [0.05, 0.2] }\nnoise = [0.02, 0.05]\nseed = 7\n";
+        let c = Config::parse("p.toml", text).unwrap();
+        assert_eq!(c.overrides().unwrap(), vec![(ParamId::Amus, 5.5)]);
+        assert_eq!(c.initial().unwrap(), Some(InitialPel::Value(1.5)));
+        assert_eq!(c.solver_options(Options::default()).unwrap().rtol, 1e-9);
+        assert_eq!(c.fitted().unwrap(), Some(vec![ParamId::gamma, ParamId::k]));
+        assert_eq!(c.unused(&["scenario"]).len(), 5);
+    }
+}
