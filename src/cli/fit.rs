@@ -96,6 +96,9 @@ pub(super) struct StudyArgs {
     /// Overwrite existing output files.
     #[arg(long)]
     force: bool,
+    /// Continue an interrupted study in --out DIR: keep its finished fits, run the rest.
+    #[arg(long, requires = "out")]
+    resume: bool,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -419,6 +422,102 @@ fn record_json(f: &FitRecord) -> Value {
 
 const STUDY_FILES: [&str; 4] = ["fits.csv", "fits.json", "summary.csv", "summary.json"];
 
+/// The finished fits of a study in --out DIR, one JSON record per line, appended as each
+/// (scenario, noise, realization) finishes: what `--resume` continues from.
+const JOURNAL: &str = "journal.jsonl";
+/// The configuration a journal belongs to.
+const JOURNAL_CONFIG: &str = "journal-config.json";
+
+/// The study configuration as a resume compares it (the thread count does not change results).
+fn resumable_config(cfg: &StudyConfig) -> Result<Value> {
+    let mut v = serde_json::to_value(cfg)?;
+    if let Some(o) = v.as_object_mut() {
+        o.remove("threads");
+    }
+    Ok(v)
+}
+
+/// The fits of an interrupted run in `dir`, after checking they belong to `cfg`. A last line
+/// cut short by a hard kill is dropped with a note; any other unreadable line is an error.
+fn read_journal(dir: &Path, cfg: &StudyConfig) -> Result<Vec<FitRecord>> {
+    let cfg_path = dir.join(JOURNAL_CONFIG);
+    let text = std::fs::read_to_string(&cfg_path).with_context(|| {
+        format!(
+            "--resume: {} is not readable (nothing to resume?)",
+            cfg_path.display()
+        )
+    })?;
+    let stored: Value = serde_json::from_str(&text)
+        .with_context(|| format!("--resume: {} is not valid JSON", cfg_path.display()))?;
+    let now = resumable_config(cfg)?;
+    if stored != now {
+        let keys: Vec<String> = (now.as_object().into_iter().flatten())
+            .filter(|(k, v)| stored.get(k.as_str()) != Some(*v))
+            .map(|(k, _)| k.clone())
+            .collect();
+        bail!(
+            "--resume: the study in {} was run with other settings ({}); resume it with the same options",
+            dir.display(),
+            keys.join(", ")
+        );
+    }
+    let path = dir.join(JOURNAL);
+    let text = std::fs::read_to_string(&path).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    let mut out = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        match serde_json::from_str::<FitRecord>(line) {
+            Ok(r) => out.push(r),
+            Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => {
+                eprintln!("note: {}: dropping a last record cut short", path.display());
+            }
+            Err(e) => bail!("{}, line {}: unreadable record: {e}", path.display(), i + 1),
+        }
+    }
+    Ok(out)
+}
+
+/// Appends finished records to the journal, one line each, flushed.
+struct Journal(std::sync::Mutex<std::fs::File>);
+
+impl Journal {
+    fn open(dir: &Path, cfg: &StudyConfig, resume: bool) -> Result<Journal> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        if !resume {
+            let c = serde_json::to_string_pretty(&resumable_config(cfg)?)?;
+            write_atomic(&dir.join(JOURNAL_CONFIG), c.as_bytes())?;
+        }
+        let path = dir.join(JOURNAL);
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(resume)
+            .write(true)
+            .truncate(!resume)
+            .open(&path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        Ok(Journal(std::sync::Mutex::new(file)))
+    }
+
+    fn append(&self, records: &[FitRecord]) {
+        use std::io::Write as _;
+        let mut text = String::new();
+        for r in records {
+            if let Ok(line) = serde_json::to_string(r) {
+                text.push_str(&line);
+                text.push('\n');
+            }
+        }
+        if let Ok(mut f) = self.0.lock() {
+            // One write per task keeps its records together; a failed write only costs the
+            // resume of this task.
+            let _ = f.write_all(text.as_bytes()).and_then(|_| f.flush());
+        }
+    }
+}
+
+/// Set by Ctrl-C: the study starts no new fit and keeps what it has.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// Writes the study's records; the caller has checked that nothing is overwritten unasked.
 fn write_outputs(dir: &Path, res: &study::StudyResult) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -505,7 +604,10 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
     }
     if let Some(dir) = &a.out
         && !a.force
-        && let Some(f) = STUDY_FILES.iter().map(|f| dir.join(f)).find(|p| p.exists())
+        && !a.resume
+        && let Some(f) = (STUDY_FILES.iter().chain([&JOURNAL]))
+            .map(|f| dir.join(f))
+            .find(|p| p.exists())
     {
         bail!(
             "{} exists; refusing to overwrite a previous run (use --force)",
@@ -522,10 +624,43 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
         noise: parse_noise_kind(&a.noise_kind)?,
         threads: a.threads,
     };
+    let done = match (&a.out, a.resume) {
+        (Some(dir), true) => read_journal(dir, &cfg)?,
+        _ => Vec::new(),
+    };
+    let journal = match &a.out {
+        Some(dir) => Some(Journal::open(dir, &cfg, a.resume)?),
+        None => None,
+    };
+    // Ctrl-C stops starting fits; the running ones finish and everything is kept. (A handler
+    // can be installed once per process; a second study in the same process reuses it.)
+    let _ = ctrlc::set_handler(|| {
+        INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+    });
     let total = (cfg.scenarios.len() * cfg.noise_levels.len() * cfg.realizations) as u64;
     let pb = progress(total, "fits");
-    let res = study::run(&cfg, &|| pb.inc(1)).map_err(anyhow::Error::msg)?;
+    pb.inc((done.len() / cfg.jacobians.len().max(1)) as u64);
+    let finished = |records: &[FitRecord]| {
+        if let Some(j) = &journal {
+            j.append(records);
+        }
+        pb.inc(1);
+    };
+    let res =
+        study::run_resumable(&cfg, done, &INTERRUPTED, &finished).map_err(anyhow::Error::msg)?;
     pb.finish_and_clear();
+    if !res.complete {
+        let kept = res.fits.len() / cfg.jacobians.len().max(1);
+        match &a.out {
+            Some(dir) => bail!(
+                "interrupted: {kept} of {total} data sets fitted and kept in {}; continue with the same options and --resume",
+                dir.join(JOURNAL).display()
+            ),
+            None => bail!(
+                "interrupted: {kept} of {total} data sets fitted; use --out DIR to keep finished fits and --resume"
+            ),
+        }
+    }
     if let Some(dir) = &a.out {
         write_outputs(dir, &res)?;
     }

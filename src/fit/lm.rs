@@ -28,7 +28,7 @@
 #![allow(clippy::indexing_slicing)]
 
 use nalgebra::{DMatrix, DVector};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A least-squares problem: residuals, and residuals with their Jacobian (m × n).
 pub trait Problem {
@@ -63,7 +63,7 @@ impl Default for LmOptions {
 }
 
 /// Why the iteration stopped.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Status {
     /// ‖pg‖ ≤ tol.
@@ -103,19 +103,23 @@ impl Status {
 }
 
 /// One row of the iteration history (row 0: the start).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Iteration {
     /// Iteration number.
     pub iteration: usize,
     /// ‖pg‖ in the scaled variables.
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub gradient_norm: f64,
     /// Cost f = rᵀr.
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub cost: f64,
     /// LM parameter after this iteration.
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub nu: f64,
     /// Trials rejected in this iteration (model failures included).
     pub rejected_trials: usize,
     /// Condition number of the scaled Jacobian.
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub cond_j: f64,
 }
 

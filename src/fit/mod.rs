@@ -32,11 +32,11 @@ use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use std::time::Instant;
 
 /// How the Jacobian of the residuals is obtained.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JacobianKind {
     /// Exact, from forward sensitivities (dual numbers).
@@ -171,8 +171,39 @@ pub struct FittedParam {
     pub truth: Option<f64>,
 }
 
+/// [`FittedParam`] as read back from JSON: the name owned until checked against the table.
+#[derive(Deserialize)]
+struct FittedParamRecord {
+    name: String,
+    #[serde(deserialize_with = "f64_or_nan")]
+    start: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
+    estimate: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
+    lower: f64,
+    #[serde(deserialize_with = "f64_or_nan")]
+    upper: f64,
+    truth: Option<f64>,
+}
+
+impl<'de> Deserialize<'de> for FittedParam {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let r = FittedParamRecord::deserialize(d)?;
+        Ok(FittedParam {
+            name: ParamId::from_name(&r.name)
+                .map_err(serde::de::Error::custom)?
+                .name(),
+            start: r.start,
+            estimate: r.estimate,
+            lower: r.lower,
+            upper: r.upper,
+            truth: r.truth,
+        })
+    }
+}
+
 /// The result of one fit.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FitResult {
     /// The fitted parameters.
     pub params: Vec<FittedParam>,
@@ -183,15 +214,23 @@ pub struct FitResult {
     /// Accepted LM iterations.
     pub iterations: usize,
     /// Final cost rᵀr.
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub cost: f64,
     /// Final ‖pg‖.
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub gradient_norm: f64,
     /// Per-iteration history.
     pub history: Vec<Iteration>,
     /// Right-hand-side evaluations (real and dual) over all solves.
     pub rhs_evals: usize,
     /// Wall time (s).
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub wall_seconds: f64,
+}
+
+/// Reads a number that JSON may hold as `null` (how serde_json writes a non-finite f64) as NaN.
+pub(crate) fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// The model as a least-squares problem on a recording.

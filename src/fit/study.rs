@@ -8,7 +8,9 @@ use crate::params::{MU_EST, ParamId};
 use crate::scenario::Scenario;
 use rand_distr::{Distribution, Uniform};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// What to run.
@@ -48,11 +50,12 @@ impl Default for StudyConfig {
 }
 
 /// One fit of the study.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FitRecord {
     /// Scenario.
     pub scenario: Scenario,
     /// Noise level.
+    #[serde(deserialize_with = "crate::fit::f64_or_nan")]
     pub noise: f64,
     /// Realization index.
     pub realization: usize,
@@ -106,6 +109,8 @@ pub struct StudyResult {
     pub fits: Vec<FitRecord>,
     /// One row per (scenario, noise, Jacobian).
     pub summary: Vec<SummaryRow>,
+    /// Whether every fit ran (false after an interruption).
+    pub complete: bool,
     /// Wall time (s).
     pub wall_seconds: f64,
 }
@@ -197,22 +202,76 @@ fn one(cfg: &StudyConfig, task: Task) -> Vec<FitRecord> {
 
 /// Runs the study; `tick` is called once per finished (scenario, noise, realization).
 pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, String> {
+    run_resumable(cfg, Vec::new(), &AtomicBool::new(false), &|_| tick())
+}
+
+/// [`run`], reusing the records of `done` (from an interrupted run of the same configuration:
+/// each (scenario, noise, realization) has its own random stream, so a reused record is exactly
+/// what running it again would give), starting no new fit once `stop` is set, and handing each
+/// finished (scenario, noise, realization)'s records to `finished` (to journal them).
+///
+/// ```
+/// use neolung::fit::study::{StudyConfig, run_resumable};
+/// use neolung::scenario::Scenario;
+/// use std::sync::atomic::AtomicBool;
+/// let cfg = StudyConfig {
+///     scenarios: vec![Scenario::HighNone],
+///     noise_levels: vec![0.02],
+///     realizations: 2,
+///     ..StudyConfig::default()
+/// };
+/// let first = run_resumable(&cfg, vec![], &AtomicBool::new(false), &|_| {}).unwrap();
+/// // Resuming from the first realization's records runs only the second.
+/// let kept = first.fits[..1].to_vec();
+/// let resumed = run_resumable(&cfg, kept, &AtomicBool::new(false), &|_| {}).unwrap();
+/// assert!(resumed.complete);
+/// assert_eq!(resumed.fits[1].cost_true, first.fits[1].cost_true);
+/// ```
+pub fn run_resumable(
+    cfg: &StudyConfig,
+    done: Vec<FitRecord>,
+    stop: &AtomicBool,
+    finished: &(dyn Fn(&[FitRecord]) + Sync),
+) -> Result<StudyResult, String> {
     let start = Instant::now();
+    let key = |s: Scenario, level: f64, r: usize| (s, level.to_bits(), r);
+    let mut reuse: HashMap<(Scenario, u64, usize), Vec<FitRecord>> = HashMap::new();
+    for f in done {
+        reuse
+            .entry(key(f.scenario, f.noise, f.realization))
+            .or_default()
+            .push(f);
+    }
     let tasks = tasks(cfg);
-    let work = || -> Vec<FitRecord> {
+    let work = || -> Vec<Option<Vec<FitRecord>>> {
         tasks
             .par_iter()
             .map(|&t| {
+                let previous = reuse.get(&key(t.scenario, t.level, t.realization));
+                if let Some(records) = previous
+                    && cfg
+                        .jacobians
+                        .iter()
+                        .all(|j| records.iter().any(|f| f.jacobian == *j))
+                {
+                    let mut kept: Vec<FitRecord> = cfg
+                        .jacobians
+                        .iter()
+                        .filter_map(|j| records.iter().find(|f| f.jacobian == *j).cloned())
+                        .collect();
+                    kept.truncate(cfg.jacobians.len());
+                    return Some(kept);
+                }
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
                 let out = one(cfg, t);
-                tick();
-                out
+                finished(&out);
+                Some(out)
             })
-            .collect::<Vec<_>>()
-            .into_iter()
-            .flatten()
             .collect()
     };
-    let fits = match cfg.threads {
+    let per_task = match cfg.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
@@ -220,10 +279,13 @@ pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, S
             .install(work),
         None => work(),
     };
+    let complete = per_task.iter().all(Option::is_some);
+    let fits: Vec<FitRecord> = per_task.into_iter().flatten().flatten().collect();
     let summary = summarize(cfg, &fits);
     Ok(StudyResult {
         fits,
         summary,
+        complete,
         wall_seconds: start.elapsed().as_secs_f64(),
     })
 }

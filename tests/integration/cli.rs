@@ -735,3 +735,121 @@ fn fit_takes_fitted_parameters_and_bounds_from_a_config() {
     );
     assert!(((est - truth) / truth).abs() < 1e-4, "{est} vs {truth}");
 }
+
+/// `fits.json` of a study directory without the wall times (which differ between runs).
+fn fits_without_timing(dir: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("fits.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for f in v.as_array_mut().unwrap() {
+        f["wall_seconds"] = serde_json::Value::Null;
+    }
+    v
+}
+
+#[test]
+fn an_interrupted_study_keeps_its_fits_and_resumes_to_the_same_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, parted) = (dir.path().join("whole"), dir.path().join("parted"));
+    let args = |out: &std::path::Path| -> Vec<String> {
+        [
+            "study",
+            "--scenario",
+            "low-none",
+            "--noise",
+            "0.02",
+            "--realizations",
+            "24",
+            "--threads",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let a: Vec<String> = args(&whole);
+    let (code, _, stderr) = neolung(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{stderr}");
+
+    // Interrupt with SIGINT once the first fits are in the journal.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_neolung"))
+        .args(args(&parted))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let journal = parted.join("journal.jsonl");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&journal).map_or(0, |t| t.lines().count()) < 2 {
+        assert!(t0.elapsed().as_secs() < 60, "no fits journaled");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("interrupted") && stderr.contains("--resume"),
+        "{stderr}"
+    );
+    assert!(!parted.join("fits.json").exists());
+    let kept = std::fs::read_to_string(&journal).unwrap().lines().count();
+    assert!((2..24).contains(&kept), "{kept} fits kept");
+
+    // Without --resume the directory is refused; with other settings the resume is refused.
+    let b = args(&parted);
+    let b: Vec<&str> = b.iter().map(String::as_str).collect();
+    let (code, _, stderr) = neolung(&b);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("refusing to overwrite"), "{stderr}");
+    let mut other = b.clone();
+    other[6] = "23";
+    other.push("--resume");
+    let (code, _, stderr) = neolung(&other);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("realizations"), "{stderr}");
+
+    let mut resume = b.clone();
+    resume.push("--resume");
+    let (code, _, stderr) = neolung(&resume);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(fits_without_timing(&whole), fits_without_timing(&parted));
+}
+
+#[test]
+fn a_journal_cut_short_by_a_hard_kill_loses_only_its_last_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o = out.to_str().unwrap();
+    let base = [
+        "study",
+        "--scenario",
+        "high-cpap",
+        "--noise",
+        "0.05",
+        "--realizations",
+        "3",
+        "--out",
+        o,
+    ];
+    let (code, _, stderr) = neolung(&base);
+    assert_eq!(code, 0, "{stderr}");
+    let before = fits_without_timing(&out);
+    // Cut the journal in the middle of its last record, as a kill -9 during a write would.
+    let journal = out.join("journal.jsonl");
+    let text = std::fs::read_to_string(&journal).unwrap();
+    let cut = text.trim_end().rfind('\n').unwrap() + 40;
+    std::fs::write(&journal, &text[..cut]).unwrap();
+    let mut resume = base.to_vec();
+    resume.push("--resume");
+    let (code, _, stderr) = neolung(&resume);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("cut short"), "{stderr}");
+    assert_eq!(before, fits_without_timing(&out));
+}
