@@ -772,7 +772,7 @@ fn an_interrupted_study_keeps_its_fits_and_resumes_to_the_same_results() {
     assert_eq!(code, 0, "{stderr}");
 
     // Interrupt with SIGINT once the first fits are in the journal.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_neolung"))
+    let child = Command::new(env!("CARGO_BIN_EXE_neolung"))
         .args(args(&parted))
         .stderr(std::process::Stdio::piped())
         .spawn()

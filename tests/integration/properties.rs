@@ -67,14 +67,15 @@ proptest! {
         let central = FdOptions {
             scheme: Scheme::Central,
             coordinates: Coordinates::Log,
-            step: Some(1e-4),
+            // Truncation ~ h²·|∂³y| stays near 1e-6 of a column; solver noise ~ tol/h near 1e-8.
+            step: Some(1e-3),
         };
         let Ok(diff) = fd::sensitivities(s, &p, &wrt, &cfg, &central) else { return Ok(()); };
         let scales = exact.output_scales();
         let (a, b) = (exact.scaled_matrix_with(scales)?, diff.scaled_matrix_with(scales)?);
-        let norm = a.column(0).norm();
-        // A column that is numerically zero carries no information to compare.
-        prop_assume!(norm > 1e-6);
+        // Relative to the column, with a floor: a column far below the others' size (~0.1–10)
+        // is an insensitive parameter, where differences measure only the solver's noise.
+        let norm = a.column(0).norm().max(1e-2);
         let err = (a.column(0) - b.column(0)).norm() / norm;
         prop_assert!(err < 1e-4, "{s} {}: relative difference {err:e}", MU_INC[column]);
     }
