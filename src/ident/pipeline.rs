@@ -1,5 +1,5 @@
 //! From a scenario to its identifiable subset: sensitivities (exact or finite-difference), the
-//! scaled matrix Ŝ, and the [`analyse`](super::analyse) of it; and the six scenarios combined.
+//! scaled matrix Ŝ, and the [`analyse`] of it; and the six scenarios combined.
 
 use super::{Analysis, Combined, IdentError, analyse, combine};
 use crate::params::MU_INC;

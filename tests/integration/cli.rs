@@ -853,3 +853,38 @@ fn a_journal_cut_short_by_a_hard_kill_loses_only_its_last_record() {
     assert!(stderr.contains("cut short"), "{stderr}");
     assert_eq!(before, fits_without_timing(&out));
 }
+
+#[test]
+fn the_readme_tour_runs() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let tour = readme
+        .split("## A ten-line tour")
+        .nth(1)
+        .and_then(|t| t.split("```sh").nth(1))
+        .and_then(|t| t.split("```").next())
+        .expect("README has the tour");
+    let commands: Vec<&str> = tour
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("cargo run --release -- "))
+        .collect();
+    assert!(commands.len() >= 4, "{tour}");
+    // Run where a fresh clone's files are, without writing into the repository.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("examples/data")).unwrap();
+    std::fs::copy(
+        root.join("examples/data/recording.csv"),
+        dir.path().join("examples/data/recording.csv"),
+    )
+    .unwrap();
+    for c in commands {
+        let out = Command::new(env!("CARGO_BIN_EXE_neolung"))
+            .args(c.split_whitespace())
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "`neolung {c}` failed: {stderr}");
+        assert!(!out.stdout.is_empty(), "`neolung {c}` printed nothing");
+    }
+}
