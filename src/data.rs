@@ -61,16 +61,30 @@ impl Recording {
             column: None,
             message: format!("cannot read: {e}"),
         })?;
-        let text = String::from_utf8(bytes).map_err(|e| DataError {
-            file: file.clone(),
+        Recording::from_bytes(&file, &bytes)
+    }
+
+    /// Parses the bytes of a CSV file (refusing anything that is not UTF-8 text); `file` names
+    /// the source in errors.
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::from_bytes("r.csv", b"t,flow,ppl\n2.00,1.5,-2.0\n2.01,1.7,-2.1\n").unwrap();
+    /// assert_eq!(r.t, vec![2.0, 2.01]);
+    /// let e = Recording::from_bytes("r.csv", &[0x74, 0xff, 0x00]).unwrap_err();
+    /// assert!(e.to_string().contains("not a UTF-8 text file"));
+    /// ```
+    pub fn from_bytes(file: &str, bytes: &[u8]) -> Result<Recording, DataError> {
+        let text = std::str::from_utf8(bytes).map_err(|e| DataError {
+            file: file.to_string(),
             line: None,
             column: None,
             message: format!(
                 "not a UTF-8 text file (byte {})",
-                e.utf8_error().valid_up_to()
+                e.valid_up_to()
             ),
         })?;
-        Recording::parse(&file, &text)
+        Recording::parse(file, text)
     }
 
     /// Parses CSV text; `file` names the source in errors.

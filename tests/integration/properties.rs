@@ -80,3 +80,33 @@ proptest! {
         prop_assert!(err < 1e-4, "{s} {}: relative difference {err:e}", MU_INC[column]);
     }
 }
+
+// The stable-toolchain counterpart of the fuzz targets in `fuzz/`: arbitrary input to the two
+// parsers of user files gives a value or an error, never a panic.
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+    #[test]
+    fn any_bytes_parse_as_a_recording_or_an_error(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
+        if let Ok(r) = neolung::data::Recording::from_bytes("p.csv", &bytes) {
+            prop_assert!(r.t.windows(2).all(|w| w[0] < w[1]));
+            let _ = r.window("p.csv", (2.0, 4.0), 6);
+        }
+    }
+
+    #[test]
+    fn csv_like_text_parses_as_a_recording_or_an_error(
+        text in "(t|flow|ppl|x|flow\\[L/s\\]|\\u{feff}t)(,(t|flow|ppl|x| ppl|flow\\[ml/s\\])){0,4}(\r?\n[-0-9.eE,na ]{0,30}){0,8}"
+    ) {
+        let _ = neolung::data::Recording::parse("p.csv", &text);
+    }
+
+    #[test]
+    fn toml_like_text_parses_as_a_config_or_an_error(
+        text in "(scenario = \"[a-z-]{0,10}\"\n)?(\\[(params|solver|time|fit|reproduce|x)\\]\n)?([A-Za-z_]{1,8} = ([-0-9.e]{1,8}|\"[a-z]{0,6}\"|\\[[0-9., ]{0,10}\\]|\\{ [a-z]{1,5} = [0-9.]{1,4} \\})\n){0,5}"
+    ) {
+        if let Ok(c) = neolung::config::Config::parse("p.toml", &text) {
+            prop_assert!(c.overrides().is_ok() && c.fitted().is_ok() && c.initial().is_ok());
+        }
+    }
+}
