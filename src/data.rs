@@ -79,10 +79,7 @@ impl Recording {
             file: file.to_string(),
             line: None,
             column: None,
-            message: format!(
-                "not a UTF-8 text file (byte {})",
-                e.valid_up_to()
-            ),
+            message: format!("not a UTF-8 text file (byte {})", e.valid_up_to()),
         })?;
         Recording::parse(file, text)
     }

@@ -888,3 +888,91 @@ fn the_readme_tour_runs() {
         assert!(!out.stdout.is_empty(), "`neolung {c}` printed nothing");
     }
 }
+
+#[test]
+fn fit_gives_the_same_estimates_on_every_accepted_variant_of_a_recording() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let clean = std::fs::read_to_string(root.join("examples/data/recording.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = clean
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let build = |header: &str, row: &dyn Fn(&[&str]) -> String, eol: &str, bom: bool| {
+        let mut s = String::from(if bom { "\u{feff}" } else { "" });
+        s.push_str(header);
+        s.push_str(eol);
+        for r in &rows {
+            s.push_str(&row(r));
+            s.push_str(eol);
+        }
+        s
+    };
+    let litres = |v: &str| format!("{:e}", v.parse::<f64>().unwrap() / 1000.0);
+    let variants = [
+        (
+            "bom-crlf",
+            build("t,flow,ppl", &|r| r.join(","), "\r\n", true),
+        ),
+        (
+            "spaces",
+            build("t, flow, ppl", &|r| r.join(", "), "\n", false),
+        ),
+        (
+            "reordered",
+            build(
+                "ppl,t,flow",
+                &|r| format!("{},{},{}", r[2], r[0], r[1]),
+                "\n",
+                false,
+            ),
+        ),
+        (
+            "extra-column",
+            build(
+                "t,spo2,flow,ppl",
+                &|r| format!("{},93,{},{}", r[0], r[1], r[2]),
+                "\n",
+                false,
+            ),
+        ),
+        (
+            "units",
+            build(
+                "t[s],flow[L/s],ppl[cmH2O]",
+                &|r| format!("{},{},{}", r[0], litres(r[1]), r[2]),
+                "\n",
+                false,
+            ),
+        ),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let estimates = |path: &std::path::Path| -> Vec<f64> {
+        let (code, out, stderr) = neolung(&[
+            "fit",
+            "--scenario",
+            "low-none",
+            "--data",
+            path.to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{}: {stderr}", path.display());
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["params"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["estimate"].as_f64().unwrap())
+            .collect()
+    };
+    let want = estimates(&root.join("examples/data/recording.csv"));
+    for (name, text) in variants {
+        let path = dir.path().join(format!("{name}.csv"));
+        std::fs::write(&path, text).unwrap();
+        let got = estimates(&path);
+        for (g, w) in got.iter().zip(&want) {
+            // Bit-identical data give identical fits; litres round-trip to within an ulp.
+            assert!(((g - w) / w).abs() < 1e-9, "{name}: {got:?} vs {want:?}");
+        }
+    }
+}
