@@ -96,6 +96,8 @@ impl Tableau {
 
 // RADAU5's step-size control constants.
 const SAFE: f64 = 0.9;
+/// RADAU5's THET: reuse the Jacobian after a Newton iteration contracting faster than this.
+const THET: f64 = 0.001;
 const FAC_LEFT: f64 = 5.0; // h may shrink by at most 1/5 per step
 const FAC_RIGHT: f64 = 0.125; // and grow by at most 8
 
@@ -106,6 +108,8 @@ type RhsFn<'a, E, const N: usize> = dyn Fn(f64, &[E; N]) -> Result<[E; N], RhsEr
 enum Newton {
     Converged {
         iterations: usize,
+        /// The contraction rate (RADAU5's θ; `THET` when one iteration sufficed).
+        theta: f64,
     },
     /// Failed; retry with `h · factor`, for `reason`.
     Failed {
@@ -219,6 +223,8 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     side: Side,
     /// The accepted steps and outputs, when recording for [`replay`].
     record: Option<Vec<Event<N>>>,
+    /// The step size and Jacobian `real_lu` and `pair_lu` were factored with.
+    lu_key: Option<(f64, [[f64; N]; N])>,
 }
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
@@ -244,6 +250,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             sens_lu: DenseLu::new(3 * N),
             side: Side::Auto,
             record: None,
+            lu_key: None,
         }
     }
 
@@ -319,6 +326,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let mut last_failure = String::from("none");
         // The time of a kink of the right-hand side that the next step is shortened to end on.
         let mut landing: Option<f64> = None;
+        // The Newton matrix's Jacobian, and whether the next step may use it again.
+        let mut jacobian: Option<(f64, Side, [[f64; N]; N])> = None;
+        let mut reuse_jacobian = false;
 
         while k_out < t_out.len() {
             let target = t_out[k_out];
@@ -359,13 +369,27 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 ));
             }
 
-            let jac0 = match self.sys.jacobian_on(t, &y_re, self.side) {
-                Ok(j) => j,
-                Err(e) => {
-                    return Err(self.fail(FailureKind::InitialState(e), t, h_step, &y_re));
-                }
+            // The Jacobian at this very point (a retried step), or a recent one after a fast
+            // Newton contraction (RADAU5), on the same branch; else a fresh one.
+            let usable = jacobian.filter(|&(tj, side, _)| {
+                side == self.side && (tj == t || reuse_jacobian)
+            });
+            let jac0 = match usable.map(|(_, _, j)| j) {
+                Some(j) => j,
+                None => match self.sys.jacobian_on(t, &y_re, self.side) {
+                    Ok(j) => {
+                        self.stats.jacobian_evals += 1;
+                        j
+                    }
+                    Err(e) => {
+                        return Err(self.fail(FailureKind::InitialState(e), t, h_step, &y_re));
+                    }
+                },
             };
-            self.stats.jacobian_evals += 1;
+            if usable.is_none() {
+                jacobian = Some((t, self.side, jac0));
+            }
+            reuse_jacobian = false;
 
             let scal: [f64; N] = std::array::from_fn(|i| self.atol + self.rtol * y_re[i].abs());
             let mut z = [[0.0f64; N]; 3];
@@ -382,7 +406,12 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
             let newton = self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut faccon);
             let newt = match newton {
-                Newton::Converged { iterations } => iterations,
+                Newton::Converged { iterations, theta } => {
+                    // RADAU5: a Newton iteration that contracts this fast will converge as well
+                    // with this step's Jacobian on the next step.
+                    reuse_jacobian = theta <= THET;
+                    iterations
+                }
                 Newton::Failed { factor, reason } => {
                     self.stats.rejected_steps += 1;
                     self.stats.newton_failures += 1;
@@ -500,6 +529,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 if landed {
                     // The step ended on the kink: the next one runs on the other branch.
                     self.side = self.side.flipped();
+                    reuse_jacobian = false;
                 }
                 self.stats.rhs_evals += 1;
                 let f_new = match self
@@ -533,6 +563,11 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 (f0_re, f0) = f_new;
                 if reject {
                     h_new = h_new.min(h_step);
+                }
+                // RADAU5 (QUOT1, QUOT2): after a fast Newton contraction, keep h for a change
+                // this small, so the next step reuses the factorization.
+                if reuse_jacobian && (1.0..=1.2).contains(&(h_new / h_step)) {
+                    h_new = h_step;
                 }
                 reject = false;
                 h = match self.opts.fixed_step {
@@ -643,16 +678,31 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 d - Complex::new(jac[i][j], 0.0)
             })
         });
-        self.stats.factorizations += 2;
-        let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair)) else {
-            self.real_lu = None;
-            return Newton::Failed {
-                factor: 0.5,
-                reason: "singular Newton matrix".into(),
-            };
+        // The same h and Jacobian as the last factorization: reuse it (RADAU5 keeps h fixed for
+        // small changes to get here).
+        let cached = match (self.real_lu, self.pair_lu, &self.lu_key) {
+            (Some(r), Some(p), Some((hk, jk))) if *hk == h && jk == jac => Some((r, p)),
+            _ => None,
         };
-        self.real_lu = Some(real_lu);
-        self.pair_lu = Some(pair_lu);
+        let (real_lu, pair_lu) = match cached {
+            Some(lus) => lus,
+            None => {
+                self.stats.factorizations += 2;
+                let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair))
+                else {
+                    self.real_lu = None;
+                    self.lu_key = None;
+                    return Newton::Failed {
+                        factor: 0.5,
+                        reason: "singular Newton matrix".into(),
+                    };
+                };
+                self.real_lu = Some(real_lu);
+                self.pair_lu = Some(pair_lu);
+                self.lu_key = Some((h, *jac));
+                (real_lu, pair_lu)
+            }
+        };
 
         let (tm, ti) = (self.tab.t, self.tab.ti);
         let mut w = [[0.0f64; N]; 3];
@@ -664,7 +714,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
         let nit = self.opts.newton_max_iter;
         *faccon = faccon.max(f64::EPSILON).powf(0.8);
-        let mut theta;
+        let mut theta = THET;
         let mut dyn_old = 0.0f64;
         let mut thq_old = 0.0f64;
         let mut newt = 0usize;
@@ -758,7 +808,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
             newt += 1;
             if *faccon * dyno <= self.fnewt {
-                return Newton::Converged { iterations: newt };
+                return Newton::Converged {
+                    iterations: newt,
+                    theta,
+                };
             }
         }
     }
