@@ -24,6 +24,65 @@ pub struct LungSystem<D> {
     params: ModelParams<D>,
     params_re: ModelParams<f64>,
     params_jac: ModelParams<DualSVec64<N_STATES>>,
+    wide: Option<Box<dyn StageDerivatives<D>>>,
+}
+
+/// [`OdeSystem::stage_derivatives`] in one evaluation (see [`WideStage`]).
+pub trait StageDerivatives<D>: Send + Sync {
+    /// The Jacobian at the real parts of `y` and f with its derivative parts.
+    fn eval(
+        &self,
+        t: f64,
+        y: &[D; N_STATES],
+        side: Side,
+    ) -> Result<ode::StageDerivatives<D, N_STATES>, RhsError>;
+}
+
+/// The model in dual numbers of `K = N_STATES + M` directions: the state directions first, then
+/// the `M` parameter directions of `DualSVec64<M>`. One evaluation gives the stage Jacobian and
+/// ∂f/∂μ together, where a Jacobian (4 directions) and an `M`-direction evaluation would repeat
+/// every real-part computation (the transcendental functions above all).
+pub struct WideStage<const M: usize, const K: usize> {
+    params: ModelParams<DualSVec64<K>>,
+}
+
+impl<const M: usize, const K: usize> WideStage<M, K> {
+    /// From model constants whose derivative directions are already shifted by `N_STATES`
+    /// (parameter direction j at K-direction `N_STATES + j`); `None` unless `K = N_STATES + M`.
+    pub fn new(params: ModelParams<DualSVec64<K>>) -> Option<Self> {
+        (K == N_STATES + M).then_some(WideStage { params })
+    }
+}
+
+impl<const M: usize, const K: usize> StageDerivatives<DualSVec64<M>> for WideStage<M, K> {
+    fn eval(
+        &self,
+        t: f64,
+        y: &[DualSVec64<M>; N_STATES],
+        side: Side,
+    ) -> Result<ode::StageDerivatives<DualSVec64<M>, N_STATES>, RhsError> {
+        let mut yk = [DualSVec64::<K>::from(0.0); N_STATES];
+        for (i, (slot, yi)) in yk.iter_mut().zip(y).enumerate() {
+            let mut d = [0.0; K];
+            if let Some(unit) = d.get_mut(i) {
+                *unit = 1.0;
+            }
+            *slot = DualSVec64::<K>::from_parts(yi.re, &d);
+        }
+        let (f, _) =
+            model::evaluate_on(&self.params, t, &yk, expiratory(side)).map_err(rhs_error)?;
+        let jac: [[f64; N_STATES]; N_STATES] = f.map(|fi| std::array::from_fn(|j| fi.deriv(j)));
+        let mut fd = [DualSVec64::<M>::from(0.0); N_STATES];
+        for ((slot, fi), row) in fd.iter_mut().zip(&f).zip(&jac) {
+            // d f/dμ_k along the solution: ∂f/∂y · ẏ_k + ∂f/∂μ_k.
+            let d: [f64; M] = std::array::from_fn(|k| {
+                let chain: f64 = row.iter().zip(y).map(|(j, yj)| j * yj.deriv(k)).sum();
+                fi.deriv(N_STATES + k) + chain
+            });
+            *slot = DualSVec64::<M>::from_parts(fi.re, &d);
+        }
+        Ok((jac, fd))
+    }
 }
 
 impl<D: Scalar> LungSystem<D> {
@@ -34,7 +93,15 @@ impl<D: Scalar> LungSystem<D> {
             params,
             params_jac: params_re.lift(),
             params_re,
+            wide: None,
         }
+    }
+
+    /// The system evaluating the stage derivatives of its sensitivity solve with `wide` (the same
+    /// constants in a wider dual number).
+    pub fn with_stage_derivatives(mut self, wide: Box<dyn StageDerivatives<D>>) -> Self {
+        self.wide = Some(wide);
+        self
     }
 
     /// The model constants.
@@ -78,6 +145,20 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
                 .map(|(f, _)| f)
                 .map_err(rhs_error)
         })
+    }
+    fn stage_derivatives(
+        &self,
+        t: f64,
+        y: &[D; N_STATES],
+        side: Side,
+    ) -> Result<ode::StageDerivatives<D, N_STATES>, RhsError> {
+        match &self.wide {
+            Some(w) => w.eval(t, y, side),
+            None => {
+                let re: [f64; N_STATES] = y.map(|v| v.re());
+                Ok((self.jacobian_on(t, &re, side)?, self.rhs_on(t, y, side)?))
+            }
+        }
     }
     /// Grunting multiplies R_u while V̇ < 0: the right-hand side has a kink at V̇ = 0.
     fn switch(&self, _t: f64, y: &[f64; N_STATES]) -> Option<f64> {

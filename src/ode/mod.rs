@@ -46,7 +46,7 @@ mod radau;
 pub use lu::{DenseLu, Singular, SmallLu};
 pub use radau::{replay, solve, solve_recorded};
 
-use crate::scalar::Scalar;
+use crate::scalar::{DualStruct, Scalar};
 use num_dual::DualSVec64;
 use serde::Serialize;
 
@@ -89,7 +89,22 @@ pub trait OdeSystem<const N: usize> {
     fn jacobian_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[[f64; N]; N], RhsError> {
         self.jacobian(t, y)
     }
+    /// At a stage of a step, what the exact stage-sensitivity solve needs: the real Jacobian at
+    /// the real parts of `y`, and f in the full scalar (derivative parts `J ẏ + ∂f/∂μ`). The
+    /// default makes the two evaluations; a system can do both in one wider dual evaluation.
+    fn stage_derivatives(
+        &self,
+        t: f64,
+        y: &[Self::Scalar; N],
+        side: Side,
+    ) -> Result<StageDerivatives<Self::Scalar, N>, RhsError> {
+        let re: [f64; N] = y.map(|v| v.re());
+        Ok((self.jacobian_on(t, &re, side)?, self.rhs_on(t, y, side)?))
+    }
 }
+
+/// What [`OdeSystem::stage_derivatives`] returns: the real Jacobian and f with derivative parts.
+pub type StageDerivatives<D, const N: usize> = ([[f64; N]; N], [D; N]);
 
 /// The branch of a switched right-hand side that a step uses ([`OdeSystem::switch`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

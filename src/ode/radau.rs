@@ -112,10 +112,7 @@ enum Newton {
         theta: f64,
     },
     /// Failed; retry with `h · factor`, for `reason`.
-    Failed {
-        factor: f64,
-        reason: String,
-    },
+    Failed { factor: f64, reason: String },
 }
 
 /// Solves `y' = f(t, y)` from `(t0, y0)`, returning the state at each time of `t_out`
@@ -371,9 +368,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
             // The Jacobian at this very point (a retried step), or a recent one after a fast
             // Newton contraction (RADAU5), on the same branch; else a fresh one.
-            let usable = jacobian.filter(|&(tj, side, _)| {
-                side == self.side && (tj == t || reuse_jacobian)
-            });
+            let usable =
+                jacobian.filter(|&(tj, side, _)| side == self.side && (tj == t || reuse_jacobian));
             let jac0 = match usable.map(|(_, _, j)| j) {
                 Some(j) => j,
                 None => match self.sys.jacobian_on(t, &y_re, self.side) {
@@ -460,7 +456,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             let landed = aiming;
 
             // Derivative parts of the stages: exact, from one linear solve.
-            let zd = match self.stage_sensitivities(t, h_step, &y, &y_re, &z) {
+            let zd = match self.stage_sensitivities(t, h_step, &y, &z) {
                 Ok(zd) => zd,
                 Err(reason) => {
                     self.stats.rejected_steps += 1;
@@ -631,7 +627,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 Event::Step { t, h, z, side } => {
                     self.side = side;
                     let y_re = real_parts(&y);
-                    let zd = match self.stage_sensitivities(t, h, &y, &y_re, &z) {
+                    let zd = match self.stage_sensitivities(t, h, &y, &z) {
                         Ok(zd) => zd,
                         Err(reason) => {
                             return Err(self.fail(FailureKind::Replay(reason), t, h, &y_re));
@@ -885,7 +881,6 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         t: f64,
         h: f64,
         y: &[S::Scalar; N],
-        y_re: &[f64; N],
         z: &[[f64; N]; 3],
     ) -> Result<[[S::Scalar; N]; 3], String> {
         let lift =
@@ -899,12 +894,16 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             let n3 = 3 * N;
             for sj in 0..3 {
                 let ts = t + self.tab.c[sj] * h;
-                let ys_re: [f64; N] = std::array::from_fn(|i| y_re[i] + z[sj][i]);
-                let jac = self
+                // Stage value with the derivative parts of y and the real increment: its
+                // derivative part is J_s ẏ + ∂f/∂μ.
+                let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z[sj][i]);
+                let (jac, fs) = self
                     .sys
-                    .jacobian_on(ts, &ys_re, self.side)
+                    .stage_derivatives(ts, &ys, self.side)
                     .map_err(|e| e.0)?;
+                fd[sj] = fs;
                 self.stats.jacobian_evals += 1;
+                self.stats.rhs_evals_dual += 1;
                 let m = self.sens_lu.matrix_mut();
                 for si in 0..3 {
                     for i in 0..N {
@@ -914,11 +913,6 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         }
                     }
                 }
-                // Stage value with the derivative parts of y and the real increment: its
-                // derivative part is J_s ẏ + ∂f/∂μ.
-                let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z[sj][i]);
-                fd[sj] = self.sys.rhs_on(ts, &ys, self.side).map_err(|e| e.0)?;
-                self.stats.rhs_evals_dual += 1;
             }
         }
         self.stats.factorizations += 1;

@@ -18,7 +18,8 @@ use crate::params::{N_PARAMS, ParamSet};
 use crate::scalar::Scalar;
 use crate::scenario::Scenario;
 use crate::simulation::{
-    LungSystem, RecordedSimulation, SimConfig, SimulationError, initial_state, resolve_initial_pel,
+    LungSystem, RecordedSimulation, SimConfig, SimulationError, WideStage, initial_state,
+    resolve_initial_pel,
 };
 use num_dual::DualSVec64;
 use std::time::Instant;
@@ -101,16 +102,16 @@ fn dispatch(
     let args = (scenario, params, wrt, path, cfg);
     match n {
         0 => Err(SensError::Invalid("no parameters to differentiate".into())),
-        1 => solve::<1>(args),
-        2 => solve::<2>(args),
-        3..=4 => solve::<4>(args),
-        5..=6 => solve::<6>(args),
-        7 => solve::<7>(args),
-        8 => solve::<8>(args),
-        9..=12 => solve::<12>(args),
-        13..=16 => solve::<16>(args),
-        17..=20 => solve::<20>(args),
-        21 => solve::<21>(args),
+        1 => solve::<1, 5>(args),
+        2 => solve::<2, 6>(args),
+        3..=4 => solve::<4, 8>(args),
+        5..=6 => solve::<6, 10>(args),
+        7 => solve::<7, 11>(args),
+        8 => solve::<8, 12>(args),
+        9..=12 => solve::<12, 16>(args),
+        13..=16 => solve::<16, 20>(args),
+        17..=20 => solve::<20, 24>(args),
+        21 => solve::<21, 25>(args),
         _ => Err(SensError::Invalid(format!(
             "{n} parameters; at most {MAX_PARAMS}"
         ))),
@@ -136,7 +137,9 @@ fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
     }
 }
 
-fn solve<const M: usize>(
+/// A solve in `DualSVec64<M>`, its stage derivatives in one `DualSVec64<K>` evaluation
+/// (`K = M + N_STATES`).
+fn solve<const M: usize, const K: usize>(
     (scenario, params, wrt, path, cfg): SolveArgs<'_>,
 ) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
@@ -154,6 +157,12 @@ fn solve<const M: usize>(
         seed::<M>(params.values()[i], dir(SensParam::Param(id)))
     });
     let mp = ModelParams::from_values(&values);
+    // The same constants with the parameter directions after the N_STATES state directions.
+    let wide: [DualSVec64<K>; N_PARAMS] = std::array::from_fn(|i| {
+        let id = crate::params::ParamId::ALL[i];
+        let direction = dir(SensParam::Param(id)).map(|j| N_STATES + j);
+        seed::<K>(params.values()[i], direction)
+    });
     let y0_re = initial_state(pel0);
     let y0: [DualSVec64<M>; N_STATES] = std::array::from_fn(|i| {
         if i == 2 {
@@ -162,7 +171,10 @@ fn solve<const M: usize>(
             DualSVec64::<M>::from(y0_re[i])
         }
     });
-    let sys = LungSystem::new(mp);
+    let mut sys = LungSystem::new(mp);
+    if let Some(w) = WideStage::<M, K>::new(ModelParams::from_values(&wide)) {
+        sys = sys.with_stage_derivatives(Box::new(w));
+    }
     let sol = match path {
         Path::Direct(grid) => ode::solve(&sys, 0.0, y0, grid, &cfg.solver),
         Path::Replay(trajectory, _) => ode::replay(&sys, y0, trajectory, &cfg.solver),

@@ -139,3 +139,63 @@ fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
         assert_eq!(along.vdot, real);
     }
 }
+
+#[test]
+fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
+    use neolung::model::{ModelParams, N_STATES};
+    use neolung::ode::{self, Options};
+    use neolung::params::{N_PARAMS, ParamId};
+    use neolung::scalar::Scalar;
+    use neolung::simulation::{LungSystem, WideStage, initial_state};
+    use num_dual::DualSVec64;
+    let s = Scenario::HighGrunt;
+    let p = s.params();
+    // d/dA_mus and d/dk, seeded relatively; the wide constants put them after the 4 states.
+    let seeded = |offset: usize| {
+        std::array::from_fn::<_, N_PARAMS, _>(|i| {
+            let id = ParamId::ALL[i];
+            let v = p.values()[i];
+            let mut d = [0.0; 6];
+            match id {
+                ParamId::Amus => d[offset] = v,
+                ParamId::k => d[offset + 1] = v,
+                _ => {}
+            }
+            (v, d)
+        })
+    };
+    let narrow = seeded(0).map(|(v, d)| DualSVec64::<2>::from_parts(v, &d[..2]));
+    let wide = seeded(4).map(|(v, d)| DualSVec64::<6>::from_parts(v, &d));
+    let y0 = initial_state(s.published_pel0()).map(DualSVec64::<2>::from);
+    let opts = Options {
+        sens_error_control: false,
+        ..Options::default()
+    };
+    let times = [1.0, 3.0, 5.0];
+    let plain = LungSystem::new(ModelParams::from_values(&narrow));
+    let stage = WideStage::<2, 6>::new(ModelParams::from_values(&wide)).unwrap();
+    let one_pass =
+        LungSystem::new(ModelParams::from_values(&narrow)).with_stage_derivatives(Box::new(stage));
+    let a = ode::solve(&plain, 0.0, y0, &times, &opts).unwrap();
+    let b = ode::solve(&one_pass, 0.0, y0, &times, &opts).unwrap();
+    assert_eq!(a.stats.steps, b.stats.steps);
+    for (ya, yb) in a.y.iter().zip(&b.y) {
+        for i in 0..N_STATES {
+            assert_eq!(ya[i].re, yb[i].re);
+            for k in 0..2 {
+                let (da, db) = (ya[i].deriv(k), yb[i].deriv(k));
+                assert!(
+                    (da - db).abs() <= 1e-12 * da.abs().max(1e-6),
+                    "{da} vs {db}"
+                );
+            }
+        }
+    }
+    // A width that does not add up is refused, not miscomputed.
+    assert!(
+        WideStage::<2, 7>::new(ModelParams::from_values(
+            &[DualSVec64::<7>::from(1.0); N_PARAMS]
+        ))
+        .is_none()
+    );
+}
