@@ -85,6 +85,14 @@ impl Recording {
     }
 
     /// Parses CSV text; `file` names the source in errors.
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::parse("r.csv", "t[s],flow[L/s],ppl[cmH2O]\n2.0,0.01,-1.5\n").unwrap();
+    /// assert_eq!(r.vdot, vec![10.0]); // converted to ml/s
+    /// let e = Recording::parse("r.csv", "t,flow,ppl\n2.0,x,-1.5\n").unwrap_err();
+    /// assert_eq!(e.to_string(), "r.csv, line 2, column 'flow': 'x' is not a number");
+    /// ```
     pub fn parse(file: &str, text: &str) -> Result<Recording, DataError> {
         let err = |line: Option<usize>, column: Option<&str>, message: String| DataError {
             file: file.to_string(),

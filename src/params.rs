@@ -269,6 +269,12 @@ impl ParamId {
     /// assert_eq!(ParamId::from_name("rumult").unwrap(), ParamId::Rumult);
     /// assert!(ParamId::from_name("V0").is_err()); // derived, not settable
     /// ```
+    ///
+    /// ```
+    /// use neolung::params::ParamId;
+    /// assert_eq!(ParamId::from_name("Amus").unwrap(), ParamId::Amus);
+    /// assert!(ParamId::from_name("Amuss").unwrap_err().to_string().contains("unknown"));
+    /// ```
     pub fn from_name(name: &str) -> Result<ParamId, ParamError> {
         let trimmed = name.trim();
         if let Some(id) = ParamId::ALL
@@ -364,6 +370,15 @@ impl ParamSet {
     }
 
     /// Sets a parameter from text, as given on a command line.
+    ///
+    /// ```
+    /// use neolung::params::{ParamId, ParamSet};
+    /// let mut p = ParamSet::nominal();
+    /// p.set_by_name("dw", "1.5").unwrap();
+    /// assert_eq!(p.get(ParamId::dw), 1.5);
+    /// assert!(p.set_by_name("dw", "-1").is_err()); // outside its domain
+    /// assert!(p.set_by_name("dw", "lots").is_err());
+    /// ```
     pub fn set_by_name(&mut self, name: &str, value: &str) -> Result<ParamId, ParamError> {
         let id = ParamId::from_name(name)?;
         let v: f64 = value.trim().parse().map_err(|_| ParamError::NotANumber {
@@ -375,6 +390,13 @@ impl ParamSet {
     }
 
     /// Applies a `NAME=VALUE` assignment.
+    ///
+    /// ```
+    /// use neolung::params::{ParamId, ParamSet};
+    /// let mut p = ParamSet::nominal();
+    /// assert_eq!(p.apply_assignment("Amus=4").unwrap(), ParamId::Amus);
+    /// assert!(p.apply_assignment("Amus").is_err());
+    /// ```
     pub fn apply_assignment(&mut self, assignment: &str) -> Result<ParamId, ParamError> {
         let (name, value) = assignment
             .split_once('=')

@@ -74,6 +74,12 @@ impl Scenario {
     }
 
     /// Looks a scenario up by name.
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// assert_eq!(Scenario::from_name("low-grunt").unwrap(), Scenario::LowGrunt);
+    /// assert!(Scenario::from_name("mid-none").is_err());
+    /// ```
     pub fn from_name(name: &str) -> Result<Scenario, UnknownScenario> {
         Scenario::ALL
             .into_iter()
@@ -82,6 +88,12 @@ impl Scenario {
     }
 
     /// Parses `NAME` or `all` into a list of scenarios.
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// assert_eq!(Scenario::parse_list("all").unwrap().len(), 6);
+    /// assert_eq!(Scenario::parse_list("high-none,low-cpap").unwrap().len(), 2);
+    /// ```
     pub fn parse_list(name: &str) -> Result<Vec<Scenario>, UnknownScenario> {
         if name.trim().eq_ignore_ascii_case("all") {
             Ok(Scenario::ALL.to_vec())
@@ -117,6 +129,13 @@ impl Scenario {
     }
 
     /// The nominal table with this scenario's overrides applied.
+    ///
+    /// ```
+    /// use neolung::params::ParamId;
+    /// use neolung::scenario::Scenario;
+    /// let p = Scenario::HighGrunt.params();
+    /// assert!(p.get(ParamId::Rumult) > 1.0); // grunting: expiratory resistance multiplied
+    /// ```
     pub fn params(self) -> ParamSet {
         let mut p = ParamSet::nominal();
         for (id, v) in self.overrides() {

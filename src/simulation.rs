@@ -332,11 +332,25 @@ pub struct Simulation {
 }
 
 /// The initial state `[V̇, V_c, P_el, P_ve] = [0, 0.1 ml, P_el0, 0]`.
+///
+/// ```
+/// assert_eq!(neolung::simulation::initial_state(1.5), [0.0, 0.1, 1.5, 0.0]);
+/// ```
 pub fn initial_state(pel0: f64) -> [f64; N_STATES] {
     [0.0, model::VC_INITIAL_ML, pel0, 0.0]
 }
 
 /// Resolves the initial P_el of a configuration.
+///
+/// ```
+/// use neolung::model::{frc, ModelParams};
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{resolve_initial_pel, InitialPel};
+/// let s = Scenario::LowNone;
+/// let f = frc(&ModelParams::from_set(&s.params())).unwrap();
+/// assert_eq!(resolve_initial_pel(s, &f, InitialPel::Frc), f.pel);
+/// assert_eq!(resolve_initial_pel(s, &f, InitialPel::Published), s.published_pel0());
+/// ```
 pub fn resolve_initial_pel(scenario: Scenario, frc: &Frc, initial: InitialPel) -> f64 {
     match initial {
         InitialPel::Published => scenario.published_pel0(),
@@ -346,6 +360,16 @@ pub fn resolve_initial_pel(scenario: Scenario, frc: &Frc, initial: InitialPel) -
 }
 
 /// Simulates `params` (a scenario's table with any user overrides) on the configured grid.
+///
+/// ```
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{simulate, SimConfig};
+/// let s = Scenario::HighNone;
+/// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
+/// assert_eq!(sim.t.len(), 501);
+/// let vt = sim.breaths.last().unwrap().tidal_volume_ml;
+/// assert!((vt - 6.0).abs() < 0.2, "V_T = {vt}");
+/// ```
 pub fn simulate(
     scenario: Scenario,
     params: &ParamSet,
@@ -356,6 +380,14 @@ pub fn simulate(
 }
 
 /// [`simulate`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
+///
+/// ```
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{simulate_at, SimConfig};
+/// let s = Scenario::LowCpap;
+/// let sim = simulate_at(s, &s.params(), &[0.0, 2.5, 4.0], &SimConfig::default()).unwrap();
+/// assert_eq!(sim.t, vec![0.0, 2.5, 4.0]);
+/// ```
 pub fn simulate_at(
     scenario: Scenario,
     params: &ParamSet,

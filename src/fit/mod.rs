@@ -372,6 +372,23 @@ impl<'a> ModelProblem<'a> {
 }
 
 /// Fits `spec` to `data` (times within the model's time span, from t = 0 on).
+///
+/// ```
+/// use neolung::fit::{fit, pseudo_data, FitSpec, JacobianKind, Noise};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
+/// let mut spec = FitSpec::new(s, &[ParamId::Amus, ParamId::dw], JacobianKind::Ad);
+/// spec.start = vec![spec.truth[0] * 1.2, spec.truth[1] * 0.8];
+/// spec.set_bounds_from_start();
+/// let r = fit(&spec, &data).unwrap();
+/// assert!(r.converged);
+/// for p in &r.params {
+///     let truth = p.truth.unwrap();
+///     assert!(((p.estimate - truth) / truth).abs() < 1e-4, "{}: {}", p.name, p.estimate);
+/// }
+/// ```
 pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
     let start = Instant::now();
     if spec.fitted.is_empty() {
@@ -439,6 +456,17 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
 
 /// The cost `rᵀr` of the parameters `params` on `data` (the paper's "t.p." point when `params`
 /// are the true ones).
+///
+/// ```
+/// use neolung::fit::{cost_at, pseudo_data, FitSpec, JacobianKind, Noise};
+/// use neolung::params::MU_EST;
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::LowCpap;
+/// let clean = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
+/// let spec = FitSpec::new(s, &MU_EST, JacobianKind::Ad);
+/// // Noise-free data: the truth's cost is the solver's error, squared and summed.
+/// assert!(cost_at(&spec, &spec.truth, &clean).unwrap() < 1e-10);
+/// ```
 pub fn cost_at(spec: &FitSpec, params: &[f64], data: &Recording) -> Result<f64, FitError> {
     ModelProblem::new(spec, data)?
         .real_residuals(params)
@@ -447,6 +475,12 @@ pub fn cost_at(spec: &FitSpec, params: &[f64], data: &Recording) -> Result<f64, 
 }
 
 /// A random stream per (seed, stream id): identical across runs and thread counts.
+///
+/// ```
+/// use rand::RngExt;
+/// let (mut a, mut b) = (neolung::fit::rng(1, 5), neolung::fit::rng(1, 5));
+/// assert_eq!(a.random::<u64>(), b.random::<u64>());
+/// ```
 pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     r.set_stream(stream);
@@ -456,6 +490,16 @@ pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
 /// Pseudo-data: the model outputs at the 400 analysis points (t = 2.00 … 3.99) plus Gaussian
 /// noise at `level` (σ = level·max|output|, or level·|y_i| when proportional), from the random
 /// stream (`seed`, `stream`).
+///
+/// ```
+/// use neolung::fit::{pseudo_data, Noise};
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::LowNone;
+/// let a = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 7).unwrap();
+/// let b = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 7).unwrap();
+/// assert_eq!(a.t.len(), 200); // t = 2.00 … 3.99: 400 outputs
+/// assert_eq!(a.vdot, b.vdot); // seeded
+/// ```
 pub fn pseudo_data(
     scenario: Scenario,
     params: &ParamSet,

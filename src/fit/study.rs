@@ -200,6 +200,20 @@ fn one(cfg: &StudyConfig, task: Task) -> Vec<FitRecord> {
         .collect()
 }
 
+/// ```
+/// use neolung::fit::study::{run, StudyConfig};
+/// use neolung::scenario::Scenario;
+/// let cfg = StudyConfig {
+///     scenarios: vec![Scenario::LowCpap],
+///     noise_levels: vec![0.02],
+///     realizations: 2,
+///     ..StudyConfig::default()
+/// };
+/// let r = run(&cfg, &|| {}).unwrap();
+/// assert_eq!(r.fits.len(), 2);
+/// assert_eq!(r.summary.len(), 1);
+/// ```
+///
 /// Runs the study; `tick` is called once per finished (scenario, noise, realization).
 pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, String> {
     run_resumable(cfg, Vec::new(), &AtomicBool::new(false), &|_| tick())

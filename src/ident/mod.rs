@@ -51,6 +51,14 @@ pub enum IdentError {
 }
 
 /// Column 2-norms.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// let s = DMatrix::from_row_slice(2, 2, &[3.0, 0.0, 4.0, 1.0]);
+/// // The 2-norm of each column.
+/// let c = neolung::ident::composite(&s);
+/// assert_eq!(c, vec![5.0, 1.0]);
+/// ```
 pub fn composite(s: &DMatrix<f64>) -> Vec<f64> {
     s.column_iter().map(|c| c.norm()).collect()
 }
@@ -83,6 +91,10 @@ pub fn svd(s: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), IdentError> {
 }
 
 /// Numerical rank: the number of singular values with σ_i/σ_1 > η (strict).
+///
+/// ```
+/// assert_eq!(neolung::ident::numerical_rank(&[2.0, 1.0, 1e-4], 1e-3), 2);
+/// ```
 pub fn numerical_rank(singular_values: &[f64], eta: f64) -> usize {
     match singular_values.first() {
         Some(&s1) if s1 > 0.0 => singular_values.iter().filter(|&&s| s / s1 > eta).count(),
@@ -135,6 +147,22 @@ pub fn pivoted_qr_order(w: &DMatrix<f64>) -> Vec<usize> {
 }
 
 /// The full analysis of a scaled sensitivity matrix with rank cutoff η.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::analyse;
+/// // Column 2 is twice column 0: one of the two cannot be identified.
+/// let s = DMatrix::from_row_slice(4, 3, &[
+///     1.0, 0.0, 2.0,
+///     0.0, 1.0, 0.0,
+///     1.0, 1.0, 2.0,
+///     2.0, 0.5, 4.0,
+/// ]);
+/// let a = analyse(&s, 1e-3).unwrap();
+/// assert_eq!(a.numerical_rank, 2);
+/// assert_eq!(a.subset.len(), 2);
+/// assert!(a.subset.contains(&1));
+/// ```
 pub fn analyse(s: &DMatrix<f64>, eta: f64) -> Result<Analysis, IdentError> {
     if s.nrows() == 0 || s.ncols() == 0 {
         return Err(IdentError::BadMatrix("no rows or no columns".into()));

@@ -68,6 +68,17 @@ pub struct ScenarioResult {
 }
 
 /// Computes the sensitivities of one scenario by `method` and analyses them.
+///
+/// ```
+/// use neolung::ident::pipeline::{scenario, Method};
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::SensParam;
+/// use neolung::simulation::SimConfig;
+/// let s = Scenario::LowGrunt;
+/// let wrt = SensParam::parse_list("all").unwrap();
+/// let r = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
+/// assert!(r.analysis.numerical_rank <= 20 && !r.analysis.subset.is_empty());
+/// ```
 pub fn scenario(
     s: Scenario,
     params: &crate::params::ParamSet,
@@ -98,6 +109,16 @@ pub fn scenario(
 }
 
 /// The paper's study: all six scenarios, the 20 analysed parameters, combined.
+///
+/// ```
+/// use neolung::ident::pipeline::{all_scenarios, Method};
+/// use neolung::params::MU_INC;
+/// use neolung::simulation::SimConfig;
+/// let (results, combined) = all_scenarios(&SimConfig::default(), Method::Ad).unwrap();
+/// assert_eq!(results.len(), 6);
+/// let mu_est: Vec<&str> = combined.estimated.iter().map(|&j| MU_INC[j].name()).collect();
+/// assert_eq!(mu_est.len(), 6); // the paper's γ, k, R_u,m, R_u,mult, A_mus, d_w
+/// ```
 pub fn all_scenarios(
     cfg: &SimConfig,
     method: Method,

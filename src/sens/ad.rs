@@ -33,6 +33,18 @@ pub const SIZES: [usize; 10] = [1, 2, 4, 6, 7, 8, 12, 16, 20, 21];
 /// Exact relative sensitivities of `params` (paper values of a scenario with any overrides) with
 /// respect to `wrt`, on the grid of `cfg`, with the integrator's sensitivity error control as set
 /// in `cfg.solver`.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::{ad, SensParam};
+/// use neolung::simulation::SimConfig;
+/// let s = Scenario::LowNone;
+/// let wrt = [SensParam::Param(ParamId::Amus), SensParam::Param(ParamId::dw)];
+/// let sens = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
+/// let m = sens.scaled_matrix().unwrap();
+/// assert_eq!((m.nrows(), m.ncols()), (400, 2));
+/// ```
 pub fn sensitivities(
     scenario: Scenario,
     params: &ParamSet,

@@ -106,6 +106,20 @@ fn run(
 }
 
 /// Finite-difference relative sensitivities of V̇ and P_pl with respect to `wrt`.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::fd::{self, FdOptions};
+/// use neolung::sens::{ad, SensParam};
+/// use neolung::simulation::SimConfig;
+/// let (s, cfg) = (Scenario::HighCpap, SimConfig::default());
+/// let wrt = [SensParam::Param(ParamId::Amus)];
+/// let exact = ad::sensitivities(s, &s.params(), &wrt, &cfg).unwrap().scaled_matrix().unwrap();
+/// let paper = fd::sensitivities(s, &s.params(), &wrt, &cfg, &FdOptions::default()).unwrap();
+/// let diff = (paper.scaled_matrix().unwrap() - &exact).norm() / exact.norm();
+/// assert!(diff < 1e-2, "the paper's forward differences are close, not exact: {diff:e}");
+/// ```
 pub fn sensitivities(
     scenario: Scenario,
     params: &ParamSet,

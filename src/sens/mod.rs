@@ -78,6 +78,13 @@ impl SensParam {
 
     /// Parses `all` (the 20 of μ_inc in the paper's order) or a comma-separated list without
     /// repetitions.
+    ///
+    /// ```
+    /// use neolung::sens::SensParam;
+    /// assert_eq!(SensParam::parse_list("all").unwrap().len(), 20);
+    /// assert_eq!(SensParam::parse_list("Amus,Pel0").unwrap().len(), 2);
+    /// assert!(SensParam::parse_list("Amus,TLC").is_err()); // TLC is fixed, not analysed
+    /// ```
     pub fn parse_list(list: &str) -> Result<Vec<SensParam>, SensError> {
         if list.trim().eq_ignore_ascii_case("all") {
             return Ok(MU_INC.map(SensParam::Param).to_vec());
