@@ -618,25 +618,32 @@ fn a_config_file_gives_what_the_equivalent_options_give_and_options_win() {
     let c = cfg.to_str().unwrap();
     let (code, from_file, stderr) = neolung(&["simulate", "--config", c, "--json"]);
     assert_eq!(code, 0, "{stderr}");
-    let flags = [
-        "simulate",
-        "--scenario",
-        "low-cpap",
-        "--initial-pel",
-        "frc",
-        "--set",
-        "Amus=5.5",
-        "--rtol",
-        "1e-9",
-        "--atol",
-        "1e-9",
-        "--t-end",
-        "2",
-        "--dt-out",
-        "0.02",
-        "--json",
-    ];
-    let (code, from_flags, _) = neolung(&flags);
+    // The same run spelled out in options, with A_mus given.
+    let flags = |amus: &str| -> Vec<String> {
+        let set = format!("Amus={amus}");
+        [
+            "simulate",
+            "--scenario",
+            "low-cpap",
+            "--initial-pel",
+            "frc",
+            "--set",
+            &set,
+            "--rtol",
+            "1e-9",
+            "--atol",
+            "1e-9",
+            "--t-end",
+            "2",
+            "--dt-out",
+            "0.02",
+            "--json",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let run = |args: Vec<String>| neolung(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let (code, from_flags, _) = run(flags("5.5"));
     assert_eq!(code, 0);
     let strip = |s: &str| {
         let mut v: serde_json::Value = serde_json::from_str(s).unwrap();
@@ -647,24 +654,7 @@ fn a_config_file_gives_what_the_equivalent_options_give_and_options_win() {
     // The command line wins over the file.
     let (code, out, _) = neolung(&["simulate", "--config", c, "--set", "Amus=6", "--json"]);
     assert_eq!(code, 0);
-    let (code2, want, _) = neolung(&[
-        "simulate",
-        "--scenario",
-        "low-cpap",
-        "--initial-pel",
-        "frc",
-        "--set",
-        "Amus=6",
-        "--rtol",
-        "1e-9",
-        "--atol",
-        "1e-9",
-        "--t-end",
-        "2",
-        "--dt-out",
-        "0.02",
-        "--json",
-    ]);
+    let (code2, want, _) = run(flags("6"));
     assert_eq!((code, code2), (0, 0));
     assert_eq!(strip(&out), strip(&want));
 }
