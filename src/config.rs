@@ -172,6 +172,16 @@ pub struct ConfigError {
 
 impl Config {
     /// Reads and checks a configuration file.
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let path = dir.path().join("patient.toml");
+    /// std::fs::write(&path, "scenario = \"high-cpap\"\n[solver]\nrtol = 1e-9\n").unwrap();
+    /// let c = Config::read(&path).unwrap();
+    /// assert_eq!(c.scenario.as_deref(), Some("high-cpap"));
+    /// assert!(Config::read(&dir.path().join("missing.toml")).is_err());
+    /// ```
     pub fn read(path: &Path) -> Result<Config, ConfigError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| ConfigError {

@@ -45,6 +45,12 @@ pub enum Domain {
 
 impl Domain {
     /// Whether `v` lies in the domain (always false for non-finite `v`).
+    ///
+    /// ```
+    /// use neolung::params::Domain;
+    /// assert!(Domain::OpenUnit.contains(0.5) && !Domain::OpenUnit.contains(1.0));
+    /// assert!(!Domain::Any.contains(f64::NAN));
+    /// ```
     pub fn contains(self, v: f64) -> bool {
         v.is_finite()
             && match self {
@@ -299,6 +305,12 @@ impl ParamId {
     }
 
     /// Whether the parameter is one of the 20 analysed (μ_inc).
+    ///
+    /// ```
+    /// use neolung::params::ParamId;
+    /// assert!(ParamId::Amus.is_analysed());
+    /// assert!(!ParamId::TLC.is_analysed());
+    /// ```
     pub fn is_analysed(self) -> bool {
         self.info().role == Role::Analysed
     }
@@ -330,6 +342,13 @@ impl Default for ParamSet {
 
 impl ParamSet {
     /// The nominal table (Table *SSparams*; scenario-specific values of the high-none case).
+    ///
+    /// ```
+    /// use neolung::params::{ParamId, ParamSet};
+    /// let p = ParamSet::nominal();
+    /// assert_eq!(p.get(ParamId::Amus), ParamId::Amus.info().nominal);
+    /// assert!(p.check_consistency().is_ok());
+    /// ```
     pub fn nominal() -> Self {
         ParamSet {
             values: PARAMS.map(|p| p.nominal),

@@ -111,6 +111,14 @@ impl Scenario {
     }
 
     /// The scenario's overrides of the nominal table: (A_mus, d_w, R_u,mult, P_ao).
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// let s = Scenario::LowCpap;
+    /// for (id, v) in s.overrides() {
+    ///     assert_eq!(s.params().get(id), v);
+    /// }
+    /// ```
     pub fn overrides(self) -> [(ParamId, f64); 4] {
         let (amus, dw, rumult, pao) = match self {
             Scenario::HighNone => (1.85, 0.48, 1.0, 0.0),
@@ -147,6 +155,11 @@ impl Scenario {
     }
 
     /// The published initial elastic recoil pressure P_el(0) (cmH2O).
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// assert!(Scenario::ALL.iter().all(|s| s.published_pel0() > 0.0));
+    /// ```
     pub fn published_pel0(self) -> f64 {
         if self.high_compliance() { 0.954 } else { 2.015 }
     }

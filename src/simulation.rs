@@ -207,6 +207,13 @@ pub enum InitialPel {
 
 impl InitialPel {
     /// Parses `published`, `frc` or a number.
+    ///
+    /// ```
+    /// use neolung::simulation::InitialPel;
+    /// assert_eq!(InitialPel::parse("frc").unwrap(), InitialPel::Frc);
+    /// assert_eq!(InitialPel::parse("1.5").unwrap(), InitialPel::Value(1.5));
+    /// assert!(InitialPel::parse("lots").is_err());
+    /// ```
     pub fn parse(s: &str) -> Result<InitialPel, String> {
         match s.trim().to_ascii_lowercase().as_str() {
             "published" => Ok(InitialPel::Published),
@@ -247,6 +254,12 @@ impl Default for SimConfig {
 
 impl SimConfig {
     /// The output grid `0, dt, 2dt, …` up to `t_end` (multiples, not accumulated sums).
+    ///
+    /// ```
+    /// use neolung::simulation::SimConfig;
+    /// let g = SimConfig::default().grid().unwrap();
+    /// assert_eq!((g.len(), g[0], g[500]), (501, 0.0, 5.0));
+    /// ```
     pub fn grid(&self) -> Result<Vec<f64>, SimulationError> {
         if !(self.t_end.is_finite() && self.t_end > 0.0) {
             return Err(SimulationError::Config(format!(

@@ -230,6 +230,25 @@ fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
     d
 }
 
+/// ```
+/// use nalgebra::{DMatrix, DVector};
+/// use neolung::fit::lm::{minimize, LmOptions, Problem};
+/// // r(x) = (x0 - 3, 2 (x1 + 1)), with x1 bounded below by 0: the optimum sits on the bound.
+/// struct Shifted;
+/// impl Problem for Shifted {
+///     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+///         Ok(DVector::from_vec(vec![x[0] - 3.0, 2.0 * (x[1] + 1.0)]))
+///     }
+///     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+///         let j = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]);
+///         Ok((self.residuals(x)?, j))
+///     }
+/// }
+/// let r = minimize(&mut Shifted, &[1.0, 1.0], &[0.0, 0.0], &[10.0, 10.0], &LmOptions::default())
+///     .unwrap();
+/// assert!((r.x[0] - 3.0).abs() < 1e-3 && r.x[1].abs() < 1e-3, "{:?}", r.x);
+/// ```
+///
 /// Minimises `rᵀr` over `lower ≤ x ≤ upper` from `x0` (projected into the bounds if outside).
 pub fn minimize(
     problem: &mut dyn Problem,

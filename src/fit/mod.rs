@@ -137,6 +137,17 @@ impl FitSpec {
     }
 
     /// The paper's bounds: 0.5 μ0 and 2 μ0 (ordered, for negative parameters).
+    ///
+    /// ```
+    /// use neolung::fit::{FitSpec, JacobianKind};
+    /// use neolung::params::MU_EST;
+    /// use neolung::scenario::Scenario;
+    /// let mut spec = FitSpec::new(Scenario::LowNone, &MU_EST, JacobianKind::Ad);
+    /// spec.start = spec.truth.iter().map(|v| v * 1.2).collect();
+    /// spec.set_bounds_from_start();
+    /// assert_eq!(spec.lower[0], 0.5 * spec.start[0]);
+    /// assert_eq!(spec.upper[0], 2.0 * spec.start[0]);
+    /// ```
     pub fn set_bounds_from_start(&mut self) {
         let (lo, hi): (Vec<f64>, Vec<f64>) = self
             .start

@@ -64,6 +64,10 @@ pub fn composite(s: &DMatrix<f64>) -> Vec<f64> {
 }
 
 /// Ranks (1 = largest); ties keep the column order.
+///
+/// ```
+/// assert_eq!(neolung::ident::ranks(&[0.5, 2.0, 0.5, 1.0]), vec![3, 1, 4, 2]);
+/// ```
 pub fn ranks(values: &[f64]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..values.len()).collect();
     order.sort_by(|&a, &b| values[b].total_cmp(&values[a]).then(a.cmp(&b)));
@@ -218,6 +222,17 @@ pub const GAP_FLOOR: f64 = 0.01;
 /// sensitivities, looked for after the first two parameters and above [`GAP_FLOOR`]); μ_est =
 /// μ_sens ∩ {chosen in all or all but one scenario}, in the order of decreasing average
 /// composite sensitivity.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::{analyse, combine};
+/// // Two "scenarios" over three parameters; the third is barely sensitive in both.
+/// let s1 = DMatrix::from_row_slice(3, 3, &[5.0, 0.0, 1e-3, 0.0, 4.0, 0.0, 1.0, 1.0, 0.0]);
+/// let s2 = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.0, 0.0, 5.0, 1e-3, 1.0, 0.0, 0.0]);
+/// let c = combine(&[analyse(&s1, 1e-3).unwrap(), analyse(&s2, 1e-3).unwrap()]);
+/// assert_eq!(c.order[2], 2); // the least sensitive, on average
+/// assert_eq!(c.chosen_count.len(), 3);
+/// ```
 pub fn combine(analyses: &[Analysis]) -> Combined {
     let n = analyses.first().map_or(0, |a| a.composite.len());
     let k = analyses.len().max(1) as f64;

@@ -213,6 +213,12 @@ impl Options {
     }
 
     /// Checks that the tolerances and limits can be met in double precision.
+    ///
+    /// ```
+    /// use neolung::ode::Options;
+    /// assert!(Options::with_tolerances(1e-8, 1e-8).validate().is_ok());
+    /// assert!(Options::with_tolerances(1e-17, 1e-8).validate().is_err()); // below double precision
+    /// ```
     pub fn validate(&self) -> Result<(), OptionsError> {
         let eps = f64::EPSILON;
         if !(self.rtol.is_finite() && self.rtol > 10.0 * eps && self.rtol < 1.0) {
