@@ -322,6 +322,13 @@ impl Config {
     }
 
     /// The initial P_el, if given.
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// use neolung::simulation::InitialPel;
+    /// let c = Config::parse("p.toml", "initial_pel = \"frc\"\n").unwrap();
+    /// assert_eq!(c.initial().unwrap(), Some(InitialPel::Frc));
+    /// ```
     pub fn initial(&self) -> Result<Option<InitialPel>, ConfigError> {
         let parsed = match &self.initial_pel {
             None => return Ok(None),
@@ -332,6 +339,14 @@ impl Config {
     }
 
     /// `base` with the `[solver]` tolerances applied (checked).
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// use neolung::ode::Options;
+    /// let c = Config::parse("p.toml", "[solver]\nrtol = 1e-10\n").unwrap();
+    /// let o = c.solver_options(Options::default()).unwrap();
+    /// assert_eq!((o.rtol, o.atol), (1e-10, 1e-8)); // atol from the base
+    /// ```
     pub fn solver_options(&self, base: Options) -> Result<Options, ConfigError> {
         let Some(s) = &self.solver else {
             return Ok(base);
@@ -353,6 +368,13 @@ impl Config {
     }
 
     /// The fitted parameters of `[fit] params`, if given.
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// use neolung::params::ParamId;
+    /// let c = Config::parse("p.toml", "[fit]\nparams = [\"k\", \"dw\"]\n").unwrap();
+    /// assert_eq!(c.fitted().unwrap(), Some(vec![ParamId::k, ParamId::dw]));
+    /// ```
     pub fn fitted(&self) -> Result<Option<Vec<ParamId>>, ConfigError> {
         let Some(list) = self.fit.as_ref().and_then(|f| f.params.as_ref()) else {
             return Ok(None);
@@ -374,6 +396,12 @@ impl Config {
     }
 
     /// The sections present that a subcommand does not use, for a note on stderr.
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// let c = Config::parse("p.toml", "scenario = \"low-none\"\n[fit]\nseed = 3\n").unwrap();
+    /// assert_eq!(c.unused(&["scenario"]), vec!["[fit]"]);
+    /// ```
     pub fn unused(&self, uses: &[&str]) -> Vec<&'static str> {
         let present = [
             ("scenario", self.scenario.is_some()),

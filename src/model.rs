@@ -304,6 +304,17 @@ pub struct Algebraic<D> {
 }
 
 /// Lung volume curve: V_A(P_el) and its exact slope C_A = dV_A/dP_el.
+///
+/// ```
+/// use neolung::model::{lung_volume, ModelParams};
+/// use neolung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::LowNone.params());
+/// let (va, ca) = lung_volume(&p, 2.0);
+/// // C_A is the exact slope: compare a central difference.
+/// let h = 1e-6;
+/// let slope = (lung_volume(&p, 2.0 + h).0 - lung_volume(&p, 2.0 - h).0) / (2.0 * h);
+/// assert!(va > 0.0 && ((ca - slope) / ca).abs() < 1e-7);
+/// ```
 pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
     let ekp = (-(p.k * pel)).exp();
     let vel = p.vc * (D::from(1.0) - ekp);
@@ -316,6 +327,15 @@ pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
 }
 
 /// Chest-wall recoil P_cw(V_cw) (the inverted chest-wall curve) and its slope dP_cw/dV_cw.
+///
+/// ```
+/// use neolung::model::{chest_wall_pressure, ModelParams};
+/// use neolung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::HighNone.params());
+/// let (pcw, slope) = chest_wall_pressure(&p, 30.0).unwrap();
+/// assert!(pcw.is_finite() && slope > 0.0);
+/// assert!(chest_wall_pressure(&p, p.rv - 1.0).is_err()); // V_cw ≤ RV is outside the domain
+/// ```
 pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, D), DomainError> {
     let x = (vcw - p.rv) * p.inv_bw;
     require(
@@ -331,6 +351,16 @@ pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, 
 }
 
 /// Right-hand side and algebraic outputs at time `t` (s) and state `y = [V̇, V_c, P_el, P_ve]`.
+///
+/// ```
+/// use neolung::model::{evaluate, ModelParams};
+/// use neolung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::LowGrunt.params());
+/// let (dy, alg) = evaluate(&p, 0.25, &[5.0, 1.0, 1.5, 0.1]).unwrap();
+/// assert_eq!(alg.ppl, alg.pcw + alg.pmus); // P_pl = P_cw + P_mus
+/// assert!(dy.iter().all(|v| v.is_finite()));
+/// assert!(evaluate(&p, 0.25, &[5.0, 0.0, 1.5, 0.1]).is_err()); // V_c = 0 is outside
+/// ```
 pub fn evaluate<D: Scalar>(
     p: &ModelParams<D>,
     t: f64,

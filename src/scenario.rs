@@ -103,6 +103,11 @@ impl Scenario {
     }
 
     /// Whether the chest wall is the compliant (high C_w) one.
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// assert!(Scenario::HighCpap.high_compliance() && !Scenario::LowCpap.high_compliance());
+    /// ```
     pub fn high_compliance(self) -> bool {
         matches!(
             self,

@@ -119,6 +119,12 @@ pub enum Side {
 
 impl Side {
     /// The other side (Auto stays Auto).
+    ///
+    /// ```
+    /// use neolung::ode::Side;
+    /// assert_eq!(Side::Positive.flipped(), Side::Negative);
+    /// assert_eq!(Side::Auto.flipped(), Side::Auto);
+    /// ```
     pub fn flipped(self) -> Side {
         match self {
             Side::Auto => Side::Auto,
@@ -204,6 +210,11 @@ pub struct OptionsError(pub String);
 
 impl Options {
     /// Options with the given tolerances.
+    ///
+    /// ```
+    /// let o = neolung::ode::Options::with_tolerances(1e-10, 1e-12);
+    /// assert_eq!((o.rtol, o.atol, o.sens_error_control), (1e-10, 1e-12, true));
+    /// ```
     pub fn with_tolerances(rtol: f64, atol: f64) -> Self {
         Options {
             rtol,

@@ -59,6 +59,15 @@ impl Default for FdOptions {
 
 impl FdOptions {
     /// The increment for a parameter of value `mu` (checked: finite, non-zero).
+    ///
+    /// ```
+    /// use neolung::sens::fd::FdOptions;
+    /// let paper = FdOptions::default();
+    /// // The paper's rule: 1e-4·max(|ln μ|, 1) in ln μ, with the sign of ln μ.
+    /// let h = paper.increment("k", 0.07).unwrap();
+    /// assert!((h + 1e-4 * 0.07f64.ln().abs()).abs() < 1e-15);
+    /// assert!(paper.increment("Pao", 0.0).is_err()); // no relative step at zero
+    /// ```
     pub fn increment(&self, name: &str, mu: f64) -> Result<f64, SensError> {
         if let Some(h) = self.step
             && !(h.is_finite() && h > 0.0 && h < 1.0)

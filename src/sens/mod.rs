@@ -61,6 +61,13 @@ pub enum SensError {
 
 impl SensParam {
     /// Parses a name: one of the 20 analysed parameters, or `Pel0`.
+    ///
+    /// ```
+    /// use neolung::params::ParamId;
+    /// use neolung::sens::SensParam;
+    /// assert_eq!(SensParam::parse("Pel0").unwrap(), SensParam::InitialPel);
+    /// assert_eq!(SensParam::parse("gamma").unwrap(), SensParam::Param(ParamId::gamma));
+    /// ```
     pub fn parse(name: &str) -> Result<SensParam, SensError> {
         if name.trim().eq_ignore_ascii_case("pel0") {
             return Ok(SensParam::InitialPel);
@@ -111,6 +118,14 @@ impl SensParam {
     }
 
     /// The current value (paper units; cmH2O for `Pel0`).
+    ///
+    /// ```
+    /// use neolung::params::{ParamId, ParamSet};
+    /// use neolung::sens::SensParam;
+    /// let p = ParamSet::nominal();
+    /// assert_eq!(SensParam::Param(ParamId::k).value(&p, 1.5), p.get(ParamId::k));
+    /// assert_eq!(SensParam::InitialPel.value(&p, 1.5), 1.5);
+    /// ```
     pub fn value(self, params: &ParamSet, pel0: f64) -> f64 {
         match self {
             SensParam::Param(p) => params.get(p),
