@@ -154,10 +154,7 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
     ) -> Result<ode::StageDerivatives<D, N_STATES>, RhsError> {
         match &self.wide {
             Some(w) => w.eval(t, y, side),
-            None => {
-                let re: [f64; N_STATES] = y.map(|v| v.re());
-                Ok((self.jacobian_on(t, &re, side)?, self.rhs_on(t, y, side)?))
-            }
+            None => ode::stage_derivatives_separately(self, t, y, side),
         }
     }
     /// Grunting multiplies R_u while V̇ < 0: the right-hand side has a kink at V̇ = 0.

@@ -261,20 +261,16 @@ pub fn run_resumable(
         tasks
             .par_iter()
             .map(|&t| {
-                let previous = reuse.get(&key(t.scenario, t.level, t.realization));
-                if let Some(records) = previous
-                    && cfg
-                        .jacobians
-                        .iter()
-                        .all(|j| records.iter().any(|f| f.jacobian == *j))
-                {
-                    let mut kept: Vec<FitRecord> = cfg
-                        .jacobians
-                        .iter()
-                        .filter_map(|j| records.iter().find(|f| f.jacobian == *j).cloned())
-                        .collect();
-                    kept.truncate(cfg.jacobians.len());
-                    return Some(kept);
+                // Reused only when every Jacobian kind of this data set was journaled.
+                let kept: Option<Vec<FitRecord>> = reuse
+                    .get(&key(t.scenario, t.level, t.realization))
+                    .and_then(|records| {
+                        (cfg.jacobians.iter())
+                            .map(|j| records.iter().find(|f| f.jacobian == *j).cloned())
+                            .collect()
+                    });
+                if kept.is_some() {
+                    return kept;
                 }
                 if stop.load(Ordering::Relaxed) {
                     return None;

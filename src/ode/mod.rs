@@ -98,9 +98,20 @@ pub trait OdeSystem<const N: usize> {
         y: &[Self::Scalar; N],
         side: Side,
     ) -> Result<StageDerivatives<Self::Scalar, N>, RhsError> {
-        let re: [f64; N] = y.map(|v| v.re());
-        Ok((self.jacobian_on(t, &re, side)?, self.rhs_on(t, y, side)?))
+        stage_derivatives_separately(self, t, y, side)
     }
+}
+
+/// [`OdeSystem::stage_derivatives`] from its two separate evaluations: the Jacobian at the real
+/// parts and the right-hand side in the full scalar (the default, and a system's fallback).
+pub fn stage_derivatives_separately<S: OdeSystem<N> + ?Sized, const N: usize>(
+    sys: &S,
+    t: f64,
+    y: &[S::Scalar; N],
+    side: Side,
+) -> Result<StageDerivatives<S::Scalar, N>, RhsError> {
+    let re: [f64; N] = y.map(|v| v.re());
+    Ok((sys.jacobian_on(t, &re, side)?, sys.rhs_on(t, y, side)?))
 }
 
 /// What [`OdeSystem::stage_derivatives`] returns: the real Jacobian and f with derivative parts.

@@ -138,6 +138,19 @@ type SolveArgs<'a> = (
     &'a SimConfig,
 );
 
+/// The parameter values, each one of `wrt` seeded in direction `offset` + its position there.
+fn seeded<const M: usize>(
+    params: &ParamSet,
+    wrt: &[SensParam],
+    offset: usize,
+) -> [DualSVec64<M>; N_PARAMS] {
+    std::array::from_fn(|i| {
+        let id = crate::params::ParamId::ALL[i];
+        let direction = wrt.iter().position(|&q| q == SensParam::Param(id));
+        seed::<M>(params.values()[i], direction.map(|j| offset + j))
+    })
+}
+
 fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
     match direction {
         Some(j) => {
@@ -164,17 +177,9 @@ fn solve<const M: usize, const K: usize>(
         Path::Replay(_, pel0) => pel0,
     };
     let dir = |p: SensParam| wrt.iter().position(|&q| q == p);
-    let values: [DualSVec64<M>; N_PARAMS] = std::array::from_fn(|i| {
-        let id = crate::params::ParamId::ALL[i];
-        seed::<M>(params.values()[i], dir(SensParam::Param(id)))
-    });
-    let mp = ModelParams::from_values(&values);
+    let mp = ModelParams::from_values(&seeded::<M>(params, wrt, 0));
     // The same constants with the parameter directions after the N_STATES state directions.
-    let wide: [DualSVec64<K>; N_PARAMS] = std::array::from_fn(|i| {
-        let id = crate::params::ParamId::ALL[i];
-        let direction = dir(SensParam::Param(id)).map(|j| N_STATES + j);
-        seed::<K>(params.values()[i], direction)
-    });
+    let wide = seeded::<K>(params, wrt, N_STATES);
     let y0_re = initial_state(pel0);
     let y0: [DualSVec64<M>; N_STATES] = std::array::from_fn(|i| {
         if i == 2 {
