@@ -41,7 +41,7 @@
 //! ```
 
 use crate::ode::Options;
-use crate::params::{ParamId, ParamSet};
+use crate::params::{ParamError, ParamId, ParamSet};
 use crate::scenario::Scenario;
 use crate::simulation::InitialPel;
 use serde::Deserialize;
@@ -295,14 +295,13 @@ impl Config {
     }
 
     fn analysed(&self, name: &str) -> Result<ParamId, ConfigError> {
-        let id = ParamId::from_name(name).map_err(|e| self.error(name, e.to_string()))?;
-        if !id.is_analysed() {
-            return Err(self.error(
-                name,
-                format!("{id} cannot be fitted: a fitted parameter must be one of the 20 analysed"),
-            ));
+        match crate::params::fitted_list([name]) {
+            Ok(ids) => match ids.as_slice() {
+                [id] => Ok(*id),
+                _ => Err(self.error(name, "expected one parameter".into())),
+            },
+            Err(e) => Err(self.error(name, e.to_string())),
         }
-        Ok(id)
     }
 
     /// The `[params]` overrides, each name checked against the parameter table and each value
@@ -379,19 +378,19 @@ impl Config {
         let Some(list) = self.fit.as_ref().and_then(|f| f.params.as_ref()) else {
             return Ok(None);
         };
-        let mut out = Vec::new();
-        for name in list {
-            let id = self
-                .analysed(name)
-                .map_err(|e| self.error_at("params", name, e.message))?;
-            if out.contains(&id) {
-                return Err(self.error("params", format!("{id} is listed twice")));
+        let out = crate::params::fitted_list(list.iter().map(String::as_str)).map_err(|e| {
+            // Located at the offending name where there is one.
+            let culprit = match &e {
+                ParamError::Unknown { given, .. } => Some(given.trim().to_string()),
+                ParamError::NotFittable(n) | ParamError::Repeated(n) => Some(n.to_string()),
+                _ => None,
+            };
+            let msg = e.to_string();
+            match culprit {
+                Some(name) => self.error_at("params", &name, msg),
+                None => self.error("params", msg),
             }
-            out.push(id);
-        }
-        if out.is_empty() {
-            return Err(self.error("params", "lists no parameters".into()));
-        }
+        })?;
         Ok(Some(out))
     }
 

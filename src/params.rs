@@ -248,6 +248,44 @@ pub enum ParamError {
     /// A `NAME=VALUE` assignment without `=`.
     #[error("expected NAME=VALUE, got '{0}'")]
     BadAssignment(String),
+    /// A fitted parameter that is not one of the 20 analysed.
+    #[error("{0} cannot be fitted: a fitted parameter must be one of the 20 analysed")]
+    NotFittable(&'static str),
+    /// A parameter named twice in one list.
+    #[error("parameter {0} is listed twice")]
+    Repeated(&'static str),
+    /// A list that names no parameter.
+    #[error("the list names no parameters")]
+    EmptyList,
+}
+
+/// The fitted parameters a list names: each in the table, one of the 20 analysed, none twice,
+/// and at least one. The one check behind `--params`, `[fit] params` and a fit's own spec.
+///
+/// ```
+/// use neolung::params::{fitted_list, ParamId};
+/// assert_eq!(fitted_list(["k", "dw"]).unwrap(), vec![ParamId::k, ParamId::dw]);
+/// assert!(fitted_list(["k", "k"]).is_err());
+/// assert!(fitted_list(["TLC"]).is_err()); // fixed, not analysed
+/// ```
+pub fn fitted_list<'a>(
+    names: impl IntoIterator<Item = &'a str>,
+) -> Result<Vec<ParamId>, ParamError> {
+    let mut out: Vec<ParamId> = Vec::new();
+    for name in names {
+        let id = ParamId::from_name(name)?;
+        if !id.is_analysed() {
+            return Err(ParamError::NotFittable(id.name()));
+        }
+        if out.contains(&id) {
+            return Err(ParamError::Repeated(id.name()));
+        }
+        out.push(id);
+    }
+    if out.is_empty() {
+        return Err(ParamError::EmptyList);
+    }
+    Ok(out)
 }
 
 impl ParamId {

@@ -123,21 +123,8 @@ fn parse_noise_kind(s: &str) -> Result<Noise> {
 }
 
 fn parse_fitted(list: &str) -> Result<Vec<ParamId>> {
-    let mut out: Vec<ParamId> = Vec::new();
-    for name in list.split(',').filter(|s| !s.trim().is_empty()) {
-        let id = ParamId::from_name(name)?;
-        if !id.is_analysed() {
-            bail!("{id} cannot be fitted: a fitted parameter must be one of the 20 analysed");
-        }
-        if out.contains(&id) {
-            bail!("parameter {id} is listed twice in --params");
-        }
-        out.push(id);
-    }
-    if out.is_empty() {
-        bail!("--params lists no parameters");
-    }
-    Ok(out)
+    crate::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
+        .with_context(|| format!("in --params {list}"))
 }
 
 fn check_level(level: f64) -> Result<()> {
