@@ -17,7 +17,6 @@
     )
 )]
 
-pub mod cli;
 pub mod config;
 pub mod data;
 pub mod fit;

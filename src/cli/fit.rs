@@ -3,16 +3,16 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::{ConfigArg, Ctx, Tolerances};
-use crate::data::Recording;
-use crate::fit::study::{self, FitRecord, StudyConfig};
-use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data_with, rng};
-use crate::fsutil::write_atomic;
-use crate::params::{MU_EST, ParamId};
-use crate::scenario::Scenario;
-use crate::simulation::SimConfig;
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use neolung::data::Recording;
+use neolung::fit::study::{self, FitRecord, StudyConfig};
+use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data_with, rng};
+use neolung::fsutil::write_atomic;
+use neolung::params::{MU_EST, ParamId};
+use neolung::scenario::Scenario;
+use neolung::simulation::SimConfig;
 use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -123,7 +123,7 @@ fn parse_noise_kind(s: &str) -> Result<Noise> {
 }
 
 fn parse_fitted(list: &str) -> Result<Vec<ParamId>> {
-    crate::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
+    neolung::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
         .with_context(|| format!("in --params {list}"))
 }
 
@@ -135,12 +135,12 @@ fn check_level(level: f64) -> Result<()> {
 }
 
 /// The JSON of one fit (`neolung fit --json`).
-pub fn fit_json(r: &FitResult) -> Value {
+pub(crate) fn fit_json(r: &FitResult) -> Value {
     json!({
         "params": r.params,
         "converged": r.converged,
         "status": r.status.name(),
-        "status_detail": match &r.status { crate::fit::lm::Status::ModelFailure(m) => Value::String(m.clone()), _ => Value::Null },
+        "status_detail": match &r.status { neolung::fit::lm::Status::ModelFailure(m) => Value::String(m.clone()), _ => Value::Null },
         "iterations": r.iterations,
         "cost": r.cost,
         "gradient_norm": r.gradient_norm,
@@ -187,7 +187,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
     spec.base = base.clone();
     spec.truth = fitted.iter().map(|&p| base.get(p)).collect();
     spec.sim = SimConfig {
-        solver: crate::ode::Options {
+        solver: neolung::ode::Options {
             sens_error_control: false,
             ..ctx.solver(&a.tol)?
         },

@@ -3,17 +3,17 @@
 mod fit;
 mod sens;
 
-use crate::config::Config;
-use crate::fsutil::write_atomic;
-use crate::model::STATE_NAMES;
-use crate::ode::Options;
-use crate::params::ParamSet;
-use crate::report::{ReproduceOptions, reproduce};
-use crate::scenario::Scenario;
-use crate::simulation::{InitialPel, SimConfig, Simulation, simulate};
 use anyhow::{Context, Result, bail};
 use clap::parser::ValueSource;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
+use neolung::config::Config;
+use neolung::fsutil::write_atomic;
+use neolung::model::STATE_NAMES;
+use neolung::ode::Options;
+use neolung::params::ParamSet;
+use neolung::report::{ReproduceOptions, reproduce};
+use neolung::scenario::Scenario;
+use neolung::simulation::{InitialPel, SimConfig, Simulation, simulate};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -21,7 +21,7 @@ use std::path::PathBuf;
 /// Exact sensitivities, identifiability and fitting for a preterm-infant respiratory model.
 #[derive(Parser, Debug)]
 #[command(name = "neolung", version, about)]
-pub struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     command: Command,
 }
@@ -92,7 +92,7 @@ struct ReproduceArgs {
 }
 
 /// Runs the command line; returns the process exit code.
-pub fn main() -> i32 {
+pub(crate) fn main() -> i32 {
     let parsed = Cli::command()
         .try_get_matches()
         .and_then(|m| Cli::from_arg_matches(&m).map(|c| (c, m)));
@@ -304,7 +304,7 @@ pub(crate) fn set(v: &mut Value, key: &str, value: Value) {
 }
 
 /// The CSV of `neolung simulate --csv`: one row per scenario and output time.
-pub fn simulation_csv(sims: &[Simulation]) -> String {
+pub(crate) fn simulation_csv(sims: &[Simulation]) -> String {
     let mut s = String::from("scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc\n");
     for sim in sims {
         for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
@@ -331,7 +331,7 @@ pub fn simulation_csv(sims: &[Simulation]) -> String {
 }
 
 /// The JSON object of one simulation (`neolung simulate --json`).
-pub fn simulation_json(sim: &Simulation) -> Value {
+pub(crate) fn simulation_json(sim: &Simulation) -> Value {
     let mut solver = stats_json(&sim.stats);
     set(&mut solver, "wall_seconds", json!(sim.wall_seconds));
     json!({
@@ -346,7 +346,7 @@ pub fn simulation_json(sim: &Simulation) -> Value {
 }
 
 /// The integrator statistics as a JSON object (without wall time).
-pub fn stats_json(st: &crate::ode::Stats) -> Value {
+pub(crate) fn stats_json(st: &neolung::ode::Stats) -> Value {
     serde_json::to_value(st).unwrap_or(Value::Null)
 }
 
@@ -419,7 +419,7 @@ fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {
 }
 
 fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) -> Result<()> {
-    use crate::params::{DERIVED, PARAMS};
+    use neolung::params::{DERIVED, PARAMS};
     let ctx = Ctx::new(given, config, "scenarios", &["scenario", "[params]"])?;
     // With a configuration: the table it gives, for checking a patient file.
     let configured = match &ctx.cfg {
@@ -435,7 +435,7 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
             "configured": configured.as_ref().map(|(s, p, file)| json!({
                 "file": file,
                 "scenario": s.name(),
-                "params": crate::params::ParamId::ALL.iter().map(|&id| json!({
+                "params": neolung::params::ParamId::ALL.iter().map(|&id| json!({
                     "name": id.name(), "value": p.get(id), "scenario_value": s.params().get(id),
                 })).collect::<Vec<_>>(),
             })),
@@ -478,9 +478,9 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
     );
     for p in PARAMS.iter() {
         let role = match p.role {
-            crate::params::Role::Fixed => "fixed",
-            crate::params::Role::Analysed => "analysed",
-            crate::params::Role::Condition => "condition",
+            neolung::params::Role::Fixed => "fixed",
+            neolung::params::Role::Analysed => "analysed",
+            neolung::params::Role::Condition => "condition",
         };
         println!(
             "  {:<7} {:<9} {:<13} {:>9}  {:<10} {}",
@@ -493,7 +493,7 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
     }
     if let Some((s, p, file)) = &configured {
         println!("\n{file}: scenario {s} with its overrides (paper units):");
-        for id in crate::params::ParamId::ALL {
+        for id in neolung::params::ParamId::ALL {
             let (v, base) = (p.get(id), s.params().get(id));
             let mark = if v == base { "" } else { "  (changed)" };
             println!("  {:<7} {v:>10}{mark}", id.name());

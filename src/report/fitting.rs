@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Stages and figures of this part of the report.
-pub struct FittingOutput {
+pub(crate) struct FittingOutput {
     /// (stage, seconds).
     pub stages: Vec<(String, f64)>,
     /// Figures written.
@@ -48,7 +48,7 @@ fn fmt_ms(m: f64, s: f64) -> String {
 }
 
 /// Runs the study (and its FD and 7th-parameter variants) and writes the sections.
-pub fn write_sections(
+pub(crate) fn write_sections(
     body: &mut String,
     fig_dir: &Path,
     quick: bool,

@@ -32,7 +32,7 @@ fn names(idx: &[usize]) -> String {
 }
 
 /// Column-wise relative 2-norm errors of `a` against `reference`.
-pub fn column_errors(a: &DMatrix<f64>, reference: &DMatrix<f64>) -> Vec<f64> {
+pub(crate) fn column_errors(a: &DMatrix<f64>, reference: &DMatrix<f64>) -> Vec<f64> {
     (0..a.ncols())
         .map(|j| (a.column(j) - reference.column(j)).norm() / reference.column(j).norm())
         .collect()
@@ -49,7 +49,7 @@ fn median(v: &[f64]) -> f64 {
 }
 
 /// What the identifiability stage produced, for the run header and the figure list.
-pub struct IdentifyOutput {
+pub(crate) struct IdentifyOutput {
     /// (stage, seconds).
     pub stages: Vec<(String, f64)>,
     /// Figures written.
@@ -57,7 +57,10 @@ pub struct IdentifyOutput {
 }
 
 /// Runs the analysis with AD and with the paper's FD and writes the sections into `body`.
-pub fn write_sections(body: &mut String, fig_dir: &Path) -> Result<IdentifyOutput, ReportError> {
+pub(crate) fn write_sections(
+    body: &mut String,
+    fig_dir: &Path,
+) -> Result<IdentifyOutput, ReportError> {
     let mut stages = Vec::new();
     let mut figures = Vec::new();
     let cfg = SimConfig::default();

@@ -11,8 +11,8 @@
 #![allow(clippy::indexing_slicing)]
 
 pub mod figures;
-pub mod fitting;
-pub mod identify;
+mod fitting;
+mod identify;
 pub mod markdown;
 pub mod paper;
 
@@ -123,7 +123,7 @@ fn run_all(cfg: &SimConfig, edit: impl Fn(&mut ParamSet)) -> Result<Vec<Simulati
 }
 
 /// The UTC date of now, `YYYY-MM-DD HH:MM UTC` (civil-from-days, no time-zone database needed).
-pub fn utc_now() -> String {
+pub(crate) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs() as i64)
