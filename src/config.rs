@@ -49,6 +49,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// A configuration file's contents (every section optional).
+///
+/// ```
+/// use neolung::config::Config;
+/// let c = Config::parse("p.toml", "scenario = \"low-grunt\"\n[time]\nt_end = 6.0\n").unwrap();
+/// assert_eq!(c.scenario.as_deref(), Some("low-grunt"));
+/// assert_eq!(c.time.unwrap().t_end, Some(6.0));
+/// assert!(c.fit.is_none() && c.params.is_empty());
+/// ```
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
@@ -75,6 +83,15 @@ pub struct Config {
 }
 
 /// `initial_pel`: a keyword or a number.
+///
+/// ```
+/// use neolung::config::{Config, InitialPelValue};
+/// let c = Config::parse("p.toml", "initial_pel = 2.5\n").unwrap();
+/// assert!(matches!(c.initial_pel, Some(InitialPelValue::Value(v)) if v == 2.5));
+/// let c = Config::parse("p.toml", "initial_pel = \"frc\"\n").unwrap();
+/// assert!(matches!(c.initial_pel, Some(InitialPelValue::Keyword(k)) if k == "frc"));
+/// assert!(Config::parse("p.toml", "initial_pel = \"guess\"\n").is_err());
+/// ```
 #[derive(Clone, Debug, Deserialize)]
 #[serde(untagged)]
 pub enum InitialPelValue {
@@ -85,6 +102,13 @@ pub enum InitialPelValue {
 }
 
 /// `[solver]`.
+///
+/// ```
+/// use neolung::config::Config;
+/// let c = Config::parse("p.toml", "[solver]\nrtol = 1e-10\n").unwrap();
+/// let s = c.solver.unwrap();
+/// assert_eq!((s.rtol, s.atol), (Some(1e-10), None));
+/// ```
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SolverSection {
@@ -95,6 +119,14 @@ pub struct SolverSection {
 }
 
 /// `[time]`.
+///
+/// ```
+/// use neolung::config::Config;
+/// let c = Config::parse("p.toml", "[time]\nwindow = [2.0, 4.0]\n").unwrap();
+/// assert_eq!(c.time.unwrap().window, Some([2.0, 4.0]));
+/// let e = Config::parse("p.toml", "[time]\nwindow = [4.0, 2.0]\n").unwrap_err();
+/// assert_eq!(e.key.as_deref(), Some("window"));
+/// ```
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeSection {
@@ -107,6 +139,15 @@ pub struct TimeSection {
 }
 
 /// `[fit]`.
+///
+/// ```
+/// use neolung::config::Config;
+/// let text = "[fit]\nparams = [\"k\", \"dw\"]\nstart = { k = 0.08 }\nbounds = { k = [0.05, 0.1] }\n";
+/// let f = Config::parse("p.toml", text).unwrap().fit.unwrap();
+/// assert_eq!(f.params.unwrap(), vec!["k", "dw"]);
+/// assert_eq!(f.start["k"], 0.08);
+/// assert_eq!(f.bounds["k"], [0.05, 0.1]);
+/// ```
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FitSection {
@@ -127,6 +168,12 @@ pub struct FitSection {
 }
 
 /// `noise`: one level, or a list of levels (for `study`).
+///
+/// ```
+/// use neolung::config::{Config, NoiseValue};
+/// let f = Config::parse("p.toml", "[fit]\nnoise = [0.02, 0.05]\n").unwrap().fit.unwrap();
+/// assert!(matches!(f.noise, Some(NoiseValue::Many(_))));
+/// ```
 #[derive(Clone, Debug, Deserialize)]
 #[serde(untagged)]
 pub enum NoiseValue {
@@ -138,6 +185,12 @@ pub enum NoiseValue {
 
 impl NoiseValue {
     /// The levels as a list.
+    ///
+    /// ```
+    /// use neolung::config::NoiseValue;
+    /// assert_eq!(NoiseValue::One(0.02).levels(), vec![0.02]);
+    /// assert_eq!(NoiseValue::Many(vec![0.02, 0.1]).levels(), vec![0.02, 0.1]);
+    /// ```
     pub fn levels(&self) -> Vec<f64> {
         match self {
             NoiseValue::One(v) => vec![*v],
@@ -147,6 +200,12 @@ impl NoiseValue {
 }
 
 /// `[reproduce]`.
+///
+/// ```
+/// use neolung::config::Config;
+/// let r = Config::parse("p.toml", "[reproduce]\nquick = true\n").unwrap().reproduce.unwrap();
+/// assert_eq!((r.out, r.quick), (None, Some(true)));
+/// ```
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ReproduceSection {
@@ -157,6 +216,13 @@ pub struct ReproduceSection {
 }
 
 /// A configuration file that cannot be used.
+///
+/// ```
+/// use neolung::config::Config;
+/// let e = Config::parse("p.toml", "[solver]\nrtol = \"tight\"\n").unwrap_err();
+/// assert_eq!((e.file.as_str(), e.line, e.key.as_deref()), ("p.toml", Some(2), Some("rtol")));
+/// assert!(e.to_string().starts_with("p.toml, line 2, key 'rtol'"));
+/// ```
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{file}{}{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default(), key.as_ref().map(|k| format!(", key '{k}'")).unwrap_or_default())]
 pub struct ConfigError {
@@ -194,6 +260,13 @@ impl Config {
     }
 
     /// Parses and checks configuration text (`file` names it in messages).
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// assert!(Config::parse("p.toml", "scenario = \"high-none\"\n").is_ok());
+    /// let e = Config::parse("p.toml", "scenario = \"mid-none\"\n").unwrap_err();
+    /// assert_eq!((e.line, e.key.as_deref()), (Some(1), Some("scenario")));
+    /// ```
     pub fn parse(file: &str, text: &str) -> Result<Config, ConfigError> {
         let mut cfg: Config = toml::from_str(text).map_err(|e| {
             let line = e
@@ -218,6 +291,13 @@ impl Config {
     }
 
     /// An error about `key`, located at the first line that assigns it.
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// let c = Config::parse("p.toml", "scenario = \"low-none\"\n[time]\nt_end = 3.0\n").unwrap();
+    /// let e = c.error("t_end", "shorter than the fitted window".into());
+    /// assert_eq!((e.line, e.key.as_deref()), (Some(3), Some("t_end")));
+    /// ```
     pub fn error(&self, key: &str, message: String) -> ConfigError {
         self.error_at(key, key, message)
     }
@@ -306,6 +386,15 @@ impl Config {
 
     /// The `[params]` overrides, each name checked against the parameter table and each value
     /// against its domain.
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// use neolung::params::ParamId;
+    /// let c = Config::parse("p.toml", "[params]\ndw = 1.1\nAmus = 5.5\n").unwrap();
+    /// assert_eq!(c.overrides().unwrap(), vec![(ParamId::Amus, 5.5), (ParamId::dw, 1.1)]);
+    /// let e = Config::parse("p.toml", "[params]\ndw = -1\n").unwrap_err();
+    /// assert_eq!((e.line, e.key.as_deref()), (Some(2), Some("dw")));
+    /// ```
     pub fn overrides(&self) -> Result<Vec<(ParamId, f64)>, ConfigError> {
         let mut probe = ParamSet::nominal();
         self.params

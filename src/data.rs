@@ -14,6 +14,14 @@
 use std::path::Path;
 
 /// A recording: strictly increasing times with airflow and pleural pressure.
+///
+/// ```
+/// use neolung::data::Recording;
+/// let r = Recording::parse("r.csv", "ppl,t,flow,note\n-1.5,2.0,10,a\n-1.6,2.01,12,b\n").unwrap();
+/// assert_eq!(r.t, vec![2.0, 2.01]);
+/// assert_eq!(r.ppl, vec![-1.5, -1.6]);
+/// assert_eq!(r.ignored_columns, vec!["note".to_string()]);
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Recording {
     /// Times (s), strictly increasing.
@@ -27,6 +35,13 @@ pub struct Recording {
 }
 
 /// A recording that cannot be used, with where the problem is.
+///
+/// ```
+/// use neolung::data::Recording;
+/// let e = Recording::parse("r.csv", "t,flow,ppl\n2.0,10,-1.5\n2.01,ten,-1.6\n").unwrap_err();
+/// assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("flow")));
+/// assert!(e.to_string().starts_with("r.csv, line 3, column 'flow'"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{file}{}{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default(), column.as_ref().map(|c| format!(", column '{c}'")).unwrap_or_default())]
 pub struct DataError {
@@ -53,6 +68,15 @@ fn split_unit(header: &str) -> (String, Option<String>) {
 
 impl Recording {
     /// Reads a recording from a CSV file.
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// use std::path::Path;
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/data/recording.csv");
+    /// let r = Recording::read(Path::new(path)).unwrap();
+    /// assert_eq!(r.t.len(), 200); // t = 2.00 … 3.99
+    /// assert!(Recording::read(Path::new("no/such/file.csv")).is_err());
+    /// ```
     pub fn read(path: &Path) -> Result<Recording, DataError> {
         let file = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|e| DataError {
@@ -246,8 +270,18 @@ impl Recording {
         Ok(out)
     }
 
-    /// The samples with `a ≤ t < b`; refused if the window lies outside the recording or holds
-    /// fewer than `min_points` samples.
+    /// The samples with `a ≤ t < b`; refused if the window lies outside the recording or its
+    /// residuals (two per sample: V̇ and P_pl) are fewer than `min_points` fitted parameters.
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::parse("r.csv", "t,flow,ppl\n0,1,-1\n1,2,-2\n2,3,-3\n").unwrap();
+    /// let w = r.window("r.csv", (1.0, 2.0), 1).unwrap();
+    /// assert_eq!(w.t, vec![1.0]); // a ≤ t < b
+    /// assert!(r.window("r.csv", (5.0, 6.0), 1).is_err()); // outside the recording
+    /// assert!(r.window("r.csv", (0.0, 2.0), 4).is_ok()); // 2 samples, 4 residuals
+    /// assert!(r.window("r.csv", (0.0, 2.0), 5).is_err()); // fewer residuals than parameters
+    /// ```
     pub fn window(
         &self,
         file: &str,

@@ -28,6 +28,15 @@ pub const STATE_NAMES: [&str; N_STATES] = ["Vdot", "Vc", "Pel", "Pve"];
 pub const VC_INITIAL_ML: f64 = 0.1;
 
 /// All model constants in model units (ml, s, cmH2O), including the derived ones.
+///
+/// ```
+/// use neolung::model::ModelParams;
+/// use neolung::params::ParamSet;
+/// let p = ModelParams::from_set(&ParamSet::nominal());
+/// assert_eq!(p.rum, 0.02); // 20 cmH2O·s/L = 0.02 cmH2O·s/ml
+/// assert_eq!(p.vc, 40.0); // derived: TLC − RV
+/// assert_eq!(p.freq, 1.0); // 60 breaths/min
+/// ```
 #[derive(Clone, Copy, Debug)]
 #[allow(missing_docs)]
 pub struct ModelParams<D> {
@@ -79,6 +88,14 @@ pub struct ModelParams<D> {
 impl<D: Scalar> ModelParams<D> {
     /// Builds the model constants from values in the paper's units, table order (the one place
     /// where units are converted and derived quantities computed).
+    ///
+    /// ```
+    /// use neolung::model::ModelParams;
+    /// use neolung::params::ParamSet;
+    /// let p = ModelParams::<f64>::from_values(ParamSet::nominal().values());
+    /// assert!((p.cve - 5.0).abs() < 1e-12); // 0.005 L/cmH2O = 5 ml/cmH2O
+    /// assert!((p.omega - 2.0 * std::f64::consts::PI).abs() < 1e-12);
+    /// ```
     // `id as usize` < N_PARAMS (see `ParamId::info`).
     #[allow(clippy::indexing_slicing)]
     pub fn from_values(v: &[D; N_PARAMS]) -> Self {
@@ -152,11 +169,29 @@ impl<D: Scalar> ModelParams<D> {
 
 impl ModelParams<f64> {
     /// Model constants of a parameter set.
+    ///
+    /// ```
+    /// use neolung::model::ModelParams;
+    /// use neolung::scenario::Scenario;
+    /// let p = ModelParams::from_set(&Scenario::HighGrunt.params());
+    /// assert_eq!(p.rumult, 10.0);
+    /// ```
     pub fn from_set(set: &ParamSet) -> Self {
         Self::from_values(set.values())
     }
 
     /// The same constants in another scalar (no derivative parts).
+    ///
+    /// ```
+    /// use neolung::model::ModelParams;
+    /// use neolung::params::ParamSet;
+    /// use neolung::scalar::Scalar;
+    /// use num_dual::DualSVec64;
+    /// let p = ModelParams::from_set(&ParamSet::nominal());
+    /// let d: ModelParams<DualSVec64<2>> = p.lift();
+    /// assert_eq!(d.k.deriv(0), 0.0);
+    /// assert_eq!(d.re().k, p.k);
+    /// ```
     pub fn lift<D: Scalar>(&self) -> ModelParams<D> {
         let l = D::from;
         ModelParams {
@@ -203,6 +238,19 @@ impl ModelParams<f64> {
 
 impl<D: Scalar> ModelParams<D> {
     /// Real parts of every constant.
+    ///
+    /// ```
+    /// use neolung::model::ModelParams;
+    /// use neolung::params::{ParamId, ParamSet};
+    /// use neolung::scalar::Scalar;
+    /// use num_dual::DualSVec64;
+    /// // Seed k with one derivative direction: every constant built from it carries ∂/∂k.
+    /// let mut v = ParamSet::nominal().values().map(DualSVec64::<1>::from);
+    /// v[ParamId::k as usize] = DualSVec64::from_parts(0.07, &[1.0]);
+    /// let p = ModelParams::from_values(&v);
+    /// assert_eq!(p.k.deriv(0), 1.0);
+    /// assert_eq!(p.re().k, 0.07);
+    /// ```
     pub fn re(&self) -> ModelParams<f64> {
         let r = |d: D| d.re();
         ModelParams {
@@ -248,6 +296,15 @@ impl<D: Scalar> ModelParams<D> {
 }
 
 /// The state (or a constant) left the region where the model is defined.
+///
+/// ```
+/// use neolung::model::{ModelParams, evaluate};
+/// use neolung::params::ParamSet;
+/// let p = ModelParams::from_set(&ParamSet::nominal());
+/// let e = evaluate(&p, 0.0, &[0.0, 3.0, 1.0, 0.0]).unwrap_err(); // V_c above V_c,max = 2.5 ml
+/// assert_eq!(e.quantity, "V_c (ml)");
+/// assert_eq!(e.value, 3.0);
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{quantity} = {value} left the model's domain (needs {requirement})")]
 pub struct DomainError {
@@ -277,6 +334,17 @@ fn require(
 }
 
 /// The algebraic quantities of the circuit at one instant.
+///
+/// ```
+/// use neolung::model::{ModelParams, evaluate};
+/// use neolung::params::ParamSet;
+/// let p = ModelParams::from_set(&ParamSet::nominal());
+/// let (_, alg) = evaluate(&p, 0.0, &[0.0, 1.0, 2.0, 0.5]).unwrap();
+/// // The circuit's identities hold at every instant.
+/// assert!((alg.pldyn - 2.5).abs() < 1e-12); // P_el + P_ve
+/// assert!((alg.pa - (alg.pldyn + alg.ppl)).abs() < 1e-12);
+/// assert_eq!(alg.pmus, 0.0); // at t = 0 the muscles are relaxed
+/// ```
 #[derive(Clone, Copy, Debug, Serialize)]
 #[allow(missing_docs)]
 pub struct Algebraic<D> {
@@ -372,6 +440,19 @@ pub fn evaluate<D: Scalar>(
 /// [`evaluate`] with the grunting branch given: `Some(true)` applies R_u,mult (expiration) and
 /// `Some(false)` does not, whatever the sign of V̇; `None` decides from V̇ < 0. The integrator
 /// fixes the branch per step so the sensitivity equations see one consistent side of the kink.
+///
+/// ```
+/// use neolung::model::{ModelParams, evaluate_on};
+/// use neolung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::HighGrunt.params());
+/// let y = [5.0, 1.0, 2.0, 0.0]; // inspiring: V̇ > 0
+/// let (auto, _) = evaluate_on(&p, 0.3, &y, None).unwrap();
+/// let (insp, _) = evaluate_on(&p, 0.3, &y, Some(false)).unwrap();
+/// let (exp, alg) = evaluate_on(&p, 0.3, &y, Some(true)).unwrap();
+/// assert_eq!(auto, insp); // V̇ > 0 picks the inspiratory side
+/// assert!((alg.ru - 10.0 * (p.rum + p.ku * 5.0)).abs() < 1e-15); // R_u × R_u,mult
+/// assert!(exp[0] < insp[0]); // more resistance, less acceleration
+/// ```
 pub fn evaluate_on<D: Scalar>(
     p: &ModelParams<D>,
     t: f64,
@@ -441,6 +522,14 @@ pub fn evaluate_on<D: Scalar>(
 }
 
 /// The static balance defining FRC.
+///
+/// ```
+/// use neolung::model::{ModelParams, frc};
+/// use neolung::scenario::Scenario;
+/// let f = frc(&ModelParams::from_set(&Scenario::HighNone.params())).unwrap();
+/// assert!((f.frc_ml - 24.9).abs() < 0.3);
+/// assert!(f.pel > 0.0 && f.residual < 1e-12);
+/// ```
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Frc {
     /// FRC = V_A at the balance (ml; V_c not included, as in the authors' code).
@@ -454,6 +543,17 @@ pub struct Frc {
 }
 
 /// The static balance could not be solved.
+///
+/// ```
+/// use neolung::model::{ModelParams, frc};
+/// use neolung::params::ParamSet;
+/// // Constants edited by hand (the fields are public) bypass the table's checks: with a
+/// // negative recruitment the lung volume falls below RV and no balance exists.
+/// let mut p = ModelParams::from_set(&ParamSet::nominal());
+/// p.gamma = -1.0;
+/// let e = frc(&p).unwrap_err();
+/// assert!(e.to_string().contains("no negative balance"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("FRC static balance P_el + P_cw = 0 has no solution: {0}")]
 pub struct FrcError(pub String);

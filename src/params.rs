@@ -17,6 +17,13 @@ use serde::Serialize;
 use std::fmt;
 
 /// What the analysis does with a parameter.
+///
+/// ```
+/// use neolung::params::{ParamId, Role};
+/// assert_eq!(ParamId::Amus.info().role, Role::Analysed);
+/// assert_eq!(ParamId::TLC.info().role, Role::Fixed);
+/// assert_eq!(ParamId::Pao.info().role, Role::Condition);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
@@ -29,6 +36,12 @@ pub enum Role {
 }
 
 /// The admissible values of a parameter.
+///
+/// ```
+/// use neolung::params::{Domain, ParamId};
+/// assert_eq!(ParamId::Ks.info().domain, Domain::Negative);
+/// assert!(Domain::Negative.contains(-15.0) && !Domain::Negative.contains(0.0));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Domain {
     /// Strictly positive.
@@ -63,6 +76,11 @@ impl Domain {
     }
 
     /// A human description, for error messages.
+    ///
+    /// ```
+    /// use neolung::params::Domain;
+    /// assert_eq!(Domain::Positive.describe(), "a value > 0");
+    /// ```
     pub fn describe(self) -> &'static str {
         match self {
             Domain::Positive => "a value > 0",
@@ -75,6 +93,13 @@ impl Domain {
 }
 
 /// Static description of one parameter (a row of the table).
+///
+/// ```
+/// use neolung::params::ParamId;
+/// let row = ParamId::Rum.info();
+/// assert_eq!((row.name, row.symbol, row.unit), ("Rum", "R_u,m", "cmH2O·s/L"));
+/// assert_eq!(row.nominal * row.to_model, 0.02); // cmH2O·s/ml in the model
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct ParamInfo {
     /// ASCII name used by the CLI and every output.
@@ -98,6 +123,13 @@ pub struct ParamInfo {
 macro_rules! param_table {
     ($( $id:ident => ($sym:expr, $unit:expr, $nom:expr, $role:ident, $dom:ident, $conv:expr, $desc:expr) ),* $(,)?) => {
         /// Identifier of a settable parameter; the discriminant indexes [`PARAMS`] and [`ParamSet`].
+        ///
+        /// ```
+        /// use neolung::params::{PARAMS, ParamId};
+        /// let id = ParamId::dw;
+        /// assert_eq!(PARAMS[id as usize].name, "dw");
+        /// assert_eq!(id.to_string(), "dw");
+        /// ```
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
         #[allow(missing_docs, non_camel_case_types)]
         pub enum ParamId { $($id),* }
@@ -204,6 +236,14 @@ pub const DERIVED: [(&str, &str, &str, &str); 5] = [
 ];
 
 /// An error in naming or valuing a parameter.
+///
+/// ```
+/// use neolung::params::{ParamError, ParamSet};
+/// let mut p = ParamSet::nominal();
+/// let e = p.set_by_name("Vcmax", "0").unwrap_err();
+/// assert!(matches!(e, ParamError::OutOfDomain { name: "Vcmax", .. }));
+/// assert_eq!(e.to_string(), "Vcmax = 0 is outside its physical domain: Vcmax needs a value > 0");
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParamError {
     /// The name is not in the table.
@@ -290,6 +330,11 @@ pub fn fitted_list<'a>(
 
 impl ParamId {
     /// The table row of this parameter.
+    ///
+    /// ```
+    /// use neolung::params::ParamId;
+    /// assert_eq!(ParamId::TLC.info().nominal, 63.0);
+    /// ```
     // `self as usize` < N_PARAMS: the enum and the table come from the same macro invocation.
     #[allow(clippy::indexing_slicing)]
     pub fn info(self) -> &'static ParamInfo {
@@ -297,11 +342,22 @@ impl ParamId {
     }
 
     /// ASCII name.
+    ///
+    /// ```
+    /// use neolung::params::ParamId;
+    /// assert_eq!(ParamId::Rumult.name(), "Rumult");
+    /// ```
     pub fn name(self) -> &'static str {
         self.info().name
     }
 
     /// Factor converting a value in the paper's unit to the model's unit.
+    ///
+    /// ```
+    /// use neolung::params::ParamId;
+    /// assert_eq!(ParamId::Cve.to_model_units(), 1e3); // L/cmH2O → ml/cmH2O
+    /// assert_eq!(ParamId::RR.to_model_units(), 1.0 / 60.0); // breaths/min → Hz
+    /// ```
     pub fn to_model_units(self) -> f64 {
         self.info().to_model
     }
@@ -367,6 +423,14 @@ impl fmt::Display for ParamId {
 }
 
 /// A full set of parameter values in the paper's units.
+///
+/// ```
+/// use neolung::params::{ParamId, ParamSet};
+/// let mut p = ParamSet::nominal();
+/// p.set(ParamId::Amus, 2.0).unwrap();
+/// assert_eq!(p.get(ParamId::Amus), 2.0);
+/// assert_ne!(p, ParamSet::nominal());
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamSet {
     values: [f64; N_PARAMS],
@@ -394,6 +458,11 @@ impl ParamSet {
     }
 
     /// Value of one parameter, paper units.
+    ///
+    /// ```
+    /// use neolung::params::{ParamId, ParamSet};
+    /// assert_eq!(ParamSet::nominal().get(ParamId::k), 0.07); // 1/cmH2O
+    /// ```
     // `id as usize` < N_PARAMS (see `ParamId::info`).
     #[allow(clippy::indexing_slicing)]
     pub fn get(&self, id: ParamId) -> f64 {
@@ -401,11 +470,27 @@ impl ParamSet {
     }
 
     /// All values in table order, paper units.
+    ///
+    /// ```
+    /// use neolung::params::{N_PARAMS, ParamId, ParamSet};
+    /// let p = ParamSet::nominal();
+    /// assert_eq!(p.values().len(), N_PARAMS);
+    /// assert_eq!(p.values()[ParamId::RV as usize], 23.0);
+    /// ```
     pub fn values(&self) -> &[f64; N_PARAMS] {
         &self.values
     }
 
     /// Sets one parameter after checking its domain and the cross-parameter constraints.
+    ///
+    /// ```
+    /// use neolung::params::{ParamError, ParamId, ParamSet};
+    /// let mut p = ParamSet::nominal();
+    /// p.set(ParamId::Rum, 25.0).unwrap();
+    /// // TLC must exceed RV: refused, and the set keeps its previous value.
+    /// assert!(matches!(p.set(ParamId::RV, 70.0), Err(ParamError::Inconsistent(_))));
+    /// assert_eq!(p.get(ParamId::RV), 23.0);
+    /// ```
     // `id as usize` < N_PARAMS (see `ParamId::info`).
     #[allow(clippy::indexing_slicing)]
     pub fn set(&mut self, id: ParamId, value: f64) -> Result<(), ParamError> {
@@ -462,6 +547,11 @@ impl ParamSet {
     }
 
     /// Checks the constraints that involve more than one parameter.
+    ///
+    /// ```
+    /// use neolung::params::ParamSet;
+    /// assert!(ParamSet::nominal().check_consistency().is_ok());
+    /// ```
     pub fn check_consistency(&self) -> Result<(), ParamError> {
         let tlc = self.get(ParamId::TLC);
         let rv = self.get(ParamId::RV);
@@ -474,11 +564,21 @@ impl ParamSet {
     }
 
     /// Vital capacity VC = TLC − RV (ml), derived.
+    ///
+    /// ```
+    /// use neolung::params::ParamSet;
+    /// assert_eq!(ParamSet::nominal().vc(), 40.0); // 63 − 23 ml
+    /// ```
     pub fn vc(&self) -> f64 {
         self.get(ParamId::TLC) - self.get(ParamId::RV)
     }
 
     /// Relaxation volume of the chest wall V_0 = ν·VC + RV (ml), derived.
+    ///
+    /// ```
+    /// use neolung::params::ParamSet;
+    /// assert_eq!(ParamSet::nominal().v0(), 33.0); // 0.25 · 40 + 23 ml
+    /// ```
     pub fn v0(&self) -> f64 {
         self.get(ParamId::nu) * self.vc() + self.get(ParamId::RV)
     }

@@ -19,18 +19,53 @@ pub use num_dual::DualStruct;
 use num_dual::{Derivative, DualNum, DualSVec64};
 
 /// A real number, possibly carrying `N_DERIV` first-derivative directions.
+///
+/// ```
+/// use neolung::scalar::{DualStruct, Scalar};
+/// use num_dual::DualSVec64;
+/// // One generic function, run on f64 and on a dual number in one direction.
+/// fn square<D: Scalar>(x: D) -> D {
+///     x * x
+/// }
+/// assert_eq!(square(3.0_f64), 9.0);
+/// let d = square(DualSVec64::<1>::from_parts(3.0, &[1.0]));
+/// assert_eq!((d.re(), d.deriv(0)), (9.0, 6.0));
+/// ```
 pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {
     /// Number of derivative directions (0 for `f64`).
     const N_DERIV: usize;
 
     /// Derivative part `i` (0 when absent).
+    ///
+    /// ```
+    /// use neolung::scalar::Scalar;
+    /// use num_dual::DualSVec64;
+    /// let x = DualSVec64::<2>::from_parts(1.0, &[0.0, 2.0]);
+    /// assert_eq!((x.deriv(0), x.deriv(1), x.deriv(5)), (0.0, 2.0, 0.0));
+    /// assert_eq!(1.0_f64.deriv(0), 0.0);
+    /// ```
     fn deriv(&self, i: usize) -> f64;
 
     /// Builds a scalar from its real part and derivative parts (`d.len()` must be `N_DERIV`;
     /// missing entries are zero, extra ones ignored).
+    ///
+    /// ```
+    /// use neolung::scalar::{DualStruct, Scalar};
+    /// use num_dual::DualSVec64;
+    /// let x = DualSVec64::<3>::from_parts(2.0, &[1.0]); // missing entries are zero
+    /// assert_eq!((x.re(), x.deriv(0), x.deriv(2)), (2.0, 1.0, 0.0));
+    /// ```
     fn from_parts(re: f64, d: &[f64]) -> Self;
 
     /// The same derivative parts with another real part.
+    ///
+    /// ```
+    /// use neolung::scalar::{DualStruct, Scalar};
+    /// use num_dual::DualSVec64;
+    /// let x = DualSVec64::<1>::from_parts(2.0, &[4.0]).with_re(-1.0);
+    /// assert_eq!((x.re(), x.deriv(0)), (-1.0, 4.0));
+    /// assert_eq!(2.0_f64.with_re(5.0), 5.0);
+    /// ```
     fn with_re(self, re: f64) -> Self {
         self + (re - self.re())
     }

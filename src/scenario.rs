@@ -14,6 +14,14 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// One of the paper's six simulation conditions.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::HighCpap;
+/// assert_eq!(s.params().get(ParamId::Pao), 5.0); // cmH2O
+/// assert_eq!(Scenario::ALL.len(), 6);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Scenario {
@@ -32,6 +40,13 @@ pub enum Scenario {
 }
 
 /// An unknown scenario name.
+///
+/// ```
+/// use neolung::scenario::{Scenario, UnknownScenario};
+/// let e: UnknownScenario = Scenario::from_name("medium-none").unwrap_err();
+/// assert_eq!(e.0, "medium-none");
+/// assert!(e.to_string().contains("known scenarios: high-none"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
     "unknown scenario '{0}'; known scenarios: high-none high-grunt high-cpap low-none low-grunt low-cpap (or 'all')"
@@ -50,6 +65,12 @@ impl Scenario {
     ];
 
     /// The CLI name, e.g. `high-none`.
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// assert_eq!(Scenario::LowCpap.name(), "low-cpap");
+    /// assert_eq!(Scenario::LowCpap.to_string(), "low-cpap");
+    /// ```
     pub fn name(self) -> &'static str {
         match self {
             Scenario::HighNone => "high-none",
@@ -62,6 +83,11 @@ impl Scenario {
     }
 
     /// A readable label, e.g. `high C_w, grunting`.
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// assert_eq!(Scenario::HighGrunt.label(), "high C_w, grunting");
+    /// ```
     pub fn label(self) -> &'static str {
         match self {
             Scenario::HighNone => "high C_w, none",

@@ -20,6 +20,22 @@ use serde::Serialize;
 use std::time::Instant;
 
 /// The model as an ODE system over scalar `D` (parameters may carry derivative directions).
+///
+/// ```
+/// use neolung::model::ModelParams;
+/// use neolung::ode::{OdeSystem, Options, solve};
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{LungSystem, initial_state};
+/// let s = Scenario::HighNone;
+/// let sys = LungSystem::new(ModelParams::from_set(&s.params()));
+/// let sol = solve(&sys, 0.0, initial_state(s.published_pel0()), &[1.0], &Options::default()).unwrap();
+/// assert!(sol.y[0][1] > 0.0); // V_c stays inside (0, V_c,max)
+/// // Without grunting (R_u,mult = 1) the right-hand side is smooth: no switch.
+/// assert_eq!(sys.switch(0.0, &[-3.0, 1.0, 1.0, 0.0]), None);
+/// // With grunting the switch is V̇ itself.
+/// let grunt = LungSystem::new(ModelParams::from_set(&Scenario::HighGrunt.params()));
+/// assert_eq!(grunt.switch(0.0, &[-3.0, 1.0, 1.0, 0.0]), Some(-3.0));
+/// ```
 pub struct LungSystem<D> {
     params: ModelParams<D>,
     params_re: ModelParams<f64>,
@@ -28,8 +44,61 @@ pub struct LungSystem<D> {
 }
 
 /// [`OdeSystem::stage_derivatives`] in one evaluation (see [`WideStage`]).
+///
+/// ```
+/// # use neolung::model::{ModelParams, N_STATES};
+/// # use neolung::params::{ParamId, ParamSet};
+/// # use neolung::scalar::Scalar;
+/// # use num_dual::DualSVec64;
+/// # let p = ParamSet::nominal();
+/// # // ∂/∂A_mus: direction 0 of the narrow constants, direction 4 (after the states) of the wide.
+/// # let seed = |offset: usize| p.values().iter().zip(ParamId::ALL).map(move |(&v, id)| {
+/// #     let mut d = [0.0; 5];
+/// #     if id == ParamId::Amus { d[offset] = 1.0 }
+/// #     (v, d)
+/// # });
+/// # let narrow: Vec<DualSVec64<1>> = seed(0).map(|(v, d)| DualSVec64::from_parts(v, &d[..1])).collect();
+/// # let wide: Vec<DualSVec64<5>> = seed(N_STATES).map(|(v, d)| DualSVec64::from_parts(v, &d)).collect();
+/// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
+/// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
+/// use neolung::ode::{OdeSystem, Side};
+/// use neolung::simulation::{LungSystem, StageDerivatives, WideStage};
+/// let stage = WideStage::<1, 5>::new(wide).unwrap();
+/// let y = [DualSVec64::<1>::from(2.0), 1.0.into(), 1.5.into(), 0.1.into()];
+/// let (j, f) = stage.eval(0.3, &y, Side::Auto).unwrap();
+/// // The same as a Jacobian and a narrow evaluation made separately.
+/// let sys = LungSystem::new(narrow);
+/// let (j2, f2) = neolung::ode::stage_derivatives_separately(&sys, 0.3, &y, Side::Auto).unwrap();
+/// assert_eq!(j, j2);
+/// assert!((f[0].deriv(0) - f2[0].deriv(0)).abs() < 1e-12 * f2[0].deriv(0).abs().max(1.0));
+/// ```
 pub trait StageDerivatives<D>: Send + Sync {
     /// The Jacobian at the real parts of `y` and f with its derivative parts.
+    ///
+    /// ```
+    /// # use neolung::model::{ModelParams, N_STATES};
+    /// # use neolung::params::{ParamId, ParamSet};
+    /// # use neolung::scalar::Scalar;
+    /// # use num_dual::DualSVec64;
+    /// # let p = ParamSet::nominal();
+    /// # // ∂/∂A_mus: direction 0 of the narrow constants, direction 4 (after the states) of the wide.
+    /// # let seed = |offset: usize| p.values().iter().zip(ParamId::ALL).map(move |(&v, id)| {
+    /// #     let mut d = [0.0; 5];
+    /// #     if id == ParamId::Amus { d[offset] = 1.0 }
+    /// #     (v, d)
+    /// # });
+    /// # let narrow: Vec<DualSVec64<1>> = seed(0).map(|(v, d)| DualSVec64::from_parts(v, &d[..1])).collect();
+    /// # let wide: Vec<DualSVec64<5>> = seed(N_STATES).map(|(v, d)| DualSVec64::from_parts(v, &d)).collect();
+    /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
+    /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
+    /// use neolung::ode::Side;
+    /// use neolung::simulation::{StageDerivatives, WideStage};
+    /// let stage = WideStage::<1, 5>::new(wide).unwrap();
+    /// let y = [DualSVec64::<1>::from(0.0); N_STATES].map(|v| v + 1.0);
+    /// let (j, f) = stage.eval(0.25, &y, Side::Positive).unwrap();
+    /// assert_eq!(j.len(), N_STATES);
+    /// assert!(f[0].deriv(0) != 0.0); // A_mus drives V̇' through P_mus at t = 0.25
+    /// ```
     fn eval(
         &self,
         t: f64,
@@ -42,6 +111,34 @@ pub trait StageDerivatives<D>: Send + Sync {
 /// the `M` parameter directions of `DualSVec64<M>`. One evaluation gives the stage Jacobian and
 /// ∂f/∂μ together, where a Jacobian (4 directions) and an `M`-direction evaluation would repeat
 /// every real-part computation (the transcendental functions above all).
+///
+/// ```
+/// # use neolung::model::{ModelParams, N_STATES};
+/// # use neolung::params::{ParamId, ParamSet};
+/// # use neolung::scalar::Scalar;
+/// # use num_dual::DualSVec64;
+/// # let p = ParamSet::nominal();
+/// # // ∂/∂A_mus: direction 0 of the narrow constants, direction 4 (after the states) of the wide.
+/// # let seed = |offset: usize| p.values().iter().zip(ParamId::ALL).map(move |(&v, id)| {
+/// #     let mut d = [0.0; 5];
+/// #     if id == ParamId::Amus { d[offset] = 1.0 }
+/// #     (v, d)
+/// # });
+/// # let narrow: Vec<DualSVec64<1>> = seed(0).map(|(v, d)| DualSVec64::from_parts(v, &d[..1])).collect();
+/// # let wide: Vec<DualSVec64<5>> = seed(N_STATES).map(|(v, d)| DualSVec64::from_parts(v, &d)).collect();
+/// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
+/// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
+/// use neolung::ode::{Options, solve};
+/// use neolung::simulation::{LungSystem, WideStage, initial_state};
+/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let y0 = initial_state(0.954).map(DualSVec64::<1>::from);
+/// let two_pass = LungSystem::new(narrow);
+/// let one_pass = LungSystem::new(narrow).with_stage_derivatives(Box::new(WideStage::<1, 5>::new(wide).unwrap()));
+/// let a = solve(&two_pass, 0.0, y0, &[1.0], &opts).unwrap();
+/// let b = solve(&one_pass, 0.0, y0, &[1.0], &opts).unwrap();
+/// let (da, db) = (a.y[0][0].deriv(0), b.y[0][0].deriv(0));
+/// assert!((da - db).abs() <= 1e-10 * da.abs());
+/// ```
 pub struct WideStage<const M: usize, const K: usize> {
     params: ModelParams<DualSVec64<K>>,
 }
@@ -49,6 +146,27 @@ pub struct WideStage<const M: usize, const K: usize> {
 impl<const M: usize, const K: usize> WideStage<M, K> {
     /// From model constants whose derivative directions are already shifted by `N_STATES`
     /// (parameter direction j at K-direction `N_STATES + j`); `None` unless `K = N_STATES + M`.
+    ///
+    /// ```
+    /// # use neolung::model::{ModelParams, N_STATES};
+    /// # use neolung::params::{ParamId, ParamSet};
+    /// # use neolung::scalar::Scalar;
+    /// # use num_dual::DualSVec64;
+    /// # let p = ParamSet::nominal();
+    /// # // ∂/∂A_mus: direction 0 of the narrow constants, direction 4 (after the states) of the wide.
+    /// # let seed = |offset: usize| p.values().iter().zip(ParamId::ALL).map(move |(&v, id)| {
+    /// #     let mut d = [0.0; 5];
+    /// #     if id == ParamId::Amus { d[offset] = 1.0 }
+    /// #     (v, d)
+    /// # });
+    /// # let narrow: Vec<DualSVec64<1>> = seed(0).map(|(v, d)| DualSVec64::from_parts(v, &d[..1])).collect();
+    /// # let wide: Vec<DualSVec64<5>> = seed(N_STATES).map(|(v, d)| DualSVec64::from_parts(v, &d)).collect();
+    /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
+    /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
+    /// use neolung::simulation::WideStage;
+    /// assert!(WideStage::<1, 5>::new(wide).is_some());
+    /// assert!(WideStage::<1, 6>::new(ModelParams::from_values(&[DualSVec64::<6>::from(1.0); 26])).is_none());
+    /// ```
     pub fn new(params: ModelParams<DualSVec64<K>>) -> Option<Self> {
         (K == N_STATES + M).then_some(WideStage { params })
     }
@@ -87,6 +205,16 @@ impl<const M: usize, const K: usize> StageDerivatives<DualSVec64<M>> for WideSta
 
 impl<D: Scalar> LungSystem<D> {
     /// The system with the given model constants.
+    ///
+    /// ```
+    /// use neolung::model::ModelParams;
+    /// use neolung::ode::OdeSystem;
+    /// use neolung::params::ParamSet;
+    /// use neolung::simulation::LungSystem;
+    /// let sys = LungSystem::new(ModelParams::from_set(&ParamSet::nominal()));
+    /// let j = sys.jacobian(0.0, &[0.0, 1.0, 1.0, 0.0]).unwrap();
+    /// assert!(j[0][0] < 0.0); // resistance damps the airflow
+    /// ```
     pub fn new(params: ModelParams<D>) -> Self {
         let params_re = params.re();
         LungSystem {
@@ -99,12 +227,41 @@ impl<D: Scalar> LungSystem<D> {
 
     /// The system evaluating the stage derivatives of its sensitivity solve with `wide` (the same
     /// constants in a wider dual number).
+    ///
+    /// ```
+    /// # use neolung::model::{ModelParams, N_STATES};
+    /// # use neolung::params::{ParamId, ParamSet};
+    /// # use neolung::scalar::Scalar;
+    /// # use num_dual::DualSVec64;
+    /// # let p = ParamSet::nominal();
+    /// # // ∂/∂A_mus: direction 0 of the narrow constants, direction 4 (after the states) of the wide.
+    /// # let seed = |offset: usize| p.values().iter().zip(ParamId::ALL).map(move |(&v, id)| {
+    /// #     let mut d = [0.0; 5];
+    /// #     if id == ParamId::Amus { d[offset] = 1.0 }
+    /// #     (v, d)
+    /// # });
+    /// # let narrow: Vec<DualSVec64<1>> = seed(0).map(|(v, d)| DualSVec64::from_parts(v, &d[..1])).collect();
+    /// # let wide: Vec<DualSVec64<5>> = seed(N_STATES).map(|(v, d)| DualSVec64::from_parts(v, &d)).collect();
+    /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
+    /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
+    /// use neolung::simulation::{LungSystem, WideStage};
+    /// let sys = LungSystem::new(narrow).with_stage_derivatives(Box::new(WideStage::<1, 5>::new(wide).unwrap()));
+    /// assert_eq!(sys.params().amus.deriv(0), 1.0);
+    /// ```
     pub fn with_stage_derivatives(mut self, wide: Box<dyn StageDerivatives<D>>) -> Self {
         self.wide = Some(wide);
         self
     }
 
     /// The model constants.
+    ///
+    /// ```
+    /// use neolung::model::ModelParams;
+    /// use neolung::scenario::Scenario;
+    /// use neolung::simulation::LungSystem;
+    /// let sys = LungSystem::new(ModelParams::from_set(&Scenario::LowGrunt.params()));
+    /// assert_eq!(sys.params().rumult, 10.0);
+    /// ```
     pub fn params(&self) -> &ModelParams<D> {
         &self.params
     }
@@ -191,6 +348,17 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
 }
 
 /// Where the initial elastic recoil pressure comes from.
+///
+/// ```
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{InitialPel, SimConfig, simulate};
+/// let s = Scenario::HighNone;
+/// let cfg = SimConfig { initial_pel: InitialPel::Frc, t_end: 1.0, ..SimConfig::default() };
+/// let sim = simulate(s, &s.params(), &cfg).unwrap();
+/// assert_eq!(sim.initial_pel, sim.frc.pel);
+/// let cfg = SimConfig { initial_pel: InitialPel::Value(1.2), t_end: 1.0, ..SimConfig::default() };
+/// assert_eq!(simulate(s, &s.params(), &cfg).unwrap().states[0][2], 1.2);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum InitialPel {
@@ -226,6 +394,17 @@ impl InitialPel {
 }
 
 /// The simulation settings.
+///
+/// ```
+/// use neolung::ode::Options;
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate};
+/// let cfg = SimConfig { t_end: 2.0, dt_out: 0.1, solver: Options::with_tolerances(1e-10, 1e-10), ..SimConfig::default() };
+/// let s = Scenario::LowCpap;
+/// let sim = simulate(s, &s.params(), &cfg).unwrap();
+/// assert_eq!(sim.t.len(), 21);
+/// assert_eq!(sim.breaths.len(), 2);
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct SimConfig {
     /// End time (s).
@@ -281,6 +460,16 @@ impl SimConfig {
 }
 
 /// Why a simulation failed.
+///
+/// ```
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, SimulationError, simulate};
+/// let s = Scenario::HighNone;
+/// let cfg = SimConfig { dt_out: -1.0, ..SimConfig::default() };
+/// let e = simulate(s, &s.params(), &cfg).unwrap_err();
+/// assert!(matches!(e, SimulationError::Config(_)));
+/// assert!(e.to_string().contains("dt-out = -1"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimulationError {
     /// A parameter problem.
@@ -298,6 +487,16 @@ pub enum SimulationError {
 }
 
 /// Summary of one breath.
+///
+/// ```
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate};
+/// let s = Scenario::LowNone;
+/// let b = simulate(s, &s.params(), &SimConfig::default()).unwrap().breaths[3];
+/// assert_eq!((b.index, b.t_start, b.t_end), (4, 3.0, 4.0));
+/// assert!((b.tidal_volume_ml - 6.0).abs() < 0.2);
+/// assert!(b.lung_compliance.unwrap() > 0.0 && b.eelv_ml > 23.0); // above RV
+/// ```
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Breath {
     /// Breath number, 1-based.
@@ -317,6 +516,18 @@ pub struct Breath {
 }
 
 /// A finished forward solve.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate};
+/// let s = Scenario::HighGrunt;
+/// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
+/// assert_eq!((sim.scenario, sim.params.get(ParamId::Rumult)), (s, 10.0));
+/// assert_eq!((sim.states.len(), sim.outputs.len()), (501, 501));
+/// assert_eq!(sim.states[0], [0.0, 0.1, 0.954, 0.0]); // the published initial state
+/// assert!(sim.stats.kink_restarts > 0); // grunting switches R_u at every V̇ = 0
+/// ```
 #[derive(Clone, Debug)]
 pub struct Simulation {
     /// The scenario solved.
@@ -410,6 +621,17 @@ pub fn simulate_at(
 /// A real solve with its accepted steps kept, so that exact sensitivities of this very solve can
 /// be computed afterwards for a fraction of a dual solve's work
 /// ([`sens::ad::sensitivities_along`](crate::sens::ad::sensitivities_along)).
+///
+/// ```
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate, simulate_recorded};
+/// let s = Scenario::LowGrunt;
+/// let cfg = SimConfig::default();
+/// let grid = cfg.grid().unwrap();
+/// let rec = simulate_recorded(s, &s.params(), &grid, &cfg).unwrap();
+/// // Recording does not change the solve.
+/// assert_eq!(rec.simulation.states, simulate(s, &s.params(), &cfg).unwrap().states);
+/// ```
 #[derive(Clone, Debug)]
 pub struct RecordedSimulation {
     /// The solve.
@@ -419,6 +641,14 @@ pub struct RecordedSimulation {
 
 impl RecordedSimulation {
     /// The accepted steps of the solve.
+    ///
+    /// ```
+    /// use neolung::scenario::Scenario;
+    /// use neolung::simulation::{SimConfig, simulate_recorded};
+    /// let s = Scenario::HighCpap;
+    /// let rec = simulate_recorded(s, &s.params(), &[0.0, 1.0], &SimConfig::default()).unwrap();
+    /// assert!(rec.trajectory().steps() > 10);
+    /// ```
     pub fn trajectory(&self) -> &Trajectory<N_STATES> {
         &self.trajectory
     }
@@ -495,6 +725,17 @@ fn simulate_inner(
 }
 
 /// Per-breath summaries of every complete breath `[(b−1)T, bT]` on the grid.
+///
+/// ```
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, breath_summaries, simulate};
+/// let s = Scenario::HighNone;
+/// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
+/// // Breaths of 0.5 s: twice as many summaries over the same grid.
+/// let halves = breath_summaries(&sim.t, &sim.states, &sim.outputs, 0.5);
+/// assert_eq!((sim.breaths.len(), halves.len()), (5, 10));
+/// assert!(breath_summaries(&[], &[], &[], 1.0).is_empty());
+/// ```
 pub fn breath_summaries(
     t: &[f64],
     y: &[[f64; N_STATES]],

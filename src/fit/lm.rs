@@ -31,14 +31,90 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 /// A least-squares problem: residuals, and residuals with their Jacobian (m × n).
+///
+/// ```
+/// use nalgebra::{DMatrix, DVector};
+/// use neolung::fit::lm::{LmOptions, Problem, minimize};
+/// // Fit y = a + b·t to three exact points of y = 1 + 2t.
+/// struct Line;
+/// impl Problem for Line {
+///     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+///         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+///     }
+///     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+///         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+///         Ok((self.residuals(x)?, j))
+///     }
+/// }
+/// let r = minimize(&mut Line, &[0.5, 0.5], &[0.0, 0.0], &[5.0, 5.0], &LmOptions::default()).unwrap();
+/// assert!((r.x[0] - 1.0).abs() < 1e-3 && (r.x[1] - 2.0).abs() < 1e-3); // f ≤ tol² = 1e-8
+/// ```
 pub trait Problem {
     /// Residuals at `x` (an error is a failed model evaluation: a rejected trial).
+    ///
+    /// ```
+    /// # use nalgebra::{DMatrix, DVector};
+    /// # use neolung::fit::lm::Problem;
+    /// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
+    /// # struct Line;
+    /// # impl Problem for Line {
+    /// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+    /// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+    /// #     }
+    /// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    /// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+    /// #         Ok((self.residuals(x)?, j))
+    /// #     }
+    /// # }
+    /// let r = Line.residuals(&[1.0, 2.0]).unwrap();
+    /// assert_eq!(r.norm(), 0.0);
+    /// ```
     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String>;
     /// Residuals and Jacobian ∂r/∂x at `x`.
+    ///
+    /// ```
+    /// # use nalgebra::{DMatrix, DVector};
+    /// # use neolung::fit::lm::Problem;
+    /// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
+    /// # struct Line;
+    /// # impl Problem for Line {
+    /// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+    /// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+    /// #     }
+    /// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    /// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+    /// #         Ok((self.residuals(x)?, j))
+    /// #     }
+    /// # }
+    /// let (_, j) = Line.jacobian(&[0.0, 0.0]).unwrap();
+    /// assert_eq!((j.nrows(), j.ncols(), j[(2, 1)]), (3, 2, 2.0));
+    /// ```
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String>;
 }
 
 /// Solver settings.
+///
+/// ```
+/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::fit::lm::Problem;
+/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
+/// # struct Line;
+/// # impl Problem for Line {
+/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+/// #     }
+/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+/// #         Ok((self.residuals(x)?, j))
+/// #     }
+/// # }
+/// use neolung::fit::lm::{LmOptions, Status, minimize};
+/// let opts = LmOptions { max_iter: 1, ..LmOptions::default() };
+/// assert_eq!(LmOptions::default().nu0, 0.2); // the paper's starting ν
+/// let r = minimize(&mut Line, &[4.0, 0.1], &[0.0, 0.0], &[5.0, 5.0], &opts).unwrap();
+/// assert!(r.iterations <= 1);
+/// assert!(r.status == Status::IterationLimit || r.status.converged());
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct LmOptions {
     /// Initial LM parameter ν ("regularisation parameter", 0.2 in the paper).
@@ -63,6 +139,26 @@ impl Default for LmOptions {
 }
 
 /// Why the iteration stopped.
+///
+/// ```
+/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::fit::lm::Problem;
+/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
+/// # struct Line;
+/// # impl Problem for Line {
+/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+/// #     }
+/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+/// #         Ok((self.residuals(x)?, j))
+/// #     }
+/// # }
+/// use neolung::fit::lm::{LmOptions, Status, minimize};
+/// let r = minimize(&mut Line, &[0.5, 0.5], &[0.0, 0.0], &[5.0, 5.0], &LmOptions::default()).unwrap();
+/// assert!(r.status.converged());
+/// assert!(!Status::Stalled.converged());
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Status {
@@ -82,6 +178,12 @@ pub enum Status {
 
 impl Status {
     /// The status as the JSON outputs name it (`converged-gradient`, …).
+    ///
+    /// ```
+    /// use neolung::fit::lm::Status;
+    /// assert_eq!(Status::ConvergedGradient.name(), "converged-gradient");
+    /// assert_eq!(Status::ModelFailure("V_c left (0, V_c,max)".into()).name(), "model-failure");
+    /// ```
     pub fn name(&self) -> &'static str {
         match self {
             Status::ConvergedGradient => "converged-gradient",
@@ -94,6 +196,12 @@ impl Status {
     }
 
     /// Whether one of the three convergence tests stopped it.
+    ///
+    /// ```
+    /// use neolung::fit::lm::Status;
+    /// assert!(Status::ConvergedStep.converged());
+    /// assert!(!Status::IterationLimit.converged());
+    /// ```
     pub fn converged(&self) -> bool {
         matches!(
             self,
@@ -103,6 +211,28 @@ impl Status {
 }
 
 /// One row of the iteration history (row 0: the start).
+///
+/// ```
+/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::fit::lm::Problem;
+/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
+/// # struct Line;
+/// # impl Problem for Line {
+/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+/// #     }
+/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+/// #         Ok((self.residuals(x)?, j))
+/// #     }
+/// # }
+/// use neolung::fit::lm::{LmOptions, minimize};
+/// let r = minimize(&mut Line, &[0.5, 0.5], &[0.0, 0.0], &[5.0, 5.0], &LmOptions::default()).unwrap();
+/// let (first, last) = (&r.history[0], r.history.last().unwrap());
+/// assert_eq!(first.iteration, 0);
+/// assert!(last.cost < first.cost);
+/// assert_eq!(r.history.len(), r.iterations + 1);
+/// ```
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Iteration {
     /// Iteration number.
@@ -124,6 +254,26 @@ pub struct Iteration {
 }
 
 /// The outcome of a minimisation.
+///
+/// ```
+/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::fit::lm::Problem;
+/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
+/// # struct Line;
+/// # impl Problem for Line {
+/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+/// #     }
+/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+/// #         Ok((self.residuals(x)?, j))
+/// #     }
+/// # }
+/// use neolung::fit::lm::{LmOptions, minimize};
+/// let r = minimize(&mut Line, &[0.5, 0.5], &[0.0, 0.0], &[5.0, 5.0], &LmOptions::default()).unwrap();
+/// assert!(r.cost < 1e-8);
+/// assert!(r.jacobian_evals >= 1 && r.jacobian_evals <= r.iterations + 1);
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct LmResult {
     /// The estimate.
@@ -145,6 +295,26 @@ pub struct LmResult {
 }
 
 /// Bad solver input.
+///
+/// ```
+/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::fit::lm::Problem;
+/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
+/// # struct Line;
+/// # impl Problem for Line {
+/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
+/// #     }
+/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+/// #         Ok((self.residuals(x)?, j))
+/// #     }
+/// # }
+/// use neolung::fit::lm::{LmOptions, minimize};
+/// // Bounds in the wrong order are refused before anything is evaluated.
+/// let e = minimize(&mut Line, &[0.5, 0.5], &[1.0, 0.0], &[0.0, 5.0], &LmOptions::default()).unwrap_err();
+/// assert!(e.to_string().starts_with("invalid least-squares problem"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("invalid least-squares problem: {0}")]
 pub struct LmError(pub String);

@@ -36,6 +36,12 @@ use serde::{Deserialize, Deserializer, Serialize};
 use std::time::Instant;
 
 /// How the Jacobian of the residuals is obtained.
+///
+/// ```
+/// use neolung::fit::JacobianKind;
+/// assert_eq!(serde_json::to_string(&JacobianKind::Fd).unwrap(), "\"fd\"");
+/// assert_eq!(serde_json::from_str::<JacobianKind>("\"ad\"").unwrap(), JacobianKind::Ad);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JacobianKind {
@@ -47,6 +53,11 @@ pub enum JacobianKind {
 
 impl JacobianKind {
     /// `ad` or `fd`.
+    ///
+    /// ```
+    /// use neolung::fit::JacobianKind;
+    /// assert_eq!(JacobianKind::Ad.name(), "ad");
+    /// ```
     pub fn name(self) -> &'static str {
         match self {
             JacobianKind::Ad => "ad",
@@ -56,6 +67,19 @@ impl JacobianKind {
 }
 
 /// How pseudo-data noise is scaled.
+///
+/// ```
+/// use neolung::fit::{Noise, pseudo_data};
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let clean = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
+/// let add = pseudo_data(s, &s.params(), 0.05, Noise::Additive, 1, 0).unwrap();
+/// let prop = pseudo_data(s, &s.params(), 0.05, Noise::Proportional, 1, 0).unwrap();
+/// // Same draws, different scaling: proportional noise shrinks where the signal is small.
+/// let dev = |r: &neolung::data::Recording, i: usize| (r.vdot[i] - clean.vdot[i]).abs();
+/// let i = (0..clean.t.len()).min_by(|&a, &b| clean.vdot[a].abs().total_cmp(&clean.vdot[b].abs())).unwrap();
+/// assert!(dev(&prop, i) < dev(&add, i));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Noise {
@@ -66,6 +90,17 @@ pub enum Noise {
 }
 
 /// A fit that could not be set up.
+///
+/// ```
+/// use neolung::fit::{FitError, FitSpec, JacobianKind, fit, pseudo_data, Noise};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::LowNone;
+/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
+/// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
+/// spec.start.push(1.0); // two start values for one parameter
+/// assert!(matches!(fit(&spec, &data), Err(FitError::Invalid(_))));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
     /// Bad specification.
@@ -80,6 +115,21 @@ pub enum FitError {
 }
 
 /// What to fit and how.
+///
+/// ```
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
+/// let mut spec = FitSpec::new(s, &[ParamId::Amus, ParamId::dw], JacobianKind::Ad);
+/// spec.start = vec![2.0, 0.5]; // truth: A_mus 1.85, d_w 0.48
+/// spec.lower = vec![1.0, 0.3];
+/// spec.upper = vec![3.0, 0.9];
+/// let r = fit(&spec, &data).unwrap();
+/// assert!((r.params[0].estimate - 1.85).abs() < 1e-3);
+/// assert!((r.params[1].estimate - 0.48).abs() < 1e-3);
+/// ```
 #[derive(Clone, Debug)]
 pub struct FitSpec {
     /// The scenario (its conditions and published initial P_el).
@@ -108,6 +158,16 @@ pub struct FitSpec {
 
 impl FitSpec {
     /// Fitting `fitted` of a scenario's nominal table, starting at nominal, bounds 0.5–2 × start.
+    ///
+    /// ```
+    /// use neolung::fit::{FitSpec, JacobianKind};
+    /// use neolung::params::ParamId;
+    /// use neolung::scenario::Scenario;
+    /// let spec = FitSpec::new(Scenario::HighGrunt, &[ParamId::Rumult], JacobianKind::Fd);
+    /// assert_eq!(spec.start, vec![10.0]); // the scenario's nominal R_u,mult
+    /// assert_eq!((spec.lower[0], spec.upper[0]), (5.0, 20.0));
+    /// assert!(spec.truth_known);
+    /// ```
     pub fn new(scenario: Scenario, fitted: &[ParamId], jacobian: JacobianKind) -> FitSpec {
         let base = scenario.params();
         let truth: Vec<f64> = fitted.iter().map(|&p| base.get(p)).collect();
@@ -166,6 +226,20 @@ impl FitSpec {
 }
 
 /// One fitted parameter in a result.
+///
+/// ```
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
+/// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
+/// spec.start = vec![2.2];
+/// spec.set_bounds_from_start();
+/// let p = &fit(&spec, &data).unwrap().params[0];
+/// assert_eq!((p.name, p.start, p.truth), ("Amus", 2.2, Some(1.85)));
+/// assert!(p.lower <= p.estimate && p.estimate <= p.upper);
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct FittedParam {
     /// Name.
@@ -214,6 +288,23 @@ impl<'de> Deserialize<'de> for FittedParam {
 }
 
 /// The result of one fit.
+///
+/// ```
+/// use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::LowNone;
+/// let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0).unwrap();
+/// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
+/// spec.start = vec![2.2];
+/// spec.set_bounds_from_start();
+/// let r = fit(&spec, &data).unwrap();
+/// assert!(r.converged && r.cost > 0.0); // noisy data: a positive residual cost
+/// assert_eq!(r.history.len(), r.iterations + 1);
+/// // Results round-trip through the JSON the CLI writes.
+/// let back: FitResult = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
+/// assert_eq!(back.params[0].estimate, r.params[0].estimate);
+/// ```
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FitResult {
     /// The fitted parameters.
@@ -524,6 +615,17 @@ pub fn pseudo_data(
 }
 
 /// [`pseudo_data`] drawing from a given generator.
+///
+/// ```
+/// use neolung::fit::{Noise, pseudo_data, pseudo_data_with, rng};
+/// use neolung::scenario::Scenario;
+/// let s = Scenario::LowNone;
+/// let mut g = rng(2019, 3);
+/// let a = pseudo_data_with(s, &s.params(), 0.02, Noise::Additive, &mut g).unwrap();
+/// let b = pseudo_data_with(s, &s.params(), 0.02, Noise::Additive, &mut g).unwrap();
+/// assert_eq!(a, pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 3).unwrap());
+/// assert_ne!(a.vdot, b.vdot); // the generator moved on
+/// ```
 pub fn pseudo_data_with(
     scenario: Scenario,
     params: &ParamSet,

@@ -14,6 +14,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// What to run.
+///
+/// ```
+/// use neolung::fit::JacobianKind;
+/// use neolung::fit::study::StudyConfig;
+/// use neolung::params::MU_EST;
+/// let cfg = StudyConfig::default(); // the paper's study
+/// assert_eq!((cfg.scenarios.len(), cfg.noise_levels.len(), cfg.realizations), (6, 3, 100));
+/// assert_eq!((cfg.seed, cfg.fitted.as_slice()), (2019, &MU_EST[..]));
+/// let both = StudyConfig { jacobians: vec![JacobianKind::Ad, JacobianKind::Fd], ..cfg };
+/// assert_eq!(both.jacobians.len(), 2);
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyConfig {
     /// Scenarios.
@@ -50,6 +61,26 @@ impl Default for StudyConfig {
 }
 
 /// One fit of the study.
+///
+/// ```
+/// use neolung::fit::JacobianKind;
+/// use neolung::fit::study::{StudyConfig, run};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let cfg = StudyConfig {
+///     scenarios: vec![Scenario::LowNone],
+///     noise_levels: vec![0.05],
+///     realizations: 1,
+///     fitted: vec![ParamId::Amus],
+///     jacobians: vec![JacobianKind::Ad, JacobianKind::Fd],
+///     ..StudyConfig::default()
+/// };
+/// let r = run(&cfg, &|| {}).unwrap();
+/// let (ad, fd) = (&r.fits[0], &r.fits[1]);
+/// assert_eq!((ad.jacobian, fd.jacobian), (JacobianKind::Ad, JacobianKind::Fd));
+/// assert_eq!(ad.cost_true, fd.cost_true); // same data for both
+/// assert_eq!(ad.result.as_ref().unwrap().params[0].start, fd.result.as_ref().unwrap().params[0].start);
+/// ```
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FitRecord {
     /// Scenario.
@@ -68,6 +99,23 @@ pub struct FitRecord {
 }
 
 /// Mean and SD of the estimates and the fit statistics of one (scenario, noise, Jacobian) cell.
+///
+/// ```
+/// use neolung::fit::study::{StudyConfig, run};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let cfg = StudyConfig {
+///     scenarios: vec![Scenario::HighNone],
+///     noise_levels: vec![0.02],
+///     realizations: 3,
+///     fitted: vec![ParamId::Amus, ParamId::dw],
+///     ..StudyConfig::default()
+/// };
+/// let row = &run(&cfg, &|| {}).unwrap().summary[0];
+/// assert_eq!((row.fits, row.params.as_slice()), (3, &["Amus", "dw"][..]));
+/// assert!((row.mean[0] - row.truth[0]).abs() < 0.1 * row.truth[0]);
+/// assert!(row.sd.iter().all(|s| s.is_finite() && *s >= 0.0));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct SummaryRow {
     /// Scenario.
@@ -103,6 +151,23 @@ pub struct SummaryRow {
 }
 
 /// The whole study.
+///
+/// ```
+/// use neolung::fit::study::{StudyConfig, run};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let cfg = StudyConfig {
+///     scenarios: vec![Scenario::LowCpap],
+///     noise_levels: vec![0.02, 0.05],
+///     realizations: 1,
+///     fitted: vec![ParamId::Amus],
+///     ..StudyConfig::default()
+/// };
+/// let r = run(&cfg, &|| {}).unwrap();
+/// assert!(r.complete && r.wall_seconds > 0.0);
+/// assert_eq!((r.fits.len(), r.summary.len()), (2, 2));
+/// assert_eq!((r.fits[0].noise, r.fits[1].noise), (0.02, 0.05));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyResult {
     /// Every fit, in (scenario, noise, realization, Jacobian) order.
@@ -309,6 +374,25 @@ fn mean(v: &[f64]) -> f64 {
 }
 
 /// Table *simulations*: mean and SD of each estimate per (scenario, noise, Jacobian).
+///
+/// ```
+/// use neolung::fit::study::{StudyConfig, run, summarize};
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// let cfg = StudyConfig {
+///     scenarios: vec![Scenario::LowNone],
+///     noise_levels: vec![0.02],
+///     realizations: 2,
+///     fitted: vec![ParamId::Amus],
+///     ..StudyConfig::default()
+/// };
+/// let r = run(&cfg, &|| {}).unwrap();
+/// // The summary of a subset of the records (e.g. read back from a journal).
+/// let one = summarize(&cfg, &r.fits[..1]);
+/// assert_eq!(one[0].fits, 1);
+/// let est = r.fits[0].result.as_ref().unwrap().params[0].estimate;
+/// assert_eq!(one[0].mean[0], est);
+/// ```
 pub fn summarize(cfg: &StudyConfig, fits: &[FitRecord]) -> Vec<SummaryRow> {
     let mut rows = Vec::new();
     for &s in &cfg.scenarios {

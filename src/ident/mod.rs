@@ -23,6 +23,17 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 /// The analysis of one scaled sensitivity matrix (m × n).
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::analyse;
+/// let s = DMatrix::from_row_slice(3, 2, &[3.0, 0.0, 4.0, 0.0, 0.0, 1.0]);
+/// let a = analyse(&s, 1e-3).unwrap();
+/// assert_eq!(a.composite, vec![5.0, 1.0]);
+/// assert_eq!(a.rank, vec![1, 2]);
+/// assert_eq!((a.numerical_rank, a.pivots.as_slice(), a.subset.as_slice()), (2, &[0, 1][..], &[0, 1][..]));
+/// assert!((a.singular_values[0] - 5.0).abs() < 1e-12);
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct Analysis {
     /// Composite sensitivities `S_j = ‖Ŝ_:,j‖₂`.
@@ -40,6 +51,14 @@ pub struct Analysis {
 }
 
 /// Why an analysis could not be done.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::{IdentError, analyse};
+/// let s = DMatrix::from_row_slice(2, 2, &[1.0, f64::NAN, 0.0, 1.0]);
+/// assert!(matches!(analyse(&s, 1e-3), Err(IdentError::BadMatrix(_))));
+/// assert!(analyse(&DMatrix::zeros(0, 0), 1e-3).is_err());
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IdentError {
     /// The matrix is empty or not finite.
@@ -80,6 +99,15 @@ pub fn ranks(values: &[f64]) -> Vec<usize> {
 
 /// Singular values (descending, sorted explicitly) and right singular vectors (columns, in the
 /// same order) from faer's thin SVD.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::svd;
+/// let s = DMatrix::from_row_slice(3, 2, &[0.0, 2.0, 3.0, 0.0, 0.0, 0.0]);
+/// let (sigma, v) = svd(&s).unwrap();
+/// assert!((sigma[0] - 3.0).abs() < 1e-12 && (sigma[1] - 2.0).abs() < 1e-12);
+/// assert!((v[(0, 0)].abs() - 1.0).abs() < 1e-12); // σ = 3 belongs to column 0
+/// ```
 pub fn svd(s: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), IdentError> {
     let (m, n) = s.shape();
     let a = faer::Mat::<f64>::from_fn(m, n, |i, j| s[(i, j)]);
@@ -109,6 +137,14 @@ pub fn numerical_rank(singular_values: &[f64], eta: f64) -> usize {
 /// Householder QR with column pivoting on the largest *remaining column 2-norm* (LAPACK
 /// xGEQP3's rule; ties go to the first index; norms recomputed, not downdated). Returns the
 /// pivot order. nalgebra's `ColPivQR` pivots on the largest entry instead and is not used.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::pivoted_qr_order;
+/// // Column 1 is the longest; after removing it, column 2 keeps more of its norm than column 0.
+/// let w = DMatrix::from_row_slice(3, 3, &[1.0, 4.0, 0.0, 1.0, 0.0, 2.0, 0.0, 0.0, 0.5]);
+/// assert_eq!(pivoted_qr_order(&w), vec![1, 2, 0]);
+/// ```
 pub fn pivoted_qr_order(w: &DMatrix<f64>) -> Vec<usize> {
     let (m, n) = w.shape();
     let mut a = w.clone();
@@ -192,6 +228,18 @@ pub fn analyse(s: &DMatrix<f64>, eta: f64) -> Result<Analysis, IdentError> {
 }
 
 /// The six scenarios combined, as in the paper's Tables *sens_rank* and *subset*.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::{analyse, combine};
+/// let s = DMatrix::from_row_slice(3, 3, &[5.0, 0.0, 1e-3, 0.0, 4.0, 0.0, 1.0, 1.0, 0.0]);
+/// let a = analyse(&s, 1e-3).unwrap();
+/// let c = combine(&[a.clone(), a]);
+/// assert_eq!(c.average_rank, vec![1.0, 2.0, 3.0]);
+/// assert_eq!(c.order, vec![0, 1, 2]);
+/// assert_eq!(c.gap_ratios.len(), 2);
+/// assert!(c.estimated.iter().all(|j| c.sensitive.contains(j)));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct Combined {
     /// Mean rank of each parameter over the scenarios.

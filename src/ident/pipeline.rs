@@ -13,6 +13,21 @@ use serde::Serialize;
 pub const ETA: f64 = 1e-3;
 
 /// How sensitivities are computed.
+///
+/// ```
+/// use neolung::ident::pipeline::{Method, scenario};
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::SensParam;
+/// use neolung::sens::fd::FdOptions;
+/// use neolung::simulation::SimConfig;
+/// let s = Scenario::HighNone;
+/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
+/// let ad = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
+/// let fd = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Fd(FdOptions::default())).unwrap();
+/// // The same subset either way here; the matrices differ by the FD truncation error.
+/// assert_eq!(ad.analysis.subset.len(), fd.analysis.subset.len());
+/// assert!((&ad.matrix - &fd.matrix).norm() < 1e-2 * ad.matrix.norm());
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
@@ -24,6 +39,15 @@ pub enum Method {
 
 impl Method {
     /// `ad`, `fd` (forward) or `central`.
+    ///
+    /// ```
+    /// use neolung::ident::pipeline::Method;
+    /// use neolung::sens::fd::{FdOptions, Scheme};
+    /// assert_eq!(Method::Ad.name(), "ad");
+    /// assert_eq!(Method::Fd(FdOptions::default()).name(), "fd");
+    /// let central = FdOptions { scheme: Scheme::Central, ..FdOptions::default() };
+    /// assert_eq!(Method::Fd(central).name(), "central");
+    /// ```
     pub fn name(&self) -> &'static str {
         match self {
             Method::Ad => "ad",
@@ -34,6 +58,21 @@ impl Method {
 }
 
 /// A pipeline failure.
+///
+/// ```
+/// use neolung::ident::pipeline::{Method, PipelineError, scenario};
+/// use neolung::ode::Options;
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::SensParam;
+/// use neolung::simulation::SimConfig;
+/// let s = Scenario::LowNone;
+/// let wrt = SensParam::parse_list("k").unwrap();
+/// // Ten steps cannot cover five breaths: the solve, and so the pipeline, fails.
+/// let cfg = SimConfig { solver: Options { max_steps: 10, ..Options::default() }, ..SimConfig::default() };
+/// let e = scenario(s, &s.params(), &wrt, &cfg, Method::Ad).unwrap_err();
+/// assert!(matches!(e, PipelineError::Sens { scenario: Scenario::LowNone, .. }));
+/// assert!(e.to_string().starts_with("low-none: "));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PipelineError {
     /// Sensitivities failed.
@@ -55,6 +94,19 @@ pub enum PipelineError {
 }
 
 /// One scenario analysed.
+///
+/// ```
+/// use neolung::ident::pipeline::{Method, scenario};
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::SensParam;
+/// use neolung::simulation::SimConfig;
+/// let s = Scenario::LowCpap;
+/// let wrt = SensParam::parse_list("gamma,k,Amus").unwrap();
+/// let r = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
+/// assert_eq!((r.matrix.nrows(), r.matrix.ncols()), (400, 3));
+/// assert_eq!(r.sens.params, wrt);
+/// assert_eq!(r.analysis.composite.len(), 3);
+/// ```
 #[derive(Clone, Debug)]
 pub struct ScenarioResult {
     /// The scenario.

@@ -31,11 +31,6 @@ impl DenseLu {
         }
     }
 
-    /// Dimension.
-    pub fn dim(&self) -> usize {
-        self.n
-    }
-
     /// Mutable access to the matrix entries (row-major) before [`factor`](Self::factor).
     pub fn matrix_mut(&mut self) -> &mut [f64] {
         &mut self.a

@@ -43,7 +43,7 @@
 mod lu;
 mod radau;
 
-pub use lu::{DenseLu, Singular, SmallLu};
+pub(crate) use lu::{DenseLu, SmallLu};
 pub use radau::{replay, solve, solve_recorded};
 
 use crate::scalar::{DualStruct, Scalar};
@@ -51,28 +51,258 @@ use num_dual::DualSVec64;
 use serde::Serialize;
 
 /// Why a right-hand side could not be evaluated (typically: the state left the model's domain).
+///
+/// ```
+/// use neolung::ode::{OdeSystem, Options, RhsError, solve};
+/// // A system that refuses negative states: the solve stops with the system's message.
+/// struct Sqrt;
+/// impl OdeSystem<1> for Sqrt {
+///     type Scalar = f64;
+///     fn rhs(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+///         if y[0] < 0.0 { return Err(RhsError(format!("y = {} < 0", y[0]))); }
+///         Ok([-y[0].sqrt() - 1.0])
+///     }
+///     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
+///     fn jacobian(&self, _t: f64, y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+///         Ok([[-0.5 / y[0].max(1e-12).sqrt()]])
+///     }
+/// }
+/// let e = solve(&Sqrt, 0.0, [1.0], &[5.0], &Options::default()).unwrap_err();
+/// assert!(e.t < 5.0);
+/// assert!(e.to_string().contains("< 0"));
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{0}")]
 pub struct RhsError(pub String);
 
 /// A first-order system `y' = f(t, y)` of dimension `N` over a scalar.
+///
+/// ```
+/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+/// # use neolung::scalar::Scalar;
+/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+/// # struct Oscillator;
+/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+/// #     let c = if expiring { 0.5 } else { 0.1 };
+/// #     [y[1], -y[0] - y[1] * c]
+/// # }
+/// # fn expiring(side: Side, v: f64) -> bool {
+/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+/// # }
+/// # impl OdeSystem<2> for Oscillator {
+/// #     type Scalar = f64;
+/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         self.jacobian_on(t, y, Side::Auto)
+/// #     }
+/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         Ok(osc(y, expiring(side, y[1])))
+/// #     }
+/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         self.rhs_on(t, y, side)
+/// #     }
+/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+/// #     }
+/// # }
+/// use neolung::ode::{Options, solve};
+/// let sol = solve(&Oscillator, 0.0, [1.0, 0.0], &[2.0, 4.0], &Options::default()).unwrap();
+/// assert_eq!(sol.t, vec![2.0, 4.0]);
+/// assert!(sol.stats.kink_restarts > 0); // x' turned positive near t = π; a step ended there
+/// assert!(sol.y[1][0].abs() < 1.0); // damped
+/// ```
 pub trait OdeSystem<const N: usize> {
     /// The scalar of the states (f64, or a dual number carrying sensitivities).
     type Scalar: Scalar;
     /// The right-hand side in the full scalar.
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// assert_eq!(Oscillator.rhs(0.0, &[1.0, 2.0]).unwrap(), [2.0, -1.2]);
+    /// ```
     fn rhs(&self, t: f64, y: &[Self::Scalar; N]) -> Result<[Self::Scalar; N], RhsError>;
     /// The right-hand side of the real parts alone (used by the Newton iteration).
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// assert_eq!(Oscillator.rhs_re(0.0, &[1.0, -2.0]).unwrap(), [-2.0, 0.0]);
+    /// ```
     fn rhs_re(&self, t: f64, y: &[f64; N]) -> Result<[f64; N], RhsError>;
     /// The real Jacobian ∂f/∂y at real states, row-major (`J[i][j] = ∂f_i/∂y_j`).
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// assert_eq!(Oscillator.jacobian(0.0, &[1.0, 2.0]).unwrap(), [[0.0, 1.0], [-1.0, -0.1]]);
+    /// ```
     fn jacobian(&self, t: f64, y: &[f64; N]) -> Result<[[f64; N]; N], RhsError>;
     /// A function of the state whose sign changes mark a kink of the right-hand side (f stays
     /// continuous, its derivative jumps). The integrator ends a step on each sign change, so no
     /// step straddles a kink, and evaluates every stage of a step on that step's [`Side`] (the
     /// `*_on` methods), so the sensitivity equations see one consistent branch. Default: none.
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// assert_eq!(Oscillator.switch(0.0, &[1.0, -0.5]), Some(-0.5));
+    /// assert_eq!(Side::of(-0.5), Side::Negative);
+    /// ```
     fn switch(&self, _t: f64, _y: &[f64; N]) -> Option<f64> {
         None
     }
     /// [`rhs`](Self::rhs) on a given side of the switch (default: ignores the side).
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// // On a given side the branch is fixed, whatever the sign of x'.
+    /// assert_eq!(Oscillator.rhs_on(0.0, &[0.0, 1.0], Side::Negative).unwrap(), [1.0, -0.5]);
+    /// ```
     fn rhs_on(
         &self,
         t: f64,
@@ -82,16 +312,119 @@ pub trait OdeSystem<const N: usize> {
         self.rhs(t, y)
     }
     /// [`rhs_re`](Self::rhs_re) on a given side of the switch (default: ignores the side).
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// assert_eq!(Oscillator.rhs_re_on(0.0, &[0.0, 1.0], Side::Positive).unwrap(), [1.0, -0.1]);
+    /// ```
     fn rhs_re_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[f64; N], RhsError> {
         self.rhs_re(t, y)
     }
     /// [`jacobian`](Self::jacobian) on a given side of the switch (default: ignores the side).
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// assert_eq!(Oscillator.jacobian_on(0.0, &[0.0, 1.0], Side::Negative).unwrap()[1], [-1.0, -0.5]);
+    /// ```
     fn jacobian_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[[f64; N]; N], RhsError> {
         self.jacobian(t, y)
     }
     /// At a stage of a step, what the exact stage-sensitivity solve needs: the real Jacobian at
     /// the real parts of `y`, and f in the full scalar (derivative parts `J ẏ + ∂f/∂μ`). The
     /// default makes the two evaluations; a system can do both in one wider dual evaluation.
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// let (j, f) = Oscillator.stage_derivatives(0.0, &[1.0, 2.0], Side::Auto).unwrap();
+    /// assert_eq!((j, f), (Oscillator.jacobian(0.0, &[1.0, 2.0]).unwrap(), [2.0, -1.2]));
+    /// ```
     fn stage_derivatives(
         &self,
         t: f64,
@@ -104,6 +437,43 @@ pub trait OdeSystem<const N: usize> {
 
 /// [`OdeSystem::stage_derivatives`] from its two separate evaluations: the Jacobian at the real
 /// parts and the right-hand side in the full scalar (the default, and a system's fallback).
+///
+/// ```
+/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+/// # use neolung::scalar::Scalar;
+/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+/// # struct Oscillator;
+/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+/// #     let c = if expiring { 0.5 } else { 0.1 };
+/// #     [y[1], -y[0] - y[1] * c]
+/// # }
+/// # fn expiring(side: Side, v: f64) -> bool {
+/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+/// # }
+/// # impl OdeSystem<2> for Oscillator {
+/// #     type Scalar = f64;
+/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         self.jacobian_on(t, y, Side::Auto)
+/// #     }
+/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         Ok(osc(y, expiring(side, y[1])))
+/// #     }
+/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         self.rhs_on(t, y, side)
+/// #     }
+/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+/// #     }
+/// # }
+/// use neolung::ode::stage_derivatives_separately;
+/// let (j, f) = stage_derivatives_separately(&Oscillator, 0.0, &[1.0, -2.0], Side::Negative).unwrap();
+/// assert_eq!(j[1], [-1.0, -0.5]);
+/// assert_eq!(f, [-2.0, 0.0]);
+/// ```
 pub fn stage_derivatives_separately<S: OdeSystem<N> + ?Sized, const N: usize>(
     sys: &S,
     t: f64,
@@ -118,6 +488,43 @@ pub fn stage_derivatives_separately<S: OdeSystem<N> + ?Sized, const N: usize>(
 pub type StageDerivatives<D, const N: usize> = ([[f64; N]; N], [D; N]);
 
 /// The branch of a switched right-hand side that a step uses ([`OdeSystem::switch`]).
+///
+/// ```
+/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+/// # use neolung::scalar::Scalar;
+/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+/// # struct Oscillator;
+/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+/// #     let c = if expiring { 0.5 } else { 0.1 };
+/// #     [y[1], -y[0] - y[1] * c]
+/// # }
+/// # fn expiring(side: Side, v: f64) -> bool {
+/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+/// # }
+/// # impl OdeSystem<2> for Oscillator {
+/// #     type Scalar = f64;
+/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         self.jacobian_on(t, y, Side::Auto)
+/// #     }
+/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         Ok(osc(y, expiring(side, y[1])))
+/// #     }
+/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         self.rhs_on(t, y, side)
+/// #     }
+/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+/// #     }
+/// # }
+/// use neolung::ode::{Options, solve};
+/// // The step that starts with x' < 0 is integrated on the negative side throughout.
+/// assert_eq!(Side::of(Oscillator.switch(0.0, &[0.0, -1.0]).unwrap()), Side::Negative);
+/// assert!(solve(&Oscillator, 0.0, [0.0, -1.0], &[3.0], &Options::default()).is_ok());
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Side {
     /// No switch, or let the system decide from the state.
@@ -145,6 +552,13 @@ impl Side {
     }
 
     /// The side of a switch value (Auto for zero).
+    ///
+    /// ```
+    /// use neolung::ode::Side;
+    /// assert_eq!(Side::of(2.0), Side::Positive);
+    /// assert_eq!(Side::of(-1e-300), Side::Negative);
+    /// assert_eq!(Side::of(0.0), Side::Auto);
+    /// ```
     pub fn of(g: f64) -> Side {
         if g > 0.0 {
             Side::Positive
@@ -177,6 +591,14 @@ pub fn jacobian_from_duals<const N: usize>(
 }
 
 /// Integrator settings.
+///
+/// ```
+/// use neolung::ode::Options;
+/// let o = Options::default();
+/// assert_eq!((o.rtol, o.atol, o.sens_error_control), (1e-8, 1e-8, true));
+/// let fixed = Options { fixed_step: Some(0.01), ..o };
+/// assert!(fixed.validate().is_ok());
+/// ```
 #[derive(Debug, Clone, Serialize)]
 pub struct Options {
     /// Relative tolerance (as given by the user; Radau's embedded estimate is of lower order,
@@ -215,6 +637,12 @@ impl Default for Options {
 }
 
 /// An invalid integrator setting.
+///
+/// ```
+/// use neolung::ode::{Options, OptionsError};
+/// let e: OptionsError = Options { h_max: 0.0, ..Options::default() }.validate().unwrap_err();
+/// assert_eq!(e.0, "h_max = 0 must be > 0");
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("invalid solver option: {0}")]
 pub struct OptionsError(pub String);
@@ -279,6 +707,46 @@ impl Options {
 }
 
 /// Work done by one solve.
+///
+/// ```
+/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+/// # use neolung::scalar::Scalar;
+/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+/// # struct Oscillator;
+/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+/// #     let c = if expiring { 0.5 } else { 0.1 };
+/// #     [y[1], -y[0] - y[1] * c]
+/// # }
+/// # fn expiring(side: Side, v: f64) -> bool {
+/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+/// # }
+/// # impl OdeSystem<2> for Oscillator {
+/// #     type Scalar = f64;
+/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         self.jacobian_on(t, y, Side::Auto)
+/// #     }
+/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         Ok(osc(y, expiring(side, y[1])))
+/// #     }
+/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         self.rhs_on(t, y, side)
+/// #     }
+/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+/// #     }
+/// # }
+/// use neolung::ode::{Options, solve};
+/// let s = solve(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &Options::default()).unwrap().stats;
+/// assert!(s.steps > 0 && s.factorizations >= 1 && s.jacobian_evals >= 1);
+/// assert!(s.rhs_evals >= s.newton_iterations); // one evaluation per stage per Newton iteration
+/// let mut total = s;
+/// total += s;
+/// assert_eq!(total.steps, 2 * s.steps);
+/// ```
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct Stats {
     /// Accepted steps.
@@ -316,6 +784,18 @@ impl std::ops::AddAssign for Stats {
 }
 
 /// What went wrong in a solve.
+///
+/// ```
+/// use neolung::ode::{FailureKind, Options};
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, SimulationError, simulate};
+/// let s = Scenario::LowNone;
+/// let cfg = SimConfig { solver: Options { max_steps: 10, ..Options::default() }, ..SimConfig::default() };
+/// match simulate(s, &s.params(), &cfg) {
+///     Err(SimulationError::Integration(e)) => assert_eq!(e.kind, FailureKind::TooManySteps(10)),
+///     other => panic!("expected a step-limit failure, got {other:?}"),
+/// }
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FailureKind {
     /// The options cannot be used.
@@ -349,6 +829,18 @@ pub enum FailureKind {
 }
 
 /// A failed solve, with where it failed.
+///
+/// ```
+/// use neolung::ode::Options;
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, SimulationError, simulate};
+/// let s = Scenario::HighNone;
+/// let cfg = SimConfig { solver: Options { max_steps: 50, ..Options::default() }, ..SimConfig::default() };
+/// let Err(SimulationError::Integration(e)) = simulate(s, &s.params(), &cfg) else { panic!() };
+/// // Where it stopped: the time, the last step size tried and the four states there.
+/// assert!(e.t > 0.0 && e.t < 5.0 && e.h > 0.0);
+/// assert_eq!(e.state.len(), 4);
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("integration failed at t = {t}, h = {h:e}: {kind}; state = {state:?}")]
 pub struct IntegrationError {
@@ -368,6 +860,46 @@ pub struct IntegrationError {
 ///
 /// With [`Options::sens_error_control`] off, a dual solve takes exactly the steps of the real
 /// solve, so replaying them gives the same numbers as [`solve`] in the dual scalar, bit for bit.
+///
+/// ```
+/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+/// # use neolung::scalar::Scalar;
+/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+/// # struct Oscillator;
+/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+/// #     let c = if expiring { 0.5 } else { 0.1 };
+/// #     [y[1], -y[0] - y[1] * c]
+/// # }
+/// # fn expiring(side: Side, v: f64) -> bool {
+/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+/// # }
+/// # impl OdeSystem<2> for Oscillator {
+/// #     type Scalar = f64;
+/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         self.jacobian_on(t, y, Side::Auto)
+/// #     }
+/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         Ok(osc(y, expiring(side, y[1])))
+/// #     }
+/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         self.rhs_on(t, y, side)
+/// #     }
+/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+/// #     }
+/// # }
+/// use neolung::ode::{Options, replay, solve, solve_recorded};
+/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let (real, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &opts).unwrap();
+/// assert_eq!(traj.steps(), real.stats.steps);
+/// // Replaying in f64 reproduces the real solve exactly.
+/// let again = replay(&Oscillator, [1.0, 0.0], &traj, &opts).unwrap();
+/// assert_eq!(again.y, real.y);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Trajectory<const N: usize> {
     t0: f64,
@@ -377,6 +909,42 @@ pub struct Trajectory<const N: usize> {
 
 impl<const N: usize> Trajectory<N> {
     /// Accepted steps.
+    ///
+    /// ```
+    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+    /// # use neolung::scalar::Scalar;
+    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+    /// # struct Oscillator;
+    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+    /// #     let c = if expiring { 0.5 } else { 0.1 };
+    /// #     [y[1], -y[0] - y[1] * c]
+    /// # }
+    /// # fn expiring(side: Side, v: f64) -> bool {
+    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+    /// # }
+    /// # impl OdeSystem<2> for Oscillator {
+    /// #     type Scalar = f64;
+    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         self.jacobian_on(t, y, Side::Auto)
+    /// #     }
+    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         Ok(osc(y, expiring(side, y[1])))
+    /// #     }
+    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+    /// #         self.rhs_on(t, y, side)
+    /// #     }
+    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+    /// #     }
+    /// # }
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let (sol, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0], &Options::default()).unwrap();
+    /// assert_eq!(traj.steps(), sol.stats.steps);
+    /// ```
     pub fn steps(&self) -> usize {
         self.events
             .iter()
@@ -400,6 +968,44 @@ enum Event<const N: usize> {
 }
 
 /// The solution at the requested output times.
+///
+/// ```
+/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+/// # use neolung::scalar::Scalar;
+/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
+/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
+/// # struct Oscillator;
+/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
+/// #     let c = if expiring { 0.5 } else { 0.1 };
+/// #     [y[1], -y[0] - y[1] * c]
+/// # }
+/// # fn expiring(side: Side, v: f64) -> bool {
+/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
+/// # }
+/// # impl OdeSystem<2> for Oscillator {
+/// #     type Scalar = f64;
+/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
+/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
+/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         self.jacobian_on(t, y, Side::Auto)
+/// #     }
+/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
+/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         Ok(osc(y, expiring(side, y[1])))
+/// #     }
+/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+/// #         self.rhs_on(t, y, side)
+/// #     }
+/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
+/// #     }
+/// # }
+/// use neolung::ode::{Options, solve};
+/// let out = [0.5, 1.0, 1.5];
+/// let sol = solve(&Oscillator, 0.0, [1.0, 0.0], &out, &Options::default()).unwrap();
+/// assert_eq!(sol.t, out); // the grid is hit exactly
+/// assert_eq!(sol.y.len(), 3);
+/// ```
 #[derive(Debug, Clone)]
 pub struct Solution<D, const N: usize> {
     /// Output times (as requested).

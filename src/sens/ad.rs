@@ -56,6 +56,28 @@ pub fn sensitivities(
 }
 
 /// [`sensitivities`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::{SensParam, ad};
+/// use neolung::ode::Options;
+/// use neolung::simulation::{SimConfig, simulate_at};
+/// let s = Scenario::HighNone;
+/// // Tight tolerances, so that the difference quotient is not swamped by the solver's error.
+/// let cfg = SimConfig { solver: Options::with_tolerances(1e-12, 1e-12), ..SimConfig::default() };
+/// let times = [2.5];
+/// let sens = ad::sensitivities_at(s, &s.params(), &[SensParam::Param(ParamId::Rum)], &times, &cfg).unwrap();
+/// // Against a central difference of two independent solves (R_u,m ± 0.1 %).
+/// let at = |rum: f64| {
+///     let mut p = s.params();
+///     p.set(ParamId::Rum, rum).unwrap();
+///     simulate_at(s, &p, &times, &cfg).unwrap().states[0][0]
+/// };
+/// let (mu, h) = (20.0, 20.0 * 1e-3);
+/// let central = mu * (at(mu + h) - at(mu - h)) / (2.0 * h);
+/// assert!((sens.d_vdot[0][0] - central).abs() < 1e-5 * central.abs().max(1.0));
+/// ```
 pub fn sensitivities_at(
     scenario: Scenario,
     params: &ParamSet,

@@ -17,6 +17,13 @@ use serde::Serialize;
 use std::time::Instant;
 
 /// Forward or central differences.
+///
+/// ```
+/// use neolung::sens::fd::{FdOptions, Scheme};
+/// let central = FdOptions { scheme: Scheme::Central, ..FdOptions::default() };
+/// assert_eq!(FdOptions::default().scheme, Scheme::Forward); // the paper's
+/// assert_ne!(central, FdOptions::default());
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Scheme {
@@ -27,6 +34,13 @@ pub enum Scheme {
 }
 
 /// The coordinates in which the step is taken.
+///
+/// ```
+/// use neolung::sens::fd::{Coordinates, FdOptions};
+/// let o = FdOptions { coordinates: Coordinates::Relative, step: Some(1e-3), ..FdOptions::default() };
+/// assert_eq!(o.increment("k", 0.07).unwrap(), 1e-3); // k is perturbed to 0.07·(1 + 1e-3)
+/// assert_eq!(FdOptions::default().coordinates, Coordinates::Log);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Coordinates {
@@ -37,6 +51,12 @@ pub enum Coordinates {
 }
 
 /// Finite-difference settings.
+///
+/// ```
+/// use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
+/// let d = FdOptions::default();
+/// assert_eq!((d.scheme, d.coordinates, d.step), (Scheme::Forward, Coordinates::Log, None));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct FdOptions {
     /// Forward or central.
@@ -141,6 +161,23 @@ pub fn sensitivities(
 }
 
 /// [`sensitivities`] at given output times (non-decreasing, from t = 0 on).
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::scenario::Scenario;
+/// use neolung::sens::fd::{FdOptions, Scheme};
+/// use neolung::sens::{SensParam, ad, fd};
+/// use neolung::simulation::SimConfig;
+/// let (s, cfg) = (Scenario::LowNone, SimConfig::default());
+/// let wrt = [SensParam::Param(ParamId::gamma)];
+/// let times = [2.0, 2.5, 3.0];
+/// let central = FdOptions { scheme: Scheme::Central, step: Some(1e-4), ..FdOptions::default() };
+/// let f = fd::sensitivities_at(s, &s.params(), &wrt, &times, &cfg, &central).unwrap();
+/// let a = ad::sensitivities_at(s, &s.params(), &wrt, &times, &cfg).unwrap();
+/// for i in 0..3 {
+///     assert!((f.d_ppl[i][0] - a.d_ppl[i][0]).abs() < 1e-4 * a.d_ppl[i][0].abs().max(1.0));
+/// }
+/// ```
 pub fn sensitivities_at(
     scenario: Scenario,
     params: &ParamSet,

@@ -28,6 +28,13 @@ use nalgebra::DMatrix;
 use std::fmt;
 
 /// A quantity sensitivities are taken with respect to.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::sens::SensParam;
+/// assert_eq!(SensParam::Param(ParamId::Ku).to_string(), "Ku");
+/// assert_eq!(SensParam::InitialPel.to_string(), "Pel0");
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SensParam {
     /// One of the 20 analysed parameters.
@@ -46,6 +53,12 @@ impl fmt::Display for SensParam {
 }
 
 /// Why a sensitivity computation could not run.
+///
+/// ```
+/// use neolung::sens::{SensError, SensParam};
+/// assert!(matches!(SensParam::parse("TLC"), Err(SensError::Invalid(_)))); // fixed, not analysed
+/// assert!(matches!(SensParam::parse("TLCC"), Err(SensError::Param(_)))); // not in the table
+/// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SensError {
     /// A bad parameter name or list.
@@ -138,6 +151,19 @@ impl SensParam {
 pub const ANALYSIS_WINDOW: (f64, f64) = (2.0, 4.0);
 
 /// Relative sensitivities of V̇ and P_pl along a trajectory.
+///
+/// ```
+/// use neolung::sens::{SensParam, ad};
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::SimConfig;
+/// let s = Scenario::HighNone;
+/// let wrt = SensParam::parse_list("Amus").unwrap();
+/// let sens = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
+/// assert_eq!(sens.t.len(), 501); // t = 0, 0.01, …, 5
+/// assert_eq!((sens.d_vdot[250].len(), sens.d_ppl.len()), (1, 501));
+/// // At t = 0 the state is given and P_mus(0) = 0: nothing depends on A_mus yet.
+/// assert!(sens.d_ppl[0][0].abs() < 1e-12);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Sensitivities {
     /// The parameters, one column each.
@@ -160,6 +186,17 @@ pub struct Sensitivities {
 
 impl Sensitivities {
     /// Indices of the output times in the analysis window.
+    ///
+    /// ```
+    /// use neolung::sens::{SensParam, ad};
+    /// use neolung::scenario::Scenario;
+    /// use neolung::simulation::SimConfig;
+    /// let s = Scenario::HighNone;
+    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("k").unwrap(), &SimConfig::default()).unwrap();
+    /// let w = sens.window();
+    /// assert_eq!(w.len(), 200);
+    /// assert_eq!((sens.t[w[0]], sens.t[w[199]]), (2.0, 3.99));
+    /// ```
     pub fn window(&self) -> Vec<usize> {
         let (a, b) = ANALYSIS_WINDOW;
         (0..self.t.len())
@@ -168,6 +205,18 @@ impl Sensitivities {
     }
 
     /// Max |V̇| and max |P_pl| over the analysis window (the fixed output scales).
+    ///
+    /// ```
+    /// use neolung::sens::{SensParam, ad};
+    /// use neolung::scenario::Scenario;
+    /// use neolung::simulation::SimConfig;
+    /// let s = Scenario::HighNone;
+    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("k").unwrap(), &SimConfig::default()).unwrap();
+    /// let (sv, sp) = sens.output_scales();
+    /// let w = sens.window();
+    /// assert_eq!(sv, w.iter().map(|&i| sens.vdot[i].abs()).fold(0.0, f64::max));
+    /// assert!(sv > 0.0 && sp > 0.0);
+    /// ```
     pub fn output_scales(&self) -> (f64, f64) {
         let w = self.window();
         let m = |v: &[f64]| w.iter().map(|&i| v[i].abs()).fold(0.0, f64::max);
@@ -176,11 +225,35 @@ impl Sensitivities {
 
     /// The paper's scaled relative sensitivity matrix Ŝ: rows V̇(t_1…t_2N) then P_pl(t_1…t_2N)
     /// on the analysis window, each output divided by its max |value|, columns `μ_j ∂ŷ/∂μ_j`.
+    ///
+    /// ```
+    /// use neolung::sens::{SensParam, ad};
+    /// use neolung::scenario::Scenario;
+    /// use neolung::simulation::SimConfig;
+    /// let s = Scenario::LowGrunt;
+    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("Rum,Iu").unwrap(), &SimConfig::default()).unwrap();
+    /// let m = sens.scaled_matrix().unwrap();
+    /// let (sv, _) = sens.output_scales();
+    /// let w = sens.window();
+    /// assert_eq!(m[(0, 1)], sens.d_vdot[w[0]][1] / sv); // row 0: V̇(2.00), column 1: I_u
+    /// assert_eq!(m.nrows(), 2 * w.len());
+    /// ```
     pub fn scaled_matrix(&self) -> Result<DMatrix<f64>, SensError> {
         self.scaled_matrix_with(self.output_scales())
     }
 
     /// Ŝ with given output scales (to hold the nominal scales fixed across computations).
+    ///
+    /// ```
+    /// use neolung::sens::{SensParam, ad};
+    /// use neolung::scenario::Scenario;
+    /// use neolung::simulation::SimConfig;
+    /// let s = Scenario::HighNone;
+    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("dw").unwrap(), &SimConfig::default()).unwrap();
+    /// let (sv, sp) = sens.output_scales();
+    /// let doubled = sens.scaled_matrix_with((2.0 * sv, 2.0 * sp)).unwrap();
+    /// assert!((doubled * 2.0 - sens.scaled_matrix().unwrap()).norm() < 1e-14);
+    /// ```
     pub fn scaled_matrix_with(&self, (sv, sp): (f64, f64)) -> Result<DMatrix<f64>, SensError> {
         let w = self.window();
         if w.is_empty() {
