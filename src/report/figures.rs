@@ -17,6 +17,12 @@ fn register_font() {
 }
 
 /// One line of a panel.
+///
+/// ```
+/// use neolung::report::figures::{Series, scenario_color};
+/// let s = Series { label: "V̇".into(), color: scenario_color(0), points: vec![(0.0, 0.0), (1.0, 2.0)] };
+/// assert_eq!(s.points.len(), 2);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Series {
     /// Legend label.
@@ -28,6 +34,19 @@ pub struct Series {
 }
 
 /// One panel of a figure.
+///
+/// ```
+/// use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
+/// let panel = Panel {
+///     title: "A line".into(),
+///     x_label: "t (s)".into(),
+///     y_label: "y (ml)".into(),
+///     series: vec![Series { label: "y = t²".into(), color: scenario_color(1), points: (0..=10).map(|i| (i as f64, (i * i) as f64)).collect() }],
+/// };
+/// let dir = tempfile::tempdir().unwrap();
+/// save_panels(&dir.path().join("line"), "One panel", &[panel], 1, (400, 300)).unwrap();
+/// assert!(dir.path().join("line.png").exists());
+/// ```
 #[derive(Clone, Debug)]
 pub struct Panel {
     /// Panel title.
@@ -41,6 +60,13 @@ pub struct Panel {
 }
 
 /// The six scenario colours: none black, grunting blue, CPAP orange; low C_w lighter.
+///
+/// ```
+/// use neolung::report::figures::scenario_color;
+/// use plotters::style::RGBColor;
+/// assert_eq!(scenario_color(0), RGBColor(0, 0, 0)); // high-none: black
+/// assert_eq!(scenario_color(6), scenario_color(0)); // wraps around
+/// ```
 pub fn scenario_color(index: usize) -> RGBColor {
     const C: [RGBColor; 6] = [
         RGBColor(0, 0, 0),
@@ -59,6 +85,12 @@ trait Figure {
 }
 
 /// The two files a `save_*` function writes for `stem`.
+///
+/// ```
+/// use neolung::report::figures::written;
+/// use std::path::{Path, PathBuf};
+/// assert_eq!(written(Path::new("figs/states")), [PathBuf::from("figs/states.svg"), PathBuf::from("figs/states.png")]);
+/// ```
 pub fn written(stem: &Path) -> [std::path::PathBuf; 2] {
     [stem.with_extension("svg"), stem.with_extension("png")]
 }
@@ -154,6 +186,27 @@ fn draw_panels<DB: DrawingBackend>(
 }
 
 /// Draws `panels` in a grid of `columns` to `<stem>.svg` and `<stem>.png`.
+///
+/// ```
+/// use neolung::report::figures::{Panel, Series, save_panels, scenario_color, written};
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate};
+/// // V̇ of two scenarios in two panels side by side.
+/// let panels: Vec<Panel> = [Scenario::HighNone, Scenario::HighGrunt].iter().enumerate().map(|(i, &s)| {
+///     let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
+///     let points = sim.t.iter().zip(&sim.states).map(|(&t, y)| (t, y[0])).collect();
+///     Panel {
+///         title: s.label().into(),
+///         x_label: "t (s)".into(),
+///         y_label: "V̇ (ml/s)".into(),
+///         series: vec![Series { label: s.name().into(), color: scenario_color(i), points }],
+///     }
+/// }).collect();
+/// let dir = tempfile::tempdir().unwrap();
+/// let stem = dir.path().join("flow");
+/// save_panels(&stem, "Airflow", &panels, 2, (900, 350)).unwrap();
+/// assert!(written(&stem).iter().all(|f| f.exists()));
+/// ```
 pub fn save_panels(
     stem: &Path,
     title: &str,
@@ -238,6 +291,16 @@ fn draw_composite<DB: DrawingBackend>(
 }
 
 /// Fig. *composite*: values (in the given order) on a log axis with gaps marked.
+///
+/// ```
+/// use neolung::report::figures::{save_composite, written};
+/// let labels: Vec<String> = ["γ", "k", "R_u,m", "β"].map(String::from).to_vec();
+/// let dir = tempfile::tempdir().unwrap();
+/// let stem = dir.path().join("composite");
+/// // The gap after the third parameter is marked.
+/// save_composite(&stem, &labels, &[10.0, 5.0, 4.0, 0.01], &[3]).unwrap();
+/// assert!(written(&stem).iter().all(|f| f.exists()));
+/// ```
 pub fn save_composite(
     stem: &Path,
     labels: &[String],
@@ -254,6 +317,12 @@ pub fn save_composite(
 }
 
 /// One group of points with error bars: (x, mean, sd).
+///
+/// ```
+/// use neolung::report::figures::{Group, scenario_color};
+/// let g = Group { label: "2 %".into(), color: scenario_color(2), points: vec![(0.0, 1.0, 0.1)] };
+/// assert_eq!(g.points[0].2, 0.1); // the SD
+/// ```
 #[derive(Clone, Debug)]
 pub struct Group {
     /// Legend label.
@@ -265,6 +334,20 @@ pub struct Group {
 }
 
 /// A panel of means ± SD with the true values marked.
+///
+/// ```
+/// use neolung::report::figures::{Group, MeansPanel, save_means, scenario_color};
+/// let panel = MeansPanel {
+///     title: "A_mus".into(),
+///     x_ticks: vec!["high-none".into(), "low-none".into()],
+///     y_label: "A_mus (cmH2O)".into(),
+///     truth: vec![1.85, 2.78],
+///     groups: vec![Group { label: "2 %".into(), color: scenario_color(0), points: vec![(0.0, 1.86, 0.05), (1.0, 2.75, 0.08)] }],
+/// };
+/// let dir = tempfile::tempdir().unwrap();
+/// save_means(&dir.path().join("means"), "Means ± SD", &[panel], 1, (500, 400)).unwrap();
+/// assert!(dir.path().join("means.svg").exists());
+/// ```
 #[derive(Clone, Debug)]
 pub struct MeansPanel {
     /// Title.
@@ -362,6 +445,21 @@ fn draw_means<DB: DrawingBackend>(
 }
 
 /// Means ± SD panels to `<stem>.svg` and `<stem>.png`.
+///
+/// ```
+/// use neolung::report::figures::{Group, MeansPanel, save_means, scenario_color};
+/// let panel = |title: &str| MeansPanel {
+///     title: title.into(),
+///     x_ticks: vec!["2 %".into(), "5 %".into()],
+///     y_label: "estimate".into(),
+///     truth: vec![1.0, 1.0],
+///     groups: vec![Group { label: "AD".into(), color: scenario_color(1), points: vec![(0.0, 1.01, 0.02), (1.0, 0.98, 0.06)] }],
+/// };
+/// let dir = tempfile::tempdir().unwrap();
+/// let stem = dir.path().join("two");
+/// save_means(&stem, "Two panels", &[panel("γ"), panel("k")], 2, (800, 350)).unwrap();
+/// assert!(stem.with_extension("png").exists());
+/// ```
 pub fn save_means(
     stem: &Path,
     title: &str,
@@ -378,7 +476,13 @@ pub fn save_means(
     save_both(stem, size, &F(title, panels, columns))
 }
 
-/// One histogram panel: values, bin count and the true value (a black line).
+/// One histogram panel: the values and the true value (a black line).
+///
+/// ```
+/// use neolung::report::figures::HistPanel;
+/// let h = HistPanel { title: "k, 2 %".into(), values: vec![0.069, 0.07, 0.071], truth: 0.07 };
+/// assert_eq!(h.values.len(), 3);
+/// ```
 #[derive(Clone, Debug)]
 pub struct HistPanel {
     /// Title.
@@ -447,6 +551,15 @@ fn draw_hists<DB: DrawingBackend>(
 }
 
 /// Histogram panels to `<stem>.svg` and `<stem>.png`.
+///
+/// ```
+/// use neolung::report::figures::{HistPanel, save_hists};
+/// let values: Vec<f64> = (0..100).map(|i| 1.0 + 0.01 * ((i * 37) % 21) as f64 - 0.1).collect();
+/// let panel = HistPanel { title: "γ, 2 %".into(), values, truth: 1.0 };
+/// let dir = tempfile::tempdir().unwrap();
+/// save_hists(&dir.path().join("hist"), "Estimates", &[panel], 1, (500, 400)).unwrap();
+/// assert!(dir.path().join("hist.png").exists());
+/// ```
 pub fn save_hists(
     stem: &Path,
     title: &str,

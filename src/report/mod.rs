@@ -27,6 +27,12 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Where and how much to reproduce.
+///
+/// ```
+/// use neolung::report::ReproduceOptions;
+/// let opts = ReproduceOptions { out: "validation".into(), quick: true };
+/// assert!(opts.out.ends_with("validation"));
+/// ```
 #[derive(Clone, Debug)]
 pub struct ReproduceOptions {
     /// Output directory (the report goes to `out/REPORT.md`, figures to `out/figures/`).
@@ -36,6 +42,19 @@ pub struct ReproduceOptions {
 }
 
 /// What a reproduction wrote and how long each stage took.
+///
+/// (Not run as a doc test: it is the quick reproduction of [`reproduce`]'s example again.)
+///
+/// ```no_run
+/// use neolung::report::{ReproduceOptions, reproduce};
+/// let dir = tempfile::tempdir().unwrap();
+/// let summary = reproduce(&ReproduceOptions { out: dir.path().into(), quick: true }).unwrap();
+/// assert_eq!(summary.report_path, dir.path().join("REPORT.md"));
+/// assert!(summary.figures.iter().all(|f| f.exists()));
+/// assert!(summary.stages.iter().any(|(name, _)| name.starts_with("Table vary")));
+/// let report = std::fs::read_to_string(&summary.report_path).unwrap();
+/// assert!(report.contains("Table *sens_rank*") && report.contains("Table *simulations*"));
+/// ```
 #[derive(Clone, Debug)]
 pub struct ReproduceSummary {
     /// The report file.
@@ -47,6 +66,16 @@ pub struct ReproduceSummary {
 }
 
 /// A reproduction failed.
+///
+/// ```
+/// use neolung::report::{ReportError, ReproduceOptions, reproduce};
+/// // The output directory cannot be created under a file.
+/// let file = tempfile::NamedTempFile::new().unwrap();
+/// let out = file.path().join("report");
+/// let e = reproduce(&ReproduceOptions { out, quick: true }).unwrap_err();
+/// assert!(matches!(e, ReportError::Io { .. }));
+/// assert!(e.to_string().starts_with("cannot write"));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
     /// A simulation failed.
@@ -78,6 +107,17 @@ pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
 }
 
 /// Averages over the analysis breaths (3 and 4, t = 2 … 4 s) of V_T, C_L, C_w and EELV.
+///
+/// ```
+/// use neolung::report::{paper, steady};
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate};
+/// let s = Scenario::HighNone;
+/// let st = steady(&simulate(s, &s.params(), &SimConfig::default()).unwrap());
+/// let row = paper::vary(s);
+/// assert!((st.tidal_volume_ml - row.tidal_volume_ml).abs() < 0.2);
+/// assert!((st.lung_compliance - row.lung_compliance).abs() < 0.08 * row.lung_compliance);
+/// ```
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Steady {
     /// Tidal volume (ml).
@@ -91,6 +131,20 @@ pub struct Steady {
 }
 
 /// The steady-breath averages of a simulation (NaN where a breath is missing).
+///
+/// ```
+/// use neolung::report::steady;
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate};
+/// let s = Scenario::LowNone;
+/// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
+/// let st = steady(&sim);
+/// let b = &sim.breaths;
+/// assert!((st.tidal_volume_ml - (b[2].tidal_volume_ml + b[3].tidal_volume_ml) / 2.0).abs() < 1e-12);
+/// // A run too short for breaths 3 and 4 has no steady breaths.
+/// let short = simulate(s, &s.params(), &SimConfig { t_end: 2.0, ..SimConfig::default() }).unwrap();
+/// assert!(steady(&short).tidal_volume_ml.is_nan());
+/// ```
 pub fn steady(sim: &Simulation) -> Steady {
     let b: Vec<_> = sim
         .breaths
@@ -156,6 +210,16 @@ fn git_revision() -> String {
 }
 
 /// Regenerates the report and its figures.
+///
+/// ```
+/// use neolung::report::{ReproduceOptions, reproduce};
+/// // `--quick`: every table, with fewer realizations in the pseudo-data studies (about 10 s).
+/// let dir = tempfile::tempdir().unwrap();
+/// let summary = reproduce(&ReproduceOptions { out: dir.path().into(), quick: true }).unwrap();
+/// let report = std::fs::read_to_string(summary.report_path).unwrap();
+/// assert!(report.contains("Table *vary*"));
+/// assert!(dir.path().join("figures/states.svg").exists());
+/// ```
 pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportError> {
     let total = Instant::now();
     let fig_dir = opts.out.join("figures");
@@ -388,6 +452,20 @@ fn write_vary_section(
 }
 
 /// Max over the analysis window (t = 2.00 … 3.99) of |a − b| / max|b| for V̇ and P_pl.
+///
+/// ```
+/// use neolung::ode::Options;
+/// use neolung::report::window_deviation;
+/// use neolung::scenario::Scenario;
+/// use neolung::simulation::{SimConfig, simulate};
+/// let s = Scenario::LowCpap;
+/// let run = |tol: f64| {
+///     let cfg = SimConfig { solver: Options::with_tolerances(tol, tol), ..SimConfig::default() };
+///     simulate(s, &s.params(), &cfg).unwrap()
+/// };
+/// let (dv, dp) = window_deviation(&run(1e-8), &run(1e-12));
+/// assert!(dv < 1e-6 && dp < 1e-6); // self-convergence of the 400 analysis outputs
+/// ```
 pub fn window_deviation(a: &Simulation, b: &Simulation) -> (f64, f64) {
     let idx: Vec<usize> = (0..a.t.len())
         .filter(|&i| a.t[i] >= 2.0 - 1e-9 && a.t[i] < 4.0 - 1e-9)

@@ -3,6 +3,13 @@
 use crate::scenario::Scenario;
 
 /// Table *vary* of the paper for one scenario.
+///
+/// ```
+/// use neolung::report::paper::vary;
+/// use neolung::scenario::Scenario;
+/// let row = vary(Scenario::LowNone);
+/// assert_eq!((row.frc_ml, row.pel_frc, row.tidal_volume_ml), (28.1, 2.015, 6.0));
+/// ```
 #[derive(Clone, Copy, Debug)]
 pub struct VaryRow {
     /// FRC (ml).
@@ -18,6 +25,17 @@ pub struct VaryRow {
 }
 
 /// The paper's Table *vary* row of a scenario.
+///
+/// ```
+/// use neolung::model::{ModelParams, frc};
+/// use neolung::report::paper::vary;
+/// use neolung::scenario::Scenario;
+/// // Our FRC beside the paper's, as in the report's Table vary.
+/// for s in Scenario::ALL {
+///     let ours = frc(&ModelParams::from_set(&s.params())).unwrap().frc_ml;
+///     assert!((ours - vary(s).frc_ml).abs() < 0.3, "{s}: {ours}");
+/// }
+/// ```
 pub fn vary(s: Scenario) -> VaryRow {
     let (frc_ml, pel_frc, lung_compliance, chest_wall_compliance) = match s {
         Scenario::HighNone => (24.9, 0.954, 2.7, 9.9),
@@ -92,6 +110,15 @@ pub const SUBSET: [(ParamId, [bool; 6]); 20] = {
 };
 
 /// The paper's rank of `p` in scenario column `col` of Table *sens_rank*.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::report::paper::sens_rank;
+/// assert_eq!(sens_rank(ParamId::gamma, 0), Some(1)); // γ ranks first in high-none
+/// assert_eq!(sens_rank(ParamId::k, 1), Some(4));
+/// assert_eq!(sens_rank(ParamId::TLC, 0), None); // not analysed
+/// assert_eq!(sens_rank(ParamId::k, 6), None); // six columns
+/// ```
 pub fn sens_rank(p: ParamId, col: usize) -> Option<u8> {
     SENS_RANK
         .iter()
@@ -100,11 +127,24 @@ pub fn sens_rank(p: ParamId, col: usize) -> Option<u8> {
 }
 
 /// The paper's average ranking of `p`.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::report::paper::average_rank;
+/// assert_eq!(average_rank(ParamId::Amus), Some(4.3));
+/// ```
 pub fn average_rank(p: ParamId) -> Option<f64> {
     SENS_RANK.iter().find(|(q, ..)| *q == p).map(|(.., a)| *a)
 }
 
 /// Whether the paper's subset selection chose `p` in scenario column `col`.
+///
+/// ```
+/// use neolung::params::ParamId;
+/// use neolung::report::paper::chosen;
+/// assert_eq!(chosen(ParamId::Rum, 0), Some(false)); // R_u,m not chosen in high-none
+/// assert_eq!(chosen(ParamId::Rum, 1), Some(true));
+/// ```
 pub fn chosen(p: ParamId, col: usize) -> Option<bool> {
     SUBSET
         .iter()
