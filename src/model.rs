@@ -412,9 +412,13 @@ pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, 
         (vcw - p.rv).re(),
         "V_cw > RV",
     )?;
-    let em1 = x.exp_m1();
+    // e^x − 1 from exp where it is exact to a few ulps relative (x > 1e-3 loses at most
+    // log10(1/x) < 3 digits of 16): glibc's expm1 costs several times exp, and this is on every
+    // right-hand-side evaluation. Near x = 0 (V_cw → RV) expm1 keeps full precision.
+    let ex = x.exp();
+    let em1 = if x.re() > 1e-3 { ex - 1.0 } else { x.exp_m1() };
     let pcw = p.cw + p.dw * em1.ln();
-    let slope = p.dw_over_bw * (em1 + 1.0) / em1;
+    let slope = p.dw_over_bw * ex / em1;
     Ok((pcw, slope))
 }
 
@@ -454,6 +458,35 @@ pub fn evaluate<D: Scalar>(
 /// assert!(exp[0] < insp[0]); // more resistance, less acceleration
 /// ```
 pub fn evaluate_on<D: Scalar>(
+    p: &ModelParams<D>,
+    t: f64,
+    y: &[D; N_STATES],
+    expiratory: Option<bool>,
+) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
+    circuit(p, t, y, expiratory)
+}
+
+/// The right-hand side alone, [`evaluate_on`] without the algebraic outputs: what the integrator
+/// calls several times per step (the shared code is inlined, so nothing unused is stored).
+///
+/// ```
+/// use neolung::model::{ModelParams, evaluate_on, rhs_on};
+/// use neolung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::HighGrunt.params());
+/// let y = [-4.0, 1.0, 1.5, 0.1];
+/// assert_eq!(rhs_on(&p, 0.7, &y, None).unwrap(), evaluate_on(&p, 0.7, &y, None).unwrap().0);
+/// ```
+pub fn rhs_on<D: Scalar>(
+    p: &ModelParams<D>,
+    t: f64,
+    y: &[D; N_STATES],
+    expiratory: Option<bool>,
+) -> Result<[D; N_STATES], DomainError> {
+    circuit(p, t, y, expiratory).map(|(dy, _)| dy)
+}
+
+#[inline(always)]
+fn circuit<D: Scalar>(
     p: &ModelParams<D>,
     t: f64,
     y: &[D; N_STATES],

@@ -187,8 +187,7 @@ impl<const M: usize, const K: usize> StageDerivatives<DualSVec64<M>> for WideSta
             }
             *slot = DualSVec64::<K>::from_parts(yi.re, &d);
         }
-        let (f, _) =
-            model::evaluate_on(&self.params, t, &yk, expiratory(side)).map_err(rhs_error)?;
+        let f = model::rhs_on(&self.params, t, &yk, expiratory(side)).map_err(rhs_error)?;
         let jac: [[f64; N_STATES]; N_STATES] = f.map(|fi| std::array::from_fn(|j| fi.deriv(j)));
         let mut fd = [DualSVec64::<M>::from(0.0); N_STATES];
         for ((slot, fi), row) in fd.iter_mut().zip(&f).zip(&jac) {
@@ -283,14 +282,10 @@ fn rhs_error(e: DomainError) -> RhsError {
 impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
     type Scalar = D;
     fn rhs(&self, t: f64, y: &[D; N_STATES]) -> Result<[D; N_STATES], RhsError> {
-        model::evaluate(&self.params, t, y)
-            .map(|(f, _)| f)
-            .map_err(rhs_error)
+        model::rhs_on(&self.params, t, y, None).map_err(rhs_error)
     }
     fn rhs_re(&self, t: f64, y: &[f64; N_STATES]) -> Result<[f64; N_STATES], RhsError> {
-        model::evaluate(&self.params_re, t, y)
-            .map(|(f, _)| f)
-            .map_err(rhs_error)
+        model::rhs_on(&self.params_re, t, y, None).map_err(rhs_error)
     }
     fn jacobian(
         &self,
@@ -298,9 +293,7 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
         y: &[f64; N_STATES],
     ) -> Result<[[f64; N_STATES]; N_STATES], RhsError> {
         ode::jacobian_from_duals(y, |yd| {
-            model::evaluate(&self.params_jac, t, yd)
-                .map(|(f, _)| f)
-                .map_err(rhs_error)
+            model::rhs_on(&self.params_jac, t, yd, None).map_err(rhs_error)
         })
     }
     fn stage_derivatives(
@@ -319,9 +312,7 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
         (self.params_re.rumult != 1.0).then_some(y[0])
     }
     fn rhs_on(&self, t: f64, y: &[D; N_STATES], side: Side) -> Result<[D; N_STATES], RhsError> {
-        model::evaluate_on(&self.params, t, y, expiratory(side))
-            .map(|(f, _)| f)
-            .map_err(rhs_error)
+        model::rhs_on(&self.params, t, y, expiratory(side)).map_err(rhs_error)
     }
     fn rhs_re_on(
         &self,
@@ -329,9 +320,7 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
         y: &[f64; N_STATES],
         side: Side,
     ) -> Result<[f64; N_STATES], RhsError> {
-        model::evaluate_on(&self.params_re, t, y, expiratory(side))
-            .map(|(f, _)| f)
-            .map_err(rhs_error)
+        model::rhs_on(&self.params_re, t, y, expiratory(side)).map_err(rhs_error)
     }
     fn jacobian_on(
         &self,
@@ -340,9 +329,7 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
         side: Side,
     ) -> Result<[[f64; N_STATES]; N_STATES], RhsError> {
         ode::jacobian_from_duals(y, |yd| {
-            model::evaluate_on(&self.params_jac, t, yd, expiratory(side))
-                .map(|(f, _)| f)
-                .map_err(rhs_error)
+            model::rhs_on(&self.params_jac, t, yd, expiratory(side)).map_err(rhs_error)
         })
     }
 }

@@ -114,12 +114,16 @@ impl DenseLu {
 pub struct SmallLu<T, const N: usize> {
     lu: [[T; N]; N],
     piv: [usize; N],
+    /// 1/u_kk: the back substitution multiplies (a division is several times a multiplication,
+    /// and every Newton iteration runs two solves).
+    inv_diag: [T; N],
 }
 
 impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
     /// Factors `a`.
     pub fn factor(mut a: [[T; N]; N]) -> Result<Self, Singular> {
         let mut piv = [0usize; N];
+        let mut inv_diag = [T::one(); N];
         for k in 0..N {
             let mut p = k;
             // |re| + |im| (LAPACK's cabs1) ranks pivots as well as the modulus, without hypot.
@@ -138,6 +142,7 @@ impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
             a.swap(k, p);
             let pivot_row = a[k];
             let inv = T::one() / pivot_row[k];
+            inv_diag[k] = inv;
             for row in a.iter_mut().skip(k + 1) {
                 let l = row[k] * inv;
                 row[k] = l;
@@ -146,7 +151,11 @@ impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
                 }
             }
         }
-        Ok(SmallLu { lu: a, piv })
+        Ok(SmallLu {
+            lu: a,
+            piv,
+            inv_diag,
+        })
     }
 
     /// Solves `A x = b` in place.
@@ -166,7 +175,7 @@ impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
             for j in i + 1..N {
                 s -= self.lu[i][j] * b[j];
             }
-            b[i] = s / self.lu[i][i];
+            b[i] = s * self.inv_diag[i];
         }
     }
 }
@@ -189,7 +198,7 @@ impl<const N: usize> SmallLu<f64, N> {
             for j in i + 1..N {
                 s -= b[j] * self.lu[i][j];
             }
-            b[i] = s / self.lu[i][i];
+            b[i] = s * self.inv_diag[i];
         }
     }
 }

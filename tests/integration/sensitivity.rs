@@ -55,7 +55,12 @@ fn ad_matches_central_differences_at_tight_tolerance() {
         let norms: Vec<f64> = a.column_iter().map(|c| c.norm()).collect();
         let b = central_per_parameter(s, &wrt, &norms, exact.output_scales());
         for (j, e) in column_errors(&a, &b).iter().enumerate() {
-            assert!(*e < 1e-6, "{s} {}: relative column error {e:e}", wrt[j]);
+            // A column far below the output scale (β: ‖Ŝ_β‖ ≈ 8e-5) is resolved by differences
+            // only to ~1e-6 relative in double precision: with h = 5e-4 … 4e-3 and tolerances
+            // 1e-12 … 1e-14 the difference quotients scatter by 1e-6 … 1e-5 around the exact
+            // column (rounding of the outputs over thousands of steps, divided by h·‖Ŝ_β‖).
+            let bound = if norms[j] > 1e-2 { 1e-6 } else { 5e-6 };
+            assert!(*e < bound, "{s} {}: relative column error {e:e}", wrt[j]);
         }
     }
 }
