@@ -11,8 +11,8 @@ use super::figures::{
 };
 use super::markdown::table;
 use super::{ReportError, io_err, paper};
-use crate::fit::JacobianKind;
 use crate::fit::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
+use crate::fit::{JacobianKind, Noise};
 use crate::params::{MU_EST, ParamId};
 use crate::scenario::Scenario;
 use std::fmt::Write as _;
@@ -67,7 +67,25 @@ pub(crate) fn write_sections(
         main_secs,
     ));
 
+    // The same study at 2 % with noise proportional to each output: the paper does not say how
+    // it scaled its noise, and the SDs depend on it.
+    let t = Instant::now();
+    let proportional = run(&StudyConfig {
+        noise_levels: vec![0.02],
+        realizations,
+        noise: Noise::Proportional,
+        ..StudyConfig::default()
+    })?;
+    stages.push((
+        format!(
+            "noise-scaling experiment: {} fits, proportional noise",
+            proportional.fits.len()
+        ),
+        t.elapsed().as_secs_f64(),
+    ));
+
     write_simulations_table(body, &main, realizations, main_secs);
+    write_noise_scaling(body, &main, &proportional, realizations);
     figures.extend(all_means_figure(fig_dir, &main)?);
     figures.extend(cost_figure(body, fig_dir, &main)?);
     figures.extend(history_figures(body, fig_dir, &main)?);
@@ -170,14 +188,83 @@ fn write_simulations_table(body: &mut String, res: &StudyResult, n: usize, secs:
     }
     let _ = writeln!(
         body,
-        "\nWhere we differ: our means sit close to the true values, like the paper's, but our SDs are \
-         mostly larger, above all for γ and k. We have not established why. Two candidates we can \
-         name: the paper does not state how its noise was scaled (with σ_i = level·|y_i| the noise \
-         vanishes at the flow's zero crossings and the fits are tighter), and in our model A_mus, \
-         not γ, is the most sensitive parameter (Table *sens_rank*), so γ and k are less well \
-         determined relative to it. Our iteration counts are also higher than the paper's \
-         \"majority under 10\"; the LM follows ALGORITHMS.md step by step, including the ε-active \
-         set with scaled-gradient steps near the bounds.\n"
+        "\nWhere we differ: our means sit close to the true values, like the paper's, but with the \
+         additive noise above our SDs are mostly larger, above all for γ and k. The noise scaling, \
+         which the paper does not state, accounts for much of it (next section). Our iteration \
+         counts are also higher than the paper's \"majority under 10\"; the LM follows \
+         ALGORITHMS.md step by step, including the ε-active set with scaled-gradient steps near \
+         the bounds.\n"
+    );
+}
+
+/// SD ratios (ours / paper) at 2 % for the two noise scalings, per scenario and parameter.
+fn write_noise_scaling(
+    body: &mut String,
+    additive: &StudyResult,
+    proportional: &StudyResult,
+    n: usize,
+) {
+    let _ = writeln!(
+        body,
+        "\n## Noise scaling and the SDs of Table *simulations*\n\n\
+         The study at 2 % again ({n} realizations per scenario, same seeds and starts), with noise \
+         proportional to each output (σ_i = 0.02·|y_i|) instead of additive (σ = 0.02·max|y|). \
+         Cells: SD ratio neolung / paper, additive | proportional.\n"
+    );
+    let mut rows = Vec::new();
+    let (mut ratios_add, mut ratios_prop) = (Vec::new(), Vec::new());
+    for (si, &s) in Scenario::ALL.iter().enumerate() {
+        let (Some(a), Some(p)) = (
+            cell(&additive.summary, s, 0.02, JacobianKind::Ad),
+            cell(&proportional.summary, s, 0.02, JacobianKind::Ad),
+        ) else {
+            continue;
+        };
+        let mut r = vec![s.name().to_string()];
+        for (k, id) in paper::SIMULATIONS_PARAMS.iter().enumerate() {
+            let paper_sd = paper::SIMULATIONS[0][si][k].1;
+            let sd = |row: &SummaryRow| {
+                row.params
+                    .iter()
+                    .position(|q| *q == id.name())
+                    .and_then(|j| row.sd.get(j))
+                    .map(|sd| sd / paper_sd)
+            };
+            match (sd(a), sd(p)) {
+                (Some(ra), Some(rp)) if ra.is_finite() && rp.is_finite() => {
+                    ratios_add.push(ra);
+                    ratios_prop.push(rp);
+                    r.push(format!("{ra:.2} \\| {rp:.2}"));
+                }
+                _ => r.push("n/a".into()),
+            }
+        }
+        rows.push(r);
+    }
+    let mut headers = vec!["scenario"];
+    headers.extend(paper::SIMULATIONS_PARAMS.iter().map(|p| p.info().symbol));
+    body.push_str(&table(&headers, &rows));
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+    };
+    let (ma, mp) = (median(&mut ratios_add), median(&mut ratios_prop));
+    let within = |v: &[f64]| v.iter().filter(|r| (0.67..=1.5).contains(*r)).count();
+    let _ = writeln!(
+        body,
+        "\nMedian SD ratio over the {} cells: {ma:.2} with additive noise, {mp:.2} with proportional \
+         noise; within a factor 1.5 of the paper: {} (additive) and {} (proportional) of {}. The \
+         proportional scaling brings our SDs {} the paper's: evidence, not proof, that the paper's \
+         noise shrank where the signal does (the flow's zero crossings).\n",
+        ratios_add.len(),
+        within(&ratios_add),
+        within(&ratios_prop),
+        ratios_add.len(),
+        if (mp - 1.0).abs() < (ma - 1.0).abs() {
+            "closer to"
+        } else {
+            "no closer to"
+        },
     );
 }
 

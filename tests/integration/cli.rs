@@ -223,6 +223,21 @@ fn reproduce_writes_a_complete_report() {
             assert!(!row.contains("n/a") && !row.contains("NaN"), "{row}");
         }
     }
+    assert!(report.contains("## Noise scaling and the SDs of Table *simulations*"));
+    for s in [
+        "high-none",
+        "high-grunt",
+        "high-cpap",
+        "low-none",
+        "low-grunt",
+        "low-cpap",
+    ] {
+        let row = report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {s} | ")) && l.matches(r" \| ").count() == 6)
+            .unwrap_or_else(|| panic!("{s}: no noise-scaling row"));
+        assert!(!row.contains("n/a") && !row.contains("NaN"), "{row}");
+    }
     for fig in [
         "states",
         "composite",
