@@ -375,13 +375,7 @@ impl Config {
     }
 
     fn analysed(&self, name: &str) -> Result<ParamId, ConfigError> {
-        match crate::params::fitted_list([name]) {
-            Ok(ids) => match ids.as_slice() {
-                [id] => Ok(*id),
-                _ => Err(self.error(name, "expected one parameter".into())),
-            },
-            Err(e) => Err(self.error(name, e.to_string())),
-        }
+        ParamId::fittable(name).map_err(|e| self.error(name, e.to_string()))
     }
 
     /// The `[params]` overrides, each name checked against the parameter table and each value

@@ -415,8 +415,13 @@ pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, 
     // e^x − 1 from exp where it is exact to a few ulps relative (x > 1e-3 loses at most
     // log10(1/x) < 3 digits of 16): glibc's expm1 costs several times exp, and this is on every
     // right-hand-side evaluation. Near x = 0 (V_cw → RV) expm1 keeps full precision.
-    let ex = x.exp();
-    let em1 = if x.re() > 1e-3 { ex - 1.0 } else { x.exp_m1() };
+    let (ex, em1) = if x.re() > 1e-3 {
+        let ex = x.exp();
+        (ex, ex - 1.0)
+    } else {
+        let em1 = x.exp_m1();
+        (em1 + 1.0, em1)
+    };
     let pcw = p.cw + p.dw * em1.ln();
     let slope = p.dw_over_bw * ex / em1;
     Ok((pcw, slope))

@@ -313,10 +313,7 @@ pub fn fitted_list<'a>(
 ) -> Result<Vec<ParamId>, ParamError> {
     let mut out: Vec<ParamId> = Vec::new();
     for name in names {
-        let id = ParamId::from_name(name)?;
-        if !id.is_analysed() {
-            return Err(ParamError::NotFittable(id.name()));
-        }
+        let id = ParamId::fittable(name)?;
         if out.contains(&id) {
             return Err(ParamError::Repeated(id.name()));
         }
@@ -396,6 +393,22 @@ impl ParamId {
             given: trimmed.to_string(),
             known: ParamId::ALL.map(|p| p.name()).join(" "),
         })
+    }
+
+    /// Looks up a parameter that can be fitted: in the table and one of the 20 analysed.
+    ///
+    /// ```
+    /// use neolung::params::{ParamError, ParamId};
+    /// assert_eq!(ParamId::fittable("Rum").unwrap(), ParamId::Rum);
+    /// assert_eq!(ParamId::fittable("RV"), Err(ParamError::NotFittable("RV")));
+    /// assert!(matches!(ParamId::fittable("Rumm"), Err(ParamError::Unknown { .. })));
+    /// ```
+    pub fn fittable(name: &str) -> Result<ParamId, ParamError> {
+        let id = ParamId::from_name(name)?;
+        if !id.is_analysed() {
+            return Err(ParamError::NotFittable(id.name()));
+        }
+        Ok(id)
     }
 
     /// Whether the parameter is one of the 20 analysed (μ_inc).

@@ -281,20 +281,19 @@ fn rhs_error(e: DomainError) -> RhsError {
 
 impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
     type Scalar = D;
+    // Without a side, the model decides the grunting branch from the sign of V̇.
     fn rhs(&self, t: f64, y: &[D; N_STATES]) -> Result<[D; N_STATES], RhsError> {
-        model::rhs_on(&self.params, t, y, None).map_err(rhs_error)
+        self.rhs_on(t, y, Side::Auto)
     }
     fn rhs_re(&self, t: f64, y: &[f64; N_STATES]) -> Result<[f64; N_STATES], RhsError> {
-        model::rhs_on(&self.params_re, t, y, None).map_err(rhs_error)
+        self.rhs_re_on(t, y, Side::Auto)
     }
     fn jacobian(
         &self,
         t: f64,
         y: &[f64; N_STATES],
     ) -> Result<[[f64; N_STATES]; N_STATES], RhsError> {
-        ode::jacobian_from_duals(y, |yd| {
-            model::rhs_on(&self.params_jac, t, yd, None).map_err(rhs_error)
-        })
+        self.jacobian_on(t, y, Side::Auto)
     }
     fn stage_derivatives(
         &self,

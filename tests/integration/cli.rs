@@ -167,20 +167,6 @@ fn reproduce_writes_a_complete_report() {
     assert_eq!(code, 0, "{stderr}");
     let report = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
     assert!(report.contains("## Table *vary*"));
-    for s in [
-        "high-none",
-        "high-grunt",
-        "high-cpap",
-        "low-none",
-        "low-grunt",
-        "low-cpap",
-    ] {
-        let row = report
-            .lines()
-            .find(|l| l.starts_with(&format!("| {s} | 2")))
-            .unwrap_or_else(|| panic!("no vary row for {s}"));
-        assert!(!row.contains("n/a") && !row.contains("|  |"), "{row}");
-    }
     for section in [
         "## Table *sens_rank*",
         "## Table *subset*",
@@ -203,6 +189,9 @@ fn reproduce_writes_a_complete_report() {
             assert!(!row.contains("n/a") && !row.contains("|  |"), "{row}");
         }
     }
+    assert!(report.contains("## Noise scaling and the SDs of Table *simulations*"));
+    // Per scenario: its Table vary row, its Table simulations rows (3 noise levels) and its
+    // noise-scaling row, all complete.
     for s in [
         "high-none",
         "high-grunt",
@@ -211,6 +200,11 @@ fn reproduce_writes_a_complete_report() {
         "low-grunt",
         "low-cpap",
     ] {
+        let vary = report
+            .lines()
+            .find(|l| l.starts_with(&format!("| {s} | 2")))
+            .unwrap_or_else(|| panic!("no vary row for {s}"));
+        assert!(!vary.contains("n/a") && !vary.contains("|  |"), "{vary}");
         let rows: Vec<&str> = report
             .lines()
             .filter(|l| l.starts_with(&format!("| {s} | ")) && l.matches(" / ").count() >= 6)
@@ -222,16 +216,6 @@ fn reproduce_writes_a_complete_report() {
         for row in rows {
             assert!(!row.contains("n/a") && !row.contains("NaN"), "{row}");
         }
-    }
-    assert!(report.contains("## Noise scaling and the SDs of Table *simulations*"));
-    for s in [
-        "high-none",
-        "high-grunt",
-        "high-cpap",
-        "low-none",
-        "low-grunt",
-        "low-cpap",
-    ] {
         let row = report
             .lines()
             .find(|l| l.starts_with(&format!("| {s} | ")) && l.matches(r" \| ").count() == 6)
