@@ -468,7 +468,7 @@ pub fn evaluate_on<D: Scalar>(
     y: &[D; N_STATES],
     expiratory: Option<bool>,
 ) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
-    circuit(p, t, y, expiratory)
+    circuit(p, muscle_pressure(p, t), y, expiratory)
 }
 
 /// The right-hand side alone, [`evaluate_on`] without the algebraic outputs: what the integrator
@@ -487,13 +487,47 @@ pub fn rhs_on<D: Scalar>(
     y: &[D; N_STATES],
     expiratory: Option<bool>,
 ) -> Result<[D; N_STATES], DomainError> {
-    circuit(p, t, y, expiratory).map(|(dy, _)| dy)
+    circuit(p, muscle_pressure(p, t), y, expiratory).map(|(dy, _)| dy)
+}
+
+/// The respiratory muscle pressure P_mus(t) = A_mus (cos ωt − 1), the model's only dependence on
+/// time.
+///
+/// ```
+/// use neolung::model::{ModelParams, muscle_pressure};
+/// use neolung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::HighNone.params());
+/// assert_eq!(muscle_pressure(&p, 0.0), 0.0); // relaxed at t = 0
+/// assert!(muscle_pressure(&p, 0.5) < 0.0); // inspiratory effort lowers P_pl
+/// ```
+pub fn muscle_pressure<D: Scalar>(p: &ModelParams<D>, t: f64) -> D {
+    p.amus * (p.omega * t).cos() - p.amus
+}
+
+/// [`rhs_on`] with P_mus given (from [`muscle_pressure`] at the time of evaluation): the
+/// integrator computes it once per stage time instead of once per Newton iteration.
+///
+/// ```
+/// use neolung::model::{ModelParams, muscle_pressure, rhs_given_pmus, rhs_on};
+/// use neolung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::LowGrunt.params());
+/// let y = [-3.0, 1.0, 1.5, 0.1];
+/// let pmus = muscle_pressure(&p, 0.7);
+/// assert_eq!(rhs_given_pmus(&p, pmus, &y, None).unwrap(), rhs_on(&p, 0.7, &y, None).unwrap());
+/// ```
+pub fn rhs_given_pmus<D: Scalar>(
+    p: &ModelParams<D>,
+    pmus: D,
+    y: &[D; N_STATES],
+    expiratory: Option<bool>,
+) -> Result<[D; N_STATES], DomainError> {
+    circuit(p, pmus, y, expiratory).map(|(dy, _)| dy)
 }
 
 #[inline(always)]
 fn circuit<D: Scalar>(
     p: &ModelParams<D>,
-    t: f64,
+    pmus: D,
     y: &[D; N_STATES],
     expiratory: Option<bool>,
 ) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
@@ -504,7 +538,6 @@ fn circuit<D: Scalar>(
         vc.re(),
         "0 < V_c < V_c,max",
     )?;
-    let pmus = p.amus * (p.omega * t).cos() - p.amus;
     let (va, ca) = lung_volume(p, pel);
     require(
         ca.re() > 0.0,

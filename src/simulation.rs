@@ -321,6 +321,18 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
     ) -> Result<[f64; N_STATES], RhsError> {
         model::rhs_on(&self.params_re, t, y, expiratory(side)).map_err(rhs_error)
     }
+    fn time_terms(&self, t: f64) -> ode::TimeTerms {
+        ode::TimeTerms::with(t, [model::muscle_pressure(&self.params_re, t), 0.0])
+    }
+    fn rhs_re_at(
+        &self,
+        terms: &ode::TimeTerms,
+        y: &[f64; N_STATES],
+        side: Side,
+    ) -> Result<[f64; N_STATES], RhsError> {
+        let pmus = terms.values()[0];
+        model::rhs_given_pmus(&self.params_re, pmus, y, expiratory(side)).map_err(rhs_error)
+    }
     fn jacobian_on(
         &self,
         t: f64,

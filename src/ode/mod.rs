@@ -433,6 +433,113 @@ pub trait OdeSystem<const N: usize> {
     ) -> Result<StageDerivatives<Self::Scalar, N>, RhsError> {
         stage_derivatives_separately(self, t, y, side)
     }
+    /// The terms of the real right-hand side that depend on time alone, at `t` (a periodic
+    /// forcing, say). Stage times do not change between Newton iterations, so the integrator
+    /// computes these once per stage and hands them to [`rhs_re_at`](Self::rhs_re_at).
+    /// Default: none.
+    ///
+    /// ```
+    /// use neolung::ode::{OdeSystem, RhsError, Side, TimeTerms};
+    /// // y' = cos t − y: cos t is the time-only term.
+    /// struct Forced;
+    /// impl OdeSystem<1> for Forced {
+    ///     type Scalar = f64;
+    ///     fn rhs(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { Ok([t.cos() - y[0]]) }
+    ///     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
+    ///     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+    ///         Ok([[-1.0]])
+    ///     }
+    ///     fn time_terms(&self, t: f64) -> TimeTerms { TimeTerms::with(t, [t.cos(), 0.0]) }
+    ///     fn rhs_re_at(&self, tt: &TimeTerms, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
+    ///         Ok([tt.values()[0] - y[0]])
+    ///     }
+    /// }
+    /// let tt = Forced.time_terms(0.5);
+    /// assert_eq!(Forced.rhs_re_at(&tt, &[0.25], Side::Auto)?, Forced.rhs_re(0.5, &[0.25])?);
+    /// # Ok::<(), RhsError>(())
+    /// ```
+    fn time_terms(&self, t: f64) -> TimeTerms {
+        TimeTerms::new(t)
+    }
+    /// [`rhs_re_on`](Self::rhs_re_on) at `terms.t()` with the time-only terms that
+    /// [`time_terms`](Self::time_terms) computed there; it must give the same numbers.
+    /// Default: ignores them.
+    ///
+    /// ```
+    /// use neolung::ode::{OdeSystem, RhsError, Side};
+    /// struct Decay;
+    /// impl OdeSystem<1> for Decay {
+    ///     type Scalar = f64;
+    ///     fn rhs(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { Ok([-y[0]]) }
+    ///     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
+    ///     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+    ///         Ok([[-1.0]])
+    ///     }
+    /// }
+    /// let tt = Decay.time_terms(2.0);
+    /// assert_eq!(Decay.rhs_re_at(&tt, &[3.0], Side::Auto)?, [-3.0]);
+    /// # Ok::<(), RhsError>(())
+    /// ```
+    fn rhs_re_at(&self, terms: &TimeTerms, y: &[f64; N], side: Side) -> Result<[f64; N], RhsError> {
+        self.rhs_re_on(terms.t(), y, side)
+    }
+}
+
+/// Time-only terms of a right-hand side at one time ([`OdeSystem::time_terms`]): the time and up
+/// to two values the system chose to precompute there.
+///
+/// ```
+/// use neolung::ode::TimeTerms;
+/// let tt = TimeTerms::with(0.25, [1.0, 2.0]);
+/// assert_eq!((tt.t(), tt.values()), (0.25, [1.0, 2.0]));
+/// assert_eq!(TimeTerms::new(3.0).values(), [0.0, 0.0]);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeTerms {
+    t: f64,
+    values: [f64; 2],
+}
+
+impl TimeTerms {
+    /// No precomputed terms at `t`.
+    ///
+    /// ```
+    /// use neolung::ode::TimeTerms;
+    /// assert_eq!(TimeTerms::new(1.5).t(), 1.5);
+    /// ```
+    pub fn new(t: f64) -> Self {
+        TimeTerms {
+            t,
+            values: [0.0; 2],
+        }
+    }
+    /// The terms `values` at `t`.
+    ///
+    /// ```
+    /// use neolung::ode::TimeTerms;
+    /// assert_eq!(TimeTerms::with(1.0, [0.5, 0.0]).values()[0], 0.5);
+    /// ```
+    pub fn with(t: f64, values: [f64; 2]) -> Self {
+        TimeTerms { t, values }
+    }
+    /// The time they belong to.
+    ///
+    /// ```
+    /// use neolung::ode::TimeTerms;
+    /// assert_eq!(TimeTerms::with(2.0, [1.0, 1.0]).t(), 2.0);
+    /// ```
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    /// The precomputed values.
+    ///
+    /// ```
+    /// use neolung::ode::TimeTerms;
+    /// assert_eq!(TimeTerms::with(2.0, [1.0, 3.0]).values(), [1.0, 3.0]);
+    /// ```
+    pub fn values(&self) -> [f64; 2] {
+        self.values
+    }
 }
 
 /// [`OdeSystem::stage_derivatives`] from its two separate evaluations: the Jacobian at the real

@@ -7,7 +7,7 @@
 
 use super::{
     DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Side, SmallLu,
-    Solution, Stats, Trajectory,
+    Solution, Stats, TimeTerms, Trajectory,
 };
 use crate::scalar::Scalar;
 use nalgebra::Complex;
@@ -222,6 +222,8 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     record: Option<Vec<Event<N>>>,
     /// The step size and Jacobian `real_lu` and `pair_lu` were factored with.
     lu_key: Option<(f64, [[f64; N]; N])>,
+    /// The time-only terms at the stage times of the last Newton iteration.
+    stage_terms: [TimeTerms; 3],
 }
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
@@ -248,6 +250,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             side: Side::Auto,
             record: None,
             lu_key: None,
+            stage_terms: [TimeTerms::new(f64::NAN); 3],
         }
     }
 
@@ -293,7 +296,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
         };
         self.stats.rhs_evals += 1;
-        let mut f0 = match self.dual_rhs(t, &y) {
+        let mut f0 = match self.dual_rhs(t, &y, self.side) {
             Ok(f) => f,
             Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
         };
@@ -326,6 +329,11 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         // The Newton matrix's Jacobian, and whether the next step may use it again.
         let mut jacobian: Option<(f64, Side, [[f64; N]; N])> = None;
         let mut reuse_jacobian = false;
+        // After a kink the step-size history belongs to the other branch: the first accepted
+        // step after it skips the predictive controller, and its size, per branch entered, is
+        // the first trial at the next kink of the same kind (breaths repeat them).
+        let mut after_kink = false;
+        let mut first_after_kink: [Option<f64>; 2] = [None; 2];
 
         while k_out < t_out.len() {
             let target = t_out[k_out];
@@ -347,9 +355,11 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 ));
             }
             let remaining = target - t;
+            // A step aimed at a kink keeps its size; others split a remainder slightly larger
+            // than h into two equal steps rather than leave a sliver.
             let (h_step, hits) = if h >= remaining * (1.0 - 1e-12) {
                 (remaining, true)
-            } else if h > 0.5 * remaining && self.opts.fixed_step.is_none() {
+            } else if h > 0.5 * remaining && self.opts.fixed_step.is_none() && landing.is_none() {
                 (0.5 * remaining, false)
             } else {
                 (h, false)
@@ -442,7 +452,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     let refreshed = self
                         .sys
                         .rhs_re_on(t, &y_re, self.side)
-                        .and_then(|fr| Ok((fr, self.dual_rhs(t, &y)?)));
+                        .and_then(|fr| Ok((fr, self.dual_rhs(t, &y, self.side)?)));
                     if let Ok(f) = refreshed {
                         (f0_re, f0) = f;
                     }
@@ -522,16 +532,23 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         side: self.side,
                     });
                 }
-                if landed {
-                    // The step ended on the kink: the next one runs on the other branch.
-                    self.side = self.side.flipped();
-                    reuse_jacobian = false;
-                }
+                // A step that ended on the kink hands over to the other branch.
+                let next_side = if landed {
+                    self.side.flipped()
+                } else {
+                    self.side
+                };
                 self.stats.rhs_evals += 1;
+                // The end of the step is the last stage time (up to rounding when it lands
+                // on an output time).
+                let terms = match self.stage_terms[2] {
+                    tt if tt.t() == t_new => tt,
+                    _ => self.sys.time_terms(t_new),
+                };
                 let f_new = match self
                     .sys
-                    .rhs_re_on(t_new, &y_new_re, self.side)
-                    .and_then(|fr| Ok((fr, self.dual_rhs(t_new, &y_new)?)))
+                    .rhs_re_at(&terms, &y_new_re, next_side)
+                    .and_then(|fr| Ok((fr, self.dual_rhs(t_new, &y_new, next_side)?)))
                 {
                     Ok(f) => f,
                     Err(e) => {
@@ -545,7 +562,15 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     }
                 };
                 self.stats.steps += 1;
-                if self.opts.fixed_step.is_none() && self.stats.steps > 1 {
+                if landed {
+                    self.side = next_side;
+                    reuse_jacobian = false;
+                }
+                if std::mem::replace(&mut after_kink, landed) {
+                    // What this step's own error says the first step after such a kink
+                    // should be.
+                    first_after_kink[branch_index(self.side)] = Some(h_new);
+                } else if self.opts.fixed_step.is_none() && self.stats.steps > 1 {
                     let facgus = (h_acc / h_step) * (err * err / err_acc).sqrt().sqrt() / SAFE;
                     quot = quot.max(FAC_RIGHT.max(FAC_LEFT.min(facgus)));
                     h_new = h_step / quot;
@@ -566,6 +591,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     h_new = h_step;
                 }
                 reject = false;
+                if landed && let Some(h_kink) = first_after_kink[branch_index(self.side)] {
+                    h_new = h_new.min(h_kink);
+                }
                 h = match self.opts.fixed_step {
                     Some(hf) => hf,
                     None => h_new.min(self.opts.h_max),
@@ -708,15 +736,23 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
         }
 
+        let c = self.tab.c;
+        let terms: [TimeTerms; 3] = std::array::from_fn(|s| self.sys.time_terms(t + c[s] * h));
+        self.stage_terms = terms;
+
         let nit = self.opts.newton_max_iter;
-        *faccon = faccon.max(f64::EPSILON).powf(0.8);
+        // RADAU5 starts from faccon^0.8; the first iteration only compares against it, which
+        // `faccon^4 · dyno^5 ≤ fnewt^5` does without the (slow) power, taken only if needed.
+        let faccon_prev = faccon.max(f64::EPSILON);
+        // Whether `faccon` holds this step's contraction rate yet (else it gets faccon^0.8).
+        let mut rate_known = false;
         let mut theta = THET;
         let mut dyn_old = 0.0f64;
         let mut thq_old = 0.0f64;
         let mut newt = 0usize;
-        loop {
+        let outcome = 'newton: loop {
             if newt >= nit {
-                return Newton::Failed {
+                break 'newton Newton::Failed {
                     factor: 0.5,
                     reason: format!("Newton iteration did not converge in {nit} iterations"),
                 };
@@ -725,10 +761,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             for s in 0..3 {
                 let ys: [f64; N] = std::array::from_fn(|i| y[i] + z[s][i]);
                 self.stats.rhs_evals += 1;
-                match self.sys.rhs_re_on(t + self.tab.c[s] * h, &ys, self.side) {
+                match self.sys.rhs_re_at(&terms[s], &ys, self.side) {
                     Ok(fs) => f[s] = fs,
                     Err(RhsError(msg)) => {
-                        return Newton::Failed {
+                        break 'newton Newton::Failed {
                             factor: 0.5,
                             reason: msg,
                         };
@@ -760,7 +796,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
             let dyno = (sum / (3 * N) as f64).sqrt();
             if !dyno.is_finite() {
-                return Newton::Failed {
+                break 'newton Newton::Failed {
                     factor: 0.5,
                     reason: "non-finite Newton increment".into(),
                 };
@@ -775,17 +811,18 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 thq_old = thq;
                 if theta < 0.99 {
                     *faccon = theta / (1.0 - theta);
+                    rate_known = true;
                     let remaining = (nit - 1 - newt) as i32;
                     let dyth = *faccon * dyno * theta.powi(remaining) / self.fnewt;
                     if dyth >= 1.0 {
                         let qnewt = dyth.clamp(1e-4, 20.0);
-                        return Newton::Failed {
+                        break 'newton Newton::Failed {
                             factor: 0.8 * qnewt.powf(-1.0 / (4.0 + remaining as f64)),
                             reason: "Newton iteration converging too slowly".into(),
                         };
                     }
                 } else {
-                    return Newton::Failed {
+                    break 'newton Newton::Failed {
                         factor: 0.5,
                         reason: format!("Newton iteration diverging (rate {theta:.2})"),
                     };
@@ -803,13 +840,26 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 }
             }
             newt += 1;
-            if *faccon * dyno <= self.fnewt {
-                return Newton::Converged {
+            if newt == 1 {
+                let (f2, d2) = (faccon_prev * faccon_prev, dyno * dyno);
+                let fnewt2 = self.fnewt * self.fnewt;
+                if f2 * f2 * d2 * d2 * dyno <= fnewt2 * fnewt2 * self.fnewt {
+                    break 'newton Newton::Converged {
+                        iterations: newt,
+                        theta,
+                    };
+                }
+            } else if *faccon * dyno <= self.fnewt {
+                break 'newton Newton::Converged {
                     iterations: newt,
                     theta,
                 };
             }
+        };
+        if !rate_known {
+            *faccon = (0.8 * faccon_prev.ln()).exp();
         }
+        outcome
     }
 
     /// The side of the switch at the start: the sign of the switch function, or where it is
@@ -861,13 +911,37 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 std::array::from_fn(|i| y[i] + w[0] * z[0][i] + w[1] * z[1][i] + w[2] * z[2][i]);
             self.sys.switch(t + s * h, &ys)
         };
+        // Illinois (regula falsi that halves a stale end's value) on the bracket [0, 1]: the
+        // polynomial is a cubic, so this converges in a few evaluations where bisection needs
+        // fifty. `hi` stays on the far side, so the step shortened to it ends past the root.
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if at(mid)?.signum() == expected {
-                lo = mid;
+        let (mut g_lo, mut g_hi) = (self.sys.switch(t, y)?, g1);
+        if g_lo != 0.0 && g_lo.signum() != expected {
+            return Some(0.0); // already on the other side: the step started on the wrong branch
+        }
+        let mut replaced = 0i8; // the end replaced last: −1 lo, +1 hi
+        for iteration in 0..160 {
+            if hi - lo <= 1e-14 {
+                break;
+            }
+            // Every third step bisects, so the bracket shrinks whatever the function's shape.
+            let mut mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+            if iteration % 3 == 2 || !(mid > lo && mid < hi) {
+                mid = 0.5 * (lo + hi);
+            }
+            let g = at(mid)?;
+            if g == 0.0 || g.signum() != expected {
+                (hi, g_hi) = (mid, g);
+                if replaced == 1 {
+                    g_lo *= 0.5;
+                }
+                replaced = 1;
             } else {
-                hi = mid;
+                (lo, g_lo) = (mid, g);
+                if replaced == -1 {
+                    g_hi *= 0.5;
+                }
+                replaced = -1;
             }
         }
         (hi < 1.0 - 1e-9).then_some(hi)
@@ -931,12 +1005,17 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     }
 
     /// f(t, y) in the full scalar when its derivative parts enter the error norm, else `None`.
-    fn dual_rhs(&mut self, t: f64, y: &[S::Scalar; N]) -> Result<Option<[S::Scalar; N]>, RhsError> {
+    fn dual_rhs(
+        &mut self,
+        t: f64,
+        y: &[S::Scalar; N],
+        side: Side,
+    ) -> Result<Option<[S::Scalar; N]>, RhsError> {
         if S::Scalar::N_DERIV == 0 || !self.opts.sens_error_control {
             return Ok(None);
         }
         self.stats.rhs_evals_dual += 1;
-        self.sys.rhs_on(t, y, self.side).map(Some)
+        self.sys.rhs_on(t, y, side).map(Some)
     }
 
     /// RADAU5's embedded error estimate `(γ0/h − J)⁻¹ [f(y0) + Σ dd_s Z_s / h]` in scalar `E`,
@@ -986,6 +1065,11 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             f64::INFINITY
         }
     }
+}
+
+/// Index of a branch of a switched right-hand side, for per-branch memory.
+fn branch_index(side: Side) -> usize {
+    usize::from(side == Side::Negative)
 }
 
 /// Divided differences of the collocation polynomial through the stages (RADAU5's CONT).

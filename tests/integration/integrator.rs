@@ -1,7 +1,7 @@
 //! The integrator against closed-form solutions, tighter tolerances and its own f64 path.
 
 use neolung::model::{ModelParams, N_STATES};
-use neolung::ode::{self, FailureKind, OdeSystem, Options, RhsError};
+use neolung::ode::{self, FailureKind, OdeSystem, Options, RhsError, Side};
 use neolung::params::{N_PARAMS, ParamId};
 use neolung::report::window_deviation;
 use neolung::scalar::Scalar;
@@ -128,6 +128,112 @@ fn radau_iia_has_order_five() {
         (p1 - 5.0).abs() < 0.3 && (p2 - 5.0).abs() < 0.3,
         "orders {p1} {p2} ({e1:e} {e2:e} {e3:e})"
     );
+}
+
+/// y' = cos t − k y with k = 1 while y > 0 and k = 5 while y < 0: f is continuous, ∂f/∂y jumps
+/// at y = 0. Each piece is linear with a closed form, so the solution through its kinks is known.
+struct SwitchedDecay;
+
+const K_POS: f64 = 1.0;
+const K_NEG: f64 = 5.0;
+
+fn switched_rate(side: Side, y: f64) -> f64 {
+    let negative = match side {
+        Side::Negative => true,
+        Side::Positive => false,
+        Side::Auto => y < 0.0,
+    };
+    if negative { K_NEG } else { K_POS }
+}
+
+impl OdeSystem<1> for SwitchedDecay {
+    type Scalar = f64;
+    fn rhs(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+        self.rhs_on(t, y, Side::Auto)
+    }
+    fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+        self.rhs_on(t, y, Side::Auto)
+    }
+    fn jacobian(&self, t: f64, y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+        self.jacobian_on(t, y, Side::Auto)
+    }
+    fn switch(&self, _t: f64, y: &[f64; 1]) -> Option<f64> {
+        Some(y[0])
+    }
+    fn rhs_on(&self, t: f64, y: &[f64; 1], side: Side) -> Result<[f64; 1], RhsError> {
+        Ok([t.cos() - switched_rate(side, y[0]) * y[0]])
+    }
+    fn rhs_re_on(&self, t: f64, y: &[f64; 1], side: Side) -> Result<[f64; 1], RhsError> {
+        self.rhs_on(t, y, side)
+    }
+    fn jacobian_on(&self, _t: f64, y: &[f64; 1], side: Side) -> Result<[[f64; 1]; 1], RhsError> {
+        Ok([[-switched_rate(side, y[0])]])
+    }
+}
+
+/// The closed form of [`SwitchedDecay`] from y(0) = 1 at the times `ts` (increasing): on each
+/// piece y = (y0 − p(t0)) e^{−k (t − t0)} + p(t), p = (k cos t + sin t)/(k² + 1), with the
+/// crossings of zero located by bisection on that expression.
+fn switched_decay_exact(ts: &[f64]) -> (Vec<f64>, usize) {
+    let p = |k: f64, t: f64| (k * t.cos() + t.sin()) / (k * k + 1.0);
+    let piece =
+        |k: f64, t0: f64, y0: f64, t: f64| (y0 - p(k, t0)) * (-k * (t - t0)).exp() + p(k, t);
+    let (mut t0, mut y0, mut k) = (0.0f64, 1.0f64, K_POS);
+    let mut crossings = 0;
+    let mut out = Vec::new();
+    for &t in ts {
+        loop {
+            // The next crossing of zero before t, if any (scanning past the start point).
+            let mut a = t0 + 1e-9;
+            let mut crossing = None;
+            while a < t {
+                let b = (a + 1e-3).min(t);
+                if piece(k, t0, y0, a).signum() != piece(k, t0, y0, b).signum() {
+                    let (mut lo, mut hi) = (a, b);
+                    for _ in 0..200 {
+                        let mid = 0.5 * (lo + hi);
+                        if piece(k, t0, y0, mid).signum() == piece(k, t0, y0, lo).signum() {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    crossing = Some(0.5 * (lo + hi));
+                    break;
+                }
+                a = b;
+            }
+            match crossing {
+                Some(tc) => {
+                    (t0, y0) = (tc, 0.0);
+                    k = if k == K_POS { K_NEG } else { K_POS };
+                    crossings += 1;
+                }
+                None => break,
+            }
+        }
+        out.push(piece(k, t0, y0, t));
+    }
+    (out, crossings)
+}
+
+#[test]
+fn kinks_are_located_and_crossed_as_the_closed_form_says() {
+    let ts: Vec<f64> = (1..=40).map(|i| 0.5 * i as f64).collect();
+    let (exact, crossings) = switched_decay_exact(&ts);
+    assert!(crossings >= 5, "{crossings} crossings");
+    for tol in [1e-8, 1e-10] {
+        let opts = Options::with_tolerances(tol, tol);
+        let sol = ode::solve(&SwitchedDecay, 0.0, [1.0], &ts, &opts).unwrap();
+        assert!(sol.stats.kink_restarts >= crossings, "{:?}", sol.stats);
+        let worst = sol
+            .y
+            .iter()
+            .zip(&exact)
+            .map(|(y, e)| (y[0] - e).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 20.0 * tol, "rtol {tol:e}: worst error {worst:e}");
+    }
 }
 
 #[test]
