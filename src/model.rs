@@ -316,13 +316,19 @@ pub struct DomainError {
     pub requirement: &'static str,
 }
 
+#[inline(always)]
 fn require(
     ok: bool,
     quantity: &'static str,
     value: f64,
     requirement: &'static str,
 ) -> Result<(), DomainError> {
-    if ok && value.is_finite() {
+    // v − v is 0 exactly when v is finite (NaN for ±∞ and NaN): two instructions, where
+    // `is_finite` (or |v| < ∞), merged by LLVM with the callers' sign tests, becomes an integer
+    // class test of some twenty on every right-hand-side evaluation.
+    #[allow(clippy::eq_op)]
+    let finite = value - value == 0.0;
+    if ok && finite {
         Ok(())
     } else {
         Err(DomainError {
@@ -707,6 +713,21 @@ mod tests {
     use super::*;
     use crate::scenario::Scenario;
     use num_dual::DualSVec64;
+
+    #[test]
+    fn domain_checks_refuse_every_non_finite_value() {
+        for v in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            assert!(require(true, "q", v, "finite").is_err(), "{v}");
+        }
+        for v in [0.0, -0.0, 1e-310, -3.5, f64::MAX, f64::MIN] {
+            assert!(require(true, "q", v, "finite").is_ok(), "{v}");
+        }
+        assert!(require(false, "q", 1.0, "ok").is_err());
+        // An overflowing lung curve (e^{k·10^5}) is refused, not integrated.
+        let p = ModelParams::from_set(&Scenario::HighNone.params());
+        let e = evaluate(&p, 0.0, &[0.0, 1.0, -1e5, 0.0]).unwrap_err();
+        assert_eq!(e.quantity, "C_A (ml/cmH2O)");
+    }
 
     #[test]
     fn chest_wall_curve_matches_the_papers_form_for_cw_zero() {

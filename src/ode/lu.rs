@@ -7,7 +7,28 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::scalar::Scalar;
-use nalgebra::ComplexField;
+use nalgebra::{Complex, ComplexField};
+
+/// The field of a [`SmallLu`]: real or complex, with a reciprocal for the pivots.
+pub(crate) trait PivotField: ComplexField<RealField = f64> + Copy {
+    /// 1/x.
+    fn reciprocal(self) -> Self;
+}
+
+impl PivotField for f64 {
+    fn reciprocal(self) -> Self {
+        1.0 / self
+    }
+}
+
+impl PivotField for Complex<f64> {
+    /// conj(z)/|z|² with one real division, where the generic complex division takes two
+    /// (the complex-pair factorization divides once per pivot).
+    fn reciprocal(self) -> Self {
+        let r = 1.0 / (self.re * self.re + self.im * self.im);
+        Complex::new(self.re * r, -self.im * r)
+    }
+}
 
 /// The factorization failed: the matrix is singular to working precision.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -119,7 +140,7 @@ pub struct SmallLu<T, const N: usize> {
     inv_diag: [T; N],
 }
 
-impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
+impl<T: PivotField, const N: usize> SmallLu<T, N> {
     /// Factors `a`.
     pub fn factor(mut a: [[T; N]; N]) -> Result<Self, Singular> {
         let mut piv = [0usize; N];
@@ -141,7 +162,7 @@ impl<T: ComplexField<RealField = f64> + Copy, const N: usize> SmallLu<T, N> {
             piv[k] = p;
             a.swap(k, p);
             let pivot_row = a[k];
-            let inv = T::one() / pivot_row[k];
+            let inv = pivot_row[k].reciprocal();
             inv_diag[k] = inv;
             for row in a.iter_mut().skip(k + 1) {
                 let l = row[k] * inv;
