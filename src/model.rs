@@ -323,12 +323,7 @@ fn require(
     value: f64,
     requirement: &'static str,
 ) -> Result<(), DomainError> {
-    // v − v is 0 exactly when v is finite (NaN for ±∞ and NaN): two instructions, where
-    // `is_finite` (or |v| < ∞), merged by LLVM with the callers' sign tests, becomes an integer
-    // class test of some twenty on every right-hand-side evaluation.
-    #[allow(clippy::eq_op)]
-    let finite = value - value == 0.0;
-    if ok && finite {
+    if ok && crate::scalar::finite(value) {
         Ok(())
     } else {
         Err(DomainError {

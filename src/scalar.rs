@@ -107,6 +107,16 @@ impl<const M: usize> Scalar for DualSVec64<M> {
     }
 }
 
+/// Whether `v` is finite, as `v − v == 0` (0 exactly for finite v, NaN for ±∞ and NaN): two
+/// instructions on the hot paths, where `is_finite` (or `|v| < ∞`) next to a sign test on the
+/// same value is merged by LLVM into an integer class test of some twenty.
+#[inline(always)]
+pub(crate) fn finite(v: f64) -> bool {
+    #[allow(clippy::eq_op)]
+    let zero = v - v;
+    zero == 0.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

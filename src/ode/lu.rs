@@ -156,11 +156,13 @@ impl<T: PivotField, const N: usize> SmallLu<T, N> {
                     p = i;
                 }
             }
-            if best == 0.0 || !best.is_finite() {
+            if best == 0.0 || !crate::scalar::finite(best) {
                 return Err(Singular);
             }
             piv[k] = p;
-            a.swap(k, p);
+            if p != k {
+                a.swap(k, p);
+            }
             let pivot_row = a[k];
             let inv = pivot_row[k].reciprocal();
             inv_diag[k] = inv;
@@ -182,7 +184,10 @@ impl<T: PivotField, const N: usize> SmallLu<T, N> {
     /// Solves `A x = b` in place.
     pub fn solve(&self, b: &mut [T; N]) {
         for k in 0..N {
-            b.swap(k, self.piv[k]);
+            let p = self.piv[k];
+            if p != k {
+                b.swap(k, p);
+            }
         }
         for i in 1..N {
             let mut s = b[i];
@@ -205,7 +210,10 @@ impl<const N: usize> SmallLu<f64, N> {
     /// Solves `A x = b` in place for a right-hand side that may carry derivative parts.
     pub fn solve_scalar<D: Scalar>(&self, b: &mut [D]) {
         for k in 0..N {
-            b.swap(k, self.piv[k]);
+            let p = self.piv[k];
+            if p != k {
+                b.swap(k, p);
+            }
         }
         for i in 1..N {
             let mut s = b[i];

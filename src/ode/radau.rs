@@ -688,20 +688,6 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         faccon: &mut f64,
     ) -> Newton {
         let (g, al, be) = (self.tab.gamma0 / h, self.tab.alpha / h, self.tab.beta / h);
-        let real: [[f64; N]; N] = std::array::from_fn(|i| {
-            std::array::from_fn(|j| if i == j { g } else { 0.0 } - jac[i][j])
-        });
-        let shift = Complex::new(al, -be);
-        let pair: [[Complex<f64>; N]; N] = std::array::from_fn(|i| {
-            std::array::from_fn(|j| {
-                let d = if i == j {
-                    shift
-                } else {
-                    Complex::new(0.0, 0.0)
-                };
-                d - Complex::new(jac[i][j], 0.0)
-            })
-        });
         // The same h and Jacobian as the last factorization: reuse it (RADAU5 keeps h fixed for
         // small changes to get here).
         let cached = match (self.real_lu, self.pair_lu, &self.lu_key) {
@@ -711,6 +697,20 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let (real_lu, pair_lu) = match cached {
             Some(lus) => lus,
             None => {
+                let real: [[f64; N]; N] = std::array::from_fn(|i| {
+                    std::array::from_fn(|j| if i == j { g } else { 0.0 } - jac[i][j])
+                });
+                let shift = Complex::new(al, -be);
+                let pair: [[Complex<f64>; N]; N] = std::array::from_fn(|i| {
+                    std::array::from_fn(|j| {
+                        let d = if i == j {
+                            shift
+                        } else {
+                            Complex::new(0.0, 0.0)
+                        };
+                        d - Complex::new(jac[i][j], 0.0)
+                    })
+                });
                 self.stats.factorizations += 2;
                 let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair))
                 else {
