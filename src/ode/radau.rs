@@ -224,6 +224,8 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     lu_key: Option<(f64, [[f64; N]; N])>,
     /// The time-only terms at the stage times of the last Newton iteration.
     stage_terms: [TimeTerms; 3],
+    /// The last stage increment the Newton iteration evaluated f at, and f there.
+    last_stage: ([f64; N], [f64; N]),
 }
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
@@ -251,6 +253,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             record: None,
             lu_key: None,
             stage_terms: [TimeTerms::new(f64::NAN); 3],
+            last_stage: ([f64::NAN; N], [f64::NAN; N]),
         }
     }
 
@@ -538,16 +541,28 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 } else {
                     self.side
                 };
-                self.stats.rhs_evals += 1;
-                // The end of the step is the last stage time (up to rounding when it lands
-                // on an output time).
-                let terms = match self.stage_terms[2] {
-                    tt if tt.t() == t_new => tt,
-                    _ => self.sys.time_terms(t_new),
+                // f at the end point, for the next step's error estimate. The method is stiffly
+                // accurate: the end point is the last stage, where Newton's last iteration
+                // evaluated f before its final correction δ; f there plus J δ is f at the end up
+                // to (J − J(y_new)) δ + O(|δ|²), with |δ| under the Newton tolerance, far below
+                // what the estimate resolves (on stiff Van der Pol, ε = 1e-6, evaluating instead
+                // changed the step counts by under 1 % and not the errors). At a kink the branch changes: evaluate there (the end
+                // of the step is the last stage time, up to rounding on an output time).
+                let f_end_re = if landed {
+                    let terms = match self.stage_terms[2] {
+                        tt if tt.t() == t_new => tt,
+                        _ => self.sys.time_terms(t_new),
+                    };
+                    self.stats.rhs_evals += 1;
+                    self.sys.rhs_re_at(&terms, &y_new_re, next_side)
+                } else {
+                    let (z_eval, f_eval) = self.last_stage;
+                    Ok(std::array::from_fn(|i| {
+                        let jd = (0..N).map(|j| jac0[i][j] * (z[2][j] - z_eval[j]));
+                        f_eval[i] + jd.sum::<f64>()
+                    }))
                 };
-                let f_new = match self
-                    .sys
-                    .rhs_re_at(&terms, &y_new_re, next_side)
+                let f_new = match f_end_re
                     .and_then(|fr| Ok((fr, self.dual_rhs(t_new, &y_new, next_side)?)))
                 {
                     Ok(f) => f,
@@ -829,6 +844,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 }
             }
             dyn_old = dyno.max(f64::EPSILON);
+            self.last_stage = (z[2], f[2]);
             for i in 0..N {
                 w[0][i] += d1[i];
                 w[1][i] += d23[0][i];

@@ -236,6 +236,59 @@ fn kinks_are_located_and_crossed_as_the_closed_form_says() {
     }
 }
 
+/// Van der Pol in Hairer's scaling, ε = 10⁻⁶: y1' = y2, y2' = ((1 − y1²) y2 − y1)/ε, the
+/// standard stiff nonlinear test (relaxation oscillations with fast jumps).
+struct VanDerPol;
+
+const VDP_EPS: f64 = 1e-6;
+
+impl OdeSystem<2> for VanDerPol {
+    type Scalar = f64;
+    fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
+        Ok([y[1], ((1.0 - y[0] * y[0]) * y[1] - y[0]) / VDP_EPS])
+    }
+    fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
+        self.rhs(t, y)
+    }
+    fn jacobian(&self, _t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+        Ok([
+            [0.0, 1.0],
+            [
+                (-2.0 * y[0] * y[1] - 1.0) / VDP_EPS,
+                (1.0 - y[0] * y[0]) / VDP_EPS,
+            ],
+        ])
+    }
+}
+
+#[test]
+fn error_control_holds_on_stiff_van_der_pol() {
+    let ts: Vec<f64> = (1..=10).map(|i| 0.2 * i as f64).collect();
+    let y0 = [2.0, -0.66];
+    let solve = |tol: f64| {
+        let opts = Options {
+            max_steps: 1_000_000,
+            ..Options::with_tolerances(tol, tol)
+        };
+        ode::solve(&VanDerPol, 0.0, y0, &ts, &opts).unwrap()
+    };
+    let reference = solve(1e-13);
+    for tol in [1e-6, 1e-8, 1e-10] {
+        let sol = solve(tol);
+        // y1 is O(1); y2 jumps to O(1/ε) inside the fast transitions, so compare y1.
+        let worst = sol
+            .y
+            .iter()
+            .zip(&reference.y)
+            .map(|(a, b)| (a[0] - b[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 20.0 * tol,
+            "rtol {tol:e}: worst error in y1 {worst:e}"
+        );
+    }
+}
+
 #[test]
 fn tolerance_1e8_agrees_with_1e12_on_the_analysis_outputs() {
     for s in Scenario::ALL {
