@@ -717,7 +717,8 @@ pub struct Options {
     pub h0: Option<f64>,
     /// Largest step size.
     pub h_max: f64,
-    /// Maximum number of steps before giving up.
+    /// Maximum number of step attempts (accepted, rejected, and redone to end on a kink) before
+    /// giving up.
     pub max_steps: usize,
     /// Include the derivative parts of dual-number states in the error norm.
     pub sens_error_control: bool,

@@ -94,6 +94,10 @@ impl Tableau {
     }
 }
 
+/// Redos of a step aimed at a kink to end it on the root of the switch function (Newton
+/// converges in one or two).
+const MAX_LANDING_REFINEMENTS: usize = 4;
+
 // RADAU5's step-size control constants.
 const SAFE: f64 = 0.9;
 /// RADAU5's THET: reuse the Jacobian after a Newton iteration contracting faster than this.
@@ -337,6 +341,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         // the first trial at the next kink of the same kind (breaths repeat them).
         let mut after_kink = false;
         let mut first_after_kink: [Option<f64>; 2] = [None; 2];
+        let mut landing_refinements = 0;
 
         while k_out < t_out.len() {
             let target = t_out[k_out];
@@ -349,7 +354,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 k_out += 1;
                 continue;
             }
-            if self.stats.steps + self.stats.rejected_steps >= self.opts.max_steps {
+            // Redone steps count: a kink that keeps bouncing between branches must end too.
+            let attempts = self.stats.steps + self.stats.rejected_steps + self.stats.kink_restarts;
+            if attempts >= self.opts.max_steps {
                 return Err(self.fail(
                     FailureKind::TooManySteps(self.opts.max_steps),
                     t,
@@ -443,6 +450,21 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             // and each step sees a smooth right-hand side.
             let aiming =
                 landing.is_some_and(|tk| (t + h_step - tk).abs() <= 1e-12 * tk.abs().max(1.0));
+            // The kink time came from the collocation polynomial of a longer step, whose interior
+            // is only O(h⁴) accurate; the end point of this step is accurate to the method's
+            // order. Move the end onto the root of the switch there (Newton in the step's end
+            // time): the sensitivity equations' Jacobian jumps at the kink, so a kink placed
+            // δt off the solution's own root costs a relative sensitivity error ~ |ΔJ| δt.
+            if aiming
+                && landing_refinements < MAX_LANDING_REFINEMENTS
+                && let Some(ds) = self.landing_correction(t, h_step, &y_re, &z)
+            {
+                landing_refinements += 1;
+                self.stats.kink_restarts += 1;
+                h = h_step * (1.0 + ds);
+                landing = Some(t + h);
+                continue;
+            }
             if !aiming
                 && self.opts.fixed_step.is_none()
                 && let Some(s) = self.kink_in_step(t, h_step, &y_re, &z)
@@ -462,6 +484,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 } else {
                     h = s * h_step;
                     landing = Some(t + h);
+                    landing_refinements = 0;
                 }
                 continue;
             }
@@ -961,6 +984,35 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
         }
         (hi < 1.0 - 1e-9).then_some(hi)
+    }
+
+    /// For a step aimed at a kink: the relative change `ds` of its size that puts its end on
+    /// the root of the switch function (one Newton step on the end time, the slope from the
+    /// collocation polynomial next to the end), or `None` when the end is on the root to
+    /// 1e-12 of the step (or the correction is not to be trusted).
+    fn landing_correction(&self, t: f64, h: f64, y: &[f64; N], z: &[[f64; N]; 3]) -> Option<f64> {
+        let y1: [f64; N] = std::array::from_fn(|i| y[i] + z[2][i]);
+        let g1 = self.sys.switch(t + h, &y1)?;
+        if g1 == 0.0 {
+            return None;
+        }
+        // Z(s) near s = 1 from its Lagrange form through Z(0) = 0 and the stages.
+        let nodes = [0.0, self.tab.c[0], self.tab.c[1], 1.0];
+        let eta = 1e-3;
+        let s = 1.0 - eta;
+        let w: [f64; 3] = std::array::from_fn(|k| {
+            let xk = nodes[k + 1];
+            nodes
+                .iter()
+                .filter(|&&xm| xm != xk)
+                .map(|&xm| (s - xm) / (xk - xm))
+                .product()
+        });
+        let ys: [f64; N] =
+            std::array::from_fn(|i| y[i] + w[0] * z[0][i] + w[1] * z[1][i] + w[2] * z[2][i]);
+        let g0 = self.sys.switch(t + s * h, &ys)?;
+        let ds = -g1 * eta / (g1 - g0);
+        (ds.is_finite() && ds.abs() > 1e-12 && ds.abs() < 0.5).then_some(ds)
     }
 
     /// The stage increments in the full scalar: real parts from Newton, derivative parts from the

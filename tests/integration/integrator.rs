@@ -130,29 +130,39 @@ fn radau_iia_has_order_five() {
     );
 }
 
-/// y' = cos t − k y with k = 1 while y > 0 and k = 5 while y < 0: f is continuous, ∂f/∂y jumps
+/// y' = cos t − k y with k = k₊ while y > 0 and k = 5 while y < 0: f is continuous, ∂f/∂y jumps
 /// at y = 0. Each piece is linear with a closed form, so the solution through its kinks is known.
-struct SwitchedDecay;
+/// k₊ (1 here) may carry a derivative direction.
+struct SwitchedDecay<D>(D);
 
 const K_POS: f64 = 1.0;
 const K_NEG: f64 = 5.0;
 
-fn switched_rate(side: Side, y: f64) -> f64 {
-    let negative = match side {
+fn negative_branch(side: Side, y: f64) -> bool {
+    match side {
         Side::Negative => true,
         Side::Positive => false,
         Side::Auto => y < 0.0,
-    };
-    if negative { K_NEG } else { K_POS }
+    }
 }
 
-impl OdeSystem<1> for SwitchedDecay {
-    type Scalar = f64;
-    fn rhs(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+impl<D: Scalar> SwitchedDecay<D> {
+    fn rate(&self, side: Side, y: f64) -> D {
+        if negative_branch(side, y) {
+            D::from(K_NEG)
+        } else {
+            self.0
+        }
+    }
+}
+
+impl<D: Scalar> OdeSystem<1> for SwitchedDecay<D> {
+    type Scalar = D;
+    fn rhs(&self, t: f64, y: &[D; 1]) -> Result<[D; 1], RhsError> {
         self.rhs_on(t, y, Side::Auto)
     }
     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
-        self.rhs_on(t, y, Side::Auto)
+        self.rhs_re_on(t, y, Side::Auto)
     }
     fn jacobian(&self, t: f64, y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
         self.jacobian_on(t, y, Side::Auto)
@@ -160,25 +170,26 @@ impl OdeSystem<1> for SwitchedDecay {
     fn switch(&self, _t: f64, y: &[f64; 1]) -> Option<f64> {
         Some(y[0])
     }
-    fn rhs_on(&self, t: f64, y: &[f64; 1], side: Side) -> Result<[f64; 1], RhsError> {
-        Ok([t.cos() - switched_rate(side, y[0]) * y[0]])
+    fn rhs_on(&self, t: f64, y: &[D; 1], side: Side) -> Result<[D; 1], RhsError> {
+        Ok([D::from(t.cos()) - self.rate(side, y[0].re()) * y[0]])
     }
     fn rhs_re_on(&self, t: f64, y: &[f64; 1], side: Side) -> Result<[f64; 1], RhsError> {
-        self.rhs_on(t, y, side)
+        Ok([t.cos() - self.rate(side, y[0]).re() * y[0]])
     }
     fn jacobian_on(&self, _t: f64, y: &[f64; 1], side: Side) -> Result<[[f64; 1]; 1], RhsError> {
-        Ok([[-switched_rate(side, y[0])]])
+        Ok([[-self.rate(side, y[0]).re()]])
     }
 }
 
-/// The closed form of [`SwitchedDecay`] from y(0) = 1 at the times `ts` (increasing): on each
-/// piece y = (y0 − p(t0)) e^{−k (t − t0)} + p(t), p = (k cos t + sin t)/(k² + 1), with the
-/// crossings of zero located by bisection on that expression.
-fn switched_decay_exact(ts: &[f64]) -> (Vec<f64>, usize) {
+/// The closed form of [`SwitchedDecay`] with k₊ = `k_pos` from y(0) = 1 at the times `ts`
+/// (increasing): on each piece y = (y0 − p(t0)) e^{−k (t − t0)} + p(t),
+/// p = (k cos t + sin t)/(k² + 1), with the crossings of zero located by bisection on that
+/// expression.
+fn switched_decay_exact(k_pos: f64, ts: &[f64]) -> (Vec<f64>, usize) {
     let p = |k: f64, t: f64| (k * t.cos() + t.sin()) / (k * k + 1.0);
     let piece =
         |k: f64, t0: f64, y0: f64, t: f64| (y0 - p(k, t0)) * (-k * (t - t0)).exp() + p(k, t);
-    let (mut t0, mut y0, mut k) = (0.0f64, 1.0f64, K_POS);
+    let (mut t0, mut y0, mut k) = (0.0f64, 1.0f64, k_pos);
     let mut crossings = 0;
     let mut out = Vec::new();
     for &t in ts {
@@ -206,7 +217,7 @@ fn switched_decay_exact(ts: &[f64]) -> (Vec<f64>, usize) {
             match crossing {
                 Some(tc) => {
                     (t0, y0) = (tc, 0.0);
-                    k = if k == K_POS { K_NEG } else { K_POS };
+                    k = if k == k_pos { K_NEG } else { k_pos };
                     crossings += 1;
                 }
                 None => break,
@@ -220,11 +231,11 @@ fn switched_decay_exact(ts: &[f64]) -> (Vec<f64>, usize) {
 #[test]
 fn kinks_are_located_and_crossed_as_the_closed_form_says() {
     let ts: Vec<f64> = (1..=40).map(|i| 0.5 * i as f64).collect();
-    let (exact, crossings) = switched_decay_exact(&ts);
+    let (exact, crossings) = switched_decay_exact(K_POS, &ts);
     assert!(crossings >= 5, "{crossings} crossings");
     for tol in [1e-8, 1e-10] {
         let opts = Options::with_tolerances(tol, tol);
-        let sol = ode::solve(&SwitchedDecay, 0.0, [1.0], &ts, &opts).unwrap();
+        let sol = ode::solve(&SwitchedDecay(K_POS), 0.0, [1.0], &ts, &opts).unwrap();
         assert!(sol.stats.kink_restarts >= crossings, "{:?}", sol.stats);
         let worst = sol
             .y
@@ -285,6 +296,45 @@ fn error_control_holds_on_stiff_van_der_pol() {
         assert!(
             worst < 20.0 * tol,
             "rtol {tol:e}: worst error in y1 {worst:e}"
+        );
+    }
+}
+
+#[test]
+fn sensitivities_through_kinks_match_the_closed_form() {
+    // ∂y/∂k₊ of the closed form by central differences (its crossings move with k₊), against
+    // the dual-number solve. The sensitivity equation's Jacobian jumps at each kink, so this
+    // fails unless each step ends on the solution's own crossing.
+    let ts: Vec<f64> = (1..=40).map(|i| 0.5 * i as f64).collect();
+    let dk = 1e-6;
+    let (up, _) = switched_decay_exact(K_POS + dk, &ts);
+    let (down, _) = switched_decay_exact(K_POS - dk, &ts);
+    let exact: Vec<f64> = up
+        .iter()
+        .zip(&down)
+        .map(|(u, d)| (u - d) / (2.0 * dk))
+        .collect();
+    let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let k = DualSVec64::<1>::from_parts(K_POS, &[1.0]);
+    let y0 = [DualSVec64::<1>::from(1.0)];
+    for tol in [1e-8, 1e-10] {
+        let sol = ode::solve(
+            &SwitchedDecay(k),
+            0.0,
+            y0,
+            &ts,
+            &Options::with_tolerances(tol, tol),
+        )
+        .unwrap();
+        let worst = sol
+            .y
+            .iter()
+            .zip(&exact)
+            .map(|(y, e)| (y[0].deriv(0) - e).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 20.0 * tol * scale,
+            "rtol {tol:e}: worst error {worst:e} of {scale:e}"
         );
     }
 }

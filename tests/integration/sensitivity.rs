@@ -73,9 +73,20 @@ fn ad_at_1e8_agrees_with_ad_at_1e12() {
         let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
         let a = loose.scaled_matrix_with(exact.output_scales()).unwrap();
         let b = exact.scaled_matrix().unwrap();
-        for (j, e) in column_errors(&a, &b).iter().enumerate() {
+        let errors = column_errors(&a, &b);
+        for (j, e) in errors.iter().enumerate() {
             assert!(*e < 1e-5, "{s} {}: relative column error {e:e}", wrt[j]);
         }
+        // At the tolerance's level also under grunting: the sensitivity equations' Jacobian
+        // jumps at each kink, so this needs every kink on the computed solution's own crossing
+        // (a kink placed from a long step's collocation polynomial left errors of 1e-6 to 1e-5).
+        let mut sorted = errors.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        assert!(
+            median < 2e-7,
+            "{s}: median relative column error {median:e}"
+        );
     }
 }
 
