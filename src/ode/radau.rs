@@ -569,8 +569,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 // evaluated f before its final correction δ; f there plus J δ is f at the end up
                 // to (J − J(y_new)) δ + O(|δ|²), with |δ| under the Newton tolerance, far below
                 // what the estimate resolves (on stiff Van der Pol, ε = 1e-6, evaluating instead
-                // changed the step counts by under 1 % and not the errors). At a kink the branch changes: evaluate there (the end
-                // of the step is the last stage time, up to rounding on an output time).
+                // changed the step counts by under 1 % and not the errors). At a kink the branch
+                // changes: evaluate there (the end of the step is the last stage time, up to
+                // rounding on an output time).
                 let f_end_re = if landed {
                     let terms = match self.stage_terms[2] {
                         tt if tt.t() == t_new => tt,
