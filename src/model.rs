@@ -488,7 +488,7 @@ pub fn rhs_on<D: Scalar>(
     y: &[D; N_STATES],
     expiratory: Option<bool>,
 ) -> Result<[D; N_STATES], DomainError> {
-    circuit(p, muscle_pressure(p, t), y, expiratory).map(|(dy, _)| dy)
+    rhs_given_pmus(p, muscle_pressure(p, t), y, expiratory)
 }
 
 /// The respiratory muscle pressure P_mus(t) = A_mus (cos ωt − 1), the model's only dependence on

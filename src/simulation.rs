@@ -319,7 +319,7 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
         y: &[f64; N_STATES],
         side: Side,
     ) -> Result<[f64; N_STATES], RhsError> {
-        model::rhs_on(&self.params_re, t, y, expiratory(side)).map_err(rhs_error)
+        self.rhs_re_at(&self.time_terms(t), y, side)
     }
     fn time_terms(&self, t: f64) -> ode::TimeTerms {
         ode::TimeTerms::with(t, [model::muscle_pressure(&self.params_re, t), 0.0])

@@ -936,21 +936,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         if g1 == 0.0 || g1.signum() == expected {
             return None;
         }
-        let nodes = [0.0, self.tab.c[0], self.tab.c[1], 1.0];
-        let at = |s: f64| -> Option<f64> {
-            // Lagrange form of Z(s) with Z(0) = 0, Z(c_k) = z_k.
-            let w: [f64; 3] = std::array::from_fn(|k| {
-                let xk = nodes[k + 1];
-                nodes
-                    .iter()
-                    .filter(|&&xm| xm != xk)
-                    .map(|&xm| (s - xm) / (xk - xm))
-                    .product()
-            });
-            let ys: [f64; N] =
-                std::array::from_fn(|i| y[i] + w[0] * z[0][i] + w[1] * z[1][i] + w[2] * z[2][i]);
-            self.sys.switch(t + s * h, &ys)
-        };
+        let at = |s: f64| self.sys.switch(t + s * h, &self.collocation_point(s, y, z));
         // Illinois (regula falsi that halves a stale end's value) on the bracket [0, 1]: the
         // polynomial is a cubic, so this converges in a few evaluations where bisection needs
         // fifty. `hi` stays on the far side, so the step shortened to it ends past the root.
@@ -987,6 +973,21 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         (hi < 1.0 - 1e-9).then_some(hi)
     }
 
+    /// The collocation polynomial at fraction `s` of the step: y + Z(s), Z in Lagrange form
+    /// through Z(0) = 0 and Z(c_k) = z_k.
+    fn collocation_point(&self, s: f64, y: &[f64; N], z: &[[f64; N]; 3]) -> [f64; N] {
+        let nodes = [0.0, self.tab.c[0], self.tab.c[1], 1.0];
+        let w: [f64; 3] = std::array::from_fn(|k| {
+            let xk = nodes[k + 1];
+            nodes
+                .iter()
+                .filter(|&&xm| xm != xk)
+                .map(|&xm| (s - xm) / (xk - xm))
+                .product()
+        });
+        std::array::from_fn(|i| y[i] + w[0] * z[0][i] + w[1] * z[1][i] + w[2] * z[2][i])
+    }
+
     /// For a step aimed at a kink: the relative change `ds` of its size that puts its end on
     /// the root of the switch function (one Newton step on the end time, the slope from the
     /// collocation polynomial next to the end), or `None` when the end is on the root to
@@ -997,21 +998,12 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         if g1 == 0.0 {
             return None;
         }
-        // Z(s) near s = 1 from its Lagrange form through Z(0) = 0 and the stages.
-        let nodes = [0.0, self.tab.c[0], self.tab.c[1], 1.0];
+        // The slope from a point of the collocation polynomial just before the end.
         let eta = 1e-3;
         let s = 1.0 - eta;
-        let w: [f64; 3] = std::array::from_fn(|k| {
-            let xk = nodes[k + 1];
-            nodes
-                .iter()
-                .filter(|&&xm| xm != xk)
-                .map(|&xm| (s - xm) / (xk - xm))
-                .product()
-        });
-        let ys: [f64; N] =
-            std::array::from_fn(|i| y[i] + w[0] * z[0][i] + w[1] * z[1][i] + w[2] * z[2][i]);
-        let g0 = self.sys.switch(t + s * h, &ys)?;
+        let g0 = self
+            .sys
+            .switch(t + s * h, &self.collocation_point(s, y, z))?;
         let ds = -g1 * eta / (g1 - g0);
         (ds.is_finite() && ds.abs() > 1e-12 && ds.abs() < 0.5).then_some(ds)
     }

@@ -10,7 +10,7 @@ use super::figures::{
     scenario_color, written,
 };
 use super::markdown::table;
-use super::{ReportError, io_err, paper};
+use super::{ReportError, io_err, median, paper};
 use crate::fit::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
 use crate::fit::{JacobianKind, Noise};
 use crate::params::{MU_EST, ParamId};
@@ -244,11 +244,7 @@ fn write_noise_scaling(
     let mut headers = vec!["scenario"];
     headers.extend(paper::SIMULATIONS_PARAMS.iter().map(|p| p.info().symbol));
     body.push_str(&table(&headers, &rows));
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
-    };
-    let (ma, mp) = (median(&mut ratios_add), median(&mut ratios_prop));
+    let (ma, mp) = (median(&ratios_add), median(&ratios_prop));
     let within = |v: &[f64]| v.iter().filter(|r| (0.67..=1.5).contains(*r)).count();
     let _ = writeln!(
         body,

@@ -6,7 +6,7 @@
 
 use super::figures::{Panel, Series, save_composite, save_panels, scenario_color, written};
 use super::markdown::table;
-use super::{ReportError, paper};
+use super::{ReportError, median, paper};
 use crate::ident::Combined;
 use crate::ident::pipeline::{self, Method, ScenarioResult};
 use crate::ode::Options;
@@ -36,16 +36,6 @@ pub(crate) fn column_errors(a: &DMatrix<f64>, reference: &DMatrix<f64>) -> Vec<f
     (0..a.ncols())
         .map(|j| (a.column(j) - reference.column(j)).norm() / reference.column(j).norm())
         .collect()
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    s.sort_by(f64::total_cmp);
-    if s.is_empty() {
-        f64::NAN
-    } else {
-        s[s.len() / 2]
-    }
 }
 
 /// What the identifiability stage produced, for the run header and the figure list.

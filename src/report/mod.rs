@@ -99,6 +99,13 @@ pub enum ReportError {
     },
 }
 
+/// The median of the finite values (the upper one of an even count), NaN if there are none.
+pub(crate) fn median(v: &[f64]) -> f64 {
+    let mut s: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    s.sort_by(f64::total_cmp);
+    s.get(s.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
 pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
     ReportError::Io {
         path: path.to_path_buf(),
