@@ -3,8 +3,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
-use neolung::params::MU_EST;
-use neolung::scenario::Scenario;
+use neolung::lung::params::MU_EST;
+use neolung::lung::scenario::Scenario;
 use std::hint::black_box;
 
 fn bench_fit(c: &mut Criterion) {

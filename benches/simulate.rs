@@ -2,13 +2,13 @@
 //! solve and the output evaluation are outside the timed region).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use neolung::model::ModelParams;
+use neolung::lung::model::ModelParams;
+use neolung::lung::params::MU_EST;
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::{LungSystem, SimConfig, initial_state, simulate_recorded};
 use neolung::ode::{self, Options};
-use neolung::params::MU_EST;
 use neolung::scalar::Scalar;
-use neolung::scenario::Scenario;
 use neolung::sens::{SensParam, ad};
-use neolung::simulation::{LungSystem, SimConfig, initial_state, simulate_recorded};
 use num_dual::DualSVec64;
 use std::hint::black_box;
 
@@ -32,7 +32,7 @@ fn bench_rhs(c: &mut Criterion) {
     let y = [7.0, 1.2, 1.5, 0.2];
     let mut group = c.benchmark_group("rhs");
     group.bench_function("f64", |b| {
-        b.iter(|| neolung::model::evaluate(black_box(&p), 0.3, black_box(&y)).expect("rhs"))
+        b.iter(|| neolung::lung::model::evaluate(black_box(&p), 0.3, black_box(&y)).expect("rhs"))
     });
     let sys = LungSystem::new(p);
     group.bench_function("jacobian_dual4", |b| {
@@ -43,7 +43,7 @@ fn bench_rhs(c: &mut Criterion) {
     let pd = p.lift::<DualSVec64<20>>();
     let yd = y.map(|v| DualSVec64::<20>::from_parts(v, &[0.5; 20]));
     group.bench_function("dual20", |b| {
-        b.iter(|| neolung::model::evaluate(black_box(&pd), 0.3, black_box(&yd)).expect("rhs"))
+        b.iter(|| neolung::lung::model::evaluate(black_box(&pd), 0.3, black_box(&yd)).expect("rhs"))
     });
     group.finish();
 }

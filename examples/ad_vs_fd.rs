@@ -3,10 +3,10 @@
 //! `cargo run --release --example ad_vs_fd -- low-none k` prints the relative column error of
 //! forward and central differences at several steps against the exact column.
 
-use neolung::scenario::Scenario;
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::SimConfig;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 use neolung::sens::{SensParam, ad, fd};
-use neolung::simulation::SimConfig;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

@@ -5,8 +5,8 @@
 
 use neolung::data::Recording;
 use neolung::fit::{FitSpec, JacobianKind, fit};
-use neolung::params::ParamId;
-use neolung::scenario::Scenario;
+use neolung::lung::params::ParamId;
+use neolung::lung::scenario::Scenario;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

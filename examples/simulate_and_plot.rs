@@ -3,9 +3,9 @@
 //! `cargo run --release --example simulate_and_plot -- low-grunt out` writes
 //! `out/low-grunt.svg` and `out/low-grunt.png`.
 
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::{SimConfig, simulate};
 use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
-use neolung::scenario::Scenario;
-use neolung::simulation::{SimConfig, simulate};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

@@ -1,8 +1,8 @@
 //! neolung: exact dual-number parameter sensitivities, identifiability analysis and fitting for a
 //! stiff respiratory-mechanics model of the extremely preterm infant (Ellwein Fix et al.).
 //!
-//! Data flows one way: [`params`] and [`scenario`] → [`model`] → [`ode`] → [`simulation`] →
-//! [`report`]. Every computation is generic over [`scalar::Scalar`] (`f64` or a num-dual number).
+//! Data flows one way: [`ode`] → [`sens`], [`ident`], [`fit`] (the generic engine) → [`lung`] (the
+//! infant lung model and its scenarios) → [`report`] and the command line. Every computation is generic over [`scalar::Scalar`] (`f64` or a num-dual number).
 #![warn(missing_docs)]
 // No panics reachable from input: library code may not unwrap, expect, panic or index without a
 // check. The numerical kernels that index const-size arrays allow it per module, each with the
@@ -22,11 +22,8 @@ pub mod data;
 pub mod fit;
 pub mod fsutil;
 pub mod ident;
-pub mod model;
+pub mod lung;
 pub mod ode;
-pub mod params;
 pub mod report;
 pub mod scalar;
-pub mod scenario;
 pub mod sens;
-pub mod simulation;

@@ -10,9 +10,9 @@ use neolung::data::Recording;
 use neolung::fit::study::{self, FitRecord, StudyConfig};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data_with, rng};
 use neolung::fsutil::write_atomic;
-use neolung::params::{MU_EST, ParamId};
-use neolung::scenario::Scenario;
-use neolung::simulation::SimConfig;
+use neolung::lung::params::{MU_EST, ParamId};
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::SimConfig;
 use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -123,7 +123,7 @@ fn parse_noise_kind(s: &str) -> Result<Noise> {
 }
 
 fn parse_fitted(list: &str) -> Result<Vec<ParamId>> {
-    neolung::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
+    neolung::lung::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
         .with_context(|| format!("in --params {list}"))
 }
 

@@ -8,12 +8,12 @@ use clap::parser::ValueSource;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 use neolung::config::Config;
 use neolung::fsutil::write_atomic;
-use neolung::model::STATE_NAMES;
+use neolung::lung::model::STATE_NAMES;
+use neolung::lung::params::ParamSet;
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::{InitialPel, SimConfig, Simulation, simulate};
 use neolung::ode::Options;
-use neolung::params::ParamSet;
 use neolung::report::{ReproduceOptions, reproduce};
-use neolung::scenario::Scenario;
-use neolung::simulation::{InitialPel, SimConfig, Simulation, simulate};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -419,7 +419,7 @@ fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {
 }
 
 fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) -> Result<()> {
-    use neolung::params::{DERIVED, PARAMS};
+    use neolung::lung::params::{DERIVED, PARAMS};
     let ctx = Ctx::new(given, config, "scenarios", &["scenario", "[params]"])?;
     // With a configuration: the table it gives, for checking a patient file.
     let configured = match &ctx.cfg {
@@ -435,7 +435,7 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
             "configured": configured.as_ref().map(|(s, p, file)| json!({
                 "file": file,
                 "scenario": s.name(),
-                "params": neolung::params::ParamId::ALL.iter().map(|&id| json!({
+                "params": neolung::lung::params::ParamId::ALL.iter().map(|&id| json!({
                     "name": id.name(), "value": p.get(id), "scenario_value": s.params().get(id),
                 })).collect::<Vec<_>>(),
             })),
@@ -478,9 +478,9 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
     );
     for p in PARAMS.iter() {
         let role = match p.role {
-            neolung::params::Role::Fixed => "fixed",
-            neolung::params::Role::Analysed => "analysed",
-            neolung::params::Role::Condition => "condition",
+            neolung::lung::params::Role::Fixed => "fixed",
+            neolung::lung::params::Role::Analysed => "analysed",
+            neolung::lung::params::Role::Condition => "condition",
         };
         println!(
             "  {:<7} {:<9} {:<13} {:>9}  {:<10} {}",
@@ -493,7 +493,7 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
     }
     if let Some((s, p, file)) = &configured {
         println!("\n{file}: scenario {s} with its overrides (paper units):");
-        for id in neolung::params::ParamId::ALL {
+        for id in neolung::lung::params::ParamId::ALL {
             let (v, base) = (p.get(id), s.params().get(id));
             let mark = if v == base { "" } else { "  (changed)" };
             println!("  {:<7} {v:>10}{mark}", id.name());

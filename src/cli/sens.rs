@@ -8,12 +8,12 @@ use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
 use neolung::ident::pipeline::{self, Method, ScenarioResult};
-use neolung::params::MU_INC;
+use neolung::lung::params::MU_INC;
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::SimConfig;
 use neolung::report::paper;
-use neolung::scenario::Scenario;
 use neolung::sens::SensParam;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
-use neolung::simulation::SimConfig;
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -274,7 +274,7 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
             "gaps_after": c.gaps,
             "mu_sens": names(&params, &c.sensitive),
             "mu_est": mu_est,
-            "paper_mu_est": neolung::params::MU_EST.map(|p| p.name()),
+            "paper_mu_est": neolung::lung::params::MU_EST.map(|p| p.name()),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -326,7 +326,7 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
     println!("mu_est (automated rule): {}", mu_est.join(" "));
     println!(
         "mu_est (paper):          {}",
-        neolung::params::MU_EST.map(|p| p.name()).join(" ")
+        neolung::lung::params::MU_EST.map(|p| p.name()).join(" ")
     );
     Ok(())
 }

@@ -4,8 +4,8 @@
 //!
 //! ```
 //! use neolung::fit::{fit, pseudo_data, FitSpec, JacobianKind, Noise};
-//! use neolung::params::MU_EST;
-//! use neolung::scenario::Scenario;
+//! use neolung::lung::params::MU_EST;
+//! use neolung::lung::scenario::Scenario;
 //! let s = Scenario::LowNone;
 //! let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 //! let mut spec = FitSpec::new(s, &MU_EST, JacobianKind::Ad);
@@ -19,14 +19,14 @@ pub mod lm;
 pub mod study;
 
 use crate::data::Recording;
-use crate::params::{ParamId, ParamSet};
-use crate::scenario::Scenario;
-use crate::sens::fd::FdOptions;
-use crate::sens::{ANALYSIS_WINDOW, SensError, SensParam, Sensitivities, ad, fd};
-use crate::simulation::{
+use crate::lung::params::{ParamId, ParamSet};
+use crate::lung::scenario::Scenario;
+use crate::lung::simulation::{
     RecordedSimulation, SimConfig, Simulation, SimulationError, simulate, simulate_at,
     simulate_recorded,
 };
+use crate::sens::fd::FdOptions;
+use crate::sens::{ANALYSIS_WINDOW, SensError, SensParam, Sensitivities, ad, fd};
 use lm::{Iteration, LmOptions, Problem, Status};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -70,7 +70,7 @@ impl JacobianKind {
 ///
 /// ```
 /// use neolung::fit::{Noise, pseudo_data};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let clean = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 /// let add = pseudo_data(s, &s.params(), 0.05, Noise::Additive, 1, 0).unwrap();
@@ -93,8 +93,8 @@ pub enum Noise {
 ///
 /// ```
 /// use neolung::fit::{FitError, FitSpec, JacobianKind, fit, pseudo_data, Noise};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::LowNone;
 /// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 /// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
@@ -118,8 +118,8 @@ pub enum FitError {
 ///
 /// ```
 /// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 /// let mut spec = FitSpec::new(s, &[ParamId::Amus, ParamId::dw], JacobianKind::Ad);
@@ -161,8 +161,8 @@ impl FitSpec {
     ///
     /// ```
     /// use neolung::fit::{FitSpec, JacobianKind};
-    /// use neolung::params::ParamId;
-    /// use neolung::scenario::Scenario;
+    /// use neolung::lung::params::ParamId;
+    /// use neolung::lung::scenario::Scenario;
     /// let spec = FitSpec::new(Scenario::HighGrunt, &[ParamId::Rumult], JacobianKind::Fd);
     /// assert_eq!(spec.start, vec![10.0]); // the scenario's nominal R_u,mult
     /// assert_eq!((spec.lower[0], spec.upper[0]), (5.0, 20.0));
@@ -200,8 +200,8 @@ impl FitSpec {
     ///
     /// ```
     /// use neolung::fit::{FitSpec, JacobianKind};
-    /// use neolung::params::MU_EST;
-    /// use neolung::scenario::Scenario;
+    /// use neolung::lung::params::MU_EST;
+    /// use neolung::lung::scenario::Scenario;
     /// let mut spec = FitSpec::new(Scenario::LowNone, &MU_EST, JacobianKind::Ad);
     /// spec.start = spec.truth.iter().map(|v| v * 1.2).collect();
     /// spec.set_bounds_from_start();
@@ -229,8 +229,8 @@ impl FitSpec {
 ///
 /// ```
 /// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 /// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
@@ -291,8 +291,8 @@ impl<'de> Deserialize<'de> for FittedParam {
 ///
 /// ```
 /// use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::LowNone;
 /// let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0).unwrap();
 /// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
@@ -477,8 +477,8 @@ impl<'a> ModelProblem<'a> {
 ///
 /// ```
 /// use neolung::fit::{fit, pseudo_data, FitSpec, JacobianKind, Noise};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 /// let mut spec = FitSpec::new(s, &[ParamId::Amus, ParamId::dw], JacobianKind::Ad);
@@ -561,8 +561,8 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
 ///
 /// ```
 /// use neolung::fit::{cost_at, pseudo_data, FitSpec, JacobianKind, Noise};
-/// use neolung::params::MU_EST;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::MU_EST;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::LowCpap;
 /// let clean = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 /// let spec = FitSpec::new(s, &MU_EST, JacobianKind::Ad);
@@ -595,7 +595,7 @@ pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
 ///
 /// ```
 /// use neolung::fit::{pseudo_data, Noise};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::LowNone;
 /// let a = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 7).unwrap();
 /// let b = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 7).unwrap();
@@ -618,7 +618,7 @@ pub fn pseudo_data(
 ///
 /// ```
 /// use neolung::fit::{Noise, pseudo_data, pseudo_data_with, rng};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// let s = Scenario::LowNone;
 /// let mut g = rng(2019, 3);
 /// let a = pseudo_data_with(s, &s.params(), 0.02, Noise::Additive, &mut g).unwrap();

@@ -4,8 +4,8 @@
 //! identical for any thread count.
 
 use super::{FitResult, FitSpec, JacobianKind, Noise, cost_at, fit, pseudo_data_with, rng};
-use crate::params::{MU_EST, ParamId};
-use crate::scenario::Scenario;
+use crate::lung::params::{MU_EST, ParamId};
+use crate::lung::scenario::Scenario;
 use rand_distr::{Distribution, Uniform};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -18,7 +18,7 @@ use std::time::Instant;
 /// ```
 /// use neolung::fit::JacobianKind;
 /// use neolung::fit::study::StudyConfig;
-/// use neolung::params::MU_EST;
+/// use neolung::lung::params::MU_EST;
 /// let cfg = StudyConfig::default(); // the paper's study
 /// assert_eq!((cfg.scenarios.len(), cfg.noise_levels.len(), cfg.realizations), (6, 3, 100));
 /// assert_eq!((cfg.seed, cfg.fitted.as_slice()), (2019, &MU_EST[..]));
@@ -65,8 +65,8 @@ impl Default for StudyConfig {
 /// ```
 /// use neolung::fit::JacobianKind;
 /// use neolung::fit::study::{StudyConfig, run};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowNone],
 ///     noise_levels: vec![0.05],
@@ -102,8 +102,8 @@ pub struct FitRecord {
 ///
 /// ```
 /// use neolung::fit::study::{StudyConfig, run};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::HighNone],
 ///     noise_levels: vec![0.02],
@@ -154,8 +154,8 @@ pub struct SummaryRow {
 ///
 /// ```
 /// use neolung::fit::study::{StudyConfig, run};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowCpap],
 ///     noise_levels: vec![0.02, 0.05],
@@ -267,7 +267,7 @@ fn one(cfg: &StudyConfig, task: Task) -> Vec<FitRecord> {
 
 /// ```
 /// use neolung::fit::study::{run, StudyConfig};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowCpap],
 ///     noise_levels: vec![0.02],
@@ -291,7 +291,7 @@ pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, S
 ///
 /// ```
 /// use neolung::fit::study::{StudyConfig, run_resumable};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// use std::sync::atomic::AtomicBool;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::HighNone],
@@ -377,8 +377,8 @@ fn mean(v: &[f64]) -> f64 {
 ///
 /// ```
 /// use neolung::fit::study::{StudyConfig, run, summarize};
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowNone],
 ///     noise_levels: vec![0.02],

@@ -2,11 +2,11 @@
 //! scaled matrix Ŝ, and the [`analyse`] of it; and the six scenarios combined.
 
 use super::{Analysis, Combined, IdentError, analyse, combine};
-use crate::params::MU_INC;
-use crate::scenario::Scenario;
+use crate::lung::params::MU_INC;
+use crate::lung::scenario::Scenario;
+use crate::lung::simulation::SimConfig;
 use crate::sens::fd::FdOptions;
 use crate::sens::{SensError, SensParam, Sensitivities, ad, fd};
-use crate::simulation::SimConfig;
 use serde::Serialize;
 
 /// The paper's rank cutoff η = 10·ε_FD = 1e-3.
@@ -16,10 +16,10 @@ pub const ETA: f64 = 1e-3;
 ///
 /// ```
 /// use neolung::ident::pipeline::{Method, scenario};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::SensParam;
 /// use neolung::sens::fd::FdOptions;
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::HighNone;
 /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
 /// let ad = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
@@ -62,9 +62,9 @@ impl Method {
 /// ```
 /// use neolung::ident::pipeline::{Method, PipelineError, scenario};
 /// use neolung::ode::Options;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::SensParam;
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::LowNone;
 /// let wrt = SensParam::parse_list("k").unwrap();
 /// // Ten steps cannot cover five breaths: the solve, and so the pipeline, fails.
@@ -97,9 +97,9 @@ pub enum PipelineError {
 ///
 /// ```
 /// use neolung::ident::pipeline::{Method, scenario};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::SensParam;
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::LowCpap;
 /// let wrt = SensParam::parse_list("gamma,k,Amus").unwrap();
 /// let r = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
@@ -123,9 +123,9 @@ pub struct ScenarioResult {
 ///
 /// ```
 /// use neolung::ident::pipeline::{scenario, Method};
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::SensParam;
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::LowGrunt;
 /// let wrt = SensParam::parse_list("all").unwrap();
 /// let r = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
@@ -133,7 +133,7 @@ pub struct ScenarioResult {
 /// ```
 pub fn scenario(
     s: Scenario,
-    params: &crate::params::ParamSet,
+    params: &crate::lung::params::ParamSet,
     wrt: &[SensParam],
     cfg: &SimConfig,
     method: Method,
@@ -164,8 +164,8 @@ pub fn scenario(
 ///
 /// ```
 /// use neolung::ident::pipeline::{all_scenarios, Method};
-/// use neolung::params::MU_INC;
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::params::MU_INC;
+/// use neolung::lung::simulation::SimConfig;
 /// let (results, combined) = all_scenarios(&SimConfig::default(), Method::Ad).unwrap();
 /// assert_eq!(results.len(), 6);
 /// let mu_est: Vec<&str> = combined.estimated.iter().map(|&j| MU_INC[j].name()).collect();

@@ -895,8 +895,8 @@ impl std::ops::AddAssign for Stats {
 ///
 /// ```
 /// use neolung::ode::{FailureKind, Options};
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, SimulationError, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, SimulationError, simulate};
 /// let s = Scenario::LowNone;
 /// let cfg = SimConfig { solver: Options { max_steps: 10, ..Options::default() }, ..SimConfig::default() };
 /// match simulate(s, &s.params(), &cfg) {
@@ -940,8 +940,8 @@ pub enum FailureKind {
 ///
 /// ```
 /// use neolung::ode::Options;
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, SimulationError, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, SimulationError, simulate};
 /// let s = Scenario::HighNone;
 /// let cfg = SimConfig { solver: Options { max_steps: 50, ..Options::default() }, ..SimConfig::default() };
 /// let Err(SimulationError::Integration(e)) = simulate(s, &s.params(), &cfg) else { panic!() };

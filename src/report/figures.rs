@@ -189,8 +189,8 @@ fn draw_panels<DB: DrawingBackend>(
 ///
 /// ```
 /// use neolung::report::figures::{Panel, Series, save_panels, scenario_color, written};
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate};
 /// // V̇ of two scenarios in two panels side by side.
 /// let panels: Vec<Panel> = [Scenario::HighNone, Scenario::HighGrunt].iter().enumerate().map(|(i, &s)| {
 ///     let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();

@@ -9,12 +9,12 @@ use super::markdown::table;
 use super::{ReportError, median, paper};
 use crate::ident::Combined;
 use crate::ident::pipeline::{self, Method, ScenarioResult};
+use crate::lung::params::{MU_EST, MU_INC};
+use crate::lung::scenario::Scenario;
+use crate::lung::simulation::SimConfig;
 use crate::ode::Options;
-use crate::params::{MU_EST, MU_INC};
-use crate::scenario::Scenario;
 use crate::sens::fd::{Coordinates, FdOptions, Scheme};
 use crate::sens::{SensParam, ad, fd};
-use crate::simulation::SimConfig;
 use nalgebra::DMatrix;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -130,7 +130,7 @@ fn write_rank_table(body: &mut String, res: &[ScenarioResult], c: &Combined) {
     let gamma_first = res.iter().filter(|r| r.analysis.rank[0] == 1).count();
     let amus = MU_INC
         .iter()
-        .position(|&p| p == crate::params::ParamId::Amus)
+        .position(|&p| p == crate::lung::params::ParamId::Amus)
         .unwrap_or(3);
     let amus_first = res.iter().filter(|r| r.analysis.rank[amus] == 1).count();
     let top6_ours: Vec<usize> = c.order[..6.min(c.order.len())].to_vec();

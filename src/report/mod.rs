@@ -16,10 +16,10 @@ mod identify;
 pub mod markdown;
 pub mod paper;
 
+use crate::lung::params::{ParamId, ParamSet};
+use crate::lung::scenario::Scenario;
+use crate::lung::simulation::{InitialPel, SimConfig, Simulation, SimulationError, simulate};
 use crate::ode::Options;
-use crate::params::{ParamId, ParamSet};
-use crate::scenario::Scenario;
-use crate::simulation::{InitialPel, SimConfig, Simulation, SimulationError, simulate};
 use figures::{Panel, Series, save_panels, scenario_color, written};
 use markdown::{rel_diff, table};
 use std::fmt::Write as _;
@@ -117,8 +117,8 @@ pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
 ///
 /// ```
 /// use neolung::report::{paper, steady};
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::HighNone;
 /// let st = steady(&simulate(s, &s.params(), &SimConfig::default()).unwrap());
 /// let row = paper::vary(s);
@@ -141,8 +141,8 @@ pub struct Steady {
 ///
 /// ```
 /// use neolung::report::steady;
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::LowNone;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// let st = steady(&sim);
@@ -159,8 +159,9 @@ pub fn steady(sim: &Simulation) -> Steady {
         .filter(|b| b.index == 3 || b.index == 4)
         .collect();
     let n = b.len() as f64;
-    let mean =
-        |f: &dyn Fn(&crate::simulation::Breath) -> f64| b.iter().map(|x| f(x)).sum::<f64>() / n;
+    let mean = |f: &dyn Fn(&crate::lung::simulation::Breath) -> f64| {
+        b.iter().map(|x| f(x)).sum::<f64>() / n
+    };
     Steady {
         tidal_volume_ml: mean(&|x| x.tidal_volume_ml),
         lung_compliance: mean(&|x| x.lung_compliance.unwrap_or(f64::NAN)),
@@ -463,8 +464,8 @@ fn write_vary_section(
 /// ```
 /// use neolung::ode::Options;
 /// use neolung::report::window_deviation;
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::LowCpap;
 /// let run = |tol: f64| {
 ///     let cfg = SimConfig { solver: Options::with_tolerances(tol, tol), ..SimConfig::default() };

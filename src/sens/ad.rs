@@ -11,16 +11,16 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::{SensError, SensParam, Sensitivities};
-use crate::model::{self, ModelParams, N_STATES};
-use crate::ode;
-use crate::ode::Trajectory;
-use crate::params::{N_PARAMS, ParamSet};
-use crate::scalar::Scalar;
-use crate::scenario::Scenario;
-use crate::simulation::{
+use crate::lung::model::{self, ModelParams, N_STATES};
+use crate::lung::params::{N_PARAMS, ParamSet};
+use crate::lung::scenario::Scenario;
+use crate::lung::simulation::{
     LungSystem, RecordedSimulation, SimConfig, SimulationError, WideStage, initial_state,
     resolve_initial_pel,
 };
+use crate::ode;
+use crate::ode::Trajectory;
+use crate::scalar::Scalar;
 use num_dual::DualSVec64;
 use std::time::Instant;
 
@@ -35,10 +35,10 @@ pub const SIZES: [usize; 10] = [1, 2, 4, 6, 7, 8, 12, 16, 20, 21];
 /// in `cfg.solver`.
 ///
 /// ```
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::{ad, SensParam};
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::LowNone;
 /// let wrt = [SensParam::Param(ParamId::Amus), SensParam::Param(ParamId::dw)];
 /// let sens = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
@@ -58,11 +58,11 @@ pub fn sensitivities(
 /// [`sensitivities`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
 ///
 /// ```
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::{SensParam, ad};
 /// use neolung::ode::Options;
-/// use neolung::simulation::{SimConfig, simulate_at};
+/// use neolung::lung::simulation::{SimConfig, simulate_at};
 /// let s = Scenario::HighNone;
 /// // Tight tolerances, so that the difference quotient is not swamped by the solver's error.
 /// let cfg = SimConfig { solver: Options::with_tolerances(1e-12, 1e-12), ..SimConfig::default() };
@@ -93,10 +93,10 @@ pub fn sensitivities_at(
 /// the Newton iterations. This is how a fit gets the Jacobian of a trial it has already solved.
 ///
 /// ```
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::{ad, SensParam};
-/// use neolung::simulation::{simulate_recorded, SimConfig};
+/// use neolung::lung::simulation::{simulate_recorded, SimConfig};
 /// let s = Scenario::HighNone;
 /// let mut cfg = SimConfig::default();
 /// cfg.solver.sens_error_control = false;
@@ -167,7 +167,7 @@ fn seeded<const M: usize>(
     offset: usize,
 ) -> [DualSVec64<M>; N_PARAMS] {
     std::array::from_fn(|i| {
-        let id = crate::params::ParamId::ALL[i];
+        let id = crate::lung::params::ParamId::ALL[i];
         let direction = wrt.iter().position(|&q| q == SensParam::Param(id));
         seed::<M>(params.values()[i], direction.map(|j| offset + j))
     })

@@ -9,10 +9,10 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::{SensError, SensParam, Sensitivities};
+use crate::lung::params::ParamSet;
+use crate::lung::scenario::Scenario;
+use crate::lung::simulation::{InitialPel, SimConfig, Simulation, simulate_at};
 use crate::ode::Stats;
-use crate::params::ParamSet;
-use crate::scenario::Scenario;
-use crate::simulation::{InitialPel, SimConfig, Simulation, simulate_at};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -137,11 +137,11 @@ fn run(
 /// Finite-difference relative sensitivities of V̇ and P_pl with respect to `wrt`.
 ///
 /// ```
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::fd::{self, FdOptions};
 /// use neolung::sens::{ad, SensParam};
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::simulation::SimConfig;
 /// let (s, cfg) = (Scenario::HighCpap, SimConfig::default());
 /// let wrt = [SensParam::Param(ParamId::Amus)];
 /// let exact = ad::sensitivities(s, &s.params(), &wrt, &cfg).unwrap().scaled_matrix().unwrap();
@@ -163,11 +163,11 @@ pub fn sensitivities(
 /// [`sensitivities`] at given output times (non-decreasing, from t = 0 on).
 ///
 /// ```
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
 /// use neolung::sens::fd::{FdOptions, Scheme};
 /// use neolung::sens::{SensParam, ad, fd};
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::simulation::SimConfig;
 /// let (s, cfg) = (Scenario::LowNone, SimConfig::default());
 /// let wrt = [SensParam::Param(ParamId::gamma)];
 /// let times = [2.0, 2.5, 3.0];

@@ -7,8 +7,8 @@
 //!
 //! ```
 //! use neolung::sens::{ad, SensParam};
-//! use neolung::scenario::Scenario;
-//! use neolung::simulation::SimConfig;
+//! use neolung::lung::scenario::Scenario;
+//! use neolung::lung::simulation::SimConfig;
 //! let s = Scenario::LowNone;
 //! let sens = ad::sensitivities(s, &s.params(), &[SensParam::parse("gamma").unwrap()],
 //!     &SimConfig::default()).unwrap();
@@ -21,16 +21,16 @@
 pub mod ad;
 pub mod fd;
 
+use crate::lung::params::{MU_INC, ParamError, ParamId, ParamSet};
+use crate::lung::simulation::SimulationError;
 use crate::ode::Stats;
-use crate::params::{MU_INC, ParamError, ParamId, ParamSet};
-use crate::simulation::SimulationError;
 use nalgebra::DMatrix;
 use std::fmt;
 
 /// A quantity sensitivities are taken with respect to.
 ///
 /// ```
-/// use neolung::params::ParamId;
+/// use neolung::lung::params::ParamId;
 /// use neolung::sens::SensParam;
 /// assert_eq!(SensParam::Param(ParamId::Ku).to_string(), "Ku");
 /// assert_eq!(SensParam::InitialPel.to_string(), "Pel0");
@@ -76,7 +76,7 @@ impl SensParam {
     /// Parses a name: one of the 20 analysed parameters, or `Pel0`.
     ///
     /// ```
-    /// use neolung::params::ParamId;
+    /// use neolung::lung::params::ParamId;
     /// use neolung::sens::SensParam;
     /// assert_eq!(SensParam::parse("Pel0").unwrap(), SensParam::InitialPel);
     /// assert_eq!(SensParam::parse("gamma").unwrap(), SensParam::Param(ParamId::gamma));
@@ -133,7 +133,7 @@ impl SensParam {
     /// The current value (paper units; cmH2O for `Pel0`).
     ///
     /// ```
-    /// use neolung::params::{ParamId, ParamSet};
+    /// use neolung::lung::params::{ParamId, ParamSet};
     /// use neolung::sens::SensParam;
     /// let p = ParamSet::nominal();
     /// assert_eq!(SensParam::Param(ParamId::k).value(&p, 1.5), p.get(ParamId::k));
@@ -154,8 +154,8 @@ pub const ANALYSIS_WINDOW: (f64, f64) = (2.0, 4.0);
 ///
 /// ```
 /// use neolung::sens::{SensParam, ad};
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::SimConfig;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::HighNone;
 /// let wrt = SensParam::parse_list("Amus").unwrap();
 /// let sens = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
@@ -189,8 +189,8 @@ impl Sensitivities {
     ///
     /// ```
     /// use neolung::sens::{SensParam, ad};
-    /// use neolung::scenario::Scenario;
-    /// use neolung::simulation::SimConfig;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
     /// let s = Scenario::HighNone;
     /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("k").unwrap(), &SimConfig::default()).unwrap();
     /// let w = sens.window();
@@ -208,8 +208,8 @@ impl Sensitivities {
     ///
     /// ```
     /// use neolung::sens::{SensParam, ad};
-    /// use neolung::scenario::Scenario;
-    /// use neolung::simulation::SimConfig;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
     /// let s = Scenario::HighNone;
     /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("k").unwrap(), &SimConfig::default()).unwrap();
     /// let (sv, sp) = sens.output_scales();
@@ -228,8 +228,8 @@ impl Sensitivities {
     ///
     /// ```
     /// use neolung::sens::{SensParam, ad};
-    /// use neolung::scenario::Scenario;
-    /// use neolung::simulation::SimConfig;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
     /// let s = Scenario::LowGrunt;
     /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("Rum,Iu").unwrap(), &SimConfig::default()).unwrap();
     /// let m = sens.scaled_matrix().unwrap();
@@ -246,8 +246,8 @@ impl Sensitivities {
     ///
     /// ```
     /// use neolung::sens::{SensParam, ad};
-    /// use neolung::scenario::Scenario;
-    /// use neolung::simulation::SimConfig;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
     /// let s = Scenario::HighNone;
     /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("dw").unwrap(), &SimConfig::default()).unwrap();
     /// let (sv, sp) = sens.output_scales();

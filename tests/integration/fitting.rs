@@ -2,8 +2,8 @@
 
 use neolung::fit::study::{StudyConfig, run};
 use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
-use neolung::params::MU_EST;
-use neolung::scenario::Scenario;
+use neolung::lung::params::MU_EST;
+use neolung::lung::scenario::Scenario;
 
 #[test]
 fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {

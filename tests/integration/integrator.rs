@@ -1,12 +1,12 @@
 //! The integrator against closed-form solutions, tighter tolerances and its own f64 path.
 
-use neolung::model::{ModelParams, N_STATES};
+use neolung::lung::model::{ModelParams, N_STATES};
+use neolung::lung::params::{N_PARAMS, ParamId};
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::{LungSystem, SimConfig, initial_state, simulate};
 use neolung::ode::{self, FailureKind, OdeSystem, Options, RhsError, Side};
-use neolung::params::{N_PARAMS, ParamId};
 use neolung::report::window_deviation;
 use neolung::scalar::Scalar;
-use neolung::scenario::Scenario;
-use neolung::simulation::{LungSystem, SimConfig, initial_state, simulate};
 use num_dual::DualSVec64;
 
 /// Prothero–Robinson: y' = λ (y − sin ωt) + ω cos ωt, y(0) = 0, exact y = sin ωt, so

@@ -1,8 +1,8 @@
 //! The model against the paper's Table *vary* (independent published numbers).
 
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::{SimConfig, simulate};
 use neolung::report::{paper, steady};
-use neolung::scenario::Scenario;
-use neolung::simulation::{SimConfig, simulate};
 
 #[test]
 fn every_scenario_reproduces_table_vary() {

@@ -3,12 +3,12 @@
 //! non-finite number), and where it succeeds the exact sensitivities agree with central
 //! differences of independent real solves.
 
+use neolung::lung::params::{MU_INC, ParamSet};
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::{SimConfig, simulate};
 use neolung::ode::Options;
-use neolung::params::{MU_INC, ParamSet};
-use neolung::scenario::Scenario;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 use neolung::sens::{SensParam, ad, fd};
-use neolung::simulation::{SimConfig, simulate};
 use proptest::prelude::*;
 
 /// A scenario's table with each analysed parameter scaled by its factor; `None` where a factor

@@ -1,11 +1,11 @@
 //! Exact sensitivities against independent finite differences and tighter tolerances.
 
+use neolung::lung::params::MU_INC;
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::SimConfig;
 use neolung::ode::Options;
-use neolung::params::MU_INC;
-use neolung::scenario::Scenario;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 use neolung::sens::{SensParam, ad, fd};
-use neolung::simulation::SimConfig;
 
 fn tight() -> SimConfig {
     SimConfig {
@@ -134,8 +134,8 @@ fn paper_forward_differences_are_close_but_not_exact() {
 
 #[test]
 fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
-    use neolung::params::MU_EST;
-    use neolung::simulation::simulate_recorded;
+    use neolung::lung::params::MU_EST;
+    use neolung::lung::simulation::simulate_recorded;
     // Grunting: the steps include kink landings and branch flips.
     for s in [Scenario::LowGrunt, Scenario::HighCpap] {
         let mut cfg = SimConfig::default();
@@ -158,11 +158,11 @@ fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
 
 #[test]
 fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
-    use neolung::model::{ModelParams, N_STATES};
+    use neolung::lung::model::{ModelParams, N_STATES};
+    use neolung::lung::params::{N_PARAMS, ParamId};
+    use neolung::lung::simulation::{LungSystem, WideStage, initial_state};
     use neolung::ode::{self, Options};
-    use neolung::params::{N_PARAMS, ParamId};
     use neolung::scalar::Scalar;
-    use neolung::simulation::{LungSystem, WideStage, initial_state};
     use num_dual::DualSVec64;
     let s = Scenario::HighGrunt;
     let p = s.params();

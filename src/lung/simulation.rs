@@ -2,19 +2,19 @@
 //! (tidal volume, EELV, dynamic lung and chest-wall compliance).
 //!
 //! ```
-//! use neolung::simulation::{simulate, SimConfig};
-//! use neolung::scenario::Scenario;
+//! use neolung::lung::simulation::{simulate, SimConfig};
+//! use neolung::lung::scenario::Scenario;
 //! let s = Scenario::HighNone;
 //! let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 //! let vt = sim.breaths[3].tidal_volume_ml;
 //! assert!((vt - 6.0).abs() < 0.2, "V_T = {vt}");
 //! ```
 
-use crate::model::{self, Algebraic, DomainError, Frc, FrcError, ModelParams, N_STATES};
+use crate::lung::model::{self, Algebraic, DomainError, Frc, FrcError, ModelParams, N_STATES};
+use crate::lung::params::{ParamError, ParamSet};
+use crate::lung::scenario::Scenario;
 use crate::ode::{self, IntegrationError, OdeSystem, Options, RhsError, Side, Stats, Trajectory};
-use crate::params::{ParamError, ParamSet};
 use crate::scalar::Scalar;
-use crate::scenario::Scenario;
 use num_dual::DualSVec64;
 use serde::Serialize;
 use std::time::Instant;
@@ -22,10 +22,10 @@ use std::time::Instant;
 /// The model as an ODE system over scalar `D` (parameters may carry derivative directions).
 ///
 /// ```
-/// use neolung::model::ModelParams;
+/// use neolung::lung::model::ModelParams;
 /// use neolung::ode::{OdeSystem, Options, solve};
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{LungSystem, initial_state};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{LungSystem, initial_state};
 /// let s = Scenario::HighNone;
 /// let sys = LungSystem::new(ModelParams::from_set(&s.params()));
 /// let sol = solve(&sys, 0.0, initial_state(s.published_pel0()), &[1.0], &Options::default()).unwrap();
@@ -46,8 +46,8 @@ pub struct LungSystem<D> {
 /// [`OdeSystem::stage_derivatives`] in one evaluation (see [`WideStage`]).
 ///
 /// ```
-/// # use neolung::model::{ModelParams, N_STATES};
-/// # use neolung::params::{ParamId, ParamSet};
+/// # use neolung::lung::model::{ModelParams, N_STATES};
+/// # use neolung::lung::params::{ParamId, ParamSet};
 /// # use neolung::scalar::Scalar;
 /// # use num_dual::DualSVec64;
 /// # let p = ParamSet::nominal();
@@ -62,7 +62,7 @@ pub struct LungSystem<D> {
 /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
 /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
 /// use neolung::ode::{OdeSystem, Side};
-/// use neolung::simulation::{LungSystem, StageDerivatives, WideStage};
+/// use neolung::lung::simulation::{LungSystem, StageDerivatives, WideStage};
 /// let stage = WideStage::<1, 5>::new(wide).unwrap();
 /// let y = [DualSVec64::<1>::from(2.0), 1.0.into(), 1.5.into(), 0.1.into()];
 /// let (j, f) = stage.eval(0.3, &y, Side::Auto).unwrap();
@@ -76,8 +76,8 @@ pub trait StageDerivatives<D>: Send + Sync {
     /// The Jacobian at the real parts of `y` and f with its derivative parts.
     ///
     /// ```
-    /// # use neolung::model::{ModelParams, N_STATES};
-    /// # use neolung::params::{ParamId, ParamSet};
+    /// # use neolung::lung::model::{ModelParams, N_STATES};
+    /// # use neolung::lung::params::{ParamId, ParamSet};
     /// # use neolung::scalar::Scalar;
     /// # use num_dual::DualSVec64;
     /// # let p = ParamSet::nominal();
@@ -92,7 +92,7 @@ pub trait StageDerivatives<D>: Send + Sync {
     /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
     /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
     /// use neolung::ode::Side;
-    /// use neolung::simulation::{StageDerivatives, WideStage};
+    /// use neolung::lung::simulation::{StageDerivatives, WideStage};
     /// let stage = WideStage::<1, 5>::new(wide).unwrap();
     /// let y = [DualSVec64::<1>::from(0.0); N_STATES].map(|v| v + 1.0);
     /// let (j, f) = stage.eval(0.25, &y, Side::Positive).unwrap();
@@ -113,8 +113,8 @@ pub trait StageDerivatives<D>: Send + Sync {
 /// every real-part computation (the transcendental functions above all).
 ///
 /// ```
-/// # use neolung::model::{ModelParams, N_STATES};
-/// # use neolung::params::{ParamId, ParamSet};
+/// # use neolung::lung::model::{ModelParams, N_STATES};
+/// # use neolung::lung::params::{ParamId, ParamSet};
 /// # use neolung::scalar::Scalar;
 /// # use num_dual::DualSVec64;
 /// # let p = ParamSet::nominal();
@@ -129,7 +129,7 @@ pub trait StageDerivatives<D>: Send + Sync {
 /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
 /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
 /// use neolung::ode::{Options, solve};
-/// use neolung::simulation::{LungSystem, WideStage, initial_state};
+/// use neolung::lung::simulation::{LungSystem, WideStage, initial_state};
 /// let opts = Options { sens_error_control: false, ..Options::default() };
 /// let y0 = initial_state(0.954).map(DualSVec64::<1>::from);
 /// let two_pass = LungSystem::new(narrow);
@@ -148,8 +148,8 @@ impl<const M: usize, const K: usize> WideStage<M, K> {
     /// (parameter direction j at K-direction `N_STATES + j`); `None` unless `K = N_STATES + M`.
     ///
     /// ```
-    /// # use neolung::model::{ModelParams, N_STATES};
-    /// # use neolung::params::{ParamId, ParamSet};
+    /// # use neolung::lung::model::{ModelParams, N_STATES};
+    /// # use neolung::lung::params::{ParamId, ParamSet};
     /// # use neolung::scalar::Scalar;
     /// # use num_dual::DualSVec64;
     /// # let p = ParamSet::nominal();
@@ -163,7 +163,7 @@ impl<const M: usize, const K: usize> WideStage<M, K> {
     /// # let wide: Vec<DualSVec64<5>> = seed(N_STATES).map(|(v, d)| DualSVec64::from_parts(v, &d)).collect();
     /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
     /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
-    /// use neolung::simulation::WideStage;
+    /// use neolung::lung::simulation::WideStage;
     /// assert!(WideStage::<1, 5>::new(wide).is_some());
     /// assert!(WideStage::<1, 6>::new(ModelParams::from_values(&[DualSVec64::<6>::from(1.0); 26])).is_none());
     /// ```
@@ -206,10 +206,10 @@ impl<D: Scalar> LungSystem<D> {
     /// The system with the given model constants.
     ///
     /// ```
-    /// use neolung::model::ModelParams;
+    /// use neolung::lung::model::ModelParams;
     /// use neolung::ode::OdeSystem;
-    /// use neolung::params::ParamSet;
-    /// use neolung::simulation::LungSystem;
+    /// use neolung::lung::params::ParamSet;
+    /// use neolung::lung::simulation::LungSystem;
     /// let sys = LungSystem::new(ModelParams::from_set(&ParamSet::nominal()));
     /// let j = sys.jacobian(0.0, &[0.0, 1.0, 1.0, 0.0]).unwrap();
     /// assert!(j[0][0] < 0.0); // resistance damps the airflow
@@ -228,8 +228,8 @@ impl<D: Scalar> LungSystem<D> {
     /// constants in a wider dual number).
     ///
     /// ```
-    /// # use neolung::model::{ModelParams, N_STATES};
-    /// # use neolung::params::{ParamId, ParamSet};
+    /// # use neolung::lung::model::{ModelParams, N_STATES};
+    /// # use neolung::lung::params::{ParamId, ParamSet};
     /// # use neolung::scalar::Scalar;
     /// # use num_dual::DualSVec64;
     /// # let p = ParamSet::nominal();
@@ -243,7 +243,7 @@ impl<D: Scalar> LungSystem<D> {
     /// # let wide: Vec<DualSVec64<5>> = seed(N_STATES).map(|(v, d)| DualSVec64::from_parts(v, &d)).collect();
     /// # let narrow = ModelParams::from_values(&narrow.try_into().unwrap());
     /// # let wide = ModelParams::from_values(&wide.try_into().unwrap());
-    /// use neolung::simulation::{LungSystem, WideStage};
+    /// use neolung::lung::simulation::{LungSystem, WideStage};
     /// let sys = LungSystem::new(narrow).with_stage_derivatives(Box::new(WideStage::<1, 5>::new(wide).unwrap()));
     /// assert_eq!(sys.params().amus.deriv(0), 1.0);
     /// ```
@@ -255,9 +255,9 @@ impl<D: Scalar> LungSystem<D> {
     /// The model constants.
     ///
     /// ```
-    /// use neolung::model::ModelParams;
-    /// use neolung::scenario::Scenario;
-    /// use neolung::simulation::LungSystem;
+    /// use neolung::lung::model::ModelParams;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::LungSystem;
     /// let sys = LungSystem::new(ModelParams::from_set(&Scenario::LowGrunt.params()));
     /// assert_eq!(sys.params().rumult, 10.0);
     /// ```
@@ -348,8 +348,8 @@ impl<D: Scalar> OdeSystem<N_STATES> for LungSystem<D> {
 /// Where the initial elastic recoil pressure comes from.
 ///
 /// ```
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{InitialPel, SimConfig, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{InitialPel, SimConfig, simulate};
 /// let s = Scenario::HighNone;
 /// let cfg = SimConfig { initial_pel: InitialPel::Frc, t_end: 1.0, ..SimConfig::default() };
 /// let sim = simulate(s, &s.params(), &cfg).unwrap();
@@ -372,7 +372,7 @@ impl InitialPel {
     /// Parses `published`, `frc` or a number.
     ///
     /// ```
-    /// use neolung::simulation::InitialPel;
+    /// use neolung::lung::simulation::InitialPel;
     /// assert_eq!(InitialPel::parse("frc").unwrap(), InitialPel::Frc);
     /// assert_eq!(InitialPel::parse("1.5").unwrap(), InitialPel::Value(1.5));
     /// assert!(InitialPel::parse("lots").is_err());
@@ -395,8 +395,8 @@ impl InitialPel {
 ///
 /// ```
 /// use neolung::ode::Options;
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate};
 /// let cfg = SimConfig { t_end: 2.0, dt_out: 0.1, solver: Options::with_tolerances(1e-10, 1e-10), ..SimConfig::default() };
 /// let s = Scenario::LowCpap;
 /// let sim = simulate(s, &s.params(), &cfg).unwrap();
@@ -430,7 +430,7 @@ impl SimConfig {
     /// The output grid `0, dt, 2dt, …` up to `t_end` (multiples, not accumulated sums).
     ///
     /// ```
-    /// use neolung::simulation::SimConfig;
+    /// use neolung::lung::simulation::SimConfig;
     /// let g = SimConfig::default().grid().unwrap();
     /// assert_eq!((g.len(), g[0], g[500]), (501, 0.0, 5.0));
     /// ```
@@ -460,8 +460,8 @@ impl SimConfig {
 /// Why a simulation failed.
 ///
 /// ```
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, SimulationError, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, SimulationError, simulate};
 /// let s = Scenario::HighNone;
 /// let cfg = SimConfig { dt_out: -1.0, ..SimConfig::default() };
 /// let e = simulate(s, &s.params(), &cfg).unwrap_err();
@@ -487,8 +487,8 @@ pub enum SimulationError {
 /// Summary of one breath.
 ///
 /// ```
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::LowNone;
 /// let b = simulate(s, &s.params(), &SimConfig::default()).unwrap().breaths[3];
 /// assert_eq!((b.index, b.t_start, b.t_end), (4, 3.0, 4.0));
@@ -516,9 +516,9 @@ pub struct Breath {
 /// A finished forward solve.
 ///
 /// ```
-/// use neolung::params::ParamId;
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate};
+/// use neolung::lung::params::ParamId;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::HighGrunt;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// assert_eq!((sim.scenario, sim.params.get(ParamId::Rumult)), (s, 10.0));
@@ -553,7 +553,7 @@ pub struct Simulation {
 /// The initial state `[V̇, V_c, P_el, P_ve] = [0, 0.1 ml, P_el0, 0]`.
 ///
 /// ```
-/// assert_eq!(neolung::simulation::initial_state(1.5), [0.0, 0.1, 1.5, 0.0]);
+/// assert_eq!(neolung::lung::simulation::initial_state(1.5), [0.0, 0.1, 1.5, 0.0]);
 /// ```
 pub fn initial_state(pel0: f64) -> [f64; N_STATES] {
     [0.0, model::VC_INITIAL_ML, pel0, 0.0]
@@ -562,9 +562,9 @@ pub fn initial_state(pel0: f64) -> [f64; N_STATES] {
 /// Resolves the initial P_el of a configuration.
 ///
 /// ```
-/// use neolung::model::{frc, ModelParams};
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{resolve_initial_pel, InitialPel};
+/// use neolung::lung::model::{frc, ModelParams};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{resolve_initial_pel, InitialPel};
 /// let s = Scenario::LowNone;
 /// let f = frc(&ModelParams::from_set(&s.params())).unwrap();
 /// assert_eq!(resolve_initial_pel(s, &f, InitialPel::Frc), f.pel);
@@ -581,8 +581,8 @@ pub fn resolve_initial_pel(scenario: Scenario, frc: &Frc, initial: InitialPel) -
 /// Simulates `params` (a scenario's table with any user overrides) on the configured grid.
 ///
 /// ```
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{simulate, SimConfig};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{simulate, SimConfig};
 /// let s = Scenario::HighNone;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// assert_eq!(sim.t.len(), 501);
@@ -601,8 +601,8 @@ pub fn simulate(
 /// [`simulate`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
 ///
 /// ```
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{simulate_at, SimConfig};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{simulate_at, SimConfig};
 /// let s = Scenario::LowCpap;
 /// let sim = simulate_at(s, &s.params(), &[0.0, 2.5, 4.0], &SimConfig::default()).unwrap();
 /// assert_eq!(sim.t, vec![0.0, 2.5, 4.0]);
@@ -621,8 +621,8 @@ pub fn simulate_at(
 /// ([`sens::ad::sensitivities_along`](crate::sens::ad::sensitivities_along)).
 ///
 /// ```
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, simulate, simulate_recorded};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, simulate, simulate_recorded};
 /// let s = Scenario::LowGrunt;
 /// let cfg = SimConfig::default();
 /// let grid = cfg.grid().unwrap();
@@ -641,8 +641,8 @@ impl RecordedSimulation {
     /// The accepted steps of the solve.
     ///
     /// ```
-    /// use neolung::scenario::Scenario;
-    /// use neolung::simulation::{SimConfig, simulate_recorded};
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::{SimConfig, simulate_recorded};
     /// let s = Scenario::HighCpap;
     /// let rec = simulate_recorded(s, &s.params(), &[0.0, 1.0], &SimConfig::default()).unwrap();
     /// assert!(rec.trajectory().steps() > 10);
@@ -655,9 +655,9 @@ impl RecordedSimulation {
 /// [`simulate_at`], keeping the accepted steps.
 ///
 /// ```
-/// use neolung::params::ParamSet;
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{simulate_recorded, SimConfig};
+/// use neolung::lung::params::ParamSet;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{simulate_recorded, SimConfig};
 /// let s = Scenario::LowNone;
 /// let grid: Vec<f64> = (0..=100).map(|i| 0.01 * i as f64).collect();
 /// let rec = simulate_recorded(s, &s.params(), &grid, &SimConfig::default()).unwrap();
@@ -705,7 +705,7 @@ fn simulate_inner(
         })?;
         outputs.push(alg);
     }
-    let period = 60.0 / params.get(crate::params::ParamId::RR);
+    let period = 60.0 / params.get(crate::lung::params::ParamId::RR);
     let breaths = breath_summaries(&sol.t, &sol.y, &outputs, period);
     let sim = Simulation {
         scenario,
@@ -725,8 +725,8 @@ fn simulate_inner(
 /// Per-breath summaries of every complete breath `[(b−1)T, bT]` on the grid.
 ///
 /// ```
-/// use neolung::scenario::Scenario;
-/// use neolung::simulation::{SimConfig, breath_summaries, simulate};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::{SimConfig, breath_summaries, simulate};
 /// let s = Scenario::HighNone;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// // Breaths of 0.5 s: twice as many summaries over the same grid.

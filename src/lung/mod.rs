@@ -1,0 +1,14 @@
+//! The infant lung model of Ellwein Fix et al., the engine's first user: the parameter table
+//! ([`params`]), the six scenarios of Table *vary* ([`scenario`]), the right-hand side, algebraic
+//! outputs and FRC balance ([`model`]), and one forward solve with per-breath summaries
+//! ([`simulation`]).
+//!
+//! ```
+//! use neolung::lung::scenario::Scenario;
+//! assert_eq!(Scenario::ALL.len(), 6);
+//! ```
+
+pub mod model;
+pub mod params;
+pub mod scenario;
+pub mod simulation;
