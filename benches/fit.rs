@@ -2,23 +2,27 @@
 //! with the finite-difference Jacobian.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
+use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
+use neolung::lung::fitting::{indices, model, pseudo_data};
 use neolung::lung::params::MU_EST;
 use neolung::lung::scenario::Scenario;
 use std::hint::black_box;
 
 fn bench_fit(c: &mut Criterion) {
     let s = Scenario::LowNone;
-    let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0).expect("pseudo-data");
+    let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0)
+        .expect("pseudo-data")
+        .observations();
+    let m = model(s, &s.params()).expect("model");
     let factors = [1.3, 0.7, 1.4, 0.6, 1.2, 0.8];
     let mut group = c.benchmark_group("fit_low_none_2pct");
     group.sample_size(20);
     for kind in [JacobianKind::Ad, JacobianKind::Fd] {
-        let mut spec = FitSpec::new(s, &MU_EST, kind);
+        let mut spec = FitSpec::new(&m, &indices(&MU_EST), kind);
         spec.start = spec.truth.iter().zip(factors).map(|(v, f)| v * f).collect();
         spec.set_bounds_from_start();
         group.bench_function(kind.name(), |b| {
-            b.iter(|| fit(black_box(&spec), &data).expect("fit"))
+            b.iter(|| fit(&m, black_box(&spec), &data).expect("fit"))
         });
     }
     group.finish();

@@ -2,13 +2,16 @@
 //! solve and the output evaluation are outside the timed region).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use neolung::lung::fitting::indices;
 use neolung::lung::model::ModelParams;
 use neolung::lung::params::MU_EST;
 use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{LungSystem, SimConfig, initial_state, simulate_recorded};
+use neolung::lung::simulation::{InitialPel, SimConfig};
+use neolung::lung::{LungModel, fitting};
+use neolung::model::{ParametricModel, System, solve_recorded};
 use neolung::ode::{self, Options};
 use neolung::scalar::Scalar;
-use neolung::sens::{SensParam, ad};
+use neolung::sens::ad;
 use num_dual::DualSVec64;
 use std::hint::black_box;
 
@@ -17,8 +20,9 @@ fn bench_simulate(c: &mut Criterion) {
     let opts = Options::default();
     let mut group = c.benchmark_group("simulate_5_breaths_1e-8");
     for s in Scenario::ALL {
-        let sys = LungSystem::new(ModelParams::from_set(&s.params()));
-        let y0 = initial_state(s.published_pel0());
+        let m = LungModel::resolve(s, &s.params(), InitialPel::Published).expect("model");
+        let sys = System::new(&m, m.constants(&m.parameter_values()).expect("constants"));
+        let y0 = m.initial_state(sys.constants());
         group.bench_function(s.name(), |b| {
             b.iter(|| ode::solve(black_box(&sys), 0.0, black_box(y0), &grid, &opts).expect("solve"))
         });
@@ -34,7 +38,8 @@ fn bench_rhs(c: &mut Criterion) {
     group.bench_function("f64", |b| {
         b.iter(|| neolung::lung::model::evaluate(black_box(&p), 0.3, black_box(&y)).expect("rhs"))
     });
-    let sys = LungSystem::new(p);
+    let m = LungModel::resolve(s, &s.params(), InitialPel::Published).expect("model");
+    let sys = System::new(&m, m.constants(&m.parameter_values()).expect("constants"));
     group.bench_function("jacobian_dual4", |b| {
         b.iter(|| {
             neolung::ode::OdeSystem::jacobian(black_box(&sys), 0.3, black_box(&y)).expect("jac")
@@ -53,21 +58,24 @@ fn bench_rhs(c: &mut Criterion) {
 /// (what a fit does).
 fn bench_sensitivities(c: &mut Criterion) {
     let s = Scenario::LowGrunt;
-    let p = s.params();
-    let mut cfg = SimConfig::default();
-    cfg.solver.sens_error_control = false;
+    let m = fitting::model(s, &s.params()).expect("model");
+    let p = m.parameter_values();
+    let opts = Options {
+        sens_error_control: false,
+        ..Options::default()
+    };
     let times: Vec<f64> = (200..400).map(|i| 0.01 * i as f64).collect();
-    let wrt: Vec<SensParam> = MU_EST.iter().map(|&id| SensParam::Param(id)).collect();
+    let wrt = indices(&MU_EST);
     let mut group = c.benchmark_group("sensitivities_mu_est_low_grunt");
     group.bench_function("direct_dual6", |b| {
-        b.iter(|| ad::sensitivities_at(s, black_box(&p), &wrt, &times, &cfg).expect("sens"))
+        b.iter(|| ad::sensitivities_at(&m, black_box(&p), &wrt, &times, &opts).expect("sens"))
     });
     group.bench_function("real_recorded", |b| {
-        b.iter(|| simulate_recorded(s, black_box(&p), &times, &cfg).expect("solve"))
+        b.iter(|| solve_recorded(&m, black_box(&p), &times, &opts).expect("solve"))
     });
-    let rec = simulate_recorded(s, &p, &times, &cfg).expect("solve");
+    let (_, traj) = solve_recorded(&m, &p, &times, &opts).expect("solve");
     group.bench_function("replay_dual6", |b| {
-        b.iter(|| ad::sensitivities_along(black_box(&rec), &wrt, &cfg).expect("replay"))
+        b.iter(|| ad::sensitivities_along(&m, black_box(&p), &traj, &wrt, &opts).expect("replay"))
     });
     group.finish();
 }

@@ -5,6 +5,7 @@
 
 use neolung::data::Recording;
 use neolung::fit::{FitSpec, JacobianKind, fit};
+use neolung::lung::fitting::{indices, model};
 use neolung::lung::params::ParamId;
 use neolung::lung::scenario::Scenario;
 
@@ -22,9 +23,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect::<Result<Vec<_>, _>>()?;
     let rec =
         Recording::read(std::path::Path::new(&path))?.window(&path, (2.0, 4.0), fitted.len())?;
-    let mut spec = FitSpec::new(s, &fitted, JacobianKind::Ad);
+    let m = model(s, &s.params())?;
+    let mut spec = FitSpec::new(&m, &indices(&fitted), JacobianKind::Ad);
     spec.truth_known = false;
-    let r = fit(&spec, &rec)?;
+    let r = fit(&m, &spec, &rec.observations())?;
     println!(
         "{} after {} iterations, cost {:.4e}",
         r.status.name(),

@@ -11,6 +11,7 @@
 //! assert_eq!(r.vdot, vec![10.0, 12.0]);
 //! ```
 
+use crate::fit::Observations;
 use std::path::Path;
 
 /// A recording: strictly increasing times with airflow and pleural pressure.
@@ -67,6 +68,37 @@ fn split_unit(header: &str) -> (String, Option<String>) {
 }
 
 impl Recording {
+    /// V̇ and P_pl as the lung model's observations (in its order: `Vdot`, `Ppl`).
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording { t: vec![2.0], vdot: vec![1.0], ppl: vec![-3.0], ignored_columns: vec![] };
+    /// assert_eq!(r.observations().y, [[1.0], [-3.0]]);
+    /// ```
+    pub fn observations(&self) -> Observations {
+        Observations {
+            t: self.t.clone(),
+            y: vec![self.vdot.clone(), self.ppl.clone()],
+        }
+    }
+
+    /// A recording from the lung model's observations (`Vdot`, `Ppl`).
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// use neolung::fit::Observations;
+    /// let o = Observations { t: vec![2.0], y: vec![vec![1.0], vec![-3.0]] };
+    /// assert_eq!(Recording::from_observations(o).ppl, [-3.0]);
+    /// ```
+    pub fn from_observations(o: Observations) -> Recording {
+        let mut series = o.y.into_iter();
+        Recording {
+            t: o.t,
+            vdot: series.next().unwrap_or_default(),
+            ppl: series.next().unwrap_or_default(),
+            ignored_columns: Vec::new(),
+        }
+    }
     /// Reads a recording from a CSV file.
     ///
     /// ```

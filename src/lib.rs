@@ -19,10 +19,13 @@
 
 pub mod config;
 pub mod data;
+#[doc(hidden)]
+pub mod doc_models;
 pub mod fit;
 pub mod fsutil;
 pub mod ident;
 pub mod lung;
+pub mod model;
 pub mod ode;
 pub mod report;
 pub mod scalar;

@@ -7,12 +7,13 @@ use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::data::Recording;
-use neolung::fit::study::{self, FitRecord, StudyConfig};
-use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data_with, rng};
+use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, rng};
 use neolung::fsutil::write_atomic;
+use neolung::lung::LungModel;
+use neolung::lung::fitting::{indices, pseudo_data_with};
 use neolung::lung::params::{MU_EST, ParamId};
 use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
+use neolung::lung::study::{self, FitRecord, StudyConfig};
 use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -183,16 +184,11 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
     check_level(level)?;
     let seed = ctx.pick("seed", a.seed, file_fit.seed);
     let base = ctx.params(scenario, &a.set)?;
-    let mut spec = FitSpec::new(scenario, &fitted, jacobian);
-    spec.base = base.clone();
-    spec.truth = fitted.iter().map(|&p| base.get(p)).collect();
-    spec.sim = SimConfig {
-        solver: neolung::ode::Options {
-            sens_error_control: false,
-            ..ctx.solver(&a.tol)?
-        },
-        initial_pel: ctx.initial_pel(&a.initial_pel)?,
-        ..SimConfig::default()
+    let model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
+    let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
+    spec.solver = neolung::ode::Options {
+        sens_error_control: false,
+        ..ctx.solver(&a.tol)?
     };
     let mut g = rng(seed, 0);
     let data = match &a.data {
@@ -271,7 +267,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
             (*l, *u) = (*lo, *hi);
         }
     }
-    let r = fit(&spec, &data)?;
+    let r = fit(&model, &spec, &data.observations())?;
     if a.json {
         let mut v = fit_json(&r);
         super::set(&mut v, "scenario", json!(scenario.name()));

@@ -7,12 +7,13 @@ use super::{ConfigArg, Ctx, Tolerances, stats_json};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
-use neolung::ident::pipeline::{self, Method, ScenarioResult};
+use neolung::lung::identify::{self as pipeline, ScenarioResult};
 use neolung::lung::params::MU_INC;
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::SimConfig;
+use neolung::lung::{ANALYSIS_WINDOW, SensParam};
 use neolung::report::paper;
-use neolung::sens::SensParam;
+use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 use serde_json::{Map, Value, json};
 use std::fmt::Write as _;
@@ -104,11 +105,11 @@ fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -> Result<Me
     })
 }
 
-fn names(params: &[SensParam], idx: &[usize]) -> Vec<String> {
+fn names<P: ToString>(params: &[P], idx: &[usize]) -> Vec<String> {
     idx.iter().map(|&j| params[j].to_string()).collect()
 }
 
-fn by_name(params: &[SensParam], values: impl Fn(usize) -> Value) -> Value {
+fn by_name<P: ToString>(params: &[P], values: impl Fn(usize) -> Value) -> Value {
     let mut m = Map::new();
     for (j, p) in params.iter().enumerate() {
         m.insert(p.to_string(), values(j));
@@ -118,7 +119,7 @@ fn by_name(params: &[SensParam], values: impl Fn(usize) -> Value) -> Value {
 
 /// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows.
 fn matrix_csv(r: &ScenarioResult) -> String {
-    let w = r.sens.window();
+    let w = r.sens.window(ANALYSIS_WINDOW);
     let mut s = format!(
         "t,output,{}\n",
         r.sens

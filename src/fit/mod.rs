@@ -1,32 +1,27 @@
-//! Parameter estimation: the bounded Levenberg–Marquardt solver ([`lm`]), the model as a
-//! least-squares problem with an exact (dual-number) or finite-difference Jacobian, pseudo-data,
-//! and the paper's study ([`study`]).
+//! Parameter estimation for any [`ParametricModel`]: the bounded Levenberg–Marquardt solver
+//! ([`lm`]), the model as a least-squares problem with an exact (dual-number) or
+//! finite-difference Jacobian, and pseudo-data.
 //!
 //! ```
-//! use neolung::fit::{fit, pseudo_data, FitSpec, JacobianKind, Noise};
-//! use neolung::lung::params::MU_EST;
-//! use neolung::lung::scenario::Scenario;
-//! let s = Scenario::LowNone;
-//! let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-//! let mut spec = FitSpec::new(s, &MU_EST, JacobianKind::Ad);
-//! spec.start = spec.truth.iter().map(|v| v * 1.1).collect();
+//! # use neolung::doc_models::Decay;
+//! use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+//! use neolung::ode::Options;
+//! let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+//! let opts = Options::default();
+//! let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.0, Noise::Additive, &opts, &mut rng(1, 0)).unwrap();
+//! let mut spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
+//! spec.start = vec![3.0]; // truth: k = 2
 //! spec.set_bounds_from_start();
-//! let r = fit(&spec, &data).unwrap();
-//! assert!(r.status.converged());
+//! let r = fit(&Decay, &spec, &data).unwrap();
+//! assert!(r.status.converged() && (r.params[0].estimate - 2.0).abs() < 1e-6);
 //! ```
 
 pub mod lm;
-pub mod study;
 
-use crate::data::Recording;
-use crate::lung::params::{ParamId, ParamSet};
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::{
-    RecordedSimulation, SimConfig, Simulation, SimulationError, simulate, simulate_at,
-    simulate_recorded,
-};
+use crate::model::{ModelError, ParametricModel, SolveError, solve, solve_recorded};
+use crate::ode::{Options, Trajectory};
 use crate::sens::fd::FdOptions;
-use crate::sens::{ANALYSIS_WINDOW, SensError, SensParam, Sensitivities, ad, fd};
+use crate::sens::{SensError, Sensitivities, ad, fd};
 use lm::{Iteration, LmOptions, Problem, Status};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -69,16 +64,19 @@ impl JacobianKind {
 /// How pseudo-data noise is scaled.
 ///
 /// ```
-/// use neolung::fit::{Noise, pseudo_data};
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::HighNone;
-/// let clean = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-/// let add = pseudo_data(s, &s.params(), 0.05, Noise::Additive, 1, 0).unwrap();
-/// let prop = pseudo_data(s, &s.params(), 0.05, Noise::Proportional, 1, 0).unwrap();
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{Noise, pseudo_data, rng};
+/// use neolung::ode::Options;
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = |level, noise| {
+///     pseudo_data(&Decay, &times, (0.0, 3.0), level, noise, &Options::default(), &mut rng(1, 0))
+///         .unwrap()
+/// };
+/// let (clean, add) = (data(0.0, Noise::Additive), data(0.05, Noise::Additive));
+/// let prop = data(0.05, Noise::Proportional);
 /// // Same draws, different scaling: proportional noise shrinks where the signal is small.
-/// let dev = |r: &neolung::data::Recording, i: usize| (r.vdot[i] - clean.vdot[i]).abs();
-/// let i = (0..clean.t.len()).min_by(|&a, &b| clean.vdot[a].abs().total_cmp(&clean.vdot[b].abs())).unwrap();
-/// assert!(dev(&prop, i) < dev(&add, i));
+/// let dev = |r: &neolung::fit::Observations| (r.y[0][20] - clean.y[0][20]).abs();
+/// assert!(dev(&prop) < dev(&add));
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -92,88 +90,97 @@ pub enum Noise {
 /// A fit that could not be set up.
 ///
 /// ```
-/// use neolung::fit::{FitError, FitSpec, JacobianKind, fit, pseudo_data, Noise};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::LowNone;
-/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-/// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitError, FitSpec, JacobianKind, Observations, fit};
+/// let data = Observations { t: vec![0.5, 1.0], y: vec![vec![0.4, 0.1]] };
+/// let mut spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
 /// spec.start.push(1.0); // two start values for one parameter
-/// assert!(matches!(fit(&spec, &data), Err(FitError::Invalid(_))));
+/// assert!(matches!(fit(&Decay, &spec, &data), Err(FitError::Invalid(_))));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
     /// Bad specification.
     #[error("{0}")]
     Invalid(String),
-    /// The nominal simulation failed.
+    /// The model refused a parameter vector.
     #[error(transparent)]
-    Simulation(#[from] SimulationError),
+    Model(#[from] ModelError),
+    /// A solve failed.
+    #[error(transparent)]
+    Solve(#[from] SolveError),
     /// Sensitivities failed.
     #[error(transparent)]
     Sens(#[from] SensError),
 }
 
+/// Observed values of a model's observables: `y[k][i]`, observable `k` at `t[i]`.
+///
+/// ```
+/// use neolung::fit::Observations;
+/// let o = Observations { t: vec![0.0, 1.0], y: vec![vec![1.0, 0.5]] };
+/// assert_eq!(o.y[0].len(), o.t.len());
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observations {
+    /// Sample times.
+    pub t: Vec<f64>,
+    /// One series per observable of the model, in the model's order.
+    pub y: Vec<Vec<f64>>,
+}
+
 /// What to fit and how.
 ///
 /// ```
-/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::HighNone;
-/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-/// let mut spec = FitSpec::new(s, &[ParamId::Amus, ParamId::dw], JacobianKind::Ad);
-/// spec.start = vec![2.0, 0.5]; // truth: A_mus 1.85, d_w 0.48
-/// spec.lower = vec![1.0, 0.3];
-/// spec.upper = vec![3.0, 0.9];
-/// let r = fit(&spec, &data).unwrap();
-/// assert!((r.params[0].estimate - 1.85).abs() < 1e-3);
-/// assert!((r.params[1].estimate - 0.48).abs() < 1e-3);
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitSpec, JacobianKind};
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// assert_eq!((spec.start.clone(), spec.truth.clone()), (vec![2.0, 1.0], vec![2.0, 1.0]));
+/// assert_eq!((spec.lower[0], spec.upper[0]), (1.0, 4.0)); // 0.5× … 2× the start
 /// ```
 #[derive(Clone, Debug)]
 pub struct FitSpec {
-    /// The scenario (its conditions and published initial P_el).
-    pub scenario: Scenario,
-    /// Values of the parameters that are not fitted (and the truth for pseudo-data).
-    pub base: ParamSet,
-    /// The fitted parameters.
-    pub fitted: Vec<ParamId>,
-    /// Start values.
+    /// The positions of the fitted parameters in the model's parameter vector.
+    pub fitted: Vec<usize>,
+    /// Start values (model units of each parameter).
     pub start: Vec<f64>,
     /// Lower bounds.
     pub lower: Vec<f64>,
     /// Upper bounds.
     pub upper: Vec<f64>,
-    /// True values when known (pseudo-data), else the base values.
+    /// The model's values of the fitted parameters (the truth, for pseudo-data).
     pub truth: Vec<f64>,
-    /// Whether `truth` is known.
+    /// Whether `truth` is known (pseudo-data) and reported.
     pub truth_known: bool,
-    /// Exact or finite-difference Jacobian.
+    /// How the Jacobian is obtained.
     pub jacobian: JacobianKind,
-    /// Solver settings.
-    pub sim: SimConfig,
+    /// Integrator settings of every solve.
+    pub solver: Options,
     /// LM settings.
     pub lm: LmOptions,
 }
 
 impl FitSpec {
-    /// Fitting `fitted` of a scenario's nominal table, starting at nominal, bounds 0.5–2 × start.
+    /// Fitting `fitted` of `model`, starting from the model's values, bounds 0.5× … 2× the start;
+    /// the integrator without sensitivity error control (the LM Jacobian is the exact derivative
+    /// of the computed residuals either way; controlling the sensitivities' error would only add
+    /// steps).
     ///
     /// ```
+    /// # use neolung::doc_models::Decay;
     /// use neolung::fit::{FitSpec, JacobianKind};
-    /// use neolung::lung::params::ParamId;
-    /// use neolung::lung::scenario::Scenario;
-    /// let spec = FitSpec::new(Scenario::HighGrunt, &[ParamId::Rumult], JacobianKind::Fd);
-    /// assert_eq!(spec.start, vec![10.0]); // the scenario's nominal R_u,mult
-    /// assert_eq!((spec.lower[0], spec.upper[0]), (5.0, 20.0));
-    /// assert!(spec.truth_known);
+    /// let spec = FitSpec::new(&Decay, &[1], JacobianKind::Fd);
+    /// assert!(!spec.solver.sens_error_control);
     /// ```
-    pub fn new(scenario: Scenario, fitted: &[ParamId], jacobian: JacobianKind) -> FitSpec {
-        let base = scenario.params();
-        let truth: Vec<f64> = fitted.iter().map(|&p| base.get(p)).collect();
+    pub fn new<Mo: ParametricModel<N>, const N: usize>(
+        model: &Mo,
+        fitted: &[usize],
+        jacobian: JacobianKind,
+    ) -> FitSpec {
+        let values = model.parameter_values();
+        let truth: Vec<f64> = (fitted.iter())
+            .map(|&i| values.get(i).copied().unwrap_or(f64::NAN))
+            .collect();
         let mut spec = FitSpec {
-            scenario,
-            base,
             fitted: fitted.to_vec(),
             start: truth.clone(),
             lower: Vec::new(),
@@ -181,14 +188,9 @@ impl FitSpec {
             truth,
             truth_known: true,
             jacobian,
-            sim: SimConfig {
-                // The LM Jacobian is the exact derivative of the computed residuals either way;
-                // controlling the sensitivities' error would only add steps.
-                solver: crate::ode::Options {
-                    sens_error_control: false,
-                    ..crate::ode::Options::default()
-                },
-                ..SimConfig::default()
+            solver: Options {
+                sens_error_control: false,
+                ..Options::default()
             },
             lm: LmOptions::default(),
         };
@@ -196,17 +198,15 @@ impl FitSpec {
         spec
     }
 
-    /// The paper's bounds: 0.5 μ0 and 2 μ0 (ordered, for negative parameters).
+    /// The paper's bounds: 0.5·start … 2·start (mirrored for negative values).
     ///
     /// ```
+    /// # use neolung::doc_models::Decay;
     /// use neolung::fit::{FitSpec, JacobianKind};
-    /// use neolung::lung::params::MU_EST;
-    /// use neolung::lung::scenario::Scenario;
-    /// let mut spec = FitSpec::new(Scenario::LowNone, &MU_EST, JacobianKind::Ad);
-    /// spec.start = spec.truth.iter().map(|v| v * 1.2).collect();
+    /// let mut spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
+    /// spec.start = vec![-1.0];
     /// spec.set_bounds_from_start();
-    /// assert_eq!(spec.lower[0], 0.5 * spec.start[0]);
-    /// assert_eq!(spec.upper[0], 2.0 * spec.start[0]);
+    /// assert_eq!((spec.lower[0], spec.upper[0]), (-2.0, -0.5));
     /// ```
     pub fn set_bounds_from_start(&mut self) {
         let (lo, hi): (Vec<f64>, Vec<f64>) = self
@@ -228,77 +228,45 @@ impl FitSpec {
 /// One fitted parameter in a result.
 ///
 /// ```
-/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::HighNone;
-/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-/// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
-/// spec.start = vec![2.2];
-/// spec.set_bounds_from_start();
-/// let p = &fit(&spec, &data).unwrap().params[0];
-/// assert_eq!((p.name, p.start, p.truth), ("Amus", 2.2, Some(1.85)));
-/// assert!(p.lower <= p.estimate && p.estimate <= p.upper);
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitSpec, JacobianKind, Observations, fit};
+/// let data = Observations { t: vec![0.5, 1.0], y: vec![vec![(-1.0f64).exp(), (-2.0f64).exp()]] };
+/// let mut spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
+/// spec.start = vec![2.5];
+/// let p = &fit(&Decay, &spec, &data).unwrap().params[0];
+/// assert_eq!((p.name.as_str(), p.start, p.truth), ("k", 2.5, Some(2.0)));
 /// ```
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FittedParam {
-    /// Name.
-    pub name: &'static str,
+    /// The parameter's name.
+    pub name: String,
     /// Start value.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub start: f64,
     /// Estimate.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub estimate: f64,
     /// Lower bound.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub lower: f64,
     /// Upper bound.
+    #[serde(deserialize_with = "f64_or_nan")]
     pub upper: f64,
-    /// True value, when known.
+    /// The true value, where known.
     pub truth: Option<f64>,
 }
-
-/// [`FittedParam`] as read back from JSON: the name owned until checked against the table.
-#[derive(Deserialize)]
-struct FittedParamRecord {
-    name: String,
-    #[serde(deserialize_with = "f64_or_nan")]
-    start: f64,
-    #[serde(deserialize_with = "f64_or_nan")]
-    estimate: f64,
-    #[serde(deserialize_with = "f64_or_nan")]
-    lower: f64,
-    #[serde(deserialize_with = "f64_or_nan")]
-    upper: f64,
-    truth: Option<f64>,
-}
-
-impl<'de> Deserialize<'de> for FittedParam {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let r = FittedParamRecord::deserialize(d)?;
-        Ok(FittedParam {
-            name: ParamId::from_name(&r.name)
-                .map_err(serde::de::Error::custom)?
-                .name(),
-            start: r.start,
-            estimate: r.estimate,
-            lower: r.lower,
-            upper: r.upper,
-            truth: r.truth,
-        })
-    }
-}
-
 /// The result of one fit.
 ///
 /// ```
-/// use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::LowNone;
-/// let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0).unwrap();
-/// let mut spec = FitSpec::new(s, &[ParamId::Amus], JacobianKind::Ad);
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// use neolung::ode::Options;
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.02, Noise::Additive, &Options::default(), &mut rng(2019, 0)).unwrap();
+/// let mut spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
 /// spec.start = vec![2.2];
 /// spec.set_bounds_from_start();
-/// let r = fit(&spec, &data).unwrap();
+/// let r = fit(&Decay, &spec, &data).unwrap();
 /// assert!(r.converged && r.cost > 0.0); // noisy data: a positive residual cost
 /// assert_eq!(r.history.len(), r.iterations + 1);
 /// // Results round-trip through the JSON the CLI writes.
@@ -335,104 +303,72 @@ pub(crate) fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Erro
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// The model as a least-squares problem on a recording.
-struct ModelProblem<'a> {
+struct ModelProblem<'a, Mo, const N: usize> {
+    model: &'a Mo,
     spec: &'a FitSpec,
-    data: &'a Recording,
-    scales: (f64, f64),
+    data: &'a Observations,
+    base: Vec<f64>,
+    scales: Vec<f64>,
     rhs_evals: usize,
-    /// With the exact Jacobian a trial is one real solve that keeps its steps; if the trial is
-    /// accepted, its Jacobian comes from replaying those steps in dual numbers (a rejected trial
-    /// never pays for sensitivities).
-    recorded: Option<(Vec<f64>, DVector<f64>, RecordedSimulation)>,
+    recorded: Option<(Vec<f64>, DVector<f64>, Trajectory<N>)>,
 }
 
-impl ModelProblem<'_> {
-    fn params_at(&self, x: &[f64]) -> Result<ParamSet, String> {
-        let mut p = self.spec.base.clone();
-        for (id, v) in self.spec.fitted.iter().zip(x) {
-            p.set(*id, *v).map_err(|e| e.to_string())?;
+impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
+    fn new(model: &'a Mo, spec: &'a FitSpec, data: &'a Observations) -> Result<Self, FitError> {
+        let names = model.observable_names();
+        if data.y.len() != names.len() || data.y.iter().any(|y| y.len() != data.t.len()) {
+            return Err(FitError::Invalid(format!(
+                "the data must hold one series of {} samples for each of the model's {} \
+                 observables ({})",
+                data.t.len(),
+                names.len(),
+                names.join(", ")
+            )));
         }
-        Ok(p)
-    }
-
-    fn residual_vector(&self, vdot: &[f64], ppl: &[f64]) -> DVector<f64> {
-        let (sv, sp) = self.scales;
-        let flow = vdot.iter().zip(&self.data.vdot).map(|(y, d)| (y - d) / sv);
-        let pressure = ppl.iter().zip(&self.data.ppl).map(|(y, d)| (y - d) / sp);
-        DVector::from_iterator(vdot.len() + ppl.len(), flow.chain(pressure))
-    }
-}
-
-impl Problem for ModelProblem<'_> {
-    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-        if self.spec.jacobian == JacobianKind::Ad {
-            let p = self.params_at(x)?;
-            let rec = simulate_recorded(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
-                .map_err(|e| e.to_string())?;
-            let r = self.residuals_of(&rec.simulation);
-            self.recorded = Some((x.to_vec(), r.clone(), rec));
-            return Ok(r);
-        }
-        self.real_residuals(x)
-    }
-
-    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        if let Some((xc, r, rec)) = self.recorded.take()
-            && xc == x
-        {
-            let wrt = self.wrt();
-            // A replay fails only where the direct dual solve would have had to reject a step
-            // that the real solve accepted; that solve is then the fallback.
-            if let Ok(sens) = ad::sensitivities_along(&rec, &wrt, &self.spec.sim) {
-                self.count(&sens);
-                return Ok((r, self.jacobian_of(x, &sens)));
-            }
-        }
-        self.residuals_and_jacobian(x)
-    }
-}
-
-impl<'a> ModelProblem<'a> {
-    /// The problem of `spec` on `data`, with each output scaled by its max |data|.
-    fn new(spec: &'a FitSpec, data: &'a Recording) -> Result<Self, FitError> {
         let scale = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
-        let scales = (scale(&data.vdot), scale(&data.ppl));
-        if !(scales.0 > 0.0 && scales.1 > 0.0) {
-            return Err(FitError::Invalid(
-                "the recording's flow or pressure is all zero".into(),
-            ));
+        let scales: Vec<f64> = data.y.iter().map(|y| scale(y)).collect();
+        if let Some((name, _)) = names
+            .iter()
+            .zip(&scales)
+            .find(|(_, s)| s.partial_cmp(&&0.0) != Some(std::cmp::Ordering::Greater))
+        {
+            return Err(FitError::Invalid(format!("the data's {name} is all zero")));
         }
         Ok(ModelProblem {
+            model,
             spec,
             data,
+            base: model.parameter_values(),
             scales,
             rhs_evals: 0,
             recorded: None,
         })
     }
 
-    /// Residuals from one real solve (no sensitivities).
+    /// The full parameter vector with the fitted entries at `x`.
+    fn params_at(&self, x: &[f64]) -> Vec<f64> {
+        let mut p = self.base.clone();
+        for (&i, &v) in self.spec.fitted.iter().zip(x) {
+            if let Some(slot) = p.get_mut(i) {
+                *slot = v;
+            }
+        }
+        p
+    }
+
+    /// Each observable's misfit over the max |data| of that observable, one after the other.
+    fn residual_vector(&self, y: &[Vec<f64>]) -> DVector<f64> {
+        let rows = (y.iter().zip(&self.data.y).zip(&self.scales))
+            .flat_map(|((m, d), s)| m.iter().zip(d).map(move |(m, d)| (m - d) / s));
+        DVector::from_iterator(self.data.t.len() * self.scales.len(), rows)
+    }
+
     fn real_residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-        let p = self.params_at(x)?;
-        let sim = simulate_at(self.spec.scenario, &p, &self.data.t, &self.spec.sim)
-            .map_err(|e| e.to_string())?;
-        Ok(self.residuals_of(&sim))
-    }
-
-    fn residuals_of(&mut self, sim: &Simulation) -> DVector<f64> {
-        self.rhs_evals += sim.stats.rhs_evals + sim.stats.rhs_evals_dual;
-        let vdot: Vec<f64> = sim.states.iter().map(|y| y[0]).collect();
-        let ppl: Vec<f64> = sim.outputs.iter().map(|o| o.ppl).collect();
-        self.residual_vector(&vdot, &ppl)
-    }
-
-    fn wrt(&self) -> Vec<SensParam> {
-        self.spec
-            .fitted
-            .iter()
-            .map(|&id| SensParam::Param(id))
-            .collect()
+        let p = self.params_at(x);
+        let sol =
+            solve(self.model, &p, &self.data.t, &self.spec.solver).map_err(|e| e.to_string())?;
+        self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
+        Ok(self.residual_vector(&sol.observables))
     }
 
     fn count(&mut self, sens: &Sensitivities) {
@@ -440,11 +376,11 @@ impl<'a> ModelProblem<'a> {
             sens.stats.rhs_evals + sens.stats.rhs_evals_dual + sens.stats.jacobian_evals;
     }
 
-    /// ∂r/∂μ from the relative sensitivities μ ∂y/∂μ.
+    /// ∂r/∂θ in the parameters' own units from the relative sensitivities μ ∂y/∂μ.
     fn jacobian_of(&self, x: &[f64], sens: &Sensitivities) -> DMatrix<f64> {
-        let (sv, sp) = self.scales;
-        let rows = (sens.d_vdot.iter().map(|r| (r, sv))).chain(sens.d_ppl.iter().map(|r| (r, sp)));
-        let mut j = DMatrix::zeros(sens.d_vdot.len() + sens.d_ppl.len(), x.len());
+        let rows =
+            (sens.d.iter().zip(&self.scales)).flat_map(|(dk, s)| dk.iter().map(move |r| (r, *s)));
+        let mut j = DMatrix::zeros(self.data.t.len() * self.scales.len(), x.len());
         for (mut out, (row, scale)) in j.row_iter_mut().zip(rows) {
             for ((o, d), xk) in out.iter_mut().zip(row).zip(x) {
                 *o = d / (xk * scale);
@@ -457,42 +393,60 @@ impl<'a> ModelProblem<'a> {
         &mut self,
         x: &[f64],
     ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-        let p = self.params_at(x)?;
-        let wrt = self.wrt();
-        let (s, t, spec) = (self.spec.scenario, &self.data.t, self.spec);
+        let p = self.params_at(x);
+        let (model, t, spec) = (self.model, &self.data.t, self.spec);
         let sens = match spec.jacobian {
-            JacobianKind::Ad => ad::sensitivities_at(s, &p, &wrt, t, &spec.sim),
+            JacobianKind::Ad => ad::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver),
             JacobianKind::Fd => {
-                fd::sensitivities_at(s, &p, &wrt, t, &spec.sim, &FdOptions::default())
+                let fd = FdOptions::default();
+                fd::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver, &fd)
             }
         }
         .map_err(|e| e.to_string())?;
         self.count(&sens);
-        let r = self.residual_vector(&sens.vdot, &sens.ppl);
+        let r = self.residual_vector(&sens.y);
         Ok((r, self.jacobian_of(x, &sens)))
     }
 }
 
-/// Fits `spec` to `data` (times within the model's time span, from t = 0 on).
-///
-/// ```
-/// use neolung::fit::{fit, pseudo_data, FitSpec, JacobianKind, Noise};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::HighNone;
-/// let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-/// let mut spec = FitSpec::new(s, &[ParamId::Amus, ParamId::dw], JacobianKind::Ad);
-/// spec.start = vec![spec.truth[0] * 1.2, spec.truth[1] * 0.8];
-/// spec.set_bounds_from_start();
-/// let r = fit(&spec, &data).unwrap();
-/// assert!(r.converged);
-/// for p in &r.params {
-///     let truth = p.truth.unwrap();
-///     assert!(((p.estimate - truth) / truth).abs() < 1e-4, "{}: {}", p.name, p.estimate);
-/// }
-/// ```
-pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
-    let start = Instant::now();
+impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N> {
+    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+        if self.spec.jacobian == JacobianKind::Ad {
+            let p = self.params_at(x);
+            let (sol, traj) = solve_recorded(self.model, &p, &self.data.t, &self.spec.solver)
+                .map_err(|e| e.to_string())?;
+            self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
+            let r = self.residual_vector(&sol.observables);
+            self.recorded = Some((x.to_vec(), r.clone(), traj));
+            return Ok(r);
+        }
+        self.real_residuals(x)
+    }
+
+    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+        if let Some((xc, r, traj)) = self.recorded.take()
+            && xc == x
+        {
+            let p = self.params_at(x);
+            let (model, spec) = (self.model, self.spec);
+            // A replay fails only where the direct dual solve would have had to reject a step
+            // that the real solve accepted; that solve is then the fallback.
+            if let Ok(sens) = ad::sensitivities_along(model, &p, &traj, &spec.fitted, &spec.solver)
+            {
+                self.count(&sens);
+                return Ok((r, self.jacobian_of(x, &sens)));
+            }
+        }
+        self.residuals_and_jacobian(x)
+    }
+}
+
+/// Checks a specification against the model and the data.
+fn check<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    spec: &FitSpec,
+    data: &Observations,
+) -> Result<(), FitError> {
     if spec.fitted.is_empty() {
         return Err(FitError::Invalid("no parameters to fit".into()));
     }
@@ -509,20 +463,39 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
             )));
         }
     }
-    if let Some(p) = spec.fitted.iter().find(|p| !p.is_analysed()) {
+    crate::sens::check_wrt(&spec.fitted, &model.parameter_names())?;
+    let residuals = data.t.len() * data.y.len();
+    if residuals < n {
         return Err(FitError::Invalid(format!(
-            "{p} cannot be fitted: a fitted parameter must be one of the 20 analysed"
+            "{} samples give {residuals} residuals, fewer than {n} fitted parameters",
+            data.t.len()
         )));
     }
-    let m = data.t.len();
-    if 2 * m < spec.fitted.len() {
-        return Err(FitError::Invalid(format!(
-            "{m} samples give {} residuals, fewer than {} fitted parameters",
-            2 * m,
-            spec.fitted.len()
-        )));
-    }
-    let mut problem = ModelProblem::new(spec, data)?;
+    Ok(())
+}
+
+/// Fits `spec.fitted` of `model` to `data` with the paper's bounded LM.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitSpec, JacobianKind, Observations, fit};
+/// // y = y0 e^{−k t} observed exactly at k = 2, y0 = 1; start from k = 3, y0 = 0.8.
+/// let t = vec![0.25, 0.5, 1.0, 1.5];
+/// let data = Observations { y: vec![t.iter().map(|t| (-2.0 * t).exp()).collect()], t };
+/// let mut spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// spec.start = vec![3.0, 0.8];
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// assert!((r.params[0].estimate - 2.0).abs() < 1e-6 && (r.params[1].estimate - 1.0).abs() < 1e-6);
+/// ```
+pub fn fit<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    spec: &FitSpec,
+    data: &Observations,
+) -> Result<FitResult, FitError> {
+    let start = Instant::now();
+    check(model, spec, data)?;
+    let names = model.parameter_names();
+    let mut problem = ModelProblem::new(model, spec, data)?;
     let r = lm::minimize(
         &mut problem,
         &spec.start,
@@ -531,20 +504,21 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
         &spec.lm,
     )
     .map_err(|e| FitError::Invalid(e.to_string()))?;
+    let params = (spec.fitted.iter().zip(&spec.start).zip(r.x.iter()))
+        .zip(spec.lower.iter().zip(&spec.upper).zip(&spec.truth))
+        .map(
+            |(((&i, &start), &estimate), ((&lower, &upper), &truth))| FittedParam {
+                name: names.get(i).cloned().unwrap_or_default(),
+                start,
+                estimate,
+                lower,
+                upper,
+                truth: spec.truth_known.then_some(truth),
+            },
+        )
+        .collect();
     Ok(FitResult {
-        params: (spec.fitted.iter().zip(&spec.start).zip(r.x.iter()))
-            .zip(spec.lower.iter().zip(&spec.upper).zip(&spec.truth))
-            .map(
-                |(((p, &start), &estimate), ((&lower, &upper), &truth))| FittedParam {
-                    name: p.name(),
-                    start,
-                    estimate,
-                    lower,
-                    upper,
-                    truth: spec.truth_known.then_some(truth),
-                },
-            )
-            .collect(),
+        params,
         converged: r.status.converged(),
         status: r.status,
         iterations: r.iterations,
@@ -556,31 +530,35 @@ pub fn fit(spec: &FitSpec, data: &Recording) -> Result<FitResult, FitError> {
     })
 }
 
-/// The cost `rᵀr` of the parameters `params` on `data` (the paper's "t.p." point when `params`
-/// are the true ones).
+/// The cost rᵀr of the fitted parameters at `params` (the others at the model's values).
 ///
 /// ```
-/// use neolung::fit::{cost_at, pseudo_data, FitSpec, JacobianKind, Noise};
-/// use neolung::lung::params::MU_EST;
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::LowCpap;
-/// let clean = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-/// let spec = FitSpec::new(s, &MU_EST, JacobianKind::Ad);
-/// // Noise-free data: the truth's cost is the solver's error, squared and summed.
-/// assert!(cost_at(&spec, &spec.truth, &clean).unwrap() < 1e-10);
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitSpec, JacobianKind, Observations, cost_at};
+/// let t = vec![0.5, 1.0];
+/// let data = Observations { y: vec![t.iter().map(|t| (-2.0 * t).exp()).collect()], t };
+/// let spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
+/// assert!(cost_at(&Decay, &spec, &[2.0], &data).unwrap() < 1e-12);
+/// assert!(cost_at(&Decay, &spec, &[3.0], &data).unwrap() > 1e-3);
 /// ```
-pub fn cost_at(spec: &FitSpec, params: &[f64], data: &Recording) -> Result<f64, FitError> {
-    ModelProblem::new(spec, data)?
+pub fn cost_at<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    spec: &FitSpec,
+    params: &[f64],
+    data: &Observations,
+) -> Result<f64, FitError> {
+    ModelProblem::new(model, spec, data)?
         .real_residuals(params)
         .map(|r| r.norm_squared())
         .map_err(FitError::Invalid)
 }
 
-/// A random stream per (seed, stream id): identical across runs and thread counts.
+/// The random stream `stream` of seed `seed` (ChaCha8): one stream per independent task, so
+/// results do not depend on the thread count.
 ///
 /// ```
-/// use rand::RngExt;
-/// let (mut a, mut b) = (neolung::fit::rng(1, 5), neolung::fit::rng(1, 5));
+/// use rand::Rng;
+/// let (mut a, mut b) = (neolung::fit::rng(7, 1), neolung::fit::rng(7, 1));
 /// assert_eq!(a.random::<u64>(), b.random::<u64>());
 /// ```
 pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
@@ -589,83 +567,54 @@ pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
     r
 }
 
-/// Pseudo-data: the model outputs at the 400 analysis points (t = 2.00 … 3.99) plus Gaussian
-/// noise at `level` (σ = level·max|output|, or level·|y_i| when proportional), from the random
-/// stream (`seed`, `stream`).
+/// Pseudo-data: the model's observables at its own parameter values, solved at `times`, kept
+/// on `window` `[start, end)`, plus Gaussian noise (`Additive`: σ = level·max|observable| on the
+/// window; `Proportional`: σ_i = level·|y_i|), drawn observable after observable.
 ///
 /// ```
-/// use neolung::fit::{pseudo_data, Noise};
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::LowNone;
-/// let a = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 7).unwrap();
-/// let b = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 7).unwrap();
-/// assert_eq!(a.t.len(), 200); // t = 2.00 … 3.99: 400 outputs
-/// assert_eq!(a.vdot, b.vdot); // seeded
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{Noise, pseudo_data, rng};
+/// use neolung::ode::Options;
+/// let times = [0.0, 0.5, 1.0, 1.5];
+/// let d = pseudo_data(&Decay, &times, (0.5, 1.5), 0.0, Noise::Additive, &Options::default(), &mut rng(1, 0)).unwrap();
+/// assert_eq!(d.t, [0.5, 1.0]);
+/// assert!((d.y[0][1] - (-2.0f64).exp()).abs() < 1e-7);
 /// ```
-pub fn pseudo_data(
-    scenario: Scenario,
-    params: &ParamSet,
+pub fn pseudo_data<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    times: &[f64],
+    (a, b): (f64, f64),
     level: f64,
     noise: Noise,
-    seed: u64,
-    stream: u64,
-) -> Result<Recording, FitError> {
-    let mut r = rng(seed, stream);
-    pseudo_data_with(scenario, params, level, noise, &mut r)
-}
-
-/// [`pseudo_data`] drawing from a given generator.
-///
-/// ```
-/// use neolung::fit::{Noise, pseudo_data, pseudo_data_with, rng};
-/// use neolung::lung::scenario::Scenario;
-/// let s = Scenario::LowNone;
-/// let mut g = rng(2019, 3);
-/// let a = pseudo_data_with(s, &s.params(), 0.02, Noise::Additive, &mut g).unwrap();
-/// let b = pseudo_data_with(s, &s.params(), 0.02, Noise::Additive, &mut g).unwrap();
-/// assert_eq!(a, pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 3).unwrap());
-/// assert_ne!(a.vdot, b.vdot); // the generator moved on
-/// ```
-pub fn pseudo_data_with(
-    scenario: Scenario,
-    params: &ParamSet,
-    level: f64,
-    noise: Noise,
+    opts: &Options,
     rng: &mut ChaCha8Rng,
-) -> Result<Recording, FitError> {
+) -> Result<Observations, FitError> {
     if !(level.is_finite() && level >= 0.0) {
         return Err(FitError::Invalid(format!(
             "noise level {level} must be >= 0"
         )));
     }
-    let sim = simulate(scenario, params, &SimConfig::default())?;
-    let (a, b) = ANALYSIS_WINDOW;
-    let samples: Vec<(f64, f64, f64)> = (sim.t.iter().zip(&sim.states).zip(&sim.outputs))
-        .filter(|((t, _), _)| **t >= a - 1e-9 && **t < b - 1e-9)
-        .map(|((&t, y), o)| (t, y[0], o.ppl))
+    let sol = solve(model, &model.parameter_values(), times, opts)?;
+    let keep: Vec<usize> = (0..sol.t.len())
+        .filter(|&i| sol.t.get(i).is_some_and(|&t| t >= a - 1e-9 && t < b - 1e-9))
         .collect();
-    let vdot: Vec<f64> = samples.iter().map(|s| s.1).collect();
-    let ppl: Vec<f64> = samples.iter().map(|s| s.2).collect();
-    let max = |v: &[f64]| v.iter().map(|x| x.abs()).fold(0.0, f64::max);
-    let (mv, mp) = (max(&vdot), max(&ppl));
-    let mut noisy = |v: &[f64], m: f64| -> Vec<f64> {
-        v.iter()
-            .map(|&y| {
-                let z: f64 = StandardNormal.sample(rng);
-                let sigma = match noise {
-                    Noise::Additive => level * m,
-                    Noise::Proportional => level * y.abs(),
-                };
-                y + sigma * z
-            })
-            .collect()
-    };
-    let vdot_n = noisy(&vdot, mv);
-    let ppl_n = noisy(&ppl, mp);
-    Ok(Recording {
-        t: samples.iter().map(|s| s.0).collect(),
-        vdot: vdot_n,
-        ppl: ppl_n,
-        ignored_columns: Vec::new(),
-    })
+    let pick = |v: &[f64]| -> Vec<f64> { keep.iter().filter_map(|&i| v.get(i).copied()).collect() };
+    let clean: Vec<Vec<f64>> = sol.observables.iter().map(|v| pick(v)).collect();
+    let y = clean
+        .iter()
+        .map(|v| {
+            let max = v.iter().map(|x| x.abs()).fold(0.0, f64::max);
+            v.iter()
+                .map(|&y| {
+                    let z: f64 = StandardNormal.sample(rng);
+                    let sigma = match noise {
+                        Noise::Additive => level * max,
+                        Noise::Proportional => level * y.abs(),
+                    };
+                    y + sigma * z
+                })
+                .collect()
+        })
+        .collect();
+    Ok(Observations { t: pick(&sol.t), y })
 }

@@ -17,10 +17,11 @@
 // ranks, norms and pivots stored per column).
 #![allow(clippy::indexing_slicing)]
 
-pub mod pipeline;
-
 use nalgebra::DMatrix;
 use serde::Serialize;
+
+/// The paper's rank cutoff η = 10·ε_FD = 1e-3.
+pub const ETA: f64 = 1e-3;
 
 /// The analysis of one scaled sensitivity matrix (m × n).
 ///

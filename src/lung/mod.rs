@@ -8,7 +8,13 @@
 //! assert_eq!(Scenario::ALL.len(), 6);
 //! ```
 
+pub mod fitting;
+pub mod identify;
+mod instance;
 pub mod model;
 pub mod params;
 pub mod scenario;
 pub mod simulation;
+pub mod study;
+
+pub use instance::{ANALYSIS_WINDOW, LungConstants, LungModel, OBSERVABLES, PEL0_INDEX, SensParam};

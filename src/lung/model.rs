@@ -193,46 +193,7 @@ impl ModelParams<f64> {
     /// assert_eq!(d.re().k, p.k);
     /// ```
     pub fn lift<D: Scalar>(&self) -> ModelParams<D> {
-        let l = D::from;
-        ModelParams {
-            tlc: l(self.tlc),
-            rv: l(self.rv),
-            vc: l(self.vc),
-            freq: l(self.freq),
-            nu: l(self.nu),
-            cw: l(self.cw),
-            beta: l(self.beta),
-            gamma: l(self.gamma),
-            alpha: l(self.alpha),
-            k: l(self.k),
-            cf: l(self.cf),
-            df: l(self.df),
-            cc: l(self.cc),
-            dc: l(self.dc),
-            kc: l(self.kc),
-            vcmax: l(self.vcmax),
-            rsm: l(self.rsm),
-            rsd: l(self.rsd),
-            ks: l(self.ks),
-            iu: l(self.iu),
-            cve: l(self.cve),
-            rve: l(self.rve),
-            rum: l(self.rum),
-            ku: l(self.ku),
-            amus: l(self.amus),
-            dw: l(self.dw),
-            rumult: l(self.rumult),
-            pao: l(self.pao),
-            bw: l(self.bw),
-            inv_df: l(self.inv_df),
-            inv_bw: l(self.inv_bw),
-            dw_over_bw: l(self.dw_over_bw),
-            ks_over_vc: l(self.ks_over_vc),
-            inv_iu: l(self.inv_iu),
-            inv_cve: l(self.inv_cve),
-            inv_rve: l(self.inv_rve),
-            omega: l(self.omega),
-        }
+        self.map(D::from)
     }
 }
 
@@ -252,45 +213,57 @@ impl<D: Scalar> ModelParams<D> {
     /// assert_eq!(p.re().k, 0.07);
     /// ```
     pub fn re(&self) -> ModelParams<f64> {
-        let r = |d: D| d.re();
+        self.map(|d: D| d.re())
+    }
+
+    /// Every constant mapped by `f` into another scalar: the one mapping behind
+    /// [`re`](Self::re) and [`lift`](ModelParams::lift).
+    ///
+    /// ```
+    /// use neolung::lung::model::ModelParams;
+    /// use neolung::lung::params::ParamSet;
+    /// let p = ModelParams::from_set(&ParamSet::nominal());
+    /// assert_eq!(p.map(|v| 2.0 * v).rum, 2.0 * p.rum);
+    /// ```
+    pub fn map<E: Scalar>(&self, f: impl Fn(D) -> E) -> ModelParams<E> {
         ModelParams {
-            tlc: r(self.tlc),
-            rv: r(self.rv),
-            vc: r(self.vc),
-            freq: r(self.freq),
-            nu: r(self.nu),
-            cw: r(self.cw),
-            beta: r(self.beta),
-            gamma: r(self.gamma),
-            alpha: r(self.alpha),
-            k: r(self.k),
-            cf: r(self.cf),
-            df: r(self.df),
-            cc: r(self.cc),
-            dc: r(self.dc),
-            kc: r(self.kc),
-            vcmax: r(self.vcmax),
-            rsm: r(self.rsm),
-            rsd: r(self.rsd),
-            ks: r(self.ks),
-            iu: r(self.iu),
-            cve: r(self.cve),
-            rve: r(self.rve),
-            rum: r(self.rum),
-            ku: r(self.ku),
-            amus: r(self.amus),
-            dw: r(self.dw),
-            rumult: r(self.rumult),
-            pao: r(self.pao),
-            bw: r(self.bw),
-            inv_df: r(self.inv_df),
-            inv_bw: r(self.inv_bw),
-            dw_over_bw: r(self.dw_over_bw),
-            ks_over_vc: r(self.ks_over_vc),
-            inv_iu: r(self.inv_iu),
-            inv_cve: r(self.inv_cve),
-            inv_rve: r(self.inv_rve),
-            omega: r(self.omega),
+            tlc: f(self.tlc),
+            rv: f(self.rv),
+            vc: f(self.vc),
+            freq: f(self.freq),
+            nu: f(self.nu),
+            cw: f(self.cw),
+            beta: f(self.beta),
+            gamma: f(self.gamma),
+            alpha: f(self.alpha),
+            k: f(self.k),
+            cf: f(self.cf),
+            df: f(self.df),
+            cc: f(self.cc),
+            dc: f(self.dc),
+            kc: f(self.kc),
+            vcmax: f(self.vcmax),
+            rsm: f(self.rsm),
+            rsd: f(self.rsd),
+            ks: f(self.ks),
+            iu: f(self.iu),
+            cve: f(self.cve),
+            rve: f(self.rve),
+            rum: f(self.rum),
+            ku: f(self.ku),
+            amus: f(self.amus),
+            dw: f(self.dw),
+            rumult: f(self.rumult),
+            pao: f(self.pao),
+            bw: f(self.bw),
+            inv_df: f(self.inv_df),
+            inv_bw: f(self.inv_bw),
+            dw_over_bw: f(self.dw_over_bw),
+            ks_over_vc: f(self.ks_over_vc),
+            inv_iu: f(self.inv_iu),
+            inv_cve: f(self.inv_cve),
+            inv_rve: f(self.inv_rve),
+            omega: f(self.omega),
         }
     }
 }

@@ -297,6 +297,14 @@ pub enum ParamError {
     /// A list that names no parameter.
     #[error("the list names no parameters")]
     EmptyList,
+    /// A fixed parameter where one of the analysed (or Pel0) is needed.
+    #[error(
+        "{0} is not one of the 20 analysed parameters (μ_inc: {1}); sensitivities are taken with respect to those or Pel0"
+    )]
+    NotAnalysed(&'static str, String),
+    /// More parameters than one dual solve carries.
+    #[error("{0} parameters given; at most {1} (the 20 analysed and Pel0)")]
+    TooMany(usize, usize),
 }
 
 /// The fitted parameters a list names: each in the table, one of the 20 analysed, none twice,
@@ -574,6 +582,33 @@ impl ParamSet {
             )));
         }
         Ok(())
+    }
+
+    /// A set from values in table order, each checked against its domain, then for consistency.
+    ///
+    /// ```
+    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// let mut v = *ParamSet::nominal().values();
+    /// assert_eq!(ParamSet::from_values(&v).unwrap(), ParamSet::nominal());
+    /// v[ParamId::dw as usize] = -1.0;
+    /// assert!(ParamSet::from_values(&v).is_err());
+    /// ```
+    // `id as usize` < N_PARAMS (see `ParamId::info`).
+    #[allow(clippy::indexing_slicing)]
+    pub fn from_values(values: &[f64; N_PARAMS]) -> Result<ParamSet, ParamError> {
+        for id in ParamId::ALL {
+            let (info, value) = (id.info(), values[id as usize]);
+            if !info.domain.contains(value) {
+                return Err(ParamError::OutOfDomain {
+                    name: info.name,
+                    value,
+                    allowed: info.domain.describe(),
+                });
+            }
+        }
+        let set = ParamSet { values: *values };
+        set.check_consistency()?;
+        Ok(set)
     }
 
     /// Vital capacity VC = TLC − RV (ml), derived.

@@ -78,36 +78,8 @@ pub struct RhsError(pub String);
 /// A first-order system `y' = f(t, y)` of dimension `N` over a scalar.
 ///
 /// ```
-/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-/// # use neolung::scalar::Scalar;
-/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-/// # struct Oscillator;
-/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-/// #     let c = if expiring { 0.5 } else { 0.1 };
-/// #     [y[1], -y[0] - y[1] * c]
-/// # }
-/// # fn expiring(side: Side, v: f64) -> bool {
-/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-/// # }
-/// # impl OdeSystem<2> for Oscillator {
-/// #     type Scalar = f64;
-/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         self.jacobian_on(t, y, Side::Auto)
-/// #     }
-/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         Ok(osc(y, expiring(side, y[1])))
-/// #     }
-/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         self.rhs_on(t, y, side)
-/// #     }
-/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-/// #     }
-/// # }
+/// # use neolung::doc_models::Oscillator;
+/// # use neolung::ode::{OdeSystem, Side};
 /// use neolung::ode::{Options, solve};
 /// let sol = solve(&Oscillator, 0.0, [1.0, 0.0], &[2.0, 4.0], &Options::default()).unwrap();
 /// assert_eq!(sol.t, vec![2.0, 4.0]);
@@ -120,108 +92,24 @@ pub trait OdeSystem<const N: usize> {
     /// The right-hand side in the full scalar.
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// assert_eq!(Oscillator.rhs(0.0, &[1.0, 2.0]).unwrap(), [2.0, -1.2]);
     /// ```
     fn rhs(&self, t: f64, y: &[Self::Scalar; N]) -> Result<[Self::Scalar; N], RhsError>;
     /// The right-hand side of the real parts alone (used by the Newton iteration).
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// assert_eq!(Oscillator.rhs_re(0.0, &[1.0, -2.0]).unwrap(), [-2.0, 0.0]);
     /// ```
     fn rhs_re(&self, t: f64, y: &[f64; N]) -> Result<[f64; N], RhsError>;
     /// The real Jacobian ∂f/∂y at real states, row-major (`J[i][j] = ∂f_i/∂y_j`).
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// assert_eq!(Oscillator.jacobian(0.0, &[1.0, 2.0]).unwrap(), [[0.0, 1.0], [-1.0, -0.1]]);
     /// ```
     fn jacobian(&self, t: f64, y: &[f64; N]) -> Result<[[f64; N]; N], RhsError>;
@@ -231,36 +119,8 @@ pub trait OdeSystem<const N: usize> {
     /// `*_on` methods), so the sensitivity equations see one consistent branch. Default: none.
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// assert_eq!(Oscillator.switch(0.0, &[1.0, -0.5]), Some(-0.5));
     /// assert_eq!(Side::of(-0.5), Side::Negative);
     /// ```
@@ -270,36 +130,8 @@ pub trait OdeSystem<const N: usize> {
     /// [`rhs`](Self::rhs) on a given side of the switch (default: ignores the side).
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// // On a given side the branch is fixed, whatever the sign of x'.
     /// assert_eq!(Oscillator.rhs_on(0.0, &[0.0, 1.0], Side::Negative).unwrap(), [1.0, -0.5]);
     /// ```
@@ -314,36 +146,8 @@ pub trait OdeSystem<const N: usize> {
     /// [`rhs_re`](Self::rhs_re) on a given side of the switch (default: ignores the side).
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// assert_eq!(Oscillator.rhs_re_on(0.0, &[0.0, 1.0], Side::Positive).unwrap(), [1.0, -0.1]);
     /// ```
     fn rhs_re_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[f64; N], RhsError> {
@@ -352,36 +156,8 @@ pub trait OdeSystem<const N: usize> {
     /// [`jacobian`](Self::jacobian) on a given side of the switch (default: ignores the side).
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// assert_eq!(Oscillator.jacobian_on(0.0, &[0.0, 1.0], Side::Negative).unwrap()[1], [-1.0, -0.5]);
     /// ```
     fn jacobian_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[[f64; N]; N], RhsError> {
@@ -392,36 +168,8 @@ pub trait OdeSystem<const N: usize> {
     /// default makes the two evaluations; a system can do both in one wider dual evaluation.
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// let (j, f) = Oscillator.stage_derivatives(0.0, &[1.0, 2.0], Side::Auto).unwrap();
     /// assert_eq!((j, f), (Oscillator.jacobian(0.0, &[1.0, 2.0]).unwrap(), [2.0, -1.2]));
     /// ```
@@ -546,36 +294,8 @@ impl TimeTerms {
 /// parts and the right-hand side in the full scalar (the default, and a system's fallback).
 ///
 /// ```
-/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-/// # use neolung::scalar::Scalar;
-/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-/// # struct Oscillator;
-/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-/// #     let c = if expiring { 0.5 } else { 0.1 };
-/// #     [y[1], -y[0] - y[1] * c]
-/// # }
-/// # fn expiring(side: Side, v: f64) -> bool {
-/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-/// # }
-/// # impl OdeSystem<2> for Oscillator {
-/// #     type Scalar = f64;
-/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         self.jacobian_on(t, y, Side::Auto)
-/// #     }
-/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         Ok(osc(y, expiring(side, y[1])))
-/// #     }
-/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         self.rhs_on(t, y, side)
-/// #     }
-/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-/// #     }
-/// # }
+/// # use neolung::doc_models::Oscillator;
+/// # use neolung::ode::{OdeSystem, Side};
 /// use neolung::ode::stage_derivatives_separately;
 /// let (j, f) = stage_derivatives_separately(&Oscillator, 0.0, &[1.0, -2.0], Side::Negative).unwrap();
 /// assert_eq!(j[1], [-1.0, -0.5]);
@@ -597,36 +317,8 @@ pub type StageDerivatives<D, const N: usize> = ([[f64; N]; N], [D; N]);
 /// The branch of a switched right-hand side that a step uses ([`OdeSystem::switch`]).
 ///
 /// ```
-/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-/// # use neolung::scalar::Scalar;
-/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-/// # struct Oscillator;
-/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-/// #     let c = if expiring { 0.5 } else { 0.1 };
-/// #     [y[1], -y[0] - y[1] * c]
-/// # }
-/// # fn expiring(side: Side, v: f64) -> bool {
-/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-/// # }
-/// # impl OdeSystem<2> for Oscillator {
-/// #     type Scalar = f64;
-/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         self.jacobian_on(t, y, Side::Auto)
-/// #     }
-/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         Ok(osc(y, expiring(side, y[1])))
-/// #     }
-/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         self.rhs_on(t, y, side)
-/// #     }
-/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-/// #     }
-/// # }
+/// # use neolung::doc_models::Oscillator;
+/// # use neolung::ode::{OdeSystem, Side};
 /// use neolung::ode::{Options, solve};
 /// // The step that starts with x' < 0 is integrated on the negative side throughout.
 /// assert_eq!(Side::of(Oscillator.switch(0.0, &[0.0, -1.0]).unwrap()), Side::Negative);
@@ -817,36 +509,8 @@ impl Options {
 /// Work done by one solve.
 ///
 /// ```
-/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-/// # use neolung::scalar::Scalar;
-/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-/// # struct Oscillator;
-/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-/// #     let c = if expiring { 0.5 } else { 0.1 };
-/// #     [y[1], -y[0] - y[1] * c]
-/// # }
-/// # fn expiring(side: Side, v: f64) -> bool {
-/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-/// # }
-/// # impl OdeSystem<2> for Oscillator {
-/// #     type Scalar = f64;
-/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         self.jacobian_on(t, y, Side::Auto)
-/// #     }
-/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         Ok(osc(y, expiring(side, y[1])))
-/// #     }
-/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         self.rhs_on(t, y, side)
-/// #     }
-/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-/// #     }
-/// # }
+/// # use neolung::doc_models::Oscillator;
+/// # use neolung::ode::{OdeSystem, Side};
 /// use neolung::ode::{Options, solve};
 /// let s = solve(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &Options::default()).unwrap().stats;
 /// assert!(s.steps > 0 && s.factorizations >= 1 && s.jacobian_evals >= 1);
@@ -970,36 +634,8 @@ pub struct IntegrationError {
 /// solve, so replaying them gives the same numbers as [`solve`] in the dual scalar, bit for bit.
 ///
 /// ```
-/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-/// # use neolung::scalar::Scalar;
-/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-/// # struct Oscillator;
-/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-/// #     let c = if expiring { 0.5 } else { 0.1 };
-/// #     [y[1], -y[0] - y[1] * c]
-/// # }
-/// # fn expiring(side: Side, v: f64) -> bool {
-/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-/// # }
-/// # impl OdeSystem<2> for Oscillator {
-/// #     type Scalar = f64;
-/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         self.jacobian_on(t, y, Side::Auto)
-/// #     }
-/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         Ok(osc(y, expiring(side, y[1])))
-/// #     }
-/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         self.rhs_on(t, y, side)
-/// #     }
-/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-/// #     }
-/// # }
+/// # use neolung::doc_models::Oscillator;
+/// # use neolung::ode::{OdeSystem, Side};
 /// use neolung::ode::{Options, replay, solve, solve_recorded};
 /// let opts = Options { sens_error_control: false, ..Options::default() };
 /// let (real, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &opts).unwrap();
@@ -1019,36 +655,8 @@ impl<const N: usize> Trajectory<N> {
     /// Accepted steps.
     ///
     /// ```
-    /// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-    /// # use neolung::scalar::Scalar;
-    /// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-    /// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-    /// # struct Oscillator;
-    /// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-    /// #     let c = if expiring { 0.5 } else { 0.1 };
-    /// #     [y[1], -y[0] - y[1] * c]
-    /// # }
-    /// # fn expiring(side: Side, v: f64) -> bool {
-    /// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-    /// # }
-    /// # impl OdeSystem<2> for Oscillator {
-    /// #     type Scalar = f64;
-    /// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-    /// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-    /// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         self.jacobian_on(t, y, Side::Auto)
-    /// #     }
-    /// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-    /// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         Ok(osc(y, expiring(side, y[1])))
-    /// #     }
-    /// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-    /// #         self.rhs_on(t, y, side)
-    /// #     }
-    /// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-    /// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-    /// #     }
-    /// # }
+    /// # use neolung::doc_models::Oscillator;
+    /// # use neolung::ode::{OdeSystem, Side};
     /// use neolung::ode::{Options, solve_recorded};
     /// let (sol, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0], &Options::default()).unwrap();
     /// assert_eq!(traj.steps(), sol.stats.steps);
@@ -1078,36 +686,8 @@ enum Event<const N: usize> {
 /// The solution at the requested output times.
 ///
 /// ```
-/// # use neolung::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
-/// # use neolung::scalar::Scalar;
-/// # /// x'' = −x − c·x' with c = 0.5 when x' < 0 and 0.1 otherwise: f is continuous, its
-/// # /// derivative jumps at x' = 0 (like grunting's expiratory resistance).
-/// # struct Oscillator;
-/// # fn osc<D: Scalar>(y: &[D; 2], expiring: bool) -> [D; 2] {
-/// #     let c = if expiring { 0.5 } else { 0.1 };
-/// #     [y[1], -y[0] - y[1] * c]
-/// # }
-/// # fn expiring(side: Side, v: f64) -> bool {
-/// #     match side { Side::Negative => true, Side::Positive => false, Side::Auto => v < 0.0 }
-/// # }
-/// # impl OdeSystem<2> for Oscillator {
-/// #     type Scalar = f64;
-/// #     fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { Ok(osc(y, y[1] < 0.0)) }
-/// #     fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> { self.rhs(t, y) }
-/// #     fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         self.jacobian_on(t, y, Side::Auto)
-/// #     }
-/// #     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> { Some(y[1]) }
-/// #     fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         Ok(osc(y, expiring(side, y[1])))
-/// #     }
-/// #     fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-/// #         self.rhs_on(t, y, side)
-/// #     }
-/// #     fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-/// #         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
-/// #     }
-/// # }
+/// # use neolung::doc_models::Oscillator;
+/// # use neolung::ode::{OdeSystem, Side};
 /// use neolung::ode::{Options, solve};
 /// let out = [0.5, 1.0, 1.5];
 /// let sol = solve(&Oscillator, 0.0, [1.0, 0.0], &out, &Options::default()).unwrap();

@@ -8,13 +8,14 @@ use super::figures::{Panel, Series, save_composite, save_panels, scenario_color,
 use super::markdown::table;
 use super::{ReportError, median, paper};
 use crate::ident::Combined;
-use crate::ident::pipeline::{self, Method, ScenarioResult};
+use crate::lung::identify::{self as pipeline, ScenarioResult};
 use crate::lung::params::{MU_EST, MU_INC};
 use crate::lung::scenario::Scenario;
 use crate::lung::simulation::SimConfig;
+use crate::lung::{ANALYSIS_WINDOW, SensParam};
 use crate::ode::Options;
+use crate::sens::Method;
 use crate::sens::fd::{Coordinates, FdOptions, Scheme};
-use crate::sens::{SensParam, ad, fd};
 use nalgebra::DMatrix;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -265,16 +266,16 @@ fn ad_vs_fd(
     let mut worst_fd = (0.0f64, String::new());
     let mut references = Vec::new();
     for (k, s) in Scenario::ALL.iter().enumerate() {
-        let reference = ad::sensitivities(*s, &s.params(), &wrt, &tight)
-            .map_err(|e| ReportError::Other(format!("{s}: {e}")))?;
-        let scales = reference.output_scales();
+        let reference = pipeline::sensitivities(*s, &s.params(), &wrt, &tight, Method::Ad)
+            .map_err(|e| ReportError::Other(e.to_string()))?;
+        let scales = reference.output_scales(ANALYSIS_WINDOW);
         let r = reference
-            .scaled_matrix()
+            .scaled_matrix(ANALYSIS_WINDOW)
             .map_err(|e| ReportError::Other(e.to_string()))?;
         let err = |res: &ScenarioResult| -> Result<Vec<f64>, ReportError> {
             let m = res
                 .sens
-                .scaled_matrix_with(scales)
+                .scaled_matrix_with(ANALYSIS_WINDOW, &scales)
                 .map_err(|e| ReportError::Other(e.to_string()))?;
             Ok(column_errors(&m, &r))
         };
@@ -351,10 +352,11 @@ fn ad_vs_fd(
                     coordinates: Coordinates::Log,
                     step: Some(h),
                 };
-                let f = fd::sensitivities(s, &s.params(), &wrt, &SimConfig::default(), &o)
-                    .map_err(|e| ReportError::Other(format!("{s}: {e}")))?;
+                let cfg = SimConfig::default();
+                let f = pipeline::sensitivities(s, &s.params(), &wrt, &cfg, Method::Fd(o))
+                    .map_err(|e| ReportError::Other(e.to_string()))?;
                 let m = f
-                    .scaled_matrix_with(*scales)
+                    .scaled_matrix_with(ANALYSIS_WINDOW, scales)
                     .map_err(|e| ReportError::Other(e.to_string()))?;
                 let e = median(&column_errors(&m, r));
                 pts.push((h.log10(), e.log10()));
@@ -369,7 +371,7 @@ fn ad_vs_fd(
         let e_ad = median(&column_errors(
             &ad_res[k]
                 .sens
-                .scaled_matrix_with(*scales)
+                .scaled_matrix_with(ANALYSIS_WINDOW, scales)
                 .map_err(|e| ReportError::Other(e.to_string()))?,
             r,
         ));

@@ -1,244 +1,173 @@
-//! Exact forward sensitivities: each parameter (and optionally P_el(0)) carries one dual
-//! direction seeded with its own value, so the derivative parts are `μ_j ∂y/∂μ_j` directly and
-//! well scaled for the integrator's error control. The integrator solves them exactly
-//! (staggered direct); no finite differencing anywhere in this path.
+//! Exact forward sensitivities: each parameter carries one dual direction seeded with its own
+//! value, so the derivative parts are `μ_j ∂y/∂μ_j` directly and well scaled for the
+//! integrator's error control. The integrator solves them exactly (staggered direct); no finite
+//! differencing anywhere in this path.
 //!
-//! Derivative sizes are compile-time (`DualSVec64<M>`, stack, `Copy`): 6, 7 and 20 (μ_est,
-//! μ_est + 1, μ_inc) and 21 (μ_inc + P_el(0)) exactly; any other set is padded with zero
-//! directions to the next compiled size in [`SIZES`], which costs far less than a heap-allocated
-//! `DualDVec64` would.
-// Indices run over const-size arrays: N_PARAMS parameters, N_STATES states, M directions.
+//! Derivative sizes are compile-time (`DualSVec64<M>`, stack, `Copy`), chosen by
+//! [`Dispatch`]: any number of directions is padded with zero directions to the next compiled
+//! size, which costs far less than a heap-allocated `DualDVec64` would.
+// Indices run over the directions of the solve (j < n ≤ M).
 #![allow(clippy::indexing_slicing)]
 
-use super::{SensError, SensParam, Sensitivities};
-use crate::lung::model::{self, ModelParams, N_STATES};
-use crate::lung::params::{N_PARAMS, ParamSet};
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::{
-    LungSystem, RecordedSimulation, SimConfig, SimulationError, WideStage, initial_state,
-    resolve_initial_pel,
+use super::{SensError, Sensitivities, check_wrt, names_of};
+use crate::model::{
+    DirectionVisitor, Dispatch, MAX_DIRECTIONS, ParametricModel, SolveError, System, Widths,
+    observe, seeded,
 };
-use crate::ode;
-use crate::ode::Trajectory;
-use crate::scalar::Scalar;
+use crate::ode::{self, Options, Trajectory};
+use crate::scalar::{DualStruct, Scalar};
 use num_dual::DualSVec64;
 use std::time::Instant;
 
-/// Most directions in one solve: the 20 analysed parameters and P_el(0).
-pub const MAX_PARAMS: usize = 21;
-
-/// The compiled derivative sizes.
-pub const SIZES: [usize; 10] = [1, 2, 4, 6, 7, 8, 12, 16, 20, 21];
-
-/// Exact relative sensitivities of `params` (paper values of a scenario with any overrides) with
-/// respect to `wrt`, on the grid of `cfg`, with the integrator's sensitivity error control as set
-/// in `cfg.solver`.
+/// Exact relative sensitivities with respect to the parameters at positions `wrt`, at the
+/// model's own parameter values, at the output times (non-decreasing, from t = 0), with the
+/// integrator's sensitivity error control as set in `opts`.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::{ad, SensParam};
-/// use neolung::lung::simulation::SimConfig;
-/// let s = Scenario::LowNone;
-/// let wrt = [SensParam::Param(ParamId::Amus), SensParam::Param(ParamId::dw)];
-/// let sens = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
-/// let m = sens.scaled_matrix().unwrap();
-/// assert_eq!((m.nrows(), m.ncols()), (400, 2));
-/// ```
-pub fn sensitivities(
-    scenario: Scenario,
-    params: &ParamSet,
-    wrt: &[SensParam],
-    cfg: &SimConfig,
-) -> Result<Sensitivities, SensError> {
-    let grid = cfg.grid()?;
-    sensitivities_at(scenario, params, wrt, &grid, cfg)
-}
-
-/// [`sensitivities`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
-///
-/// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::{SensParam, ad};
+/// # use neolung::doc_models::Decay;
 /// use neolung::ode::Options;
-/// use neolung::lung::simulation::{SimConfig, simulate_at};
-/// let s = Scenario::HighNone;
-/// // Tight tolerances, so that the difference quotient is not swamped by the solver's error.
-/// let cfg = SimConfig { solver: Options::with_tolerances(1e-12, 1e-12), ..SimConfig::default() };
-/// let times = [2.5];
-/// let sens = ad::sensitivities_at(s, &s.params(), &[SensParam::Param(ParamId::Rum)], &times, &cfg).unwrap();
-/// // Against a central difference of two independent solves (R_u,m ± 0.1 %).
-/// let at = |rum: f64| {
-///     let mut p = s.params();
-///     p.set(ParamId::Rum, rum).unwrap();
-///     simulate_at(s, &p, &times, &cfg).unwrap().states[0][0]
-/// };
-/// let (mu, h) = (20.0, 20.0 * 1e-3);
-/// let central = mu * (at(mu + h) - at(mu - h)) / (2.0 * h);
-/// assert!((sens.d_vdot[0][0] - central).abs() < 1e-5 * central.abs().max(1.0));
+/// use neolung::sens::ad;
+/// // y = y0 e^{−k t}: y0 ∂y/∂y0 = y.
+/// let s = ad::sensitivities(&Decay, &[1], &[0.5], &Options::default()).unwrap();
+/// assert!((s.d[0][0][0] - s.y[0][0]).abs() < 1e-9);
 /// ```
-pub fn sensitivities_at(
-    scenario: Scenario,
-    params: &ParamSet,
-    wrt: &[SensParam],
+pub fn sensitivities<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    wrt: &[usize],
     times: &[f64],
-    cfg: &SimConfig,
+    opts: &Options,
 ) -> Result<Sensitivities, SensError> {
-    dispatch(scenario, params, wrt, Path::Direct(times), cfg)
+    sensitivities_at(model, &model.parameter_values(), wrt, times, opts)
 }
 
-/// Exact sensitivities of a recorded real solve, along its own steps: the same numbers as
-/// [`sensitivities_at`] with `cfg.solver.sens_error_control` off (bit for bit), without repeating
-/// the Newton iterations. This is how a fit gets the Jacobian of a trial it has already solved.
+/// [`sensitivities`] at another parameter vector `p`.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::{ad, SensParam};
-/// use neolung::lung::simulation::{simulate_recorded, SimConfig};
-/// let s = Scenario::HighNone;
-/// let mut cfg = SimConfig::default();
-/// cfg.solver.sens_error_control = false;
-/// let grid: Vec<f64> = (0..=200).map(|i| 0.01 * i as f64).collect();
-/// let rec = simulate_recorded(s, &s.params(), &grid, &cfg).unwrap();
-/// let wrt = [SensParam::Param(ParamId::Amus)];
-/// let along = ad::sensitivities_along(&rec, &wrt, &cfg).unwrap();
-/// let direct = ad::sensitivities_at(s, &s.params(), &wrt, &grid, &cfg).unwrap();
-/// assert_eq!(along.d_vdot, direct.d_vdot);
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::ad;
+/// let s = ad::sensitivities_at(&Decay, &[1.0, 1.0], &[0], &[1.0], &Options::default()).unwrap();
+/// assert!((s.d[0][0][0] + (-1.0f64).exp()).abs() < 1e-8); // −k t e^{−k t} at k = t = 1
 /// ```
-pub fn sensitivities_along(
-    recorded: &RecordedSimulation,
-    wrt: &[SensParam],
-    cfg: &SimConfig,
+pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    wrt: &[usize],
+    times: &[f64],
+    opts: &Options,
 ) -> Result<Sensitivities, SensError> {
-    let sim = &recorded.simulation;
-    let path = Path::Replay(recorded.trajectory(), sim.initial_pel);
-    dispatch(sim.scenario, &sim.params, wrt, path, cfg)
+    dispatch(model, p, wrt, Path::Direct(times), opts)
 }
 
-/// How the dual solve runs: stepping on its own to output times, or along recorded steps (with
-/// the initial P_el the recording used).
+/// Exact sensitivities of a recorded real solve ([`model::solve_recorded`]), along its own
+/// steps: the same numbers as [`sensitivities_at`] with `opts.sens_error_control` off (bit for
+/// bit), without repeating the Newton iterations. This is how a fit gets the Jacobian of a
+/// trial it has already solved.
+///
+/// [`model::solve_recorded`]: crate::model::solve_recorded
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::model::solve_recorded;
+/// use neolung::ode::Options;
+/// use neolung::sens::ad;
+/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let p = [2.0, 1.0];
+/// let (_, traj) = solve_recorded(&Decay, &p, &[0.5, 1.0], &opts).unwrap();
+/// let along = ad::sensitivities_along(&Decay, &p, &traj, &[0, 1], &opts).unwrap();
+/// let direct = ad::sensitivities_at(&Decay, &p, &[0, 1], &[0.5, 1.0], &opts).unwrap();
+/// assert_eq!(along.d, direct.d);
+/// ```
+pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    trajectory: &Trajectory<N>,
+    wrt: &[usize],
+    opts: &Options,
+) -> Result<Sensitivities, SensError> {
+    dispatch(model, p, wrt, Path::Replay(trajectory), opts)
+}
+
+/// How the dual solve runs: stepping on its own to output times, or along recorded steps.
 #[derive(Clone, Copy)]
-enum Path<'a> {
+enum Path<'a, const N: usize> {
     Direct(&'a [f64]),
-    Replay(&'a Trajectory<N_STATES>, f64),
+    Replay(&'a Trajectory<N>),
 }
 
-fn dispatch(
-    scenario: Scenario,
-    params: &ParamSet,
-    wrt: &[SensParam],
-    path: Path<'_>,
-    cfg: &SimConfig,
+/// One dual solve, run at the compiled size [`Dispatch`] picks.
+struct Run<'a, Mo, const N: usize> {
+    model: &'a Mo,
+    p: &'a [f64],
+    wrt: &'a [usize],
+    path: Path<'a, N>,
+    opts: &'a Options,
+}
+
+fn dispatch<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    wrt: &[usize],
+    path: Path<'_, N>,
+    opts: &Options,
 ) -> Result<Sensitivities, SensError> {
-    let n = wrt.len();
-    let args = (scenario, params, wrt, path, cfg);
-    match n {
-        0 => Err(SensError::Invalid("no parameters to differentiate".into())),
-        1 => solve::<1, 5>(args),
-        2 => solve::<2, 6>(args),
-        3..=4 => solve::<4, 8>(args),
-        5..=6 => solve::<6, 10>(args),
-        7 => solve::<7, 11>(args),
-        8 => solve::<8, 12>(args),
-        9..=12 => solve::<12, 16>(args),
-        13..=16 => solve::<16, 20>(args),
-        17..=20 => solve::<20, 24>(args),
-        21 => solve::<21, 25>(args),
-        _ => Err(SensError::Invalid(format!(
-            "{n} parameters; at most {MAX_PARAMS}"
-        ))),
-    }
-}
-
-type SolveArgs<'a> = (
-    Scenario,
-    &'a ParamSet,
-    &'a [SensParam],
-    Path<'a>,
-    &'a SimConfig,
-);
-
-/// The parameter values, each one of `wrt` seeded in direction `offset` + its position there.
-fn seeded<const M: usize>(
-    params: &ParamSet,
-    wrt: &[SensParam],
-    offset: usize,
-) -> [DualSVec64<M>; N_PARAMS] {
-    std::array::from_fn(|i| {
-        let id = crate::lung::params::ParamId::ALL[i];
-        let direction = wrt.iter().position(|&q| q == SensParam::Param(id));
-        seed::<M>(params.values()[i], direction.map(|j| offset + j))
-    })
-}
-
-fn seed<const M: usize>(value: f64, direction: Option<usize>) -> DualSVec64<M> {
-    match direction {
-        Some(j) => {
-            let mut d = [0.0; M];
-            d[j] = value;
-            DualSVec64::<M>::from_parts(value, &d)
-        }
-        None => DualSVec64::<M>::from(value),
-    }
-}
-
-/// A solve in `DualSVec64<M>`, its stage derivatives in one `DualSVec64<K>` evaluation
-/// (`K = M + N_STATES`).
-fn solve<const M: usize, const K: usize>(
-    (scenario, params, wrt, path, cfg): SolveArgs<'_>,
-) -> Result<Sensitivities, SensError> {
-    let start = Instant::now();
-    params.check_consistency().map_err(SimulationError::from)?;
-    let pel0 = match path {
-        Path::Direct(_) => {
-            let frc = model::frc(&ModelParams::from_set(params)).map_err(SimulationError::from)?;
-            resolve_initial_pel(scenario, &frc, cfg.initial_pel)
-        }
-        Path::Replay(_, pel0) => pel0,
+    check_wrt(wrt, &model.parameter_names())?;
+    let run = Run {
+        model,
+        p,
+        wrt,
+        path,
+        opts,
     };
-    let dir = |p: SensParam| wrt.iter().position(|&q| q == p);
-    let mp = ModelParams::from_values(&seeded::<M>(params, wrt, 0));
-    // The same constants with the parameter directions after the N_STATES state directions.
-    let wide = seeded::<K>(params, wrt, N_STATES);
-    let y0_re = initial_state(pel0);
-    let y0: [DualSVec64<M>; N_STATES] = std::array::from_fn(|i| {
-        if i == 2 {
-            seed::<M>(pel0, dir(SensParam::InitialPel))
-        } else {
-            DualSVec64::<M>::from(y0_re[i])
+    <<Mo as Widths<N>>::Count as Dispatch>::dispatch(wrt.len(), run)
+        .unwrap_or(Err(SensError::TooManyParameters(wrt.len(), MAX_DIRECTIONS)))
+}
+
+impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N> {
+    type Output = Result<Sensitivities, SensError>;
+
+    /// A solve in `DualSVec64<M>`, its stage derivatives in one `DualSVec64<K>` evaluation.
+    fn visit<const M: usize, const K: usize>(self) -> Self::Output {
+        let Run {
+            model,
+            p,
+            wrt,
+            path,
+            opts,
+        } = self;
+        let start = Instant::now();
+        let c = model.constants(&seeded::<DualSVec64<M>>(p, wrt, 0))?;
+        let wide = model.constants(&seeded::<DualSVec64<K>>(p, wrt, N))?;
+        let sys = System::new(model, c).with_wide_constants::<K>(wide);
+        let y0 = model.initial_state(sys.constants());
+        let sol = match path {
+            Path::Direct(grid) => ode::solve(&sys, 0.0, y0, grid, opts),
+            Path::Replay(trajectory) => ode::replay(&sys, y0, trajectory, opts),
         }
-    });
-    let mut sys = LungSystem::new(mp);
-    if let Some(w) = WideStage::<M, K>::new(ModelParams::from_values(&wide)) {
-        sys = sys.with_stage_derivatives(Box::new(w));
+        .map_err(SolveError::from)?;
+        let rows = observe(model, sys.constants(), &sol.t, &sol.y).map_err(SolveError::from)?;
+        let outputs = model.observable_names();
+        let n = wrt.len();
+        let mut y = vec![Vec::with_capacity(sol.t.len()); outputs.len()];
+        let mut d = vec![Vec::with_capacity(sol.t.len()); outputs.len()];
+        for row in &rows {
+            for ((yk, dk), v) in y.iter_mut().zip(d.iter_mut()).zip(row) {
+                yk.push(v.re());
+                dk.push((0..n).map(|j| v.deriv(j)).collect());
+            }
+        }
+        Ok(Sensitivities {
+            params: names_of(wrt, &model.parameter_names()),
+            param_values: wrt
+                .iter()
+                .map(|&i| p.get(i).copied().unwrap_or(0.0))
+                .collect(),
+            outputs,
+            t: sol.t,
+            y,
+            d,
+            stats: sol.stats,
+            wall_seconds: start.elapsed().as_secs_f64(),
+        })
     }
-    let sol = match path {
-        Path::Direct(grid) => ode::solve(&sys, 0.0, y0, grid, &cfg.solver),
-        Path::Replay(trajectory, _) => ode::replay(&sys, y0, trajectory, &cfg.solver),
-    }
-    .map_err(SimulationError::from)?;
-    let n = wrt.len();
-    let mut out = Sensitivities {
-        params: wrt.to_vec(),
-        t: sol.t.clone(),
-        vdot: Vec::with_capacity(sol.t.len()),
-        ppl: Vec::with_capacity(sol.t.len()),
-        d_vdot: Vec::with_capacity(sol.t.len()),
-        d_ppl: Vec::with_capacity(sol.t.len()),
-        stats: sol.stats,
-        wall_seconds: 0.0,
-    };
-    for (t, y) in sol.t.iter().zip(&sol.y) {
-        let (_, alg) = model::evaluate(sys.params(), *t, y).map_err(|e| {
-            SimulationError::Config(format!("output at t = {t} outside the domain: {e}"))
-        })?;
-        out.vdot.push(y[0].re);
-        out.ppl.push(alg.ppl.re);
-        out.d_vdot.push((0..n).map(|j| y[0].deriv(j)).collect());
-        out.d_ppl.push((0..n).map(|j| alg.ppl.deriv(j)).collect());
-    }
-    out.wall_seconds = start.elapsed().as_secs_f64();
-    Ok(out)
 }

@@ -8,11 +8,9 @@
 // return one row per requested output time.
 #![allow(clippy::indexing_slicing)]
 
-use super::{SensError, SensParam, Sensitivities};
-use crate::lung::params::ParamSet;
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::{InitialPel, SimConfig, Simulation, simulate_at};
-use crate::ode::Stats;
+use super::{SensError, Sensitivities, check_wrt, names_of};
+use crate::model::{ModelSolution, ParametricModel, solve};
+use crate::ode::{Options, Stats};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -92,15 +90,10 @@ impl FdOptions {
         if let Some(h) = self.step
             && !(h.is_finite() && h > 0.0 && h < 1.0)
         {
-            return Err(SensError::Invalid(format!(
-                "finite-difference step {h} must lie in (0, 1)"
-            )));
+            return Err(SensError::BadStep(h));
         }
         if mu == 0.0 || !mu.is_finite() {
-            return Err(SensError::Invalid(format!(
-                "{name} = {mu}: a relative or logarithmic finite-difference step is undefined at a \
-                 zero value; give the parameter a non-zero value"
-            )));
+            return Err(SensError::ZeroValue(name.to_string(), mu));
         }
         Ok(match (self.step, self.coordinates) {
             (Some(h), _) => h,
@@ -122,126 +115,102 @@ impl FdOptions {
     }
 }
 
-fn run(
-    scenario: Scenario,
-    params: &ParamSet,
+fn run<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
     times: &[f64],
-    cfg: &SimConfig,
+    opts: &Options,
     stats: &mut Stats,
-) -> Result<Simulation, SensError> {
-    let sim = simulate_at(scenario, params, times, cfg)?;
-    *stats += sim.stats;
-    Ok(sim)
+) -> Result<ModelSolution<N>, SensError> {
+    let sol = solve(model, p, times, opts)?;
+    *stats += sol.stats;
+    Ok(sol)
 }
 
-/// Finite-difference relative sensitivities of V̇ and P_pl with respect to `wrt`.
+/// Finite-difference relative sensitivities of a model's observables with respect to the
+/// parameters at positions `wrt`, at the model's own parameter values.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
 /// use neolung::sens::fd::{self, FdOptions};
-/// use neolung::sens::{ad, SensParam};
-/// use neolung::lung::simulation::SimConfig;
-/// let (s, cfg) = (Scenario::HighCpap, SimConfig::default());
-/// let wrt = [SensParam::Param(ParamId::Amus)];
-/// let exact = ad::sensitivities(s, &s.params(), &wrt, &cfg).unwrap().scaled_matrix().unwrap();
-/// let paper = fd::sensitivities(s, &s.params(), &wrt, &cfg, &FdOptions::default()).unwrap();
-/// let diff = (paper.scaled_matrix().unwrap() - &exact).norm() / exact.norm();
-/// assert!(diff < 1e-2, "the paper's forward differences are close, not exact: {diff:e}");
+/// use neolung::sens::ad;
+/// let (times, opts) = ([0.5, 1.0], Options::with_tolerances(1e-12, 1e-12));
+/// let exact = ad::sensitivities(&Decay, &[0], &times, &opts).unwrap();
+/// let paper = fd::sensitivities(&Decay, &[0], &times, &opts, &FdOptions::default()).unwrap();
+/// let (e, f) = (exact.d[0][1][0], paper.d[0][1][0]);
+/// assert!((e - f).abs() < 1e-3 * e.abs(), "forward differences are close, not exact");
 /// ```
-pub fn sensitivities(
-    scenario: Scenario,
-    params: &ParamSet,
-    wrt: &[SensParam],
-    cfg: &SimConfig,
+pub fn sensitivities<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    wrt: &[usize],
+    times: &[f64],
+    opts: &Options,
     fd: &FdOptions,
 ) -> Result<Sensitivities, SensError> {
-    let grid = cfg.grid()?;
-    sensitivities_at(scenario, params, wrt, &grid, cfg, fd)
+    sensitivities_at(model, &model.parameter_values(), wrt, times, opts, fd)
 }
 
-/// [`sensitivities`] at given output times (non-decreasing, from t = 0 on).
+/// [`sensitivities`] at another parameter vector `p`.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::fd::{FdOptions, Scheme};
-/// use neolung::sens::{SensParam, ad, fd};
-/// use neolung::lung::simulation::SimConfig;
-/// let (s, cfg) = (Scenario::LowNone, SimConfig::default());
-/// let wrt = [SensParam::Param(ParamId::gamma)];
-/// let times = [2.0, 2.5, 3.0];
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::fd::{self, FdOptions, Scheme};
 /// let central = FdOptions { scheme: Scheme::Central, step: Some(1e-4), ..FdOptions::default() };
-/// let f = fd::sensitivities_at(s, &s.params(), &wrt, &times, &cfg, &central).unwrap();
-/// let a = ad::sensitivities_at(s, &s.params(), &wrt, &times, &cfg).unwrap();
-/// for i in 0..3 {
-///     assert!((f.d_ppl[i][0] - a.d_ppl[i][0]).abs() < 1e-4 * a.d_ppl[i][0].abs().max(1.0));
-/// }
+/// let opts = Options::with_tolerances(1e-12, 1e-12);
+/// let s = fd::sensitivities_at(&Decay, &[1.0, 1.0], &[0], &[1.0], &opts, &central).unwrap();
+/// assert!((s.d[0][0][0] + (-1.0f64).exp()).abs() < 1e-7); // −k t e^{−k t} at k = t = 1
 /// ```
-pub fn sensitivities_at(
-    scenario: Scenario,
-    params: &ParamSet,
-    wrt: &[SensParam],
+pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    wrt: &[usize],
     times: &[f64],
-    cfg: &SimConfig,
+    opts: &Options,
     fd: &FdOptions,
 ) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
+    let names = model.parameter_names();
+    check_wrt(wrt, &names)?;
     let mut stats = Stats::default();
-    let nominal = run(scenario, params, times, cfg, &mut stats)?;
-    let pel0 = nominal.initial_pel;
-    let outputs = |s: &Simulation| -> (Vec<f64>, Vec<f64>) {
-        (
-            s.states.iter().map(|y| y[0]).collect(),
-            s.outputs.iter().map(|o| o.ppl).collect(),
-        )
-    };
-    let (vdot, ppl) = outputs(&nominal);
+    let nominal = run(model, p, times, opts, &mut stats)?;
+    let y = nominal.observables;
     let n_t = nominal.t.len();
-    let mut d_vdot = vec![vec![0.0; wrt.len()]; n_t];
-    let mut d_ppl = vec![vec![0.0; wrt.len()]; n_t];
-    for (j, p) in wrt.iter().enumerate() {
-        let mu = p.value(params, pel0);
-        let h = fd.increment(&p.to_string(), mu)?;
-        let perturbed = |dir: f64, stats: &mut Stats| -> Result<(Vec<f64>, Vec<f64>), SensError> {
-            let value = fd.perturb(mu, h, dir);
-            let sim = match p {
-                SensParam::Param(id) => {
-                    let mut q = params.clone();
-                    q.set(*id, value)?;
-                    run(scenario, &q, times, cfg, stats)?
-                }
-                SensParam::InitialPel => {
-                    let c = SimConfig {
-                        initial_pel: InitialPel::Value(value),
-                        ..cfg.clone()
-                    };
-                    run(scenario, params, times, &c, stats)?
-                }
-            };
-            Ok(outputs(&sim))
+    let mut d = vec![vec![vec![0.0; wrt.len()]; n_t]; y.len()];
+    for (j, &i) in wrt.iter().enumerate() {
+        let mu = p.get(i).copied().unwrap_or(f64::NAN);
+        let h = fd.increment(&names[i], mu)?;
+        let perturbed = |dir: f64, stats: &mut Stats| -> Result<Vec<Vec<f64>>, SensError> {
+            let mut q = p.to_vec();
+            q[i] = fd.perturb(mu, h, dir);
+            Ok(run(model, &q, times, opts, stats)?.observables)
         };
         // A relative step μh in μ is a step h in ln μ to first order; both give μ ∂y/∂μ.
         let (plus, minus, denom) = match fd.scheme {
-            Scheme::Forward => (perturbed(1.0, &mut stats)?, (vdot.clone(), ppl.clone()), h),
+            Scheme::Forward => (perturbed(1.0, &mut stats)?, y.clone(), h),
             Scheme::Central => (
                 perturbed(1.0, &mut stats)?,
                 perturbed(-1.0, &mut stats)?,
                 2.0 * h,
             ),
         };
-        for i in 0..n_t {
-            d_vdot[i][j] = (plus.0[i] - minus.0[i]) / denom;
-            d_ppl[i][j] = (plus.1[i] - minus.1[i]) / denom;
+        for (k, dk) in d.iter_mut().enumerate() {
+            for (t, dkt) in dk.iter_mut().enumerate() {
+                dkt[j] = (plus[k][t] - minus[k][t]) / denom;
+            }
         }
     }
     Ok(Sensitivities {
-        params: wrt.to_vec(),
+        params: names_of(wrt, &names),
+        param_values: wrt
+            .iter()
+            .map(|&i| p.get(i).copied().unwrap_or(0.0))
+            .collect(),
+        outputs: model.observable_names(),
         t: nominal.t,
-        vdot,
-        ppl,
-        d_vdot,
-        d_ppl,
+        y,
+        d,
         stats,
         wall_seconds: start.elapsed().as_secs_f64(),
     })

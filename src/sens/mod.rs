@@ -1,19 +1,19 @@
-//! Parameter sensitivities of the model outputs: exact ones from dual numbers pushed through the
-//! integrator ([`ad`]), and the paper's finite differences as the comparison path ([`fd`]).
+//! Parameter sensitivities of a model's observables: exact ones from dual numbers pushed through
+//! the integrator ([`ad`]), and the paper's finite differences as the comparison path ([`fd`]).
 //!
-//! Both give *relative* sensitivities `μ_j ∂y/∂μ_j` (the derivative with respect to ln μ_j) of the
-//! airflow V̇ and the pleural pressure P_pl at every output time, and both build the paper's scaled
-//! matrix Ŝ on the analysis window with [`Sensitivities::scaled_matrix`].
+//! Both work on any [`ParametricModel`](crate::model::ParametricModel) and give *relative*
+//! sensitivities `μ_j ∂y/∂μ_j` (the derivative with respect to ln μ_j) of every observable at
+//! every output time, and both build the paper's scaled matrix Ŝ on an analysis window with
+//! [`Sensitivities::scaled_matrix`].
 //!
 //! ```
-//! use neolung::sens::{ad, SensParam};
-//! use neolung::lung::scenario::Scenario;
-//! use neolung::lung::simulation::SimConfig;
-//! let s = Scenario::LowNone;
-//! let sens = ad::sensitivities(s, &s.params(), &[SensParam::parse("gamma").unwrap()],
-//!     &SimConfig::default()).unwrap();
-//! let m = sens.scaled_matrix().unwrap();
-//! assert_eq!((m.nrows(), m.ncols()), (400, 1));
+//! # use neolung::doc_models::Decay;
+//! use neolung::ode::Options;
+//! use neolung::sens::ad;
+//! let times: Vec<f64> = (0..=10).map(|i| 0.1 * i as f64).collect();
+//! let sens = ad::sensitivities(&Decay, &[0, 1], &times, &Options::default()).unwrap();
+//! let m = sens.scaled_matrix((0.0, 2.0)).unwrap();
+//! assert_eq!((m.nrows(), m.ncols()), (11, 2)); // one observable at 11 times, two parameters
 //! ```
 // Indices run over the window's sample indices, taken from the same `t` the rows align with.
 #![allow(clippy::indexing_slicing)]
@@ -21,163 +21,82 @@
 pub mod ad;
 pub mod fd;
 
-use crate::lung::params::{MU_INC, ParamError, ParamId, ParamSet};
-use crate::lung::simulation::SimulationError;
+use crate::model::{ModelError, SolveError};
 use crate::ode::Stats;
 use nalgebra::DMatrix;
-use std::fmt;
-
-/// A quantity sensitivities are taken with respect to.
-///
-/// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::sens::SensParam;
-/// assert_eq!(SensParam::Param(ParamId::Ku).to_string(), "Ku");
-/// assert_eq!(SensParam::InitialPel.to_string(), "Pel0");
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum SensParam {
-    /// One of the 20 analysed parameters.
-    Param(ParamId),
-    /// The initial elastic recoil pressure P_el(0) (name `Pel0`).
-    InitialPel,
-}
-
-impl fmt::Display for SensParam {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            SensParam::Param(p) => f.write_str(p.name()),
-            SensParam::InitialPel => f.write_str("Pel0"),
-        }
-    }
-}
 
 /// Why a sensitivity computation could not run.
 ///
 /// ```
-/// use neolung::sens::{SensError, SensParam};
-/// assert!(matches!(SensParam::parse("TLC"), Err(SensError::Invalid(_)))); // fixed, not analysed
-/// assert!(matches!(SensParam::parse("TLCC"), Err(SensError::Param(_)))); // not in the table
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::{SensError, ad};
+/// let e = ad::sensitivities(&Decay, &[], &[1.0], &Options::default()).unwrap_err();
+/// assert_eq!(e, SensError::NoParameters);
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SensError {
-    /// A bad parameter name or list.
+    /// No parameters to differentiate.
+    #[error("no parameters to differentiate")]
+    NoParameters,
+    /// More directions than one dual solve carries.
+    #[error("{0} parameters; at most {1}")]
+    TooManyParameters(usize, usize),
+    /// A parameter index outside the model's parameter vector.
+    #[error("parameter index {0} outside the model's {1} parameters")]
+    BadIndex(usize, usize),
+    /// A parameter listed twice.
+    #[error("parameter {0} is listed twice")]
+    Repeated(String),
+    /// A finite-difference step outside (0, 1).
+    #[error("finite-difference step {0} must lie in (0, 1)")]
+    BadStep(f64),
+    /// A relative or logarithmic step at a zero or non-finite value.
+    #[error(
+        "{0} = {1}: a relative or logarithmic finite-difference step is undefined at a zero \
+         value; give the parameter a non-zero value"
+    )]
+    ZeroValue(String, f64),
+    /// No output time inside the analysis window.
+    #[error("no output times in the analysis window t = {0} … {1} s")]
+    EmptyWindow(f64, f64),
+    /// An observable identically zero on the window (it cannot be scaled).
+    #[error("observable {0} is identically zero on the analysis window; it cannot be scaled")]
+    ZeroOutput(String),
+    /// The model refused a parameter vector.
     #[error(transparent)]
-    Param(#[from] ParamError),
-    /// A parameter that cannot be analysed.
-    #[error("{0}")]
-    Invalid(String),
-    /// The simulation failed.
+    Model(#[from] ModelError),
+    /// A solve failed.
     #[error(transparent)]
-    Simulation(#[from] SimulationError),
+    Solve(#[from] SolveError),
 }
 
-impl SensParam {
-    /// Parses a name: one of the 20 analysed parameters, or `Pel0`.
-    ///
-    /// ```
-    /// use neolung::lung::params::ParamId;
-    /// use neolung::sens::SensParam;
-    /// assert_eq!(SensParam::parse("Pel0").unwrap(), SensParam::InitialPel);
-    /// assert_eq!(SensParam::parse("gamma").unwrap(), SensParam::Param(ParamId::gamma));
-    /// ```
-    pub fn parse(name: &str) -> Result<SensParam, SensError> {
-        if name.trim().eq_ignore_ascii_case("pel0") {
-            return Ok(SensParam::InitialPel);
-        }
-        let id = ParamId::from_name(name)?;
-        if !id.is_analysed() {
-            return Err(SensError::Invalid(format!(
-                "{id} is not one of the 20 analysed parameters (μ_inc: {}); sensitivities are \
-                 taken with respect to those or Pel0",
-                MU_INC.map(|p| p.name()).join(" ")
-            )));
-        }
-        Ok(SensParam::Param(id))
-    }
-
-    /// Parses `all` (the 20 of μ_inc in the paper's order) or a comma-separated list without
-    /// repetitions.
-    ///
-    /// ```
-    /// use neolung::sens::SensParam;
-    /// assert_eq!(SensParam::parse_list("all").unwrap().len(), 20);
-    /// assert_eq!(SensParam::parse_list("Amus,Pel0").unwrap().len(), 2);
-    /// assert!(SensParam::parse_list("Amus,TLC").is_err()); // TLC is fixed, not analysed
-    /// ```
-    pub fn parse_list(list: &str) -> Result<Vec<SensParam>, SensError> {
-        if list.trim().eq_ignore_ascii_case("all") {
-            return Ok(MU_INC.map(SensParam::Param).to_vec());
-        }
-        let mut out: Vec<SensParam> = Vec::new();
-        for name in list.split(',').filter(|s| !s.trim().is_empty()) {
-            let p = SensParam::parse(name)?;
-            if out.contains(&p) {
-                return Err(SensError::Invalid(format!("parameter {p} is listed twice")));
-            }
-            out.push(p);
-        }
-        if out.is_empty() {
-            return Err(SensError::Invalid(format!("no parameters in '{list}'")));
-        }
-        if out.len() > ad::MAX_PARAMS {
-            return Err(SensError::Invalid(format!(
-                "{} parameters given; at most {} (the 20 analysed and Pel0)",
-                out.len(),
-                ad::MAX_PARAMS
-            )));
-        }
-        Ok(out)
-    }
-
-    /// The current value (paper units; cmH2O for `Pel0`).
-    ///
-    /// ```
-    /// use neolung::lung::params::{ParamId, ParamSet};
-    /// use neolung::sens::SensParam;
-    /// let p = ParamSet::nominal();
-    /// assert_eq!(SensParam::Param(ParamId::k).value(&p, 1.5), p.get(ParamId::k));
-    /// assert_eq!(SensParam::InitialPel.value(&p, 1.5), 1.5);
-    /// ```
-    pub fn value(self, params: &ParamSet, pel0: f64) -> f64 {
-        match self {
-            SensParam::Param(p) => params.get(p),
-            SensParam::InitialPel => pel0,
-        }
-    }
-}
-
-/// Start and end (exclusive) of the analysis window: breaths 3 and 4, t = 2.00 … 3.99 s.
-pub const ANALYSIS_WINDOW: (f64, f64) = (2.0, 4.0);
-
-/// Relative sensitivities of V̇ and P_pl along a trajectory.
+/// Relative sensitivities of a model's observables along a trajectory.
 ///
 /// ```
-/// use neolung::sens::{SensParam, ad};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// let s = Scenario::HighNone;
-/// let wrt = SensParam::parse_list("Amus").unwrap();
-/// let sens = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
-/// assert_eq!(sens.t.len(), 501); // t = 0, 0.01, …, 5
-/// assert_eq!((sens.d_vdot[250].len(), sens.d_ppl.len()), (1, 501));
-/// // At t = 0 the state is given and P_mus(0) = 0: nothing depends on A_mus yet.
-/// assert!(sens.d_ppl[0][0].abs() < 1e-12);
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::ad;
+/// let sens = ad::sensitivities(&Decay, &[0], &[0.0, 1.0], &Options::default()).unwrap();
+/// assert_eq!((sens.params.clone(), sens.outputs.clone()), (vec!["k".to_string()], vec!["y".to_string()]));
+/// // y = e^{−k t}: k ∂y/∂k = −k t e^{−k t}, −2 e^{−2} at t = 1.
+/// assert!((sens.d[0][1][0] + 2.0 * (-2.0f64).exp()).abs() < 1e-7);
+/// assert_eq!(sens.d[0][0][0], 0.0); // y(0) does not depend on k
 /// ```
 #[derive(Clone, Debug)]
 pub struct Sensitivities {
-    /// The parameters, one column each.
-    pub params: Vec<SensParam>,
-    /// Output times (s).
+    /// The parameter names, one column each.
+    pub params: Vec<String>,
+    /// Their values.
+    pub param_values: Vec<f64>,
+    /// The observable names.
+    pub outputs: Vec<String>,
+    /// Output times.
     pub t: Vec<f64>,
-    /// Airflow V̇ (ml/s) at the output times.
-    pub vdot: Vec<f64>,
-    /// Pleural pressure P_pl (cmH2O) at the output times.
-    pub ppl: Vec<f64>,
-    /// `d_vdot[i][j] = μ_j ∂V̇(t_i)/∂μ_j`.
-    pub d_vdot: Vec<Vec<f64>>,
-    /// `d_ppl[i][j] = μ_j ∂P_pl(t_i)/∂μ_j`.
-    pub d_ppl: Vec<Vec<f64>>,
+    /// `y[k][i]`: observable `k` at `t[i]`.
+    pub y: Vec<Vec<f64>>,
+    /// `d[k][i][j] = μ_j ∂y_k(t_i)/∂μ_j`.
+    pub d: Vec<Vec<Vec<f64>>>,
     /// Integrator work (summed over all solves for finite differences).
     pub stats: Stats,
     /// Wall time (s).
@@ -185,96 +104,182 @@ pub struct Sensitivities {
 }
 
 impl Sensitivities {
-    /// Indices of the output times in the analysis window.
+    /// Indices of the output times in the window `[start, end)`.
     ///
     /// ```
-    /// use neolung::sens::{SensParam, ad};
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// let s = Scenario::HighNone;
-    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("k").unwrap(), &SimConfig::default()).unwrap();
-    /// let w = sens.window();
-    /// assert_eq!(w.len(), 200);
-    /// assert_eq!((sens.t[w[0]], sens.t[w[199]]), (2.0, 3.99));
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::ad;
+    /// let sens = ad::sensitivities(&Decay, &[0], &[0.0, 0.5, 1.0], &Options::default()).unwrap();
+    /// assert_eq!(sens.window((0.5, 1.0)), [1]);
     /// ```
-    pub fn window(&self) -> Vec<usize> {
-        let (a, b) = ANALYSIS_WINDOW;
+    pub fn window(&self, (a, b): (f64, f64)) -> Vec<usize> {
         (0..self.t.len())
             .filter(|&i| self.t[i] >= a - 1e-9 && self.t[i] < b - 1e-9)
             .collect()
     }
 
-    /// Max |V̇| and max |P_pl| over the analysis window (the fixed output scales).
+    /// Max |y_k| over the window, per observable (the fixed output scales).
     ///
     /// ```
-    /// use neolung::sens::{SensParam, ad};
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// let s = Scenario::HighNone;
-    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("k").unwrap(), &SimConfig::default()).unwrap();
-    /// let (sv, sp) = sens.output_scales();
-    /// let w = sens.window();
-    /// assert_eq!(sv, w.iter().map(|&i| sens.vdot[i].abs()).fold(0.0, f64::max));
-    /// assert!(sv > 0.0 && sp > 0.0);
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::ad;
+    /// let sens = ad::sensitivities(&Decay, &[0], &[0.0, 1.0], &Options::default()).unwrap();
+    /// assert_eq!(sens.output_scales((0.0, 2.0)), [1.0]); // y(0) = 1 is the largest
     /// ```
-    pub fn output_scales(&self) -> (f64, f64) {
-        let w = self.window();
+    pub fn output_scales(&self, window: (f64, f64)) -> Vec<f64> {
+        let w = self.window(window);
         let m = |v: &[f64]| w.iter().map(|&i| v[i].abs()).fold(0.0, f64::max);
-        (m(&self.vdot), m(&self.ppl))
+        self.y.iter().map(|v| m(v)).collect()
     }
 
-    /// The paper's scaled relative sensitivity matrix Ŝ: rows V̇(t_1…t_2N) then P_pl(t_1…t_2N)
-    /// on the analysis window, each output divided by its max |value|, columns `μ_j ∂ŷ/∂μ_j`.
+    /// The paper's scaled relative sensitivity matrix Ŝ: the rows of each observable on the
+    /// window in turn, each divided by the observable's max |value| there, columns
+    /// `μ_j ∂ŷ/∂μ_j`.
     ///
     /// ```
-    /// use neolung::sens::{SensParam, ad};
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// let s = Scenario::LowGrunt;
-    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("Rum,Iu").unwrap(), &SimConfig::default()).unwrap();
-    /// let m = sens.scaled_matrix().unwrap();
-    /// let (sv, _) = sens.output_scales();
-    /// let w = sens.window();
-    /// assert_eq!(m[(0, 1)], sens.d_vdot[w[0]][1] / sv); // row 0: V̇(2.00), column 1: I_u
-    /// assert_eq!(m.nrows(), 2 * w.len());
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::ad;
+    /// let sens = ad::sensitivities(&Decay, &[0, 1], &[0.0, 1.0], &Options::default()).unwrap();
+    /// let m = sens.scaled_matrix((0.0, 2.0)).unwrap();
+    /// assert_eq!(m[(1, 0)], sens.d[0][1][0] / 1.0);
+    /// assert!(sens.scaled_matrix((5.0, 6.0)).is_err()); // no output times there
     /// ```
-    pub fn scaled_matrix(&self) -> Result<DMatrix<f64>, SensError> {
-        self.scaled_matrix_with(self.output_scales())
+    pub fn scaled_matrix(&self, window: (f64, f64)) -> Result<DMatrix<f64>, SensError> {
+        self.scaled_matrix_with(window, &self.output_scales(window))
     }
 
     /// Ŝ with given output scales (to hold the nominal scales fixed across computations).
     ///
     /// ```
-    /// use neolung::sens::{SensParam, ad};
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// let s = Scenario::HighNone;
-    /// let sens = ad::sensitivities(s, &s.params(), &SensParam::parse_list("dw").unwrap(), &SimConfig::default()).unwrap();
-    /// let (sv, sp) = sens.output_scales();
-    /// let doubled = sens.scaled_matrix_with((2.0 * sv, 2.0 * sp)).unwrap();
-    /// assert!((doubled * 2.0 - sens.scaled_matrix().unwrap()).norm() < 1e-14);
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::ad;
+    /// let sens = ad::sensitivities(&Decay, &[0], &[0.0, 1.0], &Options::default()).unwrap();
+    /// let w = (0.0, 2.0);
+    /// let doubled = sens.scaled_matrix_with(w, &[2.0]).unwrap();
+    /// assert!((doubled * 2.0 - sens.scaled_matrix(w).unwrap()).norm() < 1e-15);
     /// ```
-    pub fn scaled_matrix_with(&self, (sv, sp): (f64, f64)) -> Result<DMatrix<f64>, SensError> {
-        let w = self.window();
+    pub fn scaled_matrix_with(
+        &self,
+        window: (f64, f64),
+        scales: &[f64],
+    ) -> Result<DMatrix<f64>, SensError> {
+        let w = self.window(window);
         if w.is_empty() {
-            return Err(SensError::Invalid(format!(
-                "no output times in the analysis window t = {} … {} s (simulate at least to 4 s)",
-                ANALYSIS_WINDOW.0, ANALYSIS_WINDOW.1
-            )));
+            return Err(SensError::EmptyWindow(window.0, window.1));
         }
-        if !(sv > 0.0 && sp > 0.0) {
-            return Err(SensError::Invalid(
-                "an output is identically zero on the analysis window; it cannot be scaled".into(),
-            ));
+        if let Some((name, _)) = (self.outputs.iter().zip(scales))
+            .find(|(_, s)| s.partial_cmp(&&0.0) != Some(std::cmp::Ordering::Greater))
+        {
+            return Err(SensError::ZeroOutput(name.clone()));
         }
         let m = w.len();
         let n = self.params.len();
-        Ok(DMatrix::from_fn(2 * m, n, |r, j| {
-            if r < m {
-                self.d_vdot[w[r]][j] / sv
-            } else {
-                self.d_ppl[w[r - m]][j] / sp
-            }
+        let outputs = self.d.len().min(scales.len());
+        Ok(DMatrix::from_fn(outputs * m, n, |r, j| {
+            let (k, i) = (r / m, w[r % m]);
+            self.d[k][i][j] / scales[k]
         }))
+    }
+
+    /// The observable named `name`, if the model has it.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::ad;
+    /// let sens = ad::sensitivities(&Decay, &[0], &[1.0], &Options::default()).unwrap();
+    /// assert_eq!(sens.output("y"), Some(0));
+    /// assert_eq!(sens.output("z"), None);
+    /// ```
+    pub fn output(&self, name: &str) -> Option<usize> {
+        self.outputs.iter().position(|o| o == name)
+    }
+}
+
+/// Checks a list of parameter positions: not empty, within the model, not repeated.
+pub(crate) fn check_wrt(wrt: &[usize], names: &[String]) -> Result<(), SensError> {
+    if wrt.is_empty() {
+        return Err(SensError::NoParameters);
+    }
+    for (k, &i) in wrt.iter().enumerate() {
+        let name = names.get(i).ok_or(SensError::BadIndex(i, names.len()))?;
+        if wrt[..k].contains(&i) {
+            return Err(SensError::Repeated(name.clone()));
+        }
+    }
+    Ok(())
+}
+
+/// The names of `wrt`, after [`check_wrt`].
+pub(crate) fn names_of(wrt: &[usize], names: &[String]) -> Vec<String> {
+    wrt.iter()
+        .map(|&i| names.get(i).cloned().unwrap_or_default())
+        .collect()
+}
+
+/// How sensitivities are computed.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::Method;
+/// use neolung::sens::fd::FdOptions;
+/// let opts = Options::default();
+/// let ad = Method::Ad.sensitivities(&Decay, &[0], &[1.0], &opts).unwrap();
+/// let fd = Method::Fd(FdOptions::default()).sensitivities(&Decay, &[0], &[1.0], &opts).unwrap();
+/// assert!((ad.d[0][0][0] - fd.d[0][0][0]).abs() < 1e-3);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Exact, from dual numbers.
+    Ad,
+    /// Finite differences.
+    Fd(fd::FdOptions),
+}
+
+impl Method {
+    /// `ad`, `fd` (forward) or `central`.
+    ///
+    /// ```
+    /// use neolung::sens::Method;
+    /// use neolung::sens::fd::{FdOptions, Scheme};
+    /// assert_eq!(Method::Ad.name(), "ad");
+    /// assert_eq!(Method::Fd(FdOptions::default()).name(), "fd");
+    /// let central = FdOptions { scheme: Scheme::Central, ..FdOptions::default() };
+    /// assert_eq!(Method::Fd(central).name(), "central");
+    /// ```
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Ad => "ad",
+            Method::Fd(o) if o.scheme == fd::Scheme::Central => "central",
+            Method::Fd(_) => "fd",
+        }
+    }
+
+    /// The sensitivities of `model` at its own parameter values by this method.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::Method;
+    /// let s = Method::Ad.sensitivities(&Decay, &[0, 1], &[0.5], &Options::default()).unwrap();
+    /// assert_eq!(s.params, ["k", "y0"]);
+    /// ```
+    pub fn sensitivities<Mo: crate::model::ParametricModel<N>, const N: usize>(
+        &self,
+        model: &Mo,
+        wrt: &[usize],
+        times: &[f64],
+        opts: &crate::ode::Options,
+    ) -> Result<Sensitivities, SensError> {
+        match self {
+            Method::Ad => ad::sensitivities(model, wrt, times, opts),
+            Method::Fd(o) => fd::sensitivities(model, wrt, times, opts, o),
+        }
     }
 }

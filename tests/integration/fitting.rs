@@ -1,9 +1,10 @@
 //! Fitting: recovery of the true parameters, and the study's reproducibility.
 
-use neolung::fit::study::{StudyConfig, run};
-use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data};
+use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
+use neolung::lung::fitting::{indices, model, pseudo_data};
 use neolung::lung::params::MU_EST;
 use neolung::lung::scenario::Scenario;
+use neolung::lung::study::{StudyConfig, run};
 
 #[test]
 fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {
@@ -11,11 +12,12 @@ fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {
     let factors = [1.3, 0.7, 1.4, 0.6, 1.2, 0.8];
     for s in Scenario::ALL {
         let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-        let mut spec = FitSpec::new(s, &MU_EST, JacobianKind::Ad);
+        let m = model(s, &s.params()).unwrap();
+        let mut spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
         spec.lm.tol = 1e-10;
         spec.start = spec.truth.iter().zip(factors).map(|(v, f)| v * f).collect();
         spec.set_bounds_from_start();
-        let r = fit(&spec, &data).unwrap();
+        let r = fit(&m, &spec, &data.observations()).unwrap();
         for p in &r.params {
             let truth = p.truth.unwrap();
             let rel = ((p.estimate - truth) / truth).abs();

@@ -3,11 +3,27 @@
 use neolung::lung::model::{ModelParams, N_STATES};
 use neolung::lung::params::{N_PARAMS, ParamId};
 use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{LungSystem, SimConfig, initial_state, simulate};
+use neolung::lung::simulation::{SimConfig, initial_state, simulate};
+use neolung::lung::{LungConstants, LungModel};
+use neolung::model::System;
 use neolung::ode::{self, FailureKind, OdeSystem, Options, RhsError, Side};
 use neolung::report::window_deviation;
 use neolung::scalar::Scalar;
 use num_dual::DualSVec64;
+
+/// The lung model's system with the given constants (the initial state is passed separately).
+fn lung_system<D: Scalar>(
+    m: &LungModel,
+    model: ModelParams<D>,
+) -> System<'_, LungModel, D, N_STATES> {
+    System::new(
+        m,
+        LungConstants {
+            model,
+            pel0: D::from(0.0),
+        },
+    )
+}
 
 /// Prothero–Robinson: y' = λ (y − sin ωt) + ω cos ωt, y(0) = 0, exact y = sin ωt, so
 /// ∂y/∂ω = t cos ωt and ∂y/∂λ = 0, for any stiffness λ < 0.
@@ -362,7 +378,8 @@ fn dual_path_has_the_real_parts_of_the_f64_path() {
             sens_error_control: false,
             ..Options::default()
         };
-        let f = LungSystem::new(ModelParams::from_set(&set));
+        let lm = LungModel::new(&set, 0.0);
+        let f = lung_system(&lm, ModelParams::from_set(&set));
         let yf = ode::solve(&f, 0.0, initial_state(s.published_pel0()), &grid, &opts).unwrap();
         let vals: [DualSVec64<2>; N_PARAMS] = std::array::from_fn(|i| {
             let v = set.values()[i];
@@ -372,7 +389,7 @@ fn dual_path_has_the_real_parts_of_the_f64_path() {
                 _ => DualSVec64::from(v),
             }
         });
-        let d = LungSystem::new(ModelParams::from_values(&vals));
+        let d = lung_system(&lm, ModelParams::from_values(&vals));
         let y0: [DualSVec64<2>; N_STATES] = initial_state(s.published_pel0()).map(DualSVec64::from);
         let yd = ode::solve(&d, 0.0, y0, &grid, &opts).unwrap();
         assert_eq!(yf.stats.steps, yd.stats.steps);
@@ -393,7 +410,8 @@ fn dual_path_has_the_real_parts_of_the_f64_path() {
 #[test]
 fn model_jacobian_from_duals_matches_central_differences() {
     let set = Scenario::HighGrunt.params();
-    let sys = LungSystem::new(ModelParams::from_set(&set));
+    let lm = LungModel::new(&set, 0.0);
+    let sys = lung_system(&lm, ModelParams::from_set(&set));
     let y = [7.0, 1.2, 1.5, 0.2];
     let j = sys.jacobian(0.3, &y).unwrap();
     for c in 0..N_STATES {
@@ -452,10 +470,14 @@ fn failures_carry_time_step_and_state() {
 fn replay_refuses_a_trajectory_that_starts_elsewhere() {
     use neolung::ode::{replay, solve_recorded};
     let s = Scenario::LowNone;
-    let sys = LungSystem::new(ModelParams::from_set(&s.params()));
+    let lm = LungModel::new(&s.params(), 0.0);
+    let sys = lung_system(&lm, ModelParams::from_set(&s.params()));
     let y0 = initial_state(s.published_pel0());
     let (_, steps) = solve_recorded(&sys, 0.0, y0, &[0.5], &Options::default()).unwrap();
-    let dual = LungSystem::new(ModelParams::from_set(&s.params()).lift::<DualSVec64<1>>());
+    let dual = lung_system(
+        &lm,
+        ModelParams::from_set(&s.params()).lift::<DualSVec64<1>>(),
+    );
     let moved = initial_state(s.published_pel0() + 0.1).map(DualSVec64::<1>::from);
     let err = replay(&dual, moved, &steps, &Options::default()).unwrap_err();
     assert!(matches!(err.kind, FailureKind::Replay(_)), "{err}");

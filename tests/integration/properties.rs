@@ -3,12 +3,14 @@
 //! non-finite number), and where it succeeds the exact sensitivities agree with central
 //! differences of independent real solves.
 
+use neolung::lung::identify;
 use neolung::lung::params::{MU_INC, ParamSet};
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::{SimConfig, simulate};
+use neolung::lung::{ANALYSIS_WINDOW, SensParam};
 use neolung::ode::Options;
+use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
-use neolung::sens::{SensParam, ad, fd};
 use proptest::prelude::*;
 
 /// A scenario's table with each analysed parameter scaled by its factor; `None` where a factor
@@ -63,16 +65,16 @@ proptest! {
             ..SimConfig::default()
         };
         let wrt = [SensParam::Param(MU_INC[column])];
-        let Ok(exact) = ad::sensitivities(s, &p, &wrt, &cfg) else { return Ok(()); };
+        let Ok(exact) = identify::sensitivities(s, &p, &wrt, &cfg, Method::Ad) else { return Ok(()); };
         let central = FdOptions {
             scheme: Scheme::Central,
             coordinates: Coordinates::Log,
             // Truncation ~ h²·|∂³y| stays near 1e-6 of a column; solver noise ~ tol/h near 1e-8.
             step: Some(1e-3),
         };
-        let Ok(diff) = fd::sensitivities(s, &p, &wrt, &cfg, &central) else { return Ok(()); };
-        let scales = exact.output_scales();
-        let (a, b) = (exact.scaled_matrix_with(scales)?, diff.scaled_matrix_with(scales)?);
+        let Ok(diff) = identify::sensitivities(s, &p, &wrt, &cfg, Method::Fd(central)) else { return Ok(()); };
+        let scales = exact.output_scales(ANALYSIS_WINDOW);
+        let (a, b) = (exact.scaled_matrix_with(ANALYSIS_WINDOW, &scales)?, diff.scaled_matrix_with(ANALYSIS_WINDOW, &scales)?);
         // Relative to the column, with a floor: a column far below the others' size (~0.1–10)
         // is an insensitive parameter, where differences measure only the solver's noise.
         let norm = a.column(0).norm().max(1e-2);

@@ -1,11 +1,13 @@
 //! Exact sensitivities against independent finite differences and tighter tolerances.
 
+use neolung::lung::identify;
 use neolung::lung::params::MU_INC;
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::SimConfig;
+use neolung::lung::{ANALYSIS_WINDOW, SensParam};
 use neolung::ode::Options;
+use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
-use neolung::sens::{SensParam, ad, fd};
 
 fn tight() -> SimConfig {
     SimConfig {
@@ -28,7 +30,7 @@ fn central_per_parameter(
     s: Scenario,
     wrt: &[SensParam],
     column_norms: &[f64],
-    scales: (f64, f64),
+    scales: Vec<f64>,
 ) -> nalgebra::DMatrix<f64> {
     let cols: Vec<_> = wrt
         .iter()
@@ -39,8 +41,12 @@ fn central_per_parameter(
                 coordinates: Coordinates::Log,
                 step: Some(if norm > 1e-2 { 1e-4 } else { 1e-3 }),
             };
-            let c = fd::sensitivities(s, &s.params(), &[*p], &tight(), &opts).unwrap();
-            c.scaled_matrix_with(scales).unwrap().column(0).into_owned()
+            let c =
+                identify::sensitivities(s, &s.params(), &[*p], &tight(), Method::Fd(opts)).unwrap();
+            c.scaled_matrix_with(ANALYSIS_WINDOW, &scales)
+                .unwrap()
+                .column(0)
+                .into_owned()
         })
         .collect();
     nalgebra::DMatrix::from_columns(&cols)
@@ -50,10 +56,10 @@ fn central_per_parameter(
 fn ad_matches_central_differences_at_tight_tolerance() {
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
     for s in [Scenario::HighNone, Scenario::LowGrunt] {
-        let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
-        let a = exact.scaled_matrix().unwrap();
+        let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
+        let a = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
         let norms: Vec<f64> = a.column_iter().map(|c| c.norm()).collect();
-        let b = central_per_parameter(s, &wrt, &norms, exact.output_scales());
+        let b = central_per_parameter(s, &wrt, &norms, exact.output_scales(ANALYSIS_WINDOW));
         for (j, e) in column_errors(&a, &b).iter().enumerate() {
             // A column far below the output scale (β: ‖Ŝ_β‖ ≈ 8e-5) is resolved by differences
             // only to ~1e-6 relative in double precision: with h = 5e-4 … 4e-3 and tolerances
@@ -69,10 +75,14 @@ fn ad_matches_central_differences_at_tight_tolerance() {
 fn ad_at_1e8_agrees_with_ad_at_1e12() {
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
     for s in Scenario::ALL {
-        let loose = ad::sensitivities(s, &s.params(), &wrt, &SimConfig::default()).unwrap();
-        let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
-        let a = loose.scaled_matrix_with(exact.output_scales()).unwrap();
-        let b = exact.scaled_matrix().unwrap();
+        let loose =
+            identify::sensitivities(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad)
+                .unwrap();
+        let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
+        let a = loose
+            .scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))
+            .unwrap();
+        let b = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
         let errors = column_errors(&a, &b);
         for (j, e) in errors.iter().enumerate() {
             assert!(*e < 1e-5, "{s} {}: relative column error {e:e}", wrt[j]);
@@ -94,10 +104,10 @@ fn ad_at_1e8_agrees_with_ad_at_1e12() {
 fn initial_pressure_sensitivity_matches_differences_and_decays() {
     let s = Scenario::HighGrunt;
     let wrt = [SensParam::InitialPel, SensParam::parse("k").unwrap()];
-    let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
-    let a = exact.scaled_matrix().unwrap();
+    let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
+    let a = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
     let norms: Vec<f64> = a.column_iter().map(|c| c.norm()).collect();
-    let b = central_per_parameter(s, &wrt, &norms, exact.output_scales());
+    let b = central_per_parameter(s, &wrt, &norms, exact.output_scales(ANALYSIS_WINDOW));
     let e = column_errors(&a, &b);
     assert!(e[0] < 1e-6 && e[1] < 1e-6, "{e:?}");
     // The start is forgotten: P_el(0) matters far less than k on the analysis window.
@@ -108,18 +118,19 @@ fn initial_pressure_sensitivity_matches_differences_and_decays() {
 fn paper_forward_differences_are_close_but_not_exact() {
     let s = Scenario::LowNone;
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
-    let exact = ad::sensitivities(s, &s.params(), &wrt, &tight()).unwrap();
-    let f = fd::sensitivities(
+    let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
+    let f = identify::sensitivities(
         s,
         &s.params(),
         &wrt,
         &SimConfig::default(),
-        &FdOptions::default(),
+        Method::Fd(FdOptions::default()),
     )
     .unwrap();
     let e = column_errors(
-        &f.scaled_matrix_with(exact.output_scales()).unwrap(),
-        &exact.scaled_matrix().unwrap(),
+        &f.scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))
+            .unwrap(),
+        &exact.scaled_matrix(ANALYSIS_WINDOW).unwrap(),
     );
     let worst = e.iter().cloned().fold(0.0, f64::max);
     assert!(
@@ -134,64 +145,58 @@ fn paper_forward_differences_are_close_but_not_exact() {
 
 #[test]
 fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
+    use neolung::lung::fitting::{indices, model};
     use neolung::lung::params::MU_EST;
-    use neolung::lung::simulation::simulate_recorded;
+    use neolung::model::{ParametricModel, solve_recorded};
+    use neolung::sens::ad;
     // Grunting: the steps include kink landings and branch flips.
     for s in [Scenario::LowGrunt, Scenario::HighCpap] {
-        let mut cfg = SimConfig::default();
-        cfg.solver.sens_error_control = false;
+        let opts = Options {
+            sens_error_control: false,
+            ..Options::default()
+        };
         let times: Vec<f64> = (0..500).map(|i| 0.01 * i as f64).collect();
-        let wrt: Vec<SensParam> = MU_EST.iter().map(|&id| SensParam::Param(id)).collect();
-        let rec = simulate_recorded(s, &s.params(), &times, &cfg).unwrap();
-        let along = ad::sensitivities_along(&rec, &wrt, &cfg).unwrap();
-        let direct = ad::sensitivities_at(s, &s.params(), &wrt, &times, &cfg).unwrap();
+        let m = model(s, &s.params()).unwrap();
+        let p = m.parameter_values();
+        let wrt = indices(&MU_EST);
+        let (real, traj) = solve_recorded(&m, &p, &times, &opts).unwrap();
+        let along = ad::sensitivities_along(&m, &p, &traj, &wrt, &opts).unwrap();
+        let direct = ad::sensitivities_at(&m, &p, &wrt, &times, &opts).unwrap();
         assert_eq!(along.t, direct.t);
-        assert_eq!(along.d_vdot, direct.d_vdot, "{s}");
-        assert_eq!(along.d_ppl, direct.d_ppl, "{s}");
-        assert_eq!(along.vdot, direct.vdot, "{s}");
+        assert_eq!(along.d, direct.d, "{s}");
+        assert_eq!(along.y, direct.y, "{s}");
         assert_eq!(along.stats.steps, direct.stats.steps);
         // The real parts of the replay are the recorded real solve's.
-        let real: Vec<f64> = rec.simulation.states.iter().map(|y| y[0]).collect();
-        assert_eq!(along.vdot, real);
+        assert_eq!(along.y, real.observables);
     }
 }
 
 #[test]
 fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
-    use neolung::lung::model::{ModelParams, N_STATES};
-    use neolung::lung::params::{N_PARAMS, ParamId};
-    use neolung::lung::simulation::{LungSystem, WideStage, initial_state};
-    use neolung::ode::{self, Options};
+    use neolung::lung::fitting::{indices, model};
+    use neolung::lung::model::N_STATES;
+    use neolung::lung::params::ParamId;
+    use neolung::model::{ParametricModel, System, seeded};
+    use neolung::ode;
     use neolung::scalar::Scalar;
     use num_dual::DualSVec64;
     let s = Scenario::HighGrunt;
-    let p = s.params();
+    let m = model(s, &s.params()).unwrap();
+    let p = m.parameter_values();
     // d/dA_mus and d/dk, seeded relatively; the wide constants put them after the 4 states.
-    let seeded = |offset: usize| {
-        std::array::from_fn::<_, N_PARAMS, _>(|i| {
-            let id = ParamId::ALL[i];
-            let v = p.values()[i];
-            let mut d = [0.0; 6];
-            match id {
-                ParamId::Amus => d[offset] = v,
-                ParamId::k => d[offset + 1] = v,
-                _ => {}
-            }
-            (v, d)
-        })
-    };
-    let narrow = seeded(0).map(|(v, d)| DualSVec64::<2>::from_parts(v, &d[..2]));
-    let wide = seeded(4).map(|(v, d)| DualSVec64::<6>::from_parts(v, &d));
-    let y0 = initial_state(s.published_pel0()).map(DualSVec64::<2>::from);
+    let wrt = indices(&[ParamId::Amus, ParamId::k]);
+    let narrow = || m.constants(&seeded::<DualSVec64<2>>(&p, &wrt, 0)).unwrap();
+    let wide = m
+        .constants(&seeded::<DualSVec64<6>>(&p, &wrt, N_STATES))
+        .unwrap();
     let opts = Options {
         sens_error_control: false,
         ..Options::default()
     };
     let times = [1.0, 3.0, 5.0];
-    let plain = LungSystem::new(ModelParams::from_values(&narrow));
-    let stage = WideStage::<2, 6>::new(ModelParams::from_values(&wide)).unwrap();
-    let one_pass =
-        LungSystem::new(ModelParams::from_values(&narrow)).with_stage_derivatives(Box::new(stage));
+    let plain = System::new(&m, narrow());
+    let one_pass = System::new(&m, narrow()).with_wide_constants::<6>(wide);
+    let y0 = m.initial_state(plain.constants());
     let a = ode::solve(&plain, 0.0, y0, &times, &opts).unwrap();
     let b = ode::solve(&one_pass, 0.0, y0, &times, &opts).unwrap();
     assert_eq!(a.stats.steps, b.stats.steps);
@@ -207,11 +212,4 @@ fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
             }
         }
     }
-    // A width that does not add up is refused, not miscomputed.
-    assert!(
-        WideStage::<2, 7>::new(ModelParams::from_values(
-            &[DualSVec64::<7>::from(1.0); N_PARAMS]
-        ))
-        .is_none()
-    );
 }

@@ -3,9 +3,10 @@
 //! same data and start. One random stream per (scenario, noise, realization), so results are
 //! identical for any thread count.
 
-use super::{FitResult, FitSpec, JacobianKind, Noise, cost_at, fit, pseudo_data_with, rng};
-use crate::lung::params::{MU_EST, ParamId};
-use crate::lung::scenario::Scenario;
+use super::fitting::{indices, model, pseudo_data_with};
+use super::params::{MU_EST, ParamId};
+use super::scenario::Scenario;
+use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, cost_at, fit, rng};
 use rand_distr::{Distribution, Uniform};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -17,7 +18,7 @@ use std::time::Instant;
 ///
 /// ```
 /// use neolung::fit::JacobianKind;
-/// use neolung::fit::study::StudyConfig;
+/// use neolung::lung::study::StudyConfig;
 /// use neolung::lung::params::MU_EST;
 /// let cfg = StudyConfig::default(); // the paper's study
 /// assert_eq!((cfg.scenarios.len(), cfg.noise_levels.len(), cfg.realizations), (6, 3, 100));
@@ -64,7 +65,7 @@ impl Default for StudyConfig {
 ///
 /// ```
 /// use neolung::fit::JacobianKind;
-/// use neolung::fit::study::{StudyConfig, run};
+/// use neolung::lung::study::{StudyConfig, run};
 /// use neolung::lung::params::ParamId;
 /// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
@@ -101,7 +102,7 @@ pub struct FitRecord {
 /// Mean and SD of the estimates and the fit statistics of one (scenario, noise, Jacobian) cell.
 ///
 /// ```
-/// use neolung::fit::study::{StudyConfig, run};
+/// use neolung::lung::study::{StudyConfig, run};
 /// use neolung::lung::params::ParamId;
 /// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
@@ -153,7 +154,7 @@ pub struct SummaryRow {
 /// The whole study.
 ///
 /// ```
-/// use neolung::fit::study::{StudyConfig, run};
+/// use neolung::lung::study::{StudyConfig, run};
 /// use neolung::lung::params::ParamId;
 /// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
@@ -238,7 +239,20 @@ fn one(cfg: &StudyConfig, task: Task) -> Vec<FitRecord> {
     cfg.jacobians
         .iter()
         .map(|&jac| {
-            let mut spec = FitSpec::new(s, &cfg.fitted, jac);
+            let m = match model(s, &truth) {
+                Ok(m) => m,
+                Err(e) => {
+                    return FitRecord {
+                        scenario: s,
+                        noise: level,
+                        realization: r,
+                        jacobian: jac,
+                        cost_true: None,
+                        result: Err(e.to_string()),
+                    };
+                }
+            };
+            let mut spec = FitSpec::new(&m, &indices(&cfg.fitted), jac);
             spec.start = spec
                 .truth
                 .iter()
@@ -247,10 +261,13 @@ fn one(cfg: &StudyConfig, task: Task) -> Vec<FitRecord> {
                 .collect();
             spec.set_bounds_from_start();
             let (cost_true, result) = match &data {
-                Ok(d) => (
-                    cost_at(&spec, &spec.truth, d).ok(),
-                    fit(&spec, d).map_err(|e| e.to_string()),
-                ),
+                Ok(d) => {
+                    let obs = d.observations();
+                    (
+                        cost_at(&m, &spec, &spec.truth, &obs).ok(),
+                        fit(&m, &spec, &obs).map_err(|e| e.to_string()),
+                    )
+                }
                 Err(e) => (None, Err(e.to_string())),
             };
             FitRecord {
@@ -266,7 +283,7 @@ fn one(cfg: &StudyConfig, task: Task) -> Vec<FitRecord> {
 }
 
 /// ```
-/// use neolung::fit::study::{run, StudyConfig};
+/// use neolung::lung::study::{run, StudyConfig};
 /// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowCpap],
@@ -290,7 +307,7 @@ pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, S
 /// finished (scenario, noise, realization)'s records to `finished` (to journal them).
 ///
 /// ```
-/// use neolung::fit::study::{StudyConfig, run_resumable};
+/// use neolung::lung::study::{StudyConfig, run_resumable};
 /// use neolung::lung::scenario::Scenario;
 /// use std::sync::atomic::AtomicBool;
 /// let cfg = StudyConfig {
@@ -376,7 +393,7 @@ fn mean(v: &[f64]) -> f64 {
 /// Table *simulations*: mean and SD of each estimate per (scenario, noise, Jacobian).
 ///
 /// ```
-/// use neolung::fit::study::{StudyConfig, run, summarize};
+/// use neolung::lung::study::{StudyConfig, run, summarize};
 /// use neolung::lung::params::ParamId;
 /// use neolung::lung::scenario::Scenario;
 /// let cfg = StudyConfig {

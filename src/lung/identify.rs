@@ -1,69 +1,22 @@
-//! From a scenario to its identifiable subset: sensitivities (exact or finite-difference), the
-//! scaled matrix Ŝ, and the [`analyse`] of it; and the six scenarios combined.
+//! From a scenario to its identifiable subset: the scenario resolved into a [`LungModel`], its
+//! sensitivities (exact or finite-difference), the scaled matrix Ŝ on the paper's analysis
+//! window, and the [`analyse`] of it; and the six scenarios combined.
 
-use super::{Analysis, Combined, IdentError, analyse, combine};
-use crate::lung::params::MU_INC;
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::SimConfig;
-use crate::sens::fd::FdOptions;
-use crate::sens::{SensError, SensParam, Sensitivities, ad, fd};
-use serde::Serialize;
-
-/// The paper's rank cutoff η = 10·ε_FD = 1e-3.
-pub const ETA: f64 = 1e-3;
-
-/// How sensitivities are computed.
-///
-/// ```
-/// use neolung::ident::pipeline::{Method, scenario};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::SensParam;
-/// use neolung::sens::fd::FdOptions;
-/// use neolung::lung::simulation::SimConfig;
-/// let s = Scenario::HighNone;
-/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
-/// let ad = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
-/// let fd = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Fd(FdOptions::default())).unwrap();
-/// // The same subset either way here; the matrices differ by the FD truncation error.
-/// assert_eq!(ad.analysis.subset.len(), fd.analysis.subset.len());
-/// assert!((&ad.matrix - &fd.matrix).norm() < 1e-2 * ad.matrix.norm());
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// Exact, from dual numbers.
-    Ad,
-    /// Finite differences.
-    Fd(FdOptions),
-}
-
-impl Method {
-    /// `ad`, `fd` (forward) or `central`.
-    ///
-    /// ```
-    /// use neolung::ident::pipeline::Method;
-    /// use neolung::sens::fd::{FdOptions, Scheme};
-    /// assert_eq!(Method::Ad.name(), "ad");
-    /// assert_eq!(Method::Fd(FdOptions::default()).name(), "fd");
-    /// let central = FdOptions { scheme: Scheme::Central, ..FdOptions::default() };
-    /// assert_eq!(Method::Fd(central).name(), "central");
-    /// ```
-    pub fn name(&self) -> &'static str {
-        match self {
-            Method::Ad => "ad",
-            Method::Fd(o) if o.scheme == fd::Scheme::Central => "central",
-            Method::Fd(_) => "fd",
-        }
-    }
-}
+use super::params::MU_INC;
+use super::scenario::Scenario;
+use super::simulation::{SimConfig, SimulationError};
+use super::{ANALYSIS_WINDOW, LungModel, SensParam};
+use crate::ident::{Analysis, Combined, ETA, IdentError, analyse, combine};
+use crate::sens::{Method, SensError, Sensitivities};
 
 /// A pipeline failure.
 ///
 /// ```
-/// use neolung::ident::pipeline::{Method, PipelineError, scenario};
+/// use neolung::lung::identify::{PipelineError, scenario};
+/// use neolung::sens::Method;
 /// use neolung::ode::Options;
 /// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::SensParam;
+/// use neolung::lung::SensParam;
 /// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::LowNone;
 /// let wrt = SensParam::parse_list("k").unwrap();
@@ -83,6 +36,14 @@ pub enum PipelineError {
         /// Why.
         source: SensError,
     },
+    /// The scenario could not be resolved into a model (its parameters or FRC balance).
+    #[error("{scenario}: {source}")]
+    Model {
+        /// Which scenario.
+        scenario: Scenario,
+        /// Why.
+        source: SimulationError,
+    },
     /// The analysis failed.
     #[error("{scenario}: {source}")]
     Ident {
@@ -96,15 +57,16 @@ pub enum PipelineError {
 /// One scenario analysed.
 ///
 /// ```
-/// use neolung::ident::pipeline::{Method, scenario};
+/// use neolung::lung::identify::scenario;
+/// use neolung::sens::Method;
 /// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::SensParam;
+/// use neolung::lung::SensParam;
 /// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::LowCpap;
 /// let wrt = SensParam::parse_list("gamma,k,Amus").unwrap();
 /// let r = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
 /// assert_eq!((r.matrix.nrows(), r.matrix.ncols()), (400, 3));
-/// assert_eq!(r.sens.params, wrt);
+/// assert_eq!(r.sens.params, ["gamma", "k", "Amus"]);
 /// assert_eq!(r.analysis.composite.len(), 3);
 /// ```
 #[derive(Clone, Debug)]
@@ -119,12 +81,50 @@ pub struct ScenarioResult {
     pub analysis: Analysis,
 }
 
+/// The sensitivities of one scenario (its parameters `params`, initial P_el as `cfg` says) with
+/// respect to `wrt` by `method`, on `cfg`'s grid.
+///
+/// ```
+/// use neolung::lung::identify::sensitivities;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// use neolung::sens::Method;
+/// let s = Scenario::HighNone;
+/// let wrt = SensParam::parse_list("Amus").unwrap();
+/// let sens = sensitivities(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
+/// assert_eq!((sens.t.len(), sens.outputs.clone()), (501, vec!["Vdot".to_string(), "Ppl".to_string()]));
+/// // At t = 0 the state is given and P_mus(0) = 0: nothing depends on A_mus yet.
+/// assert!(sens.d[1][0][0].abs() < 1e-12);
+/// ```
+pub fn sensitivities(
+    s: Scenario,
+    params: &super::params::ParamSet,
+    wrt: &[SensParam],
+    cfg: &SimConfig,
+    method: Method,
+) -> Result<Sensitivities, PipelineError> {
+    let model_err = |source| PipelineError::Model {
+        scenario: s,
+        source,
+    };
+    let model = LungModel::resolve(s, params, cfg.initial_pel).map_err(model_err)?;
+    let grid = cfg.grid().map_err(model_err)?;
+    method
+        .sensitivities(&model, &SensParam::indices(wrt), &grid, &cfg.solver)
+        .map_err(|source| PipelineError::Sens {
+            scenario: s,
+            source,
+        })
+}
+
 /// Computes the sensitivities of one scenario by `method` and analyses them.
 ///
 /// ```
-/// use neolung::ident::pipeline::{scenario, Method};
+/// use neolung::lung::identify::scenario;
+/// use neolung::sens::Method;
 /// use neolung::lung::scenario::Scenario;
-/// use neolung::sens::SensParam;
+/// use neolung::lung::SensParam;
 /// use neolung::lung::simulation::SimConfig;
 /// let s = Scenario::LowGrunt;
 /// let wrt = SensParam::parse_list("all").unwrap();
@@ -133,7 +133,7 @@ pub struct ScenarioResult {
 /// ```
 pub fn scenario(
     s: Scenario,
-    params: &crate::lung::params::ParamSet,
+    params: &super::params::ParamSet,
     wrt: &[SensParam],
     cfg: &SimConfig,
     method: Method,
@@ -142,12 +142,8 @@ pub fn scenario(
         scenario: s,
         source,
     };
-    let sens = match method {
-        Method::Ad => ad::sensitivities(s, params, wrt, cfg),
-        Method::Fd(o) => fd::sensitivities(s, params, wrt, cfg, &o),
-    }
-    .map_err(sens_err)?;
-    let matrix = sens.scaled_matrix().map_err(sens_err)?;
+    let sens = sensitivities(s, params, wrt, cfg, method)?;
+    let matrix = sens.scaled_matrix(ANALYSIS_WINDOW).map_err(sens_err)?;
     let analysis = analyse(&matrix, ETA).map_err(|source| PipelineError::Ident {
         scenario: s,
         source,
@@ -163,7 +159,8 @@ pub fn scenario(
 /// The paper's study: all six scenarios, the 20 analysed parameters, combined.
 ///
 /// ```
-/// use neolung::ident::pipeline::{all_scenarios, Method};
+/// use neolung::lung::identify::all_scenarios;
+/// use neolung::sens::Method;
 /// use neolung::lung::params::MU_INC;
 /// use neolung::lung::simulation::SimConfig;
 /// let (results, combined) = all_scenarios(&SimConfig::default(), Method::Ad).unwrap();

@@ -1,0 +1,338 @@
+//! The lung model as a [`ParametricModel`]: a scenario resolved into one instance (its 26 table
+//! parameters and the initial P_el), the quantities sensitivities are taken with respect to, and
+//! the paper's analysis window.
+
+use super::model::{self, ModelParams, N_STATES, VC_INITIAL_ML};
+use super::params::{MU_INC, N_PARAMS, ParamError, ParamId, ParamSet};
+use super::scenario::Scenario;
+use super::simulation::{InitialPel, SimulationError};
+use crate::model::{ModelError, ParametricModel};
+use crate::ode::{RhsError, Side, TimeTerms};
+use crate::scalar::Scalar;
+use std::fmt;
+
+/// Start and end (exclusive) of the analysis window: breaths 3 and 4, t = 2.00 … 3.99 s.
+pub const ANALYSIS_WINDOW: (f64, f64) = (2.0, 4.0);
+
+/// The position of P_el(0) in the lung model's parameter vector (after the 26 table entries).
+pub const PEL0_INDEX: usize = N_PARAMS;
+
+/// The observables the paper fits and analyses: airflow V̇ (ml/s) and pleural pressure P_pl
+/// (cmH2O).
+pub const OBSERVABLES: [&str; 2] = ["Vdot", "Ppl"];
+
+/// The lung model at one parameter set and initial P_el: 27 parameters (the table, then `Pel0`),
+/// observables V̇ and P_pl.
+///
+/// ```
+/// use neolung::lung::LungModel;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::InitialPel;
+/// use neolung::model::ParametricModel;
+/// let s = Scenario::LowNone;
+/// let m = LungModel::resolve(s, &s.params(), InitialPel::Published).unwrap();
+/// assert_eq!(m.parameter_values().len(), 27);
+/// assert_eq!(m.parameter_values()[26], 2.015); // the published P_el(0) of low C_w
+/// assert_eq!(m.observable_names(), ["Vdot", "Ppl"]);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct LungModel {
+    params: ParamSet,
+    pel0: f64,
+}
+
+/// The lung model's constants: the model constants and the initial P_el.
+///
+/// ```
+/// use neolung::lung::LungModel;
+/// use neolung::lung::params::ParamSet;
+/// use neolung::model::ParametricModel;
+/// let m = LungModel::new(&ParamSet::nominal(), 1.0);
+/// let c = m.constants(&m.parameter_values()).unwrap();
+/// assert_eq!((c.model.rum, c.pel0), (0.02, 1.0));
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct LungConstants<D> {
+    /// The model constants in model units.
+    pub model: ModelParams<D>,
+    /// The initial elastic recoil pressure (cmH2O).
+    pub pel0: D,
+}
+
+impl LungModel {
+    /// The model at `params` starting from P_el(0) = `pel0`.
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// assert_eq!(LungModel::new(&ParamSet::nominal(), 0.9).pel0(), 0.9);
+    /// ```
+    pub fn new(params: &ParamSet, pel0: f64) -> Self {
+        LungModel {
+            params: params.clone(),
+            pel0,
+        }
+    }
+
+    /// A scenario's parameters (with any overrides) resolved into an instance: the initial P_el
+    /// published, from the FRC balance, or given.
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::InitialPel;
+    /// let s = Scenario::HighNone;
+    /// let m = LungModel::resolve(s, &s.params(), InitialPel::Value(1.1)).unwrap();
+    /// assert_eq!(m.pel0(), 1.1);
+    /// ```
+    pub fn resolve(
+        scenario: Scenario,
+        params: &ParamSet,
+        initial: InitialPel,
+    ) -> Result<Self, SimulationError> {
+        params.check_consistency()?;
+        let pel0 = match initial {
+            InitialPel::Published => scenario.published_pel0(),
+            InitialPel::Frc => model::frc(&ModelParams::from_set(params))?.pel,
+            InitialPel::Value(v) => v,
+        };
+        Ok(LungModel::new(params, pel0))
+    }
+
+    /// The table parameters.
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// assert_eq!(LungModel::new(&ParamSet::nominal(), 1.0).params(), &ParamSet::nominal());
+    /// ```
+    pub fn params(&self) -> &ParamSet {
+        &self.params
+    }
+
+    /// The initial P_el (cmH2O).
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// assert_eq!(LungModel::new(&ParamSet::nominal(), 2.0).pel0(), 2.0);
+    /// ```
+    pub fn pel0(&self) -> f64 {
+        self.pel0
+    }
+}
+
+fn domain(e: ParamError) -> ModelError {
+    ModelError::Domain(e.to_string())
+}
+
+/// The grunting branch of a step's side of the V̇ = 0 switch.
+fn expiratory(side: Side) -> Option<bool> {
+    match side {
+        Side::Auto => None,
+        Side::Positive => Some(false),
+        Side::Negative => Some(true),
+    }
+}
+
+fn rhs_error(e: model::DomainError) -> RhsError {
+    RhsError(e.to_string())
+}
+
+impl ParametricModel<N_STATES> for LungModel {
+    type Constants<D: Scalar> = LungConstants<D>;
+
+    fn parameter_names(&self) -> Vec<String> {
+        let table = ParamId::ALL.iter().map(|p| p.name().to_string());
+        table.chain(std::iter::once("Pel0".to_string())).collect()
+    }
+
+    fn parameter_values(&self) -> Vec<f64> {
+        let mut v = self.params.values().to_vec();
+        v.push(self.pel0);
+        v
+    }
+
+    fn constants<D: Scalar>(&self, p: &[D]) -> Result<LungConstants<D>, ModelError> {
+        let (Some(table), Some(&pel0)) = (p.get(..N_PARAMS), p.get(PEL0_INDEX)) else {
+            return Err(ModelError::ParameterCount {
+                expected: N_PARAMS + 1,
+                got: p.len(),
+            });
+        };
+        let values: [D; N_PARAMS] = crate::model::fixed_length(table)?;
+        ParamSet::from_values(&values.map(|v| v.re())).map_err(domain)?;
+        Ok(LungConstants {
+            model: ModelParams::from_values(&values),
+            pel0,
+        })
+    }
+
+    fn map_constants<D: Scalar, E: Scalar>(
+        c: &LungConstants<D>,
+        f: impl Fn(D) -> E,
+    ) -> LungConstants<E> {
+        LungConstants {
+            model: c.model.map(&f),
+            pel0: f(c.pel0),
+        }
+    }
+
+    fn initial_state<D: Scalar>(&self, c: &LungConstants<D>) -> [D; N_STATES] {
+        [D::from(0.0), D::from(VC_INITIAL_ML), c.pel0, D::from(0.0)]
+    }
+
+    fn rhs<D: Scalar>(
+        &self,
+        c: &LungConstants<D>,
+        t: f64,
+        y: &[D; N_STATES],
+        side: Side,
+    ) -> Result<[D; N_STATES], RhsError> {
+        model::rhs_on(&c.model, t, y, expiratory(side)).map_err(rhs_error)
+    }
+
+    /// Grunting multiplies R_u while V̇ < 0: the right-hand side has a kink at V̇ = 0.
+    fn switch(&self, c: &LungConstants<f64>, _t: f64, y: &[f64; N_STATES]) -> Option<f64> {
+        (c.model.rumult != 1.0).then_some(y[0])
+    }
+
+    fn time_terms(&self, c: &LungConstants<f64>, t: f64) -> TimeTerms {
+        TimeTerms::with(t, [model::muscle_pressure(&c.model, t), 0.0])
+    }
+
+    fn rhs_at(
+        &self,
+        c: &LungConstants<f64>,
+        terms: &TimeTerms,
+        y: &[f64; N_STATES],
+        side: Side,
+    ) -> Result<[f64; N_STATES], RhsError> {
+        let pmus = terms.values()[0];
+        model::rhs_given_pmus(&c.model, pmus, y, expiratory(side)).map_err(rhs_error)
+    }
+
+    fn observable_names(&self) -> Vec<String> {
+        OBSERVABLES.map(String::from).to_vec()
+    }
+
+    fn observables<D: Scalar>(
+        &self,
+        c: &LungConstants<D>,
+        t: f64,
+        y: &[D; N_STATES],
+    ) -> Result<Vec<D>, ModelError> {
+        let (_, alg) =
+            model::evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
+        Ok(vec![y[0], alg.ppl])
+    }
+}
+
+/// A quantity sensitivities are taken with respect to.
+///
+/// ```
+/// use neolung::lung::SensParam;
+/// use neolung::lung::params::ParamId;
+/// assert_eq!(SensParam::Param(ParamId::Ku).to_string(), "Ku");
+/// assert_eq!(SensParam::InitialPel.to_string(), "Pel0");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SensParam {
+    /// One of the 20 analysed parameters.
+    Param(ParamId),
+    /// The initial elastic recoil pressure P_el(0) (name `Pel0`).
+    InitialPel,
+}
+
+impl fmt::Display for SensParam {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SensParam::Param(p) => f.write_str(p.name()),
+            SensParam::InitialPel => f.write_str("Pel0"),
+        }
+    }
+}
+
+impl SensParam {
+    /// Parses a name: one of the 20 analysed parameters, or `Pel0`.
+    ///
+    /// ```
+    /// use neolung::lung::SensParam;
+    /// use neolung::lung::params::ParamId;
+    /// assert_eq!(SensParam::parse("Pel0").unwrap(), SensParam::InitialPel);
+    /// assert_eq!(SensParam::parse("gamma").unwrap(), SensParam::Param(ParamId::gamma));
+    /// assert!(SensParam::parse("TLC").is_err()); // fixed, not analysed
+    /// ```
+    pub fn parse(name: &str) -> Result<SensParam, ParamError> {
+        if name.trim().eq_ignore_ascii_case("pel0") {
+            return Ok(SensParam::InitialPel);
+        }
+        let id = ParamId::from_name(name)?;
+        if !id.is_analysed() {
+            return Err(ParamError::NotAnalysed(
+                id.name(),
+                MU_INC.map(|p| p.name()).join(" "),
+            ));
+        }
+        Ok(SensParam::Param(id))
+    }
+
+    /// Parses `all` (the 20 of μ_inc in the paper's order) or a comma-separated list without
+    /// repetitions.
+    ///
+    /// ```
+    /// use neolung::lung::SensParam;
+    /// assert_eq!(SensParam::parse_list("all").unwrap().len(), 20);
+    /// assert_eq!(SensParam::parse_list("Amus,Pel0").unwrap().len(), 2);
+    /// assert!(SensParam::parse_list("Amus,TLC").is_err()); // TLC is fixed, not analysed
+    /// ```
+    pub fn parse_list(list: &str) -> Result<Vec<SensParam>, ParamError> {
+        if list.trim().eq_ignore_ascii_case("all") {
+            return Ok(MU_INC.map(SensParam::Param).to_vec());
+        }
+        let mut out: Vec<SensParam> = Vec::new();
+        for name in list.split(',').filter(|s| !s.trim().is_empty()) {
+            let p = SensParam::parse(name)?;
+            if out.contains(&p) {
+                return Err(ParamError::Repeated(match p {
+                    SensParam::Param(id) => id.name(),
+                    SensParam::InitialPel => "Pel0",
+                }));
+            }
+            out.push(p);
+        }
+        if out.is_empty() {
+            return Err(ParamError::EmptyList);
+        }
+        let max = crate::model::MAX_DIRECTIONS;
+        if out.len() > max {
+            return Err(ParamError::TooMany(out.len(), max));
+        }
+        Ok(out)
+    }
+
+    /// The position in the lung model's parameter vector.
+    ///
+    /// ```
+    /// use neolung::lung::SensParam;
+    /// use neolung::lung::params::ParamId;
+    /// assert_eq!(SensParam::Param(ParamId::TLC).index(), 0);
+    /// assert_eq!(SensParam::InitialPel.index(), 26);
+    /// ```
+    pub fn index(self) -> usize {
+        match self {
+            SensParam::Param(p) => p as usize,
+            SensParam::InitialPel => PEL0_INDEX,
+        }
+    }
+
+    /// The positions of a list.
+    ///
+    /// ```
+    /// use neolung::lung::SensParam;
+    /// assert_eq!(SensParam::indices(&SensParam::parse_list("Pel0").unwrap()), [26]);
+    /// ```
+    pub fn indices(list: &[SensParam]) -> Vec<usize> {
+        list.iter().map(|p| p.index()).collect()
+    }
+}
