@@ -405,6 +405,10 @@ pub struct Options {
     pub rtol: f64,
     /// Absolute tolerance (scaled with `rtol` in the same way).
     pub atol: f64,
+    /// Absolute tolerances per state component instead of `atol` (one per state; the
+    /// sensitivities of a component use its tolerance too).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub atol_components: Option<Vec<f64>>,
     /// First step size (default 1e-6, RADAU5's).
     pub h0: Option<f64>,
     /// Largest step size.
@@ -426,6 +430,7 @@ impl Default for Options {
         Options {
             rtol: 1e-8,
             atol: 1e-8,
+            atol_components: None,
             h0: None,
             h_max: f64::INFINITY,
             max_steps: 200_000,
@@ -482,6 +487,16 @@ impl Options {
             return Err(OptionsError(format!(
                 "atol = {} must lie in (0, 1)",
                 self.atol
+            )));
+        }
+        if let Some(a) = self
+            .atol_components
+            .iter()
+            .flatten()
+            .find(|a| !(a.is_finite() && **a > 0.0 && **a < 1.0))
+        {
+            return Err(OptionsError(format!(
+                "a component's atol = {a} must lie in (0, 1)"
             )));
         }
         if let Some(h) = self.h0

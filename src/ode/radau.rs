@@ -6,8 +6,8 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::{
-    DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, RhsError, Side, SmallLu,
-    Solution, Stats, TimeTerms, Trajectory,
+    DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, RhsError,
+    Side, SmallLu, Solution, Stats, TimeTerms, Trajectory,
 };
 use crate::scalar::Scalar;
 use nalgebra::Complex;
@@ -211,7 +211,8 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     opts: &'a Options,
     tab: Tableau,
     rtol: f64,
-    atol: f64,
+    /// Per-component absolute tolerances (all `opts.atol` unless given per component).
+    atol: [f64; N],
     fnewt: f64,
     stats: Stats,
     /// γ/h I − J: the real block of the transformed Newton matrix, and the error estimate's.
@@ -240,7 +241,11 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     fn new(sys: &'a S, opts: &'a Options) -> Self {
         // RADAU5's tolerance transformation: its estimate is O(h^4), the method O(h^5).
         let rtol = 0.1 * opts.rtol.powf(2.0 / 3.0);
-        let atol = rtol * (opts.atol / opts.rtol);
+        let given = |i: usize| match &opts.atol_components {
+            Some(a) => a.get(i).copied().unwrap_or(opts.atol),
+            None => opts.atol,
+        };
+        let atol = std::array::from_fn(|i| rtol * (given(i) / opts.rtol));
         let fnewt = (10.0 * f64::EPSILON / rtol).max(0.03f64.min(rtol.sqrt()));
         Radau {
             sys,
@@ -278,6 +283,12 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     ) -> Result<Recorded<S::Scalar, N>, IntegrationError> {
         let y0_re = real_parts(&y0);
         if let Err(e) = self.opts.validate() {
+            return Err(self.fail(e.into(), t0, 0.0, &y0_re));
+        }
+        if let Some(a) = &self.opts.atol_components
+            && a.len() != N
+        {
+            let e = OptionsError(format!("{} component tolerances for {N} states", a.len()));
             return Err(self.fail(e.into(), t0, 0.0, &y0_re));
         }
         let bad_times = !t0.is_finite()
@@ -407,7 +418,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             }
             reuse_jacobian = false;
 
-            let scal: [f64; N] = std::array::from_fn(|i| self.atol + self.rtol * y_re[i].abs());
+            let scal: [f64; N] = std::array::from_fn(|i| self.atol[i] + self.rtol * y_re[i].abs());
             let mut z = [[0.0f64; N]; 3];
             if let Some((h_old, ak)) = &cont {
                 let c3q = h_step / h_old;
@@ -513,7 +524,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 let refine = first || reject;
                 let state_norm = |e: &[f64]| {
                     let q = (0..N).map(|i| {
-                        let sc = atol + rtol * y_re[i].abs().max(y_new_re[i].abs());
+                        let sc = atol[i] + rtol * y_re[i].abs().max(y_new_re[i].abs());
                         (e[i] / sc).powi(2)
                     });
                     (q.sum::<f64>() / N as f64).sqrt()
@@ -527,8 +538,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         let mut norm = 0.0f64;
                         for k in 0..S::Scalar::N_DERIV {
                             let q = (0..N).map(|i| {
-                                let sc =
-                                    atol + rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
+                                let sc = atol[i]
+                                    + rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
                                 (e[i].deriv(k) / sc).powi(2)
                             });
                             norm = norm.max((q.sum::<f64>() / N as f64).sqrt());

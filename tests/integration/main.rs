@@ -5,4 +5,5 @@ mod fitting;
 mod integrator;
 mod paper;
 mod properties;
+mod robertson;
 mod sensitivity;
