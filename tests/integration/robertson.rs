@@ -3,12 +3,12 @@
 
 #[allow(dead_code, clippy::indexing_slicing)]
 #[path = "../../examples/robertson.rs"]
-mod robertson;
+mod example;
 
 /// The largest error of `a` against `r` over every entry, each judged against 1e-5 of its own
 /// magnitude or 1e-8 of its component's largest magnitude over time, whichever is larger.
-fn worst(a: &[robertson::Point], r: &[robertson::Point]) -> f64 {
-    let entries = |p: &robertson::Point| -> Vec<f64> {
+fn worst(a: &[example::Point], r: &[example::Point]) -> f64 {
+    let entries = |p: &example::Point| -> Vec<f64> {
         p.y.iter().chain(p.s.iter().flatten()).copied().collect()
     };
     let (ea, er): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (
@@ -31,15 +31,15 @@ fn worst(a: &[robertson::Point], r: &[robertson::Point]) -> f64 {
 
 #[test]
 fn robertson_at_1e_10_meets_a_converged_reference() {
-    let (reference, ..) = robertson::run(1e-12).unwrap();
-    let (tighter, ..) = robertson::run(1e-13).unwrap();
+    let (reference, ..) = example::run(1e-12).unwrap();
+    let (tighter, ..) = example::run(1e-13).unwrap();
     // The reference is converged: ten times tighter changes it by far less than the tolerance.
     assert!(
         worst(&reference, &tighter) < 0.05,
         "{}",
         worst(&reference, &tighter)
     );
-    let (at_1e10, steps, _) = robertson::run(1e-10).unwrap();
+    let (at_1e10, steps, _) = example::run(1e-10).unwrap();
     assert_eq!(at_1e10.len(), 12);
     let w = worst(&at_1e10, &reference);
     assert!(
@@ -65,7 +65,7 @@ fn robertson_at_1e_10_meets_a_converged_reference() {
 fn robertson_at_the_published_tolerance_misses_the_reference() {
     // The check can fail: at the example's own rtol = 1e-4 (as published) the late entries are
     // off by far more than 1e-5.
-    let (reference, ..) = robertson::run(1e-12).unwrap();
-    let (loose, ..) = robertson::run(1e-4).unwrap();
+    let (reference, ..) = example::run(1e-12).unwrap();
+    let (loose, ..) = example::run(1e-4).unwrap();
     assert!(worst(&loose, &reference) > 10.0);
 }
