@@ -279,6 +279,34 @@ pub fn fixed_length<D: Copy, const P: usize>(p: &[D]) -> Result<[D; P], ModelErr
     })
 }
 
+/// Checks that the parameters of `p` at `positions` are positive (and finite), or
+/// [`ModelError::Parameter`] naming the first that is not.
+///
+/// ```
+/// use neolung::model::require_positive;
+/// let names = ["R".to_string(), "C".to_string()];
+/// assert!(require_positive(&names, &[1.0, 2.0], &[0, 1]).is_ok());
+/// let e = require_positive(&names, &[1.0, -2.0], &[0, 1]).unwrap_err();
+/// assert_eq!(e.to_string(), "parameter C = -2: must be > 0");
+/// ```
+pub fn require_positive<D: Scalar>(
+    names: &[String],
+    p: &[D],
+    positions: &[usize],
+) -> Result<(), ModelError> {
+    for &i in positions {
+        let value = p.get(i).map_or(f64::NAN, |v| v.re());
+        if !(value.is_finite() && value > 0.0) {
+            return Err(ModelError::Parameter {
+                name: names.get(i).cloned().unwrap_or_else(|| format!("#{i}")),
+                value,
+                reason: "must be > 0".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Why a model solve failed: the model refused its constants or an output, or the integrator
 /// failed.
 ///

@@ -3,6 +3,7 @@
 mod cli;
 mod fitting;
 mod integrator;
+mod own_model;
 mod paper;
 mod properties;
 mod robertson;
