@@ -182,6 +182,7 @@ impl ParametricModel<N_STATES> for LungModel {
         [D::from(0.0), D::from(VC_INITIAL_ML), c.pel0, D::from(0.0)]
     }
 
+    #[inline(always)]
     fn rhs<D: Scalar>(
         &self,
         c: &LungConstants<D>,
