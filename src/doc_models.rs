@@ -78,3 +78,21 @@ impl OdeSystem<2> for Oscillator {
         jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
     }
 }
+
+/// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2: a least-squares problem for the LM.
+pub struct Line;
+
+impl crate::fit::lm::Problem for Line {
+    type Error = String;
+    fn residuals(&mut self, x: &[f64]) -> Result<nalgebra::DVector<f64>, String> {
+        let r = (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64));
+        Ok(nalgebra::DVector::from_iterator(3, r))
+    }
+    fn jacobian(
+        &mut self,
+        x: &[f64],
+    ) -> Result<(nalgebra::DVector<f64>, nalgebra::DMatrix<f64>), String> {
+        let j = nalgebra::DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
+        Ok((self.residuals(x)?, j))
+    }
+}

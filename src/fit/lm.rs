@@ -13,6 +13,7 @@
 //! // r(x) = x − 3 on [0, 2]: the optimum sits on the upper bound.
 //! struct P;
 //! impl Problem for P {
+//!     type Error = String;
 //!     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
 //!         Ok(DVector::from_vec(vec![x[0] - 3.0]))
 //!     }
@@ -38,6 +39,7 @@ use serde::{Deserialize, Serialize};
 /// // Fit y = a + b·t to three exact points of y = 1 + 2t.
 /// struct Line;
 /// impl Problem for Line {
+///     type Error = String;
 ///     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
 ///         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
 ///     }
@@ -50,64 +52,33 @@ use serde::{Deserialize, Serialize};
 /// assert!((r.x[0] - 1.0).abs() < 1e-3 && (r.x[1] - 2.0).abs() < 1e-3); // f ≤ tol² = 1e-8
 /// ```
 pub trait Problem {
+    /// Why a model evaluation failed (recorded in [`Status::ModelFailure`]).
+    type Error: std::fmt::Display;
     /// Residuals at `x` (an error is a failed model evaluation: a rejected trial).
     ///
     /// ```
-    /// # use nalgebra::{DMatrix, DVector};
+    /// # use neolung::doc_models::Line;
     /// # use neolung::fit::lm::Problem;
-    /// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
-    /// # struct Line;
-    /// # impl Problem for Line {
-    /// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-    /// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
-    /// #     }
-    /// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-    /// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
-    /// #         Ok((self.residuals(x)?, j))
-    /// #     }
-    /// # }
     /// let r = Line.residuals(&[1.0, 2.0]).unwrap();
     /// assert_eq!(r.norm(), 0.0);
     /// ```
-    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String>;
+    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, Self::Error>;
     /// Residuals and Jacobian ∂r/∂x at `x`.
     ///
     /// ```
-    /// # use nalgebra::{DMatrix, DVector};
+    /// # use neolung::doc_models::Line;
     /// # use neolung::fit::lm::Problem;
-    /// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
-    /// # struct Line;
-    /// # impl Problem for Line {
-    /// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-    /// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
-    /// #     }
-    /// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-    /// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
-    /// #         Ok((self.residuals(x)?, j))
-    /// #     }
-    /// # }
     /// let (_, j) = Line.jacobian(&[0.0, 0.0]).unwrap();
     /// assert_eq!((j.nrows(), j.ncols(), j[(2, 1)]), (3, 2, 2.0));
     /// ```
-    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String>;
+    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), Self::Error>;
 }
 
 /// Solver settings.
 ///
 /// ```
-/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::doc_models::Line;
 /// # use neolung::fit::lm::Problem;
-/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
-/// # struct Line;
-/// # impl Problem for Line {
-/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
-/// #     }
-/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
-/// #         Ok((self.residuals(x)?, j))
-/// #     }
-/// # }
 /// use neolung::fit::lm::{LmOptions, Status, minimize};
 /// let opts = LmOptions { max_iter: 1, ..LmOptions::default() };
 /// assert_eq!(LmOptions::default().nu0, 0.2); // the paper's starting ν
@@ -141,19 +112,8 @@ impl Default for LmOptions {
 /// Why the iteration stopped.
 ///
 /// ```
-/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::doc_models::Line;
 /// # use neolung::fit::lm::Problem;
-/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
-/// # struct Line;
-/// # impl Problem for Line {
-/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
-/// #     }
-/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
-/// #         Ok((self.residuals(x)?, j))
-/// #     }
-/// # }
 /// use neolung::fit::lm::{LmOptions, Status, minimize};
 /// let r = minimize(&mut Line, &[0.5, 0.5], &[0.0, 0.0], &[5.0, 5.0], &LmOptions::default()).unwrap();
 /// assert!(r.status.converged());
@@ -213,19 +173,8 @@ impl Status {
 /// One row of the iteration history (row 0: the start).
 ///
 /// ```
-/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::doc_models::Line;
 /// # use neolung::fit::lm::Problem;
-/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
-/// # struct Line;
-/// # impl Problem for Line {
-/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
-/// #     }
-/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
-/// #         Ok((self.residuals(x)?, j))
-/// #     }
-/// # }
 /// use neolung::fit::lm::{LmOptions, minimize};
 /// let r = minimize(&mut Line, &[0.5, 0.5], &[0.0, 0.0], &[5.0, 5.0], &LmOptions::default()).unwrap();
 /// let (first, last) = (&r.history[0], r.history.last().unwrap());
@@ -256,19 +205,8 @@ pub struct Iteration {
 /// The outcome of a minimisation.
 ///
 /// ```
-/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::doc_models::Line;
 /// # use neolung::fit::lm::Problem;
-/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
-/// # struct Line;
-/// # impl Problem for Line {
-/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
-/// #     }
-/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
-/// #         Ok((self.residuals(x)?, j))
-/// #     }
-/// # }
 /// use neolung::fit::lm::{LmOptions, minimize};
 /// let r = minimize(&mut Line, &[0.5, 0.5], &[0.0, 0.0], &[5.0, 5.0], &LmOptions::default()).unwrap();
 /// assert!(r.cost < 1e-8);
@@ -297,27 +235,42 @@ pub struct LmResult {
 /// Bad solver input.
 ///
 /// ```
-/// # use nalgebra::{DMatrix, DVector};
+/// # use neolung::doc_models::Line;
 /// # use neolung::fit::lm::Problem;
-/// # /// r_i = a + b·t_i − y_i for y = 1 + 2t at t = 0, 1, 2.
-/// # struct Line;
-/// # impl Problem for Line {
-/// #     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
-/// #         Ok(DVector::from_iterator(3, (0..3).map(|i| x[0] + x[1] * i as f64 - (1.0 + 2.0 * i as f64))))
-/// #     }
-/// #     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
-/// #         let j = DMatrix::from_fn(3, 2, |i, c| if c == 0 { 1.0 } else { i as f64 });
-/// #         Ok((self.residuals(x)?, j))
-/// #     }
-/// # }
 /// use neolung::fit::lm::{LmOptions, minimize};
 /// // Bounds in the wrong order are refused before anything is evaluated.
 /// let e = minimize(&mut Line, &[0.5, 0.5], &[1.0, 0.0], &[0.0, 5.0], &LmOptions::default()).unwrap_err();
 /// assert!(e.to_string().starts_with("invalid least-squares problem"));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid least-squares problem: {0}")]
-pub struct LmError(pub String);
+pub enum LmError {
+    /// Start values and bounds of different lengths, or none.
+    #[error(
+        "invalid least-squares problem: {start} start values, {lower} lower and {upper} upper bounds"
+    )]
+    Dimensions {
+        /// Start values given.
+        start: usize,
+        /// Lower bounds given.
+        lower: usize,
+        /// Upper bounds given.
+        upper: usize,
+    },
+    /// A variable whose bounds are not ordered or whose start is not finite.
+    #[error(
+        "invalid least-squares problem: variable {variable}: bounds [{lower}, {upper}] must satisfy lower < upper, start {start} finite"
+    )]
+    Bounds {
+        /// Its position.
+        variable: usize,
+        /// Lower bound.
+        lower: f64,
+        /// Upper bound.
+        upper: f64,
+        /// Start.
+        start: f64,
+    },
+}
 
 struct State {
     z: DVector<f64>,
@@ -406,6 +359,7 @@ fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
 /// // r(x) = (x0 - 3, 2 (x1 + 1)), with x1 bounded below by 0: the optimum sits on the bound.
 /// struct Shifted;
 /// impl Problem for Shifted {
+///     type Error = String;
 ///     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
 ///         Ok(DVector::from_vec(vec![x[0] - 3.0, 2.0 * (x[1] + 1.0)]))
 ///     }
@@ -420,8 +374,8 @@ fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
 /// ```
 ///
 /// Minimises `rᵀr` over `lower ≤ x ≤ upper` from `x0` (projected into the bounds if outside).
-pub fn minimize(
-    problem: &mut dyn Problem,
+pub fn minimize<P: Problem + ?Sized>(
+    problem: &mut P,
     x0: &[f64],
     lower: &[f64],
     upper: &[f64],
@@ -429,20 +383,22 @@ pub fn minimize(
 ) -> Result<LmResult, LmError> {
     let n = x0.len();
     if n == 0 || lower.len() != n || upper.len() != n {
-        return Err(LmError(format!(
-            "{n} start values, {} lower and {} upper bounds",
-            lower.len(),
-            upper.len()
-        )));
+        return Err(LmError::Dimensions {
+            start: n,
+            lower: lower.len(),
+            upper: upper.len(),
+        });
     }
     let bad = |i: usize| {
         upper[i].is_nan() || lower[i].is_nan() || upper[i] <= lower[i] || !x0[i].is_finite()
     };
     if let Some(i) = (0..n).find(|&i| bad(i)) {
-        return Err(LmError(format!(
-            "variable {i}: bounds [{}, {}] must satisfy lower < upper, start {} finite",
-            lower[i], upper[i], x0[i]
-        )));
+        return Err(LmError::Bounds {
+            variable: i,
+            lower: lower[i],
+            upper: upper[i],
+            start: x0[i],
+        });
     }
     let lo = DVector::from_column_slice(lower);
     let d = DVector::from_fn(n, |i, _| upper[i] - lower[i]);
@@ -462,7 +418,7 @@ pub fn minimize(
     };
     let (r0, j0) = match problem.jacobian(&to_x(&z0)) {
         Ok(v) => v,
-        Err(msg) => return Ok(failure(to_x(&z0), msg, Vec::new(), 0, 1)),
+        Err(e) => return Ok(failure(to_x(&z0), e.to_string(), Vec::new(), 0, 1)),
     };
     let mut s = state(z0, r0, &j0, &d);
     let mut nu = opts.nu0;
@@ -526,7 +482,7 @@ pub fn minimize(
             jacobian_evals += 1;
             match problem.jacobian(&to_x(&zt)) {
                 Ok((r, j)) => s = state(zt, r, &j, &d),
-                Err(msg) => break 'outer Status::ModelFailure(msg),
+                Err(e) => break 'outer Status::ModelFailure(e.to_string()),
             }
             it += 1;
             history.push(record(it, &s, nu, rejected));
@@ -557,6 +513,7 @@ mod tests {
         R: FnMut(&[f64]) -> DVector<f64>,
         J: FnMut(&[f64]) -> DMatrix<f64>,
     {
+        type Error = String;
         fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
             Ok((self.0)(x))
         }
@@ -646,6 +603,7 @@ mod tests {
         // The model fails for x > 1.5: the solver must back off and still converge to 1.
         struct P;
         impl Problem for P {
+            type Error = String;
             fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
                 if x[0] > 1.5 {
                     Err("domain".into())

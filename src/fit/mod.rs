@@ -102,6 +102,9 @@ pub enum FitError {
     /// Bad specification.
     #[error("{0}")]
     Invalid(String),
+    /// The start values or bounds cannot be used.
+    #[error(transparent)]
+    Lm(#[from] lm::LmError),
     /// The model refused a parameter vector.
     #[error(transparent)]
     Model(#[from] ModelError),
@@ -363,10 +366,9 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         DVector::from_iterator(self.data.t.len() * self.scales.len(), rows)
     }
 
-    fn real_residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+    fn real_residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, FitError> {
         let p = self.params_at(x);
-        let sol =
-            solve(self.model, &p, &self.data.t, &self.spec.solver).map_err(|e| e.to_string())?;
+        let sol = solve(self.model, &p, &self.data.t, &self.spec.solver)?;
         self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
         Ok(self.residual_vector(&sol.observables))
     }
@@ -392,7 +394,7 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
     fn residuals_and_jacobian(
         &mut self,
         x: &[f64],
-    ) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    ) -> Result<(DVector<f64>, DMatrix<f64>), FitError> {
         let p = self.params_at(x);
         let (model, t, spec) = (self.model, &self.data.t, self.spec);
         let sens = match spec.jacobian {
@@ -401,8 +403,7 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
                 let fd = FdOptions::default();
                 fd::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver, &fd)
             }
-        }
-        .map_err(|e| e.to_string())?;
+        }?;
         self.count(&sens);
         let r = self.residual_vector(&sens.y);
         Ok((r, self.jacobian_of(x, &sens)))
@@ -410,11 +411,11 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
 }
 
 impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N> {
-    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+    type Error = FitError;
+    fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, FitError> {
         if self.spec.jacobian == JacobianKind::Ad {
             let p = self.params_at(x);
-            let (sol, traj) = solve_recorded(self.model, &p, &self.data.t, &self.spec.solver)
-                .map_err(|e| e.to_string())?;
+            let (sol, traj) = solve_recorded(self.model, &p, &self.data.t, &self.spec.solver)?;
             self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
             let r = self.residual_vector(&sol.observables);
             self.recorded = Some((x.to_vec(), r.clone(), traj));
@@ -423,7 +424,7 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
         self.real_residuals(x)
     }
 
-    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+    fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), FitError> {
         if let Some((xc, r, traj)) = self.recorded.take()
             && xc == x
         {
@@ -502,8 +503,7 @@ pub fn fit<Mo: ParametricModel<N>, const N: usize>(
         &spec.lower,
         &spec.upper,
         &spec.lm,
-    )
-    .map_err(|e| FitError::Invalid(e.to_string()))?;
+    )?;
     let params = (spec.fitted.iter().zip(&spec.start).zip(r.x.iter()))
         .zip(spec.lower.iter().zip(&spec.upper).zip(&spec.truth))
         .map(
@@ -550,7 +550,6 @@ pub fn cost_at<Mo: ParametricModel<N>, const N: usize>(
     ModelProblem::new(model, spec, data)?
         .real_residuals(params)
         .map(|r| r.norm_squared())
-        .map_err(FitError::Invalid)
 }
 
 /// The random stream `stream` of seed `seed` (ChaCha8): one stream per independent task, so

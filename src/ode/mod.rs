@@ -573,15 +573,11 @@ impl std::ops::AddAssign for Stats {
 /// What went wrong in a solve.
 ///
 /// ```
-/// use neolung::ode::{FailureKind, Options};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, SimulationError, simulate};
-/// let s = Scenario::LowNone;
-/// let cfg = SimConfig { solver: Options { max_steps: 10, ..Options::default() }, ..SimConfig::default() };
-/// match simulate(s, &s.params(), &cfg) {
-///     Err(SimulationError::Integration(e)) => assert_eq!(e.kind, FailureKind::TooManySteps(10)),
-///     other => panic!("expected a step-limit failure, got {other:?}"),
-/// }
+/// # use neolung::doc_models::Oscillator;
+/// use neolung::ode::{FailureKind, Options, solve};
+/// let opts = Options { max_steps: 10, ..Options::default() };
+/// let e = solve(&Oscillator, 0.0, [1.0, 0.0], &[20.0], &opts).unwrap_err();
+/// assert_eq!(e.kind, FailureKind::TooManySteps(10));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FailureKind {
@@ -591,17 +587,20 @@ pub enum FailureKind {
     /// The initial state is outside the right-hand side's domain.
     #[error("the initial state is invalid: {0}")]
     InitialState(RhsError),
+    /// The Jacobian cannot be evaluated at an accepted state after the start.
+    #[error("the Jacobian cannot be evaluated at an accepted state: {0}")]
+    Jacobian(RhsError),
     /// The step size fell below what double precision resolves; `reason` is the last failure.
     #[error("step size underflow (the tolerance cannot be met); last failure: {reason}")]
     StepSizeUnderflow {
         /// The failure that forced the last reduction.
-        reason: String,
+        reason: StepFailure,
     },
     /// A fixed-step solve's Newton iteration did not converge.
     #[error("Newton iteration failed at a fixed step: {reason}")]
     FixedStepFailed {
         /// Why.
-        reason: String,
+        reason: StepFailure,
     },
     /// The step limit was reached.
     #[error("more than {0} steps needed")]
@@ -609,24 +608,82 @@ pub enum FailureKind {
     /// A replayed trajectory does not start where the replay does, or a step of it cannot be
     /// differentiated.
     #[error("cannot replay the trajectory: {0}")]
-    Replay(String),
+    Replay(ReplayFailure),
     /// The output times are not increasing from the start time.
     #[error("output times must be finite, non-decreasing and not before t0: {0}")]
     BadOutputTimes(String),
 }
 
+/// Why one step attempt failed (and the step was retried smaller).
+///
+/// ```
+/// use neolung::ode::StepFailure;
+/// assert_eq!(StepFailure::NewtonDiverging(1.5).to_string(), "Newton iteration diverging (rate 1.50)");
+/// assert_eq!(StepFailure::None.to_string(), "none");
+/// ```
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepFailure {
+    /// No step has failed yet.
+    #[error("none")]
+    None,
+    /// The Newton matrix is singular.
+    #[error("singular Newton matrix")]
+    SingularNewtonMatrix,
+    /// The Newton iteration used its iterations without converging.
+    #[error("Newton iteration did not converge in {0} iterations")]
+    NewtonNotConverged(usize),
+    /// A Newton increment is not finite.
+    #[error("non-finite Newton increment")]
+    NonFiniteIncrement,
+    /// The Newton iteration converges too slowly to finish within its iterations.
+    #[error("Newton iteration converging too slowly")]
+    NewtonTooSlow,
+    /// The Newton iteration diverges (contraction rate ≥ 1).
+    #[error("Newton iteration diverging (rate {0:.2})")]
+    NewtonDiverging(f64),
+    /// A stage or end point left the right-hand side's domain.
+    #[error("{0}")]
+    Rhs(RhsError),
+    /// The exact stage-sensitivity system is singular.
+    #[error("singular stage-sensitivity matrix")]
+    SingularSensitivityMatrix,
+    /// The error test failed.
+    #[error("error test failed (scaled error {0:.3e})")]
+    ErrorTest(f64),
+}
+
+/// Why a recorded trajectory cannot be replayed.
+///
+/// ```
+/// use neolung::ode::{ReplayFailure, StepFailure};
+/// let e = ReplayFailure::Step(StepFailure::SingularSensitivityMatrix);
+/// assert_eq!(e.to_string(), "singular stage-sensitivity matrix");
+/// ```
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ReplayFailure {
+    /// The replay starts from another state than the recording.
+    #[error("the initial state {given:?} is not the recorded {recorded:?}")]
+    StartsElsewhere {
+        /// The replay's initial state (real parts).
+        given: Vec<f64>,
+        /// The recording's.
+        recorded: Vec<f64>,
+    },
+    /// A recorded step cannot be differentiated.
+    #[error(transparent)]
+    Step(StepFailure),
+}
+
 /// A failed solve, with where it failed.
 ///
 /// ```
-/// use neolung::ode::Options;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, SimulationError, simulate};
-/// let s = Scenario::HighNone;
-/// let cfg = SimConfig { solver: Options { max_steps: 50, ..Options::default() }, ..SimConfig::default() };
-/// let Err(SimulationError::Integration(e)) = simulate(s, &s.params(), &cfg) else { panic!() };
-/// // Where it stopped: the time, the last step size tried and the four states there.
-/// assert!(e.t > 0.0 && e.t < 5.0 && e.h > 0.0);
-/// assert_eq!(e.state.len(), 4);
+/// # use neolung::doc_models::Oscillator;
+/// use neolung::ode::{Options, solve};
+/// let opts = Options { max_steps: 10, ..Options::default() };
+/// let e = solve(&Oscillator, 0.0, [1.0, 0.0], &[20.0], &opts).unwrap_err();
+/// // Where it stopped: the time, the last step size tried and the two states there.
+/// assert!(e.t > 0.0 && e.t < 20.0 && e.h > 0.0);
+/// assert_eq!(e.state.len(), 2);
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("integration failed at t = {t}, h = {h:e}: {kind}; state = {state:?}")]

@@ -6,8 +6,8 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::{
-    DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, RhsError,
-    Side, SmallLu, Solution, Stats, TimeTerms, Trajectory,
+    DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, ReplayFailure,
+    RhsError, Side, SmallLu, Solution, Stats, StepFailure, TimeTerms, Trajectory,
 };
 use crate::scalar::Scalar;
 use nalgebra::Complex;
@@ -116,7 +116,7 @@ enum Newton {
         theta: f64,
     },
     /// Failed; retry with `h · factor`, for `reason`.
-    Failed { factor: f64, reason: String },
+    Failed { factor: f64, reason: StepFailure },
 }
 
 /// Solves `y' = f(t, y)` from `(t0, y0)`, returning the state at each time of `t_out`
@@ -341,7 +341,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         // Collocation polynomial of the last accepted step (divided differences), for
         // extrapolated Newton starting values.
         let mut cont: Option<(f64, [[f64; N]; 3])> = None;
-        let mut last_failure = String::from("none");
+        let mut last_failure = StepFailure::None;
         // The time of a kink of the right-hand side that the next step is shortened to end on.
         let mut landing: Option<f64> = None;
         // The Newton matrix's Jacobian, and whether the next step may use it again.
@@ -409,7 +409,12 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         j
                     }
                     Err(e) => {
-                        return Err(self.fail(FailureKind::InitialState(e), t, h_step, &y_re));
+                        let kind = if t == t0 {
+                            FailureKind::InitialState(e)
+                        } else {
+                            FailureKind::Jacobian(e)
+                        };
+                        return Err(self.fail(kind, t, h_step, &y_re));
                     }
                 },
             };
@@ -605,7 +610,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         // The stiffly accurate end point equals the last stage, which was
                         // evaluated; this only happens if the dual evaluation disagrees.
                         self.stats.rejected_steps += 1;
-                        last_failure = e.0;
+                        last_failure = StepFailure::Rhs(e);
                         h = h_step * 0.5;
                         reject = true;
                         continue;
@@ -658,7 +663,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 }
             } else {
                 self.stats.rejected_steps += 1;
-                last_failure = format!("error test failed (scaled error {err:.3e})");
+                last_failure = StepFailure::ErrorTest(err);
                 h = if first { 0.1 * h_step } else { h_new };
                 reject = true;
             }
@@ -684,10 +689,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let y0_re = real_parts(&y0);
         if y0_re != trajectory.y0 {
             return Err(self.fail(
-                FailureKind::Replay(format!(
-                    "the initial state {y0_re:?} is not the recorded {:?}",
-                    trajectory.y0
-                )),
+                FailureKind::Replay(ReplayFailure::StartsElsewhere {
+                    given: y0_re.to_vec(),
+                    recorded: trajectory.y0.to_vec(),
+                }),
                 trajectory.t0,
                 0.0,
                 &y0_re,
@@ -708,7 +713,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     let zd = match self.stage_sensitivities(t, h, &y, &z) {
                         Ok(zd) => zd,
                         Err(reason) => {
-                            return Err(self.fail(FailureKind::Replay(reason), t, h, &y_re));
+                            let kind = FailureKind::Replay(ReplayFailure::Step(reason));
+                            return Err(self.fail(kind, t, h, &y_re));
                         }
                     };
                     y = std::array::from_fn(|i| y[i] + zd[2][i]);
@@ -768,7 +774,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     self.lu_key = None;
                     return Newton::Failed {
                         factor: 0.5,
-                        reason: "singular Newton matrix".into(),
+                        reason: StepFailure::SingularNewtonMatrix,
                     };
                 };
                 self.real_lu = Some(real_lu);
@@ -804,7 +810,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             if newt >= nit {
                 break 'newton Newton::Failed {
                     factor: 0.5,
-                    reason: format!("Newton iteration did not converge in {nit} iterations"),
+                    reason: StepFailure::NewtonNotConverged(nit),
                 };
             }
             let mut f = [[0.0f64; N]; 3];
@@ -813,10 +819,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 self.stats.rhs_evals += 1;
                 match self.sys.rhs_re_at(&terms[s], &ys, self.side) {
                     Ok(fs) => f[s] = fs,
-                    Err(RhsError(msg)) => {
+                    Err(e) => {
                         break 'newton Newton::Failed {
                             factor: 0.5,
-                            reason: msg,
+                            reason: StepFailure::Rhs(e),
                         };
                     }
                 }
@@ -848,7 +854,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             if !dyno.is_finite() {
                 break 'newton Newton::Failed {
                     factor: 0.5,
-                    reason: "non-finite Newton increment".into(),
+                    reason: StepFailure::NonFiniteIncrement,
                 };
             }
             if newt >= 1 {
@@ -868,13 +874,13 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         let qnewt = dyth.clamp(1e-4, 20.0);
                         break 'newton Newton::Failed {
                             factor: 0.8 * qnewt.powf(-1.0 / (4.0 + remaining as f64)),
-                            reason: "Newton iteration converging too slowly".into(),
+                            reason: StepFailure::NewtonTooSlow,
                         };
                     }
                 } else {
                     break 'newton Newton::Failed {
                         factor: 0.5,
-                        reason: format!("Newton iteration diverging (rate {theta:.2})"),
+                        reason: StepFailure::NewtonDiverging(theta),
                     };
                 }
             }
@@ -1028,7 +1034,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         h: f64,
         y: &[S::Scalar; N],
         z: &[[f64; N]; 3],
-    ) -> Result<[[S::Scalar; N]; 3], String> {
+    ) -> Result<[[S::Scalar; N]; 3], StepFailure> {
         let lift =
             |zs: &[f64; N]| -> [S::Scalar; N] { std::array::from_fn(|i| S::Scalar::from(zs[i])) };
         if S::Scalar::N_DERIV == 0 {
@@ -1046,7 +1052,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 let (jac, fs) = self
                     .sys
                     .stage_derivatives(ts, &ys, self.side)
-                    .map_err(|e| e.0)?;
+                    .map_err(StepFailure::Rhs)?;
                 fd[sj] = fs;
                 self.stats.jacobian_evals += 1;
                 self.stats.rhs_evals_dual += 1;
@@ -1064,7 +1070,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         self.stats.factorizations += 1;
         self.sens_lu
             .factor()
-            .map_err(|_| "singular stage-sensitivity matrix".to_string())?;
+            .map_err(|_| StepFailure::SingularSensitivityMatrix)?;
         let mut b: [[S::Scalar; N]; 3] = std::array::from_fn(|s| {
             std::array::from_fn(|i| {
                 (fd[0][i] * a[s][0] + fd[1][i] * a[s][1] + fd[2][i] * a[s][2]) * h
