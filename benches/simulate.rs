@@ -42,7 +42,8 @@ fn bench_rhs(c: &mut Criterion) {
     let sys = System::new(&m, m.constants(&m.parameter_values()).expect("constants"));
     group.bench_function("jacobian_dual4", |b| {
         b.iter(|| {
-            neolung::ode::OdeSystem::jacobian(black_box(&sys), 0.3, black_box(&y)).expect("jac")
+            neolung::ode::OdeSystem::jacobian(black_box(&sys), 0.3, black_box(&y), ode::Side::Auto)
+                .expect("jac")
         })
     });
     let pd = p.lift::<DualSVec64<20>>();

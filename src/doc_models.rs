@@ -3,7 +3,7 @@
 //! instead of one per example.
 
 use crate::model::{ModelError, ParametricModel, fixed_length};
-use crate::ode::{OdeSystem, RhsError, Side, jacobian_from_duals};
+use crate::ode::{OdeSystem, RhsError, Side, TimeTerms, jacobian_from_duals};
 use crate::scalar::Scalar;
 
 /// y' = −k y, y(0) = y0, parameters (k, y0), observed: y.
@@ -56,26 +56,17 @@ fn expiring(side: Side, v: f64) -> bool {
 
 impl OdeSystem<2> for Oscillator {
     type Scalar = f64;
-    fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
-        Ok(osc(y, y[1] < 0.0))
+    fn rhs(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+        Ok(osc(y, expiring(side, y[1])))
     }
-    fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
-        self.rhs(t, y)
+    fn rhs_re(&self, terms: &TimeTerms, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
+        self.rhs(terms.t(), y, side)
     }
-    fn jacobian(&self, t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
-        self.jacobian_on(t, y, Side::Auto)
+    fn jacobian(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
+        jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
     }
     fn switch(&self, _t: f64, y: &[f64; 2]) -> Option<f64> {
         Some(y[1])
-    }
-    fn rhs_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-        Ok(osc(y, expiring(side, y[1])))
-    }
-    fn rhs_re_on(&self, t: f64, y: &[f64; 2], side: Side) -> Result<[f64; 2], RhsError> {
-        self.rhs_on(t, y, side)
-    }
-    fn jacobian_on(&self, _t: f64, y: &[f64; 2], side: Side) -> Result<[[f64; 2]; 2], RhsError> {
-        jacobian_from_duals(y, |d| Ok(osc(d, expiring(side, y[1]))))
     }
 }
 

@@ -11,9 +11,9 @@ use num_dual::DualSVec64;
 /// ```
 /// # use neolung::doc_models::Decay;
 /// use neolung::model::{ParametricModel, System};
-/// use neolung::ode::{OdeSystem, Options, solve};
+/// use neolung::ode::{OdeSystem, Options, Side, solve};
 /// let sys = System::new(&Decay, Decay.constants(&[2.0, 1.0]).unwrap());
-/// assert_eq!(sys.jacobian(0.0, &[1.0]).unwrap(), [[-2.0]]);
+/// assert_eq!(sys.jacobian(0.0, &[1.0], Side::Auto).unwrap(), [[-2.0]]);
 /// let sol = solve(&sys, 0.0, [1.0], &[1.0], &Options::default()).unwrap();
 /// assert!((sol.y[0][0] - (-2.0f64).exp()).abs() < 1e-7);
 /// ```
@@ -166,14 +166,14 @@ pub fn seeded<D: Scalar>(p: &[f64], wrt: &[usize], offset: usize) -> Vec<D> {
 
 impl<Mo: ParametricModel<N>, D: Scalar, const N: usize> OdeSystem<N> for System<'_, Mo, D, N> {
     type Scalar = D;
-    fn rhs(&self, t: f64, y: &[D; N]) -> Result<[D; N], RhsError> {
-        self.rhs_on(t, y, Side::Auto)
+    fn rhs(&self, t: f64, y: &[D; N], side: Side) -> Result<[D; N], RhsError> {
+        self.model.rhs(&self.c, t, y, side)
     }
-    fn rhs_re(&self, t: f64, y: &[f64; N]) -> Result<[f64; N], RhsError> {
-        self.rhs_re_on(t, y, Side::Auto)
+    fn rhs_re(&self, terms: &TimeTerms, y: &[f64; N], side: Side) -> Result<[f64; N], RhsError> {
+        self.model.rhs_at(&self.c_re, terms, y, side)
     }
-    fn jacobian(&self, t: f64, y: &[f64; N]) -> Result<[[f64; N]; N], RhsError> {
-        self.jacobian_on(t, y, Side::Auto)
+    fn jacobian(&self, t: f64, y: &[f64; N], side: Side) -> Result<[[f64; N]; N], RhsError> {
+        ode::jacobian_from_duals(y, |yd| self.model.rhs(&self.c_jac, t, yd, side))
     }
     fn stage_derivatives(
         &self,
@@ -189,19 +189,7 @@ impl<Mo: ParametricModel<N>, D: Scalar, const N: usize> OdeSystem<N> for System<
     fn switch(&self, t: f64, y: &[f64; N]) -> Option<f64> {
         self.model.switch(&self.c_re, t, y)
     }
-    fn rhs_on(&self, t: f64, y: &[D; N], side: Side) -> Result<[D; N], RhsError> {
-        self.model.rhs(&self.c, t, y, side)
-    }
-    fn rhs_re_on(&self, t: f64, y: &[f64; N], side: Side) -> Result<[f64; N], RhsError> {
-        self.rhs_re_at(&self.time_terms(t), y, side)
-    }
     fn time_terms(&self, t: f64) -> TimeTerms {
         self.model.time_terms(&self.c_re, t)
-    }
-    fn rhs_re_at(&self, terms: &TimeTerms, y: &[f64; N], side: Side) -> Result<[f64; N], RhsError> {
-        self.model.rhs_at(&self.c_re, terms, y, side)
-    }
-    fn jacobian_on(&self, t: f64, y: &[f64; N], side: Side) -> Result<[[f64; N]; N], RhsError> {
-        ode::jacobian_from_duals(y, |yd| self.model.rhs(&self.c_jac, t, yd, side))
     }
 }

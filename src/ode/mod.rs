@@ -19,17 +19,19 @@
 //! ([`Options::sens_error_control`]).
 //!
 //! ```
-//! use neolung::ode::{solve, Options, OdeSystem, RhsError};
+//! use neolung::ode::{solve, Options, OdeSystem, RhsError, Side, TimeTerms};
 //! use neolung::scalar::Scalar;
 //! // y' = -50 (y - cos t): stiff, y(0) = 0.
 //! struct Stiff;
 //! impl OdeSystem<1> for Stiff {
 //!     type Scalar = f64;
-//!     fn rhs(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+//!     fn rhs(&self, t: f64, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
 //!         Ok([-50.0 * (y[0] - t.cos())])
 //!     }
-//!     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
-//!     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+//!     fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 1], s: Side) -> Result<[f64; 1], RhsError> {
+//!         self.rhs(tt.t(), y, s)
+//!     }
+//!     fn jacobian(&self, _t: f64, _y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
 //!         Ok([[-50.0]])
 //!     }
 //! }
@@ -53,17 +55,19 @@ use serde::Serialize;
 /// Why a right-hand side could not be evaluated (typically: the state left the model's domain).
 ///
 /// ```
-/// use neolung::ode::{OdeSystem, Options, RhsError, solve};
+/// use neolung::ode::{OdeSystem, Options, RhsError, Side, TimeTerms, solve};
 /// // A system that refuses negative states: the solve stops with the system's message.
 /// struct Sqrt;
 /// impl OdeSystem<1> for Sqrt {
 ///     type Scalar = f64;
-///     fn rhs(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+///     fn rhs(&self, _t: f64, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
 ///         if y[0] < 0.0 { return Err(RhsError(format!("y = {} < 0", y[0]))); }
 ///         Ok([-y[0].sqrt() - 1.0])
 ///     }
-///     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
-///     fn jacobian(&self, _t: f64, y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+///     fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 1], s: Side) -> Result<[f64; 1], RhsError> {
+///         self.rhs(tt.t(), y, s)
+///     }
+///     fn jacobian(&self, _t: f64, y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
 ///         Ok([[-0.5 / y[0].max(1e-12).sqrt()]])
 ///     }
 /// }
@@ -89,79 +93,51 @@ pub struct RhsError(pub String);
 pub trait OdeSystem<const N: usize> {
     /// The scalar of the states (f64, or a dual number carrying sensitivities).
     type Scalar: Scalar;
-    /// The right-hand side in the full scalar.
+    /// The right-hand side in the full scalar, on `side` of the [`switch`](Self::switch)
+    /// ([`Side::Auto`]: the system decides from the state).
     ///
     /// ```
     /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
-    /// assert_eq!(Oscillator.rhs(0.0, &[1.0, 2.0]).unwrap(), [2.0, -1.2]);
+    /// use neolung::ode::{OdeSystem, Side};
+    /// assert_eq!(Oscillator.rhs(0.0, &[1.0, 2.0], Side::Auto).unwrap(), [2.0, -1.2]);
+    /// // On a given side the branch is fixed, whatever the sign of x'.
+    /// assert_eq!(Oscillator.rhs(0.0, &[0.0, 1.0], Side::Negative).unwrap(), [1.0, -0.5]);
     /// ```
-    fn rhs(&self, t: f64, y: &[Self::Scalar; N]) -> Result<[Self::Scalar; N], RhsError>;
-    /// The right-hand side of the real parts alone (used by the Newton iteration).
+    fn rhs(&self, t: f64, y: &[Self::Scalar; N], side: Side)
+    -> Result<[Self::Scalar; N], RhsError>;
+    /// The right-hand side of the real parts alone (the Newton iteration's), at `terms.t()`
+    /// with the time-only terms [`time_terms`](Self::time_terms) computed there: the one real
+    /// entry point. It must give the numbers [`rhs`](Self::rhs) gives in `f64`.
     ///
     /// ```
     /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
-    /// assert_eq!(Oscillator.rhs_re(0.0, &[1.0, -2.0]).unwrap(), [-2.0, 0.0]);
+    /// use neolung::ode::{OdeSystem, Side, TimeTerms};
+    /// let f = Oscillator.rhs_re(&TimeTerms::new(0.0), &[1.0, -2.0], Side::Auto).unwrap();
+    /// assert_eq!(f, [-2.0, 0.0]);
     /// ```
-    fn rhs_re(&self, t: f64, y: &[f64; N]) -> Result<[f64; N], RhsError>;
-    /// The real Jacobian ∂f/∂y at real states, row-major (`J[i][j] = ∂f_i/∂y_j`).
+    fn rhs_re(&self, terms: &TimeTerms, y: &[f64; N], side: Side) -> Result<[f64; N], RhsError>;
+    /// The real Jacobian ∂f/∂y at real states on `side`, row-major (`J[i][j] = ∂f_i/∂y_j`).
     ///
     /// ```
     /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
-    /// assert_eq!(Oscillator.jacobian(0.0, &[1.0, 2.0]).unwrap(), [[0.0, 1.0], [-1.0, -0.1]]);
+    /// use neolung::ode::{OdeSystem, Side};
+    /// let j = Oscillator.jacobian(0.0, &[1.0, 2.0], Side::Auto).unwrap();
+    /// assert_eq!(j, [[0.0, 1.0], [-1.0, -0.1]]);
     /// ```
-    fn jacobian(&self, t: f64, y: &[f64; N]) -> Result<[[f64; N]; N], RhsError>;
+    fn jacobian(&self, t: f64, y: &[f64; N], side: Side) -> Result<[[f64; N]; N], RhsError>;
     /// A function of the state whose sign changes mark a kink of the right-hand side (f stays
     /// continuous, its derivative jumps). The integrator ends a step on each sign change, so no
-    /// step straddles a kink, and evaluates every stage of a step on that step's [`Side`] (the
-    /// `*_on` methods), so the sensitivity equations see one consistent branch. Default: none.
+    /// step straddles a kink, and evaluates every stage of a step on that step's [`Side`], so
+    /// the sensitivity equations see one consistent branch. Default: none.
     ///
     /// ```
     /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
+    /// use neolung::ode::{OdeSystem, Side};
     /// assert_eq!(Oscillator.switch(0.0, &[1.0, -0.5]), Some(-0.5));
     /// assert_eq!(Side::of(-0.5), Side::Negative);
     /// ```
     fn switch(&self, _t: f64, _y: &[f64; N]) -> Option<f64> {
         None
-    }
-    /// [`rhs`](Self::rhs) on a given side of the switch (default: ignores the side).
-    ///
-    /// ```
-    /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
-    /// // On a given side the branch is fixed, whatever the sign of x'.
-    /// assert_eq!(Oscillator.rhs_on(0.0, &[0.0, 1.0], Side::Negative).unwrap(), [1.0, -0.5]);
-    /// ```
-    fn rhs_on(
-        &self,
-        t: f64,
-        y: &[Self::Scalar; N],
-        _side: Side,
-    ) -> Result<[Self::Scalar; N], RhsError> {
-        self.rhs(t, y)
-    }
-    /// [`rhs_re`](Self::rhs_re) on a given side of the switch (default: ignores the side).
-    ///
-    /// ```
-    /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
-    /// assert_eq!(Oscillator.rhs_re_on(0.0, &[0.0, 1.0], Side::Positive).unwrap(), [1.0, -0.1]);
-    /// ```
-    fn rhs_re_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[f64; N], RhsError> {
-        self.rhs_re(t, y)
-    }
-    /// [`jacobian`](Self::jacobian) on a given side of the switch (default: ignores the side).
-    ///
-    /// ```
-    /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
-    /// assert_eq!(Oscillator.jacobian_on(0.0, &[0.0, 1.0], Side::Negative).unwrap()[1], [-1.0, -0.5]);
-    /// ```
-    fn jacobian_on(&self, t: f64, y: &[f64; N], _side: Side) -> Result<[[f64; N]; N], RhsError> {
-        self.jacobian(t, y)
     }
     /// At a stage of a step, what the exact stage-sensitivity solve needs: the real Jacobian at
     /// the real parts of `y`, and f in the full scalar (derivative parts `J ẏ + ∂f/∂μ`). The
@@ -169,9 +145,9 @@ pub trait OdeSystem<const N: usize> {
     ///
     /// ```
     /// # use neolung::doc_models::Oscillator;
-    /// # use neolung::ode::{OdeSystem, Side};
+    /// use neolung::ode::{OdeSystem, Side};
     /// let (j, f) = Oscillator.stage_derivatives(0.0, &[1.0, 2.0], Side::Auto).unwrap();
-    /// assert_eq!((j, f), (Oscillator.jacobian(0.0, &[1.0, 2.0]).unwrap(), [2.0, -1.2]));
+    /// assert_eq!((j, f), (Oscillator.jacobian(0.0, &[1.0, 2.0], Side::Auto).unwrap(), [2.0, -1.2]));
     /// ```
     fn stage_derivatives(
         &self,
@@ -183,7 +159,7 @@ pub trait OdeSystem<const N: usize> {
     }
     /// The terms of the real right-hand side that depend on time alone, at `t` (a periodic
     /// forcing, say). Stage times do not change between Newton iterations, so the integrator
-    /// computes these once per stage and hands them to [`rhs_re_at`](Self::rhs_re_at).
+    /// computes these once per stage and hands them to [`rhs_re`](Self::rhs_re).
     /// Default: none.
     ///
     /// ```
@@ -192,44 +168,23 @@ pub trait OdeSystem<const N: usize> {
     /// struct Forced;
     /// impl OdeSystem<1> for Forced {
     ///     type Scalar = f64;
-    ///     fn rhs(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { Ok([t.cos() - y[0]]) }
-    ///     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
-    ///     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+    ///     fn rhs(&self, t: f64, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
+    ///         Ok([t.cos() - y[0]])
+    ///     }
+    ///     fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
+    ///         Ok([tt.values()[0] - y[0]])
+    ///     }
+    ///     fn jacobian(&self, _t: f64, _y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
     ///         Ok([[-1.0]])
     ///     }
     ///     fn time_terms(&self, t: f64) -> TimeTerms { TimeTerms::with(t, [t.cos(), 0.0]) }
-    ///     fn rhs_re_at(&self, tt: &TimeTerms, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
-    ///         Ok([tt.values()[0] - y[0]])
-    ///     }
     /// }
     /// let tt = Forced.time_terms(0.5);
-    /// assert_eq!(Forced.rhs_re_at(&tt, &[0.25], Side::Auto)?, Forced.rhs_re(0.5, &[0.25])?);
+    /// assert_eq!(Forced.rhs_re(&tt, &[0.25], Side::Auto)?, Forced.rhs(0.5, &[0.25], Side::Auto)?);
     /// # Ok::<(), RhsError>(())
     /// ```
     fn time_terms(&self, t: f64) -> TimeTerms {
         TimeTerms::new(t)
-    }
-    /// [`rhs_re_on`](Self::rhs_re_on) at `terms.t()` with the time-only terms that
-    /// [`time_terms`](Self::time_terms) computed there; it must give the same numbers.
-    /// Default: ignores them.
-    ///
-    /// ```
-    /// use neolung::ode::{OdeSystem, RhsError, Side};
-    /// struct Decay;
-    /// impl OdeSystem<1> for Decay {
-    ///     type Scalar = f64;
-    ///     fn rhs(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { Ok([-y[0]]) }
-    ///     fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> { self.rhs(t, y) }
-    ///     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
-    ///         Ok([[-1.0]])
-    ///     }
-    /// }
-    /// let tt = Decay.time_terms(2.0);
-    /// assert_eq!(Decay.rhs_re_at(&tt, &[3.0], Side::Auto)?, [-3.0]);
-    /// # Ok::<(), RhsError>(())
-    /// ```
-    fn rhs_re_at(&self, terms: &TimeTerms, y: &[f64; N], side: Side) -> Result<[f64; N], RhsError> {
-        self.rhs_re_on(terms.t(), y, side)
     }
 }
 
@@ -308,7 +263,7 @@ pub fn stage_derivatives_separately<S: OdeSystem<N> + ?Sized, const N: usize>(
     side: Side,
 ) -> Result<StageDerivatives<S::Scalar, N>, RhsError> {
     let re: [f64; N] = y.map(|v| v.re());
-    Ok((sys.jacobian_on(t, &re, side)?, sys.rhs_on(t, y, side)?))
+    Ok((sys.jacobian(t, &re, side)?, sys.rhs(t, y, side)?))
 }
 
 /// What [`OdeSystem::stage_derivatives`] returns: the real Jacobian and f with derivative parts.

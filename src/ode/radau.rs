@@ -165,18 +165,20 @@ where
 /// off (the derivative parts then do not steer the steps), for a fraction of the work.
 ///
 /// ```
-/// use neolung::ode::{replay, solve, solve_recorded, Options, OdeSystem, RhsError};
+/// use neolung::ode::{replay, solve, solve_recorded, Options, OdeSystem, RhsError, Side, TimeTerms};
 /// use neolung::scalar::Scalar;
 /// use num_dual::DualSVec64;
 /// // y' = -k y with k = 3 carrying the derivative direction: y = e^{-kt}, ∂y/∂k = -t e^{-kt}.
 /// struct Decay<D>(D);
 /// impl<D: Scalar> OdeSystem<1> for Decay<D> {
 ///     type Scalar = D;
-///     fn rhs(&self, _t: f64, y: &[D; 1]) -> Result<[D; 1], RhsError> { Ok([-self.0 * y[0]]) }
-///     fn rhs_re(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+///     fn rhs(&self, _t: f64, y: &[D; 1], _: Side) -> Result<[D; 1], RhsError> {
+///         Ok([-self.0 * y[0]])
+///     }
+///     fn rhs_re(&self, _: &TimeTerms, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
 ///         Ok([-self.0.re() * y[0]])
 ///     }
-///     fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+///     fn jacobian(&self, _t: f64, _y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
 ///         Ok([[-self.0.re()]])
 ///     }
 /// }
@@ -309,7 +311,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         self.side = self.initial_side(t0, &y0_re);
         // f(t, y): real parts on the f64 path (so real results do not depend on the scalar),
         // derivative parts only when they enter the error norm.
-        let mut f0_re = match self.sys.rhs_re_on(t, &y0_re, self.side) {
+        let mut f0_re = match self.sys.rhs_re(&self.sys.time_terms(t), &y0_re, self.side) {
             Ok(f) => f,
             Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
         };
@@ -403,7 +405,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 jacobian.filter(|&(tj, side, _)| side == self.side && (tj == t || reuse_jacobian));
             let jac0 = match usable.map(|(_, _, j)| j) {
                 Some(j) => j,
-                None => match self.sys.jacobian_on(t, &y_re, self.side) {
+                None => match self.sys.jacobian(t, &y_re, self.side) {
                     Ok(j) => {
                         self.stats.jacobian_evals += 1;
                         j
@@ -492,7 +494,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     self.side = self.side.flipped();
                     let refreshed = self
                         .sys
-                        .rhs_re_on(t, &y_re, self.side)
+                        .rhs_re(&self.sys.time_terms(t), &y_re, self.side)
                         .and_then(|fr| Ok((fr, self.dual_rhs(t, &y, self.side)?)));
                     if let Ok(f) = refreshed {
                         (f0_re, f0) = f;
@@ -535,7 +537,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     (q.sum::<f64>() / N as f64).sqrt()
                 };
                 let side = self.side;
-                let rhs_re = |t: f64, y: &[f64; N]| sys.rhs_re_on(t, y, side);
+                let rhs_re = |t: f64, y: &[f64; N]| sys.rhs_re(&sys.time_terms(t), y, side);
                 let mut err =
                     self.estimate(t, h_step, &y_re, &f0_re, &z, refine, &rhs_re, &state_norm);
                 if let Some(f0d) = &f0 {
@@ -551,7 +553,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         }
                         norm
                     };
-                    let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs_on(t, y, side);
+                    let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs(t, y, side);
                     err = err.max(self.estimate(t, h_step, &y, f0d, &zd, refine, &rhs, &sens_norm));
                 }
                 err
@@ -594,7 +596,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         _ => self.sys.time_terms(t_new),
                     };
                     self.stats.rhs_evals += 1;
-                    self.sys.rhs_re_at(&terms, &y_new_re, next_side)
+                    self.sys.rhs_re(&terms, &y_new_re, next_side)
                 } else {
                     let (z_eval, f_eval) = self.last_stage;
                     Ok(std::array::from_fn(|i| {
@@ -817,7 +819,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             for s in 0..3 {
                 let ys: [f64; N] = std::array::from_fn(|i| y[i] + z[s][i]);
                 self.stats.rhs_evals += 1;
-                match self.sys.rhs_re_at(&terms[s], &ys, self.side) {
+                match self.sys.rhs_re(&terms[s], &ys, self.side) {
                     Ok(fs) => f[s] = fs,
                     Err(e) => {
                         break 'newton Newton::Failed {
@@ -928,7 +930,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         if g != 0.0 {
             return Side::of(g);
         }
-        let Ok(f) = self.sys.rhs_re_on(t, y, Side::Auto) else {
+        let Ok(f) = self.sys.rhs_re(&self.sys.time_terms(t), y, Side::Auto) else {
             return Side::Auto;
         };
         self.stats.rhs_evals += 1;
@@ -1093,7 +1095,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             return Ok(None);
         }
         self.stats.rhs_evals_dual += 1;
-        self.sys.rhs_on(t, y, side).map(Some)
+        self.sys.rhs(t, y, side).map(Some)
     }
 
     /// RADAU5's embedded error estimate `(γ0/h − J)⁻¹ [f(y0) + Σ dd_s Z_s / h]` in scalar `E`,

@@ -6,7 +6,7 @@ use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::{SimConfig, initial_state, simulate};
 use neolung::lung::{LungConstants, LungModel};
 use neolung::model::System;
-use neolung::ode::{self, FailureKind, OdeSystem, Options, RhsError, Side};
+use neolung::ode::{self, FailureKind, OdeSystem, Options, RhsError, Side, TimeTerms};
 use neolung::report::window_deviation;
 use neolung::scalar::Scalar;
 use num_dual::DualSVec64;
@@ -34,15 +34,16 @@ struct ProtheroRobinson<D> {
 
 impl<D: Scalar> OdeSystem<1> for ProtheroRobinson<D> {
     type Scalar = D;
-    fn rhs(&self, t: f64, y: &[D; 1]) -> Result<[D; 1], RhsError> {
+    fn rhs(&self, t: f64, y: &[D; 1], _: Side) -> Result<[D; 1], RhsError> {
         let wt = self.omega * t;
         Ok([self.lambda * (y[0] - wt.sin()) + self.omega * wt.cos()])
     }
-    fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+    fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
+        let t = tt.t();
         let (l, w) = (self.lambda.re(), self.omega.re());
         Ok([l * (y[0] - (w * t).sin()) + w * (w * t).cos()])
     }
-    fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+    fn jacobian(&self, _t: f64, _y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
         Ok([[self.lambda.re()]])
     }
 }
@@ -81,13 +82,14 @@ struct Decay<D>(D);
 
 impl<D: Scalar> OdeSystem<1> for Decay<D> {
     type Scalar = D;
-    fn rhs(&self, _t: f64, y: &[D; 1]) -> Result<[D; 1], RhsError> {
+    fn rhs(&self, _t: f64, y: &[D; 1], _: Side) -> Result<[D; 1], RhsError> {
         Ok([-(self.0 * y[0])])
     }
-    fn rhs_re(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+    fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
+        let _t = tt.t();
         Ok([-self.0.re() * y[0]])
     }
-    fn jacobian(&self, _t: f64, _y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+    fn jacobian(&self, _t: f64, _y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
         Ok([[-self.0.re()]])
     }
 }
@@ -114,13 +116,13 @@ struct Oscillator;
 
 impl OdeSystem<2> for Oscillator {
     type Scalar = f64;
-    fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
+    fn rhs(&self, _t: f64, y: &[f64; 2], _: Side) -> Result<[f64; 2], RhsError> {
         Ok([y[1], -y[0]])
     }
-    fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
-        self.rhs(t, y)
+    fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 2], s: Side) -> Result<[f64; 2], RhsError> {
+        self.rhs(tt.t(), y, s)
     }
-    fn jacobian(&self, _t: f64, _y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    fn jacobian(&self, _t: f64, _y: &[f64; 2], _: Side) -> Result<[[f64; 2]; 2], RhsError> {
         Ok([[0.0, 1.0], [-1.0, 0.0]])
     }
 }
@@ -174,26 +176,17 @@ impl<D: Scalar> SwitchedDecay<D> {
 
 impl<D: Scalar> OdeSystem<1> for SwitchedDecay<D> {
     type Scalar = D;
-    fn rhs(&self, t: f64, y: &[D; 1]) -> Result<[D; 1], RhsError> {
-        self.rhs_on(t, y, Side::Auto)
+    fn rhs(&self, t: f64, y: &[D; 1], side: Side) -> Result<[D; 1], RhsError> {
+        Ok([D::from(t.cos()) - self.rate(side, y[0].re()) * y[0]])
     }
-    fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
-        self.rhs_re_on(t, y, Side::Auto)
+    fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 1], side: Side) -> Result<[f64; 1], RhsError> {
+        Ok([tt.t().cos() - self.rate(side, y[0]).re() * y[0]])
     }
-    fn jacobian(&self, t: f64, y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
-        self.jacobian_on(t, y, Side::Auto)
+    fn jacobian(&self, _t: f64, y: &[f64; 1], side: Side) -> Result<[[f64; 1]; 1], RhsError> {
+        Ok([[-self.rate(side, y[0]).re()]])
     }
     fn switch(&self, _t: f64, y: &[f64; 1]) -> Option<f64> {
         Some(y[0])
-    }
-    fn rhs_on(&self, t: f64, y: &[D; 1], side: Side) -> Result<[D; 1], RhsError> {
-        Ok([D::from(t.cos()) - self.rate(side, y[0].re()) * y[0]])
-    }
-    fn rhs_re_on(&self, t: f64, y: &[f64; 1], side: Side) -> Result<[f64; 1], RhsError> {
-        Ok([t.cos() - self.rate(side, y[0]).re() * y[0]])
-    }
-    fn jacobian_on(&self, _t: f64, y: &[f64; 1], side: Side) -> Result<[[f64; 1]; 1], RhsError> {
-        Ok([[-self.rate(side, y[0]).re()]])
     }
 }
 
@@ -271,13 +264,13 @@ const VDP_EPS: f64 = 1e-6;
 
 impl OdeSystem<2> for VanDerPol {
     type Scalar = f64;
-    fn rhs(&self, _t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
+    fn rhs(&self, _t: f64, y: &[f64; 2], _: Side) -> Result<[f64; 2], RhsError> {
         Ok([y[1], ((1.0 - y[0] * y[0]) * y[1] - y[0]) / VDP_EPS])
     }
-    fn rhs_re(&self, t: f64, y: &[f64; 2]) -> Result<[f64; 2], RhsError> {
-        self.rhs(t, y)
+    fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 2], s: Side) -> Result<[f64; 2], RhsError> {
+        self.rhs(tt.t(), y, s)
     }
-    fn jacobian(&self, _t: f64, y: &[f64; 2]) -> Result<[[f64; 2]; 2], RhsError> {
+    fn jacobian(&self, _t: f64, y: &[f64; 2], _: Side) -> Result<[[f64; 2]; 2], RhsError> {
         Ok([
             [0.0, 1.0],
             [
@@ -413,15 +406,15 @@ fn model_jacobian_from_duals_matches_central_differences() {
     let lm = LungModel::new(&set, 0.0);
     let sys = lung_system(&lm, ModelParams::from_set(&set));
     let y = [7.0, 1.2, 1.5, 0.2];
-    let j = sys.jacobian(0.3, &y).unwrap();
+    let j = sys.jacobian(0.3, &y, Side::Auto).unwrap();
     for c in 0..N_STATES {
         let h = 1e-6 * y[c].abs().max(1.0);
         let mut yp = y;
         let mut ym = y;
         yp[c] += h;
         ym[c] -= h;
-        let fp = sys.rhs_re(0.3, &yp).unwrap();
-        let fm = sys.rhs_re(0.3, &ym).unwrap();
+        let fp = sys.rhs_re(&sys.time_terms(0.3), &yp, Side::Auto).unwrap();
+        let fm = sys.rhs_re(&sys.time_terms(0.3), &ym, Side::Auto).unwrap();
         for r in 0..N_STATES {
             let fd = (fp[r] - fm[r]) / (2.0 * h);
             assert!(
@@ -438,16 +431,16 @@ struct BlowUp;
 
 impl OdeSystem<1> for BlowUp {
     type Scalar = f64;
-    fn rhs(&self, _t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
+    fn rhs(&self, _t: f64, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
         if y[0].abs() > 1e12 {
             return Err(RhsError(format!("y = {} too large", y[0])));
         }
         Ok([y[0] * y[0]])
     }
-    fn rhs_re(&self, t: f64, y: &[f64; 1]) -> Result<[f64; 1], RhsError> {
-        self.rhs(t, y)
+    fn rhs_re(&self, tt: &TimeTerms, y: &[f64; 1], s: Side) -> Result<[f64; 1], RhsError> {
+        self.rhs(tt.t(), y, s)
     }
-    fn jacobian(&self, _t: f64, y: &[f64; 1]) -> Result<[[f64; 1]; 1], RhsError> {
+    fn jacobian(&self, _t: f64, y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
         Ok([[2.0 * y[0]]])
     }
 }
