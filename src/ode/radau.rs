@@ -109,6 +109,124 @@ const FAC_RIGHT: f64 = 0.125; // and grow by at most 8
 type RhsFn<'a, E, const N: usize> = dyn Fn(f64, &[E; N]) -> Result<[E; N], RhsError> + 'a;
 
 /// Outcome of the Newton iteration.
+/// f at a step's start or end: real parts, and derivative parts where they are controlled.
+type EndDerivatives<S, const N: usize> = ([f64; N], Option<[<S as OdeSystem<N>>::Scalar; N]>);
+
+/// What [`Radau::start`] gives: f at the start and the first step size.
+type Start<S, const N: usize> = (EndDerivatives<S, N>, f64);
+
+/// A step's real stage increments and their derivative parts.
+#[derive(Clone, Copy)]
+struct Stages<'a, D, const N: usize> {
+    z: &'a [[f64; N]; 3],
+    zd: &'a [[D; N]; 3],
+}
+
+/// The kink a step is aimed at, and how often its end has been moved onto the switch's root.
+#[derive(Default)]
+struct Kinks {
+    /// The time of a kink of the right-hand side that the next step is shortened to end on.
+    landing: Option<f64>,
+    refinements: usize,
+}
+
+/// What the kink tracker decides about an attempted step.
+enum KinkStep {
+    /// Redo the step with this size (to end on a kink).
+    Redo(f64),
+    /// The step started on the wrong branch: switch and redo it.
+    Flip,
+    /// Go on; `landed` if the step ends on a kink.
+    Proceed { landed: bool },
+}
+
+/// The step-size controller's memory: RADAU5's error-based factor and Gustafsson's predictive
+/// controller, with the history dropped across kinks.
+struct Controller {
+    first: bool,
+    reject: bool,
+    h_acc: f64,
+    err_acc: f64,
+    /// After a kink the step-size history belongs to the other branch: the first accepted
+    /// step after it skips the predictive controller, and its size, per branch entered, is
+    /// the first trial at the next kink of the same kind (breaths repeat them).
+    after_kink: bool,
+    first_after_kink: [Option<f64>; 2],
+}
+
+/// An accepted step, as the controller needs it.
+struct Accepted {
+    err: f64,
+    h_step: f64,
+    quot: f64,
+    h_new: f64,
+    landed: bool,
+    /// The branch the next step is on.
+    branch: usize,
+    reuse_jacobian: bool,
+    /// Whether the predictive controller applies (adaptive steps, after the first).
+    predictive: bool,
+}
+
+impl Controller {
+    fn new() -> Self {
+        Controller {
+            first: true,
+            reject: false,
+            h_acc: 0.0,
+            err_acc: 1e-2,
+            after_kink: false,
+            first_after_kink: [None; 2],
+        }
+    }
+
+    /// RADAU5's step-size factor from the error and the Newton iterations: `(quot, h_step / quot)`.
+    fn proposal(&self, err: f64, newt: usize, h_step: f64, newton_max_iter: usize) -> (f64, f64) {
+        let nit = newton_max_iter as f64;
+        let fac = SAFE.min(SAFE * (1.0 + 2.0 * nit) / (newt as f64 + 2.0 * nit));
+        let quot = FAC_RIGHT.max(FAC_LEFT.min(err.sqrt().sqrt() / fac));
+        (quot, h_step / quot)
+    }
+
+    /// The next trial after a failed error test.
+    fn rejected(&mut self, h_step: f64, h_new: f64) -> f64 {
+        self.reject = true;
+        if self.first { 0.1 * h_step } else { h_new }
+    }
+
+    /// The next step size after an accepted step (before h_max and fixed steps).
+    fn accepted(&mut self, a: Accepted) -> f64 {
+        let (mut quot, mut h_new) = (a.quot, a.h_new);
+        if std::mem::replace(&mut self.after_kink, a.landed) {
+            // What this step's own error says the first step after such a kink should be.
+            self.first_after_kink[a.branch] = Some(h_new);
+        } else if a.predictive {
+            let facgus =
+                (self.h_acc / a.h_step) * (a.err * a.err / self.err_acc).sqrt().sqrt() / SAFE;
+            quot = quot.max(FAC_RIGHT.max(FAC_LEFT.min(facgus)));
+            h_new = a.h_step / quot;
+        }
+        self.h_acc = a.h_step;
+        self.err_acc = a.err.max(1e-2);
+        self.first = false;
+        if self.reject {
+            h_new = h_new.min(a.h_step);
+        }
+        // RADAU5 (QUOT1, QUOT2): after a fast Newton contraction, keep h for a change this
+        // small, so the next step reuses the factorization.
+        if a.reuse_jacobian && (1.0..=1.2).contains(&(h_new / a.h_step)) {
+            h_new = a.h_step;
+        }
+        self.reject = false;
+        if a.landed
+            && let Some(h_kink) = self.first_after_kink[a.branch]
+        {
+            h_new = h_new.min(h_kink);
+        }
+        h_new
+    }
+}
+
 enum Newton {
     Converged {
         iterations: usize,
@@ -277,13 +395,15 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         }
     }
 
-    fn run(
-        mut self,
+    /// Checks the options and output times, and evaluates f at the start: f's real parts,
+    /// its derivative parts where they enter the error norm, and the first step size.
+    fn start(
+        &mut self,
         t0: f64,
-        y0: [S::Scalar; N],
+        y0: &[S::Scalar; N],
         t_out: &[f64],
-    ) -> Result<Recorded<S::Scalar, N>, IntegrationError> {
-        let y0_re = real_parts(&y0);
+    ) -> Result<Start<S, N>, IntegrationError> {
+        let y0_re = real_parts(y0);
         if let Err(e) = self.opts.validate() {
             return Err(self.fail(e.into(), t0, 0.0, &y0_re));
         }
@@ -305,22 +425,18 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 &y0_re,
             ));
         }
-
-        let mut t = t0;
-        let mut y = y0;
         self.side = self.initial_side(t0, &y0_re);
         // f(t, y): real parts on the f64 path (so real results do not depend on the scalar),
         // derivative parts only when they enter the error norm.
-        let mut f0_re = match self.sys.rhs_re(&self.sys.time_terms(t), &y0_re, self.side) {
+        let f0_re = match self.sys.rhs_re(&self.sys.time_terms(t0), &y0_re, self.side) {
             Ok(f) => f,
-            Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
+            Err(e) => return Err(self.fail(FailureKind::InitialState(e), t0, 0.0, &y0_re)),
         };
         self.stats.rhs_evals += 1;
-        let mut f0 = match self.dual_rhs(t, &y, self.side) {
+        let f0 = match self.dual_rhs(t0, y0, self.side) {
             Ok(f) => f,
-            Err(e) => return Err(self.fail(FailureKind::InitialState(e), t, 0.0, &y0_re)),
+            Err(e) => return Err(self.fail(FailureKind::InitialState(e), t0, 0.0, &y0_re)),
         };
-
         let span = t_out.last().map_or(0.0, |&te| te - t0);
         let mut h = self
             .opts
@@ -331,115 +447,59 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         if span > 0.0 {
             h = h.min(span);
         }
+        Ok(((f0_re, f0), h))
+    }
 
+    fn run(
+        mut self,
+        t0: f64,
+        y0: [S::Scalar; N],
+        t_out: &[f64],
+    ) -> Result<Recorded<S::Scalar, N>, IntegrationError> {
+        let ((mut f0_re, mut f0), mut h) = self.start(t0, &y0, t_out)?;
+        let mut t = t0;
+        let mut y = y0;
         let mut out_t = Vec::with_capacity(t_out.len());
         let mut out_y = Vec::with_capacity(t_out.len());
         let mut k_out = 0;
-        let mut first = true;
-        let mut reject = false;
+        let mut control = Controller::new();
+        let mut kinks = Kinks::default();
         let mut faccon = 1.0f64;
-        let mut h_acc = 0.0f64;
-        let mut err_acc = 1e-2f64;
         // Collocation polynomial of the last accepted step (divided differences), for
         // extrapolated Newton starting values.
         let mut cont: Option<(f64, [[f64; N]; 3])> = None;
         let mut last_failure = StepFailure::None;
-        // The time of a kink of the right-hand side that the next step is shortened to end on.
-        let mut landing: Option<f64> = None;
         // The Newton matrix's Jacobian, and whether the next step may use it again.
         let mut jacobian: Option<(f64, Side, [[f64; N]; N])> = None;
         let mut reuse_jacobian = false;
-        // After a kink the step-size history belongs to the other branch: the first accepted
-        // step after it skips the predictive controller, and its size, per branch entered, is
-        // the first trial at the next kink of the same kind (breaths repeat them).
-        let mut after_kink = false;
-        let mut first_after_kink: [Option<f64>; 2] = [None; 2];
-        let mut landing_refinements = 0;
 
         while k_out < t_out.len() {
             let target = t_out[k_out];
             if target <= t {
-                out_t.push(target);
-                out_y.push(y);
-                if let Some(r) = &mut self.record {
-                    r.push(Event::Output(target));
-                }
+                self.output(&mut out_t, &mut out_y, target, y);
                 k_out += 1;
                 continue;
             }
             // Redone steps count: a kink that keeps bouncing between branches must end too.
             let attempts = self.stats.steps + self.stats.rejected_steps + self.stats.kink_restarts;
             if attempts >= self.opts.max_steps {
-                return Err(self.fail(
-                    FailureKind::TooManySteps(self.opts.max_steps),
-                    t,
-                    h,
-                    &real_parts(&y),
-                ));
+                let kind = FailureKind::TooManySteps(self.opts.max_steps);
+                return Err(self.fail(kind, t, h, &real_parts(&y)));
             }
-            let remaining = target - t;
-            // A step aimed at a kink keeps its size; others split a remainder slightly larger
-            // than h into two equal steps rather than leave a sliver.
-            let (h_step, hits) = if h >= remaining * (1.0 - 1e-12) {
-                (remaining, true)
-            } else if h > 0.5 * remaining && self.opts.fixed_step.is_none() && landing.is_none() {
-                (0.5 * remaining, false)
-            } else {
-                (h, false)
-            };
+            let (h_step, hits) = self.step_to(h, target - t, kinks.landing.is_none());
             let y_re = real_parts(&y);
             if h_step <= 10.0 * f64::EPSILON * t.abs().max(1e-3) {
-                return Err(self.fail(
-                    FailureKind::StepSizeUnderflow {
-                        reason: last_failure,
-                    },
-                    t,
-                    h_step,
-                    &y_re,
-                ));
+                let kind = FailureKind::StepSizeUnderflow {
+                    reason: last_failure,
+                };
+                return Err(self.fail(kind, t, h_step, &y_re));
             }
-
-            // The Jacobian at this very point (a retried step), or a recent one after a fast
-            // Newton contraction (RADAU5), on the same branch; else a fresh one.
-            let usable =
-                jacobian.filter(|&(tj, side, _)| side == self.side && (tj == t || reuse_jacobian));
-            let jac0 = match usable.map(|(_, _, j)| j) {
-                Some(j) => j,
-                None => match self.sys.jacobian(t, &y_re, self.side) {
-                    Ok(j) => {
-                        self.stats.jacobian_evals += 1;
-                        j
-                    }
-                    Err(e) => {
-                        let kind = if t == t0 {
-                            FailureKind::InitialState(e)
-                        } else {
-                            FailureKind::Jacobian(e)
-                        };
-                        return Err(self.fail(kind, t, h_step, &y_re));
-                    }
-                },
-            };
-            if usable.is_none() {
-                jacobian = Some((t, self.side, jac0));
-            }
+            let jac0 = self.step_jacobian(&mut jacobian, reuse_jacobian, (t0, t), h_step, &y_re)?;
             reuse_jacobian = false;
 
             let scal: [f64; N] = std::array::from_fn(|i| self.atol[i] + self.rtol * y_re[i].abs());
-            let mut z = [[0.0f64; N]; 3];
-            if let Some((h_old, ak)) = &cont {
-                let c3q = h_step / h_old;
-                let (c1m1, c2m1) = (self.tab.c[0] - 1.0, self.tab.c[1] - 1.0);
-                for (s, zs) in z.iter_mut().enumerate() {
-                    let cq = self.tab.c[s] * c3q;
-                    for i in 0..N {
-                        zs[i] = cq * (ak[0][i] + (cq - c2m1) * (ak[1][i] + (cq - c1m1) * ak[2][i]));
-                    }
-                }
-            }
-
-            let newton = self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut faccon);
-            let newt = match newton {
+            let mut z = self.newton_start(cont.as_ref(), h_step);
+            let newt = match self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut faccon) {
                 Newton::Converged { iterations, theta } => {
                     // RADAU5: a Newton iteration that contracts this fast will converge as well
                     // with this step's Jacobian on the next step.
@@ -450,45 +510,22 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     self.stats.rejected_steps += 1;
                     self.stats.newton_failures += 1;
                     if self.opts.fixed_step.is_some() {
-                        return Err(self.fail(
-                            FailureKind::FixedStepFailed { reason },
-                            t,
-                            h_step,
-                            &y_re,
-                        ));
+                        let kind = FailureKind::FixedStepFailed { reason };
+                        return Err(self.fail(kind, t, h_step, &y_re));
                     }
                     last_failure = reason;
                     h = h_step * factor;
-                    reject = true;
+                    control.reject = true;
                     continue;
                 }
             };
 
-            // A kink of the right-hand side inside the step: redo the step so that it ends on it,
-            // and each step sees a smooth right-hand side.
-            let aiming =
-                landing.is_some_and(|tk| (t + h_step - tk).abs() <= 1e-12 * tk.abs().max(1.0));
-            // The kink time came from the collocation polynomial of a longer step, whose interior
-            // is only O(h⁴) accurate; the end point of this step is accurate to the method's
-            // order. Move the end onto the root of the switch there (Newton in the step's end
-            // time): the sensitivity equations' Jacobian jumps at the kink, so a kink placed
-            // δt off the solution's own root costs a relative sensitivity error ~ |ΔJ| δt.
-            if aiming
-                && landing_refinements < MAX_LANDING_REFINEMENTS
-                && let Some(ds) = self.landing_correction(t, h_step, &y_re, &z)
-            {
-                landing_refinements += 1;
-                self.stats.kink_restarts += 1;
-                h = h_step * (1.0 + ds);
-                landing = Some(t + h);
-                continue;
-            }
-            if !aiming
-                && self.opts.fixed_step.is_none()
-                && let Some(s) = self.kink_in_step(t, h_step, &y_re, &z)
-            {
-                self.stats.kink_restarts += 1;
-                if s < 1e-6 {
+            let landed = match self.track_kink(&mut kinks, t, h_step, &y_re, &z) {
+                KinkStep::Redo(h_kink) => {
+                    h = h_kink;
+                    continue;
+                }
+                KinkStep::Flip => {
                     // The state leaves to the other side at once: the step started on the
                     // wrong branch (a touching crossing). Switch branch and redo it.
                     self.side = self.side.flipped();
@@ -499,15 +536,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     if let Ok(f) = refreshed {
                         (f0_re, f0) = f;
                     }
-                } else {
-                    h = s * h_step;
-                    landing = Some(t + h);
-                    landing_refinements = 0;
+                    continue;
                 }
-                continue;
-            }
-            landing = None;
-            let landed = aiming;
+                KinkStep::Proceed { landed } => landed,
+            };
 
             // Derivative parts of the stages: exact, from one linear solve.
             let zd = match self.stage_sensitivities(t, h_step, &y, &z) {
@@ -516,158 +548,78 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     self.stats.rejected_steps += 1;
                     last_failure = reason;
                     h = h_step * 0.5;
-                    reject = true;
+                    control.reject = true;
                     continue;
                 }
             };
 
             let y_new: [S::Scalar; N] = std::array::from_fn(|i| y[i] + zd[2][i]);
-            let err = if self.opts.fixed_step.is_some() {
-                0.0
-            } else {
-                let y_new_re = real_parts(&y_new);
-                let sys = self.sys;
-                let (rtol, atol) = (self.rtol, self.atol);
-                let refine = first || reject;
-                let state_norm = |e: &[f64]| {
-                    let q = (0..N).map(|i| {
-                        let sc = atol[i] + rtol * y_re[i].abs().max(y_new_re[i].abs());
-                        (e[i] / sc).powi(2)
-                    });
-                    (q.sum::<f64>() / N as f64).sqrt()
-                };
-                let side = self.side;
-                let rhs_re = |t: f64, y: &[f64; N]| sys.rhs_re(&sys.time_terms(t), y, side);
-                let mut err =
-                    self.estimate(t, h_step, &y_re, &f0_re, &z, refine, &rhs_re, &state_norm);
-                if let Some(f0d) = &f0 {
-                    let sens_norm = |e: &[S::Scalar]| {
-                        let mut norm = 0.0f64;
-                        for k in 0..S::Scalar::N_DERIV {
-                            let q = (0..N).map(|i| {
-                                let sc = atol[i]
-                                    + rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
-                                (e[i].deriv(k) / sc).powi(2)
-                            });
-                            norm = norm.max((q.sum::<f64>() / N as f64).sqrt());
-                        }
-                        norm
-                    };
-                    let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs(t, y, side);
-                    err = err.max(self.estimate(t, h_step, &y, f0d, &zd, refine, &rhs, &sens_norm));
-                }
-                err
-            };
-
-            let nit = self.opts.newton_max_iter as f64;
-            let fac = SAFE.min(SAFE * (1.0 + 2.0 * nit) / (newt as f64 + 2.0 * nit));
-            let mut quot = FAC_RIGHT.max(FAC_LEFT.min(err.sqrt().sqrt() / fac));
-            let mut h_new = h_step / quot;
-
-            if err < 1.0 {
-                // Accepted.
-                let t_new = if hits { target } else { t + h_step };
-                let y_new_re = real_parts(&y_new);
-                if let Some(r) = &mut self.record {
-                    r.push(Event::Step {
-                        t,
-                        h: h_step,
-                        z,
-                        side: self.side,
-                    });
-                }
-                // A step that ended on the kink hands over to the other branch.
-                let next_side = if landed {
-                    self.side.flipped()
-                } else {
-                    self.side
-                };
-                // f at the end point, for the next step's error estimate. The method is stiffly
-                // accurate: the end point is the last stage, where Newton's last iteration
-                // evaluated f before its final correction δ; f there plus J δ is f at the end up
-                // to (J − J(y_new)) δ + O(|δ|²), with |δ| under the Newton tolerance, far below
-                // what the estimate resolves (on stiff Van der Pol, ε = 1e-6, evaluating instead
-                // changed the step counts by under 1 % and not the errors). At a kink the branch
-                // changes: evaluate there (the end of the step is the last stage time, up to
-                // rounding on an output time).
-                let f_end_re = if landed {
-                    let terms = match self.stage_terms[2] {
-                        tt if tt.t() == t_new => tt,
-                        _ => self.sys.time_terms(t_new),
-                    };
-                    self.stats.rhs_evals += 1;
-                    self.sys.rhs_re(&terms, &y_new_re, next_side)
-                } else {
-                    let (z_eval, f_eval) = self.last_stage;
-                    Ok(std::array::from_fn(|i| {
-                        let jd = (0..N).map(|j| jac0[i][j] * (z[2][j] - z_eval[j]));
-                        f_eval[i] + jd.sum::<f64>()
-                    }))
-                };
-                let f_new = match f_end_re
-                    .and_then(|fr| Ok((fr, self.dual_rhs(t_new, &y_new, next_side)?)))
-                {
-                    Ok(f) => f,
-                    Err(e) => {
-                        // The stiffly accurate end point equals the last stage, which was
-                        // evaluated; this only happens if the dual evaluation disagrees.
-                        self.stats.rejected_steps += 1;
-                        last_failure = StepFailure::Rhs(e);
-                        h = h_step * 0.5;
-                        reject = true;
-                        continue;
-                    }
-                };
-                self.stats.steps += 1;
-                if landed {
-                    self.side = next_side;
-                    reuse_jacobian = false;
-                }
-                if std::mem::replace(&mut after_kink, landed) {
-                    // What this step's own error says the first step after such a kink
-                    // should be.
-                    first_after_kink[branch_index(self.side)] = Some(h_new);
-                } else if self.opts.fixed_step.is_none() && self.stats.steps > 1 {
-                    let facgus = (h_acc / h_step) * (err * err / err_acc).sqrt().sqrt() / SAFE;
-                    quot = quot.max(FAC_RIGHT.max(FAC_LEFT.min(facgus)));
-                    h_new = h_step / quot;
-                }
-                h_acc = h_step;
-                err_acc = err.max(1e-2);
-                cont = Some((h_step, divided_differences(&self.tab, &z)));
-                first = false;
-                t = t_new;
-                y = y_new;
-                (f0_re, f0) = f_new;
-                if reject {
-                    h_new = h_new.min(h_step);
-                }
-                // RADAU5 (QUOT1, QUOT2): after a fast Newton contraction, keep h for a change
-                // this small, so the next step reuses the factorization.
-                if reuse_jacobian && (1.0..=1.2).contains(&(h_new / h_step)) {
-                    h_new = h_step;
-                }
-                reject = false;
-                if landed && let Some(h_kink) = first_after_kink[branch_index(self.side)] {
-                    h_new = h_new.min(h_kink);
-                }
-                h = match self.opts.fixed_step {
-                    Some(hf) => hf,
-                    None => h_new.min(self.opts.h_max),
-                };
-                if hits {
-                    out_t.push(target);
-                    out_y.push(y);
-                    if let Some(r) = &mut self.record {
-                        r.push(Event::Output(target));
-                    }
-                    k_out += 1;
-                }
-            } else {
+            let refine = control.first || control.reject;
+            let stages = Stages { z: &z, zd: &zd };
+            let err = self.error_norm(t, h_step, (&y, &y_new), (&f0_re, &f0), stages, refine);
+            let (quot, h_new) = control.proposal(err, newt, h_step, self.opts.newton_max_iter);
+            if err >= 1.0 {
                 self.stats.rejected_steps += 1;
                 last_failure = StepFailure::ErrorTest(err);
-                h = if first { 0.1 * h_step } else { h_new };
-                reject = true;
+                h = control.rejected(h_step, h_new);
+                continue;
+            }
+
+            // Accepted.
+            let t_new = if hits { target } else { t + h_step };
+            if let Some(r) = &mut self.record {
+                r.push(Event::Step {
+                    t,
+                    h: h_step,
+                    z,
+                    side: self.side,
+                });
+            }
+            // A step that ended on the kink hands over to the other branch.
+            let next_side = if landed {
+                self.side.flipped()
+            } else {
+                self.side
+            };
+            let f_new = match self.end_derivatives(t_new, &y_new, landed, next_side, &jac0, &z) {
+                Ok(f) => f,
+                Err(e) => {
+                    // The stiffly accurate end point equals the last stage, which was
+                    // evaluated; this only happens if the dual evaluation disagrees.
+                    self.stats.rejected_steps += 1;
+                    last_failure = StepFailure::Rhs(e);
+                    h = h_step * 0.5;
+                    control.reject = true;
+                    continue;
+                }
+            };
+            self.stats.steps += 1;
+            if landed {
+                self.side = next_side;
+                reuse_jacobian = false;
+            }
+            let accepted = Accepted {
+                err,
+                h_step,
+                quot,
+                h_new,
+                landed,
+                branch: branch_index(self.side),
+                reuse_jacobian,
+                predictive: self.opts.fixed_step.is_none() && self.stats.steps > 1,
+            };
+            let h_next = control.accepted(accepted);
+            cont = Some((h_step, divided_differences(&self.tab, &z)));
+            t = t_new;
+            y = y_new;
+            (f0_re, f0) = f_new;
+            h = match self.opts.fixed_step {
+                Some(hf) => hf,
+                None => h_next.min(self.opts.h_max),
+            };
+            if hits {
+                self.output(&mut out_t, &mut out_y, target, y);
+                k_out += 1;
             }
         }
 
@@ -680,6 +632,214 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             },
             events,
         ))
+    }
+
+    /// Records the state `y` as the output at `target`.
+    fn output(
+        &mut self,
+        out_t: &mut Vec<f64>,
+        out_y: &mut Vec<[S::Scalar; N]>,
+        target: f64,
+        y: [S::Scalar; N],
+    ) {
+        out_t.push(target);
+        out_y.push(y);
+        if let Some(r) = &mut self.record {
+            r.push(Event::Output(target));
+        }
+    }
+
+    /// The step to take toward an output `remaining` away: to it if `h` reaches it (then
+    /// `true`); a remainder slightly larger than h split into two equal steps rather than leave
+    /// a sliver, unless the step is aimed at a kink (`free` false) or fixed.
+    fn step_to(&self, h: f64, remaining: f64, free: bool) -> (f64, bool) {
+        if h >= remaining * (1.0 - 1e-12) {
+            (remaining, true)
+        } else if h > 0.5 * remaining && self.opts.fixed_step.is_none() && free {
+            (0.5 * remaining, false)
+        } else {
+            (h, false)
+        }
+    }
+
+    /// The Jacobian at this very point (a retried step), or a recent one after a fast Newton
+    /// contraction (RADAU5), on the same branch; else a fresh one, kept in `jacobian`.
+    fn step_jacobian(
+        &mut self,
+        jacobian: &mut Option<(f64, Side, [[f64; N]; N])>,
+        reuse: bool,
+        (t0, t): (f64, f64),
+        h_step: f64,
+        y_re: &[f64; N],
+    ) -> Result<[[f64; N]; N], IntegrationError> {
+        let usable = jacobian.filter(|&(tj, side, _)| side == self.side && (tj == t || reuse));
+        if let Some((_, _, j)) = usable {
+            return Ok(j);
+        }
+        match self.sys.jacobian(t, y_re, self.side) {
+            Ok(j) => {
+                self.stats.jacobian_evals += 1;
+                *jacobian = Some((t, self.side, j));
+                Ok(j)
+            }
+            Err(e) => {
+                let kind = if t == t0 {
+                    FailureKind::InitialState(e)
+                } else {
+                    FailureKind::Jacobian(e)
+                };
+                Err(self.fail(kind, t, h_step, y_re))
+            }
+        }
+    }
+
+    /// Newton's starting stage increments: the last accepted step's collocation polynomial
+    /// extrapolated over this step (zero at the start).
+    fn newton_start(&self, cont: Option<&(f64, [[f64; N]; 3])>, h_step: f64) -> [[f64; N]; 3] {
+        let mut z = [[0.0f64; N]; 3];
+        if let Some((h_old, ak)) = cont {
+            let c3q = h_step / h_old;
+            let (c1m1, c2m1) = (self.tab.c[0] - 1.0, self.tab.c[1] - 1.0);
+            for (s, zs) in z.iter_mut().enumerate() {
+                let cq = self.tab.c[s] * c3q;
+                for i in 0..N {
+                    zs[i] = cq * (ak[0][i] + (cq - c2m1) * (ak[1][i] + (cq - c1m1) * ak[2][i]));
+                }
+            }
+        }
+        z
+    }
+
+    /// A kink of the right-hand side inside the step: redo the step so that it ends on it, and
+    /// each step sees a smooth right-hand side.
+    fn track_kink(
+        &mut self,
+        kinks: &mut Kinks,
+        t: f64,
+        h_step: f64,
+        y_re: &[f64; N],
+        z: &[[f64; N]; 3],
+    ) -> KinkStep {
+        let aiming = kinks
+            .landing
+            .is_some_and(|tk| (t + h_step - tk).abs() <= 1e-12 * tk.abs().max(1.0));
+        // The kink time came from the collocation polynomial of a longer step, whose interior
+        // is only O(h⁴) accurate; the end point of this step is accurate to the method's
+        // order. Move the end onto the root of the switch there (Newton in the step's end
+        // time): the sensitivity equations' Jacobian jumps at the kink, so a kink placed
+        // δt off the solution's own root costs a relative sensitivity error ~ |ΔJ| δt.
+        if aiming
+            && kinks.refinements < MAX_LANDING_REFINEMENTS
+            && let Some(ds) = self.landing_correction(t, h_step, y_re, z)
+        {
+            kinks.refinements += 1;
+            self.stats.kink_restarts += 1;
+            let h = h_step * (1.0 + ds);
+            kinks.landing = Some(t + h);
+            return KinkStep::Redo(h);
+        }
+        if !aiming
+            && self.opts.fixed_step.is_none()
+            && let Some(s) = self.kink_in_step(t, h_step, y_re, z)
+        {
+            self.stats.kink_restarts += 1;
+            if s < 1e-6 {
+                return KinkStep::Flip;
+            }
+            let h = s * h_step;
+            kinks.landing = Some(t + h);
+            kinks.refinements = 0;
+            return KinkStep::Redo(h);
+        }
+        kinks.landing = None;
+        KinkStep::Proceed { landed: aiming }
+    }
+
+    /// The scaled error of the step: the embedded estimate of the real parts and, with
+    /// sensitivity error control, of the derivative parts (the larger).
+    fn error_norm(
+        &mut self,
+        t: f64,
+        h_step: f64,
+        (y, y_new): (&[S::Scalar; N], &[S::Scalar; N]),
+        (f0_re, f0): (&[f64; N], &Option<[S::Scalar; N]>),
+        stages: Stages<'_, S::Scalar, N>,
+        refine: bool,
+    ) -> f64 {
+        if self.opts.fixed_step.is_some() {
+            return 0.0;
+        }
+        let (y_re, y_new_re) = (real_parts(y), real_parts(y_new));
+        let sys = self.sys;
+        let (rtol, atol) = (self.rtol, self.atol);
+        let state_norm = |e: &[f64]| {
+            let q = (0..N).map(|i| {
+                let sc = atol[i] + rtol * y_re[i].abs().max(y_new_re[i].abs());
+                (e[i] / sc).powi(2)
+            });
+            (q.sum::<f64>() / N as f64).sqrt()
+        };
+        let side = self.side;
+        let rhs_re = |t: f64, y: &[f64; N]| sys.rhs_re(&sys.time_terms(t), y, side);
+        let mut err = self.estimate(
+            t,
+            h_step,
+            &y_re,
+            f0_re,
+            stages.z,
+            refine,
+            &rhs_re,
+            &state_norm,
+        );
+        if let Some(f0d) = f0 {
+            let sens_norm = |e: &[S::Scalar]| {
+                let mut norm = 0.0f64;
+                for k in 0..S::Scalar::N_DERIV {
+                    let q = (0..N).map(|i| {
+                        let sc = atol[i] + rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
+                        (e[i].deriv(k) / sc).powi(2)
+                    });
+                    norm = norm.max((q.sum::<f64>() / N as f64).sqrt());
+                }
+                norm
+            };
+            let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs(t, y, side);
+            err = err.max(self.estimate(t, h_step, y, f0d, stages.zd, refine, &rhs, &sens_norm));
+        }
+        err
+    }
+
+    /// f at the end point of an accepted step, for the next step's error estimate. The method
+    /// is stiffly accurate: the end point is the last stage, where Newton's last iteration
+    /// evaluated f before its final correction δ; f there plus J δ is f at the end up to
+    /// (J − J(y_new)) δ + O(|δ|²), with |δ| under the Newton tolerance, far below what the
+    /// estimate resolves (on stiff Van der Pol, ε = 1e-6, evaluating instead changed the step
+    /// counts by under 1 % and not the errors). At a kink the branch changes: evaluate there
+    /// (the end of the step is the last stage time, up to rounding on an output time).
+    fn end_derivatives(
+        &mut self,
+        t_new: f64,
+        y_new: &[S::Scalar; N],
+        landed: bool,
+        next_side: Side,
+        jac0: &[[f64; N]; N],
+        z: &[[f64; N]; 3],
+    ) -> Result<EndDerivatives<S, N>, RhsError> {
+        let f_end_re = if landed {
+            let terms = match self.stage_terms[2] {
+                tt if tt.t() == t_new => tt,
+                _ => self.sys.time_terms(t_new),
+            };
+            self.stats.rhs_evals += 1;
+            self.sys.rhs_re(&terms, &real_parts(y_new), next_side)?
+        } else {
+            let (z_eval, f_eval) = self.last_stage;
+            std::array::from_fn(|i| {
+                let jd = (0..N).map(|j| jac0[i][j] * (z[2][j] - z_eval[j]));
+                f_eval[i] + jd.sum::<f64>()
+            })
+        };
+        Ok((f_end_re, self.dual_rhs(t_new, y_new, next_side)?))
     }
 
     /// The derivative parts along recorded steps (see [`replay`]).
