@@ -24,6 +24,7 @@ pub mod doc_models;
 pub mod fit;
 pub mod fsutil;
 pub mod ident;
+mod linalg;
 pub mod lung;
 pub mod model;
 pub mod ode;

@@ -110,17 +110,8 @@ pub fn ranks(values: &[f64]) -> Vec<usize> {
 /// assert!((v[(0, 0)].abs() - 1.0).abs() < 1e-12); // σ = 3 belongs to column 0
 /// ```
 pub fn svd(s: &DMatrix<f64>) -> Result<(Vec<f64>, DMatrix<f64>), IdentError> {
-    let (m, n) = s.shape();
-    let a = faer::Mat::<f64>::from_fn(m, n, |i, j| s[(i, j)]);
-    let svd = a.thin_svd().map_err(|_| IdentError::Svd)?;
-    let sv = svd.S().column_vector();
-    let v = svd.V();
-    let k = sv.nrows();
-    let mut order: Vec<usize> = (0..k).collect();
-    order.sort_by(|&a, &b| sv[b].total_cmp(&sv[a]));
-    let values = order.iter().map(|&i| sv[i]).collect();
-    let vmat = DMatrix::from_fn(n, k, |i, c| v[(i, order[c])]);
-    Ok((values, vmat))
+    let svd = crate::linalg::svd(s).ok_or(IdentError::Svd)?;
+    Ok((svd.values, svd.v))
 }
 
 /// Numerical rank: the number of singular values with σ_i/σ_1 > η (strict).
