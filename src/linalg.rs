@@ -1,7 +1,9 @@
 //! The one dense linear-algebra library for SVDs (faer), behind nalgebra matrices.
 //!
 //! Always sequential: faer's default parallelism is the current rayon pool, whose size would
-//! change the rounding, and so a fit's bits, with the thread count.
+//! change the rounding, and so the results' bits, with the thread count. And on a thread of its
+//! own: run on the caller's thread, faer's SIMD kernels left the caller's later (scalar) work
+//! measurably slower at the same instruction count (`reproduce --quick` 9 s → 12 s).
 
 use nalgebra::DMatrix;
 
@@ -10,6 +12,7 @@ pub(crate) struct Svd {
     /// σ, decreasing.
     pub values: Vec<f64>,
     /// U (m × k), columns in the order of `values`.
+    #[cfg_attr(not(test), allow(dead_code))]
     pub u: DMatrix<f64>,
     /// V (n × k), columns in the order of `values`.
     pub v: DMatrix<f64>,
@@ -19,6 +22,13 @@ pub(crate) struct Svd {
 // Indices run below the dimensions of the matrices being converted.
 #[allow(clippy::indexing_slicing)]
 pub(crate) fn svd(a: &DMatrix<f64>) -> Option<Svd> {
+    std::thread::scope(|scope| scope.spawn(|| svd_here(a)).join().ok().flatten())
+}
+
+/// [`svd`] on the calling thread.
+// Indices run below the dimensions of the matrices being converted.
+#[allow(clippy::indexing_slicing)]
+fn svd_here(a: &DMatrix<f64>) -> Option<Svd> {
     let (m, n) = a.shape();
     use faer::linalg::svd::{self as fsvd, ComputeSvdVectors};
     let f = faer::Mat::<f64>::from_fn(m, n, |i, j| a[(i, j)]);

@@ -302,7 +302,7 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: &DMatrix<f64>, d: &DVector<f64>) -
     let f = r.norm_squared();
     let g = jz.transpose() * &r;
     let pg = &z - project(&(&z - &g));
-    let sv = crate::linalg::svd(&jz).map_or_else(Vec::new, |s| s.values);
+    let sv = jz.clone().singular_values();
     let (smax, smin) = sv
         .iter()
         .fold((0.0f64, f64::INFINITY), |(a, b), &s| (a.max(s), b.min(s)));
@@ -329,16 +329,20 @@ fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
     let free: Vec<usize> = (0..n).filter(|&i| !active[i]).collect();
     if !free.is_empty() {
         let jf = DMatrix::from_fn(s.jz.nrows(), free.len(), |i, k| s.jz[(i, free[k])]);
-        if let Some(svd) = crate::linalg::svd(&jf) {
-            let s1 = svd.values.iter().copied().fold(0.0, f64::max);
-            let utr = svd.u.transpose() * &s.r;
-            let mut w = DVector::zeros(svd.values.len());
-            for (k, &sig) in svd.values.iter().enumerate() {
+        // nalgebra's SVD, not faer's: on this small matrix, inside the fit loop, faer's SIMD
+        // kernels left the rest of each fit about 4× slower in wall time at the same
+        // instruction count (measured; see the README's performance notes).
+        let svd = jf.svd(true, true);
+        if let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) {
+            let s1 = svd.singular_values.iter().copied().fold(0.0, f64::max);
+            let utr = u.transpose() * &s.r;
+            let mut w = DVector::zeros(svd.singular_values.len());
+            for (k, &sig) in svd.singular_values.iter().enumerate() {
                 if sig > 1e-12 * s1 {
                     w[k] = sig / (nu + sig * sig) * utr[k];
                 }
             }
-            let df = -(svd.v * w);
+            let df = -(vt.transpose() * w);
             for (k, &i) in free.iter().enumerate() {
                 d[i] = df[k];
             }
