@@ -464,7 +464,7 @@ fn check<Mo: ParametricModel<N>, const N: usize>(
             )));
         }
     }
-    crate::sens::check_wrt(&spec.fitted, &model.parameter_names())?;
+    crate::sens::wrt_names(&spec.fitted, &model.parameter_names())?;
     let residuals = data.t.len() * data.y.len();
     if residuals < n {
         return Err(FitError::Invalid(format!(

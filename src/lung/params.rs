@@ -419,6 +419,19 @@ impl ParamId {
         Ok(id)
     }
 
+    /// [`ParamError::OutOfDomain`] unless `value` lies in this parameter's domain.
+    fn check(self, value: f64) -> Result<(), ParamError> {
+        let info = self.info();
+        if info.domain.contains(value) {
+            return Ok(());
+        }
+        Err(ParamError::OutOfDomain {
+            name: info.name,
+            value,
+            allowed: info.domain.describe(),
+        })
+    }
+
     /// Whether the parameter is one of the 20 analysed (μ_inc).
     ///
     /// ```
@@ -515,14 +528,7 @@ impl ParamSet {
     // `id as usize` < N_PARAMS (see `ParamId::info`).
     #[allow(clippy::indexing_slicing)]
     pub fn set(&mut self, id: ParamId, value: f64) -> Result<(), ParamError> {
-        let info = id.info();
-        if !info.domain.contains(value) {
-            return Err(ParamError::OutOfDomain {
-                name: info.name,
-                value,
-                allowed: info.domain.describe(),
-            });
-        }
+        id.check(value)?;
         let old = self.values[id as usize];
         self.values[id as usize] = value;
         if let Err(e) = self.check_consistency() {
@@ -597,14 +603,7 @@ impl ParamSet {
     #[allow(clippy::indexing_slicing)]
     pub fn from_values(values: &[f64; N_PARAMS]) -> Result<ParamSet, ParamError> {
         for id in ParamId::ALL {
-            let (info, value) = (id.info(), values[id as usize]);
-            if !info.domain.contains(value) {
-                return Err(ParamError::OutOfDomain {
-                    name: info.name,
-                    value,
-                    allowed: info.domain.describe(),
-                });
-            }
+            id.check(values[id as usize])?;
         }
         let set = ParamSet { values: *values };
         set.check_consistency()?;

@@ -366,7 +366,10 @@ pub fn solve<Mo: ParametricModel<N>, const N: usize>(
     times: &[f64],
     opts: &Options,
 ) -> Result<ModelSolution<N>, SolveError> {
-    solve_inner(model, p, times, opts, false).map(|(s, _)| s)
+    let sys = System::new(model, model.constants(p)?);
+    let y0 = model.initial_state(sys.constants());
+    let sol = ode::solve(&sys, 0.0, y0, times, opts)?;
+    with_observables(model, sys.constants(), sol)
 }
 
 /// [`solve`], keeping the accepted steps for an exact sensitivity replay
@@ -385,37 +388,25 @@ pub fn solve_recorded<Mo: ParametricModel<N>, const N: usize>(
     times: &[f64],
     opts: &Options,
 ) -> Result<(ModelSolution<N>, Trajectory<N>), SolveError> {
-    let (sol, traj) = solve_inner(model, p, times, opts, true)?;
-    let traj = traj
-        .ok_or_else(|| SolveError::Model(ModelError::Domain("the solve kept no record".into())))?;
-    Ok((sol, traj))
-}
-
-fn solve_inner<Mo: ParametricModel<N>, const N: usize>(
-    model: &Mo,
-    p: &[f64],
-    times: &[f64],
-    opts: &Options,
-    record: bool,
-) -> Result<(ModelSolution<N>, Option<Trajectory<N>>), SolveError> {
     let sys = System::new(model, model.constants(p)?);
     let y0 = model.initial_state(sys.constants());
-    let t0 = 0.0;
-    let (sol, traj) = if record {
-        let (s, tr) = ode::solve_recorded(&sys, t0, y0, times, opts)?;
-        (s, Some(tr))
-    } else {
-        (ode::solve(&sys, t0, y0, times, opts)?, None)
-    };
-    let observables = observe(model, sys.constants(), &sol.t, &sol.y)?;
-    let observables = transpose(observables.iter().map(|o| o.as_slice()), model);
-    let solution = ModelSolution {
+    let (sol, trajectory) = ode::solve_recorded(&sys, 0.0, y0, times, opts)?;
+    Ok((with_observables(model, sys.constants(), sol)?, trajectory))
+}
+
+/// A real solve with the observables at its output times.
+fn with_observables<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    c: &Mo::Constants<f64>,
+    sol: ode::Solution<f64, N>,
+) -> Result<ModelSolution<N>, SolveError> {
+    let rows = observe(model, c, &sol.t, &sol.y)?;
+    Ok(ModelSolution {
+        observables: transpose(rows.iter().map(|o| o.as_slice()), model),
         t: sol.t,
         states: sol.y,
-        observables,
         stats: sol.stats,
-    };
-    Ok((solution, traj))
+    })
 }
 
 /// The observables at every output, `out[i][k]` (time-major, as computed).

@@ -9,7 +9,7 @@
 // Indices run over the directions of the solve (j < n ≤ M).
 #![allow(clippy::indexing_slicing)]
 
-use super::{SensError, Sensitivities, check_wrt, names_of};
+use super::{SensError, Sensitivities, wrt_names};
 use crate::model::{
     DirectionVisitor, Dispatch, MAX_DIRECTIONS, ParametricModel, SolveError, System, Widths,
     observe, seeded,
@@ -100,6 +100,8 @@ struct Run<'a, Mo, const N: usize> {
     model: &'a Mo,
     p: &'a [f64],
     wrt: &'a [usize],
+    /// The names of `wrt`.
+    names: Vec<String>,
     path: Path<'a, N>,
     opts: &'a Options,
 }
@@ -111,11 +113,12 @@ fn dispatch<Mo: ParametricModel<N>, const N: usize>(
     path: Path<'_, N>,
     opts: &Options,
 ) -> Result<Sensitivities, SensError> {
-    check_wrt(wrt, &model.parameter_names())?;
+    let names = wrt_names(wrt, &model.parameter_names())?;
     let run = Run {
         model,
         p,
         wrt,
+        names,
         path,
         opts,
     };
@@ -132,6 +135,7 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
             model,
             p,
             wrt,
+            names,
             path,
             opts,
         } = self;
@@ -157,7 +161,7 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
             }
         }
         Ok(Sensitivities {
-            params: names_of(wrt, &model.parameter_names()),
+            params: names,
             param_values: wrt
                 .iter()
                 .map(|&i| p.get(i).copied().unwrap_or(0.0))

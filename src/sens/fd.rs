@@ -8,7 +8,7 @@
 // return one row per requested output time.
 #![allow(clippy::indexing_slicing)]
 
-use super::{SensError, Sensitivities, check_wrt, names_of};
+use super::{SensError, Sensitivities, wrt_names};
 use crate::model::{ModelSolution, ParametricModel, solve};
 use crate::ode::{Options, Stats};
 use serde::Serialize;
@@ -172,7 +172,7 @@ pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
 ) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
     let names = model.parameter_names();
-    check_wrt(wrt, &names)?;
+    let params = wrt_names(wrt, &names)?;
     let mut stats = Stats::default();
     let nominal = run(model, p, times, opts, &mut stats)?;
     let y = nominal.observables;
@@ -202,7 +202,7 @@ pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
         }
     }
     Ok(Sensitivities {
-        params: names_of(wrt, &names),
+        params,
         param_values: wrt
             .iter()
             .map(|&i| p.get(i).copied().unwrap_or(0.0))

@@ -200,25 +200,21 @@ impl Sensitivities {
     }
 }
 
-/// Checks a list of parameter positions: not empty, within the model, not repeated.
-pub(crate) fn check_wrt(wrt: &[usize], names: &[String]) -> Result<(), SensError> {
+/// The names of the parameters at positions `wrt`, after checking the list: not empty, within
+/// the model, not repeated.
+pub(crate) fn wrt_names(wrt: &[usize], names: &[String]) -> Result<Vec<String>, SensError> {
     if wrt.is_empty() {
         return Err(SensError::NoParameters);
     }
+    let mut out = Vec::with_capacity(wrt.len());
     for (k, &i) in wrt.iter().enumerate() {
         let name = names.get(i).ok_or(SensError::BadIndex(i, names.len()))?;
         if wrt[..k].contains(&i) {
             return Err(SensError::Repeated(name.clone()));
         }
+        out.push(name.clone());
     }
-    Ok(())
-}
-
-/// The names of `wrt`, after [`check_wrt`].
-pub(crate) fn names_of(wrt: &[usize], names: &[String]) -> Vec<String> {
-    wrt.iter()
-        .map(|&i| names.get(i).cloned().unwrap_or_default())
-        .collect()
+    Ok(out)
 }
 
 /// How sensitivities are computed.
