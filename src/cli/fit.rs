@@ -352,7 +352,7 @@ fn fits_csv(fits: &[FitRecord]) -> String {
                     f.realization,
                     f.jacobian.name(),
                     f.cost_true.map_or(String::new(), |c| c.to_string()),
-                    e.replace('"', "'")
+                    e.message.replace('"', "'")
                 );
             }
         }
@@ -393,7 +393,10 @@ fn summary_csv(rows: &[study::SummaryRow]) -> String {
 fn record_json(f: &FitRecord) -> Value {
     let mut v = match &f.result {
         Ok(r) => fit_json(r),
-        Err(e) => json!({"converged": false, "status": "error", "error": e}),
+        Err(e) => json!({
+            "converged": false, "status": "error", "error": e.message,
+            "failure": {"stage": e.stage, "kind": e.kind},
+        }),
     };
     super::set(&mut v, "scenario", json!(f.scenario.name()));
     super::set(&mut v, "noise", json!(f.noise));
@@ -629,8 +632,7 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
         }
         pb.inc(1);
     };
-    let res =
-        study::run_resumable(&cfg, done, &INTERRUPTED, &finished).map_err(anyhow::Error::msg)?;
+    let res = study::run_resumable(&cfg, done, &INTERRUPTED, &finished)?;
     pb.finish_and_clear();
     if !res.complete {
         let kept = res.fits.len() / cfg.jacobians.len().max(1);

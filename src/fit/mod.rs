@@ -17,6 +17,7 @@
 //! ```
 
 pub mod lm;
+pub mod study;
 
 use crate::model::{ModelError, ParametricModel, SolveError, solve, solve_recorded};
 use crate::ode::{Options, Trajectory};

@@ -28,7 +28,7 @@ pub(crate) struct FittingOutput {
 }
 
 fn run(cfg: &StudyConfig) -> Result<StudyResult, ReportError> {
-    study::run(cfg, &|| {}).map_err(ReportError::Other)
+    Ok(study::run(cfg, &|| {})?)
 }
 
 fn cell(rows: &[SummaryRow], s: Scenario, noise: f64, jac: JacobianKind) -> Option<&SummaryRow> {

@@ -86,6 +86,9 @@ pub enum ReportError {
         /// Why.
         source: SimulationError,
     },
+    /// The pseudo-data study could not run.
+    #[error("study: {0}")]
+    Study(#[from] crate::fit::study::StudyError),
     /// Another stage failed.
     #[error("{0}")]
     Other(String),

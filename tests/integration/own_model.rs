@@ -72,3 +72,48 @@ fn own_model_runs_its_analysis_and_fit() {
         );
     }
 }
+
+#[test]
+fn a_study_of_the_own_model_is_unbiased_and_thread_count_independent() {
+    use neolung::fit::study::{Case, Design, run};
+    let case = Case {
+        scenario: "linear",
+        stream: 0,
+        model: LinearLung,
+        times: (0..=300).map(|i| 0.01 * i as f64).collect(),
+        window: (1.0, 3.0),
+        solver: Options::default(),
+    };
+    // R_aw, C and A; R_t and P_ao fixed, which removes both symmetries.
+    let design = |threads| Design {
+        fitted: vec![0, 2, 3],
+        noise_levels: vec![0.02],
+        realizations: 24,
+        threads: Some(threads),
+        ..Design::default()
+    };
+    let cases = [case];
+    let one = run(&design(1), &cases, &|_| {}).unwrap();
+    let two = run(&design(2), &cases, &|_| {}).unwrap();
+    let estimates = |r: &neolung::fit::study::StudyResult<&str>| -> Vec<f64> {
+        (r.fits.iter())
+            .flat_map(|f| f.result.as_ref().unwrap().params.iter().map(|p| p.estimate))
+            .collect()
+    };
+    assert_eq!(estimates(&one), estimates(&two));
+    let row = &one.summary[0];
+    assert_eq!((row.fits, row.converged, row.failures), (24, 24, 0));
+    assert_eq!(row.truth, [0.12, 1.5, 5.0]);
+    for k in 0..3 {
+        // The mean of 24 fits is within four standard errors of the truth.
+        let se = row.sd[k] / 24f64.sqrt();
+        assert!(
+            (row.mean[k] - row.truth[k]).abs() < 4.0 * se && row.sd[k] > 0.0,
+            "{}: mean {} sd {} truth {}",
+            row.params[k],
+            row.mean[k],
+            row.sd[k],
+            row.truth[k]
+        );
+    }
+}
