@@ -1,9 +1,11 @@
-//! The one dense linear-algebra library for SVDs (faer), behind nalgebra matrices.
+//! The one dense linear-algebra library for SVDs (nalgebra's): the subset selection's and the
+//! LM step's.
 //!
-//! Always sequential: faer's default parallelism is the current rayon pool, whose size would
-//! change the rounding, and so the results' bits, with the thread count. And on a thread of its
-//! own: run on the caller's thread, faer's SIMD kernels left the caller's later (scalar) work
-//! measurably slower at the same instruction count (`reproduce --quick` 9 s → 12 s).
+//! faer's SVD was tried for both and not kept. Its AVX kernels return with the upper halves of
+//! the vector registers dirty, and on this machine's Xeon every SSE instruction of the scalar
+//! code after them then carries a false dependency: a fit calling it once per LM iteration ran
+//! 4.5× slower in wall time at the same instruction count. With `vzeroupper` after each call it
+//! was still 18 % slower per fit (same instructions), so nalgebra's stays.
 
 use nalgebra::DMatrix;
 
@@ -12,52 +14,23 @@ pub(crate) struct Svd {
     /// σ, decreasing.
     pub values: Vec<f64>,
     /// U (m × k), columns in the order of `values`.
-    #[cfg_attr(not(test), allow(dead_code))]
     pub u: DMatrix<f64>,
     /// V (n × k), columns in the order of `values`.
     pub v: DMatrix<f64>,
 }
 
-/// The thin SVD of `a`, or `None` if faer's iteration does not converge.
-// Indices run below the dimensions of the matrices being converted.
-#[allow(clippy::indexing_slicing)]
+/// The thin SVD of `a`, or `None` if it is empty or the iteration does not converge.
 pub(crate) fn svd(a: &DMatrix<f64>) -> Option<Svd> {
-    std::thread::scope(|scope| scope.spawn(|| svd_here(a)).join().ok().flatten())
-}
-
-/// [`svd`] on the calling thread.
-// Indices run below the dimensions of the matrices being converted.
-#[allow(clippy::indexing_slicing)]
-fn svd_here(a: &DMatrix<f64>) -> Option<Svd> {
-    let (m, n) = a.shape();
-    use faer::linalg::svd::{self as fsvd, ComputeSvdVectors};
-    let f = faer::Mat::<f64>::from_fn(m, n, |i, j| a[(i, j)]);
-    let k = m.min(n);
-    let (mut u, mut v) = (faer::Mat::<f64>::zeros(m, k), faer::Mat::<f64>::zeros(n, k));
-    let mut s = faer::diag::Diag::<f64>::zeros(k);
-    let par = faer::Par::Seq;
-    let thin = ComputeSvdVectors::Thin;
-    let scratch = fsvd::svd_scratch::<f64>(m, n, thin, thin, par, Default::default());
-    let mut buffer = faer::dyn_stack::MemBuffer::new(scratch);
-    let stack = faer::dyn_stack::MemStack::new(&mut buffer);
-    let params = Default::default();
-    fsvd::svd(
-        f.as_ref(),
-        s.as_mut(),
-        Some(u.as_mut()),
-        Some(v.as_mut()),
-        par,
-        stack,
-        params,
-    )
-    .ok()?;
-    let s = s.column_vector();
-    let mut order: Vec<usize> = (0..k).collect();
-    order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
+    if a.is_empty() {
+        return None;
+    }
+    // nalgebra's `svd` defaults (5 ε, iterate until converged), without its panic.
+    let d = a.clone().try_svd(true, true, 5.0 * f64::EPSILON, 0)?;
+    let (u, v_t) = (d.u?, d.v_t?);
     Some(Svd {
-        values: order.iter().map(|&i| s[i]).collect(),
-        u: DMatrix::from_fn(m, k, |i, c| u[(i, order[c])]),
-        v: DMatrix::from_fn(n, k, |i, c| v[(i, order[c])]),
+        values: d.singular_values.iter().copied().collect(),
+        u,
+        v: v_t.transpose(),
     })
 }
 
@@ -66,7 +39,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn svd_bits_do_not_depend_on_the_thread_count() {
+    fn svd_is_sorted_reconstructs_and_does_not_depend_on_the_thread_count() {
         let a = DMatrix::from_fn(400, 20, |i, j| {
             ((i * 7 + j * 13) as f64 * 0.37).sin() / (1.0 + j as f64)
         });
@@ -87,5 +60,8 @@ mod tests {
             * one.v.transpose();
         assert!((back - &a).norm() < 1e-12 * a.norm());
         assert!(one.values.windows(2).all(|w| w[0] >= w[1]));
+        let eye = DMatrix::<f64>::identity(20, 20);
+        assert!((one.u.transpose() * &one.u - &eye).norm() < 1e-12);
+        assert!((one.v.transpose() * &one.v - &eye).norm() < 1e-12);
     }
 }

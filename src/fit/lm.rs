@@ -329,20 +329,16 @@ fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
     let free: Vec<usize> = (0..n).filter(|&i| !active[i]).collect();
     if !free.is_empty() {
         let jf = DMatrix::from_fn(s.jz.nrows(), free.len(), |i, k| s.jz[(i, free[k])]);
-        // nalgebra's SVD, not faer's: on this small matrix, inside the fit loop, faer's SIMD
-        // kernels left the rest of each fit about 4× slower in wall time at the same
-        // instruction count (measured; see the README's performance notes).
-        let svd = jf.svd(true, true);
-        if let (Some(u), Some(vt)) = (&svd.u, &svd.v_t) {
-            let s1 = svd.singular_values.iter().copied().fold(0.0, f64::max);
-            let utr = u.transpose() * &s.r;
-            let mut w = DVector::zeros(svd.singular_values.len());
-            for (k, &sig) in svd.singular_values.iter().enumerate() {
+        if let Some(svd) = crate::linalg::svd(&jf) {
+            let s1 = svd.values.iter().copied().fold(0.0, f64::max);
+            let utr = svd.u.transpose() * &s.r;
+            let mut w = DVector::zeros(svd.values.len());
+            for (k, &sig) in svd.values.iter().enumerate() {
                 if sig > 1e-12 * s1 {
                     w[k] = sig / (nu + sig * sig) * utr[k];
                 }
             }
-            let df = -(vt.transpose() * w);
+            let df = -(&svd.v * w);
             for (k, &i) in free.iter().enumerate() {
                 d[i] = df[k];
             }

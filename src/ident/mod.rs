@@ -99,7 +99,7 @@ pub fn ranks(values: &[f64]) -> Vec<usize> {
 }
 
 /// Singular values (descending, sorted explicitly) and right singular vectors (columns, in the
-/// same order) from faer's thin SVD.
+/// same order) from nalgebra's thin SVD.
 ///
 /// ```
 /// use nalgebra::DMatrix;
