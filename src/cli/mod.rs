@@ -93,6 +93,7 @@ struct ReproduceArgs {
 
 /// Runs the command line; returns the process exit code.
 pub(crate) fn main() -> i32 {
+    quiet_on_closed_stdout();
     let parsed = Cli::command()
         .try_get_matches()
         .and_then(|m| Cli::from_arg_matches(&m).map(|c| (c, m)));
@@ -110,6 +111,21 @@ pub(crate) fn main() -> i32 {
             1
         }
     }
+}
+
+/// `neolung … | head` closes stdout early: stop quietly with the status of a process ended by
+/// SIGPIPE (141), as other command-line tools do, instead of `println!`'s panic message.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let message = info.payload().downcast_ref::<String>();
+        if message.is_some_and(|m| {
+            m.starts_with("failed printing to stdout") && m.contains("os error 32")
+        }) {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
 }
 
 fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
