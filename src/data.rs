@@ -302,23 +302,26 @@ impl Recording {
         Ok(out)
     }
 
-    /// The samples with `a ≤ t < b`; refused if the window lies outside the recording or its
-    /// residuals (two per sample: V̇ and P_pl) are fewer than `min_points` fitted parameters.
+    /// The samples with `a ≤ t < b`; refused if the window lies outside the recording, if they
+    /// are fewer than `needs.samples` (the fitted parameters), or if they cover less than
+    /// `needs.span` seconds (one breath period). A sample covers its own sampling interval, so
+    /// t = 2.00 … 2.99 s at 100 Hz covers 1.00 s.
     ///
     /// ```
-    /// use neolung::data::Recording;
+    /// use neolung::data::{Needs, Recording};
     /// let r = Recording::parse("r.csv", "t,flow,ppl\n0,1,-1\n1,2,-2\n2,3,-3\n").unwrap();
-    /// let w = r.window("r.csv", (1.0, 2.0), 1).unwrap();
-    /// assert_eq!(w.t, vec![1.0]); // a ≤ t < b
-    /// assert!(r.window("r.csv", (5.0, 6.0), 1).is_err()); // outside the recording
-    /// assert!(r.window("r.csv", (0.0, 2.0), 4).is_ok()); // 2 samples, 4 residuals
-    /// assert!(r.window("r.csv", (0.0, 2.0), 5).is_err()); // fewer residuals than parameters
+    /// let needs = |samples, span| Needs { samples, span };
+    /// assert_eq!(r.window("r.csv", (1.0, 2.0), needs(1, 0.0)).unwrap().t, vec![1.0]); // a ≤ t < b
+    /// assert!(r.window("r.csv", (5.0, 6.0), needs(1, 1.0)).is_err()); // outside the recording
+    /// assert!(r.window("r.csv", (0.0, 2.0), needs(2, 2.0)).is_ok()); // 2 samples, 2 s
+    /// assert!(r.window("r.csv", (0.0, 2.0), needs(3, 1.0)).is_err()); // fewer samples than parameters
+    /// assert!(r.window("r.csv", (0.0, 2.0), needs(1, 2.5)).is_err()); // shorter than a breath
     /// ```
     pub fn window(
         &self,
         file: &str,
         (a, b): (f64, f64),
-        min_points: usize,
+        needs: Needs,
     ) -> Result<Recording, DataError> {
         let err = |message: String| DataError {
             file: file.to_string(),
@@ -348,12 +351,25 @@ impl Recording {
         let keep: Vec<usize> = (0..self.t.len())
             .filter(|&i| self.t.get(i).is_some_and(|&t| t >= a && t < b))
             .collect();
-        // Two outputs per sample: 2·samples residuals for `min_points` parameters.
-        if 2 * keep.len() < min_points.max(1) || keep.is_empty() {
+        if keep.len() < needs.samples.max(1) {
             return Err(err(format!(
-                "{} samples in the window [{a}, {b}) give {} residuals, fewer than the {min_points} fitted parameters",
+                "{} samples in the window [{a}, {b}), fewer than the {} fitted parameters",
                 keep.len(),
-                2 * keep.len()
+                needs.samples
+            )));
+        }
+        let times: Vec<f64> = keep
+            .iter()
+            .filter_map(|&i| self.t.get(i).copied())
+            .collect();
+        let covered = coverage(&times);
+        if covered < needs.span * (1.0 - 1e-9) {
+            let (t0, t1) = (times.first().unwrap_or(&a), times.last().unwrap_or(&b));
+            return Err(err(format!(
+                "the {} samples in the window [{a}, {b}) (t = {t0} … {t1} s) cover {covered:.3} s, \
+                 less than one breath period ({:.3} s): a fit needs at least one whole breath",
+                keep.len(),
+                needs.span
             )));
         }
         let pick = |v: &[f64]| keep.iter().filter_map(|&i| v.get(i).copied()).collect();
@@ -364,6 +380,25 @@ impl Recording {
             ignored_columns: self.ignored_columns.clone(),
         })
     }
+}
+
+/// What a fitted window of a recording must hold.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Needs {
+    /// At least this many samples (the number of fitted parameters).
+    pub samples: usize,
+    /// Covering at least this many seconds (one breath period).
+    pub span: f64,
+}
+
+/// The time that increasing samples cover: first to last, plus one (median) sampling interval.
+fn coverage(t: &[f64]) -> f64 {
+    let (Some(first), Some(last)) = (t.first(), t.last()) else {
+        return 0.0;
+    };
+    let mut gaps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    gaps.sort_by(f64::total_cmp);
+    last - first + gaps.get(gaps.len() / 2).copied().unwrap_or(0.0)
 }
 
 #[cfg(test)]
@@ -432,18 +467,27 @@ mod tests {
     #[test]
     fn windows_are_checked() {
         let r = parse("t,flow,ppl\n2.0,10,-1.5\n2.01,12,-1.6\n2.02,13,-1.7\n").unwrap();
-        assert_eq!(r.window("rec.csv", (2.0, 2.015), 1).unwrap().t.len(), 2);
+        let needs = |samples, span| Needs { samples, span };
+        let w = r.window("rec.csv", (2.0, 2.015), needs(1, 0.02)).unwrap();
+        assert_eq!(w.t.len(), 2);
+        let refusal = |window, n: Needs| r.window("rec.csv", window, n).unwrap_err().to_string();
+        assert!(refusal((5.0, 6.0), needs(1, 0.01)).contains("outside"));
         assert!(
-            r.window("rec.csv", (5.0, 6.0), 1)
-                .unwrap_err()
-                .to_string()
-                .contains("outside")
+            refusal((2.0, 4.0), needs(4, 0.01))
+                .contains("3 samples in the window [2, 4), fewer than the 4 fitted")
         );
+        // Three samples at 100 Hz cover 0.03 s, not a breath of 1 s.
+        let e = refusal((2.0, 4.0), needs(1, 1.0));
         assert!(
-            r.window("rec.csv", (2.0, 4.0), 7)
-                .unwrap_err()
-                .to_string()
-                .contains("fewer than")
+            e.contains("cover 0.030 s, less than one breath period (1.000 s)"),
+            "{e}"
         );
+    }
+
+    #[test]
+    fn a_sample_covers_its_interval() {
+        let t: Vec<f64> = (200..300).map(|i| f64::from(i) * 0.01).collect();
+        assert!((coverage(&t) - 1.0).abs() < 1e-12);
+        assert_eq!(coverage(&[2.0]), 0.0);
     }
 }

@@ -6,7 +6,7 @@ use super::{ConfigArg, Ctx, Tolerances};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use neolung::data::Recording;
+use neolung::data::{Needs, Recording};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, rng};
 use neolung::fsutil::write_atomic;
 use neolung::lung::LungModel;
@@ -213,7 +213,11 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
                 .map(|[x, y]| (x, y));
             let (wa, wb) = ctx.pick("window", typed, file_window);
             spec.truth_known = false;
-            rec.window(&file, (wa, wb), fitted.len())?
+            let needs = Needs {
+                samples: fitted.len(),
+                span: model.breath_period(),
+            };
+            rec.window(&file, (wa, wb), needs)?
         }
         None => pseudo_data_with(scenario, &base, level, noise, &mut g)?,
     };

@@ -120,6 +120,19 @@ impl LungModel {
     pub fn pel0(&self) -> f64 {
         self.pel0
     }
+
+    /// One breath period, 60/RR (s).
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// let mut p = ParamSet::nominal();
+    /// p.set(ParamId::RR, 40.0).unwrap();
+    /// assert_eq!(LungModel::new(&p, 1.0).breath_period(), 1.5);
+    /// ```
+    pub fn breath_period(&self) -> f64 {
+        60.0 / self.params.get(ParamId::RR)
+    }
 }
 
 fn domain(e: ParamError) -> ModelError {

@@ -86,7 +86,7 @@ pub(crate) fn write_sections(
 
     write_simulations_table(body, &main, realizations, main_secs);
     write_noise_scaling(body, &main, &proportional, realizations);
-    figures.extend(all_means_figure(fig_dir, &main)?);
+    figures.extend(all_means_figure(body, fig_dir, &main)?);
     figures.extend(cost_figure(body, fig_dir, &main)?);
     figures.extend(history_figures(body, fig_dir, &main)?);
     figures.extend(histogram_figures(body, fig_dir, &main)?);
@@ -264,7 +264,11 @@ fn write_noise_scaling(
     );
 }
 
-fn all_means_figure(fig_dir: &Path, res: &StudyResult) -> Result<Vec<PathBuf>, ReportError> {
+fn all_means_figure(
+    body: &mut String,
+    fig_dir: &Path,
+    res: &StudyResult,
+) -> Result<Vec<PathBuf>, ReportError> {
     let ticks: Vec<String> = Scenario::ALL.iter().map(|s| s.name().to_string()).collect();
     let panels: Vec<MeansPanel> = MU_EST
         .iter()
@@ -301,7 +305,36 @@ fn all_means_figure(fig_dir: &Path, res: &StudyResult) -> Result<Vec<PathBuf>, R
         (1500, 1400),
     )
     .map_err(|e| io_err(&stem, e))?;
+    let _ = writeln!(
+        body,
+        "\n## Fig. *all_means*: mean ± SD of every estimate\n\n\
+         The estimates of Table *simulations*, per parameter, scenario and noise level, against the \
+         truth (black). {}\n\n![all_means](figures/all_means.svg)\n",
+        largest_bias(res)
+    );
     Ok(written(&stem).to_vec())
+}
+
+/// The largest |mean − truth|/truth of the AD cells, in words.
+fn largest_bias(res: &StudyResult) -> String {
+    let worst = (res
+        .summary
+        .iter()
+        .filter(|r| r.jacobian == JacobianKind::Ad))
+    .flat_map(|r| {
+        (r.params.iter().zip(r.mean.iter().zip(&r.truth)))
+            .map(move |(p, (m, t))| (((m - t) / t).abs(), p, r.scenario, r.noise))
+    })
+    .filter(|(b, ..)| b.is_finite())
+    .max_by(|a, b| a.0.total_cmp(&b.0));
+    match worst {
+        Some((b, p, s, noise)) => format!(
+            "The largest bias of a mean is {:.1} % ({p}, {s}, {:.0} % noise).",
+            100.0 * b,
+            100.0 * noise
+        ),
+        None => "No cell has a finite mean.".into(),
+    }
 }
 
 fn cost_figure(

@@ -176,14 +176,16 @@ fn write_subset_table(body: &mut String, res: &[ScenarioResult], c: &Combined) {
         rows.push(row);
     }
     let mut rho_row = vec!["ρ".to_string()];
+    let mut rho_equal = 0;
     for (col, r) in res.iter().enumerate() {
         let pr = MU_INC
             .iter()
             .filter(|p| paper::chosen(**p, col) == Some(true))
             .count();
+        rho_equal += usize::from(r.analysis.numerical_rank == pr);
         rho_row.push(format!("{} / {pr}", r.analysis.numerical_rank));
     }
-    rho_row.push(String::new());
+    rho_row.push(format!("equal in {rho_equal} of {}", res.len()));
     rows.push(rho_row);
     let mut headers = vec!["parameter"];
     headers.extend(Scenario::ALL.iter().map(|s| s.name()));

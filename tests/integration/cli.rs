@@ -235,6 +235,23 @@ fn reproduce_writes_a_complete_report() {
         assert!(out.join(format!("figures/{fig}.svg")).exists(), "{fig}.svg");
         assert!(out.join(format!("figures/{fig}.png")).exists(), "{fig}.png");
     }
+    // Every figure written is shown, and no table has an empty cell.
+    for entry in std::fs::read_dir(out.join("figures")).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        if let Some(stem) = name.strip_suffix(".svg") {
+            assert!(
+                report.contains(&format!("](figures/{stem}.svg)")),
+                "{stem} is written but not shown"
+            );
+        }
+    }
+    for line in report.lines().filter(|l| l.starts_with('|')) {
+        let cells: Vec<&str> = line.trim_matches('|').split('|').collect();
+        assert!(
+            cells.iter().all(|c| !c.trim().is_empty()),
+            "empty cell: {line}"
+        );
+    }
 }
 
 #[test]
@@ -506,6 +523,24 @@ fn bad_recordings_and_fit_options_are_refused_clearly() {
                 "7,8".into(),
             ],
             "outside the recording".into(),
+        ),
+        (
+            // Three samples, 0.03 s of the 2–4 s window, for one parameter: not a breath.
+            vec![
+                write("g.csv", "t,flow,ppl\n2,1,1\n2.01,1,1\n2.02,1,1\n"),
+                "--params".into(),
+                "Amus".into(),
+            ],
+            "cover 0.030 s, less than one breath period (1.000 s)".into(),
+        ),
+        (
+            // A whole recording, but a window of half a breath.
+            vec![
+                write("h.csv", &format!("t,flow,ppl\n{good_rows}")),
+                "--window".into(),
+                "2,2.5".into(),
+            ],
+            "less than one breath period".into(),
         ),
     ];
     for (extra, needle) in cases {

@@ -92,7 +92,7 @@ proptest! {
     fn any_bytes_parse_as_a_recording_or_an_error(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
         if let Ok(r) = neolung::data::Recording::from_bytes("p.csv", &bytes) {
             prop_assert!(r.t.windows(2).all(|w| w[0] < w[1]));
-            let _ = r.window("p.csv", (2.0, 4.0), 6);
+            let _ = r.window("p.csv", (2.0, 4.0), neolung::data::Needs { samples: 6, span: 1.0 });
         }
     }
 
