@@ -396,7 +396,7 @@ fn coverage(t: &[f64]) -> f64 {
     let (Some(first), Some(last)) = (t.first(), t.last()) else {
         return 0.0;
     };
-    let mut gaps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut gaps: Vec<f64> = t.iter().zip(t.iter().skip(1)).map(|(a, b)| b - a).collect();
     gaps.sort_by(f64::total_cmp);
     last - first + gaps.get(gaps.len() / 2).copied().unwrap_or(0.0)
 }
