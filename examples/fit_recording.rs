@@ -3,7 +3,7 @@
 //! `cargo run --release --example fit_recording -- recording.csv low-none gamma,k,Amus`
 //! fits within t = 2 … 4 s, starting from the scenario's nominal values.
 
-use neolung::data::Recording;
+use neolung::data::{Needs, Recording};
 use neolung::fit::{FitSpec, JacobianKind, fit};
 use neolung::lung::fitting::{indices, model};
 use neolung::lung::params::ParamId;
@@ -21,9 +21,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .split(',')
         .map(ParamId::from_name)
         .collect::<Result<Vec<_>, _>>()?;
-    let rec =
-        Recording::read(std::path::Path::new(&path))?.window(&path, (2.0, 4.0), fitted.len())?;
     let m = model(s, &s.params())?;
+    let needs = Needs {
+        samples: fitted.len(),
+        span: m.breath_period(),
+    };
+    let rec = Recording::read(std::path::Path::new(&path))?.window(&path, (2.0, 4.0), needs)?;
     let mut spec = FitSpec::new(&m, &indices(&fitted), JacobianKind::Ad);
     spec.truth_known = false;
     let r = fit(&m, &spec, &rec.observations())?;
