@@ -383,6 +383,13 @@ impl Recording {
 }
 
 /// What a fitted window of a recording must hold.
+///
+/// ```
+/// use neolung::data::{Needs, Recording};
+/// let r = Recording::parse("r.csv", "t,flow,ppl\n2,1,-1\n3,2,-2\n").unwrap();
+/// let one_breath = Needs { samples: 2, span: 2.0 }; // two samples a second apart cover 2 s
+/// assert!(r.window("r.csv", (0.0, 5.0), one_breath).is_ok());
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Needs {
     /// At least this many samples (the number of fitted parameters).

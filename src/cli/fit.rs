@@ -146,6 +146,11 @@ pub(crate) fn fit_json(r: &FitResult) -> Value {
         "cost": r.cost,
         "gradient_norm": r.gradient_norm,
         "history": r.history,
+        "sigma": r.sigma,
+        "dof": r.dof,
+        "correlation": r.correlation,
+        "condition_number": r.condition_number,
+        "warnings": r.warnings,
         "rhs_evals": r.rhs_evals,
         "wall_seconds": r.wall_seconds,
     })
@@ -295,21 +300,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
             r.gradient_norm,
             r.wall_seconds
         );
-        println!(
-            "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12}",
-            "param", "start", "estimate", "lower", "upper", "truth"
-        );
-        for p in &r.params {
-            println!(
-                "  {:<8} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12}",
-                p.name,
-                p.start,
-                p.estimate,
-                p.lower,
-                p.upper,
-                p.truth.map_or("-".into(), |t| format!("{t:.5}"))
-            );
-        }
+        print_fit_table(&r);
     }
     if !r.converged {
         bail!("the fit did not converge: {}", r.status.name());
@@ -317,9 +308,59 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
     Ok(())
 }
 
+/// The readable table of a fit: estimates with their Wald standard errors and 95 % intervals,
+/// the correlations, and the warnings.
+fn print_fit_table(r: &FitResult) {
+    println!(
+        "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>25}",
+        "param",
+        "start",
+        "estimate",
+        "lower",
+        "upper",
+        "truth",
+        "std error",
+        "95 % interval (Wald)"
+    );
+    for p in &r.params {
+        println!(
+            "  {:<8} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12} {:>11.4e} [{:>11.5}, {:>11.5}]",
+            p.name,
+            p.start,
+            p.estimate,
+            p.lower,
+            p.upper,
+            p.truth.map_or("-".into(), |t| format!("{t:.5}")),
+            p.std_error,
+            p.ci_low,
+            p.ci_high,
+        );
+    }
+    println!(
+        "  σ̂ = {:.4e} ({} degrees of freedom), condition number of J·diag(θ̂) {:.3e}",
+        r.sigma, r.dof, r.condition_number
+    );
+    println!("  correlation:");
+    println!(
+        "  {:<8} {}",
+        "",
+        r.params
+            .iter()
+            .map(|p| format!("{:>8}", p.name))
+            .collect::<String>()
+    );
+    for (p, row) in r.params.iter().zip(&r.correlation) {
+        let cells: String = row.iter().map(|c| format!("{c:>8.3}")).collect();
+        println!("  {:<8} {cells}", p.name);
+    }
+    for w in &r.warnings {
+        println!("  warning: {w}");
+    }
+}
+
 fn fits_csv(fits: &[FitRecord]) -> String {
     let mut s = String::from(
-        "scenario,noise,realization,jacobian,param,start,estimate,lower,upper,truth,converged,status,iterations,cost,cost_true,wall_seconds,error\n",
+        "scenario,noise,realization,jacobian,param,start,estimate,lower,upper,truth,converged,status,iterations,cost,cost_true,wall_seconds,error,std_error,ci_low,ci_high\n",
     );
     for f in fits {
         match &f.result {
@@ -327,7 +368,7 @@ fn fits_csv(fits: &[FitRecord]) -> String {
                 for p in &r.params {
                     let _ = writeln!(
                         s,
-                        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},",
+                        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},,{},{},{}",
                         f.scenario.name(),
                         f.noise,
                         f.realization,
@@ -343,14 +384,17 @@ fn fits_csv(fits: &[FitRecord]) -> String {
                         r.iterations,
                         r.cost,
                         f.cost_true.map_or(String::new(), |c| c.to_string()),
-                        r.wall_seconds
+                        r.wall_seconds,
+                        p.std_error,
+                        p.ci_low,
+                        p.ci_high
                     );
                 }
             }
             Err(e) => {
                 let _ = writeln!(
                     s,
-                    "{},{},{},{},,,,,,,false,error,,,{},,\"{}\"",
+                    "{},{},{},{},,,,,,,false,error,,,{},,\"{}\",,,",
                     f.scenario.name(),
                     f.noise,
                     f.realization,

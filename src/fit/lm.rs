@@ -230,6 +230,13 @@ pub struct LmResult {
     pub residual_evals: usize,
     /// Residual-and-Jacobian evaluations.
     pub jacobian_evals: usize,
+    /// The residuals at `x` (empty after a failure at the start).
+    #[serde(skip)]
+    pub residuals: DVector<f64>,
+    /// The problem's Jacobian ∂r/∂x at `x`, always evaluated there (empty after a failure at
+    /// the start).
+    #[serde(skip)]
+    pub jacobian: DMatrix<f64>,
 }
 
 /// Bad solver input.
@@ -275,6 +282,9 @@ pub enum LmError {
 struct State {
     z: DVector<f64>,
     r: DVector<f64>,
+    /// ∂r/∂x, the problem's own Jacobian.
+    j: DMatrix<f64>,
+    /// ∂r/∂z = J·diag(d).
     jz: DMatrix<f64>,
     f: f64,
     g: DVector<f64>,
@@ -297,8 +307,8 @@ fn project(z: &DVector<f64>) -> DVector<f64> {
     z.map(|v| v.clamp(0.0, 1.0))
 }
 
-fn state(z: DVector<f64>, r: DVector<f64>, j: &DMatrix<f64>, d: &DVector<f64>) -> State {
-    let jz = j * DMatrix::from_diagonal(d);
+fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, d: &DVector<f64>) -> State {
+    let jz = &j * DMatrix::from_diagonal(d);
     let f = r.norm_squared();
     let g = jz.transpose() * &r;
     let pg = &z - project(&(&z - &g));
@@ -317,6 +327,7 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: &DMatrix<f64>, d: &DVector<f64>) -
         } else {
             f64::INFINITY
         },
+        j,
         jz,
     }
 }
@@ -414,12 +425,14 @@ pub fn minimize<P: Problem + ?Sized>(
         history,
         residual_evals,
         jacobian_evals,
+        residuals: DVector::zeros(0),
+        jacobian: DMatrix::zeros(0, 0),
     };
     let (r0, j0) = match problem.jacobian(&to_x(&z0)) {
         Ok(v) => v,
         Err(e) => return Ok(failure(to_x(&z0), e.to_string(), Vec::new(), 0, 1)),
     };
-    let mut s = state(z0, r0, &j0, &d);
+    let mut s = state(z0, r0, j0, &d);
     let mut nu = opts.nu0;
     let mut history = vec![record(0, &s, nu, 0)];
     let tol2 = opts.tol * opts.tol;
@@ -460,7 +473,7 @@ pub fn minimize<P: Problem + ?Sized>(
                 if ared > 0.0 {
                     jacobian_evals += 1;
                     if let Ok((r, j)) = problem.jacobian(&to_x(&zt)) {
-                        s = state(zt, r, &j, &d);
+                        s = state(zt, r, j, &d);
                         it += 1;
                         history.push(record(it, &s, nu, rejected));
                     }
@@ -480,7 +493,7 @@ pub fn minimize<P: Problem + ?Sized>(
             }
             jacobian_evals += 1;
             match problem.jacobian(&to_x(&zt)) {
-                Ok((r, j)) => s = state(zt, r, &j, &d),
+                Ok((r, j)) => s = state(zt, r, j, &d),
                 Err(e) => break 'outer Status::ModelFailure(e.to_string()),
             }
             it += 1;
@@ -497,6 +510,8 @@ pub fn minimize<P: Problem + ?Sized>(
         history,
         residual_evals,
         jacobian_evals,
+        residuals: s.r,
+        jacobian: s.j,
     })
 }
 

@@ -18,6 +18,7 @@
 
 pub mod lm;
 pub mod study;
+pub mod uncertainty;
 
 use crate::model::{ModelError, ParametricModel, SolveError, solve, solve_recorded};
 use crate::ode::{Options, Trajectory};
@@ -30,6 +31,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Deserializer, Serialize};
 use std::time::Instant;
+use uncertainty::Uncertainty;
 
 /// How the Jacobian of the residuals is obtained.
 ///
@@ -258,6 +260,19 @@ pub struct FittedParam {
     pub upper: f64,
     /// The true value, where known.
     pub truth: Option<f64>,
+    /// Standard error (Wald), in the parameter's units; ∞ (JSON null) where undetermined.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub std_error: f64,
+    /// Lower end of the Wald 95 % interval θ̂ − t(0.975, n − p)·SE.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub ci_low: f64,
+    /// Upper end of the Wald 95 % interval.
+    #[serde(default = "nan", deserialize_with = "f64_or_nan")]
+    pub ci_high: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
 }
 /// The result of one fit.
 ///
@@ -295,6 +310,21 @@ pub struct FitResult {
     pub gradient_norm: f64,
     /// Per-iteration history.
     pub history: Vec<Iteration>,
+    /// σ̂ = √(rᵀr/(n − p)), n residuals and p fitted parameters.
+    #[serde(default = "nan", deserialize_with = "crate::fit::f64_or_nan")]
+    pub sigma: f64,
+    /// Degrees of freedom n − p.
+    #[serde(default)]
+    pub dof: usize,
+    /// Correlations of the estimates, p × p in the order of `params` (Wald).
+    #[serde(default, deserialize_with = "crate::fit::matrix_or_nan")]
+    pub correlation: Vec<Vec<f64>>,
+    /// Condition number of J·diag(θ̂), J the exact Jacobian of the residuals at the estimate.
+    #[serde(default = "nan", deserialize_with = "crate::fit::f64_or_nan")]
+    pub condition_number: f64,
+    /// Pairs with |correlation| > 0.95, estimates on a bound, a singular Jacobian.
+    #[serde(default)]
+    pub warnings: Vec<uncertainty::Warning>,
     /// Right-hand-side evaluations (real and dual) over all solves.
     pub rhs_evals: usize,
     /// Wall time (s).
@@ -305,6 +335,14 @@ pub struct FitResult {
 /// Reads a number that JSON may hold as `null` (how serde_json writes a non-finite f64) as NaN.
 pub(crate) fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// [`f64_or_nan`] for a matrix.
+pub(crate) fn matrix_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<f64>>, D::Error> {
+    let m = Vec::<Vec<Option<f64>>>::deserialize(d)?;
+    Ok(m.into_iter()
+        .map(|row| row.into_iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        .collect())
 }
 
 struct ModelProblem<'a, Mo, const N: usize> {
@@ -395,10 +433,11 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
     fn residuals_and_jacobian(
         &mut self,
         x: &[f64],
+        kind: JacobianKind,
     ) -> Result<(DVector<f64>, DMatrix<f64>), FitError> {
         let p = self.params_at(x);
         let (model, t, spec) = (self.model, &self.data.t, self.spec);
-        let sens = match spec.jacobian {
+        let sens = match kind {
             JacobianKind::Ad => ad::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver),
             JacobianKind::Fd => {
                 let fd = FdOptions::default();
@@ -439,7 +478,7 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
                 return Ok((r, self.jacobian_of(x, &sens)));
             }
         }
-        self.residuals_and_jacobian(x)
+        self.residuals_and_jacobian(x, self.spec.jacobian)
     }
 }
 
@@ -505,16 +544,26 @@ pub fn fit<Mo: ParametricModel<N>, const N: usize>(
         &spec.upper,
         &spec.lm,
     )?;
-    let params = (spec.fitted.iter().zip(&spec.start).zip(r.x.iter()))
+    let names: Vec<String> = (spec.fitted.iter())
+        .map(|&i| names.get(i).cloned().unwrap_or_default())
+        .collect();
+    let wald = wald_at(&mut problem, spec, &r, &names)?
+        .unwrap_or_else(|| Uncertainty::unknown(names.len()));
+    let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
+    let params = (names.iter().zip(&spec.start).zip(r.x.iter()))
         .zip(spec.lower.iter().zip(&spec.upper).zip(&spec.truth))
+        .enumerate()
         .map(
-            |(((&i, &start), &estimate), ((&lower, &upper), &truth))| FittedParam {
-                name: names.get(i).cloned().unwrap_or_default(),
+            |(k, (((name, &start), &estimate), ((&lower, &upper), &truth)))| FittedParam {
+                name: name.clone(),
                 start,
                 estimate,
                 lower,
                 upper,
                 truth: spec.truth_known.then_some(truth),
+                std_error: at(&wald.std_error, k),
+                ci_low: at(&wald.ci_low, k),
+                ci_high: at(&wald.ci_high, k),
             },
         )
         .collect();
@@ -526,9 +575,37 @@ pub fn fit<Mo: ParametricModel<N>, const N: usize>(
         cost: r.cost,
         gradient_norm: r.gradient_norm,
         history: r.history,
+        sigma: wald.sigma,
+        dof: wald.dof,
+        correlation: wald.correlation,
+        condition_number: wald.condition_number,
+        warnings: wald.warnings,
         rhs_evals: problem.rhs_evals,
         wall_seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The Wald uncertainty at the LM's estimate, from the exact Jacobian there: the LM's own for an
+/// AD fit, one dual solve for an FD fit; none after a model failure.
+fn wald_at<Mo: ParametricModel<N>, const N: usize>(
+    problem: &mut ModelProblem<'_, Mo, N>,
+    spec: &FitSpec,
+    r: &lm::LmResult,
+    names: &[String],
+) -> Result<Option<Uncertainty>, FitError> {
+    if matches!(r.status, Status::ModelFailure(_)) || r.jacobian.is_empty() {
+        return Ok(None);
+    }
+    let exact;
+    let (res, j) = match spec.jacobian {
+        JacobianKind::Ad => (&r.residuals, &r.jacobian),
+        JacobianKind::Fd => {
+            exact = problem.residuals_and_jacobian(&r.x, JacobianKind::Ad)?;
+            (&exact.0, &exact.1)
+        }
+    };
+    let u = uncertainty::wald(j, res, &r.x, names, &spec.lower, &spec.upper);
+    Ok(Some(u))
 }
 
 /// The cost rᵀr of the fitted parameters at `params` (the others at the model's values).

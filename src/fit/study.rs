@@ -38,6 +38,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// One model instance of a study, with how its pseudo-data are sampled.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::study::Case;
+/// let case = Case { scenario: "decay", stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0],
+///     window: (0.5, 2.0), solver: Default::default() };
+/// assert_eq!(case.times.len(), 3);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Case<S, M> {
     /// The case's label in the records (e.g. a scenario).
@@ -98,6 +106,11 @@ impl Default for Design {
 }
 
 /// Where a study task failed.
+///
+/// ```
+/// use neolung::fit::study::Stage;
+/// assert_eq!(serde_json::to_string(&Stage::PseudoData).unwrap(), "\"pseudo-data\"");
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Stage {
@@ -108,6 +121,11 @@ pub enum Stage {
 }
 
 /// Which [`FitError`] a failure was.
+///
+/// ```
+/// use neolung::fit::study::FailureKind;
+/// assert_eq!(serde_json::to_string(&FailureKind::Solve).unwrap(), "\"solve\"");
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FailureKind {
@@ -145,6 +163,13 @@ pub struct Failure {
 
 impl Failure {
     /// The record of `error`, raised at `stage`.
+    ///
+    /// ```
+    /// use neolung::fit::FitError;
+    /// use neolung::fit::study::{Failure, FailureKind, Stage};
+    /// let f = Failure::new(Stage::PseudoData, &FitError::Invalid("noise level -1 must be >= 0".into()));
+    /// assert_eq!((f.stage, f.kind, f.message.as_str()), (Stage::PseudoData, FailureKind::Invalid, "noise level -1 must be >= 0"));
+    /// ```
     pub fn new(stage: Stage, error: &FitError) -> Failure {
         let kind = match error {
             FitError::Invalid(_) => FailureKind::Invalid,
@@ -194,6 +219,16 @@ pub struct FitRecord<S> {
 }
 
 /// Mean and SD of the estimates and the fit statistics of one (case, noise, Jacobian) cell.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::study::{Case, Design, run};
+/// let cases = [Case { scenario: 1u8, stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
+///     window: (0.5, 2.0), solver: Default::default() }];
+/// let design = Design { fitted: vec![0], noise_levels: vec![0.02], realizations: 3, ..Design::default() };
+/// let row = &run(&design, &cases, &|_| {}).unwrap().summary[0];
+/// assert_eq!((row.scenario, row.fits, row.truth.as_slice()), (1, 3, &[2.0][..]));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct SummaryRow<S> {
     /// The case.
@@ -229,6 +264,17 @@ pub struct SummaryRow<S> {
 }
 
 /// The whole study.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::study::{Case, Design, run};
+/// let cases = [Case { scenario: (), stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
+///     window: (0.5, 2.0), solver: Default::default() }];
+/// let design = Design { fitted: vec![0], noise_levels: vec![0.02, 0.05], realizations: 2, ..Design::default() };
+/// let r = run(&design, &cases, &|_| {}).unwrap();
+/// assert!(r.complete);
+/// assert_eq!((r.fits.len(), r.summary.len()), (4, 2));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyResult<S> {
     /// Every fit, in (case, noise, realization, Jacobian) order.
@@ -242,6 +288,15 @@ pub struct StudyResult<S> {
 }
 
 /// A study that could not start.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::study::{Case, Design, StudyError, run};
+/// let cases = [Case { scenario: (), stream: 0, model: Decay, times: vec![0.0, 1.0],
+///     window: (0.0, 2.0), solver: Default::default() }];
+/// let design = Design { fitted: vec![0], start_factors: (1.5, 0.5), ..Design::default() };
+/// assert!(matches!(run(&design, &cases, &|_| {}), Err(StudyError::Invalid(_))));
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
     /// The worker threads could not be started.
@@ -339,6 +394,18 @@ fn one<S: Copy, M: ParametricModel<N>, const N: usize>(
 }
 
 /// Runs the study on `cases`; `finished` gets each task's records as it finishes.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::study::{Case, Design, run};
+/// use std::sync::atomic::{AtomicUsize, Ordering};
+/// let cases = [Case { scenario: (), stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
+///     window: (0.5, 2.0), solver: Default::default() }];
+/// let design = Design { fitted: vec![0], noise_levels: vec![0.02], realizations: 4, ..Design::default() };
+/// let done = AtomicUsize::new(0);
+/// let r = run(&design, &cases, &|records| { done.fetch_add(records.len(), Ordering::Relaxed); }).unwrap();
+/// assert_eq!((done.into_inner(), r.fits.len()), (4, 4));
+/// ```
 pub fn run<S, M, const N: usize>(
     design: &Design,
     cases: &[Case<S, M>],

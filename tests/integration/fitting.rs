@@ -84,3 +84,122 @@ fn a_small_study_converges_and_is_thread_count_independent() {
         );
     }
 }
+
+/// σ̂²·(H/2)⁻¹, H the central finite-difference Hessian of the cost at `theta` (relative steps
+/// `h`): at a least-squares minimum with small residuals this is the Wald covariance, computed
+/// without the Jacobian.
+fn fd_covariance(cost: &dyn Fn(&[f64]) -> f64, theta: &[f64], h: f64, sigma2: f64) -> Vec<f64> {
+    let p = theta.len();
+    let at = |steps: &[(usize, f64)]| {
+        let mut x = theta.to_vec();
+        for &(i, s) in steps {
+            x[i] += s * h * theta[i];
+        }
+        cost(&x)
+    };
+    let c0 = at(&[]);
+    let mut hess = nalgebra::DMatrix::<f64>::zeros(p, p);
+    for i in 0..p {
+        let hi = h * theta[i];
+        hess[(i, i)] = (at(&[(i, 1.0)]) - 2.0 * c0 + at(&[(i, -1.0)])) / (hi * hi);
+        for j in 0..i {
+            let hj = h * theta[j];
+            let v = (at(&[(i, 1.0), (j, 1.0)])
+                - at(&[(i, 1.0), (j, -1.0)])
+                - at(&[(i, -1.0), (j, 1.0)])
+                + at(&[(i, -1.0), (j, -1.0)]))
+                / (4.0 * hi * hj);
+            hess[(i, j)] = v;
+            hess[(j, i)] = v;
+        }
+    }
+    let cov = (hess * 0.5).try_inverse().unwrap() * sigma2;
+    cov.iter().copied().collect()
+}
+
+/// The fit's Wald covariance, SE_i SE_j corr_ij, column-major like nalgebra's.
+fn wald_covariance(r: &neolung::fit::FitResult) -> Vec<f64> {
+    let p = r.params.len();
+    let mut out = Vec::new();
+    for j in 0..p {
+        for i in 0..p {
+            out.push(r.params[i].std_error * r.params[j].std_error * r.correlation[i][j]);
+        }
+    }
+    out
+}
+
+fn assert_covariances_agree(wald: &[f64], fd: &[f64], p: usize, tol: f64) {
+    for i in 0..p {
+        for j in 0..p {
+            let scale = (wald[i * p + i] * wald[j * p + j]).sqrt();
+            let err = (wald[j * p + i] - fd[j * p + i]).abs() / scale;
+            assert!(
+                err < tol,
+                "entry ({i}, {j}): Wald {} vs FD Hessian {} ({err:.2e})",
+                wald[j * p + i],
+                fd[j * p + i]
+            );
+        }
+    }
+}
+
+#[test]
+fn the_wald_covariance_is_the_inverse_finite_difference_hessian_of_the_cost() {
+    use neolung::doc_models::Decay;
+    use neolung::fit::{cost_at, pseudo_data, rng};
+    use neolung::ode::Options;
+    let times: Vec<f64> = (0..=40).map(|i| 0.05 * i as f64).collect();
+    let opts = Options::with_tolerances(1e-12, 1e-12);
+    let data = pseudo_data(
+        &Decay,
+        &times,
+        (0.0, 3.0),
+        0.005,
+        Noise::Additive,
+        &opts,
+        &mut rng(5, 0),
+    )
+    .unwrap();
+    for jacobian in [JacobianKind::Ad, JacobianKind::Fd] {
+        let mut spec = FitSpec::new(&Decay, &[0, 1], jacobian);
+        spec.solver = opts.clone();
+        spec.lm.tol = 1e-12;
+        spec.start = vec![2.6, 0.8];
+        spec.set_bounds_from_start();
+        let r = fit(&Decay, &spec, &data).unwrap();
+        assert!(
+            r.converged && r.warnings.is_empty(),
+            "{:?} {:?}",
+            r.status,
+            r.warnings
+        );
+        let theta: Vec<f64> = r.params.iter().map(|p| p.estimate).collect();
+        let cost = |x: &[f64]| cost_at(&Decay, &spec, x, &data).unwrap();
+        let fd = fd_covariance(&cost, &theta, 1e-3, r.sigma * r.sigma);
+        assert_covariances_agree(&wald_covariance(&r), &fd, 2, 1e-2);
+        assert_eq!(r.dof, 41 - 2);
+        assert!((r.sigma * r.sigma - r.cost / 39.0).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn the_lung_fits_wald_covariance_is_the_inverse_finite_difference_hessian() {
+    use neolung::fit::cost_at;
+    let s = Scenario::LowCpap;
+    let data = pseudo_data(s, &s.params(), 0.005, Noise::Additive, 11, 0).unwrap();
+    let m = model(s, &s.params()).unwrap();
+    let mut spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
+    spec.solver = neolung::ode::Options {
+        sens_error_control: false,
+        ..neolung::ode::Options::with_tolerances(1e-11, 1e-11)
+    };
+    spec.lm.tol = 1e-9;
+    let obs = data.observations();
+    let r = fit(&m, &spec, &obs).unwrap();
+    assert!(r.converged, "{:?}", r.status);
+    let theta: Vec<f64> = r.params.iter().map(|p| p.estimate).collect();
+    let cost = |x: &[f64]| cost_at(&m, &spec, x, &obs).unwrap();
+    let fd = fd_covariance(&cost, &theta, 1e-3, r.sigma * r.sigma);
+    assert_covariances_agree(&wald_covariance(&r), &fd, 6, 1e-2);
+}
