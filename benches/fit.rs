@@ -1,5 +1,6 @@
 //! One fit of μ_est to 2 % pseudo-data (low-none, a fixed seed and start), with the exact and
-//! with the finite-difference Jacobian.
+//! with the finite-difference Jacobian; and the profile likelihoods of all six parameters of that
+//! fit, both sides (the target: ≤ 2 s on the project's 2-core machine).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
@@ -28,5 +29,32 @@ fn bench_fit(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_fit);
+fn bench_profile(c: &mut Criterion) {
+    use neolung::fit::profile::{ProfileOptions, profile};
+    let s = Scenario::LowNone;
+    let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0)
+        .expect("pseudo-data")
+        .observations();
+    let m = model(s, &s.params()).expect("model");
+    let spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
+    let r = fit(&m, &spec, &data).expect("fit");
+    let all: Vec<usize> = (0..MU_EST.len()).collect();
+    let mut group = c.benchmark_group("profile_low_none_2pct");
+    group.sample_size(10);
+    group.bench_function("six_parameters", |b| {
+        b.iter(|| {
+            profile(
+                &m,
+                &spec,
+                &data,
+                black_box(&r),
+                &all,
+                &ProfileOptions::default(),
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_fit, bench_profile);
 criterion_main!(benches);

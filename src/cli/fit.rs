@@ -7,6 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::data::{Needs, Recording};
+use neolung::fit::profile::{CHI2_1_95, Profile, ProfileOptions};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, rng};
 use neolung::fsutil::write_atomic;
 use neolung::lung::LungModel;
@@ -61,6 +62,15 @@ pub(super) struct FitArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Also compute the profile likelihood of each fitted parameter (what `neolung profile` does).
+    #[arg(long)]
+    profile: bool,
+    /// Profile only these fitted parameters (comma-separated; default all fitted).
+    #[arg(long, value_name = "LIST")]
+    profile_params: Option<String>,
+    /// Write the profiles' figure to STEM.svg and STEM.png.
+    #[arg(long, value_name = "STEM")]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     config: ConfigArg,
 }
@@ -156,7 +166,7 @@ pub(crate) fn fit_json(r: &FitResult) -> Value {
     })
 }
 
-pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
+pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
     let uses = [
         "scenario",
         "initial_pel",
@@ -276,12 +286,40 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
             (*l, *u) = (*lo, *hi);
         }
     }
-    let r = fit(&model, &spec, &data.observations())?;
+    let obs = data.observations();
+    let r = fit(&model, &spec, &obs)?;
+    let profiles = match profile || a.profile {
+        true => {
+            let which = profiled(a.profile_params.as_deref(), &fitted)?;
+            let opts = ProfileOptions::default();
+            let pb = progress(1, "profiles");
+            let out = neolung::fit::profile::profile(&model, &spec, &obs, &r, &which, &opts)?;
+            pb.finish_and_clear();
+            if let Some(stem) = &a.plot {
+                save_profiles(stem, &out, &r)?;
+            }
+            Some(out)
+        }
+        false => {
+            if a.plot.is_some() || a.profile_params.is_some() {
+                bail!("--plot and --profile-params need --profile (or `neolung profile`)");
+            }
+            None
+        }
+    };
     if a.json {
         let mut v = fit_json(&r);
         super::set(&mut v, "scenario", json!(scenario.name()));
         super::set(&mut v, "jacobian", json!(jacobian.name()));
         super::set(&mut v, "samples", json!(data.t.len()));
+        if let Some(p) = &profiles {
+            v = json!({
+                "convention": PROFILE_CONVENTION,
+                "threshold": CHI2_1_95,
+                "profiles": p.iter().map(profile_json).collect::<Vec<_>>(),
+                "fit": v,
+            });
+        }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
@@ -301,10 +339,127 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>) -> Result<()> {
             r.wall_seconds
         );
         print_fit_table(&r);
+        if let Some(p) = &profiles {
+            print_profiles(p);
+        }
     }
     if !r.converged {
         bail!("the fit did not converge: {}", r.status.name());
     }
+    Ok(())
+}
+
+const PROFILE_CONVENTION: &str =
+    "95 % profile interval: Δ(rᵀr)/σ̂² ≤ χ²₁,₀.₉₅ = 3.84 (ΔNLL = 1.92); null = open (bound reached)";
+
+/// The positions in `fitted` of the profiled parameters (all by default); a name that is not
+/// fitted is refused.
+fn profiled(list: Option<&str>, fitted: &[ParamId]) -> Result<Vec<usize>> {
+    let Some(list) = list else {
+        return Ok((0..fitted.len()).collect());
+    };
+    let mut out = Vec::new();
+    for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+        let id = ParamId::from_name(name)?;
+        let Some(k) = fitted.iter().position(|&p| p == id) else {
+            let names: Vec<&str> = fitted.iter().map(|p| p.name()).collect();
+            bail!(
+                "--profile-params: {name} is not fitted (fitted: {}); add it to --params",
+                names.join(", ")
+            );
+        };
+        if !out.contains(&k) {
+            out.push(k);
+        }
+    }
+    if out.is_empty() {
+        bail!("--profile-params: no parameter named");
+    }
+    Ok(out)
+}
+
+fn profile_json(p: &Profile) -> Value {
+    let points: Vec<Value> = (p.points.iter())
+        .map(|q| {
+            let others: serde_json::Map<String, Value> = (p.others.iter().zip(&q.others))
+                .map(|(n, v)| (n.clone(), json!(v)))
+                .collect();
+            json!({"value": q.value, "cost": q.cost, "others": others})
+        })
+        .collect();
+    json!({
+        "name": p.name,
+        "estimate": p.estimate,
+        "profile_low": p.profile_low,
+        "profile_high": p.profile_high,
+        "ends": p.ends,
+        "better": p.better,
+        "points": points,
+    })
+}
+
+fn print_profiles(profiles: &[Profile]) {
+    println!("  profile likelihood ({PROFILE_CONVENTION}):");
+    let end = |v: Option<f64>| v.map_or("open".to_string(), |x| format!("{x:.5}"));
+    for p in profiles {
+        println!(
+            "  {:<8} [{:>11}, {:>11}]  ({} points)",
+            p.name,
+            end(p.profile_low),
+            end(p.profile_high),
+            p.points.len()
+        );
+        if let Some(b) = &p.better {
+            println!(
+                "  note: the profile of {} found a lower cost {:.6e} at {} = {}: the fit had not reached the minimum",
+                p.name, b.cost, p.name, b.value
+            );
+        }
+    }
+}
+
+/// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold.
+fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) -> Result<()> {
+    use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
+    let s2 = r.sigma * r.sigma;
+    let panels: Vec<Panel> = (profiles.iter())
+        .map(|p| {
+            let pts: Vec<(f64, f64)> = (p.points.iter())
+                .map(|q| (q.value, (q.cost - r.cost) / s2))
+                .collect();
+            let (lo, hi) = (
+                pts.first().map_or(0.0, |q| q.0),
+                pts.last().map_or(1.0, |q| q.0),
+            );
+            Panel {
+                title: format!("profile of {}", p.name),
+                x_label: p.name.clone(),
+                y_label: "Δ(rᵀr)/σ̂²".into(),
+                series: vec![
+                    Series {
+                        label: "profile".into(),
+                        color: scenario_color(0),
+                        points: pts,
+                    },
+                    Series {
+                        label: "χ²₁,₀.₉₅ = 3.84".into(),
+                        color: scenario_color(3),
+                        points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
+                    },
+                ],
+            }
+        })
+        .collect();
+    let cols = panels.len().clamp(1, 3);
+    let rows = panels.len().div_ceil(cols) as u32;
+    save_panels(
+        stem,
+        "Profile likelihoods",
+        &panels,
+        cols,
+        (450 * cols as u32, 350 * rows),
+    )
+    .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", stem.display()))?;
     Ok(())
 }
 

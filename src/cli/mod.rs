@@ -36,6 +36,8 @@ enum Command {
     Identify(sens::IdentifyArgs),
     /// Fit parameters to pseudo-data or a recording (bounded Levenberg–Marquardt).
     Fit(fit::FitArgs),
+    /// Profile likelihoods of the fitted parameters (takes `fit`'s options).
+    Profile(fit::FitArgs),
     /// The paper's pseudo-data study: many seeded fits in parallel.
     Study(fit::StudyArgs),
     /// Regenerate the paper's tables and figures into a report.
@@ -133,7 +135,8 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Simulate(a) => cmd_simulate(a, given),
         Command::Sensitivity(a) => sens::cmd_sensitivity(a, given),
         Command::Identify(a) => sens::cmd_identify(a, given),
-        Command::Fit(a) => fit::cmd_fit(a, given),
+        Command::Fit(a) => fit::cmd_fit(a, given, false),
+        Command::Profile(a) => fit::cmd_fit(a, given, true),
         Command::Study(a) => fit::cmd_study(a, given),
         Command::Reproduce(a) => cmd_reproduce(a, given),
         Command::Scenarios { json, config } => cmd_scenarios(json, &config, given),

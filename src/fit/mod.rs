@@ -17,6 +17,7 @@
 //! ```
 
 pub mod lm;
+pub mod profile;
 pub mod study;
 pub mod uncertainty;
 
@@ -147,6 +148,9 @@ pub struct Observations {
 pub struct FitSpec {
     /// The positions of the fitted parameters in the model's parameter vector.
     pub fitted: Vec<usize>,
+    /// Parameters held at other values than the model's, as (position, value): how a profile
+    /// fixes the profiled parameter while the others are re-fitted.
+    pub fixed: Vec<(usize, f64)>,
     /// Start values (model units of each parameter).
     pub start: Vec<f64>,
     /// Lower bounds.
@@ -188,6 +192,7 @@ impl FitSpec {
             .collect();
         let mut spec = FitSpec {
             fitted: fitted.to_vec(),
+            fixed: Vec::new(),
             start: truth.clone(),
             lower: Vec::new(),
             upper: Vec::new(),
@@ -376,11 +381,17 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         {
             return Err(FitError::Invalid(format!("the data's {name} is all zero")));
         }
+        let mut base = model.parameter_values();
+        for &(i, v) in &spec.fixed {
+            if let Some(slot) = base.get_mut(i) {
+                *slot = v;
+            }
+        }
         Ok(ModelProblem {
             model,
             spec,
             data,
-            base: model.parameter_values(),
+            base,
             scales,
             rhs_evals: 0,
             recorded: None,
@@ -504,7 +515,24 @@ fn check<Mo: ParametricModel<N>, const N: usize>(
             )));
         }
     }
-    crate::sens::wrt_names(&spec.fitted, &model.parameter_names())?;
+    let names = model.parameter_names();
+    crate::sens::wrt_names(&spec.fitted, &names)?;
+    for &(i, v) in &spec.fixed {
+        match names.get(i) {
+            None => {
+                return Err(FitError::Invalid(format!(
+                    "fixed parameter position {i} is not one of the model's {}",
+                    names.len()
+                )));
+            }
+            Some(name) if spec.fitted.contains(&i) => {
+                return Err(FitError::Invalid(format!(
+                    "{name} is both fitted and fixed (at {v})"
+                )));
+            }
+            Some(_) => {}
+        }
+    }
     let residuals = data.t.len() * data.y.len();
     if residuals < n {
         return Err(FitError::Invalid(format!(

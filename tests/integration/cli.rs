@@ -1018,3 +1018,96 @@ fn a_closed_stdout_ends_quietly_without_a_panic() {
     assert_eq!(out.status.code(), Some(141), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn profile_prints_intervals_json_and_figures_and_refuses_unfitted_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let stem = dir.path().join("prof");
+    let (code, stdout, stderr) = neolung(&[
+        "profile",
+        "--scenario",
+        "low-cpap",
+        "--params",
+        "Amus,dw",
+        "--seed",
+        "3",
+        "--json",
+        "--plot",
+        stem.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(v["convention"].as_str().unwrap().contains("3.84"));
+    let profiles = v["profiles"].as_array().unwrap();
+    assert_eq!(profiles.len(), 2);
+    for (p, fitted) in profiles.iter().zip(v["fit"]["params"].as_array().unwrap()) {
+        let (lo, hi) = (
+            p["profile_low"].as_f64().unwrap(),
+            p["profile_high"].as_f64().unwrap(),
+        );
+        let est = p["estimate"].as_f64().unwrap();
+        assert!(lo < est && est < hi, "{p}");
+        // Near the Wald interval on this well-determined pair.
+        let (wl, wh) = (
+            fitted["ci_low"].as_f64().unwrap(),
+            fitted["ci_high"].as_f64().unwrap(),
+        );
+        assert!(
+            (lo - wl).abs() < 0.2 * (wh - wl) && (hi - wh).abs() < 0.2 * (wh - wl),
+            "{p}"
+        );
+        let point = &p["points"][0];
+        assert!(point["value"].is_f64() && point["cost"].is_f64());
+        assert_eq!(point["others"].as_object().unwrap().len(), 1);
+    }
+    assert!(dir.path().join("prof.svg").exists() && dir.path().join("prof.png").exists());
+    // fit --profile prints the same profile table.
+    let (code, stdout, _) = neolung(&[
+        "fit",
+        "--scenario",
+        "low-cpap",
+        "--params",
+        "Amus",
+        "--profile",
+    ]);
+    assert_eq!(code, 0);
+    assert!(
+        stdout.contains("profile likelihood") && stdout.contains("Amus"),
+        "{stdout}"
+    );
+    for (args, needle) in [
+        (
+            &[
+                "profile",
+                "--scenario",
+                "low-cpap",
+                "--params",
+                "Amus",
+                "--profile-params",
+                "dw",
+            ][..],
+            "dw is not fitted",
+        ),
+        (
+            &[
+                "profile",
+                "--scenario",
+                "low-cpap",
+                "--profile-params",
+                "nope",
+            ][..],
+            "nope",
+        ),
+        (
+            &["fit", "--scenario", "low-cpap", "--plot", "x"][..],
+            "need --profile",
+        ),
+    ] {
+        let (code, _, stderr) = neolung(args);
+        assert_ne!(code, 0, "{args:?}");
+        assert!(
+            stderr.contains(needle) && !stderr.contains("panicked"),
+            "{args:?}: {stderr}"
+        );
+    }
+}

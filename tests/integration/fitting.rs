@@ -203,3 +203,111 @@ fn the_lung_fits_wald_covariance_is_the_inverse_finite_difference_hessian() {
     let fd = fd_covariance(&cost, &theta, 1e-3, r.sigma * r.sigma);
     assert_covariances_agree(&wald_covariance(&r), &fd, 6, 1e-2);
 }
+
+#[test]
+fn profile_intervals_are_the_wald_intervals_on_a_nearly_linear_problem() {
+    use neolung::doc_models::Decay;
+    use neolung::fit::profile::{ProfileOptions, SideEnd, profile};
+    use neolung::fit::{pseudo_data, rng};
+    use neolung::ode::Options;
+    let times: Vec<f64> = (0..=40).map(|i| 0.05 * i as f64).collect();
+    let opts = Options::with_tolerances(1e-10, 1e-10);
+    let data = pseudo_data(
+        &Decay,
+        &times,
+        (0.0, 3.0),
+        0.002,
+        Noise::Additive,
+        &opts,
+        &mut rng(8, 0),
+    )
+    .unwrap();
+    let mut spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+    spec.solver = opts;
+    spec.lm.tol = 1e-10;
+    spec.start = vec![2.4, 0.9];
+    spec.set_bounds_from_start();
+    let r = fit(&Decay, &spec, &data).unwrap();
+    let profiles = profile(
+        &Decay,
+        &spec,
+        &data,
+        &r,
+        &[0, 1],
+        &ProfileOptions::default(),
+    )
+    .unwrap();
+    for (p, w) in profiles.iter().zip(&r.params) {
+        assert_eq!(p.ends, [SideEnd::Crossed, SideEnd::Crossed]);
+        let width = w.ci_high - w.ci_low;
+        // The Wald interval uses t(0.975, 39) = 2.023, the profile χ²₁: √3.84 = 1.960.
+        let z = 1.959964 / neolung::fit::uncertainty::student_t_quantile(0.975, 39.0);
+        let (lo, hi) = (
+            w.estimate - z * (w.estimate - w.ci_low),
+            w.estimate + z * (w.ci_high - w.estimate),
+        );
+        for (got, want) in [(p.profile_low.unwrap(), lo), (p.profile_high.unwrap(), hi)] {
+            assert!(
+                (got - want).abs() < 0.01 * width,
+                "{}: profile {got} vs Wald {want}",
+                p.name
+            );
+        }
+        assert!(
+            (5..=40).contains(&p.points.len()),
+            "{}: {} points",
+            p.name,
+            p.points.len()
+        );
+        assert!(p.better.is_none());
+        // Points increase in value and the estimate is the lowest cost.
+        assert!(p.points.windows(2).all(|w| w[0].value < w[1].value));
+    }
+}
+
+#[test]
+fn a_profile_reaching_a_bound_is_open_and_a_lower_cost_is_reported() {
+    use neolung::doc_models::Decay;
+    use neolung::fit::profile::{ProfileOptions, SideEnd, profile};
+    use neolung::fit::{pseudo_data, rng};
+    use neolung::ode::Options;
+    let times: Vec<f64> = (0..=40).map(|i| 0.05 * i as f64).collect();
+    let data = pseudo_data(
+        &Decay,
+        &times,
+        (0.0, 3.0),
+        0.05,
+        Noise::Additive,
+        &Options::default(),
+        &mut rng(9, 0),
+    )
+    .unwrap();
+    let mut spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+    spec.start = vec![2.0, 1.0];
+    // y0's upper bound just above the truth: its upper side cannot reach the threshold.
+    spec.lower = vec![1.0, 0.5];
+    spec.upper = vec![4.0, 1.002];
+    let r = fit(&Decay, &spec, &data).unwrap();
+    let y0 = &profile(&Decay, &spec, &data, &r, &[1], &ProfileOptions::default()).unwrap()[0];
+    assert_eq!(y0.ends[1], SideEnd::Bound);
+    assert!(y0.profile_high.is_none() && y0.profile_low.is_some());
+    // A fit stopped after one iteration is not at the minimum: the profile says so.
+    spec.upper = vec![4.0, 2.0];
+    spec.start = vec![3.0, 0.7];
+    spec.lm.max_iter = 1;
+    let early = fit(&Decay, &spec, &data).unwrap();
+    let k = &profile(
+        &Decay,
+        &spec,
+        &data,
+        &early,
+        &[0],
+        &ProfileOptions::default(),
+    )
+    .unwrap()[0];
+    let better = k
+        .better
+        .as_ref()
+        .expect("a lower cost than the early stop's");
+    assert!(better.cost < early.cost);
+}

@@ -1,0 +1,390 @@
+//! Profile likelihoods: each fitted parameter fixed on a path outward from its estimate, on both
+//! sides, with the others re-fitted by the same bounded LM and exact Jacobian, warm-started by
+//! extrapolating the previous points.
+//!
+//! Convention: the 95 % profile interval is where Δ(rᵀr)/σ̂² = χ²₁,₀.₉₅ = 3.8415 (ΔNLL = 1.92
+//! for Gaussian errors of SD σ̂), σ̂ from the fit. A side that reaches the parameter's bound
+//! without crossing is open (`None`): the data do not bound the parameter there.
+//!
+//! ```
+//! # use neolung::doc_models::Decay;
+//! use neolung::fit::profile::{ProfileOptions, profile};
+//! use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+//! use neolung::ode::Options;
+//! let times: Vec<f64> = (0..=40).map(|i| 0.05 * i as f64).collect();
+//! let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Options::default(), &mut rng(3, 0)).unwrap();
+//! let mut spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+//! spec.start = vec![2.5, 0.9];
+//! spec.set_bounds_from_start();
+//! let r = fit(&Decay, &spec, &data).unwrap();
+//! let profiles = profile(&Decay, &spec, &data, &r, &[0, 1], &ProfileOptions::default()).unwrap();
+//! let k = &profiles[0];
+//! let (lo, hi) = (k.profile_low.unwrap(), k.profile_high.unwrap());
+//! // Nearly linear here: the profile interval is the Wald interval.
+//! assert!((lo - r.params[0].ci_low).abs() < 0.05 * (hi - lo));
+//! assert!((hi - r.params[0].ci_high).abs() < 0.05 * (hi - lo));
+//! ```
+
+// Indices: `k` is checked against the fitted parameters in `profile`; the fit's parameters, the
+// specification's and the estimate vector all have that length.
+#![allow(clippy::indexing_slicing)]
+
+use super::{FitError, FitResult, FitSpec, Observations, cost_at, fit};
+use crate::model::ParametricModel;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// χ²₁ 0.95 quantile: the profile threshold on Δ(rᵀr)/σ̂².
+///
+/// ```
+/// use neolung::fit::profile::CHI2_1_95;
+/// assert!((CHI2_1_95.sqrt() - 1.959964).abs() < 1e-6); // the normal's 97.5 % point, squared
+/// ```
+pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
+
+/// How a profile is walked.
+///
+/// ```
+/// use neolung::fit::profile::ProfileOptions;
+/// let o = ProfileOptions::default();
+/// assert_eq!((o.target_points, o.max_points), (15, 60));
+/// ```
+#[derive(Clone, Debug)]
+pub struct ProfileOptions {
+    /// Threshold on Δ(rᵀr)/σ̂² (χ²₁,₀.₉₅).
+    pub threshold: f64,
+    /// Aimed-at points from the estimate to the threshold, per side.
+    pub target_points: usize,
+    /// At most this many points per side.
+    pub max_points: usize,
+}
+
+impl Default for ProfileOptions {
+    fn default() -> Self {
+        ProfileOptions {
+            threshold: CHI2_1_95,
+            target_points: 15,
+            max_points: 60,
+        }
+    }
+}
+
+/// One point of a profile.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, SideEnd, profile};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = &profile(&Decay, &spec, &data, &r, &[1], &ProfileOptions::default()).unwrap()[0];
+/// let centre = p.points.iter().find(|q| q.value == p.estimate).unwrap();
+/// assert_eq!((centre.cost, centre.others.len()), (r.cost, 1)); // k, re-fitted
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ProfilePoint {
+    /// The profiled parameter's value.
+    pub value: f64,
+    /// The re-fitted cost rᵀr.
+    pub cost: f64,
+    /// The other fitted parameters' re-fitted values, in the fit's order without the profiled one.
+    pub others: Vec<f64>,
+}
+
+/// Why a side of a profile ended.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, SideEnd, profile};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = &profile(&Decay, &spec, &data, &r, &[1], &ProfileOptions::default()).unwrap()[0];
+/// assert_eq!(p.ends, [SideEnd::Crossed, SideEnd::Crossed]);
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case", tag = "end")]
+pub enum SideEnd {
+    /// The threshold was crossed: the interval's end is interpolated.
+    Crossed,
+    /// The parameter's bound was reached below the threshold: open.
+    Bound,
+    /// `max_points` were used below the threshold: open.
+    PointLimit,
+    /// A re-fit failed.
+    Failed {
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The profile of one fitted parameter.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, SideEnd, profile};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = &profile(&Decay, &spec, &data, &r, &[1], &ProfileOptions::default()).unwrap()[0];
+/// assert!(p.profile_low.unwrap() < p.estimate && p.estimate < p.profile_high.unwrap());
+/// assert_eq!((p.name.as_str(), p.others.as_slice()), ("y0", &["k".to_string()][..]));
+/// ```
+#[derive(Clone, Debug, Serialize)]
+pub struct Profile {
+    /// The parameter's name.
+    pub name: String,
+    /// Its estimate.
+    pub estimate: f64,
+    /// The lower end of the 95 % profile interval, `None` if open.
+    pub profile_low: Option<f64>,
+    /// The upper end, `None` if open.
+    pub profile_high: Option<f64>,
+    /// Why each side ended (lower, upper).
+    pub ends: [SideEnd; 2],
+    /// The points, by increasing value, the estimate among them.
+    pub points: Vec<ProfilePoint>,
+    /// The names of `others`.
+    pub others: Vec<String>,
+    /// A point whose cost is below the fit's, if the profile found one: the fit had not found
+    /// the minimum.
+    pub better: Option<ProfilePoint>,
+}
+
+/// Profiles of the fitted parameters at positions `which` (indices into `spec.fitted`) about the
+/// fit `result`, one per parameter, computed in parallel (each deterministic on its own).
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, SideEnd, profile};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = &profile(&Decay, &spec, &data, &r, &[1], &ProfileOptions::default()).unwrap()[0];
+/// assert!(p.better.is_none()); // the fit found the minimum
+/// // A position past the fitted parameters is refused.
+/// assert!(profile(&Decay, &spec, &data, &r, &[2], &ProfileOptions::default()).is_err());
+/// ```
+pub fn profile<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    spec: &FitSpec,
+    data: &Observations,
+    result: &FitResult,
+    which: &[usize],
+    opts: &ProfileOptions,
+) -> Result<Vec<Profile>, FitError> {
+    if let Some(&k) = which.iter().find(|&&k| k >= spec.fitted.len()) {
+        return Err(FitError::Invalid(format!(
+            "profile of fitted parameter {k}: only {} are fitted",
+            spec.fitted.len()
+        )));
+    }
+    if result.params.len() != spec.fitted.len() || !result.sigma.is_finite() {
+        return Err(FitError::Invalid(
+            "a profile needs the fit of this specification with a finite σ̂".into(),
+        ));
+    }
+    which
+        .par_iter()
+        .map(|&k| one(model, spec, data, result, k, opts))
+        .collect()
+}
+
+/// The profile of fitted parameter `k`.
+fn one<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    spec: &FitSpec,
+    data: &Observations,
+    result: &FitResult,
+    k: usize,
+    opts: &ProfileOptions,
+) -> Result<Profile, FitError> {
+    let estimate: Vec<f64> = result.params.iter().map(|p| p.estimate).collect();
+    let centre = ProfilePoint {
+        value: estimate[k],
+        cost: result.cost,
+        others: without(&estimate, k),
+    };
+    let walk = |dir: f64| side(model, spec, data, result, k, dir, opts);
+    let (low, high) = (walk(-1.0)?, walk(1.0)?);
+    let mut points: Vec<ProfilePoint> = low.points.iter().rev().cloned().collect();
+    points.push(centre);
+    points.extend(high.points.iter().cloned());
+    let better = (points.iter())
+        .filter(|p| p.cost < result.cost * (1.0 - 1e-9))
+        .min_by(|a, b| a.cost.total_cmp(&b.cost))
+        .cloned();
+    let names: Vec<String> = result.params.iter().map(|p| p.name.clone()).collect();
+    Ok(Profile {
+        name: names[k].clone(),
+        estimate: estimate[k],
+        profile_low: low.crossing,
+        profile_high: high.crossing,
+        ends: [low.end, high.end],
+        points,
+        others: without(&names, k),
+        better,
+    })
+}
+
+fn without<T: Clone>(v: &[T], k: usize) -> Vec<T> {
+    (v.iter().enumerate())
+        .filter(|&(i, _)| i != k)
+        .map(|(_, x)| x.clone())
+        .collect()
+}
+
+/// One side of a profile.
+struct Side {
+    points: Vec<ProfilePoint>,
+    crossing: Option<f64>,
+    end: SideEnd,
+}
+
+/// q = √(Δcost/σ̂²): linear in the distance from the estimate where the problem is.
+fn q_of(cost: f64, result: &FitResult) -> f64 {
+    ((cost - result.cost).max(0.0) / (result.sigma * result.sigma)).sqrt()
+}
+
+/// Walks from the estimate in direction `dir` until the threshold, the bound or the point limit.
+fn side<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    spec: &FitSpec,
+    data: &Observations,
+    result: &FitResult,
+    k: usize,
+    dir: f64,
+    opts: &ProfileOptions,
+) -> Result<Side, FitError> {
+    let p = &result.params[k];
+    let bound = if dir < 0.0 { p.lower } else { p.upper };
+    let q_target = opts.threshold.sqrt();
+    let dq = q_target / opts.target_points.max(1) as f64;
+    // First step from the Wald SE (q grows by 1 per SE there); else 1 % of the range.
+    let mut h = if p.std_error.is_finite() && p.std_error > 0.0 {
+        dq * p.std_error
+    } else {
+        0.01 * (p.upper - p.lower)
+    };
+    let estimate: Vec<f64> = result.params.iter().map(|p| p.estimate).collect();
+    let mut path: Vec<(f64, Vec<f64>, f64)> = vec![(p.estimate, without(&estimate, k), 0.0)];
+    let mut points = Vec::new();
+    let sub = sub_spec(spec, k);
+    while points.len() < opts.max_points {
+        let Some((v0, q0)) = path.last().map(|(v, _, q)| (*v, *q)) else {
+            break;
+        };
+        if (v0 - bound).abs() <= 1e-12 * (p.upper - p.lower) {
+            return Ok(Side {
+                points,
+                crossing: None,
+                end: SideEnd::Bound,
+            });
+        }
+        let value = if dir < 0.0 {
+            (v0 - h).max(bound)
+        } else {
+            (v0 + h).min(bound)
+        };
+        let start = extrapolate(&path, value, &sub);
+        let (cost, others) = match refit(model, &sub, data, spec.fitted[k], value, start) {
+            Ok(r) => r,
+            Err(reason) => {
+                let end = SideEnd::Failed { reason };
+                return Ok(Side {
+                    points,
+                    crossing: None,
+                    end,
+                });
+            }
+        };
+        let q = q_of(cost, result);
+        points.push(ProfilePoint {
+            value,
+            cost,
+            others: others.clone(),
+        });
+        if q >= q_target {
+            // Linear in q between the last two points.
+            let crossing = v0 + (q_target - q0) / (q - q0) * (value - v0);
+            return Ok(Side {
+                points,
+                crossing: Some(crossing),
+                end: SideEnd::Crossed,
+            });
+        }
+        // Aim the next step at an increase of dq in q.
+        let grow = if q > q0 { dq / (q - q0) } else { 2.0 };
+        h *= grow.clamp(0.5, 2.0);
+        path.push((value, others, q));
+    }
+    Ok(Side {
+        points,
+        crossing: None,
+        end: SideEnd::PointLimit,
+    })
+}
+
+/// The specification re-fitting all but fitted parameter `k`.
+fn sub_spec(spec: &FitSpec, k: usize) -> FitSpec {
+    FitSpec {
+        fitted: without(&spec.fitted, k),
+        start: without(&spec.start, k),
+        lower: without(&spec.lower, k),
+        upper: without(&spec.upper, k),
+        truth: without(&spec.truth, k),
+        ..spec.clone()
+    }
+}
+
+/// The start of the next re-fit: the others extrapolated linearly in the profiled value from the
+/// last two points (the last point alone at first), kept inside the bounds.
+fn extrapolate(path: &[(f64, Vec<f64>, f64)], value: f64, sub: &FitSpec) -> Vec<f64> {
+    let n = path.len();
+    let guess: Vec<f64> = match (path.get(n.wrapping_sub(2)), path.last()) {
+        (Some((va, a, _)), Some((vb, b, _))) if vb != va => {
+            let s = (value - vb) / (vb - va);
+            a.iter().zip(b).map(|(a, b)| b + s * (b - a)).collect()
+        }
+        (_, Some((_, b, _))) => b.clone(),
+        _ => sub.start.clone(),
+    };
+    (guess.iter().zip(sub.lower.iter().zip(&sub.upper)))
+        .map(|(g, (lo, hi))| g.clamp(*lo, *hi))
+        .collect()
+}
+
+/// The cost and the re-fitted others with parameter `position` held at `value` (with nothing
+/// else fitted, the cost there); why not, if the re-fit failed.
+fn refit<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    sub: &FitSpec,
+    data: &Observations,
+    position: usize,
+    value: f64,
+    start: Vec<f64>,
+) -> Result<(f64, Vec<f64>), String> {
+    let mut spec = sub.clone();
+    spec.fixed.retain(|&(i, _)| i != position);
+    spec.fixed.push((position, value));
+    spec.start = start;
+    let (cost, others) = if spec.fitted.is_empty() {
+        let cost = cost_at(model, &spec, &[], data).map_err(|e| e.to_string())?;
+        (cost, Vec::new())
+    } else {
+        let r = fit(model, &spec, data).map_err(|e| e.to_string())?;
+        (r.cost, r.params.iter().map(|p| p.estimate).collect())
+    };
+    if !cost.is_finite() {
+        return Err(format!("the re-fit at {value} failed (cost {cost})"));
+    }
+    Ok((cost, others))
+}
