@@ -87,6 +87,11 @@ pub(crate) fn write_sections(
     write_simulations_table(body, &main, realizations, main_secs);
     write_noise_scaling(body, &main, &proportional, realizations);
     figures.extend(all_means_figure(body, fig_dir, &main)?);
+    let secs = super::uncertainty::write_section(body, &main, quick)?;
+    stages.push((
+        "uncertainty: FIM SDs, Wald and profile coverage".into(),
+        secs,
+    ));
     figures.extend(cost_figure(body, fig_dir, &main)?);
     figures.extend(history_figures(body, fig_dir, &main)?);
     figures.extend(histogram_figures(body, fig_dir, &main)?);
