@@ -1061,6 +1061,26 @@ fn profile_prints_intervals_json_and_figures_and_refuses_unfitted_names() {
         assert_eq!(point["others"].as_object().unwrap().len(), 1);
     }
     assert!(dir.path().join("prof.svg").exists() && dir.path().join("prof.png").exists());
+    // On a recording too.
+    let rec = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/data/recording.csv");
+    let (code, stdout, stderr) = neolung(&[
+        "profile",
+        "--scenario",
+        "low-none",
+        "--data",
+        rec,
+        "--params",
+        "Amus,dw",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for p in v["profiles"].as_array().unwrap() {
+        assert!(
+            p["profile_low"].is_f64() && p["profile_high"].is_f64(),
+            "{p}"
+        );
+    }
     // fit --profile prints the same profile table.
     let (code, stdout, _) = neolung(&[
         "fit",
