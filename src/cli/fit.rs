@@ -62,6 +62,9 @@ pub(super) struct FitArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// The LM: `scaled` (Moré-scaled, projected active set) or `paper` (ALGORITHMS.md's).
+    #[arg(long, default_value = "scaled")]
+    solver: String,
     /// Also compute the profile likelihood of each fitted parameter (what `neolung profile` does).
     #[arg(long)]
     profile: bool,
@@ -98,6 +101,9 @@ pub(super) struct StudyArgs {
     /// A 7th fitted parameter (Rsm, Cve, Ks, cc, Ku, Rsd or any analysed one).
     #[arg(long)]
     extra_param: Option<String>,
+    /// The LM: `scaled` (Moré-scaled, projected active set) or `paper` (ALGORITHMS.md's).
+    #[arg(long, default_value = "scaled")]
+    solver: String,
     /// Worker threads.
     #[arg(long)]
     threads: Option<usize>,
@@ -201,6 +207,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
     let base = ctx.params(scenario, &a.set)?;
     let model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
+    spec.method = neolung::fit::Solver::from_name(&a.solver)?;
     spec.solver = neolung::ode::Options {
         sens_error_control: false,
         ..ctx.solver(&a.tol)?
@@ -812,6 +819,7 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
         fitted,
         noise: parse_noise_kind(&a.noise_kind)?,
         threads: a.threads,
+        solver: neolung::fit::Solver::from_name(&a.solver)?,
     };
     let done = match (&a.out, a.resume) {
         (Some(dir), true) => read_journal(dir, &cfg)?,

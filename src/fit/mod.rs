@@ -65,6 +65,53 @@ impl JacobianKind {
     }
 }
 
+/// Which bounded Levenberg–Marquardt runs a fit.
+///
+/// ```
+/// use neolung::fit::Solver;
+/// assert_eq!(serde_json::to_string(&Solver::Paper).unwrap(), "\"paper\"");
+/// assert_eq!(Solver::from_name("scaled").unwrap(), Solver::Scaled);
+/// assert!(Solver::from_name("magic").is_err());
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// The paper's, as ALGORITHMS.md pins it down ([`lm::minimize`]).
+    Paper,
+    /// Moré-scaled damping, Nielsen's update and a projected active set
+    /// ([`lm::minimize_scaled`]).
+    Scaled,
+}
+
+impl Solver {
+    /// `paper` or `scaled`.
+    ///
+    /// ```
+    /// assert_eq!(neolung::fit::Solver::Scaled.name(), "scaled");
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Paper => "paper",
+            Solver::Scaled => "scaled",
+        }
+    }
+
+    /// The solver of a name.
+    ///
+    /// ```
+    /// assert!(neolung::fit::Solver::from_name("paper").is_ok());
+    /// ```
+    pub fn from_name(name: &str) -> Result<Solver, FitError> {
+        match name.trim() {
+            "paper" => Ok(Solver::Paper),
+            "scaled" => Ok(Solver::Scaled),
+            other => Err(FitError::Invalid(format!(
+                "solver '{other}' must be 'paper' or 'scaled'"
+            ))),
+        }
+    }
+}
+
 /// How pseudo-data noise is scaled.
 ///
 /// ```
@@ -167,6 +214,8 @@ pub struct FitSpec {
     pub solver: Options,
     /// LM settings.
     pub lm: LmOptions,
+    /// Which LM.
+    pub method: Solver,
 }
 
 impl FitSpec {
@@ -204,6 +253,7 @@ impl FitSpec {
                 ..Options::default()
             },
             lm: LmOptions::default(),
+            method: Solver::Scaled,
         };
         spec.set_bounds_from_start();
         spec
@@ -565,7 +615,11 @@ pub fn fit<Mo: ParametricModel<N>, const N: usize>(
     check(model, spec, data)?;
     let names = model.parameter_names();
     let mut problem = ModelProblem::new(model, spec, data)?;
-    let r = lm::minimize(
+    let minimize = match spec.method {
+        Solver::Paper => lm::minimize::<ModelProblem<'_, Mo, N>>,
+        Solver::Scaled => lm::minimize_scaled::<ModelProblem<'_, Mo, N>>,
+    };
+    let r = minimize(
         &mut problem,
         &spec.start,
         &spec.lower,

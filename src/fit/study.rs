@@ -26,7 +26,9 @@
 //! assert!((row.mean[0] - 2.0).abs() < 0.1);
 //! ```
 
-use super::{FitError, FitResult, FitSpec, JacobianKind, Noise, cost_at, fit, pseudo_data, rng};
+use super::{
+    FitError, FitResult, FitSpec, JacobianKind, Noise, Solver, cost_at, fit, pseudo_data, rng,
+};
 use crate::model::ParametricModel;
 use crate::ode::Options;
 use rand_distr::{Distribution, Uniform};
@@ -88,6 +90,8 @@ pub struct Design {
     pub start_factors: (f64, f64),
     /// Worker threads (None: rayon's default).
     pub threads: Option<usize>,
+    /// Which LM.
+    pub solver: Solver,
 }
 
 impl Default for Design {
@@ -101,6 +105,7 @@ impl Default for Design {
             noise: Noise::Additive,
             start_factors: (0.5, 1.5),
             threads: None,
+            solver: Solver::Scaled,
         }
     }
 }
@@ -377,6 +382,7 @@ fn one<S: Copy, M: ParametricModel<N>, const N: usize>(
     (design.jacobians.iter())
         .map(|&jac| {
             let mut spec = FitSpec::new(m, &design.fitted, jac);
+            spec.method = design.solver;
             spec.start = (spec.truth.iter().zip(&factors))
                 .map(|(v, f)| v * f)
                 .collect();

@@ -10,7 +10,7 @@ use super::scenario::Scenario;
 use super::simulation::SimConfig;
 use super::{ANALYSIS_WINDOW, LungModel};
 use crate::fit::study::{self, Case, Design, StudyError};
-use crate::fit::{JacobianKind, Noise};
+use crate::fit::{JacobianKind, Noise, Solver};
 use serde::Serialize;
 use std::sync::atomic::AtomicBool;
 
@@ -44,6 +44,8 @@ pub struct StudyConfig {
     pub noise: Noise,
     /// Worker threads (None: rayon's default).
     pub threads: Option<usize>,
+    /// Which LM.
+    pub solver: Solver,
 }
 
 impl Default for StudyConfig {
@@ -57,6 +59,7 @@ impl Default for StudyConfig {
             fitted: MU_EST.to_vec(),
             noise: Noise::Additive,
             threads: None,
+            solver: Solver::Scaled,
         }
     }
 }
@@ -142,6 +145,7 @@ impl StudyConfig {
             noise: self.noise,
             start_factors: (0.5, 1.5),
             threads: self.threads,
+            solver: self.solver,
         }
     }
 

@@ -11,7 +11,7 @@ use super::figures::{
 };
 use super::markdown::table;
 use super::{ReportError, io_err, median, paper};
-use crate::fit::{JacobianKind, Noise};
+use crate::fit::{JacobianKind, Noise, Solver};
 use crate::lung::params::{MU_EST, ParamId};
 use crate::lung::scenario::Scenario;
 use crate::lung::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
@@ -25,6 +25,15 @@ pub(crate) struct FittingOutput {
     pub stages: Vec<(String, f64)>,
     /// Figures written.
     pub figures: Vec<PathBuf>,
+}
+
+/// The paper's study as the paper ran it: with its LM (the default solver is compared in a
+/// section of its own).
+fn paper_config() -> StudyConfig {
+    StudyConfig {
+        solver: Solver::Paper,
+        ..StudyConfig::default()
+    }
 }
 
 fn run(cfg: &StudyConfig) -> Result<StudyResult, ReportError> {
@@ -59,7 +68,7 @@ pub(crate) fn write_sections(
     let t = Instant::now();
     let main = run(&StudyConfig {
         realizations,
-        ..StudyConfig::default()
+        ..paper_config()
     })?;
     let main_secs = t.elapsed().as_secs_f64();
     stages.push((
@@ -74,7 +83,7 @@ pub(crate) fn write_sections(
         noise_levels: vec![0.02],
         realizations,
         noise: Noise::Proportional,
-        ..StudyConfig::default()
+        ..paper_config()
     })?;
     stages.push((
         format!(
@@ -87,6 +96,11 @@ pub(crate) fn write_sections(
     write_simulations_table(body, &main, realizations, main_secs);
     write_noise_scaling(body, &main, &proportional, realizations);
     figures.extend(all_means_figure(body, fig_dir, &main)?);
+    let secs = super::solvers::write_section(body, &main, main_secs, realizations)?;
+    stages.push((
+        format!("study with the default solver: {} fits", main.fits.len()),
+        secs,
+    ));
     let secs = super::uncertainty::write_section(body, &main, quick)?;
     stages.push((
         "uncertainty: FIM SDs, Wald and profile coverage".into(),
@@ -103,7 +117,7 @@ pub(crate) fn write_sections(
         noise_levels: vec![0.02],
         realizations: cmp_real,
         jacobians: vec![JacobianKind::Ad, JacobianKind::Fd],
-        ..StudyConfig::default()
+        ..paper_config()
     })?;
     stages.push((
         format!("AD versus FD Jacobian: {} fits", cmp.fits.len()),
@@ -131,7 +145,7 @@ pub(crate) fn write_sections(
             noise_levels: vec![0.02],
             realizations: seventh_real,
             fitted,
-            ..StudyConfig::default()
+            ..paper_config()
         })?;
         seventh.push((p, r));
     }

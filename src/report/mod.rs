@@ -15,6 +15,7 @@ mod fitting;
 mod identify;
 pub mod markdown;
 pub mod paper;
+mod solvers;
 mod uncertainty;
 
 use crate::lung::params::{ParamId, ParamSet};

@@ -311,3 +311,48 @@ fn a_profile_reaching_a_bound_is_open_and_a_lower_cost_is_reported() {
         .expect("a lower cost than the early stop's");
     assert!(better.cost < early.cost);
 }
+
+#[test]
+fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() {
+    use neolung::fit::Solver;
+    let cfg = |solver| StudyConfig {
+        scenarios: vec![Scenario::LowNone, Scenario::HighGrunt],
+        noise_levels: vec![0.02],
+        realizations: 10,
+        solver,
+        ..StudyConfig::default()
+    };
+    let (paper, scaled) = (
+        run(&cfg(Solver::Paper), &|| {}).unwrap(),
+        run(&cfg(Solver::Scaled), &|| {}).unwrap(),
+    );
+    let results = |r: &neolung::lung::study::StudyResult| -> Vec<neolung::fit::FitResult> {
+        r.fits.iter().map(|f| f.result.clone().unwrap()).collect()
+    };
+    let (p, s) = (results(&paper), results(&scaled));
+    assert!(
+        s.iter().all(|r| r.converged),
+        "{:?}",
+        s.iter().map(|r| r.status.name()).collect::<Vec<_>>()
+    );
+    for (a, b) in p.iter().zip(&s) {
+        assert!(
+            b.cost <= a.cost * (1.0 + 1e-6),
+            "scaled {} above paper {}",
+            b.cost,
+            a.cost
+        );
+        assert_eq!(a.params[0].start, b.params[0].start); // same data and start
+    }
+    let median = |v: &[neolung::fit::FitResult]| {
+        let mut it: Vec<usize> = v.iter().map(|r| r.iterations).collect();
+        it.sort();
+        it[it.len() / 2]
+    };
+    assert!(
+        median(&s) <= 10 && median(&s) <= median(&p),
+        "{} vs {}",
+        median(&s),
+        median(&p)
+    );
+}

@@ -31,6 +31,9 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+mod scaled;
+pub use scaled::minimize_scaled;
+
 /// A least-squares problem: residuals, and residuals with their Jacobian (m × n).
 ///
 /// ```
@@ -303,6 +306,71 @@ fn record(iteration: usize, s: &State, nu: f64, rejected_trials: usize) -> Itera
     }
 }
 
+/// The box scaling x = lo + d ∘ z, z ∈ [0, 1].
+struct Scaling {
+    lo: DVector<f64>,
+    d: DVector<f64>,
+}
+
+impl Scaling {
+    /// The scaling of the box, after checking it, and the start projected into it.
+    fn new(x0: &[f64], lower: &[f64], upper: &[f64]) -> Result<(Scaling, DVector<f64>), LmError> {
+        let n = x0.len();
+        if n == 0 || lower.len() != n || upper.len() != n {
+            return Err(LmError::Dimensions {
+                start: n,
+                lower: lower.len(),
+                upper: upper.len(),
+            });
+        }
+        let bad = |i: usize| {
+            upper[i].is_nan() || lower[i].is_nan() || upper[i] <= lower[i] || !x0[i].is_finite()
+        };
+        if let Some(i) = (0..n).find(|&i| bad(i)) {
+            return Err(LmError::Bounds {
+                variable: i,
+                lower: lower[i],
+                upper: upper[i],
+                start: x0[i],
+            });
+        }
+        let lo = DVector::from_column_slice(lower);
+        let d = DVector::from_fn(n, |i, _| upper[i] - lower[i]);
+        let z0 = project(&DVector::from_fn(n, |i, _| (x0[i] - lower[i]) / d[i]));
+        Ok((Scaling { lo, d }, z0))
+    }
+
+    fn to_x(&self, z: &DVector<f64>) -> Vec<f64> {
+        (0..z.len())
+            .map(|i| self.lo[i] + self.d[i] * z[i])
+            .collect()
+    }
+}
+
+impl LmResult {
+    /// A model failure before any iteration could be accepted.
+    fn failure(
+        x: Vec<f64>,
+        msg: String,
+        history: Vec<Iteration>,
+        residual_evals: usize,
+        jacobian_evals: usize,
+    ) -> LmResult {
+        LmResult {
+            x,
+            cost: f64::NAN,
+            gradient_norm: f64::NAN,
+            status: Status::ModelFailure(msg),
+            iterations: 0,
+            history,
+            residual_evals,
+            jacobian_evals,
+            residuals: DVector::zeros(0),
+            jacobian: DMatrix::zeros(0, 0),
+        }
+    }
+}
+
 fn project(z: &DVector<f64>) -> DVector<f64> {
     z.map(|v| v.clamp(0.0, 1.0))
 }
@@ -391,42 +459,13 @@ pub fn minimize<P: Problem + ?Sized>(
     upper: &[f64],
     opts: &LmOptions,
 ) -> Result<LmResult, LmError> {
-    let n = x0.len();
-    if n == 0 || lower.len() != n || upper.len() != n {
-        return Err(LmError::Dimensions {
-            start: n,
-            lower: lower.len(),
-            upper: upper.len(),
-        });
-    }
-    let bad = |i: usize| {
-        upper[i].is_nan() || lower[i].is_nan() || upper[i] <= lower[i] || !x0[i].is_finite()
-    };
-    if let Some(i) = (0..n).find(|&i| bad(i)) {
-        return Err(LmError::Bounds {
-            variable: i,
-            lower: lower[i],
-            upper: upper[i],
-            start: x0[i],
-        });
-    }
-    let lo = DVector::from_column_slice(lower);
-    let d = DVector::from_fn(n, |i, _| upper[i] - lower[i]);
-    let to_x = |z: &DVector<f64>| -> Vec<f64> { (0..n).map(|i| lo[i] + d[i] * z[i]).collect() };
-    let z0 = project(&DVector::from_fn(n, |i, _| (x0[i] - lower[i]) / d[i]));
+    let (b, z0) = Scaling::new(x0, lower, upper)?;
+    let to_x = |z: &DVector<f64>| b.to_x(z);
+    let d = b.d.clone();
     let mut residual_evals = 0;
     let mut jacobian_evals = 1;
-    let failure = |x: Vec<f64>, msg: String, history, residual_evals, jacobian_evals| LmResult {
-        x,
-        cost: f64::NAN,
-        gradient_norm: f64::NAN,
-        status: Status::ModelFailure(msg),
-        iterations: 0,
-        history,
-        residual_evals,
-        jacobian_evals,
-        residuals: DVector::zeros(0),
-        jacobian: DMatrix::zeros(0, 0),
+    let failure = |x: Vec<f64>, msg: String, history, residual_evals, jacobian_evals| {
+        LmResult::failure(x, msg, history, residual_evals, jacobian_evals)
     };
     let (r0, j0) = match problem.jacobian(&to_x(&z0)) {
         Ok(v) => v,
