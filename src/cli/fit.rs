@@ -318,6 +318,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         let mut v = fit_json(&r);
         super::set(&mut v, "scenario", json!(scenario.name()));
         super::set(&mut v, "jacobian", json!(jacobian.name()));
+        super::set(&mut v, "solver", json!(spec.method.name()));
         super::set(&mut v, "samples", json!(data.t.len()));
         if let Some(p) = &profiles {
             v = json!({
