@@ -96,12 +96,12 @@ pub(crate) fn write_sections(
     write_simulations_table(body, &main, realizations, main_secs);
     write_noise_scaling(body, &main, &proportional, realizations);
     figures.extend(all_means_figure(body, fig_dir, &main)?);
-    let secs = super::solvers::write_section(body, &main, main_secs, realizations)?;
+    let (scaled, secs) = super::solvers::write_section(body, &main, main_secs, realizations)?;
     stages.push((
         format!("study with the default solver: {} fits", main.fits.len()),
         secs,
     ));
-    let secs = super::uncertainty::write_section(body, &main, quick)?;
+    let secs = super::uncertainty::write_section(body, &scaled, quick)?;
     stages.push((
         "uncertainty: FIM SDs, Wald and profile coverage".into(),
         secs,

@@ -9,13 +9,13 @@ use crate::lung::study::{self, StudyConfig, StudyResult};
 use std::fmt::Write as _;
 
 /// Runs the study with the default solver and compares it with `paper` (the same configuration
-/// with the paper's LM). Returns the seconds the default solver's study took.
+/// with the paper's LM). Returns the default solver's study and the seconds it took.
 pub(crate) fn write_section(
     body: &mut String,
     paper: &StudyResult,
     paper_secs: f64,
     realizations: usize,
-) -> Result<f64, ReportError> {
+) -> Result<(StudyResult, f64), ReportError> {
     let t = std::time::Instant::now();
     let scaled = study::run(
         &StudyConfig {
@@ -92,7 +92,7 @@ pub(crate) fn write_section(
         ],
         &rows,
     ));
-    Ok(secs)
+    Ok((scaled, secs))
 }
 
 fn solver_row(s: Scenario, name: &str, fits: &[FitResult], worse: usize) -> Vec<String> {
