@@ -371,6 +371,19 @@ impl LmResult {
     }
 }
 
+/// The tests both solvers make before a step: ‖pg‖ ≤ tol, f ≤ tol², the iteration limit.
+fn stop_before_step(s: &State, it: usize, opts: &LmOptions) -> Option<Status> {
+    if s.pg_norm <= opts.tol {
+        Some(Status::ConvergedGradient)
+    } else if s.f <= opts.tol * opts.tol {
+        Some(Status::ConvergedCost)
+    } else if it >= opts.max_iter {
+        Some(Status::IterationLimit)
+    } else {
+        None
+    }
+}
+
 fn project(z: &DVector<f64>) -> DVector<f64> {
     z.map(|v| v.clamp(0.0, 1.0))
 }
@@ -477,14 +490,8 @@ pub fn minimize<P: Problem + ?Sized>(
     let tol2 = opts.tol * opts.tol;
     let mut it = 0;
     let status = 'outer: loop {
-        if s.pg_norm <= opts.tol {
-            break Status::ConvergedGradient;
-        }
-        if s.f <= tol2 {
-            break Status::ConvergedCost;
-        }
-        if it >= opts.max_iter {
-            break Status::IterationLimit;
+        if let Some(status) = stop_before_step(&s, it, opts) {
+            break status;
         }
         let mut rejected = 0;
         loop {

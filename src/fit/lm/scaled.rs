@@ -18,6 +18,7 @@
 
 use super::{
     LmError, LmOptions, LmResult, Problem, Scaling, State, Status, project, record, state,
+    stop_before_step,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -62,14 +63,8 @@ pub fn minimize_scaled<P: Problem + ?Sized>(
     // only be a strongly damped step in a flat valley).
     let mut small_in_a_row = 0;
     let status = 'outer: loop {
-        if s.pg_norm <= opts.tol {
-            break Status::ConvergedGradient;
-        }
-        if s.f <= tol2 {
-            break Status::ConvergedCost;
-        }
-        if it >= opts.max_iter {
-            break Status::IterationLimit;
+        if let Some(status) = stop_before_step(&s, it, opts) {
+            break status;
         }
         let mut rejected = 0;
         loop {
