@@ -477,12 +477,17 @@ pub fn minimize<P: Problem + ?Sized>(
     let d = b.d.clone();
     let mut residual_evals = 0;
     let mut jacobian_evals = 1;
-    let failure = |x: Vec<f64>, msg: String, history, residual_evals, jacobian_evals| {
-        LmResult::failure(x, msg, history, residual_evals, jacobian_evals)
-    };
     let (r0, j0) = match problem.jacobian(&to_x(&z0)) {
         Ok(v) => v,
-        Err(e) => return Ok(failure(to_x(&z0), e.to_string(), Vec::new(), 0, 1)),
+        Err(e) => {
+            return Ok(LmResult::failure(
+                to_x(&z0),
+                e.to_string(),
+                Vec::new(),
+                0,
+                1,
+            ));
+        }
     };
     let mut s = state(z0, r0, j0, &d);
     let mut nu = opts.nu0;
