@@ -101,30 +101,59 @@ fn write_sd_table(body: &mut String, main: &StudyResult, fims: &[FitResult]) {
     body.push_str(&table(&headers, &rows));
 }
 
+/// Per (scenario, parameter): coverage, the SD of (θ̂ − θ)/SE, and the fits with θ̂ on a bound.
+struct WaldCell {
+    coverage: f64,
+    z_sd: f64,
+    at_bound: usize,
+}
+
+fn wald_cell(fits: &[&FitResult], k: usize, truth: f64) -> WaldCell {
+    let inside = (fits.iter())
+        .filter(|r| r.params[k].ci_low <= truth && truth <= r.params[k].ci_high)
+        .count();
+    let z: Vec<f64> = (fits.iter())
+        .map(|r| (r.params[k].estimate - truth) / r.params[k].std_error)
+        .collect();
+    let name = fits.first().map_or("", |r| r.params[k].name.as_str());
+    let on_bound = |r: &&&FitResult| {
+        (r.warnings.iter()).any(|w| matches!(w, Warning::AtBound { param, .. } if param == name))
+    };
+    WaldCell {
+        coverage: inside as f64 / fits.len().max(1) as f64,
+        z_sd: sd(&z),
+        at_bound: fits.iter().filter(on_bound).count(),
+    }
+}
+
 fn write_wald_coverage(body: &mut String, main: &StudyResult) {
-    let mut rows = Vec::new();
+    let (mut rows, mut z_rows) = (Vec::new(), Vec::new());
     let (mut low, mut high) = (Vec::new(), Vec::new());
     let mut smallest = usize::MAX;
     for &s in &Scenario::ALL {
         let fits = study_fits(main, s);
         smallest = smallest.min(fits.len());
-        let mut row = vec![s.name().to_string()];
+        let (mut row, mut z_row) = (vec![s.name().to_string()], vec![s.name().to_string()]);
         for (k, p) in MU_EST.iter().enumerate() {
-            let truth = s.params().get(*p);
-            let inside = (fits.iter())
-                .filter(|r| r.params[k].ci_low <= truth && truth <= r.params[k].ci_high)
-                .count();
-            let c = inside as f64 / fits.len().max(1) as f64;
-            let what = format!("{} in {s} ({c:.2})", p.info().symbol);
-            if c < 0.90 {
+            let c = wald_cell(&fits, k, s.params().get(*p));
+            let what = format!(
+                "{} in {s} ({:.2}; z SD {:.2}, {} at a bound)",
+                p.info().symbol,
+                c.coverage,
+                c.z_sd,
+                c.at_bound
+            );
+            if c.coverage < 0.90 {
                 low.push(what);
-            } else if c > 0.99 {
+            } else if c.coverage > 0.99 {
                 high.push(what);
             }
-            row.push(format!("{c:.2}"));
+            row.push(format!("{:.2}", c.coverage));
+            z_row.push(format!("{:.2} / {}", c.z_sd, c.at_bound));
         }
         row.push(fits.len().to_string());
         rows.push(row);
+        z_rows.push(z_row);
     }
     let _ = writeln!(
         body,
@@ -134,10 +163,19 @@ fn write_wald_coverage(body: &mut String, main: &StudyResult) {
     );
     let mut headers = vec!["scenario"];
     headers.extend(MU_EST.iter().map(|p| p.info().symbol));
+    let z_headers = headers.clone();
     headers.push("fits");
     body.push_str(&table(&headers, &rows));
-    // A coverage estimated from n fits has a binomial SD of √(0.95·0.05/n).
-    let binomial = (0.95 * 0.05 / smallest.max(1) as f64).sqrt();
+    let _ = writeln!(
+        body,
+        "\n**SD of z = (θ̂ − θ)/SE / fits with this estimate on a bound.** With honest standard \
+         errors z is close to N(0, 1); an SD well below 1 means intervals wider than the scatter.\n"
+    );
+    body.push_str(&table(&z_headers, &z_rows));
+    write_wald_verdict(body, &low, &high, smallest, rows.len() * MU_EST.len());
+}
+
+fn write_wald_verdict(body: &mut String, low: &[String], high: &[String], n: usize, cells: usize) {
     let list = |v: &[String]| {
         if v.is_empty() {
             "none".to_string()
@@ -145,16 +183,25 @@ fn write_wald_coverage(body: &mut String, main: &StudyResult) {
             v.join(", ")
         }
     };
+    // A coverage estimated from n fits has a binomial SD of √(0.95·0.05/n); n of n inside has
+    // probability 0.95ⁿ in one cell, and at least one such cell among all of them 1 − (1 − 0.95ⁿ)^cells.
+    let binomial = (0.95 * 0.05 / n.max(1) as f64).sqrt();
+    let all_in = 0.95f64.powi(n as i32);
+    let any_all_in = 1.0 - (1.0 - all_in).powi(cells as i32);
     let verdict = format!(
-        "Cells below 0.90 (intervals too narrow): {}. Cells above 0.99 (too wide): {}. With {} fits \
-         per cell a coverage has a sampling SD of {:.3} about 0.95. Where γ and k are correlated \
-         beyond −0.99 the cost is curved along their valley, so the linear (Wald) picture is least \
-         trustworthy there, and a fit that stops on the valley floor short of the minimum, or at a \
-         bound, shifts its interval; the profile intervals below do not rely on linearity.",
-        list(&low),
-        list(&high),
-        smallest,
-        binomial
+        "Cells below 0.90 (intervals too narrow): {}. Cells above 0.99 (too wide): {}. With {n} \
+         fits per cell a coverage has a sampling SD of {binomial:.3} about 0.95; one cell shows all \
+         {n} inside with probability {:.1} %, and at least one of the {cells} cells does with \
+         probability {:.0} %, so a single such cell with z SD near 1 is chance. A cell with z SD \
+         well below 1 and estimates on a bound is the box at work: the bounds (start × [0.5, 2]) \
+         cut the γ–k valley, which pulls the estimates in, while the Wald SE, a local quantity, \
+         does not know the box; the intervals are then conservative. Where γ and k are correlated \
+         beyond −0.99 the cost is curved along their valley and the linear picture is least \
+         trustworthy; the profile intervals below do not rely on linearity.",
+        list(low),
+        list(high),
+        100.0 * all_in,
+        100.0 * any_all_in,
     );
     let _ = writeln!(body, "\n{verdict}\n");
 }

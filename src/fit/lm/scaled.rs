@@ -6,7 +6,12 @@
 //!   factors on failure);
 //! - variables on a bound with the gradient pushing outward held there for the step (a projected
 //!   Newton-type active set), instead of the paper's ε-active scaled-gradient steps, which crawl
-//!   along a bound.
+//!   along a bound;
+//! - one restart when the descent ends with variables on bounds the start was not on: those
+//!   variables back at their start values, the others where they ended. A restart that is not
+//!   below the first end after two steps is dropped; otherwise it runs to convergence, and the
+//!   lower of the two ends is kept. (A γ–k valley can end on one face of the box while a lower
+//!   minimum lies on another.)
 //!
 //! ```
 //! # use neolung::doc_models::Line;
@@ -40,23 +45,105 @@ pub fn minimize_scaled<P: Problem + ?Sized>(
     opts: &LmOptions,
 ) -> Result<LmResult, LmError> {
     let (b, z0) = Scaling::new(x0, lower, upper)?;
+    let (first, z_end) = descend(problem, &b, z0.clone(), opts, 0);
+    let Some(z1) = restart_point(&first, &z_end, &z0) else {
+        return Ok(first);
+    };
+    // A trial of a few steps: most restarts head back to the same face, and are dropped
+    // unless they are already below the first end.
+    let trial = LmOptions {
+        max_iter: RESTART_TRIAL.min(opts.max_iter),
+        ..opts.clone()
+    };
+    let (mut second, z2) = descend(problem, &b, z1, &trial, first.iterations);
+    if second.status == Status::IterationLimit && second.cost < first.cost {
+        let rest = LmOptions {
+            max_iter: opts.max_iter - trial.max_iter,
+            ..opts.clone()
+        };
+        let (third, _) = descend(problem, &b, z2, &rest, first.iterations + second.iterations);
+        second = chain(second, third);
+    }
+    Ok(keep_better(first, second))
+}
+
+/// Where to start once more when the descent stopped with variables on bounds that the start
+/// was not on: those variables back at their start values, the others where they ended. A
+/// valley (γ–k) can end on one face while a lower minimum lies on another; from the far side of
+/// the box the second descent can reach it, and the better end is kept (None: no restart).
+fn restart_point(r: &LmResult, z: &DVector<f64>, z0: &DVector<f64>) -> Option<DVector<f64>> {
+    if !r.status.converged() {
+        return None;
+    }
+    let on_bound = |i: usize| (z[i] <= 0.0 || z[i] >= 1.0) && z0[i] > 0.0 && z0[i] < 1.0;
+    let moved: Vec<usize> = (0..z.len()).filter(|&i| on_bound(i)).collect();
+    if moved.is_empty() {
+        return None;
+    }
+    let mut z1 = z.clone();
+    for i in moved {
+        z1[i] = z0[i];
+    }
+    Some(z1)
+}
+
+/// Steps a restart may take before it has to be below the first descent's end.
+const RESTART_TRIAL: usize = 2;
+
+/// A descent continued by another from where it stopped: the second's end, the work of both.
+fn chain(a: LmResult, b: LmResult) -> LmResult {
+    let mut history = a.history;
+    history.extend(b.history.into_iter().skip(1));
+    LmResult {
+        iterations: a.iterations + b.iterations,
+        residual_evals: a.residual_evals + b.residual_evals,
+        jacobian_evals: a.jacobian_evals + b.jacobian_evals,
+        history,
+        ..b
+    }
+}
+
+/// The lower-cost end of two descents (the first on ties or failures), with the work of both
+/// counted and both histories kept, in order.
+fn keep_better(first: LmResult, second: LmResult) -> LmResult {
+    let better = second.status.converged() && second.cost < first.cost;
+    let (residual_evals, jacobian_evals) = (
+        first.residual_evals + second.residual_evals,
+        first.jacobian_evals + second.jacobian_evals,
+    );
+    let iterations = first.iterations + second.iterations;
+    let mut history = first.history.clone();
+    history.extend(second.history.iter().cloned());
+    let kept = if better { second } else { first };
+    LmResult {
+        iterations,
+        history,
+        residual_evals,
+        jacobian_evals,
+        ..kept
+    }
+}
+
+/// One descent from `z0`, and where it ended in z; iterations are numbered from `it0`.
+fn descend<P: Problem + ?Sized>(
+    problem: &mut P,
+    b: &Scaling,
+    z0: DVector<f64>,
+    opts: &LmOptions,
+    it0: usize,
+) -> (LmResult, DVector<f64>) {
     let (mut residual_evals, mut jacobian_evals) = (0, 1);
     let (r0, j0) = match problem.jacobian(&b.to_x(&z0)) {
         Ok(v) => v,
         Err(e) => {
-            return Ok(LmResult::failure(
-                b.to_x(&z0),
-                e.to_string(),
-                Vec::new(),
-                0,
-                1,
-            ));
+            let failed = LmResult::failure(b.to_x(&z0), e.to_string(), Vec::new(), 0, 1);
+            return (failed, z0);
         }
     };
     let mut s = state(z0, r0, j0, &b.d);
     let mut scale = more_scale(&s, None);
     let (mut lambda, mut nu) = (1e-3, 2.0);
-    let mut history = vec![record(0, &s, lambda, 0)];
+    let mut history = vec![record(it0, &s, lambda, 0)];
     let tol2 = opts.tol * opts.tol;
     let mut it = 0;
     // Accepted steps in a row whose decrease was below tol²: two end the iteration (one may
@@ -100,7 +187,7 @@ pub fn minimize_scaled<P: Problem + ?Sized>(
             lambda *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
             nu = 2.0;
             it += 1;
-            history.push(record(it, &s, lambda, rejected));
+            history.push(record(it0 + it, &s, lambda, rejected));
             small_in_a_row = if small { small_in_a_row + 1 } else { 0 };
             if small_in_a_row >= 2 {
                 break 'outer Status::ConvergedStep;
@@ -108,7 +195,7 @@ pub fn minimize_scaled<P: Problem + ?Sized>(
             break;
         }
     };
-    Ok(LmResult {
+    let result = LmResult {
         x: b.to_x(&s.z),
         cost: s.f,
         gradient_norm: s.pg_norm,
@@ -119,7 +206,8 @@ pub fn minimize_scaled<P: Problem + ?Sized>(
         jacobian_evals,
         residuals: s.r,
         jacobian: s.j,
-    })
+    };
+    (result, s.z)
 }
 
 /// Moré's D: the running maximum of diag(JᵀJ), floored so that no direction goes undamped.
@@ -155,4 +243,74 @@ fn step(s: &State, scale: &DVector<f64>, lambda: f64) -> DVector<f64> {
         }
     }
     d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// r = (10 (x − 3), 1 + u − 3u²) with u = y − 0.1 (3 − x), on [0, 4] × [0, 1]. At x = 3 the
+    /// face y = 0 is a local minimum (cost 1) and y = (1 + √13)/6 a global one (cost 0). From
+    /// (0, 0.4) the first step lands on the face; from (3, 0.4) the descent reaches the interior.
+    struct TwoFaces;
+
+    impl TwoFaces {
+        fn u(x: &[f64]) -> f64 {
+            x[1] - 0.1 * (3.0 - x[0])
+        }
+    }
+
+    impl Problem for TwoFaces {
+        type Error = String;
+        fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+            let u = Self::u(x);
+            Ok(DVector::from_vec(vec![
+                10.0 * (x[0] - 3.0),
+                1.0 + u - 3.0 * u * u,
+            ]))
+        }
+        fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+            let du = 1.0 - 6.0 * Self::u(x);
+            let j = DMatrix::from_row_slice(2, 2, &[10.0, 0.0, 0.1 * du, du]);
+            Ok((self.residuals(x)?, j))
+        }
+    }
+
+    #[test]
+    fn a_descent_ending_on_a_face_is_restarted_and_the_lower_end_kept() {
+        let (lo, hi, x0) = ([0.0, 0.0], [4.0, 1.0], [0.0, 0.4]);
+        let opts = LmOptions::default();
+        let (b, z0) = Scaling::new(&x0, &lo, &hi).unwrap();
+        let (first, z_end) = descend(&mut TwoFaces, &b, z0.clone(), &opts, 0);
+        assert!(first.status.converged(), "{:?}", first.status);
+        assert_eq!(z_end[1], 0.0, "the first descent ends on the face y = 0");
+        assert!((first.cost - 1.0).abs() < 1e-3, "{}", first.cost);
+        assert!(restart_point(&first, &z_end, &z0).is_some());
+
+        let r = minimize_scaled(&mut TwoFaces, &x0, &lo, &hi, &opts).unwrap();
+        assert!(r.status.converged(), "{:?}", r.status);
+        let y_star = (1.0 + 13f64.sqrt()) / 6.0;
+        assert!(
+            (r.x[0] - 3.0).abs() < 1e-4 && (r.x[1] - y_star).abs() < 1e-4,
+            "{:?}",
+            r.x
+        );
+        assert!(r.cost < 1e-8, "{}", r.cost);
+        assert_eq!(
+            r.iterations,
+            first.iterations + r.history.len() - first.history.len() - 1
+        );
+        assert!(r.jacobian_evals > first.jacobian_evals);
+    }
+
+    #[test]
+    fn no_restart_for_an_interior_end_or_a_bound_the_start_was_on() {
+        let z0 = DVector::from_vec(vec![0.5, 0.0]);
+        let mut r = LmResult::failure(vec![], String::new(), vec![], 0, 0);
+        r.status = Status::ConvergedGradient;
+        assert!(restart_point(&r, &DVector::from_vec(vec![0.3, 0.7]), &z0).is_none());
+        assert!(restart_point(&r, &DVector::from_vec(vec![0.3, 0.0]), &z0).is_none());
+        let z1 = restart_point(&r, &DVector::from_vec(vec![1.0, 0.0]), &z0).unwrap();
+        assert_eq!(z1.as_slice(), &[0.5, 0.0]);
+    }
 }
