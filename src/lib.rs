@@ -23,6 +23,7 @@ pub mod data;
 pub mod doc_models;
 pub mod fit;
 pub mod fsutil;
+pub mod gsa;
 pub mod ident;
 mod linalg;
 pub mod lung;

@@ -67,7 +67,8 @@ pub(crate) fn write_section(
          (`--solver paper`, ALGORITHMS.md step by step) and with the default `scaled` LM \
          (Moré's diag(JᵀJ) scaling of the damping, Nielsen's update of λ, and variables held on a \
          bound only while the gradient pushes outward, instead of the ε-active scaled-gradient \
-         steps that crawl along a bound). Converged: paper {}, scaled {} of {}. Median \
+         steps that crawl along a bound; one restart, kept only if it ends lower, when a descent \
+         ends on bounds the start was not on). Converged: paper {}, scaled {} of {}. Median \
          iterations: paper {:.0}, scaled {:.0}. Wall time: paper {paper_secs:.1} s, scaled \
          {secs:.1} s. \"Ends higher\" counts fits whose final cost exceeds the other solver's on \
          the same data and start by more than 1e-6 relative (different local minima on the box's \

@@ -1,0 +1,313 @@
+//! Global sensitivity analysis of any vector of scalar quantities over a box of parameters:
+//! Morris elementary effects ([`morris`]), Sobol' first-order and total indices ([`sobol`]) and
+//! derivative-based measures from exact gradients ([`dgsm`]).
+//!
+//! The inputs are independent and uniform on a box ([`Space`], linear, not logarithmic). The
+//! quantities are a black box ([`Quantities`]): values at a point, and for DGSM their exact
+//! gradients. [`model::ModelQuantities`] makes them from any
+//! [`ParametricModel`](crate::model::ParametricModel) and a functional of its observables, with
+//! gradients from one dual solve.
+//!
+//! Every estimator is seeded, evaluates its points in parallel into fixed slots, and draws each
+//! random number from a stream fixed by the sample's index, so results are identical at any
+//! thread count. A point where the model fails is counted and reported, never silently dropped.
+//!
+//! ```
+//! use neolung::gsa::{Space, doc::Ishigami, sobol};
+//! let space = Space::uniform(&["x1", "x2", "x3"], &[-std::f64::consts::PI; 3], &[std::f64::consts::PI; 3]).unwrap();
+//! let opts = sobol::Options { samples: 1024, bootstrap: 100, ..sobol::Options::default() };
+//! let r = sobol::analyse(&Ishigami::default(), &space, &opts, &|_| {}).unwrap();
+//! assert!((r.quantities[0].total[0].estimate - 0.5576).abs() < 0.05);
+//! ```
+// Indices run over the d inputs and q quantities of one analysis, sized together.
+#![allow(clippy::indexing_slicing)]
+
+pub mod dgsm;
+pub mod doc;
+pub mod model;
+pub mod morris;
+pub mod sequence;
+pub mod sobol;
+mod stats;
+
+pub use stats::Interval;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Independent uniform inputs on a box `lower ≤ x ≤ upper` (linear scale).
+///
+/// ```
+/// use neolung::gsa::Space;
+/// let s = Space::uniform(&["a", "b"], &[0.0, 1.0], &[2.0, 3.0]).unwrap();
+/// assert_eq!(s.point(&[0.5, 0.0]), vec![1.0, 1.0]);
+/// assert!(Space::uniform(&["a"], &[1.0], &[1.0]).is_err()); // empty range
+/// ```
+#[derive(Clone, Debug, Serialize)]
+pub struct Space {
+    /// Input names.
+    pub names: Vec<String>,
+    /// Lower ends.
+    pub lower: Vec<f64>,
+    /// Upper ends.
+    pub upper: Vec<f64>,
+}
+
+impl Space {
+    /// The box, checked: as many ends as names, finite, lower < upper, names distinct.
+    ///
+    /// ```
+    /// use neolung::gsa::Space;
+    /// assert!(Space::uniform(&["a", "a"], &[0.0, 0.0], &[1.0, 1.0]).is_err());
+    /// ```
+    pub fn uniform<S: AsRef<str>>(
+        names: &[S],
+        lower: &[f64],
+        upper: &[f64],
+    ) -> Result<Space, GsaError> {
+        let names: Vec<String> = names.iter().map(|s| s.as_ref().to_string()).collect();
+        if names.is_empty() || lower.len() != names.len() || upper.len() != names.len() {
+            return Err(GsaError::Invalid(format!(
+                "{} names, {} lower and {} upper ends",
+                names.len(),
+                lower.len(),
+                upper.len()
+            )));
+        }
+        for (i, n) in names.iter().enumerate() {
+            let (a, b) = (lower[i], upper[i]);
+            if !(a.is_finite() && b.is_finite() && a < b) {
+                return Err(GsaError::Invalid(format!(
+                    "{n}: range [{a}, {b}] must be finite with lower < upper"
+                )));
+            }
+            if names[..i].contains(n) {
+                return Err(GsaError::Invalid(format!("{n} is listed twice")));
+            }
+        }
+        Ok(Space {
+            names,
+            lower: lower.to_vec(),
+            upper: upper.to_vec(),
+        })
+    }
+
+    /// The box `[a, b] × nominal` around nominal values (all non-zero), ends ordered.
+    ///
+    /// ```
+    /// use neolung::gsa::Space;
+    /// let s = Space::around(&["k"], &[2.0], (0.5, 1.5)).unwrap();
+    /// assert_eq!((s.lower[0], s.upper[0]), (1.0, 3.0));
+    /// ```
+    pub fn around<S: AsRef<str>>(
+        names: &[S],
+        nominal: &[f64],
+        (a, b): (f64, f64),
+    ) -> Result<Space, GsaError> {
+        if !(a.is_finite() && b.is_finite() && a < b) {
+            return Err(GsaError::Invalid(format!(
+                "range factors {a},{b}: need finite a < b"
+            )));
+        }
+        let ends = |f: f64| nominal.iter().map(|v| v * f).collect::<Vec<_>>();
+        let (lo, hi) = (ends(a), ends(b));
+        let lower = lo
+            .iter()
+            .zip(&hi)
+            .map(|(x, y)| x.min(*y))
+            .collect::<Vec<_>>();
+        let upper = lo
+            .iter()
+            .zip(&hi)
+            .map(|(x, y)| x.max(*y))
+            .collect::<Vec<_>>();
+        Space::uniform(names, &lower, &upper)
+    }
+
+    /// Number of inputs.
+    ///
+    /// ```
+    /// use neolung::gsa::Space;
+    /// assert_eq!(Space::uniform(&["a"], &[0.0], &[1.0]).unwrap().dim(), 1);
+    /// ```
+    pub fn dim(&self) -> usize {
+        self.names.len()
+    }
+
+    /// The point of the box at unit-cube coordinates `u`.
+    ///
+    /// ```
+    /// use neolung::gsa::Space;
+    /// let s = Space::uniform(&["a"], &[2.0], &[4.0]).unwrap();
+    /// assert_eq!(s.point(&[0.25]), vec![2.5]);
+    /// ```
+    pub fn point(&self, u: &[f64]) -> Vec<f64> {
+        (u.iter().enumerate())
+            .map(|(i, &ui)| self.lower[i] + ui * (self.upper[i] - self.lower[i]))
+            .collect()
+    }
+
+    /// The width `b_i − a_i` of each range.
+    ///
+    /// ```
+    /// use neolung::gsa::Space;
+    /// assert_eq!(Space::uniform(&["a"], &[2.0], &[4.0]).unwrap().widths(), vec![2.0]);
+    /// ```
+    pub fn widths(&self) -> Vec<f64> {
+        self.lower
+            .iter()
+            .zip(&self.upper)
+            .map(|(a, b)| b - a)
+            .collect()
+    }
+}
+
+/// Why one point could not be evaluated (a model domain or integrator failure).
+///
+/// ```
+/// use neolung::gsa::PointFailure;
+/// let f = PointFailure::new("integrator: step size too small");
+/// assert_eq!(f.to_string(), "integrator: step size too small");
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, thiserror::Error)]
+#[error("{message}")]
+pub struct PointFailure {
+    /// What went wrong, as the model said it.
+    pub message: String,
+}
+
+impl PointFailure {
+    /// A failure with this message.
+    ///
+    /// ```
+    /// use neolung::gsa::PointFailure;
+    /// assert_eq!(PointFailure::new("x").message, "x");
+    /// ```
+    pub fn new(message: impl Into<String>) -> PointFailure {
+        PointFailure {
+            message: message.into(),
+        }
+    }
+}
+
+/// Scalar quantities of interest as functions of a point of the box.
+///
+/// ```
+/// use neolung::gsa::{PointFailure, Quantities};
+/// /// f(x) = x₀ + 2 x₁.
+/// struct Sum;
+/// impl Quantities for Sum {
+///     fn names(&self) -> Vec<String> { vec!["f".into()] }
+///     fn values(&self, x: &[f64]) -> Result<Vec<f64>, PointFailure> { Ok(vec![x[0] + 2.0 * x[1]]) }
+///     fn gradients(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<Vec<f64>>), PointFailure> {
+///         Ok((self.values(x)?, vec![vec![1.0, 2.0]]))
+///     }
+/// }
+/// assert_eq!(Sum.values(&[1.0, 1.0]).unwrap(), vec![3.0]);
+/// ```
+pub trait Quantities: Sync {
+    /// The quantities' names, in the order of [`values`](Self::values).
+    ///
+    /// ```
+    /// use neolung::gsa::{Quantities, doc::Ishigami};
+    /// assert_eq!(Ishigami::default().names(), ["f"]);
+    /// ```
+    fn names(&self) -> Vec<String>;
+
+    /// The quantities at `x`.
+    ///
+    /// ```
+    /// use neolung::gsa::{Quantities, doc::Ishigami};
+    /// assert_eq!(Ishigami::default().values(&[0.0, 0.0, 0.0]).unwrap(), vec![0.0]);
+    /// ```
+    fn values(&self, x: &[f64]) -> Result<Vec<f64>, PointFailure>;
+
+    /// The quantities at `x` and their exact gradients, `[quantity][input]`.
+    ///
+    /// ```
+    /// use neolung::gsa::{Quantities, doc::Ishigami};
+    /// let (_, g) = Ishigami::default().gradients(&[0.0, 0.0, 0.0]).unwrap();
+    /// assert_eq!(g[0][0], 1.0); // ∂f/∂x₁ = cos x₁ (1 + b x₃⁴) = 1 at 0
+    /// ```
+    fn gradients(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<Vec<f64>>), PointFailure>;
+}
+
+/// Why an analysis could not run.
+///
+/// ```
+/// use neolung::gsa::{GsaError, Space};
+/// let e = Space::uniform(&["a"], &[f64::NAN], &[1.0]).unwrap_err();
+/// assert!(matches!(e, GsaError::Invalid(_)));
+/// ```
+#[derive(Debug, thiserror::Error)]
+pub enum GsaError {
+    /// Bad options or a bad box.
+    #[error("invalid global sensitivity analysis: {0}")]
+    Invalid(String),
+    /// The quantities returned a different number of values than they have names.
+    #[error("the quantities returned {got} values for {names} names")]
+    Shape {
+        /// Values returned.
+        got: usize,
+        /// Names declared.
+        names: usize,
+    },
+}
+
+/// Failed points of one analysis: how many, and the distinct messages with their counts.
+///
+/// ```
+/// use neolung::gsa::{Failures, PointFailure};
+/// let f = Failures::count(&[Err(PointFailure::new("domain")), Ok(()), Err(PointFailure::new("domain"))]);
+/// assert_eq!((f.points, f.reasons[0].1), (2, 2));
+/// ```
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Failures {
+    /// Points that failed.
+    pub points: usize,
+    /// Each distinct message and how many points failed with it (in order of first appearance).
+    pub reasons: Vec<(String, usize)>,
+}
+
+impl Failures {
+    /// Counts the failures among evaluation results.
+    ///
+    /// ```
+    /// use neolung::gsa::Failures;
+    /// assert_eq!(Failures::count::<()>(&[Ok(())]).points, 0);
+    /// ```
+    pub fn count<T>(results: &[Result<T, PointFailure>]) -> Failures {
+        let mut f = Failures::default();
+        for e in results.iter().filter_map(|r| r.as_ref().err()) {
+            f.points += 1;
+            match f.reasons.iter_mut().find(|(m, _)| *m == e.message) {
+                Some((_, n)) => *n += 1,
+                None => f.reasons.push((e.message.clone(), 1)),
+            }
+        }
+        f
+    }
+}
+
+/// Evaluates `f` at every point in parallel, in order, ticking once per point, and checks that
+/// each success has `q` values.
+fn evaluate_all<T: Send>(
+    points: &[Vec<f64>],
+    q: usize,
+    len: impl Fn(&T) -> usize + Sync,
+    f: impl Fn(&[f64]) -> Result<T, PointFailure> + Sync,
+    tick: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<Result<T, PointFailure>>, GsaError> {
+    let out: Vec<Result<T, PointFailure>> = points
+        .par_iter()
+        .map(|x| {
+            let r = f(x);
+            tick(1);
+            r
+        })
+        .collect();
+    if let Some(got) = out.iter().flatten().map(&len).find(|&n| n != q) {
+        return Err(GsaError::Shape { got, names: q });
+    }
+    Ok(out)
+}
