@@ -137,6 +137,7 @@ pub fn extreme<D: DualNum<Primitive = f64> + Copy>(y: &[D], w: &[usize], max: bo
 /// let v = q.values(&[1.0]).unwrap();
 /// assert!((v[0] - (1.0 - (-1.0f64).exp())).abs() < 1e-7);
 /// ```
+#[derive(Clone, Debug)]
 pub struct ModelQuantities<Mo, F, const N: usize> {
     model: Mo,
     varied: Vec<usize>,

@@ -39,6 +39,8 @@ pub const OBSERVABLES: [&str; 2] = ["Vdot", "Ppl"];
 pub struct LungModel {
     params: ParamSet,
     pel0: f64,
+    /// Whether the alveolar volume V_A is observed as well (a third observable, `VA`).
+    volume: bool,
 }
 
 /// The lung model's constants: the model constants and the initial P_el.
@@ -71,6 +73,24 @@ impl LungModel {
         LungModel {
             params: params.clone(),
             pel0,
+            volume: false,
+        }
+    }
+
+    /// The same model observing the alveolar volume V_A (ml) as a third observable, `VA` (for
+    /// quantities such as tidal volume; the paper's fits and analyses use the first two).
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// use neolung::model::ParametricModel;
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_volume();
+    /// assert_eq!(m.observable_names(), ["Vdot", "Ppl", "VA"]);
+    /// ```
+    pub fn with_volume(self) -> Self {
+        LungModel {
+            volume: true,
+            ..self
         }
     }
 
@@ -227,7 +247,11 @@ impl ParametricModel<N_STATES> for LungModel {
     }
 
     fn observable_names(&self) -> Vec<String> {
-        OBSERVABLES.map(String::from).to_vec()
+        let mut names = OBSERVABLES.map(String::from).to_vec();
+        if self.volume {
+            names.push("VA".into());
+        }
+        names
     }
 
     fn observables<D: Scalar>(
@@ -238,7 +262,11 @@ impl ParametricModel<N_STATES> for LungModel {
     ) -> Result<Vec<D>, ModelError> {
         let (_, alg) =
             model::evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
-        Ok(vec![y[0], alg.ppl])
+        if self.volume {
+            Ok(vec![y[0], alg.ppl, alg.va])
+        } else {
+            Ok(vec![y[0], alg.ppl])
+        }
     }
 }
 

@@ -9,6 +9,7 @@
 //! ```
 
 pub mod fitting;
+pub mod gsa;
 pub mod identify;
 mod instance;
 pub mod model;

@@ -2,6 +2,7 @@
 
 mod cli;
 mod fitting;
+mod gsa;
 mod integrator;
 mod own_model;
 mod paper;

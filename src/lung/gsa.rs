@@ -1,0 +1,188 @@
+//! The lung model's quantities for global sensitivity analysis: scalars of breath 4 and the
+//! scaled misfit against the nominal outputs, over a box of parameters around a scenario.
+//!
+//! ```no_run
+//! use neolung::gsa::{dgsm, Quantities};
+//! use neolung::lung::gsa::setup;
+//! use neolung::lung::scenario::Scenario;
+//! use neolung::lung::simulation::SimConfig;
+//! use neolung::lung::SensParam;
+//! let wrt = SensParam::parse_list("Amus,dw").unwrap();
+//! let (space, q) = setup(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+//! let r = dgsm::analyse(&q, &space, &dgsm::Options { samples: 64, ..Default::default() }, &|_| {}).unwrap();
+//! assert_eq!(r.quantities.len(), 5);
+//! ```
+
+use super::instance::{ANALYSIS_WINDOW, LungModel, SensParam};
+use super::scenario::Scenario;
+use super::simulation::{SimConfig, SimulationError};
+use crate::gsa::model::{Functional, ModelQuantities, extreme, window};
+use crate::gsa::{GsaError, Space};
+use crate::model::{ParametricModel, SolveError, solve};
+use num_dual::DualNum;
+
+/// The quantities, in order: tidal volume V_T = max V_A − min V_A (ml), end-expiratory lung
+/// volume EELV = min V_A (ml), peak inspiratory flow max V̇ (ml/s) and the P_pl swing
+/// max P_pl − min P_pl (cmH2O), all over breath 4; and the misfit rᵀr of V̇ and P_pl on the
+/// analysis window against the scenario's nominal outputs, each scaled by its max |nominal|
+/// (the paper's residuals).
+pub const QUANTITIES: [&str; 5] = ["VT", "EELV", "peak_flow", "Ppl_swing", "misfit"];
+
+/// The lung quantities as a functional of (V̇, P_pl, V_A).
+///
+/// ```
+/// use neolung::gsa::model::Functional;
+/// use neolung::lung::gsa::{BreathQuantities, QUANTITIES};
+/// let b = BreathQuantities::new((0.0, 1.0), (0.0, 1.0), &[0.0, 1.0], &[vec![1.0, 2.0], vec![-1.0, -2.0]]);
+/// let y = vec![vec![1.0, 3.0], vec![-1.0, -2.0], vec![10.0, 16.0]];
+/// let v = b.evaluate(&[0.0, 1.0], &y);
+/// assert_eq!(v[..4], [6.0, 10.0, 3.0, 1.0]);
+/// assert_eq!(v[4], 0.25); // ((3 − 2)/2)² from V̇ alone
+/// assert_eq!(b.names().len(), QUANTITIES.len());
+/// ```
+#[derive(Clone, Debug)]
+pub struct BreathQuantities {
+    breath: (f64, f64),
+    fit_window: (f64, f64),
+    /// Nominal V̇ and P_pl on the fit window, and their scales.
+    nominal: [Vec<f64>; 2],
+    scales: [f64; 2],
+}
+
+impl BreathQuantities {
+    /// Quantities over `breath`, with the misfit on `fit_window` against `nominal` V̇ and P_pl
+    /// at the output times `t`.
+    ///
+    /// ```
+    /// use neolung::lung::gsa::BreathQuantities;
+    /// let _ = BreathQuantities::new((3.0, 4.0), (2.0, 4.0), &[2.0, 3.0], &[vec![1.0, 1.0], vec![1.0, 1.0]]);
+    /// ```
+    pub fn new(
+        breath: (f64, f64),
+        fit_window: (f64, f64),
+        t: &[f64],
+        nominal: &[Vec<f64>],
+    ) -> Self {
+        let w = window(t, fit_window);
+        let pick = |k: usize| -> Vec<f64> {
+            nominal.get(k).map_or(Vec::new(), |y| {
+                w.iter().filter_map(|&i| y.get(i).copied()).collect()
+            })
+        };
+        let nominal = [pick(0), pick(1)];
+        let scale = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let scales = [scale(&nominal[0]), scale(&nominal[1])];
+        BreathQuantities {
+            breath,
+            fit_window,
+            nominal,
+            scales,
+        }
+    }
+}
+
+impl Functional for BreathQuantities {
+    fn names(&self) -> Vec<String> {
+        QUANTITIES.map(String::from).to_vec()
+    }
+
+    fn evaluate<D: DualNum<Primitive = f64> + Copy>(&self, t: &[f64], y: &[Vec<D>]) -> Vec<D> {
+        let nan = D::from(f64::NAN);
+        let b = window(t, self.breath);
+        let ext = |k: usize, max: bool| y.get(k).and_then(|v| extreme(v, &b, max)).unwrap_or(nan);
+        let (va_max, va_min) = (ext(2, true), ext(2, false));
+        let mut misfit = D::from(0.0);
+        for (k, (nom, &scale)) in self.nominal.iter().zip(&self.scales).enumerate() {
+            let w = window(t, self.fit_window);
+            for (&i, &n) in w.iter().zip(nom) {
+                let r = (y[k][i] - n) / scale;
+                misfit += r * r;
+            }
+        }
+        vec![
+            va_max - va_min,
+            va_min,
+            ext(0, true),
+            ext(1, true) - ext(1, false),
+            misfit,
+        ]
+    }
+}
+
+/// Why the lung quantities could not be set up.
+///
+/// ```
+/// use neolung::lung::gsa::{SetupError, setup};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// let wrt = SensParam::parse_list("Amus").unwrap();
+/// let e = setup(Scenario::HighNone, &wrt, (1.5, 0.5), &SimConfig::default()).unwrap_err();
+/// assert!(matches!(e, SetupError::Gsa(_)));
+/// ```
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The scenario's model could not be built.
+    #[error("{scenario}: {source}")]
+    Model {
+        /// The scenario.
+        scenario: Scenario,
+        /// Why.
+        source: SimulationError,
+    },
+    /// The nominal solve (the misfit's reference) failed.
+    #[error("{scenario}: nominal solve: {source}")]
+    Nominal {
+        /// The scenario.
+        scenario: Scenario,
+        /// Why.
+        source: SolveError,
+    },
+    /// The box or the quantities were refused.
+    #[error(transparent)]
+    Gsa(#[from] GsaError),
+}
+
+/// The lung quantities of `scenario` and the box `[a, b] × nominal` of the parameters `wrt`
+/// (linear), solved on `cfg`'s grid up to the end of breath 4.
+///
+/// ```
+/// use neolung::gsa::Quantities;
+/// use neolung::lung::gsa::setup;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// let wrt = SensParam::parse_list("Amus").unwrap();
+/// let (space, q) = setup(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+/// assert_eq!((space.lower[0], space.upper[0]), (0.925, 2.7750000000000004));
+/// let v = q.values(&[1.85]).unwrap(); // the nominal A_mus: misfit 0, V_T near 6 ml
+/// assert!(v[4] < 1e-20 && (v[0] - 6.0).abs() < 0.5, "{v:?}");
+/// ```
+pub fn setup(
+    scenario: Scenario,
+    wrt: &[SensParam],
+    range: (f64, f64),
+    cfg: &SimConfig,
+) -> Result<(Space, ModelQuantities<LungModel, BreathQuantities, 4>), SetupError> {
+    let model_err = |source| SetupError::Model { scenario, source };
+    let model = LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel)
+        .map_err(model_err)?
+        .with_volume();
+    let period = model.breath_period();
+    let breath = (3.0 * period, 4.0 * period);
+    let end = breath.1.max(ANALYSIS_WINDOW.1);
+    let times: Vec<f64> = (cfg.grid().map_err(model_err)?)
+        .into_iter()
+        .filter(|&t| t <= end + 1e-9)
+        .collect();
+    let nominal = solve(&model, &model.parameter_values(), &times, &cfg.solver)
+        .map_err(|source| SetupError::Nominal { scenario, source })?;
+    let functional = BreathQuantities::new(breath, ANALYSIS_WINDOW, &times, &nominal.observables);
+    let values = model.parameter_values();
+    let idx = SensParam::indices(wrt);
+    let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
+    let nominal_x: Vec<f64> = idx.iter().map(|&i| values[i]).collect();
+    let space = Space::around(&names, &nominal_x, range)?;
+    let q = ModelQuantities::new(model, idx, times, functional, cfg.solver.clone())?;
+    Ok((space, q))
+}
