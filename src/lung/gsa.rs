@@ -91,11 +91,11 @@ impl Functional for BreathQuantities {
         let b = window(t, self.breath);
         let ext = |k: usize, max: bool| y.get(k).and_then(|v| extreme(v, &b, max)).unwrap_or(nan);
         let (va_max, va_min) = (ext(2, true), ext(2, false));
+        let w = window(t, self.fit_window);
         let mut misfit = D::from(0.0);
-        for (k, (nom, &scale)) in self.nominal.iter().zip(&self.scales).enumerate() {
-            let w = window(t, self.fit_window);
+        for (yk, (nom, &scale)) in y.iter().zip(self.nominal.iter().zip(&self.scales)) {
             for (&i, &n) in w.iter().zip(nom) {
-                let r = (y[k][i] - n) / scale;
+                let r = yk.get(i).map_or(nan, |&v| (v - n) / scale);
                 misfit += r * r;
             }
         }
@@ -181,7 +181,7 @@ pub fn setup(
     let values = model.parameter_values();
     let idx = SensParam::indices(wrt);
     let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
-    let nominal_x: Vec<f64> = idx.iter().map(|&i| values[i]).collect();
+    let nominal_x: Vec<f64> = idx.iter().filter_map(|&i| values.get(i).copied()).collect();
     let space = Space::around(&names, &nominal_x, range)?;
     let q = ModelQuantities::new(model, idx, times, functional, cfg.solver.clone())?;
     Ok((space, q))
