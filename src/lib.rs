@@ -1,7 +1,7 @@
 //! neolung: exact dual-number parameter sensitivities, identifiability analysis and fitting for a
 //! stiff respiratory-mechanics model of the extremely preterm infant (Ellwein Fix et al.).
 //!
-//! Data flows one way: [`ode`] → [`sens`], [`ident`], [`fit`] (the generic engine) → [`lung`] (the
+//! Data flows one way: [`ode`] → [`sens`], [`ident`], [`fit`], [`gsa`] (the generic engine) → [`lung`] (the
 //! infant lung model and its scenarios) → [`report`] and the command line. Every computation is generic over [`scalar::Scalar`] (`f64` or a num-dual number).
 #![warn(missing_docs)]
 // No panics reachable from input: library code may not unwrap, expect, panic or index without a

@@ -1,6 +1,7 @@
 //! The `neolung` command line.
 
 mod fit;
+mod gsa;
 mod sens;
 
 use anyhow::{Context, Result, bail};
@@ -40,6 +41,8 @@ enum Command {
     Profile(fit::FitArgs),
     /// The paper's pseudo-data study: many seeded fits in parallel.
     Study(fit::StudyArgs),
+    /// Global sensitivity (Morris, Sobol', DGSM) of breath-4 quantities over a parameter box.
+    Gsa(gsa::GsaArgs),
     /// Regenerate the paper's tables and figures into a report.
     Reproduce(ReproduceArgs),
     /// List the built-in scenarios and the parameter table (symbols, units, nominal values, roles).
@@ -138,6 +141,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Fit(a) => fit::cmd_fit(a, given, false),
         Command::Profile(a) => fit::cmd_fit(a, given, true),
         Command::Study(a) => fit::cmd_study(a, given),
+        Command::Gsa(a) => gsa::cmd_gsa(a),
         Command::Reproduce(a) => cmd_reproduce(a, given),
         Command::Scenarios { json, config } => cmd_scenarios(json, &config, given),
     }

@@ -254,19 +254,45 @@ pub enum GsaError {
     },
 }
 
-/// Failed points of one analysis: how many, and the distinct messages with their counts.
+/// Failed points of one analysis: how many, and why, grouped by the message with its numbers
+/// left out (the same failure at different points is one reason).
 ///
 /// ```
 /// use neolung::gsa::{Failures, PointFailure};
-/// let f = Failures::count(&[Err(PointFailure::new("domain")), Ok(()), Err(PointFailure::new("domain"))]);
-/// assert_eq!((f.points, f.reasons[0].1), (2, 2));
+/// let f = Failures::count(&[
+///     Err(PointFailure::new("C_A = -0.002 left the domain")),
+///     Ok(()),
+///     Err(PointFailure::new("C_A = -1.5e-7 left the domain")),
+/// ]);
+/// assert_eq!((f.points, f.reasons.len(), f.reasons[0].count), (2, 1, 2));
+/// assert_eq!(f.reasons[0].pattern, "C_A = # left the domain");
+/// // Names with digits and a lone minus stay as they are.
+/// let g = Failures::count::<()>(&[Err(PointFailure::new("x1 - 2.5e-3 at [1, -2]"))]);
+/// assert_eq!(g.reasons[0].pattern, "x1 - # at [#, #]");
 /// ```
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Failures {
     /// Points that failed.
     pub points: usize,
-    /// Each distinct message and how many points failed with it (in order of first appearance).
-    pub reasons: Vec<(String, usize)>,
+    /// Each distinct reason, in order of first appearance.
+    pub reasons: Vec<Reason>,
+}
+
+/// One reason for failed points.
+///
+/// ```
+/// use neolung::gsa::{Failures, PointFailure};
+/// let f = Failures::count::<()>(&[Err(PointFailure::new("t = 0.5: step size underflow"))]);
+/// assert_eq!(f.reasons[0].example, "t = 0.5: step size underflow");
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Reason {
+    /// The message with every number replaced by `#`.
+    pub pattern: String,
+    /// The first message of this pattern, in full.
+    pub example: String,
+    /// Points that failed so.
+    pub count: usize,
 }
 
 impl Failures {
@@ -280,13 +306,55 @@ impl Failures {
         let mut f = Failures::default();
         for e in results.iter().filter_map(|r| r.as_ref().err()) {
             f.points += 1;
-            match f.reasons.iter_mut().find(|(m, _)| *m == e.message) {
-                Some((_, n)) => *n += 1,
-                None => f.reasons.push((e.message.clone(), 1)),
+            let pattern = without_numbers(&e.message);
+            match f.reasons.iter_mut().find(|r| r.pattern == pattern) {
+                Some(r) => r.count += 1,
+                None => f.reasons.push(Reason {
+                    pattern,
+                    example: e.message.clone(),
+                    count: 1,
+                }),
             }
         }
         f
     }
+}
+
+/// `s` with each number (digits, with sign, point and exponent) replaced by `#`.
+fn without_numbers(s: &str) -> String {
+    let chars: Vec<char> = s.chars().collect();
+    let digit_at = |i: usize| chars.get(i).is_some_and(char::is_ascii_digit);
+    let mut out = String::with_capacity(s.len());
+    let mut i = 0;
+    while let Some(&c) = chars.get(i) {
+        let after_word = i > 0
+            && chars
+                .get(i - 1)
+                .is_some_and(|p| p.is_alphanumeric() || *p == '_');
+        let sign = c == '-' && digit_at(i + 1) && !after_word;
+        if (c.is_ascii_digit() && !after_word) || sign {
+            i += 1;
+            while let Some(&n) = chars.get(i) {
+                let exp_sign = (n == '-' || n == '+') && chars.get(i - 1) == Some(&'e');
+                if n.is_ascii_digit()
+                    || n == '.'
+                    || (n == 'e'
+                        && (digit_at(i + 1)
+                            || chars.get(i + 1).is_some_and(|x| *x == '-' || *x == '+')))
+                    || exp_sign
+                {
+                    i += 1;
+                } else {
+                    break;
+                }
+            }
+            out.push('#');
+        } else {
+            out.push(c);
+            i += 1;
+        }
+    }
+    out
 }
 
 /// Evaluates `f` at every point in parallel, in order, ticking once per point, and checks that
@@ -310,4 +378,86 @@ fn evaluate_all<T: Send>(
         return Err(GsaError::Shape { got, names: q });
     }
     Ok(out)
+}
+
+/// Which methods to run, with their settings (None: not run).
+///
+/// ```
+/// use neolung::gsa::{Plan, sobol};
+/// let plan = Plan { sobol: Some(sobol::Options::default()), ..Plan::default() };
+/// assert!(plan.morris.is_none() && plan.runs(20) == 1024 * 22);
+/// ```
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Plan {
+    /// Morris elementary effects.
+    pub morris: Option<morris::Options>,
+    /// Sobol' indices.
+    pub sobol: Option<sobol::Options>,
+    /// Derivative-based measures.
+    pub dgsm: Option<dgsm::Options>,
+}
+
+impl Plan {
+    /// Model evaluations for `d` inputs (a DGSM point is one gradient evaluation).
+    ///
+    /// ```
+    /// use neolung::gsa::{Plan, morris};
+    /// let plan = Plan { morris: Some(morris::Options { trajectories: 10, ..Default::default() }), ..Plan::default() };
+    /// assert_eq!(plan.runs(3), 40);
+    /// ```
+    pub fn runs(&self, d: usize) -> usize {
+        self.morris.as_ref().map_or(0, |o| o.trajectories * (d + 1))
+            + self.sobol.as_ref().map_or(0, |o| o.samples * (d + 2))
+            + self.dgsm.as_ref().map_or(0, |o| o.samples)
+    }
+}
+
+/// The results of a [`Plan`] on one set of quantities.
+///
+/// ```
+/// use neolung::gsa::{Plan, Space, dgsm, doc::Linear, run};
+/// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
+/// let plan = Plan { dgsm: Some(dgsm::Options::default()), ..Plan::default() };
+/// let r = run(&Linear { c: vec![2.0] }, &space, &plan, &|_| {}).unwrap();
+/// assert!(r.morris.is_none() && r.dgsm.is_some());
+/// ```
+#[derive(Clone, Debug, Serialize)]
+pub struct Results {
+    /// The box.
+    pub space: Space,
+    /// Morris, if planned.
+    pub morris: Option<morris::MorrisResult>,
+    /// Sobol', if planned.
+    pub sobol: Option<sobol::SobolResult>,
+    /// DGSM, if planned.
+    pub dgsm: Option<dgsm::DgsmResult>,
+}
+
+/// Runs the planned methods one after another (each in parallel); `tick` gets the runs done.
+///
+/// ```
+/// use neolung::gsa::{Plan, Space, doc::Linear, morris, run};
+/// let space = Space::uniform(&["a", "b"], &[0.0; 2], &[1.0; 2]).unwrap();
+/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let r = run(&Linear { c: vec![1.0, 0.0] }, &space, &plan, &|_| {}).unwrap();
+/// assert_eq!(r.morris.unwrap().quantities[0].mu_star[1].estimate, 0.0);
+/// ```
+pub fn run<Q: Quantities + ?Sized>(
+    f: &Q,
+    space: &Space,
+    plan: &Plan,
+    tick: &(dyn Fn(usize) + Sync),
+) -> Result<Results, GsaError> {
+    Ok(Results {
+        space: space.clone(),
+        morris: (plan.morris.as_ref())
+            .map(|o| morris::analyse(f, space, o, tick))
+            .transpose()?,
+        sobol: (plan.sobol.as_ref())
+            .map(|o| sobol::analyse(f, space, o, tick))
+            .transpose()?,
+        dgsm: (plan.dgsm.as_ref())
+            .map(|o| dgsm::analyse(f, space, o, tick))
+            .transpose()?,
+    })
 }

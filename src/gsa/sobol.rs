@@ -376,7 +376,7 @@ mod tests {
         };
         let r = analyse(&Fails, &space, &opts, &|_| {}).unwrap();
         assert!(r.failures.points > 0 && r.rows_used < 64);
-        assert_eq!(r.failures.reasons[0].0, "x0 > 0.9");
+        assert_eq!(r.failures.reasons[0].pattern, "x0 > #");
         assert!(r.quantities[0].first.iter().all(|i| i.estimate.is_finite()));
     }
 

@@ -1131,3 +1131,94 @@ fn profile_prints_intervals_json_and_figures_and_refuses_unfitted_names() {
         );
     }
 }
+
+const GSA_SMALL: [&str; 12] = [
+    "gsa",
+    "--scenario",
+    "low-cpap",
+    "--samples",
+    "16",
+    "--trajectories",
+    "4",
+    "--bootstrap",
+    "20",
+    "--params",
+    "Amus,dw,gamma",
+    "--json",
+];
+
+fn without_wall(mut v: serde_json::Value) -> serde_json::Value {
+    if let Some(o) = v.as_object_mut() {
+        o.remove("wall_seconds");
+    }
+    v
+}
+
+#[test]
+fn gsa_writes_tidy_outputs_identical_at_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g");
+    let mut args = GSA_SMALL.to_vec();
+    args.extend(["--threads", "1", "--out", out.to_str().unwrap()]);
+    let (code, one, stderr) = neolung(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&one).unwrap();
+    let s = &v["scenarios"][0];
+    assert_eq!(s["scenario"], "low-cpap");
+    assert_eq!(s["sobol"]["runs"], 16 * 5);
+    assert_eq!(s["morris"]["runs"], 4 * 4);
+    assert_eq!(s["dgsm"]["quantities"].as_array().unwrap().len(), 5);
+    for (file, header) in [
+        (
+            "morris.csv",
+            "scenario,quantity,input,mu,mu_star,mu_star_low,mu_star_high,sigma,effects",
+        ),
+        (
+            "sobol.csv",
+            "scenario,quantity,input,S1,S1_low,S1_high,ST,ST_low,ST_high,variance",
+        ),
+        (
+            "dgsm.csv",
+            "scenario,quantity,input,nu,nu_low,nu_high,ST_bound,ST_bound_low,ST_bound_high,sobol_ST",
+        ),
+    ] {
+        let text = std::fs::read_to_string(out.join(file)).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next().unwrap(), header);
+        assert_eq!(
+            lines.count(),
+            5 * 3,
+            "{file}: five quantities × three inputs"
+        );
+    }
+    let mut two = GSA_SMALL.to_vec();
+    two.extend(["--threads", "2"]);
+    let (code, other, stderr) = neolung(&two);
+    assert_eq!(code, 0, "{stderr}");
+    let w: serde_json::Value = serde_json::from_str(&other).unwrap();
+    assert_eq!(without_wall(v), without_wall(w));
+    // The output directory is not overwritten without --force.
+    let (code, _, stderr) = neolung(&args);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("refusing to overwrite"), "{stderr}");
+}
+
+#[test]
+fn gsa_refuses_bad_input_by_name() {
+    for (extra, needle) in [
+        (vec!["--method", "fast"], "unknown --method 'fast'"),
+        (vec!["--range", "1.5,0.5"], "--range '1.5,0.5'"),
+        (vec!["--params", "Amus,nope"], "nope"),
+        (vec!["--samples", "100"], "power of two"),
+        (vec!["--scenario", "mid-none"], "mid-none"),
+    ] {
+        let mut args = GSA_SMALL.to_vec();
+        match args.iter().position(|a| *a == extra[0]) {
+            Some(i) => args[i + 1] = extra[1],
+            None => args.extend(extra.iter().copied()),
+        }
+        let (code, _, stderr) = neolung(&args);
+        assert_eq!(code, 1, "{extra:?}: {stderr}");
+        assert!(stderr.contains(needle), "{extra:?}: {stderr}");
+    }
+}
