@@ -575,3 +575,239 @@ pub fn save_hists(
     }
     save_both(stem, size, &F(title, panels, columns))
 }
+
+/// One series of a bar panel: a value and its interval per label.
+///
+/// ```
+/// use neolung::report::figures::{BarSeries, scenario_color};
+/// let s = BarSeries { label: "S_T".into(), color: scenario_color(1), values: vec![(0.5, 0.45, 0.55)] };
+/// assert_eq!(s.values[0].0, 0.5);
+/// ```
+#[derive(Clone, Debug)]
+pub struct BarSeries {
+    /// Legend label.
+    pub label: String,
+    /// Colour.
+    pub color: RGBColor,
+    /// (value, interval low, interval high) per label of the panel.
+    pub values: Vec<(f64, f64, f64)>,
+}
+
+/// One panel of grouped bars with interval whiskers.
+///
+/// ```
+/// use neolung::report::figures::BarPanel;
+/// let p = BarPanel { title: "misfit".into(), labels: vec!["γ".into()], y_label: "index".into(), series: vec![] };
+/// assert_eq!(p.labels.len(), 1);
+/// ```
+#[derive(Clone, Debug)]
+pub struct BarPanel {
+    /// Title.
+    pub title: String,
+    /// One group of bars per label.
+    pub labels: Vec<String>,
+    /// The y axis.
+    pub y_label: String,
+    /// The bars of each group, side by side.
+    pub series: Vec<BarSeries>,
+}
+
+fn draw_bars<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[BarPanel],
+    columns: usize,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let rows = panels.len().div_ceil(columns.max(1));
+    let areas = root.split_evenly((rows, columns.max(1)));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let n = panel.labels.len();
+        let ys = (panel.series.iter())
+            .flat_map(|s| s.values.iter().flat_map(|v| [v.0, v.1, v.2]))
+            .chain([0.0]);
+        let (y0, y1) = range(ys);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), y0..y1)
+            .map_err(err)?;
+        let ticks = panel.labels.clone();
+        chart
+            .configure_mesh()
+            .x_labels(n)
+            .x_label_formatter(&move |x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 {
+                    ticks.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc(panel.y_label.as_str())
+            .label_style(("sans-serif", 11))
+            .draw()
+            .map_err(err)?;
+        let k = panel.series.len().max(1) as f64;
+        let width = 0.8 / k;
+        for (si, s) in panel.series.iter().enumerate() {
+            let color = s.color;
+            let x0 = |i: usize| i as f64 - 0.4 + si as f64 * width;
+            chart
+                .draw_series(s.values.iter().enumerate().map(|(i, v)| {
+                    Rectangle::new([(x0(i), 0.0), (x0(i) + width * 0.9, v.0)], color.filled())
+                }))
+                .map_err(err)?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 4), (x + 12, y + 4)], color.filled())
+                });
+            chart
+                .draw_series(s.values.iter().enumerate().map(|(i, v)| {
+                    let xm = x0(i) + width * 0.45;
+                    PathElement::new(vec![(xm, v.1), (xm, v.2)], BLACK.stroke_width(1))
+                }))
+                .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 11))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Grouped bars with interval whiskers to `<stem>.svg` and `<stem>.png`.
+///
+/// ```
+/// use neolung::report::figures::{BarPanel, BarSeries, save_bars, scenario_color};
+/// let p = BarPanel {
+///     title: "misfit".into(),
+///     labels: vec!["γ".into(), "k".into()],
+///     y_label: "index".into(),
+///     series: vec![BarSeries { label: "S_T".into(), color: scenario_color(1), values: vec![(0.5, 0.4, 0.6), (0.2, 0.15, 0.25)] }],
+/// };
+/// let dir = tempfile::tempdir().unwrap();
+/// let stem = dir.path().join("bars");
+/// save_bars(&stem, "Bars", &[p], 1, (600, 300)).unwrap();
+/// assert!(stem.with_extension("svg").exists());
+/// ```
+pub fn save_bars(
+    stem: &Path,
+    title: &str,
+    panels: &[BarPanel],
+    columns: usize,
+    size: (u32, u32),
+) -> Result<(), String> {
+    struct F<'a>(&'a str, &'a [BarPanel], usize);
+    impl Figure for F<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+            draw_bars(root, self.0, self.1, self.2)
+        }
+    }
+    save_both(stem, size, &F(title, panels, columns))
+}
+
+/// One scatter panel of labelled points (x, y, label).
+///
+/// ```
+/// use neolung::report::figures::ScatterPanel;
+/// let p = ScatterPanel { title: "misfit".into(), x_label: "μ*".into(), y_label: "σ".into(), points: vec![(1.0, 0.5, "γ".into())] };
+/// assert_eq!(p.points.len(), 1);
+/// ```
+#[derive(Clone, Debug)]
+pub struct ScatterPanel {
+    /// Title.
+    pub title: String,
+    /// The x axis.
+    pub x_label: String,
+    /// The y axis.
+    pub y_label: String,
+    /// The points, each with its label.
+    pub points: Vec<(f64, f64, String)>,
+}
+
+fn draw_scatter<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    panels: &[ScatterPanel],
+    columns: usize,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let rows = panels.len().div_ceil(columns.max(1));
+    let areas = root.split_evenly((rows, columns.max(1)));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let (x0, x1) = range(panel.points.iter().map(|p| p.0).chain([0.0]));
+        let (y0, y1) = range(panel.points.iter().map(|p| p.1).chain([0.0]));
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(35)
+            .y_label_area_size(50)
+            .build_cartesian_2d(x0..x1 * 1.1, y0..y1 * 1.1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(panel.x_label.as_str())
+            .y_desc(panel.y_label.as_str())
+            .label_style(("sans-serif", 11))
+            .draw()
+            .map_err(err)?;
+        let color = scenario_color(1);
+        chart
+            .draw_series((panel.points.iter()).map(|p| Circle::new((p.0, p.1), 4, color.filled())))
+            .map_err(err)?;
+        // Label the points that stand out (the upper half of the range in x or y), beside them.
+        let (xm, ym) = (0.5 * x1, 0.5 * y1);
+        chart
+            .draw_series(
+                (panel.points.iter())
+                    .filter(|p| p.0 > xm || p.1 > ym)
+                    .map(|p| {
+                        EmptyElement::at((p.0, p.1))
+                            + Text::new(p.2.clone(), (7, -14), ("sans-serif", 13).into_font())
+                    }),
+            )
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Labelled scatter panels to `<stem>.svg` and `<stem>.png`.
+///
+/// ```
+/// use neolung::report::figures::{ScatterPanel, save_scatter};
+/// let p = ScatterPanel { title: "misfit".into(), x_label: "μ*".into(), y_label: "σ".into(),
+///     points: vec![(1.0, 0.5, "γ".into()), (0.1, 0.05, "k".into())] };
+/// let dir = tempfile::tempdir().unwrap();
+/// let stem = dir.path().join("plane");
+/// save_scatter(&stem, "μ*–σ", &[p], 1, (500, 400)).unwrap();
+/// assert!(stem.with_extension("png").exists());
+/// ```
+pub fn save_scatter(
+    stem: &Path,
+    title: &str,
+    panels: &[ScatterPanel],
+    columns: usize,
+    size: (u32, u32),
+) -> Result<(), String> {
+    struct F<'a>(&'a str, &'a [ScatterPanel], usize);
+    impl Figure for F<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+            draw_scatter(root, self.0, self.1, self.2)
+        }
+    }
+    save_both(stem, size, &F(title, panels, columns))
+}

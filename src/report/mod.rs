@@ -12,6 +12,7 @@
 
 pub mod figures;
 mod fitting;
+mod gsa;
 mod identify;
 pub mod markdown;
 pub mod paper;
@@ -312,6 +313,11 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     let fitting = fitting::write_sections(&mut body, &fig_dir, opts.quick)?;
     stages.extend(fitting.stages);
     figures_written.extend(fitting.figures);
+
+    // Stage 6: global sensitivity (Sobol', Morris, DGSM of the breath quantities).
+    let global = gsa::write_section(&mut body, &fig_dir, opts.quick)?;
+    stages.extend(global.stages);
+    figures_written.extend(global.figures);
 
     let mut head = String::new();
     let _ = writeln!(head, "# neolung validation report\n");

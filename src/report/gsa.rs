@@ -1,0 +1,426 @@
+//! Report section "Global sensitivity": Sobol', Morris and DGSM of the breath-4 quantities and
+//! the misfit in all six scenarios, over the paper's start box 0.5–1.5 × nominal.
+
+use super::ReportError;
+use super::figures::{BarPanel, BarSeries, ScatterPanel, save_bars, save_scatter, scenario_color};
+use super::markdown::table;
+use crate::gsa::{self, Plan, Results, dgsm, morris, sobol};
+use crate::lung::SensParam;
+use crate::lung::gsa::{QUANTITIES, setup};
+use crate::lung::params::MU_EST;
+use crate::lung::scenario::Scenario;
+use crate::lung::simulation::SimConfig;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What the section wrote and how long it took.
+pub(crate) struct GsaOutput {
+    /// (stage, seconds).
+    pub stages: Vec<(String, f64)>,
+    /// Figures written.
+    pub figures: Vec<PathBuf>,
+}
+
+/// The misfit is the last quantity.
+const MISFIT: usize = 4;
+
+fn plan(quick: bool) -> Plan {
+    let (n, r, b) = if quick { (32, 8, 100) } else { (512, 64, 500) };
+    let seed = 2019;
+    Plan {
+        morris: Some(morris::Options {
+            trajectories: r,
+            bootstrap: b,
+            seed,
+        }),
+        sobol: Some(sobol::Options {
+            samples: n,
+            bootstrap: b,
+            seed,
+        }),
+        dgsm: Some(dgsm::Options {
+            samples: n,
+            bootstrap: b,
+            seed,
+        }),
+    }
+}
+
+/// The paper's symbol of an input name.
+fn symbol(name: &str) -> String {
+    match SensParam::parse(name) {
+        Ok(SensParam::Param(id)) => id.info().symbol.to_string(),
+        _ => name.to_string(),
+    }
+}
+
+/// Writes the section; returns its stage times and figures.
+pub(crate) fn write_section(
+    body: &mut String,
+    fig_dir: &Path,
+    quick: bool,
+) -> Result<GsaOutput, ReportError> {
+    let t = Instant::now();
+    let plan = plan(quick);
+    let wrt = SensParam::parse_list("all").map_err(|e| ReportError::Other(e.to_string()))?;
+    let mut all: Vec<(Scenario, Results)> = Vec::new();
+    for &s in &Scenario::ALL {
+        let (space, q) = setup(s, &wrt, (0.5, 1.5), &SimConfig::default())
+            .map_err(|e| ReportError::Other(e.to_string()))?;
+        let r = gsa::run(&q, &space, &plan, &|_| {})
+            .map_err(|e| ReportError::Other(format!("{s}: {e}")))?;
+        all.push((s, r));
+    }
+    let secs = t.elapsed().as_secs_f64();
+    intro(body, &plan, secs);
+    misfit_table(body, &all);
+    top_table(body, &all);
+    consistency(body, &all);
+    failures(body, &all);
+    mu_est(body, &all);
+    let figures = write_figures(body, fig_dir, &all)?;
+    Ok(GsaOutput {
+        stages: vec![("global sensitivity: Morris, Sobol', DGSM".into(), secs)],
+        figures,
+    })
+}
+
+fn sobol_of(r: &Results) -> Option<&sobol::SobolResult> {
+    r.sobol.as_ref()
+}
+
+fn intro(body: &mut String, plan: &Plan, secs: f64) {
+    let n = plan.sobol.as_ref().map_or(0, |o| o.samples);
+    let r = plan.morris.as_ref().map_or(0, |o| o.trajectories);
+    let runs = plan.runs(20) * Scenario::ALL.len();
+    let _ = writeln!(
+        body,
+        "\n## Global sensitivity\n\n\
+         `neolung gsa` on all six scenarios: the 20 analysed parameters independent and uniform on \
+         0.5–1.5 × their nominal values (the paper's start range, linear), the others fixed. \
+         Quantities of breath 4: tidal volume V_T, end-expiratory lung volume EELV, peak \
+         inspiratory flow, the P_pl swing; and the misfit, the paper's scaled rᵀr of V̇ and P_pl on \
+         2–4 s against the nominal outputs (what a fit sees). Sobol' with N = {n} rows \
+         (N·22 runs, Saltelli's S_i and Jansen's S_T, 95 % bootstrap intervals), DGSM with N = {n} \
+         exact gradients, Morris with {r} trajectories: {runs} model evaluations in {secs:.1} s.\n"
+    );
+}
+
+/// Inputs whose largest S_T of quantity `q` over the scenarios is at least `floor`, by that
+/// largest value.
+fn influential(all: &[(Scenario, Results)], q: usize, floor: f64) -> Vec<(usize, f64)> {
+    let Some(names) = all.first().map(|(_, r)| &r.space.names) else {
+        return Vec::new();
+    };
+    let mut v: Vec<(usize, f64)> = (0..names.len())
+        .map(|i| {
+            let m = (all.iter())
+                .filter_map(|(_, r)| {
+                    sobol_of(r)?
+                        .quantities
+                        .get(q)?
+                        .total
+                        .get(i)
+                        .map(|t| t.estimate)
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            (i, m)
+        })
+        .filter(|&(_, m)| m >= floor)
+        .collect();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1));
+    v
+}
+
+fn misfit_table(body: &mut String, all: &[(Scenario, Results)]) {
+    let Some(names) = all.first().map(|(_, r)| r.space.names.clone()) else {
+        return;
+    };
+    let rows: Vec<Vec<String>> = influential(all, MISFIT, 0.01)
+        .iter()
+        .map(|&(i, _)| {
+            let mut row = vec![symbol(&names[i])];
+            row.extend(all.iter().map(|(_, r)| {
+                sobol_of(r)
+                    .and_then(|s| s.quantities.get(MISFIT))
+                    .map_or("n/a".into(), |q| {
+                        let t = q.total[i];
+                        format!(
+                            "{:.3} ({:.3}–{:.3}); S_i {:.3}",
+                            t.estimate, t.low, t.high, q.first[i].estimate
+                        )
+                    })
+            }));
+            let member = MU_EST.iter().any(|p| p.name() == names[i]);
+            row.push(if member { "yes" } else { "no" }.into());
+            row
+        })
+        .collect();
+    let _ = writeln!(
+        body,
+        "\n**Total Sobol' indices S_T of the misfit** (95 % interval; first-order S_i), for the inputs \
+         with S_T ≥ 0.01 in some scenario:\n"
+    );
+    let mut headers = vec!["input"];
+    headers.extend(Scenario::ALL.iter().map(|s| s.name()));
+    headers.push("in μ_est");
+    body.push_str(&table(&headers, &rows));
+    let small = names.len() - rows.len();
+    let _ = writeln!(
+        body,
+        "\nThe other {small} inputs have S_T < 0.01 in every scenario.\n"
+    );
+}
+
+fn top_table(body: &mut String, all: &[(Scenario, Results)]) {
+    let rows: Vec<Vec<String>> = all
+        .iter()
+        .map(|(s, r)| {
+            let mut row = vec![s.name().to_string()];
+            for q in 0..QUANTITIES.len() {
+                let cell = sobol_of(r).and_then(|so| so.quantities.get(q)).map_or(
+                    "n/a".to_string(),
+                    |qi| {
+                        let mut v: Vec<(usize, f64)> =
+                            qi.total.iter().map(|t| t.estimate).enumerate().collect();
+                        v.sort_by(|a, b| b.1.total_cmp(&a.1));
+                        (v.iter().take(3))
+                            .map(|&(i, t)| format!("{} {t:.2}", symbol(&r.space.names[i])))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    },
+                );
+                row.push(cell);
+            }
+            row
+        })
+        .collect();
+    let _ = writeln!(body, "\n**The three largest S_T of each quantity:**\n");
+    let mut headers = vec!["scenario"];
+    headers.extend(QUANTITIES);
+    body.push_str(&table(&headers, &rows));
+}
+
+/// DGSM's bound against Sobol' S_T, and Morris μ* against S_T (rank correlation).
+fn consistency(body: &mut String, all: &[(Scenario, Results)]) {
+    let (mut cells, mut below) = (0, Vec::new());
+    let mut rhos = Vec::new();
+    for (s, r) in all {
+        let (Some(so), Some(dg), Some(mo)) = (&r.sobol, &r.dgsm, &r.morris) else {
+            continue;
+        };
+        for (q, (sq, dq)) in so.quantities.iter().zip(&dg.quantities).enumerate() {
+            for (i, (t, b)) in sq.total.iter().zip(&dq.bound).enumerate() {
+                cells += 1;
+                // Inconsistent only if the bound lies below S_T beyond both intervals.
+                if b.high < t.low {
+                    below.push(format!(
+                        "{} of {} in {s}",
+                        symbol(&r.space.names[i]),
+                        QUANTITIES[q]
+                    ));
+                }
+            }
+            if let Some(mq) = mo.quantities.get(q) {
+                let st: Vec<f64> = sq.total.iter().map(|t| t.estimate).collect();
+                let ms: Vec<f64> = mq.mu_star.iter().map(|m| m.estimate).collect();
+                rhos.push(spearman(&st, &ms));
+            }
+        }
+    }
+    rhos.sort_by(f64::total_cmp);
+    let med = rhos.get(rhos.len() / 2).copied().unwrap_or(f64::NAN);
+    let _ = writeln!(
+        body,
+        "\n**Three methods, one picture.** The DGSM bound ν_i(b_i − a_i)²/(π² V) lies at or above \
+         Sobol' S_T (within the two intervals) in {} of {cells} (scenario, quantity, input) cells{}. \
+         Morris μ* ranks the inputs as S_T does: Spearman correlation between μ* and S_T over the \
+         20 inputs, median {med:.2} (range {:.2}–{:.2}) over the 30 (scenario, quantity) pairs.\n",
+        cells - below.len(),
+        if below.is_empty() {
+            String::new()
+        } else {
+            format!("; below it: {}", below.join(", "))
+        },
+        rhos.first().copied().unwrap_or(f64::NAN),
+        rhos.last().copied().unwrap_or(f64::NAN),
+    );
+}
+
+/// Spearman's rank correlation (ties by order).
+fn spearman(a: &[f64], b: &[f64]) -> f64 {
+    let rank = |v: &[f64]| {
+        let mut idx: Vec<usize> = (0..v.len()).collect();
+        idx.sort_by(|&i, &j| v[i].total_cmp(&v[j]));
+        let mut r = vec![0.0; v.len()];
+        for (k, &i) in idx.iter().enumerate() {
+            r[i] = k as f64;
+        }
+        r
+    };
+    let (ra, rb) = (rank(a), rank(b));
+    let n = ra.len() as f64;
+    let m = (n - 1.0) / 2.0;
+    let cov: f64 = ra.iter().zip(&rb).map(|(x, y)| (x - m) * (y - m)).sum();
+    let var: f64 = ra.iter().map(|x| (x - m).powi(2)).sum();
+    cov / var
+}
+
+fn failures(body: &mut String, all: &[(Scenario, Results)]) {
+    let rows: Vec<Vec<String>> = all
+        .iter()
+        .map(|(s, r)| {
+            let f = |x: Option<(&gsa::Failures, usize)>| {
+                x.map_or("n/a".into(), |(f, n)| format!("{} of {n}", f.points))
+            };
+            vec![
+                s.name().to_string(),
+                f(r.morris.as_ref().map(|m| (&m.failures, m.runs))),
+                f(r.sobol.as_ref().map(|m| (&m.failures, m.runs))),
+                r.sobol.as_ref().map_or("n/a".into(), |m| {
+                    format!("{} of {}", m.rows_used, m.options.samples)
+                }),
+                f(r.dgsm.as_ref().map(|m| (&m.failures, m.options.samples))),
+            ]
+        })
+        .collect();
+    let _ = writeln!(
+        body,
+        "\n**Failed runs.** Where the box reaches parameter sets whose state leaves the model's \
+         domain from the published P_el(0) (C_A ≤ 0 in the first milliseconds) or the integrator \
+         cannot meet its tolerance, the run fails; Sobol' leaves those rows out, Morris the \
+         effects, DGSM the points (README, `gsa`).\n"
+    );
+    body.push_str(&table(
+        &[
+            "scenario",
+            "Morris runs failed",
+            "Sobol' runs failed",
+            "Sobol' rows used",
+            "DGSM points failed",
+        ],
+        &rows,
+    ));
+}
+
+fn mu_est(body: &mut String, all: &[(Scenario, Results)]) {
+    let Some(names) = all.first().map(|(_, r)| r.space.names.clone()) else {
+        return;
+    };
+    let strong: Vec<usize> = influential(all, MISFIT, 0.05)
+        .iter()
+        .map(|&(i, _)| i)
+        .collect();
+    let member = |i: usize| MU_EST.iter().any(|p| p.name() == names[i]);
+    let list = |v: Vec<String>| {
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    let both = list(
+        strong
+            .iter()
+            .filter(|&&i| member(i))
+            .map(|&i| symbol(&names[i]))
+            .collect(),
+    );
+    let outside = list(
+        strong
+            .iter()
+            .filter(|&&i| !member(i))
+            .map(|&i| symbol(&names[i]))
+            .collect(),
+    );
+    let weak = list(
+        (0..names.len())
+            .filter(|&i| member(i) && !strong.contains(&i))
+            .map(|i| symbol(&names[i]))
+            .collect(),
+    );
+    let _ = writeln!(
+        body,
+        "\n**What it says about μ_est.** Globally over the box, the misfit has S_T ≥ 0.05 in some \
+         scenario for: {both} (in μ_est); {outside} (outside μ_est). Members of μ_est below 0.05 \
+         everywhere: {weak}. The paper chose μ_est from local sensitivities at the nominal values; \
+         the total indices say which parameters move the fit's cost over the whole start box, \
+         interactions included. S_T well above S_i (as for γ and k) is interaction: their effects \
+         depend on each other, the global face of the γ–k correlation of section Uncertainty.\n"
+    );
+}
+
+fn write_figures(
+    body: &mut String,
+    fig_dir: &Path,
+    all: &[(Scenario, Results)],
+) -> Result<Vec<PathBuf>, ReportError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |message| ReportError::Io { path, message }
+    };
+    let bars: Vec<BarPanel> = all
+        .iter()
+        .filter_map(|(s, r)| {
+            let q = sobol_of(r)?.quantities.get(MISFIT)?;
+            let mut order: Vec<usize> = (0..q.total.len()).collect();
+            order.sort_by(|&a, &b| q.total[b].estimate.total_cmp(&q.total[a].estimate));
+            order.truncate(8);
+            let series = |label: &str, c: usize, v: &[gsa::Interval]| BarSeries {
+                label: label.into(),
+                color: scenario_color(c),
+                values: order
+                    .iter()
+                    .map(|&i| (v[i].estimate, v[i].low, v[i].high))
+                    .collect(),
+            };
+            Some(BarPanel {
+                title: s.name().into(),
+                labels: order.iter().map(|&i| symbol(&r.space.names[i])).collect(),
+                y_label: "index".into(),
+                series: vec![series("S_i", 4, &q.first), series("S_T", 1, &q.total)],
+            })
+        })
+        .collect();
+    let stem = fig_dir.join("gsa_sobol_misfit");
+    save_bars(
+        &stem,
+        "Sobol' indices of the misfit (8 largest S_T)",
+        &bars,
+        2,
+        (1200, 1100),
+    )
+    .map_err(io(&stem))?;
+    let planes: Vec<ScatterPanel> = all
+        .iter()
+        .filter_map(|(s, r)| {
+            let q = r.morris.as_ref()?.quantities.get(MISFIT)?;
+            Some(ScatterPanel {
+                title: s.name().into(),
+                x_label: "μ*".into(),
+                y_label: "σ".into(),
+                points: (0..q.mu.len())
+                    .map(|i| (q.mu_star[i].estimate, q.sigma[i], symbol(&r.space.names[i])))
+                    .collect(),
+            })
+        })
+        .collect();
+    let stem2 = fig_dir.join("gsa_morris_misfit");
+    save_scatter(
+        &stem2,
+        "Morris μ*–σ of the misfit",
+        &planes,
+        2,
+        (1100, 1100),
+    )
+    .map_err(io(&stem2))?;
+    let _ = writeln!(
+        body,
+        "\n![Sobol' indices of the misfit](figures/gsa_sobol_misfit.svg)\n\n\
+         ![Morris μ*–σ plane of the misfit](figures/gsa_morris_misfit.svg)\n"
+    );
+    let mut out = super::figures::written(&stem).to_vec();
+    out.extend(super::figures::written(&stem2));
+    Ok(out)
+}
