@@ -175,8 +175,19 @@ fn reproduce_writes_a_complete_report() {
     ] {
         assert!(report.contains(section), "missing {section}");
     }
+    let (local, global) = report
+        .split_once("## Global sensitivity")
+        .expect("the report has the section Global sensitivity");
+    assert!(global.contains("**Total Sobol' indices S_T of the misfit**"));
+    assert!(global.contains("What it says about μ_est"));
+    for row in global.lines().filter(|l| l.starts_with("| ")) {
+        assert!(
+            !row.contains("n/a") && !row.contains("NaN") && !row.contains("|  |"),
+            "{row}"
+        );
+    }
     for sym in ["γ", "k", "R_u,m", "A_mus", "R_u,mult", "d_w", "β"] {
-        let rows: Vec<&str> = report
+        let rows: Vec<&str> = local
             .lines()
             .filter(|l| l.starts_with(&format!("| {sym} |")))
             .collect();
