@@ -65,6 +65,12 @@ pub(super) struct IdentifyArgs {
     /// `ad` or `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
     method: String,
+    /// Subset methods beside the paper's SVD/QR: `correlation`, `subspace`, a list, or `all`.
+    #[arg(long)]
+    subset: Option<String>,
+    /// |r| above which the correlation method breaks a pair.
+    #[arg(long, default_value_t = 0.95)]
+    correlation_threshold: f64,
     #[command(flatten)]
     tol: Tolerances,
     /// Print JSON.
@@ -103,6 +109,71 @@ fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -> Result<Me
         "central" => fd(Scheme::Central),
         other => bail!("--method '{other}' must be 'ad', 'fd' or 'central'"),
     })
+}
+
+/// Which of the two extra subset methods `--subset` asks for.
+fn subset_methods(list: Option<&str>) -> Result<(bool, bool)> {
+    let (mut correlation, mut subspace) = (false, false);
+    for m in list
+        .unwrap_or("")
+        .split(',')
+        .map(|m| m.trim().to_ascii_lowercase())
+    {
+        match m.as_str() {
+            "" | "svdqr" => {}
+            "correlation" => correlation = true,
+            "subspace" => subspace = true,
+            "all" => (correlation, subspace) = (true, true),
+            other => bail!("--subset '{other}': svdqr, correlation, subspace or all"),
+        }
+    }
+    Ok((correlation, subspace))
+}
+
+fn subsets_json(
+    params: &[SensParam],
+    scenario: Scenario,
+    s: &pipeline::Subsets,
+    correlation: bool,
+    subspace: bool,
+) -> Value {
+    use neolung::ident::subsets::Dropped;
+    let name = |j: usize| params.get(j).map_or(j.to_string(), ToString::to_string);
+    let mut v = json!({ "scenario": scenario.name(), "svdqr": names(params, &s.svdqr) });
+    if correlation {
+        let dropped: Vec<Value> = (s.correlation.dropped.iter())
+            .map(|d| match d {
+                Dropped::RankDeficient { param, sigma_ratio } => {
+                    json!({"param": name(*param), "reason": "rank-deficient", "sigma_ratio": sigma_ratio})
+                }
+                Dropped::Correlated { param, with, correlation } => {
+                    json!({"param": name(*param), "reason": "correlated", "with": name(*with), "correlation": correlation})
+                }
+            })
+            .collect();
+        super::set(
+            &mut v,
+            "correlation",
+            json!({
+                "subset": names(params, &s.correlation.subset),
+                "dropped": dropped,
+                "max_correlation": s.correlation.max_correlation,
+            }),
+        );
+    }
+    if subspace {
+        super::set(
+            &mut v,
+            "subspace",
+            json!({
+                "subset": names(params, &s.subspace.subset),
+                "largest_angle_degrees": s.subspace.largest_angle_degrees,
+                "search": s.subspace.search,
+                "evaluated": s.subspace.evaluated,
+            }),
+        );
+    }
+    v
 }
 
 fn names<P: ToString>(params: &[P], idx: &[usize]) -> Vec<String> {
@@ -253,9 +324,19 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
         solver: ctx.solver(&a.tol)?,
         ..SimConfig::default()
     };
+    let (correlation, subspace) = subset_methods(a.subset.as_deref())?;
     let (results, c) = pipeline::all_scenarios(&cfg, method)?;
     let params: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
     let mu_est = names(&params, &c.estimated);
+    let subsets = if correlation || subspace {
+        use rayon::prelude::*;
+        results
+            .par_iter()
+            .map(|r| pipeline::subsets(r, a.correlation_threshold, pipeline::SUBSPACE_EXHAUSTIVE))
+            .collect::<Result<Vec<_>, _>>()?
+    } else {
+        Vec::new()
+    };
     if a.json {
         let v = json!({
             "method": method.name(),
@@ -268,6 +349,7 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
                 "numerical_rank": r.analysis.numerical_rank,
                 "singular_values": r.analysis.singular_values,
             })).collect::<Vec<_>>(),
+            "subsets": subsets.iter().zip(&results).map(|(s, r)| subsets_json(&params, r.scenario, s, correlation, subspace)).collect::<Vec<_>>(),
             "average_rank": by_name(&params, |j| json!(c.average_rank[j])),
             "average_composite": by_name(&params, |j| json!(c.average_composite[j])),
             "chosen_count": by_name(&params, |j| json!(c.chosen_count[j])),
@@ -324,6 +406,27 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
         print!(" {} {:.3}", params[j], c.average_composite[j]);
     }
     println!();
+    for (s, r) in subsets.iter().zip(&results) {
+        println!("{}:", r.scenario.name());
+        println!("  svdqr:       {}", names(&params, &s.svdqr).join(" "));
+        if correlation {
+            println!(
+                "  correlation: {} (max |r| {:.3}; dropped {})",
+                names(&params, &s.correlation.subset).join(" "),
+                s.correlation.max_correlation,
+                s.correlation.dropped.len()
+            );
+        }
+        if subspace {
+            println!(
+                "  subspace:    {} (largest angle {:.1}°, {:?}, {} subsets)",
+                names(&params, &s.subspace.subset).join(" "),
+                s.subspace.largest_angle_degrees,
+                s.subspace.search,
+                s.subspace.evaluated
+            );
+        }
+    }
     println!("mu_est (automated rule): {}", mu_est.join(" "));
     println!(
         "mu_est (paper):          {}",

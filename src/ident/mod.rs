@@ -17,6 +17,8 @@
 // ranks, norms and pivots stored per column).
 #![allow(clippy::indexing_slicing)]
 
+pub mod subsets;
+
 use nalgebra::DMatrix;
 use serde::Serialize;
 

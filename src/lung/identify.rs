@@ -181,3 +181,70 @@ pub fn all_scenarios(
     let combined = combine(&analyses);
     Ok((results, combined))
 }
+
+/// The three subset methods on one scenario's Ŝ: the paper's SVD/QR, structured correlation
+/// (pairs above `threshold` broken), and the Hessian subspace at the scenario's numerical rank
+/// (searched exhaustively up to `max_exhaustive` subsets, greedily beyond).
+///
+/// ```
+/// use neolung::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// use neolung::sens::Method;
+/// let wrt = SensParam::parse_list("gamma,k,Rum,Rumult,Amus,dw").unwrap();
+/// let r = scenario(Scenario::LowCpap, &Scenario::LowCpap.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
+/// let s = subsets(&r, 0.95, SUBSPACE_EXHAUSTIVE).unwrap();
+/// assert_eq!(s.subspace.subset.len(), r.analysis.numerical_rank);
+/// assert!(s.correlation.max_correlation <= 0.95);
+/// ```
+pub fn subsets(
+    r: &ScenarioResult,
+    threshold: f64,
+    max_exhaustive: usize,
+) -> Result<Subsets, PipelineError> {
+    let err = |source| PipelineError::Ident {
+        scenario: r.scenario,
+        source,
+    };
+    Ok(Subsets {
+        svdqr: r.analysis.subset.clone(),
+        correlation: crate::ident::subsets::correlation(&r.matrix, threshold, ETA).map_err(err)?,
+        subspace: crate::ident::subsets::subspace(
+            &r.matrix,
+            r.analysis.numerical_rank.max(1),
+            max_exhaustive,
+        )
+        .map_err(err)?,
+    })
+}
+
+/// The largest C(n, ρ) the subspace method searches exhaustively (C(20, 10) = 184,756).
+///
+/// ```
+/// assert!(neolung::lung::identify::SUBSPACE_EXHAUSTIVE >= 184_756); // all of 20 parameters
+/// ```
+pub const SUBSPACE_EXHAUSTIVE: usize = 200_000;
+
+/// The subsets of [`subsets`], as column indices of Ŝ.
+///
+/// ```
+/// # use neolung::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
+/// # use neolung::lung::scenario::Scenario;
+/// # use neolung::lung::simulation::SimConfig;
+/// # use neolung::lung::SensParam;
+/// # use neolung::sens::Method;
+/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
+/// let r = scenario(Scenario::HighNone, &Scenario::HighNone.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
+/// let s = subsets(&r, 0.95, SUBSPACE_EXHAUSTIVE).unwrap();
+/// assert_eq!(s.svdqr.len(), 2);
+/// ```
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Subsets {
+    /// The paper's SVD/QR subset.
+    pub svdqr: Vec<usize>,
+    /// Structured correlation.
+    pub correlation: crate::ident::subsets::CorrelationSubset,
+    /// The Hessian subspace method.
+    pub subspace: crate::ident::subsets::SubspaceSubset,
+}

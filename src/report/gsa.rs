@@ -26,7 +26,7 @@ pub(crate) struct GsaOutput {
 const MISFIT: usize = 4;
 
 fn plan(quick: bool) -> Plan {
-    let (n, r, b) = if quick { (32, 8, 100) } else { (512, 64, 500) };
+    let (n, r, b) = if quick { (16, 4, 50) } else { (512, 64, 500) };
     let seed = 2019;
     Plan {
         morris: Some(morris::Options {
@@ -340,14 +340,27 @@ fn mu_est(body: &mut String, all: &[(Scenario, Results)]) {
             .map(|i| symbol(&names[i]))
             .collect(),
     );
+    let gap = |i: usize| {
+        (all.iter()).any(|(_, r)| {
+            sobol_of(r)
+                .and_then(|s| s.quantities.get(MISFIT))
+                .is_some_and(|q| q.total[i].estimate - q.first[i].estimate > 0.2)
+        })
+    };
+    let interacting = list(
+        (0..names.len())
+            .filter(|&i| gap(i))
+            .map(|i| symbol(&names[i]))
+            .collect(),
+    );
     let _ = writeln!(
         body,
         "\n**What it says about μ_est.** Globally over the box, the misfit has S_T ≥ 0.05 in some \
          scenario for: {both} (in μ_est); {outside} (outside μ_est). Members of μ_est below 0.05 \
          everywhere: {weak}. The paper chose μ_est from local sensitivities at the nominal values; \
          the total indices say which parameters move the fit's cost over the whole start box, \
-         interactions included. S_T well above S_i (as for γ and k) is interaction: their effects \
-         depend on each other, the global face of the γ–k correlation of section Uncertainty.\n"
+         interactions included. S_T above S_i by more than 0.2 in some scenario (interaction: the \
+         input's effect depends on the others): {interacting}.\n"
     );
 }
 

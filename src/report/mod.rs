@@ -17,6 +17,7 @@ mod identify;
 pub mod markdown;
 pub mod paper;
 mod solvers;
+mod subsets;
 mod uncertainty;
 
 use crate::lung::params::{ParamId, ParamSet};
@@ -308,6 +309,8 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     let ident = identify::write_sections(&mut body, &fig_dir)?;
     stages.extend(ident.stages);
     figures_written.extend(ident.figures);
+    let secs = subsets::write_section(&mut body, opts.quick)?;
+    stages.push(("subset methods: SVD/QR, correlation, subspace".into(), secs));
 
     // Stage 5: the pseudo-data study (Table simulations, its figures, AD vs FD Jacobian LM).
     let fitting = fitting::write_sections(&mut body, &fig_dir, opts.quick)?;

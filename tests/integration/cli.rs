@@ -1233,3 +1233,27 @@ fn gsa_refuses_bad_input_by_name() {
         assert!(stderr.contains(needle), "{extra:?}: {stderr}");
     }
 }
+
+#[test]
+fn identify_runs_the_three_subset_methods() {
+    let (code, stdout, stderr) = neolung(&["identify", "--subset", "all", "--json"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let subsets = v["subsets"].as_array().unwrap();
+    assert_eq!(subsets.len(), 6);
+    for (s, sc) in subsets.iter().zip(v["scenarios"].as_array().unwrap()) {
+        assert_eq!(s["svdqr"], sc["subset"]);
+        let rho = sc["numerical_rank"].as_u64().unwrap() as usize;
+        assert_eq!(s["subspace"]["subset"].as_array().unwrap().len(), rho);
+        assert_eq!(s["subspace"]["search"], "exhaustive");
+        assert!(s["correlation"]["max_correlation"].as_f64().unwrap() <= 0.95);
+        let kept = s["correlation"]["subset"].as_array().unwrap().len();
+        assert_eq!(
+            kept + s["correlation"]["dropped"].as_array().unwrap().len(),
+            20
+        );
+    }
+    let (code, _, stderr) = neolung(&["identify", "--subset", "pca"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("--subset 'pca'"), "{stderr}");
+}

@@ -1,0 +1,118 @@
+//! Report section "Subset methods": the paper's SVD/QR subsets beside structured correlation and
+//! the Hessian subspace method, per scenario, against μ_est.
+
+use super::ReportError;
+use super::markdown::table;
+use crate::lung::identify::{self, Subsets};
+use crate::lung::params::{MU_EST, MU_INC};
+use crate::lung::simulation::SimConfig;
+use crate::sens::Method;
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// The correlation threshold of the section.
+const THRESHOLD: f64 = 0.95;
+
+/// Writes the section; returns its seconds.
+pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, ReportError> {
+    // --quick searches the subspace greedily, to stay fast.
+    let exhaustive = if quick {
+        0
+    } else {
+        identify::SUBSPACE_EXHAUSTIVE
+    };
+    let t = Instant::now();
+    let err = |e: identify::PipelineError| ReportError::Other(e.to_string());
+    let (results, _) = identify::all_scenarios(&SimConfig::default(), Method::Ad).map_err(err)?;
+    let subsets: Vec<Subsets> = results
+        .par_iter()
+        .map(|r| identify::subsets(r, THRESHOLD, exhaustive))
+        .collect::<Result<_, _>>()
+        .map_err(err)?;
+    let symbol = |j: usize| MU_INC.get(j).map_or("?", |p| p.info().symbol);
+    let list = |v: &[usize]| v.iter().map(|&j| symbol(j)).collect::<Vec<_>>().join(", ");
+    let est: Vec<usize> = (0..MU_INC.len())
+        .filter(|&j| MU_EST.contains(&MU_INC[j]))
+        .collect();
+    let missing = |v: &[usize]| {
+        let m: Vec<usize> = est.iter().copied().filter(|j| !v.contains(j)).collect();
+        if m.is_empty() {
+            "—".to_string()
+        } else {
+            list(&m)
+        }
+    };
+    let rows: Vec<Vec<String>> = (results.iter().zip(&subsets))
+        .map(|(r, s)| {
+            vec![
+                r.scenario.name().to_string(),
+                r.analysis.numerical_rank.to_string(),
+                format!("{} (μ_est missing: {})", list(&s.svdqr), missing(&s.svdqr)),
+                format!(
+                    "{} ({}; max |r| {:.3}; μ_est missing: {})",
+                    list(&s.correlation.subset),
+                    s.correlation.subset.len(),
+                    s.correlation.max_correlation,
+                    missing(&s.correlation.subset)
+                ),
+                format!(
+                    "{} (angle {:.1}°; μ_est missing: {})",
+                    list(&s.subspace.subset),
+                    s.subspace.largest_angle_degrees,
+                    missing(&s.subspace.subset)
+                ),
+            ]
+        })
+        .collect();
+    let search = subsets.first().map_or("n/a".to_string(), |s| {
+        format!("{:?}", s.subspace.search).to_lowercase()
+    });
+    let _ = writeln!(
+        body,
+        "\n## Subset methods beside SVD/QR\n\n\
+         `neolung identify --subset all`: on each scenario's Ŝ (AD, 20 parameters), the paper's \
+         SVD/QR subset; **structured correlation** (correlations from (ŜᵀŜ)⁻¹, dropping the less \
+         sensitive parameter of the most correlated pair while |r| > {THRESHOLD}, after making the \
+         candidates full rank at η = 1e-3); and the **Hessian subspace** method (the ρ coordinates \
+         whose span has the smallest largest principal angle to the dominant ρ-dimensional \
+         eigenspace of ŜᵀŜ; search {search}).\n"
+    );
+    body.push_str(&table(
+        &["scenario", "ρ", "SVD/QR", "correlation", "subspace"],
+        &rows,
+    ));
+    let always = |f: &dyn Fn(&Subsets) -> &Vec<usize>| {
+        let v: Vec<usize> = est
+            .iter()
+            .copied()
+            .filter(|j| subsets.iter().all(|s| f(s).contains(j)))
+            .collect();
+        list(&v)
+    };
+    let pos = |p| MU_INC.iter().position(|q| *q == p);
+    let (g, k) = (
+        pos(crate::lung::params::ParamId::gamma),
+        pos(crate::lung::params::ParamId::k),
+    );
+    let both = (subsets.iter())
+        .filter(|s| {
+            g.is_some_and(|g| s.correlation.subset.contains(&g))
+                && k.is_some_and(|k| s.correlation.subset.contains(&k))
+        })
+        .count();
+    let smaller = (subsets.iter().zip(&results))
+        .filter(|(s, r)| s.correlation.subset.len() < r.analysis.numerical_rank)
+        .count();
+    let _ = writeln!(
+        body,
+        "\nμ_est members chosen in all six scenarios: SVD/QR {}; correlation {}; subspace {}. The \
+         correlation method keeps fewer parameters than ρ in {smaller} of 6 scenarios (it stops \
+         only when no pair exceeds {THRESHOLD}), and keeps both γ and k, whose estimates are \
+         correlated near −0.99 in the fits (section Uncertainty), in {both} of 6.\n",
+        always(&|s| &s.svdqr),
+        always(&|s| &s.correlation.subset),
+        always(&|s| &s.subspace.subset),
+    );
+    Ok(t.elapsed().as_secs_f64())
+}
