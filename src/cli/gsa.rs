@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, Results, dgsm, morris, sobol};
 use neolung::lung::SensParam;
-use neolung::lung::gsa::setup;
+use neolung::lung::gsa::{RepeatedLocal, repeated_local, setup};
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::SimConfig;
 use serde::Serialize;
@@ -19,12 +19,15 @@ pub(super) struct GsaArgs {
     /// Scenario name, list or `all`.
     #[arg(long, default_value = "all")]
     scenario: String,
-    /// `morris`, `sobol`, `dgsm`, a comma-separated list, or `all`.
+    /// `morris`, `sobol`, `dgsm`, `local` (repeated local analysis), a list, or `all`.
     #[arg(long, default_value = "all")]
     method: String,
     /// N: Sobol' rows (a power of two; N(d + 2) runs) and DGSM points (N dual solves).
     #[arg(long, default_value_t = 256)]
     samples: usize,
+    /// Latin-hypercube points of the repeated local analysis (one dual solve each).
+    #[arg(long, default_value_t = 64)]
+    points: usize,
     /// Morris trajectories r (r(d + 1) runs).
     #[arg(long, default_value_t = 64)]
     trajectories: usize,
@@ -55,8 +58,9 @@ pub(super) struct GsaArgs {
 }
 
 /// The output files of `--out`.
-const FILES: [&str; 5] = [
+const FILES: [&str; 6] = [
     "gsa.json",
+    "local.csv",
     "morris.csv",
     "sobol.csv",
     "sobol_convergence.csv",
@@ -68,6 +72,7 @@ struct ScenarioResults {
     scenario: Scenario,
     #[serde(flatten)]
     results: Results,
+    local: Option<RepeatedLocal>,
 }
 
 fn plan(a: &GsaArgs) -> Result<Plan> {
@@ -82,8 +87,8 @@ fn plan(a: &GsaArgs) -> Result<Plan> {
                     seed: a.seed,
                 })
             }
-            "sobol" | "dgsm" => {}
-            other => bail!("unknown --method '{other}': morris, sobol, dgsm or all"),
+            "sobol" | "dgsm" | "local" => {}
+            other => bail!("unknown --method '{other}': morris, sobol, dgsm, local or all"),
         }
         if m == "sobol" || all {
             plan.sobol = Some(sobol::Options {
@@ -118,11 +123,23 @@ fn parse_range(s: &str) -> Result<(f64, f64)> {
     }
 }
 
+/// The points of the repeated local analysis, if `--method` asks for it.
+fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
+    let wanted = (a.method.split(','))
+        .any(|m| matches!(m.trim().to_ascii_lowercase().as_str(), "local" | "all"));
+    match (wanted, a.points) {
+        (true, 0) => bail!("--points must be at least 1"),
+        (true, m) => Ok(Some(m)),
+        (false, _) => Ok(None),
+    }
+}
+
 pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
     let scenarios = Scenario::parse_list(&a.scenario)?;
     let wrt = SensParam::parse_list(&a.params)?;
     let range = parse_range(&a.range)?;
     let plan = plan(&a)?;
+    let local = local_points(&a)?;
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
@@ -142,17 +159,20 @@ pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
     let pool = pool.build().context("cannot start the worker threads")?;
     let start = std::time::Instant::now();
     let cfg = SimConfig::default();
-    let pb = progress(
-        (plan.runs(wrt.len()) * scenarios.len()) as u64,
-        "model runs",
-    );
+    let runs = plan.runs(wrt.len()) + local.unwrap_or(0);
+    let pb = progress((runs * scenarios.len()) as u64, "model runs");
     let mut all = Vec::new();
     for &s in &scenarios {
         let (space, q) = setup(s, &wrt, range, &cfg)?;
         let results = pool.install(|| gsa::run(&q, &space, &plan, &|n| pb.inc(n as u64)))?;
+        let local = local
+            .map(|m| pool.install(|| repeated_local(s, &wrt, range, &cfg, m, a.seed)))
+            .transpose()?;
+        pb.inc(local.as_ref().map_or(0, |l| l.points as u64));
         all.push(ScenarioResults {
             scenario: s,
             results,
+            local,
         });
     }
     pb.finish_and_clear();
@@ -175,6 +195,7 @@ fn write_outputs(dir: &Path, all: &[ScenarioResults], wall: f64) -> Result<()> {
     let json = serde_json::json!({ "scenarios": all, "wall_seconds": wall });
     let contents = [
         serde_json::to_string_pretty(&json)?,
+        local_csv(all),
         morris_csv(all),
         sobol_csv(all),
         convergence_csv(all),
@@ -185,6 +206,31 @@ fn write_outputs(dir: &Path, all: &[ScenarioResults], wall: f64) -> Result<()> {
         write_atomic(&p, c.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(())
+}
+
+fn local_csv(all: &[ScenarioResults]) -> String {
+    let mut s =
+        String::from("scenario,input,points_used,in_subset,rank_median,rank_min,rank_max\n");
+    for r in all {
+        let Some(l) = &r.local else { continue };
+        for (j, input) in l.params.iter().enumerate() {
+            let mut ranks = l.ranks[j].clone();
+            ranks.sort_unstable();
+            let (lo, med, hi) = (
+                ranks.first().copied().unwrap_or(0),
+                ranks.get(ranks.len() / 2).copied().unwrap_or(0),
+                ranks.last().copied().unwrap_or(0),
+            );
+            let _ = writeln!(
+                s,
+                "{},{input},{},{},{med},{lo},{hi}",
+                r.scenario,
+                l.numerical_rank.len(),
+                l.in_subset[j]
+            );
+        }
+    }
+    s
 }
 
 fn morris_csv(all: &[ScenarioResults]) -> String {
@@ -280,6 +326,24 @@ fn readable(all: &[ScenarioResults]) -> String {
     let mut s = String::new();
     for r in all {
         let inputs = &r.results.space.names;
+        if let Some(l) = &r.local {
+            let used = l.numerical_rank.len();
+            let mut rho = l.numerical_rank.clone();
+            rho.sort_unstable();
+            let _ = writeln!(
+                s,
+                "{} — repeated local analysis at {used} of {} Latin-hypercube points: ρ {}–{} (median {}); in the SVD/QR subset:",
+                r.scenario,
+                l.points,
+                rho.first().copied().unwrap_or(0),
+                rho.last().copied().unwrap_or(0),
+                rho.get(used / 2).copied().unwrap_or(0)
+            );
+            reasons(&mut s, &l.failures);
+            for (j, p) in l.params.iter().enumerate() {
+                let _ = writeln!(s, "  {p:<8} {:>4} of {used}", l.in_subset[j]);
+            }
+        }
         if let Some(so) = &r.results.sobol {
             let _ = writeln!(
                 s,

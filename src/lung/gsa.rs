@@ -186,3 +186,101 @@ pub fn setup(
     let q = ModelQuantities::new(model, idx, times, functional, cfg.solver.clone())?;
     Ok((space, q))
 }
+
+/// The paper's local analysis (ranking and SVD/QR subset of Ŝ) repeated at Latin-hypercube
+/// points of the box: how often each parameter is chosen, and the spread of the numerical rank
+/// and of each parameter's rank.
+///
+/// ```
+/// use neolung::lung::gsa::repeated_local;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// let wrt = SensParam::parse_list("gamma,k,Amus,dw").unwrap();
+/// let r = repeated_local(Scenario::LowCpap, &wrt, (0.5, 1.5), &SimConfig::default(), 4, 1).unwrap();
+/// assert_eq!(r.numerical_rank.len() + r.failures.points, 4);
+/// assert!(r.in_subset.iter().all(|&n| n <= r.numerical_rank.len()));
+/// ```
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RepeatedLocal {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// The parameters analysed (the box's inputs).
+    pub params: Vec<String>,
+    /// Points asked for.
+    pub points: usize,
+    /// Points where the sensitivities or the analysis failed.
+    pub failures: crate::gsa::Failures,
+    /// Per parameter: at how many points it is in the SVD/QR subset.
+    pub in_subset: Vec<usize>,
+    /// The numerical rank ρ at each point analysed.
+    pub numerical_rank: Vec<usize>,
+    /// `ranks[j][m]`: parameter j's composite-sensitivity rank at point m (1 = most sensitive).
+    pub ranks: Vec<Vec<usize>>,
+}
+
+/// [`RepeatedLocal`] at `points` Latin-hypercube points of `[a, b] × nominal` of `wrt`, seeded.
+///
+/// ```
+/// use neolung::lung::gsa::repeated_local;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// let wrt = SensParam::parse_list("Amus").unwrap();
+/// let r = repeated_local(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default(), 2, 3).unwrap();
+/// assert_eq!(r.in_subset, vec![2]); // one parameter is always its own subset
+/// ```
+pub fn repeated_local(
+    scenario: Scenario,
+    wrt: &[SensParam],
+    range: (f64, f64),
+    cfg: &SimConfig,
+    points: usize,
+    seed: u64,
+) -> Result<RepeatedLocal, SetupError> {
+    use crate::gsa::{Failures, PointFailure, sequence::latin_hypercube};
+    use crate::ident::{ETA, analyse};
+    use rayon::prelude::*;
+    let model_err = |source| SetupError::Model { scenario, source };
+    let model =
+        LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
+    let grid = cfg.grid().map_err(model_err)?;
+    let idx = SensParam::indices(wrt);
+    let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
+    let base = model.parameter_values();
+    let nominal: Vec<f64> = idx.iter().filter_map(|&i| base.get(i).copied()).collect();
+    let space = Space::around(&names, &nominal, range)?;
+    let one = |u: &Vec<f64>| -> Result<crate::ident::Analysis, PointFailure> {
+        let mut p = base.clone();
+        for (&i, v) in idx.iter().zip(space.point(u)) {
+            if let Some(slot) = p.get_mut(i) {
+                *slot = v;
+            }
+        }
+        let fail = |e: &dyn std::fmt::Display| PointFailure::new(e.to_string());
+        let sens = crate::sens::ad::sensitivities_at(&model, &p, &idx, &grid, &cfg.solver)
+            .map_err(|e| fail(&e))?;
+        let m = sens.scaled_matrix(ANALYSIS_WINDOW).map_err(|e| fail(&e))?;
+        analyse(&m, ETA).map_err(|e| fail(&e))
+    };
+    let runs: Vec<Result<crate::ident::Analysis, PointFailure>> =
+        latin_hypercube(points, idx.len(), seed)
+            .par_iter()
+            .map(one)
+            .collect();
+    let ok: Vec<&crate::ident::Analysis> = runs.iter().flatten().collect();
+    let d = idx.len();
+    Ok(RepeatedLocal {
+        scenario,
+        params: names,
+        points,
+        failures: Failures::count(&runs),
+        in_subset: (0..d)
+            .map(|j| ok.iter().filter(|a| a.subset.contains(&j)).count())
+            .collect(),
+        numerical_rank: ok.iter().map(|a| a.numerical_rank).collect(),
+        ranks: (0..d)
+            .map(|j| ok.iter().filter_map(|a| a.rank.get(j).copied()).collect())
+            .collect(),
+    })
+}

@@ -6,7 +6,7 @@ use super::figures::{BarPanel, BarSeries, ScatterPanel, save_bars, save_scatter,
 use super::markdown::table;
 use crate::gsa::{self, Plan, Results, dgsm, morris, sobol};
 use crate::lung::SensParam;
-use crate::lung::gsa::{QUANTITIES, setup};
+use crate::lung::gsa::{QUANTITIES, RepeatedLocal, repeated_local, setup};
 use crate::lung::params::MU_EST;
 use crate::lung::scenario::Scenario;
 use crate::lung::simulation::SimConfig;
@@ -79,9 +79,19 @@ pub(crate) fn write_section(
     consistency(body, &all);
     failures(body, &all);
     mu_est(body, &all);
-    let figures = write_figures(body, fig_dir, &all)?;
+    let mut figures = write_figures(body, fig_dir, &all)?;
+    let t = Instant::now();
+    let points = if quick { 8 } else { 100 };
+    let local: Vec<RepeatedLocal> = (Scenario::ALL.iter())
+        .map(|&s| repeated_local(s, &wrt, (0.5, 1.5), &SimConfig::default(), points, 2019))
+        .collect::<Result<_, _>>()
+        .map_err(|e| ReportError::Other(e.to_string()))?;
+    figures.extend(write_local(body, fig_dir, &local)?);
     Ok(GsaOutput {
-        stages: vec![("global sensitivity: Morris, Sobol', DGSM".into(), secs)],
+        stages: vec![
+            ("global sensitivity: Morris, Sobol', DGSM".into(), secs),
+            ("repeated local analysis".into(), t.elapsed().as_secs_f64()),
+        ],
         figures,
     })
 }
@@ -436,4 +446,106 @@ fn write_figures(
     let mut out = super::figures::written(&stem).to_vec();
     out.extend(super::figures::written(&stem2));
     Ok(out)
+}
+
+/// The repeated local analysis: how often μ_est's members are chosen, and ρ's spread.
+fn write_local(
+    body: &mut String,
+    fig_dir: &Path,
+    local: &[RepeatedLocal],
+) -> Result<Vec<PathBuf>, ReportError> {
+    let Some(first) = local.first() else {
+        return Ok(Vec::new());
+    };
+    let est: Vec<usize> = (0..first.params.len())
+        .filter(|&j| MU_EST.iter().any(|p| p.name() == first.params[j]))
+        .collect();
+    let rows: Vec<Vec<String>> = local
+        .iter()
+        .map(|l| {
+            let used = l.numerical_rank.len();
+            let mut rho = l.numerical_rank.clone();
+            rho.sort_unstable();
+            let mut row = vec![
+                l.scenario.name().to_string(),
+                format!("{used} of {}", l.points),
+                format!(
+                    "{}–{} (median {})",
+                    rho.first().copied().unwrap_or(0),
+                    rho.last().copied().unwrap_or(0),
+                    rho.get(used / 2).copied().unwrap_or(0)
+                ),
+            ];
+            row.extend(
+                est.iter()
+                    .map(|&j| format!("{:.2}", l.in_subset[j] as f64 / used.max(1) as f64)),
+            );
+            let others = (0..l.params.len())
+                .filter(|j| !est.contains(j))
+                .max_by_key(|&j| l.in_subset[j])
+                .map_or("n/a".into(), |j| {
+                    format!(
+                        "{} {:.2}",
+                        symbol(&l.params[j]),
+                        l.in_subset[j] as f64 / used.max(1) as f64
+                    )
+                });
+            row.push(others);
+            row
+        })
+        .collect();
+    let _ = writeln!(
+        body,
+        "\n**Repeated local analysis.** The paper's ranking and SVD/QR subset of Ŝ at {} \
+         Latin-hypercube points of the same box, per scenario: the numerical rank ρ, the fraction \
+         of points at which each member of μ_est is in the subset, and the parameter outside μ_est \
+         chosen most often.\n",
+        first.points
+    );
+    let mut headers = vec!["scenario", "points analysed", "ρ"];
+    let syms: Vec<String> = est.iter().map(|&j| symbol(&first.params[j])).collect();
+    headers.extend(syms.iter().map(String::as_str));
+    headers.push("most chosen outside μ_est");
+    body.push_str(&table(&headers, &rows));
+    let panels: Vec<BarPanel> = local
+        .iter()
+        .map(|l| {
+            let used = l.numerical_rank.len().max(1) as f64;
+            let mut order: Vec<usize> = (0..l.params.len()).collect();
+            order.sort_by(|&a, &b| l.in_subset[b].cmp(&l.in_subset[a]));
+            BarPanel {
+                title: l.scenario.name().into(),
+                labels: order.iter().map(|&j| symbol(&l.params[j])).collect(),
+                y_label: "fraction in subset".into(),
+                series: vec![BarSeries {
+                    label: "in the SVD/QR subset".into(),
+                    color: scenario_color(1),
+                    values: order
+                        .iter()
+                        .map(|&j| {
+                            let f = l.in_subset[j] as f64 / used;
+                            (f, f, f)
+                        })
+                        .collect(),
+                }],
+            }
+        })
+        .collect();
+    let stem = fig_dir.join("local_subsets");
+    save_bars(
+        &stem,
+        "Repeated local analysis: how often each parameter is chosen",
+        &panels,
+        2,
+        (1500, 1100),
+    )
+    .map_err(|message| ReportError::Io {
+        path: stem.clone(),
+        message,
+    })?;
+    let _ = writeln!(
+        body,
+        "\n![Repeated local analysis](figures/local_subsets.svg)\n"
+    );
+    Ok(super::figures::written(&stem).to_vec())
 }
