@@ -17,31 +17,9 @@ use super::stats::{Interval, bootstrap, mean, variance};
 use super::{Failures, GsaError, PointFailure, Quantities, Space, evaluate_all};
 use serde::Serialize;
 
-/// Settings.
-///
-/// ```
-/// use neolung::gsa::dgsm::Options;
-/// assert_eq!(Options::default().samples, 1024);
-/// ```
-#[derive(Clone, Debug, Serialize)]
-pub struct Options {
-    /// N, the points (one gradient evaluation each).
-    pub samples: usize,
-    /// Bootstrap replicates.
-    pub bootstrap: usize,
-    /// Seed of the scrambling and the bootstrap.
-    pub seed: u64,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Options {
-            samples: 1024,
-            bootstrap: 1000,
-            seed: 2019,
-        }
-    }
-}
+/// The settings: N, the bootstrap replicates and the seed (shared with the other
+/// sampling-based method).
+pub use super::Sampling as Options;
 
 /// The measures of one quantity, per input.
 ///

@@ -380,6 +380,36 @@ fn evaluate_all<T: Send>(
     Ok(out)
 }
 
+/// The settings of Sobol' and DGSM: N sample points, bootstrap replicates and the seed.
+///
+/// ```
+/// use neolung::gsa::{Sampling, dgsm, sobol};
+/// let o = Sampling::default();
+/// assert_eq!((o.samples, o.bootstrap, o.seed), (1024, 1000, 2019));
+/// let _: sobol::Options = o.clone();
+/// let _: dgsm::Options = o;
+/// ```
+#[derive(Clone, Debug, Serialize)]
+pub struct Sampling {
+    /// N: Sobol' rows (a power of two, at least 16; N(d + 2) runs) or DGSM points (N gradient
+    /// evaluations).
+    pub samples: usize,
+    /// Bootstrap replicates for the intervals.
+    pub bootstrap: usize,
+    /// Seed of the scrambling and the bootstrap.
+    pub seed: u64,
+}
+
+impl Default for Sampling {
+    fn default() -> Self {
+        Sampling {
+            samples: 1024,
+            bootstrap: 1000,
+            seed: 2019,
+        }
+    }
+}
+
 /// Which methods to run, with their settings (None: not run).
 ///
 /// ```

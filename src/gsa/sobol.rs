@@ -19,32 +19,9 @@ use super::stats::{Interval, bootstrap, mean, variance};
 use super::{Failures, GsaError, PointFailure, Quantities, Space, evaluate_all};
 use serde::Serialize;
 
-/// Settings.
-///
-/// ```
-/// use neolung::gsa::sobol::Options;
-/// let o = Options::default();
-/// assert_eq!((o.samples, o.bootstrap), (1024, 1000));
-/// ```
-#[derive(Clone, Debug, Serialize)]
-pub struct Options {
-    /// N, the rows (a power of two, at least 16): N(d + 2) runs.
-    pub samples: usize,
-    /// Bootstrap replicates for the intervals.
-    pub bootstrap: usize,
-    /// Seed of the scrambling and the bootstrap.
-    pub seed: u64,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Options {
-            samples: 1024,
-            bootstrap: 1000,
-            seed: 2019,
-        }
-    }
-}
+/// The settings: N, the bootstrap replicates and the seed (shared with the other
+/// sampling-based method).
+pub use super::Sampling as Options;
 
 /// The indices of one quantity.
 ///

@@ -2,6 +2,7 @@
 //! libraries needed).
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -104,6 +105,43 @@ fn save_both(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<(), Str
     fig.draw(BitMapBackend::new(&png, size).into_drawing_area())
         .map_err(|e| format!("{}: {e}", png.display()))?;
     Ok(())
+}
+
+/// A white figure with `title` split into a grid of `n` panel areas, `columns` wide.
+fn panel_grid<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    n: usize,
+    columns: usize,
+) -> Result<Vec<DrawingArea<DB, Shift>>, String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+    let rows = n.div_ceil(columns.max(1));
+    Ok(root.split_evenly((rows, columns.max(1))))
+}
+
+/// The label of category tick `x` (integer positions 0, 1, …), empty between them.
+fn tick_label(ticks: &[String], x: f64) -> String {
+    let i = x.round();
+    if (x - i).abs() < 1e-6 && i >= 0.0 {
+        ticks.get(i as usize).cloned().unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
+/// The series legend, upper right, of a panel.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 11))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
 }
 
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -369,10 +407,7 @@ fn draw_means<DB: DrawingBackend>(
     columns: usize,
 ) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
-    let rows = panels.len().div_ceil(columns.max(1));
-    let areas = root.split_evenly((rows, columns.max(1)));
+    let areas = panel_grid(&root, title, panels.len(), columns)?;
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let n = panel.x_ticks.len();
         let ys = panel
@@ -392,14 +427,7 @@ fn draw_means<DB: DrawingBackend>(
         chart
             .configure_mesh()
             .x_labels(n)
-            .x_label_formatter(&move |x| {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 {
-                    ticks.get(i as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&move |x| tick_label(&ticks, *x))
             .y_desc(panel.y_label.as_str())
             .label_style(("sans-serif", 12))
             .draw()
@@ -431,14 +459,7 @@ fn draw_means<DB: DrawingBackend>(
                 .label(g.label.as_str())
                 .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.filled()));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 11))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart).map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())
@@ -501,10 +522,7 @@ fn draw_hists<DB: DrawingBackend>(
     bins: usize,
 ) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
-    let rows = panels.len().div_ceil(columns.max(1));
-    let areas = root.split_evenly((rows, columns.max(1)));
+    let areas = panel_grid(&root, title, panels.len(), columns)?;
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let (x0, x1) = range(panel.values.iter().copied().chain([panel.truth]));
         let w = (x1 - x0) / bins.max(1) as f64;
@@ -619,10 +637,7 @@ fn draw_bars<DB: DrawingBackend>(
     columns: usize,
 ) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
-    let rows = panels.len().div_ceil(columns.max(1));
-    let areas = root.split_evenly((rows, columns.max(1)));
+    let areas = panel_grid(&root, title, panels.len(), columns)?;
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let n = panel.labels.len();
         let ys = (panel.series.iter())
@@ -640,14 +655,7 @@ fn draw_bars<DB: DrawingBackend>(
         chart
             .configure_mesh()
             .x_labels(n)
-            .x_label_formatter(&move |x| {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 {
-                    ticks.get(i as usize).cloned().unwrap_or_default()
-                } else {
-                    String::new()
-                }
-            })
+            .x_label_formatter(&move |x| tick_label(&ticks, *x))
             .y_desc(panel.y_label.as_str())
             .label_style(("sans-serif", 11))
             .draw()
@@ -673,14 +681,7 @@ fn draw_bars<DB: DrawingBackend>(
                 }))
                 .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 11))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart).map_err(err)?;
     }
     root.present().map_err(err)?;
     Ok(())
@@ -743,10 +744,7 @@ fn draw_scatter<DB: DrawingBackend>(
     columns: usize,
 ) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(err)?;
-    let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
-    let rows = panels.len().div_ceil(columns.max(1));
-    let areas = root.split_evenly((rows, columns.max(1)));
+    let areas = panel_grid(&root, title, panels.len(), columns)?;
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let (x0, x1) = range(panel.points.iter().map(|p| p.0).chain([0.0]));
         let (y0, y1) = range(panel.points.iter().map(|p| p.1).chain([0.0]));
