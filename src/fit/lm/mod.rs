@@ -371,6 +371,48 @@ impl LmResult {
     }
 }
 
+/// The first state, at `z0`, or the failed result if the model fails there.
+fn start<P: Problem + ?Sized>(
+    problem: &mut P,
+    b: &Scaling,
+    z0: DVector<f64>,
+) -> Result<State, Box<LmResult>> {
+    match problem.jacobian(&b.to_x(&z0)) {
+        Ok((r, j)) => Ok(state(z0, r, j, &b.d)),
+        Err(e) => Err(Box::new(LmResult::failure(
+            b.to_x(&z0),
+            e.to_string(),
+            Vec::new(),
+            0,
+            1,
+        ))),
+    }
+}
+
+impl LmResult {
+    /// The result at the final state `s`; the iterations are the history's accepted steps.
+    fn at(
+        s: State,
+        b: &Scaling,
+        status: Status,
+        history: Vec<Iteration>,
+        (residual_evals, jacobian_evals): (usize, usize),
+    ) -> LmResult {
+        LmResult {
+            x: b.to_x(&s.z),
+            cost: s.f,
+            gradient_norm: s.pg_norm,
+            status,
+            iterations: history.len().saturating_sub(1),
+            history,
+            residual_evals,
+            jacobian_evals,
+            residuals: s.r,
+            jacobian: s.j,
+        }
+    }
+}
+
 /// The tests both solvers make before a step: ‖pg‖ ≤ tol, f ≤ tol², the iteration limit.
 fn stop_before_step(s: &State, it: usize, opts: &LmOptions) -> Option<Status> {
     if s.pg_norm <= opts.tol {
@@ -477,19 +519,10 @@ pub fn minimize<P: Problem + ?Sized>(
     let d = b.d.clone();
     let mut residual_evals = 0;
     let mut jacobian_evals = 1;
-    let (r0, j0) = match problem.jacobian(&to_x(&z0)) {
-        Ok(v) => v,
-        Err(e) => {
-            return Ok(LmResult::failure(
-                to_x(&z0),
-                e.to_string(),
-                Vec::new(),
-                0,
-                1,
-            ));
-        }
+    let mut s = match start(problem, &b, z0) {
+        Ok(s) => s,
+        Err(failed) => return Ok(*failed),
     };
-    let mut s = state(z0, r0, j0, &d);
     let mut nu = opts.nu0;
     let mut history = vec![record(0, &s, nu, 0)];
     let tol2 = opts.tol * opts.tol;
@@ -552,18 +585,13 @@ pub fn minimize<P: Problem + ?Sized>(
             break;
         }
     };
-    Ok(LmResult {
-        x: to_x(&s.z),
-        cost: s.f,
-        gradient_norm: s.pg_norm,
+    Ok(LmResult::at(
+        s,
+        &b,
         status,
-        iterations: it,
         history,
-        residual_evals,
-        jacobian_evals,
-        residuals: s.r,
-        jacobian: s.j,
-    })
+        (residual_evals, jacobian_evals),
+    ))
 }
 
 #[cfg(test)]

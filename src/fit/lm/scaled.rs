@@ -22,7 +22,7 @@
 //! ```
 
 use super::{
-    LmError, LmOptions, LmResult, Problem, Scaling, State, Status, project, record, state,
+    LmError, LmOptions, LmResult, Problem, Scaling, State, Status, project, record, start, state,
     stop_before_step,
 };
 use nalgebra::{DMatrix, DVector};
@@ -133,14 +133,10 @@ fn descend<P: Problem + ?Sized>(
     it0: usize,
 ) -> (LmResult, DVector<f64>) {
     let (mut residual_evals, mut jacobian_evals) = (0, 1);
-    let (r0, j0) = match problem.jacobian(&b.to_x(&z0)) {
-        Ok(v) => v,
-        Err(e) => {
-            let failed = LmResult::failure(b.to_x(&z0), e.to_string(), Vec::new(), 0, 1);
-            return (failed, z0);
-        }
+    let mut s = match start(problem, b, z0.clone()) {
+        Ok(s) => s,
+        Err(failed) => return (*failed, z0),
     };
-    let mut s = state(z0, r0, j0, &b.d);
     let mut scale = more_scale(&s, None);
     let (mut lambda, mut nu) = (1e-3, 2.0);
     let mut history = vec![record(it0, &s, lambda, 0)];
@@ -195,19 +191,9 @@ fn descend<P: Problem + ?Sized>(
             break;
         }
     };
-    let result = LmResult {
-        x: b.to_x(&s.z),
-        cost: s.f,
-        gradient_norm: s.pg_norm,
-        status,
-        iterations: it,
-        history,
-        residual_evals,
-        jacobian_evals,
-        residuals: s.r,
-        jacobian: s.j,
-    };
-    (result, s.z)
+    let z = s.z.clone();
+    let result = LmResult::at(s, b, status, history, (residual_evals, jacobian_evals));
+    (result, z)
 }
 
 /// Moré's D: the running maximum of diag(JᵀJ), floored so that no direction goes undamped.
