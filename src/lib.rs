@@ -32,3 +32,4 @@ pub mod ode;
 pub mod report;
 pub mod scalar;
 pub mod sens;
+pub mod shard;

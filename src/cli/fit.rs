@@ -15,6 +15,7 @@ use neolung::lung::fitting::{indices, pseudo_data_with};
 use neolung::lung::params::{MU_EST, ParamId};
 use neolung::lung::scenario::Scenario;
 use neolung::lung::study::{self, FitRecord, StudyConfig};
+use neolung::shard::Shard;
 use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -116,6 +117,10 @@ pub(super) struct StudyArgs {
     /// Continue an interrupted study in --out DIR: keep its finished fits, run the rest.
     #[arg(long, requires = "out")]
     resume: bool,
+    /// Run only shard i of N (1-based) of the (scenario, noise, realization) data sets, into
+    /// --out DIR; `neolung merge` combines the shards' directories.
+    #[arg(long, requires = "out", value_name = "i/N")]
+    shard: Option<String>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -617,16 +622,16 @@ fn record_json(f: &FitRecord) -> Value {
     v
 }
 
-const STUDY_FILES: [&str; 4] = ["fits.csv", "fits.json", "summary.csv", "summary.json"];
+pub(super) const STUDY_FILES: [&str; 4] = ["fits.csv", "fits.json", "summary.csv", "summary.json"];
 
 /// The finished fits of a study in --out DIR, one JSON record per line, appended as each
 /// (scenario, noise, realization) finishes: what `--resume` continues from.
 const JOURNAL: &str = "journal.jsonl";
 /// The configuration a journal belongs to.
-const JOURNAL_CONFIG: &str = "journal-config.json";
+pub(super) const JOURNAL_CONFIG: &str = "journal-config.json";
 
 /// The study configuration as a resume compares it (the thread count does not change results).
-fn resumable_config(cfg: &StudyConfig) -> Result<Value> {
+pub(super) fn resumable_config(cfg: &StudyConfig) -> Result<Value> {
     let mut v = serde_json::to_value(cfg)?;
     if let Some(o) = v.as_object_mut() {
         o.remove("threads");
@@ -634,44 +639,43 @@ fn resumable_config(cfg: &StudyConfig) -> Result<Value> {
     Ok(v)
 }
 
-/// The fits of an interrupted run in `dir`, after checking they belong to `cfg`. A last line
-/// cut short by a hard kill is dropped with a note; any other unreadable line is an error.
+/// The fits of an interrupted run in `dir`, after checking they belong to `cfg`.
 fn read_journal(dir: &Path, cfg: &StudyConfig) -> Result<Vec<FitRecord>> {
-    let cfg_path = dir.join(JOURNAL_CONFIG);
-    let text = std::fs::read_to_string(&cfg_path).with_context(|| {
-        format!(
-            "--resume: {} is not readable (nothing to resume?)",
-            cfg_path.display()
-        )
-    })?;
-    let stored: Value = serde_json::from_str(&text)
-        .with_context(|| format!("--resume: {} is not valid JSON", cfg_path.display()))?;
+    let stored = journal_config(dir).context("--resume")?;
     let now = resumable_config(cfg)?;
     if stored != now {
-        let keys: Vec<String> = (now.as_object().into_iter().flatten())
-            .filter(|(k, v)| stored.get(k.as_str()) != Some(*v))
-            .map(|(k, _)| k.clone())
-            .collect();
         bail!(
             "--resume: the study in {} was run with other settings ({}); resume it with the same options",
             dir.display(),
-            keys.join(", ")
+            differing(&stored, &now).join(", ")
         );
     }
-    let path = dir.join(JOURNAL);
-    let text = std::fs::read_to_string(&path).unwrap_or_default();
-    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
-    let mut out = Vec::new();
-    for (i, line) in lines.iter().enumerate() {
-        match serde_json::from_str::<FitRecord>(line) {
-            Ok(r) => out.push(r),
-            Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => {
-                eprintln!("note: {}: dropping a last record cut short", path.display());
-            }
-            Err(e) => bail!("{}, line {}: unreadable record: {e}", path.display(), i + 1),
+    journal_records(dir)
+}
+
+/// The keys whose values differ between two configurations.
+pub(super) fn differing(a: &Value, b: &Value) -> Vec<String> {
+    let keys = (a.as_object().into_iter().flatten()).chain(b.as_object().into_iter().flatten());
+    let mut out: Vec<String> = Vec::new();
+    for (k, _) in keys {
+        if a.get(k.as_str()) != b.get(k.as_str()) && !out.contains(k) {
+            out.push(k.clone());
         }
     }
-    Ok(out)
+    out
+}
+
+/// The configuration stored with the journal in `dir`.
+pub(super) fn journal_config(dir: &Path) -> Result<Value> {
+    let path = dir.join(JOURNAL_CONFIG);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{} is not readable (no study there?)", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))
+}
+
+/// The journaled fits in `dir`.
+pub(super) fn journal_records(dir: &Path) -> Result<Vec<FitRecord>> {
+    super::read_journal_lines(&dir.join(JOURNAL))
 }
 
 /// Appends finished records to the journal, one line each, flushed.
@@ -685,12 +689,7 @@ impl Journal {
             write_atomic(&dir.join(JOURNAL_CONFIG), c.as_bytes())?;
         }
         let path = dir.join(JOURNAL);
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .append(resume)
-            .write(true)
-            .truncate(!resume)
-            .open(&path)
+        let file = neolung::fsutil::open_journal(&path, resume)
             .with_context(|| format!("cannot open {}", path.display()))?;
         Ok(Journal(std::sync::Mutex::new(file)))
     }
@@ -716,7 +715,7 @@ impl Journal {
 static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Writes the study's records; the caller has checked that nothing is overwritten unasked.
-fn write_outputs(dir: &Path, res: &study::StudyResult) -> Result<()> {
+pub(super) fn write_outputs(dir: &Path, res: &study::StudyResult) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let files = STUDY_FILES;
     let fits: Vec<Value> = res.fits.iter().map(record_json).collect();
@@ -821,6 +820,9 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
         noise: parse_noise_kind(&a.noise_kind)?,
         threads: a.threads,
         solver: neolung::fit::Solver::from_name(&a.solver)?,
+        shard: (a.shard.as_deref().map(str::parse::<Shard>))
+            .transpose()?
+            .unwrap_or(Shard::WHOLE),
     };
     let done = match (&a.out, a.resume) {
         (Some(dir), true) => read_journal(dir, &cfg)?,
@@ -835,7 +837,8 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
     let _ = ctrlc::set_handler(|| {
         INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
     });
-    let total = (cfg.scenarios.len() * cfg.noise_levels.len() * cfg.realizations) as u64;
+    let all_tasks = cfg.scenarios.len() * cfg.noise_levels.len() * cfg.realizations;
+    let total = cfg.shard.share(all_tasks) as u64;
     let pb = progress(total, "fits");
     pb.inc((done.len() / cfg.jacobians.len().max(1)) as u64);
     let finished = |records: &[FitRecord]| {
@@ -858,11 +861,33 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
             ),
         }
     }
-    if let Some(dir) = &a.out {
-        write_outputs(dir, &res)?;
-    }
     let failures = res.fits.iter().filter(|f| f.result.is_err()).count();
-    if a.json {
+    if let (Some(dir), true) = (&a.out, cfg.shard.count > 1) {
+        println!(
+            "shard {}: {} fits in {:.2} s ({failures} failed), journaled in {}; when every shard is done, combine them with `neolung merge DIR... --out OUT`",
+            cfg.shard,
+            res.fits.len(),
+            res.wall_seconds,
+            dir.join(JOURNAL).display()
+        );
+        if failures > 0 {
+            bail!(
+                "{failures} of {} fits of this shard failed (their reasons are in the journal)",
+                res.fits.len()
+            );
+        }
+        return Ok(());
+    }
+    finish_study(&res, a.out.as_deref(), a.json)
+}
+
+/// Writes a complete study's outputs (if `out`), prints it, and fails if any fit failed.
+pub(super) fn finish_study(res: &study::StudyResult, out: Option<&Path>, json: bool) -> Result<()> {
+    let failures = res.fits.iter().filter(|f| f.result.is_err()).count();
+    if let Some(dir) = out {
+        write_outputs(dir, res)?;
+    }
+    if json {
         let v = json!({
             "fits": res.fits.iter().map(record_json).collect::<Vec<_>>(),
             "summary": res.summary,

@@ -3,13 +3,16 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::fit::progress;
+use super::sweep::{
+    Journal, Line, RUNS, RUNS_CONFIG, SweepConfig, prepare, read_config, read_lines,
+};
 use anyhow::{Context, Result, bail};
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, Results, dgsm, morris, sobol};
 use neolung::lung::SensParam;
-use neolung::lung::gsa::{RepeatedLocal, repeated_local, setup};
+use neolung::lung::gsa::RepeatedLocal;
 use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
+use neolung::shard::Shard;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -50,15 +53,22 @@ pub(super) struct GsaArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Overwrite existing output files.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     force: bool,
+    /// Continue an interrupted run in --out DIR: keep its journaled runs, make the rest.
+    #[arg(long, requires = "out")]
+    resume: bool,
+    /// Make only shard i of N (1-based) of every design's runs, into --out DIR;
+    /// `neolung merge` combines the shards' directories into the results.
+    #[arg(long, requires = "out", value_name = "i/N")]
+    shard: Option<String>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
 }
 
-/// The output files of `--out`.
-const FILES: [&str; 6] = [
+/// The output files of `--out` (besides the journal of runs).
+pub(super) const FILES: [&str; 6] = [
     "gsa.json",
     "local.csv",
     "morris.csv",
@@ -68,11 +78,11 @@ const FILES: [&str; 6] = [
 ];
 
 #[derive(Serialize)]
-struct ScenarioResults {
-    scenario: Scenario,
+pub(super) struct ScenarioResults {
+    pub scenario: Scenario,
     #[serde(flatten)]
-    results: Results,
-    local: Option<RepeatedLocal>,
+    pub results: Results,
+    pub local: Option<RepeatedLocal>,
 }
 
 fn plan(a: &GsaArgs) -> Result<Plan> {
@@ -134,57 +144,113 @@ fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
     }
 }
 
-pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
-    let scenarios = Scenario::parse_list(&a.scenario)?;
+fn sweep_config(a: &GsaArgs) -> Result<SweepConfig> {
     let wrt = SensParam::parse_list(&a.params)?;
-    let range = parse_range(&a.range)?;
-    let plan = plan(&a)?;
-    let local = local_points(&a)?;
-    if a.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    if let Some(dir) = &a.out
-        && !a.force
-        && let Some(f) = FILES.iter().map(|f| dir.join(f)).find(|p| p.exists())
-    {
+    Ok(SweepConfig {
+        scenarios: Scenario::parse_list(&a.scenario)?,
+        params: wrt.iter().map(ToString::to_string).collect(),
+        range: parse_range(&a.range)?,
+        plan: plan(a)?,
+        local_points: local_points(a)?,
+        seed: a.seed,
+        shard: (a.shard.as_deref().map(str::parse::<Shard>))
+            .transpose()?
+            .unwrap_or(Shard::WHOLE),
+    })
+}
+
+/// Refuses to overwrite the outputs or the journal of a previous run in `dir`.
+pub(super) fn refuse_overwrite(dir: &Path, files: &[&str]) -> Result<()> {
+    if let Some(f) = files.iter().map(|f| dir.join(f)).find(|p| p.exists()) {
         bail!(
             "{} exists; refusing to overwrite a previous run (use --force)",
             f.display()
         );
     }
+    Ok(())
+}
+
+/// The journaled runs to keep: those of an interrupted run with the same settings.
+fn resumed(dir: &Path, cfg: &SweepConfig) -> Result<Vec<Line>> {
+    let stored = read_config(dir).context("--resume")?;
+    if stored != *cfg {
+        let (a, b) = (serde_json::to_value(&stored)?, serde_json::to_value(cfg)?);
+        bail!(
+            "--resume: the runs in {} were made with other settings ({}); resume with the same options",
+            dir.display(),
+            super::fit::differing(&a, &b).join(", ")
+        );
+    }
+    read_lines(dir)
+}
+
+pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
+    let cfg = sweep_config(&a)?;
+    if a.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    if let Some(dir) = &a.out
+        && !a.force
+        && !a.resume
+    {
+        refuse_overwrite(dir, &[&FILES[..], &[RUNS, RUNS_CONFIG]].concat())?;
+    }
+    let done = match (&a.out, a.resume) {
+        (Some(dir), true) => resumed(dir, &cfg)?,
+        _ => Vec::new(),
+    };
+    let journal = (a.out.as_ref())
+        .map(|dir| Journal::open(dir, &cfg, a.resume))
+        .transpose()?;
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(t) = a.threads {
         pool = pool.num_threads(t);
     }
     let pool = pool.build().context("cannot start the worker threads")?;
     let start = std::time::Instant::now();
-    let cfg = SimConfig::default();
-    let runs = plan.runs(wrt.len()) + local.unwrap_or(0);
-    let pb = progress((runs * scenarios.len()) as u64, "model runs");
-    let mut all = Vec::new();
-    for &s in &scenarios {
-        let (space, q) = setup(s, &wrt, range, &cfg)?;
-        let results = pool.install(|| gsa::run(&q, &space, &plan, &|n| pb.inc(n as u64)))?;
-        let local = local
-            .map(|m| pool.install(|| repeated_local(s, &wrt, range, &cfg, m, a.seed)))
-            .transpose()?;
-        pb.inc(local.as_ref().map_or(0, |l| l.points as u64));
-        all.push(ScenarioResults {
-            scenario: s,
-            results,
-            local,
-        });
+    let mut sweeps = prepare(&cfg, done)?;
+    let todo: usize = sweeps.iter().map(|w| w.todo(cfg.shard)).sum();
+    let pb = progress(todo as u64, "model runs");
+    let on_line = |line: &Line| {
+        if let Some(j) = &journal {
+            j.append(line);
+        }
+        pb.inc(1);
+    };
+    for w in &mut sweeps {
+        pool.install(|| w.evaluate(cfg.shard, &on_line))?;
     }
     pb.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    if let Some(dir) = &a.out {
-        write_outputs(dir, &all, wall)?;
+    if let (Some(dir), true) = (&a.out, cfg.shard.count > 1) {
+        println!(
+            "shard {}: {todo} runs in {wall:.1} s, journaled in {}; when every shard is done, combine them with `neolung merge DIR... --out OUT`",
+            cfg.shard,
+            dir.join(RUNS).display()
+        );
+        return Ok(());
     }
-    if a.json {
+    let all = (sweeps.into_iter())
+        .map(|w| w.finish(&cfg.plan))
+        .collect::<Result<Vec<_>>>()?;
+    report(&all, a.out.as_deref(), a.json, wall)
+}
+
+/// Writes the outputs (if `out`) and prints the results.
+pub(super) fn report(
+    all: &[ScenarioResults],
+    out: Option<&Path>,
+    json: bool,
+    wall: f64,
+) -> Result<()> {
+    if let Some(dir) = out {
+        write_outputs(dir, all, wall)?;
+    }
+    if json {
         let v = serde_json::json!({ "scenarios": all, "wall_seconds": wall });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!("{}", readable(&all));
+        print!("{}", readable(all));
         println!("{:.1} s", wall);
     }
     Ok(())

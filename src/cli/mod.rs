@@ -2,7 +2,9 @@
 
 mod fit;
 mod gsa;
+mod merge;
 mod sens;
+mod sweep;
 
 use anyhow::{Context, Result, bail};
 use clap::parser::ValueSource;
@@ -43,6 +45,8 @@ enum Command {
     Study(fit::StudyArgs),
     /// Global sensitivity (Morris, Sobol', DGSM) of breath-4 quantities over a parameter box.
     Gsa(gsa::GsaArgs),
+    /// Combine the shards of a `gsa` or `study` run (`--shard i/N`) into the results of the whole.
+    Merge(merge::MergeArgs),
     /// Regenerate the paper's tables and figures into a report.
     Reproduce(ReproduceArgs),
     /// List the built-in scenarios and the parameter table (symbols, units, nominal values, roles).
@@ -133,6 +137,36 @@ fn quiet_on_closed_stdout() {
     }));
 }
 
+/// The records of a journal, one JSON per line (none if the file does not exist). A last line
+/// without its newline was cut short by a hard kill: it is dropped with a note, and the journal
+/// reopened for a resume drops it too ([`neolung::fsutil::open_journal`]). Any other
+/// unreadable line is an error.
+pub(crate) fn read_journal_lines<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+) -> Result<Vec<T>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+    };
+    let mut lines: Vec<&str> = text.split_inclusive('\n').collect();
+    if lines.last().is_some_and(|l| !l.ends_with('\n')) {
+        lines.pop();
+        eprintln!("note: {}: dropping a last record cut short", path.display());
+    }
+    let mut out = Vec::with_capacity(lines.len());
+    for (i, line) in lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let r = serde_json::from_str(line)
+            .with_context(|| format!("{}, line {}: unreadable record", path.display(), i + 1))?;
+        out.push(r);
+    }
+    Ok(out)
+}
+
 fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => cmd_simulate(a, given),
@@ -142,6 +176,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Profile(a) => fit::cmd_fit(a, given, true),
         Command::Study(a) => fit::cmd_study(a, given),
         Command::Gsa(a) => gsa::cmd_gsa(a),
+        Command::Merge(a) => merge::cmd_merge(a),
         Command::Reproduce(a) => cmd_reproduce(a, given),
         Command::Scenarios { json, config } => cmd_scenarios(json, &config, given),
     }

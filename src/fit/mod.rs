@@ -129,7 +129,7 @@ impl Solver {
 /// let dev = |r: &neolung::fit::Observations| (r.y[0][20] - clean.y[0][20]).abs();
 /// assert!(dev(&prop) < dev(&add));
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Noise {
     /// σ = level × max |output| (default).

@@ -31,6 +31,7 @@ use super::{
 };
 use crate::model::ParametricModel;
 use crate::ode::Options;
+use crate::shard::Shard;
 use rand_distr::{Distribution, Uniform};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -92,6 +93,8 @@ pub struct Design {
     pub threads: Option<usize>,
     /// Which LM.
     pub solver: Solver,
+    /// The part of the (case, noise, realization) tasks to run, in their order.
+    pub shard: Shard,
 }
 
 impl Default for Design {
@@ -106,6 +109,7 @@ impl Default for Design {
             start_factors: (0.5, 1.5),
             threads: None,
             solver: Solver::Scaled,
+            shard: Shard::WHOLE,
         }
     }
 }
@@ -464,7 +468,10 @@ where
         let k = key(f.scenario, f.noise, f.realization);
         reuse.entry(k).or_default().push(f);
     }
-    let tasks = tasks(design, cases);
+    let tasks: Vec<Task<S, M>> = (tasks(design, cases).into_iter().enumerate())
+        .filter(|(k, _)| design.shard.owns(*k))
+        .map(|(_, t)| t)
+        .collect();
     let work = || -> Vec<Option<Vec<FitRecord<S>>>> {
         tasks
             .par_iter()

@@ -26,6 +26,7 @@ pub mod dgsm;
 pub mod doc;
 pub mod model;
 pub mod morris;
+pub mod runs;
 pub mod sequence;
 pub mod sobol;
 mod stats;
@@ -33,7 +34,7 @@ mod stats;
 pub use stats::Interval;
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Independent uniform inputs on a box `lower ≤ x ≤ upper` (linear scale).
 ///
@@ -169,7 +170,7 @@ impl Space {
 /// let f = PointFailure::new("integrator: step size too small");
 /// assert_eq!(f.to_string(), "integrator: step size too small");
 /// ```
-#[derive(Clone, Debug, PartialEq, Serialize, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, thiserror::Error)]
 #[error("{message}")]
 pub struct PointFailure {
     /// What went wrong, as the model said it.
@@ -252,6 +253,19 @@ pub enum GsaError {
         /// Names declared.
         names: usize,
     },
+    /// Runs are missing: the analysis needs every run of its design (all shards merged).
+    #[error(
+        "{missing} runs of the {method:?} design are missing (a shard not merged, or not finished)"
+    )]
+    Incomplete {
+        /// The estimator.
+        method: runs::Method,
+        /// Runs missing.
+        missing: usize,
+    },
+    /// A stored run that does not belong to this analysis.
+    #[error("stored run refused: {0}")]
+    Record(String),
 }
 
 /// Failed points of one analysis: how many, and why, grouped by the message with its numbers
@@ -389,7 +403,7 @@ fn evaluate_all<T: Send>(
 /// let _: sobol::Options = o.clone();
 /// let _: dgsm::Options = o;
 /// ```
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sampling {
     /// N: Sobol' rows (a power of two, at least 16; N(d + 2) runs) or DGSM points (N gradient
     /// evaluations).
@@ -417,7 +431,7 @@ impl Default for Sampling {
 /// let plan = Plan { sobol: Some(sobol::Options::default()), ..Plan::default() };
 /// assert!(plan.morris.is_none() && plan.runs(20) == 1024 * 22);
 /// ```
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
     /// Morris elementary effects.
     pub morris: Option<morris::Options>,
@@ -463,7 +477,8 @@ pub struct Results {
     pub dgsm: Option<dgsm::DgsmResult>,
 }
 
-/// Runs the planned methods one after another (each in parallel); `tick` gets the runs done.
+/// Runs the planned methods' designs together in parallel; `tick` gets the runs done. The same
+/// as [`runs::evaluate`] of the whole design followed by [`runs::analyse`].
 ///
 /// ```
 /// use neolung::gsa::{Plan, Space, doc::Linear, morris, run};
@@ -478,16 +493,7 @@ pub fn run<Q: Quantities + ?Sized>(
     plan: &Plan,
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<Results, GsaError> {
-    Ok(Results {
-        space: space.clone(),
-        morris: (plan.morris.as_ref())
-            .map(|o| morris::analyse(f, space, o, tick))
-            .transpose()?,
-        sobol: (plan.sobol.as_ref())
-            .map(|o| sobol::analyse(f, space, o, tick))
-            .transpose()?,
-        dgsm: (plan.dgsm.as_ref())
-            .map(|o| dgsm::analyse(f, space, o, tick))
-            .transpose()?,
-    })
+    let mut all = runs::Runs::new(space, plan)?;
+    runs::evaluate(f, &mut all, crate::shard::Shard::WHOLE, &|_| tick(1))?;
+    runs::analyse(&f.names(), space, plan, &all)
 }

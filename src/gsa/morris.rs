@@ -19,7 +19,7 @@ use super::stats::{Interval, bootstrap, mean, variance};
 use super::{Failures, GsaError, PointFailure, Quantities, Space, evaluate_all};
 use crate::fit::rng;
 use rand::RngExt;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The grid step Δ = p/(2(p − 1)) for p = 4 levels.
 pub const DELTA: f64 = 2.0 / 3.0;
@@ -30,7 +30,7 @@ pub const DELTA: f64 = 2.0 / 3.0;
 /// use neolung::gsa::morris::Options;
 /// assert_eq!(Options::default().trajectories, 64);
 /// ```
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Options {
     /// r, the trajectories: r(d + 1) runs.
     pub trajectories: usize,

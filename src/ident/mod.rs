@@ -37,7 +37,7 @@ pub const ETA: f64 = 1e-3;
 /// assert_eq!((a.numerical_rank, a.pivots.as_slice(), a.subset.as_slice()), (2, &[0, 1][..], &[0, 1][..]));
 /// assert!((a.singular_values[0] - 5.0).abs() < 1e-12);
 /// ```
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Analysis {
     /// Composite sensitivities `S_j = ‖Ŝ_:,j‖₂`.
     pub composite: Vec<f64>,

@@ -17,7 +17,7 @@ use super::instance::{ANALYSIS_WINDOW, LungModel, SensParam};
 use super::scenario::Scenario;
 use super::simulation::{SimConfig, SimulationError};
 use crate::gsa::model::{Functional, ModelQuantities, extreme, window};
-use crate::gsa::{GsaError, Space};
+use crate::gsa::{GsaError, PointFailure, Space};
 use crate::model::{ParametricModel, SolveError, solve};
 use num_dual::DualNum;
 
@@ -219,6 +219,142 @@ pub struct RepeatedLocal {
     pub ranks: Vec<Vec<usize>>,
 }
 
+/// The repeated local analysis of one scenario, split so that its points can be computed in
+/// pieces (shards, resumed runs): [`design`](Self::design), [`point`](Self::point) at each, and
+/// [`collect`](Self::collect) of the points' analyses in design order.
+///
+/// ```
+/// use neolung::lung::gsa::LocalAnalysis;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
+/// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+/// let design = la.design(3, 7);
+/// let runs: Vec<_> = design.iter().map(|u| la.point(u)).collect();
+/// assert_eq!(la.collect(&runs).numerical_rank.len(), 3);
+/// ```
+#[derive(Clone, Debug)]
+pub struct LocalAnalysis {
+    scenario: Scenario,
+    model: LungModel,
+    grid: Vec<f64>,
+    idx: Vec<usize>,
+    names: Vec<String>,
+    space: Space,
+    solver: crate::ode::Options,
+}
+
+impl LocalAnalysis {
+    /// The analysis of `wrt` over `[a, b] × nominal` (linear) in `scenario`.
+    ///
+    /// ```
+    /// use neolung::lung::gsa::LocalAnalysis;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
+    /// use neolung::lung::SensParam;
+    /// let wrt = SensParam::parse_list("Amus").unwrap();
+    /// assert!(LocalAnalysis::new(Scenario::HighNone, &wrt, (1.5, 0.5), &SimConfig::default()).is_err());
+    /// ```
+    pub fn new(
+        scenario: Scenario,
+        wrt: &[SensParam],
+        range: (f64, f64),
+        cfg: &SimConfig,
+    ) -> Result<LocalAnalysis, SetupError> {
+        let model_err = |source| SetupError::Model { scenario, source };
+        let model =
+            LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
+        let grid = cfg.grid().map_err(model_err)?;
+        let idx = SensParam::indices(wrt);
+        let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
+        let base = model.parameter_values();
+        let nominal: Vec<f64> = idx.iter().filter_map(|&i| base.get(i).copied()).collect();
+        let space = Space::around(&names, &nominal, range)?;
+        Ok(LocalAnalysis {
+            scenario,
+            model,
+            grid,
+            idx,
+            names,
+            space,
+            solver: cfg.solver.clone(),
+        })
+    }
+
+    /// `points` Latin-hypercube points of the unit cube, seeded.
+    ///
+    /// ```
+    /// use neolung::lung::gsa::LocalAnalysis;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
+    /// use neolung::lung::SensParam;
+    /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
+    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+    /// assert_eq!(la.design(5, 1).len(), 5);
+    /// ```
+    pub fn design(&self, points: usize, seed: u64) -> Vec<Vec<f64>> {
+        crate::gsa::sequence::latin_hypercube(points, self.idx.len(), seed)
+    }
+
+    /// The paper's analysis of Ŝ at unit-cube point `u` of the box.
+    ///
+    /// ```
+    /// use neolung::lung::gsa::LocalAnalysis;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
+    /// use neolung::lung::SensParam;
+    /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
+    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+    /// assert_eq!(la.point(&[0.5, 0.5]).unwrap().rank.len(), 2);
+    /// ```
+    pub fn point(&self, u: &[f64]) -> Result<crate::ident::Analysis, PointFailure> {
+        let mut p = self.model.parameter_values();
+        for (&i, v) in self.idx.iter().zip(self.space.point(u)) {
+            if let Some(slot) = p.get_mut(i) {
+                *slot = v;
+            }
+        }
+        let fail = |e: &dyn std::fmt::Display| PointFailure::new(e.to_string());
+        let sens =
+            crate::sens::ad::sensitivities_at(&self.model, &p, &self.idx, &self.grid, &self.solver)
+                .map_err(|e| fail(&e))?;
+        let m = sens.scaled_matrix(ANALYSIS_WINDOW).map_err(|e| fail(&e))?;
+        crate::ident::analyse(&m, crate::ident::ETA).map_err(|e| fail(&e))
+    }
+
+    /// The summary of the analyses at every point of the design, in its order.
+    ///
+    /// ```
+    /// use neolung::gsa::PointFailure;
+    /// use neolung::lung::gsa::LocalAnalysis;
+    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::lung::simulation::SimConfig;
+    /// use neolung::lung::SensParam;
+    /// let wrt = SensParam::parse_list("Amus").unwrap();
+    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+    /// let r = la.collect(&[Err(PointFailure::new("step size underflow"))]);
+    /// assert_eq!((r.points, r.failures.points, r.in_subset[0]), (1, 1, 0));
+    /// ```
+    pub fn collect(&self, runs: &[Result<crate::ident::Analysis, PointFailure>]) -> RepeatedLocal {
+        let ok: Vec<&crate::ident::Analysis> = runs.iter().flatten().collect();
+        let d = self.idx.len();
+        RepeatedLocal {
+            scenario: self.scenario,
+            params: self.names.clone(),
+            points: runs.len(),
+            failures: crate::gsa::Failures::count(runs),
+            in_subset: (0..d)
+                .map(|j| ok.iter().filter(|a| a.subset.contains(&j)).count())
+                .collect(),
+            numerical_rank: ok.iter().map(|a| a.numerical_rank).collect(),
+            ranks: (0..d)
+                .map(|j| ok.iter().filter_map(|a| a.rank.get(j).copied()).collect())
+                .collect(),
+        }
+    }
+}
+
 /// [`RepeatedLocal`] at `points` Latin-hypercube points of `[a, b] × nominal` of `wrt`, seeded.
 ///
 /// ```
@@ -238,49 +374,10 @@ pub fn repeated_local(
     points: usize,
     seed: u64,
 ) -> Result<RepeatedLocal, SetupError> {
-    use crate::gsa::{Failures, PointFailure, sequence::latin_hypercube};
-    use crate::ident::{ETA, analyse};
     use rayon::prelude::*;
-    let model_err = |source| SetupError::Model { scenario, source };
-    let model =
-        LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
-    let grid = cfg.grid().map_err(model_err)?;
-    let idx = SensParam::indices(wrt);
-    let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
-    let base = model.parameter_values();
-    let nominal: Vec<f64> = idx.iter().filter_map(|&i| base.get(i).copied()).collect();
-    let space = Space::around(&names, &nominal, range)?;
-    let one = |u: &Vec<f64>| -> Result<crate::ident::Analysis, PointFailure> {
-        let mut p = base.clone();
-        for (&i, v) in idx.iter().zip(space.point(u)) {
-            if let Some(slot) = p.get_mut(i) {
-                *slot = v;
-            }
-        }
-        let fail = |e: &dyn std::fmt::Display| PointFailure::new(e.to_string());
-        let sens = crate::sens::ad::sensitivities_at(&model, &p, &idx, &grid, &cfg.solver)
-            .map_err(|e| fail(&e))?;
-        let m = sens.scaled_matrix(ANALYSIS_WINDOW).map_err(|e| fail(&e))?;
-        analyse(&m, ETA).map_err(|e| fail(&e))
-    };
-    let runs: Vec<Result<crate::ident::Analysis, PointFailure>> =
-        latin_hypercube(points, idx.len(), seed)
-            .par_iter()
-            .map(one)
-            .collect();
-    let ok: Vec<&crate::ident::Analysis> = runs.iter().flatten().collect();
-    let d = idx.len();
-    Ok(RepeatedLocal {
-        scenario,
-        params: names,
-        points,
-        failures: Failures::count(&runs),
-        in_subset: (0..d)
-            .map(|j| ok.iter().filter(|a| a.subset.contains(&j)).count())
-            .collect(),
-        numerical_rank: ok.iter().map(|a| a.numerical_rank).collect(),
-        ranks: (0..d)
-            .map(|j| ok.iter().filter_map(|a| a.rank.get(j).copied()).collect())
-            .collect(),
-    })
+    let la = LocalAnalysis::new(scenario, wrt, range, cfg)?;
+    let runs: Vec<_> = (la.design(points, seed).par_iter())
+        .map(|u| la.point(u))
+        .collect();
+    Ok(la.collect(&runs))
 }

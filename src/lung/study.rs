@@ -11,7 +11,8 @@ use super::simulation::SimConfig;
 use super::{ANALYSIS_WINDOW, LungModel};
 use crate::fit::study::{self, Case, Design, StudyError};
 use crate::fit::{JacobianKind, Noise, Solver};
-use serde::Serialize;
+use crate::shard::Shard;
+use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
 /// What to run.
@@ -26,7 +27,7 @@ use std::sync::atomic::AtomicBool;
 /// let both = StudyConfig { jacobians: vec![JacobianKind::Ad, JacobianKind::Fd], ..cfg };
 /// assert_eq!(both.jacobians.len(), 2);
 /// ```
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyConfig {
     /// Scenarios.
     pub scenarios: Vec<Scenario>,
@@ -43,9 +44,13 @@ pub struct StudyConfig {
     /// Noise scaling.
     pub noise: Noise,
     /// Worker threads (None: rayon's default).
+    #[serde(default)]
     pub threads: Option<usize>,
     /// Which LM.
     pub solver: Solver,
+    /// The part of the study to run (`1/1`: all of it).
+    #[serde(default = "whole")]
+    pub shard: Shard,
 }
 
 impl Default for StudyConfig {
@@ -60,8 +65,13 @@ impl Default for StudyConfig {
             noise: Noise::Additive,
             threads: None,
             solver: Solver::Scaled,
+            shard: Shard::WHOLE,
         }
     }
+}
+
+fn whole() -> Shard {
+    Shard::WHOLE
 }
 
 /// One fit of the study.
@@ -146,6 +156,7 @@ impl StudyConfig {
             start_factors: (0.5, 1.5),
             threads: self.threads,
             solver: self.solver,
+            shard: self.shard,
         }
     }
 

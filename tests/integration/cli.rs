@@ -1257,3 +1257,174 @@ fn identify_runs_the_three_subset_methods() {
     assert_eq!(code, 1);
     assert!(stderr.contains("--subset 'pca'"), "{stderr}");
 }
+
+/// GSA_SMALL with the repeated local analysis too, into `out`, plus `extra`.
+fn gsa_into(out: &std::path::Path, extra: &[&str]) -> (i32, String, String) {
+    let mut args = GSA_SMALL.to_vec();
+    args.retain(|a| *a != "--json");
+    args.extend(["--points", "4", "--out", out.to_str().unwrap()]);
+    args.extend(extra);
+    neolung(&args)
+}
+
+/// Every output of a gsa run, its JSON without the wall time.
+fn gsa_outputs(dir: &std::path::Path) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for f in [
+        "local.csv",
+        "morris.csv",
+        "sobol.csv",
+        "sobol_convergence.csv",
+        "dgsm.csv",
+    ] {
+        out.push((f.to_string(), std::fs::read_to_string(dir.join(f)).unwrap()));
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("gsa.json")).unwrap()).unwrap();
+    out.push(("gsa.json".into(), without_wall(json).to_string()));
+    out
+}
+
+#[test]
+fn gsa_shards_merge_and_resume_to_the_unsharded_results_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name);
+    let (code, _, stderr) = gsa_into(&p("whole"), &["--method", "all"]);
+    assert_eq!(code, 0, "{stderr}");
+    let whole = gsa_outputs(&p("whole"));
+    assert!(whole[0].1.lines().count() > 1, "the local analysis ran");
+    // Three shards, on one thread each, merged in another order.
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        let (code, stdout, stderr) =
+            gsa_into(&p(&format!("s{i}")), &["--shard", &shard, "--threads", "1"]);
+        assert_eq!(code, 0, "{stderr}");
+        assert!(stdout.contains(&format!("shard {i}/3")), "{stdout}");
+        assert!(!p(&format!("s{i}")).join("sobol.csv").exists());
+    }
+    let dirs: Vec<String> = [3, 1, 2]
+        .iter()
+        .map(|i| p(&format!("s{i}")).to_str().unwrap().to_string())
+        .collect();
+    let mut merge = vec!["merge"];
+    merge.extend(dirs.iter().map(String::as_str));
+    let merged = p("merged");
+    merge.extend(["--out", merged.to_str().unwrap()]);
+    let (code, _, stderr) = neolung(&merge);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(gsa_outputs(&merged), whole);
+    // A run killed midway: half its journal, the last line torn, resumed to the same results.
+    let cut = p("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    let runs = std::fs::read_to_string(p("whole").join("runs.jsonl")).unwrap();
+    std::fs::write(cut.join("runs.jsonl"), &runs[..runs.len() / 2]).unwrap();
+    std::fs::copy(
+        p("whole").join("runs-config.json"),
+        cut.join("runs-config.json"),
+    )
+    .unwrap();
+    let (code, _, stderr) = gsa_into(&cut, &["--resume"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("cut short"), "{stderr}");
+    assert_eq!(gsa_outputs(&cut), whole);
+    let lines = std::fs::read_to_string(cut.join("runs.jsonl")).unwrap();
+    assert_eq!(
+        lines.lines().count(),
+        runs.lines().count(),
+        "every run once"
+    );
+}
+
+#[test]
+fn merge_refuses_missing_repeated_or_foreign_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    for (name, extra) in [
+        ("a1", vec!["--shard", "1/2"]),
+        ("a2", vec!["--shard", "2/2"]),
+        ("b2", vec!["--shard", "2/2", "--seed", "7"]),
+    ] {
+        let (code, _, stderr) = gsa_into(dir.path().join(name).as_path(), &extra);
+        assert_eq!(code, 0, "{stderr}");
+    }
+    let out = p("m");
+    for (dirs, needle) in [
+        (vec![p("a1")], "missing shard 2/2"),
+        (vec![p("a1"), p("a2"), p("a2")], "shard 2/2 is given twice"),
+        (vec![p("a1"), p("b2")], "shards of different runs"),
+        (vec![p("a1"), p("nowhere")], "not a shard"),
+    ] {
+        let mut args = vec!["merge"];
+        args.extend(dirs.iter().map(String::as_str));
+        args.extend(["--out", &out]);
+        let (code, _, stderr) = neolung(&args);
+        assert_eq!(code, 1, "{dirs:?}: {stderr}");
+        assert!(stderr.contains(needle), "{dirs:?}: {stderr}");
+    }
+    let (code, _, stderr) = gsa_into(dir.path().join("a3").as_path(), &["--shard", "3/2"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("need 1 ≤ i ≤ N"), "{stderr}");
+}
+
+#[test]
+fn study_shards_merge_to_the_unsharded_study() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name);
+    let study = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "study",
+            "--scenario",
+            "high-none,low-cpap",
+            "--noise",
+            "0.02,0.1",
+            "--realizations",
+            "3",
+            "--jacobian",
+            "both",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        neolung(&args)
+    };
+    let (code, _, stderr) = study(&p("whole"), &[]);
+    assert_eq!(code, 0, "{stderr}");
+    for i in 1..=2 {
+        let shard = format!("{i}/2");
+        let (code, _, stderr) = study(&p(&format!("s{i}")), &["--shard", &shard]);
+        assert_eq!(code, 0, "{stderr}");
+    }
+    let merged = p("merged");
+    let (code, stdout, stderr) = neolung(&[
+        "merge",
+        p("s2").to_str().unwrap(),
+        p("s1").to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("24 fits"), "{stdout}");
+    assert_eq!(
+        fits_without_timing(&merged),
+        fits_without_timing(&p("whole"))
+    );
+    let summary = |d: &std::path::Path| -> serde_json::Value {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap())
+                .unwrap();
+        for row in v.as_array_mut().unwrap() {
+            row["mean_wall_seconds"] = serde_json::Value::Null;
+        }
+        v
+    };
+    assert_eq!(summary(&merged), summary(&p("whole")));
+    // One shard alone is not the study.
+    let (code, _, stderr) = neolung(&[
+        "merge",
+        p("s1").to_str().unwrap(),
+        "--out",
+        p("m1").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("missing shard 2/2"), "{stderr}");
+}

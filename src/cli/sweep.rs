@@ -1,0 +1,253 @@
+//! The runs of `neolung gsa` as a journal that shards, resumed runs and `neolung merge` share:
+//! every model run is one line of `runs.jsonl`, next to the settings in `runs-config.json`.
+//! Results depend only on the runs in design order, so however they were split, the analysis
+//! of the whole is the same.
+// Local slots are indexed by positions checked against the design's length.
+#![allow(clippy::indexing_slicing)]
+
+use super::gsa::ScenarioResults;
+use anyhow::{Context, Result, bail};
+use neolung::fsutil::write_atomic;
+use neolung::gsa::model::ModelQuantities;
+use neolung::gsa::runs::{self, Record, Runs};
+use neolung::gsa::{Plan, PointFailure};
+use neolung::ident::Analysis;
+use neolung::lung::LungModel;
+use neolung::lung::SensParam;
+use neolung::lung::gsa::{BreathQuantities, LocalAnalysis, setup};
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::SimConfig;
+use neolung::shard::Shard;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::io::Write as _;
+use std::path::Path;
+
+/// The journal of runs in `--out DIR`.
+pub(super) const RUNS: &str = "runs.jsonl";
+/// The settings the journal belongs to.
+pub(super) const RUNS_CONFIG: &str = "runs-config.json";
+
+/// Everything that decides the runs and the results (not the thread count).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub(super) struct SweepConfig {
+    pub scenarios: Vec<Scenario>,
+    pub params: Vec<String>,
+    pub range: (f64, f64),
+    pub plan: Plan,
+    /// Points of the repeated local analysis, if run.
+    pub local_points: Option<usize>,
+    pub seed: u64,
+    pub shard: Shard,
+}
+
+impl SweepConfig {
+    pub fn wrt(&self) -> Result<Vec<SensParam>> {
+        Ok(SensParam::parse_list(&self.params.join(","))?)
+    }
+}
+
+/// One journal line: a run of an estimator, or one point of the repeated local analysis.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub(super) enum Line {
+    Gsa {
+        scenario: Scenario,
+        record: Record,
+    },
+    Local {
+        scenario: Scenario,
+        index: usize,
+        run: Result<Analysis, PointFailure>,
+    },
+}
+
+impl Line {
+    fn scenario(&self) -> Scenario {
+        match self {
+            Line::Gsa { scenario, .. } | Line::Local { scenario, .. } => *scenario,
+        }
+    }
+}
+
+/// One scenario's designs and the runs in so far.
+pub(super) struct ScenarioSweep {
+    scenario: Scenario,
+    quantities: ModelQuantities<LungModel, BreathQuantities, 4>,
+    space: neolung::gsa::Space,
+    runs: Runs,
+    local: Option<(LocalAnalysis, Vec<Vec<f64>>)>,
+    local_runs: Vec<Option<Result<Analysis, PointFailure>>>,
+}
+
+impl ScenarioSweep {
+    pub fn new(cfg: &SweepConfig, scenario: Scenario, sim: &SimConfig) -> Result<ScenarioSweep> {
+        let wrt = cfg.wrt()?;
+        let (space, quantities) = setup(scenario, &wrt, cfg.range, sim)?;
+        let runs = Runs::new(&space, &cfg.plan)?;
+        let local = match cfg.local_points {
+            Some(m) => {
+                let la = LocalAnalysis::new(scenario, &wrt, cfg.range, sim)?;
+                let design = la.design(m, cfg.seed);
+                Some((la, design))
+            }
+            None => None,
+        };
+        let n = local.as_ref().map_or(0, |(_, d)| d.len());
+        Ok(ScenarioSweep {
+            scenario,
+            quantities,
+            space,
+            runs,
+            local,
+            local_runs: vec![None; n],
+        })
+    }
+
+    /// Takes a stored line of this scenario; refuses one that does not belong here.
+    pub fn insert(&mut self, line: Line) -> Result<()> {
+        match line {
+            Line::Gsa { record, .. } => Ok(self.runs.insert(record)?),
+            Line::Local { index, run, .. } => {
+                let n = self.local_runs.len();
+                match self.local_runs.get_mut(index) {
+                    Some(Some(old)) if *old != run => {
+                        bail!("local point {index}: differs from the run already there")
+                    }
+                    Some(slot) => {
+                        *slot = Some(run);
+                        Ok(())
+                    }
+                    None => bail!("local point {index}: past the design's {n} points"),
+                }
+            }
+        }
+    }
+
+    /// Runs the missing slots `shard` owns; `on_line` gets each new line.
+    pub fn evaluate(&mut self, shard: Shard, on_line: &(dyn Fn(&Line) + Sync)) -> Result<()> {
+        let scenario = self.scenario;
+        runs::evaluate(&self.quantities, &mut self.runs, shard, &|record| {
+            on_line(&Line::Gsa {
+                scenario,
+                record: record.clone(),
+            })
+        })?;
+        let Some((la, design)) = &self.local else {
+            return Ok(());
+        };
+        let todo: Vec<usize> = (0..design.len())
+            .filter(|&k| shard.owns(k) && self.local_runs[k].is_none())
+            .collect();
+        let made: Vec<(usize, Result<Analysis, PointFailure>)> = todo
+            .par_iter()
+            .map(|&k| {
+                let run = la.point(&design[k]);
+                on_line(&Line::Local {
+                    scenario,
+                    index: k,
+                    run: run.clone(),
+                });
+                (k, run)
+            })
+            .collect();
+        for (k, run) in made {
+            self.local_runs[k] = Some(run);
+        }
+        Ok(())
+    }
+
+    /// Runs still to make by `shard`.
+    pub fn todo(&self, shard: Shard) -> usize {
+        let gsa = self.runs.todo(shard);
+        let local = (self.local_runs.iter().enumerate())
+            .filter(|(k, s)| shard.owns(*k) && s.is_none())
+            .count();
+        gsa + local
+    }
+
+    /// The analysis of the complete runs.
+    pub fn finish(self, plan: &Plan) -> Result<ScenarioResults> {
+        let names = neolung::lung::gsa::QUANTITIES.map(String::from).to_vec();
+        let results = runs::analyse(&names, &self.space, plan, &self.runs)
+            .with_context(|| format!("{}", self.scenario))?;
+        let local = match &self.local {
+            Some((la, _)) => {
+                let missing = self.local_runs.iter().filter(|s| s.is_none()).count();
+                if missing > 0 {
+                    bail!(
+                        "{}: {missing} points of the repeated local analysis are missing (a shard not merged, or not finished)",
+                        self.scenario
+                    );
+                }
+                let done: Vec<_> = self.local_runs.into_iter().flatten().collect();
+                Some(la.collect(&done))
+            }
+            None => None,
+        };
+        Ok(ScenarioResults {
+            scenario: self.scenario,
+            results,
+            local,
+        })
+    }
+}
+
+/// The sweeps of every scenario, with the stored `lines` put in place.
+pub(super) fn prepare(cfg: &SweepConfig, lines: Vec<Line>) -> Result<Vec<ScenarioSweep>> {
+    let sim = SimConfig::default();
+    let mut out: Vec<ScenarioSweep> = (cfg.scenarios.iter())
+        .map(|&s| ScenarioSweep::new(cfg, s, &sim))
+        .collect::<Result<_>>()?;
+    for line in lines {
+        let s = line.scenario();
+        let Some(sweep) = out.iter_mut().find(|w| w.scenario == s) else {
+            bail!("a stored run of {s}, which this analysis does not have");
+        };
+        sweep.insert(line)?;
+    }
+    Ok(out)
+}
+
+/// The stored settings in `dir`.
+pub(super) fn read_config(dir: &Path) -> Result<SweepConfig> {
+    let path = dir.join(RUNS_CONFIG);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{} is not readable (no gsa run there?)", path.display()))?;
+    serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a gsa configuration", path.display()))
+}
+
+/// The journaled runs in `dir`.
+pub(super) fn read_lines(dir: &Path) -> Result<Vec<Line>> {
+    super::read_journal_lines(&dir.join(RUNS))
+}
+
+/// Appends runs to the journal as they are made, one flushed line each.
+pub(super) struct Journal(std::sync::Mutex<std::fs::File>);
+
+impl Journal {
+    /// Opens the journal in `dir`: a new one with `cfg` stored, or (resuming) the old one.
+    pub fn open(dir: &Path, cfg: &SweepConfig, resume: bool) -> Result<Journal> {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        if !resume {
+            let c = serde_json::to_string_pretty(cfg)?;
+            write_atomic(&dir.join(RUNS_CONFIG), c.as_bytes())?;
+        }
+        let path = dir.join(RUNS);
+        let file = neolung::fsutil::open_journal(&path, resume)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        Ok(Journal(std::sync::Mutex::new(file)))
+    }
+
+    pub fn append(&self, line: &Line) {
+        let Ok(mut text) = serde_json::to_string(line) else {
+            return;
+        };
+        text.push('\n');
+        if let Ok(mut f) = self.0.lock() {
+            // A failed write only costs the resume of this run.
+            let _ = f.write_all(text.as_bytes());
+        }
+    }
+}
