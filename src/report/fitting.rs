@@ -253,7 +253,7 @@ fn write_noise_scaling(
                 (Some(ra), Some(rp)) if ra.is_finite() && rp.is_finite() => {
                     ratios_add.push(ra);
                     ratios_prop.push(rp);
-                    r.push(format!("{ra:.2} \\| {rp:.2}"));
+                    r.push(format!("{ra:.2} | {rp:.2}"));
                 }
                 _ => r.push("n/a".into()),
             }

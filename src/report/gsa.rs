@@ -2,7 +2,10 @@
 //! the misfit in all six scenarios, over the paper's start box 0.5–1.5 × nominal.
 
 use super::ReportError;
-use super::figures::{BarPanel, BarSeries, ScatterPanel, save_bars, save_scatter, scenario_color};
+use super::figures::{
+    BarPanel, BarSeries, Panel, ScatterPanel, Series, save_bars, save_panels, save_scatter,
+    scenario_color,
+};
 use super::markdown::table;
 use crate::gsa::{self, Plan, Results, dgsm, morris, sobol};
 use crate::lung::SensParam;
@@ -26,7 +29,7 @@ pub(crate) struct GsaOutput {
 const MISFIT: usize = 4;
 
 fn plan(quick: bool) -> Plan {
-    let (n, r, b) = if quick { (16, 4, 50) } else { (512, 64, 500) };
+    let (n, r, b) = if quick { (32, 4, 50) } else { (512, 64, 500) };
     let seed = 2019;
     Plan {
         morris: Some(morris::Options {
@@ -438,14 +441,56 @@ fn write_figures(
         (1100, 1100),
     )
     .map_err(io(&stem2))?;
+    let stem3 = fig_dir.join("gsa_sobol_convergence");
+    save_panels(
+        &stem3,
+        "Convergence of S_T of the misfit over N (members of μ_est)",
+        &convergence_panels(all),
+        2,
+        (1200, 1100),
+    )
+    .map_err(io(&stem3))?;
     let _ = writeln!(
         body,
         "\n![Sobol' indices of the misfit](figures/gsa_sobol_misfit.svg)\n\n\
-         ![Morris μ*–σ plane of the misfit](figures/gsa_morris_misfit.svg)\n"
+         ![Morris μ*–σ plane of the misfit](figures/gsa_morris_misfit.svg)\n\n\
+         The estimates on the first N/2ᵏ rows of the same sequence show how far N = {} has \
+         converged:\n\n\
+         ![Convergence of the Sobol' indices](figures/gsa_sobol_convergence.svg)\n",
+        all.first()
+            .and_then(|(_, r)| sobol_of(r))
+            .map_or(0, |so| so.options.samples)
     );
     let mut out = super::figures::written(&stem).to_vec();
     out.extend(super::figures::written(&stem2));
+    out.extend(super::figures::written(&stem3));
     Ok(out)
+}
+
+/// Per scenario, S_T of the misfit against log₂ of the rows used, for the members of μ_est.
+fn convergence_panels(all: &[(Scenario, Results)]) -> Vec<Panel> {
+    (all.iter())
+        .filter_map(|(s, r)| {
+            let q = sobol_of(r)?.quantities.get(MISFIT)?;
+            let series = (r.space.names.iter().enumerate())
+                .filter(|(_, n)| MU_EST.iter().any(|p| p.name() == n.as_str()))
+                .enumerate()
+                .map(|(c, (i, n))| Series {
+                    label: symbol(n),
+                    color: scenario_color(c),
+                    points: (q.convergence.iter())
+                        .map(|k| ((k.rows as f64).log2(), k.total[i]))
+                        .collect(),
+                })
+                .collect();
+            Some(Panel {
+                title: s.name().into(),
+                x_label: "log₂ N (rows used)".into(),
+                y_label: "S_T".into(),
+                series,
+            })
+        })
+        .collect()
 }
 
 /// The repeated local analysis: how often μ_est's members are chosen, and ρ's spread.
@@ -543,9 +588,87 @@ fn write_local(
         path: stem.clone(),
         message,
     })?;
+    let stem2 = fig_dir.join("local_ranks");
+    save_bars(
+        &stem2,
+        "Repeated local analysis: each parameter's rank (median, 10–90 %) and ρ",
+        &rank_panels(local),
+        2,
+        (1500, 1500),
+    )
+    .map_err(|message| ReportError::Io {
+        path: stem2.clone(),
+        message,
+    })?;
     let _ = writeln!(
         body,
-        "\n![Repeated local analysis](figures/local_subsets.svg)\n"
+        "\n![Repeated local analysis](figures/local_subsets.svg)\n\n\
+         The distributions over the points: each parameter's composite-sensitivity rank (bar: \
+         median; whiskers: 10th to 90th percentile; 1 = most sensitive), and in the last panel \
+         the numerical rank ρ per scenario.\n\n\
+         ![Rank distributions of the repeated local analysis](figures/local_ranks.svg)\n"
     );
-    Ok(super::figures::written(&stem).to_vec())
+    let mut out = super::figures::written(&stem).to_vec();
+    out.extend(super::figures::written(&stem2));
+    Ok(out)
+}
+
+/// The q-quantile of sorted values (nearest rank).
+fn quantile(sorted: &[usize], q: f64) -> f64 {
+    let k = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len().max(1));
+    sorted.get(k - 1).map_or(f64::NAN, |&v| v as f64)
+}
+
+/// One panel of rank distributions per scenario, then one of ρ's distribution.
+fn rank_panels(local: &[RepeatedLocal]) -> Vec<BarPanel> {
+    let mut panels: Vec<BarPanel> = (local.iter())
+        .map(|l| {
+            let sorted: Vec<Vec<usize>> = (l.ranks.iter())
+                .map(|r| {
+                    let mut r = r.clone();
+                    r.sort_unstable();
+                    r
+                })
+                .collect();
+            let mut order: Vec<usize> = (0..l.params.len()).collect();
+            order.sort_by(|&a, &b| quantile(&sorted[a], 0.5).total_cmp(&quantile(&sorted[b], 0.5)));
+            BarPanel {
+                title: l.scenario.name().into(),
+                labels: order.iter().map(|&j| symbol(&l.params[j])).collect(),
+                y_label: "rank".into(),
+                series: vec![BarSeries {
+                    label: "rank".into(),
+                    color: scenario_color(2),
+                    values: (order.iter())
+                        .map(|&j| {
+                            let r = &sorted[j];
+                            (quantile(r, 0.5), quantile(r, 0.1), quantile(r, 0.9))
+                        })
+                        .collect(),
+                }],
+            }
+        })
+        .collect();
+    let (lo, hi) = (local.iter().flat_map(|l| l.numerical_rank.iter().copied()))
+        .fold((usize::MAX, 0), |(a, b), r| (a.min(r), b.max(r)));
+    let rhos: Vec<usize> = (lo..=hi).collect();
+    panels.push(BarPanel {
+        title: "numerical rank ρ".into(),
+        labels: rhos.iter().map(ToString::to_string).collect(),
+        y_label: "fraction of points".into(),
+        series: (local.iter().enumerate())
+            .map(|(c, l)| BarSeries {
+                label: l.scenario.name().into(),
+                color: scenario_color(c),
+                values: (rhos.iter())
+                    .map(|&r| {
+                        let n = l.numerical_rank.iter().filter(|&&x| x == r).count();
+                        let f = n as f64 / l.numerical_rank.len().max(1) as f64;
+                        (f, f, f)
+                    })
+                    .collect(),
+            })
+            .collect(),
+    });
+    panels
 }

@@ -1,16 +1,20 @@
 //! Markdown table helpers.
 
-/// A GitHub-flavoured Markdown table.
+/// A GitHub-flavoured Markdown table; a `|` inside a cell is escaped, so it stays one cell.
 ///
 /// ```
-/// let t = neolung::report::markdown::table(&["a", "b"], &[vec!["1".into(), "2".into()]]);
-/// assert_eq!(t, "| a | b |\n|---|---|\n| 1 | 2 |\n");
+/// let t = neolung::report::markdown::table(&["a", "b"], &[vec!["1".into(), "max |r| 2".into()]]);
+/// assert_eq!(t, "| a | b |\n|---|---|\n| 1 | max \\|r\\| 2 |\n");
 /// ```
 pub fn table(headers: &[&str], rows: &[Vec<String>]) -> String {
-    let mut s = format!("| {} |\n", headers.join(" | "));
+    let row = |cells: Vec<String>| {
+        let cells: Vec<String> = cells.iter().map(|c| c.replace('|', "\\|")).collect();
+        format!("| {} |\n", cells.join(" | "))
+    };
+    let mut s = row(headers.iter().map(ToString::to_string).collect());
     s.push_str(&format!("|{}\n", "---|".repeat(headers.len())));
     for r in rows {
-        s.push_str(&format!("| {} |\n", r.join(" | ")));
+        s.push_str(&row(r.clone()));
     }
     s
 }

@@ -14,6 +14,28 @@ use std::time::Instant;
 /// The correlation threshold of the section.
 const THRESHOLD: f64 = 0.95;
 
+/// μ_est pairs correlated beyond this are listed.
+const PAIR: f64 = 0.9;
+
+/// The μ_est pairs of `corr` with |r| > [`PAIR`], strongest first, or the strongest pair.
+fn correlated_pairs(corr: &[Vec<f64>]) -> String {
+    let symbol = |j: usize| MU_EST.get(j).map_or("?", |p| p.info().symbol);
+    let mut pairs: Vec<(usize, usize, f64)> = (0..corr.len())
+        .flat_map(|i| ((i + 1)..corr.len()).map(move |j| (i, j)))
+        .filter_map(|(i, j)| Some((i, j, *corr.get(i)?.get(j)?)))
+        .collect();
+    pairs.sort_by(|a, b| b.2.abs().total_cmp(&a.2.abs()));
+    let strong: Vec<String> = (pairs.iter())
+        .filter(|p| p.2.abs() > PAIR)
+        .map(|&(i, j, r)| format!("{}–{} {r:.3}", symbol(i), symbol(j)))
+        .collect();
+    match (strong.is_empty(), pairs.first()) {
+        (false, _) => strong.join(", "),
+        (true, Some(&(i, j, r))) => format!("none; largest {}–{} {r:.3}", symbol(i), symbol(j)),
+        (true, None) => "n/a".into(),
+    }
+}
+
 /// Writes the section; returns its seconds.
 pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, ReportError> {
     // --quick searches the subspace greedily, to stay fast.
@@ -43,8 +65,9 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
             list(&m)
         }
     };
-    let rows: Vec<Vec<String>> = (results.iter().zip(&subsets))
-        .map(|(r, s)| {
+    let fims = super::uncertainty::fims()?;
+    let rows: Vec<Vec<String>> = (results.iter().zip(&subsets).zip(&fims))
+        .map(|((r, s), f)| {
             vec![
                 r.scenario.name().to_string(),
                 r.analysis.numerical_rank.to_string(),
@@ -62,6 +85,7 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
                     s.subspace.largest_angle_degrees,
                     missing(&s.subspace.subset)
                 ),
+                correlated_pairs(&f.correlation),
             ]
         })
         .collect();
@@ -79,9 +103,22 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
          eigenspace of ŜᵀŜ; search {search}).\n"
     );
     body.push_str(&table(
-        &["scenario", "ρ", "SVD/QR", "correlation", "subspace"],
+        &[
+            "scenario",
+            "ρ",
+            "SVD/QR",
+            "correlation",
+            "subspace",
+            "μ_est correlations at the truth",
+        ],
         &rows,
     ));
+    let _ = writeln!(
+        body,
+        "\nThe last column is the correlation of the μ_est estimates from the Fisher information \
+         at the truth (2 % noise, exact Jacobian; section Uncertainty): the pairs beyond ±{PAIR}, \
+         or the largest pair if none is.\n"
+    );
     let always = |f: &dyn Fn(&Subsets) -> &Vec<usize>| {
         let v: Vec<usize> = est
             .iter()
@@ -108,8 +145,8 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
         body,
         "\nμ_est members chosen in all six scenarios: SVD/QR {}; correlation {}; subspace {}. The \
          correlation method keeps fewer parameters than ρ in {smaller} of 6 scenarios (it stops \
-         only when no pair exceeds {THRESHOLD}), and keeps both γ and k, whose estimates are \
-         correlated near −0.99 in the fits (section Uncertainty), in {both} of 6.\n",
+         only when no pair exceeds {THRESHOLD}), and keeps both γ and k, the most correlated pair \
+         of μ_est (last column), in {both} of 6.\n",
         always(&|s| &s.svdqr),
         always(&|s| &s.correlation.subset),
         always(&|s| &s.subspace.subset),

@@ -52,7 +52,8 @@ fn at_truth(s: Scenario) -> Result<FitResult, ReportError> {
     fit(&m, &spec, &data.observations()).map_err(err)
 }
 
-fn fims() -> Result<Vec<FitResult>, ReportError> {
+/// The fits at the truth of every scenario, in [`Scenario::ALL`] order.
+pub(super) fn fims() -> Result<Vec<FitResult>, ReportError> {
     Scenario::ALL.par_iter().map(|&s| at_truth(s)).collect()
 }
 

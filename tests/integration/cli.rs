@@ -242,6 +242,11 @@ fn reproduce_writes_a_complete_report() {
         "gradnorm_G2",
         "cost_G10",
         "means_7params",
+        "gsa_sobol_misfit",
+        "gsa_morris_misfit",
+        "gsa_sobol_convergence",
+        "local_subsets",
+        "local_ranks",
     ] {
         assert!(out.join(format!("figures/{fig}.svg")).exists(), "{fig}.svg");
         assert!(out.join(format!("figures/{fig}.png")).exists(), "{fig}.png");
@@ -256,11 +261,24 @@ fn reproduce_writes_a_complete_report() {
             );
         }
     }
-    for line in report.lines().filter(|l| l.starts_with('|')) {
-        let cells: Vec<&str> = line.trim_matches('|').split('|').collect();
+    // Every row of a table has its header's cells (an unescaped | in a cell would add one).
+    let mut header_cells = None;
+    for line in report.lines() {
+        if !line.starts_with('|') {
+            header_cells = None;
+            continue;
+        }
+        let unescaped = line.replace("\\|", "");
+        let cells: Vec<&str> = unescaped.trim_matches('|').split('|').collect();
         assert!(
             cells.iter().all(|c| !c.trim().is_empty()),
             "empty cell: {line}"
+        );
+        let n = *header_cells.get_or_insert(cells.len());
+        assert_eq!(
+            cells.len(),
+            n,
+            "a row with other cells than its header: {line}"
         );
     }
 }
