@@ -7,11 +7,13 @@ use neolung::lung::model::ModelParams;
 use neolung::lung::params::MU_EST;
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::{InitialPel, SimConfig};
-use neolung::lung::{LungModel, fitting};
+use neolung::lung::{LungModel, SensParam, fitting, identify};
 use neolung::model::{ParametricModel, System, solve_recorded};
 use neolung::ode::{self, Options};
 use neolung::scalar::Scalar;
+use neolung::sens::Method;
 use neolung::sens::ad;
+use neolung::sens::fd::FdOptions;
 use num_dual::DualSVec64;
 use std::hint::black_box;
 
@@ -81,5 +83,31 @@ fn bench_sensitivities(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_simulate, bench_rhs, bench_sensitivities);
+/// Issue #15's case: the 20 analysed parameters of every scenario on the 5-breath grid, exact
+/// (one dual solve, sensitivity error control on) against the paper's forward differences (21
+/// real solves), as `neolung sensitivity --scenario S --params all` computes them.
+fn bench_sensitivities_20(c: &mut Criterion) {
+    let cfg = SimConfig::default();
+    let wrt = SensParam::parse_list("all").expect("params");
+    let mut group = c.benchmark_group("sensitivities_20_params");
+    for s in Scenario::ALL {
+        for method in [Method::Ad, Method::Fd(FdOptions::default())] {
+            group.bench_function(format!("{}/{}", s.name(), method.name()), |b| {
+                b.iter(|| {
+                    identify::sensitivities(s, black_box(&s.params()), &wrt, &cfg, method)
+                        .expect("sensitivities")
+                })
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_simulate,
+    bench_rhs,
+    bench_sensitivities,
+    bench_sensitivities_20
+);
 criterion_main!(benches);

@@ -59,6 +59,37 @@ pub struct LungConstants<D> {
     pub model: ModelParams<D>,
     /// The initial elastic recoil pressure (cmH2O).
     pub pel0: D,
+    /// Whether the derivative parts carry a derivative with respect to R_u,mult: then even at
+    /// R_u,mult = 1 (no grunting, no kink of f) the derivative of f jumps at V̇ = 0.
+    pub rumult_derivative: bool,
+}
+
+impl<D: Scalar> LungConstants<D> {
+    /// The constants of `model` starting from P_el(0) = `pel0`, noting whether R_u,mult carries
+    /// derivative parts.
+    ///
+    /// ```
+    /// use neolung::lung::LungConstants;
+    /// use neolung::lung::model::ModelParams;
+    /// use neolung::lung::params::ParamSet;
+    /// use neolung::scalar::Scalar;
+    /// use num_dual::DualSVec64;
+    /// let p = ModelParams::from_set(&ParamSet::nominal()); // no grunting: R_u,mult = 1
+    /// assert!(!LungConstants::new(p, 1.0).rumult_derivative);
+    /// // Differentiating with respect to R_u,mult: its derivative jumps at V̇ = 0.
+    /// let mut d = p.lift::<DualSVec64<1>>();
+    /// d.rumult = DualSVec64::from_parts(1.0, &[1.0]);
+    /// assert!(LungConstants::new(d, DualSVec64::from(1.0)).rumult_derivative);
+    /// ```
+    pub fn new(model: ModelParams<D>, pel0: D) -> Self {
+        let r = model.rumult;
+        let rumult_derivative = (0..D::N_DERIV).any(|k| r.deriv(k) != 0.0);
+        LungConstants {
+            model,
+            pel0,
+            rumult_derivative,
+        }
+    }
 }
 
 impl LungModel {
@@ -195,10 +226,7 @@ impl ParametricModel<N_STATES> for LungModel {
         };
         let values: [D; N_PARAMS] = crate::model::fixed_length(table)?;
         ParamSet::from_values(&values.map(|v| v.re())).map_err(domain)?;
-        Ok(LungConstants {
-            model: ModelParams::from_values(&values),
-            pel0,
-        })
+        Ok(LungConstants::new(ModelParams::from_values(&values), pel0))
     }
 
     fn map_constants<D: Scalar, E: Scalar>(
@@ -208,6 +236,7 @@ impl ParametricModel<N_STATES> for LungModel {
         LungConstants {
             model: c.model.map(&f),
             pel0: f(c.pel0),
+            rumult_derivative: c.rumult_derivative,
         }
     }
 
@@ -229,6 +258,17 @@ impl ParametricModel<N_STATES> for LungModel {
     /// Grunting multiplies R_u while V̇ < 0: the right-hand side has a kink at V̇ = 0.
     fn switch(&self, c: &LungConstants<f64>, _t: f64, y: &[f64; N_STATES]) -> Option<f64> {
         (c.model.rumult != 1.0).then_some(y[0])
+    }
+
+    /// Without grunting f is smooth at V̇ = 0, but its derivative with respect to R_u,mult
+    /// (zero while V̇ > 0) jumps there.
+    fn derivative_switch(
+        &self,
+        c: &LungConstants<f64>,
+        _t: f64,
+        y: &[f64; N_STATES],
+    ) -> Option<f64> {
+        c.rumult_derivative.then_some(y[0])
     }
 
     fn time_terms(&self, c: &LungConstants<f64>, t: f64) -> TimeTerms {

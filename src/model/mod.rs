@@ -148,6 +148,19 @@ pub trait ParametricModel<const N: usize>: Sync + Widths<N> {
         None
     }
 
+    /// A kink of the derivative parts alone
+    /// ([`OdeSystem::derivative_switch`](crate::ode::OdeSystem::derivative_switch)), from the
+    /// real parts of constants that remember which derivatives they carry. Default: none.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::model::ParametricModel;
+    /// assert_eq!(Decay.derivative_switch(&[2.0, 1.0], 0.0, &[1.0]), None);
+    /// ```
+    fn derivative_switch(&self, _c: &Self::Constants<f64>, _t: f64, _y: &[f64; N]) -> Option<f64> {
+        None
+    }
+
     /// The terms of the real right-hand side that depend on time alone
     /// ([`OdeSystem::time_terms`](crate::ode::OdeSystem::time_terms)). Default: none.
     ///

@@ -189,6 +189,9 @@ impl<Mo: ParametricModel<N>, D: Scalar, const N: usize> OdeSystem<N> for System<
     fn switch(&self, t: f64, y: &[f64; N]) -> Option<f64> {
         self.model.switch(&self.c_re, t, y)
     }
+    fn derivative_switch(&self, t: f64, y: &[f64; N]) -> Option<f64> {
+        self.model.derivative_switch(&self.c_re, t, y)
+    }
     fn time_terms(&self, t: f64) -> TimeTerms {
         self.model.time_terms(&self.c_re, t)
     }

@@ -99,6 +99,7 @@ impl DenseLu {
     }
 
     /// Solves `A x = b` in place (after a successful [`factor`](Self::factor)).
+    #[cfg(test)]
     pub fn solve<D: Scalar>(&self, b: &mut [D]) {
         let n = self.n;
         for (k, &p) in self.piv.iter().enumerate() {
@@ -125,6 +126,48 @@ impl DenseLu {
                 }
             }
             head[i] = s / row[i];
+        }
+    }
+
+    /// Solves `A X = B` in place for an `n × m` block `B` (row-major): all right-hand sides at
+    /// once, each elimination step one contiguous row update, the same arithmetic per column
+    /// as [`solve`](Self::solve).
+    pub fn solve_block(&self, b: &mut [f64], m: usize) {
+        let n = self.n;
+        if m == 0 || b.len() != n * m {
+            return;
+        }
+        for (k, &p) in self.piv.iter().enumerate() {
+            if p != k {
+                let (upper, lower) = b.split_at_mut(p * m);
+                upper[k * m..(k + 1) * m].swap_with_slice(&mut lower[..m]);
+            }
+        }
+        for (i, row) in self.a.chunks_exact(n).enumerate().skip(1) {
+            let (done, rest) = b.split_at_mut(i * m);
+            let target = &mut rest[..m];
+            for (&l, bj) in row[..i].iter().zip(done.chunks_exact(m)) {
+                if l != 0.0 {
+                    for (x, &y) in target.iter_mut().zip(bj) {
+                        *x -= y * l;
+                    }
+                }
+            }
+        }
+        for (i, row) in self.a.chunks_exact(n).enumerate().rev() {
+            let (head, tail) = b.split_at_mut((i + 1) * m);
+            let target = &mut head[i * m..];
+            for (&u, bj) in row[i + 1..].iter().zip(tail.chunks_exact(m)) {
+                if u != 0.0 {
+                    for (x, &y) in target.iter_mut().zip(bj) {
+                        *x -= y * u;
+                    }
+                }
+            }
+            let d = row[i];
+            for x in target.iter_mut() {
+                *x /= d;
+            }
         }
     }
 }
@@ -265,6 +308,24 @@ mod tests {
         ];
         SmallLu::factor(a).unwrap().solve(&mut b);
         assert!((b[0] - x[0]).norm() < 1e-14 && (b[1] - x[1]).norm() < 1e-14);
+    }
+
+    #[test]
+    fn a_block_solve_equals_column_solves() {
+        let mut lu = DenseLu::new(3);
+        lu.matrix_mut()
+            .copy_from_slice(&[0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 4.0, 0.5, 3.0]);
+        lu.factor().unwrap();
+        let cols = [[1.0, -2.0, 0.5], [0.0, 3.0, -1.0]];
+        let mut block: Vec<f64> = (0..3).flat_map(|i| [cols[0][i], cols[1][i]]).collect();
+        lu.solve_block(&mut block, 2);
+        for (c, col) in cols.iter().enumerate() {
+            let mut x = *col;
+            lu.solve(&mut x);
+            for i in 0..3 {
+                assert_eq!(block[i * 2 + c], x[i]);
+            }
+        }
     }
 
     #[test]

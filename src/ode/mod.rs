@@ -139,6 +139,20 @@ pub trait OdeSystem<const N: usize> {
     fn switch(&self, _t: f64, _y: &[f64; N]) -> Option<f64> {
         None
     }
+    /// A switch function for a kink of the derivative parts alone: f is smooth there, but its
+    /// derivative with respect to a parameter jumps. With the sensitivity error control on,
+    /// the integrator treats it as [`switch`](Self::switch) (a step that straddled it would be
+    /// rejected until tiny); with it off, the dual path keeps the real path's steps exactly.
+    /// Default: none.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::OdeSystem;
+    /// assert_eq!(Oscillator.derivative_switch(0.0, &[1.0, -0.5]), None);
+    /// ```
+    fn derivative_switch(&self, _t: f64, _y: &[f64; N]) -> Option<f64> {
+        None
+    }
     /// At a stage of a step, what the exact stage-sensitivity solve needs: the real Jacobian at
     /// the real parts of `y`, and f in the full scalar (derivative parts `J ẏ + ∂f/∂μ`). The
     /// default makes the two evaluations; a system can do both in one wider dual evaluation.

@@ -9,7 +9,7 @@ use super::{
     DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, ReplayFailure,
     RhsError, Side, SmallLu, Solution, Stats, StepFailure, TimeTerms, Trajectory,
 };
-use crate::scalar::Scalar;
+use crate::scalar::{DualStruct, Scalar};
 use nalgebra::Complex;
 
 /// Method constants of the 3-stage Radau IIA method.
@@ -351,7 +351,15 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     stage_terms: [TimeTerms; 3],
     /// The last stage increment the Newton iteration evaluated f at, and f there.
     last_stage: ([f64; N], [f64; N]),
+    /// The Jacobian and f in the full scalar at the last stage of the step's derivative parts,
+    /// evaluated with the derivative parts of the step's start.
+    last_stage_dual: Option<StageDual<S::Scalar, N>>,
+    /// Storage of the stage sensitivities' right-hand sides, 3N × the derivative directions.
+    sens_block: Vec<f64>,
 }
+
+/// The real Jacobian and f in the full scalar at one stage.
+type StageDual<D, const N: usize> = ([[f64; N]; N], [D; N]);
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
     std::array::from_fn(|i| y[i].re())
@@ -383,7 +391,22 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             lu_key: None,
             stage_terms: [TimeTerms::new(f64::NAN); 3],
             last_stage: ([f64::NAN; N], [f64::NAN; N]),
+            last_stage_dual: None,
+            sens_block: Vec::new(),
         }
+    }
+
+    /// The switch function the steps end on: the system's, or with the sensitivity error
+    /// control on, a kink of the derivative parts alone.
+    fn switch(&self, t: f64, y: &[f64; N]) -> Option<f64> {
+        let derivatives = S::Scalar::N_DERIV > 0 && self.opts.sens_error_control;
+        (self.sys.switch(t, y)).or_else(|| {
+            if derivatives {
+                self.sys.derivative_switch(t, y)
+            } else {
+                None
+            }
+        })
     }
 
     fn fail(&self, kind: FailureKind, t: f64, h: f64, y: &[f64; N]) -> IntegrationError {
@@ -581,7 +604,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             } else {
                 self.side
             };
-            let f_new = match self.end_derivatives(t_new, &y_new, landed, next_side, &jac0, &z) {
+            let ends = (&z, &zd[2]);
+            let f_new = match self.end_derivatives(t_new, &y_new, landed, next_side, &jac0, ends) {
                 Ok(f) => f,
                 Err(e) => {
                     // The stiffly accurate end point equals the last stage, which was
@@ -823,7 +847,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         landed: bool,
         next_side: Side,
         jac0: &[[f64; N]; N],
-        z: &[[f64; N]; 3],
+        (z, dz): (&[[f64; N]; 3], &[S::Scalar; N]),
     ) -> Result<EndDerivatives<S, N>, RhsError> {
         let f_end_re = if landed {
             let terms = match self.stage_terms[2] {
@@ -839,7 +863,34 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 f_eval[i] + jd.sum::<f64>()
             })
         };
-        Ok((f_end_re, self.dual_rhs(t_new, y_new, next_side)?))
+        let f_end = match (landed, self.last_stage_dual.take()) {
+            (false, Some((jac, fs))) if self.opts.sens_error_control => {
+                Some(self.end_from_last_stage(&f_end_re, &jac, &fs, dz))
+            }
+            _ => self.dual_rhs(t_new, y_new, next_side)?,
+        };
+        Ok((f_end_re, f_end))
+    }
+
+    /// f at the end of a step in the full scalar, without evaluating it: the method is stiffly
+    /// accurate, so the end point is the last stage, where the stage solve evaluated f with the
+    /// start's derivative parts. The derivative parts of f are linear in those of the state,
+    /// J ẏ + ∂f/∂μ, so moving them to the end point's adds J (ẏ_end − ẏ_start), exactly.
+    fn end_from_last_stage(
+        &self,
+        f_end_re: &[f64; N],
+        jac: &[[f64; N]; N],
+        fs: &[S::Scalar; N],
+        dz: &[S::Scalar; N],
+    ) -> [S::Scalar; N] {
+        std::array::from_fn(|i| {
+            let mut f = fs[i].with_re(f_end_re[i]);
+            for j in 0..N {
+                // The last stage increment without its real part: ẏ_end − ẏ_start.
+                f += (dz[j] - dz[j].re()) * jac[i][j];
+            }
+            f
+        })
     }
 
     /// The derivative parts along recorded steps (see [`replay`]).
@@ -1084,7 +1135,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     /// The side of the switch at the start: the sign of the switch function, or where it is
     /// zero, the sign it takes just after (a short explicit probe along f).
     fn initial_side(&mut self, t: f64, y: &[f64; N]) -> Side {
-        let Some(g) = self.sys.switch(t, y) else {
+        let Some(g) = self.switch(t, y) else {
             return Side::Auto;
         };
         if g != 0.0 {
@@ -1096,7 +1147,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         self.stats.rhs_evals += 1;
         let dt = 1e-9;
         let probe: [f64; N] = std::array::from_fn(|i| y[i] + dt * f[i]);
-        match self.sys.switch(t + dt, &probe).map(Side::of) {
+        match self.switch(t + dt, &probe).map(Side::of) {
             Some(Side::Auto) | None => Side::Positive,
             Some(side) => side,
         }
@@ -1111,16 +1162,16 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             Side::Auto => return None,
         };
         let y1: [f64; N] = std::array::from_fn(|i| y[i] + z[2][i]);
-        let g1 = self.sys.switch(t + h, &y1)?;
+        let g1 = self.switch(t + h, &y1)?;
         if g1 == 0.0 || g1.signum() == expected {
             return None;
         }
-        let at = |s: f64| self.sys.switch(t + s * h, &self.collocation_point(s, y, z));
+        let at = |s: f64| self.switch(t + s * h, &self.collocation_point(s, y, z));
         // Illinois (regula falsi that halves a stale end's value) on the bracket [0, 1]: the
         // polynomial is a cubic, so this converges in a few evaluations where bisection needs
         // fifty. `hi` stays on the far side, so the step shortened to it ends past the root.
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        let (mut g_lo, mut g_hi) = (self.sys.switch(t, y)?, g1);
+        let (mut g_lo, mut g_hi) = (self.switch(t, y)?, g1);
         if g_lo != 0.0 && g_lo.signum() != expected {
             return Some(0.0); // already on the other side: the step started on the wrong branch
         }
@@ -1173,7 +1224,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     /// 1e-12 of the step (or the correction is not to be trusted).
     fn landing_correction(&self, t: f64, h: f64, y: &[f64; N], z: &[[f64; N]; 3]) -> Option<f64> {
         let y1: [f64; N] = std::array::from_fn(|i| y[i] + z[2][i]);
-        let g1 = self.sys.switch(t + h, &y1)?;
+        let g1 = self.switch(t + h, &y1)?;
         if g1 == 0.0 {
             return None;
         }
@@ -1216,6 +1267,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     .stage_derivatives(ts, &ys, self.side)
                     .map_err(StepFailure::Rhs)?;
                 fd[sj] = fs;
+                if sj == 2 {
+                    self.last_stage_dual = Some((jac, fs));
+                }
                 self.stats.jacobian_evals += 1;
                 self.stats.rhs_evals_dual += 1;
                 let m = self.sens_lu.matrix_mut();
@@ -1233,15 +1287,29 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         self.sens_lu
             .factor()
             .map_err(|_| StepFailure::SingularSensitivityMatrix)?;
-        let mut b: [[S::Scalar; N]; 3] = std::array::from_fn(|s| {
+        // The derivative parts as one 3N × M block of plain numbers: one solve for all
+        // directions, each row update contiguous.
+        let m = S::Scalar::N_DERIV;
+        let mut block = std::mem::take(&mut self.sens_block);
+        block.clear();
+        block.resize(3 * N * m, 0.0);
+        for s in 0..3 {
+            for i in 0..N {
+                let row = &mut block[(s * N + i) * m..(s * N + i + 1) * m];
+                for (k, x) in row.iter_mut().enumerate() {
+                    let (d0, d1, d2) = (fd[0][i].deriv(k), fd[1][i].deriv(k), fd[2][i].deriv(k));
+                    *x = (d0 * a[s][0] + d1 * a[s][1] + d2 * a[s][2]) * h;
+                }
+            }
+        }
+        self.sens_lu.solve_block(&mut block, m);
+        let out = std::array::from_fn(|s| {
             std::array::from_fn(|i| {
-                (fd[0][i] * a[s][0] + fd[1][i] * a[s][1] + fd[2][i] * a[s][2]) * h
+                S::Scalar::from_parts(z[s][i], &block[(s * N + i) * m..(s * N + i + 1) * m])
             })
         });
-        self.sens_lu.solve(b.as_flattened_mut());
-        Ok(std::array::from_fn(|s| {
-            std::array::from_fn(|i| b[s][i].with_re(z[s][i]))
-        }))
+        self.sens_block = block;
+        Ok(out)
     }
 
     /// f(t, y) in the full scalar when its derivative parts enter the error norm, else `None`.

@@ -16,13 +16,7 @@ fn lung_system<D: Scalar>(
     m: &LungModel,
     model: ModelParams<D>,
 ) -> System<'_, LungModel, D, N_STATES> {
-    System::new(
-        m,
-        LungConstants {
-            model,
-            pel0: D::from(0.0),
-        },
-    )
+    System::new(m, LungConstants::new(model, D::from(0.0)))
 }
 
 /// Prothero–Robinson: y' = λ (y − sin ωt) + ω cos ωt, y(0) = 0, exact y = sin ωt, so

@@ -213,3 +213,31 @@ fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
         }
     }
 }
+
+/// Without grunting f is smooth at V̇ = 0, but ∂f/∂R_u,mult jumps there: the dual solve must end
+/// its steps on those crossings too. Straddling them left the R_u,mult column 9.9× the median
+/// column error in high-none (1.1× now).
+#[test]
+fn the_rumult_column_is_as_accurate_as_the_others_without_grunting() {
+    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    let j = wrt.iter().position(|p| p.to_string() == "Rumult").unwrap();
+    for s in [Scenario::HighNone, Scenario::LowNone, Scenario::LowCpap] {
+        let loose =
+            identify::sensitivities(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad)
+                .unwrap();
+        let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
+        let a = loose
+            .scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))
+            .unwrap();
+        let b = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
+        let errors = column_errors(&a, &b);
+        let mut sorted = errors.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        assert!(
+            errors[j] < 3.0 * median,
+            "{s}: R_u,mult column error {:e} against the median {median:e}",
+            errors[j]
+        );
+    }
+}
