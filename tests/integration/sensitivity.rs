@@ -71,19 +71,23 @@ fn ad_matches_central_differences_at_tight_tolerance() {
     }
 }
 
+/// Column errors of Ŝ by AD at the default tolerance against AD at 1e-12.
+fn errors_at_default_tolerance(s: Scenario, wrt: &[SensParam]) -> Vec<f64> {
+    let loose =
+        identify::sensitivities(s, &s.params(), wrt, &SimConfig::default(), Method::Ad).unwrap();
+    let exact = identify::sensitivities(s, &s.params(), wrt, &tight(), Method::Ad).unwrap();
+    let a = loose
+        .scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))
+        .unwrap();
+    let b = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
+    column_errors(&a, &b)
+}
+
 #[test]
 fn ad_at_1e8_agrees_with_ad_at_1e12() {
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
     for s in Scenario::ALL {
-        let loose =
-            identify::sensitivities(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad)
-                .unwrap();
-        let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
-        let a = loose
-            .scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))
-            .unwrap();
-        let b = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
-        let errors = column_errors(&a, &b);
+        let errors = errors_at_default_tolerance(s, &wrt);
         for (j, e) in errors.iter().enumerate() {
             assert!(*e < 1e-5, "{s} {}: relative column error {e:e}", wrt[j]);
         }
@@ -222,15 +226,7 @@ fn the_rumult_column_is_as_accurate_as_the_others_without_grunting() {
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
     let j = wrt.iter().position(|p| p.to_string() == "Rumult").unwrap();
     for s in [Scenario::HighNone, Scenario::LowNone, Scenario::LowCpap] {
-        let loose =
-            identify::sensitivities(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad)
-                .unwrap();
-        let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
-        let a = loose
-            .scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))
-            .unwrap();
-        let b = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
-        let errors = column_errors(&a, &b);
+        let errors = errors_at_default_tolerance(s, &wrt);
         let mut sorted = errors.clone();
         sorted.sort_by(f64::total_cmp);
         let median = sorted[sorted.len() / 2];
