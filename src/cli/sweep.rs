@@ -168,7 +168,7 @@ impl ScenarioSweep {
 
     /// The analysis of the complete runs.
     pub fn finish(self, plan: &Plan) -> Result<ScenarioResults> {
-        let names = neolung::lung::gsa::QUANTITIES.map(String::from).to_vec();
+        let names = neolung::gsa::Quantities::names(&self.quantities);
         let results = runs::analyse(&names, &self.space, plan, &self.runs)
             .with_context(|| format!("{}", self.scenario))?;
         let local = match &self.local {

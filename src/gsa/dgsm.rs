@@ -14,7 +14,7 @@
 
 use super::sequence::scrambled_sobol;
 use super::stats::{Interval, bootstrap, mean, variance};
-use super::{Failures, GsaError, PointFailure, Quantities, Space, evaluate_all};
+use super::{Failures, GsaError, PointFailure, Quantities, Space};
 use serde::Serialize;
 
 /// The settings: N, the bootstrap replicates and the seed (shared with the other
@@ -102,16 +102,12 @@ pub fn analyse<Q: Quantities + ?Sized>(
     opts: &Options,
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<DgsmResult, GsaError> {
-    let points = design(space, opts)?;
-    let names = f.names();
-    let runs = evaluate_all(
-        &points,
-        names.len(),
-        |g: &Gradient| g.0.len(),
-        |x| f.gradients(x),
-        tick,
-    )?;
-    from_runs(space, opts, &names, &runs)
+    let plan = super::Plan {
+        dgsm: Some(opts.clone()),
+        ..super::Plan::default()
+    };
+    (super::run(f, space, &plan, tick)?.dgsm)
+        .ok_or_else(|| GsaError::Invalid("DGSM was planned but not run".into()))
 }
 
 /// The measures from gradient evaluations at [`design`]'s points, in its order.

@@ -33,7 +33,6 @@ mod stats;
 
 pub use stats::Interval;
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Independent uniform inputs on a box `lower ≤ x ≤ upper` (linear scale).
@@ -369,29 +368,6 @@ fn without_numbers(s: &str) -> String {
         }
     }
     out
-}
-
-/// Evaluates `f` at every point in parallel, in order, ticking once per point, and checks that
-/// each success has `q` values.
-fn evaluate_all<T: Send>(
-    points: &[Vec<f64>],
-    q: usize,
-    len: impl Fn(&T) -> usize + Sync,
-    f: impl Fn(&[f64]) -> Result<T, PointFailure> + Sync,
-    tick: &(dyn Fn(usize) + Sync),
-) -> Result<Vec<Result<T, PointFailure>>, GsaError> {
-    let out: Vec<Result<T, PointFailure>> = points
-        .par_iter()
-        .map(|x| {
-            let r = f(x);
-            tick(1);
-            r
-        })
-        .collect();
-    if let Some(got) = out.iter().flatten().map(&len).find(|&n| n != q) {
-        return Err(GsaError::Shape { got, names: q });
-    }
-    Ok(out)
 }
 
 /// The settings of Sobol' and DGSM: N sample points, bootstrap replicates and the seed.

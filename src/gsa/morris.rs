@@ -16,7 +16,7 @@
 //! ```
 
 use super::stats::{Interval, bootstrap, mean, variance};
-use super::{Failures, GsaError, PointFailure, Quantities, Space, evaluate_all};
+use super::{Failures, GsaError, PointFailure, Quantities, Space};
 use crate::fit::rng;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
@@ -186,11 +186,12 @@ pub fn analyse<Q: Quantities + ?Sized>(
     opts: &Options,
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<MorrisResult, GsaError> {
-    let trajectories = design(space, opts)?;
-    let points: Vec<Vec<f64>> = trajectories.iter().flat_map(|t| t.points.clone()).collect();
-    let names = f.names();
-    let runs = evaluate_all(&points, names.len(), Vec::len, |x| f.values(x), tick)?;
-    from_runs(space, opts, &names, &runs)
+    let plan = super::Plan {
+        morris: Some(opts.clone()),
+        ..super::Plan::default()
+    };
+    (super::run(f, space, &plan, tick)?.morris)
+        .ok_or_else(|| GsaError::Invalid("Morris was planned but not run".into()))
 }
 
 /// The statistics from the runs of [`design`]'s points, trajectory after trajectory.

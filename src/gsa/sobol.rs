@@ -16,7 +16,7 @@
 
 use super::sequence::scrambled_sobol;
 use super::stats::{Interval, bootstrap, mean, variance};
-use super::{Failures, GsaError, PointFailure, Quantities, Space, evaluate_all};
+use super::{Failures, GsaError, PointFailure, Quantities, Space};
 use serde::Serialize;
 
 /// The settings: N, the bootstrap replicates and the seed (shared with the other
@@ -136,10 +136,12 @@ pub fn analyse<Q: Quantities + ?Sized>(
     opts: &Options,
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<SobolResult, GsaError> {
-    let points = design(space, opts)?;
-    let names = f.names();
-    let values = evaluate_all(&points, names.len(), Vec::len, |x| f.values(x), tick)?;
-    from_runs(space, opts, &names, &values)
+    let plan = super::Plan {
+        sobol: Some(opts.clone()),
+        ..super::Plan::default()
+    };
+    (super::run(f, space, &plan, tick)?.sobol)
+        .ok_or_else(|| GsaError::Invalid("Sobol was planned but not run".into()))
 }
 
 /// The indices from the runs of [`design`]'s points, in its order (however they were computed:
