@@ -57,6 +57,40 @@ pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {
     /// ```
     fn from_parts(re: f64, d: &[f64]) -> Self;
 
+    /// The derivative parts as a fixed-size array, `[f64; N_DERIV]`: arithmetic on a block of
+    /// them compiles to loops of known length.
+    type Parts: AsRef<[f64]> + AsMut<[f64]> + Copy + Send + Sync + std::fmt::Debug;
+
+    /// The derivative parts (zeros when absent).
+    ///
+    /// ```
+    /// use neolung::scalar::Scalar;
+    /// use num_dual::DualSVec64;
+    /// let x = DualSVec64::<2>::from_parts(1.0, &[3.0, 4.0]);
+    /// assert_eq!(x.parts(), [3.0, 4.0]);
+    /// assert_eq!(2.0_f64.parts(), []);
+    /// ```
+    fn parts(&self) -> Self::Parts;
+
+    /// Derivative parts that are all zero.
+    ///
+    /// ```
+    /// use neolung::scalar::Scalar;
+    /// use num_dual::DualSVec64;
+    /// assert_eq!(<DualSVec64<3> as Scalar>::zero_parts(), [0.0; 3]);
+    /// ```
+    fn zero_parts() -> Self::Parts;
+
+    /// Builds a scalar from its real part and its derivative parts.
+    ///
+    /// ```
+    /// use neolung::scalar::{DualStruct, Scalar};
+    /// use num_dual::DualSVec64;
+    /// let x = DualSVec64::<2>::with_parts(2.0, [1.0, -1.0]);
+    /// assert_eq!((x.re(), x.deriv(0), x.deriv(1)), (2.0, 1.0, -1.0));
+    /// ```
+    fn with_parts(re: f64, parts: Self::Parts) -> Self;
+
     /// The same derivative parts with another real part.
     ///
     /// ```
@@ -81,6 +115,19 @@ impl Scalar for f64 {
     fn from_parts(re: f64, _d: &[f64]) -> Self {
         re
     }
+    type Parts = [f64; 0];
+    #[inline]
+    fn parts(&self) -> [f64; 0] {
+        []
+    }
+    #[inline]
+    fn zero_parts() -> [f64; 0] {
+        []
+    }
+    #[inline]
+    fn with_parts(re: f64, _parts: [f64; 0]) -> Self {
+        re
+    }
     #[inline]
     fn with_re(self, re: f64) -> Self {
         re
@@ -99,6 +146,25 @@ impl<const M: usize> Scalar for DualSVec64<M> {
     fn from_parts(re: f64, d: &[f64]) -> Self {
         let v = SVector::<f64, M>::from_fn(|i, _| d.get(i).copied().unwrap_or(0.0));
         DualSVec64::new(re, Derivative::some(v))
+    }
+    type Parts = [f64; M];
+    #[inline]
+    fn parts(&self) -> [f64; M] {
+        match &self.eps.0 {
+            Some(v) => {
+                let [parts] = v.data.0;
+                parts
+            }
+            None => [0.0; M],
+        }
+    }
+    #[inline]
+    fn zero_parts() -> [f64; M] {
+        [0.0; M]
+    }
+    #[inline]
+    fn with_parts(re: f64, parts: [f64; M]) -> Self {
+        DualSVec64::new(re, Derivative::some(SVector::from(parts)))
     }
     #[inline]
     fn with_re(mut self, re: f64) -> Self {

@@ -1,6 +1,6 @@
-//! A small dense LU factorization with partial pivoting whose solve is generic over [`Scalar`]:
-//! the factors are real, the right-hand side may carry derivative parts, so one substitution
-//! solves the real system and every sensitivity direction at once.
+//! Fixed-size LU factorizations with partial pivoting: the N × N blocks of Radau's transformed
+//! Newton matrix (real or complex, with a solve generic over [`Scalar`]), and the exact 3N × 3N
+//! stage matrix of the sensitivities, solved for all directions at once.
 // Indices run below the matrix dimension the factorization was built with.
 #![allow(clippy::indexing_slicing)]
 // Triangular substitutions read best with explicit indices.
@@ -34,40 +34,56 @@ impl PivotField for Complex<f64> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Singular;
 
-/// Row-major dense LU with partial pivoting, reusing its storage between factorizations.
-#[derive(Debug, Clone)]
-pub struct DenseLu {
-    n: usize,
-    a: Vec<f64>,
-    piv: Vec<usize>,
+/// One row of a [`StageLu`]: its entries in the three stage blocks of N.
+type StageRow<const N: usize> = [[f64; N]; 3];
+
+/// The 3N × 3N stage matrix of a Radau step, `I − h (A⊗I) diag(J_1, J_2, J_3)`, LU-factored in
+/// place with partial pivoting. Its size is fixed by N, and the right-hand sides of its solve are
+/// fixed-size arrays, so every loop has a length the compiler knows.
+#[derive(Debug, Clone, Copy)]
+pub struct StageLu<const N: usize> {
+    /// The rows by (stage, component).
+    rows: [[StageRow<N>; N]; 3],
+    piv: [[usize; N]; 3],
+    /// 1/u_kk: the back substitution multiplies.
+    inv_diag: [[f64; N]; 3],
 }
 
-impl DenseLu {
-    /// Storage for an `n × n` matrix (all zeros).
-    pub fn new(n: usize) -> Self {
-        DenseLu {
-            n,
-            a: vec![0.0; n * n],
-            piv: (0..n).collect(),
+impl<const N: usize> StageLu<N> {
+    /// The zero matrix.
+    pub fn new() -> Self {
+        StageLu {
+            rows: [[[[0.0; N]; 3]; N]; 3],
+            piv: std::array::from_fn(|s| std::array::from_fn(|i| s * N + i)),
+            inv_diag: [[0.0; N]; 3],
         }
     }
 
-    /// Mutable access to the matrix entries (row-major) before [`factor`](Self::factor).
-    pub fn matrix_mut(&mut self) -> &mut [f64] {
-        &mut self.a
+    /// Sets block column `sj` from stage `sj`'s Jacobian: block (si, sj) is
+    /// `δ_{si,sj} I − h a[si][sj] J`.
+    pub fn set_stage_column(&mut self, sj: usize, h: f64, a: &[[f64; 3]; 3], jac: &[[f64; N]; N]) {
+        for (si, block) in self.rows.iter_mut().enumerate() {
+            let c = h * a[si][sj];
+            for (i, row) in block.iter_mut().enumerate() {
+                for (j, x) in row[sj].iter_mut().enumerate() {
+                    let delta = if si == sj && i == j { 1.0 } else { 0.0 };
+                    *x = delta - c * jac[i][j];
+                }
+            }
+        }
     }
 
     /// Factors the stored matrix in place.
     pub fn factor(&mut self) -> Result<(), Singular> {
-        let n = self.n;
-        for k in 0..n {
-            // Row slices instead of computed indices: no bounds checks in the elimination.
-            let (p, best) = self
-                .a
-                .chunks_exact(n)
+        let rows = self.rows.as_flattened_mut();
+        let piv = self.piv.as_flattened_mut();
+        let inv_diag = self.inv_diag.as_flattened_mut();
+        for k in 0..rows.len() {
+            let (p, best) = rows
+                .iter()
                 .enumerate()
                 .skip(k)
-                .map(|(i, row)| (i, row.get(k).map_or(0.0, |v| v.abs())))
+                .map(|(i, row)| (i, row.as_flattened()[k].abs()))
                 .fold(
                     (k, -1.0f64),
                     |acc, (i, v)| if v > acc.1 { (i, v) } else { acc },
@@ -75,17 +91,14 @@ impl DenseLu {
             if best <= 0.0 || !best.is_finite() {
                 return Err(Singular);
             }
-            if let Some(slot) = self.piv.get_mut(k) {
-                *slot = p;
-            }
-            if p != k {
-                let (upper, lower) = self.a.split_at_mut(p * n);
-                upper[k * n..(k + 1) * n].swap_with_slice(&mut lower[..n]);
-            }
-            let (upper, lower) = self.a.split_at_mut((k + 1) * n);
-            let pivot_row = &upper[k * n..];
+            piv[k] = p;
+            rows.swap(k, p);
+            let (upper, lower) = rows.split_at_mut(k + 1);
+            let pivot_row = upper[k].as_flattened();
             let inv = 1.0 / pivot_row[k];
-            for row in lower.chunks_exact_mut(n) {
+            inv_diag[k] = inv;
+            for row in lower {
+                let row = row.as_flattened_mut();
                 let l = row[k] * inv;
                 row[k] = l;
                 if l != 0.0 {
@@ -98,75 +111,42 @@ impl DenseLu {
         Ok(())
     }
 
-    /// Solves `A x = b` in place (after a successful [`factor`](Self::factor)).
-    #[cfg(test)]
-    pub fn solve<D: Scalar>(&self, b: &mut [D]) {
-        let n = self.n;
-        for (k, &p) in self.piv.iter().enumerate() {
+    /// Solves `A X = B` in place (after a successful [`factor`](Self::factor)) for a block `B`
+    /// with one row of right-hand sides per (stage, component): all of them at once, each
+    /// elimination step one row update.
+    pub fn solve_parts<P: AsRef<[f64]> + AsMut<[f64]>>(&self, b: &mut [[P; N]; 3]) {
+        let b = b.as_flattened_mut();
+        let rows = self.rows.as_flattened();
+        for (k, &p) in self.piv.as_flattened().iter().enumerate() {
             if p != k {
                 b.swap(k, p);
             }
         }
-        for (i, row) in self.a.chunks_exact(n).enumerate().skip(1) {
+        for (i, row) in rows.iter().enumerate().skip(1) {
             let (done, rest) = b.split_at_mut(i);
-            let mut s = rest[0];
-            for (&l, &bj) in row[..i].iter().zip(done.iter()) {
+            let target = rest[0].as_mut();
+            for (&l, bj) in row.as_flattened()[..i].iter().zip(done.iter()) {
                 if l != 0.0 {
-                    s -= bj * l;
-                }
-            }
-            rest[0] = s;
-        }
-        for (i, row) in self.a.chunks_exact(n).enumerate().rev() {
-            let (head, tail) = b.split_at_mut(i + 1);
-            let mut s = head[i];
-            for (&u, &bj) in row[i + 1..].iter().zip(tail.iter()) {
-                if u != 0.0 {
-                    s -= bj * u;
-                }
-            }
-            head[i] = s / row[i];
-        }
-    }
-
-    /// Solves `A X = B` in place for an `n × m` block `B` (row-major): all right-hand sides at
-    /// once, each elimination step one contiguous row update, the same arithmetic per column
-    /// as [`solve`](Self::solve).
-    pub fn solve_block(&self, b: &mut [f64], m: usize) {
-        let n = self.n;
-        if m == 0 || b.len() != n * m {
-            return;
-        }
-        for (k, &p) in self.piv.iter().enumerate() {
-            if p != k {
-                let (upper, lower) = b.split_at_mut(p * m);
-                upper[k * m..(k + 1) * m].swap_with_slice(&mut lower[..m]);
-            }
-        }
-        for (i, row) in self.a.chunks_exact(n).enumerate().skip(1) {
-            let (done, rest) = b.split_at_mut(i * m);
-            let target = &mut rest[..m];
-            for (&l, bj) in row[..i].iter().zip(done.chunks_exact(m)) {
-                if l != 0.0 {
-                    for (x, &y) in target.iter_mut().zip(bj) {
+                    for (x, &y) in target.iter_mut().zip(bj.as_ref()) {
                         *x -= y * l;
                     }
                 }
             }
         }
-        for (i, row) in self.a.chunks_exact(n).enumerate().rev() {
-            let (head, tail) = b.split_at_mut((i + 1) * m);
-            let target = &mut head[i * m..];
-            for (&u, bj) in row[i + 1..].iter().zip(tail.chunks_exact(m)) {
+        let inv_diag = self.inv_diag.as_flattened();
+        for (i, row) in rows.iter().enumerate().rev() {
+            let (head, tail) = b.split_at_mut(i + 1);
+            let target = head[i].as_mut();
+            for (&u, bj) in row.as_flattened()[i + 1..].iter().zip(tail.iter()) {
                 if u != 0.0 {
-                    for (x, &y) in target.iter_mut().zip(bj) {
+                    for (x, &y) in target.iter_mut().zip(bj.as_ref()) {
                         *x -= y * u;
                     }
                 }
             }
-            let d = row[i];
+            let d = inv_diag[i];
             for x in target.iter_mut() {
-                *x /= d;
+                *x *= d;
             }
         }
     }
@@ -278,23 +258,6 @@ impl<const N: usize> SmallLu<f64, N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::DualSVec64;
-
-    #[test]
-    fn solves_a_permuted_system_with_derivatives() {
-        // A = [[0, 2], [1, 1]] needs a row swap.
-        let mut lu = DenseLu::new(2);
-        lu.matrix_mut().copy_from_slice(&[0.0, 2.0, 1.0, 1.0]);
-        lu.factor().unwrap();
-        let mut b = [
-            DualSVec64::<1>::from_parts(4.0, &[2.0]),
-            DualSVec64::<1>::from_parts(3.0, &[0.0]),
-        ];
-        lu.solve(&mut b);
-        // x = (1, 2); dx solves A dx = (2, 0): dx = (-1, 1).
-        assert!((b[0].re - 1.0).abs() < 1e-15 && (b[1].re - 2.0).abs() < 1e-15);
-        assert!((b[0].deriv(0) + 1.0).abs() < 1e-15 && (b[1].deriv(0) - 1.0).abs() < 1e-15);
-    }
 
     #[test]
     fn small_complex_lu_solves() {
@@ -310,28 +273,60 @@ mod tests {
         assert!((b[0] - x[0]).norm() < 1e-14 && (b[1] - x[1]).norm() < 1e-14);
     }
 
+    /// The stage matrix of N = 2 with h = 1, entries of A chosen so that the first pivot is
+    /// exactly zero (1 − 0.5·2): the factorization must pivot.
+    fn pivoting_stage_matrix() -> StageLu<2> {
+        let a = [[0.5, -0.25, 0.125], [1.0, 0.75, -0.5], [0.25, 2.0, 1.5]];
+        let jacs = [
+            [[2.0, 5.0], [-3.0, 0.5]],
+            [[-1.0, 4.0], [2.5, -7.0]],
+            [[0.75, -2.0], [1.0, 3.0]],
+        ];
+        let mut lu = StageLu::new();
+        for (sj, jac) in jacs.iter().enumerate() {
+            lu.set_stage_column(sj, 1.0, &a, jac);
+        }
+        lu
+    }
+
     #[test]
-    fn a_block_solve_equals_column_solves() {
-        let mut lu = DenseLu::new(3);
-        lu.matrix_mut()
-            .copy_from_slice(&[0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 4.0, 0.5, 3.0]);
+    fn a_stage_block_solve_inverts_the_matrix() {
+        let matrix = pivoting_stage_matrix();
+        assert_eq!(matrix.rows[0][0][0][0], 0.0);
+        // X: two right-hand sides per row; B = A X by the unfactored rows.
+        let x: [[[f64; 2]; 2]; 3] = [
+            [[1.0, -2.0], [0.5, 3.0]],
+            [[-1.5, 0.25], [2.0, -0.75]],
+            [[4.0, 1.0], [-3.0, 0.125]],
+        ];
+        let flat_x = x.as_flattened();
+        let mut b = [[[0.0; 2]; 2]; 3];
+        for (row, bi) in matrix.rows.as_flattened().iter().zip(b.as_flattened_mut()) {
+            for (&aij, xj) in row.as_flattened().iter().zip(flat_x) {
+                for c in 0..2 {
+                    bi[c] += aij * xj[c];
+                }
+            }
+        }
+        let mut lu = matrix;
         lu.factor().unwrap();
-        let cols = [[1.0, -2.0, 0.5], [0.0, 3.0, -1.0]];
-        let mut block: Vec<f64> = (0..3).flat_map(|i| [cols[0][i], cols[1][i]]).collect();
-        lu.solve_block(&mut block, 2);
-        for (c, col) in cols.iter().enumerate() {
-            let mut x = *col;
-            lu.solve(&mut x);
-            for i in 0..3 {
-                assert_eq!(block[i * 2 + c], x[i]);
+        assert_ne!(lu.piv[0][0], 0, "the zero pivot was not swapped");
+        lu.solve_parts(&mut b);
+        for (got, want) in b.as_flattened().iter().zip(flat_x) {
+            for c in 0..2 {
+                assert!((got[c] - want[c]).abs() < 1e-13, "{got:?} against {want:?}");
             }
         }
     }
 
     #[test]
     fn singular_is_reported() {
-        let mut lu = DenseLu::new(2);
-        lu.matrix_mut().copy_from_slice(&[1.0, 2.0, 2.0, 4.0]);
+        // I − h (A⊗I) diag(J): with A = I/2 and J = 2I every block is zero.
+        let a = [[0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 0.5]];
+        let mut lu = StageLu::<2>::new();
+        for sj in 0..3 {
+            lu.set_stage_column(sj, 1.0, &a, &[[2.0, 0.0], [0.0, 2.0]]);
+        }
         assert_eq!(lu.factor(), Err(Singular));
     }
 }

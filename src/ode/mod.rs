@@ -45,7 +45,7 @@
 mod lu;
 mod radau;
 
-pub(crate) use lu::{DenseLu, SmallLu};
+pub(crate) use lu::{SmallLu, StageLu};
 pub use radau::{replay, solve, solve_recorded};
 
 use crate::scalar::{DualStruct, Scalar};

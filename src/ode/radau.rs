@@ -6,8 +6,8 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::{
-    DenseLu, Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, ReplayFailure,
-    RhsError, Side, SmallLu, Solution, Stats, StepFailure, TimeTerms, Trajectory,
+    Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, ReplayFailure,
+    RhsError, Side, SmallLu, Solution, StageLu, Stats, StepFailure, TimeTerms, Trajectory,
 };
 use crate::scalar::{DualStruct, Scalar};
 use nalgebra::Complex;
@@ -340,7 +340,7 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     /// (α − iβ)/h I − J: the complex-pair block.
     pair_lu: Option<SmallLu<Complex<f64>, N>>,
     /// Exact stage matrix I − h (A⊗I) diag(J_1, J_2, J_3) for the derivative parts.
-    sens_lu: DenseLu,
+    sens_lu: StageLu<N>,
     /// The branch of a switched right-hand side the current step evaluates.
     side: Side,
     /// The accepted steps and outputs, when recording for [`replay`].
@@ -354,8 +354,6 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     /// The Jacobian and f in the full scalar at the last stage of the step's derivative parts,
     /// evaluated with the derivative parts of the step's start.
     last_stage_dual: Option<StageDual<S::Scalar, N>>,
-    /// Storage of the stage sensitivities' right-hand sides, 3N × the derivative directions.
-    sens_block: Vec<f64>,
 }
 
 /// The real Jacobian and f in the full scalar at one stage.
@@ -385,14 +383,13 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             stats: Stats::default(),
             real_lu: None,
             pair_lu: None,
-            sens_lu: DenseLu::new(3 * N),
+            sens_lu: StageLu::new(),
             side: Side::Auto,
             record: None,
             lu_key: None,
             stage_terms: [TimeTerms::new(f64::NAN); 3],
             last_stage: ([f64::NAN; N], [f64::NAN; N]),
             last_stage_dual: None,
-            sens_block: Vec::new(),
         }
     }
 
@@ -1254,62 +1251,43 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             return Ok([lift(&z[0]), lift(&z[1]), lift(&z[2])]);
         }
         let a = self.tab.a;
-        let mut fd: [[S::Scalar; N]; 3] = [[S::Scalar::from(0.0); N]; 3];
-        {
-            let n3 = 3 * N;
-            for sj in 0..3 {
-                let ts = t + self.tab.c[sj] * h;
-                // Stage value with the derivative parts of y and the real increment: its
-                // derivative part is J_s ẏ + ∂f/∂μ.
-                let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z[sj][i]);
-                let (jac, fs) = self
-                    .sys
-                    .stage_derivatives(ts, &ys, self.side)
-                    .map_err(StepFailure::Rhs)?;
-                fd[sj] = fs;
-                if sj == 2 {
-                    self.last_stage_dual = Some((jac, fs));
-                }
-                self.stats.jacobian_evals += 1;
-                self.stats.rhs_evals_dual += 1;
-                let m = self.sens_lu.matrix_mut();
-                for si in 0..3 {
-                    for i in 0..N {
-                        for j in 0..N {
-                            let delta = if si == sj && i == j { 1.0 } else { 0.0 };
-                            m[(si * N + i) * n3 + sj * N + j] = delta - h * a[si][sj] * jac[i][j];
-                        }
-                    }
-                }
+        let mut fd = [[S::Scalar::zero_parts(); N]; 3];
+        for (sj, fd_s) in fd.iter_mut().enumerate() {
+            let ts = t + self.tab.c[sj] * h;
+            // Stage value with the derivative parts of y and the real increment: its
+            // derivative part is J_s ẏ + ∂f/∂μ.
+            let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z[sj][i]);
+            let (jac, fs) = self
+                .sys
+                .stage_derivatives(ts, &ys, self.side)
+                .map_err(StepFailure::Rhs)?;
+            *fd_s = std::array::from_fn(|i| fs[i].parts());
+            if sj == 2 {
+                self.last_stage_dual = Some((jac, fs));
             }
+            self.stats.jacobian_evals += 1;
+            self.stats.rhs_evals_dual += 1;
+            self.sens_lu.set_stage_column(sj, h, &a, &jac);
         }
         self.stats.factorizations += 1;
         self.sens_lu
             .factor()
             .map_err(|_| StepFailure::SingularSensitivityMatrix)?;
-        // The derivative parts as one 3N × M block of plain numbers: one solve for all
-        // directions, each row update contiguous.
-        let m = S::Scalar::N_DERIV;
-        let mut block = std::mem::take(&mut self.sens_block);
-        block.clear();
-        block.resize(3 * N * m, 0.0);
-        for s in 0..3 {
-            for i in 0..N {
-                let row = &mut block[(s * N + i) * m..(s * N + i + 1) * m];
-                for (k, x) in row.iter_mut().enumerate() {
-                    let (d0, d1, d2) = (fd[0][i].deriv(k), fd[1][i].deriv(k), fd[2][i].deriv(k));
-                    *x = (d0 * a[s][0] + d1 * a[s][1] + d2 * a[s][2]) * h;
+        // The right-hand sides h (A⊗I) ∂f: one row of derivative parts per (stage, component),
+        // solved for all directions at once.
+        let mut block = [[S::Scalar::zero_parts(); N]; 3];
+        for (s, rows) in block.iter_mut().enumerate() {
+            for (i, row) in rows.iter_mut().enumerate() {
+                let (d0, d1, d2) = (fd[0][i].as_ref(), fd[1][i].as_ref(), fd[2][i].as_ref());
+                for (k, x) in row.as_mut().iter_mut().enumerate() {
+                    *x = (d0[k] * a[s][0] + d1[k] * a[s][1] + d2[k] * a[s][2]) * h;
                 }
             }
         }
-        self.sens_lu.solve_block(&mut block, m);
-        let out = std::array::from_fn(|s| {
-            std::array::from_fn(|i| {
-                S::Scalar::from_parts(z[s][i], &block[(s * N + i) * m..(s * N + i + 1) * m])
-            })
-        });
-        self.sens_block = block;
-        Ok(out)
+        self.sens_lu.solve_parts(&mut block);
+        Ok(std::array::from_fn(|s| {
+            std::array::from_fn(|i| S::Scalar::with_parts(z[s][i], block[s][i]))
+        }))
     }
 
     /// f(t, y) in the full scalar when its derivative parts enter the error norm, else `None`.
