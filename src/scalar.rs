@@ -57,20 +57,32 @@ pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {
     /// ```
     fn from_parts(re: f64, d: &[f64]) -> Self;
 
-    /// The derivative parts as a fixed-size array, `[f64; N_DERIV]`: arithmetic on a block of
-    /// them compiles to loops of known length.
+    /// The derivative parts as a fixed-size array, `[f64; N_DERIV]`: arithmetic on them in
+    /// place compiles to loops of known length, without copies.
     type Parts: AsRef<[f64]> + AsMut<[f64]> + Copy + Send + Sync + std::fmt::Debug;
 
-    /// The derivative parts (zeros when absent).
+    /// The derivative parts, or `None` where none are stored (all zero).
     ///
     /// ```
     /// use neolung::scalar::Scalar;
     /// use num_dual::DualSVec64;
     /// let x = DualSVec64::<2>::from_parts(1.0, &[3.0, 4.0]);
-    /// assert_eq!(x.parts(), [3.0, 4.0]);
-    /// assert_eq!(2.0_f64.parts(), []);
+    /// assert_eq!(x.parts_ref(), Some(&[3.0, 4.0]));
+    /// assert_eq!(DualSVec64::<2>::from(1.0).parts_ref(), None);
+    /// assert_eq!(2.0_f64.parts_ref(), None);
     /// ```
-    fn parts(&self) -> Self::Parts;
+    fn parts_ref(&self) -> Option<&Self::Parts>;
+
+    /// The derivative parts to write in place (stored as zeros first where none were).
+    ///
+    /// ```
+    /// use neolung::scalar::Scalar;
+    /// use num_dual::DualSVec64;
+    /// let mut x = DualSVec64::<2>::from(1.0);
+    /// x.parts_mut()[1] = 5.0;
+    /// assert_eq!((x.deriv(0), x.deriv(1)), (0.0, 5.0));
+    /// ```
+    fn parts_mut(&mut self) -> &mut Self::Parts;
 
     /// Derivative parts that are all zero.
     ///
@@ -80,16 +92,6 @@ pub trait Scalar: DualNum<Primitive = f64> + Copy + Send + Sync {
     /// assert_eq!(<DualSVec64<3> as Scalar>::zero_parts(), [0.0; 3]);
     /// ```
     fn zero_parts() -> Self::Parts;
-
-    /// Builds a scalar from its real part and its derivative parts.
-    ///
-    /// ```
-    /// use neolung::scalar::{DualStruct, Scalar};
-    /// use num_dual::DualSVec64;
-    /// let x = DualSVec64::<2>::with_parts(2.0, [1.0, -1.0]);
-    /// assert_eq!((x.re(), x.deriv(0), x.deriv(1)), (2.0, 1.0, -1.0));
-    /// ```
-    fn with_parts(re: f64, parts: Self::Parts) -> Self;
 
     /// The same derivative parts with another real part.
     ///
@@ -117,16 +119,16 @@ impl Scalar for f64 {
     }
     type Parts = [f64; 0];
     #[inline]
-    fn parts(&self) -> [f64; 0] {
-        []
+    fn parts_ref(&self) -> Option<&[f64; 0]> {
+        None
+    }
+    #[inline]
+    fn parts_mut(&mut self) -> &mut [f64; 0] {
+        &mut []
     }
     #[inline]
     fn zero_parts() -> [f64; 0] {
         []
-    }
-    #[inline]
-    fn with_parts(re: f64, _parts: [f64; 0]) -> Self {
-        re
     }
     #[inline]
     fn with_re(self, re: f64) -> Self {
@@ -149,22 +151,21 @@ impl<const M: usize> Scalar for DualSVec64<M> {
     }
     type Parts = [f64; M];
     #[inline]
-    fn parts(&self) -> [f64; M] {
-        match &self.eps.0 {
-            Some(v) => {
-                let [parts] = v.data.0;
-                parts
-            }
-            None => [0.0; M],
-        }
+    fn parts_ref(&self) -> Option<&[f64; M]> {
+        self.eps.0.as_ref().map(|v| {
+            let [parts] = &v.data.0;
+            parts
+        })
+    }
+    #[inline]
+    fn parts_mut(&mut self) -> &mut [f64; M] {
+        let v = self.eps.0.get_or_insert_with(SVector::zeros);
+        let [parts] = &mut v.data.0;
+        parts
     }
     #[inline]
     fn zero_parts() -> [f64; M] {
         [0.0; M]
-    }
-    #[inline]
-    fn with_parts(re: f64, parts: [f64; M]) -> Self {
-        DualSVec64::new(re, Derivative::some(SVector::from(parts)))
     }
     #[inline]
     fn with_re(mut self, re: f64) -> Self {

@@ -111,23 +111,26 @@ impl<const N: usize> StageLu<N> {
         Ok(())
     }
 
-    /// Solves `A X = B` in place (after a successful [`factor`](Self::factor)) for a block `B`
-    /// with one row of right-hand sides per (stage, component): all of them at once, each
-    /// elimination step one row update.
-    pub fn solve_parts<P: AsRef<[f64]> + AsMut<[f64]>>(&self, b: &mut [[P; N]; 3]) {
+    /// Solves `A Ẋ = Ḃ` in place (after a successful [`factor`](Self::factor)) for the
+    /// derivative parts of `b`, one row per (stage, component): every direction at once, each
+    /// elimination step one row update. The real parts are left as they are.
+    pub fn solve_parts<D: Scalar>(&self, b: &mut [[D; N]; 3]) {
         let b = b.as_flattened_mut();
         let rows = self.rows.as_flattened();
         for (k, &p) in self.piv.as_flattened().iter().enumerate() {
-            if p != k {
-                b.swap(k, p);
+            if p > k {
+                let (upper, lower) = b.split_at_mut(p);
+                std::mem::swap(upper[k].parts_mut(), lower[0].parts_mut());
             }
         }
         for (i, row) in rows.iter().enumerate().skip(1) {
             let (done, rest) = b.split_at_mut(i);
-            let target = rest[0].as_mut();
+            let target = rest[0].parts_mut().as_mut();
             for (&l, bj) in row.as_flattened()[..i].iter().zip(done.iter()) {
-                if l != 0.0 {
-                    for (x, &y) in target.iter_mut().zip(bj.as_ref()) {
+                if l != 0.0
+                    && let Some(src) = bj.parts_ref()
+                {
+                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
                         *x -= y * l;
                     }
                 }
@@ -136,10 +139,12 @@ impl<const N: usize> StageLu<N> {
         let inv_diag = self.inv_diag.as_flattened();
         for (i, row) in rows.iter().enumerate().rev() {
             let (head, tail) = b.split_at_mut(i + 1);
-            let target = head[i].as_mut();
+            let target = head[i].parts_mut().as_mut();
             for (&u, bj) in row.as_flattened()[i + 1..].iter().zip(tail.iter()) {
-                if u != 0.0 {
-                    for (x, &y) in target.iter_mut().zip(bj.as_ref()) {
+                if u != 0.0
+                    && let Some(src) = bj.parts_ref()
+                {
+                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
                         *x -= y * u;
                     }
                 }
@@ -255,6 +260,46 @@ impl<const N: usize> SmallLu<f64, N> {
     }
 }
 
+impl<const N: usize> SmallLu<f64, N> {
+    /// Solves `A ẋ = ḃ` in place for the derivative parts of `b` alone (the real parts are
+    /// left as they are): each elimination step one row update of every direction.
+    pub fn solve_parts<D: Scalar>(&self, b: &mut [D; N]) {
+        for k in 0..N {
+            let p = self.piv[k];
+            if p > k {
+                let (upper, lower) = b.split_at_mut(p);
+                std::mem::swap(upper[k].parts_mut(), lower[0].parts_mut());
+            }
+        }
+        for i in 1..N {
+            let (done, rest) = b.split_at_mut(i);
+            let target = rest[0].parts_mut().as_mut();
+            for (&l, bj) in self.lu[i][..i].iter().zip(done.iter()) {
+                if let Some(src) = bj.parts_ref() {
+                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
+                        *x -= y * l;
+                    }
+                }
+            }
+        }
+        for i in (0..N).rev() {
+            let (head, tail) = b.split_at_mut(i + 1);
+            let target = head[i].parts_mut().as_mut();
+            for (&u, bj) in self.lu[i][i + 1..].iter().zip(tail.iter()) {
+                if let Some(src) = bj.parts_ref() {
+                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
+                        *x -= y * u;
+                    }
+                }
+            }
+            let d = self.inv_diag[i];
+            for x in target.iter_mut() {
+                *x *= d;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -291,20 +336,22 @@ mod tests {
 
     #[test]
     fn a_stage_block_solve_inverts_the_matrix() {
+        use num_dual::DualSVec64;
         let matrix = pivoting_stage_matrix();
         assert_eq!(matrix.rows[0][0][0][0], 0.0);
-        // X: two right-hand sides per row; B = A X by the unfactored rows.
+        // Ẋ: two directions per row; Ḃ = A Ẋ by the unfactored rows.
         let x: [[[f64; 2]; 2]; 3] = [
             [[1.0, -2.0], [0.5, 3.0]],
             [[-1.5, 0.25], [2.0, -0.75]],
             [[4.0, 1.0], [-3.0, 0.125]],
         ];
         let flat_x = x.as_flattened();
-        let mut b = [[[0.0; 2]; 2]; 3];
+        let mut b: [[DualSVec64<2>; 2]; 3] =
+            std::array::from_fn(|s| std::array::from_fn(|i| DualSVec64::from((s * 2 + i) as f64)));
         for (row, bi) in matrix.rows.as_flattened().iter().zip(b.as_flattened_mut()) {
             for (&aij, xj) in row.as_flattened().iter().zip(flat_x) {
                 for c in 0..2 {
-                    bi[c] += aij * xj[c];
+                    bi.parts_mut()[c] += aij * xj[c];
                 }
             }
         }
@@ -312,9 +359,31 @@ mod tests {
         lu.factor().unwrap();
         assert_ne!(lu.piv[0][0], 0, "the zero pivot was not swapped");
         lu.solve_parts(&mut b);
-        for (got, want) in b.as_flattened().iter().zip(flat_x) {
+        for (k, (got, want)) in b.as_flattened().iter().zip(flat_x).enumerate() {
+            assert_eq!(got.re, k as f64, "a real part moved");
             for c in 0..2 {
-                assert!((got[c] - want[c]).abs() < 1e-13, "{got:?} against {want:?}");
+                let d = got.deriv(c);
+                assert!((d - want[c]).abs() < 1e-13, "{d} against {}", want[c]);
+            }
+        }
+    }
+
+    #[test]
+    fn a_parts_solve_equals_the_dual_solve() {
+        use num_dual::DualSVec64;
+        // Needs a row swap: the first pivot is zero.
+        let lu = SmallLu::factor([[0.0, 2.0, 1.0], [1.0, 1.0, 0.0], [4.0, 0.5, 3.0]]).unwrap();
+        let parts = [[1.0, -2.0], [0.5, 3.0], [-1.0, 0.25]];
+        let b: [DualSVec64<2>; 3] =
+            std::array::from_fn(|i| DualSVec64::from_parts(i as f64, &parts[i]));
+        let mut duals = b;
+        lu.solve_scalar(&mut duals);
+        let mut in_place = b;
+        lu.solve_parts(&mut in_place);
+        for (i, (x, d)) in in_place.iter().zip(&duals).enumerate() {
+            assert_eq!(x.re, i as f64, "a real part moved");
+            for k in 0..2 {
+                assert!((x.deriv(k) - d.deriv(k)).abs() <= 1e-15 * d.deriv(k).abs().max(1.0));
             }
         }
     }

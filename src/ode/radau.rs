@@ -9,7 +9,7 @@ use super::{
     Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, ReplayFailure,
     RhsError, Side, SmallLu, Solution, StageLu, Stats, StepFailure, TimeTerms, Trajectory,
 };
-use crate::scalar::{DualStruct, Scalar};
+use crate::scalar::Scalar;
 use nalgebra::Complex;
 
 /// Method constants of the 3-stage Radau IIA method.
@@ -361,6 +361,16 @@ type StageDual<D, const N: usize> = ([[f64; N]; N], [D; N]);
 
 fn real_parts<D: Scalar, const N: usize>(y: &[D; N]) -> [f64; N] {
     std::array::from_fn(|i| y[i].re())
+}
+
+/// The derivative parts of each component, `zero` where none are stored.
+fn parts_refs<'a, D: Scalar>(y: &'a [D], zero: &'a D::Parts) -> impl Fn(usize) -> &'a [f64] {
+    move |i| {
+        y.get(i)
+            .and_then(Scalar::parts_ref)
+            .unwrap_or(zero)
+            .as_ref()
+    }
 }
 
 impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
@@ -813,21 +823,65 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             &state_norm,
         );
         if let Some(f0d) = f0 {
+            let zero = S::Scalar::zero_parts();
+            let (y_p, y_new_p) = (parts_refs(y, &zero), parts_refs(y_new, &zero));
             let sens_norm = |e: &[S::Scalar]| {
+                let e_p = parts_refs(e, &zero);
                 let mut norm = 0.0f64;
                 for k in 0..S::Scalar::N_DERIV {
                     let q = (0..N).map(|i| {
-                        let sc = atol[i] + rtol * y[i].deriv(k).abs().max(y_new[i].deriv(k).abs());
-                        (e[i].deriv(k) / sc).powi(2)
+                        let sc = atol[i] + rtol * y_p(i)[k].abs().max(y_new_p(i)[k].abs());
+                        (e_p(i)[k] / sc).powi(2)
                     });
                     norm = norm.max((q.sum::<f64>() / N as f64).sqrt());
                 }
                 norm
             };
-            let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs(t, y, side);
-            err = err.max(self.estimate(t, h_step, y, f0d, stages.zd, refine, &rhs, &sens_norm));
+            let mut sens_err = match self.sens_estimate(h_step, f0d, stages.zd) {
+                Some(e) => sens_norm(&e),
+                None => f64::INFINITY,
+            };
+            if sens_err >= 1.0 && refine {
+                // RADAU5's refinement evaluates f at y + e, so needs the full scalar (rare:
+                // the first step and after a rejection).
+                let rhs = |t: f64, y: &[S::Scalar; N]| sys.rhs(t, y, side);
+                sens_err = self.estimate(t, h_step, y, f0d, stages.zd, refine, &rhs, &sens_norm);
+            }
+            // NaN fails the test as ∞ does (`max` would drop it).
+            err = if sens_err.is_finite() {
+                err.max(sens_err)
+            } else {
+                f64::INFINITY
+            };
         }
         err
+    }
+
+    /// The derivative parts of RADAU5's embedded error estimate,
+    /// `(γ0/h − J)⁻¹ [ḟ(y0) + Σ dd_s Ż_s / h]`, computed on the parts alone (the estimate is
+    /// linear in them); the real parts of the result are zero.
+    fn sens_estimate(
+        &self,
+        h: f64,
+        f0: &[S::Scalar; N],
+        zd: &[[S::Scalar; N]; 3],
+    ) -> Option<[S::Scalar; N]> {
+        let lu = self.real_lu.as_ref()?;
+        let dd = self.tab.dd;
+        let zero = S::Scalar::zero_parts();
+        let (f, z) = (
+            parts_refs(f0, &zero),
+            zd.each_ref().map(|z| parts_refs(z, &zero)),
+        );
+        let mut e = [S::Scalar::from(0.0); N];
+        for (i, ei) in e.iter_mut().enumerate() {
+            let (fi, z0, z1, z2) = (f(i), z[0](i), z[1](i), z[2](i));
+            for (k, x) in ei.parts_mut().as_mut().iter_mut().enumerate() {
+                *x = fi[k] + (z0[k] * dd[0] + z1[k] * dd[1] + z2[k] * dd[2]) / h;
+            }
+        }
+        lu.solve_parts(&mut e);
+        Some(e)
     }
 
     /// f at the end point of an accepted step, for the next step's error estimate. The method
@@ -882,9 +936,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     ) -> [S::Scalar; N] {
         std::array::from_fn(|i| {
             let mut f = fs[i].with_re(f_end_re[i]);
-            for j in 0..N {
-                // The last stage increment without its real part: ẏ_end − ẏ_start.
-                f += (dz[j] - dz[j].re()) * jac[i][j];
+            let parts = f.parts_mut().as_mut();
+            // The last stage increment's derivative parts are ẏ_end − ẏ_start.
+            for (&jij, dzj) in jac[i].iter().zip(dz) {
+                if let Some(d) = dzj.parts_ref() {
+                    for (x, &dk) in parts.iter_mut().zip(d.as_ref()) {
+                        *x += dk * jij;
+                    }
+                }
             }
             f
         })
@@ -1251,7 +1310,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             return Ok([lift(&z[0]), lift(&z[1]), lift(&z[2])]);
         }
         let a = self.tab.a;
-        let mut fd = [[S::Scalar::zero_parts(); N]; 3];
+        let mut fd = [[S::Scalar::from(0.0); N]; 3];
         for (sj, fd_s) in fd.iter_mut().enumerate() {
             let ts = t + self.tab.c[sj] * h;
             // Stage value with the derivative parts of y and the real increment: its
@@ -1261,7 +1320,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 .sys
                 .stage_derivatives(ts, &ys, self.side)
                 .map_err(StepFailure::Rhs)?;
-            *fd_s = std::array::from_fn(|i| fs[i].parts());
+            *fd_s = fs;
             if sj == 2 {
                 self.last_stage_dual = Some((jac, fs));
             }
@@ -1273,21 +1332,22 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         self.sens_lu
             .factor()
             .map_err(|_| StepFailure::SingularSensitivityMatrix)?;
-        // The right-hand sides h (A⊗I) ∂f: one row of derivative parts per (stage, component),
-        // solved for all directions at once.
-        let mut block = [[S::Scalar::zero_parts(); N]; 3];
-        for (s, rows) in block.iter_mut().enumerate() {
-            for (i, row) in rows.iter_mut().enumerate() {
-                let (d0, d1, d2) = (fd[0][i].as_ref(), fd[1][i].as_ref(), fd[2][i].as_ref());
-                for (k, x) in row.as_mut().iter_mut().enumerate() {
-                    *x = (d0[k] * a[s][0] + d1[k] * a[s][1] + d2[k] * a[s][2]) * h;
+        // Real parts from Newton; derivative parts from the right-hand sides h (A⊗I) ∂f,
+        // solved in place for all directions at once.
+        let zero = S::Scalar::zero_parts();
+        let d = fd.each_ref().map(|f| parts_refs(f, &zero));
+        let mut zd: [[S::Scalar; N]; 3] =
+            std::array::from_fn(|s| std::array::from_fn(|i| S::Scalar::from(z[s][i])));
+        for (s, zd_s) in zd.iter_mut().enumerate() {
+            for (i, x) in zd_s.iter_mut().enumerate() {
+                let (d0, d1, d2) = (d[0](i), d[1](i), d[2](i));
+                for (k, xk) in x.parts_mut().as_mut().iter_mut().enumerate() {
+                    *xk = (d0[k] * a[s][0] + d1[k] * a[s][1] + d2[k] * a[s][2]) * h;
                 }
             }
         }
-        self.sens_lu.solve_parts(&mut block);
-        Ok(std::array::from_fn(|s| {
-            std::array::from_fn(|i| S::Scalar::with_parts(z[s][i], block[s][i]))
-        }))
+        self.sens_lu.solve_parts(&mut zd);
+        Ok(zd)
     }
 
     /// f(t, y) in the full scalar when its derivative parts enter the error norm, else `None`.
