@@ -1015,42 +1015,45 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let (g, al, be) = (self.tab.gamma0 / h, self.tab.alpha / h, self.tab.beta / h);
         // The same h and Jacobian as the last factorization: reuse it (RADAU5 keeps h fixed for
         // small changes to get here).
-        let cached = match (self.real_lu, self.pair_lu, &self.lu_key) {
-            (Some(r), Some(p), Some((hk, jk))) if *hk == h && jk == jac => Some((r, p)),
-            _ => None,
-        };
-        let (real_lu, pair_lu) = match cached {
-            Some(lus) => lus,
-            None => {
-                let real: [[f64; N]; N] = std::array::from_fn(|i| {
-                    std::array::from_fn(|j| if i == j { g } else { 0.0 } - jac[i][j])
-                });
-                let shift = Complex::new(al, -be);
-                let pair: [[Complex<f64>; N]; N] = std::array::from_fn(|i| {
-                    std::array::from_fn(|j| {
-                        let d = if i == j {
-                            shift
-                        } else {
-                            Complex::new(0.0, 0.0)
-                        };
-                        d - Complex::new(jac[i][j], 0.0)
-                    })
-                });
-                self.stats.factorizations += 2;
-                let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair))
-                else {
-                    self.real_lu = None;
-                    self.lu_key = None;
-                    return Newton::Failed {
-                        factor: 0.5,
-                        reason: StepFailure::SingularNewtonMatrix,
+        let cached = matches!(
+            (&self.real_lu, &self.pair_lu, &self.lu_key),
+            (Some(_), Some(_), Some((hk, jk))) if *hk == h && jk == jac
+        );
+        if !cached {
+            let real: [[f64; N]; N] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| if i == j { g } else { 0.0 } - jac[i][j])
+            });
+            let shift = Complex::new(al, -be);
+            let pair: [[Complex<f64>; N]; N] = std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    let d = if i == j {
+                        shift
+                    } else {
+                        Complex::new(0.0, 0.0)
                     };
+                    d - Complex::new(jac[i][j], 0.0)
+                })
+            });
+            self.stats.factorizations += 2;
+            let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair)) else {
+                self.real_lu = None;
+                self.lu_key = None;
+                return Newton::Failed {
+                    factor: 0.5,
+                    reason: StepFailure::SingularNewtonMatrix,
                 };
-                self.real_lu = Some(real_lu);
-                self.pair_lu = Some(pair_lu);
-                self.lu_key = Some((h, *jac));
-                (real_lu, pair_lu)
-            }
+            };
+            self.real_lu = Some(real_lu);
+            self.pair_lu = Some(pair_lu);
+            self.lu_key = Some((h, *jac));
+        }
+        // Borrowed, not copied (a few hundred bytes per step): the iteration below touches
+        // other fields only.
+        let (Some(real_lu), Some(pair_lu)) = (&self.real_lu, &self.pair_lu) else {
+            return Newton::Failed {
+                factor: 0.5,
+                reason: StepFailure::SingularNewtonMatrix,
+            };
         };
 
         let (tm, ti) = (self.tab.t, self.tab.ti);
@@ -1383,7 +1386,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let dd = self.tab.dd;
         let f2: [E; N] =
             std::array::from_fn(|i| (z[0][i] * dd[0] + z[1][i] * dd[1] + z[2][i] * dd[2]) / h);
-        let Some(lu) = self.real_lu else {
+        let Some(lu) = &self.real_lu else {
             return f64::INFINITY;
         };
         let mut e: [E; N] = std::array::from_fn(|i| f0[i] + f2[i]);
