@@ -116,24 +116,28 @@ impl<Mo: ParametricModel<N>, const M: usize, const N: usize, const K: usize>
         y: &[DualSVec64<M>; N],
         side: Side,
     ) -> Result<StageDerivatives<DualSVec64<M>, N>, RhsError> {
-        let mut yk = [DualSVec64::<K>::from(0.0); N];
-        for (i, (slot, yi)) in yk.iter_mut().zip(y).enumerate() {
-            let mut d = [0.0; K];
-            if let Some(unit) = d.get_mut(i) {
-                *unit = 1.0;
-            }
-            *slot = DualSVec64::<K>::from_parts(yi.re, &d);
-        }
+        let yk: [DualSVec64<K>; N] =
+            std::array::from_fn(|i| DualSVec64::<K>::from_re(y[i].re).derivative(i));
         let f = self.model.rhs(&self.c, t, &yk, side)?;
-        let jac: [[f64; N]; N] = f.map(|fi| std::array::from_fn(|j| fi.deriv(j)));
+        // The derivative parts read in place (a copy of 24 of them is a memcpy call).
+        let (zero_k, zero_m) = ([0.0; K], [0.0; M]);
+        let fk = f.each_ref().map(|fi| fi.parts_ref().unwrap_or(&zero_k));
+        let jac: [[f64; N]; N] =
+            fk.map(|p| std::array::from_fn(|j| p.get(j).copied().unwrap_or(0.0)));
+        let ydot = y.each_ref().map(|yi| yi.parts_ref().unwrap_or(&zero_m));
         let mut fd = [DualSVec64::<M>::from(0.0); N];
-        for ((slot, fi), row) in fd.iter_mut().zip(&f).zip(&jac) {
+        for (((slot, fi), pk), row) in fd.iter_mut().zip(&f).zip(&fk).zip(&jac) {
             // d f/dμ_k along the solution: ∂f/∂y · ẏ_k + ∂f/∂μ_k.
-            let d: [f64; M] = std::array::from_fn(|k| {
-                let chain: f64 = row.iter().zip(y).map(|(j, yj)| j * yj.deriv(k)).sum();
-                fi.deriv(N + k) + chain
-            });
-            *slot = DualSVec64::<M>::from_parts(fi.re, &d);
+            *slot = DualSVec64::<M>::from(fi.re);
+            let d = slot.parts_mut();
+            for (&jij, yj) in row.iter().zip(&ydot) {
+                for (x, &s) in d.iter_mut().zip(yj.iter()) {
+                    *x += jij * s;
+                }
+            }
+            for (x, &v) in d.iter_mut().zip(pk.iter().skip(N)) {
+                *x += v;
+            }
         }
         Ok((jac, fd))
     }
