@@ -115,44 +115,56 @@ impl<const N: usize> StageLu<N> {
     /// derivative parts of `b`, one row per (stage, component): every direction at once, each
     /// elimination step one row update. The real parts are left as they are.
     pub fn solve_parts<D: Scalar>(&self, b: &mut [[D; N]; 3]) {
-        let b = b.as_flattened_mut();
         let rows = self.rows.as_flattened();
-        for (k, &p) in self.piv.as_flattened().iter().enumerate() {
-            if p > k {
-                let (upper, lower) = b.split_at_mut(p);
-                std::mem::swap(upper[k].parts_mut(), lower[0].parts_mut());
+        substitute_parts(
+            b.as_flattened_mut(),
+            self.piv.as_flattened(),
+            self.inv_diag.as_flattened(),
+            |i| rows[i].as_flattened(),
+        );
+    }
+}
+
+/// Forward and back substitution on the derivative parts of `b` alone (the real parts are left
+/// as they are), for an LU with row interchanges `piv`, `row(i)` the factored row i (L's
+/// multipliers left of the diagonal, U from it on) and `inv_diag` the 1/u_ii: every direction
+/// at once, each elimination step one row update, zero multipliers skipped.
+fn substitute_parts<'r, D: Scalar>(
+    b: &mut [D],
+    piv: &[usize],
+    inv_diag: &[f64],
+    row: impl Fn(usize) -> &'r [f64],
+) {
+    for (k, &p) in piv.iter().enumerate() {
+        if p > k {
+            let (upper, lower) = b.split_at_mut(p);
+            std::mem::swap(upper[k].parts_mut(), lower[0].parts_mut());
+        }
+    }
+    let axpy = |target: &mut [f64], c: f64, src: &D| {
+        if c != 0.0
+            && let Some(src) = src.parts_ref()
+        {
+            for (x, &y) in target.iter_mut().zip(src.as_ref()) {
+                *x -= y * c;
             }
         }
-        for (i, row) in rows.iter().enumerate().skip(1) {
-            let (done, rest) = b.split_at_mut(i);
-            let target = rest[0].parts_mut().as_mut();
-            for (&l, bj) in row.as_flattened()[..i].iter().zip(done.iter()) {
-                if l != 0.0
-                    && let Some(src) = bj.parts_ref()
-                {
-                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
-                        *x -= y * l;
-                    }
-                }
-            }
+    };
+    for i in 1..b.len() {
+        let (done, rest) = b.split_at_mut(i);
+        let target = rest[0].parts_mut().as_mut();
+        for (&l, bj) in row(i)[..i].iter().zip(done.iter()) {
+            axpy(target, l, bj);
         }
-        let inv_diag = self.inv_diag.as_flattened();
-        for (i, row) in rows.iter().enumerate().rev() {
-            let (head, tail) = b.split_at_mut(i + 1);
-            let target = head[i].parts_mut().as_mut();
-            for (&u, bj) in row.as_flattened()[i + 1..].iter().zip(tail.iter()) {
-                if u != 0.0
-                    && let Some(src) = bj.parts_ref()
-                {
-                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
-                        *x -= y * u;
-                    }
-                }
-            }
-            let d = inv_diag[i];
-            for x in target.iter_mut() {
-                *x *= d;
-            }
+    }
+    for (i, &d) in inv_diag.iter().enumerate().rev() {
+        let (head, tail) = b.split_at_mut(i + 1);
+        let target = head[i].parts_mut().as_mut();
+        for (&u, bj) in row(i)[i + 1..].iter().zip(tail.iter()) {
+            axpy(target, u, bj);
+        }
+        for x in target.iter_mut() {
+            *x *= d;
         }
     }
 }
@@ -235,6 +247,12 @@ impl<T: PivotField, const N: usize> SmallLu<T, N> {
 }
 
 impl<const N: usize> SmallLu<f64, N> {
+    /// Solves `A ẋ = ḃ` in place for the derivative parts of `b` alone (the real parts are
+    /// left as they are): each elimination step one row update of every direction.
+    pub fn solve_parts<D: Scalar>(&self, b: &mut [D; N]) {
+        substitute_parts(b, &self.piv, self.inv_diag.as_slice(), |i| &self.lu[i]);
+    }
+
     /// Solves `A x = b` in place for a right-hand side that may carry derivative parts.
     pub fn solve_scalar<D: Scalar>(&self, b: &mut [D]) {
         for k in 0..N {
@@ -256,46 +274,6 @@ impl<const N: usize> SmallLu<f64, N> {
                 s -= b[j] * self.lu[i][j];
             }
             b[i] = s * self.inv_diag[i];
-        }
-    }
-}
-
-impl<const N: usize> SmallLu<f64, N> {
-    /// Solves `A ẋ = ḃ` in place for the derivative parts of `b` alone (the real parts are
-    /// left as they are): each elimination step one row update of every direction.
-    pub fn solve_parts<D: Scalar>(&self, b: &mut [D; N]) {
-        for k in 0..N {
-            let p = self.piv[k];
-            if p > k {
-                let (upper, lower) = b.split_at_mut(p);
-                std::mem::swap(upper[k].parts_mut(), lower[0].parts_mut());
-            }
-        }
-        for i in 1..N {
-            let (done, rest) = b.split_at_mut(i);
-            let target = rest[0].parts_mut().as_mut();
-            for (&l, bj) in self.lu[i][..i].iter().zip(done.iter()) {
-                if let Some(src) = bj.parts_ref() {
-                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
-                        *x -= y * l;
-                    }
-                }
-            }
-        }
-        for i in (0..N).rev() {
-            let (head, tail) = b.split_at_mut(i + 1);
-            let target = head[i].parts_mut().as_mut();
-            for (&u, bj) in self.lu[i][i + 1..].iter().zip(tail.iter()) {
-                if let Some(src) = bj.parts_ref() {
-                    for (x, &y) in target.iter_mut().zip(src.as_ref()) {
-                        *x -= y * u;
-                    }
-                }
-            }
-            let d = self.inv_diag[i];
-            for x in target.iter_mut() {
-                *x *= d;
-            }
         }
     }
 }
