@@ -14,6 +14,8 @@
 //! ```
 
 use nalgebra::SVector;
+mod dense;
+pub use dense::DenseDual;
 /// Re-exported for `re()`, the real part of any [`Scalar`].
 pub use num_dual::DualStruct;
 use num_dual::{Derivative, DualNum, DualSVec64};

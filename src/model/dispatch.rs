@@ -1,6 +1,6 @@
 //! The compile-time derivative sizes, written once: a run-time number of parameter directions
 //! is mapped to a compiled `DualSVec64<M>` (padded with zero directions up to the next size) and
-//! to the wide `DualSVec64<K>`, `K = N + M`, in which one evaluation of the right-hand side gives
+//! to the wide `DenseDual<K>`, `K = N + M`, in which one evaluation of the right-hand side gives
 //! the stage Jacobian and ∂f/∂μ together.
 
 /// Most parameter directions in one dual solve.

@@ -2,8 +2,7 @@
 
 use super::ParametricModel;
 use crate::ode::{self, OdeSystem, RhsError, Side, StageDerivatives, TimeTerms};
-use crate::scalar::Scalar;
-use num_dual::DualSVec64;
+use crate::scalar::{DenseDual, Scalar};
 
 /// A model with its constants in scalar `D` (and in the real and Jacobian scalars the integrator
 /// needs besides), as an [`OdeSystem`].
@@ -21,7 +20,7 @@ pub struct System<'m, Mo: ParametricModel<N>, D: Scalar, const N: usize> {
     model: &'m Mo,
     c: Mo::Constants<D>,
     c_re: Mo::Constants<f64>,
-    c_jac: Mo::Constants<DualSVec64<N>>,
+    c_jac: Mo::Constants<DenseDual<N>>,
     wide: Option<Box<dyn StageEval<D, N> + 'm>>,
 }
 
@@ -41,7 +40,7 @@ impl<'m, Mo: ParametricModel<N>, D: Scalar, const N: usize> System<'m, Mo, D, N>
     /// ```
     pub fn new(model: &'m Mo, c: Mo::Constants<D>) -> Self {
         let c_re = Mo::map_constants(&c, |d: D| d.re());
-        let c_jac = Mo::map_constants(&c_re, DualSVec64::<N>::from);
+        let c_jac = Mo::map_constants(&c_re, DenseDual::<N>::from);
         System {
             model,
             c,
@@ -64,8 +63,9 @@ impl<'m, Mo: ParametricModel<N>, D: Scalar, const N: usize> System<'m, Mo, D, N>
     }
 }
 
-impl<'m, Mo: ParametricModel<N>, const M: usize, const N: usize> System<'m, Mo, DualSVec64<M>, N> {
-    /// The system evaluating its stage derivatives in one `K = N + M`-direction evaluation, from
+impl<'m, Mo: ParametricModel<N>, D: Scalar, const N: usize> System<'m, Mo, D, N> {
+    /// The system evaluating its stage derivatives in one `K = N + M`-direction evaluation (in
+    /// [`DenseDual`]: every value there carries derivatives), from
     /// the same constants with parameter direction `j` at direction `N + j` ([`seeded`] with
     /// offset `N`). Where one evaluation of a Jacobian (`N` directions) and one of `M` would
     /// compute every real part twice, this computes it once. Unchanged unless `K = N + M`.
@@ -74,11 +74,11 @@ impl<'m, Mo: ParametricModel<N>, const M: usize, const N: usize> System<'m, Mo, 
     /// # use neolung::doc_models::Decay;
     /// use neolung::model::{ParametricModel, System, seeded};
     /// use neolung::ode::{Options, solve};
-    /// use neolung::scalar::Scalar;
+    /// use neolung::scalar::{DenseDual, Scalar};
     /// use num_dual::DualSVec64;
     /// let p = [2.0, 1.0];
     /// let narrow = Decay.constants(&seeded::<DualSVec64<1>>(&p, &[0], 0)).unwrap();
-    /// let wide = Decay.constants(&seeded::<DualSVec64<2>>(&p, &[0], 1)).unwrap();
+    /// let wide = Decay.constants(&seeded::<DenseDual<2>>(&p, &[0], 1)).unwrap();
     /// let sys = System::new(&Decay, narrow).with_wide_constants::<2>(wide);
     /// let y0 = [DualSVec64::<1>::from(1.0)];
     /// let sol = solve(&sys, 0.0, y0, &[1.0], &Options::default()).unwrap();
@@ -86,8 +86,8 @@ impl<'m, Mo: ParametricModel<N>, const M: usize, const N: usize> System<'m, Mo, 
     /// let exact = -2.0 * (-2.0f64).exp();
     /// assert!((sol.y[0][0].deriv(0) - exact).abs() < 1e-7);
     /// ```
-    pub fn with_wide_constants<const K: usize>(self, wide: Mo::Constants<DualSVec64<K>>) -> Self {
-        if K != N + M {
+    pub fn with_wide_constants<const K: usize>(self, wide: Mo::Constants<DenseDual<K>>) -> Self {
+        if K != N + D::N_DERIV {
             return self;
         }
         let stage = WideStage::<'m, Mo, N, K> {
@@ -104,41 +104,39 @@ impl<'m, Mo: ParametricModel<N>, const M: usize, const N: usize> System<'m, Mo, 
 /// The model's constants in `K = N + M` directions: state directions first, then parameters.
 struct WideStage<'m, Mo: ParametricModel<N>, const N: usize, const K: usize> {
     model: &'m Mo,
-    c: Mo::Constants<DualSVec64<K>>,
+    c: Mo::Constants<DenseDual<K>>,
 }
 
-impl<Mo: ParametricModel<N>, const M: usize, const N: usize, const K: usize>
-    StageEval<DualSVec64<M>, N> for WideStage<'_, Mo, N, K>
+impl<Mo: ParametricModel<N>, D: Scalar, const N: usize, const K: usize> StageEval<D, N>
+    for WideStage<'_, Mo, N, K>
 {
-    fn eval(
-        &self,
-        t: f64,
-        y: &[DualSVec64<M>; N],
-        side: Side,
-    ) -> Result<StageDerivatives<DualSVec64<M>, N>, RhsError> {
-        let yk: [DualSVec64<K>; N] =
-            std::array::from_fn(|i| DualSVec64::<K>::from_re(y[i].re).derivative(i));
-        let f = self.model.rhs(&self.c, t, &yk, side)?;
-        // The derivative parts read in place (a copy of 24 of them is a memcpy call).
-        let (zero_k, zero_m) = ([0.0; K], [0.0; M]);
-        let fk = f.each_ref().map(|fi| fi.parts_ref().unwrap_or(&zero_k));
-        let jac: [[f64; N]; N] =
-            fk.map(|p| std::array::from_fn(|j| p.get(j).copied().unwrap_or(0.0)));
-        let ydot = y.each_ref().map(|yi| yi.parts_ref().unwrap_or(&zero_m));
-        let mut fd = [DualSVec64::<M>::from(0.0); N];
-        for (((slot, fi), pk), row) in fd.iter_mut().zip(&f).zip(&fk).zip(&jac) {
-            // d f/dμ_k along the solution: ∂f/∂y · ẏ_k + ∂f/∂μ_k.
-            *slot = DualSVec64::<M>::from(fi.re);
-            let d = slot.parts_mut();
-            for (&jij, yj) in row.iter().zip(&ydot) {
-                for (x, &s) in d.iter_mut().zip(yj.iter()) {
-                    *x += jij * s;
+    fn eval(&self, t: f64, y: &[D; N], side: Side) -> Result<StageDerivatives<D, N>, RhsError> {
+        // State i carries unit direction i and, in the parameter directions, its own derivative
+        // parts ẏ_i: the parameter directions of f are then d f/dμ_k along the solution,
+        // ∂f/∂y · ẏ_k + ∂f/∂μ_k, from the dual arithmetic itself.
+        let yk: [DenseDual<K>; N] = std::array::from_fn(|i| {
+            let mut v = DenseDual::variable(y[i].re(), i);
+            if let Some(parts) = y[i].parts_ref() {
+                for (x, &s) in v.eps.iter_mut().skip(N).zip(parts.as_ref()) {
+                    *x = s;
                 }
             }
-            for (x, &v) in d.iter_mut().zip(pk.iter().skip(N)) {
-                *x += v;
+            v
+        });
+        let f = self.model.rhs(&self.c, t, &yk, side)?;
+        let jac: [[f64; N]; N] = f.each_ref().map(|fi| std::array::from_fn(|j| fi.deriv(j)));
+        let fd = f.each_ref().map(|fi| {
+            let mut slot = D::from(fi.re);
+            for (x, &v) in slot
+                .parts_mut()
+                .as_mut()
+                .iter_mut()
+                .zip(fi.eps.iter().skip(N))
+            {
+                *x = v;
             }
-        }
+            slot
+        });
         Ok((jac, fd))
     }
 }

@@ -48,8 +48,7 @@ mod radau;
 pub(crate) use lu::{SmallLu, StageLu};
 pub use radau::{replay, solve, solve_recorded};
 
-use crate::scalar::{DualStruct, Scalar};
-use num_dual::DualSVec64;
+use crate::scalar::{DenseDual, DualStruct, Scalar};
 use serde::Serialize;
 
 /// Why a right-hand side could not be evaluated (typically: the state left the model's domain).
@@ -338,7 +337,8 @@ impl Side {
     }
 }
 
-/// The Jacobian of `f` at `y` from one evaluation in `N`-direction dual numbers (no differencing).
+/// The Jacobian of `f` at `y` from one evaluation in `N`-direction dual numbers (no differencing;
+/// [`DenseDual`](crate::scalar::DenseDual), as every value carries all `N` directions).
 ///
 /// ```
 /// let j = neolung::ode::jacobian_from_duals(&[2.0, 3.0], |y| Ok([y[0] * y[1], y[0]])).unwrap();
@@ -348,14 +348,11 @@ impl Side {
 #[allow(clippy::indexing_slicing)]
 pub fn jacobian_from_duals<const N: usize>(
     y: &[f64; N],
-    f: impl FnOnce(&[DualSVec64<N>; N]) -> Result<[DualSVec64<N>; N], RhsError>,
+    f: impl FnOnce(&[DenseDual<N>; N]) -> Result<[DenseDual<N>; N], RhsError>,
 ) -> Result<[[f64; N]; N], RhsError> {
-    let yd: [DualSVec64<N>; N] =
-        std::array::from_fn(|i| DualSVec64::<N>::from_re(y[i]).derivative(i));
+    let yd: [DenseDual<N>; N] = std::array::from_fn(|i| DenseDual::variable(y[i], i));
     let fd = f(&yd)?;
-    Ok(std::array::from_fn(|i| {
-        std::array::from_fn(|j| fd[i].deriv(j))
-    }))
+    Ok(std::array::from_fn(|i| fd[i].eps))
 }
 
 /// Integrator settings.

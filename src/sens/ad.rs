@@ -15,8 +15,7 @@ use crate::model::{
     observe, seeded,
 };
 use crate::ode::{self, Options, Trajectory};
-use crate::scalar::{DualStruct, Scalar};
-use num_dual::DualSVec64;
+use crate::scalar::{DenseDual, DualStruct, Scalar};
 use std::time::Instant;
 
 /// Exact relative sensitivities with respect to the parameters at positions `wrt`, at the
@@ -129,7 +128,7 @@ fn dispatch<Mo: ParametricModel<N>, const N: usize>(
 impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N> {
     type Output = Result<Sensitivities, SensError>;
 
-    /// A solve in `DualSVec64<M>`, its stage derivatives in one `DualSVec64<K>` evaluation.
+    /// A solve in `DenseDual<M>`, its stage derivatives in one `DenseDual<K>` evaluation.
     fn visit<const M: usize, const K: usize>(self) -> Self::Output {
         let Run {
             model,
@@ -140,8 +139,8 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
             opts,
         } = self;
         let start = Instant::now();
-        let c = model.constants(&seeded::<DualSVec64<M>>(p, wrt, 0))?;
-        let wide = model.constants(&seeded::<DualSVec64<K>>(p, wrt, N))?;
+        let c = model.constants(&seeded::<DenseDual<M>>(p, wrt, 0))?;
+        let wide = model.constants(&seeded::<DenseDual<K>>(p, wrt, N))?;
         let sys = System::new(model, c).with_wide_constants::<K>(wide);
         let y0 = model.initial_state(sys.constants());
         let sol = match path {

@@ -182,7 +182,7 @@ fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
     use neolung::lung::params::ParamId;
     use neolung::model::{ParametricModel, System, seeded};
     use neolung::ode;
-    use neolung::scalar::Scalar;
+    use neolung::scalar::{DenseDual, Scalar};
     use num_dual::DualSVec64;
     let s = Scenario::HighGrunt;
     let m = model(s, &s.params()).unwrap();
@@ -191,7 +191,7 @@ fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
     let wrt = indices(&[ParamId::Amus, ParamId::k]);
     let narrow = || m.constants(&seeded::<DualSVec64<2>>(&p, &wrt, 0)).unwrap();
     let wide = m
-        .constants(&seeded::<DualSVec64<6>>(&p, &wrt, N_STATES))
+        .constants(&seeded::<DenseDual<6>>(&p, &wrt, N_STATES))
         .unwrap();
     let opts = Options {
         sens_error_control: false,
