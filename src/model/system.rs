@@ -123,7 +123,9 @@ impl<Mo: ParametricModel<N>, D: Scalar, const N: usize, const K: usize> StageEva
             }
             v
         });
-        let f = self.model.rhs(&self.c, t, &yk, side)?;
+        // Borrowed where it is returned (a move would copy the 24-direction result).
+        let result = self.model.rhs(&self.c, t, &yk, side);
+        let f = result.as_ref().map_err(Clone::clone)?;
         let jac: [[f64; N]; N] = f.each_ref().map(|fi| std::array::from_fn(|j| fi.deriv(j)));
         let fd = f.each_ref().map(|fi| {
             let mut slot = D::from(fi.re);

@@ -502,6 +502,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         // The Newton matrix's Jacobian, and whether the next step may use it again.
         let mut jacobian: Option<(f64, Side, [[f64; N]; N])> = None;
         let mut reuse_jacobian = false;
+        // The stage increments in the full scalar, rewritten by every step.
+        let mut zd = [[S::Scalar::from(0.0); N]; 3];
 
         while k_out < t_out.len() {
             let target = t_out[k_out];
@@ -572,16 +574,13 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             };
 
             // Derivative parts of the stages: exact, from one linear solve.
-            let zd = match self.stage_sensitivities(t, h_step, &y, &z) {
-                Ok(zd) => zd,
-                Err(reason) => {
-                    self.stats.rejected_steps += 1;
-                    last_failure = reason;
-                    h = h_step * 0.5;
-                    control.reject = true;
-                    continue;
-                }
-            };
+            if let Err(reason) = self.stage_sensitivities(t, h_step, &y, &z, &mut zd) {
+                self.stats.rejected_steps += 1;
+                last_failure = reason;
+                h = h_step * 0.5;
+                control.reject = true;
+                continue;
+            }
 
             let y_new: [S::Scalar; N] = std::array::from_fn(|i| y[i] + zd[2][i]);
             let refine = control.first || control.reject;
@@ -970,6 +969,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let mut y = y0;
         let mut out_t = Vec::new();
         let mut out_y = Vec::new();
+        let mut zd = [[S::Scalar::from(0.0); N]; 3];
         for event in &trajectory.events {
             match *event {
                 Event::Output(t) => {
@@ -979,13 +979,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 Event::Step { t, h, z, side } => {
                     self.side = side;
                     let y_re = real_parts(&y);
-                    let zd = match self.stage_sensitivities(t, h, &y, &z) {
-                        Ok(zd) => zd,
-                        Err(reason) => {
-                            let kind = FailureKind::Replay(ReplayFailure::Step(reason));
-                            return Err(self.fail(kind, t, h, &y_re));
-                        }
-                    };
+                    if let Err(reason) = self.stage_sensitivities(t, h, &y, &z, &mut zd) {
+                        let kind = FailureKind::Replay(ReplayFailure::Step(reason));
+                        return Err(self.fail(kind, t, h, &y_re));
+                    }
                     y = std::array::from_fn(|i| y[i] + zd[2][i]);
                     self.stats.steps += 1;
                 }
@@ -1297,8 +1294,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         (ds.is_finite() && ds.abs() > 1e-12 && ds.abs() < 0.5).then_some(ds)
     }
 
-    /// The stage increments in the full scalar: real parts from Newton, derivative parts from the
-    /// exact linear stage-sensitivity equations
+    /// The stage increments in the full scalar, written to `zd`: real parts from Newton,
+    /// derivative parts from the exact linear stage-sensitivity equations
     /// `Ż = h (A⊗I) [J_s (ẏ + Ż_s) + ∂f/∂μ]` at the converged stages.
     fn stage_sensitivities(
         &mut self,
@@ -1306,51 +1303,42 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         h: f64,
         y: &[S::Scalar; N],
         z: &[[f64; N]; 3],
-    ) -> Result<[[S::Scalar; N]; 3], StepFailure> {
-        let lift =
-            |zs: &[f64; N]| -> [S::Scalar; N] { std::array::from_fn(|i| S::Scalar::from(zs[i])) };
+        zd: &mut [[S::Scalar; N]; 3],
+    ) -> Result<(), StepFailure> {
+        for (zd_s, z_s) in zd.iter_mut().zip(z) {
+            for (x, &re) in zd_s.iter_mut().zip(z_s) {
+                *x = x.with_re(re);
+            }
+        }
         if S::Scalar::N_DERIV == 0 {
-            return Ok([lift(&z[0]), lift(&z[1]), lift(&z[2])]);
+            return Ok(());
         }
         let a = self.tab.a;
-        let mut fd = [[S::Scalar::from(0.0); N]; 3];
-        for (sj, fd_s) in fd.iter_mut().enumerate() {
-            let ts = t + self.tab.c[sj] * h;
+        for (sj, (z_s, c_s)) in z.iter().zip(self.tab.c).enumerate() {
+            let ts = t + c_s * h;
             // Stage value with the derivative parts of y and the real increment: its
             // derivative part is J_s ẏ + ∂f/∂μ.
-            let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z[sj][i]);
-            let (jac, fs) = self
-                .sys
-                .stage_derivatives(ts, &ys, self.side)
-                .map_err(StepFailure::Rhs)?;
-            *fd_s = fs;
-            if sj == 2 {
-                self.last_stage_dual = Some((jac, fs));
-            }
+            let ys: [S::Scalar; N] = std::array::from_fn(|i| y[i] + z_s[i]);
+            // Borrowed where they are returned: 24-direction results are not copied.
+            let derivatives = self.sys.stage_derivatives(ts, &ys, self.side);
+            let (jac, fs) = derivatives
+                .as_ref()
+                .map_err(|e| StepFailure::Rhs(e.clone()))?;
             self.stats.jacobian_evals += 1;
             self.stats.rhs_evals_dual += 1;
-            self.sens_lu.set_stage_column(sj, h, &a, &jac);
+            self.sens_lu.set_stage_column(sj, h, &a, jac);
+            add_stage_rhs(zd, sj, &a, h, fs);
+            if sj == 2 {
+                self.last_stage_dual = derivatives.ok();
+            }
         }
         self.stats.factorizations += 1;
         self.sens_lu
             .factor()
             .map_err(|_| StepFailure::SingularSensitivityMatrix)?;
-        // Real parts from Newton; derivative parts from the right-hand sides h (A⊗I) ∂f,
-        // solved in place for all directions at once.
-        let zero = S::Scalar::zero_parts();
-        let d = fd.each_ref().map(|f| parts_refs(f, &zero));
-        let mut zd: [[S::Scalar; N]; 3] =
-            std::array::from_fn(|s| std::array::from_fn(|i| S::Scalar::from(z[s][i])));
-        for (s, zd_s) in zd.iter_mut().enumerate() {
-            for (i, x) in zd_s.iter_mut().enumerate() {
-                let (d0, d1, d2) = (d[0](i), d[1](i), d[2](i));
-                for (k, xk) in x.parts_mut().as_mut().iter_mut().enumerate() {
-                    *xk = (d0[k] * a[s][0] + d1[k] * a[s][1] + d2[k] * a[s][2]) * h;
-                }
-            }
-        }
-        self.sens_lu.solve_parts(&mut zd);
-        Ok(zd)
+        // Solved in place for all directions at once.
+        self.sens_lu.solve_parts(zd);
+        Ok(())
     }
 
     /// f(t, y) in the full scalar when its derivative parts enter the error norm, else `None`.
@@ -1412,6 +1400,32 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             err.max(1e-10)
         } else {
             f64::INFINITY
+        }
+    }
+}
+
+/// Adds stage `sj`'s term of the stage-sensitivity right-hand sides h (A⊗I) ∂f to the derivative
+/// parts of `zd`, in the order (∂f_1 a_s1 + ∂f_2 a_s2 + ∂f_3 a_s3) h (the first stage sets them,
+/// the last multiplies by h): stages are summed as they are evaluated, with the rounding of the
+/// sum of all three at once.
+fn add_stage_rhs<D: Scalar, const N: usize>(
+    zd: &mut [[D; N]; 3],
+    sj: usize,
+    a: &[[f64; 3]; 3],
+    h: f64,
+    fs: &[D; N],
+) {
+    let zero = D::zero_parts();
+    let d = parts_refs(fs, &zero);
+    for (zd_s, a_s) in zd.iter_mut().zip(a) {
+        let c = a_s[sj];
+        for (i, x) in zd_s.iter_mut().enumerate() {
+            let xk = x.parts_mut().as_mut().iter_mut().zip(d(i));
+            match sj {
+                0 => xk.for_each(|(x, &dk)| *x = dk * c),
+                1 => xk.for_each(|(x, &dk)| *x += dk * c),
+                _ => xk.for_each(|(x, &dk)| *x = (*x + dk * c) * h),
+            }
         }
     }
 }
