@@ -150,22 +150,28 @@ fn substitute_parts<'r, D: Scalar>(
             }
         }
     };
+    // Each target row is updated in a local copy, which the compiler keeps in registers across
+    // its updates, and stored once.
     for i in 1..b.len() {
         let (done, rest) = b.split_at_mut(i);
-        let target = rest[0].parts_mut().as_mut();
+        let target = rest[0].parts_mut();
+        let mut acc = *target;
         for (&l, bj) in row(i)[..i].iter().zip(done.iter()) {
-            axpy(target, l, bj);
+            axpy(acc.as_mut(), l, bj);
         }
+        *target = acc;
     }
     for (i, &d) in inv_diag.iter().enumerate().rev() {
         let (head, tail) = b.split_at_mut(i + 1);
-        let target = head[i].parts_mut().as_mut();
+        let target = head[i].parts_mut();
+        let mut acc = *target;
         for (&u, bj) in row(i)[i + 1..].iter().zip(tail.iter()) {
-            axpy(target, u, bj);
+            axpy(acc.as_mut(), u, bj);
         }
-        for x in target.iter_mut() {
+        for x in acc.as_mut().iter_mut() {
             *x *= d;
         }
+        *target = acc;
     }
 }
 
