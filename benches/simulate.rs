@@ -10,7 +10,7 @@ use neolung::lung::simulation::{InitialPel, SimConfig};
 use neolung::lung::{LungModel, SensParam, fitting, identify};
 use neolung::model::{ParametricModel, System, solve_recorded};
 use neolung::ode::{self, Options};
-use neolung::scalar::Scalar;
+use neolung::scalar::{DenseDual, Scalar};
 use neolung::sens::Method;
 use neolung::sens::ad;
 use neolung::sens::fd::FdOptions;
@@ -52,6 +52,25 @@ fn bench_rhs(c: &mut Criterion) {
     let yd = y.map(|v| DualSVec64::<20>::from_parts(v, &[0.5; 20]));
     group.bench_function("dual20", |b| {
         b.iter(|| neolung::lung::model::evaluate(black_box(&pd), 0.3, black_box(&yd)).expect("rhs"))
+    });
+    // The same in neolung's dense dual number (derivative parts always stored, inlined).
+    let pd = p.lift::<DenseDual<20>>();
+    let yd = y.map(|v| DenseDual::<20>::from_parts(v, &[0.5; 20]));
+    group.bench_function("dense20", |b| {
+        b.iter(|| neolung::lung::model::evaluate(black_box(&pd), 0.3, black_box(&yd)).expect("rhs"))
+    });
+    // What a stage of the 20-direction sensitivity solve evaluates: 4 state + 20 parameter
+    // directions, the right-hand side alone.
+    let pw = p.lift::<DenseDual<24>>();
+    let yw: [DenseDual<24>; 4] = std::array::from_fn(|i| {
+        let mut v = DenseDual::<24>::from_parts(y[i], &[0.5; 24]);
+        v.eps[i] = 1.0;
+        v
+    });
+    group.bench_function("wide24", |b| {
+        b.iter(|| {
+            neolung::lung::model::rhs_on(black_box(&pw), 0.3, black_box(&yw), None).expect("rhs")
+        })
     });
     group.finish();
 }

@@ -1,5 +1,5 @@
 //! The compile-time derivative sizes, written once: a run-time number of parameter directions
-//! is mapped to a compiled `DualSVec64<M>` (padded with zero directions up to the next size) and
+//! is mapped to a compiled `DenseDual<M>` (padded with zero directions up to the next size) and
 //! to the wide `DenseDual<K>`, `K = N + M`, in which one evaluation of the right-hand side gives
 //! the stage Jacobian and ∂f/∂μ together.
 

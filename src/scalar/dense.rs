@@ -1,14 +1,17 @@
 //! A dual number whose `N` derivative parts are always stored: no `Option` to test on every
-//! operation, and every operation inlined.
+//! operation.
 //!
 //! num-dual's `DualSVec64<N>` keeps its derivative parts in an `Option` (a constant carries
-//! none), so each product branches on two options, and at 20 or more directions its products
-//! are function calls returning their result through memory. Where every value carries
-//! derivatives — the stage evaluation seeded in all state and parameter directions, the
+//! none), so each product branches on two options. Where every value carries derivatives — the
+//! sensitivity solve, its stage evaluation seeded in all state and parameter directions, the
 //! state-direction Jacobian — that buys nothing. [`DenseDual`] computes the same quantities with
 //! the same formulas in the same order: results agree with `DualSVec64` bit for bit, except that
 //! a product with a constant is `0 · x` here where num-dual skips it (they differ only where
 //! `x` is infinite or NaN, and then both results are unusable).
+//!
+//! The sums, scalings and elementary functions are always inlined; the product and quotient are
+//! left to the compiler, which keeps some as calls: at 24 directions forcing them inline gave
+//! 2 % more executed instructions and a 4–5 % slower stage evaluation (register spills).
 
 // The product, quotient and remainder rules use other operators inside each operator's impl.
 #![allow(clippy::suspicious_arithmetic_impl)]
@@ -152,7 +155,7 @@ impl<const N: usize> Sub for DenseDual<N> {
 
 impl<const N: usize> Mul for DenseDual<N> {
     type Output = Self;
-    #[inline(always)]
+    #[inline]
     fn mul(self, o: Self) -> Self {
         let (a, b) = (self.re, o.re);
         DenseDual::new(a * b, Self::zip(&self.eps, &o.eps, |x, y| x * b + y * a))
@@ -161,7 +164,7 @@ impl<const N: usize> Mul for DenseDual<N> {
 
 impl<const N: usize> Div for DenseDual<N> {
     type Output = Self;
-    #[inline(always)]
+    #[inline]
     fn div(self, o: Self) -> Self {
         let (a, b) = (self.re, o.re);
         let inv = b.recip();

@@ -3,7 +3,7 @@
 //! integrator's error control. The integrator solves them exactly (staggered direct); no finite
 //! differencing anywhere in this path.
 //!
-//! Derivative sizes are compile-time (`DualSVec64<M>`, stack, `Copy`), chosen by
+//! Derivative sizes are compile-time ([`DenseDual<M>`](crate::scalar::DenseDual), stack, `Copy`), chosen by
 //! [`Dispatch`]: any number of directions is padded with zero directions to the next compiled
 //! size, which costs far less than a heap-allocated `DualDVec64` would.
 // Indices run over the directions of the solve (j < n ≤ M).
