@@ -47,6 +47,36 @@ pub(crate) struct IdentifyOutput {
     pub figures: Vec<PathBuf>,
 }
 
+/// Every scenario's analysis by one method, and their combination.
+type Analysed = (Vec<ScenarioResult>, Combined);
+
+/// Rounds of the whole analysis of every scenario by each method in turn.
+const TIMING_ROUNDS: usize = 3;
+
+/// The analysis of every scenario by each of `methods`, run in [`TIMING_ROUNDS`] alternated
+/// rounds: the median wall time of each method, and its results (identical in every round).
+/// The first run of a process pays for cold caches and first-touch page faults, and this
+/// machine's speed drifts; alternating and taking medians spreads both over all methods, where
+/// one run each in a fixed order would charge them to the first.
+fn timed_alternately(
+    cfg: &SimConfig,
+    methods: [Method; 3],
+) -> Result<([f64; 3], [Analysed; 3]), ReportError> {
+    let mut secs: [Vec<f64>; 3] = Default::default();
+    let mut last: [Option<Analysed>; 3] = Default::default();
+    for _ in 0..TIMING_ROUNDS {
+        for ((method, times), out) in methods.iter().zip(&mut secs).zip(&mut last) {
+            let t = Instant::now();
+            *out = Some(pipeline::all_scenarios(cfg, *method).map_err(pipe_err)?);
+            times.push(t.elapsed().as_secs_f64());
+        }
+    }
+    let [Some(a), Some(b), Some(c)] = last else {
+        return Err(ReportError::Other("no timing round ran".to_string()));
+    };
+    Ok((secs.map(|t| median(&t)), [a, b, c]))
+}
+
 /// Runs the analysis with AD and with the paper's FD and writes the sections into `body`.
 pub(crate) fn write_sections(
     body: &mut String,
@@ -55,22 +85,15 @@ pub(crate) fn write_sections(
     let mut stages = Vec::new();
     let mut figures = Vec::new();
     let cfg = SimConfig::default();
-    let t = Instant::now();
-    let (ad_res, ad_c) = pipeline::all_scenarios(&cfg, Method::Ad).map_err(pipe_err)?;
-    let ad_secs = t.elapsed().as_secs_f64();
-    stages.push(("sensitivities, AD, 6 × 20 parameters".to_string(), ad_secs));
-    let t = Instant::now();
-    let (fd_res, fd_c) =
-        pipeline::all_scenarios(&cfg, Method::Fd(FdOptions::default())).map_err(pipe_err)?;
-    let fd_secs = t.elapsed().as_secs_f64();
-    stages.push(("sensitivities, paper's FD, 6 × 20".to_string(), fd_secs));
-    let t = Instant::now();
     let central = Method::Fd(FdOptions {
         scheme: Scheme::Central,
         ..FdOptions::default()
     });
-    let (cd_res, cd_c) = pipeline::all_scenarios(&cfg, central).map_err(pipe_err)?;
-    let cd_secs = t.elapsed().as_secs_f64();
+    let methods = [Method::Ad, Method::Fd(FdOptions::default()), central];
+    let ([ad_secs, fd_secs, cd_secs], [ad, fd, cd]) = timed_alternately(&cfg, methods)?;
+    let ((ad_res, ad_c), (fd_res, fd_c), (cd_res, cd_c)) = (ad, fd, cd);
+    stages.push(("sensitivities, AD, 6 × 20 parameters".to_string(), ad_secs));
+    stages.push(("sensitivities, paper's FD, 6 × 20".to_string(), fd_secs));
     stages.push(("sensitivities, central FD, 6 × 20".to_string(), cd_secs));
 
     write_rank_table(body, &ad_res, &ad_c);
@@ -314,7 +337,8 @@ fn ad_vs_fd(
     ));
     let _ = writeln!(
         body,
-        "\nWall time for all six scenarios × 20 parameters at 1e-8 (this run, one thread): AD {:.3} s, \
+        "\nWall time for all six scenarios × 20 parameters at 1e-8 (this run, one thread, the median of \
+         {TIMING_ROUNDS} alternated rounds of the three methods): AD {:.3} s, \
          paper's FD {:.3} s ({:.1}× AD), central FD {:.3} s ({:.1}× AD). Integrator steps per scenario: \
          AD {}, FD {} (21 solves), central {} (41 solves).\n",
         ad_secs,
