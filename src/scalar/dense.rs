@@ -697,6 +697,36 @@ mod tests {
         for (name, dense, reference) in cases {
             same(dense(x), reference(rx), name);
         }
+        // The rest of num-dual's functions, where they are defined (x > 1 for acosh).
+        let (y, ry) = pair(1.7, [0.5, -1.0, 3.0]);
+        let more: [Case; 12] = [
+            ("cbrt", |x| x.cbrt(), |x| x.cbrt()),
+            ("log2", |x| x.log2(), |x| x.log2()),
+            ("cosh", |x| x.cosh(), |x| x.cosh()),
+            ("asinh", |x| x.asinh(), |x| x.asinh()),
+            ("acosh", |x| x.acosh(), |x| x.acosh()),
+            ("powi(2)", |x| x.powi(2), |x| x.powi(2)),
+            ("powf(2)", |x| x.powf(2.0), |x| x.powf(2.0)),
+            ("sph_j0", |x| x.sph_j0(), |x| x.sph_j0()),
+            ("sph_j1", |x| x.sph_j1(), |x| x.sph_j1()),
+            ("sph_j2", |x| x.sph_j2(), |x| x.sph_j2()),
+            ("atan2", |x| x.atan2(x * x), |x| x.atan2(x * x)),
+            ("mul_add", |x| x.mul_add(x, x), |x| x.mul_add(x, x)),
+        ];
+        for (name, dense, reference) in more {
+            same(dense(y), reference(ry), name);
+        }
+    }
+
+    #[test]
+    fn signs_follow_the_real_part() {
+        let x = DenseDual::<2>::new(-2.0, [1.0, 3.0]);
+        assert_eq!(x.abs().eps, [-1.0, -3.0]);
+        assert_eq!((x.signum().re, x.signum().eps), (-1.0, [0.0, 0.0]));
+        assert!(x.is_negative() && !x.is_positive());
+        let zero = DenseDual::<2>::new(0.0, [1.0, 3.0]);
+        assert_eq!(zero.abs().eps, [1.0, 3.0]); // +0.0 keeps the derivative, as num-dual
+        assert_eq!(x.abs_sub(&zero).re, 0.0);
     }
 
     #[test]
