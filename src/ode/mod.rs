@@ -338,7 +338,7 @@ impl Side {
 }
 
 /// The Jacobian of `f` at `y` from one evaluation in `N`-direction dual numbers (no differencing;
-/// [`DenseDual`](crate::scalar::DenseDual), as every value carries all `N` directions).
+/// [`DenseDual`], as every value carries all `N` directions).
 ///
 /// ```
 /// let j = neolung::ode::jacobian_from_duals(&[2.0, 3.0], |y| Ok([y[0] * y[1], y[0]])).unwrap();
