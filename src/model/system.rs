@@ -61,9 +61,7 @@ impl<'m, Mo: ParametricModel<N>, D: Scalar, const N: usize> System<'m, Mo, D, N>
     pub fn constants(&self) -> &Mo::Constants<D> {
         &self.c
     }
-}
 
-impl<'m, Mo: ParametricModel<N>, D: Scalar, const N: usize> System<'m, Mo, D, N> {
     /// The system evaluating its stage derivatives in one `K = N + M`-direction evaluation (in
     /// [`DenseDual`]: every value there carries derivatives), from
     /// the same constants with parameter direction `j` at direction `N + j` ([`seeded`] with
@@ -127,18 +125,9 @@ impl<Mo: ParametricModel<N>, D: Scalar, const N: usize, const K: usize> StageEva
         let result = self.model.rhs(&self.c, t, &yk, side);
         let f = result.as_ref().map_err(Clone::clone)?;
         let jac: [[f64; N]; N] = f.each_ref().map(|fi| std::array::from_fn(|j| fi.deriv(j)));
-        let fd = f.each_ref().map(|fi| {
-            let mut slot = D::from(fi.re);
-            for (x, &v) in slot
-                .parts_mut()
-                .as_mut()
-                .iter_mut()
-                .zip(fi.eps.iter().skip(N))
-            {
-                *x = v;
-            }
-            slot
-        });
+        let fd = f
+            .each_ref()
+            .map(|fi| D::from_parts(fi.re, fi.eps.get(N..).unwrap_or_default()));
         Ok((jac, fd))
     }
 }

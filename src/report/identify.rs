@@ -90,8 +90,8 @@ pub(crate) fn write_sections(
         ..FdOptions::default()
     });
     let methods = [Method::Ad, Method::Fd(FdOptions::default()), central];
-    let ([ad_secs, fd_secs, cd_secs], [ad, fd, cd]) = timed_alternately(&cfg, methods)?;
-    let ((ad_res, ad_c), (fd_res, fd_c), (cd_res, cd_c)) = (ad, fd, cd);
+    let ([ad_secs, fd_secs, cd_secs], [(ad_res, ad_c), (fd_res, fd_c), (cd_res, cd_c)]) =
+        timed_alternately(&cfg, methods)?;
     stages.push(("sensitivities, AD, 6 × 20 parameters".to_string(), ad_secs));
     stages.push(("sensitivities, paper's FD, 6 × 20".to_string(), fd_secs));
     stages.push(("sensitivities, central FD, 6 × 20".to_string(), cd_secs));

@@ -192,14 +192,6 @@ impl<const N: usize> Neg for DenseDual<N> {
     }
 }
 
-impl<const N: usize> Neg for &DenseDual<N> {
-    type Output = DenseDual<N>;
-    #[inline(always)]
-    fn neg(self) -> DenseDual<N> {
-        -*self
-    }
-}
-
 impl<const N: usize> Add<f64> for DenseDual<N> {
     type Output = Self;
     #[inline(always)]
@@ -625,9 +617,10 @@ mod tests {
     const N: usize = 3;
     type Reference = DualSVec64<N>;
 
-    /// A function's name, its dense and its num-dual evaluation.
+    /// A function's name, the index of its test point, its dense and its num-dual evaluation.
     type Case = (
         &'static str,
+        usize,
         fn(DenseDual<N>) -> DenseDual<N>,
         fn(Reference) -> Reference,
     );
@@ -670,51 +663,46 @@ mod tests {
 
     #[test]
     fn elementary_functions_match_num_dual_bit_for_bit() {
-        let (x, rx) = pair(0.43, [1.0, 0.25, -2.0]);
-        let cases: [Case; 21] = [
-            ("exp", |x| x.exp(), |x| x.exp()),
-            ("exp_m1", |x| x.exp_m1(), |x| x.exp_m1()),
-            ("exp2", |x| x.exp2(), |x| x.exp2()),
-            ("ln", |x| x.ln(), |x| x.ln()),
-            ("ln_1p", |x| x.ln_1p(), |x| x.ln_1p()),
-            ("log10", |x| x.log10(), |x| x.log10()),
-            ("log(3)", |x| x.log(3.0), |x| x.log(3.0)),
-            ("sqrt", |x| x.sqrt(), |x| x.sqrt()),
-            ("recip", |x| x.recip(), |x| x.recip()),
-            ("powi(5)", |x| x.powi(5), |x| x.powi(5)),
-            ("powf(2.7)", |x| x.powf(2.7), |x| x.powf(2.7)),
-            ("sin", |x| x.sin(), |x| x.sin()),
-            ("cos", |x| x.cos(), |x| x.cos()),
-            ("tan", |x| x.tan(), |x| x.tan()),
-            ("asin", |x| x.asin(), |x| x.asin()),
-            ("acos", |x| x.acos(), |x| x.acos()),
-            ("atan", |x| x.atan(), |x| x.atan()),
-            ("sinh", |x| x.sinh(), |x| x.sinh()),
-            ("tanh", |x| x.tanh(), |x| x.tanh()),
-            ("atanh", |x| x.atanh(), |x| x.atanh()),
-            ("abs of −x", |x| (-x).abs(), |x| (-x).abs()),
+        // Every function at a point where it is defined (x > 1 for acosh, |x| < 1 for asin).
+        let points = [pair(0.43, [1.0, 0.25, -2.0]), pair(1.7, [0.5, -1.0, 3.0])];
+        let cases: [Case; 33] = [
+            ("exp", 0, |x| x.exp(), |x| x.exp()),
+            ("exp_m1", 0, |x| x.exp_m1(), |x| x.exp_m1()),
+            ("exp2", 0, |x| x.exp2(), |x| x.exp2()),
+            ("ln", 0, |x| x.ln(), |x| x.ln()),
+            ("ln_1p", 0, |x| x.ln_1p(), |x| x.ln_1p()),
+            ("log10", 0, |x| x.log10(), |x| x.log10()),
+            ("log(3)", 0, |x| x.log(3.0), |x| x.log(3.0)),
+            ("sqrt", 0, |x| x.sqrt(), |x| x.sqrt()),
+            ("recip", 0, |x| x.recip(), |x| x.recip()),
+            ("powi(5)", 0, |x| x.powi(5), |x| x.powi(5)),
+            ("powf(2.7)", 0, |x| x.powf(2.7), |x| x.powf(2.7)),
+            ("sin", 0, |x| x.sin(), |x| x.sin()),
+            ("cos", 0, |x| x.cos(), |x| x.cos()),
+            ("tan", 0, |x| x.tan(), |x| x.tan()),
+            ("asin", 0, |x| x.asin(), |x| x.asin()),
+            ("acos", 0, |x| x.acos(), |x| x.acos()),
+            ("atan", 0, |x| x.atan(), |x| x.atan()),
+            ("sinh", 0, |x| x.sinh(), |x| x.sinh()),
+            ("tanh", 0, |x| x.tanh(), |x| x.tanh()),
+            ("atanh", 0, |x| x.atanh(), |x| x.atanh()),
+            ("abs of −x", 0, |x| (-x).abs(), |x| (-x).abs()),
+            ("cbrt", 1, |x| x.cbrt(), |x| x.cbrt()),
+            ("log2", 1, |x| x.log2(), |x| x.log2()),
+            ("cosh", 1, |x| x.cosh(), |x| x.cosh()),
+            ("asinh", 1, |x| x.asinh(), |x| x.asinh()),
+            ("acosh", 1, |x| x.acosh(), |x| x.acosh()),
+            ("powi(2)", 1, |x| x.powi(2), |x| x.powi(2)),
+            ("powf(2)", 1, |x| x.powf(2.0), |x| x.powf(2.0)),
+            ("sph_j0", 1, |x| x.sph_j0(), |x| x.sph_j0()),
+            ("sph_j1", 1, |x| x.sph_j1(), |x| x.sph_j1()),
+            ("sph_j2", 1, |x| x.sph_j2(), |x| x.sph_j2()),
+            ("atan2", 1, |x| x.atan2(x * x), |x| x.atan2(x * x)),
+            ("mul_add", 1, |x| x.mul_add(x, x), |x| x.mul_add(x, x)),
         ];
-        for (name, dense, reference) in cases {
+        for (name, point, dense, reference) in cases {
+            let (x, rx) = points[point];
             same(dense(x), reference(rx), name);
-        }
-        // The rest of num-dual's functions, where they are defined (x > 1 for acosh).
-        let (y, ry) = pair(1.7, [0.5, -1.0, 3.0]);
-        let more: [Case; 12] = [
-            ("cbrt", |x| x.cbrt(), |x| x.cbrt()),
-            ("log2", |x| x.log2(), |x| x.log2()),
-            ("cosh", |x| x.cosh(), |x| x.cosh()),
-            ("asinh", |x| x.asinh(), |x| x.asinh()),
-            ("acosh", |x| x.acosh(), |x| x.acosh()),
-            ("powi(2)", |x| x.powi(2), |x| x.powi(2)),
-            ("powf(2)", |x| x.powf(2.0), |x| x.powf(2.0)),
-            ("sph_j0", |x| x.sph_j0(), |x| x.sph_j0()),
-            ("sph_j1", |x| x.sph_j1(), |x| x.sph_j1()),
-            ("sph_j2", |x| x.sph_j2(), |x| x.sph_j2()),
-            ("atan2", |x| x.atan2(x * x), |x| x.atan2(x * x)),
-            ("mul_add", |x| x.mul_add(x, x), |x| x.mul_add(x, x)),
-        ];
-        for (name, dense, reference) in more {
-            same(dense(y), reference(ry), name);
         }
     }
 
