@@ -18,6 +18,7 @@
 )]
 
 pub mod config;
+mod cpu;
 pub mod data;
 #[doc(hidden)]
 pub mod doc_models;

@@ -109,6 +109,36 @@ impl<Mo: ParametricModel<N>, D: Scalar, const N: usize, const K: usize> StageEva
     for WideStage<'_, Mo, N, K>
 {
     fn eval(&self, t: f64, y: &[D; N], side: Side) -> Result<StageDerivatives<D, N>, RhsError> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::cpu::wide_vectors() {
+            // SAFETY: the processor has AVX2 and FMA, detected at run time.
+            return unsafe { self.eval_avx2(t, y, side) };
+        }
+        self.eval_portable(t, y, side)
+    }
+}
+
+impl<Mo: ParametricModel<N>, const N: usize, const K: usize> WideStage<'_, Mo, N, K> {
+    /// [`StageEval::eval`] compiled for AVX2 and FMA (the model's right-hand side is inlined into
+    /// it): the same numbers, with twice the vector width (see `crate::cpu`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn eval_avx2<D: Scalar>(
+        &self,
+        t: f64,
+        y: &[D; N],
+        side: Side,
+    ) -> Result<StageDerivatives<D, N>, RhsError> {
+        self.eval_portable(t, y, side)
+    }
+
+    #[inline(always)]
+    fn eval_portable<D: Scalar>(
+        &self,
+        t: f64,
+        y: &[D; N],
+        side: Side,
+    ) -> Result<StageDerivatives<D, N>, RhsError> {
         // State i carries unit direction i and, in the parameter directions, its own derivative
         // parts ẏ_i: the parameter directions of f are then d f/dμ_k along the solution,
         // ∂f/∂y · ẏ_k + ∂f/∂μ_k, from the dual arithmetic itself.

@@ -61,6 +61,8 @@ impl<const N: usize> StageLu<N> {
 
     /// Sets block column `sj` from stage `sj`'s Jacobian: block (si, sj) is
     /// `δ_{si,sj} I − h a[si][sj] J`.
+    // Inlined into each copy of the stage solve (see `crate::cpu`).
+    #[inline(always)]
     pub fn set_stage_column(&mut self, sj: usize, h: f64, a: &[[f64; 3]; 3], jac: &[[f64; N]; N]) {
         for (si, block) in self.rows.iter_mut().enumerate() {
             let c = h * a[si][sj];
@@ -74,6 +76,8 @@ impl<const N: usize> StageLu<N> {
     }
 
     /// Factors the stored matrix in place.
+    // Inlined into each copy of the stage solve (see `crate::cpu`).
+    #[inline(always)]
     pub fn factor(&mut self) -> Result<(), Singular> {
         let rows = self.rows.as_flattened_mut();
         let piv = self.piv.as_flattened_mut();
@@ -94,18 +98,23 @@ impl<const N: usize> StageLu<N> {
             piv[k] = p;
             rows.swap(k, p);
             let (upper, lower) = rows.split_at_mut(k + 1);
-            let pivot_row = upper[k].as_flattened();
-            let inv = 1.0 / pivot_row[k];
+            let inv = 1.0 / upper[k].as_flattened()[k];
             inv_diag[k] = inv;
+            // U's part of the pivot row right of the pivot, zero elsewhere: the updates below run
+            // over whole rows, whose length the compiler knows (vectorized, unrolled), and leave
+            // the entries left of the pivot as they are (x − l·0 = x).
+            let mut pivot_row = upper[k];
+            pivot_row.as_flattened_mut()[..=k].fill(0.0);
             for row in lower {
-                let row = row.as_flattened_mut();
-                let l = row[k] * inv;
-                row[k] = l;
+                let l = row.as_flattened()[k] * inv;
                 if l != 0.0 {
-                    for (x, &u) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
-                        *x -= l * u;
+                    for (xs, us) in row.iter_mut().zip(&pivot_row) {
+                        for (x, &u) in xs.iter_mut().zip(us) {
+                            *x -= l * u;
+                        }
                     }
                 }
+                row.as_flattened_mut()[k] = l;
             }
         }
         Ok(())
@@ -114,6 +123,8 @@ impl<const N: usize> StageLu<N> {
     /// Solves `A Ẋ = Ḃ` in place (after a successful [`factor`](Self::factor)) for the
     /// derivative parts of `b`, one row per (stage, component): every direction at once, each
     /// elimination step one row update. The real parts are left as they are.
+    // Inlined into each copy of the stage solve (see `crate::cpu`).
+    #[inline(always)]
     pub fn solve_parts<D: Scalar>(&self, b: &mut [[D; N]; 3]) {
         let rows = self.rows.as_flattened();
         substitute_parts(
@@ -129,6 +140,8 @@ impl<const N: usize> StageLu<N> {
 /// as they are), for an LU with row interchanges `piv`, `row(i)` the factored row i (L's
 /// multipliers left of the diagonal, U from it on) and `inv_diag` the 1/u_ii: every direction
 /// at once, each elimination step one row update, zero multipliers skipped.
+// Inlined into each copy of the stage solve (see `crate::cpu`).
+#[inline(always)]
 fn substitute_parts<'r, D: Scalar>(
     b: &mut [D],
     piv: &[usize],

@@ -1305,6 +1305,38 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         z: &[[f64; N]; 3],
         zd: &mut [[S::Scalar; N]; 3],
     ) -> Result<(), StepFailure> {
+        #[cfg(target_arch = "x86_64")]
+        if S::Scalar::N_DERIV > 0 && crate::cpu::wide_vectors() {
+            // SAFETY: the processor has AVX2 and FMA, detected at run time.
+            return unsafe { self.stage_sensitivities_avx2(t, h, y, z, zd) };
+        }
+        self.stage_sensitivities_portable(t, h, y, z, zd)
+    }
+
+    /// [`stage_sensitivities`](Self::stage_sensitivities) compiled for AVX2 and FMA: the same
+    /// numbers, with twice the vector width on the directions (see `crate::cpu`).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn stage_sensitivities_avx2(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[S::Scalar; N],
+        z: &[[f64; N]; 3],
+        zd: &mut [[S::Scalar; N]; 3],
+    ) -> Result<(), StepFailure> {
+        self.stage_sensitivities_portable(t, h, y, z, zd)
+    }
+
+    #[inline(always)]
+    fn stage_sensitivities_portable(
+        &mut self,
+        t: f64,
+        h: f64,
+        y: &[S::Scalar; N],
+        z: &[[f64; N]; 3],
+        zd: &mut [[S::Scalar; N]; 3],
+    ) -> Result<(), StepFailure> {
         for (zd_s, z_s) in zd.iter_mut().zip(z) {
             for (x, &re) in zd_s.iter_mut().zip(z_s) {
                 *x = x.with_re(re);
@@ -1408,6 +1440,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 /// parts of `zd`, in the order (∂f_1 a_s1 + ∂f_2 a_s2 + ∂f_3 a_s3) h (the first stage sets them,
 /// the last multiplies by h): stages are summed as they are evaluated, with the rounding of the
 /// sum of all three at once.
+#[inline(always)]
 fn add_stage_rhs<D: Scalar, const N: usize>(
     zd: &mut [[D; N]; 3],
     sj: usize,

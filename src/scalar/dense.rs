@@ -88,7 +88,18 @@ impl<const N: usize> DenseDual<N> {
     /// `f(x)` given `f0 = f(re)` and `f1 = f'(re)`: the chain rule.
     #[inline(always)]
     fn chain(&self, f0: f64, f1: f64) -> Self {
-        DenseDual::new(f0, self.eps.map(|e| e * f1))
+        DenseDual::new(f0, Self::each(&self.eps, |e| e * f1))
+    }
+
+    /// `f` of every derivative part of `a` (a plain loop: `[T; N]::map` goes through a
+    /// `try_map` the compiler does not always inline, which kept it out of the AVX2 copies).
+    #[inline(always)]
+    fn each(a: &[f64; N], f: impl Fn(f64) -> f64) -> [f64; N] {
+        let mut out = [0.0; N];
+        for (o, &x) in out.iter_mut().zip(a) {
+            *o = f(x);
+        }
+        out
     }
 
     /// Every derivative part of `a` and `b` combined by `f`.
@@ -164,7 +175,7 @@ impl<const N: usize> Mul for DenseDual<N> {
 
 impl<const N: usize> Div for DenseDual<N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn div(self, o: Self) -> Self {
         let (a, b) = (self.re, o.re);
         let inv = b.recip();
@@ -188,7 +199,7 @@ impl<const N: usize> Neg for DenseDual<N> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        DenseDual::new(-self.re, self.eps.map(|e| -e))
+        DenseDual::new(-self.re, Self::each(&self.eps, |e| -e))
     }
 }
 
@@ -214,7 +225,7 @@ impl<const N: usize> Mul<f64> for DenseDual<N> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, o: f64) -> Self {
-        DenseDual::new(self.re * o, self.eps.map(|e| e * o))
+        DenseDual::new(self.re * o, Self::each(&self.eps, |e| e * o))
     }
 }
 
@@ -222,7 +233,7 @@ impl<const N: usize> Div<f64> for DenseDual<N> {
     type Output = Self;
     #[inline(always)]
     fn div(self, o: f64) -> Self {
-        DenseDual::new(self.re / o, self.eps.map(|e| e / o))
+        DenseDual::new(self.re / o, Self::each(&self.eps, |e| e / o))
     }
 }
 

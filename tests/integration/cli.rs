@@ -328,6 +328,63 @@ fn sensitivity_writes_the_scaled_matrix_and_refuses_to_overwrite() {
     assert_eq!(neolung(&forced).0, 0);
 }
 
+/// `neolung` run with `NEOLUNG_PORTABLE=1` (the baseline SSE2 kernels only) or without it (the
+/// AVX2 copies where the CPU has them).
+fn neolung_kernels(portable: bool, args: &[&str]) -> String {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_neolung"));
+    if portable {
+        cmd.env("NEOLUNG_PORTABLE", "1");
+    } else {
+        cmd.env_remove("NEOLUNG_PORTABLE");
+    }
+    let out = cmd.args(args).output().expect("binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// The AVX2 copies of the wide kernels must compute the baseline's numbers bit for bit: the 20
+/// exact sensitivities of a grunting scenario (every digit written, kinks and error control
+/// included), and a whole fit (its replayed sensitivities). On a CPU without AVX2 both runs take
+/// the baseline path and agree trivially.
+#[test]
+fn wide_vector_kernels_agree_with_the_portable_ones_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = |portable: bool| {
+        let out = dir.path().join(if portable { "portable" } else { "wide" });
+        let args = ["sensitivity", "--scenario", "low-grunt", "--params", "all"];
+        let mut args = args.to_vec();
+        args.extend(["--out", out.to_str().unwrap()]);
+        neolung_kernels(portable, &args);
+        std::fs::read_to_string(out.join("low-grunt/sensitivity.csv")).unwrap()
+    };
+    let (wide, portable) = (csv(false), csv(true));
+    assert_eq!(wide.lines().count(), 401);
+    assert!(wide == portable, "the sensitivity matrices differ");
+    let fit = |portable: bool| {
+        let args = [
+            "fit",
+            "--scenario",
+            "low-none",
+            "--noise",
+            "0.02",
+            "--seed",
+            "3",
+            "--json",
+        ];
+        let mut v: serde_json::Value =
+            serde_json::from_str(&neolung_kernels(portable, &args)).unwrap();
+        v.as_object_mut().unwrap().remove("wall_seconds");
+        v
+    };
+    let (wide, portable) = (fit(false), fit(true));
+    assert!(wide["iterations"].as_u64().unwrap() > 0);
+    assert_eq!(wide, portable);
+}
+
 #[test]
 fn identify_finds_the_papers_estimated_subset() {
     let (code, stdout, stderr) = neolung(&["identify", "--json"]);
