@@ -96,15 +96,19 @@ impl<const N: usize> StageLu<N> {
                 return Err(Singular);
             }
             piv[k] = p;
+            // Divided before the swap, whose moves then overlap the division's latency.
+            let inv = 1.0 / rows[p].as_flattened()[k];
+            inv_diag[k] = inv;
             rows.swap(k, p);
             let (upper, lower) = rows.split_at_mut(k + 1);
-            let inv = 1.0 / upper[k].as_flattened()[k];
-            inv_diag[k] = inv;
             // U's part of the pivot row right of the pivot, zero elsewhere: the updates below run
             // over whole rows, whose length the compiler knows (vectorized, unrolled), and leave
-            // the entries left of the pivot as they are (x − l·0 = x).
+            // the entries left of the pivot as they are (x − l·0 = x). Zeroed by a select over
+            // the whole row, not a fill of its first k + 1 entries (a `memset` call).
             let mut pivot_row = upper[k];
-            pivot_row.as_flattened_mut()[..=k].fill(0.0);
+            for (j, x) in pivot_row.as_flattened_mut().iter_mut().enumerate() {
+                *x = if j > k { *x } else { 0.0 };
+            }
             for row in lower {
                 let l = row.as_flattened()[k] * inv;
                 if l != 0.0 {
