@@ -11,6 +11,7 @@ use std::sync::OnceLock;
 
 /// Whether the AVX2 + FMA copies of the wide kernels may run here; `NEOLUNG_PORTABLE=1` in the
 /// environment turns them off (to compare, or to rule them out).
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) fn wide_vectors() -> bool {
     static WIDE: OnceLock<bool> = OnceLock::new();
     *WIDE.get_or_init(|| {
