@@ -154,10 +154,16 @@ impl<Mo: ParametricModel<N>, const N: usize, const K: usize> WideStage<'_, Mo, N
         // Borrowed where it is returned (a move would copy the 24-direction result).
         let result = self.model.rhs(&self.c, t, &yk, side);
         let f = result.as_ref().map_err(Clone::clone)?;
-        let jac: [[f64; N]; N] = f.each_ref().map(|fi| std::array::from_fn(|j| fi.deriv(j)));
-        let fd = f
-            .each_ref()
-            .map(|fi| D::from_parts(fi.re, fi.eps.get(N..).unwrap_or_default()));
+        // Plain loops: `[T; N]::map` goes through a `try_map` the compiler does not always
+        // inline, which would run this copy at the baseline vector width.
+        let mut jac = [[0.0; N]; N];
+        let mut fd = [D::from(0.0); N];
+        for ((row, x), fi) in jac.iter_mut().zip(&mut fd).zip(f) {
+            for (x, &e) in row.iter_mut().zip(&fi.eps) {
+                *x = e;
+            }
+            *x = D::from_parts(fi.re, fi.eps.get(N..).unwrap_or_default());
+        }
         Ok((jac, fd))
     }
 }
