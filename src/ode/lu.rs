@@ -82,17 +82,16 @@ impl<const N: usize> StageLu<N> {
         let rows = self.rows.as_flattened_mut();
         let piv = self.piv.as_flattened_mut();
         let inv_diag = self.inv_diag.as_flattened_mut();
+        // The pivot of column k: the first row from k on with the largest |entry|. Column 0's
+        // is searched here; each later column's as the elimination updates its entries.
+        let first = rows
+            .iter()
+            .map(|row| row.as_flattened()[0].abs())
+            .enumerate();
+        let (mut p, mut best) = first.fold((0, -1.0f64), largest_first);
         for k in 0..rows.len() {
-            let (p, best) = rows
-                .iter()
-                .enumerate()
-                .skip(k)
-                .map(|(i, row)| (i, row.as_flattened()[k].abs()))
-                .fold(
-                    (k, -1.0f64),
-                    |acc, (i, v)| if v > acc.1 { (i, v) } else { acc },
-                );
-            if best <= 0.0 || !best.is_finite() {
+            // Zero or infinite (two comparisons; `is_finite` is integer bit work).
+            if !(best > 0.0 && best < f64::INFINITY) {
                 return Err(Singular);
             }
             piv[k] = p;
@@ -109,7 +108,8 @@ impl<const N: usize> StageLu<N> {
             for (j, x) in pivot_row.as_flattened_mut().iter_mut().enumerate() {
                 *x = if j > k { *x } else { 0.0 };
             }
-            for row in lower {
+            let mut next = (k + 1, -1.0f64);
+            for (i, row) in lower.iter_mut().enumerate() {
                 let l = row.as_flattened()[k] * inv;
                 if l != 0.0 {
                     for (xs, us) in row.iter_mut().zip(&pivot_row) {
@@ -119,7 +119,11 @@ impl<const N: usize> StageLu<N> {
                     }
                 }
                 row.as_flattened_mut()[k] = l;
+                if let Some(&x) = row.as_flattened().get(k + 1) {
+                    next = largest_first(next, (k + 1 + i, x.abs()));
+                }
             }
+            (p, best) = next;
         }
         Ok(())
     }
@@ -138,6 +142,13 @@ impl<const N: usize> StageLu<N> {
             |i| rows[i].as_flattened(),
         );
     }
+}
+
+/// The pivot search's step: `(i, v)` replaces the best so far only if strictly larger, so the
+/// first of equal entries wins (and a NaN never does).
+#[inline(always)]
+fn largest_first(best: (usize, f64), (i, v): (usize, f64)) -> (usize, f64) {
+    if v > best.1 { (i, v) } else { best }
 }
 
 /// Forward and back substitution on the derivative parts of `b` alone (the real parts are left
