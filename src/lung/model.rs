@@ -357,6 +357,7 @@ pub struct Algebraic<D> {
 /// let slope = (lung_volume(&p, 2.0 + h).0 - lung_volume(&p, 2.0 - h).0) / (2.0 * h);
 /// assert!(va > 0.0 && ((ca - slope) / ca).abs() < 1e-7);
 /// ```
+// Inlined into the AVX2 copy of the wide stage evaluation (see `neolung::model::System`).
 #[inline(always)]
 pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
     let ekp = (-(p.k * pel)).exp();
@@ -379,6 +380,7 @@ pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
 /// assert!(pcw.is_finite() && slope > 0.0);
 /// assert!(chest_wall_pressure(&p, p.rv - 1.0).is_err()); // V_cw ≤ RV is outside the domain
 /// ```
+// Inlined into the AVX2 copy of the wide stage evaluation (see `neolung::model::System`).
 #[inline(always)]
 pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, D), DomainError> {
     let x = (vcw - p.rv) * p.inv_bw;
@@ -457,6 +459,7 @@ pub fn evaluate_on<D: Scalar>(
 /// let y = [-4.0, 1.0, 1.5, 0.1];
 /// assert_eq!(rhs_on(&p, 0.7, &y, None).unwrap(), evaluate_on(&p, 0.7, &y, None).unwrap().0);
 /// ```
+// Inlined into the AVX2 copy of the wide stage evaluation (see `neolung::model::System`).
 #[inline(always)]
 pub fn rhs_on<D: Scalar>(
     p: &ModelParams<D>,
@@ -492,6 +495,7 @@ pub fn muscle_pressure<D: Scalar>(p: &ModelParams<D>, t: f64) -> D {
 /// let pmus = muscle_pressure(&p, 0.7);
 /// assert_eq!(rhs_given_pmus(&p, pmus, &y, None).unwrap(), rhs_on(&p, 0.7, &y, None).unwrap());
 /// ```
+// Inlined into the AVX2 copy of the wide stage evaluation (see `neolung::model::System`).
 #[inline(always)]
 pub fn rhs_given_pmus<D: Scalar>(
     p: &ModelParams<D>,
