@@ -1305,8 +1305,16 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         z: &[[f64; N]; 3],
         zd: &mut [[S::Scalar; N]; 3],
     ) -> Result<(), StepFailure> {
+        for (zd_s, z_s) in zd.iter_mut().zip(z) {
+            for (x, &re) in zd_s.iter_mut().zip(z_s) {
+                *x = x.with_re(re);
+            }
+        }
+        if S::Scalar::N_DERIV == 0 {
+            return Ok(());
+        }
         #[cfg(target_arch = "x86_64")]
-        if S::Scalar::N_DERIV > 0 && crate::cpu::wide_vectors() {
+        if crate::cpu::wide_vectors() {
             // SAFETY: the processor has AVX2 and FMA, detected at run time.
             return unsafe { self.stage_sensitivities_avx2(t, h, y, z, zd) };
         }
@@ -1328,6 +1336,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         self.stage_sensitivities_portable(t, h, y, z, zd)
     }
 
+    /// The derivative parts of `zd` (its real parts already set).
     #[inline(always)]
     fn stage_sensitivities_portable(
         &mut self,
@@ -1337,14 +1346,6 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         z: &[[f64; N]; 3],
         zd: &mut [[S::Scalar; N]; 3],
     ) -> Result<(), StepFailure> {
-        for (zd_s, z_s) in zd.iter_mut().zip(z) {
-            for (x, &re) in zd_s.iter_mut().zip(z_s) {
-                *x = x.with_re(re);
-            }
-        }
-        if S::Scalar::N_DERIV == 0 {
-            return Ok(());
-        }
         let a = self.tab.a;
         for (sj, (z_s, c_s)) in z.iter().zip(self.tab.c).enumerate() {
             let ts = t + c_s * h;

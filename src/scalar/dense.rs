@@ -9,9 +9,11 @@
 //! a product with a constant is `0 · x` here where num-dual skips it (they differ only where
 //! `x` is infinite or NaN, and then both results are unusable).
 //!
-//! The sums, scalings and elementary functions are always inlined; the product and quotient are
-//! left to the compiler, which keeps some as calls: at 24 directions forcing them inline gave
-//! 2 % more executed instructions and a 4–5 % slower stage evaluation (register spills).
+//! The sums, scalings, quotient and elementary functions are always inlined (a quotient left as
+//! a call ran at the baseline vector width inside the AVX2 copy of the stage evaluation, see
+//! `crate::cpu`); the product is left to the compiler, which keeps some as calls: at 24
+//! directions forcing products and quotients inline at the baseline width gave 2 % more executed
+//! instructions and a 4–5 % slower stage evaluation (register spills).
 
 // The product, quotient and remainder rules use other operators inside each operator's impl.
 #![allow(clippy::suspicious_arithmetic_impl)]
