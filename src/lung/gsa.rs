@@ -171,10 +171,7 @@ pub fn setup(
     let period = model.breath_period();
     let breath = (3.0 * period, 4.0 * period);
     let end = breath.1.max(ANALYSIS_WINDOW.1);
-    let times: Vec<f64> = (cfg.grid().map_err(model_err)?)
-        .into_iter()
-        .filter(|&t| t <= end + 1e-9)
-        .collect();
+    let times = cfg.grid_until(end).map_err(model_err)?;
     let nominal = solve(&model, &model.parameter_values(), &times, &cfg.solver)
         .map_err(|source| SetupError::Nominal { scenario, source })?;
     let functional = BreathQuantities::new(breath, ANALYSIS_WINDOW, &times, &nominal.observables);
@@ -265,7 +262,8 @@ impl LocalAnalysis {
         let model_err = |source| SetupError::Model { scenario, source };
         let model =
             LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
-        let grid = cfg.grid().map_err(model_err)?;
+        // Ŝ is read on the analysis window alone.
+        let grid = cfg.grid_until(ANALYSIS_WINDOW.1).map_err(model_err)?;
         let idx = SensParam::indices(wrt);
         let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
         let base = model.parameter_values();

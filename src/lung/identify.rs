@@ -82,7 +82,10 @@ pub struct ScenarioResult {
 }
 
 /// The sensitivities of one scenario (its parameters `params`, initial P_el as `cfg` says) with
-/// respect to `wrt` by `method`, on `cfg`'s grid.
+/// respect to `wrt` by `method`, on `cfg`'s grid up to the end of the analysis window
+/// ([`ANALYSIS_WINDOW`], 2–4 s), which is all the analysis reads: the values at those times are
+/// the full grid's, bit for bit, for four fifths of the default grid's work (see
+/// [`SimConfig::grid_until`]). For the whole grid, call [`Method::sensitivities`] on the model.
 ///
 /// ```
 /// use neolung::lung::identify::sensitivities;
@@ -93,7 +96,7 @@ pub struct ScenarioResult {
 /// let s = Scenario::HighNone;
 /// let wrt = SensParam::parse_list("Amus").unwrap();
 /// let sens = sensitivities(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
-/// assert_eq!((sens.t.len(), sens.outputs.clone()), (501, vec!["Vdot".to_string(), "Ppl".to_string()]));
+/// assert_eq!((sens.t.len(), sens.outputs.clone()), (401, vec!["Vdot".to_string(), "Ppl".to_string()]));
 /// // At t = 0 the state is given and P_mus(0) = 0: nothing depends on A_mus yet.
 /// assert!(sens.d[1][0][0].abs() < 1e-12);
 /// ```
@@ -109,7 +112,7 @@ pub fn sensitivities(
         source,
     };
     let model = LungModel::resolve(s, params, cfg.initial_pel).map_err(model_err)?;
-    let grid = cfg.grid().map_err(model_err)?;
+    let grid = cfg.grid_until(ANALYSIS_WINDOW.1).map_err(model_err)?;
     method
         .sensitivities(&model, &SensParam::indices(wrt), &grid, &cfg.solver)
         .map_err(|source| PipelineError::Sens {

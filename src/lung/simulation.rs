@@ -129,6 +129,22 @@ impl SimConfig {
         }
         Ok((0..=n as usize).map(|i| i as f64 * self.dt_out).collect())
     }
+
+    /// [`grid`](Self::grid) up to `end` (s) inclusive: what a computation that uses nothing after
+    /// `end` solves on. The integrator steps onto each output time and never looks past the
+    /// next, so its values at these times are the full grid's, bit for bit.
+    ///
+    /// ```
+    /// use neolung::lung::simulation::SimConfig;
+    /// let g = SimConfig::default().grid_until(4.0).unwrap();
+    /// assert_eq!((g.len(), g[400]), (401, 4.0));
+    /// assert_eq!(g, SimConfig::default().grid().unwrap()[..401]);
+    /// ```
+    pub fn grid_until(&self, end: f64) -> Result<Vec<f64>, SimulationError> {
+        let mut grid = self.grid()?;
+        grid.retain(|&t| t <= end + 1e-9);
+        Ok(grid)
+    }
 }
 
 /// Why a simulation failed.

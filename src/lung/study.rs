@@ -161,7 +161,7 @@ impl StudyConfig {
     }
 
     /// The scenarios as study cases: the model at the scenario's table values, pseudo-data on
-    /// the default simulation grid, kept on the analysis window.
+    /// the default simulation grid up to the analysis window's end, kept on the window.
     ///
     /// ```
     /// use neolung::lung::study::StudyConfig;
@@ -170,7 +170,8 @@ impl StudyConfig {
     /// ```
     pub fn cases(&self) -> Result<Vec<Case<Scenario, LungModel>>, StudyError> {
         let sim = SimConfig::default();
-        let times = sim.grid().map_err(|e| StudyError::Invalid(e.to_string()))?;
+        let times =
+            (sim.grid_until(ANALYSIS_WINDOW.1)).map_err(|e| StudyError::Invalid(e.to_string()))?;
         (self.scenarios.iter())
             .map(|&s| {
                 let stream = Scenario::ALL.iter().position(|&x| x == s).unwrap_or(0) as u16;

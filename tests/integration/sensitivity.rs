@@ -237,3 +237,32 @@ fn the_rumult_column_is_as_accurate_as_the_others_without_grunting() {
         );
     }
 }
+
+/// The pipeline solves only up to the analysis window's end. The integrator steps onto every
+/// output and never looks past the next, so the window's values must be those of the whole
+/// 5-breath grid's solve, bit for bit, exact and differenced, under grunting (kinks) too.
+#[test]
+fn the_window_is_the_whole_grids_solve_bit_for_bit() {
+    use neolung::lung::LungModel;
+    let cfg = SimConfig::default();
+    let full_grid = cfg.grid().unwrap();
+    let wrt = SensParam::parse_list("all").unwrap();
+    for s in [Scenario::LowGrunt, Scenario::HighCpap] {
+        let model = LungModel::resolve(s, &s.params(), cfg.initial_pel).unwrap();
+        for method in [Method::Ad, Method::Fd(FdOptions::default())] {
+            let part = identify::sensitivities(s, &s.params(), &wrt, &cfg, method).unwrap();
+            let idx = SensParam::indices(&wrt);
+            let whole = (method.sensitivities(&model, &idx, &full_grid, &cfg.solver)).unwrap();
+            assert_eq!(part.t.last(), Some(&ANALYSIS_WINDOW.1));
+            assert!(part.stats.steps < whole.stats.steps, "{s}: no work saved");
+            let n = part.t.len();
+            assert_eq!(part.t[..], whole.t[..n]);
+            for (k, (dp, dw)) in part.d.iter().zip(&whole.d).enumerate() {
+                assert_eq!(part.y[k][..], whole.y[k][..n], "{s}, {}", method.name());
+                assert_eq!(dp[..], dw[..n], "{s}, {}", method.name());
+            }
+            let w = ANALYSIS_WINDOW;
+            assert_eq!(part.scaled_matrix(w).unwrap(), whole.scaled_matrix(w).unwrap());
+        }
+    }
+}
