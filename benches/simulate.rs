@@ -102,9 +102,11 @@ fn bench_sensitivities(c: &mut Criterion) {
     group.finish();
 }
 
-/// Issue #15's case: the 20 analysed parameters of every scenario on the 5-breath grid, exact
-/// (one dual solve, sensitivity error control on) against the paper's forward differences (21
-/// real solves), as `neolung sensitivity --scenario S --params all` computes them.
+/// Issue #15's case: the 20 analysed parameters of every scenario, exact (one dual solve,
+/// sensitivity error control on) against the paper's forward differences (21 real solves), as
+/// `neolung sensitivity --scenario S --params all` computes them: on the grid up to the end of
+/// the analysis window (4 s). `sensitivities_20_params_5_breaths` solves the whole 5-breath grid
+/// (the window's values are the same, bit for bit).
 fn bench_sensitivities_20(c: &mut Criterion) {
     let cfg = SimConfig::default();
     let wrt = SensParam::parse_list("all").expect("params");
@@ -118,6 +120,20 @@ fn bench_sensitivities_20(c: &mut Criterion) {
                 })
             });
         }
+    }
+    group.finish();
+    let grid = cfg.grid().expect("default grid");
+    let mut group = c.benchmark_group("sensitivities_20_params_5_breaths");
+    for s in Scenario::ALL {
+        let m = LungModel::resolve(s, &s.params(), cfg.initial_pel).expect("model");
+        let idx = SensParam::indices(&wrt);
+        group.bench_function(format!("{}/ad", s.name()), |b| {
+            b.iter(|| {
+                Method::Ad
+                    .sensitivities(&m, &idx, black_box(&grid), &cfg.solver)
+                    .expect("sensitivities")
+            })
+        });
     }
     group.finish();
 }

@@ -610,6 +610,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             } else {
                 self.side
             };
+            // The method is stiffly accurate: the last stage is the step's end, where the stage
+            // solve's wide evaluation gave the exact Jacobian on this step's side of any kink
+            // (used when the stage time is the end's to the bit; an output time may round).
+            let at_end = t + self.tab.c[2] * h_step == t_new;
+            let end_jacobian = match (landed, &self.last_stage_dual) {
+                (false, Some((jac, _))) if at_end => Some(*jac),
+                _ => None,
+            };
             let ends = (&z, &zd[2]);
             let f_new = match self.end_derivatives(t_new, &y_new, landed, next_side, &jac0, ends) {
                 Ok(f) => f,
@@ -627,6 +635,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             if landed {
                 self.side = next_side;
                 reuse_jacobian = false;
+            }
+            if let (false, Some(jac)) = (reuse_jacobian, end_jacobian) {
+                // The fresh Jacobian the next step would evaluate at its start.
+                jacobian = Some((t_new, self.side, jac));
             }
             let accepted = Accepted {
                 err,

@@ -262,7 +262,10 @@ fn the_window_is_the_whole_grids_solve_bit_for_bit() {
                 assert_eq!(dp[..], dw[..n], "{s}, {}", method.name());
             }
             let w = ANALYSIS_WINDOW;
-            assert_eq!(part.scaled_matrix(w).unwrap(), whole.scaled_matrix(w).unwrap());
+            assert_eq!(
+                part.scaled_matrix(w).unwrap(),
+                whole.scaled_matrix(w).unwrap()
+            );
         }
     }
 }
