@@ -76,7 +76,9 @@ pub fn pseudo_data_with(
 ) -> Result<Recording, FitError> {
     let m = model(scenario, params)?;
     let cfg = SimConfig::default();
-    let grid = (cfg.grid_until(ANALYSIS_WINDOW.1)).map_err(|e| FitError::Invalid(e.to_string()))?;
+    let grid = cfg
+        .grid_until(ANALYSIS_WINDOW.1)
+        .map_err(|e| FitError::Invalid(e.to_string()))?;
     let obs = fit::pseudo_data(&m, &grid, ANALYSIS_WINDOW, level, noise, &cfg.solver, rng)?;
     Ok(Recording::from_observations(obs))
 }

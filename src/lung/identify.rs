@@ -84,7 +84,7 @@ pub struct ScenarioResult {
 /// The sensitivities of one scenario (its parameters `params`, initial P_el as `cfg` says) with
 /// respect to `wrt` by `method`, on `cfg`'s grid up to the end of the analysis window
 /// ([`ANALYSIS_WINDOW`], 2–4 s), which is all the analysis reads: the values at those times are
-/// the full grid's, bit for bit, for four fifths of the default grid's work (see
+/// the full grid's, bit for bit, for about four fifths of the default grid's work (see
 /// [`SimConfig::grid_until`]). For the whole grid, call [`Method::sensitivities`] on the model.
 ///
 /// ```
