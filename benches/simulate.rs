@@ -123,10 +123,10 @@ fn bench_sensitivities_20(c: &mut Criterion) {
     }
     group.finish();
     let grid = cfg.grid().expect("default grid");
+    let idx = SensParam::indices(&wrt);
     let mut group = c.benchmark_group("sensitivities_20_params_5_breaths");
     for s in Scenario::ALL {
         let m = LungModel::resolve(s, &s.params(), cfg.initial_pel).expect("model");
-        let idx = SensParam::indices(&wrt);
         group.bench_function(format!("{}/ad", s.name()), |b| {
             b.iter(|| {
                 Method::Ad

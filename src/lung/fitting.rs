@@ -77,7 +77,7 @@ pub fn pseudo_data_with(
     let m = model(scenario, params)?;
     let cfg = SimConfig::default();
     let grid = cfg
-        .grid_until(ANALYSIS_WINDOW.1)
+        .analysis_grid()
         .map_err(|e| FitError::Invalid(e.to_string()))?;
     let obs = fit::pseudo_data(&m, &grid, ANALYSIS_WINDOW, level, noise, &cfg.solver, rng)?;
     Ok(Recording::from_observations(obs))

@@ -263,7 +263,7 @@ impl LocalAnalysis {
         let model =
             LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
         // Ŝ is read on the analysis window alone.
-        let grid = cfg.grid_until(ANALYSIS_WINDOW.1).map_err(model_err)?;
+        let grid = cfg.analysis_grid().map_err(model_err)?;
         let idx = SensParam::indices(wrt);
         let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
         let base = model.parameter_values();

@@ -85,7 +85,7 @@ pub struct ScenarioResult {
 /// respect to `wrt` by `method`, on `cfg`'s grid up to the end of the analysis window
 /// ([`ANALYSIS_WINDOW`], 2–4 s), which is all the analysis reads: the values at those times are
 /// the full grid's, bit for bit, for about four fifths of the default grid's work (see
-/// [`SimConfig::grid_until`]). For the whole grid, call [`Method::sensitivities`] on the model.
+/// [`SimConfig::analysis_grid`]). For the whole grid, call [`Method::sensitivities`] on the model.
 ///
 /// ```
 /// use neolung::lung::identify::sensitivities;
@@ -112,7 +112,7 @@ pub fn sensitivities(
         source,
     };
     let model = LungModel::resolve(s, params, cfg.initial_pel).map_err(model_err)?;
-    let grid = cfg.grid_until(ANALYSIS_WINDOW.1).map_err(model_err)?;
+    let grid = cfg.analysis_grid().map_err(model_err)?;
     method
         .sensitivities(&model, &SensParam::indices(wrt), &grid, &cfg.solver)
         .map_err(|source| PipelineError::Sens {

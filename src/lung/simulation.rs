@@ -10,7 +10,7 @@
 //! assert!((vt - 6.0).abs() < 0.2, "V_T = {vt}");
 //! ```
 
-use super::LungModel;
+use super::{ANALYSIS_WINDOW, LungModel};
 use crate::lung::model::{self, Algebraic, Frc, FrcError, ModelParams, N_STATES};
 use crate::lung::params::{ParamError, ParamSet};
 use crate::lung::scenario::Scenario;
@@ -144,6 +144,18 @@ impl SimConfig {
         let mut grid = self.grid()?;
         grid.retain(|&t| t <= end + 1e-9);
         Ok(grid)
+    }
+
+    /// [`grid_until`](Self::grid_until) the end of [`ANALYSIS_WINDOW`]: what every computation
+    /// that reads the window alone (Ŝ, pseudo-data) solves on.
+    ///
+    /// ```
+    /// use neolung::lung::simulation::SimConfig;
+    /// let cfg = SimConfig::default();
+    /// assert_eq!(cfg.analysis_grid().unwrap(), cfg.grid_until(4.0).unwrap());
+    /// ```
+    pub fn analysis_grid(&self) -> Result<Vec<f64>, SimulationError> {
+        self.grid_until(ANALYSIS_WINDOW.1)
     }
 }
 

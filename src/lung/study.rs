@@ -170,8 +170,9 @@ impl StudyConfig {
     /// ```
     pub fn cases(&self) -> Result<Vec<Case<Scenario, LungModel>>, StudyError> {
         let sim = SimConfig::default();
-        let times = sim.grid_until(ANALYSIS_WINDOW.1);
-        let times = times.map_err(|e| StudyError::Invalid(e.to_string()))?;
+        let times = sim
+            .analysis_grid()
+            .map_err(|e| StudyError::Invalid(e.to_string()))?;
         (self.scenarios.iter())
             .map(|&s| {
                 let stream = Scenario::ALL.iter().position(|&x| x == s).unwrap_or(0) as u16;
