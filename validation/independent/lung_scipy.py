@@ -1,0 +1,155 @@
+"""An independent implementation of the lung model in Python (numpy/scipy), written from
+MODEL.md and the paper's Table SSparams alone, to check neolung from outside.
+
+It does two things for each of the six scenarios (0-5 s, outputs every 10 ms):
+
+1. Solves the model with scipy's Radau (Radau IIA, order 5, the method neolung implements) at
+   rtol = atol = 1e-12 and compares the four states with `neolung simulate --csv` at 1e-8 and
+   at 1e-12.
+2. Solves it again with scipy's Radau at neolung's tolerance (1e-8) and prints scipy's counts
+   (right-hand sides, Jacobians, LU factorizations) next to neolung's (`simulate --json`): how
+   many evaluations a Radau IIA solver needs for this model at this tolerance.
+
+Usage (from the repository's root, after `cargo build --release`; needs numpy and scipy):
+
+    python3 validation/independent/lung_scipy.py [path/to/neolung]
+"""
+
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+# Table SSparams, the paper's units (ml; cmH2O; s; resistances in cmH2O·s/L, I_u in
+# cmH2O·s²/L, C_ve in L/cmH2O, K_u in cmH2O·s²/L²).
+NOMINAL = dict(
+    TLC=63.0, RV=23.0, RR=60.0, nu=0.25, cw=0.0, beta=0.01, gamma=1.0, k=0.07, cF=0.1,
+    dF=0.4, cc=4.4, dc=4.4, Kc=0.1, Vcmax=2.5, Rsm=12.0, Rsd=20.0, Ks=-15.0, Iu=0.33,
+    Cve=0.005, Rve=20.0, Rum=20.0, Ku=60.0,
+)
+# Table vary: A_mus, d_w, R_u,mult, P_ao and the published initial P_el.
+SCENARIOS = {
+    "high-none": (1.85, 0.48, 1.0, 0.0, 0.954),
+    "high-grunt": (3.20, 0.48, 10.0, 0.0, 0.954),
+    "high-cpap": (2.21, 0.48, 1.0, 5.0, 0.954),
+    "low-none": (2.78, 2.4, 1.0, 0.0, 2.015),
+    "low-grunt": (3.80, 2.4, 10.0, 0.0, 2.015),
+    "low-cpap": (2.76, 2.4, 1.0, 5.0, 2.015),
+}
+
+
+def constants(scenario):
+    """Model constants in ml, s, cmH2O (MODEL.md, *Units*)."""
+    amus, dw, rumult, pao, pel0 = SCENARIOS[scenario]
+    p = dict(NOMINAL, Amus=amus, dw=dw, Rumult=rumult, Pao=pao)
+    c = dict(p)
+    for name in ("Kc", "Rsm", "Rsd", "Rve", "Rum", "Iu"):
+        c[name] = p[name] / 1000.0
+    c["Cve"] = p["Cve"] * 1000.0
+    c["Ku"] = p["Ku"] * 1e-6
+    c["VC"] = p["TLC"] - p["RV"]
+    c["f"] = p["RR"] / 60.0
+    e = math.exp(p["cF"] / p["dF"])
+    c["alpha"] = ((1.0 + e) * p["beta"] - p["gamma"]) / e
+    c["bw"] = p["nu"] * c["VC"] / math.log(1.0 + math.exp(-p["cw"] / dw))
+    return c, np.array([0.0, 0.1, pel0, 0.0])
+
+
+def rhs(t, y, c):
+    """MODEL.md, *Right-hand side*, steps 1-9."""
+    vdot, vc, pel, pve = y
+    if not (0.0 < vc < c["Vcmax"]):
+        raise ValueError(f"V_c = {vc} left (0, V_c,max)")
+    pmus = c["Amus"] * math.cos(2.0 * math.pi * c["f"] * t) - c["Amus"]
+    alpha, gamma = c["alpha"], c["gamma"]
+    sig = 1.0 / (1.0 + math.exp(-(pel - c["cF"]) / c["dF"]))
+    frec = alpha + (gamma - alpha) * sig
+    dfrec = (gamma - alpha) * sig * (1.0 - sig) / c["dF"]
+    ekp = math.exp(-c["k"] * pel)
+    va = c["VC"] * (1.0 - ekp) * frec + c["RV"]
+    ca = c["VC"] * c["k"] * ekp * frec + c["VC"] * (1.0 - ekp) * dfrec
+    vcw = va + vc
+    pcw = c["cw"] + c["dw"] * math.log(math.expm1((vcw - c["RV"]) / c["bw"]))
+    ptm = c["cc"] - c["dc"] * math.log(c["Vcmax"] / vc - 1.0)
+    ppl = pcw + pmus
+    pa = pel + pve + ppl
+    pc = ptm + ppl
+    rc = c["Kc"] * (c["Vcmax"] / vc) ** 2
+    rs = c["Rsd"] * math.exp(c["Ks"] * (va - c["RV"]) / c["VC"]) + c["Rsm"]
+    ru = c["Rum"] + c["Ku"] * abs(vdot)
+    if vdot < 0.0:
+        ru *= c["Rumult"]
+    vdot_a = (pc - pa) / rs
+    pu = pc + rc * vdot
+    return [
+        (c["Pao"] - pu - ru * vdot) / c["Iu"],
+        vdot - vdot_a,
+        vdot_a / ca,
+        (vdot_a - pve / c["Rve"]) / c["Cve"],
+    ]
+
+
+def solve(scenario, tol, t_eval):
+    c, y0 = constants(scenario)
+    sol = solve_ivp(rhs, (0.0, 5.0), y0, method="Radau", t_eval=t_eval, rtol=tol, atol=tol,
+                    args=(c,))
+    if not sol.success:
+        raise RuntimeError(f"{scenario}: scipy's Radau failed: {sol.message}")
+    return sol
+
+
+def neolung_states(binary, scenario, tol):
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "states.csv")
+        subprocess.run([binary, "simulate", "--scenario", scenario, "--csv", path, "--rtol",
+                        str(tol), "--atol", str(tol)], check=True, capture_output=True)
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    t = np.array([float(r["t"]) for r in rows])
+    y = np.array([[float(r[k]) for k in ("Vdot", "Vc", "Pel", "Pve")] for r in rows])
+    return t, y
+
+
+def neolung_counts(binary, scenario):
+    out = subprocess.run([binary, "simulate", "--scenario", scenario, "--json"], check=True,
+                         capture_output=True, text=True).stdout
+    d = json.loads(out)
+    return (d[0] if isinstance(d, list) else d)["solver"]
+
+
+def main():
+    binary = sys.argv[1] if len(sys.argv) > 1 else "target/release/neolung"
+    names = ("Vdot", "Vc", "Pel", "Pve")
+    refs = {}
+    for tol in (1e-8, 1e-12):
+        print(f"Largest |neolung ({tol:g}) - scipy Radau (1e-12)| over t = 0, 0.01, ..., 5 s, and")
+        print("the largest |state| for scale:")
+        print(f"{'scenario':<11}" + "".join(f"{n:>22}" for n in names))
+        for s in SCENARIOS:
+            t, y = neolung_states(binary, s, tol)
+            if s not in refs:
+                refs[s] = solve(s, 1e-12, t).y.T
+            ref = refs[s]
+            cells = [f"{np.max(np.abs(y[:, i] - ref[:, i])):9.2e} of "
+                     f"{np.max(np.abs(ref[:, i])):8.3g}" for i in range(4)]
+            print(f"{s:<11}" + "".join(f"{x:>22}" for x in cells))
+        print()
+    print("Work at rtol = atol = 1e-8: scipy's Radau (dense output at the 501 times, free steps)")
+    print("against neolung's (which lands a step on every output time):")
+    print(f"{'scenario':<11}{'scipy rhs':>10}{'jac':>6}{'LU':>6}   {'neolung rhs':>11}{'jac':>6}"
+          f"{'LU':>6}{'steps':>7}")
+    for s in SCENARIOS:
+        sol = solve(s, 1e-8, np.linspace(0.0, 5.0, 501))
+        n = neolung_counts(binary, s)
+        print(f"{s:<11}{sol.nfev:>10}{sol.njev:>6}{sol.nlu:>6}   {n['rhs_evals']:>11}"
+              f"{n['jacobian_evals']:>6}{n['factorizations']:>6}{n['steps']:>7}")
+
+
+if __name__ == "__main__":
+    main()
