@@ -12,7 +12,10 @@ It does two things for each of the six scenarios (0-5 s, outputs every 10 ms):
 
 Usage (from the repository's root, after `cargo build --release`; needs numpy and scipy):
 
-    python3 validation/independent/lung_scipy.py [path/to/neolung]
+    python3 validation/independent/lung_scipy.py [--check] [path/to/neolung]
+
+With `--check` (as `.ci/run` calls it) it exits with status 1 if any state differs from scipy's
+1e-12 solution by more than CHECK[tol] of that state's largest value.
 """
 
 import csv
@@ -123,8 +126,16 @@ def neolung_counts(binary, scenario):
     return (d[0] if isinstance(d, list) else d)["solver"]
 
 
+# The largest difference allowed by `--check`, relative to each state's largest value: the
+# 1e-12 solves agree to within 2e-10, the 1e-8 solve to within 4e-8 (its own error).
+CHECK = {1e-8: 1e-6, 1e-12: 1e-9}
+
+
 def main():
-    binary = sys.argv[1] if len(sys.argv) > 1 else "target/release/neolung"
+    args = [a for a in sys.argv[1:] if a != "--check"]
+    check = "--check" in sys.argv[1:]
+    binary = args[0] if args else "target/release/neolung"
+    failures = []
     names = ("Vdot", "Vc", "Pel", "Pve")
     refs = {}
     for tol in (1e-8, 1e-12):
@@ -136,8 +147,11 @@ def main():
             if s not in refs:
                 refs[s] = solve(s, 1e-12, t).y.T
             ref = refs[s]
-            cells = [f"{np.max(np.abs(y[:, i] - ref[:, i])):9.2e} of "
-                     f"{np.max(np.abs(ref[:, i])):8.3g}" for i in range(4)]
+            diff = np.max(np.abs(y - ref), axis=0)
+            scale = np.max(np.abs(ref), axis=0)
+            failures += [f"{s} {names[i]} at {tol:g}: {diff[i]:.2e} of {scale[i]:.3g}"
+                         for i in range(4) if diff[i] > CHECK[tol] * scale[i]]
+            cells = [f"{diff[i]:9.2e} of {scale[i]:8.3g}" for i in range(4)]
             print(f"{s:<11}" + "".join(f"{x:>22}" for x in cells))
         print()
     print("Work at rtol = atol = 1e-8: scipy's Radau (dense output at the 501 times, free steps)")
@@ -149,6 +163,11 @@ def main():
         n = neolung_counts(binary, s)
         print(f"{s:<11}{sol.nfev:>10}{sol.njev:>6}{sol.nlu:>6}   {n['rhs_evals']:>11}"
               f"{n['jacobian_evals']:>6}{n['factorizations']:>6}{n['steps']:>7}")
+    if check and failures:
+        print("\nneolung and the independent implementation disagree:", file=sys.stderr)
+        for f in failures:
+            print(f"  {f}", file=sys.stderr)
+        sys.exit(1)
 
 
 if __name__ == "__main__":
