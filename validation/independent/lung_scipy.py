@@ -9,13 +9,16 @@ It does two things for each of the six scenarios (0-5 s, outputs every 10 ms):
 2. Solves it again with scipy's Radau at neolung's tolerance (1e-8) and prints scipy's counts
    (right-hand sides, Jacobians, LU factorizations) next to neolung's (`simulate --json`): how
    many evaluations a Radau IIA solver needs for this model at this tolerance.
+3. Compares neolung's exact scaled sensitivities Ŝ (`neolung sensitivity --out`) with central
+   differences of scipy's 1e-12 solves, for a few parameters of two scenarios.
 
 Usage (from the repository's root, after `cargo build --release`; needs numpy and scipy):
 
     python3 validation/independent/lung_scipy.py [--check] [path/to/neolung]
 
 With `--check` (as `.ci/run` calls it) it exits with status 1 if any state differs from scipy's
-1e-12 solution by more than CHECK[tol] of that state's largest value.
+1e-12 solution by more than CHECK[tol] of that state's largest value, or any sensitivity column
+from its central differences by more than SENS_CHECK of the column's largest value.
 """
 
 import csv
@@ -47,10 +50,13 @@ SCENARIOS = {
 }
 
 
-def constants(scenario):
-    """Model constants in ml, s, cmH2O (MODEL.md, *Units*)."""
+def constants(scenario, factors=None):
+    """Model constants in ml, s, cmH2O (MODEL.md, *Units*), with the parameters named in
+    `factors` (the paper's names) multiplied by their factor before anything is derived."""
     amus, dw, rumult, pao, pel0 = SCENARIOS[scenario]
     p = dict(NOMINAL, Amus=amus, dw=dw, Rumult=rumult, Pao=pao)
+    for name, factor in (factors or {}).items():
+        p[name] *= factor
     c = dict(p)
     for name in ("Kc", "Rsm", "Rsd", "Rve", "Rum", "Iu"):
         c[name] = p[name] / 1000.0
@@ -64,12 +70,16 @@ def constants(scenario):
     return c, np.array([0.0, 0.1, pel0, 0.0])
 
 
-def rhs(t, y, c):
-    """MODEL.md, *Right-hand side*, steps 1-9."""
-    vdot, vc, pel, pve = y
-    if not (0.0 < vc < c["Vcmax"]):
-        raise ValueError(f"V_c = {vc} left (0, V_c,max)")
-    pmus = c["Amus"] * math.cos(2.0 * math.pi * c["f"] * t) - c["Amus"]
+def muscle_pressure(t, c):
+    return c["Amus"] * math.cos(2.0 * math.pi * c["f"] * t) - c["Amus"]
+
+
+def chest_wall_pressure(vcw, c):
+    return c["cw"] + c["dw"] * math.log(math.expm1((vcw - c["RV"]) / c["bw"]))
+
+
+def lung_volume(pel, c):
+    """V_A and C_A = dV_A/dP_el."""
     alpha, gamma = c["alpha"], c["gamma"]
     sig = 1.0 / (1.0 + math.exp(-(pel - c["cF"]) / c["dF"]))
     frec = alpha + (gamma - alpha) * sig
@@ -77,8 +87,23 @@ def rhs(t, y, c):
     ekp = math.exp(-c["k"] * pel)
     va = c["VC"] * (1.0 - ekp) * frec + c["RV"]
     ca = c["VC"] * c["k"] * ekp * frec + c["VC"] * (1.0 - ekp) * dfrec
-    vcw = va + vc
-    pcw = c["cw"] + c["dw"] * math.log(math.expm1((vcw - c["RV"]) / c["bw"]))
+    return va, ca
+
+
+def pleural_pressure(t, y, c):
+    """P_pl = P_cw(V_A + V_c) + P_mus."""
+    va, _ = lung_volume(y[2], c)
+    return chest_wall_pressure(va + y[1], c) + muscle_pressure(t, c)
+
+
+def rhs(t, y, c):
+    """MODEL.md, *Right-hand side*, steps 1-9."""
+    vdot, vc, pel, pve = y
+    if not (0.0 < vc < c["Vcmax"]):
+        raise ValueError(f"V_c = {vc} left (0, V_c,max)")
+    pmus = muscle_pressure(t, c)
+    va, ca = lung_volume(pel, c)
+    pcw = chest_wall_pressure(va + vc, c)
     ptm = c["cc"] - c["dc"] * math.log(c["Vcmax"] / vc - 1.0)
     ppl = pcw + pmus
     pa = pel + pve + ppl
@@ -98,13 +123,48 @@ def rhs(t, y, c):
     ]
 
 
-def solve(scenario, tol, t_eval):
-    c, y0 = constants(scenario)
-    sol = solve_ivp(rhs, (0.0, 5.0), y0, method="Radau", t_eval=t_eval, rtol=tol, atol=tol,
-                    args=(c,))
+def solve(scenario, tol, t_eval, factors=None):
+    c, y0 = constants(scenario, factors)
+    sol = solve_ivp(rhs, (0.0, t_eval[-1]), y0, method="Radau", t_eval=t_eval, rtol=tol,
+                    atol=tol, args=(c,))
     if not sol.success:
         raise RuntimeError(f"{scenario}: scipy's Radau failed: {sol.message}")
     return sol
+
+
+def outputs(scenario, factors=None):
+    """V̇ and P_pl on the analysis window t = 2.00 ... 3.99 s, solved at 1e-12."""
+    t = np.round(np.arange(0, 400) * 0.01, 2)
+    sol = solve(scenario, 1e-12, t, factors)
+    c, _ = constants(scenario, factors)
+    window = t >= 2.0
+    vdot = sol.y[0][window]
+    ppl = np.array([pleural_pressure(ti, yi, c) for ti, yi in zip(t, sol.y.T)])[window]
+    return vdot, ppl
+
+
+def scaled_sensitivities(scenario, params, step=1e-4):
+    """Ŝ = μ ∂y/∂μ / max|y| (ALGORITHMS.md: the nominal solution's scales), by central
+    differences of 1e-12 solves at μ(1 ± step)."""
+    nominal = outputs(scenario)
+    scales = [np.max(np.abs(y)) for y in nominal]
+    columns = {}
+    for name in params:
+        up = outputs(scenario, {name: 1.0 + step})
+        down = outputs(scenario, {name: 1.0 - step})
+        columns[name] = [(u - d) / (2.0 * step) / sc for u, d, sc in zip(up, down, scales)]
+    return columns
+
+
+def neolung_sensitivities(binary, scenario, params, tol):
+    with tempfile.TemporaryDirectory() as d:
+        subprocess.run([binary, "sensitivity", "--scenario", scenario, "--params",
+                        ",".join(params), "--out", d, "--rtol", str(tol), "--atol", str(tol)],
+                       check=True, capture_output=True)
+        with open(os.path.join(d, scenario, "sensitivity.csv"), newline="") as f:
+            rows = list(csv.DictReader(f))
+    return {name: [np.array([float(r[name]) for r in rows if r["output"] == out])
+                   for out in ("Vdot", "Ppl")] for name in params}
 
 
 def neolung_states(binary, scenario, tol):
@@ -129,6 +189,12 @@ def neolung_counts(binary, scenario):
 # The largest difference allowed by `--check`, relative to each state's largest value: the
 # 1e-12 solves agree to within 2e-10, the 1e-8 solve to within 4e-8 (its own error).
 CHECK = {1e-8: 1e-6, 1e-12: 1e-9}
+# Sensitivity columns compared, and the largest difference `--check` allows, relative to the
+# column's largest |Ŝ|, for neolung's exact Ŝ at each tolerance: the two agree to within 1e-7
+# at 1e-12 (the central differences' own error, largest across the grunting kinks) and 6e-7 at
+# neolung's default 1e-8 (that solve's error).
+SENS_CASES = {"high-none": ("gamma", "k", "Rum", "Amus"), "low-grunt": ("Rumult", "dw", "Rum")}
+SENS_CHECK = {1e-8: 3e-6, 1e-12: 3e-7}
 
 
 def main():
@@ -163,6 +229,26 @@ def main():
         n = neolung_counts(binary, s)
         print(f"{s:<11}{sol.nfev:>10}{sol.njev:>6}{sol.nlu:>6}   {n['rhs_evals']:>11}"
               f"{n['jacobian_evals']:>6}{n['factorizations']:>6}{n['steps']:>7}")
+    print()
+    print("Largest |Ŝ from neolung (exact) at 1e-8 and at 1e-12 - Ŝ from central differences")
+    print("of scipy's 1e-12 solves (μ(1 ± 1e-4))| over the window's 200 times, relative to the")
+    print("column's largest |Ŝ|, for V̇ and P_pl:")
+    print(f"{'':<19}{'1e-8: Vdot':>12}{'Ppl':>9}{'1e-12: Vdot':>14}{'Ppl':>9}{'max |Ŝ|':>18}")
+    for s, params in SENS_CASES.items():
+        theirs = scaled_sensitivities(s, params)
+        ours = {tol: neolung_sensitivities(binary, s, params, tol) for tol in SENS_CHECK}
+        for name in params:
+            cells = []
+            for tol, limit in SENS_CHECK.items():
+                for out, a, b in zip(("Vdot", "Ppl"), ours[tol][name], theirs[name]):
+                    rel = np.max(np.abs(a - b)) / np.max(np.abs(b))
+                    cells.append(f"{rel:9.1e}")
+                    if rel > limit:
+                        failures.append(f"{s} d{out}/d{name} at {tol:g}: {rel:.1e} of the "
+                                        "column's largest")
+            scale = "  ".join(f"{np.max(np.abs(b)):7.3g}" for b in theirs[name])
+            print(f"{s:<11}{name:<8}{cells[0]:>12}{cells[1]:>9}{cells[2]:>14}{cells[3]:>9}"
+                  f"{scale:>18}")
     if check and failures:
         print("\nneolung and the independent implementation disagree:", file=sys.stderr)
         for f in failures:
