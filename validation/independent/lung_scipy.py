@@ -1,7 +1,7 @@
 """An independent implementation of the lung model in Python (numpy/scipy), written from
 MODEL.md and the paper's Table SSparams alone, to check neolung from outside.
 
-It does two things for each of the six scenarios (0-5 s, outputs every 10 ms):
+For the six scenarios (0-5 s, outputs every 10 ms) it:
 
 1. Solves the model with scipy's Radau (Radau IIA, order 5, the method neolung implements) at
    rtol = atol = 1e-12 and compares the four states with `neolung simulate --csv` at 1e-8 and
@@ -11,6 +11,8 @@ It does two things for each of the six scenarios (0-5 s, outputs every 10 ms):
    many evaluations a Radau IIA solver needs for this model at this tolerance.
 3. Compares neolung's exact scaled sensitivities Ŝ (`neolung sensitivity --out`) with central
    differences of scipy's 1e-12 solves, for a few parameters of two scenarios.
+4. Redoes the ranking and SVD/QR subset selection of neolung's Ŝ (all 20 parameters) with
+   numpy/LAPACK and compares them with neolung's (`sensitivity --json`).
 
 Usage (from the repository's root, after `cargo build --release`; needs numpy and scipy):
 
@@ -18,7 +20,8 @@ Usage (from the repository's root, after `cargo build --release`; needs numpy an
 
 With `--check` (as `.ci/run` calls it) it exits with status 1 if any state differs from scipy's
 1e-12 solution by more than CHECK[tol] of that state's largest value, or any sensitivity column
-from its central differences by more than SENS_CHECK of the column's largest value.
+from its central differences by more than SENS_CHECK of the column's largest value, or if
+LAPACK's selection differs from neolung's (LINALG_CHECK).
 """
 
 import csv
@@ -31,6 +34,7 @@ import tempfile
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.linalg import qr, svd
 
 # Table SSparams, the paper's units (ml; cmH2O; s; resistances in cmH2O·s/L, I_u in
 # cmH2O·s²/L, C_ve in L/cmH2O, K_u in cmH2O·s²/L²).
@@ -195,6 +199,36 @@ CHECK = {1e-8: 1e-6, 1e-12: 1e-9}
 # neolung's default 1e-8 (that solve's error).
 SENS_CASES = {"high-none": ("gamma", "k", "Rum", "Amus"), "low-grunt": ("Rumult", "dw", "Rum")}
 SENS_CHECK = {1e-8: 3e-6, 1e-12: 3e-7}
+# Composite sensitivities and singular values must agree with numpy/LAPACK's to this relative
+# difference (both are computed from the same Ŝ; only rounding differs).
+LINALG_CHECK = 1e-10
+
+
+def lapack_selection(sens):
+    """ALGORITHMS.md's ranking and subset selection, with LAPACK: composite S_j = ‖Ŝ_:,j‖₂,
+    the singular values (sorted), ρ = #{σ_i/σ_1 > 1e-3} and the first ρ pivots of xGEQP3's
+    column-pivoted QR of V[:, :ρ]ᵀ."""
+    composite = np.linalg.norm(sens, axis=0)
+    _, sigma, vt = svd(sens, full_matrices=False)
+    order = np.argsort(-sigma, kind="stable")
+    sigma, vt = sigma[order], vt[order]
+    rho = int(np.sum(sigma / sigma[0] > 1e-3))
+    _, _, pivots = qr(vt[:rho], pivoting=True, mode="economic")
+    return composite, sigma, rho, list(pivots[:rho])
+
+
+def neolung_selection(binary):
+    """neolung's Ŝ of all six scenarios and what it selected from it."""
+    with tempfile.TemporaryDirectory() as d:
+        out = subprocess.run([binary, "sensitivity", "--scenario", "all", "--params", "all",
+                              "--out", d, "--json"], check=True, capture_output=True,
+                             text=True).stdout
+        results = json.loads(out)
+        for r in results:
+            with open(os.path.join(d, r["scenario"], "sensitivity.csv"), newline="") as f:
+                rows = list(csv.DictReader(f))
+            r["matrix"] = np.array([[float(row[p]) for p in r["params"]] for row in rows])
+    return results
 
 
 def main():
@@ -249,6 +283,24 @@ def main():
             scale = "  ".join(f"{np.max(np.abs(b)):7.3g}" for b in theirs[name])
             print(f"{s:<11}{name:<8}{cells[0]:>12}{cells[1]:>9}{cells[2]:>14}{cells[3]:>9}"
                   f"{scale:>18}")
+    print()
+    print("Ranking and subset selection of neolung's Ŝ (20 parameters) by numpy/LAPACK (SVD,")
+    print("xGEQP3) against neolung's own (`sensitivity --json`): largest relative difference of")
+    print("the composite sensitivities and singular values; numerical rank and subset equal?")
+    for r in neolung_selection(binary):
+        params = r["params"]
+        composite, sigma, rho, pivots = lapack_selection(r["matrix"])
+        ours_c = np.array([r["composite"][p] for p in params])
+        dc = np.max(np.abs(ours_c - composite) / composite)
+        ds = np.max(np.abs(np.array(r["singular_values"]) - sigma) / sigma[0])
+        subset = [params[i] for i in pivots]
+        same = rho == r["numerical_rank"] and subset == r["subset"]
+        print(f"{r['scenario']:<11} composite {dc:8.1e}  σ {ds:8.1e}  ρ = {rho:2}  "
+              f"subset {'equal' if same else 'DIFFERENT'}: {' '.join(subset)}")
+        if max(dc, ds) > LINALG_CHECK or not same:
+            failures.append(f"{r['scenario']}: selection differs (composite {dc:.1e}, σ {ds:.1e}, "
+                            f"ρ {rho} against {r['numerical_rank']}, subset {subset} against "
+                            f"{r['subset']})")
     if check and failures:
         print("\nneolung and the independent implementation disagree:", file=sys.stderr)
         for f in failures:
