@@ -13,6 +13,8 @@ For the six scenarios (0-5 s, outputs every 10 ms) it:
    differences of scipy's 1e-12 solves, for a few parameters of two scenarios.
 4. Redoes the ranking and SVD/QR subset selection of neolung's Ŝ (all 20 parameters) with
    numpy/LAPACK and compares them with neolung's (`sensitivity --json`).
+5. Computes FRC (the static balance, by Brent's method) and each breath's V_T, C_L and C_w, and
+   compares them with `neolung simulate --json`.
 
 Usage (from the repository's root, after `cargo build --release`; needs numpy and scipy):
 
@@ -21,7 +23,8 @@ Usage (from the repository's root, after `cargo build --release`; needs numpy an
 With `--check` (as `.ci/run` calls it) it exits with status 1 if any state differs from scipy's
 1e-12 solution by more than CHECK[tol] of that state's largest value, or any sensitivity column
 from its central differences by more than SENS_CHECK of the column's largest value, or if
-LAPACK's selection differs from neolung's (LINALG_CHECK).
+LAPACK's selection differs from neolung's (LINALG_CHECK), or FRC (LINALG_CHECK) or a breath
+summary (SUMMARY_CHECK).
 """
 
 import csv
@@ -34,6 +37,7 @@ import tempfile
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 from scipy.linalg import qr, svd
 
 # Table SSparams, the paper's units (ml; cmH2O; s; resistances in cmH2O·s/L, I_u in
@@ -202,6 +206,49 @@ SENS_CHECK = {1e-8: 3e-6, 1e-12: 3e-7}
 # Composite sensitivities and singular values must agree with numpy/LAPACK's to this relative
 # difference (both are computed from the same Ŝ; only rounding differs).
 LINALG_CHECK = 1e-10
+# FRC and the breath summaries (V_T, C_L, C_w of each breath) must agree to this relative
+# difference (neolung's default 1e-8 solve against scipy's 1e-12 one).
+SUMMARY_CHECK = 1e-6
+
+
+def frc(scenario):
+    """FRC: V_A at the static balance P_el + P_cw(V_A(P_el)) = 0 (V_c not included)."""
+    c, _ = constants(scenario)
+
+    def balance(pel):
+        return pel + chest_wall_pressure(lung_volume(pel, c)[0], c)
+
+    # P_cw needs V_A > RV; V_A(P_el) rises from RV at P_el = 0.
+    pel = brentq(balance, 1e-6, 20.0, xtol=1e-15, rtol=1e-15)
+    return lung_volume(pel, c)[0]
+
+
+def breaths(scenario):
+    """Per breath (t on the 10 ms grid, both ends included, as `simulate` does): V_T = ΔV_A,
+    C_L = ΔV_A/ΔP_el at the V_A extremes, C_w = ΔV_cw/ΔP_cw at the V_cw extremes."""
+    t = np.round(np.arange(0, 501) * 0.01, 2)
+    sol = solve(scenario, 1e-12, t)
+    c, _ = constants(scenario)
+    va = np.array([lung_volume(y[2], c)[0] for y in sol.y.T])
+    vcw = va + sol.y[1]
+    pcw = np.array([chest_wall_pressure(v, c) for v in vcw])
+    out = []
+    for b in range(1, 6):
+        idx = np.where((t >= b - 1 - 1e-9) & (t <= b + 1e-9))[0]
+        amin, amax = idx[np.argmin(va[idx])], idx[np.argmax(va[idx])]
+        wmin, wmax = idx[np.argmin(vcw[idx])], idx[np.argmax(vcw[idx])]
+        out.append((va[amax] - va[amin], (va[amax] - va[amin]) / (sol.y[2][amax] - sol.y[2][amin]),
+                    (vcw[wmax] - vcw[wmin]) / (pcw[wmax] - pcw[wmin])))
+    return out
+
+
+def neolung_summary(binary, scenario):
+    out = subprocess.run([binary, "simulate", "--scenario", scenario, "--json"], check=True,
+                         capture_output=True, text=True).stdout
+    d = json.loads(out)
+    d = d[0] if isinstance(d, list) else d
+    return d["frc_ml"], [(b["tidal_volume_ml"], b["lung_compliance"], b["chest_wall_compliance"])
+                         for b in d["breaths"]]
 
 
 def lapack_selection(sens):
@@ -301,6 +348,21 @@ def main():
             failures.append(f"{r['scenario']}: selection differs (composite {dc:.1e}, σ {ds:.1e}, "
                             f"ρ {rho} against {r['numerical_rank']}, subset {subset} against "
                             f"{r['subset']})")
+    print()
+    print("FRC and the breath summaries, neolung (default 1e-8) against scipy (1e-12): FRC's")
+    print("relative difference, breath 4's V_T, C_L, C_w (scipy's), and the largest relative")
+    print("difference of V_T, C_L and C_w over the five breaths:")
+    for s in SCENARIOS:
+        frc_ours, ours = neolung_summary(binary, s)
+        frc_theirs, theirs = frc(s), breaths(s)
+        dfrc = abs(frc_ours - frc_theirs) / frc_theirs
+        dsum = max(abs(a - b) / abs(b) for o, t in zip(ours, theirs) for a, b in zip(o, t))
+        vt, cl, cw = theirs[3]
+        print(f"{s:<11} FRC {frc_theirs:7.3f} ml ({dfrc:7.1e})  breath 4: V_T {vt:5.2f} ml, "
+              f"C_L {cl:4.2f}, C_w {cw:5.2f}  ({dsum:7.1e})")
+        if dfrc > LINALG_CHECK or dsum > SUMMARY_CHECK or len(ours) != len(theirs):
+            failures.append(f"{s}: FRC or breath summaries differ (FRC {dfrc:.1e}, breaths "
+                            f"{dsum:.1e}, {len(ours)} breaths against {len(theirs)})")
     if check and failures:
         print("\nneolung and the independent implementation disagree:", file=sys.stderr)
         for f in failures:
