@@ -23,7 +23,7 @@ Usage (from the repository's root, after `cargo build --release`; needs numpy an
 With `--check` (as `.ci/run` calls it) it exits with status 1 if any state differs from scipy's
 1e-12 solution by more than CHECK[tol] of that state's largest value, or any sensitivity column
 from its central differences by more than SENS_CHECK of the column's largest value, or if
-LAPACK's selection differs from neolung's (LINALG_CHECK), or FRC (LINALG_CHECK) or a breath
+LAPACK's selection differs from neolung's (LINALG_CHECK), or FRC (FRC_CHECK) or a breath
 summary (SUMMARY_CHECK).
 """
 
@@ -187,11 +187,12 @@ def neolung_states(binary, scenario, tol):
     return t, y
 
 
-def neolung_counts(binary, scenario):
+def neolung_simulation(binary, scenario):
+    """`neolung simulate --json` of one scenario: FRC, the breath summaries, solver counts."""
     out = subprocess.run([binary, "simulate", "--scenario", scenario, "--json"], check=True,
                          capture_output=True, text=True).stdout
     d = json.loads(out)
-    return (d[0] if isinstance(d, list) else d)["solver"]
+    return d[0] if isinstance(d, list) else d
 
 
 # The largest difference allowed by `--check`, relative to each state's largest value: the
@@ -206,8 +207,10 @@ SENS_CHECK = {1e-8: 3e-6, 1e-12: 3e-7}
 # Composite sensitivities and singular values must agree with numpy/LAPACK's to this relative
 # difference (both are computed from the same Ŝ; only rounding differs).
 LINALG_CHECK = 1e-10
-# FRC and the breath summaries (V_T, C_L, C_w of each breath) must agree to this relative
-# difference (neolung's default 1e-8 solve against scipy's 1e-12 one).
+# FRC (a static balance, no solve) and the breath summaries (V_T, C_L, C_w of each breath:
+# neolung's default 1e-8 solve against scipy's 1e-12 one) must agree to these relative
+# differences.
+FRC_CHECK = 1e-10
 SUMMARY_CHECK = 1e-6
 
 
@@ -223,32 +226,22 @@ def frc(scenario):
     return lung_volume(pel, c)[0]
 
 
-def breaths(scenario):
-    """Per breath (t on the 10 ms grid, both ends included, as `simulate` does): V_T = ΔV_A,
-    C_L = ΔV_A/ΔP_el at the V_A extremes, C_w = ΔV_cw/ΔP_cw at the V_cw extremes."""
-    t = np.round(np.arange(0, 501) * 0.01, 2)
-    sol = solve(scenario, 1e-12, t)
+def breaths(scenario, t, y):
+    """Per breath of the solution `y` at times `t` (the 10 ms grid, both ends of a breath
+    included, as `simulate` does): V_T = ΔV_A, C_L = ΔV_A/ΔP_el at the V_A extremes,
+    C_w = ΔV_cw/ΔP_cw at the V_cw extremes."""
     c, _ = constants(scenario)
-    va = np.array([lung_volume(y[2], c)[0] for y in sol.y.T])
-    vcw = va + sol.y[1]
+    va = np.array([lung_volume(yi[2], c)[0] for yi in y])
+    vcw = va + y[:, 1]
     pcw = np.array([chest_wall_pressure(v, c) for v in vcw])
     out = []
     for b in range(1, 6):
         idx = np.where((t >= b - 1 - 1e-9) & (t <= b + 1e-9))[0]
         amin, amax = idx[np.argmin(va[idx])], idx[np.argmax(va[idx])]
         wmin, wmax = idx[np.argmin(vcw[idx])], idx[np.argmax(vcw[idx])]
-        out.append((va[amax] - va[amin], (va[amax] - va[amin]) / (sol.y[2][amax] - sol.y[2][amin]),
+        out.append((va[amax] - va[amin], (va[amax] - va[amin]) / (y[amax, 2] - y[amin, 2]),
                     (vcw[wmax] - vcw[wmin]) / (pcw[wmax] - pcw[wmin])))
     return out
-
-
-def neolung_summary(binary, scenario):
-    out = subprocess.run([binary, "simulate", "--scenario", scenario, "--json"], check=True,
-                         capture_output=True, text=True).stdout
-    d = json.loads(out)
-    d = d[0] if isinstance(d, list) else d
-    return d["frc_ml"], [(b["tidal_volume_ml"], b["lung_compliance"], b["chest_wall_compliance"])
-                         for b in d["breaths"]]
 
 
 def lapack_selection(sens):
@@ -278,13 +271,11 @@ def neolung_selection(binary):
     return results
 
 
-def main():
-    args = [a for a in sys.argv[1:] if a != "--check"]
-    check = "--check" in sys.argv[1:]
-    binary = args[0] if args else "target/release/neolung"
-    failures = []
+def compare_states(binary):
+    """Section 1: neolung's states at 1e-8 and 1e-12 against scipy's at 1e-12. Returns the
+    failures and scipy's reference solutions, (t, y) per scenario."""
+    failures, refs = [], {}
     names = ("Vdot", "Vc", "Pel", "Pve")
-    refs = {}
     for tol in (1e-8, 1e-12):
         print(f"Largest |neolung ({tol:g}) - scipy Radau (1e-12)| over t = 0, 0.01, ..., 5 s, and")
         print("the largest |state| for scale:")
@@ -292,8 +283,8 @@ def main():
         for s in SCENARIOS:
             t, y = neolung_states(binary, s, tol)
             if s not in refs:
-                refs[s] = solve(s, 1e-12, t).y.T
-            ref = refs[s]
+                refs[s] = (t, solve(s, 1e-12, t).y.T)
+            ref = refs[s][1]
             diff = np.max(np.abs(y - ref), axis=0)
             scale = np.max(np.abs(ref), axis=0)
             failures += [f"{s} {names[i]} at {tol:g}: {diff[i]:.2e} of {scale[i]:.3g}"
@@ -301,16 +292,26 @@ def main():
             cells = [f"{diff[i]:9.2e} of {scale[i]:8.3g}" for i in range(4)]
             print(f"{s:<11}" + "".join(f"{x:>22}" for x in cells))
         print()
+    return failures, refs
+
+
+def compare_counts(simulations):
+    """Section 2: scipy's work at 1e-8 beside neolung's (informative; checks nothing)."""
     print("Work at rtol = atol = 1e-8: scipy's Radau (dense output at the 501 times, free steps)")
     print("against neolung's (which lands a step on every output time):")
     print(f"{'scenario':<11}{'scipy rhs':>10}{'jac':>6}{'LU':>6}   {'neolung rhs':>11}{'jac':>6}"
           f"{'LU':>6}{'steps':>7}")
     for s in SCENARIOS:
         sol = solve(s, 1e-8, np.linspace(0.0, 5.0, 501))
-        n = neolung_counts(binary, s)
+        n = simulations[s]["solver"]
         print(f"{s:<11}{sol.nfev:>10}{sol.njev:>6}{sol.nlu:>6}   {n['rhs_evals']:>11}"
               f"{n['jacobian_evals']:>6}{n['factorizations']:>6}{n['steps']:>7}")
     print()
+
+
+def compare_sensitivities(binary):
+    """Section 3: neolung's exact Ŝ against central differences of scipy's solves."""
+    failures = []
     print("Largest |Ŝ from neolung (exact) at 1e-8 and at 1e-12 - Ŝ from central differences")
     print("of scipy's 1e-12 solves (μ(1 ± 1e-4))| over the window's 200 times, relative to the")
     print("column's largest |Ŝ|, for V̇ and P_pl:")
@@ -331,6 +332,12 @@ def main():
             print(f"{s:<11}{name:<8}{cells[0]:>12}{cells[1]:>9}{cells[2]:>14}{cells[3]:>9}"
                   f"{scale:>18}")
     print()
+    return failures
+
+
+def compare_selection(binary):
+    """Section 4: LAPACK's ranking and subset selection of neolung's Ŝ against neolung's."""
+    failures = []
     print("Ranking and subset selection of neolung's Ŝ (20 parameters) by numpy/LAPACK (SVD,")
     print("xGEQP3) against neolung's own (`sensitivity --json`): largest relative difference of")
     print("the composite sensitivities and singular values; numerical rank and subset equal?")
@@ -349,20 +356,41 @@ def main():
                             f"ρ {rho} against {r['numerical_rank']}, subset {subset} against "
                             f"{r['subset']})")
     print()
+    return failures
+
+
+def compare_summaries(simulations, refs):
+    """Section 5: FRC and the breath summaries, from scipy's reference solutions."""
+    failures = []
     print("FRC and the breath summaries, neolung (default 1e-8) against scipy (1e-12): FRC's")
     print("relative difference, breath 4's V_T, C_L, C_w (scipy's), and the largest relative")
     print("difference of V_T, C_L and C_w over the five breaths:")
     for s in SCENARIOS:
-        frc_ours, ours = neolung_summary(binary, s)
-        frc_theirs, theirs = frc(s), breaths(s)
-        dfrc = abs(frc_ours - frc_theirs) / frc_theirs
+        d = simulations[s]
+        ours = [(b["tidal_volume_ml"], b["lung_compliance"], b["chest_wall_compliance"])
+                for b in d["breaths"]]
+        frc_theirs, theirs = frc(s), breaths(s, *refs[s])
+        dfrc = abs(d["frc_ml"] - frc_theirs) / frc_theirs
         dsum = max(abs(a - b) / abs(b) for o, t in zip(ours, theirs) for a, b in zip(o, t))
         vt, cl, cw = theirs[3]
         print(f"{s:<11} FRC {frc_theirs:7.3f} ml ({dfrc:7.1e})  breath 4: V_T {vt:5.2f} ml, "
               f"C_L {cl:4.2f}, C_w {cw:5.2f}  ({dsum:7.1e})")
-        if dfrc > LINALG_CHECK or dsum > SUMMARY_CHECK or len(ours) != len(theirs):
+        if dfrc > FRC_CHECK or dsum > SUMMARY_CHECK or len(ours) != len(theirs):
             failures.append(f"{s}: FRC or breath summaries differ (FRC {dfrc:.1e}, breaths "
                             f"{dsum:.1e}, {len(ours)} breaths against {len(theirs)})")
+    return failures
+
+
+def main():
+    args = [a for a in sys.argv[1:] if a != "--check"]
+    check = "--check" in sys.argv[1:]
+    binary = args[0] if args else "target/release/neolung"
+    simulations = {s: neolung_simulation(binary, s) for s in SCENARIOS}
+    failures, refs = compare_states(binary)
+    compare_counts(simulations)
+    failures += compare_sensitivities(binary)
+    failures += compare_selection(binary)
+    failures += compare_summaries(simulations, refs)
     if check and failures:
         print("\nneolung and the independent implementation disagree:", file=sys.stderr)
         for f in failures:
