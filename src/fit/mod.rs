@@ -712,6 +712,39 @@ pub fn cost_at<Mo: ParametricModel<N>, const N: usize>(
         .map(|r| r.norm_squared())
 }
 
+/// [`cost_at`] with the model's observables at `data.t` already solved (`predicted`, one series
+/// per observable, as [`solve`] returns them): what a study reuses for all the data sets of one
+/// model at its true values.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitSpec, JacobianKind, Observations, cost_at, cost_of_predictions};
+/// use neolung::model::{ParametricModel, solve};
+/// let t: Vec<f64> = vec![0.5, 1.0];
+/// let data = Observations { y: vec![vec![0.4, 0.1]], t };
+/// let spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
+/// let at_truth = solve(&Decay, &Decay.parameter_values(), &data.t, &spec.solver).unwrap();
+/// let cost = cost_of_predictions(&Decay, &spec, &data, &at_truth.observables).unwrap();
+/// assert_eq!(cost, cost_at(&Decay, &spec, &spec.truth, &data).unwrap());
+/// assert!(cost_of_predictions(&Decay, &spec, &data, &[vec![0.4]]).is_err()); // one sample short
+/// ```
+pub fn cost_of_predictions<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    spec: &FitSpec,
+    data: &Observations,
+    predicted: &[Vec<f64>],
+) -> Result<f64, FitError> {
+    let problem = ModelProblem::new(model, spec, data)?;
+    if predicted.len() != data.y.len() || predicted.iter().any(|y| y.len() != data.t.len()) {
+        return Err(FitError::Invalid(format!(
+            "the predictions must hold one series of {} samples for each of the {} observables",
+            data.t.len(),
+            data.y.len()
+        )));
+    }
+    Ok(problem.residual_vector(predicted).norm_squared())
+}
+
 /// The random stream `stream` of seed `seed` (ChaCha8): one stream per independent task, so
 /// results do not depend on the thread count.
 ///
@@ -728,7 +761,8 @@ pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
 
 /// Pseudo-data: the model's observables at its own parameter values, solved at `times`, kept
 /// on `window` `[start, end)`, plus Gaussian noise (`Additive`: σ = level·max|observable| on the
-/// window; `Proportional`: σ_i = level·|y_i|), drawn observable after observable.
+/// window; `Proportional`: σ_i = level·|y_i|), drawn observable after observable: [`add_noise`]
+/// on [`clean_data`].
 ///
 /// ```
 /// # use neolung::doc_models::Decay;
@@ -742,25 +776,63 @@ pub fn rng(seed: u64, stream: u64) -> ChaCha8Rng {
 pub fn pseudo_data<Mo: ParametricModel<N>, const N: usize>(
     model: &Mo,
     times: &[f64],
-    (a, b): (f64, f64),
+    window: (f64, f64),
     level: f64,
     noise: Noise,
     opts: &Options,
     rng: &mut ChaCha8Rng,
 ) -> Result<Observations, FitError> {
-    if !(level.is_finite() && level >= 0.0) {
-        return Err(FitError::Invalid(format!(
-            "noise level {level} must be >= 0"
-        )));
-    }
+    check_noise_level(level)?;
+    add_noise(&clean_data(model, times, window, opts)?, level, noise, rng)
+}
+
+/// The noise-free pseudo-data: the model's observables at its own parameter values, solved at
+/// `times` and kept on `window` `[start, end)`.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::clean_data;
+/// use neolung::ode::Options;
+/// let d = clean_data(&Decay, &[0.0, 0.5, 1.0, 1.5], (0.5, 1.5), &Options::default()).unwrap();
+/// assert_eq!(d.t, [0.5, 1.0]);
+/// assert!((d.y[0][1] - (-2.0f64).exp()).abs() < 1e-7);
+/// ```
+pub fn clean_data<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    times: &[f64],
+    (a, b): (f64, f64),
+    opts: &Options,
+) -> Result<Observations, FitError> {
     let sol = solve(model, &model.parameter_values(), times, opts)?;
     let keep: Vec<usize> = (0..sol.t.len())
         .filter(|&i| sol.t.get(i).is_some_and(|&t| t >= a - 1e-9 && t < b - 1e-9))
         .collect();
     let pick = |v: &[f64]| -> Vec<f64> { keep.iter().filter_map(|&i| v.get(i).copied()).collect() };
-    let clean: Vec<Vec<f64>> = sol.observables.iter().map(|v| pick(v)).collect();
-    let y = clean
-        .iter()
+    Ok(Observations {
+        t: pick(&sol.t),
+        y: sol.observables.iter().map(|v| pick(v)).collect(),
+    })
+}
+
+/// `clean` plus Gaussian noise of `level` (see [`pseudo_data`]), drawn observable after
+/// observable.
+///
+/// ```
+/// use neolung::fit::{Noise, Observations, add_noise, rng};
+/// let clean = Observations { t: vec![0.0, 1.0], y: vec![vec![1.0, -2.0]] };
+/// let noisy = add_noise(&clean, 0.1, Noise::Additive, &mut rng(1, 0)).unwrap();
+/// assert_eq!(noisy.t, clean.t);
+/// assert!(noisy.y[0].iter().zip(&clean.y[0]).all(|(n, c)| n != c));
+/// assert!(add_noise(&clean, -0.1, Noise::Additive, &mut rng(1, 0)).is_err());
+/// ```
+pub fn add_noise(
+    clean: &Observations,
+    level: f64,
+    noise: Noise,
+    rng: &mut ChaCha8Rng,
+) -> Result<Observations, FitError> {
+    check_noise_level(level)?;
+    let y = (clean.y.iter())
         .map(|v| {
             let max = v.iter().map(|x| x.abs()).fold(0.0, f64::max);
             v.iter()
@@ -775,5 +847,19 @@ pub fn pseudo_data<Mo: ParametricModel<N>, const N: usize>(
                 .collect()
         })
         .collect();
-    Ok(Observations { t: pick(&sol.t), y })
+    Ok(Observations {
+        t: clean.t.clone(),
+        y,
+    })
+}
+
+/// A noise level is a fraction ≥ 0.
+pub(crate) fn check_noise_level(level: f64) -> Result<(), FitError> {
+    if level.is_finite() && level >= 0.0 {
+        Ok(())
+    } else {
+        Err(FitError::Invalid(format!(
+            "noise level {level} must be >= 0"
+        )))
+    }
 }

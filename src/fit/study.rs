@@ -27,9 +27,10 @@
 //! ```
 
 use super::{
-    FitError, FitResult, FitSpec, JacobianKind, Noise, Solver, cost_at, fit, pseudo_data, rng,
+    FitError, FitResult, FitSpec, JacobianKind, Noise, Observations, Solver, add_noise,
+    check_noise_level, clean_data, cost_of_predictions, fit, rng,
 };
-use crate::model::ParametricModel;
+use crate::model::{ParametricModel, solve};
 use crate::ode::Options;
 use crate::shard::Shard;
 use rand_distr::{Distribution, Uniform};
@@ -37,6 +38,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::hash::Hash;
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -329,18 +331,57 @@ fn stream_id(case: u16, noise: usize, realization: usize) -> u64 {
 /// One (case, noise level, realization) of the study.
 struct Task<'a, S, M> {
     case: &'a Case<S, M>,
+    /// The case's noise-free solves, shared by all its tasks.
+    truth: &'a OnceLock<Truth>,
     noise_index: usize,
     level: f64,
     realization: usize,
 }
 
-fn tasks<'a, S, M>(design: &Design, cases: &'a [Case<S, M>]) -> Vec<Task<'a, S, M>> {
+/// What every data set of one case shares: the model at its true values, solved once for the
+/// pseudo-data and once on the data's times for the cost at the truth (the fit's solver).
+struct Truth {
+    clean: Result<Observations, FitError>,
+    predicted: Result<Vec<Vec<f64>>, FitError>,
+}
+
+impl Truth {
+    fn of<S, M: ParametricModel<N>, const N: usize>(design: &Design, case: &Case<S, M>) -> Self {
+        let m = &case.model;
+        let clean = clean_data(m, &case.times, case.window, &case.solver);
+        let solver = task_spec(design, m, JacobianKind::Ad).solver;
+        let predicted = clean.as_ref().map_err(Clone::clone).and_then(|c| {
+            let sol = solve(m, &m.parameter_values(), &c.t, &solver)?;
+            Ok(sol.observables)
+        });
+        Truth { clean, predicted }
+    }
+}
+
+/// The fit of a task before its start and bounds are set: the same for every task but the
+/// Jacobian kind.
+fn task_spec<M: ParametricModel<N>, const N: usize>(
+    design: &Design,
+    m: &M,
+    jacobian: JacobianKind,
+) -> FitSpec {
+    let mut spec = FitSpec::new(m, &design.fitted, jacobian);
+    spec.method = design.solver;
+    spec
+}
+
+fn tasks<'a, S, M>(
+    design: &Design,
+    cases: &'a [Case<S, M>],
+    truths: &'a [OnceLock<Truth>],
+) -> Vec<Task<'a, S, M>> {
     let mut out = Vec::new();
-    for case in cases {
+    for (case, truth) in cases.iter().zip(truths) {
         for (noise_index, &level) in design.noise_levels.iter().enumerate() {
             for realization in 0..design.realizations {
                 out.push(Task {
                     case,
+                    truth,
                     noise_index,
                     level,
                     realization,
@@ -361,15 +402,11 @@ fn one<S: Copy, M: ParametricModel<N>, const N: usize>(
     let stream = stream_id(case.stream, task.noise_index, task.realization);
     let mut g = rng(design.seed, stream);
     let m = &case.model;
-    let data = pseudo_data(
-        m,
-        &case.times,
-        case.window,
-        level,
-        design.noise,
-        &case.solver,
-        &mut g,
-    );
+    let truth = task.truth.get_or_init(|| Truth::of(design, case));
+    let data = check_noise_level(level).and_then(|()| match &truth.clean {
+        Ok(clean) => add_noise(clean, level, design.noise, &mut g),
+        Err(e) => Err(e.clone()),
+    });
     let factors: Vec<f64> = design
         .fitted
         .iter()
@@ -385,8 +422,7 @@ fn one<S: Copy, M: ParametricModel<N>, const N: usize>(
     };
     (design.jacobians.iter())
         .map(|&jac| {
-            let mut spec = FitSpec::new(m, &design.fitted, jac);
-            spec.method = design.solver;
+            let mut spec = task_spec(design, m, jac);
             spec.start = (spec.truth.iter().zip(&factors))
                 .map(|(v, f)| v * f)
                 .collect();
@@ -394,7 +430,8 @@ fn one<S: Copy, M: ParametricModel<N>, const N: usize>(
             match &data {
                 Ok(obs) => record(
                     jac,
-                    cost_at(m, &spec, &spec.truth, obs).ok(),
+                    (truth.predicted.as_ref().ok())
+                        .and_then(|p| cost_of_predictions(m, &spec, obs, p).ok()),
                     fit(m, &spec, obs).map_err(|e| Failure::new(Stage::Fit, &e)),
                 ),
                 Err(e) => record(jac, None, Err(Failure::new(Stage::PseudoData, e))),
@@ -468,7 +505,8 @@ where
         let k = key(f.scenario, f.noise, f.realization);
         reuse.entry(k).or_default().push(f);
     }
-    let tasks: Vec<Task<S, M>> = (tasks(design, cases).into_iter().enumerate())
+    let truths: Vec<OnceLock<Truth>> = cases.iter().map(|_| OnceLock::new()).collect();
+    let tasks: Vec<Task<S, M>> = (tasks(design, cases, &truths).into_iter().enumerate())
         .filter(|(k, _)| design.shard.owns(*k))
         .map(|(_, t)| t)
         .collect();
