@@ -101,6 +101,26 @@ fn a_study_of_the_own_model_is_unbiased_and_thread_count_independent() {
             .collect()
     };
     assert_eq!(estimates(&one), estimates(&two));
+    // The cost at the truth is the noise alone: Σ (σ z / max|y|)² over 2 observables × 200
+    // samples with σ = 0.02 max|y|, so 0.16 in expectation (χ² with 400 degrees of freedom,
+    // 7 % SD per data set; the data's max|y|, which scales the residuals, carries noise too and
+    // lowers it by a few %).
+    let costs: Vec<f64> = one.fits.iter().map(|f| f.cost_true.unwrap()).collect();
+    let mean = costs.iter().sum::<f64>() / costs.len() as f64;
+    assert!(
+        (mean / (400.0 * 0.02f64.powi(2)) - 1.0).abs() < 0.06,
+        "mean cost at the truth {mean}"
+    );
+    for f in &one.fits {
+        // Each fit ends at or below the cost of the truth, a point it could have stopped at.
+        let fit = f.result.as_ref().unwrap();
+        assert!(
+            fit.cost <= f.cost_true.unwrap() * (1.0 + 1e-9),
+            "{} > {:?}",
+            fit.cost,
+            f.cost_true
+        );
+    }
     let row = &one.summary[0];
     assert_eq!((row.fits, row.converged, row.failures), (24, 24, 0));
     assert_eq!(row.truth, [0.12, 1.5, 5.0]);
