@@ -141,6 +141,7 @@ impl ScenarioSweep {
             .collect();
         let made: Vec<(usize, Result<Analysis, PointFailure>)> = todo
             .par_iter()
+            .with_max_len(1) // one point per piece: no thread idles at the end
             .map(|&k| {
                 let run = la.point(&design[k]);
                 on_line(&Line::Local {

@@ -194,6 +194,9 @@ pub fn profile<Mo: ParametricModel<N>, const N: usize>(
     }
     which
         .par_iter()
+        // Each profile its own piece: they differ in cost, and rayon would otherwise run
+        // neighbours sequentially on one thread.
+        .with_max_len(1)
         .map(|&k| one(model, spec, data, result, k, opts))
         .collect()
 }

@@ -513,6 +513,10 @@ where
     let work = || -> Vec<Option<Vec<FitRecord<S>>>> {
         tasks
             .par_iter()
+            // One task per piece: rayon otherwise runs quarters of the list sequentially
+            // unless stolen, and a thread ends up idle while the other finishes its quarter
+            // (fits differ in cost by 14×).
+            .with_max_len(1)
             .map(|t| {
                 let (case, level) = (t.case, t.level);
                 // Reused only when every Jacobian kind of this data set was journaled.

@@ -302,6 +302,9 @@ pub fn evaluate<Q: Quantities + ?Sized>(
     let designs = &runs.designs;
     let made: Vec<(usize, Record)> = todo
         .par_iter()
+        // One run per piece, so that no thread idles while another ends a long sequential
+        // stretch of the list (rayon's default pieces are quarters unless stolen).
+        .with_max_len(1)
         .map(|&(m, k)| {
             let (method, x) = (designs[m].method, &designs[m].points[k]);
             let run = match method {

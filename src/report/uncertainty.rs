@@ -259,6 +259,7 @@ fn write_profile_coverage(body: &mut String, n: usize) -> Result<(), ReportError
         .collect();
     let covered: Vec<(Scenario, Vec<bool>, usize)> = tasks
         .par_iter()
+        .with_max_len(1) // the profiles differ in cost: one per piece
         .map(|&(s, r)| profile_one(s, r))
         .collect::<Result<_, _>>()?;
     let mut rows = Vec::new();
