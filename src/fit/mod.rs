@@ -782,8 +782,21 @@ pub fn pseudo_data<Mo: ParametricModel<N>, const N: usize>(
     opts: &Options,
     rng: &mut ChaCha8Rng,
 ) -> Result<Observations, FitError> {
-    check_noise_level(level)?;
-    add_noise(&clean_data(model, times, window, opts)?, level, noise, rng)
+    with_noise(&clean_data(model, times, window, opts), level, noise, rng)
+}
+
+/// [`add_noise`] on the result of [`clean_data`]: a bad noise level is reported before a failed
+/// solve.
+pub(crate) fn with_noise(
+    clean: &Result<Observations, FitError>,
+    level: f64,
+    noise: Noise,
+    rng: &mut ChaCha8Rng,
+) -> Result<Observations, FitError> {
+    match clean {
+        Ok(clean) => add_noise(clean, level, noise, rng),
+        Err(e) => check_noise_level(level).and(Err(e.clone())),
+    }
 }
 
 /// The noise-free pseudo-data: the model's observables at its own parameter values, solved at
@@ -854,7 +867,7 @@ pub fn add_noise(
 }
 
 /// A noise level is a fraction ≥ 0.
-pub(crate) fn check_noise_level(level: f64) -> Result<(), FitError> {
+fn check_noise_level(level: f64) -> Result<(), FitError> {
     if level.is_finite() && level >= 0.0 {
         Ok(())
     } else {

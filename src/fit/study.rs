@@ -27,8 +27,8 @@
 //! ```
 
 use super::{
-    FitError, FitResult, FitSpec, JacobianKind, Noise, Observations, Solver, add_noise,
-    check_noise_level, clean_data, cost_of_predictions, fit, rng,
+    FitError, FitResult, FitSpec, JacobianKind, Noise, Observations, Solver, clean_data,
+    cost_of_predictions, fit, rng, with_noise,
 };
 use crate::model::{ParametricModel, solve};
 use crate::ode::Options;
@@ -403,10 +403,7 @@ fn one<S: Copy, M: ParametricModel<N>, const N: usize>(
     let mut g = rng(design.seed, stream);
     let m = &case.model;
     let truth = task.truth.get_or_init(|| Truth::of(design, case));
-    let data = check_noise_level(level).and_then(|()| match &truth.clean {
-        Ok(clean) => add_noise(clean, level, design.noise, &mut g),
-        Err(e) => Err(e.clone()),
-    });
+    let data = with_noise(&truth.clean, level, design.noise, &mut g);
     let factors: Vec<f64> = design
         .fitted
         .iter()
