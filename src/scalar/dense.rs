@@ -39,12 +39,16 @@ use std::ops::{
 /// assert_eq!(z.eps, [2.0f64.exp(), 3.0 * 2.0f64.exp()]);
 /// assert_eq!(<DenseDual<2> as Scalar>::N_DERIV, 2);
 /// ```
+// The derivative parts first, on a 32-byte boundary: every 4-wide vector load and store of
+// them is aligned and none straddles a cache line (the real part first put them 8 bytes off;
+// the 20-direction sensitivity solve then took ~10 % longer).
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
 pub struct DenseDual<const N: usize> {
-    /// The real part.
-    pub re: f64,
     /// The derivative parts.
     pub eps: [f64; N],
+    /// The real part.
+    pub re: f64,
 }
 
 impl<const N: usize> DenseDual<N> {
