@@ -844,7 +844,13 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                         let sc = atol[i] + rtol * y_p(i)[k].abs().max(y_new_p(i)[k].abs());
                         (e_p(i)[k] / sc).powi(2)
                     });
-                    norm = norm.max((q.sum::<f64>() / N as f64).sqrt());
+                    let norm_k = (q.sum::<f64>() / N as f64).sqrt();
+                    // NaN in any direction fails the test (`max` would drop it).
+                    norm = if norm.is_nan() || norm_k.is_nan() {
+                        f64::NAN
+                    } else {
+                        norm.max(norm_k)
+                    };
                 }
                 norm
             };

@@ -159,6 +159,13 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
                 dk.push((0..n).map(|j| v.deriv(j)).collect());
             }
         }
+        if let Some((k, i, j)) = first_non_finite(&d) {
+            return Err(SensError::NotFinite {
+                output: outputs.get(k).cloned().unwrap_or_default(),
+                param: names.get(j).cloned().unwrap_or_default(),
+                t: sol.t.get(i).copied().unwrap_or(f64::NAN),
+            });
+        }
         Ok(Sensitivities {
             params: names,
             param_values: wrt
@@ -173,4 +180,14 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
             wall_seconds: start.elapsed().as_secs_f64(),
         })
     }
+}
+
+/// The (observable, time, parameter) of the first sensitivity in `d[k][i][j]` that is NaN or
+/// infinite.
+fn first_non_finite(d: &[Vec<Vec<f64>>]) -> Option<(usize, usize, usize)> {
+    d.iter().enumerate().find_map(|(k, dk)| {
+        dk.iter()
+            .enumerate()
+            .find_map(|(i, row)| row.iter().position(|v| !v.is_finite()).map(|j| (k, i, j)))
+    })
 }

@@ -63,6 +63,20 @@ pub enum SensError {
     /// An observable identically zero on the window (it cannot be scaled).
     #[error("observable {0} is identically zero on the analysis window; it cannot be scaled")]
     ZeroOutput(String),
+    /// A sensitivity came out NaN or infinite although the solve succeeded (with sensitivity
+    /// error control off, or along a replayed trajectory, nothing else tests it).
+    #[error(
+        "the sensitivity of {output} to {param} is not finite at t = {t} s: the model's \
+         derivative is undefined there"
+    )]
+    NotFinite {
+        /// The observable.
+        output: String,
+        /// The parameter.
+        param: String,
+        /// The output time.
+        t: f64,
+    },
     /// The model refused a parameter vector.
     #[error(transparent)]
     Model(#[from] ModelError),

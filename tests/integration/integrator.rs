@@ -439,6 +439,40 @@ impl OdeSystem<1> for BlowUp {
     }
 }
 
+/// y' = −p y whose derivative part in direction 1 turns NaN after t = 0.5 (the real part and
+/// direction 0 stay finite): a sensitivity going bad in one direction only.
+struct NanDirection;
+
+impl OdeSystem<1> for NanDirection {
+    type Scalar = DualSVec64<2>;
+    fn rhs(&self, t: f64, y: &[DualSVec64<2>; 1], _: Side) -> Result<[DualSVec64<2>; 1], RhsError> {
+        let p = DualSVec64::<2>::from_parts(2.0, &[1.0, 0.0]);
+        let bad = if t > 0.5 { f64::NAN } else { 0.0 };
+        Ok([-(p * y[0]) + DualSVec64::from_parts(0.0, &[0.0, bad])])
+    }
+    fn rhs_re(&self, _: &TimeTerms, y: &[f64; 1], _: Side) -> Result<[f64; 1], RhsError> {
+        Ok([-2.0 * y[0]])
+    }
+    fn jacobian(&self, _t: f64, _y: &[f64; 1], _: Side) -> Result<[[f64; 1]; 1], RhsError> {
+        Ok([[-2.0]])
+    }
+}
+
+#[test]
+fn a_nan_sensitivity_in_one_direction_fails_the_error_test() {
+    let opts = Options::default();
+    match ode::solve(
+        &NanDirection,
+        0.0,
+        [DualSVec64::from(1.0)],
+        &[0.4, 1.0],
+        &opts,
+    ) {
+        Err(e) => assert!(e.t > 0.4 && e.t < 0.51, "{e}"),
+        Ok(sol) => panic!("NaN sensitivities were accepted: {:?}", sol.y),
+    }
+}
+
 #[test]
 fn failures_carry_time_step_and_state() {
     let e = ode::solve(&BlowUp, 0.0, [1.0], &[2.0], &Options::default()).unwrap_err();

@@ -269,3 +269,87 @@ fn the_window_is_the_whole_grids_solve_bit_for_bit() {
         }
     }
 }
+
+/// y' = −k y + g(c, t) with g = 0 and ∂g/∂c undefined (NaN) after t = 0.5, the Jacobian in y
+/// left finite: a model whose derivative in one parameter breaks down (as √ at 0 would, were
+/// it not to break the state directions too).
+struct UndefinedInC;
+
+impl neolung::model::ParametricModel<1> for UndefinedInC {
+    type Constants<D: neolung::scalar::Scalar> = [D; 2];
+    fn parameter_names(&self) -> Vec<String> {
+        vec!["k".into(), "c".into()]
+    }
+    fn parameter_values(&self) -> Vec<f64> {
+        vec![2.0, 1.0]
+    }
+    fn constants<D: neolung::scalar::Scalar>(
+        &self,
+        p: &[D],
+    ) -> Result<[D; 2], neolung::model::ModelError> {
+        neolung::model::fixed_length(p)
+    }
+    fn map_constants<D: neolung::scalar::Scalar, E: neolung::scalar::Scalar>(
+        c: &[D; 2],
+        f: impl Fn(D) -> E,
+    ) -> [E; 2] {
+        c.map(f)
+    }
+    fn initial_state<D: neolung::scalar::Scalar>(&self, _: &[D; 2]) -> [D; 1] {
+        [D::from(1.0)]
+    }
+    fn rhs<D: neolung::scalar::Scalar>(
+        &self,
+        c: &[D; 2],
+        t: f64,
+        y: &[D; 1],
+        _: neolung::ode::Side,
+    ) -> Result<[D; 1], neolung::ode::RhsError> {
+        let decay = -c[0] * y[0];
+        if t <= 0.5 {
+            return Ok([decay]);
+        }
+        let seeds = c[1]
+            .parts_ref()
+            .map(|d| d.as_ref().to_vec())
+            .unwrap_or_default();
+        let dg: Vec<f64> = seeds
+            .iter()
+            .map(|&v| if v != 0.0 { f64::NAN } else { 0.0 })
+            .collect();
+        Ok([decay + D::from_parts(0.0, &dg)])
+    }
+    fn observable_names(&self) -> Vec<String> {
+        vec!["y".into()]
+    }
+    fn observables<D: neolung::scalar::Scalar>(
+        &self,
+        _: &[D; 2],
+        _: f64,
+        y: &[D; 1],
+    ) -> Result<Vec<D>, neolung::model::ModelError> {
+        Ok(vec![y[0]])
+    }
+}
+
+#[test]
+fn a_non_finite_sensitivity_is_an_error_not_a_number() {
+    use neolung::sens::{SensError, ad};
+    let times = [0.25, 1.0];
+    let off = Options {
+        sens_error_control: false,
+        ..Options::default()
+    };
+    match ad::sensitivities(&UndefinedInC, &[0, 1], &times, &off) {
+        Err(SensError::NotFinite { output, param, t }) => {
+            assert_eq!((output.as_str(), param.as_str(), t), ("y", "c", 1.0));
+        }
+        other => panic!("expected NotFinite, got {other:?}"),
+    }
+    // With error control on, no step past t = 0.5 passes the error test.
+    let on = ad::sensitivities(&UndefinedInC, &[0, 1], &times, &Options::default());
+    assert!(matches!(on, Err(SensError::Solve(_))), "{on:?}");
+    // With k alone there is no c direction to go bad.
+    let k_only = ad::sensitivities(&UndefinedInC, &[0], &times, &off).unwrap();
+    assert!(k_only.d[0].iter().flatten().all(|v| v.is_finite()));
+}
