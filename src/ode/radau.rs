@@ -846,11 +846,10 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     });
                     let norm_k = (q.sum::<f64>() / N as f64).sqrt();
                     // NaN in any direction fails the test (`max` would drop it).
-                    norm = if norm.is_nan() || norm_k.is_nan() {
-                        f64::NAN
-                    } else {
-                        norm.max(norm_k)
-                    };
+                    if norm_k.is_nan() {
+                        return f64::NAN;
+                    }
+                    norm = norm.max(norm_k);
                 }
                 norm
             };

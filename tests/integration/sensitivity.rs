@@ -309,14 +309,11 @@ impl neolung::model::ParametricModel<1> for UndefinedInC {
         if t <= 0.5 {
             return Ok([decay]);
         }
-        let seeds = c[1]
-            .parts_ref()
-            .map(|d| d.as_ref().to_vec())
-            .unwrap_or_default();
-        let dg: Vec<f64> = seeds
-            .iter()
-            .map(|&v| if v != 0.0 { f64::NAN } else { 0.0 })
-            .collect();
+        // NaN where c is seeded, zero elsewhere.
+        let dg: Vec<f64> = c[1].parts_ref().map_or(vec![], |d| {
+            let nan_if_seeded = |&v: &f64| if v != 0.0 { f64::NAN } else { 0.0 };
+            d.as_ref().iter().map(nan_if_seeded).collect()
+        });
         Ok([decay + D::from_parts(0.0, &dg)])
     }
     fn observable_names(&self) -> Vec<String> {
