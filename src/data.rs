@@ -2,7 +2,8 @@
 //!
 //! Required columns `t` (s), `flow` (ml/s) and `ppl` (cmH2O), in any order, each optionally with
 //! a unit in brackets: `flow[ml/s]`, `flow[L/s]` (converted to ml/s), `ppl[cmH2O]`, `t[s]`.
-//! Extra columns are ignored (and reported). Every refusal names the file, the line and the
+//! An optional column `volume` (ml, or `volume[L]`) is the lung volume relative to FRC (as
+//! inductance plethysmography records it). Extra columns are ignored (and reported). Every refusal names the file, the line and the
 //! column.
 //!
 //! ```
@@ -31,6 +32,8 @@ pub struct Recording {
     pub vdot: Vec<f64>,
     /// Pleural pressure (cmH2O).
     pub ppl: Vec<f64>,
+    /// Lung volume relative to FRC (ml), where the recording has it.
+    pub volume: Option<Vec<f64>>,
     /// Columns present but not used.
     pub ignored_columns: Vec<String>,
 }
@@ -68,17 +71,20 @@ fn split_unit(header: &str) -> (String, Option<String>) {
 }
 
 impl Recording {
-    /// V̇ and P_pl as the lung model's observations (in its order: `Vdot`, `Ppl`).
+    /// V̇, P_pl and (where recorded) the volume as the lung model's observations (in its order:
+    /// `Vdot`, `Ppl`, `volume`).
     ///
     /// ```
     /// use neolung::data::Recording;
-    /// let r = Recording { t: vec![2.0], vdot: vec![1.0], ppl: vec![-3.0], ignored_columns: vec![] };
+    /// let r = Recording { t: vec![2.0], vdot: vec![1.0], ppl: vec![-3.0], volume: None, ignored_columns: vec![] };
     /// assert_eq!(r.observations().y, [[1.0], [-3.0]]);
     /// ```
     pub fn observations(&self) -> Observations {
+        let mut y = vec![self.vdot.clone(), self.ppl.clone()];
+        y.extend(self.volume.clone());
         Observations {
             t: self.t.clone(),
-            y: vec![self.vdot.clone(), self.ppl.clone()],
+            y,
         }
     }
 
@@ -96,6 +102,7 @@ impl Recording {
             t: o.t,
             vdot: series.next().unwrap_or_default(),
             ppl: series.next().unwrap_or_default(),
+            volume: series.next(),
             ignored_columns: Vec::new(),
         }
     }
@@ -225,16 +232,29 @@ impl Recording {
                 *slot = i;
             }
         }
+        let volume_col = find("volume");
+        let volume_factor = match volume_col.and_then(|i| cols.get(i)) {
+            Some((_, Some(u))) if u == "l" => 1000.0,
+            Some((_, Some(u))) if u != "ml" => {
+                return Err(err(
+                    Some(1),
+                    Some("volume"),
+                    format!("unit '{u}' not understood; use ml or l"),
+                ));
+            }
+            _ => 1.0,
+        };
         let ignored_columns: Vec<String> = headers
             .iter()
             .enumerate()
-            .filter(|(i, _)| !idx.contains(i))
+            .filter(|(i, _)| !idx.contains(i) && Some(*i) != volume_col)
             .map(|(_, h)| h.to_string())
             .collect();
         let mut out = Recording {
             t: Vec::new(),
             vdot: Vec::new(),
             ppl: Vec::new(),
+            volume: volume_col.map(|_| Vec::new()),
             ignored_columns,
         };
         for (row, rec) in reader.records().enumerate() {
@@ -291,6 +311,27 @@ impl Recording {
                     Some(time_header),
                     format!("time {t} is negative; the model starts at t = 0"),
                 ));
+            }
+            if let (Some(i), Some(series)) = (volume_col, out.volume.as_mut()) {
+                let header = headers.get(i).unwrap_or("volume");
+                let cell = rec.get(i).unwrap_or("");
+                let v: f64 = cell.parse().map_err(|_| {
+                    err(
+                        Some(line),
+                        Some(header),
+                        format!("'{cell}' is not a number"),
+                    )
+                })?;
+                if !v.is_finite() {
+                    return Err(err(
+                        Some(line),
+                        Some(header),
+                        format!(
+                            "'{cell}' is not a finite number (a volume must be recorded at every sample)"
+                        ),
+                    ));
+                }
+                series.push(v * volume_factor);
             }
             out.t.push(t);
             out.vdot.push(vdot);
@@ -377,6 +418,7 @@ impl Recording {
             t: pick(&self.t),
             vdot: pick(&self.vdot),
             ppl: pick(&self.ppl),
+            volume: self.volume.as_deref().map(pick),
             ignored_columns: self.ignored_columns.clone(),
         })
     }

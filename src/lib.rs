@@ -17,6 +17,7 @@
     )
 )]
 
+pub mod breathing;
 pub mod config;
 mod cpu;
 pub mod data;

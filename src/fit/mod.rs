@@ -24,7 +24,7 @@ pub mod uncertainty;
 use crate::model::{ModelError, ParametricModel, SolveError, solve, solve_recorded};
 use crate::ode::{Options, Trajectory};
 use crate::sens::fd::FdOptions;
-use crate::sens::{SensError, Sensitivities, ad, fd};
+use crate::sens::{SensError, Sensitivities, banded, fd};
 use lm::{Iteration, LmOptions, Problem, Status};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -499,7 +499,7 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         let p = self.params_at(x);
         let (model, t, spec) = (self.model, &self.data.t, self.spec);
         let sens = match kind {
-            JacobianKind::Ad => ad::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver),
+            JacobianKind::Ad => banded::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver),
             JacobianKind::Fd => {
                 let fd = FdOptions::default();
                 fd::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver, &fd)
@@ -533,7 +533,8 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
             let (model, spec) = (self.model, self.spec);
             // A replay fails only where the direct dual solve would have had to reject a step
             // that the real solve accepted; that solve is then the fallback.
-            if let Ok(sens) = ad::sensitivities_along(model, &p, &traj, &spec.fitted, &spec.solver)
+            if let Ok(sens) =
+                banded::sensitivities_along(model, &p, &traj, &spec.fitted, &spec.solver)
             {
                 self.count(&sens);
                 return Ok((r, self.jacobian_of(x, &sens)));

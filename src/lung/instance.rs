@@ -6,6 +6,7 @@ use super::model::{self, ModelParams, N_STATES, VC_INITIAL_ML};
 use super::params::{MU_INC, N_PARAMS, ParamError, ParamId, ParamSet};
 use super::scenario::Scenario;
 use super::simulation::{InitialPel, SimulationError};
+use crate::breathing::{Drive, Pattern};
 use crate::model::{ModelError, ParametricModel};
 use crate::ode::{RhsError, Side, TimeTerms};
 use crate::scalar::Scalar;
@@ -41,7 +42,45 @@ pub struct LungModel {
     pel0: f64,
     /// Whether the alveolar volume V_A is observed as well (a third observable, `VA`).
     volume: bool,
+    /// Whether the volume relative to FRC, V_A − FRC, is observed (observable `volume`).
+    relative_volume: bool,
+    /// A breathing pattern in place of the regular sine.
+    breathing: Option<Breathing>,
 }
+
+/// A breathing pattern as part of the lung model: the pattern's values are parameters
+/// (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}` after `Pel0`), the model starts from the static
+/// balance at `start`, breathing like the first breath until its onset.
+///
+/// An onset parameter is the onset's time after its *anchor*, one second before the pattern's
+/// own onset (so its value is 1 s at the pattern, and positive): relative sensitivities and
+/// fitted steps are then those of a time in seconds wherever the recording's clock starts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Breathing {
+    pattern: Pattern,
+    anchors: Vec<f64>,
+    start: f64,
+}
+
+impl Breathing {
+    /// The pattern at its own values.
+    pub fn pattern(&self) -> &Pattern {
+        &self.pattern
+    }
+
+    /// Onset `i` (s) of an onset parameter's value.
+    pub fn onset_of(&self, i: usize, value: f64) -> f64 {
+        self.anchors.get(i).map_or(f64::NAN, |a| a + value)
+    }
+
+    /// The model's start time (s).
+    pub fn start(&self) -> f64 {
+        self.start
+    }
+}
+
+/// The position of the inspiratory fraction φ in a breathing model's parameter vector.
+pub const PHI_INDEX: usize = PEL0_INDEX + 1;
 
 /// The lung model's constants: the model constants and the initial P_el.
 ///
@@ -53,7 +92,7 @@ pub struct LungModel {
 /// let c = m.constants(&m.parameter_values()).unwrap();
 /// assert_eq!((c.model.rum, c.pel0), (0.02, 1.0));
 /// ```
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct LungConstants<D> {
     /// The model constants in model units.
     pub model: ModelParams<D>,
@@ -62,6 +101,10 @@ pub struct LungConstants<D> {
     /// Whether the derivative parts carry a derivative with respect to R_u,mult: then even at
     /// R_u,mult = 1 (no grunting, no kink of f) the derivative of f jumps at V̇ = 0.
     pub rumult_derivative: bool,
+    /// The breathing pattern's muscle drive, in place of the regular sine.
+    pub drive: Option<Drive<D>>,
+    /// FRC (V_A at the static balance, ml), where the volume relative to it is observed.
+    pub frc: Option<D>,
 }
 
 impl<D: Scalar> LungConstants<D> {
@@ -88,6 +131,17 @@ impl<D: Scalar> LungConstants<D> {
             model,
             pel0,
             rumult_derivative,
+            drive: None,
+            frc: None,
+        }
+    }
+
+    /// The muscle pressure at `t`: the pattern's, or the paper's sine.
+    #[inline(always)]
+    fn pmus(&self, t: f64) -> D {
+        match &self.drive {
+            Some(d) => d.pressure(t),
+            None => model::muscle_pressure(&self.model, t),
         }
     }
 }
@@ -105,7 +159,120 @@ impl LungModel {
             params: params.clone(),
             pel0,
             volume: false,
+            relative_volume: false,
+            breathing: None,
         }
+    }
+
+    /// The same model observing the volume relative to FRC, V_A − FRC (ml), as observable
+    /// `volume` (after `VA` where that is observed): what inductance plethysmography records.
+    /// FRC is the static balance of the same parameters, so its derivatives are exact too.
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// use neolung::model::ParametricModel;
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_relative_volume();
+    /// assert_eq!(m.observable_names(), ["Vdot", "Ppl", "volume"]);
+    /// ```
+    pub fn with_relative_volume(self) -> Self {
+        LungModel {
+            relative_volume: true,
+            ..self
+        }
+    }
+
+    /// The same model breathing `pattern`, from the static balance (exact in every scalar) at
+    /// `warmup` durations of the first breath before its onset. Its parameters gain `phi`,
+    /// `onset0` … and `A0` … (see [`Breathing`]); A_mus and RR no longer enter.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// use neolung::model::ParametricModel;
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 4, 0.4).unwrap();
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
+    /// assert_eq!(m.parameter_names().len(), 27 + 1 + 5 + 4);
+    /// assert_eq!(m.start_time(), -3.0);
+    /// assert_eq!(m.parameter_values()[28], 1.0); // onset0, 1 s after its anchor
+    /// ```
+    pub fn with_breathing(self, pattern: Pattern, warmup: f64) -> Self {
+        let onsets = pattern.onsets();
+        let first = onsets.first().copied().unwrap_or(0.0);
+        let start = first - warmup.max(0.0) * pattern.duration(0).unwrap_or(1.0);
+        let anchors = onsets.iter().map(|t| t - 1.0).collect();
+        LungModel {
+            breathing: Some(Breathing {
+                pattern,
+                anchors,
+                start,
+            }),
+            ..self
+        }
+    }
+
+    /// The breathing pattern, where one is set.
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// assert!(LungModel::new(&ParamSet::nominal(), 1.0).breathing().is_none());
+    /// ```
+    pub fn breathing(&self) -> Option<&Breathing> {
+        self.breathing.as_ref()
+    }
+
+    /// The position of onset `i` in the parameter vector.
+    ///
+    /// ```
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// assert_eq!(LungModel::new(&ParamSet::nominal(), 1.0).onset_index(0), 28);
+    /// ```
+    pub fn onset_index(&self, i: usize) -> usize {
+        PHI_INDEX + 1 + i
+    }
+
+    /// The position of amplitude `i` in the parameter vector.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 4, 0.4).unwrap();
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
+    /// assert_eq!(m.amplitude_index(0), 28 + 5);
+    /// ```
+    pub fn amplitude_index(&self, i: usize) -> usize {
+        let onsets = self.breathing.as_ref().map_or(0, |b| b.anchors.len());
+        PHI_INDEX + 1 + onsets + i
+    }
+
+    /// The breathing constants of parameter vector `p` (from position [`PHI_INDEX`]), checked.
+    fn drive<D: Scalar>(&self, b: &Breathing, p: &[D]) -> Result<Drive<D>, ModelError> {
+        let n = b.pattern.breaths();
+        let count = PHI_INDEX + 1 + (n + 1) + n;
+        if p.len() != count {
+            return Err(ModelError::ParameterCount {
+                expected: count,
+                got: p.len(),
+            });
+        }
+        let at = |i: usize| p.get(i).copied().unwrap_or(D::from(f64::NAN));
+        let phi = at(PHI_INDEX);
+        let onsets: Vec<D> = (b.anchors.iter().enumerate())
+            .map(|(i, &anchor)| at(self.onset_index(i)) + anchor)
+            .collect();
+        let amps: Vec<D> = (0..n).map(|i| at(self.amplitude_index(i))).collect();
+        Pattern::new(
+            b.pattern.waveform(),
+            onsets.iter().map(|v| v.re()).collect(),
+            amps.iter().map(|v| v.re()).collect(),
+            phi.re(),
+        )
+        .map_err(|e| ModelError::Domain(format!("breathing pattern: {e}")))?;
+        Ok(Drive::new(b.pattern.waveform(), onsets, amps, phi))
     }
 
     /// The same model observing the alveolar volume V_A (ml) as a third observable, `VA` (for
@@ -208,25 +375,64 @@ impl ParametricModel<N_STATES> for LungModel {
 
     fn parameter_names(&self) -> Vec<String> {
         let table = ParamId::ALL.iter().map(|p| p.name().to_string());
-        table.chain(std::iter::once("Pel0".to_string())).collect()
+        let mut names: Vec<String> = table.chain(std::iter::once("Pel0".to_string())).collect();
+        if let Some(b) = &self.breathing {
+            names.push("phi".into());
+            names.extend((0..b.anchors.len()).map(|i| format!("onset{i}")));
+            names.extend((0..b.pattern.breaths()).map(|i| format!("A{i}")));
+        }
+        names
     }
 
     fn parameter_values(&self) -> Vec<f64> {
         let mut v = self.params.values().to_vec();
         v.push(self.pel0);
+        if let Some(b) = &self.breathing {
+            v.push(b.pattern.phi());
+            v.extend((b.pattern.onsets().iter().zip(&b.anchors)).map(|(t, a)| t - a));
+            v.extend_from_slice(b.pattern.amplitudes());
+        }
         v
     }
 
     fn constants<D: Scalar>(&self, p: &[D]) -> Result<LungConstants<D>, ModelError> {
-        let (Some(table), Some(&pel0)) = (p.get(..N_PARAMS), p.get(PEL0_INDEX)) else {
+        let count = if self.breathing.is_some() {
+            p.len().max(PHI_INDEX + 1)
+        } else {
+            N_PARAMS + 1
+        };
+        let (Some(table), Some(&pel0), true) =
+            (p.get(..N_PARAMS), p.get(PEL0_INDEX), p.len() == count)
+        else {
             return Err(ModelError::ParameterCount {
-                expected: N_PARAMS + 1,
+                expected: count,
                 got: p.len(),
             });
         };
         let values: [D; N_PARAMS] = crate::model::fixed_length(table)?;
         ParamSet::from_values(&values.map(|v| v.re())).map_err(domain)?;
-        Ok(LungConstants::new(ModelParams::from_values(&values), pel0))
+        let model = ModelParams::from_values(&values);
+        // The balance's real parts as the f64 path computes them (the dual numbers divide
+        // through reciprocals): a replay starts from the recorded state to the bit.
+        let balance = || -> Result<(D, D), ModelError> {
+            let domain = |e: model::FrcError| ModelError::Domain(e.to_string());
+            let (pel, va) = model::frc_in(&model).map_err(domain)?;
+            if D::N_DERIV == 0 {
+                return Ok((pel, va));
+            }
+            let real = ModelParams::<f64>::from_values(&values.map(|v| v.re()));
+            let (pel_re, va_re) = model::frc_in(&real).map_err(domain)?;
+            Ok((pel.with_re(pel_re), va.with_re(va_re)))
+        };
+        let mut c = LungConstants::new(model, pel0);
+        if let Some(b) = &self.breathing {
+            c.drive = Some(self.drive(b, p)?);
+            c.pel0 = balance()?.0;
+        }
+        if self.relative_volume {
+            c.frc = Some(balance()?.1);
+        }
+        Ok(c)
     }
 
     fn map_constants<D: Scalar, E: Scalar>(
@@ -237,11 +443,35 @@ impl ParametricModel<N_STATES> for LungModel {
             model: c.model.map(&f),
             pel0: f(c.pel0),
             rumult_derivative: c.rumult_derivative,
+            drive: c.drive.as_ref().map(|d| d.map(&f)),
+            frc: c.frc.map(&f),
         }
     }
 
     fn initial_state<D: Scalar>(&self, c: &LungConstants<D>) -> [D; N_STATES] {
         [D::from(0.0), D::from(VC_INITIAL_ML), c.pel0, D::from(0.0)]
+    }
+
+    fn start_time(&self) -> f64 {
+        self.breathing.as_ref().map_or(0.0, |b| b.start)
+    }
+
+    fn stops(&self, c: &LungConstants<f64>, from: f64, to: f64) -> Vec<f64> {
+        c.drive
+            .as_ref()
+            .map_or_else(Vec::new, |d| d.stops(from, to))
+    }
+
+    /// An onset acts on the breaths it ends and starts, an amplitude on its breath.
+    fn support(&self, c: &LungConstants<f64>, index: usize) -> Option<(f64, f64)> {
+        let (b, d) = (self.breathing.as_ref()?, c.drive.as_ref()?);
+        let onsets = b.anchors.len();
+        let first = self.onset_index(0);
+        match index.checked_sub(first)? {
+            i if i < onsets => Some(d.onset_support(i)),
+            i if i < onsets + b.pattern.breaths() => Some(d.amplitude_support(i - onsets)),
+            _ => None,
+        }
     }
 
     #[inline(always)]
@@ -252,7 +482,7 @@ impl ParametricModel<N_STATES> for LungModel {
         y: &[D; N_STATES],
         side: Side,
     ) -> Result<[D; N_STATES], RhsError> {
-        model::rhs_on(&c.model, t, y, expiratory(side)).map_err(rhs_error)
+        model::rhs_given_pmus(&c.model, c.pmus(t), y, expiratory(side)).map_err(rhs_error)
     }
 
     /// Grunting multiplies R_u while V̇ < 0: the right-hand side has a kink at V̇ = 0.
@@ -272,7 +502,7 @@ impl ParametricModel<N_STATES> for LungModel {
     }
 
     fn time_terms(&self, c: &LungConstants<f64>, t: f64) -> TimeTerms {
-        TimeTerms::with(t, [model::muscle_pressure(&c.model, t), 0.0])
+        TimeTerms::with(t, [c.pmus(t), 0.0])
     }
 
     fn rhs_at(
@@ -291,6 +521,9 @@ impl ParametricModel<N_STATES> for LungModel {
         if self.volume {
             names.push("VA".into());
         }
+        if self.relative_volume {
+            names.push("volume".into());
+        }
         names
     }
 
@@ -300,13 +533,16 @@ impl ParametricModel<N_STATES> for LungModel {
         t: f64,
         y: &[D; N_STATES],
     ) -> Result<Vec<D>, ModelError> {
-        let (_, alg) =
-            model::evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
+        let (_, alg) = model::evaluate_given_pmus(&c.model, c.pmus(t), y)
+            .map_err(|e| ModelError::Domain(e.to_string()))?;
+        let mut out = vec![y[0], alg.ppl];
         if self.volume {
-            Ok(vec![y[0], alg.ppl, alg.va])
-        } else {
-            Ok(vec![y[0], alg.ppl])
+            out.push(alg.va);
         }
+        if let (true, Some(frc)) = (self.relative_volume, c.frc) {
+            out.push(alg.va - frc);
+        }
+        Ok(out)
     }
 }
 

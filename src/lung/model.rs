@@ -449,6 +449,24 @@ pub fn evaluate_on<D: Scalar>(
     circuit(p, muscle_pressure(p, t), y, expiratory)
 }
 
+/// [`evaluate`] with P_mus given (a breathing pattern's, [`crate::breathing::Drive`]).
+///
+/// ```
+/// use neolung::lung::model::{ModelParams, evaluate, evaluate_given_pmus, muscle_pressure};
+/// use neolung::lung::scenario::Scenario;
+/// let p = ModelParams::from_set(&Scenario::LowNone.params());
+/// let y = [3.0, 1.0, 1.5, 0.1];
+/// let given = evaluate_given_pmus(&p, muscle_pressure(&p, 0.3), &y).unwrap();
+/// assert_eq!(given.1.ppl, evaluate(&p, 0.3, &y).unwrap().1.ppl);
+/// ```
+pub fn evaluate_given_pmus<D: Scalar>(
+    p: &ModelParams<D>,
+    pmus: D,
+    y: &[D; N_STATES],
+) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
+    circuit(p, pmus, y, None)
+}
+
 /// The right-hand side alone, [`evaluate_on`] without the algebraic outputs: what the integrator
 /// calls several times per step (the shared code is inlined, so nothing unused is stored).
 ///
@@ -682,6 +700,44 @@ pub fn frc(p: &ModelParams<f64>) -> Result<Frc, FrcError> {
         };
     }
     Err(FrcError("no convergence in 200 iterations".into()))
+}
+
+/// The static balance in scalar `D`: P_el and V_A (FRC) there, with exact derivatives with
+/// respect to whatever the constants carry. The real root from [`frc`], then one Newton step in
+/// `D` from it: its derivative parts are −(∂g/∂μ)/(∂g/∂P_el), g = P_el + P_cw(V_A(P_el)), the
+/// implicit function theorem's.
+///
+/// ```
+/// use neolung::lung::model::{ModelParams, frc, frc_in};
+/// use neolung::lung::params::{ParamId, ParamSet};
+/// use neolung::scalar::Scalar;
+/// use num_dual::DualSVec64;
+/// let set = ParamSet::nominal();
+/// let real = frc(&ModelParams::from_set(&set)).unwrap();
+/// let mut v = set.values().map(DualSVec64::<1>::from);
+/// v[ParamId::dw as usize] = DualSVec64::from_parts(set.get(ParamId::dw), &[1.0]);
+/// let (pel, va) = frc_in(&ModelParams::from_values(&v)).unwrap();
+/// assert!((va.re() - real.frc_ml).abs() < 1e-12 && (pel.re() - real.pel).abs() < 1e-12);
+/// // ∂FRC/∂d_w against a central difference of the real balance.
+/// let at = |dw: f64| {
+///     let mut s = set.clone();
+///     s.set(ParamId::dw, dw).unwrap();
+///     frc(&ModelParams::from_set(&s)).unwrap().frc_ml
+/// };
+/// let h = 1e-6;
+/// let fd = (at(set.get(ParamId::dw) + h) - at(set.get(ParamId::dw) - h)) / (2.0 * h);
+/// assert!((va.deriv(0) - fd).abs() < 1e-6 * fd.abs());
+/// ```
+pub fn frc_in<D: Scalar>(p: &ModelParams<D>) -> Result<(D, D), FrcError> {
+    let root = frc(&p.re())?;
+    let pel = D::from(root.pel);
+    let (va, ca) = lung_volume(p, pel);
+    let (pcw, slope) =
+        chest_wall_pressure(p, va).map_err(|e| FrcError(format!("at the balance: {e}")))?;
+    let g = pel + pcw;
+    let dg = 1.0 + slope.re() * ca.re();
+    let pel = pel - g / dg;
+    Ok((pel, lung_volume(p, pel).0))
 }
 
 #[cfg(test)]

@@ -194,6 +194,47 @@ pub trait ParametricModel<const N: usize>: Sync + Widths<N> {
         self.rhs(c, terms.t(), y, side)
     }
 
+    /// The time the model starts from (its [`initial_state`](Self::initial_state) holds
+    /// there). Default: 0.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::model::ParametricModel;
+    /// assert_eq!(Decay.start_time(), 0.0);
+    /// ```
+    fn start_time(&self) -> f64 {
+        0.0
+    }
+
+    /// Known times in `(from, to]` where the right-hand side changes formula in time (a
+    /// piecewise forcing): every solve ends a step on each, so no step straddles one. Increasing.
+    /// Default: none.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::model::ParametricModel;
+    /// assert!(Decay.stops(&[2.0, 1.0], 0.0, 5.0).is_empty());
+    /// ```
+    fn stops(&self, _c: &Self::Constants<f64>, _from: f64, _to: f64) -> Vec<f64> {
+        Vec::new()
+    }
+
+    /// The time interval `[a, b)` outside of which parameter `index` does not enter the
+    /// right-hand side (and not the initial state unless `a` is the start): before `a` the
+    /// sensitivities with respect to it are exactly zero, after `b` they only decay. Exact
+    /// sensitivities of many such parameters are then propagated only while they matter
+    /// ([`sens::ad::sensitivities_along`](crate::sens::ad::sensitivities_along)). Default:
+    /// `None`, the parameter acts throughout.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::model::ParametricModel;
+    /// assert_eq!(Decay.support(&[2.0, 1.0], 0), None);
+    /// ```
+    fn support(&self, _c: &Self::Constants<f64>, _index: usize) -> Option<(f64, f64)> {
+        None
+    }
+
     /// The observable names, in the order of [`observables`](Self::observables).
     ///
     /// ```
@@ -381,7 +422,8 @@ pub fn solve<Mo: ParametricModel<N>, const N: usize>(
 ) -> Result<ModelSolution<N>, SolveError> {
     let sys = System::new(model, model.constants(p)?);
     let y0 = model.initial_state(sys.constants());
-    let sol = ode::solve(&sys, 0.0, y0, times, opts)?;
+    let stops = model_stops(model, sys.constants(), times);
+    let sol = ode::solve_stopping(&sys, model.start_time(), y0, times, &stops, opts)?;
     with_observables(model, sys.constants(), sol)
 }
 
@@ -403,8 +445,22 @@ pub fn solve_recorded<Mo: ParametricModel<N>, const N: usize>(
 ) -> Result<(ModelSolution<N>, Trajectory<N>), SolveError> {
     let sys = System::new(model, model.constants(p)?);
     let y0 = model.initial_state(sys.constants());
-    let (sol, trajectory) = ode::solve_recorded(&sys, 0.0, y0, times, opts)?;
+    let stops = model_stops(model, sys.constants(), times);
+    let start = model.start_time();
+    let (sol, trajectory) = ode::solve_recorded_stopping(&sys, start, y0, times, &stops, opts)?;
     Ok((with_observables(model, sys.constants(), sol)?, trajectory))
+}
+
+/// The model's stops between its start and the last output time, from real constants.
+pub(crate) fn model_stops<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    c: &Mo::Constants<f64>,
+    times: &[f64],
+) -> Vec<f64> {
+    match times.last() {
+        Some(&end) => model.stops(c, model.start_time(), end),
+        None => Vec::new(),
+    }
 }
 
 /// A real solve with the observables at its output times.

@@ -62,6 +62,18 @@ impl<'m, Mo: ParametricModel<N>, D: Scalar, const N: usize> System<'m, Mo, D, N>
         &self.c
     }
 
+    /// The real parts of the constants.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::model::{ParametricModel, System};
+    /// let sys = System::new(&Decay, Decay.constants(&[3.0, 0.5]).unwrap());
+    /// assert_eq!(sys.real_constants(), &[3.0, 0.5]);
+    /// ```
+    pub fn real_constants(&self) -> &Mo::Constants<f64> {
+        &self.c_re
+    }
+
     /// The system evaluating its stage derivatives in one `K = N + M`-direction evaluation (in
     /// [`DenseDual`]: every value there carries derivatives), from
     /// the same constants with parameter direction `j` at direction `N + j` ([`seeded`] with

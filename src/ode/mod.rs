@@ -46,7 +46,10 @@ mod lu;
 mod radau;
 
 pub(crate) use lu::{SmallLu, StageLu};
-pub use radau::{replay, solve, solve_recorded};
+pub use radau::{
+    replay, replay_segment, replay_segment_to_end, solve, solve_recorded, solve_recorded_stopping,
+    solve_stopping,
+};
 
 use crate::scalar::{DenseDual, DualStruct, Scalar};
 use serde::Serialize;
@@ -704,6 +707,166 @@ impl<const N: usize> Trajectory<N> {
             .iter()
             .filter(|e| matches!(e, Event::Step { .. }))
             .count()
+    }
+
+    /// The whole trajectory as a [`Segment`].
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0, 2.0], &Options::default()).unwrap();
+    /// assert_eq!((traj.whole().outputs(), traj.whole().first_output()), (2, 0));
+    /// ```
+    pub fn whole(&self) -> Segment<'_, N> {
+        Segment {
+            t0: self.t0,
+            y0: self.y0,
+            events: &self.events,
+            first_output: 0,
+        }
+    }
+
+    /// The accepted steps that cover `[from, to]`: from the start of the step holding `from`
+    /// (or the trajectory's start) to the end of the step holding `to`, with the outputs in
+    /// between; its start state is the recorded real state there, bit for bit.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let times: Vec<f64> = (1..=40).map(|i| 0.1 * i as f64).collect();
+    /// let (sol, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &times, &Options::default()).unwrap();
+    /// let seg = traj.segment(1.05, 2.0);
+    /// assert!(seg.t0() <= 1.05 && seg.first_output() == 10); // t = 1.1 is output 10
+    /// assert_eq!(seg.y0(), sol.y[9]); // the state at t = 1.0, where a step ended
+    /// ```
+    pub fn segment(&self, from: f64, to: f64) -> Segment<'_, N> {
+        let (mut y, mut t0, mut y0) = (self.y0, self.t0, self.y0);
+        let (mut begin, mut end, mut outputs_before) = (0, self.events.len(), 0);
+        let mut started = false;
+        for (k, event) in self.events.iter().enumerate() {
+            match *event {
+                Event::Output(_) if !started => outputs_before += 1,
+                Event::Output(_) => {}
+                Event::Step { t, h, ref z, .. } => {
+                    if !started && t + h > from {
+                        (started, begin, t0, y0) = (true, k, t, y);
+                    }
+                    if started && t >= to {
+                        end = k;
+                        break;
+                    }
+                    for (yi, zi) in y.iter_mut().zip(&z[2]) {
+                        *yi += zi;
+                    }
+                }
+            }
+        }
+        if !started {
+            // Every step ends before `from`: an empty stretch at the end.
+            (begin, t0, y0) = (self.events.len(), self.events_end(), y);
+        }
+        Segment {
+            t0,
+            y0,
+            events: self.events.get(begin..end).unwrap_or(&[]),
+            first_output: outputs_before,
+        }
+    }
+
+    /// The time of the last step's end.
+    fn events_end(&self) -> f64 {
+        (self.events.iter().rev())
+            .find_map(|e| match *e {
+                Event::Step { t, h, .. } => Some(t + h),
+                Event::Output(_) => None,
+            })
+            .unwrap_or(self.t0)
+    }
+}
+
+/// A stretch of a [`Trajectory`] ([`Trajectory::segment`]), replayed by [`replay_segment`]:
+/// what a derivative direction that acts only for a while needs, instead of the whole solve.
+///
+/// ```
+/// # use neolung::doc_models::Oscillator;
+/// use neolung::ode::{Options, solve_recorded};
+/// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0, 2.0], &Options::default()).unwrap();
+/// assert_eq!(traj.segment(0.0, 10.0).outputs(), 2);
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct Segment<'a, const N: usize> {
+    t0: f64,
+    y0: [f64; N],
+    events: &'a [Event<N>],
+    first_output: usize,
+}
+
+impl<const N: usize> Segment<'_, N> {
+    /// The start time.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0], &Options::default()).unwrap();
+    /// assert_eq!(traj.whole().t0(), 0.0);
+    /// ```
+    pub fn t0(&self) -> f64 {
+        self.t0
+    }
+
+    /// The real state at the start.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0], &Options::default()).unwrap();
+    /// assert_eq!(traj.whole().y0(), [1.0, 0.0]);
+    /// ```
+    pub fn y0(&self) -> [f64; N] {
+        self.y0
+    }
+
+    /// The index, among the trajectory's outputs, of the segment's first output.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0, 3.0], &Options::default()).unwrap();
+    /// assert_eq!(traj.segment(2.0, 3.0).first_output(), 1);
+    /// ```
+    pub fn first_output(&self) -> usize {
+        self.first_output
+    }
+
+    /// The number of outputs in the segment.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0, 3.0], &Options::default()).unwrap();
+    /// assert_eq!(traj.segment(2.0, 3.0).outputs(), 1);
+    /// ```
+    pub fn outputs(&self) -> usize {
+        (self.events.iter())
+            .filter(|e| matches!(e, Event::Output(_)))
+            .count()
+    }
+
+    /// The time of the segment's end (its last step's end; its start if it has none).
+    ///
+    /// ```
+    /// # use neolung::doc_models::Oscillator;
+    /// use neolung::ode::{Options, solve_recorded};
+    /// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0, 3.0], &Options::default()).unwrap();
+    /// assert_eq!(traj.whole().end(), 3.0);
+    /// ```
+    pub fn end(&self) -> f64 {
+        (self.events.iter().rev())
+            .find_map(|e| match *e {
+                Event::Step { t, h, .. } => Some(t + h),
+                Event::Output(_) => None,
+            })
+            .unwrap_or(self.t0)
     }
 }
 

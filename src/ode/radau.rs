@@ -7,7 +7,7 @@
 
 use super::{
     Event, FailureKind, IntegrationError, OdeSystem, Options, OptionsError, ReplayFailure,
-    RhsError, Side, SmallLu, Solution, StageLu, Stats, StepFailure, TimeTerms, Trajectory,
+    RhsError, Segment, Side, SmallLu, Solution, StageLu, Stats, StepFailure, TimeTerms, Trajectory,
 };
 use crate::scalar::Scalar;
 use nalgebra::Complex;
@@ -249,7 +249,39 @@ pub fn solve<S, const N: usize>(
 where
     S: OdeSystem<N>,
 {
-    Radau::new(sys, opts).run(t0, y0, t_out).map(|(sol, _)| sol)
+    Radau::new(sys, opts)
+        .run(t0, y0, t_out, &[])
+        .map(|(sol, _)| sol)
+}
+
+/// [`solve`], also ending a step on every time of `stops` (increasing; those outside
+/// `(t0, last output]` are ignored) without an output there: known times where the right-hand
+/// side changes its formula (a breath's onset, the end of its inspiration), so that no step
+/// straddles one.
+///
+/// ```
+/// # use neolung::doc_models::Oscillator;
+/// use neolung::ode::{Options, solve, solve_stopping};
+/// let opts = Options::default();
+/// let plain = solve(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &opts).unwrap();
+/// let stopped = solve_stopping(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &[0.7, 1.3], &opts).unwrap();
+/// assert_eq!(stopped.t, [2.0]); // no output at the stops
+/// assert!((stopped.y[0][0] - plain.y[0][0]).abs() < 1e-6);
+/// ```
+pub fn solve_stopping<S, const N: usize>(
+    sys: &S,
+    t0: f64,
+    y0: [S::Scalar; N],
+    t_out: &[f64],
+    stops: &[f64],
+    opts: &Options,
+) -> Result<Solution<S::Scalar, N>, IntegrationError>
+where
+    S: OdeSystem<N>,
+{
+    Radau::new(sys, opts)
+        .run(t0, y0, t_out, stops)
+        .map(|(sol, _)| sol)
 }
 
 /// [`solve`] on a real system, also returning its accepted steps for [`replay`].
@@ -263,9 +295,33 @@ pub fn solve_recorded<S, const N: usize>(
 where
     S: OdeSystem<N, Scalar = f64>,
 {
+    solve_recorded_stopping(sys, t0, y0, t_out, &[], opts)
+}
+
+/// [`solve_recorded`] with the steps also ending on `stops` ([`solve_stopping`]).
+///
+/// ```
+/// # use neolung::doc_models::Oscillator;
+/// use neolung::ode::{Options, solve_recorded_stopping, solve_stopping};
+/// let opts = Options::default();
+/// let (sol, traj) = solve_recorded_stopping(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &[0.5], &opts).unwrap();
+/// let direct = solve_stopping(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &[0.5], &opts).unwrap();
+/// assert_eq!((sol.y, traj.steps()), (direct.y, direct.stats.steps));
+/// ```
+pub fn solve_recorded_stopping<S, const N: usize>(
+    sys: &S,
+    t0: f64,
+    y0: [f64; N],
+    t_out: &[f64],
+    stops: &[f64],
+    opts: &Options,
+) -> Result<(Solution<f64, N>, Trajectory<N>), IntegrationError>
+where
+    S: OdeSystem<N, Scalar = f64>,
+{
     let mut radau = Radau::new(sys, opts);
     radau.record = Some(Vec::new());
-    let (sol, events) = radau.run(t0, y0, t_out)?;
+    let (sol, events) = radau.run(t0, y0, t_out, stops)?;
     let trajectory = Trajectory {
         t0,
         y0,
@@ -320,7 +376,62 @@ pub fn replay<S, const N: usize>(
 where
     S: OdeSystem<N>,
 {
-    Radau::new(sys, opts).replay(y0, trajectory)
+    Radau::new(sys, opts)
+        .replay(y0, &trajectory.whole())
+        .map(|(sol, _)| sol)
+}
+
+/// [`replay`] of a [`Segment`] only, from `y0` (its real parts the segment's start state; its
+/// derivative parts whatever the directions carry there): the outputs of the segment.
+///
+/// ```
+/// # use neolung::doc_models::Oscillator;
+/// use neolung::ode::{Options, replay, replay_segment, solve_recorded};
+/// let times: Vec<f64> = (1..=30).map(|i| 0.1 * i as f64).collect();
+/// let opts = Options::default();
+/// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &times, &opts).unwrap();
+/// let all = replay(&Oscillator, [1.0, 0.0], &traj, &opts).unwrap();
+/// let seg = traj.segment(1.0, 2.0);
+/// let part = replay_segment(&Oscillator, seg.y0(), &seg, &opts).unwrap();
+/// let k = seg.first_output();
+/// assert_eq!(part.y[..], all.y[k..k + seg.outputs()]); // bit for bit
+/// ```
+pub fn replay_segment<S, const N: usize>(
+    sys: &S,
+    y0: [S::Scalar; N],
+    segment: &Segment<'_, N>,
+    opts: &Options,
+) -> Result<Solution<S::Scalar, N>, IntegrationError>
+where
+    S: OdeSystem<N>,
+{
+    Radau::new(sys, opts)
+        .replay(y0, segment)
+        .map(|(sol, _)| sol)
+}
+
+/// [`replay_segment`], also returning the state at the segment's end (where the next segment
+/// starts: its real parts are that segment's [`Segment::y0`]).
+///
+/// ```
+/// # use neolung::doc_models::Oscillator;
+/// use neolung::ode::{Options, replay_segment_to_end, solve_recorded};
+/// let opts = Options::default();
+/// let (_, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[1.0, 2.0, 3.0], &opts).unwrap();
+/// let first = traj.segment(0.0, 1.5);
+/// let (_, end) = replay_segment_to_end(&Oscillator, first.y0(), &first, &opts).unwrap();
+/// assert_eq!(end, traj.segment(first.end(), 3.0).y0());
+/// ```
+pub fn replay_segment_to_end<S, const N: usize>(
+    sys: &S,
+    y0: [S::Scalar; N],
+    segment: &Segment<'_, N>,
+    opts: &Options,
+) -> Result<(Solution<S::Scalar, N>, [S::Scalar; N]), IntegrationError>
+where
+    S: OdeSystem<N>,
+{
+    Radau::new(sys, opts).replay(y0, segment)
 }
 
 /// A solve and, when recording, its events.
@@ -485,8 +596,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         t0: f64,
         y0: [S::Scalar; N],
         t_out: &[f64],
+        stops: &[f64],
     ) -> Result<Recorded<S::Scalar, N>, IntegrationError> {
         let ((mut f0_re, mut f0), mut h) = self.start(t0, &y0, t_out)?;
+        if stops.windows(2).any(|w| !(w[0] < w[1])) || stops.iter().any(|s| !s.is_finite()) {
+            let kind = FailureKind::BadOutputTimes(format!("stops {stops:?} must increase"));
+            return Err(self.fail(kind, t0, 0.0, &real_parts(&y0)));
+        }
+        let mut k_stop = 0;
         let mut t = t0;
         let mut y = y0;
         let mut out_t = Vec::with_capacity(t_out.len());
@@ -506,7 +623,16 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let mut zd = [[S::Scalar::from(0.0); N]; 3];
 
         while k_out < t_out.len() {
-            let target = t_out[k_out];
+            // A stop within a sliver of the step's start or of the next output is that point.
+            let sliver = 1e3 * f64::EPSILON * t.abs().max(1.0);
+            while stops.get(k_stop).is_some_and(|&s| s <= t + sliver) {
+                k_stop += 1;
+            }
+            // The next output, or a stop before it.
+            let (target, is_output) = match stops.get(k_stop) {
+                Some(&s) if s < t_out[k_out] - sliver => (s, false),
+                _ => (t_out[k_out], true),
+            };
             if target <= t {
                 self.output(&mut out_t, &mut out_y, target, y);
                 k_out += 1;
@@ -659,7 +785,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 Some(hf) => hf,
                 None => h_next.min(self.opts.h_max),
             };
-            if hits {
+            if hits && is_output {
                 self.output(&mut out_t, &mut out_y, target, y);
                 k_out += 1;
             }
@@ -969,8 +1095,8 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     fn replay(
         mut self,
         y0: [S::Scalar; N],
-        trajectory: &Trajectory<N>,
-    ) -> Result<Solution<S::Scalar, N>, IntegrationError> {
+        trajectory: &Segment<'_, N>,
+    ) -> Result<(Solution<S::Scalar, N>, [S::Scalar; N]), IntegrationError> {
         let y0_re = real_parts(&y0);
         if y0_re != trajectory.y0 {
             return Err(self.fail(
@@ -987,7 +1113,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let mut out_t = Vec::new();
         let mut out_y = Vec::new();
         let mut zd = [[S::Scalar::from(0.0); N]; 3];
-        for event in &trajectory.events {
+        for event in trajectory.events {
             match *event {
                 Event::Output(t) => {
                     out_t.push(t);
@@ -1005,11 +1131,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 }
             }
         }
-        Ok(Solution {
-            t: out_t,
-            y: out_y,
-            stats: self.stats,
-        })
+        Ok((
+            Solution {
+                t: out_t,
+                y: out_y,
+                stats: self.stats,
+            },
+            y,
+        ))
     }
 
     /// Simplified Newton iteration on the real stage increments `z`, in the variables

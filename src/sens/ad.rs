@@ -12,7 +12,7 @@
 use super::{SensError, Sensitivities, wrt_names};
 use crate::model::{
     DirectionVisitor, Dispatch, MAX_DIRECTIONS, ParametricModel, SolveError, System, Widths,
-    observe, seeded,
+    model_stops, observe, seeded,
 };
 use crate::ode::{self, Options, Trajectory};
 use crate::scalar::{DenseDual, DualStruct, Scalar};
@@ -144,7 +144,10 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
         let sys = System::new(model, c).with_wide_constants::<K>(wide);
         let y0 = model.initial_state(sys.constants());
         let sol = match path {
-            Path::Direct(grid) => ode::solve(&sys, 0.0, y0, grid, opts),
+            Path::Direct(grid) => {
+                let stops = model_stops(model, sys.real_constants(), grid);
+                ode::solve_stopping(&sys, model.start_time(), y0, grid, &stops, opts)
+            }
             Path::Replay(trajectory) => ode::replay(&sys, y0, trajectory, opts),
         }
         .map_err(SolveError::from)?;
@@ -184,7 +187,7 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
 
 /// The (observable, time, parameter) of the first sensitivity in `d[k][i][j]` that is NaN or
 /// infinite.
-fn first_non_finite(d: &[Vec<Vec<f64>>]) -> Option<(usize, usize, usize)> {
+pub(super) fn first_non_finite(d: &[Vec<Vec<f64>>]) -> Option<(usize, usize, usize)> {
     d.iter().enumerate().find_map(|(k, dk)| {
         dk.iter()
             .enumerate()

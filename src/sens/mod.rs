@@ -19,6 +19,7 @@
 #![allow(clippy::indexing_slicing)]
 
 pub mod ad;
+pub mod banded;
 pub mod fd;
 
 use crate::model::{ModelError, SolveError};

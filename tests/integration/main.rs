@@ -1,5 +1,6 @@
 //! Integration tests, in one binary to keep release-mode link times down.
 
+mod breathing;
 mod cli;
 mod fitting;
 mod gsa;

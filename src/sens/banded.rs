@@ -1,0 +1,359 @@
+//! Exact sensitivities of many parameters along a recorded real solve, each propagated only
+//! while it matters: the cost grows with the recording's length, not with its square.
+//!
+//! A parameter whose [`support`](crate::model::ParametricModel::support) is `[a, b)` (a
+//! breath's amplitude, its onset) does not enter the right-hand side before `a`, so its
+//! sensitivities are exactly zero there; after `b` they obey the homogeneous sensitivity
+//! equation and decay with the system's own modes. Such parameters are grouped (by `a`, up to
+//! [`GROUP`] per dual solve) and each group is replayed ([`ode::replay_segment_to_end`]) from the
+//! recorded step holding `a`, then on, stretch by stretch, until every state's sensitivity to
+//! each of its parameters has fallen below [`DECAY`] of its largest value so far; later
+//! outputs get zero. Parameters acting throughout are replayed over the whole solve, [`GROUP`]
+//! at a time. The groups run in parallel.
+//!
+//! The numbers are those of [`ad::sensitivities_along`](super::ad::sensitivities_along) (one
+//! replay of all directions) to within [`DECAY`] of each sensitivity's peak.
+//!
+//! ```
+//! # use neolung::doc_models::Decay;
+//! use neolung::model::solve_recorded;
+//! use neolung::ode::Options;
+//! use neolung::sens::{ad, banded};
+//! let opts = Options { sens_error_control: false, ..Options::default() };
+//! let p = [2.0, 1.0];
+//! let (_, traj) = solve_recorded(&Decay, &p, &[0.5, 1.0], &opts).unwrap();
+//! let b = banded::sensitivities_along(&Decay, &p, &traj, &[0, 1], &opts).unwrap();
+//! let a = ad::sensitivities_along(&Decay, &p, &traj, &[0, 1], &opts).unwrap();
+//! assert_eq!(a.d, b.d); // no local parameters: the same single replay
+//! ```
+// Indices run over the directions of one dual solve (j < n ≤ M) and the states (k < N).
+#![allow(clippy::indexing_slicing)]
+
+use super::{SensError, Sensitivities, wrt_names};
+use crate::model::{
+    DirectionVisitor, Dispatch, MAX_DIRECTIONS, ParametricModel, SolveError, System, Widths,
+    observe, seeded,
+};
+use crate::ode::{self, Options, Stats, Trajectory};
+use crate::scalar::{DenseDual, Scalar};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The most directions of one group's dual solve.
+pub const GROUP: usize = 20;
+
+/// The fraction of its largest value below which a state's sensitivity to a local parameter
+/// is dropped.
+pub const DECAY: f64 = 1e-10;
+
+/// [`ad::sensitivities_along`](super::ad::sensitivities_along) for any number of parameters:
+/// groups of at most [`GROUP`], local ones replayed only while they matter (see the module).
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::model::solve_recorded;
+/// use neolung::ode::Options;
+/// use neolung::sens::banded;
+/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let (_, traj) = solve_recorded(&Decay, &[2.0, 1.0], &[1.0], &opts).unwrap();
+/// let s = banded::sensitivities_along(&Decay, &[2.0, 1.0], &traj, &[1], &opts).unwrap();
+/// assert!((s.d[0][0][0] - s.y[0][0]).abs() < 1e-9); // y0 ∂y/∂y0 = y
+/// ```
+pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    trajectory: &Trajectory<N>,
+    wrt: &[usize],
+    opts: &Options,
+) -> Result<Sensitivities, SensError> {
+    let start = Instant::now();
+    let names = wrt_names(wrt, &model.parameter_names())?;
+    let sys = System::new(model, model.constants(p)?);
+    let supports: Vec<Option<(f64, f64)>> = (wrt.iter())
+        .map(|&i| model.support(sys.real_constants(), i))
+        .collect();
+    if wrt.len() <= MAX_DIRECTIONS && supports.iter().all(Option::is_none) {
+        return super::ad::sensitivities_along(model, p, trajectory, wrt, opts);
+    }
+    let y0 = model.initial_state(sys.constants());
+    let real = ode::replay(&sys, y0, trajectory, opts).map_err(SolveError::from)?;
+    let rows = observe(model, sys.constants(), &real.t, &real.y).map_err(SolveError::from)?;
+    let outputs = model.observable_names();
+    let mut y = vec![Vec::with_capacity(real.t.len()); outputs.len()];
+    for row in &rows {
+        for (yk, v) in y.iter_mut().zip(row) {
+            yk.push(*v);
+        }
+    }
+    let n = wrt.len();
+    let mut d = vec![vec![vec![0.0; n]; real.t.len()]; outputs.len()];
+    let groups = plan(&supports);
+    let results: Vec<Result<GroupOut, SensError>> = groups
+        .par_iter()
+        .map(|g| {
+            let positions: Vec<usize> = g.columns.iter().map(|&c| wrt[c]).collect();
+            let run = GroupRun {
+                model,
+                p,
+                wrt: &positions,
+                window: g.window,
+                trajectory,
+                opts,
+            };
+            <<Mo as Widths<N>>::Count as Dispatch>::dispatch(positions.len(), run).unwrap_or(Err(
+                SensError::TooManyParameters(positions.len(), MAX_DIRECTIONS),
+            ))
+        })
+        .collect();
+    let mut stats = real.stats;
+    for (g, result) in groups.iter().zip(results) {
+        let out = result?;
+        stats = add(stats, out.stats);
+        for (i, row) in out.rows.iter().enumerate() {
+            for (dk, values) in d.iter_mut().zip(row) {
+                let Some(slot) = dk.get_mut(out.first_output + i) else {
+                    continue;
+                };
+                for (&c, &v) in g.columns.iter().zip(values) {
+                    slot[c] = v;
+                }
+            }
+        }
+    }
+    if let Some((k, i, j)) = super::ad::first_non_finite(&d) {
+        return Err(SensError::NotFinite {
+            output: outputs.get(k).cloned().unwrap_or_default(),
+            param: names.get(j).cloned().unwrap_or_default(),
+            t: real.t.get(i).copied().unwrap_or(f64::NAN),
+        });
+    }
+    Ok(Sensitivities {
+        params: names,
+        param_values: wrt
+            .iter()
+            .map(|&i| p.get(i).copied().unwrap_or(0.0))
+            .collect(),
+        outputs,
+        t: real.t,
+        y,
+        d,
+        stats,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Exact sensitivities at the output times for any number of parameters: one dual solve
+/// ([`ad::sensitivities_at`](super::ad::sensitivities_at)) where that carries them all and none
+/// is local, else a real solve replayed by [`sensitivities_along`] (its steps then the real
+/// solve's: the sensitivities do not enter the error control).
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::{ad, banded};
+/// let opts = Options::default();
+/// let a = banded::sensitivities_at(&Decay, &[2.0, 1.0], &[0], &[1.0], &opts).unwrap();
+/// let b = ad::sensitivities_at(&Decay, &[2.0, 1.0], &[0], &[1.0], &opts).unwrap();
+/// assert_eq!(a.d, b.d);
+/// ```
+pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    wrt: &[usize],
+    times: &[f64],
+    opts: &Options,
+) -> Result<Sensitivities, SensError> {
+    let c = model.constants(p)?;
+    let local = wrt.iter().any(|&i| model.support(&c, i).is_some());
+    if wrt.len() <= MAX_DIRECTIONS && !local {
+        return super::ad::sensitivities_at(model, p, wrt, times, opts);
+    }
+    let (_, trajectory) = crate::model::solve_recorded(model, p, times, opts)?;
+    sensitivities_along(model, p, &trajectory, wrt, opts)
+}
+
+/// Integrator work of two solves together.
+fn add(a: Stats, b: Stats) -> Stats {
+    Stats {
+        steps: a.steps + b.steps,
+        rejected_steps: a.rejected_steps + b.rejected_steps,
+        newton_failures: a.newton_failures + b.newton_failures,
+        rhs_evals: a.rhs_evals + b.rhs_evals,
+        rhs_evals_dual: a.rhs_evals_dual + b.rhs_evals_dual,
+        jacobian_evals: a.jacobian_evals + b.jacobian_evals,
+        factorizations: a.factorizations + b.factorizations,
+        newton_iterations: a.newton_iterations + b.newton_iterations,
+        kink_restarts: a.kink_restarts + b.kink_restarts,
+    }
+}
+
+/// The columns (positions in `wrt`) of one dual solve, and the support they share (`None`:
+/// the whole solve).
+#[derive(Debug, PartialEq)]
+struct Group {
+    columns: Vec<usize>,
+    window: Option<(f64, f64)>,
+}
+
+/// Parameters acting throughout in groups of [`GROUP`]; local ones sorted by where they start
+/// acting, in groups of [`GROUP`] with the union of their supports.
+fn plan(supports: &[Option<(f64, f64)>]) -> Vec<Group> {
+    let global: Vec<usize> = (0..supports.len())
+        .filter(|&j| supports[j].is_none())
+        .collect();
+    let mut local: Vec<(usize, (f64, f64))> = (supports.iter().enumerate())
+        .filter_map(|(j, s)| s.map(|s| (j, s)))
+        .collect();
+    local.sort_by(|a, b| a.1.0.total_cmp(&b.1.0).then(a.1.1.total_cmp(&b.1.1)));
+    let mut groups: Vec<Group> = global
+        .chunks(GROUP)
+        .map(|c| Group {
+            columns: c.to_vec(),
+            window: None,
+        })
+        .collect();
+    for chunk in local.chunks(GROUP) {
+        let a = chunk.iter().map(|(_, s)| s.0).fold(f64::INFINITY, f64::min);
+        let b = chunk
+            .iter()
+            .map(|(_, s)| s.1)
+            .fold(f64::NEG_INFINITY, f64::max);
+        groups.push(Group {
+            columns: chunk.iter().map(|(j, _)| *j).collect(),
+            window: Some((a, b)),
+        });
+    }
+    groups
+}
+
+/// One group's dual replay: its outputs' sensitivities from `first_output` on.
+struct GroupOut {
+    first_output: usize,
+    /// `rows[i][k][j]`: observable `k` at the group's output `i`, direction `j`.
+    rows: Vec<Vec<Vec<f64>>>,
+    stats: Stats,
+}
+
+struct GroupRun<'a, Mo, const N: usize> {
+    model: &'a Mo,
+    p: &'a [f64],
+    wrt: &'a [usize],
+    window: Option<(f64, f64)>,
+    trajectory: &'a Trajectory<N>,
+    opts: &'a Options,
+}
+
+impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for GroupRun<'_, Mo, N> {
+    type Output = Result<GroupOut, SensError>;
+
+    fn visit<const M: usize, const K: usize>(self) -> Self::Output {
+        let GroupRun {
+            model,
+            p,
+            wrt,
+            window,
+            trajectory,
+            opts,
+        } = self;
+        let c = model.constants(&seeded::<DenseDual<M>>(p, wrt, 0))?;
+        let wide = model.constants(&seeded::<DenseDual<K>>(p, wrt, N))?;
+        let sys = System::new(model, c).with_wide_constants::<K>(wide);
+        let whole = trajectory.whole();
+        let (a, b) = window.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        let mut segment = trajectory.segment(a, b);
+        // From the start the state carries whatever the initial state's derivatives are;
+        // later the directions have not acted yet: zero derivative parts.
+        let mut y = if segment.first_output() == 0 && segment.t0() == whole.t0() {
+            model.initial_state(sys.constants())
+        } else {
+            segment.y0().map(DenseDual::<M>::from)
+        };
+        let first_output = segment.first_output();
+        let span = (b - a.max(whole.t0())).max(1e-3);
+        let mut peaks = [[0.0f64; M]; N];
+        let mut rows = Vec::new();
+        let mut stats = Stats::default();
+        loop {
+            let (sol, end) =
+                ode::replay_segment_to_end(&sys, y, &segment, opts).map_err(SolveError::from)?;
+            stats = add(stats, sol.stats);
+            let observed =
+                observe(model, sys.constants(), &sol.t, &sol.y).map_err(SolveError::from)?;
+            for row in &observed {
+                rows.push(
+                    row.iter()
+                        .map(|v| (0..wrt.len()).map(|j| v.deriv(j)).collect())
+                        .collect(),
+                );
+            }
+            for state in sol.y.iter().chain(std::iter::once(&end)) {
+                for (peak, v) in peaks.iter_mut().zip(state) {
+                    for (j, pj) in peak.iter_mut().enumerate().take(wrt.len()) {
+                        *pj = pj.max(v.deriv(j).abs());
+                    }
+                }
+            }
+            let done = segment.end() >= whole.end()
+                || segment.end() >= b && decayed(&end, &peaks, wrt.len());
+            if done {
+                break;
+            }
+            let from = segment.end();
+            segment = trajectory.segment(from, from + span);
+            if segment.outputs() == 0 && segment.end() <= from {
+                break;
+            }
+            y = end;
+        }
+        Ok(GroupOut {
+            first_output,
+            rows,
+            stats,
+        })
+    }
+}
+
+/// Whether every state's sensitivity to each of the first `n` directions is below [`DECAY`]
+/// of its peak.
+fn decayed<const M: usize, const N: usize>(
+    y: &[DenseDual<M>; N],
+    peaks: &[[f64; M]; N],
+    n: usize,
+) -> bool {
+    y.iter()
+        .zip(peaks)
+        .all(|(v, peak)| (0..n).all(|j| v.deriv(j).abs() <= DECAY * peak[j]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn groups_keep_global_parameters_whole_and_local_ones_by_start() {
+        let s = [None, Some((2.0, 3.0)), Some((0.0, 1.0)), None];
+        let g = plan(&s);
+        assert_eq!(
+            g[0],
+            Group {
+                columns: vec![0, 3],
+                window: None
+            }
+        );
+        assert_eq!(
+            g[1],
+            Group {
+                columns: vec![2, 1],
+                window: Some((0.0, 3.0))
+            }
+        );
+        let many: Vec<Option<(f64, f64)>> =
+            (0..45).map(|i| Some((i as f64, i as f64 + 1.0))).collect();
+        let g = plan(&many);
+        assert_eq!(
+            g.iter().map(|g| g.columns.len()).collect::<Vec<_>>(),
+            [20, 20, 5]
+        );
+        assert_eq!(g[1].window, Some((20.0, 40.0)));
+    }
+}

@@ -1,0 +1,206 @@
+//! Breathing as it is recorded: the pattern against the paper's sine, exact sensitivities of
+//! onsets, amplitudes and φ against central differences, banded against full replays, and
+//! fits of recordings made with a known truth.
+
+use neolung::breathing::generate::{Variability, variable};
+use neolung::breathing::{Pattern, Waveform};
+use neolung::lung::LungModel;
+use neolung::lung::params::ParamSet;
+use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::InitialPel;
+use neolung::model::{ParametricModel, solve, solve_recorded};
+use neolung::ode::Options;
+use neolung::sens::{ad, banded, fd};
+
+fn tight() -> Options {
+    Options::with_tolerances(1e-10, 1e-10)
+}
+
+fn grid(a: f64, b: f64, dt: f64) -> Vec<f64> {
+    let n = ((b - a) / dt).round() as usize;
+    (0..=n).map(|i| a + dt * i as f64).collect()
+}
+
+/// The regular sine at T = 60/RR with A_i = A_mus, from the balance at t = 0, is the paper's
+/// model started from FRC.
+#[test]
+fn the_regular_sine_pattern_is_the_papers_model() {
+    for s in [Scenario::HighGrunt, Scenario::LowNone] {
+        let params = s.params();
+        let paper = LungModel::resolve(s, &params, InitialPel::Frc).unwrap();
+        let period = paper.breath_period();
+        let amus = params.get(neolung::lung::params::ParamId::Amus);
+        let pattern = Pattern::regular(Waveform::Sine, period, amus, 5, 0.4).unwrap();
+        let breathing = paper.clone().with_breathing(pattern, 0.0);
+        let t = grid(0.0, 5.0, 0.01);
+        let a = solve(&paper, &paper.parameter_values(), &t, &tight()).unwrap();
+        let b = solve(&breathing, &breathing.parameter_values(), &t, &tight()).unwrap();
+        for k in 0..2 {
+            let scale = a.observables[k].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (x, y) in a.observables[k].iter().zip(&b.observables[k]) {
+                assert!((x - y).abs() < 1e-8 * scale, "{s} output {k}: {x} vs {y}");
+            }
+        }
+    }
+}
+
+fn variable_model(w: Waveform, seed: u64) -> LungModel {
+    let s = Scenario::LowNone;
+    let v = Variability::default();
+    let pattern = variable(w, 0.4, (0.0, 5.0), &v, &mut neolung::fit::rng(seed, 0)).unwrap();
+    LungModel::resolve(s, &s.params(), InitialPel::Published)
+        .unwrap()
+        .with_breathing(pattern, 3.0)
+        .with_relative_volume()
+}
+
+/// Exact sensitivities with respect to every breathing parameter against central differences
+/// at two steps, for every waveform.
+#[test]
+fn breathing_sensitivities_match_central_differences() {
+    for (seed, w) in Waveform::ALL.into_iter().enumerate() {
+        let m = variable_model(w, seed as u64 + 3);
+        let names = m.parameter_names();
+        let wrt: Vec<usize> = (neolung::lung::PEL0_INDEX + 1..names.len())
+            .chain([neolung::lung::params::ParamId::k as usize])
+            .collect();
+        let t = grid(0.5, 5.0, 0.05);
+        let exact = ad::sensitivities_at(
+            &m,
+            &m.parameter_values(),
+            &wrt[..wrt.len().min(20)],
+            &t,
+            &tight(),
+        )
+        .unwrap();
+        for step in [1e-5, 1e-6] {
+            let opts = fd::FdOptions {
+                scheme: fd::Scheme::Central,
+                step: Some(step),
+                ..fd::FdOptions::default()
+            };
+            let cols = &wrt[..wrt.len().min(20)];
+            let num = fd::sensitivities(&m, cols, &t, &tight(), &opts).unwrap();
+            for k in 0..3 {
+                for (j, name) in exact.params.iter().enumerate() {
+                    if name == "phi" && w == Waveform::Sine {
+                        continue;
+                    }
+                    let scale = exact.d[k].iter().map(|r| r[j].abs()).fold(1e-9, f64::max);
+                    for (i, (e, n)) in exact.d[k].iter().zip(&num.d[k]).enumerate() {
+                        assert!(
+                            (e[j] - n[j]).abs() < 2e-4 * scale,
+                            "{w} {name} output {k} t={} step {step}: exact {} fd {}",
+                            t[i],
+                            e[j],
+                            n[j]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The banded replay (each breath's directions only while they matter) against one replay of
+/// all of them.
+#[test]
+fn banded_sensitivities_equal_full_replays() {
+    let m = variable_model(Waveform::LinearExponential, 11);
+    let opts = Options {
+        sens_error_control: false,
+        ..Options::default()
+    };
+    let p = m.parameter_values();
+    let t = grid(0.0, 5.0, 0.01);
+    let (_, traj) = solve_recorded(&m, &p, &t, &opts).unwrap();
+    let wrt: Vec<usize> = (neolung::lung::PEL0_INDEX + 1..p.len()).collect();
+    let banded = banded::sensitivities_along(&m, &p, &traj, &wrt, &opts).unwrap();
+    for chunk in wrt.chunks(20) {
+        let full = ad::sensitivities_along(&m, &p, &traj, chunk, &opts).unwrap();
+        for (jc, &w) in chunk.iter().enumerate() {
+            let j = wrt.iter().position(|&x| x == w).unwrap();
+            for k in 0..3 {
+                let peak = full.d[k].iter().map(|r| r[jc].abs()).fold(0.0, f64::max);
+                for (a, b) in full.d[k].iter().zip(&banded.d[k]) {
+                    assert!(
+                        (a[jc] - b[j]).abs() <= 1e-8 * peak,
+                        "{}: {} vs {}",
+                        full.params[jc],
+                        a[jc],
+                        b[j]
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Recordings with a known truth: every waveform, periods of CV 15 %, amplitudes of CV 10 %,
+/// one sigh, a start mid-breath, 2 % noise. The shared estimates lie within 3 SE of the truth
+/// and the residual SD within 10 % of the noise.
+#[test]
+fn fits_recover_the_truth_of_variable_breathing() {
+    let s = Scenario::LowNone;
+    let mut truth = s.params();
+    truth
+        .set(
+            neolung::lung::params::ParamId::gamma,
+            0.9 * truth.get(neolung::lung::params::ParamId::gamma),
+        )
+        .unwrap();
+    for (seed, w) in Waveform::ALL.into_iter().enumerate() {
+        let v = Variability {
+            sighs_at: vec![6.3],
+            ..Variability::default()
+        };
+        let phi = 0.38;
+        let pattern = variable(
+            w,
+            phi,
+            (-0.37, 12.5),
+            &v,
+            &mut neolung::fit::rng(40 + seed as u64, 0),
+        )
+        .unwrap();
+        let rec = synthesize(
+            s,
+            &truth,
+            &pattern,
+            (0.0, 12.0),
+            0.01,
+            0.02,
+            true,
+            9 + seed as u64,
+        )
+        .unwrap();
+        let opts = BreathingOptions::new(Source::detect(), w);
+        let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+        let r = fit.shared_result();
+        assert!(r.converged, "{w}: {:?}", r.status);
+        assert!((r.sigma - 0.02).abs() < 0.002, "{w}: sigma {}", r.sigma);
+        for p in &r.params {
+            let id = neolung::lung::params::ParamId::from_name(&p.name).unwrap();
+            let z = (p.estimate - truth.get(id)) / p.std_error;
+            assert!(
+                z.abs() < 3.0,
+                "{w} {}: {} vs {} (SE {})",
+                p.name,
+                p.estimate,
+                truth.get(id),
+                p.std_error
+            );
+        }
+        assert!(
+            fit.breathing.breaths.iter().filter(|b| b.sigh).count() == 1,
+            "{w}: the sigh"
+        );
+        if w.uses_phi() {
+            let f = fit.breathing.inspiratory_fraction;
+            let se = fit.breathing.inspiratory_fraction_se.unwrap();
+            assert!(((f - phi) / se).abs() < 3.0, "{w}: phi {f} ± {se}");
+        }
+        let _ = ParamSet::nominal();
+    }
+}
