@@ -34,8 +34,95 @@ pub(crate) fn svd(a: &DMatrix<f64>) -> Option<Svd> {
     })
 }
 
+/// Matrices with at least this many entries, and 8 or more rows per column, are reduced to their
+/// R factor first in [`values_and_v`]; smaller ones (every fit of the paper's windows) take the
+/// direct SVD, unchanged.
+const TALL: usize = 100_000;
+
+/// Rows per block of the Gram sums.
+const BLOCK: usize = 2048;
+
+/// The singular values (decreasing) and V of `a`, without U: for a tall matrix (a long
+/// recording's Jacobian) from the SVD of its R factor, by Cholesky-QR2 (Fukaya et al. 2014):
+/// R₁ = chol(AᵀA), then R₂ = chol((AR₁⁻¹)ᵀ(AR₁⁻¹)) and R = R₂R₁, as accurate as a Householder QR
+/// while κ(A) < 1e8, with the Gram sums formed block by block (matrix products, in a fixed order:
+/// the result does not depend on the thread count). Where a Cholesky factor does not exist (κ
+/// too large) the direct SVD is used. A = QR and R = U_r Σ Vᵀ give A's Σ and V.
+pub(crate) fn values_and_v(a: &DMatrix<f64>) -> Option<(Vec<f64>, DMatrix<f64>)> {
+    let (m, n) = a.shape();
+    if m * n < TALL || m < 8 * n || n == 0 {
+        return svd(a).map(|d| (d.values, d.v));
+    }
+    let Some(r) = cholesky_qr2(a) else {
+        return svd(a).map(|d| (d.values, d.v));
+    };
+    svd(&r).map(|d| (d.values, d.v))
+}
+
+/// The singular values of `a` (in nalgebra's order for the direct path); for a tall matrix
+/// those of its R factor ([`values_and_v`]'s reduction).
+pub(crate) fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
+    let (m, n) = a.shape();
+    let tall = m * n >= TALL && m >= 8 * n && n > 0;
+    match tall.then(|| cholesky_qr2(a)).flatten() {
+        Some(r) => r.singular_values().iter().copied().collect(),
+        None => a.clone().singular_values().iter().copied().collect(),
+    }
+}
+
+/// R of A = QR by Cholesky-QR2, or `None` where a Gram matrix is not numerically positive
+/// definite.
+fn cholesky_qr2(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let r1 = upper_cholesky(gram(a, None))?;
+    let r1_inv = r1.clone().try_inverse()?;
+    let r2 = upper_cholesky(gram(a, Some(&r1_inv)))?;
+    Some(r2 * r1)
+}
+
+/// The upper Cholesky factor R (G = RᵀR).
+fn upper_cholesky(g: DMatrix<f64>) -> Option<DMatrix<f64>> {
+    Some(g.cholesky()?.l().transpose())
+}
+
+/// (A·T)ᵀ(A·T), T = `right` or the identity, summed over row blocks.
+fn gram(a: &DMatrix<f64>, right: Option<&DMatrix<f64>>) -> DMatrix<f64> {
+    use rayon::prelude::*;
+    let (m, n) = a.shape();
+    let starts: Vec<usize> = (0..m).step_by(BLOCK).collect();
+    let parts: Vec<DMatrix<f64>> = starts
+        .par_iter()
+        .map(|&i| {
+            let mut b = a.rows(i, BLOCK.min(m - i)).clone_owned();
+            if let Some(t) = right {
+                b = &b * t;
+            }
+            b.transpose() * &b
+        })
+        .collect();
+    parts.iter().fold(DMatrix::zeros(n, n), |acc, p| acc + p)
+}
+
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_tall_path_gives_the_direct_svds_values_and_v() {
+        let a = DMatrix::from_fn(20_000, 12, |i, j| {
+            ((i * 7 + j * 13) as f64 * 0.37).sin() / (1.0 + j as f64) + 1e-3 * (i as f64).sqrt()
+        });
+        let direct = svd(&a).unwrap();
+        let (values, v) = values_and_v(&a).unwrap();
+        for (x, y) in values.iter().zip(&direct.values) {
+            assert!((x - y).abs() < 1e-12 * direct.values[0], "{x} vs {y}");
+        }
+        // Columns of V up to sign.
+        for (c, d) in v.column_iter().zip(direct.v.column_iter()) {
+            let sign = c.dot(&d).signum();
+            assert!((c * sign - d).norm() < 1e-9);
+        }
+        let small = DMatrix::from_fn(400, 6, |i, j| ((i + 3 * j) as f64).cos());
+        assert_eq!(values_and_v(&small).unwrap().0, svd(&small).unwrap().values);
+    }
+
     use super::*;
 
     #[test]

@@ -190,7 +190,8 @@ pub fn tidal_volumes(t: &[f64], flow: &[f64], crossings: &[f64]) -> Vec<f64> {
     crossings
         .windows(2)
         .map(|w| {
-            let inside = (t.iter().zip(&volume)).filter(|(ti, _)| **ti >= w[0] && **ti < w[1]);
+            let &[a, b] = w else { return 0.0 };
+            let inside = (t.iter().zip(&volume)).filter(|(ti, _)| **ti >= a && **ti < b);
             let (lo, hi) = inside.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, v)| {
                 (lo.min(*v), hi.max(*v))
             });

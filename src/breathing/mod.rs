@@ -336,7 +336,7 @@ fn check_onsets(onsets: &[f64]) -> Result<(), BreathingError> {
         return Err(bad(i, t, "not a finite time".into()));
     }
     for (i, w) in onsets.windows(2).enumerate() {
-        let (a, b) = (w[0], w[1]);
+        let &[a, b] = w else { continue };
         if b <= a {
             return Err(bad(
                 i + 1,
@@ -376,7 +376,7 @@ fn check_onsets(onsets: &[f64]) -> Result<(), BreathingError> {
 /// amps[1] = DualSVec64::from_parts(2.0, &[1.0]);
 /// let onsets = p.onsets().iter().map(|&t| t.into()).collect();
 /// let d = Drive::new(Waveform::Sine, onsets, amps, 0.4.into());
-/// assert!((d.pressure(1.5).deriv(0) - d.pressure(1.5).re() / 2.0).abs() < 1e-15);
+/// assert!((d.pressure(1.5).deriv(0) - d.pressure(1.5).re / 2.0).abs() < 1e-15);
 /// assert_eq!(d.pressure(0.5).deriv(0), 0.0);
 /// ```
 #[derive(Clone, Debug)]
@@ -539,7 +539,9 @@ impl Drive<f64> {
             k += 1.0;
         }
         for w in self.onsets_re.windows(2) {
-            push(w[0], w[1] - w[0]);
+            if let &[a, b] = w {
+                push(a, b - a);
+            }
         }
         let mut k = 0.0;
         while last + k * pl <= to {

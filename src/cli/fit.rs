@@ -75,6 +75,20 @@ pub(super) struct FitArgs {
     /// Write the profiles' figure to STEM.svg and STEM.png.
     #[arg(long, value_name = "STEM")]
     plot: Option<PathBuf>,
+    /// Breathing of a recording: `regular` (the paper's sine, default), `detect` (breaths found
+    /// in the flow) or a CSV file of marked breaths (`onset`, optional `amplitude`).
+    #[arg(long, default_value = "regular")]
+    breathing: String,
+    /// The muscle-pressure waveform of `--breathing detect|FILE`: sine, parabolic-exponential
+    /// or linear-exponential.
+    #[arg(long, default_value = "sine")]
+    waveform: String,
+    /// Fix the inspiratory fraction φ (default: fitted, from 0.4, for the non-sine waveforms).
+    #[arg(long)]
+    inspiratory_fraction: Option<f64>,
+    /// Breath durations of warm-up from the static balance before the first onset.
+    #[arg(long, default_value_t = 3.0)]
+    warmup: f64,
     #[command(flatten)]
     config: ConfigArg,
 }
@@ -217,6 +231,21 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         sens_error_control: false,
         ..ctx.solver(&a.tol)?
     };
+    if a.breathing.trim() != "regular" {
+        return fit_breathing(
+            &a,
+            &ctx,
+            scenario,
+            base,
+            jacobian,
+            spec.solver,
+            spec.method,
+            profile,
+        );
+    }
+    if a.waveform.trim() != "sine" || a.inspiratory_fraction.is_some() {
+        bail!("--waveform and --inspiratory-fraction need --breathing detect or FILE");
+    }
     let mut g = rng(seed, 0);
     let data = match &a.data {
         Some(path) => {
@@ -228,13 +257,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
                     rec.ignored_columns.join(", ")
                 );
             }
-            let typed = a
-                .window
-                .split_once(',')
-                .and_then(|(x, y)| {
-                    Some((x.trim().parse::<f64>().ok()?, y.trim().parse::<f64>().ok()?))
-                })
-                .with_context(|| format!("--window '{}' must be A,B in seconds", a.window))?;
+            let typed = parse_window(&a.window)?;
             let file_window = (ctx.cfg.as_ref())
                 .and_then(|c| c.time.as_ref()?.window)
                 .map(|[x, y]| (x, y));
@@ -362,7 +385,53 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
     Ok(())
 }
 
-const PROFILE_CONVENTION: &str =
+/// `fit --breathing detect|FILE`: the window only where typed (else the whole recording).
+#[allow(clippy::too_many_arguments)]
+fn fit_breathing(
+    a: &FitArgs,
+    ctx: &Ctx<'_>,
+    scenario: Scenario,
+    base: neolung::lung::params::ParamSet,
+    jacobian: JacobianKind,
+    solver: neolung::ode::Options,
+    method: neolung::fit::Solver,
+    profile: bool,
+) -> Result<()> {
+    if !(a.warmup.is_finite() && (0.0..=20.0).contains(&a.warmup)) {
+        bail!("--warmup {} must lie in 0 … 20 breaths", a.warmup);
+    }
+    let (waveform, phi) = super::breathing::waveform(&a.waveform, a.inspiratory_fraction)?;
+    let window = match ctx.typed("window") {
+        true => Some(parse_window(&a.window)?),
+        false => None,
+    };
+    super::breathing::fit_breathing(super::breathing::FitInput {
+        scenario,
+        base,
+        source: &a.breathing,
+        waveform,
+        phi,
+        warmup: a.warmup,
+        params: ctx.typed("params").then_some(a.params.as_str()),
+        data: a.data.as_deref(),
+        window,
+        jacobian,
+        solver,
+        method,
+        json: a.json,
+        profile: profile || a.profile,
+        profile_params: a.profile_params.as_deref(),
+        plot: a.plot.as_deref(),
+    })
+}
+
+fn parse_window(text: &str) -> Result<(f64, f64)> {
+    text.split_once(',')
+        .and_then(|(x, y)| Some((x.trim().parse::<f64>().ok()?, y.trim().parse::<f64>().ok()?)))
+        .with_context(|| format!("--window '{text}' must be A,B in seconds"))
+}
+
+pub(super) const PROFILE_CONVENTION: &str =
     "95 % profile interval: Δ(rᵀr)/σ̂² ≤ χ²₁,₀.₉₅ = 3.84 (ΔNLL = 1.92); null = open (bound reached)";
 
 /// The positions in `fitted` of the profiled parameters (all by default); a name that is not
@@ -391,7 +460,7 @@ fn profiled(list: Option<&str>, fitted: &[ParamId]) -> Result<Vec<usize>> {
     Ok(out)
 }
 
-fn profile_json(p: &Profile) -> Value {
+pub(super) fn profile_json(p: &Profile) -> Value {
     let points: Vec<Value> = (p.points.iter())
         .map(|q| {
             let others: serde_json::Map<String, Value> = (p.others.iter().zip(&q.others))
@@ -411,7 +480,7 @@ fn profile_json(p: &Profile) -> Value {
     })
 }
 
-fn print_profiles(profiles: &[Profile]) {
+pub(super) fn print_profiles(profiles: &[Profile]) {
     println!("  profile likelihood ({PROFILE_CONVENTION}):");
     let end = |v: Option<f64>| v.map_or("open".to_string(), |x| format!("{x:.5}"));
     for p in profiles {
@@ -432,7 +501,7 @@ fn print_profiles(profiles: &[Profile]) {
 }
 
 /// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold.
-fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) -> Result<()> {
+pub(super) fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) -> Result<()> {
     use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
     let s2 = r.sigma * r.sigma;
     let panels: Vec<Panel> = (profiles.iter())
@@ -478,7 +547,7 @@ fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) -> Result<()>
 
 /// The readable table of a fit: estimates with their Wald standard errors and 95 % intervals,
 /// the correlations, and the warnings.
-fn print_fit_table(r: &FitResult) {
+pub(super) fn print_fit_table(r: &FitResult) {
     println!(
         "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>25}",
         "param",

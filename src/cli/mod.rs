@@ -1,5 +1,6 @@
 //! The `neolung` command line.
 
+mod breathing;
 mod fit;
 mod gsa;
 mod merge;
@@ -84,6 +85,38 @@ struct SimulateArgs {
     /// Print JSON to stdout instead of a table.
     #[arg(long)]
     json: bool,
+    /// Breathing: `regular` (breaths of 60/RR s and A_mus), `variable` (periods and
+    /// amplitudes drawn around them, starting mid-breath) or a CSV file of breaths (`onset`,
+    /// optional `amplitude`). Without it, the paper's sine from t = 0.
+    #[arg(long)]
+    breathing: Option<String>,
+    /// The muscle-pressure waveform: sine, parabolic-exponential or linear-exponential.
+    #[arg(long, default_value = "sine")]
+    waveform: String,
+    /// The inspiratory fraction φ of the non-sine waveforms.
+    #[arg(long, default_value_t = 0.4)]
+    inspiratory_fraction: f64,
+    /// Seed of `--breathing variable` and of the recording's noise.
+    #[arg(long, default_value_t = 2019)]
+    seed: u64,
+    /// Coefficient of variation of the breath period (`--breathing variable`).
+    #[arg(long, default_value_t = 0.15)]
+    period_cv: f64,
+    /// Coefficient of variation of the amplitude (`--breathing variable`).
+    #[arg(long, default_value_t = 0.10)]
+    amplitude_cv: f64,
+    /// Times (s, comma-separated) whose breath is a sigh (`--breathing variable`).
+    #[arg(long, value_name = "LIST")]
+    sighs: Option<String>,
+    /// Write a recording (columns t, flow, ppl, volume) to this CSV file (with --breathing).
+    #[arg(long)]
+    recording: Option<PathBuf>,
+    /// The recording's additive noise, a fraction of each series' max |value|.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// Write the breaths (onset, amplitude) to this CSV file (with --breathing).
+    #[arg(long)]
+    breaths_out: Option<PathBuf>,
     #[command(flatten)]
     config: ConfigArg,
 }
@@ -328,6 +361,45 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
         solver: ctx.solver(&a.tol)?,
     };
     cfg.grid()?;
+    if let Some(source) = a.breathing.as_deref() {
+        let [s] = scenarios.as_slice() else {
+            bail!("--breathing simulates one scenario, not {scenario}");
+        };
+        let (waveform, phi) = breathing::waveform(&a.waveform, Some(a.inspiratory_fraction))?;
+        if !(a.noise.is_finite() && (0.0..1.0).contains(&a.noise)) {
+            bail!("--noise {} must lie in [0, 1)", a.noise);
+        }
+        return breathing::simulate_breathing(breathing::SimulateInput {
+            scenario: *s,
+            params: ctx.params(*s, &a.set)?,
+            source,
+            waveform,
+            phi: phi.unwrap_or(0.4),
+            seed: a.seed,
+            variability: neolung::breathing::generate::Variability {
+                period_cv: a.period_cv,
+                amplitude_cv: a.amplitude_cv,
+                sighs_at: breathing::sigh_times(a.sighs.as_deref())?,
+                ..Default::default()
+            },
+            grid: cfg.grid()?,
+            solver: cfg.solver.clone(),
+            csv: a.csv.as_deref(),
+            recording: a.recording.as_deref(),
+            noise: a.noise,
+            breaths_out: a.breaths_out.as_deref(),
+            json: a.json,
+        });
+    }
+    for (given, flag) in [
+        (a.recording.is_some(), "--recording"),
+        (a.breaths_out.is_some(), "--breaths-out"),
+        (a.sighs.is_some(), "--sighs"),
+    ] {
+        if given {
+            bail!("{flag} needs --breathing regular|variable|FILE");
+        }
+    }
     let mut sims = Vec::new();
     for s in &scenarios {
         let p = ctx.params(*s, &a.set)?;
@@ -363,12 +435,12 @@ pub(crate) fn set(v: &mut Value, key: &str, value: Value) {
 
 /// The CSV of `neolung simulate --csv`: one row per scenario and output time.
 pub(crate) fn simulation_csv(sims: &[Simulation]) -> String {
-    let mut s = String::from("scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc\n");
+    let mut s = String::from("scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc,volume\n");
     for sim in sims {
         for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
             let _ = writeln!(
                 s,
-                "{},{t},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{t},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 sim.scenario,
                 y[0],
                 y[1],
@@ -381,7 +453,8 @@ pub(crate) fn simulation_csv(sims: &[Simulation]) -> String {
                 o.pa,
                 o.pldyn,
                 o.pcw,
-                o.pc
+                o.pc,
+                o.va - sim.frc.frc_ml
             );
         }
     }

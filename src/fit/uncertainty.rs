@@ -251,10 +251,13 @@ pub fn wald(
 /// (J_sᵀJ_s)⁻¹ from the SVD of J_s (None if singular), and J_s's condition number.
 fn scaled_covariance(js: &DMatrix<f64>) -> (Option<DMatrix<f64>>, f64) {
     let (n, p) = js.shape();
-    let Some(svd) = (n >= p && p > 0).then(|| crate::linalg::svd(js)).flatten() else {
+    let Some((values, v)) = (n >= p && p > 0)
+        .then(|| crate::linalg::values_and_v(js))
+        .flatten()
+    else {
         return (None, f64::INFINITY);
     };
-    let (smax, smin) = (svd.values.first(), svd.values.last());
+    let (smax, smin) = (values.first(), values.last());
     let (Some(&smax), Some(&smin)) = (smax, smin) else {
         return (None, f64::INFINITY);
     };
@@ -266,11 +269,11 @@ fn scaled_covariance(js: &DMatrix<f64>) -> (Option<DMatrix<f64>>, f64) {
     if smin.is_nan() || smin <= smax * f64::EPSILON * n as f64 {
         return (None, cond);
     }
-    let mut vs = svd.v.clone();
-    for (mut col, s) in vs.column_iter_mut().zip(&svd.values) {
+    let mut vs = v.clone();
+    for (mut col, s) in vs.column_iter_mut().zip(&values) {
         col /= s * s;
     }
-    (Some(vs * svd.v.transpose()), cond)
+    (Some(vs * v.transpose()), cond)
 }
 
 fn warnings(

@@ -212,6 +212,25 @@ impl LungModel {
         }
     }
 
+    /// The same breathing model starting no later than `t` (from the static balance there):
+    /// for outputs before the warm-up would begin. No effect without a pattern.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// use neolung::model::ParametricModel;
+    /// let p = Pattern::new(Waveform::Sine, vec![10.0, 11.0], vec![3.5], 0.4).unwrap();
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
+    /// assert_eq!((m.start_time(), m.clone().starting_by(0.0).start_time()), (7.0, 0.0));
+    /// ```
+    pub fn starting_by(mut self, t: f64) -> Self {
+        if let Some(b) = &mut self.breathing {
+            b.start = b.start.min(t);
+        }
+        self
+    }
+
     /// The breathing pattern, where one is set.
     ///
     /// ```

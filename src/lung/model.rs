@@ -717,7 +717,7 @@ pub fn frc(p: &ModelParams<f64>) -> Result<Frc, FrcError> {
 /// let mut v = set.values().map(DualSVec64::<1>::from);
 /// v[ParamId::dw as usize] = DualSVec64::from_parts(set.get(ParamId::dw), &[1.0]);
 /// let (pel, va) = frc_in(&ModelParams::from_values(&v)).unwrap();
-/// assert!((va.re() - real.frc_ml).abs() < 1e-12 && (pel.re() - real.pel).abs() < 1e-12);
+/// assert!((va.re - real.frc_ml).abs() < 1e-12 && (pel.re - real.pel).abs() < 1e-12);
 /// // ∂FRC/∂d_w against a central difference of the real balance.
 /// let at = |dw: f64| {
 ///     let mut s = set.clone();

@@ -41,8 +41,9 @@ use crate::breathing::file::Marked;
 use crate::breathing::{MAX_BREATH, MIN_BREATH, Pattern, Waveform};
 use crate::data::Recording;
 use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations, Solver};
+use crate::lung::model::{self as circuit, Algebraic, N_STATES};
 use crate::model::{ParametricModel, solve};
-use crate::ode::Options;
+use crate::ode::{Options, Stats};
 use serde::Serialize;
 
 /// The shared mechanics fitted by default: μ_est without A_mus (the amplitudes are per breath).
@@ -522,4 +523,67 @@ pub fn synthesize(
     let clean = fit::clean_data(&model, &times, (from - 1.0, to), &Options::default())?;
     let noisy = fit::add_noise(&clean, level, Noise::Additive, &mut fit::rng(seed, 0))?;
     Ok(Recording::from_observations(noisy))
+}
+
+/// A simulation of a breathing pattern: states and algebraic outputs at the output times.
+#[derive(Clone, Debug)]
+pub struct PatternSimulation {
+    /// Output times (s).
+    pub t: Vec<f64>,
+    /// States `[V̇, V_c, P_el, P_ve]`.
+    pub states: Vec<[f64; N_STATES]>,
+    /// Algebraic outputs.
+    pub outputs: Vec<Algebraic<f64>>,
+    /// FRC (ml): V_A at the static balance.
+    pub frc_ml: f64,
+    /// Where the model started (s): the static balance there.
+    pub start: f64,
+    /// Integrator work.
+    pub stats: Stats,
+}
+
+/// `scenario` with `params` breathing `pattern` from the static balance `warmup` first-breath
+/// durations before its first onset (or at the first output time, if earlier), at `times`.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::simulate_pattern;
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::ode::Options;
+/// let s = Scenario::LowNone;
+/// let p = Pattern::regular(Waveform::ParabolicExponential, 0.9, 3.5, 4, 0.35).unwrap();
+/// let sim = simulate_pattern(s, &s.params(), &p, &[0.0, 0.5, 1.0], &Options::default()).unwrap();
+/// assert!(sim.outputs[1].pmus < 0.0 && sim.start < 0.0);
+/// ```
+pub fn simulate_pattern(
+    scenario: Scenario,
+    params: &ParamSet,
+    pattern: &Pattern,
+    times: &[f64],
+    opts: &Options,
+) -> Result<PatternSimulation, FitError> {
+    let model = LungModel::resolve(scenario, params, InitialPel::Published)
+        .map_err(|e| FitError::Invalid(e.to_string()))?
+        .with_breathing(pattern.clone(), 3.0)
+        .starting_by(times.first().copied().unwrap_or(0.0));
+    let values = model.parameter_values();
+    let sol = solve(&model, &values, times, opts)?;
+    let c = model.constants(&values)?;
+    let frc = circuit::frc(&c.model).map_err(|e| FitError::Invalid(e.to_string()))?;
+    let drive = crate::breathing::Drive::from_pattern(pattern);
+    let outputs = (sol.t.iter().zip(&sol.states))
+        .map(|(&t, y)| {
+            circuit::evaluate_given_pmus(&c.model, drive.pressure(t), y)
+                .map(|(_, alg)| alg)
+                .map_err(|e| FitError::Invalid(format!("output at t = {t}: {e}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(PatternSimulation {
+        start: model.start_time(),
+        t: sol.t,
+        states: sol.states,
+        outputs,
+        frc_ml: frc.frc_ml,
+        stats: sol.stats,
+    })
 }

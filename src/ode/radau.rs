@@ -427,12 +427,15 @@ pub fn replay_segment_to_end<S, const N: usize>(
     y0: [S::Scalar; N],
     segment: &Segment<'_, N>,
     opts: &Options,
-) -> Result<(Solution<S::Scalar, N>, [S::Scalar; N]), IntegrationError>
+) -> Result<Replayed<S::Scalar, N>, IntegrationError>
 where
     S: OdeSystem<N>,
 {
     Radau::new(sys, opts).replay(y0, segment)
 }
+
+/// A replayed stretch: its outputs and the state at its end.
+type Replayed<D, const N: usize> = (Solution<D, N>, [D; N]);
 
 /// A solve and, when recording, its events.
 type Recorded<D, const N: usize> = (Solution<D, N>, Option<Vec<Event<N>>>);
@@ -599,7 +602,11 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         stops: &[f64],
     ) -> Result<Recorded<S::Scalar, N>, IntegrationError> {
         let ((mut f0_re, mut f0), mut h) = self.start(t0, &y0, t_out)?;
-        if stops.windows(2).any(|w| !(w[0] < w[1])) || stops.iter().any(|s| !s.is_finite()) {
+        if stops
+            .windows(2)
+            .any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
+            || stops.iter().any(|s| !s.is_finite())
+        {
             let kind = FailureKind::BadOutputTimes(format!("stops {stops:?} must increase"));
             return Err(self.fail(kind, t0, 0.0, &real_parts(&y0)));
         }
@@ -1096,7 +1103,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         mut self,
         y0: [S::Scalar; N],
         trajectory: &Segment<'_, N>,
-    ) -> Result<(Solution<S::Scalar, N>, [S::Scalar; N]), IntegrationError> {
+    ) -> Result<Replayed<S::Scalar, N>, IntegrationError> {
         let y0_re = real_parts(&y0);
         if y0_re != trajectory.y0 {
             return Err(self.fail(

@@ -204,3 +204,193 @@ fn fits_recover_the_truth_of_variable_breathing() {
         let _ = ParamSet::nominal();
     }
 }
+
+mod cli {
+    use crate::cli::neolung;
+
+    fn json(stdout: &str) -> serde_json::Value {
+        serde_json::from_str(stdout).unwrap()
+    }
+
+    /// `simulate --breathing variable` writes a recording and its breaths; `fit --breathing
+    /// detect` and `fit --breathing FILE` fit it.
+    #[test]
+    fn a_simulated_recording_is_fitted_from_the_command_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let (rec, truth) = (dir.path().join("rec.csv"), dir.path().join("truth.csv"));
+        let (code, out, err) = neolung(&[
+            "simulate",
+            "--scenario",
+            "high-none",
+            "--breathing",
+            "variable",
+            "--waveform",
+            "parabolic-exponential",
+            "--inspiratory-fraction",
+            "0.42",
+            "--t-end",
+            "10",
+            "--sighs",
+            "5",
+            "--noise",
+            "0.02",
+            "--seed",
+            "4",
+            "--recording",
+            rec.to_str().unwrap(),
+            "--breaths-out",
+            truth.to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let sim = json(&out);
+        assert!(sim["breaths"].as_array().unwrap().len() >= 8);
+        let text = std::fs::read_to_string(&rec).unwrap();
+        assert_eq!(text.lines().next().unwrap(), "t,flow,ppl,volume");
+        assert_eq!(text.lines().count(), 1002); // the header and t = 0, 0.01, …, 10
+        for source in ["detect", truth.to_str().unwrap()] {
+            let (code, out, err) = neolung(&[
+                "fit",
+                "--scenario",
+                "high-none",
+                "--data",
+                rec.to_str().unwrap(),
+                "--breathing",
+                source,
+                "--waveform",
+                "parabolic-exponential",
+                "--json",
+            ]);
+            assert_eq!(code, 0, "{source}: {err}");
+            let v = json(&out);
+            assert_eq!(v["converged"], true);
+            let names: Vec<&str> = v["params"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["name"].as_str().unwrap())
+                .collect();
+            assert_eq!(names, ["gamma", "k", "Rum", "Rumult", "dw"]);
+            let b = &v["breathing"];
+            assert_eq!(b["waveform"], "parabolic-exponential");
+            let phi = b["inspiratory_fraction"].as_f64().unwrap();
+            let se = b["inspiratory_fraction_se"].as_f64().unwrap();
+            assert!(((phi - 0.42) / se).abs() < 4.0, "{source}: φ {phi} ± {se}");
+            let breaths = b["breaths"].as_array().unwrap();
+            assert!(
+                breaths.iter().filter(|b| b["sigh"] == true).count() == 1,
+                "{source}"
+            );
+            for key in ["onset", "duration", "amplitude", "amplitude_se", "sigh"] {
+                assert!(breaths[0].get(key).is_some(), "{key}");
+            }
+            assert_eq!(
+                v["observables"],
+                serde_json::json!(["Vdot", "Ppl", "volume"])
+            );
+        }
+    }
+
+    fn refused(args: &[&str], needle: &str) {
+        let (code, out, err) = neolung(args);
+        assert_ne!(code, 0, "{args:?} was accepted");
+        assert!(out.is_empty(), "{args:?} printed {out}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+
+    #[test]
+    fn bad_breathing_input_is_refused_with_where_and_what() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, text: &str| {
+            let p = dir.path().join(name);
+            std::fs::write(&p, text).unwrap();
+            p.to_str().unwrap().to_string()
+        };
+        let tp = std::f64::consts::TAU;
+        let sine = |f: &dyn Fn(f64) -> f64, n: usize| {
+            let mut s = String::from("t,flow,ppl\n");
+            for i in 0..n {
+                let t = i as f64 * 0.01;
+                s.push_str(&format!("{t},{},{}\n", f(t), -1.0 - (tp * t).cos()));
+            }
+            s
+        };
+        let short = write("short.csv", &sine(&|t| 10.0 * (tp * t).sin(), 150));
+        let positive = write("positive.csv", &sine(&|t| 10.0 + (tp * t).sin(), 500));
+        let good = write("good.csv", &sine(&|t| 10.0 * (tp * (t - 0.2)).sin(), 500));
+        let fit = |data: &str, extra: &[&str]| {
+            let mut a = vec!["fit", "--scenario", "high-none", "--data", data];
+            a.extend_from_slice(extra);
+            a.into_iter().map(String::from).collect::<Vec<_>>()
+        };
+        let run = |args: Vec<String>, needle: &str| {
+            let a: Vec<&str> = args.iter().map(String::as_str).collect();
+            refused(&a, needle);
+        };
+        run(
+            fit(&short, &["--breathing", "detect"]),
+            "only one breath onset",
+        );
+        run(
+            fit(&positive, &["--breathing", "detect"]),
+            "never crosses zero",
+        );
+        let not_increasing = write("b1.csv", "onset\n0.2\n1.2\n1.1\n");
+        run(
+            fit(&good, &["--breathing", &not_increasing]),
+            "line 4, column 'onset': onset 1.1 s does not increase",
+        );
+        let zero_amp = write("b2.csv", "onset,amplitude\n0.2,3\n1.2,0\n2.2,3\n");
+        run(
+            fit(&good, &["--breathing", &zero_amp]),
+            "line 3, column 'amplitude': amplitude 0 must be > 0",
+        );
+        let too_short = write("b3.csv", "onset\n0.2\n0.3\n");
+        run(
+            fit(&good, &["--breathing", &too_short]),
+            "shorter than 0.2 s",
+        );
+        let too_long = write("b4.csv", "onset\n0.2\n5.5\n");
+        run(fit(&good, &["--breathing", &too_long]), "longer than 5 s");
+        let nan_volume = write("nan.csv", "t,flow,ppl,volume\n0,1,-1,0\n0.01,2,-1,NaN\n");
+        run(
+            fit(&nan_volume, &["--breathing", "detect"]),
+            "line 3, column 'volume': 'NaN' is not a finite number",
+        );
+        run(
+            fit(&good, &["--breathing", "detect", "--waveform", "square"]),
+            "unknown waveform 'square'",
+        );
+        run(
+            fit(
+                &good,
+                &[
+                    "--breathing",
+                    "detect",
+                    "--waveform",
+                    "linear-exponential",
+                    "--inspiratory-fraction",
+                    "1.2",
+                ],
+            ),
+            "inspiratory fraction 1.2 must lie strictly between 0 and 1",
+        );
+        run(
+            fit(&good, &["--waveform", "linear-exponential"]),
+            "need --breathing",
+        );
+        run(
+            fit(&good, &["--breathing", "detect", "--params", "gamma,Amus"]),
+            "Amus does not enter",
+        );
+        refused(
+            &["simulate", "--scenario", "low-none", "--recording", "x.csv"],
+            "needs --breathing",
+        );
+        refused(
+            &["simulate", "--scenario", "all", "--breathing", "regular"],
+            "one scenario",
+        );
+        assert!(!dir.path().join("x.csv").exists());
+    }
+}

@@ -2,7 +2,7 @@
 
 use std::process::Command;
 
-fn neolung(args: &[&str]) -> (i32, String, String) {
+pub(crate) fn neolung(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_neolung"))
         .args(args)
         .output()
@@ -31,10 +31,15 @@ fn simulate_writes_the_documented_csv_and_json() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc"
+        "scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc,volume"
     );
-    assert_eq!(lines.count(), 501);
+    let rows: Vec<Vec<f64>> =
+        (lines.map(|l| l.split(',').skip(1).map(|x| x.parse().unwrap()).collect())).collect();
+    assert_eq!(rows.len(), 501);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    // The volume relative to FRC is V_A − FRC.
+    let frc = v["frc_ml"].as_f64().unwrap();
+    assert!(rows.iter().all(|r| (r[13] - (r[7] - frc)).abs() < 1e-12));
     for key in [
         "scenario",
         "frc_ml",

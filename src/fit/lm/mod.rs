@@ -431,11 +431,15 @@ fn project(z: &DVector<f64>) -> DVector<f64> {
 }
 
 fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, d: &DVector<f64>) -> State {
-    let jz = &j * DMatrix::from_diagonal(d);
+    // J·diag(d): each column scaled (the same numbers as the product, without its n² work per row).
+    let mut jz = j.clone();
+    for (mut col, dk) in jz.column_iter_mut().zip(d.iter()) {
+        col *= *dk;
+    }
     let f = r.norm_squared();
     let g = jz.transpose() * &r;
     let pg = &z - project(&(&z - &g));
-    let sv = jz.clone().singular_values();
+    let sv = crate::linalg::singular_values(&jz);
     let (smax, smin) = sv
         .iter()
         .fold((0.0f64, f64::INFINITY), |(a, b), &s| (a.max(s), b.min(s)));
