@@ -359,6 +359,7 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
         dt_out: ctx.pick("dt_out", a.dt_out, time.dt_out),
         initial_pel: ctx.initial_pel(&a.initial_pel)?,
         solver: ctx.solver(&a.tol)?,
+        volume: false,
     };
     cfg.grid()?;
     if let Some(source) = a.breathing.as_deref() {

@@ -24,6 +24,9 @@ pub(super) struct SensitivityArgs {
     /// Scenario name or `all`.
     #[arg(long)]
     scenario: Option<String>,
+    /// Observe the volume relative to FRC too: Ŝ gains its 200 rows (output `volume`).
+    #[arg(long)]
+    volume: bool,
     /// `ad` (exact, dual numbers), `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
     method: String,
@@ -188,7 +191,8 @@ fn by_name<P: ToString>(params: &[P], values: impl Fn(usize) -> Value) -> Value 
     Value::Object(m)
 }
 
-/// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows.
+/// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows (then 200 volume rows
+/// with `--volume`).
 fn matrix_csv(r: &ScenarioResult) -> String {
     let w = r.sens.window(ANALYSIS_WINDOW);
     let mut s = format!(
@@ -200,13 +204,10 @@ fn matrix_csv(r: &ScenarioResult) -> String {
             .collect::<Vec<_>>()
             .join(",")
     );
-    let m = w.len();
+    let m = w.len().max(1);
     for row in 0..r.matrix.nrows() {
-        let (name, i) = if row < m {
-            ("Vdot", w[row])
-        } else {
-            ("Ppl", w[row - m])
-        };
+        let name = r.sens.outputs.get(row / m).map_or("?", String::as_str);
+        let i = w[row % m];
         let vals: Vec<String> = (0..r.matrix.ncols())
             .map(|j| format!("{:e}", r.matrix[(row, j)]))
             .collect();
@@ -231,6 +232,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) ->
     let cfg = SimConfig {
         initial_pel: ctx.initial_pel(&a.initial_pel)?,
         solver,
+        volume: a.volume,
         ..SimConfig::default()
     };
     if let Some(dir) = &a.out {

@@ -111,7 +111,10 @@ pub fn sensitivities(
         scenario: s,
         source,
     };
-    let model = LungModel::resolve(s, params, cfg.initial_pel).map_err(model_err)?;
+    let mut model = LungModel::resolve(s, params, cfg.initial_pel).map_err(model_err)?;
+    if cfg.volume {
+        model = model.with_relative_volume();
+    }
     let grid = cfg.analysis_grid().map_err(model_err)?;
     method
         .sensitivities(&model, &SensParam::indices(wrt), &grid, &cfg.solver)

@@ -87,6 +87,10 @@ pub struct SimConfig {
     pub initial_pel: InitialPel,
     /// Integrator settings.
     pub solver: Options,
+    /// Whether sensitivity analyses observe the volume relative to FRC as well (a third block
+    /// of rows after V̇'s and P_pl's).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub volume: bool,
 }
 
 impl Default for SimConfig {
@@ -96,6 +100,7 @@ impl Default for SimConfig {
             dt_out: 0.01,
             initial_pel: InitialPel::Published,
             solver: Options::default(),
+            volume: false,
         }
     }
 }

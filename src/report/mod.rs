@@ -10,6 +10,7 @@
 // orders they were computed in; no index comes from user input.
 #![allow(clippy::indexing_slicing)]
 
+mod breathing;
 pub mod figures;
 mod fitting;
 mod gsa;
@@ -321,6 +322,11 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     let global = gsa::write_section(&mut body, &fig_dir, opts.quick)?;
     stages.extend(global.stages);
     figures_written.extend(global.figures);
+
+    // Stage 7: breathing as it is recorded (variable breaths, three waveforms, long recordings).
+    let breathing = breathing::write_section(&mut body, &fig_dir, opts.quick)?;
+    stages.extend(breathing.stages);
+    figures_written.extend(breathing.figures);
 
     let mut head = String::new();
     let _ = writeln!(head, "# neolung validation report\n");
