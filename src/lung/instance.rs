@@ -48,7 +48,7 @@ pub struct LungModel {
     breathing: Option<Breathing>,
 }
 
-/// A breathing pattern as part of the lung model: the pattern's values are parameters
+/// A breathing pattern as part of the lung model ([`LungModel::with_breathing`]): the pattern's values are parameters
 /// (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}` after `Pel0`), the model starts from the static
 /// balance at `start`, breathing like the first breath until its onset.
 ///
@@ -64,22 +64,63 @@ pub struct Breathing {
 
 impl Breathing {
     /// The pattern at its own values.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
+    /// let b = m.breathing().unwrap();
+    /// assert_eq!(b.pattern().breaths(), 2);
+    /// ```
     pub fn pattern(&self) -> &Pattern {
         &self.pattern
     }
 
     /// Onset `i` (s) of an onset parameter's value.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
+    /// let b = m.breathing().unwrap();
+    /// assert_eq!(b.onset_of(1, 1.0), 1.0); // the pattern's own onset
+    /// assert_eq!(b.onset_of(1, 1.25), 1.25);
+    /// ```
     pub fn onset_of(&self, i: usize, value: f64) -> f64 {
         self.anchors.get(i).map_or(f64::NAN, |a| a + value)
     }
 
     /// The model's start time (s).
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::lung::LungModel;
+    /// use neolung::lung::params::ParamSet;
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
+    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
+    /// let b = m.breathing().unwrap();
+    /// assert_eq!(b.start(), -3.0);
+    /// ```
     pub fn start(&self) -> f64 {
         self.start
     }
 }
 
 /// The position of the inspiratory fraction φ in a breathing model's parameter vector.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::{LungModel, PHI_INDEX};
+/// use neolung::lung::params::ParamSet;
+/// use neolung::model::ParametricModel;
+/// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
+/// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
+/// assert_eq!(m.parameter_names()[PHI_INDEX], "phi");
+/// ```
 pub const PHI_INDEX: usize = PEL0_INDEX + 1;
 
 /// The lung model's constants: the model constants and the initial P_el.

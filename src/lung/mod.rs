@@ -19,4 +19,7 @@ pub mod scenario;
 pub mod simulation;
 pub mod study;
 
-pub use instance::{ANALYSIS_WINDOW, LungConstants, LungModel, OBSERVABLES, PEL0_INDEX, SensParam};
+pub use instance::{
+    ANALYSIS_WINDOW, Breathing, LungConstants, LungModel, OBSERVABLES, PEL0_INDEX, PHI_INDEX,
+    SensParam,
+};

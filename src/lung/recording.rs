@@ -31,8 +31,8 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::LungModel;
+use super::PHI_INDEX;
 use super::fitting::indices;
-use super::instance::PHI_INDEX;
 use super::params::{ParamId, ParamSet};
 use super::scenario::Scenario;
 use super::simulation::InitialPel;
@@ -56,6 +56,19 @@ pub const SHARED: [ParamId; 5] = [
 ];
 
 /// Where the breaths come from.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+/// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine);
+/// let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+/// assert_eq!(fit.breathing.source, "detect");
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub enum Source {
     /// Found in the flow ([`detect::detect`]).
@@ -77,6 +90,19 @@ impl Source {
 }
 
 /// How a recording's breathing is modelled and fitted.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+/// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine);
+/// let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+/// assert_eq!(fit.shared, opts.shared.len());
+/// ```
 #[derive(Clone, Debug)]
 pub struct BreathingOptions {
     /// Where the breaths come from.
@@ -129,6 +155,20 @@ impl BreathingOptions {
 }
 
 /// One fitted breath.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+/// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine);
+/// let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+/// let b = &fit.breathing.breaths[0];
+/// assert!((b.onset - 0.7).abs() < 0.01 && (b.amplitude - 3.3).abs() < 0.2);
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct FittedBreath {
     /// The fitted muscle-pressure onset (s).
@@ -150,6 +190,19 @@ pub struct FittedBreath {
 }
 
 /// The breathing part of a recording's fit.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+/// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine);
+/// let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+/// assert_eq!(fit.breathing.breaths.len(), 4); // the whole breaths in the recording
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct BreathingReport {
     /// `detect` or `file`.
@@ -178,6 +231,19 @@ pub struct BreathingReport {
 
 /// A recording's fit: the LM result over every parameter, the breathing report, and what a
 /// profile needs (model, specification, observations).
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+/// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine);
+/// let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+/// assert_eq!(fit.result.params.len(), 5 + 5 + 4); // shared, onsets, amplitudes
+/// ```
 #[derive(Clone, Debug)]
 pub struct RecordingFit {
     /// The fit of every parameter (shared first, then φ if fitted, onsets, amplitudes).
@@ -197,6 +263,21 @@ pub struct RecordingFit {
 impl RecordingFit {
     /// The result restricted to the shared parameters: their estimates, correlations and
     /// warnings (the cost, σ and the rest over the whole fit).
+    ///
+    /// ```
+    /// # use neolung::breathing::{Pattern, Waveform};
+    /// # use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+    /// # use neolung::lung::scenario::Scenario;
+    /// # let s = Scenario::HighNone;
+    /// # let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+    /// # let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+    /// # let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+    /// # let opts = BreathingOptions::new(Source::detect(), Waveform::Sine);
+    /// let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+    /// let shared = fit.shared_result();
+    /// assert_eq!(shared.params.len(), 5);
+    /// assert_eq!(shared.correlation.len(), 5);
+    /// ```
     pub fn shared_result(&self) -> FitResult {
         let k = self.shared;
         let mut r = self.result.clone();
@@ -227,6 +308,19 @@ struct Initial {
 }
 
 /// Fits the breathing and shared mechanics of `scenario` (with `params`) to `rec`.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+/// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine);
+/// let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+/// assert!(fit.result.converged && (fit.shared_result().sigma - 0.02).abs() < 0.004);
+/// ```
 pub fn fit_recording(
     scenario: Scenario,
     params: &ParamSet,
@@ -526,6 +620,16 @@ pub fn synthesize(
 }
 
 /// A simulation of a breathing pattern: states and algebraic outputs at the output times.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::simulate_pattern;
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 3, 0.4).unwrap();
+/// let sim = simulate_pattern(s, &s.params(), &p, &[1.0, 2.0], &Default::default()).unwrap();
+/// assert_eq!((sim.t.len(), sim.states.len(), sim.outputs.len()), (2, 2, 2));
+/// ```
 #[derive(Clone, Debug)]
 pub struct PatternSimulation {
     /// Output times (s).

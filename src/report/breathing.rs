@@ -102,7 +102,7 @@ pub(crate) fn write_section(
             let (f, secs) = fit(w, &rec)?;
             rows.push(recovery_row(w, seconds, dt, &f, &truth, secs));
             if w == Waveform::LinearExponential && (seconds == 30.0 || quick) {
-                figure_fit = Some(f);
+                figure_fit = Some((f, seconds));
             }
         }
     }
@@ -111,8 +111,8 @@ pub(crate) fn write_section(
     headers.extend(["σ̂ / noise", "sigh found", "converged", "fit (s)"]);
     body.push_str(&table(&headers, &rows));
     let mut figures = Vec::new();
-    if let Some(f) = &figure_fit {
-        let _ = writeln!(body, "\n{}", estimates_table(f, &truth));
+    if let Some((f, seconds)) = &figure_fit {
+        let _ = writeln!(body, "\n{}", estimates_table(f, &truth, *seconds));
         let stem = fig_dir.join("breathing_fit");
         save_panels(
             &stem,
@@ -174,7 +174,7 @@ fn recovery_row(
     row
 }
 
-fn estimates_table(f: &RecordingFit, truth: &ParamSet) -> String {
+fn estimates_table(f: &RecordingFit, truth: &ParamSet, seconds: f64) -> String {
     let r = f.shared_result();
     let mut rows: Vec<Vec<String>> = (r.params.iter())
         .map(|p| {
@@ -199,7 +199,7 @@ fn estimates_table(f: &RecordingFit, truth: &ParamSet) -> String {
         ]);
     }
     format!(
-        "The 30-s linear-exponential recording ({} breaths, {} parameters):\n\n{}",
+        "The {seconds}-s linear-exponential recording ({} breaths, {} parameters):\n\n{}",
         f.breathing.breaths.len(),
         f.result.params.len(),
         table(&["parameter", "truth", "estimate", "SE", "z"], &rows)
