@@ -49,8 +49,7 @@ const BLOCK: usize = 2048;
 /// the result does not depend on the thread count). Where a Cholesky factor does not exist (κ
 /// too large) the direct SVD is used. A = QR and R = U_r Σ Vᵀ give A's Σ and V.
 pub(crate) fn values_and_v(a: &DMatrix<f64>) -> Option<(Vec<f64>, DMatrix<f64>)> {
-    let (m, n) = a.shape();
-    if m * n < TALL || m < 8 * n || n == 0 {
+    if !is_tall(a) {
         return svd(a).map(|d| (d.values, d.v));
     }
     let Some(r) = cholesky_qr2(a) else {
@@ -59,12 +58,17 @@ pub(crate) fn values_and_v(a: &DMatrix<f64>) -> Option<(Vec<f64>, DMatrix<f64>)>
     svd(&r).map(|d| (d.values, d.v))
 }
 
+/// Whether `a` is a long recording's Jacobian: [`TALL`] entries or more, 8 or more rows per
+/// column.
+pub(crate) fn is_tall(a: &DMatrix<f64>) -> bool {
+    let (m, n) = a.shape();
+    m * n >= TALL && m >= 8 * n && n > 0
+}
+
 /// The singular values of `a` (in nalgebra's order for the direct path); for a tall matrix
 /// those of its R factor ([`values_and_v`]'s reduction).
 pub(crate) fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
-    let (m, n) = a.shape();
-    let tall = m * n >= TALL && m >= 8 * n && n > 0;
-    match tall.then(|| cholesky_qr2(a)).flatten() {
+    match is_tall(a).then(|| cholesky_qr2(a)).flatten() {
         Some(r) => r.singular_values().iter().copied().collect(),
         None => a.clone().singular_values().iter().copied().collect(),
     }
@@ -84,8 +88,9 @@ fn upper_cholesky(g: DMatrix<f64>) -> Option<DMatrix<f64>> {
     Some(g.cholesky()?.l().transpose())
 }
 
-/// (A·T)ᵀ(A·T), T = `right` or the identity, summed over row blocks.
-fn gram(a: &DMatrix<f64>, right: Option<&DMatrix<f64>>) -> DMatrix<f64> {
+/// (A·T)ᵀ(A·T), T = `right` or the identity, summed over row blocks (in parallel, added in a
+/// fixed order).
+pub(crate) fn gram(a: &DMatrix<f64>, right: Option<&DMatrix<f64>>) -> DMatrix<f64> {
     use rayon::prelude::*;
     let (m, n) = a.shape();
     let starts: Vec<usize> = (0..m).step_by(BLOCK).collect();

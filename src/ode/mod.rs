@@ -775,12 +775,7 @@ impl<const N: usize> Trajectory<N> {
 
     /// The time of the last step's end.
     fn events_end(&self) -> f64 {
-        (self.events.iter().rev())
-            .find_map(|e| match *e {
-                Event::Step { t, h, .. } => Some(t + h),
-                Event::Output(_) => None,
-            })
-            .unwrap_or(self.t0)
+        self.whole().end()
     }
 }
 

@@ -162,24 +162,61 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
                 dk.push((0..n).map(|j| v.deriv(j)).collect());
             }
         }
-        if let Some((k, i, j)) = first_non_finite(&d) {
-            return Err(SensError::NotFinite {
-                output: outputs.get(k).cloned().unwrap_or_default(),
-                param: names.get(j).cloned().unwrap_or_default(),
-                t: sol.t.get(i).copied().unwrap_or(f64::NAN),
-            });
-        }
-        Ok(Sensitivities {
-            params: names,
-            param_values: wrt
-                .iter()
-                .map(|&i| p.get(i).copied().unwrap_or(0.0))
-                .collect(),
+        let solved = Solved {
+            names,
             outputs,
             t: sol.t,
             y,
             d,
             stats: sol.stats,
+        };
+        solved.checked(p, wrt, start)
+    }
+}
+
+/// The parts of a dual solve's sensitivities, before the finiteness check.
+pub(super) struct Solved {
+    /// The parameter names, one column each.
+    pub names: Vec<String>,
+    /// The observable names.
+    pub outputs: Vec<String>,
+    /// Output times.
+    pub t: Vec<f64>,
+    /// `y[k][i]`.
+    pub y: Vec<Vec<f64>>,
+    /// `d[k][i][j]`.
+    pub d: Vec<Vec<Vec<f64>>>,
+    /// Integrator work.
+    pub stats: crate::ode::Stats,
+}
+
+impl Solved {
+    /// The sensitivities of the parameters at positions `wrt` of `p`; a NaN or infinite one is
+    /// [`SensError::NotFinite`], naming its observable, parameter and time.
+    pub(super) fn checked(
+        self,
+        p: &[f64],
+        wrt: &[usize],
+        start: Instant,
+    ) -> Result<Sensitivities, SensError> {
+        if let Some((k, i, j)) = first_non_finite(&self.d) {
+            return Err(SensError::NotFinite {
+                output: self.outputs.get(k).cloned().unwrap_or_default(),
+                param: self.names.get(j).cloned().unwrap_or_default(),
+                t: self.t.get(i).copied().unwrap_or(f64::NAN),
+            });
+        }
+        Ok(Sensitivities {
+            params: self.names,
+            param_values: wrt
+                .iter()
+                .map(|&i| p.get(i).copied().unwrap_or(0.0))
+                .collect(),
+            outputs: self.outputs,
+            t: self.t,
+            y: self.y,
+            d: self.d,
+            stats: self.stats,
             wall_seconds: start.elapsed().as_secs_f64(),
         })
     }
@@ -187,7 +224,7 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
 
 /// The (observable, time, parameter) of the first sensitivity in `d[k][i][j]` that is NaN or
 /// infinite.
-pub(super) fn first_non_finite(d: &[Vec<Vec<f64>>]) -> Option<(usize, usize, usize)> {
+fn first_non_finite(d: &[Vec<Vec<f64>>]) -> Option<(usize, usize, usize)> {
     d.iter().enumerate().find_map(|(k, dk)| {
         dk.iter()
             .enumerate()

@@ -120,26 +120,15 @@ pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
             }
         }
     }
-    if let Some((k, i, j)) = super::ad::first_non_finite(&d) {
-        return Err(SensError::NotFinite {
-            output: outputs.get(k).cloned().unwrap_or_default(),
-            param: names.get(j).cloned().unwrap_or_default(),
-            t: real.t.get(i).copied().unwrap_or(f64::NAN),
-        });
-    }
-    Ok(Sensitivities {
-        params: names,
-        param_values: wrt
-            .iter()
-            .map(|&i| p.get(i).copied().unwrap_or(0.0))
-            .collect(),
+    let solved = super::ad::Solved {
+        names,
         outputs,
         t: real.t,
         y,
         d,
         stats,
-        wall_seconds: start.elapsed().as_secs_f64(),
-    })
+    };
+    solved.checked(p, wrt, start)
 }
 
 /// Exact sensitivities at the output times for any number of parameters: one dual solve

@@ -289,6 +289,33 @@ mod cli {
                 serde_json::json!(["Vdot", "Ppl", "volume"])
             );
         }
+        // The profile of a shared parameter, every other parameter re-fitted along it.
+        let (code, out, err) = neolung(&[
+            "profile",
+            "--scenario",
+            "high-none",
+            "--data",
+            rec.to_str().unwrap(),
+            "--breathing",
+            "detect",
+            "--waveform",
+            "parabolic-exponential",
+            "--window",
+            "0,6",
+            "--profile-params",
+            "gamma",
+            "--json",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v = json(&out);
+        let p = &v["profiles"][0];
+        assert_eq!(p["name"], "gamma");
+        let (lo, hi) = (
+            p["profile_low"].as_f64().unwrap(),
+            p["profile_high"].as_f64().unwrap(),
+        );
+        let est = p["estimate"].as_f64().unwrap();
+        assert!(lo < est && est < hi, "{lo} {est} {hi}");
     }
 
     fn refused(args: &[&str], needle: &str) {

@@ -289,6 +289,9 @@ struct State {
     j: DMatrix<f64>,
     /// ∂r/∂z = J·diag(d).
     jz: DMatrix<f64>,
+    /// For a long recording's Jacobian, J_zᵀJ_z formed once per accepted point: the scaled
+    /// LM's damped steps take its free rows and columns, trial after trial.
+    gram: Option<DMatrix<f64>>,
     f: f64,
     g: DVector<f64>,
     pg_norm: f64,
@@ -437,7 +440,14 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, d: &DVector<f64>) ->
         col *= *dk;
     }
     let f = r.norm_squared();
-    let g = jz.transpose() * &r;
+    // A long recording's Jacobian is not copied into its transpose (nor summed at once).
+    let tall = crate::linalg::is_tall(&jz);
+    let g = if tall {
+        jz.tr_mul(&r)
+    } else {
+        jz.transpose() * &r
+    };
+    let gram = tall.then(|| crate::linalg::gram(&jz, None));
     let pg = &z - project(&(&z - &g));
     let sv = crate::linalg::singular_values(&jz);
     let (smax, smin) = sv
@@ -456,6 +466,7 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, d: &DVector<f64>) ->
         },
         j,
         jz,
+        gram,
     }
 }
 

@@ -216,8 +216,14 @@ fn step(s: &State, scale: &DVector<f64>, lambda: f64) -> DVector<f64> {
     if free.is_empty() {
         return d;
     }
-    let jf = DMatrix::from_fn(s.jz.nrows(), free.len(), |i, k| s.jz[(i, free[k])]);
-    let mut a = jf.transpose() * &jf;
+    // A long recording's J_zᵀJ_z is formed once per point and its free part taken here.
+    let mut a = match &s.gram {
+        Some(g) => DMatrix::from_fn(free.len(), free.len(), |k, l| g[(free[k], free[l])]),
+        None => {
+            let jf = DMatrix::from_fn(s.jz.nrows(), free.len(), |i, k| s.jz[(i, free[k])]);
+            jf.transpose() * &jf
+        }
+    };
     for (k, &i) in free.iter().enumerate() {
         a[(k, k)] += lambda * scale[i];
     }
