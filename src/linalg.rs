@@ -65,15 +65,6 @@ pub(crate) fn is_tall(a: &DMatrix<f64>) -> bool {
     m * n >= TALL && m >= 8 * n && n > 0
 }
 
-/// The singular values of `a` (in nalgebra's order for the direct path); for a tall matrix
-/// those of its R factor ([`values_and_v`]'s reduction).
-pub(crate) fn singular_values(a: &DMatrix<f64>) -> Vec<f64> {
-    match is_tall(a).then(|| cholesky_qr2(a)).flatten() {
-        Some(r) => r.singular_values().iter().copied().collect(),
-        None => a.clone().singular_values().iter().copied().collect(),
-    }
-}
-
 /// R of A = QR by Cholesky-QR2, or `None` where a Gram matrix is not numerically positive
 /// definite.
 fn cholesky_qr2(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
@@ -86,6 +77,51 @@ fn cholesky_qr2(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
 /// The upper Cholesky factor R (G = RᵀR).
 fn upper_cholesky(g: DMatrix<f64>) -> Option<DMatrix<f64>> {
     Some(g.cholesky()?.l().transpose())
+}
+
+/// AᵀA summed over row blocks, each block's product taken over only the columns that have a
+/// nonzero in it (a long recording's Jacobian is banded: a breath's parameters act for a few
+/// breaths), so the cost grows with the rows, not with rows × columns². In parallel, added in a
+/// fixed order.
+pub(crate) fn sparse_gram(a: &DMatrix<f64>) -> DMatrix<f64> {
+    use rayon::prelude::*;
+    let (m, n) = a.shape();
+    let starts: Vec<usize> = (0..m).step_by(BLOCK).collect();
+    let parts: Vec<(Vec<usize>, DMatrix<f64>)> = starts
+        .par_iter()
+        .map(|&i| {
+            let rows = BLOCK.min(m - i);
+            let block = a.rows(i, rows);
+            let active: Vec<usize> = (0..n)
+                .filter(|&j| block.column(j).iter().any(|v| *v != 0.0))
+                .collect();
+            let b = DMatrix::from_fn(rows, active.len(), |r, k| block[(r, active[k])]);
+            (active, b.transpose() * &b)
+        })
+        .collect();
+    let mut g = DMatrix::zeros(n, n);
+    for (active, part) in &parts {
+        for (k, &p) in active.iter().enumerate() {
+            for (l, &q) in active.iter().enumerate() {
+                g[(p, q)] += part[(k, l)];
+            }
+        }
+    }
+    g
+}
+
+/// The singular values of a matrix A from its Gram matrix AᵀA (decreasing): the square roots of
+/// its eigenvalues, negative rounding clipped to zero. For a condition estimate, where the
+/// squared conditioning is harmless.
+pub(crate) fn singular_values_from_gram(g: &DMatrix<f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = g
+        .clone()
+        .symmetric_eigenvalues()
+        .iter()
+        .map(|e| e.max(0.0).sqrt())
+        .collect();
+    v.sort_by(|a, b| b.total_cmp(a));
+    v
 }
 
 /// (A·T)ᵀ(A·T), T = `right` or the identity, summed over row blocks (in parallel, added in a
@@ -123,6 +159,22 @@ mod tests {
         for (c, d) in v.column_iter().zip(direct.v.column_iter()) {
             let sign = c.dot(&d).signum();
             assert!((c * sign - d).norm() < 1e-9);
+        }
+        // The banded Gram equals the dense one; the Gram's singular values those of the SVD.
+        let mut banded = a.clone();
+        for i in 0..banded.nrows() {
+            for j in 0..banded.ncols() {
+                if j > 2 && (i / 3000) % 4 != j % 4 {
+                    banded[(i, j)] = 0.0;
+                }
+            }
+        }
+        let dense = gram(&banded, None);
+        assert!((sparse_gram(&banded) - &dense).norm() < 1e-12 * dense.norm());
+        let from_gram = singular_values_from_gram(&dense);
+        let exact = svd(&banded).unwrap().values;
+        for (x, y) in from_gram.iter().zip(&exact) {
+            assert!((x - y).abs() < 1e-6 * exact[0], "{x} vs {y}");
         }
         let small = DMatrix::from_fn(400, 6, |i, j| ((i + 3 * j) as f64).cos());
         assert_eq!(values_and_v(&small).unwrap().0, svd(&small).unwrap().values);

@@ -447,9 +447,13 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, d: &DVector<f64>) ->
     } else {
         jz.transpose() * &r
     };
-    let gram = tall.then(|| crate::linalg::gram(&jz, None));
+    let gram = tall.then(|| crate::linalg::sparse_gram(&jz));
     let pg = &z - project(&(&z - &g));
-    let sv = crate::linalg::singular_values(&jz);
+    let sv = match &gram {
+        // The condition number of the history, from the Gram matrix already formed.
+        Some(g) => crate::linalg::singular_values_from_gram(g),
+        None => jz.clone().singular_values().iter().copied().collect(),
+    };
     let (smax, smin) = sv
         .iter()
         .fold((0.0f64, f64::INFINITY), |(a, b), &s| (a.max(s), b.min(s)));
