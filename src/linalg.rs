@@ -95,7 +95,7 @@ pub(crate) fn sparse_gram(a: &DMatrix<f64>) -> DMatrix<f64> {
             let active: Vec<usize> = (0..n)
                 .filter(|&j| block.column(j).iter().any(|v| *v != 0.0))
                 .collect();
-            let b = DMatrix::from_fn(rows, active.len(), |r, k| block[(r, active[k])]);
+            let b = block.select_columns(active.iter());
             (active, b.transpose() * &b)
         })
         .collect();
@@ -103,7 +103,9 @@ pub(crate) fn sparse_gram(a: &DMatrix<f64>) -> DMatrix<f64> {
     for (active, part) in &parts {
         for (k, &p) in active.iter().enumerate() {
             for (l, &q) in active.iter().enumerate() {
-                g[(p, q)] += part[(k, l)];
+                if let (Some(x), Some(v)) = (g.get_mut((p, q)), part.get((k, l))) {
+                    *x += v;
+                }
             }
         }
     }
