@@ -412,25 +412,9 @@ fn breath_summaries(p: &Pattern, sim: &PatternSimulation) -> Vec<Value> {
 
 /// The full series, as `simulate --csv` writes it, with the volume relative to FRC.
 fn series_csv(scenario: Scenario, sim: &PatternSimulation) -> String {
-    let mut s = String::from("scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc,volume\n");
+    let mut s = String::from(super::SERIES_HEADER);
     for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
-        let _ = writeln!(
-            s,
-            "{scenario},{t},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            y[0],
-            y[1],
-            y[2],
-            y[3],
-            o.ppl,
-            o.pmus,
-            o.va,
-            o.vcw,
-            o.pa,
-            o.pldyn,
-            o.pcw,
-            o.pc,
-            o.va - sim.frc_ml
-        );
+        super::series_row(&mut s, scenario, *t, y, o, sim.frc_ml);
     }
     s
 }

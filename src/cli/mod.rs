@@ -436,30 +436,42 @@ pub(crate) fn set(v: &mut Value, key: &str, value: Value) {
 
 /// The CSV of `neolung simulate --csv`: one row per scenario and output time.
 pub(crate) fn simulation_csv(sims: &[Simulation]) -> String {
-    let mut s = String::from("scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc,volume\n");
+    let mut s = String::from(SERIES_HEADER);
     for sim in sims {
         for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
-            let _ = writeln!(
-                s,
-                "{},{t},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                sim.scenario,
-                y[0],
-                y[1],
-                y[2],
-                y[3],
-                o.ppl,
-                o.pmus,
-                o.va,
-                o.vcw,
-                o.pa,
-                o.pldyn,
-                o.pcw,
-                o.pc,
-                o.va - sim.frc.frc_ml
-            );
+            series_row(&mut s, sim.scenario, *t, y, o, sim.frc.frc_ml);
         }
     }
     s
+}
+
+/// The header of [`series_row`]'s rows.
+pub(crate) const SERIES_HEADER: &str =
+    "scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc,volume\n";
+
+/// One row of a simulation's CSV: states, algebraic outputs and the volume relative to `frc`.
+pub(crate) fn series_row(
+    s: &mut String,
+    scenario: Scenario,
+    t: f64,
+    y: &[f64; 4],
+    o: &neolung::lung::model::Algebraic<f64>,
+    frc: f64,
+) {
+    let [vdot, vc, pel, pve] = *y;
+    let _ = writeln!(
+        s,
+        "{scenario},{t},{vdot},{vc},{pel},{pve},{},{},{},{},{},{},{},{},{}",
+        o.ppl,
+        o.pmus,
+        o.va,
+        o.vcw,
+        o.pa,
+        o.pldyn,
+        o.pcw,
+        o.pc,
+        o.va - frc
+    );
 }
 
 /// The JSON object of one simulation (`neolung simulate --json`).
