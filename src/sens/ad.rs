@@ -139,9 +139,7 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
             opts,
         } = self;
         let start = Instant::now();
-        let c = model.constants(&seeded::<DenseDual<M>>(p, wrt, 0))?;
-        let wide = model.constants(&seeded::<DenseDual<K>>(p, wrt, N))?;
-        let sys = System::new(model, c).with_wide_constants::<K>(wide);
+        let sys = dual_system::<Mo, N, M, K>(model, p, wrt)?;
         let y0 = model.initial_state(sys.constants());
         let sol = match path {
             Path::Direct(grid) => {
@@ -172,6 +170,24 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
         };
         solved.checked(p, wrt, start)
     }
+}
+
+/// The system of `model` at `p` in `DenseDual<M>`, parameter `wrt[j]` carrying direction `j`,
+/// its stage derivatives from one `DenseDual<K>` evaluation.
+pub(super) fn dual_system<
+    'm,
+    Mo: ParametricModel<N>,
+    const N: usize,
+    const M: usize,
+    const K: usize,
+>(
+    model: &'m Mo,
+    p: &[f64],
+    wrt: &[usize],
+) -> Result<System<'m, Mo, DenseDual<M>, N>, SensError> {
+    let c = model.constants(&seeded::<DenseDual<M>>(p, wrt, 0))?;
+    let wide = model.constants(&seeded::<DenseDual<K>>(p, wrt, N))?;
+    Ok(System::new(model, c).with_wide_constants::<K>(wide))
 }
 
 /// The parts of a dual solve's sensitivities, before the finiteness check.

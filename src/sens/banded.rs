@@ -32,7 +32,7 @@
 use super::{SensError, Sensitivities, wrt_names};
 use crate::model::{
     DirectionVisitor, Dispatch, MAX_DIRECTIONS, ParametricModel, SolveError, System, Widths,
-    observe, seeded,
+    observe,
 };
 use crate::ode::{self, Options, Stats, Trajectory};
 use crate::scalar::{DenseDual, Scalar};
@@ -68,13 +68,12 @@ pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
 ) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
     let names = wrt_names(wrt, &model.parameter_names())?;
-    let sys = System::new(model, model.constants(p)?);
-    let supports: Vec<Option<(f64, f64)>> = (wrt.iter())
-        .map(|&i| model.support(sys.real_constants(), i))
-        .collect();
+    let c = model.constants(p)?;
+    let supports: Vec<Option<(f64, f64)>> = wrt.iter().map(|&i| model.support(&c, i)).collect();
     if wrt.len() <= MAX_DIRECTIONS && supports.iter().all(Option::is_none) {
         return super::ad::sensitivities_along(model, p, trajectory, wrt, opts);
     }
+    let sys = System::new(model, c);
     let y0 = model.initial_state(sys.constants());
     let real = ode::replay(&sys, y0, trajectory, opts).map_err(SolveError::from)?;
     let rows = observe(model, sys.constants(), &real.t, &real.y).map_err(SolveError::from)?;
@@ -244,9 +243,7 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for GroupRun<'_, M
             trajectory,
             opts,
         } = self;
-        let c = model.constants(&seeded::<DenseDual<M>>(p, wrt, 0))?;
-        let wide = model.constants(&seeded::<DenseDual<K>>(p, wrt, N))?;
-        let sys = System::new(model, c).with_wide_constants::<K>(wide);
+        let sys = super::ad::dual_system::<Mo, N, M, K>(model, p, wrt)?;
         let whole = trajectory.whole();
         let (a, b) = window.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
         let mut segment = trajectory.segment(a, b);
