@@ -16,6 +16,7 @@
 //! assert!(r.status.converged() && (r.params[0].estimate - 2.0).abs() < 1e-6);
 //! ```
 
+pub mod joint;
 pub mod lm;
 pub mod profile;
 pub mod study;
@@ -31,8 +32,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Deserializer, Serialize};
-use std::time::Instant;
-use uncertainty::Uncertainty;
 
 /// How the Jacobian of the residuals is obtained.
 ///
@@ -165,6 +164,14 @@ pub enum FitError {
     /// Sensitivities failed.
     #[error(transparent)]
     Sens(#[from] SensError),
+    /// One condition of a joint fit failed.
+    #[error("condition {id}: {source}")]
+    Condition {
+        /// The condition's id.
+        id: String,
+        /// What failed.
+        source: Box<FitError>,
+    },
 }
 
 /// Observed values of a model's observables: `y[k][i]`, observable `k` at `t[i]`.
@@ -612,83 +619,7 @@ pub fn fit<Mo: ParametricModel<N>, const N: usize>(
     spec: &FitSpec,
     data: &Observations,
 ) -> Result<FitResult, FitError> {
-    let start = Instant::now();
-    check(model, spec, data)?;
-    let names = model.parameter_names();
-    let mut problem = ModelProblem::new(model, spec, data)?;
-    let minimize = match spec.method {
-        Solver::Paper => lm::minimize::<ModelProblem<'_, Mo, N>>,
-        Solver::Scaled => lm::minimize_scaled::<ModelProblem<'_, Mo, N>>,
-    };
-    let r = minimize(
-        &mut problem,
-        &spec.start,
-        &spec.lower,
-        &spec.upper,
-        &spec.lm,
-    )?;
-    let names: Vec<String> = (spec.fitted.iter())
-        .map(|&i| names.get(i).cloned().unwrap_or_default())
-        .collect();
-    let wald = wald_at(&mut problem, spec, &r, &names)?
-        .unwrap_or_else(|| Uncertainty::unknown(names.len()));
-    let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(f64::NAN);
-    let params = (names.iter().zip(&spec.start).zip(r.x.iter()))
-        .zip(spec.lower.iter().zip(&spec.upper).zip(&spec.truth))
-        .enumerate()
-        .map(
-            |(k, (((name, &start), &estimate), ((&lower, &upper), &truth)))| FittedParam {
-                name: name.clone(),
-                start,
-                estimate,
-                lower,
-                upper,
-                truth: spec.truth_known.then_some(truth),
-                std_error: at(&wald.std_error, k),
-                ci_low: at(&wald.ci_low, k),
-                ci_high: at(&wald.ci_high, k),
-            },
-        )
-        .collect();
-    Ok(FitResult {
-        params,
-        converged: r.status.converged(),
-        status: r.status,
-        iterations: r.iterations,
-        cost: r.cost,
-        gradient_norm: r.gradient_norm,
-        history: r.history,
-        sigma: wald.sigma,
-        dof: wald.dof,
-        correlation: wald.correlation,
-        condition_number: wald.condition_number,
-        warnings: wald.warnings,
-        rhs_evals: problem.rhs_evals,
-        wall_seconds: start.elapsed().as_secs_f64(),
-    })
-}
-
-/// The Wald uncertainty at the LM's estimate, from the exact Jacobian there: the LM's own for an
-/// AD fit, one dual solve for an FD fit; none after a model failure.
-fn wald_at<Mo: ParametricModel<N>, const N: usize>(
-    problem: &mut ModelProblem<'_, Mo, N>,
-    spec: &FitSpec,
-    r: &lm::LmResult,
-    names: &[String],
-) -> Result<Option<Uncertainty>, FitError> {
-    if matches!(r.status, Status::ModelFailure(_)) || r.jacobian.is_empty() {
-        return Ok(None);
-    }
-    let exact;
-    let (res, j) = match spec.jacobian {
-        JacobianKind::Ad => (&r.residuals, &r.jacobian),
-        JacobianKind::Fd => {
-            exact = problem.residuals_and_jacobian(&r.x, JacobianKind::Ad)?;
-            (&exact.0, &exact.1)
-        }
-    };
-    let u = uncertainty::wald(j, res, &r.x, names, &spec.lower, &spec.upper);
-    Ok(Some(u))
+    joint::fit_single(model, spec, data)
 }
 
 /// The cost rᵀr of the fitted parameters at `params` (the others at the model's values).

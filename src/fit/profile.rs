@@ -29,7 +29,8 @@
 // specification's and the estimate vector all have that length.
 #![allow(clippy::indexing_slicing)]
 
-use super::{FitError, FitResult, FitSpec, Observations, cost_at, fit};
+use super::joint::{Condition, JointSpec, conditions_without, fit_joint, joint_cost};
+use super::{FitError, FitResult, FitSpec, Observations, fit};
 use crate::model::ParametricModel;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -181,31 +182,81 @@ pub fn profile<Mo: ParametricModel<N>, const N: usize>(
     which: &[usize],
     opts: &ProfileOptions,
 ) -> Result<Vec<Profile>, FitError> {
-    if let Some(&k) = which.iter().find(|&&k| k >= spec.fitted.len()) {
-        return Err(FitError::Invalid(format!(
-            "profile of fitted parameter {k}: only {} are fitted",
-            spec.fitted.len()
-        )));
-    }
-    if result.params.len() != spec.fitted.len() || !result.sigma.is_finite() {
+    if result.params.len() != spec.fitted.len() {
         return Err(FitError::Invalid(
             "a profile needs the fit of this specification with a finite σ̂".into(),
         ));
     }
+    let names: Vec<String> = result.params.iter().map(|p| p.name.clone()).collect();
+    let mut condition = Condition::new(
+        "",
+        model,
+        data,
+        spec.fitted.iter().copied().zip(0..).collect(),
+    );
+    condition.fixed = spec.fixed.clone();
+    let mut joint = JointSpec::new(names, spec.start.clone(), spec);
+    joint.lower = spec.lower.clone();
+    joint.upper = spec.upper.clone();
+    joint.truth = spec.truth.clone();
+    joint.truth_known = spec.truth_known;
+    profile_joint(&[condition], &joint, result, which, opts)
+}
+
+/// [`profile`] of a joint fit ([`fit_joint`](super::joint::fit_joint)): column `k` held on its
+/// path in every condition that uses it, the other columns re-fitted jointly.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::joint::{Condition, JointSpec, fit_joint};
+/// use neolung::fit::profile::{ProfileOptions, profile_joint};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = |s| pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, s)).unwrap();
+/// let (a, b) = (data(0), data(1));
+/// let c = vec![Condition::new("a", &Decay, &a, vec![(0, 0)]), Condition::new("b", &Decay, &b, vec![(0, 0)])];
+/// let spec = JointSpec::new(vec!["k".into()], vec![2.2], &FitSpec::new(&Decay, &[0], JacobianKind::Ad));
+/// let r = fit_joint(&c, &spec).unwrap();
+/// let p = &profile_joint(&c, &spec, &r.result, &[0], &ProfileOptions::default()).unwrap()[0];
+/// assert!(p.profile_low.unwrap() < p.estimate && p.estimate < p.profile_high.unwrap());
+/// ```
+pub fn profile_joint<Mo: ParametricModel<N>, const N: usize>(
+    conditions: &[Condition<'_, Mo>],
+    spec: &JointSpec,
+    result: &FitResult,
+    which: &[usize],
+    opts: &ProfileOptions,
+) -> Result<Vec<Profile>, FitError> {
+    if let Some(&k) = which.iter().find(|&&k| k >= spec.names.len()) {
+        return Err(FitError::Invalid(format!(
+            "profile of fitted parameter {k}: only {} are fitted",
+            spec.names.len()
+        )));
+    }
+    if result.params.len() != spec.names.len() || !result.sigma.is_finite() {
+        return Err(FitError::Invalid(
+            "a profile needs the fit of this specification with a finite σ̂".into(),
+        ));
+    }
+    let problem = Joint { conditions, spec };
     which
         .par_iter()
         // Each profile its own piece: they differ in cost, and rayon would otherwise run
         // neighbours sequentially on one thread.
         .with_max_len(1)
-        .map(|&k| one(model, spec, data, result, k, opts))
+        .map(|&k| one(&problem, result, k, opts))
         .collect()
+}
+
+/// What a profile re-fits.
+struct Joint<'j, 'a, Mo> {
+    conditions: &'j [Condition<'a, Mo>],
+    spec: &'j JointSpec,
 }
 
 /// The profile of fitted parameter `k`.
 fn one<Mo: ParametricModel<N>, const N: usize>(
-    model: &Mo,
-    spec: &FitSpec,
-    data: &Observations,
+    problem: &Joint<'_, '_, Mo>,
     result: &FitResult,
     k: usize,
     opts: &ProfileOptions,
@@ -216,7 +267,7 @@ fn one<Mo: ParametricModel<N>, const N: usize>(
         cost: result.cost,
         others: without(&estimate, k),
     };
-    let walk = |dir: f64| side(model, spec, data, result, k, dir, opts);
+    let walk = |dir: f64| side(problem, result, k, dir, opts);
     let (low, high) = (walk(-1.0)?, walk(1.0)?);
     let mut points: Vec<ProfilePoint> = low.points.iter().rev().cloned().collect();
     points.push(centre);
@@ -238,7 +289,7 @@ fn one<Mo: ParametricModel<N>, const N: usize>(
     })
 }
 
-fn without<T: Clone>(v: &[T], k: usize) -> Vec<T> {
+pub(crate) fn without<T: Clone>(v: &[T], k: usize) -> Vec<T> {
     (v.iter().enumerate())
         .filter(|&(i, _)| i != k)
         .map(|(_, x)| x.clone())
@@ -259,9 +310,7 @@ fn q_of(cost: f64, result: &FitResult) -> f64 {
 
 /// Walks from the estimate in direction `dir` until the threshold, the bound or the point limit.
 fn side<Mo: ParametricModel<N>, const N: usize>(
-    model: &Mo,
-    spec: &FitSpec,
-    data: &Observations,
+    problem: &Joint<'_, '_, Mo>,
     result: &FitResult,
     k: usize,
     dir: f64,
@@ -280,7 +329,7 @@ fn side<Mo: ParametricModel<N>, const N: usize>(
     let estimate: Vec<f64> = result.params.iter().map(|p| p.estimate).collect();
     let mut path: Vec<(f64, Vec<f64>, f64)> = vec![(p.estimate, without(&estimate, k), 0.0)];
     let mut points = Vec::new();
-    let sub = sub_spec(spec, k);
+    let sub = problem.spec.without(k);
     while points.len() < opts.max_points {
         let Some((v0, q0)) = path.last().map(|(v, _, q)| (*v, *q)) else {
             break;
@@ -298,7 +347,7 @@ fn side<Mo: ParametricModel<N>, const N: usize>(
             (v0 + h).min(bound)
         };
         let start = extrapolate(&path, value, &sub);
-        let (cost, others) = match refit(model, &sub, data, spec.fitted[k], value, start) {
+        let (cost, others) = match refit(problem, &sub, k, value, start) {
             Ok(r) => r,
             Err(reason) => {
                 let end = SideEnd::Failed { reason };
@@ -336,21 +385,9 @@ fn side<Mo: ParametricModel<N>, const N: usize>(
     })
 }
 
-/// The specification re-fitting all but fitted parameter `k`.
-fn sub_spec(spec: &FitSpec, k: usize) -> FitSpec {
-    FitSpec {
-        fitted: without(&spec.fitted, k),
-        start: without(&spec.start, k),
-        lower: without(&spec.lower, k),
-        upper: without(&spec.upper, k),
-        truth: without(&spec.truth, k),
-        ..spec.clone()
-    }
-}
-
 /// The start of the next re-fit: the others extrapolated linearly in the profiled value from the
 /// last two points (the last point alone at first), kept inside the bounds.
-fn extrapolate(path: &[(f64, Vec<f64>, f64)], value: f64, sub: &FitSpec) -> Vec<f64> {
+fn extrapolate(path: &[(f64, Vec<f64>, f64)], value: f64, sub: &JointSpec) -> Vec<f64> {
     let n = path.len();
     let guess: Vec<f64> = match (path.get(n.wrapping_sub(2)), path.last()) {
         (Some((va, a, _)), Some((vb, b, _))) if vb != va => {
@@ -365,26 +402,48 @@ fn extrapolate(path: &[(f64, Vec<f64>, f64)], value: f64, sub: &FitSpec) -> Vec<
         .collect()
 }
 
-/// The cost and the re-fitted others with parameter `position` held at `value` (with nothing
-/// else fitted, the cost there); why not, if the re-fit failed.
+/// The cost and the re-fitted others with column `k` held at `value` (with nothing else
+/// fitted, the cost there); why not, if the re-fit failed.
 fn refit<Mo: ParametricModel<N>, const N: usize>(
-    model: &Mo,
-    sub: &FitSpec,
-    data: &Observations,
-    position: usize,
+    problem: &Joint<'_, '_, Mo>,
+    sub: &JointSpec,
+    k: usize,
     value: f64,
     start: Vec<f64>,
 ) -> Result<(f64, Vec<f64>), String> {
-    let mut spec = sub.clone();
-    spec.fixed.retain(|&(i, _)| i != position);
-    spec.fixed.push((position, value));
-    spec.start = start;
-    let (cost, others) = if spec.fitted.is_empty() {
-        let cost = cost_at(model, &spec, &[], data).map_err(|e| e.to_string())?;
+    let conditions = conditions_without(problem.conditions, k, value);
+    let spec = JointSpec {
+        start,
+        ..sub.clone()
+    };
+    let (cost, others) = if spec.names.is_empty() {
+        let cost = joint_cost(&conditions, &spec, &[]).map_err(|e| e.to_string())?;
         (cost, Vec::new())
-    } else {
-        let r = fit(model, &spec, data).map_err(|e| e.to_string())?;
+    } else if let [single] = conditions.as_slice()
+        && single.id.is_empty()
+    {
+        // A single fit's profile re-fits as a single fit (the same checks and messages).
+        let local = FitSpec {
+            fitted: single.fitted.iter().map(|&(p, _)| p).collect(),
+            fixed: single.fixed.clone(),
+            start: spec.start.clone(),
+            lower: spec.lower.clone(),
+            upper: spec.upper.clone(),
+            truth: spec.truth.clone(),
+            truth_known: spec.truth_known,
+            jacobian: spec.jacobian,
+            solver: spec.solver.clone(),
+            lm: spec.lm.clone(),
+            method: spec.method,
+        };
+        let r = fit(single.model, &local, single.data).map_err(|e| e.to_string())?;
         (r.cost, r.params.iter().map(|p| p.estimate).collect())
+    } else {
+        let r = fit_joint(&conditions, &spec).map_err(|e| e.to_string())?;
+        (
+            r.result.cost,
+            r.result.params.iter().map(|p| p.estimate).collect(),
+        )
     };
     if !cost.is_finite() {
         return Err(format!("the re-fit at {value} failed (cost {cost})"));

@@ -182,17 +182,22 @@ impl Failure {
     /// assert_eq!((f.stage, f.kind, f.message.as_str()), (Stage::PseudoData, FailureKind::Invalid, "noise level -1 must be >= 0"));
     /// ```
     pub fn new(stage: Stage, error: &FitError) -> Failure {
-        let kind = match error {
+        Failure {
+            stage,
+            kind: Self::kind_of(error),
+            message: error.to_string(),
+        }
+    }
+
+    /// The kind of `error` (a joint fit's failure: the kind of what failed in its condition).
+    fn kind_of(error: &FitError) -> FailureKind {
+        match error {
             FitError::Invalid(_) => FailureKind::Invalid,
             FitError::Lm(_) => FailureKind::Lm,
             FitError::Model(_) => FailureKind::Model,
             FitError::Solve(_) => FailureKind::Solve,
             FitError::Sens(_) => FailureKind::Sens,
-        };
-        Failure {
-            stage,
-            kind,
-            message: error.to_string(),
+            FitError::Condition { source, .. } => Self::kind_of(source),
         }
     }
 }
