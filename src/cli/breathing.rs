@@ -421,12 +421,25 @@ fn series_csv(scenario: Scenario, sim: &PatternSimulation) -> String {
 
 /// A recording (`t,flow,ppl,volume`) with additive noise of `level` × max |series|.
 fn recording_csv(sim: &PatternSimulation, level: f64, seed: u64) -> Result<String> {
+    recording_text(&sim.t, &sim.states, &sim.outputs, sim.frc_ml, level, seed)
+}
+
+/// A recording's CSV (t, flow, ppl, volume relative to `frc`) of simulated states and outputs,
+/// with additive noise of `level` × each series' max |value| from stream 2 of `seed`.
+pub(super) fn recording_text(
+    t: &[f64],
+    states: &[[f64; 4]],
+    outputs: &[neolung::lung::model::Algebraic<f64>],
+    frc: f64,
+    level: f64,
+    seed: u64,
+) -> Result<String> {
     let clean = neolung::fit::Observations {
-        t: sim.t.clone(),
+        t: t.to_vec(),
         y: vec![
-            sim.states.iter().map(|y| y[0]).collect(),
-            sim.outputs.iter().map(|o| o.ppl).collect(),
-            sim.outputs.iter().map(|o| o.va - sim.frc_ml).collect(),
+            states.iter().map(|y| y[0]).collect(),
+            outputs.iter().map(|o| o.ppl).collect(),
+            outputs.iter().map(|o| o.va - frc).collect(),
         ],
     };
     let noisy = neolung::fit::add_noise(

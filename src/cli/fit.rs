@@ -24,6 +24,14 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct FitArgs {
+    /// A problem file (TOML): several conditions fitted jointly, shared and per-condition
+    /// parameters (see the README's "Several conditions, one infant").
+    #[arg(long, value_name = "FILE.toml", conflicts_with_all = [
+        "scenario", "params", "noise", "noise_kind", "seed", "start", "jacobian", "data",
+        "window", "set", "initial_pel", "solver", "breathing", "waveform",
+        "inspiratory_fraction", "warmup",
+    ])]
+    problem: Option<PathBuf>,
     /// Scenario (its conditions, nominal values and initial P_el).
     #[arg(long)]
     scenario: Option<String>,
@@ -201,6 +209,19 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         "[fit]",
     ];
     let ctx = Ctx::new(given, &a.config, "fit", &uses)?;
+    if let Some(path) = &a.problem {
+        return super::problem::fit(super::problem::ProblemInput {
+            path,
+            solver: neolung::ode::Options {
+                sens_error_control: false,
+                ..ctx.solver(&a.tol)?
+            },
+            json: a.json,
+            profile: profile || a.profile,
+            profile_params: a.profile_params.as_deref(),
+            plot: a.plot.as_deref(),
+        });
+    }
     let file_fit = ctx
         .cfg
         .as_ref()
@@ -224,7 +245,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
     check_level(level)?;
     let seed = ctx.pick("seed", a.seed, file_fit.seed);
     let base = ctx.params(scenario, &a.set)?;
-    let model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
+    let mut model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
     spec.method = neolung::fit::Solver::from_name(&a.solver)?;
     spec.solver = neolung::ode::Options {
@@ -271,6 +292,10 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         }
         None => pseudo_data_with(scenario, &base, level, noise, &mut g)?,
     };
+    if data.volume.is_some() {
+        // A recorded volume is fitted as the model's volume relative to FRC.
+        model = model.with_relative_volume();
+    }
     let default_start = if a.data.is_some() {
         "nominal"
     } else {

@@ -4,6 +4,7 @@ mod breathing;
 mod fit;
 mod gsa;
 mod merge;
+mod problem;
 mod sens;
 mod sweep;
 
@@ -108,7 +109,8 @@ struct SimulateArgs {
     /// Times (s, comma-separated) whose breath is a sigh (`--breathing variable`).
     #[arg(long, value_name = "LIST")]
     sighs: Option<String>,
-    /// Write a recording (columns t, flow, ppl, volume) to this CSV file (with --breathing).
+    /// Write a recording (columns t, flow, ppl, volume relative to FRC) to this CSV file: the
+    /// simulated series with `--noise` (one scenario).
     #[arg(long)]
     recording: Option<PathBuf>,
     /// The recording's additive noise, a fraction of each series' max |value|.
@@ -362,14 +364,14 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
         volume: false,
     };
     cfg.grid()?;
+    if !(a.noise.is_finite() && (0.0..1.0).contains(&a.noise)) {
+        bail!("--noise {} must lie in [0, 1)", a.noise);
+    }
     if let Some(source) = a.breathing.as_deref() {
         let [s] = scenarios.as_slice() else {
             bail!("--breathing simulates one scenario, not {scenario}");
         };
         let (waveform, phi) = breathing::waveform(&a.waveform, Some(a.inspiratory_fraction))?;
-        if !(a.noise.is_finite() && (0.0..1.0).contains(&a.noise)) {
-            bail!("--noise {} must lie in [0, 1)", a.noise);
-        }
         return breathing::simulate_breathing(breathing::SimulateInput {
             scenario: *s,
             params: ctx.params(*s, &a.set)?,
@@ -392,8 +394,10 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
             json: a.json,
         });
     }
+    if a.recording.is_some() && scenarios.len() != 1 {
+        bail!("--recording writes one scenario's recording: name one with --scenario");
+    }
     for (given, flag) in [
-        (a.recording.is_some(), "--recording"),
         (a.breaths_out.is_some(), "--breaths-out"),
         (a.sighs.is_some(), "--sighs"),
     ] {
@@ -409,6 +413,12 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
     }
     if let Some(path) = &a.csv {
         write_atomic(path, simulation_csv(&sims).as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let (Some(path), [sim]) = (&a.recording, sims.as_slice()) {
+        let (t, frc) = (&sim.t, sim.frc.frc_ml);
+        let text = breathing::recording_text(t, &sim.states, &sim.outputs, frc, a.noise, a.seed)?;
+        write_atomic(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if a.json {

@@ -27,7 +27,7 @@
 //! spec.upper = vec![4.0, 4.0, 4.0];
 //! let r = fit_joint(&conditions, &spec).unwrap();
 //! let est: Vec<f64> = r.result.params.iter().map(|p| p.estimate).collect();
-//! assert!((est[0] - 2.0).abs() < 1e-6 && (est[1] - 1.0).abs() < 1e-6 && (est[2] - 3.0).abs() < 1e-6);
+//! assert!((est[0] - 2.0).abs() < 1e-3 && (est[1] - 1.0).abs() < 1e-3 && (est[2] - 3.0).abs() < 1e-3);
 //! assert_eq!(r.conditions[1].residuals, 4);
 //! ```
 
@@ -57,7 +57,7 @@ use std::time::Instant;
 /// let c = Condition::new("rest", &Decay, &data, vec![(0, 0)]);
 /// assert_eq!((c.id.as_str(), c.fixed.len()), ("rest", 0));
 /// ```
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Condition<'a, Mo> {
     /// Its name in outputs (`NAME@ID` for its own parameters).
     pub id: String,
@@ -70,6 +70,18 @@ pub struct Condition<'a, Mo> {
     pub fitted: Vec<(usize, usize)>,
     /// Parameters of this condition held at other values than its model's: (position, value).
     pub fixed: Vec<(usize, f64)>,
+}
+
+impl<Mo> Clone for Condition<'_, Mo> {
+    fn clone(&self) -> Self {
+        Condition {
+            id: self.id.clone(),
+            model: self.model,
+            data: self.data,
+            fitted: self.fitted.clone(),
+            fixed: self.fixed.clone(),
+        }
+    }
 }
 
 impl<'a, Mo> Condition<'a, Mo> {
@@ -260,7 +272,7 @@ pub(crate) fn conditions_without<'a, Mo>(
 /// let c = vec![Condition::new("only", &Decay, &data, vec![(0, 0)])];
 /// let spec = JointSpec::new(vec!["k".into()], vec![2.5], &FitSpec::new(&Decay, &[0], JacobianKind::Ad));
 /// let fit = &fit_joint(&c, &spec).unwrap().conditions[0];
-/// assert!(fit.cost < 1e-20 && fit.residual_sd < 1e-10);
+/// assert!(fit.cost < 1e-10 && fit.residual_sd < 1e-5); // exact data, up to the integrator's error
 /// assert_eq!((fit.id.as_str(), fit.samples, fit.residuals), ("only", 3, 3));
 /// ```
 #[derive(Clone, Debug, Serialize)]

@@ -394,6 +394,49 @@ pub struct FitResult {
     pub wall_seconds: f64,
 }
 
+impl FitResult {
+    /// The result restricted to the parameters at `keep` (in that order): their estimates,
+    /// correlations and the warnings about them; the cost, σ̂ and the rest stay those of the
+    /// whole fit.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::fit::{FitSpec, JacobianKind, Observations, fit};
+    /// let t: Vec<f64> = vec![0.25, 0.5, 1.0, 1.5];
+    /// let data = Observations { y: vec![t.iter().map(|t| 1.1 * (-2.0 * t).exp()).collect()], t };
+    /// let r = fit(&Decay, &FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad), &data).unwrap();
+    /// let y0 = r.subset(&[1]);
+    /// assert_eq!((y0.params[0].name.as_str(), y0.correlation.clone()), ("y0", vec![vec![1.0]]));
+    /// assert_eq!(y0.cost, r.cost);
+    /// ```
+    pub fn subset(&self, keep: &[usize]) -> FitResult {
+        let mut r = self.clone();
+        r.params = keep
+            .iter()
+            .filter_map(|&k| self.params.get(k).cloned())
+            .collect();
+        r.correlation = (keep.iter())
+            .filter_map(|&a| {
+                let row = self.correlation.get(a)?;
+                Some(
+                    keep.iter()
+                        .map(|&b| row.get(b).copied().unwrap_or(f64::NAN))
+                        .collect(),
+                )
+            })
+            .collect();
+        let names: Vec<&str> = r.params.iter().map(|p| p.name.as_str()).collect();
+        r.warnings.retain(|w| match w {
+            uncertainty::Warning::Correlated { params, .. } => {
+                params.iter().any(|p| names.contains(&p.as_str()))
+            }
+            uncertainty::Warning::AtBound { param, .. } => names.contains(&param.as_str()),
+            _ => true,
+        });
+        r
+    }
+}
+
 /// Reads a number that JSON may hold as `null` (how serde_json writes a non-finite f64) as NaN.
 pub(crate) fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))

@@ -14,6 +14,7 @@ pub mod identify;
 mod instance;
 pub mod model;
 pub mod params;
+pub mod problem;
 pub mod recording;
 pub mod scenario;
 pub mod simulation;

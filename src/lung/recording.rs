@@ -279,27 +279,12 @@ impl RecordingFit {
     /// assert_eq!(shared.correlation.len(), 5);
     /// ```
     pub fn shared_result(&self) -> FitResult {
-        let k = self.shared;
-        let mut r = self.result.clone();
-        r.params.truncate(k);
-        r.correlation = (r.correlation.iter().take(k))
-            .map(|row| row.iter().take(k).copied().collect())
-            .collect();
-        let names: Vec<&str> = r.params.iter().map(|p| p.name.as_str()).collect();
-        r.warnings.retain(|w| match w {
-            crate::fit::uncertainty::Warning::Correlated { params, .. } => {
-                params.iter().any(|p| names.contains(&p.as_str()))
-            }
-            crate::fit::uncertainty::Warning::AtBound { param, .. } => {
-                names.contains(&param.as_str())
-            }
-            _ => true,
-        });
-        r
+        self.result.subset(&(0..self.shared).collect::<Vec<_>>())
     }
 }
 
 /// Breaths as a pattern's starting point: onsets, amplitudes, the flow crossings they came from.
+#[derive(Clone, Debug)]
 struct Initial {
     onsets: Vec<f64>,
     amplitudes: Vec<f64>,
@@ -327,6 +312,84 @@ pub fn fit_recording(
     rec: &Recording,
     opts: &BreathingOptions,
 ) -> Result<RecordingFit, FitError> {
+    let prepared = prepare(scenario, params, rec, opts)?;
+    let result = fit::fit(&prepared.model, &prepared.spec, &prepared.observations)?;
+    let breathing = prepared.report(&result, rec);
+    Ok(RecordingFit {
+        breathing,
+        shared: opts.shared.len(),
+        result,
+        model: prepared.model,
+        spec: prepared.spec,
+        observations: prepared.observations,
+    })
+}
+
+/// A recording set up for a fit: the breathing model, what is fitted (`spec`: the shared
+/// parameters first, then φ if fitted, the onsets and the amplitudes) and the fitted samples.
+/// What [`fit_recording`] fits, and what a joint fit of several recordings fits together.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, prepare, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+/// let prepared = prepare(s, &s.params(), &rec, &BreathingOptions::new(Source::detect(), Waveform::Sine)).unwrap();
+/// assert_eq!(prepared.spec.fitted.len(), 5 + 5 + 4); // shared, onsets, amplitudes
+/// ```
+#[derive(Clone, Debug)]
+pub struct Prepared {
+    /// The model breathing the breaths found.
+    pub model: LungModel,
+    /// What is fitted, from where, within which bounds.
+    pub spec: FitSpec,
+    /// The fitted samples (first onset to last).
+    pub observations: Observations,
+    options: BreathingOptions,
+    init: Initial,
+    window: (f64, f64),
+}
+
+impl Prepared {
+    /// The breathing report of `result`, a fit of [`Prepared::spec`] (its parameters in that
+    /// order), on `rec`.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::lung::recording::{BreathingOptions, Source, prepare, synthesize};
+    /// use neolung::lung::scenario::Scenario;
+    /// let s = Scenario::HighNone;
+    /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
+    /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
+    /// let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, 1).unwrap();
+    /// let prepared = prepare(s, &s.params(), &rec, &BreathingOptions::new(Source::detect(), Waveform::Sine)).unwrap();
+    /// let r = neolung::fit::fit(&prepared.model, &prepared.spec, &prepared.observations).unwrap();
+    /// assert_eq!(prepared.report(&r, &rec).breaths.len(), 4);
+    /// ```
+    pub fn report(&self, result: &FitResult, rec: &Recording) -> BreathingReport {
+        report(
+            &self.model,
+            &self.options,
+            &self.init,
+            result,
+            rec,
+            self.window,
+            self.observations.t.len(),
+        )
+    }
+}
+
+/// Sets up the fit of the breathing and shared mechanics of `scenario` (with `params`) to `rec`
+/// (see [`Prepared`]).
+pub fn prepare(
+    scenario: Scenario,
+    params: &ParamSet,
+    rec: &Recording,
+    opts: &BreathingOptions,
+) -> Result<Prepared, FitError> {
     let invalid = |e: String| FitError::Invalid(e);
     if let Some(phi) = opts.inspiratory_fraction {
         Pattern::regular(opts.waveform, 1.0, 1.0, 1, phi).map_err(|e| invalid(e.to_string()))?;
@@ -357,25 +420,14 @@ pub fn fit_recording(
             },
         )
         .map_err(|e| invalid(e.to_string()))?;
-    let obs = data.observations();
     let spec = specification(&model, opts, &init)?;
-    let result = fit::fit(&model, &spec, &obs)?;
-    let breathing = report(
-        &model,
-        opts,
-        &init,
-        &result,
-        rec,
-        (first, last),
-        obs.t.len(),
-    );
-    Ok(RecordingFit {
-        breathing,
-        shared: opts.shared.len(),
-        result,
+    Ok(Prepared {
         model,
         spec,
-        observations: obs,
+        observations: data.observations(),
+        options: opts.clone(),
+        init,
+        window: (first, last),
     })
 }
 
