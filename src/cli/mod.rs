@@ -1,6 +1,7 @@
 //! The `neolung` command line.
 
 mod breathing;
+mod design;
 mod fit;
 mod gsa;
 mod merge;
@@ -45,6 +46,8 @@ enum Command {
     Profile(fit::FitArgs),
     /// The paper's pseudo-data study: many seeded fits in parallel.
     Study(fit::StudyArgs),
+    /// Which data to collect: candidate experiments ranked by their exact Fisher information.
+    Design(design::DesignArgs),
     /// Global sensitivity (Morris, Sobol', DGSM) of breath-4 quantities over a parameter box.
     Gsa(gsa::GsaArgs),
     /// Combine the shards of a `gsa` or `study` run (`--shard i/N`) into the results of the whole.
@@ -210,6 +213,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Fit(a) => fit::cmd_fit(a, given, false),
         Command::Profile(a) => fit::cmd_fit(a, given, true),
         Command::Study(a) => fit::cmd_study(a, given),
+        Command::Design(a) => design::cmd_design(a),
         Command::Gsa(a) => gsa::cmd_gsa(a),
         Command::Merge(a) => merge::cmd_merge(a),
         Command::Reproduce(a) => cmd_reproduce(a, given),

@@ -17,6 +17,7 @@
 // ranks, norms and pivots stored per column).
 #![allow(clippy::indexing_slicing)]
 
+pub mod design;
 pub mod subsets;
 
 use nalgebra::DMatrix;

@@ -8,6 +8,7 @@
 //! assert_eq!(Scenario::ALL.len(), 6);
 //! ```
 
+pub mod design;
 pub mod fitting;
 pub mod gsa;
 pub mod identify;

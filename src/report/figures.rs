@@ -809,3 +809,119 @@ pub fn save_scatter(
     }
     save_both(stem, size, &F(title, panels, columns))
 }
+
+/// One series of a [`save_log_categories`] figure: a value per category, `None` where it has none.
+///
+/// ```
+/// use neolung::report::figures::{LogSeries, scenario_color};
+/// let s = LogSeries { label: "pair".into(), color: scenario_color(0), values: vec![Some(0.02), None] };
+/// assert_eq!(s.values.len(), 2);
+/// ```
+#[derive(Clone, Debug)]
+pub struct LogSeries {
+    /// Legend label.
+    pub label: String,
+    /// Colour.
+    pub color: RGBColor,
+    /// One value (> 0) per category.
+    pub values: Vec<Option<f64>>,
+}
+
+fn draw_log_categories<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    categories: &[String],
+    y_label: &str,
+    series: &[LogSeries],
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let finite = (series.iter())
+        .flat_map(|s| s.values.iter().flatten().copied())
+        .filter(|v| v.is_finite() && *v > 0.0);
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let (lo, hi) = if lo.is_finite() {
+        (lo / 2.0, hi * 2.0)
+    } else {
+        (0.1, 1.0)
+    };
+    let n = categories.len();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), (lo..hi).log_scale())
+        .map_err(err)?;
+    let ticks = categories.to_vec();
+    chart
+        .configure_mesh()
+        .x_labels(n)
+        .x_label_formatter(&move |x| tick_label(&ticks, *x))
+        .y_desc(y_label)
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(err)?;
+    for s in series {
+        let color = s.color;
+        let points: Vec<(f64, f64)> = (s.values.iter().enumerate())
+            .filter_map(|(i, v)| {
+                v.filter(|x| x.is_finite() && *x > 0.0)
+                    .map(|v| (i as f64, v))
+            })
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                points.iter().copied(),
+                color.stroke_width(1),
+            ))
+            .map_err(err)?
+            .label(s.label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, color.filled())))
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 11))
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Values per category on a log scale, one line of points per series, to `<stem>.svg` and
+/// `<stem>.png` (how `design` draws each design's relative SE per parameter).
+///
+/// ```
+/// use neolung::report::figures::{LogSeries, save_log_categories, scenario_color, written};
+/// let s = vec![LogSeries { label: "alone".into(), color: scenario_color(0), values: vec![Some(0.26), Some(0.2)] }];
+/// let dir = tempfile::tempdir().unwrap();
+/// let stem = dir.path().join("se");
+/// save_log_categories(&stem, "Relative SE", &["γ".into(), "k".into()], "relative SE", &s, (600, 400)).unwrap();
+/// assert!(written(&stem).iter().all(|f| f.exists()));
+/// ```
+pub fn save_log_categories(
+    stem: &Path,
+    title: &str,
+    categories: &[String],
+    y_label: &str,
+    series: &[LogSeries],
+    size: (u32, u32),
+) -> Result<(), String> {
+    struct F<'a>(&'a str, &'a [String], &'a str, &'a [LogSeries]);
+    impl Figure for F<'_> {
+        fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+            draw_log_categories(root, self.0, self.1, self.2, self.3)
+        }
+    }
+    save_both(stem, size, &F(title, categories, y_label, series))
+}

@@ -1,0 +1,156 @@
+//! `neolung design --candidates FILE.toml`: which data to collect.
+
+use super::fit::progress;
+use anyhow::{Context, Result, bail};
+use neolung::fsutil::write_atomic;
+use neolung::ident::design::Criterion;
+use neolung::lung::design::{Candidates, DesignReport, predict_all, table};
+use neolung::report::figures::{LogSeries, save_log_categories, scenario_color, written};
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub(super) struct DesignArgs {
+    /// The candidate experiments (TOML; see the README's "Which data to collect").
+    #[arg(long, value_name = "FILE.toml")]
+    candidates: PathBuf,
+    /// Rank by `d` (largest ln det F), `a` (smallest tr F⁻¹), `e` (largest λ_min) or `me`
+    /// (smallest λ_max/λ_min).
+    #[arg(long, default_value = "d")]
+    criterion: String,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Write design.json, design.txt and the figure design.svg/png to DIR.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Overwrite existing files in --out DIR.
+    #[arg(long)]
+    force: bool,
+}
+
+const FILES: [&str; 2] = ["design.json", "design.txt"];
+
+pub(super) fn cmd_design(a: DesignArgs) -> Result<()> {
+    let criterion = Criterion::from_name(&a.criterion)?;
+    let candidates = Candidates::read(&a.candidates)?;
+    if let Some(dir) = &a.out
+        && !a.force
+        && let Some(f) = (FILES.iter().map(|f| dir.join(f)))
+            .chain(written(&dir.join("design")))
+            .find(|p| p.exists())
+    {
+        bail!(
+            "{} exists; refusing to overwrite a previous run (use --force)",
+            f.display()
+        );
+    }
+    let pb = progress(candidates.designs.len() as u64, "designs");
+    let report = predict_all(&candidates, criterion)
+        .with_context(|| format!("evaluating {}", a.candidates.display()))?;
+    pb.finish_and_clear();
+    let v = report_json(&report)?;
+    let text = table(&report);
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        for (f, c) in FILES
+            .iter()
+            .zip([serde_json::to_string_pretty(&v)?, text.clone()])
+        {
+            let p = dir.join(f);
+            write_atomic(&p, c.as_bytes())
+                .with_context(|| format!("cannot write {}", p.display()))?;
+        }
+        save_figure(&dir.join("design"), &report)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print!("{text}");
+    }
+    Ok(())
+}
+
+/// `{"designs": [...], "ranking": [...]}`: every design with its criteria, relative SEs and
+/// correlation by name, and the ranking best first.
+fn report_json(report: &DesignReport) -> Result<Value> {
+    let designs = (report.designs.iter())
+        .map(|d| {
+            let c = &d.criteria;
+            let by_name = |v: &[Option<f64>]| -> serde_json::Map<String, Value> {
+                (d.params.iter().zip(v))
+                    .map(|(n, x)| (n.clone(), json!(x)))
+                    .collect()
+            };
+            let null_direction = (c.null_direction.as_ref()).map(|n| {
+                let v: Vec<Option<f64>> = n.iter().map(|x| Some(*x)).collect();
+                by_name(&v)
+            });
+            json!({
+                "name": d.name,
+                "conditions": d.conditions,
+                "observables": d.observables,
+                "sampling": d.sampling,
+                "noise": d.noise,
+                "samples": d.samples,
+                "params": d.params,
+                "identifiable": c.identifiable,
+                "relative_se": by_name(&c.relative_se),
+                "log_det": c.log_det,
+                "a_criterion": c.a_criterion,
+                "e_criterion": c.e_criterion,
+                "condition_number": c.condition_number,
+                "max_correlation": c.max_correlation,
+                "null_direction": null_direction,
+                "fisher": {"params": d.params, "matrix": c.fisher},
+            })
+        })
+        .collect::<Vec<_>>();
+    let ranked = report.ranking.iter().filter_map(|&i| report.designs.get(i));
+    let ranking = (ranked.enumerate())
+        .map(|(rank, d)| {
+            json!({
+                "rank": rank + 1,
+                "name": d.name,
+                "criterion": report.criterion.name(),
+                "value": report.criterion.value(&d.criteria),
+                "identifiable": d.criteria.identifiable,
+            })
+        })
+        .collect::<Vec<_>>();
+    Ok(json!({"criterion": report.criterion.name(), "designs": designs, "ranking": ranking}))
+}
+
+/// Relative SE per parameter, one line per design, log scale.
+fn save_figure(stem: &Path, report: &DesignReport) -> Result<()> {
+    let mut names: Vec<String> = Vec::new();
+    for d in &report.designs {
+        for p in &d.params {
+            if !names.contains(p) {
+                names.push(p.clone());
+            }
+        }
+    }
+    let series: Vec<LogSeries> = (report.designs.iter().enumerate())
+        .map(|(i, d)| LogSeries {
+            label: d.name.clone(),
+            color: scenario_color(i),
+            values: (names.iter())
+                .map(|n| {
+                    let k = d.params.iter().position(|p| p == n)?;
+                    d.criteria.relative_se.get(k).copied().flatten()
+                })
+                .collect(),
+        })
+        .collect();
+    let width = (120 * names.len() as u32).clamp(700, 2400);
+    save_log_categories(
+        stem,
+        "Predicted relative standard errors (√diag F⁻¹)",
+        &names,
+        "relative SE",
+        &series,
+        (width, 500),
+    )
+    .map_err(|e| anyhow::anyhow!("cannot write the figure: {e}"))
+}
