@@ -203,7 +203,13 @@ pub fn evaluate(
         .collect();
     let identifiable = values.len() >= width && smax > 0.0 && (smin / smax).powi(2) >= SINGULAR;
     if !identifiable {
-        let null: Vec<f64> = (0..width).map(|i| v[(i, width - 1)]).collect();
+        // V may hold fewer columns than parameters (fewer rows than parameters): the null
+        // direction from F's own eigenvectors.
+        let eig = fisher.clone().symmetric_eigen();
+        let k = (0..width)
+            .min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+            .unwrap_or(0);
+        let null: Vec<f64> = (0..width).map(|i| eig.eigenvectors[(i, k)]).collect();
         return Ok(Criteria {
             identifiable,
             relative_se: vec![None; width],

@@ -292,6 +292,27 @@ impl Design {
         names
     }
 
+    /// [`Design::columns`] and after them the prior's parameters that the design does not have
+    /// (the per-condition parameters of experiments already done): the columns of F.
+    ///
+    /// ```
+    /// use neolung::lung::design::Candidates;
+    /// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n";
+    /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+    /// assert_eq!(c.designs[0].all_columns(), c.designs[0].columns()); // no prior
+    /// ```
+    pub fn all_columns(&self) -> Vec<String> {
+        let mut names = self.columns();
+        if let Some((prior, _)) = &self.prior {
+            for n in prior {
+                if !names.contains(n) {
+                    names.push(n.clone());
+                }
+            }
+        }
+        names
+    }
+
     /// Each condition's (position in its model, design column) of the fitted parameters.
     fn maps(&self) -> Vec<Vec<(usize, usize)>> {
         let shared = self.shared.len();
@@ -327,17 +348,10 @@ impl Design {
         let Some((names, m)) = &self.prior else {
             return Ok(None);
         };
-        let columns = self.columns();
+        let columns = self.all_columns();
         let at: Vec<usize> = (names.iter())
-            .map(|n| {
-                columns.iter().position(|c| c == n).ok_or_else(|| {
-                    DesignError::Invalid(format!(
-                        "the prior's parameter {n} is not among the design's ({})",
-                        columns.join(", ")
-                    ))
-                })
-            })
-            .collect::<Result<_, _>>()?;
+            .filter_map(|n| columns.iter().position(|c| c == n))
+            .collect();
         if m.shape() != (names.len(), names.len()) {
             return Err(DesignError::Invalid(format!(
                 "the prior names {} parameters but its matrix is {}×{}",
@@ -482,10 +496,14 @@ fn resolve_design(raw: &CandidatesFile, d: &DesignEntry, dir: &Path) -> Result<D
         .map(|name| design_condition(raw, name))
         .collect::<Result<Vec<_>, _>>()?;
     check_ids(conditions.iter().map(|c| c.id.as_str()))?;
+    check_shared_values(&conditions, &shared)?;
     let prior = match d.prior.as_ref().or(raw.prior.as_ref()) {
         Some(p) => Some(read_prior(dir, p)?),
         None => None,
     };
+    if let Some((names, _)) = &prior {
+        check_prior_names(names)?;
+    }
     Ok(Design {
         name: d.name.clone(),
         conditions,
@@ -496,6 +514,37 @@ fn resolve_design(raw: &CandidatesFile, d: &DesignEntry, dir: &Path) -> Result<D
         per_condition,
         prior,
     })
+}
+
+/// A prior's parameters are fittable parameters, shared (`NAME`) or of a condition (`NAME@ID`).
+fn check_prior_names(names: &[String]) -> Result<(), String> {
+    for (i, n) in names.iter().enumerate() {
+        let base = n.split_once('@').map_or(n.as_str(), |(b, _)| b);
+        ParamId::fittable(base).map_err(|e| format!("the prior's parameter {n}: {e}"))?;
+        if names.iter().take(i).any(|m| m == n) {
+            return Err(format!("the prior names {n} twice"));
+        }
+    }
+    Ok(())
+}
+
+/// A shared parameter must have one value: the same in every condition's table.
+fn check_shared_values(conditions: &[DesignCondition], shared: &[ParamId]) -> Result<(), String> {
+    for &id in shared {
+        let values: Vec<(&str, f64)> = (conditions.iter())
+            .map(|c| (c.id.as_str(), c.model.params().get(id)))
+            .collect();
+        if let Some(((a, x), (b, y))) = values
+            .first()
+            .and_then(|f| values.iter().find(|v| v.1 != f.1).map(|v| (*f, *v)))
+        {
+            return Err(format!(
+                "shared parameter {id} is {x} in {a} but {y} in {b}: make it per_condition, or \
+                 set it equal"
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn sampling(raw: &CandidatesFile, d: &DesignEntry) -> Result<Sampling, String> {
@@ -641,7 +690,7 @@ pub fn predict(design: &Design) -> Result<DesignResult, CandidatesError> {
         source,
     };
     let blocks = blocks(design)?;
-    let columns = design.columns();
+    let columns = design.all_columns();
     let prior = design.prior_matrix().map_err(named)?;
     let criteria = evaluate(&blocks, &columns, prior.as_ref()).map_err(named)?;
     Ok(DesignResult {

@@ -7,6 +7,7 @@ mod gsa;
 mod integrator;
 mod own_model;
 mod paper;
+mod problem;
 mod properties;
 mod robertson;
 mod sensitivity;
