@@ -134,7 +134,8 @@ fn save_figure(stem: &Path, report: &DesignReport) -> Result<()> {
     let series: Vec<LogSeries> = (report.designs.iter().enumerate())
         .map(|(i, d)| LogSeries {
             label: d.name.clone(),
-            color: scenario_color(i),
+            color: scenario_color(i % 6),
+            dashed: i >= 6,
             values: (names.iter())
                 .map(|n| {
                     let k = d.params.iter().position(|p| p == n)?;

@@ -814,7 +814,7 @@ pub fn save_scatter(
 ///
 /// ```
 /// use neolung::report::figures::{LogSeries, scenario_color};
-/// let s = LogSeries { label: "pair".into(), color: scenario_color(0), values: vec![Some(0.02), None] };
+/// let s = LogSeries { label: "pair".into(), color: scenario_color(0), dashed: true, values: vec![Some(0.02), None] };
 /// assert_eq!(s.values.len(), 2);
 /// ```
 #[derive(Clone, Debug)]
@@ -823,6 +823,8 @@ pub struct LogSeries {
     pub label: String,
     /// Colour.
     pub color: RGBColor,
+    /// A dashed line (to tell series of one colour apart).
+    pub dashed: bool,
     /// One value (> 0) per category.
     pub values: Vec<Option<f64>>,
 }
@@ -891,7 +893,7 @@ fn draw_log_categories<DB: DrawingBackend>(
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .label_font(("sans-serif", 11))
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(SeriesLabelPosition::UpperRight)
         .draw()
         .map_err(err)?;
     root.present().map_err(err)?;
@@ -903,7 +905,7 @@ fn draw_log_categories<DB: DrawingBackend>(
 ///
 /// ```
 /// use neolung::report::figures::{LogSeries, save_log_categories, scenario_color, written};
-/// let s = vec![LogSeries { label: "alone".into(), color: scenario_color(0), values: vec![Some(0.26), Some(0.2)] }];
+/// let s = vec![LogSeries { label: "alone".into(), color: scenario_color(0), dashed: false, values: vec![Some(0.26), Some(0.2)] }];
 /// let dir = tempfile::tempdir().unwrap();
 /// let stem = dir.path().join("se");
 /// save_log_categories(&stem, "Relative SE", &["γ".into(), "k".into()], "relative SE", &s, (600, 400)).unwrap();

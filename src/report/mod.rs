@@ -11,6 +11,7 @@
 #![allow(clippy::indexing_slicing)]
 
 mod breathing;
+mod design;
 pub mod figures;
 mod fitting;
 mod gsa;
@@ -327,6 +328,11 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     let breathing = breathing::write_section(&mut body, &fig_dir, opts.quick)?;
     stages.extend(breathing.stages);
     figures_written.extend(breathing.figures);
+
+    // Stage 8: which data to collect (designs from the exact Fisher information, with studies).
+    let design = design::write_section(&mut body, &fig_dir)?;
+    stages.extend(design.stages);
+    figures_written.extend(design.figures);
 
     let mut head = String::new();
     let _ = writeln!(head, "# neolung validation report\n");
