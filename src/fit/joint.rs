@@ -292,6 +292,18 @@ pub struct ConditionFit {
 }
 
 /// A joint fit: the result over the joint parameter vector, and each condition's part.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::joint::{Condition, JointSpec, fit_joint};
+/// use neolung::fit::{FitSpec, JacobianKind, Observations};
+/// let t: Vec<f64> = vec![0.25, 0.5, 1.0];
+/// let data = Observations { y: vec![t.iter().map(|t| (-2.0 * t).exp()).collect()], t };
+/// let c = vec![Condition::new("a", &Decay, &data, vec![(0, 0)])];
+/// let spec = JointSpec::new(vec!["k".into()], vec![2.5], &FitSpec::new(&Decay, &[0], JacobianKind::Ad));
+/// let fit = fit_joint(&c, &spec).unwrap();
+/// assert_eq!((fit.result.params.len(), fit.conditions.len()), (1, 1));
+/// ```
 #[derive(Clone, Debug)]
 pub struct JointFit {
     /// Estimates, uncertainty, convergence, over all conditions.

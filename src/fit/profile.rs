@@ -203,7 +203,7 @@ pub fn profile<Mo: ParametricModel<N>, const N: usize>(
     profile_joint(&[condition], &joint, result, which, opts)
 }
 
-/// [`profile`] of a joint fit ([`fit_joint`](super::joint::fit_joint)): column `k` held on its
+/// [`profile`] of a joint fit ([`fit_joint`]): column `k` held on its
 /// path in every condition that uses it, the other columns re-fitted jointly.
 ///
 /// ```

@@ -200,6 +200,13 @@ impl Observable {
 }
 
 /// One condition a design records.
+///
+/// ```
+/// use neolung::lung::design::Candidates;
+/// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
+/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// assert_eq!((d.conditions[1].id.as_str(), d.conditions[1].scenario.name()), ("high-cpap", "high-cpap"));
+/// ```
 #[derive(Clone, Debug)]
 pub struct DesignCondition {
     /// Its id (the scenario's name for a bare scenario).
@@ -211,6 +218,13 @@ pub struct DesignCondition {
 }
 
 /// How a design samples each condition.
+///
+/// ```
+/// use neolung::lung::design::Candidates;
+/// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
+/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// assert_eq!((d.sampling.breaths, d.sampling.end), (Some(5.0), None));
+/// ```
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Sampling {
     /// The sampling interval (s).
@@ -251,6 +265,13 @@ impl Sampling {
 }
 
 /// One candidate experiment, resolved.
+///
+/// ```
+/// use neolung::lung::design::Candidates;
+/// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
+/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// assert_eq!((d.name.as_str(), d.noise, d.observables.len()), ("pair", 0.02, 2));
+/// ```
 #[derive(Clone, Debug)]
 pub struct Design {
     /// Its name.
@@ -371,6 +392,13 @@ impl Design {
 }
 
 /// Candidate experiments.
+///
+/// ```
+/// use neolung::lung::design::Candidates;
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/design/candidates.toml");
+/// let c = Candidates::read(std::path::Path::new(path)).unwrap();
+/// assert_eq!(c.designs.len(), 5);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Candidates {
     /// The file (for messages).
@@ -607,6 +635,14 @@ fn design_condition(raw: &CandidatesFile, name: &str) -> Result<DesignCondition,
 }
 
 /// One design's prediction.
+///
+/// ```
+/// use neolung::lung::design::Candidates;
+/// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
+/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let r = neolung::lung::design::predict(d).unwrap();
+/// assert_eq!((r.samples, r.params.len()), (500 + 500, 7)); // 5 breaths of 1 s at 100 Hz each
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct DesignResult {
     /// Its name.
@@ -629,6 +665,14 @@ pub struct DesignResult {
 }
 
 /// Every design's prediction and their ranking.
+///
+/// ```
+/// use neolung::lung::design::Candidates;
+/// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
+/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let r = neolung::lung::design::predict_all(&Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap(), neolung::ident::design::Criterion::E).unwrap();
+/// assert_eq!((r.ranking.clone(), r.designs.len()), (vec![0], 1));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct DesignReport {
     /// The designs, in the file's order.
@@ -736,6 +780,14 @@ pub fn predict_all(
 }
 
 /// A design's prediction against joint fits of pseudo-data made as the design records it.
+///
+/// ```
+/// use neolung::lung::design::Candidates;
+/// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
+/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let check = neolung::lung::design::study(d, 4, 1).unwrap();
+/// assert_eq!((check.realizations, check.params.len()), (4, 7));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyCheck {
     /// The columns.
@@ -755,12 +807,12 @@ pub struct StudyCheck {
 /// truth, and compares the estimates' SD with the prediction. Realization `r`, condition `c`
 /// draws from stream `r·(conditions + 1) + c` of `seed`.
 ///
-/// ```no_run
+/// ```
 /// use neolung::lung::design::{Candidates, study};
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
 /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
-/// let check = study(&c.designs[0], 100, 2019).unwrap();
-/// assert!(check.converged > 90);
+/// let check = study(&c.designs[0], 20, 2019).unwrap();
+/// assert!(check.converged >= 18);
 /// ```
 pub fn study(
     design: &Design,

@@ -125,6 +125,14 @@ pub(crate) struct ConditionEntry {
 }
 
 /// One condition of a problem, resolved: its model's parameters, its recording, how it breathes.
+///
+/// ```
+/// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
+/// let p = Problem::read(std::path::Path::new(path)).unwrap();
+/// let c = &p.conditions[1];
+/// assert_eq!((c.id.as_str(), c.window, c.breathing.is_none()), ("cpap", Some((2.0, 4.0)), true));
+/// ```
 #[derive(Clone, Debug)]
 pub struct ProblemCondition {
     /// Its id.
@@ -618,6 +626,14 @@ fn joint_spec(
 }
 
 /// One condition's part of a problem's fit.
+///
+/// ```
+/// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
+/// let p = Problem::read(std::path::Path::new(path)).unwrap();
+/// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
+/// assert_eq!((fit.conditions[0].id.as_str(), fit.conditions[0].fit.samples), ("none", 200));
+/// ```
 #[derive(Clone, Debug, Serialize)]
 pub struct ConditionReport {
     /// The condition's id.
@@ -635,6 +651,14 @@ pub struct ConditionReport {
 }
 
 /// A problem's joint fit, with what a profile needs.
+///
+/// ```
+/// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
+/// let p = Problem::read(std::path::Path::new(path)).unwrap();
+/// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
+/// assert!(fit.result.converged && fit.mechanics.len() == 7);
+/// ```
 #[derive(Clone, Debug)]
 pub struct ProblemFit {
     /// The fit over every column.
@@ -655,9 +679,9 @@ pub struct ProblemFit {
 impl ProblemFit {
     /// The result restricted to the mechanics (shared and per-condition parameters).
     ///
-    /// ```no_run
+    /// ```
     /// # use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
-    /// # let p = Problem::read(std::path::Path::new("p.toml")).unwrap();
+    /// # let p = Problem::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml"))).unwrap();
     /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
     /// assert_eq!(fit.mechanics_result().params.len(), fit.mechanics.len());
     /// ```
@@ -679,10 +703,10 @@ impl ProblemFit {
     /// Profiles of the columns named `which` (default: the shared parameters, else every
     /// mechanics column).
     ///
-    /// ```no_run
+    /// ```
     /// # use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
     /// # use neolung::fit::profile::ProfileOptions;
-    /// # let p = Problem::read(std::path::Path::new("p.toml")).unwrap();
+    /// # let p = Problem::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml"))).unwrap();
     /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
     /// let profiles = fit.profile(Some(&["gamma".to_string()]), &ProfileOptions::default()).unwrap();
     /// assert_eq!(profiles[0].name, "gamma");
@@ -731,9 +755,10 @@ impl ProblemFit {
 
 /// Fits a problem's conditions jointly.
 ///
-/// ```no_run
+/// ```
 /// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
-/// let p = Problem::read(std::path::Path::new("examples/problem/two-conditions.toml")).unwrap();
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
+/// let p = Problem::read(std::path::Path::new(path)).unwrap();
 /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
 /// assert!(fit.result.converged);
 /// assert_eq!(fit.conditions.len(), 2);

@@ -384,6 +384,17 @@ impl Prepared {
 
 /// Sets up the fit of the breathing and shared mechanics of `scenario` (with `params`) to `rec`
 /// (see [`Prepared`]).
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::lung::recording::{BreathingOptions, Source, prepare, synthesize};
+/// use neolung::lung::scenario::Scenario;
+/// let s = Scenario::HighNone;
+/// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 7, 0.4).unwrap();
+/// let rec = synthesize(s, &s.params(), &p, (0.5, 6.0), 0.01, 0.0, false, 1).unwrap();
+/// let prepared = prepare(s, &s.params(), &rec, &BreathingOptions::new(Source::detect(), Waveform::Sine)).unwrap();
+/// assert_eq!(prepared.observations.y.len(), 2); // flow and P_pl: no volume recorded
+/// ```
 pub fn prepare(
     scenario: Scenario,
     params: &ParamSet,

@@ -986,12 +986,17 @@ fn the_readme_tour_runs() {
     assert!(commands.len() >= 4, "{tour}");
     // Run where a fresh clone's files are, without writing into the repository.
     let dir = tempfile::tempdir().unwrap();
-    std::fs::create_dir_all(dir.path().join("examples/data")).unwrap();
-    std::fs::copy(
-        root.join("examples/data/recording.csv"),
-        dir.path().join("examples/data/recording.csv"),
-    )
-    .unwrap();
+    for folder in ["examples/data", "examples/problem", "examples/design"] {
+        std::fs::create_dir_all(dir.path().join(folder)).unwrap();
+        for entry in std::fs::read_dir(root.join(folder)).unwrap() {
+            let path = entry.unwrap().path();
+            std::fs::copy(
+                &path,
+                dir.path().join(folder).join(path.file_name().unwrap()),
+            )
+            .unwrap();
+        }
+    }
     for c in commands {
         let out = Command::new(env!("CARGO_BIN_EXE_neolung"))
             .args(c.split_whitespace())

@@ -543,3 +543,73 @@ fn bad_problems_and_candidates_are_refused_with_nothing_written() {
         &out,
     );
 }
+
+#[test]
+fn a_problem_of_two_breathing_recordings_fits_each_ones_breaths_and_the_shared_mechanics() {
+    use neolung::breathing::{Pattern, Waveform};
+    use neolung::lung::recording::synthesize;
+    let dir = tempfile::tempdir().unwrap();
+    let onsets = vec![-0.35, 0.7, 1.75, 2.8, 3.9, 4.95, 6.05];
+    for (name, s, seed) in [
+        ("none", Scenario::HighNone, 3),
+        ("cpap", Scenario::HighCpap, 4),
+    ] {
+        let amus = s.params().get(ParamId::Amus);
+        let amps: Vec<f64> = [1.0, 0.95, 1.1, 1.0, 0.9, 1.05]
+            .iter()
+            .map(|f| f * amus)
+            .collect();
+        let p = Pattern::new(Waveform::Sine, onsets.clone(), amps, 0.4).unwrap();
+        let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, seed).unwrap();
+        write_csv(&dir.path().join(format!("{name}.csv")), &rec);
+    }
+    let text = r#"
+params = ["gamma", "k", "Rum", "Rumult", "dw"]
+
+[[condition]]
+id = "none"
+scenario = "high-none"
+data = "none.csv"
+breathing = "detect"
+
+[[condition]]
+id = "cpap"
+scenario = "high-cpap"
+data = "cpap.csv"
+breathing = "detect"
+"#;
+    std::fs::write(dir.path().join("b.toml"), text).unwrap();
+    let problem = Problem::read(&dir.path().join("b.toml")).unwrap();
+    let fit = fit_problem(&problem, &ProblemOptions::default()).unwrap();
+    assert!(fit.result.converged, "{:?}", fit.result.status);
+    let names: Vec<&str> = fit.result.params.iter().map(|p| p.name.as_str()).collect();
+    assert!(
+        names.contains(&"onset0@none") && names.contains(&"A0@cpap"),
+        "{names:?}"
+    );
+    assert_eq!(fit.mechanics, [0, 1, 2, 3, 4]);
+    let truth = Scenario::HighNone.params();
+    for p in fit.mechanics_result().params {
+        let t = truth.get(ParamId::from_name(&p.name).unwrap());
+        let z = (p.estimate - t) / p.std_error;
+        assert!(
+            z.abs() < 3.0,
+            "{}: {} ± {} (z = {z})",
+            p.name,
+            p.estimate,
+            p.std_error
+        );
+    }
+    for c in &fit.conditions {
+        let b = c.breathing.as_ref().unwrap();
+        assert_eq!(b.breaths.len(), 4, "{}", c.id); // the whole breaths in 0 … 6 s
+        for (breath, onset) in b.breaths.iter().zip(&onsets[1..]) {
+            assert!(
+                (breath.onset - onset).abs() < 0.02,
+                "{}: {} vs {onset}",
+                c.id,
+                breath.onset
+            );
+        }
+    }
+}
