@@ -232,7 +232,8 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         Some(list) if !ctx.typed("params") => list,
         _ => parse_fitted(&a.params)?,
     };
-    let jacobian = parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian))?;
+    let jacobian =
+        parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone()))?;
     let noise = parse_noise_kind(&a.noise_kind)?;
     let file_noise = file_fit
         .noise
@@ -243,7 +244,6 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         });
     let level = ctx.pick("noise", a.noise, file_noise);
     check_level(level)?;
-    let seed = ctx.pick("seed", a.seed, file_fit.seed);
     let base = ctx.params(scenario, &a.set)?;
     let mut model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
@@ -267,85 +267,22 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
     if a.waveform.trim() != "sine" || a.inspiratory_fraction.is_some() {
         bail!("--waveform and --inspiratory-fraction need --breathing detect or FILE");
     }
+    let seed = ctx.pick("seed", a.seed, file_fit.seed);
     let mut g = rng(seed, 0);
     let data = match &a.data {
-        Some(path) => {
-            let file = path.display().to_string();
-            let rec = Recording::read(path)?;
-            if !rec.ignored_columns.is_empty() {
-                eprintln!(
-                    "note: {file}: ignoring columns {}",
-                    rec.ignored_columns.join(", ")
-                );
-            }
-            let typed = parse_window(&a.window)?;
-            let file_window = (ctx.cfg.as_ref())
-                .and_then(|c| c.time.as_ref()?.window)
-                .map(|[x, y]| (x, y));
-            let (wa, wb) = ctx.pick("window", typed, file_window);
-            spec.truth_known = false;
-            let needs = Needs {
-                samples: fitted.len(),
-                span: model.breath_period(),
-            };
-            rec.window(&file, (wa, wb), needs)?
-        }
+        Some(path) => recording_window(&a, &ctx, path, &model, &fitted)?,
         None => pseudo_data_with(scenario, &base, level, noise, &mut g)?,
     };
+    if a.data.is_some() {
+        spec.truth_known = false;
+    }
     if data.volume.is_some() {
         // A recorded volume is fitted as the model's volume relative to FRC.
         model = model.with_relative_volume();
     }
-    let default_start = if a.data.is_some() {
-        "nominal"
-    } else {
-        "perturbed"
-    };
-    match a.start.as_deref().unwrap_or(default_start).trim() {
-        "nominal" => {}
-        "perturbed" => {
-            let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| anyhow::anyhow!("{e}"))?;
-            spec.start = spec.truth.iter().map(|v| v * u.sample(&mut g)).collect();
-        }
-        list => {
-            let mut p = base.clone();
-            for item in list.split(',').filter(|s| !s.trim().is_empty()) {
-                let id = p
-                    .apply_assignment(item)
-                    .with_context(|| format!("in --start {item}"))?;
-                if !fitted.contains(&id) {
-                    bail!("--start sets {id}, which is not among the fitted parameters");
-                }
-            }
-            spec.start = fitted.iter().map(|&id| p.get(id)).collect();
-        }
-    }
-    if !ctx.typed("start") {
-        for (name, v) in &file_fit.start {
-            let id = ParamId::from_name(name)?;
-            if let Some(k) = fitted.iter().position(|&p| p == id)
-                && let Some(slot) = spec.start.get_mut(k)
-            {
-                *slot = *v;
-            } else {
-                bail!("[fit] start sets {id}, which is not among the fitted parameters");
-            }
-        }
-    }
+    spec.start = start_values(&a, &ctx, &file_fit, &base, &fitted, &spec.truth, &mut g)?;
     spec.set_bounds_from_start();
-    for (name, [lo, hi]) in &file_fit.bounds {
-        let id = ParamId::from_name(name)?;
-        let Some(k) = fitted.iter().position(|&p| p == id) else {
-            bail!("[fit] bounds sets {id}, which is not among the fitted parameters");
-        };
-        let start = spec.start.get(k).copied().unwrap_or(f64::NAN);
-        if !(*lo <= start && start <= *hi) {
-            bail!("[fit] bounds [{lo}, {hi}] of {id} do not contain its start {start}");
-        }
-        if let (Some(l), Some(u)) = (spec.lower.get_mut(k), spec.upper.get_mut(k)) {
-            (*l, *u) = (*lo, *hi);
-        }
-    }
+    apply_file_bounds(&file_fit, &fitted, &mut spec)?;
     let obs = data.observations();
     let r = fit(&model, &spec, &obs)?;
     let profiles = match profile || a.profile {
@@ -367,13 +304,138 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
             None
         }
     };
-    if a.json {
-        let mut v = fit_json(&r);
-        super::set(&mut v, "scenario", json!(scenario.name()));
-        super::set(&mut v, "jacobian", json!(jacobian.name()));
-        super::set(&mut v, "solver", json!(spec.method.name()));
-        super::set(&mut v, "samples", json!(data.t.len()));
-        if let Some(p) = &profiles {
+    let header = FitHeader {
+        scenario,
+        jacobian,
+        solver: spec.method,
+        samples: data.t.len(),
+    };
+    print_fit(&r, &header, profiles.as_deref(), a.json)?;
+    if !r.converged {
+        bail!("the fit did not converge: {}", r.status.name());
+    }
+    Ok(())
+}
+
+/// The fitted window of the recording at `path`.
+fn recording_window(
+    a: &FitArgs,
+    ctx: &Ctx<'_>,
+    path: &Path,
+    model: &LungModel,
+    fitted: &[ParamId],
+) -> Result<Recording> {
+    let file = path.display().to_string();
+    let rec = Recording::read(path)?;
+    if !rec.ignored_columns.is_empty() {
+        eprintln!(
+            "note: {file}: ignoring columns {}",
+            rec.ignored_columns.join(", ")
+        );
+    }
+    let typed = parse_window(&a.window)?;
+    let file_window = (ctx.cfg.as_ref())
+        .and_then(|c| c.time.as_ref()?.window)
+        .map(|[x, y]| (x, y));
+    let (wa, wb) = ctx.pick("window", typed, file_window);
+    let needs = Needs {
+        samples: fitted.len(),
+        span: model.breath_period(),
+    };
+    Ok(rec.window(&file, (wa, wb), needs)?)
+}
+
+/// The start values: `--start` (nominal, perturbed or NAME=VALUE,...; perturbed for
+/// pseudo-data by default), then the file's `[fit] start` where `--start` is not typed.
+#[allow(clippy::too_many_arguments)]
+fn start_values(
+    a: &FitArgs,
+    ctx: &Ctx<'_>,
+    file_fit: &neolung::config::FitSection,
+    base: &neolung::lung::params::ParamSet,
+    fitted: &[ParamId],
+    truth: &[f64],
+    g: &mut rand_chacha::ChaCha8Rng,
+) -> Result<Vec<f64>> {
+    let default_start = if a.data.is_some() {
+        "nominal"
+    } else {
+        "perturbed"
+    };
+    let mut start = truth.to_vec();
+    match a.start.as_deref().unwrap_or(default_start).trim() {
+        "nominal" => {}
+        "perturbed" => {
+            let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| anyhow::anyhow!("{e}"))?;
+            start = truth.iter().map(|v| v * u.sample(g)).collect();
+        }
+        list => {
+            let mut p = base.clone();
+            for item in list.split(',').filter(|s| !s.trim().is_empty()) {
+                let id = p
+                    .apply_assignment(item)
+                    .with_context(|| format!("in --start {item}"))?;
+                if !fitted.contains(&id) {
+                    bail!("--start sets {id}, which is not among the fitted parameters");
+                }
+            }
+            start = fitted.iter().map(|&id| p.get(id)).collect();
+        }
+    }
+    if !ctx.typed("start") {
+        for (name, v) in &file_fit.start {
+            let id = ParamId::from_name(name)?;
+            if let Some(k) = fitted.iter().position(|&p| p == id)
+                && let Some(slot) = start.get_mut(k)
+            {
+                *slot = *v;
+            } else {
+                bail!("[fit] start sets {id}, which is not among the fitted parameters");
+            }
+        }
+    }
+    Ok(start)
+}
+
+/// The file's `[fit] bounds`, each containing its start.
+fn apply_file_bounds(
+    file_fit: &neolung::config::FitSection,
+    fitted: &[ParamId],
+    spec: &mut FitSpec,
+) -> Result<()> {
+    for (name, [lo, hi]) in &file_fit.bounds {
+        let id = ParamId::from_name(name)?;
+        let Some(k) = fitted.iter().position(|&p| p == id) else {
+            bail!("[fit] bounds sets {id}, which is not among the fitted parameters");
+        };
+        let start = spec.start.get(k).copied().unwrap_or(f64::NAN);
+        if !(*lo <= start && start <= *hi) {
+            bail!("[fit] bounds [{lo}, {hi}] of {id} do not contain its start {start}");
+        }
+        if let (Some(l), Some(u)) = (spec.lower.get_mut(k), spec.upper.get_mut(k)) {
+            (*l, *u) = (*lo, *hi);
+        }
+    }
+    Ok(())
+}
+
+/// What a fit's output names besides the result.
+struct FitHeader {
+    scenario: Scenario,
+    jacobian: JacobianKind,
+    solver: neolung::fit::Solver,
+    samples: usize,
+}
+
+/// A fit's JSON (with its profiles) or its readable table.
+fn print_fit(r: &FitResult, h: &FitHeader, profiles: Option<&[Profile]>, json: bool) -> Result<()> {
+    if json {
+        let mut v = fit_json(r);
+        super::set(&mut v, "scenario", json!(h.scenario.name()));
+        super::set(&mut v, "jacobian", json!(h.jacobian.name()));
+        super::set(&mut v, "solver", json!(h.solver.name()));
+        super::set(&mut v, "samples", json!(h.samples));
+        if let Some(p) = profiles {
             v = json!({
                 "convention": PROFILE_CONVENTION,
                 "threshold": CHI2_1_95,
@@ -382,30 +444,27 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
             });
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        println!(
-            "{} fit of {} ({} Jacobian, {} samples): {} after {} iterations, cost {:.6e}, ‖pg‖ {:.2e}, {:.3} s",
-            if r.converged {
-                "converged"
-            } else {
-                "unconverged"
-            },
-            scenario.name(),
-            jacobian.name(),
-            data.t.len(),
-            r.status.name(),
-            r.iterations,
-            r.cost,
-            r.gradient_norm,
-            r.wall_seconds
-        );
-        print_fit_table(&r);
-        if let Some(p) = &profiles {
-            print_profiles(p);
-        }
+        return Ok(());
     }
-    if !r.converged {
-        bail!("the fit did not converge: {}", r.status.name());
+    println!(
+        "{} fit of {} ({} Jacobian, {} samples): {} after {} iterations, cost {:.6e}, ‖pg‖ {:.2e}, {:.3} s",
+        if r.converged {
+            "converged"
+        } else {
+            "unconverged"
+        },
+        h.scenario.name(),
+        h.jacobian.name(),
+        h.samples,
+        r.status.name(),
+        r.iterations,
+        r.cost,
+        r.gradient_norm,
+        r.wall_seconds
+    );
+    print_fit_table(r);
+    if let Some(p) = profiles {
+        print_profiles(p);
     }
     Ok(())
 }

@@ -195,7 +195,7 @@ impl JointSpec {
 
     /// The single fit's specification of `condition`: its fitted positions at the columns' start
     /// values and bounds.
-    fn local<Mo>(&self, condition: &Condition<'_, Mo>) -> FitSpec {
+    pub(crate) fn local<Mo>(&self, condition: &Condition<'_, Mo>) -> FitSpec {
         let pick = |v: &[f64]| -> Vec<f64> {
             (condition.fitted.iter())
                 .map(|&(_, c)| v.get(c).copied().unwrap_or(f64::NAN))

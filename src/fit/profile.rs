@@ -423,19 +423,7 @@ fn refit<Mo: ParametricModel<N>, const N: usize>(
         && single.id.is_empty()
     {
         // A single fit's profile re-fits as a single fit (the same checks and messages).
-        let local = FitSpec {
-            fitted: single.fitted.iter().map(|&(p, _)| p).collect(),
-            fixed: single.fixed.clone(),
-            start: spec.start.clone(),
-            lower: spec.lower.clone(),
-            upper: spec.upper.clone(),
-            truth: spec.truth.clone(),
-            truth_known: spec.truth_known,
-            jacobian: spec.jacobian,
-            solver: spec.solver.clone(),
-            lm: spec.lm.clone(),
-            method: spec.method,
-        };
+        let local = spec.local(single);
         let r = fit(single.model, &local, single.data).map_err(|e| e.to_string())?;
         (r.cost, r.params.iter().map(|p| p.estimate).collect())
     } else {
