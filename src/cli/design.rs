@@ -1,6 +1,5 @@
 //! `neolung design --candidates FILE.toml`: which data to collect.
 
-use super::fit::progress;
 use anyhow::{Context, Result, bail};
 use neolung::fsutil::write_atomic;
 use neolung::ident::design::Criterion;
@@ -45,10 +44,9 @@ pub(super) fn cmd_design(a: DesignArgs) -> Result<()> {
             f.display()
         );
     }
-    let pb = progress(candidates.designs.len() as u64, "designs");
+    // Quick (milliseconds a design): no progress bar.
     let report = predict_all(&candidates, criterion)
         .with_context(|| format!("evaluating {}", a.candidates.display()))?;
-    pb.finish_and_clear();
     let v = report_json(&report)?;
     let text = table(&report);
     if let Some(dir) = &a.out {

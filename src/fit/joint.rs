@@ -288,7 +288,7 @@ pub struct ConditionFit {
     /// √(cost / residuals): the SD of its scaled misfit (relative to each observable's max |data|).
     pub residual_sd: f64,
     /// The same for each of its observables, by name.
-    pub residual_sd_by_observable: Vec<(String, f64)>,
+    pub residual_sd_by_observable: std::collections::BTreeMap<String, f64>,
 }
 
 /// A joint fit: the result over the joint parameter vector, and each condition's part.
