@@ -199,7 +199,12 @@ fn criteria_table(report: &DesignReport) -> Result<String, ReportError> {
             let d = find(report, &name(set, volume, 100.0, 2.0))?;
             let mut row = vec![
                 set.to_string(),
-                if volume { "+ volume" } else { "" }.to_string(),
+                if volume {
+                    "flow, ppl, volume"
+                } else {
+                    "flow, ppl"
+                }
+                .to_string(),
             ];
             row.extend(
                 params
@@ -221,7 +226,7 @@ fn criteria_table(report: &DesignReport) -> Result<String, ReportError> {
             rows.push(row);
         }
     }
-    let mut headers = vec!["conditions", "volume"];
+    let mut headers = vec!["conditions", "observables"];
     headers.extend(["γ", "k", "R_um", "R_u,mult", "d_w"]);
     headers.extend(["max correlation", "ln det F", "κ(F)"]);
     Ok(table(&headers, &rows))

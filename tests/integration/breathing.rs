@@ -411,7 +411,17 @@ mod cli {
             "Amus does not enter",
         );
         refused(
-            &["simulate", "--scenario", "low-none", "--recording", "x.csv"],
+            &["simulate", "--scenario", "all", "--recording", "x.csv"],
+            "writes one scenario's recording",
+        );
+        refused(
+            &[
+                "simulate",
+                "--scenario",
+                "low-none",
+                "--breaths-out",
+                "x.csv",
+            ],
             "needs --breathing",
         );
         refused(
