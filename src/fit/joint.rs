@@ -391,8 +391,10 @@ impl<Mo: ParametricModel<N>, const N: usize> JointProblem<'_, Mo, N> {
         let mut row = 0;
         for (part, b) in self.parts.iter().zip(&blocks) {
             for (local, &column) in part.columns.iter().enumerate() {
-                j.view_mut((row, column), (b.nrows(), 1))
-                    .copy_from(&b.column(local));
+                // Added, not copied: two parameters of one condition tied to one column
+                // contribute both (the chain rule).
+                let mut target = j.view_mut((row, column), (b.nrows(), 1));
+                target += b.column(local);
             }
             row += b.nrows();
         }
@@ -491,6 +493,12 @@ fn check_joint<Mo: ParametricModel<N>, const N: usize>(
 /// // The same id twice is refused.
 /// let twice = vec![Condition::new("a", &Decay, &data, vec![(0, 0)]); 2];
 /// assert!(matches!(fit_joint(&twice, &spec), Err(FitError::Invalid(_))));
+/// // Two parameters tied to one column: y = θ e^{−θ t}, observed at θ = 2.
+/// let t: Vec<f64> = vec![0.25, 0.5, 1.0];
+/// let tied = Observations { y: vec![t.iter().map(|t| 2.0 * (-2.0 * t).exp()).collect()], t };
+/// let c = vec![Condition::new("tied", &Decay, &tied, vec![(0, 0), (1, 0)])];
+/// let spec = JointSpec::new(vec!["theta".into()], vec![2.5], &base);
+/// assert!((fit_joint(&c, &spec).unwrap().result.params[0].estimate - 2.0).abs() < 1e-3);
 /// ```
 pub fn fit_joint<Mo: ParametricModel<N>, const N: usize>(
     conditions: &[Condition<'_, Mo>],

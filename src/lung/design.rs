@@ -848,7 +848,13 @@ pub fn study(
         }
         t
     };
-    let base = FitSpec::new(&models[0], &[0], JacobianKind::Ad);
+    let Some(first) = models.first() else {
+        return Err(CandidatesError::Design {
+            design: design.name.clone(),
+            source: DesignError::Invalid("no conditions".into()),
+        });
+    };
+    let base = FitSpec::new(first, &[0], JacobianKind::Ad);
     let fits: Vec<Option<Vec<f64>>> = (0..realizations)
         .into_par_iter()
         .with_max_len(1)
