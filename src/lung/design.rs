@@ -40,6 +40,7 @@ use super::fitting::indices;
 use super::params::ParamId;
 use super::problem::{
     ConditionEntry, check_ids, column_name, condition_params, initial_pel, parameter_lists,
+    read_toml,
 };
 use super::scenario::Scenario;
 use crate::fit::joint::{Condition, JointSpec, fit_joint};
@@ -440,12 +441,9 @@ impl Candidates {
     /// assert!(Candidates::read(std::path::Path::new("no/such.toml")).is_err());
     /// ```
     pub fn read(path: &Path) -> Result<Candidates, CandidatesError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| CandidatesError::Invalid {
-            file: file.clone(),
-            message: format!("cannot read the candidates file: {e}"),
-        })?;
-        Candidates::parse(&file, &text, path.parent().unwrap_or(Path::new(".")))
+        let (file, text, dir) = read_toml(path, "candidates")
+            .map_err(|(file, message)| CandidatesError::Invalid { file, message })?;
+        Candidates::parse(&file, &text, dir)
     }
 
     /// Parses a candidates file's text.

@@ -200,12 +200,8 @@ impl Problem {
     /// assert!(Problem::read(std::path::Path::new("no/such/problem.toml")).is_err());
     /// ```
     pub fn read(path: &Path) -> Result<Problem, ProblemError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ProblemError::Invalid {
-            file: file.clone(),
-            message: format!("cannot read the problem file: {e}"),
-        })?;
-        let dir = path.parent().unwrap_or(Path::new("."));
+        let (file, text, dir) = read_toml(path, "problem")
+            .map_err(|(file, message)| ProblemError::Invalid { file, message })?;
         Problem::parse(&file, &text, dir)
     }
 
@@ -288,6 +284,19 @@ impl Problem {
             );
         }
         names
+    }
+}
+
+/// A TOML file's name, text and folder (what its relative paths are relative to); the name and
+/// why not where it cannot be read.
+pub(crate) fn read_toml<'p>(
+    path: &'p Path,
+    what: &str,
+) -> Result<(String, String, &'p Path), (String, String)> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((file, text, path.parent().unwrap_or(Path::new(".")))),
+        Err(e) => Err((file, format!("cannot read the {what} file: {e}"))),
     }
 }
 

@@ -68,6 +68,15 @@ fn candidates_text() -> String {
     s
 }
 
+/// The observables of a design with or without the volume.
+fn observed(volume: bool) -> &'static str {
+    if volume {
+        "flow, ppl, volume"
+    } else {
+        "flow, ppl"
+    }
+}
+
 fn find<'a>(r: &'a DesignReport, name: &str) -> Result<&'a DesignResult, ReportError> {
     (r.designs.iter().find(|d| d.name == name))
         .ok_or_else(|| ReportError::Other(format!("design '{name}' missing")))
@@ -167,15 +176,7 @@ fn grid_table(report: &DesignReport, param: &str) -> Result<String, ReportError>
     let mut rows = Vec::new();
     for (set, _) in SETS {
         for volume in [false, true] {
-            let mut row = vec![
-                set.to_string(),
-                if volume {
-                    "flow, ppl, volume"
-                } else {
-                    "flow, ppl"
-                }
-                .to_string(),
-            ];
+            let mut row = vec![set.to_string(), observed(volume).to_string()];
             for rate in RATES {
                 for b in BREATHS {
                     row.push(percent(se(
@@ -197,15 +198,7 @@ fn criteria_table(report: &DesignReport) -> Result<String, ReportError> {
     for (set, _) in SETS {
         for volume in [false, true] {
             let d = find(report, &name(set, volume, 100.0, 2.0))?;
-            let mut row = vec![
-                set.to_string(),
-                if volume {
-                    "flow, ppl, volume"
-                } else {
-                    "flow, ppl"
-                }
-                .to_string(),
-            ];
+            let mut row = vec![set.to_string(), observed(volume).to_string()];
             row.extend(
                 params
                     .iter()
