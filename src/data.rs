@@ -106,6 +106,71 @@ impl Recording {
             ignored_columns: Vec::new(),
         }
     }
+    /// A recording from columns already in memory (s, ml/s, cmH2O, ml), held to what
+    /// [`parse`](Self::parse) requires of a file: equal lengths, at least one sample, finite
+    /// values, times non-negative and increasing. `source` names them in errors; a column's
+    /// problem names the column and the sample (0-based).
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::from_columns("arrays", vec![2.0, 2.01], vec![10.0, 12.0], vec![-1.5, -1.6], None).unwrap();
+    /// assert_eq!(r.ppl, [-1.5, -1.6]);
+    /// let e = Recording::from_columns("arrays", vec![2.0, 2.0], vec![1.0; 2], vec![1.0; 2], None).unwrap_err();
+    /// assert_eq!(e.to_string(), "arrays, column 't': sample 1: time 2 does not increase (previous 2)");
+    /// assert!(Recording::from_columns("arrays", vec![2.0], vec![f64::NAN], vec![1.0], None).is_err());
+    /// ```
+    pub fn from_columns(
+        source: &str,
+        t: Vec<f64>,
+        vdot: Vec<f64>,
+        ppl: Vec<f64>,
+        volume: Option<Vec<f64>>,
+    ) -> Result<Recording, DataError> {
+        let err = |column: &str, message: String| DataError {
+            file: source.to_string(),
+            line: None,
+            column: Some(column.to_string()),
+            message,
+        };
+        if t.is_empty() {
+            return Err(err("t", "no samples".into()));
+        }
+        let columns = [
+            ("flow", Some(&vdot)),
+            ("ppl", Some(&ppl)),
+            ("volume", volume.as_ref()),
+        ];
+        for (name, column) in columns {
+            let Some(c) = column else { continue };
+            if c.len() != t.len() {
+                let message = format!("{} values for {} times", c.len(), t.len());
+                return Err(err(name, message));
+            }
+            if let Some(i) = c.iter().position(|v| !v.is_finite()) {
+                return Err(err(name, format!("sample {i} is not a finite number")));
+            }
+        }
+        for (i, &ti) in t.iter().enumerate() {
+            if !(ti.is_finite() && ti >= 0.0) {
+                let message = format!("sample {i}: time {ti} is not a finite time ≥ 0");
+                return Err(err("t", message));
+            }
+            if let Some(&prev) = i.checked_sub(1).and_then(|j| t.get(j))
+                && ti <= prev
+            {
+                let message = format!("sample {i}: time {ti} does not increase (previous {prev})");
+                return Err(err("t", message));
+            }
+        }
+        Ok(Recording {
+            t,
+            vdot,
+            ppl,
+            volume,
+            ignored_columns: Vec::new(),
+        })
+    }
+
     /// Reads a recording from a CSV file.
     ///
     /// ```

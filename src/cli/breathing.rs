@@ -1,14 +1,12 @@
 //! `neolung fit --breathing detect|FILE` and `neolung simulate --breathing regular|variable|FILE`.
 
-use super::fit::{
-    fit_json, print_fit_table, print_profiles, profile_json, progress, save_profiles,
-};
+use super::fit::{fit_json, print_fit_table, print_profiles, progress, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::breathing::file::Marked;
 use neolung::breathing::generate::{Variability, variable};
 use neolung::breathing::{Pattern, Waveform};
 use neolung::data::{Needs, Recording};
-use neolung::fit::profile::{CHI2_1_95, ProfileOptions};
+use neolung::fit::profile::ProfileOptions;
 use neolung::fit::{JacobianKind, Solver};
 use neolung::fsutil::write_atomic;
 use neolung::lung::params::{ParamId, ParamSet};
@@ -142,12 +140,7 @@ pub(super) fn fit_breathing(input: FitInput<'_>) -> Result<()> {
         super::set(&mut v, "observables", json!(observable_names(&rec)));
         super::set(&mut v, "breathing", serde_json::to_value(&fit.breathing)?);
         if let Some(p) = &profiles {
-            v = json!({
-                "convention": super::fit::PROFILE_CONVENTION,
-                "threshold": CHI2_1_95,
-                "profiles": p.iter().map(profile_json).collect::<Vec<_>>(),
-                "fit": v,
-            });
+            v = neolung::report::json::with_profiles(v, p);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {

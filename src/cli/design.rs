@@ -5,7 +5,6 @@ use neolung::fsutil::write_atomic;
 use neolung::ident::design::Criterion;
 use neolung::lung::design::{Candidates, DesignReport, predict_all, table};
 use neolung::report::figures::{LogSeries, save_log_categories, scenario_color, written};
-use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -47,7 +46,7 @@ pub(super) fn cmd_design(a: DesignArgs) -> Result<()> {
     // Quick (milliseconds a design): no progress bar.
     let report = predict_all(&candidates, criterion)
         .with_context(|| format!("evaluating {}", a.candidates.display()))?;
-    let v = report_json(&report)?;
+    let v = neolung::report::json::design(&report);
     let text = table(&report);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -67,56 +66,6 @@ pub(super) fn cmd_design(a: DesignArgs) -> Result<()> {
         print!("{text}");
     }
     Ok(())
-}
-
-/// `{"designs": [...], "ranking": [...]}`: every design with its criteria, relative SEs and
-/// correlation by name, and the ranking best first.
-fn report_json(report: &DesignReport) -> Result<Value> {
-    let designs = (report.designs.iter())
-        .map(|d| {
-            let c = &d.criteria;
-            let by_name = |v: &[Option<f64>]| -> serde_json::Map<String, Value> {
-                (d.params.iter().zip(v))
-                    .map(|(n, x)| (n.clone(), json!(x)))
-                    .collect()
-            };
-            let null_direction = (c.null_direction.as_ref()).map(|n| {
-                let v: Vec<Option<f64>> = n.iter().map(|x| Some(*x)).collect();
-                by_name(&v)
-            });
-            json!({
-                "name": d.name,
-                "conditions": d.conditions,
-                "observables": d.observables,
-                "sampling": d.sampling,
-                "noise": d.noise,
-                "samples": d.samples,
-                "params": d.params,
-                "identifiable": c.identifiable,
-                "relative_se": by_name(&c.relative_se),
-                "log_det": c.log_det,
-                "a_criterion": c.a_criterion,
-                "e_criterion": c.e_criterion,
-                "condition_number": c.condition_number,
-                "max_correlation": c.max_correlation,
-                "null_direction": null_direction,
-                "fisher": {"params": d.params, "matrix": c.fisher},
-            })
-        })
-        .collect::<Vec<_>>();
-    let ranked = report.ranking.iter().filter_map(|&i| report.designs.get(i));
-    let ranking = (ranked.enumerate())
-        .map(|(rank, d)| {
-            json!({
-                "rank": rank + 1,
-                "name": d.name,
-                "criterion": report.criterion.name(),
-                "value": report.criterion.value(&d.criteria),
-                "identifiable": d.criteria.identifiable,
-            })
-        })
-        .collect::<Vec<_>>();
-    Ok(json!({"criterion": report.criterion.name(), "designs": designs, "ranking": ranking}))
 }
 
 /// Relative SE per parameter, one line per design, log scale.

@@ -15,6 +15,7 @@ use neolung::lung::fitting::{indices, pseudo_data_with};
 use neolung::lung::params::{MU_EST, ParamId};
 use neolung::lung::scenario::Scenario;
 use neolung::lung::study::{self, FitRecord, StudyConfig};
+pub(crate) use neolung::report::json::{PROFILE_CONVENTION, fit as fit_json};
 use neolung::shard::Shard;
 use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
@@ -176,27 +177,6 @@ fn check_level(level: f64) -> Result<()> {
         bail!("noise level {level} must lie in [0, 1)");
     }
     Ok(())
-}
-
-/// The JSON of one fit (`neolung fit --json`).
-pub(crate) fn fit_json(r: &FitResult) -> Value {
-    json!({
-        "params": r.params,
-        "converged": r.converged,
-        "status": r.status.name(),
-        "status_detail": match &r.status { neolung::fit::lm::Status::ModelFailure(m) => Value::String(m.clone()), _ => Value::Null },
-        "iterations": r.iterations,
-        "cost": r.cost,
-        "gradient_norm": r.gradient_norm,
-        "history": r.history,
-        "sigma": r.sigma,
-        "dof": r.dof,
-        "correlation": r.correlation,
-        "condition_number": r.condition_number,
-        "warnings": r.warnings,
-        "rhs_evals": r.rhs_evals,
-        "wall_seconds": r.wall_seconds,
-    })
 }
 
 pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
@@ -436,12 +416,7 @@ fn print_fit(r: &FitResult, h: &FitHeader, profiles: Option<&[Profile]>, json: b
         super::set(&mut v, "solver", json!(h.solver.name()));
         super::set(&mut v, "samples", json!(h.samples));
         if let Some(p) = profiles {
-            v = json!({
-                "convention": PROFILE_CONVENTION,
-                "threshold": CHI2_1_95,
-                "profiles": p.iter().map(profile_json).collect::<Vec<_>>(),
-                "fit": v,
-            });
+            v = neolung::report::json::with_profiles(v, p);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -515,9 +490,6 @@ fn parse_window(text: &str) -> Result<(f64, f64)> {
         .with_context(|| format!("--window '{text}' must be A,B in seconds"))
 }
 
-pub(super) const PROFILE_CONVENTION: &str =
-    "95 % profile interval: Δ(rᵀr)/σ̂² ≤ χ²₁,₀.₉₅ = 3.84 (ΔNLL = 1.92); null = open (bound reached)";
-
 /// The positions in `fitted` of the profiled parameters (all by default); a name that is not
 /// fitted is refused.
 fn profiled(list: Option<&str>, fitted: &[ParamId]) -> Result<Vec<usize>> {
@@ -542,26 +514,6 @@ fn profiled(list: Option<&str>, fitted: &[ParamId]) -> Result<Vec<usize>> {
         bail!("--profile-params: no parameter named");
     }
     Ok(out)
-}
-
-pub(super) fn profile_json(p: &Profile) -> Value {
-    let points: Vec<Value> = (p.points.iter())
-        .map(|q| {
-            let others: serde_json::Map<String, Value> = (p.others.iter().zip(&q.others))
-                .map(|(n, v)| (n.clone(), json!(v)))
-                .collect();
-            json!({"value": q.value, "cost": q.cost, "others": others})
-        })
-        .collect();
-    json!({
-        "name": p.name,
-        "estimate": p.estimate,
-        "profile_low": p.profile_low,
-        "profile_high": p.profile_high,
-        "ends": p.ends,
-        "better": p.better,
-        "points": points,
-    })
 }
 
 pub(super) fn print_profiles(profiles: &[Profile]) {

@@ -589,28 +589,17 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
         None => None,
     };
     if as_json {
-        let v = json!({
-            "configured": configured.as_ref().map(|(s, p, file)| json!({
+        let mut v = neolung::report::json::scenarios();
+        let configured = configured.as_ref().map(|(s, p, file)| {
+            json!({
                 "file": file,
                 "scenario": s.name(),
                 "params": neolung::lung::params::ParamId::ALL.iter().map(|&id| json!({
                     "name": id.name(), "value": p.get(id), "scenario_value": s.params().get(id),
                 })).collect::<Vec<_>>(),
-            })),
-            "scenarios": Scenario::ALL.iter().map(|s| json!({
-                "name": s.name(),
-                "label": s.label(),
-                "published_initial_pel": s.published_pel0(),
-                "overrides": s.overrides().iter().map(|(p, v)| json!({"name": p.name(), "value": v})).collect::<Vec<_>>(),
-            })).collect::<Vec<_>>(),
-            "parameters": PARAMS.iter().map(|p| json!({
-                "name": p.name, "symbol": p.symbol, "unit": p.unit, "nominal": p.nominal,
-                "role": p.role, "allowed": p.domain.describe(), "description": p.description,
-            })).collect::<Vec<_>>(),
-            "derived": DERIVED.iter().map(|(n, sym, unit, formula)| json!({
-                "name": n, "symbol": sym, "unit": unit, "formula": formula,
-            })).collect::<Vec<_>>(),
+            })
         });
+        set(&mut v, "configured", json!(configured));
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }

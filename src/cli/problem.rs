@@ -1,12 +1,9 @@
 //! `neolung fit --problem FILE` and `neolung profile --problem FILE`: several conditions of one
 //! infant fitted jointly.
 
-use super::fit::{
-    PROFILE_CONVENTION, fit_json, print_fit_table, print_profiles, profile_json, progress,
-    save_profiles,
-};
+use super::fit::{fit_json, print_fit_table, print_profiles, progress, save_profiles};
 use anyhow::{Context, Result, bail};
-use neolung::fit::profile::{CHI2_1_95, ProfileOptions};
+use neolung::fit::profile::ProfileOptions;
 use neolung::lung::problem::{Problem, ProblemFit, ProblemOptions, fit_problem};
 use serde_json::json;
 use std::path::Path;
@@ -70,12 +67,7 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         super::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
         super::set(&mut v, "conditions", serde_json::to_value(&fit.conditions)?);
         if let Some(p) = &profiles {
-            v = json!({
-                "convention": PROFILE_CONVENTION,
-                "threshold": CHI2_1_95,
-                "profiles": p.iter().map(profile_json).collect::<Vec<_>>(),
-                "fit": v,
-            });
+            v = neolung::report::json::with_profiles(v, p);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {

@@ -12,10 +12,11 @@ use neolung::lung::params::MU_INC;
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::SimConfig;
 use neolung::lung::{ANALYSIS_WINDOW, SensParam};
+use neolung::report::json::{SubsetMethods, by_name, names};
 use neolung::report::paper;
 use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
-use serde_json::{Map, Value, json};
+use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -131,64 +132,6 @@ fn subset_methods(list: Option<&str>) -> Result<(bool, bool)> {
         }
     }
     Ok((correlation, subspace))
-}
-
-fn subsets_json(
-    params: &[SensParam],
-    scenario: Scenario,
-    s: &pipeline::Subsets,
-    correlation: bool,
-    subspace: bool,
-) -> Value {
-    use neolung::ident::subsets::Dropped;
-    let name = |j: usize| params.get(j).map_or(j.to_string(), ToString::to_string);
-    let mut v = json!({ "scenario": scenario.name(), "svdqr": names(params, &s.svdqr) });
-    if correlation {
-        let dropped: Vec<Value> = (s.correlation.dropped.iter())
-            .map(|d| match d {
-                Dropped::RankDeficient { param, sigma_ratio } => {
-                    json!({"param": name(*param), "reason": "rank-deficient", "sigma_ratio": sigma_ratio})
-                }
-                Dropped::Correlated { param, with, correlation } => {
-                    json!({"param": name(*param), "reason": "correlated", "with": name(*with), "correlation": correlation})
-                }
-            })
-            .collect();
-        super::set(
-            &mut v,
-            "correlation",
-            json!({
-                "subset": names(params, &s.correlation.subset),
-                "dropped": dropped,
-                "max_correlation": s.correlation.max_correlation,
-            }),
-        );
-    }
-    if subspace {
-        super::set(
-            &mut v,
-            "subspace",
-            json!({
-                "subset": names(params, &s.subspace.subset),
-                "largest_angle_degrees": s.subspace.largest_angle_degrees,
-                "search": s.subspace.search,
-                "evaluated": s.subspace.evaluated,
-            }),
-        );
-    }
-    v
-}
-
-fn names<P: ToString>(params: &[P], idx: &[usize]) -> Vec<String> {
-    idx.iter().map(|&j| params[j].to_string()).collect()
-}
-
-fn by_name<P: ToString>(params: &[P], values: impl Fn(usize) -> Value) -> Value {
-    let mut m = Map::new();
-    for (j, p) in params.iter().enumerate() {
-        m.insert(p.to_string(), values(j));
-    }
-    Value::Object(m)
 }
 
 /// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows (then 200 volume rows
@@ -340,27 +283,11 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
         Vec::new()
     };
     if a.json {
-        let v = json!({
-            "method": method.name(),
-            "params": names(&params, &(0..params.len()).collect::<Vec<_>>()),
-            "scenarios": results.iter().map(|r| json!({
-                "scenario": r.scenario.name(),
-                "rank": by_name(&params, |j| json!(r.analysis.rank[j])),
-                "composite": by_name(&params, |j| json!(r.analysis.composite[j])),
-                "subset": names(&params, &r.analysis.subset),
-                "numerical_rank": r.analysis.numerical_rank,
-                "singular_values": r.analysis.singular_values,
-            })).collect::<Vec<_>>(),
-            "subsets": subsets.iter().zip(&results).map(|(s, r)| subsets_json(&params, r.scenario, s, correlation, subspace)).collect::<Vec<_>>(),
-            "average_rank": by_name(&params, |j| json!(c.average_rank[j])),
-            "average_composite": by_name(&params, |j| json!(c.average_composite[j])),
-            "chosen_count": by_name(&params, |j| json!(c.chosen_count[j])),
-            "order": names(&params, &c.order),
-            "gaps_after": c.gaps,
-            "mu_sens": names(&params, &c.sensitive),
-            "mu_est": mu_est,
-            "paper_mu_est": neolung::lung::params::MU_EST.map(|p| p.name()),
-        });
+        let methods = SubsetMethods {
+            correlation,
+            subspace,
+        };
+        let v = neolung::report::json::identify(method, &results, &c, &subsets, methods);
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }

@@ -16,6 +16,7 @@ pub mod figures;
 mod fitting;
 mod gsa;
 mod identify;
+pub mod json;
 pub mod markdown;
 pub mod paper;
 mod solvers;

@@ -1,0 +1,190 @@
+//! Analyses across scenarios: the scenario table, identification, global sensitivity and the
+//! design of experiments. Each returns the command line's JSON object as text; the Python side
+//! turns it into its result classes.
+
+use crate::errors;
+use neolung::gsa::{Plan, dgsm, morris, sobol};
+use neolung::ident::combine;
+use neolung::ident::design::Criterion;
+use neolung::lung::SensParam;
+use neolung::lung::design::{Candidates, predict_all};
+use neolung::lung::identify::{self as pipeline, ScenarioResult};
+use neolung::lung::params::MU_INC;
+use neolung::lung::scenario::Scenario;
+use neolung::lung::simulation::SimConfig;
+use neolung::ode::Options;
+use neolung::report::json::{self, SubsetMethods};
+use pyo3::prelude::*;
+use serde_json::{Value, json};
+use std::path::PathBuf;
+
+fn text(v: &Value) -> PyResult<String> {
+    serde_json::to_string(v).map_err(errors::value)
+}
+
+fn solver(rtol: Option<f64>, atol: Option<f64>) -> PyResult<Options> {
+    let d = Options::default();
+    let o = Options::with_tolerances(rtol.unwrap_or(d.rtol), atol.unwrap_or(d.atol));
+    o.validate().map_err(errors::value)?;
+    Ok(o)
+}
+
+/// `neolung scenarios --json`: the scenarios and the parameter table.
+#[pyfunction]
+pub fn scenarios() -> PyResult<String> {
+    text(&json::scenarios())
+}
+
+/// `neolung identify --json` over `scenarios` (`all` or a comma-separated list).
+#[pyfunction]
+#[pyo3(signature = (scenarios = "all", method = "ad", subsets = None, correlation_threshold = 0.95, rtol = None, atol = None))]
+pub fn identify(
+    py: Python<'_>,
+    scenarios: &str,
+    method: &str,
+    subsets: Option<&str>,
+    correlation_threshold: f64,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> PyResult<String> {
+    let list = Scenario::parse_list(scenarios).map_err(errors::value)?;
+    let method = crate::model::method(method, None)?;
+    let mut methods = SubsetMethods::default();
+    for m in subsets.unwrap_or("").split(',').map(str::trim) {
+        match m.to_ascii_lowercase().as_str() {
+            "" | "svdqr" => {}
+            "correlation" => methods.correlation = true,
+            "subspace" => methods.subspace = true,
+            "all" => (methods.correlation, methods.subspace) = (true, true),
+            other => {
+                return Err(errors::value(format!(
+                    "subsets '{other}': svdqr, correlation, subspace or all"
+                )));
+            }
+        }
+    }
+    if !(correlation_threshold > 0.0 && correlation_threshold < 1.0) {
+        return Err(errors::value(format!(
+            "correlation_threshold {correlation_threshold} must lie in (0, 1)"
+        )));
+    }
+    let cfg = SimConfig {
+        solver: solver(rtol, atol)?,
+        ..SimConfig::default()
+    };
+    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    let run = || -> Result<Value, pyo3::PyErr> {
+        let results: Vec<ScenarioResult> = (list.iter())
+            .map(|&s| pipeline::scenario(s, &s.params(), &wrt, &cfg, method))
+            .collect::<Result<_, _>>()
+            .map_err(errors::pipeline)?;
+        let analyses: Vec<_> = results.iter().map(|r| r.analysis.clone()).collect();
+        let combined = combine(&analyses);
+        let subsets = match methods.any() {
+            true => (results.iter())
+                .map(|r| pipeline::subsets(r, correlation_threshold, pipeline::SUBSPACE_EXHAUSTIVE))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(errors::pipeline)?,
+            false => Vec::new(),
+        };
+        Ok(json::identify(
+            method, &results, &combined, &subsets, methods,
+        ))
+    };
+    let v = py.detach(run)?;
+    text(&v)
+}
+
+/// The methods of `gsa`: `morris`, `sobol`, `dgsm`, a list, or `all`.
+fn plan(
+    method: &str,
+    samples: usize,
+    trajectories: usize,
+    bootstrap: usize,
+    seed: u64,
+) -> PyResult<Plan> {
+    if bootstrap == 0 {
+        return Err(errors::value("bootstrap must be at least 1"));
+    }
+    let mut plan = Plan::default();
+    for m in method.split(',').map(|m| m.trim().to_ascii_lowercase()) {
+        let all = m == "all";
+        if !matches!(m.as_str(), "morris" | "sobol" | "dgsm" | "all") {
+            return Err(errors::value(format!(
+                "unknown method '{m}': morris, sobol, dgsm or all"
+            )));
+        }
+        if m == "morris" || all {
+            plan.morris = Some(morris::Options {
+                trajectories,
+                bootstrap,
+                seed,
+            });
+        }
+        if m == "sobol" || all {
+            plan.sobol = Some(sobol::Options {
+                samples,
+                bootstrap,
+                seed,
+            });
+        }
+        if m == "dgsm" || all {
+            plan.dgsm = Some(dgsm::Options {
+                samples,
+                bootstrap,
+                seed,
+            });
+        }
+    }
+    Ok(plan)
+}
+
+/// `neolung gsa --scenario S --json` for one scenario: `{scenario, space, morris, sobol, dgsm}`.
+#[pyfunction]
+#[pyo3(signature = (scenario, method = "sobol", samples = 256, trajectories = 64, bootstrap = 1000, params = "all", range = (0.5, 1.5), seed = 2019))]
+#[allow(clippy::too_many_arguments)]
+pub fn gsa(
+    py: Python<'_>,
+    scenario: &str,
+    method: &str,
+    samples: usize,
+    trajectories: usize,
+    bootstrap: usize,
+    params: &str,
+    range: (f64, f64),
+    seed: u64,
+) -> PyResult<String> {
+    let s = Scenario::from_name(scenario).map_err(errors::value)?;
+    let wrt = SensParam::parse_list(params).map_err(errors::value)?;
+    if !(range.0.is_finite() && range.1.is_finite() && range.0 < range.1) {
+        return Err(errors::value(format!(
+            "range {range:?}: two finite numbers a < b, as in (0.5, 1.5)"
+        )));
+    }
+    let plan = plan(method, samples, trajectories, bootstrap, seed)?;
+    let run = || -> PyResult<Value> {
+        let (space, q) = neolung::lung::gsa::setup(s, &wrt, range, &SimConfig::default())
+            .map_err(errors::value)?;
+        let results = neolung::gsa::run(&q, &space, &plan, &|_| {}).map_err(errors::value)?;
+        let mut v = serde_json::to_value(&results).map_err(errors::value)?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("scenario".into(), json!(s.name()));
+        }
+        Ok(v)
+    };
+    let v = py.detach(run)?;
+    text(&v)
+}
+
+/// `neolung design --candidates FILE --json`: every candidate design's predicted precision,
+/// ranked by `criterion` (`d`, `a`, `e` or `me`).
+#[pyfunction]
+#[pyo3(signature = (candidates, criterion = "d"))]
+pub fn design(py: Python<'_>, candidates: PathBuf, criterion: &str) -> PyResult<String> {
+    let criterion = Criterion::from_name(criterion).map_err(errors::value)?;
+    let c = Candidates::read(&candidates).map_err(errors::value)?;
+    let report = py
+        .detach(|| predict_all(&c, criterion))
+        .map_err(errors::value)?;
+    text(&json::design(&report))
+}

@@ -1,0 +1,88 @@
+//! The library's errors as Python exceptions: what the user gave is a `ValueError`; a solve the
+//! integrator could not finish (in a simulation, a sensitivity computation, a fit or a profile)
+//! is a `SolveError`, a `RuntimeError`. A fit that runs but does not converge is no exception:
+//! its result says so (`converged`, `status`), as pyPESTO's do. Every message is the library's
+//! own.
+
+use neolung::fit::FitError as LibFitError;
+use neolung::lung::identify::PipelineError;
+use neolung::lung::simulation::SimulationError;
+use neolung::model::SolveError as LibSolveError;
+use neolung::sens::SensError;
+use pyo3::PyErr;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+
+pyo3::create_exception!(
+    _neolung,
+    SolveError,
+    PyRuntimeError,
+    "The integrator could not meet its tolerance (or the state left the model's domain)."
+);
+
+/// Invalid input: a `ValueError` with `e`'s message.
+pub fn value(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn solve(e: impl std::fmt::Display) -> PyErr {
+    SolveError::new_err(e.to_string())
+}
+
+/// A forward solve's failure.
+pub fn simulation(e: SimulationError) -> PyErr {
+    match e {
+        SimulationError::Integration(_) | SimulationError::Frc(_) => solve(e),
+        SimulationError::Param(_) | SimulationError::Config(_) | SimulationError::Model(_) => {
+            value(e)
+        }
+    }
+}
+
+/// A generic solve's failure (the model refused its parameters, or the integrator stopped).
+pub fn model_solve(e: LibSolveError) -> PyErr {
+    match e {
+        LibSolveError::Model(_) => value(e),
+        LibSolveError::Integration(_) => solve(e),
+    }
+}
+
+/// A sensitivity computation's failure.
+pub fn sens(e: SensError) -> PyErr {
+    match e {
+        SensError::Solve(s) => model_solve(s),
+        SensError::NotFinite { .. } => solve(e),
+        other => value(other),
+    }
+}
+
+/// An identification pipeline's failure (it names the scenario).
+pub fn pipeline(e: PipelineError) -> PyErr {
+    let is_solve = match &e {
+        PipelineError::Sens { source, .. } => {
+            matches!(source, SensError::Solve(LibSolveError::Integration(_)))
+                || matches!(source, SensError::NotFinite { .. })
+        }
+        PipelineError::Model { source, .. } => matches!(
+            source,
+            SimulationError::Integration(_) | SimulationError::Frc(_)
+        ),
+        PipelineError::Ident { .. } => false,
+    };
+    if is_solve { solve(e) } else { value(e) }
+}
+
+/// A fit's failure: a solve the integrator could not finish is a `SolveError`; everything else
+/// (a bad start, bounds, parameter or data) a `ValueError`.
+pub fn fit(e: LibFitError) -> PyErr {
+    if is_solve(&e) { solve(e) } else { value(e) }
+}
+
+fn is_solve(e: &LibFitError) -> bool {
+    match e {
+        LibFitError::Solve(LibSolveError::Integration(_))
+        | LibFitError::Sens(SensError::Solve(LibSolveError::Integration(_)))
+        | LibFitError::Sens(SensError::NotFinite { .. }) => true,
+        LibFitError::Condition { source, .. } => is_solve(source),
+        _ => false,
+    }
+}

@@ -1,0 +1,395 @@
+//! Fits: one recording (`Model.fit`, regular or breath-by-breath breathing) and multi-condition
+//! problems (`fit_problem`), each kept with what its profiles need.
+
+use crate::errors;
+use crate::model::Model;
+use neolung::breathing::Waveform;
+use neolung::breathing::file::Marked;
+use neolung::data::{Needs, Recording};
+use neolung::fit::profile::{Profile, ProfileOptions, profile};
+use neolung::fit::{FitResult, FitSpec, JacobianKind, Observations, Solver, fit};
+use neolung::lung::LungModel;
+use neolung::lung::fitting::indices;
+use neolung::lung::params::{MU_EST, ParamId, fitted_list};
+use neolung::lung::problem::{Problem, ProblemFit as LibProblemFit, ProblemOptions};
+use neolung::lung::recording::{BreathingOptions, BreathingReport, Source, fit_recording};
+use neolung::ode::Options;
+use neolung::report::json;
+use pyo3::prelude::*;
+use serde_json::Value;
+use std::path::PathBuf;
+
+/// The data of a fit: a CSV file, or columns (s, ml/s, cmH2O, ml).
+pub enum Data {
+    /// A recording's file.
+    File(PathBuf),
+    /// Columns `t`, `flow`, `ppl` and optionally `volume`.
+    Columns(Vec<f64>, Vec<f64>, Vec<f64>, Option<Vec<f64>>),
+}
+
+/// What `Model.fit` was given.
+pub struct FitArgs {
+    pub data: Data,
+    pub params: Option<Vec<String>>,
+    pub window: Option<(f64, f64)>,
+    pub jacobian: String,
+    pub start: Vec<(String, f64)>,
+    pub bounds: Vec<(String, (f64, f64))>,
+    pub solver: String,
+    pub breathing: String,
+    pub waveform: String,
+    pub inspiratory_fraction: Option<f64>,
+    pub warmup: f64,
+}
+
+/// One fitted recording, with what its profiles re-fit.
+#[pyclass(frozen, module = "neolung._neolung")]
+pub struct Fit {
+    model: LungModel,
+    spec: FitSpec,
+    observations: Observations,
+    result: FitResult,
+    /// The parameters reported and profiled by default: the mechanics (a breathing fit's
+    /// per-breath onsets and amplitudes follow them in `result`).
+    shared: usize,
+    /// The command line's `fit --json` object.
+    json: Value,
+    /// The reported parameters' warnings, as sentences.
+    warnings: Vec<String>,
+}
+
+fn sentences(r: &FitResult) -> Vec<String> {
+    r.warnings.iter().map(ToString::to_string).collect()
+}
+
+fn jacobian(name: &str) -> PyResult<JacobianKind> {
+    match name.trim().to_ascii_lowercase().as_str() {
+        "ad" => Ok(JacobianKind::Ad),
+        "fd" => Ok(JacobianKind::Fd),
+        other => Err(errors::value(format!(
+            "jacobian '{other}' must be 'ad' or 'fd'"
+        ))),
+    }
+}
+
+fn recording(data: &Data) -> PyResult<(String, Recording)> {
+    match data {
+        Data::File(path) => {
+            let file = path.display().to_string();
+            let rec = Recording::read(path).map_err(errors::value)?;
+            Ok((file, rec))
+        }
+        Data::Columns(t, flow, ppl, volume) => {
+            let (t, flow, ppl, volume) = (t.clone(), flow.clone(), ppl.clone(), volume.clone());
+            let rec =
+                Recording::from_columns("data", t, flow, ppl, volume).map_err(errors::value)?;
+            Ok(("data".into(), rec))
+        }
+    }
+}
+
+fn fitted(params: Option<&[String]>, default: &[ParamId]) -> PyResult<Vec<ParamId>> {
+    match params {
+        Some(list) => fitted_list(list.iter().map(String::as_str)).map_err(errors::value),
+        None => Ok(default.to_vec()),
+    }
+}
+
+/// The start: the nominal values with `start`'s (each a fitted parameter); then the default
+/// bounds about it, and `bounds`' (each containing its start).
+fn start_and_bounds(spec: &mut FitSpec, fitted: &[ParamId], a: &FitArgs) -> PyResult<()> {
+    let position = |name: &str, what: &str| -> PyResult<usize> {
+        let id = ParamId::from_name(name).map_err(errors::value)?;
+        fitted.iter().position(|&p| p == id).ok_or_else(|| {
+            errors::value(format!(
+                "{what} sets {id}, which is not among the fitted parameters"
+            ))
+        })
+    };
+    let mut start = spec.truth.clone();
+    for (name, v) in &a.start {
+        start[position(name, "start")?] = *v;
+    }
+    spec.start = start;
+    spec.set_bounds_from_start();
+    for (name, (lo, hi)) in &a.bounds {
+        let k = position(name, "bounds")?;
+        let s = spec.start[k];
+        if !(*lo <= s && s <= *hi) {
+            return Err(errors::value(format!(
+                "bounds [{lo}, {hi}] of {name} do not contain its start {s}"
+            )));
+        }
+        (spec.lower[k], spec.upper[k]) = (*lo, *hi);
+    }
+    Ok(())
+}
+
+/// `Model.fit`: the command line's `fit --data` (or `--breathing detect|FILE`).
+pub fn fit_model(m: &Model, py: Python<'_>, a: FitArgs) -> PyResult<Fit> {
+    let jac = jacobian(&a.jacobian)?;
+    let method = Solver::from_name(&a.solver).map_err(errors::fit)?;
+    let solver = Options {
+        sens_error_control: false,
+        ..m.solver.clone()
+    };
+    let breathing = a.breathing.trim().to_string();
+    if breathing != "regular" {
+        return fit_breathing(m, py, a, jac, method, solver);
+    }
+    if a.waveform.trim() != "sine" || a.inspiratory_fraction.is_some() {
+        return Err(errors::value(
+            "waveform and inspiratory_fraction need breathing='detect' or a file of marked breaths",
+        ));
+    }
+    let fitted = fitted(a.params.as_deref(), &MU_EST)?;
+    let mut model =
+        LungModel::resolve(m.scenario, &m.params, m.initial).map_err(errors::simulation)?;
+    let mut spec = FitSpec::new(&model, &indices(&fitted), jac);
+    spec.method = method;
+    spec.solver = solver;
+    spec.truth_known = false;
+    let (source, rec) = recording(&a.data)?;
+    let needs = Needs {
+        samples: fitted.len(),
+        span: model.breath_period(),
+    };
+    let data = rec
+        .window(&source, a.window.unwrap_or((2.0, 4.0)), needs)
+        .map_err(errors::value)?;
+    if data.volume.is_some() {
+        model = model.with_relative_volume();
+    }
+    start_and_bounds(&mut spec, &fitted, &a)?;
+    let observations = data.observations();
+    let result = py
+        .detach(|| fit(&model, &spec, &observations))
+        .map_err(errors::fit)?;
+    let mut v = json::fit(&result);
+    let warnings = sentences(&result);
+    insert(&mut v, "scenario", m.scenario.name().into());
+    insert(&mut v, "jacobian", jac.name().into());
+    insert(&mut v, "solver", method.name().into());
+    insert(&mut v, "samples", data.t.len().into());
+    Ok(Fit {
+        shared: result.params.len(),
+        model,
+        spec,
+        observations,
+        result,
+        json: v,
+        warnings,
+    })
+}
+
+fn insert(v: &mut Value, key: &str, value: Value) {
+    if let Some(o) = v.as_object_mut() {
+        o.insert(key.to_string(), value);
+    }
+}
+
+/// A breath-by-breath fit: each breath's onset and amplitude fitted beside the mechanics.
+fn fit_breathing(
+    m: &Model,
+    py: Python<'_>,
+    a: FitArgs,
+    jac: JacobianKind,
+    method: Solver,
+    solver: Options,
+) -> PyResult<Fit> {
+    if !(a.warmup.is_finite() && (0.0..=20.0).contains(&a.warmup)) {
+        return Err(errors::value(format!(
+            "warmup {} must lie in 0 … 20 breaths",
+            a.warmup
+        )));
+    }
+    let waveform = Waveform::from_name(&a.waveform).map_err(errors::value)?;
+    let shared = fitted(a.params.as_deref(), &neolung::lung::recording::SHARED)?;
+    if let Some(id) = (shared.iter()).find(|id| matches!(id, ParamId::Amus | ParamId::RR)) {
+        return Err(errors::value(format!(
+            "params: {id} does not enter a breathing pattern (each breath has its own amplitude \
+             and onset, fitted); leave it out"
+        )));
+    }
+    let (file, mut rec) = recording(&a.data)?;
+    if let Some(w) = a.window {
+        let any = Needs {
+            samples: 1,
+            span: 0.0,
+        };
+        rec = rec.window(&file, w, any).map_err(errors::value)?;
+    }
+    let source = match a.breathing.trim() {
+        "detect" => Source::detect(),
+        path => Source::Marked(Marked::read(std::path::Path::new(path)).map_err(errors::value)?),
+    };
+    let mut opts = BreathingOptions::new(source, waveform);
+    opts.inspiratory_fraction = a.inspiratory_fraction;
+    opts.shared = shared;
+    opts.warmup = a.warmup;
+    opts.jacobian = jac;
+    opts.solver = solver;
+    opts.method = method;
+    let f = py
+        .detach(|| fit_recording(m.scenario, &m.params, &rec, &opts))
+        .map_err(errors::fit)?;
+    let shared_result = f.shared_result();
+    let warnings = sentences(&shared_result);
+    let mut v = json::fit(&shared_result);
+    insert(&mut v, "scenario", m.scenario.name().into());
+    insert(&mut v, "jacobian", jac.name().into());
+    insert(&mut v, "solver", method.name().into());
+    insert(&mut v, "samples", f.observations.t.len().into());
+    insert(&mut v, "fitted_parameters", f.result.params.len().into());
+    let mut observables = vec!["Vdot", "Ppl"];
+    if rec.volume.is_some() {
+        observables.push("volume");
+    }
+    insert(&mut v, "observables", observables.into());
+    insert(&mut v, "breathing", breathing_json(&f.breathing)?);
+    Ok(Fit {
+        shared: f.shared,
+        model: f.model,
+        spec: f.spec,
+        observations: f.observations,
+        result: f.result,
+        json: v,
+        warnings,
+    })
+}
+
+fn breathing_json(b: &BreathingReport) -> PyResult<Value> {
+    serde_json::to_value(b).map_err(errors::value)
+}
+
+/// The positions of `names` among the first `among` fitted parameters (all of those if `None`).
+fn profiled(result: &FitResult, among: usize, names: Option<Vec<String>>) -> PyResult<Vec<usize>> {
+    let known: Vec<&str> = (result.params.iter().take(among))
+        .map(|p| p.name.as_str())
+        .collect();
+    let Some(names) = names else {
+        return Ok((0..known.len()).collect());
+    };
+    let mut out = Vec::new();
+    for n in &names {
+        let k = known.iter().position(|k| k == n).ok_or_else(|| {
+            errors::value(format!(
+                "{n} is not a fitted parameter that can be profiled (these can: {})",
+                known.join(", ")
+            ))
+        })?;
+        if !out.contains(&k) {
+            out.push(k);
+        }
+    }
+    Ok(out)
+}
+
+fn profiles_json(profiles: &[Profile]) -> PyResult<String> {
+    let mut v = json::with_profiles(Value::Null, profiles);
+    if let Some(o) = v.as_object_mut() {
+        o.remove("fit");
+    }
+    serde_json::to_string(&v).map_err(errors::value)
+}
+
+#[pymethods]
+impl Fit {
+    /// The command line's `fit --json` object, as JSON text.
+    fn to_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.json).map_err(errors::value)
+    }
+
+    /// The fit's warnings as sentences (correlated pairs, estimates on a bound, a singular JᵀJ).
+    fn warnings(&self) -> Vec<String> {
+        self.warnings.clone()
+    }
+
+    /// Profile likelihoods of `params` (default: every reported fitted parameter), as the
+    /// command line's `profile --json` (`{convention, threshold, profiles}`) JSON text.
+    #[pyo3(signature = (params = None))]
+    fn profile(&self, py: Python<'_>, params: Option<Vec<String>>) -> PyResult<String> {
+        let which = profiled(&self.result, self.shared, params)?;
+        let opts = ProfileOptions::default();
+        let out = py
+            .detach(|| {
+                profile(
+                    &self.model,
+                    &self.spec,
+                    &self.observations,
+                    &self.result,
+                    &which,
+                    &opts,
+                )
+            })
+            .map_err(errors::fit)?;
+        profiles_json(&out)
+    }
+}
+
+/// A multi-condition problem fitted jointly.
+#[pyclass(frozen, module = "neolung._neolung")]
+pub struct ProblemFit {
+    fit: LibProblemFit,
+    json: Value,
+}
+
+/// `fit --problem FILE`: the problem file's conditions fitted jointly.
+#[pyfunction]
+#[pyo3(signature = (path, rtol = None, atol = None))]
+pub fn fit_problem(
+    py: Python<'_>,
+    path: PathBuf,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> PyResult<ProblemFit> {
+    let problem = Problem::read(&path).map_err(errors::value)?;
+    let defaults = Options::default();
+    let solver = Options {
+        sens_error_control: false,
+        ..Options::with_tolerances(rtol.unwrap_or(defaults.rtol), atol.unwrap_or(defaults.atol))
+    };
+    solver.validate().map_err(errors::value)?;
+    let options = ProblemOptions { solver };
+    let fit = py
+        .detach(|| neolung::lung::problem::fit_problem(&problem, &options))
+        .map_err(|e| match e {
+            neolung::lung::problem::ProblemError::Fit(f) => errors::fit(f),
+            other => errors::value(other),
+        })?;
+    let mut v = json::fit(&fit.mechanics_result());
+    insert(&mut v, "problem", path.display().to_string().into());
+    insert(&mut v, "jacobian", problem.jacobian.name().into());
+    insert(&mut v, "solver", problem.method.name().into());
+    insert(&mut v, "fitted_parameters", fit.result.params.len().into());
+    let conditions = serde_json::to_value(&fit.conditions).map_err(errors::value)?;
+    insert(&mut v, "conditions", conditions);
+    Ok(ProblemFit { fit, json: v })
+}
+
+#[pymethods]
+impl ProblemFit {
+    /// The command line's `fit --problem FILE --json` object, as JSON text.
+    fn to_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.json).map_err(errors::value)
+    }
+
+    /// The mechanics' warnings as sentences.
+    fn warnings(&self) -> Vec<String> {
+        sentences(&self.fit.mechanics_result())
+    }
+
+    /// Profiles of `params` (names as fitted: shared ones, or `NAME@ID`; default the shared
+    /// mechanics), as `profile --problem FILE --json`'s JSON text.
+    #[pyo3(signature = (params = None))]
+    fn profile(&self, py: Python<'_>, params: Option<Vec<String>>) -> PyResult<String> {
+        let opts = ProfileOptions::default();
+        let out = py
+            .detach(|| self.fit.profile(params.as_deref(), &opts))
+            .map_err(|e| match e {
+                neolung::lung::problem::ProblemError::Fit(f) => errors::fit(f),
+                other => errors::value(other),
+            })?;
+        profiles_json(&out)
+    }
+}

@@ -1,0 +1,355 @@
+//! The JSON objects of the command line's `--json` outputs, built once here so that the command
+//! line and the Python package give the same fields and the same numbers.
+// Per-parameter vectors are indexed by the positions of the same analysis's parameters.
+#![allow(clippy::indexing_slicing)]
+
+use crate::fit::FitResult;
+use crate::fit::profile::{CHI2_1_95, Profile};
+use crate::ident::Combined;
+use crate::lung::SensParam;
+use crate::lung::design::DesignReport;
+use crate::lung::identify::{ScenarioResult, Subsets};
+use crate::lung::params::{MU_EST, MU_INC};
+use crate::lung::scenario::Scenario;
+use crate::sens::Method;
+use serde_json::{Map, Value, json};
+
+/// What a profile interval is, as the outputs state it.
+///
+/// ```
+/// assert!(neolung::report::json::PROFILE_CONVENTION.contains("3.84"));
+/// ```
+pub const PROFILE_CONVENTION: &str =
+    "95 % profile interval: Δ(rᵀr)/σ̂² ≤ χ²₁,₀.₉₅ = 3.84 (ΔNLL = 1.92); null = open (bound reached)";
+
+/// The names of `params` at positions `idx`.
+///
+/// ```
+/// assert_eq!(neolung::report::json::names(&["a", "b", "c"], &[2, 0]), ["c", "a"]);
+/// ```
+pub fn names<P: ToString>(params: &[P], idx: &[usize]) -> Vec<String> {
+    idx.iter().map(|&j| params[j].to_string()).collect()
+}
+
+/// An object `{name: values(j)}` over `params`.
+///
+/// ```
+/// use serde_json::json;
+/// let v = neolung::report::json::by_name(&["a", "b"], |j| json!(j * 10));
+/// assert_eq!(v, json!({"a": 0, "b": 10}));
+/// ```
+pub fn by_name<P: ToString>(params: &[P], values: impl Fn(usize) -> Value) -> Value {
+    let mut m = Map::new();
+    for (j, p) in params.iter().enumerate() {
+        m.insert(p.to_string(), values(j));
+    }
+    Value::Object(m)
+}
+
+/// One fit (`neolung fit --json`, before the caller adds what it knows of the data).
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let r = fit(&Decay, &FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad), &data).unwrap();
+/// let v = neolung::report::json::fit(&r);
+/// assert_eq!(v["params"][0]["name"], "k");
+/// assert_eq!(v["converged"], true);
+/// ```
+pub fn fit(r: &FitResult) -> Value {
+    let detail = match &r.status {
+        crate::fit::lm::Status::ModelFailure(m) => Value::String(m.clone()),
+        _ => Value::Null,
+    };
+    json!({
+        "params": r.params,
+        "converged": r.converged,
+        "status": r.status.name(),
+        "status_detail": detail,
+        "iterations": r.iterations,
+        "cost": r.cost,
+        "gradient_norm": r.gradient_norm,
+        "history": r.history,
+        "sigma": r.sigma,
+        "dof": r.dof,
+        "correlation": r.correlation,
+        "condition_number": r.condition_number,
+        "warnings": r.warnings,
+        "rhs_evals": r.rhs_evals,
+        "wall_seconds": r.wall_seconds,
+    })
+}
+
+/// One profile: its interval, why each side ended, and its points (the other parameters by name).
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, profile};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = &profile(&Decay, &spec, &data, &r, &[1], &ProfileOptions::default()).unwrap()[0];
+/// let v = neolung::report::json::profile(p);
+/// assert_eq!(v["name"], "y0");
+/// assert!(v["points"][0]["others"]["k"].is_number());
+/// ```
+pub fn profile(p: &Profile) -> Value {
+    let points: Vec<Value> = (p.points.iter())
+        .map(|q| {
+            let others: Map<String, Value> = (p.others.iter().zip(&q.others))
+                .map(|(n, v)| (n.clone(), json!(v)))
+                .collect();
+            json!({"value": q.value, "cost": q.cost, "others": others})
+        })
+        .collect();
+    json!({
+        "name": p.name,
+        "estimate": p.estimate,
+        "profile_low": p.profile_low,
+        "profile_high": p.profile_high,
+        "ends": p.ends,
+        "better": p.better,
+        "points": points,
+    })
+}
+
+/// A fit's object with its profiles: `{convention, threshold, profiles, fit}`.
+///
+/// ```
+/// use serde_json::json;
+/// let v = neolung::report::json::with_profiles(json!({"cost": 1.0}), &[]);
+/// assert_eq!((v["fit"]["cost"].clone(), v["profiles"].clone()), (json!(1.0), json!([])));
+/// ```
+pub fn with_profiles(fit: Value, profiles: &[Profile]) -> Value {
+    json!({
+        "convention": PROFILE_CONVENTION,
+        "threshold": CHI2_1_95,
+        "profiles": profiles.iter().map(profile).collect::<Vec<_>>(),
+        "fit": fit,
+    })
+}
+
+/// `neolung design --json`: `{criterion, designs: [...], ranking: [...]}`, every design with its
+/// criteria, relative SEs and correlation by name, and the ranking best first.
+///
+/// ```
+/// use neolung::lung::design::{Candidates, predict_all};
+/// use neolung::ident::design::Criterion;
+/// use std::path::Path;
+/// let c = Candidates::parse("c.toml", "params = [\"gamma\", \"k\"]\n[[condition]]\nid = \"a\"\nscenario = \"high-cpap\"\n[[design]]\nname = \"one\"\nconditions = [\"a\"]\n", Path::new(".")).unwrap();
+/// let v = neolung::report::json::design(&predict_all(&c, Criterion::D).unwrap());
+/// assert_eq!((v["criterion"].as_str(), v["ranking"][0]["name"].as_str()), (Some("d"), Some("one")));
+/// assert!(v["designs"][0]["relative_se"]["gamma"].is_number());
+/// ```
+pub fn design(report: &DesignReport) -> Value {
+    let designs = (report.designs.iter())
+        .map(|d| {
+            let c = &d.criteria;
+            let by_name = |v: &[Option<f64>]| -> Map<String, Value> {
+                (d.params.iter().zip(v))
+                    .map(|(n, x)| (n.clone(), json!(x)))
+                    .collect()
+            };
+            let null_direction = (c.null_direction.as_ref()).map(|n| {
+                let v: Vec<Option<f64>> = n.iter().map(|x| Some(*x)).collect();
+                by_name(&v)
+            });
+            json!({
+                "name": d.name,
+                "conditions": d.conditions,
+                "observables": d.observables,
+                "sampling": d.sampling,
+                "noise": d.noise,
+                "samples": d.samples,
+                "params": d.params,
+                "identifiable": c.identifiable,
+                "relative_se": by_name(&c.relative_se),
+                "log_det": c.log_det,
+                "a_criterion": c.a_criterion,
+                "e_criterion": c.e_criterion,
+                "condition_number": c.condition_number,
+                "max_correlation": c.max_correlation,
+                "null_direction": null_direction,
+                "fisher": {"params": d.params, "matrix": c.fisher},
+            })
+        })
+        .collect::<Vec<_>>();
+    let ranked = report.ranking.iter().filter_map(|&i| report.designs.get(i));
+    let ranking = (ranked.enumerate())
+        .map(|(rank, d)| {
+            json!({
+                "rank": rank + 1,
+                "name": d.name,
+                "criterion": report.criterion.name(),
+                "value": report.criterion.value(&d.criteria),
+                "identifiable": d.criteria.identifiable,
+            })
+        })
+        .collect::<Vec<_>>();
+    json!({"criterion": report.criterion.name(), "designs": designs, "ranking": ranking})
+}
+
+/// Which subset methods beside the paper's SVD/QR an identification reports.
+///
+/// ```
+/// let m = neolung::report::json::SubsetMethods { correlation: true, subspace: false };
+/// assert!(m.any());
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SubsetMethods {
+    /// Structured correlation.
+    pub correlation: bool,
+    /// The Hessian subspace method.
+    pub subspace: bool,
+}
+
+impl SubsetMethods {
+    /// Whether either is asked for.
+    ///
+    /// ```
+    /// assert!(!neolung::report::json::SubsetMethods::default().any());
+    /// ```
+    pub fn any(self) -> bool {
+        self.correlation || self.subspace
+    }
+}
+
+/// One scenario's subsets by the methods asked for.
+///
+/// ```
+/// use neolung::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
+/// use neolung::lung::scenario::Scenario;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::lung::SensParam;
+/// use neolung::report::json::{SubsetMethods, subsets_json};
+/// use neolung::sens::Method;
+/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
+/// let r = scenario(Scenario::HighNone, &Scenario::HighNone.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
+/// let s = subsets(&r, 0.95, SUBSPACE_EXHAUSTIVE).unwrap();
+/// let v = subsets_json(&wrt, Scenario::HighNone, &s, SubsetMethods { correlation: true, subspace: false });
+/// assert_eq!((v["svdqr"].as_array().unwrap().len(), v["subspace"].is_null()), (2, true));
+/// ```
+pub fn subsets_json(
+    params: &[SensParam],
+    scenario: Scenario,
+    s: &Subsets,
+    methods: SubsetMethods,
+) -> Value {
+    use crate::ident::subsets::Dropped;
+    let name = |j: usize| params.get(j).map_or(j.to_string(), ToString::to_string);
+    let mut v = json!({ "scenario": scenario.name(), "svdqr": names(params, &s.svdqr) });
+    let Some(o) = v.as_object_mut() else {
+        return v;
+    };
+    if methods.correlation {
+        let dropped: Vec<Value> = (s.correlation.dropped.iter())
+            .map(|d| match d {
+                Dropped::RankDeficient { param, sigma_ratio } => {
+                    json!({"param": name(*param), "reason": "rank-deficient", "sigma_ratio": sigma_ratio})
+                }
+                Dropped::Correlated { param, with, correlation } => {
+                    json!({"param": name(*param), "reason": "correlated", "with": name(*with), "correlation": correlation})
+                }
+            })
+            .collect();
+        let c = json!({
+            "subset": names(params, &s.correlation.subset),
+            "dropped": dropped,
+            "max_correlation": s.correlation.max_correlation,
+        });
+        o.insert("correlation".into(), c);
+    }
+    if methods.subspace {
+        let sub = json!({
+            "subset": names(params, &s.subspace.subset),
+            "largest_angle_degrees": s.subspace.largest_angle_degrees,
+            "search": s.subspace.search,
+            "evaluated": s.subspace.evaluated,
+        });
+        o.insert("subspace".into(), sub);
+    }
+    v
+}
+
+/// `neolung identify --json`: the six scenarios' rankings and subsets over the 20 analysed
+/// parameters, combined into μ_sens and μ_est (beside the paper's μ_est).
+///
+/// ```no_run
+/// use neolung::lung::identify::all_scenarios;
+/// use neolung::lung::simulation::SimConfig;
+/// use neolung::report::json::{SubsetMethods, identify};
+/// use neolung::sens::Method;
+/// let (results, combined) = all_scenarios(&SimConfig::default(), Method::Ad).unwrap();
+/// let v = identify(Method::Ad, &results, &combined, &[], SubsetMethods::default());
+/// assert_eq!(v["mu_est"].as_array().unwrap().len(), 6);
+/// ```
+pub fn identify(
+    method: Method,
+    results: &[ScenarioResult],
+    c: &Combined,
+    subsets: &[Subsets],
+    methods: SubsetMethods,
+) -> Value {
+    let params: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    let all: Vec<usize> = (0..params.len()).collect();
+    let scenarios: Vec<Value> = (results.iter())
+        .map(|r| {
+            json!({
+                "scenario": r.scenario.name(),
+                "rank": by_name(&params, |j| json!(r.analysis.rank[j])),
+                "composite": by_name(&params, |j| json!(r.analysis.composite[j])),
+                "subset": names(&params, &r.analysis.subset),
+                "numerical_rank": r.analysis.numerical_rank,
+                "singular_values": r.analysis.singular_values,
+            })
+        })
+        .collect();
+    let subsets: Vec<Value> = (subsets.iter().zip(results))
+        .map(|(s, r)| subsets_json(&params, r.scenario, s, methods))
+        .collect();
+    json!({
+        "method": method.name(),
+        "params": names(&params, &all),
+        "scenarios": scenarios,
+        "subsets": subsets,
+        "average_rank": by_name(&params, |j| json!(c.average_rank[j])),
+        "average_composite": by_name(&params, |j| json!(c.average_composite[j])),
+        "chosen_count": by_name(&params, |j| json!(c.chosen_count[j])),
+        "order": names(&params, &c.order),
+        "gaps_after": c.gaps,
+        "mu_sens": names(&params, &c.sensitive),
+        "mu_est": names(&params, &c.estimated),
+        "paper_mu_est": MU_EST.map(|p| p.name()),
+    })
+}
+
+/// `neolung scenarios --json` (without a configuration file): the six scenarios, the parameter
+/// table (name, symbol, unit, nominal value, role, allowed values) and the derived quantities.
+///
+/// ```
+/// let v = neolung::report::json::scenarios();
+/// assert_eq!(v["scenarios"].as_array().unwrap().len(), 6);
+/// assert_eq!(v["parameters"][0]["name"], "TLC");
+/// ```
+pub fn scenarios() -> Value {
+    use crate::lung::params::{DERIVED, PARAMS};
+    json!({
+        "scenarios": Scenario::ALL.iter().map(|s| json!({
+            "name": s.name(),
+            "label": s.label(),
+            "published_initial_pel": s.published_pel0(),
+            "overrides": s.overrides().iter().map(|(p, v)| json!({"name": p.name(), "value": v})).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "parameters": PARAMS.iter().map(|p| json!({
+            "name": p.name, "symbol": p.symbol, "unit": p.unit, "nominal": p.nominal,
+            "role": p.role, "allowed": p.domain.describe(), "description": p.description,
+        })).collect::<Vec<_>>(),
+        "derived": DERIVED.iter().map(|(n, sym, unit, formula)| json!({
+            "name": n, "symbol": sym, "unit": unit, "formula": formula,
+        })).collect::<Vec<_>>(),
+    })
+}
