@@ -188,3 +188,25 @@ pub fn design(py: Python<'_>, candidates: PathBuf, criterion: &str) -> PyResult<
         .map_err(errors::value)?;
     text(&json::design(&report))
 }
+
+/// The library's own time for what `Model(scenario).sensitivities(t)` computes (the 20
+/// analysed parameters, exact, on the paper's grid to 4 s): `repetitions` calls of
+/// `neolung::lung::identify::sensitivities` from Rust, each timed whole (its result dropped
+/// included), in seconds. For `python/benchmarks/overhead.py`.
+#[pyfunction]
+pub fn _library_seconds(py: Python<'_>, scenario: &str, repetitions: usize) -> PyResult<Vec<f64>> {
+    let s = Scenario::from_name(scenario).map_err(errors::value)?;
+    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
+    let cfg = SimConfig::default();
+    let params = s.params();
+    py.detach(|| {
+        (0..repetitions)
+            .map(|_| {
+                let start = std::time::Instant::now();
+                let r = pipeline::sensitivities(s, &params, &wrt, &cfg, neolung::sens::Method::Ad);
+                drop(r.map_err(errors::pipeline)?);
+                Ok(start.elapsed().as_secs_f64())
+            })
+            .collect()
+    })
+}

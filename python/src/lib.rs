@@ -27,5 +27,6 @@ fn _neolung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::gsa, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::design, m)?)?;
     m.add_function(wrap_pyfunction!(fitting::fit_problem, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::_library_seconds, m)?)?;
     Ok(())
 }

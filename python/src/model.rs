@@ -4,12 +4,16 @@
 use crate::errors;
 use crate::fitting::{Data, Fit, FitArgs, fit_model};
 use nalgebra::DMatrix;
+use neolung::breathing::Waveform;
+use neolung::breathing::file::Marked;
+use neolung::breathing::generate::Variability;
 use neolung::lung::model::STATE_NAMES;
 use neolung::lung::params::{MU_INC, ParamId, ParamSet};
+use neolung::lung::recording::{self, PatternSource};
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::InitialPel;
 use neolung::lung::{LungModel, SensParam};
-use neolung::model::{ParametricModel, WithStates, solve};
+use neolung::model::{ParametricModel, solve};
 use neolung::ode::Options;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 use neolung::sens::{Method, Sensitivities as LibSensitivities};
@@ -17,6 +21,7 @@ use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyInt, PyString};
+use std::path::Path;
 use std::path::PathBuf;
 
 /// A scenario of the lung model, resolved: its parameter table, initial P_el and integrator
@@ -231,6 +236,77 @@ impl Model {
         ))
     }
 
+    /// One solve breathing a pattern (`simulate --breathing`): `regular`, `variable` (with
+    /// `period_cv`, `amplitude_cv` and sighs at `sighs`, drawn from `seed`) or a CSV file of
+    /// marked breaths. `(t, x, y, onsets, amplitudes)`.
+    #[pyo3(signature = (t, breathing, waveform = "sine", inspiratory_fraction = 0.4, seed = 2019, period_cv = 0.15, amplitude_cv = 0.10, sighs = None))]
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    fn simulate_breathing<'py>(
+        &self,
+        py: Python<'py>,
+        t: PyReadonlyArray1<'py, f64>,
+        breathing: &str,
+        waveform: &str,
+        inspiratory_fraction: f64,
+        seed: u64,
+        period_cv: f64,
+        amplitude_cv: f64,
+        sighs: Option<Vec<f64>>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Vec<f64>,
+        Vec<f64>,
+    )> {
+        let t = times(&t)?;
+        let waveform = Waveform::from_name(waveform).map_err(errors::value)?;
+        let source = match breathing.trim() {
+            "regular" => PatternSource::Regular,
+            "variable" => PatternSource::Variable(Variability {
+                period_cv,
+                amplitude_cv,
+                sighs_at: sighs.unwrap_or_default(),
+                ..Variability::default()
+            }),
+            file => PatternSource::Marked(Marked::read(Path::new(file)).map_err(errors::value)?),
+        };
+        let span = (
+            t.first().copied().unwrap_or(0.0),
+            t.last().copied().unwrap_or(0.0),
+        );
+        let p = recording::pattern(
+            &source,
+            waveform,
+            inspiratory_fraction,
+            &self.params,
+            span,
+            seed,
+        )
+        .map_err(errors::value)?;
+        let sim = py
+            .detach(|| {
+                recording::simulate_pattern(self.scenario, &self.params, &p, &t, &self.solver)
+            })
+            .map_err(errors::fit)?;
+        let volume = self.model.observable_names().len() > 2;
+        let ny = if volume { 3 } else { 2 };
+        let (nt, nx) = (sim.t.len(), STATE_NAMES.len());
+        let x = Array2::from_shape_fn((nt, nx), |(i, k)| sim.states[i][k]);
+        let y = Array2::from_shape_fn((nt, ny), |(i, k)| match k {
+            0 => sim.states[i][0],
+            1 => sim.outputs[i].ppl,
+            _ => sim.outputs[i].va - sim.frc_ml,
+        });
+        Ok((
+            sim.t.into_pyarray(py),
+            x.into_pyarray(py),
+            y.into_pyarray(py),
+            p.onsets().to_vec(),
+            p.amplitudes().to_vec(),
+        ))
+    }
+
     /// Sensitivities of the states and observables at `t` with respect to `params` (default:
     /// the 20 analysed), by `method`.
     #[pyo3(signature = (t, params = None, method = "ad", fd_step = None, error_control = true))]
@@ -266,11 +342,13 @@ impl Model {
             sens_error_control: error_control,
             ..self.solver.clone()
         };
-        let observed = WithStates::new(&self.model, STATE_NAMES);
-        let s = py
-            .detach(|| method.sensitivities(&observed, &idx, &t, &solver))
+        let parts = py
+            .detach(|| {
+                let s = method.sensitivities(&self.model, &idx, &t, &solver)?;
+                Ok(Parts::new(s))
+            })
             .map_err(errors::sens)?;
-        Ok(Sensitivities::new(py, s, STATE_NAMES.len(), method.name()))
+        Ok(Sensitivities::new(py, parts, method.name()))
     }
 
     /// Fits a recording: a CSV file (`data`) or columns `t`, `flow`, `ppl` (and `volume`).
@@ -334,7 +412,6 @@ impl Model {
 pub struct Sensitivities {
     /// The observables' part (what Ŝ is made of).
     observed: LibSensitivities,
-    state_names: Vec<String>,
     t: Py<PyArray1<f64>>,
     x: Py<PyArray2<f64>>,
     y: Py<PyArray2<f64>>,
@@ -343,53 +420,56 @@ pub struct Sensitivities {
     method: &'static str,
 }
 
-/// The arrays of [`Sensitivities`], in C order, built without the interpreter.
-struct Flat {
+/// The parts of [`Sensitivities`], built without the interpreter: the arrays in C order.
+struct Parts {
+    observed: LibSensitivities,
     x: Array2<f64>,
     y: Array2<f64>,
     sx: Array3<f64>,
     sy: Array3<f64>,
 }
 
-/// Series `range` of `s` as values (n_t, n) and unscaled sensitivities (n_t, n_p, n).
-fn flat(s: &LibSensitivities, range: std::ops::Range<usize>) -> (Array2<f64>, Array3<f64>) {
-    let (nt, np, n) = (s.t.len(), s.params.len(), range.len());
-    let mut values = vec![0.0; nt * n];
-    let mut d = vec![0.0; nt * np * n];
-    // Read each series' rows contiguously; write with the series' stride.
-    for (k, series) in range.enumerate() {
-        for (i, (&v, row)) in s.y[series].iter().zip(&s.d[series]).enumerate() {
-            values[i * n + k] = v;
-            for (j, (&dv, &mu)) in row.iter().zip(&s.param_values).enumerate() {
-                d[(i * np + j) * n + k] = dv / mu;
+impl Parts {
+    fn new(mut s: LibSensitivities) -> Parts {
+        let (nt, np) = (s.t.len(), s.params.len());
+        let states = s.states.take().unwrap_or_default();
+        let nx = states.n;
+        let mu = &s.param_values;
+        // Unscaled: the relative μ_j ∂x/∂μ_j over μ_j (no μ_j is zero: refused before).
+        let mut sx = Vec::with_capacity(states.d.len());
+        for row in states.d.chunks_exact((nx * np).max(1)) {
+            for (part, &m) in row.chunks_exact(nx.max(1)).zip(mu) {
+                sx.extend(part.iter().map(|v| v / m));
             }
         }
+        let ny = s.y.len();
+        let mut y = Vec::with_capacity(nt * ny);
+        let mut sy = Vec::with_capacity(nt * np * ny);
+        for i in 0..nt {
+            y.extend(s.y.iter().map(|yk| yk[i]));
+            for (j, &m) in mu.iter().enumerate() {
+                sy.extend(s.d.iter().map(|dk| dk[i][j] / m));
+            }
+        }
+        Parts {
+            x: Array2::from_shape_vec((nt, nx), states.x).unwrap_or_default(),
+            y: Array2::from_shape_vec((nt, ny), y).unwrap_or_default(),
+            sx: Array3::from_shape_vec((nt, np, nx), sx).unwrap_or_default(),
+            sy: Array3::from_shape_vec((nt, np, ny), sy).unwrap_or_default(),
+            observed: s,
+        }
     }
-    let values = Array2::from_shape_vec((nt, n), values).unwrap_or_default();
-    let d = Array3::from_shape_vec((nt, np, n), d).unwrap_or_default();
-    (values, d)
 }
 
 impl Sensitivities {
-    /// From sensitivities of the states (the first `states` series) and the observables.
-    fn new(py: Python<'_>, mut s: LibSensitivities, states: usize, method: &'static str) -> Self {
-        let all = s.outputs.len();
-        let f = py.detach(|| {
-            let (x, sx) = flat(&s, 0..states);
-            let (y, sy) = flat(&s, states..all);
-            Flat { x, y, sx, sy }
-        });
-        let state_names: Vec<String> = s.outputs.drain(..states).collect();
-        s.y = s.y.split_off(states);
-        s.d = s.d.split_off(states);
+    fn new(py: Python<'_>, p: Parts, method: &'static str) -> Self {
         Sensitivities {
-            t: s.t.clone().into_pyarray(py).unbind(),
-            x: f.x.into_pyarray(py).unbind(),
-            y: f.y.into_pyarray(py).unbind(),
-            sx: f.sx.into_pyarray(py).unbind(),
-            sy: f.sy.into_pyarray(py).unbind(),
-            observed: s,
-            state_names,
+            t: p.observed.t.clone().into_pyarray(py).unbind(),
+            x: p.x.into_pyarray(py).unbind(),
+            y: p.y.into_pyarray(py).unbind(),
+            sx: p.sx.into_pyarray(py).unbind(),
+            sy: p.sy.into_pyarray(py).unbind(),
+            observed: p.observed,
             method,
         }
     }
@@ -434,8 +514,8 @@ impl Sensitivities {
     }
     /// The states' names.
     #[getter]
-    fn state_names(&self) -> Vec<String> {
-        self.state_names.clone()
+    fn state_names(&self) -> Vec<&'static str> {
+        STATE_NAMES.to_vec()
     }
     /// The observables' names.
     #[getter]

@@ -82,6 +82,11 @@ def test_methods_agree_and_scaled_is_relative():
     central = m.sensitivities(T, params="gamma,k,dw", method="central")
     assert central.method == "central"
     np.testing.assert_allclose(central.sy, ad.sy, atol=2e-3 * np.abs(ad.sy).max())
+    for k in range(4):
+        scale = np.abs(ad.sx[:, :, k]).max()
+        np.testing.assert_allclose(central.sx[:, :, k], ad.sx[:, :, k], atol=2e-3 * scale)
+    # The real solve (FD) and the dual one (AD) step differently: equal to the tolerance.
+    np.testing.assert_allclose(central.x, ad.x, atol=1e-5 * np.abs(ad.x).max())
     # Ŝ is μ_j ∂y/∂μ_j / max|y| on the window, observable by observable.
     S = ad.scaled()
     w = (T >= 2.0 - 1e-9) & (T < 4.0 - 1e-9)
@@ -201,3 +206,38 @@ def test_solve_error_is_a_runtime_error():
         m.simulate(T)
     with pytest.raises(neolung.SolveError):
         m.sensitivities(T, params="k")
+
+
+def test_quickstart_example_runs(tmp_path):
+    import pathlib
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).resolve().parents[1] / "examples" / "quickstart.py"
+    out = subprocess.run([sys.executable, str(script), str(tmp_path / "q.png")], check=True,
+                         capture_output=True, text=True)
+    assert "gamma" in out.stdout
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return
+    assert (tmp_path / "q.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("page", ["README.md", "docs/python.md"])
+def test_documented_example_runs(tmp_path, page):
+    """The Python example of the README and of the guide's page, as written (run beside a link
+    to examples/)."""
+    import pathlib
+    import re
+    import subprocess
+    import sys
+
+    pytest.importorskip("matplotlib")
+    repo = pathlib.Path(__file__).resolve().parents[2]
+    text = (repo / page).read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    (tmp_path / "examples").symlink_to(repo / "examples")
+    subprocess.run([sys.executable, "-c", "import matplotlib; matplotlib.use('Agg')\n" + code],
+                   check=True, cwd=tmp_path, capture_output=True)
+    assert (tmp_path / "dVdot_dgamma.png").exists()

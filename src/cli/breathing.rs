@@ -3,7 +3,7 @@
 use super::fit::{fit_json, print_fit_table, print_profiles, progress, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::breathing::file::Marked;
-use neolung::breathing::generate::{Variability, variable};
+use neolung::breathing::generate::Variability;
 use neolung::breathing::{Pattern, Waveform};
 use neolung::data::{Needs, Recording};
 use neolung::fit::profile::ProfileOptions;
@@ -11,12 +11,11 @@ use neolung::fit::{JacobianKind, Solver};
 use neolung::fsutil::write_atomic;
 use neolung::lung::params::{ParamId, ParamSet};
 use neolung::lung::recording::{
-    BreathingOptions, PatternSimulation, RecordingFit, SHARED, Source, fit_recording,
-    simulate_pattern,
+    self, BreathingOptions, PatternSimulation, PatternSource, RecordingFit, SHARED, Source,
+    fit_recording, simulate_pattern,
 };
 use neolung::lung::scenario::Scenario;
 use neolung::ode::Options;
-use rand::RngExt;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -270,45 +269,18 @@ pub(super) struct SimulateInput<'a> {
 
 /// The pattern `simulate --breathing` asks for, covering the output grid.
 fn pattern(input: &SimulateInput<'_>) -> Result<Pattern> {
-    let (t0, t1) = (
+    let span = (
         input.grid.first().copied().unwrap_or(0.0),
         input.grid.last().copied().unwrap_or(0.0),
     );
-    let period = 60.0 / input.params.get(ParamId::RR);
-    let amus = input.params.get(ParamId::Amus);
-    let p = match input.source.trim() {
-        "regular" => {
-            let n = ((t1 - t0) / period).ceil() as usize + 1;
-            Pattern::regular(input.waveform, period, amus, n, input.phi)?
-        }
-        "variable" => {
-            // A recording starts anywhere in a breath.
-            let phase: f64 = neolung::fit::rng(input.seed, 1).random();
-            let v = Variability {
-                mean_period: period,
-                amplitude: amus,
-                ..input.variability.clone()
-            };
-            let from = t0 - phase * period;
-            variable(
-                input.waveform,
-                input.phi,
-                (from, t1),
-                &v,
-                &mut neolung::fit::rng(input.seed, 0),
-            )?
-        }
-        file => {
-            let m = Marked::read(Path::new(file))?;
-            let n = m.onsets.len() - 1;
-            let amps = m
-                .amplitudes
-                .map_or(vec![amus; n], |a| a.into_iter().take(n).collect());
-            Pattern::new(input.waveform, m.onsets, amps, input.phi)
-                .with_context(|| format!("breathing file {file}"))?
-        }
+    let source = match input.source.trim() {
+        "regular" => PatternSource::Regular,
+        "variable" => PatternSource::Variable(input.variability.clone()),
+        file => PatternSource::Marked(Marked::read(Path::new(file))?),
     };
-    Ok(p)
+    let (w, phi) = (input.waveform, input.phi);
+    let p = recording::pattern(&source, w, phi, &input.params, span, input.seed);
+    p.with_context(|| format!("breathing {}", input.source))
 }
 
 pub(super) fn simulate_breathing(input: SimulateInput<'_>) -> Result<()> {

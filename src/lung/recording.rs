@@ -754,3 +754,75 @@ pub fn simulate_pattern(
         stats: sol.stats,
     })
 }
+
+/// Where a simulated breathing pattern comes from (`simulate --breathing`).
+///
+/// ```
+/// use neolung::lung::recording::PatternSource;
+/// assert_eq!(PatternSource::Regular, PatternSource::Regular);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum PatternSource {
+    /// The paper's: every breath of period 60/RR and amplitude A_mus.
+    Regular,
+    /// Breath-to-breath variability and sighs ([`generate::variable`]), starting anywhere in a
+    /// breath.
+    ///
+    /// [`generate::variable`]: crate::breathing::generate::variable
+    Variable(crate::breathing::generate::Variability),
+    /// Marked breaths: onsets, and amplitudes where given (else A_mus).
+    Marked(Marked),
+}
+
+/// The breathing pattern of `source` over the output times `span` (s) for a scenario's `params`
+/// (its RR and A_mus set the mean period and amplitude), with `waveform` and inspiratory
+/// fraction `phi`; `seed` fixes a variable pattern's draws (and its starting phase).
+///
+/// ```
+/// use neolung::breathing::Waveform;
+/// use neolung::breathing::generate::Variability;
+/// use neolung::lung::recording::{PatternSource, pattern};
+/// use neolung::lung::scenario::Scenario;
+/// let p = Scenario::LowNone.params();
+/// let regular = pattern(&PatternSource::Regular, Waveform::Sine, 0.4, &p, (0.0, 5.0), 1).unwrap();
+/// assert_eq!(regular.breaths(), 6); // ⌈5 s / 1 s⌉ + 1
+/// let v = PatternSource::Variable(Variability::default());
+/// let a = pattern(&v, Waveform::Sine, 0.4, &p, (0.0, 30.0), 7).unwrap();
+/// assert_eq!(a.onsets(), pattern(&v, Waveform::Sine, 0.4, &p, (0.0, 30.0), 7).unwrap().onsets());
+/// assert!(a.onsets()[0] <= 0.0);
+/// ```
+pub fn pattern(
+    source: &PatternSource,
+    waveform: Waveform,
+    phi: f64,
+    params: &ParamSet,
+    (t0, t1): (f64, f64),
+    seed: u64,
+) -> Result<Pattern, crate::breathing::BreathingError> {
+    use rand::RngExt as _;
+    let period = 60.0 / params.get(ParamId::RR);
+    let amus = params.get(ParamId::Amus);
+    match source {
+        PatternSource::Regular => {
+            let n = ((t1 - t0) / period).ceil() as usize + 1;
+            Pattern::regular(waveform, period, amus, n, phi)
+        }
+        PatternSource::Variable(variability) => {
+            // A recording starts anywhere in a breath.
+            let phase: f64 = fit::rng(seed, 1).random();
+            let v = crate::breathing::generate::Variability {
+                mean_period: period,
+                amplitude: amus,
+                ..variability.clone()
+            };
+            let span = (t0 - phase * period, t1);
+            crate::breathing::generate::variable(waveform, phi, span, &v, &mut fit::rng(seed, 0))
+        }
+        PatternSource::Marked(m) => {
+            let n = m.onsets.len().saturating_sub(1);
+            let amps =
+                (m.amplitudes.clone()).map_or(vec![amus; n], |a| a.into_iter().take(n).collect());
+            Pattern::new(waveform, m.onsets.clone(), amps, phi)
+        }
+    }
+}

@@ -41,11 +41,9 @@
 #![allow(clippy::indexing_slicing)]
 
 mod dispatch;
-mod states;
 mod system;
 
 pub use dispatch::{DirectionVisitor, Dispatch, MAX_DIRECTIONS, StateCount, Widths};
-pub use states::WithStates;
 pub use system::{System, seeded};
 
 use crate::ode::{self, IntegrationError, Options, RhsError, Side, Stats, TimeTerms, Trajectory};

@@ -9,7 +9,7 @@
 // Indices run over the directions of the solve (j < n ≤ M).
 #![allow(clippy::indexing_slicing)]
 
-use super::{SensError, Sensitivities, wrt_names};
+use super::{SensError, Sensitivities, StateSensitivities, wrt_names};
 use crate::model::{
     DirectionVisitor, Dispatch, MAX_DIRECTIONS, ParametricModel, SolveError, System, Widths,
     model_stops, observe, seeded,
@@ -160,12 +160,25 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for Run<'_, Mo, N>
                 dk.push((0..n).map(|j| v.deriv(j)).collect());
             }
         }
+        let states = StateSensitivities {
+            n: N,
+            params: n,
+            x: sol
+                .y
+                .iter()
+                .flat_map(|yi| yi.iter().map(|v| v.re()))
+                .collect(),
+            d: (sol.y.iter())
+                .flat_map(|yi| (0..n).flat_map(move |j| yi.iter().map(move |v| v.deriv(j))))
+                .collect(),
+        };
         let solved = Solved {
             names,
             outputs,
             t: sol.t,
             y,
             d,
+            states: Some(states),
             stats: sol.stats,
         };
         solved.checked(p, wrt, start)
@@ -202,6 +215,8 @@ pub(super) struct Solved {
     pub y: Vec<Vec<f64>>,
     /// `d[k][i][j]`.
     pub d: Vec<Vec<Vec<f64>>>,
+    /// The states and their sensitivities, where the solve has them.
+    pub states: Option<StateSensitivities>,
     /// Integrator work.
     pub stats: crate::ode::Stats,
 }
@@ -232,6 +247,7 @@ impl Solved {
             t: self.t,
             y: self.y,
             d: self.d,
+            states: self.states,
             stats: self.stats,
             wall_seconds: start.elapsed().as_secs_f64(),
         })

@@ -125,6 +125,7 @@ pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
         t: real.t,
         y,
         d,
+        states: None,
         stats,
     };
     solved.checked(p, wrt, start)

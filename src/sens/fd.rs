@@ -8,7 +8,7 @@
 // return one row per requested output time.
 #![allow(clippy::indexing_slicing)]
 
-use super::{SensError, Sensitivities, wrt_names};
+use super::{SensError, Sensitivities, StateSensitivities, wrt_names};
 use crate::model::{ModelSolution, ParametricModel, solve};
 use crate::ode::{Options, Stats};
 use serde::Serialize;
@@ -175,32 +175,42 @@ pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
     let params = wrt_names(wrt, &names)?;
     let mut stats = Stats::default();
     let nominal = run(model, p, times, opts, &mut stats)?;
-    let y = nominal.observables;
     let n_t = nominal.t.len();
-    let mut d = vec![vec![vec![0.0; wrt.len()]; n_t]; y.len()];
+    let np = wrt.len();
+    let mut d = vec![vec![vec![0.0; np]; n_t]; nominal.observables.len()];
+    let mut dx = vec![0.0; n_t * np * N];
     for (j, &i) in wrt.iter().enumerate() {
         let mu = p.get(i).copied().unwrap_or(f64::NAN);
         let h = fd.increment(&names[i], mu)?;
-        let perturbed = |dir: f64, stats: &mut Stats| -> Result<Vec<Vec<f64>>, SensError> {
+        let perturbed = |dir: f64, stats: &mut Stats| -> Result<ModelSolution<N>, SensError> {
             let mut q = p.to_vec();
             q[i] = fd.perturb(mu, h, dir);
-            Ok(run(model, &q, times, opts, stats)?.observables)
+            run(model, &q, times, opts, stats)
         };
         // A relative step μh in μ is a step h in ln μ to first order; both give μ ∂y/∂μ.
-        let (plus, minus, denom) = match fd.scheme {
-            Scheme::Forward => (perturbed(1.0, &mut stats)?, y.clone(), h),
-            Scheme::Central => (
-                perturbed(1.0, &mut stats)?,
-                perturbed(-1.0, &mut stats)?,
-                2.0 * h,
-            ),
+        let plus = perturbed(1.0, &mut stats)?;
+        let (minus, denom) = match fd.scheme {
+            Scheme::Forward => (None, h),
+            Scheme::Central => (Some(perturbed(-1.0, &mut stats)?), 2.0 * h),
         };
+        let minus = minus.as_ref().unwrap_or(&nominal);
         for (k, dk) in d.iter_mut().enumerate() {
             for (t, dkt) in dk.iter_mut().enumerate() {
-                dkt[j] = (plus[k][t] - minus[k][t]) / denom;
+                dkt[j] = (plus.observables[k][t] - minus.observables[k][t]) / denom;
+            }
+        }
+        for (t, (a, b)) in plus.states.iter().zip(&minus.states).enumerate() {
+            for k in 0..N {
+                dx[(t * np + j) * N + k] = (a[k] - b[k]) / denom;
             }
         }
     }
+    let states = StateSensitivities {
+        n: N,
+        params: np,
+        x: nominal.states.iter().flatten().copied().collect(),
+        d: dx,
+    };
     Ok(Sensitivities {
         params,
         param_values: wrt
@@ -209,8 +219,9 @@ pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
             .collect(),
         outputs: model.observable_names(),
         t: nominal.t,
-        y,
+        y: nominal.observables,
         d,
+        states: Some(states),
         stats,
         wall_seconds: start.elapsed().as_secs_f64(),
     })

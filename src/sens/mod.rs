@@ -114,8 +114,60 @@ pub struct Sensitivities {
     pub d: Vec<Vec<Vec<f64>>>,
     /// Integrator work (summed over all solves for finite differences).
     pub stats: Stats,
+    /// The states' values and relative sensitivities at the same times (exact and
+    /// finite-difference computations fill them; the banded one leaves them out).
+    pub states: Option<StateSensitivities>,
     /// Wall time (s).
     pub wall_seconds: f64,
+}
+
+/// The states along the solve of a [`Sensitivities`] and their relative sensitivities, flat in
+/// C order (time, then parameter, then state): what AMICI calls `x` and, unscaled, `sx`.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::ad;
+/// let s = ad::sensitivities(&Decay, &[0, 1], &[0.0, 1.0], &Options::default()).unwrap();
+/// let x = s.states.unwrap();
+/// assert_eq!((x.n, x.x.len(), x.d.len()), (1, 2, 4));
+/// // Decay observes its state: the state's sensitivities are the observable's.
+/// assert_eq!((x.value(1, 0), x.sensitivity(1, 0, 0)), (s.y[0][1], s.d[0][1][0]));
+/// ```
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StateSensitivities {
+    /// The number of states.
+    pub n: usize,
+    /// The number of parameters.
+    pub params: usize,
+    /// `x[i·n + k]`: state k at the i-th output time.
+    pub x: Vec<f64>,
+    /// `d[(i·params + j)·n + k] = μ_j ∂x_k(t_i)/∂μ_j`.
+    pub d: Vec<f64>,
+}
+
+impl StateSensitivities {
+    /// State `k` at output `i`.
+    ///
+    /// ```
+    /// use neolung::sens::StateSensitivities;
+    /// let s = StateSensitivities { n: 2, params: 1, x: vec![1.0, 2.0], d: vec![0.5, 0.25] };
+    /// assert_eq!(s.value(0, 1), 2.0);
+    /// ```
+    pub fn value(&self, i: usize, k: usize) -> f64 {
+        self.x.get(i * self.n + k).copied().unwrap_or(f64::NAN)
+    }
+
+    /// μ_j ∂x_k/∂μ_j at output `i`.
+    ///
+    /// ```
+    /// use neolung::sens::StateSensitivities;
+    /// let s = StateSensitivities { n: 2, params: 1, x: vec![1.0, 2.0], d: vec![0.5, 0.25] };
+    /// assert_eq!(s.sensitivity(0, 0, 1), 0.25);
+    /// ```
+    pub fn sensitivity(&self, i: usize, j: usize, k: usize) -> f64 {
+        (self.d.get((i * self.params + j) * self.n + k).copied()).unwrap_or(f64::NAN)
+    }
 }
 
 impl Sensitivities {

@@ -72,6 +72,8 @@ class Simulation:
         self.y = y
         self.state_names = state_names
         self.observable_names = observable_names
+        self.onsets: Optional[np.ndarray] = None
+        self.amplitudes: Optional[np.ndarray] = None
 
     def to_dataframe(self) -> Any:
         """The states and observables as a pandas DataFrame indexed by ``t`` (needs pandas)."""
@@ -266,10 +268,29 @@ class Model:
         """The parameter values by name (all, or ``names``)."""
         return self._m.parameter_values(_names(names))
 
-    def simulate(self, t: Sequence[float]) -> Simulation:
-        """Solves at the output times ``t`` (s, non-decreasing, from 0)."""
-        tt, x, y = self._m.simulate(_array(t, "t"))
-        return Simulation(tt, x, y, self.state_names, self.observable_names)
+    def simulate(self, t: Sequence[float], breathing: Optional[PathLike] = None,
+                 waveform: str = "sine", inspiratory_fraction: float = 0.4, seed: int = 2019,
+                 period_cv: float = 0.15, amplitude_cv: float = 0.10,
+                 sighs: Optional[Sequence[float]] = None) -> Simulation:
+        """Solves at the output times ``t`` (s, non-decreasing, from 0).
+
+        With ``breathing`` (as ``simulate --breathing``): ``"regular"``, ``"variable"`` (each
+        breath's period and amplitude drawn with coefficients of variation ``period_cv`` and
+        ``amplitude_cv``, sighs at the times ``sighs``, all from ``seed``) or a CSV file of
+        marked breaths, with ``waveform`` and ``inspiratory_fraction``; the simulation then
+        starts from the static balance before the first breath and carries the pattern's
+        ``onsets`` and ``amplitudes``.
+        """
+        if breathing is None:
+            tt, x, y = self._m.simulate(_array(t, "t"))
+            return Simulation(tt, x, y, self.state_names, self.observable_names)
+        tt, x, y, onsets, amplitudes = self._m.simulate_breathing(
+            _array(t, "t"), os.fspath(breathing), waveform, inspiratory_fraction, seed,
+            period_cv, amplitude_cv, list(sighs) if sighs is not None else None)
+        sim = Simulation(tt, x, y, self.state_names, self.observable_names)
+        sim.onsets = np.array(onsets)
+        sim.amplitudes = np.array(amplitudes)
+        return sim
 
     def sensitivities(self, t: Sequence[float], params: Union[None, str, Iterable[str]] = None,
                       method: str = "ad", fd_step: Optional[float] = None,

@@ -1,0 +1,138 @@
+"""Python's numbers against the command line's, computed by the neolung binary in another
+process: sensitivities to 1e-9 relative, fits to 1e-8, and the analyses' results."""
+
+import csv
+import subprocess
+
+import numpy as np
+
+import neolung
+from conftest import REPO, run_json
+
+
+def read_matrix(path):
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    return header[2:], np.array([[float(v) for v in r[2:]] for r in body])
+
+
+def test_scaled_sensitivities_equal_the_cli(cli, tmp_path):
+    for method in ("ad", "fd"):
+        out = tmp_path / method
+        subprocess.run([cli, "sensitivity", "--scenario", "low-grunt", "--method", method,
+                        "--out", str(out)], check=True, capture_output=True, cwd=REPO)
+        names, expect = read_matrix(out / "low-grunt" / "sensitivity.csv")
+        s = neolung.Model("low-grunt").sensitivities(np.arange(0, 401) * 0.01, method=method)
+        assert s.parameter_names == names
+        got = s.scaled()
+        assert got.shape == expect.shape == (400, 20)
+        np.testing.assert_allclose(got, expect, rtol=1e-9, atol=1e-12 * np.abs(expect).max())
+
+
+def test_fit_equals_the_cli(cli, recording):
+    expect = run_json(cli, "fit", "--scenario", "high-none", "--data", str(recording))
+    f = neolung.Model("high-none").fit(recording)
+    assert f.converged == expect["converged"]
+    assert f.names == [p["name"] for p in expect["params"]]
+    for p in expect["params"]:
+        assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
+        assert abs(f.std_error[p["name"]] - p["std_error"]) <= 1e-8 * abs(p["std_error"])
+    assert abs(f.cost - expect["cost"]) <= 1e-8 * expect["cost"]
+    np.testing.assert_allclose(f.correlation, np.array(expect["correlation"]), rtol=1e-8, atol=1e-10)
+    assert f.iterations == expect["iterations"]
+
+
+def test_breathing_fit_equals_the_cli(cli, tmp_path):
+    rec = tmp_path / "variable.csv"
+    subprocess.run([cli, "simulate", "--scenario", "high-none", "--t-end", "8",
+                    "--breathing", "variable", "--recording", str(rec), "--noise", "0.01",
+                    "--seed", "3"], check=True, capture_output=True, cwd=REPO)
+    expect = run_json(cli, "fit", "--scenario", "high-none", "--data", str(rec),
+                      "--breathing", "detect")
+    f = neolung.Model("high-none").fit(rec, breathing="detect")
+    assert f.raw["breathing"]["breaths"] == expect["breathing"]["breaths"]
+    for p in expect["params"]:
+        assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
+
+
+def test_identify_equals_the_cli(cli):
+    expect = run_json(cli, "identify")
+    got = neolung.identify()
+    assert got["mu_est"] == expect["mu_est"] and got["mu_sens"] == expect["mu_sens"]
+    for a, b in zip(got["scenarios"], expect["scenarios"]):
+        assert a["rank"] == b["rank"] and a["subset"] == b["subset"]
+        for name, v in b["composite"].items():
+            assert abs(a["composite"][name] - v) <= 1e-9 * abs(v)
+
+
+def test_gsa_equals_the_cli(cli):
+    args = ["--scenario", "low-cpap", "--method", "morris,dgsm", "--trajectories", "6",
+            "--samples", "8", "--bootstrap", "50", "--params", "gamma,k,Amus", "--seed", "4"]
+    expect = run_json(cli, "gsa", *args)["scenarios"][0]
+    got = neolung.gsa("low-cpap", method="morris,dgsm", trajectories=6, samples=8, bootstrap=50,
+                      params=["gamma", "k", "Amus"], seed=4)
+    for q in expect["morris"]["quantities"]:
+        rd = got[q["name"]]
+        assert rd["names"] == ["gamma", "k", "Amus"]
+        np.testing.assert_allclose(rd["mu_star"], [m["estimate"] for m in q["mu_star"]], rtol=1e-12)
+        np.testing.assert_allclose(rd["sigma"], q["sigma"], rtol=1e-12)
+    for q in expect["dgsm"]["quantities"]:
+        np.testing.assert_allclose(got[q["name"]]["vi"], [m["estimate"] for m in q["nu"]], rtol=1e-12)
+
+
+def test_sobol_result_dict():
+    r = neolung.gsa("high-cpap", method="sobol", samples=16, bootstrap=20, params="gamma,Amus")
+    for name, rd in r.items():
+        assert set(rd) >= {"S1", "S1_conf", "ST", "ST_conf", "names"}
+        assert rd["S1"].shape == rd["ST"].shape == (2,)
+        assert (rd["S1_conf"] >= 0).all()
+    df = r.to_df()
+    assert {"S1", "ST"} <= set(df.columns)
+
+
+def test_design_equals_the_cli(cli):
+    path = REPO / "examples" / "design" / "candidates.toml"
+    expect = run_json(cli, "design", "--candidates", str(path))
+    got = neolung.design(path)
+    assert [d["name"] for d in got["ranking"]] == [d["name"] for d in expect["ranking"]]
+    for a, b in zip(got["designs"], expect["designs"]):
+        for name, v in b["relative_se"].items():
+            assert (v is None and a["relative_se"][name] is None) or abs(a["relative_se"][name] - v) <= 1e-9 * v
+
+
+def test_problem_equals_the_cli(cli):
+    path = REPO / "examples" / "problem" / "two-conditions.toml"
+    expect = run_json(cli, "fit", "--problem", str(path))
+    f = neolung.fit_problem(path)
+    for p in expect["params"]:
+        assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
+    assert [c["id"] for c in f.conditions] == ["none", "cpap"]
+    prof = f.profile("gamma")["gamma"]
+    assert prof.interval[0] < f.estimate["gamma"] < prof.interval[1]
+
+
+def test_breathing_simulation_equals_the_cli(cli, tmp_path):
+    csv_path, breaths = tmp_path / "series.csv", tmp_path / "breaths.csv"
+    subprocess.run([cli, "simulate", "--scenario", "low-none", "--breathing", "variable",
+                    "--t-end", "12", "--sighs", "6", "--seed", "9", "--csv", str(csv_path),
+                    "--breaths-out", str(breaths)], check=True, capture_output=True, cwd=REPO)
+    with open(csv_path) as fh:
+        rows = list(csv.DictReader(fh))
+    sim = neolung.Model("low-none").simulate(np.arange(0, 1201) * 0.01, breathing="variable",
+                                             sighs=[6.0], seed=9)
+    assert len(rows) == len(sim.t)
+    np.testing.assert_allclose(sim.y[:, 1], [float(r["Ppl"]) for r in rows], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(sim.x[:, 2], [float(r["Pel"]) for r in rows], rtol=1e-12, atol=1e-12)
+    with open(breaths) as fh:
+        marked = list(csv.DictReader(fh))
+    # A breath a row: its onset and amplitude (the pattern's onsets end with the last one's end).
+    onsets = [float(r["onset"]) for r in marked]
+    assert len(sim.onsets) == len(onsets) + 1
+    np.testing.assert_array_equal(sim.onsets[:-1], onsets)
+    np.testing.assert_array_equal(sim.amplitudes, [float(r["amplitude"]) for r in marked])
+    # The marked breaths give the same breathing through the file path, up to the last onset
+    # (the file's last breath is the one it ends with).
+    again = neolung.Model("low-none").simulate(sim.t, breathing=breaths)
+    before = sim.t < onsets[-1]
+    np.testing.assert_allclose(again.y[before], sim.y[before], rtol=1e-9, atol=1e-9)
