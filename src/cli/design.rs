@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct DesignArgs {
-    /// The candidate experiments (TOML; see the README's "Which data to collect").
+    /// The candidate experiments (TOML; see docs/design.md).
     #[arg(long, value_name = "FILE.toml")]
     candidates: PathBuf,
     /// Rank by `d` (largest ln det F), `a` (smallest tr F⁻¹), `e` (largest λ_min) or `me`

@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 #[derive(clap::Args, Debug)]
 pub(super) struct FitArgs {
     /// A problem file (TOML): several conditions fitted jointly, shared and per-condition
-    /// parameters (see the README's "Several conditions, one infant").
+    /// parameters (see docs/problems.md).
     #[arg(long, value_name = "FILE.toml", conflicts_with_all = [
         "scenario", "params", "noise", "noise_kind", "seed", "start", "jacobian", "data",
         "window", "set", "initial_pel", "solver", "breathing", "waveform",

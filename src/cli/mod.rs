@@ -6,6 +6,7 @@ mod fit;
 mod gsa;
 mod merge;
 mod problem;
+mod reference;
 mod sens;
 mod sweep;
 
@@ -62,6 +63,8 @@ enum Command {
         #[command(flatten)]
         config: ConfigArg,
     },
+    /// Print this command line's reference as Markdown (what docs/cli-reference.md holds).
+    Reference,
 }
 
 #[derive(clap::Args, Debug)]
@@ -218,6 +221,10 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Merge(a) => merge::cmd_merge(a),
         Command::Reproduce(a) => cmd_reproduce(a, given),
         Command::Scenarios { json, config } => cmd_scenarios(json, &config, given),
+        Command::Reference => {
+            print!("{}", reference::markdown(&Cli::command()));
+            Ok(())
+        }
     }
 }
 

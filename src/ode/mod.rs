@@ -7,7 +7,7 @@
 //! so at these tolerances it takes far fewer steps than BDF (order ≤ 5, and only A(α)-stable from
 //! order 3 on) or a 4th-order ESDIRK; its 3N × 3N stage system is only 12 × 12 here, so the cost
 //! of one dense LU per step is negligible next to the saved steps. Measured on the six scenarios at
-//! rtol = atol = 1e-8 it needs a few hundred steps per 5-breath solve (see the README and
+//! rtol = atol = 1e-8 it needs a few hundred steps per 5-breath solve (see docs/performance.md and
 //! `neolung simulate --json`).
 //!
 //! # Sensitivities

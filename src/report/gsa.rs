@@ -303,7 +303,7 @@ fn failures(body: &mut String, all: &[(Scenario, Results)]) {
         "\n**Failed runs.** Where the box reaches parameter sets whose state leaves the model's \
          domain from the published P_el(0) (C_A ≤ 0 in the first milliseconds) or the integrator \
          cannot meet its tolerance, the run fails; Sobol' leaves those rows out, Morris the \
-         effects, DGSM the points (README, `gsa`).\n"
+         effects, DGSM the points (docs/gsa.md).\n"
     );
     body.push_str(&table(
         &[

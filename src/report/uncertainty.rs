@@ -28,7 +28,7 @@ pub(crate) fn write_section(
         body,
         "\n## Uncertainty\n\n\
          Every fit reports σ̂, standard errors, Wald 95 % intervals θ̂ ± t(0.975, n − p)·SE from the \
-         exact Jacobian at the estimate, the correlations and the warnings (README, `fit`). This \
+         exact Jacobian at the estimate, the correlations and the warnings (docs/fitting.md). This \
          section checks them against the study with the default (scaled) LM, whose fits all \
          converge, at {:.0} % additive noise.\n",
         LEVEL * 100.0

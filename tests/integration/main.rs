@@ -4,6 +4,7 @@ mod breathing;
 mod cli;
 mod fitting;
 mod gsa;
+mod guide;
 mod integrator;
 mod own_model;
 mod paper;
