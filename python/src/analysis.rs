@@ -12,7 +12,6 @@ use neolung::lung::identify::{self as pipeline, ScenarioResult};
 use neolung::lung::params::MU_INC;
 use neolung::lung::scenario::Scenario;
 use neolung::lung::simulation::SimConfig;
-use neolung::ode::Options;
 use neolung::report::json::{self, SubsetMethods};
 use pyo3::prelude::*;
 use serde_json::{Value, json};
@@ -20,13 +19,6 @@ use std::path::PathBuf;
 
 fn text(v: &Value) -> PyResult<String> {
     serde_json::to_string(v).map_err(errors::value)
-}
-
-fn solver(rtol: Option<f64>, atol: Option<f64>) -> PyResult<Options> {
-    let d = Options::default();
-    let o = Options::with_tolerances(rtol.unwrap_or(d.rtol), atol.unwrap_or(d.atol));
-    o.validate().map_err(errors::value)?;
-    Ok(o)
 }
 
 /// `neolung scenarios --json`: the scenarios and the parameter table.
@@ -49,27 +41,15 @@ pub fn identify(
 ) -> PyResult<String> {
     let list = Scenario::parse_list(scenarios).map_err(errors::value)?;
     let method = crate::model::method(method, None)?;
-    let mut methods = SubsetMethods::default();
-    for m in subsets.unwrap_or("").split(',').map(str::trim) {
-        match m.to_ascii_lowercase().as_str() {
-            "" | "svdqr" => {}
-            "correlation" => methods.correlation = true,
-            "subspace" => methods.subspace = true,
-            "all" => (methods.correlation, methods.subspace) = (true, true),
-            other => {
-                return Err(errors::value(format!(
-                    "subsets '{other}': svdqr, correlation, subspace or all"
-                )));
-            }
-        }
-    }
+    let methods = SubsetMethods::parse(subsets.unwrap_or(""))
+        .map_err(|e| errors::value(format!("subsets {e}")))?;
     if !(correlation_threshold > 0.0 && correlation_threshold < 1.0) {
         return Err(errors::value(format!(
             "correlation_threshold {correlation_threshold} must lie in (0, 1)"
         )));
     }
     let cfg = SimConfig {
-        solver: solver(rtol, atol)?,
+        solver: crate::model::tolerances(rtol, atol)?,
         ..SimConfig::default()
     };
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();

@@ -71,6 +71,14 @@ pub fn pipeline(e: PipelineError) -> PyErr {
     if is_solve { solve(e) } else { value(e) }
 }
 
+/// A problem file's failure: its fit's as [`fit`], anything else (the file) a `ValueError`.
+pub fn problem(e: neolung::lung::problem::ProblemError) -> PyErr {
+    match e {
+        neolung::lung::problem::ProblemError::Fit(f) => fit(f),
+        other => value(other),
+    }
+}
+
 /// A fit's failure: a solve the integrator could not finish is a `SolveError`; everything else
 /// (a bad start, bounds, parameter or data) a `ValueError`.
 pub fn fit(e: LibFitError) -> PyErr {

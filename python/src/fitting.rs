@@ -344,19 +344,14 @@ pub fn fit_problem(
     atol: Option<f64>,
 ) -> PyResult<ProblemFit> {
     let problem = Problem::read(&path).map_err(errors::value)?;
-    let defaults = Options::default();
     let solver = Options {
         sens_error_control: false,
-        ..Options::with_tolerances(rtol.unwrap_or(defaults.rtol), atol.unwrap_or(defaults.atol))
+        ..crate::model::tolerances(rtol, atol)?
     };
-    solver.validate().map_err(errors::value)?;
     let options = ProblemOptions { solver };
     let fit = py
         .detach(|| neolung::lung::problem::fit_problem(&problem, &options))
-        .map_err(|e| match e {
-            neolung::lung::problem::ProblemError::Fit(f) => errors::fit(f),
-            other => errors::value(other),
-        })?;
+        .map_err(errors::problem)?;
     let mut v = json::fit(&fit.mechanics_result());
     insert(&mut v, "problem", path.display().to_string().into());
     insert(&mut v, "jacobian", problem.jacobian.name().into());
@@ -386,10 +381,7 @@ impl ProblemFit {
         let opts = ProfileOptions::default();
         let out = py
             .detach(|| self.fit.profile(params.as_deref(), &opts))
-            .map_err(|e| match e {
-                neolung::lung::problem::ProblemError::Fit(f) => errors::fit(f),
-                other => errors::value(other),
-            })?;
+            .map_err(errors::problem)?;
         profiles_json(&out)
     }
 }

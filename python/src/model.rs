@@ -68,6 +68,14 @@ fn parameter_set(scenario: Scenario, set: Option<&Bound<'_, PyDict>>) -> PyResul
     Ok(p)
 }
 
+/// The integrator's defaults with the tolerances given, checked.
+pub(crate) fn tolerances(rtol: Option<f64>, atol: Option<f64>) -> PyResult<Options> {
+    let d = Options::default();
+    let o = Options::with_tolerances(rtol.unwrap_or(d.rtol), atol.unwrap_or(d.atol));
+    o.validate().map_err(errors::value)?;
+    Ok(o)
+}
+
 /// Output times: finite, non-negative, non-decreasing, at least one.
 pub(crate) fn times(t: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
     let t = t.as_slice().map_err(errors::value)?.to_vec();
@@ -145,10 +153,7 @@ impl Model {
         let scenario = Scenario::from_name(scenario).map_err(errors::value)?;
         let params = parameter_set(scenario, set)?;
         let initial = self::initial_pel(initial_pel)?;
-        let defaults = Options::default();
-        let solver =
-            Options::with_tolerances(rtol.unwrap_or(defaults.rtol), atol.unwrap_or(defaults.atol));
-        solver.validate().map_err(errors::value)?;
+        let solver = tolerances(rtol, atol)?;
         let mut m = LungModel::resolve(scenario, &params, initial).map_err(errors::simulation)?;
         if volume {
             m = m.with_relative_volume();

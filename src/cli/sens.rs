@@ -115,25 +115,6 @@ fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -> Result<Me
     })
 }
 
-/// Which of the two extra subset methods `--subset` asks for.
-fn subset_methods(list: Option<&str>) -> Result<(bool, bool)> {
-    let (mut correlation, mut subspace) = (false, false);
-    for m in list
-        .unwrap_or("")
-        .split(',')
-        .map(|m| m.trim().to_ascii_lowercase())
-    {
-        match m.as_str() {
-            "" | "svdqr" => {}
-            "correlation" => correlation = true,
-            "subspace" => subspace = true,
-            "all" => (correlation, subspace) = (true, true),
-            other => bail!("--subset '{other}': svdqr, correlation, subspace or all"),
-        }
-    }
-    Ok((correlation, subspace))
-}
-
 /// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows (then 200 volume rows
 /// with `--volume`).
 fn matrix_csv(r: &ScenarioResult) -> String {
@@ -269,7 +250,12 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
         solver: ctx.solver(&a.tol)?,
         ..SimConfig::default()
     };
-    let (correlation, subspace) = subset_methods(a.subset.as_deref())?;
+    let methods = SubsetMethods::parse(a.subset.as_deref().unwrap_or(""))
+        .map_err(|e| anyhow::anyhow!("--subset {e}"))?;
+    let SubsetMethods {
+        correlation,
+        subspace,
+    } = methods;
     let (results, c) = pipeline::all_scenarios(&cfg, method)?;
     let params: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
     let mu_est = names(&params, &c.estimated);
@@ -283,10 +269,6 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
         Vec::new()
     };
     if a.json {
-        let methods = SubsetMethods {
-            correlation,
-            subspace,
-        };
         let v = neolung::report::json::identify(method, &results, &c, &subsets, methods);
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());

@@ -216,6 +216,28 @@ impl SubsetMethods {
     pub fn any(self) -> bool {
         self.correlation || self.subspace
     }
+
+    /// A comma-separated list of `svdqr` (always on), `correlation`, `subspace` or `all`.
+    ///
+    /// ```
+    /// use neolung::report::json::SubsetMethods;
+    /// assert_eq!(SubsetMethods::parse("svdqr,subspace").unwrap(), SubsetMethods { correlation: false, subspace: true });
+    /// assert!(SubsetMethods::parse("all").unwrap().correlation);
+    /// assert_eq!(SubsetMethods::parse("qr").unwrap_err(), "'qr': svdqr, correlation, subspace or all");
+    /// ```
+    pub fn parse(list: &str) -> Result<SubsetMethods, String> {
+        let mut m = SubsetMethods::default();
+        for name in list.split(',').map(|n| n.trim().to_ascii_lowercase()) {
+            match name.as_str() {
+                "" | "svdqr" => {}
+                "correlation" => m.correlation = true,
+                "subspace" => m.subspace = true,
+                "all" => (m.correlation, m.subspace) = (true, true),
+                other => return Err(format!("'{other}': svdqr, correlation, subspace or all")),
+            }
+        }
+        Ok(m)
+    }
 }
 
 /// One scenario's subsets by the methods asked for.
