@@ -8,8 +8,8 @@ use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use neolung::breathing::Waveform;
 use neolung::breathing::generate::{Variability, variable};
 use neolung::data::Recording;
-use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-use neolung::lung::scenario::Scenario;
+use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+use neolung::models::lung::scenario::Scenario;
 use std::hint::black_box;
 
 /// A recording of `seconds` s sampled every `dt` s.

@@ -4,9 +4,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
-use neolung::lung::fitting::{indices, model, pseudo_data};
-use neolung::lung::params::MU_EST;
-use neolung::lung::scenario::Scenario;
+use neolung::models::lung::fitting::{indices, model, pseudo_data};
+use neolung::models::lung::params::MU_EST;
+use neolung::models::lung::scenario::Scenario;
 use std::hint::black_box;
 
 fn bench_fit(c: &mut Criterion) {

@@ -4,10 +4,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use neolung::gsa::{dgsm, sobol};
-use neolung::lung::SensParam;
-use neolung::lung::gsa::setup;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
+use neolung::models::lung::SensParam;
+use neolung::models::lung::gsa::setup;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::SimConfig;
 use std::hint::black_box;
 
 fn bench_gsa(c: &mut Criterion) {

@@ -2,13 +2,13 @@
 //! solve and the output evaluation are outside the timed region).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use neolung::lung::fitting::indices;
-use neolung::lung::model::ModelParams;
-use neolung::lung::params::MU_EST;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{InitialPel, SimConfig};
-use neolung::lung::{LungModel, SensParam, fitting, identify};
 use neolung::model::{ParametricModel, System, solve_recorded};
+use neolung::models::lung::fitting::indices;
+use neolung::models::lung::model::ModelParams;
+use neolung::models::lung::params::MU_EST;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::{InitialPel, SimConfig};
+use neolung::models::lung::{LungModel, SensParam, fitting, identify};
 use neolung::ode::{self, Options};
 use neolung::scalar::{DenseDual, Scalar};
 use neolung::sens::Method;
@@ -38,7 +38,9 @@ fn bench_rhs(c: &mut Criterion) {
     let y = [7.0, 1.2, 1.5, 0.2];
     let mut group = c.benchmark_group("rhs");
     group.bench_function("f64", |b| {
-        b.iter(|| neolung::lung::model::evaluate(black_box(&p), 0.3, black_box(&y)).expect("rhs"))
+        b.iter(|| {
+            neolung::models::lung::model::evaluate(black_box(&p), 0.3, black_box(&y)).expect("rhs")
+        })
     });
     let m = LungModel::resolve(s, &s.params(), InitialPel::Published).expect("model");
     let sys = System::new(&m, m.constants(&m.parameter_values()).expect("constants"));
@@ -51,13 +53,19 @@ fn bench_rhs(c: &mut Criterion) {
     let pd = p.lift::<DualSVec64<20>>();
     let yd = y.map(|v| DualSVec64::<20>::from_parts(v, &[0.5; 20]));
     group.bench_function("dual20", |b| {
-        b.iter(|| neolung::lung::model::evaluate(black_box(&pd), 0.3, black_box(&yd)).expect("rhs"))
+        b.iter(|| {
+            neolung::models::lung::model::evaluate(black_box(&pd), 0.3, black_box(&yd))
+                .expect("rhs")
+        })
     });
     // The same in neolung's dense dual number (derivative parts always stored, inlined).
     let pd = p.lift::<DenseDual<20>>();
     let yd = y.map(|v| DenseDual::<20>::from_parts(v, &[0.5; 20]));
     group.bench_function("dense20", |b| {
-        b.iter(|| neolung::lung::model::evaluate(black_box(&pd), 0.3, black_box(&yd)).expect("rhs"))
+        b.iter(|| {
+            neolung::models::lung::model::evaluate(black_box(&pd), 0.3, black_box(&yd))
+                .expect("rhs")
+        })
     });
     // What a stage of the 20-direction sensitivity solve evaluates: 4 state + 20 parameter
     // directions, the right-hand side alone.
@@ -69,7 +77,8 @@ fn bench_rhs(c: &mut Criterion) {
     });
     group.bench_function("wide24", |b| {
         b.iter(|| {
-            neolung::lung::model::rhs_on(black_box(&pw), 0.3, black_box(&yw), None).expect("rhs")
+            neolung::models::lung::model::rhs_on(black_box(&pw), 0.3, black_box(&yw), None)
+                .expect("rhs")
         })
     });
     group.finish();

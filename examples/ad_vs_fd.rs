@@ -3,10 +3,10 @@
 //! `cargo run --release --example ad_vs_fd -- low-none k` prints the relative column error of
 //! forward and central differences at several steps against the exact column.
 
-use neolung::lung::identify;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
-use neolung::lung::{ANALYSIS_WINDOW, SensParam};
+use neolung::models::lung::identify;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::SimConfig;
+use neolung::models::lung::{ANALYSIS_WINDOW, SensParam};
 use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 

@@ -5,9 +5,9 @@
 
 use neolung::data::{Needs, Recording};
 use neolung::fit::{FitSpec, JacobianKind, fit};
-use neolung::lung::fitting::{indices, model};
-use neolung::lung::params::ParamId;
-use neolung::lung::scenario::Scenario;
+use neolung::models::lung::fitting::{indices, model};
+use neolung::models::lung::params::ParamId;
+use neolung::models::lung::scenario::Scenario;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);

@@ -3,8 +3,8 @@
 //! `cargo run --release --example simulate_and_plot -- low-grunt out` writes
 //! `out/low-grunt.svg` and `out/low-grunt.png`.
 
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{SimConfig, simulate};
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::{SimConfig, simulate};
 use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -40,9 +40,9 @@
 //! assert_eq!(cfg.overrides().unwrap()[0].1, 5.5);
 //! ```
 
-use crate::lung::params::{ParamError, ParamId, ParamSet};
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::InitialPel;
+use crate::models::lung::params::{ParamError, ParamId, ParamSet};
+use crate::models::lung::scenario::Scenario;
+use crate::models::lung::simulation::InitialPel;
 use crate::ode::Options;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -383,7 +383,7 @@ impl Config {
     ///
     /// ```
     /// use neolung::config::Config;
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// let c = Config::parse("p.toml", "[params]\ndw = 1.1\nAmus = 5.5\n").unwrap();
     /// assert_eq!(c.overrides().unwrap(), vec![(ParamId::Amus, 5.5), (ParamId::dw, 1.1)]);
     /// let e = Config::parse("p.toml", "[params]\ndw = -1\n").unwrap_err();
@@ -407,7 +407,7 @@ impl Config {
     ///
     /// ```
     /// use neolung::config::Config;
-    /// use neolung::lung::simulation::InitialPel;
+    /// use neolung::models::lung::simulation::InitialPel;
     /// let c = Config::parse("p.toml", "initial_pel = \"frc\"\n").unwrap();
     /// assert_eq!(c.initial().unwrap(), Some(InitialPel::Frc));
     /// ```
@@ -453,7 +453,7 @@ impl Config {
     ///
     /// ```
     /// use neolung::config::Config;
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// let c = Config::parse("p.toml", "[fit]\nparams = [\"k\", \"dw\"]\n").unwrap();
     /// assert_eq!(c.fitted().unwrap(), Some(vec![ParamId::k, ParamId::dw]));
     /// ```
@@ -461,8 +461,8 @@ impl Config {
         let Some(list) = self.fit.as_ref().and_then(|f| f.params.as_ref()) else {
             return Ok(None);
         };
-        let out =
-            crate::lung::params::fitted_list(list.iter().map(String::as_str)).map_err(|e| {
+        let out = crate::models::lung::params::fitted_list(list.iter().map(String::as_str))
+            .map_err(|e| {
                 // Located at the offending name where there is one.
                 let culprit = match &e {
                     ParamError::Unknown { given, .. } => Some(given.trim().to_string()),

@@ -54,7 +54,7 @@
 //! | [`gsa`] | Morris, Sobol' and DGSM global sensitivity of any model's quantities |
 //! | [`shard`] | splitting long sweeps into shards |
 //! | [`breathing`] | breathing patterns: waveforms, variable breaths, breath detection |
-//! | [`lung`] | the infant lung model: parameter table, scenarios, equations, FRC, its analyses |
+//! | [`models`] | the models, one module each (the seed paper's [`lung`](models::lung), `foster`, `taa`), and the physiology they share |
 //! | [`data`], [`config`], [`fsutil`] | recordings, configuration files, atomic writes |
 //! | [`report`] | the paper's tables and figures (`neolung reproduce`), the outputs' JSON |
 //!
@@ -85,8 +85,8 @@ pub mod fsutil;
 pub mod gsa;
 pub mod ident;
 mod linalg;
-pub mod lung;
 pub mod model;
+pub mod models;
 pub mod ode;
 pub mod report;
 pub mod scalar;

@@ -6,12 +6,12 @@ use crate::errors;
 use neolung::gsa::{Plan, dgsm, morris, sobol};
 use neolung::ident::combine;
 use neolung::ident::design::Criterion;
-use neolung::lung::SensParam;
-use neolung::lung::design::{Candidates, predict_all};
-use neolung::lung::identify::{self as pipeline, ScenarioResult};
-use neolung::lung::params::MU_INC;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
+use neolung::models::lung::SensParam;
+use neolung::models::lung::design::{Candidates, predict_all};
+use neolung::models::lung::identify::{self as pipeline, ScenarioResult};
+use neolung::models::lung::params::MU_INC;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::SimConfig;
 use neolung::report::json::{self, SubsetMethods};
 use pyo3::prelude::*;
 use serde_json::{Value, json};
@@ -143,7 +143,7 @@ pub fn gsa(
     }
     let plan = plan(method, samples, trajectories, bootstrap, seed)?;
     let run = || -> PyResult<Value> {
-        let (space, q) = neolung::lung::gsa::setup(s, &wrt, range, &SimConfig::default())
+        let (space, q) = neolung::models::lung::gsa::setup(s, &wrt, range, &SimConfig::default())
             .map_err(errors::value)?;
         let results = neolung::gsa::run(&q, &space, &plan, &|_| {}).map_err(errors::value)?;
         let mut v = serde_json::to_value(&results).map_err(errors::value)?;
@@ -171,7 +171,7 @@ pub fn design(py: Python<'_>, candidates: PathBuf, criterion: &str) -> PyResult<
 
 /// The library's own time for what `Model(scenario).sensitivities(t)` computes (the 20
 /// analysed parameters, exact, on the paper's grid to 4 s): `repetitions` calls of
-/// `neolung::lung::identify::sensitivities` from Rust, each timed whole (its result dropped
+/// `neolung::models::lung::identify::sensitivities` from Rust, each timed whole (its result dropped
 /// included), in seconds. For `python/benchmarks/overhead.py`.
 #[pyfunction]
 pub fn _library_seconds(py: Python<'_>, scenario: &str, repetitions: usize) -> PyResult<Vec<f64>> {

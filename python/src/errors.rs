@@ -5,9 +5,9 @@
 //! own.
 
 use neolung::fit::FitError as LibFitError;
-use neolung::lung::identify::PipelineError;
-use neolung::lung::simulation::SimulationError;
 use neolung::model::SolveError as LibSolveError;
+use neolung::models::lung::identify::PipelineError;
+use neolung::models::lung::simulation::SimulationError;
 use neolung::sens::SensError;
 use pyo3::PyErr;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -72,9 +72,9 @@ pub fn pipeline(e: PipelineError) -> PyErr {
 }
 
 /// A problem file's failure: its fit's as [`fit`], anything else (the file) a `ValueError`.
-pub fn problem(e: neolung::lung::problem::ProblemError) -> PyErr {
+pub fn problem(e: neolung::models::lung::problem::ProblemError) -> PyErr {
     match e {
-        neolung::lung::problem::ProblemError::Fit(f) => fit(f),
+        neolung::models::lung::problem::ProblemError::Fit(f) => fit(f),
         other => value(other),
     }
 }

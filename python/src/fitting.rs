@@ -8,11 +8,11 @@ use neolung::breathing::file::Marked;
 use neolung::data::{Needs, Recording};
 use neolung::fit::profile::{Profile, ProfileOptions, profile};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Observations, Solver, fit};
-use neolung::lung::LungModel;
-use neolung::lung::fitting::indices;
-use neolung::lung::params::{MU_EST, ParamId, fitted_list};
-use neolung::lung::problem::{Problem, ProblemFit as LibProblemFit, ProblemOptions};
-use neolung::lung::recording::{BreathingOptions, BreathingReport, Source, fit_recording};
+use neolung::models::lung::LungModel;
+use neolung::models::lung::fitting::indices;
+use neolung::models::lung::params::{MU_EST, ParamId, fitted_list};
+use neolung::models::lung::problem::{Problem, ProblemFit as LibProblemFit, ProblemOptions};
+use neolung::models::lung::recording::{BreathingOptions, BreathingReport, Source, fit_recording};
 use neolung::ode::Options;
 use neolung::report::json;
 use pyo3::prelude::*;
@@ -204,7 +204,10 @@ fn fit_breathing(
         )));
     }
     let waveform = Waveform::from_name(&a.waveform).map_err(errors::value)?;
-    let shared = fitted(a.params.as_deref(), &neolung::lung::recording::SHARED)?;
+    let shared = fitted(
+        a.params.as_deref(),
+        &neolung::models::lung::recording::SHARED,
+    )?;
     if let Some(id) = (shared.iter()).find(|id| matches!(id, ParamId::Amus | ParamId::RR)) {
         return Err(errors::value(format!(
             "params: {id} does not enter a breathing pattern (each breath has its own amplitude \
@@ -350,7 +353,7 @@ pub fn fit_problem(
     };
     let options = ProblemOptions { solver };
     let fit = py
-        .detach(|| neolung::lung::problem::fit_problem(&problem, &options))
+        .detach(|| neolung::models::lung::problem::fit_problem(&problem, &options))
         .map_err(errors::problem)?;
     let mut v = json::fit(&fit.mechanics_result());
     insert(&mut v, "problem", path.display().to_string().into());

@@ -9,12 +9,12 @@ use neolung::data::{Needs, Recording};
 use neolung::fit::profile::ProfileOptions;
 use neolung::fit::{JacobianKind, Solver};
 use neolung::fsutil::write_atomic;
-use neolung::lung::params::{ParamId, ParamSet};
-use neolung::lung::recording::{
+use neolung::models::lung::params::{ParamId, ParamSet};
+use neolung::models::lung::recording::{
     self, BreathingOptions, PatternSimulation, PatternSource, RecordingFit, SHARED, Source,
     fit_recording, simulate_pattern,
 };
-use neolung::lung::scenario::Scenario;
+use neolung::models::lung::scenario::Scenario;
 use neolung::ode::Options;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
@@ -47,8 +47,10 @@ fn shared(list: Option<&str>) -> Result<Vec<ParamId>> {
     let Some(list) = list else {
         return Ok(SHARED.to_vec());
     };
-    let ids = neolung::lung::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
-        .with_context(|| format!("in --params {list}"))?;
+    let ids = neolung::models::lung::params::fitted_list(
+        list.split(',').filter(|s| !s.trim().is_empty()),
+    )
+    .with_context(|| format!("in --params {list}"))?;
     if let Some(id) = ids
         .iter()
         .find(|id| matches!(id, ParamId::Amus | ParamId::RR))
@@ -394,7 +396,7 @@ fn recording_csv(sim: &PatternSimulation, level: f64, seed: u64) -> Result<Strin
 pub(super) fn recording_text(
     t: &[f64],
     states: &[[f64; 4]],
-    outputs: &[neolung::lung::model::Algebraic<f64>],
+    outputs: &[neolung::models::lung::model::Algebraic<f64>],
     frc: f64,
     level: f64,
     seed: u64,

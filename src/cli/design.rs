@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use neolung::fsutil::write_atomic;
 use neolung::ident::design::Criterion;
-use neolung::lung::design::{Candidates, DesignReport, predict_all, table};
+use neolung::models::lung::design::{Candidates, DesignReport, predict_all, table};
 use neolung::report::figures::{LogSeries, save_log_categories, scenario_color, written};
 use std::path::{Path, PathBuf};
 

@@ -10,11 +10,11 @@ use neolung::data::{Needs, Recording};
 use neolung::fit::profile::{CHI2_1_95, Profile, ProfileOptions};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, rng};
 use neolung::fsutil::write_atomic;
-use neolung::lung::LungModel;
-use neolung::lung::fitting::{indices, pseudo_data_with};
-use neolung::lung::params::{MU_EST, ParamId};
-use neolung::lung::scenario::Scenario;
-use neolung::lung::study::{self, FitRecord, StudyConfig};
+use neolung::models::lung::LungModel;
+use neolung::models::lung::fitting::{indices, pseudo_data_with};
+use neolung::models::lung::params::{MU_EST, ParamId};
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::study::{self, FitRecord, StudyConfig};
 pub(crate) use neolung::report::json::{PROFILE_CONVENTION, fit as fit_json};
 use neolung::shard::Shard;
 use rand_distr::{Distribution, Uniform};
@@ -168,7 +168,7 @@ fn parse_noise_kind(s: &str) -> Result<Noise> {
 }
 
 fn parse_fitted(list: &str) -> Result<Vec<ParamId>> {
-    neolung::lung::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
+    neolung::models::lung::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
         .with_context(|| format!("in --params {list}"))
 }
 
@@ -332,7 +332,7 @@ fn start_values(
     a: &FitArgs,
     ctx: &Ctx<'_>,
     file_fit: &neolung::config::FitSection,
-    base: &neolung::lung::params::ParamSet,
+    base: &neolung::models::lung::params::ParamSet,
     fitted: &[ParamId],
     truth: &[f64],
     g: &mut rand_chacha::ChaCha8Rng,
@@ -450,7 +450,7 @@ fn fit_breathing(
     a: &FitArgs,
     ctx: &Ctx<'_>,
     scenario: Scenario,
-    base: neolung::lung::params::ParamSet,
+    base: neolung::models::lung::params::ParamSet,
     jacobian: JacobianKind,
     solver: neolung::ode::Options,
     method: neolung::fit::Solver,

@@ -9,9 +9,9 @@ use super::sweep::{
 use anyhow::{Context, Result, bail};
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, Results, dgsm, morris, sobol};
-use neolung::lung::SensParam;
-use neolung::lung::gsa::RepeatedLocal;
-use neolung::lung::scenario::Scenario;
+use neolung::models::lung::SensParam;
+use neolung::models::lung::gsa::RepeatedLocal;
+use neolung::models::lung::scenario::Scenario;
 use neolung::shard::Shard;
 use serde::Serialize;
 use std::fmt::Write as _;

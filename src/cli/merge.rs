@@ -5,7 +5,7 @@ use super::fit::{JOURNAL_CONFIG, STUDY_FILES, finish_study, journal_config, jour
 use super::gsa::{FILES, refuse_overwrite, report};
 use super::sweep::{RUNS_CONFIG, SweepConfig, prepare, read_config, read_lines};
 use anyhow::{Context, Result, bail};
-use neolung::lung::study::{self, StudyConfig};
+use neolung::models::lung::study::{self, StudyConfig};
 use neolung::shard::{Shard, complete};
 use serde_json::Value;
 use std::path::{Path, PathBuf};

@@ -15,10 +15,10 @@ use clap::parser::ValueSource;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
 use neolung::config::Config;
 use neolung::fsutil::write_atomic;
-use neolung::lung::model::STATE_NAMES;
-use neolung::lung::params::ParamSet;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{InitialPel, SimConfig, Simulation, simulate};
+use neolung::models::lung::model::STATE_NAMES;
+use neolung::models::lung::params::ParamSet;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::{InitialPel, SimConfig, Simulation, simulate};
 use neolung::ode::Options;
 use neolung::report::{ReproduceOptions, reproduce};
 use serde_json::{Value, json};
@@ -476,7 +476,7 @@ pub(crate) fn series_row(
     scenario: Scenario,
     t: f64,
     y: &[f64; 4],
-    o: &neolung::lung::model::Algebraic<f64>,
+    o: &neolung::models::lung::model::Algebraic<f64>,
     frc: f64,
 ) {
     let [vdot, vc, pel, pve] = *y;
@@ -584,7 +584,7 @@ fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {
 }
 
 fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) -> Result<()> {
-    use neolung::lung::params::{DERIVED, PARAMS};
+    use neolung::models::lung::params::{DERIVED, PARAMS};
     let ctx = Ctx::new(given, config, "scenarios", &["scenario", "[params]"])?;
     // With a configuration: the table it gives, for checking a patient file.
     let configured = match &ctx.cfg {
@@ -601,7 +601,7 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
             json!({
                 "file": file,
                 "scenario": s.name(),
-                "params": neolung::lung::params::ParamId::ALL.iter().map(|&id| json!({
+                "params": neolung::models::lung::params::ParamId::ALL.iter().map(|&id| json!({
                     "name": id.name(), "value": p.get(id), "scenario_value": s.params().get(id),
                 })).collect::<Vec<_>>(),
             })
@@ -632,9 +632,9 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
     );
     for p in PARAMS.iter() {
         let role = match p.role {
-            neolung::lung::params::Role::Fixed => "fixed",
-            neolung::lung::params::Role::Analysed => "analysed",
-            neolung::lung::params::Role::Condition => "condition",
+            neolung::models::lung::params::Role::Fixed => "fixed",
+            neolung::models::lung::params::Role::Analysed => "analysed",
+            neolung::models::lung::params::Role::Condition => "condition",
         };
         println!(
             "  {:<7} {:<9} {:<13} {:>9}  {:<10} {}",
@@ -647,7 +647,7 @@ fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) 
     }
     if let Some((s, p, file)) = &configured {
         println!("\n{file}: scenario {s} with its overrides (paper units):");
-        for id in neolung::lung::params::ParamId::ALL {
+        for id in neolung::models::lung::params::ParamId::ALL {
             let (v, base) = (p.get(id), s.params().get(id));
             let mark = if v == base { "" } else { "  (changed)" };
             println!("  {:<7} {v:>10}{mark}", id.name());

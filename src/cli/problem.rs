@@ -4,7 +4,7 @@
 use super::fit::{fit_json, print_fit_table, print_profiles, progress, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::fit::profile::ProfileOptions;
-use neolung::lung::problem::{Problem, ProblemFit, ProblemOptions, fit_problem};
+use neolung::models::lung::problem::{Problem, ProblemFit, ProblemOptions, fit_problem};
 use serde_json::json;
 use std::path::Path;
 

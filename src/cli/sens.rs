@@ -7,11 +7,11 @@ use super::{ConfigArg, Ctx, Tolerances, stats_json};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
-use neolung::lung::identify::{self as pipeline, ScenarioResult};
-use neolung::lung::params::MU_INC;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
-use neolung::lung::{ANALYSIS_WINDOW, SensParam};
+use neolung::models::lung::identify::{self as pipeline, ScenarioResult};
+use neolung::models::lung::params::MU_INC;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::SimConfig;
+use neolung::models::lung::{ANALYSIS_WINDOW, SensParam};
 use neolung::report::json::{SubsetMethods, by_name, names};
 use neolung::report::paper;
 use neolung::sens::Method;
@@ -341,7 +341,9 @@ pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Resul
     println!("mu_est (automated rule): {}", mu_est.join(" "));
     println!(
         "mu_est (paper):          {}",
-        neolung::lung::params::MU_EST.map(|p| p.name()).join(" ")
+        neolung::models::lung::params::MU_EST
+            .map(|p| p.name())
+            .join(" ")
     );
     Ok(())
 }

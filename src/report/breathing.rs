@@ -11,10 +11,12 @@ use super::{ReportError, io_err};
 use crate::breathing::Waveform;
 use crate::breathing::generate::{Variability, variable};
 use crate::data::Recording;
-use crate::lung::params::{ParamId, ParamSet};
-use crate::lung::recording::{BreathingOptions, RecordingFit, Source, fit_recording, synthesize};
-use crate::lung::scenario::Scenario;
 use crate::model::{ParametricModel, solve};
+use crate::models::lung::params::{ParamId, ParamSet};
+use crate::models::lung::recording::{
+    BreathingOptions, RecordingFit, Source, fit_recording, synthesize,
+};
+use crate::models::lung::scenario::Scenario;
 use crate::ode::Options;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -9,7 +9,9 @@ use super::figures::{LogSeries, save_log_categories, scenario_color, written};
 use super::markdown::table;
 use super::{ReportError, io_err};
 use crate::ident::design::Criterion;
-use crate::lung::design::{Candidates, DesignReport, DesignResult, StudyCheck, predict_all, study};
+use crate::models::lung::design::{
+    Candidates, DesignReport, DesignResult, StudyCheck, predict_all, study,
+};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

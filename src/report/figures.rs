@@ -227,8 +227,8 @@ fn draw_panels<DB: DrawingBackend>(
 ///
 /// ```
 /// use neolung::report::figures::{Panel, Series, save_panels, scenario_color, written};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// // V̇ of two scenarios in two panels side by side.
 /// let panels: Vec<Panel> = [Scenario::HighNone, Scenario::HighGrunt].iter().enumerate().map(|(i, &s)| {
 ///     let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();

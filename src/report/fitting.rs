@@ -12,9 +12,9 @@ use super::figures::{
 use super::markdown::table;
 use super::{ReportError, io_err, median, paper};
 use crate::fit::{JacobianKind, Noise, Solver};
-use crate::lung::params::{MU_EST, ParamId};
-use crate::lung::scenario::Scenario;
-use crate::lung::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
+use crate::models::lung::params::{MU_EST, ParamId};
+use crate::models::lung::scenario::Scenario;
+use crate::models::lung::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -8,11 +8,11 @@ use super::figures::{
 };
 use super::markdown::table;
 use crate::gsa::{self, Plan, Results, dgsm, morris, sobol};
-use crate::lung::SensParam;
-use crate::lung::gsa::{QUANTITIES, RepeatedLocal, repeated_local, setup};
-use crate::lung::params::MU_EST;
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::SimConfig;
+use crate::models::lung::SensParam;
+use crate::models::lung::gsa::{QUANTITIES, RepeatedLocal, repeated_local, setup};
+use crate::models::lung::params::MU_EST;
+use crate::models::lung::scenario::Scenario;
+use crate::models::lung::simulation::SimConfig;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -8,11 +8,11 @@ use super::figures::{Panel, Series, save_composite, save_panels, scenario_color,
 use super::markdown::table;
 use super::{ReportError, median, paper};
 use crate::ident::Combined;
-use crate::lung::identify::{self as pipeline, ScenarioResult};
-use crate::lung::params::{MU_EST, MU_INC};
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::SimConfig;
-use crate::lung::{ANALYSIS_WINDOW, SensParam};
+use crate::models::lung::identify::{self as pipeline, ScenarioResult};
+use crate::models::lung::params::{MU_EST, MU_INC};
+use crate::models::lung::scenario::Scenario;
+use crate::models::lung::simulation::SimConfig;
+use crate::models::lung::{ANALYSIS_WINDOW, SensParam};
 use crate::ode::Options;
 use crate::sens::Method;
 use crate::sens::fd::{Coordinates, FdOptions, Scheme};
@@ -154,7 +154,7 @@ fn write_rank_table(body: &mut String, res: &[ScenarioResult], c: &Combined) {
     let gamma_first = res.iter().filter(|r| r.analysis.rank[0] == 1).count();
     let amus = MU_INC
         .iter()
-        .position(|&p| p == crate::lung::params::ParamId::Amus)
+        .position(|&p| p == crate::models::lung::params::ParamId::Amus)
         .unwrap_or(3);
     let amus_first = res.iter().filter(|r| r.analysis.rank[amus] == 1).count();
     let top6_ours: Vec<usize> = c.order[..6.min(c.order.len())].to_vec();

@@ -6,11 +6,11 @@
 use crate::fit::FitResult;
 use crate::fit::profile::{CHI2_1_95, Profile};
 use crate::ident::Combined;
-use crate::lung::SensParam;
-use crate::lung::design::DesignReport;
-use crate::lung::identify::{ScenarioResult, Subsets};
-use crate::lung::params::{MU_EST, MU_INC};
-use crate::lung::scenario::Scenario;
+use crate::models::lung::SensParam;
+use crate::models::lung::design::DesignReport;
+use crate::models::lung::identify::{ScenarioResult, Subsets};
+use crate::models::lung::params::{MU_EST, MU_INC};
+use crate::models::lung::scenario::Scenario;
 use crate::sens::Method;
 use serde_json::{Map, Value, json};
 
@@ -137,7 +137,7 @@ pub fn with_profiles(fit: Value, profiles: &[Profile]) -> Value {
 /// criteria, relative SEs and correlation by name, and the ranking best first.
 ///
 /// ```
-/// use neolung::lung::design::{Candidates, predict_all};
+/// use neolung::models::lung::design::{Candidates, predict_all};
 /// use neolung::ident::design::Criterion;
 /// use std::path::Path;
 /// let c = Candidates::parse("c.toml", "params = [\"gamma\", \"k\"]\n[[condition]]\nid = \"a\"\nscenario = \"high-cpap\"\n[[design]]\nname = \"one\"\nconditions = [\"a\"]\n", Path::new(".")).unwrap();
@@ -243,10 +243,10 @@ impl SubsetMethods {
 /// One scenario's subsets by the methods asked for.
 ///
 /// ```
-/// use neolung::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// use neolung::report::json::{SubsetMethods, subsets_json};
 /// use neolung::sens::Method;
 /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
@@ -301,8 +301,8 @@ pub fn subsets_json(
 /// parameters, combined into μ_sens and μ_est (beside the paper's μ_est).
 ///
 /// ```no_run
-/// use neolung::lung::identify::all_scenarios;
-/// use neolung::lung::simulation::SimConfig;
+/// use neolung::models::lung::identify::all_scenarios;
+/// use neolung::models::lung::simulation::SimConfig;
 /// use neolung::report::json::{SubsetMethods, identify};
 /// use neolung::sens::Method;
 /// let (results, combined) = all_scenarios(&SimConfig::default(), Method::Ad).unwrap();
@@ -358,7 +358,7 @@ pub fn identify(
 /// assert_eq!(v["parameters"][0]["name"], "TLC");
 /// ```
 pub fn scenarios() -> Value {
-    use crate::lung::params::{DERIVED, PARAMS};
+    use crate::models::lung::params::{DERIVED, PARAMS};
     json!({
         "scenarios": Scenario::ALL.iter().map(|s| json!({
             "name": s.name(),

@@ -23,9 +23,11 @@ mod solvers;
 mod subsets;
 mod uncertainty;
 
-use crate::lung::params::{ParamId, ParamSet};
-use crate::lung::scenario::Scenario;
-use crate::lung::simulation::{InitialPel, SimConfig, Simulation, SimulationError, simulate};
+use crate::models::lung::params::{ParamId, ParamSet};
+use crate::models::lung::scenario::Scenario;
+use crate::models::lung::simulation::{
+    InitialPel, SimConfig, Simulation, SimulationError, simulate,
+};
 use crate::ode::Options;
 use figures::{Panel, Series, save_panels, scenario_color, written};
 use markdown::{rel_diff, table};
@@ -127,8 +129,8 @@ pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
 ///
 /// ```
 /// use neolung::report::{paper, steady};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::HighNone;
 /// let st = steady(&simulate(s, &s.params(), &SimConfig::default()).unwrap());
 /// let row = paper::vary(s);
@@ -151,8 +153,8 @@ pub struct Steady {
 ///
 /// ```
 /// use neolung::report::steady;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::LowNone;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// let st = steady(&sim);
@@ -169,7 +171,7 @@ pub fn steady(sim: &Simulation) -> Steady {
         .filter(|b| b.index == 3 || b.index == 4)
         .collect();
     let n = b.len() as f64;
-    let mean = |f: &dyn Fn(&crate::lung::simulation::Breath) -> f64| {
+    let mean = |f: &dyn Fn(&crate::models::lung::simulation::Breath) -> f64| {
         b.iter().map(|x| f(x)).sum::<f64>() / n
     };
     Steady {
@@ -491,8 +493,8 @@ fn write_vary_section(
 /// ```
 /// use neolung::ode::Options;
 /// use neolung::report::window_deviation;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::LowCpap;
 /// let run = |tol: f64| {
 ///     let cfg = SimConfig { solver: Options::with_tolerances(tol, tol), ..SimConfig::default() };

@@ -1,12 +1,12 @@
 //! The paper's published numbers, for side-by-side comparison (never used as results).
 
-use crate::lung::scenario::Scenario;
+use crate::models::lung::scenario::Scenario;
 
 /// Table *vary* of the paper for one scenario.
 ///
 /// ```
 /// use neolung::report::paper::vary;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::scenario::Scenario;
 /// let row = vary(Scenario::LowNone);
 /// assert_eq!((row.frc_ml, row.pel_frc, row.tidal_volume_ml), (28.1, 2.015, 6.0));
 /// ```
@@ -27,9 +27,9 @@ pub struct VaryRow {
 /// The paper's Table *vary* row of a scenario.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, frc};
+/// use neolung::models::lung::model::{ModelParams, frc};
 /// use neolung::report::paper::vary;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::scenario::Scenario;
 /// // Our FRC beside the paper's, as in the report's Table vary.
 /// for s in Scenario::ALL {
 ///     let ours = frc(&ModelParams::from_set(&s.params())).unwrap().frc_ml;
@@ -54,7 +54,7 @@ pub fn vary(s: Scenario) -> VaryRow {
     }
 }
 
-use crate::lung::params::ParamId;
+use crate::models::lung::params::ParamId;
 
 /// The paper's Table *sens_rank*: per parameter (μ_inc order), the rank in each scenario (paper
 /// column order) and the published average ranking.
@@ -112,7 +112,7 @@ pub const SUBSET: [(ParamId, [bool; 6]); 20] = {
 /// The paper's rank of `p` in scenario column `col` of Table *sens_rank*.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
+/// use neolung::models::lung::params::ParamId;
 /// use neolung::report::paper::sens_rank;
 /// assert_eq!(sens_rank(ParamId::gamma, 0), Some(1)); // γ ranks first in high-none
 /// assert_eq!(sens_rank(ParamId::k, 1), Some(4));
@@ -129,7 +129,7 @@ pub fn sens_rank(p: ParamId, col: usize) -> Option<u8> {
 /// The paper's average ranking of `p`.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
+/// use neolung::models::lung::params::ParamId;
 /// use neolung::report::paper::average_rank;
 /// assert_eq!(average_rank(ParamId::Amus), Some(4.3));
 /// ```
@@ -140,7 +140,7 @@ pub fn average_rank(p: ParamId) -> Option<f64> {
 /// Whether the paper's subset selection chose `p` in scenario column `col`.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
+/// use neolung::models::lung::params::ParamId;
 /// use neolung::report::paper::chosen;
 /// assert_eq!(chosen(ParamId::Rum, 0), Some(false)); // R_u,m not chosen in high-none
 /// assert_eq!(chosen(ParamId::Rum, 1), Some(true));

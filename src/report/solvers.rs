@@ -4,8 +4,8 @@
 use super::markdown::table;
 use super::{ReportError, median};
 use crate::fit::{FitResult, Solver};
-use crate::lung::scenario::Scenario;
-use crate::lung::study::{self, StudyConfig, StudyResult};
+use crate::models::lung::scenario::Scenario;
+use crate::models::lung::study::{self, StudyConfig, StudyResult};
 use std::fmt::Write as _;
 
 /// Runs the study with the default solver and compares it with `paper` (the same configuration

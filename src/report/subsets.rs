@@ -3,9 +3,9 @@
 
 use super::ReportError;
 use super::markdown::table;
-use crate::lung::identify::{self, Subsets};
-use crate::lung::params::{MU_EST, MU_INC};
-use crate::lung::simulation::SimConfig;
+use crate::models::lung::identify::{self, Subsets};
+use crate::models::lung::params::{MU_EST, MU_INC};
+use crate::models::lung::simulation::SimConfig;
 use crate::sens::Method;
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -129,8 +129,8 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
     };
     let pos = |p| MU_INC.iter().position(|q| *q == p);
     let (g, k) = (
-        pos(crate::lung::params::ParamId::gamma),
-        pos(crate::lung::params::ParamId::k),
+        pos(crate::models::lung::params::ParamId::gamma),
+        pos(crate::models::lung::params::ParamId::k),
     );
     let both = (subsets.iter())
         .filter(|s| {

@@ -7,10 +7,10 @@ use super::{ReportError, median, paper};
 use crate::fit::profile::{ProfileOptions, profile};
 use crate::fit::uncertainty::Warning;
 use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, fit};
-use crate::lung::fitting::{indices, model, pseudo_data};
-use crate::lung::params::{MU_EST, ParamId};
-use crate::lung::scenario::Scenario;
-use crate::lung::study::StudyResult;
+use crate::models::lung::fitting::{indices, model, pseudo_data};
+use crate::models::lung::params::{MU_EST, ParamId};
+use crate::models::lung::scenario::Scenario;
+use crate::models::lung::study::StudyResult;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 

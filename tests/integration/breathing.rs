@@ -4,12 +4,12 @@
 
 use neolung::breathing::generate::{Variability, variable};
 use neolung::breathing::{Pattern, Waveform};
-use neolung::lung::LungModel;
-use neolung::lung::params::ParamSet;
-use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::InitialPel;
 use neolung::model::{ParametricModel, solve, solve_recorded};
+use neolung::models::lung::LungModel;
+use neolung::models::lung::params::ParamSet;
+use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::InitialPel;
 use neolung::ode::Options;
 use neolung::sens::{ad, banded, fd};
 
@@ -30,7 +30,7 @@ fn the_regular_sine_pattern_is_the_papers_model() {
         let params = s.params();
         let paper = LungModel::resolve(s, &params, InitialPel::Frc).unwrap();
         let period = paper.breath_period();
-        let amus = params.get(neolung::lung::params::ParamId::Amus);
+        let amus = params.get(neolung::models::lung::params::ParamId::Amus);
         let pattern = Pattern::regular(Waveform::Sine, period, amus, 5, 0.4).unwrap();
         let breathing = paper.clone().with_breathing(pattern, 0.0);
         let t = grid(0.0, 5.0, 0.01);
@@ -62,8 +62,8 @@ fn breathing_sensitivities_match_central_differences() {
     for (seed, w) in Waveform::ALL.into_iter().enumerate() {
         let m = variable_model(w, seed as u64 + 3);
         let names = m.parameter_names();
-        let wrt: Vec<usize> = (neolung::lung::PEL0_INDEX + 1..names.len())
-            .chain([neolung::lung::params::ParamId::k as usize])
+        let wrt: Vec<usize> = (neolung::models::lung::PEL0_INDEX + 1..names.len())
+            .chain([neolung::models::lung::params::ParamId::k as usize])
             .collect();
         let t = grid(0.5, 5.0, 0.05);
         let exact = ad::sensitivities_at(
@@ -115,7 +115,7 @@ fn banded_sensitivities_equal_full_replays() {
     let p = m.parameter_values();
     let t = grid(0.0, 5.0, 0.01);
     let (_, traj) = solve_recorded(&m, &p, &t, &opts).unwrap();
-    let wrt: Vec<usize> = (neolung::lung::PEL0_INDEX + 1..p.len()).collect();
+    let wrt: Vec<usize> = (neolung::models::lung::PEL0_INDEX + 1..p.len()).collect();
     let banded = banded::sensitivities_along(&m, &p, &traj, &wrt, &opts).unwrap();
     for chunk in wrt.chunks(20) {
         let full = ad::sensitivities_along(&m, &p, &traj, chunk, &opts).unwrap();
@@ -146,8 +146,8 @@ fn fits_recover_the_truth_of_variable_breathing() {
     let mut truth = s.params();
     truth
         .set(
-            neolung::lung::params::ParamId::gamma,
-            0.9 * truth.get(neolung::lung::params::ParamId::gamma),
+            neolung::models::lung::params::ParamId::gamma,
+            0.9 * truth.get(neolung::models::lung::params::ParamId::gamma),
         )
         .unwrap();
     for (seed, w) in Waveform::ALL.into_iter().enumerate() {
@@ -181,7 +181,7 @@ fn fits_recover_the_truth_of_variable_breathing() {
         assert!(r.converged, "{w}: {:?}", r.status);
         assert!((r.sigma - 0.02).abs() < 0.002, "{w}: sigma {}", r.sigma);
         for p in &r.params {
-            let id = neolung::lung::params::ParamId::from_name(&p.name).unwrap();
+            let id = neolung::models::lung::params::ParamId::from_name(&p.name).unwrap();
             let z = (p.estimate - truth.get(id)) / p.std_error;
             assert!(
                 z.abs() < 3.0,

@@ -1,10 +1,10 @@
 //! Fitting: recovery of the true parameters, and the study's reproducibility.
 
 use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
-use neolung::lung::fitting::{indices, model, pseudo_data};
-use neolung::lung::params::MU_EST;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::study::{StudyConfig, run};
+use neolung::models::lung::fitting::{indices, model, pseudo_data};
+use neolung::models::lung::params::MU_EST;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::study::{StudyConfig, run};
 
 #[test]
 fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {
@@ -326,7 +326,7 @@ fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() 
         run(&cfg(Solver::Paper), &|| {}).unwrap(),
         run(&cfg(Solver::Scaled), &|| {}).unwrap(),
     );
-    let results = |r: &neolung::lung::study::StudyResult| -> Vec<neolung::fit::FitResult> {
+    let results = |r: &neolung::models::lung::study::StudyResult| -> Vec<neolung::fit::FitResult> {
         r.fits.iter().map(|f| f.result.clone().unwrap()).collect()
     };
     let (p, s) = (results(&paper), results(&scaled));

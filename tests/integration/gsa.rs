@@ -2,10 +2,10 @@
 //! and a nominal point against the paper's tidal volume.
 
 use neolung::gsa::Quantities;
-use neolung::lung::SensParam;
-use neolung::lung::gsa::{QUANTITIES, setup};
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
+use neolung::models::lung::SensParam;
+use neolung::models::lung::gsa::{QUANTITIES, setup};
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::SimConfig;
 
 #[test]
 fn exact_gradients_of_the_breath_quantities_match_central_differences() {
@@ -51,7 +51,7 @@ fn the_nominal_point_has_the_tuned_tidal_volume_and_no_misfit() {
         let wrt = SensParam::parse_list("Amus").unwrap();
         let (_, q) = setup(s, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
         let v = q
-            .values(&[s.params().get(neolung::lung::params::ParamId::Amus)])
+            .values(&[s.params().get(neolung::models::lung::params::ParamId::Amus)])
             .unwrap();
         assert!((v[0] - 6.0).abs() < 0.3, "{s}: V_T {}", v[0]);
         assert!(v[1] > 20.0 && v[1] < 40.0, "{s}: EELV {}", v[1]);

@@ -1,11 +1,11 @@
 //! The integrator against closed-form solutions, tighter tolerances and its own f64 path.
 
-use neolung::lung::model::{ModelParams, N_STATES};
-use neolung::lung::params::{N_PARAMS, ParamId};
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{SimConfig, initial_state, simulate};
-use neolung::lung::{LungConstants, LungModel};
 use neolung::model::System;
+use neolung::models::lung::model::{ModelParams, N_STATES};
+use neolung::models::lung::params::{N_PARAMS, ParamId};
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::{SimConfig, initial_state, simulate};
+use neolung::models::lung::{LungConstants, LungModel};
 use neolung::ode::{self, FailureKind, OdeSystem, Options, RhsError, Side, TimeTerms};
 use neolung::report::window_deviation;
 use neolung::scalar::Scalar;

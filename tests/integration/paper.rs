@@ -1,7 +1,7 @@
 //! The model against the paper's Table *vary* (independent published numbers).
 
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{SimConfig, simulate};
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::{SimConfig, simulate};
 use neolung::report::{paper, steady};
 
 #[test]

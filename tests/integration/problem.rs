@@ -7,15 +7,15 @@ use super::cli::neolung;
 use neolung::data::Recording;
 use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
 use neolung::ident::design::{Block, Criterion, evaluate, scaled_rows};
-use neolung::lung::LungModel;
-use neolung::lung::design::{Candidates, predict, predict_all, study};
-use neolung::lung::fitting::{indices, pseudo_data};
-use neolung::lung::params::ParamId;
-use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
-use neolung::lung::recording::SHARED;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::InitialPel;
 use neolung::model::ParametricModel;
+use neolung::models::lung::LungModel;
+use neolung::models::lung::design::{Candidates, predict, predict_all, study};
+use neolung::models::lung::fitting::{indices, pseudo_data};
+use neolung::models::lung::params::ParamId;
+use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
+use neolung::models::lung::recording::SHARED;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::InitialPel;
 use neolung::sens::fd::{self, FdOptions, Scheme};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -547,7 +547,7 @@ fn bad_problems_and_candidates_are_refused_with_nothing_written() {
 #[test]
 fn a_problem_of_two_breathing_recordings_fits_each_ones_breaths_and_the_shared_mechanics() {
     use neolung::breathing::{Pattern, Waveform};
-    use neolung::lung::recording::synthesize;
+    use neolung::models::lung::recording::synthesize;
     let dir = tempfile::tempdir().unwrap();
     let onsets = vec![-0.35, 0.7, 1.75, 2.8, 3.9, 4.95, 6.05];
     for (name, s, seed) in [

@@ -3,11 +3,11 @@
 //! non-finite number), and where it succeeds the exact sensitivities agree with central
 //! differences of independent real solves.
 
-use neolung::lung::identify;
-use neolung::lung::params::{MU_INC, ParamSet};
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::{SimConfig, simulate};
-use neolung::lung::{ANALYSIS_WINDOW, SensParam};
+use neolung::models::lung::identify;
+use neolung::models::lung::params::{MU_INC, ParamSet};
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::{SimConfig, simulate};
+use neolung::models::lung::{ANALYSIS_WINDOW, SensParam};
 use neolung::ode::Options;
 use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};

@@ -1,10 +1,10 @@
 //! Exact sensitivities against independent finite differences and tighter tolerances.
 
-use neolung::lung::identify;
-use neolung::lung::params::MU_INC;
-use neolung::lung::scenario::Scenario;
-use neolung::lung::simulation::SimConfig;
-use neolung::lung::{ANALYSIS_WINDOW, SensParam};
+use neolung::models::lung::identify;
+use neolung::models::lung::params::MU_INC;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::SimConfig;
+use neolung::models::lung::{ANALYSIS_WINDOW, SensParam};
 use neolung::ode::Options;
 use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
@@ -149,9 +149,9 @@ fn paper_forward_differences_are_close_but_not_exact() {
 
 #[test]
 fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
-    use neolung::lung::fitting::{indices, model};
-    use neolung::lung::params::MU_EST;
     use neolung::model::{ParametricModel, solve_recorded};
+    use neolung::models::lung::fitting::{indices, model};
+    use neolung::models::lung::params::MU_EST;
     use neolung::sens::ad;
     // Grunting: the steps include kink landings and branch flips.
     for s in [Scenario::LowGrunt, Scenario::HighCpap] {
@@ -177,10 +177,10 @@ fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
 
 #[test]
 fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
-    use neolung::lung::fitting::{indices, model};
-    use neolung::lung::model::N_STATES;
-    use neolung::lung::params::ParamId;
     use neolung::model::{ParametricModel, System, seeded};
+    use neolung::models::lung::fitting::{indices, model};
+    use neolung::models::lung::model::N_STATES;
+    use neolung::models::lung::params::ParamId;
     use neolung::ode;
     use neolung::scalar::{DenseDual, Scalar};
     use num_dual::DualSVec64;
@@ -243,7 +243,7 @@ fn the_rumult_column_is_as_accurate_as_the_others_without_grunting() {
 /// 5-breath grid's solve, bit for bit, exact and differenced, under grunting (kinks) too.
 #[test]
 fn the_window_is_the_whole_grids_solve_bit_for_bit() {
-    use neolung::lung::LungModel;
+    use neolung::models::lung::LungModel;
     let cfg = SimConfig::default();
     let full_grid = cfg.grid().unwrap();
     let wrt = SensParam::parse_list("all").unwrap();

@@ -2,8 +2,8 @@
 //! (tidal volume, EELV, dynamic lung and chest-wall compliance).
 //!
 //! ```
-//! use neolung::lung::simulation::{simulate, SimConfig};
-//! use neolung::lung::scenario::Scenario;
+//! use neolung::models::lung::simulation::{simulate, SimConfig};
+//! use neolung::models::lung::scenario::Scenario;
 //! let s = Scenario::HighNone;
 //! let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 //! let vt = sim.breaths[3].tidal_volume_ml;
@@ -11,10 +11,10 @@
 //! ```
 
 use super::{ANALYSIS_WINDOW, LungModel};
-use crate::lung::model::{self, Algebraic, Frc, FrcError, ModelParams, N_STATES};
-use crate::lung::params::{ParamError, ParamSet};
-use crate::lung::scenario::Scenario;
 use crate::model::{ModelError, ParametricModel, System};
+use crate::models::lung::model::{self, Algebraic, Frc, FrcError, ModelParams, N_STATES};
+use crate::models::lung::params::{ParamError, ParamSet};
+use crate::models::lung::scenario::Scenario;
 use crate::ode::{self, IntegrationError, Options, Stats, Trajectory};
 use serde::Serialize;
 use std::time::Instant;
@@ -22,8 +22,8 @@ use std::time::Instant;
 /// Where the initial elastic recoil pressure comes from.
 ///
 /// ```
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{InitialPel, SimConfig, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{InitialPel, SimConfig, simulate};
 /// let s = Scenario::HighNone;
 /// let cfg = SimConfig { initial_pel: InitialPel::Frc, t_end: 1.0, ..SimConfig::default() };
 /// let sim = simulate(s, &s.params(), &cfg).unwrap();
@@ -46,7 +46,7 @@ impl InitialPel {
     /// Parses `published`, `frc` or a number.
     ///
     /// ```
-    /// use neolung::lung::simulation::InitialPel;
+    /// use neolung::models::lung::simulation::InitialPel;
     /// assert_eq!(InitialPel::parse("frc").unwrap(), InitialPel::Frc);
     /// assert_eq!(InitialPel::parse("1.5").unwrap(), InitialPel::Value(1.5));
     /// assert!(InitialPel::parse("lots").is_err());
@@ -69,8 +69,8 @@ impl InitialPel {
 ///
 /// ```
 /// use neolung::ode::Options;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// let cfg = SimConfig { t_end: 2.0, dt_out: 0.1, solver: Options::with_tolerances(1e-10, 1e-10), ..SimConfig::default() };
 /// let s = Scenario::LowCpap;
 /// let sim = simulate(s, &s.params(), &cfg).unwrap();
@@ -109,7 +109,7 @@ impl SimConfig {
     /// The output grid `0, dt, 2dt, …` up to `t_end` (multiples, not accumulated sums).
     ///
     /// ```
-    /// use neolung::lung::simulation::SimConfig;
+    /// use neolung::models::lung::simulation::SimConfig;
     /// let g = SimConfig::default().grid().unwrap();
     /// assert_eq!((g.len(), g[0], g[500]), (501, 0.0, 5.0));
     /// ```
@@ -140,7 +140,7 @@ impl SimConfig {
     /// next, so its values at these times are the full grid's, bit for bit.
     ///
     /// ```
-    /// use neolung::lung::simulation::SimConfig;
+    /// use neolung::models::lung::simulation::SimConfig;
     /// let g = SimConfig::default().grid_until(4.0).unwrap();
     /// assert_eq!((g.len(), g[400]), (401, 4.0));
     /// assert_eq!(g, SimConfig::default().grid().unwrap()[..401]);
@@ -155,7 +155,7 @@ impl SimConfig {
     /// that reads the window alone (Ŝ, pseudo-data) solves on.
     ///
     /// ```
-    /// use neolung::lung::simulation::SimConfig;
+    /// use neolung::models::lung::simulation::SimConfig;
     /// let cfg = SimConfig::default();
     /// assert_eq!(cfg.analysis_grid().unwrap(), cfg.grid_until(4.0).unwrap());
     /// ```
@@ -167,8 +167,8 @@ impl SimConfig {
 /// Why a simulation failed.
 ///
 /// ```
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, SimulationError, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, SimulationError, simulate};
 /// let s = Scenario::HighNone;
 /// let cfg = SimConfig { dt_out: -1.0, ..SimConfig::default() };
 /// let e = simulate(s, &s.params(), &cfg).unwrap_err();
@@ -197,8 +197,8 @@ pub enum SimulationError {
 /// Summary of one breath.
 ///
 /// ```
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::LowNone;
 /// let b = simulate(s, &s.params(), &SimConfig::default()).unwrap().breaths[3];
 /// assert_eq!((b.index, b.t_start, b.t_end), (4, 3.0, 4.0));
@@ -226,9 +226,9 @@ pub struct Breath {
 /// A finished forward solve.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate};
+/// use neolung::models::lung::params::ParamId;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::HighGrunt;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// assert_eq!((sim.scenario, sim.params.get(ParamId::Rumult)), (s, 10.0));
@@ -263,7 +263,7 @@ pub struct Simulation {
 /// The initial state `[V̇, V_c, P_el, P_ve] = [0, 0.1 ml, P_el0, 0]`.
 ///
 /// ```
-/// assert_eq!(neolung::lung::simulation::initial_state(1.5), [0.0, 0.1, 1.5, 0.0]);
+/// assert_eq!(neolung::models::lung::simulation::initial_state(1.5), [0.0, 0.1, 1.5, 0.0]);
 /// ```
 pub fn initial_state(pel0: f64) -> [f64; N_STATES] {
     [0.0, model::VC_INITIAL_ML, pel0, 0.0]
@@ -272,9 +272,9 @@ pub fn initial_state(pel0: f64) -> [f64; N_STATES] {
 /// Resolves the initial P_el of a configuration.
 ///
 /// ```
-/// use neolung::lung::model::{frc, ModelParams};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{resolve_initial_pel, InitialPel};
+/// use neolung::models::lung::model::{frc, ModelParams};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{resolve_initial_pel, InitialPel};
 /// let s = Scenario::LowNone;
 /// let f = frc(&ModelParams::from_set(&s.params())).unwrap();
 /// assert_eq!(resolve_initial_pel(s, &f, InitialPel::Frc), f.pel);
@@ -291,8 +291,8 @@ pub fn resolve_initial_pel(scenario: Scenario, frc: &Frc, initial: InitialPel) -
 /// Simulates `params` (a scenario's table with any user overrides) on the configured grid.
 ///
 /// ```
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{simulate, SimConfig};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{simulate, SimConfig};
 /// let s = Scenario::HighNone;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// assert_eq!(sim.t.len(), 501);
@@ -311,8 +311,8 @@ pub fn simulate(
 /// [`simulate`] at given output times (non-decreasing, from t = 0 on; `cfg`'s grid unused).
 ///
 /// ```
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{simulate_at, SimConfig};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{simulate_at, SimConfig};
 /// let s = Scenario::LowCpap;
 /// let sim = simulate_at(s, &s.params(), &[0.0, 2.5, 4.0], &SimConfig::default()).unwrap();
 /// assert_eq!(sim.t, vec![0.0, 2.5, 4.0]);
@@ -331,8 +331,8 @@ pub fn simulate_at(
 /// ([`sens::ad::sensitivities_along`](crate::sens::ad::sensitivities_along)).
 ///
 /// ```
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, simulate, simulate_recorded};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, simulate, simulate_recorded};
 /// let s = Scenario::LowGrunt;
 /// let cfg = SimConfig::default();
 /// let grid = cfg.grid().unwrap();
@@ -351,8 +351,8 @@ impl RecordedSimulation {
     /// The accepted steps of the solve.
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::{SimConfig, simulate_recorded};
+    /// use neolung::models::lung::scenario::Scenario;
+    /// use neolung::models::lung::simulation::{SimConfig, simulate_recorded};
     /// let s = Scenario::HighCpap;
     /// let rec = simulate_recorded(s, &s.params(), &[0.0, 1.0], &SimConfig::default()).unwrap();
     /// assert!(rec.trajectory().steps() > 10);
@@ -365,9 +365,9 @@ impl RecordedSimulation {
 /// [`simulate_at`], keeping the accepted steps.
 ///
 /// ```
-/// use neolung::lung::params::ParamSet;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{simulate_recorded, SimConfig};
+/// use neolung::models::lung::params::ParamSet;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{simulate_recorded, SimConfig};
 /// let s = Scenario::LowNone;
 /// let grid: Vec<f64> = (0..=100).map(|i| 0.01 * i as f64).collect();
 /// let rec = simulate_recorded(s, &s.params(), &grid, &SimConfig::default()).unwrap();
@@ -416,7 +416,7 @@ fn simulate_inner(
         })?;
         outputs.push(alg);
     }
-    let period = 60.0 / params.get(crate::lung::params::ParamId::RR);
+    let period = 60.0 / params.get(crate::models::lung::params::ParamId::RR);
     let breaths = breath_summaries(&sol.t, &sol.y, &outputs, period);
     let sim = Simulation {
         scenario,
@@ -436,8 +436,8 @@ fn simulate_inner(
 /// Per-breath summaries of every complete breath `[(b−1)T, bT]` on the grid.
 ///
 /// ```
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::{SimConfig, breath_summaries, simulate};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::{SimConfig, breath_summaries, simulate};
 /// let s = Scenario::HighNone;
 /// let sim = simulate(s, &s.params(), &SimConfig::default()).unwrap();
 /// // Breaths of 0.5 s: twice as many summaries over the same grid.

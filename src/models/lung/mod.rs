@@ -4,7 +4,7 @@
 //! ([`simulation`]).
 //!
 //! ```
-//! use neolung::lung::scenario::Scenario;
+//! use neolung::models::lung::scenario::Scenario;
 //! assert_eq!(Scenario::ALL.len(), 6);
 //! ```
 

@@ -6,7 +6,7 @@
 //! ([`ParamId::to_model_units`]).
 //!
 //! ```
-//! use neolung::lung::params::{ParamId, ParamSet};
+//! use neolung::models::lung::params::{ParamId, ParamSet};
 //! let mut p = ParamSet::nominal();
 //! assert_eq!(p.get(ParamId::Rum), 20.0); // cmH2O·s/L, as printed in the paper
 //! p.set_by_name("dw", "2.4").unwrap();
@@ -19,7 +19,7 @@ use std::fmt;
 /// What the analysis does with a parameter.
 ///
 /// ```
-/// use neolung::lung::params::{ParamId, Role};
+/// use neolung::models::lung::params::{ParamId, Role};
 /// assert_eq!(ParamId::Amus.info().role, Role::Analysed);
 /// assert_eq!(ParamId::TLC.info().role, Role::Fixed);
 /// assert_eq!(ParamId::Pao.info().role, Role::Condition);
@@ -38,7 +38,7 @@ pub enum Role {
 /// The admissible values of a parameter.
 ///
 /// ```
-/// use neolung::lung::params::{Domain, ParamId};
+/// use neolung::models::lung::params::{Domain, ParamId};
 /// assert_eq!(ParamId::Ks.info().domain, Domain::Negative);
 /// assert!(Domain::Negative.contains(-15.0) && !Domain::Negative.contains(0.0));
 /// ```
@@ -60,7 +60,7 @@ impl Domain {
     /// Whether `v` lies in the domain (always false for non-finite `v`).
     ///
     /// ```
-    /// use neolung::lung::params::Domain;
+    /// use neolung::models::lung::params::Domain;
     /// assert!(Domain::OpenUnit.contains(0.5) && !Domain::OpenUnit.contains(1.0));
     /// assert!(!Domain::Any.contains(f64::NAN));
     /// ```
@@ -78,7 +78,7 @@ impl Domain {
     /// A human description, for error messages.
     ///
     /// ```
-    /// use neolung::lung::params::Domain;
+    /// use neolung::models::lung::params::Domain;
     /// assert_eq!(Domain::Positive.describe(), "a value > 0");
     /// ```
     pub fn describe(self) -> &'static str {
@@ -95,7 +95,7 @@ impl Domain {
 /// Static description of one parameter (a row of the table).
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
+/// use neolung::models::lung::params::ParamId;
 /// let row = ParamId::Rum.info();
 /// assert_eq!((row.name, row.symbol, row.unit), ("Rum", "R_u,m", "cmH2O·s/L"));
 /// assert_eq!(row.nominal * row.to_model, 0.02); // cmH2O·s/ml in the model
@@ -125,7 +125,7 @@ macro_rules! param_table {
         /// Identifier of a settable parameter; the discriminant indexes [`PARAMS`] and [`ParamSet`].
         ///
         /// ```
-        /// use neolung::lung::params::{PARAMS, ParamId};
+        /// use neolung::models::lung::params::{PARAMS, ParamId};
         /// let id = ParamId::dw;
         /// assert_eq!(PARAMS[id as usize].name, "dw");
         /// assert_eq!(id.to_string(), "dw");
@@ -238,7 +238,7 @@ pub const DERIVED: [(&str, &str, &str, &str); 5] = [
 /// An error in naming or valuing a parameter.
 ///
 /// ```
-/// use neolung::lung::params::{ParamError, ParamSet};
+/// use neolung::models::lung::params::{ParamError, ParamSet};
 /// let mut p = ParamSet::nominal();
 /// let e = p.set_by_name("Vcmax", "0").unwrap_err();
 /// assert!(matches!(e, ParamError::OutOfDomain { name: "Vcmax", .. }));
@@ -311,7 +311,7 @@ pub enum ParamError {
 /// and at least one. The one check behind `--params`, `[fit] params` and a fit's own spec.
 ///
 /// ```
-/// use neolung::lung::params::{fitted_list, ParamId};
+/// use neolung::models::lung::params::{fitted_list, ParamId};
 /// assert_eq!(fitted_list(["k", "dw"]).unwrap(), vec![ParamId::k, ParamId::dw]);
 /// assert!(fitted_list(["k", "k"]).is_err());
 /// assert!(fitted_list(["TLC"]).is_err()); // fixed, not analysed
@@ -337,7 +337,7 @@ impl ParamId {
     /// The table row of this parameter.
     ///
     /// ```
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// assert_eq!(ParamId::TLC.info().nominal, 63.0);
     /// ```
     // `self as usize` < N_PARAMS: the enum and the table come from the same macro invocation.
@@ -349,7 +349,7 @@ impl ParamId {
     /// ASCII name.
     ///
     /// ```
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// assert_eq!(ParamId::Rumult.name(), "Rumult");
     /// ```
     pub fn name(self) -> &'static str {
@@ -359,7 +359,7 @@ impl ParamId {
     /// Factor converting a value in the paper's unit to the model's unit.
     ///
     /// ```
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// assert_eq!(ParamId::Cve.to_model_units(), 1e3); // L/cmH2O → ml/cmH2O
     /// assert_eq!(ParamId::RR.to_model_units(), 1.0 / 60.0); // breaths/min → Hz
     /// ```
@@ -370,13 +370,13 @@ impl ParamId {
     /// Looks a parameter up by its ASCII name (case-insensitive: the 26 names stay distinct).
     ///
     /// ```
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// assert_eq!(ParamId::from_name("rumult").unwrap(), ParamId::Rumult);
     /// assert!(ParamId::from_name("V0").is_err()); // derived, not settable
     /// ```
     ///
     /// ```
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// assert_eq!(ParamId::from_name("Amus").unwrap(), ParamId::Amus);
     /// assert!(ParamId::from_name("Amuss").unwrap_err().to_string().contains("unknown"));
     /// ```
@@ -406,7 +406,7 @@ impl ParamId {
     /// Looks up a parameter that can be fitted: in the table and one of the 20 analysed.
     ///
     /// ```
-    /// use neolung::lung::params::{ParamError, ParamId};
+    /// use neolung::models::lung::params::{ParamError, ParamId};
     /// assert_eq!(ParamId::fittable("Rum").unwrap(), ParamId::Rum);
     /// assert_eq!(ParamId::fittable("RV"), Err(ParamError::NotFittable("RV")));
     /// assert!(matches!(ParamId::fittable("Rumm"), Err(ParamError::Unknown { .. })));
@@ -435,7 +435,7 @@ impl ParamId {
     /// Whether the parameter is one of the 20 analysed (μ_inc).
     ///
     /// ```
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::params::ParamId;
     /// assert!(ParamId::Amus.is_analysed());
     /// assert!(!ParamId::TLC.is_analysed());
     /// ```
@@ -466,7 +466,7 @@ impl fmt::Display for ParamId {
 /// A full set of parameter values in the paper's units.
 ///
 /// ```
-/// use neolung::lung::params::{ParamId, ParamSet};
+/// use neolung::models::lung::params::{ParamId, ParamSet};
 /// let mut p = ParamSet::nominal();
 /// p.set(ParamId::Amus, 2.0).unwrap();
 /// assert_eq!(p.get(ParamId::Amus), 2.0);
@@ -487,7 +487,7 @@ impl ParamSet {
     /// The nominal table (Table *SSparams*; scenario-specific values of the high-none case).
     ///
     /// ```
-    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// use neolung::models::lung::params::{ParamId, ParamSet};
     /// let p = ParamSet::nominal();
     /// assert_eq!(p.get(ParamId::Amus), ParamId::Amus.info().nominal);
     /// assert!(p.check_consistency().is_ok());
@@ -501,7 +501,7 @@ impl ParamSet {
     /// Value of one parameter, paper units.
     ///
     /// ```
-    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// use neolung::models::lung::params::{ParamId, ParamSet};
     /// assert_eq!(ParamSet::nominal().get(ParamId::k), 0.07); // 1/cmH2O
     /// ```
     // `id as usize` < N_PARAMS (see `ParamId::info`).
@@ -513,7 +513,7 @@ impl ParamSet {
     /// All values in table order, paper units.
     ///
     /// ```
-    /// use neolung::lung::params::{N_PARAMS, ParamId, ParamSet};
+    /// use neolung::models::lung::params::{N_PARAMS, ParamId, ParamSet};
     /// let p = ParamSet::nominal();
     /// assert_eq!(p.values().len(), N_PARAMS);
     /// assert_eq!(p.values()[ParamId::RV as usize], 23.0);
@@ -525,7 +525,7 @@ impl ParamSet {
     /// Sets one parameter after checking its domain and the cross-parameter constraints.
     ///
     /// ```
-    /// use neolung::lung::params::{ParamError, ParamId, ParamSet};
+    /// use neolung::models::lung::params::{ParamError, ParamId, ParamSet};
     /// let mut p = ParamSet::nominal();
     /// p.set(ParamId::Rum, 25.0).unwrap();
     /// // TLC must exceed RV: refused, and the set keeps its previous value.
@@ -548,7 +548,7 @@ impl ParamSet {
     /// Sets a parameter from text, as given on a command line.
     ///
     /// ```
-    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// use neolung::models::lung::params::{ParamId, ParamSet};
     /// let mut p = ParamSet::nominal();
     /// p.set_by_name("dw", "1.5").unwrap();
     /// assert_eq!(p.get(ParamId::dw), 1.5);
@@ -568,7 +568,7 @@ impl ParamSet {
     /// Applies a `NAME=VALUE` assignment.
     ///
     /// ```
-    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// use neolung::models::lung::params::{ParamId, ParamSet};
     /// let mut p = ParamSet::nominal();
     /// assert_eq!(p.apply_assignment("Amus=4").unwrap(), ParamId::Amus);
     /// assert!(p.apply_assignment("Amus").is_err());
@@ -583,7 +583,7 @@ impl ParamSet {
     /// Checks the constraints that involve more than one parameter.
     ///
     /// ```
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert!(ParamSet::nominal().check_consistency().is_ok());
     /// ```
     pub fn check_consistency(&self) -> Result<(), ParamError> {
@@ -600,7 +600,7 @@ impl ParamSet {
     /// A set from values in table order, each checked against its domain, then for consistency.
     ///
     /// ```
-    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// use neolung::models::lung::params::{ParamId, ParamSet};
     /// let mut v = *ParamSet::nominal().values();
     /// assert_eq!(ParamSet::from_values(&v).unwrap(), ParamSet::nominal());
     /// v[ParamId::dw as usize] = -1.0;
@@ -620,7 +620,7 @@ impl ParamSet {
     /// Vital capacity VC = TLC − RV (ml), derived.
     ///
     /// ```
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert_eq!(ParamSet::nominal().vc(), 40.0); // 63 − 23 ml
     /// ```
     pub fn vc(&self) -> f64 {
@@ -630,7 +630,7 @@ impl ParamSet {
     /// Relaxation volume of the chest wall V_0 = ν·VC + RV (ml), derived.
     ///
     /// ```
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert_eq!(ParamSet::nominal().v0(), 33.0); // 0.25 · 40 + 23 ml
     /// ```
     pub fn v0(&self) -> f64 {

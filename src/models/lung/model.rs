@@ -6,15 +6,15 @@
 //! `[V̇, V_c, P_el, P_ve]`.
 //!
 //! ```
-//! use neolung::lung::model::{evaluate, ModelParams};
-//! use neolung::lung::scenario::Scenario;
+//! use neolung::models::lung::model::{evaluate, ModelParams};
+//! use neolung::models::lung::scenario::Scenario;
 //! let p = ModelParams::<f64>::from_set(&Scenario::HighNone.params());
 //! let (dy, out) = evaluate(&p, 0.0, &[0.0, 0.1, 0.954, 0.0]).unwrap();
 //! assert!(dy.iter().all(|d| d.is_finite()));
 //! assert!(out.va > 23.0); // above RV
 //! ```
 
-use crate::lung::params::{N_PARAMS, ParamId, ParamSet};
+use crate::models::lung::params::{N_PARAMS, ParamId, ParamSet};
 use crate::scalar::Scalar;
 use serde::Serialize;
 
@@ -30,8 +30,8 @@ pub const VC_INITIAL_ML: f64 = 0.1;
 /// All model constants in model units (ml, s, cmH2O), including the derived ones.
 ///
 /// ```
-/// use neolung::lung::model::ModelParams;
-/// use neolung::lung::params::ParamSet;
+/// use neolung::models::lung::model::ModelParams;
+/// use neolung::models::lung::params::ParamSet;
 /// let p = ModelParams::from_set(&ParamSet::nominal());
 /// assert_eq!(p.rum, 0.02); // 20 cmH2O·s/L = 0.02 cmH2O·s/ml
 /// assert_eq!(p.vc, 40.0); // derived: TLC − RV
@@ -90,8 +90,8 @@ impl<D: Scalar> ModelParams<D> {
     /// where units are converted and derived quantities computed).
     ///
     /// ```
-    /// use neolung::lung::model::ModelParams;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::model::ModelParams;
+    /// use neolung::models::lung::params::ParamSet;
     /// let p = ModelParams::<f64>::from_values(ParamSet::nominal().values());
     /// assert!((p.cve - 5.0).abs() < 1e-12); // 0.005 L/cmH2O = 5 ml/cmH2O
     /// assert!((p.omega - 2.0 * std::f64::consts::PI).abs() < 1e-12);
@@ -171,8 +171,8 @@ impl ModelParams<f64> {
     /// Model constants of a parameter set.
     ///
     /// ```
-    /// use neolung::lung::model::ModelParams;
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::model::ModelParams;
+    /// use neolung::models::lung::scenario::Scenario;
     /// let p = ModelParams::from_set(&Scenario::HighGrunt.params());
     /// assert_eq!(p.rumult, 10.0);
     /// ```
@@ -183,8 +183,8 @@ impl ModelParams<f64> {
     /// The same constants in another scalar (no derivative parts).
     ///
     /// ```
-    /// use neolung::lung::model::ModelParams;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::model::ModelParams;
+    /// use neolung::models::lung::params::ParamSet;
     /// use neolung::scalar::Scalar;
     /// use num_dual::DualSVec64;
     /// let p = ModelParams::from_set(&ParamSet::nominal());
@@ -201,8 +201,8 @@ impl<D: Scalar> ModelParams<D> {
     /// Real parts of every constant.
     ///
     /// ```
-    /// use neolung::lung::model::ModelParams;
-    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// use neolung::models::lung::model::ModelParams;
+    /// use neolung::models::lung::params::{ParamId, ParamSet};
     /// use neolung::scalar::Scalar;
     /// use num_dual::DualSVec64;
     /// // Seed k with one derivative direction: every constant built from it carries ∂/∂k.
@@ -220,8 +220,8 @@ impl<D: Scalar> ModelParams<D> {
     /// [`re`](Self::re) and [`lift`](ModelParams::lift).
     ///
     /// ```
-    /// use neolung::lung::model::ModelParams;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::model::ModelParams;
+    /// use neolung::models::lung::params::ParamSet;
     /// let p = ModelParams::from_set(&ParamSet::nominal());
     /// assert_eq!(p.map(|v| 2.0 * v).rum, 2.0 * p.rum);
     /// ```
@@ -271,8 +271,8 @@ impl<D: Scalar> ModelParams<D> {
 /// The state (or a constant) left the region where the model is defined.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, evaluate};
-/// use neolung::lung::params::ParamSet;
+/// use neolung::models::lung::model::{ModelParams, evaluate};
+/// use neolung::models::lung::params::ParamSet;
 /// let p = ModelParams::from_set(&ParamSet::nominal());
 /// let e = evaluate(&p, 0.0, &[0.0, 3.0, 1.0, 0.0]).unwrap_err(); // V_c above V_c,max = 2.5 ml
 /// assert_eq!(e.quantity, "V_c (ml)");
@@ -310,8 +310,8 @@ fn require(
 /// The algebraic quantities of the circuit at one instant.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, evaluate};
-/// use neolung::lung::params::ParamSet;
+/// use neolung::models::lung::model::{ModelParams, evaluate};
+/// use neolung::models::lung::params::ParamSet;
 /// let p = ModelParams::from_set(&ParamSet::nominal());
 /// let (_, alg) = evaluate(&p, 0.0, &[0.0, 1.0, 2.0, 0.5]).unwrap();
 /// // The circuit's identities hold at every instant.
@@ -348,8 +348,8 @@ pub struct Algebraic<D> {
 /// Lung volume curve: V_A(P_el) and its exact slope C_A = dV_A/dP_el.
 ///
 /// ```
-/// use neolung::lung::model::{lung_volume, ModelParams};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{lung_volume, ModelParams};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::LowNone.params());
 /// let (va, ca) = lung_volume(&p, 2.0);
 /// // C_A is the exact slope: compare a central difference.
@@ -373,8 +373,8 @@ pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
 /// Chest-wall recoil P_cw(V_cw) (the inverted chest-wall curve) and its slope dP_cw/dV_cw.
 ///
 /// ```
-/// use neolung::lung::model::{chest_wall_pressure, ModelParams};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{chest_wall_pressure, ModelParams};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::HighNone.params());
 /// let (pcw, slope) = chest_wall_pressure(&p, 30.0).unwrap();
 /// assert!(pcw.is_finite() && slope > 0.0);
@@ -408,8 +408,8 @@ pub fn chest_wall_pressure<D: Scalar>(p: &ModelParams<D>, vcw: D) -> Result<(D, 
 /// Right-hand side and algebraic outputs at time `t` (s) and state `y = [V̇, V_c, P_el, P_ve]`.
 ///
 /// ```
-/// use neolung::lung::model::{evaluate, ModelParams};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{evaluate, ModelParams};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::LowGrunt.params());
 /// let (dy, alg) = evaluate(&p, 0.25, &[5.0, 1.0, 1.5, 0.1]).unwrap();
 /// assert_eq!(alg.ppl, alg.pcw + alg.pmus); // P_pl = P_cw + P_mus
@@ -429,8 +429,8 @@ pub fn evaluate<D: Scalar>(
 /// fixes the branch per step so the sensitivity equations see one consistent side of the kink.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, evaluate_on};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{ModelParams, evaluate_on};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::HighGrunt.params());
 /// let y = [5.0, 1.0, 2.0, 0.0]; // inspiring: V̇ > 0
 /// let (auto, _) = evaluate_on(&p, 0.3, &y, None).unwrap();
@@ -452,8 +452,8 @@ pub fn evaluate_on<D: Scalar>(
 /// [`evaluate`] with P_mus given (a breathing pattern's, [`crate::breathing::Drive`]).
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, evaluate, evaluate_given_pmus, muscle_pressure};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{ModelParams, evaluate, evaluate_given_pmus, muscle_pressure};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::LowNone.params());
 /// let y = [3.0, 1.0, 1.5, 0.1];
 /// let given = evaluate_given_pmus(&p, muscle_pressure(&p, 0.3), &y).unwrap();
@@ -471,8 +471,8 @@ pub fn evaluate_given_pmus<D: Scalar>(
 /// calls several times per step (the shared code is inlined, so nothing unused is stored).
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, evaluate_on, rhs_on};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{ModelParams, evaluate_on, rhs_on};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::HighGrunt.params());
 /// let y = [-4.0, 1.0, 1.5, 0.1];
 /// assert_eq!(rhs_on(&p, 0.7, &y, None).unwrap(), evaluate_on(&p, 0.7, &y, None).unwrap().0);
@@ -492,8 +492,8 @@ pub fn rhs_on<D: Scalar>(
 /// time.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, muscle_pressure};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{ModelParams, muscle_pressure};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::HighNone.params());
 /// assert_eq!(muscle_pressure(&p, 0.0), 0.0); // relaxed at t = 0
 /// assert!(muscle_pressure(&p, 0.5) < 0.0); // inspiratory effort lowers P_pl
@@ -506,8 +506,8 @@ pub fn muscle_pressure<D: Scalar>(p: &ModelParams<D>, t: f64) -> D {
 /// integrator computes it once per stage time instead of once per Newton iteration.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, muscle_pressure, rhs_given_pmus, rhs_on};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{ModelParams, muscle_pressure, rhs_given_pmus, rhs_on};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = ModelParams::from_set(&Scenario::LowGrunt.params());
 /// let y = [-3.0, 1.0, 1.5, 0.1];
 /// let pmus = muscle_pressure(&p, 0.7);
@@ -595,8 +595,8 @@ fn circuit<D: Scalar>(
 /// The static balance defining FRC.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, frc};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{ModelParams, frc};
+/// use neolung::models::lung::scenario::Scenario;
 /// let f = frc(&ModelParams::from_set(&Scenario::HighNone.params())).unwrap();
 /// assert!((f.frc_ml - 24.9).abs() < 0.3);
 /// assert!(f.pel > 0.0 && f.residual < 1e-12);
@@ -616,8 +616,8 @@ pub struct Frc {
 /// The static balance could not be solved.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, frc};
-/// use neolung::lung::params::ParamSet;
+/// use neolung::models::lung::model::{ModelParams, frc};
+/// use neolung::models::lung::params::ParamSet;
 /// // Constants edited by hand (the fields are public) bypass the table's checks: with a
 /// // negative recruitment the lung volume falls below RV and no balance exists.
 /// let mut p = ModelParams::from_set(&ParamSet::nominal());
@@ -633,8 +633,8 @@ pub struct FrcError(pub String);
 /// Newton iteration (bisection whenever Newton leaves the bracket).
 ///
 /// ```
-/// use neolung::lung::model::{frc, ModelParams};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::model::{frc, ModelParams};
+/// use neolung::models::lung::scenario::Scenario;
 /// let f = frc(&ModelParams::from_set(&Scenario::LowNone.params())).unwrap();
 /// assert!((f.frc_ml - 28.1).abs() < 0.3);
 /// ```
@@ -708,8 +708,8 @@ pub fn frc(p: &ModelParams<f64>) -> Result<Frc, FrcError> {
 /// implicit function theorem's.
 ///
 /// ```
-/// use neolung::lung::model::{ModelParams, frc, frc_in};
-/// use neolung::lung::params::{ParamId, ParamSet};
+/// use neolung::models::lung::model::{ModelParams, frc, frc_in};
+/// use neolung::models::lung::params::{ParamId, ParamSet};
 /// use neolung::scalar::Scalar;
 /// use num_dual::DualSVec64;
 /// let set = ParamSet::nominal();
@@ -743,7 +743,7 @@ pub fn frc_in<D: Scalar>(p: &ModelParams<D>) -> Result<(D, D), FrcError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lung::scenario::Scenario;
+    use crate::models::lung::scenario::Scenario;
     use num_dual::DualSVec64;
 
     #[test]

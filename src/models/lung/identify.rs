@@ -12,12 +12,12 @@ use crate::sens::{Method, SensError, Sensitivities};
 /// A pipeline failure.
 ///
 /// ```
-/// use neolung::lung::identify::{PipelineError, scenario};
+/// use neolung::models::lung::identify::{PipelineError, scenario};
 /// use neolung::sens::Method;
 /// use neolung::ode::Options;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::SensParam;
-/// use neolung::lung::simulation::SimConfig;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::SensParam;
+/// use neolung::models::lung::simulation::SimConfig;
 /// let s = Scenario::LowNone;
 /// let wrt = SensParam::parse_list("k").unwrap();
 /// // Ten steps cannot cover five breaths: the solve, and so the pipeline, fails.
@@ -57,11 +57,11 @@ pub enum PipelineError {
 /// One scenario analysed.
 ///
 /// ```
-/// use neolung::lung::identify::scenario;
+/// use neolung::models::lung::identify::scenario;
 /// use neolung::sens::Method;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::SensParam;
-/// use neolung::lung::simulation::SimConfig;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::SensParam;
+/// use neolung::models::lung::simulation::SimConfig;
 /// let s = Scenario::LowCpap;
 /// let wrt = SensParam::parse_list("gamma,k,Amus").unwrap();
 /// let r = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
@@ -88,10 +88,10 @@ pub struct ScenarioResult {
 /// [`SimConfig::analysis_grid`]). For the whole grid, call [`Method::sensitivities`] on the model.
 ///
 /// ```
-/// use neolung::lung::identify::sensitivities;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::identify::sensitivities;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// use neolung::sens::Method;
 /// let s = Scenario::HighNone;
 /// let wrt = SensParam::parse_list("Amus").unwrap();
@@ -127,11 +127,11 @@ pub fn sensitivities(
 /// Computes the sensitivities of one scenario by `method` and analyses them.
 ///
 /// ```
-/// use neolung::lung::identify::scenario;
+/// use neolung::models::lung::identify::scenario;
 /// use neolung::sens::Method;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::SensParam;
-/// use neolung::lung::simulation::SimConfig;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::SensParam;
+/// use neolung::models::lung::simulation::SimConfig;
 /// let s = Scenario::LowGrunt;
 /// let wrt = SensParam::parse_list("all").unwrap();
 /// let r = scenario(s, &s.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
@@ -165,10 +165,10 @@ pub fn scenario(
 /// The paper's study: all six scenarios, the 20 analysed parameters, combined.
 ///
 /// ```
-/// use neolung::lung::identify::all_scenarios;
+/// use neolung::models::lung::identify::all_scenarios;
 /// use neolung::sens::Method;
-/// use neolung::lung::params::MU_INC;
-/// use neolung::lung::simulation::SimConfig;
+/// use neolung::models::lung::params::MU_INC;
+/// use neolung::models::lung::simulation::SimConfig;
 /// let (results, combined) = all_scenarios(&SimConfig::default(), Method::Ad).unwrap();
 /// assert_eq!(results.len(), 6);
 /// let mu_est: Vec<&str> = combined.estimated.iter().map(|&j| MU_INC[j].name()).collect();
@@ -193,10 +193,10 @@ pub fn all_scenarios(
 /// (searched exhaustively up to `max_exhaustive` subsets, greedily beyond).
 ///
 /// ```
-/// use neolung::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// use neolung::sens::Method;
 /// let wrt = SensParam::parse_list("gamma,k,Rum,Rumult,Amus,dw").unwrap();
 /// let r = scenario(Scenario::LowCpap, &Scenario::LowCpap.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
@@ -228,17 +228,17 @@ pub fn subsets(
 /// The largest C(n, ρ) the subspace method searches exhaustively (C(20, 10) = 184,756).
 ///
 /// ```
-/// assert!(neolung::lung::identify::SUBSPACE_EXHAUSTIVE >= 184_756); // all of 20 parameters
+/// assert!(neolung::models::lung::identify::SUBSPACE_EXHAUSTIVE >= 184_756); // all of 20 parameters
 /// ```
 pub const SUBSPACE_EXHAUSTIVE: usize = 200_000;
 
 /// The subsets of [`subsets`], as column indices of Ŝ.
 ///
 /// ```
-/// # use neolung::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
-/// # use neolung::lung::scenario::Scenario;
-/// # use neolung::lung::simulation::SimConfig;
-/// # use neolung::lung::SensParam;
+/// # use neolung::models::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
+/// # use neolung::models::lung::scenario::Scenario;
+/// # use neolung::models::lung::simulation::SimConfig;
+/// # use neolung::models::lung::SensParam;
 /// # use neolung::sens::Method;
 /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
 /// let r = scenario(Scenario::HighNone, &Scenario::HighNone.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();

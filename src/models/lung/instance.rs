@@ -26,9 +26,9 @@ pub const OBSERVABLES: [&str; 2] = ["Vdot", "Ppl"];
 /// observables V̇ and P_pl.
 ///
 /// ```
-/// use neolung::lung::LungModel;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::InitialPel;
+/// use neolung::models::lung::LungModel;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::InitialPel;
 /// use neolung::model::ParametricModel;
 /// let s = Scenario::LowNone;
 /// let m = LungModel::resolve(s, &s.params(), InitialPel::Published).unwrap();
@@ -67,8 +67,8 @@ impl Breathing {
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
     /// let b = m.breathing().unwrap();
@@ -82,8 +82,8 @@ impl Breathing {
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
     /// let b = m.breathing().unwrap();
@@ -98,8 +98,8 @@ impl Breathing {
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
     /// let b = m.breathing().unwrap();
@@ -114,8 +114,8 @@ impl Breathing {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::{LungModel, PHI_INDEX};
-/// use neolung::lung::params::ParamSet;
+/// use neolung::models::lung::{LungModel, PHI_INDEX};
+/// use neolung::models::lung::params::ParamSet;
 /// use neolung::model::ParametricModel;
 /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
 /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
@@ -126,8 +126,8 @@ pub const PHI_INDEX: usize = PEL0_INDEX + 1;
 /// The lung model's constants: the model constants and the initial P_el.
 ///
 /// ```
-/// use neolung::lung::LungModel;
-/// use neolung::lung::params::ParamSet;
+/// use neolung::models::lung::LungModel;
+/// use neolung::models::lung::params::ParamSet;
 /// use neolung::model::ParametricModel;
 /// let m = LungModel::new(&ParamSet::nominal(), 1.0);
 /// let c = m.constants(&m.parameter_values()).unwrap();
@@ -153,9 +153,9 @@ impl<D: Scalar> LungConstants<D> {
     /// derivative parts.
     ///
     /// ```
-    /// use neolung::lung::LungConstants;
-    /// use neolung::lung::model::ModelParams;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungConstants;
+    /// use neolung::models::lung::model::ModelParams;
+    /// use neolung::models::lung::params::ParamSet;
     /// use neolung::scalar::Scalar;
     /// use num_dual::DualSVec64;
     /// let p = ModelParams::from_set(&ParamSet::nominal()); // no grunting: R_u,mult = 1
@@ -191,8 +191,8 @@ impl LungModel {
     /// The model at `params` starting from P_el(0) = `pel0`.
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert_eq!(LungModel::new(&ParamSet::nominal(), 0.9).pel0(), 0.9);
     /// ```
     pub fn new(params: &ParamSet, pel0: f64) -> Self {
@@ -210,8 +210,8 @@ impl LungModel {
     /// FRC is the static balance of the same parameters, so its derivatives are exact too.
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// use neolung::model::ParametricModel;
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_relative_volume();
     /// assert_eq!(m.observable_names(), ["Vdot", "Ppl", "volume"]);
@@ -229,8 +229,8 @@ impl LungModel {
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// use neolung::model::ParametricModel;
     /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 4, 0.4).unwrap();
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
@@ -258,8 +258,8 @@ impl LungModel {
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// use neolung::model::ParametricModel;
     /// let p = Pattern::new(Waveform::Sine, vec![10.0, 11.0], vec![3.5], 0.4).unwrap();
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
@@ -275,8 +275,8 @@ impl LungModel {
     /// The breathing pattern, where one is set.
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert!(LungModel::new(&ParamSet::nominal(), 1.0).breathing().is_none());
     /// ```
     pub fn breathing(&self) -> Option<&Breathing> {
@@ -286,8 +286,8 @@ impl LungModel {
     /// The position of onset `i` in the parameter vector.
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert_eq!(LungModel::new(&ParamSet::nominal(), 1.0).onset_index(0), 28);
     /// ```
     pub fn onset_index(&self, i: usize) -> usize {
@@ -298,8 +298,8 @@ impl LungModel {
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 4, 0.4).unwrap();
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
     /// assert_eq!(m.amplitude_index(0), 28 + 5);
@@ -339,8 +339,8 @@ impl LungModel {
     /// quantities such as tidal volume; the paper's fits and analyses use the first two).
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// use neolung::model::ParametricModel;
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_volume();
     /// assert_eq!(m.observable_names(), ["Vdot", "Ppl", "VA"]);
@@ -356,9 +356,9 @@ impl LungModel {
     /// published, from the FRC balance, or given.
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::InitialPel;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::scenario::Scenario;
+    /// use neolung::models::lung::simulation::InitialPel;
     /// let s = Scenario::HighNone;
     /// let m = LungModel::resolve(s, &s.params(), InitialPel::Value(1.1)).unwrap();
     /// assert_eq!(m.pel0(), 1.1);
@@ -380,8 +380,8 @@ impl LungModel {
     /// The table parameters.
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert_eq!(LungModel::new(&ParamSet::nominal(), 1.0).params(), &ParamSet::nominal());
     /// ```
     pub fn params(&self) -> &ParamSet {
@@ -391,8 +391,8 @@ impl LungModel {
     /// The initial P_el (cmH2O).
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::ParamSet;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::ParamSet;
     /// assert_eq!(LungModel::new(&ParamSet::nominal(), 2.0).pel0(), 2.0);
     /// ```
     pub fn pel0(&self) -> f64 {
@@ -402,8 +402,8 @@ impl LungModel {
     /// One breath period, 60/RR (s).
     ///
     /// ```
-    /// use neolung::lung::LungModel;
-    /// use neolung::lung::params::{ParamId, ParamSet};
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::lung::params::{ParamId, ParamSet};
     /// let mut p = ParamSet::nominal();
     /// p.set(ParamId::RR, 40.0).unwrap();
     /// assert_eq!(LungModel::new(&p, 1.0).breath_period(), 1.5);
@@ -609,8 +609,8 @@ impl ParametricModel<N_STATES> for LungModel {
 /// A quantity sensitivities are taken with respect to.
 ///
 /// ```
-/// use neolung::lung::SensParam;
-/// use neolung::lung::params::ParamId;
+/// use neolung::models::lung::SensParam;
+/// use neolung::models::lung::params::ParamId;
 /// assert_eq!(SensParam::Param(ParamId::Ku).to_string(), "Ku");
 /// assert_eq!(SensParam::InitialPel.to_string(), "Pel0");
 /// ```
@@ -635,8 +635,8 @@ impl SensParam {
     /// Parses a name: one of the 20 analysed parameters, or `Pel0`.
     ///
     /// ```
-    /// use neolung::lung::SensParam;
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::SensParam;
+    /// use neolung::models::lung::params::ParamId;
     /// assert_eq!(SensParam::parse("Pel0").unwrap(), SensParam::InitialPel);
     /// assert_eq!(SensParam::parse("gamma").unwrap(), SensParam::Param(ParamId::gamma));
     /// assert!(SensParam::parse("TLC").is_err()); // fixed, not analysed
@@ -659,7 +659,7 @@ impl SensParam {
     /// repetitions.
     ///
     /// ```
-    /// use neolung::lung::SensParam;
+    /// use neolung::models::lung::SensParam;
     /// assert_eq!(SensParam::parse_list("all").unwrap().len(), 20);
     /// assert_eq!(SensParam::parse_list("Amus,Pel0").unwrap().len(), 2);
     /// assert!(SensParam::parse_list("Amus,TLC").is_err()); // TLC is fixed, not analysed
@@ -692,8 +692,8 @@ impl SensParam {
     /// The position in the lung model's parameter vector.
     ///
     /// ```
-    /// use neolung::lung::SensParam;
-    /// use neolung::lung::params::ParamId;
+    /// use neolung::models::lung::SensParam;
+    /// use neolung::models::lung::params::ParamId;
     /// assert_eq!(SensParam::Param(ParamId::TLC).index(), 0);
     /// assert_eq!(SensParam::InitialPel.index(), 26);
     /// ```
@@ -707,7 +707,7 @@ impl SensParam {
     /// The positions of a list.
     ///
     /// ```
-    /// use neolung::lung::SensParam;
+    /// use neolung::models::lung::SensParam;
     /// assert_eq!(SensParam::indices(&SensParam::parse_list("Pel0").unwrap()), [26]);
     /// ```
     pub fn indices(list: &[SensParam]) -> Vec<usize> {

@@ -3,10 +3,10 @@
 //!
 //! ```no_run
 //! use neolung::gsa::{dgsm, Quantities};
-//! use neolung::lung::gsa::setup;
-//! use neolung::lung::scenario::Scenario;
-//! use neolung::lung::simulation::SimConfig;
-//! use neolung::lung::SensParam;
+//! use neolung::models::lung::gsa::setup;
+//! use neolung::models::lung::scenario::Scenario;
+//! use neolung::models::lung::simulation::SimConfig;
+//! use neolung::models::lung::SensParam;
 //! let wrt = SensParam::parse_list("Amus,dw").unwrap();
 //! let (space, q) = setup(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
 //! let r = dgsm::analyse(&q, &space, &dgsm::Options { samples: 64, ..Default::default() }, &|_| {}).unwrap();
@@ -32,7 +32,7 @@ pub const QUANTITIES: [&str; 5] = ["VT", "EELV", "peak_flow", "Ppl_swing", "misf
 ///
 /// ```
 /// use neolung::gsa::model::Functional;
-/// use neolung::lung::gsa::{BreathQuantities, QUANTITIES};
+/// use neolung::models::lung::gsa::{BreathQuantities, QUANTITIES};
 /// let b = BreathQuantities::new((0.0, 1.0), (0.0, 1.0), &[0.0, 1.0], &[vec![1.0, 2.0], vec![-1.0, -2.0]]);
 /// let y = vec![vec![1.0, 3.0], vec![-1.0, -2.0], vec![10.0, 16.0]];
 /// let v = b.evaluate(&[0.0, 1.0], &y);
@@ -54,7 +54,7 @@ impl BreathQuantities {
     /// at the output times `t`.
     ///
     /// ```
-    /// use neolung::lung::gsa::BreathQuantities;
+    /// use neolung::models::lung::gsa::BreathQuantities;
     /// let _ = BreathQuantities::new((3.0, 4.0), (2.0, 4.0), &[2.0, 3.0], &[vec![1.0, 1.0], vec![1.0, 1.0]]);
     /// ```
     pub fn new(
@@ -112,10 +112,10 @@ impl Functional for BreathQuantities {
 /// Why the lung quantities could not be set up.
 ///
 /// ```
-/// use neolung::lung::gsa::{SetupError, setup};
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::gsa::{SetupError, setup};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// let wrt = SensParam::parse_list("Amus").unwrap();
 /// let e = setup(Scenario::HighNone, &wrt, (1.5, 0.5), &SimConfig::default()).unwrap_err();
 /// assert!(matches!(e, SetupError::Gsa(_)));
@@ -148,10 +148,10 @@ pub enum SetupError {
 ///
 /// ```
 /// use neolung::gsa::Quantities;
-/// use neolung::lung::gsa::setup;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::gsa::setup;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// let wrt = SensParam::parse_list("Amus").unwrap();
 /// let (space, q) = setup(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
 /// assert_eq!((space.lower[0], space.upper[0]), (0.925, 2.7750000000000004));
@@ -189,10 +189,10 @@ pub fn setup(
 /// and of each parameter's rank.
 ///
 /// ```
-/// use neolung::lung::gsa::repeated_local;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::gsa::repeated_local;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// let wrt = SensParam::parse_list("gamma,k,Amus,dw").unwrap();
 /// let r = repeated_local(Scenario::LowCpap, &wrt, (0.5, 1.5), &SimConfig::default(), 4, 1).unwrap();
 /// assert_eq!(r.numerical_rank.len() + r.failures.points, 4);
@@ -221,10 +221,10 @@ pub struct RepeatedLocal {
 /// [`collect`](Self::collect) of the points' analyses in design order.
 ///
 /// ```
-/// use neolung::lung::gsa::LocalAnalysis;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::gsa::LocalAnalysis;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
 /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
 /// let design = la.design(3, 7);
@@ -246,10 +246,10 @@ impl LocalAnalysis {
     /// The analysis of `wrt` over `[a, b] × nominal` (linear) in `scenario`.
     ///
     /// ```
-    /// use neolung::lung::gsa::LocalAnalysis;
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// use neolung::lung::SensParam;
+    /// use neolung::models::lung::gsa::LocalAnalysis;
+    /// use neolung::models::lung::scenario::Scenario;
+    /// use neolung::models::lung::simulation::SimConfig;
+    /// use neolung::models::lung::SensParam;
     /// let wrt = SensParam::parse_list("Amus").unwrap();
     /// assert!(LocalAnalysis::new(Scenario::HighNone, &wrt, (1.5, 0.5), &SimConfig::default()).is_err());
     /// ```
@@ -283,10 +283,10 @@ impl LocalAnalysis {
     /// `points` Latin-hypercube points of the unit cube, seeded.
     ///
     /// ```
-    /// use neolung::lung::gsa::LocalAnalysis;
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// use neolung::lung::SensParam;
+    /// use neolung::models::lung::gsa::LocalAnalysis;
+    /// use neolung::models::lung::scenario::Scenario;
+    /// use neolung::models::lung::simulation::SimConfig;
+    /// use neolung::models::lung::SensParam;
     /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
     /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
     /// assert_eq!(la.design(5, 1).len(), 5);
@@ -298,10 +298,10 @@ impl LocalAnalysis {
     /// The paper's analysis of Ŝ at unit-cube point `u` of the box.
     ///
     /// ```
-    /// use neolung::lung::gsa::LocalAnalysis;
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// use neolung::lung::SensParam;
+    /// use neolung::models::lung::gsa::LocalAnalysis;
+    /// use neolung::models::lung::scenario::Scenario;
+    /// use neolung::models::lung::simulation::SimConfig;
+    /// use neolung::models::lung::SensParam;
     /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
     /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
     /// assert_eq!(la.point(&[0.5, 0.5]).unwrap().rank.len(), 2);
@@ -325,10 +325,10 @@ impl LocalAnalysis {
     ///
     /// ```
     /// use neolung::gsa::PointFailure;
-    /// use neolung::lung::gsa::LocalAnalysis;
-    /// use neolung::lung::scenario::Scenario;
-    /// use neolung::lung::simulation::SimConfig;
-    /// use neolung::lung::SensParam;
+    /// use neolung::models::lung::gsa::LocalAnalysis;
+    /// use neolung::models::lung::scenario::Scenario;
+    /// use neolung::models::lung::simulation::SimConfig;
+    /// use neolung::models::lung::SensParam;
     /// let wrt = SensParam::parse_list("Amus").unwrap();
     /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
     /// let r = la.collect(&[Err(PointFailure::new("step size underflow"))]);
@@ -356,10 +356,10 @@ impl LocalAnalysis {
 /// [`RepeatedLocal`] at `points` Latin-hypercube points of `[a, b] × nominal` of `wrt`, seeded.
 ///
 /// ```
-/// use neolung::lung::gsa::repeated_local;
-/// use neolung::lung::scenario::Scenario;
-/// use neolung::lung::simulation::SimConfig;
-/// use neolung::lung::SensParam;
+/// use neolung::models::lung::gsa::repeated_local;
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::lung::SensParam;
 /// let wrt = SensParam::parse_list("Amus").unwrap();
 /// let r = repeated_local(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default(), 2, 3).unwrap();
 /// assert_eq!(r.in_subset, vec![2]); // one parameter is always its own subset

@@ -19,8 +19,8 @@ use std::sync::atomic::AtomicBool;
 ///
 /// ```
 /// use neolung::fit::JacobianKind;
-/// use neolung::lung::study::StudyConfig;
-/// use neolung::lung::params::MU_EST;
+/// use neolung::models::lung::study::StudyConfig;
+/// use neolung::models::lung::params::MU_EST;
 /// let cfg = StudyConfig::default(); // the paper's study
 /// assert_eq!((cfg.scenarios.len(), cfg.noise_levels.len(), cfg.realizations), (6, 3, 100));
 /// assert_eq!((cfg.seed, cfg.fitted.as_slice()), (2019, &MU_EST[..]));
@@ -78,9 +78,9 @@ fn whole() -> Shard {
 ///
 /// ```
 /// use neolung::fit::JacobianKind;
-/// use neolung::lung::study::{StudyConfig, run};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::study::{StudyConfig, run};
+/// use neolung::models::lung::params::ParamId;
+/// use neolung::models::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowNone],
 ///     noise_levels: vec![0.05],
@@ -100,9 +100,9 @@ pub type FitRecord = study::FitRecord<Scenario>;
 /// Mean and SD of the estimates and the fit statistics of one (scenario, noise, Jacobian) cell.
 ///
 /// ```
-/// use neolung::lung::study::{StudyConfig, run};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::study::{StudyConfig, run};
+/// use neolung::models::lung::params::ParamId;
+/// use neolung::models::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::HighNone],
 ///     noise_levels: vec![0.02],
@@ -120,9 +120,9 @@ pub type SummaryRow = study::SummaryRow<Scenario>;
 /// The whole study.
 ///
 /// ```
-/// use neolung::lung::study::{StudyConfig, run};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::study::{StudyConfig, run};
+/// use neolung::models::lung::params::ParamId;
+/// use neolung::models::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowCpap],
 ///     noise_levels: vec![0.02, 0.05],
@@ -141,7 +141,7 @@ impl StudyConfig {
     /// The generic design of this study.
     ///
     /// ```
-    /// use neolung::lung::study::StudyConfig;
+    /// use neolung::models::lung::study::StudyConfig;
     /// let d = StudyConfig::default().design();
     /// assert_eq!((d.fitted.len(), d.realizations, d.start_factors), (6, 100, (0.5, 1.5)));
     /// ```
@@ -164,7 +164,7 @@ impl StudyConfig {
     /// the default simulation grid up to the analysis window's end, kept on the window.
     ///
     /// ```
-    /// use neolung::lung::study::StudyConfig;
+    /// use neolung::models::lung::study::StudyConfig;
     /// let cases = StudyConfig::default().cases().unwrap();
     /// assert_eq!((cases.len(), cases[5].stream, cases[0].window), (6, 5, (2.0, 4.0)));
     /// ```
@@ -191,8 +191,8 @@ impl StudyConfig {
 }
 
 /// ```
-/// use neolung::lung::study::{run, StudyConfig};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::study::{run, StudyConfig};
+/// use neolung::models::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowCpap],
 ///     noise_levels: vec![0.02],
@@ -215,8 +215,8 @@ pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, S
 /// finished (scenario, noise, realization)'s records to `finished` (to journal them).
 ///
 /// ```
-/// use neolung::lung::study::{StudyConfig, run_resumable};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::study::{StudyConfig, run_resumable};
+/// use neolung::models::lung::scenario::Scenario;
 /// use std::sync::atomic::AtomicBool;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::HighNone],
@@ -243,9 +243,9 @@ pub fn run_resumable(
 /// Table *simulations*: mean and SD of each estimate per (scenario, noise, Jacobian).
 ///
 /// ```
-/// use neolung::lung::study::{StudyConfig, run, summarize};
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::study::{StudyConfig, run, summarize};
+/// use neolung::models::lung::params::ParamId;
+/// use neolung::models::lung::scenario::Scenario;
 /// let cfg = StudyConfig {
 ///     scenarios: vec![Scenario::LowNone],
 ///     noise_levels: vec![0.02],

@@ -58,7 +58,7 @@ use std::path::{Path, PathBuf};
 /// A problem that cannot be used, naming the file and what is wrong.
 ///
 /// ```
-/// use neolung::lung::problem::Problem;
+/// use neolung::models::lung::problem::Problem;
 /// let e = Problem::parse("p.toml", "params = [\"k\"]\n", std::path::Path::new(".")).unwrap_err();
 /// assert!(e.to_string().contains("no [[condition]]"));
 /// ```
@@ -127,7 +127,7 @@ pub(crate) struct ConditionEntry {
 /// One condition of a problem, resolved: its model's parameters, its recording, how it breathes.
 ///
 /// ```
-/// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+/// use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
 /// let p = Problem::read(std::path::Path::new(path)).unwrap();
 /// let c = &p.conditions[1];
@@ -157,7 +157,7 @@ pub struct ProblemCondition {
 /// A multi-condition estimation problem.
 ///
 /// ```
-/// use neolung::lung::problem::Problem;
+/// use neolung::models::lung::problem::Problem;
 /// let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem");
 /// let p = Problem::read(std::path::Path::new(&format!("{dir}/two-conditions.toml"))).unwrap();
 /// assert_eq!(p.conditions.len(), 2);
@@ -186,7 +186,7 @@ pub struct Problem {
 /// `NAME@ID`: how a per-condition parameter is named in every output.
 ///
 /// ```
-/// assert_eq!(neolung::lung::problem::column_name("Amus", "cpap"), "Amus@cpap");
+/// assert_eq!(neolung::models::lung::problem::column_name("Amus", "cpap"), "Amus@cpap");
 /// ```
 pub fn column_name(name: &str, id: &str) -> String {
     format!("{name}@{id}")
@@ -196,7 +196,7 @@ impl Problem {
     /// Reads a problem file; data paths are relative to its folder.
     ///
     /// ```
-    /// use neolung::lung::problem::Problem;
+    /// use neolung::models::lung::problem::Problem;
     /// assert!(Problem::read(std::path::Path::new("no/such/problem.toml")).is_err());
     /// ```
     pub fn read(path: &Path) -> Result<Problem, ProblemError> {
@@ -209,7 +209,7 @@ impl Problem {
     /// `dir`.
     ///
     /// ```
-    /// use neolung::lung::problem::Problem;
+    /// use neolung::models::lung::problem::Problem;
     /// let text = "params = [\"k\"]\nper_condition = [\"k\"]\n[[condition]]\nid = \"a\"\nscenario = \"high-none\"\ndata = \"x.csv\"\n";
     /// let e = Problem::parse("p.toml", text, std::path::Path::new(".")).unwrap_err();
     /// assert!(e.to_string().contains("both shared and per-condition"));
@@ -269,7 +269,7 @@ impl Problem {
     /// each condition's own (`NAME@ID`).
     ///
     /// ```
-    /// use neolung::lung::problem::Problem;
+    /// use neolung::models::lung::problem::Problem;
     /// let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem");
     /// let p = Problem::read(std::path::Path::new(&format!("{dir}/two-conditions.toml"))).unwrap();
     /// assert_eq!(p.column_names().len(), 5 + 2);
@@ -447,7 +447,7 @@ fn breathing_options(dir: &Path, c: &ConditionEntry) -> Result<Option<BreathingO
 /// How a problem is fitted beyond what its file says.
 ///
 /// ```
-/// let o = neolung::lung::problem::ProblemOptions::default();
+/// let o = neolung::models::lung::problem::ProblemOptions::default();
 /// assert!(!o.solver.sens_error_control);
 /// ```
 #[derive(Clone, Debug)]
@@ -637,7 +637,7 @@ fn joint_spec(
 /// One condition's part of a problem's fit.
 ///
 /// ```
-/// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+/// use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
 /// let p = Problem::read(std::path::Path::new(path)).unwrap();
 /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
@@ -662,7 +662,7 @@ pub struct ConditionReport {
 /// A problem's joint fit, with what a profile needs.
 ///
 /// ```
-/// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+/// use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
 /// let p = Problem::read(std::path::Path::new(path)).unwrap();
 /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
@@ -689,7 +689,7 @@ impl ProblemFit {
     /// The result restricted to the mechanics (shared and per-condition parameters).
     ///
     /// ```
-    /// # use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+    /// # use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
     /// # let p = Problem::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml"))).unwrap();
     /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
     /// assert_eq!(fit.mechanics_result().params.len(), fit.mechanics.len());
@@ -713,7 +713,7 @@ impl ProblemFit {
     /// mechanics column).
     ///
     /// ```
-    /// # use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+    /// # use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
     /// # use neolung::fit::profile::ProfileOptions;
     /// # let p = Problem::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml"))).unwrap();
     /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();
@@ -765,7 +765,7 @@ impl ProblemFit {
 /// Fits a problem's conditions jointly.
 ///
 /// ```
-/// use neolung::lung::problem::{Problem, ProblemOptions, fit_problem};
+/// use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
 /// let p = Problem::read(std::path::Path::new(path)).unwrap();
 /// let fit = fit_problem(&p, &ProblemOptions::default()).unwrap();

@@ -13,8 +13,8 @@ use rand_chacha::ChaCha8Rng;
 /// The positions of table parameters in the lung model's parameter vector.
 ///
 /// ```
-/// use neolung::lung::fitting::indices;
-/// use neolung::lung::params::{MU_EST, ParamId};
+/// use neolung::models::lung::fitting::indices;
+/// use neolung::models::lung::params::{MU_EST, ParamId};
 /// assert_eq!(indices(&[ParamId::TLC, ParamId::RV]), [0, 1]);
 /// assert_eq!(indices(&MU_EST).len(), 6);
 /// ```
@@ -25,8 +25,8 @@ pub fn indices(ids: &[ParamId]) -> Vec<usize> {
 /// A scenario's parameters as the model a fit works on (published initial P_el).
 ///
 /// ```
-/// use neolung::lung::fitting::model;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::fitting::model;
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::LowNone;
 /// assert_eq!(model(s, &s.params()).unwrap().pel0(), s.published_pel0());
 /// ```
@@ -40,8 +40,8 @@ pub fn model(scenario: Scenario, params: &ParamSet) -> Result<LungModel, FitErro
 ///
 /// ```
 /// use neolung::fit::Noise;
-/// use neolung::lung::fitting::pseudo_data;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::fitting::pseudo_data;
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let clean = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
 /// assert_eq!((clean.t.len(), clean.t[0], clean.t[199]), (200, 2.0, 3.99));
@@ -61,8 +61,8 @@ pub fn pseudo_data(
 ///
 /// ```
 /// use neolung::fit::{Noise, rng};
-/// use neolung::lung::fitting::{pseudo_data, pseudo_data_with};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::fitting::{pseudo_data, pseudo_data_with};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::LowCpap;
 /// let a = pseudo_data_with(s, &s.params(), 0.02, Noise::Additive, &mut rng(3, 1)).unwrap();
 /// assert_eq!(a, pseudo_data(s, &s.params(), 0.02, Noise::Additive, 3, 1).unwrap());

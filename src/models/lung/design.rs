@@ -57,7 +57,7 @@ use std::path::{Path, PathBuf};
 /// A candidates file that cannot be used, or a design that cannot be evaluated.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let e = Candidates::parse("c.toml", "noise = 0.02\n", std::path::Path::new(".")).unwrap_err();
 /// assert!(e.to_string().contains("no [[design]]"));
 /// ```
@@ -145,7 +145,7 @@ struct DesignEntry {
 /// An observable a design can record.
 ///
 /// ```
-/// use neolung::lung::design::Observable;
+/// use neolung::models::lung::design::Observable;
 /// assert_eq!(Observable::from_name("volume").unwrap(), Observable::Volume);
 /// assert!(Observable::from_name("Pao").is_err());
 /// ```
@@ -164,7 +164,7 @@ impl Observable {
     /// `flow`, `ppl` or `volume`.
     ///
     /// ```
-    /// assert!(neolung::lung::design::Observable::from_name("flow").is_ok());
+    /// assert!(neolung::models::lung::design::Observable::from_name("flow").is_ok());
     /// ```
     pub fn from_name(name: &str) -> Result<Observable, String> {
         match name.trim() {
@@ -180,7 +180,7 @@ impl Observable {
     /// The name.
     ///
     /// ```
-    /// assert_eq!(neolung::lung::design::Observable::Ppl.name(), "ppl");
+    /// assert_eq!(neolung::models::lung::design::Observable::Ppl.name(), "ppl");
     /// ```
     pub fn name(self) -> &'static str {
         match self {
@@ -203,7 +203,7 @@ impl Observable {
 /// One condition a design records.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
 /// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
 /// assert_eq!((d.conditions[1].id.as_str(), d.conditions[1].scenario.name()), ("high-cpap", "high-cpap"));
@@ -221,7 +221,7 @@ pub struct DesignCondition {
 /// How a design samples each condition.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
 /// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
 /// assert_eq!((d.sampling.breaths, d.sampling.end), (Some(5.0), None));
@@ -243,7 +243,7 @@ impl Sampling {
     /// end.
     ///
     /// ```
-    /// use neolung::lung::design::Sampling;
+    /// use neolung::models::lung::design::Sampling;
     /// let s = Sampling { sample_interval: 0.01, start: 2.0, end: Some(4.0), breaths: None };
     /// let t = s.times(1.0);
     /// assert_eq!((t.len(), t[0], t[199]), (200, 2.0, 3.99));
@@ -268,7 +268,7 @@ impl Sampling {
 /// One candidate experiment, resolved.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
 /// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
 /// assert_eq!((d.name.as_str(), d.noise, d.observables.len()), ("pair", 0.02, 2));
@@ -297,7 +297,7 @@ impl Design {
     /// The design's columns: shared, then each condition's own (`NAME@ID`).
     ///
     /// ```
-    /// use neolung::lung::design::Candidates;
+    /// use neolung::models::lung::design::Candidates;
     /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
     /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
     /// assert_eq!(c.designs[0].columns()[5..], ["Amus@high-none", "Amus@high-cpap"]);
@@ -318,7 +318,7 @@ impl Design {
     /// (the per-condition parameters of experiments already done): the columns of F.
     ///
     /// ```
-    /// use neolung::lung::design::Candidates;
+    /// use neolung::models::lung::design::Candidates;
     /// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n";
     /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
     /// assert_eq!(c.designs[0].all_columns(), c.designs[0].columns()); // no prior
@@ -395,7 +395,7 @@ impl Design {
 /// Candidate experiments.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/design/candidates.toml");
 /// let c = Candidates::read(std::path::Path::new(path)).unwrap();
 /// assert_eq!(c.designs.len(), 5);
@@ -437,7 +437,7 @@ impl Candidates {
     /// Reads a candidates file; prior paths are relative to its folder.
     ///
     /// ```
-    /// use neolung::lung::design::Candidates;
+    /// use neolung::models::lung::design::Candidates;
     /// assert!(Candidates::read(std::path::Path::new("no/such.toml")).is_err());
     /// ```
     pub fn read(path: &Path) -> Result<Candidates, CandidatesError> {
@@ -449,7 +449,7 @@ impl Candidates {
     /// Parses a candidates file's text.
     ///
     /// ```
-    /// use neolung::lung::design::Candidates;
+    /// use neolung::models::lung::design::Candidates;
     /// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\nobservables = [\"Pao\"]\n";
     /// let e = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap_err();
     /// assert!(e.to_string().contains("unknown observable 'Pao'"));
@@ -635,10 +635,10 @@ fn design_condition(raw: &CandidatesFile, name: &str) -> Result<DesignCondition,
 /// One design's prediction.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
 /// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
-/// let r = neolung::lung::design::predict(d).unwrap();
+/// let r = neolung::models::lung::design::predict(d).unwrap();
 /// assert_eq!((r.samples, r.params.len()), (500 + 500, 7)); // 5 breaths of 1 s at 100 Hz each
 /// ```
 #[derive(Clone, Debug, Serialize)]
@@ -665,10 +665,10 @@ pub struct DesignResult {
 /// Every design's prediction and their ranking.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
 /// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
-/// let r = neolung::lung::design::predict_all(&Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap(), neolung::ident::design::Criterion::E).unwrap();
+/// let r = neolung::models::lung::design::predict_all(&Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap(), neolung::ident::design::Criterion::E).unwrap();
 /// assert_eq!((r.ranking.clone(), r.designs.len()), (vec![0], 1));
 /// ```
 #[derive(Clone, Debug, Serialize)]
@@ -720,7 +720,7 @@ fn blocks(design: &Design) -> Result<Vec<Block>, CandidatesError> {
 /// Predicts one design.
 ///
 /// ```
-/// use neolung::lung::design::{Candidates, predict};
+/// use neolung::models::lung::design::{Candidates, predict};
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
 /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let r = predict(&c.designs[0]).unwrap();
@@ -755,7 +755,7 @@ pub fn predict(design: &Design) -> Result<DesignResult, CandidatesError> {
 ///
 /// ```
 /// use neolung::ident::design::Criterion;
-/// use neolung::lung::design::{Candidates, predict_all};
+/// use neolung::models::lung::design::{Candidates, predict_all};
 /// let text = "[[design]]\nname = \"alone\"\nconditions = [\"high-none\"]\n\n[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
 /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let r = predict_all(&c, Criterion::A).unwrap();
@@ -780,10 +780,10 @@ pub fn predict_all(
 /// A design's prediction against joint fits of pseudo-data made as the design records it.
 ///
 /// ```
-/// use neolung::lung::design::Candidates;
+/// use neolung::models::lung::design::Candidates;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
 /// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
-/// let check = neolung::lung::design::study(d, 4, 1).unwrap();
+/// let check = neolung::models::lung::design::study(d, 4, 1).unwrap();
 /// assert_eq!((check.realizations, check.params.len()), (4, 7));
 /// ```
 #[derive(Clone, Debug, Serialize)]
@@ -806,7 +806,7 @@ pub struct StudyCheck {
 /// draws from stream `r·(conditions + 1) + c` of `seed`.
 ///
 /// ```
-/// use neolung::lung::design::{Candidates, study};
+/// use neolung::models::lung::design::{Candidates, study};
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
 /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let check = study(&c.designs[0], 20, 2019).unwrap();
@@ -925,7 +925,7 @@ fn pick(o: &Observations, observables: &[Observable]) -> Observations {
 ///
 /// ```
 /// use neolung::ident::design::Criterion;
-/// use neolung::lung::design::{Candidates, predict_all, table};
+/// use neolung::models::lung::design::{Candidates, predict_all, table};
 /// let text = "[[design]]\nname = \"alone\"\nconditions = [\"high-none\"]\n";
 /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let t = table(&predict_all(&c, Criterion::D).unwrap());

@@ -2,22 +2,22 @@
 //! parameter table plus its published initial P_el.
 //!
 //! ```
-//! use neolung::lung::scenario::Scenario;
-//! use neolung::lung::params::ParamId;
+//! use neolung::models::lung::scenario::Scenario;
+//! use neolung::models::lung::params::ParamId;
 //! let s = Scenario::from_name("low-grunt").unwrap();
 //! assert_eq!(s.params().get(ParamId::Rumult), 10.0);
 //! assert_eq!(s.published_pel0(), 2.015);
 //! ```
 
-use crate::lung::params::{ParamId, ParamSet};
+use crate::models::lung::params::{ParamId, ParamSet};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// One of the paper's six simulation conditions.
 ///
 /// ```
-/// use neolung::lung::params::ParamId;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::params::ParamId;
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighCpap;
 /// assert_eq!(s.params().get(ParamId::Pao), 5.0); // cmH2O
 /// assert_eq!(Scenario::ALL.len(), 6);
@@ -42,7 +42,7 @@ pub enum Scenario {
 /// An unknown scenario name.
 ///
 /// ```
-/// use neolung::lung::scenario::{Scenario, UnknownScenario};
+/// use neolung::models::lung::scenario::{Scenario, UnknownScenario};
 /// let e: UnknownScenario = Scenario::from_name("medium-none").unwrap_err();
 /// assert_eq!(e.0, "medium-none");
 /// assert!(e.to_string().contains("known scenarios: high-none"));
@@ -67,7 +67,7 @@ impl Scenario {
     /// The CLI name, e.g. `high-none`.
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::scenario::Scenario;
     /// assert_eq!(Scenario::LowCpap.name(), "low-cpap");
     /// assert_eq!(Scenario::LowCpap.to_string(), "low-cpap");
     /// ```
@@ -85,7 +85,7 @@ impl Scenario {
     /// A readable label, e.g. `high C_w, grunting`.
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::scenario::Scenario;
     /// assert_eq!(Scenario::HighGrunt.label(), "high C_w, grunting");
     /// ```
     pub fn label(self) -> &'static str {
@@ -102,7 +102,7 @@ impl Scenario {
     /// Looks a scenario up by name.
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::scenario::Scenario;
     /// assert_eq!(Scenario::from_name("low-grunt").unwrap(), Scenario::LowGrunt);
     /// assert!(Scenario::from_name("mid-none").is_err());
     /// ```
@@ -116,7 +116,7 @@ impl Scenario {
     /// Parses `NAME` or `all` into a list of scenarios.
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::scenario::Scenario;
     /// assert_eq!(Scenario::parse_list("all").unwrap().len(), 6);
     /// assert_eq!(Scenario::parse_list("high-none,low-cpap").unwrap().len(), 2);
     /// ```
@@ -131,7 +131,7 @@ impl Scenario {
     /// Whether the chest wall is the compliant (high C_w) one.
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::scenario::Scenario;
     /// assert!(Scenario::HighCpap.high_compliance() && !Scenario::LowCpap.high_compliance());
     /// ```
     pub fn high_compliance(self) -> bool {
@@ -144,7 +144,7 @@ impl Scenario {
     /// The scenario's overrides of the nominal table: (A_mus, d_w, R_u,mult, P_ao).
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::scenario::Scenario;
     /// let s = Scenario::LowCpap;
     /// for (id, v) in s.overrides() {
     ///     assert_eq!(s.params().get(id), v);
@@ -170,8 +170,8 @@ impl Scenario {
     /// The nominal table with this scenario's overrides applied.
     ///
     /// ```
-    /// use neolung::lung::params::ParamId;
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::params::ParamId;
+    /// use neolung::models::lung::scenario::Scenario;
     /// let p = Scenario::HighGrunt.params();
     /// assert!(p.get(ParamId::Rumult) > 1.0); // grunting: expiratory resistance multiplied
     /// ```
@@ -188,7 +188,7 @@ impl Scenario {
     /// The published initial elastic recoil pressure P_el(0) (cmH2O).
     ///
     /// ```
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::scenario::Scenario;
     /// assert!(Scenario::ALL.iter().all(|s| s.published_pel0() > 0.0));
     /// ```
     pub fn published_pel0(self) -> f64 {

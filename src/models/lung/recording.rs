@@ -17,8 +17,8 @@
 //! ```no_run
 //! use neolung::breathing::Waveform;
 //! use neolung::breathing::generate::{Variability, variable};
-//! use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-//! use neolung::lung::scenario::Scenario;
+//! use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+//! use neolung::models::lung::scenario::Scenario;
 //! let s = Scenario::LowNone;
 //! let pattern = variable(Waveform::Sine, 0.4, (-0.4, 10.0), &Variability::default(), &mut neolung::fit::rng(1, 0)).unwrap();
 //! let rec = synthesize(s, &s.params(), &pattern, (0.0, 10.0), 0.01, 0.02, true, 7).unwrap();
@@ -41,8 +41,8 @@ use crate::breathing::file::Marked;
 use crate::breathing::{MAX_BREATH, MIN_BREATH, Pattern, Waveform};
 use crate::data::Recording;
 use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations, Solver};
-use crate::lung::model::{self as circuit, Algebraic, N_STATES};
 use crate::model::{ParametricModel, solve};
+use crate::models::lung::model::{self as circuit, Algebraic, N_STATES};
 use crate::ode::{Options, Stats};
 use serde::Serialize;
 
@@ -59,8 +59,8 @@ pub const SHARED: [ParamId; 5] = [
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
 /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -81,7 +81,7 @@ impl Source {
     /// Detection with the default settings.
     ///
     /// ```
-    /// use neolung::lung::recording::Source;
+    /// use neolung::models::lung::recording::Source;
     /// assert!(matches!(Source::detect(), Source::Detect(_)));
     /// ```
     pub fn detect() -> Source {
@@ -93,8 +93,8 @@ impl Source {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
 /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -128,7 +128,7 @@ impl BreathingOptions {
     ///
     /// ```
     /// use neolung::breathing::Waveform;
-    /// use neolung::lung::recording::{BreathingOptions, SHARED, Source};
+    /// use neolung::models::lung::recording::{BreathingOptions, SHARED, Source};
     /// let o = BreathingOptions::new(Source::detect(), Waveform::Sine);
     /// assert_eq!((o.shared.len(), o.warmup), (SHARED.len(), 3.0));
     /// ```
@@ -158,8 +158,8 @@ impl BreathingOptions {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
 /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -193,8 +193,8 @@ pub struct FittedBreath {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
 /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -234,8 +234,8 @@ pub struct BreathingReport {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
 /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -266,8 +266,8 @@ impl RecordingFit {
     ///
     /// ```
     /// # use neolung::breathing::{Pattern, Waveform};
-    /// # use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-    /// # use neolung::lung::scenario::Scenario;
+    /// # use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+    /// # use neolung::models::lung::scenario::Scenario;
     /// # let s = Scenario::HighNone;
     /// # let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
     /// # let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -296,8 +296,8 @@ struct Initial {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
 /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -331,8 +331,8 @@ pub fn fit_recording(
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, prepare, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, prepare, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
 /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -359,8 +359,8 @@ impl Prepared {
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::lung::recording::{BreathingOptions, Source, prepare, synthesize};
-    /// use neolung::lung::scenario::Scenario;
+    /// use neolung::models::lung::recording::{BreathingOptions, Source, prepare, synthesize};
+    /// use neolung::models::lung::scenario::Scenario;
     /// let s = Scenario::HighNone;
     /// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9, 6.0];
     /// let p = Pattern::new(Waveform::Sine, onsets, vec![3.5, 3.3, 3.8, 3.4, 3.6, 3.5], 0.4).unwrap();
@@ -387,8 +387,8 @@ impl Prepared {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::{BreathingOptions, Source, prepare, synthesize};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{BreathingOptions, Source, prepare, synthesize};
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 7, 0.4).unwrap();
 /// let rec = synthesize(s, &s.params(), &p, (0.5, 6.0), 0.01, 0.0, false, 1).unwrap();
@@ -646,8 +646,8 @@ fn report(
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::synthesize;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::synthesize;
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 4, 0.4).unwrap();
 /// let r = synthesize(s, &s.params(), &p, (0.5, 3.5), 0.01, 0.0, true, 1).unwrap();
@@ -686,8 +686,8 @@ pub fn synthesize(
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::simulate_pattern;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::simulate_pattern;
+/// use neolung::models::lung::scenario::Scenario;
 /// let s = Scenario::HighNone;
 /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 3, 0.4).unwrap();
 /// let sim = simulate_pattern(s, &s.params(), &p, &[1.0, 2.0], &Default::default()).unwrap();
@@ -714,8 +714,8 @@ pub struct PatternSimulation {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::lung::recording::simulate_pattern;
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::simulate_pattern;
+/// use neolung::models::lung::scenario::Scenario;
 /// use neolung::ode::Options;
 /// let s = Scenario::LowNone;
 /// let p = Pattern::regular(Waveform::ParabolicExponential, 0.9, 3.5, 4, 0.35).unwrap();
@@ -758,7 +758,7 @@ pub fn simulate_pattern(
 /// Where a simulated breathing pattern comes from (`simulate --breathing`).
 ///
 /// ```
-/// use neolung::lung::recording::PatternSource;
+/// use neolung::models::lung::recording::PatternSource;
 /// assert_eq!(PatternSource::Regular, PatternSource::Regular);
 /// ```
 #[derive(Clone, Debug, PartialEq)]
@@ -781,8 +781,8 @@ pub enum PatternSource {
 /// ```
 /// use neolung::breathing::Waveform;
 /// use neolung::breathing::generate::Variability;
-/// use neolung::lung::recording::{PatternSource, pattern};
-/// use neolung::lung::scenario::Scenario;
+/// use neolung::models::lung::recording::{PatternSource, pattern};
+/// use neolung::models::lung::scenario::Scenario;
 /// let p = Scenario::LowNone.params();
 /// let regular = pattern(&PatternSource::Regular, Waveform::Sine, 0.4, &p, (0.0, 5.0), 1).unwrap();
 /// assert_eq!(regular.breaths(), 6); // ⌈5 s / 1 s⌉ + 1
