@@ -99,6 +99,7 @@ fn plan(
                 trajectories,
                 bootstrap,
                 seed,
+                levels: 4,
             });
         }
         if m == "sobol" || all {

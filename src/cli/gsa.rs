@@ -34,6 +34,9 @@ pub(super) struct GsaArgs {
     /// Morris trajectories r (r(d + 1) runs).
     #[arg(long, default_value_t = 64)]
     trajectories: usize,
+    /// Morris grid levels p (even; step Δ = p/(2(p − 1))).
+    #[arg(long, default_value_t = 4)]
+    levels: usize,
     /// Bootstrap replicates for the intervals.
     #[arg(long, default_value_t = 1000)]
     bootstrap: usize,
@@ -95,6 +98,7 @@ fn plan(a: &GsaArgs) -> Result<Plan> {
                     trajectories: a.trajectories,
                     bootstrap: a.bootstrap,
                     seed: a.seed,
+                    levels: a.levels,
                 })
             }
             "sobol" | "dgsm" | "local" => {}

@@ -1,4 +1,5 @@
-//! Morris elementary effects: r trajectories on a 4-level grid (step Δ = 2/3 of each range),
+//! Morris elementary effects: r trajectories on a p-level grid (p = 4 by default, step
+//! Δ = p/(2(p − 1)) of each range: 2/3 for 4 levels, 60/118 for the 60 of a TAA screening),
 //! one factor moved at a time, giving μ, μ* (with a bootstrap interval over trajectories) and σ.
 //!
 //! Effects are per unit of the normalised range: EE_i = (f(x + Δ eᵢ) − f(x))/Δ with x and Δ
@@ -21,7 +22,7 @@ use crate::fit::rng;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-/// The grid step Δ = p/(2(p − 1)) for p = 4 levels.
+/// The grid step Δ = p/(2(p − 1)) for the default p = 4 levels.
 pub const DELTA: f64 = 2.0 / 3.0;
 
 /// Settings.
@@ -38,6 +39,28 @@ pub struct Options {
     pub bootstrap: usize,
     /// Seed; trajectory t draws from stream t.
     pub seed: u64,
+    /// p, the grid's levels (even, 2 to 200): Δ = p/(2(p − 1)).
+    #[serde(default = "four_levels")]
+    pub levels: usize,
+}
+
+fn four_levels() -> usize {
+    4
+}
+
+impl Options {
+    /// The step Δ = p/(2(p − 1)) in unit-cube coordinates.
+    ///
+    /// ```
+    /// use neolung::gsa::morris::Options;
+    /// assert_eq!(Options::default().delta(), 2.0 / 3.0);
+    /// let sixty = Options { levels: 60, ..Options::default() };
+    /// assert!((sixty.delta() - 60.0 / 118.0).abs() < 1e-15);
+    /// ```
+    pub fn delta(&self) -> f64 {
+        let p = self.levels as f64;
+        p / (2.0 * (p - 1.0))
+    }
 }
 
 impl Default for Options {
@@ -46,6 +69,7 @@ impl Default for Options {
             trajectories: 64,
             bootstrap: 1000,
             seed: 2019,
+            levels: 4,
         }
     }
 }
@@ -116,7 +140,8 @@ pub struct MorrisResult {
     pub quantities: Vec<Effects>,
 }
 
-/// The r trajectories: a base point on the grid {0, 1/3} + {0, Δ}, a random order and random
+/// The r trajectories: a base point on the grid's lower levels {0, 1/(p − 1), …,
+/// (p/2 − 1)/(p − 1)}, from which every input can move by Δ, a random order and random
 /// directions, all drawn from the trajectory's own stream.
 ///
 /// ```
@@ -134,12 +159,20 @@ pub fn design(space: &Space, opts: &Options) -> Result<Vec<Trajectory>, GsaError
             opts.trajectories
         )));
     }
+    if !(2..=200).contains(&opts.levels) || opts.levels % 2 != 0 {
+        return Err(GsaError::Invalid(format!(
+            "{} Morris levels: an even number from 2 to 200",
+            opts.levels
+        )));
+    }
     let d = space.dim();
+    let (half, delta) = ((opts.levels / 2) as u8, opts.delta());
+    let step = 1.0 / (opts.levels - 1) as f64;
     Ok((0..opts.trajectories)
         .map(|t| {
             let mut g = rng(opts.seed, t as u64);
             let base: Vec<f64> = (0..d)
-                .map(|_| f64::from(g.random_range(0..2u8)) / 3.0)
+                .map(|_| f64::from(g.random_range(0..half)) * step)
                 .collect();
             let sign: Vec<f64> = (0..d)
                 .map(|_| if g.random() { 1.0 } else { -1.0 })
@@ -154,13 +187,13 @@ pub fn design(space: &Space, opts: &Options) -> Result<Vec<Trajectory>, GsaError
                     if sign[i] > 0.0 {
                         base[i]
                     } else {
-                        base[i] + DELTA
+                        base[i] + delta
                     }
                 })
                 .collect();
             let mut points = vec![space.point(&u)];
             for &i in &order {
-                u[i] += sign[i] * DELTA;
+                u[i] += sign[i] * delta;
                 points.push(space.point(&u));
             }
             Trajectory {
@@ -226,7 +259,7 @@ pub fn from_runs(
         for (k, &i) in traj.order.iter().enumerate() {
             if let (Ok(a), Ok(b)) = (&y[k], &y[k + 1]) {
                 for q in 0..names.len() {
-                    ee[q][i][t] = Some((b[q] - a[q]) / (traj.sign[i] * DELTA));
+                    ee[q][i][t] = Some((b[q] - a[q]) / (traj.sign[i] * opts.delta()));
                 }
             }
         }
@@ -267,7 +300,33 @@ fn effects(name: &str, e: &[Vec<Option<f64>>], opts: &Options) -> Effects {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gsa::doc::Ishigami;
+    use crate::gsa::doc::{Ishigami, Linear};
+
+    #[test]
+    fn more_levels_keep_points_on_the_grid_and_linear_effects_exact() {
+        let space = Space::uniform(&["a", "b"], &[0.0, 0.0], &[1.0, 2.0]).unwrap();
+        let opts = Options {
+            levels: 60,
+            ..Options::default()
+        };
+        for t in design(&space, &opts).unwrap() {
+            for x in &t.points {
+                for (i, &w) in [1.0, 2.0].iter().enumerate() {
+                    let level = x[i] / w * 59.0;
+                    assert!((level - level.round()).abs() < 1e-9, "{level}");
+                }
+            }
+        }
+        let r = analyse(&Linear { c: vec![1.0, 3.0] }, &space, &opts, &|_| {}).unwrap();
+        assert!((r.quantities[0].mu_star[1].estimate - 6.0).abs() < 1e-9);
+        for bad in [3, 0, 202] {
+            let o = Options {
+                levels: bad,
+                ..Options::default()
+            };
+            assert!(design(&space, &o).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn ishigami_effects_rank_as_published() {
@@ -279,6 +338,7 @@ mod tests {
             trajectories: 400,
             bootstrap: 200,
             seed: 4,
+            ..Options::default()
         };
         let r = analyse(&Ishigami::default(), &space, &opts, &|_| {}).unwrap();
         let q = &r.quantities[0];

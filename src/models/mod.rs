@@ -11,4 +11,10 @@
 //! assert_eq!(Scenario::ALL.len(), 6);
 //! ```
 
+pub mod breaths;
+pub mod catalogue;
+pub mod foster;
 pub mod lung;
+pub mod physiology;
+pub mod taa;
+pub mod table;

@@ -36,6 +36,7 @@ fn plan(quick: bool) -> Plan {
             trajectories: r,
             bootstrap: b,
             seed,
+            levels: 4,
         }),
         sobol: Some(sobol::Options {
             samples: n,

@@ -15,6 +15,7 @@
 //! ```
 
 use crate::models::lung::params::{N_PARAMS, ParamId, ParamSet};
+use crate::models::physiology;
 use crate::scalar::Scalar;
 use serde::Serialize;
 
@@ -106,8 +107,7 @@ impl<D: Scalar> ModelParams<D> {
             g(ParamId::cF),
             g(ParamId::dF),
         );
-        let e = (cf / df).exp();
-        let alpha = ((e + 1.0) * beta - gamma) / e;
+        let alpha = physiology::recruitment_floor(beta, gamma, cf, df);
         let (tlc, rv, nu, cw, dw) = (
             g(ParamId::TLC),
             g(ParamId::RV),
@@ -268,44 +268,8 @@ impl<D: Scalar> ModelParams<D> {
     }
 }
 
-/// The state (or a constant) left the region where the model is defined.
-///
-/// ```
-/// use neolung::models::lung::model::{ModelParams, evaluate};
-/// use neolung::models::lung::params::ParamSet;
-/// let p = ModelParams::from_set(&ParamSet::nominal());
-/// let e = evaluate(&p, 0.0, &[0.0, 3.0, 1.0, 0.0]).unwrap_err(); // V_c above V_c,max = 2.5 ml
-/// assert_eq!(e.quantity, "V_c (ml)");
-/// assert_eq!(e.value, 3.0);
-/// ```
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{quantity} = {value} left the model's domain (needs {requirement})")]
-pub struct DomainError {
-    /// Which quantity.
-    pub quantity: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// What it must satisfy.
-    pub requirement: &'static str,
-}
-
-#[inline(always)]
-fn require(
-    ok: bool,
-    quantity: &'static str,
-    value: f64,
-    requirement: &'static str,
-) -> Result<(), DomainError> {
-    if ok && crate::scalar::finite(value) {
-        Ok(())
-    } else {
-        Err(DomainError {
-            quantity,
-            value,
-            requirement,
-        })
-    }
-}
+pub use crate::models::physiology::DomainError;
+use crate::models::physiology::require;
 
 /// The algebraic quantities of the circuit at one instant.
 ///
@@ -360,14 +324,8 @@ pub struct Algebraic<D> {
 // Inlined into the AVX2 copy of the wide stage evaluation (see `neolung::model::System`).
 #[inline(always)]
 pub fn lung_volume<D: Scalar>(p: &ModelParams<D>, pel: D) -> (D, D) {
-    let ekp = (-(p.k * pel)).exp();
-    let vel = p.vc * (D::from(1.0) - ekp);
-    let s = D::from(1.0) / ((-(pel - p.cf) * p.inv_df).exp() + 1.0);
-    let frec = p.alpha + (p.gamma - p.alpha) * s;
-    let dfrec = (p.gamma - p.alpha) * s * (D::from(1.0) - s) * p.inv_df;
-    let va = vel * frec + p.rv;
-    let ca = p.vc * p.k * ekp * frec + vel * dfrec;
-    (va, ca)
+    let frec = physiology::recruitment(p.alpha, p.gamma, p.cf, p.inv_df, pel);
+    physiology::alveolar_volume(p.vc, p.rv, p.k, frec, pel)
 }
 
 /// Chest-wall recoil P_cw(V_cw) (the inverted chest-wall curve) and its slope dP_cw/dV_cw.
@@ -547,21 +505,19 @@ fn circuit<D: Scalar>(
     )?;
     let vcw = va + vc;
     let (pcw, _) = chest_wall_pressure(p, vcw)?;
-    let ratio = p.vcmax / vc;
-    let ptm = p.cc - p.dc * (ratio - 1.0).ln();
+    let (ptm, rc) = physiology::collapsible_airway(p.cc, p.dc, p.kc, p.vcmax, vc);
     let ppl = pcw + pmus;
     let pldyn = pel + pve;
     let pa = pldyn + ppl;
     let pc = ptm + ppl;
-    let rc = p.kc * ratio * ratio;
-    let rs = p.rsd * (p.ks_over_vc * (va - p.rv)).exp() + p.rsm;
+    let rs = physiology::small_airway_resistance(p.rsd, p.rsm, p.ks_over_vc, va - p.rv);
     require(
         rs.re() > 0.0,
         "R_s (cmH2O·s/ml)",
         rs.re(),
         "a positive resistance",
     )?;
-    let mut ru = p.rum + p.ku * vdot.abs();
+    let mut ru = physiology::upper_airway_resistance(p.rum, p.ku, vdot);
     if expiratory.unwrap_or(vdot.re() < 0.0) {
         ru *= p.rumult;
     }

@@ -1,0 +1,240 @@
+//! What the command line and the Python package need of a model beyond the engine's
+//! [`ParametricModel`]: its table and scenarios, its construction from table values, its
+//! states' and series' names, its static balance and its default screening box. With it the
+//! simulate, sensitivity, identify, fit and gsa commands run on any such model
+//! ([`Catalogued`]); [`simulate`] and [`Screen`] are the two model-level computations they share.
+//!
+//! ```
+//! use neolung::models::catalogue::{Catalogued, simulate};
+//! use neolung::models::taa::Taa;
+//! use neolung::ode::Options;
+//! let m = Taa::scenario("baseline").unwrap();
+//! let sim = simulate(&m, 4, 0.01, &Options::default()).unwrap();
+//! assert_eq!(sim.breaths.len(), 4);
+//! assert!(sim.breaths[3][0] > 0.0); // V_T of breath 4 (ml)
+//! ```
+
+// The indices of `simulate` are positions found in one solve's times; its states and
+// observables have the same length.
+#![allow(clippy::indexing_slicing)]
+
+use super::breaths::BreathQuantities;
+use super::table::Table;
+use crate::gsa::{PointFailure, Quantities};
+use crate::model::{ModelError, ParametricModel, SolveError, solve};
+use crate::ode::{Options, Stats};
+use std::time::Instant;
+
+/// A model the command line can run by name.
+pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
+    /// The name `--model` takes.
+    const NAME: &'static str;
+    /// The state names, in state order.
+    const STATE_NAMES: [&'static str; N];
+    /// The names of [`series`](Self::series).
+    const SERIES: &'static [&'static str];
+
+    /// The parameter table and scenarios.
+    fn table() -> Table;
+    /// The model at table values (the paper's units), checked.
+    fn at(values: Vec<f64>) -> Result<Self, ModelError>;
+    /// The same model observing V_A too (observable `VA`, for the breath quantities).
+    fn observing_volume(self) -> Self;
+    /// Algebraic quantities at a state, in the order of [`SERIES`](Self::SERIES).
+    fn series(&self, t: f64, y: &[f64; N]) -> Result<Vec<f64>, ModelError>;
+    /// The static balance: P_el (cmH2O) and FRC = V_A there (ml).
+    fn balance(&self) -> Result<(f64, f64), ModelError>;
+    /// The default box of a screening: `(name, lower, upper)` per varied parameter.
+    fn default_box(&self) -> Vec<(&'static str, f64, f64)>;
+
+    /// A named scenario.
+    fn scenario(name: &str) -> Result<Self, ModelError> {
+        Self::at(Self::table().scenario_values(name)?)
+    }
+
+    /// The breath period 60/RR (s).
+    fn period(&self) -> f64 {
+        let values = self.parameter_values();
+        let rr = (Self::table().index("RR").ok())
+            .and_then(|i| values.get(i).copied())
+            .unwrap_or(60.0);
+        60.0 / rr
+    }
+
+    /// The analysis window of the sensitivities: breaths 3 and 4, as the seed paper's.
+    fn window(&self) -> (f64, f64) {
+        (2.0 * self.period(), 4.0 * self.period())
+    }
+}
+
+/// One simulation: the states and series at the output times and each breath's quantities.
+#[derive(Clone, Debug)]
+pub struct Simulation<const N: usize> {
+    /// Output times.
+    pub t: Vec<f64>,
+    /// States.
+    pub states: Vec<[f64; N]>,
+    /// The series, `[time][series]`.
+    pub series: Vec<Vec<f64>>,
+    /// The quantities' names ([`BreathQuantities::names`]).
+    pub quantity_names: Vec<String>,
+    /// Per breath, the quantities (from a 1 ms grid).
+    pub breaths: Vec<Vec<f64>>,
+    /// P_el and FRC of the static balance.
+    pub balance: (f64, f64),
+    /// Integrator work.
+    pub stats: Stats,
+    /// Wall time of the solve (s).
+    pub wall_seconds: f64,
+}
+
+/// Simulates `breaths` breaths, outputs every `dt_out` s, and the breaths' quantities from a
+/// 1 ms grid of the same solve.
+pub fn simulate<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    breaths: usize,
+    dt_out: f64,
+    opts: &Options,
+) -> Result<Simulation<N>, SolveError> {
+    let start = Instant::now();
+    let period = model.period();
+    let end = breaths as f64 * period;
+    let out: Vec<f64> = grid(end, dt_out);
+    let fine = grid(end, period / 1000.0);
+    let m = model.clone().observing_volume();
+    // One solve for both grids; times a rounding apart (0.27 and 270 × 0.001) are one.
+    let mut times: Vec<f64> = out.iter().chain(&fine).copied().collect();
+    times.sort_by(f64::total_cmp);
+    times.dedup_by(|b, a| (*b - *a).abs() <= SAME);
+    let sol = solve(&m, &m.parameter_values(), &times, opts)?;
+    let wall_seconds = start.elapsed().as_secs_f64();
+    let names = m.observable_names();
+    let rr = 60.0 / period;
+    let q = BreathQuantities::new(&names, rr)
+        .ok_or_else(|| ModelError::Domain("the model observes no V_A".into()))?;
+    let pick = |keep: &[f64]| -> Vec<usize> {
+        (keep.iter())
+            .filter_map(|&k| (0..sol.t.len()).find(|&i| (sol.t[i] - k).abs() <= SAME))
+            .collect()
+    };
+    let (at_out, at_fine) = (pick(&out), pick(&fine));
+    let fine_t: Vec<f64> = at_fine.iter().map(|&i| sol.t[i]).collect();
+    let fine_y: Vec<Vec<f64>> = (sol.observables.iter())
+        .map(|o| at_fine.iter().map(|&i| o[i]).collect())
+        .collect();
+    let series = (at_out.iter())
+        .map(|&i| model.series(sol.t[i], &sol.states[i]))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Simulation {
+        t: at_out.iter().map(|&i| sol.t[i]).collect(),
+        states: at_out.iter().map(|&i| sol.states[i]).collect(),
+        series,
+        quantity_names: q.names(),
+        breaths: q.breaths(&fine_t, &fine_y, 0.0),
+        balance: model.balance()?,
+        stats: sol.stats,
+        wall_seconds,
+    })
+}
+
+/// Output times closer than this (s) are the same time.
+const SAME: f64 = 1e-9;
+
+/// 0, dt, 2 dt, … up to `end` (included, to a rounding).
+fn grid(end: f64, dt: f64) -> Vec<f64> {
+    let n = (end / dt + 1e-9).floor() as usize;
+    (0..=n).map(|i| (i as f64 * dt).min(end)).collect()
+}
+
+/// A model's breath quantities (of its last simulated breath) as functions of some of its
+/// parameters, for a global screening: the breath period follows RR where RR is varied.
+///
+/// ```
+/// use neolung::gsa::Quantities;
+/// use neolung::models::catalogue::Screen;
+/// use neolung::models::foster::Foster;
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let s = Screen::new(m, &["Amus"], 5, Default::default()).unwrap();
+/// let v = s.values(&[1.85]).unwrap();
+/// assert!(v[0] > 5.0); // V_T (ml)
+/// ```
+#[derive(Clone, Debug)]
+pub struct Screen<M, const N: usize> {
+    model: M,
+    varied: Vec<usize>,
+    breaths: usize,
+    opts: Options,
+    names: Vec<String>,
+}
+
+impl<M: Catalogued<N>, const N: usize> Screen<M, N> {
+    /// Screens `model`'s parameters `varied` (names) on breath `breaths` (the last simulated).
+    pub fn new(
+        model: M,
+        varied: &[&str],
+        breaths: usize,
+        opts: Options,
+    ) -> Result<Self, ModelError> {
+        let table = M::table();
+        let varied = (varied.iter())
+            .map(|n| table.index(n))
+            .collect::<Result<Vec<_>, _>>()?;
+        let observed = model.clone().observing_volume().observable_names();
+        let names = BreathQuantities::new(&observed, 60.0)
+            .ok_or_else(|| ModelError::Domain("the model observes no V_A".into()))?
+            .names();
+        Ok(Screen {
+            model,
+            varied,
+            breaths: breaths.max(1),
+            opts,
+            names,
+        })
+    }
+}
+
+impl<M: Catalogued<N>, const N: usize> Quantities for Screen<M, N> {
+    fn names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    fn values(&self, x: &[f64]) -> Result<Vec<f64>, PointFailure> {
+        let mut p = self.model.parameter_values();
+        for (&i, &v) in self.varied.iter().zip(x) {
+            if let Some(slot) = p.get_mut(i) {
+                *slot = v;
+            }
+        }
+        let fail = |e: String| PointFailure::new(e);
+        let m = M::at(p)
+            .map_err(|e| fail(e.to_string()))?
+            .observing_volume();
+        let period = m.period();
+        let a = (self.breaths - 1) as f64 * period;
+        let times: Vec<f64> = (0..=1000).map(|k| a + k as f64 * period / 1000.0).collect();
+        let sol = solve(&m, &m.parameter_values(), &times, &self.opts)
+            .map_err(|e| fail(e.to_string()))?;
+        let q = BreathQuantities::new(&m.observable_names(), 60.0 / period)
+            .ok_or_else(|| fail("the model observes no V_A".into()))?;
+        let v = q.breath(&sol.t, &sol.observables, (a, a + period));
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(fail(format!(
+                "a breath quantity is undefined ({})",
+                (self.names.iter().zip(&v))
+                    .filter(|(_, x)| !x.is_finite())
+                    .map(|(n, _)| n.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+        Ok(v)
+    }
+
+    /// Gradients would need the breath window's own motion with RR: the screen offers values
+    /// (Morris, Sobol'), not DGSM.
+    fn gradients(&self, _x: &[f64]) -> Result<(Vec<f64>, Vec<Vec<f64>>), PointFailure> {
+        Err(PointFailure::new(
+            "the breath-quantity screen gives values only (Morris, Sobol'), not gradients",
+        ))
+    }
+}
