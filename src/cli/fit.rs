@@ -25,6 +25,10 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct FitArgs {
+    /// The model: `lung` (the seed paper's, default), `foster` (treated/deficient lung under
+    /// CPAP) or `taa` (thoraco-abdominal asynchrony); see `neolung scenarios --model NAME`.
+    #[arg(long, default_value = "lung")]
+    pub(super) model: String,
     /// A problem file (TOML): several conditions fitted jointly, shared and per-condition
     /// parameters (see docs/problems.md).
     #[arg(long, value_name = "FILE.toml", conflicts_with_all = [
@@ -32,74 +36,74 @@ pub(super) struct FitArgs {
         "window", "set", "initial_pel", "solver", "breathing", "waveform",
         "inspiratory_fraction", "warmup",
     ])]
-    problem: Option<PathBuf>,
+    pub(super) problem: Option<PathBuf>,
     /// Scenario (its conditions, nominal values and initial P_el).
     #[arg(long)]
-    scenario: Option<String>,
+    pub(super) scenario: Option<String>,
     /// Fitted parameters (comma-separated; each one of the 20 analysed).
     #[arg(long, default_value = "gamma,k,Rum,Rumult,Amus,dw")]
-    params: String,
+    pub(super) params: String,
     /// Pseudo-data noise level (fraction), when no --data is given.
     #[arg(long, default_value_t = 0.02)]
-    noise: f64,
+    pub(super) noise: f64,
     /// Noise scaling: `additive` (σ = level·max|y|) or `proportional` (σ = level·|y|).
     #[arg(long, default_value = "additive")]
-    noise_kind: String,
+    pub(super) noise_kind: String,
     /// Seed of the pseudo-data noise and of the perturbed start.
     #[arg(long, default_value_t = 2019)]
-    seed: u64,
+    pub(super) seed: u64,
     /// Start: `nominal`, `perturbed` (each × U(0.5, 1.5)) or NAME=VALUE,... (others nominal).
     /// Default: perturbed for pseudo-data, nominal for --data.
     #[arg(long)]
-    start: Option<String>,
+    pub(super) start: Option<String>,
     /// Jacobian: `ad` (exact) or `fd` (the paper's forward differences).
     #[arg(long, default_value = "ad")]
-    jacobian: String,
+    pub(super) jacobian: String,
     /// Fit a recording (CSV with columns t [s], flow [ml/s], ppl [cmH2O]).
     #[arg(long)]
-    data: Option<PathBuf>,
+    pub(super) data: Option<PathBuf>,
     /// The fitted time window of a recording, `A,B` (s): samples with A ≤ t < B.
     #[arg(long, default_value = "2,4")]
-    window: String,
+    pub(super) window: String,
     /// Override a fixed parameter: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
-    set: Vec<String>,
+    pub(super) set: Vec<String>,
     #[command(flatten)]
-    tol: Tolerances,
+    pub(super) tol: Tolerances,
     /// Initial P_el: `published`, `frc` or a value in cmH2O.
     #[arg(long, default_value = "published")]
-    initial_pel: String,
+    pub(super) initial_pel: String,
     /// Print JSON.
     #[arg(long)]
-    json: bool,
+    pub(super) json: bool,
     /// The LM: `scaled` (Moré-scaled, projected active set) or `paper` (ALGORITHMS.md's).
     #[arg(long, default_value = "scaled")]
-    solver: String,
+    pub(super) solver: String,
     /// Also compute the profile likelihood of each fitted parameter (what `neolung profile` does).
     #[arg(long)]
-    profile: bool,
+    pub(super) profile: bool,
     /// Profile only these fitted parameters (comma-separated; default all fitted).
     #[arg(long, value_name = "LIST")]
-    profile_params: Option<String>,
+    pub(super) profile_params: Option<String>,
     /// Write the profiles' figure to STEM.svg and STEM.png.
     #[arg(long, value_name = "STEM")]
-    plot: Option<PathBuf>,
+    pub(super) plot: Option<PathBuf>,
     /// Breathing of a recording: `regular` (the paper's sine, default), `detect` (breaths found
     /// in the flow) or a CSV file of marked breaths (`onset`, optional `amplitude`).
     #[arg(long, default_value = "regular")]
-    breathing: String,
+    pub(super) breathing: String,
     /// The muscle-pressure waveform of `--breathing detect|FILE`: sine, parabolic-exponential
     /// or linear-exponential.
     #[arg(long, default_value = "sine")]
-    waveform: String,
+    pub(super) waveform: String,
     /// Fix the inspiratory fraction φ (default: fitted, from 0.4, for the non-sine waveforms).
     #[arg(long)]
-    inspiratory_fraction: Option<f64>,
+    pub(super) inspiratory_fraction: Option<f64>,
     /// Breath durations of warm-up from the static balance before the first onset.
     #[arg(long, default_value_t = 3.0)]
-    warmup: f64,
+    pub(super) warmup: f64,
     #[command(flatten)]
-    config: ConfigArg,
+    pub(super) config: ConfigArg,
 }
 
 #[derive(clap::Args, Debug)]
@@ -180,6 +184,27 @@ fn check_level(level: f64) -> Result<()> {
 }
 
 pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
+    if let Some(m) = super::models::named(&a.model)? {
+        if profile {
+            bail!("neolung profile applies to --model lung only");
+        }
+        let lung = [
+            "problem",
+            "window",
+            "initial_pel",
+            "solver",
+            "profile",
+            "profile_params",
+            "plot",
+            "breathing",
+            "waveform",
+            "inspiratory_fraction",
+            "warmup",
+            "config",
+        ];
+        super::models::lung_only(given, &lung, &a.model)?;
+        return super::models::cmd_fit(m, &a, given, &super::tolerance_options(&a.tol)?);
+    }
     let uses = [
         "scenario",
         "initial_pel",

@@ -7,6 +7,7 @@ use super::sweep::{
     Journal, Line, RUNS, RUNS_CONFIG, SweepConfig, prepare, read_config, read_lines,
 };
 use anyhow::{Context, Result, bail};
+use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, Results, dgsm, morris, sobol};
 use neolung::models::lung::SensParam;
@@ -19,55 +20,64 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct GsaArgs {
+    /// The model: `lung` (the seed paper's, default), `foster` (treated/deficient lung under
+    /// CPAP) or `taa` (thoraco-abdominal asynchrony); see `neolung scenarios --model NAME`.
+    #[arg(long, default_value = "lung")]
+    pub(super) model: String,
     /// Scenario name, list or `all`.
     #[arg(long, default_value = "all")]
-    scenario: String,
+    pub(super) scenario: String,
     /// `morris`, `sobol`, `dgsm`, `local` (repeated local analysis), a list, or `all`.
     #[arg(long, default_value = "all")]
-    method: String,
+    pub(super) method: String,
     /// N: Sobol' rows (a power of two; N(d + 2) runs) and DGSM points (N dual solves).
     #[arg(long, default_value_t = 256)]
-    samples: usize,
+    pub(super) samples: usize,
     /// Latin-hypercube points of the repeated local analysis (one dual solve each).
     #[arg(long, default_value_t = 64)]
-    points: usize,
+    pub(super) points: usize,
     /// Morris trajectories r (r(d + 1) runs).
     #[arg(long, default_value_t = 64)]
-    trajectories: usize,
+    pub(super) trajectories: usize,
     /// Morris grid levels p (even; step Δ = p/(2(p − 1))).
     #[arg(long, default_value_t = 4)]
-    levels: usize,
+    pub(super) levels: usize,
     /// Bootstrap replicates for the intervals.
     #[arg(long, default_value_t = 1000)]
-    bootstrap: usize,
+    pub(super) bootstrap: usize,
     /// The varied parameters: `all` (the 20 analysed) or a comma-separated list.
     #[arg(long, default_value = "all")]
-    params: String,
-    /// The box: each parameter uniform on [a, b] × its nominal value (linear).
+    pub(super) params: String,
+    /// The box: each parameter uniform on [a, b] × its nominal value (linear). Default
+    /// 0.5,1.5 for the lung and foster models; the authors' box for taa.
     #[arg(long, default_value = "0.5,1.5")]
-    range: String,
+    pub(super) range: String,
+    /// The box from a CSV file `name,lower,upper` (the model's units), one row per varied
+    /// parameter: a published screening's own ranges.
+    #[arg(long = "box", value_name = "FILE.csv", conflicts_with = "range")]
+    pub(super) box_file: Option<PathBuf>,
     /// Seed of every design and bootstrap.
     #[arg(long, default_value_t = 2019)]
-    seed: u64,
+    pub(super) seed: u64,
     /// Worker threads (results do not depend on it).
     #[arg(long)]
-    threads: Option<usize>,
+    pub(super) threads: Option<usize>,
     /// Write CSV and JSON results to DIR.
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub(super) out: Option<PathBuf>,
     /// Overwrite existing output files.
     #[arg(long, conflicts_with = "resume")]
-    force: bool,
+    pub(super) force: bool,
     /// Continue an interrupted run in --out DIR: keep its journaled runs, make the rest.
     #[arg(long, requires = "out")]
-    resume: bool,
+    pub(super) resume: bool,
     /// Make only shard i of N (1-based) of every design's runs, into --out DIR;
     /// `neolung merge` combines the shards' directories into the results.
     #[arg(long, requires = "out", value_name = "i/N")]
-    shard: Option<String>,
+    pub(super) shard: Option<String>,
     /// Print JSON.
     #[arg(long)]
-    json: bool,
+    pub(super) json: bool,
 }
 
 /// The output files of `--out` (besides the journal of runs).
@@ -125,7 +135,7 @@ fn plan(a: &GsaArgs) -> Result<Plan> {
     Ok(plan)
 }
 
-fn parse_range(s: &str) -> Result<(f64, f64)> {
+pub(super) fn parse_range(s: &str) -> Result<(f64, f64)> {
     let v: Vec<f64> = s
         .split(',')
         .map(|x| x.trim().parse::<f64>())
@@ -188,7 +198,11 @@ fn resumed(dir: &Path, cfg: &SweepConfig) -> Result<Vec<Line>> {
     read_lines(dir)
 }
 
-pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
+pub(super) fn cmd_gsa(a: GsaArgs, given: Option<&ArgMatches>) -> Result<()> {
+    if let Some(m) = super::models::named(&a.model)? {
+        super::models::lung_only(given, &["points"], &a.model)?;
+        return super::models::cmd_gsa(m, &a, given);
+    }
     let cfg = sweep_config(&a)?;
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");

@@ -5,6 +5,7 @@ mod design;
 mod fit;
 mod gsa;
 mod merge;
+mod models;
 mod problem;
 mod reference;
 mod sens;
@@ -57,6 +58,9 @@ enum Command {
     Reproduce(ReproduceArgs),
     /// List the built-in scenarios and the parameter table (symbols, units, nominal values, roles).
     Scenarios {
+        /// The model: `lung` (default), `foster` or `taa`.
+        #[arg(long, default_value = "lung")]
+        model: String,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -69,6 +73,10 @@ enum Command {
 
 #[derive(clap::Args, Debug)]
 struct SimulateArgs {
+    /// The model: `lung` (the seed paper's, default), `foster` (treated/deficient lung under
+    /// CPAP) or `taa` (thoraco-abdominal asynchrony); see `neolung scenarios --model NAME`.
+    #[arg(long, default_value = "lung")]
+    model: String,
     /// Scenario name (high-none high-grunt high-cpap low-none low-grunt low-cpap) or `all`.
     #[arg(long)]
     scenario: Option<String>,
@@ -217,10 +225,20 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Profile(a) => fit::cmd_fit(a, given, true),
         Command::Study(a) => fit::cmd_study(a, given),
         Command::Design(a) => design::cmd_design(a),
-        Command::Gsa(a) => gsa::cmd_gsa(a),
+        Command::Gsa(a) => gsa::cmd_gsa(a, given),
         Command::Merge(a) => merge::cmd_merge(a),
         Command::Reproduce(a) => cmd_reproduce(a, given),
-        Command::Scenarios { json, config } => cmd_scenarios(json, &config, given),
+        Command::Scenarios {
+            model,
+            json,
+            config,
+        } => match models::named(&model)? {
+            Some(m) => {
+                models::lung_only(given, &["config"], &model)?;
+                models::cmd_scenarios(m, json)
+            }
+            None => cmd_scenarios(json, &config, given),
+        },
         Command::Reference => {
             print!("{}", reference::markdown(&Cli::command()));
             Ok(())
@@ -237,6 +255,22 @@ struct Tolerances {
     /// Absolute tolerance.
     #[arg(long, default_value_t = 1e-8)]
     atol: f64,
+}
+
+/// The integrator options of typed tolerances alone (the models without configuration files).
+fn tolerance_options(tol: &Tolerances) -> Result<Options> {
+    let o = Options::with_tolerances(tol.rtol, tol.atol);
+    o.validate()?;
+    Ok(o)
+}
+
+/// `on` or `off`.
+fn on_off(text: &str, option: &str) -> Result<bool> {
+    match text.trim().to_ascii_lowercase().as_str() {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        other => bail!("{option} '{other}': on or off"),
+    }
 }
 
 /// `--config FILE.toml`, on every subcommand.
@@ -358,6 +392,24 @@ fn apply_assignments(p: &mut ParamSet, assignments: &[String]) -> Result<()> {
 }
 
 fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
+    if let Some(m) = models::named(&a.model)? {
+        let lung = [
+            "initial_pel",
+            "breathing",
+            "waveform",
+            "inspiratory_fraction",
+            "period_cv",
+            "amplitude_cv",
+            "sighs",
+            "recording",
+            "noise",
+            "breaths_out",
+            "seed",
+            "config",
+        ];
+        models::lung_only(given, &lung, &a.model)?;
+        return models::cmd_simulate(m, &a, &tolerance_options(&a.tol)?);
+    }
     let uses = ["scenario", "initial_pel", "[params]", "[solver]", "[time]"];
     let ctx = Ctx::new(given, &a.config, "simulate", &uses)?;
     let scenario = ctx.scenario(a.scenario.as_deref())?;

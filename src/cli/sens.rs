@@ -22,69 +22,77 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub(super) struct SensitivityArgs {
+    /// The model: `lung` (the seed paper's, default), `foster` (treated/deficient lung under
+    /// CPAP) or `taa` (thoraco-abdominal asynchrony); see `neolung scenarios --model NAME`.
+    #[arg(long, default_value = "lung")]
+    pub(super) model: String,
     /// Scenario name or `all`.
     #[arg(long)]
-    scenario: Option<String>,
+    pub(super) scenario: Option<String>,
     /// Observe the volume relative to FRC too: Ŝ gains its 200 rows (output `volume`).
     #[arg(long)]
-    volume: bool,
+    pub(super) volume: bool,
     /// `ad` (exact, dual numbers), `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
-    method: String,
+    pub(super) method: String,
     /// `all` (the 20 analysed parameters) or a comma-separated list (may include Pel0).
     #[arg(long, default_value = "all")]
-    params: String,
+    pub(super) params: String,
     /// A fixed finite-difference step (in the step coordinates) instead of the paper's rule.
     #[arg(long)]
-    fd_step: Option<f64>,
+    pub(super) fd_step: Option<f64>,
     /// Finite-difference step coordinates: `log` (the paper's) or `relative`.
     #[arg(long, default_value = "log")]
-    fd_coordinates: String,
+    pub(super) fd_coordinates: String,
     /// Override a parameter: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
-    set: Vec<String>,
+    pub(super) set: Vec<String>,
     #[command(flatten)]
-    tol: Tolerances,
+    pub(super) tol: Tolerances,
     /// Sensitivities in the integrator's error norm: `on` (default) or `off`.
     #[arg(long, default_value = "on")]
-    sens_error_control: String,
+    pub(super) sens_error_control: String,
     /// Initial P_el: `published`, `frc` or a value.
     #[arg(long, default_value = "published")]
-    initial_pel: String,
+    pub(super) initial_pel: String,
     /// Write DIR/<scenario>/sensitivity.csv (Ŝ, 400 rows).
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub(super) out: Option<PathBuf>,
     /// Overwrite existing output files.
     #[arg(long)]
-    force: bool,
+    pub(super) force: bool,
     /// Print JSON.
     #[arg(long)]
-    json: bool,
+    pub(super) json: bool,
     #[command(flatten)]
-    config: ConfigArg,
+    pub(super) config: ConfigArg,
 }
 
 #[derive(clap::Args, Debug)]
 pub(super) struct IdentifyArgs {
+    /// The model: `lung` (the seed paper's, default), `foster` (treated/deficient lung under
+    /// CPAP) or `taa` (thoraco-abdominal asynchrony); see `neolung scenarios --model NAME`.
+    #[arg(long, default_value = "lung")]
+    pub(super) model: String,
     /// `ad` or `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
-    method: String,
+    pub(super) method: String,
     /// Subset methods beside the paper's SVD/QR: `correlation`, `subspace`, a list, or `all`.
     #[arg(long)]
-    subset: Option<String>,
+    pub(super) subset: Option<String>,
     /// |r| above which the correlation method breaks a pair.
     #[arg(long, default_value_t = 0.95)]
-    correlation_threshold: f64,
+    pub(super) correlation_threshold: f64,
     #[command(flatten)]
-    tol: Tolerances,
+    pub(super) tol: Tolerances,
     /// Print JSON.
     #[arg(long)]
-    json: bool,
+    pub(super) json: bool,
     #[command(flatten)]
-    config: ConfigArg,
+    pub(super) config: ConfigArg,
 }
 
-fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -> Result<Method> {
+pub(super) fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -> Result<Method> {
     let coordinates = match coordinates.trim().to_ascii_lowercase().as_str() {
         "log" => Coordinates::Log,
         "relative" => Coordinates::Relative,
@@ -141,6 +149,12 @@ fn matrix_csv(r: &ScenarioResult) -> String {
 }
 
 pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) -> Result<()> {
+    if let Some(m) = super::models::named(&a.model)? {
+        super::models::lung_only(given, &["volume", "initial_pel", "config"], &a.model)?;
+        let mut o = super::tolerance_options(&a.tol)?;
+        o.sens_error_control = super::on_off(&a.sens_error_control, "--sens-error-control")?;
+        return super::models::cmd_sensitivity(m, &a, &o);
+    }
     let uses = ["scenario", "initial_pel", "[params]", "[solver]"];
     let ctx = Ctx::new(given, &a.config, "sensitivity", &uses)?;
     let scenario = ctx.scenario(a.scenario.as_deref())?;
@@ -243,6 +257,11 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) ->
 }
 
 pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Result<()> {
+    if let Some(m) = super::models::named(&a.model)? {
+        let lung = ["subset", "correlation_threshold", "config"];
+        super::models::lung_only(given, &lung, &a.model)?;
+        return super::models::cmd_identify(m, &a, &super::tolerance_options(&a.tol)?);
+    }
     // The paper's six scenarios at their table values: only the tolerances of a file apply.
     let ctx = Ctx::new(given, &a.config, "identify", &["[solver]"])?;
     let method = parse_method(&a.method, None, "log")?;

@@ -103,7 +103,7 @@ impl BreathQuantities {
     /// ```
     /// use neolung::models::breaths::BreathQuantities;
     /// let q = BreathQuantities::new(&["Vdot", "Ppl", "VA"], 60.0).unwrap();
-    /// let v = q.breath(&[0.0, 1.0], &[vec![0.0; 2], vec![0.0; 2], vec![1.0; 2]], (5.0, 6.0));
+    /// let v = q.breath(&[0.0, 1.0], &[vec![0.0f64; 2], vec![0.0; 2], vec![1.0; 2]], (5.0, 6.0));
     /// assert!(v[0].is_nan()); // no sample in the window
     /// ```
     pub fn breath<D: DualNum<Primitive = f64> + Copy>(

@@ -88,17 +88,16 @@ pub struct Simulation<const N: usize> {
     pub wall_seconds: f64,
 }
 
-/// Simulates `breaths` breaths, outputs every `dt_out` s, and the breaths' quantities from a
-/// 1 ms grid of the same solve.
+/// Simulates from 0 to `end` s, outputs every `dt_out` s, and the quantities of each whole
+/// breath from a grid of a thousandth of a breath of the same solve.
 pub fn simulate<M: Catalogued<N>, const N: usize>(
     model: &M,
-    breaths: usize,
+    end: f64,
     dt_out: f64,
     opts: &Options,
 ) -> Result<Simulation<N>, SolveError> {
     let start = Instant::now();
     let period = model.period();
-    let end = breaths as f64 * period;
     let out: Vec<f64> = grid(end, dt_out);
     let fine = grid(end, period / 1000.0);
     let m = model.clone().observing_volume();

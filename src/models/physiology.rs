@@ -93,7 +93,7 @@ pub fn small_airway_resistance<D: Scalar>(rsd: D, rsm: D, ks_over_vc: D, above_r
 ///
 /// ```
 /// use neolung::models::physiology::upper_airway_resistance;
-/// assert_eq!(upper_airway_resistance(0.02, 6e-5, -100.0), 0.026);
+/// assert!((upper_airway_resistance(0.02, 6e-5, -100.0) - 0.026).abs() < 1e-15);
 /// ```
 #[inline(always)]
 pub fn upper_airway_resistance<D: Scalar>(rum: D, ku: D, vdot: D) -> D {

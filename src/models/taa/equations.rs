@@ -217,8 +217,8 @@ fn compartment<D: Scalar>(
 /// ```
 /// use neolung::models::taa::{TaaParams, evaluate, table};
 /// let p = TaaParams::<f64>::from_values(&table().nominal()).unwrap();
-/// let (_, a) = evaluate(&p, 0.3, &[5.0, 1.0, 0.5, 0.0, 3.0]).unwrap();
-/// assert!((a.vab - (a.va + 0.5 - 3.0 - 23.0)).abs() < 1e-12); // V_ab = V_cw − V_rc − RV
+/// let (_, a) = evaluate(&p, 0.3, &[5.0, 2.5, 0.5, 0.0, 2.0]).unwrap();
+/// assert!((a.vab - (a.va + 0.5 - 2.0 - 23.0)).abs() < 1e-12); // V_ab = V_cw − V_rc − RV
 /// ```
 #[derive(Clone, Copy, Debug, Serialize)]
 #[allow(missing_docs)]

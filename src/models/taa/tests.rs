@@ -21,7 +21,7 @@ fn every_scenario_breathes_and_starts_at_its_balance() {
             "{}",
             s.name
         );
-        let sim = simulate(&m, 5, 0.01, &opts(1e-8)).unwrap();
+        let sim = simulate(&m, 5.0 * m.period(), 0.01, &opts(1e-8)).unwrap();
         let last = sim.breaths.last().unwrap();
         assert!(
             last[0] > 0.5 && last[0] < 40.0,
@@ -43,7 +43,8 @@ fn a_stiffer_rib_cage_and_less_drive_make_the_breathing_paradoxical() {
     // The preterm scenario (compliant chest wall, weak costal diaphragm, no intercostal drive)
     // against the baseline: the rib cage lags the abdomen far more.
     let phase = |name: &str| {
-        let sim = simulate(&Taa::scenario(name).unwrap(), 6, 0.01, &opts(1e-8)).unwrap();
+        let m = Taa::scenario(name).unwrap();
+        let sim = simulate(&m, 6.0 * m.period(), 0.01, &opts(1e-8)).unwrap();
         sim.breaths.last().unwrap()[5]
     };
     let (base, pre) = (phase("baseline"), phase("preterm"));

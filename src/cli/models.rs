@@ -1,0 +1,986 @@
+//! `--model foster|taa`: simulate, sensitivity, identify, fit, gsa and scenarios for a model of
+//! the catalogue ([`Catalogued`]), with the same options as the lung's where they apply.
+// Positions index the model's own table (from its names and lists) and matrices within their
+// own dimensions.
+#![allow(clippy::indexing_slicing)]
+
+use super::fit::{FitArgs, progress};
+use super::gsa::GsaArgs;
+use super::sens::{IdentifyArgs, SensitivityArgs, parse_method};
+use super::{SimulateArgs, set};
+use anyhow::{Context, Result, bail};
+use clap::ArgMatches;
+use clap::parser::ValueSource;
+use neolung::fit::{self, FitSpec, JacobianKind, Noise, Observations};
+use neolung::fsutil::write_atomic;
+use neolung::gsa::{self, Plan, Space, morris, sobol};
+use neolung::ident::{self, Analysis};
+use neolung::model::MAX_DIRECTIONS;
+use neolung::models::breaths::{NAMES, UNITS};
+use neolung::models::catalogue::{Catalogued, Screen, Simulation, simulate};
+use neolung::models::foster::Foster;
+use neolung::models::taa::Taa;
+use neolung::models::table::{Role, ScenarioDef};
+use neolung::ode::Options;
+use neolung::sens::{Method, Sensitivities, banded};
+use rand_distr::{Distribution, Uniform};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A model of the catalogue besides the lung.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Named {
+    Foster,
+    Taa,
+}
+
+/// `--model`: `None` for the lung (the commands' own path), or an error naming the models.
+pub(super) fn named(model: &str) -> Result<Option<Named>> {
+    match model.trim().to_ascii_lowercase().as_str() {
+        "lung" => Ok(None),
+        "foster" => Ok(Some(Named::Foster)),
+        "taa" => Ok(Some(Named::Taa)),
+        other => bail!("unknown --model '{other}': lung, foster or taa"),
+    }
+}
+
+macro_rules! with_model {
+    ($named:expr, $f:ident($($arg:expr),*)) => {
+        match $named {
+            Named::Foster => $f::<Foster, 4>($($arg),*),
+            Named::Taa => $f::<Taa, 5>($($arg),*),
+        }
+    };
+}
+
+/// Refuses the lung-only options typed on the command line.
+pub(super) fn lung_only(given: Option<&ArgMatches>, ids: &[&str], model: &str) -> Result<()> {
+    let typed = |id: &str| {
+        given.is_some_and(|m| {
+            m.try_contains_id(id).unwrap_or(false)
+                && m.value_source(id) == Some(ValueSource::CommandLine)
+        })
+    };
+    if let Some(id) = ids.iter().find(|id| typed(id)) {
+        bail!(
+            "--{} applies to --model lung only, not to {model}",
+            id.replace('_', "-")
+        );
+    }
+    Ok(())
+}
+
+/// A scenario with `--set` assignments applied.
+fn instance<M: Catalogued<N>, const N: usize>(
+    s: &ScenarioDef,
+    assignments: &[String],
+) -> Result<M> {
+    let table = M::table();
+    let mut values = table.scenario_values(s.name)?;
+    let mut seen = Vec::new();
+    for a in assignments {
+        let i = table
+            .assign(&mut values, a)
+            .with_context(|| format!("in --set {a}"))?;
+        if seen.contains(&i) {
+            bail!("parameter {} is set twice with --set", table.names()[i]);
+        }
+        seen.push(i);
+    }
+    M::at(values).with_context(|| format!("scenario {}", s.name))
+}
+
+fn one_scenario<M: Catalogued<N>, const N: usize>(
+    name: Option<&str>,
+) -> Result<&'static ScenarioDef> {
+    let name = name.with_context(|| {
+        let known: Vec<&str> = M::table().scenarios().iter().map(|s| s.name).collect();
+        format!("no scenario: give --scenario NAME ({})", known.join(" "))
+    })?;
+    Ok(M::table().scenario(name)?)
+}
+
+// ---- simulate ----
+
+pub(super) fn cmd_simulate(m: Named, a: &SimulateArgs, opts: &Options) -> Result<()> {
+    with_model!(m, simulate_with(a, opts))
+}
+
+fn simulate_with<M: Catalogued<N>, const N: usize>(a: &SimulateArgs, opts: &Options) -> Result<()> {
+    let list = a.scenario.as_deref().unwrap_or("all");
+    let scenarios = M::table().scenario_list(list)?;
+    if !(a.t_end.is_finite() && a.t_end > 0.0 && a.dt_out.is_finite() && a.dt_out > 0.0) {
+        bail!("--t-end and --dt-out must be positive");
+    }
+    let mut sims = Vec::new();
+    for s in &scenarios {
+        let model: M = instance(s, &a.set)?;
+        let sim = simulate(&model, a.t_end, a.dt_out, opts)
+            .with_context(|| format!("scenario {}", s.name))?;
+        sims.push((*s, sim));
+    }
+    if let Some(path) = &a.csv {
+        write_atomic(path, series_csv::<M, N>(&sims).as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if a.json {
+        let objs: Vec<Value> = sims
+            .iter()
+            .map(|(s, sim)| simulation_json::<M, N>(s, sim))
+            .collect();
+        let v = match (scenarios.len(), list.trim()) {
+            (1, l) if l != "all" => objs.into_iter().next().unwrap_or(Value::Null),
+            _ => Value::Array(objs),
+        };
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        for (s, sim) in &sims {
+            print!("{}", simulation_table::<N>(M::NAME, s, sim));
+        }
+    }
+    Ok(())
+}
+
+fn series_csv<M: Catalogued<N>, const N: usize>(sims: &[(&ScenarioDef, Simulation<N>)]) -> String {
+    let mut s = format!(
+        "scenario,t,{},{}\n",
+        M::STATE_NAMES.join(","),
+        M::SERIES.join(",")
+    );
+    for (sc, sim) in sims {
+        for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.series) {
+            let cells: Vec<String> = y.iter().chain(o).map(|v| v.to_string()).collect();
+            let _ = writeln!(s, "{},{t},{}", sc.name, cells.join(","));
+        }
+    }
+    s
+}
+
+fn breaths_json<const N: usize>(sim: &Simulation<N>) -> Vec<Value> {
+    (sim.breaths.iter().enumerate())
+        .map(|(i, q)| {
+            let mut o = json!({ "index": i + 1 });
+            for (name, v) in sim.quantity_names.iter().zip(q) {
+                set(
+                    &mut o,
+                    name,
+                    if v.is_finite() { json!(v) } else { Value::Null },
+                );
+            }
+            o
+        })
+        .collect()
+}
+
+fn simulation_json<M: Catalogued<N>, const N: usize>(
+    s: &ScenarioDef,
+    sim: &Simulation<N>,
+) -> Value {
+    let mut solver = serde_json::to_value(sim.stats).unwrap_or(Value::Null);
+    set(&mut solver, "wall_seconds", json!(sim.wall_seconds));
+    let units: serde_json::Map<String, Value> = (NAMES.iter().zip(UNITS))
+        .map(|(n, u)| (n.to_string(), json!(u)))
+        .collect();
+    json!({
+        "model": M::NAME,
+        "scenario": s.name,
+        "label": s.label,
+        "frc_ml": sim.balance.1,
+        "pel_at_frc": sim.balance.0,
+        "initial_pel": sim.states.first().map(|_| sim.balance.0),
+        "state_names": M::STATE_NAMES.as_slice(),
+        "series_names": M::SERIES,
+        "quantity_units": units,
+        "breaths": breaths_json(sim),
+        "solver": solver,
+    })
+}
+
+fn simulation_table<const N: usize>(model: &str, s: &ScenarioDef, sim: &Simulation<N>) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{model} {} ({}): FRC {:.3} ml at P_el {:.4} cmH2O (the initial P_el)",
+        s.name, s.label, sim.balance.1, sim.balance.0
+    );
+    let _ = writeln!(
+        out,
+        "  solver: {} steps ({} rejected), {} RHS + {} dual RHS evals, {:.2} ms",
+        sim.stats.steps,
+        sim.stats.rejected_steps,
+        sim.stats.rhs_evals,
+        sim.stats.rhs_evals_dual,
+        sim.wall_seconds * 1e3
+    );
+    let head: Vec<String> = (sim.quantity_names.iter().zip(UNITS))
+        .map(|(n, u)| format!("{:>14}", format!("{n} ({u})")))
+        .collect();
+    let _ = writeln!(out, "  {:>6} {}", "breath", head.join(" "));
+    for (i, q) in sim.breaths.iter().enumerate() {
+        let cells: Vec<String> = q.iter().map(|v| format!("{v:>14.4}")).collect();
+        let _ = writeln!(out, "  {:>6} {}", i + 1, cells.join(" "));
+    }
+    out
+}
+
+// ---- sensitivity and identify ----
+
+/// Output times of an analysis: every 10 ms up to the window's end (breath 4's).
+fn analysis_times(window: (f64, f64)) -> Vec<f64> {
+    let n = (window.1 / 0.01 + 1e-9).floor() as usize;
+    (1..=n)
+        .map(|i| i as f64 * 0.01)
+        .filter(|&t| t < window.1)
+        .collect()
+}
+
+/// Exact (or finite-difference) sensitivities of any number of parameters: AD beyond one dual
+/// solve's directions is replayed along the real solve, 20 at a time.
+fn sensitivities<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    wrt: &[usize],
+    method: &Method,
+    opts: &Options,
+) -> Result<Sensitivities> {
+    let times = analysis_times(model.window());
+    Ok(match method {
+        Method::Ad if wrt.len() > MAX_DIRECTIONS => {
+            banded::sensitivities_at(model, &model.parameter_values(), wrt, &times, opts)?
+        }
+        m => m.sensitivities(model, wrt, &times, opts)?,
+    })
+}
+
+struct Analysed {
+    sens: Sensitivities,
+    analysis: Analysis,
+}
+
+fn analyse<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    wrt: &[usize],
+    method: &Method,
+    opts: &Options,
+) -> Result<Analysed> {
+    let sens = sensitivities(model, wrt, method, opts)?;
+    let matrix = sens.scaled_matrix(model.window())?;
+    let analysis = ident::analyse(&matrix, ident::ETA)?;
+    Ok(Analysed { sens, analysis })
+}
+
+fn names(params: &[String], positions: &[usize]) -> Vec<String> {
+    positions
+        .iter()
+        .filter_map(|&j| params.get(j).cloned())
+        .collect()
+}
+
+fn analysis_json(params: &[String], a: &Analysis) -> Value {
+    json!({
+        "params": params,
+        "composite": a.composite,
+        "rank": a.rank,
+        "singular_values": a.singular_values,
+        "numerical_rank": a.numerical_rank,
+        "pivots": names(params, &a.pivots),
+        "subset": names(params, &a.subset),
+    })
+}
+
+fn ranking_table(params: &[String], a: &Analysis) -> String {
+    let mut order: Vec<usize> = (0..params.len()).collect();
+    order.sort_by_key(|&j| a.rank.get(j).copied().unwrap_or(usize::MAX));
+    let mut s = String::new();
+    for j in order {
+        let _ = writeln!(
+            s,
+            "  {:>3}  {:<7} {:>12.5e}",
+            a.rank.get(j).copied().unwrap_or(0),
+            params.get(j).map_or("?", String::as_str),
+            a.composite.get(j).copied().unwrap_or(f64::NAN)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  numerical rank {} of {}; identifiable subset (SVD/QR): {}",
+        a.numerical_rank,
+        params.len(),
+        names(params, &a.subset).join(" ")
+    );
+    s
+}
+
+pub(super) fn cmd_sensitivity(m: Named, a: &SensitivityArgs, opts: &Options) -> Result<()> {
+    with_model!(m, sensitivity_with(a, opts))
+}
+
+fn sensitivity_with<M: Catalogued<N>, const N: usize>(
+    a: &SensitivityArgs,
+    opts: &Options,
+) -> Result<()> {
+    let s = one_scenario::<M, N>(a.scenario.as_deref())?;
+    let model: M = instance(s, &a.set)?;
+    let wrt = M::table().parse_list(&a.params)?;
+    let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
+    let r = analyse(&model, &wrt, &method, opts)?;
+    if let Some(path) = &a.out {
+        if path.exists() && !a.force {
+            bail!(
+                "{} exists; refusing to overwrite it (use --force)",
+                path.display()
+            );
+        }
+        write_atomic(path, matrix_csv(&r.sens, model.window())?.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if a.json {
+        let mut v = analysis_json(&r.sens.params, &r.analysis);
+        set(&mut v, "model", json!(M::NAME));
+        set(&mut v, "scenario", json!(s.name));
+        set(&mut v, "method", json!(method.name()));
+        set(&mut v, "window", json!(model.window()));
+        set(&mut v, "outputs", json!(r.sens.outputs));
+        set(
+            &mut v,
+            "solver",
+            serde_json::to_value(r.sens.stats).unwrap_or(Value::Null),
+        );
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        let (w0, w1) = model.window();
+        println!(
+            "{} {} — composite sensitivities of Ŝ ({}, outputs {}, t in [{w0:.2}, {w1:.2}) s):",
+            M::NAME,
+            s.name,
+            method.name(),
+            r.sens.outputs.join(", ")
+        );
+        print!("{}", ranking_table(&r.sens.params, &r.analysis));
+    }
+    Ok(())
+}
+
+/// Ŝ as CSV: `t,output,<param>...`, one block of rows per output.
+fn matrix_csv(sens: &Sensitivities, window: (f64, f64)) -> Result<String> {
+    let matrix = sens.scaled_matrix(window)?;
+    let w = sens.window(window);
+    let m = w.len().max(1);
+    let mut s = format!("t,output,{}\n", sens.params.join(","));
+    for row in 0..matrix.nrows() {
+        let name = sens.outputs.get(row / m).map_or("?", String::as_str);
+        let t = w
+            .get(row % m)
+            .and_then(|&i| sens.t.get(i))
+            .copied()
+            .unwrap_or(f64::NAN);
+        let vals: Vec<String> = (0..matrix.ncols())
+            .map(|j| matrix[(row, j)].to_string())
+            .collect();
+        let _ = writeln!(s, "{t},{name},{}", vals.join(","));
+    }
+    Ok(s)
+}
+
+pub(super) fn cmd_identify(m: Named, a: &IdentifyArgs, opts: &Options) -> Result<()> {
+    with_model!(m, identify_with(a, opts))
+}
+
+fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, opts: &Options) -> Result<()> {
+    let table = M::table();
+    let wrt = table.analysed();
+    let method = parse_method(&a.method, None, "log")?;
+    let mut per = Vec::new();
+    let pb = progress(table.scenarios().len() as u64, "scenarios");
+    for s in table.scenarios() {
+        let model: M = instance(s, &[])?;
+        let r =
+            analyse(&model, &wrt, &method, opts).with_context(|| format!("scenario {}", s.name))?;
+        per.push((s, r));
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    let params = table.names();
+    let params: Vec<String> = wrt.iter().map(|&i| params[i].clone()).collect();
+    let analyses: Vec<Analysis> = per.iter().map(|(_, r)| r.analysis.clone()).collect();
+    let c = ident::combine(&analyses);
+    if a.json {
+        let scenarios: Vec<Value> = (per.iter())
+            .map(|(s, r)| {
+                let mut v = analysis_json(&params, &r.analysis);
+                set(&mut v, "scenario", json!(s.name));
+                v
+            })
+            .collect();
+        let v = json!({
+            "model": M::NAME,
+            "method": method.name(),
+            "scenarios": scenarios,
+            "combined": {
+                "order": names(&params, &c.order),
+                "average_composite": c.average_composite,
+                "average_rank": c.average_rank,
+                "chosen_count": c.chosen_count,
+                "sensitive": names(&params, &c.sensitive),
+                "estimated": names(&params, &c.estimated),
+            },
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "{} — ranking and SVD/QR subsets of Ŝ ({}, all {} analysed parameters), per scenario:",
+        M::NAME,
+        method.name(),
+        params.len()
+    );
+    for (s, r) in &per {
+        println!(
+            "  {:<32} rank {:>2}: {}",
+            s.name,
+            r.analysis.numerical_rank,
+            names(&params, &r.analysis.subset).join(" ")
+        );
+    }
+    println!(
+        "\nAverage composite sensitivity (times chosen of {}):",
+        per.len()
+    );
+    for &j in &c.order {
+        println!(
+            "  {:<7} {:>12.5e}  {:>2}",
+            params[j], c.average_composite[j], c.chosen_count[j]
+        );
+    }
+    println!(
+        "sensitive (before the largest gap): {}",
+        names(&params, &c.sensitive).join(" ")
+    );
+    println!(
+        "identifiable (sensitive and chosen in all or all but one scenario): {}",
+        names(&params, &c.estimated).join(" ")
+    );
+    Ok(())
+}
+
+// ---- fit ----
+
+pub(super) fn cmd_fit(
+    m: Named,
+    a: &FitArgs,
+    given: Option<&ArgMatches>,
+    opts: &Options,
+) -> Result<()> {
+    let typed = given.is_some_and(|g| g.value_source("params") == Some(ValueSource::CommandLine));
+    if !typed {
+        bail!(
+            "name the fitted parameters with --params (for example a subset `neolung identify --model NAME` selects)"
+        );
+    }
+    with_model!(m, fit_with(a, opts))
+}
+
+fn fit_with<M: Catalogued<N>, const N: usize>(a: &FitArgs, opts: &Options) -> Result<()> {
+    let s = one_scenario::<M, N>(a.scenario.as_deref())?;
+    let model: M = instance(s, &a.set)?;
+    let table = M::table();
+    let fitted = table.parse_list(&a.params)?;
+    if let Some(&i) = fitted
+        .iter()
+        .find(|&&i| table.rows()[i].role != Role::Analysed)
+    {
+        bail!(
+            "{} cannot be fitted: a fitted parameter must be one of the analysed",
+            table.rows()[i].name
+        );
+    }
+    let jacobian = match a.jacobian.as_str() {
+        "ad" => JacobianKind::Ad,
+        "fd" => JacobianKind::Fd,
+        other => bail!("unknown --jacobian '{other}': ad or fd"),
+    };
+    let window = model.window();
+    let data = match &a.data {
+        Some(path) => read_data(path, &model.observable_names(), window)?,
+        None => {
+            let noise = match a.noise_kind.as_str() {
+                "additive" => Noise::Additive,
+                "proportional" => Noise::Proportional,
+                other => bail!("unknown --noise-kind '{other}': additive or proportional"),
+            };
+            if !(a.noise.is_finite() && a.noise >= 0.0) {
+                bail!("--noise {} must be a finite level ≥ 0", a.noise);
+            }
+            let times = analysis_times(window);
+            fit::pseudo_data(
+                &model,
+                &times,
+                window,
+                a.noise,
+                noise,
+                opts,
+                &mut fit::rng(a.seed, 0),
+            )?
+        }
+    };
+    let mut spec = FitSpec::new(&model, &fitted, jacobian);
+    spec.solver = Options {
+        sens_error_control: false,
+        ..opts.clone()
+    };
+    let default_start = if a.data.is_some() {
+        "nominal"
+    } else {
+        "perturbed"
+    };
+    match a.start.as_deref().unwrap_or(default_start).trim() {
+        "nominal" => {}
+        "perturbed" => {
+            let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let mut g = fit::rng(a.seed, 1);
+            spec.start = spec.truth.iter().map(|v| v * u.sample(&mut g)).collect();
+        }
+        other => bail!(
+            "--start '{other}' with --model {}: nominal or perturbed",
+            M::NAME
+        ),
+    }
+    spec.truth_known = a.data.is_none();
+    let r = fit::fit(&model, &spec, &data)?;
+    if a.json {
+        let mut v = serde_json::to_value(&r)?;
+        set(&mut v, "model", json!(M::NAME));
+        set(&mut v, "scenario", json!(s.name));
+        set(&mut v, "jacobian", json!(jacobian.name()));
+        set(&mut v, "samples", json!(data.t.len()));
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!(
+        "{} {}: {} ({} iterations, cost {:.6e}, σ {:.4e}, {} samples)",
+        M::NAME,
+        s.name,
+        if r.converged {
+            "converged"
+        } else {
+            "not converged"
+        },
+        r.iterations,
+        r.cost,
+        r.sigma,
+        data.t.len()
+    );
+    let truth = if spec.truth_known { "truth" } else { "nominal" };
+    println!(
+        "  {:<7} {:>14} {:>12} {:>14} {:>14}",
+        "param", "estimate", "SE", "start", truth
+    );
+    for (k, p) in r.params.iter().enumerate() {
+        println!(
+            "  {:<7} {:>14.6e} {:>12.3e} {:>14.6e} {:>14.6e}",
+            p.name, p.estimate, p.std_error, spec.start[k], spec.truth[k]
+        );
+    }
+    for w in &r.warnings {
+        println!("  warning: {w}");
+    }
+    Ok(())
+}
+
+/// A recording for any model: CSV with `t` and one column per observable (named as the
+/// model's), samples with A ≤ t < B of the analysis window.
+fn read_data(path: &Path, observables: &[String], window: (f64, f64)) -> Result<Observations> {
+    let file = path.display().to_string();
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("cannot read {file}"))?;
+    let header = reader
+        .headers()
+        .with_context(|| format!("{file}: no header row"))?
+        .clone();
+    let column = |name: &str| header.iter().position(|h| h == name);
+    let t_col = column("t").with_context(|| format!("{file}: no column 't'"))?;
+    let cols = (observables.iter())
+        .map(|o| {
+            column(o).with_context(|| {
+                format!(
+                    "{file}: no column '{o}' (the model observes {})",
+                    observables.join(", ")
+                )
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut data = Observations {
+        t: Vec::new(),
+        y: vec![Vec::new(); cols.len()],
+    };
+    for (line, record) in reader.records().enumerate() {
+        let record = record.with_context(|| format!("{file}, line {}", line + 2))?;
+        let cell = |c: usize, name: &str| -> Result<f64> {
+            let text = record.get(c).unwrap_or("");
+            let v: f64 = text
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .with_context(|| {
+                    format!(
+                        "{file}, line {}, column {name}: '{text}' is not a finite number",
+                        line + 2
+                    )
+                })?;
+            Ok(v)
+        };
+        let t = cell(t_col, "t")?;
+        if data.t.last().is_some_and(|&p| t <= p) {
+            bail!("{file}, line {}: time {t} does not increase", line + 2);
+        }
+        if t < window.0 || t >= window.1 {
+            continue;
+        }
+        data.t.push(t);
+        for ((series, &c), o) in data.y.iter_mut().zip(&cols).zip(observables) {
+            series.push(cell(c, o)?);
+        }
+    }
+    if data.t.is_empty() {
+        bail!(
+            "{file}: no sample in the fitted window [{}, {}) s",
+            window.0,
+            window.1
+        );
+    }
+    Ok(data)
+}
+
+// ---- gsa ----
+
+pub(super) fn cmd_gsa(m: Named, a: &GsaArgs, given: Option<&ArgMatches>) -> Result<()> {
+    with_model!(m, gsa_with(a, given))
+}
+
+/// The box: `--box FILE`, `--range a,b` (typed) × the values, or the model's own.
+fn screening_box<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    a: &GsaArgs,
+    range_typed: bool,
+) -> Result<Vec<(String, f64, f64)>> {
+    let table = M::table();
+    let boxed: Vec<(String, f64, f64)> = match (&a.box_file, range_typed) {
+        (Some(path), _) => read_box(path, &table)?,
+        (None, true) => {
+            let (lo, hi) = super::gsa::parse_range(&a.range)?;
+            let values = model.parameter_values();
+            (table.analysed().into_iter())
+                .map(|i| {
+                    let v = values[i];
+                    let (x, y) = (lo * v, hi * v);
+                    (table.rows()[i].name.to_string(), x.min(y), x.max(y))
+                })
+                .collect()
+        }
+        (None, false) => (model.default_box().into_iter())
+            .map(|(n, lo, hi)| (n.to_string(), lo, hi))
+            .collect(),
+    };
+    if a.params.trim().eq_ignore_ascii_case("all") {
+        return Ok(boxed);
+    }
+    let keep = table.parse_list(&a.params)?;
+    let keep: Vec<&str> = keep.iter().map(|&i| table.rows()[i].name).collect();
+    let out: Vec<_> = boxed
+        .into_iter()
+        .filter(|(n, ..)| keep.contains(&n.as_str()))
+        .collect();
+    if out.len() != keep.len() {
+        bail!("--params names a parameter the box does not hold");
+    }
+    Ok(out)
+}
+
+/// `name,lower,upper` rows (a header row `name,lower,upper` is allowed).
+pub(super) fn read_box(
+    path: &Path,
+    table: &neolung::models::table::Table,
+) -> Result<Vec<(String, f64, f64)>> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
+    let mut out: Vec<(String, f64, f64)> = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        if line.trim().is_empty() || line.trim_start().starts_with('#') {
+            continue;
+        }
+        if n == 0
+            && cells
+                .first()
+                .is_some_and(|c| c.eq_ignore_ascii_case("name"))
+        {
+            continue;
+        }
+        let [name, lo, hi] = cells[..] else {
+            bail!("{file}, line {}: expected name,lower,upper", n + 1);
+        };
+        let i = table
+            .index(name)
+            .with_context(|| format!("{file}, line {}", n + 1))?;
+        let number = |s: &str| -> Result<f64> {
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .with_context(|| format!("{file}, line {}: '{s}' is not a finite number", n + 1))
+        };
+        let (lo, hi) = (number(lo)?, number(hi)?);
+        let row = &table.rows()[i];
+        if lo >= hi || !row.domain.contains(lo) || !row.domain.contains(hi) {
+            bail!(
+                "{file}, line {}: {} needs lower < upper, both {}",
+                n + 1,
+                row.name,
+                row.domain.describe()
+            );
+        }
+        if out.iter().any(|(m, ..)| m == row.name) {
+            bail!("{file}, line {}: {} is listed twice", n + 1, row.name);
+        }
+        out.push((row.name.to_string(), lo, hi));
+    }
+    if out.is_empty() {
+        bail!("{file}: no parameter rows");
+    }
+    Ok(out)
+}
+
+fn gsa_with<M: Catalogued<N>, const N: usize>(
+    a: &GsaArgs,
+    given: Option<&ArgMatches>,
+) -> Result<()> {
+    let range_typed =
+        given.is_some_and(|g| g.value_source("range") == Some(ValueSource::CommandLine));
+    let mut plan = Plan::default();
+    for m in a.method.split(',').map(|m| m.trim().to_ascii_lowercase()) {
+        match m.as_str() {
+            "morris" | "all" => {
+                plan.morris = Some(morris::Options {
+                    trajectories: a.trajectories,
+                    bootstrap: a.bootstrap,
+                    seed: a.seed,
+                    levels: a.levels,
+                })
+            }
+            "sobol" => {}
+            "dgsm" | "local" => bail!(
+                "--method {m} needs exact gradients of the breath quantities, which --model {} does not give: morris or sobol",
+                M::NAME
+            ),
+            other => bail!("unknown --method '{other}': morris, sobol or all"),
+        }
+        if m == "sobol" || m == "all" {
+            plan.sobol = Some(sobol::Options {
+                samples: a.samples,
+                bootstrap: a.bootstrap,
+                seed: a.seed,
+            });
+        }
+    }
+    if a.bootstrap == 0 {
+        bail!("--bootstrap must be at least 1");
+    }
+    if a.shard.is_some() || a.resume {
+        bail!("--shard and --resume apply to --model lung only");
+    }
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = a.threads {
+        if t == 0 {
+            bail!("--threads must be at least 1");
+        }
+        pool = pool.num_threads(t);
+    }
+    let pool = pool.build().context("cannot start the worker threads")?;
+    let opts = Options::with_tolerances(1e-8, 1e-8);
+    let start = std::time::Instant::now();
+    let mut all = Vec::new();
+    for s in M::table().scenario_list(&a.scenario)? {
+        let model: M = instance(s, &[])?;
+        let boxed = screening_box(&model, a, range_typed)?;
+        let names: Vec<&str> = boxed.iter().map(|(n, ..)| n.as_str()).collect();
+        let lower: Vec<f64> = boxed.iter().map(|b| b.1).collect();
+        let upper: Vec<f64> = boxed.iter().map(|b| b.2).collect();
+        let space = Space::uniform(&names, &lower, &upper)?;
+        let screen = Screen::new(model, &names, 5, opts.clone())?;
+        let pb = progress(plan.runs(space.dim()) as u64, "model runs");
+        let results = pool.install(|| gsa::run(&screen, &space, &plan, &|n| pb.inc(n as u64)))?;
+        pb.finish_and_clear();
+        all.push((s, boxed, results));
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let v = json!({
+        "model": M::NAME,
+        "breath": 5,
+        "scenarios": all.iter().map(|(s, boxed, r)| json!({
+            "scenario": s.name,
+            "box": boxed.iter().map(|(n, lo, hi)| json!({"name": n, "lower": lo, "upper": hi})).collect::<Vec<_>>(),
+            "morris": r.morris,
+            "sobol": r.sobol,
+        })).collect::<Vec<_>>(),
+        "wall_seconds": wall,
+    });
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        for (f, text) in [
+            ("gsa.json", serde_json::to_string_pretty(&v)?),
+            ("morris.csv", morris_csv(&all)),
+        ] {
+            let p = dir.join(f);
+            if p.exists() && !a.force {
+                bail!(
+                    "{} exists; refusing to overwrite a previous run (use --force)",
+                    p.display()
+                );
+            }
+            write_atomic(&p, text.as_bytes())
+                .with_context(|| format!("cannot write {}", p.display()))?;
+        }
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    for (s, _, r) in &all {
+        if let Some(m) = &r.morris {
+            println!(
+                "{} {} — Morris μ* (σ) of breath 5, per whole range ({} trajectories, {} levels, {} failed runs):",
+                M::NAME,
+                s.name,
+                m.options.trajectories,
+                m.options.levels,
+                m.failures.points
+            );
+            print!("{}", morris_table(m));
+        }
+        if let Some(so) = &r.sobol {
+            println!(
+                "{} {} — Sobol' total indices: {}",
+                M::NAME,
+                s.name,
+                serde_json::to_string(
+                    &so.quantities
+                        .iter()
+                        .map(|q| (&q.name, &q.total))
+                        .collect::<Vec<_>>()
+                )?
+            );
+        }
+    }
+    println!("{wall:.1} s");
+    Ok(())
+}
+
+fn morris_table(m: &morris::MorrisResult) -> String {
+    let mut s = format!("  {:<7}", "input");
+    for q in &m.quantities {
+        let _ = write!(s, " {:>22}", q.name);
+    }
+    s.push('\n');
+    for (i, input) in m.inputs.iter().enumerate() {
+        let _ = write!(s, "  {input:<7}");
+        for q in &m.quantities {
+            let _ = write!(
+                s,
+                " {:>11.4e} ({:>8.2e})",
+                q.mu_star[i].estimate, q.sigma[i]
+            );
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// One scenario's screening: its box and results.
+type Screened<'a> = (&'a ScenarioDef, Vec<(String, f64, f64)>, gsa::Results);
+
+fn morris_csv(all: &[Screened<'_>]) -> String {
+    let mut s =
+        String::from("scenario,quantity,input,mu,mu_star,mu_star_low,mu_star_high,sigma,effects\n");
+    for (sc, _, r) in all {
+        let Some(m) = &r.morris else { continue };
+        for q in &m.quantities {
+            for (i, input) in m.inputs.iter().enumerate() {
+                let ms = &q.mu_star[i];
+                let _ = writeln!(
+                    s,
+                    "{},{},{input},{},{},{},{},{},{}",
+                    sc.name,
+                    q.name,
+                    q.mu[i],
+                    ms.estimate,
+                    ms.low,
+                    ms.high,
+                    q.sigma[i],
+                    q.effects[i]
+                );
+            }
+        }
+    }
+    s
+}
+
+// ---- scenarios ----
+
+pub(super) fn cmd_scenarios(m: Named, as_json: bool) -> Result<()> {
+    with_model!(m, scenarios_with(as_json))
+}
+
+fn scenarios_with<M: Catalogued<N>, const N: usize>(as_json: bool) -> Result<()> {
+    let table = M::table();
+    if as_json {
+        let v = json!({
+            "model": M::NAME,
+            "scenarios": table.scenarios().iter().map(|s| json!({
+                "name": s.name,
+                "label": s.label,
+                "overrides": s.overrides.iter().map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "params": table.rows().iter().map(|r| json!({
+                "name": r.name, "symbol": r.symbol, "unit": r.unit, "nominal": r.nominal,
+                "role": r.role, "domain": r.domain.describe(), "to_model": r.to_model,
+                "description": r.description,
+            })).collect::<Vec<_>>(),
+            "states": M::STATE_NAMES.as_slice(),
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    println!("Scenarios of model {}:", M::NAME);
+    for s in table.scenarios() {
+        let o: Vec<String> = s
+            .overrides
+            .iter()
+            .map(|(p, v)| format!("{p}={v}"))
+            .collect();
+        println!("  {:<32} {:<62} {}", s.name, s.label, o.join(" "));
+    }
+    println!("\nParameters (the paper's units; nominal = the first scenario's):");
+    println!(
+        "  {:<7} {:<9} {:<13} {:>9}  {:<10} description",
+        "name", "symbol", "unit", "nominal", "role"
+    );
+    for r in table.rows() {
+        let role = match r.role {
+            Role::Fixed => "fixed",
+            Role::Analysed => "analysed",
+            Role::Condition => "condition",
+        };
+        println!(
+            "  {:<7} {:<9} {:<13} {:>9}  {:<10} {} ({})",
+            r.name,
+            r.symbol,
+            r.unit,
+            r.nominal,
+            role,
+            r.description,
+            r.domain.describe()
+        );
+    }
+    Ok(())
+}
