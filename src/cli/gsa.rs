@@ -13,6 +13,7 @@ use neolung::gsa::{self, Plan, Results, dgsm, morris, sobol};
 use neolung::models::lung::SensParam;
 use neolung::models::lung::gsa::RepeatedLocal;
 use neolung::models::lung::scenario::Scenario;
+use neolung::models::table::Domain;
 use neolung::shard::Shard;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -147,6 +148,14 @@ pub(super) fn parse_range(s: &str) -> Result<(f64, f64)> {
     }
 }
 
+/// A lung parameter of a `--box` file: one of the 20 analysed (with its domain) or `Pel0`.
+fn lung_box_param(name: &str) -> Result<(String, Domain)> {
+    Ok(match SensParam::parse(name)? {
+        SensParam::Param(id) => (id.name().to_string(), id.info().domain),
+        p @ SensParam::InitialPel => (p.to_string(), Domain::Positive),
+    })
+}
+
 /// The points of the repeated local analysis, if `--method` asks for it.
 fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
     let wanted = (a.method.split(','))
@@ -159,11 +168,25 @@ fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
 }
 
 fn sweep_config(a: &GsaArgs) -> Result<SweepConfig> {
-    let wrt = SensParam::parse_list(&a.params)?;
+    let (params, bounds) = match &a.box_file {
+        Some(path) => {
+            if a.params.trim() != "all" {
+                bail!("--box names the varied parameters itself: leave out --params");
+            }
+            let rows = super::models::read_box_rows(path, lung_box_param)?;
+            let names = rows.iter().map(|r| r.0.clone()).collect();
+            (names, Some(rows.iter().map(|r| (r.1, r.2)).collect()))
+        }
+        None => {
+            let wrt = SensParam::parse_list(&a.params)?;
+            (wrt.iter().map(ToString::to_string).collect(), None)
+        }
+    };
     Ok(SweepConfig {
         scenarios: Scenario::parse_list(&a.scenario)?,
-        params: wrt.iter().map(ToString::to_string).collect(),
+        params,
         range: parse_range(&a.range)?,
+        bounds,
         plan: plan(a)?,
         local_points: local_points(a)?,
         seed: a.seed,

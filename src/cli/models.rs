@@ -20,7 +20,7 @@ use neolung::models::breaths::{NAMES, UNITS};
 use neolung::models::catalogue::{Catalogued, Screen, Simulation, simulate};
 use neolung::models::foster::Foster;
 use neolung::models::taa::Taa;
-use neolung::models::table::{Role, ScenarioDef};
+use neolung::models::table::{Domain, Role, ScenarioDef};
 use neolung::ode::Options;
 use neolung::sens::{Method, Sensitivities, banded};
 use rand_distr::{Distribution, Uniform};
@@ -698,15 +698,26 @@ fn screening_box<M: Catalogued<N>, const N: usize>(
     Ok(out)
 }
 
-/// `name,lower,upper` rows (a header row `name,lower,upper` is allowed).
-pub(super) fn read_box(
+/// A model's box from `--box FILE`: its parameters by the table's names and domains.
+fn read_box(path: &Path, table: &neolung::models::table::Table) -> Result<Vec<(String, f64, f64)>> {
+    read_box_rows(path, |name| {
+        let row = &table.rows()[table.index(name)?];
+        Ok((row.name.to_string(), row.domain))
+    })
+}
+
+/// `name,lower,upper` rows (a first row `name,lower,upper` is a header; `#` starts a comment),
+/// each name resolved by `param` to its canonical name and domain, each bound in the domain and
+/// lower < upper, no name twice.
+pub(super) fn read_box_rows(
     path: &Path,
-    table: &neolung::models::table::Table,
+    param: impl Fn(&str) -> Result<(String, Domain)>,
 ) -> Result<Vec<(String, f64, f64)>> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
     let mut out: Vec<(String, f64, f64)> = Vec::new();
     for (n, line) in text.lines().enumerate() {
+        let at = || format!("{file}, line {}", n + 1);
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         if line.trim().is_empty() || line.trim_start().starts_with('#') {
             continue;
@@ -719,31 +730,25 @@ pub(super) fn read_box(
             continue;
         }
         let [name, lo, hi] = cells[..] else {
-            bail!("{file}, line {}: expected name,lower,upper", n + 1);
+            bail!("{}: expected name,lower,upper", at());
         };
-        let i = table
-            .index(name)
-            .with_context(|| format!("{file}, line {}", n + 1))?;
+        let (name, domain) = param(name).with_context(at)?;
         let number = |s: &str| -> Result<f64> {
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .with_context(|| format!("{file}, line {}: '{s}' is not a finite number", n + 1))
+            (s.parse::<f64>().ok().filter(|v| v.is_finite()))
+                .with_context(|| format!("{}: '{s}' is not a finite number", at()))
         };
         let (lo, hi) = (number(lo)?, number(hi)?);
-        let row = &table.rows()[i];
-        if lo >= hi || !row.domain.contains(lo) || !row.domain.contains(hi) {
+        if lo >= hi || !domain.contains(lo) || !domain.contains(hi) {
             bail!(
-                "{file}, line {}: {} needs lower < upper, both {}",
-                n + 1,
-                row.name,
-                row.domain.describe()
+                "{}: {name} needs lower < upper, both {}",
+                at(),
+                domain.describe()
             );
         }
-        if out.iter().any(|(m, ..)| m == row.name) {
-            bail!("{file}, line {}: {} is listed twice", n + 1, row.name);
+        if out.iter().any(|(m, ..)| *m == name) {
+            bail!("{}: {name} is listed twice", at());
         }
-        out.push((row.name.to_string(), lo, hi));
+        out.push((name, lo, hi));
     }
     if out.is_empty() {
         bail!("{file}: no parameter rows");

@@ -34,6 +34,9 @@ pub(super) struct SweepConfig {
     pub scenarios: Vec<Scenario>,
     pub params: Vec<String>,
     pub range: (f64, f64),
+    /// A box from `--box FILE` in place of the range: `(lower, upper)` per parameter.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounds: Option<Vec<(f64, f64)>>,
     pub plan: Plan,
     /// Points of the repeated local analysis, if run.
     pub local_points: Option<usize>,
@@ -83,11 +86,16 @@ pub(super) struct ScenarioSweep {
 impl ScenarioSweep {
     pub fn new(cfg: &SweepConfig, scenario: Scenario, sim: &SimConfig) -> Result<ScenarioSweep> {
         let wrt = cfg.wrt()?;
-        let (space, quantities) = setup(scenario, &wrt, cfg.range, sim)?;
+        let (mut space, quantities) = setup(scenario, &wrt, cfg.range, sim)?;
+        if let Some(bounds) = &cfg.bounds {
+            let (lower, upper): (Vec<f64>, Vec<f64>) = bounds.iter().copied().unzip();
+            space = neolung::gsa::Space::uniform(&cfg.params, &lower, &upper)?;
+        }
         let runs = Runs::new(&space, &cfg.plan)?;
         let local = match cfg.local_points {
             Some(m) => {
-                let la = LocalAnalysis::new(scenario, &wrt, cfg.range, sim)?;
+                let la = LocalAnalysis::new(scenario, &wrt, cfg.range, sim)?
+                    .with_space(space.clone())?;
                 let design = la.design(m, cfg.seed);
                 Some((la, design))
             }

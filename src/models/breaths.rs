@@ -1,6 +1,6 @@
 //! Per-breath quantities any breathing model shares, from its observables on a fine grid: tidal
 //! volume V_T = max − min V_A, minute ventilation V_T·RR, peak inspiratory flow, the P_pl swing,
-//! the end-expiratory V_A, and (for a model that observes rib-cage and abdominal volumes) the
+//! the end-expiratory lung volume min V_A (as the lung model's), and (for a model that observes rib-cage and abdominal volumes) the
 //! phase angle |t_peak(V_ab) − t_peak(V_rc)|·360/T, from the last local maximum of each inside
 //! the breath, as the TAA model's authors take it (the peak time refined by the parabola through
 //! the grid's three points around it, so the angle is not quantised to the grid).
@@ -139,7 +139,7 @@ impl BreathQuantities {
             vt * self.rr,
             extreme(&y[self.vdot], &w, true).unwrap_or(nan),
             swing(self.ppl),
-            w.last().map_or(nan, |&i| y[self.va][i]),
+            extreme(&y[self.va], &w, false).unwrap_or(nan),
         ];
         if let Some((rc, ab)) = self.phase {
             let angle = match (last_peak(t, &y[ab], &w), last_peak(t, &y[rc], &w)) {

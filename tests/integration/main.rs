@@ -6,6 +6,7 @@ mod fitting;
 mod gsa;
 mod guide;
 mod integrator;
+mod models;
 mod own_model;
 mod paper;
 mod problem;

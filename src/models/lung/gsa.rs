@@ -280,6 +280,30 @@ impl LocalAnalysis {
         })
     }
 
+    /// The same analysis over another box of the same parameters (a `--box` file's).
+    ///
+    /// ```
+    /// use neolung::gsa::Space;
+    /// use neolung::models::lung::gsa::LocalAnalysis;
+    /// use neolung::models::lung::scenario::Scenario;
+    /// use neolung::models::lung::simulation::SimConfig;
+    /// use neolung::models::lung::SensParam;
+    /// let wrt = SensParam::parse_list("Amus").unwrap();
+    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+    /// assert!(la.clone().with_space(Space::uniform(&["Amus"], &[1.0], &[3.0]).unwrap()).is_ok());
+    /// assert!(la.with_space(Space::uniform(&["a", "b"], &[0.0; 2], &[1.0; 2]).unwrap()).is_err());
+    /// ```
+    pub fn with_space(self, space: Space) -> Result<LocalAnalysis, GsaError> {
+        if space.dim() != self.idx.len() {
+            return Err(GsaError::Invalid(format!(
+                "a box of {} parameters for an analysis of {}",
+                space.dim(),
+                self.idx.len()
+            )));
+        }
+        Ok(LocalAnalysis { space, ..self })
+    }
+
     /// `points` Latin-hypercube points of the unit cube, seeded.
     ///
     /// ```

@@ -1,0 +1,407 @@
+//! `--model foster|taa` from the command line: outputs against independent relations and
+//! central differences, and refusals.
+
+use super::cli::neolung;
+use serde_json::Value;
+
+fn json(args: &[&str]) -> Value {
+    let (code, stdout, stderr) = neolung(args);
+    assert_eq!(code, 0, "{args:?}: {stderr}");
+    serde_json::from_str(&stdout).unwrap()
+}
+
+/// The columns of a CSV by header name.
+fn columns(text: &str) -> std::collections::HashMap<String, Vec<String>> {
+    let mut lines = text.lines();
+    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let mut out: std::collections::HashMap<String, Vec<String>> =
+        head.iter().map(|h| (h.clone(), Vec::new())).collect();
+    for line in lines {
+        for (h, v) in head.iter().zip(line.split(',')) {
+            out.get_mut(h).unwrap().push(v.to_string());
+        }
+    }
+    out
+}
+
+fn numbers(c: &std::collections::HashMap<String, Vec<String>>, name: &str) -> Vec<f64> {
+    c[name].iter().map(|v| v.parse().unwrap()).collect()
+}
+
+#[test]
+fn taa_simulation_reports_the_phase_angle_and_its_csv_obeys_the_circuit() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("taa.csv");
+    let v = json(&[
+        "simulate",
+        "--model",
+        "taa",
+        "--scenario",
+        "preterm",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(v["model"], "taa");
+    // RR 100: 0.6 s breaths, eight whole ones in 5 s.
+    let breaths = v["breaths"].as_array().unwrap();
+    assert_eq!(breaths.len(), 8);
+    let last = &breaths[7];
+    let phase = last["phase"].as_f64().unwrap();
+    assert!((90.0..=180.0).contains(&phase), "preterm phase {phase}");
+    let (vt, ve) = (last["VT"].as_f64().unwrap(), last["VE"].as_f64().unwrap());
+    assert!((ve - 100.0 * vt).abs() < 1e-9 * ve);
+    let c = columns(&std::fs::read_to_string(&csv).unwrap());
+    for col in ["Vrc", "Vab", "Prc", "Pab", "VA", "Vc"] {
+        assert!(c.contains_key(col), "{col}");
+    }
+    // V_ab = V_A + V_c − V_rc − RV (RV 23 ml), and P_rc from its curve with m_rc = 0.08,
+    // v_rc = 4.25 ml: s = 22.6974·m/ln((e^{8/v} − 1)/(e^{0.1/v} − 1)), t = −s ln(e^{8/v} − 1).
+    let (va, vc, vrc, vab, prc) = (
+        numbers(&c, "VA"),
+        numbers(&c, "Vc"),
+        numbers(&c, "Vrc"),
+        numbers(&c, "Vab"),
+        numbers(&c, "Prc"),
+    );
+    let v_rc = 4.25f64;
+    let s = 22.6974 * 0.08 / (((8.0 / v_rc).exp() - 1.0) / ((0.1 / v_rc).exp() - 1.0)).ln();
+    let t = -s * ((8.0 / v_rc).exp() - 1.0).ln();
+    for i in (0..va.len()).step_by(37) {
+        assert!((vab[i] - (va[i] + vc[i] - vrc[i] - 23.0)).abs() < 1e-9);
+        let p = t + s * ((vrc[i] / v_rc).exp() - 1.0).ln();
+        assert!(
+            (prc[i] - p).abs() < 1e-9 * (1.0 + p.abs()),
+            "{} vs {p}",
+            prc[i]
+        );
+    }
+}
+
+#[test]
+fn foster_sensitivity_column_matches_central_differences_of_simulations() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s.csv");
+    let (code, _, stderr) = neolung(&[
+        "sensitivity",
+        "--model",
+        "foster",
+        "--scenario",
+        "deficient-cpap4",
+        "--params",
+        "cF,Amus",
+        "--rtol",
+        "1e-11",
+        "--atol",
+        "1e-11",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let s = columns(&std::fs::read_to_string(&out).unwrap());
+    let rows: Vec<usize> = (0..s["output"].len())
+        .filter(|&i| s["output"][i] == "Vdot")
+        .collect();
+    let t: Vec<f64> = rows.iter().map(|&i| s["t"][i].parse().unwrap()).collect();
+    let ad: Vec<f64> = rows.iter().map(|&i| s["cF"][i].parse().unwrap()).collect();
+    // Ŝ = (μ/σ_y) ∂y/∂μ with σ_y = max |V̇| on the window: undo the scale from the simulations.
+    let sim = |cf: f64| {
+        let p = dir.path().join(format!("sim{cf}.csv"));
+        let (code, _, stderr) = neolung(&[
+            "simulate",
+            "--model",
+            "foster",
+            "--scenario",
+            "deficient-cpap4",
+            "--set",
+            &format!("cF={cf}"),
+            "--rtol",
+            "1e-12",
+            "--atol",
+            "1e-12",
+            "--csv",
+            p.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{stderr}");
+        let c = columns(&std::fs::read_to_string(&p).unwrap());
+        (numbers(&c, "t"), numbers(&c, "Vdot"))
+    };
+    let h = 8.0 * 1e-4;
+    let ((tt, up), (_, down), (_, mid)) = (sim(8.0 + h), sim(8.0 - h), sim(8.0));
+    let at = |series: &[f64], time: f64| {
+        series[tt.iter().position(|&x| (x - time).abs() < 1e-9).unwrap()]
+    };
+    let scale = t.iter().map(|&x| at(&mid, x).abs()).fold(0.0, f64::max);
+    let fd: Vec<f64> = t
+        .iter()
+        .map(|&x| 8.0 * (at(&up, x) - at(&down, x)) / (2.0 * h) / scale)
+        .collect();
+    let peak = fd.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for (a, f) in ad.iter().zip(&fd) {
+        assert!((a - f).abs() < 1e-4 * peak, "{a} vs {f}");
+    }
+}
+
+#[test]
+fn foster_identify_covers_ten_scenarios_and_names_its_subsets() {
+    let v = json(&["identify", "--model", "foster", "--json"]);
+    let scenarios = v["scenarios"].as_array().unwrap();
+    assert_eq!(scenarios.len(), 10);
+    let params: Vec<&str> = scenarios[0]["params"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert_eq!(params.len(), 22);
+    for s in scenarios {
+        let subset = s["subset"].as_array().unwrap();
+        assert_eq!(subset.len(), s["numerical_rank"].as_u64().unwrap() as usize);
+        assert!(subset.iter().all(|p| params.contains(&p.as_str().unwrap())));
+    }
+    assert!(!v["combined"]["estimated"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn taa_fit_recovers_the_truth_within_its_uncertainty() {
+    let v = json(&[
+        "fit",
+        "--model",
+        "taa",
+        "--scenario",
+        "baseline",
+        "--params",
+        "Amus,mrc,Pfrac",
+        "--noise",
+        "0.01",
+        "--seed",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(v["converged"], true);
+    let truth = [("Amus", 4.4), ("mrc", 0.4), ("Pfrac", 0.52)];
+    for (p, (name, value)) in v["params"].as_array().unwrap().iter().zip(truth) {
+        assert_eq!(p["name"], name);
+        let (est, se) = (
+            p["estimate"].as_f64().unwrap(),
+            p["std_error"].as_f64().unwrap(),
+        );
+        assert!(
+            (est - value).abs() < 4.0 * se + 1e-9,
+            "{name}: {est} ± {se} vs {value}"
+        );
+    }
+}
+
+#[test]
+fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
+    // A soft rib cage (m_rc 0.04) under a strong drive (A_mus 6.6) draws V_rc towards 0, where
+    // P_rc → −∞: the integrator gives up, and the fit says so instead of returning numbers.
+    let v = json(&[
+        "fit",
+        "--model",
+        "taa",
+        "--scenario",
+        "preterm",
+        "--params",
+        "Amus,mrc,Pfrac",
+        "--noise",
+        "0.01",
+        "--seed",
+        "7",
+        "--json",
+    ]);
+    assert_eq!(v["converged"], false);
+    let status = v["status"]["model-failure"].as_str().unwrap();
+    assert!(status.contains("integration failed"), "{status}");
+}
+
+#[test]
+fn foster_fits_a_recording_of_its_observables() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("sim.csv");
+    let (code, _, stderr) = neolung(&[
+        "simulate",
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap2",
+        "--set",
+        "Amus=2.2",
+        "--csv",
+        sim.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    // A recording: t, Vdot, Ppl from the simulation (no noise).
+    let c = columns(&std::fs::read_to_string(&sim).unwrap());
+    let mut rec = String::from("t,Vdot,Ppl\n");
+    for i in 0..c["t"].len() {
+        rec.push_str(&format!("{},{},{}\n", c["t"][i], c["Vdot"][i], c["Ppl"][i]));
+    }
+    let data = dir.path().join("rec.csv");
+    std::fs::write(&data, rec).unwrap();
+    let v = json(&[
+        "fit",
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap2",
+        "--params",
+        "Amus",
+        "--data",
+        data.to_str().unwrap(),
+        "--json",
+    ]);
+    let est = v["params"][0]["estimate"].as_f64().unwrap();
+    assert!((est - 2.2).abs() < 1e-5, "{est}");
+    // A recording without P_pl is refused with the column named.
+    std::fs::write(&data, "t,Vdot\n2.0,1.0\n").unwrap();
+    let (code, _, stderr) = neolung(&[
+        "fit",
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap2",
+        "--params",
+        "Amus",
+        "--data",
+        data.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("no column 'Ppl'"), "{stderr}");
+}
+
+#[test]
+fn taa_morris_screening_runs_on_a_box_file_with_sixty_levels() {
+    let dir = tempfile::tempdir().unwrap();
+    let boxed = dir.path().join("box.csv");
+    std::fs::write(
+        &boxed,
+        "name,lower,upper\nAmus,1,5\nPfrac,0.2,0.8\nmrc,0.04,0.8\n",
+    )
+    .unwrap();
+    let v = json(&[
+        "gsa",
+        "--model",
+        "taa",
+        "--scenario",
+        "baseline",
+        "--method",
+        "morris",
+        "--box",
+        boxed.to_str().unwrap(),
+        "--levels",
+        "60",
+        "--trajectories",
+        "6",
+        "--json",
+    ]);
+    let s = &v["scenarios"][0];
+    assert_eq!(s["box"].as_array().unwrap().len(), 3);
+    let m = &s["morris"];
+    assert_eq!(m["options"]["levels"], 60);
+    assert_eq!(m["runs"], 6 * 4);
+    let names: Vec<&str> = m["quantities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|q| q["name"].as_str().unwrap())
+        .collect();
+    assert!(
+        names.contains(&"phase") && names.contains(&"VT"),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn scenarios_list_each_models_table() {
+    let v = json(&["scenarios", "--model", "taa", "--json"]);
+    assert_eq!(v["scenarios"].as_array().unwrap().len(), 16);
+    assert_eq!(v["params"].as_array().unwrap().len(), 29);
+    let v = json(&["scenarios", "--model", "foster", "--json"]);
+    assert_eq!(v["scenarios"].as_array().unwrap().len(), 10);
+    assert_eq!(v["params"].as_array().unwrap().len(), 23);
+}
+
+#[test]
+fn bad_models_values_and_options_are_refused_by_name() {
+    for (args, expect) in [
+        (
+            &["simulate", "--model", "pig", "--scenario", "x"][..],
+            "unknown --model 'pig'",
+        ),
+        (
+            &[
+                "simulate",
+                "--model",
+                "taa",
+                "--scenario",
+                "baseline",
+                "--set",
+                "Pfrac=1.5",
+            ][..],
+            "Pfrac",
+        ),
+        (
+            &["simulate", "--model", "taa", "--scenario", "obstructed"][..],
+            "unknown scenario 'obstructed'",
+        ),
+        (
+            &[
+                "simulate",
+                "--model",
+                "foster",
+                "--scenario",
+                "treated-cpap0",
+                "--set",
+                "beta=0.1",
+            ][..],
+            "no parameter named 'beta'",
+        ),
+        (
+            &[
+                "simulate",
+                "--model",
+                "taa",
+                "--scenario",
+                "baseline",
+                "--breathing",
+                "variable",
+            ][..],
+            "--breathing applies to --model lung only",
+        ),
+        (
+            &["fit", "--model", "taa", "--scenario", "baseline"][..],
+            "--params",
+        ),
+        (
+            &[
+                "gsa",
+                "--model",
+                "taa",
+                "--scenario",
+                "baseline",
+                "--method",
+                "dgsm",
+            ][..],
+            "gradients",
+        ),
+        (
+            &[
+                "sensitivity",
+                "--model",
+                "foster",
+                "--scenario",
+                "treated-cpap0",
+                "--params",
+                "Pao,k,k",
+            ][..],
+            "listed twice",
+        ),
+    ] {
+        let (code, _, stderr) = neolung(args);
+        assert_eq!(code, 1, "{args:?}");
+        assert!(stderr.contains(expect), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+}
