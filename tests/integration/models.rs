@@ -235,8 +235,8 @@ fn foster_fits_a_recording_of_its_observables() {
     // A recording: t, Vdot, Ppl from the simulation (no noise).
     let c = columns(&std::fs::read_to_string(&sim).unwrap());
     let mut rec = String::from("t,Vdot,Ppl\n");
-    for i in 0..c["t"].len() {
-        rec.push_str(&format!("{},{},{}\n", c["t"][i], c["Vdot"][i], c["Ppl"][i]));
+    for ((t, q), p) in c["t"].iter().zip(&c["Vdot"]).zip(&c["Ppl"]) {
+        rec.push_str(&format!("{t},{q},{p}\n"));
     }
     let data = dir.path().join("rec.csv");
     std::fs::write(&data, rec).unwrap();
