@@ -706,7 +706,7 @@ fn read_box(path: &Path, table: &neolung::models::table::Table) -> Result<Vec<(S
     })
 }
 
-/// `name,lower,upper` rows (a first row `name,lower,upper` is a header; `#` starts a comment),
+/// `name,lower,upper` rows (a first row `name,lower,upper` is a header; `#` starts a comment line),
 /// each name resolved by `param` to its canonical name and domain, each bound in the domain and
 /// lower < upper, no name twice.
 pub(super) fn read_box_rows(
@@ -716,13 +716,15 @@ pub(super) fn read_box_rows(
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
     let mut out: Vec<(String, f64, f64)> = Vec::new();
+    let mut first_row = true;
     for (n, line) in text.lines().enumerate() {
         let at = || format!("{file}, line {}", n + 1);
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         if line.trim().is_empty() || line.trim_start().starts_with('#') {
             continue;
         }
-        if n == 0
+        let first = std::mem::replace(&mut first_row, false);
+        if first
             && cells
                 .first()
                 .is_some_and(|c| c.eq_ignore_ascii_case("name"))

@@ -5,6 +5,11 @@
 //! | model | module | states | what it is |
 //! | --- | --- | --- | --- |
 //! | `lung` | [`lung`] | 4 | the seed paper's infant lung (Ellwein Fix et al.), six scenarios |
+//! | `foster` | [`foster`] | 4 | the follow-up paper's treated/deficient lung under CPAP 0–8 |
+//! | `taa` | [`taa`] | 5 | thoraco-abdominal asynchrony: rib cage, abdomen, phase angle |
+//!
+//! [`table`] gives every model's parameter table and scenarios one form, [`breaths`] the
+//! per-breath quantities, [`catalogue`] what the command line needs to run a model by name.
 //!
 //! ```
 //! use neolung::models::lung::scenario::Scenario;

@@ -44,7 +44,7 @@ fn workspace() -> tempfile::TempDir {
         }
     }
     let dir = tempfile::tempdir().unwrap();
-    for folder in ["data", "problem", "design", "config"] {
+    for folder in ["data", "problem", "design", "config", "gsa"] {
         copy(
             &root().join("examples").join(folder),
             &dir.path().join("examples").join(folder),

@@ -299,7 +299,7 @@ def check_model(model, binary, tmp, failures):
     sims = json.loads(run(binary, "simulate", "--model", name, "--scenario", "all", "--json"))
     by_name = {s["scenario"]: s for s in sims}
     print(f"{'scenario':<32} {'state err (of max)':>19} {'P_el(0) rel':>12} "
-          f"{'worst quantity':>22}")
+          f"{'worst quantity':>22}" + ("  phase, and its difference" if name == "taa" else ""))
     for scenario in model["scenarios"]:
         values = values_of(model, scenario)
         mine = [r for r in rows if r["scenario"] == scenario]
@@ -315,16 +315,18 @@ def check_model(model, binary, tmp, failures):
         bal = abs(s["pel_at_frc"] - pel) / pel
         frc = abs(s["frc_ml"] - model["lung"](pel, c)[0]) / s["frc_ml"]
         q = breath_quantities(model, values, c, sol)
-        worst, worst_name = 0.0, ""
+        worst, worst_name, phase = 0.0, "", ""
         for key, v in q.items():
             theirs = s["breaths"][4][key]
             d = abs(theirs - v) if key == "phase" else abs(theirs - v) / max(abs(v), 1e-300)
             limit = PHASE_CHECK if key == "phase" else QUANTITY_CHECK
+            if key == "phase":
+                phase = f"{v:8.3f}° {d:8.1e}°"
             if d / limit > worst:
                 worst, worst_name = d / limit, f"{key} {d:.1e}"
             if d > limit:
                 failures.append(f"{name} {scenario}: breath 5 {key} {theirs} vs scipy {v}")
-        print(f"{scenario:<32} {err:>19.2e} {bal:>12.2e} {worst_name:>22}")
+        print(f"{scenario:<32} {err:>19.2e} {bal:>12.2e} {worst_name:>22} {phase}")
         if err > STATE_CHECK:
             failures.append(f"{name} {scenario}: states differ by {err:.2e} of their maxima")
         if bal > BALANCE_CHECK or frc > BALANCE_CHECK:
