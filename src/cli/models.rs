@@ -11,19 +11,18 @@ use super::{SimulateArgs, set};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use clap::parser::ValueSource;
-use neolung::fit::{self, FitSpec, JacobianKind, Noise, Observations};
+use neolung::fit::{JacobianKind, Noise};
 use neolung::fsutil::write_atomic;
-use neolung::gsa::{self, Plan, Space, morris, sobol};
-use neolung::ident::{self, Analysis};
-use neolung::model::MAX_DIRECTIONS;
+use neolung::gsa::{self, Plan, morris, sobol};
+use neolung::ident::Analysis;
+use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::breaths::{NAMES, UNITS};
-use neolung::models::catalogue::{Catalogued, Screen, Simulation, simulate};
+use neolung::models::catalogue::{Catalogued, Simulation, simulate};
 use neolung::models::foster::Foster;
 use neolung::models::taa::Taa;
 use neolung::models::table::{Domain, Role, ScenarioDef};
 use neolung::ode::Options;
-use neolung::sens::{Method, Sensitivities, banded};
-use rand_distr::{Distribution, Uniform};
+use neolung::sens::Sensitivities;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -226,49 +225,6 @@ fn simulation_table<const N: usize>(model: &str, s: &ScenarioDef, sim: &Simulati
 
 // ---- sensitivity and identify ----
 
-/// Output times of an analysis: every 10 ms up to the window's end (breath 4's).
-fn analysis_times(window: (f64, f64)) -> Vec<f64> {
-    let n = (window.1 / 0.01 + 1e-9).floor() as usize;
-    (1..=n)
-        .map(|i| i as f64 * 0.01)
-        .filter(|&t| t < window.1)
-        .collect()
-}
-
-/// Exact (or finite-difference) sensitivities of any number of parameters: AD beyond one dual
-/// solve's directions is replayed along the real solve, 20 at a time.
-fn sensitivities<M: Catalogued<N>, const N: usize>(
-    model: &M,
-    wrt: &[usize],
-    method: &Method,
-    opts: &Options,
-) -> Result<Sensitivities> {
-    let times = analysis_times(model.window());
-    Ok(match method {
-        Method::Ad if wrt.len() > MAX_DIRECTIONS => {
-            banded::sensitivities_at(model, &model.parameter_values(), wrt, &times, opts)?
-        }
-        m => m.sensitivities(model, wrt, &times, opts)?,
-    })
-}
-
-struct Analysed {
-    sens: Sensitivities,
-    analysis: Analysis,
-}
-
-fn analyse<M: Catalogued<N>, const N: usize>(
-    model: &M,
-    wrt: &[usize],
-    method: &Method,
-    opts: &Options,
-) -> Result<Analysed> {
-    let sens = sensitivities(model, wrt, method, opts)?;
-    let matrix = sens.scaled_matrix(model.window())?;
-    let analysis = ident::analyse(&matrix, ident::ETA)?;
-    Ok(Analysed { sens, analysis })
-}
-
 fn names(params: &[String], positions: &[usize]) -> Vec<String> {
     positions
         .iter()
@@ -323,7 +279,7 @@ fn sensitivity_with<M: Catalogued<N>, const N: usize>(
     let model: M = instance(s, &a.set)?;
     let wrt = M::table().parse_list(&a.params)?;
     let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
-    let r = analyse(&model, &wrt, &method, opts)?;
+    let r = analysis::analyse(&model, &wrt, &method, opts)?;
     if let Some(path) = &a.out {
         if path.exists() && !a.force {
             bail!(
@@ -387,27 +343,16 @@ pub(super) fn cmd_identify(m: Named, a: &IdentifyArgs, opts: &Options) -> Result
 }
 
 fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, opts: &Options) -> Result<()> {
-    let table = M::table();
-    let wrt = table.analysed();
     let method = parse_method(&a.method, None, "log")?;
-    let mut per = Vec::new();
-    let pb = progress(table.scenarios().len() as u64, "scenarios");
-    for s in table.scenarios() {
-        let model: M = instance(s, &[])?;
-        let r =
-            analyse(&model, &wrt, &method, opts).with_context(|| format!("scenario {}", s.name))?;
-        per.push((s, r));
-        pb.inc(1);
-    }
+    let pb = progress(M::table().scenarios().len() as u64, "scenarios");
+    let r = analysis::identify::<M, N>(&method, opts, &|| pb.inc(1))?;
     pb.finish_and_clear();
-    let params = table.names();
-    let params: Vec<String> = wrt.iter().map(|&i| params[i].clone()).collect();
-    let analyses: Vec<Analysis> = per.iter().map(|(_, r)| r.analysis.clone()).collect();
-    let c = ident::combine(&analyses);
+    let (params, c) = (&r.params, &r.combined);
+    let per = &r.scenarios;
     if a.json {
         let scenarios: Vec<Value> = (per.iter())
-            .map(|(s, r)| {
-                let mut v = analysis_json(&params, &r.analysis);
+            .map(|(s, a)| {
+                let mut v = analysis_json(params, a);
                 set(&mut v, "scenario", json!(s.name));
                 v
             })
@@ -417,12 +362,12 @@ fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, opts: &Opti
             "method": method.name(),
             "scenarios": scenarios,
             "combined": {
-                "order": names(&params, &c.order),
+                "order": names(params, &c.order),
                 "average_composite": c.average_composite,
                 "average_rank": c.average_rank,
                 "chosen_count": c.chosen_count,
-                "sensitive": names(&params, &c.sensitive),
-                "estimated": names(&params, &c.estimated),
+                "sensitive": names(params, &c.sensitive),
+                "estimated": names(params, &c.estimated),
             },
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -434,12 +379,12 @@ fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, opts: &Opti
         method.name(),
         params.len()
     );
-    for (s, r) in &per {
+    for (s, a) in per {
         println!(
             "  {:<32} rank {:>2}: {}",
             s.name,
-            r.analysis.numerical_rank,
-            names(&params, &r.analysis.subset).join(" ")
+            a.numerical_rank,
+            names(params, &a.subset).join(" ")
         );
     }
     println!(
@@ -454,11 +399,11 @@ fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, opts: &Opti
     }
     println!(
         "sensitive (before the largest gap): {}",
-        names(&params, &c.sensitive).join(" ")
+        names(params, &c.sensitive).join(" ")
     );
     println!(
         "identifiable (sensitive and chosen in all or all but one scenario): {}",
-        names(&params, &c.estimated).join(" ")
+        names(params, &c.estimated).join(" ")
     );
     Ok(())
 }
@@ -483,25 +428,25 @@ pub(super) fn cmd_fit(
 fn fit_with<M: Catalogued<N>, const N: usize>(a: &FitArgs, opts: &Options) -> Result<()> {
     let s = one_scenario::<M, N>(a.scenario.as_deref())?;
     let model: M = instance(s, &a.set)?;
-    let table = M::table();
-    let fitted = table.parse_list(&a.params)?;
-    if let Some(&i) = fitted
-        .iter()
-        .find(|&&i| table.rows()[i].role != Role::Analysed)
-    {
-        bail!(
-            "{} cannot be fitted: a fitted parameter must be one of the analysed",
-            table.rows()[i].name
-        );
-    }
+    let fitted = M::table().parse_list(&a.params)?;
     let jacobian = match a.jacobian.as_str() {
         "ad" => JacobianKind::Ad,
         "fd" => JacobianKind::Fd,
         other => bail!("unknown --jacobian '{other}': ad or fd"),
     };
-    let window = model.window();
     let data = match &a.data {
-        Some(path) => read_data(path, &model.observable_names(), window)?,
+        Some(path) => {
+            let file = path.display().to_string();
+            let text =
+                std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
+            let obs = model.observable_names();
+            FitData::Recorded(analysis::observations_from_csv(
+                &file,
+                &text,
+                &obs,
+                model.window(),
+            )?)
+        }
         None => {
             let noise = match a.noise_kind.as_str() {
                 "additive" => Noise::Additive,
@@ -511,44 +456,30 @@ fn fit_with<M: Catalogued<N>, const N: usize>(a: &FitArgs, opts: &Options) -> Re
             if !(a.noise.is_finite() && a.noise >= 0.0) {
                 bail!("--noise {} must be a finite level ≥ 0", a.noise);
             }
-            let times = analysis_times(window);
-            fit::pseudo_data(
-                &model,
-                &times,
-                window,
-                a.noise,
+            FitData::Pseudo {
+                level: a.noise,
                 noise,
-                opts,
-                &mut fit::rng(a.seed, 0),
-            )?
+                seed: a.seed,
+            }
         }
-    };
-    let mut spec = FitSpec::new(&model, &fitted, jacobian);
-    spec.solver = Options {
-        sens_error_control: false,
-        ..opts.clone()
     };
     let default_start = if a.data.is_some() {
         "nominal"
     } else {
         "perturbed"
     };
-    match a.start.as_deref().unwrap_or(default_start).trim() {
-        "nominal" => {}
-        "perturbed" => {
-            let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| anyhow::anyhow!("{e}"))?;
-            let mut g = fit::rng(a.seed, 1);
-            spec.start = spec.truth.iter().map(|v| v * u.sample(&mut g)).collect();
-        }
+    let start = match a.start.as_deref().unwrap_or(default_start).trim() {
+        "nominal" => Start::Nominal,
+        "perturbed" => Start::Perturbed(a.seed),
         other => bail!(
             "--start '{other}' with --model {}: nominal or perturbed",
             M::NAME
         ),
-    }
-    spec.truth_known = a.data.is_none();
-    let r = fit::fit(&model, &spec, &data)?;
+    };
+    let f = analysis::fit(&model, &fitted, &data, jacobian, start, opts)?;
+    let (r, spec, data) = (&f.result, &f.spec, &f.data);
     if a.json {
-        let mut v = serde_json::to_value(&r)?;
+        let mut v = serde_json::to_value(r)?;
         set(&mut v, "model", json!(M::NAME));
         set(&mut v, "scenario", json!(s.name));
         set(&mut v, "jacobian", json!(jacobian.name()));
@@ -585,72 +516,6 @@ fn fit_with<M: Catalogued<N>, const N: usize>(a: &FitArgs, opts: &Options) -> Re
         println!("  warning: {w}");
     }
     Ok(())
-}
-
-/// A recording for any model: CSV with `t` and one column per observable (named as the
-/// model's), samples with A ≤ t < B of the analysis window.
-fn read_data(path: &Path, observables: &[String], window: (f64, f64)) -> Result<Observations> {
-    let file = path.display().to_string();
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("cannot read {file}"))?;
-    let header = reader
-        .headers()
-        .with_context(|| format!("{file}: no header row"))?
-        .clone();
-    let column = |name: &str| header.iter().position(|h| h == name);
-    let t_col = column("t").with_context(|| format!("{file}: no column 't'"))?;
-    let cols = (observables.iter())
-        .map(|o| {
-            column(o).with_context(|| {
-                format!(
-                    "{file}: no column '{o}' (the model observes {})",
-                    observables.join(", ")
-                )
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let mut data = Observations {
-        t: Vec::new(),
-        y: vec![Vec::new(); cols.len()],
-    };
-    for (line, record) in reader.records().enumerate() {
-        let record = record.with_context(|| format!("{file}, line {}", line + 2))?;
-        let cell = |c: usize, name: &str| -> Result<f64> {
-            let text = record.get(c).unwrap_or("");
-            let v: f64 = text
-                .parse()
-                .ok()
-                .filter(|v: &f64| v.is_finite())
-                .with_context(|| {
-                    format!(
-                        "{file}, line {}, column {name}: '{text}' is not a finite number",
-                        line + 2
-                    )
-                })?;
-            Ok(v)
-        };
-        let t = cell(t_col, "t")?;
-        if data.t.last().is_some_and(|&p| t <= p) {
-            bail!("{file}, line {}: time {t} does not increase", line + 2);
-        }
-        if t < window.0 || t >= window.1 {
-            continue;
-        }
-        data.t.push(t);
-        for ((series, &c), o) in data.y.iter_mut().zip(&cols).zip(observables) {
-            series.push(cell(c, o)?);
-        }
-    }
-    if data.t.is_empty() {
-        bail!(
-            "{file}: no sample in the fitted window [{}, {}) s",
-            window.0,
-            window.1
-        );
-    }
-    Ok(data)
 }
 
 // ---- gsa ----
@@ -810,20 +675,17 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
     for s in M::table().scenario_list(&a.scenario)? {
         let model: M = instance(s, &[])?;
         let boxed = screening_box(&model, a, range_typed)?;
-        let names: Vec<&str> = boxed.iter().map(|(n, ..)| n.as_str()).collect();
-        let lower: Vec<f64> = boxed.iter().map(|b| b.1).collect();
-        let upper: Vec<f64> = boxed.iter().map(|b| b.2).collect();
-        let space = Space::uniform(&names, &lower, &upper)?;
-        let screen = Screen::new(model, &names, 5, opts.clone())?;
-        let pb = progress(plan.runs(space.dim()) as u64, "model runs");
-        let results = pool.install(|| gsa::run(&screen, &space, &plan, &|n| pb.inc(n as u64)))?;
+        let runs = plan.runs(boxed.len()) as u64;
+        let pb = progress(runs, "model runs");
+        let results =
+            pool.install(|| analysis::screen(&model, &boxed, &plan, &opts, &|n| pb.inc(n as u64)))?;
         pb.finish_and_clear();
         all.push((s, boxed, results));
     }
     let wall = start.elapsed().as_secs_f64();
     let v = json!({
         "model": M::NAME,
-        "breath": 5,
+        "breath": analysis::SCREENED_BREATH,
         "scenarios": all.iter().map(|(s, boxed, r)| json!({
             "scenario": s.name,
             "box": boxed.iter().map(|(n, lo, hi)| json!({"name": n, "lower": lo, "upper": hi})).collect::<Vec<_>>(),

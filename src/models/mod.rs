@@ -16,6 +16,7 @@
 //! assert_eq!(Scenario::ALL.len(), 6);
 //! ```
 
+pub mod analysis;
 pub mod breaths;
 pub mod catalogue;
 pub mod foster;

@@ -1,0 +1,371 @@
+//! The analyses the command line, the report and the Python package run on any model of the
+//! catalogue ([`Catalogued`]), written once: exact sensitivities of any number of parameters on
+//! the model's analysis window, their ranking and SVD/QR subset, the same for every scenario
+//! with the paper's combination, fits to pseudo-data or a recording, and a global screening of
+//! the breath quantities over a box.
+//!
+//! ```
+//! use neolung::models::analysis::{analyse, identify};
+//! use neolung::models::foster::Foster;
+//! use neolung::models::catalogue::Catalogued;
+//! use neolung::ode::Options;
+//! use neolung::sens::Method;
+//! let m = Foster::scenario("treated-cpap0").unwrap();
+//! let wrt = Foster::table().parse_list("Amus,k,TLC").unwrap();
+//! let a = analyse(&m, &wrt, &Method::Ad, &Options::default()).unwrap();
+//! assert_eq!(a.analysis.numerical_rank, 3);
+//! ```
+
+use super::catalogue::{Catalogued, Screen};
+use super::table::ScenarioDef;
+use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations};
+use crate::gsa::{self, GsaError, Plan, Results, Space};
+use crate::ident::{self, Analysis, Combined, IdentError};
+use crate::model::{MAX_DIRECTIONS, ModelError};
+use crate::ode::Options;
+use crate::sens::{Method, SensError, Sensitivities, banded};
+use rand_distr::{Distribution, Uniform};
+
+/// Why an analysis of a catalogued model failed.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// The model refused a value or a name.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The sensitivities could not be computed.
+    #[error(transparent)]
+    Sens(#[from] SensError),
+    /// Ŝ could not be analysed.
+    #[error(transparent)]
+    Ident(#[from] IdentError),
+    /// The fit could not run.
+    #[error(transparent)]
+    Fit(#[from] FitError),
+    /// The screening could not run.
+    #[error(transparent)]
+    Gsa(#[from] GsaError),
+}
+
+/// Output times of an analysis: every 10 ms up to the window's end.
+///
+/// ```
+/// use neolung::models::analysis::analysis_times;
+/// let t = analysis_times((2.0, 4.0));
+/// assert_eq!((t.len(), t[0], *t.last().unwrap()), (399, 0.01, 3.99));
+/// ```
+pub fn analysis_times(window: (f64, f64)) -> Vec<f64> {
+    let n = (window.1 / 0.01 + 1e-9).floor() as usize;
+    (1..=n)
+        .map(|i| i as f64 * 0.01)
+        .filter(|&t| t < window.1)
+        .collect()
+}
+
+/// Sensitivities at [`analysis_times`] of the model's window by `method`: exact beyond one dual
+/// solve's directions too, replayed along the real solve 20 at a time.
+pub fn sensitivities<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    wrt: &[usize],
+    method: &Method,
+    opts: &Options,
+) -> Result<Sensitivities, SensError> {
+    let times = analysis_times(model.window());
+    match method {
+        Method::Ad if wrt.len() > MAX_DIRECTIONS => {
+            banded::sensitivities_at(model, &model.parameter_values(), wrt, &times, opts)
+        }
+        m => m.sensitivities(model, wrt, &times, opts),
+    }
+}
+
+/// The sensitivities and the analysis of their Ŝ on the model's window.
+#[derive(Clone, Debug)]
+pub struct Analysed {
+    /// The sensitivities.
+    pub sens: Sensitivities,
+    /// Ranking and SVD/QR subset of Ŝ.
+    pub analysis: Analysis,
+}
+
+/// Ranking and subset selection of `wrt` (positions) for one model instance.
+pub fn analyse<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    wrt: &[usize],
+    method: &Method,
+    opts: &Options,
+) -> Result<Analysed, AnalysisError> {
+    let sens = sensitivities(model, wrt, method, opts)?;
+    let matrix = sens.scaled_matrix(model.window())?;
+    let analysis = ident::analyse(&matrix, ident::ETA)?;
+    Ok(Analysed { sens, analysis })
+}
+
+/// Every scenario's analysis of all analysed parameters, and their combination.
+#[derive(Clone, Debug)]
+pub struct Identified {
+    /// The analysed parameters' names, the columns of every analysis.
+    pub params: Vec<String>,
+    /// Per scenario.
+    pub scenarios: Vec<(&'static ScenarioDef, Analysis)>,
+    /// The paper's combination: μ_sens before the largest gap, the subset chosen in all
+    /// scenarios or all but one.
+    pub combined: Combined,
+}
+
+/// [`analyse`] for every scenario of the model at its own values, and the combination.
+/// `tick` is called after each scenario.
+///
+/// ```
+/// use neolung::models::analysis::identify;
+/// use neolung::models::foster::Foster;
+/// use neolung::ode::Options;
+/// use neolung::sens::Method;
+/// let r = identify::<Foster, 4>(&Method::Ad, &Options::default(), &|| {}).unwrap();
+/// assert_eq!((r.scenarios.len(), r.params.len()), (10, 22));
+/// ```
+pub fn identify<M: Catalogued<N>, const N: usize>(
+    method: &Method,
+    opts: &Options,
+    tick: &dyn Fn(),
+) -> Result<Identified, AnalysisError> {
+    let table = M::table();
+    let wrt = table.analysed();
+    let mut scenarios = Vec::new();
+    for s in table.scenarios() {
+        let model = M::scenario(s.name)?;
+        scenarios.push((s, analyse(&model, &wrt, method, opts)?.analysis));
+        tick();
+    }
+    let names = table.names();
+    let params = wrt.iter().filter_map(|&i| names.get(i).cloned()).collect();
+    let analyses: Vec<Analysis> = scenarios.iter().map(|(_, a)| a.clone()).collect();
+    Ok(Identified {
+        params,
+        combined: ident::combine(&analyses),
+        scenarios,
+    })
+}
+
+/// Where a fit starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Start {
+    /// At the model's values.
+    Nominal,
+    /// Each value × U(0.5, 1.5), drawn from the seed's stream 1.
+    Perturbed(u64),
+}
+
+/// The data of a fit: pseudo-data (noise level, scaling and seed) or observations.
+#[derive(Clone, Debug)]
+pub enum FitData {
+    /// The model's own outputs on its window with noise (the seed's stream 0).
+    Pseudo {
+        /// The noise level.
+        level: f64,
+        /// Its scaling.
+        noise: Noise,
+        /// The seed.
+        seed: u64,
+    },
+    /// Recorded observables (every one of the model's, on its window).
+    Recorded(Observations),
+}
+
+/// A fit's result with what it was fitted to.
+#[derive(Clone, Debug)]
+pub struct Fitted {
+    /// The fit.
+    pub result: FitResult,
+    /// Its specification (start, bounds, truth).
+    pub spec: FitSpec,
+    /// The data fitted.
+    pub data: Observations,
+}
+
+/// Fits `fitted` (positions, each analysed) of `model` to `data` with the `jacobian`,
+/// bounded to 0.5–2 × the model's values.
+///
+/// ```
+/// use neolung::fit::{JacobianKind, Noise};
+/// use neolung::models::analysis::{FitData, Start, fit};
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
+/// use neolung::ode::Options;
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let p = Foster::table().parse_list("Amus").unwrap();
+/// let data = FitData::Pseudo { level: 0.0, noise: Noise::Additive, seed: 1 };
+/// let r = fit(&m, &p, &data, JacobianKind::Ad, Start::Perturbed(1), &Options::default()).unwrap();
+/// assert!((r.result.params[0].estimate - 1.85).abs() < 1e-6);
+/// ```
+pub fn fit<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    fitted: &[usize],
+    data: &FitData,
+    jacobian: JacobianKind,
+    start: Start,
+    opts: &Options,
+) -> Result<Fitted, AnalysisError> {
+    let rows = M::table().rows();
+    if let Some(r) = (fitted.iter())
+        .filter_map(|&i| rows.get(i))
+        .find(|r| r.role != super::table::Role::Analysed)
+    {
+        return Err(FitError::Invalid(format!(
+            "{} cannot be fitted: a fitted parameter must be one of the analysed",
+            r.name
+        ))
+        .into());
+    }
+    let window = model.window();
+    let truth_known = matches!(data, FitData::Pseudo { .. });
+    let data = match data {
+        FitData::Pseudo { level, noise, seed } => {
+            let times = analysis_times(window);
+            let mut g = fit::rng(*seed, 0);
+            fit::pseudo_data(model, &times, window, *level, *noise, opts, &mut g)?
+        }
+        FitData::Recorded(obs) => obs.clone(),
+    };
+    let mut spec = FitSpec::new(model, fitted, jacobian);
+    spec.solver = Options {
+        sens_error_control: false,
+        ..opts.clone()
+    };
+    if let Start::Perturbed(seed) = start {
+        let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| FitError::Invalid(e.to_string()))?;
+        let mut g = fit::rng(seed, 1);
+        spec.start = spec.truth.iter().map(|v| v * u.sample(&mut g)).collect();
+    }
+    spec.truth_known = truth_known;
+    let result = fit::fit(model, &spec, &data)?;
+    Ok(Fitted { result, spec, data })
+}
+
+/// A screening's box: `(name, lower, upper)` per varied parameter.
+pub type Bounds = Vec<(String, f64, f64)>;
+
+/// Screens the breath quantities of breath 5 of `model` over `bounds` by `plan` (Morris and
+/// Sobol': values only). `tick` counts the runs.
+///
+/// ```
+/// use neolung::gsa::{Plan, morris};
+/// use neolung::models::analysis::screen;
+/// use neolung::models::taa::Taa;
+/// use neolung::ode::Options;
+/// let m = Taa::scenario("baseline").unwrap();
+/// let bounds = vec![("Amus".to_string(), 3.0, 5.0), ("Pfrac".to_string(), 0.3, 0.7)];
+/// let plan = Plan { morris: Some(morris::Options { trajectories: 3, ..Default::default() }), ..Plan::default() };
+/// let r = screen(&m, &bounds, &plan, &Options::default(), &|_| {}).unwrap();
+/// assert_eq!(r.morris.unwrap().runs, 9);
+/// ```
+pub fn screen<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    bounds: &Bounds,
+    plan: &Plan,
+    opts: &Options,
+    tick: &(dyn Fn(usize) + Sync),
+) -> Result<Results, AnalysisError> {
+    if plan.dgsm.is_some() {
+        return Err(GsaError::Invalid(
+            "DGSM needs exact gradients of the breath quantities, which this model's screening \
+             does not give: Morris or Sobol'"
+                .into(),
+        )
+        .into());
+    }
+    let names: Vec<&str> = bounds.iter().map(|(n, ..)| n.as_str()).collect();
+    let lower: Vec<f64> = bounds.iter().map(|b| b.1).collect();
+    let upper: Vec<f64> = bounds.iter().map(|b| b.2).collect();
+    let space = Space::uniform(&names, &lower, &upper)?;
+    let quantities = Screen::new(model.clone(), &names, SCREENED_BREATH, opts.clone())?;
+    Ok(gsa::run(&quantities, &space, plan, tick)?)
+}
+
+/// The breath whose quantities a screening takes (the last of five).
+pub const SCREENED_BREATH: usize = 5;
+
+/// A recording for any model from CSV text: a column `t` (s, increasing) and one per
+/// observable, named as the model's; the samples with A ≤ t < B of `window`.
+///
+/// ```
+/// use neolung::models::analysis::observations_from_csv;
+/// let obs = ["Vdot".to_string(), "Ppl".to_string()];
+/// let text = "t,Ppl,Vdot\n1.0,-1,2\n2.5,-2,3\n";
+/// let o = observations_from_csv("rec.csv", text, &obs, (2.0, 4.0)).unwrap();
+/// assert_eq!((o.t.clone(), o.y.clone()), (vec![2.5], vec![vec![3.0], vec![-2.0]]));
+/// let e = observations_from_csv("rec.csv", "t,Vdot\n1,2\n", &obs, (0.0, 4.0)).unwrap_err();
+/// assert!(e.to_string().contains("no column 'Ppl'"));
+/// ```
+pub fn observations_from_csv(
+    file: &str,
+    text: &str,
+    observables: &[String],
+    window: (f64, f64),
+) -> Result<Observations, crate::data::DataError> {
+    let err = |line: Option<usize>, column: Option<&str>, message: String| crate::data::DataError {
+        file: file.to_string(),
+        line,
+        column: column.map(str::to_string),
+        message,
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let header = reader
+        .headers()
+        .map_err(|e| err(Some(1), None, format!("no header row: {e}")))?
+        .clone();
+    let column = |name: &str| {
+        header.iter().position(|h| h == name).ok_or_else(|| {
+            let known = observables.join(", ");
+            err(
+                Some(1),
+                None,
+                format!("no column '{name}' (t and the model's observables: {known})"),
+            )
+        })
+    };
+    let t_col = column("t")?;
+    let cols = observables
+        .iter()
+        .map(|o| column(o))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut data = Observations {
+        t: Vec::new(),
+        y: vec![Vec::new(); cols.len()],
+    };
+    for (n, record) in reader.records().enumerate() {
+        let line = Some(n + 2);
+        let record = record.map_err(|e| err(line, None, e.to_string()))?;
+        let cell = |c: usize, name: &str| -> Result<f64, crate::data::DataError> {
+            let text = record.get(c).unwrap_or("");
+            (text.parse::<f64>().ok().filter(|v| v.is_finite()))
+                .ok_or_else(|| err(line, Some(name), format!("'{text}' is not a finite number")))
+        };
+        let t = cell(t_col, "t")?;
+        if let Some(&prev) = data.t.last()
+            && t <= prev
+        {
+            return Err(err(
+                line,
+                Some("t"),
+                format!("time {t} does not increase (previous {prev})"),
+            ));
+        }
+        if t < window.0 || t >= window.1 {
+            continue;
+        }
+        data.t.push(t);
+        for ((series, &c), o) in data.y.iter_mut().zip(&cols).zip(observables) {
+            series.push(cell(c, o)?);
+        }
+    }
+    if data.t.is_empty() {
+        let message = format!(
+            "no sample in the fitted window [{}, {}) s",
+            window.0, window.1
+        );
+        return Err(err(None, None, message));
+    }
+    Ok(data)
+}
