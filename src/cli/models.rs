@@ -4,10 +4,10 @@
 // own dimensions.
 #![allow(clippy::indexing_slicing)]
 
+use super::SimulateArgs;
 use super::fit::{FitArgs, progress};
 use super::gsa::GsaArgs;
 use super::sens::{IdentifyArgs, SensitivityArgs, parse_method};
-use super::{SimulateArgs, set};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use clap::parser::ValueSource;
@@ -16,14 +16,15 @@ use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, morris, sobol};
 use neolung::ident::Analysis;
 use neolung::models::analysis::{self, FitData, Start};
-use neolung::models::breaths::{NAMES, UNITS};
+use neolung::models::breaths::UNITS;
 use neolung::models::catalogue::{Catalogued, Simulation, simulate};
 use neolung::models::foster::Foster;
 use neolung::models::taa::Taa;
 use neolung::models::table::{Domain, Role, ScenarioDef};
 use neolung::ode::Options;
+use neolung::report::model_json;
 use neolung::sens::Sensitivities;
-use serde_json::{Value, json};
+use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -126,7 +127,7 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(a: &SimulateArgs, opts: &Opti
     if a.json {
         let objs: Vec<Value> = sims
             .iter()
-            .map(|(s, sim)| simulation_json::<M, N>(s, sim))
+            .map(|(s, sim)| model_json::simulation::<M, N>(s, sim))
             .collect();
         let v = match (scenarios.len(), list.trim()) {
             (1, l) if l != "all" => objs.into_iter().next().unwrap_or(Value::Null),
@@ -154,46 +155,6 @@ fn series_csv<M: Catalogued<N>, const N: usize>(sims: &[(&ScenarioDef, Simulatio
         }
     }
     s
-}
-
-fn breaths_json<const N: usize>(sim: &Simulation<N>) -> Vec<Value> {
-    (sim.breaths.iter().enumerate())
-        .map(|(i, q)| {
-            let mut o = json!({ "index": i + 1 });
-            for (name, v) in sim.quantity_names.iter().zip(q) {
-                set(
-                    &mut o,
-                    name,
-                    if v.is_finite() { json!(v) } else { Value::Null },
-                );
-            }
-            o
-        })
-        .collect()
-}
-
-fn simulation_json<M: Catalogued<N>, const N: usize>(
-    s: &ScenarioDef,
-    sim: &Simulation<N>,
-) -> Value {
-    let mut solver = serde_json::to_value(sim.stats).unwrap_or(Value::Null);
-    set(&mut solver, "wall_seconds", json!(sim.wall_seconds));
-    let units: serde_json::Map<String, Value> = (NAMES.iter().zip(UNITS))
-        .map(|(n, u)| (n.to_string(), json!(u)))
-        .collect();
-    json!({
-        "model": M::NAME,
-        "scenario": s.name,
-        "label": s.label,
-        "frc_ml": sim.balance.1,
-        "pel_at_frc": sim.balance.0,
-        "initial_pel": sim.states.first().map(|_| sim.balance.0),
-        "state_names": M::STATE_NAMES.as_slice(),
-        "series_names": M::SERIES,
-        "quantity_units": units,
-        "breaths": breaths_json(sim),
-        "solver": solver,
-    })
 }
 
 fn simulation_table<const N: usize>(model: &str, s: &ScenarioDef, sim: &Simulation<N>) -> String {
@@ -230,18 +191,6 @@ fn names(params: &[String], positions: &[usize]) -> Vec<String> {
         .iter()
         .filter_map(|&j| params.get(j).cloned())
         .collect()
-}
-
-fn analysis_json(params: &[String], a: &Analysis) -> Value {
-    json!({
-        "params": params,
-        "composite": a.composite,
-        "rank": a.rank,
-        "singular_values": a.singular_values,
-        "numerical_rank": a.numerical_rank,
-        "pivots": names(params, &a.pivots),
-        "subset": names(params, &a.subset),
-    })
 }
 
 fn ranking_table(params: &[String], a: &Analysis) -> String {
@@ -291,17 +240,7 @@ fn sensitivity_with<M: Catalogued<N>, const N: usize>(
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if a.json {
-        let mut v = analysis_json(&r.sens.params, &r.analysis);
-        set(&mut v, "model", json!(M::NAME));
-        set(&mut v, "scenario", json!(s.name));
-        set(&mut v, "method", json!(method.name()));
-        set(&mut v, "window", json!(model.window()));
-        set(&mut v, "outputs", json!(r.sens.outputs));
-        set(
-            &mut v,
-            "solver",
-            serde_json::to_value(r.sens.stats).unwrap_or(Value::Null),
-        );
+        let v = model_json::sensitivity(&model, s, &method, &r);
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         let (w0, w1) = model.window();
@@ -350,26 +289,7 @@ fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, opts: &Opti
     let (params, c) = (&r.params, &r.combined);
     let per = &r.scenarios;
     if a.json {
-        let scenarios: Vec<Value> = (per.iter())
-            .map(|(s, a)| {
-                let mut v = analysis_json(params, a);
-                set(&mut v, "scenario", json!(s.name));
-                v
-            })
-            .collect();
-        let v = json!({
-            "model": M::NAME,
-            "method": method.name(),
-            "scenarios": scenarios,
-            "combined": {
-                "order": names(params, &c.order),
-                "average_composite": c.average_composite,
-                "average_rank": c.average_rank,
-                "chosen_count": c.chosen_count,
-                "sensitive": names(params, &c.sensitive),
-                "estimated": names(params, &c.estimated),
-            },
-        });
+        let v = model_json::identify(M::NAME, &method, &r);
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
@@ -479,11 +399,7 @@ fn fit_with<M: Catalogued<N>, const N: usize>(a: &FitArgs, opts: &Options) -> Re
     let f = analysis::fit(&model, &fitted, &data, jacobian, start, opts)?;
     let (r, spec, data) = (&f.result, &f.spec, &f.data);
     if a.json {
-        let mut v = serde_json::to_value(r)?;
-        set(&mut v, "model", json!(M::NAME));
-        set(&mut v, "scenario", json!(s.name));
-        set(&mut v, "jacobian", json!(jacobian.name()));
-        set(&mut v, "samples", json!(data.t.len()));
+        let v = model_json::fit(M::NAME, s, &f);
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
@@ -683,17 +599,7 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
         all.push((s, boxed, results));
     }
     let wall = start.elapsed().as_secs_f64();
-    let v = json!({
-        "model": M::NAME,
-        "breath": analysis::SCREENED_BREATH,
-        "scenarios": all.iter().map(|(s, boxed, r)| json!({
-            "scenario": s.name,
-            "box": boxed.iter().map(|(n, lo, hi)| json!({"name": n, "lower": lo, "upper": hi})).collect::<Vec<_>>(),
-            "morris": r.morris,
-            "sobol": r.sobol,
-        })).collect::<Vec<_>>(),
-        "wall_seconds": wall,
-    });
+    let v = model_json::screen(M::NAME, &all, wall);
     if let Some(dir) = &a.out {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         for (f, text) in [
@@ -803,20 +709,7 @@ pub(super) fn cmd_scenarios(m: Named, as_json: bool) -> Result<()> {
 fn scenarios_with<M: Catalogued<N>, const N: usize>(as_json: bool) -> Result<()> {
     let table = M::table();
     if as_json {
-        let v = json!({
-            "model": M::NAME,
-            "scenarios": table.scenarios().iter().map(|s| json!({
-                "name": s.name,
-                "label": s.label,
-                "overrides": s.overrides.iter().map(|(n, v)| json!({"name": n, "value": v})).collect::<Vec<_>>(),
-            })).collect::<Vec<_>>(),
-            "params": table.rows().iter().map(|r| json!({
-                "name": r.name, "symbol": r.symbol, "unit": r.unit, "nominal": r.nominal,
-                "role": r.role, "domain": r.domain.describe(), "to_model": r.to_model,
-                "description": r.description,
-            })).collect::<Vec<_>>(),
-            "states": M::STATE_NAMES.as_slice(),
-        });
+        let v = model_json::scenarios::<M, N>();
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }

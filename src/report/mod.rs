@@ -18,6 +18,7 @@ mod gsa;
 mod identify;
 pub mod json;
 pub mod markdown;
+pub mod model_json;
 pub mod paper;
 mod solvers;
 mod subsets;
