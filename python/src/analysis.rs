@@ -17,7 +17,7 @@ use pyo3::prelude::*;
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
-fn text(v: &Value) -> PyResult<String> {
+pub(crate) fn text(v: &Value) -> PyResult<String> {
     serde_json::to_string(v).map_err(errors::value)
 }
 
@@ -76,12 +76,13 @@ pub fn identify(
 }
 
 /// The methods of `gsa`: `morris`, `sobol`, `dgsm`, a list, or `all`.
-fn plan(
+pub(crate) fn plan(
     method: &str,
     samples: usize,
     trajectories: usize,
     bootstrap: usize,
     seed: u64,
+    levels: usize,
 ) -> PyResult<Plan> {
     if bootstrap == 0 {
         return Err(errors::value("bootstrap must be at least 1"));
@@ -99,7 +100,7 @@ fn plan(
                 trajectories,
                 bootstrap,
                 seed,
-                levels: 4,
+                levels,
             });
         }
         if m == "sobol" || all {
@@ -142,7 +143,7 @@ pub fn gsa(
             "range {range:?}: two finite numbers a < b, as in (0.5, 1.5)"
         )));
     }
-    let plan = plan(method, samples, trajectories, bootstrap, seed)?;
+    let plan = plan(method, samples, trajectories, bootstrap, seed, 4)?;
     let run = || -> PyResult<Value> {
         let (space, q) = neolung::models::lung::gsa::setup(s, &wrt, range, &SimConfig::default())
             .map_err(errors::value)?;

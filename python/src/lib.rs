@@ -6,6 +6,7 @@
 //! objects as Python values. The classes users meet are in `python/neolung/__init__.py`.
 
 mod analysis;
+mod catalog;
 mod errors;
 mod fitting;
 mod model;
@@ -20,6 +21,10 @@ fn _neolung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolveError", py.get_type::<errors::SolveError>())?;
     m.add_class::<model::Model>()?;
     m.add_class::<model::Sensitivities>()?;
+    m.add_class::<catalog::CatalogModel>()?;
+    m.add_function(wrap_pyfunction!(catalog::model_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(catalog::model_identify, m)?)?;
+    m.add_function(wrap_pyfunction!(catalog::model_gsa, m)?)?;
     m.add_class::<fitting::Fit>()?;
     m.add_class::<fitting::ProblemFit>()?;
     m.add_function(wrap_pyfunction!(analysis::scenarios, m)?)?;

@@ -353,7 +353,12 @@ impl Model {
                 Ok(Parts::new(s))
             })
             .map_err(errors::sens)?;
-        Ok(Sensitivities::new(py, parts, method.name()))
+        Ok(Sensitivities::new(
+            py,
+            parts,
+            method.name(),
+            STATE_NAMES.to_vec(),
+        ))
     }
 
     /// Fits a recording: a CSV file (`data`) or columns `t`, `flow`, `ppl` (and `volume`).
@@ -423,10 +428,11 @@ pub struct Sensitivities {
     sx: Py<PyArray3<f64>>,
     sy: Py<PyArray3<f64>>,
     method: &'static str,
+    states: Vec<&'static str>,
 }
 
 /// The parts of [`Sensitivities`], built without the interpreter: the arrays in C order.
-struct Parts {
+pub(crate) struct Parts {
     observed: LibSensitivities,
     x: Array2<f64>,
     y: Array2<f64>,
@@ -435,7 +441,7 @@ struct Parts {
 }
 
 impl Parts {
-    fn new(mut s: LibSensitivities) -> Parts {
+    pub(crate) fn new(mut s: LibSensitivities) -> Parts {
         let (nt, np) = (s.t.len(), s.params.len());
         let states = s.states.take().unwrap_or_default();
         let nx = states.n;
@@ -467,8 +473,14 @@ impl Parts {
 }
 
 impl Sensitivities {
-    fn new(py: Python<'_>, p: Parts, method: &'static str) -> Self {
+    pub(crate) fn new(
+        py: Python<'_>,
+        p: Parts,
+        method: &'static str,
+        states: Vec<&'static str>,
+    ) -> Self {
         Sensitivities {
+            states,
             t: p.observed.t.clone().into_pyarray(py).unbind(),
             x: p.x.into_pyarray(py).unbind(),
             y: p.y.into_pyarray(py).unbind(),
@@ -520,7 +532,7 @@ impl Sensitivities {
     /// The states' names.
     #[getter]
     fn state_names(&self) -> Vec<&'static str> {
-        STATE_NAMES.to_vec()
+        self.states.clone()
     }
     /// The observables' names.
     #[getter]

@@ -136,7 +136,7 @@ pub fn identify(model: &str, method: &Method, r: &Identified) -> Value {
 
 /// `fit --json`: the fit with its model, scenario, Jacobian and sample count.
 pub fn fit(model: &str, s: &ScenarioDef, f: &Fitted) -> Value {
-    let mut v = serde_json::to_value(&f.result).unwrap_or(Value::Null);
+    let mut v = super::json::fit(&f.result);
     set(&mut v, "model", json!(model));
     set(&mut v, "scenario", json!(s.name));
     set(&mut v, "jacobian", json!(f.spec.jacobian.name()));

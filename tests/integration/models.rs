@@ -212,7 +212,8 @@ fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
         "--json",
     ]);
     assert_eq!(v["converged"], false);
-    let status = v["status"]["model-failure"].as_str().unwrap();
+    assert_eq!(v["status"], "model-failure");
+    let status = v["status_detail"].as_str().unwrap();
     assert!(status.contains("integration failed"), "{status}");
 }
 

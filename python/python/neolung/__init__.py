@@ -166,7 +166,8 @@ class FitResult:
         self.converged: bool = bool(raw["converged"])
         self.status: str = raw["status"]
         self.iterations: int = raw["iterations"]
-        self.warnings: List[str] = list(handle.warnings())
+        self.warnings: List[str] = (list(handle.warnings()) if handle is not None
+                                    else [str(w) for w in raw.get("warnings", [])])
 
     def to_dict(self) -> Dict[str, Any]:
         """The command line's ``fit --json`` object."""
@@ -185,6 +186,8 @@ class FitResult:
     def profile(self, params: Union[None, str, Iterable[str]] = None) -> Dict[str, Profile]:
         """Profile likelihoods of ``params`` (default: every fitted parameter; the mechanics of a
         breath-by-breath fit), re-fitting the others at each point. A dict by name."""
+        if self._handle is None:
+            raise ValueError("profiles are computed for model 'lung' fits")
         raw = json.loads(self._handle.profile(_names(params)))
         return {p["name"]: Profile(p, self.names, self.sigma, self.cost) for p in raw["profiles"]}
 
@@ -240,8 +243,15 @@ class Model:
     def __init__(self, scenario: str, model: str = "lung", set: Optional[Mapping[str, float]] = None,
                  initial_pel: Union[str, float] = "published", rtol: Optional[float] = None,
                  atol: Optional[float] = None, volume: bool = False) -> None:
-        self._m = _neolung.Model(scenario, model, dict(set) if set else None, initial_pel,
-                                 rtol, atol, volume)
+        model = model.strip()
+        if model == "lung":
+            self._m = _neolung.Model(scenario, model, dict(set) if set else None, initial_pel,
+                                     rtol, atol, volume)
+        else:
+            # foster and taa start at their exact static balance; they observe what they observe.
+            if initial_pel != "published" or volume:
+                raise ValueError(f"initial_pel and volume apply to model 'lung' only, not {model!r}")
+            self._m = _neolung.CatalogModel(model, scenario, dict(set) if set else None, rtol, atol)
         self.model = model
 
     @property
@@ -281,6 +291,8 @@ class Model:
         starts from the static balance before the first breath and carries the pattern's
         ``onsets`` and ``amplitudes``.
         """
+        if breathing is not None and self.model != "lung":
+            raise ValueError(f"breathing patterns apply to model 'lung' only, not {self.model!r}")
         if breathing is None:
             tt, x, y = self._m.simulate(_array(t, "t"))
             return Simulation(tt, x, y, self.state_names, self.observable_names)
@@ -295,11 +307,21 @@ class Model:
     def sensitivities(self, t: Sequence[float], params: Union[None, str, Iterable[str]] = None,
                       method: str = "ad", fd_step: Optional[float] = None,
                       error_control: bool = True) -> Sensitivities:
-        """Sensitivities at ``t`` with respect to ``params`` (default: the 20 analysed) by
-        ``method``: ``"ad"`` (exact, dual numbers), ``"fd"`` (the paper's forward differences)
-        or ``"central"``."""
+        """Sensitivities at ``t`` with respect to ``params`` (default: the model's analysed
+        parameters, the lung's 20; for ``foster`` and ``taa`` those of non-zero value) by
+        ``method``: ``"ad"`` (exact, dual numbers), ``"fd"`` (the paper's forward differences) or
+        ``"central"``."""
         return Sensitivities(self._m.sensitivities(_array(t, "t"), _names(params), method,
                                                    fd_step, error_control))
+
+    def breaths(self, t_end: float = 5.0) -> List[Dict[str, Any]]:
+        """Each whole breath's quantities over ``t_end`` s (models ``foster`` and ``taa``, as
+        ``simulate --model M --json``): ``VT``, ``VE``, ``PIF``, ``Ppl_swing``, ``EELV`` and, for
+        ``taa``, the phase angle ``phase`` (degrees); ``None`` where undefined."""
+        if self.model == "lung":
+            raise ValueError("breaths() is for models 'foster' and 'taa'; the lung's breath "
+                             "summaries come from `neolung simulate --json`")
+        return json.loads(self._m.breaths(t_end))["breaths"]
 
     def fit(self, data: Any, params: Union[None, str, Iterable[str]] = None,
             window: Optional[Tuple[float, float]] = None, jacobian: str = "ad",
@@ -317,6 +339,9 @@ class Model:
         ``bounds`` by name. ``breathing``: ``"regular"`` (the paper's sine), ``"detect"`` or a
         CSV file of marked breaths, with ``waveform``, ``inspiratory_fraction``, ``warmup``.
         """
+        if self.model != "lung":
+            return self._fit_catalogued(data, params, jacobian, start, window, bounds, solver,
+                                        breathing)
         kw: Dict[str, Any] = dict(
             params=_names(params), window=tuple(window) if window is not None else None,
             jacobian=jacobian, start=list(start.items()) if start else None,
@@ -329,24 +354,69 @@ class Model:
             handle = self._m.fit(**_columns(data), **kw)
         return FitResult(json.loads(handle.to_json()), handle)
 
+    def _fit_catalogued(self, data: Any, params: Any, jacobian: str, start: Any, window: Any,
+                        bounds: Any, solver: str, breathing: str) -> "FitResult":
+        """``fit`` of ``foster``/``taa``: ``data`` a CSV path, a DataFrame or dict with ``t`` and
+        the model's observables, or ``None`` for pseudo-data; fitted on the model's window."""
+        names = _names(params)
+        if not names:
+            raise ValueError(f"name the fitted parameters of model {self.model!r} with params=")
+        if window is not None or bounds or solver != "scaled" or breathing != "regular":
+            raise ValueError("window, bounds, solver and breathing apply to model 'lung' only")
+        if start not in (None, "nominal", "perturbed"):
+            raise ValueError("start: 'nominal' or 'perturbed' for models 'foster' and 'taa'")
+        kw: Dict[str, Any] = dict(jacobian=jacobian, start=start)
+        if data is None:
+            raw = self._m.fit(names, **kw)
+        elif isinstance(data, (str, os.PathLike)):
+            raw = self._m.fit(names, data=os.fspath(data), **kw)
+        else:
+            cols = ["t", *self.observable_names]
+            if hasattr(data, "columns"):
+                got = {str(c): np.asarray(data[c], dtype=float) for c in data.columns}
+            else:
+                got = {str(k): np.asarray(v, dtype=float) for k, v in dict(data).items()}
+            raw = self._m.fit(names, columns={c: got[c].tolist() for c in cols if c in got}, **kw)
+        return FitResult(json.loads(raw), None)
+
+    def pseudo_fit(self, params: Union[str, Iterable[str]], noise: float = 0.01,
+                   seed: int = 2019, noise_kind: str = "additive", jacobian: str = "ad",
+                   start: str = "perturbed") -> "FitResult":
+        """Fits ``params`` of model ``foster`` or ``taa`` to its own outputs with noise (as
+        ``neolung fit --model M --noise``), from a perturbed start by default."""
+        if self.model == "lung":
+            raise ValueError("pseudo_fit() is for models 'foster' and 'taa'; the lung's "
+                             "pseudo-data study is `neolung study`")
+        raw = self._m.fit(_names(params), jacobian=jacobian, start=start, noise=noise,
+                          noise_kind=noise_kind, seed=seed)
+        return FitResult(json.loads(raw), None)
+
     def __repr__(self) -> str:
         return f"Model({self.scenario!r}, model={self.model!r})"
 
 
-def scenarios() -> Dict[str, Any]:
+def scenarios(model: str = "lung") -> Dict[str, Any]:
     """The scenarios and the parameter table (name, symbol, unit, nominal, role, allowed), as
-    ``neolung scenarios --json``."""
+    ``neolung scenarios --model M --json``."""
+    if model.strip() != "lung":
+        return json.loads(_neolung.model_scenarios(model))
     return json.loads(_neolung.scenarios())
 
 
 def identify(scenarios: Union[str, Iterable[str]] = "all", method: str = "ad",
              subsets: Optional[str] = None, correlation_threshold: float = 0.95,
-             rtol: Optional[float] = None, atol: Optional[float] = None) -> Dict[str, Any]:
+             rtol: Optional[float] = None, atol: Optional[float] = None,
+             model: str = "lung") -> Dict[str, Any]:
     """The paper's identifiability analysis over ``scenarios`` (``"all"`` or names): per
     scenario the ranking, composite sensitivities and SVD/QR subset, and combined the average
     ranks, μ_sens and μ_est; as ``neolung identify --json``. ``subsets`` adds
     ``"correlation"``, ``"subspace"`` or ``"all"``."""
     names = scenarios if isinstance(scenarios, str) else ",".join(scenarios)
+    if model.strip() != "lung":
+        if names != "all" or subsets is not None:
+            raise ValueError("models 'foster' and 'taa' are identified over all their scenarios, "
+                             "with SVD/QR subsets")
+        return json.loads(_neolung.model_identify(model, method, rtol, atol))
     return json.loads(_neolung.identify(names, method, subsets, correlation_threshold, rtol, atol))
 
 
@@ -413,12 +483,28 @@ def _dgsm(q: Dict[str, Any]) -> Dict[str, np.ndarray]:
 
 def gsa(scenario: str, method: str = "sobol", samples: int = 256, trajectories: int = 64,
         bootstrap: int = 1000, params: Union[str, Iterable[str]] = "all",
-        range: Tuple[float, float] = (0.5, 1.5), seed: int = 2019) -> GsaResult:
+        range: Tuple[float, float] = (0.5, 1.5), seed: int = 2019, model: str = "lung",
+        levels: int = 4,
+        box: Optional[Mapping[str, Tuple[float, float]]] = None) -> GsaResult:
     """Global sensitivity of ``scenario``'s breath quantities over the box ``range`` × nominal:
     ``method`` ``"sobol"`` (N = ``samples`` rows, a power of two), ``"morris"``
     (``trajectories``), ``"dgsm"`` (``samples`` points), a comma-separated list or ``"all"``.
-    As ``neolung gsa --json``; the same ``seed`` gives the same numbers on any thread count."""
+    As ``neolung gsa --json``; the same ``seed`` gives the same numbers on any thread count.
+    ``model="foster"`` or ``"taa"``: breath 5's quantities (with the phase angle for ``taa``)
+    over the model's own box (``taa``: its authors') or ``box`` ({name: (lower, upper)}), by
+    ``"morris"`` (with ``levels``) or ``"sobol"``."""
+    if model.strip() != "lung" and tuple(range) != (0.5, 1.5):
+        raise ValueError("range applies to model 'lung'; give models 'foster' and 'taa' a box=")
     p = params if isinstance(params, str) else ",".join(params)
+    if model.strip() != "lung":
+        bounds = [(k, float(v[0]), float(v[1])) for k, v in box.items()] if box else None
+        keep = None if p.strip() == "all" else [n.strip() for n in p.split(",") if n.strip()]
+        raw = json.loads(_neolung.model_gsa(model, scenario, method, samples, trajectories,
+                                            bootstrap, levels, bounds, keep, seed))
+        return GsaResult(raw)
+    if box is not None or levels != 4:
+        raise ValueError("box and levels: from the command line for model 'lung' "
+                         "(`neolung gsa --box FILE --levels P`)")
     raw = json.loads(_neolung.gsa(scenario, method, samples, trajectories, bootstrap, p,
                                   tuple(range), seed))
     return GsaResult(raw)

@@ -116,6 +116,66 @@ class Model:
         warmup: float = 3.0,
     ) -> Fit: ...
 
+class CatalogModel:
+    def __init__(
+        self,
+        model: str,
+        scenario: str,
+        set: Optional[Dict[str, float]] = None,
+        rtol: Optional[float] = None,
+        atol: Optional[float] = None,
+    ) -> None: ...
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def parameter_names(self) -> List[str]: ...
+    @property
+    def observable_names(self) -> List[str]: ...
+    @property
+    def state_names(self) -> List[str]: ...
+    @property
+    def initial_pel(self) -> float: ...
+    def parameter_values(self, names: Optional[List[str]] = None) -> Dict[str, float]: ...
+    def simulate(
+        self, t: npt.NDArray[np.float64]
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def sensitivities(
+        self,
+        t: npt.NDArray[np.float64],
+        params: Optional[List[str]] = None,
+        method: str = "ad",
+        fd_step: Optional[float] = None,
+        error_control: bool = True,
+    ) -> Sensitivities: ...
+    def breaths(self, t_end: float = 5.0) -> str: ...
+    def fit(
+        self,
+        params: List[str],
+        data: Optional[Union[str, PathLike[str]]] = None,
+        columns: Optional[Dict[str, List[float]]] = None,
+        jacobian: str = "ad",
+        start: Optional[str] = None,
+        noise: float = 0.01,
+        noise_kind: str = "additive",
+        seed: int = 2019,
+    ) -> str: ...
+
+def model_scenarios(model: str) -> str: ...
+def model_identify(
+    model: str, method: str = "ad", rtol: Optional[float] = None, atol: Optional[float] = None
+) -> str: ...
+def model_gsa(
+    model: str,
+    scenario: str,
+    method: str = "morris",
+    samples: int = 256,
+    trajectories: int = 64,
+    bootstrap: int = 1000,
+    levels: int = 4,
+    bounds: Optional[List[Tuple[str, float, float]]] = None,
+    params: Optional[List[str]] = None,
+    seed: int = 2019,
+) -> str: ...
 def scenarios() -> str: ...
 def identify(
     scenarios: str = "all",

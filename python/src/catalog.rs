@@ -1,0 +1,533 @@
+//! `CatalogModel`: a scenario of a model of the catalogue besides the lung (`foster`, `taa`),
+//! with what the command line's `--model` gives: a solve, its sensitivities, each breath's
+//! quantities, a fit, and (module functions) identify, gsa and the scenarios.
+
+use crate::analysis::{plan, text};
+use crate::errors;
+use crate::model::{Parts, Sensitivities, method, times, tolerances};
+use neolung::fit::{JacobianKind, Noise, Observations};
+use neolung::model::{MAX_DIRECTIONS, ParametricModel, solve};
+use neolung::models::analysis::{self, FitData, Start};
+use neolung::models::catalogue::{Catalogued, simulate};
+use neolung::models::foster::Foster;
+use neolung::models::taa::Taa;
+use neolung::ode::Options;
+use neolung::report::model_json;
+use neolung::sens::{Method, Sensitivities as LibSensitivities, StateSensitivities};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::PathBuf;
+
+/// The model instance.
+#[derive(Clone)]
+enum Instance {
+    Foster(Foster),
+    Taa(Taa),
+}
+
+macro_rules! with {
+    ($inst:expr, $m:ident => $body:expr) => {
+        match $inst {
+            Instance::Foster($m) => $body,
+            Instance::Taa($m) => $body,
+        }
+    };
+}
+
+macro_rules! with_type {
+    ($name:expr, $f:ident($($arg:expr),*)) => {
+        match $name {
+            "foster" => $f::<Foster, 4>($($arg),*),
+            "taa" => $f::<Taa, 5>($($arg),*),
+            other => Err(errors::value(format!("unknown model '{other}' (the models: lung, foster, taa)"))),
+        }
+    };
+}
+
+/// A scenario of `foster` or `taa` with its parameter values.
+#[pyclass(frozen, module = "neolung._neolung")]
+pub struct CatalogModel {
+    inst: Instance,
+    scenario: &'static str,
+    solver: Options,
+}
+
+fn build<M: Catalogued<N>, const N: usize>(
+    scenario: &str,
+    set: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(M, &'static str)> {
+    let table = M::table();
+    let s = table.scenario(scenario).map_err(errors::value)?;
+    let mut values = table.scenario_values(s.name).map_err(errors::value)?;
+    for (key, value) in set.into_iter().flat_map(|d| d.iter()) {
+        let name: String = key.extract()?;
+        let v: f64 = value.extract()?;
+        table
+            .assign(&mut values, &format!("{name}={v}"))
+            .map_err(errors::value)?;
+    }
+    Ok((M::at(values).map_err(errors::value)?, s.name))
+}
+
+fn foster(scenario: &str, set: Option<&Bound<'_, PyDict>>) -> PyResult<(Instance, &'static str)> {
+    build::<Foster, 4>(scenario, set).map(|(m, s)| (Instance::Foster(m), s))
+}
+
+fn taa(scenario: &str, set: Option<&Bound<'_, PyDict>>) -> PyResult<(Instance, &'static str)> {
+    build::<Taa, 5>(scenario, set).map(|(m, s)| (Instance::Taa(m), s))
+}
+
+/// Sensitivities of any number of parameters with the states': AD in dual solves of at most
+/// 21 directions, merged (each chunk is its own adaptive solve at the same output times).
+fn sensitivities<M: ParametricModel<N>, const N: usize>(
+    model: &M,
+    wrt: &[usize],
+    t: &[f64],
+    method: &Method,
+    opts: &Options,
+) -> Result<LibSensitivities, neolung::sens::SensError> {
+    let mut chunks = wrt.chunks(MAX_DIRECTIONS);
+    let first = chunks.next().unwrap_or(&[]);
+    let mut s = method.sensitivities(model, first, t, opts)?;
+    for chunk in chunks {
+        let more = method.sensitivities(model, chunk, t, opts)?;
+        s = merge(s, more);
+    }
+    Ok(s)
+}
+
+/// The columns of `b` after those of `a` (same outputs and times).
+fn merge(mut a: LibSensitivities, b: LibSensitivities) -> LibSensitivities {
+    for (dk, ek) in a.d.iter_mut().zip(&b.d) {
+        for (row, more) in dk.iter_mut().zip(ek) {
+            row.extend_from_slice(more);
+        }
+    }
+    a.states = match (a.states.take(), b.states) {
+        (Some(x), Some(y)) if x.n == y.n => {
+            let (n, pa, pb) = (x.n, x.params, y.params);
+            let mut d = Vec::with_capacity(x.d.len() + y.d.len());
+            for (ra, rb) in
+                x.d.chunks_exact((n * pa).max(1))
+                    .zip(y.d.chunks_exact((n * pb).max(1)))
+            {
+                d.extend_from_slice(ra);
+                d.extend_from_slice(rb);
+            }
+            Some(StateSensitivities {
+                n,
+                params: pa + pb,
+                x: x.x,
+                d,
+            })
+        }
+        _ => None,
+    };
+    a.params.extend(b.params);
+    a.param_values.extend(b.param_values);
+    a.wall_seconds += b.wall_seconds;
+    a.stats.steps += b.stats.steps;
+    a
+}
+
+/// The data of a fit: a CSV file, or columns (`t` and the model's observables).
+fn fit_data<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    data: Option<PathBuf>,
+    columns: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Option<Observations>> {
+    let obs = model.observable_names();
+    let window = model.window();
+    match (data, columns) {
+        (Some(path), None) => {
+            let file = path.display().to_string();
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| errors::value(format!("cannot read {file}: {e}")))?;
+            analysis::observations_from_csv(&file, &text, &obs, window)
+                .map(Some)
+                .map_err(errors::value)
+        }
+        (None, Some(cols)) => {
+            let get = |name: &str| -> PyResult<Vec<f64>> {
+                let v = cols.get_item(name)?.ok_or_else(|| {
+                    errors::value(format!(
+                        "data: no column '{name}' (t and the model's observables: {})",
+                        obs.join(", ")
+                    ))
+                })?;
+                v.extract::<Vec<f64>>()
+            };
+            let t = get("t")?;
+            let series = obs.iter().map(|o| get(o)).collect::<PyResult<Vec<_>>>()?;
+            let mut data = Observations {
+                t: Vec::new(),
+                y: vec![Vec::new(); obs.len()],
+            };
+            for (i, &ti) in t.iter().enumerate() {
+                if ti < window.0 || ti >= window.1 {
+                    continue;
+                }
+                data.t.push(ti);
+                for (out, col) in data.y.iter_mut().zip(&series) {
+                    let v = col
+                        .get(i)
+                        .copied()
+                        .ok_or_else(|| errors::value("data: columns of unequal length"))?;
+                    if !v.is_finite() {
+                        return Err(errors::value(format!(
+                            "data: sample {i} is not a finite number"
+                        )));
+                    }
+                    out.push(v);
+                }
+            }
+            if data.t.is_empty() {
+                return Err(errors::value(format!(
+                    "data: no sample in the window [{}, {}) s",
+                    window.0, window.1
+                )));
+            }
+            Ok(Some(data))
+        }
+        (None, None) => Ok(None),
+        _ => Err(errors::value(
+            "give the data as a CSV file or as columns, not both",
+        )),
+    }
+}
+
+#[pymethods]
+impl CatalogModel {
+    #[new]
+    #[pyo3(signature = (model, scenario, set = None, rtol = None, atol = None))]
+    fn new(
+        model: &str,
+        scenario: &str,
+        set: Option<&Bound<'_, PyDict>>,
+        rtol: Option<f64>,
+        atol: Option<f64>,
+    ) -> PyResult<Self> {
+        let (inst, scenario) = match model.trim() {
+            "foster" => foster(scenario, set)?,
+            "taa" => taa(scenario, set)?,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown model '{other}' (the models: lung, foster, taa)"
+                )));
+            }
+        };
+        Ok(CatalogModel {
+            inst,
+            scenario,
+            solver: tolerances(rtol, atol)?,
+        })
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn scenario(&self) -> &'static str {
+        self.scenario
+    }
+
+    /// The parameter names (the model's table).
+    #[getter]
+    fn parameter_names(&self) -> Vec<String> {
+        with!(&self.inst, m => m.parameter_names())
+    }
+
+    /// The observables' names.
+    #[getter]
+    fn observable_names(&self) -> Vec<String> {
+        with!(&self.inst, m => m.observable_names())
+    }
+
+    /// The states' names.
+    #[getter]
+    fn state_names(&self) -> Vec<&'static str> {
+        match &self.inst {
+            Instance::Foster(_) => Foster::STATE_NAMES.to_vec(),
+            Instance::Taa(_) => Taa::STATE_NAMES.to_vec(),
+        }
+    }
+
+    /// P_el at the static balance, where every solve starts (cmH2O).
+    #[getter]
+    fn initial_pel(&self) -> PyResult<f64> {
+        with!(&self.inst, m => m.balance().map(|b| b.0).map_err(errors::value))
+    }
+
+    /// The parameter values by name (all, or those of `names`).
+    #[pyo3(signature = (names = None))]
+    fn parameter_values<'py>(
+        &self,
+        py: Python<'py>,
+        names: Option<Vec<String>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (all, values) = with!(&self.inst, m => (m.parameter_names(), m.parameter_values()));
+        let d = PyDict::new(py);
+        for n in names.unwrap_or_else(|| all.clone()) {
+            let i = with!(&self.inst, m => m.parameter_index(&n)).map_err(errors::value)?;
+            d.set_item(&n, values.get(i).copied().unwrap_or(f64::NAN))?;
+        }
+        Ok(d)
+    }
+
+    /// One solve at `t`: `(t, x (n_t, n_x), y (n_t, n_y))`.
+    #[allow(clippy::type_complexity)]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        t: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+    )> {
+        let t = times(&t)?;
+        let (tt, x, y) = with!(&self.inst, m => {
+            let p = m.parameter_values();
+            let sol = py.detach(|| solve(m, &p, &t, &self.solver)).map_err(errors::model_solve)?;
+            let (nt, nx, ny) = (sol.t.len(), sol.states.first().map_or(0, |s| s.len()), sol.observables.len());
+            let x = Array2::from_shape_fn((nt, nx), |(i, k)| sol.states[i][k]);
+            let y = Array2::from_shape_fn((nt, ny), |(i, k)| sol.observables[k][i]);
+            (sol.t, x, y)
+        });
+        Ok((tt.into_pyarray(py), x.into_pyarray(py), y.into_pyarray(py)))
+    }
+
+    /// Sensitivities at `t` with respect to `params` (default: all analysed) by `method`.
+    #[pyo3(signature = (t, params = None, method = "ad", fd_step = None, error_control = true))]
+    fn sensitivities(
+        &self,
+        py: Python<'_>,
+        t: PyReadonlyArray1<'_, f64>,
+        params: Option<Vec<String>>,
+        method: &str,
+        fd_step: Option<f64>,
+        error_control: bool,
+    ) -> PyResult<Sensitivities> {
+        let t = times(&t)?;
+        let method = self::method(method, fd_step)?;
+        let solver = Options {
+            sens_error_control: error_control,
+            ..self.solver.clone()
+        };
+        let table = with!(&self.inst, m => table_of(m));
+        let values = with!(&self.inst, m => m.parameter_values());
+        // By default the analysed parameters of non-zero value (a zero one, such as A_pic of the
+        // preterm scenario, has no relative sensitivity to unscale).
+        let wrt = match params {
+            Some(list) => table.parse_list(&list.join(",")).map_err(errors::value)?,
+            None => (table.analysed().into_iter())
+                .filter(|&i| values.get(i).is_some_and(|v| *v != 0.0))
+                .collect(),
+        };
+        if let Some(&i) = wrt
+            .iter()
+            .find(|&&i| values.get(i).is_none_or(|v| *v == 0.0))
+        {
+            return Err(errors::value(format!(
+                "{} = 0: sensitivities are computed relative to the value (μ ∂y/∂μ) and cannot \
+                 be unscaled at 0; give it a non-zero value with set=",
+                table.names()[i]
+            )));
+        }
+        let parts = with!(&self.inst, m => py
+            .detach(|| sensitivities(m, &wrt, &t, &method, &solver).map(Parts::new))
+            .map_err(errors::sens)?);
+        Ok(Sensitivities::new(
+            py,
+            parts,
+            method.name(),
+            self.state_names(),
+        ))
+    }
+
+    /// Each whole breath's quantities over `t_end` s (as `simulate --model M --json`), JSON.
+    #[pyo3(signature = (t_end = 5.0))]
+    fn breaths(&self, py: Python<'_>, t_end: f64) -> PyResult<String> {
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(errors::value("t_end must be positive"));
+        }
+        let v = with!(&self.inst, m => {
+            let table = table_of(m);
+            let s = table.scenario(self.scenario).map_err(errors::value)?;
+            let sim = py.detach(|| simulate(m, t_end, 0.01, &self.solver)).map_err(errors::model_solve)?;
+            simulation_json(m, s, &sim)
+        });
+        text(&v)
+    }
+
+    /// Fits `params` to a CSV file (`data`), columns (`columns`: `t` and the observables), or
+    /// (neither) pseudo-data with `noise` and `seed`; JSON as `fit --model M --json`.
+    #[pyo3(signature = (params, data = None, columns = None, jacobian = "ad", start = None, noise = 0.01, noise_kind = "additive", seed = 2019))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit(
+        &self,
+        py: Python<'_>,
+        params: Vec<String>,
+        data: Option<PathBuf>,
+        columns: Option<&Bound<'_, PyDict>>,
+        jacobian: &str,
+        start: Option<&str>,
+        noise: f64,
+        noise_kind: &str,
+        seed: u64,
+    ) -> PyResult<String> {
+        let jacobian = match jacobian {
+            "ad" => JacobianKind::Ad,
+            "fd" => JacobianKind::Fd,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown jacobian '{other}': ad or fd"
+                )));
+            }
+        };
+        let noise_kind = match noise_kind {
+            "additive" => Noise::Additive,
+            "proportional" => Noise::Proportional,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown noise_kind '{other}': additive or proportional"
+                )));
+            }
+        };
+        let v = with!(&self.inst, m => {
+            let table = table_of(m);
+            let fitted = table.parse_list(&params.join(",")).map_err(errors::value)?;
+            let recorded = fit_data(m, data.clone(), columns)?;
+            let default_start = if recorded.is_some() { "nominal" } else { "perturbed" };
+            let start = match start.unwrap_or(default_start) {
+                "nominal" => Start::Nominal,
+                "perturbed" => Start::Perturbed(seed),
+                other => return Err(errors::value(format!("start '{other}': nominal or perturbed"))),
+            };
+            let data = match recorded {
+                Some(o) => FitData::Recorded(o),
+                None => FitData::Pseudo { level: noise, noise: noise_kind, seed },
+            };
+            let s = table.scenario(self.scenario).map_err(errors::value)?;
+            let f = py
+                .detach(|| analysis::fit(m, &fitted, &data, jacobian, start, &self.solver))
+                .map_err(|e| errors::value(e.to_string()))?;
+            model_json::fit(table_name(m), s, &f)
+        });
+        text(&v)
+    }
+}
+
+fn table_name<M: Catalogued<N>, const N: usize>(_: &M) -> &'static str {
+    M::NAME
+}
+
+fn table_of<M: Catalogued<N>, const N: usize>(_: &M) -> neolung::models::table::Table {
+    M::table()
+}
+
+fn simulation_json<M: Catalogued<N>, const N: usize>(
+    _: &M,
+    s: &neolung::models::table::ScenarioDef,
+    sim: &neolung::models::catalogue::Simulation<N>,
+) -> serde_json::Value {
+    model_json::simulation::<M, N>(s, sim)
+}
+
+fn scenarios_of<M: Catalogued<N>, const N: usize>() -> PyResult<String> {
+    text(&model_json::scenarios::<M, N>())
+}
+
+/// `neolung scenarios --model M --json`.
+#[pyfunction]
+pub fn model_scenarios(model: &str) -> PyResult<String> {
+    with_type!(model.trim(), scenarios_of())
+}
+
+fn identify_of<M: Catalogued<N>, const N: usize>(
+    py: Python<'_>,
+    method: &Method,
+    opts: &Options,
+) -> PyResult<String> {
+    let r = py
+        .detach(|| analysis::identify::<M, N>(method, opts, &|| {}))
+        .map_err(|e| errors::value(e.to_string()))?;
+    text(&model_json::identify(M::NAME, method, &r))
+}
+
+/// `neolung identify --model M --json`.
+#[pyfunction]
+#[pyo3(signature = (model, method = "ad", rtol = None, atol = None))]
+pub fn model_identify(
+    py: Python<'_>,
+    model: &str,
+    method: &str,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> PyResult<String> {
+    let method = self::method(method, None)?;
+    let opts = tolerances(rtol, atol)?;
+    with_type!(model.trim(), identify_of(py, &method, &opts))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn gsa_of<M: Catalogued<N>, const N: usize>(
+    py: Python<'_>,
+    scenario: &str,
+    plan: &neolung::gsa::Plan,
+    bounds: Option<Vec<(String, f64, f64)>>,
+    params: Option<Vec<String>>,
+) -> PyResult<String> {
+    let model = M::scenario(scenario).map_err(errors::value)?;
+    let table = M::table();
+    let s = table.scenario(scenario).map_err(errors::value)?;
+    let mut boxed: Vec<(String, f64, f64)> = match bounds {
+        Some(b) => {
+            for (name, lo, hi) in &b {
+                let row = &table.rows()[table.index(name).map_err(errors::value)?];
+                if !(lo < hi && row.domain.contains(*lo) && row.domain.contains(*hi)) {
+                    return Err(errors::value(format!(
+                        "box: {name} needs lower < upper, both {}",
+                        row.domain.describe()
+                    )));
+                }
+            }
+            b
+        }
+        None => (model.default_box().into_iter())
+            .map(|(n, a, b)| (n.to_string(), a, b))
+            .collect(),
+    };
+    if let Some(keep) = params {
+        let keep = table.parse_list(&keep.join(",")).map_err(errors::value)?;
+        let keep: Vec<&str> = keep.iter().map(|&i| table.rows()[i].name).collect();
+        boxed.retain(|(n, ..)| keep.contains(&n.as_str()));
+    }
+    let start = std::time::Instant::now();
+    let r = py
+        .detach(|| analysis::screen(&model, &boxed, plan, &Options::default(), &|_| {}))
+        .map_err(|e| errors::value(e.to_string()))?;
+    let v = model_json::screen(M::NAME, &[(s, boxed, r)], start.elapsed().as_secs_f64());
+    text(&v["scenarios"][0])
+}
+
+/// `neolung gsa --model M --scenario S --json` for one scenario: `{scenario, box, morris, sobol}`.
+#[pyfunction]
+#[pyo3(signature = (model, scenario, method = "morris", samples = 256, trajectories = 64, bootstrap = 1000, levels = 4, bounds = None, params = None, seed = 2019))]
+#[allow(clippy::too_many_arguments)]
+pub fn model_gsa(
+    py: Python<'_>,
+    model: &str,
+    scenario: &str,
+    method: &str,
+    samples: usize,
+    trajectories: usize,
+    bootstrap: usize,
+    levels: usize,
+    bounds: Option<Vec<(String, f64, f64)>>,
+    params: Option<Vec<String>>,
+    seed: u64,
+) -> PyResult<String> {
+    let plan = plan(method, samples, trajectories, bootstrap, seed, levels)?;
+    with_type!(model.trim(), gsa_of(py, scenario, &plan, bounds, params))
+}

@@ -1,0 +1,126 @@
+"""The foster and taa models from Python: derivatives against central differences, numbers
+against the command line's, every input form, and the refusals."""
+
+import csv
+import subprocess
+
+import numpy as np
+import pytest
+
+import neolung
+from conftest import REPO, run_json
+
+
+def test_taa_sensitivities_are_the_derivatives_of_its_simulations():
+    t = np.arange(1, 201) * 0.01
+    m = neolung.Model("baseline", model="taa", rtol=1e-11, atol=1e-11)
+    s = m.sensitivities(t, params=["mrc", "Pfrac", "vab"])
+    assert s.sy.shape == (200, 3, 4) and s.sx.shape == (200, 3, 5)
+    assert s.state_names == ["Vdot", "Pel", "Vc", "Pve", "Vrc"]
+    for j, name in enumerate(s.parameter_names):
+        v = s.parameter_values[j]
+        for h in (1e-3, 1e-4):
+            step = h * abs(v)
+            up = neolung.Model("baseline", model="taa", set={name: v + step}, rtol=1e-12, atol=1e-12).simulate(t)
+            down = neolung.Model("baseline", model="taa", set={name: v - step}, rtol=1e-12, atol=1e-12).simulate(t)
+            for exact, plus, minus in ((s.sy[:, j, :], up.y, down.y), (s.sx[:, j, :], up.x, down.x)):
+                fd = (plus - minus) / (2 * step)
+                scale = np.abs(fd).max(axis=0) + 1e-6 * np.abs(plus).max(axis=0)
+                assert np.all(np.abs(exact - fd).max(axis=0) <= 2e-4 * scale), (name, h)
+
+
+def test_more_than_one_dual_solve_of_parameters_at_once():
+    t = np.arange(1, 101) * 0.02
+    m = neolung.Model("treated-cpap2", model="foster")
+    every = m.sensitivities(t)
+    assert len(every.parameter_names) == 21  # c_w = 0 left out of the default
+    part = m.sensitivities(t, params=every.parameter_names[-3:])
+    np.testing.assert_allclose(every.sy[:, -3:, :], part.sy, rtol=1e-6,
+                               atol=1e-9 * np.abs(part.sy).max())
+
+
+def test_breaths_equal_the_cli(cli):
+    py = neolung.Model("preterm", model="taa").breaths()
+    sh = run_json(cli, "simulate", "--model", "taa", "--scenario", "preterm")["breaths"]
+    assert len(py) == len(sh) == 8
+    for a, b in zip(py, sh):
+        for k in ("VT", "VE", "PIF", "Ppl_swing", "EELV", "phase"):
+            assert a[k] == pytest.approx(b[k], rel=1e-12), k
+    assert 90 < py[-1]["phase"] < 180
+
+
+def test_identify_and_scenarios_equal_the_cli(cli):
+    py = neolung.identify(model="foster")
+    sh = run_json(cli, "identify", "--model", "foster")
+    assert py["combined"]["estimated"] == sh["combined"]["estimated"]
+    for a, b in zip(py["scenarios"], sh["scenarios"]):
+        assert a["subset"] == b["subset"]
+        np.testing.assert_allclose(a["composite"], b["composite"], rtol=1e-12)
+    assert neolung.scenarios("taa") == run_json(cli, "scenarios", "--model", "taa")
+
+
+def test_pseudo_data_fit_equals_the_cli(cli):
+    py = neolung.Model("baseline", model="taa").pseudo_fit(["Amus", "mrc", "Pfrac"], seed=3)
+    sh = run_json(cli, "fit", "--model", "taa", "--scenario", "baseline", "--params",
+                  "Amus,mrc,Pfrac", "--noise", "0.01", "--seed", "3")
+    assert py.converged and sh["converged"]
+    for p in sh["params"]:
+        assert py.estimate[p["name"]] == pytest.approx(p["estimate"], rel=1e-10)
+        assert py.std_error[p["name"]] == pytest.approx(p["std_error"], rel=1e-8)
+    for name, truth in (("Amus", 4.4), ("mrc", 0.4), ("Pfrac", 0.52)):
+        assert abs(py.estimate[name] - truth) < 4 * py.std_error[name]
+
+
+def test_a_recording_fits_alike_as_file_dict_and_dataframe(cli, tmp_path):
+    sim = tmp_path / "sim.csv"
+    subprocess.run([cli, "simulate", "--model", "foster", "--scenario", "deficient-cpap6",
+                    "--set", "Amus=2.0", "--csv", str(sim)], check=True, capture_output=True, cwd=REPO)
+    with open(sim) as fh:
+        rows = list(csv.DictReader(fh))
+    cols = {k: np.array([float(r[k]) for r in rows]) for k in ("t", "Vdot", "Ppl")}
+    rec = tmp_path / "rec.csv"
+    with open(rec, "w") as fh:
+        fh.write("t,Vdot,Ppl\n")
+        for i in range(len(cols["t"])):
+            fh.write(f"{float(cols['t'][i])!r},{float(cols['Vdot'][i])!r},{float(cols['Ppl'][i])!r}\n")
+    m = neolung.Model("deficient-cpap6", model="foster")
+    fits = [m.fit(rec, params=["Amus"]), m.fit(cols, params=["Amus"])]
+    pd = pytest.importorskip("pandas")
+    fits.append(m.fit(pd.DataFrame(cols), params=["Amus"]))
+    for f in fits:
+        assert f.estimate["Amus"] == pytest.approx(2.0, rel=1e-6)
+        assert f.estimate["Amus"] == pytest.approx(fits[0].estimate["Amus"], rel=1e-12)
+    with pytest.raises(ValueError, match="no column 'Ppl'"):
+        m.fit({"t": cols["t"], "Vdot": cols["Vdot"]}, params=["Amus"])
+    with pytest.raises(ValueError, match="profiles"):
+        fits[0].profile()
+
+
+def test_gsa_with_a_box_and_levels_equals_the_cli(cli, tmp_path):
+    box = tmp_path / "box.csv"
+    box.write_text("name,lower,upper\nAmus,3,5\nPfrac,0.3,0.7\n")
+    sh = run_json(cli, "gsa", "--model", "taa", "--scenario", "baseline", "--method", "morris",
+                  "--box", str(box), "--levels", "60", "--trajectories", "5")["scenarios"][0]
+    py = neolung.gsa("baseline", method="morris", trajectories=5, model="taa", levels=60,
+                     box={"Amus": (3, 5), "Pfrac": (0.3, 0.7)})
+    assert py["phase"]["names"] == ["Amus", "Pfrac"]
+    expect = [q for q in sh["morris"]["quantities"] if q["name"] == "phase"][0]
+    np.testing.assert_allclose(py["phase"]["mu_star"], [i["estimate"] for i in expect["mu_star"]],
+                               rtol=1e-12)
+
+
+def test_refusals_name_the_problem():
+    with pytest.raises(ValueError, match="unknown model 'pig'"):
+        neolung.Model("baseline", model="pig")
+    with pytest.raises(ValueError, match="Pfrac"):
+        neolung.Model("baseline", model="taa", set={"Pfrac": 1.5})
+    with pytest.raises(ValueError, match="no parameter named 'beta'"):
+        neolung.Model("treated-cpap0", model="foster", set={"beta": 0.1})
+    with pytest.raises(ValueError, match="initial_pel"):
+        neolung.Model("baseline", model="taa", initial_pel=1.0)
+    with pytest.raises(ValueError, match="unknown scenario"):
+        neolung.Model("high-none", model="taa")
+    with pytest.raises(ValueError, match="Apic = 0"):
+        neolung.Model("preterm", model="taa").sensitivities([0.5, 1.0], params=["Apic"])
+    with pytest.raises(ValueError, match="gradients"):
+        neolung.gsa("baseline", method="dgsm", model="taa", samples=4)
