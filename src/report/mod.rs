@@ -19,6 +19,7 @@ mod identify;
 pub mod json;
 pub mod markdown;
 pub mod model_json;
+mod models;
 pub mod paper;
 mod solvers;
 mod subsets;
@@ -337,6 +338,11 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     let design = design::write_section(&mut body, &fig_dir)?;
     stages.extend(design.stages);
     figures_written.extend(design.figures);
+
+    // Stage 9: the other models (foster, taa).
+    let models = models::write_sections(&mut body, &fig_dir, opts.quick)?;
+    stages.extend(models.stages);
+    figures_written.extend(models.figures);
 
     let mut head = String::new();
     let _ = writeln!(head, "# neolung validation report\n");

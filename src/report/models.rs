@@ -1,0 +1,342 @@
+//! The report's sections of the other models (`foster`, `taa`): per model a states figure, its
+//! breath quantities per scenario, the local ranking and SVD/QR subsets with their
+//! combination, and a Morris screening of breath 5 with the parameters that drive each quantity;
+//! for `taa` the phase angle per scenario and what drives it.
+
+use super::figures::{Panel, Series, save_panels, scenario_color, written};
+use super::markdown::table;
+use super::{ReportError, io_err};
+use crate::gsa::{Plan, morris};
+use crate::models::analysis::{self, Identified};
+use crate::models::breaths::UNITS;
+use crate::models::catalogue::{Catalogued, simulate};
+use crate::models::foster::Foster;
+use crate::models::taa::Taa;
+use crate::ode::Options;
+use crate::sens::Method;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What the sections wrote and how long they took.
+pub(crate) struct ModelsOutput {
+    /// (stage, seconds).
+    pub stages: Vec<(String, f64)>,
+    /// Figures written.
+    pub figures: Vec<PathBuf>,
+}
+
+fn other(e: impl std::fmt::Display) -> ReportError {
+    ReportError::Other(e.to_string())
+}
+
+/// Writes the `foster` and `taa` sections.
+pub(crate) fn write_sections(
+    body: &mut String,
+    fig_dir: &Path,
+    quick: bool,
+) -> Result<ModelsOutput, ReportError> {
+    let mut out = ModelsOutput {
+        stages: Vec::new(),
+        figures: Vec::new(),
+    };
+    let _ = writeln!(
+        body,
+        "\n## The other models\n\nThe follow-up paper's treated and deficient lungs (`--model foster`) and \
+         the thoraco-abdominal asynchrony model (`--model taa`) through the same engine: each from its \
+         exact static balance, at rtol = atol = 1e-8, quantities of breath 5 (the last of five) from a \
+         grid of a thousandth of a breath. Both are checked against independent numpy/scipy \
+         implementations in CI (`validation/independent/models_scipy.py`)."
+    );
+    let trajectories = if quick { 8 } else { 100 };
+    let foster_states = [
+        "treated-cpap0",
+        "treated-cpap8",
+        "deficient-cpap0",
+        "deficient-cpap8",
+    ];
+    section::<Foster, 4>(
+        body,
+        fig_dir,
+        &foster_states,
+        &["treated-cpap0", "deficient-cpap0"],
+        trajectories,
+        4,
+        &mut out,
+    )?;
+    section::<Taa, 5>(
+        body,
+        fig_dir,
+        &["baseline", "preterm"],
+        &["baseline", "nasal-cpap"],
+        trajectories,
+        60,
+        &mut out,
+    )?;
+    Ok(out)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn section<M: Catalogued<N>, const N: usize>(
+    body: &mut String,
+    fig_dir: &Path,
+    drawn: &[&str],
+    screened: &[&str],
+    trajectories: usize,
+    levels: usize,
+    out: &mut ModelsOutput,
+) -> Result<(), ReportError> {
+    let opts = Options::default();
+    let table_ = M::table();
+    let t = Instant::now();
+    let mut rows = Vec::new();
+    let mut sims = Vec::new();
+    for s in table_.scenarios() {
+        let m = M::scenario(s.name).map_err(other)?;
+        let sim = simulate(&m, 5.0 * m.period(), 0.01, &opts).map_err(other)?;
+        let last = sim.breaths.last().cloned().unwrap_or_default();
+        let mut row = vec![
+            s.name.to_string(),
+            format!("{:.4}", sim.balance.0),
+            format!("{:.3}", sim.balance.1),
+        ];
+        row.extend(last.iter().map(|v| format!("{v:.4}")));
+        rows.push(row);
+        sims.push((s.name, sim));
+    }
+    out.stages.push((
+        format!("{}: simulate the {} scenarios", M::NAME, rows.len()),
+        t.elapsed().as_secs_f64(),
+    ));
+    let names = sims
+        .first()
+        .map(|(_, s)| s.quantity_names.clone())
+        .unwrap_or_default();
+    let _ = writeln!(body, "\n### `{}`: breath 5 per scenario\n", M::NAME);
+    let mut head = vec![
+        "scenario".to_string(),
+        "P_el(0) (cmH2O)".into(),
+        "FRC (ml)".into(),
+    ];
+    head.extend(names.iter().zip(UNITS).map(|(n, u)| format!("{n} ({u})")));
+    let head: Vec<&str> = head.iter().map(String::as_str).collect();
+    body.push_str(&table(&head, &rows));
+
+    // The states figure: the drawn scenarios over breaths 4 and 5.
+    let stem = fig_dir.join(format!("{}_states", M::NAME));
+    let panels = states_panels::<M, N>(&sims, drawn);
+    save_panels(
+        &stem,
+        &format!("{}: breaths 4-5", M::NAME),
+        &panels,
+        2,
+        (1400, 1000),
+    )
+    .map_err(|e| io_err(&stem, e))?;
+    out.figures.extend(written(&stem));
+    let _ = writeln!(
+        body,
+        "\n![{} states](figures/{}_states.svg)\n",
+        M::NAME,
+        M::NAME
+    );
+
+    // Local ranking and subsets over every scenario.
+    let t = Instant::now();
+    let ident = analysis::identify::<M, N>(&Method::Ad, &opts, &|| {}).map_err(other)?;
+    out.stages.push((
+        format!("{}: exact Ŝ and subsets, every scenario", M::NAME),
+        t.elapsed().as_secs_f64(),
+    ));
+    write_identify::<M, N>(body, &ident);
+
+    // Morris screening of breath 5.
+    let t = Instant::now();
+    let _ = writeln!(
+        body,
+        "\n### `{}`: Morris screening of breath 5\n\n{trajectories} trajectories on {levels} levels over {}; \
+         per quantity the inputs with μ* above 5 % of the largest, by μ* (σ/μ* in brackets: large for \
+         interactions or non-linearity).\n",
+        M::NAME,
+        if M::NAME == "taa" {
+            "the authors' box (`get_bounds_AJP.m`)"
+        } else {
+            "0.75–1.25 × each value (c_w ±0.25 cmH2O)"
+        }
+    );
+    let plan = Plan {
+        morris: Some(morris::Options {
+            trajectories,
+            levels,
+            ..morris::Options::default()
+        }),
+        ..Plan::default()
+    };
+    let mut rows = Vec::new();
+    for name in screened {
+        let m = M::scenario(name).map_err(other)?;
+        let bounds: Vec<(String, f64, f64)> = (m.default_box().into_iter())
+            .map(|(n, a, b)| (n.to_string(), a, b))
+            .collect();
+        let r = analysis::screen(&m, &bounds, &plan, &opts, &|_| {}).map_err(other)?;
+        let Some(mo) = r.morris else { continue };
+        for q in &mo.quantities {
+            let top = q.mu_star.iter().map(|i| i.estimate).fold(0.0, f64::max);
+            let mut order: Vec<usize> = (0..mo.inputs.len())
+                .filter(|&i| q.mu_star[i].estimate > 0.05 * top)
+                .collect();
+            order.sort_by(|&a, &b| q.mu_star[b].estimate.total_cmp(&q.mu_star[a].estimate));
+            let list: Vec<String> = order
+                .iter()
+                .map(|&i| {
+                    format!(
+                        "{} ({:.2})",
+                        mo.inputs[i],
+                        q.sigma[i] / q.mu_star[i].estimate.max(f64::MIN_POSITIVE)
+                    )
+                })
+                .collect();
+            rows.push(vec![
+                name.to_string(),
+                q.name.clone(),
+                format!("{}", mo.failures.points),
+                list.join(", "),
+            ]);
+        }
+    }
+    body.push_str(&table(
+        &[
+            "scenario",
+            "quantity",
+            "failed runs",
+            "influential inputs by μ* (σ/μ*)",
+        ],
+        &rows,
+    ));
+    if M::NAME == "foster" {
+        let _ = writeln!(
+            body,
+            "\nThe deficient lung's failed runs are the model's own start-up: V_c starts at the \
+             authors' 0.1 ml, the collapsible airway fills from the alveoli within a millisecond, and \
+             where the box makes the lung stiff enough P_el falls below 0 to where C_A ≤ 0, outside \
+             the model's domain. Those runs are left out of the effects (each input's count of \
+             effects is in the JSON of `gsa --model foster`)."
+        );
+    } else {
+        let _ = writeln!(
+            body,
+            "\nThe authors' box is absolute: the two screenings differ in P_ao (0 and 8 cmH2O) and in \
+             the ±25 % of TLC, RV and RR around each scenario's values."
+        );
+    }
+    out.stages.push((
+        format!("{}: Morris, {} scenarios", M::NAME, screened.len()),
+        t.elapsed().as_secs_f64(),
+    ));
+    Ok(())
+}
+
+fn write_identify<M: Catalogued<N>, const N: usize>(body: &mut String, r: &Identified) {
+    let pick = |idx: &[usize]| -> String {
+        idx.iter()
+            .filter_map(|&j| r.params.get(j).map(String::as_str))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let _ = writeln!(
+        body,
+        "\n### `{}`: exact local sensitivities and SVD/QR subsets\n\nŜ of {} on breaths 3–4 of every \
+         scenario, all {} analysed parameters (η = 1e-3):\n",
+        M::NAME,
+        M::scenario(M::table().scenarios().first().map_or("", |s| s.name))
+            .map(|m| m.observable_names().join(", "))
+            .unwrap_or_default(),
+        r.params.len()
+    );
+    let rows: Vec<Vec<String>> = (r.scenarios.iter())
+        .map(|(s, a)| {
+            vec![
+                s.name.to_string(),
+                a.numerical_rank.to_string(),
+                pick(&a.subset),
+            ]
+        })
+        .collect();
+    body.push_str(&table(&["scenario", "ρ", "subset"], &rows));
+    let c = &r.combined;
+    let first: Vec<usize> = c.order.iter().copied().take(12).collect();
+    let _ = writeln!(
+        body,
+        "\nBy average composite sensitivity: {}. Before the largest gap (μ_sens): {}. Identifiable \
+         (μ_sens and chosen in all scenarios or all but one): **{}**.",
+        pick(&first),
+        pick(&c.sensitive),
+        pick(&c.estimated)
+    );
+}
+
+/// Observables over breaths 4–5 of the drawn scenarios, one panel per observable.
+fn states_panels<M: Catalogued<N>, const N: usize>(
+    sims: &[(&str, crate::models::catalogue::Simulation<N>)],
+    drawn: &[&str],
+) -> Vec<Panel> {
+    let series_index = |name: &str| M::SERIES.iter().position(|s| *s == name);
+    let state_index = |name: &str| M::STATE_NAMES.iter().position(|s| *s == name);
+    let mut wanted: Vec<(&str, &str)> = vec![
+        ("Vdot", "V̇ (ml/s)"),
+        ("Ppl", "P_pl (cmH2O)"),
+        ("VA", "V_A (ml)"),
+    ];
+    if M::NAME == "taa" {
+        wanted.push(("Vrc", "V_rc and V_ab (ml)"));
+    } else {
+        wanted.push(("Pel", "P_el (cmH2O)"));
+    }
+    wanted
+        .iter()
+        .map(|(name, label)| {
+            let mut series = Vec::new();
+            for (k, scenario) in drawn.iter().enumerate() {
+                let Some((_, sim)) = sims.iter().find(|(n, _)| n == scenario) else {
+                    continue;
+                };
+                let period = sim.t.last().copied().unwrap_or(5.0) / 5.0;
+                let pick = |f: &dyn Fn(usize) -> f64| -> Vec<(f64, f64)> {
+                    (0..sim.t.len())
+                        .filter(|&i| sim.t[i] >= 3.0 * period)
+                        .map(|i| (sim.t[i] / period, f(i)))
+                        .collect()
+                };
+                let value = |n: &str, i: usize| -> f64 {
+                    match (state_index(n), series_index(n)) {
+                        (Some(j), _) => sim.states[i][j],
+                        (None, Some(j)) => sim.series[i][j],
+                        _ => f64::NAN,
+                    }
+                };
+                // taa draws two lines per scenario: a colour pair each.
+                let color = scenario_color(if M::NAME == "taa" { 2 * k } else { k });
+                series.push(Series {
+                    label: format!("{scenario} {}", if *name == "Vrc" { "V_rc" } else { "" })
+                        .trim()
+                        .to_string(),
+                    color,
+                    points: pick(&|i| value(name, i)),
+                });
+                if *name == "Vrc" {
+                    series.push(Series {
+                        label: format!("{scenario} V_ab"),
+                        color: scenario_color(2 * k + 1),
+                        points: pick(&|i| value("Vab", i)),
+                    });
+                }
+            }
+            Panel {
+                title: label.to_string(),
+                x_label: "t / T (breaths; T = 60/RR)".into(),
+                y_label: label.to_string(),
+                series,
+            }
+        })
+        .collect()
+}
