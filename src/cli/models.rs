@@ -539,12 +539,8 @@ pub(super) fn read_box_rows(
     Ok(out)
 }
 
-fn gsa_with<M: Catalogued<N>, const N: usize>(
-    a: &GsaArgs,
-    given: Option<&ArgMatches>,
-) -> Result<()> {
-    let range_typed =
-        given.is_some_and(|g| g.value_source("range") == Some(ValueSource::CommandLine));
+/// The screening methods of `--method`: Morris and Sobol' (values only).
+fn screening_plan(a: &GsaArgs, model: &str) -> Result<Plan> {
     let mut plan = Plan::default();
     for m in a.method.split(',').map(|m| m.trim().to_ascii_lowercase()) {
         match m.as_str() {
@@ -558,8 +554,8 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
             }
             "sobol" => {}
             "dgsm" | "local" => bail!(
-                "--method {m} needs exact gradients of the breath quantities, which --model {} does not give: morris or sobol",
-                M::NAME
+                "--method {m} needs exact gradients of the breath quantities, which --model \
+                 {model} does not give: morris or sobol"
             ),
             other => bail!("unknown --method '{other}': morris, sobol or all"),
         }
@@ -574,6 +570,16 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
     if a.bootstrap == 0 {
         bail!("--bootstrap must be at least 1");
     }
+    Ok(plan)
+}
+
+fn gsa_with<M: Catalogued<N>, const N: usize>(
+    a: &GsaArgs,
+    given: Option<&ArgMatches>,
+) -> Result<()> {
+    let range_typed =
+        given.is_some_and(|g| g.value_source("range") == Some(ValueSource::CommandLine));
+    let plan = screening_plan(a, M::NAME)?;
     if a.shard.is_some() || a.resume {
         bail!("--shard and --resume apply to --model lung only");
     }
@@ -601,21 +607,7 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
     let wall = start.elapsed().as_secs_f64();
     let v = model_json::screen(M::NAME, &all, wall);
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        for (f, text) in [
-            ("gsa.json", serde_json::to_string_pretty(&v)?),
-            ("morris.csv", morris_csv(&all)),
-        ] {
-            let p = dir.join(f);
-            if p.exists() && !a.force {
-                bail!(
-                    "{} exists; refusing to overwrite a previous run (use --force)",
-                    p.display()
-                );
-            }
-            write_atomic(&p, text.as_bytes())
-                .with_context(|| format!("cannot write {}", p.display()))?;
-        }
+        write_screening(dir, &v, &all, a.force)?;
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
@@ -648,6 +640,31 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
         }
     }
     println!("{wall:.1} s");
+    Ok(())
+}
+
+/// `--out DIR`: `gsa.json` and `morris.csv`, refusing to overwrite without `--force`.
+fn write_screening(dir: &Path, v: &Value, all: &[Screened<'_>], force: bool) -> Result<()> {
+    let files = [
+        ("gsa.json", serde_json::to_string_pretty(v)?),
+        ("morris.csv", morris_csv(all)),
+    ];
+    if let Some(p) = files
+        .iter()
+        .map(|(f, _)| dir.join(f))
+        .find(|p| p.exists() && !force)
+    {
+        bail!(
+            "{} exists; refusing to overwrite a previous run (use --force)",
+            p.display()
+        );
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    for (f, text) in files {
+        let p = dir.join(f);
+        write_atomic(&p, text.as_bytes())
+            .with_context(|| format!("cannot write {}", p.display()))?;
+    }
     Ok(())
 }
 

@@ -122,9 +122,30 @@ fn section<M: Catalogued<N>, const N: usize>(
     let head: Vec<&str> = head.iter().map(String::as_str).collect();
     body.push_str(&table(&head, &rows));
 
-    // The states figure: the drawn scenarios over breaths 4 and 5.
+    write_states_figure::<M, N>(body, fig_dir, &sims, drawn, out)?;
+    // Local ranking and subsets over every scenario.
+    let t = Instant::now();
+    let ident = analysis::identify::<M, N>(&Method::Ad, &opts, &|| {}).map_err(other)?;
+    out.stages.push((
+        format!("{}: exact Ŝ and subsets, every scenario", M::NAME),
+        t.elapsed().as_secs_f64(),
+    ));
+    write_identify::<M, N>(body, &ident);
+
+    write_morris::<M, N>(body, screened, trajectories, levels, out)?;
+    Ok(())
+}
+
+/// The states figure: the drawn scenarios over breaths 4 and 5.
+fn write_states_figure<M: Catalogued<N>, const N: usize>(
+    body: &mut String,
+    fig_dir: &Path,
+    sims: &[(&str, crate::models::catalogue::Simulation<N>)],
+    drawn: &[&str],
+    out: &mut ModelsOutput,
+) -> Result<(), ReportError> {
     let stem = fig_dir.join(format!("{}_states", M::NAME));
-    let panels = states_panels::<M, N>(&sims, drawn);
+    let panels = states_panels::<M, N>(sims, drawn);
     save_panels(
         &stem,
         &format!("{}: breaths 4-5", M::NAME),
@@ -141,16 +162,18 @@ fn section<M: Catalogued<N>, const N: usize>(
         M::NAME
     );
 
-    // Local ranking and subsets over every scenario.
-    let t = Instant::now();
-    let ident = analysis::identify::<M, N>(&Method::Ad, &opts, &|| {}).map_err(other)?;
-    out.stages.push((
-        format!("{}: exact Ŝ and subsets, every scenario", M::NAME),
-        t.elapsed().as_secs_f64(),
-    ));
-    write_identify::<M, N>(body, &ident);
+    Ok(())
+}
 
-    // Morris screening of breath 5.
+/// Morris screening of breath 5 in each of `screened`: per quantity its influential inputs.
+fn write_morris<M: Catalogued<N>, const N: usize>(
+    body: &mut String,
+    screened: &[&str],
+    trajectories: usize,
+    levels: usize,
+    out: &mut ModelsOutput,
+) -> Result<(), ReportError> {
+    let opts = Options::default();
     let t = Instant::now();
     let _ = writeln!(
         body,
