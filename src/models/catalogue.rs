@@ -111,9 +111,13 @@ pub fn simulate<M: Catalogued<N>, const N: usize>(
     let rr = 60.0 / period;
     let q = BreathQuantities::new(&names, rr)
         .ok_or_else(|| ModelError::Domain("the model observes no V_A".into()))?;
+    // Both sorted: each kept time's solve index by bisection.
     let pick = |keep: &[f64]| -> Vec<usize> {
         (keep.iter())
-            .filter_map(|&k| (0..sol.t.len()).find(|&i| (sol.t[i] - k).abs() <= SAME))
+            .filter_map(|&k| {
+                let i = sol.t.partition_point(|&x| x < k - SAME);
+                (sol.t.get(i).is_some_and(|&x| (x - k).abs() <= SAME)).then_some(i)
+            })
             .collect()
     };
     let (at_out, at_fine) = (pick(&out), pick(&fine));
