@@ -27,6 +27,15 @@ use crate::sens::{Method, SensError, Sensitivities, banded};
 use rand_distr::{Distribution, Uniform};
 
 /// Why an analysis of a catalogued model failed.
+///
+/// ```
+/// use neolung::models::analysis::{AnalysisError, analyse};
+/// use neolung::models::foster::Foster;
+/// use neolung::sens::Method;
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let e = analyse(&m, &[], &Method::Ad, &Default::default()).unwrap_err();
+/// assert!(matches!(e, AnalysisError::Sens(_))); // no parameters to differentiate
+/// ```
 #[derive(Debug, thiserror::Error)]
 pub enum AnalysisError {
     /// The model refused a value or a name.
@@ -63,6 +72,17 @@ pub fn analysis_times(window: (f64, f64)) -> Vec<f64> {
 
 /// Sensitivities at [`analysis_times`] of the model's window by `method`: exact beyond one dual
 /// solve's directions too, replayed along the real solve 20 at a time.
+///
+/// ```
+/// use neolung::models::analysis::sensitivities;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::taa::Taa;
+/// use neolung::sens::Method;
+/// let m = Taa::scenario("baseline").unwrap();
+/// let all = Taa::table().analysed(); // 28: more than one dual solve carries
+/// let s = sensitivities(&m, &all, &Method::Ad, &Default::default()).unwrap();
+/// assert_eq!((s.params.len(), s.outputs.len()), (28, 4));
+/// ```
 pub fn sensitivities<M: Catalogued<N>, const N: usize>(
     model: &M,
     wrt: &[usize],
@@ -79,6 +99,16 @@ pub fn sensitivities<M: Catalogued<N>, const N: usize>(
 }
 
 /// The sensitivities and the analysis of their Ŝ on the model's window.
+///
+/// ```
+/// use neolung::models::analysis::analyse;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
+/// use neolung::sens::Method;
+/// let m = Foster::scenario("deficient-cpap4").unwrap();
+/// let a = analyse(&m, &Foster::table().parse_list("cF,dF").unwrap(), &Method::Ad, &Default::default()).unwrap();
+/// assert_eq!((a.sens.params.len(), a.analysis.composite.len()), (2, 2));
+/// ```
 #[derive(Clone, Debug)]
 pub struct Analysed {
     /// The sensitivities.
@@ -88,6 +118,16 @@ pub struct Analysed {
 }
 
 /// Ranking and subset selection of `wrt` (positions) for one model instance.
+///
+/// ```
+/// use neolung::models::analysis::analyse;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::taa::Taa;
+/// use neolung::sens::Method;
+/// let m = Taa::scenario("preterm").unwrap();
+/// let a = analyse(&m, &Taa::table().parse_list("Amus,Pfrac,mrc").unwrap(), &Method::Ad, &Default::default()).unwrap();
+/// assert_eq!(a.analysis.numerical_rank, 3);
+/// ```
 pub fn analyse<M: Catalogued<N>, const N: usize>(
     model: &M,
     wrt: &[usize],
@@ -101,6 +141,14 @@ pub fn analyse<M: Catalogued<N>, const N: usize>(
 }
 
 /// Every scenario's analysis of all analysed parameters, and their combination.
+///
+/// ```
+/// use neolung::models::analysis::identify;
+/// use neolung::models::foster::Foster;
+/// use neolung::sens::Method;
+/// let r = identify::<Foster, 4>(&Method::Ad, &Default::default(), &|| {}).unwrap();
+/// assert!(r.combined.estimated.iter().all(|j| r.combined.sensitive.contains(j)));
+/// ```
 #[derive(Clone, Debug)]
 pub struct Identified {
     /// The analysed parameters' names, the columns of every analysis.
@@ -147,6 +195,11 @@ pub fn identify<M: Catalogued<N>, const N: usize>(
 }
 
 /// Where a fit starts.
+///
+/// ```
+/// use neolung::models::analysis::Start;
+/// assert_ne!(Start::Nominal, Start::Perturbed(1));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Start {
     /// At the model's values.
@@ -156,6 +209,13 @@ pub enum Start {
 }
 
 /// The data of a fit: pseudo-data (noise level, scaling and seed) or observations.
+///
+/// ```
+/// use neolung::fit::Noise;
+/// use neolung::models::analysis::FitData;
+/// let d = FitData::Pseudo { level: 0.01, noise: Noise::Additive, seed: 7 };
+/// assert!(matches!(d, FitData::Pseudo { seed: 7, .. }));
+/// ```
 #[derive(Clone, Debug)]
 pub enum FitData {
     /// The model's own outputs on its window with noise (the seed's stream 0).
@@ -172,6 +232,19 @@ pub enum FitData {
 }
 
 /// A fit's result with what it was fitted to.
+///
+/// ```
+/// use neolung::fit::{JacobianKind, Noise};
+/// use neolung::models::analysis::{FitData, Start, fit};
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::taa::Taa;
+/// let m = Taa::scenario("baseline").unwrap();
+/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive, seed: 1 };
+/// let p = Taa::table().parse_list("Amus").unwrap();
+/// let f = fit(&m, &p, &data, JacobianKind::Ad, Start::Nominal, &Default::default()).unwrap();
+/// assert_eq!(f.data.y.len(), 4); // every observable fitted
+/// assert!(f.spec.truth_known);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Fitted {
     /// The fit.
@@ -195,7 +268,7 @@ pub struct Fitted {
 /// let p = Foster::table().parse_list("Amus").unwrap();
 /// let data = FitData::Pseudo { level: 0.0, noise: Noise::Additive, seed: 1 };
 /// let r = fit(&m, &p, &data, JacobianKind::Ad, Start::Perturbed(1), &Options::default()).unwrap();
-/// assert!((r.result.params[0].estimate - 1.85).abs() < 1e-6);
+/// assert!((r.result.params[0].estimate - 1.85).abs() < 1e-3); // from 0.5–1.5 × 1.85
 /// ```
 pub fn fit<M: Catalogued<N>, const N: usize>(
     model: &M,

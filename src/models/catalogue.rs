@@ -9,7 +9,7 @@
 //! use neolung::models::taa::Taa;
 //! use neolung::ode::Options;
 //! let m = Taa::scenario("baseline").unwrap();
-//! let sim = simulate(&m, 4, 0.01, &Options::default()).unwrap();
+//! let sim = simulate(&m, 4.0, 0.01, &Options::default()).unwrap();
 //! assert_eq!(sim.breaths.len(), 4);
 //! assert!(sim.breaths[3][0] > 0.0); // V_T of breath 4 (ml)
 //! ```
@@ -26,33 +26,112 @@ use crate::ode::{Options, Stats};
 use std::time::Instant;
 
 /// A model the command line can run by name.
+///
+/// ```
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
+/// let m = Foster::scenario("deficient-cpap8").unwrap();
+/// assert_eq!((Foster::NAME, m.period()), ("foster", 1.0));
+/// ```
 pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     /// The name `--model` takes.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::NAME, "taa");
+    /// ```
     const NAME: &'static str;
     /// The state names, in state order.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::STATE_NAMES[4], "Vrc");
+    /// ```
     const STATE_NAMES: [&'static str; N];
     /// The names of [`series`](Self::series).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert!(Taa::SERIES.contains(&"Prc"));
+    /// ```
     const SERIES: &'static [&'static str];
 
     /// The parameter table and scenarios.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::table().scenarios().len(), 16);
+    /// ```
     fn table() -> Table;
     /// The model at table values (the paper's units), checked.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert!(Taa::at(Taa::table().nominal()).is_ok());
+    /// assert!(Taa::at(vec![1.0]).is_err());
+    /// ```
     fn at(values: Vec<f64>) -> Result<Self, ModelError>;
     /// The same model observing V_A too (observable `VA`, for the breath quantities).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// use neolung::model::ParametricModel;
+    /// let m = Taa::scenario("baseline").unwrap().observing_volume();
+    /// assert_eq!(m.observable_names().last().unwrap(), "VA");
+    /// ```
     fn observing_volume(self) -> Self;
     /// Algebraic quantities at a state, in the order of [`SERIES`](Self::SERIES).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// let m = Taa::scenario("baseline").unwrap();
+    /// let v = m.series(0.3, &[5.0, 2.5, 0.5, 0.0, 2.0]).unwrap();
+    /// assert_eq!(v.len(), Taa::SERIES.len());
+    /// ```
     fn series(&self, t: f64, y: &[f64; N]) -> Result<Vec<f64>, ModelError>;
     /// The static balance: P_el (cmH2O) and FRC = V_A there (ml).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// let (pel, frc) = Taa::scenario("baseline").unwrap().balance().unwrap();
+    /// assert!(pel > 0.0 && frc > 23.0);
+    /// ```
     fn balance(&self) -> Result<(f64, f64), ModelError>;
     /// The default box of a screening: `(name, lower, upper)` per varied parameter.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::scenario("baseline").unwrap().default_box().len(), 28);
+    /// ```
     fn default_box(&self) -> Vec<(&'static str, f64, f64)>;
 
     /// A named scenario.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert!(Taa::scenario("preterm").is_ok());
+    /// ```
     fn scenario(name: &str) -> Result<Self, ModelError> {
         Self::at(Self::table().scenario_values(name)?)
     }
 
     /// The breath period 60/RR (s).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::scenario("high-rr").unwrap().period(), 0.6);
+    /// ```
     fn period(&self) -> f64 {
         let values = self.parameter_values();
         let rr = (Self::table().index("RR").ok())
@@ -62,12 +141,26 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     }
 
     /// The analysis window of the sensitivities: breaths 3 and 4, as the seed paper's.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::scenario("baseline").unwrap().window(), (2.0, 4.0));
+    /// ```
     fn window(&self) -> (f64, f64) {
         (2.0 * self.period(), 4.0 * self.period())
     }
 }
 
 /// One simulation: the states and series at the output times and each breath's quantities.
+///
+/// ```
+/// use neolung::models::catalogue::{Catalogued, simulate};
+/// use neolung::models::foster::Foster;
+/// let sim = simulate(&Foster::scenario("treated-cpap0").unwrap(), 3.0, 0.01, &Default::default()).unwrap();
+/// assert_eq!((sim.t.len(), sim.breaths.len()), (301, 3));
+/// assert_eq!(sim.quantity_names[0], "VT");
+/// ```
 #[derive(Clone, Debug)]
 pub struct Simulation<const N: usize> {
     /// Output times.
@@ -90,6 +183,14 @@ pub struct Simulation<const N: usize> {
 
 /// Simulates from 0 to `end` s, outputs every `dt_out` s, and the quantities of each whole
 /// breath from a grid of a thousandth of a breath of the same solve.
+///
+/// ```
+/// use neolung::models::catalogue::{Catalogued, simulate};
+/// use neolung::models::taa::Taa;
+/// let m = Taa::scenario("high-rr").unwrap(); // 0.6 s breaths
+/// let sim = simulate(&m, 3.0, 0.05, &Default::default()).unwrap();
+/// assert_eq!(sim.breaths.len(), 5);
+/// ```
 pub fn simulate<M: Catalogued<N>, const N: usize>(
     model: &M,
     end: f64,
@@ -172,6 +273,14 @@ pub struct Screen<M, const N: usize> {
 
 impl<M: Catalogued<N>, const N: usize> Screen<M, N> {
     /// Screens `model`'s parameters `varied` (names) on breath `breaths` (the last simulated).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::{Catalogued, Screen};
+    /// use neolung::models::taa::Taa;
+    /// let m = Taa::scenario("baseline").unwrap();
+    /// assert!(Screen::new(m.clone(), &["Amus", "Pfrac"], 5, Default::default()).is_ok());
+    /// assert!(Screen::new(m, &["beta2"], 5, Default::default()).is_err());
+    /// ```
     pub fn new(
         model: M,
         varied: &[&str],

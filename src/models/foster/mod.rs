@@ -131,6 +131,15 @@ pub struct Foster {
 }
 
 /// The constants: the seed circuit's (with α = 0, γ = 1 and no multiplier) and P_el(0).
+///
+/// ```
+/// use neolung::model::ParametricModel;
+/// use neolung::models::foster::Foster;
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let c = m.constants(&m.parameter_values()).unwrap();
+/// assert_eq!((c.circuit.alpha, c.circuit.gamma), (0.0, 1.0)); // F_rec the plain sigmoid
+/// assert!((c.pel0 - m.balance().unwrap().0).abs() < 1e-12);
+/// ```
 #[derive(Clone, Debug)]
 pub struct FosterConstants<D> {
     /// The circuit's constants in model units.

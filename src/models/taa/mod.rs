@@ -327,6 +327,15 @@ pub struct Taa {
 }
 
 /// The constants: the model's in model units and the initial P_el (the static balance's).
+///
+/// ```
+/// use neolung::model::ParametricModel;
+/// use neolung::models::taa::Taa;
+/// let m = Taa::scenario("baseline").unwrap();
+/// let c = m.constants(&m.parameter_values()).unwrap();
+/// assert_eq!(m.initial_state(&c)[1], c.pel0);
+/// assert_eq!(c.model.rrc, 1e-3); // R_rc per ml
+/// ```
 #[derive(Clone, Debug)]
 pub struct TaaConstants<D> {
     /// The constants in model units.
