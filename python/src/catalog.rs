@@ -128,7 +128,7 @@ fn merge(mut a: LibSensitivities, b: LibSensitivities) -> LibSensitivities {
     a.params.extend(b.params);
     a.param_values.extend(b.param_values);
     a.wall_seconds += b.wall_seconds;
-    a.stats.steps += b.stats.steps;
+    a.stats += b.stats;
     a
 }
 

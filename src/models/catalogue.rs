@@ -86,16 +86,24 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     /// assert_eq!(m.observable_names().last().unwrap(), "VA");
     /// ```
     fn observing_volume(self) -> Self;
-    /// Algebraic quantities at a state, in the order of [`SERIES`](Self::SERIES).
+    /// Algebraic quantities at a state, from the model's real constants, in the order of
+    /// [`SERIES`](Self::SERIES).
     ///
     /// ```
     /// use neolung::models::catalogue::Catalogued;
     /// use neolung::models::taa::Taa;
+    /// use neolung::model::ParametricModel;
     /// let m = Taa::scenario("baseline").unwrap();
-    /// let v = m.series(0.3, &[5.0, 2.5, 0.5, 0.0, 2.0]).unwrap();
+    /// let c = m.constants(&m.parameter_values()).unwrap();
+    /// let v = m.series(&c, 0.3, &[5.0, 2.5, 0.5, 0.0, 2.0]).unwrap();
     /// assert_eq!(v.len(), Taa::SERIES.len());
     /// ```
-    fn series(&self, t: f64, y: &[f64; N]) -> Result<Vec<f64>, ModelError>;
+    fn series(
+        &self,
+        c: &Self::Constants<f64>,
+        t: f64,
+        y: &[f64; N],
+    ) -> Result<Vec<f64>, ModelError>;
     /// The static balance: P_el (cmH2O) and FRC = V_A there (ml).
     ///
     /// ```
@@ -226,8 +234,10 @@ pub fn simulate<M: Catalogued<N>, const N: usize>(
     let fine_y: Vec<Vec<f64>> = (sol.observables.iter())
         .map(|o| at_fine.iter().map(|&i| o[i]).collect())
         .collect();
+    // The constants once, not at every output.
+    let c = model.constants(&model.parameter_values())?;
     let series = (at_out.iter())
-        .map(|&i| model.series(sol.t[i], &sol.states[i]))
+        .map(|&i| model.series(&c, sol.t[i], &sol.states[i]))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(Simulation {
         t: at_out.iter().map(|&i| sol.t[i]).collect(),

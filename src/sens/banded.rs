@@ -107,7 +107,7 @@ pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
     let mut stats = real.stats;
     for (g, result) in groups.iter().zip(results) {
         let out = result?;
-        stats = add(stats, out.stats);
+        stats += out.stats;
         for (i, row) in out.rows.iter().enumerate() {
             for (dk, values) in d.iter_mut().zip(row) {
                 let Some(slot) = dk.get_mut(out.first_output + i) else {
@@ -159,21 +159,6 @@ pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
     }
     let (_, trajectory) = crate::model::solve_recorded(model, p, times, opts)?;
     sensitivities_along(model, p, &trajectory, wrt, opts)
-}
-
-/// Integrator work of two solves together.
-fn add(a: Stats, b: Stats) -> Stats {
-    Stats {
-        steps: a.steps + b.steps,
-        rejected_steps: a.rejected_steps + b.rejected_steps,
-        newton_failures: a.newton_failures + b.newton_failures,
-        rhs_evals: a.rhs_evals + b.rhs_evals,
-        rhs_evals_dual: a.rhs_evals_dual + b.rhs_evals_dual,
-        jacobian_evals: a.jacobian_evals + b.jacobian_evals,
-        factorizations: a.factorizations + b.factorizations,
-        newton_iterations: a.newton_iterations + b.newton_iterations,
-        kink_restarts: a.kink_restarts + b.kink_restarts,
-    }
 }
 
 /// The columns (positions in `wrt`) of one dual solve, and the support they share (`None`:
@@ -263,7 +248,7 @@ impl<Mo: ParametricModel<N>, const N: usize> DirectionVisitor for GroupRun<'_, M
         loop {
             let (sol, end) =
                 ode::replay_segment_to_end(&sys, y, &segment, opts).map_err(SolveError::from)?;
-            stats = add(stats, sol.stats);
+            stats += sol.stats;
             let observed =
                 observe(model, sys.constants(), &sol.t, &sol.y).map_err(SolveError::from)?;
             for row in &observed {

@@ -367,9 +367,14 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Foster {
         self.with_volume()
     }
 
-    fn series(&self, t: f64, y: &[f64; N_STATES]) -> Result<Vec<f64>, ModelError> {
-        let c = circuit_constants::<f64>(&self.values);
-        let (_, a) = circuit::evaluate_given_pmus(&c, circuit::muscle_pressure(&c, t), y)
+    fn series(
+        &self,
+        c: &FosterConstants<f64>,
+        t: f64,
+        y: &[f64; N_STATES],
+    ) -> Result<Vec<f64>, ModelError> {
+        let c = &c.circuit;
+        let (_, a) = circuit::evaluate_given_pmus(c, circuit::muscle_pressure(c, t), y)
             .map_err(|e| ModelError::Domain(e.to_string()))?;
         Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
     }

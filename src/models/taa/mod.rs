@@ -516,9 +516,13 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Taa {
         self.with_volume()
     }
 
-    fn series(&self, t: f64, y: &[f64; N_STATES]) -> Result<Vec<f64>, ModelError> {
-        let p = TaaParams::<f64>::from_values(&self.values)?;
-        let (_, a) = evaluate(&p, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
+    fn series(
+        &self,
+        c: &TaaConstants<f64>,
+        t: f64,
+        y: &[f64; N_STATES],
+    ) -> Result<Vec<f64>, ModelError> {
+        let (_, a) = evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
         Ok(vec![
             a.ppl, a.pmus, a.pic, a.va, a.vab, a.prc, a.pab, a.vdot_rc, a.pa, a.pc,
         ])
