@@ -6,8 +6,10 @@ use crate::errors;
 use neolung::gsa::{Plan, dgsm, morris, sobol};
 use neolung::ident::combine;
 use neolung::ident::design::Criterion;
+use neolung::models::bounds;
 use neolung::models::lung::SensParam;
 use neolung::models::lung::design::{Candidates, predict_all};
+use neolung::models::lung::gsa::{bound_param, setup, setup_bounds};
 use neolung::models::lung::identify::{self as pipeline, ScenarioResult};
 use neolung::models::lung::params::MU_INC;
 use neolung::models::lung::scenario::Scenario;
@@ -121,9 +123,11 @@ pub(crate) fn plan(
     Ok(plan)
 }
 
-/// `neolung gsa --scenario S --json` for one scenario: `{scenario, space, morris, sobol, dgsm}`.
+/// `neolung gsa --scenario S --json` for one scenario: `{scenario, space, morris, sobol, dgsm}`,
+/// over `range` × the nominal values of `params`, or over `bounds` (`(name, lower, upper)`;
+/// `params` then selects from them).
 #[pyfunction]
-#[pyo3(signature = (scenario, method = "sobol", samples = 256, trajectories = 64, bootstrap = 1000, params = "all", range = (0.5, 1.5), seed = 2019))]
+#[pyo3(signature = (scenario, method = "sobol", samples = 256, trajectories = 64, bootstrap = 1000, params = "all", range = (0.5, 1.5), seed = 2019, levels = 4, bounds = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn gsa(
     py: Python<'_>,
@@ -135,6 +139,8 @@ pub fn gsa(
     params: &str,
     range: (f64, f64),
     seed: u64,
+    levels: usize,
+    bounds: Option<Vec<(String, f64, f64)>>,
 ) -> PyResult<String> {
     let s = Scenario::from_name(scenario).map_err(errors::value)?;
     let wrt = SensParam::parse_list(params).map_err(errors::value)?;
@@ -143,10 +149,26 @@ pub fn gsa(
             "range {range:?}: two finite numbers a < b, as in (0.5, 1.5)"
         )));
     }
-    let plan = plan(method, samples, trajectories, bootstrap, seed, 4)?;
+    let boxed = match bounds {
+        Some(b) => {
+            let b = bounds::check(b, &bound_param).map_err(errors::value)?;
+            if params.trim().eq_ignore_ascii_case("all") {
+                Some(b)
+            } else {
+                let keep: Vec<String> = wrt.iter().map(ToString::to_string).collect();
+                Some(bounds::select(b, &keep).map_err(errors::value)?)
+            }
+        }
+        None => None,
+    };
+    let plan = plan(method, samples, trajectories, bootstrap, seed, levels)?;
     let run = || -> PyResult<Value> {
-        let (space, q) = neolung::models::lung::gsa::setup(s, &wrt, range, &SimConfig::default())
-            .map_err(errors::value)?;
+        let cfg = SimConfig::default();
+        let (space, q) = match &boxed {
+            Some(b) => setup_bounds(s, b, &cfg),
+            None => setup(s, &wrt, range, &cfg),
+        }
+        .map_err(errors::value)?;
         let results = neolung::gsa::run(&q, &space, &plan, &|_| {}).map_err(errors::value)?;
         let mut v = serde_json::to_value(&results).map_err(errors::value)?;
         if let Some(o) = v.as_object_mut() {

@@ -8,6 +8,7 @@ use crate::model::{Parts, Sensitivities, method, times, tolerances};
 use neolung::fit::{JacobianKind, Noise, Observations};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel, solve};
 use neolung::models::analysis::{self, FitData, Start};
+use neolung::models::bounds;
 use neolung::models::catalogue::{Catalogued, simulate};
 use neolung::models::foster::Foster;
 use neolung::models::taa::Taa;
@@ -481,27 +482,19 @@ fn gsa_of<M: Catalogued<N>, const N: usize>(
     let model = M::scenario(scenario).map_err(errors::value)?;
     let table = M::table();
     let s = table.scenario(scenario).map_err(errors::value)?;
-    let mut boxed: Vec<(String, f64, f64)> = match bounds {
-        Some(b) => {
-            for (name, lo, hi) in &b {
-                let row = &table.rows()[table.index(name).map_err(errors::value)?];
-                if !(lo < hi && row.domain.contains(*lo) && row.domain.contains(*hi)) {
-                    return Err(errors::value(format!(
-                        "box: {name} needs lower < upper, both {}",
-                        row.domain.describe()
-                    )));
-                }
-            }
-            b
-        }
+    let resolve = |n: &str| table.bound_param(n);
+    let mut boxed = match bounds {
+        Some(b) => bounds::check(b, &resolve).map_err(errors::value)?,
         None => (model.default_box().into_iter())
             .map(|(n, a, b)| (n.to_string(), a, b))
             .collect(),
     };
     if let Some(keep) = params {
         let keep = table.parse_list(&keep.join(",")).map_err(errors::value)?;
-        let keep: Vec<&str> = keep.iter().map(|&i| table.rows()[i].name).collect();
-        boxed.retain(|(n, ..)| keep.contains(&n.as_str()));
+        let keep: Vec<String> = (keep.iter())
+            .map(|&i| table.rows()[i].name.to_string())
+            .collect();
+        boxed = bounds::select(boxed, &keep).map_err(errors::value)?;
     }
     let start = std::time::Instant::now();
     let r = py

@@ -5,6 +5,7 @@ import csv
 import subprocess
 
 import numpy as np
+import pytest
 
 import neolung
 from conftest import REPO, run_json
@@ -79,6 +80,39 @@ def test_gsa_equals_the_cli(cli):
         np.testing.assert_allclose(rd["sigma"], q["sigma"], rtol=1e-12)
     for q in expect["dgsm"]["quantities"]:
         np.testing.assert_allclose(got[q["name"]]["vi"], [m["estimate"] for m in q["nu"]], rtol=1e-12)
+
+
+def test_gsa_over_a_box_with_levels_equals_the_cli(cli, tmp_path):
+    box = tmp_path / "box.csv"
+    box.write_text("name,lower,upper\nAmus,1.2,2.6\ngamma,0.2,0.6\nk,0.02,0.06\n")
+    args = ["--scenario", "low-cpap", "--method", "morris,dgsm", "--trajectories", "5",
+            "--samples", "8", "--bootstrap", "30", "--levels", "8", "--box", str(box),
+            "--params", "Amus,gamma"]
+    expect = run_json(cli, "gsa", *args)["scenarios"][0]
+    assert expect["morris"]["options"]["levels"] == 8
+    got = neolung.gsa("low-cpap", method="morris,dgsm", trajectories=5, samples=8, bootstrap=30,
+                      levels=8, params="Amus,gamma",
+                      box={"amus": (1.2, 2.6), "gamma": (0.2, 0.6), "k": [0.02, 0.06]})
+    for q in expect["morris"]["quantities"]:
+        assert got[q["name"]]["names"] == ["Amus", "gamma"]
+        np.testing.assert_allclose(got[q["name"]]["mu_star"], [m["estimate"] for m in q["mu_star"]],
+                                   rtol=1e-12)
+    for q in expect["dgsm"]["quantities"]:
+        np.testing.assert_allclose(got[q["name"]]["vi"], [m["estimate"] for m in q["nu"]], rtol=1e-12)
+
+
+def test_bad_boxes_are_refused_by_name():
+    for box, message in (({"TLC": (20, 40)}, "TLC"), ({"Ks": (-10, -20)}, "Ks needs lower < upper"),
+                         ({"Amus": (1, 2), "amus": (1, 3)}, "listed twice"), ({}, "no parameter"),
+                         ({"Amus": (1, 2, 3)}, "a pair")):
+        with pytest.raises(ValueError, match=message):
+            neolung.gsa("low-cpap", method="morris", trajectories=2, box=box)
+    with pytest.raises(ValueError, match="k is not in the box"):
+        neolung.gsa("low-cpap", method="morris", trajectories=2, box={"Amus": (1, 2)}, params="k")
+    with pytest.raises(ValueError, match="either range or box"):
+        neolung.gsa("low-cpap", box={"Amus": (1, 2)}, range=(0.8, 1.2))
+    with pytest.raises(ValueError, match="levels"):
+        neolung.gsa("low-cpap", method="morris", trajectories=2, levels=3)
 
 
 def test_sobol_result_dict():

@@ -107,6 +107,12 @@ def test_gsa_with_a_box_and_levels_equals_the_cli(cli, tmp_path):
     expect = [q for q in sh["morris"]["quantities"] if q["name"] == "phase"][0]
     np.testing.assert_allclose(py["phase"]["mu_star"], [i["estimate"] for i in expect["mu_star"]],
                                rtol=1e-12)
+    # Names in any case come back as the table spells them, and params selects from the box.
+    one = neolung.gsa("baseline", method="morris", trajectories=5, model="taa", levels=60,
+                      box={"amus": (3, 5), "PFRAC": (0.3, 0.7)}, params="pfrac")
+    assert one["phase"]["names"] == ["Pfrac"]
+    with pytest.raises(ValueError, match="k is not in the box"):
+        neolung.gsa("baseline", method="morris", model="taa", box={"Amus": (3, 5)}, params="k")
 
 
 def test_refusals_name_the_problem():

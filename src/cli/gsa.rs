@@ -10,10 +10,10 @@ use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, Results, dgsm, morris, sobol};
+use neolung::models::bounds;
 use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::RepeatedLocal;
+use neolung::models::lung::gsa::{RepeatedLocal, bound_param};
 use neolung::models::lung::scenario::Scenario;
-use neolung::models::table::Domain;
 use neolung::shard::Shard;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -46,7 +46,8 @@ pub(super) struct GsaArgs {
     /// Bootstrap replicates for the intervals.
     #[arg(long, default_value_t = 1000)]
     pub(super) bootstrap: usize,
-    /// The varied parameters: `all` (the 20 analysed) or a comma-separated list.
+    /// The varied parameters: `all` (the 20 analysed) or a comma-separated list; with `--box`,
+    /// some of the box's.
     #[arg(long, default_value = "all")]
     pub(super) params: String,
     /// The box: each parameter uniform on [a, b] × its nominal value (linear). Default
@@ -148,14 +149,6 @@ pub(super) fn parse_range(s: &str) -> Result<(f64, f64)> {
     }
 }
 
-/// A lung parameter of a `--box` file: one of the 20 analysed (with its domain) or `Pel0`.
-fn lung_box_param(name: &str) -> Result<(String, Domain)> {
-    Ok(match SensParam::parse(name)? {
-        SensParam::Param(id) => (id.name().to_string(), id.info().domain),
-        p @ SensParam::InitialPel => (p.to_string(), Domain::Positive),
-    })
-}
-
 /// The points of the repeated local analysis, if `--method` asks for it.
 fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
     let wanted = (a.method.split(','))
@@ -170,10 +163,12 @@ fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
 fn sweep_config(a: &GsaArgs) -> Result<SweepConfig> {
     let (params, bounds) = match &a.box_file {
         Some(path) => {
-            if a.params.trim() != "all" {
-                bail!("--box names the varied parameters itself: leave out --params");
+            let mut rows = super::models::read_box(path, &bound_param)?;
+            if !a.params.trim().eq_ignore_ascii_case("all") {
+                let keep = SensParam::parse_list(&a.params)?;
+                let keep: Vec<String> = keep.iter().map(ToString::to_string).collect();
+                rows = bounds::select(rows, &keep).context("--params")?;
             }
-            let rows = super::models::read_box_rows(path, lung_box_param)?;
             let names = rows.iter().map(|r| r.0.clone()).collect();
             (names, Some(rows.iter().map(|r| (r.1, r.2)).collect()))
         }

@@ -15,12 +15,13 @@ use neolung::fit::{JacobianKind, Noise};
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, morris, sobol};
 use neolung::ident::Analysis;
-use neolung::models::analysis::{self, FitData, Start};
+use neolung::models::analysis::{self, Bounds, FitData, Start};
+use neolung::models::bounds;
 use neolung::models::breaths::UNITS;
 use neolung::models::catalogue::{Catalogued, Simulation, simulate};
 use neolung::models::foster::Foster;
 use neolung::models::taa::Taa;
-use neolung::models::table::{Domain, Role, ScenarioDef};
+use neolung::models::table::{Role, ScenarioDef};
 use neolung::ode::Options;
 use neolung::report::model_json;
 use neolung::sens::Sensitivities;
@@ -445,20 +446,19 @@ fn screening_box<M: Catalogued<N>, const N: usize>(
     model: &M,
     a: &GsaArgs,
     range_typed: bool,
-) -> Result<Vec<(String, f64, f64)>> {
+) -> Result<Bounds> {
     let table = M::table();
-    let boxed: Vec<(String, f64, f64)> = match (&a.box_file, range_typed) {
-        (Some(path), _) => read_box(path, &table)?,
+    let resolve = |n: &str| table.bound_param(n);
+    let boxed = match (&a.box_file, range_typed) {
+        (Some(path), _) => read_box(path, &resolve)?,
         (None, true) => {
             let (lo, hi) = super::gsa::parse_range(&a.range)?;
             let values = model.parameter_values();
-            (table.analysed().into_iter())
-                .map(|i| {
-                    let v = values[i];
-                    let (x, y) = (lo * v, hi * v);
-                    (table.rows()[i].name.to_string(), x.min(y), x.max(y))
-                })
-                .collect()
+            let rows = (table.analysed().into_iter()).map(|i| {
+                let (x, y) = (lo * values[i], hi * values[i]);
+                (table.rows()[i].name.to_string(), x.min(y), x.max(y))
+            });
+            bounds::check(rows, &resolve).context("--range")?
         }
         (None, false) => (model.default_box().into_iter())
             .map(|(n, lo, hi)| (n.to_string(), lo, hi))
@@ -468,75 +468,17 @@ fn screening_box<M: Catalogued<N>, const N: usize>(
         return Ok(boxed);
     }
     let keep = table.parse_list(&a.params)?;
-    let keep: Vec<&str> = keep.iter().map(|&i| table.rows()[i].name).collect();
-    let out: Vec<_> = boxed
-        .into_iter()
-        .filter(|(n, ..)| keep.contains(&n.as_str()))
+    let keep: Vec<String> = (keep.iter())
+        .map(|&i| table.rows()[i].name.to_string())
         .collect();
-    if out.len() != keep.len() {
-        bail!("--params names a parameter the box does not hold");
-    }
-    Ok(out)
+    bounds::select(boxed, &keep).context("--params")
 }
 
-/// A model's box from `--box FILE`: its parameters by the table's names and domains.
-fn read_box(path: &Path, table: &neolung::models::table::Table) -> Result<Vec<(String, f64, f64)>> {
-    read_box_rows(path, |name| {
-        let row = &table.rows()[table.index(name)?];
-        Ok((row.name.to_string(), row.domain))
-    })
-}
-
-/// `name,lower,upper` rows (a first row `name,lower,upper` is a header; `#` starts a comment line),
-/// each name resolved by `param` to its canonical name and domain, each bound in the domain and
-/// lower < upper, no name twice.
-pub(super) fn read_box_rows(
-    path: &Path,
-    param: impl Fn(&str) -> Result<(String, Domain)>,
-) -> Result<Vec<(String, f64, f64)>> {
+/// The box of `--box FILE`, each name resolved by `resolve` (see [`bounds::parse`]).
+pub(super) fn read_box(path: &Path, resolve: &bounds::Resolve<'_>) -> Result<Bounds> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
-    let mut out: Vec<(String, f64, f64)> = Vec::new();
-    let mut first_row = true;
-    for (n, line) in text.lines().enumerate() {
-        let at = || format!("{file}, line {}", n + 1);
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-        if line.trim().is_empty() || line.trim_start().starts_with('#') {
-            continue;
-        }
-        let first = std::mem::replace(&mut first_row, false);
-        if first
-            && cells
-                .first()
-                .is_some_and(|c| c.eq_ignore_ascii_case("name"))
-        {
-            continue;
-        }
-        let [name, lo, hi] = cells[..] else {
-            bail!("{}: expected name,lower,upper", at());
-        };
-        let (name, domain) = param(name).with_context(at)?;
-        let number = |s: &str| -> Result<f64> {
-            (s.parse::<f64>().ok().filter(|v| v.is_finite()))
-                .with_context(|| format!("{}: '{s}' is not a finite number", at()))
-        };
-        let (lo, hi) = (number(lo)?, number(hi)?);
-        if lo >= hi || !domain.contains(lo) || !domain.contains(hi) {
-            bail!(
-                "{}: {name} needs lower < upper, both {}",
-                at(),
-                domain.describe()
-            );
-        }
-        if out.iter().any(|(m, ..)| *m == name) {
-            bail!("{}: {name} is listed twice", at());
-        }
-        out.push((name, lo, hi));
-    }
-    if out.is_empty() {
-        bail!("{file}: no parameter rows");
-    }
-    Ok(out)
+    Ok(bounds::parse(&text, &file, resolve)?)
 }
 
 /// The screening methods of `--method`: Morris and Sobol' (values only).

@@ -8,13 +8,11 @@
 use super::gsa::ScenarioResults;
 use anyhow::{Context, Result, bail};
 use neolung::fsutil::write_atomic;
-use neolung::gsa::model::ModelQuantities;
 use neolung::gsa::runs::{self, Record, Runs};
 use neolung::gsa::{Plan, PointFailure};
 use neolung::ident::Analysis;
-use neolung::models::lung::LungModel;
 use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::{BreathQuantities, LocalAnalysis, setup};
+use neolung::models::lung::gsa::{LocalAnalysis, LungQuantities, setup, setup_bounds};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::SimConfig;
 use neolung::shard::Shard;
@@ -76,7 +74,7 @@ impl Line {
 /// One scenario's designs and the runs in so far.
 pub(super) struct ScenarioSweep {
     scenario: Scenario,
-    quantities: ModelQuantities<LungModel, BreathQuantities, 4>,
+    quantities: LungQuantities,
     space: neolung::gsa::Space,
     runs: Runs,
     local: Option<(LocalAnalysis, Vec<Vec<f64>>)>,
@@ -86,11 +84,15 @@ pub(super) struct ScenarioSweep {
 impl ScenarioSweep {
     pub fn new(cfg: &SweepConfig, scenario: Scenario, sim: &SimConfig) -> Result<ScenarioSweep> {
         let wrt = cfg.wrt()?;
-        let (mut space, quantities) = setup(scenario, &wrt, cfg.range, sim)?;
-        if let Some(bounds) = &cfg.bounds {
-            let (lower, upper): (Vec<f64>, Vec<f64>) = bounds.iter().copied().unzip();
-            space = neolung::gsa::Space::uniform(&cfg.params, &lower, &upper)?;
-        }
+        let (space, quantities) = match &cfg.bounds {
+            Some(bounds) => {
+                let rows = (cfg.params.iter().zip(bounds))
+                    .map(|(n, &(lo, hi))| (n.clone(), lo, hi))
+                    .collect();
+                setup_bounds(scenario, &rows, sim)?
+            }
+            None => setup(scenario, &wrt, cfg.range, sim)?,
+        };
         let runs = Runs::new(&space, &cfg.plan)?;
         let local = match cfg.local_points {
             Some(m) => {

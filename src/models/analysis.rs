@@ -314,8 +314,7 @@ pub fn fit<M: Catalogued<N>, const N: usize>(
     Ok(Fitted { result, spec, data })
 }
 
-/// A screening's box: `(name, lower, upper)` per varied parameter.
-pub type Bounds = Vec<(String, f64, f64)>;
+pub use super::bounds::Bounds;
 
 /// Screens the breath quantities of breath 5 of `model` over `bounds` by `plan` (Morris and
 /// Sobol': values only). `tick` counts the runs.

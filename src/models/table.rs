@@ -221,6 +221,26 @@ impl Table {
             })
     }
 
+    /// Parameter `name` as a box may vary it: its table spelling and its domain
+    /// (a resolver for [`bounds`](super::bounds)).
+    ///
+    /// ```
+    /// use neolung::models::table::Domain;
+    /// use neolung::models::taa;
+    /// assert_eq!(taa::table().bound_param("amus").unwrap(), ("Amus".to_string(), Domain::NonNegative));
+    /// ```
+    pub fn bound_param(&self, name: &str) -> Result<(String, Domain), super::bounds::ParamRefused> {
+        let i = self.index(name)?;
+        let row = self
+            .rows
+            .get(i)
+            .ok_or_else(|| ModelError::UnknownParameter {
+                name: name.to_string(),
+                known: self.names().join(" "),
+            })?;
+        Ok((row.name.to_string(), row.domain))
+    }
+
     /// The positions of the analysed parameters, in table order.
     ///
     /// ```

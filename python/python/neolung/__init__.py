@@ -490,24 +490,34 @@ def gsa(scenario: str, method: str = "sobol", samples: int = 256, trajectories: 
     ``method`` ``"sobol"`` (N = ``samples`` rows, a power of two), ``"morris"``
     (``trajectories``), ``"dgsm"`` (``samples`` points), a comma-separated list or ``"all"``.
     As ``neolung gsa --json``; the same ``seed`` gives the same numbers on any thread count.
-    ``model="foster"`` or ``"taa"``: breath 5's quantities (with the phase angle for ``taa``)
-    over the model's own box (``taa``: its authors') or ``box`` ({name: (lower, upper)}), by
-    ``"morris"`` (with ``levels``) or ``"sobol"``."""
+    ``box`` ({name: (lower, upper)}, the model's units) replaces the range; ``params`` then
+    selects from it. ``levels``: the Morris grid's (even). ``model="foster"`` or ``"taa"``:
+    breath 5's quantities (with the phase angle for ``taa``) over the model's own box
+    (``taa``: its authors') or ``box``, by ``"morris"`` or ``"sobol"``."""
     if model.strip() != "lung" and tuple(range) != (0.5, 1.5):
         raise ValueError("range applies to model 'lung'; give models 'foster' and 'taa' a box=")
     p = params if isinstance(params, str) else ",".join(params)
     if model.strip() != "lung":
-        bounds = [(k, float(v[0]), float(v[1])) for k, v in box.items()] if box else None
         keep = None if p.strip() == "all" else [n.strip() for n in p.split(",") if n.strip()]
         raw = json.loads(_neolung.model_gsa(model, scenario, method, samples, trajectories,
-                                            bootstrap, levels, bounds, keep, seed))
+                                            bootstrap, levels, _bounds(box), keep, seed))
         return GsaResult(raw)
-    if box is not None or levels != 4:
-        raise ValueError("box and levels: from the command line for model 'lung' "
-                         "(`neolung gsa --box FILE --levels P`)")
+    if box is not None and tuple(range) != (0.5, 1.5):
+        raise ValueError("give either range or box, not both")
     raw = json.loads(_neolung.gsa(scenario, method, samples, trajectories, bootstrap, p,
-                                  tuple(range), seed))
+                                  tuple(range), seed, levels, _bounds(box)))
     return GsaResult(raw)
+
+
+def _bounds(box: Optional[Mapping[str, Tuple[float, float]]]) -> Optional[List[Tuple[str, float, float]]]:
+    if box is None:
+        return None
+    out = []
+    for k, v in box.items():
+        if isinstance(v, (str, bytes)) or len(v) != 2:
+            raise ValueError(f"box[{k!r}]: a pair (lower, upper), not {v!r}")
+        out.append((str(k), float(v[0]), float(v[1])))
+    return out
 
 
 def design(candidates: PathLike, criterion: str = "d") -> Dict[str, Any]:

@@ -19,6 +19,8 @@ use super::simulation::{SimConfig, SimulationError};
 use crate::gsa::model::{Functional, ModelQuantities, extreme, window};
 use crate::gsa::{GsaError, PointFailure, Space};
 use crate::model::{ParametricModel, SolveError, solve};
+use crate::models::bounds::{Bounds, ParamRefused};
+use crate::models::table::Domain;
 use num_dual::DualNum;
 
 /// The quantities, in order: tidal volume V_T = max V_A − min V_A (ml), end-expiratory lung
@@ -163,7 +165,62 @@ pub fn setup(
     wrt: &[SensParam],
     range: (f64, f64),
     cfg: &SimConfig,
-) -> Result<(Space, ModelQuantities<LungModel, BreathQuantities, 4>), SetupError> {
+) -> Result<(Space, LungQuantities), SetupError> {
+    let (nominal_x, q) = quantities(scenario, wrt, cfg)?;
+    let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
+    Ok((Space::around(&names, &nominal_x, range)?, q))
+}
+
+/// The lung quantities of `scenario` over a box given by its bounds (each name one of the 20
+/// analysed or `Pel0`, as [`bound_param`] resolves it; see [`bounds`](crate::models::bounds)).
+///
+/// ```
+/// use neolung::models::lung::gsa::{bound_param, setup_bounds};
+/// use neolung::models::lung::scenario::Scenario;
+/// use neolung::models::lung::simulation::SimConfig;
+/// use neolung::models::bounds;
+/// let b = bounds::check([("amus".to_string(), 1.0, 2.5)], &bound_param).unwrap();
+/// let (space, _) = setup_bounds(Scenario::HighNone, &b, &SimConfig::default()).unwrap();
+/// assert_eq!((space.names[0].as_str(), space.lower[0], space.upper[0]), ("Amus", 1.0, 2.5));
+/// ```
+pub fn setup_bounds(
+    scenario: Scenario,
+    bounds: &Bounds,
+    cfg: &SimConfig,
+) -> Result<(Space, LungQuantities), SetupError> {
+    let names: Vec<&str> = bounds.iter().map(|(n, ..)| n.as_str()).collect();
+    let wrt = SensParam::parse_list(&names.join(","))
+        .map_err(|e| SetupError::Gsa(GsaError::Invalid(e.to_string())))?;
+    let (_, q) = quantities(scenario, &wrt, cfg)?;
+    let lower: Vec<f64> = bounds.iter().map(|b| b.1).collect();
+    let upper: Vec<f64> = bounds.iter().map(|b| b.2).collect();
+    Ok((Space::uniform(&names, &lower, &upper)?, q))
+}
+
+/// A lung parameter a box may vary: one of the 20 analysed (with its domain) or `Pel0`.
+///
+/// ```
+/// use neolung::models::lung::gsa::bound_param;
+/// use neolung::models::table::Domain;
+/// assert_eq!(bound_param("ks").unwrap(), ("Ks".to_string(), Domain::Negative));
+/// assert!(bound_param("TLC").is_err()); // fixed, not analysed
+/// ```
+pub fn bound_param(name: &str) -> Result<(String, Domain), ParamRefused> {
+    Ok(match SensParam::parse(name)? {
+        SensParam::Param(id) => (id.name().to_string(), id.info().domain),
+        p @ SensParam::InitialPel => (p.to_string(), Domain::Positive),
+    })
+}
+
+/// The lung's breath quantities as a function of the parameters `wrt`.
+pub type LungQuantities = ModelQuantities<LungModel, BreathQuantities, 4>;
+
+/// The quantities of `scenario` in `wrt` and the nominal values of `wrt`.
+fn quantities(
+    scenario: Scenario,
+    wrt: &[SensParam],
+    cfg: &SimConfig,
+) -> Result<(Vec<f64>, LungQuantities), SetupError> {
     let model_err = |source| SetupError::Model { scenario, source };
     let model = LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel)
         .map_err(model_err)?
@@ -177,11 +234,9 @@ pub fn setup(
     let functional = BreathQuantities::new(breath, ANALYSIS_WINDOW, &times, &nominal.observables);
     let values = model.parameter_values();
     let idx = SensParam::indices(wrt);
-    let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
     let nominal_x: Vec<f64> = idx.iter().filter_map(|&i| values.get(i).copied()).collect();
-    let space = Space::around(&names, &nominal_x, range)?;
     let q = ModelQuantities::new(model, idx, times, functional, cfg.solver.clone())?;
-    Ok((space, q))
+    Ok((nominal_x, q))
 }
 
 /// The paper's local analysis (ranking and SVD/QR subset of Ŝ) repeated at Latin-hypercube
