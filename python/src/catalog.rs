@@ -4,7 +4,9 @@
 
 use crate::analysis::{plan, text};
 use crate::errors;
+use crate::fitting::profiles_json;
 use crate::model::{Parts, Sensitivities, method, times, tolerances};
+use neolung::fit::profile::ProfileOptions;
 use neolung::fit::{JacobianKind, Noise, Observations};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel, solve};
 use neolung::models::analysis::{self, FitData, Start};
@@ -362,7 +364,7 @@ impl CatalogModel {
     }
 
     /// Fits `params` to a CSV file (`data`), columns (`columns`: `t` and the observables), or
-    /// (neither) pseudo-data with `noise` and `seed`; JSON as `fit --model M --json`.
+    /// (neither) pseudo-data with `noise` and `seed`; the fit, whose JSON is `fit --model M --json`.
     #[pyo3(signature = (params, data = None, columns = None, jacobian = "ad", start = None, noise = 0.01, noise_kind = "additive", seed = 2019))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
@@ -376,7 +378,7 @@ impl CatalogModel {
         noise: f64,
         noise_kind: &str,
         seed: u64,
-    ) -> PyResult<String> {
+    ) -> PyResult<CatalogFit> {
         let jacobian = match jacobian {
             "ad" => JacobianKind::Ad,
             "fd" => JacobianKind::Fd,
@@ -413,9 +415,51 @@ impl CatalogModel {
             let f = py
                 .detach(|| analysis::fit(m, &fitted, &data, jacobian, start, &self.solver))
                 .map_err(|e| errors::value(e.to_string()))?;
-            model_json::fit(table_name(m), s, &f)
+            (model_json::fit(table_name(m), s, &f), f)
         });
-        text(&v)
+        Ok(CatalogFit {
+            inst: self.inst.clone(),
+            json: v.0,
+            fitted: v.1,
+        })
+    }
+}
+
+/// A fit of `foster` or `taa`, kept with what its profiles re-fit.
+#[pyclass(frozen, module = "neolung._neolung")]
+pub struct CatalogFit {
+    inst: Instance,
+    fitted: analysis::Fitted,
+    json: serde_json::Value,
+}
+
+#[pymethods]
+impl CatalogFit {
+    /// The command line's `fit --model M --json` object, as JSON text.
+    fn to_json(&self) -> PyResult<String> {
+        text(&self.json)
+    }
+
+    /// The fit's warnings as sentences (correlated pairs, estimates on a bound, a singular JᵀJ).
+    fn warnings(&self) -> Vec<String> {
+        (self.fitted.result.warnings.iter())
+            .map(ToString::to_string)
+            .collect()
+    }
+
+    /// Profile likelihoods of `params` (default: every fitted parameter), as
+    /// `profile --model M --json` (`{convention, threshold, profiles}`) JSON text.
+    #[pyo3(signature = (params = None))]
+    fn profile(&self, py: Python<'_>, params: Option<Vec<String>>) -> PyResult<String> {
+        let out = with!(&self.inst, m => {
+            let which = match &params {
+                Some(p) => table_of(m).parse_list(&p.join(",")).map_err(errors::value)?,
+                None => Vec::new(),
+            };
+            py.detach(|| analysis::profile(m, &self.fitted, &which, &ProfileOptions::default()))
+                .map_err(|e| errors::value(e.to_string()))?
+        });
+        profiles_json(&out)
     }
 }
 

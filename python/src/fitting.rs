@@ -288,7 +288,7 @@ fn profiled(result: &FitResult, among: usize, names: Option<Vec<String>>) -> PyR
     Ok(out)
 }
 
-fn profiles_json(profiles: &[Profile]) -> PyResult<String> {
+pub(crate) fn profiles_json(profiles: &[Profile]) -> PyResult<String> {
     let mut v = json::with_profiles(Value::Null, profiles);
     if let Some(o) = v.as_object_mut() {
         o.remove("fit");

@@ -92,8 +92,23 @@ def test_a_recording_fits_alike_as_file_dict_and_dataframe(cli, tmp_path):
         assert f.estimate["Amus"] == pytest.approx(fits[0].estimate["Amus"], rel=1e-12)
     with pytest.raises(ValueError, match="no column 'Ppl'"):
         m.fit({"t": cols["t"], "Vdot": cols["Vdot"]}, params=["Amus"])
-    with pytest.raises(ValueError, match="profiles"):
-        fits[0].profile()
+    # A parameter that was not fitted has no profile.
+    with pytest.raises(ValueError, match="RR is not fitted"):
+        fits[0].profile("RR")
+
+
+def test_profiles_equal_the_clis_and_bracket_the_estimate(cli):
+    args = ["--model", "taa", "--scenario", "baseline", "--params", "Amus,Pfrac", "--noise",
+            "0.01", "--seed", "3", "--profile-params", "Pfrac"]
+    expect = run_json(cli, "profile", *args)["profiles"][0]
+    f = neolung.Model("baseline", model="taa").pseudo_fit(["Amus", "Pfrac"], noise=0.01, seed=3)
+    p = f.profile("pfrac")["Pfrac"]
+    assert p.interval == pytest.approx((expect["profile_low"], expect["profile_high"]), rel=1e-10)
+    lo, hi = p.interval
+    est, se = f.estimate["Pfrac"], f.std_error["Pfrac"]
+    assert lo < est < hi
+    # Nearly linear here: the profile interval is close to Wald's ±1.96 SE.
+    assert hi - lo == pytest.approx(2 * 1.959964 * se, rel=0.05)
 
 
 def test_gsa_with_a_box_and_levels_equals_the_cli(cli, tmp_path):

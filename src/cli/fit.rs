@@ -185,17 +185,11 @@ fn check_level(level: f64) -> Result<()> {
 
 pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
     if let Some(m) = super::models::named(&a.model)? {
-        if profile {
-            bail!("neolung profile applies to --model lung only");
-        }
         let lung = [
             "problem",
             "window",
             "initial_pel",
             "solver",
-            "profile",
-            "profile_params",
-            "plot",
             "breathing",
             "waveform",
             "inspiratory_fraction",
@@ -203,7 +197,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
             "config",
         ];
         super::models::lung_only(given, &lung, &a.model)?;
-        return super::models::cmd_fit(m, &a, given, &super::tolerance_options(&a.tol)?);
+        return super::models::cmd_fit(m, &a, given, &super::tolerance_options(&a.tol)?, profile);
     }
     let uses = [
         "scenario",

@@ -11,6 +11,7 @@ use super::sens::{IdentifyArgs, SensitivityArgs, parse_method};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use clap::parser::ValueSource;
+use neolung::fit::profile::ProfileOptions;
 use neolung::fit::{JacobianKind, Noise};
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, morris, sobol};
@@ -336,6 +337,7 @@ pub(super) fn cmd_fit(
     a: &FitArgs,
     given: Option<&ArgMatches>,
     opts: &Options,
+    profile: bool,
 ) -> Result<()> {
     let typed = given.is_some_and(|g| g.value_source("params") == Some(ValueSource::CommandLine));
     if !typed {
@@ -343,76 +345,120 @@ pub(super) fn cmd_fit(
             "name the fitted parameters with --params (for example a subset `neolung identify --model NAME` selects)"
         );
     }
-    with_model!(m, fit_with(a, opts))
+    with_model!(m, fit_with(a, opts, profile))
 }
 
-fn fit_with<M: Catalogued<N>, const N: usize>(a: &FitArgs, opts: &Options) -> Result<()> {
+fn fit_with<M: Catalogued<N>, const N: usize>(
+    a: &FitArgs,
+    opts: &Options,
+    profile: bool,
+) -> Result<()> {
     let s = one_scenario::<M, N>(a.scenario.as_deref())?;
     let model: M = instance(s, &a.set)?;
-    let fitted = M::table().parse_list(&a.params)?;
+    let table = M::table();
+    let fitted = table.parse_list(&a.params)?;
     let jacobian = match a.jacobian.as_str() {
         "ad" => JacobianKind::Ad,
         "fd" => JacobianKind::Fd,
         other => bail!("unknown --jacobian '{other}': ad or fd"),
     };
-    let data = match &a.data {
-        Some(path) => {
-            let file = path.display().to_string();
-            let text =
-                std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
-            let obs = model.observable_names();
-            FitData::Recorded(analysis::observations_from_csv(
-                &file,
-                &text,
-                &obs,
-                model.window(),
-            )?)
+    let profiled = match (profile || a.profile, &a.profile_params) {
+        (true, Some(list)) => Some(table.parse_list(list).context("--profile-params")?),
+        (true, None) => Some(Vec::new()),
+        (false, _) if a.plot.is_some() || a.profile_params.is_some() => {
+            bail!("--plot and --profile-params need --profile (or `neolung profile`)")
         }
-        None => {
-            let noise = match a.noise_kind.as_str() {
-                "additive" => Noise::Additive,
-                "proportional" => Noise::Proportional,
-                other => bail!("unknown --noise-kind '{other}': additive or proportional"),
-            };
-            if !(a.noise.is_finite() && a.noise >= 0.0) {
-                bail!("--noise {} must be a finite level ≥ 0", a.noise);
-            }
-            FitData::Pseudo {
-                level: a.noise,
-                noise,
-                seed: a.seed,
-            }
-        }
+        (false, _) => None,
     };
+    let data = fit_data(a, &model)?;
+    let f = analysis::fit(
+        &model,
+        &fitted,
+        &data,
+        jacobian,
+        fit_start::<M, N>(a)?,
+        opts,
+    )?;
+    let profiles = match profiled {
+        Some(which) => {
+            let pb = progress(1, "profiles");
+            let out = analysis::profile(&model, &f, &which, &ProfileOptions::default())?;
+            pb.finish_and_clear();
+            if let Some(stem) = &a.plot {
+                super::fit::save_profiles(stem, &out, &f.result)?;
+            }
+            Some(out)
+        }
+        None => None,
+    };
+    if a.json {
+        let mut v = model_json::fit(M::NAME, s, &f);
+        if let Some(p) = &profiles {
+            v = neolung::report::json::with_profiles(v, p);
+        }
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    print_fit::<M, N>(s, &f);
+    if let Some(p) = &profiles {
+        super::fit::print_profiles(p);
+    }
+    Ok(())
+}
+
+/// The data of `fit --model`: `--data FILE` or pseudo-data (`--noise`, `--noise-kind`, `--seed`).
+fn fit_data<M: Catalogued<N>, const N: usize>(a: &FitArgs, model: &M) -> Result<FitData> {
+    if let Some(path) = &a.data {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
+        let obs = model.observable_names();
+        let window = model.window();
+        let rec = analysis::observations_from_csv(&file, &text, &obs, window)?;
+        return Ok(FitData::Recorded(rec));
+    }
+    let noise = match a.noise_kind.as_str() {
+        "additive" => Noise::Additive,
+        "proportional" => Noise::Proportional,
+        other => bail!("unknown --noise-kind '{other}': additive or proportional"),
+    };
+    if !(a.noise.is_finite() && a.noise >= 0.0) {
+        bail!("--noise {} must be a finite level ≥ 0", a.noise);
+    }
+    Ok(FitData::Pseudo {
+        level: a.noise,
+        noise,
+        seed: a.seed,
+    })
+}
+
+/// `--start`: `nominal` (the default with `--data`) or `perturbed` (with pseudo-data).
+fn fit_start<M: Catalogued<N>, const N: usize>(a: &FitArgs) -> Result<Start> {
     let default_start = if a.data.is_some() {
         "nominal"
     } else {
         "perturbed"
     };
-    let start = match a.start.as_deref().unwrap_or(default_start).trim() {
+    Ok(match a.start.as_deref().unwrap_or(default_start).trim() {
         "nominal" => Start::Nominal,
         "perturbed" => Start::Perturbed(a.seed),
         other => bail!(
             "--start '{other}' with --model {}: nominal or perturbed",
             M::NAME
         ),
-    };
-    let f = analysis::fit(&model, &fitted, &data, jacobian, start, opts)?;
+    })
+}
+
+fn print_fit<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, f: &analysis::Fitted) {
     let (r, spec, data) = (&f.result, &f.spec, &f.data);
-    if a.json {
-        let v = model_json::fit(M::NAME, s, &f);
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
+    let state = if r.converged {
+        "converged"
+    } else {
+        "not converged"
+    };
     println!(
-        "{} {}: {} ({} iterations, cost {:.6e}, σ {:.4e}, {} samples)",
+        "{} {}: {state} ({} iterations, cost {:.6e}, σ {:.4e}, {} samples)",
         M::NAME,
         s.name,
-        if r.converged {
-            "converged"
-        } else {
-            "not converged"
-        },
         r.iterations,
         r.cost,
         r.sigma,
@@ -432,7 +478,6 @@ fn fit_with<M: Catalogued<N>, const N: usize>(a: &FitArgs, opts: &Options) -> Re
     for w in &r.warnings {
         println!("  warning: {w}");
     }
-    Ok(())
 }
 
 // ---- gsa ----

@@ -18,6 +18,7 @@
 
 use super::catalogue::{Catalogued, Screen};
 use super::table::ScenarioDef;
+use crate::fit::profile::{Profile, ProfileOptions};
 use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations};
 use crate::gsa::{self, GsaError, Plan, Results, Space};
 use crate::ident::{self, Analysis, Combined, IdentError};
@@ -312,6 +313,57 @@ pub fn fit<M: Catalogued<N>, const N: usize>(
     spec.truth_known = truth_known;
     let result = fit::fit(model, &spec, &data)?;
     Ok(Fitted { result, spec, data })
+}
+
+/// Profile likelihoods of a fit of `model` ([`fit`]), one per parameter at the table positions
+/// `which` (each fitted; every fitted parameter if `which` is empty): the profiled parameter
+/// held on its path, the others re-fitted ([`fit::profile::profile`]).
+///
+/// ```
+/// use neolung::fit::{JacobianKind, Noise};
+/// use neolung::fit::profile::ProfileOptions;
+/// use neolung::models::analysis::{FitData, Start, fit, profile};
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let p = Foster::table().parse_list("Amus,k").unwrap();
+/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive, seed: 2 };
+/// let f = fit(&m, &p, &data, JacobianKind::Ad, Start::Nominal, &Default::default()).unwrap();
+/// let opts = ProfileOptions { target_points: 5, max_points: 20, ..Default::default() };
+/// let amus = profile(&m, &f, &p[..1], &opts).unwrap();
+/// let (lo, hi) = (amus[0].profile_low.unwrap(), amus[0].profile_high.unwrap());
+/// assert!(lo < f.result.params[0].estimate && f.result.params[0].estimate < hi);
+/// assert!(profile(&m, &f, &Foster::table().parse_list("RR").unwrap(), &opts).is_err()); // not fitted
+/// ```
+pub fn profile<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    fitted: &Fitted,
+    which: &[usize],
+    opts: &ProfileOptions,
+) -> Result<Vec<Profile>, AnalysisError> {
+    let among = &fitted.spec.fitted;
+    let positions = if which.is_empty() {
+        (0..among.len()).collect()
+    } else {
+        let rows = M::table().rows();
+        let name = |i: usize| rows.get(i).map_or("?", |r| r.name);
+        (which.iter())
+            .map(|&i| {
+                among.iter().position(|&k| k == i).ok_or_else(|| {
+                    let names: Vec<&str> = among.iter().map(|&k| name(k)).collect();
+                    FitError::Invalid(format!(
+                        "{} is not fitted, so it has no profile (fitted: {})",
+                        name(i),
+                        names.join(", ")
+                    ))
+                })
+            })
+            .collect::<Result<Vec<usize>, FitError>>()?
+    };
+    let (spec, data, result) = (&fitted.spec, &fitted.data, &fitted.result);
+    Ok(fit::profile::profile(
+        model, spec, data, result, &positions, opts,
+    )?)
 }
 
 pub use super::bounds::Bounds;

@@ -217,6 +217,110 @@ fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
     assert!(status.contains("integration failed"), "{status}");
 }
 
+/// A foster recording of treated-cpap2 at A_mus 2.2: its simulated V̇ and P_pl with a
+/// deterministic ripple (a residual that is not the model's), in `dir/rec.csv`.
+fn rippled_recording(dir: &std::path::Path) -> std::path::PathBuf {
+    let sim = dir.join("sim.csv");
+    let (code, _, stderr) = neolung(&[
+        "simulate",
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap2",
+        "--set",
+        "Amus=2.2",
+        "--csv",
+        sim.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let c = columns(&std::fs::read_to_string(&sim).unwrap());
+    let (t, q, p) = (numbers(&c, "t"), numbers(&c, "Vdot"), numbers(&c, "Ppl"));
+    let mut rec = String::from("t,Vdot,Ppl\n");
+    for i in 0..t.len() {
+        let (dq, dp) = (0.4 * (37.0 * t[i]).sin(), 0.03 * (53.0 * t[i]).cos());
+        rec.push_str(&format!("{},{},{}\n", t[i], q[i] + dq, p[i] + dp));
+    }
+    let data = dir.join("rec.csv");
+    std::fs::write(&data, rec).unwrap();
+    data
+}
+
+#[test]
+fn foster_profile_points_are_fits_with_the_profiled_parameter_held() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = rippled_recording(dir.path());
+    let data = data.to_str().unwrap();
+    let base = [
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap2",
+        "--data",
+        data,
+        "--json",
+    ];
+    let with = |extra: &[&str]| json(&[&["fit"][..], &base, extra].concat());
+    let v = with(&[
+        "--params",
+        "Amus,k",
+        "--profile",
+        "--profile-params",
+        "amus",
+    ]);
+    let profiles = v["profiles"].as_array().unwrap();
+    assert_eq!(profiles.len(), 1);
+    let p = &profiles[0];
+    assert_eq!(p["name"], "Amus");
+    let est = v["fit"]["params"][0]["estimate"].as_f64().unwrap();
+    let (lo, hi) = (
+        p["profile_low"].as_f64().unwrap(),
+        p["profile_high"].as_f64().unwrap(),
+    );
+    assert!(lo < est && est < hi, "{lo} < {est} < {hi}");
+    // Each side's outermost point, re-fitted independently: k alone, with A_mus set to the
+    // point's value, reaches the profile's cost and k.
+    let points = p["points"].as_array().unwrap();
+    let value = |q: &Value| q["value"].as_f64().unwrap();
+    let lowest = points
+        .iter()
+        .min_by(|a, b| value(a).total_cmp(&value(b)))
+        .unwrap();
+    let highest = points
+        .iter()
+        .max_by(|a, b| value(a).total_cmp(&value(b)))
+        .unwrap();
+    for q in [lowest, highest] {
+        let set = format!("Amus={:?}", value(q));
+        let r = with(&["--params", "k", "--set", &set]);
+        let (cost, k) = (
+            r["cost"].as_f64().unwrap(),
+            r["params"][0]["estimate"].as_f64().unwrap(),
+        );
+        let (pc, pk) = (
+            q["cost"].as_f64().unwrap(),
+            q["others"]["k"].as_f64().unwrap(),
+        );
+        assert!(
+            (cost - pc).abs() <= 1e-6 * pc,
+            "A_mus {set}: cost {cost} vs profile {pc}"
+        );
+        assert!(
+            (k - pk).abs() <= 1e-4 * pk,
+            "A_mus {set}: k {k} vs profile {pk}"
+        );
+    }
+    // `neolung profile` is the same; a parameter not fitted has no profile.
+    let (code, _, err) = neolung(
+        &[
+            &["profile"][..],
+            &base,
+            &["--params", "Amus", "--profile-params", "k"],
+        ]
+        .concat(),
+    );
+    assert!(code != 0 && err.contains("k is not fitted"), "{err}");
+}
+
 #[test]
 fn foster_fits_a_recording_of_its_observables() {
     let dir = tempfile::tempdir().unwrap();

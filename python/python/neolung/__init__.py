@@ -166,8 +166,7 @@ class FitResult:
         self.converged: bool = bool(raw["converged"])
         self.status: str = raw["status"]
         self.iterations: int = raw["iterations"]
-        self.warnings: List[str] = (list(handle.warnings()) if handle is not None
-                                    else [str(w) for w in raw.get("warnings", [])])
+        self.warnings: List[str] = list(handle.warnings())
 
     def to_dict(self) -> Dict[str, Any]:
         """The command line's ``fit --json`` object."""
@@ -186,8 +185,6 @@ class FitResult:
     def profile(self, params: Union[None, str, Iterable[str]] = None) -> Dict[str, Profile]:
         """Profile likelihoods of ``params`` (default: every fitted parameter; the mechanics of a
         breath-by-breath fit), re-fitting the others at each point. A dict by name."""
-        if self._handle is None:
-            raise ValueError("profiles are computed for model 'lung' fits")
         raw = json.loads(self._handle.profile(_names(params)))
         return {p["name"]: Profile(p, self.names, self.sigma, self.cost) for p in raw["profiles"]}
 
@@ -377,7 +374,7 @@ class Model:
             else:
                 got = {str(k): np.asarray(v, dtype=float) for k, v in dict(data).items()}
             raw = self._m.fit(names, columns={c: got[c].tolist() for c in cols if c in got}, **kw)
-        return FitResult(json.loads(raw), None)
+        return FitResult(json.loads(raw.to_json()), raw)
 
     def pseudo_fit(self, params: Union[str, Iterable[str]], noise: float = 0.01,
                    seed: int = 2019, noise_kind: str = "additive", jacobian: str = "ad",
@@ -387,9 +384,9 @@ class Model:
         if self.model == "lung":
             raise ValueError("pseudo_fit() is for models 'foster' and 'taa'; the lung's "
                              "pseudo-data study is `neolung study`")
-        raw = self._m.fit(_names(params), jacobian=jacobian, start=start, noise=noise,
-                          noise_kind=noise_kind, seed=seed)
-        return FitResult(json.loads(raw), None)
+        handle = self._m.fit(_names(params), jacobian=jacobian, start=start, noise=noise,
+                             noise_kind=noise_kind, seed=seed)
+        return FitResult(json.loads(handle.to_json()), handle)
 
     def __repr__(self) -> str:
         return f"Model({self.scenario!r}, model={self.model!r})"
