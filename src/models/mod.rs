@@ -9,7 +9,8 @@
 //! | `taa` | [`taa`] | 5 | thoraco-abdominal asynchrony: rib cage, abdomen, phase angle |
 //!
 //! [`table`] gives every model's parameter table and scenarios one form, [`breaths`] the
-//! per-breath quantities, [`bounds`] a screening's box checked once for every model and front,
+//! per-breath quantities, [`balance`] the static balance every solve starts from, [`bounds`] a
+//! screening's box checked once for every model and front,
 //! [`catalogue`] what the command line needs to run a model by name.
 //!
 //! ```
@@ -18,6 +19,7 @@
 //! ```
 
 pub mod analysis;
+pub mod balance;
 pub mod bounds;
 pub mod breaths;
 pub mod catalogue;

@@ -14,6 +14,7 @@
 //! assert!(out.va > 23.0); // above RV
 //! ```
 
+use crate::models::balance::{self, RootError};
 use crate::models::lung::params::{N_PARAMS, ParamId, ParamSet};
 use crate::models::physiology;
 use crate::scalar::Scalar;
@@ -585,8 +586,8 @@ pub struct Frc {
 #[error("FRC static balance P_el + P_cw = 0 has no solution: {0}")]
 pub struct FrcError(pub String);
 
-/// Solves the static balance `P_el + P_cw(V_A(P_el)) = 0` for P_el by a bracketed, safeguarded
-/// Newton iteration (bisection whenever Newton leaves the bracket).
+/// Solves the static balance `P_el + P_cw(V_A(P_el)) = 0` for P_el by the bracketed, safeguarded
+/// Newton iteration of [`models::balance`](crate::models::balance).
 ///
 /// ```
 /// use neolung::models::lung::model::{frc, ModelParams};
@@ -601,61 +602,24 @@ pub fn frc(p: &ModelParams<f64>) -> Result<Frc, FrcError> {
         Some((pel + pcw, 1.0 + slope * ca))
     };
     // Lower end: just above the pressure where V_A reaches RV (P_cw → −∞ there).
-    let mut lo = 1e-9;
-    let mut hi = 1.0;
-    match g(lo) {
-        Some((v, _)) if v < 0.0 => {}
-        _ => {
-            return Err(FrcError(
+    let root = balance::solve(g, 1e-9, 1.0, |x| 1e-14 * (1.0 + x.abs())).map_err(|e| {
+        FrcError(match e {
+            RootError::NotNegative { .. } => {
                 "no negative balance near P_el = 0 (V_A(0+) must exceed RV); check beta, gamma, k"
-                    .to_string(),
-            ));
-        }
-    }
-    let mut expansions = 0;
-    loop {
-        match g(hi) {
-            Some((v, _)) if v > 0.0 => break,
-            Some(_) => {
-                lo = hi;
-                hi *= 2.0;
+                    .to_string()
             }
-            None => {
-                return Err(FrcError(format!(
-                    "chest-wall curve undefined at P_el = {hi}"
-                )));
+            RootError::UndefinedWidening { at } => {
+                format!("chest-wall curve undefined at P_el = {at}")
             }
-        }
-        expansions += 1;
-        if expansions > 60 {
-            return Err(FrcError("no bracket found up to P_el = 1e18".into()));
-        }
-    }
-    let mut x = 0.5 * (lo + hi);
-    for it in 1..=200 {
-        let (v, dv) = g(x).ok_or_else(|| FrcError(format!("undefined at P_el = {x}")))?;
-        if v.abs() <= 1e-14 * (1.0 + x.abs()) || (hi - lo) <= 4.0 * f64::EPSILON * x.abs() {
-            let (va, _) = lung_volume(p, x);
-            return Ok(Frc {
-                frc_ml: va,
-                pel: x,
-                residual: v.abs(),
-                iterations: it,
-            });
-        }
-        if v < 0.0 {
-            lo = x;
-        } else {
-            hi = x;
-        }
-        let newton = x - v / dv;
-        x = if dv > 0.0 && newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
-    }
-    Err(FrcError("no convergence in 200 iterations".into()))
+            other => other.to_string(),
+        })
+    })?;
+    Ok(Frc {
+        frc_ml: lung_volume(p, root.x).0,
+        pel: root.x,
+        residual: root.residual,
+        iterations: root.iterations,
+    })
 }
 
 /// The static balance in scalar `D`: P_el and V_A (FRC) there, with exact derivatives with
@@ -686,13 +650,12 @@ pub fn frc(p: &ModelParams<f64>) -> Result<Frc, FrcError> {
 /// ```
 pub fn frc_in<D: Scalar>(p: &ModelParams<D>) -> Result<(D, D), FrcError> {
     let root = frc(&p.re())?;
-    let pel = D::from(root.pel);
-    let (va, ca) = lung_volume(p, pel);
-    let (pcw, slope) =
-        chest_wall_pressure(p, va).map_err(|e| FrcError(format!("at the balance: {e}")))?;
-    let g = pel + pcw;
-    let dg = 1.0 + slope.re() * ca.re();
-    let pel = pel - g / dg;
+    let pel = balance::lift(root.pel, |pel: D| {
+        let (va, ca) = lung_volume(p, pel);
+        let (pcw, slope) = chest_wall_pressure(p, va)?;
+        Ok((pel + pcw, slope * ca + 1.0))
+    })
+    .map_err(|e: DomainError| FrcError(format!("at the balance: {e}")))?;
     Ok((pel, lung_volume(p, pel).0))
 }
 

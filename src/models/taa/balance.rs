@@ -3,6 +3,7 @@
 //! wall V_cw(P) = RV + v_rc ln(1 + e^{(P − t_rc)/s_rc}) + v_ab ln(1 + e^{(P − t_ab)/s_ab}).
 
 use super::TaaParams;
+use crate::models::balance::{RootError, lift, solve};
 use crate::scalar::Scalar;
 
 /// The balance: P_el and V_A there (FRC, ml).
@@ -45,8 +46,8 @@ fn mismatch<D: Scalar>(p: &TaaParams<D>, pel: D) -> (D, D) {
     (va - vcw, ca + slope)
 }
 
-/// Solves the balance by a bracketed Newton iteration (bisection whenever Newton leaves the
-/// bracket) to the last bits.
+/// Solves the balance by the bracketed, safeguarded Newton iteration of
+/// [`models::balance`](crate::models::balance) to the last bits.
 ///
 /// ```
 /// use neolung::models::taa::{TaaParams, balance, table};
@@ -55,46 +56,21 @@ fn mismatch<D: Scalar>(p: &TaaParams<D>, pel: D) -> (D, D) {
 /// assert!(b.unwrap().pel > 0.0);
 /// ```
 pub fn balance(p: &TaaParams<f64>) -> Result<Balance, BalanceError> {
-    let g = |x: f64| mismatch(p, x);
-    let (mut lo, mut hi) = (0.0, 1.0);
-    let below = |x: f64| g(x).0 < 0.0;
-    if !below(lo) {
-        return Err(BalanceError(
-            "the relaxed chest wall holds no more than RV at P_el = 0".into(),
-        ));
-    }
-    let mut expansions = 0;
-    while g(hi).0.is_nan() || g(hi).0 <= 0.0 {
-        if !g(hi).0.is_finite() || expansions > 60 {
-            return Err(BalanceError(format!("no bracket found up to P_el = {hi}")));
-        }
-        lo = hi;
-        hi *= 2.0;
-        expansions += 1;
-    }
-    let mut x = 0.5 * (lo + hi);
-    for _ in 0..200 {
-        let (v, dv) = g(x);
-        if v.abs() <= 1e-14 * (1.0 + p.rv.abs()) || (hi - lo) <= 4.0 * f64::EPSILON * x.abs() {
-            return Ok(Balance {
-                pel: x,
-                frc_ml: p.lung(x).0,
-                residual: v.abs(),
-            });
-        }
-        if v < 0.0 {
-            lo = x;
-        } else {
-            hi = x;
-        }
-        let newton = x - v / dv;
-        x = if dv > 0.0 && newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
-    }
-    Err(BalanceError("no convergence in 200 iterations".into()))
+    let g = |x: f64| Some(mismatch(p, x));
+    let root = solve(g, 0.0, 1.0, |_| 1e-14 * (1.0 + p.rv.abs())).map_err(|e| {
+        BalanceError(match e {
+            RootError::NotNegative { .. } => {
+                "the relaxed chest wall holds no more than RV at P_el = 0".to_string()
+            }
+            RootError::UndefinedWidening { at } => format!("no bracket found up to P_el = {at}"),
+            other => other.to_string(),
+        })
+    })?;
+    Ok(Balance {
+        pel: root.x,
+        frc_ml: p.lung(root.x).0,
+        residual: root.residual,
+    })
 }
 
 /// The balance's P_el in scalar `D`: the real root, then one Newton step in `D`, whose
@@ -119,7 +95,5 @@ pub fn balance(p: &TaaParams<f64>) -> Result<Balance, BalanceError> {
 /// ```
 pub fn balance_in<D: Scalar>(p: &TaaParams<D>) -> Result<D, BalanceError> {
     let root = balance(&p.map(|v| v.re()))?;
-    let pel = D::from(root.pel);
-    let (g, dg) = mismatch(p, pel);
-    Ok(pel - g / dg.re())
+    lift(root.pel, |pel: D| Ok(mismatch(p, pel)))
 }
