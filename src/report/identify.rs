@@ -14,8 +14,8 @@ use crate::models::lung::scenario::Scenario;
 use crate::models::lung::simulation::SimConfig;
 use crate::models::lung::{ANALYSIS_WINDOW, SensParam};
 use crate::ode::Options;
-use crate::sens::Method;
 use crate::sens::fd::{Coordinates, FdOptions, Scheme};
+use crate::sens::{Method, Sensitivities};
 use nalgebra::DMatrix;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -266,6 +266,12 @@ fn write_composite_section(body: &mut String, c: &Combined) {
     );
 }
 
+/// One scenario's exact Ŝ at 1e-12 (the reference) and its output scales.
+type Reference = (DMatrix<f64>, Vec<f64>);
+
+/// One point of the step sweep: scenario, scheme, step and median column error.
+type SweepPoint = (Scenario, Scheme, f64, f64);
+
 fn ad_vs_fd(
     body: &mut String,
     fig_dir: &Path,
@@ -274,11 +280,6 @@ fn ad_vs_fd(
     cd_res: &[ScenarioResult],
     (ad_secs, fd_secs, cd_secs): (f64, f64, f64),
 ) -> Result<Vec<PathBuf>, ReportError> {
-    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
-    let tight = SimConfig {
-        solver: Options::with_tolerances(1e-12, 1e-12),
-        ..SimConfig::default()
-    };
     let _ = writeln!(
         body,
         "\n## AD versus FD, measured\n\n\
@@ -287,22 +288,74 @@ fn ad_vs_fd(
          differences (same step). Error of a column: ‖Ŝ_j − Ŝ_j^ref‖₂ / ‖Ŝ_j^ref‖₂, output scales \
          of the reference. Median and maximum over the 20 columns.\n"
     );
+    let (references, worst_fd) = accuracy_table(body, ad_res, fd_res, cd_res)?;
+    let _ = writeln!(
+        body,
+        "\nWall time for all six scenarios × 20 parameters at 1e-8 (this run, one thread, the median of \
+         {TIMING_ROUNDS} alternated rounds of the three methods): AD {:.3} s, \
+         paper's FD {:.3} s ({:.1}× AD), central FD {:.3} s ({:.1}× AD). Integrator steps per scenario: \
+         AD {}, FD {} (21 solves), central {} (41 solves).\n",
+        ad_secs,
+        fd_secs,
+        fd_secs / ad_secs,
+        cd_secs,
+        cd_secs / ad_secs,
+        ad_res[0].sens.stats.steps,
+        fd_res[0].sens.stats.steps,
+        cd_res[0].sens.stats.steps,
+    );
+    let (stem, sweep_rows, ad_medians) = step_sweep(fig_dir, &references, ad_res)?;
+    let sweep_text = sweep_verdicts(&sweep_rows, &ad_medians);
+    let _ = writeln!(
+        body,
+        "![fd step sweep](figures/fd_step_sweep.svg)\n\n{sweep_text}\n\
+         **What it means.** At the paper's tolerance the exact sensitivities are accurate to about the \
+         solver tolerance (1e-8 to 1e-6), while the paper's forward differences with its step rule \
+         carry median errors near 1e-4 and up to {:.1e} (worst column: {}). The sweep shows the \
+         classic trade-off: truncation error falls with h until solver noise takes over, and the \
+         best step depends on the scenario and the parameter, which the user cannot know without a \
+         reference. AD needs one solve per scenario instead of 21 (41 for central) and no step to \
+         tune.\n",
+        worst_fd.0, worst_fd.1
+    );
+    Ok(written(&stem).to_vec())
+}
+
+/// The 20 analysed parameters, the columns of every Ŝ compared.
+fn analysed() -> Vec<SensParam> {
+    MU_INC.map(SensParam::Param).to_vec()
+}
+
+/// Ŝ of `res` on the analysis window in the reference's output `scales`.
+fn scaled(res: &Sensitivities, scales: &[f64]) -> Result<DMatrix<f64>, ReportError> {
+    res.scaled_matrix_with(ANALYSIS_WINDOW, scales)
+        .map_err(|e| ReportError::Other(e.to_string()))
+}
+
+/// The table of column errors of AD, the paper's FD and central FD against the 1e-12 reference,
+/// per scenario; the references and the worst FD column.
+fn accuracy_table(
+    body: &mut String,
+    ad_res: &[ScenarioResult],
+    fd_res: &[ScenarioResult],
+    cd_res: &[ScenarioResult],
+) -> Result<(Vec<Reference>, (f64, String)), ReportError> {
+    let tight = SimConfig {
+        solver: Options::with_tolerances(1e-12, 1e-12),
+        ..SimConfig::default()
+    };
     let mut rows = Vec::new();
     let mut worst_fd = (0.0f64, String::new());
     let mut references = Vec::new();
     for (k, s) in Scenario::ALL.iter().enumerate() {
-        let reference = pipeline::sensitivities(*s, &s.params(), &wrt, &tight, Method::Ad)
+        let reference = pipeline::sensitivities(*s, &s.params(), &analysed(), &tight, Method::Ad)
             .map_err(|e| ReportError::Other(e.to_string()))?;
         let scales = reference.output_scales(ANALYSIS_WINDOW);
         let r = reference
             .scaled_matrix(ANALYSIS_WINDOW)
             .map_err(|e| ReportError::Other(e.to_string()))?;
-        let err = |res: &ScenarioResult| -> Result<Vec<f64>, ReportError> {
-            let m = res
-                .sens
-                .scaled_matrix_with(ANALYSIS_WINDOW, &scales)
-                .map_err(|e| ReportError::Other(e.to_string()))?;
-            Ok(column_errors(&m, &r))
+        let err = |res: &ScenarioResult| {
+            Ok::<_, ReportError>(column_errors(&scaled(&res.sens, &scales)?, &r))
         };
         let (ea, ef, ec) = (err(&ad_res[k])?, err(&fd_res[k])?, err(&cd_res[k])?);
         let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
@@ -335,23 +388,17 @@ fn ad_vs_fd(
         ],
         &rows,
     ));
-    let _ = writeln!(
-        body,
-        "\nWall time for all six scenarios × 20 parameters at 1e-8 (this run, one thread, the median of \
-         {TIMING_ROUNDS} alternated rounds of the three methods): AD {:.3} s, \
-         paper's FD {:.3} s ({:.1}× AD), central FD {:.3} s ({:.1}× AD). Integrator steps per scenario: \
-         AD {}, FD {} (21 solves), central {} (41 solves).\n",
-        ad_secs,
-        fd_secs,
-        fd_secs / ad_secs,
-        cd_secs,
-        cd_secs / ad_secs,
-        ad_res[0].sens.stats.steps,
-        fd_res[0].sens.stats.steps,
-        cd_res[0].sens.stats.steps,
-    );
+    Ok((references, worst_fd))
+}
 
-    // Step-size sweep of forward differences (and central) for two scenarios.
+/// The forward and central FD step sweep (h = 1e-2 … 1e-8 in ln μ) of high-none and low-grunt
+/// against their references, its figure's stem, every point and AD's median error.
+#[allow(clippy::type_complexity)]
+fn step_sweep(
+    fig_dir: &Path,
+    references: &[Reference],
+    ad_res: &[ScenarioResult],
+) -> Result<(PathBuf, Vec<SweepPoint>, Vec<(Scenario, f64)>), ReportError> {
     let steps: Vec<f64> = (2..=8).map(|e| 10f64.powi(-e)).collect();
     let mut panels = Vec::new();
     let mut sweep_rows = Vec::new();
@@ -379,12 +426,9 @@ fn ad_vs_fd(
                     step: Some(h),
                 };
                 let cfg = SimConfig::default();
-                let f = pipeline::sensitivities(s, &s.params(), &wrt, &cfg, Method::Fd(o))
+                let f = pipeline::sensitivities(s, &s.params(), &analysed(), &cfg, Method::Fd(o))
                     .map_err(|e| ReportError::Other(e.to_string()))?;
-                let m = f
-                    .scaled_matrix_with(ANALYSIS_WINDOW, scales)
-                    .map_err(|e| ReportError::Other(e.to_string()))?;
-                let e = median(&column_errors(&m, r));
+                let e = median(&column_errors(&scaled(&f, scales)?, r));
                 pts.push((h.log10(), e.log10()));
                 sweep_rows.push((s, scheme, h, e));
             }
@@ -394,13 +438,7 @@ fn ad_vs_fd(
                 points: pts,
             });
         }
-        let e_ad = median(&column_errors(
-            &ad_res[k]
-                .sens
-                .scaled_matrix_with(ANALYSIS_WINDOW, scales)
-                .map_err(|e| ReportError::Other(e.to_string()))?,
-            r,
-        ));
+        let e_ad = median(&column_errors(&scaled(&ad_res[k].sens, scales)?, r));
         ad_medians.push((s, e_ad));
         series.push(Series {
             label: "AD at 1e-8".into(),
@@ -423,8 +461,13 @@ fn ad_vs_fd(
         (1400, 600),
     )
     .map_err(|e| super::io_err(&stem, e))?;
+    Ok((stem, sweep_rows, ad_medians))
+}
+
+/// Per swept scenario: the best forward and central steps against AD at 1e-8.
+fn sweep_verdicts(sweep_rows: &[SweepPoint], ad_medians: &[(Scenario, f64)]) -> String {
     let mut sweep_text = String::new();
-    for (s, e_ad) in &ad_medians {
+    for (s, e_ad) in ad_medians {
         let best = |scheme: Scheme| {
             sweep_rows
                 .iter()
@@ -456,19 +499,7 @@ fn ad_vs_fd(
             ec
         );
     }
-    let _ = writeln!(
-        body,
-        "![fd step sweep](figures/fd_step_sweep.svg)\n\n{sweep_text}\n\
-         **What it means.** At the paper's tolerance the exact sensitivities are accurate to about the \
-         solver tolerance (1e-8 to 1e-6), while the paper's forward differences with its step rule \
-         carry median errors near 1e-4 and up to {:.1e} (worst column: {}). The sweep shows the \
-         classic trade-off: truncation error falls with h until solver noise takes over, and the \
-         best step depends on the scenario and the parameter, which the user cannot know without a \
-         reference. AD needs one solve per scenario instead of 21 (41 for central) and no step to \
-         tune.\n",
-        worst_fd.0, worst_fd.1
-    );
-    Ok(written(&stem).to_vec())
+    sweep_text
 }
 
 fn write_method_agreement(
