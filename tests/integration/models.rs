@@ -217,9 +217,9 @@ fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
     assert!(status.contains("integration failed"), "{status}");
 }
 
-/// A foster recording of treated-cpap2 at A_mus 2.2: its simulated V̇ and P_pl with a
-/// deterministic ripple (a residual that is not the model's), in `dir/rec.csv`.
-fn rippled_recording(dir: &std::path::Path) -> std::path::PathBuf {
+/// A foster recording of treated-cpap2 at A_mus 2.2: its simulated V̇ and P_pl, with
+/// `ripple` × a deterministic ripple (a residual that is not the model's), in `dir/rec.csv`.
+fn foster_recording(dir: &std::path::Path, ripple: f64) -> std::path::PathBuf {
     let sim = dir.join("sim.csv");
     let (code, _, stderr) = neolung(&[
         "simulate",
@@ -238,6 +238,7 @@ fn rippled_recording(dir: &std::path::Path) -> std::path::PathBuf {
     let mut rec = String::from("t,Vdot,Ppl\n");
     for i in 0..t.len() {
         let (dq, dp) = (0.4 * (37.0 * t[i]).sin(), 0.03 * (53.0 * t[i]).cos());
+        let (dq, dp) = (ripple * dq, ripple * dp);
         rec.push_str(&format!("{},{},{}\n", t[i], q[i] + dq, p[i] + dp));
     }
     let data = dir.join("rec.csv");
@@ -248,7 +249,7 @@ fn rippled_recording(dir: &std::path::Path) -> std::path::PathBuf {
 #[test]
 fn foster_profile_points_are_fits_with_the_profiled_parameter_held() {
     let dir = tempfile::tempdir().unwrap();
-    let data = rippled_recording(dir.path());
+    let data = foster_recording(dir.path(), 1.0);
     let data = data.to_str().unwrap();
     let base = [
         "--model",
@@ -324,27 +325,7 @@ fn foster_profile_points_are_fits_with_the_profiled_parameter_held() {
 #[test]
 fn foster_fits_a_recording_of_its_observables() {
     let dir = tempfile::tempdir().unwrap();
-    let sim = dir.path().join("sim.csv");
-    let (code, _, stderr) = neolung(&[
-        "simulate",
-        "--model",
-        "foster",
-        "--scenario",
-        "treated-cpap2",
-        "--set",
-        "Amus=2.2",
-        "--csv",
-        sim.to_str().unwrap(),
-    ]);
-    assert_eq!(code, 0, "{stderr}");
-    // A recording: t, Vdot, Ppl from the simulation (no noise).
-    let c = columns(&std::fs::read_to_string(&sim).unwrap());
-    let mut rec = String::from("t,Vdot,Ppl\n");
-    for ((t, q), p) in c["t"].iter().zip(&c["Vdot"]).zip(&c["Ppl"]) {
-        rec.push_str(&format!("{t},{q},{p}\n"));
-    }
-    let data = dir.path().join("rec.csv");
-    std::fs::write(&data, rec).unwrap();
+    let data = foster_recording(dir.path(), 0.0);
     let v = json(&[
         "fit",
         "--model",
