@@ -8,7 +8,7 @@ use clap::ArgMatches;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::data::{Needs, Recording};
 use neolung::fit::profile::{CHI2_1_95, Profile, ProfileOptions};
-use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, fit, rng};
+use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, Observations, fit, rng};
 use neolung::fsutil::write_atomic;
 use neolung::models::lung::LungModel;
 use neolung::models::lung::fitting::{indices, pseudo_data_with};
@@ -185,19 +185,7 @@ fn check_level(level: f64) -> Result<()> {
 
 pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
     if let Some(m) = super::models::named(&a.model)? {
-        let lung = [
-            "problem",
-            "window",
-            "initial_pel",
-            "solver",
-            "breathing",
-            "waveform",
-            "inspiratory_fraction",
-            "warmup",
-            "config",
-        ];
-        super::models::lung_only(given, &lung, &a.model)?;
-        return super::models::cmd_fit(m, &a, given, &super::tolerance_options(&a.tol)?, profile);
+        return fit_catalogued(m, &a, given, profile);
     }
     let uses = [
         "scenario",
@@ -221,6 +209,33 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
             plot: a.plot.as_deref(),
         });
     }
+    fit_lung(&a, &ctx, profile)
+}
+
+/// `fit --model foster|taa`: the lung's own options refused by name.
+fn fit_catalogued(
+    m: super::models::Named,
+    a: &FitArgs,
+    given: Option<&ArgMatches>,
+    profile: bool,
+) -> Result<()> {
+    let lung = [
+        "problem",
+        "window",
+        "initial_pel",
+        "solver",
+        "breathing",
+        "waveform",
+        "inspiratory_fraction",
+        "warmup",
+        "config",
+    ];
+    super::models::lung_only(given, &lung, &a.model)?;
+    super::models::cmd_fit(m, a, given, &super::tolerance_options(&a.tol)?, profile)
+}
+
+/// A fit of the lung model to pseudo-data or a recording (`--breathing` aside).
+fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {
     let file_fit = ctx
         .cfg
         .as_ref()
@@ -234,15 +249,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
     let jacobian =
         parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone()))?;
     let noise = parse_noise_kind(&a.noise_kind)?;
-    let file_noise = file_fit
-        .noise
-        .as_ref()
-        .and_then(|n| match n.levels().as_slice() {
-            [one] => Some(*one),
-            _ => None,
-        });
-    let level = ctx.pick("noise", a.noise, file_noise);
-    check_level(level)?;
+    let level = noise_level(a, ctx, &file_fit)?;
     let base = ctx.params(scenario, &a.set)?;
     let mut model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
@@ -252,16 +259,8 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         ..ctx.solver(&a.tol)?
     };
     if a.breathing.trim() != "regular" {
-        return fit_breathing(
-            &a,
-            &ctx,
-            scenario,
-            base,
-            jacobian,
-            spec.solver,
-            spec.method,
-            profile,
-        );
+        let (solver, method) = (spec.solver, spec.method);
+        return fit_breathing(a, ctx, scenario, base, jacobian, solver, method, profile);
     }
     if a.waveform.trim() != "sine" || a.inspiratory_fraction.is_some() {
         bail!("--waveform and --inspiratory-fraction need --breathing detect or FILE");
@@ -269,7 +268,7 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
     let seed = ctx.pick("seed", a.seed, file_fit.seed);
     let mut g = rng(seed, 0);
     let data = match &a.data {
-        Some(path) => recording_window(&a, &ctx, path, &model, &fitted)?,
+        Some(path) => recording_window(a, ctx, path, &model, &fitted)?,
         None => pseudo_data_with(scenario, &base, level, noise, &mut g)?,
     };
     if a.data.is_some() {
@@ -279,30 +278,12 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         // A recorded volume is fitted as the model's volume relative to FRC.
         model = model.with_relative_volume();
     }
-    spec.start = start_values(&a, &ctx, &file_fit, &base, &fitted, &spec.truth, &mut g)?;
+    spec.start = start_values(a, ctx, &file_fit, &base, &fitted, &spec.truth, &mut g)?;
     spec.set_bounds_from_start();
     apply_file_bounds(&file_fit, &fitted, &mut spec)?;
     let obs = data.observations();
     let r = fit(&model, &spec, &obs)?;
-    let profiles = match profile || a.profile {
-        true => {
-            let which = profiled(a.profile_params.as_deref(), &fitted)?;
-            let opts = ProfileOptions::default();
-            let pb = progress(1, "profiles");
-            let out = neolung::fit::profile::profile(&model, &spec, &obs, &r, &which, &opts)?;
-            pb.finish_and_clear();
-            if let Some(stem) = &a.plot {
-                save_profiles(stem, &out, &r)?;
-            }
-            Some(out)
-        }
-        false => {
-            if a.plot.is_some() || a.profile_params.is_some() {
-                bail!("--plot and --profile-params need --profile (or `neolung profile`)");
-            }
-            None
-        }
-    };
+    let profiles = lung_profiles(a, profile, (&model, &spec, &obs, &r), &fitted)?;
     let header = FitHeader {
         scenario,
         jacobian,
@@ -314,6 +295,45 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         bail!("the fit did not converge: {}", r.status.name());
     }
     Ok(())
+}
+
+/// The pseudo-data's noise level: `--noise` typed, else the file's single level, else the default.
+fn noise_level(a: &FitArgs, ctx: &Ctx<'_>, file_fit: &neolung::config::FitSection) -> Result<f64> {
+    let file_noise = file_fit
+        .noise
+        .as_ref()
+        .and_then(|n| match n.levels().as_slice() {
+            [one] => Some(*one),
+            _ => None,
+        });
+    let level = ctx.pick("noise", a.noise, file_noise);
+    check_level(level)?;
+    Ok(level)
+}
+
+/// The profiles of a lung fit when asked for (`--profile` or `neolung profile`), the figure
+/// written if `--plot`.
+fn lung_profiles(
+    a: &FitArgs,
+    profile: bool,
+    (model, spec, obs, r): (&LungModel, &FitSpec, &Observations, &FitResult),
+    fitted: &[ParamId],
+) -> Result<Option<Vec<Profile>>> {
+    if !(profile || a.profile) {
+        if a.plot.is_some() || a.profile_params.is_some() {
+            bail!("--plot and --profile-params need --profile (or `neolung profile`)");
+        }
+        return Ok(None);
+    }
+    let which = profiled(a.profile_params.as_deref(), fitted)?;
+    let opts = ProfileOptions::default();
+    let pb = progress(1, "profiles");
+    let out = neolung::fit::profile::profile(model, spec, obs, r, &which, &opts)?;
+    pb.finish_and_clear();
+    if let Some(stem) = &a.plot {
+        save_profiles(stem, &out, r)?;
+    }
+    Ok(Some(out))
 }
 
 /// The fitted window of the recording at `path`.
