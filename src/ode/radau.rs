@@ -440,6 +440,69 @@ type Replayed<D, const N: usize> = (Solution<D, N>, [D; N]);
 /// A solve and, when recording, its events.
 type Recorded<D, const N: usize> = (Solution<D, N>, Option<Vec<Event<N>>>);
 
+/// What the step loop carries from one attempt to the next.
+struct Walk<D, const N: usize> {
+    t: f64,
+    y: [D; N],
+    /// f at `t`: real parts, and derivative parts where they enter the error norm.
+    f0: ([f64; N], Option<[D; N]>),
+    /// The next step size to try.
+    h: f64,
+    control: Controller,
+    kinks: Kinks,
+    /// Newton's convergence-rate memory (RADAU5's FACCON).
+    faccon: f64,
+    /// Collocation polynomial of the last accepted step (divided differences), for
+    /// extrapolated Newton starting values.
+    cont: Option<(f64, [[f64; N]; 3])>,
+    last_failure: StepFailure,
+    /// The Newton matrix's Jacobian, and whether the next step may use it again.
+    jacobian: Option<(f64, Side, [[f64; N]; N])>,
+    reuse_jacobian: bool,
+    /// The stage increments in the full scalar, rewritten by every step.
+    zd: [[D; N]; 3],
+}
+
+impl<D: Scalar, const N: usize> Walk<D, N> {
+    fn new(t0: f64, y0: [D; N], f0: ([f64; N], Option<[D; N]>), h: f64) -> Self {
+        Walk {
+            t: t0,
+            y: y0,
+            f0,
+            h,
+            control: Controller::new(),
+            kinks: Kinks::default(),
+            faccon: 1.0,
+            cont: None,
+            last_failure: StepFailure::None,
+            jacobian: None,
+            reuse_jacobian: false,
+            zd: [[D::from(0.0); N]; 3],
+        }
+    }
+
+    /// The step failed for `reason`: try again with `h`.
+    fn redo(&mut self, h: f64, reason: StepFailure) {
+        self.last_failure = reason;
+        self.h = h;
+        self.control.reject = true;
+    }
+}
+
+/// A step that passed the error test, as [`Radau::accept`] takes it.
+struct Trial<D, const N: usize> {
+    h_step: f64,
+    t_new: f64,
+    z: [[f64; N]; 3],
+    y_new: [D; N],
+    landed: bool,
+    /// The Jacobian of the step's Newton matrix.
+    jac0: [[f64; N]; N],
+    err: f64,
+    quot: f64,
+    h_new: f64,
+}
+
 struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     sys: &'a S,
     opts: &'a Options,
@@ -601,7 +664,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         t_out: &[f64],
         stops: &[f64],
     ) -> Result<Recorded<S::Scalar, N>, IntegrationError> {
-        let ((mut f0_re, mut f0), mut h) = self.start(t0, &y0, t_out)?;
+        let (f0, h) = self.start(t0, &y0, t_out)?;
         if stops
             .windows(2)
             .any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less))
@@ -610,29 +673,15 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             let kind = FailureKind::BadOutputTimes(format!("stops {stops:?} must increase"));
             return Err(self.fail(kind, t0, 0.0, &real_parts(&y0)));
         }
+        let mut w = Walk::new(t0, y0, f0, h);
         let mut k_stop = 0;
-        let mut t = t0;
-        let mut y = y0;
         let mut out_t = Vec::with_capacity(t_out.len());
         let mut out_y = Vec::with_capacity(t_out.len());
         let mut k_out = 0;
-        let mut control = Controller::new();
-        let mut kinks = Kinks::default();
-        let mut faccon = 1.0f64;
-        // Collocation polynomial of the last accepted step (divided differences), for
-        // extrapolated Newton starting values.
-        let mut cont: Option<(f64, [[f64; N]; 3])> = None;
-        let mut last_failure = StepFailure::None;
-        // The Newton matrix's Jacobian, and whether the next step may use it again.
-        let mut jacobian: Option<(f64, Side, [[f64; N]; N])> = None;
-        let mut reuse_jacobian = false;
-        // The stage increments in the full scalar, rewritten by every step.
-        let mut zd = [[S::Scalar::from(0.0); N]; 3];
-
         while k_out < t_out.len() {
             // A stop within a sliver of the step's start or of the next output is that point.
-            let sliver = 1e3 * f64::EPSILON * t.abs().max(1.0);
-            while stops.get(k_stop).is_some_and(|&s| s <= t + sliver) {
+            let sliver = 1e3 * f64::EPSILON * w.t.abs().max(1.0);
+            while stops.get(k_stop).is_some_and(|&s| s <= w.t + sliver) {
                 k_stop += 1;
             }
             // The next output, or a stop before it.
@@ -640,160 +689,14 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 Some(&s) if s < t_out[k_out] - sliver => (s, false),
                 _ => (t_out[k_out], true),
             };
-            if target <= t {
-                self.output(&mut out_t, &mut out_y, target, y);
+            if target <= w.t {
+                self.output(&mut out_t, &mut out_y, target, w.y);
                 k_out += 1;
                 continue;
             }
-            // Redone steps count: a kink that keeps bouncing between branches must end too.
-            let attempts = self.stats.steps + self.stats.rejected_steps + self.stats.kink_restarts;
-            if attempts >= self.opts.max_steps {
-                let kind = FailureKind::TooManySteps(self.opts.max_steps);
-                return Err(self.fail(kind, t, h, &real_parts(&y)));
-            }
-            let (h_step, hits) = self.step_to(h, target - t, kinks.landing.is_none());
-            let y_re = real_parts(&y);
-            if h_step <= 10.0 * f64::EPSILON * t.abs().max(1e-3) {
-                let kind = FailureKind::StepSizeUnderflow {
-                    reason: last_failure,
-                };
-                return Err(self.fail(kind, t, h_step, &y_re));
-            }
-            let jac0 = self.step_jacobian(&mut jacobian, reuse_jacobian, (t0, t), h_step, &y_re)?;
-            reuse_jacobian = false;
-
-            let scal: [f64; N] = std::array::from_fn(|i| self.atol[i] + self.rtol * y_re[i].abs());
-            let mut z = self.newton_start(cont.as_ref(), h_step);
-            let newt = match self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut faccon) {
-                Newton::Converged { iterations, theta } => {
-                    // RADAU5: a Newton iteration that contracts this fast will converge as well
-                    // with this step's Jacobian on the next step.
-                    reuse_jacobian = theta <= THET;
-                    iterations
-                }
-                Newton::Failed { factor, reason } => {
-                    self.stats.rejected_steps += 1;
-                    self.stats.newton_failures += 1;
-                    if self.opts.fixed_step.is_some() {
-                        let kind = FailureKind::FixedStepFailed { reason };
-                        return Err(self.fail(kind, t, h_step, &y_re));
-                    }
-                    last_failure = reason;
-                    h = h_step * factor;
-                    control.reject = true;
-                    continue;
-                }
-            };
-
-            let landed = match self.track_kink(&mut kinks, t, h_step, &y_re, &z) {
-                KinkStep::Redo(h_kink) => {
-                    h = h_kink;
-                    continue;
-                }
-                KinkStep::Flip => {
-                    // The state leaves to the other side at once: the step started on the
-                    // wrong branch (a touching crossing). Switch branch and redo it.
-                    self.side = self.side.flipped();
-                    let refreshed = self
-                        .sys
-                        .rhs_re(&self.sys.time_terms(t), &y_re, self.side)
-                        .and_then(|fr| Ok((fr, self.dual_rhs(t, &y, self.side)?)));
-                    if let Ok(f) = refreshed {
-                        (f0_re, f0) = f;
-                    }
-                    continue;
-                }
-                KinkStep::Proceed { landed } => landed,
-            };
-
-            // Derivative parts of the stages: exact, from one linear solve.
-            if let Err(reason) = self.stage_sensitivities(t, h_step, &y, &z, &mut zd) {
-                self.stats.rejected_steps += 1;
-                last_failure = reason;
-                h = h_step * 0.5;
-                control.reject = true;
-                continue;
-            }
-
-            let y_new: [S::Scalar; N] = std::array::from_fn(|i| y[i] + zd[2][i]);
-            let refine = control.first || control.reject;
-            let stages = Stages { z: &z, zd: &zd };
-            let err = self.error_norm(t, h_step, (&y, &y_new), (&f0_re, &f0), stages, refine);
-            let (quot, h_new) = control.proposal(err, newt, h_step, self.opts.newton_max_iter);
-            if err >= 1.0 {
-                self.stats.rejected_steps += 1;
-                last_failure = StepFailure::ErrorTest(err);
-                h = control.rejected(h_step, h_new);
-                continue;
-            }
-
-            // Accepted.
-            let t_new = if hits { target } else { t + h_step };
-            if let Some(r) = &mut self.record {
-                r.push(Event::Step {
-                    t,
-                    h: h_step,
-                    z,
-                    side: self.side,
-                });
-            }
-            // A step that ended on the kink hands over to the other branch.
-            let next_side = if landed {
-                self.side.flipped()
-            } else {
-                self.side
-            };
-            // The method is stiffly accurate: the last stage is the step's end, where the stage
-            // solve's wide evaluation gave the exact Jacobian on this step's side of any kink
-            // (used when the stage time is the end's to the bit; an output time may round).
-            let at_end = t + self.tab.c[2] * h_step == t_new;
-            let end_jacobian = match (landed, &self.last_stage_dual) {
-                (false, Some((jac, _))) if at_end => Some(*jac),
-                _ => None,
-            };
-            let ends = (&z, &zd[2]);
-            let f_new = match self.end_derivatives(t_new, &y_new, landed, next_side, &jac0, ends) {
-                Ok(f) => f,
-                Err(e) => {
-                    // The stiffly accurate end point equals the last stage, which was
-                    // evaluated; this only happens if the dual evaluation disagrees.
-                    self.stats.rejected_steps += 1;
-                    last_failure = StepFailure::Rhs(e);
-                    h = h_step * 0.5;
-                    control.reject = true;
-                    continue;
-                }
-            };
-            self.stats.steps += 1;
-            if landed {
-                self.side = next_side;
-                reuse_jacobian = false;
-            }
-            if let (false, Some(jac)) = (reuse_jacobian, end_jacobian) {
-                // The fresh Jacobian the next step would evaluate at its start.
-                jacobian = Some((t_new, self.side, jac));
-            }
-            let accepted = Accepted {
-                err,
-                h_step,
-                quot,
-                h_new,
-                landed,
-                branch: branch_index(self.side),
-                reuse_jacobian,
-                predictive: self.opts.fixed_step.is_none() && self.stats.steps > 1,
-            };
-            let h_next = control.accepted(accepted);
-            cont = Some((h_step, divided_differences(&self.tab, &z)));
-            t = t_new;
-            y = y_new;
-            (f0_re, f0) = f_new;
-            h = match self.opts.fixed_step {
-                Some(hf) => hf,
-                None => h_next.min(self.opts.h_max),
-            };
-            if hits && is_output {
-                self.output(&mut out_t, &mut out_y, target, y);
+            let hits = self.attempt(&mut w, t0, target)?;
+            if hits == Some(true) && is_output {
+                self.output(&mut out_t, &mut out_y, target, w.y);
                 k_out += 1;
             }
         }
@@ -807,6 +710,179 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             },
             events,
         ))
+    }
+
+    /// One attempted step from `w.t` toward `target`: `Some(hits)` if it was accepted (`hits`:
+    /// it ended on `target`), `None` if it is to be redone (with `w.h` and the controller set for
+    /// that), an error if the integration cannot go on.
+    fn attempt(
+        &mut self,
+        w: &mut Walk<S::Scalar, N>,
+        t0: f64,
+        target: f64,
+    ) -> Result<Option<bool>, IntegrationError> {
+        let t = w.t;
+        // Redone steps count: a kink that keeps bouncing between branches must end too.
+        let attempts = self.stats.steps + self.stats.rejected_steps + self.stats.kink_restarts;
+        if attempts >= self.opts.max_steps {
+            let kind = FailureKind::TooManySteps(self.opts.max_steps);
+            return Err(self.fail(kind, t, w.h, &real_parts(&w.y)));
+        }
+        let (h_step, hits) = self.step_to(w.h, target - t, w.kinks.landing.is_none());
+        let y_re = real_parts(&w.y);
+        if h_step <= 10.0 * f64::EPSILON * t.abs().max(1e-3) {
+            let kind = FailureKind::StepSizeUnderflow {
+                reason: std::mem::replace(&mut w.last_failure, StepFailure::None),
+            };
+            return Err(self.fail(kind, t, h_step, &y_re));
+        }
+        let jac0 = self.step_jacobian(&mut w.jacobian, w.reuse_jacobian, (t0, t), h_step, &y_re)?;
+        w.reuse_jacobian = false;
+
+        let scal: [f64; N] = std::array::from_fn(|i| self.atol[i] + self.rtol * y_re[i].abs());
+        let mut z = self.newton_start(w.cont.as_ref(), h_step);
+        let newt = match self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut w.faccon) {
+            Newton::Converged { iterations, theta } => {
+                // RADAU5: a Newton iteration that contracts this fast will converge as well
+                // with this step's Jacobian on the next step.
+                w.reuse_jacobian = theta <= THET;
+                iterations
+            }
+            Newton::Failed { factor, reason } => {
+                self.stats.rejected_steps += 1;
+                self.stats.newton_failures += 1;
+                if self.opts.fixed_step.is_some() {
+                    let kind = FailureKind::FixedStepFailed { reason };
+                    return Err(self.fail(kind, t, h_step, &y_re));
+                }
+                w.redo(h_step * factor, reason);
+                return Ok(None);
+            }
+        };
+
+        let landed = match self.track_kink(&mut w.kinks, t, h_step, &y_re, &z) {
+            KinkStep::Redo(h_kink) => {
+                w.h = h_kink;
+                return Ok(None);
+            }
+            KinkStep::Flip => {
+                // The state leaves to the other side at once: the step started on the
+                // wrong branch (a touching crossing). Switch branch and redo it.
+                self.side = self.side.flipped();
+                let refreshed = self
+                    .sys
+                    .rhs_re(&self.sys.time_terms(t), &y_re, self.side)
+                    .and_then(|fr| Ok((fr, self.dual_rhs(t, &w.y, self.side)?)));
+                if let Ok(f) = refreshed {
+                    w.f0 = f;
+                }
+                return Ok(None);
+            }
+            KinkStep::Proceed { landed } => landed,
+        };
+
+        // Derivative parts of the stages: exact, from one linear solve.
+        if let Err(reason) = self.stage_sensitivities(t, h_step, &w.y, &z, &mut w.zd) {
+            self.stats.rejected_steps += 1;
+            w.redo(h_step * 0.5, reason);
+            return Ok(None);
+        }
+
+        let y_new: [S::Scalar; N] = std::array::from_fn(|i| w.y[i] + w.zd[2][i]);
+        let refine = w.control.first || w.control.reject;
+        let stages = Stages { z: &z, zd: &w.zd };
+        let (f0_re, f0) = (&w.f0.0, &w.f0.1);
+        let err = self.error_norm(t, h_step, (&w.y, &y_new), (f0_re, f0), stages, refine);
+        let (quot, h_new) = w
+            .control
+            .proposal(err, newt, h_step, self.opts.newton_max_iter);
+        if err >= 1.0 {
+            self.stats.rejected_steps += 1;
+            w.last_failure = StepFailure::ErrorTest(err);
+            w.h = w.control.rejected(h_step, h_new);
+            return Ok(None);
+        }
+        let t_new = if hits { target } else { t + h_step };
+        let step = Trial {
+            h_step,
+            t_new,
+            z,
+            y_new,
+            landed,
+            jac0,
+            err,
+            quot,
+            h_new,
+        };
+        Ok(self.accept(w, step).then_some(hits))
+    }
+
+    /// Takes the step `s`, which passed the error test, unless f at its end cannot be
+    /// evaluated (then `false`, and it is to be redone at half the size).
+    fn accept(&mut self, w: &mut Walk<S::Scalar, N>, s: Trial<S::Scalar, N>) -> bool {
+        let (t, h_step, t_new, landed) = (w.t, s.h_step, s.t_new, s.landed);
+        if let Some(r) = &mut self.record {
+            r.push(Event::Step {
+                t,
+                h: h_step,
+                z: s.z,
+                side: self.side,
+            });
+        }
+        // A step that ended on the kink hands over to the other branch.
+        let next_side = if landed {
+            self.side.flipped()
+        } else {
+            self.side
+        };
+        // The method is stiffly accurate: the last stage is the step's end, where the stage
+        // solve's wide evaluation gave the exact Jacobian on this step's side of any kink
+        // (used when the stage time is the end's to the bit; an output time may round).
+        let at_end = t + self.tab.c[2] * h_step == t_new;
+        let end_jacobian = match (landed, &self.last_stage_dual) {
+            (false, Some((jac, _))) if at_end => Some(*jac),
+            _ => None,
+        };
+        let ends = (&s.z, &w.zd[2]);
+        let f_new = match self.end_derivatives(t_new, &s.y_new, landed, next_side, &s.jac0, ends) {
+            Ok(f) => f,
+            Err(e) => {
+                // The stiffly accurate end point equals the last stage, which was
+                // evaluated; this only happens if the dual evaluation disagrees.
+                self.stats.rejected_steps += 1;
+                w.redo(h_step * 0.5, StepFailure::Rhs(e));
+                return false;
+            }
+        };
+        self.stats.steps += 1;
+        if landed {
+            self.side = next_side;
+            w.reuse_jacobian = false;
+        }
+        if let (false, Some(jac)) = (w.reuse_jacobian, end_jacobian) {
+            // The fresh Jacobian the next step would evaluate at its start.
+            w.jacobian = Some((t_new, self.side, jac));
+        }
+        let accepted = Accepted {
+            err: s.err,
+            h_step,
+            quot: s.quot,
+            h_new: s.h_new,
+            landed,
+            branch: branch_index(self.side),
+            reuse_jacobian: w.reuse_jacobian,
+            predictive: self.opts.fixed_step.is_none() && self.stats.steps > 1,
+        };
+        let h_next = w.control.accepted(accepted);
+        w.cont = Some((h_step, divided_differences(&self.tab, &s.z)));
+        w.t = t_new;
+        w.y = s.y_new;
+        w.f0 = f_new;
+        w.h = match self.opts.fixed_step {
+            Some(hf) => hf,
+            None => h_next.min(self.opts.h_max),
+        };
+        true
     }
 
     /// Records the state `y` as the output at `target`.
