@@ -1238,40 +1238,12 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         z: &mut [[f64; N]; 3],
         faccon: &mut f64,
     ) -> Newton {
-        let (g, al, be) = (self.tab.gamma0 / h, self.tab.alpha / h, self.tab.beta / h);
-        // The same h and Jacobian as the last factorization: reuse it (RADAU5 keeps h fixed for
-        // small changes to get here).
-        let cached = matches!(
-            (&self.real_lu, &self.pair_lu, &self.lu_key),
-            (Some(_), Some(_), Some((hk, jk))) if *hk == h && jk == jac
-        );
-        if !cached {
-            let real: [[f64; N]; N] = std::array::from_fn(|i| {
-                std::array::from_fn(|j| if i == j { g } else { 0.0 } - jac[i][j])
-            });
-            let shift = Complex::new(al, -be);
-            let pair: [[Complex<f64>; N]; N] = std::array::from_fn(|i| {
-                std::array::from_fn(|j| {
-                    let d = if i == j {
-                        shift
-                    } else {
-                        Complex::new(0.0, 0.0)
-                    };
-                    d - Complex::new(jac[i][j], 0.0)
-                })
-            });
-            self.stats.factorizations += 2;
-            let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair)) else {
-                self.real_lu = None;
-                self.lu_key = None;
-                return Newton::Failed {
-                    factor: 0.5,
-                    reason: StepFailure::SingularNewtonMatrix,
-                };
+        let shifts = (self.tab.gamma0 / h, self.tab.alpha / h, self.tab.beta / h);
+        if !self.factor_newton_matrices(h, jac, shifts) {
+            return Newton::Failed {
+                factor: 0.5,
+                reason: StepFailure::SingularNewtonMatrix,
             };
-            self.real_lu = Some(real_lu);
-            self.pair_lu = Some(pair_lu);
-            self.lu_key = Some((h, *jac));
         }
         // Borrowed, not copied (a few hundred bytes per step): the iteration below touches
         // other fields only.
@@ -1298,11 +1270,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         // RADAU5 starts from faccon^0.8; the first iteration only compares against it, which
         // `faccon^4 · dyno^5 ≤ fnewt^5` does without the (slow) power, taken only if needed.
         let faccon_prev = faccon.max(f64::EPSILON);
-        // Whether `faccon` holds this step's contraction rate yet (else it gets faccon^0.8).
-        let mut rate_known = false;
-        let mut theta = THET;
-        let mut dyn_old = 0.0f64;
-        let mut thq_old = 0.0f64;
+        let mut rate = Contraction::new();
         let mut newt = 0usize;
         let outcome = 'newton: loop {
             if newt >= nit {
@@ -1311,78 +1279,27 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                     reason: StepFailure::NewtonNotConverged(nit),
                 };
             }
-            let mut f = [[0.0f64; N]; 3];
-            for s in 0..3 {
-                let ys: [f64; N] = std::array::from_fn(|i| y[i] + z[s][i]);
-                self.stats.rhs_evals += 1;
-                match self.sys.rhs_re(&terms[s], &ys, self.side) {
-                    Ok(fs) => f[s] = fs,
-                    Err(e) => {
-                        break 'newton Newton::Failed {
-                            factor: 0.5,
-                            reason: StepFailure::Rhs(e),
-                        };
-                    }
+            let f = match stage_rhs(self.sys, &terms, y, z, self.side, &mut self.stats) {
+                Ok(f) => f,
+                Err(e) => {
+                    break 'newton Newton::Failed {
+                        factor: 0.5,
+                        reason: StepFailure::Rhs(e),
+                    };
                 }
-            }
-            let mut d1 = [0.0f64; N];
-            let mut d23 = [[0.0f64; N]; 2];
-            for i in 0..N {
-                let tf = |r: usize| ti[r][0] * f[0][i] + ti[r][1] * f[1][i] + ti[r][2] * f[2][i];
-                d1[i] = tf(0) - g * w[0][i];
-                d23[0][i] = tf(1) - (al * w[1][i] + be * w[2][i]);
-                d23[1][i] = tf(2) - (-be * w[1][i] + al * w[2][i]);
-            }
-            real_lu.solve(&mut d1);
-            // (α − iβ)/h − J acting on ΔW2 + iΔW3 is the 2 × 2 block system of the pair.
-            let mut x: [Complex<f64>; N] =
-                std::array::from_fn(|i| Complex::new(d23[0][i], d23[1][i]));
-            pair_lu.solve(&mut x);
-            for i in 0..N {
-                d23[0][i] = x[i].re;
-                d23[1][i] = x[i].im;
-            }
+            };
+            let (d1, d23) = newton_direction(real_lu, pair_lu, &ti, &f, &w, shifts);
             self.stats.newton_iterations += 1;
-            let mut sum = 0.0;
-            for i in 0..N {
-                let q = [d1[i], d23[0][i], d23[1][i]];
-                sum += (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) / (scal[i] * scal[i]);
-            }
-            let dyno = (sum / (3 * N) as f64).sqrt();
+            let dyno = scaled_rms(&d1, &d23, scal);
             if !dyno.is_finite() {
                 break 'newton Newton::Failed {
                     factor: 0.5,
                     reason: StepFailure::NonFiniteIncrement,
                 };
             }
-            if newt >= 1 {
-                let thq = dyno / dyn_old;
-                theta = if newt == 1 {
-                    thq
-                } else {
-                    (thq * thq_old).sqrt()
-                };
-                thq_old = thq;
-                if theta < 0.99 {
-                    *faccon = theta / (1.0 - theta);
-                    rate_known = true;
-                    let remaining = (nit - 1 - newt) as i32;
-                    let dyth = *faccon * dyno * theta.powi(remaining) / self.fnewt;
-                    if dyth >= 1.0 {
-                        let qnewt = dyth.clamp(1e-4, 20.0);
-                        break 'newton Newton::Failed {
-                            factor: 0.8 * qnewt.powf(-1.0 / (4.0 + remaining as f64)),
-                            reason: StepFailure::NewtonTooSlow,
-                        };
-                    }
-                } else {
-                    break 'newton Newton::Failed {
-                        factor: 0.5,
-                        reason: StepFailure::NewtonDiverging(theta),
-                    };
-                }
+            if let Some(failed) = rate.observe(newt, dyno, faccon, nit, self.fnewt) {
+                break 'newton failed;
             }
-            dyn_old = dyno.max(f64::EPSILON);
             self.last_stage = (z[2], f[2]);
             for i in 0..N {
                 w[0][i] += d1[i];
@@ -1395,26 +1312,58 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 }
             }
             newt += 1;
-            if newt == 1 {
-                let (f2, d2) = (faccon_prev * faccon_prev, dyno * dyno);
-                let fnewt2 = self.fnewt * self.fnewt;
-                if f2 * f2 * d2 * d2 * dyno <= fnewt2 * fnewt2 * self.fnewt {
-                    break 'newton Newton::Converged {
-                        iterations: newt,
-                        theta,
-                    };
-                }
-            } else if *faccon * dyno <= self.fnewt {
+            if converged(newt, faccon_prev, *faccon, dyno, self.fnewt) {
                 break 'newton Newton::Converged {
                     iterations: newt,
-                    theta,
+                    theta: rate.theta,
                 };
             }
         };
-        if !rate_known {
+        if !rate.known {
             *faccon = (0.8 * faccon_prev.ln()).exp();
         }
         outcome
+    }
+
+    /// Factors γ/h I − J and (α − iβ)/h I − J, unless the last factorization had the same h
+    /// and Jacobian (RADAU5 keeps h fixed for small changes to get here); `false` if singular.
+    fn factor_newton_matrices(
+        &mut self,
+        h: f64,
+        jac: &[[f64; N]; N],
+        (g, al, be): (f64, f64, f64),
+    ) -> bool {
+        let cached = matches!(
+            (&self.real_lu, &self.pair_lu, &self.lu_key),
+            (Some(_), Some(_), Some((hk, jk))) if *hk == h && jk == jac
+        );
+        if cached {
+            return true;
+        }
+        let real: [[f64; N]; N] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| if i == j { g } else { 0.0 } - jac[i][j])
+        });
+        let shift = Complex::new(al, -be);
+        let pair: [[Complex<f64>; N]; N] = std::array::from_fn(|i| {
+            std::array::from_fn(|j| {
+                let d = if i == j {
+                    shift
+                } else {
+                    Complex::new(0.0, 0.0)
+                };
+                d - Complex::new(jac[i][j], 0.0)
+            })
+        });
+        self.stats.factorizations += 2;
+        let (Ok(real_lu), Ok(pair_lu)) = (SmallLu::factor(real), SmallLu::factor(pair)) else {
+            self.real_lu = None;
+            self.lu_key = None;
+            return false;
+        };
+        self.real_lu = Some(real_lu);
+        self.pair_lu = Some(pair_lu);
+        self.lu_key = Some((h, *jac));
+        true
     }
 
     /// The side of the switch at the start: the sign of the switch function, or where it is
@@ -1671,6 +1620,136 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 /// the last multiplies by h): stages are summed as they are evaluated, with the rounding of the
 /// sum of all three at once.
 #[inline(always)]
+/// f at the three stages y + z_s, real parts (each evaluation counted).
+fn stage_rhs<S: OdeSystem<N>, const N: usize>(
+    sys: &S,
+    terms: &[TimeTerms; 3],
+    y: &[f64; N],
+    z: &[[f64; N]; 3],
+    side: Side,
+    stats: &mut Stats,
+) -> Result<[[f64; N]; 3], RhsError> {
+    let mut f = [[0.0f64; N]; 3];
+    for s in 0..3 {
+        let ys: [f64; N] = std::array::from_fn(|i| y[i] + z[s][i]);
+        stats.rhs_evals += 1;
+        f[s] = sys.rhs_re(&terms[s], &ys, side)?;
+    }
+    Ok(f)
+}
+
+/// One simplified-Newton increment of W: the real block's ΔW₁ and the pair's ΔW₂, ΔW₃
+/// ((α − iβ)/h − J acting on ΔW₂ + iΔW₃ is the 2 × 2 block system of the pair).
+fn newton_direction<const N: usize>(
+    real_lu: &SmallLu<f64, N>,
+    pair_lu: &SmallLu<Complex<f64>, N>,
+    ti: &[[f64; 3]; 3],
+    f: &[[f64; N]; 3],
+    w: &[[f64; N]; 3],
+    (g, al, be): (f64, f64, f64),
+) -> ([f64; N], [[f64; N]; 2]) {
+    let mut d1 = [0.0f64; N];
+    let mut d23 = [[0.0f64; N]; 2];
+    for i in 0..N {
+        let tf = |r: usize| ti[r][0] * f[0][i] + ti[r][1] * f[1][i] + ti[r][2] * f[2][i];
+        d1[i] = tf(0) - g * w[0][i];
+        d23[0][i] = tf(1) - (al * w[1][i] + be * w[2][i]);
+        d23[1][i] = tf(2) - (-be * w[1][i] + al * w[2][i]);
+    }
+    real_lu.solve(&mut d1);
+    let mut x: [Complex<f64>; N] = std::array::from_fn(|i| Complex::new(d23[0][i], d23[1][i]));
+    pair_lu.solve(&mut x);
+    for i in 0..N {
+        d23[0][i] = x[i].re;
+        d23[1][i] = x[i].im;
+    }
+    (d1, d23)
+}
+
+/// The increment's RMS norm, scaled by the tolerances.
+fn scaled_rms<const N: usize>(d1: &[f64; N], d23: &[[f64; N]; 2], scal: &[f64; N]) -> f64 {
+    let mut sum = 0.0;
+    for i in 0..N {
+        let q = [d1[i], d23[0][i], d23[1][i]];
+        sum += (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]) / (scal[i] * scal[i]);
+    }
+    (sum / (3 * N) as f64).sqrt()
+}
+
+/// RADAU5's convergence test after iteration `newt`: the first compares against the last
+/// step's rate (faccon^0.8, without the power), the others against this step's.
+fn converged(newt: usize, faccon_prev: f64, faccon: f64, dyno: f64, fnewt: f64) -> bool {
+    if newt == 1 {
+        let (f2, d2) = (faccon_prev * faccon_prev, dyno * dyno);
+        let fnewt2 = fnewt * fnewt;
+        f2 * f2 * d2 * d2 * dyno <= fnewt2 * fnewt2 * fnewt
+    } else {
+        faccon * dyno <= fnewt
+    }
+}
+
+/// The Newton iteration's contraction monitor (RADAU5's θ and its early abandonment).
+struct Contraction {
+    theta: f64,
+    dyn_old: f64,
+    thq_old: f64,
+    /// Whether `faccon` holds this step's contraction rate yet (else it gets faccon^0.8).
+    known: bool,
+}
+
+impl Contraction {
+    fn new() -> Self {
+        Contraction {
+            theta: THET,
+            dyn_old: 0.0,
+            thq_old: 0.0,
+            known: false,
+        }
+    }
+
+    /// Takes the norm `dyno` of iteration `newt`'s increment: the failure if the iteration
+    /// diverges or will not converge within `nit` iterations; `faccon` updated.
+    fn observe(
+        &mut self,
+        newt: usize,
+        dyno: f64,
+        faccon: &mut f64,
+        nit: usize,
+        fnewt: f64,
+    ) -> Option<Newton> {
+        if newt >= 1 {
+            let thq = dyno / self.dyn_old;
+            self.theta = if newt == 1 {
+                thq
+            } else {
+                (thq * self.thq_old).sqrt()
+            };
+            self.thq_old = thq;
+            let theta = self.theta;
+            if theta < 0.99 {
+                *faccon = theta / (1.0 - theta);
+                self.known = true;
+                let remaining = (nit - 1 - newt) as i32;
+                let dyth = *faccon * dyno * theta.powi(remaining) / fnewt;
+                if dyth >= 1.0 {
+                    let qnewt = dyth.clamp(1e-4, 20.0);
+                    return Some(Newton::Failed {
+                        factor: 0.8 * qnewt.powf(-1.0 / (4.0 + remaining as f64)),
+                        reason: StepFailure::NewtonTooSlow,
+                    });
+                }
+            } else {
+                return Some(Newton::Failed {
+                    factor: 0.5,
+                    reason: StepFailure::NewtonDiverging(theta),
+                });
+            }
+        }
+        self.dyn_old = dyno.max(f64::EPSILON);
+        None
+    }
+}
+
 fn add_stage_rhs<D: Scalar, const N: usize>(
     zd: &mut [[D; N]; 3],
     sj: usize,
