@@ -315,7 +315,7 @@ pub fn fit<M: Catalogued<N>, const N: usize>(
     Ok(Fitted { result, spec, data })
 }
 
-/// Profile likelihoods of a fit of `model` ([`fit`]), one per parameter at the table positions
+/// Profile likelihoods of a fit of `model` ([`fit()`]), one per parameter at the table positions
 /// `which` (each fitted; every fitted parameter if `which` is empty): the profiled parameter
 /// held on its path, the others re-fitted ([`fit::profile::profile`]).
 ///
