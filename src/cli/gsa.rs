@@ -50,8 +50,9 @@ pub(super) struct GsaArgs {
     /// some of the box's.
     #[arg(long, default_value = "all")]
     pub(super) params: String,
-    /// The box: each parameter uniform on [a, b] × its nominal value (linear). Default
-    /// 0.5,1.5 for the lung and foster models; the authors' box for taa.
+    /// The box: each parameter uniform on [a, b] × its nominal value (linear; one of value 0
+    /// stays at 0). Default 0.5,1.5 for the lung; 0.75,1.25 for foster (c_w, of value 0, on
+    /// [−0.25, 0.25]); the authors' box for taa.
     #[arg(long, default_value = "0.5,1.5")]
     pub(super) range: String,
     /// The box from a CSV file `name,lower,upper` (the model's units), one row per varied

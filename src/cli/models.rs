@@ -499,10 +499,13 @@ fn screening_box<M: Catalogued<N>, const N: usize>(
         (None, true) => {
             let (lo, hi) = super::gsa::parse_range(&a.range)?;
             let values = model.parameter_values();
-            let rows = (table.analysed().into_iter()).map(|i| {
-                let (x, y) = (lo * values[i], hi * values[i]);
-                (table.rows()[i].name.to_string(), x.min(y), x.max(y))
-            });
+            // A parameter of value 0 has no range a × 0 … b × 0: it stays at 0.
+            let rows = (table.analysed().into_iter())
+                .filter(|&i| values[i] != 0.0)
+                .map(|i| {
+                    let (x, y) = (lo * values[i], hi * values[i]);
+                    (table.rows()[i].name.to_string(), x.min(y), x.max(y))
+                });
             bounds::check(rows, &resolve).context("--range")?
         }
         (None, false) => (model.default_box().into_iter())

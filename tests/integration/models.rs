@@ -400,6 +400,33 @@ fn taa_morris_screening_runs_on_a_box_file_with_sixty_levels() {
 }
 
 #[test]
+fn a_typed_range_scales_every_analysed_value_and_keeps_a_zero_one_at_zero() {
+    let args = [
+        "gsa",
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap0",
+        "--method",
+        "morris",
+        "--trajectories",
+        "2",
+        "--range",
+        "0.5,1.5",
+    ];
+    let v = json(&[&args[..], &["--json"]].concat());
+    let b = v["scenarios"][0]["box"].as_array().unwrap().clone();
+    assert_eq!(b.len(), 21, "{b:?}"); // the 22 analysed but c_w = 0: no range × 0
+    let amus = b.iter().find(|r| r["name"] == "Amus").unwrap();
+    assert_eq!(
+        (amus["lower"].as_f64(), amus["upper"].as_f64()),
+        (Some(0.5 * 1.85), Some(1.5 * 1.85))
+    );
+    let (code, _, err) = neolung(&[&args[..], &["--params", "Amus,cw"]].concat());
+    assert!(code != 0 && err.contains("cw is not in the box"), "{err}");
+}
+
+#[test]
 fn scenarios_list_each_models_table() {
     let v = json(&["scenarios", "--model", "taa", "--json"]);
     assert_eq!(v["scenarios"].as_array().unwrap().len(), 16);
