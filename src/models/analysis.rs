@@ -27,6 +27,9 @@ use crate::ode::Options;
 use crate::sens::{Method, SensError, Sensitivities, banded};
 use rand_distr::{Distribution, Uniform};
 
+/// A screening's box (see [`bounds`](super::bounds)).
+pub use super::bounds::Bounds;
+
 /// Why an analysis of a catalogued model failed.
 ///
 /// ```
@@ -365,8 +368,6 @@ pub fn profile<M: Catalogued<N>, const N: usize>(
         model, spec, data, result, &positions, opts,
     )?)
 }
-
-pub use super::bounds::Bounds;
 
 /// Screens the breath quantities of breath 5 of `model` over `bounds` by `plan` (Morris and
 /// Sobol': values only). `tick` counts the runs.
