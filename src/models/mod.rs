@@ -28,3 +28,5 @@ pub mod lung;
 pub mod physiology;
 pub mod taa;
 pub mod table;
+#[cfg(test)]
+mod test_support;

@@ -2,6 +2,7 @@ use super::*;
 use crate::model::solve;
 use crate::models::lung::LungModel;
 use crate::models::lung::params::ParamSet;
+use crate::models::test_support::against_central_differences;
 use crate::ode::Options;
 use crate::sens::{ad, banded};
 
@@ -47,31 +48,16 @@ fn exact_sensitivities_match_central_differences_at_two_steps() {
     let names = ["cF", "dF", "k", "TLC", "Amus", "cc", "Vcmax"];
     let wrt: Vec<usize> = names.iter().map(|n| table().index(n).unwrap()).collect();
     let s = ad::sensitivities(&m, &wrt, &times, &opts(1e-11)).unwrap();
-    let p0 = m.parameter_values();
-    for (j, &i) in wrt.iter().enumerate() {
-        for h in [1e-4, 1e-5] {
-            let step = h * p0[i].abs();
-            let at = |d: f64| {
-                let mut p = p0.clone();
-                p[i] += d;
-                solve(&m, &p, &times, &opts(1e-12)).unwrap().observables
-            };
-            let (up, down) = (at(step), at(-step));
-            for k in 0..2 {
-                let fd: Vec<f64> = (0..times.len())
-                    .map(|t| p0[i] * (up[k][t] - down[k][t]) / (2.0 * step))
-                    .collect();
-                let scale = fd.iter().fold(0.0f64, |a, x| a.max(x.abs())).max(1e-12);
-                let err = (0..times.len())
-                    .map(|t| (s.d[k][t][j] - fd[t]).abs())
-                    .fold(0.0, f64::max);
-                assert!(
-                    err < 2e-4 * scale,
-                    "{} {k} h {h}: {err} of {scale}",
-                    names[j]
-                );
-            }
-        }
+    let cols = against_central_differences(&m, &s, &wrt, &times, &[1e-4, 1e-5], &opts(1e-12));
+    assert_eq!(cols.len(), names.len() * 2 * 2);
+    for c in cols {
+        let (name, k, h) = (names[c.param], c.output, c.h);
+        assert!(
+            c.err < 2e-4 * c.scale,
+            "{name} {k} h {h}: {} of {}",
+            c.err,
+            c.scale
+        );
     }
 }
 

@@ -1,6 +1,6 @@
 use super::*;
-use crate::model::solve;
 use crate::models::catalogue::{Catalogued, simulate};
+use crate::models::test_support::against_central_differences;
 use crate::ode::Options;
 use crate::sens::ad;
 
@@ -62,32 +62,16 @@ fn exact_sensitivities_match_central_differences_at_two_steps() {
     ];
     let wrt: Vec<usize> = names.iter().map(|n| table().index(n).unwrap()).collect();
     let s = ad::sensitivities(&m, &wrt, &times, &opts(1e-11)).unwrap();
-    let p0 = m.parameter_values();
-    for (j, &i) in wrt.iter().enumerate() {
-        // The rib cage's 10 ms start-up transient limits the 1e-12 solves' accuracy: steps
-        // of 1e-3 and 1e-4 keep the differences' rounding below their truncation.
-        for h in [1e-3, 1e-4] {
-            let step = h * p0[i].abs();
-            let at = |d: f64| {
-                let mut p = p0.clone();
-                p[i] += d;
-                solve(&m, &p, &times, &opts(1e-12)).unwrap().observables
-            };
-            let (up, down) = (at(step), at(-step));
-            for k in 0..4 {
-                let fd: Vec<f64> = (0..times.len())
-                    .map(|t| p0[i] * (up[k][t] - down[k][t]) / (2.0 * step))
-                    .collect();
-                let scale = fd.iter().fold(0.0f64, |a, x| a.max(x.abs())).max(1e-12);
-                let err = (0..times.len())
-                    .map(|t| (s.d[k][t][j] - fd[t]).abs())
-                    .fold(0.0, f64::max);
-                // A column below a millionth of its observable is at the differences' noise.
-                let size = s.y[k].iter().fold(0.0f64, |a, x| a.max(x.abs()));
-                let bound = 2e-4 * scale + 1e-6 * size;
-                assert!(err < bound, "{} {k} h {h}: {err} of {scale}", names[j]);
-            }
-        }
+    // The rib cage's 10 ms start-up transient limits the 1e-12 solves' accuracy: steps of 1e-3
+    // and 1e-4 keep the differences' rounding below their truncation.
+    let cols = against_central_differences(&m, &s, &wrt, &times, &[1e-3, 1e-4], &opts(1e-12));
+    assert_eq!(cols.len(), names.len() * 2 * 4);
+    for c in cols {
+        let (name, k, h) = (names[c.param], c.output, c.h);
+        // A column below a millionth of its observable is at the differences' noise.
+        let size = s.y[k].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let bound = 2e-4 * c.scale + 1e-6 * size;
+        assert!(c.err < bound, "{name} {k} h {h}: {} of {}", c.err, c.scale);
     }
 }
 
