@@ -5,10 +5,12 @@
 use crate::analysis::{plan, text};
 use crate::errors;
 use crate::fitting::profiles_json;
-use crate::model::{Parts, Sensitivities, method, times, tolerances};
+use crate::model::{
+    Parts, Sensitivities, SolveArrays, method, solve_arrays, times, tolerances, values_dict,
+};
 use neolung::fit::profile::ProfileOptions;
 use neolung::fit::{JacobianKind, Noise, Observations};
-use neolung::model::{MAX_DIRECTIONS, ParametricModel, solve};
+use neolung::model::{MAX_DIRECTIONS, ParametricModel};
 use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::bounds;
 use neolung::models::catalogue::{Catalogued, simulate};
@@ -17,8 +19,7 @@ use neolung::models::taa::Taa;
 use neolung::ode::Options;
 use neolung::report::model_json;
 use neolung::sens::{Method, Sensitivities as LibSensitivities, StateSensitivities};
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
+use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::PathBuf;
@@ -268,36 +269,17 @@ impl CatalogModel {
         py: Python<'py>,
         names: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (all, values) = with!(&self.inst, m => (m.parameter_names(), m.parameter_values()));
-        let d = PyDict::new(py);
-        for n in names.unwrap_or_else(|| all.clone()) {
-            let i = with!(&self.inst, m => m.parameter_index(&n)).map_err(errors::value)?;
-            d.set_item(&n, values.get(i).copied().unwrap_or(f64::NAN))?;
-        }
-        Ok(d)
+        with!(&self.inst, m => values_dict(py, m, names))
     }
 
     /// One solve at `t`: `(t, x (n_t, n_x), y (n_t, n_y))`.
-    #[allow(clippy::type_complexity)]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
         t: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray2<f64>>,
-    )> {
+    ) -> PyResult<SolveArrays<'py>> {
         let t = times(&t)?;
-        let (tt, x, y) = with!(&self.inst, m => {
-            let p = m.parameter_values();
-            let sol = py.detach(|| solve(m, &p, &t, &self.solver)).map_err(errors::model_solve)?;
-            let (nt, nx, ny) = (sol.t.len(), sol.states.first().map_or(0, |s| s.len()), sol.observables.len());
-            let x = Array2::from_shape_fn((nt, nx), |(i, k)| sol.states[i][k]);
-            let y = Array2::from_shape_fn((nt, ny), |(i, k)| sol.observables[k][i]);
-            (sol.t, x, y)
-        });
-        Ok((tt.into_pyarray(py), x.into_pyarray(py), y.into_pyarray(py)))
+        with!(&self.inst, m => solve_arrays(py, m, &t, &self.solver))
     }
 
     /// Sensitivities at `t` with respect to `params` (default: all analysed) by `method`.
@@ -379,24 +361,8 @@ impl CatalogModel {
         noise_kind: &str,
         seed: u64,
     ) -> PyResult<CatalogFit> {
-        let jacobian = match jacobian {
-            "ad" => JacobianKind::Ad,
-            "fd" => JacobianKind::Fd,
-            other => {
-                return Err(errors::value(format!(
-                    "unknown jacobian '{other}': ad or fd"
-                )));
-            }
-        };
-        let noise_kind = match noise_kind {
-            "additive" => Noise::Additive,
-            "proportional" => Noise::Proportional,
-            other => {
-                return Err(errors::value(format!(
-                    "unknown noise_kind '{other}': additive or proportional"
-                )));
-            }
-        };
+        let jacobian = JacobianKind::from_name(jacobian).map_err(errors::value)?;
+        let noise_kind = Noise::from_name(noise_kind).map_err(errors::value)?;
         let v = with!(&self.inst, m => {
             let table = table_of(m);
             let fitted = table.parse_list(&params.join(",")).map_err(errors::value)?;

@@ -62,16 +62,6 @@ fn sentences(r: &FitResult) -> Vec<String> {
     r.warnings.iter().map(ToString::to_string).collect()
 }
 
-fn jacobian(name: &str) -> PyResult<JacobianKind> {
-    match name.trim().to_ascii_lowercase().as_str() {
-        "ad" => Ok(JacobianKind::Ad),
-        "fd" => Ok(JacobianKind::Fd),
-        other => Err(errors::value(format!(
-            "jacobian '{other}' must be 'ad' or 'fd'"
-        ))),
-    }
-}
-
 fn recording(data: &Data) -> PyResult<(String, Recording)> {
     match data {
         Data::File(path) => {
@@ -127,7 +117,7 @@ fn start_and_bounds(spec: &mut FitSpec, fitted: &[ParamId], a: &FitArgs) -> PyRe
 
 /// `Model.fit`: the command line's `fit --data` (or `--breathing detect|FILE`).
 pub fn fit_model(m: &Model, py: Python<'_>, a: FitArgs) -> PyResult<Fit> {
-    let jac = jacobian(&a.jacobian)?;
+    let jac = JacobianKind::from_name(&a.jacobian).map_err(errors::value)?;
     let method = Solver::from_name(&a.solver).map_err(errors::fit)?;
     let solver = Options {
         sens_error_control: false,

@@ -77,6 +77,49 @@ pub(crate) fn tolerances(rtol: Option<f64>, atol: Option<f64>) -> PyResult<Optio
 }
 
 /// Output times: finite, non-negative, non-decreasing, at least one.
+/// One solve's arrays: `(t, x (n_t, n_x), y (n_t, n_y))`.
+pub(crate) type SolveArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
+
+/// One solve of `model` at its values on `t`, the interpreter lock released, as arrays.
+pub(crate) fn solve_arrays<'py, M: ParametricModel<N> + Sync, const N: usize>(
+    py: Python<'py>,
+    model: &M,
+    t: &[f64],
+    solver: &Options,
+) -> PyResult<SolveArrays<'py>> {
+    let p = model.parameter_values();
+    let sol = py
+        .detach(|| solve(model, &p, t, solver))
+        .map_err(errors::model_solve)?;
+    let (nt, ny) = (sol.t.len(), sol.observables.len());
+    let x = Array2::from_shape_fn((nt, N), |(i, k)| sol.states[i][k]);
+    let y = Array2::from_shape_fn((nt, ny), |(i, k)| sol.observables[k][i]);
+    Ok((
+        sol.t.into_pyarray(py),
+        x.into_pyarray(py),
+        y.into_pyarray(py),
+    ))
+}
+
+/// `model`'s parameter values by name (all, or those of `names`), as a dict.
+pub(crate) fn values_dict<'py, M: ParametricModel<N>, const N: usize>(
+    py: Python<'py>,
+    model: &M,
+    names: Option<Vec<String>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let values = model.parameter_values();
+    let d = PyDict::new(py);
+    for n in names.unwrap_or_else(|| model.parameter_names()) {
+        let i = model.parameter_index(&n).map_err(errors::value)?;
+        d.set_item(&n, values.get(i).copied().unwrap_or(f64::NAN))?;
+    }
+    Ok(d)
+}
+
 pub(crate) fn times(t: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
     let t = t.as_slice().map_err(errors::value)?.to_vec();
     if t.is_empty() {
@@ -204,41 +247,16 @@ impl Model {
         py: Python<'py>,
         names: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let all = self.model.parameter_names();
-        let values = self.model.parameter_values();
-        let wanted = names.unwrap_or_else(|| all.clone());
-        let d = PyDict::new(py);
-        for n in &wanted {
-            let i = self.model.parameter_index(n).map_err(errors::value)?;
-            d.set_item(n, values.get(i).copied().unwrap_or(f64::NAN))?;
-        }
-        Ok(d)
+        values_dict(py, &self.model, names)
     }
 
     /// One solve at the output times `t`: `(t, x (n_t, n_x), y (n_t, n_y))`.
-    #[allow(clippy::type_complexity)]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
         t: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray2<f64>>,
-    )> {
-        let t = times(&t)?;
-        let p = self.model.parameter_values();
-        let sol = py
-            .detach(|| solve(&self.model, &p, &t, &self.solver))
-            .map_err(errors::model_solve)?;
-        let (nt, nx, ny) = (sol.t.len(), STATE_NAMES.len(), sol.observables.len());
-        let x = Array2::from_shape_fn((nt, nx), |(i, k)| sol.states[i][k]);
-        let y = Array2::from_shape_fn((nt, ny), |(i, k)| sol.observables[k][i]);
-        Ok((
-            sol.t.into_pyarray(py),
-            x.into_pyarray(py),
-            y.into_pyarray(py),
-        ))
+    ) -> PyResult<SolveArrays<'py>> {
+        solve_arrays(py, &self.model, &times(&t)?, &self.solver)
     }
 
     /// One solve breathing a pattern (`simulate --breathing`): `regular`, `variable` (with

@@ -155,20 +155,20 @@ pub(super) struct StudyArgs {
     config: ConfigArg,
 }
 
-fn parse_jacobian(s: &str) -> Result<JacobianKind> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "ad" => Ok(JacobianKind::Ad),
-        "fd" => Ok(JacobianKind::Fd),
-        other => bail!("--jacobian '{other}' must be 'ad' or 'fd'"),
-    }
+/// `--jacobian`, its name in the message.
+pub(super) fn parse_jacobian(s: &str) -> Result<JacobianKind> {
+    JacobianKind::from_name(s)
+        .map_err(|_| anyhow::anyhow!("--jacobian '{}' must be 'ad' or 'fd'", s.trim()))
 }
 
-fn parse_noise_kind(s: &str) -> Result<Noise> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "additive" => Ok(Noise::Additive),
-        "proportional" => Ok(Noise::Proportional),
-        other => bail!("--noise-kind '{other}' must be 'additive' or 'proportional'"),
-    }
+/// `--noise-kind`, its name in the message.
+pub(super) fn parse_noise_kind(s: &str) -> Result<Noise> {
+    Noise::from_name(s).map_err(|_| {
+        anyhow::anyhow!(
+            "--noise-kind '{}' must be 'additive' or 'proportional'",
+            s.trim()
+        )
+    })
 }
 
 fn parse_fitted(list: &str) -> Result<Vec<ParamId>> {
@@ -311,6 +311,16 @@ fn noise_level(a: &FitArgs, ctx: &Ctx<'_>, file_fit: &neolung::config::FitSectio
     Ok(level)
 }
 
+/// Whether profiles are asked for (`--profile` or `neolung profile`); `--plot` and
+/// `--profile-params` without them are refused.
+pub(super) fn profiles_wanted(a: &FitArgs, profile: bool) -> Result<bool> {
+    let wanted = profile || a.profile;
+    if !wanted && (a.plot.is_some() || a.profile_params.is_some()) {
+        bail!("--plot and --profile-params need --profile (or `neolung profile`)");
+    }
+    Ok(wanted)
+}
+
 /// The profiles of a lung fit when asked for (`--profile` or `neolung profile`), the figure
 /// written if `--plot`.
 fn lung_profiles(
@@ -319,10 +329,7 @@ fn lung_profiles(
     (model, spec, obs, r): (&LungModel, &FitSpec, &Observations, &FitResult),
     fitted: &[ParamId],
 ) -> Result<Option<Vec<Profile>>> {
-    if !(profile || a.profile) {
-        if a.plot.is_some() || a.profile_params.is_some() {
-            bail!("--plot and --profile-params need --profile (or `neolung profile`)");
-        }
+    if !profiles_wanted(a, profile)? {
         return Ok(None);
     }
     let which = profiled(a.profile_params.as_deref(), fitted)?;

@@ -12,7 +12,6 @@ use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use clap::parser::ValueSource;
 use neolung::fit::profile::ProfileOptions;
-use neolung::fit::{JacobianKind, Noise};
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, morris, sobol};
 use neolung::ident::Analysis;
@@ -357,17 +356,10 @@ fn fit_with<M: Catalogued<N>, const N: usize>(
     let model: M = instance(s, &a.set)?;
     let table = M::table();
     let fitted = table.parse_list(&a.params)?;
-    let jacobian = match a.jacobian.as_str() {
-        "ad" => JacobianKind::Ad,
-        "fd" => JacobianKind::Fd,
-        other => bail!("unknown --jacobian '{other}': ad or fd"),
-    };
-    let profiled = match (profile || a.profile, &a.profile_params) {
+    let jacobian = super::fit::parse_jacobian(&a.jacobian)?;
+    let profiled = match (super::fit::profiles_wanted(a, profile)?, &a.profile_params) {
         (true, Some(list)) => Some(table.parse_list(list).context("--profile-params")?),
         (true, None) => Some(Vec::new()),
-        (false, _) if a.plot.is_some() || a.profile_params.is_some() => {
-            bail!("--plot and --profile-params need --profile (or `neolung profile`)")
-        }
         (false, _) => None,
     };
     let data = fit_data(a, &model)?;
@@ -416,11 +408,7 @@ fn fit_data<M: Catalogued<N>, const N: usize>(a: &FitArgs, model: &M) -> Result<
         let rec = analysis::observations_from_csv(&file, &text, &obs, window)?;
         return Ok(FitData::Recorded(rec));
     }
-    let noise = match a.noise_kind.as_str() {
-        "additive" => Noise::Additive,
-        "proportional" => Noise::Proportional,
-        other => bail!("unknown --noise-kind '{other}': additive or proportional"),
-    };
+    let noise = super::fit::parse_noise_kind(&a.noise_kind)?;
     if !(a.noise.is_finite() && a.noise >= 0.0) {
         bail!("--noise {} must be a finite level ≥ 0", a.noise);
     }

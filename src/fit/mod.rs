@@ -62,6 +62,23 @@ impl JacobianKind {
             JacobianKind::Fd => "fd",
         }
     }
+
+    /// The Jacobian of a name (`ad` or `fd`, any case).
+    ///
+    /// ```
+    /// use neolung::fit::JacobianKind;
+    /// assert_eq!(JacobianKind::from_name(" FD").unwrap(), JacobianKind::Fd);
+    /// assert!(JacobianKind::from_name("exact").is_err());
+    /// ```
+    pub fn from_name(name: &str) -> Result<JacobianKind, FitError> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "ad" => Ok(JacobianKind::Ad),
+            "fd" => Ok(JacobianKind::Fd),
+            other => Err(FitError::Invalid(format!(
+                "jacobian '{other}' must be 'ad' or 'fd'"
+            ))),
+        }
+    }
 }
 
 /// Which bounded Levenberg–Marquardt runs a fit.
@@ -135,6 +152,25 @@ pub enum Noise {
     Additive,
     /// σ_i = level × |y_i|.
     Proportional,
+}
+
+impl Noise {
+    /// The noise scaling of a name (`additive` or `proportional`, any case).
+    ///
+    /// ```
+    /// use neolung::fit::Noise;
+    /// assert_eq!(Noise::from_name("proportional").unwrap(), Noise::Proportional);
+    /// assert!(Noise::from_name("pink").is_err());
+    /// ```
+    pub fn from_name(name: &str) -> Result<Noise, FitError> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "additive" => Ok(Noise::Additive),
+            "proportional" => Ok(Noise::Proportional),
+            other => Err(FitError::Invalid(format!(
+                "noise kind '{other}' must be 'additive' or 'proportional'"
+            ))),
+        }
+    }
 }
 
 /// A fit that could not be set up.
