@@ -1678,6 +1678,7 @@ fn scaled_rms<const N: usize>(d1: &[f64; N], d23: &[[f64; N]; 2], scal: &[f64; N
 
 /// RADAU5's convergence test after iteration `newt`: the first compares against the last
 /// step's rate (faccon^0.8, without the power), the others against this step's.
+#[inline]
 fn converged(newt: usize, faccon_prev: f64, faccon: f64, dyno: f64, fnewt: f64) -> bool {
     if newt == 1 {
         let (f2, d2) = (faccon_prev * faccon_prev, dyno * dyno);
@@ -1698,6 +1699,7 @@ struct Contraction {
 }
 
 impl Contraction {
+    #[inline]
     fn new() -> Self {
         Contraction {
             theta: THET,
@@ -1709,6 +1711,7 @@ impl Contraction {
 
     /// Takes the norm `dyno` of iteration `newt`'s increment: the failure if the iteration
     /// diverges or will not converge within `nit` iterations; `faccon` updated.
+    #[inline]
     fn observe(
         &mut self,
         newt: usize,
