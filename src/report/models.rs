@@ -11,7 +11,7 @@ use crate::models::analysis::{self, Identified};
 use crate::models::breaths::UNITS;
 use crate::models::catalogue::{Catalogued, simulate};
 use crate::models::foster::Foster;
-use crate::models::taa::Taa;
+use crate::models::taa::{self, Taa};
 use crate::ode::Options;
 use crate::sens::Method;
 use std::fmt::Write as _;
@@ -71,6 +71,12 @@ pub(crate) fn write_sections(
         &["baseline", "nasal-cpap"],
         trajectories,
         60,
+        &mut out,
+    )?;
+    write_saved_morris(
+        body,
+        if quick { 8 } else { 100 },
+        (!quick).then_some(1000),
         &mut out,
     )?;
     Ok(out)
@@ -257,6 +263,124 @@ fn write_morris<M: Catalogued<N>, const N: usize>(
         t.elapsed().as_secs_f64(),
     ));
     Ok(())
+}
+
+/// The TAA authors' saved Morris screening (`Morris_results_TAA.mat`) run again on its own box:
+/// neolung's μ* of the baseline's phase angle beside theirs, at their 100 trajectories (the
+/// quick report: `trajectories`) and, in the full report, at 1000.
+fn write_saved_morris(
+    body: &mut String,
+    trajectories: usize,
+    converged: Option<usize>,
+    out: &mut ModelsOutput,
+) -> Result<(), ReportError> {
+    let t = Instant::now();
+    let m = Taa::scenario("baseline").map_err(other)?;
+    let bounds: Vec<(String, f64, f64)> = (taa::saved_box().into_iter())
+        .map(|(n, a, b)| (n.to_string(), a, b))
+        .collect();
+    let runs: Vec<usize> = std::iter::once(trajectories).chain(converged).collect();
+    let mut columns = Vec::new();
+    for &r in &runs {
+        columns.push(saved_phase_mu_star(&m, &bounds, r)?);
+    }
+    let _ = writeln!(
+        body,
+        "\n### `taa`: the authors' saved screening, again\n\nThe TAA authors saved one Morris \
+         screening (`Morris_results_TAA.mat` in their repository): the baseline's phase angle over \
+         25 parameters, 100 trajectories on 60 levels, on a box of its own \
+         (`examples/gsa/taa-saved-box.csv`; volumes converted from litres to ml). neolung on that \
+         box and grid (seed 1), μ* in degrees per whole range, by the authors' μ*:\n"
+    );
+    let mut head = vec!["input".to_string(), "the authors' μ* (σ)".to_string()];
+    head.extend(
+        runs.iter()
+            .map(|r| format!("neolung, {r} trajectories: μ* (σ)")),
+    );
+    let rows: Vec<Vec<String>> = (taa::SAVED_MORRIS.iter())
+        .map(|saved| {
+            let mut row = vec![
+                format!("`{}`", saved.name),
+                format!("{:.2} ({:.2})", saved.mu_star, saved.sigma),
+            ];
+            for col in &columns {
+                let (mu_star, sigma) = col
+                    .iter()
+                    .find(|c| c.0 == saved.name)
+                    .map_or((f64::NAN, f64::NAN), |c| (c.1, c.2));
+                row.push(format!("{mu_star:.2} ({sigma:.2})"));
+            }
+            row
+        })
+        .collect();
+    let head: Vec<&str> = head.iter().map(String::as_str).collect();
+    body.push_str(&table(&head, &rows));
+    let theirs: Vec<&str> = taa::SAVED_MORRIS[..10].iter().map(|r| r.name).collect();
+    for (r, col) in runs.iter().zip(&columns) {
+        let mut order: Vec<&(String, f64, f64)> = col.iter().collect();
+        order.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let missing: Vec<&str> = (order[..10.min(order.len())].iter())
+            .map(|c| c.0.as_str())
+            .filter(|n| !theirs.contains(n))
+            .collect();
+        let worst = (taa::SAVED_MORRIS[..6].iter())
+            .filter_map(|s| {
+                col.iter()
+                    .find(|c| c.0 == s.name)
+                    .map(|c| (c.1 - s.mu_star).abs() / s.mu_star)
+            })
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            body,
+            "\nAt {r} trajectories: {}; the top six within {:.0} % of the authors' μ*.",
+            if missing.is_empty() {
+                "the ten largest μ* are the authors' ten".to_string()
+            } else {
+                format!(
+                    "the ten largest μ* hold {} in place of the authors'",
+                    missing.join(", ")
+                )
+            },
+            100.0 * worst
+        );
+    }
+    let _ = writeln!(
+        body,
+        "\nRanks 10–12 (k, K_c, v_ab) lie within about 1° of each other, so at 100 trajectories the \
+         seed can swap them; the rest of the order is the authors'."
+    );
+    out.stages.push((
+        "taa: the authors' saved Morris screening".to_string(),
+        t.elapsed().as_secs_f64(),
+    ));
+    Ok(())
+}
+
+/// (input, μ*, σ) of the phase angle in a 60-level Morris screening of `model` on `bounds`.
+fn saved_phase_mu_star(
+    model: &Taa,
+    bounds: &crate::models::bounds::Bounds,
+    trajectories: usize,
+) -> Result<Vec<(String, f64, f64)>, ReportError> {
+    let plan = Plan {
+        morris: Some(morris::Options {
+            trajectories,
+            levels: 60,
+            seed: 1,
+            ..morris::Options::default()
+        }),
+        ..Plan::default()
+    };
+    let r = analysis::screen(model, bounds, &plan, &Options::default(), &|_| {}).map_err(other)?;
+    let mo = r
+        .morris
+        .ok_or_else(|| other("the screening returned no Morris results"))?;
+    let phase = (mo.quantities.iter())
+        .find(|q| q.name == "phase")
+        .ok_or_else(|| other("the screening has no phase angle"))?;
+    Ok((mo.inputs.iter().enumerate())
+        .map(|(i, n)| (n.clone(), phase.mu_star[i].estimate, phase.sigma[i]))
+        .collect())
 }
 
 fn write_identify<M: Catalogued<N>, const N: usize>(body: &mut String, r: &Identified) {

@@ -399,6 +399,77 @@ fn taa_morris_screening_runs_on_a_box_file_with_sixty_levels() {
     );
 }
 
+/// The TAA authors' saved Morris screening (`Morris_results_TAA.mat` in their repository
+/// `Preterm-Infant-Asynchrony`; its μ* in `neolung::models::taa::SAVED_MORRIS`), run again on
+/// its own box (`examples/gsa/taa-saved-box.csv`) with its 100 trajectories on 60 levels: the
+/// phase angle's ten most influential inputs are the authors' ten, and each of the top six has
+/// μ* within 15 % of theirs. At 100 trajectories the estimates still scatter by seed: ranks
+/// 10–12 (k, K_c, v_ab) lie within 1 degree of each other (5.35, 5.09 and 4.40 at 1000
+/// trajectories), so some seeds swap k and K_c, and β's μ* (σ 21°) ranges 11.8–18.4 over
+/// seeds 1–8. Seed 1 is fixed here; at 1000 trajectories (seeds 1–3) the top ten are the
+/// authors' and the top six within 8 % of theirs at each seed.
+#[test]
+fn taa_morris_on_the_authors_saved_box_matches_their_saved_mu_star() {
+    use neolung::models::taa::SAVED_MORRIS;
+    let boxed = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/gsa/taa-saved-box.csv"
+    );
+    let v = json(&[
+        "gsa",
+        "--model",
+        "taa",
+        "--scenario",
+        "baseline",
+        "--method",
+        "morris",
+        "--box",
+        boxed,
+        "--levels",
+        "60",
+        "--trajectories",
+        "100",
+        "--seed",
+        "1",
+        "--json",
+    ]);
+    let m = &v["scenarios"][0]["morris"];
+    assert_eq!(m["failures"]["points"], 0, "{}", m["failures"]);
+    let inputs: Vec<&str> = m["inputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i.as_str().unwrap())
+        .collect();
+    assert_eq!(inputs.len(), 25);
+    let phase = m["quantities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|q| q["name"] == "phase")
+        .unwrap();
+    let mu_star: Vec<f64> = (phase["mu_star"].as_array().unwrap().iter())
+        .map(|e| e["estimate"].as_f64().unwrap())
+        .collect();
+    let mut ours: Vec<(&str, f64)> = inputs.iter().copied().zip(mu_star).collect();
+    ours.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut top: Vec<&str> = ours[..10].iter().map(|r| r.0).collect();
+    let mut theirs: Vec<&str> = SAVED_MORRIS[..10].iter().map(|r| r.name).collect();
+    top.sort_unstable();
+    theirs.sort_unstable();
+    assert_eq!(top, theirs, "ours by μ*: {ours:?}");
+    for saved in &SAVED_MORRIS[..6] {
+        let mine = ours.iter().find(|r| r.0 == saved.name).unwrap().1;
+        let rel = (mine - saved.mu_star).abs() / saved.mu_star;
+        assert!(
+            rel <= 0.15,
+            "{}: μ* {mine} against the authors' {}",
+            saved.name,
+            saved.mu_star
+        );
+    }
+}
+
 #[test]
 fn a_typed_range_scales_every_analysed_value_and_keeps_a_zero_one_at_zero() {
     let args = [

@@ -22,9 +22,11 @@
 
 mod balance;
 mod equations;
+mod saved;
 
 pub use balance::{Balance, balance, balance_in};
 pub use equations::{Algebraic, TaaParams, evaluate};
+pub use saved::{SAVED_MORRIS, SavedEffect, saved_box};
 
 use crate::model::{ModelError, ParametricModel};
 use crate::models::table::{Domain, ParamInfo, Role, ScenarioDef, Table};
