@@ -135,6 +135,7 @@ pub struct TimeSection {
     /// Output interval (s).
     pub dt_out: Option<f64>,
     /// Fitted window `[A, B]` of a recording (s).
+    #[serde(default, deserialize_with = "crate::pair::option")]
     pub window: Option<[f64; 2]>,
 }
 
@@ -157,7 +158,7 @@ pub struct FitSection {
     #[serde(default)]
     pub start: BTreeMap<String, f64>,
     /// Bounds `[lower, upper]` by name (paper units); the others get 0.5×/2× the start.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::pair::map")]
     pub bounds: BTreeMap<String, [f64; 2]>,
     /// `ad` or `fd` (`both` for `study`).
     pub jacobian: Option<String>,

@@ -88,6 +88,7 @@ mod linalg;
 pub mod model;
 pub mod models;
 pub mod ode;
+mod pair;
 pub mod report;
 pub mod scalar;
 pub mod sens;

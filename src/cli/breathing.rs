@@ -296,7 +296,11 @@ pub(super) fn simulate_breathing(input: SimulateInput<'_>) -> Result<()> {
     )
     .with_context(|| format!("scenario {}", input.scenario))?;
     if let Some(path) = input.csv {
-        write_atomic(path, series_csv(input.scenario, &sim).as_bytes())
+        let dt = match input.grid[..] {
+            [a, b, ..] => b - a,
+            _ => 1.0,
+        };
+        write_atomic(path, series_csv(input.scenario, &sim, dt).as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let Some(path) = input.recording {
@@ -378,10 +382,11 @@ fn breath_summaries(p: &Pattern, sim: &PatternSimulation) -> Vec<Value> {
 }
 
 /// The full series, as `simulate --csv` writes it, with the volume relative to FRC.
-fn series_csv(scenario: Scenario, sim: &PatternSimulation) -> String {
+fn series_csv(scenario: Scenario, sim: &PatternSimulation, dt: f64) -> String {
     let mut s = String::from(super::SERIES_HEADER);
     for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
-        super::series_row(&mut s, scenario, *t, y, o, sim.frc_ml);
+        let t = super::output::grid_time(*t, dt);
+        super::series_row(&mut s, scenario, &t, y, o, sim.frc_ml);
     }
     s
 }

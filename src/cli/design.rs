@@ -1,6 +1,6 @@
 //! `neolung design --candidates FILE.toml`: which data to collect.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use neolung::fsutil::write_atomic;
 use neolung::ident::design::Criterion;
 use neolung::models::lung::design::{Candidates, DesignReport, predict_all, table};
@@ -32,16 +32,11 @@ const FILES: [&str; 2] = ["design.json", "design.txt"];
 pub(super) fn cmd_design(a: DesignArgs) -> Result<()> {
     let criterion = Criterion::from_name(&a.criterion)?;
     let candidates = Candidates::read(&a.candidates)?;
-    if let Some(dir) = &a.out
-        && !a.force
-        && let Some(f) = (FILES.iter().map(|f| dir.join(f)))
+    if let Some(dir) = &a.out {
+        let paths: Vec<_> = (FILES.iter().map(|f| dir.join(f)))
             .chain(written(&dir.join("design")))
-            .find(|p| p.exists())
-    {
-        bail!(
-            "{} exists; refusing to overwrite a previous run (use --force)",
-            f.display()
-        );
+            .collect();
+        super::files::refuse_existing(paths.iter().map(|p| p.as_path()), a.force)?;
     }
     // Quick (milliseconds a design): no progress bar.
     let report = predict_all(&candidates, criterion)

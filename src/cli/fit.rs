@@ -660,17 +660,23 @@ pub(super) fn print_fit_table(r: &FitResult) {
         r.sigma, r.dof, r.condition_number
     );
     println!("  correlation:");
-    println!(
-        "  {:<8} {}",
-        "",
-        r.params
-            .iter()
-            .map(|p| format!("{:>8}", p.name))
-            .collect::<String>()
-    );
+    // Columns at least a space wider than the longest name (`Amus@cpap`), 8 wide as before.
+    let longest = r
+        .params
+        .iter()
+        .map(|p| p.name.chars().count())
+        .max()
+        .unwrap_or(0);
+    let (label, cell) = (longest.max(8), (longest + 1).max(8));
+    let head: String = r
+        .params
+        .iter()
+        .map(|p| format!("{:>cell$}", p.name))
+        .collect();
+    println!("  {:<label$} {head}", "");
     for (p, row) in r.params.iter().zip(&r.correlation) {
-        let cells: String = row.iter().map(|c| format!("{c:>8.3}")).collect();
-        println!("  {:<8} {cells}", p.name);
+        let cells: String = row.iter().map(|c| format!("{c:>cell$.3}")).collect();
+        println!("  {:<label$} {cells}", p.name);
     }
     for w in &r.warnings {
         println!("  warning: {w}");
@@ -949,17 +955,11 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
         }
         fitted.push(id);
     }
-    if let Some(dir) = &a.out
-        && !a.force
-        && !a.resume
-        && let Some(f) = (STUDY_FILES.iter().chain([&JOURNAL]))
+    if let Some(dir) = &a.out {
+        let paths: Vec<_> = (STUDY_FILES.iter().chain([&JOURNAL]))
             .map(|f| dir.join(f))
-            .find(|p| p.exists())
-    {
-        bail!(
-            "{} exists; refusing to overwrite a previous run (use --force)",
-            f.display()
-        );
+            .collect();
+        super::files::refuse_existing(paths.iter().map(|p| p.as_path()), a.force || a.resume)?;
     }
     let cfg = StudyConfig {
         scenarios,

@@ -194,13 +194,8 @@ fn sweep_config(a: &GsaArgs) -> Result<SweepConfig> {
 
 /// Refuses to overwrite the outputs or the journal of a previous run in `dir`.
 pub(super) fn refuse_overwrite(dir: &Path, files: &[&str]) -> Result<()> {
-    if let Some(f) = files.iter().map(|f| dir.join(f)).find(|p| p.exists()) {
-        bail!(
-            "{} exists; refusing to overwrite a previous run (use --force)",
-            f.display()
-        );
-    }
-    Ok(())
+    let paths: Vec<_> = files.iter().map(|f| dir.join(f)).collect();
+    super::files::refuse_existing(paths.iter().map(|p| p.as_path()), false)
 }
 
 /// The journaled runs to keep: those of an interrupted run with the same settings.

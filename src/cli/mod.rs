@@ -2,10 +2,12 @@
 
 mod breathing;
 mod design;
+mod files;
 mod fit;
 mod gsa;
 mod merge;
 mod models;
+mod output;
 mod problem;
 mod reference;
 mod sens;
@@ -133,6 +135,9 @@ struct SimulateArgs {
     /// Write the breaths (onset, amplitude) to this CSV file (with --breathing).
     #[arg(long)]
     breaths_out: Option<PathBuf>,
+    /// Overwrite existing `--csv`, `--recording` and `--breaths-out` files.
+    #[arg(long)]
+    force: bool,
     #[command(flatten)]
     config: ConfigArg,
 }
@@ -165,10 +170,27 @@ pub(crate) fn main() -> i32 {
     match run(cli, matches.subcommand().map(|(_, m)| m)) {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", chain_text(&e));
             1
         }
     }
+}
+
+/// The error and its causes, `: `-joined, leaving out a cause whose text the message already
+/// holds (an error that prints its source as well as giving it).
+fn chain_text(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
 }
 
 /// `neolung … | head` closes stdout early: stop quietly with the status of a process ended by
@@ -392,6 +414,8 @@ fn apply_assignments(p: &mut ParamSet, assignments: &[String]) -> Result<()> {
 }
 
 fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
+    let outputs = [&a.csv, &a.recording, &a.breaths_out];
+    files::refuse_existing(outputs.into_iter().flatten().map(PathBuf::as_path), a.force)?;
     if let Some(m) = models::named(&a.model)? {
         let lung = [
             "initial_pel",
@@ -475,7 +499,7 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
         sims.push(sim);
     }
     if let Some(path) = &a.csv {
-        write_atomic(path, simulation_csv(&sims).as_bytes())
+        write_atomic(path, simulation_csv(&sims, cfg.dt_out).as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let (Some(path), [sim]) = (&a.recording, sims.as_slice()) {
@@ -508,11 +532,18 @@ pub(crate) fn set(v: &mut Value, key: &str, value: Value) {
 }
 
 /// The CSV of `neolung simulate --csv`: one row per scenario and output time.
-pub(crate) fn simulation_csv(sims: &[Simulation]) -> String {
+pub(crate) fn simulation_csv(sims: &[Simulation], dt: f64) -> String {
     let mut s = String::from(SERIES_HEADER);
     for sim in sims {
         for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
-            series_row(&mut s, sim.scenario, *t, y, o, sim.frc.frc_ml);
+            series_row(
+                &mut s,
+                sim.scenario,
+                &output::grid_time(*t, dt),
+                y,
+                o,
+                sim.frc.frc_ml,
+            );
         }
     }
     s
@@ -526,7 +557,7 @@ pub(crate) const SERIES_HEADER: &str =
 pub(crate) fn series_row(
     s: &mut String,
     scenario: Scenario,
-    t: f64,
+    t: &str,
     y: &[f64; 4],
     o: &neolung::models::lung::model::Algebraic<f64>,
     frc: f64,

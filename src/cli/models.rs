@@ -122,7 +122,7 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(a: &SimulateArgs, opts: &Opti
         sims.push((*s, sim));
     }
     if let Some(path) = &a.csv {
-        write_atomic(path, series_csv::<M, N>(&sims).as_bytes())
+        write_atomic(path, series_csv::<M, N>(&sims, a.dt_out).as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if a.json {
@@ -143,7 +143,10 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(a: &SimulateArgs, opts: &Opti
     Ok(())
 }
 
-fn series_csv<M: Catalogued<N>, const N: usize>(sims: &[(&ScenarioDef, Simulation<N>)]) -> String {
+fn series_csv<M: Catalogued<N>, const N: usize>(
+    sims: &[(&ScenarioDef, Simulation<N>)],
+    dt: f64,
+) -> String {
     let mut s = format!(
         "scenario,t,{},{}\n",
         M::STATE_NAMES.join(","),
@@ -152,6 +155,7 @@ fn series_csv<M: Catalogued<N>, const N: usize>(sims: &[(&ScenarioDef, Simulatio
     for (sc, sim) in sims {
         for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.series) {
             let cells: Vec<String> = y.iter().chain(o).map(|v| v.to_string()).collect();
+            let t = super::output::grid_time(*t, dt);
             let _ = writeln!(s, "{},{t},{}", sc.name, cells.join(","));
         }
     }
@@ -230,14 +234,13 @@ fn sensitivity_with<M: Catalogued<N>, const N: usize>(
     let wrt = M::table().parse_list(&a.params)?;
     let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
     let r = analysis::analyse(&model, &wrt, &method, opts)?;
-    if let Some(path) = &a.out {
-        if path.exists() && !a.force {
-            bail!(
-                "{} exists; refusing to overwrite it (use --force)",
-                path.display()
-            );
-        }
-        write_atomic(path, matrix_csv(&r.sens, model.window())?.as_bytes())
+    if let Some(dir) = &a.out {
+        // As the lung's: DIR/<scenario>/sensitivity.csv.
+        let d = dir.join(s.name);
+        let path = d.join("sensitivity.csv");
+        super::files::refuse_existing([path.as_path()], a.force)?;
+        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+        write_atomic(&path, matrix_csv(&r.sens, model.window())?.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if a.json {
@@ -260,22 +263,14 @@ fn sensitivity_with<M: Catalogued<N>, const N: usize>(
 /// Ŝ as CSV: `t,output,<param>...`, one block of rows per output.
 fn matrix_csv(sens: &Sensitivities, window: (f64, f64)) -> Result<String> {
     let matrix = sens.scaled_matrix(window)?;
-    let w = sens.window(window);
-    let m = w.len().max(1);
-    let mut s = format!("t,output,{}\n", sens.params.join(","));
-    for row in 0..matrix.nrows() {
-        let name = sens.outputs.get(row / m).map_or("?", String::as_str);
-        let t = w
-            .get(row % m)
-            .and_then(|&i| sens.t.get(i))
-            .copied()
-            .unwrap_or(f64::NAN);
-        let vals: Vec<String> = (0..matrix.ncols())
-            .map(|j| matrix[(row, j)].to_string())
-            .collect();
-        let _ = writeln!(s, "{t},{name},{}", vals.join(","));
-    }
-    Ok(s)
+    let t: Vec<f64> = sens.window(window).iter().map(|&i| sens.t[i]).collect();
+    Ok(super::output::sensitivity_csv(
+        &t,
+        analysis::ANALYSIS_STEP,
+        &sens.outputs,
+        &sens.params,
+        &matrix,
+    ))
 }
 
 pub(super) fn cmd_identify(m: Named, a: &IdentifyArgs, opts: &Options) -> Result<()> {
@@ -627,16 +622,8 @@ fn write_screening(dir: &Path, v: &Value, all: &[Screened<'_>], force: bool) -> 
         ("gsa.json", serde_json::to_string_pretty(v)?),
         ("morris.csv", morris_csv(all)),
     ];
-    if let Some(p) = files
-        .iter()
-        .map(|(f, _)| dir.join(f))
-        .find(|p| p.exists() && !force)
-    {
-        bail!(
-            "{} exists; refusing to overwrite a previous run (use --force)",
-            p.display()
-        );
-    }
+    let paths: Vec<_> = files.iter().map(|(f, _)| dir.join(f)).collect();
+    super::files::refuse_existing(paths.iter().map(|p| p.as_path()), force)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     for (f, text) in files {
         let p = dir.join(f);

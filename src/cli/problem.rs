@@ -30,33 +30,34 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
             );
         }
     }
+    // What to profile, checked before anything is fitted.
+    let which: Option<Vec<String>> = input.profile_params.map(|l| {
+        (l.split(',').map(str::trim))
+            .filter(|n| !n.is_empty())
+            .map(str::to_string)
+            .collect()
+    });
+    if !input.profile && (input.plot.is_some() || which.is_some()) {
+        bail!("--plot and --profile-params need --profile (or `neolung profile`)");
+    }
+    if which.as_ref().is_some_and(Vec::is_empty) {
+        bail!("--profile-params: no parameter named");
+    }
     let options = ProblemOptions {
         solver: input.solver,
     };
     let fit = fit_problem(&problem, &options)
         .with_context(|| format!("fitting the problem {}", input.path.display()))?;
-    let profiles = match input.profile {
-        true => {
-            let which: Option<Vec<String>> = input.profile_params.map(|l| {
-                (l.split(',').map(str::trim))
-                    .filter(|n| !n.is_empty())
-                    .map(str::to_string)
-                    .collect()
-            });
-            let pb = progress(1, "profiles");
-            let out = fit.profile(which.as_deref(), &ProfileOptions::default())?;
-            pb.finish_and_clear();
-            if let Some(stem) = input.plot {
-                save_profiles(stem, &out, &fit.result)?;
-            }
-            Some(out)
+    let profiles = if input.profile {
+        let pb = progress(1, "profiles");
+        let out = fit.profile(which.as_deref(), &ProfileOptions::default())?;
+        pb.finish_and_clear();
+        if let Some(stem) = input.plot {
+            save_profiles(stem, &out, &fit.result)?;
         }
-        false => {
-            if input.plot.is_some() || input.profile_params.is_some() {
-                bail!("--plot and --profile-params need --profile (or `neolung profile`)");
-            }
-            None
-        }
+        Some(out)
+    } else {
+        None
     };
     let mechanics = fit.mechanics_result();
     if input.json {

@@ -17,7 +17,6 @@ use neolung::report::paper;
 use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 use serde_json::{Value, json};
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -125,27 +124,11 @@ pub(super) fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -
 
 /// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows (then 200 volume rows
 /// with `--volume`).
-fn matrix_csv(r: &ScenarioResult) -> String {
+fn matrix_csv(r: &ScenarioResult, dt: f64) -> String {
     let w = r.sens.window(ANALYSIS_WINDOW);
-    let mut s = format!(
-        "t,output,{}\n",
-        r.sens
-            .params
-            .iter()
-            .map(|p| p.to_string())
-            .collect::<Vec<_>>()
-            .join(",")
-    );
-    let m = w.len().max(1);
-    for row in 0..r.matrix.nrows() {
-        let name = r.sens.outputs.get(row / m).map_or("?", String::as_str);
-        let i = w[row % m];
-        let vals: Vec<String> = (0..r.matrix.ncols())
-            .map(|j| format!("{:e}", r.matrix[(row, j)]))
-            .collect();
-        let _ = writeln!(s, "{:.2},{name},{}", r.sens.t[i], vals.join(","));
-    }
-    s
+    let t: Vec<f64> = w.iter().map(|&i| r.sens.t[i]).collect();
+    let params: Vec<String> = r.sens.params.iter().map(|p| p.to_string()).collect();
+    super::output::sensitivity_csv(&t, dt, &r.sens.outputs, &params, &r.matrix)
 }
 
 pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) -> Result<()> {
@@ -174,15 +157,10 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) ->
         ..SimConfig::default()
     };
     if let Some(dir) = &a.out {
-        for s in &scenarios {
-            let p = dir.join(s.name()).join("sensitivity.csv");
-            if p.exists() && !a.force {
-                bail!(
-                    "{} exists; refusing to overwrite a previous run (use --force)",
-                    p.display()
-                );
-            }
-        }
+        let paths: Vec<_> = (scenarios.iter())
+            .map(|s| dir.join(s.name()).join("sensitivity.csv"))
+            .collect();
+        super::files::refuse_existing(paths.iter().map(|p| p.as_path()), a.force)?;
     }
     let mut out = Vec::new();
     for &s in &scenarios {
@@ -193,7 +171,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) ->
             std::fs::create_dir_all(&d)
                 .with_context(|| format!("cannot create {}", d.display()))?;
             let p = d.join("sensitivity.csv");
-            write_atomic(&p, matrix_csv(&r).as_bytes())
+            write_atomic(&p, matrix_csv(&r, cfg.dt_out).as_bytes())
                 .with_context(|| format!("cannot write {}", p.display()))?;
         }
         out.push(r);

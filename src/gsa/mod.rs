@@ -34,6 +34,7 @@ mod stats;
 pub use stats::Interval;
 
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::AtomicBool;
 
 /// Independent uniform inputs on a box `lower ≤ x ≤ upper` (linear scale).
 ///
@@ -265,6 +266,14 @@ pub enum GsaError {
     /// A stored run that does not belong to this analysis.
     #[error("stored run refused: {0}")]
     Record(String),
+    /// Stopped on request before every run was made ([`run_until`]); nothing was kept.
+    #[error("stopped on request after {done} of {total} runs")]
+    Stopped {
+        /// Runs made.
+        done: usize,
+        /// Runs of the design.
+        total: usize,
+    },
 }
 
 /// Failed points of one analysis: how many, and why, grouped by the message with its numbers
@@ -469,7 +478,28 @@ pub fn run<Q: Quantities + ?Sized>(
     plan: &Plan,
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<Results, GsaError> {
+    run_until(f, space, plan, tick, &AtomicBool::new(false))
+}
+
+/// [`run`], stopping with [`GsaError::Stopped`] soon after `stop` is set (from another thread:
+/// an interrupt): no run starts after it, those under way end.
+///
+/// ```
+/// use neolung::gsa::{GsaError, Plan, Space, doc::Linear, morris, run_until};
+/// use std::sync::atomic::AtomicBool;
+/// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
+/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let e = run_until(&Linear { c: vec![1.0] }, &space, &plan, &|_| {}, &AtomicBool::new(true));
+/// assert!(matches!(e, Err(GsaError::Stopped { done: 0, .. })));
+/// ```
+pub fn run_until<Q: Quantities + ?Sized>(
+    f: &Q,
+    space: &Space,
+    plan: &Plan,
+    tick: &(dyn Fn(usize) + Sync),
+    stop: &AtomicBool,
+) -> Result<Results, GsaError> {
     let mut all = runs::Runs::new(space, plan)?;
-    runs::evaluate(f, &mut all, crate::shard::Shard::WHOLE, &|_| tick(1))?;
+    runs::evaluate_until(f, &mut all, crate::shard::Shard::WHOLE, &|_| tick(1), stop)?;
     runs::analyse(&f.names(), space, plan, &all)
 }

@@ -29,6 +29,7 @@ use super::{GsaError, Plan, PointFailure, Quantities, Results, Space, morris, so
 use crate::shard::Shard;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// The estimator a run belongs to.
 ///
@@ -297,15 +298,43 @@ pub fn evaluate<Q: Quantities + ?Sized>(
     shard: Shard,
     on_run: &(dyn Fn(&Record) + Sync),
 ) -> Result<usize, GsaError> {
+    evaluate_until(f, runs, shard, on_run, &AtomicBool::new(false))
+}
+
+/// [`evaluate`], refusing with [`GsaError::Stopped`] (and storing nothing) once `stop` is set:
+/// no run starts after it.
+///
+/// ```
+/// use neolung::gsa::{GsaError, Plan, Space, doc::Linear, morris, runs::{Runs, evaluate_until}};
+/// use neolung::shard::Shard;
+/// use std::sync::atomic::AtomicBool;
+/// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
+/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let mut runs = Runs::new(&space, &plan).unwrap();
+/// let f = Linear { c: vec![1.0] };
+/// assert!(evaluate_until(&f, &mut runs, Shard::WHOLE, &|_| {}, &AtomicBool::new(true)).is_err());
+/// assert_eq!(evaluate_until(&f, &mut runs, Shard::WHOLE, &|_| {}, &AtomicBool::new(false)).unwrap(), 128);
+/// ```
+pub fn evaluate_until<Q: Quantities + ?Sized>(
+    f: &Q,
+    runs: &mut Runs,
+    shard: Shard,
+    on_run: &(dyn Fn(&Record) + Sync),
+    stop: &AtomicBool,
+) -> Result<usize, GsaError> {
     let q = f.names().len();
     let todo = runs.todo_slots(shard);
     let designs = &runs.designs;
-    let made: Vec<(usize, Record)> = todo
+    let counted = AtomicUsize::new(0);
+    let made: Option<Vec<(usize, Record)>> = todo
         .par_iter()
         // One run per piece, so that no thread idles while another ends a long sequential
         // stretch of the list (rayon's default pieces are quarters unless stolen).
         .with_max_len(1)
         .map(|&(m, k)| {
+            if stop.load(Ordering::Relaxed) {
+                return None;
+            }
             let (method, x) = (designs[m].method, &designs[m].points[k]);
             let run = match method {
                 Method::Dgsm => f.gradients(x).map(Run::Gradient),
@@ -317,9 +346,14 @@ pub fn evaluate<Q: Quantities + ?Sized>(
                 run,
             };
             on_run(&r);
-            (m, r)
+            counted.fetch_add(1, Ordering::Relaxed);
+            Some((m, r))
         })
         .collect();
+    let Some(made) = made else {
+        let (done, total) = (counted.into_inner(), todo.len());
+        return Err(GsaError::Stopped { done, total });
+    };
     let wrong = |r: &&Record| r.run.as_ref().is_ok_and(|run| run.values().len() != q);
     if let Some(r) = made.iter().map(|(_, r)| r).find(wrong) {
         let got = r.run.as_ref().map_or(0, |run| run.values().len());

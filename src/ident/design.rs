@@ -314,8 +314,30 @@ fn prior_root(prior: &DMatrix<f64>, width: usize) -> Result<DMatrix<f64>, Design
             prior.ncols()
         )));
     }
+    let eig = check_prior(prior)?;
+    Ok(DMatrix::from_fn(width, width, |i, j| {
+        eig.eigenvalues[i].max(0.0).sqrt() * eig.eigenvectors[(j, i)]
+    }))
+}
+
+/// Refuses a prior Fisher matrix that is not square, finite, symmetric and positive
+/// semi-definite (to 1e-9 of its largest entry); gives its eigen-decomposition.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::design::check_prior;
+/// assert!(check_prior(&DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0])).is_ok());
+/// let e = check_prior(&DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 0.0, 1.0])).unwrap_err();
+/// assert_eq!(e.to_string(), "the prior Fisher matrix must be finite and symmetric");
+/// assert!(check_prior(&DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0])).is_err());
+/// ```
+pub fn check_prior(
+    prior: &DMatrix<f64>,
+) -> Result<nalgebra::SymmetricEigen<f64, nalgebra::Dyn>, DesignError> {
+    let width = prior.nrows();
     let scale = prior.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if prior.iter().any(|x| !x.is_finite())
+    if !prior.is_square()
+        || prior.iter().any(|x| !x.is_finite())
         || (0..width).any(|i| (0..i).any(|j| (prior[(i, j)] - prior[(j, i)]).abs() > 1e-9 * scale))
     {
         return Err(DesignError::Invalid(
@@ -328,9 +350,7 @@ fn prior_root(prior: &DMatrix<f64>, width: usize) -> Result<DMatrix<f64>, Design
             "the prior Fisher matrix must be positive semi-definite".into(),
         ));
     }
-    Ok(DMatrix::from_fn(width, width, |i, j| {
-        eig.eigenvalues[i].max(0.0).sqrt() * eig.eigenvectors[(j, i)]
-    }))
+    Ok(eig)
 }
 
 /// Which criterion ranks designs.

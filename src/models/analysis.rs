@@ -26,6 +26,7 @@ use crate::model::{MAX_DIRECTIONS, ModelError};
 use crate::ode::Options;
 use crate::sens::{Method, SensError, Sensitivities, banded};
 use rand_distr::{Distribution, Uniform};
+use std::sync::atomic::AtomicBool;
 
 /// A screening's box (see [`bounds`](super::bounds)).
 pub use super::bounds::Bounds;
@@ -59,7 +60,14 @@ pub enum AnalysisError {
     Gsa(#[from] GsaError),
 }
 
-/// Output times of an analysis: every 10 ms up to the window's end.
+/// The output interval of an analysis (s), the seed paper's.
+///
+/// ```
+/// assert_eq!(neolung::models::analysis::ANALYSIS_STEP, 0.01);
+/// ```
+pub const ANALYSIS_STEP: f64 = 0.01;
+
+/// Output times of an analysis: every [`ANALYSIS_STEP`] up to the window's end.
 ///
 /// ```
 /// use neolung::models::analysis::analysis_times;
@@ -67,9 +75,9 @@ pub enum AnalysisError {
 /// assert_eq!((t.len(), t[0], *t.last().unwrap()), (399, 0.01, 3.99));
 /// ```
 pub fn analysis_times(window: (f64, f64)) -> Vec<f64> {
-    let n = (window.1 / 0.01 + 1e-9).floor() as usize;
+    let n = (window.1 / ANALYSIS_STEP + 1e-9).floor() as usize;
     (1..=n)
-        .map(|i| i as f64 * 0.01)
+        .map(|i| i as f64 * ANALYSIS_STEP)
         .filter(|&t| t < window.1)
         .collect()
 }
@@ -390,6 +398,32 @@ pub fn screen<M: Catalogued<N>, const N: usize>(
     opts: &Options,
     tick: &(dyn Fn(usize) + Sync),
 ) -> Result<Results, AnalysisError> {
+    screen_until(model, bounds, plan, opts, tick, &AtomicBool::new(false))
+}
+
+/// [`screen`], stopped soon after `stop` is set (an interrupt, from another thread) with
+/// [`GsaError::Stopped`](crate::gsa::GsaError::Stopped).
+///
+/// ```
+/// use neolung::gsa::{Plan, morris};
+/// use neolung::models::analysis::screen_until;
+/// use neolung::models::taa::Taa;
+/// use std::sync::atomic::AtomicBool;
+/// let m = Taa::scenario("baseline").unwrap();
+/// let bounds = vec![("Amus".to_string(), 3.0, 5.0)];
+/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let stop = AtomicBool::new(true);
+/// let e = screen_until(&m, &bounds, &plan, &Default::default(), &|_| {}, &stop).unwrap_err();
+/// assert!(e.to_string().contains("stopped on request"), "{e}");
+/// ```
+pub fn screen_until<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    bounds: &Bounds,
+    plan: &Plan,
+    opts: &Options,
+    tick: &(dyn Fn(usize) + Sync),
+    stop: &AtomicBool,
+) -> Result<Results, AnalysisError> {
     if plan.dgsm.is_some() {
         return Err(GsaError::Invalid(
             "DGSM needs exact gradients of the breath quantities, which this model's screening \
@@ -403,7 +437,7 @@ pub fn screen<M: Catalogued<N>, const N: usize>(
     let upper: Vec<f64> = bounds.iter().map(|b| b.2).collect();
     let space = Space::uniform(&names, &lower, &upper)?;
     let quantities = Screen::new(model.clone(), &names, SCREENED_BREATH, opts.clone())?;
-    Ok(gsa::run(&quantities, &space, plan, tick)?)
+    Ok(gsa::run_until(&quantities, &space, plan, tick, stop)?)
 }
 
 /// The breath whose quantities a screening takes (the last of five).

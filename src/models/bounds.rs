@@ -129,6 +129,8 @@ pub fn check(
 pub fn parse(text: &str, source: &str, resolve: &Resolve<'_>) -> Result<Bounds, BoxError> {
     let mut out = Bounds::new();
     let mut first_row = true;
+    // A UTF-8 byte-order mark (spreadsheets write one) is not part of the first name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     for (n, line) in text.lines().enumerate() {
         if line.trim().is_empty() || line.trim_start().starts_with('#') {
             continue;

@@ -81,7 +81,7 @@ fn taa_simulation_reports_the_phase_angle_and_its_csv_obeys_the_circuit() {
 #[test]
 fn foster_sensitivity_column_matches_central_differences_of_simulations() {
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("s.csv");
+    let out = dir.path().join("s");
     let (code, _, stderr) = neolung(&[
         "sensitivity",
         "--model",
@@ -98,7 +98,11 @@ fn foster_sensitivity_column_matches_central_differences_of_simulations() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{stderr}");
-    let s = columns(&std::fs::read_to_string(&out).unwrap());
+    // The lung's layout: DIR/<scenario>/sensitivity.csv, times as the 0.01-s grid has them.
+    let text = std::fs::read_to_string(out.join("deficient-cpap4/sensitivity.csv")).unwrap();
+    let s = columns(&text);
+    assert!(s["t"].iter().all(|t| t.len() == 4), "{:?}", &s["t"][..5]);
+    assert_eq!(s["t"][0], "2.00");
     let rows: Vec<usize> = (0..s["output"].len())
         .filter(|&i| s["output"][i] == "Vdot")
         .collect();
@@ -588,4 +592,68 @@ fn bad_models_values_and_options_are_refused_by_name() {
         assert!(stderr.contains(expect), "{args:?}: {stderr}");
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
+}
+
+/// Probed defects of the box and output files: a box file with a UTF-8 byte-order mark is read
+/// (spreadsheets write one), an unknown name is refused saying so once, and `simulate` keeps an
+/// existing `--csv` or `--recording` unless `--force` is given, for every model.
+#[test]
+fn box_files_with_a_bom_and_existing_outputs_are_handled() {
+    let dir = tempfile::tempdir().unwrap();
+    let bom = dir.path().join("bom.csv");
+    std::fs::write(&bom, "\u{feff}name,lower,upper\nAmus,1,5\n").unwrap();
+    let b = bom.to_str().unwrap();
+    let args = [
+        "gsa",
+        "--model",
+        "taa",
+        "--scenario",
+        "baseline",
+        "--method",
+        "morris",
+    ];
+    let v = json(&[&args[..], &["--box", b, "--trajectories", "2", "--json"]].concat());
+    assert_eq!(v["scenarios"][0]["box"][0]["name"], "Amus");
+    std::fs::write(&bom, "name,lower,upper\nbogus,1,2\n").unwrap();
+    let (code, _, e) = neolung(&[&args[..], &["--box", b]].concat());
+    assert_ne!(code, 0);
+    assert_eq!(e.matches("no parameter named 'bogus'").count(), 1, "{e}");
+    for (model, scenario) in [("lung", "high-none"), ("foster", "treated-cpap0")] {
+        let csv = dir.path().join(format!("{model}.csv"));
+        std::fs::write(&csv, "mine").unwrap();
+        let c = csv.to_str().unwrap();
+        let run = [
+            "simulate",
+            "--model",
+            model,
+            "--scenario",
+            scenario,
+            "--t-end",
+            "1",
+            "--csv",
+            c,
+        ];
+        let (code, _, e) = neolung(&run);
+        assert_ne!(code, 0);
+        assert!(e.contains("exists; refusing to overwrite"), "{e}");
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), "mine");
+        let (code, _, e) = neolung(&[&run[..], &["--force"]].concat());
+        assert_eq!(code, 0, "{e}");
+        assert!(
+            std::fs::read_to_string(&csv)
+                .unwrap()
+                .starts_with("scenario,")
+        );
+    }
+    let rec = dir.path().join("rec.csv");
+    std::fs::write(&rec, "mine").unwrap();
+    let (code, _, e) = neolung(&[
+        "simulate",
+        "--scenario",
+        "high-none",
+        "--recording",
+        rec.to_str().unwrap(),
+    ]);
+    assert_ne!(code, 0);
+    assert!(e.contains("exists; refusing to overwrite"), "{e}");
 }

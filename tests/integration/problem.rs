@@ -613,3 +613,131 @@ breathing = "detect"
         }
     }
 }
+
+/// The defects found by probing the problem and candidate files: extra array elements, ids that
+/// break tables, a prior that is not a Fisher matrix, a table's rows outside the default window.
+#[test]
+fn arrays_ids_priors_and_table_times_are_checked() {
+    let dir = two_condition_dir();
+    let d = dir.path();
+    let write = |name: &str, text: &str| {
+        let p = d.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let out = d.join("never");
+    let window = write(
+        "w.toml",
+        &TWO.replace(
+            "data = \"none.csv\"",
+            "data = \"none.csv\"\nwindow = [2, 4, 6]",
+        ),
+    );
+    refused(&["fit", "--problem", &window], "invalid length 3", &out);
+    let bounds = write(
+        "b.toml",
+        &format!("{TWO}\n[bounds]\ngamma = [0.9, 1.1, 0.0001]\n"),
+    );
+    refused(
+        &["fit", "--problem", &bounds],
+        "gamma: invalid length 3",
+        &out,
+    );
+    let design = write(
+        "dw.toml",
+        "window = [2, 4, 100]\n[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n",
+    );
+    refused(
+        &["design", "--candidates", &design],
+        "invalid length 3",
+        &out,
+    );
+    for bad in ["no\\nne", "no\\\"ne", "no\\tne", "1none", "no-ne", ""] {
+        let p = write(
+            "id.toml",
+            &TWO.replace("id = \"none\"", &format!("id = \"{bad}\"")),
+        );
+        refused(
+            &["fit", "--problem", &p],
+            "must be a PEtab identifier",
+            &out,
+        );
+    }
+    // A prior that is not positive semi-definite: named by its file, the clause said once.
+    write(
+        "p.json",
+        r#"{"params": ["k", "gamma"], "matrix": [[1, 0], [0, -1]]}"#,
+    );
+    let prior = write(
+        "dp.toml",
+        "params = [\"gamma\", \"k\"]\nprior = \"p.json\"\n[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n",
+    );
+    let (code, _, e) = neolung(&["design", "--candidates", &prior]);
+    assert_ne!(code, 0);
+    assert!(
+        e.contains("p.json: the prior Fisher matrix must be positive semi-definite"),
+        "{e}"
+    );
+    assert_eq!(e.matches("semi-definite").count(), 1, "{e}");
+    // A measurement table on t = 0 … 4 s: without a window every row is fitted, not [2, 4).
+    let mut table = String::from("observableId\tsimulationConditionId\ttime\tmeasurement\n");
+    let whole = neolung::models::lung::simulation::simulate(
+        Scenario::HighNone,
+        &Scenario::HighNone.params(),
+        &Default::default(),
+    )
+    .unwrap();
+    let rows: Vec<usize> = (0..whole.t.len())
+        .filter(|&i| whole.t[i] < 4.0 - 1e-9)
+        .collect();
+    for &i in &rows {
+        let t = whole.t[i];
+        writeln!(table, "flow\tnone\t{t}\t{}", whole.states[i][0]).unwrap();
+        writeln!(table, "ppl\tnone\t{t}\t{}", whole.outputs[i].ppl).unwrap();
+    }
+    assert_eq!(rows.len(), 400); // twice the default window's 200
+    write("whole.tsv", &table);
+    let one = write(
+        "whole.toml",
+        "params = [\"k\"]\nmeasurements = \"whole.tsv\"\n[[condition]]\nid = \"none\"\nscenario = \"high-none\"\n",
+    );
+    let (code, stdout, e) = neolung(&["fit", "--problem", &one, "--json"]);
+    assert_eq!(code, 0, "{e}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let c = &v["conditions"][0];
+    assert_eq!(c["samples"], rows.len(), "{c}");
+    assert_eq!(c["window"][0], 0.0, "{c}");
+    write(
+        "neg.tsv",
+        &format!("{table}flow\tnone\t-1\t0\nppl\tnone\t-1\t0\n"),
+    );
+    let neg = write(
+        "neg.toml",
+        &std::fs::read_to_string(&one)
+            .unwrap()
+            .replace("whole.tsv", "neg.tsv"),
+    );
+    refused(&["fit", "--problem", &neg], "time -1 is before t = 0", &out);
+    // Nothing to profile is refused before the fit.
+    let two = d.join("two.toml");
+    refused(
+        &[
+            "profile",
+            "--problem",
+            two.to_str().unwrap(),
+            "--profile-params",
+            "",
+        ],
+        "--profile-params: no parameter named",
+        &out,
+    );
+    // The correlation table's header keeps long names apart.
+    let (code, stdout, e) = neolung(&["fit", "--problem", two.to_str().unwrap()]);
+    assert_eq!(code, 0, "{e}");
+    let head = stdout
+        .lines()
+        .skip_while(|l| !l.contains("correlation:"))
+        .nth(1)
+        .unwrap();
+    assert!(head.contains(" Amus@none Amus@cpap"), "{head}");
+}

@@ -39,8 +39,8 @@ use super::LungModel;
 use super::fitting::indices;
 use super::params::ParamId;
 use super::problem::{
-    ConditionEntry, check_ids, column_name, condition_params, initial_pel, parameter_lists,
-    read_toml,
+    ConditionEntry, check_ids, check_unique, column_name, condition_params, initial_pel,
+    parameter_lists, read_toml,
 };
 use super::scenario::Scenario;
 use crate::fit::joint::{Condition, JointSpec, fit_joint};
@@ -107,7 +107,7 @@ struct CandidatesFile {
     observables: Option<Vec<String>>,
     #[serde(default)]
     sample_interval: Option<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::pair::option")]
     window: Option<[f64; 2]>,
     #[serde(default)]
     breaths: Option<f64>,
@@ -128,7 +128,7 @@ struct DesignEntry {
     observables: Option<Vec<String>>,
     #[serde(default)]
     sample_interval: Option<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::pair::option")]
     window: Option<[f64; 2]>,
     #[serde(default)]
     breaths: Option<f64>,
@@ -430,6 +430,8 @@ fn read_prior(dir: &Path, path: &Path) -> Result<(Vec<String>, DMatrix<f64>), St
         ));
     }
     let m = DMatrix::from_fn(n, n, |i, j| p.matrix[i][j]);
+    crate::ident::design::check_prior(&m)
+        .map_err(|e| format!("the prior {}: {e}", full.display()))?;
     Ok((p.params, m))
 }
 
@@ -521,7 +523,8 @@ fn resolve_design(raw: &CandidatesFile, d: &DesignEntry, dir: &Path) -> Result<D
     let conditions = (d.conditions.iter())
         .map(|name| design_condition(raw, name))
         .collect::<Result<Vec<_>, _>>()?;
-    check_ids(conditions.iter().map(|c| c.id.as_str()))?;
+    // Scenario names (`high-none`) are condition names here too: unique, not PEtab ids.
+    check_unique(conditions.iter().map(|c| c.id.as_str()))?;
     check_shared_values(&conditions, &shared)?;
     let prior = match d.prior.as_ref().or(raw.prior.as_ref()) {
         Some(p) => Some(read_prior(dir, p)?),

@@ -11,7 +11,8 @@
 //! id = "none"
 //! scenario = "high-none"
 //! data = "none.csv"            # relative to this file; columns t, flow, ppl (, volume)
-//! window = [2, 4]              # default [2, 4] s; the whole recording with `breathing`
+//! window = [2, 4]              # default [2, 4] s; the whole recording with `breathing` or a
+//!                              # measurement table
 //!
 //! [[condition]]
 //! id = "cpap"
@@ -28,7 +29,8 @@
 //! `observableId` (`flow` in ml/s, `ppl` in cmH2O, `volume` in ml relative to FRC),
 //! `simulationConditionId` (a condition's `id`), `time` (s) and `measurement`. Other PEtab
 //! columns (`noiseParameters`, `datasetId`, `replicateId`, …) are read past and reported. Every
-//! observable of a condition must be measured at the same times.
+//! observable of a condition must be measured at the same times, none before t = 0. A condition
+//! without a `window` fits every one of its rows.
 //!
 //! Columns of the joint fit, in order: the shared parameters, then for each condition its
 //! per-condition parameters and (with `breathing`) its φ, onsets and amplitudes, each named
@@ -94,7 +96,7 @@ struct ProblemFile {
     solver: Option<Solver>,
     #[serde(default)]
     start: BTreeMap<String, f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::pair::map")]
     bounds: BTreeMap<String, [f64; 2]>,
     #[serde(default, rename = "condition")]
     conditions: Vec<ConditionEntry>,
@@ -108,7 +110,7 @@ pub(crate) struct ConditionEntry {
     pub(crate) scenario: String,
     #[serde(default)]
     data: Option<PathBuf>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::pair::option")]
     window: Option<[f64; 2]>,
     #[serde(default)]
     pub(crate) set: BTreeMap<String, f64>,
@@ -327,15 +329,28 @@ pub(crate) fn parameter_lists(
     Ok((shared_ids, own))
 }
 
-/// Refuses an id used twice, or one that cannot name a column.
-pub(crate) fn check_ids<'a>(ids: impl Iterator<Item = &'a str>) -> Result<(), String> {
-    let mut seen: Vec<&str> = Vec::new();
-    for id in ids {
-        if id.trim().is_empty() || id.contains(['@', ',', ' ']) {
+/// Refuses an id used twice, or one that is not a PEtab identifier (letters, digits and `_`, not
+/// starting with a digit): ids name columns (`NAME@ID`) and table rows.
+pub(crate) fn check_ids<'a>(ids: impl Iterator<Item = &'a str> + Clone) -> Result<(), String> {
+    for id in ids.clone() {
+        let mut chars = id.chars();
+        let first_ok = chars
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
+        if !first_ok || !chars.all(|c| c.is_ascii_alphanumeric() || c == '_') {
             return Err(format!(
-                "condition id '{id}' must be a non-empty name without '@', ',' or spaces"
+                "condition id {id:?} must be a PEtab identifier: letters, digits and '_', not \
+                 starting with a digit"
             ));
         }
+    }
+    check_unique(ids)
+}
+
+/// Refuses a condition named twice.
+pub(crate) fn check_unique<'a>(ids: impl Iterator<Item = &'a str>) -> Result<(), String> {
+    let mut seen: Vec<&str> = Vec::new();
+    for id in ids {
         if seen.contains(&id) {
             return Err(format!("condition id '{id}' is used twice"));
         }
@@ -401,7 +416,9 @@ fn resolve_condition(
             ));
         }
     };
-    let window = c.window.map(|[a, b]| (a, b));
+    // A table's rows are all meant to be fitted: without a window, its own times are the window.
+    let window =
+        (c.window.map(|[a, b]| (a, b))).or_else(|| table.and_then(|_| own_window(&recording.t)));
     let breathing = breathing_options(dir, c).map_err(invalid)?;
     Ok(ProblemCondition {
         id: c.id.clone(),
@@ -413,6 +430,17 @@ fn resolve_condition(
         window,
         breathing,
     })
+}
+
+/// The window [first, last + one sampling interval) that holds every one of the times `t`
+/// (sorted).
+fn own_window(t: &[f64]) -> Option<(f64, f64)> {
+    let (&first, &last) = (t.first()?, t.last()?);
+    let step = match t {
+        [.., a, b] => b - a,
+        _ => 1.0,
+    };
+    Some((first, last + step))
 }
 
 /// A condition's breathing options: `None` for `regular` (or none given).
@@ -937,6 +965,13 @@ mod petab {
                     })
             };
             let (t, y) = (number(2, "time")?, number(3, "measurement")?);
+            if t < 0.0 {
+                return Err(err(
+                    Some(line),
+                    Some("time"),
+                    format!("time {t} is before t = 0, where every condition's solve starts"),
+                ));
+            }
             (rows.entry(condition.to_string()).or_default())
                 .entry(observable.to_string())
                 .or_default()
