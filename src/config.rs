@@ -82,24 +82,8 @@ pub struct Config {
     text: String,
 }
 
-/// `initial_pel`: a keyword or a number.
-///
-/// ```
-/// use neolung::config::{Config, InitialPelValue};
-/// let c = Config::parse("p.toml", "initial_pel = 2.5\n").unwrap();
-/// assert!(matches!(c.initial_pel, Some(InitialPelValue::Value(v)) if v == 2.5));
-/// let c = Config::parse("p.toml", "initial_pel = \"frc\"\n").unwrap();
-/// assert!(matches!(c.initial_pel, Some(InitialPelValue::Keyword(k)) if k == "frc"));
-/// assert!(Config::parse("p.toml", "initial_pel = \"guess\"\n").is_err());
-/// ```
-#[derive(Clone, Debug, Deserialize)]
-#[serde(untagged)]
-pub enum InitialPelValue {
-    /// `published` or `frc`.
-    Keyword(String),
-    /// A value in cmH2O.
-    Value(f64),
-}
+/// `initial_pel`'s value as written (kept under this path for the files' readers).
+pub use crate::models::lung::simulation::InitialPelValue;
 
 /// `[solver]`.
 ///
@@ -507,6 +491,15 @@ impl Config {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn initial_pel_is_a_keyword_or_a_number() {
+        let c = Config::parse("p.toml", "initial_pel = 2.5\n").unwrap();
+        assert!(matches!(c.initial_pel, Some(InitialPelValue::Value(v)) if v == 2.5));
+        let c = Config::parse("p.toml", "initial_pel = \"frc\"\n").unwrap();
+        assert!(matches!(c.initial_pel, Some(InitialPelValue::Keyword(k)) if k == "frc"));
+        assert!(Config::parse("p.toml", "initial_pel = \"guess\"\n").is_err());
+    }
 
     #[test]
     fn schema_errors_name_line_and_key() {

@@ -70,7 +70,9 @@ pub(super) struct FitArgs {
     pub(super) set: Vec<String>,
     #[command(flatten)]
     pub(super) tol: Tolerances,
-    /// Initial P_el: `published`, `frc` or a value in cmH2O.
+    /// Initial P_el: `published`, `frc` or a value in cmH2O (foster and taa: `frc`, their
+    /// static balance and default, or a value).in cmH2O (foster and taa: `frc`, their
+    /// static balance and default, or a value).
     #[arg(long, default_value = "published")]
     pub(super) initial_pel: String,
     /// Print JSON.
@@ -222,7 +224,6 @@ fn fit_catalogued(
     let lung = [
         "problem",
         "window",
-        "initial_pel",
         "solver",
         "breathing",
         "waveform",

@@ -93,7 +93,9 @@ struct SimulateArgs {
     dt_out: f64,
     #[command(flatten)]
     tol: Tolerances,
-    /// Initial P_el: `published`, `frc` or a value in cmH2O.
+    /// Initial P_el: `published`, `frc` or a value in cmH2O (foster and taa: `frc`, their
+    /// static balance and default, or a value).in cmH2O (foster and taa: `frc`, their
+    /// static balance and default, or a value).
     #[arg(long, default_value = "published")]
     initial_pel: String,
     /// Write the time series to this CSV file.
@@ -418,7 +420,6 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
     files::refuse_existing(outputs.into_iter().flatten().map(PathBuf::as_path), a.force)?;
     if let Some(m) = models::named(&a.model)? {
         let lung = [
-            "initial_pel",
             "breathing",
             "waveform",
             "inspiratory_fraction",
@@ -432,7 +433,8 @@ fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
             "config",
         ];
         models::lung_only(given, &lung, &a.model)?;
-        return models::cmd_simulate(m, &a, &tolerance_options(&a.tol)?);
+        let pel = models::initial_pel(given, &a.initial_pel, &a.model)?;
+        return models::cmd_simulate(m, &a, &tolerance_options(&a.tol)?, pel);
     }
     let uses = ["scenario", "initial_pel", "[params]", "[solver]", "[time]"];
     let ctx = Ctx::new(given, &a.config, "simulate", &uses)?;

@@ -72,10 +72,36 @@ pub(super) fn lung_only(given: Option<&ArgMatches>, ids: &[&str], model: &str) -
     Ok(())
 }
 
-/// A scenario with `--set` assignments applied.
+/// `--initial-pel` of a model that starts at its static balance: `frc` (that balance, the
+/// default) or a value in cmH2O; `None` unless typed.
+pub(super) fn initial_pel(
+    given: Option<&ArgMatches>,
+    text: &str,
+    model: &str,
+) -> Result<Option<f64>> {
+    let typed = given.is_some_and(|m| {
+        m.try_contains_id("initial_pel").unwrap_or(false)
+            && m.value_source("initial_pel") == Some(ValueSource::CommandLine)
+    });
+    match text.trim() {
+        _ if !typed => Ok(None),
+        "frc" => Ok(None),
+        "published" => bail!(
+            "--initial-pel published: model {model} has no published P_el(0); it starts at its \
+             static balance (`frc`, the default) or at a value in cmH2O"
+        ),
+        v => match v.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(Some(x)),
+            _ => bail!("--initial-pel {v}: `frc` or a finite value in cmH2O"),
+        },
+    }
+}
+
+/// A scenario with `--set` assignments applied, starting at `initial_pel` (`None`: the balance).
 fn instance<M: Catalogued<N>, const N: usize>(
     s: &ScenarioDef,
     assignments: &[String],
+    initial_pel: Option<f64>,
 ) -> Result<M> {
     let table = M::table();
     let mut values = table.scenario_values(s.name)?;
@@ -89,7 +115,8 @@ fn instance<M: Catalogued<N>, const N: usize>(
         }
         seen.push(i);
     }
-    M::at(values).with_context(|| format!("scenario {}", s.name))
+    (M::at(values).and_then(|m| m.with_initial_pel(initial_pel)))
+        .with_context(|| format!("scenario {}", s.name))
 }
 
 fn one_scenario<M: Catalogued<N>, const N: usize>(
@@ -104,11 +131,20 @@ fn one_scenario<M: Catalogued<N>, const N: usize>(
 
 // ---- simulate ----
 
-pub(super) fn cmd_simulate(m: Named, a: &SimulateArgs, opts: &Options) -> Result<()> {
-    with_model!(m, simulate_with(a, opts))
+pub(super) fn cmd_simulate(
+    m: Named,
+    a: &SimulateArgs,
+    opts: &Options,
+    pel: Option<f64>,
+) -> Result<()> {
+    with_model!(m, simulate_with(a, opts, pel))
 }
 
-fn simulate_with<M: Catalogued<N>, const N: usize>(a: &SimulateArgs, opts: &Options) -> Result<()> {
+fn simulate_with<M: Catalogued<N>, const N: usize>(
+    a: &SimulateArgs,
+    opts: &Options,
+    pel: Option<f64>,
+) -> Result<()> {
     let list = a.scenario.as_deref().unwrap_or("all");
     let scenarios = M::table().scenario_list(list)?;
     if !(a.t_end.is_finite() && a.t_end > 0.0 && a.dt_out.is_finite() && a.dt_out > 0.0) {
@@ -116,7 +152,7 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(a: &SimulateArgs, opts: &Opti
     }
     let mut sims = Vec::new();
     for s in &scenarios {
-        let model: M = instance(s, &a.set)?;
+        let model: M = instance(s, &a.set, pel)?;
         let sim = simulate(&model, a.t_end, a.dt_out, opts)
             .with_context(|| format!("scenario {}", s.name))?;
         sims.push((*s, sim));
@@ -166,8 +202,16 @@ fn simulation_table<const N: usize>(model: &str, s: &ScenarioDef, sim: &Simulati
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "{model} {} ({}): FRC {:.3} ml at P_el {:.4} cmH2O (the initial P_el)",
-        s.name, s.label, sim.balance.1, sim.balance.0
+        "{model} {} ({}): FRC {:.3} ml at P_el {:.4} cmH2O ({})",
+        s.name,
+        s.label,
+        sim.balance.1,
+        sim.balance.0,
+        if sim.initial_pel == sim.balance.0 {
+            "the initial P_el".to_string()
+        } else {
+            format!("starting at P_el {:.4} cmH2O", sim.initial_pel)
+        }
     );
     let _ = writeln!(
         out,
@@ -221,16 +265,22 @@ fn ranking_table(params: &[String], a: &Analysis) -> String {
     s
 }
 
-pub(super) fn cmd_sensitivity(m: Named, a: &SensitivityArgs, opts: &Options) -> Result<()> {
-    with_model!(m, sensitivity_with(a, opts))
+pub(super) fn cmd_sensitivity(
+    m: Named,
+    a: &SensitivityArgs,
+    opts: &Options,
+    pel: Option<f64>,
+) -> Result<()> {
+    with_model!(m, sensitivity_with(a, opts, pel))
 }
 
 fn sensitivity_with<M: Catalogued<N>, const N: usize>(
     a: &SensitivityArgs,
     opts: &Options,
+    pel: Option<f64>,
 ) -> Result<()> {
     let s = one_scenario::<M, N>(a.scenario.as_deref())?;
-    let model: M = instance(s, &a.set)?;
+    let model: M = instance(s, &a.set, pel)?;
     let wrt = M::table().parse_list(&a.params)?;
     let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
     let r = analysis::analyse(&model, &wrt, &method, opts)?;
@@ -339,16 +389,18 @@ pub(super) fn cmd_fit(
             "name the fitted parameters with --params (for example a subset `neolung identify --model NAME` selects)"
         );
     }
-    with_model!(m, fit_with(a, opts, profile))
+    let pel = initial_pel(given, &a.initial_pel, &a.model)?;
+    with_model!(m, fit_with(a, opts, profile, pel))
 }
 
 fn fit_with<M: Catalogued<N>, const N: usize>(
     a: &FitArgs,
     opts: &Options,
     profile: bool,
+    pel: Option<f64>,
 ) -> Result<()> {
     let s = one_scenario::<M, N>(a.scenario.as_deref())?;
-    let model: M = instance(s, &a.set)?;
+    let model: M = instance(s, &a.set, pel)?;
     let table = M::table();
     let fitted = table.parse_list(&a.params)?;
     let jacobian = super::fit::parse_jacobian(&a.jacobian)?;
@@ -568,7 +620,7 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
     let start = std::time::Instant::now();
     let mut all = Vec::new();
     for s in M::table().scenario_list(&a.scenario)? {
-        let model: M = instance(s, &[])?;
+        let model: M = instance(s, &[], None)?;
         let boxed = screening_box(&model, a, range_typed)?;
         let runs = plan.runs(boxed.len()) as u64;
         let pb = progress(runs, "model runs");

@@ -51,7 +51,8 @@ pub(super) struct SensitivityArgs {
     /// Sensitivities in the integrator's error norm: `on` (default) or `off`.
     #[arg(long, default_value = "on")]
     pub(super) sens_error_control: String,
-    /// Initial P_el: `published`, `frc` or a value.
+    /// Initial P_el: `published`, `frc` or a value in cmH2O (foster and taa: `frc`, their
+    /// static balance and default, or a value).
     #[arg(long, default_value = "published")]
     pub(super) initial_pel: String,
     /// Write DIR/<scenario>/sensitivity.csv (Ŝ, 400 rows).
@@ -133,10 +134,11 @@ fn matrix_csv(r: &ScenarioResult, dt: f64) -> String {
 
 pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) -> Result<()> {
     if let Some(m) = super::models::named(&a.model)? {
-        super::models::lung_only(given, &["volume", "initial_pel", "config"], &a.model)?;
+        super::models::lung_only(given, &["volume", "config"], &a.model)?;
         let mut o = super::tolerance_options(&a.tol)?;
         o.sens_error_control = super::on_off(&a.sens_error_control, "--sens-error-control")?;
-        return super::models::cmd_sensitivity(m, &a, &o);
+        let pel = super::models::initial_pel(given, &a.initial_pel, &a.model)?;
+        return super::models::cmd_sensitivity(m, &a, &o, pel);
     }
     let uses = ["scenario", "initial_pel", "[params]", "[solver]"];
     let ctx = Ctx::new(given, &a.config, "sensitivity", &uses)?;

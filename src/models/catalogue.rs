@@ -113,6 +113,28 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     /// assert!(pel > 0.0 && frc > 23.0);
     /// ```
     fn balance(&self) -> Result<(f64, f64), ModelError>;
+    /// The model starting at P_el(0) = `pel` (cmH2O) instead of its static balance; `None`
+    /// starts it at the balance again (the default).
+    ///
+    /// ```
+    /// use neolung::model::{ParametricModel, solve};
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::foster::Foster;
+    /// let m = Foster::scenario("treated-cpap0").unwrap().with_initial_pel(Some(3.0)).unwrap();
+    /// let sol = solve(&m, &m.parameter_values(), &[0.0], &Default::default()).unwrap();
+    /// assert_eq!(sol.states[0][2], 3.0); // P_el, the third state
+    /// assert_eq!(m.initial_pel(), Some(3.0));
+    /// assert!(Foster::scenario("treated-cpap0").unwrap().with_initial_pel(Some(f64::NAN)).is_err());
+    /// ```
+    fn with_initial_pel(self, pel: Option<f64>) -> Result<Self, ModelError>;
+    /// The fixed P_el(0) (cmH2O), or `None` where the model starts at its static balance.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::scenario("baseline").unwrap().initial_pel(), None);
+    /// ```
+    fn initial_pel(&self) -> Option<f64>;
     /// The default box of a screening: `(name, lower, upper)` per varied parameter.
     ///
     /// ```
@@ -183,6 +205,8 @@ pub struct Simulation<const N: usize> {
     pub breaths: Vec<Vec<f64>>,
     /// P_el and FRC of the static balance.
     pub balance: (f64, f64),
+    /// P_el at t = 0 (cmH2O): the balance's, or the model's fixed start.
+    pub initial_pel: f64,
     /// Integrator work.
     pub stats: Stats,
     /// Wall time of the solve (s).
@@ -236,6 +260,7 @@ pub fn simulate<M: Catalogued<N>, const N: usize>(
         .collect();
     // The constants once, not at every output.
     let c = model.constants(&model.parameter_values())?;
+    let balance = model.balance()?;
     let series = (at_out.iter())
         .map(|&i| model.series(&c, sol.t[i], &sol.states[i]))
         .collect::<Result<Vec<_>, _>>()?;
@@ -245,7 +270,8 @@ pub fn simulate<M: Catalogued<N>, const N: usize>(
         series,
         quantity_names: q.names(),
         breaths: q.breaths(&fine_t, &fine_y, 0.0),
-        balance: model.balance()?,
+        balance,
+        initial_pel: model.initial_pel().unwrap_or(balance.0),
         stats: sol.stats,
         wall_seconds,
     })
@@ -328,7 +354,7 @@ impl<M: Catalogued<N>, const N: usize> Quantities for Screen<M, N> {
             }
         }
         let fail = |e: String| PointFailure::new(e);
-        let m = M::at(p)
+        let m = (M::at(p).and_then(|m| m.with_initial_pel(self.model.initial_pel())))
             .map_err(|e| fail(e.to_string()))?
             .observing_volume();
         let period = m.period();

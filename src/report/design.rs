@@ -5,7 +5,7 @@
 // Tables index results this module just computed, in the orders it computed them.
 #![allow(clippy::indexing_slicing)]
 
-use super::figures::{LogSeries, save_log_categories, scenario_color, written};
+use super::figures::{LogSeries, save_log_categories, series_color, written};
 use super::markdown::table;
 use super::{ReportError, io_err};
 use crate::ident::design::Criterion;
@@ -262,7 +262,7 @@ fn save_figure(stem: &Path, report: &DesignReport) -> Result<(), ReportError> {
         let d = find(report, &name(set, false, 100.0, 2.0))?;
         series.push(LogSeries {
             label: set.to_string(),
-            color: scenario_color(i % 6),
+            color: series_color(i),
             dashed: i >= 6,
             values: params.iter().map(|p| se(d, p)).collect(),
         });

@@ -80,6 +80,31 @@ pub fn scenario_color(index: usize) -> RGBColor {
     C.get(index % C.len()).copied().unwrap_or(BLACK)
 }
 
+/// Ten colours that tell ten series apart (Tableau 10), for figures with more series than the
+/// six scenarios; wraps around after ten.
+///
+/// ```
+/// use neolung::report::figures::series_color;
+/// let ten: Vec<_> = (0..10).map(series_color).collect();
+/// assert!((0..10).all(|i| (0..i).all(|j| ten[i] != ten[j])));
+/// assert_eq!(series_color(10), series_color(0));
+/// ```
+pub fn series_color(index: usize) -> RGBColor {
+    const C: [RGBColor; 10] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+    ];
+    C.get(index % C.len()).copied().unwrap_or(BLACK)
+}
+
 /// A figure that can be drawn on any plotters backend.
 trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String>;

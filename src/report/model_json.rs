@@ -59,7 +59,7 @@ pub fn simulation<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, sim: &Simul
         "label": s.label,
         "frc_ml": sim.balance.1,
         "pel_at_frc": sim.balance.0,
-        "initial_pel": sim.balance.0,
+        "initial_pel": sim.initial_pel,
         "state_names": M::STATE_NAMES.as_slice(),
         "series_names": M::SERIES,
         "quantity_units": units,

@@ -430,7 +430,8 @@ fn states_panels<M: Catalogued<N>, const N: usize>(
     let series_index = |name: &str| M::SERIES.iter().position(|s| *s == name);
     let state_index = |name: &str| M::STATE_NAMES.iter().position(|s| *s == name);
     let mut wanted: Vec<(&str, &str)> = vec![
-        ("Vdot", "V̇ (ml/s)"),
+        // "V̇": the combining dot does not render in the figures' font.
+        ("Vdot", "flow (ml/s)"),
         ("Ppl", "P_pl (cmH2O)"),
         ("VA", "V_A (ml)"),
     ];

@@ -657,3 +657,44 @@ fn box_files_with_a_bom_and_existing_outputs_are_handled() {
     assert_ne!(code, 0);
     assert!(e.contains("exists; refusing to overwrite"), "{e}");
 }
+
+/// `--initial-pel` on the models: `frc` is the default balance; a value starts the solve there
+/// (the first row's P_el is it, exactly) and the tidal volume then differs in the first breath
+/// only a little; `published` is refused, naming why.
+#[test]
+fn foster_and_taa_take_an_initial_pel() {
+    let dir = tempfile::tempdir().unwrap();
+    for (model, scenario, state) in [
+        ("foster", "treated-cpap0", "Pel"),
+        ("taa", "baseline", "Pel"),
+    ] {
+        let base = [
+            "simulate",
+            "--model",
+            model,
+            "--scenario",
+            scenario,
+            "--t-end",
+            "2",
+            "--json",
+        ];
+        let frc = json(&[&base[..], &["--initial-pel", "frc"]].concat());
+        let default = json(&base);
+        assert_eq!(frc["breaths"], default["breaths"]);
+        assert_eq!(frc["initial_pel"], frc["pel_at_frc"]);
+        let csv = dir.path().join(format!("{model}.csv"));
+        let args = [
+            &base[..7],
+            &["--initial-pel", "2.5", "--csv", csv.to_str().unwrap()],
+        ]
+        .concat();
+        let (code, _, e) = neolung(&args);
+        assert_eq!(code, 0, "{e}");
+        let c = columns(&std::fs::read_to_string(&csv).unwrap());
+        assert_eq!(numbers(&c, state)[0], 2.5);
+        assert_ne!(numbers(&c, state)[0], frc["pel_at_frc"].as_f64().unwrap());
+        let (code, _, e) = neolung(&[&base[..7], &["--initial-pel", "published"]].concat());
+        assert_ne!(code, 0);
+        assert!(e.contains("has no published P_el(0)"), "{e}");
+    }
+}

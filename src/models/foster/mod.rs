@@ -128,6 +128,8 @@ pub fn table() -> Table {
 pub struct Foster {
     values: Vec<f64>,
     volume: bool,
+    /// A fixed P_el(0) (cmH2O) in place of the static balance's.
+    initial_pel: Option<f64>,
 }
 
 /// The constants: the seed circuit's (with α = 0, γ = 1 and no multiplier) and P_el(0).
@@ -162,6 +164,7 @@ impl Foster {
         Ok(Foster {
             values,
             volume: false,
+            initial_pel: None,
         })
     }
 
@@ -269,6 +272,12 @@ impl ParametricModel<N_STATES> for Foster {
         let real: Vec<f64> = p.iter().map(|v| v.re()).collect();
         check(&real)?;
         let c = circuit_constants(p);
+        if let Some(pel0) = self.initial_pel {
+            return Ok(FosterConstants {
+                circuit: c,
+                pel0: D::from(pel0),
+            });
+        }
         let (pel, _) = circuit::frc_in(&c).map_err(frc_error)?;
         // The real part as the f64 path computes it, so a replay starts on the recorded state.
         let pel0 = if D::N_DERIV == 0 {
@@ -365,6 +374,24 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Foster {
 
     fn observing_volume(self) -> Self {
         self.with_volume()
+    }
+
+    fn with_initial_pel(self, pel: Option<f64>) -> Result<Self, ModelError> {
+        if let Some(v) = pel
+            && !v.is_finite()
+        {
+            return Err(ModelError::Domain(format!(
+                "the initial P_el {v} must be a finite pressure (cmH2O)"
+            )));
+        }
+        Ok(Self {
+            initial_pel: pel,
+            ..self
+        })
+    }
+
+    fn initial_pel(&self) -> Option<f64> {
+        self.initial_pel
     }
 
     fn series(

@@ -326,6 +326,8 @@ pub fn morris_box(values: &[f64]) -> Vec<(&'static str, f64, f64)> {
 pub struct Taa {
     values: Vec<f64>,
     volume: bool,
+    /// A fixed P_el(0) (cmH2O) in place of the static balance's.
+    initial_pel: Option<f64>,
 }
 
 /// The constants: the model's in model units and the initial P_el (the static balance's).
@@ -360,6 +362,7 @@ impl Taa {
         Ok(Taa {
             values,
             volume: false,
+            initial_pel: None,
         })
     }
 
@@ -432,6 +435,12 @@ impl ParametricModel<N_STATES> for Taa {
         let real: Vec<f64> = p.iter().map(|v| v.re()).collect();
         check(&real)?;
         let model = TaaParams::from_values(p)?;
+        if let Some(pel0) = self.initial_pel {
+            return Ok(TaaConstants {
+                model,
+                pel0: D::from(pel0),
+            });
+        }
         let domain = |e: balance::BalanceError| ModelError::Domain(e.to_string());
         let pel = balance_in(&model).map_err(domain)?;
         // The real part as the f64 path computes it: a replay starts on the recorded state.
@@ -516,6 +525,24 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Taa {
 
     fn observing_volume(self) -> Self {
         self.with_volume()
+    }
+
+    fn with_initial_pel(self, pel: Option<f64>) -> Result<Self, ModelError> {
+        if let Some(v) = pel
+            && !v.is_finite()
+        {
+            return Err(ModelError::Domain(format!(
+                "the initial P_el {v} must be a finite pressure (cmH2O)"
+            )));
+        }
+        Ok(Self {
+            initial_pel: pel,
+            ..self
+        })
+    }
+
+    fn initial_pel(&self) -> Option<f64> {
+        self.initial_pel
     }
 
     fn series(
