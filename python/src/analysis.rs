@@ -3,6 +3,7 @@
 //! turns it into its result classes.
 
 use crate::errors;
+use crate::interrupt::interruptible;
 use neolung::gsa::{Plan, dgsm, morris, sobol};
 use neolung::ident::combine;
 use neolung::ident::design::Criterion;
@@ -18,6 +19,7 @@ use neolung::report::json::{self, SubsetMethods};
 use pyo3::prelude::*;
 use serde_json::{Value, json};
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
 pub(crate) fn text(v: &Value) -> PyResult<String> {
     serde_json::to_string(v).map_err(errors::value)
@@ -162,21 +164,22 @@ pub fn gsa(
         None => None,
     };
     let plan = plan(method, samples, trajectories, bootstrap, seed, levels)?;
-    let run = || -> PyResult<Value> {
+    let run = |stop: &AtomicBool| -> PyResult<Value> {
         let cfg = SimConfig::default();
         let (space, q) = match &boxed {
             Some(b) => setup_bounds(s, b, &cfg),
             None => setup(s, &wrt, range, &cfg),
         }
         .map_err(errors::value)?;
-        let results = neolung::gsa::run(&q, &space, &plan, &|_| {}).map_err(errors::value)?;
+        let results =
+            neolung::gsa::run_until(&q, &space, &plan, &|_| {}, stop).map_err(errors::value)?;
         let mut v = serde_json::to_value(&results).map_err(errors::value)?;
         if let Some(o) = v.as_object_mut() {
             o.insert("scenario".into(), json!(s.name()));
         }
         Ok(v)
     };
-    let v = py.detach(run)?;
+    let v = interruptible(py, run)?;
     text(&v)
 }
 

@@ -5,6 +5,7 @@
 use crate::analysis::{plan, text};
 use crate::errors;
 use crate::fitting::profiles_json;
+use crate::interrupt::interruptible;
 use crate::model::{
     Parts, Sensitivities, SolveArrays, method, solve_arrays, times, tolerances, values_dict,
 };
@@ -61,6 +62,7 @@ pub struct CatalogModel {
 fn build<M: Catalogued<N>, const N: usize>(
     scenario: &str,
     set: Option<&Bound<'_, PyDict>>,
+    initial_pel: Option<f64>,
 ) -> PyResult<(M, &'static str)> {
     let table = M::table();
     let s = table.scenario(scenario).map_err(errors::value)?;
@@ -72,15 +74,18 @@ fn build<M: Catalogued<N>, const N: usize>(
             .assign(&mut values, &format!("{name}={v}"))
             .map_err(errors::value)?;
     }
-    Ok((M::at(values).map_err(errors::value)?, s.name))
+    let model = M::at(values).and_then(|m| m.with_initial_pel(initial_pel));
+    Ok((model.map_err(errors::value)?, s.name))
 }
 
-fn foster(scenario: &str, set: Option<&Bound<'_, PyDict>>) -> PyResult<(Instance, &'static str)> {
-    build::<Foster, 4>(scenario, set).map(|(m, s)| (Instance::Foster(m), s))
+type Built = PyResult<(Instance, &'static str)>;
+
+fn foster(scenario: &str, set: Option<&Bound<'_, PyDict>>, pel: Option<f64>) -> Built {
+    build::<Foster, 4>(scenario, set, pel).map(|(m, s)| (Instance::Foster(m), s))
 }
 
-fn taa(scenario: &str, set: Option<&Bound<'_, PyDict>>) -> PyResult<(Instance, &'static str)> {
-    build::<Taa, 5>(scenario, set).map(|(m, s)| (Instance::Taa(m), s))
+fn taa(scenario: &str, set: Option<&Bound<'_, PyDict>>, pel: Option<f64>) -> Built {
+    build::<Taa, 5>(scenario, set, pel).map(|(m, s)| (Instance::Taa(m), s))
 }
 
 /// Sensitivities of any number of parameters with the states': AD in dual solves of at most
@@ -205,17 +210,18 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
 #[pymethods]
 impl CatalogModel {
     #[new]
-    #[pyo3(signature = (model, scenario, set = None, rtol = None, atol = None))]
+    #[pyo3(signature = (model, scenario, set = None, rtol = None, atol = None, initial_pel = None))]
     fn new(
         model: &str,
         scenario: &str,
         set: Option<&Bound<'_, PyDict>>,
         rtol: Option<f64>,
         atol: Option<f64>,
+        initial_pel: Option<f64>,
     ) -> PyResult<Self> {
         let (inst, scenario) = match model.trim() {
-            "foster" => foster(scenario, set)?,
-            "taa" => taa(scenario, set)?,
+            "foster" => foster(scenario, set, initial_pel)?,
+            "taa" => taa(scenario, set, initial_pel)?,
             other => {
                 return Err(errors::value(format!(
                     "unknown model '{other}' (the models: lung, foster, taa)"
@@ -256,10 +262,13 @@ impl CatalogModel {
         }
     }
 
-    /// P_el at the static balance, where every solve starts (cmH2O).
+    /// P_el where every solve starts (cmH2O): the static balance's, or the fixed start.
     #[getter]
     fn initial_pel(&self) -> PyResult<f64> {
-        with!(&self.inst, m => m.balance().map(|b| b.0).map_err(errors::value))
+        with!(&self.inst, m => match m.initial_pel() {
+            Some(v) => Ok(v),
+            None => m.balance().map(|b| b.0).map_err(errors::value),
+        })
     }
 
     /// The parameter values by name (all, or those of `names`).
@@ -507,9 +516,10 @@ fn gsa_of<M: Catalogued<N>, const N: usize>(
         boxed = bounds::select(boxed, &keep).map_err(errors::value)?;
     }
     let start = std::time::Instant::now();
-    let r = py
-        .detach(|| analysis::screen(&model, &boxed, plan, &Options::default(), &|_| {}))
-        .map_err(|e| errors::value(e.to_string()))?;
+    let r = interruptible(py, |stop| {
+        analysis::screen_until(&model, &boxed, plan, &Options::default(), &|_| {}, stop)
+            .map_err(errors::value)
+    })?;
     let v = model_json::screen(M::NAME, &[(s, boxed, r)], start.elapsed().as_secs_f64());
     text(&v["scenarios"][0])
 }

@@ -9,6 +9,7 @@ mod analysis;
 mod catalog;
 mod errors;
 mod fitting;
+mod interrupt;
 mod model;
 
 use pyo3::prelude::*;

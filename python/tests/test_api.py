@@ -241,3 +241,48 @@ def test_documented_example_runs(tmp_path, page):
     subprocess.run([sys.executable, "-c", "import matplotlib; matplotlib.use('Agg')\n" + code],
                    check=True, cwd=tmp_path, capture_output=True)
     assert (tmp_path / "dVdot_dgamma.png").exists()
+
+
+def test_probed_inputs_are_refused_or_taken():
+    m = neolung.Model("low-none")
+    with pytest.raises(ValueError, match="complex"):
+        m.simulate(T + 0j)
+    with pytest.raises(ValueError, match="not None"):
+        m.simulate(None)
+    with pytest.raises(ValueError, match="samples: a non-negative whole number"):
+        neolung.gsa("high-none", method="sobol", samples=-4)
+    with pytest.raises(ValueError, match="trajectories: a whole number"):
+        neolung.gsa("high-none", method="morris", trajectories=2.5)
+    # start and bounds as (name, value) pairs are the mapping's fit, to the bit.
+    rec = m.simulate(T)
+    data = {"t": rec.t[200:400], "flow": rec.y[200:400, 0], "ppl": rec.y[200:400, 1]}
+    a = m.fit(data, params="k,gamma", start={"gamma": 1.05}, bounds={"k": (0.05, 0.1)})
+    b = m.fit(data, params="k,gamma", start=[("gamma", 1.05)], bounds=[("k", (0.05, 0.1))])
+    assert a.estimate == b.estimate and a.cost == b.cost
+    with pytest.raises(ValueError, match="start: a mapping"):
+        m.fit(data, params="k", start=[1.0])
+
+
+def test_the_namespace_is_the_public_api():
+    public = {n for n in dir(neolung) if not n.startswith("_")}
+    assert public == set(neolung.__all__) - {"__version__"}
+    assert neolung.Model.__module__ == "neolung"
+
+
+@pytest.mark.parametrize("model,scenario", [("lung", "high-none"), ("taa", "baseline")])
+def test_ctrl_c_stops_a_long_gsa_promptly(model, scenario):
+    import _thread
+    import threading
+    import time
+
+    # About a minute of Morris runs; interrupted after half a second.
+    kw = dict(model=model, method="morris", trajectories=4000)
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    start = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            neolung.gsa(scenario, **kw)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - start < 5.0

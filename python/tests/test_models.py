@@ -137,11 +137,25 @@ def test_refusals_name_the_problem():
         neolung.Model("baseline", model="taa", set={"Pfrac": 1.5})
     with pytest.raises(ValueError, match="no parameter named 'beta'"):
         neolung.Model("treated-cpap0", model="foster", set={"beta": 0.1})
-    with pytest.raises(ValueError, match="initial_pel"):
-        neolung.Model("baseline", model="taa", initial_pel=1.0)
+    with pytest.raises(ValueError, match="no published P_el"):
+        neolung.Model("baseline", model="taa", initial_pel="published")
     with pytest.raises(ValueError, match="unknown scenario"):
         neolung.Model("high-none", model="taa")
     with pytest.raises(ValueError, match="Apic = 0"):
         neolung.Model("preterm", model="taa").sensitivities([0.5, 1.0], params=["Apic"])
     with pytest.raises(ValueError, match="gradients"):
         neolung.gsa("baseline", method="dgsm", model="taa", samples=4)
+
+
+@pytest.mark.parametrize("model,scenario", [("foster", "treated-cpap0"), ("taa", "baseline")])
+def test_an_initial_pel_starts_the_solve_there(model, scenario):
+    balance = neolung.Model(scenario, model=model)
+    assert neolung.Model(scenario, model=model, initial_pel="frc").initial_pel == balance.initial_pel
+    m = neolung.Model(scenario, model=model, initial_pel=2.5)
+    assert m.initial_pel == 2.5
+    sim = m.simulate([0.0, 0.5])
+    assert sim.x[0, m.state_names.index("Pel")] == 2.5
+    # The fixed start has no derivative: ∂P_el(0)/∂k = 0, while the balance's is not.
+    pel = m.state_names.index("Pel")
+    assert m.sensitivities([0.0], params=["k"]).sx[0, 0, pel] == 0.0
+    assert balance.sensitivities([0.0], params=["k"]).sx[0, 0, pel] != 0.0

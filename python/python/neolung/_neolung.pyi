@@ -124,6 +124,7 @@ class CatalogModel:
         set: Optional[Dict[str, float]] = None,
         rtol: Optional[float] = None,
         atol: Optional[float] = None,
+        initial_pel: Optional[float] = None,
     ) -> None: ...
     @property
     def scenario(self) -> str: ...

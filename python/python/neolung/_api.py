@@ -1,0 +1,541 @@
+"""The package's implementation; `neolung` re-exports its public names (``__all__``)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _neolung
+from ._neolung import SolveError, __version__
+
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+# χ²₁,₀.₉₅ / 2: the profile interval's threshold on ΔNLL (likelihood ratio exp(−1.92)).
+_HALF_CHI2_95 = 0.5 * 3.841458820694124
+
+
+def _count(value: Any, name: str) -> int:
+    """A non-negative whole number (samples, trajectories, seeds), refused as ValueError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name}: a whole number, not {value!r}")
+    if value < 0:
+        raise ValueError(f"{name}: a non-negative whole number, not {value}")
+    return int(value)
+
+
+def _pairs(values: Any, name: str) -> Optional[List[Tuple[str, Any]]]:
+    """A mapping or an iterable of (name, value) pairs as a list of pairs."""
+    if values is None:
+        return None
+    try:
+        return list(dict(values).items())
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: a mapping {{name: value}} or (name, value) pairs, "
+                         f"not {values!r}") from None
+
+
+def _names(params: Union[None, str, Iterable[str]]) -> Optional[List[str]]:
+    if params is None:
+        return None
+    if isinstance(params, str):
+        return [p.strip() for p in params.split(",") if p.strip()]
+    return [str(p) for p in params]
+
+
+def _array(values: Any, name: str) -> np.ndarray:
+    if values is None:
+        raise ValueError(f"{name}: an array of numbers, not None")
+    raw = np.asarray(values)
+    if np.iscomplexobj(raw):
+        raise ValueError(f"{name}: real numbers, not complex ones")
+    try:
+        a = np.ascontiguousarray(raw.astype(np.float64))
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: an array of numbers ({e})") from None
+    if a.ndim != 1:
+        raise ValueError(f"{name}: a one-dimensional array of numbers, not shape {a.shape}")
+    return a
+
+
+class Simulation:
+    """One solve: ``t`` (n_t,), ``x`` (n_t, n_x) states, ``y`` (n_t, n_y) observables."""
+
+    def __init__(self, t: np.ndarray, x: np.ndarray, y: np.ndarray,
+                 state_names: List[str], observable_names: List[str]) -> None:
+        self.t = t
+        self.x = x
+        self.y = y
+        self.state_names = state_names
+        self.observable_names = observable_names
+        self.onsets: Optional[np.ndarray] = None
+        self.amplitudes: Optional[np.ndarray] = None
+
+    def to_dataframe(self) -> Any:
+        """The states and observables as a pandas DataFrame indexed by ``t`` (needs pandas)."""
+        import pandas as pd
+
+        cols = {n: self.x[:, k] for k, n in enumerate(self.state_names)}
+        cols.update({n: self.y[:, k] for k, n in enumerate(self.observable_names)})
+        return pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
+
+    def __repr__(self) -> str:
+        return f"Simulation(n_t={len(self.t)}, states={self.state_names}, observables={self.observable_names})"
+
+
+class Sensitivities(Simulation):
+    """A solve with its sensitivities: besides ``t``, ``x`` and ``y``, ``sx`` (n_t, n_p, n_x) and
+    ``sy`` (n_t, n_p, n_y), the plain derivatives ∂/∂μ_j (unscaled, parameter axis in the
+    middle, as in AMICI); ``scaled()`` gives the paper's relative scaled matrix Ŝ."""
+
+    def __init__(self, inner: Any) -> None:
+        super().__init__(inner.t, inner.x, inner.y, inner.state_names, inner.observable_names)
+        self._inner = inner
+        self.sx = inner.sx
+        self.sy = inner.sy
+        self.parameter_names: List[str] = inner.parameter_names
+        self.parameter_values: List[float] = inner.parameter_values
+        self.method: str = inner.method
+        self.wall_seconds: float = inner.wall_seconds
+
+    def scaled(self, window: Tuple[float, float] = (2.0, 4.0)) -> np.ndarray:
+        """Ŝ on ``window`` (s): rows observable by observable over the window's times (each
+        observable scaled by its max |y| there), a column per parameter; the paper's 400 × 20
+        for the default grid and parameters."""
+        return self._inner.scaled(tuple(window))
+
+    def __repr__(self) -> str:
+        return (f"Sensitivities(method={self.method!r}, n_t={len(self.t)}, "
+                f"params={len(self.parameter_names)}, sx={self.sx.shape}, sy={self.sy.shape})")
+
+
+class Profile:
+    """One parameter's profile likelihood, in pyPESTO's terms: ``x_path`` (n_points, n_fitted)
+    the re-fitted parameter vectors (the profiled one fixed at each point), ``fval_path`` the
+    costs rᵀr, ``ratio_path`` the likelihood ratios exp(−Δcost / 2σ̂²); ``interval`` the 95 %
+    interval (``None`` on an open side), ``ends`` why each side ended."""
+
+    def __init__(self, raw: Dict[str, Any], names: List[str], sigma: float, cost: float) -> None:
+        self.name: str = raw["name"]
+        self.estimate: float = raw["estimate"]
+        self.interval: Tuple[Optional[float], Optional[float]] = (raw["profile_low"], raw["profile_high"])
+        self.ends: List[str] = [e["end"] for e in raw["ends"]]
+        self.names = names
+        points = raw["points"]
+        x = np.empty((len(points), len(names)))
+        for i, p in enumerate(points):
+            for k, n in enumerate(names):
+                x[i, k] = p["value"] if n == self.name else p["others"].get(n, math.nan)
+        self.x_path = x
+        self.fval_path = np.array([p["cost"] for p in points], dtype=float)
+        scale = 2.0 * sigma * sigma if sigma and math.isfinite(sigma) and sigma > 0 else math.nan
+        self.ratio_path = np.exp(-(self.fval_path - cost) / scale)
+        self.better = raw.get("better")
+        self.raw = raw
+
+    def __repr__(self) -> str:
+        return f"Profile({self.name!r}, estimate={self.estimate:.6g}, interval={self.interval})"
+
+
+class FitResult:
+    """A fit: ``estimate``, ``std_error``, ``ci_low``, ``ci_high`` (dicts by name; the CIs are
+    Wald's 95 %), ``correlation`` (ndarray, in the order of ``names``), ``sigma`` (the residual
+    SD of the scaled residuals), ``converged``, ``status``, ``warnings``; ``profile()`` the
+    profile likelihoods."""
+
+    def __init__(self, raw: Dict[str, Any], handle: Any) -> None:
+        self._handle = handle
+        self.raw = raw
+        params = raw["params"]
+        self.names: List[str] = [p["name"] for p in params]
+        self.estimate: Dict[str, float] = {p["name"]: p["estimate"] for p in params}
+        self.std_error: Dict[str, float] = {p["name"]: _num(p["std_error"]) for p in params}
+        self.ci_low: Dict[str, float] = {p["name"]: _num(p["ci_low"]) for p in params}
+        self.ci_high: Dict[str, float] = {p["name"]: _num(p["ci_high"]) for p in params}
+        self.start: Dict[str, float] = {p["name"]: p["start"] for p in params}
+        self.bounds: Dict[str, Tuple[float, float]] = {p["name"]: (p["lower"], p["upper"]) for p in params}
+        corr = raw.get("correlation") or []
+        self.correlation = np.array([[_num(v) for v in row] for row in corr], dtype=float).reshape(
+            len(self.names), len(self.names)) if corr else np.full((len(self.names),) * 2, math.nan)
+        self.sigma: float = _num(raw.get("sigma"))
+        self.cost: float = _num(raw.get("cost"))
+        self.converged: bool = bool(raw["converged"])
+        self.status: str = raw["status"]
+        self.iterations: int = raw["iterations"]
+        self.warnings: List[str] = list(handle.warnings())
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The command line's ``fit --json`` object."""
+        return json.loads(json.dumps(self.raw))
+
+    def to_dataframe(self) -> Any:
+        """A row per fitted parameter: estimate, std_error, ci_low, ci_high, start, lower, upper
+        (needs pandas)."""
+        import pandas as pd
+
+        rows = [{"estimate": self.estimate[n], "std_error": self.std_error[n],
+                 "ci_low": self.ci_low[n], "ci_high": self.ci_high[n], "start": self.start[n],
+                 "lower": self.bounds[n][0], "upper": self.bounds[n][1]} for n in self.names]
+        return pd.DataFrame(rows, index=pd.Index(self.names, name="parameter"))
+
+    def profile(self, params: Union[None, str, Iterable[str]] = None) -> Dict[str, Profile]:
+        """Profile likelihoods of ``params`` (default: every fitted parameter; the mechanics of a
+        breath-by-breath fit), re-fitting the others at each point. A dict by name."""
+        raw = json.loads(self._handle.profile(_names(params)))
+        return {p["name"]: Profile(p, self.names, self.sigma, self.cost) for p in raw["profiles"]}
+
+    def __repr__(self) -> str:
+        est = ", ".join(f"{n}={self.estimate[n]:.4g}±{self.std_error[n]:.2g}" for n in self.names)
+        return f"FitResult(converged={self.converged}, {est})"
+
+
+class ProblemFitResult(FitResult):
+    """A joint fit of a problem's conditions; ``conditions`` has each one's cost, samples and
+    residual SDs (by observable too)."""
+
+    def __init__(self, raw: Dict[str, Any], handle: Any) -> None:
+        super().__init__(raw, handle)
+        self.conditions: List[Dict[str, Any]] = raw["conditions"]
+
+
+def _num(v: Any) -> float:
+    return math.nan if v is None else float(v)
+
+
+_COLUMNS = ("t", "flow", "ppl", "volume")
+
+
+def _columns(data: Any) -> Dict[str, np.ndarray]:
+    """A DataFrame or a mapping of arrays as the columns t, flow, ppl (and volume)."""
+    if hasattr(data, "columns") and hasattr(data, "__getitem__"):
+        keys = [str(c) for c in data.columns]
+        get = lambda k: data[k].to_numpy()  # noqa: E731
+    elif isinstance(data, Mapping):
+        keys = [str(k) for k in data.keys()]
+        get = lambda k: data[k]  # noqa: E731
+    else:
+        raise ValueError("data must be a CSV path, a pandas DataFrame or a dict of arrays "
+                         f"(t, flow, ppl, volume), not {type(data).__name__}")
+    lower = {k.lower(): k for k in keys}
+    missing = [c for c in _COLUMNS[:3] if c not in lower]
+    if missing:
+        raise ValueError(f"data: required column(s) {', '.join(missing)} missing "
+                         f"(columns: {', '.join(keys)}; units s, ml/s, cmH2O, ml)")
+    return {c: _array(get(lower[c]), c) for c in _COLUMNS if c in lower}
+
+
+class Model:
+    """One scenario of a model with its parameter values.
+
+    ``Model("low-none", model="lung", set={"gamma": 0.9}, initial_pel="published")``:
+    ``set`` overrides table values (in the table's units), ``initial_pel`` is ``"published"``
+    (the lung's default), ``"frc"`` (the static balance: the default of ``foster`` and ``taa``)
+    or a number (cmH2O); ``rtol``/``atol`` the integrator's tolerances; ``volume``
+    adds the volume relative to FRC as a third observable.
+    """
+
+    def __init__(self, scenario: str, model: str = "lung", set: Optional[Mapping[str, float]] = None,
+                 initial_pel: Union[None, str, float] = None, rtol: Optional[float] = None,
+                 atol: Optional[float] = None, volume: bool = False) -> None:
+        model = model.strip()
+        if model == "lung":
+            start = "published" if initial_pel is None else initial_pel
+            self._m = _neolung.Model(scenario, model, dict(set) if set else None, start,
+                                     rtol, atol, volume)
+        else:
+            # foster and taa start at their exact static balance (``"frc"``, the default) or at
+            # a value; they have no published P_el(0). They observe what they observe.
+            if volume:
+                raise ValueError(f"volume applies to model 'lung' only, not {model!r}")
+            if isinstance(initial_pel, str) and initial_pel.strip() != "frc":
+                raise ValueError(f"initial_pel: 'frc' or a value (cmH2O) for model {model!r}; "
+                                 f"it has no published P_el(0), not {initial_pel!r}")
+            pel = None if initial_pel is None or isinstance(initial_pel, str) else float(initial_pel)
+            self._m = _neolung.CatalogModel(model, scenario, dict(set) if set else None, rtol, atol,
+                                            pel)
+        self.model = model
+
+    @property
+    def scenario(self) -> str:
+        return self._m.scenario
+
+    @property
+    def parameter_names(self) -> List[str]:
+        return self._m.parameter_names
+
+    @property
+    def observable_names(self) -> List[str]:
+        return self._m.observable_names
+
+    @property
+    def state_names(self) -> List[str]:
+        return self._m.state_names
+
+    @property
+    def initial_pel(self) -> float:
+        return self._m.initial_pel
+
+    def parameter_values(self, names: Union[None, str, Iterable[str]] = None) -> Dict[str, float]:
+        """The parameter values by name (all, or ``names``)."""
+        return self._m.parameter_values(_names(names))
+
+    def simulate(self, t: Sequence[float], breathing: Optional[PathLike] = None,
+                 waveform: str = "sine", inspiratory_fraction: float = 0.4, seed: int = 2019,
+                 period_cv: float = 0.15, amplitude_cv: float = 0.10,
+                 sighs: Optional[Sequence[float]] = None) -> Simulation:
+        """Solves at the output times ``t`` (s, non-decreasing, from 0).
+
+        With ``breathing`` (as ``simulate --breathing``): ``"regular"``, ``"variable"`` (each
+        breath's period and amplitude drawn with coefficients of variation ``period_cv`` and
+        ``amplitude_cv``, sighs at the times ``sighs``, all from ``seed``) or a CSV file of
+        marked breaths, with ``waveform`` and ``inspiratory_fraction``; the simulation then
+        starts from the static balance before the first breath and carries the pattern's
+        ``onsets`` and ``amplitudes``.
+        """
+        if breathing is not None and self.model != "lung":
+            raise ValueError(f"breathing patterns apply to model 'lung' only, not {self.model!r}")
+        if breathing is None:
+            tt, x, y = self._m.simulate(_array(t, "t"))
+            return Simulation(tt, x, y, self.state_names, self.observable_names)
+        tt, x, y, onsets, amplitudes = self._m.simulate_breathing(
+            _array(t, "t"), os.fspath(breathing), waveform, inspiratory_fraction, seed,
+            period_cv, amplitude_cv, list(sighs) if sighs is not None else None)
+        sim = Simulation(tt, x, y, self.state_names, self.observable_names)
+        sim.onsets = np.array(onsets)
+        sim.amplitudes = np.array(amplitudes)
+        return sim
+
+    def sensitivities(self, t: Sequence[float], params: Union[None, str, Iterable[str]] = None,
+                      method: str = "ad", fd_step: Optional[float] = None,
+                      error_control: bool = True) -> Sensitivities:
+        """Sensitivities at ``t`` with respect to ``params`` (default: the model's analysed
+        parameters, the lung's 20; for ``foster`` and ``taa`` those of non-zero value) by
+        ``method``: ``"ad"`` (exact, dual numbers), ``"fd"`` (the paper's forward differences) or
+        ``"central"``."""
+        return Sensitivities(self._m.sensitivities(_array(t, "t"), _names(params), method,
+                                                   fd_step, error_control))
+
+    def breaths(self, t_end: float = 5.0) -> List[Dict[str, Any]]:
+        """Each whole breath's quantities over ``t_end`` s (models ``foster`` and ``taa``, as
+        ``simulate --model M --json``): ``VT``, ``VE``, ``PIF``, ``Ppl_swing``, ``EELV`` and, for
+        ``taa``, the phase angle ``phase`` (degrees); ``None`` where undefined."""
+        if self.model == "lung":
+            raise ValueError("breaths() is for models 'foster' and 'taa'; the lung's breath "
+                             "summaries come from `neolung simulate --json`")
+        return json.loads(self._m.breaths(t_end))["breaths"]
+
+    def fit(self, data: Any, params: Union[None, str, Iterable[str]] = None,
+            window: Optional[Tuple[float, float]] = None, jacobian: str = "ad",
+            start: Optional[Mapping[str, float]] = None,
+            bounds: Optional[Mapping[str, Tuple[float, float]]] = None, solver: str = "scaled",
+            breathing: str = "regular", waveform: str = "sine",
+            inspiratory_fraction: Optional[float] = None, warmup: float = 3.0) -> FitResult:
+        """Fits a recording, as ``neolung fit --data``.
+
+        ``data``: a CSV path, a pandas DataFrame or a dict of arrays with ``t`` (s), ``flow``
+        (ml/s), ``ppl`` (cmH2O) and optionally ``volume`` (ml above FRC, then fitted too).
+        ``params``: the fitted parameters (default γ, k, R_u,m, R_u,mult, A_mus, d_w).
+        ``window``: the fitted samples, a ≤ t < b (default (2, 4); a breath-by-breath fit uses
+        the whole recording by default). ``start``: start values (default nominal) and
+        ``bounds`` by name. ``breathing``: ``"regular"`` (the paper's sine), ``"detect"`` or a
+        CSV file of marked breaths, with ``waveform``, ``inspiratory_fraction``, ``warmup``.
+        """
+        if self.model != "lung":
+            return self._fit_catalogued(data, params, jacobian, start, window, bounds, solver,
+                                        breathing)
+        kw: Dict[str, Any] = dict(
+            params=_names(params), window=tuple(window) if window is not None else None,
+            jacobian=jacobian, start=_pairs(start, "start") or None,
+            bounds=[(k, tuple(v)) for k, v in _pairs(bounds, "bounds") or []] or None,
+            solver=solver, breathing=os.fspath(breathing), waveform=waveform,
+            inspiratory_fraction=inspiratory_fraction, warmup=warmup)
+        if isinstance(data, (str, os.PathLike)):
+            handle = self._m.fit(data=os.fspath(data), **kw)
+        else:
+            handle = self._m.fit(**_columns(data), **kw)
+        return FitResult(json.loads(handle.to_json()), handle)
+
+    def _fit_catalogued(self, data: Any, params: Any, jacobian: str, start: Any, window: Any,
+                        bounds: Any, solver: str, breathing: str) -> "FitResult":
+        """``fit`` of ``foster``/``taa``: ``data`` a CSV path, a DataFrame or dict with ``t`` and
+        the model's observables, or ``None`` for pseudo-data; fitted on the model's window."""
+        names = _names(params)
+        if not names:
+            raise ValueError(f"name the fitted parameters of model {self.model!r} with params=")
+        if window is not None or bounds or solver != "scaled" or breathing != "regular":
+            raise ValueError("window, bounds, solver and breathing apply to model 'lung' only")
+        if start not in (None, "nominal", "perturbed"):
+            raise ValueError("start: 'nominal' or 'perturbed' for models 'foster' and 'taa'")
+        kw: Dict[str, Any] = dict(jacobian=jacobian, start=start)
+        if data is None:
+            raw = self._m.fit(names, **kw)
+        elif isinstance(data, (str, os.PathLike)):
+            raw = self._m.fit(names, data=os.fspath(data), **kw)
+        else:
+            cols = ["t", *self.observable_names]
+            if hasattr(data, "columns"):
+                got = {str(c): np.asarray(data[c], dtype=float) for c in data.columns}
+            else:
+                got = {str(k): np.asarray(v, dtype=float) for k, v in dict(data).items()}
+            raw = self._m.fit(names, columns={c: got[c].tolist() for c in cols if c in got}, **kw)
+        return FitResult(json.loads(raw.to_json()), raw)
+
+    def pseudo_fit(self, params: Union[str, Iterable[str]], noise: float = 0.01,
+                   seed: int = 2019, noise_kind: str = "additive", jacobian: str = "ad",
+                   start: str = "perturbed") -> "FitResult":
+        """Fits ``params`` of model ``foster`` or ``taa`` to its own outputs with noise (as
+        ``neolung fit --model M --noise``), from a perturbed start by default."""
+        if self.model == "lung":
+            raise ValueError("pseudo_fit() is for models 'foster' and 'taa'; the lung's "
+                             "pseudo-data study is `neolung study`")
+        handle = self._m.fit(_names(params), jacobian=jacobian, start=start, noise=noise,
+                             noise_kind=noise_kind, seed=seed)
+        return FitResult(json.loads(handle.to_json()), handle)
+
+    def __repr__(self) -> str:
+        return f"Model({self.scenario!r}, model={self.model!r})"
+
+
+def scenarios(model: str = "lung") -> Dict[str, Any]:
+    """The scenarios and the parameter table (name, symbol, unit, nominal, role, allowed), as
+    ``neolung scenarios --model M --json``."""
+    if model.strip() != "lung":
+        return json.loads(_neolung.model_scenarios(model))
+    return json.loads(_neolung.scenarios())
+
+
+def identify(scenarios: Union[str, Iterable[str]] = "all", method: str = "ad",
+             subsets: Optional[str] = None, correlation_threshold: float = 0.95,
+             rtol: Optional[float] = None, atol: Optional[float] = None,
+             model: str = "lung") -> Dict[str, Any]:
+    """The paper's identifiability analysis over ``scenarios`` (``"all"`` or names): per
+    scenario the ranking, composite sensitivities and SVD/QR subset, and combined the average
+    ranks, μ_sens and μ_est; as ``neolung identify --json``. ``subsets`` adds
+    ``"correlation"``, ``"subspace"`` or ``"all"``."""
+    names = scenarios if isinstance(scenarios, str) else ",".join(scenarios)
+    if model.strip() != "lung":
+        if names != "all" or subsets is not None:
+            raise ValueError("models 'foster' and 'taa' are identified over all their scenarios, "
+                             "with SVD/QR subsets")
+        return json.loads(_neolung.model_identify(model, method, rtol, atol))
+    return json.loads(_neolung.identify(names, method, subsets, correlation_threshold, rtol, atol))
+
+
+class ResultDict(dict):
+    """One quantity's indices, as SALib's ``ResultDict``: arrays over ``names`` — Sobol'
+    ``S1``, ``S1_conf``, ``ST``, ``ST_conf``; Morris ``mu``, ``mu_star``, ``sigma``,
+    ``mu_star_conf``; DGSM ``vi``, ``vi_conf``, ``dgsm``, ``dgsm_conf``. A ``_conf`` is the
+    half-width of the 95 % bootstrap percentile interval."""
+
+    def to_df(self) -> Any:
+        """A DataFrame indexed by parameter, a column per index (needs pandas)."""
+        import pandas as pd
+
+        cols = {k: v for k, v in self.items() if k != "names" and isinstance(v, np.ndarray)}
+        return pd.DataFrame(cols, index=pd.Index(self["names"], name="parameter"))
+
+
+class GsaResult(dict):
+    """Global sensitivity of one scenario: a :class:`ResultDict` per quantity; ``raw`` is the
+    command line's JSON object."""
+
+    def __init__(self, raw: Dict[str, Any]) -> None:
+        super().__init__()
+        self.raw = raw
+        self.scenario: str = raw["scenario"]
+        for method, convert in (("sobol", _sobol), ("morris", _morris), ("dgsm", _dgsm)):
+            block = raw.get(method)
+            if not block:
+                continue
+            for q in block["quantities"]:
+                rd = self.setdefault(q["name"], ResultDict(names=list(block["inputs"])))
+                rd.update(convert(q))
+
+    def to_df(self) -> Any:
+        """All quantities in one DataFrame indexed by (quantity, parameter) (needs pandas)."""
+        import pandas as pd
+
+        return pd.concat({q: rd.to_df() for q, rd in self.items()}, names=["quantity"])
+
+
+def _estimates(intervals: List[Dict[str, Any]]) -> Tuple[np.ndarray, np.ndarray]:
+    est = np.array([_num(i["estimate"]) for i in intervals])
+    conf = np.array([0.5 * (_num(i["high"]) - _num(i["low"])) for i in intervals])
+    return est, conf
+
+
+def _sobol(q: Dict[str, Any]) -> Dict[str, np.ndarray]:
+    s1, s1c = _estimates(q["first"])
+    st, stc = _estimates(q["total"])
+    return {"S1": s1, "S1_conf": s1c, "ST": st, "ST_conf": stc}
+
+
+def _morris(q: Dict[str, Any]) -> Dict[str, np.ndarray]:
+    ms, msc = _estimates(q["mu_star"])
+    return {"mu": np.array([_num(v) for v in q["mu"]]), "mu_star": ms,
+            "sigma": np.array([_num(v) for v in q["sigma"]]), "mu_star_conf": msc}
+
+
+def _dgsm(q: Dict[str, Any]) -> Dict[str, np.ndarray]:
+    vi, vic = _estimates(q["nu"])
+    b, bc = _estimates(q["bound"])
+    return {"vi": vi, "vi_conf": vic, "dgsm": b, "dgsm_conf": bc}
+
+
+def gsa(scenario: str, method: str = "sobol", samples: int = 256, trajectories: int = 64,
+        bootstrap: int = 1000, params: Union[str, Iterable[str]] = "all",
+        range: Tuple[float, float] = (0.5, 1.5), seed: int = 2019, model: str = "lung",
+        levels: int = 4,
+        box: Optional[Mapping[str, Tuple[float, float]]] = None) -> GsaResult:
+    """Global sensitivity of ``scenario``'s breath quantities over the box ``range`` × nominal:
+    ``method`` ``"sobol"`` (N = ``samples`` rows, a power of two), ``"morris"``
+    (``trajectories``), ``"dgsm"`` (``samples`` points), a comma-separated list or ``"all"``.
+    As ``neolung gsa --json``; the same ``seed`` gives the same numbers on any thread count.
+    ``box`` ({name: (lower, upper)}, the model's units) replaces the range; ``params`` then
+    selects from it. ``levels``: the Morris grid's (even). ``model="foster"`` or ``"taa"``:
+    breath 5's quantities (with the phase angle for ``taa``) over the model's own box
+    (``taa``: its authors') or ``box``, by ``"morris"`` or ``"sobol"``."""
+    samples, trajectories = _count(samples, "samples"), _count(trajectories, "trajectories")
+    bootstrap, seed, levels = _count(bootstrap, "bootstrap"), _count(seed, "seed"), _count(levels, "levels")
+    if model.strip() != "lung" and tuple(range) != (0.5, 1.5):
+        raise ValueError("range applies to model 'lung'; give models 'foster' and 'taa' a box=")
+    p = params if isinstance(params, str) else ",".join(params)
+    if model.strip() != "lung":
+        keep = None if p.strip() == "all" else [n.strip() for n in p.split(",") if n.strip()]
+        raw = json.loads(_neolung.model_gsa(model, scenario, method, samples, trajectories,
+                                            bootstrap, levels, _bounds(box), keep, seed))
+        return GsaResult(raw)
+    if box is not None and tuple(range) != (0.5, 1.5):
+        raise ValueError("give either range or box, not both")
+    raw = json.loads(_neolung.gsa(scenario, method, samples, trajectories, bootstrap, p,
+                                  tuple(range), seed, levels, _bounds(box)))
+    return GsaResult(raw)
+
+
+def _bounds(box: Optional[Mapping[str, Tuple[float, float]]]) -> Optional[List[Tuple[str, float, float]]]:
+    if box is None:
+        return None
+    out = []
+    for k, v in box.items():
+        if isinstance(v, (str, bytes)) or len(v) != 2:
+            raise ValueError(f"box[{k!r}]: a pair (lower, upper), not {v!r}")
+        out.append((str(k), float(v[0]), float(v[1])))
+    return out
+
+
+def design(candidates: PathLike, criterion: str = "d") -> Dict[str, Any]:
+    """Predicted precision of every candidate design of a candidates file (TOML), ranked by
+    ``criterion`` (``"d"``, ``"a"``, ``"e"``, ``"me"``), as ``neolung design --json``."""
+    return json.loads(_neolung.design(os.fspath(candidates), criterion))
+
+
+def fit_problem(path: PathLike, rtol: Optional[float] = None,
+                atol: Optional[float] = None) -> ProblemFitResult:
+    """Fits a problem file's conditions jointly (shared and per-condition parameters), as
+    ``neolung fit --problem``."""
+    handle = _neolung.fit_problem(os.fspath(path), rtol, atol)
+    return ProblemFitResult(json.loads(handle.to_json()), handle)
