@@ -1,6 +1,7 @@
 //! `neolung fit --breathing detect|FILE` and `neolung simulate --breathing regular|variable|FILE`.
 
-use super::fit::{fit_json, print_fit_table, print_profiles, progress, save_profiles};
+use super::common::progress;
+use super::print::{print_fit_table, print_profiles, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
@@ -16,6 +17,7 @@ use neolung::models::lung::recording::{
 };
 use neolung::models::lung::scenario::Scenario;
 use neolung::ode::Options;
+use neolung::report::json::fit as fit_json;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -133,13 +135,13 @@ pub(super) fn fit_breathing(input: FitInput<'_>) -> Result<()> {
     let shared = fit.shared_result();
     if input.json {
         let mut v = fit_json(&shared);
-        super::set(&mut v, "scenario", json!(input.scenario.name()));
-        super::set(&mut v, "jacobian", json!(input.jacobian.name()));
-        super::set(&mut v, "solver", json!(input.method.name()));
-        super::set(&mut v, "samples", json!(fit.observations.t.len()));
-        super::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
-        super::set(&mut v, "observables", json!(observable_names(&rec)));
-        super::set(&mut v, "breathing", serde_json::to_value(&fit.breathing)?);
+        super::common::set(&mut v, "scenario", json!(input.scenario.name()));
+        super::common::set(&mut v, "jacobian", json!(input.jacobian.name()));
+        super::common::set(&mut v, "solver", json!(input.method.name()));
+        super::common::set(&mut v, "samples", json!(fit.observations.t.len()));
+        super::common::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
+        super::common::set(&mut v, "observables", json!(observable_names(&rec)));
+        super::common::set(&mut v, "breathing", serde_json::to_value(&fit.breathing)?);
         if let Some(p) = &profiles {
             v = neolung::report::json::with_profiles(v, p);
         }
@@ -318,8 +320,8 @@ pub(super) fn simulate_breathing(input: SimulateInput<'_>) -> Result<()> {
     }
     let breaths = breath_summaries(&p, &sim);
     if input.json {
-        let mut solver = super::stats_json(&sim.stats);
-        super::set(&mut solver, "model_start", json!(sim.start));
+        let mut solver = super::common::stats_json(&sim.stats);
+        super::common::set(&mut solver, "model_start", json!(sim.start));
         let v = json!({
             "scenario": input.scenario.name(),
             "frc_ml": sim.frc_ml,
@@ -383,10 +385,10 @@ fn breath_summaries(p: &Pattern, sim: &PatternSimulation) -> Vec<Value> {
 
 /// The full series, as `simulate --csv` writes it, with the volume relative to FRC.
 fn series_csv(scenario: Scenario, sim: &PatternSimulation, dt: f64) -> String {
-    let mut s = String::from(super::SERIES_HEADER);
+    let mut s = String::from(super::output::SERIES_HEADER);
     for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
         let t = super::output::grid_time(*t, dt);
-        super::series_row(&mut s, scenario, &t, y, o, sim.frc_ml);
+        super::output::series_row(&mut s, scenario, &t, y, o, sim.frc_ml);
     }
     s
 }

@@ -1,6 +1,8 @@
-//! Output files of the commands: what a previous run wrote is not overwritten without `--force`.
+//! Files of the commands: what a previous run wrote is not overwritten without `--force`; a box
+//! file is read for every model.
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
+use neolung::models::bounds::{self, Bounds};
 use std::path::Path;
 
 /// Refuses, before anything is computed, if one of `paths` exists and `force` is not given.
@@ -18,4 +20,11 @@ pub(super) fn refuse_existing<'a>(
         );
     }
     Ok(())
+}
+
+/// The box of `--box FILE`, each name resolved by `resolve` (see `bounds::parse`).
+pub(super) fn read_box(path: &Path, resolve: &bounds::Resolve<'_>) -> Result<Bounds> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
+    Ok(bounds::parse(&text, &file, resolve)?)
 }

@@ -2,12 +2,12 @@
 // Printing indexes per-parameter vectors of one summary row by its own parameter positions.
 #![allow(clippy::indexing_slicing)]
 
-use super::{ConfigArg, Ctx, Tolerances};
+use super::common::{ConfigArg, Ctx, Tolerances, differing, progress};
+use super::print::{print_fit_table, print_profiles, save_profiles};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::data::{Needs, Recording};
-use neolung::fit::profile::{CHI2_1_95, Profile, ProfileOptions};
+use neolung::fit::profile::{Profile, ProfileOptions};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, Observations, fit, rng};
 use neolung::fsutil::write_atomic;
 use neolung::models::lung::LungModel;
@@ -15,12 +15,11 @@ use neolung::models::lung::fitting::{indices, pseudo_data_with};
 use neolung::models::lung::params::{MU_EST, ParamId};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::study::{self, FitRecord, StudyConfig};
-pub(crate) use neolung::report::json::{PROFILE_CONVENTION, fit as fit_json};
+use neolung::report::json::fit as fit_json;
 use neolung::shard::Shard;
 use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -186,9 +185,6 @@ fn check_level(level: f64) -> Result<()> {
 }
 
 pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
-    if let Some(m) = super::models::named(&a.model)? {
-        return fit_catalogued(m, &a, given, profile);
-    }
     let uses = [
         "scenario",
         "initial_pel",
@@ -214,28 +210,6 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
     fit_lung(&a, &ctx, profile)
 }
 
-/// `fit --model foster|taa`: the lung's own options refused by name.
-fn fit_catalogued(
-    m: super::models::Named,
-    a: &FitArgs,
-    given: Option<&ArgMatches>,
-    profile: bool,
-) -> Result<()> {
-    let lung = [
-        "problem",
-        "window",
-        "solver",
-        "breathing",
-        "waveform",
-        "inspiratory_fraction",
-        "warmup",
-        "config",
-    ];
-    super::models::lung_only(given, &lung, &a.model)?;
-    super::models::cmd_fit(m, a, given, &super::tolerance_options(&a.tol)?, profile)
-}
-
-/// A fit of the lung model to pseudo-data or a recording (`--breathing` aside).
 fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {
     let file_fit = ctx
         .cfg
@@ -458,10 +432,10 @@ struct FitHeader {
 fn print_fit(r: &FitResult, h: &FitHeader, profiles: Option<&[Profile]>, json: bool) -> Result<()> {
     if json {
         let mut v = fit_json(r);
-        super::set(&mut v, "scenario", json!(h.scenario.name()));
-        super::set(&mut v, "jacobian", json!(h.jacobian.name()));
-        super::set(&mut v, "solver", json!(h.solver.name()));
-        super::set(&mut v, "samples", json!(h.samples));
+        super::common::set(&mut v, "scenario", json!(h.scenario.name()));
+        super::common::set(&mut v, "jacobian", json!(h.jacobian.name()));
+        super::common::set(&mut v, "solver", json!(h.solver.name()));
+        super::common::set(&mut v, "samples", json!(h.samples));
         if let Some(p) = profiles {
             v = neolung::report::json::with_profiles(v, p);
         }
@@ -563,127 +537,6 @@ fn profiled(list: Option<&str>, fitted: &[ParamId]) -> Result<Vec<usize>> {
     Ok(out)
 }
 
-pub(super) fn print_profiles(profiles: &[Profile]) {
-    println!("  profile likelihood ({PROFILE_CONVENTION}):");
-    let end = |v: Option<f64>| v.map_or("open".to_string(), |x| format!("{x:.5}"));
-    for p in profiles {
-        println!(
-            "  {:<8} [{:>11}, {:>11}]  ({} points)",
-            p.name,
-            end(p.profile_low),
-            end(p.profile_high),
-            p.points.len()
-        );
-        if let Some(b) = &p.better {
-            println!(
-                "  note: the profile of {} found a lower cost {:.6e} at {} = {}: the fit had not reached the minimum",
-                p.name, b.cost, p.name, b.value
-            );
-        }
-    }
-}
-
-/// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold.
-pub(super) fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) -> Result<()> {
-    use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
-    let s2 = r.sigma * r.sigma;
-    let panels: Vec<Panel> = (profiles.iter())
-        .map(|p| {
-            let pts: Vec<(f64, f64)> = (p.points.iter())
-                .map(|q| (q.value, (q.cost - r.cost) / s2))
-                .collect();
-            let (lo, hi) = (
-                pts.first().map_or(0.0, |q| q.0),
-                pts.last().map_or(1.0, |q| q.0),
-            );
-            Panel {
-                title: format!("profile of {}", p.name),
-                x_label: p.name.clone(),
-                y_label: "Δ(rᵀr)/σ̂²".into(),
-                series: vec![
-                    Series {
-                        label: "profile".into(),
-                        color: scenario_color(0),
-                        points: pts,
-                    },
-                    Series {
-                        label: "χ²₁,₀.₉₅ = 3.84".into(),
-                        color: scenario_color(3),
-                        points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
-                    },
-                ],
-            }
-        })
-        .collect();
-    let cols = panels.len().clamp(1, 3);
-    let rows = panels.len().div_ceil(cols) as u32;
-    save_panels(
-        stem,
-        "Profile likelihoods",
-        &panels,
-        cols,
-        (450 * cols as u32, 350 * rows),
-    )
-    .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", stem.display()))?;
-    Ok(())
-}
-
-/// The readable table of a fit: estimates with their Wald standard errors and 95 % intervals,
-/// the correlations, and the warnings.
-pub(super) fn print_fit_table(r: &FitResult) {
-    println!(
-        "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>25}",
-        "param",
-        "start",
-        "estimate",
-        "lower",
-        "upper",
-        "truth",
-        "std error",
-        "95 % interval (Wald)"
-    );
-    for p in &r.params {
-        println!(
-            "  {:<8} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12} {:>11.4e} [{:>11.5}, {:>11.5}]",
-            p.name,
-            p.start,
-            p.estimate,
-            p.lower,
-            p.upper,
-            p.truth.map_or("-".into(), |t| format!("{t:.5}")),
-            p.std_error,
-            p.ci_low,
-            p.ci_high,
-        );
-    }
-    println!(
-        "  σ̂ = {:.4e} ({} degrees of freedom), condition number of J·diag(θ̂) {:.3e}",
-        r.sigma, r.dof, r.condition_number
-    );
-    println!("  correlation:");
-    // Columns at least a space wider than the longest name (`Amus@cpap`), 8 wide as before.
-    let longest = r
-        .params
-        .iter()
-        .map(|p| p.name.chars().count())
-        .max()
-        .unwrap_or(0);
-    let (label, cell) = (longest.max(8), (longest + 1).max(8));
-    let head: String = r
-        .params
-        .iter()
-        .map(|p| format!("{:>cell$}", p.name))
-        .collect();
-    println!("  {:<label$} {head}", "");
-    for (p, row) in r.params.iter().zip(&r.correlation) {
-        let cells: String = row.iter().map(|c| format!("{c:>cell$.3}")).collect();
-        println!("  {:<label$} {cells}", p.name);
-    }
-    for w in &r.warnings {
-        println!("  warning: {w}");
-    }
-}
-
 fn fits_csv(fits: &[FitRecord]) -> String {
     let mut s = String::from(
         "scenario,noise,realization,jacobian,param,start,estimate,lower,upper,truth,converged,status,iterations,cost,cost_true,wall_seconds,error,std_error,ci_low,ci_high\n",
@@ -772,11 +625,11 @@ fn record_json(f: &FitRecord) -> Value {
             "failure": {"stage": e.stage, "kind": e.kind},
         }),
     };
-    super::set(&mut v, "scenario", json!(f.scenario.name()));
-    super::set(&mut v, "noise", json!(f.noise));
-    super::set(&mut v, "realization", json!(f.realization));
-    super::set(&mut v, "jacobian", json!(f.jacobian.name()));
-    super::set(&mut v, "cost_true", json!(f.cost_true));
+    super::common::set(&mut v, "scenario", json!(f.scenario.name()));
+    super::common::set(&mut v, "noise", json!(f.noise));
+    super::common::set(&mut v, "realization", json!(f.realization));
+    super::common::set(&mut v, "jacobian", json!(f.jacobian.name()));
+    super::common::set(&mut v, "cost_true", json!(f.cost_true));
     v
 }
 
@@ -811,18 +664,6 @@ fn read_journal(dir: &Path, cfg: &StudyConfig) -> Result<Vec<FitRecord>> {
     journal_records(dir)
 }
 
-/// The keys whose values differ between two configurations.
-pub(super) fn differing(a: &Value, b: &Value) -> Vec<String> {
-    let keys = (a.as_object().into_iter().flatten()).chain(b.as_object().into_iter().flatten());
-    let mut out: Vec<String> = Vec::new();
-    for (k, _) in keys {
-        if a.get(k.as_str()) != b.get(k.as_str()) && !out.contains(k) {
-            out.push(k.clone());
-        }
-    }
-    out
-}
-
 /// The configuration stored with the journal in `dir`.
 pub(super) fn journal_config(dir: &Path) -> Result<Value> {
     let path = dir.join(JOURNAL_CONFIG);
@@ -833,7 +674,7 @@ pub(super) fn journal_config(dir: &Path) -> Result<Value> {
 
 /// The journaled fits in `dir`.
 pub(super) fn journal_records(dir: &Path) -> Result<Vec<FitRecord>> {
-    super::read_journal_lines(&dir.join(JOURNAL))
+    super::common::read_journal_lines(&dir.join(JOURNAL))
 }
 
 /// Appends finished records to the journal, one line each, flushed.
@@ -888,20 +729,6 @@ pub(super) fn write_outputs(dir: &Path, res: &study::StudyResult) -> Result<()> 
         write_atomic(&p, c.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(())
-}
-
-/// A progress bar on a terminal, nothing when stderr is piped.
-pub(super) fn progress(len: u64, what: &str) -> ProgressBar {
-    if std::io::stderr().is_terminal() {
-        let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
-        if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})") {
-            pb.set_style(style);
-        }
-        pb.set_message(what.to_string());
-        pb
-    } else {
-        ProgressBar::hidden()
-    }
 }
 
 pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> {

@@ -2,20 +2,19 @@
 // The per-input vectors of one result are built together with its inputs, of the same length.
 #![allow(clippy::indexing_slicing)]
 
-use super::fit::progress;
+use super::common::progress;
 use super::sweep::{
-    Journal, Line, RUNS, RUNS_CONFIG, SweepConfig, prepare, read_config, read_lines,
+    Journal, Line, RUNS, RUNS_CONFIG, ScenarioResults, SweepConfig, prepare, read_config,
+    read_lines,
 };
 use anyhow::{Context, Result, bail};
-use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
-use neolung::gsa::{self, Plan, Results, dgsm, morris, sobol};
+use neolung::gsa::{self, Plan, dgsm, morris, sobol};
 use neolung::models::bounds;
 use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::{RepeatedLocal, bound_param};
+use neolung::models::lung::gsa::bound_param;
 use neolung::models::lung::scenario::Scenario;
 use neolung::shard::Shard;
-use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -93,14 +92,6 @@ pub(super) const FILES: [&str; 6] = [
     "dgsm.csv",
 ];
 
-#[derive(Serialize)]
-pub(super) struct ScenarioResults {
-    pub scenario: Scenario,
-    #[serde(flatten)]
-    pub results: Results,
-    pub local: Option<RepeatedLocal>,
-}
-
 fn plan(a: &GsaArgs) -> Result<Plan> {
     let mut plan = Plan::default();
     for m in a.method.split(',').map(|m| m.trim().to_ascii_lowercase()) {
@@ -164,7 +155,7 @@ fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
 fn sweep_config(a: &GsaArgs) -> Result<SweepConfig> {
     let (params, bounds) = match &a.box_file {
         Some(path) => {
-            let mut rows = super::models::read_box(path, &bound_param)?;
+            let mut rows = super::files::read_box(path, &bound_param)?;
             if !a.params.trim().eq_ignore_ascii_case("all") {
                 let keep = SensParam::parse_list(&a.params)?;
                 let keep: Vec<String> = keep.iter().map(ToString::to_string).collect();
@@ -206,17 +197,13 @@ fn resumed(dir: &Path, cfg: &SweepConfig) -> Result<Vec<Line>> {
         bail!(
             "--resume: the runs in {} were made with other settings ({}); resume with the same options",
             dir.display(),
-            super::fit::differing(&a, &b).join(", ")
+            super::common::differing(&a, &b).join(", ")
         );
     }
     read_lines(dir)
 }
 
-pub(super) fn cmd_gsa(a: GsaArgs, given: Option<&ArgMatches>) -> Result<()> {
-    if let Some(m) = super::models::named(&a.model)? {
-        super::models::lung_only(given, &["points"], &a.model)?;
-        return super::models::cmd_gsa(m, &a, given);
-    }
+pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
     let cfg = sweep_config(&a)?;
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");

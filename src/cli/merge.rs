@@ -62,7 +62,7 @@ fn one_split(dirs: &[PathBuf], configs: &[Value]) -> Result<Value> {
                 "{} and {} are shards of different runs (they differ in {})",
                 fdir.display(),
                 dir.display(),
-                super::fit::differing(f, &c).join(", ")
+                super::common::differing(f, &c).join(", ")
             ),
             Some(_) => {}
         }

@@ -4,10 +4,12 @@
 // own dimensions.
 #![allow(clippy::indexing_slicing)]
 
-use super::SimulateArgs;
-use super::fit::{FitArgs, progress};
+use super::common::{on_off, progress, tolerance_options};
+use super::files::{read_box, refuse_existing};
+use super::fit::FitArgs;
 use super::gsa::GsaArgs;
 use super::sens::{IdentifyArgs, SensitivityArgs, parse_method};
+use super::simulate::SimulateArgs;
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use clap::parser::ValueSource;
@@ -127,6 +129,77 @@ fn one_scenario<M: Catalogued<N>, const N: usize>(
         format!("no scenario: give --scenario NAME ({})", known.join(" "))
     })?;
     Ok(M::table().scenario(name)?)
+}
+
+// ---- the entries: each command for the other models, the lung's own options refused by name ----
+
+/// `simulate --model foster|taa`.
+pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
+    let outputs = [&a.csv, &a.recording, &a.breaths_out];
+    refuse_existing(outputs.into_iter().flatten().map(|p| p.as_path()), a.force)?;
+    let lung = [
+        "breathing",
+        "waveform",
+        "inspiratory_fraction",
+        "period_cv",
+        "amplitude_cv",
+        "sighs",
+        "recording",
+        "noise",
+        "breaths_out",
+        "seed",
+        "config",
+    ];
+    lung_only(given, &lung, &a.model)?;
+    let pel = initial_pel(given, &a.initial_pel, &a.model)?;
+    cmd_simulate(m, a, &tolerance_options(&a.tol)?, pel)
+}
+
+/// `sensitivity --model foster|taa`.
+pub(super) fn run_sensitivity(
+    m: Named,
+    a: &SensitivityArgs,
+    given: Option<&ArgMatches>,
+) -> Result<()> {
+    lung_only(given, &["volume", "config"], &a.model)?;
+    let mut o = tolerance_options(&a.tol)?;
+    o.sens_error_control = on_off(&a.sens_error_control, "--sens-error-control")?;
+    let pel = initial_pel(given, &a.initial_pel, &a.model)?;
+    cmd_sensitivity(m, a, &o, pel)
+}
+
+/// `identify --model foster|taa`.
+pub(super) fn run_identify(m: Named, a: &IdentifyArgs, given: Option<&ArgMatches>) -> Result<()> {
+    let lung = ["subset", "correlation_threshold", "config"];
+    lung_only(given, &lung, &a.model)?;
+    cmd_identify(m, a, &tolerance_options(&a.tol)?)
+}
+
+/// `fit` and `profile --model foster|taa`.
+pub(super) fn run_fit(
+    m: Named,
+    a: &FitArgs,
+    given: Option<&ArgMatches>,
+    profile: bool,
+) -> Result<()> {
+    let lung = [
+        "problem",
+        "window",
+        "solver",
+        "breathing",
+        "waveform",
+        "inspiratory_fraction",
+        "warmup",
+        "config",
+    ];
+    lung_only(given, &lung, &a.model)?;
+    cmd_fit(m, a, given, &tolerance_options(&a.tol)?, profile)
+}
+
+/// `gsa --model foster|taa`.
+pub(super) fn run_gsa(m: Named, a: &GsaArgs, given: Option<&ArgMatches>) -> Result<()> {
+    lung_only(given, &["points"], &a.model)?;
+    cmd_gsa(m, a, given)
 }
 
 // ---- simulate ----
@@ -424,7 +497,7 @@ fn fit_with<M: Catalogued<N>, const N: usize>(
             let out = analysis::profile(&model, &f, &which, &ProfileOptions::default())?;
             pb.finish_and_clear();
             if let Some(stem) = &a.plot {
-                super::fit::save_profiles(stem, &out, &f.result)?;
+                super::print::save_profiles(stem, &out, &f.result)?;
             }
             Some(out)
         }
@@ -440,7 +513,7 @@ fn fit_with<M: Catalogued<N>, const N: usize>(
     }
     print_fit::<M, N>(s, &f);
     if let Some(p) = &profiles {
-        super::fit::print_profiles(p);
+        super::print::print_profiles(p);
     }
     Ok(())
 }
@@ -555,13 +628,6 @@ fn screening_box<M: Catalogued<N>, const N: usize>(
         .map(|&i| table.rows()[i].name.to_string())
         .collect();
     bounds::select(boxed, &keep).context("--params")
-}
-
-/// The box of `--box FILE`, each name resolved by `resolve` (see [`bounds::parse`]).
-pub(super) fn read_box(path: &Path, resolve: &bounds::Resolve<'_>) -> Result<Bounds> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
-    Ok(bounds::parse(&text, &file, resolve)?)
 }
 
 /// The screening methods of `--method`: Morris and Sobol' (values only).

@@ -1,7 +1,9 @@
-//! Output layouts every model shares: the scaled sensitivity matrix as CSV, and times printed as
-//! their grid has them.
+//! Output layouts every model shares: the scaled sensitivity matrix as CSV, times printed as
+//! their grid has them, and the lung's series rows (`simulate --csv`, with or without breathing).
 
 use nalgebra::DMatrix;
+use neolung::models::lung::model::Algebraic;
+use neolung::models::lung::scenario::Scenario;
 use std::fmt::Write as _;
 
 /// `t` with the decimals of the grid step `dt` (0.01 s: two), so a time computed as 201 × 0.01
@@ -36,6 +38,35 @@ pub(super) fn sensitivity_csv(
         let _ = writeln!(s, "{time},{name},{}", vals.join(","));
     }
     s
+}
+
+/// The header of [`series_row`]'s rows.
+pub(super) const SERIES_HEADER: &str =
+    "scenario,t,Vdot,Vc,Pel,Pve,Ppl,Pmus,VA,Vcw,PA,Pldyn,Pcw,Pc,volume\n";
+
+/// One row of a simulation's CSV: states, algebraic outputs and the volume relative to `frc`.
+pub(super) fn series_row(
+    s: &mut String,
+    scenario: Scenario,
+    t: &str,
+    y: &[f64; 4],
+    o: &Algebraic<f64>,
+    frc: f64,
+) {
+    let [vdot, vc, pel, pve] = *y;
+    let _ = writeln!(
+        s,
+        "{scenario},{t},{vdot},{vc},{pel},{pve},{},{},{},{},{},{},{},{},{}",
+        o.ppl,
+        o.pmus,
+        o.va,
+        o.vcw,
+        o.pa,
+        o.pldyn,
+        o.pcw,
+        o.pc,
+        o.va - frc
+    );
 }
 
 #[cfg(test)]

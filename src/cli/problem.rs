@@ -1,10 +1,12 @@
 //! `neolung fit --problem FILE` and `neolung profile --problem FILE`: several conditions of one
 //! infant fitted jointly.
 
-use super::fit::{fit_json, print_fit_table, print_profiles, progress, save_profiles};
+use super::common::progress;
+use super::print::{print_fit_table, print_profiles, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::fit::profile::ProfileOptions;
 use neolung::models::lung::problem::{Problem, ProblemFit, ProblemOptions, fit_problem};
+use neolung::report::json::fit as fit_json;
 use serde_json::json;
 use std::path::Path;
 
@@ -62,11 +64,11 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
     let mechanics = fit.mechanics_result();
     if input.json {
         let mut v = fit_json(&mechanics);
-        super::set(&mut v, "problem", json!(input.path.display().to_string()));
-        super::set(&mut v, "jacobian", json!(problem.jacobian.name()));
-        super::set(&mut v, "solver", json!(problem.method.name()));
-        super::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
-        super::set(&mut v, "conditions", serde_json::to_value(&fit.conditions)?);
+        super::common::set(&mut v, "problem", json!(input.path.display().to_string()));
+        super::common::set(&mut v, "jacobian", json!(problem.jacobian.name()));
+        super::common::set(&mut v, "solver", json!(problem.method.name()));
+        super::common::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
+        super::common::set(&mut v, "conditions", serde_json::to_value(&fit.conditions)?);
         if let Some(p) = &profiles {
             v = neolung::report::json::with_profiles(v, p);
         }

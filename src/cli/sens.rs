@@ -3,7 +3,7 @@
 // same analysis; no index comes from user input.
 #![allow(clippy::indexing_slicing)]
 
-use super::{ConfigArg, Ctx, Tolerances, stats_json};
+use super::common::{ConfigArg, Ctx, Tolerances, stats_json};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
@@ -133,13 +133,6 @@ fn matrix_csv(r: &ScenarioResult, dt: f64) -> String {
 }
 
 pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) -> Result<()> {
-    if let Some(m) = super::models::named(&a.model)? {
-        super::models::lung_only(given, &["volume", "config"], &a.model)?;
-        let mut o = super::tolerance_options(&a.tol)?;
-        o.sens_error_control = super::on_off(&a.sens_error_control, "--sens-error-control")?;
-        let pel = super::models::initial_pel(given, &a.initial_pel, &a.model)?;
-        return super::models::cmd_sensitivity(m, &a, &o, pel);
-    }
     let uses = ["scenario", "initial_pel", "[params]", "[solver]"];
     let ctx = Ctx::new(given, &a.config, "sensitivity", &uses)?;
     let scenario = ctx.scenario(a.scenario.as_deref())?;
@@ -184,7 +177,7 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) ->
             .map(|r| {
                 let an = &r.analysis;
                 let mut solver = stats_json(&r.sens.stats);
-                super::set(&mut solver, "wall_seconds", json!(r.sens.wall_seconds));
+                super::common::set(&mut solver, "wall_seconds", json!(r.sens.wall_seconds));
                 json!({
                     "scenario": r.scenario.name(),
                     "method": method.name(),
@@ -237,11 +230,6 @@ pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) ->
 }
 
 pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Result<()> {
-    if let Some(m) = super::models::named(&a.model)? {
-        let lung = ["subset", "correlation_threshold", "config"];
-        super::models::lung_only(given, &lung, &a.model)?;
-        return super::models::cmd_identify(m, &a, &super::tolerance_options(&a.tol)?);
-    }
     // The paper's six scenarios at their table values: only the tolerances of a file apply.
     let ctx = Ctx::new(given, &a.config, "identify", &["[solver]"])?;
     let method = parse_method(&a.method, None, "log")?;

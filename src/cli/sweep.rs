@@ -5,7 +5,6 @@
 // Local slots are indexed by positions checked against the design's length.
 #![allow(clippy::indexing_slicing)]
 
-use super::gsa::ScenarioResults;
 use anyhow::{Context, Result, bail};
 use neolung::fsutil::write_atomic;
 use neolung::gsa::runs::{self, Record, Runs};
@@ -20,6 +19,15 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::io::Write as _;
 use std::path::Path;
+
+/// One scenario's global-sensitivity results, as `gsa --json` prints them.
+#[derive(Serialize)]
+pub(super) struct ScenarioResults {
+    pub scenario: Scenario,
+    #[serde(flatten)]
+    pub results: neolung::gsa::Results,
+    pub local: Option<neolung::models::lung::gsa::RepeatedLocal>,
+}
 
 /// The journal of runs in `--out DIR`.
 pub(super) const RUNS: &str = "runs.jsonl";
@@ -231,7 +239,7 @@ pub(super) fn read_config(dir: &Path) -> Result<SweepConfig> {
 
 /// The journaled runs in `dir`.
 pub(super) fn read_lines(dir: &Path) -> Result<Vec<Line>> {
-    super::read_journal_lines(&dir.join(RUNS))
+    super::common::read_journal_lines(&dir.join(RUNS))
 }
 
 /// Appends runs to the journal as they are made, one flushed line each.

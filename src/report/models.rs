@@ -349,6 +349,20 @@ fn write_saved_morris(
         "\nRanks 10–12 (k, K_c, v_ab) lie within about 1° of each other, so at 100 trajectories the \
          seed can swap them; the rest of the order is the authors'."
     );
+    if let Some(col) = columns.last() {
+        let mut ratios: Vec<f64> = (taa::SAVED_MORRIS.iter())
+            .filter_map(|s| col.iter().find(|c| c.0 == s.name).map(|c| c.2 / s.sigma))
+            .collect();
+        ratios.sort_by(f64::total_cmp);
+        let median = ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            body,
+            "\nThe spread σ does not agree as μ* does: neolung's is {median:.2} × the authors' (the \
+             median over the 25 inputs, {} trajectories), and the smallest effects differ most (I, \
+             K_u). The cause is not known here; the authors' σ may be computed otherwise.",
+            runs.last().copied().unwrap_or(trajectories)
+        );
+    }
     out.stages.push((
         "taa: the authors' saved Morris screening".to_string(),
         t.elapsed().as_secs_f64(),

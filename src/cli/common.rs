@@ -1,0 +1,229 @@
+//! What every subcommand shares: the tolerances, the configuration file merged with the
+//! command line ([`Ctx`]), journals of long runs, and JSON helpers. It imports nothing else of
+//! the command line, so every command may use it.
+
+use anyhow::{Context, Result, bail};
+use clap::ArgMatches;
+use clap::parser::ValueSource;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use neolung::config::Config;
+use neolung::models::lung::params::ParamSet;
+use neolung::models::lung::scenario::Scenario;
+use neolung::models::lung::simulation::InitialPel;
+use neolung::ode::Options;
+use serde_json::Value;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+/// The records of a journal, one JSON per line (none if the file does not exist). A last line
+/// without its newline was cut short by a hard kill: it is dropped with a note, and the journal
+/// reopened for a resume drops it too ([`neolung::fsutil::open_journal`]). Any other
+/// unreadable line is an error.
+pub(super) fn read_journal_lines<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+) -> Result<Vec<T>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+        Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
+    };
+    let mut lines: Vec<&str> = text.split_inclusive('\n').collect();
+    if lines.last().is_some_and(|l| !l.ends_with('\n')) {
+        lines.pop();
+        eprintln!("note: {}: dropping a last record cut short", path.display());
+    }
+    let mut out = Vec::with_capacity(lines.len());
+    for (i, line) in lines
+        .iter()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
+        let r = serde_json::from_str(line)
+            .with_context(|| format!("{}, line {}: unreadable record", path.display(), i + 1))?;
+        out.push(r);
+    }
+    Ok(out)
+}
+
+/// The integrator tolerances every solving subcommand takes.
+#[derive(clap::Args, Debug)]
+pub(super) struct Tolerances {
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    pub(super) rtol: f64,
+    /// Absolute tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    pub(super) atol: f64,
+}
+
+/// The integrator options of typed tolerances alone (the models without configuration files).
+pub(super) fn tolerance_options(tol: &Tolerances) -> Result<Options> {
+    let o = Options::with_tolerances(tol.rtol, tol.atol);
+    o.validate()?;
+    Ok(o)
+}
+
+/// `on` or `off`.
+pub(super) fn on_off(text: &str, option: &str) -> Result<bool> {
+    match text.trim().to_ascii_lowercase().as_str() {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        other => bail!("{option} '{other}': on or off"),
+    }
+}
+
+/// `--config FILE.toml`, on every subcommand.
+#[derive(clap::Args, Debug)]
+pub(super) struct ConfigArg {
+    /// A TOML file with a patient or scenario: parameter overrides, initial state, tolerances,
+    /// time window, fitted parameters and bounds (options on the command line win).
+    #[arg(long, value_name = "FILE.toml")]
+    pub(super) config: Option<PathBuf>,
+}
+
+/// What a subcommand was given: the command line (which options were typed) and the
+/// configuration file, merged with the command line winning.
+pub(super) struct Ctx<'a> {
+    pub(super) given: Option<&'a ArgMatches>,
+    pub(super) cfg: Option<Config>,
+}
+
+impl<'a> Ctx<'a> {
+    /// Reads `--config`, noting on stderr the sections `command` does not use.
+    pub(super) fn new(
+        given: Option<&'a ArgMatches>,
+        arg: &ConfigArg,
+        command: &str,
+        uses: &[&str],
+    ) -> Result<Self> {
+        let cfg = match &arg.config {
+            Some(path) => {
+                let c = Config::read(path)?;
+                let unused = c.unused(uses);
+                if !unused.is_empty() {
+                    eprintln!(
+                        "note: {}: {} not used by `neolung {command}`",
+                        c.file,
+                        unused.join(", ")
+                    );
+                }
+                Some(c)
+            }
+            None => None,
+        };
+        Ok(Ctx { given, cfg })
+    }
+
+    /// Whether option `id` was typed on the command line (not defaulted).
+    pub(super) fn typed(&self, id: &str) -> bool {
+        self.given
+            .and_then(|m| m.try_contains_id(id).ok().filter(|&c| c).map(|_| m))
+            .is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine))
+    }
+
+    /// The command line's `value` if typed, else the file's, else `value` (the default).
+    pub(super) fn pick<T>(&self, id: &str, value: T, from_file: Option<T>) -> T {
+        match from_file {
+            Some(v) if !self.typed(id) => v,
+            _ => value,
+        }
+    }
+
+    /// The scenario from `--scenario` or the file.
+    pub(super) fn scenario(&self, cli: Option<&str>) -> Result<String> {
+        cli.map(str::to_string)
+            .or_else(|| self.cfg.as_ref().and_then(|c| c.scenario.clone()))
+            .context("no scenario: give --scenario NAME or scenario = \"NAME\" in --config")
+    }
+
+    /// Integrator options: defaults, then the file's `[solver]`, then typed tolerances.
+    pub(super) fn solver(&self, tol: &Tolerances) -> Result<Options> {
+        let mut o = Options::with_tolerances(tol.rtol, tol.atol);
+        if let Some(c) = &self.cfg {
+            o = c.solver_options(o)?;
+            if self.typed("rtol") {
+                o.rtol = tol.rtol;
+            }
+            if self.typed("atol") {
+                o.atol = tol.atol;
+            }
+        }
+        o.validate()?;
+        Ok(o)
+    }
+
+    /// The initial P_el: typed, else the file's, else the default.
+    pub(super) fn initial_pel(&self, cli: &str) -> Result<InitialPel> {
+        let typed = InitialPel::parse(cli).map_err(anyhow::Error::msg)?;
+        let file = match &self.cfg {
+            Some(c) => c.initial()?,
+            None => None,
+        };
+        Ok(self.pick("initial_pel", typed, file))
+    }
+
+    /// A scenario's table with the file's `[params]` and then the `--set` assignments applied.
+    pub(super) fn params(&self, s: Scenario, assignments: &[String]) -> Result<ParamSet> {
+        let mut p = s.params();
+        if let Some(c) = &self.cfg {
+            for (id, v) in c.overrides()? {
+                p.set(id, v)
+                    .map_err(|e| c.error(id.name(), format!("for scenario {s}: {e}")))?;
+            }
+        }
+        apply_assignments(&mut p, assignments)?;
+        Ok(p)
+    }
+}
+
+pub(super) fn apply_assignments(p: &mut ParamSet, assignments: &[String]) -> Result<()> {
+    let mut seen = Vec::new();
+    for a in assignments {
+        let id = p
+            .apply_assignment(a)
+            .with_context(|| format!("in --set {a}"))?;
+        if seen.contains(&id) {
+            bail!("parameter {id} is set twice with --set");
+        }
+        seen.push(id);
+    }
+    Ok(())
+}
+
+/// Sets `key` of a JSON object (a no-op on any other value, where `v[key] = …` would panic).
+pub(super) fn set(v: &mut Value, key: &str, value: Value) {
+    if let Some(o) = v.as_object_mut() {
+        o.insert(key.to_string(), value);
+    }
+}
+
+/// The integrator statistics as a JSON object (without wall time).
+pub(super) fn stats_json(st: &neolung::ode::Stats) -> Value {
+    serde_json::to_value(st).unwrap_or(Value::Null)
+}
+
+/// A progress bar on a terminal, nothing when stderr is piped.
+pub(super) fn progress(len: u64, what: &str) -> ProgressBar {
+    if std::io::stderr().is_terminal() {
+        let pb = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})") {
+            pb.set_style(style);
+        }
+        pb.set_message(what.to_string());
+        pb
+    } else {
+        ProgressBar::hidden()
+    }
+}
+
+/// The keys whose values differ between two configurations.
+pub(super) fn differing(a: &Value, b: &Value) -> Vec<String> {
+    let keys = (a.as_object().into_iter().flatten()).chain(b.as_object().into_iter().flatten());
+    let mut out: Vec<String> = Vec::new();
+    for (k, _) in keys {
+        if a.get(k.as_str()) != b.get(k.as_str()) && !out.contains(k) {
+            out.push(k.clone());
+        }
+    }
+    out
+}

@@ -1,0 +1,129 @@
+//! Printing shared by the fits of every door (regular, breath by breath, problems, the other
+//! models): the estimates table, profiles and their figure.
+
+use anyhow::Result;
+use neolung::fit::FitResult;
+use neolung::fit::profile::{CHI2_1_95, Profile};
+use neolung::report::json::PROFILE_CONVENTION;
+use std::path::Path;
+
+pub(super) fn print_profiles(profiles: &[Profile]) {
+    println!("  profile likelihood ({PROFILE_CONVENTION}):");
+    let end = |v: Option<f64>| v.map_or("open".to_string(), |x| format!("{x:.5}"));
+    for p in profiles {
+        println!(
+            "  {:<8} [{:>11}, {:>11}]  ({} points)",
+            p.name,
+            end(p.profile_low),
+            end(p.profile_high),
+            p.points.len()
+        );
+        if let Some(b) = &p.better {
+            println!(
+                "  note: the profile of {} found a lower cost {:.6e} at {} = {}: the fit had not reached the minimum",
+                p.name, b.cost, p.name, b.value
+            );
+        }
+    }
+}
+
+/// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold.
+pub(super) fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) -> Result<()> {
+    use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
+    let s2 = r.sigma * r.sigma;
+    let panels: Vec<Panel> = (profiles.iter())
+        .map(|p| {
+            let pts: Vec<(f64, f64)> = (p.points.iter())
+                .map(|q| (q.value, (q.cost - r.cost) / s2))
+                .collect();
+            let (lo, hi) = (
+                pts.first().map_or(0.0, |q| q.0),
+                pts.last().map_or(1.0, |q| q.0),
+            );
+            Panel {
+                title: format!("profile of {}", p.name),
+                x_label: p.name.clone(),
+                y_label: "Δ(rᵀr)/σ̂²".into(),
+                series: vec![
+                    Series {
+                        label: "profile".into(),
+                        color: scenario_color(0),
+                        points: pts,
+                    },
+                    Series {
+                        label: "χ²₁,₀.₉₅ = 3.84".into(),
+                        color: scenario_color(3),
+                        points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
+                    },
+                ],
+            }
+        })
+        .collect();
+    let cols = panels.len().clamp(1, 3);
+    let rows = panels.len().div_ceil(cols) as u32;
+    save_panels(
+        stem,
+        "Profile likelihoods",
+        &panels,
+        cols,
+        (450 * cols as u32, 350 * rows),
+    )
+    .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", stem.display()))?;
+    Ok(())
+}
+
+/// The readable table of a fit: estimates with their Wald standard errors and 95 % intervals,
+/// the correlations, and the warnings.
+pub(super) fn print_fit_table(r: &FitResult) {
+    println!(
+        "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>25}",
+        "param",
+        "start",
+        "estimate",
+        "lower",
+        "upper",
+        "truth",
+        "std error",
+        "95 % interval (Wald)"
+    );
+    for p in &r.params {
+        println!(
+            "  {:<8} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12} {:>11.4e} [{:>11.5}, {:>11.5}]",
+            p.name,
+            p.start,
+            p.estimate,
+            p.lower,
+            p.upper,
+            p.truth.map_or("-".into(), |t| format!("{t:.5}")),
+            p.std_error,
+            p.ci_low,
+            p.ci_high,
+        );
+    }
+    println!(
+        "  σ̂ = {:.4e} ({} degrees of freedom), condition number of J·diag(θ̂) {:.3e}",
+        r.sigma, r.dof, r.condition_number
+    );
+    println!("  correlation:");
+    // Columns at least a space wider than the longest name (`Amus@cpap`), 8 wide as before.
+    let longest = r
+        .params
+        .iter()
+        .map(|p| p.name.chars().count())
+        .max()
+        .unwrap_or(0);
+    let (label, cell) = (longest.max(8), (longest + 1).max(8));
+    let head: String = r
+        .params
+        .iter()
+        .map(|p| format!("{:>cell$}", p.name))
+        .collect();
+    println!("  {:<label$} {head}", "");
+    for (p, row) in r.params.iter().zip(&r.correlation) {
+        let cells: String = row.iter().map(|c| format!("{c:>cell$.3}")).collect();
+        println!("  {:<label$} {cells}", p.name);
+    }
+    for w in &r.warnings {
+        println!("  warning: {w}");
+    }
+}
