@@ -402,7 +402,7 @@ pub fn screen<M: Catalogued<N>, const N: usize>(
 }
 
 /// [`screen`], stopped soon after `stop` is set (an interrupt, from another thread) with
-/// [`GsaError::Stopped`](crate::gsa::GsaError::Stopped).
+/// [`GsaError::Stopped`].
 ///
 /// ```
 /// use neolung::gsa::{Plan, morris};
