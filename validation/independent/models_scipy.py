@@ -332,10 +332,10 @@ def check_model(model, binary, tmp, failures):
         if bal > BALANCE_CHECK or frc > BALANCE_CHECK:
             failures.append(f"{name} {scenario}: balance {bal:.2e}, FRC {frc:.2e} relative")
     for scenario, params in model["sens"]:
-        out = os.path.join(tmp, f"{name}-{scenario}-s.csv")
+        out = os.path.join(tmp, f"{name}-{scenario}-s")
         run(binary, "sensitivity", "--model", name, "--scenario", scenario, "--params",
             ",".join(params), "--rtol", "1e-11", "--atol", "1e-11", "--out", out)
-        s_rows = read_csv(out)
+        s_rows = read_csv(os.path.join(out, scenario, "sensitivity.csv"))
         times = sorted({float(r["t"]) for r in s_rows})
         t_eval = np.array([0.0] + times)
         obs = lambda c, sol: np.array([model["observe"](ti, yi, c)
