@@ -182,6 +182,22 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     }
 }
 
+/// A fixed P_el(0) checked for [`Catalogued::with_initial_pel`]: finite, or `None`.
+///
+/// ```
+/// use neolung::models::catalogue::checked_initial_pel;
+/// assert_eq!(checked_initial_pel(Some(2.5)).unwrap(), Some(2.5));
+/// assert!(checked_initial_pel(Some(f64::INFINITY)).is_err());
+/// ```
+pub fn checked_initial_pel(pel: Option<f64>) -> Result<Option<f64>, ModelError> {
+    match pel {
+        Some(v) if !v.is_finite() => Err(ModelError::Domain(format!(
+            "the initial P_el {v} must be a finite pressure (cmH2O)"
+        ))),
+        _ => Ok(pel),
+    }
+}
+
 /// One simulation: the states and series at the output times and each breath's quantities.
 ///
 /// ```

@@ -426,6 +426,13 @@ conditions = ["high-none", "high-cpap"]
     assert!(e.contains("refusing to overwrite"), "{e}");
 }
 
+/// Writes `text` to `dir/name`; its path.
+fn write_in(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
 /// Runs neolung and expects a refusal naming `what`, with nothing written to `out`.
 fn refused(args: &[&str], what: &str, out: &Path) {
     let (code, _, e) = neolung(args);
@@ -439,11 +446,7 @@ fn refused(args: &[&str], what: &str, out: &Path) {
 fn bad_problems_and_candidates_are_refused_with_nothing_written() {
     let dir = two_condition_dir();
     let d = dir.path();
-    let write = |name: &str, text: &str| {
-        let p = d.join(name);
-        std::fs::write(&p, text).unwrap();
-        p.to_str().unwrap().to_string()
-    };
+    let write = |name: &str, text: &str| write_in(d, name, text);
     let out = d.join("never");
     let twice = write("twice.toml", &TWO.replace("id = \"cpap\"", "id = \"none\""));
     refused(
@@ -620,11 +623,7 @@ breathing = "detect"
 fn arrays_ids_priors_and_table_times_are_checked() {
     let dir = two_condition_dir();
     let d = dir.path();
-    let write = |name: &str, text: &str| {
-        let p = d.join(name);
-        std::fs::write(&p, text).unwrap();
-        p.to_str().unwrap().to_string()
-    };
+    let write = |name: &str, text: &str| write_in(d, name, text);
     let out = d.join("never");
     let window = write(
         "w.toml",

@@ -377,15 +377,8 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Foster {
     }
 
     fn with_initial_pel(self, pel: Option<f64>) -> Result<Self, ModelError> {
-        if let Some(v) = pel
-            && !v.is_finite()
-        {
-            return Err(ModelError::Domain(format!(
-                "the initial P_el {v} must be a finite pressure (cmH2O)"
-            )));
-        }
         Ok(Self {
-            initial_pel: pel,
+            initial_pel: crate::models::catalogue::checked_initial_pel(pel)?,
             ..self
         })
     }
