@@ -8,8 +8,8 @@ use neolung::gsa::{Plan, dgsm, morris, sobol};
 use neolung::ident::combine;
 use neolung::ident::design::Criterion;
 use neolung::models::bounds;
+use neolung::models::design::AnyCandidates;
 use neolung::models::lung::SensParam;
-use neolung::models::lung::design::{Candidates, predict_all};
 use neolung::models::lung::gsa::{bound_param, setup, setup_bounds};
 use neolung::models::lung::identify::{self as pipeline, ScenarioResult};
 use neolung::models::lung::params::MU_INC;
@@ -183,15 +183,20 @@ pub fn gsa(
     text(&v)
 }
 
-/// `neolung design --candidates FILE --json`: every candidate design's predicted precision,
-/// ranked by `criterion` (`d`, `a`, `e` or `me`).
+/// `neolung design --candidates FILE --json [--model NAME]`: every candidate design's predicted
+/// precision, ranked by `criterion` (`d`, `a`, `e` or `me`), for any model.
 #[pyfunction]
-#[pyo3(signature = (candidates, criterion = "d"))]
-pub fn design(py: Python<'_>, candidates: PathBuf, criterion: &str) -> PyResult<String> {
+#[pyo3(signature = (candidates, criterion = "d", model = None))]
+pub fn design(
+    py: Python<'_>,
+    candidates: PathBuf,
+    criterion: &str,
+    model: Option<String>,
+) -> PyResult<String> {
     let criterion = Criterion::from_name(criterion).map_err(errors::value)?;
-    let c = Candidates::read(&candidates).map_err(errors::value)?;
+    let c = AnyCandidates::read_for(&candidates, model.as_deref()).map_err(errors::value)?;
     let report = py
-        .detach(|| predict_all(&c, criterion))
+        .detach(|| c.predict_all(criterion))
         .map_err(errors::value)?;
     text(&json::design(&report))
 }

@@ -1,9 +1,9 @@
-//! `neolung design --candidates FILE.toml`: which data to collect.
+//! `neolung design --candidates FILE.toml`: which data to collect, for every model.
 
 use anyhow::{Context, Result};
 use neolung::fsutil::write_atomic;
 use neolung::ident::design::Criterion;
-use neolung::models::lung::design::{Candidates, DesignReport, predict_all, table};
+use neolung::models::design::{AnyCandidates, DesignReport, table};
 use neolung::report::figures::{LogSeries, save_log_categories, scenario_color, written};
 use std::path::{Path, PathBuf};
 
@@ -12,6 +12,9 @@ pub(super) struct DesignArgs {
     /// The candidate experiments (TOML; see docs/design.md).
     #[arg(long, value_name = "FILE.toml")]
     candidates: PathBuf,
+    /// The model (lung, foster or taa); default: the file's `model`, else lung.
+    #[arg(long)]
+    model: Option<String>,
     /// Rank by `d` (largest ln det F), `a` (smallest tr F⁻¹), `e` (largest λ_min) or `me`
     /// (smallest λ_max/λ_min).
     #[arg(long, default_value = "d")]
@@ -31,7 +34,7 @@ const FILES: [&str; 2] = ["design.json", "design.txt"];
 
 pub(super) fn cmd_design(a: DesignArgs) -> Result<()> {
     let criterion = Criterion::from_name(&a.criterion)?;
-    let candidates = Candidates::read(&a.candidates)?;
+    let candidates = AnyCandidates::read_for(&a.candidates, a.model.as_deref())?;
     if let Some(dir) = &a.out {
         let paths: Vec<_> = (FILES.iter().map(|f| dir.join(f)))
             .chain(written(&dir.join("design")))
@@ -39,7 +42,7 @@ pub(super) fn cmd_design(a: DesignArgs) -> Result<()> {
         super::files::refuse_existing(paths.iter().map(|p| p.as_path()), a.force)?;
     }
     // Quick (milliseconds a design): no progress bar.
-    let report = predict_all(&candidates, criterion)
+    let report = (candidates.predict_all(criterion))
         .with_context(|| format!("evaluating {}", a.candidates.display()))?;
     let v = neolung::report::json::design(&report);
     let text = table(&report);

@@ -41,9 +41,11 @@
 #![allow(clippy::indexing_slicing)]
 
 mod dispatch;
+mod observing;
 mod system;
 
 pub use dispatch::{DirectionVisitor, Dispatch, MAX_DIRECTIONS, StateCount, Widths};
+pub use observing::Observing;
 pub use system::{System, seeded};
 
 use crate::ode::{self, IntegrationError, Options, RhsError, Side, Stats, TimeTerms, Trajectory};

@@ -135,6 +135,88 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     /// assert_eq!(Taa::scenario("baseline").unwrap().initial_pel(), None);
     /// ```
     fn initial_pel(&self) -> Option<f64>;
+    /// The signals a recording or a design can hold, by the names files give them, in the
+    /// order [`recording`](Self::recording) observes them; `volume` is V_A − FRC (ml).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::RECORDABLE, ["flow", "ppl", "vrc", "vab", "volume"]);
+    /// ```
+    const RECORDABLE: &'static [&'static str];
+    /// The model observing exactly the [`RECORDABLE`](Self::RECORDABLE) signals, in order.
+    ///
+    /// ```
+    /// use neolung::model::ParametricModel;
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::foster::Foster;
+    /// let m = Foster::scenario("treated-cpap6").unwrap().recording();
+    /// assert_eq!(m.observable_names(), ["Vdot", "Ppl", "volume"]);
+    /// ```
+    fn recording(self) -> Self;
+    /// The model of a condition: scenario `scenario` at `values` (its table values with any
+    /// overrides), starting as `initial` says (`None`: the model's default start). Default:
+    /// the static balance (`frc`) or a value in cmH2O.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::{Catalogued, InitialPelValue};
+    /// use neolung::models::foster::Foster;
+    /// let v = Foster::table().scenario_values("treated-cpap0").unwrap();
+    /// let m = Foster::condition("treated-cpap0", v.clone(), Some(&InitialPelValue::Value(2.0)));
+    /// assert_eq!(m.unwrap().initial_pel(), Some(2.0));
+    /// let published = InitialPelValue::Keyword("published".into());
+    /// assert!(Foster::condition("treated-cpap0", v, Some(&published)).is_err());
+    /// ```
+    fn condition(
+        scenario: &str,
+        values: Vec<f64>,
+        initial: Option<&InitialPelValue>,
+    ) -> Result<Self, ModelError> {
+        let _ = scenario;
+        let pel = match initial {
+            None => None,
+            Some(InitialPelValue::Value(v)) => Some(*v),
+            Some(InitialPelValue::Keyword(k)) if k.trim() == "frc" => None,
+            Some(InitialPelValue::Keyword(k)) => {
+                return Err(ModelError::Domain(format!(
+                    "initial_pel '{k}': model {} starts at its static balance (`frc`, the \
+                     default) or at a value in cmH2O",
+                    Self::NAME
+                )));
+            }
+        };
+        Self::at(values)?.with_initial_pel(pel)
+    }
+    /// Parameter `name` as a fit or a design estimates it: its position in the table, refused
+    /// unless the model analyses it. Default: any analysed row of the table.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::foster::Foster;
+    /// assert_eq!(Foster::fittable("k").unwrap(), 2);
+    /// assert!(Foster::fittable("Pao").unwrap_err().to_string().contains("not estimated"));
+    /// ```
+    fn fittable(name: &str) -> Result<usize, ModelError> {
+        let table = Self::table();
+        let i = table.index(name)?;
+        match table.analysed().contains(&i) {
+            true => Ok(i),
+            false => Err(ModelError::Domain(format!(
+                "parameter {} is not estimated by model {}: it is a condition or held fixed",
+                name.trim(),
+                Self::NAME
+            ))),
+        }
+    }
+    /// The shared and per-condition parameters a design fits unless told otherwise, where the
+    /// model has a default (a design of a model without one names its parameters).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert!(Taa::DESIGN_PARAMS.is_none());
+    /// ```
+    const DESIGN_PARAMS: Option<(&'static [&'static str], &'static [&'static str])> = None;
     /// The default box of a screening: `(name, lower, upper)` per varied parameter.
     ///
     /// ```
@@ -180,6 +262,25 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     fn window(&self) -> (f64, f64) {
         (2.0 * self.period(), 4.0 * self.period())
     }
+}
+
+/// `initial_pel` as a file writes it (a configuration, a problem or candidates file): a keyword
+/// or a number; the lung's `InitialPel::parse` reads it.
+///
+/// ```
+/// use neolung::models::catalogue::InitialPelValue;
+/// let v: InitialPelValue = serde_json::from_str("2.5").unwrap();
+/// assert!(matches!(v, InitialPelValue::Value(x) if x == 2.5));
+/// let k: InitialPelValue = serde_json::from_str("\"frc\"").unwrap();
+/// assert!(matches!(k, InitialPelValue::Keyword(w) if w == "frc"));
+/// ```
+#[derive(Clone, Debug, serde::Deserialize)]
+#[serde(untagged)]
+pub enum InitialPelValue {
+    /// `published` or `frc`.
+    Keyword(String),
+    /// A value in cmH2O.
+    Value(f64),
 }
 
 /// A fixed P_el(0) checked for [`Catalogued::with_initial_pel`]: finite, or `None`.

@@ -23,6 +23,8 @@ pub mod balance;
 pub mod bounds;
 pub mod breaths;
 pub mod catalogue;
+pub mod conditions;
+pub mod design;
 pub mod foster;
 pub mod lung;
 pub mod physiology;

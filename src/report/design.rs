@@ -9,9 +9,8 @@ use super::figures::{LogSeries, save_log_categories, series_color, written};
 use super::markdown::table;
 use super::{ReportError, io_err};
 use crate::ident::design::Criterion;
-use crate::models::lung::design::{
-    Candidates, DesignReport, DesignResult, StudyCheck, predict_all, study,
-};
+use crate::models::design::{DesignReport, DesignResult, StudyCheck, parse, predict_all, study};
+use crate::models::lung::LungModel;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -108,7 +107,7 @@ pub(crate) fn write_section(
 ) -> Result<DesignOutput, ReportError> {
     let t = Instant::now();
     let err = |e: String| ReportError::Other(format!("design: {e}"));
-    let candidates = Candidates::parse("report", &candidates_text(), Path::new("."))
+    let candidates = parse::<LungModel, 4>("report", &candidates_text(), Path::new("."))
         .map_err(|e| err(e.to_string()))?;
     let report = predict_all(&candidates, Criterion::D).map_err(|e| err(e.to_string()))?;
     let _ = writeln!(

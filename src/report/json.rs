@@ -6,8 +6,8 @@
 use crate::fit::FitResult;
 use crate::fit::profile::{CHI2_1_95, Profile};
 use crate::ident::Combined;
+use crate::models::design::DesignReport;
 use crate::models::lung::SensParam;
-use crate::models::lung::design::DesignReport;
 use crate::models::lung::identify::{ScenarioResult, Subsets};
 use crate::models::lung::params::{MU_EST, MU_INC};
 use crate::models::lung::scenario::Scenario;
@@ -137,7 +137,7 @@ pub fn with_profiles(fit: Value, profiles: &[Profile]) -> Value {
 /// criteria, relative SEs and correlation by name, and the ranking best first.
 ///
 /// ```
-/// use neolung::models::lung::design::{Candidates, predict_all};
+/// use neolung::models::design::{Candidates, predict_all};
 /// use neolung::ident::design::Criterion;
 /// use std::path::Path;
 /// let c = Candidates::parse("c.toml", "params = [\"gamma\", \"k\"]\n[[condition]]\nid = \"a\"\nscenario = \"high-cpap\"\n[[design]]\nname = \"one\"\nconditions = [\"a\"]\n", Path::new(".")).unwrap();

@@ -2,6 +2,7 @@
 
 mod breathing;
 mod cli;
+mod design;
 mod fitting;
 mod gsa;
 mod guide;

@@ -8,8 +8,8 @@ use neolung::data::Recording;
 use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
 use neolung::ident::design::{Block, Criterion, evaluate, scaled_rows};
 use neolung::model::ParametricModel;
+use neolung::models::design::{self, predict, predict_all, study};
 use neolung::models::lung::LungModel;
-use neolung::models::lung::design::{Candidates, predict, predict_all, study};
 use neolung::models::lung::fitting::{indices, pseudo_data};
 use neolung::models::lung::params::ParamId;
 use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
@@ -245,7 +245,7 @@ conditions = ["high-none", "high-cpap"]
 
 #[test]
 fn the_predicted_standard_errors_match_a_study_of_joint_fits() {
-    let c = Candidates::parse("pair.toml", PAIR, Path::new(".")).unwrap();
+    let c = design::parse::<LungModel, 4>("pair.toml", PAIR, Path::new(".")).unwrap();
     let check = study(&c.designs[0], 100, 2019).unwrap();
     assert!(
         check.converged >= 95,
@@ -272,7 +272,7 @@ fn the_fisher_matrix_agrees_with_central_differences_and_a_prior_adds_up() {
     // The design's relative SEs from exact sensitivities against those from central
     // differences of the same solves.
     let text = "[[design]]\nname = \"none\"\nconditions = [\"high-none\"]\nobservables = [\"flow\", \"ppl\", \"volume\"]\n";
-    let c = Candidates::parse("c.toml", text, Path::new(".")).unwrap();
+    let c = design::parse::<LungModel, 4>("c.toml", text, Path::new(".")).unwrap();
     let exact = predict(&c.designs[0]).unwrap();
     let s = Scenario::HighNone;
     let model = LungModel::resolve(s, &s.params(), InitialPel::Published)
@@ -319,13 +319,13 @@ fn the_fisher_matrix_agrees_with_central_differences_and_a_prior_adds_up() {
 
     // none + cpap at once = cpap with none's Fisher matrix as a prior.
     let joint = predict(
-        &Candidates::parse("c.toml", PAIR, Path::new("."))
+        &design::parse::<LungModel, 4>("c.toml", PAIR, Path::new("."))
             .unwrap()
             .designs[0],
     )
     .unwrap();
     let none = predict(
-        &Candidates::parse(
+        &design::parse::<LungModel, 4>(
             "c.toml",
             "[[design]]\nname = \"n\"\nconditions = [\"high-none\"]\n",
             Path::new("."),
@@ -339,7 +339,7 @@ fn the_fisher_matrix_agrees_with_central_differences_and_a_prior_adds_up() {
     std::fs::write(dir.path().join("prior.json"), prior.to_string()).unwrap();
     let text = "prior = \"prior.json\"\n[[design]]\nname = \"cpap after none\"\nconditions = [\"high-cpap\"]\n";
     let after = predict(
-        &Candidates::parse("c.toml", text, dir.path())
+        &design::parse::<LungModel, 4>("c.toml", text, dir.path())
             .unwrap()
             .designs[0],
     )
@@ -411,7 +411,7 @@ conditions = ["high-none", "high-cpap"]
         assert!(out.join(f).exists(), "{f}");
     }
     // The library's ranking agrees.
-    let c = Candidates::read(&file).unwrap();
+    let c = design::read::<LungModel, 4>(&file).unwrap();
     let r = predict_all(&c, Criterion::A).unwrap();
     assert_eq!(r.ranking, [2, 0, 1]);
     // A second run does not overwrite unasked.

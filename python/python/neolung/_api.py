@@ -527,10 +527,14 @@ def _bounds(box: Optional[Mapping[str, Tuple[float, float]]]) -> Optional[List[T
     return out
 
 
-def design(candidates: PathLike, criterion: str = "d") -> Dict[str, Any]:
+def design(candidates: PathLike, criterion: str = "d",
+           model: Optional[str] = None) -> Dict[str, Any]:
     """Predicted precision of every candidate design of a candidates file (TOML), ranked by
-    ``criterion`` (``"d"``, ``"a"``, ``"e"``, ``"me"``), as ``neolung design --json``."""
-    return json.loads(_neolung.design(os.fspath(candidates), criterion))
+    ``criterion`` (``"d"``, ``"a"``, ``"e"``, ``"me"``), as ``neolung design --json``; for any
+    model (``model``, or the file's ``model`` key; default ``"lung"``)."""
+    if model is not None and not isinstance(model, str):
+        raise ValueError(f"model must be a model name, not {model!r}")
+    return json.loads(_neolung.design(os.fspath(candidates), criterion, model))
 
 
 def fit_problem(path: PathLike, rtol: Optional[float] = None,

@@ -128,6 +128,8 @@ pub fn table() -> Table {
 pub struct Foster {
     values: Vec<f64>,
     volume: bool,
+    /// Whether V_A − FRC is observed, as `volume`.
+    relative_volume: bool,
     /// A fixed P_el(0) (cmH2O) in place of the static balance's.
     initial_pel: Option<f64>,
 }
@@ -148,6 +150,8 @@ pub struct FosterConstants<D> {
     pub circuit: ModelParams<D>,
     /// The initial P_el, the static balance's (cmH2O).
     pub pel0: D,
+    /// FRC, V_A at the static balance (ml), where V_A − FRC is observed (else 0).
+    pub frc: D,
 }
 
 impl Foster {
@@ -164,6 +168,7 @@ impl Foster {
         Ok(Foster {
             values,
             volume: false,
+            relative_volume: false,
             initial_pel: None,
         })
     }
@@ -253,6 +258,17 @@ fn circuit_constants<D: Scalar>(p: &[D]) -> ModelParams<D> {
     c
 }
 
+/// The static balance (P_el, FRC) in any scalar, its real parts as the f64 path computes them
+/// (so a replay starts on the recorded state).
+fn balance_in<D: Scalar>(c: &ModelParams<D>, real: &[f64]) -> Result<(D, D), ModelError> {
+    let (pel, frc) = circuit::frc_in(c).map_err(frc_error)?;
+    if D::N_DERIV == 0 {
+        return Ok((pel, frc));
+    }
+    let (pel_re, frc_re) = circuit::frc_in(&circuit_constants::<f64>(real)).map_err(frc_error)?;
+    Ok((pel.with_re(pel_re), frc.with_re(frc_re)))
+}
+
 fn rhs_error(e: circuit::DomainError) -> RhsError {
     RhsError(e.to_string())
 }
@@ -272,21 +288,20 @@ impl ParametricModel<N_STATES> for Foster {
         let real: Vec<f64> = p.iter().map(|v| v.re()).collect();
         check(&real)?;
         let c = circuit_constants(p);
-        if let Some(pel0) = self.initial_pel {
-            return Ok(FosterConstants {
-                circuit: c,
-                pel0: D::from(pel0),
-            });
-        }
-        let (pel, _) = circuit::frc_in(&c).map_err(frc_error)?;
-        // The real part as the f64 path computes it, so a replay starts on the recorded state.
-        let pel0 = if D::N_DERIV == 0 {
-            pel
-        } else {
-            let real = circuit_constants::<f64>(&real);
-            pel.with_re(circuit::frc_in(&real).map_err(frc_error)?.0)
+        let (pel, frc) = match self.initial_pel.is_none() || self.relative_volume {
+            true => balance_in(&c, &real)?,
+            false => (D::from(0.0), D::from(0.0)),
         };
-        Ok(FosterConstants { circuit: c, pel0 })
+        let pel0 = self.initial_pel.map_or(pel, D::from);
+        Ok(FosterConstants {
+            circuit: c,
+            pel0,
+            frc: if self.relative_volume {
+                frc
+            } else {
+                D::from(0.0)
+            },
+        })
     }
 
     fn map_constants<D: Scalar, E: Scalar>(
@@ -296,6 +311,7 @@ impl ParametricModel<N_STATES> for Foster {
         FosterConstants {
             circuit: c.circuit.map(&f),
             pel0: f(c.pel0),
+            frc: f(c.frc),
         }
     }
 
@@ -335,6 +351,9 @@ impl ParametricModel<N_STATES> for Foster {
         if self.volume {
             names.push("VA".into());
         }
+        if self.relative_volume {
+            names.push("volume".into());
+        }
         names
     }
 
@@ -350,6 +369,9 @@ impl ParametricModel<N_STATES> for Foster {
         let mut out = vec![y[0], alg.ppl];
         if self.volume {
             out.push(alg.va);
+        }
+        if self.relative_volume {
+            out.push(alg.va - c.frc);
         }
         Ok(out)
     }
@@ -374,6 +396,20 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Foster {
 
     fn observing_volume(self) -> Self {
         self.with_volume()
+    }
+
+    const RECORDABLE: &'static [&'static str] = &["flow", "ppl", "volume"];
+    /// The lung's mechanics `identify --model foster` chooses in some scenario, shared; A_mus
+    /// per condition (RR is counted, not estimated).
+    const DESIGN_PARAMS: Option<(&'static [&'static str], &'static [&'static str])> =
+        Some((&["cF", "dF", "k", "TLC", "nu", "Rum", "dw"], &["Amus"]));
+
+    fn recording(self) -> Self {
+        Self {
+            volume: false,
+            relative_volume: true,
+            ..self
+        }
     }
 
     fn with_initial_pel(self, pel: Option<f64>) -> Result<Self, ModelError> {

@@ -179,7 +179,7 @@ impl<D: Scalar> LungConstants<D> {
 
     /// The muscle pressure at `t`: the pattern's, or the paper's sine.
     #[inline(always)]
-    fn pmus(&self, t: f64) -> D {
+    pub(crate) fn pmus(&self, t: f64) -> D {
         match &self.drive {
             Some(d) => d.pressure(t),
             None => model::muscle_pressure(&self.model, t),

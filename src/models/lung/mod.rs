@@ -8,7 +8,7 @@
 //! assert_eq!(Scenario::ALL.len(), 6);
 //! ```
 
-pub mod design;
+mod catalogued;
 pub mod fitting;
 pub mod gsa;
 pub mod identify;
@@ -21,6 +21,7 @@ pub mod scenario;
 pub mod simulation;
 pub mod study;
 
+pub use catalogued::table;
 pub use instance::{
     ANALYSIS_WINDOW, Breathing, LungConstants, LungModel, OBSERVABLES, PEL0_INDEX, PHI_INDEX,
     SensParam,

@@ -51,6 +51,8 @@ use crate::data::{DataError, Needs, Recording};
 use crate::fit::joint::{Condition, ConditionFit, JointFit, JointSpec, fit_joint};
 use crate::fit::profile::{Profile, ProfileOptions, profile_joint};
 use crate::fit::{FitError, FitResult, FitSpec, JacobianKind, Observations, Solver};
+pub use crate::models::conditions::column_name;
+use crate::models::conditions::{check_ids, read_toml};
 use crate::ode::Options;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -184,15 +186,6 @@ pub struct Problem {
     pub bounds: BTreeMap<String, [f64; 2]>,
 }
 
-/// `NAME@ID`: how a per-condition parameter is named in every output.
-///
-/// ```
-/// assert_eq!(neolung::models::lung::problem::column_name("Amus", "cpap"), "Amus@cpap");
-/// ```
-pub fn column_name(name: &str, id: &str) -> String {
-    format!("{name}@{id}")
-}
-
 impl Problem {
     /// Reads a problem file; data paths are relative to its folder.
     ///
@@ -290,17 +283,6 @@ impl Problem {
 
 /// A TOML file's name, text and folder (what its relative paths are relative to); the name and
 /// why not where it cannot be read.
-pub(crate) fn read_toml<'p>(
-    path: &'p Path,
-    what: &str,
-) -> Result<(String, String, &'p Path), (String, String)> {
-    let file = path.display().to_string();
-    match std::fs::read_to_string(path) {
-        Ok(text) => Ok((file, text, path.parent().unwrap_or(Path::new(".")))),
-        Err(e) => Err((file, format!("cannot read the {what} file: {e}"))),
-    }
-}
-
 /// The shared and per-condition lists: each fittable, neither repeated nor in both.
 pub(crate) fn parameter_lists(
     shared: &[String],
@@ -326,36 +308,6 @@ pub(crate) fn parameter_lists(
         return Err("params and per_condition name no parameter to fit".into());
     }
     Ok((shared_ids, own))
-}
-
-/// Refuses an id used twice, or one that is not a PEtab identifier (letters, digits and `_`, not
-/// starting with a digit): ids name columns (`NAME@ID`) and table rows.
-pub(crate) fn check_ids<'a>(ids: impl Iterator<Item = &'a str> + Clone) -> Result<(), String> {
-    for id in ids.clone() {
-        let mut chars = id.chars();
-        let first_ok = chars
-            .next()
-            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
-        if !first_ok || !chars.all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(format!(
-                "condition id {id:?} must be a PEtab identifier: letters, digits and '_', not \
-                 starting with a digit"
-            ));
-        }
-    }
-    check_unique(ids)
-}
-
-/// Refuses a condition named twice.
-pub(crate) fn check_unique<'a>(ids: impl Iterator<Item = &'a str>) -> Result<(), String> {
-    let mut seen: Vec<&str> = Vec::new();
-    for id in ids {
-        if seen.contains(&id) {
-            return Err(format!("condition id '{id}' is used twice"));
-        }
-        seen.push(id);
-    }
-    Ok(())
 }
 
 /// A scenario's table with a condition's `set` overrides.

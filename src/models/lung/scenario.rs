@@ -10,7 +10,34 @@
 //! ```
 
 use crate::models::lung::params::{ParamId, ParamSet};
+use crate::models::table::ScenarioDef;
 use serde::{Deserialize, Serialize};
+
+macro_rules! scenarios {
+    ($($name:literal, $label:literal, $amus:literal, $dw:literal, $rumult:literal, $pao:literal);*) => {
+        /// The six scenarios as the model's table has them: (A_mus, d_w, R_u,mult, P_ao) of each, in
+        /// the order of [`Scenario::ALL`].
+        ///
+        /// ```
+        /// use neolung::models::lung::scenario::{SCENARIOS, Scenario};
+        /// assert_eq!(SCENARIOS[4].name, Scenario::LowGrunt.name());
+        /// ```
+        pub const SCENARIOS: [ScenarioDef; 6] = [$(ScenarioDef {
+            name: $name,
+            label: $label,
+            overrides: &[("Amus", $amus), ("dw", $dw), ("Rumult", $rumult), ("Pao", $pao)],
+        }),*];
+    };
+}
+
+scenarios! {
+    "high-none", "high C_w, none", 1.85, 0.48, 1.0, 0.0;
+    "high-grunt", "high C_w, grunting", 3.20, 0.48, 10.0, 0.0;
+    "high-cpap", "high C_w, CPAP", 2.21, 0.48, 1.0, 5.0;
+    "low-none", "low C_w, none", 2.78, 2.4, 1.0, 0.0;
+    "low-grunt", "low C_w, grunting", 3.80, 2.4, 10.0, 0.0;
+    "low-cpap", "low C_w, CPAP", 2.76, 2.4, 1.0, 5.0
+}
 use std::fmt;
 
 /// One of the paper's six simulation conditions.
@@ -72,14 +99,7 @@ impl Scenario {
     /// assert_eq!(Scenario::LowCpap.to_string(), "low-cpap");
     /// ```
     pub fn name(self) -> &'static str {
-        match self {
-            Scenario::HighNone => "high-none",
-            Scenario::HighGrunt => "high-grunt",
-            Scenario::HighCpap => "high-cpap",
-            Scenario::LowNone => "low-none",
-            Scenario::LowGrunt => "low-grunt",
-            Scenario::LowCpap => "low-cpap",
-        }
+        self.def().name
     }
 
     /// A readable label, e.g. `high C_w, grunting`.
@@ -89,14 +109,14 @@ impl Scenario {
     /// assert_eq!(Scenario::HighGrunt.label(), "high C_w, grunting");
     /// ```
     pub fn label(self) -> &'static str {
-        match self {
-            Scenario::HighNone => "high C_w, none",
-            Scenario::HighGrunt => "high C_w, grunting",
-            Scenario::HighCpap => "high C_w, CPAP",
-            Scenario::LowNone => "low C_w, none",
-            Scenario::LowGrunt => "low C_w, grunting",
-            Scenario::LowCpap => "low C_w, CPAP",
-        }
+        self.def().label
+    }
+
+    /// Its row of [`SCENARIOS`].
+    fn def(self) -> &'static ScenarioDef {
+        // `ALL` and `SCENARIOS` list the same six in the same order.
+        #[allow(clippy::indexing_slicing)]
+        &SCENARIOS[self as usize]
     }
 
     /// Looks a scenario up by name.
@@ -151,20 +171,12 @@ impl Scenario {
     /// }
     /// ```
     pub fn overrides(self) -> [(ParamId, f64); 4] {
-        let (amus, dw, rumult, pao) = match self {
-            Scenario::HighNone => (1.85, 0.48, 1.0, 0.0),
-            Scenario::HighGrunt => (3.20, 0.48, 10.0, 0.0),
-            Scenario::HighCpap => (2.21, 0.48, 1.0, 5.0),
-            Scenario::LowNone => (2.78, 2.4, 1.0, 0.0),
-            Scenario::LowGrunt => (3.80, 2.4, 10.0, 0.0),
-            Scenario::LowCpap => (2.76, 2.4, 1.0, 5.0),
-        };
-        [
-            (ParamId::Amus, amus),
-            (ParamId::dw, dw),
-            (ParamId::Rumult, rumult),
-            (ParamId::Pao, pao),
-        ]
+        let mut out = [(ParamId::Amus, 0.0); 4];
+        for (slot, &(name, v)) in out.iter_mut().zip(self.def().overrides) {
+            // The rows name table parameters (checked by a test).
+            *slot = (ParamId::from_name(name).unwrap_or(ParamId::Amus), v);
+        }
+        out
     }
 
     /// The nominal table with this scenario's overrides applied.
@@ -212,6 +224,12 @@ mod tests {
             assert_eq!(Scenario::from_name(s.name()).unwrap(), s);
         }
         assert!(Scenario::from_name("medium-none").is_err());
+        for (s, def) in Scenario::ALL.iter().zip(&SCENARIOS) {
+            assert_eq!(s.overrides().len(), def.overrides.len());
+            for ((id, v), (name, w)) in s.overrides().iter().zip(def.overrides) {
+                assert_eq!((id.name(), v), (*name, w));
+            }
+        }
         assert_eq!(Scenario::parse_list("all").unwrap().len(), 6);
         assert_eq!(
             Scenario::parse_list("high-none,low-cpap").unwrap(),

@@ -19,24 +19,7 @@ use crate::ode::{self, IntegrationError, Options, Stats, Trajectory};
 use serde::Serialize;
 use std::time::Instant;
 
-/// `initial_pel` as a file writes it (a configuration, a problem or candidates file): a keyword
-/// or a number; [`InitialPel::parse`] reads it.
-///
-/// ```
-/// use neolung::models::lung::simulation::InitialPelValue;
-/// let v: InitialPelValue = serde_json::from_str("2.5").unwrap();
-/// assert!(matches!(v, InitialPelValue::Value(x) if x == 2.5));
-/// let k: InitialPelValue = serde_json::from_str("\"frc\"").unwrap();
-/// assert!(matches!(k, InitialPelValue::Keyword(w) if w == "frc"));
-/// ```
-#[derive(Clone, Debug, serde::Deserialize)]
-#[serde(untagged)]
-pub enum InitialPelValue {
-    /// `published` or `frc`.
-    Keyword(String),
-    /// A value in cmH2O.
-    Value(f64),
-}
+pub use crate::models::catalogue::InitialPelValue;
 
 /// Where the initial elastic recoil pressure comes from.
 ///

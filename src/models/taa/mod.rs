@@ -326,6 +326,8 @@ pub fn morris_box(values: &[f64]) -> Vec<(&'static str, f64, f64)> {
 pub struct Taa {
     values: Vec<f64>,
     volume: bool,
+    /// Whether V_A − FRC is observed, as `volume`.
+    relative_volume: bool,
     /// A fixed P_el(0) (cmH2O) in place of the static balance's.
     initial_pel: Option<f64>,
 }
@@ -346,6 +348,8 @@ pub struct TaaConstants<D> {
     pub model: TaaParams<D>,
     /// P_el(0) (cmH2O).
     pub pel0: D,
+    /// FRC, V_A at the static balance (ml), where V_A − FRC is observed (else 0).
+    pub frc: D,
 }
 
 impl Taa {
@@ -362,6 +366,7 @@ impl Taa {
         Ok(Taa {
             values,
             volume: false,
+            relative_volume: false,
             initial_pel: None,
         })
     }
@@ -416,6 +421,18 @@ fn check(values: &[f64]) -> Result<(), ModelError> {
     Ok(())
 }
 
+/// P_el at the static balance in any scalar, its real part as the f64 path computes it (so a
+/// replay starts on the recorded state).
+fn balance_pel<D: Scalar>(model: &TaaParams<D>, real: &[f64]) -> Result<D, ModelError> {
+    let domain = |e: balance::BalanceError| ModelError::Domain(e.to_string());
+    let pel = balance_in(model).map_err(domain)?;
+    if D::N_DERIV == 0 {
+        return Ok(pel);
+    }
+    let re = TaaParams::<f64>::from_values(real)?;
+    Ok(pel.with_re(balance_in(&re).map_err(domain)?))
+}
+
 fn rhs_error(e: crate::models::physiology::DomainError) -> RhsError {
     RhsError(e.to_string())
 }
@@ -435,22 +452,19 @@ impl ParametricModel<N_STATES> for Taa {
         let real: Vec<f64> = p.iter().map(|v| v.re()).collect();
         check(&real)?;
         let model = TaaParams::from_values(p)?;
-        if let Some(pel0) = self.initial_pel {
-            return Ok(TaaConstants {
-                model,
-                pel0: D::from(pel0),
-            });
-        }
-        let domain = |e: balance::BalanceError| ModelError::Domain(e.to_string());
-        let pel = balance_in(&model).map_err(domain)?;
-        // The real part as the f64 path computes it: a replay starts on the recorded state.
-        let pel0 = if D::N_DERIV == 0 {
-            pel
-        } else {
-            let re = TaaParams::<f64>::from_values(&real)?;
-            pel.with_re(balance_in(&re).map_err(domain)?)
+        let pel = match (self.initial_pel, self.relative_volume) {
+            (Some(v), false) => {
+                let (pel0, frc) = (D::from(v), D::from(0.0));
+                return Ok(TaaConstants { model, pel0, frc });
+            }
+            _ => balance_pel(&model, &real)?,
         };
-        Ok(TaaConstants { model, pel0 })
+        let frc = match self.relative_volume {
+            true => model.lung(pel).0,
+            false => D::from(0.0),
+        };
+        let pel0 = self.initial_pel.map_or(pel, D::from);
+        Ok(TaaConstants { model, pel0, frc })
     }
 
     fn map_constants<D: Scalar, E: Scalar>(
@@ -460,6 +474,7 @@ impl ParametricModel<N_STATES> for Taa {
         TaaConstants {
             model: c.model.map(&f),
             pel0: f(c.pel0),
+            frc: f(c.frc),
         }
     }
 
@@ -487,6 +502,9 @@ impl ParametricModel<N_STATES> for Taa {
         if self.volume {
             names.push("VA".into());
         }
+        if self.relative_volume {
+            names.push("volume".into());
+        }
         names
     }
 
@@ -500,6 +518,9 @@ impl ParametricModel<N_STATES> for Taa {
         let mut out = vec![y[0], a.ppl, y[4], a.vab];
         if self.volume {
             out.push(a.va);
+        }
+        if self.relative_volume {
+            out.push(a.va - c.frc);
         }
         Ok(out)
     }
@@ -525,6 +546,16 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Taa {
 
     fn observing_volume(self) -> Self {
         self.with_volume()
+    }
+
+    const RECORDABLE: &'static [&'static str] = &["flow", "ppl", "vrc", "vab", "volume"];
+
+    fn recording(self) -> Self {
+        Self {
+            volume: false,
+            relative_volume: true,
+            ..self
+        }
     }
 
     fn with_initial_pel(self, pel: Option<f64>) -> Result<Self, ModelError> {

@@ -1,13 +1,15 @@
-//! Which data to collect: candidate experiments on the lung model, each a set of conditions and
+//! Which data to collect, for every model: candidate experiments, each a set of conditions and
 //! observables with its sampling, length and noise, ranked by the exact Fisher information of
 //! their shared and per-condition parameters before any infant is recorded
 //! ([`crate::ident::design`]); and the check of a prediction against a study of joint fits.
 //!
 //! ```toml
+//! model = "lung"                                 # lung (the default), foster or taa
 //! noise = 0.02                                   # SD = noise × max |y| of each output
-//! params = ["gamma", "k", "Rum", "Rumult", "dw"] # shared (the default)
-//! per_condition = ["Amus"]                       # one per condition (the default)
-//! observables = ["flow", "ppl"]                  # flow, ppl, volume (relative to FRC)
+//! params = ["gamma", "k", "Rum", "Rumult", "dw"] # shared (the lung's default; foster and
+//! per_condition = ["Amus"]                       # taa name theirs); one per condition
+//! observables = ["flow", "ppl"]                  # the model's recordable signals: flow, ppl,
+//!                                                # volume (V_A − FRC); taa also vrc, vab
 //! sample_interval = 0.01                         # s (default)
 //! window = [2, 4]                                # s (default); or `breaths = N` from its start
 //!
@@ -35,29 +37,27 @@
 // Indices: per-design vectors are built together, one entry per column or condition.
 #![allow(clippy::indexing_slicing)]
 
-use super::LungModel;
-use super::fitting::indices;
-use super::params::ParamId;
-use super::problem::{
-    ConditionEntry, check_ids, check_unique, column_name, condition_params, initial_pel,
-    parameter_lists, read_toml,
-};
-use super::scenario::Scenario;
+use super::catalogue::{Catalogued, InitialPelValue};
+use super::conditions::{check_ids, check_unique, column_name, condition_values, read_toml};
+use super::foster::Foster;
+use super::lung::LungModel;
+use super::taa::Taa;
 use crate::fit::joint::{Condition, JointSpec, fit_joint};
 use crate::fit::{self, FitError, FitSpec, JacobianKind, Noise, Observations};
 use crate::ident::design::{Block, Criteria, Criterion, DesignError, evaluate, scaled_rows};
-use crate::model::ParametricModel;
+use crate::model::{Dispatch, Observing, ParametricModel, StateCount};
 use crate::ode::Options;
 use crate::sens::{SensError, ad};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// A candidates file that cannot be used, or a design that cannot be evaluated.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design::Candidates;
 /// let e = Candidates::parse("c.toml", "noise = 0.02\n", std::path::Path::new(".")).unwrap_err();
 /// assert!(e.to_string().contains("no [[design]]"));
 /// ```
@@ -94,9 +94,12 @@ pub enum CandidatesError {
     Fit(#[from] FitError),
 }
 
+/// A candidates file as written.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CandidatesFile {
+    #[serde(default)]
+    model: Option<String>,
     #[serde(default)]
     noise: Option<f64>,
     #[serde(default)]
@@ -117,6 +120,18 @@ struct CandidatesFile {
     conditions: Vec<ConditionEntry>,
     #[serde(default, rename = "design")]
     designs: Vec<DesignEntry>,
+}
+
+/// A `[[condition]]` of a candidates file: a scenario with overrides and its start.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ConditionEntry {
+    id: String,
+    scenario: String,
+    #[serde(default)]
+    set: BTreeMap<String, f64>,
+    #[serde(default)]
+    initial_pel: Option<InitialPelValue>,
 }
 
 #[derive(Deserialize)]
@@ -142,88 +157,32 @@ struct DesignEntry {
     prior: Option<PathBuf>,
 }
 
-/// An observable a design can record.
-///
-/// ```
-/// use neolung::models::lung::design::Observable;
-/// assert_eq!(Observable::from_name("volume").unwrap(), Observable::Volume);
-/// assert!(Observable::from_name("Pao").is_err());
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Observable {
-    /// Airflow V̇ (ml/s).
-    Flow,
-    /// Pleural pressure (cmH2O).
-    Ppl,
-    /// Lung volume relative to FRC (ml).
-    Volume,
-}
-
-impl Observable {
-    /// `flow`, `ppl` or `volume`.
-    ///
-    /// ```
-    /// assert!(neolung::models::lung::design::Observable::from_name("flow").is_ok());
-    /// ```
-    pub fn from_name(name: &str) -> Result<Observable, String> {
-        match name.trim() {
-            "flow" => Ok(Observable::Flow),
-            "ppl" => Ok(Observable::Ppl),
-            "volume" => Ok(Observable::Volume),
-            other => Err(format!(
-                "unknown observable '{other}' (known: flow, ppl, volume)"
-            )),
-        }
-    }
-
-    /// The name.
-    ///
-    /// ```
-    /// assert_eq!(neolung::models::lung::design::Observable::Ppl.name(), "ppl");
-    /// ```
-    pub fn name(self) -> &'static str {
-        match self {
-            Observable::Flow => "flow",
-            Observable::Ppl => "ppl",
-            Observable::Volume => "volume",
-        }
-    }
-
-    /// Its index among the lung model's observables (with the relative volume observed).
-    fn index(self) -> usize {
-        match self {
-            Observable::Flow => 0,
-            Observable::Ppl => 1,
-            Observable::Volume => 2,
-        }
-    }
-}
-
 /// One condition a design records.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
-/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
-/// assert_eq!((d.conditions[1].id.as_str(), d.conditions[1].scenario.name()), ("high-cpap", "high-cpap"));
+/// let d = &design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// assert_eq!((d.conditions[1].id.as_str(), d.conditions[1].scenario.as_str()), ("high-cpap", "high-cpap"));
 /// ```
 #[derive(Clone, Debug)]
-pub struct DesignCondition {
+pub struct DesignCondition<M> {
     /// Its id (the scenario's name for a bare scenario).
     pub id: String,
     /// Its scenario.
-    pub scenario: Scenario,
-    /// Its model (with the relative volume observed).
-    pub model: LungModel,
+    pub scenario: String,
+    /// Its model, observing every recordable signal ([`Catalogued::recording`]).
+    pub model: M,
 }
 
 /// How a design samples each condition.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
-/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let d = &design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
 /// assert_eq!((d.sampling.breaths, d.sampling.end), (Some(5.0), None));
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -243,7 +202,7 @@ impl Sampling {
     /// end.
     ///
     /// ```
-    /// use neolung::models::lung::design::Sampling;
+    /// use neolung::models::design::Sampling;
     /// let s = Sampling { sample_interval: 0.01, start: 2.0, end: Some(4.0), breaths: None };
     /// let t = s.times(1.0);
     /// assert_eq!((t.len(), t[0], t[199]), (200, 2.0, 3.99));
@@ -268,48 +227,48 @@ impl Sampling {
 /// One candidate experiment, resolved.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
-/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let d = &design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
 /// assert_eq!((d.name.as_str(), d.noise, d.observables.len()), ("pair", 0.02, 2));
 /// ```
 #[derive(Clone, Debug)]
-pub struct Design {
+pub struct Design<M> {
     /// Its name.
     pub name: String,
     /// Its conditions.
-    pub conditions: Vec<DesignCondition>,
-    /// Its observables.
-    pub observables: Vec<Observable>,
+    pub conditions: Vec<DesignCondition<M>>,
+    /// Its observables, by name.
+    pub observables: Vec<String>,
+    /// Their positions among the model's recordable signals, increasing.
+    pub observed: Vec<usize>,
     /// Its sampling.
     pub sampling: Sampling,
     /// The measurement noise (fraction of each output's max |y|).
     pub noise: f64,
-    /// Shared parameters.
-    pub shared: Vec<ParamId>,
-    /// Per-condition parameters.
-    pub per_condition: Vec<ParamId>,
+    /// Shared parameters: (position in the model's table, name).
+    pub shared: Vec<(usize, String)>,
+    /// Per-condition parameters: (position, name).
+    pub per_condition: Vec<(usize, String)>,
     /// Fisher information of experiments already done: column names and matrix.
     pub prior: Option<(Vec<String>, DMatrix<f64>)>,
 }
 
-impl Design {
+impl<M> Design<M> {
     /// The design's columns: shared, then each condition's own (`NAME@ID`).
     ///
     /// ```
-    /// use neolung::models::lung::design::Candidates;
+    /// use neolung::models::design;
+    /// use neolung::models::lung::LungModel;
     /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
-    /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+    /// let c = design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap();
     /// assert_eq!(c.designs[0].columns()[5..], ["Amus@high-none", "Amus@high-cpap"]);
     /// ```
     pub fn columns(&self) -> Vec<String> {
-        let mut names: Vec<String> = self.shared.iter().map(|p| p.name().to_string()).collect();
+        let mut names: Vec<String> = self.shared.iter().map(|p| p.1.clone()).collect();
         for c in &self.conditions {
-            names.extend(
-                self.per_condition
-                    .iter()
-                    .map(|p| column_name(p.name(), &c.id)),
-            );
+            names.extend(self.per_condition.iter().map(|p| column_name(&p.1, &c.id)));
         }
         names
     }
@@ -318,9 +277,10 @@ impl Design {
     /// (the per-condition parameters of experiments already done): the columns of F.
     ///
     /// ```
-    /// use neolung::models::lung::design::Candidates;
+    /// use neolung::models::design;
+    /// use neolung::models::lung::LungModel;
     /// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n";
-    /// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+    /// let c = design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap();
     /// assert_eq!(c.designs[0].all_columns(), c.designs[0].columns()); // no prior
     /// ```
     pub fn all_columns(&self) -> Vec<String> {
@@ -341,7 +301,7 @@ impl Design {
         let own = self.per_condition.len();
         (0..self.conditions.len())
             .map(|c| {
-                let positions = indices(&self.mechanics());
+                let positions = self.mechanics();
                 (positions.into_iter().enumerate())
                     .map(|(k, p)| match k < shared {
                         true => (p, k),
@@ -352,17 +312,11 @@ impl Design {
             .collect()
     }
 
-    fn mechanics(&self) -> Vec<ParamId> {
-        self.shared
-            .iter()
-            .chain(&self.per_condition)
-            .copied()
+    /// The positions of the shared, then the per-condition parameters.
+    fn mechanics(&self) -> Vec<usize> {
+        (self.shared.iter().chain(&self.per_condition))
+            .map(|p| p.0)
             .collect()
-    }
-
-    /// The sample times of a condition.
-    fn times(&self, c: &DesignCondition) -> Vec<f64> {
-        self.sampling.times(c.model.breath_period())
     }
 
     /// The prior in the design's columns (zeros for columns the prior does not know).
@@ -392,20 +346,155 @@ impl Design {
     }
 }
 
-/// Candidate experiments.
+/// The sample times of a condition.
+fn times<M: Catalogued<N>, const N: usize>(d: &Design<M>, c: &DesignCondition<M>) -> Vec<f64> {
+    d.sampling.times(c.model.period())
+}
+
+/// Candidate experiments on one model.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/design/candidates.toml");
-/// let c = Candidates::read(std::path::Path::new(path)).unwrap();
+/// let c = design::read::<LungModel, 4>(std::path::Path::new(path)).unwrap();
 /// assert_eq!(c.designs.len(), 5);
 /// ```
 #[derive(Clone, Debug)]
-pub struct Candidates {
+pub struct Candidates<M> {
     /// The file (for messages).
     pub file: String,
     /// The designs, in the file's order.
-    pub designs: Vec<Design>,
+    pub designs: Vec<Design<M>>,
+}
+
+/// A candidates file of any model, the model named by its `model` key (default `lung`).
+///
+/// ```
+/// use neolung::models::design::AnyCandidates;
+/// let text = "model = \"foster\"\nparams = [\"k\", \"dw\"]\nper_condition = []\n\n[[design]]\nname = \"cpap6\"\nconditions = [\"treated-cpap6\"]\n";
+/// let c = AnyCandidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+/// assert_eq!(c.model(), "foster");
+/// let r = c.predict_all(neolung::ident::design::Criterion::D).unwrap();
+/// assert_eq!(r.designs[0].params, ["k", "dw"]);
+/// ```
+#[derive(Clone, Debug)]
+pub enum AnyCandidates {
+    /// The seed lung's.
+    Lung(Candidates<LungModel>),
+    /// foster's.
+    Foster(Candidates<Foster>),
+    /// taa's.
+    Taa(Candidates<Taa>),
+}
+
+impl AnyCandidates {
+    /// Reads a candidates file; prior paths are relative to its folder.
+    ///
+    /// ```
+    /// use neolung::models::design::AnyCandidates;
+    /// assert!(AnyCandidates::read(std::path::Path::new("no/such.toml")).is_err());
+    /// ```
+    pub fn read(path: &Path) -> Result<AnyCandidates, CandidatesError> {
+        AnyCandidates::read_for(path, None)
+    }
+
+    /// Reads a candidates file for `model` (`None`: the file's `model`, default `lung`); a file
+    /// naming another model is refused.
+    ///
+    /// ```
+    /// use neolung::models::design::AnyCandidates;
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/design/candidates.toml");
+    /// let e = AnyCandidates::read_for(std::path::Path::new(path), Some("taa")).unwrap_err();
+    /// assert!(e.to_string().contains("for model lung, not taa"));
+    /// ```
+    pub fn read_for(path: &Path, model: Option<&str>) -> Result<AnyCandidates, CandidatesError> {
+        let (file, text, dir) = read_toml(path, "candidates")
+            .map_err(|(file, message)| CandidatesError::Invalid { file, message })?;
+        AnyCandidates::parse_for(&file, &text, dir, model)
+    }
+
+    /// Parses a candidates file's text.
+    ///
+    /// ```
+    /// use neolung::models::design::AnyCandidates;
+    /// let text = "model = \"lungs\"\n[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n";
+    /// let e = AnyCandidates::parse("c.toml", text, std::path::Path::new(".")).unwrap_err();
+    /// assert!(e.to_string().contains("unknown model 'lungs'"));
+    /// ```
+    pub fn parse(file: &str, text: &str, dir: &Path) -> Result<AnyCandidates, CandidatesError> {
+        AnyCandidates::parse_for(file, text, dir, None)
+    }
+
+    /// Parses a candidates file's text for `model`, as [`read_for`](Self::read_for) does.
+    ///
+    /// ```
+    /// use neolung::models::design::AnyCandidates;
+    /// let text = "params = [\"k\"]\n[[design]]\nname = \"a\"\nconditions = [\"baseline\"]\n";
+    /// let c = AnyCandidates::parse_for("c.toml", text, std::path::Path::new("."), Some("taa"));
+    /// assert_eq!(c.unwrap().model(), "taa");
+    /// ```
+    pub fn parse_for(
+        file: &str,
+        text: &str,
+        dir: &Path,
+        model: Option<&str>,
+    ) -> Result<AnyCandidates, CandidatesError> {
+        let raw = raw_file(file, text)?;
+        let invalid = |message: String| CandidatesError::Invalid {
+            file: file.to_string(),
+            message,
+        };
+        let named = raw.model.as_deref().map(str::trim);
+        let chosen = match (named, model.map(str::trim)) {
+            (Some(a), Some(b)) if !a.eq_ignore_ascii_case(b) => {
+                return Err(invalid(format!("the file is for model {a}, not {b}")));
+            }
+            (Some(a), _) | (None, Some(a)) => a.to_ascii_lowercase(),
+            (None, None) => LungModel::NAME.to_string(),
+        };
+        Ok(match chosen.as_str() {
+            "lung" => AnyCandidates::Lung(resolve(file, &raw, dir)?),
+            "foster" => AnyCandidates::Foster(resolve(file, &raw, dir)?),
+            "taa" => AnyCandidates::Taa(resolve(file, &raw, dir)?),
+            other => {
+                return Err(invalid(format!(
+                    "unknown model '{other}': lung, foster or taa"
+                )));
+            }
+        })
+    }
+
+    /// The model's name.
+    ///
+    /// ```
+    /// use neolung::models::design::AnyCandidates;
+    /// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n";
+    /// assert_eq!(AnyCandidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().model(), "lung");
+    /// ```
+    pub fn model(&self) -> &'static str {
+        match self {
+            AnyCandidates::Lung(_) => LungModel::NAME,
+            AnyCandidates::Foster(_) => Foster::NAME,
+            AnyCandidates::Taa(_) => Taa::NAME,
+        }
+    }
+
+    /// Every design's prediction, ranked by `criterion` ([`predict_all`]).
+    ///
+    /// ```
+    /// use neolung::models::design::AnyCandidates;
+    /// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\n";
+    /// let c = AnyCandidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+    /// assert_eq!(c.predict_all(neolung::ident::design::Criterion::A).unwrap().ranking, [0]);
+    /// ```
+    pub fn predict_all(&self, criterion: Criterion) -> Result<DesignReport, CandidatesError> {
+        match self {
+            AnyCandidates::Lung(c) => predict_all(c, criterion),
+            AnyCandidates::Foster(c) => predict_all(c, criterion),
+            AnyCandidates::Taa(c) => predict_all(c, criterion),
+        }
+    }
 }
 
 /// The prior file's content.
@@ -435,83 +524,180 @@ fn read_prior(dir: &Path, path: &Path) -> Result<(Vec<String>, DMatrix<f64>), St
     Ok((p.params, m))
 }
 
-impl Candidates {
-    /// Reads a candidates file; prior paths are relative to its folder.
-    ///
-    /// ```
-    /// use neolung::models::lung::design::Candidates;
-    /// assert!(Candidates::read(std::path::Path::new("no/such.toml")).is_err());
-    /// ```
-    pub fn read(path: &Path) -> Result<Candidates, CandidatesError> {
-        let (file, text, dir) = read_toml(path, "candidates")
-            .map_err(|(file, message)| CandidatesError::Invalid { file, message })?;
-        Candidates::parse(&file, &text, dir)
-    }
+/// Reads a candidates file of model `M`; prior paths are relative to its folder.
+///
+/// ```
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
+/// assert!(design::read::<LungModel, 4>(std::path::Path::new("no/such.toml")).is_err());
+/// ```
+pub fn read<M: Catalogued<N>, const N: usize>(
+    path: &Path,
+) -> Result<Candidates<M>, CandidatesError> {
+    let (file, text, dir) = read_toml(path, "candidates")
+        .map_err(|(file, message)| CandidatesError::Invalid { file, message })?;
+    parse(&file, &text, dir)
+}
 
-    /// Parses a candidates file's text.
-    ///
-    /// ```
-    /// use neolung::models::lung::design::Candidates;
-    /// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\nobservables = [\"Pao\"]\n";
-    /// let e = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap_err();
-    /// assert!(e.to_string().contains("unknown observable 'Pao'"));
-    /// ```
-    pub fn parse(file: &str, text: &str, dir: &Path) -> Result<Candidates, CandidatesError> {
-        let invalid = |message: String| CandidatesError::Invalid {
+/// Parses a candidates file's text for model `M`.
+///
+/// ```
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
+/// let text = "[[design]]\nname = \"a\"\nconditions = [\"high-none\"]\nobservables = [\"Pao\"]\n";
+/// let e = design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap_err();
+/// assert!(e.to_string().contains("unknown observable 'Pao'"));
+/// ```
+pub fn parse<M: Catalogued<N>, const N: usize>(
+    file: &str,
+    text: &str,
+    dir: &Path,
+) -> Result<Candidates<M>, CandidatesError> {
+    let raw = raw_file(file, text)?;
+    if let Some(m) = raw.model.as_deref().map(str::trim)
+        && !m.eq_ignore_ascii_case(M::NAME)
+    {
+        return Err(CandidatesError::Invalid {
             file: file.to_string(),
-            message,
-        };
-        let raw: CandidatesFile = toml::from_str(text).map_err(|e| invalid(e.to_string()))?;
-        if raw.designs.is_empty() {
-            return Err(invalid("no [[design]] entries: nothing to evaluate".into()));
-        }
-        check_ids(raw.conditions.iter().map(|c| c.id.as_str())).map_err(&invalid)?;
-        let mut designs = Vec::with_capacity(raw.designs.len());
-        for (i, d) in raw.designs.iter().enumerate() {
-            if raw.designs.iter().take(i).any(|e| e.name == d.name) {
-                return Err(invalid(format!("design name '{}' is used twice", d.name)));
-            }
-            let design = resolve_design(&raw, d, dir)
-                .map_err(|m| invalid(format!("design {}: {m}", d.name)))?;
-            designs.push(design);
-        }
-        Ok(Candidates {
-            file: file.to_string(),
-            designs,
-        })
+            message: format!("the file is for model {m}, not {}", M::NAME),
+        });
     }
+    resolve(file, &raw, dir)
+}
+
+fn raw_file(file: &str, text: &str) -> Result<CandidatesFile, CandidatesError> {
+    toml::from_str(text).map_err(|e| CandidatesError::Invalid {
+        file: file.to_string(),
+        message: e.to_string(),
+    })
+}
+
+fn resolve<M: Catalogued<N>, const N: usize>(
+    file: &str,
+    raw: &CandidatesFile,
+    dir: &Path,
+) -> Result<Candidates<M>, CandidatesError> {
+    let invalid = |message: String| CandidatesError::Invalid {
+        file: file.to_string(),
+        message,
+    };
+    if raw.designs.is_empty() {
+        return Err(invalid("no [[design]] entries: nothing to evaluate".into()));
+    }
+    check_ids(raw.conditions.iter().map(|c| c.id.as_str())).map_err(&invalid)?;
+    let mut designs = Vec::with_capacity(raw.designs.len());
+    for (i, d) in raw.designs.iter().enumerate() {
+        if raw.designs.iter().take(i).any(|e| e.name == d.name) {
+            return Err(invalid(format!("design name '{}' is used twice", d.name)));
+        }
+        let design = resolve_design::<M, N>(raw, d, dir)
+            .map_err(|m| invalid(format!("design {}: {m}", d.name)))?;
+        designs.push(design);
+    }
+    Ok(Candidates {
+        file: file.to_string(),
+        designs,
+    })
 }
 
 const DEFAULT_OBSERVABLES: [&str; 2] = ["flow", "ppl"];
 
-fn resolve_design(raw: &CandidatesFile, d: &DesignEntry, dir: &Path) -> Result<Design, String> {
-    let default_shared: Vec<String> = (super::recording::SHARED.iter())
-        .map(|p| p.name().to_string())
-        .collect();
-    let shared = d
-        .params
-        .as_ref()
-        .or(raw.params.as_ref())
-        .unwrap_or(&default_shared);
-    let default_own = vec!["Amus".to_string()];
-    let own = (d.per_condition.as_ref())
-        .or(raw.per_condition.as_ref())
-        .unwrap_or(&default_own);
-    let (shared, per_condition) = parameter_lists(shared, own)?;
+/// The shared and per-condition parameters of a design: its own lists, the file's, or the
+/// model's default; each fittable, neither repeated nor in both.
+fn design_params<M: Catalogued<N>, const N: usize>(
+    raw: &CandidatesFile,
+    d: &DesignEntry,
+) -> Result<(Vec<(usize, String)>, Vec<(usize, String)>), String> {
+    let defaults = M::DESIGN_PARAMS.map(|(s, o)| {
+        let owned = |v: &[&str]| v.iter().map(|n| n.to_string()).collect::<Vec<_>>();
+        (owned(s), owned(o))
+    });
+    let no_default = || {
+        format!(
+            "model {} has no default parameters: name them with params (shared) and \
+             per_condition",
+            M::NAME
+        )
+    };
+    let shared = match (d.params.as_ref().or(raw.params.as_ref()), &defaults) {
+        (Some(p), _) => p.clone(),
+        (None, Some((s, _))) => s.clone(),
+        (None, None) => return Err(no_default()),
+    };
+    let own = match (
+        d.per_condition.as_ref().or(raw.per_condition.as_ref()),
+        &defaults,
+    ) {
+        (Some(p), _) => p.clone(),
+        (None, Some((_, o))) => o.clone(),
+        (None, None) => Vec::new(),
+    };
+    let list = |names: &[String], what: &str| -> Result<Vec<(usize, String)>, String> {
+        let mut out: Vec<(usize, String)> = Vec::new();
+        for n in names {
+            let i = M::fittable(n).map_err(|e| format!("{what}: {e}"))?;
+            let name = M::table().names()[i].clone();
+            if out.iter().any(|p| p.0 == i) {
+                return Err(format!("{what}: parameter {name} is listed twice"));
+            }
+            out.push((i, name));
+        }
+        Ok(out)
+    };
+    let (shared, own) = (list(&shared, "params")?, list(&own, "per_condition")?);
+    if let Some(both) = shared.iter().find(|p| own.iter().any(|o| o.0 == p.0)) {
+        return Err(format!(
+            "{} is both shared and per-condition (in params and per_condition)",
+            both.1
+        ));
+    }
+    if shared.is_empty() && own.is_empty() {
+        return Err("params and per_condition name no parameter to fit".into());
+    }
+    Ok((shared, own))
+}
+
+/// The observables a design records: names among the model's recordable signals, none twice.
+fn observables<M: Catalogued<N>, const N: usize>(
+    raw: &CandidatesFile,
+    d: &DesignEntry,
+) -> Result<(Vec<String>, Vec<usize>), String> {
     let names: Vec<String> = (d.observables.as_ref().or(raw.observables.as_ref()))
         .cloned()
         .unwrap_or_else(|| DEFAULT_OBSERVABLES.map(String::from).to_vec());
-    let mut observables = Vec::new();
+    let mut at: Vec<usize> = Vec::new();
     for n in &names {
-        let o = Observable::from_name(n)?;
-        if observables.contains(&o) {
+        let i = (M::RECORDABLE.iter().position(|r| *r == n.trim())).ok_or_else(|| {
+            format!(
+                "unknown observable '{}' (known: {})",
+                n.trim(),
+                M::RECORDABLE.join(", ")
+            )
+        })?;
+        if at.contains(&i) {
             return Err(format!("observable {n} is listed twice"));
         }
-        observables.push(o);
+        at.push(i);
     }
-    if observables.is_empty() {
+    if at.is_empty() {
         return Err("no observables".into());
     }
+    // In the model's order, as its observables come.
+    let mut order: Vec<(usize, String)> = at.into_iter().zip(names).collect();
+    order.sort_by_key(|p| p.0);
+    Ok(order
+        .into_iter()
+        .map(|(i, n)| (n.trim().to_string(), i))
+        .unzip())
+}
+
+fn resolve_design<M: Catalogued<N>, const N: usize>(
+    raw: &CandidatesFile,
+    d: &DesignEntry,
+    dir: &Path,
+) -> Result<Design<M>, String> {
+    let (shared, per_condition) = design_params::<M, N>(raw, d)?;
+    let (observables, observed) = observables::<M, N>(raw, d)?;
     let noise = d.noise.or(raw.noise).unwrap_or(0.02);
     if !(noise.is_finite() && noise > 0.0 && noise < 1.0) {
         return Err(format!("noise {noise} must lie in (0, 1)"));
@@ -521,7 +707,7 @@ fn resolve_design(raw: &CandidatesFile, d: &DesignEntry, dir: &Path) -> Result<D
         return Err("names no conditions".into());
     }
     let conditions = (d.conditions.iter())
-        .map(|name| design_condition(raw, name))
+        .map(|name| design_condition::<M, N>(raw, name))
         .collect::<Result<Vec<_>, _>>()?;
     // Scenario names (`high-none`) are condition names here too: unique, not PEtab ids.
     check_unique(conditions.iter().map(|c| c.id.as_str()))?;
@@ -531,12 +717,13 @@ fn resolve_design(raw: &CandidatesFile, d: &DesignEntry, dir: &Path) -> Result<D
         None => None,
     };
     if let Some((names, _)) = &prior {
-        check_prior_names(names)?;
+        check_prior_names::<M, N>(names)?;
     }
     Ok(Design {
         name: d.name.clone(),
         conditions,
         observables,
+        observed,
         sampling,
         noise,
         shared,
@@ -546,10 +733,10 @@ fn resolve_design(raw: &CandidatesFile, d: &DesignEntry, dir: &Path) -> Result<D
 }
 
 /// A prior's parameters are fittable parameters, shared (`NAME`) or of a condition (`NAME@ID`).
-fn check_prior_names(names: &[String]) -> Result<(), String> {
+fn check_prior_names<M: Catalogued<N>, const N: usize>(names: &[String]) -> Result<(), String> {
     for (i, n) in names.iter().enumerate() {
         let base = n.split_once('@').map_or(n.as_str(), |(b, _)| b);
-        ParamId::fittable(base).map_err(|e| format!("the prior's parameter {n}: {e}"))?;
+        M::fittable(base).map_err(|e| format!("the prior's parameter {n}: {e}"))?;
         if names.iter().take(i).any(|m| m == n) {
             return Err(format!("the prior names {n} twice"));
         }
@@ -558,33 +745,36 @@ fn check_prior_names(names: &[String]) -> Result<(), String> {
 }
 
 /// A shared parameter must have one value: the same in every condition's table.
-fn check_shared_values(conditions: &[DesignCondition], shared: &[ParamId]) -> Result<(), String> {
-    for &id in shared {
+fn check_shared_values<M: Catalogued<N>, const N: usize>(
+    conditions: &[DesignCondition<M>],
+    shared: &[(usize, String)],
+) -> Result<(), String> {
+    for (i, name) in shared {
         let values: Vec<(&str, f64)> = (conditions.iter())
-            .map(|c| (c.id.as_str(), c.model.params().get(id)))
+            .map(|c| (c.id.as_str(), c.model.parameter_values()[*i]))
             .collect();
         if let Some(((a, x), (b, y))) = values
             .first()
             .and_then(|f| values.iter().find(|v| v.1 != f.1).map(|v| (*f, *v)))
         {
             return Err(format!(
-                "shared parameter {id} is {x} in {a} but {y} in {b}: make it per_condition, or \
-                 set it equal"
+                "shared parameter {name} is {x} in {a} but {y} in {b}: make it per_condition, \
+                 or set it equal"
             ));
         }
     }
     Ok(())
 }
 
+/// The default recorded window (s): breaths 3 and 4 of the seed paper at 60 breaths/min.
+const DEFAULT_WINDOW: [f64; 2] = [2.0, 4.0];
+
 fn sampling(raw: &CandidatesFile, d: &DesignEntry) -> Result<Sampling, String> {
     let dt = d.sample_interval.or(raw.sample_interval).unwrap_or(0.01);
     if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
         return Err(format!("sample_interval {dt} must lie in (0, 1] s"));
     }
-    let [start, end] = d
-        .window
-        .or(raw.window)
-        .unwrap_or([super::ANALYSIS_WINDOW.0, super::ANALYSIS_WINDOW.1]);
+    let [start, end] = d.window.or(raw.window).unwrap_or(DEFAULT_WINDOW);
     if !(start.is_finite() && end.is_finite() && 0.0 <= start && start < end) {
         return Err(format!(
             "window [{start}, {end}] must be two increasing times ≥ 0"
@@ -604,33 +794,33 @@ fn sampling(raw: &CandidatesFile, d: &DesignEntry) -> Result<Sampling, String> {
     })
 }
 
-fn design_condition(raw: &CandidatesFile, name: &str) -> Result<DesignCondition, String> {
-    let (id, scenario, params, initial) = match raw.conditions.iter().find(|c| c.id == name) {
-        Some(c) => {
-            let s = Scenario::from_name(&c.scenario).map_err(|e| e.to_string())?;
-            let p = condition_params(s, &c.set).map_err(|e| format!("condition {name}: {e}"))?;
-            let i = initial_pel(c.initial_pel.as_ref())
-                .map_err(|e| format!("condition {name}: {e}"))?;
-            (c.id.clone(), s, p, i)
-        }
+fn design_condition<M: Catalogued<N>, const N: usize>(
+    raw: &CandidatesFile,
+    name: &str,
+) -> Result<DesignCondition<M>, String> {
+    let none = BTreeMap::new();
+    let (id, scenario, set, initial) = match raw.conditions.iter().find(|c| c.id == name) {
+        Some(c) => (
+            c.id.as_str(),
+            c.scenario.as_str(),
+            &c.set,
+            c.initial_pel.as_ref(),
+        ),
         None => {
-            let s = Scenario::from_name(name).map_err(|e| {
+            M::table().scenario(name).map_err(|e| {
                 format!("'{name}' is neither a [[condition]] id nor a scenario ({e})")
             })?;
-            (
-                name.to_string(),
-                s,
-                s.params(),
-                super::simulation::InitialPel::Published,
-            )
+            (name, name, &none, None)
         }
     };
-    let model = LungModel::resolve(scenario, &params, initial)
+    let values =
+        condition_values::<M, N>(scenario, set).map_err(|e| format!("condition {id}: {e}"))?;
+    let model = M::condition(scenario, values, initial)
         .map_err(|e| format!("condition {id}: {e}"))?
-        .with_relative_volume();
+        .recording();
     Ok(DesignCondition {
-        id,
-        scenario,
+        id: id.to_string(),
+        scenario: scenario.to_string(),
         model,
     })
 }
@@ -638,10 +828,11 @@ fn design_condition(raw: &CandidatesFile, name: &str) -> Result<DesignCondition,
 /// One design's prediction.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
-/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
-/// let r = neolung::models::lung::design::predict(d).unwrap();
+/// let d = &design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let r = design::predict(d).unwrap();
 /// assert_eq!((r.samples, r.params.len()), (500 + 500, 7)); // 5 breaths of 1 s at 100 Hz each
 /// ```
 #[derive(Clone, Debug, Serialize)]
@@ -651,7 +842,7 @@ pub struct DesignResult {
     /// Its conditions' ids.
     pub conditions: Vec<String>,
     /// Its observables.
-    pub observables: Vec<Observable>,
+    pub observables: Vec<String>,
     /// Its sampling.
     pub sampling: Sampling,
     /// Its noise level.
@@ -668,10 +859,11 @@ pub struct DesignResult {
 /// Every design's prediction and their ranking.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
-/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
-/// let r = neolung::models::lung::design::predict_all(&Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap(), neolung::ident::design::Criterion::E).unwrap();
+/// let d = &design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let r = design::predict_all(&design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap(), neolung::ident::design::Criterion::E).unwrap();
 /// assert_eq!((r.ranking.clone(), r.designs.len()), (vec![0], 1));
 /// ```
 #[derive(Clone, Debug, Serialize)]
@@ -691,13 +883,15 @@ fn design_solver() -> Options {
 }
 
 /// A design's Fisher blocks, one per condition.
-fn blocks(design: &Design) -> Result<Vec<Block>, CandidatesError> {
-    let wrt = indices(&design.mechanics());
-    let observables: Vec<usize> = design.observables.iter().map(|o| o.index()).collect();
+fn blocks<M: Catalogued<N>, const N: usize>(
+    design: &Design<M>,
+) -> Result<Vec<Block>, CandidatesError> {
+    let wrt = design.mechanics();
+    let observables = &design.observed;
     let maps = design.maps();
     (design.conditions.iter().zip(maps))
         .map(|(c, map)| {
-            let times = design.times(c);
+            let times = times(design, c);
             let sens_err = |source: SensError| CandidatesError::Sens {
                 design: design.name.clone(),
                 condition: c.id.clone(),
@@ -706,7 +900,7 @@ fn blocks(design: &Design) -> Result<Vec<Block>, CandidatesError> {
             let p = c.model.parameter_values();
             let s = ad::sensitivities_at(&c.model, &p, &wrt, &times, &design_solver())
                 .map_err(sens_err)?;
-            let rows = scaled_rows(&s, &observables, design.noise).map_err(|source| {
+            let rows = scaled_rows(&s, observables, design.noise).map_err(|source| {
                 CandidatesError::Design {
                     design: design.name.clone(),
                     source,
@@ -723,13 +917,16 @@ fn blocks(design: &Design) -> Result<Vec<Block>, CandidatesError> {
 /// Predicts one design.
 ///
 /// ```
-/// use neolung::models::lung::design::{Candidates, predict};
+/// use neolung::models::design::{parse, predict};
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
-/// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+/// let c = parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let r = predict(&c.designs[0]).unwrap();
 /// assert!(r.criteria.identifiable && r.criteria.relative_se.len() == 7);
 /// ```
-pub fn predict(design: &Design) -> Result<DesignResult, CandidatesError> {
+pub fn predict<M: Catalogued<N>, const N: usize>(
+    design: &Design<M>,
+) -> Result<DesignResult, CandidatesError> {
     let named = |source: DesignError| CandidatesError::Design {
         design: design.name.clone(),
         source,
@@ -758,14 +955,15 @@ pub fn predict(design: &Design) -> Result<DesignResult, CandidatesError> {
 ///
 /// ```
 /// use neolung::ident::design::Criterion;
-/// use neolung::models::lung::design::{Candidates, predict_all};
+/// use neolung::models::design::{parse, predict_all};
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"alone\"\nconditions = [\"high-none\"]\n\n[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
-/// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+/// let c = parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let r = predict_all(&c, Criterion::A).unwrap();
 /// assert_eq!(r.designs[r.ranking[0]].name, "pair"); // two conditions pin γ and k down
 /// ```
-pub fn predict_all(
-    candidates: &Candidates,
+pub fn predict_all<M: Catalogued<N>, const N: usize>(
+    candidates: &Candidates<M>,
     criterion: Criterion,
 ) -> Result<DesignReport, CandidatesError> {
     let designs = (candidates.designs.par_iter())
@@ -783,10 +981,11 @@ pub fn predict_all(
 /// A design's prediction against joint fits of pseudo-data made as the design records it.
 ///
 /// ```
-/// use neolung::models::lung::design::Candidates;
+/// use neolung::models::design;
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\nbreaths = 5\n";
-/// let d = &Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
-/// let check = neolung::models::lung::design::study(d, 4, 1).unwrap();
+/// let d = &design::parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap().designs[0];
+/// let check = design::study(d, 4, 1).unwrap();
 /// assert_eq!((check.realizations, check.params.len()), (4, 7));
 /// ```
 #[derive(Clone, Debug, Serialize)]
@@ -809,36 +1008,40 @@ pub struct StudyCheck {
 /// draws from stream `r·(conditions + 1) + c` of `seed`.
 ///
 /// ```
-/// use neolung::models::lung::design::{Candidates, study};
+/// use neolung::models::design::{parse, study};
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"pair\"\nconditions = [\"high-none\", \"high-cpap\"]\n";
-/// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+/// let c = parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let check = study(&c.designs[0], 20, 2019).unwrap();
 /// assert!(check.converged >= 18);
 /// ```
-pub fn study(
-    design: &Design,
+pub fn study<M: Catalogued<N>, const N: usize>(
+    design: &Design<M>,
     realizations: usize,
     seed: u64,
-) -> Result<StudyCheck, CandidatesError> {
+) -> Result<StudyCheck, CandidatesError>
+where
+    StateCount<N>: Dispatch,
+{
     let predicted = predict(design)?.criteria.relative_se;
     let columns = design.columns();
     let maps = design.maps();
     let opts = design_solver();
-    let models: Vec<LungModel> = design.conditions.iter().map(|c| c.model.clone()).collect();
+    // Each condition's model observing exactly the design's signals.
+    let models: Vec<Observing<M>> = (design.conditions.iter())
+        .map(|c| Observing::new(c.model.clone(), &design.observed))
+        .collect::<Result<_, _>>()
+        .map_err(FitError::from)?;
     let clean = (models.iter().zip(&design.conditions))
         .map(|(m, c)| {
-            let t = design.times(c);
+            let t = times(design, c);
             let (a, b) = (
                 t.first().copied().unwrap_or(0.0),
                 t.last().copied().unwrap_or(0.0) + 1.0,
             );
-            fit::clean_data(m, &t, (a, b), &opts).map(|o| pick(&o, &design.observables))
+            fit::clean_data(m, &t, (a, b), &opts)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let models: Vec<LungModel> = models
-        .into_iter()
-        .map(|m| observing(m, &design.observables))
-        .collect();
     let truth: Vec<f64> = {
         let mut t = vec![f64::NAN; columns.len()];
         for (m, map) in models.iter().zip(&maps) {
@@ -874,10 +1077,11 @@ pub fn study(
                 .collect();
             let mut spec = JointSpec::new(columns.clone(), start, &base);
             spec.truth = truth.clone();
-            let conditions: Vec<Condition<'_, LungModel>> = (models.iter().zip(&data).zip(&maps))
-                .zip(&design.conditions)
-                .map(|(((m, d), map), c)| Condition::new(&c.id, m, d, map.clone()))
-                .collect();
+            let conditions: Vec<Condition<'_, Observing<M>>> =
+                (models.iter().zip(&data).zip(&maps))
+                    .zip(&design.conditions)
+                    .map(|(((m, d), map), c)| Condition::new(&c.id, m, d, map.clone()))
+                    .collect();
             let f = fit_joint(&conditions, &spec).ok()?;
             f.result.converged.then(|| {
                 (f.result.params.iter().zip(&truth))
@@ -903,34 +1107,14 @@ pub fn study(
     })
 }
 
-/// The model observing exactly flow, P_pl and (where recorded) the volume.
-fn observing(m: LungModel, observables: &[Observable]) -> LungModel {
-    let plain = LungModel::new(m.params(), m.pel0());
-    match observables.contains(&Observable::Volume) {
-        true => plain.with_relative_volume(),
-        false => plain,
-    }
-}
-
-/// The design's observables of a full observation (flow, P_pl, volume), in the model's order.
-fn pick(o: &Observations, observables: &[Observable]) -> Observations {
-    let keep = [Observable::Flow, Observable::Ppl, Observable::Volume];
-    Observations {
-        t: o.t.clone(),
-        y: (keep.iter())
-            .filter(|k| observables.contains(k))
-            .filter_map(|k| o.y.get(k.index()).cloned())
-            .collect(),
-    }
-}
-
 /// The criteria of several designs as rows of a table, with every design's columns.
 ///
 /// ```
 /// use neolung::ident::design::Criterion;
-/// use neolung::models::lung::design::{Candidates, predict_all, table};
+/// use neolung::models::design::{parse, predict_all, table};
+/// use neolung::models::lung::LungModel;
 /// let text = "[[design]]\nname = \"alone\"\nconditions = [\"high-none\"]\n";
-/// let c = Candidates::parse("c.toml", text, std::path::Path::new(".")).unwrap();
+/// let c = parse::<LungModel, 4>("c.toml", text, std::path::Path::new(".")).unwrap();
 /// let t = table(&predict_all(&c, Criterion::D).unwrap());
 /// assert!(t.contains("alone") && t.contains("gamma"));
 /// ```

@@ -1,0 +1,130 @@
+//! The seed lung through the one model door ([`Catalogued`]): its table and scenarios, its
+//! conditions starting at the published P_el(0) (the default), the static balance or a value.
+
+use super::model::{self, ModelParams, STATE_NAMES};
+use super::params::{PARAMS, ParamId, ParamSet};
+use super::recording::SHARED;
+use super::scenario::{SCENARIOS, Scenario};
+use super::simulation::InitialPel;
+use super::{LungConstants, LungModel};
+use crate::model::{ModelError, ParametricModel};
+use crate::models::catalogue::{Catalogued, InitialPelValue, checked_initial_pel};
+use crate::models::table::Table;
+
+/// The lung's table (its 20 analysed, fixed and condition parameters) and its six scenarios.
+///
+/// ```
+/// let t = neolung::models::lung::table();
+/// assert_eq!((t.analysed().len(), t.scenarios().len()), (20, 6));
+/// ```
+pub fn table() -> Table {
+    Table::new(&PARAMS, &SCENARIOS)
+}
+
+/// The names of the mechanics a breath-by-breath or joint fit shares ([`SHARED`]).
+// Evaluated at compile time: an index out of range would not compile.
+#[allow(clippy::indexing_slicing)]
+const SHARED_NAMES: [&str; 5] = {
+    let mut names = [""; 5];
+    let mut i = 0;
+    while i < 5 {
+        names[i] = PARAMS[SHARED[i] as usize].name;
+        i += 1;
+    }
+    names
+};
+
+fn domain(e: impl std::fmt::Display) -> ModelError {
+    ModelError::Domain(e.to_string())
+}
+
+impl Catalogued<{ model::N_STATES }> for LungModel {
+    const NAME: &'static str = "lung";
+    const STATE_NAMES: [&'static str; model::N_STATES] = STATE_NAMES;
+    const SERIES: &'static [&'static str] =
+        &["Ppl", "Pmus", "VA", "Vcw", "PA", "Pldyn", "Pcw", "Pc"];
+    const RECORDABLE: &'static [&'static str] = &["flow", "ppl", "volume"];
+    const DESIGN_PARAMS: Option<(&'static [&'static str], &'static [&'static str])> =
+        Some((&SHARED_NAMES, &["Amus"]));
+
+    fn table() -> Table {
+        table()
+    }
+
+    /// The model at table values, starting at the static balance (a scenario's published
+    /// P_el(0) comes with [`condition`](Catalogued::condition)).
+    fn at(values: Vec<f64>) -> Result<Self, ModelError> {
+        let values: [f64; super::params::N_PARAMS] = crate::model::fixed_length(&values)?;
+        let set = ParamSet::from_values(&values).map_err(domain)?;
+        LungModel::resolve(Scenario::HighNone, &set, InitialPel::Frc).map_err(domain)
+    }
+
+    fn condition(
+        scenario: &str,
+        values: Vec<f64>,
+        initial: Option<&InitialPelValue>,
+    ) -> Result<Self, ModelError> {
+        let s = Scenario::from_name(scenario).map_err(domain)?;
+        let values: [f64; super::params::N_PARAMS] = crate::model::fixed_length(&values)?;
+        let set = ParamSet::from_values(&values).map_err(domain)?;
+        let initial = match initial {
+            None => InitialPel::Published,
+            Some(InitialPelValue::Keyword(k)) => InitialPel::parse(k).map_err(domain)?,
+            Some(InitialPelValue::Value(v)) => InitialPel::parse(&v.to_string()).map_err(domain)?,
+        };
+        LungModel::resolve(s, &set, initial).map_err(domain)
+    }
+
+    fn fittable(name: &str) -> Result<usize, ModelError> {
+        ParamId::fittable(name)
+            .map(|id| id as usize)
+            .map_err(domain)
+    }
+
+    fn observing_volume(self) -> Self {
+        self.with_volume()
+    }
+
+    fn recording(self) -> Self {
+        LungModel::new(self.params(), self.pel0()).with_relative_volume()
+    }
+
+    fn series(
+        &self,
+        c: &LungConstants<f64>,
+        t: f64,
+        y: &[f64; model::N_STATES],
+    ) -> Result<Vec<f64>, ModelError> {
+        let (_, a) = model::evaluate_given_pmus(&c.model, c.pmus(t), y).map_err(domain)?;
+        Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
+    }
+
+    fn balance(&self) -> Result<(f64, f64), ModelError> {
+        let f = model::frc(&ModelParams::from_set(self.params())).map_err(domain)?;
+        Ok((f.pel, f.frc_ml))
+    }
+
+    fn with_initial_pel(self, pel: Option<f64>) -> Result<Self, ModelError> {
+        let pel0 = match checked_initial_pel(pel)? {
+            Some(v) => v,
+            None => Catalogued::balance(&self)?.0,
+        };
+        Ok(LungModel::new(self.params(), pel0))
+    }
+
+    fn initial_pel(&self) -> Option<f64> {
+        Some(self.pel0())
+    }
+
+    /// The 20 analysed parameters over 0.5–1.5 × their values (`gsa --range`'s default).
+    fn default_box(&self) -> Vec<(&'static str, f64, f64)> {
+        let values = self.parameter_values();
+        (PARAMS.iter().zip(values))
+            .filter(|(r, _)| ParamId::from_name(r.name).is_ok_and(|id| id.is_analysed()))
+            .map(|(r, v)| {
+                let (a, b) = (0.5 * v, 1.5 * v);
+                (r.name, a.min(b), a.max(b))
+            })
+            .collect()
+    }
+}
