@@ -602,12 +602,15 @@ fn resolve<M: Catalogued<N>, const N: usize>(
 
 const DEFAULT_OBSERVABLES: [&str; 2] = ["flow", "ppl"];
 
+/// A parameter: its position in the model's table and its name.
+type Named = (usize, String);
+
 /// The shared and per-condition parameters of a design: its own lists, the file's, or the
 /// model's default; each fittable, neither repeated nor in both.
 fn design_params<M: Catalogued<N>, const N: usize>(
     raw: &CandidatesFile,
     d: &DesignEntry,
-) -> Result<(Vec<(usize, String)>, Vec<(usize, String)>), String> {
+) -> Result<(Vec<Named>, Vec<Named>), String> {
     let defaults = M::DESIGN_PARAMS.map(|(s, o)| {
         let owned = |v: &[&str]| v.iter().map(|n| n.to_string()).collect::<Vec<_>>();
         (owned(s), owned(o))
@@ -632,8 +635,8 @@ fn design_params<M: Catalogued<N>, const N: usize>(
         (None, Some((_, o))) => o.clone(),
         (None, None) => Vec::new(),
     };
-    let list = |names: &[String], what: &str| -> Result<Vec<(usize, String)>, String> {
-        let mut out: Vec<(usize, String)> = Vec::new();
+    let list = |names: &[String], what: &str| -> Result<Vec<Named>, String> {
+        let mut out: Vec<Named> = Vec::new();
         for n in names {
             let i = M::fittable(n).map_err(|e| format!("{what}: {e}"))?;
             let name = M::table().names()[i].clone();
