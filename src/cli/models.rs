@@ -558,10 +558,11 @@ fn fit_start<M: Catalogued<N>, const N: usize>(a: &FitArgs) -> Result<Start> {
 
 fn print_fit<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, f: &analysis::Fitted) {
     let (r, spec, data) = (&f.result, &f.spec, &f.data);
-    let state = if r.converged {
-        "converged"
-    } else {
-        "not converged"
+    let state = match (&r.status, r.converged) {
+        (_, true) => "converged".to_string(),
+        // Say why: a start outside the model's domain stops before the first step.
+        (neolung::fit::lm::Status::ModelFailure(why), false) => format!("not converged, {why}"),
+        (status, false) => format!("not converged, {}", status.name()),
     };
     println!(
         "{} {}: {state} ({} iterations, cost {:.6e}, σ {:.4e}, {} samples)",

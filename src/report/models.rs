@@ -1,7 +1,8 @@
 //! The report's sections of the other models (`foster`, `taa`): per model a states figure, its
 //! breath quantities per scenario, the local ranking and SVD/QR subsets with their
 //! combination, and a Morris screening of breath 5 with the parameters that drive each quantity;
-//! for `taa` the phase angle per scenario and what drives it.
+//! for `taa` the phase angle per scenario and what drives it; then each model's designs
+//! ([`model_design`](super::model_design)).
 
 use super::figures::{Panel, Series, save_panels, scenario_color, written};
 use super::markdown::table;
@@ -79,6 +80,7 @@ pub(crate) fn write_sections(
         (!quick).then_some(1000),
         &mut out,
     )?;
+    super::model_design::write(body, &mut out)?;
     Ok(out)
 }
 

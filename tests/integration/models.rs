@@ -698,3 +698,27 @@ fn foster_and_taa_take_an_initial_pel() {
         assert!(e.contains("has no published P_el(0)"), "{e}");
     }
 }
+
+#[test]
+fn an_unconverged_fit_of_another_model_says_why() {
+    // Seed 1 draws a start (0.5–1.5 × the truth) where the deficient lung cannot be integrated.
+    let (code, out, err) = neolung(&[
+        "fit",
+        "--model",
+        "foster",
+        "--scenario",
+        "deficient-cpap0",
+        "--params",
+        "cF,dF,k,TLC,nu,Rum,dw,Amus",
+        "--noise",
+        "0.02",
+        "--seed",
+        "1",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let first = out.lines().next().unwrap();
+    assert!(
+        first.starts_with("foster deficient-cpap0: not converged, integration failed at t = "),
+        "{first}"
+    );
+}
