@@ -57,8 +57,8 @@ use std::path::{Path, PathBuf};
 /// A candidates file that cannot be used, or a design that cannot be evaluated.
 ///
 /// ```
-/// use neolung::models::design::Candidates;
-/// let e = Candidates::parse("c.toml", "noise = 0.02\n", std::path::Path::new(".")).unwrap_err();
+/// use neolung::models::design::AnyCandidates;
+/// let e = AnyCandidates::parse("c.toml", "noise = 0.02\n", std::path::Path::new(".")).unwrap_err();
 /// assert!(e.to_string().contains("no [[design]]"));
 /// ```
 #[derive(Debug, thiserror::Error)]
@@ -404,9 +404,11 @@ impl AnyCandidates {
     ///
     /// ```
     /// use neolung::models::design::AnyCandidates;
-    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/design/candidates.toml");
-    /// let e = AnyCandidates::read_for(std::path::Path::new(path), Some("taa")).unwrap_err();
-    /// assert!(e.to_string().contains("for model lung, not taa"));
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/design/foster-cpap.toml");
+    /// let path = std::path::Path::new(path);
+    /// assert_eq!(AnyCandidates::read_for(path, None).unwrap().model(), "foster");
+    /// let e = AnyCandidates::read_for(path, Some("taa")).unwrap_err();
+    /// assert!(e.to_string().contains("for model foster, not taa"));
     /// ```
     pub fn read_for(path: &Path, model: Option<&str>) -> Result<AnyCandidates, CandidatesError> {
         let (file, text, dir) = read_toml(path, "candidates")

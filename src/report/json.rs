@@ -137,10 +137,11 @@ pub fn with_profiles(fit: Value, profiles: &[Profile]) -> Value {
 /// criteria, relative SEs and correlation by name, and the ranking best first.
 ///
 /// ```
-/// use neolung::models::design::{Candidates, predict_all};
+/// use neolung::models::design::{parse, predict_all};
+/// use neolung::models::lung::LungModel;
 /// use neolung::ident::design::Criterion;
 /// use std::path::Path;
-/// let c = Candidates::parse("c.toml", "params = [\"gamma\", \"k\"]\n[[condition]]\nid = \"a\"\nscenario = \"high-cpap\"\n[[design]]\nname = \"one\"\nconditions = [\"a\"]\n", Path::new(".")).unwrap();
+/// let c = parse::<LungModel, 4>("c.toml", "params = [\"gamma\", \"k\"]\n[[condition]]\nid = \"a\"\nscenario = \"high-cpap\"\n[[design]]\nname = \"one\"\nconditions = [\"a\"]\n", Path::new(".")).unwrap();
 /// let v = neolung::report::json::design(&predict_all(&c, Criterion::D).unwrap());
 /// assert_eq!((v["criterion"].as_str(), v["ranking"][0]["name"].as_str()), (Some("d"), Some("one")));
 /// assert!(v["designs"][0]["relative_se"]["gamma"].is_number());
