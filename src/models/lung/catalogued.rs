@@ -34,6 +34,12 @@ const SHARED_NAMES: [&str; 5] = {
     names
 };
 
+/// The table values as a checked parameter set.
+fn param_set(values: &[f64]) -> Result<ParamSet, ModelError> {
+    let values: [f64; super::params::N_PARAMS] = crate::model::fixed_length(values)?;
+    ParamSet::from_values(&values).map_err(domain)
+}
+
 fn domain(e: impl std::fmt::Display) -> ModelError {
     ModelError::Domain(e.to_string())
 }
@@ -54,9 +60,8 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
     /// The model at table values, starting at the static balance (a scenario's published
     /// P_el(0) comes with [`condition`](Catalogued::condition)).
     fn at(values: Vec<f64>) -> Result<Self, ModelError> {
-        let values: [f64; super::params::N_PARAMS] = crate::model::fixed_length(&values)?;
-        let set = ParamSet::from_values(&values).map_err(domain)?;
-        LungModel::resolve(Scenario::HighNone, &set, InitialPel::Frc).map_err(domain)
+        LungModel::resolve(Scenario::HighNone, &param_set(&values)?, InitialPel::Frc)
+            .map_err(domain)
     }
 
     fn condition(
@@ -65,8 +70,7 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
         initial: Option<&InitialPelValue>,
     ) -> Result<Self, ModelError> {
         let s = Scenario::from_name(scenario).map_err(domain)?;
-        let values: [f64; super::params::N_PARAMS] = crate::model::fixed_length(&values)?;
-        let set = ParamSet::from_values(&values).map_err(domain)?;
+        let set = param_set(&values)?;
         let initial = match initial {
             None => InitialPel::Published,
             Some(InitialPelValue::Keyword(k)) => InitialPel::parse(k).map_err(domain)?,
