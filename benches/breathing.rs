@@ -8,13 +8,14 @@ use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use neolung::breathing::Waveform;
 use neolung::breathing::generate::{Variability, variable};
 use neolung::data::Recording;
-use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
+use neolung::models::catalogue::Catalogued;
+use neolung::models::lung::LungModel;
 use neolung::models::lung::scenario::Scenario;
+use neolung::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
 use std::hint::black_box;
 
 /// A recording of `seconds` s sampled every `dt` s.
 fn recording(seconds: f64, dt: f64) -> Recording {
-    let s = Scenario::LowNone;
     let v = Variability {
         sighs_at: (0..)
             .map(|k| 20.0 + 60.0 * k as f64)
@@ -31,12 +32,19 @@ fn recording(seconds: f64, dt: f64) -> Recording {
         &mut neolung::fit::rng(7, 0),
     )
     .expect("pattern");
-    synthesize(s, &s.params(), &pattern, (0.0, seconds), dt, 0.02, true, 11).expect("recording")
+    let signals = ["flow", "ppl", "volume"];
+    synthesize(&lung(), &pattern, (0.0, seconds), dt, 0.02, &signals, 11).expect("recording")
+}
+
+/// The lung of low-none, at its published P_el(0).
+fn lung() -> LungModel {
+    let s = Scenario::LowNone;
+    LungModel::condition(s.name(), s.params().values().to_vec(), None).expect("scenario")
 }
 
 fn bench_breathing(c: &mut Criterion) {
-    let s = Scenario::LowNone;
-    let opts = BreathingOptions::new(Source::detect(), Waveform::LinearExponential);
+    let shared = neolung::models::lung::fitting::indices(&neolung::models::lung::fitting::SHARED);
+    let opts = BreathingOptions::new(Source::detect(), Waveform::LinearExponential, shared);
     let mut group = c.benchmark_group("fit_recording");
     group.sampling_mode(SamplingMode::Flat);
     group.sample_size(10);
@@ -44,7 +52,7 @@ fn bench_breathing(c: &mut Criterion) {
         let rec = recording(seconds, dt);
         let name = format!("{seconds}s_{}Hz", (1.0 / dt).round());
         group.bench_function(name, |b| {
-            b.iter(|| fit_recording(s, &s.params(), black_box(&rec), &opts).expect("fit"))
+            b.iter(|| fit_recording(&lung(), black_box(&rec), &opts).expect("fit"))
         });
     }
     group.finish();

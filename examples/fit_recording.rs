@@ -5,7 +5,7 @@
 
 use neolung::data::{Needs, Recording};
 use neolung::fit::{FitSpec, JacobianKind, fit};
-use neolung::models::lung::fitting::{indices, model};
+use neolung::models::lung::fitting::{indices, lung_observations, model};
 use neolung::models::lung::params::ParamId;
 use neolung::models::lung::scenario::Scenario;
 
@@ -27,9 +27,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         span: m.breath_period(),
     };
     let rec = Recording::read(std::path::Path::new(&path))?.window(&path, (2.0, 4.0), needs)?;
+    let (m, observed) = lung_observations(m, &rec, &path)?;
     let mut spec = FitSpec::new(&m, &indices(&fitted), JacobianKind::Ad);
     spec.truth_known = false;
-    let r = fit(&m, &spec, &rec.observations())?;
+    let r = fit(&m, &spec, &observed.observations)?;
     println!(
         "{} after {} iterations, cost {:.4e}",
         r.status.name(),

@@ -1,27 +1,63 @@
-//! Clinical recordings: airflow and pleural pressure against time, read from CSV.
+//! Clinical recordings: airflow and the other recorded signals against time, read from CSV.
 //!
-//! Required columns `t` (s), `flow` (ml/s) and `ppl` (cmH2O), in any order, each optionally with
-//! a unit in brackets: `flow[ml/s]`, `flow[L/s]` (converted to ml/s), `ppl[cmH2O]`, `t[s]`.
-//! An optional column `volume` (ml, or `volume[L]`) is the lung volume relative to FRC (as
-//! inductance plethysmography records it). Extra columns are ignored (and reported). Every refusal names the file, the line and the
-//! column.
+//! Required columns `t` (s) and `flow` (ml/s), and at least one of the other signals
+//! ([`SIGNALS`]): `ppl` (cmH2O), the rib-cage and abdominal volumes of respiratory inductance
+//! plethysmography `vrc` and `vab` (ml), and `volume` (ml, the lung volume relative to FRC, as
+//! inductance plethysmography records it). Columns are in any order, each optionally with a unit
+//! in brackets: `flow[ml/s]`, `flow[L/s]` (converted to ml/s), `ppl[cmH2O]`, `t[s]`,
+//! `volume[L]`. A model fits the signals it observes ([`Recording::observations_for`]). Extra
+//! columns are ignored (and reported). Every refusal names the file, the line and the column.
 //!
 //! ```
 //! use neolung::data::Recording;
 //! let r = Recording::parse("in.csv", "t,flow[L/s],ppl\n2.0,0.01,-1.5\n2.01,0.012,-1.6\n").unwrap();
 //! assert_eq!(r.vdot, vec![10.0, 12.0]);
+//! assert_eq!(r.signal("ppl").unwrap(), [-1.5, -1.6]);
 //! ```
 
 use crate::fit::Observations;
 use std::path::Path;
 
-/// A recording: strictly increasing times with airflow and pleural pressure.
+/// The signals a recording can hold besides `t` and `flow`, in the order a recording keeps
+/// them, each with the units its column may name and their factors to the model's unit.
+///
+/// ```
+/// use neolung::data::SIGNALS;
+/// assert_eq!(SIGNALS.map(|(name, _)| name), ["ppl", "vrc", "vab", "volume"]);
+/// ```
+pub const SIGNALS: [(&str, &[(&str, f64)]); 4] = [
+    ("ppl", &[("cmh2o", 1.0)]),
+    ("vrc", VOLUME_UNITS),
+    ("vab", VOLUME_UNITS),
+    ("volume", VOLUME_UNITS),
+];
+
+const VOLUME_UNITS: &[(&str, f64)] = &[("ml", 1.0), ("l", 1000.0)];
+const TIME_UNITS: &[(&str, f64)] = &[("s", 1.0)];
+const FLOW_UNITS: &[(&str, f64)] = &[("ml/s", 1.0), ("l/s", 1000.0)];
+
+/// One recorded signal besides the flow.
+///
+/// ```
+/// use neolung::data::Recording;
+/// let r = Recording::parse("r.csv", "t,flow,vrc[L]\n0,1,0.002\n").unwrap();
+/// assert_eq!((r.signals[0].name, r.signals[0].values[0]), ("vrc", 2.0)); // in ml
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signal {
+    /// Its name, one of [`SIGNALS`]'.
+    pub name: &'static str,
+    /// Its values, one per time, in the model's unit.
+    pub values: Vec<f64>,
+}
+
+/// A recording: strictly increasing times with airflow and other signals.
 ///
 /// ```
 /// use neolung::data::Recording;
 /// let r = Recording::parse("r.csv", "ppl,t,flow,note\n-1.5,2.0,10,a\n-1.6,2.01,12,b\n").unwrap();
 /// assert_eq!(r.t, vec![2.0, 2.01]);
-/// assert_eq!(r.ppl, vec![-1.5, -1.6]);
+/// assert_eq!(r.signal("ppl").unwrap(), [-1.5, -1.6]);
 /// assert_eq!(r.ignored_columns, vec!["note".to_string()]);
 /// ```
 #[derive(Clone, Debug, PartialEq)]
@@ -30,10 +66,8 @@ pub struct Recording {
     pub t: Vec<f64>,
     /// Airflow (ml/s).
     pub vdot: Vec<f64>,
-    /// Pleural pressure (cmH2O).
-    pub ppl: Vec<f64>,
-    /// Lung volume relative to FRC (ml), where the recording has it.
-    pub volume: Option<Vec<f64>>,
+    /// The other signals recorded, in the order of [`SIGNALS`].
+    pub signals: Vec<Signal>,
     /// Columns present but not used.
     pub ignored_columns: Vec<String>,
 }
@@ -48,6 +82,7 @@ pub struct Recording {
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{file}{}{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default(), column.as_ref().map(|c| format!(", column '{c}'")).unwrap_or_default())]
+#[non_exhaustive]
 pub struct DataError {
     /// The file.
     pub file: String,
@@ -57,6 +92,24 @@ pub struct DataError {
     pub column: Option<String>,
     /// What is wrong.
     pub message: String,
+}
+
+impl DataError {
+    /// The error of `file` at `line` and `column`, where known.
+    ///
+    /// ```
+    /// use neolung::data::DataError;
+    /// let e = DataError::new("r.csv", Some(2), Some("t"), "no time".into());
+    /// assert_eq!(e.to_string(), "r.csv, line 2, column 't': no time");
+    /// ```
+    pub fn new(file: &str, line: Option<usize>, column: Option<&str>, message: String) -> Self {
+        DataError {
+            file: file.to_string(),
+            line,
+            column: column.map(str::to_string),
+            message,
+        }
+    }
 }
 
 fn split_unit(header: &str) -> (String, Option<String>) {
@@ -70,78 +123,220 @@ fn split_unit(header: &str) -> (String, Option<String>) {
     }
 }
 
+/// A column the reader takes: its signal name, position and unit factor.
+#[derive(Clone, Copy, Debug)]
+struct Column {
+    name: &'static str,
+    index: usize,
+    factor: f64,
+}
+
+/// The signals of a recording that a model observes, as its observations.
+///
+/// ```
+/// use neolung::data::Recording;
+/// let r = Recording::parse("r.csv", "t,flow,vrc,ppl\n2,1,3,-2\n").unwrap();
+/// let o = r.observations_for(&["flow", "ppl", "volume"]).unwrap();
+/// assert_eq!((o.keep.clone(), o.unused.clone()), (vec![0, 1], vec!["vrc"]));
+/// assert_eq!(o.observations.y, [[1.0], [-2.0]]);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Observed {
+    /// Flow first, then the observed signals in the model's order.
+    pub observations: Observations,
+    /// Each observed series' position in the model's recordable signals.
+    pub keep: Vec<usize>,
+    /// The recorded signals the model does not observe.
+    pub unused: Vec<&'static str>,
+}
+
 impl Recording {
-    /// V̇, P_pl and (where recorded) the volume as the lung model's observations (in its order:
-    /// `Vdot`, `Ppl`, `volume`).
+    /// The recorded values of signal `name` (`ppl`, `vrc`, `vab` or `volume`), where recorded.
     ///
     /// ```
     /// use neolung::data::Recording;
-    /// let r = Recording { t: vec![2.0], vdot: vec![1.0], ppl: vec![-3.0], volume: None, ignored_columns: vec![] };
+    /// let r = Recording::parse("r.csv", "t,flow,ppl\n2,1,-2\n").unwrap();
+    /// assert_eq!(r.signal("ppl"), Some(&[-2.0][..]));
+    /// assert_eq!(r.signal("volume"), None);
+    /// ```
+    pub fn signal(&self, name: &str) -> Option<&[f64]> {
+        (self.signals.iter())
+            .find(|s| s.name == name)
+            .map(|s| s.values.as_slice())
+    }
+
+    /// The flow and every recorded signal, in the order of [`SIGNALS`] (a model observing
+    /// exactly these fits them as they are; others take [`observations_for`](Self::observations_for)).
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::parse("r.csv", "t,ppl,flow\n2,-3,1\n").unwrap();
     /// assert_eq!(r.observations().y, [[1.0], [-3.0]]);
     /// ```
     pub fn observations(&self) -> Observations {
-        let mut y = vec![self.vdot.clone(), self.ppl.clone()];
-        y.extend(self.volume.clone());
+        let mut y = vec![self.vdot.clone()];
+        y.extend(self.signals.iter().map(|s| s.values.clone()));
         Observations {
             t: self.t.clone(),
             y,
         }
     }
 
-    /// A recording from the lung model's observations (`Vdot`, `Ppl`).
+    /// [`observations_for`](Self::observations_for) a model's `recordable` signals, refused
+    /// unless each of `required` is recorded; `file` names the recording in errors.
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::parse("r.csv", "t,flow,ppl,volume\n2,1,-3,4\n").unwrap();
+    /// let o = r.observed_by("r.csv", &["flow", "ppl", "volume"], &["ppl"]).unwrap();
+    /// assert_eq!(o.keep, [0, 1, 2]);
+    /// assert!(r.observed_by("r.csv", &["flow", "vrc"], &["vrc"]).is_err());
+    /// ```
+    pub fn observed_by(
+        &self,
+        file: &str,
+        recordable: &[&str],
+        required: &[&str],
+    ) -> Result<Observed, DataError> {
+        self.require(file, required)?;
+        self.observations_for(recordable).map_err(|e| DataError {
+            file: file.to_string(),
+            ..e
+        })
+    }
+
+    /// Refuses a recording without each of the signals `names`, as a fit that needs them does.
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::parse("r.csv", "t,flow,volume\n2,1,3\n").unwrap();
+    /// assert!(r.require("r.csv", &["volume"]).is_ok());
+    /// let e = r.require("r.csv", &["ppl"]).unwrap_err();
+    /// assert_eq!(e.to_string(), "r.csv, column 'ppl': required column 'ppl' is missing (recorded: t, flow, volume)");
+    /// ```
+    pub fn require(&self, file: &str, names: &[&str]) -> Result<(), DataError> {
+        match names.iter().find(|n| self.signal(n).is_none()) {
+            None => Ok(()),
+            Some(name) => {
+                let recorded: Vec<&str> = ["t", "flow"]
+                    .into_iter()
+                    .chain(self.signals.iter().map(|s| s.name))
+                    .collect();
+                let message = format!(
+                    "required column '{name}' is missing (recorded: {})",
+                    recorded.join(", ")
+                );
+                Err(DataError::new(file, None, Some(name), message))
+            }
+        }
+    }
+
+    /// The flow and the signals a model observes, `recordable` naming its observables in its
+    /// order (flow first, as [`Catalogued::RECORDABLE`]); refused where the model observes
+    /// none of the recorded signals besides the flow.
+    ///
+    /// [`Catalogued::RECORDABLE`]: crate::models::catalogue::Catalogued::RECORDABLE
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// let r = Recording::parse("r.csv", "t,flow,vrc,vab\n2,1,3,4\n").unwrap();
+    /// let taa = r.observations_for(&["flow", "ppl", "vrc", "vab", "volume"]).unwrap();
+    /// assert_eq!(taa.keep, [0, 2, 3]);
+    /// let e = r.observations_for(&["flow", "ppl", "volume"]).unwrap_err();
+    /// assert!(e.to_string().contains("observes none of vrc, vab"));
+    /// ```
+    pub fn observations_for(&self, recordable: &[&str]) -> Result<Observed, DataError> {
+        let mut y = vec![self.vdot.clone()];
+        let mut keep = vec![0];
+        for (k, name) in recordable.iter().enumerate().skip(1) {
+            if let Some(values) = self.signal(name) {
+                y.push(values.to_vec());
+                keep.push(k);
+            }
+        }
+        let unused: Vec<&'static str> = (self.signals.iter())
+            .map(|s| s.name)
+            .filter(|n| !recordable.contains(n))
+            .collect();
+        if keep.len() == 1 {
+            let recorded: Vec<&str> = self.signals.iter().map(|s| s.name).collect();
+            return Err(DataError::new(
+                "the recording",
+                None,
+                None,
+                format!(
+                    "the model observes none of {} (besides flow, it observes {})",
+                    recorded.join(", "),
+                    recordable.get(1..).unwrap_or(&[]).join(", ")
+                ),
+            ));
+        }
+        let observations = Observations {
+            t: self.t.clone(),
+            y,
+        };
+        Ok(Observed {
+            observations,
+            keep,
+            unused,
+        })
+    }
+
+    /// A recording of a model's observations `o`, named by the signals they are (`names`, one
+    /// per series, flow first).
     ///
     /// ```
     /// use neolung::data::Recording;
     /// use neolung::fit::Observations;
     /// let o = Observations { t: vec![2.0], y: vec![vec![1.0], vec![-3.0]] };
-    /// assert_eq!(Recording::from_observations(o).ppl, [-3.0]);
+    /// assert_eq!(Recording::from_observations(o, &["flow", "ppl"]).signal("ppl").unwrap(), [-3.0]);
     /// ```
-    pub fn from_observations(o: Observations) -> Recording {
+    pub fn from_observations(o: Observations, names: &[&str]) -> Recording {
         let mut series = o.y.into_iter();
+        let vdot = series.next().unwrap_or_default();
+        let signals = (names.iter().skip(1).zip(series))
+            .filter_map(|(name, values)| {
+                let name = SIGNALS.iter().find(|(n, _)| n == name)?.0;
+                Some(Signal { name, values })
+            })
+            .collect();
         Recording {
             t: o.t,
-            vdot: series.next().unwrap_or_default(),
-            ppl: series.next().unwrap_or_default(),
-            volume: series.next(),
+            vdot,
+            signals,
             ignored_columns: Vec::new(),
         }
     }
-    /// A recording from columns already in memory (s, ml/s, cmH2O, ml), held to what
-    /// [`parse`](Self::parse) requires of a file: equal lengths, at least one sample, finite
-    /// values, times non-negative and increasing. `source` names them in errors; a column's
-    /// problem names the column and the sample (0-based).
+
+    /// A recording from columns already in memory (s, ml/s, and each signal in its model unit),
+    /// held to what [`parse`](Self::parse) requires of a file: equal lengths, at least one
+    /// sample, finite values, times non-negative and increasing. `source` names them in errors;
+    /// a column's problem names the column and the sample (0-based).
     ///
     /// ```
-    /// use neolung::data::Recording;
-    /// let r = Recording::from_columns("arrays", vec![2.0, 2.01], vec![10.0, 12.0], vec![-1.5, -1.6], None).unwrap();
-    /// assert_eq!(r.ppl, [-1.5, -1.6]);
-    /// let e = Recording::from_columns("arrays", vec![2.0, 2.0], vec![1.0; 2], vec![1.0; 2], None).unwrap_err();
+    /// use neolung::data::{Recording, Signal};
+    /// let ppl = |values| vec![Signal { name: "ppl", values }];
+    /// let r = Recording::from_columns("arrays", vec![2.0, 2.01], vec![10.0, 12.0], ppl(vec![-1.5, -1.6])).unwrap();
+    /// assert_eq!(r.signal("ppl").unwrap(), [-1.5, -1.6]);
+    /// let e = Recording::from_columns("arrays", vec![2.0, 2.0], vec![1.0; 2], ppl(vec![1.0; 2])).unwrap_err();
     /// assert_eq!(e.to_string(), "arrays, column 't': sample 1: time 2 does not increase (previous 2)");
-    /// assert!(Recording::from_columns("arrays", vec![2.0], vec![f64::NAN], vec![1.0], None).is_err());
+    /// assert!(Recording::from_columns("arrays", vec![2.0], vec![f64::NAN], ppl(vec![1.0])).is_err());
     /// ```
     pub fn from_columns(
         source: &str,
         t: Vec<f64>,
         vdot: Vec<f64>,
-        ppl: Vec<f64>,
-        volume: Option<Vec<f64>>,
+        mut signals: Vec<Signal>,
     ) -> Result<Recording, DataError> {
-        let err = |column: &str, message: String| DataError {
-            file: source.to_string(),
-            line: None,
-            column: Some(column.to_string()),
-            message,
-        };
+        let err =
+            |column: &str, message: String| DataError::new(source, None, Some(column), message);
         if t.is_empty() {
             return Err(err("t", "no samples".into()));
         }
-        let columns = [
-            ("flow", Some(&vdot)),
-            ("ppl", Some(&ppl)),
-            ("volume", volume.as_ref()),
-        ];
-        for (name, column) in columns {
-            let Some(c) = column else { continue };
+        signals.sort_by_key(|s| SIGNALS.iter().position(|(n, _)| *n == s.name));
+        let columns =
+            std::iter::once(("flow", &vdot)).chain(signals.iter().map(|s| (s.name, &s.values)));
+        for (name, c) in columns {
             if c.len() != t.len() {
                 let message = format!("{} values for {} times", c.len(), t.len());
                 return Err(err(name, message));
@@ -165,8 +360,7 @@ impl Recording {
         Ok(Recording {
             t,
             vdot,
-            ppl,
-            volume,
+            signals,
             ignored_columns: Vec::new(),
         })
     }
@@ -183,12 +377,8 @@ impl Recording {
     /// ```
     pub fn read(path: &Path) -> Result<Recording, DataError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| DataError {
-            file: file.clone(),
-            line: None,
-            column: None,
-            message: format!("cannot read: {e}"),
-        })?;
+        let bytes = std::fs::read(path)
+            .map_err(|e| DataError::new(&file, None, None, format!("cannot read: {e}")))?;
         Recording::from_bytes(&file, &bytes)
     }
 
@@ -203,11 +393,9 @@ impl Recording {
     /// assert!(e.to_string().contains("not a UTF-8 text file"));
     /// ```
     pub fn from_bytes(file: &str, bytes: &[u8]) -> Result<Recording, DataError> {
-        let text = std::str::from_utf8(bytes).map_err(|e| DataError {
-            file: file.to_string(),
-            line: None,
-            column: None,
-            message: format!("not a UTF-8 text file (byte {})", e.valid_up_to()),
+        let text = std::str::from_utf8(bytes).map_err(|e| {
+            let message = format!("not a UTF-8 text file (byte {})", e.valid_up_to());
+            DataError::new(file, None, None, message)
         })?;
         Recording::parse(file, text)
     }
@@ -222,18 +410,10 @@ impl Recording {
     /// assert_eq!(e.to_string(), "r.csv, line 2, column 'flow': 'x' is not a number");
     /// ```
     pub fn parse(file: &str, text: &str) -> Result<Recording, DataError> {
-        let err = |line: Option<usize>, column: Option<&str>, message: String| DataError {
-            file: file.to_string(),
-            line,
-            column: column.map(str::to_string),
-            message,
-        };
+        let err = |line, column, message| DataError::new(file, line, column, message);
         if text.contains('\0') {
-            return Err(err(
-                None,
-                None,
-                "binary data (NUL bytes), not a CSV file".into(),
-            ));
+            let message = "binary data (NUL bytes), not a CSV file".into();
+            return Err(err(None, None, message));
         }
         let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let mut reader = csv::ReaderBuilder::new()
@@ -247,165 +427,53 @@ impl Recording {
         if headers.iter().all(|h| h.trim().is_empty()) {
             return Err(err(Some(1), None, "empty file: no header".into()));
         }
-        let cols: Vec<(String, Option<String>)> = headers.iter().map(split_unit).collect();
-        let find = |name: &str| cols.iter().position(|(n, _)| n == name);
-        let mut idx = [0usize; 3];
-        let mut factors = [1.0f64; 3];
-        for (k, (name, units)) in [
-            ("t", &[("s", 1.0)][..]),
-            ("flow", &[("ml/s", 1.0), ("l/s", 1000.0)][..]),
-            ("ppl", &[("cmh2o", 1.0)][..]),
-        ]
-        .iter()
-        .enumerate()
-        {
-            let i = find(name).ok_or_else(|| {
-                err(
-                    Some(1),
-                    Some(name),
-                    format!(
-                        "required column '{name}' is missing (columns: {})",
-                        headers.iter().collect::<Vec<_>>().join(", ")
-                    ),
-                )
-            })?;
-            let header = headers.get(i).unwrap_or(name);
-            if let Some((_, Some(u))) = cols.get(i) {
-                let factor = units
-                    .iter()
-                    .find(|(un, _)| un == u)
-                    .map(|(_, f)| *f)
-                    .ok_or_else(|| {
-                        err(
-                            Some(1),
-                            Some(header),
-                            format!(
-                                "unit '{u}' not understood; use {}",
-                                units
-                                    .iter()
-                                    .map(|(u, _)| *u)
-                                    .collect::<Vec<_>>()
-                                    .join(" or ")
-                            ),
-                        )
-                    })?;
-                if let Some(f) = factors.get_mut(k) {
-                    *f = factor;
-                }
-            }
-            if let Some(slot) = idx.get_mut(k) {
-                *slot = i;
-            }
-        }
-        let volume_col = find("volume");
-        let volume_factor = match volume_col.and_then(|i| cols.get(i)) {
-            Some((_, Some(u))) if u == "l" => 1000.0,
-            Some((_, Some(u))) if u != "ml" => {
-                return Err(err(
-                    Some(1),
-                    Some("volume"),
-                    format!("unit '{u}' not understood; use ml or l"),
-                ));
-            }
-            _ => 1.0,
-        };
-        let ignored_columns: Vec<String> = headers
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| !idx.contains(i) && Some(*i) != volume_col)
+        let columns = columns(file, &headers)?;
+        let used: Vec<usize> = columns.iter().map(|c| c.index).collect();
+        let ignored_columns: Vec<String> = (headers.iter().enumerate())
+            .filter(|(i, _)| !used.contains(i))
             .map(|(_, h)| h.to_string())
             .collect();
-        let mut out = Recording {
-            t: Vec::new(),
-            vdot: Vec::new(),
-            ppl: Vec::new(),
-            volume: volume_col.map(|_| Vec::new()),
-            ignored_columns,
-        };
+        let mut series: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
         for (row, rec) in reader.records().enumerate() {
             let line = row + 2;
             let rec = rec.map_err(|e| err(Some(line), None, format!("unreadable row: {e}")))?;
             if rec.iter().all(|c| c.is_empty()) {
                 continue;
             }
-            if rec.len() != headers.len() {
-                return Err(err(
-                    Some(line),
-                    None,
-                    format!(
-                        "{} fields where the header has {}",
-                        rec.len(),
-                        headers.len()
-                    ),
-                ));
+            let values = row_values(file, line, &headers, &rec, &columns)?;
+            let previous = series.first().and_then(|t| t.last()).copied();
+            check_time(
+                file,
+                line,
+                &headers,
+                &columns,
+                values.first().copied(),
+                previous,
+            )?;
+            for (s, v) in series.iter_mut().zip(values) {
+                s.push(v);
             }
-            let mut v = [0.0f64; 3];
-            for ((slot, &i), &factor) in v.iter_mut().zip(&idx).zip(&factors) {
-                let header = headers.get(i).unwrap_or("?");
-                let cell = rec.get(i).unwrap_or("");
-                let x: f64 = cell.parse().map_err(|_| {
-                    err(
-                        Some(line),
-                        Some(header),
-                        format!("'{cell}' is not a number"),
-                    )
-                })?;
-                if !x.is_finite() {
-                    return Err(err(
-                        Some(line),
-                        Some(header),
-                        format!("'{cell}' is not a finite number"),
-                    ));
-                }
-                *slot = x * factor;
-            }
-            let [t, vdot, ppl] = v;
-            let time_header = idx.first().and_then(|&i| headers.get(i)).unwrap_or("t");
-            if let Some(&prev) = out.t.last()
-                && t <= prev
-            {
-                return Err(err(
-                    Some(line),
-                    Some(time_header),
-                    format!("time {t} does not increase (previous {prev})"),
-                ));
-            }
-            if t < 0.0 {
-                return Err(err(
-                    Some(line),
-                    Some(time_header),
-                    format!("time {t} is negative; the model starts at t = 0"),
-                ));
-            }
-            if let (Some(i), Some(series)) = (volume_col, out.volume.as_mut()) {
-                let header = headers.get(i).unwrap_or("volume");
-                let cell = rec.get(i).unwrap_or("");
-                let v: f64 = cell.parse().map_err(|_| {
-                    err(
-                        Some(line),
-                        Some(header),
-                        format!("'{cell}' is not a number"),
-                    )
-                })?;
-                if !v.is_finite() {
-                    return Err(err(
-                        Some(line),
-                        Some(header),
-                        format!(
-                            "'{cell}' is not a finite number (a volume must be recorded at every sample)"
-                        ),
-                    ));
-                }
-                series.push(v * volume_factor);
-            }
-            out.t.push(t);
-            out.vdot.push(vdot);
-            out.ppl.push(ppl);
         }
-        if out.t.is_empty() {
+        let mut series = series.into_iter();
+        let (t, vdot) = (
+            series.next().unwrap_or_default(),
+            series.next().unwrap_or_default(),
+        );
+        if t.is_empty() {
             return Err(err(None, None, "no data rows (only a header)".into()));
         }
-        Ok(out)
+        let signals = (columns.iter().skip(2).zip(series))
+            .map(|(c, values)| Signal {
+                name: c.name,
+                values,
+            })
+            .collect();
+        Ok(Recording {
+            t,
+            vdot,
+            signals,
+            ignored_columns,
+        })
     }
 
     /// The samples with `a ≤ t < b`; refused if the window lies outside the recording, if they
@@ -429,12 +497,7 @@ impl Recording {
         (a, b): (f64, f64),
         needs: Needs,
     ) -> Result<Recording, DataError> {
-        let err = |message: String| DataError {
-            file: file.to_string(),
-            line: None,
-            column: Some("t".into()),
-            message,
-        };
+        let err = |message: String| DataError::new(file, None, Some("t"), message);
         if !(a.is_finite() && b.is_finite() && a < b) {
             return Err(err(format!("window {a},{b} must be two increasing times")));
         }
@@ -446,12 +509,12 @@ impl Recording {
                 "window [{a}, {b}) lies outside the recording (t = {first} … {last} s)"
             )));
         }
-        if self.vdot.len() != self.t.len() || self.ppl.len() != self.t.len() {
+        let lengths = std::iter::once(("flow", self.vdot.len()))
+            .chain(self.signals.iter().map(|s| (s.name, s.values.len())));
+        if let Some((name, n)) = lengths.clone().find(|(_, n)| *n != self.t.len()) {
             return Err(err(format!(
-                "the recording's columns differ in length (t {}, flow {}, ppl {})",
-                self.t.len(),
-                self.vdot.len(),
-                self.ppl.len()
+                "the recording's columns differ in length (t {}, {name} {n})",
+                self.t.len()
             )));
         }
         let keep: Vec<usize> = (0..self.t.len())
@@ -464,10 +527,9 @@ impl Recording {
                 needs.samples
             )));
         }
-        let times: Vec<f64> = keep
-            .iter()
-            .filter_map(|&i| self.t.get(i).copied())
-            .collect();
+        let pick =
+            |v: &[f64]| -> Vec<f64> { keep.iter().filter_map(|&i| v.get(i).copied()).collect() };
+        let times = pick(&self.t);
         let covered = coverage(&times);
         if covered < needs.span * (1.0 - 1e-9) {
             let (t0, t1) = (times.first().unwrap_or(&a), times.last().unwrap_or(&b));
@@ -478,15 +540,137 @@ impl Recording {
                 needs.span
             )));
         }
-        let pick = |v: &[f64]| keep.iter().filter_map(|&i| v.get(i).copied()).collect();
+        let signals = (self.signals.iter())
+            .map(|s| Signal {
+                name: s.name,
+                values: pick(&s.values),
+            })
+            .collect();
         Ok(Recording {
-            t: pick(&self.t),
+            t: times,
             vdot: pick(&self.vdot),
-            ppl: pick(&self.ppl),
-            volume: self.volume.as_deref().map(pick),
+            signals,
             ignored_columns: self.ignored_columns.clone(),
         })
     }
+}
+
+/// The columns read: `t` and `flow` (required) and every recorded signal, with their units.
+fn columns(file: &str, headers: &csv::StringRecord) -> Result<Vec<Column>, DataError> {
+    let split: Vec<(String, Option<String>)> = headers.iter().map(split_unit).collect();
+    let listed = || headers.iter().collect::<Vec<_>>().join(", ");
+    let column = |name: &'static str, units: &[(&str, f64)]| -> Result<Option<Column>, DataError> {
+        let Some(index) = split.iter().position(|(n, _)| n == name) else {
+            return Ok(None);
+        };
+        let header = headers.get(index).unwrap_or(name);
+        let factor = match split.get(index).and_then(|(_, u)| u.as_deref()) {
+            None => 1.0,
+            Some(u) => units
+                .iter()
+                .find(|(un, _)| *un == u)
+                .map(|(_, f)| *f)
+                .ok_or_else(|| {
+                    let known: Vec<&str> = units.iter().map(|(u, _)| *u).collect();
+                    let message = format!("unit '{u}' not understood; use {}", known.join(" or "));
+                    DataError::new(file, Some(1), Some(header), message)
+                })?,
+        };
+        Ok(Some(Column {
+            name,
+            index,
+            factor,
+        }))
+    };
+    let mut out = Vec::new();
+    for (name, units) in [("t", TIME_UNITS), ("flow", FLOW_UNITS)] {
+        let c = column(name, units)?.ok_or_else(|| {
+            let message = format!(
+                "required column '{name}' is missing (columns: {})",
+                listed()
+            );
+            DataError::new(file, Some(1), Some(name), message)
+        })?;
+        out.push(c);
+    }
+    for (name, units) in SIGNALS {
+        out.extend(column(name, units)?);
+    }
+    if out.len() == 2 {
+        let names: Vec<&str> = SIGNALS.iter().map(|(n, _)| *n).collect();
+        let message = format!(
+            "required column missing: a recording holds t, flow and at least one of {} \
+             (columns: {})",
+            names.join(", "),
+            listed()
+        );
+        return Err(DataError::new(file, Some(1), None, message));
+    }
+    Ok(out)
+}
+
+/// The values of one data row, in the columns' order and units.
+fn row_values(
+    file: &str,
+    line: usize,
+    headers: &csv::StringRecord,
+    rec: &csv::StringRecord,
+    columns: &[Column],
+) -> Result<Vec<f64>, DataError> {
+    let err = |column: Option<&str>, message| DataError::new(file, Some(line), column, message);
+    if rec.len() != headers.len() {
+        let message = format!(
+            "{} fields where the header has {}",
+            rec.len(),
+            headers.len()
+        );
+        return Err(err(None, message));
+    }
+    (columns.iter())
+        .map(|c| {
+            let header = headers.get(c.index).unwrap_or(c.name);
+            let cell = rec.get(c.index).unwrap_or("");
+            let x: f64 = (cell.parse())
+                .map_err(|_| err(Some(header), format!("'{cell}' is not a number")))?;
+            if !x.is_finite() {
+                let every = if matches!(c.name, "t" | "flow") {
+                    ""
+                } else {
+                    " (a signal must be recorded at every sample)"
+                };
+                return Err(err(
+                    Some(header),
+                    format!("'{cell}' is not a finite number{every}"),
+                ));
+            }
+            Ok(x * c.factor)
+        })
+        .collect()
+}
+
+/// A row's time: non-negative and after the previous row's.
+fn check_time(
+    file: &str,
+    line: usize,
+    headers: &csv::StringRecord,
+    columns: &[Column],
+    t: Option<f64>,
+    previous: Option<f64>,
+) -> Result<(), DataError> {
+    let header = (columns.first())
+        .and_then(|c| headers.get(c.index))
+        .unwrap_or("t");
+    let err = |message| Err(DataError::new(file, Some(line), Some(header), message));
+    let t = t.unwrap_or(f64::NAN);
+    if let Some(prev) = previous
+        && t <= prev
+    {
+        return err(format!("time {t} does not increase (previous {prev})"));
+    }
+    if t < 0.0 {
+        return err(format!("time {t} is negative; the model starts at t = 0"));
+    }
+    Ok(())
 }
 
 /// What a fitted window of a recording must hold.
@@ -526,7 +710,11 @@ mod tests {
     #[test]
     fn refusals_name_file_line_and_column() {
         let cases: &[(&str, &str)] = &[
-            ("t,flow\n0,1\n", "required column 'ppl' is missing"),
+            (
+                "t,flow\n0,1\n",
+                "required column missing: a recording holds t, flow and at least one of ppl, vrc, vab, volume",
+            ),
+            ("t,ppl\n0,1\n", "required column 'flow' is missing"),
             (
                 "t,flow,ppl\n0,1,x\n",
                 "line 2, column 'ppl': 'x' is not a number",
@@ -572,7 +760,7 @@ mod tests {
             for (a, b) in r.vdot.iter().zip(&clean.vdot) {
                 assert!((a - b).abs() < 1e-12, "{text:?}");
             }
-            assert_eq!(r.ppl, clean.ppl, "{text:?}");
+            assert_eq!(r.signals, clean.signals, "{text:?}");
         }
         let extra = parse("t,flow,ppl,spo2\n2.0,10,-1.5,95\n").unwrap();
         assert_eq!(extra.ignored_columns, vec!["spo2".to_string()]);

@@ -5,14 +5,16 @@ use crate::errors;
 use crate::model::Model;
 use neolung::breathing::Waveform;
 use neolung::breathing::file::Marked;
-use neolung::data::{Needs, Recording};
+use neolung::data::{Needs, Recording, Signal};
 use neolung::fit::profile::{Profile, ProfileOptions, profile};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Observations, Solver, fit};
+use neolung::model::{Observing, ParametricModel};
 use neolung::models::lung::LungModel;
-use neolung::models::lung::fitting::indices;
+use neolung::models::lung::fitting::{SHARED, indices, lung_observations};
 use neolung::models::lung::params::{MU_EST, ParamId, fitted_list};
 use neolung::models::lung::problem::{Problem, ProblemFit as LibProblemFit, ProblemOptions};
-use neolung::models::lung::recording::{BreathingOptions, BreathingReport, Source, fit_recording};
+use neolung::models::lung::simulation::InitialPel;
+use neolung::models::recording::{BreathingOptions, BreathingReport, Source, fit_recording};
 use neolung::ode::Options;
 use neolung::report::json;
 use pyo3::prelude::*;
@@ -45,7 +47,7 @@ pub struct FitArgs {
 /// One fitted recording, with what its profiles re-fit.
 #[pyclass(frozen, module = "neolung._neolung")]
 pub struct Fit {
-    model: LungModel,
+    model: Observing<LungModel>,
     spec: FitSpec,
     observations: Observations,
     result: FitResult,
@@ -71,8 +73,15 @@ fn recording(data: &Data) -> PyResult<(String, Recording)> {
         }
         Data::Columns(t, flow, ppl, volume) => {
             let (t, flow, ppl, volume) = (t.clone(), flow.clone(), ppl.clone(), volume.clone());
-            let rec =
-                Recording::from_columns("data", t, flow, ppl, volume).map_err(errors::value)?;
+            let mut signals = vec![Signal {
+                name: "ppl",
+                values: ppl,
+            }];
+            signals.extend(volume.map(|values| Signal {
+                name: "volume",
+                values,
+            }));
+            let rec = Recording::from_columns("data", t, flow, signals).map_err(errors::value)?;
             Ok(("data".into(), rec))
         }
     }
@@ -133,8 +142,7 @@ pub fn fit_model(m: &Model, py: Python<'_>, a: FitArgs) -> PyResult<Fit> {
         ));
     }
     let fitted = fitted(a.params.as_deref(), &MU_EST)?;
-    let mut model =
-        LungModel::resolve(m.scenario, &m.params, m.initial).map_err(errors::simulation)?;
+    let model = LungModel::resolve(m.scenario, &m.params, m.initial).map_err(errors::simulation)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jac);
     spec.method = method;
     spec.solver = solver;
@@ -147,11 +155,11 @@ pub fn fit_model(m: &Model, py: Python<'_>, a: FitArgs) -> PyResult<Fit> {
     let data = rec
         .window(&source, a.window.unwrap_or((2.0, 4.0)), needs)
         .map_err(errors::value)?;
-    if data.volume.is_some() {
-        model = model.with_relative_volume();
-    }
+    let (model, observed) = lung_observations(model, &data, &source).map_err(errors::value)?;
+    let every: Vec<usize> = (0..observed.observations.y.len()).collect();
+    let model = Observing::new(model, &every).map_err(errors::value)?;
     start_and_bounds(&mut spec, &fitted, &a)?;
-    let observations = data.observations();
+    let observations = observed.observations;
     let result = py
         .detach(|| fit(&model, &spec, &observations))
         .map_err(errors::fit)?;
@@ -194,10 +202,7 @@ fn fit_breathing(
         )));
     }
     let waveform = Waveform::from_name(&a.waveform).map_err(errors::value)?;
-    let shared = fitted(
-        a.params.as_deref(),
-        &neolung::models::lung::recording::SHARED,
-    )?;
+    let shared = fitted(a.params.as_deref(), &SHARED)?;
     if let Some(id) = (shared.iter()).find(|id| matches!(id, ParamId::Amus | ParamId::RR)) {
         return Err(errors::value(format!(
             "params: {id} does not enter a breathing pattern (each breath has its own amplitude \
@@ -216,15 +221,16 @@ fn fit_breathing(
         "detect" => Source::detect(),
         path => Source::Marked(Marked::read(std::path::Path::new(path)).map_err(errors::value)?),
     };
-    let mut opts = BreathingOptions::new(source, waveform);
+    let mut opts = BreathingOptions::new(source, waveform, indices(&shared));
     opts.inspiratory_fraction = a.inspiratory_fraction;
-    opts.shared = shared;
     opts.warmup = a.warmup;
     opts.jacobian = jac;
     opts.solver = solver;
     opts.method = method;
+    let base = LungModel::resolve(m.scenario, &m.params, InitialPel::Published)
+        .map_err(errors::simulation)?;
     let f = py
-        .detach(|| fit_recording(m.scenario, &m.params, &rec, &opts))
+        .detach(|| fit_recording(&base, &rec, &opts))
         .map_err(errors::fit)?;
     let shared_result = f.shared_result();
     let warnings = sentences(&shared_result);
@@ -234,11 +240,7 @@ fn fit_breathing(
     insert(&mut v, "solver", method.name().into());
     insert(&mut v, "samples", f.observations.t.len().into());
     insert(&mut v, "fitted_parameters", f.result.params.len().into());
-    let mut observables = vec!["Vdot", "Ppl"];
-    if rec.volume.is_some() {
-        observables.push("volume");
-    }
-    insert(&mut v, "observables", observables.into());
+    insert(&mut v, "observables", f.model.observable_names().into());
     insert(&mut v, "breathing", breathing_json(&f.breathing)?);
     Ok(Fit {
         shared: f.shared,

@@ -10,10 +10,10 @@ use neolung::breathing::generate::Variability;
 use neolung::model::{ParametricModel, solve};
 use neolung::models::lung::model::STATE_NAMES;
 use neolung::models::lung::params::{MU_INC, ParamId, ParamSet};
-use neolung::models::lung::recording::{self, PatternSource};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
 use neolung::models::lung::{LungModel, SensParam};
+use neolung::models::recording::{self, PatternSource};
 use neolung::ode::Options;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
 use neolung::sens::{Method, Sensitivities as LibSensitivities};
@@ -298,28 +298,23 @@ impl Model {
             t.first().copied().unwrap_or(0.0),
             t.last().copied().unwrap_or(0.0),
         );
-        let p = recording::pattern(
-            &source,
-            waveform,
-            inspiratory_fraction,
-            &self.params,
-            span,
-            seed,
-        )
-        .map_err(errors::value)?;
-        let sim = py
-            .detach(|| {
-                recording::simulate_pattern(self.scenario, &self.params, &p, &t, &self.solver)
-            })
+        let base = LungModel::resolve(self.scenario, &self.params, InitialPel::Published)
+            .map_err(errors::simulation)?;
+        let p = recording::pattern(&source, waveform, inspiratory_fraction, &base, span, seed)
             .map_err(errors::fit)?;
+        let sim = py
+            .detach(|| recording::simulate_pattern(&base, &p, &t, &self.solver))
+            .map_err(errors::fit)?;
+        let column = |name| sim.column::<LungModel>(name).unwrap_or_default();
+        let (ppl, va) = (column("Ppl"), column("VA"));
         let volume = self.model.observable_names().len() > 2;
         let ny = if volume { 3 } else { 2 };
         let (nt, nx) = (sim.t.len(), STATE_NAMES.len());
         let x = Array2::from_shape_fn((nt, nx), |(i, k)| sim.states[i][k]);
         let y = Array2::from_shape_fn((nt, ny), |(i, k)| match k {
             0 => sim.states[i][0],
-            1 => sim.outputs[i].ppl,
-            _ => sim.outputs[i].va - sim.frc_ml,
+            1 => ppl[i],
+            _ => va[i] - sim.frc_ml,
         });
         Ok((
             sim.t.into_pyarray(py),

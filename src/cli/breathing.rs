@@ -7,15 +7,17 @@ use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
 use neolung::breathing::{Pattern, Waveform};
 use neolung::data::{Needs, Recording};
+use neolung::fit::profile::Profile;
 use neolung::fit::profile::ProfileOptions;
 use neolung::fit::{JacobianKind, Solver};
 use neolung::fsutil::write_atomic;
-use neolung::models::lung::params::{ParamId, ParamSet};
-use neolung::models::lung::recording::{
-    self, BreathingOptions, PatternSimulation, PatternSource, RecordingFit, SHARED, Source,
-    fit_recording, simulate_pattern,
+use neolung::model::{Dispatch, ParametricModel, StateCount};
+use neolung::models::breathed::Breathable;
+use neolung::models::catalogue::Catalogued;
+use neolung::models::recording::{
+    self, BreathingOptions, BreathingReport, PatternSimulation, PatternSource, RecordingFit,
+    Source, fit_recording,
 };
-use neolung::models::lung::scenario::Scenario;
 use neolung::ode::Options;
 use neolung::report::json::fit as fit_json;
 use serde_json::{Value, json};
@@ -24,8 +26,8 @@ use std::path::Path;
 
 /// What `fit --breathing` was given.
 pub(super) struct FitInput<'a> {
-    pub scenario: Scenario,
-    pub base: ParamSet,
+    /// The scenario's name.
+    pub scenario: &'a str,
     pub source: &'a str,
     pub waveform: Waveform,
     pub phi: Option<f64>,
@@ -44,25 +46,40 @@ pub(super) struct FitInput<'a> {
     pub plot: Option<&'a Path>,
 }
 
-/// The shared parameters of a breathing fit: `--params`, without the drive's A_mus and RR.
-fn shared(list: Option<&str>) -> Result<Vec<ParamId>> {
+/// The shared parameters of a breathing fit: `--params` (else the model's defaults), without
+/// the drive's A_mus and RR.
+fn shared<M: Catalogued<N>, const N: usize>(list: Option<&str>) -> Result<Vec<usize>> {
     let Some(list) = list else {
-        return Ok(SHARED.to_vec());
+        let (names, _) = M::DESIGN_PARAMS.with_context(|| {
+            format!(
+                "model {} has no default parameters to fit breath by breath: name them with \
+                 --params",
+                M::NAME
+            )
+        })?;
+        return Ok(names
+            .iter()
+            .map(|n| M::fittable(n))
+            .collect::<Result<_, _>>()?);
     };
-    let ids = neolung::models::lung::params::fitted_list(
-        list.split(',').filter(|s| !s.trim().is_empty()),
-    )
-    .with_context(|| format!("in --params {list}"))?;
-    if let Some(id) = ids
-        .iter()
-        .find(|id| matches!(id, ParamId::Amus | ParamId::RR))
-    {
-        bail!(
-            "--params {list}: {id} does not enter a breathing pattern (each breath has its own \
-             amplitude and onset, fitted); leave it out"
-        );
+    let mut out = Vec::new();
+    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        if matches!(name, "Amus" | "RR") {
+            bail!(
+                "--params {list}: {name} does not enter a breathing pattern (each breath has its \
+                 own amplitude and onset, fitted); leave it out"
+            );
+        }
+        let i = M::fittable(name).with_context(|| format!("in --params {list}"))?;
+        if out.contains(&i) {
+            bail!("in --params {list}: parameter {name} is listed twice");
+        }
+        out.push(i);
     }
-    Ok(ids)
+    if out.is_empty() {
+        bail!("in --params {list}: the list names no parameters");
+    }
+    Ok(out)
 }
 
 /// Parses a waveform and an inspiratory fraction.
@@ -74,13 +91,8 @@ pub(super) fn waveform(name: &str, phi: Option<f64>) -> Result<(Waveform, Option
     Ok((w, phi))
 }
 
-pub(super) fn fit_breathing(input: FitInput<'_>) -> Result<()> {
-    let Some(path) = input.data else {
-        bail!(
-            "--breathing {} fits a recording: give it with --data (pseudo-data breathe regularly)",
-            input.source
-        );
-    };
+/// The recording of `fit --breathing` (its window where typed), with the columns left out.
+fn read_recording(input: &FitInput<'_>, path: &Path) -> Result<Recording> {
     let file = path.display().to_string();
     let mut rec = Recording::read(path)?;
     if !rec.ignored_columns.is_empty() {
@@ -90,57 +102,59 @@ pub(super) fn fit_breathing(input: FitInput<'_>) -> Result<()> {
         );
     }
     if let Some(w) = input.window {
-        rec = rec.window(
-            &file,
-            w,
-            Needs {
-                samples: 1,
-                span: 0.0,
-            },
-        )?;
+        let needs = Needs {
+            samples: 1,
+            span: 0.0,
+        };
+        rec = rec.window(&file, w, needs)?;
     }
+    Ok(rec)
+}
+
+/// `fit --breathing detect|FILE` of `base`, a scenario of model `M` with its values set.
+pub(super) fn fit_breathing<M: Breathable<N>, const N: usize>(
+    input: FitInput<'_>,
+    base: &M,
+) -> Result<()>
+where
+    StateCount<N>: Dispatch,
+{
+    let Some(path) = input.data else {
+        bail!(
+            "--breathing {} fits a recording: give it with --data (pseudo-data breathe regularly)",
+            input.source
+        );
+    };
+    let file = path.display().to_string();
+    let rec = read_recording(&input, path)?;
     let source = match input.source.trim() {
         "detect" => Source::detect(),
         other => Source::Marked(Marked::read(Path::new(other))?),
     };
-    let mut opts = BreathingOptions::new(source, input.waveform);
+    let mut opts = BreathingOptions::new(source, input.waveform, shared::<M, N>(input.params)?);
     opts.inspiratory_fraction = input.phi;
-    opts.shared = shared(input.params)?;
     opts.warmup = input.warmup;
     opts.jacobian = input.jacobian;
-    opts.solver = input.solver;
+    opts.solver = input.solver.clone();
     opts.method = input.method;
-    let fit = fit_recording(input.scenario, &input.base, &rec, &opts)
-        .with_context(|| format!("fitting {file}"))?;
-    let profiles = match input.profile {
-        true => {
-            let which = profiled(input.profile_params, &fit)?;
-            let pb = progress(1, "profiles");
-            let out = neolung::fit::profile::profile(
-                &fit.model,
-                &fit.spec,
-                &fit.observations,
-                &fit.result,
-                &which,
-                &ProfileOptions::default(),
-            )?;
-            pb.finish_and_clear();
-            if let Some(stem) = input.plot {
-                save_profiles(stem, &out, &fit.result)?;
-            }
-            Some(out)
-        }
-        false => None,
-    };
+    let fit = fit_recording(base, &rec, &opts).with_context(|| format!("fitting {file}"))?;
+    let unused: Vec<&str> = (rec.signals.iter().map(|s| s.name))
+        .filter(|n| !fit.signals.contains(n))
+        .collect();
+    super::fit::note_unused(&file, &unused);
+    let profiles = profiles(&input, &fit)?;
     let shared = fit.shared_result();
     if input.json {
         let mut v = fit_json(&shared);
-        super::common::set(&mut v, "scenario", json!(input.scenario.name()));
+        if M::NAME != "lung" {
+            super::common::set(&mut v, "model", json!(M::NAME));
+        }
+        super::common::set(&mut v, "scenario", json!(input.scenario));
         super::common::set(&mut v, "jacobian", json!(input.jacobian.name()));
         super::common::set(&mut v, "solver", json!(input.method.name()));
         super::common::set(&mut v, "samples", json!(fit.observations.t.len()));
         super::common::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
-        super::common::set(&mut v, "observables", json!(observable_names(&rec)));
+        super::common::set(&mut v, "observables", json!(fit.model.observable_names()));
         super::common::set(&mut v, "breathing", serde_json::to_value(&fit.breathing)?);
         if let Some(p) = &profiles {
             v = neolung::report::json::with_profiles(v, p);
@@ -149,7 +163,7 @@ pub(super) fn fit_breathing(input: FitInput<'_>) -> Result<()> {
     } else {
         print!("{}", summary(&fit, input.scenario, &file));
         print_fit_table(&shared);
-        print!("{}", breath_table(&fit));
+        print!("{}", breath_table(&fit.breathing));
         if let Some(p) = &profiles {
             print_profiles(p);
         }
@@ -160,16 +174,36 @@ pub(super) fn fit_breathing(input: FitInput<'_>) -> Result<()> {
     Ok(())
 }
 
-fn observable_names(rec: &Recording) -> Vec<&'static str> {
-    let mut names = vec!["Vdot", "Ppl"];
-    if rec.volume.is_some() {
-        names.push("volume");
+/// The profiles `--profile` asks for, saved where `--plot` says.
+fn profiles<Mo: ParametricModel<N>, const N: usize>(
+    input: &FitInput<'_>,
+    fit: &RecordingFit<Mo>,
+) -> Result<Option<Vec<Profile>>>
+where
+    StateCount<N>: Dispatch,
+{
+    if !input.profile {
+        return Ok(None);
     }
-    names
+    let which = profiled(input.profile_params, fit)?;
+    let pb = progress(1, "profiles");
+    let out = neolung::fit::profile::profile(
+        &fit.model,
+        &fit.spec,
+        &fit.observations,
+        &fit.result,
+        &which,
+        &ProfileOptions::default(),
+    )?;
+    pb.finish_and_clear();
+    if let Some(stem) = input.plot {
+        save_profiles(stem, &out, &fit.result)?;
+    }
+    Ok(Some(out))
 }
 
 /// The profiled positions among the fitted parameters: the shared ones (all by default).
-fn profiled(list: Option<&str>, fit: &RecordingFit) -> Result<Vec<usize>> {
+fn profiled<Mo>(list: Option<&str>, fit: &RecordingFit<Mo>) -> Result<Vec<usize>> {
     let names: Vec<&str> = (fit.result.params.iter().take(fit.shared))
         .map(|p| p.name.as_str())
         .collect();
@@ -191,7 +225,7 @@ fn profiled(list: Option<&str>, fit: &RecordingFit) -> Result<Vec<usize>> {
     Ok(out)
 }
 
-fn summary(fit: &RecordingFit, scenario: Scenario, file: &str) -> String {
+fn summary<Mo>(fit: &RecordingFit<Mo>, scenario: &str, file: &str) -> String {
     let r = &fit.result;
     let b = &fit.breathing;
     let mut s = String::new();
@@ -204,7 +238,7 @@ fn summary(fit: &RecordingFit, scenario: Scenario, file: &str) -> String {
         } else {
             "unconverged"
         },
-        scenario.name(),
+        scenario,
         b.waveform,
         b.source,
         b.breaths.len(),
@@ -233,11 +267,11 @@ fn summary(fit: &RecordingFit, scenario: Scenario, file: &str) -> String {
     s
 }
 
-fn breath_table(fit: &RecordingFit) -> String {
+fn breath_table(b: &BreathingReport) -> String {
     let mut s = String::from(
         "  breath    onset (s)   ± SE (s)   duration   amplitude   ± SE     V_T (ml)  sigh\n",
     );
-    for (i, b) in fit.breathing.breaths.iter().enumerate() {
+    for (i, b) in b.breaths.iter().enumerate() {
         let _ = writeln!(
             s,
             "  {i:>6} {:>12.4} {:>10.2e} {:>10.4} {:>11.4} {:>9.2e} {:>10.3}  {}",
@@ -255,8 +289,8 @@ fn breath_table(fit: &RecordingFit) -> String {
 
 /// What `simulate --breathing` was given.
 pub(super) struct SimulateInput<'a> {
-    pub scenario: Scenario,
-    pub params: ParamSet,
+    /// The scenario's name.
+    pub scenario: &'a str,
     pub source: &'a str,
     pub waveform: Waveform,
     pub phi: f64,
@@ -271,8 +305,11 @@ pub(super) struct SimulateInput<'a> {
     pub json: bool,
 }
 
-/// The pattern `simulate --breathing` asks for, covering the output grid.
-fn pattern(input: &SimulateInput<'_>) -> Result<Pattern> {
+/// The pattern `simulate --breathing` asks for of `base`, covering the output grid.
+fn pattern<M: Catalogued<N>, const N: usize>(
+    input: &SimulateInput<'_>,
+    base: &M,
+) -> Result<Pattern> {
     let span = (
         input.grid.first().copied().unwrap_or(0.0),
         input.grid.last().copied().unwrap_or(0.0),
@@ -283,30 +320,32 @@ fn pattern(input: &SimulateInput<'_>) -> Result<Pattern> {
         file => PatternSource::Marked(Marked::read(Path::new(file))?),
     };
     let (w, phi) = (input.waveform, input.phi);
-    let p = recording::pattern(&source, w, phi, &input.params, span, input.seed);
+    let p = recording::pattern(&source, w, phi, base, span, input.seed);
     p.with_context(|| format!("breathing {}", input.source))
 }
 
-pub(super) fn simulate_breathing(input: SimulateInput<'_>) -> Result<()> {
-    let p = pattern(&input)?;
-    let sim = simulate_pattern(
-        input.scenario,
-        &input.params,
-        &p,
-        &input.grid,
-        &input.solver,
-    )
-    .with_context(|| format!("scenario {}", input.scenario))?;
+/// `simulate --breathing regular|variable|FILE` of `base`, a scenario of model `M` with its
+/// values set.
+pub(super) fn simulate_breathing<M: Breathable<N>, const N: usize>(
+    input: SimulateInput<'_>,
+    base: &M,
+) -> Result<()> {
+    let p = pattern(&input, base)?;
+    let sim = recording::simulate_pattern(base, &p, &input.grid, &input.solver)
+        .with_context(|| format!("scenario {}", input.scenario))?;
+    let dt = match input.grid[..] {
+        [a, b, ..] => b - a,
+        _ => 1.0,
+    };
     if let Some(path) = input.csv {
-        let dt = match input.grid[..] {
-            [a, b, ..] => b - a,
-            _ => 1.0,
-        };
-        write_atomic(path, series_csv(input.scenario, &sim, dt).as_bytes())
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        write_atomic(
+            path,
+            series_csv::<M, N>(input.scenario, &sim, dt).as_bytes(),
+        )
+        .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let Some(path) = input.recording {
-        let text = recording_csv(&sim, input.noise, input.seed)?;
+        let text = recording_text(&sim.t, &sim.recorded::<M>()?, input.noise, input.seed)?;
         write_atomic(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -318,59 +357,86 @@ pub(super) fn simulate_breathing(input: SimulateInput<'_>) -> Result<()> {
         write_atomic(path, s.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
-    let breaths = breath_summaries(&p, &sim);
+    let breaths = breath_summaries(&p, &sim.t, &sim.column::<M>("VA").unwrap_or_default());
     if input.json {
-        let mut solver = super::common::stats_json(&sim.stats);
-        super::common::set(&mut solver, "model_start", json!(sim.start));
-        let v = json!({
-            "scenario": input.scenario.name(),
-            "frc_ml": sim.frc_ml,
-            "waveform": p.waveform(),
-            "inspiratory_fraction": p.phi(),
-            "breaths": breaths,
-            "solver": solver,
-        });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        print_simulation_json::<M, N>(&input, &p, &sim, &breaths)
     } else {
-        println!(
-            "{} breathing {} ({} waveform, φ = {}): FRC {:.3} ml; {} breaths; {} steps",
-            input.scenario.name(),
-            input.source,
-            p.waveform(),
-            p.phi(),
-            sim.frc_ml,
-            p.breaths(),
-            sim.stats.steps
-        );
-        println!("  breath   onset (s)  duration  amplitude   V_T (ml)  EELV (ml)");
-        for b in &breaths {
-            println!(
-                "  {:>6} {:>11.4} {:>9.4} {:>10.4} {:>10.4} {:>10.4}",
-                b["index"],
-                b["onset"].as_f64().unwrap_or(f64::NAN),
-                b["duration"].as_f64().unwrap_or(f64::NAN),
-                b["amplitude"].as_f64().unwrap_or(f64::NAN),
-                b["tidal_volume_ml"].as_f64().unwrap_or(f64::NAN),
-                b["eelv_ml"].as_f64().unwrap_or(f64::NAN)
-            );
-        }
+        print_simulation::<M, N>(&input, &p, &sim, &breaths);
+        Ok(())
     }
+}
+
+fn print_simulation_json<M: Catalogued<N>, const N: usize>(
+    input: &SimulateInput<'_>,
+    p: &Pattern,
+    sim: &PatternSimulation<N>,
+    breaths: &[Value],
+) -> Result<()> {
+    let mut solver = super::common::stats_json(&sim.stats);
+    super::common::set(&mut solver, "model_start", json!(sim.start));
+    let mut v = json!({
+        "scenario": input.scenario,
+        "frc_ml": sim.frc_ml,
+        "waveform": p.waveform(),
+        "inspiratory_fraction": p.phi(),
+        "breaths": breaths,
+        "solver": solver,
+    });
+    if M::NAME != "lung" {
+        super::common::set(&mut v, "model", json!(M::NAME));
+    }
+    println!("{}", serde_json::to_string_pretty(&v)?);
     Ok(())
 }
 
-/// Per breath of the pattern inside the output grid: onset, duration, amplitude, V_T, EELV.
-fn breath_summaries(p: &Pattern, sim: &PatternSimulation) -> Vec<Value> {
+fn print_simulation<M: Catalogued<N>, const N: usize>(
+    input: &SimulateInput<'_>,
+    p: &Pattern,
+    sim: &PatternSimulation<N>,
+    breaths: &[Value],
+) {
+    let model = match M::NAME {
+        "lung" => String::new(),
+        name => format!("{name} "),
+    };
+    println!(
+        "{model}{} breathing {} ({} waveform, φ = {}): FRC {:.3} ml; {} breaths; {} steps",
+        input.scenario,
+        input.source,
+        p.waveform(),
+        p.phi(),
+        sim.frc_ml,
+        p.breaths(),
+        sim.stats.steps
+    );
+    println!("  breath   onset (s)  duration  amplitude   V_T (ml)  EELV (ml)");
+    for b in breaths {
+        println!(
+            "  {:>6} {:>11.4} {:>9.4} {:>10.4} {:>10.4} {:>10.4}",
+            b["index"],
+            b["onset"].as_f64().unwrap_or(f64::NAN),
+            b["duration"].as_f64().unwrap_or(f64::NAN),
+            b["amplitude"].as_f64().unwrap_or(f64::NAN),
+            b["tidal_volume_ml"].as_f64().unwrap_or(f64::NAN),
+            b["eelv_ml"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+}
+
+/// Per breath of the pattern inside the output times `t`: onset, duration, amplitude, V_T and
+/// EELV from the alveolar volume `va`.
+fn breath_summaries(p: &Pattern, t: &[f64], va: &[f64]) -> Vec<Value> {
     let mut out = Vec::new();
     for (i, (w, a)) in p.onsets().windows(2).zip(p.amplitudes()).enumerate() {
         let &[w0, w1] = w else { continue };
-        let va: Vec<f64> = (sim.t.iter().zip(&sim.outputs))
+        let inside: Vec<f64> = (t.iter().zip(va))
             .filter(|(t, _)| **t >= w0 && **t < w1)
-            .map(|(_, o)| o.va)
+            .map(|(_, v)| *v)
             .collect();
-        if va.len() < 3 || w0 < sim.t.first().copied().unwrap_or(0.0) {
+        if inside.len() < 3 || w0 < t.first().copied().unwrap_or(0.0) {
             continue;
         }
-        let (lo, hi) = va
+        let (lo, hi) = inside
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
                 (l.min(*v), h.max(*v))
@@ -383,38 +449,43 @@ fn breath_summaries(p: &Pattern, sim: &PatternSimulation) -> Vec<Value> {
     out
 }
 
-/// The full series, as `simulate --csv` writes it, with the volume relative to FRC.
-fn series_csv(scenario: Scenario, sim: &PatternSimulation, dt: f64) -> String {
-    let mut s = String::from(super::output::SERIES_HEADER);
-    for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.outputs) {
+/// The full series, as `simulate --csv` writes them: the states, the model's series and the
+/// volume relative to FRC.
+fn series_csv<M: Catalogued<N>, const N: usize>(
+    scenario: &str,
+    sim: &PatternSimulation<N>,
+    dt: f64,
+) -> String {
+    let mut s = format!(
+        "scenario,t,{},{},volume\n",
+        M::STATE_NAMES.join(","),
+        M::SERIES.join(",")
+    );
+    let at_va = M::SERIES.iter().position(|n| *n == "VA");
+    for ((t, y), o) in sim.t.iter().zip(&sim.states).zip(&sim.series) {
         let t = super::output::grid_time(*t, dt);
-        super::output::series_row(&mut s, scenario, &t, y, o, sim.frc_ml);
+        let volume = at_va
+            .and_then(|k| o.get(k))
+            .map_or(f64::NAN, |va| va - sim.frc_ml);
+        let cells: Vec<String> = (y.iter().chain(o).chain([&volume]))
+            .map(f64::to_string)
+            .collect();
+        let _ = writeln!(s, "{scenario},{t},{}", cells.join(","));
     }
     s
 }
 
-/// A recording (`t,flow,ppl,volume`) with additive noise of `level` × max |series|.
-fn recording_csv(sim: &PatternSimulation, level: f64, seed: u64) -> Result<String> {
-    recording_text(&sim.t, &sim.states, &sim.outputs, sim.frc_ml, level, seed)
-}
-
-/// A recording's CSV (t, flow, ppl, volume relative to `frc`) of simulated states and outputs,
-/// with additive noise of `level` × each series' max |value| from stream 2 of `seed`.
+/// A recording's CSV (`t` and the recorded signals, named as files name them) with additive
+/// noise of `level` × each signal's max |value| from stream 2 of `seed`.
 pub(super) fn recording_text(
     t: &[f64],
-    states: &[[f64; 4]],
-    outputs: &[neolung::models::lung::model::Algebraic<f64>],
-    frc: f64,
+    signals: &[(&str, Vec<f64>)],
     level: f64,
     seed: u64,
 ) -> Result<String> {
     let clean = neolung::fit::Observations {
         t: t.to_vec(),
-        y: vec![
-            states.iter().map(|y| y[0]).collect(),
-            outputs.iter().map(|o| o.ppl).collect(),
-            outputs.iter().map(|o| o.va - frc).collect(),
-        ],
+        y: signals.iter().map(|(_, v)| v.clone()).collect(),
     };
     let noisy = neolung::fit::add_noise(
         &clean,
@@ -422,17 +493,13 @@ pub(super) fn recording_text(
         neolung::fit::Noise::Additive,
         &mut neolung::fit::rng(seed, 2),
     )?;
-    let mut s = String::from("t,flow,ppl,volume\n");
+    let names: Vec<&str> = signals.iter().map(|(n, _)| *n).collect();
+    let mut s = format!("t,{}\n", names.join(","));
     for (i, t) in noisy.t.iter().enumerate() {
-        let at = |k: usize| {
-            noisy
-                .y
-                .get(k)
-                .and_then(|v| v.get(i))
-                .copied()
-                .unwrap_or(f64::NAN)
-        };
-        let _ = writeln!(s, "{t},{},{},{}", at(0), at(1), at(2));
+        let cells: Vec<String> = (noisy.y.iter())
+            .map(|v| v.get(i).copied().unwrap_or(f64::NAN).to_string())
+            .collect();
+        let _ = writeln!(s, "{t},{}", cells.join(","));
     }
     Ok(s)
 }

@@ -11,7 +11,7 @@ use neolung::fit::profile::{Profile, ProfileOptions};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, Observations, fit, rng};
 use neolung::fsutil::write_atomic;
 use neolung::models::lung::LungModel;
-use neolung::models::lung::fitting::{indices, pseudo_data_with};
+use neolung::models::lung::fitting::{indices, lung_observations, pseudo_data_with};
 use neolung::models::lung::params::{MU_EST, ParamId};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::study::{self, FitRecord, StudyConfig};
@@ -226,7 +226,7 @@ fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {
     let noise = parse_noise_kind(&a.noise_kind)?;
     let level = noise_level(a, ctx, &file_fit)?;
     let base = ctx.params(scenario, &a.set)?;
-    let mut model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
+    let model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
     spec.method = neolung::fit::Solver::from_name(&a.solver)?;
     spec.solver = neolung::ode::Options {
@@ -249,14 +249,14 @@ fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {
     if a.data.is_some() {
         spec.truth_known = false;
     }
-    if data.volume.is_some() {
-        // A recorded volume is fitted as the model's volume relative to FRC.
-        model = model.with_relative_volume();
-    }
+    let file =
+        (a.data.as_ref()).map_or_else(|| "the pseudo-data".into(), |p| p.display().to_string());
+    let (model, observed) = lung_observations(model, &data, &file)?;
+    note_unused(&file, &observed.unused);
     spec.start = start_values(a, ctx, &file_fit, &base, &fitted, &spec.truth, &mut g)?;
     spec.set_bounds_from_start();
     apply_file_bounds(&file_fit, &fitted, &mut spec)?;
-    let obs = data.observations();
+    let obs = observed.observations;
     let r = fit(&model, &spec, &obs)?;
     let profiles = lung_profiles(a, profile, (&model, &spec, &obs, &r), &fitted)?;
     let header = FitHeader {
@@ -465,7 +465,7 @@ fn print_fit(r: &FitResult, h: &FitHeader, profiles: Option<&[Profile]>, json: b
     Ok(())
 }
 
-/// `fit --breathing detect|FILE`: the window only where typed (else the whole recording).
+/// `fit --breathing detect|FILE` of the lung.
 #[allow(clippy::too_many_arguments)]
 fn fit_breathing(
     a: &FitArgs,
@@ -477,22 +477,52 @@ fn fit_breathing(
     method: neolung::fit::Solver,
     profile: bool,
 ) -> Result<()> {
+    let typed = Typed {
+        window: ctx.typed("window"),
+        params: ctx.typed("params"),
+    };
+    let input = breathing_input(
+        a,
+        scenario.name(),
+        typed,
+        (jacobian, solver, method),
+        profile,
+    )?;
+    let published = neolung::models::lung::simulation::InitialPel::Published;
+    super::breathing::fit_breathing(input, &LungModel::resolve(scenario, &base, published)?)
+}
+
+/// Which of `fit --breathing`'s options were typed.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Typed {
+    pub window: bool,
+    pub params: bool,
+}
+
+/// What `fit --breathing detect|FILE` was given: the window only where typed (else the whole
+/// recording), the parameters only where typed (else the model's defaults).
+pub(super) fn breathing_input<'a>(
+    a: &'a FitArgs,
+    scenario: &'a str,
+    typed: Typed,
+    (jacobian, solver, method): (JacobianKind, neolung::ode::Options, neolung::fit::Solver),
+    profile: bool,
+) -> Result<super::breathing::FitInput<'a>> {
     if !(a.warmup.is_finite() && (0.0..=20.0).contains(&a.warmup)) {
         bail!("--warmup {} must lie in 0 … 20 breaths", a.warmup);
     }
     let (waveform, phi) = super::breathing::waveform(&a.waveform, a.inspiratory_fraction)?;
-    let window = match ctx.typed("window") {
+    let window = match typed.window {
         true => Some(parse_window(&a.window)?),
         false => None,
     };
-    super::breathing::fit_breathing(super::breathing::FitInput {
+    Ok(super::breathing::FitInput {
         scenario,
-        base,
         source: &a.breathing,
         waveform,
         phi,
         warmup: a.warmup,
-        params: ctx.typed("params").then_some(a.params.as_str()),
+        params: typed.params.then_some(a.params.as_str()),
         data: a.data.as_deref(),
         window,
         jacobian,
@@ -903,4 +933,14 @@ pub(super) fn finish_study(res: &study::StudyResult, out: Option<&Path>, json: b
         );
     }
     Ok(())
+}
+
+/// Says which recorded signals the model does not observe (and so does not fit).
+pub(super) fn note_unused(file: &str, unused: &[&str]) {
+    if !unused.is_empty() {
+        eprintln!(
+            "note: {file}: not observed by this model, not fitted: {}",
+            unused.join(", ")
+        );
+    }
 }

@@ -17,8 +17,10 @@ use neolung::fit::profile::ProfileOptions;
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, morris, sobol};
 use neolung::ident::Analysis;
+use neolung::model::{Dispatch, StateCount};
 use neolung::models::analysis::{self, Bounds, FitData, Start};
 use neolung::models::bounds;
+use neolung::models::breathed::Breathable;
 use neolung::models::breaths::UNITS;
 use neolung::models::catalogue::{Catalogued, Simulation, simulate};
 use neolung::models::foster::Foster;
@@ -57,15 +59,17 @@ macro_rules! with_model {
     };
 }
 
+/// Whether option `id` was typed on the command line.
+fn typed(given: Option<&ArgMatches>, id: &str) -> bool {
+    given.is_some_and(|m| {
+        m.try_contains_id(id).unwrap_or(false)
+            && m.value_source(id) == Some(ValueSource::CommandLine)
+    })
+}
+
 /// Refuses the lung-only options typed on the command line.
 pub(super) fn lung_only(given: Option<&ArgMatches>, ids: &[&str], model: &str) -> Result<()> {
-    let typed = |id: &str| {
-        given.is_some_and(|m| {
-            m.try_contains_id(id).unwrap_or(false)
-                && m.value_source(id) == Some(ValueSource::CommandLine)
-        })
-    };
-    if let Some(id) = ids.iter().find(|id| typed(id)) {
+    if let Some(id) = ids.iter().find(|id| typed(given, id)) {
         bail!(
             "--{} applies to --model lung only, not to {model}",
             id.replace('_', "-")
@@ -137,8 +141,18 @@ fn one_scenario<M: Catalogued<N>, const N: usize>(
 pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
     let outputs = [&a.csv, &a.recording, &a.breaths_out];
     refuse_existing(outputs.into_iter().flatten().map(|p| p.as_path()), a.force)?;
-    let lung = [
-        "breathing",
+    lung_only(given, &["config"], &a.model)?;
+    let pel = initial_pel(given, &a.initial_pel, &a.model)?;
+    if let Some(source) = a.breathing.as_deref() {
+        if pel.is_some() {
+            bail!("--initial-pel: a breathing pattern starts at the static balance");
+        }
+        return with_model!(
+            m,
+            simulate_breathing_with(a, source, &tolerance_options(&a.tol)?)
+        );
+    }
+    let breathing = [
         "waveform",
         "inspiratory_fraction",
         "period_cv",
@@ -148,10 +162,15 @@ pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches
         "noise",
         "breaths_out",
         "seed",
-        "config",
     ];
-    lung_only(given, &lung, &a.model)?;
-    let pel = initial_pel(given, &a.initial_pel, &a.model)?;
+    if let Some(id) = breathing.iter().find(|id| typed(given, id)) {
+        bail!(
+            "--{} applies to --breathing regular|variable|FILE (or to --model lung), not to the \
+             regular drive of {}",
+            id.replace('_', "-"),
+            a.model
+        );
+    }
     cmd_simulate(m, a, &tolerance_options(&a.tol)?, pel)
 }
 
@@ -182,17 +201,25 @@ pub(super) fn run_fit(
     given: Option<&ArgMatches>,
     profile: bool,
 ) -> Result<()> {
-    let lung = [
-        "problem",
+    lung_only(given, &["problem", "config"], &a.model)?;
+    if a.breathing.trim() != "regular" {
+        return with_model!(m, fit_breathing_with(a, given, profile));
+    }
+    let breathing = [
         "window",
         "solver",
-        "breathing",
         "waveform",
         "inspiratory_fraction",
         "warmup",
-        "config",
     ];
-    lung_only(given, &lung, &a.model)?;
+    if let Some(id) = breathing.iter().find(|id| typed(given, id)) {
+        bail!(
+            "--{} applies to --breathing detect|FILE (or to --model lung), not to a regular fit \
+             of {}",
+            id.replace('_', "-"),
+            a.model
+        );
+    }
     cmd_fit(m, a, given, &tolerance_options(&a.tol)?, profile)
 }
 
@@ -250,6 +277,32 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(
         }
     }
     Ok(())
+}
+
+/// `simulate --model NAME --breathing SOURCE`: one scenario breathing a pattern.
+fn simulate_breathing_with<M: Breathable<N>, const N: usize>(
+    a: &SimulateArgs,
+    source: &str,
+    opts: &Options,
+) -> Result<()> {
+    let s = one_scenario::<M, N>(a.scenario.as_deref())?;
+    let model: M = instance(s, &a.set, None)?;
+    if !(a.noise.is_finite() && (0.0..1.0).contains(&a.noise)) {
+        bail!("--noise {} must lie in [0, 1)", a.noise);
+    }
+    let grid = output_grid(a.t_end, a.dt_out)?;
+    let input = super::simulate::breathing_input(a, s.name, source, grid, opts.clone())?;
+    super::breathing::simulate_breathing(input, &model)
+}
+
+/// 0, dt, 2 dt, … up to `end`, as the lung's simulation grids them.
+fn output_grid(end: f64, dt: f64) -> Result<Vec<f64>> {
+    let cfg = neolung::models::lung::simulation::SimConfig {
+        t_end: end,
+        dt_out: dt,
+        ..Default::default()
+    };
+    Ok(cfg.grid()?)
 }
 
 fn series_csv<M: Catalogued<N>, const N: usize>(
@@ -464,6 +517,31 @@ pub(super) fn cmd_fit(
     }
     let pel = initial_pel(given, &a.initial_pel, &a.model)?;
     with_model!(m, fit_with(a, opts, profile, pel))
+}
+
+/// `fit --model NAME --breathing detect|FILE`: the breath-by-breath fit of a recording.
+fn fit_breathing_with<M: Breathable<N>, const N: usize>(
+    a: &FitArgs,
+    given: Option<&ArgMatches>,
+    profile: bool,
+) -> Result<()>
+where
+    StateCount<N>: Dispatch,
+{
+    let s = one_scenario::<M, N>(a.scenario.as_deref())?;
+    let model: M = instance(s, &a.set, None)?;
+    let solver = Options {
+        sens_error_control: false,
+        ..tolerance_options(&a.tol)?
+    };
+    let jacobian = super::fit::parse_jacobian(&a.jacobian)?;
+    let method = neolung::fit::Solver::from_name(&a.solver)?;
+    let typed = super::fit::Typed {
+        window: typed(given, "window"),
+        params: typed(given, "params"),
+    };
+    let input = super::fit::breathing_input(a, s.name, typed, (jacobian, solver, method), profile)?;
+    super::breathing::fit_breathing(input, &model)
 }
 
 fn fit_with<M: Catalogued<N>, const N: usize>(

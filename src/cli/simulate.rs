@@ -5,6 +5,7 @@ use super::{breathing, files, output};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
+use neolung::models::lung::LungModel;
 use neolung::models::lung::model::STATE_NAMES;
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::{SimConfig, Simulation, simulate};
@@ -66,8 +67,9 @@ pub(super) struct SimulateArgs {
     /// Times (s, comma-separated) whose breath is a sigh (`--breathing variable`).
     #[arg(long, value_name = "LIST")]
     pub(super) sighs: Option<String>,
-    /// Write a recording (columns t, flow, ppl, volume relative to FRC) to this CSV file: the
-    /// simulated series with `--noise` (one scenario).
+    /// Write a recording to this CSV file: `t` and the signals the model records (the lung and
+    /// foster: flow, ppl and the volume relative to FRC; taa also vrc and vab), with `--noise`
+    /// (one scenario; other models with `--breathing`).
     #[arg(long)]
     pub(super) recording: Option<PathBuf>,
     /// The recording's additive noise, a fraction of each series' max |value|.
@@ -110,28 +112,10 @@ pub(super) fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Resul
         let [s] = scenarios.as_slice() else {
             bail!("--breathing simulates one scenario, not {scenario}");
         };
-        let (waveform, phi) = breathing::waveform(&a.waveform, Some(a.inspiratory_fraction))?;
-        return breathing::simulate_breathing(breathing::SimulateInput {
-            scenario: *s,
-            params: ctx.params(*s, &a.set)?,
-            source,
-            waveform,
-            phi: phi.unwrap_or(0.4),
-            seed: a.seed,
-            variability: neolung::breathing::generate::Variability {
-                period_cv: a.period_cv,
-                amplitude_cv: a.amplitude_cv,
-                sighs_at: breathing::sigh_times(a.sighs.as_deref())?,
-                ..Default::default()
-            },
-            grid: cfg.grid()?,
-            solver: cfg.solver.clone(),
-            csv: a.csv.as_deref(),
-            recording: a.recording.as_deref(),
-            noise: a.noise,
-            breaths_out: a.breaths_out.as_deref(),
-            json: a.json,
-        });
+        let published = neolung::models::lung::simulation::InitialPel::Published;
+        let lung = LungModel::resolve(*s, &ctx.params(*s, &a.set)?, published)?;
+        let input = breathing_input(&a, s.name(), source, cfg.grid()?, cfg.solver.clone())?;
+        return breathing::simulate_breathing(input, &lung);
     }
     if a.recording.is_some() && scenarios.len() != 1 {
         bail!("--recording writes one scenario's recording: name one with --scenario");
@@ -156,7 +140,12 @@ pub(super) fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Resul
     }
     if let (Some(path), [sim]) = (&a.recording, sims.as_slice()) {
         let (t, frc) = (&sim.t, sim.frc.frc_ml);
-        let text = breathing::recording_text(t, &sim.states, &sim.outputs, frc, a.noise, a.seed)?;
+        let signals = [
+            ("flow", sim.states.iter().map(|y| y[0]).collect()),
+            ("ppl", sim.outputs.iter().map(|o| o.ppl).collect()),
+            ("volume", sim.outputs.iter().map(|o| o.va - frc).collect()),
+        ];
+        let text = breathing::recording_text(t, &signals, a.noise, a.seed)?;
         write_atomic(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -174,6 +163,37 @@ pub(super) fn cmd_simulate(a: SimulateArgs, given: Option<&ArgMatches>) -> Resul
         }
     }
     Ok(())
+}
+
+/// What `simulate --breathing SOURCE` of `scenario` was given, on the output grid `grid`.
+pub(super) fn breathing_input<'a>(
+    a: &'a SimulateArgs,
+    scenario: &'a str,
+    source: &'a str,
+    grid: Vec<f64>,
+    solver: neolung::ode::Options,
+) -> Result<breathing::SimulateInput<'a>> {
+    let (waveform, phi) = breathing::waveform(&a.waveform, Some(a.inspiratory_fraction))?;
+    Ok(breathing::SimulateInput {
+        scenario,
+        source,
+        waveform,
+        phi: phi.unwrap_or(0.4),
+        seed: a.seed,
+        variability: neolung::breathing::generate::Variability {
+            period_cv: a.period_cv,
+            amplitude_cv: a.amplitude_cv,
+            sighs_at: breathing::sigh_times(a.sighs.as_deref())?,
+            ..Default::default()
+        },
+        grid,
+        solver,
+        csv: a.csv.as_deref(),
+        recording: a.recording.as_deref(),
+        noise: a.noise,
+        breaths_out: a.breaths_out.as_deref(),
+        json: a.json,
+    })
 }
 
 /// The CSV of `neolung simulate --csv`: one row per scenario and output time.

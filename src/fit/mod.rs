@@ -200,6 +200,18 @@ pub enum FitError {
     /// Sensitivities failed.
     #[error(transparent)]
     Sens(#[from] SensError),
+    /// A recording cannot be fitted as it is.
+    #[error(transparent)]
+    Data(#[from] crate::data::DataError),
+    /// No breaths could be found in a recording's flow.
+    #[error(transparent)]
+    Detect(#[from] crate::breathing::detect::DetectError),
+    /// A breathing pattern's settings are not valid.
+    #[error(transparent)]
+    Breathing(#[from] crate::breathing::BreathingError),
+    /// The breaths found in a recording do not make a pattern.
+    #[error("the breaths found: {0}")]
+    BreathsFound(#[source] crate::breathing::BreathingError),
     /// One condition of a joint fit failed.
     #[error("condition {id}: {source}")]
     Condition {

@@ -192,7 +192,11 @@ impl Failure {
     /// The kind of `error` (a joint fit's failure: the kind of what failed in its condition).
     fn kind_of(error: &FitError) -> FailureKind {
         match error {
-            FitError::Invalid(_) => FailureKind::Invalid,
+            FitError::Invalid(_)
+            | FitError::Data(_)
+            | FitError::Detect(_)
+            | FitError::Breathing(_)
+            | FitError::BreathsFound(_) => FailureKind::Invalid,
             FitError::Lm(_) => FailureKind::Lm,
             FitError::Model(_) => FailureKind::Model,
             FitError::Solve(_) => FailureKind::Solve,

@@ -21,6 +21,7 @@
 pub mod analysis;
 pub mod balance;
 pub mod bounds;
+pub mod breathed;
 pub mod breaths;
 pub mod catalogue;
 pub mod conditions;
@@ -28,6 +29,7 @@ pub mod design;
 pub mod foster;
 pub mod lung;
 pub mod physiology;
+pub mod recording;
 pub mod taa;
 pub mod table;
 #[cfg(test)]

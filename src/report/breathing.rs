@@ -12,11 +12,12 @@ use crate::breathing::Waveform;
 use crate::breathing::generate::{Variability, variable};
 use crate::data::Recording;
 use crate::model::{ParametricModel, solve};
+use crate::models::lung::LungModel;
+use crate::models::lung::fitting::{SHARED, indices};
 use crate::models::lung::params::{ParamId, ParamSet};
-use crate::models::lung::recording::{
-    BreathingOptions, RecordingFit, Source, fit_recording, synthesize,
-};
 use crate::models::lung::scenario::Scenario;
+use crate::models::lung::simulation::InitialPel;
+use crate::models::recording::{self, BreathingOptions, Source, fit_recording, synthesize};
 use crate::ode::Options;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -29,6 +30,15 @@ fn truth() -> (Scenario, ParamSet) {
     let _ = p.set(ParamId::gamma, 0.9 * p.get(ParamId::gamma));
     let _ = p.set(ParamId::dw, 1.1 * p.get(ParamId::dw));
     (s, p)
+}
+
+/// A recording's fit.
+type RecordingFit = recording::RecordingFit<recording::RecordingModel<LungModel, 4>>;
+
+/// The lung of `s` at `p`.
+fn lung(s: Scenario, p: &ParamSet) -> Result<LungModel, ReportError> {
+    LungModel::resolve(s, p, InitialPel::Published)
+        .map_err(|e| ReportError::Other(format!("breathing: {e}")))
 }
 
 /// The inspiratory fraction of the recordings.
@@ -53,15 +63,24 @@ fn recording(w: Waveform, seconds: f64, dt: f64, seed: u64) -> Result<Recording,
         &mut crate::fit::rng(seed, 0),
     )
     .map_err(|e| err(e.to_string()))?;
-    synthesize(s, &p, &pattern, (0.0, seconds), dt, 0.02, true, seed + 100)
-        .map_err(|e| err(e.to_string()))
+    let signals = ["flow", "ppl", "volume"];
+    synthesize(
+        &lung(s, &p)?,
+        &pattern,
+        (0.0, seconds),
+        dt,
+        0.02,
+        &signals,
+        seed + 100,
+    )
+    .map_err(|e| err(e.to_string()))
 }
 
 fn fit(w: Waveform, rec: &Recording) -> Result<(RecordingFit, f64), ReportError> {
     let (s, _) = truth();
     let t = Instant::now();
-    let opts = BreathingOptions::new(Source::detect(), w);
-    let f = fit_recording(s, &s.params(), rec, &opts)
+    let opts = BreathingOptions::new(Source::detect(), w, indices(&SHARED));
+    let f = fit_recording(&lung(s, &s.params())?, rec, &opts)
         .map_err(|e| ReportError::Other(format!("breathing fit: {e}")))?;
     Ok((f, t.elapsed().as_secs_f64()))
 }

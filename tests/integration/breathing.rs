@@ -5,11 +5,16 @@
 use neolung::breathing::generate::{Variability, variable};
 use neolung::breathing::{Pattern, Waveform};
 use neolung::model::{ParametricModel, solve, solve_recorded};
+use neolung::models::breathed::Breathable;
+use neolung::models::catalogue::Catalogued;
+use neolung::models::foster::Foster;
 use neolung::models::lung::LungModel;
+use neolung::models::lung::fitting::{SHARED, indices};
 use neolung::models::lung::params::ParamSet;
-use neolung::models::lung::recording::{BreathingOptions, Source, fit_recording, synthesize};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
+use neolung::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
+use neolung::models::taa::Taa;
 use neolung::ode::Options;
 use neolung::sens::{ad, banded, fd};
 
@@ -164,19 +169,20 @@ fn fits_recover_the_truth_of_variable_breathing() {
             &mut neolung::fit::rng(40 + seed as u64, 0),
         )
         .unwrap();
+        let lung = |p| LungModel::resolve(s, p, InitialPel::Published).unwrap();
+        let signals = ["flow", "ppl", "volume"];
         let rec = synthesize(
-            s,
-            &truth,
+            &lung(&truth),
             &pattern,
             (0.0, 12.0),
             0.01,
             0.02,
-            true,
+            &signals,
             9 + seed as u64,
         )
         .unwrap();
-        let opts = BreathingOptions::new(Source::detect(), w);
-        let fit = fit_recording(s, &s.params(), &rec, &opts).unwrap();
+        let opts = BreathingOptions::new(Source::detect(), w, indices(&SHARED));
+        let fit = fit_recording(&lung(&s.params()), &rec, &opts).unwrap();
         let r = fit.shared_result();
         assert!(r.converged, "{w}: {:?}", r.status);
         assert!((r.sigma - 0.02).abs() < 0.002, "{w}: sigma {}", r.sigma);
@@ -430,4 +436,229 @@ mod cli {
         );
         assert!(!dir.path().join("x.csv").exists());
     }
+
+    /// taa from the command line: a simulated recording of every signal, cut to what
+    /// inductance plethysmography records (flow and the bands), fitted breath by breath.
+    #[test]
+    fn another_model_is_simulated_and_fitted_breath_by_breath() {
+        let dir = tempfile::tempdir().unwrap();
+        let full = dir.path().join("full.csv");
+        let (code, _, err) = neolung(&[
+            "simulate",
+            "--model",
+            "taa",
+            "--scenario",
+            "baseline",
+            "--breathing",
+            "variable",
+            "--t-end",
+            "8",
+            "--noise",
+            "0.01",
+            "--seed",
+            "2",
+            "--recording",
+            full.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let text = std::fs::read_to_string(&full).unwrap();
+        assert!(
+            text.starts_with("t,flow,ppl,vrc,vab,volume\n"),
+            "{}",
+            &text[..40]
+        );
+        let bands: String = (text.lines())
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                format!("{},{},{},{}\n", c[0], c[1], c[3], c[4])
+            })
+            .collect();
+        let rec = dir.path().join("bands.csv");
+        std::fs::write(&rec, bands).unwrap();
+        let fit = |extra: &[&str]| {
+            let mut args = vec![
+                "fit",
+                "--model",
+                "taa",
+                "--scenario",
+                "baseline",
+                "--breathing",
+                "detect",
+                "--data",
+                rec.to_str().unwrap(),
+            ];
+            args.extend_from_slice(extra);
+            neolung(&args)
+        };
+        let (code, out, err) = fit(&["--params", "Apic,Rum,mrc,k", "--json"]);
+        assert_eq!(code, 0, "{err}");
+        let v = json(&out);
+        assert_eq!(
+            (v["model"].as_str(), v["scenario"].as_str()),
+            (Some("taa"), Some("baseline"))
+        );
+        assert_eq!(v["observables"], serde_json::json!(["Vdot", "Vrc", "Vab"]));
+        assert_eq!(v["params"].as_array().unwrap().len(), 4);
+        assert!(v["breathing"]["breaths"].as_array().unwrap().len() >= 5);
+        let (code, _, err) = fit(&[]);
+        assert_ne!(code, 0);
+        assert!(err.contains("model taa has no default parameters"), "{err}");
+        let (code, _, err) = fit(&["--params", "Apic,Amus"]);
+        assert_ne!(code, 0);
+        assert!(
+            err.contains("Amus does not enter a breathing pattern"),
+            "{err}"
+        );
+        let (code, _, err) = neolung(&[
+            "fit",
+            "--model",
+            "foster",
+            "--scenario",
+            "treated-cpap0",
+            "--params",
+            "k",
+            "--waveform",
+            "sine",
+        ]);
+        assert_ne!(code, 0);
+        assert!(err.contains("--waveform applies to --breathing"), "{err}");
+    }
+}
+
+/// Model `M`'s scenario with some values scaled: a truth to recover.
+fn scaled<M: Catalogued<N>, const N: usize>(scenario: &str, factors: &[(&str, f64)]) -> M {
+    let table = M::table();
+    let mut v = table.scenario_values(scenario).unwrap();
+    for (name, f) in factors {
+        v[table.index(name).unwrap()] *= f;
+    }
+    M::at(v).unwrap()
+}
+
+/// foster and taa breathing a variable pattern (through the generic drive): exact sensitivities
+/// with respect to the onsets, amplitudes, φ and two mechanics against central differences at
+/// two steps.
+#[test]
+fn other_models_breathing_sensitivities_match_central_differences() {
+    fn check<M: Breathable<N>, const N: usize>(base: M, mechanics: &[&str], amplitude: f64)
+    where
+        neolung::model::StateCount<N>: neolung::model::Dispatch,
+    {
+        let v = Variability {
+            amplitude,
+            ..Variability::default()
+        };
+        let w = Waveform::ParabolicExponential;
+        let pattern = variable(w, 0.4, (0.0, 4.0), &v, &mut neolung::fit::rng(5, 0)).unwrap();
+        let m = base.recording().breathe(pattern, 3.0);
+        let (_, phi) = M::pattern_of(&m).unwrap();
+        let count = m.parameter_values().len();
+        let mut wrt: Vec<usize> = (phi..count).take(17).collect();
+        wrt.extend(mechanics.iter().map(|n| M::table().index(n).unwrap()));
+        let t = grid(0.5, 4.0, 0.05);
+        let p = m.parameter_values();
+        let exact = ad::sensitivities_at(&m, &p, &wrt, &t, &tight()).unwrap();
+        for step in [1e-5, 1e-6] {
+            let opts = fd::FdOptions {
+                scheme: fd::Scheme::Central,
+                step: Some(step),
+                ..fd::FdOptions::default()
+            };
+            let num = fd::sensitivities(&m, &wrt, &t, &tight(), &opts).unwrap();
+            for k in 0..exact.d.len() {
+                for (j, name) in exact.params.iter().enumerate() {
+                    let scale = exact.d[k].iter().map(|r| r[j].abs()).fold(1e-9, f64::max);
+                    for (i, (e, n)) in exact.d[k].iter().zip(&num.d[k]).enumerate() {
+                        assert!(
+                            (e[j] - n[j]).abs() < 2e-4 * scale,
+                            "{} {name} output {k} t={} step {step}: exact {} fd {}",
+                            M::NAME,
+                            t[i],
+                            e[j],
+                            n[j]
+                        );
+                    }
+                }
+            }
+        }
+    }
+    check(
+        Foster::scenario("deficient-cpap4").unwrap(),
+        &["k", "cF"],
+        1.85,
+    );
+    check(Taa::scenario("baseline").unwrap(), &["Apic", "mrc"], 4.4);
+}
+
+/// A fit of a recording `M` made of the truth `truth` breathing a variable pattern (periods of
+/// CV 15 %, amplitudes of CV 10 %, a start mid-breath, 2 % noise on `signals`), from the
+/// scenario's values: the shared estimates within 3 SE of the truth, σ̂ within 10 % of the noise.
+fn recovers<M: Breathable<N>, const N: usize>(
+    scenario: &str,
+    truth: &[(&str, f64)],
+    shared: &[&str],
+    signals: &[&str],
+) where
+    neolung::model::StateCount<N>: neolung::model::Dispatch,
+{
+    let true_model: M = scaled(scenario, truth);
+    let table = M::table();
+    let amus = true_model.parameter_values()[table.index("Amus").unwrap()];
+    let v = Variability {
+        amplitude: amus,
+        ..Variability::default()
+    };
+    let w = Waveform::Sine;
+    let pattern = variable(w, 0.4, (-0.43, 12.5), &v, &mut neolung::fit::rng(21, 0)).unwrap();
+    let rec = synthesize(&true_model, &pattern, (0.0, 12.0), 0.01, 0.02, signals, 22).unwrap();
+    let positions: Vec<usize> = shared.iter().map(|n| M::fittable(n).unwrap()).collect();
+    let opts = BreathingOptions::new(Source::detect(), w, positions);
+    let base: M = scaled(scenario, &[]);
+    let fit = fit_recording(&base, &rec, &opts).unwrap();
+    assert_eq!(fit.signals, signals);
+    let r = fit.shared_result();
+    assert!(r.converged, "{}: {:?}", M::NAME, r.status);
+    assert!(
+        (r.sigma - 0.02).abs() < 0.002,
+        "{}: sigma {}",
+        M::NAME,
+        r.sigma
+    );
+    let values = true_model.parameter_values();
+    for p in &r.params {
+        let truth = values[table.index(&p.name).unwrap()];
+        let z = (p.estimate - truth) / p.std_error;
+        assert!(
+            z.abs() < 3.0 && p.std_error < 0.2 * truth.abs(),
+            "{} {}: {} vs {truth} (SE {})",
+            M::NAME,
+            p.name,
+            p.estimate,
+            p.std_error
+        );
+    }
+}
+
+/// foster's treated lung under CPAP 6, breath by breath from flow, P_pl and volume: its airway
+/// and compliance mechanics recovered (c_F leaves no trace at CPAP 6, as `design` finds).
+#[test]
+fn foster_fits_recover_the_truth_of_variable_breathing() {
+    recovers::<Foster, 4>(
+        "treated-cpap6",
+        &[("k", 1.1), ("Rum", 0.9), ("nu", 1.1)],
+        &["k", "TLC", "nu", "Rum"],
+        &["flow", "ppl", "volume"],
+    );
+}
+
+/// taa from what respiratory inductance plethysmography records: flow and the rib-cage and
+/// abdominal volumes, no pleural pressure.
+#[test]
+fn taa_fits_recover_the_truth_of_inductance_bands() {
+    recovers::<Taa, 5>(
+        "baseline",
+        &[("Apic", 1.2), ("Rum", 1.1), ("mrc", 0.9)],
+        &["Apic", "Rum", "mrc", "k"],
+        &["flow", "vrc", "vab"],
+    );
 }

@@ -553,10 +553,10 @@ fn bad_models_values_and_options_are_refused_by_name() {
                 "taa",
                 "--scenario",
                 "baseline",
-                "--breathing",
-                "variable",
+                "--noise",
+                "0.02",
             ][..],
-            "--breathing applies to --model lung only",
+            "--noise applies to --breathing regular|variable|FILE",
         ),
         (
             &["fit", "--model", "taa", "--scenario", "baseline"][..],

@@ -10,10 +10,10 @@ use neolung::ident::design::{Block, Criterion, evaluate, scaled_rows};
 use neolung::model::ParametricModel;
 use neolung::models::design::{self, predict, predict_all, study};
 use neolung::models::lung::LungModel;
+use neolung::models::lung::fitting::SHARED;
 use neolung::models::lung::fitting::{indices, pseudo_data};
 use neolung::models::lung::params::ParamId;
 use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
-use neolung::models::lung::recording::SHARED;
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
 use neolung::sens::fd::{self, FdOptions, Scheme};
@@ -22,7 +22,7 @@ use std::path::Path;
 
 fn write_csv(path: &Path, r: &Recording) {
     let mut s = String::from("t,flow,ppl\n");
-    for ((t, f), p) in r.t.iter().zip(&r.vdot).zip(&r.ppl) {
+    for ((t, f), p) in r.t.iter().zip(&r.vdot).zip(r.signal("ppl").unwrap()) {
         writeln!(s, "{t},{f},{p}").unwrap();
     }
     std::fs::write(path, s).unwrap();
@@ -174,7 +174,7 @@ data = "none.csv"
         String::from("observableId\tsimulationConditionId\ttime\tmeasurement\tnoiseParameters\n");
     for (id, file) in [("cpap", "cpap.csv"), ("none", "none.csv")] {
         let r = Recording::read(&dir.path().join(file)).unwrap();
-        for (obs, v) in [("ppl", &r.ppl), ("flow", &r.vdot)] {
+        for (obs, v) in [("ppl", r.signal("ppl").unwrap()), ("flow", &r.vdot[..])] {
             for (t, y) in r.t.iter().zip(v) {
                 writeln!(table, "{obs}\t{id}\t{t}\t{y}\t0.02").unwrap();
             }
@@ -550,7 +550,9 @@ fn bad_problems_and_candidates_are_refused_with_nothing_written() {
 #[test]
 fn a_problem_of_two_breathing_recordings_fits_each_ones_breaths_and_the_shared_mechanics() {
     use neolung::breathing::{Pattern, Waveform};
-    use neolung::models::lung::recording::synthesize;
+    use neolung::models::catalogue::Catalogued;
+    use neolung::models::lung::LungModel;
+    use neolung::models::recording::synthesize;
     let dir = tempfile::tempdir().unwrap();
     let onsets = vec![-0.35, 0.7, 1.75, 2.8, 3.9, 4.95, 6.05];
     for (name, s, seed) in [
@@ -563,7 +565,8 @@ fn a_problem_of_two_breathing_recordings_fits_each_ones_breaths_and_the_shared_m
             .map(|f| f * amus)
             .collect();
         let p = Pattern::new(Waveform::Sine, onsets.clone(), amps, 0.4).unwrap();
-        let rec = synthesize(s, &s.params(), &p, (0.0, 6.0), 0.01, 0.02, false, seed).unwrap();
+        let lung = LungModel::condition(s.name(), s.params().values().to_vec(), None).unwrap();
+        let rec = synthesize(&lung, &p, (0.0, 6.0), 0.01, 0.02, &["flow", "ppl"], seed).unwrap();
         write_csv(&dir.path().join(format!("{name}.csv")), &rec);
     }
     let text = r#"

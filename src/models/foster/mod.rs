@@ -19,6 +19,7 @@
 //! ```
 
 use crate::model::{ModelError, ParametricModel};
+use crate::models::breathed::Driven;
 use crate::models::lung::model::{self as circuit, FrcError, ModelParams, N_STATES, VC_INITIAL_ML};
 use crate::models::lung::params::{N_PARAMS, PARAMS, ParamId};
 use crate::models::table::{ParamInfo, Role, ScenarioDef, Table};
@@ -199,6 +200,21 @@ impl Foster {
         }
     }
 
+    /// The same model starting at its static balance (the default).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::foster::Foster;
+    /// let m = Foster::scenario("treated-cpap0").unwrap().with_initial_pel(Some(2.0)).unwrap();
+    /// assert_eq!(m.without_initial_pel().initial_pel(), None);
+    /// ```
+    pub fn without_initial_pel(self) -> Foster {
+        Foster {
+            initial_pel: None,
+            ..self
+        }
+    }
+
     /// The table values.
     ///
     /// ```
@@ -364,6 +380,30 @@ impl ParametricModel<N_STATES> for Foster {
         y: &[D; N_STATES],
     ) -> Result<Vec<D>, ModelError> {
         let pmus = circuit::muscle_pressure(&c.circuit, t);
+        self.observables_with(c, pmus, t, y)
+    }
+}
+
+impl crate::models::breathed::Driven<N_STATES> for Foster {
+    #[inline(always)]
+    fn rhs_with<D: Scalar>(
+        &self,
+        c: &FosterConstants<D>,
+        pmus: D,
+        _t: f64,
+        y: &[D; N_STATES],
+        _side: Side,
+    ) -> Result<[D; N_STATES], RhsError> {
+        circuit::rhs_given_pmus(&c.circuit, pmus, y, Some(false)).map_err(rhs_error)
+    }
+
+    fn observables_with<D: Scalar>(
+        &self,
+        c: &FosterConstants<D>,
+        pmus: D,
+        _t: f64,
+        y: &[D; N_STATES],
+    ) -> Result<Vec<D>, ModelError> {
         let (_, alg) = circuit::evaluate_given_pmus(&c.circuit, pmus, y)
             .map_err(|e| ModelError::Domain(e.to_string()))?;
         let mut out = vec![y[0], alg.ppl];
@@ -374,6 +414,18 @@ impl ParametricModel<N_STATES> for Foster {
             out.push(alg.va - c.frc);
         }
         Ok(out)
+    }
+
+    fn series_with(
+        &self,
+        c: &FosterConstants<f64>,
+        pmus: f64,
+        _t: f64,
+        y: &[f64; N_STATES],
+    ) -> Result<Vec<f64>, ModelError> {
+        let (_, a) = circuit::evaluate_given_pmus(&c.circuit, pmus, y)
+            .map_err(|e| ModelError::Domain(e.to_string()))?;
+        Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
     }
 }
 
@@ -429,10 +481,8 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Foster {
         t: f64,
         y: &[f64; N_STATES],
     ) -> Result<Vec<f64>, ModelError> {
-        let c = &c.circuit;
-        let (_, a) = circuit::evaluate_given_pmus(c, circuit::muscle_pressure(c, t), y)
-            .map_err(|e| ModelError::Domain(e.to_string()))?;
-        Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
+        let pmus = circuit::muscle_pressure(&c.circuit, t);
+        self.series_with(c, pmus, t, y)
     }
 
     fn balance(&self) -> Result<(f64, f64), ModelError> {

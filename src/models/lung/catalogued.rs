@@ -1,9 +1,9 @@
 //! The seed lung through the one model door ([`Catalogued`]): its table and scenarios, its
 //! conditions starting at the published P_el(0) (the default), the static balance or a value.
 
+use super::fitting::SHARED;
 use super::model::{self, ModelParams, STATE_NAMES};
 use super::params::{PARAMS, ParamId, ParamSet};
-use super::recording::SHARED;
 use super::scenario::{SCENARIOS, Scenario};
 use super::simulation::InitialPel;
 use super::{LungConstants, LungModel};
@@ -99,8 +99,7 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
         t: f64,
         y: &[f64; model::N_STATES],
     ) -> Result<Vec<f64>, ModelError> {
-        let (_, a) = model::evaluate_given_pmus(&c.model, c.pmus(t), y).map_err(domain)?;
-        Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
+        series_given(c, c.pmus(t), y)
     }
 
     fn balance(&self) -> Result<(f64, f64), ModelError> {
@@ -131,4 +130,40 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
             })
             .collect()
     }
+}
+
+impl crate::models::breathed::Breathable<{ model::N_STATES }> for LungModel {
+    type Breathing = LungModel;
+
+    fn breathe(self, pattern: crate::breathing::Pattern, warmup: f64) -> LungModel {
+        self.with_breathing(pattern, warmup)
+    }
+
+    fn pattern_of(m: &LungModel) -> Option<(&crate::models::breathed::Breathing, usize)> {
+        m.breathing().map(|b| (b, super::PHI_INDEX))
+    }
+
+    fn starting_by(m: LungModel, t: f64) -> LungModel {
+        m.starting_by(t)
+    }
+
+    fn breathing_series(
+        _m: &LungModel,
+        c: &LungConstants<f64>,
+        pmus: f64,
+        _t: f64,
+        y: &[f64; model::N_STATES],
+    ) -> Result<Vec<f64>, ModelError> {
+        series_given(c, pmus, y)
+    }
+}
+
+/// The series at muscle pressure `pmus`.
+fn series_given(
+    c: &LungConstants<f64>,
+    pmus: f64,
+    y: &[f64; model::N_STATES],
+) -> Result<Vec<f64>, ModelError> {
+    let (_, a) = model::evaluate_given_pmus(&c.model, pmus, y).map_err(domain)?;
+    Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
 }

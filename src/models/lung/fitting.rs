@@ -6,8 +6,9 @@ use super::params::{ParamId, ParamSet};
 use super::scenario::Scenario;
 use super::simulation::{InitialPel, SimConfig};
 use super::{ANALYSIS_WINDOW, LungModel};
-use crate::data::Recording;
+use crate::data::{DataError, Observed, Recording};
 use crate::fit::{self, FitError, Noise};
+use crate::models::catalogue::Catalogued;
 use rand_chacha::ChaCha8Rng;
 
 /// The positions of table parameters in the lung model's parameter vector.
@@ -80,5 +81,50 @@ pub fn pseudo_data_with(
         .analysis_grid()
         .map_err(|e| FitError::Invalid(e.to_string()))?;
     let obs = fit::pseudo_data(&m, &grid, ANALYSIS_WINDOW, level, noise, &cfg.solver, rng)?;
-    Ok(Recording::from_observations(obs))
+    Ok(Recording::from_observations(obs, &["flow", "ppl"]))
+}
+
+/// The shared mechanics a breath-by-breath or joint fit of the lung fits by default: μ_est
+/// without A_mus (the amplitudes are per breath).
+///
+/// ```
+/// use neolung::models::lung::fitting::SHARED;
+/// assert_eq!(SHARED.map(|p| p.name()), ["gamma", "k", "Rum", "Rumult", "dw"]);
+/// ```
+pub const SHARED: [ParamId; 5] = [
+    ParamId::gamma,
+    ParamId::k,
+    ParamId::Rum,
+    ParamId::Rumult,
+    ParamId::dw,
+];
+
+/// A recording's signals as the lung fits them: flow and P_pl (required) and, where recorded,
+/// the volume relative to FRC, which `model` then observes too. The signals the lung does not
+/// observe are in [`Observed::unused`], for the caller to report; `file` names the recording.
+///
+/// ```
+/// use neolung::data::Recording;
+/// use neolung::model::ParametricModel;
+/// use neolung::models::lung::LungModel;
+/// use neolung::models::lung::fitting::lung_observations;
+/// use neolung::models::lung::params::ParamSet;
+/// let r = Recording::parse("r.csv", "t,flow,ppl,volume,vrc\n2,1,-3,4,5\n").unwrap();
+/// let (m, o) = lung_observations(LungModel::new(&ParamSet::nominal(), 1.0), &r, "r.csv").unwrap();
+/// assert_eq!((m.observable_names().len(), o.unused.clone()), (3, vec!["vrc"]));
+/// let flow_only = Recording::parse("r.csv", "t,flow,vab\n2,1,4\n").unwrap();
+/// assert!(lung_observations(m, &flow_only, "r.csv").is_err()); // no P_pl
+/// ```
+pub fn lung_observations(
+    model: LungModel,
+    rec: &Recording,
+    file: &str,
+) -> Result<(LungModel, Observed), DataError> {
+    let observed = rec.observed_by(file, LungModel::RECORDABLE, &["ppl"])?;
+    // A recorded volume is fitted as the model's volume relative to FRC.
+    let model = match observed.keep.len() {
+        3 => model.with_relative_volume(),
+        _ => model,
+    };
+    Ok((model, observed))
 }

@@ -8,6 +8,7 @@ use super::scenario::Scenario;
 use super::simulation::{InitialPel, SimulationError};
 use crate::breathing::{Drive, Pattern};
 use crate::model::{ModelError, ParametricModel};
+use crate::models::breathed::Breathing;
 use crate::ode::{RhsError, Side, TimeTerms};
 use crate::scalar::Scalar;
 use std::fmt;
@@ -46,68 +47,6 @@ pub struct LungModel {
     relative_volume: bool,
     /// A breathing pattern in place of the regular sine.
     breathing: Option<Breathing>,
-}
-
-/// A breathing pattern as part of the lung model ([`LungModel::with_breathing`]): the pattern's values are parameters
-/// (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}` after `Pel0`), the model starts from the static
-/// balance at `start`, breathing like the first breath until its onset.
-///
-/// An onset parameter is the onset's time after its *anchor*, one second before the pattern's
-/// own onset (so its value is 1 s at the pattern, and positive): relative sensitivities and
-/// fitted steps are then those of a time in seconds wherever the recording's clock starts.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Breathing {
-    pattern: Pattern,
-    anchors: Vec<f64>,
-    start: f64,
-}
-
-impl Breathing {
-    /// The pattern at its own values.
-    ///
-    /// ```
-    /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::models::lung::LungModel;
-    /// use neolung::models::lung::params::ParamSet;
-    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
-    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
-    /// let b = m.breathing().unwrap();
-    /// assert_eq!(b.pattern().breaths(), 2);
-    /// ```
-    pub fn pattern(&self) -> &Pattern {
-        &self.pattern
-    }
-
-    /// Onset `i` (s) of an onset parameter's value.
-    ///
-    /// ```
-    /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::models::lung::LungModel;
-    /// use neolung::models::lung::params::ParamSet;
-    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
-    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
-    /// let b = m.breathing().unwrap();
-    /// assert_eq!(b.onset_of(1, 1.0), 1.0); // the pattern's own onset
-    /// assert_eq!(b.onset_of(1, 1.25), 1.25);
-    /// ```
-    pub fn onset_of(&self, i: usize, value: f64) -> f64 {
-        self.anchors.get(i).map_or(f64::NAN, |a| a + value)
-    }
-
-    /// The model's start time (s).
-    ///
-    /// ```
-    /// use neolung::breathing::{Pattern, Waveform};
-    /// use neolung::models::lung::LungModel;
-    /// use neolung::models::lung::params::ParamSet;
-    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
-    /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
-    /// let b = m.breathing().unwrap();
-    /// assert_eq!(b.start(), -3.0);
-    /// ```
-    pub fn start(&self) -> f64 {
-        self.start
-    }
 }
 
 /// The position of the inspiratory fraction φ in a breathing model's parameter vector.
@@ -239,16 +178,8 @@ impl LungModel {
     /// assert_eq!(m.parameter_values()[28], 1.0); // onset0, 1 s after its anchor
     /// ```
     pub fn with_breathing(self, pattern: Pattern, warmup: f64) -> Self {
-        let onsets = pattern.onsets();
-        let first = onsets.first().copied().unwrap_or(0.0);
-        let start = first - warmup.max(0.0) * pattern.duration(0).unwrap_or(1.0);
-        let anchors = onsets.iter().map(|t| t - 1.0).collect();
         LungModel {
-            breathing: Some(Breathing {
-                pattern,
-                anchors,
-                start,
-            }),
+            breathing: Some(Breathing::new(pattern, warmup)),
             ..self
         }
     }
@@ -265,11 +196,11 @@ impl LungModel {
     /// let m = LungModel::new(&ParamSet::nominal(), 1.0).with_breathing(p, 3.0);
     /// assert_eq!((m.start_time(), m.clone().starting_by(0.0).start_time()), (7.0, 0.0));
     /// ```
-    pub fn starting_by(mut self, t: f64) -> Self {
-        if let Some(b) = &mut self.breathing {
-            b.start = b.start.min(t);
+    pub fn starting_by(self, t: f64) -> Self {
+        LungModel {
+            breathing: self.breathing.map(|b| b.starting_by(t)),
+            ..self
         }
-        self
     }
 
     /// The breathing pattern, where one is set.
@@ -305,34 +236,19 @@ impl LungModel {
     /// assert_eq!(m.amplitude_index(0), 28 + 5);
     /// ```
     pub fn amplitude_index(&self, i: usize) -> usize {
-        let onsets = self.breathing.as_ref().map_or(0, |b| b.anchors.len());
-        PHI_INDEX + 1 + onsets + i
+        let first = self.breathing.as_ref().map_or(1, |b| b.amplitude_offset(0));
+        PHI_INDEX + first + i
     }
 
     /// The breathing constants of parameter vector `p` (from position [`PHI_INDEX`]), checked.
     fn drive<D: Scalar>(&self, b: &Breathing, p: &[D]) -> Result<Drive<D>, ModelError> {
-        let n = b.pattern.breaths();
-        let count = PHI_INDEX + 1 + (n + 1) + n;
-        if p.len() != count {
-            return Err(ModelError::ParameterCount {
-                expected: count,
+        match p.get(PHI_INDEX..) {
+            Some(pattern) if pattern.len() == b.count() => b.drive(pattern),
+            _ => Err(ModelError::ParameterCount {
+                expected: PHI_INDEX + b.count(),
                 got: p.len(),
-            });
+            }),
         }
-        let at = |i: usize| p.get(i).copied().unwrap_or(D::from(f64::NAN));
-        let phi = at(PHI_INDEX);
-        let onsets: Vec<D> = (b.anchors.iter().enumerate())
-            .map(|(i, &anchor)| at(self.onset_index(i)) + anchor)
-            .collect();
-        let amps: Vec<D> = (0..n).map(|i| at(self.amplitude_index(i))).collect();
-        Pattern::new(
-            b.pattern.waveform(),
-            onsets.iter().map(|v| v.re()).collect(),
-            amps.iter().map(|v| v.re()).collect(),
-            phi.re(),
-        )
-        .map_err(|e| ModelError::Domain(format!("breathing pattern: {e}")))?;
-        Ok(Drive::new(b.pattern.waveform(), onsets, amps, phi))
     }
 
     /// The same model observing the alveolar volume V_A (ml) as a third observable, `VA` (for
@@ -437,9 +353,7 @@ impl ParametricModel<N_STATES> for LungModel {
         let table = ParamId::ALL.iter().map(|p| p.name().to_string());
         let mut names: Vec<String> = table.chain(std::iter::once("Pel0".to_string())).collect();
         if let Some(b) = &self.breathing {
-            names.push("phi".into());
-            names.extend((0..b.anchors.len()).map(|i| format!("onset{i}")));
-            names.extend((0..b.pattern.breaths()).map(|i| format!("A{i}")));
+            names.extend(b.names());
         }
         names
     }
@@ -448,9 +362,7 @@ impl ParametricModel<N_STATES> for LungModel {
         let mut v = self.params.values().to_vec();
         v.push(self.pel0);
         if let Some(b) = &self.breathing {
-            v.push(b.pattern.phi());
-            v.extend((b.pattern.onsets().iter().zip(&b.anchors)).map(|(t, a)| t - a));
-            v.extend_from_slice(b.pattern.amplitudes());
+            v.extend(b.values());
         }
         v
     }
@@ -513,7 +425,7 @@ impl ParametricModel<N_STATES> for LungModel {
     }
 
     fn start_time(&self) -> f64 {
-        self.breathing.as_ref().map_or(0.0, |b| b.start)
+        self.breathing.as_ref().map_or(0.0, Breathing::start)
     }
 
     fn stops(&self, c: &LungConstants<f64>, from: f64, to: f64) -> Vec<f64> {
@@ -525,13 +437,7 @@ impl ParametricModel<N_STATES> for LungModel {
     /// An onset acts on the breaths it ends and starts, an amplitude on its breath.
     fn support(&self, c: &LungConstants<f64>, index: usize) -> Option<(f64, f64)> {
         let (b, d) = (self.breathing.as_ref()?, c.drive.as_ref()?);
-        let onsets = b.anchors.len();
-        let first = self.onset_index(0);
-        match index.checked_sub(first)? {
-            i if i < onsets => Some(d.onset_support(i)),
-            i if i < onsets + b.pattern.breaths() => Some(d.amplitude_support(i - onsets)),
-            _ => None,
-        }
+        b.support(d, index.checked_sub(PHI_INDEX)?)
     }
 
     #[inline(always)]

@@ -16,13 +16,12 @@ mod instance;
 pub mod model;
 pub mod params;
 pub mod problem;
-pub mod recording;
 pub mod scenario;
 pub mod simulation;
 pub mod study;
 
+pub use crate::models::breathed::Breathing;
 pub use catalogued::table;
 pub use instance::{
-    ANALYSIS_WINDOW, Breathing, LungConstants, LungModel, OBSERVABLES, PEL0_INDEX, PHI_INDEX,
-    SensParam,
+    ANALYSIS_WINDOW, LungConstants, LungModel, OBSERVABLES, PEL0_INDEX, PHI_INDEX, SensParam,
 };

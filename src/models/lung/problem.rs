@@ -42,7 +42,11 @@
 use super::LungModel;
 use super::fitting::indices;
 use super::params::{ParamId, ParamSet, fitted_list};
-use super::recording::{self, BreathingOptions, BreathingReport, Prepared, Source};
+use crate::model::Observing;
+use crate::models::recording::{self, BreathingOptions, BreathingReport, Prepared, Source};
+
+/// A condition's model: the lung observing the signals its recording holds.
+type Observed = Observing<LungModel>;
 use super::scenario::Scenario;
 use super::simulation::{InitialPel, InitialPelValue};
 use crate::breathing::Waveform;
@@ -412,7 +416,7 @@ fn breathing_options(dir: &Path, c: &ConditionEntry) -> Result<Option<BreathingO
     };
     let waveform =
         Waveform::from_name(c.waveform.as_deref().unwrap_or("sine")).map_err(|e| e.to_string())?;
-    let mut opts = BreathingOptions::new(source, waveform);
+    let mut opts = BreathingOptions::new(source, waveform, indices(&super::fitting::SHARED));
     opts.inspiratory_fraction = c.inspiratory_fraction;
     if let Some(w) = c.warmup {
         if !(w.is_finite() && (0.0..=20.0).contains(&w)) {
@@ -448,13 +452,13 @@ impl Default for ProblemOptions {
 
 /// One condition set up for the joint fit.
 struct Setup {
-    model: LungModel,
+    model: Observed,
     observations: Observations,
     /// The condition's own fit specification (start values, bounds, positions).
     local: FitSpec,
     /// Which of the local parameters are its own (per-condition or breathing): their names.
     own: Vec<Option<String>>,
-    prepared: Option<Prepared>,
+    prepared: Option<Prepared<Observed>>,
 }
 
 fn setup(
@@ -480,7 +484,7 @@ fn setup(
     };
     if let Some(opts) = &c.breathing {
         let mut opts = opts.clone();
-        opts.shared = mechanics.clone();
+        opts.shared = indices(&mechanics);
         opts.jacobian = problem.jacobian;
         opts.method = problem.method;
         opts.solver = options.solver.clone();
@@ -495,7 +499,9 @@ fn setup(
             )?,
             None => c.recording.clone(),
         };
-        let prepared = recording::prepare(c.scenario, &c.params, &rec, &opts).map_err(named)?;
+        let base = LungModel::resolve(c.scenario, &c.params, c.initial_pel)
+            .map_err(|e| named(FitError::Invalid(e.to_string())))?;
+        let prepared = recording::prepare(&base, &rec, &opts).map_err(named)?;
         let names = crate::model::ParametricModel::parameter_names(&prepared.model);
         let own = (prepared.spec.fitted.iter().enumerate())
             .map(|(k, &pos)| match mechanics.get(k) {
@@ -511,7 +517,7 @@ fn setup(
             prepared: Some(prepared),
         });
     }
-    let mut model = LungModel::resolve(c.scenario, &c.params, c.initial_pel)
+    let model = LungModel::resolve(c.scenario, &c.params, c.initial_pel)
         .map_err(|e| named(FitError::Invalid(e.to_string())))?;
     let window = c.window.unwrap_or(super::ANALYSIS_WINDOW);
     let needs = Needs {
@@ -519,10 +525,10 @@ fn setup(
         span: model.breath_period(),
     };
     let data = c.recording.window(&c.source, window, needs)?;
-    if data.volume.is_some() {
-        model = model.with_relative_volume();
-    }
-    let observations = data.observations();
+    let (model, observed) = super::fitting::lung_observations(model, &data, &c.source)?;
+    let every: Vec<usize> = (0..observed.observations.y.len()).collect();
+    let model = Observing::new(model, &every).map_err(|e| named(e.into()))?;
+    let observations = observed.observations;
     let mut local = FitSpec::new(&model, &indices(&mechanics), problem.jacobian);
     local.truth_known = false;
     local.method = problem.method;
@@ -658,7 +664,7 @@ pub struct ProblemFit {
     pub mechanics: Vec<usize>,
     /// The joint specification.
     pub spec: JointSpec,
-    models: Vec<LungModel>,
+    models: Vec<Observed>,
     observations: Vec<Observations>,
     maps: Vec<Vec<(usize, usize)>>,
     ids: Vec<String>,
@@ -677,7 +683,7 @@ impl ProblemFit {
         self.result.subset(&self.mechanics)
     }
 
-    fn conditions_of(&self) -> Vec<Condition<'_, LungModel>> {
+    fn conditions_of(&self) -> Vec<Condition<'_, Observed>> {
         (self
             .ids
             .iter()
@@ -761,9 +767,9 @@ pub fn fit_problem(
     let (names, maps) = columns(problem, &setups);
     let spec = joint_spec(problem, &setups, names, &maps)?;
     let ids: Vec<String> = problem.conditions.iter().map(|c| c.id.clone()).collect();
-    let models: Vec<LungModel> = setups.iter().map(|s| s.model.clone()).collect();
+    let models: Vec<Observed> = setups.iter().map(|s| s.model.clone()).collect();
     let observations: Vec<Observations> = setups.iter().map(|s| s.observations.clone()).collect();
-    let conditions: Vec<Condition<'_, LungModel>> = (ids.iter().zip(&models).zip(&observations))
+    let conditions: Vec<Condition<'_, Observed>> = (ids.iter().zip(&models).zip(&observations))
         .zip(&maps)
         .map(|(((id, m), o), map)| Condition::new(id, m, o, map.clone()))
         .collect();
@@ -812,7 +818,7 @@ fn is_mechanics(column: &str, problem: &Problem) -> bool {
 /// The PEtab measurement table.
 mod petab {
     use super::{ConditionEntry, ProblemError};
-    use crate::data::{DataError, Recording};
+    use crate::data::{DataError, Recording, Signal};
     use std::collections::BTreeMap;
     use std::path::Path;
 
@@ -990,10 +996,18 @@ mod petab {
                 ));
             }
         }
+        let values = |rows: &[(f64, f64, usize)]| rows.iter().map(|r| r.1).collect();
+        let mut signals = vec![Signal {
+            name: "ppl",
+            values: values(&ppl),
+        }];
+        signals.extend(volume.map(|v| Signal {
+            name: "volume",
+            values: values(&v),
+        }));
         Ok(Recording {
-            vdot: flow.iter().map(|r| r.1).collect(),
-            ppl: ppl.iter().map(|r| r.1).collect(),
-            volume: volume.map(|v| v.iter().map(|r| r.1).collect()),
+            vdot: values(&flow),
+            signals,
             t,
             ignored_columns: Vec::new(),
         })

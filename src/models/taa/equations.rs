@@ -250,6 +250,15 @@ pub fn evaluate<D: Scalar>(
     circuit(p, p.drive(t), y)
 }
 
+/// The right-hand side and algebraic quantities with the drives `(P_mus, P_ic)` given.
+pub(crate) fn evaluate_with<D: Scalar>(
+    p: &TaaParams<D>,
+    drive: (D, D),
+    y: &[D; N_STATES],
+) -> Result<([D; N_STATES], Algebraic<D>), DomainError> {
+    circuit(p, drive, y)
+}
+
 /// The right-hand side alone.
 #[inline(always)]
 pub(crate) fn rhs<D: Scalar>(

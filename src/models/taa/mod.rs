@@ -24,6 +24,7 @@ mod balance;
 mod equations;
 mod saved;
 
+use crate::models::physiology::{DomainError, require};
 pub use balance::{Balance, balance, balance_in};
 pub use equations::{Algebraic, TaaParams, evaluate};
 pub use saved::{SAVED_MORRIS, SavedEffect, saved_box};
@@ -397,6 +398,21 @@ impl Taa {
         }
     }
 
+    /// The same model starting at its static balance (the default).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// let m = Taa::scenario("baseline").unwrap().with_initial_pel(Some(2.0)).unwrap();
+    /// assert_eq!(m.without_initial_pel().initial_pel(), None);
+    /// ```
+    pub fn without_initial_pel(self) -> Taa {
+        Taa {
+            initial_pel: None,
+            ..self
+        }
+    }
+
     /// The table values.
     ///
     /// ```
@@ -515,6 +531,18 @@ impl ParametricModel<N_STATES> for Taa {
         y: &[D; N_STATES],
     ) -> Result<Vec<D>, ModelError> {
         let (_, a) = evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
+        Ok(self.observed(c, y, &a))
+    }
+}
+
+impl Taa {
+    /// The observables of state `y` with algebraic quantities `a`.
+    fn observed<D: Scalar>(
+        &self,
+        c: &TaaConstants<D>,
+        y: &[D; N_STATES],
+        a: &Algebraic<D>,
+    ) -> Vec<D> {
         let mut out = vec![y[0], a.ppl, y[4], a.vab];
         if self.volume {
             out.push(a.va);
@@ -522,7 +550,7 @@ impl ParametricModel<N_STATES> for Taa {
         if self.relative_volume {
             out.push(a.va - c.frc);
         }
-        Ok(out)
+        out
     }
 }
 
@@ -576,9 +604,7 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Taa {
         y: &[f64; N_STATES],
     ) -> Result<Vec<f64>, ModelError> {
         let (_, a) = evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
-        Ok(vec![
-            a.ppl, a.pmus, a.pic, a.va, a.vab, a.prc, a.pab, a.vdot_rc, a.pa, a.pc,
-        ])
+        Ok(series_of(&a))
     }
 
     fn balance(&self) -> Result<(f64, f64), ModelError> {
@@ -590,5 +616,64 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Taa {
     /// The authors' Morris box ([`morris_box`]).
     fn default_box(&self) -> Vec<(&'static str, f64, f64)> {
         morris_box(&self.values)
+    }
+}
+
+/// The [`series`](crate::models::catalogue::Catalogued::series) of algebraic quantities `a`.
+fn series_of(a: &Algebraic<f64>) -> Vec<f64> {
+    vec![
+        a.ppl, a.pmus, a.pic, a.va, a.vab, a.prc, a.pab, a.vdot_rc, a.pa, a.pc,
+    ]
+}
+
+/// The drives with the diaphragm's P_mus given: the intercostal P_ic follows it at
+/// A_pic/A_mus, as the regular drive has it (both muscles answer one central drive).
+fn given_drive<D: Scalar>(p: &TaaParams<D>, pmus: D) -> Result<(D, D), DomainError> {
+    require(
+        p.amus.re() > 0.0,
+        "A_mus (cmH2O)",
+        p.amus.re(),
+        "A_mus > 0 to drive the intercostals at A_pic/A_mus of a breathing pattern's P_mus",
+    )?;
+    Ok((pmus, pmus * p.apic / p.amus))
+}
+
+impl crate::models::breathed::Driven<N_STATES> for Taa {
+    fn rhs_with<D: Scalar>(
+        &self,
+        c: &TaaConstants<D>,
+        pmus: D,
+        _t: f64,
+        y: &[D; N_STATES],
+        _side: Side,
+    ) -> Result<[D; N_STATES], RhsError> {
+        let drive = given_drive(&c.model, pmus).map_err(rhs_error)?;
+        equations::rhs(&c.model, drive, y).map_err(rhs_error)
+    }
+
+    fn observables_with<D: Scalar>(
+        &self,
+        c: &TaaConstants<D>,
+        pmus: D,
+        _t: f64,
+        y: &[D; N_STATES],
+    ) -> Result<Vec<D>, ModelError> {
+        let domain = |e: DomainError| ModelError::Domain(e.to_string());
+        let drive = given_drive(&c.model, pmus).map_err(domain)?;
+        let (_, a) = equations::evaluate_with(&c.model, drive, y).map_err(domain)?;
+        Ok(self.observed(c, y, &a))
+    }
+
+    fn series_with(
+        &self,
+        c: &TaaConstants<f64>,
+        pmus: f64,
+        _t: f64,
+        y: &[f64; N_STATES],
+    ) -> Result<Vec<f64>, ModelError> {
+        let domain = |e: DomainError| ModelError::Domain(e.to_string());
+        let drive = given_drive(&c.model, pmus).map_err(domain)?;
+        let (_, a) = equations::evaluate_with(&c.model, drive, y).map_err(domain)?;
+        Ok(series_of(&a))
     }
 }
