@@ -4,25 +4,36 @@
 
 use crate::analysis::{plan, text};
 use crate::errors;
-use crate::fitting::profiles_json;
+use crate::fitting::{BreathingArgs, breathing_fit, profiled, profiles_json};
 use crate::interrupt::interruptible;
 use crate::model::{
     Parts, Sensitivities, SolveArrays, method, solve_arrays, times, tolerances, values_dict,
 };
+use neolung::breathing::file::Marked;
+use neolung::breathing::generate::Variability;
+use neolung::breathing::{Pattern, Waveform};
+use neolung::data::{Recording, SIGNALS, Signal};
+use neolung::fit::Solver;
 use neolung::fit::profile::ProfileOptions;
+use neolung::fit::profile::profile;
 use neolung::fit::{JacobianKind, Noise, Observations};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel};
 use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::bounds;
+use neolung::models::breathed::Breathable;
 use neolung::models::catalogue::{Catalogued, simulate};
 use neolung::models::foster::Foster;
+use neolung::models::recording::{self, PatternSource, RecordingFit, RecordingModel};
 use neolung::models::taa::Taa;
 use neolung::ode::Options;
 use neolung::report::model_json;
 use neolung::sens::{Method, Sensitivities as LibSensitivities, StateSensitivities};
 use numpy::PyReadonlyArray1;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::path::Path;
 use std::path::PathBuf;
 
 /// The model instance.
@@ -398,7 +409,175 @@ impl CatalogModel {
             fitted: v.1,
         })
     }
+
+    /// Fits a recording breath by breath (as `fit --model M --breathing`): `data` a CSV file or
+    /// `columns` (`t`, `flow` and any of `ppl`, `vrc`, `vab`, `volume`); `breathing` `detect` or a
+    /// file of marked breaths; `params` the shared mechanics (default: the model's).
+    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled"))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit_breathing(
+        &self,
+        py: Python<'_>,
+        breathing: &str,
+        data: Option<PathBuf>,
+        columns: Option<&Bound<'_, PyDict>>,
+        params: Option<Vec<String>>,
+        window: Option<(f64, f64)>,
+        waveform: &str,
+        inspiratory_fraction: Option<f64>,
+        warmup: f64,
+        jacobian: &str,
+        solver: &str,
+    ) -> PyResult<CatalogBreathFit> {
+        let jac = JacobianKind::from_name(jacobian).map_err(errors::value)?;
+        let method = Solver::from_name(solver).map_err(errors::fit)?;
+        let numerics = Options {
+            sens_error_control: false,
+            ..self.solver.clone()
+        };
+        let rec = recording_of(data, columns)?;
+        let a = BreathingArgs {
+            params: params.as_deref(),
+            window,
+            breathing,
+            waveform,
+            inspiratory_fraction,
+            warmup,
+        };
+        let how = (jac, method, numerics);
+        let (fitted, json) = match &self.inst {
+            Instance::Foster(m) => {
+                let (f, v) = breathing_fit(py, m, self.scenario, &a, rec, how)?;
+                (BreathFitted::Foster(f), v)
+            }
+            Instance::Taa(m) => {
+                let (f, v) = breathing_fit(py, m, self.scenario, &a, rec, how)?;
+                (BreathFitted::Taa(f), v)
+            }
+        };
+        Ok(CatalogBreathFit { fitted, json })
+    }
+
+    /// Solves breathing a pattern (as `simulate --model M --breathing`): the times, states,
+    /// observables, and the pattern's onsets and amplitudes.
+    #[pyo3(signature = (t, breathing, waveform = "sine", inspiratory_fraction = 0.4, seed = 2019, period_cv = 0.15, amplitude_cv = 0.10, sighs = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate_breathing<'py>(
+        &self,
+        py: Python<'py>,
+        t: PyReadonlyArray1<'_, f64>,
+        breathing: &str,
+        waveform: &str,
+        inspiratory_fraction: f64,
+        seed: u64,
+        period_cv: f64,
+        amplitude_cv: f64,
+        sighs: Option<Vec<f64>>,
+    ) -> PyResult<BreathingArrays<'py>> {
+        let t = times(&t)?;
+        let waveform = Waveform::from_name(waveform).map_err(errors::value)?;
+        let variability = Variability {
+            period_cv,
+            amplitude_cv,
+            sighs_at: sighs.unwrap_or_default(),
+            ..Variability::default()
+        };
+        let source = pattern_source(breathing, variability)?;
+        let span = (
+            t.first().copied().unwrap_or(0.0),
+            t.last().copied().unwrap_or(0.0),
+        );
+        with!(&self.inst, m => {
+            let p = recording::pattern(&source, waveform, inspiratory_fraction, m, span, seed)
+                .map_err(errors::fit)?;
+            breathing_arrays(py, m, &t, &p, &self.solver)
+        })
+    }
 }
+
+/// A breath-by-breath fit of `foster` or `taa`.
+enum BreathFitted {
+    Foster(RecordingFit<RecordingModel<Foster, 4>>),
+    Taa(RecordingFit<RecordingModel<Taa, 5>>),
+}
+
+/// A recording from a CSV file or from columns: `t`, `flow` and any of the signals a recording
+/// holds (`ppl`, `vrc`, `vab`, `volume`), in the model's units.
+fn recording_of(
+    data: Option<PathBuf>,
+    columns: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(String, Recording)> {
+    match (data, columns) {
+        (Some(path), None) => {
+            let file = path.display().to_string();
+            Ok((file, Recording::read(&path).map_err(errors::value)?))
+        }
+        (None, Some(cols)) => {
+            let get = |name: &str| -> PyResult<Option<Vec<f64>>> {
+                cols.get_item(name)?
+                    .map(|v| v.extract::<Vec<f64>>())
+                    .transpose()
+            };
+            let need = |name: &str| -> PyResult<Vec<f64>> {
+                get(name)?.ok_or_else(|| errors::value(format!("data: no column '{name}'")))
+            };
+            let mut signals = Vec::new();
+            for (name, _) in SIGNALS {
+                if let Some(values) = get(name)? {
+                    signals.push(Signal { name, values });
+                }
+            }
+            let rec = Recording::from_columns("data", need("t")?, need("flow")?, signals)
+                .map_err(errors::value)?;
+            Ok(("data".into(), rec))
+        }
+        _ => Err(errors::value(
+            "give the recording as a CSV file or as columns, one of them",
+        )),
+    }
+}
+
+/// The pattern of `simulate_breathing`: regular, variable or a file of marked breaths.
+fn pattern_source(breathing: &str, variability: Variability) -> PyResult<PatternSource> {
+    Ok(match breathing.trim() {
+        "regular" => PatternSource::Regular,
+        "variable" => PatternSource::Variable(variability),
+        file => PatternSource::Marked(Marked::read(Path::new(file)).map_err(errors::value)?),
+    })
+}
+
+/// `simulate_breathing` of one model: the times, states, observables and the pattern.
+fn breathing_arrays<'py, M: Breathable<N>, const N: usize>(
+    py: Python<'py>,
+    m: &M,
+    t: &[f64],
+    p: &Pattern,
+    solver: &Options,
+) -> PyResult<BreathingArrays<'py>> {
+    let sim = py
+        .detach(|| recording::simulate_pattern(m, p, t, solver))
+        .map_err(errors::fit)?;
+    let recorded = sim.recorded::<M>().map_err(errors::fit)?;
+    let ny = m.observable_names().len();
+    let (nt, nx) = (sim.t.len(), N);
+    let x = Array2::from_shape_fn((nt, nx), |(i, k)| sim.states[i][k]);
+    let y = Array2::from_shape_fn((nt, ny), |(i, k)| recorded[k].1[i]);
+    Ok((
+        sim.t.into_pyarray(py),
+        x.into_pyarray(py),
+        y.into_pyarray(py),
+        p.onsets().to_vec(),
+        p.amplitudes().to_vec(),
+    ))
+}
+
+type BreathingArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Vec<f64>,
+    Vec<f64>,
+);
 
 /// A fit of `foster` or `taa`, kept with what its profiles re-fit.
 #[pyclass(frozen, module = "neolung._neolung")]
@@ -406,6 +585,49 @@ pub struct CatalogFit {
     inst: Instance,
     fitted: analysis::Fitted,
     json: serde_json::Value,
+}
+
+/// A breath-by-breath fit of `foster` or `taa`, kept with what its profiles re-fit.
+#[pyclass(frozen, module = "neolung._neolung")]
+pub struct CatalogBreathFit {
+    fitted: BreathFitted,
+    json: serde_json::Value,
+}
+
+macro_rules! with_breath {
+    ($fitted:expr, $f:ident => $body:expr) => {
+        match $fitted {
+            BreathFitted::Foster($f) => $body,
+            BreathFitted::Taa($f) => $body,
+        }
+    };
+}
+
+#[pymethods]
+impl CatalogBreathFit {
+    /// The command line's `fit --model M --breathing … --json` object, as JSON text.
+    fn to_json(&self) -> PyResult<String> {
+        text(&self.json)
+    }
+
+    /// The shared parameters' warnings as sentences.
+    fn warnings(&self) -> Vec<String> {
+        with_breath!(&self.fitted, f => (f.shared_result().warnings.iter())
+            .map(ToString::to_string)
+            .collect())
+    }
+
+    /// Profile likelihoods of the shared `params` (default: all of them), as JSON text.
+    #[pyo3(signature = (params = None))]
+    fn profile(&self, py: Python<'_>, params: Option<Vec<String>>) -> PyResult<String> {
+        let out = with_breath!(&self.fitted, f => {
+            let which = profiled(&f.result, f.shared, params)?;
+            let opts = ProfileOptions::default();
+            py.detach(|| profile(&f.model, &f.spec, &f.observations, &f.result, &which, &opts))
+                .map_err(errors::fit)?
+        });
+        profiles_json(&out)
+    }
 }
 
 #[pymethods]

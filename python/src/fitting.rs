@@ -8,13 +8,18 @@ use neolung::breathing::file::Marked;
 use neolung::data::{Needs, Recording, Signal};
 use neolung::fit::profile::{Profile, ProfileOptions, profile};
 use neolung::fit::{FitResult, FitSpec, JacobianKind, Observations, Solver, fit};
-use neolung::model::{Observing, ParametricModel};
+use neolung::model::Observing;
+use neolung::model::{Dispatch, StateCount};
+use neolung::models::breathed::Breathable;
+use neolung::models::catalogue::Catalogued;
 use neolung::models::lung::LungModel;
-use neolung::models::lung::fitting::{SHARED, indices, lung_observations};
+use neolung::models::lung::fitting::{indices, lung_observations};
 use neolung::models::lung::params::{MU_EST, ParamId, fitted_list};
 use neolung::models::lung::problem::{Problem, ProblemFit as LibProblemFit, ProblemOptions};
 use neolung::models::lung::simulation::InitialPel;
-use neolung::models::recording::{BreathingOptions, BreathingReport, Source, fit_recording};
+use neolung::models::recording::{
+    BreathingOptions, RecordingFit, RecordingModel, Source, fit_recording,
+};
 use neolung::ode::Options;
 use neolung::report::json;
 use pyo3::prelude::*;
@@ -186,7 +191,8 @@ fn insert(v: &mut Value, key: &str, value: Value) {
     }
 }
 
-/// A breath-by-breath fit: each breath's onset and amplitude fitted beside the mechanics.
+/// A breath-by-breath fit of the lung: each breath's onset and amplitude fitted beside the
+/// mechanics.
 fn fit_breathing(
     m: &Model,
     py: Python<'_>,
@@ -195,21 +201,99 @@ fn fit_breathing(
     method: Solver,
     solver: Options,
 ) -> PyResult<Fit> {
+    let base = LungModel::resolve(m.scenario, &m.params, InitialPel::Published)
+        .map_err(errors::simulation)?;
+    let rec = recording(&a.data)?;
+    let b = BreathingArgs {
+        params: a.params.as_deref(),
+        window: a.window,
+        breathing: &a.breathing,
+        waveform: &a.waveform,
+        inspiratory_fraction: a.inspiratory_fraction,
+        warmup: a.warmup,
+    };
+    let (f, json) = breathing_fit(py, &base, m.scenario.name(), &b, rec, (jac, method, solver))?;
+    Ok(Fit {
+        shared: f.shared,
+        warnings: sentences(&f.shared_result()),
+        model: f.model,
+        spec: f.spec,
+        observations: f.observations,
+        result: f.result,
+        json,
+    })
+}
+
+/// The shared parameters of a breath-by-breath fit of model `M`: `params` (else the model's
+/// defaults), without the drive's A_mus and RR.
+fn breathing_shared<M: Catalogued<N>, const N: usize>(
+    params: Option<&[String]>,
+) -> PyResult<Vec<usize>> {
+    let Some(list) = params else {
+        let (names, _) = M::DESIGN_PARAMS.ok_or_else(|| {
+            errors::value(format!(
+                "model {} has no default parameters to fit breath by breath: name them with \
+                 params=",
+                M::NAME
+            ))
+        })?;
+        return (names.iter())
+            .map(|n| M::fittable(n).map_err(errors::value))
+            .collect();
+    };
+    let mut out = Vec::new();
+    for name in list.iter().map(|n| n.trim()) {
+        if matches!(name, "Amus" | "RR") {
+            return Err(errors::value(format!(
+                "params: {name} does not enter a breathing pattern (each breath has its own \
+                 amplitude and onset, fitted); leave it out"
+            )));
+        }
+        let i = M::fittable(name).map_err(|e| errors::value(format!("params: {e}")))?;
+        if out.contains(&i) {
+            return Err(errors::value(format!(
+                "params: parameter {name} is listed twice"
+            )));
+        }
+        out.push(i);
+    }
+    if out.is_empty() {
+        return Err(errors::value("params: the list names no parameters"));
+    }
+    Ok(out)
+}
+
+/// What a breath-by-breath fit was given besides its data and numerics.
+pub struct BreathingArgs<'a> {
+    pub params: Option<&'a [String]>,
+    pub window: Option<(f64, f64)>,
+    pub breathing: &'a str,
+    pub waveform: &'a str,
+    pub inspiratory_fraction: Option<f64>,
+    pub warmup: f64,
+}
+
+/// A breath-by-breath fit of `base` (scenario `scenario` of model `M`) to the recording `rec`
+/// (its source's name and its samples), as `fit --breathing` fits it, with its JSON.
+pub fn breathing_fit<M: Breathable<N>, const N: usize>(
+    py: Python<'_>,
+    base: &M,
+    scenario: &str,
+    a: &BreathingArgs<'_>,
+    (file, mut rec): (String, Recording),
+    (jac, method, solver): (JacobianKind, Solver, Options),
+) -> PyResult<(RecordingFit<RecordingModel<M, N>>, Value)>
+where
+    StateCount<N>: Dispatch,
+{
     if !(a.warmup.is_finite() && (0.0..=20.0).contains(&a.warmup)) {
         return Err(errors::value(format!(
             "warmup {} must lie in 0 … 20 breaths",
             a.warmup
         )));
     }
-    let waveform = Waveform::from_name(&a.waveform).map_err(errors::value)?;
-    let shared = fitted(a.params.as_deref(), &SHARED)?;
-    if let Some(id) = (shared.iter()).find(|id| matches!(id, ParamId::Amus | ParamId::RR)) {
-        return Err(errors::value(format!(
-            "params: {id} does not enter a breathing pattern (each breath has its own amplitude \
-             and onset, fitted); leave it out"
-        )));
-    }
-    let (file, mut rec) = recording(&a.data)?;
+    let waveform = Waveform::from_name(a.waveform).map_err(errors::value)?;
+    let shared = breathing_shared::<M, N>(a.params)?;
     if let Some(w) = a.window {
         let any = Needs {
             samples: 1,
@@ -221,44 +305,25 @@ fn fit_breathing(
         "detect" => Source::detect(),
         path => Source::Marked(Marked::read(std::path::Path::new(path)).map_err(errors::value)?),
     };
-    let mut opts = BreathingOptions::new(source, waveform, indices(&shared));
+    let mut opts = BreathingOptions::new(source, waveform, shared);
     opts.inspiratory_fraction = a.inspiratory_fraction;
     opts.warmup = a.warmup;
     opts.jacobian = jac;
     opts.solver = solver;
     opts.method = method;
-    let base = LungModel::resolve(m.scenario, &m.params, InitialPel::Published)
-        .map_err(errors::simulation)?;
     let f = py
-        .detach(|| fit_recording(&base, &rec, &opts))
+        .detach(|| fit_recording(base, &rec, &opts))
         .map_err(errors::fit)?;
-    let shared_result = f.shared_result();
-    let warnings = sentences(&shared_result);
-    let mut v = json::fit(&shared_result);
-    insert(&mut v, "scenario", m.scenario.name().into());
-    insert(&mut v, "jacobian", jac.name().into());
-    insert(&mut v, "solver", method.name().into());
-    insert(&mut v, "samples", f.observations.t.len().into());
-    insert(&mut v, "fitted_parameters", f.result.params.len().into());
-    insert(&mut v, "observables", f.model.observable_names().into());
-    insert(&mut v, "breathing", breathing_json(&f.breathing)?);
-    Ok(Fit {
-        shared: f.shared,
-        model: f.model,
-        spec: f.spec,
-        observations: f.observations,
-        result: f.result,
-        json: v,
-        warnings,
-    })
-}
-
-fn breathing_json(b: &BreathingReport) -> PyResult<Value> {
-    serde_json::to_value(b).map_err(errors::value)
+    let v = json::breathing_fit(&f, M::NAME, scenario, jac, method);
+    Ok((f, v))
 }
 
 /// The positions of `names` among the first `among` fitted parameters (all of those if `None`).
-fn profiled(result: &FitResult, among: usize, names: Option<Vec<String>>) -> PyResult<Vec<usize>> {
+pub(crate) fn profiled(
+    result: &FitResult,
+    among: usize,
+    names: Option<Vec<String>>,
+) -> PyResult<Vec<usize>> {
     let known: Vec<&str> = (result.params.iter().take(among))
         .map(|p| p.name.as_str())
         .collect();

@@ -24,6 +24,7 @@ fn _neolung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::Sensitivities>()?;
     m.add_class::<catalog::CatalogModel>()?;
     m.add_class::<catalog::CatalogFit>()?;
+    m.add_class::<catalog::CatalogBreathFit>()?;
     m.add_function(wrap_pyfunction!(catalog::model_scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::model_identify, m)?)?;
     m.add_function(wrap_pyfunction!(catalog::model_gsa, m)?)?;

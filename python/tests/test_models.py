@@ -159,3 +159,35 @@ def test_an_initial_pel_starts_the_solve_there(model, scenario):
     pel = m.state_names.index("Pel")
     assert m.sensitivities([0.0], params=["k"]).sx[0, 0, pel] == 0.0
     assert balance.sensitivities([0.0], params=["k"]).sx[0, 0, pel] != 0.0
+
+
+def test_other_models_breathe_and_are_fitted_breath_by_breath_as_the_cli(cli, tmp_path):
+    rec = tmp_path / "taa.csv"
+    subprocess.run([cli, "simulate", "--model", "taa", "--scenario", "baseline", "--breathing",
+                    "variable", "--t-end", "8", "--noise", "0.01", "--seed", "2", "--recording",
+                    str(rec)], check=True, capture_output=True, cwd=REPO)
+    params = ["Apic", "Rum", "mrc", "k"]
+    sh = run_json(cli, "fit", "--model", "taa", "--scenario", "baseline", "--breathing", "detect",
+                  "--data", str(rec), "--params", ",".join(params))
+    m = neolung.Model("baseline", model="taa")
+    py = m.fit(rec, params=params, breathing="detect")
+    assert py.converged and sh["model"] == "taa"
+    for p in sh["params"]:
+        assert py.estimate[p["name"]] == pytest.approx(p["estimate"], rel=1e-10)
+        assert py.std_error[p["name"]] == pytest.approx(p["std_error"], rel=1e-8)
+    # What inductance plethysmography records: flow and the bands, as columns.
+    with open(rec) as fh:
+        rows = list(csv.DictReader(fh))
+    bands = {k: np.array([float(r[k]) for r in rows]) for k in ("t", "flow", "vrc", "vab")}
+    f = m.fit(bands, params=params, breathing="detect")
+    assert f.converged and f.raw["observables"] == ["Vdot", "Vrc", "Vab"]
+    for name, truth in (("Apic", 1.0), ("Rum", 20.0), ("mrc", 0.4), ("k", 0.05)):
+        assert abs(f.estimate[name] - truth) < 3 * f.std_error[name]
+    low, high = f.profile("Apic")["Apic"].interval
+    assert low < f.estimate["Apic"] < high
+    sim = neolung.Model("treated-cpap0", model="foster").simulate(
+        np.linspace(0, 4, 401), breathing="variable", seed=3)
+    assert sim.onsets[0] <= 0.0 and len(sim.amplitudes) >= 4
+    assert sim.y.shape == (401, 2) and sim.y[:, 0].max() > 0  # V̇ and P_pl
+    with pytest.raises(ValueError, match="no default parameters"):
+        m.fit(rec, breathing="detect")

@@ -19,7 +19,7 @@ use neolung::models::recording::{
     Source, fit_recording,
 };
 use neolung::ode::Options;
-use neolung::report::json::fit as fit_json;
+use neolung::report::json::breathing_fit as breathing_fit_json;
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -145,17 +145,8 @@ where
     let profiles = profiles(&input, &fit)?;
     let shared = fit.shared_result();
     if input.json {
-        let mut v = fit_json(&shared);
-        if M::NAME != "lung" {
-            super::common::set(&mut v, "model", json!(M::NAME));
-        }
-        super::common::set(&mut v, "scenario", json!(input.scenario));
-        super::common::set(&mut v, "jacobian", json!(input.jacobian.name()));
-        super::common::set(&mut v, "solver", json!(input.method.name()));
-        super::common::set(&mut v, "samples", json!(fit.observations.t.len()));
-        super::common::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
-        super::common::set(&mut v, "observables", json!(fit.model.observable_names()));
-        super::common::set(&mut v, "breathing", serde_json::to_value(&fit.breathing)?);
+        let (jacobian, method) = (input.jacobian, input.method);
+        let mut v = breathing_fit_json(&fit, M::NAME, input.scenario, jacobian, method);
         if let Some(p) = &profiles {
             v = neolung::report::json::with_profiles(v, p);
         }

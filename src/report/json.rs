@@ -376,3 +376,46 @@ pub fn scenarios() -> Value {
         })).collect::<Vec<_>>(),
     })
 }
+
+/// The JSON of a breath-by-breath fit (`fit --breathing … --json`): [`fit`]'s object of the
+/// shared mechanics, then `model` (other than the lung), `scenario`, the Jacobian and
+/// least-squares method, the samples and parameters fitted, the observables and `breathing`.
+///
+/// ```
+/// use neolung::breathing::{Pattern, Waveform};
+/// use neolung::fit::{JacobianKind, Solver};
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
+/// use neolung::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let onsets = vec![-0.3, 0.7, 1.8, 2.7, 3.9, 4.9];
+/// let p = Pattern::new(Waveform::Sine, onsets, vec![1.85, 1.7, 2.0, 1.8, 1.9], 0.4).unwrap();
+/// let rec = synthesize(&m, &p, (0.0, 5.0), 0.01, 0.01, &["flow", "ppl"], 1).unwrap();
+/// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine, vec![Foster::fittable("Rum").unwrap()]);
+/// let fit = fit_recording(&m, &rec, &opts).unwrap();
+/// let v = neolung::report::json::breathing_fit(&fit, "foster", "treated-cpap0", JacobianKind::Ad, Solver::Scaled);
+/// assert_eq!((v["model"].as_str(), v["observables"][1].as_str()), (Some("foster"), Some("Ppl")));
+/// ```
+pub fn breathing_fit<Mo: crate::model::ParametricModel<N>, const N: usize>(
+    f: &crate::models::recording::RecordingFit<Mo>,
+    model: &str,
+    scenario: &str,
+    jacobian: crate::fit::JacobianKind,
+    method: crate::fit::Solver,
+) -> Value {
+    let mut v = fit(&f.shared_result());
+    if let Some(o) = v.as_object_mut() {
+        if model != "lung" {
+            o.insert("model".into(), json!(model));
+        }
+        o.insert("scenario".into(), json!(scenario));
+        o.insert("jacobian".into(), json!(jacobian.name()));
+        o.insert("solver".into(), json!(method.name()));
+        o.insert("samples".into(), json!(f.observations.t.len()));
+        o.insert("fitted_parameters".into(), json!(f.result.params.len()));
+        o.insert("observables".into(), json!(f.model.observable_names()));
+        let breathing = serde_json::to_value(&f.breathing).unwrap_or(Value::Null);
+        o.insert("breathing".into(), breathing);
+    }
+    v
+}

@@ -296,8 +296,6 @@ class Model:
         starts from the static balance before the first breath and carries the pattern's
         ``onsets`` and ``amplitudes``.
         """
-        if breathing is not None and self.model != "lung":
-            raise ValueError(f"breathing patterns apply to model 'lung' only, not {self.model!r}")
         if breathing is None:
             tt, x, y = self._m.simulate(_array(t, "t"))
             return Simulation(tt, x, y, self.state_names, self.observable_names)
@@ -344,6 +342,9 @@ class Model:
         ``bounds`` by name. ``breathing``: ``"regular"`` (the paper's sine), ``"detect"`` or a
         CSV file of marked breaths, with ``waveform``, ``inspiratory_fraction``, ``warmup``.
         """
+        if self.model != "lung" and breathing != "regular":
+            return self._fit_breathing(data, params, window, jacobian, start, bounds, solver,
+                                       breathing, waveform, inspiratory_fraction, warmup)
         if self.model != "lung":
             return self._fit_catalogued(data, params, jacobian, start, window, bounds, solver,
                                         breathing)
@@ -358,6 +359,32 @@ class Model:
         else:
             handle = self._m.fit(**_columns(data), **kw)
         return FitResult(json.loads(handle.to_json()), handle)
+
+    def _fit_breathing(self, data: Any, params: Any, window: Any, jacobian: str, start: Any,
+                       bounds: Any, solver: str, breathing: Any, waveform: str,
+                       inspiratory_fraction: Optional[float], warmup: float) -> "FitResult":
+        """``fit(..., breathing=)`` of ``foster``/``taa``: ``data`` a CSV path, a DataFrame or a
+        dict with ``t``, ``flow`` and any of ``ppl``, ``vrc``, ``vab``, ``volume``."""
+        if start is not None or bounds:
+            raise ValueError("start and bounds do not apply to a breath-by-breath fit of "
+                             f"model {self.model!r}: it starts at the scenario's values")
+        kw: Dict[str, Any] = dict(
+            params=_names(params), window=tuple(window) if window is not None else None,
+            waveform=waveform, inspiratory_fraction=inspiratory_fraction, warmup=warmup,
+            jacobian=jacobian, solver=solver)
+        if isinstance(data, (str, os.PathLike)):
+            raw = self._m.fit_breathing(os.fspath(breathing), data=os.fspath(data), **kw)
+        else:
+            if hasattr(data, "columns"):
+                got = {str(c): np.asarray(data[c], dtype=float) for c in data.columns}
+            elif isinstance(data, Mapping):
+                got = {str(k): np.asarray(v, dtype=float) for k, v in data.items()}
+            else:
+                raise ValueError("data must be a CSV path, a pandas DataFrame or a dict of arrays")
+            cols = {k: v.tolist() for k, v in got.items()
+                    if k in ("t", "flow", "ppl", "vrc", "vab", "volume")}
+            raw = self._m.fit_breathing(os.fspath(breathing), columns=cols, **kw)
+        return FitResult(json.loads(raw.to_json()), raw)
 
     def _fit_catalogued(self, data: Any, params: Any, jacobian: str, start: Any, window: Any,
                         bounds: Any, solver: str, breathing: str) -> "FitResult":
