@@ -18,6 +18,7 @@ mod gsa;
 mod identify;
 pub mod json;
 pub mod markdown;
+mod model_breathing;
 mod model_design;
 pub mod model_json;
 mod models;

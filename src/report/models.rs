@@ -80,6 +80,7 @@ pub(crate) fn write_sections(
         (!quick).then_some(1000),
         &mut out,
     )?;
+    super::model_breathing::write(body, quick, &mut out)?;
     super::model_design::write(body, &mut out)?;
     Ok(out)
 }
