@@ -7,11 +7,11 @@ use crate::errors;
 use crate::fitting::{BreathingArgs, breathing_fit, profiled, profiles_json};
 use crate::interrupt::interruptible;
 use crate::model::{
-    Parts, Sensitivities, SolveArrays, method, solve_arrays, times, tolerances, values_dict,
+    BreathingArrays, Parts, Sensitivities, SolveArrays, breathing_arrays, method, pattern_source,
+    solve_arrays, times, tolerances, values_dict,
 };
-use neolung::breathing::file::Marked;
+use neolung::breathing::Waveform;
 use neolung::breathing::generate::Variability;
-use neolung::breathing::{Pattern, Waveform};
 use neolung::data::{Recording, SIGNALS, Signal};
 use neolung::fit::Solver;
 use neolung::fit::profile::ProfileOptions;
@@ -20,20 +20,16 @@ use neolung::fit::{JacobianKind, Noise, Observations};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel};
 use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::bounds;
-use neolung::models::breathed::Breathable;
 use neolung::models::catalogue::{Catalogued, simulate};
 use neolung::models::foster::Foster;
-use neolung::models::recording::{self, PatternSource, RecordingFit, RecordingModel};
+use neolung::models::recording::{self, RecordingFit, RecordingModel};
 use neolung::models::taa::Taa;
 use neolung::ode::Options;
 use neolung::report::model_json;
 use neolung::sens::{Method, Sensitivities as LibSensitivities, StateSensitivities};
 use numpy::PyReadonlyArray1;
-use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::path::Path;
 use std::path::PathBuf;
 
 /// The model instance.
@@ -490,7 +486,7 @@ impl CatalogModel {
         with!(&self.inst, m => {
             let p = recording::pattern(&source, waveform, inspiratory_fraction, m, span, seed)
                 .map_err(errors::fit)?;
-            breathing_arrays(py, m, &t, &p, &self.solver)
+            breathing_arrays(py, m, m.observable_names().len(), &t, &p, &self.solver)
         })
     }
 }
@@ -536,48 +532,6 @@ fn recording_of(
         )),
     }
 }
-
-/// The pattern of `simulate_breathing`: regular, variable or a file of marked breaths.
-fn pattern_source(breathing: &str, variability: Variability) -> PyResult<PatternSource> {
-    Ok(match breathing.trim() {
-        "regular" => PatternSource::Regular,
-        "variable" => PatternSource::Variable(variability),
-        file => PatternSource::Marked(Marked::read(Path::new(file)).map_err(errors::value)?),
-    })
-}
-
-/// `simulate_breathing` of one model: the times, states, observables and the pattern.
-fn breathing_arrays<'py, M: Breathable<N>, const N: usize>(
-    py: Python<'py>,
-    m: &M,
-    t: &[f64],
-    p: &Pattern,
-    solver: &Options,
-) -> PyResult<BreathingArrays<'py>> {
-    let sim = py
-        .detach(|| recording::simulate_pattern(m, p, t, solver))
-        .map_err(errors::fit)?;
-    let recorded = sim.recorded::<M>().map_err(errors::fit)?;
-    let ny = m.observable_names().len();
-    let (nt, nx) = (sim.t.len(), N);
-    let x = Array2::from_shape_fn((nt, nx), |(i, k)| sim.states[i][k]);
-    let y = Array2::from_shape_fn((nt, ny), |(i, k)| recorded[k].1[i]);
-    Ok((
-        sim.t.into_pyarray(py),
-        x.into_pyarray(py),
-        y.into_pyarray(py),
-        p.onsets().to_vec(),
-        p.amplitudes().to_vec(),
-    ))
-}
-
-type BreathingArrays<'py> = (
-    Bound<'py, PyArray1<f64>>,
-    Bound<'py, PyArray2<f64>>,
-    Bound<'py, PyArray2<f64>>,
-    Vec<f64>,
-    Vec<f64>,
-);
 
 /// A fit of `foster` or `taa`, kept with what its profiles re-fit.
 #[pyclass(frozen, module = "neolung._neolung")]

@@ -4,10 +4,11 @@
 use crate::errors;
 use crate::fitting::{Data, Fit, FitArgs, fit_model};
 use nalgebra::DMatrix;
-use neolung::breathing::Waveform;
 use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
+use neolung::breathing::{Pattern, Waveform};
 use neolung::model::{ParametricModel, solve};
+use neolung::models::breathed::Breathable;
 use neolung::models::lung::model::STATE_NAMES;
 use neolung::models::lung::params::{MU_INC, ParamId, ParamSet};
 use neolung::models::lung::scenario::Scenario;
@@ -275,25 +276,16 @@ impl Model {
         period_cv: f64,
         amplitude_cv: f64,
         sighs: Option<Vec<f64>>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Vec<f64>,
-        Vec<f64>,
-    )> {
+    ) -> PyResult<BreathingArrays<'py>> {
         let t = times(&t)?;
         let waveform = Waveform::from_name(waveform).map_err(errors::value)?;
-        let source = match breathing.trim() {
-            "regular" => PatternSource::Regular,
-            "variable" => PatternSource::Variable(Variability {
-                period_cv,
-                amplitude_cv,
-                sighs_at: sighs.unwrap_or_default(),
-                ..Variability::default()
-            }),
-            file => PatternSource::Marked(Marked::read(Path::new(file)).map_err(errors::value)?),
+        let variability = Variability {
+            period_cv,
+            amplitude_cv,
+            sighs_at: sighs.unwrap_or_default(),
+            ..Variability::default()
         };
+        let source = pattern_source(breathing, variability)?;
         let span = (
             t.first().copied().unwrap_or(0.0),
             t.last().copied().unwrap_or(0.0),
@@ -302,27 +294,8 @@ impl Model {
             .map_err(errors::simulation)?;
         let p = recording::pattern(&source, waveform, inspiratory_fraction, &base, span, seed)
             .map_err(errors::fit)?;
-        let sim = py
-            .detach(|| recording::simulate_pattern(&base, &p, &t, &self.solver))
-            .map_err(errors::fit)?;
-        let column = |name| sim.column::<LungModel>(name).unwrap_or_default();
-        let (ppl, va) = (column("Ppl"), column("VA"));
-        let volume = self.model.observable_names().len() > 2;
-        let ny = if volume { 3 } else { 2 };
-        let (nt, nx) = (sim.t.len(), STATE_NAMES.len());
-        let x = Array2::from_shape_fn((nt, nx), |(i, k)| sim.states[i][k]);
-        let y = Array2::from_shape_fn((nt, ny), |(i, k)| match k {
-            0 => sim.states[i][0],
-            1 => ppl[i],
-            _ => va[i] - sim.frc_ml,
-        });
-        Ok((
-            sim.t.into_pyarray(py),
-            x.into_pyarray(py),
-            y.into_pyarray(py),
-            p.onsets().to_vec(),
-            p.amplitudes().to_vec(),
-        ))
+        let observed = self.model.observable_names().len();
+        breathing_arrays(py, &base, observed, &t, &p, &self.solver)
     }
 
     /// Sensitivities of the states and observables at `t` with respect to `params` (default:
@@ -580,3 +553,47 @@ impl Sensitivities {
         Ok(matrix(py, &m))
     }
 }
+
+/// The pattern of `simulate_breathing`: regular, variable or a file of marked breaths.
+pub(crate) fn pattern_source(breathing: &str, variability: Variability) -> PyResult<PatternSource> {
+    Ok(match breathing.trim() {
+        "regular" => PatternSource::Regular,
+        "variable" => PatternSource::Variable(variability),
+        file => PatternSource::Marked(Marked::read(Path::new(file)).map_err(errors::value)?),
+    })
+}
+
+/// `simulate_breathing` of one model: the times, states, the first `observed` of its recorded
+/// signals (its observables) and the pattern.
+pub(crate) fn breathing_arrays<'py, M: Breathable<N>, const N: usize>(
+    py: Python<'py>,
+    m: &M,
+    observed: usize,
+    t: &[f64],
+    p: &Pattern,
+    solver: &Options,
+) -> PyResult<BreathingArrays<'py>> {
+    let sim = py
+        .detach(|| recording::simulate_pattern(m, p, t, solver))
+        .map_err(errors::fit)?;
+    let recorded = sim.recorded::<M>().map_err(errors::fit)?;
+    let ny = observed;
+    let (nt, nx) = (sim.t.len(), N);
+    let x = Array2::from_shape_fn((nt, nx), |(i, k)| sim.states[i][k]);
+    let y = Array2::from_shape_fn((nt, ny), |(i, k)| recorded[k].1[i]);
+    Ok((
+        sim.t.into_pyarray(py),
+        x.into_pyarray(py),
+        y.into_pyarray(py),
+        p.onsets().to_vec(),
+        p.amplitudes().to_vec(),
+    ))
+}
+
+pub(crate) type BreathingArrays<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Vec<f64>,
+    Vec<f64>,
+);
