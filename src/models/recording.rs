@@ -371,7 +371,7 @@ pub struct Prepared<Mo> {
     init: Initial,
     window: (f64, f64),
     start: f64,
-    anchors: Breathing,
+    breathing: Breathing,
 }
 
 impl<Mo> Prepared<Mo> {
@@ -424,8 +424,15 @@ where
         Pattern::regular(opts.waveform, 1.0, 1.0, 1, phi)?;
     }
     let phi0 = opts.inspiratory_fraction.unwrap_or(0.4);
-    let observed = rec.observations_for(M::RECORDABLE)?;
     let init = initial_breaths(base, rec, opts, phi0)?;
+    let (first, last) = (init.onsets[0], init.onsets[init.onsets.len() - 1]);
+    let needs = Needs {
+        samples: 1,
+        span: 0.0,
+    };
+    let observed = rec
+        .window("recording", (first, last), needs)?
+        .observations_for(M::RECORDABLE)?;
     let pattern = Pattern::new(
         opts.waveform,
         init.onsets.clone(),
@@ -434,33 +441,27 @@ where
     )
     .map_err(FitError::BreathsFound)?;
     let breathing = base.clone().recording().breathe(pattern, opts.warmup);
-    let (anchors, phi) = M::pattern_of(&breathing)
+    let (pattern, phi) = M::pattern_of(&breathing)
         .map(|(b, phi)| (b.clone(), phi))
         .ok_or_else(|| FitError::Invalid(format!("model {} breathes no pattern", M::NAME)))?;
     let start = breathing.start_time();
     let model = Observing::new(breathing, &observed.keep)?;
-    let (first, last) = (init.onsets[0], init.onsets[init.onsets.len() - 1]);
-    let needs = Needs {
-        samples: 1,
-        span: 0.0,
-    };
-    let data = rec.window("recording", (first, last), needs)?;
     let signals = observed
         .keep
         .iter()
         .map(|&k| recordable::<M, N>(k))
         .collect();
-    let spec = specification(&model, opts, &init, &anchors, phi);
+    let spec = specification(&model, opts, &init, &pattern, phi);
     Ok(Prepared {
         model,
         spec,
-        observations: data.observations_for(M::RECORDABLE)?.observations,
+        observations: observed.observations,
         signals,
         options: opts.clone(),
         init,
         window: (first, last),
         start,
-        anchors,
+        breathing: pattern,
     })
 }
 
@@ -622,7 +623,7 @@ fn report<Mo>(p: &Prepared<Mo>, r: &FitResult, rec: &Recording) -> BreathingRepo
     let first_onset = shared + usize::from(opts.fits_phi());
     let onset = |i: usize| {
         let e = &r.params[first_onset + i];
-        (p.anchors.onset_of(i, e.estimate), e.std_error)
+        (p.breathing.onset_of(i, e.estimate), e.std_error)
     };
     let onsets: Vec<(f64, f64)> = (0..=n).map(onset).collect();
     let times: Vec<f64> = onsets.iter().map(|o| o.0).collect();

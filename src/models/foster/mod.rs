@@ -423,9 +423,8 @@ impl crate::models::breathed::Driven<N_STATES> for Foster {
         _t: f64,
         y: &[f64; N_STATES],
     ) -> Result<Vec<f64>, ModelError> {
-        let (_, a) = circuit::evaluate_given_pmus(&c.circuit, pmus, y)
-            .map_err(|e| ModelError::Domain(e.to_string()))?;
-        Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
+        circuit::series_given_pmus(&c.circuit, pmus, y)
+            .map_err(|e| ModelError::Domain(e.to_string()))
     }
 }
 

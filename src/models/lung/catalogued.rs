@@ -164,6 +164,5 @@ fn series_given(
     pmus: f64,
     y: &[f64; model::N_STATES],
 ) -> Result<Vec<f64>, ModelError> {
-    let (_, a) = model::evaluate_given_pmus(&c.model, pmus, y).map_err(domain)?;
-    Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
+    model::series_given_pmus(&c.model, pmus, y).map_err(domain)
 }

@@ -399,10 +399,17 @@ impl ParametricModel<N_STATES> for LungModel {
         let mut c = LungConstants::new(model, pel0);
         if let Some(b) = &self.breathing {
             c.drive = Some(self.drive(b, p)?);
-            c.pel0 = balance()?.0;
+        }
+        // One balance for both the breathing start and the FRC.
+        let at_balance = match self.breathing.is_some() || self.relative_volume {
+            true => Some(balance()?),
+            false => None,
+        };
+        if let (Some(_), Some((pel, _))) = (&self.breathing, at_balance) {
+            c.pel0 = pel;
         }
         if self.relative_volume {
-            c.frc = Some(balance()?.1);
+            c.frc = at_balance.map(|(_, frc)| frc);
         }
         Ok(c)
     }

@@ -426,6 +426,25 @@ pub fn evaluate_given_pmus<D: Scalar>(
     circuit(p, pmus, y, None)
 }
 
+/// The series a simulation reports of the circuit at muscle pressure `pmus` (what the lung and
+/// foster name `Ppl, Pmus, VA, Vcw, PA, Pldyn, Pcw, Pc`).
+///
+/// ```
+/// use neolung::models::lung::model::{ModelParams, series_given_pmus};
+/// use neolung::models::lung::params::ParamSet;
+/// let p = ModelParams::from_set(&ParamSet::nominal());
+/// let s = series_given_pmus(&p, -1.0, &[0.0, 1.0, 1.0, 0.0]).unwrap();
+/// assert_eq!((s.len(), s[1]), (8, -1.0));
+/// ```
+pub fn series_given_pmus(
+    p: &ModelParams<f64>,
+    pmus: f64,
+    y: &[f64; N_STATES],
+) -> Result<Vec<f64>, DomainError> {
+    let (_, a) = evaluate_given_pmus(p, pmus, y)?;
+    Ok(vec![a.ppl, a.pmus, a.va, a.vcw, a.pa, a.pldyn, a.pcw, a.pc])
+}
+
 /// The right-hand side alone, [`evaluate_on`] without the algebraic outputs: what the integrator
 /// calls several times per step (the shared code is inlined, so nothing unused is stored).
 ///

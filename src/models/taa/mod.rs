@@ -638,6 +638,18 @@ fn given_drive<D: Scalar>(p: &TaaParams<D>, pmus: D) -> Result<(D, D), DomainErr
     Ok((pmus, pmus * p.apic / p.amus))
 }
 
+/// The algebraic quantities with the diaphragm's P_mus given ([`given_drive`]).
+fn algebraic_given<D: Scalar>(
+    p: &TaaParams<D>,
+    pmus: D,
+    y: &[D; N_STATES],
+) -> Result<Algebraic<D>, ModelError> {
+    let domain = |e: DomainError| ModelError::Domain(e.to_string());
+    let drive = given_drive(p, pmus).map_err(domain)?;
+    let (_, a) = equations::evaluate_with(p, drive, y).map_err(domain)?;
+    Ok(a)
+}
+
 impl crate::models::breathed::Driven<N_STATES> for Taa {
     fn rhs_with<D: Scalar>(
         &self,
@@ -658,10 +670,7 @@ impl crate::models::breathed::Driven<N_STATES> for Taa {
         _t: f64,
         y: &[D; N_STATES],
     ) -> Result<Vec<D>, ModelError> {
-        let domain = |e: DomainError| ModelError::Domain(e.to_string());
-        let drive = given_drive(&c.model, pmus).map_err(domain)?;
-        let (_, a) = equations::evaluate_with(&c.model, drive, y).map_err(domain)?;
-        Ok(self.observed(c, y, &a))
+        Ok(self.observed(c, y, &algebraic_given(&c.model, pmus, y)?))
     }
 
     fn series_with(
@@ -671,9 +680,6 @@ impl crate::models::breathed::Driven<N_STATES> for Taa {
         _t: f64,
         y: &[f64; N_STATES],
     ) -> Result<Vec<f64>, ModelError> {
-        let domain = |e: DomainError| ModelError::Domain(e.to_string());
-        let drive = given_drive(&c.model, pmus).map_err(domain)?;
-        let (_, a) = equations::evaluate_with(&c.model, drive, y).map_err(domain)?;
-        Ok(series_of(&a))
+        Ok(series_of(&algebraic_given(&c.model, pmus, y)?))
     }
 }
