@@ -72,9 +72,9 @@ pub fn pipeline(e: PipelineError) -> PyErr {
 }
 
 /// A problem file's failure: its fit's as [`fit`], anything else (the file) a `ValueError`.
-pub fn problem(e: neolung::models::lung::problem::ProblemError) -> PyErr {
+pub fn problem(e: neolung::models::problem::ProblemError) -> PyErr {
     match e {
-        neolung::models::lung::problem::ProblemError::Fit(f) => fit(f),
+        neolung::models::problem::ProblemError::Fit(f) => fit(f),
         other => value(other),
     }
 }

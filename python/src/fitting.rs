@@ -15,7 +15,7 @@ use neolung::models::catalogue::Catalogued;
 use neolung::models::lung::LungModel;
 use neolung::models::lung::fitting::{indices, lung_observations};
 use neolung::models::lung::params::{MU_EST, ParamId, fitted_list};
-use neolung::models::lung::problem::{Problem, ProblemFit as LibProblemFit, ProblemOptions};
+use neolung::models::problem::{AnyProblem, ProblemFit as LibProblemFit, ProblemOptions};
 use neolung::models::lung::simulation::InitialPel;
 use neolung::models::recording::{
     BreathingOptions, RecordingFit, RecordingModel, Source, fit_recording,
@@ -394,32 +394,27 @@ pub struct ProblemFit {
     json: Value,
 }
 
-/// `fit --problem FILE`: the problem file's conditions fitted jointly.
+/// `fit --problem FILE`: the problem file's conditions fitted jointly, with the file's model
+/// (or `model`, which the file must then name or leave out).
 #[pyfunction]
-#[pyo3(signature = (path, rtol = None, atol = None))]
+#[pyo3(signature = (path, model = None, rtol = None, atol = None))]
 pub fn fit_problem(
     py: Python<'_>,
     path: PathBuf,
+    model: Option<String>,
     rtol: Option<f64>,
     atol: Option<f64>,
 ) -> PyResult<ProblemFit> {
-    let problem = Problem::read(&path).map_err(errors::value)?;
+    let problem = AnyProblem::read_for(&path, model.as_deref()).map_err(errors::value)?;
     let solver = Options {
         sens_error_control: false,
         ..crate::model::tolerances(rtol, atol)?
     };
-    let options = ProblemOptions { solver };
     let fit = py
-        .detach(|| neolung::models::lung::problem::fit_problem(&problem, &options))
+        .detach(|| problem.fit(&ProblemOptions::new(solver)))
         .map_err(errors::problem)?;
-    let mut v = json::fit(&fit.mechanics_result());
-    insert(&mut v, "problem", path.display().to_string().into());
-    insert(&mut v, "jacobian", problem.jacobian.name().into());
-    insert(&mut v, "solver", problem.method.name().into());
-    insert(&mut v, "fitted_parameters", fit.result.params.len().into());
-    let conditions = serde_json::to_value(&fit.conditions).map_err(errors::value)?;
-    insert(&mut v, "conditions", conditions);
-    Ok(ProblemFit { fit, json: v })
+    let json = json::problem_fit(&fit, &path);
+    Ok(ProblemFit { fit, json })
 }
 
 #[pymethods]

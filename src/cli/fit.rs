@@ -194,20 +194,29 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         "[fit]",
     ];
     let ctx = Ctx::new(given, &a.config, "fit", &uses)?;
-    if let Some(path) = &a.problem {
-        return super::problem::fit(super::problem::ProblemInput {
-            path,
-            solver: neolung::ode::Options {
-                sens_error_control: false,
-                ..ctx.solver(&a.tol)?
-            },
-            json: a.json,
-            profile: profile || a.profile,
-            profile_params: a.profile_params.as_deref(),
-            plot: a.plot.as_deref(),
-        });
-    }
     fit_lung(&a, &ctx, profile)
+}
+
+/// `fit --problem FILE` of any model: the file's `model`, or `--model` where typed.
+pub(super) fn cmd_fit_problem(
+    a: FitArgs,
+    path: &Path,
+    given: Option<&ArgMatches>,
+    profile: bool,
+) -> Result<()> {
+    let ctx = Ctx::new(given, &a.config, "fit", &["[solver]"])?;
+    super::problem::fit(super::problem::ProblemInput {
+        path,
+        model: ctx.typed("model").then_some(a.model.as_str()),
+        solver: neolung::ode::Options {
+            sens_error_control: false,
+            ..ctx.solver(&a.tol)?
+        },
+        json: a.json,
+        profile: profile || a.profile,
+        profile_params: a.profile_params.as_deref(),
+        plot: a.plot.as_deref(),
+    })
 }
 
 fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {

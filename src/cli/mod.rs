@@ -181,6 +181,9 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
 
 /// `fit` or `profile` (`profile`) of any model.
 fn fit_any(a: fit::FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
+    if let Some(path) = a.problem.clone() {
+        return fit::cmd_fit_problem(a, &path, given, profile);
+    }
     match models::named(&a.model)? {
         Some(m) => models::run_fit(m, &a, given, profile),
         None => fit::cmd_fit(a, given, profile),

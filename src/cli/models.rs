@@ -201,7 +201,7 @@ pub(super) fn run_fit(
     given: Option<&ArgMatches>,
     profile: bool,
 ) -> Result<()> {
-    lung_only(given, &["problem", "config"], &a.model)?;
+    lung_only(given, &["config"], &a.model)?;
     if a.breathing.trim() != "regular" {
         return with_model!(m, fit_breathing_with(a, given, profile));
     }

@@ -5,14 +5,15 @@ use super::common::progress;
 use super::print::{print_fit_table, print_profiles, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::fit::profile::ProfileOptions;
-use neolung::models::lung::problem::{Problem, ProblemFit, ProblemOptions, fit_problem};
-use neolung::report::json::fit as fit_json;
-use serde_json::json;
+use neolung::models::problem::{AnyProblem, ProblemFit, ProblemOptions};
+use neolung::report::json::problem_fit as problem_json;
 use std::path::Path;
 
 /// What `fit --problem` was given besides the file.
 pub(super) struct ProblemInput<'a> {
     pub(super) path: &'a Path,
+    /// The model typed (`--model`); `None`: the file's.
+    pub(super) model: Option<&'a str>,
     pub(super) solver: neolung::ode::Options,
     pub(super) json: bool,
     pub(super) profile: bool,
@@ -21,16 +22,9 @@ pub(super) struct ProblemInput<'a> {
 }
 
 pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
-    let problem = Problem::read(input.path)?;
-    for c in &problem.conditions {
-        if !c.recording.ignored_columns.is_empty() {
-            eprintln!(
-                "note: {} (condition {}): ignoring columns {}",
-                c.source,
-                c.id,
-                c.recording.ignored_columns.join(", ")
-            );
-        }
+    let problem = AnyProblem::read_for(input.path, input.model)?;
+    for note in problem.notes() {
+        eprintln!("note: {note}");
     }
     // What to profile, checked before anything is fitted.
     let which: Option<Vec<String>> = input.profile_params.map(|l| {
@@ -45,10 +39,7 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
     if which.as_ref().is_some_and(Vec::is_empty) {
         bail!("--profile-params: no parameter named");
     }
-    let options = ProblemOptions {
-        solver: input.solver,
-    };
-    let fit = fit_problem(&problem, &options)
+    let fit = (problem.fit(&ProblemOptions::new(input.solver)))
         .with_context(|| format!("fitting the problem {}", input.path.display()))?;
     let profiles = if input.profile {
         let pb = progress(1, "profiles");
@@ -63,18 +54,13 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
     };
     let mechanics = fit.mechanics_result();
     if input.json {
-        let mut v = fit_json(&mechanics);
-        super::common::set(&mut v, "problem", json!(input.path.display().to_string()));
-        super::common::set(&mut v, "jacobian", json!(problem.jacobian.name()));
-        super::common::set(&mut v, "solver", json!(problem.method.name()));
-        super::common::set(&mut v, "fitted_parameters", json!(fit.result.params.len()));
-        super::common::set(&mut v, "conditions", serde_json::to_value(&fit.conditions)?);
+        let mut v = problem_json(&fit, input.path);
         if let Some(p) = &profiles {
             v = neolung::report::json::with_profiles(v, p);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        print!("{}", summary(&fit, &problem, input.path));
+        print!("{}", summary(&fit, input.path));
         print_fit_table(&mechanics);
         if let Some(p) = &profiles {
             print_profiles(p);
@@ -87,7 +73,7 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
 }
 
 /// The headline and the per-condition table.
-fn summary(fit: &ProblemFit, problem: &Problem, path: &Path) -> String {
+fn summary(fit: &ProblemFit, path: &Path) -> String {
     use std::fmt::Write as _;
     let r = &fit.result;
     let mut s = format!(
@@ -101,7 +87,7 @@ fn summary(fit: &ProblemFit, problem: &Problem, path: &Path) -> String {
         path.display(),
         fit.conditions.len(),
         r.params.len(),
-        problem.jacobian.name(),
+        fit.jacobian.name(),
         r.status.name(),
         r.iterations,
         r.cost,

@@ -41,10 +41,12 @@
 #![allow(clippy::indexing_slicing)]
 
 mod dispatch;
+mod either;
 mod observing;
 mod system;
 
 pub use dispatch::{DirectionVisitor, Dispatch, MAX_DIRECTIONS, StateCount, Widths};
+pub use either::{Either, EitherConstants};
 pub use observing::Observing;
 pub use system::{System, seeded};
 

@@ -242,6 +242,14 @@ impl Breathing {
     }
 }
 
+/// The parameters a breathing pattern sets in place of the model's regular drive (the
+/// amplitude A_mus and the rate RR): a breath-by-breath fit does not estimate them.
+///
+/// ```
+/// assert_eq!(neolung::models::breathed::PATTERN_SETS, ["Amus", "RR"]);
+/// ```
+pub const PATTERN_SETS: [&str; 2] = ["Amus", "RR"];
+
 /// A model whose muscle pressure can be given: its right-hand side and observables at a
 /// muscle pressure P_mus (cmH2O) in place of its own regular drive.
 ///

@@ -21,7 +21,7 @@
 use super::breaths::BreathQuantities;
 use super::table::Table;
 use crate::gsa::{PointFailure, Quantities};
-use crate::model::{ModelError, ParametricModel, SolveError, solve};
+use crate::model::{ModelError, Observing, ParametricModel, SolveError, solve};
 use crate::ode::{Options, Stats};
 use std::time::Instant;
 
@@ -154,6 +154,21 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     /// assert_eq!(m.observable_names(), ["Vdot", "Ppl", "volume"]);
     /// ```
     fn recording(self) -> Self;
+    /// The model observing the recordable signals at `keep` (increasing positions in
+    /// [`RECORDABLE`](Self::RECORDABLE), flow first), as a fit of a recording holding them
+    /// does. Default: [`recording`](Self::recording), narrowed.
+    ///
+    /// ```
+    /// use neolung::model::ParametricModel;
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// let m = Taa::scenario("baseline").unwrap().observing(&[0, 2, 3]).unwrap();
+    /// assert_eq!(m.observable_names(), ["Vdot", "Vrc", "Vab"]);
+    /// assert!(Taa::scenario("baseline").unwrap().observing(&[9]).is_err());
+    /// ```
+    fn observing(self, keep: &[usize]) -> Result<Observing<Self>, ModelError> {
+        Observing::new(self.recording(), keep)
+    }
     /// The model of a condition: scenario `scenario` at `values` (its table values with any
     /// overrides), starting as `initial` says (`None`: the model's default start). Default:
     /// the static balance (`frc`) or a value in cmH2O.

@@ -78,3 +78,48 @@ pub fn condition_values<M: Catalogued<N>, const N: usize>(
     }
     Ok(values)
 }
+
+/// A parameter: its position in the model's table and its name.
+pub type Named = (usize, String);
+
+/// The shared and per-condition parameters of a problem or a design: each one the model
+/// estimates, none listed twice or in both lists, at least one in all.
+///
+/// ```
+/// use neolung::models::conditions::parameter_lists;
+/// use neolung::models::foster::Foster;
+/// let (shared, own) = parameter_lists::<Foster, 4>(&["k".into()], &["Amus".into()]).unwrap();
+/// assert_eq!((shared[0].1.as_str(), own[0].1.as_str()), ("k", "Amus"));
+/// let both = parameter_lists::<Foster, 4>(&["k".into()], &["k".into()]).unwrap_err();
+/// assert!(both.contains("both shared and per-condition"));
+/// assert!(parameter_lists::<Foster, 4>(&[], &[]).is_err());
+/// ```
+pub fn parameter_lists<M: Catalogued<N>, const N: usize>(
+    shared: &[String],
+    own: &[String],
+) -> Result<(Vec<Named>, Vec<Named>), String> {
+    let names = M::table().names();
+    let list = |names_given: &[String], what: &str| -> Result<Vec<Named>, String> {
+        let mut out: Vec<Named> = Vec::new();
+        for n in names_given {
+            let i = M::fittable(n).map_err(|e| format!("{what}: {e}"))?;
+            let name = names.get(i).cloned().unwrap_or_else(|| n.trim().to_string());
+            if out.iter().any(|p| p.0 == i) {
+                return Err(format!("{what}: parameter {name} is listed twice"));
+            }
+            out.push((i, name));
+        }
+        Ok(out)
+    };
+    let (shared, own) = (list(shared, "params")?, list(own, "per_condition")?);
+    if let Some(both) = shared.iter().find(|p| own.iter().any(|o| o.0 == p.0)) {
+        return Err(format!(
+            "{} is both shared and per-condition (in params and per_condition)",
+            both.1
+        ));
+    }
+    if shared.is_empty() && own.is_empty() {
+        return Err("params and per_condition name no parameter to fit".into());
+    }
+    Ok((shared, own))
+}

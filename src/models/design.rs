@@ -38,7 +38,9 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::catalogue::{Catalogued, InitialPelValue};
-use super::conditions::{check_ids, check_unique, column_name, condition_values, read_toml};
+use super::conditions::{
+    Named, check_ids, check_unique, column_name, condition_values, parameter_lists, read_toml,
+};
 use super::foster::Foster;
 use super::lung::LungModel;
 use super::taa::Taa;
@@ -604,9 +606,6 @@ fn resolve<M: Catalogued<N>, const N: usize>(
 
 const DEFAULT_OBSERVABLES: [&str; 2] = ["flow", "ppl"];
 
-/// A parameter: its position in the model's table and its name.
-type Named = (usize, String);
-
 /// The shared and per-condition parameters of a design: its own lists, the file's, or the
 /// model's default; each fittable, neither repeated nor in both.
 fn design_params<M: Catalogued<N>, const N: usize>(
@@ -637,29 +636,7 @@ fn design_params<M: Catalogued<N>, const N: usize>(
         (None, Some((_, o))) => o.clone(),
         (None, None) => Vec::new(),
     };
-    let list = |names: &[String], what: &str| -> Result<Vec<Named>, String> {
-        let mut out: Vec<Named> = Vec::new();
-        for n in names {
-            let i = M::fittable(n).map_err(|e| format!("{what}: {e}"))?;
-            let name = M::table().names()[i].clone();
-            if out.iter().any(|p| p.0 == i) {
-                return Err(format!("{what}: parameter {name} is listed twice"));
-            }
-            out.push((i, name));
-        }
-        Ok(out)
-    };
-    let (shared, own) = (list(&shared, "params")?, list(&own, "per_condition")?);
-    if let Some(both) = shared.iter().find(|p| own.iter().any(|o| o.0 == p.0)) {
-        return Err(format!(
-            "{} is both shared and per-condition (in params and per_condition)",
-            both.1
-        ));
-    }
-    if shared.is_empty() && own.is_empty() {
-        return Err("params and per_condition name no parameter to fit".into());
-    }
-    Ok((shared, own))
+    parameter_lists::<M, N>(&shared, &own)
 }
 
 /// The observables a design records: names among the model's recordable signals, none twice.

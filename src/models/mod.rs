@@ -29,6 +29,7 @@ pub mod design;
 pub mod foster;
 pub mod lung;
 pub mod physiology;
+pub mod problem;
 pub mod recording;
 pub mod taa;
 pub mod table;

@@ -419,3 +419,31 @@ pub fn breathing_fit<Mo: crate::model::ParametricModel<N>, const N: usize>(
     }
     v
 }
+
+/// The JSON of a problem's joint fit (`fit --problem FILE --json`): the mechanics' fit, the
+/// problem file, the model (other than the lung), the Jacobian and method, how many
+/// parameters were fitted in all, and each condition's part.
+///
+/// ```
+/// use neolung::models::problem::{AnyProblem, ProblemOptions};
+/// let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml"));
+/// let fit = AnyProblem::read(path).unwrap().fit(&ProblemOptions::default()).unwrap();
+/// let v = neolung::report::json::problem_fit(&fit, path);
+/// assert_eq!((v["conditions"][1]["id"].as_str(), v["fitted_parameters"].as_u64()), (Some("cpap"), Some(7)));
+/// assert!(v.get("model").is_none()); // the lung's, as before models were named
+/// ```
+pub fn problem_fit(f: &crate::models::problem::ProblemFit, path: &std::path::Path) -> Value {
+    let mut v = fit(&f.mechanics_result());
+    if let Some(o) = v.as_object_mut() {
+        o.insert("problem".into(), json!(path.display().to_string()));
+        if f.model != "lung" {
+            o.insert("model".into(), json!(f.model));
+        }
+        o.insert("jacobian".into(), json!(f.jacobian.name()));
+        o.insert("solver".into(), json!(f.method.name()));
+        o.insert("fitted_parameters".into(), json!(f.result.params.len()));
+        let conditions = serde_json::to_value(&f.conditions).unwrap_or(Value::Null);
+        o.insert("conditions".into(), conditions);
+    }
+    v
+}

@@ -13,7 +13,7 @@ use neolung::models::lung::LungModel;
 use neolung::models::lung::fitting::SHARED;
 use neolung::models::lung::fitting::{indices, pseudo_data};
 use neolung::models::lung::params::ParamId;
-use neolung::models::lung::problem::{Problem, ProblemOptions, fit_problem};
+use neolung::models::problem::{self, ProblemOptions, fit_problem};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
 use neolung::sens::fd::{self, FdOptions, Scheme};
@@ -73,7 +73,7 @@ fn single_se_gamma(s: Scenario, rec: &Recording) -> f64 {
 #[test]
 fn a_joint_fit_of_two_conditions_recovers_the_truth_and_pins_gamma_down() {
     let dir = two_condition_dir();
-    let problem = Problem::read(&dir.path().join("two.toml")).unwrap();
+    let problem = problem::read::<LungModel, 4>(&dir.path().join("two.toml")).unwrap();
     let fit = fit_problem(&problem, &ProblemOptions::default()).unwrap();
     let r = &fit.result;
     assert!(r.converged, "{:?}", r.status);
@@ -585,7 +585,7 @@ data = "cpap.csv"
 breathing = "detect"
 "#;
     std::fs::write(dir.path().join("b.toml"), text).unwrap();
-    let problem = Problem::read(&dir.path().join("b.toml")).unwrap();
+    let problem = problem::read::<LungModel, 4>(&dir.path().join("b.toml")).unwrap();
     let fit = fit_problem(&problem, &ProblemOptions::default()).unwrap();
     assert!(fit.result.converged, "{:?}", fit.result.status);
     let names: Vec<&str> = fit.result.params.iter().map(|p| p.name.as_str()).collect();

@@ -565,8 +565,12 @@ def design(candidates: PathLike, criterion: str = "d",
 
 
 def fit_problem(path: PathLike, rtol: Optional[float] = None,
-                atol: Optional[float] = None) -> ProblemFitResult:
+                atol: Optional[float] = None,
+                model: Optional[str] = None) -> ProblemFitResult:
     """Fits a problem file's conditions jointly (shared and per-condition parameters), as
-    ``neolung fit --problem``."""
-    handle = _neolung.fit_problem(os.fspath(path), rtol, atol)
+    ``neolung fit --problem``; for any model (``model``, or the file's ``model`` key; default
+    ``"lung"``)."""
+    if model is not None and not isinstance(model, str):
+        raise ValueError(f"model must be a model name, not {model!r}")
+    handle = _neolung.fit_problem(os.fspath(path), model, rtol, atol)
     return ProblemFitResult(json.loads(handle.to_json()), handle)

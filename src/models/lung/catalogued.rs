@@ -7,7 +7,7 @@ use super::params::{PARAMS, ParamId, ParamSet};
 use super::scenario::{SCENARIOS, Scenario};
 use super::simulation::InitialPel;
 use super::{LungConstants, LungModel};
-use crate::model::{ModelError, ParametricModel};
+use crate::model::{ModelError, Observing, ParametricModel};
 use crate::models::catalogue::{Catalogued, InitialPelValue, checked_initial_pel};
 use crate::models::table::Table;
 
@@ -91,6 +91,15 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
 
     fn recording(self) -> Self {
         LungModel::new(self.params(), self.pel0()).with_relative_volume()
+    }
+
+    /// Without a recorded volume, no FRC is solved for in each evaluation.
+    fn observing(self, keep: &[usize]) -> Result<Observing<Self>, ModelError> {
+        let model = LungModel::new(self.params(), self.pel0());
+        match keep.contains(&2) {
+            true => Observing::new(model.with_relative_volume(), keep),
+            false => Observing::new(model, keep),
+        }
     }
 
     fn series(

@@ -15,7 +15,6 @@ pub mod identify;
 mod instance;
 pub mod model;
 pub mod params;
-pub mod problem;
 pub mod scenario;
 pub mod simulation;
 pub mod study;

@@ -1,0 +1,205 @@
+//! The PEtab measurement table: one recording per condition.
+
+use super::{ConditionEntry, ProblemError};
+use crate::data::{DataError, Recording, Signal};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+const REQUIRED: [&str; 4] = [
+    "observableId",
+    "simulationConditionId",
+    "time",
+    "measurement",
+];
+
+/// Reads the table into one recording per condition.
+pub(super) fn read(
+    path: &Path,
+    conditions: &[ConditionEntry],
+    recordable: &[&'static str],
+) -> Result<BTreeMap<String, Recording>, ProblemError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| DataError {
+        file: file.clone(),
+        line: None,
+        column: None,
+        message: format!("cannot read the measurement table: {e}"),
+    })?;
+    Ok(parse(&file, &text, conditions, recordable)?)
+}
+
+type Rows = BTreeMap<String, BTreeMap<String, Vec<(f64, f64, usize)>>>;
+
+/// Parses the table: every row's condition defined, its observable one of `recordable` (the
+/// model's signals, flow first), times and values numbers.
+pub(super) fn parse(
+    file: &str,
+    text: &str,
+    conditions: &[ConditionEntry],
+    recordable: &[&'static str],
+) -> Result<BTreeMap<String, Recording>, DataError> {
+    let err = |line: Option<usize>, column: Option<&str>, message: String| DataError {
+        file: file.to_string(),
+        line,
+        column: column.map(str::to_string),
+        message,
+    };
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let header = text.lines().next().unwrap_or("");
+    let delimiter = if header.contains('\t') { b'\t' } else { b',' };
+    let mut reader = csv::ReaderBuilder::new()
+        .delimiter(delimiter)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let headers = reader
+        .headers()
+        .map_err(|e| err(Some(1), None, e.to_string()))?
+        .clone();
+    let position = |name: &str| headers.iter().position(|h| h == name);
+    let mut at = [0usize; 4];
+    for (slot, name) in at.iter_mut().zip(REQUIRED) {
+        *slot = position(name).ok_or_else(|| {
+            err(
+                Some(1),
+                Some(name),
+                format!(
+                    "required column '{name}' is missing (a PEtab measurement table has {})",
+                    REQUIRED.join(", ")
+                ),
+            )
+        })?;
+    }
+    let mut rows: Rows = BTreeMap::new();
+    for (i, record) in reader.records().enumerate() {
+        let line = i + 2;
+        let record = record.map_err(|e| err(Some(line), None, e.to_string()))?;
+        let field = |k: usize| record.get(at[k]).unwrap_or("");
+        let (observable, condition) = (field(0), field(1));
+        if !recordable.contains(&observable) {
+            return Err(err(
+                Some(line),
+                Some("observableId"),
+                format!(
+                    "unknown observable '{observable}' (known: {})",
+                    recordable.join(", ")
+                ),
+            ));
+        }
+        if !conditions.iter().any(|c| c.id == condition) {
+            let ids: Vec<&str> = conditions.iter().map(|c| c.id.as_str()).collect();
+            return Err(err(
+                Some(line),
+                Some("simulationConditionId"),
+                format!(
+                    "condition '{condition}' is not defined by the problem (its conditions: {})",
+                    ids.join(", ")
+                ),
+            ));
+        }
+        let number = |k: usize, name: &str| {
+            let v = field(k);
+            v.parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| {
+                    err(
+                        Some(line),
+                        Some(name),
+                        format!("'{v}' is not a finite number"),
+                    )
+                })
+        };
+        let (t, y) = (number(2, "time")?, number(3, "measurement")?);
+        if t < 0.0 {
+            return Err(err(
+                Some(line),
+                Some("time"),
+                format!("time {t} is before t = 0, where every condition's solve starts"),
+            ));
+        }
+        (rows.entry(condition.to_string()).or_default())
+            .entry(observable.to_string())
+            .or_default()
+            .push((t, y, line));
+    }
+    let ignored: Vec<String> = (headers.iter())
+        .filter(|h| !REQUIRED.contains(h))
+        .map(str::to_string)
+        .collect();
+    rows.into_iter()
+        .map(|(id, series)| {
+            let mut rec = recording(file, &id, series, recordable)?;
+            rec.ignored_columns = ignored.clone();
+            Ok((id, rec))
+        })
+        .collect()
+}
+
+/// One condition's rows as a recording: flow required, every observable at the same times,
+/// the signals in the model's order.
+fn recording(
+    file: &str,
+    id: &str,
+    mut series: BTreeMap<String, Vec<(f64, f64, usize)>>,
+    recordable: &[&'static str],
+) -> Result<Recording, DataError> {
+    let err = |line: Option<usize>, message: String| DataError {
+        file: file.to_string(),
+        line,
+        column: Some("time".into()),
+        message: format!("condition {id}: {message}"),
+    };
+    for rows in series.values_mut() {
+        rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
+            return Err(err(
+                Some(w[1].2),
+                format!(
+                    "two measurements at t = {} (lines {} and {})",
+                    w[0].0, w[0].2, w[1].2
+                ),
+            ));
+        }
+    }
+    let Some(flow) = series.remove("flow") else {
+        return Err(err(None, "has no 'flow' rows".into()));
+    };
+    let t: Vec<f64> = flow.iter().map(|r| r.0).collect();
+    let values = |rows: &[(f64, f64, usize)]| rows.iter().map(|r| r.1).collect();
+    let mut signals = Vec::new();
+    for &name in recordable {
+        let Some(rows) = series.get(name) else {
+            continue;
+        };
+        if rows.len() != t.len() || rows.iter().zip(&t).any(|(r, t)| r.0 != *t) {
+            return Err(err(
+                None,
+                format!(
+                    "its {name} is measured at other times than its flow ({} against {} rows): \
+                     every observable of a condition must share the times",
+                    rows.len(),
+                    t.len()
+                ),
+            ));
+        }
+        signals.push(Signal {
+            name,
+            values: values(rows),
+        });
+    }
+    if signals.is_empty() {
+        return Err(err(
+            None,
+            format!(
+                "has only 'flow' rows: a recording holds flow and at least one of {}",
+                recordable.get(1..).unwrap_or(&[]).join(", ")
+            ),
+        ));
+    }
+    Ok(Recording {
+        vdot: values(&flow),
+        signals,
+        t,
+        ignored_columns: Vec::new(),
+    })
+}

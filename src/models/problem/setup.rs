@@ -1,0 +1,174 @@
+//! Each condition of a problem set up for the joint fit (its model, data and local
+//! specification), the joint fit's columns and its specification.
+
+use super::{Problem, ProblemCondition, ProblemError, ProblemOptions, column_name};
+use crate::data::Needs;
+use crate::fit::joint::JointSpec;
+use crate::fit::{FitError, FitSpec, Observations};
+use crate::model::{Dispatch, Either, Observing, ParametricModel, StateCount};
+use crate::models::breathed::Breathable;
+use crate::models::recording::{self, Prepared, RecordingModel};
+
+/// A condition's model: `M` breathing regularly, or a recorded pattern; either observing the
+/// signals its recording holds.
+pub(super) type ConditionModel<M, const N: usize> = Either<Observing<M>, RecordingModel<M, N>>;
+
+/// One condition set up for the joint fit.
+pub(super) struct Setup<M: Breathable<N>, const N: usize> {
+    pub(super) model: ConditionModel<M, N>,
+    pub(super) observations: Observations,
+    /// The condition's own fit specification (start values, bounds, positions).
+    local: FitSpec,
+    /// Which of the local parameters are its own (per-condition or breathing): their names.
+    own: Vec<Option<String>>,
+    pub(super) prepared: Option<Prepared<RecordingModel<M, N>>>,
+}
+
+pub(super) fn setup<M: Breathable<N>, const N: usize>(
+    problem: &Problem<M>,
+    c: &ProblemCondition<M>,
+    options: &ProblemOptions,
+) -> Result<Setup<M, N>, ProblemError>
+where
+    StateCount<N>: Dispatch,
+{
+    let named = |e: FitError| FitError::Condition {
+        id: c.id.clone(),
+        source: Box::new(e),
+    };
+    let mechanics: Vec<usize> = (problem.shared.iter().chain(&problem.per_condition))
+        .map(|p| p.0)
+        .collect();
+    let own_of = |position: usize| {
+        (problem.per_condition.iter())
+            .find(|p| p.0 == position)
+            .map(|p| column_name(&p.1, &c.id))
+    };
+    if let Some(opts) = &c.breathing {
+        let mut opts = opts.clone();
+        opts.shared = mechanics.clone();
+        opts.jacobian = problem.jacobian;
+        opts.method = problem.method;
+        opts.solver = options.solver.clone();
+        let rec = match c.window {
+            Some(w) => c.recording.window(
+                &c.source,
+                w,
+                Needs {
+                    samples: 1,
+                    span: 0.0,
+                },
+            )?,
+            None => c.recording.clone(),
+        };
+        let prepared = recording::prepare(&c.model, &rec, &opts).map_err(named)?;
+        let names = prepared.model.parameter_names();
+        let own = (prepared.spec.fitted.iter().enumerate())
+            .map(|(k, &pos)| match mechanics.get(k) {
+                Some(&position) => own_of(position),
+                None => Some(column_name(&names[pos], &c.id)),
+            })
+            .collect();
+        return Ok(Setup {
+            model: Either::B(prepared.model.clone()),
+            observations: prepared.observations.clone(),
+            local: prepared.spec.clone(),
+            own,
+            prepared: Some(prepared),
+        });
+    }
+    let window = c.window.unwrap_or_else(|| c.model.window());
+    let needs = Needs {
+        samples: 1,
+        span: c.model.period(),
+    };
+    let data = c.recording.window(&c.source, window, needs)?;
+    let observed = data.observed_by(&c.source, M::RECORDABLE, &[])?;
+    let model = (c.model.clone().observing(&observed.keep)).map_err(|e| named(e.into()))?;
+    let mut local = FitSpec::new(&model, &mechanics, problem.jacobian);
+    local.truth_known = false;
+    local.method = problem.method;
+    local.solver = options.solver.clone();
+    Ok(Setup {
+        model: Either::A(model),
+        observations: observed.observations,
+        own: mechanics.iter().map(|&p| own_of(p)).collect(),
+        local,
+        prepared: None,
+    })
+}
+
+/// The columns of the joint fit and each condition's map into them.
+pub(super) fn columns<M: Breathable<N>, const N: usize>(
+    problem: &Problem<M>,
+    setups: &[Setup<M, N>],
+) -> (Vec<String>, Vec<Vec<(usize, usize)>>) {
+    let mut names: Vec<String> = problem.shared.iter().map(|p| p.1.clone()).collect();
+    let mut maps = Vec::with_capacity(setups.len());
+    for s in setups {
+        let mut map = Vec::with_capacity(s.local.fitted.len());
+        for (k, &position) in s.local.fitted.iter().enumerate() {
+            let column = match &s.own[k] {
+                None => k, // a shared parameter: the setups list the shared ones first, in order
+                Some(name) => {
+                    names.push(name.clone());
+                    names.len() - 1
+                }
+            };
+            map.push((position, column));
+        }
+        maps.push(map);
+    }
+    (names, maps)
+}
+
+/// The joint specification: each column's start and bounds from the first condition that fits
+/// it, then the file's `[start]` and `[bounds]`.
+pub(super) fn joint_spec<M: Breathable<N>, const N: usize>(
+    problem: &Problem<M>,
+    setups: &[Setup<M, N>],
+    names: Vec<String>,
+    maps: &[Vec<(usize, usize)>],
+) -> Result<JointSpec, ProblemError> {
+    let Some(first) = setups.first() else {
+        return Err(super::invalid(&problem.file, "no conditions".into()));
+    };
+    let width = names.len();
+    let mut spec = JointSpec::new(names, vec![f64::NAN; width], &first.local);
+    let mut seen = vec![false; width];
+    for (s, map) in setups.iter().zip(maps) {
+        for (k, &(_, column)) in map.iter().enumerate() {
+            if !seen[column] {
+                seen[column] = true;
+                spec.start[column] = s.local.start[k];
+                spec.lower[column] = s.local.lower[k];
+                spec.upper[column] = s.local.upper[k];
+            }
+        }
+    }
+    for (name, &v) in &problem.start {
+        if let Some(k) = spec.names.iter().position(|n| n == name) {
+            spec.start[k] = v;
+            let [lo, hi] = if v >= 0.0 {
+                [0.5 * v, 2.0 * v]
+            } else {
+                [2.0 * v, 0.5 * v]
+            };
+            (spec.lower[k], spec.upper[k]) = (lo, hi);
+        }
+    }
+    for (name, &[lo, hi]) in &problem.bounds {
+        if let Some(k) = spec.names.iter().position(|n| n == name) {
+            let start = spec.start[k];
+            if !(lo <= start && start <= hi) {
+                return Err(super::invalid(
+                    &problem.file,
+                    format!("bounds [{lo}, {hi}] of {name} do not contain its start {start}"),
+                ));
+            }
+            (spec.lower[k], spec.upper[k]) = (lo, hi);
+        }
+    }
+    spec.truth = spec.start.clone();
+    Ok(spec)
+}
