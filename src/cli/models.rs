@@ -158,10 +158,7 @@ pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches
         "period_cv",
         "amplitude_cv",
         "sighs",
-        "recording",
-        "noise",
         "breaths_out",
-        "seed",
     ];
     if let Some(id) = breathing.iter().find(|id| typed(given, id)) {
         bail!(
@@ -170,6 +167,9 @@ pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches
             id.replace('_', "-"),
             a.model
         );
+    }
+    if !(a.noise.is_finite() && (0.0..1.0).contains(&a.noise)) {
+        bail!("--noise {} must lie in [0, 1)", a.noise);
     }
     cmd_simulate(m, a, &tolerance_options(&a.tol)?, pel)
 }
@@ -250,6 +250,9 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(
     if !(a.t_end.is_finite() && a.t_end > 0.0 && a.dt_out.is_finite() && a.dt_out > 0.0) {
         bail!("--t-end and --dt-out must be positive");
     }
+    if a.recording.is_some() && scenarios.len() != 1 {
+        bail!("--recording writes one scenario's recording: name one with --scenario");
+    }
     let mut sims = Vec::new();
     for s in &scenarios {
         let model: M = instance(s, &a.set, pel)?;
@@ -259,6 +262,16 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(
     }
     if let Some(path) = &a.csv {
         write_atomic(path, series_csv::<M, N>(&sims, a.dt_out).as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let (Some(path), [(_, sim)]) = (&a.recording, sims.as_slice()) {
+        let signals = neolung::models::catalogue::recorded::<M, N>(
+            &sim.states,
+            &sim.series,
+            sim.balance.1,
+        )?;
+        let text = super::breathing::recording_text(&sim.t, &signals, a.noise, a.seed)?;
+        write_atomic(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if a.json {

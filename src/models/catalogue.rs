@@ -409,6 +409,49 @@ pub fn simulate<M: Catalogued<N>, const N: usize>(
     })
 }
 
+/// The signals model `M` can record ([`Catalogued::RECORDABLE`]) from its `states` and
+/// `series` (in [`Catalogued::SERIES`]' order) at each output time: the flow (state `Vdot`),
+/// P_pl, the rib-cage and abdominal volumes (state `Vrc`, series `Vab`) and the volume relative
+/// to FRC (V_A − `frc_ml`).
+///
+/// ```
+/// use neolung::models::catalogue::{Catalogued, recorded, simulate};
+/// use neolung::models::foster::Foster;
+/// let sim = simulate(&Foster::scenario("treated-cpap0").unwrap(), 1.0, 0.5, &Default::default()).unwrap();
+/// let signals = recorded::<Foster, 4>(&sim.states, &sim.series, sim.balance.1).unwrap();
+/// let names: Vec<&str> = signals.iter().map(|(n, _)| *n).collect();
+/// assert_eq!(names, Foster::RECORDABLE);
+/// assert_eq!(signals[0].1.len(), 3); // t = 0, 0.5, 1
+/// ```
+pub fn recorded<M: Catalogued<N>, const N: usize>(
+    states: &[[f64; N]],
+    series: &[Vec<f64>],
+    frc_ml: f64,
+) -> Result<Vec<(&'static str, Vec<f64>)>, ModelError> {
+    let state = |name: &str| {
+        let k = M::STATE_NAMES.iter().position(|s| *s == name)?;
+        states.iter().map(|y| y.get(k).copied()).collect::<Option<Vec<f64>>>()
+    };
+    let column = |name: &str| {
+        let k = M::SERIES.iter().position(|s| *s == name)?;
+        series.iter().map(|row| row.get(k).copied()).collect::<Option<Vec<f64>>>()
+    };
+    (M::RECORDABLE.iter())
+        .map(|&name| {
+            let values = match name {
+                "flow" => state("Vdot"),
+                "ppl" => column("Ppl"),
+                "vrc" => state("Vrc"),
+                "vab" => column("Vab"),
+                "volume" => column("VA").map(|va| va.iter().map(|v| v - frc_ml).collect()),
+                _ => None,
+            };
+            let missing = || ModelError::Domain(format!("model {} has no signal {name}", M::NAME));
+            Ok((name, values.ok_or_else(missing)?))
+        })
+        .collect()
+}
+
 /// Output times closer than this (s) are the same time.
 const SAME: f64 = 1e-9;
 

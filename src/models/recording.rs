@@ -786,29 +786,11 @@ impl<const N: usize> PatternSimulation<N> {
     /// assert_eq!(names, Taa::RECORDABLE);
     /// ```
     pub fn recorded<M: Catalogued<N>>(&self) -> Result<Vec<(&'static str, Vec<f64>)>, FitError> {
-        let state = |name: &str| {
-            let k = M::STATE_NAMES.iter().position(|s| *s == name)?;
-            Some(self.states.iter().map(|y| y[k]).collect::<Vec<f64>>())
-        };
-        let volume = || {
-            let va = self.column::<M>("VA")?;
-            Some(va.iter().map(|v| v - self.frc_ml).collect())
-        };
-        (M::RECORDABLE.iter())
-            .map(|&name| {
-                let values = match name {
-                    "flow" => state("Vdot"),
-                    "ppl" => self.column::<M>("Ppl"),
-                    "vrc" => state("Vrc"),
-                    "vab" => self.column::<M>("Vab"),
-                    "volume" => volume(),
-                    _ => None,
-                };
-                let missing =
-                    || FitError::Invalid(format!("model {} has no signal {name}", M::NAME));
-                Ok((name, values.ok_or_else(missing)?))
-            })
-            .collect()
+        Ok(crate::models::catalogue::recorded::<M, N>(
+            &self.states,
+            &self.series,
+            self.frc_ml,
+        )?)
     }
 }
 

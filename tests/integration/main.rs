@@ -7,6 +7,7 @@ mod fitting;
 mod gsa;
 mod guide;
 mod integrator;
+mod model_problems;
 mod models;
 mod own_model;
 mod paper;
