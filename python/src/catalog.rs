@@ -12,11 +12,11 @@ use crate::model::{
 };
 use neolung::breathing::Waveform;
 use neolung::breathing::generate::Variability;
-use neolung::data::{Recording, SIGNALS, Signal};
+use neolung::data::{Needs, Observed, Recording, SIGNALS, Signal};
 use neolung::fit::Solver;
 use neolung::fit::profile::ProfileOptions;
 use neolung::fit::profile::profile;
-use neolung::fit::{JacobianKind, Noise, Observations};
+use neolung::fit::{JacobianKind, Noise};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel};
 use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::bounds;
@@ -148,70 +148,25 @@ fn merge(mut a: LibSensitivities, b: LibSensitivities) -> LibSensitivities {
     a
 }
 
-/// The data of a fit: a CSV file, or columns (`t` and the model's observables).
+/// A fit's recording (a CSV file or columns, as [`recording_of`]) on the model's window, as the
+/// model observes it; `None` without either (pseudo-data).
 fn fit_data<M: Catalogued<N>, const N: usize>(
     model: &M,
+    fitted: usize,
     data: Option<PathBuf>,
     columns: Option<&Bound<'_, PyDict>>,
-) -> PyResult<Option<Observations>> {
-    let obs = model.observable_names();
-    let window = model.window();
-    match (data, columns) {
-        (Some(path), None) => {
-            let file = path.display().to_string();
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| errors::value(format!("cannot read {file}: {e}")))?;
-            analysis::observations_from_csv(&file, &text, &obs, window)
-                .map(Some)
-                .map_err(errors::value)
-        }
-        (None, Some(cols)) => {
-            let get = |name: &str| -> PyResult<Vec<f64>> {
-                let v = cols.get_item(name)?.ok_or_else(|| {
-                    errors::value(format!(
-                        "data: no column '{name}' (t and the model's observables: {})",
-                        obs.join(", ")
-                    ))
-                })?;
-                v.extract::<Vec<f64>>()
-            };
-            let t = get("t")?;
-            let series = obs.iter().map(|o| get(o)).collect::<PyResult<Vec<_>>>()?;
-            let mut data = Observations {
-                t: Vec::new(),
-                y: vec![Vec::new(); obs.len()],
-            };
-            for (i, &ti) in t.iter().enumerate() {
-                if ti < window.0 || ti >= window.1 {
-                    continue;
-                }
-                data.t.push(ti);
-                for (out, col) in data.y.iter_mut().zip(&series) {
-                    let v = col
-                        .get(i)
-                        .copied()
-                        .ok_or_else(|| errors::value("data: columns of unequal length"))?;
-                    if !v.is_finite() {
-                        return Err(errors::value(format!(
-                            "data: sample {i} is not a finite number"
-                        )));
-                    }
-                    out.push(v);
-                }
-            }
-            if data.t.is_empty() {
-                return Err(errors::value(format!(
-                    "data: no sample in the window [{}, {}) s",
-                    window.0, window.1
-                )));
-            }
-            Ok(Some(data))
-        }
-        (None, None) => Ok(None),
-        _ => Err(errors::value(
-            "give the data as a CSV file or as columns, not both",
-        )),
+) -> PyResult<Option<Observed>> {
+    if data.is_none() && columns.is_none() {
+        return Ok(None);
     }
+    let (file, rec) = recording_of(data, columns)?;
+    let needs = Needs {
+        samples: fitted,
+        span: model.period(),
+    };
+    let windowed = rec.window(&file, model.window(), needs).map_err(errors::value)?;
+    let observed = windowed.observed_by(&file, M::RECORDABLE, &[]).map_err(errors::value)?;
+    Ok(Some(observed))
 }
 
 #[pymethods]
@@ -361,7 +316,7 @@ impl CatalogModel {
         text(&v)
     }
 
-    /// Fits `params` to a CSV file (`data`), columns (`columns`: `t` and the observables), or
+    /// Fits `params` to a CSV file (`data`), columns (`columns`: `t`, `flow` and any of the model's signals), or
     /// (neither) pseudo-data with `noise` and `seed`; the fit, whose JSON is `fit --model M --json`.
     #[pyo3(signature = (params, data = None, columns = None, jacobian = "ad", start = None, noise = 0.01, noise_kind = "additive", seed = 2019))]
     #[allow(clippy::too_many_arguments)]
@@ -382,7 +337,7 @@ impl CatalogModel {
         let v = with!(&self.inst, m => {
             let table = table_of(m);
             let fitted = table.parse_list(&params.join(",")).map_err(errors::value)?;
-            let recorded = fit_data(m, data.clone(), columns)?;
+            let recorded = fit_data(m, fitted.len(), data.clone(), columns)?;
             let default_start = if recorded.is_some() { "nominal" } else { "perturbed" };
             let start = match start.unwrap_or(default_start) {
                 "nominal" => Start::Nominal,

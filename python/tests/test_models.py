@@ -77,12 +77,12 @@ def test_a_recording_fits_alike_as_file_dict_and_dataframe(cli, tmp_path):
                     "--set", "Amus=2.0", "--csv", str(sim)], check=True, capture_output=True, cwd=REPO)
     with open(sim) as fh:
         rows = list(csv.DictReader(fh))
-    cols = {k: np.array([float(r[k]) for r in rows]) for k in ("t", "Vdot", "Ppl")}
+    cols = {k: np.array([float(r[c]) for r in rows]) for k, c in (("t", "t"), ("flow", "Vdot"), ("ppl", "Ppl"))}
     rec = tmp_path / "rec.csv"
     with open(rec, "w") as fh:
-        fh.write("t,Vdot,Ppl\n")
+        fh.write("t,flow,ppl\n")
         for i in range(len(cols["t"])):
-            fh.write(f"{float(cols['t'][i])!r},{float(cols['Vdot'][i])!r},{float(cols['Ppl'][i])!r}\n")
+            fh.write(f"{float(cols['t'][i])!r},{float(cols['flow'][i])!r},{float(cols['ppl'][i])!r}\n")
     m = neolung.Model("deficient-cpap6", model="foster")
     fits = [m.fit(rec, params=["Amus"]), m.fit(cols, params=["Amus"])]
     pd = pytest.importorskip("pandas")
@@ -90,8 +90,8 @@ def test_a_recording_fits_alike_as_file_dict_and_dataframe(cli, tmp_path):
     for f in fits:
         assert f.estimate["Amus"] == pytest.approx(2.0, rel=1e-6)
         assert f.estimate["Amus"] == pytest.approx(fits[0].estimate["Amus"], rel=1e-12)
-    with pytest.raises(ValueError, match="no column 'Ppl'"):
-        m.fit({"t": cols["t"], "Vdot": cols["Vdot"]}, params=["Amus"])
+    with pytest.raises(ValueError, match="no column 'flow'"):
+        m.fit({"t": cols["t"], "Vdot": cols["flow"]}, params=["Amus"])
     # A parameter that was not fitted has no profile.
     with pytest.raises(ValueError, match="RR is not fitted"):
         fits[0].profile("RR")

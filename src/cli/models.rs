@@ -14,6 +14,7 @@ use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use clap::parser::ValueSource;
 use neolung::fit::profile::ProfileOptions;
+use neolung::data::Recording;
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, morris, sobol};
 use neolung::ident::Analysis;
@@ -562,7 +563,10 @@ fn fit_with<M: Catalogued<N>, const N: usize>(
     opts: &Options,
     profile: bool,
     pel: Option<f64>,
-) -> Result<()> {
+) -> Result<()>
+where
+    StateCount<N>: Dispatch,
+{
     let s = one_scenario::<M, N>(a.scenario.as_deref())?;
     let model: M = instance(s, &a.set, pel)?;
     let table = M::table();
@@ -573,7 +577,7 @@ fn fit_with<M: Catalogued<N>, const N: usize>(
         (true, None) => Some(Vec::new()),
         (false, _) => None,
     };
-    let data = fit_data(a, &model)?;
+    let data = fit_data(a, &model, fitted.len())?;
     let f = analysis::fit(
         &model,
         &fitted,
@@ -609,15 +613,29 @@ fn fit_with<M: Catalogued<N>, const N: usize>(
     Ok(())
 }
 
-/// The data of `fit --model`: `--data FILE` or pseudo-data (`--noise`, `--noise-kind`, `--seed`).
-fn fit_data<M: Catalogued<N>, const N: usize>(a: &FitArgs, model: &M) -> Result<FitData> {
+/// The data of `fit --model`: `--data FILE` (`t`, `flow` and any of the model's signals, on
+/// breaths 3 and 4) or pseudo-data (`--noise`, `--noise-kind`, `--seed`).
+fn fit_data<M: Catalogued<N>, const N: usize>(
+    a: &FitArgs,
+    model: &M,
+    fitted: usize,
+) -> Result<FitData> {
     if let Some(path) = &a.data {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
-        let obs = model.observable_names();
-        let window = model.window();
-        let rec = analysis::observations_from_csv(&file, &text, &obs, window)?;
-        return Ok(FitData::Recorded(rec));
+        let needs = neolung::data::Needs {
+            samples: fitted,
+            span: model.period(),
+        };
+        let observed = (Recording::read(path)?.window(&file, model.window(), needs)?)
+            .observed_by(&file, M::RECORDABLE, &[])?;
+        if !observed.unused.is_empty() {
+            eprintln!(
+                "note: {file}: model {} does not observe {}; left out",
+                M::NAME,
+                observed.unused.join(", ")
+            );
+        }
+        return Ok(FitData::Recorded(observed));
     }
     let noise = super::fit::parse_noise_kind(&a.noise_kind)?;
     if !(a.noise.is_finite() && a.noise >= 0.0) {

@@ -94,9 +94,13 @@ fn summary(fit: &ProblemFit, path: &Path) -> String {
         r.gradient_norm,
         r.wall_seconds
     );
+    // The lung's scenario names fit in 11 columns; foster's (treated-cpap0) need more.
+    let width = (fit.conditions.iter())
+        .map(|c| c.scenario.chars().count())
+        .fold(11, usize::max);
     let _ = writeln!(
         s,
-        "  {:<12} {:<11} {:>15} {:>8} {:>12} {:>12}  by observable",
+        "  {:<12} {:<width$} {:>15} {:>8} {:>12} {:>12}  by observable",
         "condition", "scenario", "window (s)", "samples", "cost", "residual SD"
     );
     for c in &fit.conditions {
@@ -105,7 +109,7 @@ fn summary(fit: &ProblemFit, path: &Path) -> String {
             .collect();
         let _ = writeln!(
             s,
-            "  {:<12} {:<11} {:>7.2}–{:<7.2} {:>8} {:>12.5e} {:>12.4e}  {}",
+            "  {:<12} {:<width$} {:>7.2}–{:<7.2} {:>8} {:>12.5e} {:>12.4e}  {}",
             c.id,
             c.scenario,
             c.window.0,

@@ -22,7 +22,8 @@ use crate::fit::profile::{Profile, ProfileOptions};
 use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations};
 use crate::gsa::{self, GsaError, Plan, Results, Space};
 use crate::ident::{self, Analysis, Combined, IdentError};
-use crate::model::{MAX_DIRECTIONS, ModelError};
+use crate::data::Observed;
+use crate::model::{Dispatch, MAX_DIRECTIONS, ModelError, Observing, StateCount};
 use crate::ode::Options;
 use crate::sens::{Method, SensError, Sensitivities, banded};
 use rand_distr::{Distribution, Uniform};
@@ -239,8 +240,11 @@ pub enum FitData {
         /// The seed.
         seed: u64,
     },
-    /// Recorded observables (every one of the model's, on its window).
-    Recorded(Observations),
+    /// A recording's flow and the model's signals it holds ([`Recording::observed_by`]), on
+    /// the fitted window: the model then observes those ([`Catalogued::observing`]).
+    ///
+    /// [`Recording::observed_by`]: crate::data::Recording::observed_by
+    Recorded(Observed),
 }
 
 /// A fit's result with what it was fitted to.
@@ -265,6 +269,23 @@ pub struct Fitted {
     pub spec: FitSpec,
     /// The data fitted.
     pub data: Observations,
+    /// The recordable signals observed (positions in [`Catalogued::RECORDABLE`]), for a
+    /// recording; `None`: the model's own observables (pseudo-data).
+    pub observes: Option<Vec<usize>>,
+}
+
+/// The model a fit of `observes` works on ([`Fitted::observes`]).
+fn fitted_model<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    observes: Option<&[usize]>,
+) -> Result<Observing<M>, ModelError> {
+    match observes {
+        Some(keep) => model.clone().observing(keep),
+        None => {
+            let every: Vec<usize> = (0..model.observable_names().len()).collect();
+            Observing::new(model.clone(), &every)
+        }
+    }
 }
 
 /// Fits `fitted` (positions, each analysed) of `model` to `data` with the `jacobian`,
@@ -289,7 +310,10 @@ pub fn fit<M: Catalogued<N>, const N: usize>(
     jacobian: JacobianKind,
     start: Start,
     opts: &Options,
-) -> Result<Fitted, AnalysisError> {
+) -> Result<Fitted, AnalysisError>
+where
+    StateCount<N>: Dispatch,
+{
     let rows = M::table().rows();
     if let Some(r) = (fitted.iter())
         .filter_map(|&i| rows.get(i))
@@ -303,15 +327,20 @@ pub fn fit<M: Catalogued<N>, const N: usize>(
     }
     let window = model.window();
     let truth_known = matches!(data, FitData::Pseudo { .. });
+    let observes = match data {
+        FitData::Recorded(o) => Some(o.keep.clone()),
+        FitData::Pseudo { .. } => None,
+    };
+    let fitted_model = fitted_model(model, observes.as_deref())?;
     let data = match data {
         FitData::Pseudo { level, noise, seed } => {
             let times = analysis_times(window);
             let mut g = fit::rng(*seed, 0);
             fit::pseudo_data(model, &times, window, *level, *noise, opts, &mut g)?
         }
-        FitData::Recorded(obs) => obs.clone(),
+        FitData::Recorded(o) => o.observations.clone(),
     };
-    let mut spec = FitSpec::new(model, fitted, jacobian);
+    let mut spec = FitSpec::new(&fitted_model, fitted, jacobian);
     spec.solver = Options {
         sens_error_control: false,
         ..opts.clone()
@@ -322,8 +351,13 @@ pub fn fit<M: Catalogued<N>, const N: usize>(
         spec.start = spec.truth.iter().map(|v| v * u.sample(&mut g)).collect();
     }
     spec.truth_known = truth_known;
-    let result = fit::fit(model, &spec, &data)?;
-    Ok(Fitted { result, spec, data })
+    let result = fit::fit(&fitted_model, &spec, &data)?;
+    Ok(Fitted {
+        result,
+        spec,
+        data,
+        observes,
+    })
 }
 
 /// Profile likelihoods of a fit of `model` ([`fit()`]), one per parameter at the table positions
@@ -351,7 +385,10 @@ pub fn profile<M: Catalogued<N>, const N: usize>(
     fitted: &Fitted,
     which: &[usize],
     opts: &ProfileOptions,
-) -> Result<Vec<Profile>, AnalysisError> {
+) -> Result<Vec<Profile>, AnalysisError>
+where
+    StateCount<N>: Dispatch,
+{
     let among = &fitted.spec.fitted;
     let positions = if which.is_empty() {
         (0..among.len()).collect()
@@ -372,8 +409,9 @@ pub fn profile<M: Catalogued<N>, const N: usize>(
             .collect::<Result<Vec<usize>, FitError>>()?
     };
     let (spec, data, result) = (&fitted.spec, &fitted.data, &fitted.result);
+    let model = fitted_model(model, fitted.observes.as_deref())?;
     Ok(fit::profile::profile(
-        model, spec, data, result, &positions, opts,
+        &model, spec, data, result, &positions, opts,
     )?)
 }
 
@@ -442,89 +480,3 @@ pub fn screen_until<M: Catalogued<N>, const N: usize>(
 
 /// The breath whose quantities a screening takes (the last of five).
 pub const SCREENED_BREATH: usize = 5;
-
-/// A recording for any model from CSV text: a column `t` (s, increasing) and one per
-/// observable, named as the model's; the samples with A ≤ t < B of `window`.
-///
-/// ```
-/// use neolung::models::analysis::observations_from_csv;
-/// let obs = ["Vdot".to_string(), "Ppl".to_string()];
-/// let text = "t,Ppl,Vdot\n1.0,-1,2\n2.5,-2,3\n";
-/// let o = observations_from_csv("rec.csv", text, &obs, (2.0, 4.0)).unwrap();
-/// assert_eq!((o.t.clone(), o.y.clone()), (vec![2.5], vec![vec![3.0], vec![-2.0]]));
-/// let e = observations_from_csv("rec.csv", "t,Vdot\n1,2\n", &obs, (0.0, 4.0)).unwrap_err();
-/// assert!(e.to_string().contains("no column 'Ppl'"));
-/// ```
-pub fn observations_from_csv(
-    file: &str,
-    text: &str,
-    observables: &[String],
-    window: (f64, f64),
-) -> Result<Observations, crate::data::DataError> {
-    let err = |line: Option<usize>, column: Option<&str>, message: String| crate::data::DataError {
-        file: file.to_string(),
-        line,
-        column: column.map(str::to_string),
-        message,
-    };
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let header = reader
-        .headers()
-        .map_err(|e| err(Some(1), None, format!("no header row: {e}")))?
-        .clone();
-    let column = |name: &str| {
-        header.iter().position(|h| h == name).ok_or_else(|| {
-            let known = observables.join(", ");
-            err(
-                Some(1),
-                None,
-                format!("no column '{name}' (t and the model's observables: {known})"),
-            )
-        })
-    };
-    let t_col = column("t")?;
-    let cols = observables
-        .iter()
-        .map(|o| column(o))
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut data = Observations {
-        t: Vec::new(),
-        y: vec![Vec::new(); cols.len()],
-    };
-    for (n, record) in reader.records().enumerate() {
-        let line = Some(n + 2);
-        let record = record.map_err(|e| err(line, None, e.to_string()))?;
-        let cell = |c: usize, name: &str| -> Result<f64, crate::data::DataError> {
-            let text = record.get(c).unwrap_or("");
-            (text.parse::<f64>().ok().filter(|v| v.is_finite()))
-                .ok_or_else(|| err(line, Some(name), format!("'{text}' is not a finite number")))
-        };
-        let t = cell(t_col, "t")?;
-        if let Some(&prev) = data.t.last()
-            && t <= prev
-        {
-            return Err(err(
-                line,
-                Some("t"),
-                format!("time {t} does not increase (previous {prev})"),
-            ));
-        }
-        if t < window.0 || t >= window.1 {
-            continue;
-        }
-        data.t.push(t);
-        for ((series, &c), o) in data.y.iter_mut().zip(&cols).zip(observables) {
-            series.push(cell(c, o)?);
-        }
-    }
-    if data.t.is_empty() {
-        let message = format!(
-            "no sample in the fitted window [{}, {}) s",
-            window.0, window.1
-        );
-        return Err(err(None, None, message));
-    }
-    Ok(data)
-}

@@ -239,7 +239,7 @@ fn foster_recording(dir: &std::path::Path, ripple: f64) -> std::path::PathBuf {
     assert_eq!(code, 0, "{stderr}");
     let c = columns(&std::fs::read_to_string(&sim).unwrap());
     let (t, q, p) = (numbers(&c, "t"), numbers(&c, "Vdot"), numbers(&c, "Ppl"));
-    let mut rec = String::from("t,Vdot,Ppl\n");
+    let mut rec = String::from("t,flow,ppl\n");
     for i in 0..t.len() {
         let (dq, dp) = (0.4 * (37.0 * t[i]).sin(), 0.03 * (53.0 * t[i]).cos());
         let (dq, dp) = (ripple * dq, ripple * dp);
@@ -345,7 +345,7 @@ fn foster_fits_a_recording_of_its_observables() {
     let est = v["params"][0]["estimate"].as_f64().unwrap();
     assert!((est - 2.2).abs() < 1e-5, "{est}");
     // A recording without P_pl is refused with the column named.
-    std::fs::write(&data, "t,Vdot\n2.0,1.0\n").unwrap();
+    std::fs::write(&data, "t,flow,vrc\n2.0,1.0,3.0\n").unwrap();
     let (code, _, stderr) = neolung(&[
         "fit",
         "--model",
@@ -358,7 +358,7 @@ fn foster_fits_a_recording_of_its_observables() {
         data.to_str().unwrap(),
     ]);
     assert_ne!(code, 0);
-    assert!(stderr.contains("no column 'Ppl'"), "{stderr}");
+    assert!(stderr.contains("observes none of vrc"), "{stderr}");
 }
 
 #[test]

@@ -12,6 +12,9 @@ import numpy as np
 from . import _neolung
 from ._neolung import SolveError, __version__
 
+# The columns a recording holds, for every model: time, flow and the signals.
+_RECORDING_COLUMNS = ("t", "flow", "ppl", "vrc", "vab", "volume")
+
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -382,14 +385,15 @@ class Model:
             else:
                 raise ValueError("data must be a CSV path, a pandas DataFrame or a dict of arrays")
             cols = {k: v.tolist() for k, v in got.items()
-                    if k in ("t", "flow", "ppl", "vrc", "vab", "volume")}
+                    if k in _RECORDING_COLUMNS}
             raw = self._m.fit_breathing(os.fspath(breathing), columns=cols, **kw)
         return FitResult(json.loads(raw.to_json()), raw)
 
     def _fit_catalogued(self, data: Any, params: Any, jacobian: str, start: Any, window: Any,
                         bounds: Any, solver: str, breathing: str) -> "FitResult":
-        """``fit`` of ``foster``/``taa``: ``data`` a CSV path, a DataFrame or dict with ``t`` and
-        the model's observables, or ``None`` for pseudo-data; fitted on the model's window."""
+        """``fit`` of ``foster``/``taa``: ``data`` a CSV path, a DataFrame or dict with ``t``,
+        ``flow`` and any of the model's signals (``ppl``, ``vrc``, ``vab``, ``volume``), or
+        ``None`` for pseudo-data; fitted on the model's window."""
         names = _names(params)
         if not names:
             raise ValueError(f"name the fitted parameters of model {self.model!r} with params=")
@@ -403,7 +407,7 @@ class Model:
         elif isinstance(data, (str, os.PathLike)):
             raw = self._m.fit(names, data=os.fspath(data), **kw)
         else:
-            cols = ["t", *self.observable_names]
+            cols = _RECORDING_COLUMNS
             if hasattr(data, "columns"):
                 got = {str(c): np.asarray(data[c], dtype=float) for c in data.columns}
             else:
