@@ -12,9 +12,9 @@ use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, Observations, fit, r
 use neolung::fsutil::write_atomic;
 use neolung::models::lung::LungModel;
 use neolung::models::lung::fitting::{indices, lung_observations, pseudo_data_with};
-use neolung::models::lung::params::{MU_EST, ParamId};
+use neolung::models::lung::params::ParamId;
 use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::study::{self, FitRecord, StudyConfig};
+use neolung::models::study::{self, FitRecord, StudyConfig};
 use neolung::report::json::fit as fit_json;
 use neolung::shard::Shard;
 use rand_distr::{Distribution, Uniform};
@@ -109,9 +109,16 @@ pub(super) struct FitArgs {
 
 #[derive(clap::Args, Debug)]
 pub(super) struct StudyArgs {
+    /// The model: `lung` (default), `foster` or `taa`.
+    #[arg(long, default_value = "lung")]
+    model: String,
     /// Scenario name, list or `all`.
     #[arg(long, default_value = "all")]
     scenario: String,
+    /// The fitted parameters (comma-separated; default the lung's μ_est, or the model's
+    /// default mechanics; taa has none: name them).
+    #[arg(long)]
+    params: Option<String>,
     /// Noise levels (comma-separated fractions).
     #[arg(long, default_value = "0.02,0.05,0.10")]
     noise: String,
@@ -127,7 +134,8 @@ pub(super) struct StudyArgs {
     /// Jacobian: `ad`, `fd` or `both` (same data and starts).
     #[arg(long, default_value = "ad")]
     jacobian: String,
-    /// A 7th fitted parameter (Rsm, Cve, Ks, cc, Ku, Rsd or any analysed one).
+    /// One more fitted parameter (for the lung a 7th: Rsm, Cve, Ks, cc, Ku, Rsd or any analysed
+    /// one).
     #[arg(long)]
     extra_param: Option<String>,
     /// The LM: `scaled` (Moré-scaled, projected active set) or `paper` (ALGORITHMS.md's).
@@ -587,7 +595,7 @@ fn fits_csv(fits: &[FitRecord]) -> String {
                     let _ = writeln!(
                         s,
                         "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},,{},{},{}",
-                        f.scenario.name(),
+                        f.scenario,
                         f.noise,
                         f.realization,
                         f.jacobian.name(),
@@ -613,7 +621,7 @@ fn fits_csv(fits: &[FitRecord]) -> String {
                 let _ = writeln!(
                     s,
                     "{},{},{},{},,,,,,,false,error,,,{},,\"{}\",,,",
-                    f.scenario.name(),
+                    f.scenario,
                     f.noise,
                     f.realization,
                     f.jacobian.name(),
@@ -635,7 +643,7 @@ fn summary_csv(rows: &[study::SummaryRow]) -> String {
             let _ = writeln!(
                 s,
                 "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                r.scenario.name(),
+                r.scenario,
                 r.noise,
                 r.jacobian.name(),
                 r.params[k],
@@ -664,7 +672,7 @@ fn record_json(f: &FitRecord) -> Value {
             "failure": {"stage": e.stage, "kind": e.kind},
         }),
     };
-    super::common::set(&mut v, "scenario", json!(f.scenario.name()));
+    super::common::set(&mut v, "scenario", json!(f.scenario));
     super::common::set(&mut v, "noise", json!(f.noise));
     super::common::set(&mut v, "realization", json!(f.realization));
     super::common::set(&mut v, "jacobian", json!(f.jacobian.name()));
@@ -700,7 +708,7 @@ fn read_journal(dir: &Path, cfg: &StudyConfig) -> Result<Vec<FitRecord>> {
             differing(&stored, &now).join(", ")
         );
     }
-    journal_records(dir)
+    journal_records(dir, cfg)
 }
 
 /// The configuration stored with the journal in `dir`.
@@ -711,9 +719,14 @@ pub(super) fn journal_config(dir: &Path) -> Result<Value> {
     serde_json::from_str(&text).with_context(|| format!("{} is not valid JSON", path.display()))
 }
 
-/// The journaled fits in `dir`.
-pub(super) fn journal_records(dir: &Path) -> Result<Vec<FitRecord>> {
-    super::common::read_journal_lines(&dir.join(JOURNAL))
+/// The journaled fits in `dir`, of the study `cfg`.
+pub(super) fn journal_records(dir: &Path, cfg: &StudyConfig) -> Result<Vec<FitRecord>> {
+    let path = dir.join(JOURNAL);
+    let lines: Vec<neolung::fit::study::FitRecord<String>> =
+        super::common::read_journal_lines(&path)?;
+    (lines.into_iter())
+        .map(|r| study::relabel(cfg, r).with_context(|| format!("{}", path.display())))
+        .collect()
 }
 
 /// Appends finished records to the journal, one line each, flushed.
@@ -773,112 +786,17 @@ pub(super) fn write_outputs(dir: &Path, res: &study::StudyResult) -> Result<()> 
 pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> {
     // The study fits pseudo-data of the scenarios' table values.
     let ctx = Ctx::new(given, &a.config, "study", &["scenario", "[fit]"])?;
-    let file_fit = ctx
-        .cfg
-        .as_ref()
-        .and_then(|c| c.fit.clone())
-        .unwrap_or_default();
-    let file_scenario = ctx.cfg.as_ref().and_then(|c| c.scenario.clone());
-    let scenarios = Scenario::parse_list(&ctx.pick("scenario", a.scenario.clone(), file_scenario))?;
-    let mut levels = Vec::new();
-    for item in a.noise.split(',').filter(|s| !s.trim().is_empty()) {
-        let v: f64 = item
-            .trim()
-            .parse()
-            .with_context(|| format!("--noise '{item}' is not a number"))?;
-        check_level(v)?;
-        levels.push(v);
+    if ctx.cfg.is_some() && a.model.trim() != "lung" {
+        bail!("--config applies to --model lung only");
     }
-    if let Some(n) = &file_fit.noise
-        && !ctx.typed("noise")
-    {
-        levels = n.levels();
-    }
-    if levels.is_empty() {
-        bail!("--noise lists no levels");
-    }
-    if a.realizations == 0 {
-        bail!("--realizations must be at least 1");
-    }
-    if a.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    let jacobian = ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone());
-    let jacobians = match jacobian.trim().to_ascii_lowercase().as_str() {
-        "both" => vec![JacobianKind::Ad, JacobianKind::Fd],
-        other => vec![parse_jacobian(other)?],
-    };
-    let mut fitted = match ctx.cfg.as_ref().map(|c| c.fitted()).transpose()?.flatten() {
-        Some(list) => list,
-        None => MU_EST.to_vec(),
-    };
-    if let Some(extra) = &a.extra_param {
-        let id = ParamId::from_name(extra)?;
-        if !id.is_analysed() {
-            bail!("--extra-param {id} must be one of the 20 analysed parameters");
-        }
-        if fitted.contains(&id) {
-            bail!("--extra-param {id} is already fitted (μ_est)");
-        }
-        fitted.push(id);
-    }
+    let cfg = study_config(&a, &ctx)?;
     if let Some(dir) = &a.out {
         let paths: Vec<_> = (STUDY_FILES.iter().chain([&JOURNAL]))
             .map(|f| dir.join(f))
             .collect();
         super::files::refuse_existing(paths.iter().map(|p| p.as_path()), a.force || a.resume)?;
     }
-    let cfg = StudyConfig {
-        scenarios,
-        noise_levels: levels,
-        realizations: a.realizations,
-        seed: ctx.pick("seed", a.seed, file_fit.seed),
-        jacobians,
-        fitted,
-        noise: parse_noise_kind(&a.noise_kind)?,
-        threads: a.threads,
-        solver: neolung::fit::Solver::from_name(&a.solver)?,
-        shard: (a.shard.as_deref().map(str::parse::<Shard>))
-            .transpose()?
-            .unwrap_or(Shard::WHOLE),
-    };
-    let done = match (&a.out, a.resume) {
-        (Some(dir), true) => read_journal(dir, &cfg)?,
-        _ => Vec::new(),
-    };
-    let journal = match &a.out {
-        Some(dir) => Some(Journal::open(dir, &cfg, a.resume)?),
-        None => None,
-    };
-    // Ctrl-C stops starting fits; the running ones finish and everything is kept. (A handler
-    // can be installed once per process; a second study in the same process reuses it.)
-    let _ = ctrlc::set_handler(|| {
-        INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
-    });
-    let all_tasks = cfg.scenarios.len() * cfg.noise_levels.len() * cfg.realizations;
-    let total = cfg.shard.share(all_tasks) as u64;
-    let pb = progress(total, "fits");
-    pb.inc((done.len() / cfg.jacobians.len().max(1)) as u64);
-    let finished = |records: &[FitRecord]| {
-        if let Some(j) = &journal {
-            j.append(records);
-        }
-        pb.inc(1);
-    };
-    let res = study::run_resumable(&cfg, done, &INTERRUPTED, &finished)?;
-    pb.finish_and_clear();
-    if !res.complete {
-        let kept = res.fits.len() / cfg.jacobians.len().max(1);
-        match &a.out {
-            Some(dir) => bail!(
-                "interrupted: {kept} of {total} data sets fitted and kept in {}; continue with the same options and --resume",
-                dir.join(JOURNAL).display()
-            ),
-            None => bail!(
-                "interrupted: {kept} of {total} data sets fitted; use --out DIR to keep finished fits and --resume"
-            ),
-        }
-    }
+    let res = run_study(&cfg, &a)?;
     let failures = res.fits.iter().filter(|f| f.result.is_err()).count();
     if let (Some(dir), true) = (&a.out, cfg.shard.count > 1) {
         println!(
@@ -897,6 +815,146 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
         return Ok(());
     }
     finish_study(&res, a.out.as_deref(), a.json)
+}
+
+/// The noise levels of `--noise` (or the configuration's).
+fn study_levels(
+    a: &StudyArgs,
+    ctx: &Ctx<'_>,
+    file_fit: &neolung::config::FitSection,
+) -> Result<Vec<f64>> {
+    let mut levels = Vec::new();
+    for item in a.noise.split(',').filter(|s| !s.trim().is_empty()) {
+        let v: f64 = item
+            .trim()
+            .parse()
+            .with_context(|| format!("--noise '{item}' is not a number"))?;
+        check_level(v)?;
+        levels.push(v);
+    }
+    if let Some(n) = &file_fit.noise
+        && !ctx.typed("noise")
+    {
+        levels = n.levels();
+    }
+    if levels.is_empty() {
+        bail!("--noise lists no levels");
+    }
+    Ok(levels)
+}
+
+/// The fitted parameters: `--params`, the configuration's, or the model's default; then
+/// `--extra-param`.
+fn study_fitted(a: &StudyArgs, ctx: &Ctx<'_>, default: Option<Vec<String>>) -> Result<Vec<String>> {
+    let from_file = ctx.cfg.as_ref().map(|c| c.fitted()).transpose()?.flatten();
+    let typed = (a.params.as_deref()).map(|l| {
+        (l.split(',').map(str::trim))
+            .filter(|n| !n.is_empty())
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    });
+    let mut fitted = match (typed, from_file, default) {
+        (Some(list), ..) => list,
+        (None, Some(list), _) => list.iter().map(|p| p.name().to_string()).collect(),
+        (None, None, Some(list)) => list,
+        (None, None, None) => bail!(
+            "model {} has no default parameters for a study: name them with --params",
+            a.model.trim()
+        ),
+    };
+    if fitted.is_empty() {
+        bail!("--params names no parameter");
+    }
+    if let Some(extra) = &a.extra_param {
+        if fitted.iter().any(|p| p == extra.trim()) {
+            bail!("--extra-param {} is already fitted", extra.trim());
+        }
+        fitted.push(extra.trim().to_string());
+    }
+    Ok(fitted)
+}
+
+/// The study `a` asks for.
+fn study_config(a: &StudyArgs, ctx: &Ctx<'_>) -> Result<StudyConfig> {
+    let file_fit = (ctx.cfg.as_ref())
+        .and_then(|c| c.fit.clone())
+        .unwrap_or_default();
+    if a.realizations == 0 {
+        bail!("--realizations must be at least 1");
+    }
+    if a.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let jacobian = ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone());
+    let jacobians = match jacobian.trim().to_ascii_lowercase().as_str() {
+        "both" => vec![JacobianKind::Ad, JacobianKind::Fd],
+        other => vec![parse_jacobian(other)?],
+    };
+    let model_default = StudyConfig::of(&a.model)?;
+    let file_scenario = ctx.cfg.as_ref().and_then(|c| c.scenario.clone());
+    let scenario = ctx.pick("scenario", a.scenario.clone(), file_scenario);
+    let scenarios = study::scenarios(&a.model, &scenario)?;
+    let cfg = StudyConfig {
+        model: a.model.trim().to_ascii_lowercase(),
+        scenarios,
+        noise_levels: study_levels(a, ctx, &file_fit)?,
+        realizations: a.realizations,
+        seed: ctx.pick("seed", a.seed, file_fit.seed),
+        jacobians,
+        fitted: study_fitted(a, ctx, model_default.map(|c| c.fitted))?,
+        noise: parse_noise_kind(&a.noise_kind)?,
+        threads: a.threads,
+        solver: neolung::fit::Solver::from_name(&a.solver)?,
+        shard: (a.shard.as_deref().map(str::parse::<Shard>))
+            .transpose()?
+            .unwrap_or(Shard::WHOLE),
+    };
+    // The parameters and scenarios checked before anything runs.
+    study::summarize(&cfg, &[])?;
+    Ok(cfg)
+}
+
+/// Runs the study (resumed, journaled), with a progress bar; stopped by Ctrl-C with what is
+/// finished kept.
+fn run_study(cfg: &StudyConfig, a: &StudyArgs) -> Result<study::StudyResult> {
+    let done = match (&a.out, a.resume) {
+        (Some(dir), true) => read_journal(dir, cfg)?,
+        _ => Vec::new(),
+    };
+    let journal = match &a.out {
+        Some(dir) => Some(Journal::open(dir, cfg, a.resume)?),
+        None => None,
+    };
+    // Ctrl-C stops starting fits; the running ones finish and everything is kept. (A handler
+    // can be installed once per process; a second study in the same process reuses it.)
+    let _ = ctrlc::set_handler(|| {
+        INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+    });
+    let all_tasks = cfg.scenarios.len() * cfg.noise_levels.len() * cfg.realizations;
+    let total = cfg.shard.share(all_tasks) as u64;
+    let pb = progress(total, "fits");
+    pb.inc((done.len() / cfg.jacobians.len().max(1)) as u64);
+    let finished = |records: &[FitRecord]| {
+        if let Some(j) = &journal {
+            j.append(records);
+        }
+        pb.inc(1);
+    };
+    let res = study::run_resumable(cfg, done, &INTERRUPTED, &finished)?;
+    pb.finish_and_clear();
+    if !res.complete {
+        let kept = res.fits.len() / cfg.jacobians.len().max(1);
+        match &a.out {
+            Some(dir) => bail!(
+                "interrupted: {kept} of {total} data sets fitted and kept in {}; continue with the same options and --resume",
+                dir.join(JOURNAL).display()
+            ),
+            None => bail!(
+                "interrupted: {kept} of {total} data sets fitted; use --out DIR to keep finished fits and --resume"
+            ),
+        }
+    }
+    Ok(res)
 }
 
 /// Writes a complete study's outputs (if `out`), prints it, and fails if any fit failed.
@@ -925,7 +983,7 @@ pub(super) fn finish_study(res: &study::StudyResult, out: Option<&Path>, json: b
                 .collect();
             println!(
                 "  {} noise {} {}: {}/{} converged, {:.1} iterations; {}",
-                r.scenario.name(),
+                r.scenario,
                 r.noise,
                 r.jacobian.name(),
                 r.converged,

@@ -5,7 +5,7 @@ use super::fit::{JOURNAL_CONFIG, STUDY_FILES, finish_study, journal_config, jour
 use super::gsa::{FILES, refuse_overwrite, report};
 use super::sweep::{RUNS_CONFIG, SweepConfig, prepare, read_config, read_lines};
 use anyhow::{Context, Result, bail};
-use neolung::models::lung::study::{self, StudyConfig};
+use neolung::models::study::{self, StudyConfig};
 use neolung::shard::{Shard, complete};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -107,7 +107,7 @@ fn merge_study(a: &MergeArgs) -> Result<()> {
     cfg.shard = Shard::WHOLE;
     let mut records = Vec::new();
     for d in &a.dirs {
-        records.extend(journal_records(d)?);
+        records.extend(journal_records(d, &cfg)?);
     }
     // Nothing is fitted here: every data set must come from a shard.
     let res = study::run_resumable(&cfg, records, &AtomicBool::new(true), &|_| {})?;

@@ -169,6 +169,14 @@ pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches
             a.model
         );
     }
+    if a.recording.is_none()
+        && let Some(id) = ["noise", "seed"].iter().find(|id| typed(given, id))
+    {
+        bail!(
+            "--{id} applies to --recording FILE or --breathing regular|variable|FILE of {}",
+            a.model
+        );
+    }
     if !(a.noise.is_finite() && (0.0..1.0).contains(&a.noise)) {
         bail!("--noise {} must lie in [0, 1)", a.noise);
     }

@@ -31,6 +31,7 @@ pub mod lung;
 pub mod physiology;
 pub mod problem;
 pub mod recording;
+pub mod study;
 pub mod taa;
 pub mod table;
 #[cfg(test)]

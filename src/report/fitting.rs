@@ -14,7 +14,7 @@ use super::{ReportError, io_err, median, paper};
 use crate::fit::{JacobianKind, Noise, Solver};
 use crate::models::lung::params::{MU_EST, ParamId};
 use crate::models::lung::scenario::Scenario;
-use crate::models::lung::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
+use crate::models::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -42,7 +42,7 @@ fn run(cfg: &StudyConfig) -> Result<StudyResult, ReportError> {
 
 fn cell(rows: &[SummaryRow], s: Scenario, noise: f64, jac: JacobianKind) -> Option<&SummaryRow> {
     rows.iter()
-        .find(|r| r.scenario == s && r.noise == noise && r.jacobian == jac)
+        .find(|r| r.scenario == s.name() && r.noise == noise && r.jacobian == jac)
 }
 
 fn fmt_ms(m: f64, s: f64) -> String {
@@ -138,10 +138,10 @@ pub(crate) fn write_sections(
     let seventh_real = if quick { 5 } else { 100 };
     let mut seventh = Vec::new();
     for p in extra {
-        let mut fitted = MU_EST.to_vec();
-        fitted.push(p);
+        let mut fitted: Vec<String> = MU_EST.iter().map(|q| q.name().to_string()).collect();
+        fitted.push(p.name().to_string());
         let r = run(&StudyConfig {
-            scenarios: vec![Scenario::LowNone],
+            scenarios: vec![Scenario::LowNone.name().to_string()],
             noise_levels: vec![0.02],
             realizations: seventh_real,
             fitted,
@@ -375,7 +375,7 @@ fn cost_figure(
                 let costs: Vec<f64> = res
                     .fits
                     .iter()
-                    .filter(|f| f.scenario == *s && f.noise == noise)
+                    .filter(|f| f.scenario == s.name() && f.noise == noise)
                     .filter_map(|f| f.result.as_ref().ok().map(|r| r.cost))
                     .collect();
                 let m = costs.iter().sum::<f64>() / costs.len().max(1) as f64;
@@ -471,7 +471,7 @@ fn history_figures(
                     series: res
                         .fits
                         .iter()
-                        .filter(|f| f.scenario == *s && f.noise == noise)
+                        .filter(|f| f.scenario == s.name() && f.noise == noise)
                         .filter_map(|f: &FitRecord| f.result.as_ref().ok())
                         .map(|r| Series {
                             label: String::new(),
@@ -525,7 +525,7 @@ fn histogram_figures(
                     values: res
                         .fits
                         .iter()
-                        .filter(|f| f.scenario == s && f.noise == noise)
+                        .filter(|f| f.scenario == s.name() && f.noise == noise)
                         .filter_map(|f| f.result.as_ref().ok().map(|r| r.params[k].estimate))
                         .collect(),
                     truth: s.params().get(*p),

@@ -13,7 +13,10 @@ use crate::breathing::Waveform;
 use crate::breathing::generate::{Variability, variable};
 use crate::model::{Dispatch, StateCount};
 use crate::models::breathed::Breathable;
+use crate::models::catalogue::Catalogued;
 use crate::models::foster::Foster;
+use crate::data::Recording;
+use crate::models::problem::{Problem, ProblemCondition, ProblemOptions, fit_problem};
 use crate::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
 use crate::models::taa::Taa;
 use std::fmt::Write as _;
@@ -94,12 +97,72 @@ pub(super) fn write(
          leaves no trace there (see the design section below). taa's P_frac is left out too: \
          beside per-breath amplitudes the fit is singular along it.\n"
     );
+    joint_foster(body, seconds)?;
     out.stages.push((
         "foster, taa: breath by breath".into(),
         t.elapsed().as_secs_f64(),
     ));
     Ok(())
 }
+
+/// A case's truth: the scenario's values with the case's factors, the model at them, and its
+/// fitted mechanics' positions.
+struct Truth<M> {
+    base: M,
+    values: Vec<f64>,
+    model: M,
+    shared: Vec<usize>,
+}
+
+fn truth<M: Breathable<N>, const N: usize>(
+    case: &Case<'_>,
+    err: &dyn Fn(&dyn std::fmt::Display) -> ReportError,
+) -> Result<Truth<M>, ReportError> {
+    let table_ = M::table();
+    let base = M::scenario(case.scenario).map_err(|e| err(&e))?;
+    let mut values = base.parameter_values();
+    for (name, f) in case.truth {
+        values[table_.index(name).map_err(|e| err(&e))?] *= f;
+    }
+    let model = M::at(values.clone()).map_err(|e| err(&e))?;
+    let shared = (case.shared.iter())
+        .map(|n| M::fittable(n))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| err(&e))?;
+    Ok(Truth {
+        base,
+        values,
+        model,
+        shared,
+    })
+}
+
+/// `seconds` of variable breathing of `truth` (pattern from stream 0 of `seed`, noise from
+/// `seed + 1`), recorded as `signals`.
+fn recording<M: Breathable<N>, const N: usize>(
+    truth: &Truth<M>,
+    signals: &[&str],
+    seconds: f64,
+    seed: u64,
+    err: &dyn Fn(&dyn std::fmt::Display) -> ReportError,
+) -> Result<Recording, ReportError>
+where
+    StateCount<N>: Dispatch,
+{
+    let amplitude = truth.values[M::table().index("Amus").map_err(|e| err(&e))?];
+    let v = Variability {
+        amplitude,
+        ..Variability::default()
+    };
+    let span = (-0.43, seconds + 0.5);
+    let pattern =
+        variable(WAVEFORM, 0.4, span, &v, &mut crate::fit::rng(seed, 0)).map_err(|e| err(&e))?;
+    synthesize(&truth.model, &pattern, (0.0, seconds), 0.01, 0.02, signals, seed + 1)
+        .map_err(|e| err(&e))
+}
+
+/// The waveform of every recording and fit here.
+const WAVEFORM: Waveform = Waveform::Sine;
 
 /// The rows of one case: each shared parameter's recovery.
 fn fit_case<M: Breathable<N>, const N: usize>(
@@ -112,56 +175,112 @@ where
     let err = |e: &dyn std::fmt::Display| {
         ReportError::Other(format!("{} {}: {e}", M::NAME, case.scenario))
     };
-    let table_ = M::table();
-    let base = M::scenario(case.scenario).map_err(|e| err(&e))?;
-    let mut values = base.parameter_values();
-    for (name, f) in case.truth {
-        values[table_.index(name).map_err(|e| err(&e))?] *= f;
-    }
-    let truth = M::at(values.clone()).map_err(|e| err(&e))?;
-    let amplitude = values[table_.index("Amus").map_err(|e| err(&e))?];
-    let v = Variability {
-        amplitude,
-        ..Variability::default()
-    };
-    let w = Waveform::Sine;
-    let span = (-0.43, seconds + 0.5);
-    let pattern = variable(w, 0.4, span, &v, &mut crate::fit::rng(21, 0)).map_err(|e| err(&e))?;
-    let rec = synthesize(
-        &truth,
-        &pattern,
-        (0.0, seconds),
-        0.01,
-        0.02,
-        case.signals,
-        22,
-    )
-    .map_err(|e| err(&e))?;
-    let shared = (case.shared.iter())
-        .map(|n| M::fittable(n))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| err(&e))?;
+    let t = truth::<M, N>(case, &err)?;
+    let rec = recording(&t, case.signals, seconds, 21, &err)?;
     let start = Instant::now();
-    let opts = BreathingOptions::new(Source::detect(), w, shared.clone());
-    let fit = fit_recording(&base, &rec, &opts).map_err(|e| err(&e))?;
+    let opts = BreathingOptions::new(Source::detect(), WAVEFORM, t.shared.clone());
+    let fit = fit_recording(&t.base, &rec, &opts).map_err(|e| err(&e))?;
     let secs = start.elapsed().as_secs_f64();
     let r = fit.shared_result();
-    Ok((r.params.iter().zip(&shared))
+    Ok((r.params.iter().zip(&t.shared))
         .map(|(p, &i)| {
-            let t = values[i];
+            let truth = t.values[i];
             vec![
                 M::NAME.to_string(),
                 case.scenario.to_string(),
                 case.signals.join(", "),
                 fit.breathing.breaths.len().to_string(),
                 p.name.clone(),
-                format!("{t:.4}"),
+                format!("{truth:.4}"),
                 format!("{:.4}", p.estimate),
                 format!("{:.2}", 100.0 * p.std_error / p.estimate.abs()),
-                format!("{:+.2}", (p.estimate - t) / p.std_error),
+                format!("{:+.2}", (p.estimate - truth) / p.std_error),
                 format!("{:.3}", r.sigma / 0.02),
                 format!("{secs:.2}"),
             ]
         })
         .collect())
+}
+
+/// foster's treated infant at CPAP 0 and CPAP 6 fitted jointly (the mechanics shared, each
+/// recording's breaths its own), beside each recording fitted alone.
+fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
+    let err = |e: &dyn std::fmt::Display| ReportError::Other(format!("foster, joint: {e}"));
+    let mut conditions = Vec::new();
+    let mut alone = Vec::new();
+    let mut truths = Vec::new();
+    for (case, seed) in FOSTER_CASES.iter().zip([31, 41]) {
+        let t = truth::<Foster, 4>(case, &err)?;
+        let rec = recording(&t, case.signals, seconds, seed, &err)?;
+        let opts = BreathingOptions::new(Source::detect(), WAVEFORM, t.shared.clone());
+        let single = fit_recording(&t.base, &rec, &opts).map_err(|e| err(&e))?;
+        alone.push(single.shared_result());
+        conditions.push(ProblemCondition {
+            id: case.scenario.replace('-', "_"),
+            scenario: case.scenario.to_string(),
+            model: t.base.clone(),
+            recording: rec,
+            source: format!("neolung-made {}", case.scenario),
+            window: None,
+            breathing: Some(opts),
+        });
+        truths.push(t);
+    }
+    let names = (FOSTER_CASES[0].shared.iter()).map(|n| (Foster::fittable(n), n.to_string()));
+    let shared = names
+        .map(|(i, n)| i.map(|i| (i, n)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| err(&e))?;
+    let problem = Problem {
+        file: "the report".into(),
+        shared,
+        per_condition: Vec::new(),
+        conditions,
+        jacobian: crate::fit::JacobianKind::Ad,
+        method: crate::fit::Solver::Scaled,
+        start: Default::default(),
+        bounds: Default::default(),
+    };
+    let start = Instant::now();
+    let fit = fit_problem(&problem, &ProblemOptions::default()).map_err(|e| err(&e))?;
+    let secs = start.elapsed().as_secs_f64();
+    let r = fit.mechanics_result();
+    let rows: Vec<Vec<String>> = (r.params.iter().zip(&problem.shared))
+        .enumerate()
+        .map(|(k, (p, (i, _)))| {
+            let truth = truths[0].values[*i];
+            let se = |q: &crate::fit::FittedParam| 100.0 * q.std_error / q.estimate.abs();
+            vec![
+                p.name.clone(),
+                format!("{truth:.4}"),
+                format!("{:.4}", p.estimate),
+                format!("{:.2}", se(p)),
+                format!("{:+.2}", (p.estimate - truth) / p.std_error),
+                format!("{:.2}", se(&alone[0].params[k])),
+                format!("{:.2}", se(&alone[1].params[k])),
+            ]
+        })
+        .collect();
+    let _ = writeln!(
+        body,
+        "
+**One treated infant at CPAP 0 and CPAP 6, jointly** (`neolung fit --problem`, as          `examples/problem/foster-two-cpap.toml`): the same truth recorded at both levels          (other breaths and noise than above), the mechanics shared and each recording's          onsets and amplitudes its own; {} fitted columns, {} breaths in all, {secs:.2} s. SE          alone: each recording fitted by itself.
+",
+        fit.result.params.len(),
+        (fit.conditions.iter())
+            .filter_map(|c| c.breathing.as_ref())
+            .map(|b| b.breaths.len())
+            .sum::<usize>()
+    );
+    let headers = [
+        "parameter",
+        "truth",
+        "joint estimate",
+        "SE (%)",
+        "z",
+        "SE alone, CPAP 0 (%)",
+        "SE alone, CPAP 6 (%)",
+    ];
+    body.push_str(&table(&headers, &rows));
+    Ok(())
 }

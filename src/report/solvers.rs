@@ -5,7 +5,7 @@ use super::markdown::table;
 use super::{ReportError, median};
 use crate::fit::{FitResult, Solver};
 use crate::models::lung::scenario::Scenario;
-use crate::models::lung::study::{self, StudyConfig, StudyResult};
+use crate::models::study::{self, StudyConfig, StudyResult};
 use std::fmt::Write as _;
 
 /// Runs the study with the default solver and compares it with `paper` (the same configuration
@@ -34,7 +34,7 @@ pub(crate) fn write_section(
     for &s in &Scenario::ALL {
         let pick = |v: &[Option<FitResult>], r: &StudyResult| -> Vec<FitResult> {
             (r.fits.iter().zip(v))
-                .filter(|(f, _)| f.scenario == s)
+                .filter(|(f, _)| f.scenario == s.name())
                 .filter_map(|(_, x)| x.clone())
                 .collect()
         };

@@ -10,7 +10,7 @@ use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, fit};
 use crate::models::lung::fitting::{indices, model, pseudo_data};
 use crate::models::lung::params::{MU_EST, ParamId};
 use crate::models::lung::scenario::Scenario;
-use crate::models::lung::study::StudyResult;
+use crate::models::study::StudyResult;
 use rayon::prelude::*;
 use std::fmt::Write as _;
 
@@ -59,7 +59,7 @@ pub(super) fn fims() -> Result<Vec<FitResult>, ReportError> {
 
 fn study_fits(main: &StudyResult, s: Scenario) -> Vec<&FitResult> {
     (main.fits.iter())
-        .filter(|f| f.scenario == s && f.noise == LEVEL && f.jacobian == JacobianKind::Ad)
+        .filter(|f| f.scenario == s.name() && f.noise == LEVEL && f.jacobian == JacobianKind::Ad)
         .filter_map(|f| f.result.as_ref().ok())
         .collect()
 }

@@ -4,7 +4,7 @@ use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
 use neolung::models::lung::fitting::{indices, model, pseudo_data};
 use neolung::models::lung::params::MU_EST;
 use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::study::{StudyConfig, run};
+use neolung::models::study::{StudyConfig, run};
 
 #[test]
 fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {
@@ -36,7 +36,7 @@ fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {
 #[test]
 fn a_small_study_converges_and_is_thread_count_independent() {
     let cfg = StudyConfig {
-        scenarios: vec![Scenario::LowNone],
+        scenarios: vec![Scenario::LowNone.name().into()],
         noise_levels: vec![0.02],
         realizations: 10,
         seed: 7,
@@ -316,7 +316,7 @@ fn a_profile_reaching_a_bound_is_open_and_a_lower_cost_is_reported() {
 fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() {
     use neolung::fit::Solver;
     let cfg = |solver| StudyConfig {
-        scenarios: vec![Scenario::LowNone, Scenario::HighGrunt],
+        scenarios: vec![Scenario::LowNone.name().into(), Scenario::HighGrunt.name().into()],
         noise_levels: vec![0.02],
         realizations: 10,
         solver,
@@ -326,7 +326,7 @@ fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() 
         run(&cfg(Solver::Paper), &|| {}).unwrap(),
         run(&cfg(Solver::Scaled), &|| {}).unwrap(),
     );
-    let results = |r: &neolung::models::lung::study::StudyResult| -> Vec<neolung::fit::FitResult> {
+    let results = |r: &neolung::models::study::StudyResult| -> Vec<neolung::fit::FitResult> {
         r.fits.iter().map(|f| f.result.clone().unwrap()).collect()
     };
     let (p, s) = (results(&paper), results(&scaled));

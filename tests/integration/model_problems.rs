@@ -45,13 +45,17 @@ fn value<M: Catalogued<N>, const N: usize>(scenario: &str, name: &str) -> f64 {
 
 /// Every mechanics estimate within 3 SE of `truth`, each SE under 20 %.
 fn recovers(fit: &ProblemFit, truth: impl Fn(&str) -> f64) {
-    assert!(fit.result.converged, "{:?}", fit.result.status);
+    let all: Vec<String> = (fit.mechanics_result().params.iter())
+        .map(|p| format!("{} {} ± {} ({})", p.name, p.estimate, p.std_error, truth(&p.name)))
+        .chain(fit.conditions.iter().map(|c| format!("{}: sd {}", c.id, c.fit.residual_sd)))
+        .collect();
+    assert!(fit.result.converged, "{:?}: {all:?}", fit.result.status);
     for p in &fit.mechanics_result().params {
         let t = truth(&p.name);
         let z = (p.estimate - t) / p.std_error;
         assert!(
             z.abs() < 3.0 && p.std_error < 0.2 * t.abs(),
-            "{}: {} ± {} against {t} (z = {z})",
+            "{}: {} ± {} against {t} (z = {z}); {all:?}",
             p.name,
             p.estimate,
             p.std_error
@@ -143,10 +147,16 @@ fn one_breathing_condition_is_the_breath_by_breath_fit_exactly() {
     assert_eq!(fit.result.cost, single.result.cost);
 }
 
-/// Regular-drive pseudo-data of `model` on breaths 3 and 4, each of its recordable signals.
-fn regular_recording<M: Catalogued<N>, const N: usize>(model: &M, seed: u64) -> Recording {
+/// Regular-drive pseudo-data of `model` on breaths 3 to 2 + `breaths`, each of its recordable
+/// signals.
+fn regular_recording<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    breaths: f64,
+    seed: u64,
+) -> Recording {
     let m = model.clone().recording();
-    let window = m.window();
+    let period = m.period();
+    let window = (2.0 * period, (2.0 + breaths) * period);
     let times = neolung::models::analysis::analysis_times(window);
     let obs = fit::pseudo_data(
         &m,
@@ -166,7 +176,7 @@ fn regular_and_breathing_conditions_mix_in_one_problem() {
     let dir = tempfile::tempdir().unwrap();
     let breathing = variable_recording("treated-cpap0", &["flow", "ppl"], 3);
     write_recording(&dir.path().join("b.csv"), &breathing);
-    let regular = regular_recording(&Foster::scenario("treated-cpap6").unwrap(), 4);
+    let regular = regular_recording(&Foster::scenario("treated-cpap6").unwrap(), 2.0, 4);
     write_recording(&dir.path().join("r.csv"), &regular);
     let text = "model = \"foster\"\nparams = [\"k\", \"TLC\", \"Rum\"]\n\
                 [[condition]]\nid = \"b\"\nscenario = \"treated-cpap0\"\ndata = \"b.csv\"\nbreathing = \"detect\"\n\
@@ -191,7 +201,7 @@ fn taa_is_fitted_jointly_from_flow_and_the_bands_in_a_petab_table() {
     let dir = tempfile::tempdir().unwrap();
     let mut table = String::from("observableId\tsimulationConditionId\ttime\tmeasurement\n");
     for (id, scenario, seed) in [("rest", "baseline", 1), ("fast", "high-rr", 2)] {
-        let rec = regular_recording(&Taa::scenario(scenario).unwrap(), seed);
+        let rec = regular_recording(&Taa::scenario(scenario).unwrap(), 8.0, seed);
         for name in ["flow", "vrc", "vab"] {
             let values = match name {
                 "flow" => &rec.vdot[..],
@@ -254,4 +264,50 @@ fn the_command_line_fits_and_profiles_any_models_problem() {
     assert!(stderr.contains("for model foster, not taa"), "{stderr}");
     let (code, _, stderr) = neolung(&["fit", "--model", "foster", "--problem", example]);
     assert_eq!(code, 0, "{stderr}");
+}
+
+#[test]
+fn a_study_of_another_model_recovers_its_truth_at_any_thread_count_and_from_the_command_line() {
+    use neolung::models::study::{StudyConfig, run};
+    let cfg = StudyConfig {
+        model: "foster".into(),
+        scenarios: vec!["treated-cpap6".into()],
+        noise_levels: vec![0.02],
+        realizations: 4,
+        fitted: vec!["Amus".into(), "k".into()],
+        seed: 5,
+        ..StudyConfig::default()
+    };
+    let one = run(&StudyConfig { threads: Some(1), ..cfg.clone() }, &|| {}).unwrap();
+    let two = run(&StudyConfig { threads: Some(2), ..cfg.clone() }, &|| {}).unwrap();
+    let row = &one.summary[0];
+    assert_eq!((row.scenario, row.converged), ("treated-cpap6", 4));
+    for k in 0..2 {
+        assert!(row.mean_rel_error[k] < 0.05, "{}: {}", row.params[k], row.mean_rel_error[k]);
+    }
+    let estimates = |r: &neolung::models::study::StudyResult| -> Vec<f64> {
+        (r.fits.iter())
+            .flat_map(|f| f.result.as_ref().unwrap().params.iter().map(|p| p.estimate))
+            .collect()
+    };
+    assert_eq!(estimates(&one), estimates(&two));
+    let args = [
+        "study", "--model", "foster", "--scenario", "treated-cpap6", "--params", "Amus,k",
+        "--noise", "0.02", "--realizations", "4", "--seed", "5", "--json",
+    ];
+    let (code, stdout, stderr) = neolung(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let cli: Vec<f64> = (v["fits"].as_array().unwrap().iter())
+        .flat_map(|f| f["params"].as_array().unwrap().iter().map(|p| p["estimate"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(cli, estimates(&one));
+    assert_eq!(v["summary"][0]["scenario"], "treated-cpap6");
+    // taa has no default parameters; a lung scenario is not foster's.
+    let (code, _, stderr) = neolung(&["study", "--model", "taa", "--realizations", "1"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("name them with --params"), "{stderr}");
+    let (code, _, stderr) = neolung(&["study", "--model", "foster", "--scenario", "high-none"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("unknown scenario 'high-none'"), "{stderr}");
 }

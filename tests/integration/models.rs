@@ -345,7 +345,8 @@ fn foster_fits_a_recording_of_its_observables() {
     let est = v["params"][0]["estimate"].as_f64().unwrap();
     assert!((est - 2.2).abs() < 1e-5, "{est}");
     // A recording without P_pl is refused with the column named.
-    std::fs::write(&data, "t,flow,vrc\n2.0,1.0,3.0\n").unwrap();
+    let rows: String = (200..400).map(|i| format!("{},1,3\n", i as f64 * 0.01)).collect();
+    std::fs::write(&data, format!("t,flow,vrc\n{rows}")).unwrap();
     let (code, _, stderr) = neolung(&[
         "fit",
         "--model",
@@ -556,7 +557,7 @@ fn bad_models_values_and_options_are_refused_by_name() {
                 "--noise",
                 "0.02",
             ][..],
-            "--noise applies to --breathing regular|variable|FILE",
+            "--noise applies to --recording FILE or --breathing",
         ),
         (
             &["fit", "--model", "taa", "--scenario", "baseline"][..],

@@ -17,7 +17,6 @@ pub mod model;
 pub mod params;
 pub mod scenario;
 pub mod simulation;
-pub mod study;
 
 pub use crate::models::breathed::Breathing;
 pub use catalogued::table;
