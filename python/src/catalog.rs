@@ -164,8 +164,12 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
         samples: fitted,
         span: model.period(),
     };
-    let windowed = rec.window(&file, model.window(), needs).map_err(errors::value)?;
-    let observed = windowed.observed_by(&file, M::RECORDABLE, &[]).map_err(errors::value)?;
+    let windowed = rec
+        .window(&file, model.window(), needs)
+        .map_err(errors::value)?;
+    let observed = windowed
+        .observed_by(&file, M::RECORDABLE, &[])
+        .map_err(errors::value)?;
     Ok(Some(observed))
 }
 

@@ -15,8 +15,8 @@ use neolung::models::catalogue::Catalogued;
 use neolung::models::lung::LungModel;
 use neolung::models::lung::fitting::{indices, lung_observations};
 use neolung::models::lung::params::{MU_EST, ParamId, fitted_list};
-use neolung::models::problem::{AnyProblem, ProblemFit as LibProblemFit, ProblemOptions};
 use neolung::models::lung::simulation::InitialPel;
+use neolung::models::problem::{AnyProblem, ProblemFit as LibProblemFit, ProblemOptions};
 use neolung::models::recording::{
     BreathingOptions, RecordingFit, RecordingModel, Source, fit_recording,
 };

@@ -146,6 +146,18 @@ def test_problem_equals_the_cli(cli):
     assert prof.interval[0] < f.estimate["gamma"] < prof.interval[1]
 
 
+def test_another_models_problem_equals_the_cli(cli):
+    path = REPO / "examples" / "problem" / "foster-two-cpap.toml"
+    expect = run_json(cli, "fit", "--problem", str(path))
+    f = neolung.fit_problem(path)
+    assert f.raw["model"] == expect["model"] == "foster"
+    for p in expect["params"]:
+        assert f.estimate[p["name"]] == p["estimate"]
+    assert [c["scenario"] for c in f.conditions] == ["treated-cpap0", "treated-cpap6"]
+    with pytest.raises(ValueError, match="for model foster, not taa"):
+        neolung.fit_problem(path, model="taa")
+
+
 def test_breathing_simulation_equals_the_cli(cli, tmp_path):
     csv_path, breaths = tmp_path / "series.csv", tmp_path / "breaths.csv"
     subprocess.run([cli, "simulate", "--scenario", "low-none", "--breathing", "variable",

@@ -13,8 +13,8 @@ use super::simulate::SimulateArgs;
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use clap::parser::ValueSource;
-use neolung::fit::profile::ProfileOptions;
 use neolung::data::Recording;
+use neolung::fit::profile::ProfileOptions;
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, morris, sobol};
 use neolung::ident::Analysis;
@@ -274,11 +274,8 @@ fn simulate_with<M: Catalogued<N>, const N: usize>(
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let (Some(path), [(_, sim)]) = (&a.recording, sims.as_slice()) {
-        let signals = neolung::models::catalogue::recorded::<M, N>(
-            &sim.states,
-            &sim.series,
-            sim.balance.1,
-        )?;
+        let signals =
+            neolung::models::catalogue::recorded::<M, N>(&sim.states, &sim.series, sim.balance.1)?;
         let text = super::breathing::recording_text(&sim.t, &signals, a.noise, a.seed)?;
         write_atomic(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
@@ -634,8 +631,11 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
             samples: fitted,
             span: model.period(),
         };
-        let observed = (Recording::read(path)?.window(&file, model.window(), needs)?)
-            .observed_by(&file, M::RECORDABLE, &[])?;
+        let observed = (Recording::read(path)?.window(&file, model.window(), needs)?).observed_by(
+            &file,
+            M::RECORDABLE,
+            &[],
+        )?;
         if !observed.unused.is_empty() {
             eprintln!(
                 "note: {file}: model {} does not observe {}; left out",

@@ -18,11 +18,11 @@
 
 use super::catalogue::{Catalogued, Screen};
 use super::table::ScenarioDef;
+use crate::data::Observed;
 use crate::fit::profile::{Profile, ProfileOptions};
 use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations};
 use crate::gsa::{self, GsaError, Plan, Results, Space};
 use crate::ident::{self, Analysis, Combined, IdentError};
-use crate::data::Observed;
 use crate::model::{Dispatch, MAX_DIRECTIONS, ModelError, Observing, StateCount};
 use crate::ode::Options;
 use crate::sens::{Method, SensError, Sensitivities, banded};

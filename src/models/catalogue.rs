@@ -430,11 +430,17 @@ pub fn recorded<M: Catalogued<N>, const N: usize>(
 ) -> Result<Vec<(&'static str, Vec<f64>)>, ModelError> {
     let state = |name: &str| {
         let k = M::STATE_NAMES.iter().position(|s| *s == name)?;
-        states.iter().map(|y| y.get(k).copied()).collect::<Option<Vec<f64>>>()
+        states
+            .iter()
+            .map(|y| y.get(k).copied())
+            .collect::<Option<Vec<f64>>>()
     };
     let column = |name: &str| {
         let k = M::SERIES.iter().position(|s| *s == name)?;
-        series.iter().map(|row| row.get(k).copied()).collect::<Option<Vec<f64>>>()
+        series
+            .iter()
+            .map(|row| row.get(k).copied())
+            .collect::<Option<Vec<f64>>>()
     };
     (M::RECORDABLE.iter())
         .map(|&name| {

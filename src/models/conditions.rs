@@ -103,7 +103,10 @@ pub fn parameter_lists<M: Catalogued<N>, const N: usize>(
         let mut out: Vec<Named> = Vec::new();
         for n in names_given {
             let i = M::fittable(n).map_err(|e| format!("{what}: {e}"))?;
-            let name = names.get(i).cloned().unwrap_or_else(|| n.trim().to_string());
+            let name = names
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| n.trim().to_string());
             if out.iter().any(|p| p.0 == i) {
                 return Err(format!("{what}: parameter {name} is listed twice"));
             }

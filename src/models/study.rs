@@ -177,7 +177,11 @@ fn default_of<M: Catalogued<N>, const N: usize>() -> Option<StudyConfig> {
     let (shared, own) = M::DESIGN_PARAMS?;
     Some(StudyConfig {
         model: M::NAME.to_string(),
-        scenarios: M::table().scenarios().iter().map(|s| s.name.to_string()).collect(),
+        scenarios: M::table()
+            .scenarios()
+            .iter()
+            .map(|s| s.name.to_string())
+            .collect(),
         fitted: shared.iter().chain(own).map(|s| s.to_string()).collect(),
         ..StudyConfig::default()
     })
@@ -235,8 +239,8 @@ pub fn cases<M: Catalogued<N>, const N: usize>(
                 .position(|x| x.name == s.name)
                 .unwrap_or(0) as u16;
             let values = table.scenario_values(s.name).map_err(|e| invalid(&e))?;
-            let model =
-                M::condition(s.name, values, None).map_err(|e| invalid(&format!("{}: {e}", s.name)))?;
+            let model = M::condition(s.name, values, None)
+                .map_err(|e| invalid(&format!("{}: {e}", s.name)))?;
             let window = model.window();
             let n = (window.1 / ANALYSIS_STEP * (1.0 + 1e-12)).floor() as usize;
             Ok(Case {
@@ -331,7 +335,13 @@ fn run_of<M: Catalogued<N>, const N: usize>(
 where
     StateCount<N>: Dispatch,
 {
-    study::run_resumable(&design::<M, N>(cfg)?, &cases::<M, N>(cfg)?, done, stop, finished)
+    study::run_resumable(
+        &design::<M, N>(cfg)?,
+        &cases::<M, N>(cfg)?,
+        done,
+        stop,
+        finished,
+    )
 }
 
 /// The seed paper's table *simulations*: mean and SD of each estimate per (scenario, noise,

@@ -11,11 +11,11 @@ use super::markdown::table;
 use super::models::ModelsOutput;
 use crate::breathing::Waveform;
 use crate::breathing::generate::{Variability, variable};
+use crate::data::Recording;
 use crate::model::{Dispatch, StateCount};
 use crate::models::breathed::Breathable;
 use crate::models::catalogue::Catalogued;
 use crate::models::foster::Foster;
-use crate::data::Recording;
 use crate::models::problem::{Problem, ProblemCondition, ProblemOptions, fit_problem};
 use crate::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
 use crate::models::taa::Taa;
@@ -157,8 +157,16 @@ where
     let span = (-0.43, seconds + 0.5);
     let pattern =
         variable(WAVEFORM, 0.4, span, &v, &mut crate::fit::rng(seed, 0)).map_err(|e| err(&e))?;
-    synthesize(&truth.model, &pattern, (0.0, seconds), 0.01, 0.02, signals, seed + 1)
-        .map_err(|e| err(&e))
+    synthesize(
+        &truth.model,
+        &pattern,
+        (0.0, seconds),
+        0.01,
+        0.02,
+        signals,
+        seed + 1,
+    )
+    .map_err(|e| err(&e))
 }
 
 /// The waveform of every recording and fit here.

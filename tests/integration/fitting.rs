@@ -316,7 +316,10 @@ fn a_profile_reaching_a_bound_is_open_and_a_lower_cost_is_reported() {
 fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() {
     use neolung::fit::Solver;
     let cfg = |solver| StudyConfig {
-        scenarios: vec![Scenario::LowNone.name().into(), Scenario::HighGrunt.name().into()],
+        scenarios: vec![
+            Scenario::LowNone.name().into(),
+            Scenario::HighGrunt.name().into(),
+        ],
         noise_levels: vec![0.02],
         realizations: 10,
         solver,

@@ -46,8 +46,20 @@ fn value<M: Catalogued<N>, const N: usize>(scenario: &str, name: &str) -> f64 {
 /// Every mechanics estimate within 3 SE of `truth`, each SE under 20 %.
 fn recovers(fit: &ProblemFit, truth: impl Fn(&str) -> f64) {
     let all: Vec<String> = (fit.mechanics_result().params.iter())
-        .map(|p| format!("{} {} ± {} ({})", p.name, p.estimate, p.std_error, truth(&p.name)))
-        .chain(fit.conditions.iter().map(|c| format!("{}: sd {}", c.id, c.fit.residual_sd)))
+        .map(|p| {
+            format!(
+                "{} {} ± {} ({})",
+                p.name,
+                p.estimate,
+                p.std_error,
+                truth(&p.name)
+            )
+        })
+        .chain(
+            fit.conditions
+                .iter()
+                .map(|c| format!("{}: sd {}", c.id, c.fit.residual_sd)),
+        )
         .collect();
     assert!(fit.result.converged, "{:?}: {all:?}", fit.result.status);
     for p in &fit.mechanics_result().params {
@@ -103,8 +115,17 @@ fn fosters_treated_infant_at_cpap_0_and_6_breathing_variably_is_fitted_jointly()
     recovers(&fit, |name| value::<Foster, 4>("treated-cpap0", name));
     for c in &fit.conditions {
         let b = c.breathing.as_ref().unwrap();
-        assert!(b.breaths.len() >= 8, "{}: {} breaths", c.id, b.breaths.len());
-        assert!((c.fit.residual_sd - 0.02).abs() < 0.005, "{}", c.fit.residual_sd);
+        assert!(
+            b.breaths.len() >= 8,
+            "{}: {} breaths",
+            c.id,
+            b.breaths.len()
+        );
+        assert!(
+            (c.fit.residual_sd - 0.02).abs() < 0.005,
+            "{}",
+            c.fit.residual_sd
+        );
     }
     // The columns: the shared mechanics, then each condition's φ, onsets and amplitudes.
     assert_eq!(fit.spec.names[..4], ["k", "TLC", "nu", "Rum"]);
@@ -137,8 +158,12 @@ fn one_breathing_condition_is_the_breath_by_breath_fit_exactly() {
     let shared = ["k", "Rum"].map(|n| Foster::fittable(n).unwrap());
     let opts = BreathingOptions::new(Source::detect(), Waveform::Sine, shared.to_vec());
     let m = Foster::scenario("treated-cpap6").unwrap();
-    let single = fit_recording(&m, &Recording::read(&dir.path().join("r.csv")).unwrap(), &opts)
-        .unwrap();
+    let single = fit_recording(
+        &m,
+        &Recording::read(&dir.path().join("r.csv")).unwrap(),
+        &opts,
+    )
+    .unwrap();
     assert_eq!(fit.result.params.len(), single.result.params.len());
     for (a, b) in fit.result.params.iter().zip(&single.result.params) {
         assert_eq!(a.estimate, b.estimate, "{}", b.name);
@@ -168,7 +193,7 @@ fn regular_recording<M: Catalogued<N>, const N: usize>(
         &mut fit::rng(seed, 0),
     )
     .unwrap();
-    Recording::from_observations(obs, M::RECORDABLE.get(1..).unwrap())
+    Recording::from_observations(obs, M::RECORDABLE)
 }
 
 #[test]
@@ -220,26 +245,42 @@ fn taa_is_fitted_jointly_from_flow_and_the_bands_in_a_petab_table() {
     std::fs::write(dir.path().join("p.toml"), text).unwrap();
     let problem = AnyProblem::read(&dir.path().join("p.toml")).unwrap();
     let fit = problem.fit(&ProblemOptions::default()).unwrap();
-    assert_eq!(fit.spec.names, ["Apic", "Rum", "mrc", "Amus@rest", "Amus@fast"]);
+    assert_eq!(
+        fit.spec.names,
+        ["Apic", "Rum", "mrc", "Amus@rest", "Amus@fast"]
+    );
     recovers(&fit, |name| match name.split_once('@') {
         Some((n, "fast")) => value::<Taa, 5>("high-rr", n),
         Some((n, _)) => value::<Taa, 5>("baseline", n),
         None => value::<Taa, 5>("baseline", name),
     });
     for c in &fit.conditions {
-        let observed: Vec<&str> = c.fit.residual_sd_by_observable.keys().map(|s| s.as_str()).collect();
+        let observed: Vec<&str> = c
+            .fit
+            .residual_sd_by_observable
+            .keys()
+            .map(|s| s.as_str())
+            .collect();
         assert_eq!(observed, ["Vab", "Vdot", "Vrc"], "{}", c.id);
     }
     // A P_pl row is taa's; an observable taa does not have is refused, naming the known ones.
     let bad = std::fs::read_to_string(dir.path().join("m.tsv")).unwrap() + "VA\trest\t9\t1\n";
     std::fs::write(dir.path().join("m.tsv"), bad).unwrap();
-    let e = AnyProblem::read(&dir.path().join("p.toml")).unwrap_err().to_string();
-    assert!(e.contains("unknown observable 'VA' (known: flow, ppl, vrc, vab, volume)"), "{e}");
+    let e = AnyProblem::read(&dir.path().join("p.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("unknown observable 'VA' (known: flow, ppl, vrc, vab, volume)"),
+        "{e}"
+    );
 }
 
 #[test]
 fn the_command_line_fits_and_profiles_any_models_problem() {
-    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/foster-two-cpap.toml");
+    let example = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/problem/foster-two-cpap.toml"
+    );
     let (code, stdout, stderr) = neolung(&["fit", "--problem", example, "--json"]);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
@@ -250,13 +291,23 @@ fn the_command_line_fits_and_profiles_any_models_problem() {
         .unwrap();
     let est = |k: usize| v["params"][k]["estimate"].as_f64().unwrap();
     assert_eq!(est(0), lib.result.params[0].estimate);
-    let args = ["profile", "--problem", example, "--profile-params", "Rum", "--json"];
+    let args = [
+        "profile",
+        "--problem",
+        example,
+        "--profile-params",
+        "Rum",
+        "--json",
+    ];
     let (code, stdout, stderr) = neolung(&args);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let p = &v["profiles"][0];
     assert_eq!(p["name"], "Rum");
-    let (lo, hi) = (p["profile_low"].as_f64().unwrap(), p["profile_high"].as_f64().unwrap());
+    let (lo, hi) = (
+        p["profile_low"].as_f64().unwrap(),
+        p["profile_high"].as_f64().unwrap(),
+    );
     assert!(lo < est(3) && est(3) < hi, "{lo} {} {hi}", est(3));
     // The file's model and --model must agree.
     let (code, _, stderr) = neolung(&["fit", "--model", "taa", "--problem", example]);
@@ -278,12 +329,31 @@ fn a_study_of_another_model_recovers_its_truth_at_any_thread_count_and_from_the_
         seed: 5,
         ..StudyConfig::default()
     };
-    let one = run(&StudyConfig { threads: Some(1), ..cfg.clone() }, &|| {}).unwrap();
-    let two = run(&StudyConfig { threads: Some(2), ..cfg.clone() }, &|| {}).unwrap();
+    let one = run(
+        &StudyConfig {
+            threads: Some(1),
+            ..cfg.clone()
+        },
+        &|| {},
+    )
+    .unwrap();
+    let two = run(
+        &StudyConfig {
+            threads: Some(2),
+            ..cfg.clone()
+        },
+        &|| {},
+    )
+    .unwrap();
     let row = &one.summary[0];
     assert_eq!((row.scenario, row.converged), ("treated-cpap6", 4));
     for k in 0..2 {
-        assert!(row.mean_rel_error[k] < 0.05, "{}: {}", row.params[k], row.mean_rel_error[k]);
+        assert!(
+            row.mean_rel_error[k] < 0.05,
+            "{}: {}",
+            row.params[k],
+            row.mean_rel_error[k]
+        );
     }
     let estimates = |r: &neolung::models::study::StudyResult| -> Vec<f64> {
         (r.fits.iter())
@@ -292,14 +362,32 @@ fn a_study_of_another_model_recovers_its_truth_at_any_thread_count_and_from_the_
     };
     assert_eq!(estimates(&one), estimates(&two));
     let args = [
-        "study", "--model", "foster", "--scenario", "treated-cpap6", "--params", "Amus,k",
-        "--noise", "0.02", "--realizations", "4", "--seed", "5", "--json",
+        "study",
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap6",
+        "--params",
+        "Amus,k",
+        "--noise",
+        "0.02",
+        "--realizations",
+        "4",
+        "--seed",
+        "5",
+        "--json",
     ];
     let (code, stdout, stderr) = neolung(&args);
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let cli: Vec<f64> = (v["fits"].as_array().unwrap().iter())
-        .flat_map(|f| f["params"].as_array().unwrap().iter().map(|p| p["estimate"].as_f64().unwrap()))
+        .flat_map(|f| {
+            f["params"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["estimate"].as_f64().unwrap())
+        })
         .collect();
     assert_eq!(cli, estimates(&one));
     assert_eq!(v["summary"][0]["scenario"], "treated-cpap6");

@@ -345,7 +345,9 @@ fn foster_fits_a_recording_of_its_observables() {
     let est = v["params"][0]["estimate"].as_f64().unwrap();
     assert!((est - 2.2).abs() < 1e-5, "{est}");
     // A recording without P_pl is refused with the column named.
-    let rows: String = (200..400).map(|i| format!("{},1,3\n", i as f64 * 0.01)).collect();
+    let rows: String = (200..400)
+        .map(|i| format!("{},1,3\n", i as f64 * 0.01))
+        .collect();
     std::fs::write(&data, format!("t,flow,vrc\n{rows}")).unwrap();
     let (code, _, stderr) = neolung(&[
         "fit",

@@ -47,7 +47,9 @@ mod setup;
 
 use super::breathed::Breathable;
 use super::catalogue::{Catalogued, InitialPelValue};
-use super::conditions::{Named, check_ids, column_name, condition_values, parameter_lists, read_toml};
+use super::conditions::{
+    Named, check_ids, column_name, condition_values, parameter_lists, read_toml,
+};
 use super::foster::Foster;
 use super::lung::LungModel;
 use super::recording::{BreathingOptions, BreathingReport, Source};
@@ -271,7 +273,10 @@ pub fn parse<M: Catalogued<N>, const N: usize>(
     if let Some(m) = raw.model.as_deref().map(str::trim)
         && !m.eq_ignore_ascii_case(M::NAME)
     {
-        return Err(invalid(file, format!("the file is for model {m}, not {}", M::NAME)));
+        return Err(invalid(
+            file,
+            format!("the file is for model {m}, not {}", M::NAME),
+        ));
     }
     resolve(file, &raw, dir)
 }
@@ -328,7 +333,8 @@ fn resolve<M: Catalogued<N>, const N: usize>(
         bounds: raw.bounds.clone(),
     };
     let names = problem.column_names();
-    if let Some(key) = (problem.start.keys().chain(problem.bounds.keys())).find(|k| !names.contains(k))
+    if let Some(key) =
+        (problem.start.keys().chain(problem.bounds.keys())).find(|k| !names.contains(k))
     {
         return Err(invalid(format!(
             "start or bounds for '{key}', which is not fitted (fitted: {})",
@@ -345,7 +351,10 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
     table: Option<&BTreeMap<String, Recording>>,
 ) -> Result<ProblemCondition<M>, ProblemError> {
     let invalid = |message: String| invalid(file, format!("condition {}: {message}", c.id));
-    let scenario = (M::table().scenario(&c.scenario).map_err(|e| invalid(e.to_string())))?.name;
+    let scenario = (M::table()
+        .scenario(&c.scenario)
+        .map_err(|e| invalid(e.to_string())))?
+    .name;
     let values = condition_values::<M, N>(scenario, &c.set).map_err(&invalid)?;
     let model = M::condition(scenario, values, c.initial_pel.as_ref())
         .map_err(|e| invalid(e.to_string()))?;
@@ -558,7 +567,9 @@ impl ProblemFit {
                 .collect::<Result<_, _>>()?,
             None => self.default_profiled(),
         };
-        Ok(self.joint.profile(&self.spec, &self.result, &columns, opts)?)
+        Ok(self
+            .joint
+            .profile(&self.spec, &self.result, &columns, opts)?)
     }
 
     /// The shared columns, or every mechanics column when none is shared.
@@ -657,22 +668,27 @@ where
         result,
         conditions: parts,
     } = fit_joint(&joint.conditions(), &spec)?;
-    let reports = (problem.conditions.iter().zip(&setups).zip(parts).zip(&joint.maps))
-        .map(|(((c, s), part), map)| {
-            let columns: Vec<usize> = map.iter().map(|&(_, col)| col).collect();
-            let breathing =
-                (s.prepared.as_ref()).map(|p| p.report(&result.subset(&columns), &c.recording));
-            let t = &s.observations.t;
-            let at = |v: Option<&f64>| v.copied().unwrap_or(f64::NAN);
-            ConditionReport {
-                id: c.id.clone(),
-                scenario: c.scenario.clone(),
-                window: (at(t.first()), at(t.last())),
-                fit: part,
-                breathing,
-            }
-        })
-        .collect();
+    let reports = (problem
+        .conditions
+        .iter()
+        .zip(&setups)
+        .zip(parts)
+        .zip(&joint.maps))
+    .map(|(((c, s), part), map)| {
+        let columns: Vec<usize> = map.iter().map(|&(_, col)| col).collect();
+        let breathing =
+            (s.prepared.as_ref()).map(|p| p.report(&result.subset(&columns), &c.recording));
+        let t = &s.observations.t;
+        let at = |v: Option<&f64>| v.copied().unwrap_or(f64::NAN);
+        ConditionReport {
+            id: c.id.clone(),
+            scenario: c.scenario.clone(),
+            window: (at(t.first()), at(t.last())),
+            fit: part,
+            breathing,
+        }
+    })
+    .collect();
     let mechanics = (0..spec.names.len())
         .filter(|&k| is_mechanics(&spec.names[k], problem))
         .collect();

@@ -38,12 +38,6 @@ pub(super) fn parse(
     conditions: &[ConditionEntry],
     recordable: &[&'static str],
 ) -> Result<BTreeMap<String, Recording>, DataError> {
-    let err = |line: Option<usize>, column: Option<&str>, message: String| DataError {
-        file: file.to_string(),
-        line,
-        column: column.map(str::to_string),
-        message,
-    };
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let header = text.lines().next().unwrap_or("");
     let delimiter = if header.contains('\t') { b'\t' } else { b',' };
@@ -53,74 +47,24 @@ pub(super) fn parse(
         .from_reader(text.as_bytes());
     let headers = reader
         .headers()
-        .map_err(|e| err(Some(1), None, e.to_string()))?
+        .map_err(|e| DataError::new(file, Some(1), None, e.to_string()))?
         .clone();
-    let position = |name: &str| headers.iter().position(|h| h == name);
-    let mut at = [0usize; 4];
-    for (slot, name) in at.iter_mut().zip(REQUIRED) {
-        *slot = position(name).ok_or_else(|| {
-            err(
-                Some(1),
-                Some(name),
-                format!(
-                    "required column '{name}' is missing (a PEtab measurement table has {})",
-                    REQUIRED.join(", ")
-                ),
-            )
-        })?;
-    }
+    let at = required_columns(file, &headers)?;
+    let table = Table {
+        file,
+        conditions,
+        recordable,
+        at,
+    };
     let mut rows: Rows = BTreeMap::new();
     for (i, record) in reader.records().enumerate() {
         let line = i + 2;
-        let record = record.map_err(|e| err(Some(line), None, e.to_string()))?;
-        let field = |k: usize| record.get(at[k]).unwrap_or("");
-        let (observable, condition) = (field(0), field(1));
-        if !recordable.contains(&observable) {
-            return Err(err(
-                Some(line),
-                Some("observableId"),
-                format!(
-                    "unknown observable '{observable}' (known: {})",
-                    recordable.join(", ")
-                ),
-            ));
-        }
-        if !conditions.iter().any(|c| c.id == condition) {
-            let ids: Vec<&str> = conditions.iter().map(|c| c.id.as_str()).collect();
-            return Err(err(
-                Some(line),
-                Some("simulationConditionId"),
-                format!(
-                    "condition '{condition}' is not defined by the problem (its conditions: {})",
-                    ids.join(", ")
-                ),
-            ));
-        }
-        let number = |k: usize, name: &str| {
-            let v = field(k);
-            v.parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        Some(line),
-                        Some(name),
-                        format!("'{v}' is not a finite number"),
-                    )
-                })
-        };
-        let (t, y) = (number(2, "time")?, number(3, "measurement")?);
-        if t < 0.0 {
-            return Err(err(
-                Some(line),
-                Some("time"),
-                format!("time {t} is before t = 0, where every condition's solve starts"),
-            ));
-        }
+        let record = record.map_err(|e| DataError::new(file, Some(line), None, e.to_string()))?;
+        let (condition, observable, measured) = table.row(&record, line)?;
         (rows.entry(condition.to_string()).or_default())
             .entry(observable.to_string())
             .or_default()
-            .push((t, y, line));
+            .push(measured);
     }
     let ignored: Vec<String> = (headers.iter())
         .filter(|h| !REQUIRED.contains(h))
@@ -133,6 +77,71 @@ pub(super) fn parse(
             Ok((id, rec))
         })
         .collect()
+}
+
+/// The positions of the [`REQUIRED`] columns in the header.
+fn required_columns(file: &str, headers: &csv::StringRecord) -> Result<[usize; 4], DataError> {
+    let mut at = [0usize; 4];
+    for (slot, name) in at.iter_mut().zip(REQUIRED) {
+        *slot = headers.iter().position(|h| h == name).ok_or_else(|| {
+            let message = format!(
+                "required column '{name}' is missing (a PEtab measurement table has {})",
+                REQUIRED.join(", ")
+            );
+            DataError::new(file, Some(1), Some(name), message)
+        })?;
+    }
+    Ok(at)
+}
+
+/// What a row is checked against.
+struct Table<'a> {
+    file: &'a str,
+    conditions: &'a [ConditionEntry],
+    recordable: &'a [&'static str],
+    /// The positions of the [`REQUIRED`] columns.
+    at: [usize; 4],
+}
+
+impl Table<'_> {
+    /// A row's condition, observable and (time, measurement, line), each checked.
+    fn row<'r>(
+        &self,
+        record: &'r csv::StringRecord,
+        line: usize,
+    ) -> Result<(&'r str, &'r str, (f64, f64, usize)), DataError> {
+        let err = |column: &str, message: String| {
+            DataError::new(self.file, Some(line), Some(column), message)
+        };
+        let field = |k: usize| record.get(self.at[k]).unwrap_or("");
+        let (observable, condition) = (field(0), field(1));
+        if !self.recordable.contains(&observable) {
+            let known = self.recordable.join(", ");
+            let message = format!("unknown observable '{observable}' (known: {known})");
+            return Err(err("observableId", message));
+        }
+        if !self.conditions.iter().any(|c| c.id == condition) {
+            let ids: Vec<&str> = self.conditions.iter().map(|c| c.id.as_str()).collect();
+            return Err(err(
+                "simulationConditionId",
+                format!(
+                    "condition '{condition}' is not defined by the problem (its conditions: {})",
+                    ids.join(", ")
+                ),
+            ));
+        }
+        let number = |k: usize, name: &str| {
+            let v = field(k);
+            (v.parse::<f64>().ok().filter(|x| x.is_finite()))
+                .ok_or_else(|| err(name, format!("'{v}' is not a finite number")))
+        };
+        let (t, y) = (number(2, "time")?, number(3, "measurement")?);
+        if t < 0.0 {
+            let message = format!("time {t} is before t = 0, where every condition's solve starts");
+            return Err(err("time", message));
+        }
+        Ok((condition, observable, (t, y, line)))
+    }
 }
 
 /// One condition's rows as a recording: flow required, every observable at the same times,
