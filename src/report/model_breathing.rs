@@ -271,9 +271,11 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
         .collect();
     let _ = writeln!(
         body,
-        "
-**One treated infant at CPAP 0 and CPAP 6, jointly** (`neolung fit --problem`, as          `examples/problem/foster-two-cpap.toml`): the same truth recorded at both levels          (other breaths and noise than above), the mechanics shared and each recording's          onsets and amplitudes its own; {} fitted columns, {} breaths in all, {secs:.2} s. SE          alone: each recording fitted by itself.
-",
+        "\n**One treated infant at CPAP 0 and CPAP 6, jointly** (`neolung fit --problem`, as \
+         `examples/problem/foster-two-cpap.toml`): the same truth recorded at both levels \
+         (other breaths and noise than above), the mechanics shared and each recording's \
+         onsets and amplitudes its own; {} fitted columns, {} breaths in all, {secs:.2} s. SE \
+         alone: each recording fitted by itself.\n",
         fit.result.params.len(),
         (fit.conditions.iter())
             .filter_map(|c| c.breathing.as_ref())
