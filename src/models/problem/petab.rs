@@ -28,7 +28,10 @@ pub(super) fn read(
     Ok(parse(&file, &text, conditions, recordable)?)
 }
 
-type Rows = BTreeMap<String, BTreeMap<String, Vec<(f64, f64, usize)>>>;
+/// A measurement: time, value and the line it is on.
+type Measured = (f64, f64, usize);
+
+type Rows = BTreeMap<String, BTreeMap<String, Vec<Measured>>>;
 
 /// Parses the table: every row's condition defined, its observable one of `recordable` (the
 /// model's signals, flow first), times and values numbers.
@@ -109,7 +112,7 @@ impl Table<'_> {
         &self,
         record: &'r csv::StringRecord,
         line: usize,
-    ) -> Result<(&'r str, &'r str, (f64, f64, usize)), DataError> {
+    ) -> Result<(&'r str, &'r str, Measured), DataError> {
         let err = |column: &str, message: String| {
             DataError::new(self.file, Some(line), Some(column), message)
         };
@@ -149,7 +152,7 @@ impl Table<'_> {
 fn recording(
     file: &str,
     id: &str,
-    mut series: BTreeMap<String, Vec<(f64, f64, usize)>>,
+    mut series: BTreeMap<String, Vec<Measured>>,
     recordable: &[&'static str],
 ) -> Result<Recording, DataError> {
     let err = |line: Option<usize>, message: String| DataError {
@@ -174,7 +177,7 @@ fn recording(
         return Err(err(None, "has no 'flow' rows".into()));
     };
     let t: Vec<f64> = flow.iter().map(|r| r.0).collect();
-    let values = |rows: &[(f64, f64, usize)]| rows.iter().map(|r| r.1).collect();
+    let values = |rows: &[Measured]| rows.iter().map(|r| r.1).collect();
     let mut signals = Vec::new();
     for &name in recordable {
         let Some(rows) = series.get(name) else {
