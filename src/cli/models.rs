@@ -16,7 +16,7 @@ use clap::parser::ValueSource;
 use neolung::data::Recording;
 use neolung::fit::profile::ProfileOptions;
 use neolung::fsutil::write_atomic;
-use neolung::gsa::{self, Plan, morris, sobol};
+use neolung::gsa::{self, Plan, dgsm, morris, sobol};
 use neolung::ident::Analysis;
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::analysis::{self, Bounds, FitData, Start};
@@ -748,7 +748,7 @@ fn screening_box<M: Catalogued<N>, const N: usize>(
     bounds::select(boxed, &keep).context("--params")
 }
 
-/// The screening methods of `--method`: Morris and Sobol' (values only).
+/// The screening methods of `--method`: Morris, Sobol' and DGSM (exact gradients).
 fn screening_plan(a: &GsaArgs, model: &str) -> Result<Plan> {
     let mut plan = Plan::default();
     for m in a.method.split(',').map(|m| m.trim().to_ascii_lowercase()) {
@@ -761,15 +761,22 @@ fn screening_plan(a: &GsaArgs, model: &str) -> Result<Plan> {
                     levels: a.levels,
                 })
             }
-            "sobol" => {}
-            "dgsm" | "local" => bail!(
-                "--method {m} needs exact gradients of the breath quantities, which --model \
-                 {model} does not give: morris or sobol"
+            "sobol" | "dgsm" => {}
+            "local" => bail!(
+                "--method local (repeated local analysis) applies to --model lung only; \
+                 --model {model} has morris, sobol and dgsm"
             ),
-            other => bail!("unknown --method '{other}': morris, sobol or all"),
+            other => bail!("unknown --method '{other}': morris, sobol, dgsm or all"),
         }
         if m == "sobol" || m == "all" {
             plan.sobol = Some(sobol::Options {
+                samples: a.samples,
+                bootstrap: a.bootstrap,
+                seed: a.seed,
+            });
+        }
+        if m == "dgsm" || m == "all" {
+            plan.dgsm = Some(dgsm::Options {
                 samples: a.samples,
                 bootstrap: a.bootstrap,
                 seed: a.seed,
@@ -847,6 +854,16 @@ fn gsa_with<M: Catalogued<N>, const N: usize>(
                 )?
             );
         }
+        if let Some(d) = &r.dgsm {
+            println!(
+                "{} {} — DGSM ν = E[(∂q/∂x)²] per input ({} samples, {} failed):",
+                M::NAME,
+                s.name,
+                d.options.samples,
+                d.failures.points
+            );
+            print!("{}", dgsm_table(d));
+        }
     }
     println!("{wall:.1} s");
     Ok(())
@@ -883,6 +900,22 @@ fn morris_table(m: &morris::MorrisResult) -> String {
                 " {:>11.4e} ({:>8.2e})",
                 q.mu_star[i].estimate, q.sigma[i]
             );
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn dgsm_table(d: &dgsm::DgsmResult) -> String {
+    let mut s = format!("  {:<7}", "input");
+    for q in &d.quantities {
+        let _ = write!(s, " {:>11}", q.name);
+    }
+    s.push('\n');
+    for (i, input) in d.inputs.iter().enumerate() {
+        let _ = write!(s, "  {input:<7}");
+        for q in &d.quantities {
+            let _ = write!(s, " {:>11.4e}", q.nu[i].estimate);
         }
         s.push('\n');
     }

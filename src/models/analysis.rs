@@ -462,15 +462,15 @@ pub fn screen_until<M: Catalogued<N>, const N: usize>(
     tick: &(dyn Fn(usize) + Sync),
     stop: &AtomicBool,
 ) -> Result<Results, AnalysisError> {
-    if plan.dgsm.is_some() {
+    let names: Vec<&str> = bounds.iter().map(|(n, ..)| n.as_str()).collect();
+    if plan.dgsm.is_some() && names.contains(&"RR") {
         return Err(GsaError::Invalid(
-            "DGSM needs exact gradients of the breath quantities, which this model's screening \
-             does not give: Morris or Sobol'"
+            "DGSM: RR sets the breath whose quantities are screened, so they have no exact \
+             gradient in it; leave RR out of the box (--params or --box)"
                 .into(),
         )
         .into());
     }
-    let names: Vec<&str> = bounds.iter().map(|(n, ..)| n.as_str()).collect();
     let lower: Vec<f64> = bounds.iter().map(|b| b.1).collect();
     let upper: Vec<f64> = bounds.iter().map(|b| b.2).collect();
     let space = Space::uniform(&names, &lower, &upper)?;

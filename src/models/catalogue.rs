@@ -20,6 +20,7 @@
 
 use super::breaths::BreathQuantities;
 use super::table::Table;
+use crate::gsa::model::ModelQuantities;
 use crate::gsa::{PointFailure, Quantities};
 use crate::model::{ModelError, Observing, ParametricModel, SolveError, solve};
 use crate::ode::{Options, Stats};
@@ -528,6 +529,57 @@ impl<M: Catalogued<N>, const N: usize> Quantities for Screen<M, N> {
     }
 
     fn values(&self, x: &[f64]) -> Result<Vec<f64>, PointFailure> {
+        let point = self.point(x)?;
+        let sol = solve(
+            &point.model,
+            &point.model.parameter_values(),
+            &point.times,
+            &self.opts,
+        )
+        .map_err(|e| PointFailure::new(e.to_string()))?;
+        self.defined(
+            point
+                .quantities
+                .breath(&sol.t, &sol.observables, point.breath),
+        )
+    }
+
+    /// The breath quantities' exact gradients (DGSM): the model's sensitivities on the breath,
+    /// through the quantities in dual numbers. RR is refused: it moves the breath itself.
+    fn gradients(&self, x: &[f64]) -> Result<(Vec<f64>, Vec<Vec<f64>>), PointFailure> {
+        let rows = M::table().rows();
+        if (self.varied.iter()).any(|&k| rows.get(k).is_some_and(|r| r.name == "RR")) {
+            return Err(PointFailure::new(
+                "RR sets the breath whose quantities are screened, so they have no exact \
+                 gradient in it: leave RR out of a DGSM box (--params or --box)",
+            ));
+        }
+        let point = self.point(x)?;
+        let q = ModelQuantities::new(
+            point.model,
+            self.varied.clone(),
+            point.times,
+            point.quantities.over(point.breath),
+            self.opts.clone(),
+        )
+        .map_err(|e| PointFailure::new(e.to_string()))?;
+        let (values, gradients) = q.gradients(x)?;
+        Ok((self.defined(values)?, gradients))
+    }
+}
+
+/// A point of a screen: the model there, the output times of its screened breath, the breath
+/// and its quantities.
+struct Point<M> {
+    model: M,
+    times: Vec<f64>,
+    breath: (f64, f64),
+    quantities: BreathQuantities,
+}
+
+impl<M: Catalogued<N>, const N: usize> Screen<M, N> {
+    /// The model at `x` (the varied parameters), its breath to screen on 1000 output times.
+    fn point(&self, x: &[f64]) -> Result<Point<M>, PointFailure> {
         let mut p = self.model.parameter_values();
         for (&i, &v) in self.varied.iter().zip(x) {
             if let Some(slot) = p.get_mut(i) {
@@ -541,13 +593,20 @@ impl<M: Catalogued<N>, const N: usize> Quantities for Screen<M, N> {
         let period = m.period();
         let a = (self.breaths - 1) as f64 * period;
         let times: Vec<f64> = (0..=1000).map(|k| a + k as f64 * period / 1000.0).collect();
-        let sol = solve(&m, &m.parameter_values(), &times, &self.opts)
-            .map_err(|e| fail(e.to_string()))?;
-        let q = BreathQuantities::new(&m.observable_names(), 60.0 / period)
+        let quantities = BreathQuantities::new(&m.observable_names(), 60.0 / period)
             .ok_or_else(|| fail("the model observes no V_A".into()))?;
-        let v = q.breath(&sol.t, &sol.observables, (a, a + period));
+        Ok(Point {
+            model: m,
+            times,
+            breath: (a, a + period),
+            quantities,
+        })
+    }
+
+    /// `v`, refused where a quantity is undefined (naming it).
+    fn defined(&self, v: Vec<f64>) -> Result<Vec<f64>, PointFailure> {
         if v.iter().any(|x| !x.is_finite()) {
-            return Err(fail(format!(
+            return Err(PointFailure::new(format!(
                 "a breath quantity is undefined ({})",
                 (self.names.iter().zip(&v))
                     .filter(|(_, x)| !x.is_finite())
@@ -557,13 +616,5 @@ impl<M: Catalogued<N>, const N: usize> Quantities for Screen<M, N> {
             )));
         }
         Ok(v)
-    }
-
-    /// Gradients would need the breath window's own motion with RR: the screen offers values
-    /// (Morris, Sobol'), not DGSM.
-    fn gradients(&self, _x: &[f64]) -> Result<(Vec<f64>, Vec<Vec<f64>>), PointFailure> {
-        Err(PointFailure::new(
-            "the breath-quantity screen gives values only (Morris, Sobol'), not gradients",
-        ))
     }
 }

@@ -126,3 +126,22 @@ pub fn parameter_lists<M: Catalogued<N>, const N: usize>(
     }
     Ok((shared, own))
 }
+
+/// The model a file is read for: the file's `model` key and the one asked for (`--model`)
+/// must agree; either alone decides; neither: the lung. Lower case.
+///
+/// ```
+/// use neolung::models::conditions::chosen_model;
+/// assert_eq!(chosen_model(Some("Foster"), None).unwrap(), "foster");
+/// assert_eq!(chosen_model(None, None).unwrap(), "lung");
+/// assert_eq!(chosen_model(Some("taa"), Some("foster")).unwrap_err(), "the file is for model taa, not foster");
+/// ```
+pub fn chosen_model(in_file: Option<&str>, asked: Option<&str>) -> Result<String, String> {
+    match (in_file.map(str::trim), asked.map(str::trim)) {
+        (Some(a), Some(b)) if !a.eq_ignore_ascii_case(b) => {
+            Err(format!("the file is for model {a}, not {b}"))
+        }
+        (Some(a), _) | (None, Some(a)) => Ok(a.to_ascii_lowercase()),
+        (None, None) => Ok("lung".to_string()),
+    }
+}

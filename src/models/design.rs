@@ -39,7 +39,8 @@
 
 use super::catalogue::{Catalogued, InitialPelValue};
 use super::conditions::{
-    Named, check_ids, check_unique, column_name, condition_values, parameter_lists, read_toml,
+    Named, check_ids, check_unique, chosen_model, column_name, condition_values, parameter_lists,
+    read_toml,
 };
 use super::foster::Foster;
 use super::lung::LungModel;
@@ -449,14 +450,7 @@ impl AnyCandidates {
             file: file.to_string(),
             message,
         };
-        let named = raw.model.as_deref().map(str::trim);
-        let chosen = match (named, model.map(str::trim)) {
-            (Some(a), Some(b)) if !a.eq_ignore_ascii_case(b) => {
-                return Err(invalid(format!("the file is for model {a}, not {b}")));
-            }
-            (Some(a), _) | (None, Some(a)) => a.to_ascii_lowercase(),
-            (None, None) => LungModel::NAME.to_string(),
-        };
+        let chosen = chosen_model(raw.model.as_deref(), model).map_err(&invalid)?;
         Ok(match chosen.as_str() {
             "lung" => AnyCandidates::Lung(resolve(file, &raw, dir)?),
             "foster" => AnyCandidates::Foster(resolve(file, &raw, dir)?),
@@ -558,14 +552,12 @@ pub fn parse<M: Catalogued<N>, const N: usize>(
     dir: &Path,
 ) -> Result<Candidates<M>, CandidatesError> {
     let raw = raw_file(file, text)?;
-    if let Some(m) = raw.model.as_deref().map(str::trim)
-        && !m.eq_ignore_ascii_case(M::NAME)
-    {
-        return Err(CandidatesError::Invalid {
+    chosen_model(raw.model.as_deref(), Some(M::NAME)).map_err(|message| {
+        CandidatesError::Invalid {
             file: file.to_string(),
-            message: format!("the file is for model {m}, not {}", M::NAME),
-        });
-    }
+            message,
+        }
+    })?;
     resolve(file, &raw, dir)
 }
 

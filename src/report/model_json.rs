@@ -202,7 +202,9 @@ pub fn screen(model: &str, all: &[(&ScenarioDef, Bounds, Results)], wall_seconds
             let b: Vec<Value> = (bounds.iter())
                 .map(|(n, lo, hi)| json!({"name": n, "lower": lo, "upper": hi}))
                 .collect();
-            json!({ "scenario": s.name, "box": b, "morris": r.morris, "sobol": r.sobol })
+            json!({
+                "scenario": s.name, "box": b, "morris": r.morris, "sobol": r.sobol, "dgsm": r.dgsm,
+            })
         })
         .collect();
     json!({

@@ -575,7 +575,7 @@ fn bad_models_values_and_options_are_refused_by_name() {
                 "--method",
                 "dgsm",
             ][..],
-            "gradients",
+            "leave RR out of the box",
         ),
         (
             &[
@@ -724,4 +724,78 @@ fn an_unconverged_fit_of_another_model_says_why() {
         first.starts_with("foster deficient-cpap0: not converged, integration failed at t = "),
         "{first}"
     );
+}
+
+/// DGSM of the other models: the screen's exact gradients of the breath quantities against
+/// central differences of its values at two steps, and the command line's DGSM.
+#[test]
+fn the_screens_exact_gradients_match_central_differences() {
+    use neolung::gsa::Quantities;
+    use neolung::models::catalogue::{Catalogued, Screen};
+    use neolung::models::foster::Foster;
+    use neolung::models::taa::Taa;
+    fn check<M: Catalogued<N>, const N: usize>(scenario: &str, names: &[&str])
+    where
+        neolung::model::StateCount<N>: neolung::model::Dispatch,
+    {
+        let m = M::scenario(scenario).unwrap();
+        let opts = neolung::ode::Options::with_tolerances(1e-10, 1e-10);
+        let s = Screen::new(m.clone(), names, 5, opts).unwrap();
+        let table = M::table();
+        let x: Vec<f64> = (names.iter())
+            .map(|n| 1.05 * m.parameter_values()[table.index(n).unwrap()])
+            .collect();
+        let (values, grads) = s.gradients(&x).unwrap();
+        let v = s.values(&x).unwrap();
+        for (a, b) in values.iter().zip(&v) {
+            assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} {b}");
+        }
+        for j in 0..x.len() {
+            let fd = |h: f64| -> Vec<f64> {
+                let (mut up, mut down) = (x.clone(), x.clone());
+                up[j] += h * x[j];
+                down[j] -= h * x[j];
+                let (a, b) = (s.values(&up).unwrap(), s.values(&down).unwrap());
+                a.iter()
+                    .zip(&b)
+                    .map(|(a, b)| (a - b) / (2.0 * h * x[j]))
+                    .collect()
+            };
+            let (f1, f2) = (fd(1e-4), fd(2e-4));
+            for (k, name) in s.names().iter().enumerate() {
+                let g = grads[k][j];
+                let scale = g.abs().max(1e-3 * values[k].abs() / x[j].abs());
+                assert!(
+                    (g - f1[k]).abs() < 1e-3 * scale && (f1[k] - f2[k]).abs() < 1e-2 * scale,
+                    "{}: ∂{name}/∂{}: exact {g}, central {} and {}",
+                    M::NAME,
+                    names[j],
+                    f1[k],
+                    f2[k]
+                );
+            }
+        }
+    }
+    check::<Foster, 4>("treated-cpap4", &["k", "Rum", "Amus"]);
+    check::<Taa, 5>("baseline", &["Amus", "mrc", "Apic"]);
+    let args = [
+        "gsa",
+        "--model",
+        "taa",
+        "--scenario",
+        "baseline",
+        "--method",
+        "dgsm",
+        "--params",
+        "Amus,mrc",
+        "--samples",
+        "8",
+        "--json",
+    ];
+    let (code, stdout, stderr) = neolung(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let d = &v["scenarios"][0]["dgsm"];
+    assert_eq!(d["inputs"], serde_json::json!(["Amus", "mrc"]));
+    assert!(d["quantities"][0]["nu"][0]["estimate"].as_f64().unwrap() > 0.0);
 }

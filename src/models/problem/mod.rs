@@ -48,7 +48,7 @@ mod setup;
 use super::breathed::Breathable;
 use super::catalogue::{Catalogued, InitialPelValue};
 use super::conditions::{
-    Named, check_ids, column_name, condition_values, parameter_lists, read_toml,
+    Named, check_ids, chosen_model, column_name, condition_values, parameter_lists, read_toml,
 };
 use super::foster::Foster;
 use super::lung::LungModel;
@@ -270,14 +270,7 @@ pub fn parse<M: Catalogued<N>, const N: usize>(
     dir: &Path,
 ) -> Result<Problem<M>, ProblemError> {
     let raw = raw_file(file, text)?;
-    if let Some(m) = raw.model.as_deref().map(str::trim)
-        && !m.eq_ignore_ascii_case(M::NAME)
-    {
-        return Err(invalid(
-            file,
-            format!("the file is for model {m}, not {}", M::NAME),
-        ));
-    }
+    chosen_model(raw.model.as_deref(), Some(M::NAME)).map_err(|m| invalid(file, m))?;
     resolve(file, &raw, dir)
 }
 
@@ -793,14 +786,7 @@ impl AnyProblem {
         model: Option<&str>,
     ) -> Result<AnyProblem, ProblemError> {
         let raw = raw_file(file, text)?;
-        let named = raw.model.as_deref().map(str::trim);
-        let chosen = match (named, model.map(str::trim)) {
-            (Some(a), Some(b)) if !a.eq_ignore_ascii_case(b) => {
-                return Err(invalid(file, format!("the file is for model {a}, not {b}")));
-            }
-            (Some(a), _) | (None, Some(a)) => a.to_ascii_lowercase(),
-            (None, None) => LungModel::NAME.to_string(),
-        };
+        let chosen = chosen_model(raw.model.as_deref(), model).map_err(|m| invalid(file, m))?;
         Ok(match chosen.as_str() {
             "lung" => AnyProblem::Lung(resolve(file, &raw, dir)?),
             "foster" => AnyProblem::Foster(resolve(file, &raw, dir)?),
