@@ -130,6 +130,16 @@ def test_gsa_with_a_box_and_levels_equals_the_cli(cli, tmp_path):
         neolung.gsa("baseline", method="morris", model="taa", box={"Amus": (3, 5)}, params="k")
 
 
+def test_dgsm_of_another_model_equals_the_cli(cli):
+    sh = run_json(cli, "gsa", "--model", "taa", "--scenario", "baseline", "--method", "dgsm",
+                  "--params", "Amus,mrc", "--samples", "8")["scenarios"][0]
+    py = neolung.gsa("baseline", method="dgsm", samples=8, model="taa", params=["Amus", "mrc"])
+    assert sorted(py["VT"]["names"]) == ["Amus", "mrc"]
+    expect = [q for q in sh["dgsm"]["quantities"] if q["name"] == "VT"][0]
+    np.testing.assert_allclose(py["VT"]["vi"], [i["estimate"] for i in expect["nu"]], rtol=1e-12)
+    assert (py["VT"]["vi"] > 0).all()
+
+
 def test_refusals_name_the_problem():
     with pytest.raises(ValueError, match="unknown model 'pig'"):
         neolung.Model("baseline", model="pig")

@@ -80,6 +80,11 @@ pub fn condition_values<M: Catalogued<N>, const N: usize>(
 }
 
 /// A parameter: its position in the model's table and its name.
+///
+/// ```
+/// let k: neolung::models::conditions::Named = (2, "k".to_string());
+/// assert_eq!(k.1, "k");
+/// ```
 pub type Named = (usize, String);
 
 /// The shared and per-condition parameters of a problem or a design: each one the model

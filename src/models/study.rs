@@ -19,6 +19,11 @@ use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
 
 /// A scenario of a study, by its name in the model's table.
+///
+/// ```
+/// let s: neolung::models::study::Label = "high-none";
+/// assert_eq!(s, neolung::models::lung::scenario::Scenario::HighNone.name());
+/// ```
 pub type Label = &'static str;
 
 /// One fit of the study.

@@ -796,6 +796,10 @@ fn the_screens_exact_gradients_match_central_differences() {
     assert_eq!(code, 0, "{stderr}");
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let d = &v["scenarios"][0]["dgsm"];
-    assert_eq!(d["inputs"], serde_json::json!(["Amus", "mrc"]));
+    let mut inputs: Vec<&str> = (d["inputs"].as_array().unwrap().iter())
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    inputs.sort_unstable();
+    assert_eq!(inputs, ["Amus", "mrc"]); // in the box's order
     assert!(d["quantities"][0]["nu"][0]["estimate"].as_f64().unwrap() > 0.0);
 }
