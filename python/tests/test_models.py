@@ -153,7 +153,7 @@ def test_refusals_name_the_problem():
         neolung.Model("high-none", model="taa")
     with pytest.raises(ValueError, match="Apic = 0"):
         neolung.Model("preterm", model="taa").sensitivities([0.5, 1.0], params=["Apic"])
-    with pytest.raises(ValueError, match="gradients"):
+    with pytest.raises(ValueError, match="leave RR out of the box"):
         neolung.gsa("baseline", method="dgsm", model="taa", samples=4)
 
 
