@@ -12,7 +12,7 @@ use crate::model::{
 };
 use neolung::breathing::Waveform;
 use neolung::breathing::generate::Variability;
-use neolung::data::{Needs, Observed, Recording, SIGNALS, Signal};
+use neolung::data::{Recording, SIGNALS, Signal};
 use neolung::fit::Solver;
 use neolung::fit::profile::ProfileOptions;
 use neolung::fit::profile::profile;
@@ -155,22 +155,13 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
     fitted: usize,
     data: Option<PathBuf>,
     columns: Option<&Bound<'_, PyDict>>,
-) -> PyResult<Option<Observed>> {
+) -> PyResult<Option<FitData>> {
     if data.is_none() && columns.is_none() {
         return Ok(None);
     }
     let (file, rec) = recording_of(data, columns)?;
-    let needs = Needs {
-        samples: fitted,
-        span: model.period(),
-    };
-    let windowed = rec
-        .window(&file, model.window(), needs)
-        .map_err(errors::value)?;
-    let observed = windowed
-        .observed_by(&file, M::RECORDABLE, &[])
-        .map_err(errors::value)?;
-    Ok(Some(observed))
+    let data = FitData::recorded(model, &rec, &file, fitted).map_err(errors::value)?;
+    Ok(Some(data))
 }
 
 #[pymethods]
@@ -348,10 +339,7 @@ impl CatalogModel {
                 "perturbed" => Start::Perturbed(seed),
                 other => return Err(errors::value(format!("start '{other}': nominal or perturbed"))),
             };
-            let data = match recorded {
-                Some(o) => FitData::Recorded(o),
-                None => FitData::Pseudo { level: noise, noise: noise_kind, seed },
-            };
+            let data = recorded.unwrap_or(FitData::Pseudo { level: noise, noise: noise_kind, seed });
             let s = table.scenario(self.scenario).map_err(errors::value)?;
             let f = py
                 .detach(|| analysis::fit(m, &fitted, &data, jacobian, start, &self.solver))

@@ -627,23 +627,17 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
 ) -> Result<FitData> {
     if let Some(path) = &a.data {
         let file = path.display().to_string();
-        let needs = neolung::data::Needs {
-            samples: fitted,
-            span: model.period(),
-        };
-        let observed = (Recording::read(path)?.window(&file, model.window(), needs)?).observed_by(
-            &file,
-            M::RECORDABLE,
-            &[],
-        )?;
-        if !observed.unused.is_empty() {
+        let data = FitData::recorded(model, &Recording::read(path)?, &file, fitted)?;
+        if let FitData::Recorded(o) = &data
+            && !o.unused.is_empty()
+        {
             eprintln!(
                 "note: {file}: model {} does not observe {}; left out",
                 M::NAME,
-                observed.unused.join(", ")
+                o.unused.join(", ")
             );
         }
-        return Ok(FitData::Recorded(observed));
+        return Ok(data);
     }
     let noise = super::fit::parse_noise_kind(&a.noise_kind)?;
     if !(a.noise.is_finite() && a.noise >= 0.0) {

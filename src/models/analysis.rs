@@ -18,7 +18,7 @@
 
 use super::catalogue::{Catalogued, Screen};
 use super::table::ScenarioDef;
-use crate::data::Observed;
+use crate::data::{DataError, Needs, Observed, Recording};
 use crate::fit::profile::{Profile, ProfileOptions};
 use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations};
 use crate::gsa::{self, GsaError, Plan, Results, Space};
@@ -245,6 +245,38 @@ pub enum FitData {
     ///
     /// [`Recording::observed_by`]: crate::data::Recording::observed_by
     Recorded(Observed),
+}
+
+impl FitData {
+    /// A recording as a fit of `model` takes it ([`FitData::Recorded`]): on the model's window
+    /// (breaths 3 and 4), with at least `fitted` samples over one breath, the flow and the
+    /// model's signals it holds; `file` names it in errors.
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// use neolung::models::analysis::FitData;
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::foster::Foster;
+    /// let rows: String = (0..500).map(|i| format!("{},1,-2,3\n", i as f64 * 0.01)).collect();
+    /// let rec = Recording::parse("r.csv", &format!("t,flow,ppl,vrc\n{rows}")).unwrap();
+    /// let m = Foster::scenario("treated-cpap0").unwrap();
+    /// let FitData::Recorded(o) = FitData::recorded(&m, &rec, "r.csv", 1).unwrap() else { panic!() };
+    /// assert_eq!((o.keep.clone(), o.unused.clone(), o.observations.t.len()), (vec![0, 1], vec!["vrc"], 200));
+    /// ```
+    pub fn recorded<M: Catalogued<N>, const N: usize>(
+        model: &M,
+        rec: &Recording,
+        file: &str,
+        fitted: usize,
+    ) -> Result<FitData, DataError> {
+        let needs = Needs {
+            samples: fitted,
+            span: model.period(),
+        };
+        let observed =
+            (rec.window(file, model.window(), needs)?).observed_by(file, M::RECORDABLE, &[])?;
+        Ok(FitData::Recorded(observed))
+    }
 }
 
 /// A fit's result with what it was fitted to.
