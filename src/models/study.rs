@@ -382,11 +382,8 @@ pub fn summarize(cfg: &StudyConfig, fits: &[FitRecord]) -> Result<Vec<SummaryRow
 /// assert!(label(&cfg, "treated-cpap0").is_err()); // foster's, not the lung's
 /// ```
 pub fn label(cfg: &StudyConfig, scenario: &str) -> Result<Label, StudyError> {
-    let invalid = |e: crate::model::ModelError| StudyError::Invalid(e.to_string());
-    with_model!(cfg.model, M, N => {
-        let _ = N;
-        Ok(M::table().scenario(scenario).map_err(invalid)?.name)
-    })
+    let s = table_of(&cfg.model)?.scenario(scenario).map_err(invalid)?;
+    Ok(s.name)
 }
 
 /// A record read back with its scenario as text (from a journal), named by the study's model.
@@ -424,10 +421,15 @@ pub fn relabel(
 /// assert!(scenarios("taa", "high-none").is_err());
 /// ```
 pub fn scenarios(model: &str, list: &str) -> Result<Vec<String>, StudyError> {
-    let invalid = |e: crate::model::ModelError| StudyError::Invalid(e.to_string());
-    with_model!(model, M, N => {
-        let _ = N;
-        let defs = M::table().scenario_list(list).map_err(invalid)?;
-        Ok(defs.iter().map(|s| s.name.to_string()).collect())
-    })
+    let defs = table_of(model)?.scenario_list(list).map_err(invalid)?;
+    Ok(defs.iter().map(|s| s.name.to_string()).collect())
+}
+
+/// The parameter table and scenarios of `model` (a name).
+fn table_of(model: &str) -> Result<crate::models::table::Table, StudyError> {
+    with_model!(model, M, N => Ok(<M as Catalogued<N>>::table()))
+}
+
+fn invalid(e: crate::model::ModelError) -> StudyError {
+    StudyError::Invalid(e.to_string())
 }
