@@ -7,14 +7,17 @@ use crate::interrupt::interruptible;
 use neolung::gsa::{Plan, dgsm, morris, sobol};
 use neolung::ident::combine;
 use neolung::ident::design::Criterion;
+use neolung::models::analysis;
 use neolung::models::bounds;
+use neolung::models::catalogue::Catalogued;
 use neolung::models::design::AnyCandidates;
 use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::{bound_param, setup, setup_bounds};
 use neolung::models::lung::identify::{self as pipeline, ScenarioResult};
 use neolung::models::lung::params::MU_INC;
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::SimConfig;
+use neolung::models::screening::{self, BoxChoice, LocalAnalysis, RepeatedLocal};
+use neolung::ode::Options;
 use neolung::report::json::{self, SubsetMethods};
 use pyo3::prelude::*;
 use serde_json::{Value, json};
@@ -79,7 +82,8 @@ pub fn identify(
     text(&v)
 }
 
-/// The methods of `gsa`: `morris`, `sobol`, `dgsm`, a list, or `all`.
+/// The methods of `gsa`: `morris`, `sobol`, `dgsm`, `local`, a list, or `all`; and whether
+/// `local` (the repeated local analysis) is among them.
 pub(crate) fn plan(
     method: &str,
     samples: usize,
@@ -87,18 +91,20 @@ pub(crate) fn plan(
     bootstrap: usize,
     seed: u64,
     levels: usize,
-) -> PyResult<Plan> {
+) -> PyResult<(Plan, bool)> {
     if bootstrap == 0 {
         return Err(errors::value("bootstrap must be at least 1"));
     }
     let mut plan = Plan::default();
+    let mut local = false;
     for m in method.split(',').map(|m| m.trim().to_ascii_lowercase()) {
         let all = m == "all";
-        if !matches!(m.as_str(), "morris" | "sobol" | "dgsm" | "all") {
+        if !matches!(m.as_str(), "morris" | "sobol" | "dgsm" | "local" | "all") {
             return Err(errors::value(format!(
-                "unknown method '{m}': morris, sobol, dgsm or all"
+                "unknown method '{m}': morris, sobol, dgsm, local or all"
             )));
         }
+        local |= m == "local" || all;
         if m == "morris" || all {
             plan.morris = Some(morris::Options {
                 trajectories,
@@ -122,65 +128,120 @@ pub(crate) fn plan(
             });
         }
     }
-    Ok(plan)
+    Ok((plan, local))
 }
 
-/// `neolung gsa --scenario S --json` for one scenario: `{scenario, space, morris, sobol, dgsm}`,
-/// over `range` × the nominal values of `params`, or over `bounds` (`(name, lower, upper)`;
-/// `params` then selects from them).
+/// `neolung gsa --model M --scenario S --json` for one scenario of any model:
+/// `{scenario, space, morris, sobol, dgsm, local}`, over `bounds` (`(name, lower, upper)`;
+/// `params` then selects from them), `range` × the values of `params`, or the model's default
+/// box; `local` the repeated local analysis at `points` Latin-hypercube points.
 #[pyfunction]
-#[pyo3(signature = (scenario, method = "sobol", samples = 256, trajectories = 64, bootstrap = 1000, params = "all", range = (0.5, 1.5), seed = 2019, levels = 4, bounds = None))]
+#[pyo3(signature = (model, scenario, method = "sobol", samples = 256, trajectories = 64, bootstrap = 1000, params = "all", range = None, seed = 2019, levels = 4, bounds = None, points = 64))]
 #[allow(clippy::too_many_arguments)]
 pub fn gsa(
     py: Python<'_>,
+    model: &str,
     scenario: &str,
     method: &str,
     samples: usize,
     trajectories: usize,
     bootstrap: usize,
     params: &str,
-    range: (f64, f64),
+    range: Option<(f64, f64)>,
     seed: u64,
     levels: usize,
     bounds: Option<Vec<(String, f64, f64)>>,
+    points: usize,
 ) -> PyResult<String> {
-    let s = Scenario::from_name(scenario).map_err(errors::value)?;
-    let wrt = SensParam::parse_list(params).map_err(errors::value)?;
-    if !(range.0.is_finite() && range.1.is_finite() && range.0 < range.1) {
+    if let Some((a, b)) = range
+        && !(a.is_finite() && b.is_finite() && a < b)
+    {
         return Err(errors::value(format!(
-            "range {range:?}: two finite numbers a < b, as in (0.5, 1.5)"
+            "range ({a}, {b}): two finite numbers a < b, as in (0.5, 1.5)"
         )));
     }
-    let boxed = match bounds {
-        Some(b) => {
-            let b = bounds::check(b, &bound_param).map_err(errors::value)?;
-            if params.trim().eq_ignore_ascii_case("all") {
-                Some(b)
-            } else {
-                let keep: Vec<String> = wrt.iter().map(ToString::to_string).collect();
-                Some(bounds::select(b, &keep).map_err(errors::value)?)
+    let (plan, local) = plan(method, samples, trajectories, bootstrap, seed, levels)?;
+    if local && points == 0 {
+        return Err(errors::value("points must be at least 1"));
+    }
+    let run = Gsa {
+        scenario,
+        params,
+        range,
+        bounds,
+        plan: &plan,
+        local: local.then_some((points, seed)),
+    };
+    neolung::for_model!(model, M, N => run.of::<M, N>(py),
+        other => Err(errors::value(format!("unknown model '{other}': lung, foster or taa"))))
+}
+
+/// One scenario's screening, as [`gsa`] asks for it.
+struct Gsa<'a> {
+    scenario: &'a str,
+    params: &'a str,
+    range: Option<(f64, f64)>,
+    bounds: Option<Vec<(String, f64, f64)>>,
+    plan: &'a Plan,
+    /// The repeated local analysis' points and seed, if asked for.
+    local: Option<(usize, u64)>,
+}
+
+impl Gsa<'_> {
+    fn of<M: Catalogued<N> + Send + Sync, const N: usize>(
+        self,
+        py: Python<'_>,
+    ) -> PyResult<String> {
+        let model = M::scenario(self.scenario).map_err(errors::value)?;
+        let keep = screening::varied::<M, N>(self.params).map_err(errors::value)?;
+        let given = (self.bounds.clone())
+            .map(|b| bounds::check(b, &M::box_param))
+            .transpose()
+            .map_err(errors::value)?;
+        let choice = BoxChoice::of::<M, N>(given, self.range);
+        let boxed =
+            screening::screening_box(&model, &choice, keep.as_deref()).map_err(errors::value)?;
+        let run = |stop: &AtomicBool| -> PyResult<Value> {
+            let r = analysis::screen_until(
+                &model,
+                &boxed,
+                self.plan,
+                &Options::default(),
+                &|_| {},
+                stop,
+            )
+            .map_err(errors::value)?;
+            let local = match self.local {
+                Some((points, seed)) => Some(self.local(&model, &boxed, points, seed, stop)?),
+                None => None,
+            };
+            let mut v = serde_json::to_value(&r).map_err(errors::value)?;
+            if let Some(o) = v.as_object_mut() {
+                o.insert("scenario".into(), json!(self.scenario));
+                o.insert(
+                    "local".into(),
+                    serde_json::to_value(local).map_err(errors::value)?,
+                );
             }
-        }
-        None => None,
-    };
-    let plan = plan(method, samples, trajectories, bootstrap, seed, levels)?;
-    let run = |stop: &AtomicBool| -> PyResult<Value> {
-        let cfg = SimConfig::default();
-        let (space, q) = match &boxed {
-            Some(b) => setup_bounds(s, b, &cfg),
-            None => setup(s, &wrt, range, &cfg),
-        }
-        .map_err(errors::value)?;
-        let results =
-            neolung::gsa::run_until(&q, &space, &plan, &|_| {}, stop).map_err(errors::value)?;
-        let mut v = serde_json::to_value(&results).map_err(errors::value)?;
-        if let Some(o) = v.as_object_mut() {
-            o.insert("scenario".into(), json!(s.name()));
-        }
-        Ok(v)
-    };
-    let v = interruptible(py, run)?;
-    text(&v)
+            Ok(v)
+        };
+        text(&interruptible(py, run)?)
+    }
+
+    /// The repeated local analysis, as the command line's (`None` once `stop` is set).
+    fn local<M: Catalogued<N> + Sync, const N: usize>(
+        &self,
+        model: &M,
+        boxed: &bounds::Bounds,
+        points: usize,
+        seed: u64,
+        stop: &AtomicBool,
+    ) -> PyResult<RepeatedLocal> {
+        let la = LocalAnalysis::new(self.scenario, model.clone(), boxed, Options::default())
+            .map_err(errors::value)?;
+        la.until(points, seed, stop)
+            .ok_or_else(|| errors::value("interrupted"))
+    }
 }
 
 /// `neolung design --candidates FILE --json [--model NAME]`: every candidate design's predicted

@@ -2,10 +2,9 @@
 //! with what the command line's `--model` gives: a solve, its sensitivities, each breath's
 //! quantities, a fit, and (module functions) identify, gsa and the scenarios.
 
-use crate::analysis::{plan, text};
+use crate::analysis::text;
 use crate::errors;
 use crate::fitting::{BreathingArgs, breathing_fit, profiled, profiles_json};
-use crate::interrupt::interruptible;
 use crate::model::{
     BreathingArrays, Parts, Sensitivities, SolveArrays, breathing_arrays, method, pattern_source,
     solve_arrays, times, tolerances, values_dict,
@@ -19,7 +18,6 @@ use neolung::fit::profile::profile;
 use neolung::fit::{JacobianKind, Noise};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel};
 use neolung::models::analysis::{self, FitData, Start};
-use neolung::models::bounds;
 use neolung::models::catalogue::{Catalogued, simulate};
 use neolung::models::foster::Foster;
 use neolung::models::recording::{self, RecordingFit, RecordingModel};
@@ -611,59 +609,4 @@ pub fn model_identify(
     let method = self::method(method, None)?;
     let opts = tolerances(rtol, atol)?;
     with_type!(model.trim(), identify_of(py, &method, &opts))
-}
-
-#[allow(clippy::too_many_arguments)]
-fn gsa_of<M: Catalogued<N>, const N: usize>(
-    py: Python<'_>,
-    scenario: &str,
-    plan: &neolung::gsa::Plan,
-    bounds: Option<Vec<(String, f64, f64)>>,
-    params: Option<Vec<String>>,
-) -> PyResult<String> {
-    let model = M::scenario(scenario).map_err(errors::value)?;
-    let table = M::table();
-    let s = table.scenario(scenario).map_err(errors::value)?;
-    let resolve = |n: &str| table.bound_param(n);
-    let mut boxed = match bounds {
-        Some(b) => bounds::check(b, &resolve).map_err(errors::value)?,
-        None => (model.default_box().into_iter())
-            .map(|(n, a, b)| (n.to_string(), a, b))
-            .collect(),
-    };
-    if let Some(keep) = params {
-        let keep = table.parse_list(&keep.join(",")).map_err(errors::value)?;
-        let keep: Vec<String> = (keep.iter())
-            .map(|&i| table.rows()[i].name.to_string())
-            .collect();
-        boxed = bounds::select(boxed, &keep).map_err(errors::value)?;
-    }
-    let start = std::time::Instant::now();
-    let r = interruptible(py, |stop| {
-        analysis::screen_until(&model, &boxed, plan, &Options::default(), &|_| {}, stop)
-            .map_err(errors::value)
-    })?;
-    let v = model_json::screen(M::NAME, &[(s, boxed, r)], start.elapsed().as_secs_f64());
-    text(&v["scenarios"][0])
-}
-
-/// `neolung gsa --model M --scenario S --json` for one scenario: `{scenario, box, morris, sobol}`.
-#[pyfunction]
-#[pyo3(signature = (model, scenario, method = "morris", samples = 256, trajectories = 64, bootstrap = 1000, levels = 4, bounds = None, params = None, seed = 2019))]
-#[allow(clippy::too_many_arguments)]
-pub fn model_gsa(
-    py: Python<'_>,
-    model: &str,
-    scenario: &str,
-    method: &str,
-    samples: usize,
-    trajectories: usize,
-    bootstrap: usize,
-    levels: usize,
-    bounds: Option<Vec<(String, f64, f64)>>,
-    params: Option<Vec<String>>,
-    seed: u64,
-) -> PyResult<String> {
-    let plan = plan(method, samples, trajectories, bootstrap, seed, levels)?;
-    with_type!(model.trim(), gsa_of(py, scenario, &plan, bounds, params))
 }

@@ -130,6 +130,25 @@ def test_gsa_with_a_box_and_levels_equals_the_cli(cli, tmp_path):
         neolung.gsa("baseline", method="morris", model="taa", box={"Amus": (3, 5)}, params="k")
 
 
+@pytest.mark.parametrize("model,scenario,params", [("foster", "treated-cpap0", "k,TLC,Amus"),
+                                                    ("lung", "low-cpap", "Amus,dw")])
+def test_the_repeated_local_analysis_equals_the_cli(cli, model, scenario, params):
+    sh = run_json(cli, "gsa", "--model", model, "--scenario", scenario, "--method", "local",
+                  "--points", "4", "--params", params, "--seed", "5")["scenarios"][0]["local"]
+    py = neolung.gsa(scenario, method="local", points=4, params=params, model=model, seed=5)
+    assert py.raw["local"] == sh
+    local = py.local
+    assert local["names"] == params.split(",") and local["points"] == 4
+    assert local["ranks"].shape == (3 if model == "foster" else 2, 4 - local["failed"])
+    # Each point ranks the parameters 1..d.
+    assert sorted(local["ranks"][:, 0]) == list(range(1, len(local["names"]) + 1))
+    assert len(py) == 0  # no estimator was asked for
+    assert neolung.gsa(scenario, method="sobol", samples=16, bootstrap=10, params=params,
+                       model=model).local is None
+    with pytest.raises(ValueError, match="points"):
+        neolung.gsa(scenario, method="local", points=0, model=model)
+
+
 def test_dgsm_of_another_model_equals_the_cli(cli):
     sh = run_json(cli, "gsa", "--model", "taa", "--scenario", "baseline", "--method", "dgsm",
                   "--params", "Amus,mrc", "--samples", "8")["scenarios"][0]

@@ -1,4 +1,5 @@
-//! `neolung gsa`: global sensitivity of the lung model's breath quantities.
+//! `neolung gsa`: global sensitivity of any model's breath quantities, through one sweep of
+//! journaled runs (shards, resumed runs, `merge`).
 // The per-input vectors of one result are built together with its inputs, of the same length.
 #![allow(clippy::indexing_slicing)]
 
@@ -8,12 +9,12 @@ use super::sweep::{
     read_lines,
 };
 use anyhow::{Context, Result, bail};
+use clap::ArgMatches;
+use clap::parser::ValueSource;
 use neolung::fsutil::write_atomic;
 use neolung::gsa::{self, Plan, dgsm, morris, sobol};
-use neolung::models::bounds;
-use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::bound_param;
-use neolung::models::lung::scenario::Scenario;
+use neolung::models::catalogue::{Catalogued, SCREENED_BREATH};
+use neolung::models::screening::{self, BoxChoice};
 use neolung::shard::Shard;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -45,8 +46,8 @@ pub(super) struct GsaArgs {
     /// Bootstrap replicates for the intervals.
     #[arg(long, default_value_t = 1000)]
     pub(super) bootstrap: usize,
-    /// The varied parameters: `all` (the 20 analysed) or a comma-separated list; with `--box`,
-    /// some of the box's.
+    /// The varied parameters: `all` (those of the model's default box: the lung's 20 analysed)
+    /// or a comma-separated list; with `--box`, some of the box's.
     #[arg(long, default_value = "all")]
     pub(super) params: String,
     /// The box: each parameter uniform on [a, b] × its nominal value (linear; one of value 0
@@ -152,29 +153,35 @@ fn local_points(a: &GsaArgs) -> Result<Option<usize>> {
     }
 }
 
-fn sweep_config(a: &GsaArgs) -> Result<SweepConfig> {
-    let (params, bounds) = match &a.box_file {
-        Some(path) => {
-            let mut rows = super::files::read_box(path, &bound_param)?;
-            if !a.params.trim().eq_ignore_ascii_case("all") {
-                let keep = SensParam::parse_list(&a.params)?;
-                let keep: Vec<String> = keep.iter().map(ToString::to_string).collect();
-                rows = bounds::select(rows, &keep).context("--params")?;
-            }
-            let names = rows.iter().map(|r| r.0.clone()).collect();
-            (names, Some(rows.iter().map(|r| (r.1, r.2)).collect()))
-        }
-        None => {
-            let wrt = SensParam::parse_list(&a.params)?;
-            (wrt.iter().map(ToString::to_string).collect(), None)
-        }
-    };
+/// The settings of `a` for model `M`: its scenarios, and its box over `--params`, from
+/// `--box`, a typed `--range` or the model's default.
+fn sweep_config<M: Catalogued<N>, const N: usize>(
+    a: &GsaArgs,
+    range_typed: bool,
+) -> Result<SweepConfig> {
+    let scenarios: Vec<String> = (M::table().scenario_list(&a.scenario)?.iter())
+        .map(|s| s.name.to_string())
+        .collect();
+    let keep = screening::varied::<M, N>(&a.params)?;
+    let given = (a.box_file.as_deref())
+        .map(|p| super::files::read_box(p, &M::box_param))
+        .transpose()?;
+    let range = parse_range(&a.range)?;
+    let choice = BoxChoice::of::<M, N>(given.clone(), range_typed.then_some(range));
+    let first = scenarios.first().context("--scenario: no scenario")?;
+    let model = M::scenario(first).with_context(|| format!("scenario {first}"))?;
+    let bounds = screening::screening_box(&model, &choice, keep.as_deref()).context("--params")?;
+    let params: Vec<String> = bounds.iter().map(|r| r.0.clone()).collect();
+    let plan = plan(a)?;
+    screening::check_plan(&params, &plan)?;
     Ok(SweepConfig {
-        scenarios: Scenario::parse_list(&a.scenario)?,
+        model: M::NAME.to_string(),
+        scenarios,
         params,
-        range: parse_range(&a.range)?,
-        bounds,
-        plan: plan(a)?,
+        range,
+        bounds: given.map(|_| bounds.iter().map(|r| (r.1, r.2)).collect()),
+        own_box: choice == BoxChoice::Own,
+        plan,
         local_points: local_points(a)?,
         seed: a.seed,
         shard: (a.shard.as_deref().map(str::parse::<Shard>))
@@ -203,8 +210,18 @@ fn resumed(dir: &Path, cfg: &SweepConfig) -> Result<Vec<Line>> {
     read_lines(dir)
 }
 
-pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
-    let cfg = sweep_config(&a)?;
+pub(super) fn cmd_gsa(a: GsaArgs, given: Option<&ArgMatches>) -> Result<()> {
+    let range_typed =
+        given.is_some_and(|g| g.value_source("range") == Some(ValueSource::CommandLine));
+    neolung::for_model!(a.model, M, N => gsa_with::<M, N>(&a, range_typed),
+        other => bail!("unknown --model '{other}': lung, foster or taa"))
+}
+
+fn gsa_with<M: Catalogued<N> + Send + Sync, const N: usize>(
+    a: &GsaArgs,
+    range_typed: bool,
+) -> Result<()> {
+    let cfg = sweep_config::<M, N>(a, range_typed)?;
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
@@ -227,7 +244,7 @@ pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
     }
     let pool = pool.build().context("cannot start the worker threads")?;
     let start = std::time::Instant::now();
-    let mut sweeps = prepare(&cfg, done)?;
+    let mut sweeps = prepare::<M, N>(&cfg, done)?;
     let todo: usize = sweeps.iter().map(|w| w.todo(cfg.shard)).sum();
     let pb = progress(todo as u64, "model runs");
     let on_line = |line: &Line| {
@@ -252,21 +269,22 @@ pub(super) fn cmd_gsa(a: GsaArgs) -> Result<()> {
     let all = (sweeps.into_iter())
         .map(|w| w.finish(&cfg.plan))
         .collect::<Result<Vec<_>>>()?;
-    report(&all, a.out.as_deref(), a.json, wall)
+    report(M::NAME, &all, a.out.as_deref(), a.json, wall)
 }
 
 /// Writes the outputs (if `out`) and prints the results.
 pub(super) fn report(
+    model: &str,
     all: &[ScenarioResults],
     out: Option<&Path>,
     json: bool,
     wall: f64,
 ) -> Result<()> {
+    let v = results_json(model, all, wall)?;
     if let Some(dir) = out {
-        write_outputs(dir, all, wall)?;
+        write_outputs(dir, &v, all)?;
     }
     if json {
-        let v = serde_json::json!({ "scenarios": all, "wall_seconds": wall });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print!("{}", readable(all));
@@ -275,11 +293,23 @@ pub(super) fn report(
     Ok(())
 }
 
-fn write_outputs(dir: &Path, all: &[ScenarioResults], wall: f64) -> Result<()> {
+/// The results as JSON: the lung's as they always were; another model's with its name and the
+/// breath its quantities are of.
+fn results_json(model: &str, all: &[ScenarioResults], wall: f64) -> Result<serde_json::Value> {
+    let mut v = serde_json::json!({ "scenarios": all, "wall_seconds": wall });
+    if model != "lung"
+        && let Some(o) = v.as_object_mut()
+    {
+        o.insert("model".into(), model.into());
+        o.insert("breath".into(), SCREENED_BREATH.into());
+    }
+    Ok(v)
+}
+
+fn write_outputs(dir: &Path, json: &serde_json::Value, all: &[ScenarioResults]) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let json = serde_json::json!({ "scenarios": all, "wall_seconds": wall });
     let contents = [
-        serde_json::to_string_pretty(&json)?,
+        serde_json::to_string_pretty(json)?,
         local_csv(all),
         morris_csv(all),
         sobol_csv(all),

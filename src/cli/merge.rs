@@ -3,7 +3,7 @@
 
 use super::fit::{JOURNAL_CONFIG, STUDY_FILES, finish_study, journal_config, journal_records};
 use super::gsa::{FILES, refuse_overwrite, report};
-use super::sweep::{RUNS_CONFIG, SweepConfig, prepare, read_config, read_lines};
+use super::sweep::{RUNS_CONFIG, SweepConfig, finish_all, read_config, read_lines};
 use anyhow::{Context, Result, bail};
 use neolung::models::study::{self, StudyConfig};
 use neolung::shard::{Shard, complete};
@@ -88,11 +88,14 @@ fn merge_gsa(a: &MergeArgs) -> Result<()> {
     for d in &a.dirs {
         lines.extend(read_lines(d)?);
     }
-    let sweeps = prepare(&cfg, lines)?;
-    let all = (sweeps.into_iter())
-        .map(|w| w.finish(&cfg.plan))
-        .collect::<Result<Vec<_>>>()?;
-    report(&all, Some(&a.out), a.json, start.elapsed().as_secs_f64())
+    let all = finish_all(&cfg, lines)?;
+    report(
+        &cfg.model,
+        &all,
+        Some(&a.out),
+        a.json,
+        start.elapsed().as_secs_f64(),
+    )
 }
 
 fn merge_study(a: &MergeArgs) -> Result<()> {

@@ -49,7 +49,8 @@ enum Command {
     Study(fit::StudyArgs),
     /// Which data to collect: candidate experiments ranked by their exact Fisher information.
     Design(design::DesignArgs),
-    /// Global sensitivity (Morris, Sobol', DGSM) of breath-4 quantities over a parameter box.
+    /// Global sensitivity (Morris, Sobol', DGSM, repeated local) of one breath's quantities
+    /// (the lung's 4th, the others' 5th) over a parameter box.
     Gsa(gsa::GsaArgs),
     /// Combine the shards of a `gsa` or `study` run (`--shard i/N`) into the results of the whole.
     Merge(merge::MergeArgs),
@@ -155,10 +156,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Profile(a) => fit_any(a, given, true),
         Command::Study(a) => fit::cmd_study(a, given),
         Command::Design(a) => design::cmd_design(a),
-        Command::Gsa(a) => match models::named(&a.model)? {
-            Some(m) => models::run_gsa(m, &a, given),
-            None => gsa::cmd_gsa(a),
-        },
+        Command::Gsa(a) => gsa::cmd_gsa(a, given),
         Command::Merge(a) => merge::cmd_merge(a),
         Command::Reproduce(a) => cmd_reproduce(a, given),
         Command::Scenarios {

@@ -5,9 +5,8 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::common::{on_off, progress, tolerance_options};
-use super::files::{read_box, refuse_existing};
+use super::files::refuse_existing;
 use super::fit::FitArgs;
-use super::gsa::GsaArgs;
 use super::sens::{IdentifyArgs, SensitivityArgs, parse_method};
 use super::simulate::SimulateArgs;
 use anyhow::{Context, Result, bail};
@@ -16,11 +15,9 @@ use clap::parser::ValueSource;
 use neolung::data::Recording;
 use neolung::fit::profile::ProfileOptions;
 use neolung::fsutil::write_atomic;
-use neolung::gsa::{self, Plan, dgsm, morris, sobol};
 use neolung::ident::Analysis;
 use neolung::model::{Dispatch, StateCount};
-use neolung::models::analysis::{self, Bounds, FitData, Start};
-use neolung::models::bounds;
+use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::breathed::Breathable;
 use neolung::models::breaths::UNITS;
 use neolung::models::catalogue::{Catalogued, Simulation, simulate};
@@ -32,7 +29,6 @@ use neolung::report::model_json;
 use neolung::sens::Sensitivities;
 use serde_json::Value;
 use std::fmt::Write as _;
-use std::path::Path;
 
 /// A model of the catalogue besides the lung.
 #[derive(Clone, Copy, Debug)]
@@ -230,12 +226,6 @@ pub(super) fn run_fit(
         );
     }
     cmd_fit(m, a, given, &tolerance_options(&a.tol)?, profile)
-}
-
-/// `gsa --model foster|taa`.
-pub(super) fn run_gsa(m: Named, a: &GsaArgs, given: Option<&ArgMatches>) -> Result<()> {
-    lung_only(given, &["points"], &a.model)?;
-    cmd_gsa(m, a, given)
 }
 
 // ---- simulate ----
@@ -591,7 +581,9 @@ where
         fit_start::<M, N>(a)?,
         opts,
     )?;
-    let profiles = match profiled {
+    // A fit whose model failed (at its start, say) has no optimum to profile.
+    let failed = matches!(f.result.status, neolung::fit::lm::Status::ModelFailure(_));
+    let profiles = match profiled.filter(|_| !failed) {
         Some(which) => {
             let pb = progress(1, "profiles");
             let out = analysis::profile(&model, &f, &which, &ProfileOptions::default())?;
@@ -609,13 +601,20 @@ where
             v = neolung::report::json::with_profiles(v, p);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
+    } else {
+        print_fit::<M, N>(s, &f);
+        if let Some(p) = &profiles {
+            super::print::print_profiles(p);
+        }
     }
-    print_fit::<M, N>(s, &f);
-    if let Some(p) = &profiles {
-        super::print::print_profiles(p);
+    // As the lung's: printed, then a non-zero exit naming the status.
+    match (&f.result.status, f.result.converged) {
+        (_, true) => Ok(()),
+        (neolung::fit::lm::Status::ModelFailure(why), false) => {
+            bail!("the fit did not converge: {why}")
+        }
+        (status, false) => bail!("the fit did not converge: {}", status.name()),
     }
-    Ok(())
 }
 
 /// The data of `fit --model`: `--data FILE` (`t`, `flow` and any of the model's signals, on
@@ -698,251 +697,6 @@ fn print_fit<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, f: &analysis::Fi
     for w in &r.warnings {
         println!("  warning: {w}");
     }
-}
-
-// ---- gsa ----
-
-pub(super) fn cmd_gsa(m: Named, a: &GsaArgs, given: Option<&ArgMatches>) -> Result<()> {
-    with_model!(m, gsa_with(a, given))
-}
-
-/// The box: `--box FILE`, `--range a,b` (typed) × the values, or the model's own.
-fn screening_box<M: Catalogued<N>, const N: usize>(
-    model: &M,
-    a: &GsaArgs,
-    range_typed: bool,
-) -> Result<Bounds> {
-    let table = M::table();
-    let resolve = |n: &str| table.bound_param(n);
-    let boxed = match (&a.box_file, range_typed) {
-        (Some(path), _) => read_box(path, &resolve)?,
-        (None, true) => {
-            let (lo, hi) = super::gsa::parse_range(&a.range)?;
-            let values = model.parameter_values();
-            // A parameter of value 0 has no range a × 0 … b × 0: it stays at 0.
-            let rows = (table.analysed().into_iter())
-                .filter(|&i| values[i] != 0.0)
-                .map(|i| {
-                    let (x, y) = (lo * values[i], hi * values[i]);
-                    (table.rows()[i].name.to_string(), x.min(y), x.max(y))
-                });
-            bounds::check(rows, &resolve).context("--range")?
-        }
-        (None, false) => (model.default_box().into_iter())
-            .map(|(n, lo, hi)| (n.to_string(), lo, hi))
-            .collect(),
-    };
-    if a.params.trim().eq_ignore_ascii_case("all") {
-        return Ok(boxed);
-    }
-    let keep = table.parse_list(&a.params)?;
-    let keep: Vec<String> = (keep.iter())
-        .map(|&i| table.rows()[i].name.to_string())
-        .collect();
-    bounds::select(boxed, &keep).context("--params")
-}
-
-/// The screening methods of `--method`: Morris, Sobol' and DGSM (exact gradients).
-fn screening_plan(a: &GsaArgs, model: &str) -> Result<Plan> {
-    let mut plan = Plan::default();
-    for m in a.method.split(',').map(|m| m.trim().to_ascii_lowercase()) {
-        match m.as_str() {
-            "morris" | "all" => {
-                plan.morris = Some(morris::Options {
-                    trajectories: a.trajectories,
-                    bootstrap: a.bootstrap,
-                    seed: a.seed,
-                    levels: a.levels,
-                })
-            }
-            "sobol" | "dgsm" => {}
-            "local" => bail!(
-                "--method local (repeated local analysis) applies to --model lung only; \
-                 --model {model} has morris, sobol and dgsm"
-            ),
-            other => bail!("unknown --method '{other}': morris, sobol, dgsm or all"),
-        }
-        if m == "sobol" || m == "all" {
-            plan.sobol = Some(sobol::Options {
-                samples: a.samples,
-                bootstrap: a.bootstrap,
-                seed: a.seed,
-            });
-        }
-        if m == "dgsm" || m == "all" {
-            plan.dgsm = Some(dgsm::Options {
-                samples: a.samples,
-                bootstrap: a.bootstrap,
-                seed: a.seed,
-            });
-        }
-    }
-    if a.bootstrap == 0 {
-        bail!("--bootstrap must be at least 1");
-    }
-    Ok(plan)
-}
-
-fn gsa_with<M: Catalogued<N>, const N: usize>(
-    a: &GsaArgs,
-    given: Option<&ArgMatches>,
-) -> Result<()> {
-    let range_typed =
-        given.is_some_and(|g| g.value_source("range") == Some(ValueSource::CommandLine));
-    let plan = screening_plan(a, M::NAME)?;
-    if a.shard.is_some() || a.resume {
-        bail!("--shard and --resume apply to --model lung only");
-    }
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = a.threads {
-        if t == 0 {
-            bail!("--threads must be at least 1");
-        }
-        pool = pool.num_threads(t);
-    }
-    let pool = pool.build().context("cannot start the worker threads")?;
-    let opts = Options::with_tolerances(1e-8, 1e-8);
-    let start = std::time::Instant::now();
-    let mut all = Vec::new();
-    for s in M::table().scenario_list(&a.scenario)? {
-        let model: M = instance(s, &[], None)?;
-        let boxed = screening_box(&model, a, range_typed)?;
-        let runs = plan.runs(boxed.len()) as u64;
-        let pb = progress(runs, "model runs");
-        let results =
-            pool.install(|| analysis::screen(&model, &boxed, &plan, &opts, &|n| pb.inc(n as u64)))?;
-        pb.finish_and_clear();
-        all.push((s, boxed, results));
-    }
-    let wall = start.elapsed().as_secs_f64();
-    let v = model_json::screen(M::NAME, &all, wall);
-    if let Some(dir) = &a.out {
-        write_screening(dir, &v, &all, a.force)?;
-    }
-    if a.json {
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
-    for (s, _, r) in &all {
-        if let Some(m) = &r.morris {
-            println!(
-                "{} {} — Morris μ* (σ) of breath 5, per whole range ({} trajectories, {} levels, {} failed runs):",
-                M::NAME,
-                s.name,
-                m.options.trajectories,
-                m.options.levels,
-                m.failures.points
-            );
-            print!("{}", morris_table(m));
-        }
-        if let Some(so) = &r.sobol {
-            println!(
-                "{} {} — Sobol' total indices: {}",
-                M::NAME,
-                s.name,
-                serde_json::to_string(
-                    &so.quantities
-                        .iter()
-                        .map(|q| (&q.name, &q.total))
-                        .collect::<Vec<_>>()
-                )?
-            );
-        }
-        if let Some(d) = &r.dgsm {
-            println!(
-                "{} {} — DGSM ν = E[(∂q/∂x)²] per input ({} samples, {} failed):",
-                M::NAME,
-                s.name,
-                d.options.samples,
-                d.failures.points
-            );
-            print!("{}", dgsm_table(d));
-        }
-    }
-    println!("{wall:.1} s");
-    Ok(())
-}
-
-/// `--out DIR`: `gsa.json` and `morris.csv`, refusing to overwrite without `--force`.
-fn write_screening(dir: &Path, v: &Value, all: &[Screened<'_>], force: bool) -> Result<()> {
-    let files = [
-        ("gsa.json", serde_json::to_string_pretty(v)?),
-        ("morris.csv", morris_csv(all)),
-    ];
-    let paths: Vec<_> = files.iter().map(|(f, _)| dir.join(f)).collect();
-    super::files::refuse_existing(paths.iter().map(|p| p.as_path()), force)?;
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    for (f, text) in files {
-        let p = dir.join(f);
-        write_atomic(&p, text.as_bytes())
-            .with_context(|| format!("cannot write {}", p.display()))?;
-    }
-    Ok(())
-}
-
-fn morris_table(m: &morris::MorrisResult) -> String {
-    let mut s = format!("  {:<7}", "input");
-    for q in &m.quantities {
-        let _ = write!(s, " {:>22}", q.name);
-    }
-    s.push('\n');
-    for (i, input) in m.inputs.iter().enumerate() {
-        let _ = write!(s, "  {input:<7}");
-        for q in &m.quantities {
-            let _ = write!(
-                s,
-                " {:>11.4e} ({:>8.2e})",
-                q.mu_star[i].estimate, q.sigma[i]
-            );
-        }
-        s.push('\n');
-    }
-    s
-}
-
-fn dgsm_table(d: &dgsm::DgsmResult) -> String {
-    let mut s = format!("  {:<7}", "input");
-    for q in &d.quantities {
-        let _ = write!(s, " {:>11}", q.name);
-    }
-    s.push('\n');
-    for (i, input) in d.inputs.iter().enumerate() {
-        let _ = write!(s, "  {input:<7}");
-        for q in &d.quantities {
-            let _ = write!(s, " {:>11.4e}", q.nu[i].estimate);
-        }
-        s.push('\n');
-    }
-    s
-}
-
-/// One scenario's screening: its box and results.
-type Screened<'a> = (&'a ScenarioDef, Vec<(String, f64, f64)>, gsa::Results);
-
-fn morris_csv(all: &[Screened<'_>]) -> String {
-    let mut s =
-        String::from("scenario,quantity,input,mu,mu_star,mu_star_low,mu_star_high,sigma,effects\n");
-    for (sc, _, r) in all {
-        let Some(m) = &r.morris else { continue };
-        for q in &m.quantities {
-            for (i, input) in m.inputs.iter().enumerate() {
-                let ms = &q.mu_star[i];
-                let _ = writeln!(
-                    s,
-                    "{},{},{input},{},{},{},{},{},{}",
-                    sc.name,
-                    q.name,
-                    q.mu[i],
-                    ms.estimate,
-                    ms.low,
-                    ms.high,
-                    q.sigma[i],
-                    q.effects[i]
-                );
-            }
-        }
-    }
-    s
 }
 
 // ---- scenarios ----

@@ -34,7 +34,6 @@ pub(super) struct SimulateArgs {
     #[command(flatten)]
     pub(super) tol: Tolerances,
     /// Initial P_el: `published`, `frc` or a value in cmH2O (foster and taa: `frc`, their
-    /// static balance and default, or a value).in cmH2O (foster and taa: `frc`, their
     /// static balance and default, or a value).
     #[arg(long, default_value = "published")]
     pub(super) initial_pel: String,

@@ -10,10 +10,9 @@ use neolung::fsutil::write_atomic;
 use neolung::gsa::runs::{self, Record, Runs};
 use neolung::gsa::{Plan, PointFailure};
 use neolung::ident::Analysis;
-use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::{LocalAnalysis, LungQuantities, setup, setup_bounds};
-use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::SimConfig;
+use neolung::models::catalogue::Catalogued;
+use neolung::models::screening::{self, BoxChoice, LocalAnalysis, RepeatedLocal};
+use neolung::ode::Options;
 use neolung::shard::Shard;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -23,10 +22,10 @@ use std::path::Path;
 /// One scenario's global-sensitivity results, as `gsa --json` prints them.
 #[derive(Serialize)]
 pub(super) struct ScenarioResults {
-    pub scenario: Scenario,
+    pub scenario: String,
     #[serde(flatten)]
     pub results: neolung::gsa::Results,
-    pub local: Option<neolung::models::lung::gsa::RepeatedLocal>,
+    pub local: Option<RepeatedLocal>,
 }
 
 /// The journal of runs in `--out DIR`.
@@ -37,12 +36,18 @@ pub(super) const RUNS_CONFIG: &str = "runs-config.json";
 /// Everything that decides the runs and the results (not the thread count).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub(super) struct SweepConfig {
-    pub scenarios: Vec<Scenario>,
+    /// The model (written unless it is the lung, whose journals came first).
+    #[serde(default = "lung", skip_serializing_if = "is_lung")]
+    pub model: String,
+    pub scenarios: Vec<String>,
     pub params: Vec<String>,
     pub range: (f64, f64),
     /// A box from `--box FILE` in place of the range: `(lower, upper)` per parameter.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bounds: Option<Vec<(f64, f64)>>,
+    /// The model's own box, each scenario's, in place of the range.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub own_box: bool,
     pub plan: Plan,
     /// Points of the repeated local analysis, if run.
     pub local_points: Option<usize>,
@@ -50,9 +55,26 @@ pub(super) struct SweepConfig {
     pub shard: Shard,
 }
 
+fn lung() -> String {
+    "lung".into()
+}
+
+fn is_lung(model: &String) -> bool {
+    model == "lung"
+}
+
 impl SweepConfig {
-    pub fn wrt(&self) -> Result<Vec<SensParam>> {
-        Ok(SensParam::parse_list(&self.params.join(","))?)
+    /// Where each scenario's box comes from.
+    pub fn choice(&self) -> BoxChoice {
+        match (&self.bounds, self.own_box) {
+            (Some(b), _) => BoxChoice::Given(
+                (self.params.iter().zip(b))
+                    .map(|(n, &(lo, hi))| (n.clone(), lo, hi))
+                    .collect(),
+            ),
+            (None, true) => BoxChoice::Own,
+            (None, false) => BoxChoice::Range(self.range.0, self.range.1),
+        }
     }
 }
 
@@ -61,51 +83,48 @@ impl SweepConfig {
 #[serde(rename_all = "lowercase")]
 pub(super) enum Line {
     Gsa {
-        scenario: Scenario,
+        scenario: String,
         record: Record,
     },
     Local {
-        scenario: Scenario,
+        scenario: String,
         index: usize,
         run: Result<Analysis, PointFailure>,
     },
 }
 
 impl Line {
-    fn scenario(&self) -> Scenario {
+    fn scenario(&self) -> &str {
         match self {
-            Line::Gsa { scenario, .. } | Line::Local { scenario, .. } => *scenario,
+            Line::Gsa { scenario, .. } | Line::Local { scenario, .. } => scenario,
         }
     }
 }
 
 /// One scenario's designs and the runs in so far.
-pub(super) struct ScenarioSweep {
-    scenario: Scenario,
-    quantities: LungQuantities,
+pub(super) struct ScenarioSweep<M: Catalogued<N>, const N: usize> {
+    scenario: String,
+    quantities: M::Screening,
     space: neolung::gsa::Space,
     runs: Runs,
-    local: Option<(LocalAnalysis, Vec<Vec<f64>>)>,
+    local: Option<(LocalAnalysis<M, N>, Vec<Vec<f64>>)>,
     local_runs: Vec<Option<Result<Analysis, PointFailure>>>,
 }
 
-impl ScenarioSweep {
-    pub fn new(cfg: &SweepConfig, scenario: Scenario, sim: &SimConfig) -> Result<ScenarioSweep> {
-        let wrt = cfg.wrt()?;
-        let (space, quantities) = match &cfg.bounds {
-            Some(bounds) => {
-                let rows = (cfg.params.iter().zip(bounds))
-                    .map(|(n, &(lo, hi))| (n.clone(), lo, hi))
-                    .collect();
-                setup_bounds(scenario, &rows, sim)?
-            }
-            None => setup(scenario, &wrt, cfg.range, sim)?,
-        };
+impl<M: Catalogued<N> + Send + Sync, const N: usize> ScenarioSweep<M, N> {
+    pub fn new(cfg: &SweepConfig, scenario: &str) -> Result<Self> {
+        let model = M::scenario(scenario).with_context(|| format!("scenario {scenario}"))?;
+        let bounds = screening::screening_box(&model, &cfg.choice(), Some(&cfg.params))
+            .with_context(|| format!("{scenario}: the box"))?;
+        let space = screening::space(&bounds)?;
+        let opts = Options::default();
+        let names: Vec<&str> = cfg.params.iter().map(String::as_str).collect();
+        let quantities = (model.screening(&names, &opts))
+            .with_context(|| format!("{scenario}: the quantities"))?;
         let runs = Runs::new(&space, &cfg.plan)?;
         let local = match cfg.local_points {
             Some(m) => {
-                let la = LocalAnalysis::new(scenario, &wrt, cfg.range, sim)?
-                    .with_space(space.clone())?;
+                let la = LocalAnalysis::new(scenario, model, &bounds, opts)?;
                 let design = la.design(m, cfg.seed);
                 Some((la, design))
             }
@@ -113,7 +132,7 @@ impl ScenarioSweep {
         };
         let n = local.as_ref().map_or(0, |(_, d)| d.len());
         Ok(ScenarioSweep {
-            scenario,
+            scenario: scenario.to_string(),
             quantities,
             space,
             runs,
@@ -121,7 +140,6 @@ impl ScenarioSweep {
             local_runs: vec![None; n],
         })
     }
-
     /// Takes a stored line of this scenario; refuses one that does not belong here.
     pub fn insert(&mut self, line: Line) -> Result<()> {
         match line {
@@ -144,10 +162,10 @@ impl ScenarioSweep {
 
     /// Runs the missing slots `shard` owns; `on_line` gets each new line.
     pub fn evaluate(&mut self, shard: Shard, on_line: &(dyn Fn(&Line) + Sync)) -> Result<()> {
-        let scenario = self.scenario;
+        let scenario = &self.scenario;
         runs::evaluate(&self.quantities, &mut self.runs, shard, &|record| {
             on_line(&Line::Gsa {
-                scenario,
+                scenario: scenario.clone(),
                 record: record.clone(),
             })
         })?;
@@ -163,7 +181,7 @@ impl ScenarioSweep {
             .map(|&k| {
                 let run = la.point(&design[k]);
                 on_line(&Line::Local {
-                    scenario,
+                    scenario: scenario.clone(),
                     index: k,
                     run: run.clone(),
                 });
@@ -189,7 +207,7 @@ impl ScenarioSweep {
     pub fn finish(self, plan: &Plan) -> Result<ScenarioResults> {
         let names = neolung::gsa::Quantities::names(&self.quantities);
         let results = runs::analyse(&names, &self.space, plan, &self.runs)
-            .with_context(|| format!("{}", self.scenario))?;
+            .with_context(|| self.scenario.clone())?;
         let local = match &self.local {
             Some((la, _)) => {
                 let missing = self.local_runs.iter().filter(|s| s.is_none()).count();
@@ -213,10 +231,12 @@ impl ScenarioSweep {
 }
 
 /// The sweeps of every scenario, with the stored `lines` put in place.
-pub(super) fn prepare(cfg: &SweepConfig, lines: Vec<Line>) -> Result<Vec<ScenarioSweep>> {
-    let sim = SimConfig::default();
-    let mut out: Vec<ScenarioSweep> = (cfg.scenarios.iter())
-        .map(|&s| ScenarioSweep::new(cfg, s, &sim))
+pub(super) fn prepare<M: Catalogued<N> + Send + Sync, const N: usize>(
+    cfg: &SweepConfig,
+    lines: Vec<Line>,
+) -> Result<Vec<ScenarioSweep<M, N>>> {
+    let mut out: Vec<ScenarioSweep<M, N>> = (cfg.scenarios.iter())
+        .map(|s| ScenarioSweep::new(cfg, s))
         .collect::<Result<_>>()?;
     for line in lines {
         let s = line.scenario();
@@ -226,6 +246,14 @@ pub(super) fn prepare(cfg: &SweepConfig, lines: Vec<Line>) -> Result<Vec<Scenari
         sweep.insert(line)?;
     }
     Ok(out)
+}
+
+/// The results of every scenario from the complete `lines` of a sweep of `cfg`'s model.
+pub(super) fn finish_all(cfg: &SweepConfig, lines: Vec<Line>) -> Result<Vec<ScenarioResults>> {
+    neolung::for_model!(cfg.model, M, N => (prepare::<M, N>(cfg, lines)?.into_iter())
+            .map(|w| w.finish(&cfg.plan))
+            .collect(),
+        other => bail!("unknown model '{other}' in the runs' settings"))
 }
 
 /// The stored settings in `dir`.

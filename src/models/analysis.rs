@@ -16,12 +16,12 @@
 //! assert_eq!(a.analysis.numerical_rank, 3);
 //! ```
 
-use super::catalogue::{Catalogued, Screen};
+use super::catalogue::{Catalogued, ScreeningError};
 use super::table::ScenarioDef;
 use crate::data::{DataError, Needs, Observed, Recording};
 use crate::fit::profile::{Profile, ProfileOptions};
 use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations};
-use crate::gsa::{self, GsaError, Plan, Results, Space};
+use crate::gsa::{self, GsaError, Plan, Results};
 use crate::ident::{self, Analysis, Combined, IdentError};
 use crate::model::{Dispatch, MAX_DIRECTIONS, ModelError, Observing, StateCount};
 use crate::ode::Options;
@@ -59,29 +59,12 @@ pub enum AnalysisError {
     /// The screening could not run.
     #[error(transparent)]
     Gsa(#[from] GsaError),
+    /// The screening's quantities could not be set up.
+    #[error(transparent)]
+    Screening(#[from] ScreeningError),
 }
 
-/// The output interval of an analysis (s), the seed paper's.
-///
-/// ```
-/// assert_eq!(neolung::models::analysis::ANALYSIS_STEP, 0.01);
-/// ```
-pub const ANALYSIS_STEP: f64 = 0.01;
-
-/// Output times of an analysis: every [`ANALYSIS_STEP`] up to the window's end.
-///
-/// ```
-/// use neolung::models::analysis::analysis_times;
-/// let t = analysis_times((2.0, 4.0));
-/// assert_eq!((t.len(), t[0], *t.last().unwrap()), (399, 0.01, 3.99));
-/// ```
-pub fn analysis_times(window: (f64, f64)) -> Vec<f64> {
-    let n = (window.1 / ANALYSIS_STEP + 1e-9).floor() as usize;
-    (1..=n)
-        .map(|i| i as f64 * ANALYSIS_STEP)
-        .filter(|&t| t < window.1)
-        .collect()
-}
+pub use super::catalogue::{ANALYSIS_STEP, SCREENED_BREATH, analysis_times};
 
 /// Sensitivities at [`analysis_times`] of the model's window by `method`: exact beyond one dual
 /// solve's directions too, replayed along the real solve 20 at a time.
@@ -494,21 +477,10 @@ pub fn screen_until<M: Catalogued<N>, const N: usize>(
     tick: &(dyn Fn(usize) + Sync),
     stop: &AtomicBool,
 ) -> Result<Results, AnalysisError> {
-    let names: Vec<&str> = bounds.iter().map(|(n, ..)| n.as_str()).collect();
-    if plan.dgsm.is_some() && names.contains(&"RR") {
-        return Err(GsaError::Invalid(
-            "DGSM: RR sets the breath whose quantities are screened, so they have no exact \
-             gradient in it; leave RR out of the box (--params or --box)"
-                .into(),
-        )
-        .into());
-    }
-    let lower: Vec<f64> = bounds.iter().map(|b| b.1).collect();
-    let upper: Vec<f64> = bounds.iter().map(|b| b.2).collect();
-    let space = Space::uniform(&names, &lower, &upper)?;
-    let quantities = Screen::new(model.clone(), &names, SCREENED_BREATH, opts.clone())?;
+    let names: Vec<String> = bounds.iter().map(|(n, ..)| n.clone()).collect();
+    super::screening::check_plan(&names, plan)?;
+    let space = super::screening::space(bounds)?;
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let quantities = model.screening(&names, opts)?;
     Ok(gsa::run_until(&quantities, &space, plan, tick, stop)?)
 }
-
-/// The breath whose quantities a screening takes (the last of five).
-pub const SCREENED_BREATH: usize = 5;

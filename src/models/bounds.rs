@@ -80,6 +80,14 @@ pub enum BoxError {
         /// Where.
         at: String,
     },
+    /// A parameter of value 0 given a range `[a, b]` × its value, which is empty.
+    #[error(
+        "{name} has the value 0 here, so a range a × 0 … b × 0 is empty: give its bounds in a box file"
+    )]
+    Zero {
+        /// The parameter.
+        name: String,
+    },
     /// A parameter selected that the box does not vary.
     #[error("{name} is not in the box ({held})")]
     NotInBox {

@@ -18,8 +18,9 @@
 // observables have the same length.
 #![allow(clippy::indexing_slicing)]
 
+use super::bounds::ParamRefused;
 use super::breaths::BreathQuantities;
-use super::table::Table;
+use super::table::{Domain, Table};
 use crate::gsa::model::ModelQuantities;
 use crate::gsa::{PointFailure, Quantities};
 use crate::model::{ModelError, Observing, ParametricModel, SolveError, solve};
@@ -242,6 +243,59 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     /// ```
     fn default_box(&self) -> Vec<(&'static str, f64, f64)>;
 
+    /// The factors `a, b` of the default box `[a, b] × value`, where the default box is one
+    /// (the lung's 0.5, 1.5); `None` where the box is the model's own ranges.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::{foster::Foster, lung::LungModel};
+    /// assert_eq!((LungModel::DEFAULT_RANGE, Foster::DEFAULT_RANGE), (Some((0.5, 1.5)), None));
+    /// ```
+    const DEFAULT_RANGE: Option<(f64, f64)> = None;
+
+    /// A parameter a screening box may vary, by name: its name as the model spells it and its
+    /// domain. Default: a row of the table (the lung adds its initial P_el, `Pel0`).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::box_param("amus").unwrap().0, "Amus");
+    /// assert!(Taa::box_param("nope").is_err());
+    /// ```
+    fn box_param(name: &str) -> Result<(String, Domain), ParamRefused> {
+        Self::table().bound_param(name)
+    }
+
+    /// The quantities a global screening of this model takes.
+    type Screening: Quantities + Clone + Send + Sync;
+
+    /// The screening's quantities as functions of the parameters `varied` (by name, as
+    /// [`box_param`](Catalogued::box_param) spells them), the other parameters at this
+    /// model's values.
+    ///
+    /// ```
+    /// use neolung::gsa::Quantities;
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// let q = Taa::scenario("baseline").unwrap().screening(&["Amus"], &Default::default()).unwrap();
+    /// assert_eq!(q.names()[0], "VT");
+    /// ```
+    fn screening(&self, varied: &[&str], opts: &Options)
+    -> Result<Self::Screening, ScreeningError>;
+
+    /// The output times of the sensitivities that [`window`](Catalogued::window) is read from.
+    /// Default: every [`ANALYSIS_STEP`] up to the window's end ([`analysis_times`]).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::taa::Taa;
+    /// let t = Taa::scenario("baseline").unwrap().sensitivity_times();
+    /// assert_eq!((t[0], *t.last().unwrap()), (0.01, 3.99));
+    /// ```
+    fn sensitivity_times(&self) -> Vec<f64> {
+        analysis_times(self.window())
+    }
+
     /// A named scenario.
     ///
     /// ```
@@ -278,6 +332,59 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     fn window(&self) -> (f64, f64) {
         (2.0 * self.period(), 4.0 * self.period())
     }
+}
+
+/// The output interval of an analysis (s), the seed paper's.
+///
+/// ```
+/// assert_eq!(neolung::models::catalogue::ANALYSIS_STEP, 0.01);
+/// ```
+pub const ANALYSIS_STEP: f64 = 0.01;
+
+/// Output times of an analysis: every [`ANALYSIS_STEP`] up to the window's end.
+///
+/// ```
+/// use neolung::models::catalogue::analysis_times;
+/// let t = analysis_times((2.0, 4.0));
+/// assert_eq!((t.len(), t[0], *t.last().unwrap()), (399, 0.01, 3.99));
+/// ```
+pub fn analysis_times(window: (f64, f64)) -> Vec<f64> {
+    let n = (window.1 / ANALYSIS_STEP + 1e-9).floor() as usize;
+    (1..=n)
+        .map(|i| i as f64 * ANALYSIS_STEP)
+        .filter(|&t| t < window.1)
+        .collect()
+}
+
+/// The breath whose quantities a screening of a model takes (the last of five), unless the
+/// model screens its own (the lung: breath 4).
+///
+/// ```
+/// assert_eq!(neolung::models::catalogue::SCREENED_BREATH, 5);
+/// ```
+pub const SCREENED_BREATH: usize = 5;
+
+/// Why a model's screening quantities could not be set up.
+///
+/// ```
+/// use neolung::models::catalogue::{Catalogued, ScreeningError};
+/// use neolung::models::taa::Taa;
+/// let m = Taa::scenario("baseline").unwrap();
+/// let e = m.screening(&["beta2"], &Default::default()).unwrap_err();
+/// assert!(matches!(e, ScreeningError::Model(_)));
+/// ```
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScreeningError {
+    /// A varied parameter or the model was refused.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The nominal solve, which quantities such as a misfit are read against, failed.
+    #[error("the nominal solve failed")]
+    Nominal(#[source] SolveError),
+    /// The quantities were refused.
+    #[error(transparent)]
+    Gsa(#[from] crate::gsa::GsaError),
 }
 
 /// `initial_pel` as a file writes it (a configuration, a problem or candidates file): a keyword
@@ -520,6 +627,32 @@ impl<M: Catalogued<N>, const N: usize> Screen<M, N> {
             opts,
             names,
         })
+    }
+}
+
+impl<M: Catalogued<N>, const N: usize> Screen<M, N> {
+    /// The screen of `model` on breath [`SCREENED_BREATH`]: the [`Catalogued::screening`] of a
+    /// model with no quantities of its own.
+    ///
+    /// ```
+    /// use neolung::gsa::Quantities;
+    /// use neolung::models::catalogue::{Catalogued, Screen};
+    /// use neolung::models::foster::Foster;
+    /// let m = Foster::scenario("treated-cpap0").unwrap();
+    /// let s = Screen::on_screened_breath(&m, &["k"], &Default::default()).unwrap();
+    /// assert_eq!(s.names(), m.screening(&["k"], &Default::default()).unwrap().names());
+    /// ```
+    pub fn on_screened_breath(
+        model: &M,
+        varied: &[&str],
+        opts: &Options,
+    ) -> Result<Self, ScreeningError> {
+        Ok(Screen::new(
+            model.clone(),
+            varied,
+            SCREENED_BREATH,
+            opts.clone(),
+        )?)
     }
 }
 

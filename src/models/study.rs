@@ -263,24 +263,7 @@ pub fn cases<M: Catalogued<N>, const N: usize>(
 /// `$body` with `$M, $N` the model type and state count of `$model` (a name).
 macro_rules! with_model {
     ($model:expr, $M:ident, $N:ident => $body:expr) => {
-        match $model.trim().to_ascii_lowercase().as_str() {
-            "lung" => {
-                type $M = LungModel;
-                const $N: usize = 4;
-                $body
-            }
-            "foster" => {
-                type $M = Foster;
-                const $N: usize = 4;
-                $body
-            }
-            "taa" => {
-                type $M = Taa;
-                const $N: usize = 5;
-                $body
-            }
-            other => Err(unknown_model(other)),
-        }
+        $crate::for_model!($model, $M, $N => $body, other => Err(unknown_model(other)))
     };
 }
 

@@ -8,11 +8,15 @@ use super::figures::{
 };
 use super::markdown::table;
 use crate::gsa::{self, Plan, Results, dgsm, morris, sobol};
+use crate::models::catalogue::Catalogued;
+use crate::models::lung::LungModel;
 use crate::models::lung::SensParam;
-use crate::models::lung::gsa::{QUANTITIES, RepeatedLocal, repeated_local, setup};
+use crate::models::lung::gsa::{QUANTITIES, setup};
 use crate::models::lung::params::MU_EST;
 use crate::models::lung::scenario::Scenario;
 use crate::models::lung::simulation::SimConfig;
+use crate::models::screening::{BoxChoice, RepeatedLocal, repeated_local, screening_box};
+use crate::ode::Options;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -86,10 +90,7 @@ pub(crate) fn write_section(
     let mut figures = write_figures(body, fig_dir, &all)?;
     let t = Instant::now();
     let points = if quick { 8 } else { 100 };
-    let local: Vec<RepeatedLocal> = (Scenario::ALL.iter())
-        .map(|&s| repeated_local(s, &wrt, (0.5, 1.5), &SimConfig::default(), points, 2019))
-        .collect::<Result<_, _>>()
-        .map_err(|e| ReportError::Other(e.to_string()))?;
+    let local = local_analyses(points)?;
     figures.extend(write_local(body, fig_dir, &local)?);
     Ok(GsaOutput {
         stages: vec![
@@ -98,6 +99,19 @@ pub(crate) fn write_section(
         ],
         figures,
     })
+}
+
+/// The repeated local analysis of every scenario over the start box, at `points` points.
+fn local_analyses(points: usize) -> Result<Vec<RepeatedLocal>, ReportError> {
+    let other = |e: &dyn std::fmt::Display| ReportError::Other(e.to_string());
+    (Scenario::ALL.iter())
+        .map(|&s| {
+            let m = LungModel::scenario(s.name()).map_err(|e| other(&e))?;
+            let b = screening_box(&m, &BoxChoice::Range(0.5, 1.5), None).map_err(|e| other(&e))?;
+            repeated_local(s.name(), m, &b, &Options::default(), points, 2019)
+                .map_err(|e| other(&e))
+        })
+        .collect()
 }
 
 fn sobol_of(r: &Results) -> Option<&sobol::SobolResult> {
@@ -513,7 +527,7 @@ fn write_local(
             let mut rho = l.numerical_rank.clone();
             rho.sort_unstable();
             let mut row = vec![
-                l.scenario.name().to_string(),
+                l.scenario.clone(),
                 format!("{used} of {}", l.points),
                 format!(
                     "{}–{} (median {})",
@@ -560,7 +574,7 @@ fn write_local(
             let mut order: Vec<usize> = (0..l.params.len()).collect();
             order.sort_by(|&a, &b| l.in_subset[b].cmp(&l.in_subset[a]));
             BarPanel {
-                title: l.scenario.name().into(),
+                title: l.scenario.clone(),
                 labels: order.iter().map(|&j| symbol(&l.params[j])).collect(),
                 y_label: "fraction in subset".into(),
                 series: vec![BarSeries {
@@ -634,7 +648,7 @@ fn rank_panels(local: &[RepeatedLocal]) -> Vec<BarPanel> {
             let mut order: Vec<usize> = (0..l.params.len()).collect();
             order.sort_by(|&a, &b| quantile(&sorted[a], 0.5).total_cmp(&quantile(&sorted[b], 0.5)));
             BarPanel {
-                title: l.scenario.name().into(),
+                title: l.scenario.clone(),
                 labels: order.iter().map(|&j| symbol(&l.params[j])).collect(),
                 y_label: "rank".into(),
                 series: vec![BarSeries {
@@ -659,7 +673,7 @@ fn rank_panels(local: &[RepeatedLocal]) -> Vec<BarPanel> {
         y_label: "fraction of points".into(),
         series: (local.iter().enumerate())
             .map(|(c, l)| BarSeries {
-                label: l.scenario.name().into(),
+                label: l.scenario.clone(),
                 color: scenario_color(c),
                 values: (rhos.iter())
                     .map(|&r| {

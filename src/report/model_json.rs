@@ -1,9 +1,8 @@
 //! The JSON objects of the catalogued models' `--json` outputs (`--model foster|taa`), built
 //! once for the command line and the Python package.
 
-use crate::gsa::Results;
 use crate::ident::Analysis;
-use crate::models::analysis::{Analysed, Bounds, Fitted, Identified, SCREENED_BREATH};
+use crate::models::analysis::{Analysed, Fitted, Identified};
 use crate::models::breaths::{NAMES, UNITS};
 use crate::models::catalogue::{Catalogued, Simulation};
 use crate::models::table::ScenarioDef;
@@ -179,40 +178,6 @@ pub fn fit(model: &str, s: &ScenarioDef, f: &Fitted) -> Value {
     set(&mut v, "start", json!(f.spec.start));
     set(&mut v, "truth_known", json!(f.spec.truth_known));
     v
-}
-
-/// `gsa --json`: per scenario its box and results.
-///
-/// ```
-/// use neolung::gsa::{Plan, morris};
-/// use neolung::models::analysis::screen;
-/// use neolung::models::catalogue::Catalogued;
-/// use neolung::models::taa::Taa;
-/// let m = Taa::scenario("baseline").unwrap();
-/// let bounds = vec![("Amus".to_string(), 3.0, 5.0)];
-/// let plan = Plan { morris: Some(morris::Options { trajectories: 2, ..Default::default() }), ..Plan::default() };
-/// let r = screen(&m, &bounds, &plan, &Default::default(), &|_| {}).unwrap();
-/// let s = Taa::table().scenario("baseline").unwrap();
-/// let v = neolung::report::model_json::screen("taa", &[(s, bounds, r)], 0.1);
-/// assert_eq!(v["scenarios"][0]["box"][0]["name"], "Amus");
-/// ```
-pub fn screen(model: &str, all: &[(&ScenarioDef, Bounds, Results)], wall_seconds: f64) -> Value {
-    let scenarios: Vec<Value> = (all.iter())
-        .map(|(s, bounds, r)| {
-            let b: Vec<Value> = (bounds.iter())
-                .map(|(n, lo, hi)| json!({"name": n, "lower": lo, "upper": hi}))
-                .collect();
-            json!({
-                "scenario": s.name, "box": b, "morris": r.morris, "sobol": r.sobol, "dgsm": r.dgsm,
-            })
-        })
-        .collect();
-    json!({
-        "model": model,
-        "breath": SCREENED_BREATH,
-        "scenarios": scenarios,
-        "wall_seconds": wall_seconds,
-    })
 }
 
 /// `scenarios --model M --json`: the scenarios, the parameter table and the states.

@@ -1347,10 +1347,10 @@ fn identify_runs_the_three_subset_methods() {
     assert!(stderr.contains("--subset 'pca'"), "{stderr}");
 }
 
-/// GSA_SMALL with the repeated local analysis too, into `out`, plus `extra`.
-fn gsa_into(out: &std::path::Path, extra: &[&str]) -> (i32, String, String) {
-    let mut args = GSA_SMALL.to_vec();
-    args.retain(|a| *a != "--json");
+/// `base` (a gsa command without `--json`) with the repeated local analysis too, into `out`,
+/// plus `extra`.
+fn gsa_into(base: &[&str], out: &std::path::Path, extra: &[&str]) -> (i32, String, String) {
+    let mut args = base.to_vec();
     args.extend(["--points", "4", "--out", out.to_str().unwrap()]);
     args.extend(extra);
     neolung(&args)
@@ -1374,19 +1374,23 @@ fn gsa_outputs(dir: &std::path::Path) -> Vec<(String, String)> {
     out
 }
 
-#[test]
-fn gsa_shards_merge_and_resume_to_the_unsharded_results_bit_for_bit() {
+/// The gsa command `base` (every method, the local analysis included) run whole, in three
+/// shards on one thread each merged in another order, and killed midway then resumed: the
+/// same outputs every way.
+pub(super) fn gsa_shards_merge_and_resume_to_the_whole(base: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let p = |name: &str| dir.path().join(name);
-    let (code, _, stderr) = gsa_into(&p("whole"), &["--method", "all"]);
+    let (code, _, stderr) = gsa_into(base, &p("whole"), &["--method", "all"]);
     assert_eq!(code, 0, "{stderr}");
     let whole = gsa_outputs(&p("whole"));
     assert!(whole[0].1.lines().count() > 1, "the local analysis ran");
-    // Three shards, on one thread each, merged in another order.
     for i in 1..=3 {
         let shard = format!("{i}/3");
-        let (code, stdout, stderr) =
-            gsa_into(&p(&format!("s{i}")), &["--shard", &shard, "--threads", "1"]);
+        let (code, stdout, stderr) = gsa_into(
+            base,
+            &p(&format!("s{i}")),
+            &["--shard", &shard, "--threads", "1"],
+        );
         assert_eq!(code, 0, "{stderr}");
         assert!(stdout.contains(&format!("shard {i}/3")), "{stdout}");
         assert!(!p(&format!("s{i}")).join("sobol.csv").exists());
@@ -1412,7 +1416,7 @@ fn gsa_shards_merge_and_resume_to_the_unsharded_results_bit_for_bit() {
         cut.join("runs-config.json"),
     )
     .unwrap();
-    let (code, _, stderr) = gsa_into(&cut, &["--resume"]);
+    let (code, _, stderr) = gsa_into(base, &cut, &["--resume"]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stderr.contains("cut short"), "{stderr}");
     assert_eq!(gsa_outputs(&cut), whole);
@@ -1424,6 +1428,20 @@ fn gsa_shards_merge_and_resume_to_the_unsharded_results_bit_for_bit() {
     );
 }
 
+/// GSA_SMALL without `--json`.
+fn gsa_small() -> Vec<&'static str> {
+    GSA_SMALL
+        .iter()
+        .copied()
+        .filter(|a| *a != "--json")
+        .collect()
+}
+
+#[test]
+fn gsa_shards_merge_and_resume_to_the_unsharded_results_bit_for_bit() {
+    gsa_shards_merge_and_resume_to_the_whole(&gsa_small());
+}
+
 #[test]
 fn merge_refuses_missing_repeated_or_foreign_shards() {
     let dir = tempfile::tempdir().unwrap();
@@ -1433,7 +1451,7 @@ fn merge_refuses_missing_repeated_or_foreign_shards() {
         ("a2", vec!["--shard", "2/2"]),
         ("b2", vec!["--shard", "2/2", "--seed", "7"]),
     ] {
-        let (code, _, stderr) = gsa_into(dir.path().join(name).as_path(), &extra);
+        let (code, _, stderr) = gsa_into(&gsa_small(), dir.path().join(name).as_path(), &extra);
         assert_eq!(code, 0, "{stderr}");
     }
     let out = p("m");
@@ -1450,7 +1468,11 @@ fn merge_refuses_missing_repeated_or_foreign_shards() {
         assert_eq!(code, 1, "{dirs:?}: {stderr}");
         assert!(stderr.contains(needle), "{dirs:?}: {stderr}");
     }
-    let (code, _, stderr) = gsa_into(dir.path().join("a3").as_path(), &["--shard", "3/2"]);
+    let (code, _, stderr) = gsa_into(
+        &gsa_small(),
+        dir.path().join("a3").as_path(),
+        &["--shard", "3/2"],
+    );
     assert_eq!(code, 1);
     assert!(stderr.contains("need 1 ≤ i ≤ N"), "{stderr}");
 }

@@ -200,8 +200,9 @@ fn taa_fit_recovers_the_truth_within_its_uncertainty() {
 #[test]
 fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
     // A soft rib cage (m_rc 0.04) under a strong drive (A_mus 6.6) draws V_rc towards 0, where
-    // P_rc → −∞: the integrator gives up, and the fit says so instead of returning numbers.
-    let v = json(&[
+    // P_rc → −∞: the integrator gives up, and the fit says so instead of returning numbers,
+    // printing its JSON and exiting non-zero.
+    let (code, out, err) = neolung(&[
         "fit",
         "--model",
         "taa",
@@ -215,6 +216,12 @@ fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
         "7",
         "--json",
     ]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("the fit did not converge: integration failed"),
+        "{err}"
+    );
+    let v: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["converged"], false);
     assert_eq!(v["status"], "model-failure");
     let status = v["status_detail"].as_str().unwrap();
@@ -390,7 +397,7 @@ fn taa_morris_screening_runs_on_a_box_file_with_sixty_levels() {
         "--json",
     ]);
     let s = &v["scenarios"][0];
-    assert_eq!(s["box"].as_array().unwrap().len(), 3);
+    assert_eq!(s["space"]["names"].as_array().unwrap().len(), 3);
     let m = &s["morris"];
     assert_eq!(m["options"]["levels"], 60);
     assert_eq!(m["runs"], 6 * 4);
@@ -493,15 +500,16 @@ fn a_typed_range_scales_every_analysed_value_and_keeps_a_zero_one_at_zero() {
         "0.5,1.5",
     ];
     let v = json(&[&args[..], &["--json"]].concat());
-    let b = v["scenarios"][0]["box"].as_array().unwrap().clone();
-    assert_eq!(b.len(), 21, "{b:?}"); // the 22 analysed but c_w = 0: no range × 0
-    let amus = b.iter().find(|r| r["name"] == "Amus").unwrap();
+    let b = &v["scenarios"][0]["space"];
+    let names = b["names"].as_array().unwrap();
+    assert_eq!(names.len(), 21, "{b:?}"); // the 22 analysed but c_w = 0: no range × 0
+    let amus = names.iter().position(|n| n == "Amus").unwrap();
     assert_eq!(
-        (amus["lower"].as_f64(), amus["upper"].as_f64()),
+        (b["lower"][amus].as_f64(), b["upper"][amus].as_f64()),
         (Some(0.5 * 1.85), Some(1.5 * 1.85))
     );
     let (code, _, err) = neolung(&[&args[..], &["--params", "Amus,cw"]].concat());
-    assert!(code != 0 && err.contains("cw is not in the box"), "{err}");
+    assert!(code != 0 && err.contains("cw has the value 0"), "{err}");
 }
 
 #[test]
@@ -616,7 +624,7 @@ fn box_files_with_a_bom_and_existing_outputs_are_handled() {
         "morris",
     ];
     let v = json(&[&args[..], &["--box", b, "--trajectories", "2", "--json"]].concat());
-    assert_eq!(v["scenarios"][0]["box"][0]["name"], "Amus");
+    assert_eq!(v["scenarios"][0]["space"]["names"][0], "Amus");
     std::fs::write(&bom, "name,lower,upper\nbogus,1,2\n").unwrap();
     let (code, _, e) = neolung(&[&args[..], &["--box", b]].concat());
     assert_ne!(code, 0);
@@ -702,6 +710,8 @@ fn foster_and_taa_take_an_initial_pel() {
     }
 }
 
+/// A fit of another model that does not converge says why and exits non-zero, as the lung's
+/// does, its output still printed.
 #[test]
 fn an_unconverged_fit_of_another_model_says_why() {
     // Seed 1 draws a start (0.5–1.5 × the truth) where the deficient lung cannot be integrated.
@@ -718,7 +728,11 @@ fn an_unconverged_fit_of_another_model_says_why() {
         "--seed",
         "1",
     ]);
-    assert_eq!(code, 0, "{err}");
+    assert_ne!(code, 0, "{out}");
+    assert!(
+        err.contains("the fit did not converge: integration failed"),
+        "{err}"
+    );
     let first = out.lines().next().unwrap();
     assert!(
         first.starts_with("foster deficient-cpap0: not converged, integration failed at t = "),
@@ -802,4 +816,149 @@ fn the_screens_exact_gradients_match_central_differences() {
     inputs.sort_unstable();
     assert_eq!(inputs, ["Amus", "mrc"]); // in the box's order
     assert!(d["quantities"][0]["nu"][0]["estimate"].as_f64().unwrap() > 0.0);
+}
+
+/// The repeated local analysis at a point of the box is the analysis of the model built at
+/// that point, its sensitivities by central differences (foster and taa).
+#[test]
+fn the_local_analysis_at_a_point_is_the_analysis_of_the_model_built_there() {
+    use neolung::models::analysis::analyse;
+    use neolung::models::catalogue::Catalogued;
+    use neolung::models::foster::Foster;
+    use neolung::models::screening::{self, BoxChoice, LocalAnalysis};
+    use neolung::models::taa::Taa;
+    use neolung::ode::Options;
+    use neolung::sens::Method;
+    use neolung::sens::fd::{FdOptions, Scheme};
+
+    fn check<M: Catalogued<N>, const N: usize>(scenario: &str, names: &[&str], u: &[f64]) {
+        let m = M::scenario(scenario).unwrap();
+        let names: Vec<String> = names.iter().map(|s| s.to_string()).collect();
+        let b = screening::screening_box(&m, &BoxChoice::Own, Some(&names)).unwrap();
+        let la = LocalAnalysis::new(scenario, m.clone(), &b, Options::default()).unwrap();
+        let at = la.point(u).unwrap();
+        let mut values = m.parameter_values();
+        // In the box's order, which is the model's own, not the list's.
+        let idx: Vec<usize> = (b.iter())
+            .map(|(n, ..)| m.parameter_index(n).unwrap())
+            .collect();
+        for (&i, v) in idx.iter().zip(screening::space(&b).unwrap().point(u)) {
+            values[i] = v;
+        }
+        let there = M::at(values)
+            .unwrap()
+            .with_initial_pel(m.initial_pel())
+            .unwrap();
+        let central = Method::Fd(FdOptions {
+            scheme: Scheme::Central,
+            ..FdOptions::default()
+        });
+        let fd = analyse(
+            &there,
+            &idx,
+            &central,
+            &Options::with_tolerances(1e-11, 1e-11),
+        )
+        .unwrap();
+        for (j, (a, f)) in at.composite.iter().zip(&fd.analysis.composite).enumerate() {
+            assert!(
+                (a - f).abs() <= 1e-4 * f.abs(),
+                "{} {scenario}: composite of {}: local {a}, central differences {f}",
+                M::NAME,
+                b[j].0
+            );
+        }
+        assert_eq!(at.rank, fd.analysis.rank, "{}", M::NAME);
+        assert_eq!(at.numerical_rank, fd.analysis.numerical_rank, "{}", M::NAME);
+    }
+    check::<Foster, 4>(
+        "deficient-cpap4",
+        &["k", "Rum", "Amus", "TLC"],
+        &[0.2, 0.7, 0.9, 0.4],
+    );
+    check::<Taa, 5>("baseline", &["Amus", "mrc", "Pfrac"], &[0.8, 0.3, 0.6]);
+}
+
+/// `gsa --method local` (and every other method) for foster and taa, split into shards and
+/// merged, or killed and resumed, gives the whole run's outputs.
+#[test]
+fn foster_and_taa_gsa_shards_merge_and_resume_to_the_whole() {
+    let small = [
+        "--samples",
+        "16",
+        "--trajectories",
+        "3",
+        "--bootstrap",
+        "20",
+    ];
+    for (model, scenario, params) in [
+        ("foster", "deficient-cpap4", "k,Amus,Rum"),
+        ("taa", "baseline", "Amus,mrc,Pfrac"),
+    ] {
+        let mut base = vec![
+            "gsa",
+            "--model",
+            model,
+            "--scenario",
+            scenario,
+            "--params",
+            params,
+        ];
+        base.extend(small);
+        super::cli::gsa_shards_merge_and_resume_to_the_whole(&base);
+    }
+}
+
+/// The local analysis of foster, from the command line: its JSON, CSV and text.
+#[test]
+fn foster_gsa_local_reports_each_parameters_subset_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("g");
+    let args = [
+        "gsa",
+        "--model",
+        "foster",
+        "--scenario",
+        "treated-cpap0,deficient-cpap8",
+        "--method",
+        "local",
+        "--points",
+        "5",
+        "--params",
+        "k,TLC,Amus",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (code, text, err) = neolung(&args);
+    assert_eq!(code, 0, "{err}");
+    // The deficient lung at CPAP 8 leaves its domain (C_A ≤ 0) at some corners of the box:
+    // such points are counted and named, not fatal.
+    assert!(
+        text.contains("treated-cpap0 — repeated local analysis at 5 of 5")
+            && text.contains("deficient-cpap8 — repeated local analysis at "),
+        "{text}"
+    );
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("gsa.json")).unwrap()).unwrap();
+    assert_eq!(
+        (v["model"].as_str(), v["breath"].as_u64()),
+        (Some("foster"), Some(5))
+    );
+    for s in v["scenarios"].as_array().unwrap() {
+        let l = &s["local"];
+        assert_eq!(l["params"], serde_json::json!(["k", "TLC", "Amus"]));
+        let ranks = l["numerical_rank"].as_array().unwrap();
+        assert_eq!(
+            ranks.len() + l["failures"]["points"].as_u64().unwrap() as usize,
+            5
+        );
+        let used = ranks.len() as u64;
+        assert!((l["in_subset"].as_array().unwrap().iter()).all(|n| n.as_u64().unwrap() <= used));
+    }
+    let csv = std::fs::read_to_string(out.join("local.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 3, "{csv}");
+    assert!(
+        csv.lines().nth(1).unwrap().starts_with("treated-cpap0,k,"),
+        "{csv}"
+    );
 }

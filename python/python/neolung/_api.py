@@ -471,13 +471,25 @@ class ResultDict(dict):
 
 
 class GsaResult(dict):
-    """Global sensitivity of one scenario: a :class:`ResultDict` per quantity; ``raw`` is the
-    command line's JSON object."""
+    """Global sensitivity of one scenario: a :class:`ResultDict` per quantity; ``local`` the
+    repeated local analysis (``None`` unless asked for): per parameter (``names``) how many
+    points chose it (``in_subset``) and its composite-sensitivity rank at each (``ranks``,
+    parameters × points), the numerical rank at each point (``numerical_rank``), and
+    ``points`` and ``failed``; ``raw`` is the command line's JSON object."""
 
     def __init__(self, raw: Dict[str, Any]) -> None:
         super().__init__()
         self.raw = raw
         self.scenario: str = raw["scenario"]
+        block = raw.get("local")
+        self.local: Optional[Dict[str, Any]] = None if block is None else {
+            "names": list(block["params"]),
+            "points": int(block["points"]),
+            "failed": int(block["failures"]["points"]),
+            "in_subset": np.array(block["in_subset"], dtype=int),
+            "numerical_rank": np.array(block["numerical_rank"], dtype=int),
+            "ranks": np.array(block["ranks"], dtype=int).reshape(len(block["params"]), -1),
+        }
         for method, convert in (("sobol", _sobol), ("morris", _morris), ("dgsm", _dgsm)):
             block = raw.get(method)
             if not block:
@@ -519,31 +531,30 @@ def _dgsm(q: Dict[str, Any]) -> Dict[str, np.ndarray]:
 
 def gsa(scenario: str, method: str = "sobol", samples: int = 256, trajectories: int = 64,
         bootstrap: int = 1000, params: Union[str, Iterable[str]] = "all",
-        range: Tuple[float, float] = (0.5, 1.5), seed: int = 2019, model: str = "lung",
+        range: Optional[Tuple[float, float]] = None, seed: int = 2019, model: str = "lung",
         levels: int = 4,
-        box: Optional[Mapping[str, Tuple[float, float]]] = None) -> GsaResult:
-    """Global sensitivity of ``scenario``'s breath quantities over the box ``range`` × nominal:
-    ``method`` ``"sobol"`` (N = ``samples`` rows, a power of two), ``"morris"``
-    (``trajectories``), ``"dgsm"`` (``samples`` points), a comma-separated list or ``"all"``.
-    As ``neolung gsa --json``; the same ``seed`` gives the same numbers on any thread count.
-    ``box`` ({name: (lower, upper)}, the model's units) replaces the range; ``params`` then
-    selects from it. ``levels``: the Morris grid's (even). ``model="foster"`` or ``"taa"``:
-    breath 5's quantities (with the phase angle for ``taa``) over the model's own box
-    (``taa``: its authors') or ``box``, by ``"morris"`` or ``"sobol"``."""
+        box: Optional[Mapping[str, Tuple[float, float]]] = None,
+        points: int = 64) -> GsaResult:
+    """Global sensitivity of ``scenario``'s breath quantities, for any ``model``: ``method``
+    ``"sobol"`` (N = ``samples`` rows, a power of two), ``"morris"`` (``trajectories``),
+    ``"dgsm"`` (``samples`` points), ``"local"`` (the paper's ranking and SVD/QR subset
+    repeated at ``points`` Latin-hypercube points of the box; :attr:`GsaResult.local`), a
+    comma-separated list or ``"all"``. As
+    ``neolung gsa --json``; the same ``seed`` gives the same numbers on any thread count.
+    The box: ``box`` ({name: (lower, upper)}, the model's units; ``params`` then selects from
+    it), or ``range`` (a, b) × the values of ``params``, or the model's default (the lung's
+    0.5–1.5 × nominal; foster's 0.75–1.25; taa's authors'). The lung's quantities are of
+    breath 4 with the misfit, the other models' of breath 5 (with the phase angle for
+    ``taa``). ``levels``: the Morris grid's (even)."""
     samples, trajectories = _count(samples, "samples"), _count(trajectories, "trajectories")
     bootstrap, seed, levels = _count(bootstrap, "bootstrap"), _count(seed, "seed"), _count(levels, "levels")
-    if model.strip() != "lung" and tuple(range) != (0.5, 1.5):
-        raise ValueError("range applies to model 'lung'; give models 'foster' and 'taa' a box=")
-    p = params if isinstance(params, str) else ",".join(params)
-    if model.strip() != "lung":
-        keep = None if p.strip() == "all" else [n.strip() for n in p.split(",") if n.strip()]
-        raw = json.loads(_neolung.model_gsa(model, scenario, method, samples, trajectories,
-                                            bootstrap, levels, _bounds(box), keep, seed))
-        return GsaResult(raw)
-    if box is not None and tuple(range) != (0.5, 1.5):
+    points = _count(points, "points")
+    if box is not None and range is not None:
         raise ValueError("give either range or box, not both")
-    raw = json.loads(_neolung.gsa(scenario, method, samples, trajectories, bootstrap, p,
-                                  tuple(range), seed, levels, _bounds(box)))
+    p = params if isinstance(params, str) else ",".join(params)
+    r = None if range is None else tuple(range)
+    raw = json.loads(_neolung.gsa(model, scenario, method, samples, trajectories, bootstrap, p,
+                                  r, seed, levels, _bounds(box), points))
     return GsaResult(raw)
 
 

@@ -432,6 +432,16 @@ impl crate::models::breathed::Driven<N_STATES> for Foster {
 mod tests;
 
 impl crate::models::catalogue::Catalogued<N_STATES> for Foster {
+    type Screening = crate::models::catalogue::Screen<Self, N_STATES>;
+
+    fn screening(
+        &self,
+        varied: &[&str],
+        opts: &crate::ode::Options,
+    ) -> Result<Self::Screening, crate::models::catalogue::ScreeningError> {
+        crate::models::catalogue::Screen::on_screened_breath(self, varied, opts)
+    }
+
     const NAME: &'static str = "foster";
     const STATE_NAMES: [&'static str; N_STATES] = circuit::STATE_NAMES;
     const SERIES: &'static [&'static str] =

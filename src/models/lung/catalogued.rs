@@ -3,13 +3,15 @@
 
 use super::fitting::SHARED;
 use super::model::{self, ModelParams, STATE_NAMES};
-use super::params::{PARAMS, ParamId, ParamSet};
+use super::params::{MU_INC, PARAMS, ParamId, ParamSet};
 use super::scenario::{SCENARIOS, Scenario};
-use super::simulation::InitialPel;
+use super::simulation::{InitialPel, SimConfig};
 use super::{LungConstants, LungModel};
-use crate::model::{ModelError, Observing, ParametricModel};
-use crate::models::catalogue::{Catalogued, InitialPelValue, checked_initial_pel};
-use crate::models::table::Table;
+use crate::model::{ModelError, Observing};
+use crate::models::bounds::ParamRefused;
+use crate::models::catalogue::{Catalogued, InitialPelValue, ScreeningError, checked_initial_pel};
+use crate::models::table::{Domain, Table};
+use crate::ode::Options;
 
 /// The lung's table (its 20 analysed, fixed and condition parameters) and its six scenarios.
 ///
@@ -79,6 +81,11 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
         LungModel::resolve(s, &set, initial).map_err(domain)
     }
 
+    /// A scenario starting, as the paper's do, at its published P_el(0).
+    fn scenario(name: &str) -> Result<Self, ModelError> {
+        Self::condition(name, table().scenario_values(name)?, None)
+    }
+
     fn fittable(name: &str) -> Result<usize, ModelError> {
         ParamId::fittable(name)
             .map(|id| id as usize)
@@ -128,16 +135,39 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
         Some(self.pel0())
     }
 
-    /// The 20 analysed parameters over 0.5–1.5 × their values (`gsa --range`'s default).
+    /// The 20 analysed parameters, in the paper's order, over 0.5–1.5 × their values.
     fn default_box(&self) -> Vec<(&'static str, f64, f64)> {
-        let values = self.parameter_values();
-        (PARAMS.iter().zip(values))
-            .filter(|(r, _)| ParamId::from_name(r.name).is_ok_and(|id| id.is_analysed()))
-            .map(|(r, v)| {
-                let (a, b) = (0.5 * v, 1.5 * v);
-                (r.name, a.min(b), a.max(b))
+        (MU_INC.iter())
+            .map(|&id| {
+                let v = self.params().get(id);
+                let (a, b) = (v * 0.5, v * 1.5);
+                (id.name(), a.min(b), a.max(b))
             })
             .collect()
+    }
+
+    const DEFAULT_RANGE: Option<(f64, f64)> = Some((0.5, 1.5));
+
+    fn box_param(name: &str) -> Result<(String, Domain), ParamRefused> {
+        super::gsa::bound_param(name)
+    }
+
+    type Screening = super::gsa::LungQuantities;
+
+    /// Breath 4's quantities and the misfit on the analysis window against this model's own
+    /// outputs, on the default output grid.
+    fn screening(
+        &self,
+        varied: &[&str],
+        opts: &Options,
+    ) -> Result<Self::Screening, ScreeningError> {
+        super::gsa::screening(self, varied, opts)
+    }
+
+    /// The default output grid from t = 0 to the end of the analysis window, inclusive.
+    fn sensitivity_times(&self) -> Vec<f64> {
+        // The default grid is valid; an empty one would be refused by the sensitivities.
+        SimConfig::default().analysis_grid().unwrap_or_default()
     }
 }
 

@@ -17,9 +17,10 @@ use super::instance::{ANALYSIS_WINDOW, LungModel, SensParam};
 use super::scenario::Scenario;
 use super::simulation::{SimConfig, SimulationError};
 use crate::gsa::model::{Functional, ModelQuantities, extreme, window};
-use crate::gsa::{GsaError, PointFailure, Space};
-use crate::model::{ParametricModel, SolveError, solve};
+use crate::gsa::{GsaError, Space};
+use crate::model::{ModelError, ParametricModel, SolveError, solve};
 use crate::models::bounds::{Bounds, ParamRefused};
+use crate::models::catalogue::ScreeningError;
 use crate::models::table::Domain;
 use num_dual::DualNum;
 
@@ -143,6 +144,9 @@ pub enum SetupError {
     /// The box or the quantities were refused.
     #[error(transparent)]
     Gsa(#[from] GsaError),
+    /// A parameter was refused.
+    #[error(transparent)]
+    Refused(#[from] crate::model::ModelError),
 }
 
 /// The lung quantities of `scenario` and the box `[a, b] × nominal` of the parameters `wrt`
@@ -222,239 +226,66 @@ fn quantities(
     cfg: &SimConfig,
 ) -> Result<(Vec<f64>, LungQuantities), SetupError> {
     let model_err = |source| SetupError::Model { scenario, source };
-    let model = LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel)
-        .map_err(model_err)?
-        .with_volume();
-    let period = model.breath_period();
-    let breath = (3.0 * period, 4.0 * period);
-    let end = breath.1.max(ANALYSIS_WINDOW.1);
-    let times = cfg.grid_until(end).map_err(model_err)?;
-    let nominal = solve(&model, &model.parameter_values(), &times, &cfg.solver)
-        .map_err(|source| SetupError::Nominal { scenario, source })?;
-    let functional = BreathQuantities::new(breath, ANALYSIS_WINDOW, &times, &nominal.observables);
+    let model =
+        LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
+    let (times, breath) = breath_times(&model, cfg).map_err(model_err)?;
     let values = model.parameter_values();
     let idx = SensParam::indices(wrt);
     let nominal_x: Vec<f64> = idx.iter().filter_map(|&i| values.get(i).copied()).collect();
-    let q = ModelQuantities::new(model, idx, times, functional, cfg.solver.clone())?;
+    let q = quantities_on(model, idx, times, breath, &cfg.solver).map_err(|e| match e {
+        ScreeningError::Nominal(source) => SetupError::Nominal { scenario, source },
+        ScreeningError::Gsa(e) => SetupError::Gsa(e),
+        ScreeningError::Model(e) => SetupError::Refused(e),
+    })?;
     Ok((nominal_x, q))
 }
 
-/// The paper's local analysis (ranking and SVD/QR subset of Ŝ) repeated at Latin-hypercube
-/// points of the box: how often each parameter is chosen, and the spread of the numerical rank
-/// and of each parameter's rank.
-///
-/// ```
-/// use neolung::models::lung::gsa::repeated_local;
-/// use neolung::models::lung::scenario::Scenario;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::models::lung::SensParam;
-/// let wrt = SensParam::parse_list("gamma,k,Amus,dw").unwrap();
-/// let r = repeated_local(Scenario::LowCpap, &wrt, (0.5, 1.5), &SimConfig::default(), 4, 1).unwrap();
-/// assert_eq!(r.numerical_rank.len() + r.failures.points, 4);
-/// assert!(r.in_subset.iter().all(|&n| n <= r.numerical_rank.len()));
-/// ```
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct RepeatedLocal {
-    /// The scenario.
-    pub scenario: Scenario,
-    /// The parameters analysed (the box's inputs).
-    pub params: Vec<String>,
-    /// Points asked for.
-    pub points: usize,
-    /// Points where the sensitivities or the analysis failed.
-    pub failures: crate::gsa::Failures,
-    /// Per parameter: at how many points it is in the SVD/QR subset.
-    pub in_subset: Vec<usize>,
-    /// The numerical rank ρ at each point analysed.
-    pub numerical_rank: Vec<usize>,
-    /// `ranks[j][m]`: parameter j's composite-sensitivity rank at point m (1 = most sensitive).
-    pub ranks: Vec<Vec<usize>>,
-}
-
-/// The repeated local analysis of one scenario, split so that its points can be computed in
-/// pieces (shards, resumed runs): [`design`](Self::design), [`point`](Self::point) at each, and
-/// [`collect`](Self::collect) of the points' analyses in design order.
-///
-/// ```
-/// use neolung::models::lung::gsa::LocalAnalysis;
-/// use neolung::models::lung::scenario::Scenario;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::models::lung::SensParam;
-/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
-/// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
-/// let design = la.design(3, 7);
-/// let runs: Vec<_> = design.iter().map(|u| la.point(u)).collect();
-/// assert_eq!(la.collect(&runs).numerical_rank.len(), 3);
-/// ```
-#[derive(Clone, Debug)]
-pub struct LocalAnalysis {
-    scenario: Scenario,
-    model: LungModel,
-    grid: Vec<f64>,
-    idx: Vec<usize>,
-    names: Vec<String>,
-    space: Space,
-    solver: crate::ode::Options,
-}
-
-impl LocalAnalysis {
-    /// The analysis of `wrt` over `[a, b] × nominal` (linear) in `scenario`.
-    ///
-    /// ```
-    /// use neolung::models::lung::gsa::LocalAnalysis;
-    /// use neolung::models::lung::scenario::Scenario;
-    /// use neolung::models::lung::simulation::SimConfig;
-    /// use neolung::models::lung::SensParam;
-    /// let wrt = SensParam::parse_list("Amus").unwrap();
-    /// assert!(LocalAnalysis::new(Scenario::HighNone, &wrt, (1.5, 0.5), &SimConfig::default()).is_err());
-    /// ```
-    pub fn new(
-        scenario: Scenario,
-        wrt: &[SensParam],
-        range: (f64, f64),
-        cfg: &SimConfig,
-    ) -> Result<LocalAnalysis, SetupError> {
-        let model_err = |source| SetupError::Model { scenario, source };
-        let model =
-            LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
-        // Ŝ is read on the analysis window alone.
-        let grid = cfg.analysis_grid().map_err(model_err)?;
-        let idx = SensParam::indices(wrt);
-        let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
-        let base = model.parameter_values();
-        let nominal: Vec<f64> = idx.iter().filter_map(|&i| base.get(i).copied()).collect();
-        let space = Space::around(&names, &nominal, range)?;
-        Ok(LocalAnalysis {
-            scenario,
-            model,
-            grid,
-            idx,
-            names,
-            space,
-            solver: cfg.solver.clone(),
-        })
-    }
-
-    /// The same analysis over another box of the same parameters (a `--box` file's).
-    ///
-    /// ```
-    /// use neolung::gsa::Space;
-    /// use neolung::models::lung::gsa::LocalAnalysis;
-    /// use neolung::models::lung::scenario::Scenario;
-    /// use neolung::models::lung::simulation::SimConfig;
-    /// use neolung::models::lung::SensParam;
-    /// let wrt = SensParam::parse_list("Amus").unwrap();
-    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
-    /// assert!(la.clone().with_space(Space::uniform(&["Amus"], &[1.0], &[3.0]).unwrap()).is_ok());
-    /// assert!(la.with_space(Space::uniform(&["a", "b"], &[0.0; 2], &[1.0; 2]).unwrap()).is_err());
-    /// ```
-    pub fn with_space(self, space: Space) -> Result<LocalAnalysis, GsaError> {
-        if space.dim() != self.idx.len() {
-            return Err(GsaError::Invalid(format!(
-                "a box of {} parameters for an analysis of {}",
-                space.dim(),
-                self.idx.len()
-            )));
-        }
-        Ok(LocalAnalysis { space, ..self })
-    }
-
-    /// `points` Latin-hypercube points of the unit cube, seeded.
-    ///
-    /// ```
-    /// use neolung::models::lung::gsa::LocalAnalysis;
-    /// use neolung::models::lung::scenario::Scenario;
-    /// use neolung::models::lung::simulation::SimConfig;
-    /// use neolung::models::lung::SensParam;
-    /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
-    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
-    /// assert_eq!(la.design(5, 1).len(), 5);
-    /// ```
-    pub fn design(&self, points: usize, seed: u64) -> Vec<Vec<f64>> {
-        crate::gsa::sequence::latin_hypercube(points, self.idx.len(), seed)
-    }
-
-    /// The paper's analysis of Ŝ at unit-cube point `u` of the box.
-    ///
-    /// ```
-    /// use neolung::models::lung::gsa::LocalAnalysis;
-    /// use neolung::models::lung::scenario::Scenario;
-    /// use neolung::models::lung::simulation::SimConfig;
-    /// use neolung::models::lung::SensParam;
-    /// let wrt = SensParam::parse_list("Amus,dw").unwrap();
-    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
-    /// assert_eq!(la.point(&[0.5, 0.5]).unwrap().rank.len(), 2);
-    /// ```
-    pub fn point(&self, u: &[f64]) -> Result<crate::ident::Analysis, PointFailure> {
-        let mut p = self.model.parameter_values();
-        for (&i, v) in self.idx.iter().zip(self.space.point(u)) {
-            if let Some(slot) = p.get_mut(i) {
-                *slot = v;
-            }
-        }
-        let fail = |e: &dyn std::fmt::Display| PointFailure::new(e.to_string());
-        let sens =
-            crate::sens::ad::sensitivities_at(&self.model, &p, &self.idx, &self.grid, &self.solver)
-                .map_err(|e| fail(&e))?;
-        let m = sens.scaled_matrix(ANALYSIS_WINDOW).map_err(|e| fail(&e))?;
-        crate::ident::analyse(&m, crate::ident::ETA).map_err(|e| fail(&e))
-    }
-
-    /// The summary of the analyses at every point of the design, in its order.
-    ///
-    /// ```
-    /// use neolung::gsa::PointFailure;
-    /// use neolung::models::lung::gsa::LocalAnalysis;
-    /// use neolung::models::lung::scenario::Scenario;
-    /// use neolung::models::lung::simulation::SimConfig;
-    /// use neolung::models::lung::SensParam;
-    /// let wrt = SensParam::parse_list("Amus").unwrap();
-    /// let la = LocalAnalysis::new(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
-    /// let r = la.collect(&[Err(PointFailure::new("step size underflow"))]);
-    /// assert_eq!((r.points, r.failures.points, r.in_subset[0]), (1, 1, 0));
-    /// ```
-    pub fn collect(&self, runs: &[Result<crate::ident::Analysis, PointFailure>]) -> RepeatedLocal {
-        let ok: Vec<&crate::ident::Analysis> = runs.iter().flatten().collect();
-        let d = self.idx.len();
-        RepeatedLocal {
-            scenario: self.scenario,
-            params: self.names.clone(),
-            points: runs.len(),
-            failures: crate::gsa::Failures::count(runs),
-            in_subset: (0..d)
-                .map(|j| ok.iter().filter(|a| a.subset.contains(&j)).count())
-                .collect(),
-            numerical_rank: ok.iter().map(|a| a.numerical_rank).collect(),
-            ranks: (0..d)
-                .map(|j| ok.iter().filter_map(|a| a.rank.get(j).copied()).collect())
-                .collect(),
-        }
-    }
-}
-
-/// [`RepeatedLocal`] at `points` Latin-hypercube points of `[a, b] × nominal` of `wrt`, seeded.
-///
-/// ```
-/// use neolung::models::lung::gsa::repeated_local;
-/// use neolung::models::lung::scenario::Scenario;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::models::lung::SensParam;
-/// let wrt = SensParam::parse_list("Amus").unwrap();
-/// let r = repeated_local(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default(), 2, 3).unwrap();
-/// assert_eq!(r.in_subset, vec![2]); // one parameter is always its own subset
-/// ```
-pub fn repeated_local(
-    scenario: Scenario,
-    wrt: &[SensParam],
-    range: (f64, f64),
+/// `cfg`'s output grid up to the end of the analysis window or of breath 4, whichever is later,
+/// and breath 4.
+fn breath_times(
+    model: &LungModel,
     cfg: &SimConfig,
-    points: usize,
-    seed: u64,
-) -> Result<RepeatedLocal, SetupError> {
-    use rayon::prelude::*;
-    let la = LocalAnalysis::new(scenario, wrt, range, cfg)?;
-    let runs: Vec<_> = (la.design(points, seed).par_iter())
-        .map(|u| la.point(u))
-        .collect();
-    Ok(la.collect(&runs))
+) -> Result<(Vec<f64>, (f64, f64)), SimulationError> {
+    let period = model.breath_period();
+    let breath = (3.0 * period, 4.0 * period);
+    let end = breath.1.max(ANALYSIS_WINDOW.1);
+    Ok((cfg.grid_until(end)?, breath))
+}
+
+/// The quantities of `model` (observing V_A) in its parameters at `idx`, on `times`.
+fn quantities_on(
+    model: LungModel,
+    idx: Vec<usize>,
+    times: Vec<f64>,
+    breath: (f64, f64),
+    solver: &crate::ode::Options,
+) -> Result<LungQuantities, ScreeningError> {
+    let model = model.with_volume();
+    let nominal = solve(&model, &model.parameter_values(), &times, solver)
+        .map_err(ScreeningError::Nominal)?;
+    let functional = BreathQuantities::new(breath, ANALYSIS_WINDOW, &times, &nominal.observables);
+    Ok(ModelQuantities::new(
+        model,
+        idx,
+        times,
+        functional,
+        solver.clone(),
+    )?)
+}
+
+/// The lung's screening quantities ([`Catalogued::screening`](crate::models::catalogue::Catalogued::screening))
+/// of `model` in `varied` (names of the 20 analysed or `Pel0`), on the default output grid.
+pub(super) fn screening(
+    model: &LungModel,
+    varied: &[&str],
+    solver: &crate::ode::Options,
+) -> Result<LungQuantities, ScreeningError> {
+    let idx = (varied.iter())
+        .map(|n| SensParam::parse(n).map(|p| p.index()))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| ModelError::Domain(e.to_string()))?;
+    let cfg = SimConfig::default();
+    let (times, breath) =
+        breath_times(model, &cfg).map_err(|e| ModelError::Domain(e.to_string()))?;
+    quantities_on(model.clone(), idx, times, breath, solver)
 }

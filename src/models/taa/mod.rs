@@ -558,6 +558,16 @@ impl Taa {
 mod tests;
 
 impl crate::models::catalogue::Catalogued<N_STATES> for Taa {
+    type Screening = crate::models::catalogue::Screen<Self, N_STATES>;
+
+    fn screening(
+        &self,
+        varied: &[&str],
+        opts: &crate::ode::Options,
+    ) -> Result<Self::Screening, crate::models::catalogue::ScreeningError> {
+        crate::models::catalogue::Screen::on_screened_breath(self, varied, opts)
+    }
+
     const NAME: &'static str = "taa";
     const STATE_NAMES: [&'static str; N_STATES] = STATE_NAMES;
     const SERIES: &'static [&'static str] = &[
