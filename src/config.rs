@@ -4,6 +4,7 @@
 //! given on the command line win over the file.
 //!
 //! ```toml
+//! model = "lung"                # the default; or "foster" or "taa", whose tables then apply
 //! scenario = "low-grunt"
 //! initial_pel = "published"     # or "frc", or a value in cmH2O
 //!
@@ -60,6 +61,8 @@ use std::path::Path;
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
+    /// The model whose table the file's names are of: `lung` (the default), `foster` or `taa`.
+    pub model: Option<String>,
     /// Scenario name, a comma-separated list or `all` (for `study`).
     pub scenario: Option<String>,
     /// `published`, `frc` or a value in cmH2O.
@@ -307,12 +310,67 @@ impl Config {
         }
     }
 
+    /// The model the file is for: its `model`, or the seed lung.
+    ///
+    /// ```
+    /// use neolung::config::Config;
+    /// assert_eq!(Config::parse("p.toml", "").unwrap().model(), "lung");
+    /// let c = Config::parse("p.toml", "model = \"taa\"\n[params]\nmrc = 0.5\n").unwrap();
+    /// assert_eq!(c.model(), "taa");
+    /// ```
+    pub fn model(&self) -> &str {
+        self.model.as_deref().map_or("lung", str::trim)
+    }
+
     fn check(&self) -> Result<(), ConfigError> {
+        if self.model() != "lung" {
+            return self.check_catalogued();
+        }
         if let Some(s) = &self.scenario {
             Scenario::parse_list(s).map_err(|e| self.error("scenario", e.to_string()))?;
         }
         self.overrides()?;
         self.initial()?;
+        self.check_common()?;
+        if self.fit.is_some() {
+            self.fitted()?;
+        }
+        Ok(())
+    }
+
+    /// The checks of a file for a model other than the lung: its names in that model's table.
+    fn check_catalogued(&self) -> Result<(), ConfigError> {
+        use crate::models::catalogue::Catalogued;
+        let model = self.model();
+        let table = crate::for_model!(model, M, N => <M as Catalogued<N>>::table(),
+            other => return Err(self.error("model", format!("unknown model '{other}': lung, foster or taa"))));
+        if let Some(s) = &self.scenario {
+            table
+                .scenario_list(s)
+                .map_err(|e| self.error("scenario", e.to_string()))?;
+        }
+        let mut probe = table.nominal();
+        for (name, &v) in &self.params {
+            (table.set(&mut probe, name, v)).map_err(|e| self.error(name, e.to_string()))?;
+        }
+        if let Some(InitialPelValue::Keyword(k)) = &self.initial_pel
+            && k.trim() != "frc"
+        {
+            let why = format!(
+                "'{k}': model {model} starts at its static balance (`frc`, the default) or at a \
+                 value in cmH2O"
+            );
+            return Err(self.error("initial_pel", why));
+        }
+        let fitted = self.fit.as_ref().and_then(|f| f.params.as_ref());
+        for name in fitted.into_iter().flatten() {
+            (self.named(name)).map_err(|e| self.error_at("params", name, e.message))?;
+        }
+        self.check_common()
+    }
+
+    /// The checks that name no parameter of a model's table.
+    fn check_common(&self) -> Result<(), ConfigError> {
         self.solver_options(Options::default())?;
         if let Some(t) = &self.time {
             for (key, v) in [("t_end", t.t_end), ("dt_out", t.dt_out)] {
@@ -331,13 +389,12 @@ impl Config {
             }
         }
         if let Some(f) = &self.fit {
-            self.fitted()?;
             for (name, _) in f
                 .start
                 .iter()
                 .chain(f.bounds.iter().map(|(n, b)| (n, &b[0])))
             {
-                self.analysed(name)?;
+                self.named(name)?;
             }
             for (name, [lo, hi]) in &f.bounds {
                 if !(lo.is_finite() && hi.is_finite() && 0.0 < *lo && lo < hi) {
@@ -359,8 +416,13 @@ impl Config {
         Ok(())
     }
 
-    fn analysed(&self, name: &str) -> Result<ParamId, ConfigError> {
-        ParamId::fittable(name).map_err(|e| self.error(name, e.to_string()))
+    /// A `[fit]` start or bound's name: a fittable parameter of the lung, or a parameter of the
+    /// table of the file's model.
+    fn named(&self, name: &str) -> Result<(), ConfigError> {
+        use crate::models::catalogue::Catalogued;
+        let known = crate::for_model!(self.model(), M, N => <M as Catalogued<N>>::fittable(name).map(|_| ()),
+            other => Err(crate::model::ModelError::Domain(format!("unknown model '{other}'"))));
+        known.map_err(|e| self.error(name, e.to_string()))
     }
 
     /// The `[params]` overrides, each name checked against the parameter table and each value

@@ -5,14 +5,14 @@
 use crate::errors;
 use crate::interrupt::interruptible;
 use neolung::gsa::{Plan, dgsm, morris, sobol};
-use neolung::ident::combine;
 use neolung::ident::design::Criterion;
+use neolung::ident::subsets;
 use neolung::models::analysis;
 use neolung::models::bounds;
 use neolung::models::catalogue::Catalogued;
 use neolung::models::design::AnyCandidates;
 use neolung::models::lung::SensParam;
-use neolung::models::lung::identify::{self as pipeline, ScenarioResult};
+use neolung::models::lung::identify as pipeline;
 use neolung::models::lung::params::MU_INC;
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::SimConfig;
@@ -34,11 +34,13 @@ pub fn scenarios() -> PyResult<String> {
     text(&json::scenarios())
 }
 
-/// `neolung identify --json` over `scenarios` (`all` or a comma-separated list).
+/// `neolung identify --model M --json` over `scenarios` (`all` or a comma-separated list).
 #[pyfunction]
-#[pyo3(signature = (scenarios = "all", method = "ad", subsets = None, correlation_threshold = 0.95, rtol = None, atol = None))]
+#[pyo3(signature = (model = "lung", scenarios = "all", method = "ad", subsets = None, correlation_threshold = 0.95, rtol = None, atol = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn identify(
     py: Python<'_>,
+    model: &str,
     scenarios: &str,
     method: &str,
     subsets: Option<&str>,
@@ -46,7 +48,6 @@ pub fn identify(
     rtol: Option<f64>,
     atol: Option<f64>,
 ) -> PyResult<String> {
-    let list = Scenario::parse_list(scenarios).map_err(errors::value)?;
     let method = crate::model::method(method, None)?;
     let methods = SubsetMethods::parse(subsets.unwrap_or(""))
         .map_err(|e| errors::value(format!("subsets {e}")))?;
@@ -55,31 +56,55 @@ pub fn identify(
             "correlation_threshold {correlation_threshold} must lie in (0, 1)"
         )));
     }
-    let cfg = SimConfig {
-        solver: crate::model::tolerances(rtol, atol)?,
-        ..SimConfig::default()
+    let opts = crate::model::tolerances(rtol, atol)?;
+    let setting = Identification {
+        scenarios,
+        method: &method,
+        methods,
+        threshold: correlation_threshold,
+        opts: &opts,
     };
-    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
-    let run = || -> Result<Value, pyo3::PyErr> {
-        let results: Vec<ScenarioResult> = (list.iter())
-            .map(|&s| pipeline::scenario(s, &s.params(), &wrt, &cfg, method))
-            .collect::<Result<_, _>>()
-            .map_err(errors::pipeline)?;
-        let analyses: Vec<_> = results.iter().map(|r| r.analysis.clone()).collect();
-        let combined = combine(&analyses);
-        let subsets = match methods.any() {
-            true => (results.iter())
-                .map(|r| pipeline::subsets(r, correlation_threshold, pipeline::SUBSPACE_EXHAUSTIVE))
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(errors::pipeline)?,
+    let v = neolung::for_model!(model, M, N => identify_of::<M, N>(py, &setting)?,
+        other => return Err(errors::value(format!("unknown model '{other}': lung, foster or taa"))));
+    text(&v)
+}
+
+/// What `identify` was asked.
+struct Identification<'a> {
+    scenarios: &'a str,
+    method: &'a neolung::sens::Method,
+    methods: SubsetMethods,
+    threshold: f64,
+    opts: &'a Options,
+}
+
+fn identify_of<M: Catalogued<N>, const N: usize>(
+    py: Python<'_>,
+    a: &Identification<'_>,
+) -> PyResult<Value> {
+    let list = M::table()
+        .scenario_list(a.scenarios)
+        .map_err(errors::value)?;
+    let run = || -> Result<Value, String> {
+        let r = analysis::identify::<M, N>(&list, a.method, a.opts, &|| {})
+            .map_err(|e| e.to_string())?;
+        let subsets = match a.methods.any() {
+            true => (r.scenarios.iter())
+                .map(|(s, x)| {
+                    subsets::all(
+                        &x.matrix,
+                        &x.analysis,
+                        a.threshold,
+                        subsets::SUBSPACE_EXHAUSTIVE,
+                    )
+                    .map_err(|e| format!("{}: {e}", s.name))
+                })
+                .collect::<Result<Vec<_>, _>>()?,
             false => Vec::new(),
         };
-        Ok(json::identify(
-            method, &results, &combined, &subsets, methods,
-        ))
+        Ok(json::identify(M::NAME, a.method, &r, &subsets, a.methods))
     };
-    let v = py.detach(run)?;
-    text(&v)
+    py.detach(run).map_err(errors::value)
 }
 
 /// The methods of `gsa`: `morris`, `sobol`, `dgsm`, `local`, a list, or `all`; and whether

@@ -584,29 +584,3 @@ fn scenarios_of<M: Catalogued<N>, const N: usize>() -> PyResult<String> {
 pub fn model_scenarios(model: &str) -> PyResult<String> {
     with_type!(model.trim(), scenarios_of())
 }
-
-fn identify_of<M: Catalogued<N>, const N: usize>(
-    py: Python<'_>,
-    method: &Method,
-    opts: &Options,
-) -> PyResult<String> {
-    let r = py
-        .detach(|| analysis::identify::<M, N>(method, opts, &|| {}))
-        .map_err(|e| errors::value(e.to_string()))?;
-    text(&model_json::identify(M::NAME, method, &r))
-}
-
-/// `neolung identify --model M --json`.
-#[pyfunction]
-#[pyo3(signature = (model, method = "ad", rtol = None, atol = None))]
-pub fn model_identify(
-    py: Python<'_>,
-    model: &str,
-    method: &str,
-    rtol: Option<f64>,
-    atol: Option<f64>,
-) -> PyResult<String> {
-    let method = self::method(method, None)?;
-    let opts = tolerances(rtol, atol)?;
-    with_type!(model.trim(), identify_of(py, &method, &opts))
-}

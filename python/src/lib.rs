@@ -26,7 +26,6 @@ fn _neolung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<catalog::CatalogFit>()?;
     m.add_class::<catalog::CatalogBreathFit>()?;
     m.add_function(wrap_pyfunction!(catalog::model_scenarios, m)?)?;
-    m.add_function(wrap_pyfunction!(catalog::model_identify, m)?)?;
     m.add_class::<fitting::Fit>()?;
     m.add_class::<fitting::ProblemFit>()?;
     m.add_function(wrap_pyfunction!(analysis::scenarios, m)?)?;

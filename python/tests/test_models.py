@@ -52,10 +52,12 @@ def test_breaths_equal_the_cli(cli):
 def test_identify_and_scenarios_equal_the_cli(cli):
     py = neolung.identify(model="foster")
     sh = run_json(cli, "identify", "--model", "foster")
-    assert py["combined"]["estimated"] == sh["combined"]["estimated"]
+    assert py["mu_est"] == sh["mu_est"] and py["model"] == "foster"
     for a, b in zip(py["scenarios"], sh["scenarios"]):
         assert a["subset"] == b["subset"]
-        np.testing.assert_allclose(a["composite"], b["composite"], rtol=1e-12)
+        names = sorted(a["composite"])
+        np.testing.assert_allclose([a["composite"][n] for n in names],
+                                   [b["composite"][n] for n in names], rtol=1e-12)
     assert neolung.scenarios("taa") == run_json(cli, "scenarios", "--model", "taa")
 
 
@@ -220,3 +222,15 @@ def test_other_models_breathe_and_are_fitted_breath_by_breath_as_the_cli(cli, tm
     assert sim.y.shape == (401, 2) and sim.y[:, 0].max() > 0  # V̇ and P_pl
     with pytest.raises(ValueError, match="no default parameters"):
         m.fit(rec, breathing="detect")
+
+
+def test_identify_of_any_model_takes_scenarios_and_subsets(cli):
+    py = neolung.identify(["baseline", "preterm"], subsets="all", model="taa")
+    sh = run_json(cli, "identify", "--model", "taa", "--scenario", "baseline,preterm",
+                  "--subset", "all")
+    assert [s["scenario"] for s in py["scenarios"]] == ["baseline", "preterm"]
+    assert py["subsets"] == sh["subsets"] and py["mu_est"] == sh["mu_est"]
+    for s in py["subsets"]:
+        assert s["correlation"]["max_correlation"] <= 0.95
+    with pytest.raises(ValueError, match="unknown"):
+        neolung.identify(model="horse")

@@ -7,9 +7,11 @@ use clap::ArgMatches;
 use clap::parser::ValueSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::config::Config;
+use neolung::models::catalogue::{Catalogued, InitialPelValue};
 use neolung::models::lung::params::ParamSet;
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
+use neolung::models::table::ScenarioDef;
 use neolung::ode::Options;
 use serde_json::Value;
 use std::io::IsTerminal;
@@ -89,8 +91,31 @@ pub(super) struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    /// Reads `--config`, noting on stderr the sections `command` does not use.
+    /// Reads `--config` of the seed lung, noting on stderr the sections `command` does not use;
+    /// a file for another model is refused (the commands that take one use [`any`](Self::any)).
     pub(super) fn new(
+        given: Option<&'a ArgMatches>,
+        arg: &ConfigArg,
+        command: &str,
+        uses: &[&str],
+    ) -> Result<Self> {
+        let ctx = Self::any(given, arg, command, uses)?;
+        if let Some(c) = &ctx.cfg
+            && c.model() != "lung"
+        {
+            bail!(
+                "{}: a configuration of model {}; `neolung {command}` reads the lung's only \
+                 (give {}'s values with --set)",
+                c.file,
+                c.model(),
+                c.model()
+            );
+        }
+        Ok(ctx)
+    }
+
+    /// Reads `--config` of any model, noting on stderr the sections `command` does not use.
+    pub(super) fn any(
         given: Option<&'a ArgMatches>,
         arg: &ConfigArg,
         command: &str,
@@ -112,6 +137,44 @@ impl<'a> Ctx<'a> {
             None => None,
         };
         Ok(Ctx { given, cfg })
+    }
+
+    /// The model to run: `--model` if typed (it must agree with the file's), else the file's,
+    /// else `cli` (the default, the lung).
+    pub(super) fn model(&self, cli: &str) -> Result<String> {
+        let cli = cli.trim().to_ascii_lowercase();
+        match &self.cfg {
+            Some(c) if self.typed("model") && c.model() != cli => bail!(
+                "--model {cli}, but {} is a configuration of model {}",
+                c.file,
+                c.model()
+            ),
+            Some(c) => Ok(c.model().to_string()),
+            None => Ok(cli),
+        }
+    }
+
+    /// A scenario's values in model `M`'s table: the file's `[params]`, then the `--set`
+    /// assignments (none twice).
+    pub(super) fn values<M: Catalogued<N>, const N: usize>(
+        &self,
+        s: &ScenarioDef,
+        assignments: &[String],
+    ) -> Result<Vec<f64>> {
+        scenario_values::<M, N>(s, self.cfg.as_ref(), assignments)
+    }
+
+    /// `--initial-pel` if typed (`published`, `frc` or a value in cmH2O), else the file's,
+    /// else `None` (the model's own start).
+    pub(super) fn initial_value(&self, cli: &str) -> Result<Option<InitialPelValue>> {
+        if !self.typed("initial_pel") {
+            return Ok(self.cfg.as_ref().and_then(|c| c.initial_pel.clone()));
+        }
+        let text = cli.trim();
+        Ok(Some(match text.parse::<f64>() {
+            Ok(v) => InitialPelValue::Value(v),
+            Err(_) => InitialPelValue::Keyword(text.to_string()),
+        }))
     }
 
     /// Whether option `id` was typed on the command line (not defaulted).
@@ -174,6 +237,35 @@ impl<'a> Ctx<'a> {
         apply_assignments(&mut p, assignments)?;
         Ok(p)
     }
+}
+
+/// A scenario's values in model `M`'s table: `cfg`'s `[params]`, then the `--set`
+/// assignments (none twice).
+pub(super) fn scenario_values<M: Catalogued<N>, const N: usize>(
+    s: &ScenarioDef,
+    cfg: Option<&Config>,
+    assignments: &[String],
+) -> Result<Vec<f64>> {
+    let table = M::table();
+    let mut values = table.scenario_values(s.name)?;
+    if let Some(c) = cfg {
+        for (name, &v) in &c.params {
+            (table.set(&mut values, name, v))
+                .map_err(|e| c.error(name, format!("for scenario {}: {e}", s.name)))?;
+        }
+    }
+    let mut seen = Vec::new();
+    for a in assignments {
+        let i = table
+            .assign(&mut values, a)
+            .with_context(|| format!("in --set {a}"))?;
+        if seen.contains(&i) {
+            let name = a.split_once('=').map_or(a.as_str(), |(n, _)| n.trim());
+            bail!("parameter {name} is set twice with --set");
+        }
+        seen.push(i);
+    }
+    Ok(values)
 }
 
 pub(super) fn apply_assignments(p: &mut ParamSet, assignments: &[String]) -> Result<()> {

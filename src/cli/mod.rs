@@ -144,14 +144,8 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
             Some(m) => models::run_simulate(m, &a, given),
             None => simulate::cmd_simulate(a, given),
         },
-        Command::Sensitivity(a) => match models::named(&a.model)? {
-            Some(m) => models::run_sensitivity(m, &a, given),
-            None => sens::cmd_sensitivity(a, given),
-        },
-        Command::Identify(a) => match models::named(&a.model)? {
-            Some(m) => models::run_identify(m, &a, given),
-            None => sens::cmd_identify(a, given),
-        },
+        Command::Sensitivity(a) => sens::cmd_sensitivity(a, given),
+        Command::Identify(a) => sens::cmd_identify(a, given),
         Command::Fit(a) => fit_any(a, given, false),
         Command::Profile(a) => fit_any(a, given, true),
         Command::Study(a) => fit::cmd_study(a, given),

@@ -4,10 +4,9 @@
 // own dimensions.
 #![allow(clippy::indexing_slicing)]
 
-use super::common::{on_off, progress, tolerance_options};
+use super::common::{progress, tolerance_options};
 use super::files::refuse_existing;
 use super::fit::FitArgs;
-use super::sens::{IdentifyArgs, SensitivityArgs, parse_method};
 use super::simulate::SimulateArgs;
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
@@ -15,7 +14,6 @@ use clap::parser::ValueSource;
 use neolung::data::Recording;
 use neolung::fit::profile::ProfileOptions;
 use neolung::fsutil::write_atomic;
-use neolung::ident::Analysis;
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::breathed::Breathable;
@@ -26,7 +24,6 @@ use neolung::models::taa::Taa;
 use neolung::models::table::{Role, ScenarioDef};
 use neolung::ode::Options;
 use neolung::report::model_json;
-use neolung::sens::Sensitivities;
 use serde_json::Value;
 use std::fmt::Write as _;
 
@@ -106,18 +103,7 @@ fn instance<M: Catalogued<N>, const N: usize>(
     assignments: &[String],
     initial_pel: Option<f64>,
 ) -> Result<M> {
-    let table = M::table();
-    let mut values = table.scenario_values(s.name)?;
-    let mut seen = Vec::new();
-    for a in assignments {
-        let i = table
-            .assign(&mut values, a)
-            .with_context(|| format!("in --set {a}"))?;
-        if seen.contains(&i) {
-            bail!("parameter {} is set twice with --set", table.names()[i]);
-        }
-        seen.push(i);
-    }
+    let values = super::common::scenario_values::<M, N>(s, None, assignments)?;
     (M::at(values).and_then(|m| m.with_initial_pel(initial_pel)))
         .with_context(|| format!("scenario {}", s.name))
 }
@@ -177,26 +163,6 @@ pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches
         bail!("--noise {} must lie in [0, 1)", a.noise);
     }
     cmd_simulate(m, a, &tolerance_options(&a.tol)?, pel)
-}
-
-/// `sensitivity --model foster|taa`.
-pub(super) fn run_sensitivity(
-    m: Named,
-    a: &SensitivityArgs,
-    given: Option<&ArgMatches>,
-) -> Result<()> {
-    lung_only(given, &["volume", "config"], &a.model)?;
-    let mut o = tolerance_options(&a.tol)?;
-    o.sens_error_control = on_off(&a.sens_error_control, "--sens-error-control")?;
-    let pel = initial_pel(given, &a.initial_pel, &a.model)?;
-    cmd_sensitivity(m, a, &o, pel)
-}
-
-/// `identify --model foster|taa`.
-pub(super) fn run_identify(m: Named, a: &IdentifyArgs, given: Option<&ArgMatches>) -> Result<()> {
-    let lung = ["subset", "correlation_threshold", "config"];
-    lung_only(given, &lung, &a.model)?;
-    cmd_identify(m, a, &tolerance_options(&a.tol)?)
 }
 
 /// `fit` and `profile --model foster|taa`.
@@ -366,147 +332,6 @@ fn simulation_table<const N: usize>(model: &str, s: &ScenarioDef, sim: &Simulati
         let _ = writeln!(out, "  {:>6} {}", i + 1, cells.join(" "));
     }
     out
-}
-
-// ---- sensitivity and identify ----
-
-fn names(params: &[String], positions: &[usize]) -> Vec<String> {
-    positions
-        .iter()
-        .filter_map(|&j| params.get(j).cloned())
-        .collect()
-}
-
-fn ranking_table(params: &[String], a: &Analysis) -> String {
-    let mut order: Vec<usize> = (0..params.len()).collect();
-    order.sort_by_key(|&j| a.rank.get(j).copied().unwrap_or(usize::MAX));
-    let mut s = String::new();
-    for j in order {
-        let _ = writeln!(
-            s,
-            "  {:>3}  {:<7} {:>12.5e}",
-            a.rank.get(j).copied().unwrap_or(0),
-            params.get(j).map_or("?", String::as_str),
-            a.composite.get(j).copied().unwrap_or(f64::NAN)
-        );
-    }
-    let _ = writeln!(
-        s,
-        "  numerical rank {} of {}; identifiable subset (SVD/QR): {}",
-        a.numerical_rank,
-        params.len(),
-        names(params, &a.subset).join(" ")
-    );
-    s
-}
-
-pub(super) fn cmd_sensitivity(
-    m: Named,
-    a: &SensitivityArgs,
-    opts: &Options,
-    pel: Option<f64>,
-) -> Result<()> {
-    with_model!(m, sensitivity_with(a, opts, pel))
-}
-
-fn sensitivity_with<M: Catalogued<N>, const N: usize>(
-    a: &SensitivityArgs,
-    opts: &Options,
-    pel: Option<f64>,
-) -> Result<()> {
-    let s = one_scenario::<M, N>(a.scenario.as_deref())?;
-    let model: M = instance(s, &a.set, pel)?;
-    let wrt = M::table().parse_list(&a.params)?;
-    let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
-    let r = analysis::analyse(&model, &wrt, &method, opts)?;
-    if let Some(dir) = &a.out {
-        // As the lung's: DIR/<scenario>/sensitivity.csv.
-        let d = dir.join(s.name);
-        let path = d.join("sensitivity.csv");
-        super::files::refuse_existing([path.as_path()], a.force)?;
-        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
-        write_atomic(&path, matrix_csv(&r.sens, model.window())?.as_bytes())
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    if a.json {
-        let v = model_json::sensitivity(&model, s, &method, &r);
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        let (w0, w1) = model.window();
-        println!(
-            "{} {} — composite sensitivities of Ŝ ({}, outputs {}, t in [{w0:.2}, {w1:.2}) s):",
-            M::NAME,
-            s.name,
-            method.name(),
-            r.sens.outputs.join(", ")
-        );
-        print!("{}", ranking_table(&r.sens.params, &r.analysis));
-    }
-    Ok(())
-}
-
-/// Ŝ as CSV: `t,output,<param>...`, one block of rows per output.
-fn matrix_csv(sens: &Sensitivities, window: (f64, f64)) -> Result<String> {
-    let matrix = sens.scaled_matrix(window)?;
-    let t: Vec<f64> = sens.window(window).iter().map(|&i| sens.t[i]).collect();
-    Ok(super::output::sensitivity_csv(
-        &t,
-        analysis::ANALYSIS_STEP,
-        &sens.outputs,
-        &sens.params,
-        &matrix,
-    ))
-}
-
-pub(super) fn cmd_identify(m: Named, a: &IdentifyArgs, opts: &Options) -> Result<()> {
-    with_model!(m, identify_with(a, opts))
-}
-
-fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, opts: &Options) -> Result<()> {
-    let method = parse_method(&a.method, None, "log")?;
-    let pb = progress(M::table().scenarios().len() as u64, "scenarios");
-    let r = analysis::identify::<M, N>(&method, opts, &|| pb.inc(1))?;
-    pb.finish_and_clear();
-    let (params, c) = (&r.params, &r.combined);
-    let per = &r.scenarios;
-    if a.json {
-        let v = model_json::identify(M::NAME, &method, &r);
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
-    println!(
-        "{} — ranking and SVD/QR subsets of Ŝ ({}, all {} analysed parameters), per scenario:",
-        M::NAME,
-        method.name(),
-        params.len()
-    );
-    for (s, a) in per {
-        println!(
-            "  {:<32} rank {:>2}: {}",
-            s.name,
-            a.numerical_rank,
-            names(params, &a.subset).join(" ")
-        );
-    }
-    println!(
-        "\nAverage composite sensitivity (times chosen of {}):",
-        per.len()
-    );
-    for &j in &c.order {
-        println!(
-            "  {:<7} {:>12.5e}  {:>2}",
-            params[j], c.average_composite[j], c.chosen_count[j]
-        );
-    }
-    println!(
-        "sensitive (before the largest gap): {}",
-        names(params, &c.sensitive).join(" ")
-    );
-    println!(
-        "identifiable (sensitive and chosen in all or all but one scenario): {}",
-        names(params, &c.estimated).join(" ")
-    );
-    Ok(())
 }
 
 // ---- fit ----

@@ -1,22 +1,21 @@
-//! `neolung sensitivity` and `neolung identify`.
+//! `neolung sensitivity` and `neolung identify`, one pipeline for every model.
 // Printing indexes per-parameter vectors of one analysis by the parameter positions of that
 // same analysis; no index comes from user input.
 #![allow(clippy::indexing_slicing)]
 
-use super::common::{ConfigArg, Ctx, Tolerances, stats_json};
+use super::common::{ConfigArg, Ctx, Tolerances, on_off};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
-use neolung::models::lung::identify::{self as pipeline, ScenarioResult};
-use neolung::models::lung::params::MU_INC;
-use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::SimConfig;
-use neolung::models::lung::{ANALYSIS_WINDOW, SensParam};
-use neolung::report::json::{SubsetMethods, by_name, names};
-use neolung::report::paper;
+use neolung::ident::subsets::{self, SUBSPACE_EXHAUSTIVE, Subsets};
+use neolung::models::analysis::{self, ANALYSIS_STEP, Analysed, Identified};
+use neolung::models::catalogue::Catalogued;
+use neolung::models::table::ScenarioDef;
+use neolung::report::json::{SubsetMethods, names};
 use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
-use serde_json::{Value, json};
+use serde_json::Value;
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -25,16 +24,18 @@ pub(super) struct SensitivityArgs {
     /// CPAP) or `taa` (thoraco-abdominal asynchrony); see `neolung scenarios --model NAME`.
     #[arg(long, default_value = "lung")]
     pub(super) model: String,
-    /// Scenario name or `all`.
+    /// Scenario name, a comma-separated list or `all`.
     #[arg(long)]
     pub(super) scenario: Option<String>,
-    /// Observe the volume relative to FRC too: Ŝ gains its 200 rows (output `volume`).
+    /// Observe every recordable signal, the volume relative to FRC among them: Ŝ gains its
+    /// rows (output `volume`; taa's `Vrc` and `Vab` are observed already).
     #[arg(long)]
     pub(super) volume: bool,
     /// `ad` (exact, dual numbers), `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
     pub(super) method: String,
-    /// `all` (the 20 analysed parameters) or a comma-separated list (may include Pel0).
+    /// `all` (the analysed parameters: the lung's 20 in the paper's order) or a comma-separated
+    /// list (the lung's may include Pel0).
     #[arg(long, default_value = "all")]
     pub(super) params: String,
     /// A fixed finite-difference step (in the step coordinates) instead of the paper's rule.
@@ -55,7 +56,7 @@ pub(super) struct SensitivityArgs {
     /// static balance and default, or a value).
     #[arg(long, default_value = "published")]
     pub(super) initial_pel: String,
-    /// Write DIR/<scenario>/sensitivity.csv (Ŝ, 400 rows).
+    /// Write DIR/<scenario>/sensitivity.csv (Ŝ: a row per output and time of the window).
     #[arg(long)]
     pub(super) out: Option<PathBuf>,
     /// Overwrite existing output files.
@@ -77,6 +78,9 @@ pub(super) struct IdentifyArgs {
     /// `ad` or `fd` (the paper's forward differences) or `central`.
     #[arg(long, default_value = "ad")]
     pub(super) method: String,
+    /// The scenarios: `all` (the default) or a comma-separated list.
+    #[arg(long, default_value = "all")]
+    pub(super) scenario: String,
     /// Subset methods beside the paper's SVD/QR: `correlation`, `subspace`, a list, or `all`.
     #[arg(long)]
     pub(super) subset: Option<String>,
@@ -123,214 +127,283 @@ pub(super) fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -
     })
 }
 
-/// The CSV of Ŝ: `t,output,<param>...`, 200 V̇ rows then 200 P_pl rows (then 200 volume rows
-/// with `--volume`).
-fn matrix_csv(r: &ScenarioResult, dt: f64) -> String {
-    let w = r.sens.window(ANALYSIS_WINDOW);
-    let t: Vec<f64> = w.iter().map(|&i| r.sens.t[i]).collect();
-    let params: Vec<String> = r.sens.params.iter().map(|p| p.to_string()).collect();
-    super::output::sensitivity_csv(&t, dt, &r.sens.outputs, &params, &r.matrix)
+/// Ŝ as CSV: `t,output,<param>...`, a block of rows per output (the lung's 200 V̇ rows, then
+/// 200 P_pl rows, then 200 volume rows with `--volume`).
+fn matrix_csv(r: &Analysed, window: (f64, f64)) -> String {
+    let t: Vec<f64> = r.sens.window(window).iter().map(|&i| r.sens.t[i]).collect();
+    super::output::sensitivity_csv(
+        &t,
+        ANALYSIS_STEP,
+        &r.sens.outputs,
+        &r.sens.params,
+        &r.matrix,
+    )
 }
 
 pub(super) fn cmd_sensitivity(a: SensitivityArgs, given: Option<&ArgMatches>) -> Result<()> {
     let uses = ["scenario", "initial_pel", "[params]", "[solver]"];
-    let ctx = Ctx::new(given, &a.config, "sensitivity", &uses)?;
-    let scenario = ctx.scenario(a.scenario.as_deref())?;
-    let scenarios = Scenario::parse_list(&scenario)?;
+    let ctx = Ctx::any(given, &a.config, "sensitivity", &uses)?;
+    neolung::for_model!(ctx.model(&a.model)?, M, N => sensitivity_with::<M, N>(&a, &ctx),
+        other => bail!("unknown --model '{other}': lung, foster or taa"))
+}
+
+/// One scenario's model as the command line and the configuration file give it.
+fn model_of<M: Catalogued<N>, const N: usize>(
+    ctx: &Ctx<'_>,
+    s: &ScenarioDef,
+    a: &SensitivityArgs,
+) -> Result<M> {
+    let values = ctx.values::<M, N>(s, &a.set)?;
+    let initial = ctx.initial_value(&a.initial_pel)?;
+    let model = M::condition(s.name, values, initial.as_ref())
+        .with_context(|| format!("scenario {}", s.name))?;
+    Ok(if a.volume { model.recording() } else { model })
+}
+
+fn sensitivity_with<M: Catalogued<N>, const N: usize>(
+    a: &SensitivityArgs,
+    ctx: &Ctx<'_>,
+) -> Result<()> {
+    let list = ctx.scenario(a.scenario.as_deref())?;
+    let scenarios = M::table().scenario_list(&list)?;
     let method = parse_method(&a.method, a.fd_step, &a.fd_coordinates)?;
-    let wrt = SensParam::parse_list(&a.params)?;
-    let mut solver = ctx.solver(&a.tol)?;
-    solver.sens_error_control = match a.sens_error_control.trim().to_ascii_lowercase().as_str() {
-        "on" => true,
-        "off" => false,
-        other => bail!("--sens-error-control '{other}' must be 'on' or 'off'"),
-    };
-    let cfg = SimConfig {
-        initial_pel: ctx.initial_pel(&a.initial_pel)?,
-        solver,
-        volume: a.volume,
-        ..SimConfig::default()
-    };
+    let wrt = M::sensitivity_params(&a.params)?;
+    let mut opts = ctx.solver(&a.tol)?;
+    opts.sens_error_control = on_off(&a.sens_error_control, "--sens-error-control")?;
     if let Some(dir) = &a.out {
         let paths: Vec<_> = (scenarios.iter())
-            .map(|s| dir.join(s.name()).join("sensitivity.csv"))
+            .map(|s| dir.join(s.name).join("sensitivity.csv"))
             .collect();
         super::files::refuse_existing(paths.iter().map(|p| p.as_path()), a.force)?;
     }
     let mut out = Vec::new();
     for &s in &scenarios {
-        let params = ctx.params(s, &a.set)?;
-        let r = pipeline::scenario(s, &params, &wrt, &cfg, method)?;
+        let model: M = model_of(ctx, s, a)?;
+        let r = analysis::analyse(&model, &wrt, &method, &opts).context(s.name)?;
         if let Some(dir) = &a.out {
-            let d = dir.join(s.name());
+            let d = dir.join(s.name);
             std::fs::create_dir_all(&d)
                 .with_context(|| format!("cannot create {}", d.display()))?;
             let p = d.join("sensitivity.csv");
-            write_atomic(&p, matrix_csv(&r, cfg.dt_out).as_bytes())
+            write_atomic(&p, matrix_csv(&r, model.window()).as_bytes())
                 .with_context(|| format!("cannot write {}", p.display()))?;
         }
-        out.push(r);
+        out.push((s, model.window(), r));
     }
     if a.json {
-        let v: Vec<Value> = out
-            .iter()
-            .map(|r| {
-                let an = &r.analysis;
-                let mut solver = stats_json(&r.sens.stats);
-                super::common::set(&mut solver, "wall_seconds", json!(r.sens.wall_seconds));
-                json!({
-                    "scenario": r.scenario.name(),
-                    "method": method.name(),
-                    "params": names(&r.sens.params, &(0..r.sens.params.len()).collect::<Vec<_>>()),
-                    "composite": by_name(&r.sens.params, |j| json!(an.composite[j])),
-                    "rank": by_name(&r.sens.params, |j| json!(an.rank[j])),
-                    "singular_values": an.singular_values,
-                    "numerical_rank": an.numerical_rank,
-                    "subset": names(&r.sens.params, &an.subset),
-                    "solver": solver,
-                })
-            })
+        let v: Vec<Value> = (out.iter())
+            .map(|(s, w, r)| neolung::report::json::sensitivity(M::NAME, s.name, &method, r, *w))
             .collect();
-        let v = if scenario.trim().eq_ignore_ascii_case("all") {
-            Value::Array(v)
-        } else {
-            v.into_iter().next().unwrap_or(Value::Null)
+        // One object for one named scenario, an array for `all` or a list.
+        let v = match (v.len(), list.trim().eq_ignore_ascii_case("all")) {
+            (1, false) => v.into_iter().next().unwrap_or(Value::Null),
+            _ => Value::Array(v),
         };
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        for r in &out {
-            let an = &r.analysis;
-            println!(
-                "{} ({}): {} parameters, numerical rank {}, {:.3} s, {} steps",
-                r.scenario.name(),
-                method.name(),
-                r.sens.params.len(),
-                an.numerical_rank,
-                r.sens.wall_seconds,
-                r.sens.stats.steps
-            );
-            println!(
-                "  {:<8} {:>12} {:>5} {:>7}",
-                "param", "composite", "rank", "subset"
-            );
-            let mut order: Vec<usize> = (0..r.sens.params.len()).collect();
-            order.sort_by_key(|&j| an.rank[j]);
-            for j in order {
-                println!(
-                    "  {:<8} {:>12.4e} {:>5} {:>7}",
-                    r.sens.params[j].to_string(),
-                    an.composite[j],
-                    an.rank[j],
-                    if an.subset.contains(&j) { "X" } else { "" }
-                );
-            }
+        for (s, _, r) in &out {
+            print!("{}", ranking_text(s.name, &method, r));
         }
     }
     Ok(())
 }
 
+/// One scenario's ranking: composite sensitivity, rank and membership of the SVD/QR subset.
+fn ranking_text(scenario: &str, method: &Method, r: &Analysed) -> String {
+    let (an, params) = (&r.analysis, &r.sens.params);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{scenario} ({}): {} parameters, numerical rank {}, {:.3} s, {} steps",
+        method.name(),
+        params.len(),
+        an.numerical_rank,
+        r.sens.wall_seconds,
+        r.sens.stats.steps
+    );
+    let w = params.iter().map(String::len).max().unwrap_or(0).max(8);
+    let _ = writeln!(
+        s,
+        "  {:<w$} {:>12} {:>5} {:>7}",
+        "param", "composite", "rank", "subset"
+    );
+    let mut order: Vec<usize> = (0..params.len()).collect();
+    order.sort_by_key(|&j| an.rank[j]);
+    for j in order {
+        let chosen = if an.subset.contains(&j) { "X" } else { "" };
+        let _ = writeln!(
+            s,
+            "  {:<w$} {:>12.4e} {:>5} {:>7}",
+            params[j], an.composite[j], an.rank[j], chosen
+        );
+    }
+    s
+}
+
 pub(super) fn cmd_identify(a: IdentifyArgs, given: Option<&ArgMatches>) -> Result<()> {
-    // The paper's six scenarios at their table values: only the tolerances of a file apply.
-    let ctx = Ctx::new(given, &a.config, "identify", &["[solver]"])?;
+    // The scenarios at their table values: only the model and the tolerances of a file apply.
+    let ctx = Ctx::any(given, &a.config, "identify", &["[solver]"])?;
+    neolung::for_model!(ctx.model(&a.model)?, M, N => identify_with::<M, N>(&a, &ctx),
+        other => bail!("unknown --model '{other}': lung, foster or taa"))
+}
+
+fn identify_with<M: Catalogued<N>, const N: usize>(a: &IdentifyArgs, ctx: &Ctx<'_>) -> Result<()> {
     let method = parse_method(&a.method, None, "log")?;
-    let cfg = SimConfig {
-        solver: ctx.solver(&a.tol)?,
-        ..SimConfig::default()
-    };
+    let opts = ctx.solver(&a.tol)?;
     let methods = SubsetMethods::parse(a.subset.as_deref().unwrap_or(""))
         .map_err(|e| anyhow::anyhow!("--subset {e}"))?;
-    let SubsetMethods {
-        correlation,
-        subspace,
-    } = methods;
-    let (results, c) = pipeline::all_scenarios(&cfg, method)?;
-    let params: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
-    let mu_est = names(&params, &c.estimated);
-    let subsets = if correlation || subspace {
-        use rayon::prelude::*;
-        results
-            .par_iter()
-            .map(|r| pipeline::subsets(r, a.correlation_threshold, pipeline::SUBSPACE_EXHAUSTIVE))
-            .collect::<Result<Vec<_>, _>>()?
-    } else {
-        Vec::new()
+    let scenarios = M::table().scenario_list(&a.scenario)?;
+    let pb = super::common::progress(scenarios.len() as u64, "scenarios");
+    let r = analysis::identify::<M, N>(&scenarios, &method, &opts, &|| pb.inc(1))?;
+    pb.finish_and_clear();
+    let subsets = match methods.any() {
+        true => every_subset(&r, a.correlation_threshold)?,
+        false => Vec::new(),
     };
     if a.json {
-        let v = neolung::report::json::identify(method, &results, &c, &subsets, methods);
+        let v = neolung::report::json::identify(M::NAME, &method, &r, &subsets, methods);
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    println!(
-        "Table sens_rank ({}; neolung/paper per scenario)",
-        method.name()
-    );
-    print!("{:<8}", "param");
-    for s in Scenario::ALL {
-        print!(" {:>11}", s.name());
+    // The seed lung's ranks beside the paper's (its Table sens_rank and subsets).
+    let paper = M::NAME == "lung";
+    print!("{}", ranks_table(M::NAME, &method, &r, paper));
+    print!("{}", summary_text(&r, &subsets, methods));
+    if paper {
+        let published = neolung::models::lung::params::MU_EST.map(|p| p.name());
+        println!("mu_est (paper):          {}", published.join(" "));
     }
-    println!(" {:>11} {:>8}", "avg rank", "chosen");
-    for (j, p) in MU_INC.iter().enumerate() {
-        print!("{:<8}", p.name());
-        for (col, r) in results.iter().enumerate() {
-            let pr = paper::sens_rank(*p, col).map_or("-".into(), |v| v.to_string());
-            let mark = if r.analysis.subset.contains(&j) {
-                "*"
-            } else {
-                " "
-            };
-            print!(" {:>10}{mark}", format!("{}/{pr}", r.analysis.rank[j]));
-        }
-        let pa = paper::average_rank(*p).map_or("-".into(), |v| format!("{v:.1}"));
-        let pc = (0..6)
-            .filter(|&col| paper::chosen(*p, col) == Some(true))
-            .count();
-        println!(
-            " {:>11} {:>8}",
-            format!("{:.1}/{pa}", c.average_rank[j]),
-            format!("{}/{pc}", c.chosen_count[j])
-        );
+    Ok(())
+}
+
+/// The correlation and subspace subsets of every scenario, in parallel.
+fn every_subset(r: &Identified, threshold: f64) -> Result<Vec<Subsets>> {
+    use rayon::prelude::*;
+    (r.scenarios.par_iter())
+        .map(|(s, a)| {
+            subsets::all(&a.matrix, &a.analysis, threshold, SUBSPACE_EXHAUSTIVE).context(s.name)
+        })
+        .collect()
+}
+
+/// The numerical ranks, the average composite sensitivities with their gaps, each scenario's
+/// subsets by the methods asked for, and μ_est.
+fn summary_text(r: &Identified, subsets: &[Subsets], methods: SubsetMethods) -> String {
+    let (params, c) = (&r.params, &r.combined);
+    let mut out = String::from("numerical rank:");
+    for (s, a) in &r.scenarios {
+        let _ = write!(out, " {}={}", s.name, a.analysis.numerical_rank);
     }
-    println!("(* = chosen by subset selection in that scenario)");
-    print!("numerical rank:");
-    for r in &results {
-        print!(" {}={}", r.scenario.name(), r.analysis.numerical_rank);
-    }
-    println!();
-    print!("average composite sensitivity, decreasing:");
+    out.push_str("\naverage composite sensitivity, decreasing:");
     for (pos, &j) in c.order.iter().enumerate() {
         if c.gaps.contains(&pos) {
-            print!(" |");
+            out.push_str(" |");
         }
-        print!(" {} {:.3}", params[j], c.average_composite[j]);
+        let _ = write!(out, " {} {:.3}", params[j], c.average_composite[j]);
     }
-    println!();
-    for (s, r) in subsets.iter().zip(&results) {
-        println!("{}:", r.scenario.name());
-        println!("  svdqr:       {}", names(&params, &s.svdqr).join(" "));
-        if correlation {
-            println!(
+    out.push('\n');
+    for (s, (def, _)) in subsets.iter().zip(&r.scenarios) {
+        let _ = writeln!(out, "{}:", def.name);
+        let _ = writeln!(out, "  svdqr:       {}", names(params, &s.svdqr).join(" "));
+        if methods.correlation {
+            let _ = writeln!(
+                out,
                 "  correlation: {} (max |r| {:.3}; dropped {})",
-                names(&params, &s.correlation.subset).join(" "),
+                names(params, &s.correlation.subset).join(" "),
                 s.correlation.max_correlation,
                 s.correlation.dropped.len()
             );
         }
-        if subspace {
-            println!(
+        if methods.subspace {
+            let _ = writeln!(
+                out,
                 "  subspace:    {} (largest angle {:.1}°, {:?}, {} subsets)",
-                names(&params, &s.subspace.subset).join(" "),
+                names(params, &s.subspace.subset).join(" "),
                 s.subspace.largest_angle_degrees,
                 s.subspace.search,
                 s.subspace.evaluated
             );
         }
     }
-    println!("mu_est (automated rule): {}", mu_est.join(" "));
-    println!(
-        "mu_est (paper):          {}",
-        neolung::models::lung::params::MU_EST
-            .map(|p| p.name())
-            .join(" ")
+    let _ = writeln!(
+        out,
+        "mu_est (automated rule): {}",
+        names(params, &c.estimated).join(" ")
     );
-    Ok(())
+    out
+}
+
+/// The paper's rank of `param` in `scenario` (the lung's), `-` where it has none.
+fn paper_rank(param: &str, scenario: &str) -> String {
+    use neolung::models::lung::{params::ParamId, scenario::Scenario};
+    let p = ParamId::from_name(param).ok();
+    let col = (Scenario::from_name(scenario).ok())
+        .and_then(|s| Scenario::ALL.iter().position(|&t| t == s));
+    (p.zip(col))
+        .and_then(|(p, col)| neolung::report::paper::sens_rank(p, col))
+        .map_or("-".into(), |v| v.to_string())
+}
+
+/// The paper's average rank of `param` and the number of its scenarios that chose it.
+fn paper_average(param: &str) -> (String, usize) {
+    use neolung::report::paper;
+    let Ok(p) = neolung::models::lung::params::ParamId::from_name(param) else {
+        return ("-".into(), 0);
+    };
+    let average = paper::average_rank(p).map_or("-".into(), |v| format!("{v:.1}"));
+    let chosen = (0..6)
+        .filter(|&c| paper::chosen(p, c) == Some(true))
+        .count();
+    (average, chosen)
+}
+
+/// Each parameter's rank per scenario (`*`: chosen by SVD/QR there), average rank and times
+/// chosen; with `paper`, each beside the seed paper's (`neolung/paper`).
+fn ranks_table(model: &str, method: &Method, r: &Identified, paper: bool) -> String {
+    let (params, c) = (&r.params, &r.combined);
+    let pw = params.iter().map(|p| p.len() + 1).max().unwrap_or(0).max(8);
+    let sw = (r.scenarios.iter())
+        .map(|(s, _)| s.name.len())
+        .max()
+        .unwrap_or(0)
+        .max(11);
+    let mut out = match paper {
+        true => format!(
+            "Table sens_rank ({}; neolung/paper per scenario)\n",
+            method.name()
+        ),
+        false => format!("sens_rank of {model} ({}) per scenario\n", method.name()),
+    };
+    let _ = write!(out, "{:<pw$}", "param");
+    for (s, _) in &r.scenarios {
+        let _ = write!(out, " {:>sw$}", s.name);
+    }
+    let _ = writeln!(out, " {:>11} {:>8}", "avg rank", "chosen");
+    for (j, p) in params.iter().enumerate() {
+        let _ = write!(out, "{p:<pw$}");
+        for (s, a) in &r.scenarios {
+            let mark = if a.analysis.subset.contains(&j) {
+                "*"
+            } else {
+                " "
+            };
+            let rank = a.analysis.rank[j];
+            let cell = match paper {
+                true => format!("{rank}/{}", paper_rank(p, s.name)),
+                false => rank.to_string(),
+            };
+            let _ = write!(out, " {cell:>w$}{mark}", w = sw - 1);
+        }
+        let (average, chosen) = (c.average_rank[j], c.chosen_count[j]);
+        let (average, chosen) = match paper {
+            true => {
+                let (pa, pc) = paper_average(p);
+                (format!("{average:.1}/{pa}"), format!("{chosen}/{pc}"))
+            }
+            false => (format!("{average:.1}"), chosen.to_string()),
+        };
+        let _ = writeln!(out, " {average:>11} {chosen:>8}");
+    }
+    out.push_str("(* = chosen by subset selection in that scenario)\n");
+    out
 }

@@ -394,3 +394,56 @@ mod tests {
         assert_eq!(binomial(20, 10), 184_756);
     }
 }
+
+/// The largest C(n, ρ) [`all`] searches exhaustively (C(20, 10) = 184,756, all of the seed
+/// lung's 20 parameters).
+///
+/// ```
+/// assert!(neolung::ident::subsets::SUBSPACE_EXHAUSTIVE >= 184_756);
+/// ```
+pub const SUBSPACE_EXHAUSTIVE: usize = 200_000;
+
+/// The three subset methods on one Ŝ, as column indices of it.
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::{ETA, analyse, subsets};
+/// let s = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+/// let a = analyse(&s, ETA).unwrap();
+/// let r = subsets::all(&s, &a, 0.95, subsets::SUBSPACE_EXHAUSTIVE).unwrap();
+/// assert_eq!(r.svdqr.len(), 2);
+/// ```
+#[derive(Clone, Debug, Serialize)]
+pub struct Subsets {
+    /// The paper's SVD/QR subset.
+    pub svdqr: Vec<usize>,
+    /// Structured correlation.
+    pub correlation: CorrelationSubset,
+    /// The Hessian subspace method.
+    pub subspace: SubspaceSubset,
+}
+
+/// The paper's SVD/QR subset of `analysis` (of `s`), structured correlation (pairs above
+/// `threshold` broken), and the Hessian subspace at the numerical rank (searched exhaustively
+/// up to `max_exhaustive` subsets, greedily beyond).
+///
+/// ```
+/// use nalgebra::DMatrix;
+/// use neolung::ident::{ETA, analyse, subsets};
+/// // Columns 0 and 1 nearly equal: the correlation method keeps one of them.
+/// let s = DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 0.0, 1.0, 1.001, 0.0, 0.0, 0.0, 1.0]);
+/// let r = subsets::all(&s, &analyse(&s, ETA).unwrap(), 0.95, 1000).unwrap();
+/// assert_eq!(r.correlation.subset.len(), 2);
+/// ```
+pub fn all(
+    s: &DMatrix<f64>,
+    analysis: &super::Analysis,
+    threshold: f64,
+    max_exhaustive: usize,
+) -> Result<Subsets, IdentError> {
+    Ok(Subsets {
+        svdqr: analysis.subset.clone(),
+        correlation: correlation(s, threshold, super::ETA)?,
+        subspace: subspace(s, analysis.numerical_rank.max(1), max_exhaustive)?,
+    })
+}

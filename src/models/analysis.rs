@@ -66,8 +66,9 @@ pub enum AnalysisError {
 
 pub use super::catalogue::{ANALYSIS_STEP, SCREENED_BREATH, analysis_times};
 
-/// Sensitivities at [`analysis_times`] of the model's window by `method`: exact beyond one dual
-/// solve's directions too, replayed along the real solve 20 at a time.
+/// Sensitivities at the model's [`sensitivity_times`](Catalogued::sensitivity_times) (every
+/// [`ANALYSIS_STEP`] to its window's end) by `method`: exact beyond one dual solve's directions
+/// too, replayed along the real solve 20 at a time.
 ///
 /// ```
 /// use neolung::models::analysis::sensitivities;
@@ -85,7 +86,7 @@ pub fn sensitivities<M: Catalogued<N>, const N: usize>(
     method: &Method,
     opts: &Options,
 ) -> Result<Sensitivities, SensError> {
-    let times = analysis_times(model.window());
+    let times = model.sensitivity_times();
     match method {
         Method::Ad if wrt.len() > MAX_DIRECTIONS => {
             banded::sensitivities_at(model, &model.parameter_values(), wrt, &times, opts)
@@ -109,6 +110,8 @@ pub fn sensitivities<M: Catalogued<N>, const N: usize>(
 pub struct Analysed {
     /// The sensitivities.
     pub sens: Sensitivities,
+    /// Ŝ: the scaled sensitivities on the model's window, a block of rows per output.
+    pub matrix: nalgebra::DMatrix<f64>,
     /// Ranking and SVD/QR subset of Ŝ.
     pub analysis: Analysis,
 }
@@ -133,16 +136,22 @@ pub fn analyse<M: Catalogued<N>, const N: usize>(
     let sens = sensitivities(model, wrt, method, opts)?;
     let matrix = sens.scaled_matrix(model.window())?;
     let analysis = ident::analyse(&matrix, ident::ETA)?;
-    Ok(Analysed { sens, analysis })
+    Ok(Analysed {
+        sens,
+        matrix,
+        analysis,
+    })
 }
 
 /// Every scenario's analysis of all analysed parameters, and their combination.
 ///
 /// ```
 /// use neolung::models::analysis::identify;
+/// use neolung::models::catalogue::Catalogued;
 /// use neolung::models::foster::Foster;
 /// use neolung::sens::Method;
-/// let r = identify::<Foster, 4>(&Method::Ad, &Default::default(), &|| {}).unwrap();
+/// let all = Foster::table().scenario_list("all").unwrap();
+/// let r = identify::<Foster, 4>(&all, &Method::Ad, &Default::default(), &|| {}).unwrap();
 /// assert!(r.combined.estimated.iter().all(|j| r.combined.sensitive.contains(j)));
 /// ```
 #[derive(Clone, Debug)]
@@ -150,43 +159,78 @@ pub struct Identified {
     /// The analysed parameters' names, the columns of every analysis.
     pub params: Vec<String>,
     /// Per scenario.
-    pub scenarios: Vec<(&'static ScenarioDef, Analysis)>,
+    pub scenarios: Vec<(&'static ScenarioDef, Analysed)>,
     /// The paper's combination: μ_sens before the largest gap, the subset chosen in all
     /// scenarios or all but one.
     pub combined: Combined,
 }
 
-/// [`analyse`] for every scenario of the model at its own values, and the combination.
-/// `tick` is called after each scenario.
+/// Why a scenario's analysis failed, naming the scenario.
 ///
 /// ```
-/// use neolung::models::analysis::identify;
+/// use neolung::models::analysis::{ScenarioFailed, identify};
+/// use neolung::models::catalogue::Catalogued;
 /// use neolung::models::foster::Foster;
 /// use neolung::ode::Options;
 /// use neolung::sens::Method;
-/// let r = identify::<Foster, 4>(&Method::Ad, &Options::default(), &|| {}).unwrap();
+/// let one = Foster::table().scenario_list("treated-cpap0").unwrap();
+/// let few_steps = Options { max_steps: 10, ..Options::default() };
+/// let e: ScenarioFailed = identify::<Foster, 4>(&one, &Method::Ad, &few_steps, &|| {}).unwrap_err();
+/// assert!(e.to_string().starts_with("treated-cpap0: "));
+/// ```
+#[derive(Debug, thiserror::Error)]
+#[error("{scenario}: {source}")]
+pub struct ScenarioFailed {
+    /// The scenario.
+    pub scenario: String,
+    /// Why.
+    #[source]
+    pub source: AnalysisError,
+}
+
+/// [`analyse`] of the model's analysed parameters
+/// ([`sensitivity_params`](Catalogued::sensitivity_params) `all`) for each of `scenarios` at its
+/// own values and start, and the paper's combination. `tick` is called after each scenario.
+///
+/// ```
+/// use neolung::models::analysis::identify;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
+/// use neolung::ode::Options;
+/// use neolung::sens::Method;
+/// let all = Foster::table().scenario_list("all").unwrap();
+/// let r = identify::<Foster, 4>(&all, &Method::Ad, &Options::default(), &|| {}).unwrap();
 /// assert_eq!((r.scenarios.len(), r.params.len()), (10, 22));
 /// ```
 pub fn identify<M: Catalogued<N>, const N: usize>(
+    scenarios: &[&'static ScenarioDef],
     method: &Method,
     opts: &Options,
     tick: &dyn Fn(),
-) -> Result<Identified, AnalysisError> {
-    let table = M::table();
-    let wrt = table.analysed();
-    let mut scenarios = Vec::new();
-    for s in table.scenarios() {
-        let model = M::scenario(s.name)?;
-        scenarios.push((s, analyse(&model, &wrt, method, opts)?.analysis));
+) -> Result<Identified, ScenarioFailed> {
+    let failed = |s: &'static ScenarioDef| {
+        move |e: AnalysisError| ScenarioFailed {
+            scenario: s.name.to_string(),
+            source: e,
+        }
+    };
+    let mut per = Vec::new();
+    let mut params = Vec::new();
+    for &s in scenarios {
+        let run = || -> Result<Analysed, AnalysisError> {
+            let wrt = M::sensitivity_params("all")?;
+            analyse(&M::scenario(s.name)?, &wrt, method, opts)
+        };
+        let a = run().map_err(failed(s))?;
+        params.clone_from(&a.sens.params);
+        per.push((s, a));
         tick();
     }
-    let names = table.names();
-    let params = wrt.iter().filter_map(|&i| names.get(i).cloned()).collect();
-    let analyses: Vec<Analysis> = scenarios.iter().map(|(_, a)| a.clone()).collect();
+    let analyses: Vec<Analysis> = per.iter().map(|(_, a)| a.analysis.clone()).collect();
     Ok(Identified {
         params,
         combined: ident::combine(&analyses),
-        scenarios,
+        scenarios: per,
     })
 }
 

@@ -283,6 +283,23 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     fn screening(&self, varied: &[&str], opts: &Options)
     -> Result<Self::Screening, ScreeningError>;
 
+    /// The parameters of a sensitivity analysis: `all` (the analysed ones, in the order the
+    /// model's paper ranks them) or a comma-separated list, as positions in the model's
+    /// parameter vector. Default: [`Table::parse_list`] (the lung's parser also takes its
+    /// initial P_el, `Pel0`, and refuses its fixed parameters).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::lung::LungModel;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Taa::sensitivity_params("all").unwrap().len(), 28);
+    /// assert_eq!(LungModel::sensitivity_params("Amus,Pel0").unwrap(), [22, 26]);
+    /// assert!(Taa::sensitivity_params("nope").is_err());
+    /// ```
+    fn sensitivity_params(list: &str) -> Result<Vec<usize>, ModelError> {
+        Self::table().parse_list(list)
+    }
+
     /// The output times of the sensitivities that [`window`](Catalogued::window) is read from.
     /// Default: every [`ANALYSIS_STEP`] up to the window's end ([`analysis_times`]).
     ///

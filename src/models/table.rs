@@ -369,7 +369,6 @@ impl Table {
         let (name, text) = assignment.split_once('=').ok_or_else(|| {
             ModelError::Domain(format!("expected NAME=VALUE, got '{assignment}'"))
         })?;
-        let i = self.index(name)?;
         let value: f64 = text.trim().parse().map_err(|_| {
             ModelError::Domain(format!(
                 "value '{}' for {} is not a number",
@@ -377,6 +376,22 @@ impl Table {
                 name.trim()
             ))
         })?;
+        self.set(values, name, value)
+    }
+
+    /// Sets parameter `name` of `values` to `value` after checking the name and the value's
+    /// domain; returns the position set.
+    ///
+    /// ```
+    /// use neolung::models::foster;
+    /// let t = foster::table();
+    /// let mut v = t.nominal();
+    /// let i = t.set(&mut v, "k", 0.08).unwrap();
+    /// assert_eq!(v[i], 0.08);
+    /// assert!(t.set(&mut v, "TLC", -1.0).is_err());
+    /// ```
+    pub fn set(&self, values: &mut [f64], name: &str, value: f64) -> Result<usize, ModelError> {
+        let i = self.index(name)?;
         let row = self.rows.get(i).ok_or(ModelError::ParameterCount {
             expected: self.rows.len(),
             got: i,

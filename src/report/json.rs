@@ -5,11 +5,10 @@
 
 use crate::fit::FitResult;
 use crate::fit::profile::{CHI2_1_95, Profile};
-use crate::ident::Combined;
+use crate::ident::subsets::{Dropped, Subsets};
+use crate::models::analysis::{Analysed, Identified};
 use crate::models::design::DesignReport;
-use crate::models::lung::SensParam;
-use crate::models::lung::identify::{ScenarioResult, Subsets};
-use crate::models::lung::params::{MU_EST, MU_INC};
+use crate::models::lung::params::MU_EST;
 use crate::models::lung::scenario::Scenario;
 use crate::sens::Method;
 use serde_json::{Map, Value, json};
@@ -241,47 +240,32 @@ impl SubsetMethods {
     }
 }
 
-/// One scenario's subsets by the methods asked for.
+/// One scenario's subsets by the methods asked for, over the analysis's parameter names.
 ///
 /// ```
-/// use neolung::models::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
-/// use neolung::models::lung::scenario::Scenario;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::models::lung::SensParam;
+/// use nalgebra::DMatrix;
+/// use neolung::ident::{ETA, analyse, subsets};
 /// use neolung::report::json::{SubsetMethods, subsets_json};
-/// use neolung::sens::Method;
-/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
-/// let r = scenario(Scenario::HighNone, &Scenario::HighNone.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
-/// let s = subsets(&r, 0.95, SUBSPACE_EXHAUSTIVE).unwrap();
-/// let v = subsets_json(&wrt, Scenario::HighNone, &s, SubsetMethods { correlation: true, subspace: false });
+/// let s = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+/// let r = subsets::all(&s, &analyse(&s, ETA).unwrap(), 0.95, 1000).unwrap();
+/// let names = ["a".to_string(), "b".to_string()];
+/// let v = subsets_json(&names, "one", &r, SubsetMethods { correlation: true, subspace: false });
 /// assert_eq!((v["svdqr"].as_array().unwrap().len(), v["subspace"].is_null()), (2, true));
 /// ```
 pub fn subsets_json(
-    params: &[SensParam],
-    scenario: Scenario,
+    params: &[String],
+    scenario: &str,
     s: &Subsets,
     methods: SubsetMethods,
 ) -> Value {
-    use crate::ident::subsets::Dropped;
-    let name = |j: usize| params.get(j).map_or(j.to_string(), ToString::to_string);
-    let mut v = json!({ "scenario": scenario.name(), "svdqr": names(params, &s.svdqr) });
+    let mut v = json!({ "scenario": scenario, "svdqr": names(params, &s.svdqr) });
     let Some(o) = v.as_object_mut() else {
         return v;
     };
     if methods.correlation {
-        let dropped: Vec<Value> = (s.correlation.dropped.iter())
-            .map(|d| match d {
-                Dropped::RankDeficient { param, sigma_ratio } => {
-                    json!({"param": name(*param), "reason": "rank-deficient", "sigma_ratio": sigma_ratio})
-                }
-                Dropped::Correlated { param, with, correlation } => {
-                    json!({"param": name(*param), "reason": "correlated", "with": name(*with), "correlation": correlation})
-                }
-            })
-            .collect();
         let c = json!({
             "subset": names(params, &s.correlation.subset),
-            "dropped": dropped,
+            "dropped": dropped_json(params, &s.correlation.dropped),
             "max_correlation": s.correlation.max_correlation,
         });
         o.insert("correlation".into(), c);
@@ -298,56 +282,138 @@ pub fn subsets_json(
     v
 }
 
-/// `neolung identify --json`: the six scenarios' rankings and subsets over the 20 analysed
-/// parameters, combined into μ_sens and μ_est (beside the paper's μ_est).
+/// The correlation method's dropped parameters, by name, with why.
+fn dropped_json(params: &[String], dropped: &[Dropped]) -> Vec<Value> {
+    let name = |j: usize| params.get(j).map_or(j.to_string(), ToString::to_string);
+    (dropped.iter())
+        .map(|d| match d {
+            Dropped::RankDeficient { param, sigma_ratio } => {
+                json!({"param": name(*param), "reason": "rank-deficient", "sigma_ratio": sigma_ratio})
+            }
+            Dropped::Correlated { param, with, correlation } => {
+                json!({"param": name(*param), "reason": "correlated", "with": name(*with), "correlation": correlation})
+            }
+        })
+        .collect()
+}
+
+/// Sets what a model other than the seed lung adds to an object: its name (the lung's
+/// outputs, older than the other models, never carried one).
+fn with_model(v: &mut Value, model: &str) {
+    if model != "lung"
+        && let Some(o) = v.as_object_mut()
+    {
+        o.insert("model".into(), json!(model));
+    }
+}
+
+/// `neolung sensitivity --json` of one scenario: the ranking, singular values and SVD/QR
+/// subset of Ŝ by parameter name, and the solver's statistics. A model other than the lung
+/// adds its name, its analysis window and the outputs Ŝ stacks.
 ///
-/// ```no_run
-/// use neolung::models::lung::identify::all_scenarios;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::report::json::{SubsetMethods, identify};
+/// ```
+/// use neolung::models::analysis::analyse;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
 /// use neolung::sens::Method;
-/// let (results, combined) = all_scenarios(&SimConfig::default(), Method::Ad).unwrap();
-/// let v = identify(Method::Ad, &results, &combined, &[], SubsetMethods::default());
-/// assert_eq!(v["mu_est"].as_array().unwrap().len(), 6);
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let r = analyse(&m, &Foster::table().parse_list("Amus,k").unwrap(), &Method::Ad, &Default::default()).unwrap();
+/// let v = neolung::report::json::sensitivity("foster", "treated-cpap0", &Method::Ad, &r, m.window());
+/// assert_eq!((v["model"].as_str(), v["params"][1].as_str()), (Some("foster"), Some("k")));
+/// assert!(v["composite"]["Amus"].is_number());
+/// ```
+pub fn sensitivity(
+    model: &str,
+    scenario: &str,
+    method: &Method,
+    r: &Analysed,
+    window: (f64, f64),
+) -> Value {
+    let (an, params) = (&r.analysis, &r.sens.params);
+    let mut solver = serde_json::to_value(r.sens.stats).unwrap_or(Value::Null);
+    if let Some(o) = solver.as_object_mut() {
+        o.insert("wall_seconds".into(), json!(r.sens.wall_seconds));
+    }
+    let mut v = json!({
+        "scenario": scenario,
+        "method": method.name(),
+        "params": params,
+        "composite": by_name(params, |j| json!(an.composite[j])),
+        "rank": by_name(params, |j| json!(an.rank[j])),
+        "singular_values": an.singular_values,
+        "numerical_rank": an.numerical_rank,
+        "subset": names(params, &an.subset),
+        "solver": solver,
+    });
+    if model != "lung"
+        && let Some(o) = v.as_object_mut()
+    {
+        o.insert("window".into(), json!(window));
+        o.insert("outputs".into(), json!(r.sens.outputs));
+    }
+    with_model(&mut v, model);
+    v
+}
+
+/// `neolung identify --json`: each scenario's ranking and subsets over the model's analysed
+/// parameters, combined into μ_sens and μ_est; the seed lung's beside the paper's μ_est, any
+/// other model's with its name.
+///
+/// ```
+/// use neolung::models::analysis::identify;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::foster::Foster;
+/// use neolung::report::json::SubsetMethods;
+/// use neolung::sens::Method;
+/// let two = Foster::table().scenario_list("treated-cpap0,treated-cpap8").unwrap();
+/// let r = identify::<Foster, 4>(&two, &Method::Ad, &Default::default(), &|| {}).unwrap();
+/// let v = neolung::report::json::identify("foster", &Method::Ad, &r, &[], SubsetMethods::default());
+/// assert_eq!((v["scenarios"].as_array().unwrap().len(), v["model"].as_str()), (2, Some("foster")));
 /// ```
 pub fn identify(
-    method: Method,
-    results: &[ScenarioResult],
-    c: &Combined,
+    model: &str,
+    method: &Method,
+    r: &Identified,
     subsets: &[Subsets],
     methods: SubsetMethods,
 ) -> Value {
-    let params: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
-    let all: Vec<usize> = (0..params.len()).collect();
-    let scenarios: Vec<Value> = (results.iter())
-        .map(|r| {
+    let (params, c) = (&r.params, &r.combined);
+    let scenarios: Vec<Value> = (r.scenarios.iter())
+        .map(|(s, a)| {
+            let a = &a.analysis;
             json!({
-                "scenario": r.scenario.name(),
-                "rank": by_name(&params, |j| json!(r.analysis.rank[j])),
-                "composite": by_name(&params, |j| json!(r.analysis.composite[j])),
-                "subset": names(&params, &r.analysis.subset),
-                "numerical_rank": r.analysis.numerical_rank,
-                "singular_values": r.analysis.singular_values,
+                "scenario": s.name,
+                "rank": by_name(params, |j| json!(a.rank[j])),
+                "composite": by_name(params, |j| json!(a.composite[j])),
+                "subset": names(params, &a.subset),
+                "numerical_rank": a.numerical_rank,
+                "singular_values": a.singular_values,
             })
         })
         .collect();
-    let subsets: Vec<Value> = (subsets.iter().zip(results))
-        .map(|(s, r)| subsets_json(&params, r.scenario, s, methods))
+    let subsets: Vec<Value> = (subsets.iter().zip(&r.scenarios))
+        .map(|(x, (s, _))| subsets_json(params, s.name, x, methods))
         .collect();
-    json!({
+    let mut v = json!({
         "method": method.name(),
-        "params": names(&params, &all),
+        "params": params,
         "scenarios": scenarios,
         "subsets": subsets,
-        "average_rank": by_name(&params, |j| json!(c.average_rank[j])),
-        "average_composite": by_name(&params, |j| json!(c.average_composite[j])),
-        "chosen_count": by_name(&params, |j| json!(c.chosen_count[j])),
-        "order": names(&params, &c.order),
+        "average_rank": by_name(params, |j| json!(c.average_rank[j])),
+        "average_composite": by_name(params, |j| json!(c.average_composite[j])),
+        "chosen_count": by_name(params, |j| json!(c.chosen_count[j])),
+        "order": names(params, &c.order),
         "gaps_after": c.gaps,
-        "mu_sens": names(&params, &c.sensitive),
-        "mu_est": names(&params, &c.estimated),
-        "paper_mu_est": MU_EST.map(|p| p.name()),
-    })
+        "mu_sens": names(params, &c.sensitive),
+        "mu_est": names(params, &c.estimated),
+    });
+    if model == "lung"
+        && let Some(o) = v.as_object_mut()
+    {
+        o.insert("paper_mu_est".into(), json!(MU_EST.map(|p| p.name())));
+    }
+    with_model(&mut v, model);
+    v
 }
 
 /// `neolung scenarios --json` (without a configuration file): the six scenarios, the parameter

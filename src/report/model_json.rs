@@ -1,24 +1,16 @@
 //! The JSON objects of the catalogued models' `--json` outputs (`--model foster|taa`), built
 //! once for the command line and the Python package.
 
-use crate::ident::Analysis;
-use crate::models::analysis::{Analysed, Fitted, Identified};
+use crate::models::analysis::Fitted;
 use crate::models::breaths::{NAMES, UNITS};
 use crate::models::catalogue::{Catalogued, Simulation};
 use crate::models::table::ScenarioDef;
-use crate::sens::Method;
 use serde_json::{Map, Value, json};
 
 fn set(v: &mut Value, key: &str, value: Value) {
     if let Some(o) = v.as_object_mut() {
         o.insert(key.to_string(), value);
     }
-}
-
-fn names(params: &[String], positions: &[usize]) -> Vec<String> {
-    (positions.iter())
-        .filter_map(|&j| params.get(j).cloned())
-        .collect()
 }
 
 /// A number, or null where it is not finite.
@@ -64,93 +56,6 @@ pub fn simulation<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, sim: &Simul
         "quantity_units": units,
         "breaths": breaths,
         "solver": solver,
-    })
-}
-
-/// Ranking and subset of one Ŝ over `params`.
-///
-/// ```
-/// use nalgebra::DMatrix;
-/// let a = neolung::ident::analyse(&DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 2.0]), 1e-3).unwrap();
-/// let v = neolung::report::model_json::analysis(&["a".into(), "b".into()], &a);
-/// assert_eq!((v["numerical_rank"].as_u64(), v["subset"].as_array().unwrap().len()), (Some(2), 2));
-/// ```
-pub fn analysis(params: &[String], a: &Analysis) -> Value {
-    json!({
-        "params": params,
-        "composite": a.composite,
-        "rank": a.rank,
-        "singular_values": a.singular_values,
-        "numerical_rank": a.numerical_rank,
-        "pivots": names(params, &a.pivots),
-        "subset": names(params, &a.subset),
-    })
-}
-
-/// `sensitivity --json`: one scenario's analysis with its setting.
-///
-/// ```
-/// use neolung::models::analysis::analyse;
-/// use neolung::models::catalogue::Catalogued;
-/// use neolung::models::foster::Foster;
-/// use neolung::sens::Method;
-/// let m = Foster::scenario("treated-cpap0").unwrap();
-/// let r = analyse(&m, &Foster::table().parse_list("Amus,k").unwrap(), &Method::Ad, &Default::default()).unwrap();
-/// let s = Foster::table().scenario("treated-cpap0").unwrap();
-/// let v = neolung::report::model_json::sensitivity(&m, s, &Method::Ad, &r);
-/// assert_eq!((v["model"].as_str(), v["params"][1].as_str()), (Some("foster"), Some("k")));
-/// ```
-pub fn sensitivity<M: Catalogued<N>, const N: usize>(
-    model: &M,
-    s: &ScenarioDef,
-    method: &Method,
-    r: &Analysed,
-) -> Value {
-    let mut v = analysis(&r.sens.params, &r.analysis);
-    set(&mut v, "model", json!(M::NAME));
-    set(&mut v, "scenario", json!(s.name));
-    set(&mut v, "method", json!(method.name()));
-    set(&mut v, "window", json!(model.window()));
-    set(&mut v, "outputs", json!(r.sens.outputs));
-    set(
-        &mut v,
-        "solver",
-        serde_json::to_value(r.sens.stats).unwrap_or(Value::Null),
-    );
-    v
-}
-
-/// `identify --json`: every scenario's analysis and their combination.
-///
-/// ```
-/// use neolung::models::analysis::identify;
-/// use neolung::models::foster::Foster;
-/// use neolung::sens::Method;
-/// let r = identify::<Foster, 4>(&Method::Ad, &Default::default(), &|| {}).unwrap();
-/// let v = neolung::report::model_json::identify("foster", &Method::Ad, &r);
-/// assert_eq!(v["scenarios"].as_array().unwrap().len(), 10);
-/// ```
-pub fn identify(model: &str, method: &Method, r: &Identified) -> Value {
-    let (params, c) = (&r.params, &r.combined);
-    let scenarios: Vec<Value> = (r.scenarios.iter())
-        .map(|(s, a)| {
-            let mut v = analysis(params, a);
-            set(&mut v, "scenario", json!(s.name));
-            v
-        })
-        .collect();
-    json!({
-        "model": model,
-        "method": method.name(),
-        "scenarios": scenarios,
-        "combined": {
-            "order": names(params, &c.order),
-            "average_composite": c.average_composite,
-            "average_rank": c.average_rank,
-            "chosen_count": c.chosen_count,
-            "sensitive": names(params, &c.sensitive),
-            "estimated": names(params, &c.estimated),
-        },
     })
 }
 

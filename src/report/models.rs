@@ -134,7 +134,8 @@ fn section<M: Catalogued<N>, const N: usize>(
     write_states_figure::<M, N>(body, fig_dir, &sims, drawn, out)?;
     // Local ranking and subsets over every scenario.
     let t = Instant::now();
-    let ident = analysis::identify::<M, N>(&Method::Ad, &opts, &|| {}).map_err(other)?;
+    let all = M::table().scenario_list("all").map_err(other)?;
+    let ident = analysis::identify::<M, N>(&all, &Method::Ad, &opts, &|| {}).map_err(other)?;
     out.stages.push((
         format!("{}: exact Ŝ and subsets, every scenario", M::NAME),
         t.elapsed().as_secs_f64(),
@@ -421,8 +422,8 @@ fn write_identify<M: Catalogued<N>, const N: usize>(body: &mut String, r: &Ident
         .map(|(s, a)| {
             vec![
                 s.name.to_string(),
-                a.numerical_rank.to_string(),
-                pick(&a.subset),
+                a.analysis.numerical_rank.to_string(),
+                pick(&a.analysis.subset),
             ]
         })
         .collect();

@@ -9,6 +9,7 @@ mod guide;
 mod integrator;
 mod model_problems;
 mod models;
+mod one_door;
 mod own_model;
 mod paper;
 mod problem;

@@ -151,7 +151,7 @@ fn foster_identify_covers_ten_scenarios_and_names_its_subsets() {
     let v = json(&["identify", "--model", "foster", "--json"]);
     let scenarios = v["scenarios"].as_array().unwrap();
     assert_eq!(scenarios.len(), 10);
-    let params: Vec<&str> = scenarios[0]["params"]
+    let params: Vec<&str> = v["params"]
         .as_array()
         .unwrap()
         .iter()
@@ -163,7 +163,15 @@ fn foster_identify_covers_ten_scenarios_and_names_its_subsets() {
         assert_eq!(subset.len(), s["numerical_rank"].as_u64().unwrap() as usize);
         assert!(subset.iter().all(|p| params.contains(&p.as_str().unwrap())));
     }
-    assert!(!v["combined"]["estimated"].as_array().unwrap().is_empty());
+    assert!(!v["mu_est"].as_array().unwrap().is_empty());
+    assert_eq!(v["model"], "foster");
+    assert!(
+        v["mu_est"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|p| v["mu_sens"].as_array().unwrap().contains(p))
+    );
 }
 
 #[test]

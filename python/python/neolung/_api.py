@@ -443,17 +443,13 @@ def identify(scenarios: Union[str, Iterable[str]] = "all", method: str = "ad",
              subsets: Optional[str] = None, correlation_threshold: float = 0.95,
              rtol: Optional[float] = None, atol: Optional[float] = None,
              model: str = "lung") -> Dict[str, Any]:
-    """The paper's identifiability analysis over ``scenarios`` (``"all"`` or names): per
-    scenario the ranking, composite sensitivities and SVD/QR subset, and combined the average
-    ranks, μ_sens and μ_est; as ``neolung identify --json``. ``subsets`` adds
-    ``"correlation"``, ``"subspace"`` or ``"all"``."""
+    """The paper's identifiability analysis of ``model`` over ``scenarios`` (``"all"`` or
+    names): per scenario the ranking, composite sensitivities and SVD/QR subset, and combined
+    the average ranks, μ_sens and μ_est; as ``neolung identify --model M --json``. ``subsets``
+    adds ``"correlation"``, ``"subspace"`` or ``"all"``."""
     names = scenarios if isinstance(scenarios, str) else ",".join(scenarios)
-    if model.strip() != "lung":
-        if names != "all" or subsets is not None:
-            raise ValueError("models 'foster' and 'taa' are identified over all their scenarios, "
-                             "with SVD/QR subsets")
-        return json.loads(_neolung.model_identify(model, method, rtol, atol))
-    return json.loads(_neolung.identify(names, method, subsets, correlation_threshold, rtol, atol))
+    return json.loads(_neolung.identify(model, names, method, subsets, correlation_threshold,
+                                        rtol, atol))
 
 
 class ResultDict(dict):

@@ -167,23 +167,9 @@ class CatalogFit:
     def profile(self, params: Optional[List[str]] = None) -> str: ...
 
 def model_scenarios(model: str) -> str: ...
-def model_identify(
-    model: str, method: str = "ad", rtol: Optional[float] = None, atol: Optional[float] = None
-) -> str: ...
-def model_gsa(
-    model: str,
-    scenario: str,
-    method: str = "morris",
-    samples: int = 256,
-    trajectories: int = 64,
-    bootstrap: int = 1000,
-    levels: int = 4,
-    bounds: Optional[List[Tuple[str, float, float]]] = None,
-    params: Optional[List[str]] = None,
-    seed: int = 2019,
-) -> str: ...
 def scenarios() -> str: ...
 def identify(
+    model: str = "lung",
     scenarios: str = "all",
     method: str = "ad",
     subsets: Optional[str] = None,

@@ -164,6 +164,12 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
         super::gsa::screening(self, varied, opts)
     }
 
+    /// The 20 analysed parameters in the paper's order (μ_inc), or a list of them and `Pel0`.
+    fn sensitivity_params(list: &str) -> Result<Vec<usize>, ModelError> {
+        let list = super::SensParam::parse_list(list).map_err(domain)?;
+        Ok(super::SensParam::indices(&list))
+    }
+
     /// The default output grid from t = 0 to the end of the analysis window, inclusive.
     fn sensitivity_times(&self) -> Vec<f64> {
         // The default grid is valid; an empty one would be refused by the sensitivities.

@@ -213,44 +213,7 @@ pub fn subsets(
         scenario: r.scenario,
         source,
     };
-    Ok(Subsets {
-        svdqr: r.analysis.subset.clone(),
-        correlation: crate::ident::subsets::correlation(&r.matrix, threshold, ETA).map_err(err)?,
-        subspace: crate::ident::subsets::subspace(
-            &r.matrix,
-            r.analysis.numerical_rank.max(1),
-            max_exhaustive,
-        )
-        .map_err(err)?,
-    })
+    crate::ident::subsets::all(&r.matrix, &r.analysis, threshold, max_exhaustive).map_err(err)
 }
 
-/// The largest C(n, ρ) the subspace method searches exhaustively (C(20, 10) = 184,756).
-///
-/// ```
-/// assert!(neolung::models::lung::identify::SUBSPACE_EXHAUSTIVE >= 184_756); // all of 20 parameters
-/// ```
-pub const SUBSPACE_EXHAUSTIVE: usize = 200_000;
-
-/// The subsets of [`subsets`], as column indices of Ŝ.
-///
-/// ```
-/// # use neolung::models::lung::identify::{SUBSPACE_EXHAUSTIVE, scenario, subsets};
-/// # use neolung::models::lung::scenario::Scenario;
-/// # use neolung::models::lung::simulation::SimConfig;
-/// # use neolung::models::lung::SensParam;
-/// # use neolung::sens::Method;
-/// let wrt = SensParam::parse_list("Amus,dw").unwrap();
-/// let r = scenario(Scenario::HighNone, &Scenario::HighNone.params(), &wrt, &SimConfig::default(), Method::Ad).unwrap();
-/// let s = subsets(&r, 0.95, SUBSPACE_EXHAUSTIVE).unwrap();
-/// assert_eq!(s.svdqr.len(), 2);
-/// ```
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct Subsets {
-    /// The paper's SVD/QR subset.
-    pub svdqr: Vec<usize>,
-    /// Structured correlation.
-    pub correlation: crate::ident::subsets::CorrelationSubset,
-    /// The Hessian subspace method.
-    pub subspace: crate::ident::subsets::SubspaceSubset,
-}
+pub use crate::ident::subsets::{SUBSPACE_EXHAUSTIVE, Subsets};
