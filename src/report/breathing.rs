@@ -5,6 +5,7 @@
 // Tables index results this module just computed, in the orders it computed them.
 #![allow(clippy::indexing_slicing)]
 
+use super::Section;
 use super::figures::{Panel, Series, save_panels, scenario_color, written};
 use super::markdown::table;
 use super::{ReportError, io_err};
@@ -20,7 +21,7 @@ use crate::models::lung::simulation::InitialPel;
 use crate::models::recording::{self, BreathingOptions, Source, fit_recording, synthesize};
 use crate::ode::Options;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// The scenario and the truth: low-none with γ 10 % below and d_w 10 % above nominal.
@@ -85,20 +86,12 @@ fn fit(w: Waveform, rec: &Recording) -> Result<(RecordingFit, f64), ReportError>
     Ok((f, t.elapsed().as_secs_f64()))
 }
 
-/// What this section adds to the report.
-pub(crate) struct BreathingOutput {
-    /// (stage, seconds).
-    pub stages: Vec<(String, f64)>,
-    /// Figures written.
-    pub figures: Vec<PathBuf>,
-}
-
 /// Writes the section.
 pub(crate) fn write_section(
     body: &mut String,
     fig_dir: &Path,
     quick: bool,
-) -> Result<BreathingOutput, ReportError> {
+) -> Result<Section, ReportError> {
     let t = Instant::now();
     let (_, truth) = truth();
     let _ = writeln!(
@@ -161,7 +154,7 @@ pub(crate) fn write_section(
         "breathing: fit time against length".into(),
         t.elapsed().as_secs_f64(),
     ));
-    Ok(BreathingOutput { stages, figures })
+    Ok(Section { stages, figures })
 }
 
 fn recovery_row(

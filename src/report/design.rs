@@ -5,6 +5,7 @@
 // Tables index results this module just computed, in the orders it computed them.
 #![allow(clippy::indexing_slicing)]
 
+use super::Section;
 use super::figures::{LogSeries, save_log_categories, series_color, written};
 use super::markdown::table;
 use super::{ReportError, io_err};
@@ -12,7 +13,7 @@ use crate::ident::design::Criterion;
 use crate::models::design::{DesignReport, DesignResult, StudyCheck, parse, predict_all, study};
 use crate::models::lung::LungModel;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 /// The condition sets: each scenario alone, then the pairs of one infant.
@@ -92,19 +93,8 @@ fn percent(v: Option<f64>) -> String {
     v.map_or("singular".into(), |x| format!("{:.3}", 100.0 * x))
 }
 
-/// What this section adds to the report.
-pub(crate) struct DesignOutput {
-    /// (stage, seconds).
-    pub stages: Vec<(String, f64)>,
-    /// Figures written.
-    pub figures: Vec<PathBuf>,
-}
-
 /// Writes the section.
-pub(crate) fn write_section(
-    body: &mut String,
-    fig_dir: &Path,
-) -> Result<DesignOutput, ReportError> {
+pub(crate) fn write_section(body: &mut String, fig_dir: &Path) -> Result<Section, ReportError> {
     let t = Instant::now();
     let err = |e: String| ReportError::Other(format!("design: {e}"));
     let candidates = parse::<LungModel, 4>("report", &candidates_text(), Path::new("."))
@@ -160,7 +150,7 @@ pub(crate) fn write_section(
     }
     stages.push(("design: studies".into(), t.elapsed().as_secs_f64()));
     verdict(body, &report)?;
-    Ok(DesignOutput {
+    Ok(Section {
         stages,
         figures: written(&stem).to_vec(),
     })

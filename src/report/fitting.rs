@@ -5,6 +5,7 @@
 // orders they were computed in; no index comes from user input.
 #![allow(clippy::indexing_slicing)]
 
+use super::Section;
 use super::figures::{
     Group, HistPanel, MeansPanel, Panel, Series, save_hists, save_means, save_panels,
     scenario_color, written,
@@ -18,14 +19,6 @@ use crate::models::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Stages and figures of this part of the report.
-pub(crate) struct FittingOutput {
-    /// (stage, seconds).
-    pub stages: Vec<(String, f64)>,
-    /// Figures written.
-    pub figures: Vec<PathBuf>,
-}
 
 /// The paper's study as the paper ran it: with its LM (the default solver is compared in a
 /// section of its own).
@@ -61,7 +54,7 @@ pub(crate) fn write_sections(
     body: &mut String,
     fig_dir: &Path,
     quick: bool,
-) -> Result<FittingOutput, ReportError> {
+) -> Result<Section, ReportError> {
     let mut stages = Vec::new();
     let mut figures = Vec::new();
     let realizations = if quick { 10 } else { 100 };
@@ -160,7 +153,7 @@ pub(crate) fn write_sections(
         &seventh,
         seventh_real,
     )?);
-    Ok(FittingOutput { stages, figures })
+    Ok(Section { stages, figures })
 }
 
 fn write_simulations_table(body: &mut String, res: &StudyResult, n: usize, secs: f64) {

@@ -2,6 +2,7 @@
 //! the misfit in all six scenarios, over the paper's start box 0.5–1.5 × nominal.
 
 use super::ReportError;
+use super::Section;
 use super::figures::{
     BarPanel, BarSeries, Panel, ScatterPanel, Series, save_bars, save_panels, save_scatter,
     scenario_color,
@@ -20,14 +21,6 @@ use crate::ode::Options;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// What the section wrote and how long it took.
-pub(crate) struct GsaOutput {
-    /// (stage, seconds).
-    pub stages: Vec<(String, f64)>,
-    /// Figures written.
-    pub figures: Vec<PathBuf>,
-}
 
 /// The misfit is the last quantity.
 const MISFIT: usize = 4;
@@ -68,7 +61,7 @@ pub(crate) fn write_section(
     body: &mut String,
     fig_dir: &Path,
     quick: bool,
-) -> Result<GsaOutput, ReportError> {
+) -> Result<Section, ReportError> {
     let t = Instant::now();
     let plan = plan(quick);
     let wrt = SensParam::parse_list("all").map_err(|e| ReportError::Other(e.to_string()))?;
@@ -92,7 +85,7 @@ pub(crate) fn write_section(
     let points = if quick { 8 } else { 100 };
     let local = local_analyses(points)?;
     figures.extend(write_local(body, fig_dir, &local)?);
-    Ok(GsaOutput {
+    Ok(Section {
         stages: vec![
             ("global sensitivity: Morris, Sobol', DGSM".into(), secs),
             ("repeated local analysis".into(), t.elapsed().as_secs_f64()),

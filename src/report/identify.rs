@@ -4,6 +4,7 @@
 // orders they were computed in; no index comes from user input.
 #![allow(clippy::indexing_slicing)]
 
+use super::Section;
 use super::figures::{Panel, Series, save_composite, save_panels, scenario_color, written};
 use super::markdown::table;
 use super::{ReportError, median, paper};
@@ -39,14 +40,6 @@ pub(crate) fn column_errors(a: &DMatrix<f64>, reference: &DMatrix<f64>) -> Vec<f
         .collect()
 }
 
-/// What the identifiability stage produced, for the run header and the figure list.
-pub(crate) struct IdentifyOutput {
-    /// (stage, seconds).
-    pub stages: Vec<(String, f64)>,
-    /// Figures written.
-    pub figures: Vec<PathBuf>,
-}
-
 /// Every scenario's analysis by one method, and their combination.
 type Analysed = (Vec<ScenarioResult>, Combined);
 
@@ -78,10 +71,7 @@ fn timed_alternately(
 }
 
 /// Runs the analysis with AD and with the paper's FD and writes the sections into `body`.
-pub(crate) fn write_sections(
-    body: &mut String,
-    fig_dir: &Path,
-) -> Result<IdentifyOutput, ReportError> {
+pub(crate) fn write_sections(body: &mut String, fig_dir: &Path) -> Result<Section, ReportError> {
     let mut stages = Vec::new();
     let mut figures = Vec::new();
     let cfg = SimConfig::default();
@@ -125,7 +115,7 @@ pub(crate) fn write_sections(
     figures.extend(ad_fd);
     write_method_agreement(body, (&ad_res, &ad_c), (&fd_res, &fd_c), (&cd_res, &cd_c));
     stages.push(("AD versus FD study".to_string(), t.elapsed().as_secs_f64()));
-    Ok(IdentifyOutput { stages, figures })
+    Ok(Section { stages, figures })
 }
 
 fn write_rank_table(body: &mut String, res: &[ScenarioResult], c: &Combined) {

@@ -248,21 +248,69 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     let total = Instant::now();
     let fig_dir = opts.out.join("figures");
     std::fs::create_dir_all(&fig_dir).map_err(|e| io_err(&fig_dir, e))?;
-    let mut stages = Vec::new();
-    let mut figures_written = Vec::new();
     let mut body = String::new();
+    let mut done = write_simulation_sections(&mut body, &fig_dir)?;
+    // Identifiability (Tables sens_rank, subset, Fig. composite, AD versus FD).
+    done.add(identify::write_sections(&mut body, &fig_dir)?);
+    let secs = subsets::write_section(&mut body, opts.quick)?;
+    (done.stages).push(("subset methods: SVD/QR, correlation, subspace".into(), secs));
+    // The pseudo-data study (Table simulations, its figures, AD vs FD Jacobian LM).
+    done.add(fitting::write_sections(&mut body, &fig_dir, opts.quick)?);
+    // Global sensitivity (Sobol', Morris, DGSM of the breath quantities).
+    done.add(gsa::write_section(&mut body, &fig_dir, opts.quick)?);
+    // Breathing as it is recorded (variable breaths, three waveforms, long recordings).
+    done.add(breathing::write_section(&mut body, &fig_dir, opts.quick)?);
+    // Which data to collect (designs from the exact Fisher information, with studies).
+    done.add(design::write_section(&mut body, &fig_dir)?);
+    // The other models (foster, taa).
+    done.add(models::write_sections(&mut body, &fig_dir, opts.quick)?);
 
-    // Stage 1: Table vary with the tabulated parameters.
+    let mut text = report_head(opts.quick, &done.stages, total.elapsed().as_secs_f64());
+    text.push_str(&body);
+    let report_path = opts.out.join("REPORT.md");
+    crate::fsutil::write_atomic(&report_path, text.as_bytes())
+        .map_err(|e| io_err(&report_path, e))?;
+    Ok(ReproduceSummary {
+        report_path,
+        figures: done.figures,
+        stages: done.stages,
+    })
+}
+
+/// What a part of the report did: its stages with their seconds, and the figures it wrote.
+#[derive(Default)]
+pub(crate) struct Section {
+    /// (stage, seconds).
+    pub stages: Vec<(String, f64)>,
+    /// Figures written.
+    pub figures: Vec<PathBuf>,
+}
+
+impl Section {
+    fn add(&mut self, other: Section) {
+        self.stages.extend(other.stages);
+        self.figures.extend(other.figures);
+    }
+
+    /// Records stage `name`, begun at `t`.
+    fn stage(&mut self, name: &str, t: Instant) {
+        self.stages
+            .push((name.to_string(), t.elapsed().as_secs_f64()));
+    }
+}
+
+/// The seed lung's forward solves: Table vary, the self-convergence against a tight solve and
+/// Fig. states.
+fn write_simulation_sections(body: &mut String, fig_dir: &Path) -> Result<Section, ReportError> {
+    let mut done = Section::default();
     let t = Instant::now();
     let cfg = SimConfig::default();
     let sims = run_all(&cfg, |_| {})?;
-    let sims_frc = run_all(
-        &SimConfig {
-            initial_pel: InitialPel::Frc,
-            ..SimConfig::default()
-        },
-        |_| {},
-    )?;
+    let frc = SimConfig {
+        initial_pel: InitialPel::Frc,
+        ..SimConfig::default()
+    };
+    let sims_frc = run_all(&frc, |_| {})?;
     let sims_df05 = run_all(&cfg, |p| {
         let _ = p.set(ParamId::dF, 0.5);
     })?;
@@ -271,40 +319,25 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
         let nu = (35.0 - p.get(ParamId::RV)) / p.vc();
         let _ = p.set(ParamId::nu, nu);
     })?;
-    stages.push((
-        "Table vary (24 forward solves)".to_string(),
-        t.elapsed().as_secs_f64(),
-    ));
-    write_vary_section(&mut body, &sims, &sims_frc, &sims_df05, &sims_v035);
+    done.stage("Table vary (24 forward solves)", t);
+    write_vary_section(body, &sims, &sims_frc, &sims_df05, &sims_v035);
 
-    // Stage 2: self-convergence against a tight-tolerance solve.
     let t = Instant::now();
-    let tight = run_all(
-        &SimConfig {
-            solver: Options::with_tolerances(1e-12, 1e-12),
-            ..SimConfig::default()
-        },
-        |_| {},
-    )?;
-    stages.push((
-        "self-convergence (6 solves at 1e-12)".to_string(),
-        t.elapsed().as_secs_f64(),
-    ));
-    write_solver_section(&mut body, &sims, &tight);
+    let tight = SimConfig {
+        solver: Options::with_tolerances(1e-12, 1e-12),
+        ..SimConfig::default()
+    };
+    let tight = run_all(&tight, |_| {})?;
+    done.stage("self-convergence (6 solves at 1e-12)", t);
+    write_solver_section(body, &sims, &tight);
 
-    // Stage 3: Fig. states.
     let t = Instant::now();
     let stem = fig_dir.join("states");
-    save_panels(
-        &stem,
-        "Fig. states: steady breaths 3-4 of the six scenarios",
-        &states_panels(&sims),
-        2,
-        (1400, 1500),
-    )
-    .map_err(|e| io_err(&stem, e))?;
-    figures_written.extend(written(&stem));
-    stages.push(("Fig. states".to_string(), t.elapsed().as_secs_f64()));
+    let title = "Fig. states: steady breaths 3-4 of the six scenarios";
+    save_panels(&stem, title, &states_panels(&sims), 2, (1400, 1500))
+        .map_err(|e| io_err(&stem, e))?;
+    done.figures.extend(written(&stem));
+    done.stage("Fig. states", t);
     let _ = writeln!(
         body,
         "\n## Fig. *states*\n\nP_pl, V̇, V_A, P_l,dyn and P_A over the analysis breaths (t = 2–4 s) for the six \
@@ -313,83 +346,39 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
          CPAP raises end-expiratory P_pl and shifts V_A up (higher EELV), and P_A is raised by CPAP and \
          stretched by grunting.\n\n![states](figures/states.svg)\n"
     );
+    Ok(done)
+}
 
-    // Stage 4: identifiability (Tables sens_rank, subset, Fig. composite, AD versus FD).
-    let ident = identify::write_sections(&mut body, &fig_dir)?;
-    stages.extend(ident.stages);
-    figures_written.extend(ident.figures);
-    let secs = subsets::write_section(&mut body, opts.quick)?;
-    stages.push(("subset methods: SVD/QR, correlation, subspace".into(), secs));
-
-    // Stage 5: the pseudo-data study (Table simulations, its figures, AD vs FD Jacobian LM).
-    let fitting = fitting::write_sections(&mut body, &fig_dir, opts.quick)?;
-    stages.extend(fitting.stages);
-    figures_written.extend(fitting.figures);
-
-    // Stage 6: global sensitivity (Sobol', Morris, DGSM of the breath quantities).
-    let global = gsa::write_section(&mut body, &fig_dir, opts.quick)?;
-    stages.extend(global.stages);
-    figures_written.extend(global.figures);
-
-    // Stage 7: breathing as it is recorded (variable breaths, three waveforms, long recordings).
-    let breathing = breathing::write_section(&mut body, &fig_dir, opts.quick)?;
-    stages.extend(breathing.stages);
-    figures_written.extend(breathing.figures);
-
-    // Stage 8: which data to collect (designs from the exact Fisher information, with studies).
-    let design = design::write_section(&mut body, &fig_dir)?;
-    stages.extend(design.stages);
-    figures_written.extend(design.figures);
-
-    // Stage 9: the other models (foster, taa).
-    let models = models::write_sections(&mut body, &fig_dir, opts.quick)?;
-    stages.extend(models.stages);
-    figures_written.extend(models.figures);
-
+/// The report's title and its table of the run: date, revision, machine, mode, each stage's
+/// seconds and the total.
+fn report_head(quick: bool, stages: &[(String, f64)], total: f64) -> String {
     let mut head = String::new();
     let _ = writeln!(head, "# neolung validation report\n");
     let _ = writeln!(
         head,
         "Regenerated by `cargo run --release -- reproduce{}`. Every number below is computed by this run; \
          the paper's numbers are quoted beside them.\n",
-        if opts.quick { " --quick" } else { "" }
+        if quick { " --quick" } else { "" }
     );
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let machine = format!(
+        "{cores} cores, {} {}",
+        std::env::consts::OS,
+        std::env::consts::ARCH
+    );
     let mut rows = vec![
         vec!["date".into(), utc_now()],
         vec!["git revision".into(), git_revision()],
         vec!["neolung".into(), env!("CARGO_PKG_VERSION").into()],
-        vec![
-            "machine".into(),
-            format!(
-                "{cores} cores, {} {}",
-                std::env::consts::OS,
-                std::env::consts::ARCH
-            ),
-        ],
-        vec![
-            "mode".into(),
-            if opts.quick { "quick" } else { "full" }.into(),
-        ],
+        vec!["machine".into(), machine],
+        vec!["mode".into(), if quick { "quick" } else { "full" }.into()],
     ];
-    for (name, secs) in &stages {
+    for (name, secs) in stages {
         rows.push(vec![format!("stage: {name}"), format!("{secs:.3} s")]);
     }
-    rows.push(vec![
-        "total".into(),
-        format!("{:.3} s", total.elapsed().as_secs_f64()),
-    ]);
+    rows.push(vec!["total".into(), format!("{total:.3} s")]);
     head.push_str(&table(&["run", "value"], &rows));
-    head.push_str(&body);
-
-    let report_path = opts.out.join("REPORT.md");
-    crate::fsutil::write_atomic(&report_path, head.as_bytes())
-        .map_err(|e| io_err(&report_path, e))?;
-    Ok(ReproduceSummary {
-        report_path,
-        figures: figures_written,
-        stages,
-    })
+    head
 }
 
 fn fmt(v: f64, digits: usize) -> String {

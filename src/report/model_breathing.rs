@@ -7,8 +7,8 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::ReportError;
+use super::Section;
 use super::markdown::table;
-use super::models::ModelsOutput;
 use crate::breathing::Waveform;
 use crate::breathing::generate::{Variability, variable};
 use crate::data::Recording;
@@ -54,11 +54,7 @@ const TAA_CASE: Case<'static> = Case {
 };
 
 /// Writes the section.
-pub(super) fn write(
-    body: &mut String,
-    quick: bool,
-    out: &mut ModelsOutput,
-) -> Result<(), ReportError> {
+pub(super) fn write(body: &mut String, quick: bool, out: &mut Section) -> Result<(), ReportError> {
     let t = Instant::now();
     let seconds = if quick { 10.0 } else { 30.0 };
     let _ = writeln!(

@@ -6,8 +6,8 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::ReportError;
+use super::Section;
 use super::markdown::table;
-use super::models::ModelsOutput;
 use crate::ident::design::Criterion;
 use crate::models::design::{AnyCandidates, DesignReport, DesignResult};
 use std::fmt::Write as _;
@@ -33,7 +33,7 @@ fn predicted(file: &str, text: &str) -> Result<DesignReport, ReportError> {
 }
 
 /// Writes both sections.
-pub(super) fn write(body: &mut String, out: &mut ModelsOutput) -> Result<(), ReportError> {
+pub(super) fn write(body: &mut String, out: &mut Section) -> Result<(), ReportError> {
     let t = Instant::now();
     let foster = predicted(FOSTER.0, FOSTER.1)?;
     let taa = predicted(TAA.0, TAA.1)?;

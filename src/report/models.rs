@@ -4,6 +4,7 @@
 //! for `taa` the phase angle per scenario and what drives it; then each model's designs
 //! ([`model_design`](super::model_design)).
 
+use super::Section;
 use super::figures::{Panel, Series, save_panels, scenario_color, written};
 use super::markdown::table;
 use super::{ReportError, io_err};
@@ -16,16 +17,8 @@ use crate::models::taa::{self, Taa};
 use crate::ode::Options;
 use crate::sens::Method;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
-
-/// What the sections wrote and how long they took.
-pub(crate) struct ModelsOutput {
-    /// (stage, seconds).
-    pub stages: Vec<(String, f64)>,
-    /// Figures written.
-    pub figures: Vec<PathBuf>,
-}
 
 fn other(e: impl std::fmt::Display) -> ReportError {
     ReportError::Other(e.to_string())
@@ -36,8 +29,8 @@ pub(crate) fn write_sections(
     body: &mut String,
     fig_dir: &Path,
     quick: bool,
-) -> Result<ModelsOutput, ReportError> {
-    let mut out = ModelsOutput {
+) -> Result<Section, ReportError> {
+    let mut out = Section {
         stages: Vec::new(),
         figures: Vec::new(),
     };
@@ -93,7 +86,7 @@ fn section<M: Catalogued<N>, const N: usize>(
     screened: &[&str],
     trajectories: usize,
     levels: usize,
-    out: &mut ModelsOutput,
+    out: &mut Section,
 ) -> Result<(), ReportError> {
     let opts = Options::default();
     let table_ = M::table();
@@ -152,7 +145,7 @@ fn write_states_figure<M: Catalogued<N>, const N: usize>(
     fig_dir: &Path,
     sims: &[(&str, crate::models::catalogue::Simulation<N>)],
     drawn: &[&str],
-    out: &mut ModelsOutput,
+    out: &mut Section,
 ) -> Result<(), ReportError> {
     let stem = fig_dir.join(format!("{}_states", M::NAME));
     let panels = states_panels::<M, N>(sims, drawn);
@@ -181,7 +174,7 @@ fn write_morris<M: Catalogued<N>, const N: usize>(
     screened: &[&str],
     trajectories: usize,
     levels: usize,
-    out: &mut ModelsOutput,
+    out: &mut Section,
 ) -> Result<(), ReportError> {
     let opts = Options::default();
     let t = Instant::now();
@@ -276,7 +269,7 @@ fn write_saved_morris(
     body: &mut String,
     trajectories: usize,
     converged: Option<usize>,
-    out: &mut ModelsOutput,
+    out: &mut Section,
 ) -> Result<(), ReportError> {
     let t = Instant::now();
     let m = Taa::scenario("baseline").map_err(other)?;
