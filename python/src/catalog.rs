@@ -12,7 +12,7 @@ use crate::model::{
 use neolung::breathing::Waveform;
 use neolung::breathing::generate::Variability;
 use neolung::data::{Recording, SIGNALS, Signal};
-use neolung::fit::Solver;
+use neolung::fit::LmVariant;
 use neolung::fit::profile::ProfileOptions;
 use neolung::fit::profile::profile;
 use neolung::fit::{JacobianKind, Noise};
@@ -371,7 +371,7 @@ impl CatalogModel {
         solver: &str,
     ) -> PyResult<CatalogBreathFit> {
         let jac = JacobianKind::from_name(jacobian).map_err(errors::value)?;
-        let method = Solver::from_name(solver).map_err(errors::fit)?;
+        let method = LmVariant::from_name(solver).map_err(errors::fit)?;
         let numerics = Options {
             sens_error_control: false,
             ..self.solver.clone()

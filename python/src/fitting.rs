@@ -7,7 +7,7 @@ use neolung::breathing::Waveform;
 use neolung::breathing::file::Marked;
 use neolung::data::{Needs, Recording, Signal};
 use neolung::fit::profile::{Profile, ProfileOptions, profile};
-use neolung::fit::{FitResult, FitSpec, JacobianKind, Observations, Solver, fit};
+use neolung::fit::{FitResult, FitSpec, JacobianKind, LmVariant, Observations, fit};
 use neolung::model::Observing;
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::breathed::Breathable;
@@ -132,7 +132,7 @@ fn start_and_bounds(spec: &mut FitSpec, fitted: &[ParamId], a: &FitArgs) -> PyRe
 /// `Model.fit`: the command line's `fit --data` (or `--breathing detect|FILE`).
 pub fn fit_model(m: &Model, py: Python<'_>, a: FitArgs) -> PyResult<Fit> {
     let jac = JacobianKind::from_name(&a.jacobian).map_err(errors::value)?;
-    let method = Solver::from_name(&a.solver).map_err(errors::fit)?;
+    let method = LmVariant::from_name(&a.solver).map_err(errors::fit)?;
     let solver = Options {
         sens_error_control: false,
         ..m.solver.clone()
@@ -149,8 +149,8 @@ pub fn fit_model(m: &Model, py: Python<'_>, a: FitArgs) -> PyResult<Fit> {
     let fitted = fitted(a.params.as_deref(), &MU_EST)?;
     let model = LungModel::resolve(m.scenario, &m.params, m.initial).map_err(errors::simulation)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jac);
-    spec.method = method;
-    spec.solver = solver;
+    spec.lm_variant = method;
+    spec.integrator = solver;
     spec.truth_known = false;
     let (source, rec) = recording(&a.data)?;
     let needs = Needs {
@@ -198,7 +198,7 @@ fn fit_breathing(
     py: Python<'_>,
     a: FitArgs,
     jac: JacobianKind,
-    method: Solver,
+    method: LmVariant,
     solver: Options,
 ) -> PyResult<Fit> {
     let base = LungModel::resolve(m.scenario, &m.params, InitialPel::Published)
@@ -281,7 +281,7 @@ pub fn breathing_fit<M: Breathable<N>, const N: usize>(
     scenario: &str,
     a: &BreathingArgs<'_>,
     (file, mut rec): (String, Recording),
-    (jac, method, solver): (JacobianKind, Solver, Options),
+    (jac, method, solver): (JacobianKind, LmVariant, Options),
 ) -> PyResult<(RecordingFit<RecordingModel<M, N>>, Value)>
 where
     StateCount<N>: Dispatch,

@@ -9,7 +9,7 @@ use neolung::breathing::{Pattern, Waveform};
 use neolung::data::{Needs, Recording};
 use neolung::fit::profile::Profile;
 use neolung::fit::profile::ProfileOptions;
-use neolung::fit::{JacobianKind, Solver};
+use neolung::fit::{JacobianKind, LmVariant};
 use neolung::fsutil::write_atomic;
 use neolung::model::{Dispatch, ParametricModel, StateCount};
 use neolung::models::breathed::Breathable;
@@ -39,7 +39,7 @@ pub(super) struct FitInput<'a> {
     pub window: Option<(f64, f64)>,
     pub jacobian: JacobianKind,
     pub solver: Options,
-    pub method: Solver,
+    pub method: LmVariant,
     pub json: bool,
     pub profile: bool,
     pub profile_params: Option<&'a str>,

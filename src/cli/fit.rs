@@ -244,13 +244,13 @@ fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {
     let base = ctx.params(scenario, &a.set)?;
     let model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
     let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
-    spec.method = neolung::fit::Solver::from_name(&a.solver)?;
-    spec.solver = neolung::ode::Options {
+    spec.lm_variant = neolung::fit::LmVariant::from_name(&a.solver)?;
+    spec.integrator = neolung::ode::Options {
         sens_error_control: false,
         ..ctx.solver(&a.tol)?
     };
     if a.breathing.trim() != "regular" {
-        let (solver, method) = (spec.solver, spec.method);
+        let (solver, method) = (spec.integrator, spec.lm_variant);
         return fit_breathing(a, ctx, scenario, base, jacobian, solver, method, profile);
     }
     if a.waveform.trim() != "sine" || a.inspiratory_fraction.is_some() {
@@ -278,7 +278,7 @@ fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {
     let header = FitHeader {
         scenario,
         jacobian,
-        solver: spec.method,
+        solver: spec.lm_variant,
         samples: data.t.len(),
     };
     print_fit(&r, &header, profiles.as_deref(), a.json)?;
@@ -440,7 +440,7 @@ fn apply_file_bounds(
 struct FitHeader {
     scenario: Scenario,
     jacobian: JacobianKind,
-    solver: neolung::fit::Solver,
+    solver: neolung::fit::LmVariant,
     samples: usize,
 }
 
@@ -490,7 +490,7 @@ fn fit_breathing(
     base: neolung::models::lung::params::ParamSet,
     jacobian: JacobianKind,
     solver: neolung::ode::Options,
-    method: neolung::fit::Solver,
+    method: neolung::fit::LmVariant,
     profile: bool,
 ) -> Result<()> {
     let typed = Typed {
@@ -521,7 +521,7 @@ pub(super) fn breathing_input<'a>(
     a: &'a FitArgs,
     scenario: &'a str,
     typed: Typed,
-    (jacobian, solver, method): (JacobianKind, neolung::ode::Options, neolung::fit::Solver),
+    (jacobian, solver, method): (JacobianKind, neolung::ode::Options, neolung::fit::LmVariant),
     profile: bool,
 ) -> Result<super::breathing::FitInput<'a>> {
     if !(a.warmup.is_finite() && (0.0..=20.0).contains(&a.warmup)) {
@@ -903,7 +903,7 @@ fn study_config(a: &StudyArgs, ctx: &Ctx<'_>) -> Result<StudyConfig> {
         fitted: study_fitted(a, ctx, model_default.map(|c| c.fitted))?,
         noise: parse_noise_kind(&a.noise_kind)?,
         threads: a.threads,
-        solver: neolung::fit::Solver::from_name(&a.solver)?,
+        solver: neolung::fit::LmVariant::from_name(&a.solver)?,
         shard: (a.shard.as_deref().map(str::parse::<Shard>))
             .transpose()?
             .unwrap_or(Shard::WHOLE),

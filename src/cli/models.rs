@@ -369,7 +369,7 @@ where
         ..tolerance_options(&a.tol)?
     };
     let jacobian = super::fit::parse_jacobian(&a.jacobian)?;
-    let method = neolung::fit::Solver::from_name(&a.solver)?;
+    let method = neolung::fit::LmVariant::from_name(&a.solver)?;
     let typed = super::fit::Typed {
         window: typed(given, "window"),
         params: typed(given, "params"),

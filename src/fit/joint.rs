@@ -39,7 +39,7 @@
 use super::lm::{self, LmOptions, Problem};
 use super::uncertainty::{self, Uncertainty};
 use super::{FitError, FitResult, FitSpec, FittedParam, JacobianKind, ModelProblem, Observations};
-use super::{Solver, check};
+use super::{LmVariant, check};
 use crate::model::ParametricModel;
 use crate::ode::Options;
 use nalgebra::{DMatrix, DVector};
@@ -138,11 +138,11 @@ pub struct JointSpec {
     /// How each condition's Jacobian is obtained.
     pub jacobian: JacobianKind,
     /// Integrator settings of every solve.
-    pub solver: Options,
+    pub integrator: Options,
     /// LM settings.
     pub lm: LmOptions,
     /// Which LM.
-    pub method: Solver,
+    pub lm_variant: LmVariant,
 }
 
 impl JointSpec {
@@ -171,9 +171,9 @@ impl JointSpec {
             upper: bounds.upper,
             truth_known: false,
             jacobian: like.jacobian,
-            solver: like.solver.clone(),
+            integrator: like.integrator.clone(),
             lm: like.lm.clone(),
-            method: like.method,
+            lm_variant: like.lm_variant,
         }
     }
 
@@ -187,9 +187,9 @@ impl JointSpec {
             truth: spec.truth.clone(),
             truth_known: spec.truth_known,
             jacobian: spec.jacobian,
-            solver: spec.solver.clone(),
+            integrator: spec.integrator.clone(),
             lm: spec.lm.clone(),
-            method: spec.method,
+            lm_variant: spec.lm_variant,
         }
     }
 
@@ -210,9 +210,9 @@ impl JointSpec {
             truth: pick(&self.truth),
             truth_known: self.truth_known,
             jacobian: self.jacobian,
-            solver: self.solver.clone(),
+            integrator: self.integrator.clone(),
             lm: self.lm.clone(),
-            method: self.method,
+            lm_variant: self.lm_variant,
         }
     }
 
@@ -564,9 +564,9 @@ fn minimize<Mo: ParametricModel<N>, const N: usize>(
     problem: &mut JointProblem<'_, Mo, N>,
     spec: &JointSpec,
 ) -> Result<lm::LmResult, FitError> {
-    let minimize = match spec.method {
-        Solver::Paper => lm::minimize::<JointProblem<'_, Mo, N>>,
-        Solver::Scaled => lm::minimize_scaled::<JointProblem<'_, Mo, N>>,
+    let minimize = match spec.lm_variant {
+        LmVariant::Paper => lm::minimize::<JointProblem<'_, Mo, N>>,
+        LmVariant::Scaled => lm::minimize_scaled::<JointProblem<'_, Mo, N>>,
     };
     Ok(minimize(
         problem,

@@ -84,14 +84,14 @@ impl JacobianKind {
 /// Which bounded Levenberg–Marquardt runs a fit.
 ///
 /// ```
-/// use neolung::fit::Solver;
-/// assert_eq!(serde_json::to_string(&Solver::Paper).unwrap(), "\"paper\"");
-/// assert_eq!(Solver::from_name("scaled").unwrap(), Solver::Scaled);
-/// assert!(Solver::from_name("magic").is_err());
+/// use neolung::fit::LmVariant;
+/// assert_eq!(serde_json::to_string(&LmVariant::Paper).unwrap(), "\"paper\"");
+/// assert_eq!(LmVariant::from_name("scaled").unwrap(), LmVariant::Scaled);
+/// assert!(LmVariant::from_name("magic").is_err());
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum Solver {
+pub enum LmVariant {
     /// The paper's, as ALGORITHMS.md pins it down ([`lm::minimize`]).
     Paper,
     /// Moré-scaled damping, Nielsen's update and a projected active set
@@ -99,28 +99,28 @@ pub enum Solver {
     Scaled,
 }
 
-impl Solver {
+impl LmVariant {
     /// `paper` or `scaled`.
     ///
     /// ```
-    /// assert_eq!(neolung::fit::Solver::Scaled.name(), "scaled");
+    /// assert_eq!(neolung::fit::LmVariant::Scaled.name(), "scaled");
     /// ```
     pub fn name(self) -> &'static str {
         match self {
-            Solver::Paper => "paper",
-            Solver::Scaled => "scaled",
+            LmVariant::Paper => "paper",
+            LmVariant::Scaled => "scaled",
         }
     }
 
     /// The solver of a name.
     ///
     /// ```
-    /// assert!(neolung::fit::Solver::from_name("paper").is_ok());
+    /// assert!(neolung::fit::LmVariant::from_name("paper").is_ok());
     /// ```
-    pub fn from_name(name: &str) -> Result<Solver, FitError> {
+    pub fn from_name(name: &str) -> Result<LmVariant, FitError> {
         match name.trim() {
-            "paper" => Ok(Solver::Paper),
-            "scaled" => Ok(Solver::Scaled),
+            "paper" => Ok(LmVariant::Paper),
+            "scaled" => Ok(LmVariant::Scaled),
             other => Err(FitError::Invalid(format!(
                 "solver '{other}' must be 'paper' or 'scaled'"
             ))),
@@ -266,11 +266,11 @@ pub struct FitSpec {
     /// How the Jacobian is obtained.
     pub jacobian: JacobianKind,
     /// Integrator settings of every solve.
-    pub solver: Options,
+    pub integrator: Options,
     /// LM settings.
     pub lm: LmOptions,
     /// Which LM.
-    pub method: Solver,
+    pub lm_variant: LmVariant,
 }
 
 impl FitSpec {
@@ -283,7 +283,7 @@ impl FitSpec {
     /// # use neolung::doc_models::Decay;
     /// use neolung::fit::{FitSpec, JacobianKind};
     /// let spec = FitSpec::new(&Decay, &[1], JacobianKind::Fd);
-    /// assert!(!spec.solver.sens_error_control);
+    /// assert!(!spec.integrator.sens_error_control);
     /// ```
     pub fn new<Mo: ParametricModel<N>, const N: usize>(
         model: &Mo,
@@ -303,12 +303,12 @@ impl FitSpec {
             truth,
             truth_known: true,
             jacobian,
-            solver: Options {
+            integrator: Options {
                 sens_error_control: false,
                 ..Options::default()
             },
             lm: LmOptions::default(),
-            method: Solver::Scaled,
+            lm_variant: LmVariant::Scaled,
         };
         spec.set_bounds_from_start();
         spec
@@ -566,7 +566,7 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
 
     fn real_residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, FitError> {
         let p = self.params_at(x);
-        let sol = solve(self.model, &p, &self.data.t, &self.spec.solver)?;
+        let sol = solve(self.model, &p, &self.data.t, &self.spec.integrator)?;
         self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
         Ok(self.residual_vector(&sol.observables))
     }
@@ -597,10 +597,12 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         let p = self.params_at(x);
         let (model, t, spec) = (self.model, &self.data.t, self.spec);
         let sens = match kind {
-            JacobianKind::Ad => banded::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver),
+            JacobianKind::Ad => {
+                banded::sensitivities_at(model, &p, &spec.fitted, t, &spec.integrator)
+            }
             JacobianKind::Fd => {
                 let fd = FdOptions::default();
-                fd::sensitivities_at(model, &p, &spec.fitted, t, &spec.solver, &fd)
+                fd::sensitivities_at(model, &p, &spec.fitted, t, &spec.integrator, &fd)
             }
         }?;
         self.count(&sens);
@@ -614,7 +616,7 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, FitError> {
         if self.spec.jacobian == JacobianKind::Ad {
             let p = self.params_at(x);
-            let (sol, traj) = solve_recorded(self.model, &p, &self.data.t, &self.spec.solver)?;
+            let (sol, traj) = solve_recorded(self.model, &p, &self.data.t, &self.spec.integrator)?;
             self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
             let r = self.residual_vector(&sol.observables);
             self.recorded = Some((x.to_vec(), r.clone(), traj));
@@ -632,7 +634,7 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
             // A replay fails only where the direct dual solve would have had to reject a step
             // that the real solve accepted; that solve is then the fallback.
             if let Ok(sens) =
-                banded::sensitivities_along(model, &p, &traj, &spec.fitted, &spec.solver)
+                banded::sensitivities_along(model, &p, &traj, &spec.fitted, &spec.integrator)
             {
                 self.count(&sens);
                 return Ok((r, self.jacobian_of(x, &sens)));
@@ -746,7 +748,7 @@ pub fn cost_at<Mo: ParametricModel<N>, const N: usize>(
 /// let t: Vec<f64> = vec![0.5, 1.0];
 /// let data = Observations { y: vec![vec![0.4, 0.1]], t };
 /// let spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
-/// let at_truth = solve(&Decay, &Decay.parameter_values(), &data.t, &spec.solver).unwrap();
+/// let at_truth = solve(&Decay, &Decay.parameter_values(), &data.t, &spec.integrator).unwrap();
 /// let cost = cost_of_predictions(&Decay, &spec, &data, &at_truth.observables).unwrap();
 /// assert_eq!(cost, cost_at(&Decay, &spec, &spec.truth, &data).unwrap());
 /// assert!(cost_of_predictions(&Decay, &spec, &data, &[vec![0.4]]).is_err()); // one sample short

@@ -27,7 +27,7 @@
 //! ```
 
 use super::{
-    FitError, FitResult, FitSpec, JacobianKind, Noise, Observations, Solver, clean_data,
+    FitError, FitResult, FitSpec, JacobianKind, LmVariant, Noise, Observations, clean_data,
     cost_of_predictions, fit, rng, with_noise,
 };
 use crate::model::{ParametricModel, solve};
@@ -94,7 +94,7 @@ pub struct Design {
     /// Worker threads (None: rayon's default).
     pub threads: Option<usize>,
     /// Which LM.
-    pub solver: Solver,
+    pub solver: LmVariant,
     /// The part of the (case, noise, realization) tasks to run, in their order.
     pub shard: Shard,
 }
@@ -110,7 +110,7 @@ impl Default for Design {
             noise: Noise::Additive,
             start_factors: (0.5, 1.5),
             threads: None,
-            solver: Solver::Scaled,
+            solver: LmVariant::Scaled,
             shard: Shard::WHOLE,
         }
     }
@@ -358,7 +358,7 @@ impl Truth {
     fn of<S, M: ParametricModel<N>, const N: usize>(design: &Design, case: &Case<S, M>) -> Self {
         let m = &case.model;
         let clean = clean_data(m, &case.times, case.window, &case.solver);
-        let solver = task_spec(design, m, JacobianKind::Ad).solver;
+        let solver = task_spec(design, m, JacobianKind::Ad).integrator;
         let predicted = clean.as_ref().map_err(Clone::clone).and_then(|c| {
             let sol = solve(m, &m.parameter_values(), &c.t, &solver)?;
             Ok(sol.observables)
@@ -375,7 +375,7 @@ fn task_spec<M: ParametricModel<N>, const N: usize>(
     jacobian: JacobianKind,
 ) -> FitSpec {
     let mut spec = FitSpec::new(m, &design.fitted, jacobian);
-    spec.method = design.solver;
+    spec.lm_variant = design.solver;
     spec
 }
 

@@ -400,7 +400,7 @@ where
         FitData::Recorded(o) => o.observations.clone(),
     };
     let mut spec = FitSpec::new(&fitted_model, fitted, jacobian);
-    spec.solver = Options {
+    spec.integrator = Options {
         sens_error_control: false,
         ..opts.clone()
     };

@@ -38,7 +38,9 @@ use crate::breathing::detect::{self, DetectOptions};
 use crate::breathing::file::Marked;
 use crate::breathing::{MAX_BREATH, MIN_BREATH, Pattern, Waveform};
 use crate::data::{Needs, Recording};
-use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations, Solver};
+use crate::fit::{
+    self, FitError, FitResult, FitSpec, JacobianKind, LmVariant, Noise, Observations,
+};
 use crate::model::{Dispatch, ModelError, Observing, ParametricModel, StateCount, solve};
 use crate::models::breathed::{Breathable, Breathing};
 use crate::models::catalogue::Catalogued;
@@ -101,7 +103,7 @@ pub struct BreathingOptions {
     /// Integrator settings.
     pub solver: Options,
     /// The least-squares method.
-    pub method: Solver,
+    pub method: LmVariant,
 }
 
 impl BreathingOptions {
@@ -125,7 +127,7 @@ impl BreathingOptions {
                 sens_error_control: false,
                 ..Options::default()
             },
-            method: Solver::Scaled,
+            method: LmVariant::Scaled,
         }
     }
 
@@ -584,8 +586,8 @@ where
     fitted.extend((0..n).map(|i| phi + b.amplitude_offset(i)));
     let mut spec = FitSpec::new(model, &fitted, opts.jacobian);
     spec.truth_known = false;
-    spec.solver = opts.solver.clone();
-    spec.method = opts.method;
+    spec.integrator = opts.solver.clone();
+    spec.lm_variant = opts.method;
     spec.set_bounds_from_start();
     let shared = opts.shared.len();
     let durations: Vec<f64> = init.onsets.windows(2).map(|w| w[1] - w[0]).collect();

@@ -11,7 +11,7 @@ use super::foster::Foster;
 use super::lung::LungModel;
 use super::taa::Taa;
 use crate::fit::study::{self, Case, Design, StudyError};
-use crate::fit::{JacobianKind, Noise, Solver};
+use crate::fit::{JacobianKind, LmVariant, Noise};
 use crate::model::{Dispatch, StateCount};
 use crate::ode::Options;
 use crate::shard::Shard;
@@ -112,7 +112,7 @@ pub struct StudyConfig {
     #[serde(default)]
     pub threads: Option<usize>,
     /// Which least-squares method.
-    pub solver: Solver,
+    pub solver: LmVariant,
     /// The part of the study to run (`1/1`: all of it).
     #[serde(default = "whole")]
     pub shard: Shard,
@@ -147,7 +147,7 @@ impl Default for StudyConfig {
             fitted: names(&["gamma", "k", "Rum", "Rumult", "Amus", "dw"]),
             noise: Noise::Additive,
             threads: None,
-            solver: Solver::Scaled,
+            solver: LmVariant::Scaled,
             shard: Shard::WHOLE,
         }
     }

@@ -12,7 +12,7 @@ use super::figures::{
 };
 use super::markdown::table;
 use super::{ReportError, io_err, median, paper};
-use crate::fit::{JacobianKind, Noise, Solver};
+use crate::fit::{JacobianKind, LmVariant, Noise};
 use crate::models::lung::params::{MU_EST, ParamId};
 use crate::models::lung::scenario::Scenario;
 use crate::models::study::{self, FitRecord, StudyConfig, StudyResult, SummaryRow};
@@ -24,7 +24,7 @@ use std::time::Instant;
 /// section of its own).
 fn paper_config() -> StudyConfig {
     StudyConfig {
-        solver: Solver::Paper,
+        solver: LmVariant::Paper,
         ..StudyConfig::default()
     }
 }

@@ -449,7 +449,7 @@ pub fn scenarios() -> Value {
 ///
 /// ```
 /// use neolung::breathing::{Pattern, Waveform};
-/// use neolung::fit::{JacobianKind, Solver};
+/// use neolung::fit::{JacobianKind, LmVariant};
 /// use neolung::models::catalogue::Catalogued;
 /// use neolung::models::foster::Foster;
 /// use neolung::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
@@ -459,7 +459,7 @@ pub fn scenarios() -> Value {
 /// let rec = synthesize(&m, &p, (0.0, 5.0), 0.01, 0.01, &["flow", "ppl"], 1).unwrap();
 /// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine, vec![Foster::fittable("Rum").unwrap()]);
 /// let fit = fit_recording(&m, &rec, &opts).unwrap();
-/// let v = neolung::report::json::breathing_fit(&fit, "foster", "treated-cpap0", JacobianKind::Ad, Solver::Scaled);
+/// let v = neolung::report::json::breathing_fit(&fit, "foster", "treated-cpap0", JacobianKind::Ad, LmVariant::Scaled);
 /// assert_eq!((v["model"].as_str(), v["observables"][1].as_str()), (Some("foster"), Some("Ppl")));
 /// ```
 pub fn breathing_fit<Mo: crate::model::ParametricModel<N>, const N: usize>(
@@ -467,7 +467,7 @@ pub fn breathing_fit<Mo: crate::model::ParametricModel<N>, const N: usize>(
     model: &str,
     scenario: &str,
     jacobian: crate::fit::JacobianKind,
-    method: crate::fit::Solver,
+    method: crate::fit::LmVariant,
 ) -> Value {
     let mut v = fit(&f.shared_result());
     if let Some(o) = v.as_object_mut() {

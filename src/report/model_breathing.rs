@@ -241,7 +241,7 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
         per_condition: Vec::new(),
         conditions,
         jacobian: crate::fit::JacobianKind::Ad,
-        method: crate::fit::Solver::Scaled,
+        method: crate::fit::LmVariant::Scaled,
         start: Default::default(),
         bounds: Default::default(),
     };

@@ -3,7 +3,7 @@
 
 use super::markdown::table;
 use super::{ReportError, median};
-use crate::fit::{FitResult, Solver};
+use crate::fit::{FitResult, LmVariant};
 use crate::models::lung::scenario::Scenario;
 use crate::models::study::{self, StudyConfig, StudyResult};
 use std::fmt::Write as _;
@@ -20,7 +20,7 @@ pub(crate) fn write_section(
     let scaled = study::run(
         &StudyConfig {
             realizations,
-            solver: Solver::Scaled,
+            solver: LmVariant::Scaled,
             ..StudyConfig::default()
         },
         &|| {},

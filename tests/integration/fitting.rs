@@ -163,7 +163,7 @@ fn the_wald_covariance_is_the_inverse_finite_difference_hessian_of_the_cost() {
     .unwrap();
     for jacobian in [JacobianKind::Ad, JacobianKind::Fd] {
         let mut spec = FitSpec::new(&Decay, &[0, 1], jacobian);
-        spec.solver = opts.clone();
+        spec.integrator = opts.clone();
         spec.lm.tol = 1e-12;
         spec.start = vec![2.6, 0.8];
         spec.set_bounds_from_start();
@@ -190,7 +190,7 @@ fn the_lung_fits_wald_covariance_is_the_inverse_finite_difference_hessian() {
     let data = pseudo_data(s, &s.params(), 0.005, Noise::Additive, 11, 0).unwrap();
     let m = model(s, &s.params()).unwrap();
     let mut spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
-    spec.solver = neolung::ode::Options {
+    spec.integrator = neolung::ode::Options {
         sens_error_control: false,
         ..neolung::ode::Options::with_tolerances(1e-11, 1e-11)
     };
@@ -223,7 +223,7 @@ fn profile_intervals_are_the_wald_intervals_on_a_nearly_linear_problem() {
     )
     .unwrap();
     let mut spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
-    spec.solver = opts;
+    spec.integrator = opts;
     spec.lm.tol = 1e-10;
     spec.start = vec![2.4, 0.9];
     spec.set_bounds_from_start();
@@ -314,7 +314,7 @@ fn a_profile_reaching_a_bound_is_open_and_a_lower_cost_is_reported() {
 
 #[test]
 fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() {
-    use neolung::fit::Solver;
+    use neolung::fit::LmVariant;
     let cfg = |solver| StudyConfig {
         scenarios: vec![
             Scenario::LowNone.name().into(),
@@ -326,8 +326,8 @@ fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() 
         ..StudyConfig::default()
     };
     let (paper, scaled) = (
-        run(&cfg(Solver::Paper), &|| {}).unwrap(),
-        run(&cfg(Solver::Scaled), &|| {}).unwrap(),
+        run(&cfg(LmVariant::Paper), &|| {}).unwrap(),
+        run(&cfg(LmVariant::Scaled), &|| {}).unwrap(),
     );
     let results = |r: &neolung::models::study::StudyResult| -> Vec<neolung::fit::FitResult> {
         r.fits.iter().map(|f| f.result.clone().unwrap()).collect()

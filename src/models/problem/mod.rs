@@ -59,7 +59,7 @@ use crate::breathing::file::Marked;
 use crate::data::{DataError, Recording};
 use crate::fit::joint::{Condition, ConditionFit, JointFit, JointSpec, fit_joint};
 use crate::fit::profile::{Profile, ProfileOptions, profile_joint};
-use crate::fit::{FitError, FitResult, JacobianKind, Observations, Solver};
+use crate::fit::{FitError, FitResult, JacobianKind, LmVariant, Observations};
 use crate::model::{Dispatch, ParametricModel, StateCount};
 use crate::ode::Options;
 use serde::{Deserialize, Serialize};
@@ -106,7 +106,7 @@ struct ProblemFile {
     #[serde(default)]
     jacobian: Option<JacobianKind>,
     #[serde(default)]
-    solver: Option<Solver>,
+    solver: Option<LmVariant>,
     #[serde(default)]
     start: BTreeMap<String, f64>,
     #[serde(default, deserialize_with = "crate::pair::map")]
@@ -191,7 +191,7 @@ pub struct Problem<M> {
     /// The Jacobian (default `ad`).
     pub jacobian: JacobianKind,
     /// The least-squares method (default `scaled`).
-    pub method: Solver,
+    pub method: LmVariant,
     /// Start values by column name.
     pub start: BTreeMap<String, f64>,
     /// Bounds by column name.
@@ -321,7 +321,7 @@ fn resolve<M: Catalogued<N>, const N: usize>(
         per_condition,
         conditions,
         jacobian: raw.jacobian.unwrap_or(JacobianKind::Ad),
-        method: raw.solver.unwrap_or(Solver::Scaled),
+        method: raw.solver.unwrap_or(LmVariant::Scaled),
         start: raw.start.clone(),
         bounds: raw.bounds.clone(),
     };
@@ -512,7 +512,7 @@ pub struct ProblemFit {
     /// The Jacobian used.
     pub jacobian: JacobianKind,
     /// The least-squares method used.
-    pub method: Solver,
+    pub method: LmVariant,
     joint: Arc<dyn Profiles>,
 }
 

@@ -87,8 +87,8 @@ where
     let model = (c.model.clone().observing(&observed.keep)).map_err(|e| named(e.into()))?;
     let mut local = FitSpec::new(&model, &mechanics, problem.jacobian);
     local.truth_known = false;
-    local.method = problem.method;
-    local.solver = options.solver.clone();
+    local.lm_variant = problem.method;
+    local.integrator = options.solver.clone();
     Ok(Setup {
         model: Either::A(model),
         observations: observed.observations,
