@@ -4,14 +4,14 @@
 use super::cli::neolung;
 use serde_json::Value;
 
-fn json(args: &[&str]) -> Value {
+pub(super) fn json(args: &[&str]) -> Value {
     let (code, stdout, stderr) = neolung(args);
     assert_eq!(code, 0, "{args:?}: {stderr}");
     serde_json::from_str(&stdout).unwrap()
 }
 
 /// The columns of a CSV by header name.
-fn columns(text: &str) -> std::collections::HashMap<String, Vec<String>> {
+pub(super) fn columns(text: &str) -> std::collections::HashMap<String, Vec<String>> {
     let mut lines = text.lines();
     let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     let mut out: std::collections::HashMap<String, Vec<String>> =

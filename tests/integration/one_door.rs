@@ -3,27 +3,8 @@
 //! differences of simulations and against the analysis's own definitions.
 
 use super::cli::neolung;
+use super::models::{columns, json};
 use serde_json::Value;
-use std::collections::HashMap;
-
-fn json(args: &[&str]) -> Value {
-    let (code, stdout, stderr) = neolung(args);
-    assert_eq!(code, 0, "{args:?}: {stderr}");
-    serde_json::from_str(&stdout).unwrap()
-}
-
-fn columns(text: &str) -> HashMap<String, Vec<String>> {
-    let mut lines = text.lines();
-    let head: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
-    let mut out: HashMap<String, Vec<String>> =
-        head.iter().map(|h| (h.clone(), Vec::new())).collect();
-    for line in lines {
-        for (h, v) in head.iter().zip(line.split(',')) {
-            out.get_mut(h).unwrap().push(v.to_string());
-        }
-    }
-    out
-}
 
 /// foster's volume above FRC, V_A − FRC, at TLC = `tlc`: the simulation's V_A series minus the
 /// FRC its JSON reports (both from `simulate`, not from the sensitivities).
