@@ -179,9 +179,7 @@ impl<'a> Ctx<'a> {
 
     /// Whether option `id` was typed on the command line (not defaulted).
     pub(super) fn typed(&self, id: &str) -> bool {
-        self.given
-            .and_then(|m| m.try_contains_id(id).ok().filter(|&c| c).map(|_| m))
-            .is_some_and(|m| m.value_source(id) == Some(ValueSource::CommandLine))
+        typed(self.given, id)
     }
 
     /// The command line's `value` if typed, else the file's, else `value` (the default).
@@ -266,6 +264,31 @@ pub(super) fn scenario_values<M: Catalogued<N>, const N: usize>(
         seen.push(i);
     }
     Ok(values)
+}
+
+/// Whether option `id` was typed on the command line (not defaulted).
+pub(super) fn typed(given: Option<&ArgMatches>, id: &str) -> bool {
+    given.is_some_and(|m| {
+        m.try_contains_id(id).unwrap_or(false)
+            && m.value_source(id) == Some(ValueSource::CommandLine)
+    })
+}
+
+/// Refuses `--config` for `command` of a model other than the lung: of the commands that run
+/// another model, `sensitivity` and `identify` alone read its configuration files.
+pub(super) fn refuse_config(given: Option<&ArgMatches>, command: &str, model: &str) -> Result<()> {
+    if typed(given, "config") {
+        bail!("{}", config_refused(command, model));
+    }
+    Ok(())
+}
+
+/// Why `command` of `model` takes no configuration file.
+pub(super) fn config_refused(command: &str, model: &str) -> String {
+    format!(
+        "--config: `neolung {command} --model {model}` reads no configuration file (`sensitivity` \
+         and `identify` do); give {model}'s values with its options"
+    )
 }
 
 pub(super) fn apply_assignments(p: &mut ParamSet, assignments: &[String]) -> Result<()> {

@@ -786,7 +786,7 @@ pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> 
     // The study fits pseudo-data of the scenarios' table values.
     let ctx = Ctx::new(given, &a.config, "study", &["scenario", "[fit]"])?;
     if ctx.cfg.is_some() && a.model.trim() != "lung" {
-        bail!("--config applies to --model lung only");
+        bail!("{}", super::common::config_refused("study", &a.model));
     }
     let cfg = study_config(&a, &ctx)?;
     if let Some(dir) = &a.out {

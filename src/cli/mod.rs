@@ -159,7 +159,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
             config,
         } => match models::named(&model)? {
             Some(m) => {
-                models::lung_only(given, &["config"], &model)?;
+                common::refuse_config(given, "scenarios", &model)?;
                 models::cmd_scenarios(m, json)
             }
             None => cmd_scenarios(json, &config, given),

@@ -4,7 +4,7 @@
 // own dimensions.
 #![allow(clippy::indexing_slicing)]
 
-use super::common::{progress, tolerance_options};
+use super::common::{progress, refuse_config, tolerance_options, typed};
 use super::files::refuse_existing;
 use super::fit::FitArgs;
 use super::simulate::SimulateArgs;
@@ -53,25 +53,6 @@ macro_rules! with_model {
     };
 }
 
-/// Whether option `id` was typed on the command line.
-fn typed(given: Option<&ArgMatches>, id: &str) -> bool {
-    given.is_some_and(|m| {
-        m.try_contains_id(id).unwrap_or(false)
-            && m.value_source(id) == Some(ValueSource::CommandLine)
-    })
-}
-
-/// Refuses the lung-only options typed on the command line.
-pub(super) fn lung_only(given: Option<&ArgMatches>, ids: &[&str], model: &str) -> Result<()> {
-    if let Some(id) = ids.iter().find(|id| typed(given, id)) {
-        bail!(
-            "--{} applies to --model lung only, not to {model}",
-            id.replace('_', "-")
-        );
-    }
-    Ok(())
-}
-
 /// `--initial-pel` of a model that starts at its static balance: `frc` (that balance, the
 /// default) or a value in cmH2O; `None` unless typed.
 pub(super) fn initial_pel(
@@ -79,12 +60,8 @@ pub(super) fn initial_pel(
     text: &str,
     model: &str,
 ) -> Result<Option<f64>> {
-    let typed = given.is_some_and(|m| {
-        m.try_contains_id("initial_pel").unwrap_or(false)
-            && m.value_source("initial_pel") == Some(ValueSource::CommandLine)
-    });
     match text.trim() {
-        _ if !typed => Ok(None),
+        _ if !typed(given, "initial_pel") => Ok(None),
         "frc" => Ok(None),
         "published" => bail!(
             "--initial-pel published: model {model} has no published P_el(0); it starts at its \
@@ -124,7 +101,7 @@ fn one_scenario<M: Catalogued<N>, const N: usize>(
 pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches>) -> Result<()> {
     let outputs = [&a.csv, &a.recording, &a.breaths_out];
     refuse_existing(outputs.into_iter().flatten().map(|p| p.as_path()), a.force)?;
-    lung_only(given, &["config"], &a.model)?;
+    refuse_config(given, "simulate", &a.model)?;
     let pel = initial_pel(given, &a.initial_pel, &a.model)?;
     if let Some(source) = a.breathing.as_deref() {
         if pel.is_some() {
@@ -172,7 +149,8 @@ pub(super) fn run_fit(
     given: Option<&ArgMatches>,
     profile: bool,
 ) -> Result<()> {
-    lung_only(given, &["config"], &a.model)?;
+    let command = if profile { "profile" } else { "fit" };
+    refuse_config(given, command, &a.model)?;
     if a.breathing.trim() != "regular" {
         return with_model!(m, fit_breathing_with(a, given, profile));
     }
