@@ -4,11 +4,12 @@
 //! solves), a pseudo-data fit with its profiles, and a Morris screening over the authors' box.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use neolung::fit::Noise;
 use neolung::fit::profile::ProfileOptions;
-use neolung::fit::{JacobianKind, Noise};
 use neolung::gsa::{Plan, morris};
-use neolung::models::analysis::{self, FitData, Start};
+use neolung::models::analysis;
 use neolung::models::catalogue::{Catalogued, simulate};
+use neolung::models::fitting::{self, FitData, FitOptions};
 use neolung::models::foster::Foster;
 use neolung::models::taa::Taa;
 use neolung::ode::Options;
@@ -55,7 +56,6 @@ fn bench_sensitivities(c: &mut Criterion) {
 }
 
 fn bench_fit(c: &mut Criterion) {
-    let opts = Options::default();
     let mut group = c.benchmark_group("models_fit");
     group.sample_size(10);
     let taa = Taa::scenario("baseline").expect("taa");
@@ -65,23 +65,14 @@ fn bench_fit(c: &mut Criterion) {
     let data = FitData::Pseudo {
         level: 0.01,
         noise: Noise::Additive,
-        seed: 3,
     };
-    let fit = || {
-        analysis::fit(
-            &taa,
-            &p,
-            &data,
-            JacobianKind::Ad,
-            Start::Perturbed(3),
-            &opts,
-        )
-    };
+    let opts = FitOptions::default().perturbed(3);
+    let fit = || fitting::fit(&taa, &p, &data, &opts);
     group.bench_function("taa_baseline_3_params", |b| b.iter(|| fit().expect("fit")));
     let fitted = fit().expect("fit");
     let popts = ProfileOptions::default();
     group.bench_function("taa_baseline_3_profiles", |b| {
-        b.iter(|| analysis::profile(&taa, black_box(&fitted), &[], &popts).expect("profiles"))
+        b.iter(|| fitting::profile(&taa, black_box(&fitted), &[], &popts).expect("profiles"))
     });
     group.finish();
 }

@@ -1,36 +1,28 @@
-//! Fit parameters to a recording (CSV with columns t [s], flow [ml/s], ppl [cmH2O]).
+//! Fit parameters to a recording (CSV with columns t [s], flow [ml/s] and any of ppl [cmH2O],
+//! volume [ml above FRC]) through the one fit every model has.
 //!
 //! `cargo run --release --example fit_recording -- recording.csv low-none gamma,k,Amus`
-//! fits within t = 2 … 4 s, starting from the scenario's nominal values.
+//! fits within the model's window (t = 2 … 4 s for the lung), starting from the scenario's
+//! values.
 
-use neolung::data::{Needs, Recording};
-use neolung::fit::{FitSpec, JacobianKind, fit};
-use neolung::models::lung::fitting::{indices, lung_observations, model};
-use neolung::models::lung::params::ParamId;
-use neolung::models::lung::scenario::Scenario;
+use neolung::data::Recording;
+use neolung::models::catalogue::Catalogued;
+use neolung::models::fitting::{FitData, fit, fitted_list};
+use neolung::models::lung::LungModel;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let path = args
         .next()
         .ok_or("usage: fit_recording FILE.csv [SCENARIO] [PARAMS]")?;
-    let s = Scenario::from_name(&args.next().unwrap_or_else(|| "low-none".into()))?;
-    let fitted = args
+    let m = LungModel::scenario(&args.next().unwrap_or_else(|| "low-none".into()))?;
+    let list = args
         .next()
-        .unwrap_or_else(|| "gamma,k,Rum,Rumult,Amus,dw".into())
-        .split(',')
-        .map(ParamId::from_name)
-        .collect::<Result<Vec<_>, _>>()?;
-    let m = model(s, &s.params())?;
-    let needs = Needs {
-        samples: fitted.len(),
-        span: m.breath_period(),
-    };
-    let rec = Recording::read(std::path::Path::new(&path))?.window(&path, (2.0, 4.0), needs)?;
-    let (m, observed) = lung_observations(m, &rec, &path)?;
-    let mut spec = FitSpec::new(&m, &indices(&fitted), JacobianKind::Ad);
-    spec.truth_known = false;
-    let r = fit(&m, &spec, &observed.observations)?;
+        .unwrap_or_else(|| LungModel::default_fitted().join(","));
+    let fitted = fitted_list::<LungModel, 4>(&list)?;
+    let rec = Recording::read(std::path::Path::new(&path))?;
+    let data = FitData::recorded(&m, &rec, &path, fitted.len(), None)?;
+    let r = fit(&m, &fitted, &data, &Default::default())?.result;
     println!(
         "{} after {} iterations, cost {:.4e}",
         r.status.name(),

@@ -6,6 +6,7 @@
 
 use neolung::fit::FitError as LibFitError;
 use neolung::model::SolveError as LibSolveError;
+use neolung::models::analysis::AnalysisError;
 use neolung::models::lung::identify::PipelineError;
 use neolung::models::lung::simulation::SimulationError;
 use neolung::sens::SensError;
@@ -28,13 +29,13 @@ fn solve(e: impl std::fmt::Display) -> PyErr {
     SolveError::new_err(e.to_string())
 }
 
-/// A forward solve's failure.
-pub fn simulation(e: SimulationError) -> PyErr {
+/// An analysis's failure: its fit's as [`fit`], its sensitivities' as [`sens`], anything
+/// else (a name, a value, a set-up) a `ValueError`.
+pub fn analysis(e: AnalysisError) -> PyErr {
     match e {
-        SimulationError::Integration(_) | SimulationError::Frc(_) => solve(e),
-        SimulationError::Param(_) | SimulationError::Config(_) | SimulationError::Model(_) => {
-            value(e)
-        }
+        AnalysisError::Fit(f) => fit(f),
+        AnalysisError::Sens(s) => sens(s),
+        other => value(other),
     }
 }
 

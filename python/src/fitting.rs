@@ -1,227 +1,96 @@
-//! Fits: one recording (`Model.fit`, regular or breath-by-breath breathing) and multi-condition
-//! problems (`fit_problem`), each kept with what its profiles need.
+//! Fits: one scenario of any model (`Model.fit`: pseudo-data or a recording, regular or breath
+//! by breath) and multi-condition problems (`fit_problem`), each kept with what its profiles
+//! need.
 
 use crate::errors;
-use crate::model::Model;
 use neolung::breathing::Waveform;
 use neolung::breathing::file::Marked;
-use neolung::data::{Needs, Recording, Signal};
+use neolung::data::{Needs, Recording};
 use neolung::fit::profile::{Profile, ProfileOptions, profile};
-use neolung::fit::{FitResult, FitSpec, JacobianKind, LmVariant, Observations, fit};
-use neolung::model::Observing;
+use neolung::fit::{FitResult, JacobianKind, LmVariant};
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::breathed::Breathable;
 use neolung::models::catalogue::Catalogued;
+use neolung::models::fitting::{self, FitData, FitOptions, Fitted};
+use neolung::models::foster::Foster;
 use neolung::models::lung::LungModel;
-use neolung::models::lung::fitting::{indices, lung_observations};
-use neolung::models::lung::params::{MU_EST, ParamId, fitted_list};
-use neolung::models::lung::simulation::InitialPel;
 use neolung::models::problem::{AnyProblem, ProblemFit as LibProblemFit, ProblemOptions};
 use neolung::models::recording::{
     BreathingOptions, RecordingFit, RecordingModel, Source, fit_recording,
 };
+use neolung::models::taa::Taa;
 use neolung::ode::Options;
 use neolung::report::json;
 use pyo3::prelude::*;
 use serde_json::Value;
 use std::path::PathBuf;
 
-/// The data of a fit: a CSV file, or columns (s, ml/s, cmH2O, ml).
-pub enum Data {
-    /// A recording's file.
-    File(PathBuf),
-    /// Columns `t`, `flow`, `ppl` and optionally `volume`.
-    Columns(Vec<f64>, Vec<f64>, Vec<f64>, Option<Vec<f64>>),
+/// A fit of one model: regular (the model kept for its profiles) or breath by breath.
+pub(crate) enum Kind<M: Breathable<N>, const N: usize> {
+    Regular(Box<M>, Box<Fitted>),
+    Breathing(Box<RecordingFit<RecordingModel<M, N>>>),
 }
 
-/// What `Model.fit` was given.
-pub struct FitArgs {
-    pub data: Data,
-    pub params: Option<Vec<String>>,
-    pub window: Option<(f64, f64)>,
-    pub jacobian: String,
-    pub start: Vec<(String, f64)>,
-    pub bounds: Vec<(String, (f64, f64))>,
-    pub solver: String,
-    pub breathing: String,
-    pub waveform: String,
-    pub inspiratory_fraction: Option<f64>,
-    pub warmup: f64,
+/// A fit of one of the catalogue's models.
+pub(crate) enum State {
+    Lung(Kind<LungModel, 4>),
+    Foster(Kind<Foster, 4>),
+    Taa(Kind<Taa, 5>),
 }
 
-/// One fitted recording, with what its profiles re-fit.
+/// The [`State`] variant of a model's fit.
+pub(crate) trait Held<const N: usize>: Breathable<N> {
+    fn hold(k: Kind<Self, N>) -> State;
+}
+
+impl Held<4> for LungModel {
+    fn hold(k: Kind<Self, 4>) -> State {
+        State::Lung(k)
+    }
+}
+
+impl Held<4> for Foster {
+    fn hold(k: Kind<Self, 4>) -> State {
+        State::Foster(k)
+    }
+}
+
+impl Held<5> for Taa {
+    fn hold(k: Kind<Self, 5>) -> State {
+        State::Taa(k)
+    }
+}
+
+/// One fitted scenario, with what its profiles re-fit.
 #[pyclass(frozen, module = "neolung._neolung")]
 pub struct Fit {
-    model: Observing<LungModel>,
-    spec: FitSpec,
-    observations: Observations,
-    result: FitResult,
-    /// The parameters reported and profiled by default: the mechanics (a breathing fit's
-    /// per-breath onsets and amplitudes follow them in `result`).
-    shared: usize,
+    state: State,
     /// The command line's `fit --json` object.
     json: Value,
-    /// The reported parameters' warnings, as sentences.
-    warnings: Vec<String>,
 }
 
 fn sentences(r: &FitResult) -> Vec<String> {
     r.warnings.iter().map(ToString::to_string).collect()
 }
 
-fn recording(data: &Data) -> PyResult<(String, Recording)> {
-    match data {
-        Data::File(path) => {
-            let file = path.display().to_string();
-            let rec = Recording::read(path).map_err(errors::value)?;
-            Ok((file, rec))
-        }
-        Data::Columns(t, flow, ppl, volume) => {
-            let (t, flow, ppl, volume) = (t.clone(), flow.clone(), ppl.clone(), volume.clone());
-            let mut signals = vec![Signal {
-                name: "ppl",
-                values: ppl,
-            }];
-            signals.extend(volume.map(|values| Signal {
-                name: "volume",
-                values,
-            }));
-            let rec = Recording::from_columns("data", t, flow, signals).map_err(errors::value)?;
-            Ok(("data".into(), rec))
-        }
-    }
-}
-
-fn fitted(params: Option<&[String]>, default: &[ParamId]) -> PyResult<Vec<ParamId>> {
-    match params {
-        Some(list) => fitted_list(list.iter().map(String::as_str)).map_err(errors::value),
-        None => Ok(default.to_vec()),
-    }
-}
-
-/// The start: the nominal values with `start`'s (each a fitted parameter); then the default
-/// bounds about it, and `bounds`' (each containing its start).
-fn start_and_bounds(spec: &mut FitSpec, fitted: &[ParamId], a: &FitArgs) -> PyResult<()> {
-    let position = |name: &str, what: &str| -> PyResult<usize> {
-        let id = ParamId::from_name(name).map_err(errors::value)?;
-        fitted.iter().position(|&p| p == id).ok_or_else(|| {
-            errors::value(format!(
-                "{what} sets {id}, which is not among the fitted parameters"
-            ))
-        })
-    };
-    let mut start = spec.truth.clone();
-    for (name, v) in &a.start {
-        start[position(name, "start")?] = *v;
-    }
-    spec.start = start;
-    spec.set_bounds_from_start();
-    for (name, (lo, hi)) in &a.bounds {
-        let k = position(name, "bounds")?;
-        let s = spec.start[k];
-        if !(*lo <= s && s <= *hi) {
-            return Err(errors::value(format!(
-                "bounds [{lo}, {hi}] of {name} do not contain its start {s}"
-            )));
-        }
-        (spec.lower[k], spec.upper[k]) = (*lo, *hi);
-    }
-    Ok(())
-}
-
-/// `Model.fit`: the command line's `fit --data` (or `--breathing detect|FILE`).
-pub fn fit_model(m: &Model, py: Python<'_>, a: FitArgs) -> PyResult<Fit> {
-    let jac = JacobianKind::from_name(&a.jacobian).map_err(errors::value)?;
-    let method = LmVariant::from_name(&a.solver).map_err(errors::fit)?;
-    let solver = Options {
-        sens_error_control: false,
-        ..m.solver.clone()
-    };
-    let breathing = a.breathing.trim().to_string();
-    if breathing != "regular" {
-        return fit_breathing(m, py, a, jac, method, solver);
-    }
-    if a.waveform.trim() != "sine" || a.inspiratory_fraction.is_some() {
-        return Err(errors::value(
-            "waveform and inspiratory_fraction need breathing='detect' or a file of marked breaths",
-        ));
-    }
-    let fitted = fitted(a.params.as_deref(), &MU_EST)?;
-    let model = LungModel::resolve(m.scenario, &m.params, m.initial).map_err(errors::simulation)?;
-    let mut spec = FitSpec::new(&model, &indices(&fitted), jac);
-    spec.lm_variant = method;
-    spec.integrator = solver;
-    spec.truth_known = false;
-    let (source, rec) = recording(&a.data)?;
-    let needs = Needs {
-        samples: fitted.len(),
-        span: model.breath_period(),
-    };
-    let data = rec
-        .window(&source, a.window.unwrap_or((2.0, 4.0)), needs)
-        .map_err(errors::value)?;
-    let (model, observed) = lung_observations(model, &data, &source).map_err(errors::value)?;
-    let every: Vec<usize> = (0..observed.observations.y.len()).collect();
-    let model = Observing::new(model, &every).map_err(errors::value)?;
-    start_and_bounds(&mut spec, &fitted, &a)?;
-    let observations = observed.observations;
-    let result = py
-        .detach(|| fit(&model, &spec, &observations))
-        .map_err(errors::fit)?;
-    let mut v = json::fit(&result);
-    let warnings = sentences(&result);
-    insert(&mut v, "scenario", m.scenario.name().into());
-    insert(&mut v, "jacobian", jac.name().into());
-    insert(&mut v, "solver", method.name().into());
-    insert(&mut v, "samples", data.t.len().into());
-    Ok(Fit {
-        shared: result.params.len(),
-        model,
-        spec,
-        observations,
-        result,
-        json: v,
-        warnings,
-    })
-}
-
-fn insert(v: &mut Value, key: &str, value: Value) {
-    if let Some(o) = v.as_object_mut() {
-        o.insert(key.to_string(), value);
-    }
-}
-
-/// A breath-by-breath fit of the lung: each breath's onset and amplitude fitted beside the
-/// mechanics.
-fn fit_breathing(
-    m: &Model,
+/// A regular fit of `model` (scenario `scenario`), as `fit` makes it, with its JSON.
+pub(crate) fn regular_fit<M: Held<N>, const N: usize>(
     py: Python<'_>,
-    a: FitArgs,
-    jac: JacobianKind,
-    method: LmVariant,
-    solver: Options,
-) -> PyResult<Fit> {
-    let base = LungModel::resolve(m.scenario, &m.params, InitialPel::Published)
-        .map_err(errors::simulation)?;
-    let rec = recording(&a.data)?;
-    let b = BreathingArgs {
-        params: a.params.as_deref(),
-        window: a.window,
-        breathing: &a.breathing,
-        waveform: &a.waveform,
-        inspiratory_fraction: a.inspiratory_fraction,
-        warmup: a.warmup,
-    };
-    let (f, json) = breathing_fit(py, &base, m.scenario.name(), &b, rec, (jac, method, solver))?;
-    Ok(Fit {
-        shared: f.shared,
-        warnings: sentences(&f.shared_result()),
-        model: f.model,
-        spec: f.spec,
-        observations: f.observations,
-        result: f.result,
-        json,
-    })
+    model: &M,
+    scenario: &str,
+    fitted: &[usize],
+    data: &FitData,
+    opts: &FitOptions,
+) -> PyResult<Fit>
+where
+    StateCount<N>: Dispatch,
+{
+    let f = py
+        .detach(|| fitting::fit(model, fitted, data, opts))
+        .map_err(errors::analysis)?;
+    let json = json::fitted(M::NAME, scenario, &f);
+    let state = M::hold(Kind::Regular(Box::new(model.clone()), Box::new(f)));
+    Ok(Fit { state, json })
 }
 
 /// The shared parameters of a breath-by-breath fit of model `M`: `params` (else the model's
@@ -275,14 +144,14 @@ pub struct BreathingArgs<'a> {
 
 /// A breath-by-breath fit of `base` (scenario `scenario` of model `M`) to the recording `rec`
 /// (its source's name and its samples), as `fit --breathing` fits it, with its JSON.
-pub fn breathing_fit<M: Breathable<N>, const N: usize>(
+pub(crate) fn breathing_fit<M: Held<N>, const N: usize>(
     py: Python<'_>,
     base: &M,
     scenario: &str,
     a: &BreathingArgs<'_>,
     (file, mut rec): (String, Recording),
     (jac, method, solver): (JacobianKind, LmVariant, Options),
-) -> PyResult<(RecordingFit<RecordingModel<M, N>>, Value)>
+) -> PyResult<Fit>
 where
     StateCount<N>: Dispatch,
 {
@@ -314,8 +183,11 @@ where
     let f = py
         .detach(|| fit_recording(base, &rec, &opts))
         .map_err(errors::fit)?;
-    let v = json::breathing_fit(&f, M::NAME, scenario, jac, method);
-    Ok((f, v))
+    let json = json::breathing_fit(&f, M::NAME, scenario, jac, method);
+    Ok(Fit {
+        state: M::hold(Kind::Breathing(Box::new(f))),
+        json,
+    })
 }
 
 /// The positions of `names` among the first `among` fitted parameters (all of those if `None`).
@@ -353,6 +225,49 @@ pub(crate) fn profiles_json(profiles: &[Profile]) -> PyResult<String> {
     serde_json::to_string(&v).map_err(errors::value)
 }
 
+/// `$body` with `$k` the fit's [`Kind`], whatever its model.
+macro_rules! with_kind {
+    ($state:expr, $k:ident => $body:expr) => {
+        match $state {
+            State::Lung($k) => $body,
+            State::Foster($k) => $body,
+            State::Taa($k) => $body,
+        }
+    };
+}
+
+impl<M: Breathable<N>, const N: usize> Kind<M, N>
+where
+    StateCount<N>: Dispatch,
+{
+    /// The warnings of the parameters reported (a breathing fit's mechanics).
+    fn warnings(&self) -> Vec<String> {
+        match self {
+            Kind::Regular(_, f) => sentences(&f.result),
+            Kind::Breathing(f) => sentences(&f.shared_result()),
+        }
+    }
+
+    /// Profiles of `params` (default: every reported fitted parameter).
+    fn profile(&self, params: Option<Vec<String>>) -> PyResult<Vec<Profile>> {
+        let opts = ProfileOptions::default();
+        match self {
+            Kind::Regular(m, f) => {
+                let which = match &params {
+                    Some(p) => M::table().parse_list(&p.join(",")).map_err(errors::value)?,
+                    None => Vec::new(),
+                };
+                fitting::profile(m.as_ref(), f, &which, &opts).map_err(errors::analysis)
+            }
+            Kind::Breathing(f) => {
+                let which = profiled(&f.result, f.shared, params)?;
+                profile(&f.model, &f.spec, &f.observations, &f.result, &which, &opts)
+                    .map_err(errors::fit)
+            }
+        }
+    }
+}
+
 #[pymethods]
 impl Fit {
     /// The command line's `fit --json` object, as JSON text.
@@ -362,27 +277,14 @@ impl Fit {
 
     /// The fit's warnings as sentences (correlated pairs, estimates on a bound, a singular JᵀJ).
     fn warnings(&self) -> Vec<String> {
-        self.warnings.clone()
+        with_kind!(&self.state, k => k.warnings())
     }
 
     /// Profile likelihoods of `params` (default: every reported fitted parameter), as the
     /// command line's `profile --json` (`{convention, threshold, profiles}`) JSON text.
     #[pyo3(signature = (params = None))]
     fn profile(&self, py: Python<'_>, params: Option<Vec<String>>) -> PyResult<String> {
-        let which = profiled(&self.result, self.shared, params)?;
-        let opts = ProfileOptions::default();
-        let out = py
-            .detach(|| {
-                profile(
-                    &self.model,
-                    &self.spec,
-                    &self.observations,
-                    &self.result,
-                    &which,
-                    &opts,
-                )
-            })
-            .map_err(errors::fit)?;
+        let out = py.detach(|| with_kind!(&self.state, k => k.profile(params)))?;
         profiles_json(&out)
     }
 }

@@ -6,7 +6,6 @@
 //! objects as Python values. The classes users meet are in `python/neolung/__init__.py`.
 
 mod analysis;
-mod catalog;
 mod errors;
 mod fitting;
 mod interrupt;
@@ -22,10 +21,7 @@ fn _neolung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolveError", py.get_type::<errors::SolveError>())?;
     m.add_class::<model::Model>()?;
     m.add_class::<model::Sensitivities>()?;
-    m.add_class::<catalog::CatalogModel>()?;
-    m.add_class::<catalog::CatalogFit>()?;
-    m.add_class::<catalog::CatalogBreathFit>()?;
-    m.add_function(wrap_pyfunction!(catalog::model_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(model::model_scenarios, m)?)?;
     m.add_class::<fitting::Fit>()?;
     m.add_class::<fitting::ProblemFit>()?;
     m.add_function(wrap_pyfunction!(analysis::scenarios, m)?)?;

@@ -1,72 +1,103 @@
-//! `Model`: one scenario of the lung model with its parameter values, and what it computes
-//! directly: a solve and its sensitivities.
+//! `Model`: one scenario of any model (`lung`, `foster`, `taa`) with its parameter values, and
+//! what it computes: a solve (with a breathing pattern too), its sensitivities, each breath's
+//! quantities, and fits to pseudo-data or a recording (regular or breath by breath).
 
 use crate::errors;
-use crate::fitting::{Data, Fit, FitArgs, fit_model};
+use crate::fitting::{BreathingArgs, Fit, breathing_fit, regular_fit};
 use nalgebra::DMatrix;
 use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
 use neolung::breathing::{Pattern, Waveform};
-use neolung::model::{ParametricModel, solve};
+use neolung::config::InitialPelValue;
+use neolung::data::{Recording, SIGNALS, Signal};
+use neolung::fit::{JacobianKind, LmVariant, Noise};
+use neolung::model::{MAX_DIRECTIONS, ParametricModel, solve};
 use neolung::models::breathed::Breathable;
-use neolung::models::lung::model::STATE_NAMES;
-use neolung::models::lung::params::{MU_INC, ParamId, ParamSet};
-use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::InitialPel;
-use neolung::models::lung::{LungModel, SensParam};
+use neolung::models::catalogue::{Catalogued, simulate};
+use neolung::models::fitting::{FitData, FitOptions, Start};
+use neolung::models::foster::Foster;
+use neolung::models::lung::LungModel;
 use neolung::models::recording::{self, PatternSource};
+use neolung::models::taa::Taa;
 use neolung::ode::Options;
+use neolung::report::model_json;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
-use neolung::sens::{Method, Sensitivities as LibSensitivities};
+use neolung::sens::{Method, Sensitivities as LibSensitivities, StateSensitivities};
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyInt, PyString};
-use std::path::Path;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-/// A scenario of the lung model, resolved: its parameter table, initial P_el and integrator
+/// A model instance, one variant per model of the catalogue.
+#[derive(Clone)]
+pub(crate) enum Instance {
+    // Boxed: the lung's constants are far larger than the others'.
+    Lung(Box<LungModel>),
+    Foster(Foster),
+    Taa(Taa),
+}
+
+/// `$body` with `$m` the instance's model (each variant's type in turn).
+macro_rules! with {
+    ($inst:expr, $m:ident => $body:expr) => {
+        match $inst {
+            Instance::Lung(boxed) => {
+                let $m = boxed.as_ref();
+                $body
+            }
+            Instance::Foster($m) => $body,
+            Instance::Taa($m) => $body,
+        }
+    };
+}
+
+/// A scenario of a model, resolved: its parameter values, initial state and integrator
 /// settings.
 #[pyclass(frozen, module = "neolung._neolung")]
 pub struct Model {
-    pub(crate) scenario: Scenario,
-    pub(crate) params: ParamSet,
-    pub(crate) initial: InitialPel,
+    pub(crate) inst: Instance,
+    pub(crate) scenario: &'static str,
     pub(crate) solver: Options,
-    pub(crate) model: LungModel,
 }
 
-/// `published`, `frc`, or a number (cmH2O).
-fn initial_pel(value: Option<&Bound<'_, PyAny>>) -> PyResult<InitialPel> {
+/// `published`, `frc` or a number (cmH2O); `None` for the model's own start.
+fn initial_value(value: Option<&Bound<'_, PyAny>>) -> PyResult<Option<InitialPelValue>> {
     let Some(v) = value else {
-        return Ok(InitialPel::Published);
+        return Ok(None);
     };
     if v.is_instance_of::<PyFloat>() || v.is_instance_of::<PyInt>() {
-        let x: f64 = v.extract()?;
-        return InitialPel::parse(&x.to_string()).map_err(errors::value);
+        return Ok(Some(InitialPelValue::Value(v.extract()?)));
     }
     if v.is_instance_of::<PyString>() {
         let s: String = v.extract()?;
-        return InitialPel::parse(&s).map_err(errors::value);
+        return Ok(Some(InitialPelValue::Keyword(s.trim().to_string())));
     }
     Err(errors::value(
         "initial_pel must be 'published', 'frc' or a number (cmH2O)",
     ))
 }
 
-/// The parameter table of `scenario` with the assignments of `set` (in table units).
-fn parameter_set(scenario: Scenario, set: Option<&Bound<'_, PyDict>>) -> PyResult<ParamSet> {
-    let mut p = scenario.params();
+/// Scenario `scenario` of model `M` with the assignments of `set` (in table units), starting
+/// at `initial` (`None`: the model's own start), observing every recordable signal if `volume`.
+fn build<M: Catalogued<N>, const N: usize>(
+    scenario: &str,
+    set: Option<&Bound<'_, PyDict>>,
+    initial: Option<&InitialPelValue>,
+    volume: bool,
+) -> PyResult<(M, &'static str)> {
+    let table = M::table();
+    let s = table.scenario(scenario).map_err(errors::value)?;
+    let mut values = table.scenario_values(s.name).map_err(errors::value)?;
     for (key, value) in set.into_iter().flat_map(|d| d.iter()) {
         let name: String = key.extract()?;
         let v: f64 = value
             .extract()
             .map_err(|_| errors::value(format!("set: the value of {name} must be a number")))?;
-        let id = ParamId::from_name(&name).map_err(errors::value)?;
-        p.set(id, v)
-            .map_err(|e| errors::value(format!("set {name} = {v}: {e}")))?;
+        (table.set(&mut values, &name, v)).map_err(|e| errors::value(format!("set: {e}")))?;
     }
-    Ok(p)
+    let model = M::condition(s.name, values, initial).map_err(errors::value)?;
+    Ok((if volume { model.recording() } else { model }, s.name))
 }
 
 /// The integrator's defaults with the tolerances given, checked.
@@ -77,7 +108,6 @@ pub(crate) fn tolerances(rtol: Option<f64>, atol: Option<f64>) -> PyResult<Optio
     Ok(o)
 }
 
-/// Output times: finite, non-negative, non-decreasing, at least one.
 /// One solve's arrays: `(t, x (n_t, n_x), y (n_t, n_y))`.
 pub(crate) type SolveArrays<'py> = (
     Bound<'py, PyArray1<f64>>,
@@ -121,6 +151,7 @@ pub(crate) fn values_dict<'py, M: ParametricModel<N>, const N: usize>(
     Ok(d)
 }
 
+/// Output times: finite, non-negative, non-decreasing, at least one.
 pub(crate) fn times(t: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
     let t = t.as_slice().map_err(errors::value)?.to_vec();
     if t.is_empty() {
@@ -176,6 +207,195 @@ pub(crate) fn matrix<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArr
     Array2::from_shape_fn((r, c), |(i, j)| m[(i, j)]).into_pyarray(py)
 }
 
+/// The positions of the parameters a sensitivity analysis of `m` differentiates: `params`
+/// (the lung's may include Pel0), else the analysed ones of non-zero value (a zero one, such as
+/// A_pic of taa's preterm scenario, has no relative sensitivity to unscale); a zero value named
+/// is refused.
+fn sensitivity_params<M: Catalogued<N>, const N: usize>(
+    m: &M,
+    params: Option<Vec<String>>,
+) -> PyResult<Vec<usize>> {
+    let values = m.parameter_values();
+    let zero = |i: usize| values.get(i).is_none_or(|v| *v == 0.0);
+    let wrt = match params {
+        Some(list) => M::sensitivity_params(&list.join(",")).map_err(errors::value)?,
+        None => (M::sensitivity_params("all").map_err(errors::value)?)
+            .into_iter()
+            .filter(|&i| !zero(i))
+            .collect(),
+    };
+    if let Some(&i) = wrt.iter().find(|&&i| zero(i)) {
+        let names = m.parameter_names();
+        return Err(errors::value(format!(
+            "{} = 0: sensitivities are computed relative to the value (μ ∂y/∂μ) and cannot be \
+             unscaled at 0; give it a non-zero value with set=",
+            names.get(i).map_or("?", String::as_str)
+        )));
+    }
+    Ok(wrt)
+}
+
+/// Sensitivities of any number of parameters with the states': AD in dual solves of at most
+/// 21 directions, merged (each chunk is its own adaptive solve at the same output times).
+fn chunked<M: ParametricModel<N>, const N: usize>(
+    model: &M,
+    wrt: &[usize],
+    t: &[f64],
+    method: &Method,
+    opts: &Options,
+) -> Result<LibSensitivities, neolung::sens::SensError> {
+    let mut chunks = wrt.chunks(MAX_DIRECTIONS);
+    let first = chunks.next().unwrap_or(&[]);
+    let mut s = method.sensitivities(model, first, t, opts)?;
+    for chunk in chunks {
+        let more = method.sensitivities(model, chunk, t, opts)?;
+        s = merge(s, more);
+    }
+    Ok(s)
+}
+
+/// The columns of `b` after those of `a` (same outputs and times).
+fn merge(mut a: LibSensitivities, b: LibSensitivities) -> LibSensitivities {
+    for (dk, ek) in a.d.iter_mut().zip(&b.d) {
+        for (row, more) in dk.iter_mut().zip(ek) {
+            row.extend_from_slice(more);
+        }
+    }
+    a.states = match (a.states.take(), b.states) {
+        (Some(x), Some(y)) if x.n == y.n => {
+            let (n, pa, pb) = (x.n, x.params, y.params);
+            let mut d = Vec::with_capacity(x.d.len() + y.d.len());
+            for (ra, rb) in
+                x.d.chunks_exact((n * pa).max(1))
+                    .zip(y.d.chunks_exact((n * pb).max(1)))
+            {
+                d.extend_from_slice(ra);
+                d.extend_from_slice(rb);
+            }
+            Some(StateSensitivities {
+                n,
+                params: pa + pb,
+                x: x.x,
+                d,
+            })
+        }
+        _ => None,
+    };
+    a.params.extend(b.params);
+    a.param_values.extend(b.param_values);
+    a.wall_seconds += b.wall_seconds;
+    a.stats += b.stats;
+    a
+}
+
+/// A recording from a CSV file or from columns: `t`, `flow` and any of the signals a recording
+/// holds (`ppl`, `vrc`, `vab`, `volume`), in the model's units.
+pub(crate) fn recording_of(
+    data: Option<PathBuf>,
+    columns: Option<&Bound<'_, PyDict>>,
+) -> PyResult<(String, Recording)> {
+    match (data, columns) {
+        (Some(path), None) => {
+            let file = path.display().to_string();
+            Ok((file, Recording::read(&path).map_err(errors::value)?))
+        }
+        (None, Some(cols)) => {
+            let get = |name: &str| -> PyResult<Option<Vec<f64>>> {
+                cols.get_item(name)?
+                    .map(|v| v.extract::<Vec<f64>>())
+                    .transpose()
+            };
+            let need = |name: &str| -> PyResult<Vec<f64>> {
+                get(name)?.ok_or_else(|| errors::value(format!("data: no column '{name}'")))
+            };
+            let mut signals = Vec::new();
+            for (name, _) in SIGNALS {
+                if let Some(values) = get(name)? {
+                    signals.push(Signal { name, values });
+                }
+            }
+            let rec = Recording::from_columns("data", need("t")?, need("flow")?, signals)
+                .map_err(errors::value)?;
+            Ok(("data".into(), rec))
+        }
+        _ => Err(errors::value(
+            "give the recording as a CSV file or as columns, one of them",
+        )),
+    }
+}
+
+/// What [`Model::fit`] was given, resolved against model `M`'s table.
+struct RegularArgs<'a> {
+    params: Option<&'a [String]>,
+    window: Option<(f64, f64)>,
+    start: Option<&'a str>,
+    start_values: &'a [(String, f64)],
+    bounds: &'a [(String, (f64, f64))],
+    pseudo: (f64, &'a str, u64),
+}
+
+/// The fitted parameters, the data and the options of a regular fit of `m`, as `fit` (the
+/// command line) resolves them.
+fn regular_setup<M: Catalogued<N>, const N: usize>(
+    m: &M,
+    a: &RegularArgs<'_>,
+    recorded: Option<(String, Recording)>,
+    mut opts: FitOptions,
+) -> PyResult<(Vec<usize>, FitData, FitOptions)> {
+    let table = M::table();
+    let list = match a.params {
+        Some(names) => names.join(","),
+        None => M::default_fitted().join(","),
+    };
+    if list.trim().is_empty() {
+        return Err(errors::value(format!(
+            "model {} has no default parameters to fit: name them with params=",
+            M::NAME
+        )));
+    }
+    let fitted = neolung::models::fitting::fitted_list::<M, N>(&list)
+        .map_err(|e| errors::value(format!("params: {e}")))?;
+    let (level, noise_kind, seed) = a.pseudo;
+    let data = match recorded {
+        Some((file, rec)) => {
+            FitData::recorded(m, &rec, &file, fitted.len(), a.window).map_err(errors::value)?
+        }
+        None if a.window.is_some() => {
+            return Err(errors::value(
+                "window applies to a recording: pseudo-data lie on the model's window",
+            ));
+        }
+        None => FitData::Pseudo {
+            level,
+            noise: Noise::from_name(noise_kind).map_err(errors::value)?,
+        },
+    };
+    let default = if matches!(data, FitData::Recorded(_)) {
+        "nominal"
+    } else {
+        "perturbed"
+    };
+    opts.start = match a.start.unwrap_or(default).trim() {
+        "nominal" => Start::Nominal,
+        "perturbed" => Start::Perturbed,
+        other => {
+            return Err(errors::value(format!(
+                "start '{other}': nominal, perturbed or a mapping of values"
+            )));
+        }
+    };
+    opts.seed = seed;
+    for (name, v) in a.start_values {
+        opts.start_at
+            .push((table.index(name).map_err(errors::value)?, *v));
+    }
+    for (name, (lo, hi)) in a.bounds {
+        opts.bounds
+            .push((table.index(name).map_err(errors::value)?, *lo, *hi));
+    }
+    Ok((fitted, data, opts))
+}
+
 #[pymethods]
 impl Model {
     #[new]
@@ -189,56 +409,64 @@ impl Model {
         atol: Option<f64>,
         volume: bool,
     ) -> PyResult<Self> {
-        if model.trim() != "lung" {
-            return Err(errors::value(format!(
-                "unknown model '{model}' (the models: lung)"
-            )));
-        }
-        let scenario = Scenario::from_name(scenario).map_err(errors::value)?;
-        let params = parameter_set(scenario, set)?;
-        let initial = self::initial_pel(initial_pel)?;
-        let solver = tolerances(rtol, atol)?;
-        let mut m = LungModel::resolve(scenario, &params, initial).map_err(errors::simulation)?;
-        if volume {
-            m = m.with_relative_volume();
-        }
+        let initial = initial_value(initial_pel)?;
+        let i = initial.as_ref();
+        let (inst, scenario) = match model.trim().to_ascii_lowercase().as_str() {
+            "lung" => {
+                build(scenario, set, i, volume).map(|(m, s)| (Instance::Lung(Box::new(m)), s))?
+            }
+            "foster" => build(scenario, set, i, volume).map(|(m, s)| (Instance::Foster(m), s))?,
+            "taa" => build(scenario, set, i, volume).map(|(m, s)| (Instance::Taa(m), s))?,
+            other => {
+                return Err(errors::value(format!(
+                    "unknown model '{other}' (the models: lung, foster, taa)"
+                )));
+            }
+        };
         Ok(Model {
+            inst,
             scenario,
-            params,
-            initial,
-            solver,
-            model: m,
+            solver: tolerances(rtol, atol)?,
         })
+    }
+
+    /// The model's name.
+    #[getter]
+    fn model(&self) -> &'static str {
+        with!(&self.inst, m => name_of(m))
     }
 
     /// The scenario's name.
     #[getter]
     fn scenario(&self) -> &'static str {
-        self.scenario.name()
+        self.scenario
     }
 
-    /// The parameter vector's names (the table, then Pel0).
+    /// The parameter vector's names (the table; the lung's then Pel0).
     #[getter]
     fn parameter_names(&self) -> Vec<String> {
-        self.model.parameter_names()
+        with!(&self.inst, m => m.parameter_names())
     }
 
     /// The observables' names.
     #[getter]
     fn observable_names(&self) -> Vec<String> {
-        self.model.observable_names()
+        with!(&self.inst, m => m.observable_names())
     }
 
     /// The states' names.
     #[getter]
     fn state_names(&self) -> Vec<&'static str> {
-        STATE_NAMES.to_vec()
+        with!(&self.inst, m => states_of(m))
     }
 
-    /// The initial P_el (cmH2O) this model starts from.
+    /// P_el where every solve starts (cmH2O): the published, the static balance's or the value.
     #[getter]
-    fn initial_pel(&self) -> f64 {
-        self.model.pel0()
+    fn initial_pel(&self) -> PyResult<f64> {
+        with!(&self.inst, m => match m.initial_pel() {
+            Some(v) => Ok(v),
+            None => m.balance().map(|b| b.0).map_err(errors::value),
+        })
     }
 
     /// The parameter values by name (all, or those of `names`), as a dict.
@@ -248,7 +476,7 @@ impl Model {
         py: Python<'py>,
         names: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        values_dict(py, &self.model, names)
+        with!(&self.inst, m => values_dict(py, m, names))
     }
 
     /// One solve at the output times `t`: `(t, x (n_t, n_x), y (n_t, n_y))`.
@@ -257,18 +485,19 @@ impl Model {
         py: Python<'py>,
         t: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<SolveArrays<'py>> {
-        solve_arrays(py, &self.model, &times(&t)?, &self.solver)
+        let t = times(&t)?;
+        with!(&self.inst, m => solve_arrays(py, m, &t, &self.solver))
     }
 
     /// One solve breathing a pattern (`simulate --breathing`): `regular`, `variable` (with
     /// `period_cv`, `amplitude_cv` and sighs at `sighs`, drawn from `seed`) or a CSV file of
     /// marked breaths. `(t, x, y, onsets, amplitudes)`.
     #[pyo3(signature = (t, breathing, waveform = "sine", inspiratory_fraction = 0.4, seed = 2019, period_cv = 0.15, amplitude_cv = 0.10, sighs = None))]
-    #[allow(clippy::too_many_arguments, clippy::type_complexity)]
+    #[allow(clippy::too_many_arguments)]
     fn simulate_breathing<'py>(
         &self,
         py: Python<'py>,
-        t: PyReadonlyArray1<'py, f64>,
+        t: PyReadonlyArray1<'_, f64>,
         breathing: &str,
         waveform: &str,
         inspiratory_fraction: f64,
@@ -290,16 +519,15 @@ impl Model {
             t.first().copied().unwrap_or(0.0),
             t.last().copied().unwrap_or(0.0),
         );
-        let base = LungModel::resolve(self.scenario, &self.params, InitialPel::Published)
-            .map_err(errors::simulation)?;
-        let p = recording::pattern(&source, waveform, inspiratory_fraction, &base, span, seed)
-            .map_err(errors::fit)?;
-        let observed = self.model.observable_names().len();
-        breathing_arrays(py, &base, observed, &t, &p, &self.solver)
+        with!(&self.inst, m => {
+            let p = recording::pattern(&source, waveform, inspiratory_fraction, m, span, seed)
+                .map_err(errors::fit)?;
+            breathing_arrays(py, m, m.observable_names().len(), &t, &p, &self.solver)
+        })
     }
 
     /// Sensitivities of the states and observables at `t` with respect to `params` (default:
-    /// the 20 analysed), by `method`.
+    /// the analysed ones of non-zero value, the lung's 20 in the paper's order), by `method`.
     #[pyo3(signature = (t, params = None, method = "ad", fd_step = None, error_control = true))]
     fn sensitivities(
         &self,
@@ -311,95 +539,155 @@ impl Model {
         error_control: bool,
     ) -> PyResult<Sensitivities> {
         let t = times(&t)?;
-        let wrt: Vec<SensParam> = match params {
-            Some(list) => (list.iter())
-                .map(|n| SensParam::parse(n))
-                .collect::<Result<_, _>>()
-                .map_err(errors::value)?,
-            None => MU_INC.map(SensParam::Param).to_vec(),
-        };
         let method = self::method(method, fd_step)?;
-        let idx = SensParam::indices(&wrt);
-        let values = self.model.parameter_values();
-        for (&i, p) in idx.iter().zip(&wrt) {
-            if values.get(i).is_none_or(|v| *v == 0.0) {
-                return Err(errors::value(format!(
-                    "{p} = 0: sensitivities are computed relative to the value (μ ∂y/∂μ) and \
-                     cannot be unscaled at 0; give it a non-zero value with set="
-                )));
-            }
-        }
         let solver = Options {
             sens_error_control: error_control,
             ..self.solver.clone()
         };
-        let parts = py
-            .detach(|| {
-                let s = method.sensitivities(&self.model, &idx, &t, &solver)?;
-                Ok(Parts::new(s))
-            })
-            .map_err(errors::sens)?;
+        let parts = with!(&self.inst, m => {
+            let wrt = sensitivity_params(m, params)?;
+            py.detach(|| chunked(m, &wrt, &t, &method, &solver).map(Parts::new))
+                .map_err(errors::sens)?
+        });
         Ok(Sensitivities::new(
             py,
             parts,
             method.name(),
-            STATE_NAMES.to_vec(),
+            self.state_names(),
         ))
     }
 
-    /// Fits a recording: a CSV file (`data`) or columns `t`, `flow`, `ppl` (and `volume`).
-    #[pyo3(signature = (data = None, t = None, flow = None, ppl = None, volume = None, params = None, window = None, jacobian = "ad", start = None, bounds = None, solver = "scaled", breathing = "regular", waveform = "sine", inspiratory_fraction = None, warmup = 3.0))]
+    /// Each whole breath's quantities over `t_end` s (as `simulate --model M --json`), JSON.
+    #[pyo3(signature = (t_end = 5.0))]
+    fn breaths(&self, py: Python<'_>, t_end: f64) -> PyResult<String> {
+        if !(t_end.is_finite() && t_end > 0.0) {
+            return Err(errors::value("t_end must be positive"));
+        }
+        let v = with!(&self.inst, m => {
+            let s = table_of(m).scenario(self.scenario).map_err(errors::value)?;
+            let sim = py.detach(|| simulate(m, t_end, 0.01, &self.solver)).map_err(errors::model_solve)?;
+            simulation_json(m, s, &sim)
+        });
+        crate::analysis::text(&v)
+    }
+
+    /// Fits `params` (default: the model's, the lung's μ_est) to a CSV file (`data`), columns
+    /// (`columns`: `t`, `flow` and any of the model's signals) on `window`, or (neither)
+    /// pseudo-data with `noise`, `noise_kind` and `seed`; from `start` (`nominal`, `perturbed`)
+    /// with `start_values` over it, within `bounds` (default 0.5–2 × the start), as `fit`.
+    #[pyo3(signature = (params = None, data = None, columns = None, window = None, jacobian = "ad", start = None, start_values = None, bounds = None, solver = "scaled", noise = 0.01, noise_kind = "additive", seed = 2019))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         &self,
         py: Python<'_>,
-        data: Option<PathBuf>,
-        t: Option<PyReadonlyArray1<'_, f64>>,
-        flow: Option<PyReadonlyArray1<'_, f64>>,
-        ppl: Option<PyReadonlyArray1<'_, f64>>,
-        volume: Option<PyReadonlyArray1<'_, f64>>,
         params: Option<Vec<String>>,
+        data: Option<PathBuf>,
+        columns: Option<&Bound<'_, PyDict>>,
         window: Option<(f64, f64)>,
         jacobian: &str,
-        start: Option<Vec<(String, f64)>>,
+        start: Option<&str>,
+        start_values: Option<Vec<(String, f64)>>,
         bounds: Option<Vec<(String, (f64, f64))>>,
         solver: &str,
+        noise: f64,
+        noise_kind: &str,
+        seed: u64,
+    ) -> PyResult<Fit> {
+        let mut opts = FitOptions::default();
+        opts.jacobian = JacobianKind::from_name(jacobian).map_err(errors::value)?;
+        opts.lm_variant = LmVariant::from_name(solver).map_err(errors::fit)?;
+        opts.integrator = self.solver.clone();
+        let recorded = match (&data, columns) {
+            (None, None) => None,
+            _ => Some(recording_of(data, columns)?),
+        };
+        let (start_values, bounds) = (start_values.unwrap_or_default(), bounds.unwrap_or_default());
+        let a = RegularArgs {
+            params: params.as_deref(),
+            window,
+            start,
+            start_values: &start_values,
+            bounds: &bounds,
+            pseudo: (noise, noise_kind, seed),
+        };
+        with!(&self.inst, m => {
+            let (fitted, data, opts) = regular_setup(m, &a, recorded, opts)?;
+            regular_fit(py, m, self.scenario, &fitted, &data, &opts)
+        })
+    }
+
+    /// Fits a recording breath by breath (as `fit --breathing`): `data` a CSV file or
+    /// `columns` (`t`, `flow` and any of `ppl`, `vrc`, `vab`, `volume`); `breathing` `detect` or a
+    /// file of marked breaths; `params` the shared mechanics (default: the model's).
+    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled"))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit_breathing(
+        &self,
+        py: Python<'_>,
         breathing: &str,
+        data: Option<PathBuf>,
+        columns: Option<&Bound<'_, PyDict>>,
+        params: Option<Vec<String>>,
+        window: Option<(f64, f64)>,
         waveform: &str,
         inspiratory_fraction: Option<f64>,
         warmup: f64,
+        jacobian: &str,
+        solver: &str,
     ) -> PyResult<Fit> {
-        let column = |a: &PyReadonlyArray1<'_, f64>| -> PyResult<Vec<f64>> {
-            Ok(a.as_slice().map_err(errors::value)?.to_vec())
+        let jac = JacobianKind::from_name(jacobian).map_err(errors::value)?;
+        let method = LmVariant::from_name(solver).map_err(errors::fit)?;
+        let numerics = Options {
+            sens_error_control: false,
+            ..self.solver.clone()
         };
-        let data = match (data, t, flow, ppl) {
-            (Some(path), None, None, None) if volume.is_none() => Data::File(path),
-            (None, Some(t), Some(f), Some(p)) => Data::Columns(
-                column(&t)?,
-                column(&f)?,
-                column(&p)?,
-                volume.as_ref().map(column).transpose()?,
-            ),
-            _ => {
-                return Err(errors::value(
-                    "give the data as a CSV file, or as the columns t, flow and ppl (and volume)",
-                ));
-            }
-        };
-        let args = FitArgs {
-            data,
-            params,
+        let rec = recording_of(data, columns)?;
+        let a = BreathingArgs {
+            params: params.as_deref(),
             window,
-            jacobian: jacobian.into(),
-            start: start.unwrap_or_default(),
-            bounds: bounds.unwrap_or_default(),
-            solver: solver.into(),
-            breathing: breathing.into(),
-            waveform: waveform.into(),
+            breathing,
+            waveform,
             inspiratory_fraction,
             warmup,
         };
-        fit_model(self, py, args)
+        let how = (jac, method, numerics);
+        with!(&self.inst, m => breathing_fit(py, m, self.scenario, &a, rec, how))
+    }
+}
+
+fn name_of<M: Catalogued<N>, const N: usize>(_: &M) -> &'static str {
+    M::NAME
+}
+
+fn states_of<M: Catalogued<N>, const N: usize>(_: &M) -> Vec<&'static str> {
+    M::STATE_NAMES.to_vec()
+}
+
+fn table_of<M: Catalogued<N>, const N: usize>(_: &M) -> neolung::models::table::Table {
+    M::table()
+}
+
+fn simulation_json<M: Catalogued<N>, const N: usize>(
+    _: &M,
+    s: &neolung::models::table::ScenarioDef,
+    sim: &neolung::models::catalogue::Simulation<N>,
+) -> serde_json::Value {
+    model_json::simulation::<M, N>(s, sim)
+}
+
+fn scenarios_of<M: Catalogued<N>, const N: usize>() -> PyResult<String> {
+    crate::analysis::text(&model_json::scenarios::<M, N>())
+}
+
+/// `neolung scenarios --model M --json` of `foster` or `taa`.
+#[pyfunction]
+pub fn model_scenarios(model: &str) -> PyResult<String> {
+    match model.trim() {
+        "foster" => scenarios_of::<Foster, 4>(),
+        "taa" => scenarios_of::<Taa, 5>(),
+        other => Err(errors::value(format!(
+            "unknown model '{other}' (the models: lung, foster, taa)"
+        ))),
     }
 }
 

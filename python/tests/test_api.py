@@ -161,7 +161,7 @@ def test_value_errors(tmp_path):
         neolung.Model("nope")
     with pytest.raises(ValueError, match="unknown model 'taa2'"):
         neolung.Model("low-none", model="taa2")
-    with pytest.raises(ValueError, match="gamma needs a value > 0"):
+    with pytest.raises(ValueError, match="gamma = -1: needs a value > 0"):
         neolung.Model("low-none", set={"gamma": -1.0})
     with pytest.raises(ValueError, match="unknown parameter|no parameter"):
         neolung.Model("low-none", set={"gama": 1.0})
@@ -181,8 +181,8 @@ def test_value_errors(tmp_path):
     with pytest.raises(ValueError, match="beta = 0: sensitivities are computed relative"):
         neolung.Model("low-none", set={"beta": 0.0}).sensitivities(T, params="beta")
     with pytest.raises(ValueError, match="required column"):
-        m.fit({"t": T, "flow": T})
-    with pytest.raises(ValueError, match="not among the fitted"):
+        m.fit({"t": T, "ppl": T})
+    with pytest.raises(ValueError, match="k is not fitted"):
         m.fit(synthetic("low-none", 0.02, 1), params="gamma", start={"k": 0.1})
     with pytest.raises(ValueError, match="does not increase"):
         m.fit({"t": [2.0, 2.0, 2.1], "flow": [1.0, 2, 3], "ppl": [1.0, 2, 3]})

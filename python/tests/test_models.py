@@ -92,7 +92,7 @@ def test_a_recording_fits_alike_as_file_dict_and_dataframe(cli, tmp_path):
     for f in fits:
         assert f.estimate["Amus"] == pytest.approx(2.0, rel=1e-6)
         assert f.estimate["Amus"] == pytest.approx(fits[0].estimate["Amus"], rel=1e-12)
-    with pytest.raises(ValueError, match="no column 'flow'"):
+    with pytest.raises(ValueError, match="required column.*flow"):
         m.fit({"t": cols["t"], "Vdot": cols["flow"]}, params=["Amus"])
     # A parameter that was not fitted has no profile.
     with pytest.raises(ValueError, match="RR is not fitted"):
@@ -234,3 +234,39 @@ def test_identify_of_any_model_takes_scenarios_and_subsets(cli):
         assert s["correlation"]["max_correlation"] <= 0.95
     with pytest.raises(ValueError, match="unknown"):
         neolung.identify(model="horse")
+
+
+def test_every_model_takes_every_method(cli):
+    # The lung's breath quantities are its simulation's breaths once breathing is periodic
+    # (the first starts at the published P_el(0)), up to their grids (0.01 s against T/1000).
+    lung = neolung.Model("low-none")
+    sh = run_json(cli, "simulate", "--scenario", "low-none")
+    pairs = list(zip(lung.breaths(), sh["breaths"]))
+    assert len(pairs) == 5
+    for py, b in pairs[1:]:
+        assert py["VT"] == pytest.approx(b["tidal_volume_ml"], rel=1e-3)
+        assert py["EELV"] == pytest.approx(b["eelv_ml"], rel=1e-3)
+    # The lung's pseudo-data fit is the command line's, to the bit's neighbourhood.
+    f = lung.pseudo_fit("gamma,Amus", noise=0.02, seed=4)
+    sh = run_json(cli, "fit", "--scenario", "low-none", "--params", "gamma,Amus", "--noise",
+                  "0.02", "--seed", "4")
+    for p in sh["params"]:
+        assert f.estimate[p["name"]] == pytest.approx(p["estimate"], rel=1e-10)
+    # foster: start values by name (the others at the model's values) as `--start NAME=VALUE`,
+    # and bounds by name.
+    m = neolung.Model("treated-cpap4", model="foster")
+    f = m.pseudo_fit(["Amus", "k"], start={"Amus": 1.6}, bounds={"k": (0.03, 0.2)}, seed=5)
+    assert f.start == {"Amus": 1.6, "k": m.parameter_values(["k"])["k"]}
+    assert f.bounds["k"] == (0.03, 0.2)
+    sh = run_json(cli, "fit", "--model", "foster", "--scenario", "treated-cpap4", "--params",
+                  "Amus,k", "--start", "Amus=1.6", "--noise", "0.01", "--seed", "5")
+    assert sh["params"][1]["lower"] != 0.03  # the command line's default bounds, not these
+    g = m.pseudo_fit(["Amus", "k"], start={"Amus": 1.6}, seed=5)
+    for p in sh["params"]:
+        assert g.estimate[p["name"]] == pytest.approx(p["estimate"], rel=1e-10)
+    # volume=True observes every recordable signal, the volume among them, for every model.
+    assert neolung.Model("treated-cpap4", model="foster", volume=True).observable_names[-1] \
+        == neolung.Model("low-none", volume=True).observable_names[-1]
+    # Pseudo-data lie on the model's window: another one is refused, not ignored.
+    with pytest.raises(ValueError, match="window applies to a recording"):
+        m.fit(None, params=["Amus"], window=(2.0, 4.0))

@@ -6,18 +6,19 @@ use super::common::{ConfigArg, Ctx, Tolerances, differing, progress};
 use super::print::{print_fit_table, print_profiles, save_profiles};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
-use neolung::data::{Needs, Recording};
+use neolung::data::Recording;
+use neolung::fit::lm::Status;
 use neolung::fit::profile::{Profile, ProfileOptions};
-use neolung::fit::{FitResult, FitSpec, JacobianKind, Noise, Observations, fit, rng};
+use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::fsutil::write_atomic;
-use neolung::models::lung::LungModel;
-use neolung::models::lung::fitting::{indices, lung_observations, pseudo_data_with};
-use neolung::models::lung::params::ParamId;
-use neolung::models::lung::scenario::Scenario;
+use neolung::model::{Dispatch, StateCount};
+use neolung::models::analysis::AnalysisError;
+use neolung::models::breathed::Breathable;
+use neolung::models::catalogue::Catalogued;
+use neolung::models::fitting::{self, FitData, FitOptions, Fitted, Start};
 use neolung::models::study::{self, FitRecord, StudyConfig};
-use neolung::report::json::fit as fit_json;
+use neolung::ode::Options;
 use neolung::shard::Shard;
-use rand_distr::{Distribution, Uniform};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -39,9 +40,10 @@ pub(super) struct FitArgs {
     /// Scenario (its conditions, nominal values and initial P_el).
     #[arg(long)]
     pub(super) scenario: Option<String>,
-    /// Fitted parameters (comma-separated; each one of the 20 analysed).
-    #[arg(long, default_value = "gamma,k,Rum,Rumult,Amus,dw")]
-    pub(super) params: String,
+    /// Fitted parameters (comma-separated; each one the model analyses). Default: the lung's
+    /// μ_est (gamma,k,Rum,Rumult,Amus,dw), foster's mechanics with A_mus; taa's are named.
+    #[arg(long)]
+    pub(super) params: Option<String>,
     /// Pseudo-data noise level (fraction), when no --data is given.
     #[arg(long, default_value_t = 0.02)]
     pub(super) noise: f64,
@@ -61,9 +63,11 @@ pub(super) struct FitArgs {
     /// Fit a recording (CSV with columns t [s], flow [ml/s], ppl [cmH2O]).
     #[arg(long)]
     pub(super) data: Option<PathBuf>,
-    /// The fitted time window of a recording, `A,B` (s): samples with A ≤ t < B.
-    #[arg(long, default_value = "2,4")]
-    pub(super) window: String,
+    /// The fitted time window of a recording, `A,B` (s): samples with A ≤ t < B. Default: the
+    /// model's, breaths 3 and 4 (the lung's 2,4); a breath-by-breath fit takes the whole
+    /// recording.
+    #[arg(long)]
+    pub(super) window: Option<String>,
     /// Override a fixed parameter: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub(super) set: Vec<String>,
@@ -179,11 +183,6 @@ pub(super) fn parse_noise_kind(s: &str) -> Result<Noise> {
     })
 }
 
-fn parse_fitted(list: &str) -> Result<Vec<ParamId>> {
-    neolung::models::lung::params::fitted_list(list.split(',').filter(|s| !s.trim().is_empty()))
-        .with_context(|| format!("in --params {list}"))
-}
-
 fn check_level(level: f64) -> Result<()> {
     if !(level.is_finite() && (0.0..1.0).contains(&level)) {
         bail!("noise level {level} must lie in [0, 1)");
@@ -191,6 +190,8 @@ fn check_level(level: f64) -> Result<()> {
     Ok(())
 }
 
+/// `fit` and `profile` (`profile`) of any model: the configuration file's `model`, else
+/// `--model`.
 pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
     let uses = [
         "scenario",
@@ -200,8 +201,9 @@ pub(super) fn cmd_fit(a: FitArgs, given: Option<&ArgMatches>, profile: bool) -> 
         "[time]",
         "[fit]",
     ];
-    let ctx = Ctx::new(given, &a.config, "fit", &uses)?;
-    fit_lung(&a, &ctx, profile)
+    let ctx = Ctx::any(given, &a.config, "fit", &uses)?;
+    neolung::for_model!(ctx.model(&a.model)?, M, N => fit_with::<M, N>(&a, &ctx, profile),
+        other => bail!("unknown --model '{other}': lung, foster or taa"))
 }
 
 /// `fit --problem FILE` of any model: the file's `model`, or `--model` where typed.
@@ -226,66 +228,175 @@ pub(super) fn cmd_fit_problem(
     })
 }
 
-fn fit_lung(a: &FitArgs, ctx: &Ctx<'_>, profile: bool) -> Result<()> {
-    let file_fit = ctx
-        .cfg
-        .as_ref()
+/// One scenario of `M` fitted as the command line and the configuration file say: regular
+/// (pseudo-data or a recording on a window) or breath by breath (`--breathing`).
+fn fit_with<M: Breathable<N>, const N: usize>(
+    a: &FitArgs,
+    ctx: &Ctx<'_>,
+    profile: bool,
+) -> Result<()>
+where
+    StateCount<N>: Dispatch,
+{
+    let file_fit = (ctx.cfg.as_ref())
         .and_then(|c| c.fit.clone())
         .unwrap_or_default();
-    let scenario = Scenario::from_name(&ctx.scenario(a.scenario.as_deref())?)?;
-    let fitted = match ctx.cfg.as_ref().map(|c| c.fitted()).transpose()?.flatten() {
-        Some(list) if !ctx.typed("params") => list,
-        _ => parse_fitted(&a.params)?,
-    };
-    let jacobian =
+    let s = M::table().scenario(&ctx.scenario(a.scenario.as_deref())?)?;
+    let values = ctx.values::<M, N>(s, &a.set)?;
+    let initial = ctx.initial_value(&a.initial_pel)?;
+    let model = M::condition(s.name, values, initial.as_ref())
+        .with_context(|| format!("scenario {}", s.name))?;
+    let mut opts = FitOptions::default();
+    opts.jacobian =
         parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone()))?;
-    let noise = parse_noise_kind(&a.noise_kind)?;
-    let level = noise_level(a, ctx, &file_fit)?;
-    let base = ctx.params(scenario, &a.set)?;
-    let model = LungModel::resolve(scenario, &base, ctx.initial_pel(&a.initial_pel)?)?;
-    let mut spec = FitSpec::new(&model, &indices(&fitted), jacobian);
-    spec.lm_variant = neolung::fit::LmVariant::from_name(&a.solver)?;
-    spec.integrator = neolung::ode::Options {
+    opts.lm_variant = LmVariant::from_name(&a.solver)?;
+    opts.integrator = Options {
         sens_error_control: false,
         ..ctx.solver(&a.tol)?
     };
     if a.breathing.trim() != "regular" {
-        let (solver, method) = (spec.integrator, spec.lm_variant);
-        return fit_breathing(a, ctx, scenario, base, jacobian, solver, method, profile);
+        let how = (opts.jacobian, opts.integrator.clone(), opts.lm_variant);
+        let input = breathing_input(a, s.name, how, profile)?;
+        return super::breathing::fit_breathing(input, &model);
     }
-    if a.waveform.trim() != "sine" || a.inspiratory_fraction.is_some() {
-        bail!("--waveform and --inspiratory-fraction need --breathing detect or FILE");
+    let breathing = ["waveform", "inspiratory_fraction", "warmup"];
+    if let Some(id) = breathing.iter().find(|id| ctx.typed(id)) {
+        bail!(
+            "--{} applies to --breathing detect|FILE (a breath-by-breath fit's options need --breathing)",
+            id.replace('_', "-")
+        );
     }
-    let seed = ctx.pick("seed", a.seed, file_fit.seed);
-    let mut g = rng(seed, 0);
-    let data = match &a.data {
-        Some(path) => recording_window(a, ctx, path, &model, &fitted)?,
-        None => pseudo_data_with(scenario, &base, level, noise, &mut g)?,
+    let fitted = fitted_params::<M, N>(a, &file_fit)?;
+    let data = fit_data::<M, N>(a, ctx, &file_fit, &model, fitted.len())?;
+    opts.seed = ctx.pick("seed", a.seed, file_fit.seed);
+    (opts.start, opts.start_at) = start_of::<M, N>(a, ctx, &file_fit, &fitted)?;
+    opts.bounds = (file_fit.bounds.iter())
+        .map(|(name, [lo, hi])| Ok((M::table().index(name)?, *lo, *hi)))
+        .collect::<Result<_>>()?;
+    let f = fitting::fit(&model, &fitted, &data, &opts).map_err(|e| in_file(ctx, e))?;
+    let profiles = profiles_of(a, profile, &model, &f)?;
+    print_fit(M::NAME, s.name, &f, profiles.as_deref(), a.json)?;
+    match (&f.result.status, f.result.converged) {
+        (_, true) => Ok(()),
+        (Status::ModelFailure(why), false) => bail!("the fit did not converge: {why}"),
+        (status, false) => bail!("the fit did not converge: {}", status.name()),
+    }
+}
+
+/// A fit's error, a refused set-up placed in the configuration file's `[fit]` (where bounds and
+/// start values other than `--start`'s come from).
+fn in_file(ctx: &Ctx<'_>, e: AnalysisError) -> anyhow::Error {
+    match (&ctx.cfg, &e) {
+        (Some(c), AnalysisError::Setup(_)) => {
+            anyhow::Error::new(e).context(format!("{} [fit]", c.file))
+        }
+        _ => e.into(),
+    }
+}
+
+/// The fitted parameters: `--params`, else the file's `[fit] params`, else the model's default
+/// (the lung's μ_est); a model without one asks for them.
+fn fitted_params<M: Catalogued<N>, const N: usize>(
+    a: &FitArgs,
+    file_fit: &neolung::config::FitSection,
+) -> Result<Vec<usize>> {
+    let default = M::default_fitted().join(",");
+    let (list, from) = match (&a.params, &file_fit.params) {
+        (Some(list), _) => (list.clone(), "--params"),
+        (None, Some(names)) => (names.join(","), "[fit] params"),
+        (None, None) if default.is_empty() => bail!(
+            "model {} has no default parameters to fit: name them with --params (for example a \
+             subset `neolung identify --model {}` selects)",
+            M::NAME,
+            M::NAME
+        ),
+        (None, None) => (default, "the default parameters"),
     };
-    if a.data.is_some() {
-        spec.truth_known = false;
-    }
-    let file =
-        (a.data.as_ref()).map_or_else(|| "the pseudo-data".into(), |p| p.display().to_string());
-    let (model, observed) = lung_observations(model, &data, &file)?;
-    note_unused(&file, &observed.unused);
-    spec.start = start_values(a, ctx, &file_fit, &base, &fitted, &spec.truth, &mut g)?;
-    spec.set_bounds_from_start();
-    apply_file_bounds(&file_fit, &fitted, &mut spec)?;
-    let obs = observed.observations;
-    let r = fit(&model, &spec, &obs)?;
-    let profiles = lung_profiles(a, profile, (&model, &spec, &obs, &r), &fitted)?;
-    let header = FitHeader {
-        scenario,
-        jacobian,
-        solver: spec.lm_variant,
-        samples: data.t.len(),
+    fitting::fitted_list::<M, N>(&list).with_context(|| format!("in {from} {list}"))
+}
+
+/// The data: `--data FILE` on `--window` (else the file's, else the model's: breaths 3 and
+/// 4), or pseudo-data (`--noise`, `--noise-kind`).
+fn fit_data<M: Catalogued<N>, const N: usize>(
+    a: &FitArgs,
+    ctx: &Ctx<'_>,
+    file_fit: &neolung::config::FitSection,
+    model: &M,
+    fitted: usize,
+) -> Result<FitData> {
+    let Some(path) = &a.data else {
+        if ctx.typed("window") {
+            bail!(
+                "--window applies to a recording (--data FILE): pseudo-data lie on the model's window"
+            );
+        }
+        let noise = parse_noise_kind(&a.noise_kind)?;
+        let level = noise_level(a, ctx, file_fit)?;
+        return Ok(FitData::Pseudo { level, noise });
     };
-    print_fit(&r, &header, profiles.as_deref(), a.json)?;
-    if !r.converged {
-        bail!("the fit did not converge: {}", r.status.name());
+    let file = path.display().to_string();
+    let rec = Recording::read(path)?;
+    if !rec.ignored_columns.is_empty() {
+        eprintln!(
+            "note: {file}: ignoring columns {}",
+            rec.ignored_columns.join(", ")
+        );
     }
-    Ok(())
+    let file_window = (ctx.cfg.as_ref())
+        .and_then(|c| c.time.as_ref()?.window)
+        .map(|[x, y]| (x, y));
+    let window = match &a.window {
+        Some(text) => Some(parse_window(text)?),
+        None => file_window,
+    };
+    let data = FitData::recorded(model, &rec, &file, fitted, window)?;
+    if let FitData::Recorded(o) = &data {
+        note_unused(&file, &o.unused);
+    }
+    Ok(data)
+}
+
+/// The start: `--start` (nominal, perturbed or NAME=VALUE,...; perturbed for pseudo-data,
+/// nominal for a recording by default), then the file's `[fit] start` where `--start` is not
+/// typed.
+fn start_of<M: Catalogued<N>, const N: usize>(
+    a: &FitArgs,
+    ctx: &Ctx<'_>,
+    file_fit: &neolung::config::FitSection,
+    fitted: &[usize],
+) -> Result<(Start, Vec<(usize, f64)>)> {
+    let default = if a.data.is_some() {
+        "nominal"
+    } else {
+        "perturbed"
+    };
+    let table = M::table();
+    let mut values = table.nominal();
+    let mut at = Vec::new();
+    let start = match a.start.as_deref().unwrap_or(default).trim() {
+        "nominal" => Start::Nominal,
+        "perturbed" => Start::Perturbed,
+        list => {
+            for item in list.split(',').filter(|s| !s.trim().is_empty()) {
+                let i = (table.assign(&mut values, item))
+                    .with_context(|| format!("in --start {item}"))?;
+                if !fitted.contains(&i) {
+                    bail!(
+                        "--start sets {}, which is not among the fitted parameters",
+                        table.names()[i]
+                    );
+                }
+                at.push((i, values[i]));
+            }
+            Start::Nominal
+        }
+    };
+    if !ctx.typed("start") {
+        for (name, v) in &file_fit.start {
+            at.push((table.index(name)?, *v));
+        }
+    }
+    Ok((start, at))
 }
 
 /// The pseudo-data's noise level: `--noise` typed, else the file's single level, else the default.
@@ -312,162 +423,65 @@ pub(super) fn profiles_wanted(a: &FitArgs, profile: bool) -> Result<bool> {
     Ok(wanted)
 }
 
-/// The profiles of a lung fit when asked for (`--profile` or `neolung profile`), the figure
-/// written if `--plot`.
-fn lung_profiles(
+/// The profiles of a fit when asked for (`--profile` or `neolung profile`; a fit whose model
+/// failed has no optimum to profile), the figure written if `--plot`.
+fn profiles_of<M: Catalogued<N>, const N: usize>(
     a: &FitArgs,
     profile: bool,
-    (model, spec, obs, r): (&LungModel, &FitSpec, &Observations, &FitResult),
-    fitted: &[ParamId],
-) -> Result<Option<Vec<Profile>>> {
-    if !profiles_wanted(a, profile)? {
+    model: &M,
+    f: &Fitted,
+) -> Result<Option<Vec<Profile>>>
+where
+    StateCount<N>: Dispatch,
+{
+    let failed = matches!(f.result.status, Status::ModelFailure(_));
+    if !profiles_wanted(a, profile)? || failed {
         return Ok(None);
     }
-    let which = profiled(a.profile_params.as_deref(), fitted)?;
-    let opts = ProfileOptions::default();
+    let which = match &a.profile_params {
+        Some(list) => M::table().parse_list(list).context("--profile-params")?,
+        None => Vec::new(),
+    };
     let pb = progress(1, "profiles");
-    let out = neolung::fit::profile::profile(model, spec, obs, r, &which, &opts)?;
+    let out = fitting::profile(model, f, &which, &ProfileOptions::default())
+        .context("--profile-params")?;
     pb.finish_and_clear();
     if let Some(stem) = &a.plot {
-        save_profiles(stem, &out, r)?;
+        save_profiles(stem, &out, &f.result)?;
     }
     Ok(Some(out))
 }
 
-/// The fitted window of the recording at `path`.
-fn recording_window(
-    a: &FitArgs,
-    ctx: &Ctx<'_>,
-    path: &Path,
-    model: &LungModel,
-    fitted: &[ParamId],
-) -> Result<Recording> {
-    let file = path.display().to_string();
-    let rec = Recording::read(path)?;
-    if !rec.ignored_columns.is_empty() {
-        eprintln!(
-            "note: {file}: ignoring columns {}",
-            rec.ignored_columns.join(", ")
-        );
-    }
-    let typed = parse_window(&a.window)?;
-    let file_window = (ctx.cfg.as_ref())
-        .and_then(|c| c.time.as_ref()?.window)
-        .map(|[x, y]| (x, y));
-    let (wa, wb) = ctx.pick("window", typed, file_window);
-    let needs = Needs {
-        samples: fitted.len(),
-        span: model.breath_period(),
-    };
-    Ok(rec.window(&file, (wa, wb), needs)?)
-}
-
-/// The start values: `--start` (nominal, perturbed or NAME=VALUE,...; perturbed for
-/// pseudo-data by default), then the file's `[fit] start` where `--start` is not typed.
-#[allow(clippy::too_many_arguments)]
-fn start_values(
-    a: &FitArgs,
-    ctx: &Ctx<'_>,
-    file_fit: &neolung::config::FitSection,
-    base: &neolung::models::lung::params::ParamSet,
-    fitted: &[ParamId],
-    truth: &[f64],
-    g: &mut rand_chacha::ChaCha8Rng,
-) -> Result<Vec<f64>> {
-    let default_start = if a.data.is_some() {
-        "nominal"
-    } else {
-        "perturbed"
-    };
-    let mut start = truth.to_vec();
-    match a.start.as_deref().unwrap_or(default_start).trim() {
-        "nominal" => {}
-        "perturbed" => {
-            let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| anyhow::anyhow!("{e}"))?;
-            start = truth.iter().map(|v| v * u.sample(g)).collect();
-        }
-        list => {
-            let mut p = base.clone();
-            for item in list.split(',').filter(|s| !s.trim().is_empty()) {
-                let id = p
-                    .apply_assignment(item)
-                    .with_context(|| format!("in --start {item}"))?;
-                if !fitted.contains(&id) {
-                    bail!("--start sets {id}, which is not among the fitted parameters");
-                }
-            }
-            start = fitted.iter().map(|&id| p.get(id)).collect();
-        }
-    }
-    if !ctx.typed("start") {
-        for (name, v) in &file_fit.start {
-            let id = ParamId::from_name(name)?;
-            if let Some(k) = fitted.iter().position(|&p| p == id)
-                && let Some(slot) = start.get_mut(k)
-            {
-                *slot = *v;
-            } else {
-                bail!("[fit] start sets {id}, which is not among the fitted parameters");
-            }
-        }
-    }
-    Ok(start)
-}
-
-/// The file's `[fit] bounds`, each containing its start.
-fn apply_file_bounds(
-    file_fit: &neolung::config::FitSection,
-    fitted: &[ParamId],
-    spec: &mut FitSpec,
-) -> Result<()> {
-    for (name, [lo, hi]) in &file_fit.bounds {
-        let id = ParamId::from_name(name)?;
-        let Some(k) = fitted.iter().position(|&p| p == id) else {
-            bail!("[fit] bounds sets {id}, which is not among the fitted parameters");
-        };
-        let start = spec.start.get(k).copied().unwrap_or(f64::NAN);
-        if !(*lo <= start && start <= *hi) {
-            bail!("[fit] bounds [{lo}, {hi}] of {id} do not contain its start {start}");
-        }
-        if let (Some(l), Some(u)) = (spec.lower.get_mut(k), spec.upper.get_mut(k)) {
-            (*l, *u) = (*lo, *hi);
-        }
-    }
-    Ok(())
-}
-
-/// What a fit's output names besides the result.
-struct FitHeader {
-    scenario: Scenario,
-    jacobian: JacobianKind,
-    solver: neolung::fit::LmVariant,
-    samples: usize,
-}
-
 /// A fit's JSON (with its profiles) or its readable table.
-fn print_fit(r: &FitResult, h: &FitHeader, profiles: Option<&[Profile]>, json: bool) -> Result<()> {
+fn print_fit(
+    model: &str,
+    scenario: &str,
+    f: &Fitted,
+    profiles: Option<&[Profile]>,
+    json: bool,
+) -> Result<()> {
     if json {
-        let mut v = fit_json(r);
-        super::common::set(&mut v, "scenario", json!(h.scenario.name()));
-        super::common::set(&mut v, "jacobian", json!(h.jacobian.name()));
-        super::common::set(&mut v, "solver", json!(h.solver.name()));
-        super::common::set(&mut v, "samples", json!(h.samples));
+        let mut v = neolung::report::json::fitted(model, scenario, f);
         if let Some(p) = profiles {
             v = neolung::report::json::with_profiles(v, p);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
+    let r = &f.result;
+    let state = if r.converged {
+        "converged"
+    } else {
+        "unconverged"
+    };
+    let what = match model {
+        "lung" => scenario.to_string(),
+        _ => format!("{model} {scenario}"),
+    };
     println!(
-        "{} fit of {} ({} Jacobian, {} samples): {} after {} iterations, cost {:.6e}, ‖pg‖ {:.2e}, {:.3} s",
-        if r.converged {
-            "converged"
-        } else {
-            "unconverged"
-        },
-        h.scenario.name(),
-        h.jacobian.name(),
-        h.samples,
+        "{state} fit of {what} ({} Jacobian, {} samples): {} after {} iterations, cost {:.6e}, ‖pg‖ {:.2e}, {:.3} s",
+        f.spec.jacobian.name(),
+        f.data.t.len(),
         r.status.name(),
         r.iterations,
         r.cost,
@@ -481,46 +495,11 @@ fn print_fit(r: &FitResult, h: &FitHeader, profiles: Option<&[Profile]>, json: b
     Ok(())
 }
 
-/// `fit --breathing detect|FILE` of the lung.
-#[allow(clippy::too_many_arguments)]
-fn fit_breathing(
-    a: &FitArgs,
-    ctx: &Ctx<'_>,
-    scenario: Scenario,
-    base: neolung::models::lung::params::ParamSet,
-    jacobian: JacobianKind,
-    solver: neolung::ode::Options,
-    method: neolung::fit::LmVariant,
-    profile: bool,
-) -> Result<()> {
-    let typed = Typed {
-        window: ctx.typed("window"),
-        params: ctx.typed("params"),
-    };
-    let input = breathing_input(
-        a,
-        scenario.name(),
-        typed,
-        (jacobian, solver, method),
-        profile,
-    )?;
-    let published = neolung::models::lung::simulation::InitialPel::Published;
-    super::breathing::fit_breathing(input, &LungModel::resolve(scenario, &base, published)?)
-}
-
-/// Which of `fit --breathing`'s options were typed.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct Typed {
-    pub window: bool,
-    pub params: bool,
-}
-
 /// What `fit --breathing detect|FILE` was given: the window only where typed (else the whole
 /// recording), the parameters only where typed (else the model's defaults).
 pub(super) fn breathing_input<'a>(
     a: &'a FitArgs,
     scenario: &'a str,
-    typed: Typed,
     (jacobian, solver, method): (JacobianKind, neolung::ode::Options, neolung::fit::LmVariant),
     profile: bool,
 ) -> Result<super::breathing::FitInput<'a>> {
@@ -528,17 +507,14 @@ pub(super) fn breathing_input<'a>(
         bail!("--warmup {} must lie in 0 … 20 breaths", a.warmup);
     }
     let (waveform, phi) = super::breathing::waveform(&a.waveform, a.inspiratory_fraction)?;
-    let window = match typed.window {
-        true => Some(parse_window(&a.window)?),
-        false => None,
-    };
+    let window = a.window.as_deref().map(parse_window).transpose()?;
     Ok(super::breathing::FitInput {
         scenario,
         source: &a.breathing,
         waveform,
         phi,
         warmup: a.warmup,
-        params: typed.params.then_some(a.params.as_str()),
+        params: a.params.as_deref(),
         data: a.data.as_deref(),
         window,
         jacobian,
@@ -555,32 +531,6 @@ fn parse_window(text: &str) -> Result<(f64, f64)> {
     text.split_once(',')
         .and_then(|(x, y)| Some((x.trim().parse::<f64>().ok()?, y.trim().parse::<f64>().ok()?)))
         .with_context(|| format!("--window '{text}' must be A,B in seconds"))
-}
-
-/// The positions in `fitted` of the profiled parameters (all by default); a name that is not
-/// fitted is refused.
-fn profiled(list: Option<&str>, fitted: &[ParamId]) -> Result<Vec<usize>> {
-    let Some(list) = list else {
-        return Ok((0..fitted.len()).collect());
-    };
-    let mut out = Vec::new();
-    for name in list.split(',').map(str::trim).filter(|n| !n.is_empty()) {
-        let id = ParamId::from_name(name)?;
-        let Some(k) = fitted.iter().position(|&p| p == id) else {
-            let names: Vec<&str> = fitted.iter().map(|p| p.name()).collect();
-            bail!(
-                "--profile-params: {name} is not fitted (fitted: {}); add it to --params",
-                names.join(", ")
-            );
-        };
-        if !out.contains(&k) {
-            out.push(k);
-        }
-    }
-    if out.is_empty() {
-        bail!("--profile-params: no parameter named");
-    }
-    Ok(out)
 }
 
 fn fits_csv(fits: &[FitRecord]) -> String {
@@ -665,7 +615,7 @@ fn summary_csv(rows: &[study::SummaryRow]) -> String {
 
 fn record_json(f: &FitRecord) -> Value {
     let mut v = match &f.result {
-        Ok(r) => fit_json(r),
+        Ok(r) => neolung::report::json::fit(r),
         Err(e) => json!({
             "converged": false, "status": "error", "error": e.message,
             "failure": {"stage": e.stage, "kind": e.kind},

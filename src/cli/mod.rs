@@ -176,10 +176,7 @@ fn fit_any(a: fit::FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result
     if let Some(path) = a.problem.clone() {
         return fit::cmd_fit_problem(a, &path, given, profile);
     }
-    match models::named(&a.model)? {
-        Some(m) => models::run_fit(m, &a, given, profile),
-        None => fit::cmd_fit(a, given, profile),
-    }
+    fit::cmd_fit(a, given, profile)
 }
 
 fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {

@@ -1,21 +1,16 @@
-//! `--model foster|taa`: simulate, sensitivity, identify, fit, gsa and scenarios for a model of
-//! the catalogue ([`Catalogued`]), with the same options as the lung's where they apply.
+//! `simulate` and `scenarios --model foster|taa` for a model of the catalogue ([`Catalogued`]),
+//! with the same options as the lung's where they apply (the other commands have one pipeline
+//! for every model).
 // Positions index the model's own table (from its names and lists) and matrices within their
 // own dimensions.
 #![allow(clippy::indexing_slicing)]
 
-use super::common::{progress, refuse_config, tolerance_options, typed};
+use super::common::{refuse_config, tolerance_options, typed};
 use super::files::refuse_existing;
-use super::fit::FitArgs;
 use super::simulate::SimulateArgs;
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
-use clap::parser::ValueSource;
-use neolung::data::Recording;
-use neolung::fit::profile::ProfileOptions;
 use neolung::fsutil::write_atomic;
-use neolung::model::{Dispatch, StateCount};
-use neolung::models::analysis::{self, FitData, Start};
 use neolung::models::breathed::Breathable;
 use neolung::models::breaths::UNITS;
 use neolung::models::catalogue::{Catalogued, Simulation, simulate};
@@ -140,36 +135,6 @@ pub(super) fn run_simulate(m: Named, a: &SimulateArgs, given: Option<&ArgMatches
         bail!("--noise {} must lie in [0, 1)", a.noise);
     }
     cmd_simulate(m, a, &tolerance_options(&a.tol)?, pel)
-}
-
-/// `fit` and `profile --model foster|taa`.
-pub(super) fn run_fit(
-    m: Named,
-    a: &FitArgs,
-    given: Option<&ArgMatches>,
-    profile: bool,
-) -> Result<()> {
-    let command = if profile { "profile" } else { "fit" };
-    refuse_config(given, command, &a.model)?;
-    if a.breathing.trim() != "regular" {
-        return with_model!(m, fit_breathing_with(a, given, profile));
-    }
-    let breathing = [
-        "window",
-        "solver",
-        "waveform",
-        "inspiratory_fraction",
-        "warmup",
-    ];
-    if let Some(id) = breathing.iter().find(|id| typed(given, id)) {
-        bail!(
-            "--{} applies to --breathing detect|FILE (or to --model lung), not to a regular fit \
-             of {}",
-            id.replace('_', "-"),
-            a.model
-        );
-    }
-    cmd_fit(m, a, given, &tolerance_options(&a.tol)?, profile)
 }
 
 // ---- simulate ----
@@ -310,196 +275,6 @@ fn simulation_table<const N: usize>(model: &str, s: &ScenarioDef, sim: &Simulati
         let _ = writeln!(out, "  {:>6} {}", i + 1, cells.join(" "));
     }
     out
-}
-
-// ---- fit ----
-
-pub(super) fn cmd_fit(
-    m: Named,
-    a: &FitArgs,
-    given: Option<&ArgMatches>,
-    opts: &Options,
-    profile: bool,
-) -> Result<()> {
-    let typed = given.is_some_and(|g| g.value_source("params") == Some(ValueSource::CommandLine));
-    if !typed {
-        bail!(
-            "name the fitted parameters with --params (for example a subset `neolung identify --model NAME` selects)"
-        );
-    }
-    let pel = initial_pel(given, &a.initial_pel, &a.model)?;
-    with_model!(m, fit_with(a, opts, profile, pel))
-}
-
-/// `fit --model NAME --breathing detect|FILE`: the breath-by-breath fit of a recording.
-fn fit_breathing_with<M: Breathable<N>, const N: usize>(
-    a: &FitArgs,
-    given: Option<&ArgMatches>,
-    profile: bool,
-) -> Result<()>
-where
-    StateCount<N>: Dispatch,
-{
-    let s = one_scenario::<M, N>(a.scenario.as_deref())?;
-    let model: M = instance(s, &a.set, None)?;
-    let solver = Options {
-        sens_error_control: false,
-        ..tolerance_options(&a.tol)?
-    };
-    let jacobian = super::fit::parse_jacobian(&a.jacobian)?;
-    let method = neolung::fit::LmVariant::from_name(&a.solver)?;
-    let typed = super::fit::Typed {
-        window: typed(given, "window"),
-        params: typed(given, "params"),
-    };
-    let input = super::fit::breathing_input(a, s.name, typed, (jacobian, solver, method), profile)?;
-    super::breathing::fit_breathing(input, &model)
-}
-
-fn fit_with<M: Catalogued<N>, const N: usize>(
-    a: &FitArgs,
-    opts: &Options,
-    profile: bool,
-    pel: Option<f64>,
-) -> Result<()>
-where
-    StateCount<N>: Dispatch,
-{
-    let s = one_scenario::<M, N>(a.scenario.as_deref())?;
-    let model: M = instance(s, &a.set, pel)?;
-    let table = M::table();
-    let fitted = table.parse_list(&a.params)?;
-    let jacobian = super::fit::parse_jacobian(&a.jacobian)?;
-    let profiled = match (super::fit::profiles_wanted(a, profile)?, &a.profile_params) {
-        (true, Some(list)) => Some(table.parse_list(list).context("--profile-params")?),
-        (true, None) => Some(Vec::new()),
-        (false, _) => None,
-    };
-    let data = fit_data(a, &model, fitted.len())?;
-    let f = analysis::fit(
-        &model,
-        &fitted,
-        &data,
-        jacobian,
-        fit_start::<M, N>(a)?,
-        opts,
-    )?;
-    // A fit whose model failed (at its start, say) has no optimum to profile.
-    let failed = matches!(f.result.status, neolung::fit::lm::Status::ModelFailure(_));
-    let profiles = match profiled.filter(|_| !failed) {
-        Some(which) => {
-            let pb = progress(1, "profiles");
-            let out = analysis::profile(&model, &f, &which, &ProfileOptions::default())?;
-            pb.finish_and_clear();
-            if let Some(stem) = &a.plot {
-                super::print::save_profiles(stem, &out, &f.result)?;
-            }
-            Some(out)
-        }
-        None => None,
-    };
-    if a.json {
-        let mut v = model_json::fit(M::NAME, s, &f);
-        if let Some(p) = &profiles {
-            v = neolung::report::json::with_profiles(v, p);
-        }
-        println!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        print_fit::<M, N>(s, &f);
-        if let Some(p) = &profiles {
-            super::print::print_profiles(p);
-        }
-    }
-    // As the lung's: printed, then a non-zero exit naming the status.
-    match (&f.result.status, f.result.converged) {
-        (_, true) => Ok(()),
-        (neolung::fit::lm::Status::ModelFailure(why), false) => {
-            bail!("the fit did not converge: {why}")
-        }
-        (status, false) => bail!("the fit did not converge: {}", status.name()),
-    }
-}
-
-/// The data of `fit --model`: `--data FILE` (`t`, `flow` and any of the model's signals, on
-/// breaths 3 and 4) or pseudo-data (`--noise`, `--noise-kind`, `--seed`).
-fn fit_data<M: Catalogued<N>, const N: usize>(
-    a: &FitArgs,
-    model: &M,
-    fitted: usize,
-) -> Result<FitData> {
-    if let Some(path) = &a.data {
-        let file = path.display().to_string();
-        let data = FitData::recorded(model, &Recording::read(path)?, &file, fitted)?;
-        if let FitData::Recorded(o) = &data
-            && !o.unused.is_empty()
-        {
-            eprintln!(
-                "note: {file}: model {} does not observe {}; left out",
-                M::NAME,
-                o.unused.join(", ")
-            );
-        }
-        return Ok(data);
-    }
-    let noise = super::fit::parse_noise_kind(&a.noise_kind)?;
-    if !(a.noise.is_finite() && a.noise >= 0.0) {
-        bail!("--noise {} must be a finite level ≥ 0", a.noise);
-    }
-    Ok(FitData::Pseudo {
-        level: a.noise,
-        noise,
-        seed: a.seed,
-    })
-}
-
-/// `--start`: `nominal` (the default with `--data`) or `perturbed` (with pseudo-data).
-fn fit_start<M: Catalogued<N>, const N: usize>(a: &FitArgs) -> Result<Start> {
-    let default_start = if a.data.is_some() {
-        "nominal"
-    } else {
-        "perturbed"
-    };
-    Ok(match a.start.as_deref().unwrap_or(default_start).trim() {
-        "nominal" => Start::Nominal,
-        "perturbed" => Start::Perturbed(a.seed),
-        other => bail!(
-            "--start '{other}' with --model {}: nominal or perturbed",
-            M::NAME
-        ),
-    })
-}
-
-fn print_fit<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, f: &analysis::Fitted) {
-    let (r, spec, data) = (&f.result, &f.spec, &f.data);
-    let state = match (&r.status, r.converged) {
-        (_, true) => "converged".to_string(),
-        // Say why: a start outside the model's domain stops before the first step.
-        (neolung::fit::lm::Status::ModelFailure(why), false) => format!("not converged, {why}"),
-        (status, false) => format!("not converged, {}", status.name()),
-    };
-    println!(
-        "{} {}: {state} ({} iterations, cost {:.6e}, σ {:.4e}, {} samples)",
-        M::NAME,
-        s.name,
-        r.iterations,
-        r.cost,
-        r.sigma,
-        data.t.len()
-    );
-    let truth = if spec.truth_known { "truth" } else { "nominal" };
-    println!(
-        "  {:<7} {:>14} {:>12} {:>14} {:>14}",
-        "param", "estimate", "SE", "start", truth
-    );
-    for (k, p) in r.params.iter().enumerate() {
-        println!(
-            "  {:<7} {:>14.6e} {:>12.3e} {:>14.6e} {:>14.6e}",
-            p.name, p.estimate, p.std_error, spec.start[k], spec.truth[k]
-        );
-    }
-    for w in &r.warnings {
-        println!("  warning: {w}");
-    }
 }
 
 // ---- scenarios ----

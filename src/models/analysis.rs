@@ -1,8 +1,8 @@
 //! The analyses the command line, the report and the Python package run on any model of the
 //! catalogue ([`Catalogued`]), written once: exact sensitivities of any number of parameters on
 //! the model's analysis window, their ranking and SVD/QR subset, the same for every scenario
-//! with the paper's combination, fits to pseudo-data or a recording, and a global screening of
-//! the breath quantities over a box.
+//! with the paper's combination, and a global screening of the breath quantities over a box
+//! (a fit is [`fitting`](super::fitting)'s).
 //!
 //! ```
 //! use neolung::models::analysis::{analyse, identify};
@@ -18,15 +18,11 @@
 
 use super::catalogue::{Catalogued, ScreeningError};
 use super::table::ScenarioDef;
-use crate::data::{DataError, Needs, Observed, Recording};
-use crate::fit::profile::{Profile, ProfileOptions};
-use crate::fit::{self, FitError, FitResult, FitSpec, JacobianKind, Noise, Observations};
 use crate::gsa::{self, GsaError, Plan, Results};
 use crate::ident::{self, Analysis, Combined, IdentError};
-use crate::model::{Dispatch, MAX_DIRECTIONS, ModelError, Observing, StateCount};
+use crate::model::{MAX_DIRECTIONS, ModelError};
 use crate::ode::Options;
 use crate::sens::{Method, SensError, Sensitivities, banded};
-use rand_distr::{Distribution, Uniform};
 use std::sync::atomic::AtomicBool;
 
 /// A screening's box (see [`bounds`](super::bounds)).
@@ -43,6 +39,7 @@ pub use super::bounds::Bounds;
 /// assert!(matches!(e, AnalysisError::Sens(_))); // no parameters to differentiate
 /// ```
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum AnalysisError {
     /// The model refused a value or a name.
     #[error(transparent)]
@@ -55,13 +52,16 @@ pub enum AnalysisError {
     Ident(#[from] IdentError),
     /// The fit could not run.
     #[error(transparent)]
-    Fit(#[from] FitError),
+    Fit(#[from] crate::fit::FitError),
     /// The screening could not run.
     #[error(transparent)]
     Gsa(#[from] GsaError),
     /// The screening's quantities could not be set up.
     #[error(transparent)]
     Screening(#[from] ScreeningError),
+    /// A fit's set-up was refused.
+    #[error(transparent)]
+    Setup(#[from] super::fitting::SetupError),
 }
 
 pub use super::catalogue::{ANALYSIS_STEP, SCREENED_BREATH, analysis_times};
@@ -232,246 +232,6 @@ pub fn identify<M: Catalogued<N>, const N: usize>(
         combined: ident::combine(&analyses),
         scenarios: per,
     })
-}
-
-/// Where a fit starts.
-///
-/// ```
-/// use neolung::models::analysis::Start;
-/// assert_ne!(Start::Nominal, Start::Perturbed(1));
-/// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Start {
-    /// At the model's values.
-    Nominal,
-    /// Each value × U(0.5, 1.5), drawn from the seed's stream 1.
-    Perturbed(u64),
-}
-
-/// The data of a fit: pseudo-data (noise level, scaling and seed) or observations.
-///
-/// ```
-/// use neolung::fit::Noise;
-/// use neolung::models::analysis::FitData;
-/// let d = FitData::Pseudo { level: 0.01, noise: Noise::Additive, seed: 7 };
-/// assert!(matches!(d, FitData::Pseudo { seed: 7, .. }));
-/// ```
-#[derive(Clone, Debug)]
-pub enum FitData {
-    /// The model's own outputs on its window with noise (the seed's stream 0).
-    Pseudo {
-        /// The noise level.
-        level: f64,
-        /// Its scaling.
-        noise: Noise,
-        /// The seed.
-        seed: u64,
-    },
-    /// A recording's flow and the model's signals it holds ([`Recording::observed_by`]), on
-    /// the fitted window: the model then observes those ([`Catalogued::observing`]).
-    ///
-    /// [`Recording::observed_by`]: crate::data::Recording::observed_by
-    Recorded(Observed),
-}
-
-impl FitData {
-    /// A recording as a fit of `model` takes it ([`FitData::Recorded`]): on the model's window
-    /// (breaths 3 and 4), with at least `fitted` samples over one breath, the flow and the
-    /// model's signals it holds; `file` names it in errors.
-    ///
-    /// ```
-    /// use neolung::data::Recording;
-    /// use neolung::models::analysis::FitData;
-    /// use neolung::models::catalogue::Catalogued;
-    /// use neolung::models::foster::Foster;
-    /// let rows: String = (0..500).map(|i| format!("{},1,-2,3\n", i as f64 * 0.01)).collect();
-    /// let rec = Recording::parse("r.csv", &format!("t,flow,ppl,vrc\n{rows}")).unwrap();
-    /// let m = Foster::scenario("treated-cpap0").unwrap();
-    /// let FitData::Recorded(o) = FitData::recorded(&m, &rec, "r.csv", 1).unwrap() else { panic!() };
-    /// assert_eq!((o.keep.clone(), o.unused.clone(), o.observations.t.len()), (vec![0, 1], vec!["vrc"], 200));
-    /// ```
-    pub fn recorded<M: Catalogued<N>, const N: usize>(
-        model: &M,
-        rec: &Recording,
-        file: &str,
-        fitted: usize,
-    ) -> Result<FitData, DataError> {
-        let needs = Needs {
-            samples: fitted,
-            span: model.period(),
-        };
-        let observed =
-            (rec.window(file, model.window(), needs)?).observed_by(file, M::RECORDABLE, &[])?;
-        Ok(FitData::Recorded(observed))
-    }
-}
-
-/// A fit's result with what it was fitted to.
-///
-/// ```
-/// use neolung::fit::{JacobianKind, Noise};
-/// use neolung::models::analysis::{FitData, Start, fit};
-/// use neolung::models::catalogue::Catalogued;
-/// use neolung::models::taa::Taa;
-/// let m = Taa::scenario("baseline").unwrap();
-/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive, seed: 1 };
-/// let p = Taa::table().parse_list("Amus").unwrap();
-/// let f = fit(&m, &p, &data, JacobianKind::Ad, Start::Nominal, &Default::default()).unwrap();
-/// assert_eq!(f.data.y.len(), 4); // every observable fitted
-/// assert!(f.spec.truth_known);
-/// ```
-#[derive(Clone, Debug)]
-pub struct Fitted {
-    /// The fit.
-    pub result: FitResult,
-    /// Its specification (start, bounds, truth).
-    pub spec: FitSpec,
-    /// The data fitted.
-    pub data: Observations,
-    /// The recordable signals observed (positions in [`Catalogued::RECORDABLE`]), for a
-    /// recording; `None`: the model's own observables (pseudo-data).
-    pub observes: Option<Vec<usize>>,
-}
-
-/// The model a fit of `observes` works on ([`Fitted::observes`]).
-fn fitted_model<M: Catalogued<N>, const N: usize>(
-    model: &M,
-    observes: Option<&[usize]>,
-) -> Result<Observing<M>, ModelError> {
-    match observes {
-        Some(keep) => model.clone().observing(keep),
-        None => {
-            let every: Vec<usize> = (0..model.observable_names().len()).collect();
-            Observing::new(model.clone(), &every)
-        }
-    }
-}
-
-/// Fits `fitted` (positions, each analysed) of `model` to `data` with the `jacobian`,
-/// bounded to 0.5–2 × the model's values.
-///
-/// ```
-/// use neolung::fit::{JacobianKind, Noise};
-/// use neolung::models::analysis::{FitData, Start, fit};
-/// use neolung::models::catalogue::Catalogued;
-/// use neolung::models::foster::Foster;
-/// use neolung::ode::Options;
-/// let m = Foster::scenario("treated-cpap0").unwrap();
-/// let p = Foster::table().parse_list("Amus").unwrap();
-/// let data = FitData::Pseudo { level: 0.0, noise: Noise::Additive, seed: 1 };
-/// let r = fit(&m, &p, &data, JacobianKind::Ad, Start::Perturbed(1), &Options::default()).unwrap();
-/// assert!((r.result.params[0].estimate - 1.85).abs() < 1e-3); // from 0.5–1.5 × 1.85
-/// ```
-pub fn fit<M: Catalogued<N>, const N: usize>(
-    model: &M,
-    fitted: &[usize],
-    data: &FitData,
-    jacobian: JacobianKind,
-    start: Start,
-    opts: &Options,
-) -> Result<Fitted, AnalysisError>
-where
-    StateCount<N>: Dispatch,
-{
-    let rows = M::table().rows();
-    if let Some(r) = (fitted.iter())
-        .filter_map(|&i| rows.get(i))
-        .find(|r| r.role != super::table::Role::Analysed)
-    {
-        return Err(FitError::Invalid(format!(
-            "{} cannot be fitted: a fitted parameter must be one of the analysed",
-            r.name
-        ))
-        .into());
-    }
-    let window = model.window();
-    let truth_known = matches!(data, FitData::Pseudo { .. });
-    let observes = match data {
-        FitData::Recorded(o) => Some(o.keep.clone()),
-        FitData::Pseudo { .. } => None,
-    };
-    let fitted_model = fitted_model(model, observes.as_deref())?;
-    let data = match data {
-        FitData::Pseudo { level, noise, seed } => {
-            let times = analysis_times(window);
-            let mut g = fit::rng(*seed, 0);
-            fit::pseudo_data(model, &times, window, *level, *noise, opts, &mut g)?
-        }
-        FitData::Recorded(o) => o.observations.clone(),
-    };
-    let mut spec = FitSpec::new(&fitted_model, fitted, jacobian);
-    spec.integrator = Options {
-        sens_error_control: false,
-        ..opts.clone()
-    };
-    if let Start::Perturbed(seed) = start {
-        let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| FitError::Invalid(e.to_string()))?;
-        let mut g = fit::rng(seed, 1);
-        spec.start = spec.truth.iter().map(|v| v * u.sample(&mut g)).collect();
-    }
-    spec.truth_known = truth_known;
-    let result = fit::fit(&fitted_model, &spec, &data)?;
-    Ok(Fitted {
-        result,
-        spec,
-        data,
-        observes,
-    })
-}
-
-/// Profile likelihoods of a fit of `model` ([`fit()`]), one per parameter at the table positions
-/// `which` (each fitted; every fitted parameter if `which` is empty): the profiled parameter
-/// held on its path, the others re-fitted ([`fit::profile::profile`]).
-///
-/// ```
-/// use neolung::fit::{JacobianKind, Noise};
-/// use neolung::fit::profile::ProfileOptions;
-/// use neolung::models::analysis::{FitData, Start, fit, profile};
-/// use neolung::models::catalogue::Catalogued;
-/// use neolung::models::foster::Foster;
-/// let m = Foster::scenario("treated-cpap0").unwrap();
-/// let p = Foster::table().parse_list("Amus,k").unwrap();
-/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive, seed: 2 };
-/// let f = fit(&m, &p, &data, JacobianKind::Ad, Start::Nominal, &Default::default()).unwrap();
-/// let opts = ProfileOptions { target_points: 5, max_points: 20, ..Default::default() };
-/// let amus = profile(&m, &f, &p[..1], &opts).unwrap();
-/// let (lo, hi) = (amus[0].profile_low.unwrap(), amus[0].profile_high.unwrap());
-/// assert!(lo < f.result.params[0].estimate && f.result.params[0].estimate < hi);
-/// assert!(profile(&m, &f, &Foster::table().parse_list("RR").unwrap(), &opts).is_err()); // not fitted
-/// ```
-pub fn profile<M: Catalogued<N>, const N: usize>(
-    model: &M,
-    fitted: &Fitted,
-    which: &[usize],
-    opts: &ProfileOptions,
-) -> Result<Vec<Profile>, AnalysisError>
-where
-    StateCount<N>: Dispatch,
-{
-    let among = &fitted.spec.fitted;
-    let positions = if which.is_empty() {
-        (0..among.len()).collect()
-    } else {
-        let rows = M::table().rows();
-        let name = |i: usize| rows.get(i).map_or("?", |r| r.name);
-        (which.iter())
-            .map(|&i| {
-                among.iter().position(|&k| k == i).ok_or_else(|| {
-                    let names: Vec<&str> = among.iter().map(|&k| name(k)).collect();
-                    FitError::Invalid(format!(
-                        "{} is not fitted, so it has no profile (fitted: {})",
-                        name(i),
-                        names.join(", ")
-                    ))
-                })
-            })
-            .collect::<Result<Vec<usize>, FitError>>()?
-    };
-    let (spec, data, result) = (&fitted.spec, &fitted.data, &fitted.result);
-    let model = fitted_model(model, fitted.observes.as_deref())?;
-    Ok(fit::profile::profile(
-        &model, spec, data, result, &positions, opts,
-    )?)
 }
 
 /// Screens the breath quantities of breath 5 of `model` over `bounds` by `plan` (Morris and

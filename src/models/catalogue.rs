@@ -196,8 +196,8 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
             Some(InitialPelValue::Keyword(k)) if k.trim() == "frc" => None,
             Some(InitialPelValue::Keyword(k)) => {
                 return Err(ModelError::Domain(format!(
-                    "initial_pel '{k}': model {} starts at its static balance (`frc`, the \
-                     default) or at a value in cmH2O",
+                    "initial_pel '{k}': model {} has no published P_el(0); it starts at its \
+                     static balance (`frc`, the default) or at a value in cmH2O",
                     Self::NAME
                 )));
             }
@@ -234,6 +234,22 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
     /// assert!(Taa::DESIGN_PARAMS.is_none());
     /// ```
     const DESIGN_PARAMS: Option<(&'static [&'static str], &'static [&'static str])> = None;
+    /// The parameters a fit estimates unless told otherwise: by default the design's shared
+    /// and per-condition parameters ([`DESIGN_PARAMS`](Self::DESIGN_PARAMS)); empty where the
+    /// model has no default (a fit then names its parameters).
+    ///
+    /// ```
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::foster::Foster;
+    /// use neolung::models::taa::Taa;
+    /// assert_eq!(Foster::default_fitted().last(), Some(&"Amus"));
+    /// assert!(Taa::default_fitted().is_empty());
+    /// ```
+    fn default_fitted() -> Vec<&'static str> {
+        (Self::DESIGN_PARAMS.iter())
+            .flat_map(|(shared, own)| shared.iter().chain(own.iter()).copied())
+            .collect()
+    }
     /// The default box of a screening: `(name, lower, upper)` per varied parameter.
     ///
     /// ```

@@ -27,6 +27,7 @@ pub mod breaths;
 pub mod catalogue;
 pub mod conditions;
 pub mod design;
+pub mod fitting;
 pub mod foster;
 pub mod lung;
 pub mod physiology;

@@ -8,6 +8,7 @@ use crate::fit::profile::{CHI2_1_95, Profile};
 use crate::ident::subsets::{Dropped, Subsets};
 use crate::models::analysis::{Analysed, Identified};
 use crate::models::design::DesignReport;
+use crate::models::fitting::Fitted;
 use crate::models::lung::params::MU_EST;
 use crate::models::lung::scenario::Scenario;
 use crate::sens::Method;
@@ -79,6 +80,43 @@ pub fn fit(r: &FitResult) -> Value {
         "rhs_evals": r.rhs_evals,
         "wall_seconds": r.wall_seconds,
     })
+}
+
+/// A fit of any model as `fit --json` prints it ([`fit()`] with the scenario, the Jacobian, the
+/// LM variant as `solver` and the sample count); a model besides the lung also names itself,
+/// the start and whether the truth is known (pseudo-data).
+///
+/// ```
+/// use neolung::fit::Noise;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::fitting::{FitData, fit};
+/// use neolung::models::foster::Foster;
+/// let m = Foster::scenario("treated-cpap4").unwrap();
+/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive };
+/// let p = Foster::table().parse_list("Amus").unwrap();
+/// let f = fit(&m, &p, &data, &Default::default()).unwrap();
+/// let v = neolung::report::json::fitted("foster", "treated-cpap4", &f);
+/// assert_eq!((v["samples"].as_u64(), v["converged"].as_bool()), (Some(200), Some(true)));
+/// assert_eq!((v["model"].as_str(), v["solver"].as_str()), (Some("foster"), Some("scaled")));
+/// ```
+pub fn fitted(model: &str, scenario: &str, f: &Fitted) -> Value {
+    let mut v = fit(&f.result);
+    let (spec, lung) = (&f.spec, model == "lung");
+    let mut put = |key: &str, value: Value| {
+        if let Some(o) = v.as_object_mut() {
+            o.insert(key.to_string(), value);
+        }
+    };
+    put("scenario", json!(scenario));
+    put("jacobian", json!(spec.jacobian.name()));
+    put("solver", json!(spec.lm_variant.name()));
+    put("samples", json!(f.data.t.len()));
+    if !lung {
+        put("model", json!(model));
+        put("start", json!(spec.start));
+        put("truth_known", json!(spec.truth_known));
+    }
+    v
 }
 
 /// One profile: its interval, why each side ended, and its points (the other parameters by name).

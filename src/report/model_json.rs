@@ -1,7 +1,6 @@
 //! The JSON objects of the catalogued models' `--json` outputs (`--model foster|taa`), built
 //! once for the command line and the Python package.
 
-use crate::models::analysis::Fitted;
 use crate::models::breaths::{NAMES, UNITS};
 use crate::models::catalogue::{Catalogued, Simulation};
 use crate::models::table::ScenarioDef;
@@ -57,32 +56,6 @@ pub fn simulation<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, sim: &Simul
         "breaths": breaths,
         "solver": solver,
     })
-}
-
-/// `fit --json`: the fit with its model, scenario, Jacobian and sample count.
-///
-/// ```
-/// use neolung::fit::{JacobianKind, Noise};
-/// use neolung::models::analysis::{FitData, Start, fit};
-/// use neolung::models::catalogue::Catalogued;
-/// use neolung::models::foster::Foster;
-/// let m = Foster::scenario("treated-cpap4").unwrap();
-/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive, seed: 2 };
-/// let p = Foster::table().parse_list("Amus").unwrap();
-/// let f = fit(&m, &p, &data, JacobianKind::Ad, Start::Nominal, &Default::default()).unwrap();
-/// let s = Foster::table().scenario("treated-cpap4").unwrap();
-/// let v = neolung::report::model_json::fit("foster", s, &f);
-/// assert_eq!((v["samples"].as_u64(), v["converged"].as_bool()), (Some(200), Some(true)));
-/// ```
-pub fn fit(model: &str, s: &ScenarioDef, f: &Fitted) -> Value {
-    let mut v = super::json::fit(&f.result);
-    set(&mut v, "model", json!(model));
-    set(&mut v, "scenario", json!(s.name));
-    set(&mut v, "jacobian", json!(f.spec.jacobian.name()));
-    set(&mut v, "samples", json!(f.data.t.len()));
-    set(&mut v, "start", json!(f.spec.start));
-    set(&mut v, "truth_known", json!(f.spec.truth_known));
-    v
 }
 
 /// `scenarios --model M --json`: the scenarios, the parameter table and the states.

@@ -592,10 +592,6 @@ fn bad_recordings_and_fit_options_are_refused_clearly() {
             "required column missing: a recording holds t, flow and at least one of".into(),
         ),
         (
-            vec![write("a2.csv", &format!("t,flow,volume\n{good_rows}"))],
-            "column 'ppl': required column 'ppl' is missing (recorded: t, flow, volume)".into(),
-        ),
-        (
             vec![write("b.csv", "t,flow,ppl\n2,1,abc\n")],
             "line 2, column 'ppl': 'abc' is not a number".into(),
         ),

@@ -207,7 +207,7 @@ fn taa_fit_recovers_the_truth_within_its_uncertainty() {
 
 #[test]
 fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
-    // A soft rib cage (m_rc 0.04) under a strong drive (A_mus 6.6) draws V_rc towards 0, where
+    // A soft rib cage (m_rc 0.045) under a strong drive (A_mus 5.8), the start seed 10 draws, draws V_rc towards 0, where
     // P_rc → −∞: the integrator gives up, and the fit says so instead of returning numbers,
     // printing its JSON and exiting non-zero.
     let (code, out, err) = neolung(&[
@@ -221,7 +221,7 @@ fn a_start_where_the_rib_cage_empties_is_a_reported_model_failure() {
         "--noise",
         "0.01",
         "--seed",
-        "7",
+        "10",
         "--json",
     ]);
     assert_ne!(code, 0);
@@ -722,7 +722,7 @@ fn foster_and_taa_take_an_initial_pel() {
 /// does, its output still printed.
 #[test]
 fn an_unconverged_fit_of_another_model_says_why() {
-    // Seed 1 draws a start (0.5–1.5 × the truth) where the deficient lung cannot be integrated.
+    // Seed 4 draws a start (0.5–1.5 × the truth) where the deficient lung cannot be integrated.
     let (code, out, err) = neolung(&[
         "fit",
         "--model",
@@ -734,7 +734,7 @@ fn an_unconverged_fit_of_another_model_says_why() {
         "--noise",
         "0.02",
         "--seed",
-        "1",
+        "4",
     ]);
     assert_ne!(code, 0, "{out}");
     assert!(
@@ -743,7 +743,8 @@ fn an_unconverged_fit_of_another_model_says_why() {
     );
     let first = out.lines().next().unwrap();
     assert!(
-        first.starts_with("foster deficient-cpap0: not converged, integration failed at t = "),
+        first.starts_with("unconverged fit of foster deficient-cpap0 (ad Jacobian")
+            && first.contains("model-failure"),
         "{first}"
     );
 }

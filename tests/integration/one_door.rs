@@ -1,4 +1,4 @@
-//! `sensitivity` and `identify` through the one door: every model takes the lung's options
+//! `sensitivity`, `identify` and `fit` through the one door: every model takes the lung's options
 //! (scenario lists, `--volume`, `--subset`, configuration files), checked against central
 //! differences of simulations and against the analysis's own definitions.
 
@@ -242,5 +242,187 @@ fn a_configuration_file_names_its_model() {
         assert_eq!(code, 1, "{text}");
         let at = format!("line {line}, key '{key}'");
         assert!(stderr.contains(&at), "{text}: {stderr}");
+    }
+}
+
+/// The estimate, SE and truth of each fitted parameter of a `fit --json` object, by name.
+fn estimates(v: &Value) -> Vec<(String, f64, f64, Option<f64>)> {
+    (v["params"].as_array().unwrap().iter())
+        .map(|p| {
+            (
+                p["name"].as_str().unwrap().to_string(),
+                p["estimate"].as_f64().unwrap(),
+                p["std_error"].as_f64().unwrap(),
+                p["truth"].as_f64(),
+            )
+        })
+        .collect()
+}
+
+/// `fit` through the one door: a foster configuration file's `[params]` and `[fit]` (its
+/// parameters, start, bounds, noise and seed) act as the lung's do, the typed `--start` wins,
+/// and bounds that exclude the start are refused naming the file.
+#[test]
+fn foster_fits_as_its_configuration_file_says() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, bounds: &str| {
+        let p = dir.path().join(name);
+        let text = format!(
+            "model = \"foster\"\nscenario = \"treated-cpap4\"\n[params]\nAmus = 2.0\n[fit]\n\
+             params = [\"Amus\", \"k\"]\nstart = {{ Amus = 1.6 }}\nbounds = {{ {bounds} }}\n\
+             noise = 0.01\nseed = 5\n"
+        );
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let cfg = file("f.toml", "k = [0.03, 0.2]");
+    let v = json(&["fit", "--config", &cfg, "--json"]);
+    assert_eq!(
+        (v["model"].as_str(), v["scenario"].as_str()),
+        (Some("foster"), Some("treated-cpap4"))
+    );
+    let p = &v["params"];
+    assert_eq!(
+        (p[0]["name"].as_str(), p[0]["start"].as_f64()),
+        (Some("Amus"), Some(1.6))
+    );
+    assert_eq!(
+        (p[1]["lower"].as_f64(), p[1]["upper"].as_f64()),
+        (Some(0.03), Some(0.2))
+    );
+    // The file's A_mus is the truth the pseudo-data come from, and the fit recovers it.
+    assert_eq!(p[0]["truth"].as_f64(), Some(2.0));
+    for (name, e, se, truth) in estimates(&v) {
+        let truth = truth.unwrap();
+        assert!(
+            (e - truth).abs() < 3.0 * se,
+            "{name}: {e} ± {se} vs {truth}"
+        );
+    }
+    let typed = json(&["fit", "--config", &cfg, "--start", "Amus=2.4", "--json"]);
+    assert_eq!(typed["params"][0]["start"].as_f64(), Some(2.4));
+    let bad = file("g.toml", "Amus = [1.7, 2.5]");
+    let (code, _, err) = neolung(&["fit", "--config", &bad]);
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("g.toml [fit]") && err.contains("do not contain its start 1.6"),
+        "{err}"
+    );
+}
+
+/// taa fits a recording on a typed window from a typed start, as the lung does: the samples are
+/// the window's rows, the start the one given, the estimate within 3 SE of the truth.
+#[test]
+fn taa_fits_a_recording_on_a_window_from_a_typed_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.csv");
+    let rec = rec.to_str().unwrap();
+    let (code, _, err) = neolung(&[
+        "simulate",
+        "--model",
+        "taa",
+        "--scenario",
+        "baseline",
+        "--t-end",
+        "6",
+        "--recording",
+        rec,
+        "--noise",
+        "0.01",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(rec).unwrap();
+    let rows = (text.lines().skip(1))
+        .filter_map(|l| l.split(',').next()?.parse::<f64>().ok())
+        .filter(|t| (1.5..5.5).contains(t))
+        .count();
+    let v = json(&[
+        "fit",
+        "--model",
+        "taa",
+        "--scenario",
+        "baseline",
+        "--data",
+        rec,
+        "--window",
+        "1.5,5.5",
+        "--params",
+        "Amus,Pfrac",
+        "--start",
+        "Amus=4",
+        "--json",
+    ]);
+    assert_eq!(v["samples"].as_u64(), Some(rows as u64));
+    assert_eq!(v["start"][0].as_f64(), Some(4.0));
+    assert_eq!(v["truth_known"], false);
+    let truth = json(&["scenarios", "--model", "taa", "--json"]);
+    let nominal = |name: &str| {
+        (truth["params"].as_array().unwrap().iter())
+            .find(|p| p["name"] == name)
+            .and_then(|p| p["nominal"].as_f64())
+            .unwrap()
+    };
+    for (name, e, se, _) in estimates(&v) {
+        let t = nominal(&name);
+        assert!((e - t).abs() < 3.0 * se, "{name}: {e} ± {se} vs {t}");
+    }
+}
+
+/// The lung fits any of its signals a recording holds, as the other models do: flow with the
+/// volume above FRC and no P_pl, noise-free, gives back the truth.
+#[test]
+fn the_lung_fits_flow_and_volume_without_pleural_pressure() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full.csv");
+    let (code, _, err) = neolung(&[
+        "simulate",
+        "--scenario",
+        "low-none",
+        "--recording",
+        full.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let c = columns(&std::fs::read_to_string(&full).unwrap());
+    let mut text = String::from("t,flow,volume\n");
+    for ((t, flow), volume) in c["t"].iter().zip(&c["flow"]).zip(&c["volume"]) {
+        text.push_str(&format!("{t},{flow},{volume}\n"));
+    }
+    let rec = dir.path().join("rec.csv");
+    std::fs::write(&rec, text).unwrap();
+    let v = json(&[
+        "fit",
+        "--scenario",
+        "low-none",
+        "--data",
+        rec.to_str().unwrap(),
+        "--params",
+        "gamma,Amus",
+        "--start",
+        "gamma=0.9,Amus=2.5",
+        "--json",
+    ]);
+    assert_eq!(v["converged"], true, "{v}");
+    assert_eq!(v["samples"].as_u64(), Some(200));
+    // The truth: gamma's nominal value and low-none's A_mus, from the scenario table.
+    let table = json(&["scenarios", "--json"]);
+    let gamma = (table["parameters"].as_array().unwrap().iter())
+        .find(|p| p["name"] == "gamma")
+        .and_then(|p| p["nominal"].as_f64())
+        .unwrap();
+    let low_none = (table["scenarios"].as_array().unwrap().iter())
+        .find(|s| s["name"] == "low-none")
+        .unwrap();
+    let amus = (low_none["overrides"].as_array().unwrap().iter())
+        .find(|o| o["name"] == "Amus")
+        .and_then(|o| o["value"].as_f64())
+        .unwrap();
+    let p = &v["params"];
+    for (k, truth) in [(0, gamma), (1, amus)] {
+        let e = p[k]["estimate"].as_f64().unwrap();
+        assert!(
+            (e / truth - 1.0).abs() < 1e-4,
+            "{}: {e} vs {truth}",
+            p[k]["name"]
+        );
     }
 }

@@ -209,11 +209,9 @@ def _num(v: Any) -> float:
     return math.nan if v is None else float(v)
 
 
-_COLUMNS = ("t", "flow", "ppl", "volume")
-
-
-def _columns(data: Any) -> Dict[str, np.ndarray]:
-    """A DataFrame or a mapping of arrays as the columns t, flow, ppl (and volume)."""
+def _columns(data: Any) -> Dict[str, List[float]]:
+    """A DataFrame or a mapping of arrays as a recording's columns: ``t``, ``flow`` and any of
+    ``ppl``, ``vrc``, ``vab``, ``volume`` (names in any case)."""
     if hasattr(data, "columns") and hasattr(data, "__getitem__"):
         keys = [str(c) for c in data.columns]
         get = lambda k: data[k].to_numpy()  # noqa: E731
@@ -222,45 +220,39 @@ def _columns(data: Any) -> Dict[str, np.ndarray]:
         get = lambda k: data[k]  # noqa: E731
     else:
         raise ValueError("data must be a CSV path, a pandas DataFrame or a dict of arrays "
-                         f"(t, flow, ppl, volume), not {type(data).__name__}")
+                         f"(t, flow and any of ppl, vrc, vab, volume), not {type(data).__name__}")
     lower = {k.lower(): k for k in keys}
-    missing = [c for c in _COLUMNS[:3] if c not in lower]
+    missing = [c for c in _RECORDING_COLUMNS[:2] if c not in lower]
     if missing:
         raise ValueError(f"data: required column(s) {', '.join(missing)} missing "
                          f"(columns: {', '.join(keys)}; units s, ml/s, cmH2O, ml)")
-    return {c: _array(get(lower[c]), c) for c in _COLUMNS if c in lower}
+    return {c: _array(get(lower[c]), c).tolist() for c in _RECORDING_COLUMNS if c in lower}
+
+
+def _data(data: Any) -> Dict[str, Any]:
+    """A fit's recording as the compiled module takes it: a path or columns."""
+    if isinstance(data, (str, os.PathLike)):
+        return {"data": os.fspath(data)}
+    return {"columns": _columns(data)}
 
 
 class Model:
     """One scenario of a model with its parameter values.
 
     ``Model("low-none", model="lung", set={"gamma": 0.9}, initial_pel="published")``:
-    ``set`` overrides table values (in the table's units), ``initial_pel`` is ``"published"``
-    (the lung's default), ``"frc"`` (the static balance: the default of ``foster`` and ``taa``)
-    or a number (cmH2O); ``rtol``/``atol`` the integrator's tolerances; ``volume``
-    adds the volume relative to FRC as a third observable.
+    ``model`` is ``"lung"`` (the seed paper's), ``"foster"`` or ``"taa"``; ``set`` overrides
+    table values (in the table's units), ``initial_pel`` is ``"published"`` (the lung's
+    default), ``"frc"`` (the static balance: the default of ``foster`` and ``taa``) or a number
+    (cmH2O); ``rtol``/``atol`` the integrator's tolerances; ``volume`` observes every signal a
+    recording may hold, the volume relative to FRC among them.
     """
 
     def __init__(self, scenario: str, model: str = "lung", set: Optional[Mapping[str, float]] = None,
                  initial_pel: Union[None, str, float] = None, rtol: Optional[float] = None,
                  atol: Optional[float] = None, volume: bool = False) -> None:
-        model = model.strip()
-        if model == "lung":
-            start = "published" if initial_pel is None else initial_pel
-            self._m = _neolung.Model(scenario, model, dict(set) if set else None, start,
-                                     rtol, atol, volume)
-        else:
-            # foster and taa start at their exact static balance (``"frc"``, the default) or at
-            # a value; they have no published P_el(0). They observe what they observe.
-            if volume:
-                raise ValueError(f"volume applies to model 'lung' only, not {model!r}")
-            if isinstance(initial_pel, str) and initial_pel.strip() != "frc":
-                raise ValueError(f"initial_pel: 'frc' or a value (cmH2O) for model {model!r}; "
-                                 f"it has no published P_el(0), not {initial_pel!r}")
-            pel = None if initial_pel is None or isinstance(initial_pel, str) else float(initial_pel)
-            self._m = _neolung.CatalogModel(model, scenario, dict(set) if set else None, rtol, atol,
-                                            pel)
-        self.model = model
+        self._m = _neolung.Model(scenario, model, dict(set) if set else None, initial_pel,
+                                 rtol, atol, volume)
+        self.model = self._m.model
 
     @property
     def scenario(self) -> str:
@@ -314,117 +306,78 @@ class Model:
                       method: str = "ad", fd_step: Optional[float] = None,
                       error_control: bool = True) -> Sensitivities:
         """Sensitivities at ``t`` with respect to ``params`` (default: the model's analysed
-        parameters, the lung's 20; for ``foster`` and ``taa`` those of non-zero value) by
-        ``method``: ``"ad"`` (exact, dual numbers), ``"fd"`` (the paper's forward differences) or
-        ``"central"``."""
+        parameters of non-zero value, the lung's 20 in the paper's order; the lung's may include
+        ``Pel0``) by ``method``: ``"ad"`` (exact, dual numbers), ``"fd"`` (the paper's forward
+        differences) or ``"central"``."""
         return Sensitivities(self._m.sensitivities(_array(t, "t"), _names(params), method,
                                                    fd_step, error_control))
 
     def breaths(self, t_end: float = 5.0) -> List[Dict[str, Any]]:
-        """Each whole breath's quantities over ``t_end`` s (models ``foster`` and ``taa``, as
-        ``simulate --model M --json``): ``VT``, ``VE``, ``PIF``, ``Ppl_swing``, ``EELV`` and, for
-        ``taa``, the phase angle ``phase`` (degrees); ``None`` where undefined."""
-        if self.model == "lung":
-            raise ValueError("breaths() is for models 'foster' and 'taa'; the lung's breath "
-                             "summaries come from `neolung simulate --json`")
+        """Each whole breath's quantities over ``t_end`` s: ``VT``, ``VE``, ``PIF``,
+        ``Ppl_swing``, ``EELV`` and, for ``taa``, the phase angle ``phase`` (degrees); ``None``
+        where undefined."""
         return json.loads(self._m.breaths(t_end))["breaths"]
 
-    def fit(self, data: Any, params: Union[None, str, Iterable[str]] = None,
+    def fit(self, data: Any = None, params: Union[None, str, Iterable[str]] = None,
             window: Optional[Tuple[float, float]] = None, jacobian: str = "ad",
-            start: Optional[Mapping[str, float]] = None,
+            start: Union[None, str, Mapping[str, float]] = None,
             bounds: Optional[Mapping[str, Tuple[float, float]]] = None, solver: str = "scaled",
             breathing: str = "regular", waveform: str = "sine",
             inspiratory_fraction: Optional[float] = None, warmup: float = 3.0) -> FitResult:
-        """Fits a recording, as ``neolung fit --data``.
+        """Fits a recording, as ``neolung fit --data`` (``data=None``: pseudo-data, as
+        :meth:`pseudo_fit` with its defaults).
 
         ``data``: a CSV path, a pandas DataFrame or a dict of arrays with ``t`` (s), ``flow``
-        (ml/s), ``ppl`` (cmH2O) and optionally ``volume`` (ml above FRC, then fitted too).
-        ``params``: the fitted parameters (default γ, k, R_u,m, R_u,mult, A_mus, d_w).
-        ``window``: the fitted samples, a ≤ t < b (default (2, 4); a breath-by-breath fit uses
-        the whole recording by default). ``start``: start values (default nominal) and
-        ``bounds`` by name. ``breathing``: ``"regular"`` (the paper's sine), ``"detect"`` or a
-        CSV file of marked breaths, with ``waveform``, ``inspiratory_fraction``, ``warmup``.
+        (ml/s) and any of the model's signals: ``ppl`` (cmH2O), ``vrc``, ``vab`` (ml, taa's
+        bands) and ``volume`` (ml above FRC), each fitted where the model observes it.
+        ``params``: the fitted parameters (default the model's: the lung's γ, k, R_u,m,
+        R_u,mult, A_mus, d_w). ``window``: the fitted samples, a ≤ t < b (default the model's,
+        breaths 3 and 4: the lung's (2, 4); a breath-by-breath fit uses the whole recording).
+        ``start``: ``"nominal"`` (the default for a recording), ``"perturbed"`` or values by name
+        (the others nominal); ``bounds`` by name (the others 0.5–2 × the start). ``breathing``:
+        ``"regular"``, ``"detect"`` or a CSV file of marked breaths, with ``waveform``,
+        ``inspiratory_fraction``, ``warmup``.
         """
-        if self.model != "lung" and breathing != "regular":
-            return self._fit_breathing(data, params, window, jacobian, start, bounds, solver,
-                                       breathing, waveform, inspiratory_fraction, warmup)
-        if self.model != "lung":
-            return self._fit_catalogued(data, params, jacobian, start, window, bounds, solver,
-                                        breathing)
+        if breathing != "regular":
+            if start is not None or bounds:
+                raise ValueError("start and bounds do not apply to a breath-by-breath fit: it "
+                                 "starts at the scenario's values")
+            raw = self._m.fit_breathing(
+                os.fspath(breathing), params=_names(params),
+                window=tuple(window) if window is not None else None, waveform=waveform,
+                inspiratory_fraction=inspiratory_fraction, warmup=warmup, jacobian=jacobian,
+                solver=solver, **_data(data))
+            return FitResult(json.loads(raw.to_json()), raw)
+        if waveform != "sine" or inspiratory_fraction is not None:
+            raise ValueError("waveform and inspiratory_fraction need breathing='detect' or a "
+                             "file of marked breaths")
+        # Values by name start the others at the model's values, as `fit --start NAME=VALUE`.
+        kind, values = (start, None) if start is None or isinstance(start, str) else ("nominal", start)
         kw: Dict[str, Any] = dict(
             params=_names(params), window=tuple(window) if window is not None else None,
-            jacobian=jacobian, start=_pairs(start, "start") or None,
+            jacobian=jacobian, start=kind, start_values=_pairs(values, "start"),
             bounds=[(k, tuple(v)) for k, v in _pairs(bounds, "bounds") or []] or None,
-            solver=solver, breathing=os.fspath(breathing), waveform=waveform,
-            inspiratory_fraction=inspiratory_fraction, warmup=warmup)
-        if isinstance(data, (str, os.PathLike)):
-            handle = self._m.fit(data=os.fspath(data), **kw)
-        else:
-            handle = self._m.fit(**_columns(data), **kw)
+            solver=solver)
+        if data is not None:
+            kw.update(_data(data))
+        handle = self._m.fit(**kw)
         return FitResult(json.loads(handle.to_json()), handle)
 
-    def _fit_breathing(self, data: Any, params: Any, window: Any, jacobian: str, start: Any,
-                       bounds: Any, solver: str, breathing: Any, waveform: str,
-                       inspiratory_fraction: Optional[float], warmup: float) -> "FitResult":
-        """``fit(..., breathing=)`` of ``foster``/``taa``: ``data`` a CSV path, a DataFrame or a
-        dict with ``t``, ``flow`` and any of ``ppl``, ``vrc``, ``vab``, ``volume``."""
-        if start is not None or bounds:
-            raise ValueError("start and bounds do not apply to a breath-by-breath fit of "
-                             f"model {self.model!r}: it starts at the scenario's values")
-        kw: Dict[str, Any] = dict(
-            params=_names(params), window=tuple(window) if window is not None else None,
-            waveform=waveform, inspiratory_fraction=inspiratory_fraction, warmup=warmup,
-            jacobian=jacobian, solver=solver)
-        if isinstance(data, (str, os.PathLike)):
-            raw = self._m.fit_breathing(os.fspath(breathing), data=os.fspath(data), **kw)
-        else:
-            if hasattr(data, "columns"):
-                got = {str(c): np.asarray(data[c], dtype=float) for c in data.columns}
-            elif isinstance(data, Mapping):
-                got = {str(k): np.asarray(v, dtype=float) for k, v in data.items()}
-            else:
-                raise ValueError("data must be a CSV path, a pandas DataFrame or a dict of arrays")
-            cols = {k: v.tolist() for k, v in got.items()
-                    if k in _RECORDING_COLUMNS}
-            raw = self._m.fit_breathing(os.fspath(breathing), columns=cols, **kw)
-        return FitResult(json.loads(raw.to_json()), raw)
-
-    def _fit_catalogued(self, data: Any, params: Any, jacobian: str, start: Any, window: Any,
-                        bounds: Any, solver: str, breathing: str) -> "FitResult":
-        """``fit`` of ``foster``/``taa``: ``data`` a CSV path, a DataFrame or dict with ``t``,
-        ``flow`` and any of the model's signals (``ppl``, ``vrc``, ``vab``, ``volume``), or
-        ``None`` for pseudo-data; fitted on the model's window."""
-        names = _names(params)
-        if not names:
-            raise ValueError(f"name the fitted parameters of model {self.model!r} with params=")
-        if window is not None or bounds or solver != "scaled" or breathing != "regular":
-            raise ValueError("window, bounds, solver and breathing apply to model 'lung' only")
-        if start not in (None, "nominal", "perturbed"):
-            raise ValueError("start: 'nominal' or 'perturbed' for models 'foster' and 'taa'")
-        kw: Dict[str, Any] = dict(jacobian=jacobian, start=start)
-        if data is None:
-            raw = self._m.fit(names, **kw)
-        elif isinstance(data, (str, os.PathLike)):
-            raw = self._m.fit(names, data=os.fspath(data), **kw)
-        else:
-            cols = _RECORDING_COLUMNS
-            if hasattr(data, "columns"):
-                got = {str(c): np.asarray(data[c], dtype=float) for c in data.columns}
-            else:
-                got = {str(k): np.asarray(v, dtype=float) for k, v in dict(data).items()}
-            raw = self._m.fit(names, columns={c: got[c].tolist() for c in cols if c in got}, **kw)
-        return FitResult(json.loads(raw.to_json()), raw)
-
-    def pseudo_fit(self, params: Union[str, Iterable[str]], noise: float = 0.01,
+    def pseudo_fit(self, params: Union[None, str, Iterable[str]] = None, noise: float = 0.01,
                    seed: int = 2019, noise_kind: str = "additive", jacobian: str = "ad",
-                   start: str = "perturbed") -> "FitResult":
-        """Fits ``params`` of model ``foster`` or ``taa`` to its own outputs with noise (as
-        ``neolung fit --model M --noise``), from a perturbed start by default."""
-        if self.model == "lung":
-            raise ValueError("pseudo_fit() is for models 'foster' and 'taa'; the lung's "
-                             "pseudo-data study is `neolung study`")
-        handle = self._m.fit(_names(params), jacobian=jacobian, start=start, noise=noise,
-                             noise_kind=noise_kind, seed=seed)
+                   start: Union[str, Mapping[str, float]] = "perturbed",
+                   bounds: Optional[Mapping[str, Tuple[float, float]]] = None,
+                   solver: str = "scaled") -> "FitResult":
+        """Fits ``params`` (default the model's) to the model's own outputs on its window with
+        noise (as ``neolung fit`` without ``--data``), from a perturbed start by default (values
+        by name start the others at the model's values); one ``seed`` draws the noise and the
+        start."""
+        kind, values = (start, None) if isinstance(start, str) else ("nominal", start)
+        handle = self._m.fit(params=_names(params), jacobian=jacobian, start=kind,
+                             start_values=_pairs(values, "start"),
+                             bounds=[(k, tuple(v)) for k, v in _pairs(bounds, "bounds") or []]
+                             or None, solver=solver, noise=noise, noise_kind=noise_kind,
+                             seed=seed)
         return FitResult(json.loads(handle.to_json()), handle)
 
     def __repr__(self) -> str:

@@ -59,6 +59,8 @@ class Model:
         volume: bool = False,
     ) -> None: ...
     @property
+    def model(self) -> str: ...
+    @property
     def scenario(self) -> str: ...
     @property
     def parameter_names(self) -> List[str]: ...
@@ -97,74 +99,35 @@ class Model:
         fd_step: Optional[float] = None,
         error_control: bool = True,
     ) -> Sensitivities: ...
-    def fit(
-        self,
-        data: Optional[str] = None,
-        t: Optional[npt.NDArray[np.float64]] = None,
-        flow: Optional[npt.NDArray[np.float64]] = None,
-        ppl: Optional[npt.NDArray[np.float64]] = None,
-        volume: Optional[npt.NDArray[np.float64]] = None,
-        params: Optional[List[str]] = None,
-        window: Optional[Tuple[float, float]] = None,
-        jacobian: str = "ad",
-        start: Optional[List[Tuple[str, float]]] = None,
-        bounds: Optional[List[Tuple[str, Tuple[float, float]]]] = None,
-        solver: str = "scaled",
-        breathing: str = "regular",
-        waveform: str = "sine",
-        inspiratory_fraction: Optional[float] = None,
-        warmup: float = 3.0,
-    ) -> Fit: ...
-
-class CatalogModel:
-    def __init__(
-        self,
-        model: str,
-        scenario: str,
-        set: Optional[Dict[str, float]] = None,
-        rtol: Optional[float] = None,
-        atol: Optional[float] = None,
-        initial_pel: Optional[float] = None,
-    ) -> None: ...
-    @property
-    def scenario(self) -> str: ...
-    @property
-    def parameter_names(self) -> List[str]: ...
-    @property
-    def observable_names(self) -> List[str]: ...
-    @property
-    def state_names(self) -> List[str]: ...
-    @property
-    def initial_pel(self) -> float: ...
-    def parameter_values(self, names: Optional[List[str]] = None) -> Dict[str, float]: ...
-    def simulate(
-        self, t: npt.NDArray[np.float64]
-    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-    def sensitivities(
-        self,
-        t: npt.NDArray[np.float64],
-        params: Optional[List[str]] = None,
-        method: str = "ad",
-        fd_step: Optional[float] = None,
-        error_control: bool = True,
-    ) -> Sensitivities: ...
     def breaths(self, t_end: float = 5.0) -> str: ...
     def fit(
         self,
-        params: List[str],
+        params: Optional[List[str]] = None,
         data: Optional[Union[str, PathLike[str]]] = None,
         columns: Optional[Dict[str, List[float]]] = None,
+        window: Optional[Tuple[float, float]] = None,
         jacobian: str = "ad",
         start: Optional[str] = None,
+        start_values: Optional[List[Tuple[str, float]]] = None,
+        bounds: Optional[List[Tuple[str, Tuple[float, float]]]] = None,
+        solver: str = "scaled",
         noise: float = 0.01,
         noise_kind: str = "additive",
         seed: int = 2019,
-    ) -> CatalogFit: ...
-
-class CatalogFit:
-    def to_json(self) -> str: ...
-    def warnings(self) -> List[str]: ...
-    def profile(self, params: Optional[List[str]] = None) -> str: ...
+    ) -> Fit: ...
+    def fit_breathing(
+        self,
+        breathing: str,
+        data: Optional[Union[str, PathLike[str]]] = None,
+        columns: Optional[Dict[str, List[float]]] = None,
+        params: Optional[List[str]] = None,
+        window: Optional[Tuple[float, float]] = None,
+        waveform: str = "sine",
+        inspiratory_fraction: Optional[float] = None,
+        warmup: float = 3.0,
+        jacobian: str = "ad",
+        solver: str = "scaled",
+    ) -> Fit: ...
 
 def model_scenarios(model: str) -> str: ...
 def scenarios() -> str: ...

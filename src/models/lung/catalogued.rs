@@ -59,6 +59,11 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
         table()
     }
 
+    /// The paper's μ_est, in its order.
+    fn default_fitted() -> Vec<&'static str> {
+        super::params::MU_EST.map(ParamId::name).to_vec()
+    }
+
     /// The model at table values, starting at the static balance (a scenario's published
     /// P_el(0) comes with [`condition`](Catalogued::condition)).
     fn at(values: Vec<f64>) -> Result<Self, ModelError> {

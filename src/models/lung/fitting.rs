@@ -6,10 +6,8 @@ use super::params::{ParamId, ParamSet};
 use super::scenario::Scenario;
 use super::simulation::{InitialPel, SimConfig};
 use super::{ANALYSIS_WINDOW, LungModel};
-use crate::data::{DataError, Observed, Recording};
+use crate::data::Recording;
 use crate::fit::{self, FitError, Noise};
-use crate::models::catalogue::Catalogued;
-use rand_chacha::ChaCha8Rng;
 
 /// The positions of table parameters in the lung model's parameter vector.
 ///
@@ -55,32 +53,21 @@ pub fn pseudo_data(
     seed: u64,
     stream: u64,
 ) -> Result<Recording, FitError> {
-    pseudo_data_with(scenario, params, level, noise, &mut fit::rng(seed, stream))
-}
-
-/// [`pseudo_data`] drawing from a given generator.
-///
-/// ```
-/// use neolung::fit::{Noise, rng};
-/// use neolung::models::lung::fitting::{pseudo_data, pseudo_data_with};
-/// use neolung::models::lung::scenario::Scenario;
-/// let s = Scenario::LowCpap;
-/// let a = pseudo_data_with(s, &s.params(), 0.02, Noise::Additive, &mut rng(3, 1)).unwrap();
-/// assert_eq!(a, pseudo_data(s, &s.params(), 0.02, Noise::Additive, 3, 1).unwrap());
-/// ```
-pub fn pseudo_data_with(
-    scenario: Scenario,
-    params: &ParamSet,
-    level: f64,
-    noise: Noise,
-    rng: &mut ChaCha8Rng,
-) -> Result<Recording, FitError> {
     let m = model(scenario, params)?;
     let cfg = SimConfig::default();
     let grid = cfg
         .analysis_grid()
         .map_err(|e| FitError::Invalid(e.to_string()))?;
-    let obs = fit::pseudo_data(&m, &grid, ANALYSIS_WINDOW, level, noise, &cfg.solver, rng)?;
+    let mut rng = fit::rng(seed, stream);
+    let obs = fit::pseudo_data(
+        &m,
+        &grid,
+        ANALYSIS_WINDOW,
+        level,
+        noise,
+        &cfg.solver,
+        &mut rng,
+    )?;
     Ok(Recording::from_observations(obs, &["flow", "ppl"]))
 }
 
@@ -98,33 +85,3 @@ pub const SHARED: [ParamId; 5] = [
     ParamId::Rumult,
     ParamId::dw,
 ];
-
-/// A recording's signals as the lung fits them: flow and P_pl (required) and, where recorded,
-/// the volume relative to FRC, which `model` then observes too. The signals the lung does not
-/// observe are in [`Observed::unused`], for the caller to report; `file` names the recording.
-///
-/// ```
-/// use neolung::data::Recording;
-/// use neolung::model::ParametricModel;
-/// use neolung::models::lung::LungModel;
-/// use neolung::models::lung::fitting::lung_observations;
-/// use neolung::models::lung::params::ParamSet;
-/// let r = Recording::parse("r.csv", "t,flow,ppl,volume,vrc\n2,1,-3,4,5\n").unwrap();
-/// let (m, o) = lung_observations(LungModel::new(&ParamSet::nominal(), 1.0), &r, "r.csv").unwrap();
-/// assert_eq!((m.observable_names().len(), o.unused.clone()), (3, vec!["vrc"]));
-/// let flow_only = Recording::parse("r.csv", "t,flow,vab\n2,1,4\n").unwrap();
-/// assert!(lung_observations(m, &flow_only, "r.csv").is_err()); // no P_pl
-/// ```
-pub fn lung_observations(
-    model: LungModel,
-    rec: &Recording,
-    file: &str,
-) -> Result<(LungModel, Observed), DataError> {
-    let observed = rec.observed_by(file, LungModel::RECORDABLE, &["ppl"])?;
-    // A recorded volume is fitted as the model's volume relative to FRC.
-    let model = match observed.keep.len() {
-        3 => model.with_relative_volume(),
-        _ => model,
-    };
-    Ok((model, observed))
-}
