@@ -343,17 +343,8 @@ fn regular_setup<M: Catalogued<N>, const N: usize>(
     mut opts: FitOptions,
 ) -> PyResult<(Vec<usize>, FitData, FitOptions)> {
     let table = M::table();
-    let list = match a.params {
-        Some(names) => names.join(","),
-        None => M::default_fitted().join(","),
-    };
-    if list.trim().is_empty() {
-        return Err(errors::value(format!(
-            "model {} has no default parameters to fit: name them with params=",
-            M::NAME
-        )));
-    }
-    let fitted = neolung::models::fitting::fitted_list::<M, N>(&list)
+    let list = a.params.map(|names| names.join(","));
+    let fitted = neolung::models::fitting::fitted_or_default::<M, N>(list.as_deref())
         .map_err(|e| errors::value(format!("params: {e}")))?;
     let (level, noise_kind, seed) = a.pseudo;
     let data = match recorded {

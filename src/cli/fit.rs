@@ -300,19 +300,15 @@ fn fitted_params<M: Catalogued<N>, const N: usize>(
     a: &FitArgs,
     file_fit: &neolung::config::FitSection,
 ) -> Result<Vec<usize>> {
-    let default = M::default_fitted().join(",");
     let (list, from) = match (&a.params, &file_fit.params) {
-        (Some(list), _) => (list.clone(), "--params"),
-        (None, Some(names)) => (names.join(","), "[fit] params"),
-        (None, None) if default.is_empty() => bail!(
-            "model {} has no default parameters to fit: name them with --params (for example a \
-             subset `neolung identify --model {}` selects)",
-            M::NAME,
-            M::NAME
-        ),
-        (None, None) => (default, "the default parameters"),
+        (Some(list), _) => (Some(list.clone()), "--params"),
+        (None, Some(names)) => (Some(names.join(",")), "[fit] params"),
+        (None, None) => (None, "--params"),
     };
-    fitting::fitted_list::<M, N>(&list).with_context(|| format!("in {from} {list}"))
+    fitting::fitted_or_default::<M, N>(list.as_deref()).with_context(|| match &list {
+        Some(list) => format!("in {from} {list}"),
+        None => from.to_string(),
+    })
 }
 
 /// The data: `--data FILE` on `--window` (else the file's, else the model's: breaths 3 and

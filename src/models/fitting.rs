@@ -250,6 +250,31 @@ pub fn fitted_list<M: Catalogued<N>, const N: usize>(list: &str) -> Result<Vec<u
     Ok(out)
 }
 
+/// The fitted parameters `list` names ([`fitted_list`]), else the model's default
+/// ([`Catalogued::default_fitted`]); a model without one asks for them.
+///
+/// ```
+/// use neolung::models::fitting::fitted_or_default;
+/// use neolung::models::lung::LungModel;
+/// use neolung::models::taa::Taa;
+/// assert_eq!(fitted_or_default::<LungModel, 4>(None).unwrap().len(), 6); // μ_est
+/// assert_eq!(fitted_or_default::<LungModel, 4>(Some("k")).unwrap(), [7]);
+/// assert!(fitted_or_default::<Taa, 5>(None).unwrap_err().to_string().contains("no default"));
+/// ```
+pub fn fitted_or_default<M: Catalogued<N>, const N: usize>(
+    list: Option<&str>,
+) -> Result<Vec<usize>, ModelError> {
+    let default = M::default_fitted().join(",");
+    match list {
+        Some(list) => fitted_list::<M, N>(list),
+        None if default.is_empty() => Err(ModelError::Domain(format!(
+            "model {} has no default parameters to fit: name them",
+            M::NAME
+        ))),
+        None => fitted_list::<M, N>(&default),
+    }
+}
+
 /// The model a fit of `observes` works on ([`Fitted::observes`]).
 fn fitted_model<M: Catalogued<N>, const N: usize>(
     model: &M,
