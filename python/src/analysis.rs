@@ -28,12 +28,6 @@ pub(crate) fn text(v: &Value) -> PyResult<String> {
     serde_json::to_string(v).map_err(errors::value)
 }
 
-/// `neolung scenarios --json`: the scenarios and the parameter table.
-#[pyfunction]
-pub fn scenarios() -> PyResult<String> {
-    text(&json::scenarios())
-}
-
 /// `neolung identify --model M --json` over `scenarios` (`all` or a comma-separated list).
 #[pyfunction]
 #[pyo3(signature = (model = "lung", scenarios = "all", method = "ad", subsets = None, correlation_threshold = 0.95, rtol = None, atol = None))]

@@ -21,10 +21,9 @@ fn _neolung(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SolveError", py.get_type::<errors::SolveError>())?;
     m.add_class::<model::Model>()?;
     m.add_class::<model::Sensitivities>()?;
-    m.add_function(wrap_pyfunction!(model::model_scenarios, m)?)?;
+    m.add_function(wrap_pyfunction!(model::scenarios, m)?)?;
     m.add_class::<fitting::Fit>()?;
     m.add_class::<fitting::ProblemFit>()?;
-    m.add_function(wrap_pyfunction!(analysis::scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::identify, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::gsa, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::design, m)?)?;

@@ -670,16 +670,14 @@ fn scenarios_of<M: Catalogued<N>, const N: usize>() -> PyResult<String> {
     crate::analysis::text(&model_json::scenarios::<M, N>())
 }
 
-/// `neolung scenarios --model M --json` of `foster` or `taa`.
+/// `neolung scenarios --model M --json` of any model.
 #[pyfunction]
-pub fn model_scenarios(model: &str) -> PyResult<String> {
-    match model.trim() {
-        "foster" => scenarios_of::<Foster, 4>(),
-        "taa" => scenarios_of::<Taa, 5>(),
-        other => Err(errors::value(format!(
-            "unknown model '{other}' (the models: lung, foster, taa)"
-        ))),
-    }
+#[pyo3(signature = (model = "lung"))]
+pub fn scenarios(model: &str) -> PyResult<String> {
+    neolung::for_model!(model, M, N => scenarios_of::<M, N>(),
+    other => Err(errors::value(format!(
+        "unknown model '{other}' (the models: lung, foster, taa)"
+    ))))
 }
 
 /// Sensitivities of one solve: the states' and the observables', and the paper's Ŝ.

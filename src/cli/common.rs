@@ -8,9 +8,6 @@ use clap::parser::ValueSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::config::Config;
 use neolung::models::catalogue::{Catalogued, InitialPelValue};
-use neolung::models::lung::params::ParamSet;
-use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::InitialPel;
 use neolung::models::table::ScenarioDef;
 use neolung::ode::Options;
 use serde_json::Value;
@@ -56,13 +53,6 @@ pub(super) struct Tolerances {
     /// Absolute tolerance.
     #[arg(long, default_value_t = 1e-8)]
     pub(super) atol: f64,
-}
-
-/// The integrator options of typed tolerances alone (the models without configuration files).
-pub(super) fn tolerance_options(tol: &Tolerances) -> Result<Options> {
-    let o = Options::with_tolerances(tol.rtol, tol.atol);
-    o.validate()?;
-    Ok(o)
 }
 
 /// `on` or `off`.
@@ -212,29 +202,6 @@ impl<'a> Ctx<'a> {
         o.validate()?;
         Ok(o)
     }
-
-    /// The initial P_el: typed, else the file's, else the default.
-    pub(super) fn initial_pel(&self, cli: &str) -> Result<InitialPel> {
-        let typed = InitialPel::parse(cli).map_err(anyhow::Error::msg)?;
-        let file = match &self.cfg {
-            Some(c) => c.initial()?,
-            None => None,
-        };
-        Ok(self.pick("initial_pel", typed, file))
-    }
-
-    /// A scenario's table with the file's `[params]` and then the `--set` assignments applied.
-    pub(super) fn params(&self, s: Scenario, assignments: &[String]) -> Result<ParamSet> {
-        let mut p = s.params();
-        if let Some(c) = &self.cfg {
-            for (id, v) in c.overrides()? {
-                p.set(id, v)
-                    .map_err(|e| c.error(id.name(), format!("for scenario {s}: {e}")))?;
-            }
-        }
-        apply_assignments(&mut p, assignments)?;
-        Ok(p)
-    }
 }
 
 /// A scenario's values in model `M`'s table: `cfg`'s `[params]`, then the `--set`
@@ -272,37 +239,6 @@ pub(super) fn typed(given: Option<&ArgMatches>, id: &str) -> bool {
         m.try_contains_id(id).unwrap_or(false)
             && m.value_source(id) == Some(ValueSource::CommandLine)
     })
-}
-
-/// Refuses `--config` for `command` of a model other than the lung: of the commands that run
-/// another model, `sensitivity` and `identify` alone read its configuration files.
-pub(super) fn refuse_config(given: Option<&ArgMatches>, command: &str, model: &str) -> Result<()> {
-    if typed(given, "config") {
-        bail!("{}", config_refused(command, model));
-    }
-    Ok(())
-}
-
-/// Why `command` of `model` takes no configuration file.
-pub(super) fn config_refused(command: &str, model: &str) -> String {
-    format!(
-        "--config: `neolung {command} --model {model}` reads no configuration file (`sensitivity` \
-         and `identify` do); give {model}'s values with its options"
-    )
-}
-
-pub(super) fn apply_assignments(p: &mut ParamSet, assignments: &[String]) -> Result<()> {
-    let mut seen = Vec::new();
-    for a in assignments {
-        let id = p
-            .apply_assignment(a)
-            .with_context(|| format!("in --set {a}"))?;
-        if seen.contains(&id) {
-            bail!("parameter {id} is set twice with --set");
-        }
-        seen.push(id);
-    }
-    Ok(())
 }
 
 /// Sets `key` of a JSON object (a no-op on any other value, where `v[key] = …` would panic).

@@ -730,10 +730,7 @@ pub(super) fn write_outputs(dir: &Path, res: &study::StudyResult) -> Result<()> 
 
 pub(super) fn cmd_study(a: StudyArgs, given: Option<&ArgMatches>) -> Result<()> {
     // The study fits pseudo-data of the scenarios' table values.
-    let ctx = Ctx::new(given, &a.config, "study", &["scenario", "[fit]"])?;
-    if ctx.cfg.is_some() && a.model.trim() != "lung" {
-        bail!("{}", super::common::config_refused("study", &a.model));
-    }
+    let ctx = Ctx::any(given, &a.config, "study", &["scenario", "[fit]"])?;
     let cfg = study_config(&a, &ctx)?;
     if let Some(dir) = &a.out {
         let paths: Vec<_> = (STUDY_FILES.iter().chain([&JOURNAL]))
@@ -790,8 +787,16 @@ fn study_levels(
 
 /// The fitted parameters: `--params`, the configuration's, or the model's default; then
 /// `--extra-param`.
-fn study_fitted(a: &StudyArgs, ctx: &Ctx<'_>, default: Option<Vec<String>>) -> Result<Vec<String>> {
-    let from_file = ctx.cfg.as_ref().map(|c| c.fitted()).transpose()?.flatten();
+fn study_fitted(
+    a: &StudyArgs,
+    ctx: &Ctx<'_>,
+    model: &str,
+    default: Option<Vec<String>>,
+) -> Result<Vec<String>> {
+    let from_file = (ctx.cfg.as_ref())
+        .and_then(|c| c.fit.as_ref()?.params.clone())
+        .map(|list| canonical_names(model, &list))
+        .transpose()?;
     let typed = (a.params.as_deref()).map(|l| {
         (l.split(',').map(str::trim))
             .filter(|n| !n.is_empty())
@@ -800,12 +805,11 @@ fn study_fitted(a: &StudyArgs, ctx: &Ctx<'_>, default: Option<Vec<String>>) -> R
     });
     let mut fitted = match (typed, from_file, default) {
         (Some(list), ..) => list,
-        (None, Some(list), _) => list.iter().map(|p| p.name().to_string()).collect(),
+        (None, Some(list), _) => list,
         (None, None, Some(list)) => list,
-        (None, None, None) => bail!(
-            "model {} has no default parameters for a study: name them with --params",
-            a.model.trim()
-        ),
+        (None, None, None) => {
+            bail!("model {model} has no default parameters for a study: name them with --params")
+        }
     };
     if fitted.is_empty() {
         bail!("--params names no parameter");
@@ -817,6 +821,17 @@ fn study_fitted(a: &StudyArgs, ctx: &Ctx<'_>, default: Option<Vec<String>>) -> R
         fitted.push(extra.trim().to_string());
     }
     Ok(fitted)
+}
+
+/// The names of a configuration's `[fit] params` as model `model`'s table spells them.
+fn canonical_names(model: &str, list: &[String]) -> Result<Vec<String>> {
+    neolung::for_model!(model, M, N => (list.iter())
+        .map(|n| {
+            let row = M::table().rows().get(M::fittable(n)?).map(|r| r.name);
+            Ok(row.unwrap_or(n).to_string())
+        })
+        .collect(),
+        other => bail!("unknown model '{other}': lung, foster or taa"))
 }
 
 /// The study `a` asks for.
@@ -835,18 +850,19 @@ fn study_config(a: &StudyArgs, ctx: &Ctx<'_>) -> Result<StudyConfig> {
         "both" => vec![JacobianKind::Ad, JacobianKind::Fd],
         other => vec![parse_jacobian(other)?],
     };
-    let model_default = StudyConfig::of(&a.model)?;
+    let model = ctx.model(&a.model)?;
+    let model_default = StudyConfig::of(&model)?;
     let file_scenario = ctx.cfg.as_ref().and_then(|c| c.scenario.clone());
     let scenario = ctx.pick("scenario", a.scenario.clone(), file_scenario);
-    let scenarios = study::scenarios(&a.model, &scenario)?;
+    let scenarios = study::scenarios(&model, &scenario)?;
     let cfg = StudyConfig {
-        model: a.model.trim().to_ascii_lowercase(),
+        fitted: study_fitted(a, ctx, &model, model_default.map(|c| c.fitted))?,
+        model,
         scenarios,
         noise_levels: study_levels(a, ctx, &file_fit)?,
         realizations: a.realizations,
         seed: ctx.pick("seed", a.seed, file_fit.seed),
         jacobians,
-        fitted: study_fitted(a, ctx, model_default.map(|c| c.fitted))?,
         noise: parse_noise_kind(&a.noise_kind)?,
         threads: a.threads,
         solver: neolung::fit::LmVariant::from_name(&a.solver)?,

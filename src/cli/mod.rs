@@ -7,21 +7,19 @@ mod files;
 mod fit;
 mod gsa;
 mod merge;
-mod models;
 mod output;
 mod print;
 mod problem;
 mod reference;
+mod scenarios;
 mod sens;
 mod simulate;
 mod sweep;
 
 use anyhow::Result;
 use clap::{ArgMatches, CommandFactory, FromArgMatches, Parser, Subcommand};
-use common::{ConfigArg, Ctx, set};
-use neolung::models::lung::scenario::Scenario;
+use common::{ConfigArg, Ctx};
 use neolung::report::{ReproduceOptions, reproduce};
-use serde_json::json;
 use simulate::SimulateArgs;
 use std::path::PathBuf;
 
@@ -139,11 +137,7 @@ fn quiet_on_closed_stdout() {
 
 fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
     match cli.command {
-        // The other models' door first, then the lung's.
-        Command::Simulate(a) => match models::named(&a.model)? {
-            Some(m) => models::run_simulate(m, &a, given),
-            None => simulate::cmd_simulate(a, given),
-        },
+        Command::Simulate(a) => simulate::cmd_simulate(a, given),
         Command::Sensitivity(a) => sens::cmd_sensitivity(a, given),
         Command::Identify(a) => sens::cmd_identify(a, given),
         Command::Fit(a) => fit_any(a, given, false),
@@ -157,13 +151,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
             model,
             json,
             config,
-        } => match models::named(&model)? {
-            Some(m) => {
-                common::refuse_config(given, "scenarios", &model)?;
-                models::cmd_scenarios(m, json)
-            }
-            None => cmd_scenarios(json, &config, given),
-        },
+        } => scenarios::cmd_scenarios(&model, json, &config, given),
         Command::Reference => {
             print!("{}", reference::markdown(&Cli::command()));
             Ok(())
@@ -198,79 +186,6 @@ fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {
     }
     for (stage, secs) in &summary.stages {
         eprintln!("  {stage}: {secs:.3} s");
-    }
-    Ok(())
-}
-
-fn cmd_scenarios(as_json: bool, config: &ConfigArg, given: Option<&ArgMatches>) -> Result<()> {
-    use neolung::models::lung::params::{DERIVED, PARAMS};
-    let ctx = Ctx::new(given, config, "scenarios", &["scenario", "[params]"])?;
-    // With a configuration: the table it gives, for checking a patient file.
-    let configured = match &ctx.cfg {
-        Some(c) => {
-            let name = ctx.scenario(None)?;
-            let s = Scenario::from_name(&name)?;
-            Some((s, ctx.params(s, &[])?, c.file.clone()))
-        }
-        None => None,
-    };
-    if as_json {
-        let mut v = neolung::report::json::scenarios();
-        let configured = configured.as_ref().map(|(s, p, file)| {
-            json!({
-                "file": file,
-                "scenario": s.name(),
-                "params": neolung::models::lung::params::ParamId::ALL.iter().map(|&id| json!({
-                    "name": id.name(), "value": p.get(id), "scenario_value": s.params().get(id),
-                })).collect::<Vec<_>>(),
-            })
-        });
-        set(&mut v, "configured", json!(configured));
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
-    println!("Scenarios (Table vary):");
-    for s in Scenario::ALL {
-        let o: Vec<String> = s
-            .overrides()
-            .iter()
-            .map(|(p, v)| format!("{p}={v}"))
-            .collect();
-        println!(
-            "  {:<11} {:<20} {}  initial P_el {}",
-            s.name(),
-            s.label(),
-            o.join(" "),
-            s.published_pel0()
-        );
-    }
-    println!("\nParameters (paper units; nominal = Table SSparams, scenario values of high-none):");
-    println!(
-        "  {:<7} {:<9} {:<13} {:>9}  {:<10} description",
-        "name", "symbol", "unit", "nominal", "role"
-    );
-    for p in PARAMS.iter() {
-        let role = match p.role {
-            neolung::models::lung::params::Role::Fixed => "fixed",
-            neolung::models::lung::params::Role::Analysed => "analysed",
-            neolung::models::lung::params::Role::Condition => "condition",
-        };
-        println!(
-            "  {:<7} {:<9} {:<13} {:>9}  {:<10} {}",
-            p.name, p.symbol, p.unit, p.nominal, role, p.description
-        );
-    }
-    println!("\nDerived (not settable):");
-    for (n, sym, unit, formula) in DERIVED {
-        println!("  {n:<7} {sym:<9} {unit:<13} {formula}");
-    }
-    if let Some((s, p, file)) = &configured {
-        println!("\n{file}: scenario {s} with its overrides (paper units):");
-        for id in neolung::models::lung::params::ParamId::ALL {
-            let (v, base) = (p.get(id), s.params().get(id));
-            let mark = if v == base { "" } else { "  (changed)" };
-            println!("  {:<7} {v:>10}{mark}", id.name());
-        }
     }
     Ok(())
 }

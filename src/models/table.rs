@@ -161,7 +161,12 @@ pub struct ScenarioDef {
 pub struct Table {
     rows: &'static [ParamInfo],
     scenarios: &'static [ScenarioDef],
+    derived: &'static [Derived],
 }
+
+/// A quantity a model derives from its table and that cannot be set: name, symbol, unit and
+/// formula (the lung's VC, f, T, V_0, α).
+pub type Derived = (&'static str, &'static str, &'static str, &'static str);
 
 impl Table {
     /// The table of `rows` with its `scenarios`.
@@ -171,7 +176,33 @@ impl Table {
     /// assert_eq!(taa::table().rows().len(), 29);
     /// ```
     pub const fn new(rows: &'static [ParamInfo], scenarios: &'static [ScenarioDef]) -> Table {
-        Table { rows, scenarios }
+        Table {
+            rows,
+            scenarios,
+            derived: &[],
+        }
+    }
+
+    /// The same table with the quantities its model derives (named when one is given as a
+    /// parameter).
+    ///
+    /// ```
+    /// let t = neolung::models::lung::table();
+    /// assert_eq!(t.derived()[0].0, "VC");
+    /// assert!(t.index("V0").unwrap_err().to_string().contains("is derived"));
+    /// ```
+    pub const fn with_derived(self, derived: &'static [Derived]) -> Table {
+        Table { derived, ..self }
+    }
+
+    /// The derived quantities (none for most models).
+    ///
+    /// ```
+    /// use neolung::models::foster;
+    /// assert!(foster::table().derived().is_empty());
+    /// ```
+    pub fn derived(&self) -> &'static [Derived] {
+        self.derived
     }
 
     /// The rows, in parameter-vector order.
@@ -215,10 +246,21 @@ impl Table {
         self.rows
             .iter()
             .position(|r| r.name.eq_ignore_ascii_case(name))
-            .ok_or_else(|| ModelError::UnknownParameter {
+            .ok_or_else(|| self.unknown(name))
+    }
+
+    /// Why `name` is not a parameter: derived from others, or unknown.
+    fn unknown(&self, name: &str) -> ModelError {
+        match self.derived.iter().find(|d| d.0.eq_ignore_ascii_case(name)) {
+            Some((n, _, _, formula)) => ModelError::Domain(format!(
+                "'{n}' is derived ({formula}) and cannot be set; set the parameters it is \
+                 derived from"
+            )),
+            None => ModelError::UnknownParameter {
                 name: name.to_string(),
                 known: self.names().join(" "),
-            })
+            },
+        }
     }
 
     /// Parameter `name` as a box may vary it: its table spelling and its domain
@@ -231,13 +273,7 @@ impl Table {
     /// ```
     pub fn bound_param(&self, name: &str) -> Result<(String, Domain), super::bounds::ParamRefused> {
         let i = self.index(name)?;
-        let row = self
-            .rows
-            .get(i)
-            .ok_or_else(|| ModelError::UnknownParameter {
-                name: name.to_string(),
-                known: self.names().join(" "),
-            })?;
+        let row = self.rows.get(i).ok_or_else(|| self.unknown(name))?;
         Ok((row.name.to_string(), row.domain))
     }
 
@@ -291,6 +327,8 @@ impl Table {
     /// use neolung::models::foster;
     /// assert_eq!(foster::table().scenario_list("all").unwrap().len(), 10);
     /// assert_eq!(foster::table().scenario_list("treated-cpap0,deficient-cpap8").unwrap().len(), 2);
+    /// let e = foster::table().scenario_list("treated-cpap9").unwrap_err().to_string();
+    /// assert!(e.starts_with("unknown scenario 'treated-cpap9'") && e.ends_with("(or 'all')"));
     /// ```
     pub fn scenario_list(&self, list: &str) -> Result<Vec<&'static ScenarioDef>, ModelError> {
         if list.trim().eq_ignore_ascii_case("all") {
@@ -298,7 +336,8 @@ impl Table {
         }
         let out = (list.split(',').filter(|s| !s.trim().is_empty()))
             .map(|s| self.scenario(s))
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| ModelError::Domain(format!("{e} (or 'all')")))?;
         if out.is_empty() {
             return Err(ModelError::Domain("no scenario named".into()));
         }

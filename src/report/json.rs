@@ -10,7 +10,6 @@ use crate::models::analysis::{Analysed, Identified};
 use crate::models::design::DesignReport;
 use crate::models::fitting::Fitted;
 use crate::models::lung::params::MU_EST;
-use crate::models::lung::scenario::Scenario;
 use crate::sens::Method;
 use serde_json::{Map, Value, json};
 
@@ -452,33 +451,6 @@ pub fn identify(
     }
     with_model(&mut v, model);
     v
-}
-
-/// `neolung scenarios --json` (without a configuration file): the six scenarios, the parameter
-/// table (name, symbol, unit, nominal value, role, allowed values) and the derived quantities.
-///
-/// ```
-/// let v = neolung::report::json::scenarios();
-/// assert_eq!(v["scenarios"].as_array().unwrap().len(), 6);
-/// assert_eq!(v["parameters"][0]["name"], "TLC");
-/// ```
-pub fn scenarios() -> Value {
-    use crate::models::lung::params::{DERIVED, PARAMS};
-    json!({
-        "scenarios": Scenario::ALL.iter().map(|s| json!({
-            "name": s.name(),
-            "label": s.label(),
-            "published_initial_pel": s.published_pel0(),
-            "overrides": s.overrides().iter().map(|(p, v)| json!({"name": p.name(), "value": v})).collect::<Vec<_>>(),
-        })).collect::<Vec<_>>(),
-        "parameters": PARAMS.iter().map(|p| json!({
-            "name": p.name, "symbol": p.symbol, "unit": p.unit, "nominal": p.nominal,
-            "role": p.role, "allowed": p.domain.describe(), "description": p.description,
-        })).collect::<Vec<_>>(),
-        "derived": DERIVED.iter().map(|(n, sym, unit, formula)| json!({
-            "name": n, "symbol": sym, "unit": unit, "formula": formula,
-        })).collect::<Vec<_>>(),
-    })
 }
 
 /// The JSON of a breath-by-breath fit (`fit --breathing … --json`): [`fit`]'s object of the

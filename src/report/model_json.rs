@@ -1,5 +1,5 @@
-//! The JSON objects of the catalogued models' `--json` outputs (`--model foster|taa`), built
-//! once for the command line and the Python package.
+//! The JSON objects of the catalogued models' `--json` outputs (`scenarios` of every model,
+//! `simulate` of foster and taa), built once for the command line and the Python package.
 
 use crate::models::breaths::{NAMES, UNITS};
 use crate::models::catalogue::{Catalogued, Simulation};
@@ -58,12 +58,19 @@ pub fn simulation<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, sim: &Simul
     })
 }
 
-/// `scenarios --model M --json`: the scenarios, the parameter table and the states.
+/// `scenarios --model M --json`: the scenarios (with the published P_el(0) where a scenario
+/// has one), the parameter table, the derived quantities, the states and the observables; the
+/// lung keeps its earlier `parameters` (the rows with `allowed` for `domain`) beside `params`.
 ///
 /// ```
 /// use neolung::models::foster::Foster;
+/// use neolung::models::lung::LungModel;
 /// let v = neolung::report::model_json::scenarios::<Foster, 4>();
 /// assert_eq!(v["params"].as_array().unwrap().len(), 23);
+/// let lung = neolung::report::model_json::scenarios::<LungModel, 4>();
+/// assert_eq!(lung["scenarios"][2]["published_initial_pel"], 0.954);
+/// assert_eq!(lung["parameters"][0]["allowed"], "a value > 0"); // TLC
+/// assert_eq!(lung["derived"][0]["formula"], "TLC − RV");
 /// ```
 pub fn scenarios<M: Catalogued<N>, const N: usize>() -> Value {
     let table = M::table();
@@ -72,7 +79,11 @@ pub fn scenarios<M: Catalogued<N>, const N: usize>() -> Value {
             let o: Vec<Value> = (s.overrides.iter())
                 .map(|(n, v)| json!({"name": n, "value": v}))
                 .collect();
-            json!({ "name": s.name, "label": s.label, "overrides": o })
+            let mut v = json!({ "name": s.name, "label": s.label, "overrides": o });
+            if let Some(pel) = M::scenario(s.name).ok().and_then(|m| m.initial_pel()) {
+                set(&mut v, "published_initial_pel", json!(pel));
+            }
+            v
         })
         .collect();
     let params: Vec<Value> = (table.rows().iter())
@@ -84,13 +95,30 @@ pub fn scenarios<M: Catalogued<N>, const N: usize>() -> Value {
             })
         })
         .collect();
-    json!({
+    let derived: Vec<Value> = (table.derived().iter())
+        .map(|(n, sym, unit, formula)| json!({"name": n, "symbol": sym, "unit": unit, "formula": formula}))
+        .collect();
+    let mut v = json!({
         "model": M::NAME,
         "scenarios": scenarios,
         "params": params,
+        "derived": derived,
         "states": M::STATE_NAMES.as_slice(),
         "observables": M::scenario(table.scenarios().first().map_or("", |s| s.name))
             .map(|m| m.observable_names())
             .unwrap_or_default(),
-    })
+    });
+    // The lung's earlier name of the table, kept for the scripts that read it.
+    if M::NAME == "lung" {
+        let rows: Vec<Value> = (table.rows().iter())
+            .map(|r| {
+                json!({
+                    "name": r.name, "symbol": r.symbol, "unit": r.unit, "nominal": r.nominal,
+                    "role": r.role, "allowed": r.domain.describe(), "description": r.description,
+                })
+            })
+            .collect();
+        set(&mut v, "parameters", json!(rows));
+    }
+    v
 }

@@ -102,7 +102,7 @@ fn bad_input_is_refused_clearly() {
         ),
         (
             &["simulate", "--scenario", "low-none", "--set", "Foo=1"],
-            "unknown parameter 'Foo'",
+            "no parameter named 'Foo'",
         ),
         (
             &["simulate", "--scenario", "low-none", "--set", "k=abc"],
@@ -110,11 +110,11 @@ fn bad_input_is_refused_clearly() {
         ),
         (
             &["simulate", "--scenario", "low-none", "--set", "Vcmax=0"],
-            "Vcmax = 0 is outside its physical domain",
+            "parameter Vcmax = 0: needs a value > 0",
         ),
         (
             &["simulate", "--scenario", "low-none", "--set", "dw=-1"],
-            "dw = -1 is outside its physical domain",
+            "parameter dw = -1: needs a value > 0",
         ),
         (
             &[
@@ -153,7 +153,7 @@ fn bad_input_is_refused_clearly() {
         ),
         (
             &["simulate", "--scenario", "low-none", "--set", "V0=35"],
-            "derived",
+            "'V0' is derived",
         ),
     ];
     for (args, needle) in cases {

@@ -212,7 +212,10 @@ fn a_configuration_file_names_its_model() {
             &["sensitivity", "--model", "taa", "--config", f],
             "configuration of model foster",
         ),
-        (&["simulate", "--config", f], "reads the lung's only"),
+        (
+            &["simulate", "--model", "lung", "--config", f],
+            "configuration of model foster",
+        ),
     ];
     for (args, needle) in refusals {
         let (code, _, stderr) = neolung(args);
@@ -424,5 +427,164 @@ fn the_lung_fits_flow_and_volume_without_pleural_pressure() {
             "{}: {e} vs {truth}",
             p[k]["name"]
         );
+    }
+}
+
+/// Drops every `wall_seconds` of a JSON value (in place).
+fn without_wall_times(v: &mut Value) {
+    match v {
+        Value::Object(o) => {
+            o.remove("wall_seconds");
+            o.values_mut().for_each(without_wall_times);
+        }
+        Value::Array(a) => a.iter_mut().for_each(without_wall_times),
+        _ => {}
+    }
+}
+
+#[test]
+fn simulate_scenarios_and_study_of_another_model_read_its_configuration_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("infant.toml");
+    std::fs::write(
+        &file,
+        "model = \"foster\"\nscenario = \"deficient-cpap4\"\n[params]\nk = 0.08\n\
+         [solver]\nrtol = 1e-9\natol = 1e-9\n[time]\nt_end = 3.0\ndt_out = 0.02\n\
+         [fit]\nparams = [\"k\", \"Amus\"]\nnoise = 0.01\nseed = 4\n",
+    )
+    .unwrap();
+    let f = file.to_str().unwrap();
+    let sim = |args: &[&str]| {
+        let mut v = json(args);
+        without_wall_times(&mut v);
+        v
+    };
+    let from_file = sim(&["simulate", "--config", f, "--json"]);
+    let typed = sim(&[
+        "simulate",
+        "--model",
+        "foster",
+        "--scenario",
+        "deficient-cpap4",
+        "--set",
+        "k=0.08",
+        "--rtol",
+        "1e-9",
+        "--atol",
+        "1e-9",
+        "--t-end",
+        "3",
+        "--dt-out",
+        "0.02",
+        "--json",
+    ]);
+    assert_eq!(from_file, typed);
+    assert_eq!(from_file["breaths"].as_array().unwrap().len(), 3);
+    // The file's k moved the balance: not the scenario's table.
+    let nominal = sim(&[
+        "simulate",
+        "--model",
+        "foster",
+        "--scenario",
+        "deficient-cpap4",
+        "--json",
+    ]);
+    assert_ne!(from_file["frc_ml"], nominal["frc_ml"]);
+
+    let v = json(&["scenarios", "--config", f, "--json"]);
+    let conf = &v["configured"];
+    assert_eq!(
+        (v["model"].as_str(), conf["scenario"].as_str()),
+        (Some("foster"), Some("deficient-cpap4"))
+    );
+    let k = (conf["params"].as_array().unwrap().iter())
+        .find(|p| p["name"] == "k")
+        .unwrap();
+    // The scenario's own k is its override in the same table's scenario list.
+    let scenario = (v["scenarios"].as_array().unwrap().iter())
+        .find(|s| s["name"] == "deficient-cpap4")
+        .unwrap();
+    let own = (scenario["overrides"].as_array().unwrap().iter())
+        .find(|o| o["name"] == "k")
+        .unwrap();
+    assert_eq!(
+        (k["value"].as_f64(), &k["scenario_value"]),
+        (Some(0.08), &own["value"])
+    );
+    assert_ne!(k["scenario_value"].as_f64(), Some(0.08));
+
+    // The study fits the file's parameters of its scenario at its noise.
+    let v = json(&["study", "--config", f, "--realizations", "2", "--json"]);
+    let row = &v["summary"][0];
+    assert_eq!(row["params"], serde_json::json!(["k", "Amus"]), "{v}");
+    assert_eq!(
+        (row["noise"].as_f64(), row["scenario"].as_str()),
+        (Some(0.01), Some("deficient-cpap4"))
+    );
+    assert_eq!(row["converged"], 2, "{v}");
+}
+
+#[test]
+fn every_models_scenarios_json_has_the_same_keys_and_its_published_start() {
+    let keys = [
+        "model",
+        "scenarios",
+        "params",
+        "derived",
+        "states",
+        "observables",
+        "configured",
+    ];
+    for model in ["lung", "foster", "taa"] {
+        let v = json(&["scenarios", "--model", model, "--json"]);
+        for k in keys {
+            assert!(v.get(k).is_some(), "{model}: no {k}");
+        }
+        assert_eq!(v["model"], model);
+        // The lung's scenarios start at a published P_el(0), the others' at their balance.
+        let published = v["scenarios"][0].get("published_initial_pel").is_some();
+        assert_eq!(published, model == "lung", "{model}");
+    }
+    let lung = json(&["scenarios", "--json"]);
+    assert_eq!(
+        lung["parameters"].as_array().unwrap().len(),
+        lung["params"].as_array().unwrap().len()
+    );
+    assert_eq!(lung["scenarios"][2]["published_initial_pel"], 0.954);
+}
+
+#[test]
+fn a_breathing_pattern_refuses_an_initial_pel_and_the_regular_drive_its_options() {
+    for (args, needle) in [
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "low-none",
+                "--breathing",
+                "regular",
+                "--initial-pel",
+                "frc",
+            ][..],
+            "--initial-pel applies to the regular drive",
+        ),
+        (
+            &[
+                "simulate",
+                "--scenario",
+                "low-none",
+                "--waveform",
+                "parabolic-exponential",
+            ][..],
+            "--waveform needs --breathing",
+        ),
+        (
+            &["simulate", "--scenario", "low-none", "--seed", "3"][..],
+            "--seed applies to --recording",
+        ),
+    ] {
+        let (code, _, stderr) = neolung(args);
+        assert_eq!(code, 1, "{args:?}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
     }
 }

@@ -385,11 +385,10 @@ class Model:
 
 
 def scenarios(model: str = "lung") -> Dict[str, Any]:
-    """The scenarios and the parameter table (name, symbol, unit, nominal, role, allowed), as
-    ``neolung scenarios --model M --json``."""
-    if model.strip() != "lung":
-        return json.loads(_neolung.model_scenarios(model))
-    return json.loads(_neolung.scenarios())
+    """The scenarios, the parameter table (name, symbol, unit, nominal, role, domain), the
+    derived quantities, the states and the observables, as ``neolung scenarios --model M
+    --json``."""
+    return json.loads(_neolung.scenarios(model))
 
 
 def identify(scenarios: Union[str, Iterable[str]] = "all", method: str = "ad",

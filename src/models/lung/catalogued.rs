@@ -20,7 +20,7 @@ use crate::ode::Options;
 /// assert_eq!((t.analysed().len(), t.scenarios().len()), (20, 6));
 /// ```
 pub fn table() -> Table {
-    Table::new(&PARAMS, &SCENARIOS)
+    Table::new(&PARAMS, &SCENARIOS).with_derived(&super::params::DERIVED)
 }
 
 /// The names of the mechanics a breath-by-breath or joint fit shares ([`SHARED`]).
