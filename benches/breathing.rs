@@ -43,7 +43,8 @@ fn lung() -> LungModel {
 }
 
 fn bench_breathing(c: &mut Criterion) {
-    let shared = neolung::models::lung::fitting::indices(&neolung::models::lung::fitting::SHARED);
+    let shared =
+        neolung::models::lung::params::ParamId::indices(&neolung::models::lung::params::SHARED);
     let opts = BreathingOptions::new(Source::detect(), Waveform::LinearExponential, shared);
     let mut group = c.benchmark_group("fit_recording");
     group.sampling_mode(SamplingMode::Flat);

@@ -3,23 +3,23 @@
 //! fit, both sides (the target: ≤ 2 s on the project's 2-core machine).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
-use neolung::models::lung::fitting::{indices, model, pseudo_data};
-use neolung::models::lung::params::MU_EST;
+use neolung::fit::{FitSpec, JacobianKind, Noise, fit, rng};
+use neolung::models::catalogue::Catalogued;
+use neolung::models::fitting::pseudo_data;
+use neolung::models::lung::LungModel;
+use neolung::models::lung::params::{MU_EST, ParamId};
 use neolung::models::lung::scenario::Scenario;
 use std::hint::black_box;
 
 fn bench_fit(c: &mut Criterion) {
     let s = Scenario::LowNone;
-    let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0)
-        .expect("pseudo-data")
-        .observations();
-    let m = model(s, &s.params()).expect("model");
+    let m = LungModel::scenario(s.name()).expect("model");
+    let data = pseudo_data(&m, 0.02, Noise::Additive, &mut rng(2019, 0)).expect("pseudo-data");
     let factors = [1.3, 0.7, 1.4, 0.6, 1.2, 0.8];
     let mut group = c.benchmark_group("fit_low_none_2pct");
     group.sample_size(20);
     for kind in [JacobianKind::Ad, JacobianKind::Fd] {
-        let mut spec = FitSpec::new(&m, &indices(&MU_EST), kind);
+        let mut spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), kind);
         spec.start = spec.truth.iter().zip(factors).map(|(v, f)| v * f).collect();
         spec.set_bounds_from_start();
         group.bench_function(kind.name(), |b| {
@@ -32,11 +32,9 @@ fn bench_fit(c: &mut Criterion) {
 fn bench_profile(c: &mut Criterion) {
     use neolung::fit::profile::{ProfileOptions, profile};
     let s = Scenario::LowNone;
-    let data = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 2019, 0)
-        .expect("pseudo-data")
-        .observations();
-    let m = model(s, &s.params()).expect("model");
-    let spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
+    let m = LungModel::scenario(s.name()).expect("model");
+    let data = pseudo_data(&m, 0.02, Noise::Additive, &mut rng(2019, 0)).expect("pseudo-data");
+    let spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);
     let r = fit(&m, &spec, &data).expect("fit");
     let all: Vec<usize> = (0..MU_EST.len()).collect();
     let mut group = c.benchmark_group("profile_low_none_2pct");

@@ -4,16 +4,18 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use neolung::gsa::{dgsm, sobol};
-use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::setup;
-use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::SimConfig;
+use neolung::models::catalogue::Catalogued;
+use neolung::models::lung::LungModel;
+use neolung::models::screening::{self, BoxChoice, screening_box};
 use std::hint::black_box;
 
 fn bench_gsa(c: &mut Criterion) {
-    let wrt = SensParam::parse_list("all").expect("parameters");
-    let (space, q) =
-        setup(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).expect("setup");
+    // The lung's own box: the 20 analysed parameters on 0.5–1.5 × their values.
+    let m = LungModel::scenario("high-none").expect("scenario");
+    let bounds = screening_box(&m, &BoxChoice::Own, None).expect("box");
+    let space = screening::space(&bounds).expect("space");
+    let names: Vec<&str> = bounds.iter().map(|b| b.0.as_str()).collect();
+    let q = m.screening(&names, &Default::default()).expect("quantities");
     let mut group = c.benchmark_group("gsa_high_none_20_params");
     group.sample_size(10);
     let d = dgsm::Options {

@@ -3,12 +3,12 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use neolung::model::{ParametricModel, System, solve_recorded};
-use neolung::models::lung::fitting::indices;
+use neolung::models::analysis;
 use neolung::models::lung::model::ModelParams;
-use neolung::models::lung::params::MU_EST;
+use neolung::models::lung::params::{MU_EST, ParamId};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::{InitialPel, SimConfig};
-use neolung::models::lung::{LungModel, SensParam, fitting, identify};
+use neolung::models::lung::{LungModel, SensParam};
 use neolung::ode::{self, Options};
 use neolung::scalar::{DenseDual, Scalar};
 use neolung::sens::Method;
@@ -89,14 +89,14 @@ fn bench_rhs(c: &mut Criterion) {
 /// (what a fit does).
 fn bench_sensitivities(c: &mut Criterion) {
     let s = Scenario::LowGrunt;
-    let m = fitting::model(s, &s.params()).expect("model");
+    let m = LungModel::resolve(s, &s.params(), InitialPel::Published).expect("model");
     let p = m.parameter_values();
     let opts = Options {
         sens_error_control: false,
         ..Options::default()
     };
     let times: Vec<f64> = (200..400).map(|i| 0.01 * i as f64).collect();
-    let wrt = indices(&MU_EST);
+    let wrt = ParamId::indices(&MU_EST);
     let mut group = c.benchmark_group("sensitivities_mu_est_low_grunt");
     group.bench_function("direct_dual6", |b| {
         b.iter(|| ad::sensitivities_at(&m, black_box(&p), &wrt, &times, &opts).expect("sens"))
@@ -119,20 +119,21 @@ fn bench_sensitivities(c: &mut Criterion) {
 fn bench_sensitivities_20(c: &mut Criterion) {
     let cfg = SimConfig::default();
     let wrt = SensParam::parse_list("all").expect("params");
+    let idx = SensParam::indices(&wrt);
     let mut group = c.benchmark_group("sensitivities_20_params");
     for s in Scenario::ALL {
         for method in [Method::Ad, Method::Fd(FdOptions::default())] {
             group.bench_function(format!("{}/{}", s.name(), method.name()), |b| {
                 b.iter(|| {
-                    identify::sensitivities(s, black_box(&s.params()), &wrt, &cfg, method)
-                        .expect("sensitivities")
+                    let m = LungModel::resolve(s, black_box(&s.params()), InitialPel::Published)
+                        .expect("model");
+                    analysis::sensitivities(&m, &idx, &method, &cfg.solver).expect("sensitivities")
                 })
             });
         }
     }
     group.finish();
     let grid = cfg.grid().expect("default grid");
-    let idx = SensParam::indices(&wrt);
     let mut group = c.benchmark_group("sensitivities_20_params_5_breaths");
     for s in Scenario::ALL {
         let m = LungModel::resolve(s, &s.params(), cfg.initial_pel).expect("model");

@@ -11,11 +11,6 @@ use neolung::models::analysis;
 use neolung::models::bounds;
 use neolung::models::catalogue::Catalogued;
 use neolung::models::design::AnyCandidates;
-use neolung::models::lung::SensParam;
-use neolung::models::lung::identify as pipeline;
-use neolung::models::lung::params::MU_INC;
-use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::SimConfig;
 use neolung::models::screening::{self, BoxChoice, LocalAnalysis, RepeatedLocal};
 use neolung::ode::Options;
 use neolung::report::json::{self, SubsetMethods};
@@ -283,20 +278,21 @@ pub fn design(
 
 /// The library's own time for what `Model(scenario).sensitivities(t)` computes (the 20
 /// analysed parameters, exact, on the paper's grid to 4 s): `repetitions` calls of
-/// `neolung::models::lung::identify::sensitivities` from Rust, each timed whole (its result dropped
-/// included), in seconds. For `python/benchmarks/overhead.py`.
+/// `neolung::models::analysis::sensitivities` of the scenario from Rust, each timed whole (its
+/// model's resolution and its result dropped included), in seconds. For
+/// `python/benchmarks/overhead.py`.
 #[pyfunction]
 pub fn _library_seconds(py: Python<'_>, scenario: &str, repetitions: usize) -> PyResult<Vec<f64>> {
-    let s = Scenario::from_name(scenario).map_err(errors::value)?;
-    let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
-    let cfg = SimConfig::default();
-    let params = s.params();
+    use neolung::models::lung::LungModel;
+    let wrt = LungModel::sensitivity_params("all").map_err(errors::value)?;
+    let opts = Options::default();
     py.detach(|| {
         (0..repetitions)
             .map(|_| {
                 let start = std::time::Instant::now();
-                let r = pipeline::sensitivities(s, &params, &wrt, &cfg, neolung::sens::Method::Ad);
-                drop(r.map_err(errors::pipeline)?);
+                let model = LungModel::scenario(scenario).map_err(errors::value)?;
+                let r = analysis::sensitivities(&model, &wrt, &neolung::sens::Method::Ad, &opts);
+                drop(r.map_err(errors::sens)?);
                 Ok(start.elapsed().as_secs_f64())
             })
             .collect()

@@ -7,8 +7,6 @@
 use neolung::fit::FitError as LibFitError;
 use neolung::model::SolveError as LibSolveError;
 use neolung::models::analysis::AnalysisError;
-use neolung::models::lung::identify::PipelineError;
-use neolung::models::lung::simulation::SimulationError;
 use neolung::sens::SensError;
 use pyo3::PyErr;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -54,22 +52,6 @@ pub fn sens(e: SensError) -> PyErr {
         SensError::NotFinite { .. } => solve(e),
         other => value(other),
     }
-}
-
-/// An identification pipeline's failure (it names the scenario).
-pub fn pipeline(e: PipelineError) -> PyErr {
-    let is_solve = match &e {
-        PipelineError::Sens { source, .. } => {
-            matches!(source, SensError::Solve(LibSolveError::Integration(_)))
-                || matches!(source, SensError::NotFinite { .. })
-        }
-        PipelineError::Model { source, .. } => matches!(
-            source,
-            SimulationError::Integration(_) | SimulationError::Frc(_)
-        ),
-        PipelineError::Ident { .. } => false,
-    };
-    if is_solve { solve(e) } else { value(e) }
 }
 
 /// A problem file's failure: its fit's as [`fit`], anything else (the file) a `ValueError`.

@@ -292,6 +292,38 @@ fn fitted_model<M: Catalogued<N>, const N: usize>(
 /// Fits `fitted` (table positions, each analysed) of `model` to `data` as `opts` say: from the
 /// start, within 0.5–2 × the start unless bounded otherwise.
 ///
+/// Pseudo-data of `model`'s own observables: its solve at the default tolerances on its
+/// [`sensitivity_times`](Catalogued::sensitivity_times), kept on its
+/// [`window`](Catalogued::window), with Gaussian noise of `level` drawn from `rng` (the seed
+/// paper's: V̇ and P_pl at t = 2.00 … 3.99 s).
+///
+/// ```
+/// use neolung::fit::{Noise, rng};
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::fitting::pseudo_data;
+/// use neolung::models::lung::LungModel;
+/// let m = LungModel::scenario("high-none").unwrap();
+/// let clean = pseudo_data(&m, 0.0, Noise::Additive, &mut rng(1, 0)).unwrap();
+/// assert_eq!((clean.t.len(), clean.t[0], clean.t[199]), (200, 2.0, 3.99));
+/// ```
+pub fn pseudo_data<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    level: f64,
+    noise: fit::Noise,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<fit::Observations, FitError> {
+    let (times, window) = (model.sensitivity_times(), model.window());
+    fit::pseudo_data(
+        model,
+        &times,
+        window,
+        level,
+        noise,
+        &Options::default(),
+        rng,
+    )
+}
+
 /// One generator, stream 0 of `opts.seed`, draws the pseudo-data's noise and then a perturbed
 /// start, so that one seed fixes the whole fit.
 ///
@@ -334,11 +366,7 @@ where
     let fitted_model = fitted_model(model, observes.as_deref())?;
     let mut g = fit::rng(opts.seed, 0);
     let observations = match data {
-        FitData::Pseudo { level, noise } => {
-            let (times, window) = (model.sensitivity_times(), model.window());
-            let clean = Options::default();
-            fit::pseudo_data(model, &times, window, *level, *noise, &clean, &mut g)?
-        }
+        FitData::Pseudo { level, noise } => pseudo_data(model, *level, *noise, &mut g)?,
         FitData::Recorded(o) => o.observations.clone(),
     };
     let mut spec = FitSpec::new(&fitted_model, fitted, opts.jacobian);

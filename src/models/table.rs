@@ -166,6 +166,11 @@ pub struct Table {
 
 /// A quantity a model derives from its table and that cannot be set: name, symbol, unit and
 /// formula (the lung's VC, f, T, V_0, α).
+///
+/// ```
+/// let (name, _, unit, formula) = neolung::models::lung::table().derived()[0];
+/// assert_eq!((name, unit, formula), ("VC", "ml", "TLC − RV"));
+/// ```
 pub type Derived = (&'static str, &'static str, &'static str, &'static str);
 
 impl Table {

@@ -14,8 +14,7 @@ use crate::breathing::generate::{Variability, variable};
 use crate::data::Recording;
 use crate::model::{ParametricModel, solve};
 use crate::models::lung::LungModel;
-use crate::models::lung::fitting::{SHARED, indices};
-use crate::models::lung::params::{ParamId, ParamSet};
+use crate::models::lung::params::{ParamId, ParamSet, SHARED};
 use crate::models::lung::scenario::Scenario;
 use crate::models::lung::simulation::InitialPel;
 use crate::models::recording::{self, BreathingOptions, Source, fit_recording, synthesize};
@@ -80,7 +79,7 @@ fn recording(w: Waveform, seconds: f64, dt: f64, seed: u64) -> Result<Recording,
 fn fit(w: Waveform, rec: &Recording) -> Result<(RecordingFit, f64), ReportError> {
     let (s, _) = truth();
     let t = Instant::now();
-    let opts = BreathingOptions::new(Source::detect(), w, indices(&SHARED));
+    let opts = BreathingOptions::new(Source::detect(), w, ParamId::indices(&SHARED));
     let f = fit_recording(&lung(s, &s.params())?, rec, &opts)
         .map_err(|e| ReportError::Other(format!("breathing fit: {e}")))?;
     Ok((f, t.elapsed().as_secs_f64()))

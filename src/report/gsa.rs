@@ -9,13 +9,13 @@ use super::figures::{
 };
 use super::markdown::table;
 use crate::gsa::{self, Plan, Results, dgsm, morris, sobol};
+use crate::models::analysis;
 use crate::models::catalogue::Catalogued;
 use crate::models::lung::LungModel;
 use crate::models::lung::SensParam;
-use crate::models::lung::gsa::{QUANTITIES, setup};
 use crate::models::lung::params::MU_EST;
+use crate::models::lung::quantities::QUANTITIES;
 use crate::models::lung::scenario::Scenario;
-use crate::models::lung::simulation::SimConfig;
 use crate::models::screening::{BoxChoice, RepeatedLocal, repeated_local, screening_box};
 use crate::ode::Options;
 use std::fmt::Write as _;
@@ -64,13 +64,15 @@ pub(crate) fn write_section(
 ) -> Result<Section, ReportError> {
     let t = Instant::now();
     let plan = plan(quick);
-    let wrt = SensParam::parse_list("all").map_err(|e| ReportError::Other(e.to_string()))?;
     let mut all: Vec<(Scenario, Results)> = Vec::new();
+    // The screening every model shares, over the lung's own box: the 20 analysed parameters
+    // on 0.5–1.5 × their values.
     for &s in &Scenario::ALL {
-        let (space, q) = setup(s, &wrt, (0.5, 1.5), &SimConfig::default())
-            .map_err(|e| ReportError::Other(e.to_string()))?;
-        let r = gsa::run(&q, &space, &plan, &|_| {})
-            .map_err(|e| ReportError::Other(format!("{s}: {e}")))?;
+        let err = |e: &dyn std::fmt::Display| ReportError::Other(format!("{s}: {e}"));
+        let m = LungModel::scenario(s.name()).map_err(|e| err(&e))?;
+        let bounds = screening_box(&m, &BoxChoice::Own, None).map_err(|e| err(&e))?;
+        let r = analysis::screen(&m, &bounds, &plan, &Options::default(), &|_| {})
+            .map_err(|e| err(&e))?;
         all.push((s, r));
     }
     let secs = t.elapsed().as_secs_f64();

@@ -9,11 +9,11 @@ use super::figures::{Panel, Series, save_composite, save_panels, scenario_color,
 use super::markdown::table;
 use super::{ReportError, median, paper};
 use crate::ident::Combined;
-use crate::models::lung::identify::{self as pipeline, ScenarioResult};
+use crate::models::analysis::{self, Analysed as ScenarioResult, Identified};
+use crate::models::catalogue::Catalogued;
 use crate::models::lung::params::{MU_EST, MU_INC};
 use crate::models::lung::scenario::Scenario;
-use crate::models::lung::simulation::SimConfig;
-use crate::models::lung::{ANALYSIS_WINDOW, SensParam};
+use crate::models::lung::{self, ANALYSIS_WINDOW, LungModel};
 use crate::ode::Options;
 use crate::sens::fd::{Coordinates, FdOptions, Scheme};
 use crate::sens::{Method, Sensitivities};
@@ -22,8 +22,27 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-fn pipe_err(e: pipeline::PipelineError) -> ReportError {
+fn other(e: impl std::fmt::Display) -> ReportError {
     ReportError::Other(e.to_string())
+}
+
+/// The paper's study through the analysis every model shares: the six scenarios from their
+/// published P_el(0), the 20 analysed parameters on the grid to the window's end, combined.
+pub(crate) fn lung_scenarios(opts: &Options, method: &Method) -> Result<Identified, ReportError> {
+    let all = lung::table().scenario_list("all").map_err(other)?;
+    analysis::identify::<LungModel, 4>(&all, method, opts, &|| {}).map_err(other)
+}
+
+/// One scenario's sensitivities to the 20 analysed parameters, as [`lung_scenarios`] computes
+/// them.
+fn lung_sensitivities(
+    s: Scenario,
+    opts: &Options,
+    method: &Method,
+) -> Result<Sensitivities, ReportError> {
+    let model = LungModel::scenario(s.name()).map_err(other)?;
+    let wrt = LungModel::sensitivity_params("all").map_err(other)?;
+    analysis::sensitivities(&model, &wrt, method, opts).map_err(other)
 }
 
 fn names(idx: &[usize]) -> String {
@@ -52,7 +71,7 @@ const TIMING_ROUNDS: usize = 3;
 /// machine's speed drifts; alternating and taking medians spreads both over all methods, where
 /// one run each in a fixed order would charge them to the first.
 fn timed_alternately(
-    cfg: &SimConfig,
+    opts: &Options,
     methods: [Method; 3],
 ) -> Result<([f64; 3], [Analysed; 3]), ReportError> {
     let mut secs: [Vec<f64>; 3] = Default::default();
@@ -60,7 +79,11 @@ fn timed_alternately(
     for _ in 0..TIMING_ROUNDS {
         for ((method, times), out) in methods.iter().zip(&mut secs).zip(&mut last) {
             let t = Instant::now();
-            *out = Some(pipeline::all_scenarios(cfg, *method).map_err(pipe_err)?);
+            let r = lung_scenarios(opts, method)?;
+            *out = Some((
+                r.scenarios.into_iter().map(|(_, a)| a).collect(),
+                r.combined,
+            ));
             times.push(t.elapsed().as_secs_f64());
         }
     }
@@ -74,14 +97,14 @@ fn timed_alternately(
 pub(crate) fn write_sections(body: &mut String, fig_dir: &Path) -> Result<Section, ReportError> {
     let mut stages = Vec::new();
     let mut figures = Vec::new();
-    let cfg = SimConfig::default();
+    let opts = Options::default();
     let central = Method::Fd(FdOptions {
         scheme: Scheme::Central,
         ..FdOptions::default()
     });
     let methods = [Method::Ad, Method::Fd(FdOptions::default()), central];
     let ([ad_secs, fd_secs, cd_secs], [(ad_res, ad_c), (fd_res, fd_c), (cd_res, cd_c)]) =
-        timed_alternately(&cfg, methods)?;
+        timed_alternately(&opts, methods)?;
     stages.push(("sensitivities, AD, 6 × 20 parameters".to_string(), ad_secs));
     stages.push(("sensitivities, paper's FD, 6 × 20".to_string(), fd_secs));
     stages.push(("sensitivities, central FD, 6 × 20".to_string(), cd_secs));
@@ -311,11 +334,6 @@ fn ad_vs_fd(
     Ok(written(&stem).to_vec())
 }
 
-/// The 20 analysed parameters, the columns of every Ŝ compared.
-fn analysed() -> Vec<SensParam> {
-    MU_INC.map(SensParam::Param).to_vec()
-}
-
 /// Ŝ of `res` on the analysis window in the reference's output `scales`.
 fn scaled(res: &Sensitivities, scales: &[f64]) -> Result<DMatrix<f64>, ReportError> {
     res.scaled_matrix_with(ANALYSIS_WINDOW, scales)
@@ -330,16 +348,12 @@ fn accuracy_table(
     fd_res: &[ScenarioResult],
     cd_res: &[ScenarioResult],
 ) -> Result<(Vec<Reference>, (f64, String)), ReportError> {
-    let tight = SimConfig {
-        solver: Options::with_tolerances(1e-12, 1e-12),
-        ..SimConfig::default()
-    };
+    let tight = Options::with_tolerances(1e-12, 1e-12);
     let mut rows = Vec::new();
     let mut worst_fd = (0.0f64, String::new());
     let mut references = Vec::new();
     for (k, s) in Scenario::ALL.iter().enumerate() {
-        let reference = pipeline::sensitivities(*s, &s.params(), &analysed(), &tight, Method::Ad)
-            .map_err(|e| ReportError::Other(e.to_string()))?;
+        let reference = lung_sensitivities(*s, &tight, &Method::Ad)?;
         let scales = reference.output_scales(ANALYSIS_WINDOW);
         let r = reference
             .scaled_matrix(ANALYSIS_WINDOW)
@@ -415,9 +429,7 @@ fn step_sweep(
                     coordinates: Coordinates::Log,
                     step: Some(h),
                 };
-                let cfg = SimConfig::default();
-                let f = pipeline::sensitivities(s, &s.params(), &analysed(), &cfg, Method::Fd(o))
-                    .map_err(|e| ReportError::Other(e.to_string()))?;
+                let f = lung_sensitivities(s, &Options::default(), &Method::Fd(o))?;
                 let e = median(&column_errors(&scaled(&f, scales)?, r));
                 pts.push((h.log10(), e.log10()));
                 sweep_rows.push((s, scheme, h, e));

@@ -3,9 +3,9 @@
 
 use super::ReportError;
 use super::markdown::table;
-use crate::models::lung::identify::{self, Subsets};
+use crate::ident::subsets::{self, SUBSPACE_EXHAUSTIVE, Subsets};
 use crate::models::lung::params::{MU_EST, MU_INC};
-use crate::models::lung::simulation::SimConfig;
+use crate::ode::Options;
 use crate::sens::Method;
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -39,19 +39,16 @@ fn correlated_pairs(corr: &[Vec<f64>]) -> String {
 /// Writes the section; returns its seconds.
 pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, ReportError> {
     // --quick searches the subspace greedily, to stay fast.
-    let exhaustive = if quick {
-        0
-    } else {
-        identify::SUBSPACE_EXHAUSTIVE
-    };
+    let exhaustive = if quick { 0 } else { SUBSPACE_EXHAUSTIVE };
     let t = Instant::now();
-    let err = |e: identify::PipelineError| ReportError::Other(e.to_string());
-    let (results, _) = identify::all_scenarios(&SimConfig::default(), Method::Ad).map_err(err)?;
+    let results = super::identify::lung_scenarios(&Options::default(), &Method::Ad)?.scenarios;
     let subsets: Vec<Subsets> = results
         .par_iter()
-        .map(|r| identify::subsets(r, THRESHOLD, exhaustive))
-        .collect::<Result<_, _>>()
-        .map_err(err)?;
+        .map(|(s, r)| {
+            (subsets::all(&r.matrix, &r.analysis, THRESHOLD, exhaustive))
+                .map_err(|e| ReportError::Other(format!("{}: {e}", s.name)))
+        })
+        .collect::<Result<_, _>>()?;
     let symbol = |j: usize| MU_INC.get(j).map_or("?", |p| p.info().symbol);
     let list = |v: &[usize]| v.iter().map(|&j| symbol(j)).collect::<Vec<_>>().join(", ");
     let est: Vec<usize> = (0..MU_INC.len())
@@ -67,9 +64,9 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
     };
     let fims = super::uncertainty::fims()?;
     let rows: Vec<Vec<String>> = (results.iter().zip(&subsets).zip(&fims))
-        .map(|((r, s), f)| {
+        .map(|(((scenario, r), s), f)| {
             vec![
-                r.scenario.name().to_string(),
+                scenario.name.to_string(),
                 r.analysis.numerical_rank.to_string(),
                 format!("{} (μ_est missing: {})", list(&s.svdqr), missing(&s.svdqr)),
                 format!(
@@ -139,7 +136,7 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
         })
         .count();
     let smaller = (subsets.iter().zip(&results))
-        .filter(|(s, r)| s.correlation.subset.len() < r.analysis.numerical_rank)
+        .filter(|(s, r)| s.correlation.subset.len() < r.1.analysis.numerical_rank)
         .count();
     let _ = writeln!(
         body,

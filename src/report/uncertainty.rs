@@ -6,8 +6,10 @@ use super::markdown::table;
 use super::{ReportError, median, paper};
 use crate::fit::profile::{ProfileOptions, profile};
 use crate::fit::uncertainty::Warning;
-use crate::fit::{FitResult, FitSpec, JacobianKind, Noise, fit};
-use crate::models::lung::fitting::{indices, model, pseudo_data};
+use crate::fit::{FitError, FitResult, FitSpec, JacobianKind, Noise, fit, rng};
+use crate::models::catalogue::Catalogued;
+use crate::models::fitting::pseudo_data;
+use crate::models::lung::LungModel;
 use crate::models::lung::params::{MU_EST, ParamId};
 use crate::models::lung::scenario::Scenario;
 use crate::models::study::StudyResult;
@@ -44,12 +46,12 @@ pub(crate) fn write_section(
 /// The fit at the truth with no iteration: its standard errors are the Fisher-information SDs
 /// once σ̂ is replaced by the noise level.
 fn at_truth(s: Scenario) -> Result<FitResult, ReportError> {
-    let err = |e: crate::fit::FitError| ReportError::Other(format!("{s}: {e}"));
-    let data = pseudo_data(s, &s.params(), LEVEL, Noise::Additive, 7, 0).map_err(err)?;
-    let m = model(s, &s.params()).map_err(err)?;
-    let mut spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
+    let err = |e: FitError| ReportError::Other(format!("{s}: {e}"));
+    let m = LungModel::scenario(s.name()).map_err(|e| err(e.into()))?;
+    let data = pseudo_data(&m, LEVEL, Noise::Additive, &mut rng(7, 0)).map_err(err)?;
+    let mut spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);
     spec.lm.max_iter = 0;
-    fit(&m, &spec, &data.observations()).map_err(err)
+    fit(&m, &spec, &data).map_err(err)
 }
 
 /// The fits at the truth of every scenario, in [`Scenario::ALL`] order.
@@ -292,11 +294,10 @@ fn write_profile_coverage(body: &mut String, n: usize) -> Result<(), ReportError
 
 /// One data set: whether each parameter's profile interval covers the truth, and the open sides.
 fn profile_one(s: Scenario, r: usize) -> Result<(Scenario, Vec<bool>, usize), ReportError> {
-    let err = |e: crate::fit::FitError| ReportError::Other(format!("{s}: {e}"));
-    let data = pseudo_data(s, &s.params(), LEVEL, Noise::Additive, 11, r as u64).map_err(err)?;
-    let obs = data.observations();
-    let m = model(s, &s.params()).map_err(err)?;
-    let spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
+    let err = |e: FitError| ReportError::Other(format!("{s}: {e}"));
+    let m = LungModel::scenario(s.name()).map_err(|e| err(e.into()))?;
+    let obs = pseudo_data(&m, LEVEL, Noise::Additive, &mut rng(11, r as u64)).map_err(err)?;
+    let spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);
     let fitted = fit(&m, &spec, &obs).map_err(err)?;
     let all: Vec<usize> = (0..MU_EST.len()).collect();
     let profiles =

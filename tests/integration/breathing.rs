@@ -9,8 +9,8 @@ use neolung::models::breathed::Breathable;
 use neolung::models::catalogue::Catalogued;
 use neolung::models::foster::Foster;
 use neolung::models::lung::LungModel;
-use neolung::models::lung::fitting::{SHARED, indices};
 use neolung::models::lung::params::ParamSet;
+use neolung::models::lung::params::{ParamId, SHARED};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
 use neolung::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
@@ -181,7 +181,7 @@ fn fits_recover_the_truth_of_variable_breathing() {
             9 + seed as u64,
         )
         .unwrap();
-        let opts = BreathingOptions::new(Source::detect(), w, indices(&SHARED));
+        let opts = BreathingOptions::new(Source::detect(), w, ParamId::indices(&SHARED));
         let fit = fit_recording(&lung(&s.params()), &rec, &opts).unwrap();
         let r = fit.shared_result();
         assert!(r.converged, "{w}: {:?}", r.status);

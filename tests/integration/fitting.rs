@@ -1,19 +1,30 @@
 //! Fitting: recovery of the true parameters, and the study's reproducibility.
 
-use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
-use neolung::models::lung::fitting::{indices, model, pseudo_data};
-use neolung::models::lung::params::MU_EST;
+use neolung::data::Recording;
+use neolung::fit::{FitSpec, JacobianKind, Noise, fit, rng};
+use neolung::models::catalogue::Catalogued;
+use neolung::models::fitting::pseudo_data;
+use neolung::models::lung::LungModel;
+use neolung::models::lung::params::{MU_EST, ParamId};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::study::{StudyConfig, run};
+
+/// The seed paper's pseudo-data of `s` (V̇ and P_pl at t = 2.00 … 3.99 s, additive noise of
+/// `level`, stream `stream` of `seed`) as a recording of flow and P_pl.
+pub(crate) fn pseudo_recording(s: Scenario, level: f64, seed: u64, stream: u64) -> Recording {
+    let m = LungModel::scenario(s.name()).unwrap();
+    let obs = pseudo_data(&m, level, Noise::Additive, &mut rng(seed, stream)).unwrap();
+    Recording::from_observations(obs, &["flow", "ppl"])
+}
 
 #[test]
 fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {
     // Start factors in U(0.5, 1.5)-like spread, fixed here.
     let factors = [1.3, 0.7, 1.4, 0.6, 1.2, 0.8];
     for s in Scenario::ALL {
-        let data = pseudo_data(s, &s.params(), 0.0, Noise::Additive, 1, 0).unwrap();
-        let m = model(s, &s.params()).unwrap();
-        let mut spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
+        let data = pseudo_recording(s, 0.0, 1, 0);
+        let m = LungModel::scenario(s.name()).unwrap();
+        let mut spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);
         spec.lm.tol = 1e-10;
         spec.start = spec.truth.iter().zip(factors).map(|(v, f)| v * f).collect();
         spec.set_bounds_from_start();
@@ -187,9 +198,9 @@ fn the_wald_covariance_is_the_inverse_finite_difference_hessian_of_the_cost() {
 fn the_lung_fits_wald_covariance_is_the_inverse_finite_difference_hessian() {
     use neolung::fit::cost_at;
     let s = Scenario::LowCpap;
-    let data = pseudo_data(s, &s.params(), 0.005, Noise::Additive, 11, 0).unwrap();
-    let m = model(s, &s.params()).unwrap();
-    let mut spec = FitSpec::new(&m, &indices(&MU_EST), JacobianKind::Ad);
+    let data = pseudo_recording(s, 0.005, 11, 0);
+    let m = LungModel::scenario(s.name()).unwrap();
+    let mut spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);
     spec.integrator = neolung::ode::Options {
         sens_error_control: false,
         ..neolung::ode::Options::with_tolerances(1e-11, 1e-11)

@@ -4,16 +4,28 @@
 
 use neolung::gsa::Quantities;
 use neolung::models::bounds;
-use neolung::models::lung::SensParam;
-use neolung::models::lung::gsa::{QUANTITIES, bound_param, setup, setup_bounds};
+use neolung::gsa::Space;
+use neolung::models::catalogue::Catalogued;
+use neolung::models::lung::LungModel;
 use neolung::models::lung::params::ParamId;
+use neolung::models::lung::quantities::{LungQuantities, QUANTITIES};
 use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::SimConfig;
+use neolung::models::screening::{self, BoxChoice, screening_box};
+
+/// The lung's screening quantities of `names` in scenario `s` and the box `choice` makes of
+/// them (as `neolung gsa` builds them).
+fn screened(s: Scenario, names: &[&str], choice: &BoxChoice) -> (Space, LungQuantities) {
+    let m = LungModel::scenario(s.name()).unwrap();
+    let list: Vec<String> = names.iter().map(|n| n.to_string()).collect();
+    let b = screening_box(&m, choice, Some(&list)).unwrap();
+    let q = m.screening(names, &Default::default()).unwrap();
+    (screening::space(&b).unwrap(), q)
+}
 
 #[test]
 fn exact_gradients_of_the_breath_quantities_match_central_differences() {
-    let wrt = SensParam::parse_list("gamma,Rum,Amus,dw").unwrap();
-    let (space, q) = setup(Scenario::LowGrunt, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+    let wrt = ["gamma", "Rum", "Amus", "dw"];
+    let (space, q) = screened(Scenario::LowGrunt, &wrt, &BoxChoice::Range(0.5, 1.5));
     // A point away from the nominal one, so that the misfit has a non-zero gradient.
     let x = space.point(&[0.3, 0.6, 0.45, 0.7]);
     let (v, g) = q.gradients(&x).unwrap();
@@ -51,8 +63,7 @@ fn the_nominal_point_has_the_tuned_tidal_volume_and_no_misfit() {
     // Each scenario's A_mus was tuned for V_T = 6 ml (MODEL.md); high-none comes out slightly
     // under it with the tabulated d_F.
     for s in [Scenario::LowNone, Scenario::HighCpap] {
-        let wrt = SensParam::parse_list("Amus").unwrap();
-        let (_, q) = setup(s, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
+        let (_, q) = screened(s, &["Amus"], &BoxChoice::Range(0.5, 1.5));
         let v = q
             .values(&[s.params().get(neolung::models::lung::params::ParamId::Amus)])
             .unwrap();
@@ -74,11 +85,11 @@ fn range_box(scenario: Scenario, names: &[ParamId], (a, b): (f64, f64)) -> bound
 fn a_box_by_its_bounds_is_the_same_space_and_quantities_as_by_its_range() {
     let s = Scenario::LowCpap;
     let ids = [ParamId::Amus, ParamId::dw];
-    let wrt = SensParam::parse_list("Amus,dw").unwrap();
-    let cfg = SimConfig::default();
-    let (around, q) = setup(s, &wrt, (0.6, 1.3), &cfg).unwrap();
-    let b = bounds::check(range_box(s, &ids, (0.6, 1.3)), &bound_param).unwrap();
-    let (uniform, qb) = setup_bounds(s, &b, &cfg).unwrap();
+    let names = ["Amus", "dw"];
+    let (around, q) = screened(s, &names, &BoxChoice::Range(0.6, 1.3));
+    let table = neolung::models::lung::table();
+    let b = bounds::check(range_box(s, &ids, (0.6, 1.3)), &|n| table.bound_param(n)).unwrap();
+    let (uniform, qb) = screened(s, &names, &BoxChoice::Given(b));
     assert_eq!(around.names, uniform.names);
     for (x, y) in around
         .lower

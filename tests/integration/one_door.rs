@@ -412,12 +412,7 @@ fn the_lung_fits_flow_and_volume_without_pleural_pressure() {
         .find(|p| p["name"] == "gamma")
         .and_then(|p| p["nominal"].as_f64())
         .unwrap();
-    let low_none = (table["scenarios"].as_array().unwrap().iter())
-        .find(|s| s["name"] == "low-none")
-        .unwrap();
-    let amus = (low_none["overrides"].as_array().unwrap().iter())
-        .find(|o| o["name"] == "Amus")
-        .and_then(|o| o["value"].as_f64())
+    let amus = override_of(&table, "low-none", "Amus").as_f64()
         .unwrap();
     let p = &v["params"];
     for (k, truth) in [(0, gamma), (1, amus)] {
@@ -428,6 +423,17 @@ fn the_lung_fits_flow_and_volume_without_pleural_pressure() {
             p[k]["name"]
         );
     }
+}
+
+/// The value of `name` in the overrides of `scenario` in a `scenarios --json` object.
+fn override_of<'a>(table: &'a Value, scenario: &str, name: &str) -> &'a Value {
+    let s = (table["scenarios"].as_array().unwrap().iter())
+        .find(|s| s["name"] == scenario)
+        .unwrap();
+    let o = (s["overrides"].as_array().unwrap().iter())
+        .find(|o| o["name"] == name)
+        .unwrap();
+    &o["value"]
 }
 
 /// Drops every `wall_seconds` of a JSON value (in place).
@@ -501,15 +507,10 @@ fn simulate_scenarios_and_study_of_another_model_read_its_configuration_file() {
         .find(|p| p["name"] == "k")
         .unwrap();
     // The scenario's own k is its override in the same table's scenario list.
-    let scenario = (v["scenarios"].as_array().unwrap().iter())
-        .find(|s| s["name"] == "deficient-cpap4")
-        .unwrap();
-    let own = (scenario["overrides"].as_array().unwrap().iter())
-        .find(|o| o["name"] == "k")
-        .unwrap();
+    let own = override_of(&v, "deficient-cpap4", "k");
     assert_eq!(
         (k["value"].as_f64(), &k["scenario_value"]),
-        (Some(0.08), &own["value"])
+        (Some(0.08), own)
     );
     assert_ne!(k["scenario_value"].as_f64(), Some(0.08));
 

@@ -4,15 +4,15 @@
 //! refusals of bad problems and candidates.
 
 use super::cli::neolung;
+use super::fitting::pseudo_recording;
 use neolung::data::Recording;
-use neolung::fit::{FitSpec, JacobianKind, Noise, fit};
+use neolung::fit::{FitSpec, JacobianKind, fit};
 use neolung::ident::design::{Block, Criterion, evaluate, scaled_rows};
 use neolung::model::ParametricModel;
 use neolung::models::design::{self, predict, predict_all, study};
 use neolung::models::lung::LungModel;
-use neolung::models::lung::fitting::SHARED;
-use neolung::models::lung::fitting::{indices, pseudo_data};
 use neolung::models::lung::params::ParamId;
+use neolung::models::lung::params::SHARED;
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
 use neolung::models::problem::{self, ProblemOptions, fit_problem};
@@ -30,7 +30,7 @@ fn write_csv(path: &Path, r: &Recording) {
 
 /// Pseudo-data of the paper (2 % noise, t = 2.00 … 3.99 s) of `s`, written to `dir/name.csv`.
 fn recording(dir: &Path, name: &str, s: Scenario, stream: u64) -> Recording {
-    let r = pseudo_data(s, &s.params(), 0.02, Noise::Additive, 31, stream).unwrap();
+    let r = pseudo_recording(s, 0.02, 31, stream);
     write_csv(&dir.join(format!("{name}.csv")), &r);
     r
 }
@@ -63,7 +63,7 @@ fn single_se_gamma(s: Scenario, rec: &Recording) -> f64 {
     let model = LungModel::resolve(s, &s.params(), InitialPel::Published).unwrap();
     let mut fitted = SHARED.to_vec();
     fitted.push(ParamId::Amus);
-    let mut spec = FitSpec::new(&model, &indices(&fitted), JacobianKind::Ad);
+    let mut spec = FitSpec::new(&model, &ParamId::indices(&fitted), JacobianKind::Ad);
     spec.truth_known = false;
     let r = fit(&model, &spec, &rec.observations()).unwrap();
     assert!(r.converged);
@@ -288,7 +288,7 @@ fn the_fisher_matrix_agrees_with_central_differences_and_a_prior_adds_up() {
     let sens = fd::sensitivities_at(
         &model,
         &model.parameter_values(),
-        &indices(&fitted),
+        &ParamId::indices(&fitted),
         &times,
         &opts,
         &fd_opts,

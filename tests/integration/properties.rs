@@ -3,7 +3,6 @@
 //! non-finite number), and where it succeeds the exact sensitivities agree with central
 //! differences of independent real solves.
 
-use neolung::models::lung::identify;
 use neolung::models::lung::params::{MU_INC, ParamSet};
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::{SimConfig, simulate};
@@ -65,14 +64,14 @@ proptest! {
             ..SimConfig::default()
         };
         let wrt = [SensParam::Param(MU_INC[column])];
-        let Ok(exact) = identify::sensitivities(s, &p, &wrt, &cfg, Method::Ad) else { return Ok(()); };
+        let Ok(exact) = super::sensitivity::lung_sensitivities(s, &p, &wrt, &cfg.solver, Method::Ad) else { return Ok(()); };
         let central = FdOptions {
             scheme: Scheme::Central,
             coordinates: Coordinates::Log,
             // Truncation ~ h²·|∂³y| stays near 1e-6 of a column; solver noise ~ tol/h near 1e-8.
             step: Some(1e-3),
         };
-        let Ok(diff) = identify::sensitivities(s, &p, &wrt, &cfg, Method::Fd(central)) else { return Ok(()); };
+        let Ok(diff) = super::sensitivity::lung_sensitivities(s, &p, &wrt, &cfg.solver, Method::Fd(central)) else { return Ok(()); };
         let scales = exact.output_scales(ANALYSIS_WINDOW);
         let (a, b) = (exact.scaled_matrix_with(ANALYSIS_WINDOW, &scales)?, diff.scaled_matrix_with(ANALYSIS_WINDOW, &scales)?);
         // Relative to the column, with a floor: a column far below the others' size (~0.1–10)

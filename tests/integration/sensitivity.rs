@@ -1,13 +1,31 @@
 //! Exact sensitivities against independent finite differences and tighter tolerances.
 
-use neolung::models::lung::identify;
-use neolung::models::lung::params::MU_INC;
+use neolung::models::analysis;
+use neolung::models::lung::params::{MU_INC, ParamSet};
 use neolung::models::lung::scenario::Scenario;
-use neolung::models::lung::simulation::SimConfig;
-use neolung::models::lung::{ANALYSIS_WINDOW, SensParam};
+use neolung::models::lung::simulation::{InitialPel, SimConfig};
+use neolung::models::lung::{ANALYSIS_WINDOW, LungModel, SensParam};
 use neolung::ode::Options;
-use neolung::sens::Method;
 use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
+use neolung::sens::{Method, Sensitivities};
+
+/// Scenario `s` at `p`, from its published P_el(0): the sensitivities to `wrt` on the grid to
+/// the end of the analysis window, through the analysis every model shares.
+pub(crate) fn lung_sensitivities(
+    s: Scenario,
+    p: &ParamSet,
+    wrt: &[SensParam],
+    opts: &Options,
+    method: Method,
+) -> Result<Sensitivities, Box<dyn std::error::Error>> {
+    let model = LungModel::resolve(s, p, InitialPel::Published)?;
+    Ok(analysis::sensitivities(
+        &model,
+        &SensParam::indices(wrt),
+        &method,
+        opts,
+    )?)
+}
 
 fn tight() -> SimConfig {
     SimConfig {
@@ -41,8 +59,8 @@ fn central_per_parameter(
                 coordinates: Coordinates::Log,
                 step: Some(if norm > 1e-2 { 1e-4 } else { 1e-3 }),
             };
-            let c =
-                identify::sensitivities(s, &s.params(), &[*p], &tight(), Method::Fd(opts)).unwrap();
+            let c = lung_sensitivities(s, &s.params(), &[*p], &tight().solver, Method::Fd(opts))
+                .unwrap();
             c.scaled_matrix_with(ANALYSIS_WINDOW, &scales)
                 .unwrap()
                 .column(0)
@@ -56,7 +74,7 @@ fn central_per_parameter(
 fn ad_matches_central_differences_at_tight_tolerance() {
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
     for s in [Scenario::HighNone, Scenario::LowGrunt] {
-        let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
+        let exact = lung_sensitivities(s, &s.params(), &wrt, &tight().solver, Method::Ad).unwrap();
         let a = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
         let norms: Vec<f64> = a.column_iter().map(|c| c.norm()).collect();
         let b = central_per_parameter(s, &wrt, &norms, exact.output_scales(ANALYSIS_WINDOW));
@@ -73,9 +91,15 @@ fn ad_matches_central_differences_at_tight_tolerance() {
 
 /// Column errors of Ŝ by AD at the default tolerance against AD at 1e-12.
 fn errors_at_default_tolerance(s: Scenario, wrt: &[SensParam]) -> Vec<f64> {
-    let loose =
-        identify::sensitivities(s, &s.params(), wrt, &SimConfig::default(), Method::Ad).unwrap();
-    let exact = identify::sensitivities(s, &s.params(), wrt, &tight(), Method::Ad).unwrap();
+    let loose = lung_sensitivities(
+        s,
+        &s.params(),
+        wrt,
+        &SimConfig::default().solver,
+        Method::Ad,
+    )
+    .unwrap();
+    let exact = lung_sensitivities(s, &s.params(), wrt, &tight().solver, Method::Ad).unwrap();
     let a = loose
         .scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))
         .unwrap();
@@ -108,7 +132,7 @@ fn ad_at_1e8_agrees_with_ad_at_1e12() {
 fn initial_pressure_sensitivity_matches_differences_and_decays() {
     let s = Scenario::HighGrunt;
     let wrt = [SensParam::InitialPel, SensParam::parse("k").unwrap()];
-    let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
+    let exact = lung_sensitivities(s, &s.params(), &wrt, &tight().solver, Method::Ad).unwrap();
     let a = exact.scaled_matrix(ANALYSIS_WINDOW).unwrap();
     let norms: Vec<f64> = a.column_iter().map(|c| c.norm()).collect();
     let b = central_per_parameter(s, &wrt, &norms, exact.output_scales(ANALYSIS_WINDOW));
@@ -122,12 +146,12 @@ fn initial_pressure_sensitivity_matches_differences_and_decays() {
 fn paper_forward_differences_are_close_but_not_exact() {
     let s = Scenario::LowNone;
     let wrt: Vec<SensParam> = MU_INC.map(SensParam::Param).to_vec();
-    let exact = identify::sensitivities(s, &s.params(), &wrt, &tight(), Method::Ad).unwrap();
-    let f = identify::sensitivities(
+    let exact = lung_sensitivities(s, &s.params(), &wrt, &tight().solver, Method::Ad).unwrap();
+    let f = lung_sensitivities(
         s,
         &s.params(),
         &wrt,
-        &SimConfig::default(),
+        &SimConfig::default().solver,
         Method::Fd(FdOptions::default()),
     )
     .unwrap();
@@ -150,8 +174,8 @@ fn paper_forward_differences_are_close_but_not_exact() {
 #[test]
 fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
     use neolung::model::{ParametricModel, solve_recorded};
-    use neolung::models::lung::fitting::{indices, model};
-    use neolung::models::lung::params::MU_EST;
+    use neolung::models::catalogue::Catalogued;
+    use neolung::models::lung::params::{MU_EST, ParamId};
     use neolung::sens::ad;
     // Grunting: the steps include kink landings and branch flips.
     for s in [Scenario::LowGrunt, Scenario::HighCpap] {
@@ -160,9 +184,9 @@ fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
             ..Options::default()
         };
         let times: Vec<f64> = (0..500).map(|i| 0.01 * i as f64).collect();
-        let m = model(s, &s.params()).unwrap();
+        let m = LungModel::scenario(s.name()).unwrap();
         let p = m.parameter_values();
-        let wrt = indices(&MU_EST);
+        let wrt = ParamId::indices(&MU_EST);
         let (real, traj) = solve_recorded(&m, &p, &times, &opts).unwrap();
         let along = ad::sensitivities_along(&m, &p, &traj, &wrt, &opts).unwrap();
         let direct = ad::sensitivities_at(&m, &p, &wrt, &times, &opts).unwrap();
@@ -178,17 +202,17 @@ fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
 #[test]
 fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
     use neolung::model::{ParametricModel, System, seeded};
-    use neolung::models::lung::fitting::{indices, model};
+    use neolung::models::catalogue::Catalogued;
     use neolung::models::lung::model::N_STATES;
     use neolung::models::lung::params::ParamId;
     use neolung::ode;
     use neolung::scalar::{DenseDual, Scalar};
     use num_dual::DualSVec64;
     let s = Scenario::HighGrunt;
-    let m = model(s, &s.params()).unwrap();
+    let m = LungModel::scenario(s.name()).unwrap();
     let p = m.parameter_values();
     // d/dA_mus and d/dk, seeded relatively; the wide constants put them after the 4 states.
-    let wrt = indices(&[ParamId::Amus, ParamId::k]);
+    let wrt = ParamId::indices(&[ParamId::Amus, ParamId::k]);
     let narrow = || m.constants(&seeded::<DualSVec64<2>>(&p, &wrt, 0)).unwrap();
     let wide = m
         .constants(&seeded::<DenseDual<6>>(&p, &wrt, N_STATES))
@@ -250,7 +274,7 @@ fn the_window_is_the_whole_grids_solve_bit_for_bit() {
     for s in [Scenario::LowGrunt, Scenario::HighCpap] {
         let model = LungModel::resolve(s, &s.params(), cfg.initial_pel).unwrap();
         for method in [Method::Ad, Method::Fd(FdOptions::default())] {
-            let part = identify::sensitivities(s, &s.params(), &wrt, &cfg, method).unwrap();
+            let part = lung_sensitivities(s, &s.params(), &wrt, &cfg.solver, method).unwrap();
             let idx = SensParam::indices(&wrt);
             let whole = (method.sensitivities(&model, &idx, &full_grid, &cfg.solver)).unwrap();
             assert_eq!(part.t.last(), Some(&ANALYSIS_WINDOW.1));

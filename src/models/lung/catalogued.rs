@@ -1,9 +1,8 @@
 //! The seed lung through the one model door ([`Catalogued`]): its table and scenarios, its
 //! conditions starting at the published P_el(0) (the default), the static balance or a value.
 
-use super::fitting::SHARED;
 use super::model::{self, ModelParams, STATE_NAMES};
-use super::params::{MU_INC, PARAMS, ParamId, ParamSet};
+use super::params::{MU_INC, PARAMS, ParamId, ParamSet, SHARED};
 use super::scenario::{SCENARIOS, Scenario};
 use super::simulation::{InitialPel, SimConfig};
 use super::{LungConstants, LungModel};
@@ -154,10 +153,10 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
     const DEFAULT_RANGE: Option<(f64, f64)> = Some((0.5, 1.5));
 
     fn box_param(name: &str) -> Result<(String, Domain), ParamRefused> {
-        super::gsa::bound_param(name)
+        super::quantities::bound_param(name)
     }
 
-    type Screening = super::gsa::LungQuantities;
+    type Screening = super::quantities::LungQuantities;
 
     /// Breath 4's quantities and the misfit on the analysis window against this model's own
     /// outputs, on the default output grid.
@@ -166,7 +165,7 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
         varied: &[&str],
         opts: &Options,
     ) -> Result<Self::Screening, ScreeningError> {
-        super::gsa::screening(self, varied, opts)
+        super::quantities::screening(self, varied, opts)
     }
 
     /// The 20 analysed parameters in the paper's order (μ_inc), or a list of them and `Pel0`.

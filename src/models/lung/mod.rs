@@ -1,7 +1,7 @@
 //! The infant lung model of Ellwein Fix et al., the engine's first user: the parameter table
 //! ([`params`]), the six scenarios of Table *vary* ([`scenario`]), the right-hand side, algebraic
-//! outputs and FRC balance ([`model`]), and one forward solve with per-breath summaries
-//! ([`simulation`]).
+//! outputs and FRC balance ([`model`]), one forward solve with per-breath summaries
+//! ([`simulation`]) and the breath quantities a screening varies ([`quantities`]).
 //!
 //! ```
 //! use neolung::models::lung::scenario::Scenario;
@@ -9,12 +9,10 @@
 //! ```
 
 mod catalogued;
-pub mod fitting;
-pub mod gsa;
-pub mod identify;
 mod instance;
 pub mod model;
 pub mod params;
+pub mod quantities;
 pub mod scenario;
 pub mod simulation;
 

@@ -231,7 +231,33 @@ pub fn fitted_list<'a>(
     Ok(out)
 }
 
+/// The shared mechanics a breath-by-breath or joint fit of the lung fits by default: μ_est
+/// without A_mus (the amplitudes are per breath).
+///
+/// ```
+/// use neolung::models::lung::params::SHARED;
+/// assert_eq!(SHARED.map(|p| p.name()), ["gamma", "k", "Rum", "Rumult", "dw"]);
+/// ```
+pub const SHARED: [ParamId; 5] = [
+    ParamId::gamma,
+    ParamId::k,
+    ParamId::Rum,
+    ParamId::Rumult,
+    ParamId::dw,
+];
+
 impl ParamId {
+    /// The positions of `ids` in the lung model's parameter vector.
+    ///
+    /// ```
+    /// use neolung::models::lung::params::{MU_EST, ParamId};
+    /// assert_eq!(ParamId::indices(&[ParamId::TLC, ParamId::RV]), [0, 1]);
+    /// assert_eq!(ParamId::indices(&MU_EST).len(), 6);
+    /// ```
+    pub fn indices(ids: &[ParamId]) -> Vec<usize> {
+        ids.iter().map(|&id| id as usize).collect()
+    }
+
     /// The table row of this parameter.
     ///
     /// ```

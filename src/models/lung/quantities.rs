@@ -1,25 +1,22 @@
-//! The lung model's quantities for global sensitivity analysis: scalars of breath 4 and the
-//! scaled misfit against the nominal outputs, over a box of parameters around a scenario.
+//! The lung model's screening quantities
+//! ([`Catalogued::screening`](crate::models::catalogue::Catalogued::screening)): scalars of breath 4 and
+//! the scaled misfit against the nominal outputs, as functions of some of its parameters.
 //!
-//! ```no_run
-//! use neolung::gsa::{dgsm, Quantities};
-//! use neolung::models::lung::gsa::setup;
-//! use neolung::models::lung::scenario::Scenario;
-//! use neolung::models::lung::simulation::SimConfig;
-//! use neolung::models::lung::SensParam;
-//! let wrt = SensParam::parse_list("Amus,dw").unwrap();
-//! let (space, q) = setup(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
-//! let r = dgsm::analyse(&q, &space, &dgsm::Options { samples: 64, ..Default::default() }, &|_| {}).unwrap();
-//! assert_eq!(r.quantities.len(), 5);
+//! ```
+//! use neolung::gsa::Quantities;
+//! use neolung::models::catalogue::Catalogued;
+//! use neolung::models::lung::LungModel;
+//! let m = LungModel::scenario("high-none").unwrap();
+//! let q = m.screening(&["Amus"], &Default::default()).unwrap();
+//! let v = q.values(&[1.85]).unwrap(); // the nominal A_mus: misfit 0, V_T near 6 ml
+//! assert!(v[4] < 1e-20 && (v[0] - 6.0).abs() < 0.5, "{v:?}");
 //! ```
 
 use super::instance::{ANALYSIS_WINDOW, LungModel, SensParam};
-use super::scenario::Scenario;
 use super::simulation::{SimConfig, SimulationError};
 use crate::gsa::model::{Functional, ModelQuantities, extreme, window};
-use crate::gsa::{GsaError, Space};
-use crate::model::{ModelError, ParametricModel, SolveError, solve};
-use crate::models::bounds::{Bounds, ParamRefused};
+use crate::model::{ModelError, ParametricModel, solve};
+use crate::models::bounds::ParamRefused;
 use crate::models::catalogue::ScreeningError;
 use crate::models::table::Domain;
 use num_dual::DualNum;
@@ -35,7 +32,7 @@ pub const QUANTITIES: [&str; 5] = ["VT", "EELV", "peak_flow", "Ppl_swing", "misf
 ///
 /// ```
 /// use neolung::gsa::model::Functional;
-/// use neolung::models::lung::gsa::{BreathQuantities, QUANTITIES};
+/// use neolung::models::lung::quantities::{BreathQuantities, QUANTITIES};
 /// let b = BreathQuantities::new((0.0, 1.0), (0.0, 1.0), &[0.0, 1.0], &[vec![1.0, 2.0], vec![-1.0, -2.0]]);
 /// let y = vec![vec![1.0, 3.0], vec![-1.0, -2.0], vec![10.0, 16.0]];
 /// let v = b.evaluate(&[0.0, 1.0], &y);
@@ -57,7 +54,7 @@ impl BreathQuantities {
     /// at the output times `t`.
     ///
     /// ```
-    /// use neolung::models::lung::gsa::BreathQuantities;
+    /// use neolung::models::lung::quantities::BreathQuantities;
     /// let _ = BreathQuantities::new((3.0, 4.0), (2.0, 4.0), &[2.0, 3.0], &[vec![1.0, 1.0], vec![1.0, 1.0]]);
     /// ```
     pub fn new(
@@ -112,99 +109,10 @@ impl Functional for BreathQuantities {
     }
 }
 
-/// Why the lung quantities could not be set up.
-///
-/// ```
-/// use neolung::models::lung::gsa::{SetupError, setup};
-/// use neolung::models::lung::scenario::Scenario;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::models::lung::SensParam;
-/// let wrt = SensParam::parse_list("Amus").unwrap();
-/// let e = setup(Scenario::HighNone, &wrt, (1.5, 0.5), &SimConfig::default()).unwrap_err();
-/// assert!(matches!(e, SetupError::Gsa(_)));
-/// ```
-#[derive(Debug, thiserror::Error)]
-pub enum SetupError {
-    /// The scenario's model could not be built.
-    #[error("{scenario}: {source}")]
-    Model {
-        /// The scenario.
-        scenario: Scenario,
-        /// Why.
-        source: SimulationError,
-    },
-    /// The nominal solve (the misfit's reference) failed.
-    #[error("{scenario}: nominal solve: {source}")]
-    Nominal {
-        /// The scenario.
-        scenario: Scenario,
-        /// Why.
-        source: SolveError,
-    },
-    /// The box or the quantities were refused.
-    #[error(transparent)]
-    Gsa(#[from] GsaError),
-    /// A parameter was refused.
-    #[error(transparent)]
-    Refused(#[from] crate::model::ModelError),
-}
-
-/// The lung quantities of `scenario` and the box `[a, b] × nominal` of the parameters `wrt`
-/// (linear), solved on `cfg`'s grid up to the end of breath 4.
-///
-/// ```
-/// use neolung::gsa::Quantities;
-/// use neolung::models::lung::gsa::setup;
-/// use neolung::models::lung::scenario::Scenario;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::models::lung::SensParam;
-/// let wrt = SensParam::parse_list("Amus").unwrap();
-/// let (space, q) = setup(Scenario::HighNone, &wrt, (0.5, 1.5), &SimConfig::default()).unwrap();
-/// assert_eq!((space.lower[0], space.upper[0]), (0.925, 2.7750000000000004));
-/// let v = q.values(&[1.85]).unwrap(); // the nominal A_mus: misfit 0, V_T near 6 ml
-/// assert!(v[4] < 1e-20 && (v[0] - 6.0).abs() < 0.5, "{v:?}");
-/// ```
-pub fn setup(
-    scenario: Scenario,
-    wrt: &[SensParam],
-    range: (f64, f64),
-    cfg: &SimConfig,
-) -> Result<(Space, LungQuantities), SetupError> {
-    let (nominal_x, q) = quantities(scenario, wrt, cfg)?;
-    let names: Vec<String> = wrt.iter().map(ToString::to_string).collect();
-    Ok((Space::around(&names, &nominal_x, range)?, q))
-}
-
-/// The lung quantities of `scenario` over a box given by its bounds (each name one of the 20
-/// analysed or `Pel0`, as [`bound_param`] resolves it; see [`bounds`](crate::models::bounds)).
-///
-/// ```
-/// use neolung::models::lung::gsa::{bound_param, setup_bounds};
-/// use neolung::models::lung::scenario::Scenario;
-/// use neolung::models::lung::simulation::SimConfig;
-/// use neolung::models::bounds;
-/// let b = bounds::check([("amus".to_string(), 1.0, 2.5)], &bound_param).unwrap();
-/// let (space, _) = setup_bounds(Scenario::HighNone, &b, &SimConfig::default()).unwrap();
-/// assert_eq!((space.names[0].as_str(), space.lower[0], space.upper[0]), ("Amus", 1.0, 2.5));
-/// ```
-pub fn setup_bounds(
-    scenario: Scenario,
-    bounds: &Bounds,
-    cfg: &SimConfig,
-) -> Result<(Space, LungQuantities), SetupError> {
-    let names: Vec<&str> = bounds.iter().map(|(n, ..)| n.as_str()).collect();
-    let wrt = SensParam::parse_list(&names.join(","))
-        .map_err(|e| SetupError::Gsa(GsaError::Invalid(e.to_string())))?;
-    let (_, q) = quantities(scenario, &wrt, cfg)?;
-    let lower: Vec<f64> = bounds.iter().map(|b| b.1).collect();
-    let upper: Vec<f64> = bounds.iter().map(|b| b.2).collect();
-    Ok((Space::uniform(&names, &lower, &upper)?, q))
-}
-
 /// A lung parameter a box may vary: one of the 20 analysed (with its domain) or `Pel0`.
 ///
 /// ```
-/// use neolung::models::lung::gsa::bound_param;
+/// use neolung::models::lung::quantities::bound_param;
 /// use neolung::models::table::Domain;
 /// assert_eq!(bound_param("ks").unwrap(), ("Ks".to_string(), Domain::Negative));
 /// assert!(bound_param("TLC").is_err()); // fixed, not analysed
@@ -218,27 +126,6 @@ pub fn bound_param(name: &str) -> Result<(String, Domain), ParamRefused> {
 
 /// The lung's breath quantities as a function of the parameters `wrt`.
 pub type LungQuantities = ModelQuantities<LungModel, BreathQuantities, 4>;
-
-/// The quantities of `scenario` in `wrt` and the nominal values of `wrt`.
-fn quantities(
-    scenario: Scenario,
-    wrt: &[SensParam],
-    cfg: &SimConfig,
-) -> Result<(Vec<f64>, LungQuantities), SetupError> {
-    let model_err = |source| SetupError::Model { scenario, source };
-    let model =
-        LungModel::resolve(scenario, &scenario.params(), cfg.initial_pel).map_err(model_err)?;
-    let (times, breath) = breath_times(&model, cfg).map_err(model_err)?;
-    let values = model.parameter_values();
-    let idx = SensParam::indices(wrt);
-    let nominal_x: Vec<f64> = idx.iter().filter_map(|&i| values.get(i).copied()).collect();
-    let q = quantities_on(model, idx, times, breath, &cfg.solver).map_err(|e| match e {
-        ScreeningError::Nominal(source) => SetupError::Nominal { scenario, source },
-        ScreeningError::Gsa(e) => SetupError::Gsa(e),
-        ScreeningError::Model(e) => SetupError::Refused(e),
-    })?;
-    Ok((nominal_x, q))
-}
 
 /// `cfg`'s output grid up to the end of the analysis window or of breath 4, whichever is later,
 /// and breath 4.
