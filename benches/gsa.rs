@@ -15,7 +15,9 @@ fn bench_gsa(c: &mut Criterion) {
     let bounds = screening_box(&m, &BoxChoice::Own, None).expect("box");
     let space = screening::space(&bounds).expect("space");
     let names: Vec<&str> = bounds.iter().map(|b| b.0.as_str()).collect();
-    let q = m.screening(&names, &Default::default()).expect("quantities");
+    let q = m
+        .screening(&names, &Default::default())
+        .expect("quantities");
     let mut group = c.benchmark_group("gsa_high_none_20_params");
     group.sample_size(10);
     let d = dgsm::Options {

@@ -58,7 +58,8 @@ def test_identify_and_scenarios_equal_the_cli(cli):
         names = sorted(a["composite"])
         np.testing.assert_allclose([a["composite"][n] for n in names],
                                    [b["composite"][n] for n in names], rtol=1e-12)
-    assert neolung.scenarios("taa") == run_json(cli, "scenarios", "--model", "taa")
+    for model in ("lung", "foster", "taa"):
+        assert neolung.scenarios(model) == run_json(cli, "scenarios", "--model", model)
 
 
 def test_pseudo_data_fit_equals_the_cli(cli):

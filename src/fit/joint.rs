@@ -36,12 +36,11 @@
 // blocks' own lengths.
 #![allow(clippy::indexing_slicing)]
 
-use super::lm::{self, LmOptions, Problem};
+use super::lm::{self, Problem};
 use super::uncertainty::{self, Uncertainty};
+use super::{Estimation, LmVariant, check};
 use super::{FitError, FitResult, FitSpec, FittedParam, JacobianKind, ModelProblem, Observations};
-use super::{LmVariant, check};
 use crate::model::ParametricModel;
-use crate::ode::Options;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -125,24 +124,23 @@ impl<'a, Mo> Condition<'a, Mo> {
 pub struct JointSpec {
     /// Each column's name.
     pub names: Vec<String>,
-    /// Start values.
-    pub start: Vec<f64>,
-    /// Lower bounds.
-    pub lower: Vec<f64>,
-    /// Upper bounds.
-    pub upper: Vec<f64>,
-    /// The true values (pseudo-data).
-    pub truth: Vec<f64>,
-    /// Whether `truth` is known and reported.
-    pub truth_known: bool,
-    /// How each condition's Jacobian is obtained.
-    pub jacobian: JacobianKind,
-    /// Integrator settings of every solve.
-    pub integrator: Options,
-    /// LM settings.
-    pub lm: LmOptions,
-    /// Which LM.
-    pub lm_variant: LmVariant,
+    /// How the columns are estimated (as a single fit's).
+    pub estimation: Estimation,
+}
+
+// As a single fit's specification, read through to the estimation (`spec.start`).
+impl std::ops::Deref for JointSpec {
+    type Target = Estimation;
+
+    fn deref(&self) -> &Estimation {
+        &self.estimation
+    }
+}
+
+impl std::ops::DerefMut for JointSpec {
+    fn deref_mut(&mut self) -> &mut Estimation {
+        &mut self.estimation
+    }
 }
 
 impl JointSpec {
@@ -158,38 +156,21 @@ impl JointSpec {
     /// assert_eq!((s.lower[0], s.upper[0], s.truth_known), (-2.0, -0.5, false));
     /// ```
     pub fn new(names: Vec<String>, start: Vec<f64>, like: &FitSpec) -> JointSpec {
-        let mut bounds = FitSpec {
-            start: start.clone(),
-            ..like.clone()
-        };
-        bounds.set_bounds_from_start();
-        JointSpec {
-            names,
+        let mut estimation = Estimation {
             truth: start.clone(),
             start,
-            lower: bounds.lower,
-            upper: bounds.upper,
             truth_known: false,
-            jacobian: like.jacobian,
-            integrator: like.integrator.clone(),
-            lm: like.lm.clone(),
-            lm_variant: like.lm_variant,
-        }
+            ..like.estimation.clone()
+        };
+        estimation.set_bounds_from_start();
+        JointSpec { names, estimation }
     }
 
     /// The one-condition joint specification of a single fit: columns = `spec.fitted` in order.
     fn of_single(names: Vec<String>, spec: &FitSpec) -> JointSpec {
         JointSpec {
             names,
-            start: spec.start.clone(),
-            lower: spec.lower.clone(),
-            upper: spec.upper.clone(),
-            truth: spec.truth.clone(),
-            truth_known: spec.truth_known,
-            jacobian: spec.jacobian,
-            integrator: spec.integrator.clone(),
-            lm: spec.lm.clone(),
-            lm_variant: spec.lm_variant,
+            estimation: spec.estimation.clone(),
         }
     }
 
@@ -204,15 +185,13 @@ impl JointSpec {
         FitSpec {
             fitted: condition.fitted.iter().map(|&(p, _)| p).collect(),
             fixed: condition.fixed.clone(),
-            start: pick(&self.start),
-            lower: pick(&self.lower),
-            upper: pick(&self.upper),
-            truth: pick(&self.truth),
-            truth_known: self.truth_known,
-            jacobian: self.jacobian,
-            integrator: self.integrator.clone(),
-            lm: self.lm.clone(),
-            lm_variant: self.lm_variant,
+            estimation: Estimation {
+                start: pick(&self.start),
+                lower: pick(&self.lower),
+                upper: pick(&self.upper),
+                truth: pick(&self.truth),
+                ..self.estimation.clone()
+            },
         }
     }
 
@@ -221,11 +200,13 @@ impl JointSpec {
         let drop = |v: &[f64]| super::profile::without(v, k);
         JointSpec {
             names: super::profile::without(&self.names, k),
-            start: drop(&self.start),
-            lower: drop(&self.lower),
-            upper: drop(&self.upper),
-            truth: drop(&self.truth),
-            ..self.clone()
+            estimation: Estimation {
+                start: drop(&self.start),
+                lower: drop(&self.lower),
+                upper: drop(&self.upper),
+                truth: drop(&self.truth),
+                ..self.estimation.clone()
+            },
         }
     }
 }

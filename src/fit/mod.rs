@@ -237,22 +237,20 @@ pub struct Observations {
     pub y: Vec<Vec<f64>>,
 }
 
-/// What to fit and how.
+/// How a fit's columns are estimated, the half a single fit ([`FitSpec`]) and a joint one
+/// ([`JointSpec`](joint::JointSpec)) share: each column's start, bounds and truth, and the
+/// Jacobian, integrator and LM of every solve. Both specifications read through to it
+/// (`spec.start`, `spec.lm`).
 ///
 /// ```
 /// # use neolung::doc_models::Decay;
 /// use neolung::fit::{FitSpec, JacobianKind};
-/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
-/// assert_eq!((spec.start.clone(), spec.truth.clone()), (vec![2.0, 1.0], vec![2.0, 1.0]));
-/// assert_eq!((spec.lower[0], spec.upper[0]), (1.0, 4.0)); // 0.5× … 2× the start
+/// let spec = FitSpec::new(&Decay, &[0], JacobianKind::Fd);
+/// let shared = &spec.estimation;
+/// assert_eq!((shared.start.clone(), shared.jacobian), (vec![2.0], JacobianKind::Fd));
 /// ```
 #[derive(Clone, Debug)]
-pub struct FitSpec {
-    /// The positions of the fitted parameters in the model's parameter vector.
-    pub fitted: Vec<usize>,
-    /// Parameters held at other values than the model's, as (position, value): how a profile
-    /// fixes the profiled parameter while the others are re-fitted.
-    pub fixed: Vec<(usize, f64)>,
+pub struct Estimation {
     /// Start values (model units of each parameter).
     pub start: Vec<f64>,
     /// Lower bounds.
@@ -273,47 +271,7 @@ pub struct FitSpec {
     pub lm_variant: LmVariant,
 }
 
-impl FitSpec {
-    /// Fitting `fitted` of `model`, starting from the model's values, bounds 0.5× … 2× the start;
-    /// the integrator without sensitivity error control (the LM Jacobian is the exact derivative
-    /// of the computed residuals either way; controlling the sensitivities' error would only add
-    /// steps).
-    ///
-    /// ```
-    /// # use neolung::doc_models::Decay;
-    /// use neolung::fit::{FitSpec, JacobianKind};
-    /// let spec = FitSpec::new(&Decay, &[1], JacobianKind::Fd);
-    /// assert!(!spec.integrator.sens_error_control);
-    /// ```
-    pub fn new<Mo: ParametricModel<N>, const N: usize>(
-        model: &Mo,
-        fitted: &[usize],
-        jacobian: JacobianKind,
-    ) -> FitSpec {
-        let values = model.parameter_values();
-        let truth: Vec<f64> = (fitted.iter())
-            .map(|&i| values.get(i).copied().unwrap_or(f64::NAN))
-            .collect();
-        let mut spec = FitSpec {
-            fitted: fitted.to_vec(),
-            fixed: Vec::new(),
-            start: truth.clone(),
-            lower: Vec::new(),
-            upper: Vec::new(),
-            truth,
-            truth_known: true,
-            jacobian,
-            integrator: Options {
-                sens_error_control: false,
-                ..Options::default()
-            },
-            lm: LmOptions::default(),
-            lm_variant: LmVariant::Scaled,
-        };
-        spec.set_bounds_from_start();
-        spec
-    }
-
+impl Estimation {
     /// The paper's bounds: 0.5·start … 2·start (mirrored for negative values).
     ///
     /// ```
@@ -338,6 +296,86 @@ impl FitSpec {
             .unzip();
         self.lower = lo;
         self.upper = hi;
+    }
+}
+
+/// What to fit and how.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::{FitSpec, JacobianKind};
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// assert_eq!((spec.start.clone(), spec.truth.clone()), (vec![2.0, 1.0], vec![2.0, 1.0]));
+/// assert_eq!((spec.lower[0], spec.upper[0]), (1.0, 4.0)); // 0.5× … 2× the start
+/// ```
+#[derive(Clone, Debug)]
+pub struct FitSpec {
+    /// The positions of the fitted parameters in the model's parameter vector.
+    pub fitted: Vec<usize>,
+    /// Parameters held at other values than the model's, as (position, value): how a profile
+    /// fixes the profiled parameter while the others are re-fitted.
+    pub fixed: Vec<(usize, f64)>,
+    /// How the fitted columns are estimated.
+    pub estimation: Estimation,
+}
+
+// The specification is its positions plus the estimation it shares with a joint fit; reading
+// through keeps one name per setting (`spec.start`, not `spec.estimation.start`).
+impl std::ops::Deref for FitSpec {
+    type Target = Estimation;
+
+    fn deref(&self) -> &Estimation {
+        &self.estimation
+    }
+}
+
+impl std::ops::DerefMut for FitSpec {
+    fn deref_mut(&mut self) -> &mut Estimation {
+        &mut self.estimation
+    }
+}
+
+impl FitSpec {
+    /// Fitting `fitted` of `model`, starting from the model's values, bounds 0.5× … 2× the start;
+    /// the integrator without sensitivity error control (the LM Jacobian is the exact derivative
+    /// of the computed residuals either way; controlling the sensitivities' error would only add
+    /// steps).
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::fit::{FitSpec, JacobianKind};
+    /// let spec = FitSpec::new(&Decay, &[1], JacobianKind::Fd);
+    /// assert!(!spec.integrator.sens_error_control);
+    /// ```
+    pub fn new<Mo: ParametricModel<N>, const N: usize>(
+        model: &Mo,
+        fitted: &[usize],
+        jacobian: JacobianKind,
+    ) -> FitSpec {
+        let values = model.parameter_values();
+        let truth: Vec<f64> = (fitted.iter())
+            .map(|&i| values.get(i).copied().unwrap_or(f64::NAN))
+            .collect();
+        let mut estimation = Estimation {
+            start: truth.clone(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+            truth,
+            truth_known: true,
+            jacobian,
+            integrator: Options {
+                sens_error_control: false,
+                ..Options::default()
+            },
+            lm: LmOptions::default(),
+            lm_variant: LmVariant::Scaled,
+        };
+        estimation.set_bounds_from_start();
+        FitSpec {
+            fitted: fitted.to_vec(),
+            fixed: Vec::new(),
+            estimation,
+        }
     }
 }
 

@@ -412,10 +412,8 @@ fn refit<Mo: ParametricModel<N>, const N: usize>(
     start: Vec<f64>,
 ) -> Result<(f64, Vec<f64>), String> {
     let conditions = conditions_without(problem.conditions, k, value);
-    let spec = JointSpec {
-        start,
-        ..sub.clone()
-    };
+    let mut spec = sub.clone();
+    spec.start = start;
     let (cost, others) = if spec.names.is_empty() {
         let cost = joint_cost(&conditions, &spec, &[]).map_err(|e| e.to_string())?;
         (cost, Vec::new())

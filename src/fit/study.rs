@@ -358,7 +358,7 @@ impl Truth {
     fn of<S, M: ParametricModel<N>, const N: usize>(design: &Design, case: &Case<S, M>) -> Self {
         let m = &case.model;
         let clean = clean_data(m, &case.times, case.window, &case.solver);
-        let solver = task_spec(design, m, JacobianKind::Ad).integrator;
+        let solver = task_spec(design, m, JacobianKind::Ad).estimation.integrator;
         let predicted = clean.as_ref().map_err(Clone::clone).and_then(|c| {
             let sol = solve(m, &m.parameter_values(), &c.t, &solver)?;
             Ok(sol.observables)

@@ -452,7 +452,10 @@ fn bound<M: Catalogued<N>, const N: usize>(
                 start,
             });
         }
-        if let (Some(l), Some(u)) = (spec.lower.get_mut(k), spec.upper.get_mut(k)) {
+        if let (Some(l), Some(u)) = (
+            spec.estimation.lower.get_mut(k),
+            spec.estimation.upper.get_mut(k),
+        ) {
             (*l, *u) = (lower, upper);
         }
     }

@@ -59,8 +59,9 @@ pub fn simulation<M: Catalogued<N>, const N: usize>(s: &ScenarioDef, sim: &Simul
 }
 
 /// `scenarios --model M --json`: the scenarios (with the published P_el(0) where a scenario
-/// has one), the parameter table, the derived quantities, the states and the observables; the
-/// lung keeps its earlier `parameters` (the rows with `allowed` for `domain`) beside `params`.
+/// has one), the parameter table, the derived quantities, the states and the observables, and
+/// `configured` null (`scenarios --config` fills it); the lung keeps its earlier `parameters`
+/// (the rows with `allowed` for `domain`) beside `params`.
 ///
 /// ```
 /// use neolung::models::foster::Foster;
@@ -100,6 +101,7 @@ pub fn scenarios<M: Catalogued<N>, const N: usize>() -> Value {
         .collect();
     let mut v = json!({
         "model": M::NAME,
+        "configured": Value::Null,
         "scenarios": scenarios,
         "params": params,
         "derived": derived,

@@ -4,7 +4,9 @@
 use super::ReportError;
 use super::markdown::table;
 use crate::ident::subsets::{self, SUBSPACE_EXHAUSTIVE, Subsets};
-use crate::models::lung::params::{MU_EST, MU_INC};
+use crate::models::analysis::Analysed;
+use crate::models::lung::params::{MU_EST, MU_INC, ParamId};
+use crate::models::table::ScenarioDef;
 use crate::ode::Options;
 use crate::sens::Method;
 use rayon::prelude::*;
@@ -36,24 +38,44 @@ fn correlated_pairs(corr: &[Vec<f64>]) -> String {
     }
 }
 
+/// One scenario's analysis and its three subsets.
+type Scenario = (&'static ScenarioDef, Analysed, Subsets);
+
+/// A list of μ_inc positions by their symbols.
+fn list(v: &[usize]) -> String {
+    let symbol = |j: usize| MU_INC.get(j).map_or("?", |p| p.info().symbol);
+    v.iter().map(|&j| symbol(j)).collect::<Vec<_>>().join(", ")
+}
+
+/// The μ_inc positions of μ_est.
+fn estimated() -> Vec<usize> {
+    (0..MU_INC.len())
+        .filter(|&j| MU_EST.contains(&MU_INC[j]))
+        .collect()
+}
+
 /// Writes the section; returns its seconds.
 pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, ReportError> {
     // --quick searches the subspace greedily, to stay fast.
     let exhaustive = if quick { 0 } else { SUBSPACE_EXHAUSTIVE };
     let t = Instant::now();
     let results = super::identify::lung_scenarios(&Options::default(), &Method::Ad)?.scenarios;
-    let subsets: Vec<Subsets> = results
-        .par_iter()
+    let scenarios: Vec<Scenario> = results
+        .into_par_iter()
         .map(|(s, r)| {
             (subsets::all(&r.matrix, &r.analysis, THRESHOLD, exhaustive))
+                .map(|sub| (s, r, sub))
                 .map_err(|e| ReportError::Other(format!("{}: {e}", s.name)))
         })
         .collect::<Result<_, _>>()?;
-    let symbol = |j: usize| MU_INC.get(j).map_or("?", |p| p.info().symbol);
-    let list = |v: &[usize]| v.iter().map(|&j| symbol(j)).collect::<Vec<_>>().join(", ");
-    let est: Vec<usize> = (0..MU_INC.len())
-        .filter(|&j| MU_EST.contains(&MU_INC[j]))
-        .collect();
+    write_table(body, &scenarios)?;
+    write_summary(body, &scenarios);
+    Ok(t.elapsed().as_secs_f64())
+}
+
+/// The table of the three subsets per scenario, with the μ_est correlations at the truth.
+fn write_table(body: &mut String, scenarios: &[Scenario]) -> Result<(), ReportError> {
+    let est = estimated();
     let missing = |v: &[usize]| {
         let m: Vec<usize> = est.iter().copied().filter(|j| !v.contains(j)).collect();
         if m.is_empty() {
@@ -63,8 +85,8 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
         }
     };
     let fims = super::uncertainty::fims()?;
-    let rows: Vec<Vec<String>> = (results.iter().zip(&subsets).zip(&fims))
-        .map(|(((scenario, r), s), f)| {
+    let rows: Vec<Vec<String>> = (scenarios.iter().zip(&fims))
+        .map(|((scenario, r, s), f)| {
             vec![
                 scenario.name.to_string(),
                 r.analysis.numerical_rank.to_string(),
@@ -86,7 +108,7 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
             ]
         })
         .collect();
-    let search = subsets.first().map_or("n/a".to_string(), |s| {
+    let search = scenarios.first().map_or("n/a".to_string(), |(_, _, s)| {
         format!("{:?}", s.subspace.search).to_lowercase()
     });
     let _ = writeln!(
@@ -116,27 +138,30 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
          at the truth (2 % noise, exact Jacobian; section Uncertainty): the pairs beyond ±{PAIR}, \
          or the largest pair if none is.\n"
     );
+    Ok(())
+}
+
+/// What the methods chose in every scenario, and how the correlation method's subsets compare.
+fn write_summary(body: &mut String, scenarios: &[Scenario]) {
+    let est = estimated();
     let always = |f: &dyn Fn(&Subsets) -> &Vec<usize>| {
         let v: Vec<usize> = est
             .iter()
             .copied()
-            .filter(|j| subsets.iter().all(|s| f(s).contains(j)))
+            .filter(|j| scenarios.iter().all(|(_, _, s)| f(s).contains(j)))
             .collect();
         list(&v)
     };
     let pos = |p| MU_INC.iter().position(|q| *q == p);
-    let (g, k) = (
-        pos(crate::models::lung::params::ParamId::gamma),
-        pos(crate::models::lung::params::ParamId::k),
-    );
-    let both = (subsets.iter())
-        .filter(|s| {
+    let (g, k) = (pos(ParamId::gamma), pos(ParamId::k));
+    let both = (scenarios.iter())
+        .filter(|(_, _, s)| {
             g.is_some_and(|g| s.correlation.subset.contains(&g))
                 && k.is_some_and(|k| s.correlation.subset.contains(&k))
         })
         .count();
-    let smaller = (subsets.iter().zip(&results))
-        .filter(|(s, r)| s.correlation.subset.len() < r.1.analysis.numerical_rank)
+    let smaller = (scenarios.iter())
+        .filter(|(_, r, s)| s.correlation.subset.len() < r.analysis.numerical_rank)
         .count();
     let _ = writeln!(
         body,
@@ -148,5 +173,4 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
         always(&|s| &s.correlation.subset),
         always(&|s| &s.subspace.subset),
     );
-    Ok(t.elapsed().as_secs_f64())
 }

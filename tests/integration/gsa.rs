@@ -3,8 +3,8 @@
 //! `gsa --box`) against the same box given as a range.
 
 use neolung::gsa::Quantities;
-use neolung::models::bounds;
 use neolung::gsa::Space;
+use neolung::models::bounds;
 use neolung::models::catalogue::Catalogued;
 use neolung::models::lung::LungModel;
 use neolung::models::lung::params::ParamId;

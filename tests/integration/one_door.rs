@@ -412,8 +412,7 @@ fn the_lung_fits_flow_and_volume_without_pleural_pressure() {
         .find(|p| p["name"] == "gamma")
         .and_then(|p| p["nominal"].as_f64())
         .unwrap();
-    let amus = override_of(&table, "low-none", "Amus").as_f64()
-        .unwrap();
+    let amus = override_of(&table, "low-none", "Amus").as_f64().unwrap();
     let p = &v["params"];
     for (k, truth) in [(0, gamma), (1, amus)] {
         let e = p[k]["estimate"].as_f64().unwrap();
