@@ -154,6 +154,18 @@ impl<'a> Ctx<'a> {
         scenario_values::<M, N>(s, self.cfg.as_ref(), assignments)
     }
 
+    /// Scenario `s` of `M` with the file's `[params]` and the `--set` assignments, starting at
+    /// `initial` (`None`: the model's own start).
+    pub(super) fn condition<M: Catalogued<N>, const N: usize>(
+        &self,
+        s: &ScenarioDef,
+        assignments: &[String],
+        initial: Option<&InitialPelValue>,
+    ) -> Result<M> {
+        let values = self.values::<M, N>(s, assignments)?;
+        M::condition(s.name, values, initial).with_context(|| format!("scenario {}", s.name))
+    }
+
     /// `--initial-pel` if typed (`published`, `frc` or a value in cmH2O), else the file's,
     /// else `None` (the model's own start).
     pub(super) fn initial_value(&self, cli: &str) -> Result<Option<InitialPelValue>> {

@@ -242,10 +242,8 @@ where
         .and_then(|c| c.fit.clone())
         .unwrap_or_default();
     let s = M::table().scenario(&ctx.scenario(a.scenario.as_deref())?)?;
-    let values = ctx.values::<M, N>(s, &a.set)?;
     let initial = ctx.initial_value(&a.initial_pel)?;
-    let model = M::condition(s.name, values, initial.as_ref())
-        .with_context(|| format!("scenario {}", s.name))?;
+    let model: M = ctx.condition::<M, N>(s, &a.set, initial.as_ref())?;
     let mut opts = FitOptions::default();
     opts.jacobian =
         parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone()))?;

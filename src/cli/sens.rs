@@ -153,10 +153,8 @@ fn model_of<M: Catalogued<N>, const N: usize>(
     s: &ScenarioDef,
     a: &SensitivityArgs,
 ) -> Result<M> {
-    let values = ctx.values::<M, N>(s, &a.set)?;
     let initial = ctx.initial_value(&a.initial_pel)?;
-    let model = M::condition(s.name, values, initial.as_ref())
-        .with_context(|| format!("scenario {}", s.name))?;
+    let model: M = ctx.condition::<M, N>(s, &a.set, initial.as_ref())?;
     Ok(if a.volume { model.recording() } else { model })
 }
 

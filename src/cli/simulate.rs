@@ -8,7 +8,7 @@ use clap::ArgMatches;
 use neolung::fsutil::write_atomic;
 use neolung::models::breathed::Breathable;
 use neolung::models::breaths::UNITS;
-use neolung::models::catalogue::{self, Catalogued, InitialPelValue};
+use neolung::models::catalogue::{self, Catalogued};
 use neolung::models::foster::Foster;
 use neolung::models::lung::LungModel;
 use neolung::models::lung::model::STATE_NAMES;
@@ -199,7 +199,7 @@ fn simulate_with<M: Simulates<N>, const N: usize>(a: &SimulateArgs, ctx: &Ctx<'_
                  balance) and breathes 3 s of warm-up first"
             );
         }
-        let model = model_of::<M, N>(ctx, s, &a.set, None)?;
+        let model: M = ctx.condition::<M, N>(s, &a.set, None)?;
         let input = breathing_input(a, s.name, source, grid, opts)?;
         return breathing::simulate_breathing(input, &model);
     }
@@ -210,7 +210,7 @@ fn simulate_with<M: Simulates<N>, const N: usize>(a: &SimulateArgs, ctx: &Ctx<'_
     let initial = ctx.initial_value(&a.initial_pel)?;
     let mut shown = Vec::new();
     for s in &scenarios {
-        let model = model_of::<M, N>(ctx, s, &a.set, initial.as_ref())?;
+        let model: M = ctx.condition::<M, N>(s, &a.set, initial.as_ref())?;
         let one =
             (model.shown(s, end, dt, &opts)).with_context(|| format!("scenario {}", s.name))?;
         shown.push(one);
@@ -229,18 +229,6 @@ fn simulate_with<M: Simulates<N>, const N: usize>(a: &SimulateArgs, ctx: &Ctx<'_
         }
     }
     Ok(())
-}
-
-/// Scenario `s` of `M` with the file's `[params]` and the `--set` assignments, starting at
-/// `initial` (`None`: the model's own start).
-fn model_of<M: Catalogued<N>, const N: usize>(
-    ctx: &Ctx<'_>,
-    s: &ScenarioDef,
-    assignments: &[String],
-    initial: Option<&InitialPelValue>,
-) -> Result<M> {
-    let values = ctx.values::<M, N>(s, assignments)?;
-    M::condition(s.name, values, initial).with_context(|| format!("scenario {}", s.name))
 }
 
 /// The options of a breathing pattern refused on the regular drive, and the recording's noise

@@ -87,15 +87,14 @@ pub fn scenarios<M: Catalogued<N>, const N: usize>() -> Value {
             v
         })
         .collect();
-    let params: Vec<Value> = (table.rows().iter())
-        .map(|r| {
-            json!({
-                "name": r.name, "symbol": r.symbol, "unit": r.unit, "nominal": r.nominal,
-                "role": r.role, "domain": r.domain.describe(), "to_model": r.to_model,
-                "description": r.description,
-            })
+    let row = |r: &crate::models::table::ParamInfo| {
+        json!({
+            "name": r.name, "symbol": r.symbol, "unit": r.unit, "nominal": r.nominal,
+            "role": r.role, "domain": r.domain.describe(), "to_model": r.to_model,
+            "description": r.description,
         })
-        .collect();
+    };
+    let params: Vec<Value> = table.rows().iter().map(row).collect();
     let derived: Vec<Value> = (table.derived().iter())
         .map(|(n, sym, unit, formula)| json!({"name": n, "symbol": sym, "unit": unit, "formula": formula}))
         .collect();
@@ -111,13 +110,17 @@ pub fn scenarios<M: Catalogued<N>, const N: usize>() -> Value {
             .unwrap_or_default(),
     });
     // The lung's earlier name of the table, kept for the scripts that read it.
+    // The same rows with `allowed` for `domain` and without `to_model`.
     if M::NAME == "lung" {
-        let rows: Vec<Value> = (table.rows().iter())
-            .map(|r| {
-                json!({
-                    "name": r.name, "symbol": r.symbol, "unit": r.unit, "nominal": r.nominal,
-                    "role": r.role, "allowed": r.domain.describe(), "description": r.description,
-                })
+        let rows: Vec<Value> = (table.rows().iter().map(row))
+            .map(|mut r| {
+                if let Some(o) = r.as_object_mut() {
+                    o.remove("to_model");
+                    if let Some(d) = o.remove("domain") {
+                        o.insert("allowed".into(), d);
+                    }
+                }
+                r
             })
             .collect();
         set(&mut v, "parameters", json!(rows));
