@@ -38,12 +38,10 @@
 //! let err = Config::parse("patient.toml", "[params]\nAmus = 5.5\nAmuss = 1\n").unwrap_err();
 //! assert_eq!((err.line, err.key.as_deref()), (Some(3), Some("Amuss")));
 //! let cfg = Config::parse("patient.toml", "scenario = \"low-none\"\n[params]\nAmus = 5.5\n").unwrap();
-//! assert_eq!(cfg.overrides().unwrap()[0].1, 5.5);
+//! assert_eq!(cfg.params["Amus"], 5.5);
 //! ```
 
-use crate::models::lung::params::{ParamError, ParamId, ParamSet};
-use crate::models::lung::scenario::Scenario;
-use crate::models::lung::simulation::InitialPel;
+use crate::models::catalogue::Catalogued;
 use crate::ode::Options;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -86,7 +84,7 @@ pub struct Config {
 }
 
 /// `initial_pel`'s value as written (kept under this path for the files' readers).
-pub use crate::models::lung::simulation::InitialPelValue;
+pub use crate::models::catalogue::InitialPelValue;
 
 /// `[solver]`.
 ///
@@ -323,54 +321,26 @@ impl Config {
     }
 
     fn check(&self) -> Result<(), ConfigError> {
-        if self.model() != "lung" {
-            return self.check_catalogued();
-        }
-        if let Some(s) = &self.scenario {
-            Scenario::parse_list(s).map_err(|e| self.error("scenario", e.to_string()))?;
-        }
-        self.overrides()?;
-        self.initial()?;
-        self.check_common()?;
-        if self.fit.is_some() {
-            self.fitted()?;
-        }
-        Ok(())
+        crate::for_model!(self.model(), M, N => self.check_for::<M, N>(),
+            other => Err(self.error("model", format!("unknown model '{other}': lung, foster or taa"))))
     }
 
-    /// The checks of a file for a model other than the lung: its names in that model's table.
-    fn check_catalogued(&self) -> Result<(), ConfigError> {
-        use crate::models::catalogue::Catalogued;
-        let model = self.model();
-        let table = crate::for_model!(model, M, N => <M as Catalogued<N>>::table(),
-            other => return Err(self.error("model", format!("unknown model '{other}': lung, foster or taa"))));
+    /// The checks of a file for model `M`: its scenarios, parameters, start and fitted list in
+    /// that model's table, then what names no parameter.
+    fn check_for<M: Catalogued<N>, const N: usize>(&self) -> Result<(), ConfigError> {
         if let Some(s) = &self.scenario {
-            table
-                .scenario_list(s)
-                .map_err(|e| self.error("scenario", e.to_string()))?;
+            (M::table().scenario_list(s)).map_err(|e| self.error("scenario", e.to_string()))?;
         }
-        let mut probe = table.nominal();
-        for (name, &v) in &self.params {
-            (table.set(&mut probe, name, v)).map_err(|e| self.error(name, e.to_string()))?;
+        self.overrides::<M, N>()?;
+        if let Some(initial) = &self.initial_pel {
+            M::check_initial(initial).map_err(|e| self.error("initial_pel", e.to_string()))?;
         }
-        if let Some(InitialPelValue::Keyword(k)) = &self.initial_pel
-            && k.trim() != "frc"
-        {
-            let why = format!(
-                "'{k}': model {model} starts at its static balance (`frc`, the default) or at a \
-                 value in cmH2O"
-            );
-            return Err(self.error("initial_pel", why));
-        }
-        let fitted = self.fit.as_ref().and_then(|f| f.params.as_ref());
-        for name in fitted.into_iter().flatten() {
-            (self.named(name)).map_err(|e| self.error_at("params", name, e.message))?;
-        }
-        self.check_common()
+        self.fitted::<M, N>()?;
+        self.check_common::<M, N>()
     }
 
     /// The checks that name no parameter of a model's table.
-    fn check_common(&self) -> Result<(), ConfigError> {
+    fn check_common<M: Catalogued<N>, const N: usize>(&self) -> Result<(), ConfigError> {
         self.solver_options(Options::default())?;
         if let Some(t) = &self.time {
             for (key, v) in [("t_end", t.t_end), ("dt_out", t.dt_out)] {
@@ -394,7 +364,7 @@ impl Config {
                 .iter()
                 .chain(f.bounds.iter().map(|(n, b)| (n, &b[0])))
             {
-                self.named(name)?;
+                M::fittable(name).map_err(|e| self.error(name, e.to_string()))?;
             }
             for (name, [lo, hi]) in &f.bounds {
                 if !(lo.is_finite() && hi.is_finite() && 0.0 < *lo && lo < hi) {
@@ -416,55 +386,31 @@ impl Config {
         Ok(())
     }
 
-    /// A `[fit]` start or bound's name: a fittable parameter of the lung, or a parameter of the
-    /// table of the file's model.
-    fn named(&self, name: &str) -> Result<(), ConfigError> {
-        use crate::models::catalogue::Catalogued;
-        let known = crate::for_model!(self.model(), M, N => <M as Catalogued<N>>::fittable(name).map(|_| ()),
-            other => Err(crate::model::ModelError::Domain(format!("unknown model '{other}'"))));
-        known.map_err(|e| self.error(name, e.to_string()))
-    }
-
-    /// The `[params]` overrides, each name checked against the parameter table and each value
-    /// against its domain.
+    /// The `[params]` overrides in model `M`'s table: (position, value), each name checked
+    /// against the table and each value against its domain.
     ///
     /// ```
     /// use neolung::config::Config;
+    /// use neolung::models::lung::LungModel;
     /// use neolung::models::lung::params::ParamId;
     /// let c = Config::parse("p.toml", "[params]\ndw = 1.1\nAmus = 5.5\n").unwrap();
-    /// assert_eq!(c.overrides().unwrap(), vec![(ParamId::Amus, 5.5), (ParamId::dw, 1.1)]);
+    /// let o = c.overrides::<LungModel, 4>().unwrap();
+    /// assert_eq!(o, vec![(ParamId::Amus as usize, 5.5), (ParamId::dw as usize, 1.1)]);
     /// let e = Config::parse("p.toml", "[params]\ndw = -1\n").unwrap_err();
     /// assert_eq!((e.line, e.key.as_deref()), (Some(2), Some("dw")));
     /// ```
-    pub fn overrides(&self) -> Result<Vec<(ParamId, f64)>, ConfigError> {
-        let mut probe = ParamSet::nominal();
-        self.params
-            .iter()
+    pub fn overrides<M: Catalogued<N>, const N: usize>(
+        &self,
+    ) -> Result<Vec<(usize, f64)>, ConfigError> {
+        let table = M::table();
+        let mut probe = table.nominal();
+        (self.params.iter())
             .map(|(name, &v)| {
-                let id = ParamId::from_name(name).map_err(|e| self.error(name, e.to_string()))?;
-                probe
-                    .set(id, v)
+                let i = (table.set(&mut probe, name, v))
                     .map_err(|e| self.error(name, e.to_string()))?;
-                Ok((id, v))
+                Ok((i, v))
             })
             .collect()
-    }
-
-    /// The initial P_el, if given.
-    ///
-    /// ```
-    /// use neolung::config::Config;
-    /// use neolung::models::lung::simulation::InitialPel;
-    /// let c = Config::parse("p.toml", "initial_pel = \"frc\"\n").unwrap();
-    /// assert_eq!(c.initial().unwrap(), Some(InitialPel::Frc));
-    /// ```
-    pub fn initial(&self) -> Result<Option<InitialPel>, ConfigError> {
-        let parsed = match &self.initial_pel {
-            None => return Ok(None),
-            Some(InitialPelValue::Value(v)) => InitialPel::parse(&v.to_string()),
-            Some(InitialPelValue::Keyword(k)) => InitialPel::parse(k),
-        };
-        parsed.map(Some).map_err(|e| self.error("initial_pel", e))
     }
 
     /// `base` with the `[solver]` tolerances applied (checked).
@@ -496,32 +442,37 @@ impl Config {
         Ok(o)
     }
 
-    /// The fitted parameters of `[fit] params`, if given.
+    /// The fitted parameters of `[fit] params` (positions in model `M`'s table), if given;
+    /// an error is located at the offending name.
     ///
     /// ```
     /// use neolung::config::Config;
+    /// use neolung::models::lung::LungModel;
     /// use neolung::models::lung::params::ParamId;
     /// let c = Config::parse("p.toml", "[fit]\nparams = [\"k\", \"dw\"]\n").unwrap();
-    /// assert_eq!(c.fitted().unwrap(), Some(vec![ParamId::k, ParamId::dw]));
+    /// let fitted = c.fitted::<LungModel, 4>().unwrap();
+    /// assert_eq!(fitted, Some(vec![ParamId::k as usize, ParamId::dw as usize]));
+    /// let e = Config::parse("p.toml", "[fit]\nparams = [\"k\", \"TLC\"]\n").unwrap_err();
+    /// assert_eq!((e.line, e.key.as_deref()), (Some(2), Some("params")));
     /// ```
-    pub fn fitted(&self) -> Result<Option<Vec<ParamId>>, ConfigError> {
+    pub fn fitted<M: Catalogued<N>, const N: usize>(
+        &self,
+    ) -> Result<Option<Vec<usize>>, ConfigError> {
         let Some(list) = self.fit.as_ref().and_then(|f| f.params.as_ref()) else {
             return Ok(None);
         };
-        let out = crate::models::lung::params::fitted_list(list.iter().map(String::as_str))
-            .map_err(|e| {
-                // Located at the offending name where there is one.
-                let culprit = match &e {
-                    ParamError::Unknown { given, .. } => Some(given.trim().to_string()),
-                    ParamError::NotFittable(n) | ParamError::Repeated(n) => Some(n.to_string()),
-                    _ => None,
-                };
-                let msg = e.to_string();
-                match culprit {
-                    Some(name) => self.error_at("params", &name, msg),
-                    None => self.error("params", msg),
-                }
-            })?;
+        let mut out = Vec::new();
+        for name in list {
+            let at = |message: String| self.error_at("params", name, message);
+            let i = M::fittable(name).map_err(|e| at(e.to_string()))?;
+            if out.contains(&i) {
+                return Err(at(format!("parameter {name} is listed twice")));
+            }
+            out.push(i);
+        }
+        if out.is_empty() {
+            return Err(self.error("params", "the list names no parameters".into()));
+        }
         Ok(Some(out))
     }
 
@@ -591,10 +542,16 @@ mod tests {
                     [fit]\nparams = [\"gamma\", \"k\"]\nstart = { gamma = 0.9 }\n\
                     bounds = { k = [0.05, 0.2] }\nnoise = [0.02, 0.05]\nseed = 7\n";
         let c = Config::parse("p.toml", text).unwrap();
-        assert_eq!(c.overrides().unwrap(), vec![(ParamId::Amus, 5.5)]);
-        assert_eq!(c.initial().unwrap(), Some(InitialPel::Value(1.5)));
+        type Lung = crate::models::lung::LungModel;
+        use crate::models::lung::params::ParamId;
+        assert_eq!(
+            c.overrides::<Lung, 4>().unwrap(),
+            vec![(ParamId::Amus as usize, 5.5)]
+        );
+        assert!(matches!(c.initial_pel, Some(InitialPelValue::Value(v)) if v == 1.5));
         assert_eq!(c.solver_options(Options::default()).unwrap().rtol, 1e-9);
-        assert_eq!(c.fitted().unwrap(), Some(vec![ParamId::gamma, ParamId::k]));
+        let fitted = Some(vec![ParamId::gamma as usize, ParamId::k as usize]);
+        assert_eq!(c.fitted::<Lung, 4>().unwrap(), fitted);
         assert_eq!(c.unused(&["scenario"]).len(), 5);
     }
 }

@@ -37,6 +37,7 @@ pub struct Shard {
 /// assert!(matches!("two".parse::<Shard>(), Err(ShardError::Malformed(_))));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ShardError {
     /// Not of the form `i/N`.
     #[error("shard '{0}': expected i/N with whole numbers, as in 2/4")]

@@ -40,8 +40,8 @@ pub fn analysis(e: AnalysisError) -> PyErr {
 /// A generic solve's failure (the model refused its parameters, or the integrator stopped).
 pub fn model_solve(e: LibSolveError) -> PyErr {
     match e {
-        LibSolveError::Model(_) => value(e),
         LibSolveError::Integration(_) => solve(e),
+        _ => value(e),
     }
 }
 

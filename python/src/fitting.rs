@@ -10,7 +10,6 @@ use neolung::fit::profile::{Profile, ProfileOptions, profile};
 use neolung::fit::{FitResult, JacobianKind, LmVariant};
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::breathed::Breathable;
-use neolung::models::catalogue::Catalogued;
 use neolung::models::fitting::{self, FitData, FitOptions, Fitted};
 use neolung::models::foster::Foster;
 use neolung::models::lung::LungModel;
@@ -93,45 +92,6 @@ where
     Ok(Fit { state, json })
 }
 
-/// The shared parameters of a breath-by-breath fit of model `M`: `params` (else the model's
-/// defaults), without the drive's A_mus and RR.
-fn breathing_shared<M: Catalogued<N>, const N: usize>(
-    params: Option<&[String]>,
-) -> PyResult<Vec<usize>> {
-    let Some(list) = params else {
-        let (names, _) = M::DESIGN_PARAMS.ok_or_else(|| {
-            errors::value(format!(
-                "model {} has no default parameters to fit breath by breath: name them with \
-                 params=",
-                M::NAME
-            ))
-        })?;
-        return (names.iter())
-            .map(|n| M::fittable(n).map_err(errors::value))
-            .collect();
-    };
-    let mut out = Vec::new();
-    for name in list.iter().map(|n| n.trim()) {
-        if matches!(name, "Amus" | "RR") {
-            return Err(errors::value(format!(
-                "params: {name} does not enter a breathing pattern (each breath has its own \
-                 amplitude and onset, fitted); leave it out"
-            )));
-        }
-        let i = M::fittable(name).map_err(|e| errors::value(format!("params: {e}")))?;
-        if out.contains(&i) {
-            return Err(errors::value(format!(
-                "params: parameter {name} is listed twice"
-            )));
-        }
-        out.push(i);
-    }
-    if out.is_empty() {
-        return Err(errors::value("params: the list names no parameters"));
-    }
-    Ok(out)
-}
-
 /// What a breath-by-breath fit was given besides its data and numerics.
 pub struct BreathingArgs<'a> {
     pub params: Option<&'a [String]>,
@@ -162,7 +122,9 @@ where
         )));
     }
     let waveform = Waveform::from_name(a.waveform).map_err(errors::value)?;
-    let shared = breathing_shared::<M, N>(a.params)?;
+    let names: Option<Vec<&str>> = a.params.map(|p| p.iter().map(String::as_str).collect());
+    let shared = neolung::models::recording::shared_params::<M, N>(names.as_deref())
+        .map_err(|e| errors::value(format!("params: {e}")))?;
     if let Some(w) = a.window {
         let any = Needs {
             samples: 1,

@@ -22,6 +22,7 @@ use serde::Serialize;
 /// assert_eq!((o.hysteresis, o.min_breath, o.sigh_ratio), (0.1, 0.25, 2.0));
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[non_exhaustive]
 pub struct DetectOptions {
     /// The hysteresis band `h` as a fraction of max |flow|.
     pub hysteresis: f64,
@@ -69,6 +70,7 @@ pub struct Detected {
 /// assert!(matches!(e, DetectError::NoCrossing { .. }));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DetectError {
     /// The flow never rises through zero (after having been below the hysteresis band).
     #[error(

@@ -55,100 +55,73 @@ impl Marked {
     /// assert!(e.to_string().contains("line 3") && e.to_string().contains("shorter than 0.2 s"));
     /// ```
     pub fn parse(file: &str, text: &str) -> Result<Marked, DataError> {
-        let err = |line: Option<usize>, column: Option<&str>, message: String| DataError {
-            file: file.to_string(),
-            line,
-            column: column.map(str::to_string),
-            message,
-        };
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .flexible(true)
-            .from_reader(text.as_bytes());
-        let headers = reader
-            .headers()
-            .map_err(|e| err(Some(1), None, format!("unreadable header: {e}")))?
-            .clone();
+        let err = |line, column: Option<&str>, message| DataError::new(file, line, column, message);
+        let table = crate::data::table::read(file, text, true)?;
+        let headers = &table.headers;
         let find = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
         let onset_col = find("onset").ok_or_else(|| {
-            err(
-                Some(1),
-                Some("onset"),
-                format!(
-                    "required column 'onset' is missing (columns: {})",
-                    headers.iter().collect::<Vec<_>>().join(", ")
-                ),
-            )
+            let listed = headers.iter().collect::<Vec<_>>().join(", ");
+            let message = format!("required column 'onset' is missing (columns: {listed})");
+            err(Some(1), Some("onset"), message)
         })?;
         let amp_col = find("amplitude");
-        let mut onsets = Vec::new();
+        let mut onsets: Vec<f64> = Vec::new();
         let mut amplitudes = Vec::new();
-        for (row, rec) in reader.records().enumerate() {
-            let line = row + 2;
-            let rec = rec.map_err(|e| err(Some(line), None, format!("unreadable row: {e}")))?;
-            if rec.iter().all(|c| c.is_empty()) {
-                continue;
-            }
+        for row in &table.rows {
             let number = |col: usize, name: &str| -> Result<f64, DataError> {
-                let cell = rec.get(col).unwrap_or("");
-                match cell.parse::<f64>() {
-                    Ok(v) if v.is_finite() => Ok(v),
-                    _ => Err(err(
-                        Some(line),
-                        Some(name),
-                        format!("'{cell}' is not a finite number"),
-                    )),
-                }
+                let cell = row.cells.get(col).unwrap_or("");
+                (cell.parse::<f64>().ok().filter(|v| v.is_finite())).ok_or_else(|| {
+                    let message = format!("'{cell}' is not a finite number");
+                    err(Some(row.line), Some(name), message)
+                })
             };
             let onset = number(onset_col, "onset")?;
-            if let Some(&prev) = onsets.last() {
-                let d: f64 = onset - prev;
-                let problem = if onset <= prev {
-                    Some(format!(
-                        "onset {onset} s does not increase (previous {prev} s)"
-                    ))
-                } else if d < MIN_BREATH {
-                    Some(format!(
-                        "the breath from {prev} s lasts {d:.3} s, shorter than {MIN_BREATH} s"
-                    ))
-                } else if d > MAX_BREATH {
-                    Some(format!(
-                        "the breath from {prev} s lasts {d:.3} s, longer than {MAX_BREATH} s"
-                    ))
-                } else {
-                    None
-                };
-                if let Some(message) = problem {
-                    return Err(err(Some(line), Some("onset"), message));
-                }
+            if let Some(message) = onsets
+                .last()
+                .and_then(|&prev| interval_problem(prev, onset))
+            {
+                return Err(err(Some(row.line), Some("onset"), message));
             }
             onsets.push(onset);
             if let Some(c) = amp_col {
                 let a = number(c, "amplitude")?;
                 if a <= 0.0 {
-                    return Err(err(
-                        Some(line),
-                        Some("amplitude"),
-                        format!("amplitude {a} must be > 0 (cmH2O)"),
-                    ));
+                    let message = format!("amplitude {a} must be > 0 (cmH2O)");
+                    return Err(err(Some(row.line), Some("amplitude"), message));
                 }
                 amplitudes.push(a);
             }
         }
         if onsets.len() < 2 {
-            return Err(err(
-                None,
-                None,
-                format!(
-                    "{} breath onset(s): at least two are needed (one whole breath)",
-                    onsets.len()
-                ),
-            ));
+            let message = format!(
+                "{} breath onset(s): at least two are needed (one whole breath)",
+                onsets.len()
+            );
+            return Err(err(None, None, message));
         }
         Ok(Marked {
             onsets,
             amplitudes: amp_col.map(|_| amplitudes),
         })
+    }
+}
+
+/// What is wrong with an onset after `prev`: not later, or a breath outside its length range.
+fn interval_problem(prev: f64, onset: f64) -> Option<String> {
+    let d = onset - prev;
+    if onset <= prev {
+        Some(format!(
+            "onset {onset} s does not increase (previous {prev} s)"
+        ))
+    } else if d < MIN_BREATH {
+        Some(format!(
+            "the breath from {prev} s lasts {d:.3} s, shorter than {MIN_BREATH} s"
+        ))
+    } else if d > MAX_BREATH {
+        Some(format!(
+            "the breath from {prev} s lasts {d:.3} s, longer than {MAX_BREATH} s"
+        ))
+    } else {
+        None
     }
 }

@@ -151,6 +151,7 @@ impl fmt::Display for Waveform {
 /// assert!(matches!(e, BreathingError::Onsets { .. }));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum BreathingError {
     /// A waveform name that is not one of the three.
     #[error("unknown waveform '{0}' (sine, parabolic-exponential, linear-exponential)")]

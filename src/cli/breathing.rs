@@ -49,37 +49,13 @@ pub(super) struct FitInput<'a> {
 /// The shared parameters of a breathing fit: `--params` (else the model's defaults), without
 /// the drive's A_mus and RR.
 fn shared<M: Catalogued<N>, const N: usize>(list: Option<&str>) -> Result<Vec<usize>> {
-    let Some(list) = list else {
-        let (names, _) = M::DESIGN_PARAMS.with_context(|| {
-            format!(
-                "model {} has no default parameters to fit breath by breath: name them with \
-                 --params",
-                M::NAME
-            )
-        })?;
-        return Ok(names
-            .iter()
-            .map(|n| M::fittable(n))
-            .collect::<Result<_, _>>()?);
-    };
-    let mut out = Vec::new();
-    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        if matches!(name, "Amus" | "RR") {
-            bail!(
-                "--params {list}: {name} does not enter a breathing pattern (each breath has its \
-                 own amplitude and onset, fitted); leave it out"
-            );
-        }
-        let i = M::fittable(name).with_context(|| format!("in --params {list}"))?;
-        if out.contains(&i) {
-            bail!("in --params {list}: parameter {name} is listed twice");
-        }
-        out.push(i);
-    }
-    if out.is_empty() {
-        bail!("in --params {list}: the list names no parameters");
-    }
-    Ok(out)
+    let names: Option<Vec<&str>> = list.map(|l| l.split(',').collect());
+    neolung::models::recording::shared_params::<M, N>(names.as_deref()).with_context(
+        || match list {
+            Some(l) => format!("in --params {l}"),
+            None => "no --params given".to_string(),
+        },
+    )
 }
 
 /// Parses a waveform and an inspiratory fraction.

@@ -81,29 +81,6 @@ pub(super) struct Ctx<'a> {
 }
 
 impl<'a> Ctx<'a> {
-    /// Reads `--config` of the seed lung, noting on stderr the sections `command` does not use;
-    /// a file for another model is refused (the commands that take one use [`any`](Self::any)).
-    pub(super) fn new(
-        given: Option<&'a ArgMatches>,
-        arg: &ConfigArg,
-        command: &str,
-        uses: &[&str],
-    ) -> Result<Self> {
-        let ctx = Self::any(given, arg, command, uses)?;
-        if let Some(c) = &ctx.cfg
-            && c.model() != "lung"
-        {
-            bail!(
-                "{}: a configuration of model {}; `neolung {command}` reads the lung's only \
-                 (give {}'s values with --set)",
-                c.file,
-                c.model(),
-                c.model()
-            );
-        }
-        Ok(ctx)
-    }
-
     /// Reads `--config` of any model, noting on stderr the sections `command` does not use.
     pub(super) fn any(
         given: Option<&'a ArgMatches>,

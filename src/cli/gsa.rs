@@ -442,22 +442,7 @@ fn readable(all: &[ScenarioResults]) -> String {
     for r in all {
         let inputs = &r.results.space.names;
         if let Some(l) = &r.local {
-            let used = l.numerical_rank.len();
-            let mut rho = l.numerical_rank.clone();
-            rho.sort_unstable();
-            let _ = writeln!(
-                s,
-                "{} — repeated local analysis at {used} of {} Latin-hypercube points: ρ {}–{} (median {}); in the SVD/QR subset:",
-                r.scenario,
-                l.points,
-                rho.first().copied().unwrap_or(0),
-                rho.last().copied().unwrap_or(0),
-                rho.get(used / 2).copied().unwrap_or(0)
-            );
-            reasons(&mut s, &l.failures);
-            for (j, p) in l.params.iter().enumerate() {
-                let _ = writeln!(s, "  {p:<8} {:>4} of {used}", l.in_subset[j]);
-            }
+            readable_local(&mut s, &r.scenario, l);
         }
         if let Some(so) = &r.results.sobol {
             let _ = writeln!(
@@ -465,22 +450,14 @@ fn readable(all: &[ScenarioResults]) -> String {
                 "{} — Sobol' S1 / ST ({} rows of {} used, {} failed runs):",
                 r.scenario, so.rows_used, so.options.samples, so.failures.points
             );
+            let names: Vec<String> = so.quantities.iter().map(|q| q.name.clone()).collect();
             let cells = |i: usize| -> Vec<String> {
-                so.quantities
-                    .iter()
+                (so.quantities.iter())
                     .map(|q| format!("{:.3} / {:.3}", q.first[i].estimate, q.total[i].estimate))
                     .collect()
             };
             reasons(&mut s, &so.failures);
-            table(
-                &mut s,
-                inputs,
-                &so.quantities
-                    .iter()
-                    .map(|q| q.name.clone())
-                    .collect::<Vec<_>>(),
-                cells,
-            );
+            table(&mut s, inputs, &names, cells);
         }
         if let Some(m) = &r.results.morris {
             let _ = writeln!(
@@ -488,22 +465,14 @@ fn readable(all: &[ScenarioResults]) -> String {
                 "{} — Morris μ* (σ), per whole range ({} trajectories, {} failed runs):",
                 r.scenario, m.options.trajectories, m.failures.points
             );
+            let names: Vec<String> = m.quantities.iter().map(|q| q.name.clone()).collect();
             let cells = |i: usize| -> Vec<String> {
-                m.quantities
-                    .iter()
+                (m.quantities.iter())
                     .map(|q| format!("{:.3} ({:.3})", q.mu_star[i].estimate, q.sigma[i]))
                     .collect()
             };
             reasons(&mut s, &m.failures);
-            table(
-                &mut s,
-                inputs,
-                &m.quantities
-                    .iter()
-                    .map(|q| q.name.clone())
-                    .collect::<Vec<_>>(),
-                cells,
-            );
+            table(&mut s, inputs, &names, cells);
         }
         if let Some(d) = &r.results.dgsm {
             let _ = writeln!(
@@ -511,25 +480,37 @@ fn readable(all: &[ScenarioResults]) -> String {
                 "{} — DGSM bound on S_T, ν(b − a)²/(π² V) ({} points, {} failed):",
                 r.scenario, d.points_used, d.failures.points
             );
+            let names: Vec<String> = d.quantities.iter().map(|q| q.name.clone()).collect();
             let cells = |i: usize| -> Vec<String> {
-                d.quantities
-                    .iter()
+                (d.quantities.iter())
                     .map(|q| format!("{:.3}", q.bound[i].estimate))
                     .collect()
             };
             reasons(&mut s, &d.failures);
-            table(
-                &mut s,
-                inputs,
-                &d.quantities
-                    .iter()
-                    .map(|q| q.name.clone())
-                    .collect::<Vec<_>>(),
-                cells,
-            );
+            table(&mut s, inputs, &names, cells);
         }
     }
     s
+}
+
+/// The repeated local analysis of one scenario: ρ's range and how often each parameter is in
+/// the SVD/QR subset.
+fn readable_local(s: &mut String, scenario: &str, l: &neolung::models::screening::RepeatedLocal) {
+    let used = l.numerical_rank.len();
+    let mut rho = l.numerical_rank.clone();
+    rho.sort_unstable();
+    let _ = writeln!(
+        s,
+        "{scenario} — repeated local analysis at {used} of {} Latin-hypercube points: ρ {}–{} (median {}); in the SVD/QR subset:",
+        l.points,
+        rho.first().copied().unwrap_or(0),
+        rho.last().copied().unwrap_or(0),
+        rho.get(used / 2).copied().unwrap_or(0)
+    );
+    reasons(s, &l.failures);
+    for (j, p) in l.params.iter().enumerate() {
+        let _ = writeln!(s, "  {p:<8} {:>4} of {used}", l.in_subset[j]);
+    }
 }
 
 fn reasons(s: &mut String, f: &gsa::Failures) {

@@ -1,8 +1,8 @@
 //! `neolung merge`: the shards of a `gsa` or `study` sweep combined into the results of the
 //! whole, identical to those of one unsharded run (the wall times aside).
 
-use super::fit::{JOURNAL_CONFIG, STUDY_FILES, finish_study, journal_config, journal_records};
 use super::gsa::{FILES, refuse_overwrite, report};
+use super::study::{JOURNAL_CONFIG, STUDY_FILES, finish_study, journal_config, journal_records};
 use super::sweep::{RUNS_CONFIG, SweepConfig, finish_all, read_config, read_lines};
 use anyhow::{Context, Result, bail};
 use neolung::models::study::{self, StudyConfig};

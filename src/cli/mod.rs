@@ -14,6 +14,7 @@ mod reference;
 mod scenarios;
 mod sens;
 mod simulate;
+mod study;
 mod sweep;
 
 use anyhow::Result;
@@ -44,7 +45,7 @@ enum Command {
     /// Profile likelihoods of the fitted parameters (takes `fit`'s options).
     Profile(fit::FitArgs),
     /// The paper's pseudo-data study: many seeded fits in parallel.
-    Study(fit::StudyArgs),
+    Study(study::StudyArgs),
     /// Which data to collect: candidate experiments ranked by their exact Fisher information.
     Design(design::DesignArgs),
     /// Global sensitivity (Morris, Sobol', DGSM, repeated local) of one breath's quantities
@@ -142,7 +143,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
         Command::Identify(a) => sens::cmd_identify(a, given),
         Command::Fit(a) => fit_any(a, given, false),
         Command::Profile(a) => fit_any(a, given, true),
-        Command::Study(a) => fit::cmd_study(a, given),
+        Command::Study(a) => study::cmd_study(a, given),
         Command::Design(a) => design::cmd_design(a),
         Command::Gsa(a) => gsa::cmd_gsa(a, given),
         Command::Merge(a) => merge::cmd_merge(a),
@@ -170,7 +171,7 @@ fn fit_any(a: fit::FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result
 fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {
     // The reproduction runs the paper's scenarios and settings; a file only says where and how
     // much.
-    let ctx = Ctx::new(given, &a.config, "reproduce", &["[reproduce]"])?;
+    let ctx = Ctx::any(given, &a.config, "reproduce", &["[reproduce]"])?;
     let section = ctx
         .cfg
         .as_ref()

@@ -184,6 +184,7 @@ impl Noise {
 /// assert!(matches!(fit(&Decay, &spec, &data), Err(FitError::Invalid(_))));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum FitError {
     /// Bad specification.
     #[error("{0}")]

@@ -51,6 +51,7 @@ pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
 /// assert_eq!((o.target_points, o.max_points), (15, 60));
 /// ```
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct ProfileOptions {
     /// Threshold on Δ(rᵀr)/σ̂² (χ²₁,₀.₉₅).
     pub threshold: f64,

@@ -318,6 +318,7 @@ pub struct StudyResult<S> {
 /// assert!(matches!(run(&design, &cases, &|_| {}), Err(StudyError::Invalid(_))));
 /// ```
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum StudyError {
     /// The worker threads could not be started.
     #[error("cannot start {threads} threads: {source}")]
@@ -330,6 +331,9 @@ pub enum StudyError {
     /// The design cannot be run.
     #[error("{0}")]
     Invalid(String),
+    /// The model refused a name or a value of the design.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
 }
 
 /// The stream of one (case, noise level, realization).

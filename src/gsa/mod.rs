@@ -241,6 +241,7 @@ pub trait Quantities: Sync {
 /// assert!(matches!(e, GsaError::Invalid(_)));
 /// ```
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum GsaError {
     /// Bad options or a bad box.
     #[error("invalid global sensitivity analysis: {0}")]

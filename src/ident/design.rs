@@ -61,6 +61,7 @@ pub struct Block {
 /// assert!(matches!(evaluate(&[b], &["a".into(), "b".into()], None), Err(DesignError::Invalid(_))));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum DesignError {
     /// Inconsistent input.
     #[error("{0}")]

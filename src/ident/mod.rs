@@ -64,6 +64,7 @@ pub struct Analysis {
 /// assert!(analyse(&DMatrix::zeros(0, 0), 1e-3).is_err());
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum IdentError {
     /// The matrix is empty or not finite.
     #[error("sensitivity matrix is unusable: {0}")]

@@ -290,6 +290,7 @@ pub trait ParametricModel<const N: usize>: Sync + Widths<N> {
 /// assert_eq!(e.to_string(), "parameter k = -1: must be > 0");
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ModelError {
     /// A parameter value outside the model's domain.
     #[error("parameter {name} = {value}: {reason}")]
@@ -320,6 +321,14 @@ pub enum ModelError {
     /// A combination of parameters the model refuses, or an observable outside its domain.
     #[error("{0}")]
     Domain(String),
+    /// An output the model cannot give at time `t`.
+    #[error("output at t = {t} outside the domain: {source}")]
+    Output {
+        /// The output time (s).
+        t: f64,
+        /// Why.
+        source: Box<ModelError>,
+    },
 }
 
 /// A parameter slice as a fixed-size array, or [`ModelError::ParameterCount`]: the usual first
@@ -376,6 +385,7 @@ pub fn require_positive<D: Scalar>(
 /// assert!(matches!(e, SolveError::Model(_)));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SolveError {
     /// The model refused the parameters or an output.
     #[error(transparent)]
@@ -492,8 +502,9 @@ pub(crate) fn observe<Mo: ParametricModel<N>, D: Scalar, const N: usize>(
     t.iter()
         .zip(y)
         .map(|(&ti, yi)| {
-            model.observables(c, ti, yi).map_err(|e| {
-                ModelError::Domain(format!("output at t = {ti} outside the domain: {e}"))
+            (model.observables(c, ti, yi)).map_err(|e| ModelError::Output {
+                t: ti,
+                source: Box::new(e),
             })
         })
         .collect()

@@ -62,6 +62,9 @@ pub enum AnalysisError {
     /// A fit's set-up was refused.
     #[error(transparent)]
     Setup(#[from] super::fitting::SetupError),
+    /// A start could not be drawn.
+    #[error("drawing a start: {0}")]
+    Draw(#[from] rand::distr::uniform::Error),
 }
 
 pub use super::catalogue::{ANALYSIS_STEP, SCREENED_BREATH, analysis_times};

@@ -44,6 +44,7 @@ pub struct Root {
 /// assert_eq!(e, RootError::NotNegative { at: 0.0 });
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum RootError {
     /// g is not negative (or undefined) at the bracket's lower end.
     #[error("the mismatch is not negative at P_el = {at}")]

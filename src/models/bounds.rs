@@ -33,6 +33,7 @@ pub type ParamRefused = Box<dyn std::error::Error + Send + Sync>;
 /// assert!(matches!(e, Err(BoxError::Twice { .. })));
 /// ```
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum BoxError {
     /// A row is not `name,lower,upper`.
     #[error("{at}: expected name,lower,upper")]
@@ -96,6 +97,9 @@ pub enum BoxError {
         /// The box's parameters.
         held: String,
     },
+    /// The file is not a table.
+    #[error(transparent)]
+    Table(#[from] crate::data::DataError),
 }
 
 /// Checks `entries` (`(name, lower, upper)`, from a mapping): every name resolved by `resolve`,
@@ -136,21 +140,16 @@ pub fn check(
 /// ```
 pub fn parse(text: &str, source: &str, resolve: &Resolve<'_>) -> Result<Bounds, BoxError> {
     let mut out = Bounds::new();
-    let mut first_row = true;
-    // A UTF-8 byte-order mark (spreadsheets write one) is not part of the first name.
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    for (n, line) in text.lines().enumerate() {
-        if line.trim().is_empty() || line.trim_start().starts_with('#') {
-            continue;
-        }
-        let at = format!("{source}, line {}", n + 1);
-        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+    let table = crate::data::table::read(source, text, false)?;
+    for (k, row) in table.rows.iter().enumerate() {
+        let cells: Vec<&str> = row.cells.iter().collect();
         let header = cells
             .first()
             .is_some_and(|c| c.eq_ignore_ascii_case("name"));
-        if std::mem::replace(&mut first_row, false) && header {
+        if k == 0 && header {
             continue;
         }
+        let at = format!("{source}, line {}", row.line);
         let [name, lo, hi] = cells[..] else {
             return Err(BoxError::Shape { at });
         };

@@ -190,19 +190,23 @@ pub trait Catalogued<const N: usize>: ParametricModel<N> + Clone + Sized {
         initial: Option<&InitialPelValue>,
     ) -> Result<Self, ModelError> {
         let _ = scenario;
-        let pel = match initial {
-            None => None,
-            Some(InitialPelValue::Value(v)) => Some(*v),
-            Some(InitialPelValue::Keyword(k)) if k.trim() == "frc" => None,
-            Some(InitialPelValue::Keyword(k)) => {
-                return Err(ModelError::Domain(format!(
-                    "initial_pel '{k}': model {} has no published P_el(0); it starts at its \
-                     static balance (`frc`, the default) or at a value in cmH2O",
-                    Self::NAME
-                )));
-            }
-        };
-        Self::at(values)?.with_initial_pel(pel)
+        let pel = initial.map(balance_or_value::<Self, N>).transpose()?;
+        Self::at(values)?.with_initial_pel(pel.flatten())
+    }
+    /// Whether `initial` is a start this model knows (a configuration file's `initial_pel` is
+    /// checked with it before any model is built). Default: `frc` (the static balance) or a
+    /// finite value in cmH2O.
+    ///
+    /// ```
+    /// use neolung::models::catalogue::{Catalogued, InitialPelValue};
+    /// use neolung::models::foster::Foster;
+    /// use neolung::models::lung::LungModel;
+    /// let published = InitialPelValue::Keyword("published".into());
+    /// assert!(<Foster as Catalogued<4>>::check_initial(&published).is_err());
+    /// assert!(<LungModel as Catalogued<4>>::check_initial(&published).is_ok());
+    /// ```
+    fn check_initial(initial: &InitialPelValue) -> Result<(), ModelError> {
+        balance_or_value::<Self, N>(initial).map(|_| ())
     }
     /// Parameter `name` as a fit or a design estimates it: its position in the table, refused
     /// unless the model analyses it. Default: any analysed row of the table.
@@ -437,6 +441,22 @@ pub enum InitialPelValue {
     Keyword(String),
     /// A value in cmH2O.
     Value(f64),
+}
+
+/// The start of a model without a published P_el(0): `frc` (`None`, its static balance) or a
+/// finite value.
+fn balance_or_value<M: Catalogued<N>, const N: usize>(
+    initial: &InitialPelValue,
+) -> Result<Option<f64>, ModelError> {
+    match initial {
+        InitialPelValue::Value(v) => checked_initial_pel(Some(*v)),
+        InitialPelValue::Keyword(k) if k.trim() == "frc" => Ok(None),
+        InitialPelValue::Keyword(k) => Err(ModelError::Domain(format!(
+            "initial_pel '{k}': model {} has no published P_el(0); it starts at its static \
+             balance (`frc`, the default) or at a value in cmH2O",
+            M::NAME
+        ))),
+    }
 }
 
 /// A fixed P_el(0) checked for [`Catalogued::with_initial_pel`]: finite, or `None`.

@@ -65,6 +65,7 @@ use std::path::{Path, PathBuf};
 /// assert!(e.to_string().contains("no [[design]]"));
 /// ```
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CandidatesError {
     /// The file is malformed or inconsistent.
     #[error("{file}: {message}")]
@@ -1016,16 +1017,7 @@ where
             fit::clean_data(m, &t, (a, b), &opts)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let truth: Vec<f64> = {
-        let mut t = vec![f64::NAN; columns.len()];
-        for (m, map) in models.iter().zip(&maps) {
-            let values = m.parameter_values();
-            for &(p, col) in map {
-                t[col] = values[p];
-            }
-        }
-        t
-    };
+    let truth = design_truth(&models, &maps, columns.len());
     let Some(first) = models.first() else {
         return Err(CandidatesError::Design {
             design: design.name.clone(),
@@ -1033,52 +1025,106 @@ where
         });
     };
     let base = FitSpec::new(first, &[0], JacobianKind::Ad);
+    let run = StudyRun {
+        design,
+        models: &models,
+        maps: &maps,
+        clean: &clean,
+        truth: &truth,
+        columns: &columns,
+        base: &base,
+        seed,
+    };
     let fits: Vec<Option<Vec<f64>>> = (0..realizations)
         .into_par_iter()
         .with_max_len(1)
-        .map(|r| {
-            let stride = (design.conditions.len() + 1) as u64;
-            let data: Vec<Observations> = (clean.iter().enumerate())
-                .map(|(c, o)| {
-                    let mut g = fit::rng(seed, r as u64 * stride + c as u64);
-                    fit::add_noise(o, design.noise, Noise::Additive, &mut g)
-                })
-                .collect::<Result<_, _>>()
-                .ok()?;
-            let mut g = fit::rng(seed, r as u64 * stride + stride - 1);
-            let start: Vec<f64> = (truth.iter())
-                .map(|v| v * rand::RngExt::random_range(&mut g, 0.9..1.1))
-                .collect();
-            let mut spec = JointSpec::new(columns.clone(), start, &base);
-            spec.truth = truth.clone();
-            let conditions: Vec<Condition<'_, Observing<M>>> =
-                (models.iter().zip(&data).zip(&maps))
-                    .zip(&design.conditions)
-                    .map(|(((m, d), map), c)| Condition::new(&c.id, m, d, map.clone()))
-                    .collect();
-            let f = fit_joint(&conditions, &spec).ok()?;
-            f.result.converged.then(|| {
-                (f.result.params.iter().zip(&truth))
-                    .map(|(p, t)| p.estimate / t)
-                    .collect()
-            })
-        })
+        .map(|r| run.realization(r))
         .collect();
     let ok: Vec<&Vec<f64>> = fits.iter().flatten().collect();
-    let empirical = (0..columns.len())
+    Ok(StudyCheck {
+        empirical: spread(&ok, columns.len()),
+        params: columns,
+        predicted,
+        converged: ok.len(),
+        realizations,
+    })
+}
+
+/// Each column's true value, from the condition models' values through `maps`.
+fn design_truth<M: Catalogued<N>, const N: usize>(
+    models: &[Observing<M>],
+    maps: &[Vec<(usize, usize)>],
+    columns: usize,
+) -> Vec<f64>
+where
+    StateCount<N>: Dispatch,
+{
+    let mut t = vec![f64::NAN; columns];
+    for (m, map) in models.iter().zip(maps) {
+        let values = m.parameter_values();
+        for &(p, col) in map {
+            t[col] = values[p];
+        }
+    }
+    t
+}
+
+/// The sample SD of each of `columns` columns over the estimates `ok`.
+fn spread(ok: &[&Vec<f64>], columns: usize) -> Vec<f64> {
+    (0..columns)
         .map(|k| {
             let n = ok.len() as f64;
             let mean = ok.iter().map(|e| e[k]).sum::<f64>() / n;
             (ok.iter().map(|e| (e[k] - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
         })
-        .collect();
-    Ok(StudyCheck {
-        params: columns,
-        predicted,
-        empirical,
-        converged: ok.len(),
-        realizations,
-    })
+        .collect()
+}
+
+/// What every realization of a design's study shares.
+struct StudyRun<'a, M: Catalogued<N>, const N: usize> {
+    design: &'a Design<M>,
+    models: &'a [Observing<M>],
+    maps: &'a [Vec<(usize, usize)>],
+    clean: &'a [Observations],
+    truth: &'a [f64],
+    columns: &'a [String],
+    base: &'a FitSpec,
+    seed: u64,
+}
+
+impl<M: Catalogued<N>, const N: usize> StudyRun<'_, M, N>
+where
+    StateCount<N>: Dispatch,
+{
+    /// Realization `r`: the estimates over the truth, if its joint fit converged.
+    fn realization(&self, r: usize) -> Option<Vec<f64>> {
+        let design = self.design;
+        let stride = (design.conditions.len() + 1) as u64;
+        let data: Vec<Observations> = (self.clean.iter().enumerate())
+            .map(|(c, o)| {
+                let mut g = fit::rng(self.seed, r as u64 * stride + c as u64);
+                fit::add_noise(o, design.noise, Noise::Additive, &mut g)
+            })
+            .collect::<Result<_, _>>()
+            .ok()?;
+        let mut g = fit::rng(self.seed, r as u64 * stride + stride - 1);
+        let start: Vec<f64> = (self.truth.iter())
+            .map(|v| v * rand::RngExt::random_range(&mut g, 0.9..1.1))
+            .collect();
+        let mut spec = JointSpec::new(self.columns.to_vec(), start, self.base);
+        spec.truth = self.truth.to_vec();
+        let conditions: Vec<Condition<'_, Observing<M>>> =
+            (self.models.iter().zip(&data).zip(self.maps))
+                .zip(&design.conditions)
+                .map(|(((m, d), map), c)| Condition::new(&c.id, m, d, map.clone()))
+                .collect();
+        let f = fit_joint(&conditions, &spec).ok()?;
+        f.result.converged.then(|| {
+            (f.result.params.iter().zip(self.truth))
+                .map(|(p, t)| p.estimate / t)
+                .collect()
+        })
+    }
 }
 
 /// The criteria of several designs as rows of a table, with every design's columns.

@@ -422,7 +422,7 @@ fn start<M: Catalogued<N>, const N: usize>(
 ) -> Result<Vec<f64>, AnalysisError> {
     let mut start = truth.to_vec();
     if opts.start == Start::Perturbed {
-        let u = Uniform::new(0.5f64, 1.5f64).map_err(|e| FitError::Invalid(e.to_string()))?;
+        let u = Uniform::new(0.5f64, 1.5f64)?;
         start = truth.iter().map(|v| v * u.sample(g)).collect();
     }
     for &(i, v) in &opts.start_at {
@@ -476,7 +476,8 @@ fn bound<M: Catalogued<N>, const N: usize>(
 /// let p = Foster::table().parse_list("Amus,k").unwrap();
 /// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive };
 /// let f = fit(&m, &p, &data, &Default::default()).unwrap();
-/// let opts = ProfileOptions { target_points: 5, max_points: 20, ..Default::default() };
+/// let mut opts = ProfileOptions::default();
+/// (opts.target_points, opts.max_points) = (5, 20);
 /// let amus = profile(&m, &f, &p[..1], &opts).unwrap();
 /// let (lo, hi) = (amus[0].profile_low.unwrap(), amus[0].profile_high.unwrap());
 /// assert!(lo < f.result.params[0].estimate && f.result.params[0].estimate < hi);

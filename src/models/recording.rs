@@ -149,7 +149,7 @@ impl BreathingOptions {
     ) -> Result<Self, ModelError> {
         let Some((shared, _)) = M::DESIGN_PARAMS else {
             return Err(ModelError::Domain(format!(
-                "model {} has no default parameters to fit breath by breath: name them",
+                "model {} has no default parameters to fit breath by breath",
                 M::NAME
             )));
         };
@@ -301,6 +301,46 @@ struct Initial {
     amplitudes: Vec<f64>,
     crossings: Option<Vec<f64>>,
     lead: f64,
+}
+
+/// The shared parameters of a breath-by-breath fit of `M` (positions in its table): those of
+/// `list`, else the model's design defaults. The drive's `Amus` and `RR` are refused: each
+/// breath has its own amplitude and onset, fitted.
+///
+/// ```
+/// use neolung::models::lung::LungModel;
+/// use neolung::models::recording::shared_params;
+/// use neolung::models::taa::Taa;
+/// assert_eq!(shared_params::<LungModel, 4>(Some(&["k", "dw"])).unwrap(), [7, 23]);
+/// assert!(shared_params::<LungModel, 4>(Some(&["Amus"])).is_err());
+/// assert!(shared_params::<LungModel, 4>(Some(&["k", "k"])).is_err());
+/// assert!(shared_params::<LungModel, 4>(Some(&[])).is_err());
+/// assert!(!shared_params::<LungModel, 4>(None).unwrap().is_empty());
+/// assert!(shared_params::<Taa, 5>(None).is_err()); // no defaults: name them
+/// ```
+pub fn shared_params<M: Catalogued<N>, const N: usize>(
+    list: Option<&[&str]>,
+) -> Result<Vec<usize>, ModelError> {
+    let Some(list) = list else {
+        let (names, _) = M::DESIGN_PARAMS.ok_or_else(|| {
+            ModelError::Domain(format!(
+                "model {} has no default parameters to fit breath by breath",
+                M::NAME
+            ))
+        })?;
+        return names.iter().map(|n| M::fittable(n)).collect();
+    };
+    if let Some(name) = list
+        .iter()
+        .map(|n| n.trim())
+        .find(|n| matches!(*n, "Amus" | "RR"))
+    {
+        return Err(ModelError::Domain(format!(
+            "{name} does not enter a breathing pattern (each breath has its own amplitude and \
+             onset, fitted); leave it out"
+        )));
+    }
+    super::fitting::fitted_list::<M, N>(&list.join(","))
 }
 
 /// Fits the breathing and the shared mechanics of `base` (a scenario with any values set) to
@@ -825,8 +865,12 @@ pub fn simulate_pattern<M: Breathable<N>, const N: usize>(
     let drive = crate::breathing::Drive::from_pattern(pattern);
     let series = (sol.t.iter().zip(&sol.states))
         .map(|(&t, y)| {
-            M::breathing_series(&model, &c, drive.pressure(t), t, y)
-                .map_err(|e| FitError::Invalid(format!("output at t = {t}: {e}")))
+            M::breathing_series(&model, &c, drive.pressure(t), t, y).map_err(|e| {
+                ModelError::Output {
+                    t,
+                    source: Box::new(e),
+                }
+            })
         })
         .collect::<Result<Vec<_>, _>>()?;
     Ok(PatternSimulation {

@@ -203,7 +203,7 @@ fn default_of<M: Catalogued<N>, const N: usize>() -> Option<StudyConfig> {
 pub fn design<M: Catalogued<N>, const N: usize>(cfg: &StudyConfig) -> Result<Design, StudyError> {
     let mut fitted = Vec::with_capacity(cfg.fitted.len());
     for name in &cfg.fitted {
-        let i = M::fittable(name).map_err(|e| StudyError::Invalid(e.to_string()))?;
+        let i = M::fittable(name)?;
         if fitted.contains(&i) {
             return Err(StudyError::Invalid(format!("{name} is fitted twice")));
         }

@@ -237,6 +237,17 @@ enum Newton {
     Failed { factor: f64, reason: StepFailure },
 }
 
+impl Newton {
+    /// Failed for `reason`; retry with half the step.
+    #[inline(always)]
+    fn halved(reason: StepFailure) -> Newton {
+        Newton::Failed {
+            factor: 0.5,
+            reason,
+        }
+    }
+}
+
 /// Solves `y' = f(t, y)` from `(t0, y0)`, returning the state at each time of `t_out`
 /// (non-decreasing, ≥ t0; a time equal to t0 returns `y0`).
 pub fn solve<S, const N: usize>(
@@ -741,44 +752,12 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
 
         let scal: [f64; N] = std::array::from_fn(|i| self.atol[i] + self.rtol * y_re[i].abs());
         let mut z = self.newton_start(w.cont.as_ref(), h_step);
-        let newt = match self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut w.faccon) {
-            Newton::Converged { iterations, theta } => {
-                // RADAU5: a Newton iteration that contracts this fast will converge as well
-                // with this step's Jacobian on the next step.
-                w.reuse_jacobian = theta <= THET;
-                iterations
-            }
-            Newton::Failed { factor, reason } => {
-                self.stats.rejected_steps += 1;
-                self.stats.newton_failures += 1;
-                if self.opts.fixed_step.is_some() {
-                    let kind = FailureKind::FixedStepFailed { reason };
-                    return Err(self.fail(kind, t, h_step, &y_re));
-                }
-                w.redo(h_step * factor, reason);
-                return Ok(None);
-            }
+        let outcome = self.newton(t, h_step, &y_re, &jac0, &scal, &mut z, &mut w.faccon);
+        let Some(newt) = self.newton_outcome(w, outcome, t, h_step, &y_re)? else {
+            return Ok(None);
         };
-
-        let landed = match self.track_kink(&mut w.kinks, t, h_step, &y_re, &z) {
-            KinkStep::Redo(h_kink) => {
-                w.h = h_kink;
-                return Ok(None);
-            }
-            KinkStep::Flip => {
-                // The state leaves to the other side at once: the step started on the
-                // wrong branch (a touching crossing). Switch branch and redo it.
-                self.side = self.side.flipped();
-                let refreshed = self
-                    .sys
-                    .rhs_re(&self.sys.time_terms(t), &y_re, self.side)
-                    .and_then(|fr| Ok((fr, self.dual_rhs(t, &w.y, self.side)?)));
-                if let Ok(f) = refreshed {
-                    w.f0 = f;
-                }
-                return Ok(None);
-            }
-            KinkStep::Proceed { landed } => landed,
+        let Some(landed) = self.kink_outcome(w, t, h_step, &y_re, &z) else {
+            return Ok(None);
         };
 
         // Derivative parts of the stages: exact, from one linear solve.
@@ -815,6 +794,70 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             h_new,
         };
         Ok(self.accept(w, step).then_some(hits))
+    }
+
+    /// The Newton iterations of a converged stage solve; `None` if the step is to be redone
+    /// (set up in `w`), an error if a fixed step failed.
+    #[inline]
+    fn newton_outcome(
+        &mut self,
+        w: &mut Walk<S::Scalar, N>,
+        outcome: Newton,
+        t: f64,
+        h_step: f64,
+        y_re: &[f64; N],
+    ) -> Result<Option<usize>, IntegrationError> {
+        match outcome {
+            Newton::Converged { iterations, theta } => {
+                // RADAU5: a Newton iteration that contracts this fast will converge as well
+                // with this step's Jacobian on the next step.
+                w.reuse_jacobian = theta <= THET;
+                Ok(Some(iterations))
+            }
+            Newton::Failed { factor, reason } => {
+                self.stats.rejected_steps += 1;
+                self.stats.newton_failures += 1;
+                if self.opts.fixed_step.is_some() {
+                    let kind = FailureKind::FixedStepFailed { reason };
+                    return Err(self.fail(kind, t, h_step, y_re));
+                }
+                w.redo(h_step * factor, reason);
+                Ok(None)
+            }
+        }
+    }
+
+    /// Whether the step ends on a kink, or `None` if it is to be redone (to end on one, or on
+    /// the other branch: set up in `w`).
+    #[inline]
+    fn kink_outcome(
+        &mut self,
+        w: &mut Walk<S::Scalar, N>,
+        t: f64,
+        h_step: f64,
+        y_re: &[f64; N],
+        z: &[[f64; N]; 3],
+    ) -> Option<bool> {
+        match self.track_kink(&mut w.kinks, t, h_step, y_re, z) {
+            KinkStep::Redo(h_kink) => {
+                w.h = h_kink;
+                None
+            }
+            KinkStep::Flip => {
+                // The state leaves to the other side at once: the step started on the
+                // wrong branch (a touching crossing). Switch branch and redo it.
+                self.side = self.side.flipped();
+                let refreshed = self
+                    .sys
+                    .rhs_re(&self.sys.time_terms(t), y_re, self.side)
+                    .and_then(|fr| Ok((fr, self.dual_rhs(t, &w.y, self.side)?)));
+                if let Ok(f) = refreshed {
+                    w.f0 = f;
+                }
+                None
+            }
+            KinkStep::Proceed { landed } => Some(landed),
+        }
     }
 
     /// Takes the step `s`, which passed the error test, unless f at its end cannot be
@@ -1240,27 +1283,16 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
     ) -> Newton {
         let shifts = (self.tab.gamma0 / h, self.tab.alpha / h, self.tab.beta / h);
         if !self.factor_newton_matrices(h, jac, shifts) {
-            return Newton::Failed {
-                factor: 0.5,
-                reason: StepFailure::SingularNewtonMatrix,
-            };
+            return Newton::halved(StepFailure::SingularNewtonMatrix);
         }
         // Borrowed, not copied (a few hundred bytes per step): the iteration below touches
         // other fields only.
         let (Some(real_lu), Some(pair_lu)) = (&self.real_lu, &self.pair_lu) else {
-            return Newton::Failed {
-                factor: 0.5,
-                reason: StepFailure::SingularNewtonMatrix,
-            };
+            return Newton::halved(StepFailure::SingularNewtonMatrix);
         };
 
         let (tm, ti) = (self.tab.t, self.tab.ti);
-        let mut w = [[0.0f64; N]; 3];
-        for (r, wr) in w.iter_mut().enumerate() {
-            for i in 0..N {
-                wr[i] = ti[r][0] * z[0][i] + ti[r][1] * z[1][i] + ti[r][2] * z[2][i];
-            }
-        }
+        let mut w = times_stages(&ti, z);
 
         let c = self.tab.c;
         let terms: [TimeTerms; 3] = std::array::from_fn(|s| self.sys.time_terms(t + c[s] * h));
@@ -1274,28 +1306,17 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let mut newt = 0usize;
         let outcome = 'newton: loop {
             if newt >= nit {
-                break 'newton Newton::Failed {
-                    factor: 0.5,
-                    reason: StepFailure::NewtonNotConverged(nit),
-                };
+                break 'newton Newton::halved(StepFailure::NewtonNotConverged(nit));
             }
             let f = match stage_rhs(self.sys, &terms, y, z, self.side, &mut self.stats) {
                 Ok(f) => f,
-                Err(e) => {
-                    break 'newton Newton::Failed {
-                        factor: 0.5,
-                        reason: StepFailure::Rhs(e),
-                    };
-                }
+                Err(e) => break 'newton Newton::halved(StepFailure::Rhs(e)),
             };
             let (d1, d23) = newton_direction(real_lu, pair_lu, &ti, &f, &w, shifts);
             self.stats.newton_iterations += 1;
             let dyno = scaled_rms(&d1, &d23, scal);
             if !dyno.is_finite() {
-                break 'newton Newton::Failed {
-                    factor: 0.5,
-                    reason: StepFailure::NonFiniteIncrement,
-                };
+                break 'newton Newton::halved(StepFailure::NonFiniteIncrement);
             }
             if let Some(failed) = rate.observe(newt, dyno, faccon, nit, self.fnewt) {
                 break 'newton failed;
@@ -1306,11 +1327,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
                 w[1][i] += d23[0][i];
                 w[2][i] += d23[1][i];
             }
-            for (s, zs) in z.iter_mut().enumerate() {
-                for i in 0..N {
-                    zs[i] = tm[s][0] * w[0][i] + tm[s][1] * w[1][i] + tm[s][2] * w[2][i];
-                }
-            }
+            *z = times_stages(&tm, &w);
             newt += 1;
             if converged(newt, faccon_prev, *faccon, dyno, self.fnewt) {
                 break 'newton Newton::Converged {
@@ -1636,6 +1653,19 @@ fn stage_rhs<S: OdeSystem<N>, const N: usize>(
         f[s] = sys.rhs_re(&terms[s], &ys, side)?;
     }
     Ok(f)
+}
+
+/// `m ⊗ I` applied to three stage vectors: `out[r] = Σ_s m[r][s] · v[s]` (the change of
+/// variables between the stage increments Z and RADAU5's W).
+#[inline(always)]
+fn times_stages<const N: usize>(m: &[[f64; 3]; 3], v: &[[f64; N]; 3]) -> [[f64; N]; 3] {
+    let mut out = [[0.0f64; N]; 3];
+    for (r, o) in out.iter_mut().enumerate() {
+        for i in 0..N {
+            o[i] = m[r][0] * v[0][i] + m[r][1] * v[1][i] + m[r][2] * v[2][i];
+        }
+    }
+    out
 }
 
 /// One simplified-Newton increment of W: the real block's ΔW₁ and the pair's ΔW₂, ΔW₃

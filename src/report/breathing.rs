@@ -37,8 +37,7 @@ type RecordingFit = recording::RecordingFit<recording::RecordingModel<LungModel,
 
 /// The lung of `s` at `p`.
 fn lung(s: Scenario, p: &ParamSet) -> Result<LungModel, ReportError> {
-    LungModel::resolve(s, p, InitialPel::Published)
-        .map_err(|e| ReportError::Other(format!("breathing: {e}")))
+    LungModel::resolve(s, p, InitialPel::Published).map_err(|e| super::failed("breathing", e))
 }
 
 /// The inspiratory fraction of the recordings.
@@ -54,7 +53,7 @@ fn recording(w: Waveform, seconds: f64, dt: f64, seed: u64) -> Result<Recording,
             .collect(),
         ..Variability::default()
     };
-    let err = |e: String| ReportError::Other(format!("breathing recording: {e}"));
+    let err = |e: super::Cause| super::failed("breathing recording", e);
     let pattern = variable(
         w,
         PHI,
@@ -62,7 +61,7 @@ fn recording(w: Waveform, seconds: f64, dt: f64, seed: u64) -> Result<Recording,
         &v,
         &mut crate::fit::rng(seed, 0),
     )
-    .map_err(|e| err(e.to_string()))?;
+    .map_err(|e| err(e.into()))?;
     let signals = ["flow", "ppl", "volume"];
     synthesize(
         &lung(s, &p)?,
@@ -73,7 +72,7 @@ fn recording(w: Waveform, seconds: f64, dt: f64, seed: u64) -> Result<Recording,
         &signals,
         seed + 100,
     )
-    .map_err(|e| err(e.to_string()))
+    .map_err(|e| err(e.into()))
 }
 
 fn fit(w: Waveform, rec: &Recording) -> Result<(RecordingFit, f64), ReportError> {
@@ -81,7 +80,7 @@ fn fit(w: Waveform, rec: &Recording) -> Result<(RecordingFit, f64), ReportError>
     let t = Instant::now();
     let opts = BreathingOptions::new(Source::detect(), w, ParamId::indices(&SHARED));
     let f = fit_recording(&lung(s, &s.params())?, rec, &opts)
-        .map_err(|e| ReportError::Other(format!("breathing fit: {e}")))?;
+        .map_err(|e| super::failed("breathing fit", e))?;
     Ok((f, t.elapsed().as_secs_f64()))
 }
 
@@ -227,7 +226,7 @@ fn fit_panels(f: &RecordingFit) -> Result<Vec<Panel>, ReportError> {
     }
     let t = &f.observations.t;
     let sol = solve(&f.model, &p, t, &Options::default())
-        .map_err(|e| ReportError::Other(format!("breathing figure: {e}")))?;
+        .map_err(|e| super::failed("breathing figure", e))?;
     let names = [
         ("flow (ml/s)", 0usize),
         ("P_pl (cmH2O)", 1),

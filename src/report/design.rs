@@ -81,7 +81,7 @@ fn observed(volume: bool) -> &'static str {
 
 fn find<'a>(r: &'a DesignReport, name: &str) -> Result<&'a DesignResult, ReportError> {
     (r.designs.iter().find(|d| d.name == name))
-        .ok_or_else(|| ReportError::Other(format!("design '{name}' missing")))
+        .ok_or_else(|| ReportError::Failed(format!("design '{name}' missing")))
 }
 
 fn se(d: &DesignResult, param: &str) -> Option<f64> {
@@ -96,10 +96,10 @@ fn percent(v: Option<f64>) -> String {
 /// Writes the section.
 pub(crate) fn write_section(body: &mut String, fig_dir: &Path) -> Result<Section, ReportError> {
     let t = Instant::now();
-    let err = |e: String| ReportError::Other(format!("design: {e}"));
+    let err = |e: super::Cause| super::failed("design", e);
     let candidates = parse::<LungModel, 4>("report", &candidates_text(), Path::new("."))
-        .map_err(|e| err(e.to_string()))?;
-    let report = predict_all(&candidates, Criterion::D).map_err(|e| err(e.to_string()))?;
+        .map_err(|e| err(e.into()))?;
+    let report = predict_all(&candidates, Criterion::D).map_err(|e| err(e.into()))?;
     let _ = writeln!(
         body,
         "\n## Which data to collect\n\nPredicted from the exact Fisher information before any data \
@@ -139,8 +139,8 @@ pub(crate) fn write_section(body: &mut String, fig_dir: &Path) -> Result<Section
     );
     for (k, n) in checks.iter().enumerate() {
         let design = (candidates.designs.iter().find(|d| &d.name == n))
-            .ok_or_else(|| err(format!("design '{n}' missing")))?;
-        let check = study(design, 100, 2019 + k as u64).map_err(|e| err(e.to_string()))?;
+            .ok_or_else(|| err(format!("design '{n}' missing").into()))?;
+        let check = study(design, 100, 2019 + k as u64).map_err(|e| err(e.into()))?;
         let _ = writeln!(
             body,
             "\n*{n}* ({} of {} converged):\n",

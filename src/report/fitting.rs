@@ -103,7 +103,24 @@ pub(crate) fn write_sections(
     figures.extend(history_figures(body, fig_dir, &main)?);
     figures.extend(histogram_figures(body, fig_dir, &main)?);
 
-    // AD versus FD Jacobian on the same data and starts.
+    let cmp = jacobian_study(quick, &mut stages)?;
+    write_jacobian_comparison(body, &cmp.0, cmp.1);
+    let (seventh, seventh_real) = seventh_studies(quick, &mut stages)?;
+    figures.extend(seventh_section(
+        body,
+        fig_dir,
+        &main,
+        &seventh,
+        seventh_real,
+    )?);
+    Ok(Section { stages, figures })
+}
+
+/// AD versus FD Jacobian on the same data and starts, and its realizations.
+fn jacobian_study(
+    quick: bool,
+    stages: &mut Vec<(String, f64)>,
+) -> Result<(StudyResult, usize), ReportError> {
     let t = Instant::now();
     let cmp_real = if quick { 3 } else { 20 };
     let cmp = run(&StudyConfig {
@@ -116,9 +133,14 @@ pub(crate) fn write_sections(
         format!("AD versus FD Jacobian: {} fits", cmp.fits.len()),
         t.elapsed().as_secs_f64(),
     ));
-    write_jacobian_comparison(body, &cmp, cmp_real);
+    Ok((cmp, cmp_real))
+}
 
-    // The 7th-parameter experiment.
+/// The 7th-parameter experiment: μ_est and one more, per candidate, and its realizations.
+fn seventh_studies(
+    quick: bool,
+    stages: &mut Vec<(String, f64)>,
+) -> Result<(Vec<(ParamId, StudyResult)>, usize), ReportError> {
     let t = Instant::now();
     let extra = [
         ParamId::Rsm,
@@ -146,14 +168,7 @@ pub(crate) fn write_sections(
         format!("7th-parameter experiment: {} fits", 6 * seventh_real),
         t.elapsed().as_secs_f64(),
     ));
-    figures.extend(seventh_section(
-        body,
-        fig_dir,
-        &main,
-        &seventh,
-        seventh_real,
-    )?);
-    Ok(Section { stages, figures })
+    Ok((seventh, seventh_real))
 }
 
 fn write_simulations_table(body: &mut String, res: &StudyResult, n: usize, secs: f64) {
@@ -349,55 +364,60 @@ fn largest_bias(res: &StudyResult) -> String {
     }
 }
 
+/// The ticks of the paper's noise levels.
+fn noise_ticks() -> Vec<String> {
+    (paper::SIMULATIONS_NOISE.iter())
+        .map(|n| format!("{:.0} %", n * 100.0))
+        .collect()
+}
+
+/// Scenario `s`'s panel of the final cost (mean ± SD) and the cost at the truth against the
+/// noise level; its table rows are pushed to `rows`.
+fn cost_panel(res: &StudyResult, s: Scenario, rows: &mut Vec<Vec<String>>) -> MeansPanel {
+    let ticks = noise_ticks();
+    let mut fitted = Vec::new();
+    let mut truth = Vec::new();
+    for (ni, &noise) in paper::SIMULATIONS_NOISE.iter().enumerate() {
+        let costs: Vec<f64> = (res.fits.iter())
+            .filter(|f| f.scenario == s.name() && f.noise == noise)
+            .filter_map(|f| f.result.as_ref().ok().map(|r| r.cost))
+            .collect();
+        let m = costs.iter().sum::<f64>() / costs.len().max(1) as f64;
+        let sd = (costs.iter().map(|c| (c - m).powi(2)).sum::<f64>()
+            / (costs.len().max(2) - 1) as f64)
+            .sqrt();
+        let tp =
+            cell(&res.summary, s, noise, JacobianKind::Ad).map_or(f64::NAN, |r| r.mean_cost_true);
+        fitted.push((ni as f64, m, sd));
+        truth.push(tp);
+        rows.push(vec![
+            s.name().to_string(),
+            ticks[ni].clone(),
+            format!("{m:.4e}"),
+            format!("{tp:.4e}"),
+        ]);
+    }
+    MeansPanel {
+        title: s.label().to_string(),
+        x_ticks: ticks,
+        y_label: "final cost rᵀr".into(),
+        truth,
+        groups: vec![Group {
+            label: "fitted (mean ± SD)".into(),
+            color: scenario_color(1),
+            points: fitted,
+        }],
+    }
+}
+
 fn cost_figure(
     body: &mut String,
     fig_dir: &Path,
     res: &StudyResult,
 ) -> Result<Vec<PathBuf>, ReportError> {
-    let noise_ticks: Vec<String> = paper::SIMULATIONS_NOISE
-        .iter()
-        .map(|n| format!("{:.0} %", n * 100.0))
-        .collect();
     let mut rows = Vec::new();
-    let panels: Vec<MeansPanel> = Scenario::ALL
-        .iter()
-        .map(|s| {
-            let mut fitted = Vec::new();
-            let mut truth = Vec::new();
-            for (ni, &noise) in paper::SIMULATIONS_NOISE.iter().enumerate() {
-                let costs: Vec<f64> = res
-                    .fits
-                    .iter()
-                    .filter(|f| f.scenario == s.name() && f.noise == noise)
-                    .filter_map(|f| f.result.as_ref().ok().map(|r| r.cost))
-                    .collect();
-                let m = costs.iter().sum::<f64>() / costs.len().max(1) as f64;
-                let sd = (costs.iter().map(|c| (c - m).powi(2)).sum::<f64>()
-                    / (costs.len().max(2) - 1) as f64)
-                    .sqrt();
-                let tp = cell(&res.summary, *s, noise, JacobianKind::Ad)
-                    .map_or(f64::NAN, |r| r.mean_cost_true);
-                fitted.push((ni as f64, m, sd));
-                truth.push(tp);
-                rows.push(vec![
-                    s.name().to_string(),
-                    noise_ticks[ni].clone(),
-                    format!("{m:.4e}"),
-                    format!("{tp:.4e}"),
-                ]);
-            }
-            MeansPanel {
-                title: s.label().to_string(),
-                x_ticks: noise_ticks.clone(),
-                y_label: "final cost rᵀr".into(),
-                truth,
-                groups: vec![Group {
-                    label: "fitted (mean ± SD)".into(),
-                    color: scenario_color(1),
-                    points: fitted,
-                }],
-            }
-        })
+    let panels: Vec<MeansPanel> = (Scenario::ALL.iter())
+        .map(|&s| cost_panel(res, s, &mut rows))
         .collect();
     let stem = fig_dir.join("costave_noise");
     save_means(

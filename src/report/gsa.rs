@@ -68,11 +68,11 @@ pub(crate) fn write_section(
     // The screening every model shares, over the lung's own box: the 20 analysed parameters
     // on 0.5–1.5 × their values.
     for &s in &Scenario::ALL {
-        let err = |e: &dyn std::fmt::Display| ReportError::Other(format!("{s}: {e}"));
-        let m = LungModel::scenario(s.name()).map_err(|e| err(&e))?;
-        let bounds = screening_box(&m, &BoxChoice::Own, None).map_err(|e| err(&e))?;
+        let err = |e: super::Cause| super::failed(s, e);
+        let m = LungModel::scenario(s.name()).map_err(|e| err(e.into()))?;
+        let bounds = screening_box(&m, &BoxChoice::Own, None).map_err(|e| err(e.into()))?;
         let r = analysis::screen(&m, &bounds, &plan, &Options::default(), &|_| {})
-            .map_err(|e| err(&e))?;
+            .map_err(|e| err(e.into()))?;
         all.push((s, r));
     }
     let secs = t.elapsed().as_secs_f64();
@@ -98,13 +98,14 @@ pub(crate) fn write_section(
 
 /// The repeated local analysis of every scenario over the start box, at `points` points.
 fn local_analyses(points: usize) -> Result<Vec<RepeatedLocal>, ReportError> {
-    let other = |e: &dyn std::fmt::Display| ReportError::Other(e.to_string());
     (Scenario::ALL.iter())
         .map(|&s| {
-            let m = LungModel::scenario(s.name()).map_err(|e| other(&e))?;
-            let b = screening_box(&m, &BoxChoice::Range(0.5, 1.5), None).map_err(|e| other(&e))?;
+            let err = |e: super::Cause| super::failed(format!("repeated local analysis, {s}"), e);
+            let m = LungModel::scenario(s.name()).map_err(|e| err(e.into()))?;
+            let b =
+                screening_box(&m, &BoxChoice::Range(0.5, 1.5), None).map_err(|e| err(e.into()))?;
             repeated_local(s.name(), m, &b, &Options::default(), points, 2019)
-                .map_err(|e| other(&e))
+                .map_err(|e| err(e.into()))
         })
         .collect()
 }
@@ -387,17 +388,9 @@ fn mu_est(body: &mut String, all: &[(Scenario, Results)]) {
     );
 }
 
-fn write_figures(
-    body: &mut String,
-    fig_dir: &Path,
-    all: &[(Scenario, Results)],
-) -> Result<Vec<PathBuf>, ReportError> {
-    let io = |path: &Path| {
-        let path = path.to_path_buf();
-        move |message| ReportError::Io { path, message }
-    };
-    let bars: Vec<BarPanel> = all
-        .iter()
+/// Per scenario, the misfit's S_i and S_T of its 8 largest S_T.
+fn sobol_panels(all: &[(Scenario, Results)]) -> Vec<BarPanel> {
+    (all.iter())
         .filter_map(|(s, r)| {
             let q = sobol_of(r)?.quantities.get(MISFIT)?;
             let mut order: Vec<usize> = (0..q.total.len()).collect();
@@ -418,18 +411,12 @@ fn write_figures(
                 series: vec![series("S_i", 4, &q.first), series("S_T", 1, &q.total)],
             })
         })
-        .collect();
-    let stem = fig_dir.join("gsa_sobol_misfit");
-    save_bars(
-        &stem,
-        "Sobol' indices of the misfit (8 largest S_T)",
-        &bars,
-        2,
-        (1200, 1100),
-    )
-    .map_err(io(&stem))?;
-    let planes: Vec<ScatterPanel> = all
-        .iter()
+        .collect()
+}
+
+/// Per scenario, the misfit's Morris μ*–σ plane.
+fn morris_panels(all: &[(Scenario, Results)]) -> Vec<ScatterPanel> {
+    (all.iter())
         .filter_map(|(s, r)| {
             let q = r.morris.as_ref()?.quantities.get(MISFIT)?;
             Some(ScatterPanel {
@@ -441,7 +428,29 @@ fn write_figures(
                     .collect(),
             })
         })
-        .collect();
+        .collect()
+}
+
+fn write_figures(
+    body: &mut String,
+    fig_dir: &Path,
+    all: &[(Scenario, Results)],
+) -> Result<Vec<PathBuf>, ReportError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |e: String| super::io_err(&path, e)
+    };
+    let bars = sobol_panels(all);
+    let planes = morris_panels(all);
+    let stem = fig_dir.join("gsa_sobol_misfit");
+    save_bars(
+        &stem,
+        "Sobol' indices of the misfit (8 largest S_T)",
+        &bars,
+        2,
+        (1200, 1100),
+    )
+    .map_err(io(&stem))?;
     let stem2 = fig_dir.join("gsa_morris_misfit");
     save_scatter(
         &stem2,
@@ -512,43 +521,45 @@ fn write_local(
     let Some(first) = local.first() else {
         return Ok(Vec::new());
     };
+    local_table(body, first, local);
+    let stem = fig_dir.join("local_subsets");
+    save_bars(
+        &stem,
+        "Repeated local analysis: how often each parameter is chosen",
+        &subset_panels(local),
+        2,
+        (1500, 1100),
+    )
+    .map_err(|e| super::io_err(&stem, e))?;
+    let stem2 = fig_dir.join("local_ranks");
+    save_bars(
+        &stem2,
+        "Repeated local analysis: each parameter's rank (median, 10–90 %) and ρ",
+        &rank_panels(local),
+        2,
+        (1500, 1500),
+    )
+    .map_err(|e| super::io_err(&stem2, e))?;
+    let _ = writeln!(
+        body,
+        "\n![Repeated local analysis](figures/local_subsets.svg)\n\n\
+         The distributions over the points: each parameter's composite-sensitivity rank (bar: \
+         median; whiskers: 10th to 90th percentile; 1 = most sensitive), and in the last panel \
+         the numerical rank ρ per scenario.\n\n\
+         ![Rank distributions of the repeated local analysis](figures/local_ranks.svg)\n"
+    );
+    let mut out = super::figures::written(&stem).to_vec();
+    out.extend(super::figures::written(&stem2));
+    Ok(out)
+}
+
+/// The table of the repeated local analysis: per scenario the points analysed, ρ's range, how
+/// often each member of μ_est is chosen and the most chosen parameter outside it.
+fn local_table(body: &mut String, first: &RepeatedLocal, local: &[RepeatedLocal]) {
     let est: Vec<usize> = (0..first.params.len())
         .filter(|&j| MU_EST.iter().any(|p| p.name() == first.params[j]))
         .collect();
-    let rows: Vec<Vec<String>> = local
-        .iter()
-        .map(|l| {
-            let used = l.numerical_rank.len();
-            let mut rho = l.numerical_rank.clone();
-            rho.sort_unstable();
-            let mut row = vec![
-                l.scenario.clone(),
-                format!("{used} of {}", l.points),
-                format!(
-                    "{}–{} (median {})",
-                    rho.first().copied().unwrap_or(0),
-                    rho.last().copied().unwrap_or(0),
-                    rho.get(used / 2).copied().unwrap_or(0)
-                ),
-            ];
-            row.extend(
-                est.iter()
-                    .map(|&j| format!("{:.2}", l.in_subset[j] as f64 / used.max(1) as f64)),
-            );
-            let others = (0..l.params.len())
-                .filter(|j| !est.contains(j))
-                .max_by_key(|&j| l.in_subset[j])
-                .map_or("n/a".into(), |j| {
-                    format!(
-                        "{} {:.2}",
-                        symbol(&l.params[j]),
-                        l.in_subset[j] as f64 / used.max(1) as f64
-                    )
-                });
-            row.push(others);
-            row
-        })
-        .collect();
+    let rows: Vec<Vec<String>> = local.iter().map(|l| local_row(l, &est)).collect();
     let _ = writeln!(
         body,
         "\n**Repeated local analysis.** The paper's ranking and SVD/QR subset of Ŝ at {} \
@@ -562,12 +573,46 @@ fn write_local(
     headers.extend(syms.iter().map(String::as_str));
     headers.push("most chosen outside μ_est");
     body.push_str(&table(&headers, &rows));
-    let panels: Vec<BarPanel> = local
-        .iter()
+}
+
+/// One scenario's row of [`local_table`]; `est` holds μ_est's columns.
+fn local_row(l: &RepeatedLocal, est: &[usize]) -> Vec<String> {
+    let used = l.numerical_rank.len();
+    let share = |j: usize| l.in_subset[j] as f64 / used.max(1) as f64;
+    let mut rho = l.numerical_rank.clone();
+    rho.sort_unstable();
+    let mut row = vec![
+        l.scenario.clone(),
+        format!("{used} of {}", l.points),
+        format!(
+            "{}–{} (median {})",
+            rho.first().copied().unwrap_or(0),
+            rho.last().copied().unwrap_or(0),
+            rho.get(used / 2).copied().unwrap_or(0)
+        ),
+    ];
+    row.extend(est.iter().map(|&j| format!("{:.2}", share(j))));
+    let others = (0..l.params.len())
+        .filter(|j| !est.contains(j))
+        .max_by_key(|&j| l.in_subset[j])
+        .map_or("n/a".into(), |j| {
+            format!("{} {:.2}", symbol(&l.params[j]), share(j))
+        });
+    row.push(others);
+    row
+}
+
+/// One panel per scenario: the share of points at which each parameter is in the subset.
+fn subset_panels(local: &[RepeatedLocal]) -> Vec<BarPanel> {
+    (local.iter())
         .map(|l| {
             let used = l.numerical_rank.len().max(1) as f64;
             let mut order: Vec<usize> = (0..l.params.len()).collect();
             order.sort_by(|&a, &b| l.in_subset[b].cmp(&l.in_subset[a]));
+            let share = |&j: &usize| {
+                let f = l.in_subset[j] as f64 / used;
+                (f, f, f)
+            };
             BarPanel {
                 title: l.scenario.clone(),
                 labels: order.iter().map(|&j| symbol(&l.params[j])).collect(),
@@ -575,52 +620,11 @@ fn write_local(
                 series: vec![BarSeries {
                     label: "in the SVD/QR subset".into(),
                     color: scenario_color(1),
-                    values: order
-                        .iter()
-                        .map(|&j| {
-                            let f = l.in_subset[j] as f64 / used;
-                            (f, f, f)
-                        })
-                        .collect(),
+                    values: order.iter().map(share).collect(),
                 }],
             }
         })
-        .collect();
-    let stem = fig_dir.join("local_subsets");
-    save_bars(
-        &stem,
-        "Repeated local analysis: how often each parameter is chosen",
-        &panels,
-        2,
-        (1500, 1100),
-    )
-    .map_err(|message| ReportError::Io {
-        path: stem.clone(),
-        message,
-    })?;
-    let stem2 = fig_dir.join("local_ranks");
-    save_bars(
-        &stem2,
-        "Repeated local analysis: each parameter's rank (median, 10–90 %) and ρ",
-        &rank_panels(local),
-        2,
-        (1500, 1500),
-    )
-    .map_err(|message| ReportError::Io {
-        path: stem2.clone(),
-        message,
-    })?;
-    let _ = writeln!(
-        body,
-        "\n![Repeated local analysis](figures/local_subsets.svg)\n\n\
-         The distributions over the points: each parameter's composite-sensitivity rank (bar: \
-         median; whiskers: 10th to 90th percentile; 1 = most sensitive), and in the last panel \
-         the numerical rank ρ per scenario.\n\n\
-         ![Rank distributions of the repeated local analysis](figures/local_ranks.svg)\n"
-    );
-    let mut out = super::figures::written(&stem).to_vec();
-    out.extend(super::figures::written(&stem2));
-    Ok(out)
+        .collect()
 }
 
 /// The q-quantile of sorted values (nearest rank).

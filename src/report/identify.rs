@@ -22,8 +22,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-fn other(e: impl std::fmt::Display) -> ReportError {
-    ReportError::Other(e.to_string())
+fn other(e: impl Into<super::Cause>) -> ReportError {
+    ReportError::Cause(e.into())
 }
 
 /// The paper's study through the analysis every model shares: the six scenarios from their
@@ -88,7 +88,7 @@ fn timed_alternately(
         }
     }
     let [Some(a), Some(b), Some(c)] = last else {
-        return Err(ReportError::Other("no timing round ran".to_string()));
+        return Err(ReportError::Failed("no timing round ran".to_string()));
     };
     Ok((secs.map(|t| median(&t)), [a, b, c]))
 }
@@ -337,7 +337,7 @@ fn ad_vs_fd(
 /// Ŝ of `res` on the analysis window in the reference's output `scales`.
 fn scaled(res: &Sensitivities, scales: &[f64]) -> Result<DMatrix<f64>, ReportError> {
     res.scaled_matrix_with(ANALYSIS_WINDOW, scales)
-        .map_err(|e| ReportError::Other(e.to_string()))
+        .map_err(other)
 }
 
 /// The table of column errors of AD, the paper's FD and central FD against the 1e-12 reference,
@@ -355,9 +355,7 @@ fn accuracy_table(
     for (k, s) in Scenario::ALL.iter().enumerate() {
         let reference = lung_sensitivities(*s, &tight, &Method::Ad)?;
         let scales = reference.output_scales(ANALYSIS_WINDOW);
-        let r = reference
-            .scaled_matrix(ANALYSIS_WINDOW)
-            .map_err(|e| ReportError::Other(e.to_string()))?;
+        let r = reference.scaled_matrix(ANALYSIS_WINDOW).map_err(other)?;
         let err = |res: &ScenarioResult| {
             Ok::<_, ReportError>(column_errors(&scaled(&res.sens, &scales)?, &r))
         };

@@ -90,6 +90,7 @@ pub struct ReproduceSummary {
 /// assert!(e.to_string().starts_with("cannot write"));
 /// ```
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReportError {
     /// A simulation failed.
     #[error("{scenario}: {source}")]
@@ -102,17 +103,39 @@ pub enum ReportError {
     /// The pseudo-data study could not run.
     #[error("study: {0}")]
     Study(#[from] crate::fit::study::StudyError),
-    /// Another stage failed.
+    /// A stage failed, for the reason it gives.
+    #[error("{stage}: {source}")]
+    Stage {
+        /// What was being done (a section, a scenario).
+        stage: String,
+        /// Why it failed.
+        source: Cause,
+    },
+    /// A cause that says what failed itself.
+    #[error(transparent)]
+    Cause(Cause),
+    /// A stage could not run, with no deeper cause.
     #[error("{0}")]
-    Other(String),
+    Failed(String),
     /// Writing failed.
-    #[error("cannot write {path}: {message}")]
+    #[error("cannot write {path}: {source}")]
     Io {
         /// The path.
         path: PathBuf,
         /// Why.
-        message: String,
+        source: Cause,
     },
+}
+
+/// The typed cause a [`ReportError`] keeps.
+pub type Cause = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// `stage` failed because of `e` (kept as the error's source).
+pub(crate) fn failed(stage: impl std::fmt::Display, e: impl Into<Cause>) -> ReportError {
+    ReportError::Stage {
+        stage: stage.to_string(),
+        source: e.into(),
+    }
 }
 
 /// The median of the finite values (the upper one of an even count), NaN if there are none.
@@ -122,10 +145,10 @@ pub(crate) fn median(v: &[f64]) -> f64 {
     s.get(s.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
-pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
+pub(crate) fn io_err(path: &Path, e: impl Into<Cause>) -> ReportError {
     ReportError::Io {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        source: e.into(),
     }
 }
 
@@ -404,49 +427,61 @@ fn write_vary_section(
          (t = 2–4 s); C_L = ΔV_A/ΔP_el and C_w = ΔV_cw/ΔP_cw between the extremes of each volume in the \
          breath. Δ is (neolung − paper)/paper.\n"
     );
-    let mut rows = Vec::new();
-    for sim in sims {
-        let p = paper::vary(sim.scenario);
-        let s = steady(sim);
-        rows.push(vec![
-            sim.scenario.name().to_string(),
-            fmt(p.frc_ml, 1),
-            fmt(sim.frc.frc_ml, 2),
-            format!("{:+.2} ml", sim.frc.frc_ml - p.frc_ml),
-            fmt(p.pel_frc, 3),
-            fmt(sim.frc.pel, 4),
-            fmt(p.tidal_volume_ml, 1),
-            fmt(s.tidal_volume_ml, 3),
-            rel_diff(s.tidal_volume_ml, p.tidal_volume_ml),
-            fmt(p.lung_compliance, 1),
-            fmt(s.lung_compliance, 3),
-            rel_diff(s.lung_compliance, p.lung_compliance),
-            fmt(p.chest_wall_compliance, 1),
-            fmt(s.chest_wall_compliance, 3),
-            rel_diff(s.chest_wall_compliance, p.chest_wall_compliance),
-        ]);
-    }
-    body.push_str(&table(
-        &[
-            "scenario",
-            "FRC paper (ml)",
-            "FRC neolung",
-            "Δ FRC",
-            "P_el(FRC) paper",
-            "P_el(FRC) neolung",
-            "V_T paper (ml)",
-            "V_T neolung",
-            "Δ V_T",
-            "C_L paper (ml/cmH2O)",
-            "C_L neolung",
-            "Δ C_L",
-            "C_w paper (ml/cmH2O)",
-            "C_w neolung",
-            "Δ C_w",
-        ],
-        &rows,
-    ));
+    let rows: Vec<Vec<String>> = sims.iter().map(vary_row).collect();
+    body.push_str(&table(&VARY_HEADERS, &rows));
+    write_vary_differences(body, sims, sims_frc, sims_df05, sims_v035);
+}
 
+/// The columns of Table *vary*.
+const VARY_HEADERS: [&str; 15] = [
+    "scenario",
+    "FRC paper (ml)",
+    "FRC neolung",
+    "Δ FRC",
+    "P_el(FRC) paper",
+    "P_el(FRC) neolung",
+    "V_T paper (ml)",
+    "V_T neolung",
+    "Δ V_T",
+    "C_L paper (ml/cmH2O)",
+    "C_L neolung",
+    "Δ C_L",
+    "C_w paper (ml/cmH2O)",
+    "C_w neolung",
+    "Δ C_w",
+];
+
+/// One scenario's row of Table *vary*: the paper's value, neolung's and their difference.
+fn vary_row(sim: &Simulation) -> Vec<String> {
+    let p = paper::vary(sim.scenario);
+    let s = steady(sim);
+    vec![
+        sim.scenario.name().to_string(),
+        fmt(p.frc_ml, 1),
+        fmt(sim.frc.frc_ml, 2),
+        format!("{:+.2} ml", sim.frc.frc_ml - p.frc_ml),
+        fmt(p.pel_frc, 3),
+        fmt(sim.frc.pel, 4),
+        fmt(p.tidal_volume_ml, 1),
+        fmt(s.tidal_volume_ml, 3),
+        rel_diff(s.tidal_volume_ml, p.tidal_volume_ml),
+        fmt(p.lung_compliance, 1),
+        fmt(s.lung_compliance, 3),
+        rel_diff(s.lung_compliance, p.lung_compliance),
+        fmt(p.chest_wall_compliance, 1),
+        fmt(s.chest_wall_compliance, 3),
+        rel_diff(s.chest_wall_compliance, p.chest_wall_compliance),
+    ]
+}
+
+/// Where and why Table *vary* differs from the paper: d_F, V_0 and the initial P_el.
+fn write_vary_differences(
+    body: &mut String,
+    sims: &[Simulation],
+    sims_frc: &[Simulation],
+    sims_df05: &[Simulation],
+    sims_v035: &[Simulation],
+) {
     let hn = |v: &[Simulation]| steady(&v[0]);
     let (base, df05, v035) = (hn(sims), hn(sims_df05), hn(sims_v035));
     let frc_df05 = sims_df05[0].frc;

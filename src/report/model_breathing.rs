@@ -6,9 +6,9 @@
 // Tables index results this module just computed, in the orders it computed them.
 #![allow(clippy::indexing_slicing)]
 
-use super::ReportError;
 use super::Section;
 use super::markdown::table;
+use super::{Cause, ReportError, failed};
 use crate::breathing::Waveform;
 use crate::breathing::generate::{Variability, variable};
 use crate::data::Recording;
@@ -112,19 +112,19 @@ struct Truth<M> {
 
 fn truth<M: Breathable<N>, const N: usize>(
     case: &Case<'_>,
-    err: &dyn Fn(&dyn std::fmt::Display) -> ReportError,
+    err: &dyn Fn(Cause) -> ReportError,
 ) -> Result<Truth<M>, ReportError> {
     let table_ = M::table();
-    let base = M::scenario(case.scenario).map_err(|e| err(&e))?;
+    let base = M::scenario(case.scenario).map_err(|e| err(e.into()))?;
     let mut values = base.parameter_values();
     for (name, f) in case.truth {
-        values[table_.index(name).map_err(|e| err(&e))?] *= f;
+        values[table_.index(name).map_err(|e| err(e.into()))?] *= f;
     }
-    let model = M::at(values.clone()).map_err(|e| err(&e))?;
+    let model = M::at(values.clone()).map_err(|e| err(e.into()))?;
     let shared = (case.shared.iter())
         .map(|n| M::fittable(n))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| err(&e))?;
+        .map_err(|e| err(e.into()))?;
     Ok(Truth {
         base,
         values,
@@ -140,19 +140,19 @@ fn recording<M: Breathable<N>, const N: usize>(
     signals: &[&str],
     seconds: f64,
     seed: u64,
-    err: &dyn Fn(&dyn std::fmt::Display) -> ReportError,
+    err: &dyn Fn(Cause) -> ReportError,
 ) -> Result<Recording, ReportError>
 where
     StateCount<N>: Dispatch,
 {
-    let amplitude = truth.values[M::table().index("Amus").map_err(|e| err(&e))?];
+    let amplitude = truth.values[M::table().index("Amus").map_err(|e| err(e.into()))?];
     let v = Variability {
         amplitude,
         ..Variability::default()
     };
     let span = (-0.43, seconds + 0.5);
-    let pattern =
-        variable(WAVEFORM, 0.4, span, &v, &mut crate::fit::rng(seed, 0)).map_err(|e| err(&e))?;
+    let pattern = variable(WAVEFORM, 0.4, span, &v, &mut crate::fit::rng(seed, 0))
+        .map_err(|e| err(e.into()))?;
     synthesize(
         &truth.model,
         &pattern,
@@ -162,7 +162,7 @@ where
         signals,
         seed + 1,
     )
-    .map_err(|e| err(&e))
+    .map_err(|e| err(e.into()))
 }
 
 /// The waveform of every recording and fit here.
@@ -176,14 +176,12 @@ fn fit_case<M: Breathable<N>, const N: usize>(
 where
     StateCount<N>: Dispatch,
 {
-    let err = |e: &dyn std::fmt::Display| {
-        ReportError::Other(format!("{} {}: {e}", M::NAME, case.scenario))
-    };
+    let err = |e: Cause| failed(format!("{} {}", M::NAME, case.scenario), e);
     let t = truth::<M, N>(case, &err)?;
     let rec = recording(&t, case.signals, seconds, 21, &err)?;
     let start = Instant::now();
     let opts = BreathingOptions::new(Source::detect(), WAVEFORM, t.shared.clone());
-    let fit = fit_recording(&t.base, &rec, &opts).map_err(|e| err(&e))?;
+    let fit = fit_recording(&t.base, &rec, &opts).map_err(|e| err(e.into()))?;
     let secs = start.elapsed().as_secs_f64();
     let r = fit.shared_result();
     Ok((r.params.iter().zip(&t.shared))
@@ -206,10 +204,35 @@ where
         .collect())
 }
 
+/// The joint fit's rows: per shared parameter its truth, estimate, SE, z and the SEs of each
+/// recording fitted alone.
+fn joint_rows(
+    params: &[crate::fit::FittedParam],
+    shared: &[(usize, String)],
+    truth: &[f64],
+    alone: &[crate::fit::FitResult],
+) -> Vec<Vec<String>> {
+    let se = |q: &crate::fit::FittedParam| 100.0 * q.std_error / q.estimate.abs();
+    (params.iter().zip(shared).enumerate())
+        .map(|(k, (p, (i, _)))| {
+            let truth = truth[*i];
+            vec![
+                p.name.clone(),
+                format!("{truth:.4}"),
+                format!("{:.4}", p.estimate),
+                format!("{:.2}", se(p)),
+                format!("{:+.2}", (p.estimate - truth) / p.std_error),
+                format!("{:.2}", se(&alone[0].params[k])),
+                format!("{:.2}", se(&alone[1].params[k])),
+            ]
+        })
+        .collect()
+}
+
 /// foster's treated infant at CPAP 0 and CPAP 6 fitted jointly (the mechanics shared, each
 /// recording's breaths its own), beside each recording fitted alone.
 fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
-    let err = |e: &dyn std::fmt::Display| ReportError::Other(format!("foster, joint: {e}"));
+    let err = |e: Cause| failed("foster, joint", e);
     let mut conditions = Vec::new();
     let mut alone = Vec::new();
     let mut truths = Vec::new();
@@ -217,7 +240,7 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
         let t = truth::<Foster, 4>(case, &err)?;
         let rec = recording(&t, case.signals, seconds, seed, &err)?;
         let opts = BreathingOptions::new(Source::detect(), WAVEFORM, t.shared.clone());
-        let single = fit_recording(&t.base, &rec, &opts).map_err(|e| err(&e))?;
+        let single = fit_recording(&t.base, &rec, &opts).map_err(|e| err(e.into()))?;
         alone.push(single.shared_result());
         conditions.push(ProblemCondition {
             id: case.scenario.replace('-', "_"),
@@ -234,7 +257,7 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
     let shared = names
         .map(|(i, n)| i.map(|i| (i, n)))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| err(&e))?;
+        .map_err(|e| err(e.into()))?;
     let problem = Problem {
         file: "the report".into(),
         shared,
@@ -246,25 +269,10 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
         bounds: Default::default(),
     };
     let start = Instant::now();
-    let fit = fit_problem(&problem, &ProblemOptions::default()).map_err(|e| err(&e))?;
+    let fit = fit_problem(&problem, &ProblemOptions::default()).map_err(|e| err(e.into()))?;
     let secs = start.elapsed().as_secs_f64();
     let r = fit.mechanics_result();
-    let rows: Vec<Vec<String>> = (r.params.iter().zip(&problem.shared))
-        .enumerate()
-        .map(|(k, (p, (i, _)))| {
-            let truth = truths[0].values[*i];
-            let se = |q: &crate::fit::FittedParam| 100.0 * q.std_error / q.estimate.abs();
-            vec![
-                p.name.clone(),
-                format!("{truth:.4}"),
-                format!("{:.4}", p.estimate),
-                format!("{:.2}", se(p)),
-                format!("{:+.2}", (p.estimate - truth) / p.std_error),
-                format!("{:.2}", se(&alone[0].params[k])),
-                format!("{:.2}", se(&alone[1].params[k])),
-            ]
-        })
-        .collect();
+    let rows = joint_rows(&r.params, &problem.shared, &truths[0].values, &alone);
     let _ = writeln!(
         body,
         "\n**One treated infant at CPAP 0 and CPAP 6, jointly** (`neolung fit --problem`, as \

@@ -27,7 +27,7 @@ const TAA: (&str, &str) = (
 );
 
 fn predicted(file: &str, text: &str) -> Result<DesignReport, ReportError> {
-    let err = |e: crate::models::design::CandidatesError| ReportError::Other(e.to_string());
+    let err = |e: crate::models::design::CandidatesError| ReportError::Cause(e.into());
     let c = AnyCandidates::parse(file, text, Path::new(".")).map_err(err)?;
     c.predict_all(Criterion::A).map_err(err)
 }

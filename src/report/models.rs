@@ -20,8 +20,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-fn other(e: impl std::fmt::Display) -> ReportError {
-    ReportError::Other(e.to_string())
+fn other(e: impl Into<super::Cause>) -> ReportError {
+    ReportError::Cause(e.into())
 }
 
 /// Writes the `foster` and `taa` sections.
@@ -168,6 +168,43 @@ fn write_states_figure<M: Catalogued<N>, const N: usize>(
     Ok(())
 }
 
+/// Scenario `name`'s rows of the Morris table: per quantity the failed runs and the inputs
+/// with μ* above 5 % of the largest, by μ* (σ/μ*).
+fn morris_rows<M: Catalogued<N>, const N: usize>(
+    name: &str,
+    plan: &Plan,
+    opts: &Options,
+) -> Result<Vec<Vec<String>>, ReportError> {
+    let m = M::scenario(name).map_err(other)?;
+    let bounds: Vec<(String, f64, f64)> = (m.default_box().into_iter())
+        .map(|(n, a, b)| (n.to_string(), a, b))
+        .collect();
+    let r = analysis::screen(&m, &bounds, plan, opts, &|_| {}).map_err(other)?;
+    let Some(mo) = r.morris else {
+        return Ok(Vec::new());
+    };
+    let row = |q: &crate::gsa::morris::Effects| {
+        let top = q.mu_star.iter().map(|i| i.estimate).fold(0.0, f64::max);
+        let mut order: Vec<usize> = (0..mo.inputs.len())
+            .filter(|&i| q.mu_star[i].estimate > 0.05 * top)
+            .collect();
+        order.sort_by(|&a, &b| q.mu_star[b].estimate.total_cmp(&q.mu_star[a].estimate));
+        let list: Vec<String> = (order.iter())
+            .map(|&i| {
+                let ratio = q.sigma[i] / q.mu_star[i].estimate.max(f64::MIN_POSITIVE);
+                format!("{} ({ratio:.2})", mo.inputs[i])
+            })
+            .collect();
+        vec![
+            name.to_string(),
+            q.name.clone(),
+            format!("{}", mo.failures.points),
+            list.join(", "),
+        ]
+    };
+    Ok(mo.quantities.iter().map(row).collect())
+}
+
 /// Morris screening of breath 5 in each of `screened`: per quantity its influential inputs.
 fn write_morris<M: Catalogued<N>, const N: usize>(
     body: &mut String,
@@ -200,35 +237,7 @@ fn write_morris<M: Catalogued<N>, const N: usize>(
     };
     let mut rows = Vec::new();
     for name in screened {
-        let m = M::scenario(name).map_err(other)?;
-        let bounds: Vec<(String, f64, f64)> = (m.default_box().into_iter())
-            .map(|(n, a, b)| (n.to_string(), a, b))
-            .collect();
-        let r = analysis::screen(&m, &bounds, &plan, &opts, &|_| {}).map_err(other)?;
-        let Some(mo) = r.morris else { continue };
-        for q in &mo.quantities {
-            let top = q.mu_star.iter().map(|i| i.estimate).fold(0.0, f64::max);
-            let mut order: Vec<usize> = (0..mo.inputs.len())
-                .filter(|&i| q.mu_star[i].estimate > 0.05 * top)
-                .collect();
-            order.sort_by(|&a, &b| q.mu_star[b].estimate.total_cmp(&q.mu_star[a].estimate));
-            let list: Vec<String> = order
-                .iter()
-                .map(|&i| {
-                    format!(
-                        "{} ({:.2})",
-                        mo.inputs[i],
-                        q.sigma[i] / q.mu_star[i].estimate.max(f64::MIN_POSITIVE)
-                    )
-                })
-                .collect();
-            rows.push(vec![
-                name.to_string(),
-                q.name.clone(),
-                format!("{}", mo.failures.points),
-                list.join(", "),
-            ]);
-        }
+        rows.extend(morris_rows::<M, N>(name, &plan, &opts)?);
     }
     body.push_str(&table(
         &[
@@ -260,6 +269,49 @@ fn write_morris<M: Catalogued<N>, const N: usize>(
         t.elapsed().as_secs_f64(),
     ));
     Ok(())
+}
+
+/// The authors' μ* (σ) of one input of their saved screening beside neolung's in `columns`.
+fn saved_row(saved: &taa::SavedEffect, columns: &[Vec<(String, f64, f64)>]) -> Vec<String> {
+    let mut row = vec![
+        format!("`{}`", saved.name),
+        format!("{:.2} ({:.2})", saved.mu_star, saved.sigma),
+    ];
+    for col in columns {
+        let (mu_star, sigma) =
+            (col.iter().find(|c| c.0 == saved.name)).map_or((f64::NAN, f64::NAN), |c| (c.1, c.2));
+        row.push(format!("{mu_star:.2} ({sigma:.2})"));
+    }
+    row
+}
+
+/// How one run's (input, μ*, σ) agrees with the authors': their ten largest, and the top six's
+/// largest relative difference of μ*.
+fn saved_agreement(col: &[(String, f64, f64)]) -> String {
+    let theirs: Vec<&str> = taa::SAVED_MORRIS[..10].iter().map(|r| r.name).collect();
+    let mut order: Vec<&(String, f64, f64)> = col.iter().collect();
+    order.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let missing: Vec<&str> = (order[..10.min(order.len())].iter())
+        .map(|c| c.0.as_str())
+        .filter(|n| !theirs.contains(n))
+        .collect();
+    let worst = (taa::SAVED_MORRIS[..6].iter())
+        .filter_map(|s| {
+            (col.iter().find(|c| c.0 == s.name)).map(|c| (c.1 - s.mu_star).abs() / s.mu_star)
+        })
+        .fold(0.0, f64::max);
+    let ten = if missing.is_empty() {
+        "the ten largest μ* are the authors' ten".to_string()
+    } else {
+        format!(
+            "the ten largest μ* hold {} in place of the authors'",
+            missing.join(", ")
+        )
+    };
+    format!(
+        "{ten}; the top six within {:.0} % of the authors' μ*",
+        100.0 * worst
+    )
 }
 
 /// The TAA authors' saved Morris screening (`Morris_results_TAA.mat`) run again on its own box:
@@ -295,51 +347,12 @@ fn write_saved_morris(
             .map(|r| format!("neolung, {r} trajectories: μ* (σ)")),
     );
     let rows: Vec<Vec<String>> = (taa::SAVED_MORRIS.iter())
-        .map(|saved| {
-            let mut row = vec![
-                format!("`{}`", saved.name),
-                format!("{:.2} ({:.2})", saved.mu_star, saved.sigma),
-            ];
-            for col in &columns {
-                let (mu_star, sigma) = col
-                    .iter()
-                    .find(|c| c.0 == saved.name)
-                    .map_or((f64::NAN, f64::NAN), |c| (c.1, c.2));
-                row.push(format!("{mu_star:.2} ({sigma:.2})"));
-            }
-            row
-        })
+        .map(|saved| saved_row(saved, &columns))
         .collect();
     let head: Vec<&str> = head.iter().map(String::as_str).collect();
     body.push_str(&table(&head, &rows));
-    let theirs: Vec<&str> = taa::SAVED_MORRIS[..10].iter().map(|r| r.name).collect();
     for (r, col) in runs.iter().zip(&columns) {
-        let mut order: Vec<&(String, f64, f64)> = col.iter().collect();
-        order.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let missing: Vec<&str> = (order[..10.min(order.len())].iter())
-            .map(|c| c.0.as_str())
-            .filter(|n| !theirs.contains(n))
-            .collect();
-        let worst = (taa::SAVED_MORRIS[..6].iter())
-            .filter_map(|s| {
-                col.iter()
-                    .find(|c| c.0 == s.name)
-                    .map(|c| (c.1 - s.mu_star).abs() / s.mu_star)
-            })
-            .fold(0.0, f64::max);
-        let _ = writeln!(
-            body,
-            "\nAt {r} trajectories: {}; the top six within {:.0} % of the authors' μ*.",
-            if missing.is_empty() {
-                "the ten largest μ* are the authors' ten".to_string()
-            } else {
-                format!(
-                    "the ten largest μ* hold {} in place of the authors'",
-                    missing.join(", ")
-                )
-            },
-            100.0 * worst
-        );
+        let _ = writeln!(body, "\nAt {r} trajectories: {}.", saved_agreement(col));
     }
     let _ = writeln!(
         body,

@@ -30,28 +30,9 @@ pub(crate) fn write_section(
         r.fits.iter().map(|f| f.result.clone().ok()).collect()
     };
     let (a, b) = (ok(paper), ok(&scaled));
-    let mut rows = Vec::new();
-    for &s in &Scenario::ALL {
-        let pick = |v: &[Option<FitResult>], r: &StudyResult| -> Vec<FitResult> {
-            (r.fits.iter().zip(v))
-                .filter(|(f, _)| f.scenario == s.name())
-                .filter_map(|(_, x)| x.clone())
-                .collect()
-        };
-        let (pa, pb) = (pick(&a, paper), pick(&b, &scaled));
-        let higher = |x: &[FitResult], y: &[FitResult]| {
-            // Above the other's cost by more than the stopping tolerance allows (1e-6 relative).
-            (x.iter().zip(y))
-                .filter(|(x, y)| x.cost > y.cost * (1.0 + 1e-6))
-                .count()
-        };
-        for (name, fits, worse) in [
-            ("paper", &pa, higher(&pa, &pb)),
-            ("scaled (default)", &pb, higher(&pb, &pa)),
-        ] {
-            rows.push(solver_row(s, name, fits, worse));
-        }
-    }
+    let rows: Vec<Vec<String>> = (Scenario::ALL.iter())
+        .flat_map(|&s| solver_rows(s, (paper, &a), (&scaled, &b)))
+        .collect();
     let converged = |r: &StudyResult| {
         (r.fits.iter())
             .filter(|f| f.result.as_ref().is_ok_and(|x| x.converged))
@@ -94,6 +75,31 @@ pub(crate) fn write_section(
         &rows,
     ));
     Ok((scaled, secs))
+}
+
+/// Scenario `s`'s two rows (the paper's LM, the default) from each study and its fits.
+fn solver_rows(
+    s: Scenario,
+    (paper, a): (&StudyResult, &[Option<FitResult>]),
+    (scaled, b): (&StudyResult, &[Option<FitResult>]),
+) -> [Vec<String>; 2] {
+    let pick = |v: &[Option<FitResult>], r: &StudyResult| -> Vec<FitResult> {
+        (r.fits.iter().zip(v))
+            .filter(|(f, _)| f.scenario == s.name())
+            .filter_map(|(_, x)| x.clone())
+            .collect()
+    };
+    let (pa, pb) = (pick(a, paper), pick(b, scaled));
+    let higher = |x: &[FitResult], y: &[FitResult]| {
+        // Above the other's cost by more than the stopping tolerance allows (1e-6 relative).
+        (x.iter().zip(y))
+            .filter(|(x, y)| x.cost > y.cost * (1.0 + 1e-6))
+            .count()
+    };
+    [
+        solver_row(s, "paper", &pa, higher(&pa, &pb)),
+        solver_row(s, "scaled (default)", &pb, higher(&pb, &pa)),
+    ]
 }
 
 fn solver_row(s: Scenario, name: &str, fits: &[FitResult], worse: usize) -> Vec<String> {

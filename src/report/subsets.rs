@@ -65,7 +65,7 @@ pub(crate) fn write_section(body: &mut String, quick: bool) -> Result<f64, Repor
         .map(|(s, r)| {
             (subsets::all(&r.matrix, &r.analysis, THRESHOLD, exhaustive))
                 .map(|sub| (s, r, sub))
-                .map_err(|e| ReportError::Other(format!("{}: {e}", s.name)))
+                .map_err(|e| super::failed(s.name, e))
         })
         .collect::<Result<_, _>>()?;
     write_table(body, &scenarios)?;

@@ -46,7 +46,7 @@ pub(crate) fn write_section(
 /// The fit at the truth with no iteration: its standard errors are the Fisher-information SDs
 /// once σ̂ is replaced by the noise level.
 fn at_truth(s: Scenario) -> Result<FitResult, ReportError> {
-    let err = |e: FitError| ReportError::Other(format!("{s}: {e}"));
+    let err = |e: FitError| super::failed(s, e);
     let m = LungModel::scenario(s.name()).map_err(|e| err(e.into()))?;
     let data = pseudo_data(&m, LEVEL, Noise::Additive, &mut rng(7, 0)).map_err(err)?;
     let mut spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);
@@ -294,7 +294,7 @@ fn write_profile_coverage(body: &mut String, n: usize) -> Result<(), ReportError
 
 /// One data set: whether each parameter's profile interval covers the truth, and the open sides.
 fn profile_one(s: Scenario, r: usize) -> Result<(Scenario, Vec<bool>, usize), ReportError> {
-    let err = |e: FitError| ReportError::Other(format!("{s}: {e}"));
+    let err = |e: FitError| super::failed(s, e);
     let m = LungModel::scenario(s.name()).map_err(|e| err(e.into()))?;
     let obs = pseudo_data(&m, LEVEL, Noise::Additive, &mut rng(11, r as u64)).map_err(err)?;
     let spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);

@@ -36,6 +36,7 @@ use nalgebra::DMatrix;
 /// assert_eq!(e, SensError::NoParameters);
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SensError {
     /// No parameters to differentiate.
     #[error("no parameters to differentiate")]

@@ -600,6 +600,22 @@ fn bad_recordings_and_fit_options_are_refused_clearly() {
             "line 2, column 'flow'".into(),
         ),
         (
+            // A monitor's comment and a blank row: the row's own line is named.
+            vec![write(
+                "c2.csv",
+                "# exported 2026-12-24\nt,flow,ppl\n\n2,1,1\n2.01,x,1\n",
+            )],
+            "line 5, column 'flow': 'x' is not a number".into(),
+        ),
+        (
+            // Tab-separated, as the first line says.
+            vec![write(
+                "c3-tabs.csv",
+                "t\tflow\tppl\n2\t1\t1\n2.01\tten\t1\n",
+            )],
+            "line 3, column 'flow': 'ten' is not a number".into(),
+        ),
+        (
             vec![write("d.csv", "t,flow,ppl\n2,1,1\n1.5,1,1\n")],
             "line 3, column 't': time 1.5 does not increase".into(),
         ),

@@ -239,6 +239,16 @@ fn a_configuration_file_names_its_model() {
             "scenario",
         ),
         ("model = \"horse\"\n", 1, "model"),
+        (
+            "model = \"taa\"\n[fit]\nparams = [\"k\", \"k\"]\n",
+            3,
+            "params",
+        ),
+        (
+            "model = \"lung\"\n[fit]\nparams = [\"k\", \"k\"]\n",
+            3,
+            "params",
+        ),
     ] {
         std::fs::write(&file, text).unwrap();
         let (code, _, stderr) = neolung(&["identify", "--config", f]);

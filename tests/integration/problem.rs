@@ -497,6 +497,21 @@ fn bad_problems_and_candidates_are_refused_with_nothing_written() {
         "unknown observable 'Pao'",
         &out,
     );
+    write(
+        "short.csv",
+        "observableId,simulationConditionId,time,measurement\n# a comment row\nflow,none,2.0\n",
+    );
+    let petab_short = write(
+        "petab3.toml",
+        &std::fs::read_to_string(&petab)
+            .unwrap()
+            .replace("m.csv", "short.csv"),
+    );
+    refused(
+        &["fit", "--problem", &petab_short],
+        "short.csv, line 3: 3 fields where the header has 4",
+        &out,
+    );
     let o = out.to_str().unwrap();
     let empty = write("empty.toml", "noise = 0.02\n");
     refused(

@@ -107,7 +107,8 @@ proptest! {
         text in "(scenario = \"[a-z-]{0,10}\"\n)?(\\[(params|solver|time|fit|reproduce|x)\\]\n)?([A-Za-z_]{1,8} = ([-0-9.e]{1,8}|\"[a-z]{0,6}\"|\\[[0-9., ]{0,10}\\]|\\{ [a-z]{1,5} = [0-9.]{1,4} \\})\n){0,5}"
     ) {
         if let Ok(c) = neolung::config::Config::parse("p.toml", &text) {
-            prop_assert!(c.overrides().is_ok() && c.fitted().is_ok() && c.initial().is_ok());
+            type Lung = neolung::models::lung::LungModel;
+            prop_assert!(c.overrides::<Lung, 4>().is_ok() && c.fitted::<Lung, 4>().is_ok());
         }
     }
 }

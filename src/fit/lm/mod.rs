@@ -83,13 +83,15 @@ pub trait Problem {
 /// # use neolung::doc_models::Line;
 /// # use neolung::fit::lm::Problem;
 /// use neolung::fit::lm::{LmOptions, Status, minimize};
-/// let opts = LmOptions { max_iter: 1, ..LmOptions::default() };
+/// let mut opts = LmOptions::default();
+/// opts.max_iter = 1;
 /// assert_eq!(LmOptions::default().nu0, 0.2); // the paper's starting ν
 /// let r = minimize(&mut Line, &[4.0, 0.1], &[0.0, 0.0], &[5.0, 5.0], &opts).unwrap();
 /// assert!(r.iterations <= 1);
 /// assert!(r.status == Status::IterationLimit || r.status.converged());
 /// ```
 #[derive(Clone, Debug, Serialize)]
+#[non_exhaustive]
 pub struct LmOptions {
     /// Initial LM parameter ν ("regularisation parameter", 0.2 in the paper).
     pub nu0: f64,
@@ -253,6 +255,7 @@ pub struct LmResult {
 /// assert!(e.to_string().starts_with("invalid least-squares problem"));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum LmError {
     /// Start values and bounds of different lengths, or none.
     #[error(
@@ -534,83 +537,115 @@ pub fn minimize<P: Problem + ?Sized>(
     opts: &LmOptions,
 ) -> Result<LmResult, LmError> {
     let (b, z0) = Scaling::new(x0, lower, upper)?;
-    let to_x = |z: &DVector<f64>| b.to_x(z);
-    let d = b.d.clone();
-    let mut residual_evals = 0;
-    let mut jacobian_evals = 1;
-    let mut s = match start(problem, &b, z0) {
+    let s = match start(problem, &b, z0) {
         Ok(s) => s,
         Err(failed) => return Ok(*failed),
     };
-    let mut nu = opts.nu0;
-    let mut history = vec![record(0, &s, nu, 0)];
-    let tol2 = opts.tol * opts.tol;
-    let mut it = 0;
-    let status = 'outer: loop {
-        if let Some(status) = stop_before_step(&s, it, opts) {
+    let mut run = Descent {
+        history: vec![record(0, &s, opts.nu0, 0)],
+        s,
+        nu: opts.nu0,
+        it: 0,
+        residual_evals: 0,
+        jacobian_evals: 1,
+    };
+    let status = loop {
+        if let Some(status) = stop_before_step(&run.s, run.it, opts) {
             break status;
         }
+        if let Some(status) = run.iterate(problem, &b, opts) {
+            break status;
+        }
+    };
+    let Descent { s, history, .. } = run;
+    Ok(LmResult::at(
+        s,
+        &b,
+        status,
+        history,
+        (run.residual_evals, run.jacobian_evals),
+    ))
+}
+
+/// The paper's descent as it goes: the current state, ν, the iterations and the evaluations.
+struct Descent {
+    s: State,
+    nu: f64,
+    it: usize,
+    history: Vec<Iteration>,
+    residual_evals: usize,
+    jacobian_evals: usize,
+}
+
+impl Descent {
+    /// One iteration: trial steps from the current state until one is accepted (`None`) or the
+    /// descent stops (its status).
+    fn iterate<P: Problem + ?Sized>(
+        &mut self,
+        problem: &mut P,
+        b: &Scaling,
+        opts: &LmOptions,
+    ) -> Option<Status> {
+        let tol2 = opts.tol * opts.tol;
         let mut rejected = 0;
         loop {
             if rejected >= opts.max_rejections {
-                break 'outer Status::Stalled;
+                return Some(Status::Stalled);
             }
+            let s = &self.s;
             let eps = 0.01f64.min(s.pg_norm.sqrt());
             let active: Vec<bool> = s.z.iter().map(|&zi| zi <= eps || zi >= 1.0 - eps).collect();
-            let dz = step(&s, &active, nu);
+            let dz = step(s, &active, self.nu);
             let zt = project(&(&s.z + &dz));
             let st = &zt - &s.z;
             let pred = -s.g.dot(&st) - 0.5 * (&s.jz * &st).norm_squared();
-            residual_evals += 1;
-            let ft = match problem.residuals(&to_x(&zt)) {
+            self.residual_evals += 1;
+            let ft = match problem.residuals(&b.to_x(&zt)) {
                 Ok(rt) if rt.iter().all(|v| v.is_finite()) => rt.norm_squared(),
                 _ => {
                     // A model failure at the trial point is a rejected trial.
                     rejected += 1;
-                    nu *= 2.0;
+                    self.nu *= 2.0;
                     continue;
                 }
             };
             let ared = s.f - ft;
             if ared.abs() <= tol2 {
                 if ared > 0.0 {
-                    jacobian_evals += 1;
-                    if let Ok((r, j)) = problem.jacobian(&to_x(&zt)) {
-                        s = state(zt, r, j, &d);
-                        it += 1;
-                        history.push(record(it, &s, nu, rejected));
+                    self.jacobian_evals += 1;
+                    if let Ok((r, j)) = problem.jacobian(&b.to_x(&zt)) {
+                        self.accept(state(zt, r, j, &b.d), rejected);
                     }
                 }
-                break 'outer Status::ConvergedStep;
+                return Some(Status::ConvergedStep);
             }
             if ared < 0.0 {
                 rejected += 1;
-                nu *= 2.0;
+                self.nu *= 2.0;
                 continue;
             }
             let rho = if pred > 0.0 { ared / pred } else { 1.0 };
             if rho < 0.25 {
-                nu *= 2.0;
+                self.nu *= 2.0;
             } else if rho > 0.75 {
-                nu /= 2.0;
+                self.nu /= 2.0;
             }
-            jacobian_evals += 1;
-            match problem.jacobian(&to_x(&zt)) {
-                Ok((r, j)) => s = state(zt, r, j, &d),
-                Err(e) => break 'outer Status::ModelFailure(e.to_string()),
+            self.jacobian_evals += 1;
+            match problem.jacobian(&b.to_x(&zt)) {
+                Ok((r, j)) => self.accept(state(zt, r, j, &b.d), rejected),
+                Err(e) => return Some(Status::ModelFailure(e.to_string())),
             }
-            it += 1;
-            history.push(record(it, &s, nu, rejected));
-            break;
+            return None;
         }
-    };
-    Ok(LmResult::at(
-        s,
-        &b,
-        status,
-        history,
-        (residual_evals, jacobian_evals),
-    ))
+    }
+
+    /// Moves to `s`, an accepted step after `rejected` rejected trials.
+    fn accept(&mut self, s: State, rejected: usize) {
+        self.s = s;
+        self.it += 1;
+        self.history
+            .push(record(self.it, &self.s, self.nu, rejected));
+    }
 }
 
 #[cfg(test)]

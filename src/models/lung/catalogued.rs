@@ -41,6 +41,14 @@ fn param_set(values: &[f64]) -> Result<ParamSet, ModelError> {
     ParamSet::from_values(&values).map_err(domain)
 }
 
+/// `published`, `frc` or a value, as the lung's simulation starts.
+fn initial_pel(initial: &InitialPelValue) -> Result<InitialPel, ModelError> {
+    match initial {
+        InitialPelValue::Keyword(k) => InitialPel::parse(k).map_err(domain),
+        InitialPelValue::Value(v) => InitialPel::parse(&v.to_string()).map_err(domain),
+    }
+}
+
 fn domain(e: impl std::fmt::Display) -> ModelError {
     ModelError::Domain(e.to_string())
 }
@@ -77,12 +85,12 @@ impl Catalogued<{ model::N_STATES }> for LungModel {
     ) -> Result<Self, ModelError> {
         let s = Scenario::from_name(scenario).map_err(domain)?;
         let set = param_set(&values)?;
-        let initial = match initial {
-            None => InitialPel::Published,
-            Some(InitialPelValue::Keyword(k)) => InitialPel::parse(k).map_err(domain)?,
-            Some(InitialPelValue::Value(v)) => InitialPel::parse(&v.to_string()).map_err(domain)?,
-        };
+        let initial = initial.map_or(Ok(InitialPel::Published), initial_pel)?;
         LungModel::resolve(s, &set, initial).map_err(domain)
+    }
+
+    fn check_initial(initial: &InitialPelValue) -> Result<(), ModelError> {
+        initial_pel(initial).map(|_| ())
     }
 
     /// A scenario starting, as the paper's do, at its published P_el(0).

@@ -143,6 +143,7 @@ pub const DERIVED: [(&str, &str, &str, &str); 5] = [
 /// assert_eq!(e.to_string(), "Vcmax = 0 is outside its physical domain: Vcmax needs a value > 0");
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ParamError {
     /// The name is not in the table.
     #[error("unknown parameter '{given}'; known parameters: {known}")]

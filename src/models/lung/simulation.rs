@@ -178,6 +178,7 @@ impl SimConfig {
 /// assert!(e.to_string().contains("dt-out = -1"));
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SimulationError {
     /// A parameter problem.
     #[error(transparent)]

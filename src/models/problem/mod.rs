@@ -85,6 +85,24 @@ pub enum ProblemError {
         /// What is wrong.
         message: String,
     },
+    /// A condition cannot be used, for a cause of its own.
+    #[error("{file}: condition {id}: {source}")]
+    Condition {
+        /// The problem file.
+        file: String,
+        /// The condition's id.
+        id: String,
+        /// Why.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The file is not TOML of a problem.
+    #[error("{file}: {source}")]
+    Toml {
+        /// The problem file.
+        file: String,
+        /// Why.
+        source: toml::de::Error,
+    },
     /// A data file cannot be used.
     #[error(transparent)]
     Data(#[from] DataError),
@@ -282,7 +300,10 @@ fn invalid(file: &str, message: String) -> ProblemError {
 }
 
 fn raw_file(file: &str, text: &str) -> Result<ProblemFile, ProblemError> {
-    toml::from_str(text).map_err(|e| invalid(file, e.to_string()))
+    toml::from_str(text).map_err(|source| ProblemError::Toml {
+        file: file.to_string(),
+        source,
+    })
 }
 
 fn resolve<M: Catalogued<N>, const N: usize>(
@@ -343,14 +364,18 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
     c: &ConditionEntry,
     table: Option<&BTreeMap<String, Recording>>,
 ) -> Result<ProblemCondition<M>, ProblemError> {
-    let invalid = |message: String| invalid(file, format!("condition {}: {message}", c.id));
-    let scenario = (M::table()
-        .scenario(&c.scenario)
-        .map_err(|e| invalid(e.to_string())))?
-    .name;
+    let failed = |source: Box<dyn std::error::Error + Send + Sync>| ProblemError::Condition {
+        file: file.to_string(),
+        id: c.id.clone(),
+        source,
+    };
+    let invalid = |message: String| failed(message.into());
+    let scenario = (M::table().scenario(&c.scenario))
+        .map_err(|e| failed(e.into()))?
+        .name;
     let values = condition_values::<M, N>(scenario, &c.set).map_err(&invalid)?;
-    let model = M::condition(scenario, values, c.initial_pel.as_ref())
-        .map_err(|e| invalid(e.to_string()))?;
+    let model =
+        M::condition(scenario, values, c.initial_pel.as_ref()).map_err(|e| failed(e.into()))?;
     let (recording, source) = match (&c.data, table) {
         (Some(_), Some(_)) => {
             return Err(invalid(
@@ -374,7 +399,7 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
     // A table's rows are all meant to be fitted: without a window, its own times are the window.
     let window =
         (c.window.map(|[a, b]| (a, b))).or_else(|| table.and_then(|_| own_window(&recording.t)));
-    let breathing = breathing_options(dir, c).map_err(invalid)?;
+    let breathing = breathing_options(dir, c).map_err(failed)?;
     Ok(ProblemCondition {
         id: c.id.clone(),
         scenario: scenario.to_string(),
@@ -399,7 +424,10 @@ fn own_window(t: &[f64]) -> Option<(f64, f64)> {
 
 /// A condition's breathing options: `None` for `regular` (or none given). The fitted
 /// mechanics are the problem's, set when the condition is fitted.
-fn breathing_options(dir: &Path, c: &ConditionEntry) -> Result<Option<BreathingOptions>, String> {
+fn breathing_options(
+    dir: &Path,
+    c: &ConditionEntry,
+) -> Result<Option<BreathingOptions>, Box<dyn std::error::Error + Send + Sync>> {
     let source = match c.breathing.as_deref().map(str::trim) {
         None | Some("regular") => {
             if c.waveform.is_some() || c.inspiratory_fraction.is_some() || c.warmup.is_some() {
@@ -412,15 +440,14 @@ fn breathing_options(dir: &Path, c: &ConditionEntry) -> Result<Option<BreathingO
             return Ok(None);
         }
         Some("detect") => Source::detect(),
-        Some(path) => Source::Marked(Marked::read(&dir.join(path)).map_err(|e| e.to_string())?),
+        Some(path) => Source::Marked(Marked::read(&dir.join(path))?),
     };
-    let waveform =
-        Waveform::from_name(c.waveform.as_deref().unwrap_or("sine")).map_err(|e| e.to_string())?;
+    let waveform = Waveform::from_name(c.waveform.as_deref().unwrap_or("sine"))?;
     let mut opts = BreathingOptions::new(source, waveform, Vec::new());
     opts.inspiratory_fraction = c.inspiratory_fraction;
     if let Some(w) = c.warmup {
         if !(w.is_finite() && (0.0..=20.0).contains(&w)) {
-            return Err(format!("warmup {w} must lie in 0 … 20 breaths"));
+            return Err(format!("warmup {w} must lie in 0 … 20 breaths").into());
         }
         opts.warmup = w;
     }

@@ -41,29 +41,19 @@ pub(super) fn parse(
     conditions: &[ConditionEntry],
     recordable: &[&'static str],
 ) -> Result<BTreeMap<String, Recording>, DataError> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let header = text.lines().next().unwrap_or("");
-    let delimiter = if header.contains('\t') { b'\t' } else { b',' };
-    let mut reader = csv::ReaderBuilder::new()
-        .delimiter(delimiter)
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let headers = reader
-        .headers()
-        .map_err(|e| DataError::new(file, Some(1), None, e.to_string()))?
-        .clone();
-    let at = required_columns(file, &headers)?;
-    let table = Table {
+    let table = crate::data::table::read(file, text, true)?;
+    let headers = &table.headers;
+    let at = required_columns(file, headers)?;
+    let checks = Checks {
         file,
+        width: headers.len(),
         conditions,
         recordable,
         at,
     };
     let mut rows: Rows = BTreeMap::new();
-    for (i, record) in reader.records().enumerate() {
-        let line = i + 2;
-        let record = record.map_err(|e| DataError::new(file, Some(line), None, e.to_string()))?;
-        let (condition, observable, measured) = table.row(&record, line)?;
+    for row in &table.rows {
+        let (condition, observable, measured) = checks.row(&row.cells, row.line)?;
         (rows.entry(condition.to_string()).or_default())
             .entry(observable.to_string())
             .or_default()
@@ -98,15 +88,17 @@ fn required_columns(file: &str, headers: &csv::StringRecord) -> Result<[usize; 4
 }
 
 /// What a row is checked against.
-struct Table<'a> {
+struct Checks<'a> {
     file: &'a str,
+    /// The header's number of columns.
+    width: usize,
     conditions: &'a [ConditionEntry],
     recordable: &'a [&'static str],
     /// The positions of the [`REQUIRED`] columns.
     at: [usize; 4],
 }
 
-impl Table<'_> {
+impl Checks<'_> {
     /// A row's condition, observable and (time, measurement, line), each checked.
     fn row<'r>(
         &self,
@@ -116,6 +108,14 @@ impl Table<'_> {
         let err = |column: &str, message: String| {
             DataError::new(self.file, Some(line), Some(column), message)
         };
+        if record.len() != self.width {
+            let message = format!(
+                "{} fields where the header has {}",
+                record.len(),
+                self.width
+            );
+            return Err(DataError::new(self.file, Some(line), None, message));
+        }
         let field = |k: usize| record.get(self.at[k]).unwrap_or("");
         let (observable, condition) = (field(0), field(1));
         if !self.recordable.contains(&observable) {

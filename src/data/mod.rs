@@ -18,6 +18,9 @@
 use crate::fit::Observations;
 use std::path::Path;
 
+pub(crate) mod table;
+pub use table::DataError;
+
 /// The signals a recording can hold besides `t` and `flow`, in the order a recording keeps
 /// them, each with the units its column may name and their factors to the model's unit.
 ///
@@ -70,46 +73,6 @@ pub struct Recording {
     pub signals: Vec<Signal>,
     /// Columns present but not used.
     pub ignored_columns: Vec<String>,
-}
-
-/// A recording that cannot be used, with where the problem is.
-///
-/// ```
-/// use neolung::data::Recording;
-/// let e = Recording::parse("r.csv", "t,flow,ppl\n2.0,10,-1.5\n2.01,ten,-1.6\n").unwrap_err();
-/// assert_eq!((e.line, e.column.as_deref()), (Some(3), Some("flow")));
-/// assert!(e.to_string().starts_with("r.csv, line 3, column 'flow'"));
-/// ```
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}{}{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default(), column.as_ref().map(|c| format!(", column '{c}'")).unwrap_or_default())]
-#[non_exhaustive]
-pub struct DataError {
-    /// The file.
-    pub file: String,
-    /// 1-based line, when the problem has one.
-    pub line: Option<usize>,
-    /// Column name, when the problem has one.
-    pub column: Option<String>,
-    /// What is wrong.
-    pub message: String,
-}
-
-impl DataError {
-    /// The error of `file` at `line` and `column`, where known.
-    ///
-    /// ```
-    /// use neolung::data::DataError;
-    /// let e = DataError::new("r.csv", Some(2), Some("t"), "no time".into());
-    /// assert_eq!(e.to_string(), "r.csv, line 2, column 't': no time");
-    /// ```
-    pub fn new(file: &str, line: Option<usize>, column: Option<&str>, message: String) -> Self {
-        DataError {
-            file: file.to_string(),
-            line,
-            column: column.map(str::to_string),
-            message,
-        }
-    }
 }
 
 fn split_unit(header: &str) -> (String, Option<String>) {
@@ -411,45 +374,23 @@ impl Recording {
     /// ```
     pub fn parse(file: &str, text: &str) -> Result<Recording, DataError> {
         let err = |line, column, message| DataError::new(file, line, column, message);
-        if text.contains('\0') {
-            let message = "binary data (NUL bytes), not a CSV file".into();
-            return Err(err(None, None, message));
-        }
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .flexible(true)
-            .from_reader(text.as_bytes());
-        let headers = reader
-            .headers()
-            .map_err(|e| err(Some(1), None, format!("unreadable header: {e}")))?
-            .clone();
+        let table = table::read(file, text, true)?;
+        let headers = &table.headers;
         if headers.iter().all(|h| h.trim().is_empty()) {
             return Err(err(Some(1), None, "empty file: no header".into()));
         }
-        let columns = columns(file, &headers)?;
+        let columns = columns(file, headers)?;
         let used: Vec<usize> = columns.iter().map(|c| c.index).collect();
         let ignored_columns: Vec<String> = (headers.iter().enumerate())
             .filter(|(i, _)| !used.contains(i))
             .map(|(_, h)| h.to_string())
             .collect();
         let mut series: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
-        for (row, rec) in reader.records().enumerate() {
-            let line = row + 2;
-            let rec = rec.map_err(|e| err(Some(line), None, format!("unreadable row: {e}")))?;
-            if rec.iter().all(|c| c.is_empty()) {
-                continue;
-            }
-            let values = row_values(file, line, &headers, &rec, &columns)?;
+        for row in &table.rows {
+            let values = row_values(file, row, headers, &columns)?;
             let previous = series.first().and_then(|t| t.last()).copied();
-            check_time(
-                file,
-                line,
-                &headers,
-                &columns,
-                values.first().copied(),
-                previous,
-            )?;
+            let t = values.first().copied();
+            check_time(file, row.line, headers, &columns, t, previous)?;
             for (s, v) in series.iter_mut().zip(values) {
                 s.push(v);
             }
@@ -612,11 +553,11 @@ fn columns(file: &str, headers: &csv::StringRecord) -> Result<Vec<Column>, DataE
 /// The values of one data row, in the columns' order and units.
 fn row_values(
     file: &str,
-    line: usize,
+    row: &table::Row,
     headers: &csv::StringRecord,
-    rec: &csv::StringRecord,
     columns: &[Column],
 ) -> Result<Vec<f64>, DataError> {
+    let (line, rec) = (row.line, &row.cells);
     let err = |column: Option<&str>, message| DataError::new(file, Some(line), column, message);
     if rec.len() != headers.len() {
         let message = format!(
