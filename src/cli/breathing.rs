@@ -1,7 +1,8 @@
 //! `neolung fit --breathing detect|FILE` and `neolung simulate --breathing regular|variable|FILE`.
 
 use super::common::progress;
-use super::print::{print_fit_table, print_profiles, save_profiles};
+use super::common::{verdict_of, with_verdict};
+use super::print::{print_fit_table, print_profiles, print_verdict, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
@@ -44,6 +45,8 @@ pub(super) struct FitInput<'a> {
     pub profile: bool,
     pub profile_params: Option<&'a str>,
     pub plot: Option<&'a Path>,
+    /// `--identifiability`'s widest identifiable relative interval, if asked for.
+    pub identifiability: Option<f64>,
 }
 
 /// The shared parameters of a breathing fit: `--params` (else the model's defaults), without
@@ -120,11 +123,15 @@ where
     super::fit::note_unused(&file, &unused);
     let profiles = profiles(&input, &fit)?;
     let shared = fit.shared_result();
+    let verdict = verdict_of(input.identifiability, &fit.result, profiles.as_deref())?;
     if input.json {
         let (jacobian, method) = (input.jacobian, input.method);
         let mut v = breathing_fit_json(&fit, M::NAME, input.scenario, jacobian, method);
         if let Some(p) = &profiles {
             v = neolung::report::json::with_profiles(v, p);
+        }
+        if let Some(verdict) = &verdict {
+            v = with_verdict(v, verdict)?;
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -133,6 +140,9 @@ where
         print!("{}", breath_table(&fit.breathing));
         if let Some(p) = &profiles {
             print_profiles(p);
+        }
+        if let Some(v) = &verdict {
+            print_verdict(v);
         }
     }
     if !shared.converged {

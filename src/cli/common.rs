@@ -267,3 +267,30 @@ pub(super) fn differing(a: &Value, b: &Value) -> Vec<String> {
     }
     out
 }
+
+/// The identifiability verdict of a fit from its profiles, when asked for (`--identifiability`
+/// with its widest identifiable relative interval `width`).
+pub(super) fn verdict_of(
+    width: Option<f64>,
+    r: &neolung::fit::FitResult,
+    profiles: Option<&[neolung::fit::profile::Profile]>,
+) -> Result<Option<neolung::fit::verdict::Verdict>> {
+    let (Some(width), Some(p)) = (width, profiles) else {
+        return Ok(None);
+    };
+    let mut opts = neolung::fit::verdict::VerdictOptions::default();
+    opts.max_relative_width = width;
+    let v = neolung::fit::verdict::verdict(r, p, &opts).context("--identifiability")?;
+    Ok(Some(v))
+}
+
+/// A fit's JSON with its verdict as `identifiability`.
+pub(super) fn with_verdict(
+    mut v: Value,
+    verdict: &neolung::fit::verdict::Verdict,
+) -> Result<Value> {
+    if let Some(o) = v.as_object_mut() {
+        o.insert("identifiability".into(), serde_json::to_value(verdict)?);
+    }
+    Ok(v)
+}

@@ -2,13 +2,14 @@
 // Printing indexes per-parameter vectors of one summary row by its own parameter positions.
 #![allow(clippy::indexing_slicing)]
 
-use super::common::{ConfigArg, Ctx, Tolerances, progress};
-use super::print::{print_fit_table, print_profiles, save_profiles};
+use super::common::{ConfigArg, Ctx, Tolerances, progress, verdict_of, with_verdict};
+use super::print::{print_fit_table, print_profiles, print_verdict, save_profiles};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::data::Recording;
 use neolung::fit::lm::Status;
 use neolung::fit::profile::{Profile, ProfileOptions};
+use neolung::fit::verdict::Verdict;
 use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::analysis::AnalysisError;
@@ -84,6 +85,14 @@ pub(super) struct FitArgs {
     /// Profile only these fitted parameters (comma-separated; default all fitted).
     #[arg(long, value_name = "LIST")]
     pub(super) profile_params: Option<String>,
+    /// Profile the fitted parameters and classify each (identifiable, one-sided,
+    /// non-identifiable), naming the combination the data fix where one is not identifiable.
+    #[arg(long)]
+    pub(super) identifiability: bool,
+    /// The widest profile interval, relative to the estimate, that counts as identifiable
+    /// (with --identifiability; 0.4: ±20 %, the 95 % interval of a relative SE of 10 %).
+    #[arg(long, default_value_t = 0.4, value_name = "W")]
+    pub(super) max_relative_width: f64,
     /// Write the profiles' figure to STEM.svg and STEM.png.
     #[arg(long, value_name = "STEM")]
     pub(super) plot: Option<PathBuf>,
@@ -103,6 +112,22 @@ pub(super) struct FitArgs {
     pub(super) warmup: f64,
     #[command(flatten)]
     pub(super) config: ConfigArg,
+}
+
+impl FitArgs {
+    /// `--identifiability`'s widest identifiable relative interval, if asked for.
+    pub(super) fn verdict_width(&self) -> Option<f64> {
+        self.identifiability.then_some(self.max_relative_width)
+    }
+
+    /// `--max-relative-width`, checked before anything is fitted.
+    pub(super) fn check_verdict(&self) -> Result<()> {
+        let w = self.max_relative_width;
+        if !(w.is_finite() && w > 0.0) {
+            bail!("--max-relative-width {w}: the widest identifiable interval must be > 0");
+        }
+        Ok(())
+    }
 }
 
 /// `--jacobian`, its name in the message.
@@ -160,9 +185,10 @@ pub(super) fn cmd_fit_problem(
             ..ctx.solver(&a.tol)?
         },
         json: a.json,
-        profile: profile || a.profile,
+        profile: profile || a.profile || a.identifiability,
         profile_params: a.profile_params.as_deref(),
         plot: a.plot.as_deref(),
+        identifiability: a.verdict_width(),
     })
 }
 
@@ -211,7 +237,12 @@ where
         .collect::<Result<_>>()?;
     let f = fitting::fit(&model, &fitted, &data, &opts).map_err(|e| in_file(ctx, e))?;
     let profiles = profiles_of(a, profile, &model, &f)?;
-    print_fit(M::NAME, s.name, &f, profiles.as_deref(), a.json)?;
+    let verdict = verdict_of(a.verdict_width(), &f.result, profiles.as_deref())?;
+    let shown = Shown {
+        profiles: profiles.as_deref(),
+        verdict: verdict.as_ref(),
+    };
+    print_fit(M::NAME, s.name, &f, &shown, a.json)?;
     match (&f.result.status, f.result.converged) {
         (_, true) => Ok(()),
         (Status::ModelFailure(why), false) => bail!("the fit did not converge: {why}"),
@@ -348,7 +379,7 @@ fn noise_level(a: &FitArgs, ctx: &Ctx<'_>, file_fit: &neolung::config::FitSectio
 /// Whether profiles are asked for (`--profile` or `neolung profile`); `--plot` and
 /// `--profile-params` without them are refused.
 pub(super) fn profiles_wanted(a: &FitArgs, profile: bool) -> Result<bool> {
-    let wanted = profile || a.profile;
+    let wanted = profile || a.profile || a.identifiability;
     if !wanted && (a.plot.is_some() || a.profile_params.is_some()) {
         bail!("--plot and --profile-params need --profile (or `neolung profile`)");
     }
@@ -384,18 +415,21 @@ where
     Ok(Some(out))
 }
 
-/// A fit's JSON (with its profiles) or its readable table.
-fn print_fit(
-    model: &str,
-    scenario: &str,
-    f: &Fitted,
-    profiles: Option<&[Profile]>,
-    json: bool,
-) -> Result<()> {
+/// What a fit shows beside its estimates.
+struct Shown<'a> {
+    profiles: Option<&'a [Profile]>,
+    verdict: Option<&'a Verdict>,
+}
+
+/// A fit's JSON (with its profiles and verdict) or its readable table.
+fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: bool) -> Result<()> {
     if json {
         let mut v = neolung::report::json::fitted(model, scenario, f);
-        if let Some(p) = profiles {
+        if let Some(p) = shown.profiles {
             v = neolung::report::json::with_profiles(v, p);
+        }
+        if let Some(verdict) = shown.verdict {
+            v = with_verdict(v, verdict)?;
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -421,8 +455,11 @@ fn print_fit(
         r.wall_seconds
     );
     print_fit_table(r);
-    if let Some(p) = profiles {
+    if let Some(p) = shown.profiles {
         print_profiles(p);
+    }
+    if let Some(v) = shown.verdict {
+        print_verdict(v);
     }
     Ok(())
 }
@@ -453,9 +490,10 @@ pub(super) fn breathing_input<'a>(
         solver,
         method,
         json: a.json,
-        profile: profile || a.profile,
+        profile: profile || a.profile || a.identifiability,
         profile_params: a.profile_params.as_deref(),
         plot: a.plot.as_deref(),
+        identifiability: a.verdict_width(),
     })
 }
 

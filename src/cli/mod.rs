@@ -162,6 +162,7 @@ fn run(cli: Cli, given: Option<&ArgMatches>) -> Result<()> {
 
 /// `fit` or `profile` (`profile`) of any model.
 fn fit_any(a: fit::FitArgs, given: Option<&ArgMatches>, profile: bool) -> Result<()> {
+    a.check_verdict()?;
     if let Some(path) = a.problem.clone() {
         return fit::cmd_fit_problem(a, &path, given, profile);
     }

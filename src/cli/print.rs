@@ -127,3 +127,44 @@ pub(super) fn print_fit_table(r: &FitResult) {
         println!("  warning: {w}");
     }
 }
+
+/// The identifiability verdict: each profiled parameter's class, its profile and Wald
+/// intervals and the combination the data fix where it is not identifiable; the weakest
+/// direction; the notes.
+pub(super) fn print_verdict(v: &neolung::fit::verdict::Verdict) {
+    println!("  identifiability (from the 95 % profile intervals, χ²₁ threshold):");
+    let end = |x: Option<f64>| x.map_or("open".to_string(), |x| format!("{x:.5}"));
+    println!(
+        "  {:<8} {:<17} {:>11}  {:>27}  {:>27}  combination the data fix",
+        "param", "class", "estimate", "profile interval", "Wald interval"
+    );
+    for p in &v.params {
+        let profile = format!("[{}, {}]", end(p.profile_low), end(p.profile_high));
+        let wald = format!("[{:.5}, {:.5}]", p.wald_low, p.wald_high);
+        let combination = p
+            .combination
+            .as_ref()
+            .map_or(String::new(), |c| c.describe());
+        println!(
+            "  {:<8} {:<17} {:>11.5}  {profile:>27}  {wald:>27}  {combination}",
+            p.name,
+            p.class.name(),
+            p.estimate
+        );
+    }
+    let weakest: Vec<String> = (v.weakest.iter())
+        .filter(|(_, c)| c.abs() >= 0.1)
+        .map(|(n, c)| format!("{n} {c:+.2}"))
+        .collect();
+    if !weakest.is_empty() {
+        println!(
+            "  the data know least (the Fisher information's smallest eigenvalue, log-parameters): {}",
+            weakest.join(", ")
+        );
+    }
+    for p in &v.params {
+        for n in &p.notes {
+            println!("  note: {}: {n}", p.name);
+        }
+    }
+}

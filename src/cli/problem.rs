@@ -2,7 +2,8 @@
 //! infant fitted jointly.
 
 use super::common::progress;
-use super::print::{print_fit_table, print_profiles, save_profiles};
+use super::common::{verdict_of, with_verdict};
+use super::print::{print_fit_table, print_profiles, print_verdict, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::fit::profile::ProfileOptions;
 use neolung::models::problem::{AnyProblem, ProblemFit, ProblemOptions};
@@ -19,6 +20,8 @@ pub(super) struct ProblemInput<'a> {
     pub(super) profile: bool,
     pub(super) profile_params: Option<&'a str>,
     pub(super) plot: Option<&'a Path>,
+    /// `--identifiability`'s widest identifiable relative interval, if asked for.
+    pub(super) identifiability: Option<f64>,
 }
 
 pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
@@ -53,10 +56,14 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         None
     };
     let mechanics = fit.mechanics_result();
+    let verdict = verdict_of(input.identifiability, &fit.result, profiles.as_deref())?;
     if input.json {
         let mut v = problem_json(&fit, input.path);
         if let Some(p) = &profiles {
             v = neolung::report::json::with_profiles(v, p);
+        }
+        if let Some(verdict) = &verdict {
+            v = with_verdict(v, verdict)?;
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -64,6 +71,9 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         print_fit_table(&mechanics);
         if let Some(p) = &profiles {
             print_profiles(p);
+        }
+        if let Some(v) = &verdict {
+            print_verdict(v);
         }
     }
     if !fit.result.converged {

@@ -21,6 +21,7 @@ pub mod lm;
 pub mod profile;
 pub mod study;
 pub mod uncertainty;
+pub mod verdict;
 
 use crate::model::{ModelError, ParametricModel, SolveError, solve, solve_recorded};
 use crate::ode::{Options, Trajectory};

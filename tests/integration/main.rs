@@ -16,3 +16,4 @@ mod problem;
 mod properties;
 mod robertson;
 mod sensitivity;
+mod verdict;

@@ -1,0 +1,563 @@
+//! The identifiability verdict of a fit: each fitted parameter classified from its profile
+//! likelihood (identifiable, one-sided, non-identifiable), beside its Wald interval, and for
+//! each parameter that is not identifiable the power law along its profile path that the data
+//! fix instead (`θ_i · θ_j^b`), with its Wald relative SE, and the direction of the Fisher
+//! information's smallest eigenvalue.
+//!
+//! ```
+//! # use neolung::doc_models::Decay;
+//! use neolung::fit::profile::{ProfileOptions, profile};
+//! use neolung::fit::verdict::{Class, VerdictOptions, verdict};
+//! use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+//! let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+//! let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+//! let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+//! let r = fit(&Decay, &spec, &data).unwrap();
+//! let p = profile(&Decay, &spec, &data, &r, &[0, 1], &ProfileOptions::default()).unwrap();
+//! let v = verdict(&r, &p, &VerdictOptions::default()).unwrap();
+//! assert!(v.params.iter().all(|q| q.class == Class::Identifiable));
+//! ```
+
+// Indices: every parameter position is found among the fit's own parameters (`verdict`), and
+// the eigen-decomposition's are those of its n × n matrix.
+#![allow(clippy::indexing_slicing)]
+
+use super::FitResult;
+use super::profile::{Profile, SideEnd};
+use nalgebra::{DMatrix, SymmetricEigen};
+use serde::Serialize;
+
+/// What a parameter's profile says of it.
+///
+/// ```
+/// use neolung::fit::verdict::Class;
+/// assert_eq!(Class::OneSided.name(), "one-sided");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum Class {
+    /// Both ends of the profile interval crossed the threshold inside the bounds, and the
+    /// interval is within the stated relative width.
+    Identifiable,
+    /// One end crossed the threshold; the other reached a bound (or the profile's point limit).
+    OneSided,
+    /// Neither end crossed (the profile is flat within the threshold to both bounds), or the
+    /// interval is wider than the stated relative width.
+    NonIdentifiable,
+}
+
+impl Class {
+    /// The class's name in tables and JSON.
+    ///
+    /// ```
+    /// use neolung::fit::verdict::Class;
+    /// assert_eq!(Class::NonIdentifiable.name(), "non-identifiable");
+    /// ```
+    pub fn name(self) -> &'static str {
+        match self {
+            Class::Identifiable => "identifiable",
+            Class::OneSided => "one-sided",
+            Class::NonIdentifiable => "non-identifiable",
+        }
+    }
+}
+
+/// How the verdict is reached.
+///
+/// ```
+/// use neolung::fit::verdict::VerdictOptions;
+/// assert_eq!(VerdictOptions::default().max_relative_width, 0.4);
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[non_exhaustive]
+pub struct VerdictOptions {
+    /// The widest profile interval, relative to the estimate, `(high − low)/|estimate|`, that
+    /// still counts as identifiable. Default 0.4 (±20 %): the 95 % interval of a relative SE
+    /// of 10 %, the design's practical identifiability.
+    pub max_relative_width: f64,
+}
+
+impl Default for VerdictOptions {
+    fn default() -> Self {
+        VerdictOptions {
+            max_relative_width: 0.4,
+        }
+    }
+}
+
+/// A power law of the fitted parameters that the data fix: `Π θ_k^{exponent_k}`, the first
+/// term's exponent 1.
+///
+/// ```
+/// use neolung::fit::verdict::Combination;
+/// let c = Combination { terms: vec![("gamma".into(), 1.0), ("k".into(), 0.8)], relative_se: 0.01, fit_r2: 0.999 };
+/// assert_eq!(c.describe(), "gamma · k^0.80 (SE 1.0 %)");
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Combination {
+    /// (parameter, exponent).
+    pub terms: Vec<(String, f64)>,
+    /// The combination's relative SE from the fit's covariance (Wald, in log-parameters).
+    pub relative_se: f64,
+    /// How well the power law follows the profile path: R² of log θ_j against log θ_i.
+    pub fit_r2: f64,
+}
+
+impl Combination {
+    /// The combination as text, `a · b^e (SE x %)`.
+    ///
+    /// ```
+    /// use neolung::fit::verdict::Combination;
+    /// let c = Combination { terms: vec![("a".into(), 1.0), ("b".into(), -2.0)], relative_se: 0.05, fit_r2: 1.0 };
+    /// assert_eq!(c.describe(), "a · b^-2.00 (SE 5.0 %)");
+    /// ```
+    pub fn describe(&self) -> String {
+        let terms: Vec<String> = (self.terms.iter())
+            .map(|(n, e)| {
+                if (e - 1.0).abs() < 1e-12 {
+                    n.clone()
+                } else {
+                    format!("{n}^{e:.2}")
+                }
+            })
+            .collect();
+        format!(
+            "{} (SE {:.1} %)",
+            terms.join(" · "),
+            100.0 * self.relative_se
+        )
+    }
+}
+
+/// One fitted parameter's verdict.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, profile};
+/// use neolung::fit::verdict::{VerdictOptions, verdict};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = profile(&Decay, &spec, &data, &r, &[1], &ProfileOptions::default()).unwrap();
+/// let v = &verdict(&r, &p, &VerdictOptions::default()).unwrap().params[0];
+/// assert!(v.profile_low.unwrap() < v.estimate && v.estimate < v.profile_high.unwrap());
+/// assert!(v.combination.is_none());
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ParamVerdict {
+    /// The parameter.
+    pub name: String,
+    /// Its class.
+    pub class: Class,
+    /// Its estimate.
+    pub estimate: f64,
+    /// The profile interval's ends, `None` where open (a bound or the point limit reached).
+    pub profile_low: Option<f64>,
+    /// See `profile_low`.
+    pub profile_high: Option<f64>,
+    /// The Wald interval's ends.
+    pub wald_low: f64,
+    /// See `wald_low`.
+    pub wald_high: f64,
+    /// The Wald interval's width over the profile interval's, where both are closed.
+    pub wald_over_profile: Option<f64>,
+    /// What is worth a sentence: the two intervals disagreeing (a factor of two), a re-fit that
+    /// failed, a profile that found a lower cost than the fit.
+    pub notes: Vec<String>,
+    /// For a parameter that is not identifiable, the combination the data fix along its
+    /// profile path.
+    pub combination: Option<Combination>,
+}
+
+/// The verdict of a fit.
+///
+/// ```
+/// use neolung::fit::verdict::Verdict;
+/// let v = Verdict { params: vec![], weakest: vec![] };
+/// assert!(v.params.is_empty());
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Verdict {
+    /// One per profiled parameter, in the profiles' order.
+    pub params: Vec<ParamVerdict>,
+    /// Among the profiled parameters, the direction of the smallest eigenvalue of their Fisher
+    /// information in log-parameters (unit length, the largest component positive): what the
+    /// data know least.
+    pub weakest: Vec<(String, f64)>,
+}
+
+/// Why no verdict can be given.
+///
+/// ```
+/// use neolung::fit::verdict::VerdictError;
+/// let e = VerdictError::Unknown("k".into());
+/// assert!(e.to_string().contains("'k'"));
+/// ```
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum VerdictError {
+    /// A profile of a parameter the fit did not fit.
+    #[error("profile of '{0}', which the fit did not fit")]
+    Unknown(String),
+    /// The widest identifiable interval is not a positive number.
+    #[error("the widest identifiable relative interval {0} must be > 0")]
+    Width(f64),
+}
+
+/// The verdict of `fit` from `profiles` of some of its parameters (all of them for the
+/// combinations to name every partner).
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, profile};
+/// use neolung::fit::verdict::{VerdictOptions, verdict};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = profile(&Decay, &spec, &data, &r, &[0, 1], &ProfileOptions::default()).unwrap();
+/// let v = verdict(&r, &p, &VerdictOptions::default()).unwrap();
+/// assert_eq!(v.weakest.len(), 2);
+/// let mut wide = VerdictOptions::default();
+/// wide.max_relative_width = 0.0;
+/// assert!(verdict(&r, &p, &wide).is_err());
+/// ```
+pub fn verdict(
+    fit: &FitResult,
+    profiles: &[Profile],
+    opts: &VerdictOptions,
+) -> Result<Verdict, VerdictError> {
+    let w = opts.max_relative_width;
+    if !(w.is_finite() && w > 0.0) {
+        return Err(VerdictError::Width(opts.max_relative_width));
+    }
+    let at = (profiles.iter())
+        .map(|p| {
+            (fit.params.iter().position(|q| q.name == p.name))
+                .ok_or_else(|| VerdictError::Unknown(p.name.clone()))
+        })
+        .collect::<Result<Vec<usize>, _>>()?;
+    let params = (at.iter().zip(profiles))
+        .map(|(&i, p)| param_verdict(fit, i, p, opts))
+        .collect();
+    Ok(Verdict {
+        params,
+        weakest: weakest_direction(fit, &at),
+    })
+}
+
+/// The class of `p` and the verdict's other columns.
+fn param_verdict(fit: &FitResult, i: usize, p: &Profile, opts: &VerdictOptions) -> ParamVerdict {
+    let q = &fit.params[i];
+    let closed = [p.profile_low, p.profile_high];
+    let width = match closed {
+        [Some(lo), Some(hi)] => Some(hi - lo),
+        _ => None,
+    };
+    let class = match (closed, width) {
+        ([Some(_), Some(_)], Some(w)) if w <= opts.max_relative_width * q.estimate.abs() => {
+            Class::Identifiable
+        }
+        ([Some(_), None], _) | ([None, Some(_)], _) => Class::OneSided,
+        _ => Class::NonIdentifiable,
+    };
+    let wald_width = q.ci_high - q.ci_low;
+    let ratio = width.filter(|w| *w > 0.0).map(|w| wald_width / w);
+    ParamVerdict {
+        name: q.name.clone(),
+        class,
+        estimate: q.estimate,
+        profile_low: p.profile_low,
+        profile_high: p.profile_high,
+        wald_low: q.ci_low,
+        wald_high: q.ci_high,
+        wald_over_profile: ratio,
+        notes: notes(p, ratio, width, q.estimate, opts),
+        combination: (class != Class::Identifiable)
+            .then(|| combination(fit, i, p))
+            .flatten(),
+    }
+}
+
+/// The sentences worth saying of one parameter's profile.
+fn notes(
+    p: &Profile,
+    ratio: Option<f64>,
+    width: Option<f64>,
+    estimate: f64,
+    opts: &VerdictOptions,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(r) = ratio
+        && !(0.5..=2.0).contains(&r)
+    {
+        out.push(format!(
+            "the Wald interval is {r:.2} × the profile's: the cost is far from quadratic in {}",
+            p.name
+        ));
+    }
+    if let Some(w) = width
+        && w > opts.max_relative_width * estimate.abs()
+    {
+        out.push(format!(
+            "the profile interval is {:.0} % of the estimate wide, more than the {:.0} % allowed",
+            100.0 * w / estimate.abs(),
+            100.0 * opts.max_relative_width
+        ));
+    }
+    let ends = [p.points.first(), p.points.last()].map(|q| q.map_or(f64::NAN, |q| q.value));
+    for ((side, end), at) in ["lower", "upper"].iter().zip(&p.ends).zip(ends) {
+        match end {
+            SideEnd::Bound => out.push(format!(
+                "the {side} side reached the bound {at:.5} below the threshold: the bound, not the \
+                 data, ends the interval there"
+            )),
+            SideEnd::Failed { reason } => {
+                out.push(format!("the {side} side's re-fit failed: {reason}"))
+            }
+            SideEnd::PointLimit => out.push(format!(
+                "the {side} side used every point below the threshold (flat, not at a bound)"
+            )),
+            _ => {}
+        }
+    }
+    if let Some(b) = &p.better {
+        out.push(format!(
+            "the profile found a lower cost ({:.6e}) at {} = {}: the fit had not converged to the minimum",
+            b.cost, p.name, b.value
+        ));
+    }
+    out
+}
+
+/// The fit's covariance of the log-parameters at positions `at`, `C_ij / (θ_i θ_j)`, from its
+/// SEs and correlations.
+fn log_covariance(fit: &FitResult, at: &[usize]) -> DMatrix<f64> {
+    let n = at.len();
+    DMatrix::from_fn(n, n, |a, b| log_cov(fit, at[a], at[b]))
+}
+
+/// One entry of the log-parameters' covariance.
+fn log_cov(fit: &FitResult, i: usize, j: usize) -> f64 {
+    let rel = |k: usize| fit.params[k].std_error / fit.params[k].estimate.abs();
+    let r = fit.correlation.get(i).and_then(|row| row.get(j)).copied();
+    r.unwrap_or(if i == j { 1.0 } else { 0.0 }) * rel(i) * rel(j)
+}
+
+/// The power law `θ_i · θ_j^b` that `p`'s path keeps constant, with the partner `j` that makes
+/// it best known (the smallest relative SE) among those whose log follows log θ_i closely;
+/// `None` without a path to fit.
+fn combination(fit: &FitResult, i: usize, p: &Profile) -> Option<Combination> {
+    let xs: Vec<f64> = p.points.iter().map(|pt| pt.value.ln()).collect();
+    let candidates: Vec<Combination> = (p.others.iter().enumerate())
+        .filter_map(|(k, partner)| {
+            let ys: Vec<f64> = (p.points.iter())
+                .map(|pt| pt.others.get(k).map_or(f64::NAN, |v| v.ln()))
+                .collect();
+            let (slope, r2) = log_slope(&xs, &ys)?;
+            let j = fit.params.iter().position(|q| &q.name == partner)?;
+            // Along the path log θ_j = c + a·log θ_i, so θ_i · θ_j^(−1/a) stays constant.
+            let exponent = -1.0 / slope;
+            let var = log_cov(fit, i, i)
+                + exponent * exponent * log_cov(fit, j, j)
+                + 2.0 * exponent * log_cov(fit, i, j);
+            (exponent.is_finite() && var.is_finite()).then(|| Combination {
+                terms: vec![(p.name.clone(), 1.0), (partner.clone(), exponent)],
+                relative_se: var.max(0.0).sqrt(),
+                fit_r2: r2,
+            })
+        })
+        .collect();
+    // The best-known of the power laws the path follows closely (R² ≥ 0.9), else of all.
+    let followed = candidates.iter().filter(|c| c.fit_r2 >= 0.9);
+    let pick = |it: &mut dyn Iterator<Item = &Combination>| {
+        it.min_by(|a, b| a.relative_se.total_cmp(&b.relative_se))
+            .cloned()
+    };
+    pick(&mut followed.clone()).or_else(|| pick(&mut candidates.iter()))
+}
+
+/// The least-squares slope of `ys` on `xs` and its R², over the finite pairs (at least three,
+/// with `xs` spread).
+fn log_slope(xs: &[f64], ys: &[f64]) -> Option<(f64, f64)> {
+    let pairs: Vec<(f64, f64)> = (xs.iter().zip(ys))
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(&x, &y)| (x, y))
+        .collect();
+    if pairs.len() < 3 {
+        return None;
+    }
+    let n = pairs.len() as f64;
+    let (mx, my) = pairs
+        .iter()
+        .fold((0.0, 0.0), |(a, b), (x, y)| (a + x / n, b + y / n));
+    let (sxx, sxy, syy) = pairs.iter().fold((0.0, 0.0, 0.0), |(a, b, c), (x, y)| {
+        let (dx, dy) = (x - mx, y - my);
+        (a + dx * dx, b + dx * dy, c + dy * dy)
+    });
+    if !(sxx.is_finite() && sxx > 0.0) {
+        return None;
+    }
+    let slope = sxy / sxx;
+    let r2 = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
+    Some((slope, r2))
+}
+
+/// The eigenvector of the covariance of the log-parameters at `at` with the largest eigenvalue
+/// (the Fisher information's smallest), unit length, its largest component positive.
+fn weakest_direction(fit: &FitResult, at: &[usize]) -> Vec<(String, f64)> {
+    let log_cov = log_covariance(fit, at);
+    let n = log_cov.nrows();
+    if n == 0 || log_cov.iter().any(|v| !v.is_finite()) {
+        return Vec::new();
+    }
+    let eig = SymmetricEigen::new(log_cov.clone());
+    let Some(top) = (0..n).max_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
+    else {
+        return Vec::new();
+    };
+    let v = eig.eigenvectors.column(top);
+    let lead = (0..n)
+        .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
+        .unwrap_or(0);
+    let sign = if v[lead] < 0.0 { -1.0 } else { 1.0 };
+    (at.iter().zip(v.iter()))
+        .map(|(&k, c)| (fit.params[k].name.clone(), sign * c))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::doc_models::Decay;
+    use crate::fit::profile::ProfilePoint;
+    use crate::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+
+    /// A real fit of the decay (k, y0), whose profiles the tests replace.
+    fn decay_fit() -> FitResult {
+        let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+        let opts = Default::default();
+        let data = pseudo_data(
+            &Decay,
+            &times,
+            (0.0, 3.0),
+            0.01,
+            Noise::Additive,
+            &opts,
+            &mut rng(1, 0),
+        );
+        let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+        fit(&Decay, &spec, &data.unwrap()).unwrap()
+    }
+
+    /// A profile of `k` whose path keeps k · y0^b constant, open or closed at each end.
+    fn path(b: f64, ends: [Option<f64>; 2]) -> Profile {
+        let points = (0..9)
+            .map(|i| {
+                let k = 1.5 + 0.125 * f64::from(i);
+                ProfilePoint {
+                    value: k,
+                    cost: 0.0,
+                    others: vec![(4.0 / k).powf(1.0 / b)],
+                }
+            })
+            .collect();
+        let end = |e: Option<f64>| {
+            if e.is_some() {
+                SideEnd::Crossed
+            } else {
+                SideEnd::Bound
+            }
+        };
+        Profile {
+            name: "k".into(),
+            estimate: 2.0,
+            profile_low: ends[0],
+            profile_high: ends[1],
+            ends: [end(ends[0]), end(ends[1])],
+            points,
+            others: vec!["y0".into()],
+            better: None,
+        }
+    }
+
+    #[test]
+    fn the_class_follows_the_profile_intervals_ends_and_width() {
+        let f = decay_fit();
+        let opts = VerdictOptions::default();
+        let class = |ends| verdict(&f, &[path(0.5, ends)], &opts).unwrap().params[0].class;
+        assert_eq!(class([Some(1.9), Some(2.1)]), Class::Identifiable);
+        assert_eq!(class([Some(1.9), None]), Class::OneSided);
+        assert_eq!(class([None, Some(2.1)]), Class::OneSided);
+        assert_eq!(class([None, None]), Class::NonIdentifiable);
+        // Closed, but wider than ±20 % of the estimate 2: not identifiable, and said why.
+        assert_eq!(class([Some(0.5), Some(3.0)]), Class::NonIdentifiable);
+        let v = verdict(&f, &[path(0.5, [Some(0.5), Some(3.0)])], &opts).unwrap();
+        assert!(
+            v.params[0]
+                .notes
+                .iter()
+                .any(|n| n.contains("% of the estimate wide, more than the 40 % allowed"))
+        );
+    }
+
+    #[test]
+    fn the_combination_is_the_power_law_the_path_keeps_constant() {
+        let f = decay_fit();
+        for b in [0.5, -2.0, 3.0] {
+            let v = verdict(&f, &[path(b, [None, None])], &VerdictOptions::default()).unwrap();
+            let c = v.params[0].combination.as_ref().unwrap();
+            assert_eq!(c.terms[0], ("k".to_string(), 1.0));
+            assert_eq!(c.terms[1].0, "y0");
+            assert!((c.terms[1].1 - b).abs() < 1e-9, "{b}: {:?}", c.terms);
+            assert!((c.fit_r2 - 1.0).abs() < 1e-12);
+            // Its Wald relative SE from the fit's covariance of log k and log y0.
+            let rel = |i: usize| f.params[i].std_error / f.params[i].estimate.abs();
+            let (sk, sy, r) = (rel(0), rel(1), f.correlation[0][1]);
+            let expected = (sk * sk + b * b * sy * sy + 2.0 * b * r * sk * sy).sqrt();
+            assert!((c.relative_se - expected).abs() < 1e-12 * expected.max(1.0));
+        }
+    }
+
+    #[test]
+    fn the_weakest_direction_is_the_covariances_largest_axis() {
+        let f = decay_fit();
+        let mut y0 = path(1.0, [None, None]);
+        (y0.name, y0.others) = ("y0".into(), vec!["k".into()]);
+        let v = verdict(
+            &f,
+            &[path(1.0, [None, None]), y0],
+            &VerdictOptions::default(),
+        )
+        .unwrap();
+        let w = &v.weakest;
+        assert_eq!((w.len(), w[0].0.as_str()), (2, "k"));
+        assert!((w[0].1.hypot(w[1].1) - 1.0).abs() < 1e-12);
+        // The largest eigenvalue of the 2 × 2 log-covariance, checked in closed form.
+        let c = log_covariance(&f, &[0, 1]);
+        let (a, b, d) = (c[(0, 0)], c[(0, 1)], c[(1, 1)]);
+        let top = 0.5 * (a + d) + (0.25 * (a - d).powi(2) + b * b).sqrt();
+        let (x, y) = (w[0].1, w[1].1);
+        let rayleigh = a * x * x + 2.0 * b * x * y + d * y * y;
+        assert!((rayleigh - top).abs() < 1e-10 * top);
+    }
+
+    #[test]
+    fn a_profile_of_a_parameter_not_fitted_is_refused() {
+        let f = decay_fit();
+        let mut p = path(1.0, [None, None]);
+        p.name = "z".into();
+        assert_eq!(
+            verdict(&f, &[p], &VerdictOptions::default()),
+            Err(VerdictError::Unknown("z".into()))
+        );
+    }
+}
