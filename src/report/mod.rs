@@ -128,6 +128,13 @@ pub enum ReportError {
 }
 
 /// The typed cause a [`ReportError`] keeps.
+///
+/// ```
+/// use neolung::report::{Cause, ReportError};
+/// let cause: Cause = "no timing round ran".into();
+/// let e = ReportError::Stage { stage: "identify".into(), source: cause };
+/// assert_eq!(e.to_string(), "identify: no timing round ran");
+/// ```
 pub type Cause = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// `stage` failed because of `e` (kept as the error's source).
