@@ -10,6 +10,7 @@ use neolung::breathing::{Pattern, Waveform};
 use neolung::data::{Needs, Recording};
 use neolung::fit::profile::Profile;
 use neolung::fit::profile::ProfileOptions;
+use neolung::fit::verdict::{Verdict, VerdictOptions};
 use neolung::fit::{JacobianKind, LmVariant};
 use neolung::fsutil::write_atomic;
 use neolung::model::{Dispatch, ParametricModel, StateCount};
@@ -123,7 +124,24 @@ where
     super::fit::note_unused(&file, &unused);
     let profiles = profiles(&input, &fit)?;
     let shared = fit.shared_result();
-    let verdict = verdict_of(input.identifiability, &fit.result, profiles.as_deref())?;
+    let check = |v: &mut Verdict, po: &ProfileOptions, vo: &VerdictOptions| {
+        let (model, spec, data) = (&fit.model, &fit.spec, &fit.observations);
+        Ok(neolung::fit::verdict::check(
+            v,
+            model,
+            spec,
+            data,
+            &fit.result,
+            po,
+            vo,
+        )?)
+    };
+    let verdict = verdict_of(
+        input.identifiability,
+        &fit.result,
+        profiles.as_deref(),
+        Box::new(check),
+    )?;
     if input.json {
         let (jacobian, method) = (input.jacobian, input.method);
         let mut v = breathing_fit_json(&fit, M::NAME, input.scenario, jacobian, method);

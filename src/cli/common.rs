@@ -7,6 +7,8 @@ use clap::ArgMatches;
 use clap::parser::ValueSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::config::Config;
+use neolung::fit::profile::ProfileOptions;
+use neolung::fit::verdict::{Verdict, VerdictOptions};
 use neolung::models::catalogue::{Catalogued, InitialPelValue};
 use neolung::models::table::ScenarioDef;
 use neolung::ode::Options;
@@ -268,27 +270,33 @@ pub(super) fn differing(a: &Value, b: &Value) -> Vec<String> {
     out
 }
 
-/// The identifiability verdict of a fit from its profiles, when asked for (`--identifiability`
-/// with its widest identifiable relative interval `width`).
+/// How a fit's verdict checks its combinations (each one's parameter held, the rest re-fitted
+/// and profiled): the fit's own `check`.
+pub(super) type Checker<'a> =
+    dyn FnOnce(&mut Verdict, &ProfileOptions, &VerdictOptions) -> Result<()> + 'a;
+
+/// The identifiability verdict of a fit from its profiles, its combinations checked by `check`,
+/// when asked for (`--identifiability` with its widest identifiable relative interval `width`).
 pub(super) fn verdict_of(
     width: Option<f64>,
     r: &neolung::fit::FitResult,
     profiles: Option<&[neolung::fit::profile::Profile]>,
-) -> Result<Option<neolung::fit::verdict::Verdict>> {
+    check: Box<Checker<'_>>,
+) -> Result<Option<Verdict>> {
     let (Some(width), Some(p)) = (width, profiles) else {
         return Ok(None);
     };
-    let mut opts = neolung::fit::verdict::VerdictOptions::default();
+    let mut opts = VerdictOptions::default();
     opts.max_relative_width = width;
-    let v = neolung::fit::verdict::verdict(r, p, &opts).context("--identifiability")?;
+    let mut v = neolung::fit::verdict::verdict(r, p, &opts).context("--identifiability")?;
+    let pb = progress(1, "checking the combinations");
+    check(&mut v, &ProfileOptions::default(), &opts).context("--identifiability")?;
+    pb.finish_and_clear();
     Ok(Some(v))
 }
 
 /// A fit's JSON with its verdict as `identifiability`.
-pub(super) fn with_verdict(
-    mut v: Value,
-    verdict: &neolung::fit::verdict::Verdict,
-) -> Result<Value> {
+pub(super) fn with_verdict(mut v: Value, verdict: &Verdict) -> Result<Value> {
     if let Some(o) = v.as_object_mut() {
         o.insert("identifiability".into(), serde_json::to_value(verdict)?);
     }

@@ -9,7 +9,7 @@ use clap::ArgMatches;
 use neolung::data::Recording;
 use neolung::fit::lm::Status;
 use neolung::fit::profile::{Profile, ProfileOptions};
-use neolung::fit::verdict::Verdict;
+use neolung::fit::verdict::{Verdict, VerdictOptions};
 use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::analysis::AnalysisError;
@@ -237,7 +237,15 @@ where
         .collect::<Result<_>>()?;
     let f = fitting::fit(&model, &fitted, &data, &opts).map_err(|e| in_file(ctx, e))?;
     let profiles = profiles_of(a, profile, &model, &f)?;
-    let verdict = verdict_of(a.verdict_width(), &f.result, profiles.as_deref())?;
+    let check = |v: &mut Verdict, po: &ProfileOptions, vo: &VerdictOptions| {
+        Ok(fitting::check(&model, &f, v, po, vo)?)
+    };
+    let verdict = verdict_of(
+        a.verdict_width(),
+        &f.result,
+        profiles.as_deref(),
+        Box::new(check),
+    )?;
     let shown = Shown {
         profiles: profiles.as_deref(),
         verdict: verdict.as_ref(),

@@ -163,8 +163,36 @@ pub(super) fn print_verdict(v: &neolung::fit::verdict::Verdict) {
         );
     }
     for p in &v.params {
+        if let Some(h) = &p.held {
+            println!("  {}", held_sentence(h));
+        }
         for n in &p.notes {
             println!("  note: {}: {n}", p.name);
         }
     }
+}
+
+/// What holding a parameter at its estimate did to the others.
+fn held_sentence(h: &neolung::fit::verdict::HeldCheck) -> String {
+    let classes: Vec<String> = (h.params.iter())
+        .map(|(n, c)| format!("{n} {}", c.name()))
+        .collect();
+    let se = h.relative_se.map_or(String::new(), |s| {
+        format!("; the combination's SE there {:.1} %", 100.0 * s)
+    });
+    let verdict = if h.identifiable {
+        "every other parameter identifiable"
+    } else {
+        "not all the others identifiable"
+    };
+    let mut s = format!(
+        "check: {} held at {:.5}, the others re-fitted: {verdict} ({}){se}",
+        h.held,
+        h.value,
+        classes.join(", ")
+    );
+    if let Some(why) = &h.failed {
+        s.push_str(&format!("; {why}"));
+    }
+    s
 }

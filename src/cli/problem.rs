@@ -6,6 +6,7 @@ use super::common::{verdict_of, with_verdict};
 use super::print::{print_fit_table, print_profiles, print_verdict, save_profiles};
 use anyhow::{Context, Result, bail};
 use neolung::fit::profile::ProfileOptions;
+use neolung::fit::verdict::{Verdict, VerdictOptions};
 use neolung::models::problem::{AnyProblem, ProblemFit, ProblemOptions};
 use neolung::report::json::problem_fit as problem_json;
 use std::path::Path;
@@ -56,7 +57,14 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         None
     };
     let mechanics = fit.mechanics_result();
-    let verdict = verdict_of(input.identifiability, &fit.result, profiles.as_deref())?;
+    let check =
+        |v: &mut Verdict, po: &ProfileOptions, vo: &VerdictOptions| Ok(fit.check(v, po, vo)?);
+    let verdict = verdict_of(
+        input.identifiability,
+        &fit.result,
+        profiles.as_deref(),
+        Box::new(check),
+    )?;
     if input.json {
         let mut v = problem_json(&fit, input.path);
         if let Some(p) = &profiles {

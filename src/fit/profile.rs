@@ -189,6 +189,18 @@ pub fn profile<Mo: ParametricModel<N>, const N: usize>(
         ));
     }
     let names: Vec<String> = result.params.iter().map(|p| p.name.clone()).collect();
+    let (condition, joint) = as_joint(model, spec, data, names);
+    profile_joint(&[condition], &joint, result, which, opts)
+}
+
+/// A single fit as a joint fit of one unnamed condition, its columns named `names`: what a
+/// profile and a held re-fit work on.
+pub(crate) fn as_joint<'a, Mo>(
+    model: &'a Mo,
+    spec: &FitSpec,
+    data: &'a Observations,
+    names: Vec<String>,
+) -> (Condition<'a, Mo>, JointSpec) {
     let mut condition = Condition::new(
         "",
         model,
@@ -201,7 +213,7 @@ pub fn profile<Mo: ParametricModel<N>, const N: usize>(
     joint.upper = spec.upper.clone();
     joint.truth = spec.truth.clone();
     joint.truth_known = spec.truth_known;
-    profile_joint(&[condition], &joint, result, which, opts)
+    (condition, joint)
 }
 
 /// [`profile`] of a joint fit ([`fit_joint`]): column `k` held on its
@@ -418,22 +430,28 @@ fn refit<Mo: ParametricModel<N>, const N: usize>(
     let (cost, others) = if spec.names.is_empty() {
         let cost = joint_cost(&conditions, &spec, &[]).map_err(|e| e.to_string())?;
         (cost, Vec::new())
-    } else if let [single] = conditions.as_slice()
-        && single.id.is_empty()
-    {
-        // A single fit's profile re-fits as a single fit (the same checks and messages).
-        let local = spec.local(single);
-        let r = fit(single.model, &local, single.data).map_err(|e| e.to_string())?;
-        (r.cost, r.params.iter().map(|p| p.estimate).collect())
     } else {
-        let r = fit_joint(&conditions, &spec).map_err(|e| e.to_string())?;
-        (
-            r.result.cost,
-            r.result.params.iter().map(|p| p.estimate).collect(),
-        )
+        let r = refit_conditions(&conditions, &spec).map_err(|e| e.to_string())?;
+        (r.cost, r.params.iter().map(|p| p.estimate).collect())
     };
     if !cost.is_finite() {
         return Err(format!("the re-fit at {value} failed (cost {cost})"));
     }
     Ok((cost, others))
+}
+
+/// The fit of `conditions` (at least one column): a single unnamed condition, a single fit's
+/// profile or held re-fit, as a single fit (the same checks and messages), else jointly.
+pub(crate) fn refit_conditions<Mo: ParametricModel<N>, const N: usize>(
+    conditions: &[Condition<'_, Mo>],
+    spec: &JointSpec,
+) -> Result<FitResult, FitError> {
+    if let [single] = conditions
+        && single.id.is_empty()
+    {
+        let local = spec.local(single);
+        fit(single.model, &local, single.data)
+    } else {
+        Ok(fit_joint(conditions, spec)?.result)
+    }
 }

@@ -22,9 +22,14 @@
 // the eigen-decomposition's are those of its n × n matrix.
 #![allow(clippy::indexing_slicing)]
 
-use super::FitResult;
-use super::profile::{Profile, SideEnd};
+use super::joint::{Condition, JointSpec, conditions_without};
+use super::profile::{
+    Profile, ProfileOptions, SideEnd, as_joint, profile_joint, refit_conditions, without,
+};
+use super::{FitError, FitResult, FitSpec, Observations};
+use crate::model::ParametricModel;
 use nalgebra::{DMatrix, SymmetricEigen};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// What a parameter's profile says of it.
@@ -91,15 +96,16 @@ impl Default for VerdictOptions {
 ///
 /// ```
 /// use neolung::fit::verdict::Combination;
-/// let c = Combination { terms: vec![("gamma".into(), 1.0), ("k".into(), 0.8)], relative_se: 0.01, fit_r2: 0.999 };
+/// let c = Combination { terms: vec![("gamma".into(), 1.0), ("k".into(), 0.8)], relative_se: Some(0.01), fit_r2: 0.999 };
 /// assert_eq!(c.describe(), "gamma · k^0.80 (SE 1.0 %)");
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Combination {
     /// (parameter, exponent).
     pub terms: Vec<(String, f64)>,
-    /// The combination's relative SE from the fit's covariance (Wald, in log-parameters).
-    pub relative_se: f64,
+    /// The combination's relative SE from the fit's covariance (Wald, in log-parameters);
+    /// `None` where the covariance is not finite (a singular fit).
+    pub relative_se: Option<f64>,
     /// How well the power law follows the profile path: R² of log θ_j against log θ_i.
     pub fit_r2: f64,
 }
@@ -109,8 +115,10 @@ impl Combination {
     ///
     /// ```
     /// use neolung::fit::verdict::Combination;
-    /// let c = Combination { terms: vec![("a".into(), 1.0), ("b".into(), -2.0)], relative_se: 0.05, fit_r2: 1.0 };
+    /// let c = Combination { terms: vec![("a".into(), 1.0), ("b".into(), -2.0)], relative_se: Some(0.05), fit_r2: 1.0 };
     /// assert_eq!(c.describe(), "a · b^-2.00 (SE 5.0 %)");
+    /// let singular = Combination { relative_se: None, ..c };
+    /// assert_eq!(singular.describe(), "a · b^-2.00 (no Wald SE: the fit's covariance is singular)");
     /// ```
     pub fn describe(&self) -> String {
         let terms: Vec<String> = (self.terms.iter())
@@ -122,11 +130,13 @@ impl Combination {
                 }
             })
             .collect();
-        format!(
-            "{} (SE {:.1} %)",
-            terms.join(" · "),
-            100.0 * self.relative_se
-        )
+        match self.relative_se {
+            Some(se) => format!("{} (SE {:.1} %)", terms.join(" · "), 100.0 * se),
+            None => format!(
+                "{} (no Wald SE: the fit's covariance is singular)",
+                terms.join(" · ")
+            ),
+        }
     }
 }
 
@@ -170,6 +180,37 @@ pub struct ParamVerdict {
     /// For a parameter that is not identifiable, the combination the data fix along its
     /// profile path.
     pub combination: Option<Combination>,
+    /// The combination checked ([`check`], [`check_joint`]): this parameter held at its
+    /// estimate, the others re-fitted and profiled.
+    pub held: Option<HeldCheck>,
+}
+
+/// A fit re-made with one parameter held at its estimate: what becomes of the others.
+///
+/// Holding the parameter pins the direction its profile path follows (along which the data say
+/// nothing); the combination the data fix is then carried by its partner alone, so the
+/// others should all be identifiable and the combination's SE, `|b|` × the partner's relative
+/// SE, close to the one claimed from the full fit.
+///
+/// ```
+/// use neolung::fit::verdict::HeldCheck;
+/// let h = HeldCheck { held: "gamma".into(), value: 1.0, params: vec![], identifiable: true, relative_se: None, failed: None };
+/// assert!(h.identifiable && h.failed.is_none());
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HeldCheck {
+    /// The parameter held.
+    pub held: String,
+    /// Its value there (its estimate).
+    pub value: f64,
+    /// The other parameters' classes in the re-fit, from their profiles.
+    pub params: Vec<(String, Class)>,
+    /// Whether every other parameter is identifiable there.
+    pub identifiable: bool,
+    /// The combination's relative SE in the re-fit: `|b|` × the partner's relative SE.
+    pub relative_se: Option<f64>,
+    /// Why the re-fit or its profiles failed, where they did.
+    pub failed: Option<String>,
 }
 
 /// The verdict of a fit.
@@ -205,6 +246,9 @@ pub enum VerdictError {
     /// The widest identifiable interval is not a positive number.
     #[error("the widest identifiable relative interval {0} must be > 0")]
     Width(f64),
+    /// A fit the check needs could not be set up.
+    #[error(transparent)]
+    Fit(#[from] FitError),
 }
 
 /// The verdict of `fit` from `profiles` of some of its parameters (all of them for the
@@ -280,6 +324,7 @@ fn param_verdict(fit: &FitResult, i: usize, p: &Profile, opts: &VerdictOptions) 
         combination: (class != Class::Identifiable)
             .then(|| combination(fit, i, p))
             .flatten(),
+        held: None,
     }
 }
 
@@ -365,18 +410,19 @@ fn combination(fit: &FitResult, i: usize, p: &Profile) -> Option<Combination> {
             let var = log_cov(fit, i, i)
                 + exponent * exponent * log_cov(fit, j, j)
                 + 2.0 * exponent * log_cov(fit, i, j);
-            (exponent.is_finite() && var.is_finite()).then(|| Combination {
+            exponent.is_finite().then(|| Combination {
                 terms: vec![(p.name.clone(), 1.0), (partner.clone(), exponent)],
-                relative_se: var.max(0.0).sqrt(),
+                relative_se: var.is_finite().then(|| var.max(0.0).sqrt()),
                 fit_r2: r2,
             })
         })
         .collect();
     // The best-known of the power laws the path follows closely (R² ≥ 0.9), else of all.
     let followed = candidates.iter().filter(|c| c.fit_r2 >= 0.9);
+    // A singular covariance (no SE) ranks after every finite SE.
+    let se = |c: &Combination| c.relative_se.unwrap_or(f64::INFINITY);
     let pick = |it: &mut dyn Iterator<Item = &Combination>| {
-        it.min_by(|a, b| a.relative_se.total_cmp(&b.relative_se))
-            .cloned()
+        it.min_by(|a, b| se(a).total_cmp(&se(b))).cloned()
     };
     pick(&mut followed.clone()).or_else(|| pick(&mut candidates.iter()))
 }
@@ -432,6 +478,143 @@ fn weakest_direction(fit: &FitResult, at: &[usize]) -> Vec<(String, f64)> {
     (at.iter().zip(v.iter()))
         .map(|(&k, c)| (fit.params[k].name.clone(), sign * c))
         .collect()
+}
+
+/// [`check_joint`] of a single fit of `model` (its `spec`, `data` and `result`).
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, profile};
+/// use neolung::fit::verdict::{VerdictOptions, check, verdict};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let (po, vo) = (ProfileOptions::default(), VerdictOptions::default());
+/// let p = profile(&Decay, &spec, &data, &r, &[0, 1], &po).unwrap();
+/// let mut v = verdict(&r, &p, &vo).unwrap();
+/// check(&mut v, &Decay, &spec, &data, &r, &po, &vo).unwrap();
+/// assert!(v.params.iter().all(|q| q.held.is_none())); // both identifiable: nothing to check
+/// ```
+pub fn check<Mo: ParametricModel<N>, const N: usize>(
+    verdict: &mut Verdict,
+    model: &Mo,
+    spec: &FitSpec,
+    data: &Observations,
+    result: &FitResult,
+    profile: &ProfileOptions,
+    opts: &VerdictOptions,
+) -> Result<(), VerdictError> {
+    let names: Vec<String> = result.params.iter().map(|p| p.name.clone()).collect();
+    let (condition, joint) = as_joint(model, spec, data, names);
+    check_joint(verdict, &[condition], &joint, result, profile, opts)
+}
+
+/// Checks each combination `verdict` names (a verdict of `result`, the joint fit of
+/// `conditions` under `spec`): its parameter held at its estimate, the others re-fitted from
+/// theirs, every one of them profiled and classified ([`ParamVerdict::held`]). The checks run
+/// in parallel, each deterministic on its own.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::joint::{Condition, JointSpec, fit_joint};
+/// use neolung::fit::profile::{ProfileOptions, profile_joint};
+/// use neolung::fit::verdict::{VerdictOptions, check_joint, verdict};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let a = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let c = vec![Condition::new("a", &Decay, &a, vec![(0, 0), (1, 1)])];
+/// let like = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let spec = JointSpec::new(vec!["k".into(), "y0".into()], vec![2.2, 2.8], &like);
+/// let r = fit_joint(&c, &spec).unwrap().result;
+/// let (po, vo) = (ProfileOptions::default(), VerdictOptions::default());
+/// let mut v = verdict(&r, &profile_joint(&c, &spec, &r, &[0, 1], &po).unwrap(), &vo).unwrap();
+/// check_joint(&mut v, &c, &spec, &r, &po, &vo).unwrap();
+/// assert!(v.params.iter().all(|q| q.held.is_none()));
+/// ```
+pub fn check_joint<Mo: ParametricModel<N>, const N: usize>(
+    verdict: &mut Verdict,
+    conditions: &[Condition<'_, Mo>],
+    spec: &JointSpec,
+    result: &FitResult,
+    profile: &ProfileOptions,
+    opts: &VerdictOptions,
+) -> Result<(), VerdictError> {
+    if result.params.len() != spec.names.len() {
+        let why = "a check needs the fit of this specification";
+        return Err(FitError::Invalid(why.into()).into());
+    }
+    let wanted: Vec<(usize, &ParamVerdict, &Combination)> = (verdict.params.iter().enumerate())
+        .filter_map(|(at, q)| Some((at, q, q.combination.as_ref()?)))
+        .collect();
+    let checks = (wanted.par_iter())
+        .with_max_len(1)
+        .map(|&(at, q, c)| {
+            let k = (result.params.iter().position(|p| p.name == q.name))
+                .ok_or_else(|| VerdictError::Unknown(q.name.clone()))?;
+            Ok((at, held(conditions, spec, result, k, c, profile, opts)?))
+        })
+        .collect::<Result<Vec<(usize, HeldCheck)>, VerdictError>>()?;
+    for (at, h) in checks {
+        if let Some(q) = verdict.params.get_mut(at) {
+            q.held = Some(h);
+        }
+    }
+    Ok(())
+}
+
+/// The re-fit with column `k` held at its estimate, its profiles and the others' classes; a
+/// re-fit or profile that fails is said in [`HeldCheck::failed`].
+fn held<Mo: ParametricModel<N>, const N: usize>(
+    conditions: &[Condition<'_, Mo>],
+    spec: &JointSpec,
+    result: &FitResult,
+    k: usize,
+    combination: &Combination,
+    profile: &ProfileOptions,
+    opts: &VerdictOptions,
+) -> Result<HeldCheck, VerdictError> {
+    let value = result.params[k].estimate;
+    let mut out = HeldCheck {
+        held: result.params[k].name.clone(),
+        value,
+        params: Vec::new(),
+        identifiable: true,
+        relative_se: None,
+        failed: None,
+    };
+    let reduced = conditions_without(conditions, k, value);
+    let mut sub = spec.without(k);
+    if sub.names.is_empty() {
+        return Ok(out);
+    }
+    let estimates: Vec<f64> = result.params.iter().map(|p| p.estimate).collect();
+    sub.start = without(&estimates, k);
+    let all: Vec<usize> = (0..sub.names.len()).collect();
+    let refit = refit_conditions(&reduced, &sub)
+        .and_then(|r| Ok((profile_joint(&reduced, &sub, &r, &all, profile)?, r)));
+    let (profiles, r) = match refit {
+        Ok(done) => done,
+        Err(e) => {
+            (out.identifiable, out.failed) = (false, Some(e.to_string()));
+            return Ok(out);
+        }
+    };
+    let v = verdict(&r, &profiles, opts)?;
+    out.params = (v.params.iter())
+        .map(|q| (q.name.clone(), q.class))
+        .collect();
+    out.identifiable = r.converged && v.params.iter().all(|q| q.class == Class::Identifiable);
+    out.relative_se = (combination.terms.get(1)).and_then(|(partner, b)| {
+        let q = r.params.iter().find(|p| &p.name == partner)?;
+        let rel = b.abs() * q.std_error / q.estimate.abs();
+        rel.is_finite().then_some(rel)
+    });
+    if !r.converged {
+        out.failed = Some(format!("the re-fit did not converge: {}", r.status.name()));
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -523,7 +706,8 @@ mod tests {
             let rel = |i: usize| f.params[i].std_error / f.params[i].estimate.abs();
             let (sk, sy, r) = (rel(0), rel(1), f.correlation[0][1]);
             let expected = (sk * sk + b * b * sy * sy + 2.0 * b * r * sk * sy).sqrt();
-            assert!((c.relative_se - expected).abs() < 1e-12 * expected.max(1.0));
+            let got = c.relative_se.unwrap();
+            assert!((got - expected).abs() < 1e-12 * expected.max(1.0));
         }
     }
 
@@ -558,6 +742,105 @@ mod tests {
         assert_eq!(
             verdict(&f, &[p], &VerdictOptions::default()),
             Err(VerdictError::Unknown("z".into()))
+        );
+    }
+}
+
+/// A decay whose rate is a product the data fix while its factors stay unknown.
+#[cfg(test)]
+mod held_tests {
+    use super::*;
+    use crate::fit::profile::profile;
+    use crate::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+    use crate::model::{ModelError, fixed_length};
+    use crate::ode::{RhsError, Side};
+    use crate::scalar::Scalar;
+
+    /// y' = −(a·b²)·y, y(0) = y0 (a, b, y0): only a·b² and y0 are identifiable.
+    struct Product;
+
+    impl ParametricModel<1> for Product {
+        type Constants<D: Scalar> = [D; 3];
+        fn parameter_names(&self) -> Vec<String> {
+            vec!["a".into(), "b".into(), "y0".into()]
+        }
+        fn parameter_values(&self) -> Vec<f64> {
+            vec![0.5, 2.0, 1.0]
+        }
+        fn constants<D: Scalar>(&self, p: &[D]) -> Result<[D; 3], ModelError> {
+            fixed_length(p)
+        }
+        fn map_constants<D: Scalar, E: Scalar>(c: &[D; 3], f: impl Fn(D) -> E) -> [E; 3] {
+            c.map(f)
+        }
+        fn initial_state<D: Scalar>(&self, c: &[D; 3]) -> [D; 1] {
+            [c[2]]
+        }
+        fn rhs<D: Scalar>(
+            &self,
+            c: &[D; 3],
+            _: f64,
+            y: &[D; 1],
+            _: Side,
+        ) -> Result<[D; 1], RhsError> {
+            Ok([-(c[0] * c[1] * c[1]) * y[0]])
+        }
+        fn observable_names(&self) -> Vec<String> {
+            vec!["y".into()]
+        }
+        fn observables<D: Scalar>(
+            &self,
+            _: &[D; 3],
+            _: f64,
+            y: &[D; 1],
+        ) -> Result<Vec<D>, ModelError> {
+            Ok(vec![y[0]])
+        }
+    }
+
+    #[test]
+    fn holding_a_factor_of_the_product_leaves_the_rest_identifiable() {
+        let times: Vec<f64> = (0..=40).map(|i| 0.05 * f64::from(i)).collect();
+        let data = pseudo_data(
+            &Product,
+            &times,
+            (0.0, 3.0),
+            0.01,
+            Noise::Additive,
+            &Default::default(),
+            &mut rng(3, 0),
+        )
+        .unwrap();
+        let mut spec = FitSpec::new(&Product, &[0, 1, 2], JacobianKind::Ad);
+        spec.start = vec![0.6, 1.8, 1.05];
+        spec.set_bounds_from_start();
+        let r = fit(&Product, &spec, &data).unwrap();
+        let (po, vo) = (ProfileOptions::default(), VerdictOptions::default());
+        let p = profile(&Product, &spec, &data, &r, &[0, 1, 2], &po).unwrap();
+        let mut v = verdict(&r, &p, &vo).unwrap();
+        let a = &v.params[0];
+        assert_eq!(a.class, Class::NonIdentifiable, "{a:?}");
+        // Along a's path a·b² stays put: the power law a · b^2.
+        let c = a.combination.as_ref().unwrap();
+        assert_eq!(c.terms[1].0, "b");
+        assert!((c.terms[1].1 - 2.0).abs() < 0.02, "{:?}", c.terms);
+        assert_eq!(v.params[2].class, Class::Identifiable);
+        check(&mut v, &Product, &spec, &data, &r, &po, &vo).unwrap();
+        let h = v.params[0].held.as_ref().unwrap();
+        assert_eq!(h.held, "a");
+        assert!(h.identifiable && h.failed.is_none(), "{h:?}");
+        // Independently: the rate fitted as one parameter, y' = −c·y with b held at 1 (c = a),
+        // has the relative SE the held re-fit claims for a·b².
+        let mut one = FitSpec::new(&Product, &[0, 2], JacobianKind::Ad);
+        one.fixed = vec![(1, 1.0)];
+        one.start = vec![2.2, 1.05];
+        one.set_bounds_from_start();
+        let rate = fit(&Product, &one, &data).unwrap();
+        let expected = rate.params[0].std_error / rate.params[0].estimate;
+        let got = h.relative_se.unwrap();
+        assert!(
+            (got - expected).abs() < 0.02 * expected,
+            "{got} vs {expected}"
         );
     }
 }

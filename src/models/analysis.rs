@@ -53,6 +53,9 @@ pub enum AnalysisError {
     /// The fit could not run.
     #[error(transparent)]
     Fit(#[from] crate::fit::FitError),
+    /// A check of an identifiability verdict.
+    #[error(transparent)]
+    Verdict(#[from] crate::fit::verdict::VerdictError),
     /// The screening could not run.
     #[error(transparent)]
     Gsa(#[from] GsaError),

@@ -462,6 +462,44 @@ fn bound<M: Catalogued<N>, const N: usize>(
     Ok(())
 }
 
+/// Checks the combinations a verdict of a fit of `model` ([`fit()`]) names: each one's
+/// parameter held at its estimate, the others re-fitted and profiled
+/// ([`fit::verdict::check`]).
+///
+/// ```
+/// use neolung::fit::Noise;
+/// use neolung::fit::profile::ProfileOptions;
+/// use neolung::fit::verdict::{VerdictOptions, verdict};
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::fitting::{FitData, check, fit, profile};
+/// use neolung::models::foster::Foster;
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let p = Foster::table().parse_list("Amus,k").unwrap();
+/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive };
+/// let f = fit(&m, &p, &data, &Default::default()).unwrap();
+/// let mut po = ProfileOptions::default();
+/// (po.target_points, po.max_points) = (5, 20);
+/// let vo = VerdictOptions::default();
+/// let mut v = verdict(&f.result, &profile(&m, &f, &[], &po).unwrap(), &vo).unwrap();
+/// check(&m, &f, &mut v, &po, &vo).unwrap();
+/// assert_eq!(v.params.len(), 2);
+/// ```
+pub fn check<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    fitted: &Fitted,
+    verdict: &mut fit::verdict::Verdict,
+    profile: &ProfileOptions,
+    opts: &fit::verdict::VerdictOptions,
+) -> Result<(), AnalysisError>
+where
+    StateCount<N>: Dispatch,
+{
+    let (spec, data, result) = (&fitted.spec, &fitted.data, &fitted.result);
+    let model = fitted_model(model, fitted.observes.as_deref())?;
+    fit::verdict::check(verdict, &model, spec, data, result, profile, opts)?;
+    Ok(())
+}
+
 /// Profile likelihoods of a fit of `model` ([`fit()`]), one per parameter at the table positions
 /// `which` (each fitted; every fitted parameter if `which` is empty): the profiled parameter
 /// held on its path, the others re-fitted ([`fit::profile::profile`]).

@@ -71,6 +71,24 @@ fn high_none_names_the_gamma_k_power_law_that_a_study_confirms() {
     let (partner, b, se) = gamma_comb.expect("a combination for gamma");
     assert_eq!(partner, "k");
     assert!(se < 0.1, "gamma · k^{b}: ±{se}");
+    // Checked: γ held at its estimate, every other parameter is identifiable, and the
+    // combination's SE, now carried by k alone, is the one claimed.
+    let gamma = (v["identifiability"]["params"].as_array().unwrap().iter())
+        .find(|p| p["name"] == "gamma")
+        .unwrap();
+    let held = &gamma["held"];
+    assert_eq!(held["held"], "gamma");
+    assert_eq!(held["identifiable"], true, "{held}");
+    assert!(held["failed"].is_null(), "{held}");
+    let classes_held: Vec<&str> = (held["params"].as_array().unwrap().iter())
+        .map(|p| p[1].as_str().unwrap())
+        .collect();
+    assert_eq!(classes_held, ["identifiable"; 5]);
+    let held_se = held["relative_se"].as_f64().unwrap();
+    assert!(
+        held_se > se / 1.5 && held_se < se * 1.5,
+        "held {held_se} against {se}"
+    );
     // The weakest direction is γ and k's.
     let weakest: Vec<(String, f64)> = (v["identifiability"]["weakest"].as_array().unwrap().iter())
         .map(|w| (w[0].as_str().unwrap().to_string(), w[1].as_f64().unwrap()))

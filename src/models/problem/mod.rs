@@ -59,6 +59,7 @@ use crate::breathing::file::Marked;
 use crate::data::{DataError, Recording};
 use crate::fit::joint::{Condition, ConditionFit, JointFit, JointSpec, fit_joint};
 use crate::fit::profile::{Profile, ProfileOptions, profile_joint};
+use crate::fit::verdict::{Verdict, VerdictError, VerdictOptions, check_joint};
 use crate::fit::{FitError, FitResult, JacobianKind, LmVariant, Observations};
 use crate::model::{Dispatch, ParametricModel, StateCount};
 use crate::ode::Options;
@@ -109,6 +110,9 @@ pub enum ProblemError {
     /// The fit could not be set up or failed.
     #[error(transparent)]
     Fit(#[from] FitError),
+    /// A check of the identifiability verdict failed ([`ProblemFit::check`]).
+    #[error(transparent)]
+    Verdict(#[from] VerdictError),
 }
 
 #[derive(Deserialize)]
@@ -592,6 +596,32 @@ impl ProblemFit {
             .profile(&self.spec, &self.result, &columns, opts)?)
     }
 
+    /// Checks the combinations `verdict` (of this fit) names: each one's parameter held at its
+    /// estimate, the other columns re-fitted jointly and profiled
+    /// ([`check_joint`]).
+    ///
+    /// ```
+    /// use neolung::fit::profile::ProfileOptions;
+    /// use neolung::fit::verdict::{VerdictOptions, verdict};
+    /// use neolung::models::problem::{AnyProblem, ProblemOptions};
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
+    /// let fit = AnyProblem::read(std::path::Path::new(path)).unwrap().fit(&ProblemOptions::default()).unwrap();
+    /// let mut po = ProfileOptions::default();
+    /// (po.target_points, po.max_points) = (4, 12);
+    /// let (names, vo) = (vec!["k".to_string()], VerdictOptions::default());
+    /// let mut v = verdict(&fit.result, &fit.profile(Some(&names), &po).unwrap(), &vo).unwrap();
+    /// fit.check(&mut v, &po, &vo).unwrap();
+    /// assert!(v.params[0].held.is_none() || v.params[0].combination.is_some());
+    /// ```
+    pub fn check(
+        &self,
+        verdict: &mut Verdict,
+        profile: &ProfileOptions,
+        opts: &VerdictOptions,
+    ) -> Result<(), ProblemError> {
+        Ok((self.joint).check(verdict, &self.spec, &self.result, profile, opts)?)
+    }
+
     /// The shared columns, or every mechanics column when none is shared.
     fn default_profiled(&self) -> Vec<usize> {
         let shared: Vec<usize> = (self.mechanics.iter().copied())
@@ -614,6 +644,15 @@ trait Profiles: std::fmt::Debug + Send + Sync {
         columns: &[usize],
         opts: &ProfileOptions,
     ) -> Result<Vec<Profile>, FitError>;
+
+    fn check(
+        &self,
+        verdict: &mut Verdict,
+        spec: &JointSpec,
+        result: &FitResult,
+        profile: &ProfileOptions,
+        opts: &VerdictOptions,
+    ) -> Result<(), VerdictError>;
 }
 
 /// The conditions' models, data and column maps.
@@ -651,6 +690,17 @@ where
         opts: &ProfileOptions,
     ) -> Result<Vec<Profile>, FitError> {
         profile_joint(&self.0.conditions(), spec, result, columns, opts)
+    }
+
+    fn check(
+        &self,
+        verdict: &mut Verdict,
+        spec: &JointSpec,
+        result: &FitResult,
+        profile: &ProfileOptions,
+        opts: &VerdictOptions,
+    ) -> Result<(), VerdictError> {
+        check_joint(verdict, &self.0.conditions(), spec, result, profile, opts)
     }
 }
 
