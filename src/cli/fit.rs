@@ -3,19 +3,20 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::common::{ConfigArg, Ctx, Tolerances, progress, verdict_of, with_verdict};
-use super::print::{print_fit_table, print_profiles, print_verdict, save_profiles};
+use super::print::{print_fit_table, print_profiles, print_remedies, print_verdict, save_profiles};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::data::Recording;
 use neolung::fit::lm::Status;
 use neolung::fit::profile::{Profile, ProfileOptions};
-use neolung::fit::verdict::{Verdict, VerdictOptions};
+use neolung::fit::verdict::{Class, Verdict, VerdictOptions};
 use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::analysis::AnalysisError;
 use neolung::models::breathed::Breathable;
 use neolung::models::catalogue::Catalogued;
 use neolung::models::fitting::{self, FitData, FitOptions, Fitted, Start};
+use neolung::models::remedies::{Remedies, remedies};
 use neolung::ode::Options;
 use std::path::{Path, PathBuf};
 
@@ -246,9 +247,11 @@ where
         profiles.as_deref(),
         Box::new(check),
     )?;
+    let remedies = remedies_of(verdict.as_ref(), &model, s.name, &f)?;
     let shown = Shown {
         profiles: profiles.as_deref(),
         verdict: verdict.as_ref(),
+        remedies: remedies.as_ref(),
     };
     print_fit(M::NAME, s.name, &f, &shown, a.json)?;
     match (&f.result.status, f.result.converged) {
@@ -427,6 +430,7 @@ where
 struct Shown<'a> {
     profiles: Option<&'a [Profile]>,
     verdict: Option<&'a Verdict>,
+    remedies: Option<&'a Remedies>,
 }
 
 /// A fit's JSON (with its profiles and verdict) or its readable table.
@@ -438,6 +442,9 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
         }
         if let Some(verdict) = shown.verdict {
             v = with_verdict(v, verdict)?;
+        }
+        if let (Some(r), Some(o)) = (shown.remedies, v["identifiability"].as_object_mut()) {
+            o.insert("remedies".into(), serde_json::to_value(r)?);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -469,7 +476,33 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
     if let Some(v) = shown.verdict {
         print_verdict(v);
     }
+    if let Some(r) = shown.remedies {
+        print_remedies(r);
+    }
     Ok(())
+}
+
+/// What would make the parameters a verdict finds not identifiable identifiable: the design
+/// criteria of the fit's experiment and of it with each addition (none if all are).
+fn remedies_of<M: Catalogued<N>, const N: usize>(
+    verdict: Option<&Verdict>,
+    model: &M,
+    scenario: &str,
+    f: &Fitted,
+) -> Result<Option<Remedies>> {
+    let Some(v) = verdict else {
+        return Ok(None);
+    };
+    let targets: Vec<String> = (v.params.iter())
+        .filter(|p| p.class != Class::Identifiable)
+        .map(|p| p.name.clone())
+        .collect();
+    if targets.is_empty() {
+        return Ok(None);
+    }
+    let r =
+        remedies(model, scenario, f, &targets).context("--identifiability: what would fix it")?;
+    Ok(Some(r))
 }
 
 /// What `fit --breathing detect|FILE` was given: the window only where typed (else the whole

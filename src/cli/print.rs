@@ -172,6 +172,45 @@ pub(super) fn print_verdict(v: &neolung::fit::verdict::Verdict) {
     }
 }
 
+/// The predicted relative SEs of the fit's experiment and of each addition, and which
+/// additions make the targets identifiable.
+pub(super) fn print_remedies(r: &neolung::models::remedies::Remedies) {
+    use neolung::models::remedies::PRACTICAL;
+    println!(
+        "  what would fix it (predicted relative SE, %, from the exact Fisher information at the \
+         estimates, noise {:.2} % of each output's max):",
+        100.0 * r.noise
+    );
+    let names: Vec<&str> = r
+        .current
+        .relative_se
+        .iter()
+        .map(|(n, _)| n.as_str())
+        .collect();
+    let header: String = names.iter().map(|n| format!(" {n:>9}")).collect();
+    println!(
+        "  {:<34}{header}  targets ≤ {:.0} %",
+        "experiment",
+        100.0 * PRACTICAL
+    );
+    for e in std::iter::once(&r.current).chain(&r.additions) {
+        let cells: String = (e.relative_se.iter())
+            .map(|(_, se)| se.map_or(format!(" {:>9}", "∞"), |s| format!(" {:>9.2}", 100.0 * s)))
+            .collect();
+        let fixes = if e.fixes { "yes" } else { "no" };
+        println!("  {:<34}{cells}  {fixes}", e.name);
+    }
+    let fixing: Vec<&str> = (r.additions.iter())
+        .filter(|a| a.fixes)
+        .map(|a| a.name.as_str())
+        .collect();
+    let targets = r.targets.join(", ");
+    match fixing.is_empty() {
+        true => println!("  no single addition makes {targets} identifiable"),
+        false => println!("  makes {targets} identifiable: {}", fixing.join("; ")),
+    }
+}
+
 /// What holding a parameter at its estimate did to the others.
 fn held_sentence(h: &neolung::fit::verdict::HeldCheck) -> String {
     let classes: Vec<String> = (h.params.iter())

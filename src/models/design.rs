@@ -96,6 +96,9 @@ pub enum CandidatesError {
     /// A study's fit could not be set up.
     #[error(transparent)]
     Fit(#[from] FitError),
+    /// A condition's model could not be built.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
 }
 
 /// A candidates file as written.

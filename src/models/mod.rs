@@ -33,6 +33,7 @@ pub mod lung;
 pub mod physiology;
 pub mod problem;
 pub mod recording;
+pub mod remedies;
 pub mod screening;
 pub mod study;
 pub mod taa;

@@ -89,6 +89,23 @@ fn high_none_names_the_gamma_k_power_law_that_a_study_confirms() {
         held_se > se / 1.5 && held_se < se * 1.5,
         "held {held_se} against {se}"
     );
+    // What would fix it: the fit's own window cannot, a CPAP condition of the same infant can.
+    let remedies = &v["identifiability"]["remedies"];
+    assert_eq!(remedies["current"]["fixes"], false, "{remedies}");
+    let additions = remedies["additions"].as_array().unwrap();
+    let named = |n: &str| additions.iter().find(|a| a["name"] == n).unwrap();
+    assert_eq!(named("+ high-cpap")["fixes"], true, "{remedies}");
+    assert_eq!(named("+ high-cpap")["addition"], "condition");
+    // Twice the samples of the same noise: every SE over √2.
+    let rate = (additions.iter())
+        .find(|a| a["addition"] == "rate")
+        .unwrap();
+    for (now, faster) in (remedies["current"]["relative_se"].as_array().unwrap().iter())
+        .zip(rate["relative_se"].as_array().unwrap())
+    {
+        let ratio = now[1].as_f64().unwrap() / faster[1].as_f64().unwrap();
+        assert!((ratio - 2f64.sqrt()).abs() < 0.05, "{now} {faster}");
+    }
     // The weakest direction is γ and k's.
     let weakest: Vec<(String, f64)> = (v["identifiability"]["weakest"].as_array().unwrap().iter())
         .map(|w| (w[0].as_str().unwrap().to_string(), w[1].as_f64().unwrap()))
