@@ -58,6 +58,25 @@ pub fn sens(e: SensError) -> PyErr {
 pub fn problem(e: neolung::models::problem::ProblemError) -> PyErr {
     match e {
         neolung::models::problem::ProblemError::Fit(f) => fit(f),
+        neolung::models::problem::ProblemError::Verdict(v) => verdict(v),
+        other => value(other),
+    }
+}
+
+/// A verdict's failure: its re-fits' as [`fit`], anything else a `ValueError`.
+pub fn verdict(e: neolung::fit::verdict::VerdictError) -> PyErr {
+    match e {
+        neolung::fit::verdict::VerdictError::Fit(f) => fit(f),
+        other => value(other),
+    }
+}
+
+/// A catalogued model's verdict's failure: as [`verdict`] and [`analysis`].
+pub fn identifiability(e: neolung::models::verdict::IdentifiabilityError) -> PyErr {
+    use neolung::models::verdict::IdentifiabilityError as E;
+    match e {
+        E::Verdict(v) => verdict(v),
+        E::Analysis(a) => analysis(a),
         other => value(other),
     }
 }

@@ -7,6 +7,7 @@ use neolung::breathing::Waveform;
 use neolung::breathing::file::Marked;
 use neolung::data::{Needs, Recording};
 use neolung::fit::profile::{Profile, ProfileOptions, profile};
+use neolung::fit::verdict::{VerdictOptions, check, verdict};
 use neolung::fit::{FitResult, JacobianKind, LmVariant};
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::breathed::Breathable;
@@ -18,6 +19,7 @@ use neolung::models::recording::{
     BreathingOptions, RecordingFit, RecordingModel, Source, fit_recording,
 };
 use neolung::models::taa::Taa;
+use neolung::models::verdict::identifiability;
 use neolung::ode::Options;
 use neolung::report::json;
 use pyo3::prelude::*;
@@ -210,6 +212,27 @@ where
         }
     }
 
+    /// The identifiability verdict (`fit --identifiability`'s `identifiability` object) of
+    /// every reported fitted parameter, a regular fit's (scenario `scenario`) with what would
+    /// fix it.
+    fn identifiability(&self, scenario: &str, opts: &VerdictOptions) -> PyResult<Value> {
+        let profiles = self.profile(None)?;
+        let out = match self {
+            Kind::Regular(m, f) => {
+                let v = identifiability(m.as_ref(), scenario, f, &profiles, opts);
+                serde_json::to_value(v.map_err(errors::identifiability)?)
+            }
+            Kind::Breathing(f) => {
+                let mut v = verdict(&f.result, &profiles, opts).map_err(errors::verdict)?;
+                let (model, spec, data) = (&f.model, &f.spec, &f.observations);
+                let po = ProfileOptions::default();
+                check(&mut v, model, spec, data, &f.result, &po, opts).map_err(errors::verdict)?;
+                serde_json::to_value(v)
+            }
+        };
+        out.map_err(errors::value)
+    }
+
     /// Profiles of `params` (default: every reported fitted parameter).
     fn profile(&self, params: Option<Vec<String>>) -> PyResult<Vec<Profile>> {
         let opts = ProfileOptions::default();
@@ -249,6 +272,33 @@ impl Fit {
         let out = py.detach(|| with_kind!(&self.state, k => k.profile(params)))?;
         profiles_json(&out)
     }
+
+    /// The identifiability verdict of every reported fitted parameter, as `fit
+    /// --identifiability --json`'s `identifiability` JSON text.
+    #[pyo3(signature = (max_relative_width = 0.4))]
+    fn identifiability(&self, py: Python<'_>, max_relative_width: f64) -> PyResult<String> {
+        let opts = verdict_options(max_relative_width)?;
+        let scenario = self.json["scenario"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        let out =
+            py.detach(|| with_kind!(&self.state, k => k.identifiability(&scenario, &opts)))?;
+        serde_json::to_string(&out).map_err(errors::value)
+    }
+}
+
+/// The verdict's options, the widest identifiable interval checked.
+fn verdict_options(max_relative_width: f64) -> PyResult<VerdictOptions> {
+    let w = max_relative_width;
+    if !(w.is_finite() && w > 0.0) {
+        return Err(errors::value(format!(
+            "max_relative_width {w}: the widest identifiable interval must be > 0"
+        )));
+    }
+    let mut opts = VerdictOptions::default();
+    opts.max_relative_width = w;
+    Ok(opts)
 }
 
 /// A multi-condition problem fitted jointly.
@@ -302,5 +352,22 @@ impl ProblemFit {
             .detach(|| self.fit.profile(params.as_deref(), &opts))
             .map_err(errors::problem)?;
         profiles_json(&out)
+    }
+
+    /// The identifiability verdict of the shared mechanics, as `fit --problem FILE
+    /// --identifiability --json`'s `identifiability` JSON text.
+    #[pyo3(signature = (max_relative_width = 0.4))]
+    fn identifiability(&self, py: Python<'_>, max_relative_width: f64) -> PyResult<String> {
+        let opts = verdict_options(max_relative_width)?;
+        let po = ProfileOptions::default();
+        let v = py.detach(|| {
+            let profiles = self.fit.profile(None, &po).map_err(errors::problem)?;
+            let mut v = verdict(&self.fit.result, &profiles, &opts).map_err(errors::verdict)?;
+            self.fit
+                .check(&mut v, &po, &opts)
+                .map_err(errors::problem)?;
+            Ok::<_, PyErr>(v)
+        })?;
+        serde_json::to_string(&v).map_err(errors::value)
     }
 }

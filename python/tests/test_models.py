@@ -271,3 +271,25 @@ def test_every_model_takes_every_method(cli):
     # Pseudo-data lie on the model's window: another one is refused, not ignored.
     with pytest.raises(ValueError, match="window applies to a recording"):
         m.fit(None, params=["Amus"], window=(2.0, 4.0))
+
+
+def test_identifiability_equals_the_clis_and_names_what_would_fix_it(cli):
+    expect = run_json(cli, "fit", "--scenario", "high-none", "--noise", "0.02", "--seed", "2019",
+                      "--identifiability")["identifiability"]
+    f = neolung.Model("high-none").pseudo_fit(noise=0.02, seed=2019)
+    v = f.identifiability()
+    assert v.classes == {p["name"]: p["class"] for p in expect["params"]}
+    assert v.classes["gamma"] != "identifiable" and v.classes["dw"] == "identifiable"
+    for got, want in zip(v.params, expect["params"]):
+        assert (got["combination"] is None) == (want["combination"] is None)
+        if want["combination"]:
+            assert got["combination"]["terms"][1][1] == pytest.approx(want["combination"]["terms"][1][1], rel=1e-9)
+            assert got["held"]["identifiable"] == want["held"]["identifiable"]
+    pytest.importorskip("pandas")
+    df = v.to_dataframe()
+    assert list(df.index) == f.names and df.loc["gamma", "combination"].startswith("gamma · k^")
+    fixes = v.remedies_dataframe()
+    assert fixes.index[0] == "as fitted" and not fixes.loc["as fitted", "fixes"]
+    assert fixes.loc["+ high-cpap", "fixes"]
+    with pytest.raises(ValueError, match="must be > 0"):
+        f.identifiability(max_relative_width=0)

@@ -142,6 +142,12 @@ where
         profiles.as_deref(),
         Box::new(check),
     )?;
+    save_profiles(
+        input.plot,
+        profiles.as_deref(),
+        &fit.result,
+        verdict.as_ref(),
+    )?;
     if input.json {
         let (jacobian, method) = (input.jacobian, input.method);
         let mut v = breathing_fit_json(&fit, M::NAME, input.scenario, jacobian, method);
@@ -191,9 +197,6 @@ where
         &ProfileOptions::default(),
     )?;
     pb.finish_and_clear();
-    if let Some(stem) = input.plot {
-        save_profiles(stem, &out, &fit.result)?;
-    }
     Ok(Some(out))
 }
 

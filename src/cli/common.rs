@@ -286,8 +286,7 @@ pub(super) fn verdict_of(
     let (Some(width), Some(p)) = (width, profiles) else {
         return Ok(None);
     };
-    let mut opts = VerdictOptions::default();
-    opts.max_relative_width = width;
+    let opts = verdict_options(width);
     let mut v = neolung::fit::verdict::verdict(r, p, &opts).context("--identifiability")?;
     let pb = progress(1, "checking the combinations");
     check(&mut v, &ProfileOptions::default(), &opts).context("--identifiability")?;
@@ -295,8 +294,15 @@ pub(super) fn verdict_of(
     Ok(Some(v))
 }
 
-/// A fit's JSON with its verdict as `identifiability`.
-pub(super) fn with_verdict(mut v: Value, verdict: &Verdict) -> Result<Value> {
+/// The verdict's options: `--max-relative-width`.
+pub(super) fn verdict_options(width: f64) -> VerdictOptions {
+    let mut opts = VerdictOptions::default();
+    opts.max_relative_width = width;
+    opts
+}
+
+/// A fit's JSON with its verdict (a [`Verdict`] or more) as `identifiability`.
+pub(super) fn with_verdict(mut v: Value, verdict: &impl serde::Serialize) -> Result<Value> {
     if let Some(o) = v.as_object_mut() {
         o.insert("identifiability".into(), serde_json::to_value(verdict)?);
     }

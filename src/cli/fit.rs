@@ -2,21 +2,20 @@
 // Printing indexes per-parameter vectors of one summary row by its own parameter positions.
 #![allow(clippy::indexing_slicing)]
 
-use super::common::{ConfigArg, Ctx, Tolerances, progress, verdict_of, with_verdict};
+use super::common::{ConfigArg, Ctx, Tolerances, progress, verdict_options, with_verdict};
 use super::print::{print_fit_table, print_profiles, print_remedies, print_verdict, save_profiles};
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::data::Recording;
 use neolung::fit::lm::Status;
 use neolung::fit::profile::{Profile, ProfileOptions};
-use neolung::fit::verdict::{Class, Verdict, VerdictOptions};
 use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::model::{Dispatch, StateCount};
 use neolung::models::analysis::AnalysisError;
 use neolung::models::breathed::Breathable;
 use neolung::models::catalogue::Catalogued;
 use neolung::models::fitting::{self, FitData, FitOptions, Fitted, Start};
-use neolung::models::remedies::{Remedies, remedies};
+use neolung::models::verdict::{Identifiability, identifiability};
 use neolung::ode::Options;
 use std::path::{Path, PathBuf};
 
@@ -238,20 +237,20 @@ where
         .collect::<Result<_>>()?;
     let f = fitting::fit(&model, &fitted, &data, &opts).map_err(|e| in_file(ctx, e))?;
     let profiles = profiles_of(a, profile, &model, &f)?;
-    let check = |v: &mut Verdict, po: &ProfileOptions, vo: &VerdictOptions| {
-        Ok(fitting::check(&model, &f, v, po, vo)?)
+    let verdict = match (a.verdict_width(), &profiles) {
+        (Some(width), Some(p)) => {
+            let pb = progress(1, "checking the combinations");
+            let v = identifiability(&model, s.name, &f, p, &verdict_options(width));
+            pb.finish_and_clear();
+            Some(v.context("--identifiability")?)
+        }
+        _ => None,
     };
-    let verdict = verdict_of(
-        a.verdict_width(),
-        &f.result,
-        profiles.as_deref(),
-        Box::new(check),
-    )?;
-    let remedies = remedies_of(verdict.as_ref(), &model, s.name, &f)?;
+    let classes = verdict.as_ref().map(|v| &v.verdict);
+    save_profiles(a.plot.as_deref(), profiles.as_deref(), &f.result, classes)?;
     let shown = Shown {
         profiles: profiles.as_deref(),
         verdict: verdict.as_ref(),
-        remedies: remedies.as_ref(),
     };
     print_fit(M::NAME, s.name, &f, &shown, a.json)?;
     match (&f.result.status, f.result.converged) {
@@ -420,17 +419,13 @@ where
     let out = fitting::profile(model, f, &which, &ProfileOptions::default())
         .context("--profile-params")?;
     pb.finish_and_clear();
-    if let Some(stem) = &a.plot {
-        save_profiles(stem, &out, &f.result)?;
-    }
     Ok(Some(out))
 }
 
 /// What a fit shows beside its estimates.
 struct Shown<'a> {
     profiles: Option<&'a [Profile]>,
-    verdict: Option<&'a Verdict>,
-    remedies: Option<&'a Remedies>,
+    verdict: Option<&'a Identifiability>,
 }
 
 /// A fit's JSON (with its profiles and verdict) or its readable table.
@@ -442,9 +437,6 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
         }
         if let Some(verdict) = shown.verdict {
             v = with_verdict(v, verdict)?;
-        }
-        if let (Some(r), Some(o)) = (shown.remedies, v["identifiability"].as_object_mut()) {
-            o.insert("remedies".into(), serde_json::to_value(r)?);
         }
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -474,35 +466,12 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
         print_profiles(p);
     }
     if let Some(v) = shown.verdict {
-        print_verdict(v);
-    }
-    if let Some(r) = shown.remedies {
-        print_remedies(r);
+        print_verdict(&v.verdict);
+        if let Some(r) = &v.remedies {
+            print_remedies(r);
+        }
     }
     Ok(())
-}
-
-/// What would make the parameters a verdict finds not identifiable identifiable: the design
-/// criteria of the fit's experiment and of it with each addition (none if all are).
-fn remedies_of<M: Catalogued<N>, const N: usize>(
-    verdict: Option<&Verdict>,
-    model: &M,
-    scenario: &str,
-    f: &Fitted,
-) -> Result<Option<Remedies>> {
-    let Some(v) = verdict else {
-        return Ok(None);
-    };
-    let targets: Vec<String> = (v.params.iter())
-        .filter(|p| p.class != Class::Identifiable)
-        .map(|p| p.name.clone())
-        .collect();
-    if targets.is_empty() {
-        return Ok(None);
-    }
-    let r =
-        remedies(model, scenario, f, &targets).context("--identifiability: what would fix it")?;
-    Ok(Some(r))
 }
 
 /// What `fit --breathing detect|FILE` was given: the window only where typed (else the whole

@@ -27,12 +27,41 @@ pub(super) fn print_profiles(profiles: &[Profile]) {
     }
 }
 
-/// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold.
-pub(super) fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) -> Result<()> {
+/// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold; with a
+/// verdict, each panel titled and coloured by its class (identifiable blue, one-sided orange,
+/// non-identifiable red) and the profile interval's closed ends marked.
+/// Nothing without a `--plot` STEM or without profiles.
+pub(super) fn save_profiles(
+    stem: Option<&Path>,
+    profiles: Option<&[Profile]>,
+    r: &FitResult,
+    verdict: Option<&neolung::fit::verdict::Verdict>,
+) -> Result<()> {
+    use neolung::fit::verdict::Class;
+    let (Some(stem), Some(profiles)) = (stem, profiles) else {
+        return Ok(());
+    };
     use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
+    use plotters::style::RGBColor;
     let s2 = r.sigma * r.sigma;
+    let class_of = |name: &str| {
+        let q = verdict?.params.iter().find(|q| q.name == name)?;
+        Some(q.class)
+    };
     let panels: Vec<Panel> = (profiles.iter())
         .map(|p| {
+            let class = class_of(&p.name);
+            let (title, color) = match class {
+                None => (format!("profile of {}", p.name), scenario_color(0)),
+                Some(c) => {
+                    let color = match c {
+                        Class::Identifiable => RGBColor(31, 90, 200),
+                        Class::OneSided => RGBColor(230, 120, 0),
+                        _ => RGBColor(200, 30, 30),
+                    };
+                    (format!("{}: {}", p.name, c.name()), color)
+                }
+            };
             let pts: Vec<(f64, f64)> = (p.points.iter())
                 .map(|q| (q.value, (q.cost - r.cost) / s2))
                 .collect();
@@ -40,22 +69,37 @@ pub(super) fn save_profiles(stem: &Path, profiles: &[Profile], r: &FitResult) ->
                 pts.first().map_or(0.0, |q| q.0),
                 pts.last().map_or(1.0, |q| q.0),
             );
+            let mut series = vec![
+                Series {
+                    label: "profile".into(),
+                    color,
+                    points: pts,
+                },
+                Series {
+                    label: "χ²₁,₀.₉₅ = 3.84".into(),
+                    color: scenario_color(3),
+                    points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
+                },
+            ];
+            if class.is_some() {
+                for (side, end) in ["interval low", "interval high"]
+                    .iter()
+                    .zip([p.profile_low, p.profile_high])
+                {
+                    if let Some(x) = end {
+                        series.push(Series {
+                            label: side.to_string(),
+                            color,
+                            points: vec![(x, 0.0), (x, CHI2_1_95)],
+                        });
+                    }
+                }
+            }
             Panel {
-                title: format!("profile of {}", p.name),
+                title,
                 x_label: p.name.clone(),
                 y_label: "Δ(rᵀr)/σ̂²".into(),
-                series: vec![
-                    Series {
-                        label: "profile".into(),
-                        color: scenario_color(0),
-                        points: pts,
-                    },
-                    Series {
-                        label: "χ²₁,₀.₉₅ = 3.84".into(),
-                        color: scenario_color(3),
-                        points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
-                    },
-                ],
+                series,
             }
         })
         .collect();
@@ -174,8 +218,8 @@ pub(super) fn print_verdict(v: &neolung::fit::verdict::Verdict) {
 
 /// The predicted relative SEs of the fit's experiment and of each addition, and which
 /// additions make the targets identifiable.
-pub(super) fn print_remedies(r: &neolung::models::remedies::Remedies) {
-    use neolung::models::remedies::PRACTICAL;
+pub(super) fn print_remedies(r: &neolung::models::verdict::Remedies) {
+    use neolung::models::verdict::PRACTICAL;
     println!(
         "  what would fix it (predicted relative SE, %, from the exact Fisher information at the \
          estimates, noise {:.2} % of each output's max):",

@@ -49,9 +49,6 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         let pb = progress(1, "profiles");
         let out = fit.profile(which.as_deref(), &ProfileOptions::default())?;
         pb.finish_and_clear();
-        if let Some(stem) = input.plot {
-            save_profiles(stem, &out, &fit.result)?;
-        }
         Some(out)
     } else {
         None
@@ -64,6 +61,12 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         &fit.result,
         profiles.as_deref(),
         Box::new(check),
+    )?;
+    save_profiles(
+        input.plot,
+        profiles.as_deref(),
+        &fit.result,
+        verdict.as_ref(),
     )?;
     if input.json {
         let mut v = problem_json(&fit, input.path);

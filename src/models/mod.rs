@@ -33,13 +33,13 @@ pub mod lung;
 pub mod physiology;
 pub mod problem;
 pub mod recording;
-pub mod remedies;
 pub mod screening;
 pub mod study;
 pub mod taa;
 pub mod table;
 #[cfg(test)]
 mod test_support;
+pub mod verdict;
 
 /// `$body` with `$M` and `$N` the type and state count of the model named `$model` (`lung`,
 /// `foster` or `taa`, any case); `$other => $unknown` for any other name.

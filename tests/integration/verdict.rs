@@ -100,8 +100,11 @@ fn high_none_names_the_gamma_k_power_law_that_a_study_confirms() {
     let rate = (additions.iter())
         .find(|a| a["addition"] == "rate")
         .unwrap();
-    for (now, faster) in (remedies["current"]["relative_se"].as_array().unwrap().iter())
-        .zip(rate["relative_se"].as_array().unwrap())
+    for (now, faster) in (remedies["current"]["relative_se"]
+        .as_array()
+        .unwrap()
+        .iter())
+    .zip(rate["relative_se"].as_array().unwrap())
     {
         let ratio = now[1].as_f64().unwrap() / faster[1].as_f64().unwrap();
         assert!((ratio - 2f64.sqrt()).abs() < 0.05, "{now} {faster}");

@@ -191,9 +191,69 @@ class FitResult:
         raw = json.loads(self._handle.profile(_names(params)))
         return {p["name"]: Profile(p, self.names, self.sigma, self.cost) for p in raw["profiles"]}
 
+    def identifiability(self, max_relative_width: float = 0.4) -> "Identifiability":
+        """The identifiability verdict of every fitted parameter (a breath-by-breath fit's and a
+        problem's: the shared mechanics), as ``fit --identifiability``: each classified from its
+        profile (``identifiable`` when the 95 % profile interval is closed and at most
+        ``max_relative_width`` × the estimate wide, ``one-sided``, ``non-identifiable``), the
+        power law the data fix where one is not, checked by holding it, and for a regular fit
+        what would fix it. ``.to_dataframe()`` is the table."""
+        return Identifiability(json.loads(self._handle.identifiability(float(max_relative_width))))
+
     def __repr__(self) -> str:
         est = ", ".join(f"{n}={self.estimate[n]:.4g}±{self.std_error[n]:.2g}" for n in self.names)
         return f"FitResult(converged={self.converged}, {est})"
+
+
+class Identifiability:
+    """A fit's identifiability verdict: ``classes`` (dict by name), ``params`` (each row of
+    ``fit --identifiability --json``'s ``identifiability.params``), ``weakest`` (the direction
+    the data know least, log-parameters), ``remedies`` (the design criteria of the fit's
+    experiment and of each addition, or ``None``), ``raw`` the whole object."""
+
+    def __init__(self, raw: Dict[str, Any]) -> None:
+        self.raw = raw
+        self.params: List[Dict[str, Any]] = raw["params"]
+        self.classes: Dict[str, str] = {p["name"]: p["class"] for p in self.params}
+        self.weakest: Dict[str, float] = {n: c for n, c in raw["weakest"]}
+        self.remedies: Optional[Dict[str, Any]] = raw.get("remedies")
+
+    def to_dataframe(self) -> Any:
+        """A row per parameter: class, estimate, profile_low/high, wald_low/high, combination
+        (text), combination_se, held_identifiable (needs pandas)."""
+        import pandas as pd
+
+        rows = []
+        for p in self.params:
+            c, h = p.get("combination"), p.get("held")
+            rows.append({
+                "class": p["class"], "estimate": p["estimate"],
+                "profile_low": _num(p["profile_low"]), "profile_high": _num(p["profile_high"]),
+                "wald_low": p["wald_low"], "wald_high": p["wald_high"],
+                "combination": _combination(c) if c else None,
+                "combination_se": _num(c["relative_se"]) if c else math.nan,
+                "held_identifiable": h["identifiable"] if h else None,
+            })
+        return pd.DataFrame(rows, index=pd.Index([p["name"] for p in self.params], name="parameter"))
+
+    def remedies_dataframe(self) -> Any:
+        """The predicted relative SEs, a row per experiment (the fit's own first) and a column
+        per parameter, with ``fixes`` (needs pandas; ``None`` without remedies)."""
+        import pandas as pd
+
+        if not self.remedies:
+            return None
+        experiments = [self.remedies["current"]] + self.remedies["additions"]
+        rows = [{**{n: _num(se) for n, se in e["relative_se"]}, "fixes": e["fixes"]} for e in experiments]
+        return pd.DataFrame(rows, index=pd.Index([e["name"] for e in experiments], name="experiment"))
+
+    def __repr__(self) -> str:
+        return f"Identifiability({self.classes})"
+
+
+def _combination(c: Dict[str, Any]) -> str:
+    """A power law as text: ``gamma · k^0.85``."""
+    return " · ".join(n if abs(e - 1.0) < 1e-12 else f"{n}^{e:.2f}" for n, e in c["terms"])
 
 
 class ProblemFitResult(FitResult):

@@ -1,14 +1,17 @@
-//! What would make a fit's parameters identifiable: the design criteria ([`super::design`]) of
-//! the fit's own experiment and of that experiment with one addition each (the volume
-//! recorded, a second condition, five times the breaths, twice the sampling rate), at the
-//! fit's estimates and with its residual SD as the noise.
+//! The identifiability verdict of a fit of a catalogued model ([`identifiability`]): each
+//! parameter classified from its profile, each named combination checked
+//! ([`fit::verdict`](crate::fit::verdict)), and what would make the rest identifiable
+//! ([`remedies`]): the design criteria ([`super::design`]) of the fit's own experiment and of
+//! that experiment with one addition each (the volume recorded, a second condition, five times
+//! the breaths, twice the sampling rate), at the fit's estimates and with its residual SD as
+//! the noise.
 //!
 //! ```
 //! use neolung::fit::Noise;
 //! use neolung::models::catalogue::Catalogued;
 //! use neolung::models::fitting::{FitData, fit};
 //! use neolung::models::lung::LungModel;
-//! use neolung::models::remedies::remedies;
+//! use neolung::models::verdict::remedies;
 //! let m = LungModel::scenario("high-none").unwrap();
 //! let p = LungModel::table().parse_list("gamma,k").unwrap();
 //! let data = FitData::Pseudo { level: 0.02, noise: Noise::Additive };
@@ -18,25 +21,115 @@
 //! assert!(r.additions.iter().any(|a| a.name == "+ high-cpap" && a.fixes));
 //! ```
 
+use super::analysis::AnalysisError;
 use super::catalogue::Catalogued;
 use super::conditions::column_name;
 use super::design::{CandidatesError, Design, DesignCondition, DesignResult, Sampling, predict};
-use super::fitting::Fitted;
+use super::fitting::{self, Fitted};
+use crate::fit::profile::{Profile, ProfileOptions};
+use crate::fit::verdict::{Class, Verdict, VerdictError, VerdictOptions, verdict};
+use crate::model::{Dispatch, StateCount};
 use rayon::prelude::*;
 use serde::Serialize;
+
+/// A fit's verdict and, where a parameter is not identifiable, what would fix it.
+///
+/// ```
+/// use neolung::fit::verdict::Verdict;
+/// use neolung::models::verdict::Identifiability;
+/// let i = Identifiability { verdict: Verdict { params: vec![], weakest: vec![] }, remedies: None };
+/// assert_eq!(serde_json::to_value(&i).unwrap()["params"], serde_json::json!([]));
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Identifiability {
+    /// The classes, combinations, checks and weakest direction.
+    #[serde(flatten)]
+    pub verdict: Verdict,
+    /// The design criteria of the fit's experiment and its additions; `None` where every
+    /// parameter is identifiable.
+    pub remedies: Option<Remedies>,
+}
+
+/// Why a fit's verdict could not be given.
+///
+/// ```
+/// use neolung::fit::verdict::VerdictError;
+/// use neolung::models::verdict::IdentifiabilityError;
+/// let e = IdentifiabilityError::from(VerdictError::Width(0.0));
+/// assert!(e.to_string().contains("must be > 0"));
+/// ```
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum IdentifiabilityError {
+    /// The verdict itself.
+    #[error(transparent)]
+    Verdict(#[from] VerdictError),
+    /// A check's re-fit could not be set up.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// What would fix it could not be predicted.
+    #[error("what would fix it: {0}")]
+    Remedies(#[from] CandidatesError),
+}
+
+/// The verdict of the fit `fitted` of `model` (scenario `scenario`) from `profiles` of its
+/// parameters: the classes ([`verdict`]), each combination checked
+/// ([`fitting::check`]), and for the parameters not identifiable the [`remedies`].
+///
+/// ```
+/// use neolung::fit::Noise;
+/// use neolung::fit::profile::ProfileOptions;
+/// use neolung::fit::verdict::VerdictOptions;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::fitting::{FitData, fit, profile};
+/// use neolung::models::foster::Foster;
+/// use neolung::models::verdict::identifiability;
+/// let m = Foster::scenario("treated-cpap0").unwrap();
+/// let p = Foster::table().parse_list("Amus,k").unwrap();
+/// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive };
+/// let f = fit(&m, &p, &data, &Default::default()).unwrap();
+/// let profiles = profile(&m, &f, &[], &ProfileOptions::default()).unwrap();
+/// let v = identifiability(&m, "treated-cpap0", &f, &profiles, &VerdictOptions::default()).unwrap();
+/// assert_eq!(v.verdict.params.len(), 2);
+/// ```
+pub fn identifiability<M: Catalogued<N>, const N: usize>(
+    model: &M,
+    scenario: &str,
+    fitted: &Fitted,
+    profiles: &[Profile],
+    opts: &VerdictOptions,
+) -> Result<Identifiability, IdentifiabilityError>
+where
+    StateCount<N>: Dispatch,
+{
+    let mut v = verdict(&fitted.result, profiles, opts)?;
+    fitting::check(model, fitted, &mut v, &ProfileOptions::default(), opts)?;
+    let targets: Vec<String> = (v.params.iter())
+        .filter(|p| p.class != Class::Identifiable)
+        .map(|p| p.name.clone())
+        .collect();
+    let remedies = match targets.is_empty() {
+        true => None,
+        false => Some(remedies(model, scenario, fitted, &targets)?),
+    };
+    Ok(Identifiability {
+        verdict: v,
+        remedies,
+    })
+}
 
 /// The relative SE at or below which a parameter counts as practically identifiable: 10 %, as
 /// in the report's design section.
 ///
 /// ```
-/// assert_eq!(neolung::models::remedies::PRACTICAL, 0.1);
+/// assert_eq!(neolung::models::verdict::PRACTICAL, 0.1);
 /// ```
 pub const PRACTICAL: f64 = 0.1;
 
 /// What an addition adds to the fit's experiment.
 ///
 /// ```
-/// use neolung::models::remedies::Addition;
+/// use neolung::models::verdict::Addition;
 /// assert_ne!(Addition::Volume, Addition::Rate);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -58,7 +151,7 @@ pub enum Addition {
 /// One experiment's predicted precision of the fit's parameters.
 ///
 /// ```
-/// use neolung::models::remedies::{Addition, Remedy};
+/// use neolung::models::verdict::{Addition, Remedy};
 /// let r = Remedy { name: "volume recorded".into(), addition: Addition::Volume, relative_se: vec![("k".into(), Some(0.05))], fixes: true };
 /// assert!(r.fixes);
 /// ```
@@ -78,7 +171,7 @@ pub struct Remedy {
 /// The fit's experiment and its additions.
 ///
 /// ```
-/// use neolung::models::remedies::{Addition, Remedies, Remedy};
+/// use neolung::models::verdict::{Addition, Remedies, Remedy};
 /// let none = Remedy { name: "as fitted".into(), addition: Addition::None, relative_se: vec![], fixes: true };
 /// let r = Remedies { targets: vec![], noise: 0.02, current: none, additions: vec![] };
 /// assert!(r.additions.is_empty());
@@ -107,7 +200,7 @@ pub struct Remedies {
 /// use neolung::models::catalogue::Catalogued;
 /// use neolung::models::fitting::{FitData, fit};
 /// use neolung::models::foster::Foster;
-/// use neolung::models::remedies::{Addition, remedies};
+/// use neolung::models::verdict::{Addition, remedies};
 /// let m = Foster::scenario("treated-cpap0").unwrap();
 /// let p = Foster::table().parse_list("Amus,k").unwrap();
 /// let data = FitData::Pseudo { level: 0.01, noise: Noise::Additive };
