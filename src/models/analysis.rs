@@ -55,7 +55,7 @@ pub enum AnalysisError {
     Fit(#[from] crate::fit::FitError),
     /// A check of an identifiability verdict.
     #[error(transparent)]
-    Verdict(#[from] crate::fit::verdict::VerdictError),
+    Verdict(Box<crate::fit::verdict::VerdictError>),
     /// The screening could not run.
     #[error(transparent)]
     Gsa(#[from] GsaError),

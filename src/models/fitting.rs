@@ -496,8 +496,8 @@ where
 {
     let (spec, data, result) = (&fitted.spec, &fitted.data, &fitted.result);
     let model = fitted_model(model, fitted.observes.as_deref())?;
-    fit::verdict::check(verdict, &model, spec, data, result, profile, opts)?;
-    Ok(())
+    fit::verdict::check(verdict, &model, spec, data, result, profile, opts)
+        .map_err(|e| AnalysisError::Verdict(Box::new(e)))
 }
 
 /// Profile likelihoods of a fit of `model` ([`fit()`]), one per parameter at the table positions

@@ -272,6 +272,9 @@ fn with_observable<M: Catalogued<N>, const N: usize>(
     (at, names)
 }
 
+/// A second condition and the shared parameters it sets apart (position, name).
+type Second<M> = (DesignCondition<M>, Vec<(usize, String)>);
+
 /// The fit's experiment as a design.
 struct Base<M, const N: usize> {
     condition: DesignCondition<M>,
@@ -360,7 +363,7 @@ impl<M: Catalogued<N>, const N: usize> Base<M, N> {
         &self,
         scenario: &str,
         name: &str,
-    ) -> Result<(DesignCondition<M>, Vec<(usize, String)>), CandidatesError> {
+    ) -> Result<Second<M>, CandidatesError> {
         let table = M::table();
         let (from, mut values) = (
             table.scenario_values(scenario)?,
