@@ -3,7 +3,7 @@
 
 use anyhow::Result;
 use neolung::fit::FitResult;
-use neolung::fit::profile::{CHI2_1_95, Profile};
+use neolung::fit::profile::Profile;
 use neolung::report::json::PROFILE_CONVENTION;
 use std::path::Path;
 
@@ -27,93 +27,19 @@ pub(super) fn print_profiles(profiles: &[Profile]) {
     }
 }
 
-/// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold; with a
-/// verdict, each panel titled and coloured by its class (identifiable blue, one-sided orange,
-/// non-identifiable red) and the profile interval's closed ends marked.
-/// Nothing without a `--plot` STEM or without profiles.
+/// The profiles' figure ([`neolung::report::figures::save_profiles`]) at `--plot` STEM;
+/// nothing without a STEM or without profiles.
 pub(super) fn save_profiles(
     stem: Option<&Path>,
     profiles: Option<&[Profile]>,
     r: &FitResult,
     verdict: Option<&neolung::fit::verdict::Verdict>,
 ) -> Result<()> {
-    use neolung::fit::verdict::Class;
     let (Some(stem), Some(profiles)) = (stem, profiles) else {
         return Ok(());
     };
-    use neolung::report::figures::{Panel, Series, save_panels, scenario_color};
-    use plotters::style::RGBColor;
-    let s2 = r.sigma * r.sigma;
-    let class_of = |name: &str| {
-        let q = verdict?.params.iter().find(|q| q.name == name)?;
-        Some(q.class)
-    };
-    let panels: Vec<Panel> = (profiles.iter())
-        .map(|p| {
-            let class = class_of(&p.name);
-            let (title, color) = match class {
-                None => (format!("profile of {}", p.name), scenario_color(0)),
-                Some(c) => {
-                    let color = match c {
-                        Class::Identifiable => RGBColor(31, 90, 200),
-                        Class::OneSided => RGBColor(230, 120, 0),
-                        _ => RGBColor(200, 30, 30),
-                    };
-                    (format!("{}: {}", p.name, c.name()), color)
-                }
-            };
-            let pts: Vec<(f64, f64)> = (p.points.iter())
-                .map(|q| (q.value, (q.cost - r.cost) / s2))
-                .collect();
-            let (lo, hi) = (
-                pts.first().map_or(0.0, |q| q.0),
-                pts.last().map_or(1.0, |q| q.0),
-            );
-            let mut series = vec![
-                Series {
-                    label: "profile".into(),
-                    color,
-                    points: pts,
-                },
-                Series {
-                    label: "χ²₁,₀.₉₅ = 3.84".into(),
-                    color: scenario_color(3),
-                    points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
-                },
-            ];
-            if class.is_some() {
-                for (side, end) in ["interval low", "interval high"]
-                    .iter()
-                    .zip([p.profile_low, p.profile_high])
-                {
-                    if let Some(x) = end {
-                        series.push(Series {
-                            label: side.to_string(),
-                            color,
-                            points: vec![(x, 0.0), (x, CHI2_1_95)],
-                        });
-                    }
-                }
-            }
-            Panel {
-                title,
-                x_label: p.name.clone(),
-                y_label: "Δ(rᵀr)/σ̂²".into(),
-                series,
-            }
-        })
-        .collect();
-    let cols = panels.len().clamp(1, 3);
-    let rows = panels.len().div_ceil(cols) as u32;
-    save_panels(
-        stem,
-        "Profile likelihoods",
-        &panels,
-        cols,
-        (450 * cols as u32, 350 * rows),
-    )
-    .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", stem.display()))?;
-    Ok(())
+    neolung::report::figures::save_profiles(stem, profiles, r, verdict)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", stem.display()))
 }
 
 /// The readable table of a fit: estimates with their Wald standard errors and 95 % intervals,

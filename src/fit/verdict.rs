@@ -526,7 +526,7 @@ pub fn check<Mo: ParametricModel<N>, const N: usize>(
 /// let a = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
 /// let c = vec![Condition::new("a", &Decay, &a, vec![(0, 0), (1, 1)])];
 /// let like = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
-/// let spec = JointSpec::new(vec!["k".into(), "y0".into()], vec![2.2, 2.8], &like);
+/// let spec = JointSpec::new(vec!["k".into(), "y0".into()], vec![2.2, 1.1], &like);
 /// let r = fit_joint(&c, &spec).unwrap().result;
 /// let (po, vo) = (ProfileOptions::default(), VerdictOptions::default());
 /// let mut v = verdict(&r, &profile_joint(&c, &spec, &r, &[0, 1], &po).unwrap(), &vo).unwrap();

@@ -13,7 +13,7 @@
 //! use neolung::models::lung::LungModel;
 //! use neolung::models::verdict::remedies;
 //! let m = LungModel::scenario("high-none").unwrap();
-//! let p = LungModel::table().parse_list("gamma,k").unwrap();
+//! let p = LungModel::table().parse_list("gamma,k,Rum,Rumult,Amus,dw").unwrap();
 //! let data = FitData::Pseudo { level: 0.02, noise: Noise::Additive };
 //! let f = fit(&m, &p, &data, &Default::default()).unwrap();
 //! let r = remedies(&m, "high-none", &f, &["gamma".into(), "k".into()]).unwrap();
@@ -359,11 +359,7 @@ impl<M: Catalogued<N>, const N: usize> Base<M, N> {
     /// Scenario `name` of the same infant as the fit's `scenario`: its values with the fit's
     /// shared estimates, and the shared parameters the two scenarios set apart (grunting's
     /// tenfold R_u,mult) at the estimate times the scenarios' ratio, each its own column then.
-    fn second(
-        &self,
-        scenario: &str,
-        name: &str,
-    ) -> Result<Second<M>, CandidatesError> {
+    fn second(&self, scenario: &str, name: &str) -> Result<Second<M>, CandidatesError> {
         let table = M::table();
         let (from, mut values) = (
             table.scenario_values(scenario)?,

@@ -94,7 +94,12 @@ fn percent(v: Option<f64>) -> String {
 }
 
 /// Writes the section.
-pub(crate) fn write_section(body: &mut String, fig_dir: &Path) -> Result<Section, ReportError> {
+/// Writes the section; `quick` runs 30 realizations of each study instead of 100.
+pub(crate) fn write_section(
+    body: &mut String,
+    fig_dir: &Path,
+    quick: bool,
+) -> Result<Section, ReportError> {
     let t = Instant::now();
     let err = |e: super::Cause| super::failed("design", e);
     let candidates = parse::<LungModel, 4>("report", &candidates_text(), Path::new("."))
@@ -130,9 +135,10 @@ pub(crate) fn write_section(body: &mut String, fig_dir: &Path) -> Result<Section
         name("high: none + CPAP", false, 100.0, 2.0),
         name("low: none + CPAP", true, 100.0, 5.0),
     ];
+    let realizations = if quick { 30 } else { 100 };
     let _ = writeln!(
         body,
-        "\n**Prediction against a study.** For two designs, 100 pseudo-data sets each (noise as \
+        "\n**Prediction against a study.** For two designs, {realizations} pseudo-data sets each (noise as \
          the design assumes), fitted jointly from starts within ±10 % of the truth with the exact \
          Jacobian; the SD of estimate/truth over the converged fits against the predicted relative \
          SE:\n"
@@ -140,7 +146,7 @@ pub(crate) fn write_section(body: &mut String, fig_dir: &Path) -> Result<Section
     for (k, n) in checks.iter().enumerate() {
         let design = (candidates.designs.iter().find(|d| &d.name == n))
             .ok_or_else(|| err(format!("design '{n}' missing").into()))?;
-        let check = study(design, 100, 2019 + k as u64).map_err(|e| err(e.into()))?;
+        let check = study(design, realizations, 2019 + k as u64).map_err(|e| err(e.into()))?;
         let _ = writeln!(
             body,
             "\n*{n}* ({} of {} converged):\n",

@@ -1,6 +1,9 @@
 //! Figures, drawn with plotters to both SVG and PNG with the bundled DejaVu Sans font (no system
 //! libraries needed).
 
+use crate::fit::FitResult;
+use crate::fit::profile::{CHI2_1_95, Profile};
+use crate::fit::verdict::{Class, Verdict};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -951,4 +954,98 @@ pub fn save_log_categories(
         }
     }
     save_both(stem, size, &F(title, categories, y_label, series))
+}
+
+/// One panel per profile: Δ(rᵀr)/σ̂² against the parameter, with the threshold; with a
+/// verdict, each panel titled and coloured by its class (identifiable blue, one-sided orange,
+/// non-identifiable red) and the profile interval's closed ends marked.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::fit::profile::{ProfileOptions, profile};
+/// use neolung::fit::{FitSpec, JacobianKind, Noise, fit, pseudo_data, rng};
+/// let times: Vec<f64> = (0..=20).map(|i| 0.1 * i as f64).collect();
+/// let data = pseudo_data(&Decay, &times, (0.0, 3.0), 0.01, Noise::Additive, &Default::default(), &mut rng(1, 0)).unwrap();
+/// let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+/// let r = fit(&Decay, &spec, &data).unwrap();
+/// let p = profile(&Decay, &spec, &data, &r, &[0, 1], &ProfileOptions::default()).unwrap();
+/// let stem = std::env::temp_dir().join("neolung-doc-profiles");
+/// neolung::report::figures::save_profiles(&stem, &p, &r, None).unwrap();
+/// assert!(stem.with_extension("svg").exists());
+/// ```
+pub fn save_profiles(
+    stem: &Path,
+    profiles: &[Profile],
+    r: &FitResult,
+    verdict: Option<&Verdict>,
+) -> Result<(), String> {
+    let s2 = r.sigma * r.sigma;
+    let class_of = |name: &str| {
+        let q = verdict?.params.iter().find(|q| q.name == name)?;
+        Some(q.class)
+    };
+    let panels: Vec<Panel> = (profiles.iter())
+        .map(|p| {
+            let class = class_of(&p.name);
+            let (title, color) = match class {
+                None => (format!("profile of {}", p.name), scenario_color(0)),
+                Some(c) => {
+                    let color = match c {
+                        Class::Identifiable => RGBColor(31, 90, 200),
+                        Class::OneSided => RGBColor(230, 120, 0),
+                        _ => RGBColor(200, 30, 30),
+                    };
+                    (format!("{}: {}", p.name, c.name()), color)
+                }
+            };
+            let pts: Vec<(f64, f64)> = (p.points.iter())
+                .map(|q| (q.value, (q.cost - r.cost) / s2))
+                .collect();
+            let (lo, hi) = (
+                pts.first().map_or(0.0, |q| q.0),
+                pts.last().map_or(1.0, |q| q.0),
+            );
+            let mut series = vec![
+                Series {
+                    label: "profile".into(),
+                    color,
+                    points: pts,
+                },
+                Series {
+                    label: "χ²₁,₀.₉₅ = 3.84".into(),
+                    color: scenario_color(3),
+                    points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
+                },
+            ];
+            if class.is_some() {
+                for (side, end) in ["interval low", "interval high"]
+                    .iter()
+                    .zip([p.profile_low, p.profile_high])
+                {
+                    if let Some(x) = end {
+                        series.push(Series {
+                            label: side.to_string(),
+                            color,
+                            points: vec![(x, 0.0), (x, CHI2_1_95)],
+                        });
+                    }
+                }
+            }
+            Panel {
+                title,
+                x_label: p.name.clone(),
+                y_label: "Δ(rᵀr)/σ̂²".into(),
+                series,
+            }
+        })
+        .collect();
+    let cols = panels.len().clamp(1, 3);
+    let rows = panels.len().div_ceil(cols) as u32;
+    save_panels(
+        stem,
+        "Profile likelihoods",
+        &panels,
+        cols,
+        (450 * cols as u32, 350 * rows),
+    )
 }

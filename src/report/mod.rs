@@ -26,6 +26,7 @@ pub mod paper;
 mod solvers;
 mod subsets;
 mod uncertainty;
+mod verdict;
 
 use crate::models::lung::params::{ParamId, ParamSet};
 use crate::models::lung::scenario::Scenario;
@@ -291,9 +292,11 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     // Breathing as it is recorded (variable breaths, three waveforms, long recordings).
     done.add(breathing::write_section(&mut body, &fig_dir, opts.quick)?);
     // Which data to collect (designs from the exact Fisher information, with studies).
-    done.add(design::write_section(&mut body, &fig_dir)?);
+    done.add(design::write_section(&mut body, &fig_dir, opts.quick)?);
     // The other models (foster, taa).
     done.add(models::write_sections(&mut body, &fig_dir, opts.quick)?);
+    // The verdict of a fit (classes, combinations checked, what would fix it).
+    done.add(verdict::write_section(&mut body, &fig_dir, opts.quick)?);
 
     let mut text = report_head(opts.quick, &done.stages, total.elapsed().as_secs_f64());
     text.push_str(&body);

@@ -177,6 +177,7 @@ fn reproduce_writes_a_complete_report() {
         "## Table *subset*",
         "## Fig. *composite*",
         "## AD versus FD",
+        "## Identifiability of a fit",
     ] {
         assert!(report.contains(section), "missing {section}");
     }
