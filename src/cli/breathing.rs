@@ -2,7 +2,7 @@
 
 use super::common::progress;
 use super::common::{verdict_of, with_verdict};
-use super::print::{print_fit_table, print_profiles, print_verdict, save_profiles};
+use super::print::{print_fit_table, print_profiles, print_verdict};
 use anyhow::{Context, Result, bail};
 use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
@@ -141,12 +141,7 @@ where
         &fit.result,
         profiles.as_deref(),
         Box::new(check),
-    )?;
-    save_profiles(
         input.plot,
-        profiles.as_deref(),
-        &fit.result,
-        verdict.as_ref(),
     )?;
     if input.json {
         let (jacobian, method) = (input.jacobian, input.method);

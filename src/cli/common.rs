@@ -276,22 +276,28 @@ pub(super) type Checker<'a> =
     dyn FnOnce(&mut Verdict, &ProfileOptions, &VerdictOptions) -> Result<()> + 'a;
 
 /// The identifiability verdict of a fit from its profiles, its combinations checked by `check`,
-/// when asked for (`--identifiability` with its widest identifiable relative interval `width`).
+/// when asked for (`--identifiability` with its widest identifiable relative interval `width`);
+/// the profiles' figure written to `plot` (classified where there is a verdict).
 pub(super) fn verdict_of(
     width: Option<f64>,
     r: &neolung::fit::FitResult,
     profiles: Option<&[neolung::fit::profile::Profile]>,
     check: Box<Checker<'_>>,
+    plot: Option<&std::path::Path>,
 ) -> Result<Option<Verdict>> {
-    let (Some(width), Some(p)) = (width, profiles) else {
-        return Ok(None);
+    let verdict = match (width, profiles) {
+        (Some(width), Some(p)) => {
+            let opts = verdict_options(width);
+            let mut v = neolung::fit::verdict::verdict(r, p, &opts).context("--identifiability")?;
+            let pb = progress(1, "checking the combinations");
+            check(&mut v, &ProfileOptions::default(), &opts).context("--identifiability")?;
+            pb.finish_and_clear();
+            Some(v)
+        }
+        _ => None,
     };
-    let opts = verdict_options(width);
-    let mut v = neolung::fit::verdict::verdict(r, p, &opts).context("--identifiability")?;
-    let pb = progress(1, "checking the combinations");
-    check(&mut v, &ProfileOptions::default(), &opts).context("--identifiability")?;
-    pb.finish_and_clear();
-    Ok(Some(v))
+    super::print::save_profiles(plot, profiles, r, verdict.as_ref())?;
+    Ok(verdict)
 }
 
 /// The verdict's options: `--max-relative-width`.

@@ -3,7 +3,7 @@
 
 use super::common::progress;
 use super::common::{verdict_of, with_verdict};
-use super::print::{print_fit_table, print_profiles, print_verdict, save_profiles};
+use super::print::{print_fit_table, print_profiles, print_verdict};
 use anyhow::{Context, Result, bail};
 use neolung::fit::profile::ProfileOptions;
 use neolung::fit::verdict::{Verdict, VerdictOptions};
@@ -61,12 +61,7 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         &fit.result,
         profiles.as_deref(),
         Box::new(check),
-    )?;
-    save_profiles(
         input.plot,
-        profiles.as_deref(),
-        &fit.result,
-        verdict.as_ref(),
     )?;
     if input.json {
         let mut v = problem_json(&fit, input.path);

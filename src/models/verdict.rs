@@ -266,10 +266,15 @@ fn with_observable<M: Catalogued<N>, const N: usize>(
     let mut at = observed.to_vec();
     at.push(v);
     at.sort_unstable();
-    let names = (at.iter())
-        .filter_map(|&i| M::RECORDABLE.get(i).map(|n| n.to_string()))
-        .collect();
+    let names = recordable_names::<M, N>(&at);
     (at, names)
+}
+
+/// The names of recordable signals at positions `at`.
+fn recordable_names<M: Catalogued<N>, const N: usize>(at: &[usize]) -> Vec<String> {
+    (at.iter())
+        .filter_map(|&i| M::RECORDABLE.get(i).map(|n| n.to_string()))
+        .collect()
 }
 
 /// A second condition and the shared parameters it sets apart (position, name).
@@ -392,7 +397,10 @@ impl<M: Catalogued<N>, const N: usize> Base<M, N> {
     fn design(&self, name: &str, more: Vec<DesignCondition<M>>) -> Design<M> {
         let mut conditions = vec![self.condition.clone()];
         conditions.extend(more);
-        let (observed, observables) = (self.observed.clone(), self.observable_names());
+        let (observed, observables) = (
+            self.observed.clone(),
+            recordable_names::<M, N>(&self.observed),
+        );
         Design {
             name: name.to_string(),
             conditions,
@@ -404,12 +412,6 @@ impl<M: Catalogued<N>, const N: usize> Base<M, N> {
             per_condition: self.per_condition.clone(),
             prior: None,
         }
-    }
-
-    fn observable_names(&self) -> Vec<String> {
-        (self.observed.iter())
-            .filter_map(|&i| M::RECORDABLE.get(i).map(|n| n.to_string()))
-            .collect()
     }
 
     /// A design's prediction for the fit's parameters (the fit's own condition's columns).
