@@ -215,8 +215,13 @@ where
     /// The identifiability verdict (`fit --identifiability`'s `identifiability` object) of
     /// every reported fitted parameter, a regular fit's (scenario `scenario`) with what would
     /// fix it.
-    fn identifiability(&self, scenario: &str, opts: &VerdictOptions) -> PyResult<Value> {
-        let profiles = self.profile(None)?;
+    fn identifiability(
+        &self,
+        scenario: &str,
+        po: &ProfileOptions,
+        opts: &VerdictOptions,
+    ) -> PyResult<Value> {
+        let profiles = self.profile(None, po)?;
         let out = match self {
             Kind::Regular(m, f) => {
                 let v = identifiability(m.as_ref(), scenario, f, &profiles, opts);
@@ -225,7 +230,7 @@ where
             Kind::Breathing(f) => {
                 let mut v = verdict(&f.result, &profiles, opts).map_err(errors::verdict)?;
                 let (model, spec, data) = (&f.model, &f.spec, &f.observations);
-                let po = ProfileOptions::default();
+                let po = at_threshold(v.threshold);
                 check(&mut v, model, spec, data, &f.result, &po, opts).map_err(errors::verdict)?;
                 serde_json::to_value(v)
             }
@@ -234,19 +239,22 @@ where
     }
 
     /// Profiles of `params` (default: every reported fitted parameter).
-    fn profile(&self, params: Option<Vec<String>>) -> PyResult<Vec<Profile>> {
-        let opts = ProfileOptions::default();
+    fn profile(
+        &self,
+        params: Option<Vec<String>>,
+        opts: &ProfileOptions,
+    ) -> PyResult<Vec<Profile>> {
         match self {
             Kind::Regular(m, f) => {
                 let which = match &params {
                     Some(p) => M::table().parse_list(&p.join(",")).map_err(errors::value)?,
                     None => Vec::new(),
                 };
-                fitting::profile(m.as_ref(), f, &which, &opts).map_err(errors::analysis)
+                fitting::profile(m.as_ref(), f, &which, opts).map_err(errors::analysis)
             }
             Kind::Breathing(f) => {
                 let which = profiled(&f.result, f.shared, params)?;
-                profile(&f.model, &f.spec, &f.observations, &f.result, &which, &opts)
+                profile(&f.model, &f.spec, &f.observations, &f.result, &which, opts)
                     .map_err(errors::fit)
             }
         }
@@ -266,26 +274,53 @@ impl Fit {
     }
 
     /// Profile likelihoods of `params` (default: every reported fitted parameter), as the
-    /// command line's `profile --json` (`{convention, threshold, profiles}`) JSON text.
-    #[pyo3(signature = (params = None))]
-    fn profile(&self, py: Python<'_>, params: Option<Vec<String>>) -> PyResult<String> {
-        let out = py.detach(|| with_kind!(&self.state, k => k.profile(params)))?;
+    /// command line's `profile --json` (`{convention, threshold, profiles}`) JSON text;
+    /// `simultaneous`: the threshold χ²_q,0.95 of the q profiled.
+    #[pyo3(signature = (params = None, simultaneous = false))]
+    fn profile(
+        &self,
+        py: Python<'_>,
+        params: Option<Vec<String>>,
+        simultaneous: bool,
+    ) -> PyResult<String> {
+        let po = profile_options(simultaneous);
+        let out = py.detach(|| with_kind!(&self.state, k => k.profile(params, &po)))?;
         profiles_json(&out)
     }
 
     /// The identifiability verdict of every reported fitted parameter, as `fit
     /// --identifiability --json`'s `identifiability` JSON text.
-    #[pyo3(signature = (max_relative_width = 0.4))]
-    fn identifiability(&self, py: Python<'_>, max_relative_width: f64) -> PyResult<String> {
+    #[pyo3(signature = (max_relative_width = 0.4, simultaneous = false))]
+    fn identifiability(
+        &self,
+        py: Python<'_>,
+        max_relative_width: f64,
+        simultaneous: bool,
+    ) -> PyResult<String> {
         let opts = verdict_options(max_relative_width)?;
+        let po = profile_options(simultaneous);
         let scenario = self.json["scenario"]
             .as_str()
             .unwrap_or_default()
             .to_string();
         let out =
-            py.detach(|| with_kind!(&self.state, k => k.identifiability(&scenario, &opts)))?;
+            py.detach(|| with_kind!(&self.state, k => k.identifiability(&scenario, &po, &opts)))?;
         serde_json::to_string(&out).map_err(errors::value)
     }
+}
+
+/// The profiles' options: simultaneous (χ²_q) or pointwise (χ²₁).
+fn profile_options(simultaneous: bool) -> ProfileOptions {
+    let mut po = ProfileOptions::default();
+    po.simultaneous = simultaneous;
+    po
+}
+
+/// The options of a check's profiles: the verdict's own threshold.
+fn at_threshold(threshold: f64) -> ProfileOptions {
+    let mut po = ProfileOptions::default();
+    po.threshold = threshold;
+    po
 }
 
 /// The verdict's options, the widest identifiable interval checked.
@@ -345,9 +380,14 @@ impl ProblemFit {
 
     /// Profiles of `params` (names as fitted: shared ones, or `NAME@ID`; default the shared
     /// mechanics), as `profile --problem FILE --json`'s JSON text.
-    #[pyo3(signature = (params = None))]
-    fn profile(&self, py: Python<'_>, params: Option<Vec<String>>) -> PyResult<String> {
-        let opts = ProfileOptions::default();
+    #[pyo3(signature = (params = None, simultaneous = false))]
+    fn profile(
+        &self,
+        py: Python<'_>,
+        params: Option<Vec<String>>,
+        simultaneous: bool,
+    ) -> PyResult<String> {
+        let opts = profile_options(simultaneous);
         let out = py
             .detach(|| self.fit.profile(params.as_deref(), &opts))
             .map_err(errors::problem)?;
@@ -356,15 +396,21 @@ impl ProblemFit {
 
     /// The identifiability verdict of the shared mechanics, as `fit --problem FILE
     /// --identifiability --json`'s `identifiability` JSON text.
-    #[pyo3(signature = (max_relative_width = 0.4))]
-    fn identifiability(&self, py: Python<'_>, max_relative_width: f64) -> PyResult<String> {
+    #[pyo3(signature = (max_relative_width = 0.4, simultaneous = false))]
+    fn identifiability(
+        &self,
+        py: Python<'_>,
+        max_relative_width: f64,
+        simultaneous: bool,
+    ) -> PyResult<String> {
         let opts = verdict_options(max_relative_width)?;
-        let po = ProfileOptions::default();
+        let po = profile_options(simultaneous);
         let v = py.detach(|| {
             let profiles = self.fit.profile(None, &po).map_err(errors::problem)?;
             let mut v = verdict(&self.fit.result, &profiles, &opts).map_err(errors::verdict)?;
+            let at = at_threshold(v.threshold);
             self.fit
-                .check(&mut v, &po, &opts)
+                .check(&mut v, &at, &opts)
                 .map_err(errors::problem)?;
             Ok::<_, PyErr>(v)
         })?;

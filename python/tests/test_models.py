@@ -2,6 +2,7 @@
 against the command line's, every input form, and the refusals."""
 
 import csv
+import math
 import subprocess
 
 import numpy as np
@@ -293,3 +294,18 @@ def test_identifiability_equals_the_clis_and_names_what_would_fix_it(cli):
     assert fixes.loc["+ high-cpap", "fixes"]
     with pytest.raises(ValueError, match="must be > 0"):
         f.identifiability(max_relative_width=0)
+
+
+def test_simultaneous_profiles_equal_the_clis(cli):
+    args = ("profile", "--scenario", "low-cpap", "--params", "gamma,Amus", "--noise", "0.02",
+            "--seed", "2019", "--identifiability")
+    expect = run_json(cli, *args, "--simultaneous")
+    f = neolung.Model("low-cpap").pseudo_fit(params=["gamma", "Amus"], noise=0.02, seed=2019)
+    both = f.profile(simultaneous=True)
+    assert both["gamma"].threshold == pytest.approx(-2.0 * math.log(0.05), rel=1e-12)
+    for p in expect["profiles"]:
+        assert both[p["name"]].interval == pytest.approx((p["profile_low"], p["profile_high"]), rel=1e-9)
+        assert f.profile()[p["name"]].threshold == pytest.approx(3.841458820694124, rel=1e-12)
+    v = f.identifiability(simultaneous=True)
+    assert v.threshold == pytest.approx(expect["identifiability"]["threshold"], rel=1e-12)
+    assert v.classes == {p["name"]: p["class"] for p in expect["identifiability"]["params"]}

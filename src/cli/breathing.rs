@@ -48,6 +48,8 @@ pub(super) struct FitInput<'a> {
     pub plot: Option<&'a Path>,
     /// `--identifiability`'s widest identifiable relative interval, if asked for.
     pub identifiability: Option<f64>,
+    /// How the profiles are walked (`--simultaneous`).
+    pub profile_options: ProfileOptions,
 }
 
 /// The shared parameters of a breathing fit: `--params` (else the model's defaults), without
@@ -189,7 +191,7 @@ where
         &fit.observations,
         &fit.result,
         &which,
-        &ProfileOptions::default(),
+        &input.profile_options,
     )?;
     pb.finish_and_clear();
     Ok(Some(out))

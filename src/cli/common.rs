@@ -8,7 +8,7 @@ use clap::parser::ValueSource;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use neolung::config::Config;
 use neolung::fit::profile::ProfileOptions;
-use neolung::fit::verdict::{Verdict, VerdictOptions};
+use neolung::fit::verdict::{Class, Verdict, VerdictOptions};
 use neolung::models::catalogue::{Catalogued, InitialPelValue};
 use neolung::models::table::ScenarioDef;
 use neolung::ode::Options;
@@ -290,8 +290,16 @@ pub(super) fn verdict_of(
             let opts = verdict_options(width);
             let mut v = neolung::fit::verdict::verdict(r, p, &opts).context("--identifiability")?;
             let pb = progress(1, "checking the combinations");
-            check(&mut v, &ProfileOptions::default(), &opts).context("--identifiability")?;
+            let mut at = ProfileOptions::default();
+            at.threshold = v.threshold; // the checks at the verdict's own threshold
+            check(&mut v, &at, &opts).context("--identifiability")?;
             pb.finish_and_clear();
+            if v.params.iter().any(|p| p.class != Class::Identifiable) {
+                eprintln!(
+                    "note: what would fix it is predicted for a fit of one scenario's regular \
+                     breathing; for this fit, compare candidate experiments with `neolung design`"
+                );
+            }
             Some(v)
         }
         _ => None,

@@ -89,6 +89,10 @@ pub(super) struct FitArgs {
     /// non-identifiable), naming the combination the data fix where one is not identifiable.
     #[arg(long)]
     pub(super) identifiability: bool,
+    /// Simultaneous 95 % profile intervals: the threshold χ²_q,0.95 of the q parameters
+    /// profiled (all q intervals hold at once), in place of χ²₁,₀.₉₅ (each alone).
+    #[arg(long)]
+    pub(super) simultaneous: bool,
     /// The widest profile interval, relative to the estimate, that counts as identifiable
     /// (with --identifiability; 0.4: ±20 %, the 95 % interval of a relative SE of 10 %).
     #[arg(long, default_value_t = 0.4, value_name = "W")]
@@ -118,6 +122,13 @@ impl FitArgs {
     /// `--identifiability`'s widest identifiable relative interval, if asked for.
     pub(super) fn verdict_width(&self) -> Option<f64> {
         self.identifiability.then_some(self.max_relative_width)
+    }
+
+    /// How the profiles are walked: `--simultaneous` or pointwise.
+    pub(super) fn profile_options(&self) -> ProfileOptions {
+        let mut o = ProfileOptions::default();
+        o.simultaneous = self.simultaneous;
+        o
     }
 
     /// `--max-relative-width`, checked before anything is fitted.
@@ -189,6 +200,7 @@ pub(super) fn cmd_fit_problem(
         profile_params: a.profile_params.as_deref(),
         plot: a.plot.as_deref(),
         identifiability: a.verdict_width(),
+        profile_options: a.profile_options(),
     })
 }
 
@@ -390,8 +402,8 @@ fn noise_level(a: &FitArgs, ctx: &Ctx<'_>, file_fit: &neolung::config::FitSectio
 /// `--profile-params` without them are refused.
 pub(super) fn profiles_wanted(a: &FitArgs, profile: bool) -> Result<bool> {
     let wanted = profile || a.profile || a.identifiability;
-    if !wanted && (a.plot.is_some() || a.profile_params.is_some()) {
-        bail!("--plot and --profile-params need --profile (or `neolung profile`)");
+    if !wanted && (a.plot.is_some() || a.profile_params.is_some() || a.simultaneous) {
+        bail!("--plot, --profile-params and --simultaneous need --profile (or `neolung profile`)");
     }
     Ok(wanted)
 }
@@ -416,8 +428,8 @@ where
         None => Vec::new(),
     };
     let pb = progress(1, "profiles");
-    let out = fitting::profile(model, f, &which, &ProfileOptions::default())
-        .context("--profile-params")?;
+    let out =
+        fitting::profile(model, f, &which, &a.profile_options()).context("--profile-params")?;
     pb.finish_and_clear();
     Ok(Some(out))
 }
@@ -500,10 +512,11 @@ pub(super) fn breathing_input<'a>(
         solver,
         method,
         json: a.json,
-        profile: profile || a.profile || a.identifiability,
+        profile: profiles_wanted(a, profile)?,
         profile_params: a.profile_params.as_deref(),
         plot: a.plot.as_deref(),
         identifiability: a.verdict_width(),
+        profile_options: a.profile_options(),
     })
 }
 

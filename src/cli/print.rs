@@ -4,11 +4,12 @@
 use anyhow::Result;
 use neolung::fit::FitResult;
 use neolung::fit::profile::Profile;
-use neolung::report::json::PROFILE_CONVENTION;
+use neolung::report::json::profile_convention;
 use std::path::Path;
 
 pub(super) fn print_profiles(profiles: &[Profile]) {
-    println!("  profile likelihood ({PROFILE_CONVENTION}):");
+    let threshold = (profiles.first()).map_or(neolung::fit::profile::CHI2_1_95, |p| p.threshold);
+    println!("  profile likelihood ({}):", profile_convention(threshold));
     let end = |v: Option<f64>| v.map_or("open".to_string(), |x| format!("{x:.5}"));
     for p in profiles {
         println!(
@@ -102,7 +103,14 @@ pub(super) fn print_fit_table(r: &FitResult) {
 /// intervals and the combination the data fix where it is not identifiable; the weakest
 /// direction; the notes.
 pub(super) fn print_verdict(v: &neolung::fit::verdict::Verdict) {
-    println!("  identifiability (from the 95 % profile intervals, χ²₁ threshold):");
+    let simultaneous = match v.threshold == neolung::fit::profile::CHI2_1_95 {
+        true => "",
+        false => "simultaneous ",
+    };
+    println!(
+        "  identifiability (from the 95 % {simultaneous}profile intervals, {}):",
+        neolung::fit::profile::threshold_label(v.threshold)
+    );
     let end = |x: Option<f64>| x.map_or("open".to_string(), |x| format!("{x:.5}"));
     println!(
         "  {:<8} {:<17} {:>11}  {:>27}  {:>27}  combination the data fix",

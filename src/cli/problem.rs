@@ -23,6 +23,8 @@ pub(super) struct ProblemInput<'a> {
     pub(super) plot: Option<&'a Path>,
     /// `--identifiability`'s widest identifiable relative interval, if asked for.
     pub(super) identifiability: Option<f64>,
+    /// How the profiles are walked (`--simultaneous`).
+    pub(super) profile_options: ProfileOptions,
 }
 
 pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
@@ -37,8 +39,10 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
             .map(str::to_string)
             .collect()
     });
-    if !input.profile && (input.plot.is_some() || which.is_some()) {
-        bail!("--plot and --profile-params need --profile (or `neolung profile`)");
+    if !input.profile
+        && (input.plot.is_some() || which.is_some() || input.profile_options.simultaneous)
+    {
+        bail!("--plot, --profile-params and --simultaneous need --profile (or `neolung profile`)");
     }
     if which.as_ref().is_some_and(Vec::is_empty) {
         bail!("--profile-params: no parameter named");
@@ -47,7 +51,7 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         .with_context(|| format!("fitting the problem {}", input.path.display()))?;
     let profiles = if input.profile {
         let pb = progress(1, "profiles");
-        let out = fit.profile(which.as_deref(), &ProfileOptions::default())?;
+        let out = fit.profile(which.as_deref(), &input.profile_options)?;
         pb.finish_and_clear();
         Some(out)
     } else {

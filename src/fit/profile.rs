@@ -30,6 +30,7 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::joint::{Condition, JointSpec, conditions_without, fit_joint, joint_cost};
+use super::uncertainty::chi_squared_quantile;
 use super::{FitError, FitResult, FitSpec, Observations, fit};
 use crate::model::ParametricModel;
 use rayon::prelude::*;
@@ -53,8 +54,12 @@ pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
 #[derive(Clone, Debug)]
 #[non_exhaustive]
 pub struct ProfileOptions {
-    /// Threshold on Δ(rᵀr)/σ̂² (χ²₁,₀.₉₅).
+    /// Threshold on Δ(rᵀr)/σ̂² (χ²₁,₀.₉₅): each interval at 95 % alone.
     pub threshold: f64,
+    /// Simultaneous intervals instead: the threshold χ²_q,0.95 of the q parameters profiled
+    /// together, in place of `threshold`, so that all q intervals hold at once (the
+    /// projections of their joint likelihood-ratio region, the other parameters re-fitted).
+    pub simultaneous: bool,
     /// Aimed-at points from the estimate to the threshold, per side.
     pub target_points: usize,
     /// At most this many points per side.
@@ -65,9 +70,72 @@ impl Default for ProfileOptions {
     fn default() -> Self {
         ProfileOptions {
             threshold: CHI2_1_95,
+            simultaneous: false,
             target_points: 15,
             max_points: 60,
         }
+    }
+}
+
+impl ProfileOptions {
+    /// Simultaneous 95 % intervals ([`ProfileOptions::simultaneous`](Self#structfield.simultaneous)).
+    ///
+    /// ```
+    /// use neolung::fit::profile::{CHI2_1_95, ProfileOptions};
+    /// let o = ProfileOptions::simultaneous();
+    /// assert_eq!(o.threshold_for(1), CHI2_1_95);
+    /// assert!((o.threshold_for(6) - 12.5916).abs() < 1e-4);
+    /// assert_eq!(ProfileOptions::default().threshold_for(6), CHI2_1_95);
+    /// ```
+    pub fn simultaneous() -> Self {
+        ProfileOptions {
+            simultaneous: true,
+            ..ProfileOptions::default()
+        }
+    }
+
+    /// The threshold of `profiled` parameters profiled together: `threshold`, or χ²_q,0.95
+    /// with q = `profiled` where simultaneous.
+    ///
+    /// ```
+    /// use neolung::fit::profile::ProfileOptions;
+    /// // χ²₂,₀.₉₅ = −2 ln 0.05.
+    /// assert!((ProfileOptions::simultaneous().threshold_for(2) + 2.0 * 0.05f64.ln()).abs() < 1e-12);
+    /// ```
+    pub fn threshold_for(&self, profiled: usize) -> f64 {
+        match (self.simultaneous, profiled) {
+            (true, q) if q > 1 => chi_squared_quantile(0.95, q as f64),
+            (true, _) => CHI2_1_95,
+            (false, _) => self.threshold,
+        }
+    }
+}
+
+/// The threshold as the outputs name it: `χ²₁,₀.₉₅ = 3.84`, `χ²₆,₀.₉₅ = 12.59` (a
+/// simultaneous threshold of up to 99 parameters), else `Δ(rᵀr)/σ̂² = x`.
+///
+/// ```
+/// use neolung::fit::profile::{CHI2_1_95, ProfileOptions, threshold_label};
+/// assert_eq!(threshold_label(CHI2_1_95), "χ²₁,₀.₉₅ = 3.84");
+/// assert_eq!(threshold_label(ProfileOptions::simultaneous().threshold_for(12)), "χ²₁₂,₀.₉₅ = 21.03");
+/// assert_eq!(threshold_label(2.0), "Δ(rᵀr)/σ̂² = 2.00");
+/// ```
+pub fn threshold_label(threshold: f64) -> String {
+    let dof = (1..100u32).find(|&p| {
+        let q = chi_squared_quantile(0.95, f64::from(p));
+        (q - threshold).abs() <= 1e-9 * q
+    });
+    let subscript = |n: u32| -> String {
+        (n.to_string().chars())
+            .map(|c| {
+                let d = c.to_digit(10).unwrap_or(0);
+                char::from_u32(0x2080 + d).unwrap_or(c)
+            })
+            .collect()
+    };
+    match dof {
+        Some(p) => format!("χ²{},₀.₉₅ = {threshold:.2}", subscript(p)),
+        None => format!("Δ(rᵀr)/σ̂² = {threshold:.2}"),
     }
 }
 
@@ -157,6 +225,8 @@ pub struct Profile {
     /// A point whose cost is below the fit's, if the profile found one: the fit had not found
     /// the minimum.
     pub better: Option<ProfilePoint>,
+    /// The threshold on Δ(rᵀr)/σ̂² its interval ends at ([`ProfileOptions::threshold`]).
+    pub threshold: f64,
 }
 
 /// Profiles of the fitted parameters at positions `which` (indices into `spec.fitted`) about the
@@ -251,6 +321,17 @@ pub fn profile_joint<Mo: ParametricModel<N>, const N: usize>(
             "a profile needs the fit of this specification with a finite σ̂".into(),
         ));
     }
+    if !(opts.threshold.is_finite() && opts.threshold > 0.0) {
+        return Err(FitError::Invalid(format!(
+            "the profile threshold {} must be a positive number",
+            opts.threshold
+        )));
+    }
+    let opts = &ProfileOptions {
+        threshold: opts.threshold_for(which.len()),
+        simultaneous: false,
+        ..opts.clone()
+    };
     let problem = Joint { conditions, spec };
     which
         .par_iter()
@@ -299,6 +380,7 @@ fn one<Mo: ParametricModel<N>, const N: usize>(
         points,
         others: without(&names, k),
         better,
+        threshold: opts.threshold,
     })
 }
 

@@ -343,7 +343,30 @@ pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
         return -student_t_quantile(1.0 - p, dof);
     }
     let cdf = |t: f64| 1.0 - 0.5 * regularized_beta(dof / (dof + t * t), 0.5 * dof, 0.5);
-    let mut hi = 1.0;
+    increasing_root(cdf, p, 1.0)
+}
+
+/// The `p` quantile of the χ² distribution with `dof` degrees of freedom (`dof` > 0,
+/// 0 < p < 1): bisection on the CDF P(ν/2, x/2), the regularized lower incomplete gamma, to
+/// rounding. The simultaneous profile threshold of `p` parameters is its 0.95 quantile.
+///
+/// ```
+/// use neolung::fit::uncertainty::chi_squared_quantile;
+/// // ν = 2 is the exponential of mean 2: x = −2 ln(1 − p).
+/// assert!((chi_squared_quantile(0.95, 2.0) + 2.0 * 0.05f64.ln()).abs() < 1e-12);
+/// assert!((chi_squared_quantile(0.95, 1.0) - 1.959964f64.powi(2)).abs() < 1e-5); // the normal's
+/// assert!(chi_squared_quantile(1.5, 3.0).is_nan());
+/// ```
+pub fn chi_squared_quantile(p: f64, dof: f64) -> f64 {
+    if !(p > 0.0 && p < 1.0 && dof > 0.0) {
+        return f64::NAN;
+    }
+    increasing_root(|x| regularized_gamma(0.5 * dof, 0.5 * x), p, dof.max(1.0))
+}
+
+/// The `x ≥ 0` where the increasing `cdf` reaches `p`: doubling from `hi` to bracket it, then
+/// bisection to rounding.
+fn increasing_root(cdf: impl Fn(f64) -> f64, p: f64, mut hi: f64) -> f64 {
     while cdf(hi) < p && hi < 1e300 {
         hi *= 2.0;
     }
@@ -360,6 +383,45 @@ pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// The regularized lower incomplete gamma function P(a, x): its series below x = a + 1, the
+/// continued fraction of 1 − P (Lentz) above, where each converges fast.
+fn regularized_gamma(a: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    let front = (a * x.ln() - x - libm::lgamma(a)).exp();
+    if x < a + 1.0 {
+        let (mut term, mut sum, mut ap) = (1.0 / a, 1.0 / a, a);
+        for _ in 0..1000 {
+            ap += 1.0;
+            term *= x / ap;
+            sum += term;
+            if term.abs() < sum.abs() * 1e-17 {
+                break;
+            }
+        }
+        return front * sum;
+    }
+    const TINY: f64 = 1e-300;
+    let guard = |v: f64| if v.abs() < TINY { TINY } else { v };
+    let mut b = x + 1.0 - a;
+    let (mut c, mut d) = (1.0 / TINY, 1.0 / b);
+    let mut h = d;
+    for i in 1..=1000 {
+        let i = f64::from(i);
+        let an = -i * (i - a);
+        b += 2.0;
+        d = 1.0 / guard(an * d + b);
+        c = guard(b + an / c);
+        let delta = d * c;
+        h *= delta;
+        if (delta - 1.0).abs() < 1e-16 {
+            break;
+        }
+    }
+    1.0 - front * h
 }
 
 /// The regularized incomplete beta function I_x(a, b), by its continued fraction (Lentz).
@@ -437,6 +499,43 @@ mod tests {
             (120.0, 1.979930405),
         ] {
             assert!((student_t_quantile(0.975, nu) - t).abs() < 1e-8, "{nu}");
+        }
+    }
+
+    #[test]
+    fn chi_squared_quantiles_match_closed_forms() {
+        // Even ν = 2m: the survival function is e^(−x/2) Σ_{k<m} (x/2)^k / k!.
+        let survival_even = |x: f64, m: u32| {
+            let mut term = 1.0;
+            let mut sum = 1.0;
+            for k in 1..m {
+                term *= 0.5 * x / f64::from(k);
+                sum += term;
+            }
+            (-0.5 * x).exp() * sum
+        };
+        for m in [1u32, 2, 3, 5, 10, 25] {
+            for p in [0.05, 0.5, 0.95, 0.999] {
+                let x = chi_squared_quantile(p, 2.0 * f64::from(m));
+                assert!(
+                    (survival_even(x, m) - (1.0 - p)).abs() < 1e-12,
+                    "ν {} p {p}",
+                    2 * m
+                );
+            }
+        }
+        // ν = 1: P = erf(√(x/2)); ν = 3: Q = erfc(√(x/2)) + √(2x/π) e^(−x/2).
+        for p in [0.05, 0.5, 0.95, 0.999] {
+            let x = chi_squared_quantile(p, 1.0);
+            assert!((libm::erf((0.5 * x).sqrt()) - p).abs() < 1e-12, "ν 1 p {p}");
+            let x = chi_squared_quantile(p, 3.0);
+            let q = libm::erfc((0.5 * x).sqrt())
+                + (2.0 * x / std::f64::consts::PI).sqrt() * (-0.5 * x).exp();
+            assert!((q - (1.0 - p)).abs() < 1e-12, "ν 3 p {p}");
+        }
+        // Published 0.95 points.
+        for (nu, x) in [(4.0, 9.487729037), (6.0, 12.59158724), (7.0, 14.06714045)] {
+            assert!((chi_squared_quantile(0.95, nu) - x).abs() < 1e-7, "{nu}");
         }
     }
 }

@@ -24,7 +24,7 @@
 
 use super::joint::{Condition, JointSpec, conditions_without};
 use super::profile::{
-    Profile, ProfileOptions, SideEnd, as_joint, profile_joint, refit_conditions, without,
+    CHI2_1_95, Profile, ProfileOptions, SideEnd, as_joint, profile_joint, refit_conditions, without,
 };
 use super::{FitError, FitResult, FitSpec, Observations};
 use crate::model::ParametricModel;
@@ -168,7 +168,8 @@ pub struct ParamVerdict {
     pub profile_low: Option<f64>,
     /// See `profile_low`.
     pub profile_high: Option<f64>,
-    /// The Wald interval's ends.
+    /// The Wald interval's ends, at the profile's level: the fit's 95 % interval, its
+    /// half-widths times √(threshold / χ²₁,₀.₉₅) for a simultaneous threshold.
     pub wald_low: f64,
     /// See `wald_low`.
     pub wald_high: f64,
@@ -217,7 +218,8 @@ pub struct HeldCheck {
 ///
 /// ```
 /// use neolung::fit::verdict::Verdict;
-/// let v = Verdict { params: vec![], weakest: vec![] };
+/// use neolung::fit::profile::CHI2_1_95;
+/// let v = Verdict { params: vec![], weakest: vec![], threshold: CHI2_1_95 };
 /// assert!(v.params.is_empty());
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -228,6 +230,9 @@ pub struct Verdict {
     /// information in log-parameters (unit length, the largest component positive): what the
     /// data know least.
     pub weakest: Vec<(String, f64)>,
+    /// The profiles' threshold on Δ(rᵀr)/σ̂²: χ²₁,₀.₉₅, or χ²_p,0.95 for simultaneous intervals
+    /// ([`ProfileOptions::simultaneous`]).
+    pub threshold: f64,
 }
 
 /// Why no verdict can be given.
@@ -291,6 +296,7 @@ pub fn verdict(
     Ok(Verdict {
         params,
         weakest: weakest_direction(fit, &at),
+        threshold: profiles.first().map_or(CHI2_1_95, |p| p.threshold),
     })
 }
 
@@ -309,16 +315,23 @@ fn param_verdict(fit: &FitResult, i: usize, p: &Profile, opts: &VerdictOptions) 
         ([Some(_), None], _) | ([None, Some(_)], _) => Class::OneSided,
         _ => Class::NonIdentifiable,
     };
-    let wald_width = q.ci_high - q.ci_low;
-    let ratio = width.filter(|w| *w > 0.0).map(|w| wald_width / w);
+    // The Wald interval at the profile's level: a simultaneous threshold widens both alike.
+    let scale = (p.threshold / CHI2_1_95).sqrt();
+    let (wald_low, wald_high) = (
+        q.estimate - scale * (q.estimate - q.ci_low),
+        q.estimate + scale * (q.ci_high - q.estimate),
+    );
+    let ratio = width
+        .filter(|w| *w > 0.0)
+        .map(|w| (wald_high - wald_low) / w);
     ParamVerdict {
         name: q.name.clone(),
         class,
         estimate: q.estimate,
         profile_low: p.profile_low,
         profile_high: p.profile_high,
-        wald_low: q.ci_low,
-        wald_high: q.ci_high,
+        wald_low,
+        wald_high,
         wald_over_profile: ratio,
         notes: notes(p, ratio, width, q.estimate, opts),
         combination: (class != Class::Identifiable)
@@ -669,6 +682,52 @@ mod tests {
             points,
             others: vec!["y0".into()],
             better: None,
+            threshold: CHI2_1_95,
+        }
+    }
+
+    #[test]
+    fn a_simultaneous_threshold_widens_profile_and_wald_alike() {
+        let times: Vec<f64> = (0..=40).map(|i| 0.05 * i as f64).collect();
+        let data = pseudo_data(
+            &Decay,
+            &times,
+            (0.0, 3.0),
+            0.005,
+            Noise::Additive,
+            &Default::default(),
+            &mut rng(3, 0),
+        )
+        .unwrap();
+        let spec = FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad);
+        let r = fit(&Decay, &spec, &data).unwrap();
+        let opts = VerdictOptions::default();
+        let at = |po: &ProfileOptions| {
+            let p = crate::fit::profile::profile(&Decay, &spec, &data, &r, &[0, 1], po).unwrap();
+            verdict(&r, &p, &opts).unwrap()
+        };
+        let (one, both) = (
+            at(&ProfileOptions::default()),
+            at(&ProfileOptions::simultaneous()),
+        );
+        // χ²₂,₀.₉₅ = −2 ln 0.05: a nearly quadratic cost widens every interval by √(5.99/3.84).
+        let widen = (-2.0 * 0.05f64.ln() / CHI2_1_95).sqrt();
+        for (a, b) in one.params.iter().zip(&both.params) {
+            let width = |v: &ParamVerdict| v.profile_high.unwrap() - v.profile_low.unwrap();
+            assert!(
+                (width(b) / width(a) / widen - 1.0).abs() < 0.02,
+                "{}",
+                a.name
+            );
+            let wald = |v: &ParamVerdict| v.wald_high - v.wald_low;
+            assert!(
+                (wald(b) / wald(a) / widen - 1.0).abs() < 1e-12,
+                "{}",
+                a.name
+            );
+            // Both at one level, the two agree as closely as before.
+            let (ra, rb) = (a.wald_over_profile.unwrap(), b.wald_over_profile.unwrap());
+            assert!((rb / ra - 1.0).abs() < 0.02, "{}: {ra} {rb}", a.name);
         }
     }
 

@@ -37,7 +37,8 @@ use serde::Serialize;
 /// ```
 /// use neolung::fit::verdict::Verdict;
 /// use neolung::models::verdict::Identifiability;
-/// let i = Identifiability { verdict: Verdict { params: vec![], weakest: vec![] }, remedies: None };
+/// let v = Verdict { params: vec![], weakest: vec![], threshold: 3.84 };
+/// let i = Identifiability { verdict: v, remedies: None };
 /// assert_eq!(serde_json::to_value(&i).unwrap()["params"], serde_json::json!([]));
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -103,7 +104,12 @@ where
     StateCount<N>: Dispatch,
 {
     let mut v = verdict(&fitted.result, profiles, opts)?;
-    fitting::check(model, fitted, &mut v, &ProfileOptions::default(), opts)?;
+    // The checks profile at the verdict's own threshold (pointwise or simultaneous).
+    let at = ProfileOptions {
+        threshold: v.threshold,
+        ..ProfileOptions::default()
+    };
+    fitting::check(model, fitted, &mut v, &at, opts)?;
     let targets: Vec<String> = (v.params.iter())
         .filter(|p| p.class != Class::Identifiable)
         .map(|p| p.name.clone())

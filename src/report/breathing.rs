@@ -44,7 +44,12 @@ fn lung(s: Scenario, p: &ParamSet) -> Result<LungModel, ReportError> {
 const PHI: f64 = 0.38;
 
 /// A recording of `seconds` s every `dt` s, starting mid-breath, one sigh a minute from 0.4·length.
-fn recording(w: Waveform, seconds: f64, dt: f64, seed: u64) -> Result<Recording, ReportError> {
+pub(super) fn recording(
+    w: Waveform,
+    seconds: f64,
+    dt: f64,
+    seed: u64,
+) -> Result<Recording, ReportError> {
     let (s, p) = truth();
     let v = Variability {
         sighs_at: (0..)
@@ -75,7 +80,8 @@ fn recording(w: Waveform, seconds: f64, dt: f64, seed: u64) -> Result<Recording,
     .map_err(|e| err(e.into()))
 }
 
-fn fit(w: Waveform, rec: &Recording) -> Result<(RecordingFit, f64), ReportError> {
+/// The breath-by-breath fit of `rec` from the nominal values, and its wall time (s).
+pub(super) fn fit(w: Waveform, rec: &Recording) -> Result<(RecordingFit, f64), ReportError> {
     let (s, _) = truth();
     let t = Instant::now();
     let opts = BreathingOptions::new(Source::detect(), w, ParamId::indices(&SHARED));

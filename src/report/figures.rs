@@ -2,7 +2,7 @@
 //! libraries needed).
 
 use crate::fit::FitResult;
-use crate::fit::profile::{CHI2_1_95, Profile};
+use crate::fit::profile::{Profile, threshold_label};
 use crate::fit::verdict::{Class, Verdict};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
@@ -1012,9 +1012,9 @@ pub fn save_profiles(
                     points: pts,
                 },
                 Series {
-                    label: "χ²₁,₀.₉₅ = 3.84".into(),
+                    label: threshold_label(p.threshold),
                     color: scenario_color(3),
-                    points: vec![(lo, CHI2_1_95), (hi, CHI2_1_95)],
+                    points: vec![(lo, p.threshold), (hi, p.threshold)],
                 },
             ];
             if class.is_some() {
@@ -1026,7 +1026,7 @@ pub fn save_profiles(
                         series.push(Series {
                             label: side.to_string(),
                             color,
-                            points: vec![(x, 0.0), (x, CHI2_1_95)],
+                            points: vec![(x, 0.0), (x, p.threshold)],
                         });
                     }
                 }

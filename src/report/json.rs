@@ -4,7 +4,7 @@
 #![allow(clippy::indexing_slicing)]
 
 use crate::fit::FitResult;
-use crate::fit::profile::{CHI2_1_95, Profile};
+use crate::fit::profile::{CHI2_1_95, Profile, threshold_label};
 use crate::ident::subsets::{Dropped, Subsets};
 use crate::models::analysis::{Analysed, Identified};
 use crate::models::design::DesignReport;
@@ -20,6 +20,26 @@ use serde_json::{Map, Value, json};
 /// ```
 pub const PROFILE_CONVENTION: &str =
     "95 % profile interval: Δ(rᵀr)/σ̂² ≤ χ²₁,₀.₉₅ = 3.84 (ΔNLL = 1.92); null = open (bound reached)";
+
+/// What a profile interval at `threshold` is: [`PROFILE_CONVENTION`] at χ²₁,₀.₉₅, else the
+/// simultaneous interval's.
+///
+/// ```
+/// use neolung::fit::profile::{CHI2_1_95, ProfileOptions};
+/// use neolung::report::json::{PROFILE_CONVENTION, profile_convention};
+/// assert_eq!(profile_convention(CHI2_1_95), PROFILE_CONVENTION);
+/// assert!(profile_convention(ProfileOptions::simultaneous(2).threshold).contains("simultaneous"));
+/// ```
+pub fn profile_convention(threshold: f64) -> String {
+    match threshold == CHI2_1_95 {
+        true => PROFILE_CONVENTION.to_string(),
+        false => format!(
+            "95 % simultaneous profile interval: Δ(rᵀr)/σ̂² ≤ {} (ΔNLL = {:.2}); null = open (bound reached)",
+            threshold_label(threshold),
+            0.5 * threshold
+        ),
+    }
+}
 
 /// The names of `params` at positions `idx`.
 ///
@@ -149,6 +169,7 @@ pub fn profile(p: &Profile) -> Value {
         "profile_high": p.profile_high,
         "ends": p.ends,
         "better": p.better,
+        "threshold": p.threshold,
         "points": points,
     })
 }
@@ -161,9 +182,10 @@ pub fn profile(p: &Profile) -> Value {
 /// assert_eq!((v["fit"]["cost"].clone(), v["profiles"].clone()), (json!(1.0), json!([])));
 /// ```
 pub fn with_profiles(fit: Value, profiles: &[Profile]) -> Value {
+    let threshold = profiles.first().map_or(CHI2_1_95, |p| p.threshold);
     json!({
-        "convention": PROFILE_CONVENTION,
-        "threshold": CHI2_1_95,
+        "convention": profile_convention(threshold),
+        "threshold": threshold,
         "profiles": profiles.iter().map(profile).collect::<Vec<_>>(),
         "fit": fit,
     })

@@ -10,12 +10,13 @@ use super::Section;
 use super::figures::{save_profiles, written};
 use super::markdown::table;
 use super::{ReportError, failed};
-use crate::fit::Noise;
-use crate::fit::profile::Profile;
-use crate::fit::verdict::{Class, ParamVerdict, VerdictOptions};
+use crate::breathing::Waveform;
+use crate::fit::profile::{Profile, ProfileOptions, profile};
+use crate::fit::verdict::{Class, ParamVerdict, VerdictOptions, check, verdict};
+use crate::fit::{FitResult, Noise};
 use crate::model::{Dispatch, StateCount};
 use crate::models::catalogue::Catalogued;
-use crate::models::fitting::{self, FitData, FitOptions, Fitted, Start};
+use crate::models::fitting::{self, FitData, FitOptions, Start};
 use crate::models::foster::Foster;
 use crate::models::lung::LungModel;
 use crate::models::study::{self, StudyConfig};
@@ -27,13 +28,34 @@ use std::time::Instant;
 /// The pseudo-data's noise: the paper's 2 %.
 const NOISE: f64 = 0.02;
 
-/// One fit of the section, with its verdict and the design's prediction at it.
+/// One fit of the section, with its verdict and the design's prediction at it (none for a
+/// breath-by-breath fit).
 struct Case {
     title: String,
-    fitted: Fitted,
+    /// The fit's wall time (s) and sample times.
+    seconds: f64,
+    samples: usize,
+    result: FitResult,
     profiles: Vec<Profile>,
     verdict: Identifiability,
-    predicted: Remedies,
+    predicted: Option<Remedies>,
+}
+
+impl Case {
+    /// The predicted relative SE of `name` before any profile: the design's at the fit, or
+    /// without a design (breath by breath: no scenario holds its variable breaths) the fit's
+    /// own Fisher information's, its Wald SE.
+    fn predicted_se(&self, name: &str) -> Option<f64> {
+        match &self.predicted {
+            Some(r) => (r.current.relative_se.iter())
+                .find(|(m, _)| m == name)
+                .and_then(|(_, s)| *s),
+            None => (self.result.params.iter())
+                .find(|p| p.name == name)
+                .map(|p| p.std_error / p.estimate.abs())
+                .filter(|s| s.is_finite()),
+        }
+    }
 }
 
 /// Fits `params` of `scenario` of `M` to 2 % pseudo-data (seed 2019, from `start`), profiles
@@ -65,10 +87,45 @@ where
     let predicted = remedies(&model, scenario, &f, &[]).map_err(|e| failed(&stage, e))?;
     Ok(Case {
         title: format!("{} {scenario}", M::NAME),
-        fitted: f,
+        seconds: f.result.wall_seconds,
+        samples: f.data.t.len(),
+        result: f.result,
         profiles,
         verdict,
-        predicted,
+        predicted: Some(predicted),
+    })
+}
+
+/// The breathing section's 10 s sine recording (low-none, γ × 0.9, d_w × 1.1, variable
+/// breaths, flow, P_pl and volume at 2 %) fitted breath by breath, its five shared mechanics
+/// profiled and checked (every breath's onset and amplitude re-fitted at each point).
+fn breath_case() -> Result<Case, ReportError> {
+    let stage = "identifiability of a fit: breath by breath";
+    let rec = super::breathing::recording(Waveform::Sine, 10.0, 0.01, 10)?;
+    let (f, seconds) = super::breathing::fit(Waveform::Sine, &rec)?;
+    let (model, spec, data) = (&f.model, &f.spec, &f.observations);
+    let which: Vec<usize> = (0..f.shared).collect();
+    let po = ProfileOptions::default();
+    let profiles =
+        profile(model, spec, data, &f.result, &which, &po).map_err(|e| failed(stage, e))?;
+    let opts = VerdictOptions::default();
+    let mut v = verdict(&f.result, &profiles, &opts).map_err(|e| failed(stage, e))?;
+    check(&mut v, model, spec, data, &f.result, &po, &opts).map_err(|e| failed(stage, e))?;
+    Ok(Case {
+        title: format!(
+            "lung low-none, breath by breath ({} breaths, {} parameters)",
+            f.breathing.breaths.len(),
+            f.result.params.len()
+        ),
+        seconds,
+        samples: data.t.len(),
+        result: f.shared_result(),
+        profiles,
+        verdict: Identifiability {
+            verdict: v,
+            remedies: None,
+        },
+        predicted: None,
     })
 }
 
@@ -107,13 +164,8 @@ fn row(p: &ParamVerdict, predicted: Option<f64>) -> Vec<String> {
 
 /// The verdict's table of one fit.
 fn case_table(c: &Case) -> String {
-    let se = |n: &str| {
-        (c.predicted.current.relative_se.iter())
-            .find(|(m, _)| m == n)
-            .and_then(|(_, s)| *s)
-    };
     let rows: Vec<Vec<String>> = (c.verdict.verdict.params.iter())
-        .map(|p| row(p, se(&p.name)))
+        .map(|p| row(p, c.predicted_se(&p.name)))
         .collect();
     let headers = [
         "parameter",
@@ -132,9 +184,7 @@ fn case_table(c: &Case) -> String {
 fn agreement(c: &Case) -> (usize, usize) {
     let agree = (c.verdict.verdict.params.iter())
         .filter(|p| {
-            let se = (c.predicted.current.relative_se.iter())
-                .find(|(m, _)| *m == p.name)
-                .and_then(|(_, s)| *s);
+            let se = c.predicted_se(&p.name);
             let practical = se.is_some_and(|s| s <= crate::models::verdict::PRACTICAL);
             practical == (p.class == Class::Identifiable)
         })
@@ -247,6 +297,7 @@ pub(crate) fn write_section(
             "Amus,k",
             Start::Perturbed,
         )?);
+        cases.push(breath_case()?);
     }
     done.stage(
         &format!("identifiability of a fit: {} verdicts", cases.len()),
@@ -262,17 +313,23 @@ pub(crate) fn write_section(
          design`'s exact Fisher information, before any profile), the power law the data fix \
          where a parameter is not identifiable, and that law checked: the parameter held at its \
          estimate, the others re-fitted and profiled. high-none and foster start perturbed \
-         within their 0.5–2 × bounds; low-cpap from its nominal values.\n"
+         within their 0.5–2 × bounds; low-cpap from its nominal values. The breath-by-breath \
+         fit is the *Breathing as it is* section's 10 s sine recording (flow, P_pl and volume), \
+         its five shared mechanics profiled with every breath's onset and amplitude re-fitted \
+         at each point; no scenario's design holds its variable breaths, so its predicted SE \
+         is the fit's own Fisher information's (Wald).\n"
     );
     for c in &cases {
         let (agree, of) = agreement(c);
+        let against = match c.predicted {
+            Some(_) => "the design's prediction",
+            None => "its Fisher information's prediction",
+        };
         let _ = writeln!(
             body,
-            "\n**{}** ({:.2} s for the fit, {} samples): the class agrees with the design's \
-             prediction (identifiable ⇔ predicted SE ≤ 10 %) for {agree} of {of} parameters.\n",
-            c.title,
-            c.fitted.result.wall_seconds,
-            c.fitted.data.t.len()
+            "\n**{}** ({:.2} s for the fit, {} samples): the class agrees with {against} \
+             (identifiable ⇔ predicted SE ≤ 10 %) for {agree} of {of} parameters.\n",
+            c.title, c.seconds, c.samples
         );
         body.push_str(&case_table(c));
     }
@@ -290,7 +347,7 @@ pub(crate) fn write_section(
     write_study(body, high, quick, &mut done)?;
     let stem = fig_dir.join("identifiability-of-a-fit");
     let classes = Some(&high.verdict.verdict);
-    save_profiles(&stem, &high.profiles, &high.fitted.result, classes)
+    save_profiles(&stem, &high.profiles, &high.result, classes)
         .map_err(|e| failed("identifiability of a fit: figure", e))?;
     done.figures.extend(written(&stem));
     let _ = writeln!(

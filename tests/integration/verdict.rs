@@ -238,3 +238,50 @@ fn a_problem_fit_and_a_breath_by_breath_fit_get_a_verdict() {
     // Only the shared mechanics are profiled, and the weakest direction is theirs.
     assert_eq!(b["identifiability"]["weakest"].as_array().unwrap().len(), 2);
 }
+
+#[test]
+fn simultaneous_intervals_widen_by_the_chi_squared_ratio() {
+    let args = |extra: &[&'static str]| {
+        let mut a = vec![
+            "profile",
+            "--scenario",
+            "low-cpap",
+            "--params",
+            "gamma,Amus",
+            "--identifiability",
+            "--json",
+        ];
+        a.extend(extra);
+        json(&a)
+    };
+    let (one, both) = (args(&[]), args(&["--simultaneous"]));
+    // χ²₂,₀.₉₅ = −2 ln 0.05, the q = 2 profiled; the pointwise threshold χ²₁,₀.₉₅ = 1.96².
+    let chi2_2 = -2.0 * 0.05f64.ln();
+    assert!((both["threshold"].as_f64().unwrap() - chi2_2).abs() < 1e-9);
+    assert!((one["threshold"].as_f64().unwrap() - 3.841_458_820_694_124).abs() < 1e-12);
+    assert!(
+        both["convention"]
+            .as_str()
+            .unwrap()
+            .contains("simultaneous")
+    );
+    let id = &both["identifiability"];
+    assert!((id["threshold"].as_f64().unwrap() - chi2_2).abs() < 1e-9);
+    let widen = (chi2_2 / 3.841_458_820_694_124).sqrt();
+    let width = |v: &Value, k: usize| {
+        let p = &v["profiles"][k];
+        p["profile_high"].as_f64().unwrap() - p["profile_low"].as_f64().unwrap()
+    };
+    for k in 0..2 {
+        let ratio = width(&both, k) / width(&one, k);
+        // Near-quadratic profiles: the ratio of the square roots of the thresholds.
+        assert!(
+            (ratio / widen - 1.0).abs() < 0.05,
+            "{k}: {ratio} against {widen}"
+        );
+    }
+    let (code, _, stderr) =
+        super::cli::neolung(&["fit", "--scenario", "low-cpap", "--simultaneous"]);
+    assert_eq!(code, 1);
+    assert!(stderr.contains("--simultaneous need --profile"), "{stderr}");
+}

@@ -18,10 +18,6 @@ _RECORDING_COLUMNS = ("t", "flow", "ppl", "vrc", "vab", "volume")
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-# χ²₁,₀.₉₅ / 2: the profile interval's threshold on ΔNLL (likelihood ratio exp(−1.92)).
-_HALF_CHI2_95 = 0.5 * 3.841458820694124
-
-
 def _count(value: Any, name: str) -> int:
     """A non-negative whole number (samples, trajectories, seeds), refused as ValueError."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
@@ -120,13 +116,15 @@ class Profile:
     """One parameter's profile likelihood, in pyPESTO's terms: ``x_path`` (n_points, n_fitted)
     the re-fitted parameter vectors (the profiled one fixed at each point), ``fval_path`` the
     costs rᵀr, ``ratio_path`` the likelihood ratios exp(−Δcost / 2σ̂²); ``interval`` the 95 %
-    interval (``None`` on an open side), ``ends`` why each side ended."""
+    interval (``None`` on an open side), ``ends`` why each side ended, ``threshold`` the
+    interval's threshold on Δcost/σ̂² (χ²₁,₀.₉₅ = 3.84, or χ²_q,0.95 where simultaneous)."""
 
     def __init__(self, raw: Dict[str, Any], names: List[str], sigma: float, cost: float) -> None:
         self.name: str = raw["name"]
         self.estimate: float = raw["estimate"]
         self.interval: Tuple[Optional[float], Optional[float]] = (raw["profile_low"], raw["profile_high"])
         self.ends: List[str] = [e["end"] for e in raw["ends"]]
+        self.threshold: float = raw["threshold"]
         self.names = names
         points = raw["points"]
         x = np.empty((len(points), len(names)))
@@ -185,20 +183,28 @@ class FitResult:
                  "lower": self.bounds[n][0], "upper": self.bounds[n][1]} for n in self.names]
         return pd.DataFrame(rows, index=pd.Index(self.names, name="parameter"))
 
-    def profile(self, params: Union[None, str, Iterable[str]] = None) -> Dict[str, Profile]:
+    def profile(
+        self, params: Union[None, str, Iterable[str]] = None, simultaneous: bool = False
+    ) -> Dict[str, Profile]:
         """Profile likelihoods of ``params`` (default: every fitted parameter; the mechanics of a
-        breath-by-breath fit), re-fitting the others at each point. A dict by name."""
-        raw = json.loads(self._handle.profile(_names(params)))
+        breath-by-breath fit), re-fitting the others at each point. A dict by name.
+        ``simultaneous``: 95 % intervals that hold together, the threshold χ²_q,0.95 of the q
+        parameters profiled (else χ²₁,₀.₉₅, each alone)."""
+        raw = json.loads(self._handle.profile(_names(params), bool(simultaneous)))
         return {p["name"]: Profile(p, self.names, self.sigma, self.cost) for p in raw["profiles"]}
 
-    def identifiability(self, max_relative_width: float = 0.4) -> "Identifiability":
+    def identifiability(
+        self, max_relative_width: float = 0.4, simultaneous: bool = False
+    ) -> "Identifiability":
         """The identifiability verdict of every fitted parameter (a breath-by-breath fit's and a
         problem's: the shared mechanics), as ``fit --identifiability``: each classified from its
         profile (``identifiable`` when the 95 % profile interval is closed and at most
         ``max_relative_width`` × the estimate wide, ``one-sided``, ``non-identifiable``), the
         power law the data fix where one is not, checked by holding it, and for a regular fit
-        what would fix it. ``.to_dataframe()`` is the table."""
-        return Identifiability(json.loads(self._handle.identifiability(float(max_relative_width))))
+        what would fix it. ``simultaneous``: from simultaneous 95 % intervals (χ²_q,0.95 of the q
+        profiled), as ``--simultaneous``. ``.to_dataframe()`` is the table."""
+        raw = self._handle.identifiability(float(max_relative_width), bool(simultaneous))
+        return Identifiability(json.loads(raw))
 
     def __repr__(self) -> str:
         est = ", ".join(f"{n}={self.estimate[n]:.4g}±{self.std_error[n]:.2g}" for n in self.names)
@@ -209,7 +215,8 @@ class Identifiability:
     """A fit's identifiability verdict: ``classes`` (dict by name), ``params`` (each row of
     ``fit --identifiability --json``'s ``identifiability.params``), ``weakest`` (the direction
     the data know least, log-parameters), ``remedies`` (the design criteria of the fit's
-    experiment and of each addition, or ``None``), ``raw`` the whole object."""
+    experiment and of each addition, or ``None``), ``threshold`` (the profiles'), ``raw`` the
+    whole object."""
 
     def __init__(self, raw: Dict[str, Any]) -> None:
         self.raw = raw
@@ -217,6 +224,7 @@ class Identifiability:
         self.classes: Dict[str, str] = {p["name"]: p["class"] for p in self.params}
         self.weakest: Dict[str, float] = {n: c for n, c in raw["weakest"]}
         self.remedies: Optional[Dict[str, Any]] = raw.get("remedies")
+        self.threshold: float = raw["threshold"]
 
     def to_dataframe(self) -> Any:
         """A row per parameter: class, estimate, profile_low/high, wald_low/high, combination
