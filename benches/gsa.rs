@@ -20,17 +20,13 @@ fn bench_gsa(c: &mut Criterion) {
         .expect("quantities");
     let mut group = c.benchmark_group("gsa_high_none_20_params");
     group.sample_size(10);
-    let d = dgsm::Options {
-        samples: 1024,
-        ..Default::default()
-    };
+    let mut d = dgsm::Options::default();
+    d.samples = 1024;
     group.bench_function("dgsm_1024", |b| {
         b.iter(|| dgsm::analyse(&q, &space, black_box(&d), &|_| {}).expect("dgsm"))
     });
-    let s = sobol::Options {
-        samples: 1024,
-        ..Default::default()
-    };
+    let mut s = sobol::Options::default();
+    s.samples = 1024;
     group.bench_function("sobol_1024", |b| {
         b.iter(|| sobol::analyse(&q, &space, black_box(&s), &|_| {}).expect("sobol"))
     });

@@ -82,14 +82,13 @@ fn bench_screen(c: &mut Criterion) {
     let bounds: Vec<(String, f64, f64)> = (taa.default_box().into_iter())
         .map(|(n, lo, hi)| (n.to_string(), lo, hi))
         .collect();
-    let plan = Plan {
-        morris: Some(morris::Options {
-            trajectories: 10,
-            levels: 60,
-            ..Default::default()
-        }),
-        ..Plan::default()
-    };
+    let mut plan = Plan::default();
+    plan.morris = Some({
+        let mut o = morris::Options::default();
+        o.trajectories = 10;
+        o.levels = 60;
+        o
+    });
     let mut group = c.benchmark_group("models_screen");
     group.sample_size(10);
     group.bench_function("taa_baseline_morris_290_runs", |b| {

@@ -91,10 +91,8 @@ fn bench_sensitivities(c: &mut Criterion) {
     let s = Scenario::LowGrunt;
     let m = LungModel::resolve(s, &s.params(), InitialPel::Published).expect("model");
     let p = m.parameter_values();
-    let opts = Options {
-        sens_error_control: false,
-        ..Options::default()
-    };
+    let mut opts = Options::default();
+    opts.sens_error_control = false;
     let times: Vec<f64> = (200..400).map(|i| 0.01 * i as f64).collect();
     let wrt = ParamId::indices(&MU_EST);
     let mut group = c.benchmark_group("sensitivities_mu_est_low_grunt");

@@ -23,11 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for scheme in [Scheme::Forward, Scheme::Central] {
         for e in 2..=8 {
             let h = 10f64.powi(-e);
-            let o = FdOptions {
-                scheme,
-                coordinates: Coordinates::Log,
-                step: Some(h),
-            };
+            let o = FdOptions::new(scheme, Coordinates::Log, Some(h));
             let f = sensitivities(&model, &wrt, &Method::Fd(o), &opts)?;
             let b = f.scaled_matrix_with(ANALYSIS_WINDOW, &exact.output_scales(ANALYSIS_WINDOW))?;
             let err = (b.column(0) - a.column(0)).norm() / a.column(0).norm();

@@ -52,11 +52,10 @@ impl ParametricModel<3> for Robertson {
 /// The example's tolerances at relative tolerance `rtol`.
 pub fn options(rtol: f64) -> Options {
     let scale = rtol / 1e-4;
-    Options {
-        rtol,
-        atol_components: Some(vec![1e-8 * scale, 1e-14 * scale, 1e-6 * scale]),
-        ..Options::default()
-    }
+    let mut o = Options::default();
+    o.rtol = rtol;
+    o.atol_components = Some(vec![1e-8 * scale, 1e-14 * scale, 1e-6 * scale]);
+    o
 }
 
 /// The output times t = 0.4·10^k, k = 0…11.

@@ -58,6 +58,7 @@ use std::path::Path;
 /// ```
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct Config {
     /// The model whose table the file's names are of: `lung` (the default), `foster` or `taa`.
     pub model: Option<String>,

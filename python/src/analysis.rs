@@ -120,25 +120,31 @@ pub(crate) fn plan(
         }
         local |= m == "local" || all;
         if m == "morris" || all {
-            plan.morris = Some(morris::Options {
-                trajectories,
-                bootstrap,
-                seed,
-                levels,
+            plan.morris = Some({
+                let mut o = morris::Options::default();
+                o.trajectories = trajectories;
+                o.bootstrap = bootstrap;
+                o.seed = seed;
+                o.levels = levels;
+                o
             });
         }
         if m == "sobol" || all {
-            plan.sobol = Some(sobol::Options {
-                samples,
-                bootstrap,
-                seed,
+            plan.sobol = Some({
+                let mut o = sobol::Options::default();
+                o.samples = samples;
+                o.bootstrap = bootstrap;
+                o.seed = seed;
+                o
             });
         }
         if m == "dgsm" || all {
-            plan.dgsm = Some(dgsm::Options {
-                samples,
-                bootstrap,
-                seed,
+            plan.dgsm = Some({
+                let mut o = dgsm::Options::default();
+                o.samples = samples;
+                o.bootstrap = bootstrap;
+                o.seed = seed;
+                o
             });
         }
     }

@@ -142,8 +142,8 @@ where
     opts.inspiratory_fraction = a.inspiratory_fraction;
     opts.warmup = a.warmup;
     opts.jacobian = jac;
-    opts.solver = solver;
-    opts.method = method;
+    opts.integrator = solver;
+    opts.lm_variant = method;
     let f = py
         .detach(|| fit_recording(base, &rec, &opts))
         .map_err(errors::fit)?;
@@ -355,10 +355,8 @@ pub fn fit_problem(
     atol: Option<f64>,
 ) -> PyResult<ProblemFit> {
     let problem = AnyProblem::read_for(&path, model.as_deref()).map_err(errors::value)?;
-    let solver = Options {
-        sens_error_control: false,
-        ..crate::model::tolerances(rtol, atol)?
-    };
+    let mut solver = crate::model::tolerances(rtol, atol)?;
+    solver.sens_error_control = false;
     let fit = py
         .detach(|| problem.fit(&ProblemOptions::new(solver)))
         .map_err(errors::problem)?;

@@ -176,13 +176,7 @@ pub(crate) fn times(t: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
 
 /// `ad`, `fd` (the paper's forward differences) or `central`, with an optional fixed step.
 pub(crate) fn method(name: &str, fd_step: Option<f64>) -> PyResult<Method> {
-    let fd = |scheme| {
-        Method::Fd(FdOptions {
-            scheme,
-            coordinates: Coordinates::Log,
-            step: fd_step,
-        })
-    };
+    let fd = |scheme| Method::Fd(FdOptions::new(scheme, Coordinates::Log, fd_step));
     let m = match name.trim().to_ascii_lowercase().as_str() {
         "ad" if fd_step.is_some() => {
             return Err(errors::value(
@@ -531,10 +525,8 @@ impl Model {
     ) -> PyResult<Sensitivities> {
         let t = times(&t)?;
         let method = self::method(method, fd_step)?;
-        let solver = Options {
-            sens_error_control: error_control,
-            ..self.solver.clone()
-        };
+        let mut solver = self.solver.clone();
+        solver.sens_error_control = error_control;
         let parts = with!(&self.inst, m => {
             let wrt = sensitivity_params(m, params)?;
             py.detach(|| chunked(m, &wrt, &t, &method, &solver).map(Parts::new))
@@ -628,10 +620,8 @@ impl Model {
     ) -> PyResult<Fit> {
         let jac = JacobianKind::from_name(jacobian).map_err(errors::value)?;
         let method = LmVariant::from_name(solver).map_err(errors::fit)?;
-        let numerics = Options {
-            sens_error_control: false,
-            ..self.solver.clone()
-        };
+        let mut numerics = self.solver.clone();
+        numerics.sens_error_control = false;
         let rec = recording_of(data, columns)?;
         let a = BreathingArgs {
             params: params.as_deref(),

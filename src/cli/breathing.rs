@@ -117,8 +117,8 @@ where
     opts.inspiratory_fraction = input.phi;
     opts.warmup = input.warmup;
     opts.jacobian = input.jacobian;
-    opts.solver = input.solver.clone();
-    opts.method = input.method;
+    opts.integrator = input.solver.clone();
+    opts.lm_variant = input.method;
     let fit = fit_recording(base, &rec, &opts).with_context(|| format!("fitting {file}"))?;
     let unused: Vec<&str> = (rec.signals.iter().map(|s| s.name))
         .filter(|n| !fit.signals.contains(n))

@@ -191,9 +191,10 @@ pub(super) fn cmd_fit_problem(
     super::problem::fit(super::problem::ProblemInput {
         path,
         model: ctx.typed("model").then_some(a.model.as_str()),
-        solver: neolung::ode::Options {
-            sens_error_control: false,
-            ..ctx.solver(&a.tol)?
+        solver: {
+            let mut o = ctx.solver(&a.tol)?;
+            o.sens_error_control = false;
+            o
         },
         json: a.json,
         profile: profile || a.profile || a.identifiability,
@@ -224,9 +225,10 @@ where
     opts.jacobian =
         parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone()))?;
     opts.lm_variant = LmVariant::from_name(&a.solver)?;
-    opts.integrator = Options {
-        sens_error_control: false,
-        ..ctx.solver(&a.tol)?
+    opts.integrator = {
+        let mut o = ctx.solver(&a.tol)?;
+        o.sens_error_control = false;
+        o
     };
     if a.breathing.trim() != "regular" {
         let how = (opts.jacobian, opts.integrator.clone(), opts.lm_variant);
@@ -491,7 +493,7 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
 pub(super) fn breathing_input<'a>(
     a: &'a FitArgs,
     scenario: &'a str,
-    (jacobian, solver, method): (JacobianKind, neolung::ode::Options, neolung::fit::LmVariant),
+    (jacobian, solver, method): (JacobianKind, Options, neolung::fit::LmVariant),
     profile: bool,
 ) -> Result<super::breathing::FitInput<'a>> {
     if !(a.warmup.is_finite() && (0.0..=20.0).contains(&a.warmup)) {

@@ -99,28 +99,34 @@ fn plan(a: &GsaArgs) -> Result<Plan> {
         let all = m == "all";
         match m.as_str() {
             "morris" | "all" => {
-                plan.morris = Some(morris::Options {
-                    trajectories: a.trajectories,
-                    bootstrap: a.bootstrap,
-                    seed: a.seed,
-                    levels: a.levels,
+                plan.morris = Some({
+                    let mut o = morris::Options::default();
+                    o.trajectories = a.trajectories;
+                    o.bootstrap = a.bootstrap;
+                    o.seed = a.seed;
+                    o.levels = a.levels;
+                    o
                 })
             }
             "sobol" | "dgsm" | "local" => {}
             other => bail!("unknown --method '{other}': morris, sobol, dgsm, local or all"),
         }
         if m == "sobol" || all {
-            plan.sobol = Some(sobol::Options {
-                samples: a.samples,
-                bootstrap: a.bootstrap,
-                seed: a.seed,
+            plan.sobol = Some({
+                let mut o = sobol::Options::default();
+                o.samples = a.samples;
+                o.bootstrap = a.bootstrap;
+                o.seed = a.seed;
+                o
             });
         }
         if m == "dgsm" || all {
-            plan.dgsm = Some(dgsm::Options {
-                samples: a.samples,
-                bootstrap: a.bootstrap,
-                seed: a.seed,
+            plan.dgsm = Some({
+                let mut o = dgsm::Options::default();
+                o.samples = a.samples;
+                o.bootstrap = a.bootstrap;
+                o.seed = a.seed;
+                o
             });
         }
     }

@@ -178,10 +178,10 @@ fn cmd_reproduce(a: ReproduceArgs, given: Option<&ArgMatches>) -> Result<()> {
         .as_ref()
         .and_then(|c| c.reproduce.clone())
         .unwrap_or_default();
-    let summary = reproduce(&ReproduceOptions {
-        out: ctx.pick("out", a.out.clone(), section.out.map(PathBuf::from)),
-        quick: a.quick || (!ctx.typed("quick") && section.quick == Some(true)),
-    })?;
+    let summary = reproduce(&ReproduceOptions::new(
+        ctx.pick("out", a.out.clone(), section.out.map(PathBuf::from)),
+        a.quick || (!ctx.typed("quick") && section.quick == Some(true)),
+    ))?;
     eprintln!("wrote {}", summary.report_path.display());
     for f in &summary.figures {
         eprintln!("wrote {}", f.display());

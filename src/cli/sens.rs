@@ -107,13 +107,7 @@ pub(super) fn parse_method(method: &str, step: Option<f64>, coordinates: &str) -
     {
         bail!("--fd-step {h} must lie in (0, 1)");
     }
-    let fd = |scheme| {
-        Method::Fd(FdOptions {
-            scheme,
-            coordinates,
-            step,
-        })
-    };
+    let fd = |scheme| Method::Fd(FdOptions::new(scheme, coordinates, step));
     Ok(match method.trim().to_ascii_lowercase().as_str() {
         "ad" => {
             if step.is_some() {

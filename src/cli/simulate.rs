@@ -128,13 +128,12 @@ impl Simulates<4> for LungModel {
     }
 
     fn shown(&self, s: &ScenarioDef, end: f64, dt: f64, opts: &Options) -> Result<Shown> {
-        let cfg = SimConfig {
-            t_end: end,
-            dt_out: dt,
-            initial_pel: InitialPel::Value(self.pel0()),
-            solver: opts.clone(),
-            volume: false,
-        };
+        let mut cfg = SimConfig::default();
+        cfg.t_end = end;
+        cfg.dt_out = dt;
+        cfg.initial_pel = InitialPel::Value(self.pel0());
+        cfg.solver = opts.clone();
+        cfg.volume = false;
         let sim = simulate(Scenario::from_name(s.name)?, self.params(), &cfg)?;
         let frc = sim.frc.frc_ml;
         let recorded = vec![
@@ -178,10 +177,11 @@ fn simulate_with<M: Simulates<N>, const N: usize>(a: &SimulateArgs, ctx: &Ctx<'_
         ctx.pick("t_end", a.t_end, time.t_end),
         ctx.pick("dt_out", a.dt_out, time.dt_out),
     );
-    let grid = SimConfig {
-        t_end: end,
-        dt_out: dt,
-        ..Default::default()
+    let grid = {
+        let mut o = SimConfig::default();
+        o.t_end = end;
+        o.dt_out = dt;
+        o
     }
     .grid()?;
     if !(a.noise.is_finite() && (0.0..1.0).contains(&a.noise)) {

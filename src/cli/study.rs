@@ -399,21 +399,20 @@ fn study_config(a: &StudyArgs, ctx: &Ctx<'_>) -> Result<StudyConfig> {
     let file_scenario = ctx.cfg.as_ref().and_then(|c| c.scenario.clone());
     let scenario = ctx.pick("scenario", a.scenario.clone(), file_scenario);
     let scenarios = study::scenarios(&model, &scenario)?;
-    let cfg = StudyConfig {
-        fitted: study_fitted(a, ctx, &model, model_default.map(|c| c.fitted))?,
-        model,
-        scenarios,
-        noise_levels: study_levels(a, ctx, &file_fit)?,
-        realizations: a.realizations,
-        seed: ctx.pick("seed", a.seed, file_fit.seed),
-        jacobians,
-        noise: parse_noise_kind(&a.noise_kind)?,
-        threads: a.threads,
-        solver: neolung::fit::LmVariant::from_name(&a.solver)?,
-        shard: (a.shard.as_deref().map(str::parse::<Shard>))
-            .transpose()?
-            .unwrap_or(Shard::WHOLE),
-    };
+    let mut cfg = StudyConfig::default();
+    cfg.fitted = study_fitted(a, ctx, &model, model_default.map(|c| c.fitted))?;
+    cfg.model = model;
+    cfg.scenarios = scenarios;
+    cfg.noise_levels = study_levels(a, ctx, &file_fit)?;
+    cfg.realizations = a.realizations;
+    cfg.seed = ctx.pick("seed", a.seed, file_fit.seed);
+    cfg.jacobians = jacobians;
+    cfg.noise = parse_noise_kind(&a.noise_kind)?;
+    cfg.threads = a.threads;
+    cfg.lm_variant = neolung::fit::LmVariant::from_name(&a.solver)?;
+    cfg.shard = (a.shard.as_deref().map(str::parse::<Shard>))
+        .transpose()?
+        .unwrap_or(Shard::WHOLE);
     // The parameters and scenarios checked before anything runs.
     study::summarize(&cfg, &[])?;
     Ok(cfg)

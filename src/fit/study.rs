@@ -18,7 +18,9 @@
 //!     window: (0.0, 3.0),
 //!     solver: Options::default(),
 //! };
-//! let design = Design { fitted: vec![0, 1], realizations: 3, ..Design::default() };
+//! let mut design = Design::default();
+//! design.fitted = vec![0, 1];
+//! design.realizations = 3;
 //! let r = run(&design, &[case], &|_| {}).unwrap();
 //! assert_eq!(r.fits.len(), 3 * 3); // three noise levels, three realizations
 //! let row = &r.summary[0];
@@ -76,6 +78,7 @@ pub struct Case<S, M> {
 /// assert_eq!((d.noise_levels.as_slice(), d.realizations, d.start_factors), (&[0.02, 0.05, 0.10][..], 100, (0.5, 1.5)));
 /// ```
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct Design {
     /// Positions of the fitted parameters in the model's parameter vector.
     pub fitted: Vec<usize>,
@@ -93,8 +96,8 @@ pub struct Design {
     pub start_factors: (f64, f64),
     /// Worker threads (None: rayon's default).
     pub threads: Option<usize>,
-    /// Which LM.
-    pub solver: LmVariant,
+    /// Which Levenberg–Marquardt variant.
+    pub lm_variant: LmVariant,
     /// The part of the (case, noise, realization) tasks to run, in their order.
     pub shard: Shard,
 }
@@ -110,7 +113,7 @@ impl Default for Design {
             noise: Noise::Additive,
             start_factors: (0.5, 1.5),
             threads: None,
-            solver: LmVariant::Scaled,
+            lm_variant: LmVariant::Scaled,
             shard: Shard::WHOLE,
         }
     }
@@ -214,8 +217,11 @@ impl Failure {
 /// use neolung::fit::study::{Case, Design, run};
 /// let case = Case { scenario: 'a', stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
 ///     window: (0.5, 2.0), solver: Default::default() };
-/// let design = Design { fitted: vec![0], noise_levels: vec![0.05], realizations: 1,
-///     jacobians: vec![JacobianKind::Ad, JacobianKind::Fd], ..Design::default() };
+/// let mut design = Design::default();
+/// design.fitted = vec![0];
+/// design.noise_levels = vec![0.05];
+/// design.realizations = 1;
+/// design.jacobians = vec![JacobianKind::Ad, JacobianKind::Fd];
 /// let r = run(&design, &[case], &|_| {}).unwrap();
 /// let (ad, fd) = (&r.fits[0], &r.fits[1]);
 /// assert_eq!(ad.cost_true, fd.cost_true); // same data for both
@@ -245,7 +251,10 @@ pub struct FitRecord<S> {
 /// use neolung::fit::study::{Case, Design, run};
 /// let cases = [Case { scenario: 1u8, stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
 ///     window: (0.5, 2.0), solver: Default::default() }];
-/// let design = Design { fitted: vec![0], noise_levels: vec![0.02], realizations: 3, ..Design::default() };
+/// let mut design = Design::default();
+/// design.fitted = vec![0];
+/// design.noise_levels = vec![0.02];
+/// design.realizations = 3;
 /// let row = &run(&design, &cases, &|_| {}).unwrap().summary[0];
 /// assert_eq!((row.scenario, row.fits, row.truth.as_slice()), (1, 3, &[2.0][..]));
 /// ```
@@ -290,7 +299,10 @@ pub struct SummaryRow<S> {
 /// use neolung::fit::study::{Case, Design, run};
 /// let cases = [Case { scenario: (), stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
 ///     window: (0.5, 2.0), solver: Default::default() }];
-/// let design = Design { fitted: vec![0], noise_levels: vec![0.02, 0.05], realizations: 2, ..Design::default() };
+/// let mut design = Design::default();
+/// design.fitted = vec![0];
+/// design.noise_levels = vec![0.02, 0.05];
+/// design.realizations = 2;
 /// let r = run(&design, &cases, &|_| {}).unwrap();
 /// assert!(r.complete);
 /// assert_eq!((r.fits.len(), r.summary.len()), (4, 2));
@@ -314,7 +326,9 @@ pub struct StudyResult<S> {
 /// use neolung::fit::study::{Case, Design, StudyError, run};
 /// let cases = [Case { scenario: (), stream: 0, model: Decay, times: vec![0.0, 1.0],
 ///     window: (0.0, 2.0), solver: Default::default() }];
-/// let design = Design { fitted: vec![0], start_factors: (1.5, 0.5), ..Design::default() };
+/// let mut design = Design::default();
+/// design.fitted = vec![0];
+/// design.start_factors = (1.5, 0.5);
 /// assert!(matches!(run(&design, &cases, &|_| {}), Err(StudyError::Invalid(_))));
 /// ```
 #[derive(Debug, thiserror::Error)]
@@ -379,7 +393,7 @@ fn task_spec<M: ParametricModel<N>, const N: usize>(
     jacobian: JacobianKind,
 ) -> FitSpec {
     let mut spec = FitSpec::new(m, &design.fitted, jacobian);
-    spec.lm_variant = design.solver;
+    spec.lm_variant = design.lm_variant;
     spec
 }
 
@@ -458,7 +472,10 @@ fn one<S: Copy, M: ParametricModel<N>, const N: usize>(
 /// use std::sync::atomic::{AtomicUsize, Ordering};
 /// let cases = [Case { scenario: (), stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
 ///     window: (0.5, 2.0), solver: Default::default() }];
-/// let design = Design { fitted: vec![0], noise_levels: vec![0.02], realizations: 4, ..Design::default() };
+/// let mut design = Design::default();
+/// design.fitted = vec![0];
+/// design.noise_levels = vec![0.02];
+/// design.realizations = 4;
 /// let done = AtomicUsize::new(0);
 /// let r = run(&design, &cases, &|records| { done.fetch_add(records.len(), Ordering::Relaxed); }).unwrap();
 /// assert_eq!((done.into_inner(), r.fits.len()), (4, 4));
@@ -484,7 +501,10 @@ where
 /// use std::sync::atomic::AtomicBool;
 /// let case = Case { scenario: 0u8, stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
 ///     window: (0.5, 2.0), solver: Default::default() };
-/// let design = Design { fitted: vec![0], noise_levels: vec![0.02], realizations: 2, ..Design::default() };
+/// let mut design = Design::default();
+/// design.fitted = vec![0];
+/// design.noise_levels = vec![0.02];
+/// design.realizations = 2;
 /// let cases = [case];
 /// let no = AtomicBool::new(false);
 /// let first = run_resumable(&design, &cases, vec![], &no, &|_| {}).unwrap();
@@ -592,7 +612,10 @@ fn sd(v: &[f64]) -> f64 {
 /// use neolung::fit::study::{Case, Design, run, summarize};
 /// let cases = [Case { scenario: (), stream: 0, model: Decay, times: vec![0.0, 0.5, 1.0, 1.5],
 ///     window: (0.5, 2.0), solver: Default::default() }];
-/// let design = Design { fitted: vec![0], noise_levels: vec![0.02], realizations: 2, ..Design::default() };
+/// let mut design = Design::default();
+/// design.fitted = vec![0];
+/// design.noise_levels = vec![0.02];
+/// design.realizations = 2;
 /// let r = run(&design, &cases, &|_| {}).unwrap();
 /// let one = summarize(&design, &cases, &r.fits[..1]);
 /// assert_eq!(one[0].fits, 1);

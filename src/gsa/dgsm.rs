@@ -115,7 +115,9 @@ pub fn analyse<Q: Quantities + ?Sized>(
 /// ```
 /// use neolung::gsa::{Quantities, Space, dgsm, doc::Linear};
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let opts = dgsm::Options { samples: 8, bootstrap: 10, ..Default::default() };
+/// let mut opts = dgsm::Options::default();
+/// opts.samples = 8;
+/// opts.bootstrap = 10;
 /// let f = Linear { c: vec![3.0] };
 /// let runs: Vec<_> = dgsm::design(&space, &opts).unwrap().iter().map(|x| f.gradients(x)).collect();
 /// assert_eq!(dgsm::from_runs(&space, &opts, &f.names(), &runs).unwrap().quantities[0].nu[0].estimate, 9.0);

@@ -15,7 +15,9 @@
 //! ```
 //! use neolung::gsa::{Space, doc::Ishigami, sobol};
 //! let space = Space::uniform(&["x1", "x2", "x3"], &[-std::f64::consts::PI; 3], &[std::f64::consts::PI; 3]).unwrap();
-//! let opts = sobol::Options { samples: 1024, bootstrap: 100, ..sobol::Options::default() };
+//! let mut opts = sobol::Options::default();
+//! opts.samples = 1024;
+//! opts.bootstrap = 100;
 //! let r = sobol::analyse(&Ishigami::default(), &space, &opts, &|_| {}).unwrap();
 //! assert!((r.quantities[0].total[0].estimate - 0.5576).abs() < 0.05);
 //! ```
@@ -390,6 +392,7 @@ fn without_numbers(s: &str) -> String {
 /// let _: dgsm::Options = o;
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct Sampling {
     /// N: Sobol' rows (a power of two, at least 16; N(d + 2) runs) or DGSM points (N gradient
     /// evaluations).
@@ -414,10 +417,12 @@ impl Default for Sampling {
 ///
 /// ```
 /// use neolung::gsa::{Plan, sobol};
-/// let plan = Plan { sobol: Some(sobol::Options::default()), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.sobol = Some(sobol::Options::default());
 /// assert!(plan.morris.is_none() && plan.runs(20) == 1024 * 22);
 /// ```
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct Plan {
     /// Morris elementary effects.
     pub morris: Option<morris::Options>,
@@ -432,7 +437,8 @@ impl Plan {
     ///
     /// ```
     /// use neolung::gsa::{Plan, morris};
-    /// let plan = Plan { morris: Some(morris::Options { trajectories: 10, ..Default::default() }), ..Plan::default() };
+    /// let mut plan = Plan::default();
+    /// plan.morris = Some({ let mut o = morris::Options::default(); o.trajectories = 10; o });
     /// assert_eq!(plan.runs(3), 40);
     /// ```
     pub fn runs(&self, d: usize) -> usize {
@@ -447,7 +453,8 @@ impl Plan {
 /// ```
 /// use neolung::gsa::{Plan, Space, dgsm, doc::Linear, run};
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let plan = Plan { dgsm: Some(dgsm::Options::default()), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.dgsm = Some(dgsm::Options::default());
 /// let r = run(&Linear { c: vec![2.0] }, &space, &plan, &|_| {}).unwrap();
 /// assert!(r.morris.is_none() && r.dgsm.is_some());
 /// ```
@@ -469,7 +476,8 @@ pub struct Results {
 /// ```
 /// use neolung::gsa::{Plan, Space, doc::Linear, morris, run};
 /// let space = Space::uniform(&["a", "b"], &[0.0; 2], &[1.0; 2]).unwrap();
-/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.morris = Some(morris::Options::default());
 /// let r = run(&Linear { c: vec![1.0, 0.0] }, &space, &plan, &|_| {}).unwrap();
 /// assert_eq!(r.morris.unwrap().quantities[0].mu_star[1].estimate, 0.0);
 /// ```
@@ -489,7 +497,8 @@ pub fn run<Q: Quantities + ?Sized>(
 /// use neolung::gsa::{GsaError, Plan, Space, doc::Linear, morris, run_until};
 /// use std::sync::atomic::AtomicBool;
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.morris = Some(morris::Options::default());
 /// let e = run_until(&Linear { c: vec![1.0] }, &space, &plan, &|_| {}, &AtomicBool::new(true));
 /// assert!(matches!(e, Err(GsaError::Stopped { done: 0, .. })));
 /// ```

@@ -32,6 +32,7 @@ pub const DELTA: f64 = 2.0 / 3.0;
 /// assert_eq!(Options::default().trajectories, 64);
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct Options {
     /// r, the trajectories: r(d + 1) runs.
     pub trajectories: usize,
@@ -54,7 +55,8 @@ impl Options {
     /// ```
     /// use neolung::gsa::morris::Options;
     /// assert_eq!(Options::default().delta(), 2.0 / 3.0);
-    /// let sixty = Options { levels: 60, ..Options::default() };
+    /// let mut sixty = Options::default();
+    /// sixty.levels = 60;
     /// assert!((sixty.delta() - 60.0 / 118.0).abs() < 1e-15);
     /// ```
     pub fn delta(&self) -> f64 {

@@ -7,7 +7,8 @@
 //! use neolung::gsa::{Plan, Quantities, Space, doc::Linear, runs::{Runs, analyse, evaluate}, sobol};
 //! use neolung::shard::Shard;
 //! let space = Space::uniform(&["a", "b"], &[0.0; 2], &[1.0, 2.0]).unwrap();
-//! let plan = Plan { sobol: Some(sobol::Options { samples: 16, bootstrap: 20, ..Default::default() }), ..Plan::default() };
+//! let mut plan = Plan::default();
+//! plan.sobol = Some({ let mut o = sobol::Options::default(); o.samples = 16; o.bootstrap = 20; o });
 //! let f = Linear { c: vec![1.0, 1.0] };
 //! // Two shards, each evaluating its own slots; their records together make the whole.
 //! let mut whole = Runs::new(&space, &plan).unwrap();
@@ -101,7 +102,8 @@ pub struct Record {
 /// ```
 /// use neolung::gsa::{Plan, Space, dgsm, runs::Runs};
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let plan = Plan { dgsm: Some(dgsm::Options { samples: 8, ..Default::default() }), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.dgsm = Some({ let mut o = dgsm::Options::default(); o.samples = 8; o });
 /// let runs = Runs::new(&space, &plan).unwrap();
 /// assert_eq!((runs.len(), runs.missing()), (8, 8));
 /// ```
@@ -123,7 +125,8 @@ impl Runs {
     /// ```
     /// use neolung::gsa::{Plan, Space, morris, runs::Runs};
     /// let space = Space::uniform(&["a", "b"], &[0.0; 2], &[1.0; 2]).unwrap();
-    /// let plan = Plan { morris: Some(morris::Options { trajectories: 4, ..Default::default() }), ..Plan::default() };
+    /// let mut plan = Plan::default();
+    /// plan.morris = Some({ let mut o = morris::Options::default(); o.trajectories = 4; o });
     /// assert_eq!(Runs::new(&space, &plan).unwrap().len(), 4 * 3);
     /// ```
     pub fn new(space: &Space, plan: &Plan) -> Result<Runs, GsaError> {
@@ -177,7 +180,8 @@ impl Runs {
     /// use neolung::gsa::{Plan, Space, dgsm, doc::Linear, runs::{Runs, evaluate}};
     /// use neolung::shard::Shard;
     /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-    /// let plan = Plan { dgsm: Some(dgsm::Options { samples: 8, ..Default::default() }), ..Plan::default() };
+    /// let mut plan = Plan::default();
+    /// plan.dgsm = Some({ let mut o = dgsm::Options::default(); o.samples = 8; o });
     /// let mut runs = Runs::new(&space, &plan).unwrap();
     /// evaluate(&Linear { c: vec![1.0] }, &mut runs, Shard::new(1, 4).unwrap(), &|_| {}).unwrap();
     /// assert_eq!(runs.missing(), 6);
@@ -194,7 +198,8 @@ impl Runs {
     /// use neolung::gsa::{Plan, Space, dgsm, runs::Runs};
     /// use neolung::shard::Shard;
     /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-    /// let plan = Plan { dgsm: Some(dgsm::Options { samples: 8, ..Default::default() }), ..Plan::default() };
+    /// let mut plan = Plan::default();
+    /// plan.dgsm = Some({ let mut o = dgsm::Options::default(); o.samples = 8; o });
     /// assert_eq!(Runs::new(&space, &plan).unwrap().todo(Shard::new(2, 3).unwrap()), 3);
     /// ```
     pub fn todo(&self, shard: Shard) -> usize {
@@ -218,7 +223,8 @@ impl Runs {
     /// ```
     /// use neolung::gsa::{Plan, Space, dgsm, runs::{Method, Record, Run, Runs}};
     /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-    /// let plan = Plan { dgsm: Some(dgsm::Options { samples: 8, ..Default::default() }), ..Plan::default() };
+    /// let mut plan = Plan::default();
+    /// plan.dgsm = Some({ let mut o = dgsm::Options::default(); o.samples = 8; o });
     /// let mut runs = Runs::new(&space, &plan).unwrap();
     /// let values = Record { method: Method::Dgsm, index: 0, run: Ok(Run::Values(vec![1.0])) };
     /// assert!(runs.insert(values).is_err()); // DGSM runs carry gradients
@@ -251,7 +257,8 @@ impl Runs {
     /// ```
     /// use neolung::gsa::{Plan, Space, dgsm, runs::Runs};
     /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-    /// let plan = Plan { dgsm: Some(dgsm::Options { samples: 8, ..Default::default() }), ..Plan::default() };
+    /// let mut plan = Plan::default();
+    /// plan.dgsm = Some({ let mut o = dgsm::Options::default(); o.samples = 8; o });
     /// assert_eq!(Runs::new(&space, &plan).unwrap().records().count(), 0);
     /// ```
     pub fn records(&self) -> impl Iterator<Item = Record> + '_ {
@@ -286,7 +293,8 @@ impl Runs {
 /// use neolung::gsa::{Plan, Space, doc::Linear, morris, runs::{Runs, evaluate}};
 /// use neolung::shard::Shard;
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let plan = Plan { morris: Some(morris::Options { trajectories: 3, ..Default::default() }), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.morris = Some({ let mut o = morris::Options::default(); o.trajectories = 3; o });
 /// let mut runs = Runs::new(&space, &plan).unwrap();
 /// assert_eq!(evaluate(&Linear { c: vec![1.0] }, &mut runs, Shard::WHOLE, &|_| {}).unwrap(), 6);
 /// // Resuming evaluates nothing twice.
@@ -309,7 +317,8 @@ pub fn evaluate<Q: Quantities + ?Sized>(
 /// use neolung::shard::Shard;
 /// use std::sync::atomic::AtomicBool;
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.morris = Some(morris::Options::default());
 /// let mut runs = Runs::new(&space, &plan).unwrap();
 /// let f = Linear { c: vec![1.0] };
 /// assert!(evaluate_until(&f, &mut runs, Shard::WHOLE, &|_| {}, &AtomicBool::new(true)).is_err());
@@ -371,7 +380,8 @@ pub fn evaluate_until<Q: Quantities + ?Sized>(
 /// ```
 /// use neolung::gsa::{Plan, Space, dgsm, runs::{Runs, analyse}, GsaError};
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let plan = Plan { dgsm: Some(dgsm::Options { samples: 8, ..Default::default() }), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.dgsm = Some({ let mut o = dgsm::Options::default(); o.samples = 8; o });
 /// let runs = Runs::new(&space, &plan).unwrap();
 /// assert!(matches!(analyse(&["f".into()], &space, &plan, &runs), Err(GsaError::Incomplete { missing: 8, .. })));
 /// ```

@@ -70,7 +70,9 @@ pub struct Convergence {
 /// use neolung::gsa::{Space, doc::Ishigami, sobol};
 /// let pi = std::f64::consts::PI;
 /// let space = Space::uniform(&["x1", "x2", "x3"], &[-pi; 3], &[pi; 3]).unwrap();
-/// let opts = sobol::Options { samples: 256, bootstrap: 50, ..Default::default() };
+/// let mut opts = sobol::Options::default();
+/// opts.samples = 256;
+/// opts.bootstrap = 50;
 /// let r = sobol::analyse(&Ishigami::default(), &space, &opts, &|_| {}).unwrap();
 /// assert_eq!((r.runs, r.rows_used, r.failures.points), (256 * 5, 256, 0));
 /// ```
@@ -95,7 +97,7 @@ pub struct SobolResult {
 /// ```
 /// use neolung::gsa::{Space, sobol};
 /// let space = Space::uniform(&["a", "b"], &[0.0, 0.0], &[1.0, 1.0]).unwrap();
-/// let p = sobol::design(&space, &sobol::Options { samples: 16, ..Default::default() }).unwrap();
+/// let p = sobol::design(&space, &{ let mut o = sobol::Options::default(); o.samples = 16; o }).unwrap();
 /// assert_eq!(p.len(), 16 * 4);
 /// assert_eq!((p[2][0], p[2][1]), (p[1][0], p[0][1])); // A_B⁽¹⁾: a from B, b from A
 /// ```
@@ -150,7 +152,9 @@ pub fn analyse<Q: Quantities + ?Sized>(
 /// ```
 /// use neolung::gsa::{Quantities, Space, doc::Linear, sobol};
 /// let space = Space::uniform(&["a"], &[0.0], &[1.0]).unwrap();
-/// let opts = sobol::Options { samples: 16, bootstrap: 10, ..Default::default() };
+/// let mut opts = sobol::Options::default();
+/// opts.samples = 16;
+/// opts.bootstrap = 10;
 /// let f = Linear { c: vec![1.0] };
 /// let runs: Vec<_> = sobol::design(&space, &opts).unwrap().iter().map(|x| f.values(x)).collect();
 /// let r = sobol::from_runs(&space, &opts, &f.names(), &runs).unwrap();

@@ -329,6 +329,72 @@ pub enum ModelError {
         /// Why.
         source: Box<ModelError>,
     },
+    /// A typed error of the model's own equations (a constant outside its domain, a static
+    /// balance without a root), kept whole: [`ModelCause::get`] downcasts it, and
+    /// [`std::error::Error::source`] walks to it.
+    #[error(transparent)]
+    Cause(ModelCause),
+}
+
+impl ModelError {
+    /// Wraps a typed error of a model's equations, keeping it as the source.
+    ///
+    /// ```
+    /// use neolung::model::ModelError;
+    /// let io = std::io::Error::other("no root in [0, 5] cmH2O");
+    /// let e = ModelError::cause(io);
+    /// assert_eq!(e.to_string(), "no root in [0, 5] cmH2O");
+    /// assert!(std::error::Error::source(&e).is_some());
+    /// ```
+    pub fn cause<E: std::error::Error + Send + Sync + 'static>(e: E) -> Self {
+        Self::Cause(ModelCause(std::sync::Arc::new(e)))
+    }
+}
+
+/// The typed source of [`ModelError::Cause`]: shared, so that [`ModelError`] stays `Clone`, and
+/// compared by its message, so that it stays `PartialEq`.
+///
+/// ```
+/// use neolung::model::{ModelCause, ModelError};
+/// let e = ModelError::cause(std::fmt::Error);
+/// let ModelError::Cause(c) = &e else { unreachable!() };
+/// assert!(c.get::<std::fmt::Error>().is_some());
+/// assert_eq!(e, ModelError::cause(std::fmt::Error));
+/// ```
+#[derive(Debug, Clone)]
+pub struct ModelCause(std::sync::Arc<dyn std::error::Error + Send + Sync>);
+
+impl ModelCause {
+    /// The cause as its own type, if it is one.
+    ///
+    /// ```
+    /// use neolung::model::{ModelCause, ModelError};
+    /// let ModelError::Cause(c) = ModelError::cause(std::fmt::Error) else { unreachable!() };
+    /// assert!(c.get::<std::io::Error>().is_none());
+    /// ```
+    pub fn get<E: std::error::Error + 'static>(&self) -> Option<&E> {
+        self.0.downcast_ref::<E>()
+    }
+}
+
+impl std::fmt::Display for ModelCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for ModelCause {
+    // The wrapper shows the cause's message; the cause itself is next in the chain, so that a
+    // caller's downcast along `source()` finds it.
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&*self.0)
+    }
+}
+
+impl PartialEq for ModelCause {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.to_string() == other.0.to_string()
+    }
 }
 
 /// A parameter slice as a fixed-size array, or [`ModelError::ParameterCount`]: the usual first

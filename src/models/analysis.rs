@@ -180,7 +180,8 @@ pub struct Identified {
 /// use neolung::ode::Options;
 /// use neolung::sens::Method;
 /// let one = Foster::table().scenario_list("treated-cpap0").unwrap();
-/// let few_steps = Options { max_steps: 10, ..Options::default() };
+/// let mut few_steps = Options::default();
+/// few_steps.max_steps = 10;
 /// let e: ScenarioFailed = identify::<Foster, 4>(&one, &Method::Ad, &few_steps, &|| {}).unwrap_err();
 /// assert!(e.to_string().starts_with("treated-cpap0: "));
 /// ```
@@ -250,7 +251,8 @@ pub fn identify<M: Catalogued<N>, const N: usize>(
 /// use neolung::ode::Options;
 /// let m = Taa::scenario("baseline").unwrap();
 /// let bounds = vec![("Amus".to_string(), 3.0, 5.0), ("Pfrac".to_string(), 0.3, 0.7)];
-/// let plan = Plan { morris: Some(morris::Options { trajectories: 3, ..Default::default() }), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.morris = Some({ let mut o = morris::Options::default(); o.trajectories = 3; o });
 /// let r = screen(&m, &bounds, &plan, &Options::default(), &|_| {}).unwrap();
 /// assert_eq!(r.morris.unwrap().runs, 9);
 /// ```
@@ -274,7 +276,8 @@ pub fn screen<M: Catalogued<N>, const N: usize>(
 /// use std::sync::atomic::AtomicBool;
 /// let m = Taa::scenario("baseline").unwrap();
 /// let bounds = vec![("Amus".to_string(), 3.0, 5.0)];
-/// let plan = Plan { morris: Some(morris::Options::default()), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.morris = Some(morris::Options::default());
 /// let stop = AtomicBool::new(true);
 /// let e = screen_until(&m, &bounds, &plan, &Default::default(), &|_| {}, &stop).unwrap_err();
 /// assert!(e.to_string().contains("stopped on request"), "{e}");

@@ -22,7 +22,7 @@
 //! assert!(sol.observables[0][0] > 0.0 && sol.observables[0][1] > 0.0); // inspiring
 //! ```
 
-use crate::breathing::{Drive, Pattern};
+use crate::breathing::{BreathingError, Drive, Pattern};
 use crate::model::{Dispatch, ModelError, ParametricModel, StateCount};
 use crate::models::catalogue::Catalogued;
 use crate::ode::{RhsError, Side, TimeTerms};
@@ -217,7 +217,7 @@ impl Breathing {
             amps.iter().map(|v| v.re()).collect(),
             phi.re(),
         )
-        .map_err(|e| ModelError::Domain(format!("breathing pattern: {e}")))?;
+        .map_err(|e| ModelError::cause(PatternRefused(e)))?;
         Ok(Drive::new(self.pattern.waveform(), onsets, amps, phi))
     }
 
@@ -668,3 +668,8 @@ macro_rules! breathable_through_drive {
 
 breathable_through_drive!(crate::models::foster::Foster, 4);
 breathable_through_drive!(crate::models::taa::Taa, 5);
+
+/// A pattern the fitted onsets, amplitudes or φ make invalid, named as such.
+#[derive(Debug, thiserror::Error)]
+#[error("breathing pattern: {0}")]
+struct PatternRefused(#[source] BreathingError);

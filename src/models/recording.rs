@@ -101,9 +101,9 @@ pub struct BreathingOptions {
     /// The Jacobian.
     pub jacobian: JacobianKind,
     /// Integrator settings.
-    pub solver: Options,
-    /// The least-squares method.
-    pub method: LmVariant,
+    pub integrator: Options,
+    /// The Levenberg–Marquardt variant.
+    pub lm_variant: LmVariant,
 }
 
 impl BreathingOptions {
@@ -113,7 +113,7 @@ impl BreathingOptions {
     /// use neolung::breathing::Waveform;
     /// use neolung::models::recording::{BreathingOptions, Source};
     /// let o = BreathingOptions::new(Source::detect(), Waveform::Sine, vec![1]);
-    /// assert!(!o.solver.sens_error_control);
+    /// assert!(!o.integrator.sens_error_control);
     /// ```
     pub fn new(source: Source, waveform: Waveform, shared: Vec<usize>) -> Self {
         BreathingOptions {
@@ -123,11 +123,11 @@ impl BreathingOptions {
             shared,
             warmup: 3.0,
             jacobian: JacobianKind::Ad,
-            solver: Options {
+            integrator: Options {
                 sens_error_control: false,
                 ..Options::default()
             },
-            method: LmVariant::Scaled,
+            lm_variant: LmVariant::Scaled,
         }
     }
 
@@ -583,7 +583,7 @@ fn model_lead<M: Breathable<N>, const N: usize>(
     let m = base.clone().recording().breathe(pattern, 3.0);
     let dt = period / 400.0;
     let times: Vec<f64> = (0..=400).map(|i| 4.0 * period + dt * i as f64).collect();
-    let sol = solve(&m, &m.parameter_values(), &times, &opts.solver)?;
+    let sol = solve(&m, &m.parameter_values(), &times, &opts.integrator)?;
     let at_volume = M::RECORDABLE.iter().position(|&s| s == "volume");
     let (Some(flow), Some(volume)) = (
         sol.observables.first(),
@@ -626,8 +626,8 @@ where
     fitted.extend((0..n).map(|i| phi + b.amplitude_offset(i)));
     let mut spec = FitSpec::new(model, &fitted, opts.jacobian);
     spec.truth_known = false;
-    spec.integrator = opts.solver.clone();
-    spec.lm_variant = opts.method;
+    spec.integrator = opts.integrator.clone();
+    spec.lm_variant = opts.lm_variant;
     spec.set_bounds_from_start();
     let shared = opts.shared.len();
     let durations: Vec<f64> = init.onsets.windows(2).map(|w| w[1] - w[0]).collect();

@@ -169,7 +169,8 @@ fn ranged<M: Catalogued<N>, const N: usize>(
 /// ```
 /// use neolung::gsa::{Plan, dgsm};
 /// use neolung::models::screening::check_plan;
-/// let plan = Plan { dgsm: Some(dgsm::Options::default()), ..Plan::default() };
+/// let mut plan = Plan::default();
+/// plan.dgsm = Some(dgsm::Options::default());
 /// assert!(check_plan(&["RR".to_string()], &plan).is_err());
 /// assert!(check_plan(&["RR".to_string()], &Plan::default()).is_ok());
 /// ```

@@ -31,14 +31,12 @@ pub type Label = &'static str;
 /// ```
 /// use neolung::fit::JacobianKind;
 /// use neolung::models::study::{StudyConfig, run};
-/// let cfg = StudyConfig {
-///     scenarios: vec!["low-none".into()],
-///     noise_levels: vec![0.05],
-///     realizations: 1,
-///     fitted: vec!["Amus".into()],
-///     jacobians: vec![JacobianKind::Ad, JacobianKind::Fd],
-///     ..StudyConfig::default()
-/// };
+/// let mut cfg = StudyConfig::default();
+/// cfg.scenarios = vec!["low-none".into()];
+/// cfg.noise_levels = vec![0.05];
+/// cfg.realizations = 1;
+/// cfg.fitted = vec!["Amus".into()];
+/// cfg.jacobians = vec![JacobianKind::Ad, JacobianKind::Fd];
 /// let r = run(&cfg, &|| {}).unwrap();
 /// let (ad, fd) = (&r.fits[0], &r.fits[1]);
 /// assert_eq!((ad.scenario, ad.jacobian, fd.jacobian), ("low-none", JacobianKind::Ad, JacobianKind::Fd));
@@ -50,13 +48,11 @@ pub type FitRecord = study::FitRecord<Label>;
 ///
 /// ```
 /// use neolung::models::study::{StudyConfig, run};
-/// let cfg = StudyConfig {
-///     scenarios: vec!["high-none".into()],
-///     noise_levels: vec![0.02],
-///     realizations: 3,
-///     fitted: vec!["Amus".into(), "dw".into()],
-///     ..StudyConfig::default()
-/// };
+/// let mut cfg = StudyConfig::default();
+/// cfg.scenarios = vec!["high-none".into()];
+/// cfg.noise_levels = vec![0.02];
+/// cfg.realizations = 3;
+/// cfg.fitted = vec!["Amus".into(), "dw".into()];
 /// let row = &run(&cfg, &|| {}).unwrap().summary[0];
 /// assert_eq!((row.fits, row.params.as_slice()), (3, &["Amus".to_string(), "dw".into()][..]));
 /// assert!((row.mean[0] - row.truth[0]).abs() < 0.1 * row.truth[0]);
@@ -67,14 +63,12 @@ pub type SummaryRow = study::SummaryRow<Label>;
 ///
 /// ```
 /// use neolung::models::study::{StudyConfig, run};
-/// let cfg = StudyConfig {
-///     model: "foster".into(),
-///     scenarios: vec!["treated-cpap6".into()],
-///     noise_levels: vec![0.02, 0.05],
-///     realizations: 1,
-///     fitted: vec!["Amus".into()],
-///     ..StudyConfig::default()
-/// };
+/// let mut cfg = StudyConfig::default();
+/// cfg.model = "foster".into();
+/// cfg.scenarios = vec!["treated-cpap6".into()];
+/// cfg.noise_levels = vec![0.02, 0.05];
+/// cfg.realizations = 1;
+/// cfg.fitted = vec!["Amus".into()];
 /// let r = run(&cfg, &|| {}).unwrap();
 /// assert!(r.complete && r.wall_seconds > 0.0);
 /// assert_eq!((r.fits.len(), r.summary.len()), (2, 2));
@@ -90,6 +84,7 @@ pub type StudyResult = study::StudyResult<Label>;
 /// assert_eq!(cfg.fitted, ["gamma", "k", "Rum", "Rumult", "Amus", "dw"]);
 /// ```
 #[derive(Clone, Debug, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct StudyConfig {
     /// The model (`lung`, `foster` or `taa`).
     #[serde(default = "lung", skip_serializing_if = "is_lung")]
@@ -111,8 +106,9 @@ pub struct StudyConfig {
     /// Worker threads (None: rayon's default).
     #[serde(default)]
     pub threads: Option<usize>,
-    /// Which least-squares method.
-    pub solver: LmVariant,
+    /// Which Levenberg–Marquardt variant (`solver` in files and journals, as before).
+    #[serde(rename = "solver")]
+    pub lm_variant: LmVariant,
     /// The part of the study to run (`1/1`: all of it).
     #[serde(default = "whole")]
     pub shard: Shard,
@@ -147,7 +143,7 @@ impl Default for StudyConfig {
             fitted: names(&["gamma", "k", "Rum", "Rumult", "Amus", "dw"]),
             noise: Noise::Additive,
             threads: None,
-            solver: LmVariant::Scaled,
+            lm_variant: LmVariant::Scaled,
             shard: Shard::WHOLE,
         }
     }
@@ -218,7 +214,7 @@ pub fn design<M: Catalogued<N>, const N: usize>(cfg: &StudyConfig) -> Result<Des
         noise: cfg.noise,
         start_factors: (0.5, 1.5),
         threads: cfg.threads,
-        solver: cfg.solver,
+        lm_variant: cfg.lm_variant,
         shard: cfg.shard,
     })
 }
@@ -271,12 +267,10 @@ macro_rules! with_model {
 ///
 /// ```
 /// use neolung::models::study::{StudyConfig, run};
-/// let cfg = StudyConfig {
-///     scenarios: vec!["low-cpap".into()],
-///     noise_levels: vec![0.02],
-///     realizations: 2,
-///     ..StudyConfig::default()
-/// };
+/// let mut cfg = StudyConfig::default();
+/// cfg.scenarios = vec!["low-cpap".into()];
+/// cfg.noise_levels = vec![0.02];
+/// cfg.realizations = 2;
 /// let r = run(&cfg, &|| {}).unwrap();
 /// assert_eq!((r.fits.len(), r.summary.len()), (2, 1));
 /// ```
@@ -292,12 +286,10 @@ pub fn run(cfg: &StudyConfig, tick: &(dyn Fn() + Sync)) -> Result<StudyResult, S
 /// ```
 /// use neolung::models::study::{StudyConfig, run_resumable};
 /// use std::sync::atomic::AtomicBool;
-/// let cfg = StudyConfig {
-///     scenarios: vec!["high-none".into()],
-///     noise_levels: vec![0.02],
-///     realizations: 2,
-///     ..StudyConfig::default()
-/// };
+/// let mut cfg = StudyConfig::default();
+/// cfg.scenarios = vec!["high-none".into()];
+/// cfg.noise_levels = vec![0.02];
+/// cfg.realizations = 2;
 /// let first = run_resumable(&cfg, vec![], &AtomicBool::new(false), &|_| {}).unwrap();
 /// // Resuming from the first realization's records runs only the second.
 /// let kept = first.fits[..1].to_vec();
@@ -337,13 +329,11 @@ where
 ///
 /// ```
 /// use neolung::models::study::{StudyConfig, run, summarize};
-/// let cfg = StudyConfig {
-///     scenarios: vec!["low-none".into()],
-///     noise_levels: vec![0.02],
-///     realizations: 2,
-///     fitted: vec!["Amus".into()],
-///     ..StudyConfig::default()
-/// };
+/// let mut cfg = StudyConfig::default();
+/// cfg.scenarios = vec!["low-none".into()];
+/// cfg.noise_levels = vec![0.02];
+/// cfg.realizations = 2;
+/// cfg.fitted = vec!["Amus".into()];
 /// let r = run(&cfg, &|| {}).unwrap();
 /// let one = summarize(&cfg, &r.fits[..1]).unwrap();
 /// assert_eq!(one[0].mean[0], r.fits[0].result.as_ref().unwrap().params[0].estimate);
@@ -373,8 +363,11 @@ pub fn label(cfg: &StudyConfig, scenario: &str) -> Result<Label, StudyError> {
 ///
 /// ```
 /// use neolung::models::study::{StudyConfig, relabel, run};
-/// let cfg = StudyConfig { scenarios: vec!["low-none".into()], noise_levels: vec![0.02],
-///     realizations: 1, fitted: vec!["Amus".into()], ..StudyConfig::default() };
+/// let mut cfg = StudyConfig::default();
+/// cfg.scenarios = vec!["low-none".into()];
+/// cfg.noise_levels = vec![0.02];
+/// cfg.realizations = 1;
+/// cfg.fitted = vec!["Amus".into()];
 /// let r = run(&cfg, &|| {}).unwrap();
 /// let text = serde_json::to_string(&r.fits[0]).unwrap();
 /// let back: neolung::fit::study::FitRecord<String> = serde_json::from_str(&text).unwrap();

@@ -364,10 +364,12 @@ pub fn jacobian_from_duals<const N: usize>(
 /// use neolung::ode::Options;
 /// let o = Options::default();
 /// assert_eq!((o.rtol, o.atol, o.sens_error_control), (1e-8, 1e-8, true));
-/// let fixed = Options { fixed_step: Some(0.01), ..o };
+/// let mut fixed = o;
+/// fixed.fixed_step = Some(0.01);
 /// assert!(fixed.validate().is_ok());
 /// ```
 #[derive(Debug, Clone, Serialize)]
+#[non_exhaustive]
 pub struct Options {
     /// Relative tolerance (as given by the user; Radau's embedded estimate is of lower order,
     /// so internally it is mapped to `0.1·rtol^(2/3)` as in RADAU5).
@@ -414,7 +416,7 @@ impl Default for Options {
 ///
 /// ```
 /// use neolung::ode::{Options, OptionsError};
-/// let e: OptionsError = Options { h_max: 0.0, ..Options::default() }.validate().unwrap_err();
+/// let e: OptionsError = { let mut o = Options::default(); o.h_max = 0.0; o }.validate().unwrap_err();
 /// assert_eq!(e.0, "h_max = 0 must be > 0");
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -544,7 +546,8 @@ impl std::ops::AddAssign for Stats {
 /// ```
 /// # use neolung::doc_models::Oscillator;
 /// use neolung::ode::{FailureKind, Options, solve};
-/// let opts = Options { max_steps: 10, ..Options::default() };
+/// let mut opts = Options::default();
+/// opts.max_steps = 10;
 /// let e = solve(&Oscillator, 0.0, [1.0, 0.0], &[20.0], &opts).unwrap_err();
 /// assert_eq!(e.kind, FailureKind::TooManySteps(10));
 /// ```
@@ -648,7 +651,8 @@ pub enum ReplayFailure {
 /// ```
 /// # use neolung::doc_models::Oscillator;
 /// use neolung::ode::{Options, solve};
-/// let opts = Options { max_steps: 10, ..Options::default() };
+/// let mut opts = Options::default();
+/// opts.max_steps = 10;
 /// let e = solve(&Oscillator, 0.0, [1.0, 0.0], &[20.0], &opts).unwrap_err();
 /// // Where it stopped: the time, the last step size tried and the two states there.
 /// assert!(e.t > 0.0 && e.t < 20.0 && e.h > 0.0);
@@ -678,7 +682,8 @@ pub struct IntegrationError {
 /// # use neolung::doc_models::Oscillator;
 /// # use neolung::ode::{OdeSystem, Side};
 /// use neolung::ode::{Options, replay, solve, solve_recorded};
-/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let mut opts = Options::default();
+/// opts.sens_error_control = false;
 /// let (real, traj) = solve_recorded(&Oscillator, 0.0, [1.0, 0.0], &[2.0], &opts).unwrap();
 /// assert_eq!(traj.steps(), real.stats.steps);
 /// // Replaying in f64 reproduces the real solve exactly.

@@ -367,7 +367,8 @@ where
 ///         Ok([[-self.0.re()]])
 ///     }
 /// }
-/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let mut opts = Options::default();
+/// opts.sens_error_control = false;
 /// let (real, steps) = solve_recorded(&Decay(3.0), 0.0, [1.0], &[1.0], &opts).unwrap();
 /// let k = DualSVec64::<1>::from_parts(3.0, &[1.0]);
 /// let y0 = [DualSVec64::<1>::from(1.0)];

@@ -24,7 +24,7 @@ use std::time::Instant;
 /// section of its own).
 fn paper_config() -> StudyConfig {
     StudyConfig {
-        solver: LmVariant::Paper,
+        lm_variant: LmVariant::Paper,
         ..StudyConfig::default()
     }
 }

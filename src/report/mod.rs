@@ -3,7 +3,7 @@
 //!
 //! ```no_run
 //! use neolung::report::{reproduce, ReproduceOptions};
-//! let summary = reproduce(&ReproduceOptions { out: "validation".into(), quick: true }).unwrap();
+//! let summary = reproduce(&ReproduceOptions::new("validation", true)).unwrap();
 //! println!("{}", summary.report_path.display());
 //! ```
 // Report tables index results this crate just computed, in the fixed scenario and parameter
@@ -44,15 +44,31 @@ use std::time::Instant;
 ///
 /// ```
 /// use neolung::report::ReproduceOptions;
-/// let opts = ReproduceOptions { out: "validation".into(), quick: true };
+/// let opts = ReproduceOptions::new("validation", true);
 /// assert!(opts.out.ends_with("validation"));
 /// ```
 #[derive(Clone, Debug)]
+#[non_exhaustive]
 pub struct ReproduceOptions {
     /// Output directory (the report goes to `out/REPORT.md`, figures to `out/figures/`).
     pub out: PathBuf,
     /// Fewer realizations in the long studies (the tables of this report are always complete).
     pub quick: bool,
+}
+
+impl ReproduceOptions {
+    /// Into `out`, all of it or (`quick`) its fast subset.
+    ///
+    /// ```
+    /// use neolung::report::ReproduceOptions;
+    /// assert!(ReproduceOptions::new("validation", true).quick);
+    /// ```
+    pub fn new(out: impl Into<PathBuf>, quick: bool) -> Self {
+        ReproduceOptions {
+            out: out.into(),
+            quick,
+        }
+    }
 }
 
 /// What a reproduction wrote and how long each stage took.
@@ -62,7 +78,7 @@ pub struct ReproduceOptions {
 /// ```no_run
 /// use neolung::report::{ReproduceOptions, reproduce};
 /// let dir = tempfile::tempdir().unwrap();
-/// let summary = reproduce(&ReproduceOptions { out: dir.path().into(), quick: true }).unwrap();
+/// let summary = reproduce(&ReproduceOptions::new(dir.path(), true)).unwrap();
 /// assert_eq!(summary.report_path, dir.path().join("REPORT.md"));
 /// assert!(summary.figures.iter().all(|f| f.exists()));
 /// assert!(summary.stages.iter().any(|(name, _)| name.starts_with("Table vary")));
@@ -86,7 +102,7 @@ pub struct ReproduceSummary {
 /// // The output directory cannot be created under a file.
 /// let file = tempfile::NamedTempFile::new().unwrap();
 /// let out = file.path().join("report");
-/// let e = reproduce(&ReproduceOptions { out, quick: true }).unwrap_err();
+/// let e = reproduce(&ReproduceOptions::new(out, true)).unwrap_err();
 /// assert!(matches!(e, ReportError::Io { .. }));
 /// assert!(e.to_string().starts_with("cannot write"));
 /// ```
@@ -196,7 +212,7 @@ pub struct Steady {
 /// let b = &sim.breaths;
 /// assert!((st.tidal_volume_ml - (b[2].tidal_volume_ml + b[3].tidal_volume_ml) / 2.0).abs() < 1e-12);
 /// // A run too short for breaths 3 and 4 has no steady breaths.
-/// let short = simulate(s, &s.params(), &SimConfig { t_end: 2.0, ..SimConfig::default() }).unwrap();
+/// let short = simulate(s, &s.params(), &{ let mut o = SimConfig::default(); o.t_end = 2.0; o }).unwrap();
 /// assert!(steady(&short).tidal_volume_ml.is_nan());
 /// ```
 pub fn steady(sim: &Simulation) -> Steady {
@@ -270,7 +286,7 @@ fn git_revision() -> String {
 /// use neolung::report::{ReproduceOptions, reproduce};
 /// // `--quick`: every table, with fewer realizations in the pseudo-data studies (about 10 s).
 /// let dir = tempfile::tempdir().unwrap();
-/// let summary = reproduce(&ReproduceOptions { out: dir.path().into(), quick: true }).unwrap();
+/// let summary = reproduce(&ReproduceOptions::new(dir.path(), true)).unwrap();
 /// let report = std::fs::read_to_string(summary.report_path).unwrap();
 /// assert!(report.contains("Table *vary*"));
 /// assert!(dir.path().join("figures/states.svg").exists());
@@ -540,7 +556,8 @@ fn write_vary_differences(
 /// use neolung::models::lung::simulation::{SimConfig, simulate};
 /// let s = Scenario::LowCpap;
 /// let run = |tol: f64| {
-///     let cfg = SimConfig { solver: Options::with_tolerances(tol, tol), ..SimConfig::default() };
+///     let mut cfg = SimConfig::default();
+///     cfg.solver = Options::with_tolerances(tol, tol);
 ///     simulate(s, &s.params(), &cfg).unwrap()
 /// };
 /// let (dv, dp) = window_deviation(&run(1e-8), &run(1e-12));

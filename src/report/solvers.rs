@@ -20,7 +20,7 @@ pub(crate) fn write_section(
     let scaled = study::run(
         &StudyConfig {
             realizations,
-            solver: LmVariant::Scaled,
+            lm_variant: LmVariant::Scaled,
             ..StudyConfig::default()
         },
         &|| {},

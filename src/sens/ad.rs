@@ -70,7 +70,8 @@ pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
 /// use neolung::model::solve_recorded;
 /// use neolung::ode::Options;
 /// use neolung::sens::ad;
-/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let mut opts = Options::default();
+/// opts.sens_error_control = false;
 /// let p = [2.0, 1.0];
 /// let (_, traj) = solve_recorded(&Decay, &p, &[0.5, 1.0], &opts).unwrap();
 /// let along = ad::sensitivities_along(&Decay, &p, &traj, &[0, 1], &opts).unwrap();

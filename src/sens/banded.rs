@@ -19,7 +19,8 @@
 //! use neolung::model::solve_recorded;
 //! use neolung::ode::Options;
 //! use neolung::sens::{ad, banded};
-//! let opts = Options { sens_error_control: false, ..Options::default() };
+//! let mut opts = Options::default();
+//! opts.sens_error_control = false;
 //! let p = [2.0, 1.0];
 //! let (_, traj) = solve_recorded(&Decay, &p, &[0.5, 1.0], &opts).unwrap();
 //! let b = banded::sensitivities_along(&Decay, &p, &traj, &[0, 1], &opts).unwrap();
@@ -54,7 +55,8 @@ pub const DECAY: f64 = 1e-10;
 /// use neolung::model::solve_recorded;
 /// use neolung::ode::Options;
 /// use neolung::sens::banded;
-/// let opts = Options { sens_error_control: false, ..Options::default() };
+/// let mut opts = Options::default();
+/// opts.sens_error_control = false;
 /// let (_, traj) = solve_recorded(&Decay, &[2.0, 1.0], &[1.0], &opts).unwrap();
 /// let s = banded::sensitivities_along(&Decay, &[2.0, 1.0], &traj, &[1], &opts).unwrap();
 /// assert!((s.d[0][0][0] - s.y[0][0]).abs() < 1e-9); // y0 ∂y/∂y0 = y

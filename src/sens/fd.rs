@@ -18,7 +18,7 @@ use std::time::Instant;
 ///
 /// ```
 /// use neolung::sens::fd::{FdOptions, Scheme};
-/// let central = FdOptions { scheme: Scheme::Central, ..FdOptions::default() };
+/// let central = FdOptions::central();
 /// assert_eq!(FdOptions::default().scheme, Scheme::Forward); // the paper's
 /// assert_ne!(central, FdOptions::default());
 /// ```
@@ -35,7 +35,8 @@ pub enum Scheme {
 ///
 /// ```
 /// use neolung::sens::fd::{Coordinates, FdOptions};
-/// let o = FdOptions { coordinates: Coordinates::Relative, step: Some(1e-3), ..FdOptions::default() };
+/// use neolung::sens::fd::Scheme;
+/// let o = FdOptions::new(Scheme::Forward, Coordinates::Relative, Some(1e-3));
 /// assert_eq!(o.increment("k", 0.07).unwrap(), 1e-3); // k is perturbed to 0.07·(1 + 1e-3)
 /// assert_eq!(FdOptions::default().coordinates, Coordinates::Log);
 /// ```
@@ -56,6 +57,7 @@ pub enum Coordinates {
 /// assert_eq!((d.scheme, d.coordinates, d.step), (Scheme::Forward, Coordinates::Log, None));
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[non_exhaustive]
 pub struct FdOptions {
     /// Forward or central.
     pub scheme: Scheme,
@@ -76,6 +78,31 @@ impl Default for FdOptions {
 }
 
 impl FdOptions {
+    /// The scheme, coordinates and step (`None`: the paper's rule) given.
+    ///
+    /// ```
+    /// use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
+    /// let o = FdOptions::new(Scheme::Central, Coordinates::Log, Some(1e-4));
+    /// assert_eq!((o.scheme, o.step), (Scheme::Central, Some(1e-4)));
+    /// ```
+    pub fn new(scheme: Scheme, coordinates: Coordinates, step: Option<f64>) -> Self {
+        FdOptions {
+            scheme,
+            coordinates,
+            step,
+        }
+    }
+
+    /// Central differences in log coordinates with the paper's step rule.
+    ///
+    /// ```
+    /// use neolung::sens::fd::{Coordinates, FdOptions, Scheme};
+    /// assert_eq!(FdOptions::central(), FdOptions::new(Scheme::Central, Coordinates::Log, None));
+    /// ```
+    pub fn central() -> Self {
+        Self::new(Scheme::Central, Coordinates::Log, None)
+    }
+
     /// The increment for a parameter of value `mu` (checked: finite, non-zero).
     ///
     /// ```
@@ -157,7 +184,8 @@ pub fn sensitivities<Mo: ParametricModel<N>, const N: usize>(
 /// # use neolung::doc_models::Decay;
 /// use neolung::ode::Options;
 /// use neolung::sens::fd::{self, FdOptions, Scheme};
-/// let central = FdOptions { scheme: Scheme::Central, step: Some(1e-4), ..FdOptions::default() };
+/// let central = FdOptions::central();
+/// central.step = Some(1e-4);
 /// let opts = Options::with_tolerances(1e-12, 1e-12);
 /// let s = fd::sensitivities_at(&Decay, &[1.0, 1.0], &[0], &[1.0], &opts, &central).unwrap();
 /// assert!((s.d[0][0][0] + (-1.0f64).exp()).abs() < 1e-7); // −k t e^{−k t} at k = t = 1

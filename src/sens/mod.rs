@@ -314,7 +314,7 @@ impl Method {
     /// use neolung::sens::fd::{FdOptions, Scheme};
     /// assert_eq!(Method::Ad.name(), "ad");
     /// assert_eq!(Method::Fd(FdOptions::default()).name(), "fd");
-    /// let central = FdOptions { scheme: Scheme::Central, ..FdOptions::default() };
+    /// let central = FdOptions::central();
     /// assert_eq!(Method::Fd(central).name(), "central");
     /// ```
     pub fn name(&self) -> &'static str {

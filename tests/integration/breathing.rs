@@ -80,11 +80,8 @@ fn breathing_sensitivities_match_central_differences() {
         )
         .unwrap();
         for step in [1e-5, 1e-6] {
-            let opts = fd::FdOptions {
-                scheme: fd::Scheme::Central,
-                step: Some(step),
-                ..fd::FdOptions::default()
-            };
+            let mut opts = fd::FdOptions::central();
+            opts.step = Some(step);
             let cols = &wrt[..wrt.len().min(20)];
             let num = fd::sensitivities(&m, cols, &t, &tight(), &opts).unwrap();
             for k in 0..3 {
@@ -113,10 +110,8 @@ fn breathing_sensitivities_match_central_differences() {
 #[test]
 fn banded_sensitivities_equal_full_replays() {
     let m = variable_model(Waveform::LinearExponential, 11);
-    let opts = Options {
-        sens_error_control: false,
-        ..Options::default()
-    };
+    let mut opts = Options::default();
+    opts.sens_error_control = false;
     let p = m.parameter_values();
     let t = grid(0.0, 5.0, 0.01);
     let (_, traj) = solve_recorded(&m, &p, &t, &opts).unwrap();
@@ -559,11 +554,8 @@ fn other_models_breathing_sensitivities_match_central_differences() {
         let p = m.parameter_values();
         let exact = ad::sensitivities_at(&m, &p, &wrt, &t, &tight()).unwrap();
         for step in [1e-5, 1e-6] {
-            let opts = fd::FdOptions {
-                scheme: fd::Scheme::Central,
-                step: Some(step),
-                ..fd::FdOptions::default()
-            };
+            let mut opts = fd::FdOptions::central();
+            opts.step = Some(step);
             let num = fd::sensitivities(&m, &wrt, &t, &tight(), &opts).unwrap();
             for k in 0..exact.d.len() {
                 for (j, name) in exact.params.iter().enumerate() {

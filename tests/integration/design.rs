@@ -8,7 +8,7 @@ use neolung::models::catalogue::Catalogued;
 use neolung::models::design::{self, Candidates, predict, study};
 use neolung::models::foster::Foster;
 use neolung::models::taa::Taa;
-use neolung::sens::fd::{self, FdOptions, Scheme};
+use neolung::sens::fd::{self, FdOptions};
 use std::path::Path;
 
 /// The relative SEs of a one-condition design's `params` from central differences of the
@@ -22,10 +22,7 @@ fn central_difference_se<M: Catalogued<N>, const N: usize>(
     let wrt: Vec<usize> = d.shared.iter().map(|p| p.0).collect();
     let times = d.sampling.times(model.period());
     let opts = neolung::ode::Options::with_tolerances(1e-11, 1e-11);
-    let fd_opts = FdOptions {
-        scheme: Scheme::Central,
-        ..FdOptions::default()
-    };
+    let fd_opts = FdOptions::central();
     let p = model.parameter_values();
     let s = fd::sensitivities_at(model, &p, &wrt, &times, &opts, &fd_opts).unwrap();
     let rows = scaled_rows(&s, observed, d.noise).unwrap();

@@ -46,25 +46,25 @@ fn noise_free_data_from_a_perturbed_start_recovers_mu_est() {
 
 #[test]
 fn a_small_study_converges_and_is_thread_count_independent() {
-    let cfg = StudyConfig {
-        scenarios: vec![Scenario::LowNone.name().into()],
-        noise_levels: vec![0.02],
-        realizations: 10,
-        seed: 7,
-        ..StudyConfig::default()
-    };
+    let mut cfg = StudyConfig::default();
+    cfg.scenarios = vec![Scenario::LowNone.name().into()];
+    cfg.noise_levels = vec![0.02];
+    cfg.realizations = 10;
+    cfg.seed = 7;
     let one = run(
-        &StudyConfig {
-            threads: Some(1),
-            ..cfg.clone()
+        &{
+            let mut o = cfg.clone();
+            o.threads = Some(1);
+            o
         },
         &|| {},
     )
     .unwrap();
     let two = run(
-        &StudyConfig {
-            threads: Some(2),
-            ..cfg
+        &{
+            let mut o = cfg;
+            o.threads = Some(2);
+            o
         },
         &|| {},
     )
@@ -201,9 +201,10 @@ fn the_lung_fits_wald_covariance_is_the_inverse_finite_difference_hessian() {
     let data = pseudo_recording(s, 0.005, 11, 0);
     let m = LungModel::scenario(s.name()).unwrap();
     let mut spec = FitSpec::new(&m, &ParamId::indices(&MU_EST), JacobianKind::Ad);
-    spec.integrator = neolung::ode::Options {
-        sens_error_control: false,
-        ..neolung::ode::Options::with_tolerances(1e-11, 1e-11)
+    spec.integrator = {
+        let mut o = neolung::ode::Options::with_tolerances(1e-11, 1e-11);
+        o.sens_error_control = false;
+        o
     };
     spec.lm.tol = 1e-9;
     let obs = data.observations();
@@ -326,15 +327,16 @@ fn a_profile_reaching_a_bound_is_open_and_a_lower_cost_is_reported() {
 #[test]
 fn the_default_solver_converges_where_the_papers_crawls_and_never_ends_higher() {
     use neolung::fit::LmVariant;
-    let cfg = |solver| StudyConfig {
-        scenarios: vec![
+    let cfg = |solver| {
+        let mut o = StudyConfig::default();
+        o.scenarios = vec![
             Scenario::LowNone.name().into(),
             Scenario::HighGrunt.name().into(),
-        ],
-        noise_levels: vec![0.02],
-        realizations: 10,
-        solver,
-        ..StudyConfig::default()
+        ];
+        o.noise_levels = vec![0.02];
+        o.realizations = 10;
+        o.lm_variant = solver;
+        o
     };
     let (paper, scaled) = (
         run(&cfg(LmVariant::Paper), &|| {}).unwrap(),

@@ -125,10 +125,8 @@ impl OdeSystem<2> for Oscillator {
 fn radau_iia_has_order_five() {
     let t_end = 2.0;
     let err = |h: f64| {
-        let opts = Options {
-            fixed_step: Some(h),
-            ..Options::with_tolerances(1e-14, 1e-14)
-        };
+        let mut opts = Options::with_tolerances(1e-14, 1e-14);
+        opts.fixed_step = Some(h);
         let sol = ode::solve(&Oscillator, 0.0, [1.0, 0.0], &[t_end], &opts).unwrap();
         let y = sol.y[0];
         ((y[0] - t_end.cos()).powi(2) + (y[1] + t_end.sin()).powi(2)).sqrt()
@@ -280,10 +278,8 @@ fn error_control_holds_on_stiff_van_der_pol() {
     let ts: Vec<f64> = (1..=10).map(|i| 0.2 * i as f64).collect();
     let y0 = [2.0, -0.66];
     let solve = |tol: f64| {
-        let opts = Options {
-            max_steps: 1_000_000,
-            ..Options::with_tolerances(tol, tol)
-        };
+        let mut opts = Options::with_tolerances(tol, tol);
+        opts.max_steps = 1_000_000;
         ode::solve(&VanDerPol, 0.0, y0, &ts, &opts).unwrap()
     };
     let reference = solve(1e-13);
@@ -346,10 +342,8 @@ fn sensitivities_through_kinks_match_the_closed_form() {
 fn tolerance_1e8_agrees_with_1e12_on_the_analysis_outputs() {
     for s in Scenario::ALL {
         let a = simulate(s, &s.params(), &SimConfig::default()).unwrap();
-        let tight = SimConfig {
-            solver: Options::with_tolerances(1e-12, 1e-12),
-            ..SimConfig::default()
-        };
+        let mut tight = SimConfig::default();
+        tight.solver = Options::with_tolerances(1e-12, 1e-12);
         let b = simulate(s, &s.params(), &tight).unwrap();
         let (dv, dp) = window_deviation(&a, &b);
         assert!(dv < 1e-6 && dp < 1e-6, "{s}: {dv:e} {dp:e}");
@@ -361,10 +355,8 @@ fn dual_path_has_the_real_parts_of_the_f64_path() {
     for s in [Scenario::HighNone, Scenario::LowGrunt] {
         let set = s.params();
         let grid = SimConfig::default().grid().unwrap();
-        let opts = Options {
-            sens_error_control: false,
-            ..Options::default()
-        };
+        let mut opts = Options::default();
+        opts.sens_error_control = false;
         let lm = LungModel::new(&set, 0.0);
         let f = lung_system(&lm, ModelParams::from_set(&set));
         let yf = ode::solve(&f, 0.0, initial_state(s.published_pel0()), &grid, &opts).unwrap();

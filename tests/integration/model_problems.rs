@@ -320,27 +320,27 @@ fn the_command_line_fits_and_profiles_any_models_problem() {
 #[test]
 fn a_study_of_another_model_recovers_its_truth_at_any_thread_count_and_from_the_command_line() {
     use neolung::models::study::{StudyConfig, run};
-    let cfg = StudyConfig {
-        model: "foster".into(),
-        scenarios: vec!["treated-cpap6".into()],
-        noise_levels: vec![0.02],
-        realizations: 4,
-        fitted: vec!["Amus".into(), "k".into()],
-        seed: 5,
-        ..StudyConfig::default()
-    };
+    let mut cfg = StudyConfig::default();
+    cfg.model = "foster".into();
+    cfg.scenarios = vec!["treated-cpap6".into()];
+    cfg.noise_levels = vec![0.02];
+    cfg.realizations = 4;
+    cfg.fitted = vec!["Amus".into(), "k".into()];
+    cfg.seed = 5;
     let one = run(
-        &StudyConfig {
-            threads: Some(1),
-            ..cfg.clone()
+        &{
+            let mut o = cfg.clone();
+            o.threads = Some(1);
+            o
         },
         &|| {},
     )
     .unwrap();
     let two = run(
-        &StudyConfig {
-            threads: Some(2),
-            ..cfg.clone()
+        &{
+            let mut o = cfg.clone();
+            o.threads = Some(2);
+            o
         },
         &|| {},
     )

@@ -838,7 +838,7 @@ fn the_local_analysis_at_a_point_is_the_analysis_of_the_model_built_there() {
     use neolung::models::taa::Taa;
     use neolung::ode::Options;
     use neolung::sens::Method;
-    use neolung::sens::fd::{FdOptions, Scheme};
+    use neolung::sens::fd::FdOptions;
 
     fn check<M: Catalogued<N>, const N: usize>(scenario: &str, names: &[&str], u: &[f64]) {
         let m = M::scenario(scenario).unwrap();
@@ -858,10 +858,7 @@ fn the_local_analysis_at_a_point_is_the_analysis_of_the_model_built_there() {
             .unwrap()
             .with_initial_pel(m.initial_pel())
             .unwrap();
-        let central = Method::Fd(FdOptions {
-            scheme: Scheme::Central,
-            ..FdOptions::default()
-        });
+        let central = Method::Fd(FdOptions::central());
         let fd = analyse(
             &there,
             &idx,

@@ -85,12 +85,13 @@ fn a_study_of_the_own_model_is_unbiased_and_thread_count_independent() {
         solver: Options::default(),
     };
     // R_aw, C and A; R_t and P_ao fixed, which removes both symmetries.
-    let design = |threads| Design {
-        fitted: vec![0, 2, 3],
-        noise_levels: vec![0.02],
-        realizations: 24,
-        threads: Some(threads),
-        ..Design::default()
+    let design = |threads| {
+        let mut o = Design::default();
+        o.fitted = vec![0, 2, 3];
+        o.noise_levels = vec![0.02];
+        o.realizations = 24;
+        o.threads = Some(threads);
+        o
     };
     let cases = [case];
     let one = run(&design(1), &cases, &|_| {}).unwrap();

@@ -16,7 +16,7 @@ use neolung::models::lung::params::SHARED;
 use neolung::models::lung::scenario::Scenario;
 use neolung::models::lung::simulation::InitialPel;
 use neolung::models::problem::{self, ProblemOptions, fit_problem};
-use neolung::sens::fd::{self, FdOptions, Scheme};
+use neolung::sens::fd::{self, FdOptions};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -281,10 +281,7 @@ fn the_fisher_matrix_agrees_with_central_differences_and_a_prior_adds_up() {
     let fitted: Vec<ParamId> = SHARED.iter().copied().chain([ParamId::Amus]).collect();
     let times: Vec<f64> = (0..200).map(|i| 2.0 + 0.01 * i as f64).collect();
     let opts = neolung::ode::Options::with_tolerances(1e-11, 1e-11);
-    let fd_opts = FdOptions {
-        scheme: Scheme::Central,
-        ..FdOptions::default()
-    };
+    let fd_opts = FdOptions::central();
     let sens = fd::sensitivities_at(
         &model,
         &model.parameter_values(),

@@ -59,18 +59,11 @@ proptest! {
         column in 0usize..20,
     ) {
         let Some(p) = scaled(s, &factors) else { return Ok(()); };
-        let cfg = SimConfig {
-            solver: Options::with_tolerances(1e-11, 1e-11),
-            ..SimConfig::default()
-        };
+        let mut cfg = SimConfig::default();
+        cfg.solver = Options::with_tolerances(1e-11, 1e-11);
         let wrt = [SensParam::Param(MU_INC[column])];
         let Ok(exact) = super::sensitivity::lung_sensitivities(s, &p, &wrt, &cfg.solver, Method::Ad) else { return Ok(()); };
-        let central = FdOptions {
-            scheme: Scheme::Central,
-            coordinates: Coordinates::Log,
-            // Truncation ~ h²·|∂³y| stays near 1e-6 of a column; solver noise ~ tol/h near 1e-8.
-            step: Some(1e-3),
-        };
+        let central = FdOptions::new(Scheme::Central, Coordinates::Log, Some(1e-3));
         let Ok(diff) = super::sensitivity::lung_sensitivities(s, &p, &wrt, &cfg.solver, Method::Fd(central)) else { return Ok(()); };
         let scales = exact.output_scales(ANALYSIS_WINDOW);
         let (a, b) = (exact.scaled_matrix_with(ANALYSIS_WINDOW, &scales)?, diff.scaled_matrix_with(ANALYSIS_WINDOW, &scales)?);

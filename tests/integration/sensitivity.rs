@@ -28,10 +28,9 @@ pub(crate) fn lung_sensitivities(
 }
 
 fn tight() -> SimConfig {
-    SimConfig {
-        solver: Options::with_tolerances(1e-12, 1e-12),
-        ..SimConfig::default()
-    }
+    let mut o = SimConfig::default();
+    o.solver = Options::with_tolerances(1e-12, 1e-12);
+    o
 }
 
 /// Column-wise relative 2-norm differences of two Ŝ matrices (same output scales).
@@ -54,11 +53,11 @@ fn central_per_parameter(
         .iter()
         .zip(column_norms)
         .map(|(p, &norm)| {
-            let opts = FdOptions {
-                scheme: Scheme::Central,
-                coordinates: Coordinates::Log,
-                step: Some(if norm > 1e-2 { 1e-4 } else { 1e-3 }),
-            };
+            let opts = FdOptions::new(
+                Scheme::Central,
+                Coordinates::Log,
+                Some(if norm > 1e-2 { 1e-4 } else { 1e-3 }),
+            );
             let c = lung_sensitivities(s, &s.params(), &[*p], &tight().solver, Method::Fd(opts))
                 .unwrap();
             c.scaled_matrix_with(ANALYSIS_WINDOW, &scales)
@@ -179,10 +178,8 @@ fn replayed_steps_give_the_direct_dual_solve_bit_for_bit() {
     use neolung::sens::ad;
     // Grunting: the steps include kink landings and branch flips.
     for s in [Scenario::LowGrunt, Scenario::HighCpap] {
-        let opts = Options {
-            sens_error_control: false,
-            ..Options::default()
-        };
+        let mut opts = Options::default();
+        opts.sens_error_control = false;
         let times: Vec<f64> = (0..500).map(|i| 0.01 * i as f64).collect();
         let m = LungModel::scenario(s.name()).unwrap();
         let p = m.parameter_values();
@@ -217,10 +214,8 @@ fn stage_derivatives_in_one_wide_evaluation_match_the_two_separate_ones() {
     let wide = m
         .constants(&seeded::<DenseDual<6>>(&p, &wrt, N_STATES))
         .unwrap();
-    let opts = Options {
-        sens_error_control: false,
-        ..Options::default()
-    };
+    let mut opts = Options::default();
+    opts.sens_error_control = false;
     let times = [1.0, 3.0, 5.0];
     let plain = System::new(&m, narrow());
     let one_pass = System::new(&m, narrow()).with_wide_constants::<6>(wide);
@@ -357,10 +352,8 @@ impl neolung::model::ParametricModel<1> for UndefinedInC {
 fn a_non_finite_sensitivity_is_an_error_not_a_number() {
     use neolung::sens::{SensError, ad};
     let times = [0.25, 1.0];
-    let off = Options {
-        sens_error_control: false,
-        ..Options::default()
-    };
+    let mut off = Options::default();
+    off.sens_error_control = false;
     match ad::sensitivities(&UndefinedInC, &[0, 1], &times, &off) {
         Err(SensError::NotFinite { output, param, t }) => {
             assert_eq!((output.as_str(), param.as_str(), t), ("y", "c", 1.0));

@@ -240,7 +240,7 @@ impl Foster {
 }
 
 fn frc_error(e: FrcError) -> ModelError {
-    ModelError::Domain(e.to_string())
+    ModelError::cause(e)
 }
 
 /// The table's domains and TLC > RV.
@@ -404,8 +404,8 @@ impl crate::models::breathed::Driven<N_STATES> for Foster {
         _t: f64,
         y: &[D; N_STATES],
     ) -> Result<Vec<D>, ModelError> {
-        let (_, alg) = circuit::evaluate_given_pmus(&c.circuit, pmus, y)
-            .map_err(|e| ModelError::Domain(e.to_string()))?;
+        let (_, alg) =
+            circuit::evaluate_given_pmus(&c.circuit, pmus, y).map_err(ModelError::cause)?;
         let mut out = vec![y[0], alg.ppl];
         if self.volume {
             out.push(alg.va);
@@ -423,8 +423,7 @@ impl crate::models::breathed::Driven<N_STATES> for Foster {
         _t: f64,
         y: &[f64; N_STATES],
     ) -> Result<Vec<f64>, ModelError> {
-        circuit::series_given_pmus(&c.circuit, pmus, y)
-            .map_err(|e| ModelError::Domain(e.to_string()))
+        circuit::series_given_pmus(&c.circuit, pmus, y).map_err(ModelError::cause)
     }
 }
 

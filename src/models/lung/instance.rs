@@ -330,7 +330,7 @@ impl LungModel {
 }
 
 fn domain(e: ParamError) -> ModelError {
-    ModelError::Domain(e.to_string())
+    ModelError::cause(e)
 }
 
 /// The grunting branch of a step's side of the V̇ = 0 switch.
@@ -387,7 +387,7 @@ impl ParametricModel<N_STATES> for LungModel {
         // The balance's real parts as the f64 path computes them (the dual numbers divide
         // through reciprocals): a replay starts from the recorded state to the bit.
         let balance = || -> Result<(D, D), ModelError> {
-            let domain = |e: model::FrcError| ModelError::Domain(e.to_string());
+            let domain = ModelError::cause::<model::FrcError>;
             let (pel, va) = model::frc_in(&model).map_err(domain)?;
             if D::N_DERIV == 0 {
                 return Ok((pel, va));
@@ -506,8 +506,8 @@ impl ParametricModel<N_STATES> for LungModel {
         t: f64,
         y: &[D; N_STATES],
     ) -> Result<Vec<D>, ModelError> {
-        let (_, alg) = model::evaluate_given_pmus(&c.model, c.pmus(t), y)
-            .map_err(|e| ModelError::Domain(e.to_string()))?;
+        let (_, alg) =
+            model::evaluate_given_pmus(&c.model, c.pmus(t), y).map_err(ModelError::cause)?;
         let mut out = vec![y[0], alg.ppl];
         if self.volume {
             out.push(alg.va);

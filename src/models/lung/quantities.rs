@@ -170,9 +170,8 @@ pub(super) fn screening(
     let idx = (varied.iter())
         .map(|n| SensParam::parse(n).map(|p| p.index()))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| ModelError::Domain(e.to_string()))?;
+        .map_err(ModelError::cause)?;
     let cfg = SimConfig::default();
-    let (times, breath) =
-        breath_times(model, &cfg).map_err(|e| ModelError::Domain(e.to_string()))?;
+    let (times, breath) = breath_times(model, &cfg).map_err(ModelError::cause)?;
     quantities_on(model.clone(), idx, times, breath, solver)
 }

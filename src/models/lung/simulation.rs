@@ -27,10 +27,14 @@ pub use crate::models::catalogue::InitialPelValue;
 /// use neolung::models::lung::scenario::Scenario;
 /// use neolung::models::lung::simulation::{InitialPel, SimConfig, simulate};
 /// let s = Scenario::HighNone;
-/// let cfg = SimConfig { initial_pel: InitialPel::Frc, t_end: 1.0, ..SimConfig::default() };
+/// let mut cfg = SimConfig::default();
+/// cfg.initial_pel = InitialPel::Frc;
+/// cfg.t_end = 1.0;
 /// let sim = simulate(s, &s.params(), &cfg).unwrap();
 /// assert_eq!(sim.initial_pel, sim.frc.pel);
-/// let cfg = SimConfig { initial_pel: InitialPel::Value(1.2), t_end: 1.0, ..SimConfig::default() };
+/// let mut cfg = SimConfig::default();
+/// cfg.initial_pel = InitialPel::Value(1.2);
+/// cfg.t_end = 1.0;
 /// assert_eq!(simulate(s, &s.params(), &cfg).unwrap().states[0][2], 1.2);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -73,13 +77,17 @@ impl InitialPel {
 /// use neolung::ode::Options;
 /// use neolung::models::lung::scenario::Scenario;
 /// use neolung::models::lung::simulation::{SimConfig, simulate};
-/// let cfg = SimConfig { t_end: 2.0, dt_out: 0.1, solver: Options::with_tolerances(1e-10, 1e-10), ..SimConfig::default() };
+/// let mut cfg = SimConfig::default();
+/// cfg.t_end = 2.0;
+/// cfg.dt_out = 0.1;
+/// cfg.solver = Options::with_tolerances(1e-10, 1e-10);
 /// let s = Scenario::LowCpap;
 /// let sim = simulate(s, &s.params(), &cfg).unwrap();
 /// assert_eq!(sim.t.len(), 21);
 /// assert_eq!(sim.breaths.len(), 2);
 /// ```
 #[derive(Clone, Debug, Serialize)]
+#[non_exhaustive]
 pub struct SimConfig {
     /// End time (s).
     pub t_end: f64,
@@ -172,7 +180,8 @@ impl SimConfig {
 /// use neolung::models::lung::scenario::Scenario;
 /// use neolung::models::lung::simulation::{SimConfig, SimulationError, simulate};
 /// let s = Scenario::HighNone;
-/// let cfg = SimConfig { dt_out: -1.0, ..SimConfig::default() };
+/// let mut cfg = SimConfig::default();
+/// cfg.dt_out = -1.0;
 /// let e = simulate(s, &s.params(), &cfg).unwrap_err();
 /// assert!(matches!(e, SimulationError::Config(_)));
 /// assert!(e.to_string().contains("dt-out = -1"));

@@ -476,7 +476,7 @@ impl ProblemOptions {
     ///
     /// ```
     /// use neolung::models::problem::ProblemOptions;
-    /// let o = ProblemOptions::new(neolung::ode::Options { rtol: 1e-8, ..Default::default() });
+    /// let o = ProblemOptions::new({ let mut o = neolung::ode::Options::default(); o.rtol = 1e-8; o });
     /// assert_eq!(o.solver.rtol, 1e-8);
     /// ```
     pub fn new(solver: Options) -> Self {

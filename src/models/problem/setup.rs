@@ -48,8 +48,8 @@ where
         let mut opts = opts.clone();
         opts.shared = mechanics.clone();
         opts.jacobian = problem.jacobian;
-        opts.method = problem.method;
-        opts.solver = options.solver.clone();
+        opts.lm_variant = problem.method;
+        opts.integrator = options.solver.clone();
         let rec = match c.window {
             Some(w) => c.recording.window(
                 &c.source,

@@ -440,7 +440,7 @@ fn check(values: &[f64]) -> Result<(), ModelError> {
 /// P_el at the static balance in any scalar, its real part as the f64 path computes it (so a
 /// replay starts on the recorded state).
 fn balance_pel<D: Scalar>(model: &TaaParams<D>, real: &[f64]) -> Result<D, ModelError> {
-    let domain = |e: balance::BalanceError| ModelError::Domain(e.to_string());
+    let domain = ModelError::cause::<balance::BalanceError>;
     let pel = balance_in(model).map_err(domain)?;
     if D::N_DERIV == 0 {
         return Ok(pel);
@@ -530,7 +530,7 @@ impl ParametricModel<N_STATES> for Taa {
         t: f64,
         y: &[D; N_STATES],
     ) -> Result<Vec<D>, ModelError> {
-        let (_, a) = evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
+        let (_, a) = evaluate(&c.model, t, y).map_err(ModelError::cause)?;
         Ok(self.observed(c, y, &a))
     }
 }
@@ -613,13 +613,13 @@ impl crate::models::catalogue::Catalogued<N_STATES> for Taa {
         t: f64,
         y: &[f64; N_STATES],
     ) -> Result<Vec<f64>, ModelError> {
-        let (_, a) = evaluate(&c.model, t, y).map_err(|e| ModelError::Domain(e.to_string()))?;
+        let (_, a) = evaluate(&c.model, t, y).map_err(ModelError::cause)?;
         Ok(series_of(&a))
     }
 
     fn balance(&self) -> Result<(f64, f64), ModelError> {
         let p = TaaParams::<f64>::from_values(&self.values)?;
-        let b = balance(&p).map_err(|e| ModelError::Domain(e.to_string()))?;
+        let b = balance(&p).map_err(ModelError::cause)?;
         Ok((b.pel, b.frc_ml))
     }
 
@@ -654,7 +654,7 @@ fn algebraic_given<D: Scalar>(
     pmus: D,
     y: &[D; N_STATES],
 ) -> Result<Algebraic<D>, ModelError> {
-    let domain = |e: DomainError| ModelError::Domain(e.to_string());
+    let domain = ModelError::cause::<DomainError>;
     let drive = given_drive(p, pmus).map_err(domain)?;
     let (_, a) = equations::evaluate_with(p, drive, y).map_err(domain)?;
     Ok(a)
