@@ -1418,13 +1418,20 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         if g1 == 0.0 || g1.signum() == expected {
             return None;
         }
+        let g0 = self.switch(t, y)?;
+        // Within the absolute tolerance a sign change is roundoff at a rest point (the flow in
+        // a long pause), not a crossing: flipping branches there would never end.
+        let band = self.opts.atol;
+        if g0.abs() <= band && g1.abs() <= band {
+            return None;
+        }
         let at = |s: f64| self.switch(t + s * h, &self.collocation_point(s, y, z));
         // Illinois (regula falsi that halves a stale end's value) on the bracket [0, 1]: the
         // polynomial is a cubic, so this converges in a few evaluations where bisection needs
         // fifty. `hi` stays on the far side, so the step shortened to it ends past the root.
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        let (mut g_lo, mut g_hi) = (self.switch(t, y)?, g1);
-        if g_lo != 0.0 && g_lo.signum() != expected {
+        let (mut g_lo, mut g_hi) = (g0, g1);
+        if g_lo.abs() > band && g_lo.signum() != expected {
             return Some(0.0); // already on the other side: the step started on the wrong branch
         }
         let mut replaced = 0i8; // the end replaced last: −1 lo, +1 hi
