@@ -25,3 +25,13 @@ pub(crate) fn map<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, [f
         })
         .collect()
 }
+
+/// A list of pairs (`exclude = [[a, b], …]`), each exactly two numbers.
+pub(crate) fn list<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+    (Vec::<Vec<f64>>::deserialize(d)?.into_iter())
+        .enumerate()
+        .map(|(i, v)| {
+            exact(v).map_err(|e: D::Error| D::Error::custom(format!("entry {}: {e}", i + 1)))
+        })
+        .collect()
+}

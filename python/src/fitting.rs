@@ -102,6 +102,11 @@ pub struct BreathingArgs<'a> {
     pub waveform: &'a str,
     pub inspiratory_fraction: Option<f64>,
     pub warmup: f64,
+    pub min_apnea: f64,
+    /// The loss and its scale in noise SDs.
+    pub loss: (neolung::fit::lm::Loss, f64),
+    /// Stretches left out of the residuals.
+    pub exclude: Vec<(f64, f64)>,
 }
 
 /// A breath-by-breath fit of `base` (scenario `scenario` of model `M`) to the recording `rec`
@@ -141,6 +146,9 @@ where
     let mut opts = BreathingOptions::new(source, waveform, shared);
     opts.inspiratory_fraction = a.inspiratory_fraction;
     opts.warmup = a.warmup;
+    opts.min_apnea = a.min_apnea;
+    (opts.loss, opts.loss_scale) = a.loss;
+    opts.exclude = a.exclude.clone();
     opts.jacobian = jac;
     opts.integrator = solver;
     opts.lm_variant = method;

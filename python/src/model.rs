@@ -9,7 +9,9 @@ use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
 use neolung::breathing::{Pattern, Waveform};
 use neolung::config::InitialPelValue;
+use neolung::data::exclude::Exclusions;
 use neolung::data::{Recording, SIGNALS, Signal};
+use neolung::fit::lm::Loss;
 use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel, solve};
 use neolung::models::breathed::Breathable;
@@ -326,6 +328,7 @@ struct RegularArgs<'a> {
     start_values: &'a [(String, f64)],
     bounds: &'a [(String, (f64, f64))],
     pseudo: (f64, &'a str, u64),
+    exclude: &'a [(f64, f64)],
 }
 
 /// The fitted parameters, the data and the options of a regular fit of `m`, as `fit` (the
@@ -343,7 +346,18 @@ fn regular_setup<M: Catalogued<N>, const N: usize>(
     let (level, noise_kind, seed) = a.pseudo;
     let data = match recorded {
         Some((file, rec)) => {
-            FitData::recorded(m, &rec, &file, fitted.len(), a.window).map_err(errors::value)?
+            let span = (
+                rec.t.first().copied().unwrap_or(0.0),
+                rec.t.last().copied().unwrap_or(0.0),
+            );
+            let ex = Exclusions::new(a.exclude.to_vec(), span).map_err(errors::value)?;
+            FitData::recorded(m, &rec.without(&ex), &file, fitted.len(), a.window)
+                .map_err(errors::value)?
+        }
+        None if !a.exclude.is_empty() => {
+            return Err(errors::value(
+                "exclude applies to a recording (data or columns)",
+            ));
         }
         None if a.window.is_some() => {
             return Err(errors::value(
@@ -475,9 +489,9 @@ impl Model {
     }
 
     /// One solve breathing a pattern (`simulate --breathing`): `regular`, `variable` (with
-    /// `period_cv`, `amplitude_cv` and sighs at `sighs`, drawn from `seed`) or a CSV file of
-    /// marked breaths. `(t, x, y, onsets, amplitudes)`.
-    #[pyo3(signature = (t, breathing, waveform = "sine", inspiratory_fraction = 0.4, seed = 2019, period_cv = 0.15, amplitude_cv = 0.10, sighs = None))]
+    /// `period_cv`, `amplitude_cv`, sighs at `sighs` and `pauses` `(at, length)`, drawn from
+    /// `seed`) or a CSV file of marked breaths. `(t, x, y, onsets, amplitudes)`.
+    #[pyo3(signature = (t, breathing, waveform = "sine", inspiratory_fraction = 0.4, seed = 2019, period_cv = 0.15, amplitude_cv = 0.10, sighs = None, pauses = None))]
     #[allow(clippy::too_many_arguments)]
     fn simulate_breathing<'py>(
         &self,
@@ -490,6 +504,7 @@ impl Model {
         period_cv: f64,
         amplitude_cv: f64,
         sighs: Option<Vec<f64>>,
+        pauses: Option<Vec<(f64, f64)>>,
     ) -> PyResult<BreathingArrays<'py>> {
         let t = times(&t)?;
         let waveform = Waveform::from_name(waveform).map_err(errors::value)?;
@@ -497,6 +512,7 @@ impl Model {
             period_cv,
             amplitude_cv,
             sighs_at: sighs.unwrap_or_default(),
+            pauses: pauses.unwrap_or_default(),
             ..Variability::default()
         };
         let source = pattern_source(breathing, variability)?;
@@ -558,7 +574,7 @@ impl Model {
     /// (`columns`: `t`, `flow` and any of the model's signals) on `window`, or (neither)
     /// pseudo-data with `noise`, `noise_kind` and `seed`; from `start` (`nominal`, `perturbed`)
     /// with `start_values` over it, within `bounds` (default 0.5–2 × the start), as `fit`.
-    #[pyo3(signature = (params = None, data = None, columns = None, window = None, jacobian = "ad", start = None, start_values = None, bounds = None, solver = "scaled", noise = 0.01, noise_kind = "additive", seed = 2019))]
+    #[pyo3(signature = (params = None, data = None, columns = None, window = None, jacobian = "ad", start = None, start_values = None, bounds = None, solver = "scaled", noise = 0.01, noise_kind = "additive", seed = 2019, loss = "linear", loss_scale = 3.0, exclude = None))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         &self,
@@ -575,10 +591,16 @@ impl Model {
         noise: f64,
         noise_kind: &str,
         seed: u64,
+        loss: &str,
+        loss_scale: f64,
+        exclude: Option<Vec<(f64, f64)>>,
     ) -> PyResult<Fit> {
+        let exclude = exclude.unwrap_or_default();
         let mut opts = FitOptions::default();
         opts.jacobian = JacobianKind::from_name(jacobian).map_err(errors::value)?;
         opts.lm_variant = LmVariant::from_name(solver).map_err(errors::fit)?;
+        opts.loss = Loss::from_name(loss).map_err(errors::value)?;
+        opts.loss_scale = loss_scale;
         opts.integrator = self.solver.clone();
         let recorded = match (&data, columns) {
             (None, None) => None,
@@ -592,6 +614,7 @@ impl Model {
             start_values: &start_values,
             bounds: &bounds,
             pseudo: (noise, noise_kind, seed),
+            exclude: &exclude,
         };
         with!(&self.inst, m => {
             let (fitted, data, opts) = regular_setup(m, &a, recorded, opts)?;
@@ -602,7 +625,7 @@ impl Model {
     /// Fits a recording breath by breath (as `fit --breathing`): `data` a CSV file or
     /// `columns` (`t`, `flow` and any of `ppl`, `vrc`, `vab`, `volume`); `breathing` `detect` or a
     /// file of marked breaths; `params` the shared mechanics (default: the model's).
-    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled"))]
+    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled", min_apnea = 3.0, loss = "linear", loss_scale = 3.0, exclude = None))]
     #[allow(clippy::too_many_arguments)]
     fn fit_breathing(
         &self,
@@ -617,6 +640,10 @@ impl Model {
         warmup: f64,
         jacobian: &str,
         solver: &str,
+        min_apnea: f64,
+        loss: &str,
+        loss_scale: f64,
+        exclude: Option<Vec<(f64, f64)>>,
     ) -> PyResult<Fit> {
         let jac = JacobianKind::from_name(jacobian).map_err(errors::value)?;
         let method = LmVariant::from_name(solver).map_err(errors::fit)?;
@@ -630,6 +657,9 @@ impl Model {
             waveform,
             inspiratory_fraction,
             warmup,
+            min_apnea,
+            loss: (Loss::from_name(loss).map_err(errors::value)?, loss_scale),
+            exclude: exclude.unwrap_or_default(),
         };
         let how = (jac, method, numerics);
         with!(&self.inst, m => breathing_fit(py, m, self.scenario, &a, rec, how))

@@ -182,3 +182,33 @@ def test_breathing_simulation_equals_the_cli(cli, tmp_path):
     again = neolung.Model("low-none").simulate(sim.t, breathing=breaths)
     before = sim.t < onsets[-1]
     np.testing.assert_allclose(again.y[before], sim.y[before], rtol=1e-9, atol=1e-9)
+
+
+def test_pauses_exclusions_and_losses_equal_the_cli(cli, tmp_path):
+    rec, breaths = tmp_path / "paused.csv", tmp_path / "breaths.csv"
+    subprocess.run([cli, "simulate", "--scenario", "low-none", "--t-end", "20",
+                    "--breathing", "variable", "--pauses", "6.3:4.5", "--recording", str(rec),
+                    "--noise", "0.01", "--seed", "5", "--breaths-out", str(breaths)],
+                   check=True, capture_output=True, cwd=REPO)
+    expect = run_json(cli, "fit", "--scenario", "low-none", "--data", str(rec), "--breathing",
+                      "detect", "--exclude", "15,16.5", "--loss", "huber", "--min-apnea", "4")
+    f = neolung.Model("low-none").fit(rec, breathing="detect", exclude=[(15, 16.5)],
+                                      loss="huber", min_apnea=4)
+    assert expect["loss"] == {"name": "huber", "scale": 3.0}
+    assert f.raw["breathing"]["breaths"] == expect["breathing"]["breaths"]
+    assert f.raw["breathing"]["apneas"] == expect["breathing"]["apneas"]
+    assert len(expect["breathing"]["apneas"]) == 1
+    assert any(b["excluded"] for b in expect["breathing"]["breaths"])
+    for p in expect["params"]:
+        assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
+    # The breaths file marks the paused breath's active duration; Python draws the same pattern.
+    with open(breaths) as fh:
+        rows = list(csv.DictReader(fh))
+    assert len([r for r in rows if r["duration"]]) == 1
+    sim = neolung.Model("low-none").simulate(np.arange(0, 2001) * 0.01, breathing="variable",
+                                             pauses=[(6.3, 4.5)], seed=5)
+    np.testing.assert_array_equal(sim.onsets[:len(rows)], [float(r["onset"]) for r in rows])
+    with pytest.raises(ValueError, match="overlaps"):
+        neolung.Model("low-none").fit(rec, breathing="detect", exclude=[(3, 5), (4, 6)])
+    with pytest.raises(ValueError, match="unknown loss"):
+        neolung.Model("low-none").fit(rec, loss="tukey")

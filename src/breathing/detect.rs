@@ -2,7 +2,9 @@
 //! (a crossing counts once the flow has been below `−h` and then rises above `+h`, `h` a fraction
 //! of max |flow|, so noise around zero makes no breaths) and a minimum breath duration; each
 //! breath's tidal volume from the integrated flow, and sighs flagged where it exceeds twice the
-//! median.
+//! median. A breath is followed by a pause where the flow stays inside the band `±h` for long
+//! before the next onset: at least [`DetectOptions::min_pause`] s and half the median time from
+//! a crossing to the quiet.
 //!
 //! ```
 //! use neolung::breathing::detect::{DetectOptions, detect};
@@ -19,7 +21,7 @@ use serde::Serialize;
 ///
 /// ```
 /// let o = neolung::breathing::detect::DetectOptions::default();
-/// assert_eq!((o.hysteresis, o.min_breath, o.sigh_ratio), (0.1, 0.25, 2.0));
+/// assert_eq!((o.hysteresis, o.min_breath, o.sigh_ratio, o.min_pause), (0.1, 0.25, 2.0, 0.5));
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[non_exhaustive]
@@ -30,6 +32,8 @@ pub struct DetectOptions {
     pub min_breath: f64,
     /// A breath is a sigh where its tidal volume exceeds this multiple of the median.
     pub sigh_ratio: f64,
+    /// The shortest quiet stretch (s) before an onset that counts as a pause.
+    pub min_pause: f64,
 }
 
 impl Default for DetectOptions {
@@ -38,6 +42,7 @@ impl Default for DetectOptions {
             hysteresis: 0.1,
             min_breath: 0.25,
             sigh_ratio: 2.0,
+            min_pause: 0.5,
         }
     }
 }
@@ -60,6 +65,9 @@ pub struct Detected {
     pub tidal_volumes: Vec<f64>,
     /// Whether each breath is a sigh.
     pub sighs: Vec<bool>,
+    /// Where each breath's pause starts, if a pause follows it: the first sample of the quiet
+    /// stretch (|flow| within the band) that lasts to the next crossing.
+    pub quiet_from: Vec<Option<f64>>,
 }
 
 /// Why no breaths could be found.
@@ -110,10 +118,15 @@ pub fn detect(t: &[f64], flow: &[f64], opts: &DetectOptions) -> Result<Detected,
             flow.len()
         )));
     }
-    if !(opts.hysteresis > 0.0 && opts.hysteresis < 1.0 && opts.min_breath >= 0.0) {
+    if !(opts.hysteresis > 0.0
+        && opts.hysteresis < 1.0
+        && opts.min_breath >= 0.0
+        && opts.min_pause > 0.0)
+    {
         return Err(DetectError::Invalid(format!(
-            "hysteresis {} must lie in (0, 1) and the minimum breath {} s be ≥ 0",
-            opts.hysteresis, opts.min_breath
+            "hysteresis {} must lie in (0, 1), the minimum breath {} s be ≥ 0 and the minimum \
+             pause {} s > 0",
+            opts.hysteresis, opts.min_breath, opts.min_pause
         )));
     }
     let max = flow.iter().fold(0.0f64, |m, f| m.max(f.abs()));
@@ -131,11 +144,50 @@ pub fn detect(t: &[f64], flow: &[f64], opts: &DetectOptions) -> Result<Detected,
     let sighs = (tidal_volumes.iter())
         .map(|&v| v > opts.sigh_ratio * median)
         .collect();
+    let quiet_from = pauses(t, flow, band, &crossings, opts.min_pause);
     Ok(Detected {
         crossings,
         tidal_volumes,
         sighs,
+        quiet_from,
     })
+}
+
+/// The start of the quiet stretch before each next crossing where it is a pause: at least
+/// `min_pause` s and half the median of the breaths' times from crossing to quiet.
+fn pauses(
+    t: &[f64],
+    flow: &[f64],
+    band: f64,
+    crossings: &[f64],
+    min_pause: f64,
+) -> Vec<Option<f64>> {
+    let quiet: Vec<f64> = (crossings.windows(2))
+        .map(|w| match w {
+            &[a, b] => quiet_start(t, flow, band, (a, b)),
+            _ => f64::NAN,
+        })
+        .collect();
+    let mut busy: Vec<f64> = (quiet.iter().zip(crossings)).map(|(q, c)| q - c).collect();
+    busy.sort_by(f64::total_cmp);
+    let median = busy.get(busy.len() / 2).copied().unwrap_or(0.0);
+    let shortest = min_pause.max(0.5 * median);
+    (quiet.iter().zip(crossings.iter().skip(1)))
+        .map(|(&q, &next)| (next - q >= shortest).then_some(q))
+        .collect()
+}
+
+/// The first sample of the run of samples within `±band` that lasts to `b` (after `a`).
+fn quiet_start(t: &[f64], flow: &[f64], band: f64, (a, b): (f64, f64)) -> f64 {
+    let end = t.partition_point(|&ti| ti < b);
+    let mut start = b;
+    for (&ti, &fi) in t.iter().zip(flow).take(end).rev() {
+        if ti <= a || fi.abs() > band {
+            break;
+        }
+        start = ti;
+    }
+    start
 }
 
 /// The Schmitt-trigger crossings: armed below `−band`, fired above `+band` at the last upward
@@ -224,6 +276,33 @@ mod tests {
                 .position(|&c| (c - 4.0).abs() < 0.02)
                 .unwrap()]
         );
+    }
+
+    /// Breaths of 1 s, one followed by a 4-s pause with low noise in it: the pause is found
+    /// where the flow falls into the band, and nowhere else.
+    #[test]
+    fn a_pause_is_found_where_the_flow_goes_quiet() {
+        let t: Vec<f64> = (0..1200).map(|i| i as f64 * 0.01).collect();
+        let flow: Vec<f64> = (t.iter())
+            .map(|&t| {
+                let breath = (2.0 * std::f64::consts::PI * t).sin();
+                let noise = 0.02 * (37.0 * t).sin();
+                if (4.0..8.0).contains(&t) {
+                    noise
+                } else {
+                    breath + noise
+                }
+            })
+            .collect();
+        let d = detect(&t, &flow, &DetectOptions::default()).unwrap();
+        let paused: Vec<(usize, f64)> = (d.quiet_from.iter().enumerate())
+            .filter_map(|(i, q)| q.map(|q| (i, q)))
+            .collect();
+        assert_eq!(paused.len(), 1, "{:?}", d.quiet_from);
+        let (i, q) = paused[0];
+        assert!((d.crossings[i] - 3.0).abs() < 0.02 && (d.crossings[i + 1] - 8.0).abs() < 0.02);
+        // sin 2πt leaves the band ±0.1 about 0.016 s before t = 4.
+        assert!((q - 3.985).abs() < 0.02, "{q}");
     }
 
     #[test]

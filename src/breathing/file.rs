@@ -1,5 +1,13 @@
 //! Breaths marked by the user: a CSV file with a column `onset` (s, increasing) and optionally
-//! `amplitude` (cmH2O, > 0), one row per breath onset. Every refusal names the file and line.
+//! `amplitude` (cmH2O, > 0) and `duration` (s: the breath's active duration where a pause
+//! follows it, to the next onset; empty for none), one row per breath onset. Every refusal
+//! names the file and line.
+//!
+//! ```
+//! use neolung::breathing::file::Marked;
+//! let m = Marked::parse("b.csv", "onset,duration\n0.0,\n1.0,0.9\n6.5,\n7.5,\n").unwrap();
+//! assert_eq!(m.durations.as_deref(), Some(&[None, Some(0.9), None][..])); // a 4.6-s pause
+//! ```
 //!
 //! ```
 //! use neolung::breathing::file::Marked;
@@ -25,6 +33,9 @@ pub struct Marked {
     pub onsets: Vec<f64>,
     /// One amplitude per onset (the breath it starts), where the file has the column.
     pub amplitudes: Option<Vec<f64>>,
+    /// One active duration per breath (one fewer than the onsets; `None`: no pause follows),
+    /// where the file has the column.
+    pub durations: Option<Vec<Option<f64>>>,
 }
 
 impl Marked {
@@ -65,8 +76,10 @@ impl Marked {
             err(Some(1), Some("onset"), message)
         })?;
         let amp_col = find("amplitude");
+        let duration_col = find("duration");
         let mut onsets: Vec<f64> = Vec::new();
         let mut amplitudes = Vec::new();
+        let mut durations: Vec<Option<f64>> = Vec::new();
         for row in &table.rows {
             let number = |col: usize, name: &str| -> Result<f64, DataError> {
                 let cell = row.cells.get(col).unwrap_or("");
@@ -76,13 +89,28 @@ impl Marked {
                 })
             };
             let onset = number(onset_col, "onset")?;
+            let active = durations.last().copied().flatten();
             if let Some(message) = onsets
                 .last()
-                .and_then(|&prev| interval_problem(prev, onset))
+                .and_then(|&prev| interval_problem(prev, onset, active))
             {
                 return Err(err(Some(row.line), Some("onset"), message));
             }
             onsets.push(onset);
+            if let Some(c) = duration_col {
+                let blank = row.cells.get(c).is_none_or(|cell| cell.trim().is_empty());
+                let d = if blank {
+                    None
+                } else {
+                    Some(number(c, "duration")?)
+                };
+                if let Some(d) = d.filter(|d| !(MIN_BREATH..=MAX_BREATH).contains(d)) {
+                    let message =
+                        format!("duration {d} s must lie in {MIN_BREATH} … {MAX_BREATH} s");
+                    return Err(err(Some(row.line), Some("duration"), message));
+                }
+                durations.push(d);
+            }
             if let Some(c) = amp_col {
                 let a = number(c, "amplitude")?;
                 if a <= 0.0 {
@@ -99,20 +127,29 @@ impl Marked {
             );
             return Err(err(None, None, message));
         }
+        durations.truncate(onsets.len() - 1); // the last onset ends the last breath
         Ok(Marked {
             onsets,
             amplitudes: amp_col.map(|_| amplitudes),
+            durations: duration_col.map(|_| durations),
         })
     }
 }
 
-/// What is wrong with an onset after `prev`: not later, or a breath outside its length range.
-fn interval_problem(prev: f64, onset: f64) -> Option<String> {
+/// What is wrong with an onset after `prev`: not later, a breath outside its length range, or
+/// (where the breath is `active` for a while, then pauses) an onset within its active stretch.
+fn interval_problem(prev: f64, onset: f64, active: Option<f64>) -> Option<String> {
     let d = onset - prev;
     if onset <= prev {
         Some(format!(
             "onset {onset} s does not increase (previous {prev} s)"
         ))
+    } else if let Some(t) = active {
+        (d < t).then(|| {
+            format!(
+                "the breath from {prev} s is active for {t} s, beyond this onset {d:.3} s later"
+            )
+        })
     } else if d < MIN_BREATH {
         Some(format!(
             "the breath from {prev} s lasts {d:.3} s, shorter than {MIN_BREATH} s"
@@ -123,5 +160,32 @@ fn interval_problem(prev: f64, onset: f64) -> Option<String> {
         ))
     } else {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pause lets an interval exceed the longest breath; its active duration is checked
+    /// against the accepted lengths and against the next onset.
+    #[test]
+    fn durations_are_checked() {
+        let ok = Marked::parse("b.csv", "onset,duration\n0,\n1,0.8\n21,1.0\n").unwrap();
+        assert_eq!(ok.durations, Some(vec![None, Some(0.8)]));
+        let cases = [
+            ("onset,duration\n0,1.2\n1,\n", "line 3", "active for 1.2 s"),
+            ("onset,duration\n0,9\n10,\n", "line 2", "must lie in"),
+            (
+                "onset,duration\n0,x\n10,\n",
+                "line 2",
+                "not a finite number",
+            ),
+            ("onset,duration\n0,\n10,\n", "line 3", "longer than"),
+        ];
+        for (text, line, what) in cases {
+            let e = Marked::parse("b.csv", text).unwrap_err().to_string();
+            assert!(e.contains(line) && e.contains(what), "{e}");
+        }
     }
 }

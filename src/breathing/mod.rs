@@ -9,11 +9,15 @@
 //! - `linear-exponential` (the neonatal *Explain* simulator's): `−2A_i s/φ`, then
 //!   `−2A_i (e^{−4(s−φ)/(1−φ)} − e^{−4})/(1 − e^{−4})`.
 //!
+//! A breath followed by a pause has an *active duration* `T_i < t_{i+1} − t_i`
+//! ([`Pattern::with_pauses`]): its waveform runs on `s = (t − t_i)/T_i` and the pressure is 0
+//! from `t_i + T_i` to the next onset (pauses of any length; without one, `T_i` is the interval).
+//!
 //! All three are 0 at each onset and reach `−2A_i` at the peak. Before the first onset the
 //! first breath repeats, after the last onset the last one (a warm-up, and the breath a
 //! recording ends in). A [`Drive`] evaluates the pressure in any [`Scalar`], so onsets,
-//! amplitudes and φ carry exact derivatives; its [`stops`](Drive::stops) are the onsets and the
-//! ends of inspiration, where a solve must end a step.
+//! amplitudes, active durations and φ carry exact derivatives; its [`stops`](Drive::stops) are
+//! the onsets, the ends of inspiration and the starts of pauses, where a solve must end a step.
 //!
 //! ```
 //! use neolung::breathing::{Drive, Pattern, Waveform};
@@ -30,6 +34,7 @@
 pub mod detect;
 pub mod file;
 pub mod generate;
+pub mod pauses;
 
 use crate::scalar::Scalar;
 use serde::Serialize;
@@ -199,6 +204,13 @@ pub struct Pattern {
     onsets: Vec<f64>,
     amplitudes: Vec<f64>,
     phi: f64,
+    /// Each breath's active duration where a pause follows it (`None`: to the next onset).
+    #[serde(skip_serializing_if = "no_pause")]
+    active: Vec<Option<f64>>,
+}
+
+fn no_pause(active: &[Option<f64>]) -> bool {
+    active.iter().all(Option::is_none)
 }
 
 impl Pattern {
@@ -215,15 +227,45 @@ impl Pattern {
         amplitudes: Vec<f64>,
         phi: f64,
     ) -> Result<Pattern, BreathingError> {
+        let active = vec![None; amplitudes.len()];
+        Pattern::with_pauses(waveform, onsets, amplitudes, phi, active)
+    }
+
+    /// A checked pattern whose breath `i` is active for `active[i]` s (`None`: until the next
+    /// onset), then pauses at zero muscle pressure until the next onset. An active duration
+    /// lies in [`MIN_BREATH`] … [`MAX_BREATH`] s and within its interval; the interval of a
+    /// breath with a pause may be of any length.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// let on = vec![0.0, 1.0, 9.0, 10.0];
+    /// let p = Pattern::with_pauses(Waveform::Sine, on.clone(), vec![2.0; 3], 0.4, vec![None, Some(1.1), None]).unwrap();
+    /// assert_eq!((p.active_duration(1), p.pause(1)), (Some(1.1), Some(6.9)));
+    /// assert_eq!((p.active_duration(0), p.pause(0)), (Some(1.0), Some(0.0)));
+    /// assert!(Pattern::new(Waveform::Sine, on.clone(), vec![2.0; 3], 0.4).is_err()); // an 8-s breath
+    /// assert!(Pattern::with_pauses(Waveform::Sine, on, vec![2.0; 3], 0.4, vec![Some(1.5), None, None]).is_err());
+    /// ```
+    pub fn with_pauses(
+        waveform: Waveform,
+        onsets: Vec<f64>,
+        amplitudes: Vec<f64>,
+        phi: f64,
+        active: Vec<Option<f64>>,
+    ) -> Result<Pattern, BreathingError> {
         check_phi(phi)?;
-        if onsets.len() < 2 || amplitudes.len() + 1 != onsets.len() {
+        if onsets.len() < 2
+            || amplitudes.len() + 1 != onsets.len()
+            || active.len() != amplitudes.len()
+        {
             return Err(BreathingError::Shape(format!(
-                "{} onsets and {} amplitudes: a pattern needs n + 1 ≥ 2 onsets for n amplitudes",
+                "{} onsets, {} amplitudes and {} active durations: a pattern needs n + 1 ≥ 2 \
+                 onsets for n amplitudes and n durations",
                 onsets.len(),
-                amplitudes.len()
+                amplitudes.len(),
+                active.len()
             )));
         }
-        check_onsets(&onsets)?;
+        check_onsets(&onsets, &active)?;
         if let Some((index, &value)) =
             (amplitudes.iter().enumerate()).find(|(_, a)| !(a.is_finite() && **a > 0.0))
         {
@@ -234,6 +276,7 @@ impl Pattern {
             onsets,
             amplitudes,
             phi,
+            active,
         })
     }
 
@@ -316,6 +359,43 @@ impl Pattern {
     pub fn duration(&self, i: usize) -> Option<f64> {
         Some(self.onsets.get(i + 1)? - self.onsets.get(i)?)
     }
+
+    /// Breath `i`'s active duration `T_i` (s): its own where a pause follows, else its
+    /// [`duration`](Self::duration).
+    ///
+    /// ```
+    /// # use neolung::breathing::{Pattern, Waveform};
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
+    /// assert_eq!(p.active_duration(1), Some(1.0));
+    /// ```
+    pub fn active_duration(&self, i: usize) -> Option<f64> {
+        match self.active.get(i)? {
+            Some(t) => Some(*t),
+            None => self.duration(i),
+        }
+    }
+
+    /// The pause after breath `i` (s): its interval less its active duration (0 without one).
+    ///
+    /// ```
+    /// # use neolung::breathing::{Pattern, Waveform};
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
+    /// assert_eq!(p.pause(0), Some(0.0));
+    /// ```
+    pub fn pause(&self, i: usize) -> Option<f64> {
+        Some(self.duration(i)? - self.active_duration(i)?)
+    }
+
+    /// Each breath's own active duration where a pause follows it (`None`: to the next onset).
+    ///
+    /// ```
+    /// # use neolung::breathing::{Pattern, Waveform};
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 3.5, 2, 0.4).unwrap();
+    /// assert_eq!(p.active_durations(), [None, None]);
+    /// ```
+    pub fn active_durations(&self) -> &[Option<f64>] {
+        &self.active
+    }
 }
 
 fn check_phi(phi: f64) -> Result<(), BreathingError> {
@@ -326,8 +406,9 @@ fn check_phi(phi: f64) -> Result<(), BreathingError> {
     }
 }
 
-/// Onsets that increase, with every breath [`MIN_BREATH`] … [`MAX_BREATH`] s long.
-fn check_onsets(onsets: &[f64]) -> Result<(), BreathingError> {
+/// Onsets that increase, with every breath [`MIN_BREATH`] … [`MAX_BREATH`] s long: its
+/// interval, or its active duration (within the interval) where a pause follows.
+fn check_onsets(onsets: &[f64], active: &[Option<f64>]) -> Result<(), BreathingError> {
     let bad = |index: usize, onset: f64, reason: String| BreathingError::Onsets {
         index,
         onset,
@@ -345,7 +426,18 @@ fn check_onsets(onsets: &[f64]) -> Result<(), BreathingError> {
                 format!("onsets must increase (previous {a} s)"),
             ));
         }
-        let d = b - a;
+        let interval = b - a;
+        let d = match active.get(i).copied().flatten() {
+            Some(t) if !(t.is_finite() && t <= interval) => {
+                return Err(bad(
+                    i,
+                    a,
+                    format!("active for {t} s, beyond the next onset {interval:.3} s later"),
+                ));
+            }
+            Some(t) => t,
+            None => interval,
+        };
         if d < MIN_BREATH {
             return Err(bad(
                 i,
@@ -365,7 +457,7 @@ fn check_onsets(onsets: &[f64]) -> Result<(), BreathingError> {
 }
 
 /// A breathing pattern in scalar `D`: what a model's constants hold to evaluate its muscle
-/// pressure with derivatives with respect to onsets, amplitudes and φ.
+/// pressure with derivatives with respect to onsets, amplitudes, active durations and φ.
 ///
 /// ```
 /// use neolung::breathing::{Drive, Pattern, Waveform};
@@ -386,7 +478,9 @@ pub struct Drive<D> {
     onsets: Vec<D>,
     amplitudes: Vec<D>,
     phi: D,
-    /// Real parts of the onsets, and of the ends of inspiration `t_i + φT_i`.
+    /// Active durations of the breaths a pause follows (`None`: to the next onset).
+    active: Vec<Option<D>>,
+    /// Real parts of the onsets.
     onsets_re: Vec<f64>,
 }
 
@@ -401,13 +495,29 @@ impl<D: Scalar> Drive<D> {
     /// ```
     pub fn new(waveform: Waveform, onsets: Vec<D>, amplitudes: Vec<D>, phi: D) -> Self {
         let onsets_re = onsets.iter().map(|t| t.re()).collect();
+        let active = vec![None; amplitudes.len()];
         Drive {
             waveform,
             onsets,
             amplitudes,
             phi,
+            active,
             onsets_re,
         }
+    }
+
+    /// The same drive with breath `i` active for `active[i]` s, then pausing until the next
+    /// onset (`None`: no pause), unchecked: [`Pattern::with_pauses`] checks real values.
+    ///
+    /// ```
+    /// use neolung::breathing::{Drive, Waveform};
+    /// let d = Drive::new(Waveform::Sine, vec![0.0, 3.0], vec![1.0], 0.4).with_pauses(vec![Some(1.0)]);
+    /// assert!((d.pressure(0.5) + 2.0).abs() < 1e-15);
+    /// assert_eq!(d.pressure(2.0), 0.0); // the pause
+    /// ```
+    pub fn with_pauses(mut self, active: Vec<Option<D>>) -> Self {
+        self.active = active;
+        self
     }
 
     /// Every value mapped into another scalar.
@@ -423,6 +533,7 @@ impl<D: Scalar> Drive<D> {
             onsets: self.onsets.iter().map(|&v| f(v)).collect(),
             amplitudes: self.amplitudes.iter().map(|&v| f(v)).collect(),
             phi: f(self.phi),
+            active: (self.active.iter()).map(|t| t.map(&f)).collect(),
             onsets_re: self.onsets_re.clone(),
         }
     }
@@ -475,8 +586,17 @@ impl<D: Scalar> Drive<D> {
             return D::from(0.0);
         };
         let period = t1 - t0;
-        let s = (D::from(t) - t0) / period - k;
         let tol = 64.0 * f64::EPSILON * t.abs().max(1.0);
+        if let Some(active) = self.active.get(i).copied().flatten() {
+            let start_re = t0_re + k * (t1_re - t0_re);
+            if t - tol >= start_re + active.re() {
+                return D::from(0.0); // the pause
+            }
+            let s = (D::from(t) - (t0 + period * k)) / active;
+            let inspiring = t - tol < start_re + self.phi.re() * active.re();
+            return self.waveform.shape(s, a, self.phi, inspiring);
+        }
+        let s = (D::from(t) - t0) / period - k;
         let end_of_inspiration = t0_re + k * (t1_re - t0_re) + self.phi.re() * (t1_re - t0_re);
         let inspiring = t - tol < end_of_inspiration;
         self.waveform.shape(s, a, self.phi, inspiring)
@@ -493,10 +613,12 @@ impl Drive<f64> {
     /// ```
     pub fn from_pattern(p: &Pattern) -> Drive<f64> {
         Drive::new(p.waveform, p.onsets.clone(), p.amplitudes.clone(), p.phi)
+            .with_pauses(p.active.clone())
     }
 
-    /// The onsets and ends of inspiration in `(from, to]` (increasing), the repeated breaths'
-    /// before the first onset and after the last included: where the pressure changes formula.
+    /// The onsets, ends of inspiration and starts of pauses in `(from, to]` (increasing), the
+    /// repeated breaths' before the first onset and after the last included: where the pressure
+    /// changes formula.
     /// The sine has no end-of-inspiration kink; its onsets are listed still (its second
     /// derivative jumps there when breaths differ).
     ///
@@ -516,8 +638,11 @@ impl Drive<f64> {
         } else {
             None
         };
-        let mut push = |onset: f64, period: f64| {
-            for t in [Some(onset), phi.map(|f| onset + f * period)]
+        let active = |i: usize| self.active.get(i).copied().flatten();
+        let mut push = |onset: f64, period: f64, active: Option<f64>| {
+            let length = active.unwrap_or(period);
+            let pause = active.map(|a| onset + a);
+            for t in [Some(onset), phi.map(|f| onset + f * length), pause]
                 .into_iter()
                 .flatten()
             {
@@ -536,17 +661,18 @@ impl Drive<f64> {
         let k0 = ((from - first) / p0).floor().min(0.0);
         let mut k = k0;
         while k < 0.0 {
-            push(first + k * p0, p0);
+            push(first + k * p0, p0, active(0));
             k += 1.0;
         }
-        for w in self.onsets_re.windows(2) {
+        for (i, w) in self.onsets_re.windows(2).enumerate() {
             if let &[a, b] = w {
-                push(a, b - a);
+                push(a, b - a, active(i));
             }
         }
         let mut k = 0.0;
+        let final_active = active(n.saturating_sub(1));
         while last + k * pl <= to {
-            push(last + k * pl, pl);
+            push(last + k * pl, pl, final_active);
             k += 1.0;
         }
         out.sort_by(f64::total_cmp);
@@ -674,6 +800,103 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A breath with a pause runs its waveform over its active duration, as a breath of that
+    /// length would, and is 0 after it until the next onset, however long the pause.
+    #[test]
+    fn a_paused_breath_is_a_short_breath_then_zero() {
+        for w in Waveform::ALL {
+            let on = vec![0.0, 1.1, 61.1, 62.0];
+            let active = vec![None, Some(0.9), None];
+            let p = Pattern::with_pauses(w, on, vec![1.5, 2.0, 1.8], 0.4, active).unwrap();
+            let d = Drive::from_pattern(&p);
+            let alone = Drive::new(w, vec![1.1, 2.0], vec![2.0], 0.4);
+            for t in [1.2, 1.4, 1.5, 1.8, 1.99] {
+                assert!((d.pressure(t) - alone.pressure(t)).abs() < 1e-14, "{w} {t}");
+            }
+            for t in [2.0 + 1e-9, 2.5, 30.0, 61.0] {
+                assert_eq!(d.pressure(t), 0.0, "{w} {t}");
+            }
+            assert!(
+                d.pressure(2.0 - 1e-6).abs() < 1e-4,
+                "{w}: continuous into the pause"
+            );
+            assert!(d.pressure(61.3) < 0.0, "{w}: the next breath");
+            let stops = d.stops(0.0, 62.0);
+            let inspiration = w.uses_phi().then_some(1.1 + 0.4 * 0.9); // the sine has no kink
+            for s in [Some(1.1), inspiration, Some(2.0), Some(61.1)]
+                .into_iter()
+                .flatten()
+            {
+                assert!(
+                    stops.iter().any(|&x| (x - s).abs() < 1e-12),
+                    "{w}: {s} in {stops:?}"
+                );
+            }
+        }
+    }
+
+    /// The active duration's dual derivative against central differences, in the breath, in
+    /// its pause and in the repeats of a paused first breath before its onset.
+    #[test]
+    fn active_duration_derivatives_match_central_differences() {
+        type D = DualSVec64<1>;
+        let on = [0.0, 2.5, 3.4];
+        let amps = [1.5, 2.2];
+        for w in Waveform::ALL {
+            let real = |ta: f64, t: f64| {
+                Drive::new(w, on.to_vec(), amps.to_vec(), 0.42)
+                    .with_pauses(vec![Some(ta), None])
+                    .pressure(t)
+            };
+            for t in [0.2, 0.5, 0.8, 1.1, 2.0, -2.3, -1.6, 2.7] {
+                let dual = Drive::new(
+                    w,
+                    on.map(D::from).to_vec(),
+                    amps.map(D::from).to_vec(),
+                    D::from(0.42),
+                )
+                .with_pauses(vec![Some(D::from_parts(1.2, &[1.0])), None])
+                .pressure(t)
+                .deriv(0);
+                let fd = central(|x| real(x, t), 1.2, 1e-6);
+                assert!(
+                    (dual - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "{w} t={t}: {dual} vs {fd}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bad_pauses_are_refused() {
+        let p = |active: Vec<Option<f64>>| {
+            Pattern::with_pauses(
+                Waveform::Sine,
+                vec![0.0, 1.0, 8.0],
+                vec![1.0; 2],
+                0.4,
+                active,
+            )
+        };
+        let too_long = p(vec![Some(1.5), Some(1.0)]).unwrap_err().to_string();
+        assert!(too_long.contains("beyond the next onset"), "{too_long}");
+        assert!(
+            p(vec![None, None])
+                .unwrap_err()
+                .to_string()
+                .contains("longer")
+        );
+        assert!(
+            p(vec![None, Some(0.1)])
+                .unwrap_err()
+                .to_string()
+                .contains("shorter")
+        );
+        assert!(p(vec![None, Some(f64::NAN)]).is_err());
+        assert!(p(vec![None]).is_err());
+        assert!(p(vec![None, Some(1.0)]).is_ok());
     }
 
     #[test]

@@ -34,6 +34,12 @@ pub(super) struct FitInput<'a> {
     pub waveform: Waveform,
     pub phi: Option<f64>,
     pub warmup: f64,
+    /// The shortest pause reported as an apnea (s).
+    pub min_apnea: f64,
+    /// The loss and its scale in noise SDs.
+    pub loss: (neolung::fit::lm::Loss, f64),
+    /// The stretches left out of the residuals.
+    pub exclude: Vec<(f64, f64)>,
     /// `--params` where typed.
     pub params: Option<&'a str>,
     pub data: Option<&'a Path>,
@@ -116,6 +122,9 @@ where
     let mut opts = BreathingOptions::new(source, input.waveform, shared::<M, N>(input.params)?);
     opts.inspiratory_fraction = input.phi;
     opts.warmup = input.warmup;
+    opts.min_apnea = input.min_apnea;
+    (opts.loss, opts.loss_scale) = input.loss;
+    opts.exclude = input.exclude.clone();
     opts.jacobian = input.jacobian;
     opts.integrator = input.solver.clone();
     opts.lm_variant = input.method;
@@ -157,6 +166,7 @@ where
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print!("{}", summary(&fit, input.scenario, &file));
+        print!("{}", super::print::loss_line(&fit.spec));
         print_fit_table(&shared);
         print!("{}", breath_table(&fit.breathing));
         if let Some(p) = &profiles {
@@ -264,12 +274,18 @@ fn summary<Mo>(fit: &RecordingFit<Mo>, scenario: &str, file: &str) -> String {
 
 fn breath_table(b: &BreathingReport) -> String {
     let mut s = String::from(
-        "  breath    onset (s)   ± SE (s)   duration   amplitude   ± SE     V_T (ml)  sigh\n",
+        "  breath    onset (s)   ± SE (s)   duration   pause (s)   amplitude   ± SE     V_T (ml)  \
+         sigh\n",
     );
     for (i, b) in b.breaths.iter().enumerate() {
+        let pause = if b.pause > 0.0 {
+            format!("{:.4}", b.pause)
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             s,
-            "  {i:>6} {:>12.4} {:>10.2e} {:>10.4} {:>11.4} {:>9.2e} {:>10.3}  {}",
+            "  {i:>6} {:>12.4} {:>10.2e} {:>10.4} {pause:>11} {:>11.4} {:>9.2e} {:>10.3}  {}",
             b.onset,
             b.onset_se,
             b.duration,
@@ -279,6 +295,42 @@ fn breath_table(b: &BreathingReport) -> String {
             if b.sigh { "sigh" } else { "" }
         );
     }
+    s.push_str(&pauses_text(b));
+    s
+}
+
+/// The apneas and the periodic breathing found, one line each (nothing without pauses).
+fn pauses_text(b: &BreathingReport) -> String {
+    let mut s = String::new();
+    if b.breaths.iter().all(|b| b.pause <= 0.0) {
+        return s;
+    }
+    let listed: Vec<String> = (b.apneas.iter())
+        .map(|a| format!("{:.2} … {:.2} s ({:.2} s)", a.start, a.end, a.duration))
+        .collect();
+    let _ = writeln!(
+        s,
+        "  apneas: {}",
+        if listed.is_empty() {
+            "none".into()
+        } else {
+            listed.join(", ")
+        }
+    );
+    let pb = &b.periodic_breathing;
+    let episodes: Vec<String> = (pb.episodes.iter())
+        .map(|e| format!("{:.2} … {:.2} s ({} pauses)", e.start, e.end, e.pauses))
+        .collect();
+    let _ = writeln!(
+        s,
+        "  periodic breathing: {:.1} % of the window{}",
+        100.0 * pb.share,
+        if episodes.is_empty() {
+            String::new()
+        } else {
+            format!(", {}", episodes.join(", "))
+        }
+    );
     s
 }
 
@@ -345,10 +397,7 @@ pub(super) fn simulate_breathing<M: Breathable<N>, const N: usize>(
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let Some(path) = input.breaths_out {
-        let mut s = String::from("onset,amplitude\n");
-        for (t, a) in p.onsets().iter().zip(p.amplitudes()) {
-            let _ = writeln!(s, "{t},{a}");
-        }
+        let s = breaths_file(&p);
         write_atomic(path, s.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
@@ -404,18 +453,40 @@ fn print_simulation<M: Catalogued<N>, const N: usize>(
         p.breaths(),
         sim.stats.steps
     );
-    println!("  breath   onset (s)  duration  amplitude   V_T (ml)  EELV (ml)");
+    println!("  breath   onset (s)  duration  pause (s)  amplitude   V_T (ml)  EELV (ml)");
     for b in breaths {
+        let pause = b["pause"].as_f64().filter(|p| *p > 0.0);
         println!(
-            "  {:>6} {:>11.4} {:>9.4} {:>10.4} {:>10.4} {:>10.4}",
+            "  {:>6} {:>11.4} {:>9.4} {:>10} {:>10.4} {:>10.4} {:>10.4}",
             b["index"],
             b["onset"].as_f64().unwrap_or(f64::NAN),
             b["duration"].as_f64().unwrap_or(f64::NAN),
+            pause.map_or(String::new(), |p| format!("{p:.4}")),
             b["amplitude"].as_f64().unwrap_or(f64::NAN),
             b["tidal_volume_ml"].as_f64().unwrap_or(f64::NAN),
             b["eelv_ml"].as_f64().unwrap_or(f64::NAN)
         );
     }
+}
+
+/// A breathing file of `p` (as `--breathing FILE` reads it), a breath a row: its onset and
+/// amplitude, and its active duration where a pause follows (the column only where one does).
+fn breaths_file(p: &Pattern) -> String {
+    let active = p.active_durations();
+    let paused = active.iter().any(Option::is_some);
+    let mut s = String::from(if paused {
+        "onset,amplitude,duration\n"
+    } else {
+        "onset,amplitude\n"
+    });
+    for ((t, a), d) in p.onsets().iter().zip(p.amplitudes()).zip(active) {
+        let _ = match d {
+            Some(d) => writeln!(s, "{t},{a},{d}"),
+            None if paused => writeln!(s, "{t},{a},"),
+            None => writeln!(s, "{t},{a}"),
+        };
+    }
+    s
 }
 
 /// Per breath of the pattern inside the output times `t`: onset, duration, amplitude, V_T and
@@ -438,6 +509,7 @@ fn breath_summaries(p: &Pattern, t: &[f64], va: &[f64]) -> Vec<Value> {
             });
         out.push(json!({
             "index": i, "onset": w0, "duration": w1 - w0, "amplitude": a,
+            "pause": p.pause(i).unwrap_or(0.0),
             "tidal_volume_ml": hi - lo, "eelv_ml": lo,
         }));
     }
@@ -500,6 +572,25 @@ pub(super) fn recording_text(
 }
 
 /// `--sighs T1,T2`: times whose breath is a sigh.
+/// `--pauses AT:LENGTH,…`: each pause's time and length (s).
+pub(super) fn pause_list(list: Option<&str>) -> Result<Vec<(f64, f64)>> {
+    let Some(list) = list else {
+        return Ok(Vec::new());
+    };
+    (list.split(',').filter(|s| !s.trim().is_empty()))
+        .map(|s| {
+            let pair = s.split_once(':').and_then(|(at, length)| {
+                let at = at.trim().parse::<f64>().ok().filter(|v| v.is_finite())?;
+                let length = length.trim().parse::<f64>().ok();
+                Some((at, length.filter(|v| v.is_finite() && *v > 0.0)?))
+            });
+            pair.with_context(|| {
+                format!("--pauses: '{s}' is not AT:LENGTH, a time and a length > 0 in seconds")
+            })
+        })
+        .collect()
+}
+
 pub(super) fn sigh_times(list: Option<&str>) -> Result<Vec<f64>> {
     let Some(list) = list else {
         return Ok(Vec::new());

@@ -7,7 +7,8 @@ use super::print::{print_fit_table, print_profiles, print_remedies, print_verdic
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::data::Recording;
-use neolung::fit::lm::Status;
+use neolung::data::exclude::Exclusions;
+use neolung::fit::lm::{Loss, Status};
 use neolung::fit::profile::{Profile, ProfileOptions};
 use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::model::{Dispatch, StateCount};
@@ -29,8 +30,8 @@ pub(super) struct FitArgs {
     /// parameters (see docs/problems.md).
     #[arg(long, value_name = "FILE.toml", conflicts_with_all = [
         "scenario", "params", "noise", "noise_kind", "seed", "start", "jacobian", "data",
-        "window", "set", "initial_pel", "solver", "breathing", "waveform",
-        "inspiratory_fraction", "warmup",
+        "window", "set", "initial_pel", "solver", "breathing", "waveform", "loss", "loss_scale", "exclude",
+        "inspiratory_fraction", "warmup", "min_apnea",
     ])]
     pub(super) problem: Option<PathBuf>,
     /// Scenario (its conditions, nominal values and initial P_el).
@@ -64,6 +65,10 @@ pub(super) struct FitArgs {
     /// recording.
     #[arg(long)]
     pub(super) window: Option<String>,
+    /// A stretch `T0,T1` (s) left out of the residuals (an artefact), repeatable; the model
+    /// still runs through it.
+    #[arg(long, value_name = "T0,T1")]
+    pub(super) exclude: Vec<String>,
     /// Override a fixed parameter: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub(super) set: Vec<String>,
@@ -79,6 +84,13 @@ pub(super) struct FitArgs {
     /// The LM: `scaled` (Moré-scaled, projected active set) or `paper` (ALGORITHMS.md's).
     #[arg(long, default_value = "scaled")]
     pub(super) solver: String,
+    /// The loss of each residual: `linear` (least squares), or `huber`, `soft-l1` or `cauchy`
+    /// (robust, as scipy's least_squares applies them), so that an artefact does not pull the fit.
+    #[arg(long, default_value = "linear")]
+    pub(super) loss: String,
+    /// A robust loss's scale, in noise SDs (each signal's estimated from its second differences).
+    #[arg(long, default_value_t = neolung::fit::DEFAULT_LOSS_SCALE)]
+    pub(super) loss_scale: f64,
     /// Also compute the profile likelihood of each fitted parameter (what `neolung profile` does).
     #[arg(long)]
     pub(super) profile: bool,
@@ -114,6 +126,9 @@ pub(super) struct FitArgs {
     /// Breath durations of warm-up from the static balance before the first onset.
     #[arg(long, default_value_t = 3.0)]
     pub(super) warmup: f64,
+    /// The shortest pause (s) that `--breathing detect|FILE` reports as an apnea.
+    #[arg(long, default_value_t = 3.0)]
+    pub(super) min_apnea: f64,
     #[command(flatten)]
     pub(super) config: ConfigArg,
 }
@@ -225,6 +240,7 @@ where
     opts.jacobian =
         parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone()))?;
     opts.lm_variant = LmVariant::from_name(&a.solver)?;
+    (opts.loss, opts.loss_scale) = loss_of(a)?;
     opts.integrator = {
         let mut o = ctx.solver(&a.tol)?;
         o.sens_error_control = false;
@@ -235,7 +251,7 @@ where
         let input = breathing_input(a, s.name, how, profile)?;
         return super::breathing::fit_breathing(input, &model);
     }
-    let breathing = ["waveform", "inspiratory_fraction", "warmup"];
+    let breathing = ["waveform", "inspiratory_fraction", "warmup", "min_apnea"];
     if let Some(id) = breathing.iter().find(|id| ctx.typed(id)) {
         bail!(
             "--{} applies to --breathing detect|FILE (a breath-by-breath fit's options need --breathing)",
@@ -317,6 +333,9 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
                 "--window applies to a recording (--data FILE): pseudo-data lie on the model's window"
             );
         }
+        if !a.exclude.is_empty() {
+            bail!("--exclude applies to a recording (--data FILE)");
+        }
         let noise = parse_noise_kind(&a.noise_kind)?;
         let level = noise_level(a, ctx, file_fit)?;
         return Ok(FitData::Pseudo { level, noise });
@@ -336,6 +355,11 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
         Some(text) => Some(parse_window(text)?),
         None => file_window,
     };
+    let span = (
+        rec.t.first().copied().unwrap_or(0.0),
+        rec.t.last().copied().unwrap_or(0.0),
+    );
+    let rec = rec.without(&Exclusions::new(exclusions_of(a)?, span).with_context(|| file.clone())?);
     let data = FitData::recorded(model, &rec, &file, fitted, window)?;
     if let FitData::Recorded(o) = &data {
         note_unused(&file, &o.unused);
@@ -475,6 +499,7 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
         r.gradient_norm,
         r.wall_seconds
     );
+    print!("{}", super::print::loss_line(&f.spec));
     print_fit_table(r);
     if let Some(p) = shown.profiles {
         print_profiles(p);
@@ -486,6 +511,15 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
         }
     }
     Ok(())
+}
+
+/// `--loss` and `--loss-scale`, checked.
+pub(super) fn loss_of(a: &FitArgs) -> Result<(Loss, f64)> {
+    let loss = Loss::from_name(&a.loss).context("--loss")?;
+    if !(a.loss_scale.is_finite() && a.loss_scale > 0.0) {
+        bail!("--loss-scale {} must be > 0 (noise SDs)", a.loss_scale);
+    }
+    Ok((loss, a.loss_scale))
 }
 
 /// What `fit --breathing detect|FILE` was given: the window only where typed (else the whole
@@ -507,6 +541,9 @@ pub(super) fn breathing_input<'a>(
         waveform,
         phi,
         warmup: a.warmup,
+        min_apnea: a.min_apnea,
+        loss: loss_of(a)?,
+        exclude: exclusions_of(a)?,
         params: a.params.as_deref(),
         data: a.data.as_deref(),
         window,
@@ -523,9 +560,22 @@ pub(super) fn breathing_input<'a>(
 }
 
 fn parse_window(text: &str) -> Result<(f64, f64)> {
+    parse_pair(text, "--window")
+}
+
+/// `A,B` in seconds, for option `flag`.
+fn parse_pair(text: &str, flag: &str) -> Result<(f64, f64)> {
     text.split_once(',')
         .and_then(|(x, y)| Some((x.trim().parse::<f64>().ok()?, y.trim().parse::<f64>().ok()?)))
-        .with_context(|| format!("--window '{text}' must be A,B in seconds"))
+        .with_context(|| format!("{flag} '{text}' must be A,B in seconds"))
+}
+
+/// Every `--exclude T0,T1`.
+pub(super) fn exclusions_of(a: &FitArgs) -> Result<Vec<(f64, f64)>> {
+    a.exclude
+        .iter()
+        .map(|t| parse_pair(t, "--exclude"))
+        .collect()
 }
 
 /// Says which recorded signals the model does not observe (and so does not fit).

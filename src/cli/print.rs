@@ -45,6 +45,18 @@ pub(super) fn save_profiles(
 
 /// The readable table of a fit: estimates with their Wald standard errors and 95 % intervals,
 /// the correlations, and the warnings.
+/// The line naming a robust loss (nothing for least squares).
+pub(super) fn loss_line(e: &neolung::fit::Estimation) -> String {
+    match e.lm.loss {
+        neolung::fit::lm::Loss::Linear => String::new(),
+        loss => format!(
+            "  {} loss at {} noise SDs: σ̂ and the Wald SEs are the robust cost's (see docs/fitting.md)\n",
+            loss.name(),
+            e.loss_scale
+        ),
+    }
+}
+
 pub(super) fn print_fit_table(r: &FitResult) {
     println!(
         "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>25}",

@@ -75,6 +75,10 @@ pub(super) struct SimulateArgs {
     /// Times (s, comma-separated) whose breath is a sigh (`--breathing variable`).
     #[arg(long, value_name = "LIST")]
     pub(super) sighs: Option<String>,
+    /// Pauses `AT:LENGTH` (s, comma-separated): the breath holding time AT is followed by a
+    /// pause of LENGTH s at zero muscle pressure (`--breathing variable`).
+    #[arg(long, value_name = "LIST")]
+    pub(super) pauses: Option<String>,
     /// Write a recording to this CSV file: `t` and the signals the model records (the lung and
     /// foster: flow, ppl and the volume relative to FRC; taa also vrc and vab), with `--noise`
     /// (one scenario; other models with `--breathing`).
@@ -83,7 +87,8 @@ pub(super) struct SimulateArgs {
     /// The recording's additive noise, a fraction of each series' max |value|.
     #[arg(long, default_value_t = 0.0)]
     pub(super) noise: f64,
-    /// Write the breaths (onset, amplitude) to this CSV file (with --breathing).
+    /// Write the breaths (onset, amplitude, and duration where pauses follow) to this CSV file
+    /// (with --breathing).
     #[arg(long)]
     pub(super) breaths_out: Option<PathBuf>,
     /// Overwrite existing `--csv`, `--recording` and `--breaths-out` files.
@@ -240,6 +245,7 @@ fn refuse_breathing_options(a: &SimulateArgs, ctx: &Ctx<'_>) -> Result<()> {
         "period_cv",
         "amplitude_cv",
         "sighs",
+        "pauses",
         "breaths_out",
     ];
     if let Some(id) = breathing.iter().find(|id| ctx.typed(id)) {
@@ -292,6 +298,7 @@ pub(super) fn breathing_input<'a>(
             period_cv: a.period_cv,
             amplitude_cv: a.amplitude_cv,
             sighs_at: breathing::sigh_times(a.sighs.as_deref())?,
+            pauses: breathing::pause_list(a.pauses.as_deref())?,
             ..Default::default()
         },
         grid,

@@ -18,6 +18,7 @@
 use crate::fit::Observations;
 use std::path::Path;
 
+pub mod exclude;
 pub(crate) mod table;
 pub use table::DataError;
 

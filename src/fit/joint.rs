@@ -402,6 +402,13 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for JointProblem<'_, Mo, N>
         let (r, j): (Vec<_>, Vec<_>) = blocks.into_iter().unzip();
         Ok((Self::stack(r), self.jacobian_of(j)))
     }
+
+    fn loss_scales(&self) -> Option<DVector<f64>> {
+        let blocks = (self.parts.iter())
+            .map(|p| p.problem.loss_scales())
+            .collect::<Option<Vec<_>>>()?;
+        Some(Self::stack(blocks))
+    }
 }
 
 /// Checks the joint specification against its conditions.
@@ -413,6 +420,7 @@ fn check_joint<Mo: ParametricModel<N>, const N: usize>(
     if p == 0 {
         return Err(FitError::Invalid("no parameters to fit".into()));
     }
+    super::check_loss(spec)?;
     if conditions.is_empty() {
         return Err(FitError::Invalid("a joint fit needs a condition".into()));
     }
@@ -583,6 +591,9 @@ fn wald_at<Mo: ParametricModel<N>, const N: usize>(
             (&exact.0, &exact.1)
         }
     };
+    // Under a robust loss, the covariance of the scaled problem (see `Robust::for_wald`).
+    let robust = lm::Robust::new(problem, spec.lm.loss).for_wald(res, j);
+    let (res, j) = robust.as_ref().map_or((res, j), |(r, j)| (r, j));
     let u = uncertainty::wald(j, res, &r.x, &spec.names, &spec.lower, &spec.upper);
     Ok(Some(u))
 }

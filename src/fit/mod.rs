@@ -208,6 +208,9 @@ pub enum FitError {
     /// No breaths could be found in a recording's flow.
     #[error(transparent)]
     Detect(#[from] crate::breathing::detect::DetectError),
+    /// Stretches of a recording that cannot be excluded.
+    #[error(transparent)]
+    Exclude(#[from] crate::data::exclude::ExcludeError),
     /// A breathing pattern's settings are not valid.
     #[error(transparent)]
     Breathing(#[from] crate::breathing::BreathingError),
@@ -222,6 +225,41 @@ pub enum FitError {
         /// What failed.
         source: Box<FitError>,
     },
+}
+
+/// The default scale of a robust loss, in noise SDs: residuals within 3 SDs count as in least
+/// squares (for the Huber loss exactly).
+///
+/// ```
+/// assert_eq!(neolung::fit::DEFAULT_LOSS_SCALE, 3.0);
+/// ```
+pub const DEFAULT_LOSS_SCALE: f64 = 3.0;
+
+/// The noise SD of a densely sampled smooth series, from its second differences: their
+/// median absolute value × 1.4826 / √6 (a Gaussian's SD from its MAD; a second difference of
+/// white noise has variance 6σ²), so that the signal's curvature and a few artefacts do not
+/// count. NaN for fewer than 3 samples.
+///
+/// ```
+/// use neolung::fit::noise_sd;
+/// // A slow sine with alternating ±0.01 noise: the second differences are ±0.04.
+/// let y: Vec<f64> = (0..1000).map(|i| (i as f64 * 0.01).sin() + if i % 2 == 0 { 0.01 } else { -0.01 }).collect();
+/// assert!((noise_sd(&y) - 0.04 * 1.4826 / 6f64.sqrt()).abs() < 1e-4);
+/// assert!(noise_sd(&[1.0, 2.0]).is_nan());
+/// ```
+pub fn noise_sd(y: &[f64]) -> f64 {
+    let mut d: Vec<f64> = (y.windows(3))
+        .filter_map(|w| match w {
+            &[a, b, c] => Some((a - 2.0 * b + c).abs()),
+            _ => None,
+        })
+        .collect();
+    if d.is_empty() {
+        return f64::NAN;
+    }
+    d.sort_by(f64::total_cmp);
+    let median = d.get(d.len() / 2).copied().unwrap_or(f64::NAN);
+    1.4826 * median / 6f64.sqrt()
 }
 
 /// Observed values of a model's observables: `y[k][i]`, observable `k` at `t[i]`.
@@ -267,10 +305,13 @@ pub struct Estimation {
     pub jacobian: JacobianKind,
     /// Integrator settings of every solve.
     pub integrator: Options,
-    /// LM settings.
+    /// LM settings, its robust loss ([`LmOptions::loss`]) among them.
     pub lm: LmOptions,
     /// Which LM.
     pub lm_variant: LmVariant,
+    /// The robust loss's scale, in noise SDs: each observable's residuals have scale
+    /// `loss_scale` × its noise SD as [`noise_sd`] estimates it from the data.
+    pub loss_scale: f64,
 }
 
 impl Estimation {
@@ -371,6 +412,7 @@ impl FitSpec {
             },
             lm: LmOptions::default(),
             lm_variant: LmVariant::Scaled,
+            loss_scale: DEFAULT_LOSS_SCALE,
         };
         estimation.set_bounds_from_start();
         FitSpec {
@@ -653,6 +695,18 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
 
 impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N> {
     type Error = FitError;
+
+    /// Each observable's residuals at `loss_scale` × its noise SD (in the residuals' units,
+    /// relative to its max |data|), floored so that noise-free data keep a scale.
+    fn loss_scales(&self) -> Option<DVector<f64>> {
+        let n = self.data.t.len();
+        let scales = (self.data.y.iter().zip(&self.scales)).flat_map(|(y, s)| {
+            let sd = (noise_sd(y) / s).max(1e-9);
+            std::iter::repeat_n(self.spec.loss_scale * sd, n)
+        });
+        Some(DVector::from_iterator(n * self.scales.len(), scales))
+    }
+
     fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, FitError> {
         if self.spec.jacobian == JacobianKind::Ad {
             let p = self.params_at(x);
@@ -684,6 +738,18 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
     }
 }
 
+/// A robust loss needs a scale > 0 (in noise SDs).
+fn check_loss(e: &Estimation) -> Result<(), FitError> {
+    if e.lm.loss != lm::Loss::Linear && !(e.loss_scale.is_finite() && e.loss_scale > 0.0) {
+        return Err(FitError::Invalid(format!(
+            "the {} loss's scale {} must be > 0 (noise SDs)",
+            e.lm.loss.name(),
+            e.loss_scale
+        )));
+    }
+    Ok(())
+}
+
 /// Checks a specification against the model and the data.
 fn check<Mo: ParametricModel<N>, const N: usize>(
     model: &Mo,
@@ -693,6 +759,7 @@ fn check<Mo: ParametricModel<N>, const N: usize>(
     if spec.fitted.is_empty() {
         return Err(FitError::Invalid("no parameters to fit".into()));
     }
+    check_loss(spec)?;
     let n = spec.fitted.len();
     for (what, len) in [
         ("start", spec.start.len()),

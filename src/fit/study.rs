@@ -198,6 +198,7 @@ impl Failure {
             FitError::Invalid(_)
             | FitError::Data(_)
             | FitError::Detect(_)
+            | FitError::Exclude(_)
             | FitError::Breathing(_)
             | FitError::BreathsFound(_) => FailureKind::Invalid,
             FitError::Lm(_) => FailureKind::Lm,

@@ -1,5 +1,6 @@
 //! Any model with a muscle drive breathing a recorded pattern ([`Pattern`]): its own
-//! parameters, then the pattern's (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}`), starting from
+//! parameters, then the pattern's (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}`, and `T{i}`, the
+//! active duration of each breath `i` a pause follows), starting from
 //! its static balance (exact in every scalar) some breaths before the first onset, breathing
 //! like the first breath until then.
 //!
@@ -29,8 +30,9 @@ use crate::ode::{RhsError, Side, TimeTerms};
 use crate::scalar::Scalar;
 
 /// A breathing pattern as part of a model: the pattern's values are parameters after the
-/// model's own (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}`); the model starts from its static
-/// balance at [`start`](Self::start), breathing like the first breath until its onset.
+/// model's own (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}`, then `T{i}` for each breath `i` a
+/// pause follows: its active duration); the model starts from its static balance at
+/// [`start`](Self::start), breathing like the first breath until its onset.
 ///
 /// An onset parameter is the onset's time after its *anchor*, one second before the pattern's
 /// own onset (so its value is 1 s at the pattern, and positive): relative sensitivities and
@@ -47,6 +49,8 @@ use crate::scalar::Scalar;
 pub struct Breathing {
     pattern: Pattern,
     anchors: Vec<f64>,
+    /// The breaths a pause follows, whose active durations are parameters (in this order).
+    paused: Vec<usize>,
     start: f64,
 }
 
@@ -64,9 +68,13 @@ impl Breathing {
         let first = onsets.first().copied().unwrap_or(0.0);
         let start = first - warmup.max(0.0) * pattern.duration(0).unwrap_or(1.0);
         let anchors = onsets.iter().map(|t| t - 1.0).collect();
+        let paused = (pattern.active_durations().iter().enumerate())
+            .filter_map(|(i, t)| t.map(|_| i))
+            .collect();
         Breathing {
             pattern,
             anchors,
+            paused,
             start,
         }
     }
@@ -121,7 +129,8 @@ impl Breathing {
         self
     }
 
-    /// How many parameters the pattern adds: φ, the onsets and the amplitudes.
+    /// How many parameters the pattern adds: φ, the onsets, the amplitudes and the active
+    /// durations of the breaths a pause follows.
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
@@ -130,7 +139,36 @@ impl Breathing {
     /// assert_eq!(b.count(), 1 + 5 + 4);
     /// ```
     pub fn count(&self) -> usize {
-        1 + self.anchors.len() + self.pattern.breaths()
+        1 + self.anchors.len() + self.pattern.breaths() + self.paused.len()
+    }
+
+    /// The breaths a pause follows, in the order of their active-duration parameters.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::models::breathed::Breathing;
+    /// let on = vec![0.0, 1.0, 6.0, 7.0];
+    /// let p = Pattern::with_pauses(Waveform::Sine, on, vec![3.5; 3], 0.4, vec![None, Some(1.2), None]).unwrap();
+    /// let b = Breathing::new(p, 3.0);
+    /// assert_eq!((b.paused(), b.count()), (&[1][..], 1 + 4 + 3 + 1));
+    /// ```
+    pub fn paused(&self) -> &[usize] {
+        &self.paused
+    }
+
+    /// The position of the `k`-th paused breath's active duration among the pattern's
+    /// parameters (φ is at 0): after the amplitudes.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::models::breathed::Breathing;
+    /// let on = vec![0.0, 1.0, 6.0, 7.0];
+    /// let p = Pattern::with_pauses(Waveform::Sine, on, vec![3.5; 3], 0.4, vec![None, Some(1.2), None]).unwrap();
+    /// let b = Breathing::new(p, 3.0);
+    /// assert_eq!(b.names()[b.active_offset(0)], "T1");
+    /// ```
+    pub fn active_offset(&self, k: usize) -> usize {
+        1 + self.anchors.len() + self.pattern.breaths() + k
     }
 
     /// The position of onset `i` among the pattern's parameters (φ is at 0).
@@ -169,6 +207,7 @@ impl Breathing {
         let mut names = vec!["phi".to_string()];
         names.extend((0..self.anchors.len()).map(|i| format!("onset{i}")));
         names.extend((0..self.pattern.breaths()).map(|i| format!("A{i}")));
+        names.extend(self.paused.iter().map(|i| format!("T{i}")));
         names
     }
 
@@ -184,6 +223,10 @@ impl Breathing {
         let mut v = vec![self.pattern.phi()];
         v.extend((self.pattern.onsets().iter().zip(&self.anchors)).map(|(t, a)| t - a));
         v.extend_from_slice(self.pattern.amplitudes());
+        let active = self.pattern.active_durations();
+        v.extend(
+            (self.paused.iter()).map(|&i| active.get(i).copied().flatten().unwrap_or(f64::NAN)),
+        );
         v
     }
 
@@ -211,18 +254,26 @@ impl Breathing {
             .collect();
         let n = self.pattern.breaths();
         let amps: Vec<D> = (0..n).map(|i| at(self.amplitude_offset(i))).collect();
-        Pattern::new(
+        let mut active: Vec<Option<D>> = vec![None; n];
+        for (k, &i) in self.paused.iter().enumerate() {
+            if let Some(slot) = active.get_mut(i) {
+                *slot = Some(at(self.active_offset(k)));
+            }
+        }
+        Pattern::with_pauses(
             self.pattern.waveform(),
             onsets.iter().map(|v| v.re()).collect(),
             amps.iter().map(|v| v.re()).collect(),
             phi.re(),
+            active.iter().map(|t| t.map(|t| t.re())).collect(),
         )
         .map_err(|e| ModelError::cause(PatternRefused(e)))?;
-        Ok(Drive::new(self.pattern.waveform(), onsets, amps, phi))
+        Ok(Drive::new(self.pattern.waveform(), onsets, amps, phi).with_pauses(active))
     }
 
     /// Where the pattern's parameter at `offset` (φ at 0) acts, if not everywhere: an onset
-    /// on the breaths it ends and starts, an amplitude on its breath.
+    /// on the breaths it ends and starts, an amplitude or an active duration on its breath
+    /// (with its pause).
     ///
     /// ```
     /// use neolung::breathing::{Drive, Pattern, Waveform};
@@ -237,7 +288,10 @@ impl Breathing {
         match offset.checked_sub(1)? {
             i if i < onsets => Some(drive.onset_support(i)),
             i if i < onsets + self.pattern.breaths() => Some(drive.amplitude_support(i - onsets)),
-            _ => None,
+            i => {
+                let k = i - onsets - self.pattern.breaths();
+                Some(drive.amplitude_support(*self.paused.get(k)?))
+            }
         }
     }
 }
@@ -669,7 +723,7 @@ macro_rules! breathable_through_drive {
 breathable_through_drive!(crate::models::foster::Foster, 4);
 breathable_through_drive!(crate::models::taa::Taa, 5);
 
-/// A pattern the fitted onsets, amplitudes or φ make invalid, named as such.
+/// A pattern the fitted onsets, amplitudes, active durations or φ make invalid, named as such.
 #[derive(Debug, thiserror::Error)]
 #[error("breathing pattern: {0}")]
 struct PatternRefused(#[source] BreathingError);

@@ -18,6 +18,7 @@
 
 use super::catalogue::Catalogued;
 use crate::data::{DataError, Needs, Observed, Recording};
+use crate::fit::lm::Loss;
 use crate::fit::profile::{Profile, ProfileOptions};
 use crate::fit::{
     self, FitError, FitResult, FitSpec, JacobianKind, LmVariant, Noise, Observations,
@@ -126,6 +127,10 @@ pub struct FitOptions {
     pub seed: u64,
     /// The integrator of the fit's solves (its sensitivities outside the error control).
     pub integrator: Options,
+    /// The loss of each residual: least squares, or a robust loss against artefacts.
+    pub loss: Loss,
+    /// A robust loss's scale in noise SDs ([`Estimation::loss_scale`](crate::fit::Estimation)).
+    pub loss_scale: f64,
 }
 
 impl FitOptions {
@@ -154,6 +159,8 @@ impl Default for FitOptions {
             bounds: Vec::new(),
             seed: 2019,
             integrator: Options::default(),
+            loss: Loss::Linear,
+            loss_scale: crate::fit::DEFAULT_LOSS_SCALE,
         }
     }
 }
@@ -371,6 +378,8 @@ where
     };
     let mut spec = FitSpec::new(&fitted_model, fitted, opts.jacobian);
     spec.lm_variant = opts.lm_variant;
+    spec.lm.loss = opts.loss;
+    spec.loss_scale = opts.loss_scale;
     spec.integrator = Options {
         sens_error_control: false,
         ..opts.integrator.clone()

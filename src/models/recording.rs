@@ -17,6 +17,13 @@
 //! (at its start values, breathing regularly at the median period); every onset is then a fitted
 //! parameter, within ±25 % of its neighbouring breaths.
 //!
+//! **Pauses.** Where the flow stays quiet before an onset (see [`detect`](detect::detect)), or
+//! a breathing file gives a breath a `duration`, the breath is followed by a pause: its muscle
+//! pressure acts for its *active duration* `T{i}`, a fitted parameter with its exact
+//! derivative, then is zero until the next onset. The report gives each breath's `pause`, the
+//! `apneas` (pauses of at least [`BreathingOptions::min_apnea`] s) and `periodic_breathing`
+//! ([`pauses::periodic_breathing`]). Without pauses, nothing changes.
+//!
 //! ```no_run
 //! use neolung::breathing::Waveform;
 //! use neolung::breathing::generate::{Variability, variable};
@@ -31,13 +38,17 @@
 //! assert!(fit.result.converged);
 //! ```
 // Indices run over vectors this module sizes together: the fitted parameters (shared, φ, n + 1
-// onsets, n amplitudes, in that order), the n + 1 onsets and the n breaths.
+// onsets, n amplitudes, the paused breaths' active durations, in that order), the n + 1 onsets
+// and the n breaths.
 #![allow(clippy::indexing_slicing)]
 
 use crate::breathing::detect::{self, DetectOptions};
 use crate::breathing::file::Marked;
+use crate::breathing::pauses::{self, Apnea, PeriodicBreathing};
 use crate::breathing::{MAX_BREATH, MIN_BREATH, Pattern, Waveform};
+use crate::data::exclude::Exclusions;
 use crate::data::{Needs, Recording};
+use crate::fit::lm::Loss;
 use crate::fit::{
     self, FitError, FitResult, FitSpec, JacobianKind, LmVariant, Noise, Observations,
 };
@@ -104,6 +115,15 @@ pub struct BreathingOptions {
     pub integrator: Options,
     /// The Levenberg–Marquardt variant.
     pub lm_variant: LmVariant,
+    /// The shortest pause (s) reported as an apnea.
+    pub min_apnea: f64,
+    /// Stretches `(a, b)` (s) left out of the residuals (artefacts); the model runs through
+    /// them, breathing breaths filled in at the typical length, held.
+    pub exclude: Vec<(f64, f64)>,
+    /// The loss of each residual: least squares, or a robust loss against artefacts.
+    pub loss: Loss,
+    /// A robust loss's scale in noise SDs.
+    pub loss_scale: f64,
 }
 
 impl BreathingOptions {
@@ -128,6 +148,10 @@ impl BreathingOptions {
                 ..Options::default()
             },
             lm_variant: LmVariant::Scaled,
+            min_apnea: 3.0,
+            exclude: Vec::new(),
+            loss: Loss::Linear,
+            loss_scale: fit::DEFAULT_LOSS_SCALE,
         }
     }
 
@@ -170,7 +194,8 @@ impl BreathingOptions {
 /// ```
 /// use neolung::models::recording::FittedBreath;
 /// let b = FittedBreath { onset: 1.0, onset_se: 0.01, flow_crossing: None, duration: 1.0,
-///     amplitude: 3.5, amplitude_se: 0.1, tidal_volume_ml: 6.0, sigh: false };
+///     active_duration: 1.0, active_duration_se: None, pause: 0.0,
+///     amplitude: 3.5, amplitude_se: 0.1, tidal_volume_ml: 6.0, sigh: false, excluded: false };
 /// assert_eq!(serde_json::to_value(&b).unwrap()["amplitude"], 3.5);
 /// ```
 #[derive(Clone, Debug, Serialize)]
@@ -183,6 +208,12 @@ pub struct FittedBreath {
     pub flow_crossing: Option<f64>,
     /// Its duration, to the next fitted onset (s).
     pub duration: f64,
+    /// How long its muscle pressure acts (s): its duration less its pause.
+    pub active_duration: f64,
+    /// The active duration's standard error (s; `null` where no pause follows: the onsets set it).
+    pub active_duration_se: Option<f64>,
+    /// The pause after it, at zero muscle pressure until the next onset (s; 0 for none).
+    pub pause: f64,
     /// The amplitude A_i (cmH2O; P_mus reaches −2A_i).
     pub amplitude: f64,
     /// Its standard error (cmH2O).
@@ -191,6 +222,9 @@ pub struct FittedBreath {
     pub tidal_volume_ml: f64,
     /// Whether its tidal volume exceeds twice the median.
     pub sigh: bool,
+    /// Whether it lies wholly in an excluded stretch: its amplitude (and its onsets, where
+    /// filled in) held at the starting value, not fitted (SE `null`).
+    pub excluded: bool,
 }
 
 /// The breathing part of a recording's fit.
@@ -234,6 +268,10 @@ pub struct BreathingReport {
     pub model_start: f64,
     /// The breaths.
     pub breaths: Vec<FittedBreath>,
+    /// The pauses of at least [`BreathingOptions::min_apnea`] s.
+    pub apneas: Vec<Apnea>,
+    /// Periodic breathing: its episodes and the share of the fitted window in them.
+    pub periodic_breathing: PeriodicBreathing,
 }
 
 /// A recording's fit: the LM result over every parameter, the breathing report, and what a
@@ -255,7 +293,8 @@ pub struct BreathingReport {
 /// ```
 #[derive(Clone, Debug)]
 pub struct RecordingFit<Mo> {
-    /// The fit of every parameter (shared first, then φ if fitted, onsets, amplitudes).
+    /// The fit of every parameter (shared first, then φ if fitted, onsets, amplitudes, the
+    /// paused breaths' active durations).
     pub result: FitResult,
     /// The breathing.
     pub breathing: BreathingReport,
@@ -299,7 +338,15 @@ impl<Mo> RecordingFit<Mo> {
 struct Initial {
     onsets: Vec<f64>,
     amplitudes: Vec<f64>,
+    /// Each breath's active duration where a pause follows it.
+    active: Vec<Option<f64>>,
     crossings: Option<Vec<f64>>,
+    /// Whether each onset was filled in across an excluded stretch (not found in the flow).
+    filler: Vec<bool>,
+    /// Whether each onset is held (not fitted): filled in, or inside an excluded stretch.
+    held_onsets: Vec<bool>,
+    /// Whether each breath lies wholly in an excluded stretch (its amplitude held).
+    held: Vec<bool>,
     lead: f64,
 }
 
@@ -383,7 +430,8 @@ where
 }
 
 /// A recording set up for a fit: the breathing model, what is fitted (`spec`: the shared
-/// parameters first, then φ if fitted, the onsets and the amplitudes) and the fitted samples.
+/// parameters first, then φ if fitted, the onsets, the amplitudes and the paused breaths'
+/// active durations) and the fitted samples.
 /// What [`fit_recording`] fits, and what a joint fit of several recordings fits together.
 ///
 /// ```
@@ -414,6 +462,9 @@ pub struct Prepared<Mo> {
     window: (f64, f64),
     start: f64,
     breathing: Breathing,
+    /// The position of φ in the model's parameters, and the model's starting values.
+    phi: usize,
+    values: Vec<f64>,
 }
 
 impl<Mo> Prepared<Mo> {
@@ -436,6 +487,19 @@ impl<Mo> Prepared<Mo> {
     /// ```
     pub fn report(&self, result: &FitResult, rec: &Recording) -> BreathingReport {
         report(self, result, rec)
+    }
+
+    /// The estimate and SE of the pattern's parameter at `offset` (φ at 0) where fitted,
+    /// else its held value (SE NaN).
+    fn pattern_value(&self, r: &FitResult, offset: usize) -> (f64, f64) {
+        let position = self.phi + offset;
+        match self.spec.fitted.iter().position(|&q| q == position) {
+            Some(k) => (r.params[k].estimate, r.params[k].std_error),
+            None => (
+                self.values.get(position).copied().unwrap_or(f64::NAN),
+                f64::NAN,
+            ),
+        }
     }
 }
 
@@ -465,8 +529,19 @@ where
     if let Some(phi) = opts.inspiratory_fraction {
         Pattern::regular(opts.waveform, 1.0, 1.0, 1, phi)?;
     }
+    if !(opts.min_apnea.is_finite() && opts.min_apnea > 0.0) {
+        return Err(FitError::Invalid(format!(
+            "the shortest apnea {} s must be > 0",
+            opts.min_apnea
+        )));
+    }
     let phi0 = opts.inspiratory_fraction.unwrap_or(0.4);
-    let init = initial_breaths(base, rec, opts, phi0)?;
+    let span = (rec.t.first().copied(), rec.t.last().copied());
+    let ex = Exclusions::new(
+        opts.exclude.clone(),
+        (span.0.unwrap_or(0.0), span.1.unwrap_or(0.0)),
+    )?;
+    let init = initial_breaths(base, rec, opts, (phi0, &ex))?;
     let (first, last) = (init.onsets[0], init.onsets[init.onsets.len() - 1]);
     let needs = Needs {
         samples: 1,
@@ -474,12 +549,14 @@ where
     };
     let observed = rec
         .window("recording", (first, last), needs)?
+        .without(&ex)
         .observations_for(M::RECORDABLE)?;
-    let pattern = Pattern::new(
+    let pattern = Pattern::with_pauses(
         opts.waveform,
         init.onsets.clone(),
         init.amplitudes.clone(),
         phi0,
+        init.active.clone(),
     )
     .map_err(FitError::BreathsFound)?;
     let breathing = base.clone().recording().breathe(pattern, opts.warmup);
@@ -494,7 +571,10 @@ where
         .map(|&k| recordable::<M, N>(k))
         .collect();
     let spec = specification(&model, opts, &init, &pattern, phi);
+    let values = model.parameter_values();
     Ok(Prepared {
+        phi,
+        values,
         model,
         spec,
         observations: observed.observations,
@@ -520,54 +600,235 @@ fn value_of<M: Catalogued<N>, const N: usize>(base: &M, name: &str) -> Result<f6
 }
 
 /// The breaths' starting values: onsets one lead before the detected crossings (or as marked),
-/// amplitudes scaled from A_mus by each breath's tidal volume over the model's.
+/// amplitudes scaled from A_mus by each breath's tidal volume over the model's, and the active
+/// durations of the breaths a pause follows (as marked, or the typical unpaused breath's, cut
+/// where the flow goes quiet).
 fn initial_breaths<M: Breathable<N>, const N: usize>(
     base: &M,
     rec: &Recording,
     opts: &BreathingOptions,
-    phi: f64,
+    (phi, ex): (f64, &Exclusions),
 ) -> Result<Initial, FitError> {
-    let (marks, crossings) = match &opts.source {
-        Source::Detect(d) => (None, Some(detect::detect(&rec.t, &rec.vdot, d)?.crossings)),
-        Source::Marked(m) => (Some(m), None),
+    let mut found = match &opts.source {
+        Source::Detect(d) => Found::detected(detect::detect(&rec.t, &rec.vdot, d)?, ex),
+        Source::Marked(m) => Found::marked(m),
     };
-    let times = crossings
-        .as_deref()
-        .or(marks.map(|m| m.onsets.as_slice()))
-        .unwrap_or(&[]);
-    let periods: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
-    if let Some((i, d)) = periods
-        .iter()
-        .enumerate()
-        .find(|(_, d)| !(MIN_BREATH..=MAX_BREATH).contains(*d))
-    {
-        return Err(FitError::Invalid(format!(
-            "the breath found at t = {:.3} s lasts {d:.3} s, outside {MIN_BREATH} … {MAX_BREATH} s",
-            times[i]
-        )));
-    }
-    let mut sorted = periods.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(1.0);
+    let median = found.typical_breath(ex)?;
+    found.fill(ex, median);
     let (lead, model_tv) = model_lead(base, opts, phi, median)?;
-    let onsets: Vec<f64> = match &crossings {
+    let onsets: Vec<f64> = match &found.crossings {
         Some(c) => c.iter().map(|t| t - lead).collect(),
-        None => times.to_vec(),
+        None => found.times.clone(),
     };
+    // A breath wholly inside an excluded stretch has no data; one across its edge has, and
+    // fitting it lets the model reach the state the recording resumes from.
+    let held: Vec<bool> = (onsets.windows(2))
+        .map(|w| ex.covered((w[0], w[1])) >= 1.0 - 1e-9)
+        .collect();
+    if held.iter().all(|h| *h) {
+        return Err(FitError::Invalid(
+            "every breath lies mostly in an excluded stretch: nothing is left to fit".into(),
+        ));
+    }
     let amus = value_of(base, "Amus")?;
-    let volumes = detect::tidal_volumes(&rec.t, &rec.vdot, times);
-    let amplitudes = match marks.and_then(|m| m.amplitudes.as_ref()) {
+    let volumes = detect::tidal_volumes(&rec.t, &rec.vdot, &found.times);
+    let amplitudes = match found.amplitudes {
         Some(a) => a.iter().take(onsets.len() - 1).copied().collect(),
-        None => (volumes.iter())
-            .map(|v| (amus * v / model_tv).clamp(0.2 * amus, 5.0 * amus))
-            .collect(),
+        None => {
+            let scaled: Vec<f64> = (volumes.iter())
+                .map(|v| (amus * v / model_tv).clamp(0.2 * amus, 5.0 * amus))
+                .collect();
+            // A volume over an excluded stretch is the artefact's: the others' median instead.
+            let touched: Vec<bool> = (onsets.windows(2))
+                .map(|w| ex.covered((w[0], w[1])) > 0.0)
+                .collect();
+            let mut kept: Vec<f64> = (scaled.iter().zip(&touched))
+                .filter(|(_, h)| !**h)
+                .map(|(a, _)| *a)
+                .collect();
+            kept.sort_by(f64::total_cmp);
+            let typical = kept.get(kept.len() / 2).copied().unwrap_or(amus);
+            (scaled.iter().zip(&touched))
+                .map(|(a, h)| if *h { typical } else { *a })
+                .collect()
+        }
     };
+    let active = found.active_durations(&onsets, median);
+    // An onset filled in, or marked inside an excluded stretch, is held where both its
+    // breaths are: no data fit it.
+    let held_onsets = (found.filler.iter().zip(&found.times).enumerate())
+        .map(|(i, (f, t))| {
+            let before = i.checked_sub(1).is_none_or(|j| held[j]);
+            let after = held.get(i).copied().unwrap_or(true);
+            (*f || ex.contains(*t)) && before && after
+        })
+        .collect();
     Ok(Initial {
         onsets,
         amplitudes,
-        crossings,
+        active,
+        crossings: found.crossings,
+        filler: found.filler,
+        held_onsets,
+        held,
         lead,
     })
+}
+
+impl Initial {
+    /// The flow crossing onset `i` was found from (`None` where marked or filled in).
+    fn crossing(&self, i: usize) -> Option<f64> {
+        let real = !self.filler.get(i).copied().unwrap_or(false);
+        (self.crossings.as_ref())
+            .and_then(|c| c.get(i).copied())
+            .filter(|_| real)
+    }
+}
+
+/// Breaths as found in the flow or marked: their times (crossings or onsets), and for each
+/// breath where a pause follows it, where the quiet starts (found) or its active duration
+/// (marked). Crossings found inside an excluded stretch are the artefact's, dropped; the
+/// breaths across it are filled in ([`Found::fill`]).
+struct Found<'a> {
+    times: Vec<f64>,
+    crossings: Option<Vec<f64>>,
+    amplitudes: Option<&'a [f64]>,
+    quiet_from: Vec<Option<f64>>,
+    marked_active: Vec<Option<f64>>,
+    /// Whether each time was filled in across an excluded stretch (not found).
+    filler: Vec<bool>,
+}
+
+impl<'a> Found<'a> {
+    fn detected(d: detect::Detected, ex: &Exclusions) -> Found<'a> {
+        let kept: Vec<usize> = (0..d.crossings.len())
+            .filter(|&i| !ex.contains(d.crossings[i]))
+            .collect();
+        let times: Vec<f64> = kept.iter().map(|&i| d.crossings[i]).collect();
+        // A breath keeps its pause only where it ran to the next crossing found.
+        let quiet_from = (kept.windows(2))
+            .map(|w| {
+                if w[1] == w[0] + 1 {
+                    d.quiet_from.get(w[0]).copied().flatten()
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let n = times.len().saturating_sub(1);
+        Found {
+            filler: vec![false; times.len()],
+            crossings: Some(times.clone()),
+            times,
+            amplitudes: None,
+            quiet_from,
+            marked_active: vec![None; n],
+        }
+    }
+
+    fn marked(m: &'a Marked) -> Found<'a> {
+        let n = m.onsets.len().saturating_sub(1);
+        Found {
+            times: m.onsets.clone(),
+            crossings: None,
+            amplitudes: m.amplitudes.as_deref(),
+            quiet_from: vec![None; n],
+            marked_active: m.durations.clone().unwrap_or_else(|| vec![None; n]),
+            filler: vec![false; m.onsets.len()],
+        }
+    }
+
+    /// Whether breath `i` is followed by a pause.
+    fn paused(&self, i: usize) -> bool {
+        matches!(self.quiet_from.get(i), Some(Some(_)))
+            || matches!(self.marked_active.get(i), Some(Some(_)))
+    }
+
+    /// The median length of the breaths no pause follows (of the active stretches if every
+    /// breath pauses), every breath outside the excluded stretches checked against the
+    /// accepted lengths.
+    fn typical_breath(&self, ex: &Exclusions) -> Result<f64, FitError> {
+        let mut lengths = Vec::new();
+        let mut active = Vec::new();
+        for (i, w) in self.times.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            if self.crossings.is_some() && ex.covered((a, b)) > 0.0 {
+                continue; // filled in across the stretch
+            }
+            let length = match (self.quiet_from.get(i), self.marked_active.get(i)) {
+                (_, Some(Some(t))) => *t,
+                (Some(Some(q)), _) => q - a,
+                _ => b - a,
+            };
+            if !self.paused(i) && !(MIN_BREATH..=MAX_BREATH).contains(&length) {
+                return Err(FitError::Invalid(format!(
+                    "the breath found at t = {a:.3} s lasts {length:.3} s, outside {MIN_BREATH} … \
+                     {MAX_BREATH} s"
+                )));
+            }
+            if self.paused(i) {
+                active.push(length);
+            } else {
+                lengths.push(length);
+            }
+        }
+        let pool = if lengths.is_empty() {
+            &mut active
+        } else {
+            &mut lengths
+        };
+        pool.sort_by(f64::total_cmp);
+        Ok(pool.get(pool.len() / 2).copied().unwrap_or(1.0))
+    }
+
+    /// Breaths found across an excluded stretch: each split into breaths of about the
+    /// `median` length, their onsets filled in (held at these values in the fit: no data
+    /// constrains them).
+    fn fill(&mut self, ex: &Exclusions, median: f64) {
+        if self.crossings.is_none() || ex.intervals().is_empty() {
+            return;
+        }
+        let (mut times, mut filler, mut quiet) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, w) in self.times.windows(2).enumerate() {
+            let (a, b) = (w[0], w[1]);
+            times.push(a);
+            filler.push(self.filler.get(i).copied().unwrap_or(false));
+            if ex.covered((a, b)) <= 0.0 {
+                quiet.push(self.quiet_from.get(i).copied().flatten());
+                continue;
+            }
+            let parts = ((b - a) / median).round().max(1.0) as usize;
+            for k in 1..parts {
+                times.push(a + (b - a) * k as f64 / parts as f64);
+                filler.push(true);
+            }
+            quiet.extend(std::iter::repeat_n(None, parts));
+        }
+        if let Some(&last) = self.times.last() {
+            times.push(last);
+            filler.push(self.filler.last().copied().unwrap_or(false));
+        }
+        self.marked_active = vec![None; times.len().saturating_sub(1)];
+        self.crossings = Some(times.clone());
+        (self.times, self.filler, self.quiet_from) = (times, filler, quiet);
+    }
+
+    /// Each breath's starting active duration where a pause follows it: as marked, else the
+    /// typical breath's `median`, no longer than from its onset to the quiet, within the
+    /// accepted lengths and its interval.
+    fn active_durations(&self, onsets: &[f64], median: f64) -> Vec<Option<f64>> {
+        (onsets.windows(2).enumerate())
+            .map(|(i, w)| {
+                let interval = w[1] - w[0];
+                if let Some(Some(t)) = self.marked_active.get(i) {
+                    return Some(*t);
+                }
+                let q = self.quiet_from.get(i).copied().flatten()?;
+                let guess = median.min(q - w[0]).clamp(MIN_BREATH, MAX_BREATH);
+                Some(guess.min(interval))
+            })
+            .collect()
+    }
 }
 
 /// The model's own lead of the muscle onset before the flow's upward crossing, and its tidal
@@ -622,20 +883,41 @@ where
     if opts.fits_phi() {
         fitted.push(phi);
     }
-    fitted.extend((0..=n).map(|i| phi + b.onset_offset(i)));
-    fitted.extend((0..n).map(|i| phi + b.amplitude_offset(i)));
+    let free = |held: &[bool], i: usize| !held.get(i).copied().unwrap_or(false);
+    fitted.extend(
+        (0..=n)
+            .filter(|&i| free(&init.held_onsets, i))
+            .map(|i| phi + b.onset_offset(i)),
+    );
+    fitted.extend(
+        (0..n)
+            .filter(|&i| free(&init.held, i))
+            .map(|i| phi + b.amplitude_offset(i)),
+    );
+    fitted.extend((0..b.paused().len()).map(|k| phi + b.active_offset(k)));
     let mut spec = FitSpec::new(model, &fitted, opts.jacobian);
     spec.truth_known = false;
     spec.integrator = opts.integrator.clone();
     spec.lm_variant = opts.lm_variant;
+    spec.lm.loss = opts.loss;
+    spec.loss_scale = opts.loss_scale;
     spec.set_bounds_from_start();
     let shared = opts.shared.len();
-    let durations: Vec<f64> = init.onsets.windows(2).map(|w| w[1] - w[0]).collect();
+    let intervals: Vec<f64> = init.onsets.windows(2).map(|w| w[1] - w[0]).collect();
+    // A paused breath's onset moves by a share of its active duration, not of its pause.
+    let durations: Vec<f64> = (intervals.iter().zip(&init.active))
+        .map(|(d, t)| t.unwrap_or(*d))
+        .collect();
     let first_amplitude = phi + b.amplitude_offset(0);
+    let first_active = phi + b.active_offset(0);
     for (k, &position) in fitted.iter().enumerate().skip(shared) {
         let start = spec.start[k];
         let (lo, hi) = if position == phi {
             (0.15, 0.85)
+        } else if position >= first_active {
+            let i = b.paused()[position - first_active];
+            let most = intervals[i].min(MAX_BREATH).max(start);
+            ((0.5 * start).max(MIN_BREATH).min(start), most)
         } else if position < first_amplitude {
             let i = position - phi - b.onset_offset(0);
             let near = [
@@ -660,48 +942,35 @@ where
 fn report<Mo>(p: &Prepared<Mo>, r: &FitResult, rec: &Recording) -> BreathingReport {
     let (opts, init) = (&p.options, &p.init);
     let n = init.amplitudes.len();
-    let shared = opts.shared.len();
-    let phi_slot = opts.fits_phi().then_some(shared);
-    let first_onset = shared + usize::from(opts.fits_phi());
-    let onset = |i: usize| {
-        let e = &r.params[first_onset + i];
-        (p.breathing.onset_of(i, e.estimate), e.std_error)
-    };
-    let onsets: Vec<(f64, f64)> = (0..=n).map(onset).collect();
-    let times: Vec<f64> = onsets.iter().map(|o| o.0).collect();
-    let volumes = detect::tidal_volumes(&rec.t, &rec.vdot, &times);
-    let mut sorted = volumes.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
-    let breaths = (0..n)
+    let b = &p.breathing;
+    let phi_slot = opts.fits_phi().then(|| p.pattern_value(r, 0));
+    let onsets: Vec<(f64, f64)> = (0..=n)
         .map(|i| {
-            let a = &r.params[first_onset + n + 1 + i];
-            FittedBreath {
-                onset: onsets[i].0,
-                onset_se: onsets[i].1,
-                flow_crossing: init.crossings.as_ref().map(|c| c[i]),
-                duration: onsets[i + 1].0 - onsets[i].0,
-                amplitude: a.estimate,
-                amplitude_se: a.std_error,
-                tidal_volume_ml: volumes[i],
-                sigh: volumes[i] > 2.0 * median,
-            }
+            let (value, se) = p.pattern_value(r, b.onset_offset(i));
+            (b.onset_of(i, value), se)
         })
         .collect();
-    let mean_lead = init
-        .crossings
-        .as_ref()
-        .map(|c| (c.iter().zip(&times)).map(|(c, t)| c - t).sum::<f64>() / c.len().max(1) as f64);
+    let times: Vec<f64> = onsets.iter().map(|o| o.0).collect();
+    let volumes = detect::tidal_volumes(&rec.t, &rec.vdot, &times);
+    let breaths = fitted_breaths(p, r, &onsets, &volumes);
+    let gaps: Vec<(f64, f64)> = (breaths.iter())
+        .filter(|b| b.pause > 0.0)
+        .map(|b| (b.onset + b.active_duration, b.onset + b.duration))
+        .collect();
+    let mean_lead = init.crossings.as_ref().map(|_| {
+        let leads: Vec<f64> = (0..=n)
+            .filter_map(|i| Some(init.crossing(i)? - times[i]))
+            .collect();
+        leads.iter().sum::<f64>() / leads.len().max(1) as f64
+    });
     BreathingReport {
         source: match opts.source {
             Source::Detect(_) => "detect",
             Source::Marked(_) => "file",
         },
         waveform: opts.waveform,
-        inspiratory_fraction: phi_slot.map_or(opts.inspiratory_fraction.unwrap_or(0.4), |k| {
-            r.params[k].estimate
-        }),
-        inspiratory_fraction_se: phi_slot.map(|k| r.params[k].std_error),
+        inspiratory_fraction: phi_slot.map_or(opts.inspiratory_fraction.unwrap_or(0.4), |e| e.0),
+        inspiratory_fraction_se: phi_slot.map(|e| e.1),
         timing: "per-breath onsets",
         initial_lead: init.lead,
         mean_lead,
@@ -709,7 +978,47 @@ fn report<Mo>(p: &Prepared<Mo>, r: &FitResult, rec: &Recording) -> BreathingRepo
         samples_unfitted: rec.t.len() - p.observations.t.len(),
         model_start: p.start,
         breaths,
+        apneas: pauses::apneas(&gaps, opts.min_apnea),
+        periodic_breathing: pauses::periodic_breathing(&gaps, p.window),
     }
+}
+
+/// Each breath of a fit: its onset, duration, pause and amplitude (estimates, or held values),
+/// and its recorded tidal volume.
+fn fitted_breaths<Mo>(
+    p: &Prepared<Mo>,
+    r: &FitResult,
+    onsets: &[(f64, f64)],
+    volumes: &[f64],
+) -> Vec<FittedBreath> {
+    let (init, b) = (&p.init, &p.breathing);
+    let mut sorted = volumes.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+    (0..init.amplitudes.len())
+        .map(|i| {
+            let (amplitude, amplitude_se) = p.pattern_value(r, b.amplitude_offset(i));
+            let duration = onsets[i + 1].0 - onsets[i].0;
+            let active = (b.paused().iter().position(|&j| j == i))
+                .map(|k| p.pattern_value(r, b.active_offset(k)));
+            let active_duration = active.map_or(duration, |e| e.0);
+            let excluded = init.held.get(i).copied().unwrap_or(false);
+            FittedBreath {
+                onset: onsets[i].0,
+                onset_se: onsets[i].1,
+                flow_crossing: init.crossing(i),
+                duration,
+                active_duration,
+                active_duration_se: active.map(|e| e.1),
+                pause: duration - active_duration,
+                amplitude,
+                amplitude_se,
+                tidal_volume_ml: volumes[i],
+                sigh: !excluded && volumes[i] > 2.0 * median,
+                excluded,
+            }
+        })
+        .collect()
 }
 
 /// A recording made by the model with a known truth: `base` breathing `pattern`, sampled every
@@ -951,7 +1260,8 @@ pub fn pattern<M: Catalogued<N>, const N: usize>(
             let n = m.onsets.len().saturating_sub(1);
             let amps =
                 (m.amplitudes.clone()).map_or(vec![amus; n], |a| a.into_iter().take(n).collect());
-            Pattern::new(waveform, m.onsets.clone(), amps, phi)
+            let active = m.durations.clone().unwrap_or_else(|| vec![None; n]);
+            Pattern::with_pauses(waveform, m.onsets.clone(), amps, phi, active)
         }
     };
     Ok(pattern?)

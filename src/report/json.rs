@@ -101,6 +101,13 @@ pub fn fit(r: &FitResult) -> Value {
     })
 }
 
+/// A robust fit's loss, its name and scale in noise SDs (`None` for least squares, whose JSON
+/// has no `loss`).
+fn loss(e: &crate::fit::Estimation) -> Option<Value> {
+    (e.lm.loss != crate::fit::lm::Loss::Linear)
+        .then(|| json!({"name": e.lm.loss.name(), "scale": e.loss_scale}))
+}
+
 /// A fit of any model as `fit --json` prints it ([`fit()`] with the scenario, the Jacobian, the
 /// LM variant as `solver` and the sample count); a model besides the lung also names itself,
 /// the start and whether the truth is known (pseudo-data).
@@ -130,6 +137,9 @@ pub fn fitted(model: &str, scenario: &str, f: &Fitted) -> Value {
     put("jacobian", json!(spec.jacobian.name()));
     put("solver", json!(spec.lm_variant.name()));
     put("samples", json!(f.data.t.len()));
+    if let Some(loss) = loss(spec) {
+        put("loss", loss);
+    }
     if !lung {
         put("model", json!(model));
         put("start", json!(spec.start));
@@ -510,6 +520,9 @@ pub fn breathing_fit<Mo: crate::model::ParametricModel<N>, const N: usize>(
         o.insert("jacobian".into(), json!(jacobian.name()));
         o.insert("solver".into(), json!(method.name()));
         o.insert("samples".into(), json!(f.observations.t.len()));
+        if let Some(loss) = loss(&f.spec) {
+            o.insert("loss".into(), loss);
+        }
         o.insert("fitted_parameters".into(), json!(f.result.params.len()));
         o.insert("observables".into(), json!(f.model.observable_names()));
         let breathing = serde_json::to_value(&f.breathing).unwrap_or(Value::Null);

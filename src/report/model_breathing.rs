@@ -249,6 +249,7 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
             recording: rec,
             source: format!("neolung-made {}", case.scenario),
             window: None,
+            exclude: Vec::new(),
             breathing: Some(opts),
         });
         truths.push(t);

@@ -110,15 +110,20 @@ fn breathing_sensitivities_match_central_differences() {
 #[test]
 fn banded_sensitivities_equal_full_replays() {
     let m = variable_model(Waveform::LinearExponential, 11);
+    banded_equals_full_replays(&m, &grid(0.0, 5.0, 0.01));
+}
+
+/// The banded replay of every breathing parameter of lung model `m` at its values, along a
+/// solve at `t`, against one replay of all of them, to 1e-8 of each column's peak.
+pub(crate) fn banded_equals_full_replays(m: &LungModel, t: &[f64]) {
     let mut opts = Options::default();
     opts.sens_error_control = false;
     let p = m.parameter_values();
-    let t = grid(0.0, 5.0, 0.01);
-    let (_, traj) = solve_recorded(&m, &p, &t, &opts).unwrap();
+    let (_, traj) = solve_recorded(m, &p, t, &opts).unwrap();
     let wrt: Vec<usize> = (neolung::models::lung::PEL0_INDEX + 1..p.len()).collect();
-    let banded = banded::sensitivities_along(&m, &p, &traj, &wrt, &opts).unwrap();
+    let banded = banded::sensitivities_along(m, &p, &traj, &wrt, &opts).unwrap();
     for chunk in wrt.chunks(20) {
-        let full = ad::sensitivities_along(&m, &p, &traj, chunk, &opts).unwrap();
+        let full = ad::sensitivities_along(m, &p, &traj, chunk, &opts).unwrap();
         for (jc, &w) in chunk.iter().enumerate() {
             let j = wrt.iter().position(|&x| x == w).unwrap();
             for k in 0..3 {

@@ -1,5 +1,6 @@
 //! Integration tests, in one binary to keep release-mode link times down.
 
+mod artefacts;
 mod breathing;
 mod cli;
 mod design;
@@ -12,6 +13,7 @@ mod models;
 mod one_door;
 mod own_model;
 mod paper;
+mod pauses;
 mod problem;
 mod properties;
 mod robertson;

@@ -27,6 +27,13 @@ def _count(value: Any, name: str) -> int:
     return int(value)
 
 
+def _stretches(stretches: Optional[Sequence[Tuple[float, float]]]) -> Optional[List[Tuple[float, float]]]:
+    """Stretches (t0, t1) as a list of float pairs."""
+    if stretches is None:
+        return None
+    return [(float(a), float(b)) for a, b in stretches]
+
+
 def _pairs(values: Any, name: str) -> Optional[List[Tuple[str, Any]]]:
     """A mapping or an iterable of (name, value) pairs as a list of pairs."""
     if values is None:
@@ -349,13 +356,16 @@ class Model:
     def simulate(self, t: Sequence[float], breathing: Optional[PathLike] = None,
                  waveform: str = "sine", inspiratory_fraction: float = 0.4, seed: int = 2019,
                  period_cv: float = 0.15, amplitude_cv: float = 0.10,
-                 sighs: Optional[Sequence[float]] = None) -> Simulation:
+                 sighs: Optional[Sequence[float]] = None,
+                 pauses: Optional[Sequence[Tuple[float, float]]] = None) -> Simulation:
         """Solves at the output times ``t`` (s, non-decreasing, from 0).
 
         With ``breathing`` (as ``simulate --breathing``): ``"regular"``, ``"variable"`` (each
         breath's period and amplitude drawn with coefficients of variation ``period_cv`` and
-        ``amplitude_cv``, sighs at the times ``sighs``, all from ``seed``) or a CSV file of
-        marked breaths, with ``waveform`` and ``inspiratory_fraction``; the simulation then
+        ``amplitude_cv``, sighs at the times ``sighs``, pauses ``(at, length)`` after the
+        breaths holding the times ``at``, all from ``seed``) or a CSV file of marked breaths
+        (``onset``, ``amplitude``, ``duration``), with ``waveform`` and
+        ``inspiratory_fraction``; the simulation then
         starts from the static balance before the first breath and carries the pattern's
         ``onsets`` and ``amplitudes``.
         """
@@ -364,7 +374,8 @@ class Model:
             return Simulation(tt, x, y, self.state_names, self.observable_names)
         tt, x, y, onsets, amplitudes = self._m.simulate_breathing(
             _array(t, "t"), os.fspath(breathing), waveform, inspiratory_fraction, seed,
-            period_cv, amplitude_cv, list(sighs) if sighs is not None else None)
+            period_cv, amplitude_cv, list(sighs) if sighs is not None else None,
+            [(float(a), float(b)) for a, b in pauses] if pauses is not None else None)
         sim = Simulation(tt, x, y, self.state_names, self.observable_names)
         sim.onsets = np.array(onsets)
         sim.amplitudes = np.array(amplitudes)
@@ -391,7 +402,9 @@ class Model:
             start: Union[None, str, Mapping[str, float]] = None,
             bounds: Optional[Mapping[str, Tuple[float, float]]] = None, solver: str = "scaled",
             breathing: str = "regular", waveform: str = "sine",
-            inspiratory_fraction: Optional[float] = None, warmup: float = 3.0) -> FitResult:
+            inspiratory_fraction: Optional[float] = None, warmup: float = 3.0,
+            min_apnea: float = 3.0, loss: str = "linear", loss_scale: float = 3.0,
+            exclude: Optional[Sequence[Tuple[float, float]]] = None) -> FitResult:
         """Fits a recording, as ``neolung fit --data`` (``data=None``: pseudo-data, as
         :meth:`pseudo_fit` with its defaults).
 
@@ -404,7 +417,11 @@ class Model:
         ``start``: ``"nominal"`` (the default for a recording), ``"perturbed"`` or values by name
         (the others nominal); ``bounds`` by name (the others 0.5–2 × the start). ``breathing``:
         ``"regular"``, ``"detect"`` or a CSV file of marked breaths, with ``waveform``,
-        ``inspiratory_fraction``, ``warmup``.
+        ``inspiratory_fraction``, ``warmup`` and ``min_apnea`` (the shortest pause, s, reported
+        among ``breathing["apneas"]``). ``loss``: ``"linear"`` (least squares), ``"huber"``,
+        ``"soft-l1"`` or ``"cauchy"`` (robust, as scipy's ``least_squares`` applies them, at
+        ``loss_scale`` noise SDs of each signal), as ``fit --loss``. ``exclude``: stretches
+        ``(t0, t1)`` left out of the residuals (artefacts), as ``fit --exclude``.
         """
         if breathing != "regular":
             if start is not None or bounds:
@@ -414,7 +431,8 @@ class Model:
                 os.fspath(breathing), params=_names(params),
                 window=tuple(window) if window is not None else None, waveform=waveform,
                 inspiratory_fraction=inspiratory_fraction, warmup=warmup, jacobian=jacobian,
-                solver=solver, **_data(data))
+                solver=solver, min_apnea=min_apnea, loss=loss, loss_scale=loss_scale,
+                exclude=_stretches(exclude), **_data(data))
             return FitResult(json.loads(raw.to_json()), raw)
         if waveform != "sine" or inspiratory_fraction is not None:
             raise ValueError("waveform and inspiratory_fraction need breathing='detect' or a "
@@ -425,7 +443,7 @@ class Model:
             params=_names(params), window=tuple(window) if window is not None else None,
             jacobian=jacobian, start=kind, start_values=_pairs(values, "start"),
             bounds=[(k, tuple(v)) for k, v in _pairs(bounds, "bounds") or []] or None,
-            solver=solver)
+            solver=solver, loss=loss, loss_scale=loss_scale, exclude=_stretches(exclude))
         if data is not None:
             kw.update(_data(data))
         handle = self._m.fit(**kw)

@@ -86,6 +86,7 @@ class Model:
         period_cv: float = 0.15,
         amplitude_cv: float = 0.10,
         sighs: Optional[List[float]] = None,
+        pauses: Optional[List[Tuple[float, float]]] = None,
     ) -> Tuple[
         npt.NDArray[np.float64],
         npt.NDArray[np.float64],
@@ -116,6 +117,9 @@ class Model:
         noise: float = 0.01,
         noise_kind: str = "additive",
         seed: int = 2019,
+        loss: str = "linear",
+        loss_scale: float = 3.0,
+        exclude: Optional[List[Tuple[float, float]]] = None,
     ) -> Fit: ...
     def fit_breathing(
         self,
@@ -129,6 +133,10 @@ class Model:
         warmup: float = 3.0,
         jacobian: str = "ad",
         solver: str = "scaled",
+        min_apnea: float = 3.0,
+        loss: str = "linear",
+        loss_scale: float = 3.0,
+        exclude: Optional[List[Tuple[float, float]]] = None,
     ) -> Fit: ...
 
 def scenarios(model: str = ...) -> str: ...

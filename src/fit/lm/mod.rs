@@ -31,7 +31,10 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+mod loss;
 mod scaled;
+pub(crate) use loss::Robust;
+pub use loss::{Loss, UnknownLoss};
 pub use scaled::minimize_scaled;
 
 /// A least-squares problem: residuals, and residuals with their Jacobian (m × n).
@@ -75,6 +78,18 @@ pub trait Problem {
     /// assert_eq!((j.nrows(), j.ncols(), j[(2, 1)]), (3, 2, 2.0));
     /// ```
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), Self::Error>;
+
+    /// Each residual's scale `C` under a robust [`Loss`] ([`LmOptions::loss`]): `None` (the
+    /// default) for 1 throughout, as scipy's `f_scale = 1`.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Line;
+    /// # use neolung::fit::lm::Problem;
+    /// assert!(Line.loss_scales().is_none());
+    /// ```
+    fn loss_scales(&self) -> Option<DVector<f64>> {
+        None
+    }
 }
 
 /// Solver settings.
@@ -101,6 +116,9 @@ pub struct LmOptions {
     pub max_iter: usize,
     /// Maximum consecutive rejected trials before giving up.
     pub max_rejections: usize,
+    /// The loss of each residual (least squares by default), at the problem's
+    /// [`loss_scales`](Problem::loss_scales); the cost is then `Σ C² ρ((r/C)²)`.
+    pub loss: Loss,
 }
 
 impl Default for LmOptions {
@@ -110,6 +128,7 @@ impl Default for LmOptions {
             tol: 1e-4,
             max_iter: 100,
             max_rejections: 40,
+            loss: Loss::Linear,
         }
     }
 }
@@ -221,7 +240,7 @@ pub struct Iteration {
 pub struct LmResult {
     /// The estimate.
     pub x: Vec<f64>,
-    /// Final cost.
+    /// Final cost (`rᵀr`, or `Σ C² ρ((r/C)²)` under a robust loss).
     pub cost: f64,
     /// Final ‖pg‖.
     pub gradient_norm: f64,
@@ -287,10 +306,13 @@ pub enum LmError {
 
 struct State {
     z: DVector<f64>,
+    /// The residuals of the Gauss–Newton model: the problem's, scaled under a robust loss.
     r: DVector<f64>,
+    /// The problem's own residuals where the loss scaled them.
+    raw: Option<DVector<f64>>,
     /// ∂r/∂x, the problem's own Jacobian.
     j: DMatrix<f64>,
-    /// ∂r/∂z = J·diag(d).
+    /// ∂r/∂z of the Gauss–Newton model: J·diag(d), scaled under a robust loss.
     jz: DMatrix<f64>,
     /// For a long recording's Jacobian, J_zᵀJ_z formed once per accepted point: the scaled
     /// LM's damped steps take its free rows and columns, trial after trial.
@@ -312,15 +334,22 @@ fn record(iteration: usize, s: &State, nu: f64, rejected_trials: usize) -> Itera
     }
 }
 
-/// The box scaling x = lo + d ∘ z, z ∈ [0, 1].
+/// How the solver sees the problem: the box scaling x = lo + d ∘ z, z ∈ [0, 1], and the loss
+/// that makes its cost and Gauss–Newton model from the residuals.
 struct Scaling {
     lo: DVector<f64>,
     d: DVector<f64>,
+    robust: Robust,
 }
 
 impl Scaling {
-    /// The scaling of the box, after checking it, and the start projected into it.
-    fn new(x0: &[f64], lower: &[f64], upper: &[f64]) -> Result<(Scaling, DVector<f64>), LmError> {
+    /// The scaling of the box, after checking it, and the start projected into it; the loss
+    /// at the problem's scales.
+    fn new<P: Problem + ?Sized>(
+        problem: &P,
+        (x0, lower, upper): (&[f64], &[f64], &[f64]),
+        loss: Loss,
+    ) -> Result<(Scaling, DVector<f64>), LmError> {
         let n = x0.len();
         if n == 0 || lower.len() != n || upper.len() != n {
             return Err(LmError::Dimensions {
@@ -343,7 +372,8 @@ impl Scaling {
         let lo = DVector::from_column_slice(lower);
         let d = DVector::from_fn(n, |i, _| upper[i] - lower[i]);
         let z0 = project(&DVector::from_fn(n, |i, _| (x0[i] - lower[i]) / d[i]));
-        Ok((Scaling { lo, d }, z0))
+        let robust = Robust::new(problem, loss);
+        Ok((Scaling { lo, d, robust }, z0))
     }
 
     fn to_x(&self, z: &DVector<f64>) -> Vec<f64> {
@@ -384,7 +414,7 @@ fn start<P: Problem + ?Sized>(
     z0: DVector<f64>,
 ) -> Result<State, Box<LmResult>> {
     match problem.jacobian(&b.to_x(&z0)) {
-        Ok((r, j)) => Ok(state(z0, r, j, &b.d)),
+        Ok((r, j)) => Ok(state(z0, r, j, b)),
         Err(e) => Err(Box::new(LmResult::failure(
             b.to_x(&z0),
             e.to_string(),
@@ -413,7 +443,7 @@ impl LmResult {
             history,
             residual_evals,
             jacobian_evals,
-            residuals: s.r,
+            residuals: s.raw.unwrap_or(s.r),
             jacobian: s.j,
         }
     }
@@ -436,13 +466,21 @@ fn project(z: &DVector<f64>) -> DVector<f64> {
     z.map(|v| v.clamp(0.0, 1.0))
 }
 
-fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, d: &DVector<f64>) -> State {
+/// The solver's state at `z` from the problem's residuals and Jacobian there: under a robust
+/// loss, its cost and the scaled residuals and Jacobian of its Gauss–Newton model (the
+/// problem's own kept for the result).
+fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, b: &Scaling) -> State {
+    let f = b.robust.cost(&r);
+    let (r, mut jz, raw) = if b.robust.loss == Loss::Linear {
+        (r, j.clone(), None)
+    } else {
+        let (rs, js) = b.robust.scaled(r.clone(), j.clone());
+        (rs, js, Some(r))
+    };
     // J·diag(d): each column scaled (the same numbers as the product, without its n² work per row).
-    let mut jz = j.clone();
-    for (mut col, dk) in jz.column_iter_mut().zip(d.iter()) {
+    for (mut col, dk) in jz.column_iter_mut().zip(b.d.iter()) {
         col *= *dk;
     }
-    let f = r.norm_squared();
     // A long recording's Jacobian is not copied into its transpose (nor summed at once).
     let tall = crate::linalg::is_tall(&jz);
     let g = if tall {
@@ -463,6 +501,7 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, d: &DVector<f64>) ->
     State {
         z,
         r,
+        raw,
         f,
         pg_norm: pg.norm(),
         g,
@@ -536,7 +575,7 @@ pub fn minimize<P: Problem + ?Sized>(
     upper: &[f64],
     opts: &LmOptions,
 ) -> Result<LmResult, LmError> {
-    let (b, z0) = Scaling::new(x0, lower, upper)?;
+    let (b, z0) = Scaling::new(problem, (x0, lower, upper), opts.loss)?;
     let s = match start(problem, &b, z0) {
         Ok(s) => s,
         Err(failed) => return Ok(*failed),
@@ -601,7 +640,7 @@ impl Descent {
             let pred = -s.g.dot(&st) - 0.5 * (&s.jz * &st).norm_squared();
             self.residual_evals += 1;
             let ft = match problem.residuals(&b.to_x(&zt)) {
-                Ok(rt) if rt.iter().all(|v| v.is_finite()) => rt.norm_squared(),
+                Ok(rt) if rt.iter().all(|v| v.is_finite()) => b.robust.cost(&rt),
                 _ => {
                     // A model failure at the trial point is a rejected trial.
                     rejected += 1;
@@ -614,7 +653,7 @@ impl Descent {
                 if ared > 0.0 {
                     self.jacobian_evals += 1;
                     if let Ok((r, j)) = problem.jacobian(&b.to_x(&zt)) {
-                        self.accept(state(zt, r, j, &b.d), rejected);
+                        self.accept(state(zt, r, j, b), rejected);
                     }
                 }
                 return Some(Status::ConvergedStep);
@@ -632,7 +671,7 @@ impl Descent {
             }
             self.jacobian_evals += 1;
             match problem.jacobian(&b.to_x(&zt)) {
-                Ok((r, j)) => self.accept(state(zt, r, j, &b.d), rejected),
+                Ok((r, j)) => self.accept(state(zt, r, j, b), rejected),
                 Err(e) => return Some(Status::ModelFailure(e.to_string())),
             }
             return None;
@@ -695,6 +734,76 @@ mod tests {
             "{:?} vs {xs}",
             r.x
         );
+    }
+
+    /// A line through 12 points with two gross outliers, under every robust loss and with
+    /// both solvers: the estimate is the M-estimator's, as iteratively reweighted least squares
+    /// (weights ρ'(z), an independent computation) finds it, and far closer to the true line
+    /// than least squares.
+    #[test]
+    fn robust_losses_give_the_m_estimate() {
+        let t: Vec<f64> = (0..12).map(|i| i as f64 * 0.5).collect();
+        let noise = [
+            0.02, -0.01, 0.015, -0.02, 0.0, 0.01, -0.015, 0.02, -0.005, 0.01, 0.0, -0.01,
+        ];
+        let mut y: Vec<f64> = (t.iter().zip(noise))
+            .map(|(t, e)| 1.0 + 0.5 * t + e)
+            .collect();
+        y[3] += 3.0;
+        y[9] -= 2.0;
+        let a = DMatrix::from_fn(12, 2, |i, c| if c == 0 { 1.0 } else { t[i] });
+        let b = DVector::from_vec(y);
+        struct Scaled(DMatrix<f64>, DVector<f64>, f64);
+        impl Problem for Scaled {
+            type Error = String;
+            fn residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, String> {
+                Ok(&self.0 * DVector::from_column_slice(x) - &self.1)
+            }
+            fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), String> {
+                Ok((self.residuals(x)?, self.0.clone()))
+            }
+            fn loss_scales(&self) -> Option<DVector<f64>> {
+                Some(DVector::from_element(self.1.len(), self.2))
+            }
+        }
+        let c = 0.05;
+        for loss in [Loss::Huber, Loss::SoftL1, Loss::Cauchy] {
+            // IRLS: weighted least squares with w = ρ'((r/C)²) until the estimate settles.
+            let mut x = DVector::from_vec(vec![0.9, 0.4]);
+            for _ in 0..500 {
+                let r = &a * &x - &b;
+                let w = DVector::from_fn(12, |i, _| loss.rho((r[i] / c).powi(2))[1]);
+                let aw = DMatrix::from_fn(12, 2, |i, k| w[i] * a[(i, k)]);
+                x = (a.transpose() * &aw)
+                    .lu()
+                    .solve(&(aw.transpose() * &b))
+                    .unwrap();
+            }
+            let opts = LmOptions {
+                loss,
+                tol: 1e-12,
+                max_iter: 500,
+                ..LmOptions::default()
+            };
+            for solver in [minimize::<Scaled>, super::minimize_scaled::<Scaled>] {
+                let mut p = Scaled(a.clone(), b.clone(), c);
+                let r = solver(&mut p, &[0.9, 0.4], &[-5.0, -5.0], &[5.0, 5.0], &opts).unwrap();
+                assert!(
+                    (r.x[0] - x[0]).abs() < 1e-6 && (r.x[1] - x[1]).abs() < 1e-6,
+                    "{loss:?}: {:?} vs IRLS {x}",
+                    r.x
+                );
+                assert!(
+                    (r.x[0] - 1.0).abs() < 0.03 && (r.x[1] - 0.5).abs() < 0.01,
+                    "{loss:?}"
+                );
+            }
+        }
+        let ls = (a.transpose() * &a)
+            .lu()
+            .solve(&(a.transpose() * &b))
+            .unwrap();
+        assert!((ls[0] - 1.0).abs() > 0.1, "least squares is pulled: {ls}");
     }
 
     #[test]

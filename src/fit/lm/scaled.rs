@@ -44,7 +44,7 @@ pub fn minimize_scaled<P: Problem + ?Sized>(
     upper: &[f64],
     opts: &LmOptions,
 ) -> Result<LmResult, LmError> {
-    let (b, z0) = Scaling::new(x0, lower, upper)?;
+    let (b, z0) = Scaling::new(problem, (x0, lower, upper), opts.loss)?;
     let (first, z_end) = descend(problem, &b, z0.clone(), opts, 0);
     let Some(z1) = restart_point(&first, &z_end, &z0) else {
         return Ok(first);
@@ -159,7 +159,7 @@ fn descend<P: Problem + ?Sized>(
             let pred = -2.0 * s.g.dot(&st) - (&s.jz * &st).norm_squared();
             residual_evals += 1;
             let ft = match problem.residuals(&b.to_x(&zt)) {
-                Ok(rt) if rt.iter().all(|v| v.is_finite()) => rt.norm_squared(),
+                Ok(rt) if rt.iter().all(|v| v.is_finite()) => b.robust.cost(&rt),
                 _ => f64::INFINITY, // a model failure at the trial: rejected
             };
             let ared = s.f - ft;
@@ -176,7 +176,7 @@ fn descend<P: Problem + ?Sized>(
             }
             jacobian_evals += 1;
             match problem.jacobian(&b.to_x(&zt)) {
-                Ok((r, j)) => s = state(zt, r, j, &b.d),
+                Ok((r, j)) => s = state(zt, r, j, b),
                 Err(e) => break 'outer Status::ModelFailure(e.to_string()),
             }
             scale = more_scale(&s, Some(&scale));
@@ -272,7 +272,8 @@ mod tests {
     fn a_descent_ending_on_a_face_is_restarted_and_the_lower_end_kept() {
         let (lo, hi, x0) = ([0.0, 0.0], [4.0, 1.0], [0.0, 0.4]);
         let opts = LmOptions::default();
-        let (b, z0) = Scaling::new(&x0, &lo, &hi).unwrap();
+        let (b, z0) =
+            Scaling::new(&TwoFaces, (&x0, &lo, &hi), crate::fit::lm::Loss::Linear).unwrap();
         let (first, z_end) = descend(&mut TwoFaces, &b, z0.clone(), &opts, 0);
         assert!(first.status.converged(), "{:?}", first.status);
         assert_eq!(z_end[1], 0.0, "the first descent ends on the face y = 0");

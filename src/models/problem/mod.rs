@@ -15,6 +15,7 @@
 //!                              # signals (ppl, vrc, vab, volume)
 //! window = [2, 4]              # default breaths 3 and 4 (the paper's [2, 4) s); the whole
 //!                              # recording with `breathing` or a measurement table
+//! # exclude = [[2.5, 2.8]]     # stretches left out of the residuals (artefacts)
 //!
 //! [[condition]]
 //! id = "cpap"
@@ -147,6 +148,8 @@ struct ConditionEntry {
     data: Option<PathBuf>,
     #[serde(default, deserialize_with = "crate::pair::option")]
     window: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "crate::pair::list")]
+    exclude: Vec<[f64; 2]>,
     #[serde(default)]
     set: BTreeMap<String, f64>,
     #[serde(default)]
@@ -186,6 +189,8 @@ pub struct ProblemCondition<M> {
     /// The fitted window; `None`: the default (breaths 3 and 4, or with breathing the whole
     /// recording).
     pub window: Option<(f64, f64)>,
+    /// Stretches `(a, b)` left out of its residuals (artefacts); the model runs through them.
+    pub exclude: Vec<(f64, f64)>,
     /// How it breathes: `None`, the model's regular drive; else the breathing fit's options.
     pub breathing: Option<BreathingOptions>,
 }
@@ -411,6 +416,7 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
         recording,
         source,
         window,
+        exclude: c.exclude.iter().map(|&[a, b]| (a, b)).collect(),
         breathing,
     })
 }

@@ -3,6 +3,7 @@
 
 use super::{Problem, ProblemCondition, ProblemError, ProblemOptions, column_name};
 use crate::data::Needs;
+use crate::data::exclude::Exclusions;
 use crate::fit::joint::JointSpec;
 use crate::fit::{FitError, FitSpec, Observations};
 use crate::model::{Dispatch, Either, Observing, ParametricModel, StateCount};
@@ -50,6 +51,7 @@ where
         opts.jacobian = problem.jacobian;
         opts.lm_variant = problem.method;
         opts.integrator = options.solver.clone();
+        opts.exclude = c.exclude.clone();
         let rec = match c.window {
             Some(w) => c.recording.window(
                 &c.source,
@@ -82,7 +84,13 @@ where
         samples: 1,
         span: c.model.period(),
     };
-    let data = c.recording.window(&c.source, window, needs)?;
+    let t = &c.recording.t;
+    let span = (
+        t.first().copied().unwrap_or(0.0),
+        t.last().copied().unwrap_or(0.0),
+    );
+    let ex = Exclusions::new(c.exclude.clone(), span).map_err(|e| named(e.into()))?;
+    let data = c.recording.without(&ex).window(&c.source, window, needs)?;
     let observed = data.observed_by(&c.source, M::RECORDABLE, &[])?;
     let model = (c.model.clone().observing(&observed.keep)).map_err(|e| named(e.into()))?;
     let mut local = FitSpec::new(&model, &mechanics, problem.jacobian);
