@@ -198,7 +198,7 @@ def test_pauses_exclusions_and_losses_equal_the_cli(cli, tmp_path):
     assert f.raw["breathing"]["breaths"] == expect["breathing"]["breaths"]
     assert f.raw["breathing"]["apneas"] == expect["breathing"]["apneas"]
     assert len(expect["breathing"]["apneas"]) == 1
-    assert any(b["excluded"] for b in expect["breathing"]["breaths"])
+    assert all(b["amplitude_se"] is None for b in expect["breathing"]["breaths"] if b["excluded"])
     for p in expect["params"]:
         assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
     # The breaths file marks the paused breath's active duration; Python draws the same pattern.

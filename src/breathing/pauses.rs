@@ -14,12 +14,24 @@
 use serde::Serialize;
 
 /// The shortest pause (s) in periodic breathing's definition.
+///
+/// ```
+/// assert_eq!(neolung::breathing::pauses::PERIODIC_PAUSE, 3.0);
+/// ```
 pub const PERIODIC_PAUSE: f64 = 3.0;
 
 /// The most breathing (s) between two pauses of one periodic-breathing episode.
+///
+/// ```
+/// assert_eq!(neolung::breathing::pauses::PERIODIC_GAP, 20.0);
+/// ```
 pub const PERIODIC_GAP: f64 = 20.0;
 
 /// The fewest pauses of an episode of periodic breathing.
+///
+/// ```
+/// assert_eq!(neolung::breathing::pauses::PERIODIC_COUNT, 3);
+/// ```
 pub const PERIODIC_COUNT: usize = 3;
 
 /// One apnea: a pause at least the asked length.

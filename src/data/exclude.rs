@@ -146,7 +146,8 @@ impl Recording {
     /// use neolung::data::exclude::Exclusions;
     /// let r = Recording::parse("r.csv", "t,flow,ppl\n0,1,2\n1,2,3\n2,3,4\n3,4,5\n").unwrap();
     /// let kept = r.without(&Exclusions::new(vec![(0.5, 2.5)], (0.0, 3.0)).unwrap());
-    /// assert_eq!((kept.t, kept.signal("ppl").unwrap()), (vec![0.0, 3.0], &[2.0, 5.0][..]));
+    /// assert_eq!(kept.t, [0.0, 3.0]);
+    /// assert_eq!(kept.signal("ppl").unwrap(), [2.0, 5.0]);
     /// ```
     pub fn without(&self, ex: &Exclusions) -> Recording {
         let keep: Vec<bool> = self.t.iter().map(|&t| !ex.contains(t)).collect();
