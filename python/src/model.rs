@@ -346,11 +346,7 @@ fn regular_setup<M: Catalogued<N>, const N: usize>(
     let (level, noise_kind, seed) = a.pseudo;
     let data = match recorded {
         Some((file, rec)) => {
-            let span = (
-                rec.t.first().copied().unwrap_or(0.0),
-                rec.t.last().copied().unwrap_or(0.0),
-            );
-            let ex = Exclusions::new(a.exclude.to_vec(), span).map_err(errors::value)?;
+            let ex = Exclusions::of(a.exclude.to_vec(), &rec).map_err(errors::value)?;
             FitData::recorded(m, &rec.without(&ex), &file, fitted.len(), a.window)
                 .map_err(errors::value)?
         }

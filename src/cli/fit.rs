@@ -355,11 +355,7 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
         Some(text) => Some(parse_window(text)?),
         None => file_window,
     };
-    let span = (
-        rec.t.first().copied().unwrap_or(0.0),
-        rec.t.last().copied().unwrap_or(0.0),
-    );
-    let rec = rec.without(&Exclusions::new(exclusions_of(a)?, span).with_context(|| file.clone())?);
+    let rec = rec.without(&Exclusions::of(exclusions_of(a)?, &rec).with_context(|| file.clone())?);
     let data = FitData::recorded(model, &rec, &file, fitted, window)?;
     if let FitData::Recorded(o) = &data {
         note_unused(&file, &o.unused);

@@ -99,6 +99,20 @@ impl Exclusions {
         Ok(ex)
     }
 
+    /// `intervals` checked against `rec`'s span (as [`new`](Self::new) checks them).
+    ///
+    /// ```
+    /// use neolung::data::Recording;
+    /// use neolung::data::exclude::Exclusions;
+    /// let r = Recording::parse("r.csv", "t,flow,ppl\n0,1,2\n1,2,3\n2,3,4\n").unwrap();
+    /// assert!(Exclusions::of(vec![(0.5, 1.5)], &r).is_ok());
+    /// assert!(Exclusions::of(vec![(1.5, 2.5)], &r).is_err()); // past the last sample
+    /// ```
+    pub fn of(intervals: Vec<(f64, f64)>, rec: &Recording) -> Result<Exclusions, ExcludeError> {
+        let at = |t: Option<&f64>| t.copied().unwrap_or(0.0);
+        Exclusions::new(intervals, (at(rec.t.first()), at(rec.t.last())))
+    }
+
     /// The stretches, in time order.
     ///
     /// ```

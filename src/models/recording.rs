@@ -536,11 +536,7 @@ where
         )));
     }
     let phi0 = opts.inspiratory_fraction.unwrap_or(0.4);
-    let span = (rec.t.first().copied(), rec.t.last().copied());
-    let ex = Exclusions::new(
-        opts.exclude.clone(),
-        (span.0.unwrap_or(0.0), span.1.unwrap_or(0.0)),
-    )?;
+    let ex = Exclusions::of(opts.exclude.clone(), rec)?;
     let init = initial_breaths(base, rec, opts, (phi0, &ex))?;
     let (first, last) = (init.onsets[0], init.onsets[init.onsets.len() - 1]);
     let needs = Needs {

@@ -84,12 +84,7 @@ where
         samples: 1,
         span: c.model.period(),
     };
-    let t = &c.recording.t;
-    let span = (
-        t.first().copied().unwrap_or(0.0),
-        t.last().copied().unwrap_or(0.0),
-    );
-    let ex = Exclusions::new(c.exclude.clone(), span).map_err(|e| named(e.into()))?;
+    let ex = Exclusions::of(c.exclude.clone(), &c.recording).map_err(|e| named(e.into()))?;
     let data = c.recording.without(&ex).window(&c.source, window, needs)?;
     let observed = data.observed_by(&c.source, M::RECORDABLE, &[])?;
     let model = (c.model.clone().observing(&observed.keep)).map_err(|e| named(e.into()))?;
