@@ -28,7 +28,7 @@ pub const PROFILE_CONVENTION: &str =
 /// use neolung::fit::profile::{CHI2_1_95, ProfileOptions};
 /// use neolung::report::json::{PROFILE_CONVENTION, profile_convention};
 /// assert_eq!(profile_convention(CHI2_1_95), PROFILE_CONVENTION);
-/// assert!(profile_convention(ProfileOptions::simultaneous(2).threshold).contains("simultaneous"));
+/// assert!(profile_convention(ProfileOptions::simultaneous().threshold_for(2)).contains("simultaneous"));
 /// ```
 pub fn profile_convention(threshold: f64) -> String {
     match threshold == CHI2_1_95 {

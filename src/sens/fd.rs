@@ -183,9 +183,8 @@ pub fn sensitivities<Mo: ParametricModel<N>, const N: usize>(
 /// ```
 /// # use neolung::doc_models::Decay;
 /// use neolung::ode::Options;
-/// use neolung::sens::fd::{self, FdOptions, Scheme};
-/// let central = FdOptions::central();
-/// central.step = Some(1e-4);
+/// use neolung::sens::fd::{self, Coordinates, FdOptions, Scheme};
+/// let central = FdOptions::new(Scheme::Central, Coordinates::Log, Some(1e-4));
 /// let opts = Options::with_tolerances(1e-12, 1e-12);
 /// let s = fd::sensitivities_at(&Decay, &[1.0, 1.0], &[0], &[1.0], &opts, &central).unwrap();
 /// assert!((s.d[0][0][0] + (-1.0f64).exp()).abs() < 1e-7); // −k t e^{−k t} at k = t = 1
