@@ -9,6 +9,7 @@ use neolung::breathing::file::Marked;
 use neolung::breathing::generate::Variability;
 use neolung::breathing::{Pattern, Waveform};
 use neolung::config::InitialPelValue;
+use neolung::data::channels::ChannelMap;
 use neolung::data::exclude::Exclusions;
 use neolung::data::{Recording, SIGNALS, Signal};
 use neolung::fit::lm::Loss;
@@ -284,16 +285,37 @@ fn merge(mut a: LibSensitivities, b: LibSensitivities) -> LibSensitivities {
     a
 }
 
-/// A recording from a CSV file or from columns: `t`, `flow` and any of the signals a recording
-/// holds (`ppl`, `vrc`, `vab`, `volume`), in the model's units.
+/// Stretches of a recording, (t0, t1) in s.
+pub(crate) type Stretches = Vec<(f64, f64)>;
+
+/// A recording from a CSV or EDF file (its channels as `channels` names them, `SIGNAL=LABEL`
+/// pairs) or from columns: `t`, `flow` and any of the signals a recording holds (`ppl`, `vrc`,
+/// `vab`, `volume`), in the model's units; with the stretches of the file's annotations that
+/// contain any of `annotations`.
 pub(crate) fn recording_of(
     data: Option<PathBuf>,
     columns: Option<&Bound<'_, PyDict>>,
-) -> PyResult<(String, Recording)> {
+    channels: Option<Vec<(String, String)>>,
+    annotations: &[String],
+) -> PyResult<(String, Recording, Stretches)> {
+    if data.is_none() && (channels.is_some() || !annotations.is_empty()) {
+        return Err(errors::value(
+            "channels and exclude_annotations apply to a recording file (data)",
+        ));
+    }
     match (data, columns) {
         (Some(path), None) => {
             let file = path.display().to_string();
-            Ok((file, Recording::read(&path).map_err(errors::value)?))
+            let pairs: Vec<String> = (channels.unwrap_or_default().iter())
+                .map(|(s, l)| format!("{s}={l}"))
+                .collect();
+            let map = ChannelMap::parse(&pairs.join(",")).map_err(errors::value)?;
+            let rec = Recording::read_with(&path, &map).map_err(errors::value)?;
+            let mut stretches = Vec::new();
+            for p in annotations {
+                stretches.extend(rec.annotated(&file, p).map_err(errors::value)?);
+            }
+            Ok((file, rec, stretches))
         }
         (None, Some(cols)) => {
             let get = |name: &str| -> PyResult<Option<Vec<f64>>> {
@@ -312,7 +334,7 @@ pub(crate) fn recording_of(
             }
             let rec = Recording::from_columns("data", need("t")?, need("flow")?, signals)
                 .map_err(errors::value)?;
-            Ok(("data".into(), rec))
+            Ok(("data".into(), rec, Vec::new()))
         }
         _ => Err(errors::value(
             "give the recording as a CSV file or as columns, one of them",
@@ -570,7 +592,7 @@ impl Model {
     /// (`columns`: `t`, `flow` and any of the model's signals) on `window`, or (neither)
     /// pseudo-data with `noise`, `noise_kind` and `seed`; from `start` (`nominal`, `perturbed`)
     /// with `start_values` over it, within `bounds` (default 0.5–2 × the start), as `fit`.
-    #[pyo3(signature = (params = None, data = None, columns = None, window = None, jacobian = "ad", start = None, start_values = None, bounds = None, solver = "scaled", noise = 0.01, noise_kind = "additive", seed = 2019, loss = "linear", loss_scale = 3.0, exclude = None))]
+    #[pyo3(signature = (params = None, data = None, columns = None, window = None, jacobian = "ad", start = None, start_values = None, bounds = None, solver = "scaled", noise = 0.01, noise_kind = "additive", seed = 2019, loss = "linear", loss_scale = 3.0, exclude = None, channels = None, exclude_annotations = None))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         &self,
@@ -590,17 +612,24 @@ impl Model {
         loss: &str,
         loss_scale: f64,
         exclude: Option<Vec<(f64, f64)>>,
+        channels: Option<Vec<(String, String)>>,
+        exclude_annotations: Option<Vec<String>>,
     ) -> PyResult<Fit> {
-        let exclude = exclude.unwrap_or_default();
+        let mut exclude = exclude.unwrap_or_default();
         let mut opts = FitOptions::default();
         opts.jacobian = JacobianKind::from_name(jacobian).map_err(errors::value)?;
         opts.lm_variant = LmVariant::from_name(solver).map_err(errors::fit)?;
         opts.loss = Loss::from_name(loss).map_err(errors::value)?;
         opts.loss_scale = loss_scale;
         opts.integrator = self.solver.clone();
+        let annotations = exclude_annotations.unwrap_or_default();
         let recorded = match (&data, columns) {
-            (None, None) => None,
-            _ => Some(recording_of(data, columns)?),
+            (None, None) if channels.is_none() && annotations.is_empty() => None,
+            _ => {
+                let (file, rec, annotated) = recording_of(data, columns, channels, &annotations)?;
+                exclude.extend(annotated);
+                Some((file, rec))
+            }
         };
         let (start_values, bounds) = (start_values.unwrap_or_default(), bounds.unwrap_or_default());
         let a = RegularArgs {
@@ -621,7 +650,7 @@ impl Model {
     /// Fits a recording breath by breath (as `fit --breathing`): `data` a CSV file or
     /// `columns` (`t`, `flow` and any of `ppl`, `vrc`, `vab`, `volume`); `breathing` `detect` or a
     /// file of marked breaths; `params` the shared mechanics (default: the model's).
-    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled", min_apnea = 3.0, loss = "linear", loss_scale = 3.0, exclude = None))]
+    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled", min_apnea = 3.0, loss = "linear", loss_scale = 3.0, exclude = None, channels = None, exclude_annotations = None))]
     #[allow(clippy::too_many_arguments)]
     fn fit_breathing(
         &self,
@@ -640,12 +669,16 @@ impl Model {
         loss: &str,
         loss_scale: f64,
         exclude: Option<Vec<(f64, f64)>>,
+        channels: Option<Vec<(String, String)>>,
+        exclude_annotations: Option<Vec<String>>,
     ) -> PyResult<Fit> {
         let jac = JacobianKind::from_name(jacobian).map_err(errors::value)?;
         let method = LmVariant::from_name(solver).map_err(errors::fit)?;
         let mut numerics = self.solver.clone();
         numerics.sens_error_control = false;
-        let rec = recording_of(data, columns)?;
+        let annotations = exclude_annotations.unwrap_or_default();
+        let (file, rec, annotated) = recording_of(data, columns, channels, &annotations)?;
+        let rec = (file, rec);
         let a = BreathingArgs {
             params: params.as_deref(),
             window,
@@ -655,7 +688,7 @@ impl Model {
             warmup,
             min_apnea,
             loss: (Loss::from_name(loss).map_err(errors::value)?, loss_scale),
-            exclude: exclude.unwrap_or_default(),
+            exclude: [exclude.unwrap_or_default(), annotated].concat(),
         };
         let how = (jac, method, numerics);
         with!(&self.inst, m => breathing_fit(py, m, self.scenario, &a, rec, how))

@@ -212,3 +212,19 @@ def test_pauses_exclusions_and_losses_equal_the_cli(cli, tmp_path):
         neolung.Model("low-none").fit(rec, breathing="detect", exclude=[(3, 5), (4, 6)])
     with pytest.raises(ValueError, match="unknown loss"):
         neolung.Model("low-none").fit(rec, loss="tukey")
+
+
+def test_edf_recordings_equal_the_cli(cli):
+    edf = REPO / "tests" / "data" / "edf" / "lung_variable.edf"
+    channels = {"flow": "Flow", "ppl": "Paw-Pes", "volume": "Volume"}
+    expect = run_json(cli, "fit", "--scenario", "low-none", "--data", str(edf), "--channels",
+                      "flow=Flow,ppl=Paw-Pes,volume=Volume", "--exclude-annotations", "artefact")
+    f = neolung.Model("low-none").fit(edf, channels=channels, exclude_annotations="artefact")
+    for p in expect["params"]:
+        assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
+    b = neolung.Model("low-none").fit(edf, breathing="detect", channels=channels)
+    assert len(b.raw["breathing"]["breaths"]) >= 15
+    with pytest.raises(ValueError, match="no channel besides the flow"):
+        neolung.Model("low-none").fit(REPO / "tests" / "data" / "edf" / "pyedflib_mixed_rates.edf")
+    with pytest.raises(ValueError, match="no channel labelled 'Airflow'"):
+        neolung.Model("low-none").fit(edf, channels={"flow": "Airflow"})

@@ -47,11 +47,13 @@ impl Marked {
     /// ```
     pub fn read(path: &Path) -> Result<Marked, DataError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| DataError {
-            file: file.clone(),
-            line: None,
-            column: None,
-            message: format!("cannot read the breathing file: {e}"),
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            DataError::new(
+                &file,
+                None,
+                None,
+                format!("cannot read the breathing file: {e}"),
+            )
         })?;
         Marked::parse(&file, &text)
     }

@@ -40,6 +40,10 @@ pub(super) struct FitInput<'a> {
     pub loss: (neolung::fit::lm::Loss, f64),
     /// The stretches left out of the residuals.
     pub exclude: Vec<(f64, f64)>,
+    /// An EDF recording's channels (`--channels`).
+    pub channels: neolung::data::channels::ChannelMap,
+    /// The annotations whose stretches are left out (`--exclude-annotations`).
+    pub exclude_annotations: &'a [String],
     /// `--params` where typed.
     pub params: Option<&'a str>,
     pub data: Option<&'a Path>,
@@ -79,16 +83,12 @@ pub(super) fn waveform(name: &str, phi: Option<f64>) -> Result<(Waveform, Option
     Ok((w, phi))
 }
 
-/// The recording of `fit --breathing` (its window where typed), with the columns left out.
-fn read_recording(input: &FitInput<'_>, path: &Path) -> Result<Recording> {
+/// The recording of `fit --breathing` (its window where typed), and the stretches its
+/// annotations exclude.
+fn read_recording(input: &FitInput<'_>, path: &Path) -> Result<(Recording, Vec<(f64, f64)>)> {
     let file = path.display().to_string();
-    let mut rec = Recording::read(path)?;
-    if !rec.ignored_columns.is_empty() {
-        eprintln!(
-            "note: {file}: ignoring columns {}",
-            rec.ignored_columns.join(", ")
-        );
-    }
+    let (mut rec, annotated) =
+        super::fit::read_data(path, &input.channels, input.exclude_annotations)?;
     if let Some(w) = input.window {
         let needs = Needs {
             samples: 1,
@@ -96,7 +96,7 @@ fn read_recording(input: &FitInput<'_>, path: &Path) -> Result<Recording> {
         };
         rec = rec.window(&file, w, needs)?;
     }
-    Ok(rec)
+    Ok((rec, annotated))
 }
 
 /// `fit --breathing detect|FILE` of `base`, a scenario of model `M` with its values set.
@@ -114,7 +114,7 @@ where
         );
     };
     let file = path.display().to_string();
-    let rec = read_recording(&input, path)?;
+    let (rec, annotated) = read_recording(&input, path)?;
     let source = match input.source.trim() {
         "detect" => Source::detect(),
         other => Source::Marked(Marked::read(Path::new(other))?),
@@ -124,7 +124,7 @@ where
     opts.warmup = input.warmup;
     opts.min_apnea = input.min_apnea;
     (opts.loss, opts.loss_scale) = input.loss;
-    opts.exclude = input.exclude.clone();
+    opts.exclude = [input.exclude.clone(), annotated].concat();
     opts.jacobian = input.jacobian;
     opts.integrator = input.solver.clone();
     opts.lm_variant = input.method;
@@ -296,6 +296,9 @@ fn breath_table(b: &BreathingReport) -> String {
         );
     }
     s.push_str(&pauses_text(b));
+    for w in &b.warnings {
+        let _ = writeln!(s, "  warning: {w}");
+    }
     s
 }
 

@@ -7,6 +7,7 @@ use super::print::{print_fit_table, print_profiles, print_remedies, print_verdic
 use anyhow::{Context, Result, bail};
 use clap::ArgMatches;
 use neolung::data::Recording;
+use neolung::data::channels::ChannelMap;
 use neolung::data::exclude::Exclusions;
 use neolung::fit::lm::{Loss, Status};
 use neolung::fit::profile::{Profile, ProfileOptions};
@@ -31,7 +32,7 @@ pub(super) struct FitArgs {
     #[arg(long, value_name = "FILE.toml", conflicts_with_all = [
         "scenario", "params", "noise", "noise_kind", "seed", "start", "jacobian", "data",
         "window", "set", "initial_pel", "solver", "breathing", "waveform", "loss", "loss_scale", "exclude",
-        "inspiratory_fraction", "warmup", "min_apnea",
+        "channels", "exclude_annotations", "inspiratory_fraction", "warmup", "min_apnea",
     ])]
     pub(super) problem: Option<PathBuf>,
     /// Scenario (its conditions, nominal values and initial P_el).
@@ -57,7 +58,8 @@ pub(super) struct FitArgs {
     /// Jacobian: `ad` (exact) or `fd` (the paper's forward differences).
     #[arg(long, default_value = "ad")]
     pub(super) jacobian: String,
-    /// Fit a recording (CSV with columns t [s], flow [ml/s], ppl [cmH2O]).
+    /// Fit a recording: a CSV file (columns t [s], flow [ml/s] and any of ppl [cmH2O], vrc,
+    /// vab, volume [ml]) or an EDF/EDF+ file (see --channels).
     #[arg(long)]
     pub(super) data: Option<PathBuf>,
     /// The fitted time window of a recording, `A,B` (s): samples with A ≤ t < B. Default: the
@@ -69,6 +71,15 @@ pub(super) struct FitArgs {
     /// still runs through it.
     #[arg(long, value_name = "T0,T1")]
     pub(super) exclude: Vec<String>,
+    /// The channels of an EDF/EDF+ recording that are its signals: SIGNAL=LABEL[UNIT],...
+    /// (flow, ppl, vrc, vab, volume; a unit in brackets overrides the file's). Default: the
+    /// channels labelled with the signals' names.
+    #[arg(long, value_name = "SIGNAL=LABEL,...")]
+    pub(super) channels: Option<String>,
+    /// Leave out, as --exclude does, the stretch of every EDF+ annotation whose text contains
+    /// TEXT (without case).
+    #[arg(long, value_name = "TEXT")]
+    pub(super) exclude_annotations: Vec<String>,
     /// Override a fixed parameter: NAME=VALUE (repeatable).
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub(super) set: Vec<String>,
@@ -333,21 +344,17 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
                 "--window applies to a recording (--data FILE): pseudo-data lie on the model's window"
             );
         }
-        if !a.exclude.is_empty() {
-            bail!("--exclude applies to a recording (--data FILE)");
+        if !a.exclude.is_empty() || !a.exclude_annotations.is_empty() || a.channels.is_some() {
+            bail!(
+                "--exclude, --exclude-annotations and --channels apply to a recording (--data FILE)"
+            );
         }
         let noise = parse_noise_kind(&a.noise_kind)?;
         let level = noise_level(a, ctx, file_fit)?;
         return Ok(FitData::Pseudo { level, noise });
     };
     let file = path.display().to_string();
-    let rec = Recording::read(path)?;
-    if !rec.ignored_columns.is_empty() {
-        eprintln!(
-            "note: {file}: ignoring columns {}",
-            rec.ignored_columns.join(", ")
-        );
-    }
+    let (rec, annotated) = read_data(path, &channels_of(a)?, &a.exclude_annotations)?;
     let file_window = (ctx.cfg.as_ref())
         .and_then(|c| c.time.as_ref()?.window)
         .map(|[x, y]| (x, y));
@@ -355,7 +362,8 @@ fn fit_data<M: Catalogued<N>, const N: usize>(
         Some(text) => Some(parse_window(text)?),
         None => file_window,
     };
-    let rec = rec.without(&Exclusions::of(exclusions_of(a)?, &rec).with_context(|| file.clone())?);
+    let excluded = [exclusions_of(a)?, annotated].concat();
+    let rec = rec.without(&Exclusions::of(excluded, &rec).with_context(|| file.clone())?);
     let data = FitData::recorded(model, &rec, &file, fitted, window)?;
     if let FitData::Recorded(o) = &data {
         note_unused(&file, &o.unused);
@@ -540,6 +548,8 @@ pub(super) fn breathing_input<'a>(
         min_apnea: a.min_apnea,
         loss: loss_of(a)?,
         exclude: exclusions_of(a)?,
+        channels: channels_of(a)?,
+        exclude_annotations: &a.exclude_annotations,
         params: a.params.as_deref(),
         data: a.data.as_deref(),
         window,
@@ -572,6 +582,37 @@ pub(super) fn exclusions_of(a: &FitArgs) -> Result<Vec<(f64, f64)>> {
         .iter()
         .map(|t| parse_pair(t, "--exclude"))
         .collect()
+}
+
+/// `--channels`, parsed.
+pub(super) fn channels_of(a: &FitArgs) -> Result<ChannelMap> {
+    Ok(ChannelMap::parse(a.channels.as_deref().unwrap_or(""))?)
+}
+
+/// The recording at `path` (an EDF file's signals from the channels `channels` names), noting
+/// the columns it ignores, and the stretches of its annotations that contain any of `patterns`.
+pub(super) fn read_data(
+    path: &Path,
+    channels: &ChannelMap,
+    patterns: &[String],
+) -> Result<(Recording, Vec<(f64, f64)>)> {
+    let file = path.display().to_string();
+    let rec = Recording::read_with(path, channels)?;
+    if !rec.ignored_columns.is_empty() {
+        eprintln!(
+            "note: {file}: ignoring columns {}",
+            rec.ignored_columns.join(", ")
+        );
+    }
+    let mut stretches = Vec::new();
+    for p in patterns {
+        let found = rec.annotated(&file, p)?;
+        if found.is_empty() {
+            eprintln!("note: {file}: no annotation contains '{p}'; nothing excluded for it");
+        }
+        stretches.extend(found);
+    }
+    Ok((rec, stretches))
 }
 
 /// Says which recorded signals the model does not observe (and so does not fit).

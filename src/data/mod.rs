@@ -1,11 +1,13 @@
-//! Clinical recordings: airflow and the other recorded signals against time, read from CSV.
+//! Clinical recordings: airflow and the other recorded signals against time, read from CSV or
+//! from EDF/EDF+ files ([`edf`], [`channels`]).
 //!
 //! Required columns `t` (s) and `flow` (ml/s), and at least one of the other signals
 //! ([`SIGNALS`]): `ppl` (cmH2O), the rib-cage and abdominal volumes of respiratory inductance
 //! plethysmography `vrc` and `vab` (ml), and `volume` (ml, the lung volume relative to FRC, as
 //! inductance plethysmography records it). Columns are in any order, each optionally with a unit
 //! in brackets: `flow[ml/s]`, `flow[L/s]` (converted to ml/s), `ppl[cmH2O]`, `t[s]`,
-//! `volume[L]`. A model fits the signals it observes ([`Recording::observations_for`]). Extra
+//! `volume[L]`, or in a units row below the header (`s,L/s,hPa`; see [`unit_factor`] for the
+//! units understood). A model fits the signals it observes ([`Recording::observations_for`]). Extra
 //! columns are ignored (and reported). Every refusal names the file, the line and the column.
 //!
 //! ```
@@ -18,8 +20,11 @@
 use crate::fit::Observations;
 use std::path::Path;
 
+pub mod channels;
+pub mod edf;
 pub mod exclude;
 pub(crate) mod table;
+pub use edf::Annotation;
 pub use table::DataError;
 
 /// The signals a recording can hold besides `t` and `flow`, in the order a recording keeps
@@ -30,15 +35,68 @@ pub use table::DataError;
 /// assert_eq!(SIGNALS.map(|(name, _)| name), ["ppl", "vrc", "vab", "volume"]);
 /// ```
 pub const SIGNALS: [(&str, &[(&str, f64)]); 4] = [
-    ("ppl", &[("cmh2o", 1.0)]),
+    ("ppl", PRESSURE_UNITS),
     ("vrc", VOLUME_UNITS),
     ("vab", VOLUME_UNITS),
     ("volume", VOLUME_UNITS),
 ];
 
+/// 1 cmH2O in Pa (the conventional water column at 4 °C and standard gravity).
+const CMH2O_PA: f64 = 98.0665;
+const PRESSURE_UNITS: &[(&str, f64)] = &[
+    ("cmh2o", 1.0),
+    ("hpa", 100.0 / CMH2O_PA),
+    ("mbar", 100.0 / CMH2O_PA),
+    ("kpa", 1000.0 / CMH2O_PA),
+    ("pa", 1.0 / CMH2O_PA),
+    ("mmhg", 133.322_387_415 / CMH2O_PA),
+];
 const VOLUME_UNITS: &[(&str, f64)] = &[("ml", 1.0), ("l", 1000.0)];
-const TIME_UNITS: &[(&str, f64)] = &[("s", 1.0)];
-const FLOW_UNITS: &[(&str, f64)] = &[("ml/s", 1.0), ("l/s", 1000.0)];
+const TIME_UNITS: &[(&str, f64)] = &[("s", 1.0), ("ms", 1e-3)];
+const FLOW_UNITS: &[(&str, f64)] = &[
+    ("ml/s", 1.0),
+    ("l/s", 1000.0),
+    ("l/min", 1000.0 / 60.0),
+    ("ml/min", 1.0 / 60.0),
+];
+
+/// The factor from `unit` (compared without case or spaces) to the model's unit of `signal`
+/// (`t` s, `flow` ml/s, `ppl` cmH2O, `vrc`/`vab`/`volume` ml); the refusal names the units
+/// understood.
+///
+/// ```
+/// use neolung::data::unit_factor;
+/// assert_eq!(unit_factor("flow", "L/s"), Ok(1000.0));
+/// assert!((unit_factor("ppl", "hPa").unwrap() - 1.019716).abs() < 1e-6);
+/// assert!(unit_factor("ppl", "ml").unwrap_err().contains("use cmh2o, hpa, mbar"));
+/// ```
+pub fn unit_factor(signal: &str, unit: &str) -> Result<f64, String> {
+    let units = match signal {
+        "t" => TIME_UNITS,
+        "flow" => FLOW_UNITS,
+        _ => SIGNALS
+            .iter()
+            .find(|(n, _)| *n == signal)
+            .map_or(&[][..], |(_, u)| u),
+    };
+    let u: String = unit
+        .chars()
+        .filter(|c| !c.is_whitespace())
+        .collect::<String>()
+        .to_ascii_lowercase();
+    match units.iter().find(|(name, _)| *name == u) {
+        Some((_, f)) => Ok(*f),
+        None => {
+            let known: Vec<&str> = units.iter().map(|(u, _)| *u).collect();
+            let (last, rest) = known.split_last().map_or(("", &[][..]), |(l, r)| (*l, r));
+            let list = match rest.is_empty() {
+                true => last.to_string(),
+                false => format!("{} or {last}", rest.join(", ")),
+            };
+            Err(format!("unit '{unit}' not understood; use {list}"))
+        }
+    }
+}
 
 /// One recorded signal besides the flow.
 ///
@@ -74,6 +132,8 @@ pub struct Recording {
     pub signals: Vec<Signal>,
     /// Columns present but not used.
     pub ignored_columns: Vec<String>,
+    /// The file's annotations (EDF+), with onsets on the recording's clock.
+    pub annotations: Vec<Annotation>,
 }
 
 fn split_unit(header: &str) -> (String, Option<String>) {
@@ -269,6 +329,7 @@ impl Recording {
             vdot,
             signals,
             ignored_columns: Vec::new(),
+            annotations: Vec::new(),
         }
     }
 
@@ -326,10 +387,13 @@ impl Recording {
             vdot,
             signals,
             ignored_columns: Vec::new(),
+            annotations: Vec::new(),
         })
     }
 
-    /// Reads a recording from a CSV file.
+    /// Reads a recording from a CSV file, or from an EDF/EDF+ file (by its `.edf` extension or
+    /// its header), whose channels are found by their names ([`Recording::read_with`] names
+    /// them otherwise).
     ///
     /// ```
     /// use neolung::data::Recording;
@@ -340,10 +404,65 @@ impl Recording {
     /// assert!(Recording::read(Path::new("no/such/file.csv")).is_err());
     /// ```
     pub fn read(path: &Path) -> Result<Recording, DataError> {
+        Recording::read_with(path, &channels::ChannelMap::default())
+    }
+
+    /// [`Recording::read`], an EDF file's signals taken from the channels `map` names.
+    ///
+    /// ```
+    /// use neolung::data::{Recording, channels::ChannelMap, edf};
+    /// let dir = tempfile::tempdir().unwrap();
+    /// let path = dir.path().join("rec.edf");
+    /// let flow: Vec<f64> = (0..10).map(|i| 0.01 * i as f64).collect();
+    /// std::fs::write(&path, edf::write(&[("Airflow", "L/s", 10, &flow), ("Pes", "cmH2O", 10, &flow)], 1.0)).unwrap();
+    /// let map = ChannelMap::parse("flow=Airflow,ppl=Pes").unwrap();
+    /// assert_eq!(Recording::read_with(&path, &map).unwrap().t.len(), 10);
+    /// let e = Recording::read(&path).unwrap_err(); // no channel is labelled flow
+    /// assert!(e.to_string().contains("no flow channel"));
+    /// ```
+    pub fn read_with(path: &Path, map: &channels::ChannelMap) -> Result<Recording, DataError> {
         let file = path.display().to_string();
         let bytes = std::fs::read(path)
             .map_err(|e| DataError::new(&file, None, None, format!("cannot read: {e}")))?;
-        Recording::from_bytes(&file, &bytes)
+        let is_edf = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("edf"))
+            || bytes.starts_with(b"0       ");
+        if !is_edf {
+            if !map.entries.is_empty() {
+                let message = "--channels names the channels of an EDF file; a CSV's columns are named t, flow, ppl, vrc, vab, volume";
+                return Err(DataError::new(&file, None, None, message.into()));
+            }
+            return Recording::from_bytes(&file, &bytes);
+        }
+        let edf = edf::Edf::parse(&bytes).map_err(|e| DataError::edf(&file, e))?;
+        Recording::from_edf(&file, &edf, map)
+    }
+
+    /// The stretches of the annotations whose text contains `pattern` (without case), for
+    /// [`Recording::without`]; refused where such an annotation has no duration.
+    ///
+    /// ```
+    /// use neolung::data::{Annotation, Recording};
+    /// let mut r = Recording::parse("r.csv", "t,flow,ppl\n0,1,-1\n1,2,-2\n").unwrap();
+    /// r.annotations = vec![Annotation { onset: 0.5, duration: Some(0.2), text: "Movement artefact".into() }];
+    /// assert_eq!(r.annotated("r.csv", "ARTEFACT").unwrap(), vec![(0.5, 0.7)]);
+    /// assert!(r.annotated("r.csv", "apnea").unwrap().is_empty());
+    /// ```
+    pub fn annotated(&self, file: &str, pattern: &str) -> Result<Vec<(f64, f64)>, DataError> {
+        let pattern = pattern.to_lowercase();
+        (self.annotations.iter())
+            .filter(|a| a.text.to_lowercase().contains(&pattern))
+            .map(|a| {
+                a.interval().ok_or_else(|| {
+                    let message = format!(
+                        "annotation '{}' at {} s has no duration: it marks no stretch to exclude",
+                        a.text, a.onset
+                    );
+                    DataError::new(file, None, None, message)
+                })
+            })
+            .collect()
     }
 
     /// Parses the bytes of a CSV file (refusing anything that is not UTF-8 text); `file` names
@@ -372,6 +491,9 @@ impl Recording {
     /// assert_eq!(r.vdot, vec![10.0]); // converted to ml/s
     /// let e = Recording::parse("r.csv", "t,flow,ppl\n2.0,x,-1.5\n").unwrap_err();
     /// assert_eq!(e.to_string(), "r.csv, line 2, column 'flow': 'x' is not a number");
+    /// let r = Recording::parse("r.csv", "t,flow,ppl\ns,L/min,hPa\n2.0,0.6,-1.5\n").unwrap(); // a units row
+    /// assert_eq!(r.vdot, vec![10.0]);
+    /// assert!((r.signal("ppl").unwrap()[0] - -1.5 * 1.019716).abs() < 1e-6);
     /// ```
     pub fn parse(file: &str, text: &str) -> Result<Recording, DataError> {
         let err = |line, column, message| DataError::new(file, line, column, message);
@@ -380,14 +502,15 @@ impl Recording {
         if headers.iter().all(|h| h.trim().is_empty()) {
             return Err(err(Some(1), None, "empty file: no header".into()));
         }
-        let columns = columns(file, headers)?;
+        let units_row = (table.rows.first()).filter(|r| is_units_row(&r.cells));
+        let columns = columns(file, headers, units_row.map(|r| &r.cells))?;
         let used: Vec<usize> = columns.iter().map(|c| c.index).collect();
         let ignored_columns: Vec<String> = (headers.iter().enumerate())
             .filter(|(i, _)| !used.contains(i))
             .map(|(_, h)| h.to_string())
             .collect();
         let mut series: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
-        for row in &table.rows {
+        for row in table.rows.iter().skip(usize::from(units_row.is_some())) {
             let values = row_values(file, row, headers, &columns)?;
             let previous = series.first().and_then(|t| t.last()).copied();
             let t = values.first().copied();
@@ -415,6 +538,7 @@ impl Recording {
             vdot,
             signals,
             ignored_columns,
+            annotations: Vec::new(),
         })
     }
 
@@ -493,30 +617,48 @@ impl Recording {
             vdot: pick(&self.vdot),
             signals,
             ignored_columns: self.ignored_columns.clone(),
+            annotations: self.annotations.clone(),
         })
     }
 }
 
-/// The columns read: `t` and `flow` (required) and every recorded signal, with their units.
-fn columns(file: &str, headers: &csv::StringRecord) -> Result<Vec<Column>, DataError> {
+/// A row of units under the header: no cell a number, some cell not empty.
+fn is_units_row(cells: &csv::StringRecord) -> bool {
+    let cells = || cells.iter().map(str::trim);
+    cells().any(|c| !c.is_empty()) && cells().all(|c| c.parse::<f64>().is_err())
+}
+
+/// The columns read: `t` and `flow` (required) and every recorded signal, with their units
+/// (in brackets in the header, or in the units row, not both unless they agree).
+fn columns(
+    file: &str,
+    headers: &csv::StringRecord,
+    units_row: Option<&csv::StringRecord>,
+) -> Result<Vec<Column>, DataError> {
     let split: Vec<(String, Option<String>)> = headers.iter().map(split_unit).collect();
     let listed = || headers.iter().collect::<Vec<_>>().join(", ");
-    let column = |name: &'static str, units: &[(&str, f64)]| -> Result<Option<Column>, DataError> {
+    let column = |name: &'static str| -> Result<Option<Column>, DataError> {
         let Some(index) = split.iter().position(|(n, _)| n == name) else {
             return Ok(None);
         };
         let header = headers.get(index).unwrap_or(name);
-        let factor = match split.get(index).and_then(|(_, u)| u.as_deref()) {
+        let err = |line, message| DataError::new(file, Some(line), Some(header), message);
+        let bracket = split.get(index).and_then(|(_, u)| u.clone());
+        let row = (units_row.and_then(|r| r.get(index)))
+            .map(str::trim)
+            .filter(|u| !u.is_empty());
+        let unit = match (bracket, row) {
+            (Some(b), Some(r)) if !b.eq_ignore_ascii_case(r) => {
+                let message = format!("unit [{b}] in the header but '{r}' in the units row");
+                return Err(err(2, message));
+            }
+            (Some(b), _) => Some((1, b)),
+            (None, Some(r)) => Some((2, r.to_string())),
+            (None, None) => None,
+        };
+        let factor = match unit {
             None => 1.0,
-            Some(u) => units
-                .iter()
-                .find(|(un, _)| *un == u)
-                .map(|(_, f)| *f)
-                .ok_or_else(|| {
-                    let known: Vec<&str> = units.iter().map(|(u, _)| *u).collect();
-                    let message = format!("unit '{u}' not understood; use {}", known.join(" or "));
-                    DataError::new(file, Some(1), Some(header), message)
-                })?,
+            Some((line, u)) => unit_factor(name, &u).map_err(|m| err(line, m))?,
         };
         Ok(Some(Column {
             name,
@@ -525,8 +667,8 @@ fn columns(file: &str, headers: &csv::StringRecord) -> Result<Vec<Column>, DataE
         }))
     };
     let mut out = Vec::new();
-    for (name, units) in [("t", TIME_UNITS), ("flow", FLOW_UNITS)] {
-        let c = column(name, units)?.ok_or_else(|| {
+    for name in ["t", "flow"] {
+        let c = column(name)?.ok_or_else(|| {
             let message = format!(
                 "required column '{name}' is missing (columns: {})",
                 listed()
@@ -535,8 +677,8 @@ fn columns(file: &str, headers: &csv::StringRecord) -> Result<Vec<Column>, DataE
         })?;
         out.push(c);
     }
-    for (name, units) in SIGNALS {
-        out.extend(column(name, units)?);
+    for (name, _) in SIGNALS {
+        out.extend(column(name)?);
     }
     if out.len() == 2 {
         let names: Vec<&str> = SIGNALS.iter().map(|(n, _)| *n).collect();

@@ -24,6 +24,9 @@ pub struct DataError {
     pub column: Option<String>,
     /// What is wrong.
     pub message: String,
+    /// The EDF reader's refusal, where the file is an EDF file.
+    #[source]
+    pub edf: Option<Box<super::edf::EdfError>>,
 }
 
 impl DataError {
@@ -40,6 +43,24 @@ impl DataError {
             line,
             column: column.map(str::to_string),
             message,
+            edf: None,
+        }
+    }
+
+    /// The EDF reader's refusal `e` of `file`.
+    ///
+    /// ```
+    /// use neolung::data::DataError;
+    /// use neolung::data::edf::Edf;
+    /// let e = DataError::edf("r.edf", Edf::parse(b"1").unwrap_err());
+    /// assert_eq!(e.to_string(), "r.edf: 1 bytes, fewer than the 256 of an EDF header");
+    /// assert!(std::error::Error::source(&e).is_some());
+    /// ```
+    pub fn edf(file: &str, e: super::edf::EdfError) -> Self {
+        DataError {
+            message: e.to_string(),
+            edf: Some(Box::new(e)),
+            ..DataError::new(file, None, None, String::new())
         }
     }
 }

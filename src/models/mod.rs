@@ -31,6 +31,7 @@ pub mod fitting;
 pub mod foster;
 pub mod lung;
 pub mod physiology;
+pub mod plausibility;
 pub mod problem;
 pub mod recording;
 pub mod screening;

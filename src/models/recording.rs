@@ -55,6 +55,7 @@ use crate::fit::{
 use crate::model::{Dispatch, ModelError, Observing, ParametricModel, StateCount, solve};
 use crate::models::breathed::{Breathable, Breathing};
 use crate::models::catalogue::Catalogued;
+use crate::models::plausibility::{self, Implausible};
 use crate::ode::Options;
 use serde::Serialize;
 
@@ -272,6 +273,9 @@ pub struct BreathingReport {
     pub apneas: Vec<Apnea>,
     /// Periodic breathing: its episodes and the share of the fitted window in them.
     pub periodic_breathing: PeriodicBreathing,
+    /// What is implausible about the breathing found, for an infant
+    /// ([`plausibility`](crate::models::plausibility)); empty where nothing is.
+    pub warnings: Vec<Implausible>,
 }
 
 /// A recording's fit: the LM result over every parameter, the breathing report, and what a
@@ -417,7 +421,18 @@ where
 {
     let prepared = prepare(base, rec, opts)?;
     let result = fit::fit(&prepared.model, &prepared.spec, &prepared.observations)?;
-    let breathing = prepared.report(&result, rec);
+    let mut breathing = prepared.report(&result, rec);
+    let volumes: Vec<(f64, bool)> = (breathing.breaths.iter())
+        .map(|b| (b.tidal_volume_ml, b.excluded))
+        .collect();
+    if let (Some(median), Some(model)) = (
+        plausibility::median_tidal_volume(&volumes),
+        model_tidal_volume(base, &opts.integrator),
+    ) {
+        breathing
+            .warnings
+            .extend(plausibility::tidal_volume_warning(median, model));
+    }
     Ok(RecordingFit {
         breathing,
         shared: opts.shared.len(),
@@ -427,6 +442,21 @@ where
         spec: prepared.spec,
         observations: prepared.observations,
     })
+}
+
+/// The model's tidal volume at its scenario: the median V_T of its 2nd to 5th breaths, breathing
+/// regularly from its balance (none where the solve fails).
+fn model_tidal_volume<M: Catalogued<N>, const N: usize>(base: &M, opts: &Options) -> Option<f64> {
+    let sim = crate::models::catalogue::simulate(base, 5.0 * base.period(), 0.01, opts).ok()?;
+    let vt = sim.quantity_names.iter().position(|n| n == "VT")?;
+    let mut v: Vec<f64> = sim
+        .breaths
+        .iter()
+        .skip(1)
+        .filter_map(|b| b.get(vt).copied())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().filter(|x| x.is_finite())
 }
 
 /// A recording set up for a fit: the breathing model, what is fitted (`spec`: the shared
@@ -973,10 +1003,30 @@ fn report<Mo>(p: &Prepared<Mo>, r: &FitResult, rec: &Recording) -> BreathingRepo
         window: p.window,
         samples_unfitted: rec.t.len() - p.observations.t.len(),
         model_start: p.start,
-        breaths,
         apneas: pauses::apneas(&gaps, opts.min_apnea),
         periodic_breathing: pauses::periodic_breathing(&gaps, p.window),
+        warnings: implausible(&breaths, r.sigma, &p.observations),
+        breaths,
     }
+}
+
+/// What the data alone show implausible: the rate, a breath far longer than its neighbours, a
+/// residual SD far above the noise.
+fn implausible(breaths: &[FittedBreath], sigma: f64, data: &Observations) -> Vec<Implausible> {
+    let active: Vec<(f64, bool)> = breaths
+        .iter()
+        .map(|b| (b.active_duration, b.excluded))
+        .collect();
+    let timed: Vec<(f64, f64, bool)> = (breaths.iter())
+        .map(|b| (b.onset, b.active_duration, b.excluded))
+        .collect();
+    let mut out: Vec<Implausible> = plausibility::rate_warning(&active).into_iter().collect();
+    out.extend(plausibility::long_breaths(&timed));
+    out.extend(plausibility::residual_warning(
+        sigma,
+        plausibility::scaled_noise_sd(data),
+    ));
+    out
 }
 
 /// Each breath of a fit: its onset, duration, pause and amplitude (estimates, or held values),

@@ -404,11 +404,13 @@ class Model:
             breathing: str = "regular", waveform: str = "sine",
             inspiratory_fraction: Optional[float] = None, warmup: float = 3.0,
             min_apnea: float = 3.0, loss: str = "linear", loss_scale: float = 3.0,
-            exclude: Optional[Sequence[Tuple[float, float]]] = None) -> FitResult:
+            exclude: Optional[Sequence[Tuple[float, float]]] = None,
+            channels: Optional[Mapping[str, str]] = None,
+            exclude_annotations: Union[None, str, Sequence[str]] = None) -> FitResult:
         """Fits a recording, as ``neolung fit --data`` (``data=None``: pseudo-data, as
         :meth:`pseudo_fit` with its defaults).
 
-        ``data``: a CSV path, a pandas DataFrame or a dict of arrays with ``t`` (s), ``flow``
+        ``data``: a CSV or EDF/EDF+ path, a pandas DataFrame or a dict of arrays with ``t`` (s), ``flow``
         (ml/s) and any of the model's signals: ``ppl`` (cmH2O), ``vrc``, ``vab`` (ml, taa's
         bands) and ``volume`` (ml above FRC), each fitted where the model observes it.
         ``params``: the fitted parameters (default the model's: the lung's γ, k, R_u,m,
@@ -421,8 +423,16 @@ class Model:
         among ``breathing["apneas"]``). ``loss``: ``"linear"`` (least squares), ``"huber"``,
         ``"soft-l1"`` or ``"cauchy"`` (robust, as scipy's ``least_squares`` applies them, at
         ``loss_scale`` noise SDs of each signal), as ``fit --loss``. ``exclude``: stretches
-        ``(t0, t1)`` left out of the residuals (artefacts), as ``fit --exclude``.
+        ``(t0, t1)`` left out of the residuals (artefacts), as ``fit --exclude``. ``channels``:
+        an EDF file's channel for each signal, ``{"flow": "Flow", "ppl": "Pes[hPa]"}`` (a unit
+        in brackets overrides the file's), as ``fit --channels``; ``exclude_annotations``: the
+        texts of the EDF+ annotations whose stretches are left out, as
+        ``fit --exclude-annotations``.
         """
+        file_kw: Dict[str, Any] = dict(
+            channels=list(channels.items()) if channels else None,
+            exclude_annotations=[exclude_annotations] if isinstance(exclude_annotations, str)
+            else (list(exclude_annotations) if exclude_annotations else None))
         if breathing != "regular":
             if start is not None or bounds:
                 raise ValueError("start and bounds do not apply to a breath-by-breath fit: it "
@@ -432,7 +442,7 @@ class Model:
                 window=tuple(window) if window is not None else None, waveform=waveform,
                 inspiratory_fraction=inspiratory_fraction, warmup=warmup, jacobian=jacobian,
                 solver=solver, min_apnea=min_apnea, loss=loss, loss_scale=loss_scale,
-                exclude=_stretches(exclude), **_data(data))
+                exclude=_stretches(exclude), **file_kw, **_data(data))
             return FitResult(json.loads(raw.to_json()), raw)
         if waveform != "sine" or inspiratory_fraction is not None:
             raise ValueError("waveform and inspiratory_fraction need breathing='detect' or a "
@@ -443,7 +453,7 @@ class Model:
             params=_names(params), window=tuple(window) if window is not None else None,
             jacobian=jacobian, start=kind, start_values=_pairs(values, "start"),
             bounds=[(k, tuple(v)) for k, v in _pairs(bounds, "bounds") or []] or None,
-            solver=solver, loss=loss, loss_scale=loss_scale, exclude=_stretches(exclude))
+            solver=solver, loss=loss, loss_scale=loss_scale, exclude=_stretches(exclude), **file_kw)
         if data is not None:
             kw.update(_data(data))
         handle = self._m.fit(**kw)

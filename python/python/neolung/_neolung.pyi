@@ -120,6 +120,8 @@ class Model:
         loss: str = "linear",
         loss_scale: float = 3.0,
         exclude: Optional[List[Tuple[float, float]]] = None,
+        channels: Optional[List[Tuple[str, str]]] = None,
+        exclude_annotations: Optional[List[str]] = None,
     ) -> Fit: ...
     def fit_breathing(
         self,
@@ -137,6 +139,8 @@ class Model:
         loss: str = "linear",
         loss_scale: float = 3.0,
         exclude: Optional[List[Tuple[float, float]]] = None,
+        channels: Optional[List[Tuple[str, str]]] = None,
+        exclude_annotations: Optional[List[str]] = None,
     ) -> Fit: ...
 
 def scenarios(model: str = ...) -> str: ...

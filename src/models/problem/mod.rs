@@ -16,6 +16,9 @@
 //! window = [2, 4]              # default breaths 3 and 4 (the paper's [2, 4) s); the whole
 //!                              # recording with `breathing` or a measurement table
 //! # exclude = [[2.5, 2.8]]     # stretches left out of the residuals (artefacts)
+//! # data = "none.edf"          # an EDF/EDF+ file instead, with
+//! # channels = "flow=Flow,ppl=Pes"      # its channels (default: labelled as the signals)
+//! # exclude_annotations = ["artefact"]  # and the annotations whose stretches are left out
 //!
 //! [[condition]]
 //! id = "cpap"
@@ -57,6 +60,7 @@ use super::recording::{BreathingOptions, BreathingReport, Source};
 use super::taa::Taa;
 use crate::breathing::Waveform;
 use crate::breathing::file::Marked;
+use crate::data::channels::ChannelMap;
 use crate::data::{DataError, Recording};
 use crate::fit::joint::{Condition, ConditionFit, JointFit, JointSpec, fit_joint};
 use crate::fit::profile::{Profile, ProfileOptions, profile_joint};
@@ -150,6 +154,10 @@ struct ConditionEntry {
     window: Option<[f64; 2]>,
     #[serde(default, deserialize_with = "crate::pair::list")]
     exclude: Vec<[f64; 2]>,
+    #[serde(default)]
+    channels: Option<String>,
+    #[serde(default)]
+    exclude_annotations: Vec<String>,
     #[serde(default)]
     set: BTreeMap<String, f64>,
     #[serde(default)]
@@ -367,6 +375,19 @@ fn resolve<M: Catalogued<N>, const N: usize>(
     Ok(problem)
 }
 
+/// A condition's `exclude` stretches and those of the annotations `exclude_annotations` names.
+fn exclusions(
+    c: &ConditionEntry,
+    rec: &Recording,
+    source: &str,
+) -> Result<Vec<(f64, f64)>, ProblemError> {
+    let mut out: Vec<(f64, f64)> = c.exclude.iter().map(|&[a, b]| (a, b)).collect();
+    for p in &c.exclude_annotations {
+        out.extend(rec.annotated(source, p)?);
+    }
+    Ok(out)
+}
+
 fn resolve_condition<M: Catalogued<N>, const N: usize>(
     file: &str,
     dir: &Path,
@@ -393,7 +414,11 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
         }
         (Some(path), None) => {
             let path = dir.join(path);
-            (Recording::read(&path)?, path.display().to_string())
+            let map = ChannelMap::parse(c.channels.as_deref().unwrap_or(""))?;
+            (
+                Recording::read_with(&path, &map)?,
+                path.display().to_string(),
+            )
         }
         (None, Some(t)) => match t.get(&c.id) {
             Some(rec) => (rec.clone(), format!("the measurement table ({})", c.id)),
@@ -409,6 +434,7 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
     let window =
         (c.window.map(|[a, b]| (a, b))).or_else(|| table.and_then(|_| own_window(&recording.t)));
     let breathing = breathing_options(dir, c).map_err(failed)?;
+    let exclude = exclusions(c, &recording, &source)?;
     Ok(ProblemCondition {
         id: c.id.clone(),
         scenario: scenario.to_string(),
@@ -416,7 +442,7 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
         recording,
         source,
         window,
-        exclude: c.exclude.iter().map(|&[a, b]| (a, b)).collect(),
+        exclude,
         breathing,
     })
 }

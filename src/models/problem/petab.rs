@@ -19,11 +19,13 @@ pub(super) fn read(
     recordable: &[&'static str],
 ) -> Result<BTreeMap<String, Recording>, ProblemError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| DataError {
-        file: file.clone(),
-        line: None,
-        column: None,
-        message: format!("cannot read the measurement table: {e}"),
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        DataError::new(
+            &file,
+            None,
+            None,
+            format!("cannot read the measurement table: {e}"),
+        )
     })?;
     Ok(parse(&file, &text, conditions, recordable)?)
 }
@@ -155,11 +157,13 @@ fn recording(
     mut series: BTreeMap<String, Vec<Measured>>,
     recordable: &[&'static str],
 ) -> Result<Recording, DataError> {
-    let err = |line: Option<usize>, message: String| DataError {
-        file: file.to_string(),
-        line,
-        column: Some("time".into()),
-        message: format!("condition {id}: {message}"),
+    let err = |line: Option<usize>, message: String| {
+        DataError::new(
+            file,
+            line,
+            Some("time"),
+            format!("condition {id}: {message}"),
+        )
     };
     for rows in series.values_mut() {
         rows.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -213,5 +217,6 @@ fn recording(
         signals,
         t,
         ignored_columns: Vec::new(),
+        annotations: Vec::new(),
     })
 }
