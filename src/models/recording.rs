@@ -274,7 +274,7 @@ pub struct BreathingReport {
     /// Periodic breathing: its episodes and the share of the fitted window in them.
     pub periodic_breathing: PeriodicBreathing,
     /// What is implausible about the breathing found, for an infant
-    /// ([`plausibility`](crate::models::plausibility)); empty where nothing is.
+    /// ([`plausibility`]); empty where nothing is.
     pub warnings: Vec<Implausible>,
 }
 
