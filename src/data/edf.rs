@@ -447,14 +447,8 @@ impl<'h> Records<'h> {
 
     /// Record `r` (0-based): its onset, its annotations, then each signal's samples.
     fn record(&mut self, r: usize, bytes: &[u8]) -> Result<(), EdfError> {
-        let mut offset = 0;
-        let mut onset = r as f64 * self.duration;
         let mut kept = None;
-        for s in self.signals {
-            let block = bytes
-                .get(offset..offset + 2 * s.samples)
-                .unwrap_or_default();
-            offset += 2 * s.samples;
+        for (s, block) in blocks(self.signals, bytes) {
             if s.is_annotations() && self.variant != Variant::Edf {
                 let (keeping, mut found) = tals(r, block)?;
                 kept = kept.or(keeping);
@@ -463,24 +457,13 @@ impl<'h> Records<'h> {
         }
         // EDF+ dates each record by its first annotation list, which also carries a start
         // later than the header's by a fraction of a second.
-        if let Some(t) = kept {
-            onset = t;
-        }
+        let onset = kept.unwrap_or(r as f64 * self.duration);
         self.samples(r, bytes, onset)
     }
 
     fn samples(&mut self, r: usize, bytes: &[u8], onset: f64) -> Result<(), EdfError> {
-        let mut offset = 0;
-        let mut channels = self.channels.iter_mut();
-        for s in self.signals {
-            let block = bytes
-                .get(offset..offset + 2 * s.samples)
-                .unwrap_or_default();
-            offset += 2 * s.samples;
-            if s.is_annotations() {
-                continue;
-            }
-            let Some(c) = channels.next() else { continue };
+        let ordinary = blocks(self.signals, bytes).filter(|(s, _)| !s.is_annotations());
+        for ((s, block), c) in ordinary.zip(self.channels.iter_mut()) {
             if let Some(prev) = c.times.last()
                 && onset <= *prev
             {
@@ -495,16 +478,26 @@ impl<'h> Records<'h> {
             }
             let gain = s.gain();
             for (k, pair) in block.chunks_exact(2).enumerate() {
-                let d = f64::from(i16::from_le_bytes([
-                    pair.first().copied().unwrap_or(0),
-                    pair.get(1).copied().unwrap_or(0),
-                ]));
+                let &[lo, hi] = pair else { continue };
+                let d = f64::from(i16::from_le_bytes([lo, hi]));
                 c.times.push(onset + k as f64 / c.rate);
                 c.values.push(s.physical.0 + (d - s.digital.0) * gain);
             }
         }
         Ok(())
     }
+}
+
+/// Each signal of a data record with its block of samples (2 bytes each), in the file's order.
+fn blocks<'a>(
+    signals: &'a [SignalHeader],
+    record: &'a [u8],
+) -> impl Iterator<Item = (&'a SignalHeader, &'a [u8])> {
+    signals.iter().scan(0, move |offset, s| {
+        let start = *offset;
+        *offset += 2 * s.samples;
+        Some((s, record.get(start..*offset).unwrap_or_default()))
+    })
 }
 
 /// The annotations of one record's annotation signal: its time-keeping onset (the first list's,

@@ -430,8 +430,13 @@ impl Recording {
             || bytes.starts_with(b"0       ");
         if !is_edf {
             if !map.entries.is_empty() {
-                let message = "--channels names the channels of an EDF file; a CSV's columns are named t, flow, ppl, vrc, vab, volume";
-                return Err(DataError::new(&file, None, None, message.into()));
+                let names: Vec<&str> = SIGNALS.iter().map(|(n, _)| *n).collect();
+                let message = format!(
+                    "--channels names the channels of an EDF file; a CSV's columns are named t, \
+                     flow, {}",
+                    names.join(", ")
+                );
+                return Err(DataError::new(&file, None, None, message));
             }
             return Recording::from_bytes(&file, &bytes);
         }
