@@ -107,6 +107,8 @@ pub struct BreathingArgs<'a> {
     pub loss: (neolung::fit::lm::Loss, f64),
     /// Stretches left out of the residuals.
     pub exclude: Vec<(f64, f64)>,
+    /// The baseline under a recorded volume.
+    pub volume_baseline: neolung::fit::baseline::Baseline,
 }
 
 /// A breath-by-breath fit of `base` (scenario `scenario` of model `M`) to the recording `rec`
@@ -149,6 +151,7 @@ where
     opts.min_apnea = a.min_apnea;
     (opts.loss, opts.loss_scale) = a.loss;
     opts.exclude = a.exclude.clone();
+    opts.volume_baseline = a.volume_baseline;
     opts.jacobian = jac;
     opts.integrator = solver;
     opts.lm_variant = method;
@@ -216,7 +219,7 @@ where
     fn warnings(&self) -> Vec<String> {
         match self {
             Kind::Regular(_, f) => sentences(&f.result),
-            Kind::Breathing(f) => sentences(&f.shared_result()),
+            Kind::Breathing(f) => sentences(&f.reported_result()),
         }
     }
 
@@ -381,7 +384,7 @@ impl ProblemFit {
 
     /// The mechanics' warnings as sentences.
     fn warnings(&self) -> Vec<String> {
-        sentences(&self.fit.mechanics_result())
+        sentences(&self.fit.reported_result())
     }
 
     /// Profiles of `params` (names as fitted: shared ones, or `NAME@ID`; default the shared

@@ -12,6 +12,7 @@ use neolung::config::InitialPelValue;
 use neolung::data::channels::ChannelMap;
 use neolung::data::exclude::Exclusions;
 use neolung::data::{Recording, SIGNALS, Signal};
+use neolung::fit::baseline::Baseline;
 use neolung::fit::lm::Loss;
 use neolung::fit::{JacobianKind, LmVariant, Noise};
 use neolung::model::{MAX_DIRECTIONS, ParametricModel, solve};
@@ -591,8 +592,9 @@ impl Model {
     /// Fits `params` (default: the model's, the lung's μ_est) to a CSV file (`data`), columns
     /// (`columns`: `t`, `flow` and any of the model's signals) on `window`, or (neither)
     /// pseudo-data with `noise`, `noise_kind` and `seed`; from `start` (`nominal`, `perturbed`)
-    /// with `start_values` over it, within `bounds` (default 0.5–2 × the start), as `fit`.
-    #[pyo3(signature = (params = None, data = None, columns = None, window = None, jacobian = "ad", start = None, start_values = None, bounds = None, solver = "scaled", noise = 0.01, noise_kind = "additive", seed = 2019, loss = "linear", loss_scale = 3.0, exclude = None, channels = None, exclude_annotations = None))]
+    /// with `start_values` over it, within `bounds` (default 0.5–2 × the start), as `fit`; a
+    /// recorded volume with `volume_baseline` (`linear`, `offset` or `none`).
+    #[pyo3(signature = (params = None, data = None, columns = None, window = None, jacobian = "ad", start = None, start_values = None, bounds = None, solver = "scaled", noise = 0.01, noise_kind = "additive", seed = 2019, loss = "linear", loss_scale = 3.0, exclude = None, channels = None, exclude_annotations = None, volume_baseline = "linear"))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         &self,
@@ -614,9 +616,11 @@ impl Model {
         exclude: Option<Vec<(f64, f64)>>,
         channels: Option<Vec<(String, String)>>,
         exclude_annotations: Option<Vec<String>>,
+        volume_baseline: &str,
     ) -> PyResult<Fit> {
         let mut exclude = exclude.unwrap_or_default();
         let mut opts = FitOptions::default();
+        opts.volume_baseline = Baseline::from_name(volume_baseline).map_err(errors::value)?;
         opts.jacobian = JacobianKind::from_name(jacobian).map_err(errors::value)?;
         opts.lm_variant = LmVariant::from_name(solver).map_err(errors::fit)?;
         opts.loss = Loss::from_name(loss).map_err(errors::value)?;
@@ -650,7 +654,7 @@ impl Model {
     /// Fits a recording breath by breath (as `fit --breathing`): `data` a CSV file or
     /// `columns` (`t`, `flow` and any of `ppl`, `vrc`, `vab`, `volume`); `breathing` `detect` or a
     /// file of marked breaths; `params` the shared mechanics (default: the model's).
-    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled", min_apnea = 3.0, loss = "linear", loss_scale = 3.0, exclude = None, channels = None, exclude_annotations = None))]
+    #[pyo3(signature = (breathing, data = None, columns = None, params = None, window = None, waveform = "sine", inspiratory_fraction = None, warmup = 3.0, jacobian = "ad", solver = "scaled", min_apnea = 3.0, loss = "linear", loss_scale = 3.0, exclude = None, channels = None, exclude_annotations = None, volume_baseline = "linear"))]
     #[allow(clippy::too_many_arguments)]
     fn fit_breathing(
         &self,
@@ -671,6 +675,7 @@ impl Model {
         exclude: Option<Vec<(f64, f64)>>,
         channels: Option<Vec<(String, String)>>,
         exclude_annotations: Option<Vec<String>>,
+        volume_baseline: &str,
     ) -> PyResult<Fit> {
         let jac = JacobianKind::from_name(jacobian).map_err(errors::value)?;
         let method = LmVariant::from_name(solver).map_err(errors::fit)?;
@@ -689,6 +694,7 @@ impl Model {
             min_apnea,
             loss: (Loss::from_name(loss).map_err(errors::value)?, loss_scale),
             exclude: [exclude.unwrap_or_default(), annotated].concat(),
+            volume_baseline: Baseline::from_name(volume_baseline).map_err(errors::value)?,
         };
         let how = (jac, method, numerics);
         with!(&self.inst, m => breathing_fit(py, m, self.scenario, &a, rec, how))

@@ -228,3 +228,32 @@ def test_edf_recordings_equal_the_cli(cli):
         neolung.Model("low-none").fit(REPO / "tests" / "data" / "edf" / "pyedflib_mixed_rates.edf")
     with pytest.raises(ValueError, match="no channel labelled 'Airflow'"):
         neolung.Model("low-none").fit(edf, channels={"flow": "Airflow"})
+
+
+def test_a_drifting_volume_is_fitted_with_its_baseline_as_the_cli_fits_it(cli, tmp_path):
+    rec = tmp_path / "rec.csv"
+    subprocess.run([cli, "simulate", "--scenario", "low-none", "--t-end", "8", "--noise", "0.01", "--seed", "3", "--recording", str(rec)],
+                   check=True, capture_output=True, cwd=REPO)
+    rows = list(csv.reader(open(rec)))
+    k = rows[0].index("volume")
+    data = {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
+    data["volume"] = data["volume"] + 1.5 + 0.5 * data["t"]
+    drifting = tmp_path / "drifting.csv"
+    with open(drifting, "w") as fh:
+        fh.write(",".join(rows[0]) + "\n")
+        for i in range(len(rows) - 1):
+            fh.write(",".join(repr(data[n][i]) for n in rows[0]) + "\n")
+    assert k > 0
+    expect = run_json(cli, "fit", "--scenario", "low-none", "--data", str(drifting), "--params",
+                      "gamma,Amus")
+    f = neolung.Model("low-none").fit(data, params="gamma,Amus")
+    assert f.names == ["gamma", "Amus", "volume_offset", "volume_drift"]
+    for p in expect["params"]:
+        assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
+    assert abs(f.estimate["volume_drift"] - 0.5) < 3 * f.std_error["volume_drift"]
+    none = neolung.Model("low-none").fit(data, params="gamma,Amus", volume_baseline="none")
+    assert none.names == ["gamma", "Amus"]
+    b = neolung.Model("low-none").fit(data, breathing="detect", volume_baseline="offset")
+    assert b.names[-1] == "volume_offset"
+    with pytest.raises(ValueError, match="unknown baseline 'drift'"):
+        neolung.Model("low-none").fit(data, volume_baseline="drift")

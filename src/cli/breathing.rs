@@ -38,6 +38,8 @@ pub(super) struct FitInput<'a> {
     pub min_apnea: f64,
     /// The loss and its scale in noise SDs.
     pub loss: (neolung::fit::lm::Loss, f64),
+    /// The baseline under a recorded volume.
+    pub volume_baseline: neolung::fit::baseline::Baseline,
     /// The stretches left out of the residuals.
     pub exclude: Vec<(f64, f64)>,
     /// An EDF recording's channels (`--channels`).
@@ -124,6 +126,7 @@ where
     opts.warmup = input.warmup;
     opts.min_apnea = input.min_apnea;
     (opts.loss, opts.loss_scale) = input.loss;
+    opts.volume_baseline = input.volume_baseline;
     opts.exclude = [input.exclude.clone(), annotated].concat();
     opts.jacobian = input.jacobian;
     opts.integrator = input.solver.clone();
@@ -134,7 +137,7 @@ where
         .collect();
     super::fit::note_unused(&file, &unused);
     let profiles = profiles(&input, &fit)?;
-    let shared = fit.shared_result();
+    let shared = fit.reported_result();
     let check = |v: &mut Verdict, po: &ProfileOptions, vo: &VerdictOptions| {
         let (model, spec, data) = (&fit.model, &fit.spec, &fit.observations);
         Ok(neolung::fit::verdict::check(

@@ -9,6 +9,7 @@ use clap::ArgMatches;
 use neolung::data::Recording;
 use neolung::data::channels::ChannelMap;
 use neolung::data::exclude::Exclusions;
+use neolung::fit::baseline::Baseline;
 use neolung::fit::lm::{Loss, Status};
 use neolung::fit::profile::{Profile, ProfileOptions};
 use neolung::fit::{JacobianKind, LmVariant, Noise};
@@ -32,7 +33,7 @@ pub(super) struct FitArgs {
     #[arg(long, value_name = "FILE.toml", conflicts_with_all = [
         "scenario", "params", "noise", "noise_kind", "seed", "start", "jacobian", "data",
         "window", "set", "initial_pel", "solver", "breathing", "waveform", "loss", "loss_scale", "exclude",
-        "channels", "exclude_annotations", "inspiratory_fraction", "warmup", "min_apnea",
+        "volume_baseline", "channels", "exclude_annotations", "inspiratory_fraction", "warmup", "min_apnea",
     ])]
     pub(super) problem: Option<PathBuf>,
     /// Scenario (its conditions, nominal values and initial P_el).
@@ -102,6 +103,10 @@ pub(super) struct FitArgs {
     /// A robust loss's scale, in noise SDs (each signal's estimated from its second differences).
     #[arg(long, default_value_t = neolung::fit::DEFAULT_LOSS_SCALE)]
     pub(super) loss_scale: f64,
+    /// The baseline fitted under a recorded volume, with its SEs: `linear` (an offset and a
+    /// drift, what a volume integrated from flow needs), `offset` or `none`.
+    #[arg(long, default_value = "linear")]
+    pub(super) volume_baseline: String,
     /// Also compute the profile likelihood of each fitted parameter (what `neolung profile` does).
     #[arg(long)]
     pub(super) profile: bool,
@@ -252,6 +257,7 @@ where
         parse_jacobian(&ctx.pick("jacobian", a.jacobian.clone(), file_fit.jacobian.clone()))?;
     opts.lm_variant = LmVariant::from_name(&a.solver)?;
     (opts.loss, opts.loss_scale) = loss_of(a)?;
+    opts.volume_baseline = volume_baseline_of(a)?;
     opts.integrator = {
         let mut o = ctx.solver(&a.tol)?;
         o.sens_error_control = false;
@@ -517,6 +523,11 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
     Ok(())
 }
 
+/// `--volume-baseline`, checked.
+pub(super) fn volume_baseline_of(a: &FitArgs) -> Result<Baseline> {
+    Ok(Baseline::from_name(a.volume_baseline.trim()).context("--volume-baseline")?)
+}
+
 /// `--loss` and `--loss-scale`, checked.
 pub(super) fn loss_of(a: &FitArgs) -> Result<(Loss, f64)> {
     let loss = Loss::from_name(&a.loss).context("--loss")?;
@@ -547,6 +558,7 @@ pub(super) fn breathing_input<'a>(
         warmup: a.warmup,
         min_apnea: a.min_apnea,
         loss: loss_of(a)?,
+        volume_baseline: volume_baseline_of(a)?,
         exclude: exclusions_of(a)?,
         channels: channels_of(a)?,
         exclude_annotations: &a.exclude_annotations,

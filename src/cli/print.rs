@@ -58,8 +58,10 @@ pub(super) fn loss_line(e: &neolung::fit::Estimation) -> String {
 }
 
 pub(super) fn print_fit_table(r: &FitResult) {
+    // The name column as wide as its longest name (`volume_offset`, `Amus@cpap`).
+    let w = (r.params.iter()).fold(8, |w, p| w.max(p.name.chars().count()));
     println!(
-        "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>25}",
+        "  {:<w$} {:>12} {:>12} {:>12} {:>12} {:>12} {:>11} {:>25}",
         "param",
         "start",
         "estimate",
@@ -71,7 +73,7 @@ pub(super) fn print_fit_table(r: &FitResult) {
     );
     for p in &r.params {
         println!(
-            "  {:<8} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12} {:>11.4e} [{:>11.5}, {:>11.5}]",
+            "  {:<w$} {:>12.5} {:>12.5} {:>12.5} {:>12.5} {:>12} {:>11.4e} [{:>11.5}, {:>11.5}]",
             p.name,
             p.start,
             p.estimate,

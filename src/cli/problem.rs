@@ -57,7 +57,7 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
     } else {
         None
     };
-    let mechanics = fit.mechanics_result();
+    let reported = fit.reported_result();
     let check =
         |v: &mut Verdict, po: &ProfileOptions, vo: &VerdictOptions| Ok(fit.check(v, po, vo)?);
     let verdict = verdict_of(
@@ -78,7 +78,7 @@ pub(super) fn fit(input: ProblemInput<'_>) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print!("{}", summary(&fit, input.path));
-        print_fit_table(&mechanics);
+        print_fit_table(&reported);
         if let Some(p) = &profiles {
             print_profiles(p);
         }

@@ -36,6 +36,7 @@
 // blocks' own lengths.
 #![allow(clippy::indexing_slicing)]
 
+use super::baseline::Term;
 use super::lm::{self, Problem};
 use super::uncertainty::{self, Uncertainty};
 use super::{Estimation, LmVariant, check};
@@ -69,6 +70,11 @@ pub struct Condition<'a, Mo> {
     pub fitted: Vec<(usize, usize)>,
     /// Parameters of this condition held at other values than its model's: (position, value).
     pub fixed: Vec<(usize, f64)>,
+    /// Baseline terms of its data ([`baseline`](super::baseline)), each with its column of the
+    /// joint parameter vector.
+    pub baseline: Vec<(Term, usize)>,
+    /// Baseline terms held at a value.
+    pub held_baseline: Vec<(Term, f64)>,
 }
 
 impl<Mo> Clone for Condition<'_, Mo> {
@@ -79,6 +85,8 @@ impl<Mo> Clone for Condition<'_, Mo> {
             data: self.data,
             fitted: self.fitted.clone(),
             fixed: self.fixed.clone(),
+            baseline: self.baseline.clone(),
+            held_baseline: self.held_baseline.clone(),
         }
     }
 }
@@ -105,7 +113,31 @@ impl<'a, Mo> Condition<'a, Mo> {
             data,
             fitted,
             fixed: Vec::new(),
+            baseline: Vec::new(),
+            held_baseline: Vec::new(),
         }
+    }
+
+    /// The unnamed condition of a single fit: its columns `spec`'s, in order.
+    pub(crate) fn of_single(model: &'a Mo, spec: &FitSpec, data: &'a Observations) -> Self {
+        let first = spec.fitted.len();
+        Condition {
+            fixed: spec.fixed.clone(),
+            baseline: spec.baseline.iter().cloned().zip(first..).collect(),
+            held_baseline: spec.held_baseline.clone(),
+            ..Condition::new(
+                "",
+                model,
+                data,
+                spec.fitted.iter().copied().zip(0..).collect(),
+            )
+        }
+    }
+
+    /// Every column this condition uses: its parameters', then its baseline terms'.
+    fn columns(&self) -> impl Iterator<Item = usize> + '_ {
+        let baseline = self.baseline.iter().map(|(_, c)| *c);
+        self.fitted.iter().map(|&(_, c)| c).chain(baseline)
     }
 }
 
@@ -178,13 +210,15 @@ impl JointSpec {
     /// values and bounds.
     pub(crate) fn local<Mo>(&self, condition: &Condition<'_, Mo>) -> FitSpec {
         let pick = |v: &[f64]| -> Vec<f64> {
-            (condition.fitted.iter())
-                .map(|&(_, c)| v.get(c).copied().unwrap_or(f64::NAN))
+            (condition.columns())
+                .map(|c| v.get(c).copied().unwrap_or(f64::NAN))
                 .collect()
         };
         FitSpec {
             fitted: condition.fitted.iter().map(|&(p, _)| p).collect(),
             fixed: condition.fixed.clone(),
+            baseline: condition.baseline.iter().map(|(t, _)| t.clone()).collect(),
+            held_baseline: condition.held_baseline.clone(),
             estimation: Estimation {
                 start: pick(&self.start),
                 lower: pick(&self.lower),
@@ -231,15 +265,34 @@ pub(crate) fn conditions_without<'a, Mo>(
                     }
                 }
             }
+            let (baseline, held_baseline) = baseline_without(c, k, value);
             Condition {
                 id: c.id.clone(),
                 model: c.model,
                 data: c.data,
                 fitted,
                 fixed,
+                baseline,
+                held_baseline,
             }
         })
         .collect()
+}
+
+/// A condition's baseline terms with column `k` held at `value` and the later columns moved
+/// one down.
+type Baselines = (Vec<(Term, usize)>, Vec<(Term, f64)>);
+fn baseline_without<Mo>(c: &Condition<'_, Mo>, k: usize, value: f64) -> Baselines {
+    let mut held = c.held_baseline.clone();
+    let mut fitted = Vec::with_capacity(c.baseline.len());
+    for (term, column) in &c.baseline {
+        match column.cmp(&k) {
+            std::cmp::Ordering::Less => fitted.push((term.clone(), *column)),
+            std::cmp::Ordering::Greater => fitted.push((term.clone(), column - 1)),
+            std::cmp::Ordering::Equal => held.push((term.clone(), value)),
+        }
+    }
+    (fitted, held)
 }
 
 /// How well one condition is fitted.
@@ -443,7 +496,7 @@ fn check_joint<Mo: ParametricModel<N>, const N: usize>(
                 c.id
             )));
         }
-        if let Some(&(_, col)) = c.fitted.iter().find(|&&(_, col)| col >= p) {
+        if let Some(col) = c.columns().find(|&col| col >= p) {
             return Err(FitError::Invalid(format!(
                 "condition {} maps a parameter to column {col} of {p}",
                 c.id
@@ -459,7 +512,7 @@ fn check_joint<Mo: ParametricModel<N>, const N: usize>(
         })?;
     }
     if let Some(unused) =
-        (0..p).find(|&k| !conditions.iter().any(|c| c.fitted.iter().any(|f| f.1 == k)))
+        (0..p).find(|&k| !conditions.iter().any(|c| c.columns().any(|col| col == k)))
     {
         return Err(FitError::Invalid(format!(
             "{} is fitted by no condition",
@@ -519,13 +572,12 @@ pub(super) fn fit_single<Mo: ParametricModel<N>, const N: usize>(
     let names = model.parameter_names();
     let names: Vec<String> = (spec.fitted.iter())
         .map(|&i| names.get(i).cloned().unwrap_or_default())
+        .chain(spec.baseline.iter().map(|t| t.name.clone()))
         .collect();
     let joint = JointSpec::of_single(names, spec);
-    let fitted = spec.fitted.iter().copied().zip(0..).collect();
-    let mut condition = Condition::new("", model, data, fitted);
-    condition.fixed = spec.fixed.clone();
+    let condition = Condition::of_single(model, spec, data);
     let locals = [spec.clone()];
-    let mut problem = joint_problem(std::slice::from_ref(&condition), &locals, spec.fitted.len())?;
+    let mut problem = joint_problem(std::slice::from_ref(&condition), &locals, spec.columns())?;
     let r = minimize(&mut problem, &joint)?;
     let wald = wald_at(&mut problem, &joint, &r)?
         .unwrap_or_else(|| Uncertainty::unknown(joint.names.len()));
@@ -541,7 +593,7 @@ fn joint_problem<'a, Mo: ParametricModel<N>, const N: usize>(
         .map(|(c, local)| {
             Ok(Part {
                 problem: ModelProblem::new(c.model, local, c.data)?,
-                columns: c.fitted.iter().map(|&(_, col)| col).collect(),
+                columns: c.columns().collect(),
                 id: c.id.clone(),
             })
         })

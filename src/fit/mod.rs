@@ -16,6 +16,7 @@
 //! assert!(r.status.converged() && (r.params[0].estimate - 2.0).abs() < 1e-6);
 //! ```
 
+pub mod baseline;
 pub mod joint;
 pub mod lm;
 pub mod profile;
@@ -27,6 +28,7 @@ use crate::model::{ModelError, ParametricModel, SolveError, solve, solve_recorde
 use crate::ode::{Options, Trajectory};
 use crate::sens::fd::FdOptions;
 use crate::sens::{SensError, Sensitivities, banded, fd};
+use baseline::Term;
 use lm::{Iteration, LmOptions, Problem, Status};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
@@ -358,6 +360,11 @@ pub struct FitSpec {
     /// Parameters held at other values than the model's, as (position, value): how a profile
     /// fixes the profiled parameter while the others are re-fitted.
     pub fixed: Vec<(usize, f64)>,
+    /// Baseline terms fitted with the parameters ([`baseline`]): their columns follow the
+    /// fitted parameters' (see [`FitSpec::add_baseline`]).
+    pub baseline: Vec<baseline::Term>,
+    /// Baseline terms held at a value (what a profile of one does).
+    pub held_baseline: Vec<(baseline::Term, f64)>,
     /// How the fitted columns are estimated.
     pub estimation: Estimation,
 }
@@ -418,8 +425,53 @@ impl FitSpec {
         FitSpec {
             fitted: fitted.to_vec(),
             fixed: Vec::new(),
+            baseline: Vec::new(),
+            held_baseline: Vec::new(),
             estimation,
         }
+    }
+
+    /// Fits `terms` too, as columns after the others: each starting at 0 (its truth), within
+    /// [`Term::bounds`](baseline::Term::bounds) of its observable's series in `data`.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::fit::baseline::Baseline;
+    /// use neolung::fit::{FitSpec, JacobianKind, Observations, fit};
+    /// // y = e^{−2t} + 0.3 recorded: k and the offset fitted together.
+    /// let t: Vec<f64> = (0..20).map(|i| 0.1 * i as f64).collect();
+    /// let data = Observations { y: vec![t.iter().map(|t| (-2.0 * t).exp() + 0.3).collect()], t };
+    /// let mut spec = FitSpec::new(&Decay, &[0], JacobianKind::Ad);
+    /// spec.add_baseline(Baseline::Offset.terms(0, "y", &data.t), &data);
+    /// assert_eq!((spec.start.clone(), spec.upper[1]), (vec![2.0, 0.0], 2.6));
+    /// let r = fit(&Decay, &spec, &data).unwrap();
+    /// assert_eq!(r.params[1].name, "y_offset");
+    /// assert!((r.params[0].estimate - 2.0).abs() < 1e-4 && (r.params[1].estimate - 0.3).abs() < 1e-4);
+    /// ```
+    pub fn add_baseline(&mut self, terms: Vec<baseline::Term>, data: &Observations) {
+        for term in terms {
+            let y = data
+                .y
+                .get(term.observable)
+                .map_or(&[][..], |y| y.as_slice());
+            let (lo, hi) = term.bounds(&data.t, y);
+            self.estimation.start.push(0.0);
+            self.estimation.truth.push(0.0);
+            self.estimation.lower.push(lo);
+            self.estimation.upper.push(hi);
+            self.baseline.push(term);
+        }
+    }
+
+    /// The number of fitted columns: the parameters and the baseline's terms.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::fit::{FitSpec, JacobianKind};
+    /// assert_eq!(FitSpec::new(&Decay, &[0, 1], JacobianKind::Ad).columns(), 2);
+    /// ```
+    pub fn columns(&self) -> usize {
+        self.fitted.len() + self.baseline.len()
     }
 }
 
@@ -639,18 +691,40 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         p
     }
 
-    /// Each observable's misfit over the max |data| of that observable, one after the other.
-    fn residual_vector(&self, y: &[Vec<f64>]) -> DVector<f64> {
+    /// Each observable's misfit over the max |data| of that observable, one after the other,
+    /// the baseline's terms at `x` added to the model's outputs.
+    fn residual_vector(&self, y: &[Vec<f64>], x: &[f64]) -> DVector<f64> {
         let rows = (y.iter().zip(&self.data.y).zip(&self.scales))
             .flat_map(|((m, d), s)| m.iter().zip(d).map(move |(m, d)| (m - d) / s));
-        DVector::from_iterator(self.data.t.len() * self.scales.len(), rows)
+        let n = self.data.t.len();
+        let mut r = DVector::from_iterator(n * self.scales.len(), rows);
+        for (term, value) in self.baseline_at(x) {
+            let scale = self
+                .scales
+                .get(term.observable)
+                .copied()
+                .unwrap_or(f64::NAN);
+            let block = r.iter_mut().skip(term.observable * n).take(n);
+            for (ri, t) in block.zip(&self.data.t) {
+                *ri += value * term.at(*t) / scale;
+            }
+        }
+        r
+    }
+
+    /// The baseline's terms and their values: the fitted at `x` (after the parameters), then
+    /// the held.
+    fn baseline_at<'s>(&'s self, x: &'s [f64]) -> impl Iterator<Item = (&'s Term, f64)> + 's {
+        let values = x.get(self.spec.fitted.len()..).unwrap_or(&[]);
+        let fitted = self.spec.baseline.iter().zip(values.iter().copied());
+        fitted.chain(self.spec.held_baseline.iter().map(|(t, v)| (t, *v)))
     }
 
     fn real_residuals(&mut self, x: &[f64]) -> Result<DVector<f64>, FitError> {
         let p = self.params_at(x);
         let sol = solve(self.model, &p, &self.data.t, &self.spec.integrator)?;
         self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
-        Ok(self.residual_vector(&sol.observables))
+        Ok(self.residual_vector(&sol.observables, x))
     }
 
     fn count(&mut self, sens: &Sensitivities) {
@@ -658,14 +732,29 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
             sens.stats.rhs_evals + sens.stats.rhs_evals_dual + sens.stats.jacobian_evals;
     }
 
-    /// ∂r/∂θ in the parameters' own units from the relative sensitivities μ ∂y/∂μ.
+    /// ∂r/∂θ in the parameters' own units from the relative sensitivities μ ∂y/∂μ, then the
+    /// baseline terms' columns: each its basis over its observable's scale.
     fn jacobian_of(&self, x: &[f64], sens: &Sensitivities) -> DMatrix<f64> {
         let rows =
             (sens.d.iter().zip(&self.scales)).flat_map(|(dk, s)| dk.iter().map(move |r| (r, *s)));
-        let mut j = DMatrix::zeros(self.data.t.len() * self.scales.len(), x.len());
+        let n = self.data.t.len();
+        let mut j = DMatrix::zeros(n * self.scales.len(), x.len());
         for (mut out, (row, scale)) in j.row_iter_mut().zip(rows) {
             for ((o, d), xk) in out.iter_mut().zip(row).zip(x) {
                 *o = d / (xk * scale);
+            }
+        }
+        let first = self.spec.fitted.len();
+        for (c, term) in (first..x.len()).zip(&self.spec.baseline) {
+            let scale = self
+                .scales
+                .get(term.observable)
+                .copied()
+                .unwrap_or(f64::NAN);
+            let mut column = j.column_mut(c);
+            let block = column.iter_mut().skip(term.observable * n).take(n);
+            for (o, t) in block.zip(&self.data.t) {
+                *o = term.at(*t) / scale;
             }
         }
         j
@@ -688,7 +777,7 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
             }
         }?;
         self.count(&sens);
-        let r = self.residual_vector(&sens.y);
+        let r = self.residual_vector(&sens.y, x);
         Ok((r, self.jacobian_of(x, &sens)))
     }
 }
@@ -712,7 +801,7 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
             let p = self.params_at(x);
             let (sol, traj) = solve_recorded(self.model, &p, &self.data.t, &self.spec.integrator)?;
             self.rhs_evals += sol.stats.rhs_evals + sol.stats.rhs_evals_dual;
-            let r = self.residual_vector(&sol.observables);
+            let r = self.residual_vector(&sol.observables, x);
             self.recorded = Some((x.to_vec(), r.clone(), traj));
             return Ok(r);
         }
@@ -760,7 +849,24 @@ fn check<Mo: ParametricModel<N>, const N: usize>(
         return Err(FitError::Invalid("no parameters to fit".into()));
     }
     check_loss(spec)?;
-    let n = spec.fitted.len();
+    let n = spec.columns();
+    let observables = model.observable_names();
+    let terms = spec
+        .baseline
+        .iter()
+        .chain(spec.held_baseline.iter().map(|(t, _)| t));
+    if let Some(term) = terms
+        .into_iter()
+        .find(|t| t.observable >= observables.len())
+    {
+        return Err(FitError::Invalid(format!(
+            "baseline {} is on observable {}, not one of the model's {} ({})",
+            term.name,
+            term.observable,
+            observables.len(),
+            observables.join(", ")
+        )));
+    }
     for (what, len) in [
         ("start", spec.start.len()),
         ("lower", spec.lower.len()),
@@ -874,7 +980,9 @@ pub fn cost_of_predictions<Mo: ParametricModel<N>, const N: usize>(
             data.y.len()
         )));
     }
-    Ok(problem.residual_vector(predicted).norm_squared())
+    Ok(problem
+        .residual_vector(predicted, &spec.truth)
+        .norm_squared())
 }
 
 /// The random stream `stream` of seed `seed` (ChaCha8): one stream per independent task, so

@@ -253,7 +253,7 @@ pub fn profile<Mo: ParametricModel<N>, const N: usize>(
     which: &[usize],
     opts: &ProfileOptions,
 ) -> Result<Vec<Profile>, FitError> {
-    if result.params.len() != spec.fitted.len() {
+    if result.params.len() != spec.columns() {
         return Err(FitError::Invalid(
             "a profile needs the fit of this specification with a finite σ̂".into(),
         ));
@@ -271,13 +271,7 @@ pub(crate) fn as_joint<'a, Mo>(
     data: &'a Observations,
     names: Vec<String>,
 ) -> (Condition<'a, Mo>, JointSpec) {
-    let mut condition = Condition::new(
-        "",
-        model,
-        data,
-        spec.fitted.iter().copied().zip(0..).collect(),
-    );
-    condition.fixed = spec.fixed.clone();
+    let condition = Condition::of_single(model, spec, data);
     let mut joint = JointSpec::new(names, spec.start.clone(), spec);
     joint.lower = spec.lower.clone();
     joint.upper = spec.upper.clone();

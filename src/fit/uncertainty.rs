@@ -173,7 +173,10 @@ impl Uncertainty {
 /// `estimate`, with the fitted `names` and their bounds (for the at-bound warnings).
 ///
 /// The covariance is computed from the SVD of J·diag(θ̂) (θ̂ = 0 scaled by 1), whose columns
-/// are comparable where J's own differ by orders of magnitude.
+/// are comparable where J's own differ by orders of magnitude. A column free to cross zero
+/// (lower < 0 < upper, as a [baseline](super::baseline) term's) has no scale of its own: its
+/// bounds' larger magnitude scales it, so that an estimate near 0 does not make J·diag(θ̂)
+/// look singular.
 ///
 /// ```
 /// use nalgebra::{DMatrix, DVector};
@@ -198,8 +201,11 @@ pub fn wald(
     let dof = n.saturating_sub(p);
     let sigma = (r.norm_squared() / dof as f64).sqrt();
     let scale: Vec<f64> = (0..p)
-        .map(|i| match estimate.get(i) {
-            Some(&v) if v != 0.0 && v.is_finite() => v,
+        .map(|i| match (estimate.get(i), lower.get(i), upper.get(i)) {
+            (_, Some(&lo), Some(&hi)) if lo < 0.0 && hi > 0.0 && (hi - lo).is_finite() => {
+                lo.abs().max(hi)
+            }
+            (Some(&v), _, _) if v != 0.0 && v.is_finite() => v,
             _ => 1.0,
         })
         .collect();

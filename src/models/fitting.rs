@@ -18,12 +18,13 @@
 
 use super::catalogue::Catalogued;
 use crate::data::{DataError, Needs, Observed, Recording};
+use crate::fit::baseline::{Baseline, Term};
 use crate::fit::lm::Loss;
 use crate::fit::profile::{Profile, ProfileOptions};
 use crate::fit::{
     self, FitError, FitResult, FitSpec, JacobianKind, LmVariant, Noise, Observations,
 };
-use crate::model::{Dispatch, ModelError, Observing, StateCount};
+use crate::model::{Dispatch, ModelError, Observing, ParametricModel, StateCount};
 use crate::models::analysis::AnalysisError;
 use crate::ode::Options;
 use rand_distr::{Distribution, Uniform};
@@ -131,6 +132,9 @@ pub struct FitOptions {
     pub loss: Loss,
     /// A robust loss's scale in noise SDs ([`Estimation::loss_scale`](crate::fit::Estimation)).
     pub loss_scale: f64,
+    /// The baseline fitted under a recorded `volume` ([`baseline`](crate::fit::baseline)):
+    /// an offset and a drift unless told otherwise, as a volume integrated from flow needs.
+    pub volume_baseline: Baseline,
 }
 
 impl FitOptions {
@@ -161,6 +165,7 @@ impl Default for FitOptions {
             integrator: Options::default(),
             loss: Loss::Linear,
             loss_scale: crate::fit::DEFAULT_LOSS_SCALE,
+            volume_baseline: Baseline::default(),
         }
     }
 }
@@ -388,6 +393,10 @@ where
     spec.start = start::<M, N>(fitted, &spec.truth, opts, &mut g)?;
     spec.set_bounds_from_start();
     bound::<M, N>(fitted, &mut spec, &opts.bounds)?;
+    if observes.is_some() {
+        let terms = volume_baseline(&fitted_model, opts.volume_baseline, &observations.t);
+        spec.add_baseline(terms, &observations);
+    }
     let result = fit::fit(&fitted_model, &spec, &observations)?;
     Ok(Fitted {
         result,
@@ -398,6 +407,32 @@ where
 }
 
 /// The names of `fitted`, for messages.
+/// The terms of `baseline` under the `volume` that `model` observes (none where it observes
+/// no volume), on data sampled at `t`.
+///
+/// ```
+/// use neolung::fit::baseline::Baseline;
+/// use neolung::models::catalogue::Catalogued;
+/// use neolung::models::fitting::volume_baseline;
+/// use neolung::models::foster::Foster;
+/// let m = Foster::scenario("treated-cpap0").unwrap().observing(&[0, 2]).unwrap();
+/// let terms = volume_baseline(&m, Baseline::Linear, &[0.0, 1.0]);
+/// assert_eq!((terms.len(), terms[0].observable), (2, 1)); // volume is m's second observable
+/// let flow_only = Foster::scenario("treated-cpap0").unwrap().observing(&[0]).unwrap();
+/// assert!(volume_baseline(&flow_only, Baseline::Linear, &[0.0, 1.0]).is_empty());
+/// ```
+pub fn volume_baseline<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    baseline: Baseline,
+    t: &[f64],
+) -> Vec<Term> {
+    let names = model.observable_names();
+    match names.iter().position(|n| n == "volume") {
+        Some(k) => baseline.terms(k, "volume", t),
+        None => Vec::new(),
+    }
+}
+
 fn names<M: Catalogued<N>, const N: usize>(fitted: &[usize]) -> String {
     let rows = M::table().rows();
     let names: Vec<&str> = (fitted.iter())

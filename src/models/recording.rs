@@ -48,6 +48,7 @@ use crate::breathing::pauses::{self, Apnea, PeriodicBreathing};
 use crate::breathing::{MAX_BREATH, MIN_BREATH, Pattern, Waveform};
 use crate::data::exclude::Exclusions;
 use crate::data::{Needs, Recording};
+use crate::fit::baseline::Baseline;
 use crate::fit::lm::Loss;
 use crate::fit::{
     self, FitError, FitResult, FitSpec, JacobianKind, LmVariant, Noise, Observations,
@@ -125,6 +126,8 @@ pub struct BreathingOptions {
     pub loss: Loss,
     /// A robust loss's scale in noise SDs.
     pub loss_scale: f64,
+    /// The baseline fitted under a recorded `volume` (an offset and a drift by default).
+    pub volume_baseline: Baseline,
 }
 
 impl BreathingOptions {
@@ -153,6 +156,7 @@ impl BreathingOptions {
             exclude: Vec::new(),
             loss: Loss::Linear,
             loss_scale: fit::DEFAULT_LOSS_SCALE,
+            volume_baseline: Baseline::default(),
         }
     }
 
@@ -334,6 +338,31 @@ impl<Mo> RecordingFit<Mo> {
     /// ```
     pub fn shared_result(&self) -> FitResult {
         self.result.subset(&(0..self.shared).collect::<Vec<_>>())
+    }
+
+    /// The result restricted to the shared parameters and then the baseline's terms under a
+    /// recorded volume ([`BreathingOptions::volume_baseline`]): what the command line, its JSON
+    /// and the Python package report, in a regular fit's layout.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::models::catalogue::Catalogued;
+    /// use neolung::models::foster::Foster;
+    /// use neolung::models::recording::{BreathingOptions, Source, fit_recording, synthesize};
+    /// let m = Foster::scenario("treated-cpap0").unwrap();
+    /// let p = Pattern::regular(Waveform::Sine, 1.0, 1.85, 7, 0.4).unwrap();
+    /// let rec = synthesize(&m, &p, (0.5, 6.0), 0.01, 0.01, &["flow", "volume"], 1).unwrap();
+    /// let k = |n| Foster::fittable(n).unwrap();
+    /// let opts = BreathingOptions::new(Source::detect(), Waveform::Sine, vec![k("Rum"), k("dw")]);
+    /// let fit = fit_recording(&m, &rec, &opts).unwrap();
+    /// let names: Vec<String> = fit.reported_result().params.into_iter().map(|p| p.name).collect();
+    /// assert_eq!(names, ["Rum", "dw", "volume_offset", "volume_drift"]);
+    /// ```
+    pub fn reported_result(&self) -> FitResult {
+        let all = self.result.params.len();
+        let baseline = all - self.spec.baseline.len().min(all)..all;
+        let keep: Vec<usize> = (0..self.shared).chain(baseline).collect();
+        self.result.subset(&keep)
     }
 }
 
@@ -596,7 +625,10 @@ where
         .iter()
         .map(|&k| recordable::<M, N>(k))
         .collect();
-    let spec = specification(&model, opts, &init, &pattern, phi);
+    let mut spec = specification(&model, opts, &init, &pattern, phi);
+    let t = &observed.observations.t;
+    let terms = super::fitting::volume_baseline(&model, opts.volume_baseline, t);
+    spec.add_baseline(terms, &observed.observations);
     let values = model.parameter_values();
     Ok(Prepared {
         phi,

@@ -511,7 +511,7 @@ pub fn breathing_fit<Mo: crate::model::ParametricModel<N>, const N: usize>(
     jacobian: crate::fit::JacobianKind,
     method: crate::fit::LmVariant,
 ) -> Value {
-    let mut v = fit(&f.shared_result());
+    let mut v = fit(&f.reported_result());
     if let Some(o) = v.as_object_mut() {
         if model != "lung" {
             o.insert("model".into(), json!(model));
@@ -540,11 +540,12 @@ pub fn breathing_fit<Mo: crate::model::ParametricModel<N>, const N: usize>(
 /// let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml"));
 /// let fit = AnyProblem::read(path).unwrap().fit(&ProblemOptions::default()).unwrap();
 /// let v = neolung::report::json::problem_fit(&fit, path);
-/// assert_eq!((v["conditions"][1]["id"].as_str(), v["fitted_parameters"].as_u64()), (Some("cpap"), Some(7)));
+/// // 5 shared, A_mus of each condition, and each recorded volume's offset and drift.
+/// assert_eq!((v["conditions"][1]["id"].as_str(), v["fitted_parameters"].as_u64()), (Some("cpap"), Some(11)));
 /// assert!(v.get("model").is_none()); // the lung's, as before models were named
 /// ```
 pub fn problem_fit(f: &crate::models::problem::ProblemFit, path: &std::path::Path) -> Value {
-    let mut v = fit(&f.mechanics_result());
+    let mut v = fit(&f.reported_result());
     if let Some(o) = v.as_object_mut() {
         o.insert("problem".into(), json!(path.display().to_string()));
         if f.model != "lung" {

@@ -251,6 +251,7 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
             window: None,
             exclude: Vec::new(),
             breathing: Some(opts),
+            volume_baseline: Default::default(),
         });
         truths.push(t);
     }

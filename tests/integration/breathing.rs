@@ -276,7 +276,20 @@ mod cli {
                 .iter()
                 .map(|p| p["name"].as_str().unwrap())
                 .collect();
-            assert_eq!(names, ["gamma", "k", "Rum", "Rumult", "dw"]);
+            // The shared mechanics, then the recorded volume's baseline (a neolung-made
+            // recording: none, within its SE).
+            let shared = ["gamma", "k", "Rum", "Rumult", "dw"];
+            assert_eq!(
+                names,
+                [&shared[..], &["volume_offset", "volume_drift"]].concat()
+            );
+            for p in &v["params"].as_array().unwrap()[5..] {
+                let (e, se) = (
+                    p["estimate"].as_f64().unwrap(),
+                    p["std_error"].as_f64().unwrap(),
+                );
+                assert!(e.abs() < 3.0 * se, "{source}: {p}");
+            }
             let b = &v["breathing"];
             assert_eq!(b["waveform"], "parabolic-exponential");
             let phi = b["inspiratory_fraction"].as_f64().unwrap();

@@ -1,6 +1,7 @@
 //! Integration tests, in one binary to keep release-mode link times down.
 
 mod artefacts;
+mod baseline;
 mod breathing;
 mod cli;
 mod design;

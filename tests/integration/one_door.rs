@@ -375,8 +375,15 @@ fn taa_fits_a_recording_on_a_window_from_a_typed_start() {
             .and_then(|p| p["nominal"].as_f64())
             .unwrap()
     };
+    // The recorded volume's baseline last: none in a neolung-made recording.
+    let names: Vec<String> = estimates(&v).into_iter().map(|e| e.0).collect();
+    assert_eq!(names, ["Amus", "Pfrac", "volume_offset", "volume_drift"]);
     for (name, e, se, _) in estimates(&v) {
-        let t = nominal(&name);
+        let t = if name.starts_with("volume_") {
+            0.0
+        } else {
+            nominal(&name)
+        };
         assert!((e - t).abs() < 3.0 * se, "{name}: {e} ± {se} vs {t}");
     }
 }

@@ -406,7 +406,8 @@ class Model:
             min_apnea: float = 3.0, loss: str = "linear", loss_scale: float = 3.0,
             exclude: Optional[Sequence[Tuple[float, float]]] = None,
             channels: Optional[Mapping[str, str]] = None,
-            exclude_annotations: Union[None, str, Sequence[str]] = None) -> FitResult:
+            exclude_annotations: Union[None, str, Sequence[str]] = None,
+            volume_baseline: str = "linear") -> FitResult:
         """Fits a recording, as ``neolung fit --data`` (``data=None``: pseudo-data, as
         :meth:`pseudo_fit` with its defaults).
 
@@ -427,9 +428,13 @@ class Model:
         an EDF file's channel for each signal, ``{"flow": "Flow", "ppl": "Pes[hPa]"}`` (a unit
         in brackets overrides the file's), as ``fit --channels``; ``exclude_annotations``: the
         texts of the EDF+ annotations whose stretches are left out, as
-        ``fit --exclude-annotations``.
+        ``fit --exclude-annotations``. ``volume_baseline``: under a recorded ``volume``,
+        ``"linear"`` (an offset and a drift fitted with their SEs, ``volume_offset`` and
+        ``volume_drift`` among the parameters: what a volume integrated from flow needs),
+        ``"offset"`` or ``"none"``, as ``fit --volume-baseline``.
         """
         file_kw: Dict[str, Any] = dict(
+            volume_baseline=volume_baseline,
             channels=list(channels.items()) if channels else None,
             exclude_annotations=[exclude_annotations] if isinstance(exclude_annotations, str)
             else (list(exclude_annotations) if exclude_annotations else None))

@@ -16,6 +16,7 @@
 //! window = [2, 4]              # default breaths 3 and 4 (the paper's [2, 4) s); the whole
 //!                              # recording with `breathing` or a measurement table
 //! # exclude = [[2.5, 2.8]]     # stretches left out of the residuals (artefacts)
+//! # volume_baseline = "linear" # under a recorded volume: none, offset or linear (the default)
 //! # data = "none.edf"          # an EDF/EDF+ file instead, with
 //! # channels = "flow=Flow,ppl=Pes"      # its channels (default: labelled as the signals)
 //! # exclude_annotations = ["artefact"]  # and the annotations whose stretches are left out
@@ -39,8 +40,8 @@
 //! times, none before t = 0. A condition without a `window` fits every one of its rows.
 //!
 //! Columns of the joint fit, in order: the shared parameters, then for each condition its
-//! per-condition parameters and (with `breathing`) its φ, onsets and amplitudes, each named
-//! `NAME@ID`. One condition with no per-condition parameter is today's single fit, exactly.
+//! per-condition parameters, (with `breathing`) its φ, onsets and amplitudes, and (with a
+//! recorded volume) its baseline's `volume_offset` and `volume_drift`, each named `NAME@ID`. One condition with no per-condition parameter is today's single fit, exactly.
 //! Conditions breathing regularly and conditions breathing a recorded pattern mix freely.
 
 // Indices: per-condition vectors are built together, one entry per condition.
@@ -62,6 +63,7 @@ use crate::breathing::Waveform;
 use crate::breathing::file::Marked;
 use crate::data::channels::ChannelMap;
 use crate::data::{DataError, Recording};
+use crate::fit::baseline::{Baseline, Term};
 use crate::fit::joint::{Condition, ConditionFit, JointFit, JointSpec, fit_joint};
 use crate::fit::profile::{Profile, ProfileOptions, profile_joint};
 use crate::fit::verdict::{Verdict, VerdictError, VerdictOptions, check_joint};
@@ -159,6 +161,8 @@ struct ConditionEntry {
     #[serde(default)]
     exclude_annotations: Vec<String>,
     #[serde(default)]
+    volume_baseline: Option<String>,
+    #[serde(default)]
     set: BTreeMap<String, f64>,
     #[serde(default)]
     initial_pel: Option<InitialPelValue>,
@@ -201,6 +205,8 @@ pub struct ProblemCondition<M> {
     pub exclude: Vec<(f64, f64)>,
     /// How it breathes: `None`, the model's regular drive; else the breathing fit's options.
     pub breathing: Option<BreathingOptions>,
+    /// The baseline fitted under its recorded `volume` (an offset and a drift by default).
+    pub volume_baseline: Baseline,
 }
 
 /// A multi-condition estimation problem of model `M`.
@@ -435,6 +441,8 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
         (c.window.map(|[a, b]| (a, b))).or_else(|| table.and_then(|_| own_window(&recording.t)));
     let breathing = breathing_options(dir, c).map_err(failed)?;
     let exclude = exclusions(c, &recording, &source)?;
+    let volume_baseline = Baseline::from_name(c.volume_baseline.as_deref().unwrap_or("linear"))
+        .map_err(|e| failed(e.into()))?;
     Ok(ProblemCondition {
         id: c.id.clone(),
         scenario: scenario.to_string(),
@@ -444,6 +452,7 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
         window,
         exclude,
         breathing,
+        volume_baseline,
     })
 }
 
@@ -557,6 +566,7 @@ pub struct ConditionReport {
 /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml");
 /// let fit = AnyProblem::read(std::path::Path::new(path)).unwrap().fit(&ProblemOptions::default()).unwrap();
 /// assert!(fit.result.converged && fit.mechanics.len() == 7);
+/// assert_eq!(fit.baseline.len(), 4); // each recorded volume's offset and drift
 /// assert_eq!((fit.model, fit.jacobian.name()), ("lung", "ad"));
 /// ```
 #[derive(Clone, Debug)]
@@ -568,8 +578,10 @@ pub struct ProblemFit {
     /// Each condition's part.
     pub conditions: Vec<ConditionReport>,
     /// The columns that are mechanics (shared and per-condition): the rest are breathing
-    /// parameters.
+    /// parameters and the baselines.
     pub mechanics: Vec<usize>,
+    /// The columns of the recorded volumes' baselines (`volume_offset@ID`, `volume_drift@ID`).
+    pub baseline: Vec<usize>,
     /// The joint specification.
     pub spec: JointSpec,
     /// The Jacobian used.
@@ -590,6 +602,21 @@ impl ProblemFit {
     /// ```
     pub fn mechanics_result(&self) -> FitResult {
         self.result.subset(&self.mechanics)
+    }
+
+    /// The result restricted to the mechanics and then the recorded volumes' baselines: what
+    /// the command line, its JSON and the Python package report.
+    ///
+    /// ```
+    /// # use neolung::models::problem::{AnyProblem, ProblemOptions};
+    /// # let p = AnyProblem::read(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/problem/two-conditions.toml"))).unwrap();
+    /// let fit = p.fit(&ProblemOptions::default()).unwrap();
+    /// let names: Vec<String> = fit.reported_result().params.into_iter().map(|p| p.name).collect();
+    /// assert_eq!(names[7..], ["volume_offset@none", "volume_drift@none", "volume_offset@cpap", "volume_drift@cpap"]);
+    /// ```
+    pub fn reported_result(&self) -> FitResult {
+        let keep: Vec<usize> = self.mechanics.iter().chain(&self.baseline).copied().collect();
+        self.result.subset(&keep)
     }
 
     /// Profiles of the columns named `which` (default: the shared parameters, else every
@@ -694,13 +721,17 @@ struct Joint<Mo> {
     models: Vec<Mo>,
     observations: Vec<Observations>,
     maps: Vec<Vec<(usize, usize)>>,
+    baselines: Vec<Vec<(Term, usize)>>,
 }
 
 impl<Mo> Joint<Mo> {
     fn conditions(&self) -> Vec<Condition<'_, Mo>> {
         (self.ids.iter().zip(&self.models).zip(&self.observations))
-            .zip(&self.maps)
-            .map(|(((id, m), o), map)| Condition::new(id, m, o, map.clone()))
+            .zip(self.maps.iter().zip(&self.baselines))
+            .map(|(((id, m), o), (map, baseline))| Condition {
+                baseline: baseline.clone(),
+                ..Condition::new(id, m, o, map.clone())
+            })
             .collect()
     }
 }
@@ -758,13 +789,14 @@ where
     let setups = (problem.conditions.iter())
         .map(|c| setup::setup(problem, c, options))
         .collect::<Result<Vec<_>, _>>()?;
-    let (names, maps) = setup::columns(problem, &setups);
-    let spec = setup::joint_spec(problem, &setups, names, &maps)?;
+    let (names, maps, baselines) = setup::columns(problem, &setups);
+    let spec = setup::joint_spec(problem, &setups, names, &maps, &baselines)?;
     let joint = Joint {
         ids: problem.conditions.iter().map(|c| c.id.clone()).collect(),
         models: setups.iter().map(|s| s.model.clone()).collect(),
         observations: setups.iter().map(|s| s.observations.clone()).collect(),
         maps,
+        baselines,
     };
     let JointFit {
         result,
@@ -794,11 +826,13 @@ where
     let mechanics = (0..spec.names.len())
         .filter(|&k| is_mechanics(&spec.names[k], problem))
         .collect();
+    let baseline = joint.baselines.iter().flatten().map(|b| b.1).collect();
     Ok(ProblemFit {
         model: M::NAME,
         result,
         conditions: reports,
         mechanics,
+        baseline,
         spec,
         jacobian: problem.jacobian,
         method: problem.method,

@@ -4,10 +4,12 @@
 use super::{Problem, ProblemCondition, ProblemError, ProblemOptions, column_name};
 use crate::data::Needs;
 use crate::data::exclude::Exclusions;
+use crate::fit::baseline::Term;
 use crate::fit::joint::JointSpec;
 use crate::fit::{FitError, FitSpec, Observations};
 use crate::model::{Dispatch, Either, Observing, ParametricModel, StateCount};
 use crate::models::breathed::Breathable;
+use crate::models::fitting::volume_baseline;
 use crate::models::recording::{self, Prepared, RecordingModel};
 
 /// A condition's model: `M` breathing regularly, or a recorded pattern; either observing the
@@ -22,6 +24,8 @@ pub(super) struct Setup<M: Breathable<N>, const N: usize> {
     local: FitSpec,
     /// Which of the local parameters are its own (per-condition or breathing): their names.
     own: Vec<Option<String>>,
+    /// Its baseline terms' column names (each its own).
+    baseline: Vec<String>,
     pub(super) prepared: Option<Prepared<RecordingModel<M, N>>>,
 }
 
@@ -52,6 +56,7 @@ where
         opts.lm_variant = problem.method;
         opts.integrator = options.solver.clone();
         opts.exclude = c.exclude.clone();
+        opts.volume_baseline = c.volume_baseline;
         let rec = match c.window {
             Some(w) => c.recording.window(
                 &c.source,
@@ -72,6 +77,7 @@ where
             })
             .collect();
         return Ok(Setup {
+            baseline: baseline_names(&prepared.spec, &c.id),
             model: Either::B(prepared.model.clone()),
             observations: prepared.observations.clone(),
             local: prepared.spec.clone(),
@@ -92,7 +98,10 @@ where
     local.truth_known = false;
     local.lm_variant = problem.method;
     local.integrator = options.solver.clone();
+    let terms = volume_baseline(&model, c.volume_baseline, &observed.observations.t);
+    local.add_baseline(terms, &observed.observations);
     Ok(Setup {
+        baseline: baseline_names(&local, &c.id),
         model: Either::A(model),
         observations: observed.observations,
         own: mechanics.iter().map(|&p| own_of(p)).collect(),
@@ -101,13 +110,26 @@ where
     })
 }
 
-/// The columns of the joint fit and each condition's map into them.
+/// A condition's baseline terms as columns: `NAME@ID`.
+fn baseline_names(local: &FitSpec, id: &str) -> Vec<String> {
+    (local.baseline.iter())
+        .map(|t| column_name(&t.name, id))
+        .collect()
+}
+
+/// The columns of the joint fit, each condition's map into them, and each condition's
+/// baseline terms with their columns.
 pub(super) fn columns<M: Breathable<N>, const N: usize>(
     problem: &Problem<M>,
     setups: &[Setup<M, N>],
-) -> (Vec<String>, Vec<Vec<(usize, usize)>>) {
+) -> (
+    Vec<String>,
+    Vec<Vec<(usize, usize)>>,
+    Vec<Vec<(Term, usize)>>,
+) {
     let mut names: Vec<String> = problem.shared.iter().map(|p| p.1.clone()).collect();
     let mut maps = Vec::with_capacity(setups.len());
+    let mut baselines = Vec::with_capacity(setups.len());
     for s in setups {
         let mut map = Vec::with_capacity(s.local.fitted.len());
         for (k, &position) in s.local.fitted.iter().enumerate() {
@@ -121,8 +143,13 @@ pub(super) fn columns<M: Breathable<N>, const N: usize>(
             map.push((position, column));
         }
         maps.push(map);
+        let terms = (s.local.baseline.iter().zip(&s.baseline)).map(|(term, name)| {
+            names.push(name.clone());
+            (term.clone(), names.len() - 1)
+        });
+        baselines.push(terms.collect());
     }
-    (names, maps)
+    (names, maps, baselines)
 }
 
 /// The joint specification: each column's start and bounds from the first condition that fits
@@ -132,6 +159,7 @@ pub(super) fn joint_spec<M: Breathable<N>, const N: usize>(
     setups: &[Setup<M, N>],
     names: Vec<String>,
     maps: &[Vec<(usize, usize)>],
+    baselines: &[Vec<(Term, usize)>],
 ) -> Result<JointSpec, ProblemError> {
     let Some(first) = setups.first() else {
         return Err(super::invalid(&problem.file, "no conditions".into()));
@@ -139,8 +167,9 @@ pub(super) fn joint_spec<M: Breathable<N>, const N: usize>(
     let width = names.len();
     let mut spec = JointSpec::new(names, vec![f64::NAN; width], &first.local);
     let mut seen = vec![false; width];
-    for (s, map) in setups.iter().zip(maps) {
-        for (k, &(_, column)) in map.iter().enumerate() {
+    for ((s, map), baseline) in setups.iter().zip(maps).zip(baselines) {
+        let columns = map.iter().map(|m| m.1).chain(baseline.iter().map(|b| b.1));
+        for (k, column) in columns.enumerate() {
             if !seen[column] {
                 seen[column] = true;
                 spec.start[column] = s.local.start[k];
