@@ -20,6 +20,7 @@ use neolung::models::recording::{
 };
 use neolung::models::taa::Taa;
 use neolung::models::verdict::identifiability;
+use neolung::models::waveform_choice::fit_recording_auto;
 use neolung::ode::Options;
 use neolung::report::json;
 use pyo3::prelude::*;
@@ -130,7 +131,9 @@ where
             a.warmup
         )));
     }
-    let waveform = Waveform::from_name(a.waveform).map_err(errors::value)?;
+    let auto = a.waveform.trim() == "auto";
+    let name = if auto { "sine" } else { a.waveform };
+    let waveform = Waveform::from_name(name).map_err(errors::value)?;
     let names: Option<Vec<&str>> = a.params.map(|p| p.iter().map(String::as_str).collect());
     let shared = neolung::models::recording::shared_params::<M, N>(names.as_deref())
         .map_err(|e| errors::value(format!("params: {e}")))?;
@@ -155,9 +158,11 @@ where
     opts.jacobian = jac;
     opts.integrator = solver;
     opts.lm_variant = method;
-    let f = py
-        .detach(|| fit_recording(base, &rec, &opts))
-        .map_err(errors::fit)?;
+    let f = match auto {
+        true => py.detach(|| fit_recording_auto(base, &rec, &opts)),
+        false => py.detach(|| fit_recording(base, &rec, &opts)),
+    }
+    .map_err(errors::fit)?;
     let json = json::breathing_fit(&f, M::NAME, scenario, jac, method);
     Ok(Fit {
         state: M::hold(Kind::Breathing(Box::new(f))),

@@ -257,3 +257,18 @@ def test_a_drifting_volume_is_fitted_with_its_baseline_as_the_cli_fits_it(cli, t
     assert b.names[-1] == "volume_offset"
     with pytest.raises(ValueError, match="unknown baseline 'drift'"):
         neolung.Model("low-none").fit(data, volume_baseline="drift")
+
+
+def test_the_auto_waveform_is_the_clis(cli, tmp_path):
+    rec = tmp_path / "rec.csv"
+    subprocess.run([cli, "simulate", "--scenario", "low-none", "--breathing", "variable",
+                    "--waveform", "linear-exponential", "--t-end", "10", "--noise", "0.02",
+                    "--seed", "5", "--recording", str(rec)], check=True, capture_output=True,
+                   cwd=REPO)
+    expect = run_json(cli, "fit", "--scenario", "low-none", "--data", str(rec), "--breathing",
+                      "detect", "--waveform", "auto")
+    f = neolung.Model("low-none").fit(rec, breathing="detect", waveform="auto")
+    trials = f.raw["breathing"]["waveforms"]
+    assert [t["waveform"] for t in trials] == [t["waveform"] for t in expect["breathing"]["waveforms"]]
+    assert f.raw["breathing"]["waveform"] == expect["breathing"]["waveform"] == "linear-exponential"
+    assert [t["chosen"] for t in trials].count(True) == 1

@@ -20,6 +20,7 @@ use neolung::models::recording::{
     self, BreathingOptions, BreathingReport, PatternSimulation, PatternSource, RecordingFit,
     Source, fit_recording,
 };
+use neolung::models::waveform_choice::fit_recording_auto;
 use neolung::ode::Options;
 use neolung::report::json::breathing_fit as breathing_fit_json;
 use serde_json::{Value, json};
@@ -32,6 +33,8 @@ pub(super) struct FitInput<'a> {
     pub scenario: &'a str,
     pub source: &'a str,
     pub waveform: Waveform,
+    /// `--waveform auto`: every waveform fitted, the one of least BIC kept.
+    pub auto: bool,
     pub phi: Option<f64>,
     pub warmup: f64,
     /// The shortest pause reported as an apnea (s).
@@ -131,7 +134,11 @@ where
     opts.jacobian = input.jacobian;
     opts.integrator = input.solver.clone();
     opts.lm_variant = input.method;
-    let fit = fit_recording(base, &rec, &opts).with_context(|| format!("fitting {file}"))?;
+    let fit = match input.auto {
+        true => fit_recording_auto(base, &rec, &opts),
+        false => fit_recording(base, &rec, &opts),
+    };
+    let fit = fit.with_context(|| format!("fitting {file}"))?;
     let unused: Vec<&str> = (rec.signals.iter().map(|s| s.name))
         .filter(|n| !fit.signals.contains(n))
         .collect();
@@ -169,6 +176,7 @@ where
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         print!("{}", summary(&fit, input.scenario, &file));
+        print!("{}", waveform_table(&fit.breathing));
         print!("{}", super::print::loss_line(&fit.spec));
         print_fit_table(&shared);
         print!("{}", breath_table(&fit.breathing));
@@ -272,6 +280,34 @@ fn summary<Mo>(fit: &RecordingFit<Mo>, scenario: &str, file: &str) -> String {
         b.mean_lead
             .map_or(String::new(), |l| format!(", fitted mean lead {l:.4} s"))
     );
+    s
+}
+
+/// With `--waveform auto`, each waveform's fit: σ̂, BIC, iterations, the one kept.
+fn waveform_table(b: &BreathingReport) -> String {
+    if b.waveforms.is_empty() {
+        return String::new();
+    }
+    let mut s = format!(
+        // σ̂ is two chars (σ and a combining circumflex) that show as one.
+        "  waveform auto: {} kept, of least BIC\n    {:<22} {:>11} {:>14} {:>10}  converged\n",
+        b.waveform, "waveform", "σ̂", "BIC", "iterations"
+    );
+    for w in &b.waveforms {
+        let mark = if w.chosen { "  (kept)" } else { "" };
+        let _ = match &w.error {
+            Some(e) => writeln!(s, "    {:<22} failed: {e}", w.waveform.name()),
+            None => writeln!(
+                s,
+                "    {:<22} {:>10.4e} {:>14.2} {:>10}  {}{mark}",
+                w.waveform.name(),
+                w.sigma,
+                w.bic,
+                w.iterations,
+                if w.converged { "yes" } else { "no" }
+            ),
+        };
+    }
     s
 }
 

@@ -132,8 +132,8 @@ pub(super) struct FitArgs {
     /// in the flow) or a CSV file of marked breaths (`onset`, optional `amplitude`).
     #[arg(long, default_value = "regular")]
     pub(super) breathing: String,
-    /// The muscle-pressure waveform of `--breathing detect|FILE`: sine, parabolic-exponential
-    /// or linear-exponential.
+    /// The muscle-pressure waveform of `--breathing detect|FILE`: sine, parabolic-exponential,
+    /// linear-exponential, or auto (each fitted, the one of least BIC kept).
     #[arg(long, default_value = "sine")]
     pub(super) waveform: String,
     /// Fix the inspiratory fraction φ (default: fitted, from 0.4, for the non-sine waveforms).
@@ -525,7 +525,7 @@ fn print_fit(model: &str, scenario: &str, f: &Fitted, shown: &Shown<'_>, json: b
 
 /// `--volume-baseline`, checked.
 pub(super) fn volume_baseline_of(a: &FitArgs) -> Result<Baseline> {
-    Ok(Baseline::from_name(a.volume_baseline.trim()).context("--volume-baseline")?)
+    Baseline::from_name(a.volume_baseline.trim()).context("--volume-baseline")
 }
 
 /// `--loss` and `--loss-scale`, checked.
@@ -548,12 +548,15 @@ pub(super) fn breathing_input<'a>(
     if !(a.warmup.is_finite() && (0.0..=20.0).contains(&a.warmup)) {
         bail!("--warmup {} must lie in 0 … 20 breaths", a.warmup);
     }
-    let (waveform, phi) = super::breathing::waveform(&a.waveform, a.inspiratory_fraction)?;
+    let auto = a.waveform.trim() == "auto";
+    let name = if auto { "sine" } else { a.waveform.as_str() };
+    let (waveform, phi) = super::breathing::waveform(name, a.inspiratory_fraction)?;
     let window = a.window.as_deref().map(parse_window).transpose()?;
     Ok(super::breathing::FitInput {
         scenario,
         source: &a.breathing,
         waveform,
+        auto,
         phi,
         warmup: a.warmup,
         min_apnea: a.min_apnea,

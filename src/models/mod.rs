@@ -41,6 +41,7 @@ pub mod table;
 #[cfg(test)]
 mod test_support;
 pub mod verdict;
+pub mod waveform_choice;
 
 /// `$body` with `$M` and `$N` the type and state count of the model named `$model` (`lung`,
 /// `foster` or `taa`, any case); `$other => $unknown` for any other name.

@@ -57,6 +57,7 @@ use crate::model::{Dispatch, ModelError, Observing, ParametricModel, StateCount,
 use crate::models::breathed::{Breathable, Breathing};
 use crate::models::catalogue::Catalogued;
 use crate::models::plausibility::{self, Implausible};
+use crate::models::waveform_choice::WaveformTrial;
 use crate::ode::Options;
 use serde::Serialize;
 
@@ -280,6 +281,10 @@ pub struct BreathingReport {
     /// What is implausible about the breathing found, for an infant
     /// ([`plausibility`]); empty where nothing is.
     pub warnings: Vec<Implausible>,
+    /// With `--waveform auto`, each waveform's fit and the one kept
+    /// ([`waveform_choice`](super::waveform_choice)); empty (and not in the JSON) otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub waveforms: Vec<WaveformTrial>,
 }
 
 /// A recording's fit: the LM result over every parameter, the breathing report, and what a
@@ -1039,6 +1044,7 @@ fn report<Mo>(p: &Prepared<Mo>, r: &FitResult, rec: &Recording) -> BreathingRepo
         periodic_breathing: pauses::periodic_breathing(&gaps, p.window),
         warnings: implausible(&breaths, r.sigma, &p.observations),
         breaths,
+        waveforms: Vec::new(),
     }
 }
 

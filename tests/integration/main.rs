@@ -22,3 +22,4 @@ mod properties;
 mod robertson;
 mod sensitivity;
 mod verdict;
+mod waveform_choice;

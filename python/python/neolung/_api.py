@@ -419,7 +419,9 @@ class Model:
         breaths 3 and 4: the lung's (2, 4); a breath-by-breath fit uses the whole recording).
         ``start``: ``"nominal"`` (the default for a recording), ``"perturbed"`` or values by name
         (the others nominal); ``bounds`` by name (the others 0.5–2 × the start). ``breathing``:
-        ``"regular"``, ``"detect"`` or a CSV file of marked breaths, with ``waveform``,
+        ``"regular"``, ``"detect"`` or a CSV file of marked breaths, with ``waveform``
+        (``"auto"``: each waveform fitted, the one of least BIC kept, each one's σ̂, BIC and
+        iterations in ``raw["breathing"]["waveforms"]``),
         ``inspiratory_fraction``, ``warmup`` and ``min_apnea`` (the shortest pause, s, reported
         among ``breathing["apneas"]``). ``loss``: ``"linear"`` (least squares), ``"huber"``,
         ``"soft-l1"`` or ``"cauchy"`` (robust, as scipy's ``least_squares`` applies them, at

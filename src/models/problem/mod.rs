@@ -615,7 +615,12 @@ impl ProblemFit {
     /// assert_eq!(names[7..], ["volume_offset@none", "volume_drift@none", "volume_offset@cpap", "volume_drift@cpap"]);
     /// ```
     pub fn reported_result(&self) -> FitResult {
-        let keep: Vec<usize> = self.mechanics.iter().chain(&self.baseline).copied().collect();
+        let keep: Vec<usize> = self
+            .mechanics
+            .iter()
+            .chain(&self.baseline)
+            .copied()
+            .collect();
         self.result.subset(&keep)
     }
 

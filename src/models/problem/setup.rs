@@ -117,16 +117,20 @@ fn baseline_names(local: &FitSpec, id: &str) -> Vec<String> {
         .collect()
 }
 
+/// The joint fit's column names, each condition's map (position, column) into them, and each
+/// condition's baseline terms with their columns.
+pub(super) type Columns = (
+    Vec<String>,
+    Vec<Vec<(usize, usize)>>,
+    Vec<Vec<(Term, usize)>>,
+);
+
 /// The columns of the joint fit, each condition's map into them, and each condition's
 /// baseline terms with their columns.
 pub(super) fn columns<M: Breathable<N>, const N: usize>(
     problem: &Problem<M>,
     setups: &[Setup<M, N>],
-) -> (
-    Vec<String>,
-    Vec<Vec<(usize, usize)>>,
-    Vec<Vec<(Term, usize)>>,
-) {
+) -> Columns {
     let mut names: Vec<String> = problem.shared.iter().map(|p| p.1.clone()).collect();
     let mut maps = Vec::with_capacity(setups.len());
     let mut baselines = Vec::with_capacity(setups.len());
