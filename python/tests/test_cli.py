@@ -242,7 +242,7 @@ def test_a_drifting_volume_is_fitted_with_its_baseline_as_the_cli_fits_it(cli, t
     with open(drifting, "w") as fh:
         fh.write(",".join(rows[0]) + "\n")
         for i in range(len(rows) - 1):
-            fh.write(",".join(repr(data[n][i]) for n in rows[0]) + "\n")
+            fh.write(",".join(repr(float(data[n][i])) for n in rows[0]) + "\n")
     assert k > 0
     expect = run_json(cli, "fit", "--scenario", "low-none", "--data", str(drifting), "--params",
                       "gamma,Amus")
