@@ -279,9 +279,11 @@ pub(crate) fn conditions_without<'a, Mo>(
         .collect()
 }
 
+/// A condition's baseline terms: those fitted with their columns, and those held at a value.
+type Baselines = (Vec<(Term, usize)>, Vec<(Term, f64)>);
+
 /// A condition's baseline terms with column `k` held at `value` and the later columns moved
 /// one down.
-type Baselines = (Vec<(Term, usize)>, Vec<(Term, f64)>);
 fn baseline_without<Mo>(c: &Condition<'_, Mo>, k: usize, value: f64) -> Baselines {
     let mut held = c.held_baseline.clone();
     let mut fitted = Vec::with_capacity(c.baseline.len());
