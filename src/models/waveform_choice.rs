@@ -126,22 +126,20 @@ where
     let trials: Vec<WaveformTrial> = (fits.iter().enumerate())
         .map(|(k, (w, f))| trial(*w, f, best == Some(k)))
         .collect();
-    let mut first_error = None;
-    let mut chosen = None;
-    for (k, (_, f)) in fits.into_iter().enumerate() {
-        match f {
-            Ok(f) if best == Some(k) => chosen = Some(f),
-            Err(e) if first_error.is_none() => first_error = Some(e),
-            _ => {}
-        }
-    }
-    match (chosen, first_error) {
-        (Some(mut f), _) => {
-            f.breathing.waveforms = trials;
-            Ok(f)
-        }
-        (None, Some(e)) => Err(e),
-        (None, None) => Err(FitError::Invalid("no waveform to fit".into())),
+    let mut fits = fits.into_iter().map(|(_, f)| f);
+    match best {
+        Some(k) => fits.nth(k).map_or_else(
+            || Err(FitError::Invalid("no waveform to fit".into())),
+            |f| {
+                let mut f = f?;
+                f.breathing.waveforms = trials;
+                Ok(f)
+            },
+        ),
+        // Every fit failed: the first one's error.
+        None => fits
+            .find_map(Result::err)
+            .map_or_else(|| Err(FitError::Invalid("no waveform to fit".into())), Err),
     }
 }
 

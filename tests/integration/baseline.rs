@@ -85,6 +85,16 @@ fn lung_recording() -> Recording {
     Recording::parse("lung.csv", &csv).unwrap()
 }
 
+/// A recording of t, flow, P_pl and volume as a CSV file holds it.
+fn csv_of(rec: &Recording) -> String {
+    let (ppl, volume) = (rec.signal("ppl").unwrap(), rec.signal("volume").unwrap());
+    let mut csv = String::from("t,flow,ppl,volume\n");
+    for (i, t) in rec.t.iter().enumerate() {
+        csv += &format!("{t},{},{},{}\n", rec.vdot[i], ppl[i], volume[i]);
+    }
+    csv
+}
+
 fn regular_fit(baseline: Baseline) -> (neolung::models::fitting::Fitted, Vec<usize>) {
     let m = LungModel::scenario("low-none").unwrap();
     let fitted = fitted_list::<LungModel, 4>("gamma,k,Rum,Amus,dw").unwrap();
@@ -269,14 +279,7 @@ fn a_recording_without_a_volume_has_no_baseline() {
 fn the_command_line_fits_and_refuses_a_baseline() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("lung.csv");
-    let rec = lung_recording();
-    let mut csv = String::from("t,flow,ppl,volume\n");
-    let volume = rec.signal("volume").unwrap();
-    for (i, t) in rec.t.iter().enumerate() {
-        let ppl = rec.signal("ppl").unwrap()[i];
-        csv += &format!("{t},{},{ppl},{}\n", rec.vdot[i], volume[i]);
-    }
-    std::fs::write(&path, csv).unwrap();
+    std::fs::write(&path, csv_of(&lung_recording())).unwrap();
     let file = path.to_str().unwrap();
     let args = [
         "fit",
@@ -309,13 +312,7 @@ fn the_command_line_fits_and_refuses_a_baseline() {
 fn a_problem_condition_fits_its_own_baseline_and_refuses_an_unknown_one() {
     use neolung::models::problem::{self, ProblemOptions, fit_problem};
     let dir = tempfile::tempdir().unwrap();
-    let rec = lung_recording();
-    let mut csv = String::from("t,flow,ppl,volume\n");
-    let (ppl, volume) = (rec.signal("ppl").unwrap(), rec.signal("volume").unwrap());
-    for (i, t) in rec.t.iter().enumerate() {
-        csv += &format!("{t},{},{},{}\n", rec.vdot[i], ppl[i], volume[i]);
-    }
-    std::fs::write(dir.path().join("a.csv"), csv).unwrap();
+    std::fs::write(dir.path().join("a.csv"), csv_of(&lung_recording())).unwrap();
     let toml = |baseline: &str| {
         format!(
             "params = [\"gamma\", \"Amus\"]\n[[condition]]\nid = \"a\"\nscenario = \"low-none\"\n\
