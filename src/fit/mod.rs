@@ -699,17 +699,19 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         let n = self.data.t.len();
         let mut r = DVector::from_iterator(n * self.scales.len(), rows);
         for (term, value) in self.baseline_at(x) {
-            let scale = self
-                .scales
-                .get(term.observable)
-                .copied()
-                .unwrap_or(f64::NAN);
             let block = r.iter_mut().skip(term.observable * n).take(n);
-            for (ri, t) in block.zip(&self.data.t) {
-                *ri += value * term.at(*t) / scale;
+            for (ri, b) in block.zip(self.scaled_basis(term)) {
+                *ri += value * b;
             }
         }
         r
+    }
+
+    /// A baseline term's basis at the data's times over its observable's scale: its column of
+    /// the Jacobian, in its observable's rows.
+    fn scaled_basis<'s>(&'s self, term: &'s Term) -> impl Iterator<Item = f64> + 's {
+        let scale = (self.scales.get(term.observable).copied()).unwrap_or(f64::NAN);
+        self.data.t.iter().map(move |t| term.at(*t) / scale)
     }
 
     /// The baseline's terms and their values: the fitted at `x` (after the parameters), then
@@ -746,15 +748,10 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         }
         let first = self.spec.fitted.len();
         for (c, term) in (first..x.len()).zip(&self.spec.baseline) {
-            let scale = self
-                .scales
-                .get(term.observable)
-                .copied()
-                .unwrap_or(f64::NAN);
             let mut column = j.column_mut(c);
             let block = column.iter_mut().skip(term.observable * n).take(n);
-            for (o, t) in block.zip(&self.data.t) {
-                *o = term.at(*t) / scale;
+            for (o, b) in block.zip(self.scaled_basis(term)) {
+                *o = b;
             }
         }
         j
