@@ -85,6 +85,7 @@ pub mod fsutil;
 pub mod gsa;
 pub mod ident;
 mod linalg;
+pub mod memory;
 pub mod model;
 pub mod models;
 pub mod ode;

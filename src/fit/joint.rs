@@ -37,7 +37,7 @@
 #![allow(clippy::indexing_slicing)]
 
 use super::baseline::Term;
-use super::lm::{self, Problem};
+use super::lm::{self, Block, Blocks, Jacobian, Problem};
 use super::uncertainty::{self, Uncertainty};
 use super::{Estimation, LmVariant, check};
 use super::{FitError, FitResult, FitSpec, FittedParam, JacobianKind, ModelProblem, Observations};
@@ -416,12 +416,49 @@ impl<Mo: ParametricModel<N>, const N: usize> JointProblem<'_, Mo, N> {
         DVector::from_vec(all)
     }
 
-    fn jacobian_of(&self, blocks: Vec<DMatrix<f64>>) -> DMatrix<f64> {
+    /// The joint Jacobian from the parts': dense where every part's is (and one part's own
+    /// where it is the whole), else in blocks; blocks too small to gain from them made dense.
+    fn jacobian_of(&self, parts: Vec<Jacobian>) -> Jacobian {
         let whole = self.parts.len() == 1 && self.parts.iter().all(|p| p.is_whole(self.width));
-        let mut blocks = blocks;
-        if whole && let Some(only) = blocks.pop() {
-            return only;
+        let mut parts = parts;
+        if whole && let Some(only) = parts.pop() {
+            return only.dense_unless_tall();
         }
+        if parts.iter().all(|j| matches!(j, Jacobian::Dense(_))) {
+            let dense = parts.into_iter().map(Jacobian::into_dense).collect();
+            return Jacobian::Dense(self.dense_of(dense));
+        }
+        let (mut blocks, mut row) = (Vec::new(), 0);
+        for (part, j) in self.parts.iter().zip(parts) {
+            let nrows = j.shape().0;
+            let global = |c: usize| part.columns.get(c).copied().unwrap_or(usize::MAX);
+            let local = match j {
+                Jacobian::Dense(m) => {
+                    let columns = (0..m.ncols()).collect();
+                    vec![Block {
+                        row: 0,
+                        columns,
+                        values: m,
+                    }]
+                }
+                Jacobian::Blocks(b) => b.into_blocks(),
+            };
+            blocks.extend(local.into_iter().map(|b| Block {
+                row: b.row + row,
+                columns: b.columns.iter().map(|&c| global(c)).collect(),
+                values: b.values,
+            }));
+            row += nrows;
+        }
+        // Every block lies in its part's rows and maps to the joint columns (checked when the
+        // problem was made), so this is always some.
+        match Blocks::new(row, self.width, blocks) {
+            Some(b) => Jacobian::Blocks(b).dense_unless_tall(),
+            None => Jacobian::Dense(DMatrix::from_element(row, self.width, f64::NAN)),
+        }
+    }
+
+    fn dense_of(&self, blocks: Vec<DMatrix<f64>>) -> DMatrix<f64> {
         let n: usize = blocks.iter().map(|b| b.nrows()).sum();
         let mut j = DMatrix::zeros(n, self.width);
         let mut row = 0;
@@ -450,9 +487,16 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for JointProblem<'_, Mo, N>
     }
 
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), FitError> {
+        let (r, j) = self.structured_jacobian(x)?;
+        Ok((r, j.into_dense()))
+    }
+
+    fn structured_jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, Jacobian), FitError> {
         let blocks = self.each(|p| {
             let local = p.local(x);
-            p.problem.jacobian(&local).map_err(|e| p.named(e))
+            p.problem
+                .structured_jacobian(&local)
+                .map_err(|e| p.named(e))
         })?;
         let (r, j): (Vec<_>, Vec<_>) = blocks.into_iter().unzip();
         Ok((Self::stack(r), self.jacobian_of(j)))
@@ -648,7 +692,7 @@ fn wald_at<Mo: ParametricModel<N>, const N: usize>(
     // Under a robust loss, the covariance of the scaled problem (see `Robust::for_wald`).
     let robust = lm::Robust::new(problem, spec.lm.loss).for_wald(res, j);
     let (res, j) = robust.as_ref().map_or((res, j), |(r, j)| (r, j));
-    let u = uncertainty::wald(j, res, &r.x, &spec.names, &spec.lower, &spec.upper);
+    let u = uncertainty::wald_of(j, res, &r.x, &spec.names, &spec.lower, &spec.upper);
     Ok(Some(u))
 }
 

@@ -26,10 +26,11 @@ pub mod verdict;
 
 use crate::model::{ModelError, ParametricModel, SolveError, solve, solve_recorded};
 use crate::ode::{Options, Trajectory};
+use crate::sens::banded::Bands;
 use crate::sens::fd::FdOptions;
-use crate::sens::{SensError, Sensitivities, banded, fd};
+use crate::sens::{SensError, banded, fd};
 use baseline::Term;
-use lm::{Iteration, LmOptions, Problem, Status};
+use lm::{Block, Blocks, Iteration, Jacobian, LmOptions, Problem, Status};
 use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -216,6 +217,17 @@ pub enum FitError {
     /// A breathing pattern's settings are not valid.
     #[error(transparent)]
     Breathing(#[from] crate::breathing::BreathingError),
+    /// A fit that would need more memory than the machine has available.
+    #[error(
+        "this fit would need about {needed_gb:.1} GB of memory, more than the {available_gb:.1} GB \
+         available: fit a shorter stretch of the recording (--window) or free memory"
+    )]
+    Memory {
+        /// The estimate (GB).
+        needed_gb: f64,
+        /// What the machine has available (GB).
+        available_gb: f64,
+    },
     /// The breaths found in a recording do not make a pattern.
     #[error("the breaths found: {0}")]
     BreathsFound(#[source] crate::breathing::BreathingError),
@@ -729,53 +741,68 @@ impl<'a, Mo: ParametricModel<N>, const N: usize> ModelProblem<'a, Mo, N> {
         Ok(self.residual_vector(&sol.observables, x))
     }
 
-    fn count(&mut self, sens: &Sensitivities) {
-        self.rhs_evals +=
-            sens.stats.rhs_evals + sens.stats.rhs_evals_dual + sens.stats.jacobian_evals;
+    fn count(&mut self, stats: &crate::ode::Stats) {
+        self.rhs_evals += stats.rhs_evals + stats.rhs_evals_dual + stats.jacobian_evals;
     }
 
-    /// ∂r/∂θ in the parameters' own units from the relative sensitivities μ ∂y/∂μ, then the
-    /// baseline terms' columns: each its basis over its observable's scale.
-    fn jacobian_of(&self, x: &[f64], sens: &Sensitivities) -> DMatrix<f64> {
-        let rows =
-            (sens.d.iter().zip(&self.scales)).flat_map(|(dk, s)| dk.iter().map(move |r| (r, *s)));
+    /// ∂r/∂θ in the parameters' own units from the relative sensitivities μ ∂y/∂μ (each band's,
+    /// observable by observable, over θ and the observable's scale), then the baseline terms'
+    /// columns: each its basis over its observable's scale. Dense where the sensitivities are
+    /// (one band over everything), else in blocks.
+    fn jacobian_of(&self, x: &[f64], bands: &Bands) -> Result<Jacobian, FitError> {
         let n = self.data.t.len();
-        let mut j = DMatrix::zeros(n * self.scales.len(), x.len());
-        for (mut out, (row, scale)) in j.row_iter_mut().zip(rows) {
-            for ((o, d), xk) in out.iter_mut().zip(row).zip(x) {
-                *o = d / (xk * scale);
+        let mut blocks = Vec::new();
+        for band in &bands.bands {
+            let theta: Vec<f64> = (band.columns.iter())
+                .map(|&c| x.get(c).copied().unwrap_or(f64::NAN))
+                .collect();
+            for (k, (values, scale)) in band.values.iter().zip(&self.scales).enumerate() {
+                let mut v = values.clone();
+                for (mut col, xk) in v.column_iter_mut().zip(&theta) {
+                    col.apply(|d| *d /= xk * scale);
+                }
+                blocks.push(Block {
+                    row: k * n + band.first_output,
+                    columns: band.columns.clone(),
+                    values: v,
+                });
             }
         }
         let first = self.spec.fitted.len();
         for (c, term) in (first..x.len()).zip(&self.spec.baseline) {
-            let mut column = j.column_mut(c);
-            let block = column.iter_mut().skip(term.observable * n).take(n);
-            for (o, b) in block.zip(self.scaled_basis(term)) {
-                *o = b;
-            }
+            blocks.push(Block {
+                row: term.observable * n,
+                columns: vec![c],
+                values: DMatrix::from_iterator(n, 1, self.scaled_basis(term)),
+            });
         }
-        j
+        let blocks = Blocks::new(n * self.scales.len(), x.len(), blocks).ok_or_else(|| {
+            FitError::Invalid("the sensitivities do not match the data's shape".into())
+        })?;
+        Ok(match bands.is_whole() {
+            true => Jacobian::Dense(blocks.to_dense()),
+            false => Jacobian::Blocks(blocks),
+        })
     }
 
     fn residuals_and_jacobian(
         &mut self,
         x: &[f64],
         kind: JacobianKind,
-    ) -> Result<(DVector<f64>, DMatrix<f64>), FitError> {
+    ) -> Result<(DVector<f64>, Jacobian), FitError> {
         let p = self.params_at(x);
         let (model, t, spec) = (self.model, &self.data.t, self.spec);
-        let sens = match kind {
-            JacobianKind::Ad => {
-                banded::sensitivities_at(model, &p, &spec.fitted, t, &spec.integrator)
-            }
+        let bands = match kind {
+            JacobianKind::Ad => banded::bands_at(model, &p, &spec.fitted, t, &spec.integrator),
             JacobianKind::Fd => {
                 let fd = FdOptions::default();
                 fd::sensitivities_at(model, &p, &spec.fitted, t, &spec.integrator, &fd)
+                    .map(Bands::whole)
             }
         }?;
-        self.count(&sens);
-        let r = self.residual_vector(&sens.y, x);
-        Ok((r, self.jacobian_of(x, &sens)))
+        self.count(&bands.stats);
+        let r = self.residual_vector(&bands.y, x);
+        Ok((r, self.jacobian_of(x, &bands)?))
     }
 }
 
@@ -806,6 +833,11 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
     }
 
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), FitError> {
+        let (r, j) = self.structured_jacobian(x)?;
+        Ok((r, j.into_dense()))
+    }
+
+    fn structured_jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, Jacobian), FitError> {
         if let Some((xc, r, traj)) = self.recorded.take()
             && xc == x
         {
@@ -813,11 +845,10 @@ impl<Mo: ParametricModel<N>, const N: usize> Problem for ModelProblem<'_, Mo, N>
             let (model, spec) = (self.model, self.spec);
             // A replay fails only where the direct dual solve would have had to reject a step
             // that the real solve accepted; that solve is then the fallback.
-            if let Ok(sens) =
-                banded::sensitivities_along(model, &p, &traj, &spec.fitted, &spec.integrator)
+            if let Ok(bands) = banded::bands_along(model, &p, &traj, &spec.fitted, &spec.integrator)
             {
-                self.count(&sens);
-                return Ok((r, self.jacobian_of(x, &sens)));
+                self.count(&bands.stats);
+                return Ok((r, self.jacobian_of(x, &bands)?));
             }
         }
         self.residuals_and_jacobian(x, self.spec.jacobian)

@@ -200,7 +200,8 @@ impl Failure {
             | FitError::Detect(_)
             | FitError::Exclude(_)
             | FitError::Breathing(_)
-            | FitError::BreathsFound(_) => FailureKind::Invalid,
+            | FitError::BreathsFound(_)
+            | FitError::Memory { .. } => FailureKind::Invalid,
             FitError::Lm(_) => FailureKind::Lm,
             FitError::Model(_) => FailureKind::Model,
             FitError::Solve(_) => FailureKind::Solve,

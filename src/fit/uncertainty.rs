@@ -20,6 +20,7 @@
 // scales and standard errors built here.
 #![allow(clippy::indexing_slicing)]
 
+use super::lm::{Blocks, Jacobian};
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -197,6 +198,45 @@ pub fn wald(
     lower: &[f64],
     upper: &[f64],
 ) -> Uncertainty {
+    wald_of(
+        &Jacobian::Dense(j.clone()),
+        r,
+        estimate,
+        names,
+        lower,
+        upper,
+    )
+}
+
+/// [`wald`] from a Jacobian dense or in blocks ([`Jacobian`]). In blocks, the covariance is
+/// the inverse of the Gram matrix of J·diag(θ̂) through its sparse Cholesky factor (a long
+/// recording's, whose dense SVD would take minutes and gigabytes), and the condition number is
+/// from Lanczos iterations on that Gram matrix and its inverse.
+///
+/// ```
+/// use nalgebra::{DMatrix, DVector};
+/// use neolung::fit::lm::{Block, Blocks, Jacobian};
+/// use neolung::fit::uncertainty::{wald, wald_of};
+/// let dense = DMatrix::from_fn(40, 2, |i, c| if c == 0 { 1.0 } else { (i as f64).sqrt() });
+/// let blocks = Blocks::new(40, 2, vec![
+///     Block { row: 0, columns: vec![0], values: dense.columns(0, 1).into() },
+///     Block { row: 0, columns: vec![1], values: dense.columns(1, 1).into() },
+/// ]).unwrap();
+/// let r = DVector::from_fn(40, |i, _| (i as f64).cos());
+/// let names = ["a".to_string(), "b".to_string()];
+/// let a = wald(&dense, &r, &[1.0, 2.0], &names, &[0.0; 2], &[5.0; 2]);
+/// let b = wald_of(&Jacobian::Blocks(blocks), &r, &[1.0, 2.0], &names, &[0.0; 2], &[5.0; 2]);
+/// assert!((a.std_error[1] - b.std_error[1]).abs() < 1e-12 * a.std_error[1]);
+/// assert!((a.condition_number - b.condition_number).abs() < 1e-9 * a.condition_number);
+/// ```
+pub fn wald_of(
+    j: &Jacobian,
+    r: &DVector<f64>,
+    estimate: &[f64],
+    names: &[String],
+    lower: &[f64],
+    upper: &[f64],
+) -> Uncertainty {
     let (n, p) = j.shape();
     let dof = n.saturating_sub(p);
     let sigma = (r.norm_squared() / dof as f64).sqrt();
@@ -209,8 +249,12 @@ pub fn wald(
             _ => 1.0,
         })
         .collect();
-    let js = DMatrix::from_fn(n, p, |i, c| j[(i, c)] * scale[c]);
-    let (cov, condition_number) = scaled_covariance(&js);
+    let mut js = j.clone();
+    js.scale_columns(&DVector::from_column_slice(&scale));
+    let (cov, condition_number) = match &js {
+        Jacobian::Dense(js) => scaled_covariance(js),
+        Jacobian::Blocks(js) => blocks_covariance(js),
+    };
     let cov = cov.map(|c| DMatrix::from_fn(p, p, |a, b| c[(a, b)] * scale[a] * scale[b]));
     let variance = |i: usize| {
         cov.as_ref()
@@ -280,6 +324,26 @@ fn scaled_covariance(js: &DMatrix<f64>) -> (Option<DMatrix<f64>>, f64) {
         col /= s * s;
     }
     (Some(vs * v.transpose()), cond)
+}
+
+/// [`scaled_covariance`] for J_s in blocks: (J_sᵀJ_s)⁻¹ through the sparse Cholesky factor of
+/// J_sᵀJ_s, None where it has none or J_s is as singular as the dense test finds it.
+fn blocks_covariance(js: &Blocks) -> (Option<DMatrix<f64>>, f64) {
+    let (n, p) = js.shape();
+    if n < p || p == 0 {
+        return (None, f64::INFINITY);
+    }
+    let gram = js.gram();
+    let order = js.envelope_order(&gram);
+    let factor = crate::linalg::envelope::Envelope::factor(&gram, &order);
+    let cond = crate::linalg::condition_from_gram(&gram, factor.as_ref());
+    match factor {
+        Some(f) if cond.is_finite() && cond * f64::EPSILON * (n as f64) < 1.0 => {
+            let inverse = f.inverse();
+            (Some((&inverse + inverse.transpose()) * 0.5), cond)
+        }
+        _ => (None, cond),
+    }
 }
 
 fn warnings(

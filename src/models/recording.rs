@@ -634,6 +634,7 @@ where
     let t = &observed.observations.t;
     let terms = super::fitting::volume_baseline(&model, opts.volume_baseline, t);
     spec.add_baseline(terms, &observed.observations);
+    check_memory(&observed.observations, spec.columns())?;
     let values = model.parameter_values();
     Ok(Prepared {
         phi,
@@ -648,6 +649,35 @@ where
         start,
         breathing: pattern,
     })
+}
+
+/// Bytes a breath-by-breath fit holds per residual (its Jacobian's bands, scaled copies and
+/// sensitivities; measured at 2.2 kB on recordings of 2 to 30 minutes) and per pair of fitted
+/// columns (the Gram matrix, its factors and the covariance), with a margin.
+const BYTES_PER_ROW: f64 = 2500.0;
+const BYTES_PER_COLUMN_PAIR: f64 = 64.0;
+
+/// The memory a breath-by-breath fit of `data` with `columns` fitted columns needs, refused
+/// where it exceeds what the machine has available.
+fn check_memory(data: &fit::Observations, columns: usize) -> Result<(), FitError> {
+    let needed = needed_bytes(data.t.len() * data.y.len(), columns);
+    fits_in_memory(needed, crate::memory::available_bytes())
+}
+
+/// The bytes a breath-by-breath fit of `rows` residuals and `columns` fitted columns needs.
+fn needed_bytes(rows: usize, columns: usize) -> f64 {
+    rows as f64 * BYTES_PER_ROW + (columns as f64).powi(2) * BYTES_PER_COLUMN_PAIR
+}
+
+/// `needed` bytes against `available` (unknown: accepted).
+fn fits_in_memory(needed: f64, available: Option<u64>) -> Result<(), FitError> {
+    match available {
+        Some(available) if needed > available as f64 => Err(FitError::Memory {
+            needed_gb: needed / 1e9,
+            available_gb: available as f64 / 1e9,
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// The name of the model's recordable signal `k`.
@@ -1349,4 +1379,24 @@ pub fn pattern<M: Catalogued<N>, const N: usize>(
         }
     };
     Ok(pattern?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The estimate covers what was measured (600 s at 200 Hz, three signals: 359,000
+    /// residuals, 1066 columns, 799 MB peak), and a fit larger than what is available is
+    /// refused with both figures.
+    #[test]
+    fn a_fit_larger_than_the_memory_available_is_refused() {
+        let needed = needed_bytes(358_920, 1066);
+        assert!(needed > 799e6 && needed < 1.25 * 799e6, "{needed}");
+        assert!(fits_in_memory(needed, Some(2_000_000_000)).is_ok());
+        assert!(fits_in_memory(needed, None).is_ok());
+        let e = fits_in_memory(needed, Some(500_000_000)).unwrap_err();
+        assert!(matches!(e, FitError::Memory { .. }));
+        let text = e.to_string();
+        assert!(text.contains("1.0 GB") && text.contains("0.5 GB"), "{text}");
+    }
 }

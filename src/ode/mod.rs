@@ -385,7 +385,8 @@ pub struct Options {
     /// Largest step size.
     pub h_max: f64,
     /// Maximum number of step attempts (accepted, rejected, and redone to end on a kink) before
-    /// giving up.
+    /// giving up, beyond one for each output time and stop (each ends a step: a 30-minute
+    /// recording at 200 Hz has 360,000).
     pub max_steps: usize,
     /// Include the derivative parts of dual-number states in the error norm.
     pub sens_error_control: bool,
@@ -575,7 +576,7 @@ pub enum FailureKind {
         reason: StepFailure,
     },
     /// The step limit was reached.
-    #[error("more than {0} steps needed")]
+    #[error("more than {0} steps needed (beyond one per output time)")]
     TooManySteps(usize),
     /// A replayed trajectory does not start where the replay does, or a step of it cannot be
     /// differentiated.

@@ -540,6 +540,9 @@ struct Radau<'a, S: OdeSystem<N>, const N: usize> {
     stage_terms: [TimeTerms; 3],
     /// The last stage increment the Newton iteration evaluated f at, and f there.
     last_stage: ([f64; N], [f64; N]),
+    /// The most step attempts: `max_steps` beyond one per output time and stop (each of which
+    /// ends a step), so that a long recording's dense grid does not use up the limit.
+    budget: usize,
     /// The Jacobian and f in the full scalar at the last stage of the step's derivative parts,
     /// evaluated with the derivative parts of the step's start.
     last_stage_dual: Option<StageDual<S::Scalar, N>>,
@@ -589,6 +592,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             stage_terms: [TimeTerms::new(f64::NAN); 3],
             last_stage: ([f64::NAN; N], [f64::NAN; N]),
             last_stage_dual: None,
+            budget: opts.max_steps,
         }
     }
 
@@ -685,6 +689,9 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
             let kind = FailureKind::BadOutputTimes(format!("stops {stops:?} must increase"));
             return Err(self.fail(kind, t0, 0.0, &real_parts(&y0)));
         }
+        self.budget = (self.opts.max_steps)
+            .saturating_add(t_out.len())
+            .saturating_add(stops.len());
         let mut w = Walk::new(t0, y0, f0, h);
         let mut k_stop = 0;
         let mut out_t = Vec::with_capacity(t_out.len());
@@ -736,7 +743,7 @@ impl<'a, S: OdeSystem<N>, const N: usize> Radau<'a, S, N> {
         let t = w.t;
         // Redone steps count: a kink that keeps bouncing between branches must end too.
         let attempts = self.stats.steps + self.stats.rejected_steps + self.stats.kink_restarts;
-        if attempts >= self.opts.max_steps {
+        if attempts >= self.budget {
             let kind = FailureKind::TooManySteps(self.opts.max_steps);
             return Err(self.fail(kind, t, w.h, &real_parts(&w.y)));
         }

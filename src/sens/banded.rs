@@ -37,6 +37,7 @@ use crate::model::{
 };
 use crate::ode::{self, Options, Stats, Trajectory};
 use crate::scalar::{DenseDual, Scalar};
+use nalgebra::DMatrix;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -69,11 +70,45 @@ pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
     opts: &Options,
 ) -> Result<Sensitivities, SensError> {
     let start = Instant::now();
+    let c = model.constants(p)?;
+    let local = wrt.iter().any(|&i| model.support(&c, i).is_some());
+    if wrt.len() <= MAX_DIRECTIONS && !local {
+        return super::ad::sensitivities_along(model, p, trajectory, wrt, opts);
+    }
+    let bands = bands_along(model, p, trajectory, wrt, opts)?;
+    Ok(bands.into_sensitivities(start))
+}
+
+/// The sensitivities of [`sensitivities_along`] as their bands, without the zeros outside
+/// them: what a long recording's Jacobian is stored as, so that its memory grows with the
+/// recording's length, not with length × parameters.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::model::solve_recorded;
+/// use neolung::ode::Options;
+/// use neolung::sens::banded;
+/// let mut opts = Options::default();
+/// opts.sens_error_control = false;
+/// let p = [2.0, 1.0];
+/// let (_, traj) = solve_recorded(&Decay, &p, &[0.5, 1.0], &opts).unwrap();
+/// let b = banded::bands_along(&Decay, &p, &traj, &[0, 1], &opts).unwrap();
+/// assert!(b.is_whole()); // no local parameters: one band over everything
+/// assert_eq!((b.bands[0].values[0].nrows(), b.bands[0].columns.clone()), (2, vec![0, 1]));
+/// ```
+pub fn bands_along<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    trajectory: &Trajectory<N>,
+    wrt: &[usize],
+    opts: &Options,
+) -> Result<Bands, SensError> {
     let names = wrt_names(wrt, &model.parameter_names())?;
     let c = model.constants(p)?;
     let supports: Vec<Option<(f64, f64)>> = wrt.iter().map(|&i| model.support(&c, i)).collect();
     if wrt.len() <= MAX_DIRECTIONS && supports.iter().all(Option::is_none) {
-        return super::ad::sensitivities_along(model, p, trajectory, wrt, opts);
+        let s = super::ad::sensitivities_along(model, p, trajectory, wrt, opts)?;
+        return Ok(Bands::whole(s));
     }
     let sys = System::new(model, c);
     let y0 = model.initial_state(sys.constants());
@@ -86,11 +121,10 @@ pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
             yk.push(*v);
         }
     }
-    let n = wrt.len();
-    let mut d = vec![vec![vec![0.0; n]; real.t.len()]; outputs.len()];
     let groups = plan(&supports);
-    let results: Vec<Result<GroupOut, SensError>> = groups
-        .par_iter()
+    let shape = (real.t.len(), outputs.len());
+    let results: Vec<Result<(Band, Stats), SensError>> = groups
+        .into_par_iter()
         .map(|g| {
             let positions: Vec<usize> = g.columns.iter().map(|&c| wrt[c]).collect();
             let run = GroupRun {
@@ -101,36 +135,210 @@ pub fn sensitivities_along<Mo: ParametricModel<N>, const N: usize>(
                 trajectory,
                 opts,
             };
-            <<Mo as Widths<N>>::Count as Dispatch>::dispatch(positions.len(), run).unwrap_or(Err(
-                SensError::TooManyParameters(positions.len(), MAX_DIRECTIONS),
-            ))
+            let out = <<Mo as Widths<N>>::Count as Dispatch>::dispatch(positions.len(), run)
+                .unwrap_or(Err(SensError::TooManyParameters(
+                    positions.len(),
+                    MAX_DIRECTIONS,
+                )))?;
+            let stats = out.stats;
+            Ok((out.band(g.columns, shape), stats))
         })
         .collect();
     let mut stats = real.stats;
-    for (g, result) in groups.iter().zip(results) {
-        let out = result?;
-        stats += out.stats;
-        for (i, row) in out.rows.iter().enumerate() {
-            for (dk, values) in d.iter_mut().zip(row) {
-                let Some(slot) = dk.get_mut(out.first_output + i) else {
-                    continue;
-                };
-                for (&c, &v) in g.columns.iter().zip(values) {
-                    slot[c] = v;
-                }
-            }
-        }
+    let mut bands = Vec::with_capacity(results.len());
+    for result in results {
+        let (band, group_stats) = result?;
+        stats += group_stats;
+        bands.push(band);
     }
-    let solved = super::ad::Solved {
-        names,
+    let bands = Bands {
+        param_values: wrt
+            .iter()
+            .map(|&i| p.get(i).copied().unwrap_or(0.0))
+            .collect(),
+        params: names,
         outputs,
         t: real.t,
         y,
-        d,
-        states: None,
+        bands,
         stats,
     };
-    solved.checked(p, wrt, start)
+    bands.checked()
+}
+
+/// One group's relative sensitivities: every observable from output `first_output` on, to the
+/// group's parameters; zero outside it.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::sens::banded::Band;
+/// use nalgebra::DMatrix;
+/// let b = Band { columns: vec![1], first_output: 3, values: vec![DMatrix::from_element(2, 1, 0.5)] };
+/// assert_eq!(b.outputs(), 3..5);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Band {
+    /// Its parameters, as positions in `wrt`.
+    pub columns: Vec<usize>,
+    /// The first output time it covers.
+    pub first_output: usize,
+    /// `values[k][(i, c)]`: observable `k` at output `first_output + i`, to `columns[c]`.
+    pub values: Vec<DMatrix<f64>>,
+}
+
+impl Band {
+    /// The output times it covers.
+    ///
+    /// ```
+    /// use neolung::sens::banded::Band;
+    /// let b = Band { columns: vec![0], first_output: 0, values: vec![] };
+    /// assert!(b.outputs().is_empty()); // no observables: nothing covered
+    /// ```
+    pub fn outputs(&self) -> std::ops::Range<usize> {
+        let rows = self.values.first().map_or(0, |v| v.nrows());
+        self.first_output..self.first_output + rows
+    }
+}
+
+/// The sensitivities of many parameters as bands ([`bands_along`]): [`Sensitivities`] without
+/// the exact zeros before a parameter acts and after its effect has decayed.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::{ad, banded::Bands};
+/// let s = ad::sensitivities(&Decay, &[0], &[0.0, 1.0], &Options::default()).unwrap();
+/// let b = Bands::whole(s.clone());
+/// assert_eq!(b.into_sensitivities(std::time::Instant::now()).d, s.d);
+/// ```
+#[derive(Clone, Debug)]
+pub struct Bands {
+    /// The parameter names, one column each.
+    pub params: Vec<String>,
+    /// Their values.
+    pub param_values: Vec<f64>,
+    /// The observable names.
+    pub outputs: Vec<String>,
+    /// Output times.
+    pub t: Vec<f64>,
+    /// `y[k][i]`: observable `k` at `t[i]`.
+    pub y: Vec<Vec<f64>>,
+    /// The bands; each parameter is in exactly one.
+    pub bands: Vec<Band>,
+    /// Integrator work.
+    pub stats: Stats,
+}
+
+impl Bands {
+    /// Dense sensitivities as one band over every output and parameter.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::{ad, banded::Bands};
+    /// let s = ad::sensitivities(&Decay, &[0, 1], &[0.0, 1.0], &Options::default()).unwrap();
+    /// let b = Bands::whole(s.clone());
+    /// assert_eq!(b.bands[0].values[0][(1, 0)], s.d[0][1][0]);
+    /// ```
+    pub fn whole(s: Sensitivities) -> Bands {
+        let n = s.params.len();
+        let values = (s.d.iter())
+            .map(|dk| DMatrix::from_fn(dk.len(), n, |i, j| dk[i][j]))
+            .collect();
+        Bands {
+            bands: vec![Band {
+                columns: (0..n).collect(),
+                first_output: 0,
+                values,
+            }],
+            params: s.params,
+            param_values: s.param_values,
+            outputs: s.outputs,
+            t: s.t,
+            y: s.y,
+            stats: s.stats,
+        }
+    }
+
+    /// Whether one band covers every output and parameter (the sensitivities are dense).
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::{ad, banded::Bands};
+    /// let s = ad::sensitivities(&Decay, &[0], &[0.0, 1.0], &Options::default()).unwrap();
+    /// assert!(Bands::whole(s).is_whole());
+    /// ```
+    pub fn is_whole(&self) -> bool {
+        match self.bands.as_slice() {
+            [b] => b.first_output == 0 && b.columns.len() == self.params.len(),
+            _ => false,
+        }
+    }
+
+    /// The dense [`Sensitivities`] (zeros outside the bands); `start` is when the computation
+    /// began, for its wall time.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Decay;
+    /// use neolung::ode::Options;
+    /// use neolung::sens::{ad, banded::Bands};
+    /// let s = ad::sensitivities(&Decay, &[1], &[0.0, 1.0], &Options::default()).unwrap();
+    /// let d = Bands::whole(s.clone()).into_sensitivities(std::time::Instant::now());
+    /// assert_eq!((d.y, d.d), (s.y, s.d));
+    /// ```
+    pub fn into_sensitivities(self, start: Instant) -> Sensitivities {
+        let n = self.params.len();
+        let mut d = vec![vec![vec![0.0; n]; self.t.len()]; self.outputs.len()];
+        for band in &self.bands {
+            for (dk, values) in d.iter_mut().zip(&band.values) {
+                for (i, row) in values.row_iter().enumerate() {
+                    let Some(slot) = dk.get_mut(band.first_output + i) else {
+                        continue;
+                    };
+                    for (&c, &v) in band.columns.iter().zip(row.iter()) {
+                        slot[c] = v;
+                    }
+                }
+            }
+        }
+        Sensitivities {
+            params: self.params,
+            param_values: self.param_values,
+            outputs: self.outputs,
+            t: self.t,
+            y: self.y,
+            d,
+            states: None,
+            stats: self.stats,
+            wall_seconds: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// The bands, or the first sensitivity that is not finite.
+    fn checked(self) -> Result<Bands, SensError> {
+        for band in &self.bands {
+            for (k, values) in band.values.iter().enumerate() {
+                let bad = (0..values.nrows()).find_map(|i| {
+                    (0..values.ncols())
+                        .find_map(|c| (!values[(i, c)].is_finite()).then_some((i, c)))
+                });
+                if let Some((i, c)) = bad {
+                    let param = band.columns.get(c).and_then(|&j| self.params.get(j));
+                    return Err(SensError::NotFinite {
+                        output: self.outputs.get(k).cloned().unwrap_or_default(),
+                        param: param.cloned().unwrap_or_default(),
+                        t: self
+                            .t
+                            .get(band.first_output + i)
+                            .copied()
+                            .unwrap_or(f64::NAN),
+                    });
+                }
+            }
+        }
+        Ok(self)
+    }
 }
 
 /// Exact sensitivities at the output times for any number of parameters: one dual solve
@@ -161,6 +369,34 @@ pub fn sensitivities_at<Mo: ParametricModel<N>, const N: usize>(
     }
     let (_, trajectory) = crate::model::solve_recorded(model, p, times, opts)?;
     sensitivities_along(model, p, &trajectory, wrt, opts)
+}
+
+/// [`sensitivities_at`] as [`Bands`]: one band of the direct dual solve where that carries
+/// every parameter and none is local.
+///
+/// ```
+/// # use neolung::doc_models::Decay;
+/// use neolung::ode::Options;
+/// use neolung::sens::{ad, banded};
+/// let opts = Options::default();
+/// let b = banded::bands_at(&Decay, &[2.0, 1.0], &[0], &[1.0], &opts).unwrap();
+/// let a = ad::sensitivities_at(&Decay, &[2.0, 1.0], &[0], &[1.0], &opts).unwrap();
+/// assert_eq!(b.bands[0].values[0][(0, 0)], a.d[0][0][0]);
+/// ```
+pub fn bands_at<Mo: ParametricModel<N>, const N: usize>(
+    model: &Mo,
+    p: &[f64],
+    wrt: &[usize],
+    times: &[f64],
+    opts: &Options,
+) -> Result<Bands, SensError> {
+    let c = model.constants(p)?;
+    let local = wrt.iter().any(|&i| model.support(&c, i).is_some());
+    if wrt.len() <= MAX_DIRECTIONS && !local {
+        return super::ad::sensitivities_at(model, p, wrt, times, opts).map(Bands::whole);
+    }
+    let (_, trajectory) = crate::model::solve_recorded(model, p, times, opts)?;
+    bands_along(model, p, &trajectory, wrt, opts)
 }
 
 /// The columns (positions in `wrt`) of one dual solve, and the support they share (`None`:
@@ -208,6 +444,25 @@ struct GroupOut {
     /// `rows[i][k][j]`: observable `k` at the group's output `i`, direction `j`.
     rows: Vec<Vec<Vec<f64>>>,
     stats: Stats,
+}
+
+impl GroupOut {
+    /// The band of the group's `columns`, its outputs cut at the solve's `outputs`, one matrix
+    /// per observable.
+    fn band(self, columns: Vec<usize>, (outputs, observables): (usize, usize)) -> Band {
+        let rows = self
+            .rows
+            .len()
+            .min(outputs.saturating_sub(self.first_output));
+        let values = (0..observables)
+            .map(|k| DMatrix::from_fn(rows, columns.len(), |i, c| self.rows[i][k][c]))
+            .collect();
+        Band {
+            columns,
+            first_output: self.first_output,
+            values,
+        }
+    }
 }
 
 struct GroupRun<'a, Mo, const N: usize> {

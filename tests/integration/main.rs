@@ -2,6 +2,7 @@
 
 mod artefacts;
 mod baseline;
+mod blocks;
 mod breathing;
 mod cli;
 mod design;

@@ -12,7 +12,8 @@
 //! assert!(Loss::Cauchy.rho(9.0)[0] < Loss::SoftL1.rho(9.0)[0]);
 //! ```
 
-use nalgebra::{DMatrix, DVector};
+use super::Jacobian;
+use nalgebra::DVector;
 use serde::{Deserialize, Serialize};
 
 /// A loss ρ of the squared scaled residual `z = (f/C)²`.
@@ -138,8 +139,8 @@ impl Robust {
     pub(crate) fn for_wald(
         &self,
         r: &DVector<f64>,
-        j: &DMatrix<f64>,
-    ) -> Option<(DVector<f64>, DMatrix<f64>)> {
+        j: &Jacobian,
+    ) -> Option<(DVector<f64>, Jacobian)> {
         if self.loss == Loss::Linear {
             return None;
         }
@@ -176,23 +177,20 @@ impl Robust {
 
     /// The scaled residuals and Jacobian of the Gauss–Newton model (see the module); unchanged
     /// for the linear loss.
-    pub(crate) fn scaled(
-        &self,
-        mut r: DVector<f64>,
-        mut j: DMatrix<f64>,
-    ) -> (DVector<f64>, DMatrix<f64>) {
+    pub(crate) fn scaled(&self, mut r: DVector<f64>, mut j: Jacobian) -> (DVector<f64>, Jacobian) {
         if self.loss == Loss::Linear {
             return (r, j);
         }
-        for (i, f) in r.iter_mut().enumerate() {
+        let mut weights = DVector::zeros(r.len());
+        for ((i, f), wi) in r.iter_mut().enumerate().zip(weights.iter_mut()) {
             let c = self.scale_of(i);
             let z = (*f / c).powi(2);
             let [_, d1, d2] = self.loss.rho(z);
             let w = (d1 + 2.0 * z * d2).max(f64::EPSILON).sqrt();
             *f *= d1 / w;
-            let mut row = j.row_mut(i);
-            row *= w;
+            *wi = w;
         }
+        j.scale_rows(&weights);
         (r, j)
     }
 }
@@ -200,6 +198,7 @@ impl Robust {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DMatrix;
 
     /// Each ρ's derivatives against central differences, and ρ(z) ≈ z near 0 for every loss.
     #[test]
@@ -236,8 +235,8 @@ mod tests {
                 scales: Some(DVector::from_vec(vec![0.5, 1.0, 2.0, 0.7])),
             };
             let cost = |x: &DVector<f64>| robust.cost(&(&a * x - &b));
-            let (rs, js) = robust.scaled(&a * &x - &b, a.clone());
-            let g = js.transpose() * rs;
+            let (rs, js) = robust.scaled(&a * &x - &b, Jacobian::Dense(a.clone()));
+            let g = js.tr_mul(&rs);
             for k in 0..2 {
                 let mut e = DVector::zeros(2);
                 e[k] = 1e-6;

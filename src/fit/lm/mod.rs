@@ -31,8 +31,10 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+mod jacobian;
 mod loss;
 mod scaled;
+pub use jacobian::{Block, Blocks, Jacobian};
 pub(crate) use loss::Robust;
 pub use loss::{Loss, UnknownLoss};
 pub use scaled::minimize_scaled;
@@ -78,6 +80,20 @@ pub trait Problem {
     /// assert_eq!((j.nrows(), j.ncols(), j[(2, 1)]), (3, 2, 2.0));
     /// ```
     fn jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, DMatrix<f64>), Self::Error>;
+
+    /// Residuals and Jacobian at `x` as the problem holds it, dense or in [`Blocks`]: what the
+    /// solvers call. The default is [`jacobian`](Problem::jacobian)'s dense matrix.
+    ///
+    /// ```
+    /// # use neolung::doc_models::Line;
+    /// use neolung::fit::lm::Problem;
+    /// let (_, j) = Line.structured_jacobian(&[0.0, 0.0]).unwrap();
+    /// assert_eq!(j.shape(), (3, 2));
+    /// ```
+    fn structured_jacobian(&mut self, x: &[f64]) -> Result<(DVector<f64>, Jacobian), Self::Error> {
+        let (r, j) = self.jacobian(x)?;
+        Ok((r, Jacobian::Dense(j)))
+    }
 
     /// Each residual's scale `C` under a robust [`Loss`] ([`LmOptions::loss`]): `None` (the
     /// default) for 1 throughout, as scipy's `f_scale = 1`.
@@ -260,7 +276,7 @@ pub struct LmResult {
     /// The problem's Jacobian ∂r/∂x at `x`, always evaluated there (empty after a failure at
     /// the start).
     #[serde(skip)]
-    pub jacobian: DMatrix<f64>,
+    pub jacobian: Jacobian,
 }
 
 /// Bad solver input.
@@ -311,12 +327,15 @@ struct State {
     /// The problem's own residuals where the loss scaled them.
     raw: Option<DVector<f64>>,
     /// ∂r/∂x, the problem's own Jacobian.
-    j: DMatrix<f64>,
+    j: Jacobian,
     /// ∂r/∂z of the Gauss–Newton model: J·diag(d), scaled under a robust loss.
-    jz: DMatrix<f64>,
+    jz: Jacobian,
     /// For a long recording's Jacobian, J_zᵀJ_z formed once per accepted point: the scaled
     /// LM's damped steps take its free rows and columns, trial after trial.
     gram: Option<DMatrix<f64>>,
+    /// For a Jacobian in blocks, the order of its columns that keeps the Cholesky factors of
+    /// the damped normal equations sparse ([`Blocks::envelope_order`]).
+    order: Option<Vec<usize>>,
     f: f64,
     g: DVector<f64>,
     pg_norm: f64,
@@ -402,7 +421,7 @@ impl LmResult {
             residual_evals,
             jacobian_evals,
             residuals: DVector::zeros(0),
-            jacobian: DMatrix::zeros(0, 0),
+            jacobian: Jacobian::Dense(DMatrix::zeros(0, 0)),
         }
     }
 }
@@ -413,7 +432,7 @@ fn start<P: Problem + ?Sized>(
     b: &Scaling,
     z0: DVector<f64>,
 ) -> Result<State, Box<LmResult>> {
-    match problem.jacobian(&b.to_x(&z0)) {
+    match problem.structured_jacobian(&b.to_x(&z0)) {
         Ok((r, j)) => Ok(state(z0, r, j, b)),
         Err(e) => Err(Box::new(LmResult::failure(
             b.to_x(&z0),
@@ -469,7 +488,7 @@ fn project(z: &DVector<f64>) -> DVector<f64> {
 /// The solver's state at `z` from the problem's residuals and Jacobian there: under a robust
 /// loss, its cost and the scaled residuals and Jacobian of its Gauss–Newton model (the
 /// problem's own kept for the result).
-fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, b: &Scaling) -> State {
+fn state(z: DVector<f64>, r: DVector<f64>, j: Jacobian, b: &Scaling) -> State {
     let f = b.robust.cost(&r);
     let (r, mut jz, raw) = if b.robust.loss == Loss::Linear {
         (r, j.clone(), None)
@@ -478,18 +497,50 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, b: &Scaling) -> Stat
         (rs, js, Some(r))
     };
     // J·diag(d): each column scaled (the same numbers as the product, without its n² work per row).
-    for (mut col, dk) in jz.column_iter_mut().zip(b.d.iter()) {
-        col *= *dk;
-    }
-    // A long recording's Jacobian is not copied into its transpose (nor summed at once).
-    let tall = crate::linalg::is_tall(&jz);
-    let g = if tall {
-        jz.tr_mul(&r)
-    } else {
-        jz.transpose() * &r
+    jz.scale_columns(&b.d);
+    let Curvature {
+        g,
+        gram,
+        order,
+        cond,
+    } = match &jz {
+        Jacobian::Dense(m) => dense_curvature(m, &r),
+        Jacobian::Blocks(blocks) => blocks_curvature(blocks, &r),
     };
-    let gram = tall.then(|| crate::linalg::sparse_gram(&jz));
     let pg = &z - project(&(&z - &g));
+    State {
+        z,
+        r,
+        raw,
+        f,
+        pg_norm: pg.norm(),
+        g,
+        cond,
+        j,
+        jz,
+        gram,
+        order,
+    }
+}
+
+/// What the steps take from J_z at a point: the gradient J_zᵀr, J_zᵀJ_z where it is formed,
+/// the columns' order for its sparse factors, and J_z's condition number.
+struct Curvature {
+    g: DVector<f64>,
+    gram: Option<DMatrix<f64>>,
+    order: Option<Vec<usize>>,
+    cond: f64,
+}
+
+fn dense_curvature(jz: &DMatrix<f64>, r: &DVector<f64>) -> Curvature {
+    // A long recording's Jacobian is not copied into its transpose (nor summed at once).
+    let tall = crate::linalg::is_tall(jz);
+    let g = if tall {
+        jz.tr_mul(r)
+    } else {
+        jz.transpose() * r
+    };
+    let gram = tall.then(|| crate::linalg::sparse_gram(jz));
     let sv = match &gram {
         // The condition number of the history, from the Gram matrix already formed.
         Some(g) => crate::linalg::singular_values_from_gram(g),
@@ -498,21 +549,27 @@ fn state(z: DVector<f64>, r: DVector<f64>, j: DMatrix<f64>, b: &Scaling) -> Stat
     let (smax, smin) = sv
         .iter()
         .fold((0.0f64, f64::INFINITY), |(a, b), &s| (a.max(s), b.min(s)));
-    State {
-        z,
-        r,
-        raw,
-        f,
-        pg_norm: pg.norm(),
+    Curvature {
         g,
+        gram,
+        order: None,
         cond: if smin > 0.0 {
             smax / smin
         } else {
             f64::INFINITY
         },
-        j,
-        jz,
-        gram,
+    }
+}
+
+fn blocks_curvature(jz: &Blocks, r: &DVector<f64>) -> Curvature {
+    let gram = jz.gram();
+    let order = jz.envelope_order(&gram);
+    let factor = crate::linalg::envelope::Envelope::factor(&gram, &order);
+    Curvature {
+        g: jz.tr_mul(r),
+        cond: crate::linalg::condition_from_gram(&gram, factor.as_ref()),
+        gram: Some(gram),
+        order: Some(order),
     }
 }
 
@@ -522,8 +579,15 @@ fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
     let n = s.z.len();
     let mut d = DVector::zeros(n);
     let free: Vec<usize> = (0..n).filter(|&i| !active[i]).collect();
-    if !free.is_empty() {
-        let jf = DMatrix::from_fn(s.jz.nrows(), free.len(), |i, k| s.jz[(i, free[k])]);
+    if let (Some(gram), Some(order)) = (&s.gram, &s.order) {
+        // A Jacobian in blocks: the damped normal equations (J_fᵀJ_f + ν I) d_f = −g_f, the
+        // same step without the SVD's dropping of σ ≤ 1e-12 σ₁ (ν > 0 keeps them solvable).
+        let df = damped_solve(gram, order, &free, |_| nu, &s.g);
+        for (k, &i) in free.iter().enumerate() {
+            d[i] = df.as_ref().map_or(0.0, |df| df[k]);
+        }
+    } else if let (false, Jacobian::Dense(jz)) = (free.is_empty(), &s.jz) {
+        let jf = DMatrix::from_fn(jz.nrows(), free.len(), |i, k| jz[(i, free[k])]);
         if let Some(svd) = crate::linalg::svd(&jf) {
             let s1 = svd.values.iter().copied().fold(0.0, f64::max);
             let utr = svd.u.transpose() * &s.r;
@@ -545,6 +609,31 @@ fn step(s: &State, active: &[bool], nu: f64) -> DVector<f64> {
         }
     }
     d
+}
+
+/// The solution δ_f of (G_ff + diag(damping)) δ_f = −g_f on the `free` variables, with G's
+/// sparse Cholesky factor in `order` (restricted to them); `None` if it is not positive
+/// definite.
+fn damped_solve(
+    gram: &DMatrix<f64>,
+    order: &[usize],
+    free: &[usize],
+    damping: impl Fn(usize) -> f64,
+    g: &DVector<f64>,
+) -> Option<DVector<f64>> {
+    let mut a = DMatrix::from_fn(free.len(), free.len(), |k, l| gram[(free[k], free[l])]);
+    for k in 0..free.len() {
+        a[(k, k)] += damping(free[k]);
+    }
+    let mut position = vec![usize::MAX; gram.nrows()];
+    for (k, &i) in free.iter().enumerate() {
+        position[i] = k;
+    }
+    let local: Vec<usize> = (order.iter())
+        .filter_map(|&i| position.get(i).copied().filter(|&k| k != usize::MAX))
+        .collect();
+    let factor = crate::linalg::envelope::Envelope::factor(&a, &local)?;
+    Some(factor.solve(&DVector::from_fn(free.len(), |k, _| -g[free[k]])))
 }
 
 /// ```
@@ -637,7 +726,7 @@ impl Descent {
             let dz = step(s, &active, self.nu);
             let zt = project(&(&s.z + &dz));
             let st = &zt - &s.z;
-            let pred = -s.g.dot(&st) - 0.5 * (&s.jz * &st).norm_squared();
+            let pred = -s.g.dot(&st) - 0.5 * s.jz.mul(&st).norm_squared();
             self.residual_evals += 1;
             let ft = match problem.residuals(&b.to_x(&zt)) {
                 Ok(rt) if rt.iter().all(|v| v.is_finite()) => b.robust.cost(&rt),
@@ -652,7 +741,7 @@ impl Descent {
             if ared.abs() <= tol2 {
                 if ared > 0.0 {
                     self.jacobian_evals += 1;
-                    if let Ok((r, j)) = problem.jacobian(&b.to_x(&zt)) {
+                    if let Ok((r, j)) = problem.structured_jacobian(&b.to_x(&zt)) {
                         self.accept(state(zt, r, j, b), rejected);
                     }
                 }
@@ -670,7 +759,7 @@ impl Descent {
                 self.nu /= 2.0;
             }
             self.jacobian_evals += 1;
-            match problem.jacobian(&b.to_x(&zt)) {
+            match problem.structured_jacobian(&b.to_x(&zt)) {
                 Ok((r, j)) => self.accept(state(zt, r, j, b), rejected),
                 Err(e) => return Some(Status::ModelFailure(e.to_string())),
             }

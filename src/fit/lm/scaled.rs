@@ -22,8 +22,8 @@
 //! ```
 
 use super::{
-    LmError, LmOptions, LmResult, Problem, Scaling, State, Status, project, record, start, state,
-    stop_before_step,
+    Jacobian, LmError, LmOptions, LmResult, Problem, Scaling, State, Status, damped_solve, project,
+    record, start, state, stop_before_step,
 };
 use nalgebra::{DMatrix, DVector};
 
@@ -156,7 +156,7 @@ fn descend<P: Problem + ?Sized>(
             }
             let zt = project(&(&s.z + step(&s, &scale, lambda)));
             let st = &zt - &s.z;
-            let pred = -2.0 * s.g.dot(&st) - (&s.jz * &st).norm_squared();
+            let pred = -2.0 * s.g.dot(&st) - s.jz.mul(&st).norm_squared();
             residual_evals += 1;
             let ft = match problem.residuals(&b.to_x(&zt)) {
                 Ok(rt) if rt.iter().all(|v| v.is_finite()) => b.robust.cost(&rt),
@@ -175,7 +175,7 @@ fn descend<P: Problem + ?Sized>(
                 continue;
             }
             jacobian_evals += 1;
-            match problem.jacobian(&b.to_x(&zt)) {
+            match problem.structured_jacobian(&b.to_x(&zt)) {
                 Ok((r, j)) => s = state(zt, r, j, b),
                 Err(e) => break 'outer Status::ModelFailure(e.to_string()),
             }
@@ -198,7 +198,13 @@ fn descend<P: Problem + ?Sized>(
 
 /// Moré's D: the running maximum of diag(JᵀJ), floored so that no direction goes undamped.
 fn more_scale(s: &State, previous: Option<&DVector<f64>>) -> DVector<f64> {
-    let diag = DVector::from_iterator(s.jz.ncols(), s.jz.column_iter().map(|c| c.norm_squared()));
+    let diag = match (&s.jz, &s.gram) {
+        (Jacobian::Dense(jz), _) => {
+            DVector::from_iterator(jz.ncols(), jz.column_iter().map(|c| c.norm_squared()))
+        }
+        (Jacobian::Blocks(_), Some(g)) => g.diagonal(),
+        (Jacobian::Blocks(b), None) => b.gram().diagonal(),
+    };
     let floor = 1e-12 * diag.max().max(f64::MIN_POSITIVE);
     DVector::from_fn(diag.len(), |i, _| {
         let prev = previous.map_or(0.0, |p| p[i]);
@@ -216,12 +222,26 @@ fn step(s: &State, scale: &DVector<f64>, lambda: f64) -> DVector<f64> {
     if free.is_empty() {
         return d;
     }
+    if let (Some(g), Some(order)) = (&s.gram, &s.order) {
+        // A Jacobian in blocks: the free part's sparse factor.
+        if let Some(df) = damped_solve(g, order, &free, |i| lambda * scale[i], &s.g) {
+            for (k, &i) in free.iter().enumerate() {
+                d[i] = df[k];
+            }
+        }
+        return d;
+    }
     // A long recording's J_zᵀJ_z is formed once per point and its free part taken here.
-    let mut a = match &s.gram {
-        Some(g) => DMatrix::from_fn(free.len(), free.len(), |k, l| g[(free[k], free[l])]),
-        None => {
-            let jf = DMatrix::from_fn(s.jz.nrows(), free.len(), |i, k| s.jz[(i, free[k])]);
+    let mut a = match (&s.gram, &s.jz) {
+        (Some(g), _) => DMatrix::from_fn(free.len(), free.len(), |k, l| g[(free[k], free[l])]),
+        (None, Jacobian::Dense(jz)) => {
+            let jf = DMatrix::from_fn(jz.nrows(), free.len(), |i, k| jz[(i, free[k])]);
             jf.transpose() * &jf
+        }
+        // Blocks always come with their Gram matrix (and were solved above).
+        (None, Jacobian::Blocks(b)) => {
+            let g = b.gram();
+            DMatrix::from_fn(free.len(), free.len(), |k, l| g[(free[k], free[l])])
         }
     };
     for (k, &i) in free.iter().enumerate() {

@@ -9,6 +9,9 @@
 
 use nalgebra::DMatrix;
 
+pub(crate) mod envelope;
+pub(crate) mod lanczos;
+
 /// A thin SVD `A = U diag(σ) Vᵀ`, singular values in decreasing order.
 pub(crate) struct Svd {
     /// σ, decreasing.
@@ -61,7 +64,11 @@ pub(crate) fn values_and_v(a: &DMatrix<f64>) -> Option<(Vec<f64>, DMatrix<f64>)>
 /// Whether `a` is a long recording's Jacobian: [`TALL`] entries or more, 8 or more rows per
 /// column.
 pub(crate) fn is_tall(a: &DMatrix<f64>) -> bool {
-    let (m, n) = a.shape();
+    is_tall_shape(a.shape())
+}
+
+/// [`is_tall`] of a matrix of this shape.
+pub(crate) fn is_tall_shape((m, n): (usize, usize)) -> bool {
     m * n >= TALL && m >= 8 * n && n > 0
 }
 
@@ -124,6 +131,22 @@ pub(crate) fn singular_values_from_gram(g: &DMatrix<f64>) -> Vec<f64> {
         .collect();
     v.sort_by(|a, b| b.total_cmp(a));
     v
+}
+
+/// The condition number of a matrix A from its Gram matrix G = AᵀA and G's Cholesky factor:
+/// √(λ_max(G) · λ_max(G⁻¹)), each by Lanczos (G⁻¹ applied through the factor). Infinite where G
+/// has no factor (A is numerically rank-deficient).
+pub(crate) fn condition_from_gram(g: &DMatrix<f64>, factor: Option<&envelope::Envelope>) -> f64 {
+    let Some(factor) = factor else {
+        return f64::INFINITY;
+    };
+    let n = g.nrows();
+    let top = lanczos::largest_eigenvalue(n, |v| g * v);
+    let inverse_top = lanczos::largest_eigenvalue(n, |v| factor.solve(v));
+    match (top, inverse_top) {
+        (Some(a), Some(b)) if a > 0.0 && b > 0.0 => (a * b).sqrt(),
+        _ => f64::INFINITY,
+    }
 }
 
 /// (A·T)ᵀ(A·T), T = `right` or the identity, summed over row blocks (in parallel, added in a
