@@ -259,12 +259,33 @@ def test_a_drifting_volume_is_fitted_with_its_baseline_as_the_cli_fits_it(cli, t
         neolung.Model("low-none").fit(data, volume_baseline="drift")
 
 
-def test_the_auto_waveform_is_the_clis(cli, tmp_path):
+def linear_exponential_recording(cli, tmp_path):
+    """A 10-s linear-exponential recording of low-none (2 % noise, seed 5) made by the CLI."""
     rec = tmp_path / "rec.csv"
     subprocess.run([cli, "simulate", "--scenario", "low-none", "--breathing", "variable",
                     "--waveform", "linear-exponential", "--t-end", "10", "--noise", "0.02",
                     "--seed", "5", "--recording", str(rec)], check=True, capture_output=True,
                    cwd=REPO)
+    return rec
+
+
+def test_a_problem_conditions_auto_waveform_is_the_clis(cli, tmp_path):
+    rec = linear_exponential_recording(cli, tmp_path)
+    path = tmp_path / "auto.toml"
+    path.write_text('params = ["gamma", "k", "Rum", "Rumult", "dw"]\n\n[[condition]]\nid = "a"\n'
+                    'scenario = "low-none"\ndata = "rec.csv"\nbreathing = "detect"\n'
+                    'waveform = "auto"\n')
+    expect = run_json(cli, "fit", "--problem", str(path))
+    f = neolung.fit_problem(path)
+    b = f.conditions[0]["breathing"]
+    assert b["waveform"] == expect["conditions"][0]["breathing"]["waveform"] == "linear-exponential"
+    assert [t["chosen"] for t in b["waveforms"]].count(True) == 1
+    for p in expect["params"]:
+        assert abs(f.estimate[p["name"]] - p["estimate"]) <= 1e-8 * abs(p["estimate"])
+
+
+def test_the_auto_waveform_is_the_clis(cli, tmp_path):
+    rec = linear_exponential_recording(cli, tmp_path)
     expect = run_json(cli, "fit", "--scenario", "low-none", "--data", str(rec), "--breathing",
                       "detect", "--waveform", "auto")
     f = neolung.Model("low-none").fit(rec, breathing="detect", waveform="auto")

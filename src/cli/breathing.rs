@@ -283,8 +283,9 @@ fn summary<Mo>(fit: &RecordingFit<Mo>, scenario: &str, file: &str) -> String {
     s
 }
 
-/// With `--waveform auto`, each waveform's fit: σ̂, BIC, iterations, the one kept.
-fn waveform_table(b: &BreathingReport) -> String {
+/// With `--waveform auto` (or `waveform = "auto"` in a problem), each waveform's fit: σ̂, BIC,
+/// iterations, the one kept.
+pub(super) fn waveform_table(b: &BreathingReport) -> String {
     if b.waveforms.is_empty() {
         return String::new();
     }

@@ -148,6 +148,7 @@ fn summary(fit: &ProblemFit, path: &Path) -> String {
                 b.waveform.name(),
                 b.inspiratory_fraction
             );
+            s.push_str(&super::breathing::waveform_table(b));
         }
     }
     s

@@ -252,6 +252,7 @@ fn joint_foster(body: &mut String, seconds: f64) -> Result<(), ReportError> {
             exclude: Vec::new(),
             breathing: Some(opts),
             volume_baseline: Default::default(),
+            waveform_auto: false,
         });
         truths.push(t);
     }

@@ -56,11 +56,8 @@ fn auto_keeps_the_waveform_that_made_each_recording() {
     }
 }
 
-#[test]
-fn the_command_line_prints_each_waveforms_fit() {
-    let dir = tempfile::tempdir().unwrap();
-    let rec = dir.path().join("rec.csv");
-    let rec = rec.to_str().unwrap();
+/// A 10-s parabolic-exponential recording of low-none (2 % noise) written to `path`.
+fn parabolic_recording(path: &str) {
     let (code, _, err) = super::cli::neolung(&[
         "simulate",
         "--scenario",
@@ -76,9 +73,17 @@ fn the_command_line_prints_each_waveforms_fit() {
         "--seed",
         "2",
         "--recording",
-        rec,
+        path,
     ]);
     assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn the_command_line_prints_each_waveforms_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.csv");
+    let rec = rec.to_str().unwrap();
+    parabolic_recording(rec);
     let fit = [
         "fit",
         "--scenario",
@@ -110,4 +115,50 @@ fn the_command_line_prints_each_waveforms_fit() {
     let (code, _, err) = super::cli::neolung(&[&fit[..], &["--waveform", "spline2"]].concat());
     assert_ne!(code, 0);
     assert!(err.contains("spline2"), "{err}");
+}
+
+/// `waveform = "auto"` in a problem file: the condition's waveform chosen by BIC on the
+/// condition alone, then fitted jointly; each waveform's fit in the JSON and printed.
+#[test]
+fn a_problem_condition_chooses_its_waveform() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("rec.csv");
+    parabolic_recording(rec.to_str().unwrap());
+    let problem = |waveform: &str| {
+        let path = dir.path().join(format!("{waveform}.toml"));
+        let text = format!(
+            "params = [\"gamma\", \"k\", \"Rum\", \"Rumult\", \"dw\"]\n\n[[condition]]\nid = \"a\"\n\
+             scenario = \"low-none\"\ndata = \"rec.csv\"\nbreathing = \"detect\"\n\
+             waveform = \"{waveform}\"\n"
+        );
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let auto = problem("auto");
+    let (code, out, err) = super::cli::neolung(&["fit", "--problem", &auto, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let b = &v["conditions"][0]["breathing"];
+    assert_eq!(b["waveform"], "parabolic-exponential", "{b}");
+    let trials = b["waveforms"].as_array().unwrap();
+    assert_eq!(trials.len(), 3);
+    let kept: Vec<&serde_json::Value> = trials.iter().filter(|t| t["chosen"] == true).collect();
+    assert_eq!(kept.len(), 1);
+    assert_eq!(kept[0]["waveform"], "parabolic-exponential");
+    // The joint fit is the kept waveform's: the same as naming it.
+    let named = problem("parabolic-exponential");
+    let (code, out2, _) = super::cli::neolung(&["fit", "--problem", &named, "--json"]);
+    assert_eq!(code, 0);
+    let w: serde_json::Value = serde_json::from_str(&out2).unwrap();
+    assert_eq!(v["cost"], w["cost"]);
+    assert!(w["conditions"][0]["breathing"].get("waveforms").is_none());
+    let (code, text, _) = super::cli::neolung(&["fit", "--problem", &auto]);
+    assert_eq!(code, 0);
+    assert!(
+        text.contains("waveform auto: parabolic-exponential kept, of least BIC"),
+        "{text}"
+    );
+    let (code, _, err) = super::cli::neolung(&["fit", "--problem", &problem("autumn")]);
+    assert_ne!(code, 0);
+    assert!(err.contains("autumn"), "{err}");
 }

@@ -26,7 +26,8 @@
 //! scenario = "high-cpap"
 //! data = "cpap.csv"
 //! set = { Pao = 6 }            # overrides of this condition's parameters
-//! # breathing = "detect"       # or a breaths file; with waveform, inspiratory_fraction, warmup
+//! # breathing = "detect"       # or a breaths file; with waveform (or "auto": by BIC),
+//! #                            # inspiratory_fraction, warmup
 //!
 //! [start]                      # optional start values: NAME (shared) or "NAME@ID"
 //! [bounds]                     # optional bounds: NAME = [lo, hi] or "NAME@ID" = [lo, hi]
@@ -207,6 +208,9 @@ pub struct ProblemCondition<M> {
     pub breathing: Option<BreathingOptions>,
     /// The baseline fitted under its recorded `volume` (an offset and a drift by default).
     pub volume_baseline: Baseline,
+    /// Whether its waveform is chosen by BIC (`waveform = "auto"`): each of the three fitted to
+    /// it alone, the one kept then fitted jointly (`breathing.waveform` is then unused).
+    pub waveform_auto: bool,
 }
 
 /// A multi-condition estimation problem of model `M`.
@@ -439,7 +443,7 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
     // A table's rows are all meant to be fitted: without a window, its own times are the window.
     let window =
         (c.window.map(|[a, b]| (a, b))).or_else(|| table.and_then(|_| own_window(&recording.t)));
-    let breathing = breathing_options(dir, c).map_err(failed)?;
+    let (breathing, waveform_auto) = breathing_options(dir, c).map_err(failed)?;
     let exclude = exclusions(c, &recording, &source)?;
     let volume_baseline = Baseline::from_name(c.volume_baseline.as_deref().unwrap_or("linear"))
         .map_err(|e| failed(e.into()))?;
@@ -453,6 +457,7 @@ fn resolve_condition<M: Catalogued<N>, const N: usize>(
         exclude,
         breathing,
         volume_baseline,
+        waveform_auto,
     })
 }
 
@@ -467,12 +472,12 @@ fn own_window(t: &[f64]) -> Option<(f64, f64)> {
     Some((first, last + step))
 }
 
-/// A condition's breathing options: `None` for `regular` (or none given). The fitted
-/// mechanics are the problem's, set when the condition is fitted.
+/// A condition's breathing options (`None` for `regular` or none given), and whether its
+/// waveform is `auto`. The fitted mechanics are the problem's, set when the condition is fitted.
 fn breathing_options(
     dir: &Path,
     c: &ConditionEntry,
-) -> Result<Option<BreathingOptions>, Box<dyn std::error::Error + Send + Sync>> {
+) -> Result<(Option<BreathingOptions>, bool), Box<dyn std::error::Error + Send + Sync>> {
     let source = match c.breathing.as_deref().map(str::trim) {
         None | Some("regular") => {
             if c.waveform.is_some() || c.inspiratory_fraction.is_some() || c.warmup.is_some() {
@@ -482,12 +487,17 @@ fn breathing_options(
                         .into(),
                 );
             }
-            return Ok(None);
+            return Ok((None, false));
         }
         Some("detect") => Source::detect(),
         Some(path) => Source::Marked(Marked::read(&dir.join(path))?),
     };
-    let waveform = Waveform::from_name(c.waveform.as_deref().unwrap_or("sine"))?;
+    let name = c.waveform.as_deref().unwrap_or("sine");
+    let auto = name.trim().eq_ignore_ascii_case("auto");
+    let waveform = match auto {
+        true => Waveform::Sine,
+        false => Waveform::from_name(name)?,
+    };
     let mut opts = BreathingOptions::new(source, waveform, Vec::new());
     opts.inspiratory_fraction = c.inspiratory_fraction;
     if let Some(w) = c.warmup {
@@ -496,7 +506,7 @@ fn breathing_options(
         }
         opts.warmup = w;
     }
-    Ok(Some(opts))
+    Ok((Some(opts), auto))
 }
 
 /// How a problem is fitted beyond what its file says.
@@ -815,8 +825,11 @@ where
         .zip(&joint.maps))
     .map(|(((c, s), part), map)| {
         let columns: Vec<usize> = map.iter().map(|&(_, col)| col).collect();
-        let breathing =
-            (s.prepared.as_ref()).map(|p| p.report(&result.subset(&columns), &c.recording));
+        let breathing = (s.prepared.as_ref()).map(|p| {
+            let mut b = p.report(&result.subset(&columns), &c.recording);
+            b.waveforms = s.waveforms.clone();
+            b
+        });
         let t = &s.observations.t;
         let at = |v: Option<&f64>| v.copied().unwrap_or(f64::NAN);
         ConditionReport {

@@ -11,6 +11,7 @@ use crate::model::{Dispatch, Either, Observing, ParametricModel, StateCount};
 use crate::models::breathed::Breathable;
 use crate::models::fitting::volume_baseline;
 use crate::models::recording::{self, Prepared, RecordingModel};
+use crate::models::waveform_choice::{WaveformTrial, fit_recording_auto};
 
 /// A condition's model: `M` breathing regularly, or a recorded pattern; either observing the
 /// signals its recording holds.
@@ -27,6 +28,8 @@ pub(super) struct Setup<M: Breathable<N>, const N: usize> {
     /// Its baseline terms' column names (each its own).
     baseline: Vec<String>,
     pub(super) prepared: Option<Prepared<RecordingModel<M, N>>>,
+    /// With `waveform = "auto"`, each waveform's fit of the condition alone.
+    pub(super) waveforms: Vec<WaveformTrial>,
 }
 
 pub(super) fn setup<M: Breathable<N>, const N: usize>(
@@ -68,6 +71,10 @@ where
             )?,
             None => c.recording.clone(),
         };
+        let waveforms = match c.waveform_auto {
+            true => choose_waveform(&c.model, &rec, &mut opts).map_err(named)?,
+            false => Vec::new(),
+        };
         let prepared = recording::prepare(&c.model, &rec, &opts).map_err(named)?;
         let names = prepared.model.parameter_names();
         let own = (prepared.spec.fitted.iter().enumerate())
@@ -83,6 +90,7 @@ where
             local: prepared.spec.clone(),
             own,
             prepared: Some(prepared),
+            waveforms,
         });
     }
     let window = c.window.unwrap_or_else(|| c.model.window());
@@ -107,7 +115,23 @@ where
         own: mechanics.iter().map(|&p| own_of(p)).collect(),
         local,
         prepared: None,
+        waveforms: Vec::new(),
     })
+}
+
+/// The waveform of least BIC for a condition's recording fitted alone (as `--waveform auto`
+/// fits it), set in `opts`; each waveform's fit.
+fn choose_waveform<M: Breathable<N>, const N: usize>(
+    model: &M,
+    rec: &crate::data::Recording,
+    opts: &mut recording::BreathingOptions,
+) -> Result<Vec<WaveformTrial>, FitError>
+where
+    StateCount<N>: Dispatch,
+{
+    let auto = fit_recording_auto(model, rec, opts)?;
+    opts.waveform = auto.breathing.waveform;
+    Ok(auto.breathing.waveforms)
 }
 
 /// A condition's baseline terms as columns: `NAME@ID`.
