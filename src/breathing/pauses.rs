@@ -91,7 +91,7 @@ pub struct Episode {
 /// ```
 /// use neolung::breathing::pauses::periodic_breathing;
 /// let none = periodic_breathing(&[(1.0, 5.0), (10.0, 14.0)], (0.0, 30.0));
-/// assert!(none.episodes.is_empty() && none.share == 0.0);
+/// assert!(none.episodes.is_empty() && none.share == 0.0 && none.share.is_sign_positive());
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PeriodicBreathing {
@@ -143,9 +143,10 @@ pub fn periodic_breathing(pauses: &[(f64, f64)], (from, to): (f64, f64)) -> Peri
     }
     close(&mut run);
     let span = to - from;
-    let inside: f64 = (episodes.iter())
+    // Folded from +0 (an empty f64 sum is −0, which prints as "-0.0 %").
+    let inside = (episodes.iter())
         .map(|e| (e.end.min(to) - e.start.max(from)).max(0.0))
-        .sum();
+        .fold(0.0, |a, d| a + d);
     let share = if span > 0.0 { inside / span } else { 0.0 };
     PeriodicBreathing { episodes, share }
 }
