@@ -293,3 +293,22 @@ def test_the_auto_waveform_is_the_clis(cli, tmp_path):
     assert [t["waveform"] for t in trials] == [t["waveform"] for t in expect["breathing"]["waveforms"]]
     assert f.raw["breathing"]["waveform"] == expect["breathing"]["waveform"] == "linear-exponential"
     assert [t["chosen"] for t in trials].count(True) == 1
+
+
+def test_the_spline_waveform_is_the_clis(cli, tmp_path):
+    rec = tmp_path / "rec.csv"
+    subprocess.run([cli, "simulate", "--scenario", "low-none", "--breathing", "variable",
+                    "--waveform", "half-sine-linear", "--t-end", "8", "--noise", "0.02",
+                    "--seed", "6", "--recording", str(rec)], check=True, capture_output=True,
+                   cwd=REPO)
+    expect = run_json(cli, "fit", "--scenario", "low-none", "--data", str(rec), "--breathing",
+                      "detect", "--waveform", "spline:4")
+    f = neolung.Model("low-none").fit(rec, breathing="detect", waveform="spline:4")
+    b = f.raw["breathing"]
+    assert b["waveform"] == expect["breathing"]["waveform"] == "spline:4"
+    assert [c["name"] for c in b["spline"]] == ["rise1", "rise2", "fall1", "fall2"]
+    for c, e in zip(b["spline"], expect["breathing"]["spline"]):
+        assert 0.0 <= c["value"] <= 1.0
+        assert abs(c["value"] - e["value"]) <= 1e-8
+    with pytest.raises(ValueError, match="a spline needs 2"):
+        neolung.Model("low-none").fit(rec, breathing="detect", waveform="spline:1")

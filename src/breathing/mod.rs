@@ -35,6 +35,7 @@ pub mod detect;
 pub mod file;
 pub mod generate;
 pub mod pauses;
+pub mod spline;
 
 use crate::scalar::Scalar;
 use serde::Serialize;
@@ -51,10 +52,12 @@ pub const MAX_BREATH: f64 = 5.0;
 /// use neolung::breathing::Waveform;
 /// assert_eq!(Waveform::from_name("parabolic-exponential").unwrap(), Waveform::ParabolicExponential);
 /// assert_eq!(Waveform::Sine.to_string(), "sine");
+/// assert_eq!(Waveform::from_name("spline").unwrap(), Waveform::Spline(6));
+/// assert_eq!(Waveform::from_name("spline:8").unwrap().to_string(), "spline:8");
 /// assert!(Waveform::from_name("square").is_err());
+/// assert!(Waveform::from_name("spline:1").is_err()); // the rise and the fall need one each
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Waveform {
     /// `A (cos 2πs − 1)`: the paper's.
     Sine,
@@ -62,17 +65,31 @@ pub enum Waveform {
     ParabolicExponential,
     /// A ramp to the end of inspiration, then an exponential relaxation (rate 4/(1 − φ)).
     LinearExponential,
+    /// A quarter sine wave to the end of inspiration, then a straight fall: a shape none of the
+    /// three above has, to test `Spline` on (not among [`Waveform::ALL`]).
+    HalfSineLinear,
+    /// A shape of `K` coefficients shared by every breath, fitted with the mechanics
+    /// ([`spline`]): `spline:K` (`spline` is `spline:6`).
+    Spline(usize),
 }
 
 impl Waveform {
-    /// Every waveform.
+    /// The fixed waveforms of the literature: those `--waveform auto` chooses among.
     pub const ALL: [Waveform; 3] = [
         Waveform::Sine,
         Waveform::ParabolicExponential,
         Waveform::LinearExponential,
     ];
 
-    /// The name used on the command line and in JSON.
+    /// Every fixed waveform, by name.
+    const FIXED: [Waveform; 4] = [
+        Waveform::Sine,
+        Waveform::ParabolicExponential,
+        Waveform::LinearExponential,
+        Waveform::HalfSineLinear,
+    ];
+
+    /// The name used on the command line and in JSON (without a spline's count).
     ///
     /// ```
     /// assert_eq!(neolung::breathing::Waveform::LinearExponential.name(), "linear-exponential");
@@ -82,17 +99,31 @@ impl Waveform {
             Waveform::Sine => "sine",
             Waveform::ParabolicExponential => "parabolic-exponential",
             Waveform::LinearExponential => "linear-exponential",
+            Waveform::HalfSineLinear => "half-sine-linear",
+            Waveform::Spline(_) => "spline",
         }
     }
 
-    /// The waveform of a name.
+    /// The waveform of a name: a fixed waveform's, `spline` or `spline:K` (`2 ≤ K ≤ 16`).
     ///
     /// ```
-    /// assert!(neolung::breathing::Waveform::from_name("sine").is_ok());
+    /// use neolung::breathing::Waveform;
+    /// assert!(Waveform::from_name("sine").is_ok());
+    /// assert_eq!(Waveform::from_name(" Spline:3 ").unwrap(), Waveform::Spline(3));
+    /// assert!(Waveform::from_name("spline:three").is_err());
     /// ```
     pub fn from_name(name: &str) -> Result<Waveform, BreathingError> {
         let n = name.trim().to_ascii_lowercase();
-        Waveform::ALL
+        if n == "spline" {
+            return Ok(Waveform::Spline(spline::DEFAULT_COEFFICIENTS));
+        }
+        if let Some(k) = n.strip_prefix("spline:") {
+            let count = (k.trim().parse::<usize>())
+                .map_err(|_| BreathingError::SplineCoefficients(k.trim().to_string()))?;
+            spline::check(count)?;
+            return Ok(Waveform::Spline(count));
+        }
+        Waveform::FIXED
             .into_iter()
             .find(|w| w.name() == n)
             .ok_or_else(|| BreathingError::UnknownWaveform(name.to_string()))
@@ -108,29 +139,51 @@ impl Waveform {
         self != Waveform::Sine
     }
 
-    /// The pressure at phase `s ∈ [0, 1]` of a breath of amplitude `a`; `inspiring` says on
-    /// which side of `s = φ` the phase lies (decided from real parts by the caller, so that a
-    /// time a rounding away from the end of inspiration keeps its step's branch).
+    /// How many shape coefficients it has (a spline's `K`; 0 for the fixed waveforms).
     ///
     /// ```
     /// use neolung::breathing::Waveform;
-    /// for w in Waveform::ALL {
-    ///     assert!(w.shape(0.0, 1.5, 0.4, true).abs() < 1e-15);
-    ///     assert!(w.shape(1.0, 1.5, 0.4, false).abs() < 1e-15);
+    /// assert_eq!((Waveform::Spline(5).coefficients(), Waveform::Sine.coefficients()), (5, 0));
+    /// ```
+    pub fn coefficients(self) -> usize {
+        match self {
+            Waveform::Spline(k) => k,
+            _ => 0,
+        }
+    }
+
+    /// The pressure at phase `s ∈ [0, 1]` of a breath of amplitude `a`; `inspiring` says on
+    /// which side of `s = φ` the phase lies (decided from real parts by the caller, so that a
+    /// time a rounding away from the end of inspiration keeps its step's branch); `shape`, a
+    /// spline's coefficients (unused by the fixed waveforms).
+    ///
+    /// ```
+    /// use neolung::breathing::Waveform;
+    /// for w in Waveform::ALL.into_iter().chain([Waveform::HalfSineLinear]) {
+    ///     assert!(w.shape(0.0, 1.5, 0.4, true, &[]).abs() < 1e-15);
+    ///     assert!(w.shape(1.0, 1.5, 0.4, false, &[]).abs() < 1e-15);
     /// }
-    /// assert!((Waveform::Sine.shape(0.5, 1.5, 0.4, false) + 3.0).abs() < 1e-15);
+    /// assert!((Waveform::Sine.shape(0.5, 1.5, 0.4, false, &[]) + 3.0).abs() < 1e-15);
+    /// let c = [0.5, 0.5]; // a straight rise and fall
+    /// assert!((Waveform::Spline(2).shape(0.2, 1.5, 0.4, true, &c) + 1.5).abs() < 1e-15);
     /// ```
     #[inline]
-    pub fn shape<D: Scalar>(self, s: D, a: D, phi: D, inspiring: bool) -> D {
+    pub fn shape<D: Scalar>(self, s: D, a: D, phi: D, inspiring: bool, shape: &[D]) -> D {
         let two = D::from(2.0);
+        let one = D::from(1.0);
         match self {
             Waveform::Sine => a * ((s * (2.0 * std::f64::consts::PI)).cos() - 1.0),
             Waveform::ParabolicExponential if inspiring => {
-                -(two * a * s * (D::from(1.0) - s)) / (phi * (D::from(1.0) - phi))
+                -(two * a * s * (one - s)) / (phi * (one - phi))
             }
             Waveform::LinearExponential if inspiring => -(two * a * s) / phi,
+            Waveform::HalfSineLinear if inspiring => {
+                -(two * a) * (s / phi * std::f64::consts::FRAC_PI_2).sin()
+            }
             Waveform::ParabolicExponential => -(two * a) * relaxation(s, phi, 5.0),
             Waveform::LinearExponential => -(two * a) * relaxation(s, phi, 4.0),
+            Waveform::HalfSineLinear => -(two * a) * (one - s) / (one - phi),
+            Waveform::Spline(_) => -(two * a) * spline::value(shape, s, phi, inspiring),
         }
     }
 }
@@ -144,7 +197,17 @@ fn relaxation<D: Scalar>(s: D, phi: D, k: f64) -> D {
 
 impl fmt::Display for Waveform {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        match self {
+            Waveform::Spline(k) => write!(f, "spline:{k}"),
+            w => f.write_str(w.name()),
+        }
+    }
+}
+
+/// As its name, with a spline's count (`"spline:6"`): what [`Waveform::from_name`] reads back.
+impl Serialize for Waveform {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
     }
 }
 
@@ -158,9 +221,27 @@ impl fmt::Display for Waveform {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum BreathingError {
-    /// A waveform name that is not one of the three.
-    #[error("unknown waveform '{0}' (sine, parabolic-exponential, linear-exponential)")]
+    /// A waveform name that is not one of the known ones.
+    #[error(
+        "unknown waveform '{0}' (sine, parabolic-exponential, linear-exponential, \
+         half-sine-linear, spline or spline:K)"
+    )]
     UnknownWaveform(String),
+    /// A spline's coefficient count outside 2 … 16 (or not a count).
+    #[error(
+        "a spline needs 2 … {max} coefficients (spline:K, K ≥ 2 for one on the rise and one on \
+         the fall), not '{0}'",
+        max = spline::MAX_COEFFICIENTS
+    )]
+    SplineCoefficients(String),
+    /// A spline coefficient that is not a number.
+    #[error("spline coefficient {name} = {value} must be a finite number (a control value)")]
+    SplineValue {
+        /// Its name.
+        name: String,
+        /// Its value.
+        value: f64,
+    },
     /// φ outside (0, 1).
     #[error("inspiratory fraction {0} must lie strictly between 0 and 1")]
     InspiratoryFraction(f64),
@@ -207,6 +288,9 @@ pub struct Pattern {
     /// Each breath's active duration where a pause follows it (`None`: to the next onset).
     #[serde(skip_serializing_if = "no_pause")]
     active: Vec<Option<f64>>,
+    /// A spline's coefficients (empty for the fixed waveforms).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    coefficients: Vec<f64>,
 }
 
 fn no_pause(active: &[Option<f64>]) -> bool {
@@ -271,13 +355,52 @@ impl Pattern {
         {
             return Err(BreathingError::Amplitude { index, value });
         }
+        if let Waveform::Spline(k) = waveform {
+            spline::check(k)?;
+        }
         Ok(Pattern {
             waveform,
             onsets,
             amplitudes,
             phi,
             active,
+            coefficients: spline::start_values(waveform.coefficients()),
         })
+    }
+
+    /// The same pattern with a spline's coefficients `c` (control values, kept in `[0, 1]` by a
+    /// fit; a new pattern starts from a straight rise and fall); refused for the fixed
+    /// waveforms, or where `c` is not K finite numbers.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// let p = Pattern::regular(Waveform::Spline(2), 1.0, 3.5, 2, 0.4).unwrap();
+    /// assert_eq!(p.coefficients(), [0.5, 0.5]);
+    /// assert_eq!(p.clone().with_coefficients(vec![0.9, 0.2]).unwrap().coefficients(), [0.9, 0.2]);
+    /// assert!(p.clone().with_coefficients(vec![0.9, f64::INFINITY]).is_err());
+    /// assert!(p.with_coefficients(vec![0.9]).is_err());
+    /// ```
+    pub fn with_coefficients(mut self, c: Vec<f64>) -> Result<Pattern, BreathingError> {
+        match self.waveform {
+            Waveform::Spline(k) => spline::check_values(k, &c)?,
+            w => {
+                return Err(BreathingError::Shape(format!(
+                    "the {w} waveform has no coefficients"
+                )));
+            }
+        }
+        self.coefficients = c;
+        Ok(self)
+    }
+
+    /// A spline's coefficients (empty for the fixed waveforms).
+    ///
+    /// ```
+    /// # use neolung::breathing::{Pattern, Waveform};
+    /// assert!(Pattern::regular(Waveform::Sine, 1.0, 3.5, 1, 0.4).unwrap().coefficients().is_empty());
+    /// ```
+    pub fn coefficients(&self) -> &[f64] {
+        &self.coefficients
     }
 
     /// `breaths` equal breaths of `period` s and amplitude `amplitude` from t = 0.
@@ -480,13 +603,16 @@ pub struct Drive<D> {
     phi: D,
     /// Active durations of the breaths a pause follows (`None`: to the next onset).
     active: Vec<Option<D>>,
+    /// A spline's coefficients (empty for the fixed waveforms).
+    coefficients: Vec<D>,
     /// Real parts of the onsets.
     onsets_re: Vec<f64>,
 }
 
 impl<D: Scalar> Drive<D> {
     /// A drive from onsets (n + 1, increasing in their real parts), amplitudes (n) and φ,
-    /// unchecked: [`Pattern::new`] checks real values.
+    /// unchecked: [`Pattern::new`] checks real values. A spline starts from a straight rise
+    /// and fall ([`with_coefficients`](Self::with_coefficients)).
     ///
     /// ```
     /// use neolung::breathing::{Drive, Waveform};
@@ -496,14 +622,31 @@ impl<D: Scalar> Drive<D> {
     pub fn new(waveform: Waveform, onsets: Vec<D>, amplitudes: Vec<D>, phi: D) -> Self {
         let onsets_re = onsets.iter().map(|t| t.re()).collect();
         let active = vec![None; amplitudes.len()];
+        let coefficients = spline::start_values(waveform.coefficients());
         Drive {
             waveform,
             onsets,
             amplitudes,
             phi,
             active,
+            coefficients: coefficients.into_iter().map(D::from).collect(),
             onsets_re,
         }
+    }
+
+    /// The same drive with a spline's coefficients, unchecked: [`Pattern::with_coefficients`]
+    /// checks real values.
+    ///
+    /// ```
+    /// use neolung::breathing::{Drive, Waveform};
+    /// let d = Drive::new(Waveform::Spline(2), vec![0.0, 1.0], vec![1.0], 0.4);
+    /// assert!((d.pressure(0.2) + 1.0).abs() < 1e-15); // halfway up the straight rise
+    /// let d = d.with_coefficients(vec![1.0, 0.5]);
+    /// assert!((d.pressure(0.2) + 1.5).abs() < 1e-15); // 2u − u² at u = 1/2
+    /// ```
+    pub fn with_coefficients(mut self, coefficients: Vec<D>) -> Self {
+        self.coefficients = coefficients;
+        self
     }
 
     /// The same drive with breath `i` active for `active[i]` s, then pausing until the next
@@ -534,6 +677,7 @@ impl<D: Scalar> Drive<D> {
             amplitudes: self.amplitudes.iter().map(|&v| f(v)).collect(),
             phi: f(self.phi),
             active: (self.active.iter()).map(|t| t.map(&f)).collect(),
+            coefficients: self.coefficients.iter().map(|&v| f(v)).collect(),
             onsets_re: self.onsets_re.clone(),
         }
     }
@@ -594,12 +738,12 @@ impl<D: Scalar> Drive<D> {
             }
             let s = (D::from(t) - (t0 + period * k)) / active;
             let inspiring = t - tol < start_re + self.phi.re() * active.re();
-            return self.waveform.shape(s, a, self.phi, inspiring);
+            return (self.waveform).shape(s, a, self.phi, inspiring, &self.coefficients);
         }
         let s = (D::from(t) - t0) / period - k;
         let end_of_inspiration = t0_re + k * (t1_re - t0_re) + self.phi.re() * (t1_re - t0_re);
         let inspiring = t - tol < end_of_inspiration;
-        self.waveform.shape(s, a, self.phi, inspiring)
+        (self.waveform).shape(s, a, self.phi, inspiring, &self.coefficients)
     }
 }
 
@@ -614,6 +758,7 @@ impl Drive<f64> {
     pub fn from_pattern(p: &Pattern) -> Drive<f64> {
         Drive::new(p.waveform, p.onsets.clone(), p.amplitudes.clone(), p.phi)
             .with_pauses(p.active.clone())
+            .with_coefficients(p.coefficients.clone())
     }
 
     /// The onsets, ends of inspiration and starts of pauses in `(from, to]` (increasing), the

@@ -280,7 +280,22 @@ fn summary<Mo>(fit: &RecordingFit<Mo>, scenario: &str, file: &str) -> String {
         b.mean_lead
             .map_or(String::new(), |l| format!(", fitted mean lead {l:.4} s"))
     );
+    s.push_str(&spline_line(b));
     s
+}
+
+/// With `--waveform spline:K`, its fitted control values with their SEs (nothing otherwise).
+pub(super) fn spline_line(b: &BreathingReport) -> String {
+    if b.spline.is_empty() {
+        return String::new();
+    }
+    let values: Vec<String> = (b.spline.iter())
+        .map(|c| format!("{} {:.3} ± {:.1e}", c.name, c.value, c.se))
+        .collect();
+    format!(
+        "  spline shape (control values, 0 … 1): {}\n",
+        values.join(", ")
+    )
 }
 
 /// With `--waveform auto` (or `waveform = "auto"` in a problem), each waveform's fit: σ̂, BIC,

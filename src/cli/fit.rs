@@ -133,7 +133,9 @@ pub(super) struct FitArgs {
     #[arg(long, default_value = "regular")]
     pub(super) breathing: String,
     /// The muscle-pressure waveform of `--breathing detect|FILE`: sine, parabolic-exponential,
-    /// linear-exponential, or auto (each fitted, the one of least BIC kept).
+    /// linear-exponential, half-sine-linear, auto (the first three fitted, the one of least BIC
+    /// kept), or spline[:K] (a shape of K control values shared by every breath, fitted with the
+    /// mechanics; K = 6 by default, 2 … 16).
     #[arg(long, default_value = "sine")]
     pub(super) waveform: String,
     /// Fix the inspiratory fraction φ (default: fitted, from 0.4, for the non-sine waveforms).

@@ -145,9 +145,10 @@ fn summary(fit: &ProblemFit, path: &Path) -> String {
                 "  {:<12} {} breaths ({}), φ = {:.3}",
                 "",
                 b.breaths.len(),
-                b.waveform.name(),
+                b.waveform,
                 b.inspiratory_fraction
             );
+            s.push_str(&super::breathing::spline_line(b));
             s.push_str(&super::breathing::waveform_table(b));
         }
     }

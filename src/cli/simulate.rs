@@ -57,7 +57,8 @@ pub(super) struct SimulateArgs {
     /// optional `amplitude`). Without it, the paper's sine from t = 0.
     #[arg(long)]
     pub(super) breathing: Option<String>,
-    /// The muscle-pressure waveform: sine, parabolic-exponential or linear-exponential.
+    /// The muscle-pressure waveform: sine, parabolic-exponential, linear-exponential,
+    /// half-sine-linear or spline[:K] (from its straight start).
     #[arg(long, default_value = "sine")]
     pub(super) waveform: String,
     /// The inspiratory fraction φ of the non-sine waveforms.

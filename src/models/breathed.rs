@@ -1,6 +1,7 @@
 //! Any model with a muscle drive breathing a recorded pattern ([`Pattern`]): its own
-//! parameters, then the pattern's (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}`, and `T{i}`, the
-//! active duration of each breath `i` a pause follows), starting from
+//! parameters, then the pattern's (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}`, `T{i}`, the
+//! active duration of each breath `i` a pause follows, and a spline's coefficients `rise1` …
+//! `fall1` …), starting from
 //! its static balance (exact in every scalar) some breaths before the first onset, breathing
 //! like the first breath until then.
 //!
@@ -31,7 +32,9 @@ use crate::scalar::Scalar;
 
 /// A breathing pattern as part of a model: the pattern's values are parameters after the
 /// model's own (`phi`, `onset0` … `onsetN`, `A0` … `A{N−1}`, then `T{i}` for each breath `i` a
-/// pause follows: its active duration); the model starts from its static balance at
+/// pause follows: its active duration, then a spline's coefficients
+/// ([`spline::names`](crate::breathing::spline::names))); the model starts from its static
+/// balance at
 /// [`start`](Self::start), breathing like the first breath until its onset.
 ///
 /// An onset parameter is the onset's time after its *anchor*, one second before the pattern's
@@ -129,8 +132,8 @@ impl Breathing {
         self
     }
 
-    /// How many parameters the pattern adds: φ, the onsets, the amplitudes and the active
-    /// durations of the breaths a pause follows.
+    /// How many parameters the pattern adds: φ, the onsets, the amplitudes, the active
+    /// durations of the breaths a pause follows and a spline's coefficients.
     ///
     /// ```
     /// use neolung::breathing::{Pattern, Waveform};
@@ -139,7 +142,21 @@ impl Breathing {
     /// assert_eq!(b.count(), 1 + 5 + 4);
     /// ```
     pub fn count(&self) -> usize {
-        1 + self.anchors.len() + self.pattern.breaths() + self.paused.len()
+        self.coefficient_offset(0) + self.pattern.waveform().coefficients()
+    }
+
+    /// The position of a spline's coefficient `k` among the pattern's parameters (φ is at 0):
+    /// last, after the active durations.
+    ///
+    /// ```
+    /// use neolung::breathing::{Pattern, Waveform};
+    /// use neolung::models::breathed::Breathing;
+    /// let b = Breathing::new(Pattern::regular(Waveform::Spline(4), 1.0, 3.5, 2, 0.4).unwrap(), 3.0);
+    /// assert_eq!((b.coefficient_offset(1), b.count()), (1 + 3 + 2 + 1, 1 + 3 + 2 + 4));
+    /// assert_eq!(b.names()[b.coefficient_offset(2)], "fall1");
+    /// ```
+    pub fn coefficient_offset(&self, k: usize) -> usize {
+        1 + self.anchors.len() + self.pattern.breaths() + self.paused.len() + k
     }
 
     /// The breaths a pause follows, in the order of their active-duration parameters.
@@ -208,6 +225,9 @@ impl Breathing {
         names.extend((0..self.anchors.len()).map(|i| format!("onset{i}")));
         names.extend((0..self.pattern.breaths()).map(|i| format!("A{i}")));
         names.extend(self.paused.iter().map(|i| format!("T{i}")));
+        names.extend(crate::breathing::spline::names(
+            self.pattern.waveform().coefficients(),
+        ));
         names
     }
 
@@ -227,6 +247,7 @@ impl Breathing {
         v.extend(
             (self.paused.iter()).map(|&i| active.get(i).copied().flatten().unwrap_or(f64::NAN)),
         );
+        v.extend_from_slice(self.pattern.coefficients());
         v
     }
 
@@ -260,20 +281,31 @@ impl Breathing {
                 *slot = Some(at(self.active_offset(k)));
             }
         }
-        Pattern::with_pauses(
-            self.pattern.waveform(),
+        let waveform = self.pattern.waveform();
+        let shape: Vec<D> = (0..waveform.coefficients())
+            .map(|k| at(self.coefficient_offset(k)))
+            .collect();
+        let checked = Pattern::with_pauses(
+            waveform,
             onsets.iter().map(|v| v.re()).collect(),
             amps.iter().map(|v| v.re()).collect(),
             phi.re(),
             active.iter().map(|t| t.map(|t| t.re())).collect(),
-        )
-        .map_err(|e| ModelError::cause(PatternRefused(e)))?;
-        Ok(Drive::new(self.pattern.waveform(), onsets, amps, phi).with_pauses(active))
+        );
+        let checked = match shape.is_empty() {
+            true => checked,
+            false => {
+                checked.and_then(|p| p.with_coefficients(shape.iter().map(|c| c.re()).collect()))
+            }
+        };
+        checked.map_err(|e| ModelError::cause(PatternRefused(e)))?;
+        let drive = Drive::new(waveform, onsets, amps, phi).with_pauses(active);
+        Ok(drive.with_coefficients(shape))
     }
 
     /// Where the pattern's parameter at `offset` (φ at 0) acts, if not everywhere: an onset
     /// on the breaths it ends and starts, an amplitude or an active duration on its breath
-    /// (with its pause).
+    /// (with its pause); φ and a spline's coefficients act on every breath.
     ///
     /// ```
     /// use neolung::breathing::{Drive, Pattern, Waveform};
@@ -288,10 +320,11 @@ impl Breathing {
         match offset.checked_sub(1)? {
             i if i < onsets => Some(drive.onset_support(i)),
             i if i < onsets + self.pattern.breaths() => Some(drive.amplitude_support(i - onsets)),
-            i => {
+            i if i + 1 < self.coefficient_offset(0) => {
                 let k = i - onsets - self.pattern.breaths();
                 Some(drive.amplitude_support(*self.paused.get(k)?))
             }
+            _ => None,
         }
     }
 }

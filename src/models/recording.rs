@@ -285,6 +285,28 @@ pub struct BreathingReport {
     /// ([`waveform_choice`](super::waveform_choice)); empty (and not in the JSON) otherwise.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub waveforms: Vec<WaveformTrial>,
+    /// With `--waveform spline:K`, its fitted coefficients; empty (and not in the JSON)
+    /// otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub spline: Vec<ShapeCoefficient>,
+}
+
+/// A fitted coefficient of the `spline` waveform: a control value of its rise or fall
+/// ([`spline`](crate::breathing::spline)).
+///
+/// ```
+/// use neolung::models::recording::ShapeCoefficient;
+/// let c = ShapeCoefficient { name: "rise1".into(), value: 0.4, se: 0.02 };
+/// assert_eq!(serde_json::to_value(&c).unwrap()["name"], "rise1");
+/// ```
+#[derive(Clone, Debug, Serialize)]
+pub struct ShapeCoefficient {
+    /// `rise1` … then `fall1` ….
+    pub name: String,
+    /// Its estimate, in `[0, 1]`.
+    pub value: f64,
+    /// Its standard error.
+    pub se: f64,
 }
 
 /// A recording's fit: the LM result over every parameter, the breathing report, and what a
@@ -590,6 +612,9 @@ pub fn prepare<M: Breathable<N>, const N: usize>(
 where
     StateCount<N>: Dispatch,
 {
+    if let Waveform::Spline(k) = opts.waveform {
+        crate::breathing::spline::check(k)?;
+    }
     if let Some(phi) = opts.inspiratory_fraction {
         Pattern::regular(opts.waveform, 1.0, 1.0, 1, phi)?;
     }
@@ -988,6 +1013,8 @@ where
             .map(|i| phi + b.amplitude_offset(i)),
     );
     fitted.extend((0..b.paused().len()).map(|k| phi + b.active_offset(k)));
+    let shape = opts.waveform.coefficients();
+    fitted.extend((0..shape).map(|k| phi + b.coefficient_offset(k)));
     let mut spec = FitSpec::new(model, &fitted, opts.jacobian);
     spec.truth_known = false;
     spec.integrator = opts.integrator.clone();
@@ -1003,10 +1030,13 @@ where
         .collect();
     let first_amplitude = phi + b.amplitude_offset(0);
     let first_active = phi + b.active_offset(0);
+    let first_coefficient = phi + b.coefficient_offset(0);
     for (k, &position) in fitted.iter().enumerate().skip(shared) {
         let start = spec.start[k];
         let (lo, hi) = if position == phi {
             (0.15, 0.85)
+        } else if position >= first_coefficient {
+            (0.0, 1.0) // a control value: the shape stays within 0 … its peak
         } else if position >= first_active {
             let i = b.paused()[position - first_active];
             let most = intervals[i].min(MAX_BREATH).max(start);
@@ -1075,7 +1105,20 @@ fn report<Mo>(p: &Prepared<Mo>, r: &FitResult, rec: &Recording) -> BreathingRepo
         warnings: implausible(&breaths, r.sigma, &p.observations),
         breaths,
         waveforms: Vec::new(),
+        spline: shape_coefficients(p, r),
     }
+}
+
+/// The fitted coefficients of a spline waveform (none for the fixed ones).
+fn shape_coefficients<Mo>(p: &Prepared<Mo>, r: &FitResult) -> Vec<ShapeCoefficient> {
+    let b = &p.breathing;
+    let k = p.options.waveform.coefficients();
+    (crate::breathing::spline::names(k).into_iter().enumerate())
+        .map(|(j, name)| {
+            let (value, se) = p.pattern_value(r, b.coefficient_offset(j));
+            ShapeCoefficient { name, value, se }
+        })
+        .collect()
 }
 
 /// What the data alone show implausible: the rate, a breath far longer than its neighbours, a

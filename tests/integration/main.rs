@@ -22,5 +22,6 @@ mod problem;
 mod properties;
 mod robertson;
 mod sensitivity;
+mod spline;
 mod verdict;
 mod waveform_choice;
