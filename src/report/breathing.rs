@@ -24,7 +24,7 @@ use std::path::Path;
 use std::time::Instant;
 
 /// The scenario and the truth: low-none with γ 10 % below and d_w 10 % above nominal.
-fn truth() -> (Scenario, ParamSet) {
+pub(super) fn truth() -> (Scenario, ParamSet) {
     let s = Scenario::LowNone;
     let mut p = s.params();
     let _ = p.set(ParamId::gamma, 0.9 * p.get(ParamId::gamma));
@@ -33,10 +33,10 @@ fn truth() -> (Scenario, ParamSet) {
 }
 
 /// A recording's fit.
-type RecordingFit = recording::RecordingFit<recording::RecordingModel<LungModel, 4>>;
+pub(super) type RecordingFit = recording::RecordingFit<recording::RecordingModel<LungModel, 4>>;
 
 /// The lung of `s` at `p`.
-fn lung(s: Scenario, p: &ParamSet) -> Result<LungModel, ReportError> {
+pub(super) fn lung(s: Scenario, p: &ParamSet) -> Result<LungModel, ReportError> {
     LungModel::resolve(s, p, InitialPel::Published).map_err(|e| super::failed("breathing", e))
 }
 
@@ -224,15 +224,24 @@ fn estimates_table(f: &RecordingFit, truth: &ParamSet, seconds: f64) -> String {
     )
 }
 
-/// Data against the fitted model, and the flow's residuals.
-fn fit_panels(f: &RecordingFit) -> Result<Vec<Panel>, ReportError> {
+/// Data against the fitted model (with the fitted baseline under its data), and the flow's
+/// residuals.
+pub(super) fn fit_panels(f: &RecordingFit) -> Result<Vec<Panel>, ReportError> {
     let mut p = f.model.parameter_values();
     for (&i, q) in f.spec.fitted.iter().zip(&f.result.params) {
         p[i] = q.estimate;
     }
     let t = &f.observations.t;
-    let sol = solve(&f.model, &p, t, &Options::default())
+    let mut sol = solve(&f.model, &p, t, &Options::default())
         .map_err(|e| super::failed("breathing figure", e))?;
+    let estimates = f.result.params.iter().skip(f.spec.fitted.len());
+    for (term, b) in f.spec.baseline.iter().zip(estimates) {
+        if let Some(y) = sol.observables.get_mut(term.observable) {
+            for (y, &t) in y.iter_mut().zip(t) {
+                *y += b.estimate * term.at(t);
+            }
+        }
+    }
     let names = [
         ("flow (ml/s)", 0usize),
         ("P_pl (cmH2O)", 1),

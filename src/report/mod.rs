@@ -22,6 +22,7 @@ mod model_breathing;
 mod model_design;
 pub mod model_json;
 mod models;
+mod nicu;
 pub mod paper;
 mod solvers;
 mod subsets;
@@ -307,6 +308,8 @@ pub fn reproduce(opts: &ReproduceOptions) -> Result<ReproduceSummary, ReportErro
     done.add(gsa::write_section(&mut body, &fig_dir, opts.quick)?);
     // Breathing as it is recorded (variable breaths, three waveforms, long recordings).
     done.add(breathing::write_section(&mut body, &fig_dir, opts.quick)?);
+    // Recordings as a NICU has them (pauses, an artefact, a drifting volume, the waveform).
+    done.add(nicu::write_section(&mut body, &fig_dir, opts.quick)?);
     // Which data to collect (designs from the exact Fisher information, with studies).
     done.add(design::write_section(&mut body, &fig_dir, opts.quick)?);
     // The other models (foster, taa).

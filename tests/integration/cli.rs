@@ -207,6 +207,23 @@ fn reproduce_writes_a_complete_report() {
         }
     }
     assert!(report.contains("## Noise scaling and the SDs of Table *simulations*"));
+    // The NICU recording: every true pause of >= 3 s found, each end within 50 ms.
+    let (_, nicu) = report
+        .split_once("## Recordings as a NICU has them")
+        .expect("the report has the section on NICU recordings");
+    let pauses: Vec<&str> = (nicu.lines())
+        .skip_while(|l| !l.starts_with("| true start"))
+        .skip(2)
+        .take_while(|l| l.starts_with("| "))
+        .collect();
+    assert_eq!(pauses.len(), 3, "{nicu}");
+    for row in pauses {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        for err in &cells[6..8] {
+            let ms: f64 = err.parse().unwrap_or(f64::INFINITY);
+            assert!(ms.abs() <= 50.0, "{row}");
+        }
+    }
     // Per scenario: its Table vary row, its Table simulations rows (3 noise levels) and its
     // noise-scaling row, all complete.
     for s in [
