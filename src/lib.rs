@@ -90,6 +90,7 @@ pub mod model;
 pub mod models;
 pub mod ode;
 mod pair;
+pub mod posterior;
 pub mod report;
 pub mod scalar;
 pub mod sens;

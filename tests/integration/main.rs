@@ -18,6 +18,7 @@ mod own_model;
 mod paper;
 mod pauses;
 mod plausibility;
+mod posterior;
 mod problem;
 mod properties;
 mod robertson;
